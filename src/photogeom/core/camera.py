@@ -1,0 +1,256 @@
+"""The frame camera: interior and exterior orientation, projection by the collinearity
+equations, back-projection, pixel / photo / OpenCV frame conversions, and clipping at the
+critical plane.
+
+Conventions (docs/conventions.md): object space X, Y, Z right-handed with Z up; photo frame
+with origin at the principal point, x right, y up; the image vector of a point is
+``(x - x_h, y - y_h, -c)``; ``X - X0 = lambda * R @ (x - x_h, y - y_h, -c)``. Everything is
+batched: camera parameters broadcast against points of shape (..., N, 3).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from photogeom.core.errors import InputError
+from photogeom.core.rotation import check_rotation_matrix, matrix_from_opk, matrix_from_rotvec
+from photogeom.core.rotation import rotvec_from_matrix as _rotvec_from_matrix
+from photogeom.core.validation import as_array, as_positive
+
+__all__ = [
+    "OPENCV_FLIP",
+    "FrameCamera",
+    "clip_segments_to_front",
+    "exterior_from_opencv",
+    "opencv_from_exterior",
+    "photo_to_pixel",
+    "pixel_to_photo",
+]
+
+FloatArray = NDArray[np.float64]
+
+#: ``D = diag(1, -1, -1)``: OpenCV's camera frame is ``D @`` the photo camera frame.
+OPENCV_FLIP = np.diag([1.0, -1.0, -1.0])
+
+
+@dataclass(frozen=True)
+class FrameCamera:
+    """A frame (central-perspective) camera.
+
+    Attributes
+    ----------
+    principal_distance : ndarray, shape (...)
+        c, in the units of the photo coordinates (mm, or pixels).
+    projection_centre : ndarray, shape (..., 3)
+        X0 in object space (metres).
+    rotation : ndarray, shape (..., 3, 3)
+        R, rotating photo-frame vectors into object space.
+    principal_point : ndarray, shape (..., 2)
+        (x_h, y_h): the principal point in the photo frame (usually 0, 0).
+    """
+
+    principal_distance: FloatArray
+    projection_centre: FloatArray
+    rotation: FloatArray
+    principal_point: FloatArray
+
+    def __init__(
+        self,
+        principal_distance: ArrayLike,
+        projection_centre: ArrayLike,
+        rotation: ArrayLike,
+        principal_point: ArrayLike = (0.0, 0.0),
+    ) -> None:
+        object.__setattr__(
+            self, "principal_distance", as_positive(principal_distance, "principal_distance")
+        )
+        object.__setattr__(
+            self, "projection_centre", as_array(projection_centre, "projection_centre", (3,))
+        )
+        object.__setattr__(self, "rotation", check_rotation_matrix(rotation, "rotation"))
+        object.__setattr__(
+            self, "principal_point", as_array(principal_point, "principal_point", (2,))
+        )
+
+    @classmethod
+    def from_opk(
+        cls,
+        principal_distance: ArrayLike,
+        projection_centre: ArrayLike,
+        omega_phi_kappa: ArrayLike,
+        principal_point: ArrayLike = (0.0, 0.0),
+    ) -> FrameCamera:
+        """Build a camera from omega, phi, kappa in radians (shape (..., 3))."""
+        return cls(
+            principal_distance, projection_centre, matrix_from_opk(omega_phi_kappa), principal_point
+        )
+
+    # --- object space <-> camera frame -------------------------------------------------
+    def to_camera_frame(self, points: ArrayLike) -> FloatArray:
+        """Photo-camera-frame coordinates ``R^T (X - X0)`` of points (..., N, 3).
+
+        Points in front of the camera have a negative third coordinate.
+        """
+        X = as_array(points, "points", (None, 3), finite=False)
+        d = X - self.projection_centre[..., None, :]
+        return np.einsum("...ji,...nj->...ni", self.rotation, d)
+
+    def depth(self, points: ArrayLike) -> FloatArray:
+        """Distance in front of the camera along its axis, ``-r3 . (X - X0)``, shape (..., N)."""
+        return -self.to_camera_frame(points)[..., 2]
+
+    # --- projection --------------------------------------------------------------------
+    def project(self, points: ArrayLike) -> FloatArray:
+        """Collinearity equations: photo coordinates (..., N, 2) of object points (..., N, 3).
+
+        ``x = x_h - c (r1 . (X - X0)) / (r3 . (X - X0))``, ``y`` likewise with ``r2``.
+        Points on the critical plane give NaN; points behind the camera are projected as
+        the mathematics says (use :func:`clip_segments_to_front` for drawing lines).
+        """
+        p = self.to_camera_frame(points)
+        z = p[..., 2]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            scale = np.where(z == 0.0, np.nan, -self.principal_distance[..., None] / z)
+        return self.principal_point[..., None, :] + p[..., :2] * scale[..., None]
+
+    def ray_directions(self, photo_points: ArrayLike) -> FloatArray:
+        """Object-space directions ``R (x - x_h, y - y_h, -c)`` (..., N, 3) of image points."""
+        xy = as_array(photo_points, "photo_points", (None, 2))
+        v = np.concatenate(
+            [
+                xy - self.principal_point[..., None, :],
+                np.broadcast_to(-self.principal_distance[..., None, None], (*xy.shape[:-1], 1)),
+            ],
+            axis=-1,
+        )
+        return np.einsum("...ij,...nj->...ni", self.rotation, v)
+
+    def photo_to_object(self, photo_points: ArrayLike, scale: ArrayLike = 1.0) -> FloatArray:
+        """Points ``X0 + scale * R (x - x_h, y - y_h, -c)``: the image plane placed in object
+        space, on the object's side of X0 (the positive), at distance ``scale * c``.
+        """
+        s = as_array(scale, "scale")
+        return self.projection_centre[..., None, :] + s[..., None, None] * self.ray_directions(
+            photo_points
+        )
+
+    def back_project_to_height(self, photo_points: ArrayLike, height: ArrayLike) -> FloatArray:
+        """Intersect the rays of image points (..., N, 2) with the plane Z = height.
+
+        Raises
+        ------
+        InputError
+            If a ray is parallel to the plane.
+        """
+        d = self.ray_directions(photo_points)
+        Z = as_array(height, "height")
+        dz = d[..., 2]
+        if np.any(np.abs(dz) < 1e-15):
+            raise InputError("photo_points: a ray is parallel to the plane Z = height")
+        t = (Z[..., None] - self.projection_centre[..., None, 2]) / dz
+        return self.projection_centre[..., None, :] + t[..., None] * d
+
+    # --- OpenCV ------------------------------------------------------------------------
+    def opencv_camera_matrix(self) -> FloatArray:
+        """K (..., 3, 3) for OpenCV when the photo frame is in pixels with origin at the
+        image's pixel (0, 0) flipped (see :func:`pixel_to_photo`): here the photo origin is
+        taken as OpenCV's (0, 0), so K holds ``(c, c, x_h, -y_h)``.
+        """
+        c = self.principal_distance
+        K = np.zeros((*c.shape, 3, 3))
+        K[..., 0, 0] = c
+        K[..., 1, 1] = c
+        K[..., 0, 2] = self.principal_point[..., 0]
+        K[..., 1, 2] = -self.principal_point[..., 1]
+        K[..., 2, 2] = 1.0
+        return K
+
+    def opencv_pose(self) -> tuple[FloatArray, FloatArray]:
+        """(rvec, tvec), each (..., 3), of this camera's pose in OpenCV's convention."""
+        return opencv_from_exterior(self.rotation, self.projection_centre)
+
+
+def opencv_from_exterior(
+    rotation: ArrayLike, projection_centre: ArrayLike
+) -> tuple[FloatArray, FloatArray]:
+    """``R_cv = D R^T``, ``t_cv = -D R^T X0``; returns (rvec, tvec), each (..., 3)."""
+    R = check_rotation_matrix(rotation, "rotation")
+    X0 = as_array(projection_centre, "projection_centre", (3,))
+    R_cv = OPENCV_FLIP @ np.swapaxes(R, -1, -2)
+    t_cv = -np.einsum("...ij,...j->...i", R_cv, X0)
+    return _rotvec_from_matrix(R_cv), t_cv
+
+
+def exterior_from_opencv(rvec: ArrayLike, tvec: ArrayLike) -> tuple[FloatArray, FloatArray]:
+    """Inverse of :func:`opencv_from_exterior`: ``R = R_cv^T D``, ``X0 = -R_cv^T t_cv``."""
+    R_cv = matrix_from_rotvec(as_array(rvec, "rvec", (3,)))
+    t = as_array(tvec, "tvec", (3,))
+    R_cvT = np.swapaxes(R_cv, -1, -2)
+    return R_cvT @ OPENCV_FLIP, -np.einsum("...ij,...j->...i", R_cvT, t)
+
+
+def pixel_to_photo(
+    pixels: ArrayLike, principal_point_px: ArrayLike, pixel_size: float = 1.0
+) -> FloatArray:
+    """Pixel (u right, v down, origin at the top-left pixel's centre) to photo coordinates:
+    ``x = (u - u0) * size``, ``y = -(v - v0) * size``; shapes (..., 2).
+    """
+    uv = as_array(pixels, "pixels", (2,))
+    uv0 = as_array(principal_point_px, "principal_point", (2,))
+    size = float(as_positive(pixel_size, "pixel_size"))
+    return np.stack([uv[..., 0] - uv0[..., 0], -(uv[..., 1] - uv0[..., 1])], axis=-1) * size
+
+
+def photo_to_pixel(
+    photo: ArrayLike, principal_point_px: ArrayLike, pixel_size: float = 1.0
+) -> FloatArray:
+    """Inverse of :func:`pixel_to_photo`."""
+    xy = as_array(photo, "photo", (2,), finite=False)
+    uv0 = as_array(principal_point_px, "principal_point", (2,))
+    size = float(as_positive(pixel_size, "pixel_size"))
+    return np.stack([uv0[..., 0] + xy[..., 0] / size, uv0[..., 1] - xy[..., 1] / size], axis=-1)
+
+
+def clip_segments_to_front(
+    camera: FrameCamera, start: ArrayLike, end: ArrayLike, near: float | None = None
+) -> tuple[FloatArray, FloatArray, NDArray[np.bool_]]:
+    """Clip object-space segments at the critical plane.
+
+    The critical plane passes through the projection centre parallel to the image plane;
+    points on it are imaged at infinity, so a segment crossing it would be drawn as a false
+    long line. Each segment is cut to the part with depth >= ``near`` in front of the camera.
+
+    Parameters
+    ----------
+    camera : FrameCamera
+        A single camera (no batch dimensions).
+    start, end : array-like, shape (N, 3)
+        Segment end points.
+    near : float, optional
+        Minimal depth kept; default 1e-6 times the largest distance to the camera.
+
+    Returns
+    -------
+    start, end : ndarray, shape (N, 3)
+        Clipped end points (unchanged where the segment is wholly in front).
+    visible : ndarray of bool, shape (N,)
+        False where the segment lies wholly behind ``near``.
+    """
+    A = as_array(start, "start", (None, 3))
+    B = as_array(end, "end", (None, 3))
+    if A.shape != B.shape:
+        raise InputError(f"start and end: shapes differ, {A.shape} and {B.shape}")
+    dA, dB = camera.depth(A), camera.depth(B)
+    if near is None:
+        span = np.abs(np.concatenate([A, B]) - camera.projection_centre).max(initial=1.0)
+        near = 1e-6 * float(span)
+    fa, fb = dA >= near, dB >= near
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = (near - dA) / (dB - dA)
+        cut = A + t[:, None] * (B - A)
+    A2 = np.where((~fa & fb)[:, None], cut, A)
+    B2 = np.where((fa & ~fb)[:, None], cut, B)
+    return A2, B2, fa | fb

@@ -1,0 +1,85 @@
+"""One validation helper for the whole package.
+
+Arrays are converted to float64 and checked against an expected trailing shape; the error
+names the argument, the expected and the actual shape, as in pytransform3d and kornia.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from photogeom.core.errors import InputError
+
+__all__ = ["as_array", "as_positive", "check_choice"]
+
+FloatArray = NDArray[np.float64]
+
+
+def _shape_text(shape: Sequence[int | None]) -> str:
+    parts = ["..."] + ["N" if s is None else str(s) for s in shape]
+    return "(" + ", ".join(parts) + ")"
+
+
+def as_array(
+    value: ArrayLike,
+    name: str,
+    trailing: Sequence[int | None] = (),
+    *,
+    finite: bool = True,
+    min_ndim: int | None = None,
+) -> FloatArray:
+    """Return ``value`` as a float64 array whose last dimensions are ``trailing``.
+
+    Parameters
+    ----------
+    value : array-like
+        The input.
+    name : str
+        The argument's name, used in the error message.
+    trailing : sequence of int or None
+        Expected trailing shape; ``None`` accepts any length in that position.
+    finite : bool
+        Refuse NaN and inf (default).
+    min_ndim : int, optional
+        Minimum number of dimensions (default: ``len(trailing)``).
+
+    Raises
+    ------
+    InputError
+        With the expected and the actual shape, or the position of a non-finite value.
+    """
+    try:
+        arr = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"{name}: expected numbers, got {type(value).__name__} ({exc})") from None
+    need = len(trailing) if min_ndim is None else min_ndim
+    ok = arr.ndim >= need and all(
+        want is None or arr.shape[arr.ndim - len(trailing) + i] == want
+        for i, want in enumerate(trailing)
+    )
+    if not ok:
+        raise InputError(
+            f"{name}: expected an array of shape {_shape_text(trailing)}, got shape {arr.shape}"
+        )
+    if finite and not np.all(np.isfinite(arr)):
+        bad = tuple(int(i) for i in np.argwhere(~np.isfinite(arr))[0])
+        raise InputError(f"{name}: contains NaN or inf (first at index {bad})")
+    return arr
+
+
+def as_positive(value: ArrayLike, name: str) -> FloatArray:
+    """Return ``value`` as a float64 array of finite, strictly positive numbers."""
+    arr = as_array(value, name)
+    if np.any(arr <= 0):
+        raise InputError(f"{name}: must be positive, got {arr[arr <= 0].ravel()[0]:g}")
+    return arr
+
+
+def check_choice(value: str, name: str, choices: Sequence[str]) -> str:
+    """Return ``value`` if it is one of ``choices``, else raise with the valid choices."""
+    if value not in choices:
+        raise InputError(f"{name}: unknown value {value!r}; valid choices are {', '.join(choices)}")
+    return value

@@ -1,0 +1,1 @@
+"""The renderer-neutral picture model (filled in by the lab work)."""
