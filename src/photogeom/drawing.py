@@ -173,7 +173,7 @@ class Drawing:
 
 def join_polylines(parts: list[ArrayLike]) -> FloatArray:
     """Join arrays of shape (N_i, D) into one, separated by NaN rows (for one trace)."""
-    arrays = [np.asarray(p, dtype=np.float64) for p in parts if len(p)]
+    arrays = [a for a in (np.asarray(p, dtype=np.float64) for p in parts) if a.size]
     if not arrays:
         return np.empty((0, 2))
     dim = arrays[0].shape[1]
