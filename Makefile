@@ -29,7 +29,7 @@ test: $(STAMP) chromium lint
 	$(PY) -m pytest -q
 
 bench: $(STAMP) chromium
-	$(PY) benchmarks/run_all.py
+	$(PY) benchmarks/run_all.py $(ONLY)
 
 clean:
 	rm -rf .venv build src/*.egg-info .pytest_cache .mypy_cache .ruff_cache
