@@ -1,0 +1,311 @@
+"""Relative orientation of two frame cameras by least squares from homologous image points.
+
+The observation is the coplanarity condition ``b . (d_1 x d_2) = 0`` of the base ``b`` and
+the two rays ``d_i = R_i (x_i - x_h,i, y_i - y_h,i, -c_i)`` (eq. (2) of seed 001), divided so
+that it is the distance of image point 2 from the epipolar line of image point 1, in the
+units of the photo coordinates: the y-parallax. For the normal case (base along x, no
+rotations) it is exactly ``y_2 - y_1``; it is what an operator of an analogue plotter
+removes by turning the orientation elements.
+
+Two sets of five unknowns, each with the usual datum:
+
+* **dependent pair**: camera 1 stays as given; unknowns ``by, bz`` (the base components,
+  ``bx`` fixed: the scale) and ``omega, phi, kappa`` of camera 2;
+* **independent pair**: the base stays as given; unknowns ``phi, kappa`` of camera 1
+  (``omega_1`` fixed: the rotation about the base) and ``omega, phi, kappa`` of camera 2.
+
+Angles are the absolute omega-phi-kappa (radians) of the cameras in object space, so the
+result can be read directly as corrected restitution parameters.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from photogeom.core.camera import FrameCamera
+from photogeom.core.errors import DegenerateConfigurationError, InputError
+from photogeom.core.rotation import matrix_from_opk, opk_from_matrix
+from photogeom.core.validation import as_array, check_choice
+
+__all__ = [
+    "PAIRS",
+    "PARAMETER_NAMES",
+    "RelativeOrientation",
+    "relative_orientation",
+    "y_parallaxes",
+]
+
+FloatArray = NDArray[np.float64]
+PAIRS: tuple[str, ...] = ("dependent", "independent")
+#: The unknowns of each pair, in the order of ``RelativeOrientation.parameters``.
+PARAMETER_NAMES: dict[str, tuple[str, ...]] = {
+    "dependent": ("by", "bz", "omega2", "phi2", "kappa2"),
+    "independent": ("phi1", "kappa1", "omega2", "phi2", "kappa2"),
+}
+MIN_POINTS = 6
+
+
+@dataclass(frozen=True)
+class RelativeOrientation:
+    """The adjusted relative orientation.
+
+    Attributes
+    ----------
+    camera1, camera2 : FrameCamera
+        The cameras with the adjusted orientation (interior orientation unchanged).
+    pair : str
+        "dependent" or "independent".
+    names : tuple of str, length 5
+        The unknowns (see :data:`PARAMETER_NAMES`).
+    parameters : ndarray, shape (5,)
+        Their adjusted values: base components in metres (object units), angles in radians.
+    corrections : ndarray, shape (5,)
+        Adjusted minus initial values.
+    residuals : ndarray, shape (N,)
+        The remaining y-parallaxes, in the units of the photo coordinates.
+    sigma0 : float
+        ``sqrt(r^T r / (N - 5))``, photo-coordinate units.
+    covariance : ndarray, shape (5, 5)
+        ``sigma0^2 (A^T A)^-1`` of the parameters.
+    iterations : int
+        Gauss-Newton iterations used.
+    """
+
+    camera1: FrameCamera
+    camera2: FrameCamera
+    pair: str
+    names: tuple[str, ...]
+    parameters: FloatArray
+    corrections: FloatArray
+    residuals: FloatArray
+    sigma0: float
+    covariance: FloatArray
+    iterations: int
+
+    @property
+    def standard_deviations(self) -> FloatArray:
+        """Square roots of the covariance diagonal, shape (5,)."""
+        return np.sqrt(np.diag(self.covariance))
+
+
+def _image_vectors(camera: FrameCamera, photo: FloatArray) -> FloatArray:
+    c = float(camera.principal_distance)
+    v = np.empty((photo.shape[0], 3))
+    v[:, :2] = photo - camera.principal_point
+    v[:, 2] = -c
+    return v
+
+
+def _parallaxes(
+    base: FloatArray, R1: FloatArray, R2: FloatArray, p1: FloatArray, p2: FloatArray
+) -> FloatArray:
+    """Signed distances (N,) of image points 2 from the epipolar lines of image points 1."""
+    d1 = p1 @ R1.T
+    n = np.cross(base, d1)  # normal of the epipolar plane, object space
+    n2 = n @ R2  # ... in camera 2's photo frame
+    num = np.einsum("ni,ni->n", n2, p2)  # = b . (d1 x d2): the coplanarity condition
+    den = np.hypot(n2[:, 0], n2[:, 1])
+    sign = 1.0 if base[0] >= 0 else -1.0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return sign * num / den
+
+
+def y_parallaxes(
+    camera1: FrameCamera, photo1: ArrayLike, camera2: FrameCamera, photo2: ArrayLike
+) -> FloatArray:
+    """The y-parallaxes (N,) of homologous points: their distance from the epipolar line.
+
+    Parameters
+    ----------
+    camera1, camera2 : FrameCamera
+        Single cameras (no batch dimensions).
+    photo1, photo2 : array-like, shape (N, 2)
+        Photo coordinates, in the units of the principal distances.
+
+    Returns
+    -------
+    ndarray, shape (N,)
+        Signed distance of each point of image 2 from the epipolar line of its partner in
+        image 1, photo units; ``y_2 - y_1`` in the normal case (base along +x).
+    """
+    _check_camera(camera1, "camera1")
+    _check_camera(camera2, "camera2")
+    p1, p2 = _check_points(photo1, photo2, minimum=1)
+    base = camera2.projection_centre - camera1.projection_centre
+    if not np.any(base):
+        raise DegenerateConfigurationError("the projection centres coincide: no base")
+    r = _parallaxes(
+        base,
+        camera1.rotation,
+        camera2.rotation,
+        _image_vectors(camera1, p1),
+        _image_vectors(camera2, p2),
+    )
+    if not np.all(np.isfinite(r)):
+        raise DegenerateConfigurationError(
+            "an image point lies on the base line (an epipole), so its y-parallax is undefined"
+        )
+    return r
+
+
+def _check_camera(camera: FrameCamera, name: str) -> None:
+    if not isinstance(camera, FrameCamera):
+        raise InputError(f"{name}: expected a FrameCamera, got {type(camera).__name__}")
+    if camera.rotation.ndim != 2:
+        raise InputError(
+            f"{name}: expected a single camera, got batch shape {camera.rotation.shape[:-2]}"
+        )
+
+
+def _check_points(
+    photo1: ArrayLike, photo2: ArrayLike, minimum: int
+) -> tuple[FloatArray, FloatArray]:
+    p1 = as_array(photo1, "photo1", (None, 2))
+    p2 = as_array(photo2, "photo2", (None, 2))
+    if p1.ndim != 2 or p2.ndim != 2:
+        raise InputError(f"photo1, photo2: expected shape (N, 2), got {p1.shape} and {p2.shape}")
+    if p1.shape != p2.shape:
+        raise InputError(f"photo1 and photo2: shapes differ, {p1.shape} and {p2.shape}")
+    if p1.shape[0] < minimum:
+        raise InputError(
+            f"photo1, photo2: relative orientation needs at least {minimum} point pairs "
+            f"(5 unknowns and one redundant observation), got {p1.shape[0]}"
+        )
+    return p1, p2
+
+
+def relative_orientation(
+    camera1: FrameCamera,
+    photo1: ArrayLike,
+    camera2: FrameCamera,
+    photo2: ArrayLike,
+    *,
+    pair: str = "dependent",
+    max_iterations: int = 30,
+    tolerance: float = 1e-12,
+) -> RelativeOrientation:
+    """Relative orientation by least squares (Gauss-Newton on the y-parallaxes).
+
+    Parameters
+    ----------
+    camera1, camera2 : FrameCamera
+        Initial approximations (single cameras). Their interior orientations and, for the
+        dependent pair, camera 1 and the base component ``bx``, for the independent pair
+        the base and ``omega_1``, are kept fixed.
+    photo1, photo2 : array-like, shape (N, 2)
+        Homologous photo coordinates (N >= 6), in the units of the principal distances.
+    pair : {"dependent", "independent"}
+    max_iterations : int
+        Iterations before giving up.
+    tolerance : float
+        Stop when the largest correction is below this (radians, or relative to ``|b|``).
+
+    Returns
+    -------
+    RelativeOrientation
+
+    Raises
+    ------
+    InputError
+        Bad shapes, fewer than 6 point pairs, an unknown ``pair``.
+    DegenerateConfigurationError
+        No base, a singular normal matrix (points on a line, a critical configuration, or
+        a dependent pair with ``bx = 0``), or no convergence.
+    """
+    check_choice(pair, "pair", PAIRS)
+    _check_camera(camera1, "camera1")
+    _check_camera(camera2, "camera2")
+    p1, p2 = _check_points(photo1, photo2, minimum=MIN_POINTS)
+    if not 1 <= int(max_iterations) <= 1000:
+        raise InputError(f"max_iterations: must be 1 to 1000, got {max_iterations}")
+    v1, v2 = _image_vectors(camera1, p1), _image_vectors(camera2, p2)
+    base0 = camera2.projection_centre - camera1.projection_centre
+    scale = float(np.linalg.norm(base0))
+    if scale == 0.0:
+        raise DegenerateConfigurationError("the projection centres coincide: there is no base")
+    if pair == "dependent" and abs(base0[0]) < 1e-9 * scale:
+        raise DegenerateConfigurationError(
+            "dependent pair: the base component bx is zero, so it cannot fix the scale"
+        )
+    opk1 = opk_from_matrix(camera1.rotation)
+    opk2 = opk_from_matrix(camera2.rotation)
+    if pair == "dependent":
+        x0 = np.array([base0[1], base0[2], *opk2])
+    else:
+        x0 = np.array([opk1[1], opk1[2], *opk2])
+
+    def unpack(x: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        if pair == "dependent":
+            return np.array([base0[0], x[0], x[1]]), camera1.rotation, matrix_from_opk(x[2:])
+        return base0, matrix_from_opk(np.array([opk1[0], x[0], x[1]])), matrix_from_opk(x[2:])
+
+    def residual(x: FloatArray) -> FloatArray:
+        return _parallaxes(*unpack(x), v1, v2)
+
+    # Steps of the numerical Jacobian: radians for angles, metres (relative to |b|) for base.
+    h = np.full(5, 1e-6)
+    if pair == "dependent":
+        h[:2] = 1e-6 * scale
+    x = x0.copy()
+    r = residual(x)
+    iterations = 0
+    converged = False
+    A = np.zeros((p1.shape[0], 5))
+    for iterations in range(1, int(max_iterations) + 1):  # noqa: B007
+        if not np.all(np.isfinite(r)):
+            raise DegenerateConfigurationError(
+                "an image point lies on the base line (an epipole), so its y-parallax is undefined"
+            )
+        for k in range(5):  # central differences, 10 residual evaluations of N points
+            e = np.zeros(5)
+            e[k] = h[k]
+            A[:, k] = (residual(x + e) - residual(x - e)) / (2.0 * h[k])
+        N = A.T @ A
+        if np.linalg.cond(N) > 1e14:
+            raise DegenerateConfigurationError(
+                f"{pair} relative orientation: the normal matrix is singular (condition "
+                f"{np.linalg.cond(N):.1e}); the points lie on a line or on a critical surface"
+            )
+        dx = np.linalg.solve(N, -A.T @ r)
+        x = x + dx
+        r = residual(x)
+        size = np.abs(dx) / np.where(np.arange(5) < 2, scale if pair == "dependent" else 1.0, 1.0)
+        if float(size.max()) < tolerance:
+            converged = True
+            break
+    if not converged:
+        raise DegenerateConfigurationError(
+            f"{pair} relative orientation did not converge in {max_iterations} iterations"
+        )
+    for k in range(5):  # the Jacobian at the solution, for the covariance
+        e = np.zeros(5)
+        e[k] = h[k]
+        A[:, k] = (residual(x + e) - residual(x - e)) / (2.0 * h[k])
+    redundancy = p1.shape[0] - 5
+    sigma0 = float(np.sqrt(r @ r / redundancy))
+    covariance: FloatArray = sigma0**2 * np.linalg.inv(A.T @ A)
+    base, R1, R2 = unpack(x)
+    cam1 = FrameCamera(
+        camera1.principal_distance, camera1.projection_centre, R1, camera1.principal_point
+    )
+    cam2 = FrameCamera(
+        camera2.principal_distance,
+        camera1.projection_centre + base,
+        R2,
+        camera2.principal_point,
+    )
+    return RelativeOrientation(
+        camera1=cam1,
+        camera2=cam2,
+        pair=pair,
+        names=PARAMETER_NAMES[pair],
+        parameters=x,
+        corrections=x - x0,
+        residuals=r,
+        sigma0=sigma0,
+        covariance=covariance,
+        iterations=iterations,
+    )
