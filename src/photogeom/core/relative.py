@@ -286,7 +286,7 @@ def relative_orientation(
         A[:, k] = (residual(x + e) - residual(x - e)) / (2.0 * h[k])
     redundancy = p1.shape[0] - 5
     sigma0 = float(np.sqrt(r @ r / redundancy))
-    covariance: FloatArray = sigma0**2 * np.linalg.inv(A.T @ A)
+    covariance = np.asarray(sigma0**2 * np.linalg.inv(A.T @ A), dtype=np.float64)
     base, R1, R2 = unpack(x)
     cam1 = FrameCamera(
         camera1.principal_distance, camera1.projection_centre, R1, camera1.principal_point
