@@ -1,0 +1,241 @@
+"""Plane transformations and resampling against scikit-image (and OpenCV for the cubic kernel).
+
+Conventions compared: scikit-image's transforms map (col, row) -> (x, y) with pixel centres at
+integers, as ours do; ``skimage.transform.warp`` with ``mode="constant"`` reads every pixel
+outside the image as ``cval``, as ours does. One difference: for order 3, scikit-image returns
+``cval`` for any position outside [-1, W] x [-1, H], where we keep the tail of the cubic kernel
+(the exact convolution of the cval-extended image); the comparison skips those pixels.
+"""
+
+import cv2
+import numpy as np
+import pytest
+import skimage.data
+import skimage.transform as skt
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from photogeom.core.errors import DegenerateConfigurationError, InputError
+from photogeom.core.transform2d import (
+    AffineTransform,
+    BilinearTransform,
+    ConformalTransform,
+    ProjectiveTransform,
+    remap,
+    transform_class,
+    warp,
+)
+
+RNG = np.random.default_rng(20261212)
+H_TRUE = np.array([[1.05, 0.12, 14.0], [-0.08, 0.93, -9.0], [2e-4, -1.5e-4, 1.0]])
+SKIMAGE = {
+    "affine": skt.AffineTransform,
+    "conformal": skt.SimilarityTransform,
+    "projective": skt.ProjectiveTransform,
+}
+
+
+def control_points(n: int = 25, noise: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    src = RNG.uniform(0.0, 500.0, (n, 2))
+    dst = skt.ProjectiveTransform(matrix=H_TRUE)(src) + RNG.normal(0.0, noise, (n, 2))
+    return src, dst
+
+
+def exact_pairs(name: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Control points mapped by a known skimage transform of the kind ``name``."""
+    src = RNG.uniform(0.0, 500.0, (12, 2))
+    if name == "affine":
+        ref = skt.AffineTransform(scale=(1.1, 0.9), rotation=0.3, shear=0.1, translation=(5, -7))
+    elif name == "conformal":
+        ref = skt.SimilarityTransform(scale=1.3, rotation=-0.4, translation=(20, 3))
+    else:
+        ref = skt.ProjectiveTransform(matrix=H_TRUE)
+    return src, ref(src), ref.params / ref.params[2, 2]
+
+
+# -- smoke and shape ------------------------------------------------------------------------
+def test_identity_and_batched_shapes():
+    for cls in (BilinearTransform, AffineTransform, ConformalTransform, ProjectiveTransform):
+        t = cls.identity()
+        p = RNG.normal(size=(3, 4, 2))
+        assert t(p).shape == (3, 4, 2)
+        assert np.array_equal(t(p), p)
+        assert np.allclose(t.inverse(p), p, atol=1e-12)
+
+
+# -- accuracy against scikit-image ------------------------------------------------------------
+@pytest.mark.parametrize("name", ["affine", "conformal", "projective"])
+def test_estimate_exact_matches_skimage(name):
+    src, dst, matrix = exact_pairs(name)
+    ours = transform_class(name).estimate(src, dst)
+    theirs = SKIMAGE[name].from_estimate(src, dst)
+    assert np.allclose(ours.matrix, theirs.params / theirs.params[2, 2], rtol=1e-9, atol=1e-9)
+    assert np.allclose(ours.matrix, matrix, rtol=1e-9, atol=1e-9)
+    assert np.all(ours.residuals(src, dst) < 1e-8)  # pixels
+    # application and inverse against skimage's
+    p = RNG.uniform(-50, 550, (100, 2))
+    assert np.allclose(ours(p), theirs(p), atol=1e-8)  # 1e-8 px
+    assert np.allclose(ours.inverse(p), theirs.inverse(p), atol=1e-8)
+
+
+def test_estimate_noisy_conformal_matches_skimage_and_affine_is_least_squares():
+    src, dst = control_points(40, noise=0.7)
+    # Similarity: both solve the same linear least squares problem.
+    ours = ConformalTransform.estimate(src, dst)
+    theirs = skt.SimilarityTransform.from_estimate(src, dst)
+    assert np.allclose(ours.matrix, theirs.params, rtol=1e-9, atol=1e-9)
+    assert np.allclose(ours.residuals(src, dst), theirs.residuals(src, dst), atol=1e-9)  # px
+    # Affine: ours is ordinary least squares on the residuals, so its sum of squares is the
+    # minimum; skimage's total least squares (SVD) may only be as good or worse.
+    aff = AffineTransform.estimate(src, dst)
+    ska = skt.AffineTransform.from_estimate(src, dst)
+    assert np.sum(aff.residuals(src, dst) ** 2) <= np.sum(ska.residuals(src, dst) ** 2) + 1e-9
+    design = np.column_stack([np.ones(len(src)), src])
+    ref, *_ = np.linalg.lstsq(design, dst, rcond=None)
+    assert np.allclose(aff.matrix[:2], ref.T[:, [1, 2, 0]], atol=1e-9)
+
+
+def test_estimate_noisy_projective_close_to_skimage():
+    src, dst = control_points(40, noise=0.5)
+    ours = ProjectiveTransform.estimate(src, dst)
+    theirs = skt.ProjectiveTransform.from_estimate(src, dst)
+    # Both are normalised DLT; the normalisations differ in detail, so the algebraic optima
+    # differ slightly: residuals agree to 1e-3 px, the RMS residual is near the noise.
+    assert np.allclose(ours.residuals(src, dst), theirs.residuals(src, dst), atol=1e-3)
+    assert 0.3 < np.sqrt(np.mean(ours.residuals(src, dst) ** 2)) < 0.8
+
+
+def test_bilinear_estimate_and_newton_inverse_round_trip():
+    a = np.array([3.0, 1.02, 0.07, 2e-4, -5.0, -0.05, 0.97, -1.5e-4, 0, 0])
+    t = BilinearTransform(a)
+    src = RNG.uniform(0, 512, (30, 2))
+    fit = BilinearTransform.estimate(src, t(src))
+    assert np.allclose(fit.coefficients, a, rtol=1e-9, atol=1e-12)
+    grid = np.stack(np.meshgrid(np.arange(0, 512, 8.0), np.arange(0, 512, 8.0)), -1)
+    assert np.allclose(t.inverse(t(grid)), grid, atol=1e-8)  # 1e-8 px
+    # eq. (5) written out for one point
+    c, r = 100.0, 200.0
+    x = a[0] + a[1] * c + a[2] * r + a[3] * c * r
+    y = a[4] + a[5] * c + a[6] * r + a[7] * c * r
+    assert np.allclose(t([c, r]), [x, y], atol=1e-12)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    st.lists(st.floats(-0.3, 0.3), min_size=6, max_size=6),
+    st.lists(st.floats(-1e-3, 1e-3), min_size=2, max_size=2),
+)
+def test_hypothesis_bilinear_and_projective_round_trips(lin, quad):
+    d1, d2, d5, d6, t0, t4 = lin
+    points = np.stack(np.meshgrid(np.linspace(0, 100, 7), np.linspace(0, 100, 7)), -1)
+    b = BilinearTransform([40 * t0, 1 + d1, d2, quad[0], 40 * t4, d5, 1 + d6, quad[1], 0, 0])
+    try:
+        back = b.inverse(b(points))
+    except DegenerateConfigurationError:
+        return  # the mapping folds inside the grid: refusing is the right answer
+    assert np.allclose(back, points, atol=1e-7)
+    p = ProjectiveTransform([40 * t0, 1 + d1, d2, 0, 40 * t4, d5, 1 + d6, 0, quad[0], quad[1]])
+    assert np.allclose(p.inverse(p(points)), points, atol=1e-7)
+
+
+def test_conformal_coupling_and_parameters():
+    t = ConformalTransform.from_parameters(5.0, 0.8, 0.6, -2.0)
+    a = t.coefficients
+    assert a[6] == a[1] and a[5] == -a[2]
+    # a similarity: distances scale by sqrt(a1^2 + a2^2) = 1
+    p, q = np.array([0.0, 0.0]), np.array([3.0, 4.0])
+    assert np.isclose(np.linalg.norm(t(q) - t(p)), 5.0)
+    with pytest.raises(InputError, match="a6 = a1"):
+        ConformalTransform([0, 1, 0, 0, 0, 0, 2, 0, 0, 0])
+
+
+# -- exceptions -----------------------------------------------------------------------------
+def test_errors():
+    with pytest.raises(DegenerateConfigurationError, match="at least 3"):
+        AffineTransform.estimate([[0, 0], [1, 1]], [[0, 0], [1, 1]])
+    line = np.array([[0.0, 0], [1, 1], [2, 2], [3, 3], [4, 4]])
+    for cls in (AffineTransform, BilinearTransform, ProjectiveTransform):
+        with pytest.raises(DegenerateConfigurationError):
+            cls.estimate(line, line * 2)
+    with pytest.raises(InputError, match="a3 must be 0"):
+        AffineTransform([0, 1, 0, 0.1, 0, 0, 1, 0, 0, 0])
+    with pytest.raises(InputError, match="same shape"):
+        AffineTransform.estimate(np.zeros((4, 2)), np.zeros((5, 2)))
+    with pytest.raises(InputError, match="valid choices"):
+        transform_class("helmert")
+    with pytest.raises(DegenerateConfigurationError, match="singular"):
+        AffineTransform([0, 1, 2, 0, 0, 2, 4, 0, 0, 0]).inverse([[1.0, 1.0]])
+    with pytest.raises(InputError, match="valid choices"):
+        warp(np.zeros((4, 4)), AffineTransform.identity(), method="lanczos")
+    with pytest.raises(InputError, match="NaN"):
+        remap(np.zeros((4, 4)), [np.nan], [0.0])
+    with pytest.raises(InputError, match="image"):
+        warp(np.zeros(4), AffineTransform.identity())
+
+
+# -- resampling against skimage.transform.warp -------------------------------------------------
+@pytest.fixture(scope="module")
+def camera() -> np.ndarray:
+    return skimage.data.camera()[::2, ::2].astype(np.float64)  # 256 x 256
+
+
+@pytest.mark.parametrize(("order", "method"), [(0, "nearest"), (1, "bilinear"), (3, "bicubic")])
+def test_warp_matches_skimage(camera, order, method):
+    t = ProjectiveTransform.from_matrix(
+        [[0.95, 0.15, 10.0], [-0.12, 1.02, -6.0], [2e-4, -3e-4, 1.0]]
+    )
+    theirs = skt.warp(
+        camera,
+        skt.ProjectiveTransform(matrix=t.matrix).inverse,
+        order=order,
+        mode="constant",
+        cval=7.0,
+        preserve_range=True,
+        clip=False,  # skimage clips order 3 to the input's range by default; we do not
+    )
+    ours = warp(camera, t, method=method, cval=7.0)
+    if order == 3:
+        y, x = np.mgrid[0:256, 0:256]
+        cr = t.inverse(np.stack([x, y], -1).astype(float))
+        keep = np.all((cr >= -1.0) & (cr <= 256.0), axis=-1)
+        assert keep.mean() > 0.8
+        ours, theirs = ours[keep], theirs[keep]
+    assert np.allclose(ours, theirs, atol=1e-9)  # grey levels (0..255)
+
+
+def test_bicubic_kernel_matches_opencv_with_its_a(camera):
+    # OpenCV's INTER_CUBIC is cubic convolution with a = -0.75 (imgproc/src/imgwarp.cpp,
+    # interpolateCubic); compare inside the image, away from the 2-pixel border.
+    rows, cols = np.mgrid[0:120, 0:120].astype(np.float32)
+    mc = (cols * 1.7 + 30.3).astype(np.float32)
+    mr = (rows * 1.3 + 40.7 + 0.2 * cols).astype(np.float32)
+    ref = cv2.remap(camera.astype(np.float32), mc, mr, cv2.INTER_CUBIC)
+    ours = remap(camera, mc, mr, method="bicubic", cubic_a=-0.75)
+    # OpenCV quantises positions to 1/32 px: the difference is bounded by gradient / 64
+    assert np.abs(ours - ref).max() < 6.0
+    assert np.median(np.abs(ours - ref)) < 0.5
+
+
+def test_remap_colour_and_exact_samples(camera):
+    rgb = np.stack([camera, 255 - camera, camera / 2], -1)
+    c = RNG.uniform(-3, 259, 500)
+    r = RNG.uniform(-3, 259, 500)
+    for method in ("nearest", "bilinear", "bicubic"):
+        out = remap(rgb, c, r, method=method)
+        assert out.shape == (500, 3)
+        assert np.allclose(out[:, 0], remap(camera, c, r, method=method))
+    # integer positions reproduce the pixels for every method; outside reads cval
+    ci, ri = np.array([0.0, 17.0, 255.0]), np.array([3.0, 100.0, 255.0])
+    for method in ("nearest", "bilinear", "bicubic"):
+        got = remap(camera, ci, ri, method=method, cval=-1.0)
+        assert np.allclose(got, camera[ri.astype(int), ci.astype(int)], atol=1e-12)
+        assert np.all(remap(camera, [-5.0, 300.0], [10.0, 10.0], method=method, cval=-1) == -1)
+
+
+def test_output_driven_identity_and_shift(camera):
+    assert np.array_equal(warp(camera, BilinearTransform.identity()), camera)
+    shift = AffineTransform([2.0, 1, 0, 0, 3.0, 0, 1, 0, 0, 0])  # x = c + 2, y = r + 3
+    out = warp(camera, shift, output_shape=(100, 90), method="bilinear")
+    assert out.shape == (100, 90)
+    assert np.allclose(out[3:, 2:], camera[:97, :88])
+    assert np.all(out[:3] == 0)
