@@ -28,6 +28,7 @@ __all__ = [
     "opencv_from_exterior",
     "photo_to_pixel",
     "pixel_to_photo",
+    "project_polylines",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -254,3 +255,97 @@ def clip_segments_to_front(
     A2 = np.where((~fa & fb)[:, None], cut, A)
     B2 = np.where((fa & ~fb)[:, None], cut, B)
     return A2, B2, fa | fb
+
+
+def project_polylines(
+    camera: FrameCamera,
+    polylines: ArrayLike,
+    *,
+    clip: bool = True,
+    near: float | None = None,
+) -> FloatArray:
+    """Project object-space polylines into photo coordinates, clipped at the critical plane.
+
+    This is the one projection routine of the lab: the view camera's overview and every
+    frame camera's image are drawn with it.
+
+    Parameters
+    ----------
+    camera : FrameCamera
+        A single camera (no batch dimensions).
+    polylines : array-like, shape (N, 3)
+        Object points in metres; a row of NaN separates the parts of the polyline.
+    clip : bool
+        True (default): a segment that crosses the critical plane (depth ``near``) is cut
+        to its part in front of the camera with :func:`clip_segments_to_front`, and parts
+        wholly behind it are dropped, so no false long lines appear. False: every point is
+        projected as the collinearity equations say, points behind the camera included (a
+        teaching toggle that shows the false long lines).
+    near : float, optional
+        Minimal depth kept when clipping, in metres; default 1e-6 times the largest
+        distance of a point from the projection centre.
+
+    Returns
+    -------
+    ndarray, shape (M, 2)
+        Photo coordinates (units of the principal distance), NaN rows as breaks. Without
+        clipping, or when every point lies in front of the camera, M = N and row i is the
+        image of point i (one projection, no per-segment work). Otherwise clipped parts
+        end at the cut points, runs of NaN rows are merged into one and leading or
+        trailing breaks dropped (one NaN row if nothing is in front).
+
+    Raises
+    ------
+    InputError
+        If ``polylines`` is not of shape (N, 3), holds inf, or the camera is batched.
+    """
+    P = as_array(polylines, "polylines", (None, 3), finite=False)
+    if P.ndim != 2:
+        raise InputError(f"polylines: expected an array of shape (N, 3), got shape {P.shape}")
+    if np.any(np.isinf(P)):
+        raise InputError("polylines: contains inf; use rows of NaN to separate parts")
+    if camera.projection_centre.shape != (3,):
+        raise InputError(
+            "camera: expected a single camera, got projection centres of shape "
+            f"{camera.projection_centre.shape}"
+        )
+    if P.shape[0] == 0 or not clip:
+        return camera.project(P)
+    finite: NDArray[np.bool_] = np.asarray(~np.isnan(P).any(axis=1))
+    depth = camera.depth(P)
+    if near is None:
+        rel = np.abs(P[finite] - camera.projection_centre)
+        near = 1e-6 * float(rel.max(initial=1.0))
+    elif not np.isfinite(near) or near <= 0.0:
+        raise InputError(f"near: must be a positive depth in metres, got {near!r}")
+    with np.errstate(invalid="ignore"):
+        front: NDArray[np.bool_] = np.asarray(depth >= near)  # NaN rows compare False
+    if np.all(front | ~finite):
+        return camera.project(P)  # fast path: nothing to clip
+    # Segments join consecutive finite rows; those crossing the critical plane are cut.
+    segment = finite[:-1] & finite[1:]
+    leaving = segment & front[:-1] & ~front[1:]
+    entering = segment & ~front[:-1] & front[1:]
+    crossing = leaving | entering
+    A2, B2, _ = clip_segments_to_front(camera, P[:-1][crossing], P[1:][crossing], near=near)
+    cut = np.where(leaving[crossing][:, None], B2, A2)
+    # Three output slots per row i: the point itself (NaN if behind), then, for segment
+    # i -> i+1, (cut, break) when it leaves the front side or (break, cut) when it enters.
+    n = P.shape[0]
+    slots = np.full((n, 3, 3), np.nan)
+    used = np.zeros((n, 3), dtype=bool)
+    slots[:, 0] = np.where(front[:, None], P, np.nan)
+    used[:, 0] = True
+    rows = np.flatnonzero(crossing)
+    slot_of_cut = np.where(leaving[rows], 1, 2)
+    slots[rows, slot_of_cut] = cut
+    used[rows, 1:] = True
+    out = slots[used]
+    gap = np.asarray(np.isnan(out[:, 0]), dtype=bool)
+    keep = np.logical_not(gap)
+    keep[1:] |= gap[1:] & ~gap[:-1]  # one NaN row per break
+    kept = out[keep]
+    solid = np.flatnonzero(~np.isnan(kept[:, 0]))
+    if solid.size == 0:
+        return np.full((1, 2), np.nan)
+    return camera.project(kept[solid[0] : solid[-1] + 1])  # no leading / trailing breaks
