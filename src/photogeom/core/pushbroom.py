@@ -1,0 +1,453 @@
+"""Push-broom (line) scanners: ground -> image by iteration, image -> ground, and the
+restitution of a forward / backward pair by the strict intersection.
+
+Seed 001, "Push broom scanner(s)". A line sensor images one line at each instant t. Its
+photo frame is that of a frame camera (x along the flight, y across, image vector
+``(x, y, -c)``), with the sensor line on ``x = 0``: a pixel ``j`` has ``y = j - j0``
+(``j0 = (pixels - 1) / 2``; photo units are pixels, so c is the principal distance in
+pixels). Line ``l`` is imaged at ``t = l * line_period``.
+
+The sensor is tilted about its y axis by the look angle ``tilt`` (positive: forward,
+negative: backward), and the platform carries it along the trajectory::
+
+    X0(t) = a0 + a1 t + a2 t^2              (each of X, Y, Z; metres, m/s, m/s^2)
+    (omega, phi, kappa)(t) = b0 + b1 t + b2 t^2              (rad, rad/s, rad/s^2)
+    R(t) = R_opk(omega, phi, kappa) @ R_phi(-tilt)
+
+**Ground -> image.** A point X is imaged at the time t where it lies in the scan plane,
+``x(t) = -c r1(t).(X - X0(t)) / r3(t).(X - X0(t)) = 0``, i.e. ``f(t) = r1(t).(X - X0(t)) = 0``;
+then ``y = -c r2.(X - X0) / r3.(X - X0)``. Version 1 of the seed (straight flight, fixed
+attitude: parallel projection along the flight, central across it) solves this directly,
+``t = r1.(X - X0(0)) / r1.V`` (:func:`ground_to_image_parallel`). In general the seed
+plans three fixed iterations; here Newton's method on f with the analytic derivative
+``f'(t) = dr1/dt.(X - X0) - r1.dX0/dt`` runs until the step is below a tolerance in lines,
+and reports the iterations used per point (:meth:`PushbroomScanner.ground_to_image`).
+
+**Image -> ground.** The ray ``X0(t) + s R(t) (0, y, -c)`` meets a plane ``Z = h``
+directly, a DTM ``Z = h(X, Y)`` by fixed-point iteration on the height.
+
+**Restitution.** The rays of a point's image in the forward and in the backward image,
+taken with erroneous orientations, are intersected by the common perpendicular (seed eq.
+4, :func:`photogeom.core.intersection.intersect_strict`); its length is the parallax.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from photogeom.core.errors import DegenerateConfigurationError, InputError
+from photogeom.core.intersection import Intersection, intersect_strict
+from photogeom.core.rotation import matrix_from_opk
+from photogeom.core.validation import as_array, as_positive
+
+__all__ = [
+    "GroundToImage",
+    "LineSensor",
+    "PolynomialTrajectory",
+    "PushbroomScanner",
+    "ground_to_image_parallel",
+    "restitute_pair",
+]
+
+FloatArray = NDArray[np.float64]
+BoolArray = NDArray[np.bool_]
+HeightFunction = Callable[[FloatArray, FloatArray], FloatArray]
+
+
+@dataclass(frozen=True)
+class LineSensor:
+    """A linear array sensor.
+
+    Attributes
+    ----------
+    principal_distance : float
+        c in pixels (focal length / pixel pitch).
+    pixels : int
+        Number of pixels of the line (>= 2).
+    tilt : float
+        Look angle along the flight in radians; positive looks forward.
+    line_period : float
+        Seconds between two lines.
+    """
+
+    principal_distance: float
+    pixels: int
+    tilt: float = 0.0
+    line_period: float = 1e-3
+
+    def __post_init__(self) -> None:
+        as_positive(self.principal_distance, "principal_distance")
+        as_positive(self.line_period, "line_period")
+        if int(self.pixels) != self.pixels or self.pixels < 2:
+            raise InputError(f"pixels: expected an integer >= 2, got {self.pixels!r}")
+        if not abs(float(as_array(self.tilt, "tilt"))) < np.pi / 2:
+            raise InputError(f"tilt: expected |tilt| < 90 degrees, got {self.tilt!r} rad")
+
+    @property
+    def centre_pixel(self) -> float:
+        """j0 = (pixels - 1) / 2: the pixel on the principal point."""
+        return (self.pixels - 1) / 2.0
+
+    @property
+    def mounting(self) -> FloatArray:
+        """R_phi(-tilt), shape (3, 3): sensor frame -> platform frame."""
+        return matrix_from_opk([0.0, -self.tilt, 0.0])
+
+
+def _opk_derivatives(opk: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """R and its partial derivatives by omega, phi and kappa, each (..., 3, 3)."""
+    o, p, k = opk[..., 0], opk[..., 1], opk[..., 2]
+    z, one = np.zeros_like(o), np.ones_like(o)
+
+    def mat(rows: list[list[FloatArray]]) -> FloatArray:
+        return np.stack([np.stack(r, axis=-1) for r in rows], axis=-2)
+
+    so, co, sp, cp, sk, ck = np.sin(o), np.cos(o), np.sin(p), np.cos(p), np.sin(k), np.cos(k)
+    Ro = mat([[one, z, z], [z, co, -so], [z, so, co]])
+    Rp = mat([[cp, z, sp], [z, one, z], [-sp, z, cp]])
+    Rk = mat([[ck, -sk, z], [sk, ck, z], [z, z, one]])
+    dRo = mat([[z, z, z], [z, -so, -co], [z, co, -so]])
+    dRp = mat([[-sp, z, cp], [z, z, z], [-cp, z, -sp]])
+    dRk = mat([[-sk, -ck, z], [ck, -sk, z], [z, z, z]])
+    RpRk = Rp @ Rk
+    return Ro @ RpRk, dRo @ RpRk, Ro @ dRp @ Rk, Ro @ Rp @ dRk
+
+
+@dataclass(frozen=True)
+class PolynomialTrajectory:
+    """Flight path and attitude as polynomials of time (seed: second order).
+
+    Attributes
+    ----------
+    position : ndarray, shape (3, K)
+        Coefficients of X0(t): column k multiplies t^k (metres, m/s, m/s^2, ...).
+    attitude : ndarray, shape (3, K)
+        Coefficients of (omega, phi, kappa)(t) in rad, rad/s, rad/s^2, ...
+    """
+
+    position: FloatArray
+    attitude: FloatArray
+
+    def __init__(self, position: ArrayLike, attitude: ArrayLike = ((0.0,), (0.0,), (0.0,))):
+        pos = as_array(position, "position", (None,))
+        att = as_array(attitude, "attitude", (None,))
+        for arr, name in ((pos, "position"), (att, "attitude")):
+            if arr.ndim != 2 or arr.shape[0] != 3 or arr.shape[1] < 1:
+                raise InputError(f"{name}: expected coefficients of shape (3, K), got {arr.shape}")
+        object.__setattr__(self, "position", pos)
+        object.__setattr__(self, "attitude", att)
+
+    @classmethod
+    def straight(
+        cls, start: ArrayLike, velocity: ArrayLike, attitude: ArrayLike = (0.0, 0.0, 0.0)
+    ) -> PolynomialTrajectory:
+        """Version 1: ``X0(t) = start + velocity t`` (m, m/s) with a fixed attitude (rad)."""
+        s = as_array(start, "start", (3,))
+        v = as_array(velocity, "velocity", (3,))
+        a = as_array(attitude, "attitude", (3,))
+        if s.shape != (3,) or v.shape != (3,) or a.shape != (3,):
+            raise InputError("start, velocity, attitude: expected single vectors of shape (3,)")
+        return cls(np.stack([s, v], axis=1), a[:, None])
+
+    @property
+    def is_straight(self) -> bool:
+        """True for a linear path with a fixed attitude (version 1)."""
+        return bool(np.all(self.position[:, 2:] == 0) and np.all(self.attitude[:, 1:] == 0))
+
+    @staticmethod
+    def _poly(coef: FloatArray, t: FloatArray, derivative: bool = False) -> FloatArray:
+        k = np.arange(coef.shape[1])
+        if derivative:
+            powers = np.where(k > 0, k * t[..., None] ** np.maximum(k - 1, 0), 0.0)
+        else:
+            powers = t[..., None] ** k
+        return np.einsum("ik,...k->...i", coef, powers)
+
+    def position_at(self, t: ArrayLike) -> FloatArray:
+        """X0(t), shape (..., 3), metres, for times t (...) in seconds."""
+        return self._poly(self.position, as_array(t, "t"))
+
+    def velocity_at(self, t: ArrayLike) -> FloatArray:
+        """dX0/dt, shape (..., 3), m/s."""
+        return self._poly(self.position, as_array(t, "t"), derivative=True)
+
+    def attitude_at(self, t: ArrayLike) -> FloatArray:
+        """(omega, phi, kappa)(t), shape (..., 3), radians."""
+        return self._poly(self.attitude, as_array(t, "t"))
+
+    def perturbed(
+        self, position_error: ArrayLike = (0.0, 0.0, 0.0), attitude_error: ArrayLike = (0, 0, 0)
+    ) -> PolynomialTrajectory:
+        """The same trajectory with constant errors added (m, rad): orientation errors."""
+        dp = as_array(position_error, "position_error", (3,))
+        da = as_array(attitude_error, "attitude_error", (3,))
+        pos, att = self.position.copy(), self.attitude.copy()
+        pos[:, 0] += dp
+        att[:, 0] += da
+        return PolynomialTrajectory(pos, att)
+
+
+@dataclass(frozen=True)
+class GroundToImage:
+    """Image coordinates of ground points, with the iteration's per-point status.
+
+    Attributes
+    ----------
+    line : ndarray, shape (...)
+        Line number (t / line_period), fractional.
+    pixel : ndarray, shape (...)
+        Pixel coordinate j along the sensor line (fractional; 0 .. pixels - 1 inside).
+    time : ndarray, shape (...)
+        Imaging time, seconds.
+    iterations : ndarray of int, shape (...)
+        Newton iterations used for each point (0 for the direct formula).
+    converged : ndarray of bool, shape (...)
+        False where the tolerance was not reached (line, pixel are the last iterate).
+    in_front : ndarray of bool, shape (...)
+        True where the point lies in front of the sensor (``r3.(X - X0) < 0``).
+    """
+
+    line: FloatArray
+    pixel: FloatArray
+    time: FloatArray
+    iterations: NDArray[np.int64]
+    converged: BoolArray
+    in_front: BoolArray
+
+    @property
+    def inside(self) -> BoolArray:
+        """Imaged at all: converged and in front of the sensor (pixel range not checked)."""
+        return self.converged & self.in_front
+
+
+@dataclass(frozen=True)
+class PushbroomScanner:
+    """A line sensor on a trajectory (see the module text for the model)."""
+
+    sensor: LineSensor
+    trajectory: PolynomialTrajectory
+
+    def rotation_at(self, t: ArrayLike) -> FloatArray:
+        """R(t) = R_opk(t) @ R_phi(-tilt), shape (..., 3, 3): sensor frame -> object."""
+        return matrix_from_opk(self.trajectory.attitude_at(t)) @ self.sensor.mounting
+
+    def photo_of_pixel(self, pixel: ArrayLike) -> FloatArray:
+        """Image vectors (0, j - j0, -c) (..., 3) of pixel coordinates j, in pixels."""
+        j = as_array(pixel, "pixel")
+        y = j - self.sensor.centre_pixel
+        return np.stack(
+            [np.zeros_like(y), y, np.full_like(y, -self.sensor.principal_distance)], axis=-1
+        )
+
+    def rays(self, line: ArrayLike, pixel: ArrayLike) -> tuple[FloatArray, FloatArray]:
+        """Projection centres and object-space ray directions, each (..., 3), of image
+        points given by line and pixel (broadcast against each other)."""
+        ln = as_array(line, "line")
+        j = as_array(pixel, "pixel")
+        ln, j = np.broadcast_arrays(ln, j)
+        t = ln * self.sensor.line_period
+        R = self.rotation_at(t)
+        d = np.einsum("...ij,...j->...i", R, self.photo_of_pixel(j))
+        return self.trajectory.position_at(t), d
+
+    def image_to_ground(
+        self,
+        line: ArrayLike,
+        pixel: ArrayLike,
+        height: float | HeightFunction = 0.0,
+        *,
+        tolerance: float = 1e-4,
+        max_iterations: int = 50,
+    ) -> FloatArray:
+        """Ground points (..., 3) in metres of image points (line, pixel).
+
+        Parameters
+        ----------
+        line, pixel : array-like, shape (...)
+            Line number and pixel coordinate (broadcast).
+        height : float or callable
+            A plane ``Z = height`` (metres), or a DTM ``h(X, Y) -> Z`` taking and returning
+            arrays; the DTM is met by fixed-point iteration on Z to ``tolerance`` metres.
+
+        Raises
+        ------
+        DegenerateConfigurationError
+            If a ray does not go down to the ground, or the DTM iteration does not converge
+            (terrain steeper than the ray).
+        """
+        X0, d = self.rays(line, pixel)
+        if np.any(d[..., 2] >= 0):
+            raise DegenerateConfigurationError("line, pixel: a ray does not point downwards")
+
+        def at(Z: FloatArray) -> FloatArray:
+            s = (Z - X0[..., 2]) / d[..., 2]
+            return X0 + s[..., None] * d
+
+        if not callable(height):
+            h = as_array(height, "height")
+            return at(np.broadcast_to(h, X0.shape[:-1]))
+        tol = float(as_positive(tolerance, "tolerance"))
+        P = at(np.zeros(X0.shape[:-1]))
+        for _ in range(int(max_iterations)):
+            Z = np.asarray(height(P[..., 0], P[..., 1]), dtype=np.float64)
+            P_new = at(np.broadcast_to(Z, X0.shape[:-1]))
+            if np.all(np.abs(P_new[..., 2] - P[..., 2]) < tol):
+                return P_new
+            P = P_new
+        raise DegenerateConfigurationError(
+            f"height: the ray-DTM iteration did not reach {tol:g} m in {max_iterations} steps"
+        )
+
+    def ground_to_image(
+        self,
+        points: ArrayLike,
+        *,
+        tolerance: float = 1e-6,
+        max_iterations: int = 20,
+        initial_time: ArrayLike | None = None,
+    ) -> GroundToImage:
+        """Line and pixel of ground points (..., 3) by Newton iteration on the scan plane.
+
+        Parameters
+        ----------
+        points : array-like, shape (..., 3)
+            Object points, metres.
+        tolerance : float
+            Stop when the Newton step is below this many lines.
+        max_iterations : int
+            Points that do not converge within this are flagged (``converged`` False).
+        initial_time : array-like, optional
+            Starting times (s); default the direct solution of the linearised trajectory
+            at t = 0 (exact for version 1, so one step confirms it).
+
+        Returns
+        -------
+        GroundToImage
+        """
+        X_in = as_array(points, "points", (3,))
+        batch = X_in.shape[:-1]
+        X = X_in.reshape(-1, 3)
+        tol = float(as_positive(tolerance, "tolerance")) * self.sensor.line_period
+        if initial_time is None:
+            t = _direct_time(self, X, np.zeros(X.shape[0]))
+        else:
+            t0 = as_array(initial_time, "initial_time")
+            t = np.broadcast_to(t0, batch).reshape(-1).copy()
+        iterations = np.zeros(X.shape[0], dtype=np.int64)
+        active = np.ones(X.shape[0], dtype=bool)
+        mount = self.sensor.mounting
+        att = self.trajectory.attitude
+        for _ in range(int(max_iterations)):
+            if not active.any():
+                break
+            ta, Xa = t[active], X[active]
+            R, dRo, dRp, dRk = _opk_derivatives(self.trajectory.attitude_at(ta))
+            rate = PolynomialTrajectory._poly(att, ta, derivative=True)  # (n, 3) rad/s
+            dR = (
+                dRo * rate[:, 0, None, None]
+                + dRp * rate[:, 1, None, None]
+                + dRk * rate[:, 2, None, None]
+            )
+            r1 = (R @ mount)[..., :, 0]
+            dr1 = (dR @ mount)[..., :, 0]
+            D = Xa - self.trajectory.position_at(ta)
+            V = self.trajectory.velocity_at(ta)
+            f = np.sum(r1 * D, axis=-1)
+            fp = np.sum(dr1 * D, axis=-1) - np.sum(r1 * V, axis=-1)
+            ok = np.abs(fp) > 0
+            step = np.where(ok, f / np.where(ok, fp, 1.0), 0.0)
+            t[active] = ta - step
+            iterations[active] += 1
+            still = np.abs(step) >= tol
+            idx = np.flatnonzero(active)
+            active[idx[~still]] = False
+        return _finish(
+            self, X_in, t.reshape(batch), iterations.reshape(batch), (~active).reshape(batch)
+        )
+
+
+def _direct_time(scanner: PushbroomScanner, X: FloatArray, t0: FloatArray) -> FloatArray:
+    """Version 1's closed form around t0: ``t = t0 + r1.(X - X0(t0)) / r1.V(t0)``."""
+    R = scanner.rotation_at(t0)
+    r1 = R[..., :, 0]
+    V = scanner.trajectory.velocity_at(t0)
+    den = np.sum(r1 * V, axis=-1)
+    if np.any(np.abs(den) <= 1e-12 * np.linalg.norm(V, axis=-1)):
+        raise DegenerateConfigurationError(
+            "trajectory: the sensor moves within its scan plane, so no point is imaged once"
+        )
+    return t0 + np.sum(r1 * (X - scanner.trajectory.position_at(t0)), axis=-1) / den
+
+
+def _finish(
+    scanner: PushbroomScanner,
+    X: FloatArray,
+    t: FloatArray,
+    iterations: NDArray[np.int64],
+    converged: BoolArray,
+) -> GroundToImage:
+    R = scanner.rotation_at(t)
+    D = X - scanner.trajectory.position_at(t)
+    p = np.einsum("...ji,...j->...i", R, D)  # R^T (X - X0): sensor-frame coordinates
+    c = scanner.sensor.principal_distance
+    with np.errstate(divide="ignore", invalid="ignore"):
+        y = -c * p[..., 1] / p[..., 2]
+    return GroundToImage(
+        line=t / scanner.sensor.line_period,
+        pixel=y + scanner.sensor.centre_pixel,
+        time=t,
+        iterations=iterations,
+        converged=converged,
+        in_front=p[..., 2] < 0,
+    )
+
+
+def ground_to_image_parallel(scanner: PushbroomScanner, points: ArrayLike) -> GroundToImage:
+    """Version 1 of the seed, directly: parallel projection along the flight line.
+
+    With a straight path ``X0 + V t`` and a fixed attitude, the scan planes are parallel:
+    ``t = r1.(X - X0) / r1.V``, then the central projection across the flight.
+
+    Raises
+    ------
+    InputError
+        If the trajectory is not straight with a fixed attitude.
+    """
+    if not scanner.trajectory.is_straight:
+        raise InputError(
+            "scanner: the direct formula needs a straight path and a fixed attitude "
+            "(use PushbroomScanner.ground_to_image)"
+        )
+    X = as_array(points, "points", (3,))
+    t = _direct_time(scanner, X, np.zeros(X.shape[:-1]))
+    zeros = np.zeros(X.shape[:-1], dtype=np.int64)
+    return _finish(scanner, X, t, zeros, np.ones(X.shape[:-1], dtype=bool))
+
+
+def restitute_pair(
+    scanner1: PushbroomScanner,
+    image1: tuple[ArrayLike, ArrayLike],
+    scanner2: PushbroomScanner,
+    image2: tuple[ArrayLike, ArrayLike],
+) -> Intersection:
+    """Strict intersection (seed eq. 4) of the rays of two push-broom images.
+
+    Parameters
+    ----------
+    scanner1, scanner2 : PushbroomScanner
+        The orientations used for restitution (true ones plus errors).
+    image1, image2 : (line, pixel)
+        The measured image coordinates of the same points in each image, arrays (...).
+
+    Returns
+    -------
+    Intersection
+        Points (..., 3), the parallax vector from ray 1 to ray 2 and a per-point status.
+    """
+    X1, d1 = scanner1.rays(*image1)
+    X2, d2 = scanner2.rays(*image2)
+    return intersect_strict(X1, d1, X2, d2)
