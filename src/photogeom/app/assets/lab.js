@@ -1,0 +1,458 @@
+/* photogeom lab: the keyboard macros, the +/- buttons, play, save / export, URL state.
+ *
+ * The lean redraw path of DESIGN.md: one request in flight to /api/frame/<sheet>; the
+ * next is asked for when the last frame is drawn with Plotly.react. While Q (or a +/-
+ * button) is held, every drawn frame adds one increment to the selected parameter, so the
+ * motion runs as fast as the pictures can be drawn and never queues up.
+ *
+ * Q adds the increment, Shift+Q subtracts it (held: repeated); W multiplies the increment
+ * by 10, Shift+W divides it, never outside INCREMENT_LIMITS (seed 001, "Movie like
+ * motion"). Keys act when the focus is not in a text field.
+ *
+ * window.pgLab exposes the state and counters for the tests and the benchmark.
+ */
+(function () {
+  "use strict";
+
+  var INC_LIMITS = [0.001, 1000];
+  var URL_EVERY_MS = 300;
+
+  var S = {
+    root: null, sheet: "", spec: null, params: {}, order: [],
+    values: {}, good: {}, inc: {}, selected: "",
+    hold: 0, play: null, inflight: false, dirty: false,
+    urlTimer: null, keyMark: null,
+    frames: 0, latencies: [], drawTimes: [], errors: 0, lastError: ""
+  };
+  window.pgLab = S;
+
+  function fmt(v) {
+    if (typeof v === "boolean") { return v ? "true" : "false"; }
+    if (typeof v === "number") {
+      var t = Number(v.toPrecision(12)).toString();
+      return t === "-0" ? "0" : t;
+    }
+    return String(v);
+  }
+
+  function roundSig(v) { return Number(v.toPrecision(12)); }
+
+  function el(id) { return document.getElementById(id); }
+
+  function setProps(id, props) {
+    var dc = window.dash_clientside;
+    if (dc && dc.set_props && el(id)) {
+      try { dc.set_props(id, props); } catch (e) { /* component gone: ignore */ }
+    }
+  }
+
+  /* ---------- state from the page ---------- */
+
+  function init(root) {
+    S.root = root;
+    S.spec = JSON.parse(root.getAttribute("data-spec"));
+    var st = JSON.parse(root.getAttribute("data-state"));
+    S.sheet = S.spec.name;
+    S.params = {}; S.order = [];
+    S.spec.parameters.forEach(function (p) { S.params[p.name] = p; S.order.push(p.name); });
+    S.values = Object.assign({}, st.values);
+    S.good = Object.assign({}, st.values);
+    S.inc = {};
+    S.order.forEach(function (n) {
+      S.inc[n] = (st.increments && st.increments[n] !== undefined) ? st.increments[n]
+        : S.params[n].increment;
+    });
+    S.selected = st.selected || S.order[0] || "";
+    S.hold = 0; stopPlay(); S.inflight = false; S.dirty = false;
+    showSelection();
+    writeURL(true);
+  }
+
+  function current() {
+    var root = el("pg-root");
+    if (root && root !== S.root) { init(root); }
+    return S.root && document.body.contains(S.root);
+  }
+
+  function graphDiv() {
+    var g = el("pg-graph");
+    return g ? g.querySelector(".js-plotly-plot") : null;
+  }
+
+  /* ---------- showing values, selection, messages ---------- */
+
+  function showValue(name) {
+    var p = S.params[name], v = S.values[name], node = el("pg-v-" + name);
+    if (!node) { return; }
+    if (p.kind === "float" || p.kind === "int") {
+      if (document.activeElement !== node) { node.value = fmt(v); }
+    } else if (p.kind === "choice") {
+      node.querySelectorAll("input").forEach(function (i) { i.checked = i.value === v; });
+    } else {
+      node.querySelectorAll("input").forEach(function (i) { i.checked = !!v; });
+    }
+  }
+
+  function syncDash(name) {
+    var p = S.params[name], v = S.values[name];
+    if (p.kind === "float" || p.kind === "int") { setProps("pg-v-" + name, {value: fmt(v)}); }
+    else if (p.kind === "choice") { setProps("pg-v-" + name, {value: v}); }
+    else { setProps("pg-v-" + name, {value: v ? ["on"] : []}); }
+  }
+
+  function showSelection() {
+    if (!S.root) { return; }
+    S.root.querySelectorAll(".pg-param").forEach(function (row) {
+      row.classList.toggle("pg-selected", row.getAttribute("data-name") === S.selected);
+    });
+    var p = S.params[S.selected];
+    var nameNode = el("pg-sel-name"), incNode = el("pg-sel-inc");
+    if (nameNode) { nameNode.textContent = p ? p.label + (p.unit ? " [" + p.unit + "]" : "") : "–"; }
+    if (incNode) { incNode.textContent = p && isNumeric(p) ? fmt(S.inc[S.selected]) : "next choice"; }
+    S.order.forEach(function (n) {
+      var node = el("pg-inc-" + n);
+      if (node && isNumeric(S.params[n])) { node.textContent = "step " + fmt(S.inc[n]); }
+    });
+    var play = el("pg-play");
+    if (play) { play.textContent = S.play ? "■ stop" : "▶ play"; }
+  }
+
+  function message(text) {
+    var m = el("pg-message");
+    if (!m) { return; }
+    m.textContent = text || "";
+    m.classList.toggle("pg-visible", !!text);
+  }
+
+  function isNumeric(p) { return p.kind === "float" || p.kind === "int"; }
+
+  /* ---------- changing values ---------- */
+
+  function clampWrap(p, v) {
+    var lo = p.min === null ? -Infinity : p.min, hi = p.max === null ? Infinity : p.max;
+    if (p.wrap && isFinite(lo) && isFinite(hi)) {
+      var span = hi - lo;
+      v = lo + (((v - lo) % span) + span) % span;
+    } else {
+      v = Math.min(Math.max(v, lo), hi);
+    }
+    if (p.kind === "int") { v = Math.round(v); }
+    return roundSig(v);
+  }
+
+  function setValue(name, v) {
+    if (S.values[name] === v) { return false; }
+    S.values[name] = v;
+    showValue(name);
+    S.dirty = true;
+    return true;
+  }
+
+  function step(direction) {
+    var name = S.selected, p = S.params[name];
+    if (!p) { return false; }
+    if (isNumeric(p)) {
+      return setValue(name, clampWrap(p, S.values[name] + direction * S.inc[name]));
+    }
+    if (p.kind === "choice") {
+      var i = p.choices.indexOf(S.values[name]), n = p.choices.length;
+      return setValue(name, p.choices[(i + direction + n) % n]);
+    }
+    return setValue(name, !S.values[name]);
+  }
+
+  function scaleIncrement(factor) {
+    var name = S.selected, p = S.params[name];
+    if (!p || !isNumeric(p)) { return; }
+    var next = roundSig(S.inc[name] * factor);
+    var lo = p.kind === "int" ? Math.max(1, INC_LIMITS[0]) : INC_LIMITS[0];
+    if (next < lo - 1e-12 || next > INC_LIMITS[1] + 1e-9) {
+      message("The step of " + p.label + " stays " + fmt(S.inc[name]) +
+        ": steps stay within " + fmt(lo) + " to " + fmt(INC_LIMITS[1]) + ".");
+      return;
+    }
+    S.inc[name] = next;
+    showSelection();
+    writeURL(false);
+  }
+
+  function select(name) {
+    if (!S.params[name] || name === S.selected) { return; }
+    stopPlay();
+    S.selected = name;
+    showSelection();
+    writeURL(false);
+  }
+
+  /* ---------- play: sweep the selected parameter back and forth ---------- */
+
+  function startPlay() {
+    var p = S.params[S.selected];
+    if (!p || !isNumeric(p)) { message("Play sweeps a numeric parameter: select one first."); return; }
+    var v = S.values[p.name], inc = S.inc[p.name];
+    var lo = p.min === null ? v - 25 * inc : p.min, hi = p.max === null ? v + 25 * inc : p.max;
+    if (p.min !== null && p.max === null) { hi = Math.max(v, lo) + 50 * inc; }
+    if (p.max !== null && p.min === null) { lo = Math.min(v, hi) - 50 * inc; }
+    var stride = Math.max(inc, (hi - lo) / 150);
+    if (p.kind === "int") { stride = Math.max(1, Math.round(stride)); }
+    S.play = {name: p.name, lo: lo, hi: hi, stride: stride, dir: 1};
+    showSelection();
+    pump();
+  }
+
+  function stopPlay() {
+    if (S.play) { S.play = null; showSelection(); writeURL(true); }
+  }
+
+  function playStep() {
+    var P = S.play, p = S.params[P.name];
+    var v = S.values[P.name] + P.dir * P.stride;
+    if (v >= P.hi) { v = P.hi; P.dir = -1; }
+    if (v <= P.lo) { v = P.lo; P.dir = 1; }
+    setValue(P.name, clampWrap(p, v));
+  }
+
+  /* ---------- the frame loop: one request in flight ---------- */
+
+  function query(values, withUiState) {
+    var parts = [];
+    S.order.forEach(function (n) {
+      parts.push(encodeURIComponent(n) + "=" + encodeURIComponent(fmt(values[n])));
+    });
+    if (withUiState) {
+      if (S.selected) { parts.push("_sel=" + encodeURIComponent(S.selected)); }
+      S.order.forEach(function (n) {
+        if (isNumeric(S.params[n]) && S.inc[n] !== S.params[n].increment) {
+          parts.push("_inc." + encodeURIComponent(n) + "=" + encodeURIComponent(fmt(S.inc[n])));
+        }
+      });
+    }
+    return parts.join("&");
+  }
+
+  function writeURL(now) {
+    if (!S.sheet) { return; }
+    var doIt = function () {
+      S.urlTimer = null;
+      var url = "/" + S.sheet + "?" + query(S.good, true);
+      if (window.location.pathname + window.location.search !== url) {
+        window.history.replaceState(window.history.state, "", url);
+      }
+    };
+    if (now) { if (S.urlTimer) { clearTimeout(S.urlTimer); } doIt(); return; }
+    if (!S.urlTimer) { S.urlTimer = setTimeout(doIt, URL_EVERY_MS); }
+  }
+
+  function busy() { return S.hold !== 0 || S.play !== null; }
+
+  function pump() {
+    if (!current() || S.inflight) { return; }
+    if (S.hold) { step(S.hold); } else if (S.play) { playStep(); }
+    if (!S.dirty) { return; }
+    var gd = graphDiv();
+    if (!gd || !window.Plotly) { setTimeout(pump, 50); return; }
+    S.dirty = false;
+    S.inflight = true;
+    var sheet = S.sheet, values = Object.assign({}, S.values), mark = S.keyMark;
+    S.keyMark = null;
+    var t0 = performance.now();
+    fetch("/api/frame/" + encodeURIComponent(sheet) + "?" + query(values, false),
+          {cache: "no-store"})
+      .then(function (r) { return r.json().then(function (j) { return [r.ok, j]; }); })
+      .then(function (res) {
+        var ok = res[0], j = res[1];
+        if (sheet !== S.sheet) { return null; }
+        if (!ok || j.error) { return fail(j.error || "the frame could not be drawn"); }
+        return window.Plotly.react(gd, j.data, j.layout).then(function () {
+          var t1 = performance.now();
+          S.frames += 1;
+          S.drawTimes.push(t1 - t0);
+          if (mark !== null) { S.latencies.push(t1 - mark); }
+          S.good = values;
+          S.lastError = "";
+          var cap = el("pg-caption"), title = el("pg-title");
+          if (cap && cap.textContent !== j.caption) { cap.textContent = j.caption; }
+          if (title && j.title && title.textContent !== j.title) { title.textContent = j.title; }
+          var m = el("pg-message");
+          if (m && m.getAttribute("data-kind") === "error") {
+            m.removeAttribute("data-kind"); message("");
+          }
+          if (S.root) { S.root.setAttribute("data-frames", String(S.frames)); }
+          if (!busy()) { writeURL(true); S.order.forEach(syncDash); }
+        });
+      })
+      .catch(function (err) { fail("The frame could not be fetched: " + err); })
+      .then(function () {
+        S.inflight = false;
+        if (busy() || S.dirty) { setTimeout(pump, 0); }
+      });
+  }
+
+  function fail(text) {
+    /* One line in the page; the last good picture and values stay. */
+    S.errors += 1;
+    S.lastError = text;
+    S.hold = 0;
+    stopPlay();
+    S.values = Object.assign({}, S.good);
+    S.order.forEach(showValue);
+    S.dirty = false;
+    message(text);
+    var m = el("pg-message");
+    if (m) { m.setAttribute("data-kind", "error"); }
+    return null;
+  }
+
+  /* ---------- typed values ---------- */
+
+  function commitTyped(input) {
+    var row = input.closest(".pg-param");
+    var name = row ? row.getAttribute("data-name") : "", p = S.params[name];
+    if (!p) { return; }
+    var text = input.value.trim().replace(",", ".");
+    var v = Number(text);
+    if (text === "" || !isFinite(v)) {
+      message(p.label + ": expected a number, got \"" + input.value + "\".");
+      input.value = fmt(S.values[name]);
+      return;
+    }
+    var lo = p.min === null ? -Infinity : p.min, hi = p.max === null ? Infinity : p.max;
+    if (!p.wrap && (v < lo || v > hi)) {
+      message(p.label + ": " + text + " is outside the range " + fmt(lo) + " to " + fmt(hi) + ".");
+      input.value = fmt(S.values[name]);
+      return;
+    }
+    message("");
+    select(name);
+    if (setValue(name, clampWrap(p, v))) { pump(); }
+    input.value = fmt(S.values[name]);
+  }
+
+  /* ---------- downloads ---------- */
+
+  function download(url, fallbackName) {
+    message("");
+    fetch(url, {cache: "no-store"}).then(function (r) {
+      if (!r.ok) {
+        return r.json().then(function (j) { message(j.error || "The download failed."); },
+                             function () { message("The download failed (" + r.status + ")."); });
+      }
+      var cd = r.headers.get("Content-Disposition") || "";
+      var m = /filename="([^"]+)"/.exec(cd);
+      return r.blob().then(function (blob) {
+        var a = document.createElement("a");
+        a.href = URL.createObjectURL(blob);
+        a.download = m ? m[1] : fallbackName;
+        document.body.appendChild(a);
+        a.click();
+        setTimeout(function () { URL.revokeObjectURL(a.href); a.remove(); }, 1000);
+      });
+    }).catch(function (err) { message("The download failed: " + err); });
+  }
+
+  /* ---------- events (delegated: the page is re-rendered by Dash) ---------- */
+
+  function inTextField(t) {
+    if (!t || !t.tagName) { return false; }
+    var tag = t.tagName.toLowerCase();
+    if (tag === "textarea" || tag === "select" || t.isContentEditable) { return true; }
+    if (tag !== "input") { return false; }
+    var type = (t.getAttribute("type") || "text").toLowerCase();
+    return ["checkbox", "radio", "button", "submit", "file", "range"].indexOf(type) < 0;
+  }
+
+  document.addEventListener("keydown", function (e) {
+    if (e.ctrlKey || e.altKey || e.metaKey) { return; }
+    if (!current()) { return; }
+    var key = (e.key || "").toLowerCase();
+    if (inTextField(e.target)) {
+      if (e.key === "Enter" && e.target.classList.contains("pg-input")) {
+        commitTyped(e.target);
+        e.target.blur();
+      } else if (e.key === "Escape") {
+        e.target.blur();
+      }
+      return;
+    }
+    if (key === "q" || e.code === "KeyQ") {
+      e.preventDefault();
+      if (e.repeat && S.hold) { return; }
+      stopPlay();
+      S.hold = e.shiftKey ? -1 : 1;
+      S.keyMark = performance.now();
+      pump();
+    } else if (key === "w" || e.code === "KeyW") {
+      e.preventDefault();
+      if (!e.repeat) { scaleIncrement(e.shiftKey ? 0.1 : 10); }
+    } else if (e.key === "Escape") {
+      S.hold = 0; stopPlay();
+    }
+  });
+
+  document.addEventListener("keyup", function (e) {
+    var key = (e.key || "").toLowerCase();
+    if (key === "q" || e.code === "KeyQ") { S.hold = 0; }
+  });
+  window.addEventListener("blur", function () { S.hold = 0; });
+
+  document.addEventListener("change", function (e) {
+    var t = e.target;
+    if (!t || !current()) { return; }
+    if (t.classList && t.classList.contains("pg-input")) { commitTyped(t); return; }
+    var row = t.closest && t.closest(".pg-param");
+    if (!row) { return; }
+    var name = row.getAttribute("data-name"), p = S.params[name];
+    if (!p) { return; }
+    select(name);
+    if (p.kind === "choice" && t.checked) { if (setValue(name, t.value)) { pump(); } }
+    if (p.kind === "bool") { if (setValue(name, !!t.checked)) { pump(); } }
+  }, true);
+
+  document.addEventListener("focusin", function (e) {
+    var row = e.target && e.target.closest && e.target.closest(".pg-param");
+    if (row && current()) { select(row.getAttribute("data-name")); }
+  });
+
+  document.addEventListener("click", function (e) {
+    if (!current()) { return; }
+    var t = e.target;
+    var row = t.closest && t.closest(".pg-param");
+    if (row) { select(row.getAttribute("data-name")); return; }
+    var b = t.closest && t.closest("button");
+    if (!b) { return; }
+    var id = b.id || "";
+    if (id === "pg-play") { if (S.play) { stopPlay(); } else { S.hold = 0; startPlay(); } }
+    else if (id === "pg-inc-up") { scaleIncrement(10); }
+    else if (id === "pg-inc-down") { scaleIncrement(0.1); }
+    else if (id === "pg-save") {
+      download("/api/save/" + S.sheet + "?" + query(S.good, true), "photogeom-" + S.sheet + ".json");
+    } else if (id.indexOf("pg-export-") === 0) {
+      var ext = id.slice("pg-export-".length);
+      download("/api/export/" + S.sheet + "." + ext + "?" + query(S.good, false),
+               "photogeom-" + S.sheet + "." + ext);
+    }
+  });
+
+  /* +/- buttons repeat while pressed (mouse, pen and touch through pointer events). */
+  function holdButton(e) {
+    var b = e.target.closest && e.target.closest("#pg-plus, #pg-minus");
+    if (!b || !current()) { return; }
+    e.preventDefault();
+    stopPlay();
+    S.hold = b.id === "pg-plus" ? 1 : -1;
+    S.keyMark = performance.now();
+    if (b.setPointerCapture && e.pointerId !== undefined) {
+      try { b.setPointerCapture(e.pointerId); } catch (err) { /* ignore */ }
+    }
+    pump();
+  }
+  function releaseButton() { if (S.hold) { S.hold = 0; } }
+  document.addEventListener("pointerdown", holdButton);
+  document.addEventListener("pointerup", releaseButton);
+  document.addEventListener("pointercancel", releaseButton);
+  document.addEventListener("lostpointercapture", releaseButton, true);
+
+  /* Initialise when Dash renders (or re-renders) the page. */
+  new MutationObserver(function () { current(); }).observe(document.documentElement,
+    {childList: true, subtree: true});
+})();

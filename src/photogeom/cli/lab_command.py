@@ -1,0 +1,61 @@
+"""``photogeom lab``: serve the lab in the browser.
+
+Localhost only unless ``--host`` says otherwise; Dash's debug mode stays off (no reloader,
+no tracebacks in the page).
+"""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+from photogeom.core.errors import InputError
+
+__all__ = ["register", "run"]
+
+
+def _port(text: str) -> int:
+    try:
+        port = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"port must be an integer, got {text!r}") from None
+    if not 1 <= port <= 65535:
+        raise argparse.ArgumentTypeError(f"port must be between 1 and 65535, got {port}")
+    return port
+
+
+def register(subparsers: Any) -> None:
+    """Add the ``lab`` subcommand."""
+    parser = subparsers.add_parser(
+        "lab",
+        help="serve the lab of animated sheets in the browser",
+        description="Serve the lab on http://HOST:PORT (default http://127.0.0.1:8050).",
+    )
+    parser.add_argument("--port", type=_port, default=8050, help="TCP port (default 8050)")
+    parser.add_argument(
+        "--host",
+        default="127.0.0.1",
+        help="interface to listen on (default 127.0.0.1; 0.0.0.0 serves the network)",
+    )
+    parser.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Serve until interrupted."""
+    from werkzeug.serving import make_server
+
+    from photogeom.app import create_app
+
+    app = create_app()
+    try:
+        server = make_server(args.host, args.port, app.server, threaded=True)
+    except OSError as exc:
+        raise InputError(f"cannot listen on {args.host}:{args.port} ({exc.strerror})") from None
+    host = "127.0.0.1" if args.host in ("", "0.0.0.0") else args.host
+    shown = f"[{host}]" if ":" in host else host
+    print(f"photogeom lab: serving on http://{shown}:{server.port}/ (Ctrl-C stops)", flush=True)
+    try:
+        server.serve_forever()
+    finally:
+        server.server_close()
+    return 0

@@ -1,0 +1,413 @@
+"""Drawing -> Plotly figure, for the lab and for notebooks.
+
+Three entry points share one builder:
+
+- :func:`figure_dict` returns the figure as a plain ``{"data": [...], "layout": {...}}``
+  dict of Python lists (NaN gaps as ``None``), what ``dcc.Graph`` and plotly.js take;
+- :func:`frame_payload` returns the same figure as compact JSON bytes (orjson, coordinates
+  rounded to 1e-5 of the panel's span, NaN gaps as ``null``): the lab's hot path sends
+  this from ``/api/frame/<sheet>`` to ``Plotly.react``;
+- :func:`figure` and :func:`show` wrap the dict in a ``plotly.graph_objects.Figure``. In a
+  notebook a sheet displays as an interactive figure::
+
+      from photogeom.render.plotly import show
+      show("perspective", kappa=30, omega=-20)
+
+The figure is built as dicts directly (not through graph_objects, which validates every
+property and costs tens of milliseconds a frame). Every Polyline and Points item is one SVG
+``scatter`` trace (WebGL ``scattergl`` is slower with software rendering, see DESIGN.md);
+each panel gets its own pair of axes placed on a grid; equal aspect uses ``scaleanchor``.
+Rasters become layout images, tables a ``table`` trace (read-out panels) or a monospaced
+annotation (tables inside a picture).
+"""
+
+from __future__ import annotations
+
+import base64
+import io
+import math
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+import orjson
+from numpy.typing import NDArray
+
+from photogeom import sheets as registry
+from photogeom.core.errors import InputError
+from photogeom.drawing import Drawing, Label, Panel, Points, Polyline, Raster, Style, Table
+from photogeom.sheets import Sheet
+
+__all__ = [
+    "PANEL_HEIGHT",
+    "figure",
+    "figure_dict",
+    "frame_payload",
+    "grid_shape",
+    "show",
+]
+
+#: Height of one row of panels in pixels.
+PANEL_HEIGHT = 400
+_DASH = {"solid": "solid", "dash": "dash", "dot": "dot", "dashdot": "dashdot"}
+_TEXT_POSITION = {"left": "middle right", "center": "middle center", "right": "middle left"}
+_FONT = "DejaVu Sans, Arial, sans-serif"
+
+FloatArray = NDArray[np.float64]
+
+
+def grid_shape(n_panels: int) -> tuple[int, int]:
+    """(rows, columns) of the panel grid: one row up to three panels, 2 x 2 for four."""
+    if n_panels <= 0:
+        return (1, 1)
+    cols = 2 if n_panels == 4 else min(n_panels, 3)
+    return (math.ceil(n_panels / cols), cols)
+
+
+def _domains(n_panels: int) -> list[tuple[list[float], list[float]]]:
+    rows, cols = grid_shape(n_panels)
+    gap_x, gap_y = 0.05, 0.12 / rows
+    width = (1.0 - gap_x * (cols - 1)) / cols
+    height = (1.0 - gap_y * (rows - 1)) / rows
+    out = []
+    for i in range(n_panels):
+        r, c = divmod(i, cols)
+        x0 = c * (width + gap_x)
+        y1 = 1.0 - r * (height + gap_y)
+        out.append(([round(x0, 4), round(x0 + width, 4)], [round(y1 - height, 4), round(y1, 4)]))
+    return out
+
+
+class _Coords:
+    """Turns coordinate arrays into lists (dict output) or rounded arrays (JSON output)."""
+
+    def __init__(self, compact: bool) -> None:
+        self.compact = compact
+
+    def __call__(self, values: FloatArray, decimals: int) -> Any:
+        if self.compact:
+            return np.round(values, decimals)  # orjson writes NaN as null
+        out = np.round(values, decimals).astype(object)
+        out[np.isnan(values)] = None
+        return out.tolist()
+
+
+def _decimals(panel: Panel) -> int:
+    """Decimals that keep 1e-5 of the panel's span (a sub-pixel quantum on any screen)."""
+    spans = []
+    for rng in (panel.x_range, panel.y_range):
+        if rng is not None:
+            spans.append(abs(rng[1] - rng[0]))
+    for item in panel.items:
+        if isinstance(item, Polyline | Points) and item.points.size:
+            finite = item.points[np.isfinite(item.points).all(axis=1)]
+            if finite.size:
+                spans.append(float(np.ptp(finite, axis=0).max()))
+    span = max((s for s in spans if s > 0), default=1.0)
+    return int(max(0, min(12, math.ceil(5 - math.log10(span)))))
+
+
+def _line_trace(item: Polyline | Points, axes: tuple[str, str], coords: _Coords, dec: int):
+    style: Style = item.style
+    pts = item.points
+    trace: dict[str, Any] = {
+        "type": "scatter",
+        "x": coords(pts[:, 0], dec),
+        "y": coords(pts[:, 1], dec),
+        "xaxis": axes[0],
+        "yaxis": axes[1],
+        "name": item.name,
+        "showlegend": False,
+        "hoverinfo": "name" if item.name else "skip",
+        "opacity": style.opacity,
+    }
+    marker = {
+        "symbol": style.marker or "circle",
+        "size": style.size,
+        "color": style.color,
+    }
+    if isinstance(item, Points):
+        trace["mode"] = "markers"
+        marker["line"] = {"width": style.width, "color": style.color}
+        trace["marker"] = marker
+    else:
+        trace["mode"] = "lines+markers" if style.marker else "lines"
+        trace["line"] = {"color": style.color, "width": style.width, "dash": _DASH[style.dash]}
+        if style.marker:
+            trace["marker"] = marker
+        if style.fill:
+            trace["fill"] = "toself"
+            trace["fillcolor"] = style.fill
+        trace["connectgaps"] = False
+    return trace
+
+
+def _label_trace(labels: list[Label], axes: tuple[str, str]) -> dict[str, Any]:
+    return {
+        "type": "scatter",
+        "mode": "text",
+        "x": [lb.position[0] for lb in labels],
+        "y": [lb.position[1] for lb in labels],
+        "text": [lb.text for lb in labels],
+        "textposition": [_TEXT_POSITION[lb.anchor] for lb in labels],
+        "textfont": {
+            "color": [lb.style.color for lb in labels],
+            "size": [lb.style.size for lb in labels],
+            "family": _FONT,
+        },
+        "xaxis": axes[0],
+        "yaxis": axes[1],
+        "showlegend": False,
+        "hoverinfo": "skip",
+        "cliponaxis": False,
+    }
+
+
+def _png_data_uri(image: NDArray[np.uint8]) -> str:
+    from PIL import Image  # lazy: only sheets with rasters pay for it
+
+    buf = io.BytesIO()
+    Image.fromarray(np.ascontiguousarray(image)).save(buf, format="PNG", compress_level=1)
+    return "data:image/png;base64," + base64.b64encode(buf.getvalue()).decode("ascii")
+
+
+def _table_text(table: Table) -> str:
+    rows = [table.columns, *table.rows]
+    widths = [max(len(r[i]) if i < len(r) else 0 for r in rows) for i in range(len(table.columns))]
+    lines = ["  ".join(cell.ljust(w) for cell, w in zip(r, widths, strict=False)) for r in rows]
+    if table.title:
+        lines.insert(0, f"<b>{table.title}</b>")
+    return "<br>".join(line.replace(" ", "&nbsp;") for line in lines)
+
+
+def _table_trace(table: Table, domain: tuple[list[float], list[float]]) -> dict[str, Any]:
+    n_cols = len(table.columns)
+    cells = [[row[i] if i < len(row) else "" for row in table.rows] for i in range(n_cols)]
+    return {
+        "type": "table",
+        "domain": {"x": domain[0], "y": domain[1]},
+        "header": {
+            "values": [f"<b>{c}</b>" for c in table.columns],
+            "fill": {"color": "#dde6ef"},
+            "align": "left",
+            "font": {"family": _FONT, "size": 12},
+        },
+        "cells": {
+            "values": cells,
+            "align": "left",
+            "font": {"family": _FONT, "size": 12},
+            "height": 22,
+        },
+        "name": table.title,
+    }
+
+
+def _axis(panel: Panel, domain: list[float], label: str, rng: tuple[float, float] | None):
+    axis: dict[str, Any] = {
+        "domain": domain,
+        "showgrid": panel.frame,
+        "gridcolor": "#e6e6e6",
+        "zeroline": False,
+        "showticklabels": panel.frame,
+        "ticks": "outside" if panel.frame else "",
+        "showline": panel.frame,
+        "linecolor": "#888888",
+        "mirror": panel.frame,
+        "title": {"text": label if panel.frame else "", "font": {"size": 12}},
+        "automargin": False,
+    }
+    if rng is not None:
+        axis["range"] = [float(rng[0]), float(rng[1])]
+        axis["autorange"] = False
+    return axis
+
+
+def _build(drawing: Drawing, *, compact: bool, title: bool) -> dict[str, Any]:
+    if not isinstance(drawing, Drawing):
+        raise InputError(f"expected a photogeom Drawing, got {type(drawing).__name__}")
+    coords = _Coords(compact)
+    panels = drawing.panels
+    domains = _domains(len(panels))
+    rows, _ = grid_shape(len(panels))
+    data: list[dict[str, Any]] = []
+    layout: dict[str, Any] = {
+        "height": 60 + rows * PANEL_HEIGHT,
+        "margin": {"l": 50, "r": 20, "t": 60 if title else 36, "b": 40},
+        "showlegend": False,
+        "plot_bgcolor": "white",
+        "paper_bgcolor": "white",
+        "font": {"family": _FONT, "size": 12, "color": "#222222"},
+        "hovermode": "closest",
+    }
+    if title:
+        layout["title"] = {"text": drawing.title, "x": 0.5, "font": {"size": 16}}
+    annotations: list[dict[str, Any]] = []
+    shapes: list[dict[str, Any]] = []
+    images: list[dict[str, Any]] = []
+    for i, (panel, domain) in enumerate(zip(panels, domains, strict=True)):
+        suffix = "" if i == 0 else str(i + 1)
+        axes = (f"x{suffix}", f"y{suffix}")
+        annotations.append(
+            {
+                "text": f"<b>{panel.title}</b>",
+                "xref": "paper",
+                "yref": "paper",
+                "x": (domain[0][0] + domain[0][1]) / 2,
+                "y": domain[1][1],
+                "xanchor": "center",
+                "yanchor": "bottom",
+                "showarrow": False,
+                "font": {"size": 13},
+            }
+        )
+        tables = [it for it in panel.items if isinstance(it, Table)]
+        if panel.kind == "readout":
+            # A read-out is tables only: stack them in the panel's domain.
+            n = max(len(tables), 1)
+            y0, y1 = domain[1]
+            step = (y1 - y0) / n
+            for k, table in enumerate(tables):
+                sub = (domain[0], [y1 - (k + 1) * step + 0.01, y1 - k * step])
+                data.append(_table_trace(table, sub))
+            continue
+        layout[f"xaxis{suffix}"] = _axis(panel, domain[0], panel.x_label, panel.x_range)
+        yaxis = _axis(panel, domain[1], panel.y_label, panel.y_range)
+        yaxis["anchor"] = axes[0]
+        layout[f"xaxis{suffix}"]["anchor"] = axes[1]
+        if panel.equal_aspect:
+            yaxis["scaleanchor"] = axes[0]
+            yaxis["scaleratio"] = 1
+            yaxis["constrain"] = "domain"
+            layout[f"xaxis{suffix}"]["constrain"] = "domain"
+        layout[f"yaxis{suffix}"] = yaxis
+        if panel.background not in ("white", "#ffffff", "#fff"):
+            shapes.append(
+                {
+                    "type": "rect",
+                    "xref": f"{axes[0]} domain",
+                    "yref": f"{axes[1]} domain",
+                    "x0": 0,
+                    "x1": 1,
+                    "y0": 0,
+                    "y1": 1,
+                    "fillcolor": panel.background,
+                    "line": {"width": 0},
+                    "layer": "below",
+                }
+            )
+        dec = _decimals(panel)
+        labels: list[Label] = []
+        for item in panel.items:
+            if isinstance(item, Polyline | Points):
+                data.append(_line_trace(item, axes, coords, dec))
+            elif isinstance(item, Label):
+                labels.append(item)
+            elif isinstance(item, Raster):
+                xl, xr, yb, yt = (float(v) for v in item.extent)
+                images.append(
+                    {
+                        "source": _png_data_uri(item.image),
+                        "xref": axes[0],
+                        "yref": axes[1],
+                        "x": xl,
+                        "y": yt,
+                        "sizex": xr - xl,
+                        "sizey": yt - yb,
+                        "sizing": "stretch",
+                        "layer": "below",
+                        "opacity": item.opacity,
+                    }
+                )
+                # Invisible corners, so that autorange includes the image.
+                data.append(
+                    {
+                        "type": "scatter",
+                        "mode": "markers",
+                        "x": [xl, xr],
+                        "y": [yb, yt],
+                        "marker": {"opacity": 0, "size": 1},
+                        "xaxis": axes[0],
+                        "yaxis": axes[1],
+                        "showlegend": False,
+                        "hoverinfo": "skip",
+                    }
+                )
+        if labels:
+            data.append(_label_trace(labels, axes))
+        for k, table in enumerate(tables):
+            annotations.append(
+                {
+                    "text": _table_text(table),
+                    "xref": "paper",
+                    "yref": "paper",
+                    "x": domain[0][0] + 0.01,
+                    "y": domain[1][1] - 0.01 - 0.12 * k,
+                    "xanchor": "left",
+                    "yanchor": "top",
+                    "align": "left",
+                    "showarrow": False,
+                    "bgcolor": "rgba(255,255,255,0.8)",
+                    "font": {"family": "DejaVu Sans Mono, monospace", "size": 11},
+                }
+            )
+    layout["annotations"] = annotations
+    if shapes:
+        layout["shapes"] = shapes
+    if images:
+        layout["images"] = images
+    return {"data": data, "layout": layout}
+
+
+def figure_dict(drawing: Drawing, *, title: bool = False) -> dict[str, Any]:
+    """The Drawing as a Plotly figure dict of plain Python lists.
+
+    Parameters
+    ----------
+    drawing : Drawing
+        What a sheet drew; each panel becomes one subplot on a grid (see
+        :func:`grid_shape`), coordinates in the panel's own units.
+    title : bool
+        Put the drawing's title above the figure (the lab shows it in the page instead).
+
+    Returns
+    -------
+    dict
+        ``{"data": [trace, ...], "layout": {...}}``; NaN separators are ``None``.
+    """
+    return _build(drawing, compact=False, title=title)
+
+
+def frame_payload(drawing: Drawing, extra: Mapping[str, Any] | None = None) -> bytes:
+    """The Drawing as compact JSON bytes for the lab's ``/api/frame`` endpoint.
+
+    Coordinates are rounded to 1e-5 of each panel's span and NaN gaps written as
+    ``null``; ``extra`` entries (title, caption, the resolved values) are merged into the
+    top-level object beside ``data`` and ``layout``.
+    """
+    fig = _build(drawing, compact=True, title=False)
+    fig["title"] = drawing.title
+    fig["caption"] = drawing.caption
+    if extra:
+        fig.update(extra)
+    return orjson.dumps(fig, option=orjson.OPT_SERIALIZE_NUMPY)
+
+
+def figure(drawing: Drawing, *, title: bool = True) -> Any:
+    """The Drawing as a ``plotly.graph_objects.Figure`` (for notebooks and scripts)."""
+    import plotly.graph_objects as go  # lazy: the lab's hot path never needs it
+
+    return go.Figure(figure_dict(drawing, title=title))
+
+
+def show(sheet: Sheet | str, **params: object) -> Any:
+    """Draw a sheet (by name or object) with these parameters and return the figure.
+
+    In a notebook the returned figure displays itself as an interactive Plotly figure;
+    elsewhere call its ``.show()``. Unknown parameter names and bad values raise
+    InputError, as everywhere in the lab.
+    """
+    if isinstance(sheet, str):
+        sheet = registry.get_sheet(sheet)
+    if not isinstance(sheet, Sheet):
+        raise InputError(f"expected a sheet or a sheet name, got {type(sheet).__name__}")
+    return figure(sheet.draw(params))

@@ -1,0 +1,115 @@
+"""Shared fixtures: the lab served in a thread, and headless Chromium driven by Playwright.
+
+The lab runs on werkzeug's ``make_server`` on a free port of 127.0.0.1 and is shut down at
+the end of the session. The browser is Debian's Chromium (DESIGN.md, "Testing"); when it is
+missing, the browser tests fail with a message that says how to install it (nothing is
+skipped silently). Browser tests carry ``@pytest.mark.browser``.
+"""
+
+from __future__ import annotations
+
+import os
+import threading
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+CHROMIUM = "/usr/bin/chromium"
+CHROMIUM_ARGS = [
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--no-first-run",
+]
+SHOTS = Path("/tmp/photogeom-shots")
+
+
+def _quiet_handler() -> Any:
+    from werkzeug.serving import WSGIRequestHandler
+
+    class Quiet(WSGIRequestHandler):
+        def log_request(self, *args: object, **kwargs: object) -> None:
+            pass
+
+    return Quiet
+
+
+class LabServer:
+    """A running lab: ``url`` is its base address (no trailing slash)."""
+
+    def __init__(self) -> None:
+        from werkzeug.serving import make_server
+
+        from photogeom.app import create_app
+
+        self.app = create_app()
+        self.server = make_server(
+            "127.0.0.1", 0, self.app.server, threaded=True, request_handler=_quiet_handler()
+        )
+        self.url = f"http://127.0.0.1:{self.server.port}"
+        self.thread = threading.Thread(target=self.server.serve_forever, daemon=True)
+
+    def __enter__(self) -> LabServer:
+        self.thread.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.server.shutdown()
+        self.server.server_close()
+        self.thread.join(timeout=10)
+
+
+@pytest.fixture(scope="session")
+def lab_server() -> Iterator[LabServer]:
+    """The lab, with the real sheets and the tests' demo sheet, served in a thread."""
+    from lab_support import registry_with_demo
+
+    with registry_with_demo(), LabServer() as server:
+        yield server
+
+
+def launch_chromium(playwright: Any) -> Any:
+    """Headless Debian Chromium with the arguments of DESIGN.md."""
+    if not os.access(CHROMIUM, os.X_OK):
+        pytest.fail(
+            f"Chromium is missing at {CHROMIUM}: install it with "
+            "'apt-get install chromium' (make test does this)",
+            pytrace=False,
+        )
+    return playwright.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS, headless=True)
+
+
+@pytest.fixture(scope="session")
+def browser() -> Iterator[Any]:
+    """One headless Chromium for the whole session."""
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as pw:
+        chromium = launch_chromium(pw)
+        try:
+            yield chromium
+        finally:
+            chromium.close()
+
+
+@pytest.fixture
+def page(browser: Any) -> Iterator[Any]:
+    """A fresh page (1400 x 1000, downloads allowed) that records console errors.
+
+    ``page.console_errors`` lists console errors and uncaught exceptions.
+    """
+    context = browser.new_context(viewport={"width": 1400, "height": 1000}, accept_downloads=True)
+    pg = context.new_page()
+    errors: list[str] = []
+    pg.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
+    pg.on("pageerror", lambda exc: errors.append(f"uncaught: {exc}"))
+    pg.console_errors = errors
+    SHOTS.mkdir(parents=True, exist_ok=True)
+    try:
+        yield pg
+    finally:
+        context.close()
