@@ -1,0 +1,317 @@
+"""Sheet "stereo_pair": the real Middlebury 2014 "Motorcycle" pair, its anaglyph, and the
+scene restituted from the ground-truth disparity by the strict intersection (eq. (4) of
+seed 001), with a rotation error of the right camera that shows the y-parallax it causes.
+
+Data: ``skimage.data.stereo_motorcycle()`` (Scharstein et al., GCPR 2014), rectified and
+down-sampled by 4; its docstring gives the calibration, valid for these images:
+
+    focal length 994.978 px, principal point (311.193, 254.877) px (left image),
+    principal point offset dx = 31.086 px (doffs: the right principal point lies at
+    u = 311.193 + 31.086), baseline 193.001 mm.
+
+Geometry (docs/stereo.md): object space with Z up, the cameras look along +Y (the seed's
+zero view direction), the base runs along +X. Photo coordinates are pixels:
+``x = u - u_0``, ``y = -(v - v_0)`` with each camera's principal point. A left pixel
+(u, v) with disparity d has its partner at (u - d, v), so ``x_1 - x_2 = d + dx`` and the
+depth is ``Y = f B / (d + dx)``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from functools import cache
+
+import numpy as np
+from numpy.typing import NDArray
+
+from photogeom.core.camera import FrameCamera, pixel_to_photo
+from photogeom.core.intersection import intersect_cameras
+from photogeom.core.rotation import matrix_from_opk
+from photogeom.drawing import Drawing, Panel, Raster, Style, Table
+from photogeom.sheets.base import Parameter, ParamValue, Sheet
+from photogeom.sheets.viewing import LayerSpec, overview_panel, view_parameters
+
+__all__ = [
+    "BASELINE",
+    "DOFFS",
+    "FOCAL",
+    "PRINCIPAL_POINT",
+    "SHEET",
+    "StereoData",
+    "anaglyph",
+    "draw",
+    "load",
+    "pair_cameras",
+    "restitute",
+]
+
+FloatArray = NDArray[np.float64]
+#: Calibration of the down-sampled pair (docstring of skimage.data.stereo_motorcycle).
+FOCAL = 994.978  # px
+PRINCIPAL_POINT = (311.193, 254.877)  # px, left image
+DOFFS = 31.086  # px
+BASELINE = 0.193001  # m
+#: Cameras looking along +Y with image x along +X and image y along +Z (Z up).
+LOOK_ALONG_Y = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
+RASTER_STEP = 2  # image panels show every second pixel
+
+
+@dataclass(frozen=True, eq=False)
+class StereoData:
+    """The pair, read-only: images (H, W, 3) uint8, disparity (H, W) px (NaN = unknown)."""
+
+    left: NDArray[np.uint8]
+    right: NDArray[np.uint8]
+    disparity: FloatArray
+
+
+def _frozen(a: NDArray[np.generic]) -> NDArray[np.generic]:
+    a = np.ascontiguousarray(a)
+    a.flags.writeable = False
+    return a
+
+
+@cache
+def load() -> StereoData:
+    """The Middlebury Motorcycle pair from scikit-image, loaded once per process.
+
+    The ground truth marks unknown disparities as inf; they are returned as NaN.
+    """
+    from skimage.data import stereo_motorcycle  # lazy: the core stays free of skimage
+
+    left, right, disp = stereo_motorcycle()
+    d = np.asarray(disp, dtype=np.float64)
+    d = np.where(np.isfinite(d), d, np.nan)
+    return StereoData(
+        left=_frozen(np.asarray(left, dtype=np.uint8)),  # type: ignore[arg-type]
+        right=_frozen(np.asarray(right, dtype=np.uint8)),  # type: ignore[arg-type]
+        disparity=_frozen(d),  # type: ignore[arg-type]
+    )
+
+
+def anaglyph(left: NDArray[np.uint8], right: NDArray[np.uint8]) -> NDArray[np.uint8]:
+    """Red-cyan anaglyph (H, W, 3) uint8: red from the left image, green and blue from the
+    right (red lens on the left eye)."""
+    out = np.array(right, dtype=np.uint8, copy=True)
+    out[..., 0] = left[..., 0]
+    return out
+
+
+def pair_cameras(
+    rotation_error: tuple[float, float, float] = (0.0, 0.0, 0.0),
+) -> tuple[FrameCamera, FrameCamera]:
+    """(left, right) restitution cameras, photo units pixels, object units metres.
+
+    ``rotation_error`` = (omega, phi, kappa) in radians, applied to the right camera in
+    its own frame: ``R_2 = R_look @ R(omega, phi, kappa)``.
+    """
+    left = FrameCamera(FOCAL, [0.0, 0.0, 0.0], LOOK_ALONG_Y)
+    right = FrameCamera(
+        FOCAL, [BASELINE, 0.0, 0.0], LOOK_ALONG_Y @ matrix_from_opk(np.array(rotation_error))
+    )
+    return left, right
+
+
+@dataclass(frozen=True)
+class Restitution:
+    """Subsampled homologous points and their strict intersection (arrays of length N)."""
+
+    pixels: FloatArray  # (N, 2) left pixel (u, v)
+    disparity: FloatArray  # (N,)
+    photo_left: FloatArray  # (N, 2)
+    photo_right: FloatArray  # (N, 2)
+    points: FloatArray  # (N, 3) midpoints, metres
+    parallax: FloatArray  # (N, 3) perpendicular from the left to the right ray, metres
+    y_parallax: FloatArray  # (N,) px, in the nominal right image (see restitute)
+    ok: NDArray[np.bool_]  # (N,)
+    colors: NDArray[np.uint8]  # (N, 3) left image colour
+
+
+def restitute(step: int, rotation_error: tuple[float, float, float]) -> Restitution:
+    """Every ``step``-th pixel with known disparity, intersected with the right camera
+    turned by ``rotation_error`` (radians).
+
+    The y-parallax (px) is the y difference of the two foot points of the common
+    perpendicular imaged by the nominal (rectified, error-free) right camera: the row
+    offset a viewer of the rectified pair would see between the two rays.
+    """
+    data = load()
+    H, W = data.disparity.shape
+    v, u = np.mgrid[0:H:step, 0:W:step]
+    d = data.disparity[v, u]
+    known = np.isfinite(d)
+    u, v, d = u[known].astype(np.float64), v[known].astype(np.float64), d[known]
+    pix = np.column_stack([u, v])
+    uv0 = np.array(PRINCIPAL_POINT)
+    photo1 = pixel_to_photo(pix, uv0)
+    photo2 = pixel_to_photo(np.column_stack([u - d, v]), uv0 + np.array([DOFFS, 0.0]))
+    left, right = pair_cameras(rotation_error)
+    res = intersect_cameras(left, photo1, right, photo2, method="strict")  # eq. (4)
+    nominal = pair_cameras()[1]
+    feet = np.stack([res.points - 0.5 * res.parallax, res.points + 0.5 * res.parallax])
+    y_feet = nominal.project(feet)[..., 1]  # collinearity, (2, N)
+    return Restitution(
+        pixels=pix,
+        disparity=d,
+        photo_left=photo1,
+        photo_right=photo2,
+        points=res.points,
+        parallax=res.parallax,
+        y_parallax=y_feet[1] - y_feet[0],
+        ok=res.ok,
+        colors=data.left[v.astype(np.intp), u.astype(np.intp)],
+    )
+
+
+# --- drawing ----------------------------------------------------------------------------
+@cache
+def _rasters() -> tuple[NDArray[np.uint8], NDArray[np.uint8], NDArray[np.uint8]]:
+    """Left, right and anaglyph images at every RASTER_STEP-th pixel, built once."""
+    data = load()
+    s = RASTER_STEP
+    out = (data.left[::s, ::s], data.right[::s, ::s], anaglyph(data.left, data.right)[::s, ::s])
+    return tuple(_frozen(a) for a in out)  # type: ignore[return-value]
+
+
+PARAMETERS = (
+    Parameter("step", "point cloud: every n-th pixel", 8.0, "px", 2.0, 40.0, 1.0, kind="int",
+              group="reconstruction", help="Subsampling of the disparity map for speed."),
+    Parameter("color_by", "colour the points by", "image", kind="choice",
+              choices=("image", "depth"), group="reconstruction"),
+    Parameter("omega_error", "right camera: omega error", 0.0, "deg", -10.0, 10.0, 0.05,
+              group="right camera error",
+              help="Rotation of the right camera about its x axis used in the restitution."),
+    Parameter("phi_error", "right camera: phi error", 0.0, "deg", -10.0, 10.0, 0.05,
+              group="right camera error"),
+    Parameter("kappa_error", "right camera: kappa error", 0.0, "deg", -10.0, 10.0, 0.05,
+              group="right camera error"),
+    Parameter("exaggeration", "parallax exaggeration", 2.0, "x", 0.0, 1000.0, 5.0,
+              group="right camera error",
+              help="The common perpendiculars (parallax vectors) are drawn this many times "
+              "longer."),
+    *view_parameters(view_kappa=25.0, view_omega=-20.0, view_distance=2.0, view_size=160.0),
+)  # fmt: skip
+
+#: The reconstruction's centre and size (metres) for the view camera, fixed so that the
+#: view does not jump when the rotation error changes.
+CENTRE = (0.0, 3.0, 0.3)
+SIZE = 3.5
+
+
+def _depth_colour(t: FloatArray) -> NDArray[np.uint8]:
+    """A blue -> green -> yellow ramp for t in [0, 1] (near = yellow), shape (N, 3)."""
+    stops = np.array([[68, 1, 84], [59, 82, 139], [33, 145, 140], [94, 201, 98], [253, 231, 37]])
+    x = np.clip(t, 0.0, 1.0) * (len(stops) - 1)
+    i = np.minimum(x.astype(np.intp), len(stops) - 2)
+    f = (x - i)[:, None]
+    return (stops[i] * (1 - f) + stops[i + 1] * f).astype(np.uint8)
+
+
+def _binned_layers(points: FloatArray, colors: NDArray[np.uint8], size: float) -> list[LayerSpec]:
+    """One marker layer per colour of a 4-level-per-channel palette (at most 64 items)."""
+    q = (colors.astype(np.intp) * 4) // 256  # 0..3 per channel
+    code = q[:, 0] * 16 + q[:, 1] * 4 + q[:, 2]
+    order = np.argsort(code, kind="stable")
+    code_sorted = code[order]
+    starts = np.flatnonzero(np.r_[True, code_sorted[1:] != code_sorted[:-1]])
+    ends = np.r_[starts[1:], len(order)]
+    layers: list[LayerSpec] = []
+    for s, e in zip(starts, ends, strict=True):
+        k = int(code_sorted[s])
+        rgb = [round((c + 0.5) * 64) for c in (k // 16, (k // 4) % 4, k % 4)]
+        style = Style(color="#{:02x}{:02x}{:02x}".format(*rgb), marker="circle", width=0.0,
+                      size=size)  # fmt: skip
+        layers.append((points[order[s:e]], style, f"points {k}"))
+    return layers
+
+
+def draw(params: Mapping[str, ParamValue]) -> Drawing:
+    """Draw the sheet: the pair, its anaglyph, the restituted point cloud and a read-out."""
+    data = load()
+    err = tuple(math.radians(float(params[k])) for k in ("omega_error", "phi_error", "kappa_error"))
+    rot = (err[0], err[1], err[2])
+    rec = restitute(int(params["step"]), rot)
+    H, W = data.disparity.shape
+    extent = (0.0, float(W), -float(H), 0.0)
+    left_img, right_img, anaglyph_img = _rasters()
+
+    def image_panel(key: str, title: str, img: NDArray[np.uint8]) -> Panel:
+        return Panel(key=key, title=title, kind="image", items=(Raster(img, extent),),
+                     x_label="u [px]", y_label="-v [px]", x_range=(0.0, float(W)),
+                     y_range=(-float(H), 0.0))  # fmt: skip
+
+    pts = rec.points[rec.ok]
+    if str(params["color_by"]) == "depth":
+        depth = pts[:, 1]
+        lo, hi = np.percentile(depth, [2, 98]) if len(depth) else (0.0, 1.0)
+        colors = _depth_colour(1.0 - (depth - lo) / max(hi - lo, 1e-9))
+    else:
+        colors = rec.colors[rec.ok]
+    layers = _binned_layers(pts, colors, 3.0)
+    k = float(params["exaggeration"])
+    has_error = any(e != 0.0 for e in rot)
+    if has_error and k > 0.0:
+        sub = np.flatnonzero(rec.ok)[::23]
+        P = rec.points[sub]
+        half = 0.5 * k * rec.parallax[sub]
+        gap = np.full_like(P, np.nan)
+        segs = np.stack([P - half, P + half, gap], axis=1).reshape(-1, 3)
+        layers.append((segs, Style(color="#d62728", width=1.0), "parallax vectors"))
+    cams = pair_cameras(rot)
+    base = np.array([cams[0].projection_centre, cams[1].projection_centre])
+    layers.append((base, Style(color="#222222", width=2.5), "base"))
+    overview = overview_panel(params, layers, centre=CENTRE, size=SIZE,
+                              title="Restituted scene (strict intersection, eq. 4)")  # fmt: skip
+    py = rec.y_parallax[rec.ok]
+    gap_max = float(np.linalg.norm(rec.parallax[rec.ok], axis=1).max(initial=0.0))
+    Z = FOCAL * BASELINE / (rec.disparity + DOFFS)
+    rows = (
+        ("focal length f", f"{FOCAL:.3f} px"),
+        ("principal point (u0, v0)", f"{PRINCIPAL_POINT[0]:.3f}, {PRINCIPAL_POINT[1]:.3f} px"),
+        ("principal point offset dx", f"{DOFFS:.3f} px"),
+        ("baseline B", f"{1000 * BASELINE:.3f} mm"),
+        ("points restituted", f"{int(rec.ok.sum()):,} of {len(rec.ok):,}"),
+        ("depth f B / (d + dx)", f"{Z.min():.2f} to {Z.max():.2f} m"),
+        ("y-parallax rms / max", f"{np.sqrt(np.mean(py**2)) if len(py) else 0.0:.3f} / "
+                                 f"{np.abs(py).max(initial=0.0):.3f} px"),
+        ("rays missing each other, max", f"{1000 * gap_max:.1f} mm"),
+    )  # fmt: skip
+    readout = Panel(key="readout", title="Calibration and restitution", kind="readout",
+                    items=(Table(("quantity", "value"), rows, "Motorcycle pair"),))  # fmt: skip
+    behind = int((~rec.ok).sum())
+    caption = (
+        "The Middlebury 2014 Motorcycle pair (scikit-image), rectified: corresponding points "
+        "lie on the same image row, so there is no y-parallax. Each pixel with ground-truth "
+        "disparity d is restituted by the strict intersection of its two rays (seed 001, "
+        "eq. 4); the depth is f B / (d + dx). The anaglyph puts the left image into the red "
+        "channel and the right into green and blue: view it with red-cyan glasses. Turn the "
+        "right camera with the error parameters: the rays no longer meet, the y-parallaxes "
+        "(distance of each right point from its epipolar line, px) and the common "
+        "perpendiculars (red, exaggerated) appear, and the point cloud deforms."
+    )
+    if behind:
+        caption += f" {behind} points are flagged (parallel rays or behind a camera), not drawn."
+    return Drawing(
+        title="Real stereo pair: Middlebury Motorcycle",
+        panels=(
+            image_panel("left", "Left image", left_img),
+            image_panel("right", "Right image", right_img),
+            image_panel("anaglyph", "Anaglyph (red = left, cyan = right)", anaglyph_img),
+            overview,
+            readout,
+        ),
+        caption=caption,
+    )
+
+
+SHEET = Sheet(
+    name="stereo_pair",
+    title="Real stereo pair",
+    summary="The Middlebury Motorcycle pair, its anaglyph and the scene restituted from the "
+    "ground-truth disparity, with a rotation error of the right camera.",
+    parameters=PARAMETERS,
+    draw_function=draw,
+    order=60,
+)
