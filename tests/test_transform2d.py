@@ -239,3 +239,34 @@ def test_output_driven_identity_and_shift(camera):
     assert out.shape == (100, 90)
     assert np.allclose(out[3:, 2:], camera[:97, :88])
     assert np.all(out[:3] == 0)
+
+
+# -- the OpenCV fast path (photogeom.resample) -----------------------------------------------
+@pytest.mark.parametrize(
+    "transform",
+    [
+        AffineTransform([12.0, 0.9, 0.2, 0, -8.0, -0.15, 1.05, 0, 0, 0]),
+        ProjectiveTransform([10.0, 0.95, 0.15, 0, -6.0, -0.12, 1.02, 0, 2e-4, -3e-4]),
+        BilinearTransform([3.0, 1.02, 0.07, 4e-4, -5.0, -0.05, 0.97, -3e-4, 0, 0]),
+    ],
+    ids=["affine", "projective", "bilinear"],
+)
+def test_fast_path_agrees_with_reference(camera, transform):
+    from photogeom.resample import HAVE_OPENCV
+    from photogeom.resample import warp as fast_warp
+
+    assert HAVE_OPENCV
+    gradient = np.hypot(*np.gradient(camera)).max()
+    for method, a in (("bilinear", -0.5), ("nearest", -0.5), ("bicubic", -0.75)):
+        ref = warp(camera, transform, method=method, cval=3.0, cubic_a=a)
+        got = fast_warp(camera, transform, method=method, cval=3.0, cubic_a=a)
+        assert got.shape == ref.shape
+        diff = np.abs(got - ref)
+        if method == "nearest":
+            assert np.mean(diff > 0) < 0.01  # ties and 1/32-px quantisation only
+        else:
+            # 1/32-px positions: error <= gradient / 64 per axis (grey levels)
+            assert diff.max() <= 2.5 * gradient / 64 + 1e-3
+            assert np.median(diff) < 0.5
+    same = fast_warp(camera, transform, method="bicubic", fast=True)  # a = -0.5: reference
+    assert np.array_equal(same, warp(camera, transform, method="bicubic"))

@@ -288,18 +288,27 @@ def geodetic_to_enu(
     ell = _check_ellipsoid(ellipsoid)
     g = _geodetic(geodetic, "geodetic")
     o = _geodetic(origin, "origin")
-    # One pass: ECEF difference, then the rows of enu_rotation written out (no einsum, no
-    # (..., 3, 3) temporary for a million points).
-    d = geodetic_to_ecef(g, ell) - geodetic_to_ecef(o, ell)
-    lat0, lon0 = o[..., 0], o[..., 1]
-    sl, cl = np.sin(lat0), np.cos(lat0)
-    so, co = np.sin(lon0), np.cos(lon0)
-    dx, dy, dz = d[..., 0], d[..., 1], d[..., 2]
-    t = co * dx + so * dy
-    out = np.empty(d.shape)
-    out[..., 0] = co * dy - so * dx
-    out[..., 1] = cl * dz - sl * t
-    out[..., 2] = cl * t + sl * dz
+    a, e2 = ell.semi_major_axis, ell.eccentricity_squared
+    lat0, lon0, h0 = o[..., 0], o[..., 1], o[..., 2]
+    sl0, cl0 = np.sin(lat0), np.cos(lat0)
+    n0 = a / np.sqrt(1.0 - e2 * sl0 * sl0)
+    rho0 = (n0 + h0) * cl0
+    z0 = (n0 * (1.0 - e2) + h0) * sl0
+    # The ECEF difference rotated into east-north-up without forming ECEF: with
+    # dlon = lon - lon0, a point's ECEF coordinates seen in the meridian plane of the origin
+    # are (rho cos dlon, rho sin dlon, z), so east = rho sin dlon; then north and up rotate
+    # (rho cos dlon - rho0, z - z0) by the origin's latitude. Three fewer trigonometric
+    # calls and no (..., 3) temporaries, for a million points.
+    lat, dlon, h = g[..., 0], g[..., 1] - lon0, g[..., 2]
+    sl, cl = np.sin(lat), np.cos(lat)
+    n = a / np.sqrt(1.0 - e2 * sl * sl)
+    rho = (n + h) * cl
+    dz = (n * (1.0 - e2) + h) * sl - z0
+    t = rho * np.cos(dlon) - rho0
+    out = np.empty(np.broadcast_shapes(g.shape, o.shape))
+    out[..., 0] = rho * np.sin(dlon)
+    out[..., 1] = cl0 * dz - sl0 * t
+    out[..., 2] = cl0 * t + sl0 * dz
     return out
 
 
