@@ -1,0 +1,199 @@
+"""Least squares with condition equations, and the test of the conditions.
+
+The observations ``l`` (shape (..., n)) with cofactor ``sigma^2 I`` must satisfy ``r``
+conditions ``g(l + v) = 0``. The minimum-norm corrections are found by the iterated
+linearisation (Gauss-Helmert model without unknowns)::
+
+    B_k = dg/dl at l + v_k
+    v_{k+1} = B_k^T (B_k B_k^T)^-1 (B_k v_k - g(l + v_k))
+
+and, before adjustment, the misclosure ``w = g(l)`` is tested with
+``T = w^T (sigma^2 B B^T)^-1 w ~ chi^2(r)`` under the null hypothesis that the conditions
+hold. Jacobians are computed by the complex step ``Im g(l + i h e_j) / h`` (exact to
+machine precision), so the condition functions must be written with analytic operations
+only (``+ - * /``, ``sqrt``, ``np.cross``; no ``abs``, ``norm``, ``arctan2``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy import special
+
+from photogeom.core.errors import DegenerateConfigurationError, InputError
+from photogeom.core.validation import as_array, as_positive
+
+__all__ = [
+    "AdjustmentResult",
+    "ConditionTest",
+    "adjust_conditions",
+    "complex_step_jacobian",
+    "conditions_test",
+]
+
+FloatArray = NDArray[np.float64]
+ConditionFunction = Callable[[NDArray[np.complex128]], NDArray[np.complex128]]
+
+_STEP = 1e-30  # complex step; any tiny value gives the derivative to machine precision
+
+
+def complex_step_jacobian(func: ConditionFunction, x: ArrayLike) -> tuple[FloatArray, FloatArray]:
+    """Value and Jacobian of ``func`` at ``x`` by the complex step.
+
+    Parameters
+    ----------
+    func : callable
+        Maps complex arrays of shape (..., n) to shape (..., m), analytically.
+    x : array-like, shape (..., n)
+
+    Returns
+    -------
+    value : ndarray, shape (..., m)
+    jacobian : ndarray, shape (..., m, n)
+    """
+    x = as_array(x, "x", (None,))
+    n = x.shape[-1]
+    xc = x[..., None, :] + 1j * _STEP * np.eye(n)  # (..., n, n): row j perturbs x_j
+    g = np.asarray(func(xc))  # (..., n, m)
+    value = np.asarray(func(x.astype(np.complex128))).real
+    return value, np.swapaxes(g.imag / _STEP, -1, -2)
+
+
+@dataclass(frozen=True)
+class ConditionTest:
+    """Test of ``r`` condition equations.
+
+    Attributes
+    ----------
+    chi2 : ndarray, shape (...)
+        ``w^T (sigma^2 B B^T)^-1 w``; chi-square with ``dof`` degrees of freedom under H0.
+    dof : int
+        The number of conditions r.
+    p_value : ndarray, shape (...)
+        Probability of a chi2 at least this large under H0.
+    accepted : ndarray of bool, shape (...)
+        ``p_value >= alpha``.
+    alpha : float
+    """
+
+    chi2: FloatArray
+    dof: int
+    p_value: FloatArray
+    accepted: NDArray[np.bool_]
+    alpha: float
+
+
+def _solve_normal(B: FloatArray, rhs: FloatArray) -> FloatArray:
+    """``B^T (B B^T)^-1 rhs`` for B (..., r, n), rhs (..., r); raises if B B^T is singular."""
+    N = B @ np.swapaxes(B, -1, -2)
+    cond = np.linalg.cond(N)
+    if np.any(~np.isfinite(cond) | (cond > 1e14)):
+        raise DegenerateConfigurationError(
+            "the condition equations are dependent or insensitive to the observations"
+        )
+    k = np.linalg.solve(N, rhs[..., None])[..., 0]
+    return np.einsum("...rn,...r->...n", B, k)
+
+
+def conditions_test(
+    misclosure: ArrayLike, jacobian: ArrayLike, sigma: ArrayLike = 1.0, alpha: float = 0.05
+) -> ConditionTest:
+    """Chi-square test of condition misclosures.
+
+    Parameters
+    ----------
+    misclosure : array-like, shape (..., r)
+        ``w = g(l)`` at the observations.
+    jacobian : array-like, shape (..., r, n)
+        ``B = dg/dl``.
+    sigma : float or array-like, shape (...)
+        Standard deviation of each observation (all uncorrelated, equal precision).
+    alpha : float
+        Significance level, 0 < alpha < 1.
+    """
+    w = as_array(misclosure, "misclosure", (None,))
+    B = as_array(jacobian, "jacobian", (None, None))
+    s = as_positive(sigma, "sigma")
+    if not 0.0 < alpha < 1.0:
+        raise InputError(f"alpha: must lie between 0 and 1, got {alpha:g}")
+    N = B @ np.swapaxes(B, -1, -2) * (s**2)[..., None, None]
+    chi2 = np.einsum("...r,...r->...", w, np.linalg.solve(N, w[..., None])[..., 0])
+    r = w.shape[-1]
+    p = special.gammaincc(r / 2.0, chi2 / 2.0)  # chi-square survival function
+    return ConditionTest(chi2=chi2, dof=r, p_value=p, accepted=p >= alpha, alpha=float(alpha))
+
+
+@dataclass(frozen=True)
+class AdjustmentResult:
+    """Result of :func:`adjust_conditions`.
+
+    Attributes
+    ----------
+    adjusted : ndarray, shape (..., n)
+        ``l + v``, satisfying the conditions.
+    residuals : ndarray, shape (..., n)
+        The corrections ``v``.
+    test : ConditionTest
+        The test of the misclosure before adjustment.
+    iterations : int
+    """
+
+    adjusted: FloatArray
+    residuals: FloatArray
+    test: ConditionTest
+    iterations: int
+
+
+def adjust_conditions(
+    observations: ArrayLike,
+    condition: ConditionFunction,
+    *,
+    sigma: ArrayLike = 1.0,
+    alpha: float = 0.05,
+    max_iterations: int = 100,
+    tolerance: float = 1e-12,
+) -> AdjustmentResult:
+    """Minimum-norm corrections so that ``condition(observations + v) == 0``.
+
+    Parameters
+    ----------
+    observations : array-like, shape (..., n)
+    condition : callable
+        Complex-analytic map (..., n) -> (..., r), ``r < n``.
+    sigma : float or array-like, shape (...)
+        Standard deviation of the observations (equal weights, so it only enters the test).
+    alpha : float
+        Significance level of the test.
+    max_iterations : int
+        The iteration converges linearly, faster the flatter the conditions are.
+    tolerance : float
+        Stop when the largest change of ``v`` relative to the largest ``|l|`` is below this.
+
+    Raises
+    ------
+    DegenerateConfigurationError
+        When the conditions are dependent or the iteration does not converge.
+    """
+    obs = as_array(observations, "observations", (None,))
+    w0, B0 = complex_step_jacobian(condition, obs)
+    if w0.shape[-1] >= obs.shape[-1]:
+        raise InputError(
+            f"condition: {w0.shape[-1]} conditions on {obs.shape[-1]} observations; need fewer"
+        )
+    test = conditions_test(w0, B0, sigma, alpha)
+    v = np.zeros_like(obs)
+    g, B = w0, B0
+    scale = max(float(np.max(np.abs(obs), initial=0.0)), 1e-300)
+    for it in range(1, max_iterations + 1):
+        v_new = _solve_normal(B, np.einsum("...rn,...n->...r", B, v) - g)
+        step = float(np.max(np.abs(v_new - v), initial=0.0))
+        v = v_new
+        g, B = complex_step_jacobian(condition, obs + v)
+        if step <= tolerance * scale:
+            return AdjustmentResult(adjusted=obs + v, residuals=v, test=test, iterations=it)
+    raise DegenerateConfigurationError(
+        f"the condition adjustment did not converge in {max_iterations} iterations"
+    )
