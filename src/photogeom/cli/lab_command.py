@@ -7,6 +7,7 @@ no tracebacks in the page).
 from __future__ import annotations
 
 import argparse
+import socket
 from typing import Any
 
 from photogeom.core.errors import InputError
@@ -40,17 +41,30 @@ def register(subparsers: Any) -> None:
     parser.set_defaults(func=run)
 
 
+def _check_free(host: str, port: int) -> None:
+    """Refuse a busy port with one sentence (werkzeug would print and exit)."""
+    try:
+        infos = socket.getaddrinfo(host or None, port, type=socket.SOCK_STREAM)
+    except socket.gaierror as exc:
+        raise InputError(f"cannot listen on {host}:{port} ({exc.strerror})") from None
+    family, kind, proto, _, address = infos[0]
+    with socket.socket(family, kind, proto) as probe:
+        probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        try:
+            probe.bind(address)
+        except OSError as exc:
+            raise InputError(f"cannot listen on {host}:{port} ({exc.strerror})") from None
+
+
 def run(args: argparse.Namespace) -> int:
     """Serve until interrupted."""
     from werkzeug.serving import make_server
 
     from photogeom.app import create_app
 
+    _check_free(args.host, args.port)
     app = create_app()
-    try:
-        server = make_server(args.host, args.port, app.server, threaded=True)
-    except OSError as exc:
-        raise InputError(f"cannot listen on {args.host}:{args.port} ({exc.strerror})") from None
+    server = make_server(args.host, args.port, app.server, threaded=True)
     host = "127.0.0.1" if args.host in ("", "0.0.0.0") else args.host
     shown = f"[{host}]" if ":" in host else host
     print(f"photogeom lab: serving on http://{shown}:{server.port}/ (Ctrl-C stops)", flush=True)
