@@ -56,7 +56,7 @@ def test_version1_by_hand(tilt: float) -> None:
     t = (X[:, 0] - (H - X[:, 2]) * np.tan(tau)) / SPEED
     np.testing.assert_allclose(res.time, t, atol=1e-9)  # 1 ns
     y = C * X[:, 1] * np.cos(tau) / (H - X[:, 2])
-    np.testing.assert_allclose(res.pixel - (PIXELS - 1) / 2, y, atol=1e-8)  # pixels
+    np.testing.assert_allclose((PIXELS - 1) / 2 - res.pixel, y, atol=1e-8)  # pixels
     assert res.in_front.all()
 
 
@@ -70,13 +70,13 @@ def test_version1_iteration_equals_the_direct_formula_and_a_frame_camera(tilt: f
     np.testing.assert_allclose(it.pixel, direct.pixel, atol=1e-6)  # pixels
     assert it.converged.all() and it.iterations.max() == 1  # exact start, one check step
     # At its imaging time the point projects onto the sensor line (x = 0) of a frame
-    # camera with the same orientation, at y = pixel - j0.
+    # camera with the same orientation, at y = j0 - pixel.
     for k in range(0, 300, 37):
         t = direct.time[k]
         cam = FrameCamera(C, scanner.trajectory.position_at(t), scanner.rotation_at(t))
         xy = cam.project(X[k : k + 1])[0]
         assert abs(xy[0]) < 1e-6  # pixels
-        assert xy[1] == pytest.approx(direct.pixel[k] - (PIXELS - 1) / 2, abs=1e-6)
+        assert xy[1] == pytest.approx((PIXELS - 1) / 2 - direct.pixel[k], abs=1e-6)
 
 
 def test_version2_round_trip_image_ground_image() -> None:

@@ -3,9 +3,11 @@ restitution of a forward / backward pair by the strict intersection.
 
 Seed 001, "Push broom scanner(s)". A line sensor images one line at each instant t. Its
 photo frame is that of a frame camera (x along the flight, y across, image vector
-``(x, y, -c)``), with the sensor line on ``x = 0``: a pixel ``j`` has ``y = j - j0``
+``(x, y, -c)``), with the sensor line on ``x = 0``: a pixel ``j`` has ``y = j0 - j``
 (``j0 = (pixels - 1) / 2``; photo units are pixels, so c is the principal distance in
-pixels). Line ``l`` is imaged at ``t = l * line_period``.
+pixels). So pixel 0 is at the left end of the line looking along the flight, and an image
+drawn with the lines upwards (in flight direction) and pixels to the right shows the
+ground as seen from above. Line ``l`` is imaged at ``t = l * line_period``.
 
 The sensor is tilted about its y axis by the look angle ``tilt`` (positive: forward,
 negative: backward), and the platform carries it along the trajectory::
@@ -200,7 +202,8 @@ class GroundToImage:
     line : ndarray, shape (...)
         Line number (t / line_period), fractional.
     pixel : ndarray, shape (...)
-        Pixel coordinate j along the sensor line (fractional; 0 .. pixels - 1 inside).
+        Pixel coordinate j = j0 - y along the sensor line (fractional; 0 .. pixels - 1
+        inside; 0 at the left end looking along the flight).
     time : ndarray, shape (...)
         Imaging time, seconds.
     iterations : ndarray of int, shape (...)
@@ -236,9 +239,9 @@ class PushbroomScanner:
         return matrix_from_opk(self.trajectory.attitude_at(t)) @ self.sensor.mounting
 
     def photo_of_pixel(self, pixel: ArrayLike) -> FloatArray:
-        """Image vectors (0, j - j0, -c) (..., 3) of pixel coordinates j, in pixels."""
+        """Image vectors (0, j0 - j, -c) (..., 3) of pixel coordinates j, in pixels."""
         j = as_array(pixel, "pixel")
-        y = j - self.sensor.centre_pixel
+        y = self.sensor.centre_pixel - j
         return np.stack(
             [np.zeros_like(y), y, np.full_like(y, -self.sensor.principal_distance)], axis=-1
         )
@@ -398,7 +401,7 @@ def _finish(
         y = -c * p[..., 1] / p[..., 2]
     return GroundToImage(
         line=t / scanner.sensor.line_period,
-        pixel=y + scanner.sensor.centre_pixel,
+        pixel=scanner.sensor.centre_pixel - y,
         time=t,
         iterations=iterations,
         converged=converged,
