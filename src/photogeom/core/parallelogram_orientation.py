@@ -1,0 +1,564 @@
+"""Step 2 of van den Heuvel (1997): the exterior orientation from the model of step 1 and
+at least 7 object coordinates (section 6), and the relative orientation of two images of
+the same parallelogram (section 7).
+
+The model points ``X_m`` (camera frame, :func:`photogeom.core.parallelogram.model_points`)
+are related to the object points by the similarity ``X - X0 = lambda R X_m`` (eq. 21).
+With ``R = (I - S)^-1 (I + S)`` (Cayley, eq. 24, ``S = skew(q)``) this becomes
+``(I - S)(X - X0) = (I + S) lambda X_m`` (eq. 23), i.e. per point
+
+    X - lambda X_m = -skew(X + lambda X_m) q + w,    w = (I - S) X0          (eqs. 25, 26)
+
+which is linear in q and w. All coordinates of the corners that are not given are first
+completed from the parallelogram (``X_1 + X_3 = X_2 + X_4`` per axis); when some remain
+unknown the similarity is solved by Gauss-Newton on the known coordinates from several
+starting rotations (the linear Cayley form needs whole points).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from photogeom.core.adjustment import adjust_conditions
+from photogeom.core.errors import DegenerateConfigurationError, InputError
+from photogeom.core.parallelogram import (
+    _cos_angle,
+    _ratio_sq,
+    check_quadrilateral,
+    distance_ratios_volumetric,
+    image_vectors,
+    model_points,
+)
+from photogeom.core.rotation import matrix_from_cayley, matrix_from_quaternion, matrix_from_rotvec
+from photogeom.core.validation import as_array, as_positive
+
+__all__ = [
+    "ExteriorOrientation",
+    "RelativeOrientation",
+    "cayley_similarity",
+    "complete_parallelogram",
+    "exterior_orientation",
+    "relative_orientation",
+]
+
+FloatArray = NDArray[np.float64]
+
+_AXES = "XYZ"
+_PARAMETER_NAMES = (
+    "translation along X",
+    "translation along Y",
+    "translation along Z",
+    "scale",
+    "rotation about the X axis",
+    "rotation about the Y axis",
+    "rotation about the Z axis",
+)
+# Pre-rotations by 180 degrees for the Cayley singularity: identity and about x, y, z.
+_PRE_ROTATIONS = np.array(
+    [np.eye(3), np.diag([1.0, -1, -1]), np.diag([-1.0, 1, -1]), np.diag([-1.0, -1, 1])]
+)
+
+
+def _apply(R: FloatArray, X: FloatArray) -> FloatArray:
+    return np.einsum("...ij,...nj->...ni", R, X)
+
+
+def complete_parallelogram(object_points: ArrayLike) -> FloatArray:
+    """Fill unknown coordinates (NaN) that the parallelogram fixes: per axis,
+    ``X_1 + X_3 = X_2 + X_4``, so one unknown among the four values is determined.
+
+    Parameters
+    ----------
+    object_points : array-like, shape (..., 4, 3)
+        NaN marks an unknown coordinate; inf is refused.
+    """
+    X = as_array(object_points, "object_points", (4, 3), finite=False)
+    if np.any(np.isinf(X)):
+        raise InputError("object_points: contains inf (use NaN/null for unknown coordinates)")
+    X = X.copy()
+    sign = np.array([1.0, -1.0, 1.0, -1.0])[:, None]
+    known = ~np.isnan(X)
+    one_missing = np.sum(~known, axis=-2) == 1  # (..., 3)
+    total = np.nansum(X * sign, axis=-2)  # X1 - X2 + X3 - X4 over the known ones
+    fill = -total[..., None, :] / sign  # value making the alternating sum zero
+    X = np.where(~known & one_missing[..., None, :], fill, X)
+    return X
+
+
+@dataclass(frozen=True)
+class ExteriorOrientation:
+    """``X - X0 = scale * R @ X_m`` (eq. 21).
+
+    Attributes
+    ----------
+    rotation : ndarray, shape (..., 3, 3)
+        R, photo frame to object space.
+    projection_centre : ndarray, shape (..., 3)
+        X0, object units.
+    scale : ndarray, shape (...)
+        lambda: object units per model unit (the distance X0-P1 in object units).
+    residuals : ndarray, shape (..., 4, 3)
+        Given minus fitted object coordinates (NaN where not given).
+    redundancy : int
+        Number of given coordinates minus 7.
+    warnings : tuple of str
+    """
+
+    rotation: FloatArray
+    projection_centre: FloatArray
+    scale: FloatArray
+    residuals: FloatArray
+    redundancy: int
+    warnings: tuple[str, ...] = ()
+
+
+def _cayley_once(Y: FloatArray, X: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Eqs. (25)-(26) by least squares for whole points; Y, X (..., N, 3) -> q, w, cond."""
+    s = X + Y
+    n = s.shape[-2]
+    A = np.zeros((*s.shape[:-2], n, 3, 6))
+    A[..., 0, 1], A[..., 0, 2] = s[..., 2], -s[..., 1]  # -skew(s)
+    A[..., 1, 0], A[..., 1, 2] = -s[..., 2], s[..., 0]
+    A[..., 2, 0], A[..., 2, 1] = s[..., 1], -s[..., 0]
+    A[..., :, 3:] = np.eye(3)
+    A = A.reshape(*s.shape[:-2], 3 * n, 6)
+    b = (X - Y).reshape(*s.shape[:-2], 3 * n)
+    N = np.swapaxes(A, -1, -2) @ A
+    cond = np.linalg.cond(N)
+    with np.errstate(all="ignore"):
+        sol = np.linalg.solve(
+            np.where(np.isfinite(cond)[..., None, None], N, np.eye(6)),
+            np.einsum("...mi,...m->...i", A, b)[..., None],
+        )[..., 0]
+    return sol[..., :3], sol[..., 3:], cond
+
+
+def cayley_similarity(
+    model: ArrayLike,
+    target: ArrayLike,
+    *,
+    scale: ArrayLike | None = None,
+    max_iterations: int = 30,
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """The linear Cayley solution of eqs. (22)-(26) with the scale iterated.
+
+    Parameters
+    ----------
+    model : array-like, shape (..., N, 3)
+        Model points X_m.
+    target : array-like, shape (..., N, 3)
+        Object points X, all coordinates known, N >= 3 not on one line.
+    scale : array-like, shape (...), optional
+        A fixed lambda; by default it starts from eq. (22) (distances in both systems,
+        combined over all pairs as the ratio of the RMS spreads about the centroids) and
+        is re-estimated by least squares given R and X0 until it no longer changes.
+
+    Returns
+    -------
+    rotation : ndarray, shape (..., 3, 3)
+    projection_centre : ndarray, shape (..., 3)
+    scale : ndarray, shape (...)
+
+    Notes
+    -----
+    The Cayley form cannot represent a rotation by 180 degrees. The model is therefore also
+    pre-rotated by 180 degrees about each axis, and the candidate with the smallest |q|
+    (the best-conditioned, farthest from the singularity) is kept.
+    """
+    Xm = as_array(model, "model", (None, 3))
+    X = as_array(target, "target", (None, 3))
+    shape = np.broadcast_shapes(Xm.shape[:-2], X.shape[:-2])
+    Xm = np.broadcast_to(Xm, (*shape, *Xm.shape[-2:]))
+    X = np.broadcast_to(X, (*shape, *X.shape[-2:]))
+    a = Xm - Xm.mean(axis=-2, keepdims=True)
+    b = X - X.mean(axis=-2, keepdims=True)
+    spread_m = np.sqrt(np.sum(a * a, axis=(-2, -1)))
+    spread = np.sqrt(np.sum(b * b, axis=(-2, -1)))
+    if np.any(spread_m <= 0) or np.any(spread <= 0):
+        raise DegenerateConfigurationError("target: all points coincide, the scale is not fixed")
+    fixed = scale is not None
+    if scale is not None:
+        lam = as_positive(scale, "scale") * np.ones(shape)
+    else:
+        lam = spread / spread_m  # eq. (22)
+    P = _PRE_ROTATIONS.reshape((4,) + (1,) * len(shape) + (3, 3))
+    XmP = _apply(P, Xm[None])  # (4, ..., N, 3)
+    R = np.zeros((*shape, 3, 3))
+    X0 = np.zeros((*shape, 3))
+    for _ in range(max_iterations):
+        q, w, cond = _cayley_once(lam[..., None, None] * XmP, X[None])
+        badness = np.where(np.isfinite(cond) & (cond < 1e15), np.sum(q * q, axis=-1), np.inf)
+        k = np.argmin(badness, axis=0)  # best-conditioned pre-rotation per problem
+        if np.any(~np.isfinite(np.min(badness, axis=0))):
+            raise DegenerateConfigurationError(
+                "target: the points lie on one line, so the rotation about it is not fixed"
+            )
+        qk = np.take_along_axis(q, k[None, ..., None], 0)[0]
+        wk = np.take_along_axis(w, k[None, ..., None], 0)[0]
+        Rq = matrix_from_cayley(qk)
+        R = Rq @ _PRE_ROTATIONS[k]
+        # w = (I - S) X0  ->  X0 = (I - S)^-1 w   (eq. 26)
+        S = np.zeros((*shape, 3, 3))
+        S[..., 0, 1], S[..., 0, 2], S[..., 1, 2] = -qk[..., 2], qk[..., 1], -qk[..., 0]
+        S[..., 1, 0], S[..., 2, 0], S[..., 2, 1] = qk[..., 2], -qk[..., 1], qk[..., 0]
+        X0 = np.linalg.solve(np.eye(3) - S, wk[..., None])[..., 0]
+        if fixed:
+            break
+        RXm = _apply(R, Xm)
+        new = np.sum((X - X0[..., None, :]) * RXm, axis=(-2, -1)) / np.sum(Xm * Xm, axis=(-2, -1))
+        done = np.all(np.abs(new - lam) <= 1e-15 * np.abs(lam))
+        lam = new
+        if done:
+            break
+    return R, X0, lam
+
+
+# --------------------------------------------------------------------------------------
+# partially known object coordinates
+# --------------------------------------------------------------------------------------
+def _start_rotations() -> FloatArray:
+    """120 rotations: the 24 of the cube and 96 quasi-random ones (fixed seed)."""
+    cube = []
+    for perm in ((0, 1, 2), (1, 2, 0), (2, 0, 1), (1, 0, 2), (0, 2, 1), (2, 1, 0)):
+        for signs in np.array(np.meshgrid([1, -1], [1, -1], [1, -1])).T.reshape(-1, 3):
+            M = np.zeros((3, 3))
+            M[np.arange(3), perm] = signs
+            if np.linalg.det(M) > 0:
+                cube.append(M)
+    rng = np.random.default_rng(19970601)
+    rand = matrix_from_quaternion(rng.normal(size=(96, 4)))
+    return np.concatenate([np.array(cube), rand])
+
+
+_STARTS = _start_rotations()
+
+
+def _residual_and_jacobian(
+    R: FloatArray, X0: FloatArray, lam: FloatArray, Xm: FloatArray, X: FloatArray, mask: NDArray
+) -> tuple[FloatArray, FloatArray]:
+    """Residuals (..., 12) of ``X0 + lam R Xm - X`` (zero where unknown) and J (..., 12, 7)
+    w.r.t. (X0, lam, small rotation d with ``R <- exp(skew d) R``)."""
+    RXm = _apply(R, Xm)
+    r = np.where(mask, X0[..., None, :] + lam[..., None, None] * RXm - np.nan_to_num(X), 0.0)
+    J = np.zeros((*R.shape[:-2], 4, 3, 7))
+    J[..., :3] = np.eye(3)
+    J[..., 3] = RXm
+    sk = np.zeros((*RXm.shape, 3))  # -skew(RXm) * lam, d/d(d) of d x (lam RXm)
+    v = lam[..., None, None] * RXm
+    sk[..., 0, 1], sk[..., 0, 2] = v[..., 2], -v[..., 1]
+    sk[..., 1, 0], sk[..., 1, 2] = -v[..., 2], v[..., 0]
+    sk[..., 2, 0], sk[..., 2, 1] = v[..., 1], -v[..., 0]
+    J[..., 4:] = sk
+    J = J * mask[..., None]
+    return r.reshape(*r.shape[:-2], 12), J.reshape(*J.shape[:-3], 12, 7)
+
+
+def _gauss_newton(
+    R: FloatArray, X0: FloatArray, lam: FloatArray, Xm: FloatArray, X: FloatArray, mask: NDArray
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """Levenberg-Marquardt on the known coordinates; returns R, X0, lam, cost (...)."""
+    mu = np.full(lam.shape, 1e-3)
+    r, J = _residual_and_jacobian(R, X0, lam, Xm, X, mask)
+    cost = np.sum(r * r, axis=-1)
+    active = np.ones(lam.shape, dtype=bool)
+    for _ in range(200):
+        JtJ = np.swapaxes(J, -1, -2) @ J
+        g = np.einsum("...mi,...m->...i", J, r)
+        diag = np.diagonal(JtJ, axis1=-2, axis2=-1)
+        damp = (mu[..., None] * (diag + 1e-12 * diag.max(axis=-1, keepdims=True)))[
+            ..., None
+        ] * np.eye(7)
+        step = -np.linalg.solve(JtJ + damp, g[..., None])[..., 0]
+        R_new = matrix_from_rotvec(step[..., 4:]) @ R
+        X0_new = X0 + step[..., :3]
+        lam_new = lam + step[..., 3]
+        r_new, J_new = _residual_and_jacobian(R_new, X0_new, lam_new, Xm, X, mask)
+        cost_new = np.sum(r_new * r_new, axis=-1)
+        better = (cost_new < cost) & active
+        small = np.max(np.abs(step), axis=-1) <= 1e-14 * (1.0 + np.abs(lam))
+        R = np.where(better[..., None, None], R_new, R)
+        X0 = np.where(better[..., None], X0_new, X0)
+        lam = np.where(better, lam_new, lam)
+        r = np.where(better[..., None], r_new, r)
+        J = np.where(better[..., None, None], J_new, J)
+        cost = np.where(better, cost_new, cost)
+        mu = np.where(better, mu / 3.0, mu * 4.0)
+        active &= ~small & (mu < 1e12)
+        if not np.any(active):
+            break
+    return R, X0, lam, cost
+
+
+def _partial_solution(
+    Xm: FloatArray, X: FloatArray, mask: NDArray
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
+    """Best and second-best distinct local solutions from the 120 starts (batched)."""
+    G = Xm.shape[0]
+    K = _STARTS.shape[0]
+    RXm = np.einsum("kij,gnj->gkni", _STARTS, Xm)  # (G, K, 4, 3)
+    # given R, the known coordinates are linear in (X0, lam): rows [e_axis, (R Xm)_axis]
+    A = np.zeros((G, K, 4, 3, 4))
+    A[..., :3] = np.eye(3)
+    A[..., 3] = RXm
+    m = mask[:, None, :, :, None]
+    A = (A * m).reshape(G, K, 12, 4)
+    b = np.where(mask, np.nan_to_num(X), 0.0).reshape(G, 1, 12)
+    N = np.swapaxes(A, -1, -2) @ A + 1e-12 * np.eye(4)
+    rhs = np.einsum("gkmi,gkm->gki", A, np.broadcast_to(b, (G, K, 12)))
+    sol = np.linalg.solve(N, rhs[..., None])[..., 0]
+    lin_cost = np.sum((np.einsum("gkmi,gki->gkm", A, sol) - b) ** 2, axis=-1)
+    lin_cost = np.where(sol[..., 3] > 0, lin_cost, np.inf)
+    top = np.argsort(lin_cost, axis=1)[:, :8]  # (G, 8)
+    R0 = _STARTS[top]
+    s0 = np.take_along_axis(sol, top[..., None], 1)
+    Rk, X0k, lamk, cost = _gauss_newton(
+        R0, s0[..., :3], np.abs(s0[..., 3]), Xm[:, None], X[:, None], mask[:, None]
+    )
+    cost = np.where(lamk > 0, cost, np.inf)
+    order = np.argsort(cost, axis=1)
+    best = order[:, 0]
+    g = np.arange(G)
+    # the best solution that differs from the first by more than 1e-6 rad
+    diff = np.linalg.norm(Rk - Rk[g, best][:, None], axis=(-2, -1))
+    other_cost = np.where(diff > 1e-6, cost, np.inf)
+    return Rk[g, best], X0k[g, best], lamk[g, best], cost[g, best], np.min(other_cost, axis=1)
+
+
+def _datum_check(
+    R: FloatArray, X0: FloatArray, lam: FloatArray, Xm: FloatArray, mask: NDArray
+) -> str | None:
+    """Rank test of the design of the known coordinates; the deficiency named, or None."""
+    X = X0[..., None, :] + lam[..., None, None] * _apply(R, Xm)
+    _, J = _residual_and_jacobian(R, X0, lam, Xm, X, mask)
+    norms = np.linalg.norm(J, axis=-2, keepdims=True)
+    Jn = J / np.where(norms > 0, norms, 1.0)
+    _, s, Vt = np.linalg.svd(Jn)
+    weak = (s[..., -1] <= 1e-9 * s[..., 0]) | np.any(norms[..., 0, :] == 0, axis=-1)
+    if not np.any(weak):
+        return None
+    idx = np.unravel_index(int(np.flatnonzero(weak)[0]), weak.shape) if weak.ndim else ()
+    null = np.abs(Vt[idx][-1]) if np.all(norms[idx] > 0) else (norms[idx][0] == 0).astype(float)
+    return _PARAMETER_NAMES[int(np.argmax(null))]
+
+
+def exterior_orientation(model: ArrayLike, object_points: ArrayLike) -> ExteriorOrientation:
+    """Step 2 (section 6): R, X0 and lambda from the model and >= 7 object coordinates.
+
+    Parameters
+    ----------
+    model : array-like, shape (..., 4, 3)
+        Model points of step 1 (camera frame, any scale).
+    object_points : array-like, shape (4, 3) or (..., 4, 3)
+        Object coordinates of P1..P4; NaN for the unknown ones. At least 7 given, and
+        they must fix the 7 datum parameters (3 translations, 3 rotations, scale).
+
+    Returns
+    -------
+    ExteriorOrientation
+
+    Raises
+    ------
+    DegenerateConfigurationError
+        Fewer than 7 coordinates, or the known ones leave a datum parameter free (named in
+        the message, e.g. "translation along Z" when no Z is given).
+    """
+    Xm = as_array(model, "model", (4, 3))
+    Xo = as_array(object_points, "object_points", (4, 3), finite=False)
+    if np.any(np.isinf(Xo)):
+        raise InputError("object_points: contains inf (use NaN/null for unknown coordinates)")
+    shape = np.broadcast_shapes(Xm.shape[:-2], Xo.shape[:-2])
+    Xm = np.broadcast_to(Xm, (*shape, 4, 3))
+    Xo = np.broadcast_to(Xo, (*shape, 4, 3))
+    given = ~np.isnan(Xo)
+    n_given = np.sum(given, axis=(-2, -1))
+    if np.any(n_given < 7):
+        raise DegenerateConfigurationError(
+            f"object_points: only {int(np.min(n_given))} coordinates are given; at least 7 "
+            "are needed to fix the datum (3 translations, 3 rotations and the scale)"
+        )
+    for k in range(3):
+        if np.any(~np.any(given[..., k], axis=-1)):
+            raise DegenerateConfigurationError(
+                f"object_points do not fix the datum: no {_AXES[k]} coordinate is given, "
+                f"so the translation along {_AXES[k]} is free"
+            )
+    X = complete_parallelogram(Xo)
+    known = ~np.isnan(X)
+    complete = np.all(known, axis=(-2, -1))
+    R = np.zeros((*shape, 3, 3))
+    X0 = np.zeros((*shape, 3))
+    lam = np.zeros(shape)
+    warnings: list[str] = []
+    if np.any(complete):
+        try:
+            R[complete], X0[complete], lam[complete] = cayley_similarity(Xm[complete], X[complete])
+        except DegenerateConfigurationError as exc:
+            raise DegenerateConfigurationError(
+                f"object_points do not fix the datum: {exc}"
+            ) from None
+    part = ~complete
+    if np.any(part):
+        flat_mask = known[part]
+        patterns, inverse = np.unique(flat_mask.reshape(-1, 12), axis=0, return_inverse=True)
+        Rp, X0p, lp = (
+            np.zeros((len(flat_mask), 3, 3)),
+            np.zeros((len(flat_mask), 3)),
+            np.zeros(len(flat_mask)),
+        )
+        Xm_p, X_p = Xm[part], X[part]
+        for u in range(len(patterns)):
+            sel = inverse.reshape(-1) == u
+            msk = np.broadcast_to(patterns[u].reshape(4, 3), (int(sel.sum()), 4, 3))
+            Rb, X0b, lb, cost, other = _partial_solution(Xm_p[sel], X_p[sel], msk)
+            scale2 = np.sum(np.where(msk, np.nan_to_num(X_p[sel]) ** 2, 0), axis=(-2, -1)) + 1e-300
+            if np.any(other <= 1e-20 * scale2 + 1e2 * cost):
+                warnings.append(
+                    "object_points admit more than one exterior orientation that fits the "
+                    "given coordinates equally well; the first found is reported"
+                )
+            Rp[sel], X0p[sel], lp[sel] = Rb, X0b, lb
+        R[part], X0[part], lam[part] = Rp, X0p, lp
+    name = _datum_check(R, X0, lam, Xm, known)
+    if name is not None:
+        raise DegenerateConfigurationError(
+            f"object_points do not fix the datum: the {name} is not determined by the "
+            "given coordinates"
+        )
+    fitted = X0[..., None, :] + lam[..., None, None] * _apply(R, Xm)
+    return ExteriorOrientation(
+        rotation=R,
+        projection_centre=X0,
+        scale=lam,
+        residuals=np.where(given, Xo - fitted, np.nan),
+        redundancy=int(np.min(n_given)) - 7,
+        warnings=tuple(dict.fromkeys(warnings)),
+    )
+
+
+# --------------------------------------------------------------------------------------
+# relative orientation (section 7)
+# --------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class RelativeOrientation:
+    """Image 2 relative to image 1: ``X_m1 = base + scale_ratio * R @ X_m2`` (eq. 27).
+
+    Attributes
+    ----------
+    rotation : ndarray, shape (..., 3, 3)
+        Rotates camera-2 vectors into the camera-1 frame.
+    base : ndarray, shape (..., 3)
+        Projection centre of image 2 in the camera-1 frame, in model-1 units (|P1| = 1).
+    base_direction : ndarray, shape (..., 3)
+        ``base / |base|``.
+    scale_ratio : ndarray, shape (...)
+        lambda of eq. (28), from the adjusted observations when adjusted.
+    scale_ratios : ndarray, shape (..., 2)
+        lambda from the width and from the height before adjustment (eq. 28).
+    adjusted : bool
+        Whether the conditions (equal ratio and angle, eqs. 17, 19) were imposed.
+    photo_points_1, photo_points_2 : ndarray, shape (..., 4, 2)
+        The (adjusted) corners used.
+    """
+
+    rotation: FloatArray
+    base: FloatArray
+    base_direction: FloatArray
+    scale_ratio: FloatArray
+    scale_ratios: FloatArray
+    adjusted: bool
+    photo_points_1: FloatArray
+    photo_points_2: FloatArray
+
+
+def _model(xy: FloatArray, c: FloatArray) -> FloatArray:
+    h = image_vectors(xy, c)
+    return model_points(distance_ratios_volumetric(h), h)
+
+
+def relative_orientation(
+    photo_points_1: ArrayLike,
+    focal_length_1: ArrayLike,
+    photo_points_2: ArrayLike,
+    focal_length_2: ArrayLike,
+    *,
+    adjust: bool = True,
+    sigma: ArrayLike = 1.0,
+) -> RelativeOrientation:
+    """Relative orientation from two images of one parallelogram (section 7).
+
+    Parameters
+    ----------
+    photo_points_1, photo_points_2 : array-like, shape (..., 4, 2)
+        Corners P1..P4 in both images (same order), photo coordinates.
+    focal_length_1, focal_length_2 : array-like, shape (...)
+    adjust : bool
+        Impose that both models have the same width/height ratio (eq. 17) and angle
+        (eq. 19) by a least-squares adjustment of the 16 coordinates (the paper's "optimum"),
+        so that lambda is unique; otherwise lambda is the mean of the width and the height
+        values of eq. (28).
+    sigma : float or array-like
+        Standard deviation of the coordinates (enters only the adjustment's test).
+    """
+    xy1 = check_quadrilateral(photo_points_1)
+    xy2 = check_quadrilateral(photo_points_2)
+    c1 = as_positive(focal_length_1, "focal_length_1")
+    c2 = as_positive(focal_length_2, "focal_length_2")
+    shape = np.broadcast_shapes(xy1.shape[:-2], xy2.shape[:-2], c1.shape, c2.shape)
+    xy1 = np.broadcast_to(xy1, (*shape, 4, 2))
+    xy2 = np.broadcast_to(xy2, (*shape, 4, 2))
+    c1 = np.broadcast_to(c1, shape)
+    c2 = np.broadcast_to(c2, shape)
+    m1, m2 = _model(xy1, c1), _model(xy2, c2)
+
+    def sides(m: FloatArray) -> FloatArray:
+        return np.stack(
+            [
+                np.linalg.norm(m[..., 1, :] - m[..., 0, :], axis=-1),
+                np.linalg.norm(m[..., 3, :] - m[..., 0, :], axis=-1),
+            ],
+            axis=-1,
+        )
+
+    ratios = sides(m1) / sides(m2)  # eq. (28), from the width and from the height
+    if adjust:
+
+        def g(obs: NDArray[np.complex128]) -> NDArray[np.complex128]:
+            extra = (1,) * (obs.ndim - 1 - len(shape))
+            a = obs[..., :8].reshape(*obs.shape[:-1], 4, 2)
+            b = obs[..., 8:].reshape(*obs.shape[:-1], 4, 2)
+            k1, k2 = c1.reshape(shape + extra), c2.reshape(shape + extra)
+            return np.stack(
+                [
+                    _ratio_sq(a, k1) - _ratio_sq(b, k2),  # eq. (17) in both images
+                    _cos_angle(a, k1) - _cos_angle(b, k2),  # eq. (18)/(19) in both images
+                ],
+                axis=-1,
+            )
+
+        obs = np.concatenate([xy1.reshape(*shape, 8), xy2.reshape(*shape, 8)], axis=-1)
+        res = adjust_conditions(obs, g, sigma=sigma)
+        xy1 = res.adjusted[..., :8].reshape(*shape, 4, 2)
+        xy2 = res.adjusted[..., 8:].reshape(*shape, 4, 2)
+        m1, m2 = _model(xy1, c1), _model(xy2, c2)
+        lam = np.mean(sides(m1) / sides(m2), axis=-1)
+    else:
+        lam = np.mean(ratios, axis=-1)
+    R, base, lam_out = cayley_similarity(m2, m1, scale=lam)
+    norm = np.linalg.norm(base, axis=-1, keepdims=True)
+    if np.any(norm <= 1e-12):
+        raise DegenerateConfigurationError(
+            "second_image: both images were taken from the same point (zero base)"
+        )
+    return RelativeOrientation(
+        rotation=R,
+        base=base,
+        base_direction=base / norm,
+        scale_ratio=lam_out,
+        scale_ratios=ratios,
+        adjusted=adjust,
+        photo_points_1=xy1,
+        photo_points_2=xy2,
+    )

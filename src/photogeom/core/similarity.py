@@ -1,0 +1,120 @@
+"""The 3-D similarity transformation (absolute orientation) from point pairs.
+
+``target ~ scale * R @ source + translation`` in the least-squares sense, by the SVD method
+of Umeyama (1991), "Least-squares estimation of transformation parameters between two point
+patterns", IEEE PAMI 13(4), eqs. (34)-(42), with optional weights; batched over leading
+dimensions.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from photogeom.core.errors import DegenerateConfigurationError, InputError
+from photogeom.core.validation import as_array
+
+__all__ = ["Similarity", "similarity_transform"]
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class Similarity:
+    """``X_target = scale * rotation @ X_source + translation``.
+
+    Attributes
+    ----------
+    scale : ndarray, shape (...)
+    rotation : ndarray, shape (..., 3, 3)
+    translation : ndarray, shape (..., 3)
+    residuals : ndarray, shape (..., N, 3)
+        ``target - transformed source``.
+    """
+
+    scale: FloatArray
+    rotation: FloatArray
+    translation: FloatArray
+    residuals: FloatArray
+
+    def __call__(self, points: ArrayLike) -> FloatArray:
+        """Transform source points (..., M, 3) into the target system."""
+        X = as_array(points, "points", (None, 3))
+        return (
+            self.scale[..., None, None] * np.einsum("...ij,...nj->...ni", self.rotation, X)
+            + self.translation[..., None, :]
+        )
+
+
+def similarity_transform(
+    source: ArrayLike,
+    target: ArrayLike,
+    *,
+    weights: ArrayLike | None = None,
+    with_scale: bool = True,
+) -> Similarity:
+    """Least-squares similarity (7 parameters; 6 with ``with_scale=False``).
+
+    Parameters
+    ----------
+    source, target : array-like, shape (..., N, 3)
+        Corresponding points, N >= 3, not all on one line.
+    weights : array-like, shape (..., N), optional
+        Non-negative weights of the pairs (at least three positive).
+    with_scale : bool
+        Estimate the scale (default) or fix it to 1 (rigid motion).
+
+    Returns
+    -------
+    Similarity
+
+    Raises
+    ------
+    InputError
+        Mismatched shapes, fewer than 3 points, negative weights.
+    DegenerateConfigurationError
+        The (weighted) source or target points lie on one line.
+    """
+    A = as_array(source, "source", (None, 3))
+    B = as_array(target, "target", (None, 3))
+    if A.shape[-2] != B.shape[-2]:
+        raise InputError(
+            f"target: expected {A.shape[-2]} points like source, got {B.shape[-2]} points"
+        )
+    n = A.shape[-2]
+    if n < 3:
+        raise InputError(f"source: need at least 3 point pairs, got {n}")
+    shape = np.broadcast_shapes(A.shape[:-2], B.shape[:-2])
+    if weights is None:
+        w = np.ones((*shape, n))
+    else:
+        w = as_array(weights, "weights", (n,))
+        if np.any(w < 0):
+            raise InputError("weights: must be non-negative")
+        w = np.broadcast_to(w, (*np.broadcast_shapes(shape, w.shape[:-1]), n))
+    wsum = np.sum(w, axis=-1)
+    if np.any(np.sum(w > 0, axis=-1) < 3):
+        raise InputError("weights: at least three point pairs need a positive weight")
+    wn = w / wsum[..., None]
+    ma = np.einsum("...n,...ni->...i", wn, A)
+    mb = np.einsum("...n,...ni->...i", wn, B)
+    a = A - ma[..., None, :]
+    b = B - mb[..., None, :]
+    var_a = np.einsum("...n,...ni,...ni->...", wn, a, a)
+    cov = np.einsum("...n,...ni,...nj->...ij", wn, b, a)  # eq. (38)
+    U, d, Vt = np.linalg.svd(cov)
+    sa = np.linalg.svd(np.sqrt(wn)[..., None] * a, compute_uv=False)
+    sb = np.linalg.svd(np.sqrt(wn)[..., None] * b, compute_uv=False)
+    if np.any(sa[..., 1] <= 1e-12 * sa[..., 0]) or np.any(sb[..., 1] <= 1e-12 * sb[..., 0]):
+        raise DegenerateConfigurationError(
+            "source: the points lie on one line, so the rotation about it is not fixed"
+        )
+    S = np.ones((*d.shape[:-1], 3))
+    S[..., 2] = np.where(np.linalg.det(U) * np.linalg.det(Vt) < 0, -1.0, 1.0)  # eq. (39)
+    R = np.einsum("...ij,...j,...jk->...ik", U, S, Vt)  # eq. (40)
+    scale = np.sum(d * S, axis=-1) / var_a if with_scale else np.ones(d.shape[:-1])  # eq. (42)
+    t = mb - scale[..., None] * np.einsum("...ij,...j->...i", R, ma)  # eq. (41)
+    fitted = scale[..., None, None] * np.einsum("...ij,...nj->...ni", R, A) + t[..., None, :]
+    return Similarity(scale=scale, rotation=R, translation=t, residuals=B - fitted)
