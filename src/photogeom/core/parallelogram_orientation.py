@@ -180,10 +180,8 @@ def cayley_similarity(
     if np.any(spread_m <= 0) or np.any(spread <= 0):
         raise DegenerateConfigurationError("target: all points coincide, the scale is not fixed")
     fixed = scale is not None
-    if scale is not None:
-        lam = as_positive(scale, "scale") * np.ones(shape)
-    else:
-        lam = spread / spread_m  # eq. (22)
+    # eq. (22) unless the scale is given
+    lam = spread / spread_m if scale is None else as_positive(scale, "scale") * np.ones(shape)
     P = _PRE_ROTATIONS.reshape((4,) + (1,) * len(shape) + (3, 3))
     XmP = _apply(P, Xm[None])  # (4, ..., N, 3)
     R = np.zeros((*shape, 3, 3))
