@@ -57,6 +57,13 @@ def test_split_front_back() -> None:
     assert np.all(eq[~np.isnan(back[:, 0]), 0] <= R / 10 + 1e-6)
 
 
+def test_occluded_by_sphere() -> None:
+    eye = (10 * R, 0.0, 0.0)
+    pts = np.array([[2 * R, 0, 0], [-2 * R, 0, 0], [0, 2 * R, 0], [R, 0, 0], [-R, 0, 0]])
+    hidden = globe.occluded_by_sphere(pts, eye, R)
+    assert hidden.tolist() == [False, True, False, False, True]
+
+
 def test_bad_input() -> None:
     with pytest.raises(InputError, match="step_deg"):
         globe.graticule(R, 120.0)

@@ -36,6 +36,7 @@ __all__ = [
     "land_fraction",
     "latlon_to_xyz",
     "meridian",
+    "occluded_by_sphere",
     "parallel",
     "rotate_about_z",
     "split_front_back",
@@ -290,3 +291,27 @@ def split_front_back(
     front = np.where(seen[:, None], P, np.nan)
     back = np.where(seen[:, None], np.nan, P)
     return front, back
+
+
+def occluded_by_sphere(
+    points: ArrayLike, eye: ArrayLike, radius: float, centre: ArrayLike = (0.0, 0.0, 0.0)
+) -> NDArray[np.bool_]:
+    """True where the sphere hides a point (N, 3) from ``eye`` (3,), metres.
+
+    The sight line from E to P is hidden when it enters the sphere before reaching P (more
+    than 1e-9 of the distance before it, so points on the visible surface count as seen).
+    NaN rows give False.
+    """
+    P = as_array(points, "points", (None, 3), finite=False)
+    E = as_array(eye, "eye", (3,))
+    C = as_array(centre, "centre", (3,))
+    R = float(as_positive(radius, "radius"))
+    d = P - E
+    dist = np.linalg.norm(d, axis=-1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        u = d / dist[:, None]
+        oc = E - C
+        b = u @ oc
+        disc = b * b - (oc @ oc - R * R)
+        lam = -b - np.sqrt(np.where(disc > 0, disc, np.nan))
+        return (disc > 0) & (lam > 0) & (lam < dist * (1.0 - 1e-9))
