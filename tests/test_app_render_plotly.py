@@ -16,10 +16,18 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from lab_support import DEMO, registry_with_demo, sheets_with_demo
+from lab_support import DEMO, RASTER, registry_with_demo, sheets_with_demo
 from photogeom.core.errors import InputError
 from photogeom.drawing import Drawing, Panel, Polyline
-from photogeom.render.plotly import figure, figure_dict, frame_payload, grid_shape, show
+from photogeom.render.plotly import (
+    RASTERS,
+    RasterStore,
+    figure,
+    figure_dict,
+    frame_payload,
+    grid_shape,
+    show,
+)
 
 
 def test_grid_shape():
@@ -63,10 +71,26 @@ def test_demo_traces_axes_and_raster():
 
 def test_payload_matches_dict_within_rounding():
     drawing = DEMO.draw({"kappa": 123.4567})
-    full = figure_dict(drawing)
-    compact = orjson.loads(frame_payload(drawing, {"extra": 1}))
+    full = figure_dict(drawing, with_readouts=False, raster_url="/r/")
+    compact = orjson.loads(frame_payload(drawing, {"extra": 1}, raster_url="/r/"))
     assert compact["extra"] == 1 and compact["caption"] == drawing.caption
     assert compact["layout"] == full["layout"]
+    assert compact["layout"]["images"][0]["source"] == f"/r/{RASTERS.key(RASTER)}.png"
+    assert RASTERS.get(RASTERS.key(RASTER)).startswith(b"\x89PNG")
+    assert "table" not in [t["type"] for t in compact["data"]]
+    assert compact["readouts"] == [
+        {
+            "key": "readout",
+            "title": "Read-out",
+            "tables": [
+                {
+                    "title": "Parameters",
+                    "columns": ["quantity", "value"],
+                    "rows": [["kappa", "123.457°"], ["D", "80.0 m"]],
+                }
+            ],
+        }
+    ]
     for a, b in zip(full["data"], compact["data"], strict=True):
         assert a.keys() == b.keys()
         if a["type"] != "scatter" or a["mode"] == "text":
@@ -119,3 +143,22 @@ def test_show_by_name_and_errors():
             show("no-such-sheet")
     with pytest.raises(InputError, match="expected a photogeom Drawing"):
         figure_dict("not a drawing")  # type: ignore[arg-type]
+
+
+def test_raster_store_is_keyed_by_pixels_and_bounded():
+    store = RasterStore(capacity=2)
+    a = np.zeros((4, 5), np.uint8)
+    key = store.put(a)
+    assert store.put(a.copy()) == key  # same pixels, same key
+    b = a.copy()
+    b[0, 0] = 1
+    assert store.key(b) != key and store.key(a.reshape(5, 4)) != key
+    store.put(b)
+    store.put(np.ones((2, 2), np.uint8))
+    assert store.get(key) is None  # the oldest was evicted
+    from PIL import Image
+
+    png = store.get(store.key(b))
+    assert png is not None
+    image = np.asarray(Image.open(__import__("io").BytesIO(png)))
+    np.testing.assert_array_equal(image, b)

@@ -100,6 +100,12 @@ def test_frame_endpoint(client):
     assert [t["type"] for t in body["data"]].count("scatter") == 4  # no label trace
     assert None in body["data"][0]["x"]  # NaN gaps as null
     assert b"NaN" not in r.data
+    assert body["readouts"][0]["tables"][0]["rows"][0] == ["kappa", "45.000°"]
+    (image,) = body["layout"]["images"]
+    png = client.get(image["source"])
+    assert png.status_code == 200 and png.mimetype == "image/png"
+    assert png.data.startswith(b"\x89PNG") and "immutable" in png.headers["Cache-Control"]
+    assert client.get("/api/raster/0123.png").status_code == 404
 
 
 @pytest.mark.parametrize(

@@ -21,7 +21,15 @@ from dash import dcc, html
 from photogeom.app.state import LabState, format_query, format_value
 from photogeom.sheets import Parameter, ParamValue, Sheet
 
-__all__ = ["control_row", "controls", "header", "menu", "page", "sheet_spec"]
+__all__ = [
+    "control_row",
+    "controls",
+    "header",
+    "menu",
+    "page",
+    "readout_tables",
+    "sheet_spec",
+]
 
 GRAPH_CONFIG: Any = {
     "displaylogo": False,
@@ -210,6 +218,7 @@ def page(
     messages: list[str],
     title: str,
     caption: str = "",
+    tables: list[dict[str, Any]] | None = None,
 ) -> html.Div:
     """The page of one sheet in one state; ``messages`` go to the message bar."""
     sheet = state.sheet
@@ -244,6 +253,9 @@ def page(
                         config=GRAPH_CONFIG,
                         className="pg-graph",
                     ),
+                    html.Div(
+                        readout_tables(tables or []), id="pg-readouts", className="pg-readouts"
+                    ),
                     html.P(caption, id="pg-caption", className="pg-caption"),
                 ],
             ),
@@ -256,6 +268,20 @@ def page(
             }
         ),
     )
+
+
+def readout_tables(panels: list[dict[str, Any]]) -> list[Any]:
+    """Read-out panels as HTML tables (``assets/lab.js`` renders the same structure)."""
+    out = []
+    for panel in panels:
+        tables = []
+        for t in panel["tables"]:
+            parts: list[Any] = [html.Caption(t["title"])] if t["title"] else []
+            parts.append(html.Thead(html.Tr([html.Th(c) for c in t["columns"]])))
+            parts.append(html.Tbody([html.Tr([html.Td(c) for c in row]) for row in t["rows"]]))
+            tables.append(html.Table(parts, className="pg-table"))
+        out.append(html.Div([html.H4(panel["title"]), *tables], className="pg-readout"))
+    return out
 
 
 def menu(sheets: tuple[Sheet, ...], current: str) -> list[Any]:

@@ -10,6 +10,7 @@ when the last one is drawn (one request in flight) and applies it with ``Plotly.
   ``title``, ``caption``), or status 400 and ``{"error": "one sentence"}``;
 - ``GET /api/export/<sheet>.<svg|pdf|png>?...``: the figure file (attachment);
 - ``GET /api/save/<sheet>?...``: the state as a JSON file (attachment);
+- ``GET /api/raster/<key>.png``: a raster of a recent frame (cached by the browser);
 - ``GET /api/sheets``: every sheet's declaration.
 """
 
@@ -38,13 +39,14 @@ from photogeom.app.state import (
     values_from_query,
 )
 from photogeom.core.errors import InputError, PhotogeomError
-from photogeom.render.plotly import figure_dict, frame_payload
+from photogeom.render.plotly import RASTERS, figure_dict, frame_payload, readouts
 from photogeom.sheets import Sheet
 
 __all__ = ["DEFAULT_SHEET", "create_app", "default_sheet", "draw_frame"]
 
 #: The sheet a newcomer sees first, when it exists (else the first in the menu).
 DEFAULT_SHEET = "perspective"
+RASTER_URL = "/api/raster/"
 ASSETS = Path(__file__).resolve().parent / "assets"
 log = logging.getLogger(__name__)
 
@@ -74,7 +76,7 @@ def draw_frame(sheet: Sheet, query: Any) -> bytes:
     """Parse a frame request strictly, draw the sheet and return the JSON payload."""
     values = values_from_query(sheet, query)
     drawing = sheet.draw(values)
-    return frame_payload(drawing)
+    return frame_payload(drawing, raster_url=RASTER_URL)
 
 
 def _attachment(body: bytes, filename: str, mimetype: str) -> Response:
@@ -132,6 +134,15 @@ def _register_api(app: Dash) -> None:
             return _json_error(_one_line(exc), 400)
         return _attachment(state_to_json(state), f"photogeom-{sheet.name}.json", "application/json")
 
+    @server.get("/api/raster/<key>.png")
+    def api_raster(key: str) -> Response:
+        png = RASTERS.get(key)
+        if png is None:
+            return _json_error(f"no raster {key!r} (it may have expired); redraw the sheet", 404)
+        response = Response(png, mimetype="image/png")
+        response.headers["Cache-Control"] = "public, max-age=86400, immutable"
+        return response
+
     @server.get("/api/sheets")
     def api_sheets() -> Response:
         body = orjson.dumps([sheet_spec(s) for s in registry.all_sheets()])
@@ -155,7 +166,7 @@ def render_page(pathname: str | None, search: str | None) -> tuple[Any, list[Any
             + "; ".join(bad)
             + "."
         )
-    figure, caption, title = None, "", sheet.title
+    figure, caption, title, tables = None, "", sheet.title, []
     try:
         drawing = sheet.draw(state.values)
     except PhotogeomError as exc:
@@ -167,10 +178,11 @@ def render_page(pathname: str | None, search: str | None) -> tuple[Any, list[Any
             drawing = None
             messages.append(f"The sheet cannot draw its defaults: {_one_line(exc2)}")
     if drawing is not None:
-        figure = figure_dict(drawing)
+        figure = figure_dict(drawing, with_readouts=False, raster_url=RASTER_URL)
+        tables = readouts(drawing)
         caption = drawing.caption
         title = drawing.title or sheet.title
-    content = page(state, figure, messages, title, caption)
+    content = page(state, figure, messages, title, caption, tables)
     return content, menu(registry.all_sheets(), sheet.name), f"{sheet.title} · photogeom lab"
 
 

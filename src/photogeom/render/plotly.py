@@ -17,15 +17,20 @@ The figure is built as dicts directly (not through graph_objects, which validate
 property and costs tens of milliseconds a frame). Every Polyline and Points item is one SVG
 ``scatter`` trace (WebGL ``scattergl`` is slower with software rendering, see DESIGN.md);
 each panel gets its own pair of axes placed on a grid; equal aspect uses ``scaleanchor``.
-Rasters become layout images, tables a ``table`` trace (read-out panels) or a monospaced
-annotation (tables inside a picture).
+Rasters become layout images (inline PNG, or a URL into :data:`RASTERS` for the lab),
+tables a ``table`` trace (read-out panels) or a monospaced annotation (tables inside a
+picture). The lab shows read-out panels as HTML tables instead (:func:`readouts`): a
+Plotly table costs about 25 ms a redraw.
 """
 
 from __future__ import annotations
 
 import base64
+import hashlib
 import io
 import math
+import threading
+from collections import OrderedDict
 from collections.abc import Mapping
 from typing import Any
 
@@ -40,10 +45,13 @@ from photogeom.sheets import Sheet
 
 __all__ = [
     "PANEL_HEIGHT",
+    "RASTERS",
+    "RasterStore",
     "figure",
     "figure_dict",
     "frame_payload",
     "grid_shape",
+    "readouts",
     "show",
 ]
 
@@ -163,12 +171,63 @@ def _label_trace(labels: list[Label], axes: tuple[str, str]) -> dict[str, Any]:
     }
 
 
-def _png_data_uri(image: NDArray[np.uint8]) -> str:
+class RasterStore:
+    """PNG encodings of rasters, keyed by a digest of their pixels (LRU, bounded).
+
+    Sheets often draw the same image frame after frame; encoding it once and sending its
+    URL (``/api/raster/<key>.png``) instead of a data URI keeps the frame payload small and
+    lets the browser cache the picture.
+    """
+
+    def __init__(self, capacity: int = 64) -> None:
+        self.capacity = capacity
+        self._png: OrderedDict[str, bytes] = OrderedDict()
+        self._lock = threading.Lock()
+
+    @staticmethod
+    def key(image: NDArray[np.uint8]) -> str:
+        pixels = np.ascontiguousarray(image)
+        digest = hashlib.blake2b(pixels.data, digest_size=16)
+        digest.update(repr((pixels.shape, pixels.dtype.str)).encode())
+        return digest.hexdigest()
+
+    def put(self, image: NDArray[np.uint8]) -> str:
+        """Encode (once) and keep the image; return its key."""
+        key = self.key(image)
+        with self._lock:
+            if key in self._png:
+                self._png.move_to_end(key)
+                return key
+        png = _encode_png(image)
+        with self._lock:
+            self._png[key] = png
+            while len(self._png) > self.capacity:
+                self._png.popitem(last=False)
+        return key
+
+    def get(self, key: str) -> bytes | None:
+        """The PNG bytes of a stored raster, or None when unknown (or evicted)."""
+        with self._lock:
+            return self._png.get(key)
+
+
+#: The rasters of recent frames, served by the lab at ``/api/raster/<key>.png``.
+RASTERS = RasterStore()
+
+
+def _encode_png(image: NDArray[np.uint8]) -> bytes:
     from PIL import Image  # lazy: only sheets with rasters pay for it
 
     buf = io.BytesIO()
     Image.fromarray(np.ascontiguousarray(image)).save(buf, format="PNG", compress_level=1)
-    return "data:image/png;base64," + base64.b64encode(buf.getvalue()).decode("ascii")
+    return buf.getvalue()
+
+
+def _png_data_uri(image: NDArray[np.uint8]) -> str:
+    png = RASTERS.get(RASTERS.put(image))
+    if png is None:  # evicted at once by other threads: encode directly
+        png = _encode_png(image)
+    return "data:image/png;base64," + base64.b64encode(png).decode("ascii")
 
 
 def _table_text(table: Table) -> str:
@@ -222,11 +281,43 @@ def _axis(panel: Panel, domain: list[float], label: str, rng: tuple[float, float
     return axis
 
 
-def _build(drawing: Drawing, *, compact: bool, title: bool) -> dict[str, Any]:
+def readouts(drawing: Drawing) -> list[dict[str, Any]]:
+    """The read-out panels of a drawing as plain data, for HTML tables in the lab.
+
+    Returns
+    -------
+    list of dict
+        ``{"key", "title", "tables": [{"title", "columns", "rows"}]}`` per read-out panel.
+    """
+    return [
+        {
+            "key": p.key,
+            "title": p.title,
+            "tables": [
+                {"title": t.title, "columns": list(t.columns), "rows": [list(r) for r in t.rows]}
+                for t in p.items
+                if isinstance(t, Table)
+            ],
+        }
+        for p in drawing.panels
+        if p.kind == "readout"
+    ]
+
+
+def _build(
+    drawing: Drawing,
+    *,
+    compact: bool,
+    title: bool,
+    with_readouts: bool = True,
+    raster_url: str | None = None,
+) -> dict[str, Any]:
     if not isinstance(drawing, Drawing):
         raise InputError(f"expected a photogeom Drawing, got {type(drawing).__name__}")
     coords = _Coords(compact)
     panels = drawing.panels
+    if not with_readouts:
+        panels = tuple(p for p in panels if p.kind != "readout")
     domains = _domains(len(panels))
     rows, _ = grid_shape(len(panels))
     data: list[dict[str, Any]] = []
@@ -306,7 +397,11 @@ def _build(drawing: Drawing, *, compact: bool, title: bool) -> dict[str, Any]:
                 xl, xr, yb, yt = (float(v) for v in item.extent)
                 images.append(
                     {
-                        "source": _png_data_uri(item.image),
+                        "source": (
+                            f"{raster_url}{RASTERS.put(item.image)}.png"
+                            if raster_url
+                            else _png_data_uri(item.image)
+                        ),
                         "xref": axes[0],
                         "yref": axes[1],
                         "x": xl,
@@ -358,7 +453,13 @@ def _build(drawing: Drawing, *, compact: bool, title: bool) -> dict[str, Any]:
     return {"data": data, "layout": layout}
 
 
-def figure_dict(drawing: Drawing, *, title: bool = False) -> dict[str, Any]:
+def figure_dict(
+    drawing: Drawing,
+    *,
+    title: bool = False,
+    with_readouts: bool = True,
+    raster_url: str | None = None,
+) -> dict[str, Any]:
     """The Drawing as a Plotly figure dict of plain Python lists.
 
     Parameters
@@ -368,25 +469,42 @@ def figure_dict(drawing: Drawing, *, title: bool = False) -> dict[str, Any]:
         :func:`grid_shape`), coordinates in the panel's own units.
     title : bool
         Put the drawing's title above the figure (the lab shows it in the page instead).
+    with_readouts : bool
+        Draw read-out panels as ``table`` traces (the lab shows them as HTML tables,
+        which redraw an order of magnitude faster, see :func:`readouts`).
+    raster_url : str, optional
+        Reference rasters as ``raster_url + key + ".png"`` (kept in :data:`RASTERS`)
+        instead of inline PNG data URIs.
 
     Returns
     -------
     dict
         ``{"data": [trace, ...], "layout": {...}}``; NaN separators are ``None``.
     """
-    return _build(drawing, compact=False, title=title)
+    return _build(
+        drawing, compact=False, title=title, with_readouts=with_readouts, raster_url=raster_url
+    )
 
 
-def frame_payload(drawing: Drawing, extra: Mapping[str, Any] | None = None) -> bytes:
+def frame_payload(
+    drawing: Drawing,
+    extra: Mapping[str, Any] | None = None,
+    *,
+    raster_url: str | None = "/api/raster/",
+) -> bytes:
     """The Drawing as compact JSON bytes for the lab's ``/api/frame`` endpoint.
 
     Coordinates are rounded to 1e-5 of each panel's span and NaN gaps written as
-    ``null``; ``extra`` entries (title, caption, the resolved values) are merged into the
-    top-level object beside ``data`` and ``layout``.
+    ``null``. Read-out panels are not drawn as traces but listed under ``"readouts"``
+    (see :func:`readouts`); rasters are referenced as ``raster_url + key + ".png"``
+    (kept in :data:`RASTERS`), or sent inline when ``raster_url`` is None. ``extra``
+    entries are merged into the top-level object beside ``data``, ``layout``,
+    ``title`` and ``caption``.
     """
-    fig = _build(drawing, compact=True, title=False)
+    fig = _build(drawing, compact=True, title=False, with_readouts=False, raster_url=raster_url)
     fig["title"] = drawing.title
     fig["caption"] = drawing.caption
+    fig["readouts"] = readouts(drawing)
     if extra:
         fig.update(extra)
     return orjson.dumps(fig, option=orjson.OPT_SERIALIZE_NUMPY)

@@ -272,6 +272,7 @@
           S.lastError = "";
           var cap = el("pg-caption"), title = el("pg-title");
           if (cap && cap.textContent !== j.caption) { cap.textContent = j.caption; }
+          showReadouts(j.readouts || []);
           if (title && j.title && title.textContent !== j.title) { title.textContent = j.title; }
           var m = el("pg-message");
           if (m && m.getAttribute("data-kind") === "error") {
@@ -286,6 +287,30 @@
         S.inflight = false;
         if (busy() || S.dirty) { setTimeout(pump, 0); }
       });
+  }
+
+  /* Read-out panels as HTML tables: the same structure as layout.readout_tables. */
+  function esc(t) {
+    return String(t).replace(/&/g, "&amp;").replace(/</g, "&lt;").replace(/>/g, "&gt;");
+  }
+
+  function showReadouts(panels) {
+    var node = el("pg-readouts");
+    if (!node) { return; }
+    var key = JSON.stringify(panels);
+    if (node.getAttribute("data-key") === key) { return; }
+    node.setAttribute("data-key", key);
+    node.innerHTML = panels.map(function (p) {
+      return "<div class=\"pg-readout\"><h4>" + esc(p.title) + "</h4>" +
+        p.tables.map(function (t) {
+          return "<table class=\"pg-table\">" +
+            (t.title ? "<caption>" + esc(t.title) + "</caption>" : "") +
+            "<thead><tr>" + t.columns.map(function (c) { return "<th>" + esc(c) + "</th>"; }).join("") +
+            "</tr></thead><tbody>" + t.rows.map(function (r) {
+              return "<tr>" + r.map(function (c) { return "<td>" + esc(c) + "</td>"; }).join("") + "</tr>";
+            }).join("") + "</tbody></table>";
+        }).join("") + "</div>";
+    }).join("");
   }
 
   function fail(text) {
