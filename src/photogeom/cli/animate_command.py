@@ -1,0 +1,70 @@
+"""``photogeom animate SHEET --param NAME --from A --to B --frames N --out FILE``: a movie."""
+
+from __future__ import annotations
+
+import argparse
+import re
+from typing import Any
+
+from photogeom.cli.sheet_options import add_set_option, parse_sets
+from photogeom.core.errors import InputError
+from photogeom.render.movie import MOVIE_FORMATS, write_movie
+from photogeom.sheets import get_sheet
+
+__all__ = ["register", "run"]
+
+
+def _size(text: str) -> tuple[int, int]:
+    m = re.fullmatch(r"\s*(\d+)\s*[xX]\s*(\d+)\s*", text)
+    if m is None:
+        raise argparse.ArgumentTypeError(f"size must be WIDTHxHEIGHT in pixels, got {text!r}")
+    return int(m.group(1)), int(m.group(2))
+
+
+def register(subparsers: Any) -> None:
+    """Add the ``animate`` subcommand."""
+    parser = subparsers.add_parser(
+        "animate",
+        help="write a movie (GIF or MP4) of a parameter sweep",
+        description="Sweep one parameter of SHEET from A to B over N frames and write "
+        f"{' or '.join(MOVIE_FORMATS)} (MP4: H.264 by imageio-ffmpeg), with a progress bar.",
+    )
+    parser.add_argument("sheet", help="sheet name (see `photogeom sheets`)")
+    parser.add_argument("--param", required=True, help="the parameter to sweep")
+    parser.add_argument("--from", dest="start", type=float, required=True, help="first value")
+    parser.add_argument("--to", dest="stop", type=float, required=True, help="last value")
+    parser.add_argument("--frames", type=int, required=True, help="number of frames")
+    parser.add_argument("--fps", type=float, default=12.0, help="frames per second (12)")
+    parser.add_argument(
+        "--size",
+        type=_size,
+        default=(1280, 720),
+        help="frame size WIDTHxHEIGHT in pixels (default 1280x720)",
+    )
+    add_set_option(parser)
+    parser.add_argument("--out", required=True, help="output file (.gif or .mp4)")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    parser.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    sheet = get_sheet(args.sheet)
+    fixed = parse_sets(sheet, args.sets)
+    if args.param in fixed:
+        raise InputError(f"--set {args.param}: the swept parameter cannot also be set")
+    width, height = args.size
+    path = write_movie(
+        sheet,
+        args.param,
+        args.start,
+        args.stop,
+        args.frames,
+        args.out,
+        fps=args.fps,
+        width=width,
+        height=height,
+        fixed=fixed,
+        progress=not args.quiet,
+    )
+    print(path)
+    return 0

@@ -1,0 +1,38 @@
+"""``photogeom render SHEET [--set name=value ...] --out FILE``: a slide-quality figure."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+from photogeom.cli.sheet_options import add_set_option, parse_sets
+from photogeom.core.errors import InputError
+from photogeom.render.matplotlib import FORMATS, save
+from photogeom.sheets import get_sheet
+
+__all__ = ["register", "run"]
+
+
+def register(subparsers: Any) -> None:
+    """Add the ``render`` subcommand."""
+    parser = subparsers.add_parser(
+        "render",
+        help="write a sheet as SVG, PDF or PNG",
+        description="Draw SHEET for the given parameters and write it as a 16:9 figure: "
+        f"{', '.join(FORMATS)} by the extension of --out (SVG and PDF are vector).",
+    )
+    parser.add_argument("sheet", help="sheet name (see `photogeom sheets`)")
+    add_set_option(parser)
+    parser.add_argument("--out", required=True, help="output file (.svg, .pdf or .png)")
+    parser.add_argument("--dpi", type=float, default=150.0, help="PNG resolution (default 150)")
+    parser.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    sheet = get_sheet(args.sheet)
+    values = parse_sets(sheet, args.sets)
+    if not 10.0 <= args.dpi <= 1200.0:
+        raise InputError(f"--dpi: expected 10 to 1200, got {args.dpi:g}")
+    path = save(sheet.draw(values), args.out, dpi=args.dpi)
+    print(path)
+    return 0

@@ -1,0 +1,58 @@
+"""Options shared by ``photogeom render`` and ``photogeom animate``: ``--set name=value``."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+from photogeom.core.errors import InputError
+from photogeom.sheets import Parameter, Sheet
+
+__all__ = ["add_set_option", "parameter_record", "parse_sets"]
+
+
+def add_set_option(parser: Any) -> None:
+    """Add the repeatable ``--set NAME=VALUE`` option."""
+    parser.add_argument(
+        "--set",
+        dest="sets",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="set a parameter (repeatable); `photogeom sheets` lists them",
+    )
+
+
+def parse_sets(sheet: Sheet, items: Sequence[str]) -> dict[str, object]:
+    """``["view_kappa=40", "clip=off"]`` -> checked values; InputError names a bad item."""
+    values: dict[str, object] = {}
+    for item in items:
+        name, sep, value = item.partition("=")
+        if not sep or not name.strip():
+            raise InputError(f"--set {item!r}: expected NAME=VALUE")
+        name = name.strip()
+        values[name] = sheet.parameter(name).coerce(value.strip())
+    return values
+
+
+def _number(x: float) -> float | None:
+    return None if math.isinf(x) else x
+
+
+def parameter_record(p: Parameter) -> dict[str, object]:
+    """One parameter as a JSON-ready dict (infinite bounds as null)."""
+    return {
+        "name": p.name,
+        "label": p.label,
+        "kind": p.kind,
+        "unit": p.unit,
+        "default": p.default,
+        "minimum": _number(p.minimum) if p.numeric else None,
+        "maximum": _number(p.maximum) if p.numeric else None,
+        "increment": p.increment if p.numeric else None,
+        "wrap": p.wrap,
+        "choices": list(p.choices),
+        "group": p.group,
+        "help": p.help,
+    }

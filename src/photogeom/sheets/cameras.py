@@ -1,0 +1,308 @@
+"""Sheet "cameras": one or two frame cameras above the object (seed 001, "Camera(s) above
+the object").
+
+parameters -> scene (3-D polylines) -> frame cameras (projection with clipping) and the
+view camera -> Drawing. The overview shows the object, its vertical projection onto a
+horizontal plane, each camera's projection centre and square image frame joined to it, and
+the image of the object drawn in each (enlarged) image plane; one image panel per camera
+shows the photo in photo coordinates (mm) with its frame. Nothing is cut at the frame:
+points outside it stay visible, as in the seed, to show coverage errors.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+import numpy as np
+from numpy.typing import NDArray
+
+from photogeom.core.camera import FrameCamera, project_polylines
+from photogeom.core.rotation import matrix_from_opk
+from photogeom.drawing import Drawing, Panel, Points, Polyline, Style, Table
+from photogeom.scenes import Scene, get_scene
+from photogeom.sheets.base import Parameter, ParamValue, Sheet
+from photogeom.sheets.viewing import LayerSpec, overview_panel, scene_layers, view_parameters
+
+__all__ = ["CAMERA_COLORS", "SHEET", "camera_from_params", "draw", "frame_corners", "overlap"]
+
+FloatArray = NDArray[np.float64]
+SCENES = ("dtm", "box", "buildings", "landscape")
+CAMERA_COLORS = ("#d62728", "#2ca02c")
+#: Aerial defaults: a wide-angle camera (c = 153 mm, 230 mm frame) 900 m above the DTM's
+#: mean height, base 540 m: a vertical stereo pair with 60 % forward overlap.
+HEIGHT = 970.0
+BASE = 540.0
+
+
+def _camera_parameters(i: int, x0: float) -> tuple[Parameter, ...]:
+    g = f"camera {i}"
+    p = f"cam{i}_"
+    return (
+        Parameter(
+            p + "c", f"camera {i}: principal distance c", 153.0, "mm", 10.0, 2000.0, 1.0, group=g
+        ),
+        Parameter(
+            p + "xh", f"camera {i}: principal point x_h", 0.0, "mm", -200.0, 200.0, 1.0, group=g
+        ),
+        Parameter(
+            p + "yh", f"camera {i}: principal point y_h", 0.0, "mm", -200.0, 200.0, 1.0, group=g
+        ),
+        Parameter(
+            p + "frame",
+            f"camera {i}: frame size",
+            230.0,
+            "mm",
+            1.0,
+            1000.0,
+            5.0,
+            group=g,
+            help="Side of the square image frame.",
+        ),
+        Parameter(p + "x0", f"camera {i}: X0", x0, "m", -1e5, 1e5, 10.0, group=g),
+        Parameter(p + "y0", f"camera {i}: Y0", 0.0, "m", -1e5, 1e5, 10.0, group=g),
+        Parameter(p + "z0", f"camera {i}: Z0", HEIGHT, "m", -1e5, 1e5, 10.0, group=g),
+        Parameter(
+            p + "omega", f"camera {i}: omega", 0.0, "deg", -180.0, 180.0, 1.0, group=g, wrap=True
+        ),
+        Parameter(
+            p + "phi", f"camera {i}: phi", 0.0, "deg", -180.0, 180.0, 1.0, group=g, wrap=True
+        ),
+        Parameter(
+            p + "kappa", f"camera {i}: kappa", 0.0, "deg", -180.0, 180.0, 1.0, group=g, wrap=True
+        ),
+    )
+
+
+def camera_from_params(params: Mapping[str, ParamValue], i: int) -> FrameCamera:
+    """Camera ``i`` (1 or 2) from the sheet's parameters: photo coordinates in mm, object
+    in metres (R = R_omega R_phi R_kappa, angles given in degrees)."""
+    p = f"cam{i}_"
+    opk = np.radians(
+        [float(params[p + "omega"]), float(params[p + "phi"]), float(params[p + "kappa"])]
+    )
+    return FrameCamera(
+        float(params[p + "c"]),
+        [float(params[p + "x0"]), float(params[p + "y0"]), float(params[p + "z0"])],
+        matrix_from_opk(opk),
+        (float(params[p + "xh"]), float(params[p + "yh"])),
+    )
+
+
+def frame_corners(camera: FrameCamera, frame: float) -> FloatArray:
+    """The square frame's corners (4, 2) in photo coordinates (mm), centred on the
+    fiducial centre (0, 0)."""
+    h = frame / 2
+    return np.array([[-h, -h], [h, -h], [h, h], [-h, h]])
+
+
+def _in_plane(camera: FrameCamera, xy: FloatArray, scale: float) -> FloatArray:
+    """Photo points (N, 2) in mm placed on the positive image plane drawn ``scale`` times
+    enlarged: X0 + scale/1000 * R (x - x_h, y - y_h, -c), metres; NaN rows stay NaN."""
+    v = np.empty((len(xy), 3))
+    v[:, :2] = xy - camera.principal_point
+    v[:, 2] = -float(camera.principal_distance)
+    return camera.projection_centre + (scale / 1000.0) * (v @ camera.rotation.T)
+
+
+def _footprint(camera: FrameCamera, frame: float, height: float) -> FloatArray | None:
+    """The frame's corners on the plane Z = height (4, 2), or None if a corner ray does not
+    reach it downwards in front of the camera."""
+    d = camera.ray_directions(frame_corners(camera, frame))
+    dz = d[:, 2]
+    t = (height - camera.projection_centre[2]) / np.where(dz == 0.0, np.nan, dz)
+    if not np.all(np.isfinite(t)) or np.any(t <= 0.0):
+        return None
+    return (camera.projection_centre + t[:, None] * d)[:, :2]
+
+
+def _clip_polygon(subject: FloatArray, clipper: FloatArray) -> FloatArray:
+    """Sutherland-Hodgman: the part of polygon ``subject`` (N, 2) inside the convex
+    polygon ``clipper`` (4, 2), both counter-clockwise."""
+    out = subject
+    for a, b in zip(clipper, np.roll(clipper, -1, axis=0), strict=True):
+        if len(out) == 0:
+            break
+        e = b - a
+        side = e[0] * (out[:, 1] - a[1]) - e[1] * (out[:, 0] - a[0])  # > 0: inside
+        nxt = np.roll(out, -1, axis=0)
+        side_n = np.roll(side, -1)
+        pts = []
+        for p, q, sp, sq in zip(out, nxt, side, side_n, strict=True):
+            if sp >= 0:
+                pts.append(p)
+            if (sp >= 0) != (sq >= 0):
+                pts.append(p + (sp / (sp - sq)) * (q - p))
+        out = np.array(pts).reshape(-1, 2)
+    return out
+
+
+def _area(poly: FloatArray) -> float:
+    if len(poly) < 3:
+        return 0.0
+    x, y = poly[:, 0], poly[:, 1]
+    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)))
+
+
+def _ccw(poly: FloatArray) -> FloatArray:
+    return poly if _area(poly) >= 0 else poly[::-1]
+
+
+def overlap(
+    cams: tuple[FrameCamera, FrameCamera], frames: tuple[float, float], height: float
+) -> float | None:
+    """Stereo overlap: the area common to both footprints on Z = height divided by the
+    first footprint's area (0..1), or None if a footprint is unbounded."""
+    fa = _footprint(cams[0], frames[0], height)
+    fb = _footprint(cams[1], frames[1], height)
+    if fa is None or fb is None:
+        return None
+    a, b = _ccw(fa), _ccw(fb)
+    return _area(_clip_polygon(a, b)) / _area(a)
+
+
+def _vertical_projection(scene: Scene, height: float) -> FloatArray:
+    lines = np.concatenate([layer.lines for layer in scene.layers if layer.role != "base"])
+    out = lines.copy()
+    out[:, 2] = np.where(np.isnan(lines[:, 2]), np.nan, height)
+    return out
+
+
+def draw(params: Mapping[str, ParamValue]) -> Drawing:
+    """Overview, one image panel per camera and a read-out."""
+    scene = get_scene(str(params["scene"]))
+    n = int(params["n_cameras"])
+    clip = bool(params["clip"])
+    k = float(params["plane_scale"])
+    cams = [camera_from_params(params, i) for i in range(1, n + 1)]
+    frames = [float(params[f"cam{i}_frame"]) for i in range(1, n + 1)]
+    object_lines = np.concatenate(
+        [np.vstack([layer.lines, np.full((1, 3), np.nan)]) for layer in scene.layers]
+    )[:-1]
+    base_z = scene.centre[2] + float(params["plane_height"])
+    layers: list[LayerSpec] = [
+        (
+            _vertical_projection(scene, base_z),
+            Style(color="#b0b0b0", width=0.8),
+            "vertical projection",
+        ),
+        *scene_layers(scene),
+    ]
+    image_panels = []
+    for i, (cam, frame, color) in enumerate(zip(cams, frames, CAMERA_COLORS, strict=False), 1):
+        corners = frame_corners(cam, frame)
+        ring = np.vstack([corners, corners[:1]])
+        frame3d = _in_plane(cam, ring, k)
+        X0 = cam.projection_centre
+        rays = np.concatenate([np.vstack([X0, c, np.full(3, np.nan)]) for c in frame3d[:4]])
+        img = project_polylines(cam, object_lines, clip=clip)
+        layers += [
+            (
+                np.vstack([frame3d, np.full((1, 3), np.nan), rays[:-1]]),
+                Style(color=color, width=1.4),
+                f"camera {i}",
+            ),
+            (_in_plane(cam, img, k), Style(color=color, width=0.8), f"image {i}"),
+            (
+                X0[None],
+                Style(color=color, marker="circle", width=0.0, size=7),
+                f"projection centre {i}",
+            ),
+        ]
+        h = 0.8 * frame
+        cam_c = float(cam.principal_distance)
+        image_panels.append(
+            Panel(
+                key=f"image_{i}",
+                title=f"Camera {i}, c = {cam_c:.1f} mm",
+                kind="image",
+                items=(
+                    Polyline(ring, Style(color=color, width=1.6), "frame"),
+                    Polyline(img, Style(color="#1f4e79", width=0.6), "object"),
+                    Points(
+                        cam.principal_point[None],
+                        Style(color=color, marker="cross", width=0.0, size=9),
+                        "principal point",
+                    ),
+                ),
+                x_label="x [mm]",
+                y_label="y [mm]",
+                x_range=(-h, h),
+                y_range=(-h, h),
+            )
+        )
+    centre = scene.centre + np.array([0.0, 0.0, 0.4 * scene.size])
+    title = f"{scene.title} and {n} camera{'s' if n > 1 else ''}"
+    overview = overview_panel(params, layers, centre=centre, size=1.5 * scene.size, title=title)
+    rows = [("image planes drawn", f"{k:,.0f} x enlarged")]
+    for i, cam in enumerate(cams, 1):
+        H = float(cam.projection_centre[2] - scene.centre[2])
+        rows.append(
+            (
+                f"camera {i} scale at mean height",
+                f"1 : {1000 * H / float(cam.principal_distance):,.0f}",
+            )
+        )
+    if n == 2:
+        ov = overlap((cams[0], cams[1]), (frames[0], frames[1]), float(scene.centre[2]))
+        rows.append(("overlap at mean height", "n/a" if ov is None else f"{100 * ov:.0f} %"))
+    readout = Panel(
+        key="readout",
+        title="Cameras",
+        kind="readout",
+        frame=False,
+        items=(Table(("quantity", "value"), tuple(rows), "Cameras"),),
+    )
+    caption = (
+        f"{'Two frame cameras' if n == 2 else 'A frame camera'} above the object, as in "
+        "Grabmaier's spreadsheets (seed 001). Each image frame is drawn as a square in "
+        f"the image plane, {k:,.0f} times enlarged (1 mm of the photo = {k / 1000:g} m in "
+        "the overview), with its corners joined to the projection centre; the image of the "
+        "object is drawn in that plane, where the rays cross it. The grey grid is the "
+        "vertical projection of the object onto a horizontal plane. The image panels show "
+        "each photo in photo coordinates (mm); nothing is cut at the frame, so tilts that "
+        "move the object out of the frame show as lines outside it (coverage errors)."
+    )
+    return Drawing(
+        title="Cameras above the object", panels=(overview, *image_panels, readout), caption=caption
+    )
+
+
+SHEET = Sheet(
+    name="cameras",
+    title="Cameras above the object",
+    summary="One or two frame cameras imaging the object; the images in object space and "
+    "in photo coordinates (seed 001).",
+    parameters=(
+        Parameter("scene", "object", "dtm", kind="choice", choices=SCENES, group="object"),
+        Parameter(
+            "n_cameras", "number of cameras", 2.0, "", 1.0, 2.0, 1.0, kind="int", group="object"
+        ),
+        Parameter(
+            "plane_scale",
+            "image planes drawn enlarged",
+            1200.0,
+            "x",
+            1.0,
+            1e5,
+            100.0,
+            group="object",
+            help="The image plane in the overview, enlarged k times.",
+        ),
+        Parameter(
+            "plane_height",
+            "projection plane below the centre",
+            -150.0,
+            "m",
+            -1e5,
+            1e5,
+            10.0,
+            group="object",
+            help="Height of the horizontal plane, relative to the object's centre.",
+        ),
+        *_camera_parameters(1, -BASE / 2),
+        *_camera_parameters(2, BASE / 2),
+        *view_parameters(view_kappa=25.0, view_omega=-20.0, view_distance=2.2, view_size=120.0),
+    ),
+    draw_function=draw,
+    order=20,
+)
