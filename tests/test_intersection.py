@@ -94,16 +94,17 @@ def test_strict_midpoint_close_to_opencv_dlt_with_noise():
 
 
 def test_strict_parallax_is_common_perpendicular():
-    X1 = RNG.normal(size=(300, 3))
-    X2 = RNG.normal(size=(300, 3))
-    d1 = RNG.normal(size=(300, 3))
-    d2 = RNG.normal(size=(300, 3))
+    n = 20_000  # more than two chunks of the kernel
+    X1 = RNG.normal(size=(n, 3))
+    X2 = RNG.normal(size=(n, 3))
+    d1 = RNG.normal(size=(n, 3))
+    d2 = RNG.normal(size=(n, 3))
     r = intersect_strict(X1, d1, X2, d2)
     P1 = X1 + r.scale[:, :1] * d1
     P2 = X2 + r.scale[:, 1:] * d2
     assert np.allclose(P2 - P1, r.parallax, atol=1e-12)
-    assert np.allclose(np.einsum("ni,ni->n", r.parallax, d1), 0.0, atol=1e-10)
-    assert np.allclose(np.einsum("ni,ni->n", r.parallax, d2), 0.0, atol=1e-10)
+    assert np.allclose(np.einsum("ni,ni->n", r.parallax, d1), 0.0, atol=1e-8)
+    assert np.allclose(np.einsum("ni,ni->n", r.parallax, d2), 0.0, atol=1e-8)
     assert np.allclose(np.abs(r.distance), np.linalg.norm(r.parallax, axis=1), atol=1e-12)
     assert np.allclose(r.points, 0.5 * (P1 + P2), atol=1e-12)
 

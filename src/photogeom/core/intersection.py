@@ -129,6 +129,13 @@ def _rays(
     return X1, d1, X2, d2
 
 
+def _flat(a: FloatArray, m: int) -> FloatArray:
+    """The (m, 3) rows of a broadcast ray array; a single repeated vector stays (1, 3)."""
+    if a.ndim > 1 and all(st == 0 for st in a.strides[:-1]):
+        return np.ascontiguousarray(a.reshape(-1, 3)[:1])  # a view: reshape does not copy
+    return np.ascontiguousarray(a).reshape(m, 3)
+
+
 def _status(parallel: NDArray[np.bool_], t1: FloatArray, t2: FloatArray) -> NDArray[np.uint8]:
     status = np.where(parallel, PARALLEL, OK).astype(np.uint8)
     with np.errstate(invalid="ignore"):
@@ -171,35 +178,88 @@ def intersect_strict(
     """
     X1, d1, X2, d2 = _rays(centre1, direction1, centre2, direction2)
     tol = float(as_positive(parallel_tolerance, "parallel_tolerance"))
-    # Component arrays: contiguous 1-D arithmetic is several times faster than np.cross.
-    u1, v1, w1 = d1[..., 0], d1[..., 1], d1[..., 2]
-    u2, v2, w2 = d2[..., 0], d2[..., 1], d2[..., 2]
-    bu, bv, bw = X2[..., 0] - X1[..., 0], X2[..., 1] - X1[..., 1], X2[..., 2] - X1[..., 2]
+    shape = X1.shape
+    m = int(np.prod(shape[:-1], dtype=np.int64))
+    flat = [_flat(a, m) for a in (X1, d1, X2, d2)]
+    points: FloatArray = np.empty((m, 3))
+    parallax: FloatArray = np.empty((m, 3))
+    distance: FloatArray = np.empty(m)
+    scale: FloatArray = np.empty((m, 2))
+    parallel: NDArray[np.bool_] = np.empty(m, dtype=bool)
+    fX1, fd1, fX2, fd2 = flat
+    # Chunks small enough for the temporaries to stay in the CPU cache.
+    for i0 in range(0, m, CHUNK):
+        i1 = min(i0 + CHUNK, m)
+        _strict_kernel(_rows(fX1, i0, i1), _rows(fd1, i0, i1), _rows(fX2, i0, i1),
+                       _rows(fd2, i0, i1), tol * tol, points[i0:i1], parallax[i0:i1],
+                       distance[i0:i1], scale[i0:i1], parallel[i0:i1])  # fmt: skip
+    lead = shape[:-1]
+    scale = scale.reshape(*lead, 2)
+    parallel = parallel.reshape(lead)
+    parallax = parallax.reshape(shape)
+    return Intersection(
+        points=points.reshape(shape),
+        parallax=parallax,
+        distance=distance.reshape(lead),
+        y_parallax=parallax[..., 1],
+        scale=scale,
+        status=_status(parallel, scale[..., 0], scale[..., 1]),
+        method="strict",
+    )
+
+
+#: Rays per chunk of the strict kernel (temporaries of 64 kB).
+CHUNK = 8192
+
+
+def _rows(a: FloatArray, i0: int, i1: int) -> FloatArray:
+    return a if len(a) == 1 else a[i0:i1]
+
+
+def _strict_kernel(
+    X1: FloatArray,
+    d1: FloatArray,
+    X2: FloatArray,
+    d2: FloatArray,
+    tol2: float,
+    points: FloatArray,
+    parallax: FloatArray,
+    distance: FloatArray,
+    scale: FloatArray,
+    parallel: NDArray[np.bool_],
+) -> None:
+    """Eq. (4) on one chunk of (n, 3) rows (centres may be (1, 3)); writes the outputs."""
+    u1, v1, w1 = d1[:, 0], d1[:, 1], d1[:, 2]
+    u2, v2, w2 = d2[:, 0], d2[:, 1], d2[:, 2]
+    bu = X2[:, 0] - X1[:, 0]
+    bv = X2[:, 1] - X1[:, 1]
+    bw = X2[:, 2] - X1[:, 2]
     # n = d1 x d2: the direction of the common perpendicular, eq. (4)'s (v1 w2 - w1 v2, ...)
     nu = v1 * w2 - w1 * v2
     nv = w1 * u2 - u1 * w2
     nw = u1 * v2 - v1 * u2
     nn = nu * nu + nv * nv + nw * nw
-    parallel = nn <= (tol * tol) * (u1 * u1 + v1 * v1 + w1 * w1) * (u2 * u2 + v2 * v2 + w2 * w2)
+    aa = u1 * u1 + v1 * v1 + w1 * w1
+    cc = u2 * u2 + v2 * v2 + w2 * w2
+    np.less_equal(nn, tol2 * aa * cc, out=parallel)
     inv = np.divide(1.0, nn, out=np.full_like(nn, np.nan), where=~parallel)
-    # t1 = (b x d2) . n / |n|^2 and t2 = (b x d1) . n / |n|^2
-    t1 = ((bv * w2 - bw * v2) * nu + (bw * u2 - bu * w2) * nv + (bu * v2 - bv * u2) * nw) * inv
-    t2 = ((bv * w1 - bw * v1) * nu + (bw * u1 - bu * w1) * nv + (bu * v1 - bv * u1) * nw) * inv
-    t3 = (bu * nu + bv * nv + bw * nw) * inv
-    P1 = X1 + t1[..., None] * d1
-    P2 = X2 + t2[..., None] * d2
-    points = 0.5 * (P1 + P2)
-    parallax = P2 - P1  # = t3 n, the perpendicular from ray 1 to ray 2
-    distance = t3 * np.sqrt(nn)
-    return Intersection(
-        points=points,
-        parallax=parallax,
-        distance=distance,
-        y_parallax=parallax[..., 1],
-        scale=np.stack([t1, t2], axis=-1),
-        status=_status(parallel, t1, t2),
-        method="strict",
-    )
+    # With ab = d1.d2, e1 = b.d1, e2 = b.d2 (Lagrange: |n|^2 = aa cc - ab^2), Cramer's rule
+    # for eq. (4) gives t1 = (b x d2).n / |n|^2 = (cc e1 - ab e2) / |n|^2 and
+    # t2 = (b x d1).n / |n|^2 = (ab e1 - aa e2) / |n|^2.
+    ab = u1 * u2 + v1 * v2 + w1 * w2
+    e1 = bu * u1 + bv * v1 + bw * w1
+    e2 = bu * u2 + bv * v2 + bw * w2
+    t1 = (cc * e1 - ab * e2) * inv
+    t2 = (ab * e1 - aa * e2) * inv
+    scale[:, 0] = t1
+    scale[:, 1] = t2
+    P1 = X1 + t1[:, None] * d1
+    P2 = X2 + t2[:, None] * d2
+    np.subtract(P2, P1, out=parallax)  # = t3 n, the perpendicular from ray 1 to ray 2
+    np.add(P1, P2, out=points)
+    points *= 0.5
+    # signed length t3 |n| = (b . n) / |n|
+    np.multiply((bu * nu + bv * nv + bw * nw), np.sqrt(inv), out=distance)
 
 
 def intersect_simplified(
