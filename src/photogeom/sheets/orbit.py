@@ -63,8 +63,8 @@ G_TIME, G_EARTH, G_ORBIT, G_SENSOR, G_SHOW = "time", "globe", "orbit", "sensor",
 def _view_params() -> tuple[Parameter, ...]:
     # The view offsets of the shared view group step by 10 m: on a globe we need 100 km.
     out = []
-    for p in view_parameters(view_kappa=35.0, view_omega=-20.0, view_distance=3.0,
-                             view_size=60.0):  # fmt: skip
+    for p in view_parameters(view_kappa=35.0, view_omega=-20.0, view_distance=2.5,
+                             view_size=100.0):  # fmt: skip
         if p.name in ("view_u", "view_v", "view_w"):
             p = replace(p, unit="km", minimum=-50_000.0, maximum=50_000.0, increment=100.0,
                         help="View point M = Earth's centre + (U, V, W), km.")  # fmt: skip
@@ -200,7 +200,7 @@ def draw(params: Mapping[str, ParamValue]) -> Drawing:
     line_ef, line_hit = swath_footprint(orbit, np.array([t]), fwd, side, swath, 21)
 
     # --- overview: inertial frame at time t -------------------------------------------
-    size = 2.0 * float(np.linalg.norm(sat))
+    size = 2.8 * float(np.linalg.norm(sat))  # the orbit fills about 70 % of the panel
     centre = (0.0, 0.0, 0.0)
     view = {**params}
     for k in ("view_u", "view_v", "view_w"):
