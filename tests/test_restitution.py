@@ -1,0 +1,167 @@
+"""The restitution sheet: errors give the parallaxes the collinearity equations predict, the
+exercise's hidden errors are removed by hand and by least squares, unsuitable and critical
+configurations are said and flagged."""
+
+import numpy as np
+import pytest
+
+from photogeom.core import DegenerateConfigurationError, InputError
+from photogeom.core.rotation import matrix_from_opk
+from photogeom.drawing import Points, Polyline
+from photogeom.sheets import get_sheet
+from photogeom.sheets.restitution import hidden_errors, restitution_state
+
+SHEET = get_sheet("restitution")
+
+
+def state(**values):
+    return restitution_state(SHEET.resolve(values))
+
+
+def test_without_errors_the_object_is_restituted_exactly():
+    for method in ("simplified", "strict"):
+        st = state(method=method)
+        for lines, result, seen in st.lines:
+            assert seen[~np.isnan(lines).any(axis=1)].all()
+            ok = seen & result.ok
+            assert ok[seen].all()
+            assert np.allclose(result.points[ok], lines[ok], atol=1e-6)  # 1 µm
+        assert np.abs(st.gruber_result.y_parallax).max() < 1e-6
+        assert np.abs(st.gruber_image_py).max() < 1e-9  # mm
+
+
+@pytest.mark.parametrize("d_omega", [0.05, -0.2])
+def test_omega_error_gives_the_collinearity_y_parallax(d_omega):
+    """Default pair = normal case (vertical axes, base along X). Camera 2 restituted with an
+    omega error reads (x, y) as the ray R_omega (x, y, -c); the true camera images it at
+    (x', y') = -c (R_omega p)_xy / (R_omega p)_z; the simplified intersection then gives
+    h = B c / (x1 - x') below the cameras and p_y = h (y' - y1) / c."""
+    st = state(method="simplified", err2_omega=d_omega)
+    cam1, cam2 = st.originals
+    c = float(cam1.principal_distance)
+    B = float(cam2.projection_centre[0] - cam1.projection_centre[0])
+    X = st.gruber
+    xy1, xy2 = cam1.project(X), cam2.project(X)
+    q = np.column_stack([xy2, np.full(6, -c)]) @ matrix_from_opk([np.radians(d_omega), 0, 0]).T
+    xp, yp = -c * q[:, 0] / q[:, 2], -c * q[:, 1] / q[:, 2]
+    h = B * c / (xy1[:, 0] - xp)
+    assert np.allclose(st.gruber_result.points[:, 2], cam1.projection_centre[2] - h, atol=1e-6)
+    assert np.allclose(st.gruber_result.y_parallax, h * (yp - xy1[:, 1]) / c, atol=1e-6)
+    # first order: every von Gruber point gets about h / c * (c + y^2 / c) d_omega
+    assert np.all(np.sign(st.gruber_result.y_parallax) == np.sign(d_omega))
+
+
+def test_every_parameter_has_an_error_that_moves_the_restitution():
+    base = state()
+    names = [p.name for p in SHEET.parameters if p.name.startswith("err")]
+    assert len(names) == 18  # 9 per camera: X0 Y0 Z0 omega phi kappa c x_h y_h
+    for name in names:
+        value = 0.5 if name.endswith(("omega", "phi", "kappa", "c", "xh", "yh")) else 5.0
+        moved = state(**{name: value})
+        diff = np.nanmax(np.abs(moved.points_result.points - base.points_result.points))
+        assert diff > 0.01, name  # metres
+
+
+@pytest.mark.parametrize("pair", ["dependent", "independent"])
+def test_exercise_hidden_errors_removed_by_hand_and_by_least_squares(pair):
+    st = state(mode="exercise", pair=pair, exercise_seed=7)
+    assert len(st.hidden) == 5
+    assert np.abs(st.gruber_result.y_parallax).max() > 0.5  # the hidden errors show (m)
+    assert st.hidden == hidden_errors(7, pair, 540.0)
+    # the student turns the knobs to minus the hidden errors: the parallaxes vanish
+    fixed = state(
+        mode="exercise", pair=pair, exercise_seed=7, **{k: -v for k, v in st.hidden.items()}
+    )
+    assert np.abs(fixed.gruber_result.y_parallax).max() < 1e-6
+    # least squares finds the same corrections
+    solved = state(mode="exercise", pair=pair, exercise_seed=7, solve=True)
+    ro = solved.solution
+    assert ro is not None and ro.pair == pair
+    assert np.abs(solved.gruber_result.y_parallax).max() < 1e-6
+    expected = [-v for v in st.hidden.values()]
+    got = [
+        c if n in ("by", "bz") else np.degrees(c)
+        for n, c in zip(ro.names, ro.corrections, strict=True)
+    ]
+    assert np.allclose(got, expected, atol=1e-6)
+    # reveal lists them; without reveal they stay hidden
+    shown = SHEET.draw({"mode": "exercise", "pair": pair, "reveal": True, "exercise_seed": 7})
+    hidden = SHEET.draw({"mode": "exercise", "pair": pair, "exercise_seed": 7})
+    text = repr(shown.panel("readout").items[0].rows)
+    assert all(name in text for name in st.hidden)
+    assert not any(name in repr(hidden.panel("readout").items[0].rows) for name in st.hidden)
+    assert "hold Q" in hidden.caption
+
+
+def test_solve_leaves_the_parallaxes_of_an_interior_error():
+    before = np.abs(state(err2_c=3.0).gruber_image_py).max()
+    st = state(solve=True, err2_c=3.0)
+    assert st.solution is not None
+    # a wrong principal distance cannot be absorbed by the five elements: the least squares
+    # reduce the y-parallaxes (about y dc / c = 2 mm at the corners) but leave a remainder
+    after = np.abs(st.gruber_image_py).max()
+    assert before > 1.0 and 1e-3 < after < 0.1 * before  # mm in the image
+
+
+def test_simplified_method_says_when_it_does_not_suit():
+    d = SHEET.draw({"method": "simplified", "cam2_x0": -270.0, "cam2_y0": 540.0})
+    assert "base in V direction" in d.caption
+    rows = dict(d.panel("readout").items[0].rows)
+    assert "does not suit" in rows["suitability"]
+    horizontal = SHEET.draw(
+        {"method": "simplified", "cam1_omega": 90.0, "cam2_omega": 90.0, "scene": "box"}
+    )
+    assert "horizontal camera axis" in horizontal.caption
+    assert "suits" in dict(SHEET.draw().panel("readout").items[0].rows)["suitability"]
+    # the dependent pair cannot fix the scale with bx = 0: solve says so instead of failing
+    d = SHEET.draw({"solve": True, "cam2_x0": -270.0, "cam2_y0": 540.0})
+    assert "bx is zero" in dict(d.panel("readout").items[0].rows)["least squares"]
+
+
+def _finite(panel, name):
+    items = [it for it in panel.items if it.name == name]
+    pts = np.concatenate([it.points for it in items])
+    return pts[~np.isnan(pts).any(axis=1)]
+
+
+def test_critical_cases_are_flagged_not_drawn_as_wild_lines():
+    # restitution camera 1 turned to look up: every intersection lies behind it
+    st = state(err1_omega=180.0)
+    flags = np.concatenate([r.status[s] for _, r, s in st.lines])
+    assert np.all(flags != 0)
+    d = SHEET.draw({"err1_omega": 180.0})
+    ov = d.panel("overview")
+    assert any(isinstance(it, Points) and it.name.startswith("flagged") for it in ov.items)
+    assert len(_finite(ov, "restituted object")) == 0
+    # a 1 cm base: the rays meet at far less than 0.5 degrees
+    st = state(cam2_x0=-269.99)
+    assert all((r.status[s] & 1).all() for _, r, s in st.lines)
+    d = SHEET.draw({"cam2_x0": -269.99, "err2_omega": 0.3})
+    ov = d.panel("overview")
+    assert len(_finite(ov, "restituted object")) == 0
+    S = float(SHEET.resolve({})["view_size"])
+    for it in ov.items:
+        if isinstance(it, Polyline | Points):
+            xy = it.points[~np.isnan(it.points).any(axis=1)]
+            assert np.all(np.abs(xy) < 20 * S), it.name  # nothing runs off to infinity
+
+
+def test_bad_input():
+    with pytest.raises(InputError, match="valid choices are simplified, strict"):
+        SHEET.draw({"method": "midpoint"})
+    with pytest.raises(InputError, match="no parameter"):
+        SHEET.draw({"err3_omega": 1.0})
+    with pytest.raises(DegenerateConfigurationError, match="principal distance"):
+        SHEET.draw({"cam1_c": 50.0, "err1_c": -60.0})
+
+
+def test_drawing_layout():
+    d = SHEET.draw({"err2_phi": 0.1})
+    assert [p.key for p in d.panels] == ["overview", "gruber", "readout"]
+    table = d.panel("gruber").items[0]
+    assert [r[0] for r in table.rows] == ["1", "2", "3", "4", "5", "6"]
+    names = {it.name for it in d.panel("overview").items}
+    for expected in ("original object", "restituted object", "original cameras",
+                     "restitution cameras", "von Gruber points"):  # fmt: skip
+        assert expected in names
+    assert any(n.startswith("parallaxes x") for n in names)
