@@ -1,12 +1,15 @@
 """The sheets grid_transform, resampling and geocentric: what they draw is the geometry."""
 
 import numpy as np
+import pymap3d
 import pytest
 
 from photogeom.core.transform2d import warp
 from photogeom.sheets import get_sheet
+from photogeom.sheets.geocentric import local_frame
 from photogeom.sheets.grid_transform import transform_from_params
 from photogeom.sheets.resampling import crop_transform, image
+from photogeom.sheets.viewing import view_camera
 
 
 # -- grid_transform ---------------------------------------------------------------------------
@@ -86,3 +89,66 @@ def test_crop_transform_maps_the_crop_centre_to_the_middle():
     t = crop_transform(params)
     half = (int(params["crop"]) - 1) / 2
     assert np.allclose(t([params["crop_c"], params["crop_r"]]), [half, half])
+
+
+# -- geocentric -------------------------------------------------------------------------------
+def _ours_layer(drawing, name):
+    return next(i for i in drawing.panel("overview").items if i.name == name).points
+
+
+@pytest.mark.parametrize("ellipsoid", [False, True])
+def test_geocentric_local_frame_against_pymap3d(ellipsoid):
+
+    sheet = get_sheet("geocentric")
+    params = sheet.resolve(
+        {"latitude": -33.0, "longitude": 151.0, "radius": 3000.0, "ellipsoid": ellipsoid}
+    )
+    origin, axes, ell = local_frame(params)
+    pm = pymap3d.Ellipsoid(ell.semi_major_axis, ell.semi_minor_axis)
+    ref = pymap3d.geodetic2ecef(-33.0, 151.0, 0.0, ell=pm)
+    assert np.allclose(origin, ref, atol=1e-6)  # 1 µm
+    for k, enu in enumerate(np.eye(3) * 1000.0):  # 1 km along east, north, up
+        tip = pymap3d.enu2ecef(*enu, -33.0, 151.0, 0.0, ell=pm)
+        assert np.allclose(origin + 1000.0 * axes[k], tip, atol=1e-6)
+
+
+def test_geocentric_drawing_geometry():
+    sheet = get_sheet("geocentric")
+    params = sheet.defaults()
+    d = sheet.draw(params)
+    radius = 1000.0 * float(params["radius"])
+    cam = view_camera(params, centre=(0, 0, 0), size=2.2 * radius)
+    # the geocentric axes end 10 % beyond the radius
+    outside = _ours_layer(d, "geocentric axes")
+    tips = cam.project(1.1 * radius * np.eye(3))
+    assert np.allclose(outside[[1, 4, 7]], tips, atol=1e-9)
+    # the local axes are as long as the square's sides; the square is horizontal
+    origin, axes, _ = local_frame(params)
+    side = 1000.0 * float(params["square"])
+    east = _ours_layer(d, "east")
+    assert np.allclose(east[1], cam.project((origin + side * axes[0])[None])[0], atol=1e-9)
+    square = _ours_layer(d, "horizontal square")
+    corners = (
+        origin + 0.5 * side * np.array([[-1, -1], [1, -1], [1, 1], [-1, 1], [-1, -1]]) @ axes[:2]
+    )
+    assert np.allclose(square, cam.project(corners), atol=1e-9)
+    assert np.allclose((corners - origin) @ axes[2], 0.0, atol=1e-6)
+    # the read-out: WGS84 ECEF of the origin, as pymap3d computes it (1 mm: 3 decimals)
+    x, y, z = pymap3d.geodetic2ecef(float(params["latitude"]), float(params["longitude"]), 0.0)
+    rows = dict(d.panel("readout").items[0].rows)
+    assert float(rows["ECEF X (WGS84)"].split()[0].replace(",", "")) == pytest.approx(x, abs=1e-3)
+    assert float(rows["ECEF Y"].split()[0].replace(",", "")) == pytest.approx(y, abs=1e-3)
+    assert float(rows["ECEF Z"].split()[0].replace(",", "")) == pytest.approx(z, abs=1e-3)
+
+
+def test_frame_times_are_measured_elsewhere_but_defaults_draw():
+    # speed lives in benchmarks/geodesy_resampling.py; here every sheet draws its defaults
+    # and a few extreme values without error
+    for name, extremes in (
+        ("geocentric", {"latitude": 90.0, "ellipsoid": True, "exaggeration": 150.0}),
+        ("grid_transform", {"transform": "projective", "a8": 0.2, "a9": 0.2}),
+        ("resampling", {"zoom": 20.0, "crop_c": 0.0, "crop_r": 511.0, "shear": 1.0}),
+    ):
+        sheet = get_sheet(name)
+        assert sheet.draw().panels
+        assert sheet.draw(extremes).panels
