@@ -97,10 +97,20 @@ def _segments(*pairs: tuple[FloatArray, FloatArray]) -> FloatArray:
     return np.concatenate(parts[:-1])
 
 
+def _squeeze(lines: FloatArray) -> FloatArray:
+    """Drop repeated, leading and trailing NaN rows (fewer points for the renderer)."""
+    gap = np.isnan(lines[:, 0])
+    keep = ~gap | np.concatenate([[False], ~gap[:-1]])
+    out = lines[keep]
+    while len(out) and np.isnan(out[-1, 0]):
+        out = out[:-1]
+    return out
+
+
 def _front_back(
     lines: FloatArray, eye: FloatArray, radius: float, style: Style, name: str
 ) -> list[LayerSpec]:
-    front, back = split_front_back(lines, eye, radius)
+    front, back = (_squeeze(p) for p in split_front_back(lines, eye, radius))
     hidden = replace(style, dash="dot", opacity=0.45, width=max(0.6, style.width * 0.6))
     return [(front, style, name), (back, hidden, f"{name} (hidden)")]
 
