@@ -191,7 +191,7 @@ PARAMETERS = (
               group="right camera error",
               help="The common perpendiculars (parallax vectors) are drawn this many times "
               "longer."),
-    *view_parameters(view_kappa=25.0, view_omega=-20.0, view_distance=2.0, view_size=160.0),
+    *view_parameters(view_kappa=30.0, view_omega=-20.0, view_distance=2.0, view_size=150.0),
 )  # fmt: skip
 
 #: The reconstruction's centre and size (metres) for the view camera, fixed so that the
@@ -249,7 +249,7 @@ def draw(params: Mapping[str, ParamValue]) -> Drawing:
         colors = _depth_colour(1.0 - (depth - lo) / max(hi - lo, 1e-9))
     else:
         colors = rec.colors[rec.ok]
-    layers = _binned_layers(pts, colors, 3.0)
+    layers = _binned_layers(pts, colors, 2.0)
     k = float(params["exaggeration"])
     has_error = any(e != 0.0 for e in rot)
     if has_error and k > 0.0:
@@ -268,15 +268,15 @@ def draw(params: Mapping[str, ParamValue]) -> Drawing:
     gap_max = float(np.linalg.norm(rec.parallax[rec.ok], axis=1).max(initial=0.0))
     Z = FOCAL * BASELINE / (rec.disparity + DOFFS)
     rows = (
-        ("focal length f", f"{FOCAL:.3f} px"),
-        ("principal point (u0, v0)", f"{PRINCIPAL_POINT[0]:.3f}, {PRINCIPAL_POINT[1]:.3f} px"),
-        ("principal point offset dx", f"{DOFFS:.3f} px"),
+        ("f", f"{FOCAL:.3f} px"),
+        ("u0, v0", f"{PRINCIPAL_POINT[0]:.3f}, {PRINCIPAL_POINT[1]:.3f} px"),
+        ("dx (doffs)", f"{DOFFS:.3f} px"),
         ("baseline B", f"{1000 * BASELINE:.3f} mm"),
-        ("points restituted", f"{int(rec.ok.sum()):,} of {len(rec.ok):,}"),
+        ("points", f"{int(rec.ok.sum()):,} of {len(rec.ok):,}"),
         ("depth f B / (d + dx)", f"{Z.min():.2f} to {Z.max():.2f} m"),
-        ("y-parallax rms / max", f"{np.sqrt(np.mean(py**2)) if len(py) else 0.0:.3f} / "
+        ("y-parallax rms/max", f"{np.sqrt(np.mean(py**2)) if len(py) else 0.0:.3f} / "
                                  f"{np.abs(py).max(initial=0.0):.3f} px"),
-        ("rays missing each other, max", f"{1000 * gap_max:.1f} mm"),
+        ("ray gap max", f"{1000 * gap_max:.1f} mm"),
     )  # fmt: skip
     readout = Panel(key="readout", title="Calibration and restitution", kind="readout",
                     items=(Table(("quantity", "value"), rows, "Motorcycle pair"),))  # fmt: skip
