@@ -1,0 +1,361 @@
+"""``photogeom orient``: van den Heuvel's (1997) orientation from a parallelogram.
+
+``photogeom orient INPUT.json`` prints the result JSON (DESIGN.md) on stdout;
+``photogeom orient --batch IN.csv --out OUT.csv`` (CSV or Parquet, by extension) solves
+one problem per row with a per-row status. The batch columns are listed in
+:data:`INPUT_COLUMNS` / :data:`OUTPUT_COLUMNS` and in docs/parallelogram.md. All file I/O
+of the solver lives here, not in the core.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from photogeom.core.errors import InputError
+from photogeom.orient import from_json, orient_parallelogram
+
+__all__ = [
+    "INPUT_COLUMNS",
+    "OUTPUT_COLUMNS",
+    "read_table",
+    "register",
+    "run",
+    "solve_table",
+    "write_table",
+]
+
+#: Batch input columns. Required: u1..v4. Optional (empty cell = unknown / default):
+#: id (copied through), u0, v0 (principal point; required for frame pixel), focal_length
+#: (empty: estimated from --shape), sigma, X1, Y1, Z1, ..., X4, Y4, Z4 (object coordinates).
+INPUT_COLUMNS = (
+    ["id"]
+    + [f"{a}{i}" for i in range(1, 5) for a in "uv"]
+    + ["u0", "v0", "focal_length", "sigma"]
+    + [f"{a}{i}" for i in range(1, 5) for a in "XYZ"]
+)
+_CORNERS = [f"{a}{i}" for i in range(1, 5) for a in "uv"]
+_OBJECT = [f"{a}{i}" for i in range(1, 5) for a in "XYZ"]
+
+#: Batch output columns (exterior orientation columns only when object coordinates are
+#: given; sd_* are standard deviations from the refinement's covariances).
+OUTPUT_COLUMNS = (
+    ["id", "status", "message"]
+    + ["d1", "d2", "d3", "d4"]
+    + [f"m{i}{a}" for i in range(1, 5) for a in "xyz"]
+    + ["width_height_ratio", "angle_deg", "focal_length", "focal_length_source"]
+    + ["rect_statistic", "rect_p_value", "rect_accepted"]
+    + ["X0", "Y0", "Z0", "omega_deg", "phi_deg", "kappa_deg", "scale"]
+    + ["sd_width_height_ratio", "sd_angle_deg", "sd_focal_length", "warnings"]
+)
+
+_BATCH_HELP = f"""\
+batch input columns (CSV header or Parquet names): {", ".join(INPUT_COLUMNS)}.
+u1..v4 are required; an empty focal_length is estimated from --shape; empty X/Y/Z are
+unknown object coordinates. Output columns: {", ".join(OUTPUT_COLUMNS)}.
+status is ok, invalid_input or degenerate; message says why."""
+
+_PROGRESS_ROWS = 20_000  # show a progress bar from this many rows (or on a TTY)
+_CHUNK = 5_000
+
+
+def register(subparsers: Any) -> None:
+    """Add the ``orient`` subcommand."""
+    parser = subparsers.add_parser(
+        "orient",
+        help="exterior orientation from the four image corners of a parallelogram",
+        description="Direct exterior orientation from a parallelogram (van den Heuvel 1997). "
+        "INPUT.json holds the fields of DESIGN.md (image_points, frame, principal_point, "
+        "focal_length, shape, object_points, sigma, alpha, second_image); the result JSON "
+        "is printed on stdout.",
+        epilog=_BATCH_HELP,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("input", nargs="?", help="input JSON file ('-' for stdin)")
+    parser.add_argument("--batch", metavar="IN", help="batch table (.csv or .parquet)")
+    parser.add_argument("--out", metavar="OUT", help="batch output table (.csv or .parquet)")
+    parser.add_argument(
+        "--shape",
+        default="parallelogram",
+        help="batch: parallelogram, rectangle or ratio=R (default parallelogram)",
+    )
+    parser.add_argument("--frame", default="pixel", choices=("pixel", "photo"), help="batch")
+    parser.add_argument("--alpha", type=float, default=0.05, help="batch: test level (0.05)")
+    parser.add_argument("--no-refine", action="store_true", help="skip the refinement")
+    parser.add_argument("--quiet", action="store_true", help="batch: no progress bar")
+    parser.add_argument("--indent", type=int, default=2, help="JSON indent (2)")
+    parser.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the subcommand; errors are PhotogeomErrors (exit 2 in the dispatcher)."""
+    if args.batch is not None:
+        if args.out is None:
+            raise InputError("--out: required with --batch")
+        if args.input is not None:
+            raise InputError("give either INPUT.json or --batch IN, not both")
+        table = read_table(args.batch)
+        out = solve_table(
+            table,
+            shape=_shape_option(args.shape),
+            frame=args.frame,
+            alpha=args.alpha,
+            refine=not args.no_refine,
+            progress=None if not args.quiet else False,
+        )
+        write_table(out, args.out)
+        return 0
+    if args.input is None:
+        raise InputError("give INPUT.json (or --batch IN --out OUT)")
+    text = sys.stdin.read() if args.input == "-" else Path(args.input).read_text("utf-8")
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise InputError(
+            f"{args.input}: not valid JSON ({exc.msg} at line {exc.lineno}, column {exc.colno})"
+        ) from None
+    kwargs = from_json(data)
+    if args.no_refine:
+        kwargs["refine"] = False
+    result = orient_parallelogram(**kwargs)
+    print(json.dumps(result.to_json(), indent=args.indent, allow_nan=False))
+    return 0
+
+
+def _shape_option(text: str) -> Any:
+    if text in ("parallelogram", "rectangle"):
+        return text
+    if text.startswith("ratio="):
+        try:
+            r = float(text[6:])
+        except ValueError:
+            r = float("nan")
+        if not (r > 0 and math.isfinite(r)):
+            raise InputError(f"--shape: ratio=R needs a positive number, got {text[6:]!r}")
+        return {"width_height_ratio": r}
+    raise InputError(f"--shape: expected parallelogram, rectangle or ratio=R, got {text!r}")
+
+
+# --------------------------------------------------------------------------------------
+# tables
+# --------------------------------------------------------------------------------------
+def _kind(path: str) -> str:
+    suffix = Path(path).suffix.lower()
+    if suffix == ".csv":
+        return "csv"
+    if suffix in (".parquet", ".pq"):
+        return "parquet"
+    raise InputError(f"{path}: unknown table type {suffix!r}; use .csv or .parquet")
+
+
+def read_table(path: str) -> dict[str, list[Any]]:
+    """Columns of a CSV (header row) or Parquet file as lists (CSV cells as str)."""
+    if _kind(path) == "parquet":
+        import pyarrow.parquet as pq
+
+        try:
+            return pq.read_table(path).to_pydict()
+        except (OSError, ValueError) as exc:
+            if isinstance(exc, FileNotFoundError):
+                raise
+            raise InputError(f"{path}: not a readable Parquet file ({exc})") from None
+    with open(path, newline="", encoding="utf-8") as f:
+        reader = csv.reader(f)
+        try:
+            header = next(reader)
+        except StopIteration:
+            raise InputError(f"{path}: empty file, expected a header row") from None
+        rows = list(reader)
+    header = [h.strip() for h in header]
+    cols: dict[str, list[Any]] = {h: [] for h in header}
+    for n, row in enumerate(rows, start=2):
+        if len(row) != len(header):
+            raise InputError(f"{path}: line {n} has {len(row)} cells, the header {len(header)}")
+        for h, v in zip(header, row, strict=True):
+            cols[h].append(v)
+    return cols
+
+
+def write_table(columns: dict[str, list[Any]], path: str) -> None:
+    """Write columns (lists of equal length) as CSV or Parquet, by extension."""
+    if _kind(path) == "parquet":
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        pq.write_table(pa.table(columns), path)
+        return
+    names = list(columns)
+    n = len(next(iter(columns.values()))) if columns else 0
+    with open(path, "w", newline="", encoding="utf-8") as f:
+        w = csv.writer(f)
+        w.writerow(names)
+        for i in range(n):
+            w.writerow(["" if _missing(columns[k][i]) else columns[k][i] for k in names])
+
+
+def _missing(v: Any) -> bool:
+    return v is None or (isinstance(v, float) and math.isnan(v))
+
+
+def _numbers(values: list[Any], name: str) -> np.ndarray:
+    out = np.empty(len(values))
+    for i, v in enumerate(values):
+        if v is None or (isinstance(v, str) and v.strip() == ""):
+            out[i] = np.nan
+            continue
+        try:
+            out[i] = float(v)
+        except (TypeError, ValueError):
+            raise InputError(f"column {name}, row {i + 1}: not a number: {v!r}") from None
+    return out
+
+
+def solve_table(
+    table: dict[str, list[Any]],
+    *,
+    shape: Any = "parallelogram",
+    frame: str = "pixel",
+    alpha: float = 0.05,
+    refine: bool = True,
+    progress: bool | None = None,
+) -> dict[str, list[Any]]:
+    """Solve one problem per row; returns the output columns (OUTPUT_COLUMNS order).
+
+    ``progress``: None shows a tqdm bar on stderr for long runs or a TTY; False never.
+    """
+    missing = [c for c in _CORNERS if c not in table]
+    if missing:
+        raise InputError(f"batch: missing column {missing[0]}; required columns are u1..v4")
+    unknown = [c for c in table if c not in INPUT_COLUMNS]
+    if unknown:
+        raise InputError(
+            f"batch: unknown column {unknown[0]!r}; valid columns are {', '.join(INPUT_COLUMNS)}"
+        )
+    n = len(table[_CORNERS[0]])
+    uv = np.stack([_numbers(table[c], c) for c in _CORNERS], -1).reshape(n, 4, 2)
+    col = {c: _numbers(table[c], c) for c in ("u0", "v0", "focal_length", "sigma") if c in table}
+    if frame == "pixel" and ("u0" not in col or "v0" not in col):
+        raise InputError("batch: columns u0 and v0 are required with frame pixel")
+    pp = np.stack([col["u0"], col["v0"]], -1) if "u0" in col and "v0" in col else np.zeros((n, 2))
+    focal = col.get("focal_length", np.full(n, np.nan))
+    sigma = col.get("sigma", np.full(n, np.nan))
+    sigma = np.where(np.isnan(sigma), 1.0, sigma)
+    obj = None
+    if any(c in table for c in _OBJECT):
+        obj = np.stack(
+            [_numbers(table[c], c) if c in table else np.full(n, np.nan) for c in _OBJECT], -1
+        ).reshape(n, 4, 3)
+    out: dict[str, list[Any]] = {c: [None] * n for c in OUTPUT_COLUMNS}
+    out["id"] = list(table["id"]) if "id" in table else list(range(1, n + 1))
+    show = progress if progress is not None else (n >= _PROGRESS_ROWS or sys.stderr.isatty())
+    bar = None
+    if show and n:
+        from tqdm import tqdm
+
+        bar = tqdm(total=n, unit="problem", file=sys.stderr, desc="photogeom orient")
+    given = np.isfinite(focal)
+    for start in range(0, n, _CHUNK):
+        rows = np.arange(start, min(n, start + _CHUNK))
+        for sel in (rows[given[rows]], rows[~given[rows]]):
+            if sel.size:
+                _solve_rows(out, sel, uv, pp, focal, sigma, obj, shape, frame, alpha, refine)
+        if bar is not None:
+            bar.update(rows.size)
+    if bar is not None:
+        bar.close()
+    if obj is None:
+        for c in ("X0", "Y0", "Z0", "omega_deg", "phi_deg", "kappa_deg", "scale"):
+            del out[c]
+    return out
+
+
+def _bad_sigma_rows(sigma: np.ndarray) -> np.ndarray:
+    return ~(sigma > 0) | ~np.isfinite(sigma)
+
+
+def _solve_rows(
+    out: dict[str, list[Any]],
+    sel: np.ndarray,
+    uv: np.ndarray,
+    pp: np.ndarray,
+    focal: np.ndarray,
+    sigma: np.ndarray,
+    obj: np.ndarray | None,
+    shape: Any,
+    frame: str,
+    alpha: float,
+    refine: bool,
+) -> None:
+    bad_sigma = _bad_sigma_rows(sigma[sel])
+    bad_pp = ~np.all(np.isfinite(pp[sel]), axis=-1)
+    bad_f = np.isfinite(focal[sel]) & ~(focal[sel] > 0)
+    for mask, msg in (
+        (bad_sigma, "sigma: must be positive"),
+        (bad_pp, "principal_point: u0 and v0 must be numbers"),
+        (bad_f, "focal_length: must be positive"),
+    ):
+        for i in sel[mask]:
+            if out["status"][i] is None:
+                out["status"][i], out["message"][i] = "invalid_input", msg
+    keep = sel[~(bad_sigma | bad_pp | bad_f)]
+    if keep.size == 0:
+        return
+    f = focal[keep]
+    given = bool(np.isfinite(f[0]))
+    if not given and shape == "parallelogram":
+        for i in keep:
+            out["status"][i] = "invalid_input"
+            out["message"][i] = "focal_length: required unless --shape is rectangle or ratio=R"
+        return
+    res = orient_parallelogram(
+        uv[keep],
+        frame=frame,
+        principal_point=pp[keep],
+        focal_length=f if given else None,
+        shape=shape,
+        object_points=None if obj is None else obj[keep],
+        sigma=sigma[keep],
+        alpha=alpha,
+        refine=refine,
+        errors="status",
+    )
+
+    def put(name: str, values: np.ndarray) -> None:
+        col = out[name]
+        for i, v in zip(keep, values.tolist(), strict=True):
+            col[i] = None if isinstance(v, float) and math.isnan(v) else v
+
+    put("status", res.status)
+    put("message", res.message)
+    for k in range(4):
+        put(f"d{k + 1}", res.distances[:, k])
+        for a, axis in enumerate("xyz"):
+            put(f"m{k + 1}{axis}", res.model_points[:, k, a])
+    put("width_height_ratio", res.width_height_ratio)
+    put("angle_deg", res.angle_deg)
+    put("focal_length", res.focal_length)
+    put("focal_length_source", np.full(keep.size, res.focal_length_source))
+    if res.rectangularity is not None:
+        ok = res.status == "ok"
+        put("rect_statistic", res.rectangularity["statistic"])
+        put("rect_p_value", res.rectangularity["p_value"])
+        accepted = np.asarray(res.rectangularity["accepted"], dtype=object)
+        put("rect_accepted", np.where(ok, accepted, None))
+    eo = res.exterior_orientation
+    if eo is not None:
+        for a, name in enumerate(("X0", "Y0", "Z0")):
+            put(name, eo["projection_centre"][:, a])
+        for a, name in enumerate(("omega_deg", "phi_deg", "kappa_deg")):
+            put(name, eo["omega_phi_kappa_deg"][:, a])
+        put("scale", eo["scale"])
+    for key in ("width_height_ratio", "angle_deg", "focal_length"):
+        if key in res.covariance:
+            put(f"sd_{key}", np.sqrt(res.covariance[key]))
+    put("warnings", np.array(["; ".join(w) for w in res.warnings], dtype=object))

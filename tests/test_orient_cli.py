@@ -1,0 +1,130 @@
+"""``photogeom orient``: JSON in/out, exit code 2 with one stderr line, batch tables."""
+
+import csv
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+
+from pg_cases import random_cases
+from photogeom.cli import main
+from photogeom.cli.orient_command import OUTPUT_COLUMNS, read_table, solve_table
+from photogeom.core.camera import photo_to_pixel
+
+EXAMPLE = Path(__file__).resolve().parent.parent / "examples" / "facade_known_focal.json"
+PP = (640.0, 480.0)
+SCRIPT = "import sys; from photogeom.cli import main; sys.exit(main())"
+
+
+def _bad(argv, capsys, message):
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Traceback" not in err, err
+    assert message in err, err
+
+
+def test_console_script_prints_json():
+    proc = subprocess.run(
+        [sys.executable, "-c", SCRIPT, "orient", str(EXAMPLE)],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads(proc.stdout)["distances"][0] == 1.0
+
+
+def test_bad_inputs_exit_2_with_one_line(tmp_path, capsys):
+    good = json.loads(EXAMPLE.read_text())
+    cases = {
+        "not json": ("{", "not valid JSON"),
+        "list": ("[1]", "expected a JSON object"),
+        "field": (json.dumps(good | {"colour": 1}), "unknown field 'colour'"),
+        "focal": (json.dumps(good | {"focal_length": -1}), "focal_length"),
+        "line": (
+            json.dumps(good | {"image_points": [[0, 0], [1, 0], [2, 0], [0, 1]]}),
+            "one line",
+        ),
+        "behind": (
+            json.dumps(good | {"image_points": [[0, 0], [400, 0], [100, 100], [0, 400]]}),
+            "behind the camera",
+        ),
+        "datum": (
+            json.dumps(good | {"object_points": [[0, 0, 0], [8, 0, 0], [None] * 3, [None] * 3]}),
+            "at least 7",
+        ),
+        "nan": ('{"image_points": [[NaN, 1], [2, 3], [4, 5], [6, 7]]}', "image_points"),
+    }
+    for name, (text, message) in cases.items():
+        path = tmp_path / f"{name}.json"
+        path.write_text(text)
+        _bad(["orient", str(path)], capsys, message)
+    _bad(["orient", str(tmp_path / "missing.json")], capsys, "No such file")
+    _bad(["orient"], capsys, "give INPUT.json")
+
+
+def _write_csv(path, rows, header):
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(header)
+        w.writerows(rows)
+
+
+@pytest.mark.parametrize("ext", ["csv", "parquet"])
+def test_batch_round_trip(tmp_path, ext, capsys):
+    case = random_cases(np.random.default_rng(31), 30, rectangle=True)
+    uv = photo_to_pixel(case.photo_points, PP).reshape(30, 8)
+    header = ["id"] + [f"{a}{i}" for i in range(1, 5) for a in "uv"]
+    header += ["u0", "v0", "focal_length", "sigma"]
+    header += [f"{a}{i}" for i in range(1, 5) for a in "XYZ"]
+    rows = []
+    for n in range(30):
+        f = "" if n % 3 == 0 else str(float(case.focal_length[n]))  # every third: estimated
+        obj = [str(v) for v in case.object_points[n].ravel().tolist()]
+        obj[9:] = ["", "", ""]  # P4 unknown
+        rows.append([f"p{n}", *map(str, uv[n].tolist()), *map(repr, PP), f, "0.5", *obj])
+    rows[5][1] = "abc"  # not a number -> whole batch refused
+    src = tmp_path / "in.csv"
+    _write_csv(src, rows, header)
+    _bad(["orient", "--batch", str(src), "--out", str(tmp_path / f"o.{ext}")], capsys, "u1")
+    rows[5][1] = ""  # an empty corner -> that row's status
+    rows[7][1:9] = ["0", "0", "1", "0", "2", "0", "0", "1"]  # collinear
+    _write_csv(src, rows, header)
+    out = tmp_path / f"out.{ext}"
+    argv = ["orient", "--batch", str(src), "--out", str(out), "--shape", "rectangle", "--quiet"]
+    assert main(argv) == 0, capsys.readouterr().err
+    table = read_table(str(out)) if ext == "csv" else pq.read_table(out).to_pydict()
+    assert list(table) == OUTPUT_COLUMNS
+    status = table["status"]
+    assert status[5] == "invalid_input" and status[7] == "degenerate"
+    assert "one line" in table["message"][7]
+    good = [n for n in range(30) if n not in (5, 7)]
+    assert all(status[n] == "ok" for n in good)
+    f = np.array([float(table["focal_length"][n]) for n in good])
+    np.testing.assert_allclose(f, case.focal_length[good], rtol=1e-9)
+    X0 = np.array([[float(table[k][n]) for k in ("X0", "Y0", "Z0")] for n in good])
+    np.testing.assert_allclose(X0, case.projection_centre[good], atol=1e-7)  # m
+    assert table["id"][0] == "p0"
+
+
+def test_solve_table_checks_columns():
+    from photogeom.core.errors import InputError
+
+    with pytest.raises(InputError, match="missing column u1"):
+        solve_table({"v1": [1.0]})
+    cols = {f"{a}{i}": [0.0] for i in range(1, 5) for a in "uv"}
+    with pytest.raises(InputError, match="unknown column 'w'"):
+        solve_table(cols | {"w": [1]})
+    with pytest.raises(InputError, match="u0 and v0"):
+        solve_table(cols)
+
+
+def test_help_lists_the_columns(capsys):
+    with pytest.raises(SystemExit):
+        main(["orient", "--help"])
+    text = capsys.readouterr().out
+    assert "focal_length" in text and "rect_p_value" in text and "status" in text
