@@ -343,11 +343,13 @@ def _solve_rows(
     put("focal_length", res.focal_length)
     put("focal_length_source", np.full(keep.size, res.focal_length_source))
     if res.rectangularity is not None:
-        ok = res.status == "ok"
         put("rect_statistic", res.rectangularity["statistic"])
         put("rect_p_value", res.rectangularity["p_value"])
-        accepted = np.asarray(res.rectangularity["accepted"], dtype=object)
-        put("rect_accepted", np.where(ok, accepted, None))
+        accepted = [
+            bool(a) if s == "ok" else None
+            for a, s in zip(res.rectangularity["accepted"], res.status, strict=True)
+        ]
+        put("rect_accepted", np.array(accepted, dtype=object))
     eo = res.exterior_orientation
     if eo is not None:
         for a, name in enumerate(("X0", "Y0", "Z0")):
