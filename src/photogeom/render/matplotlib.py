@@ -38,7 +38,7 @@ __all__ = ["FORMATS", "SLIDE_SIZE", "figure", "save", "to_rgb"]
 #: The file formats :func:`save` writes, by extension.
 FORMATS = (".svg", ".pdf", ".png")
 #: Figure size in inches (16:9).
-SLIDE_SIZE = (13.333, 7.5)
+SLIDE_SIZE = (16 * 7.5 / 9, 7.5)
 _DASH = {"solid": "-", "dash": "--", "dot": ":", "dashdot": "-."}
 _MARKER = {"circle": "o", "square": "s", "cross": "+", "x": "x", "diamond": "D", "triangle-up": "^"}
 _RC: Any = {
