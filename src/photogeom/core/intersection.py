@@ -383,6 +383,21 @@ def simplified_unsuitability(
     return ""
 
 
+def _ray_directions(camera: FrameCamera, xy: FloatArray) -> FloatArray:
+    """Eq. (2), ``R (x - x_h, y - y_h, -c)``; one matrix product for a single camera."""
+    if camera.rotation.ndim != 2 or xy.ndim != 2:
+        return camera.ray_directions(xy)
+    R = camera.rotation
+    x = xy[:, 0] - camera.principal_point[0]
+    y = xy[:, 1] - camera.principal_point[1]
+    c = float(camera.principal_distance)
+    out = np.empty((len(xy), 3))
+    for k in range(3):  # three rows of R, each over all points
+        np.add(R[k, 0] * x, R[k, 1] * y, out=out[:, k])
+        out[:, k] -= c * R[k, 2]
+    return out
+
+
 def intersect_cameras(
     camera1: FrameCamera,
     photo1: ArrayLike,
@@ -420,8 +435,8 @@ def intersect_cameras(
             f"photo1 and photo2: expected the same number of points, got {xy1.shape[-2]} "
             f"and {xy2.shape[-2]}"
         )
-    d1 = camera1.ray_directions(xy1)  # eq. (2)
-    d2 = camera2.ray_directions(xy2)
+    d1 = _ray_directions(camera1, xy1)  # eq. (2)
+    d2 = _ray_directions(camera2, xy2)
     X1 = camera1.projection_centre[..., None, :]
     X2 = camera2.projection_centre[..., None, :]
     if method == "strict":
