@@ -674,8 +674,10 @@ def _refine(
             batch.warnings[i].append("refinement did not converge; direct solution reported")
         use = idx[conv]
         sel = np.flatnonzero(conv)
-        model[use] = sol.model_points[sel]
-        distances[use] = sol.distances[sel]
+        # renormalise exactly: distances[0] == 1 and |P1| == 1 (DESIGN.md)
+        mp = sol.model_points[sel]
+        model[use] = mp / np.linalg.norm(mp[:, :1], axis=-1, keepdims=True)
+        distances[use] = sol.distances[sel] / sol.distances[sel][:, :1]
         whr[use] = sol.width_height_ratio[sel]
         ang[use] = sol.angle_deg[sel]
         c[use] = sol.focal_length[sel]
@@ -699,8 +701,6 @@ def _refine(
                     fill: Any = False if arr.dtype == bool else np.nan
                     second[k] = np.full((n, *arr.shape[1:]), fill, dtype=arr.dtype)
                 second[k][use] = arr[sel]
-    if rect is not None:
-        pass  # the test stays the direct one of eq. (20) on the observations
     return covariance, second
 
 
