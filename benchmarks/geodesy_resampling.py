@@ -29,6 +29,18 @@ def best(fn: Callable[[], object], repeat: int = 5) -> float:
     return min(times)
 
 
+def paired(
+    ours: Callable[[], object], peer: Callable[[], object], repeat: int = 7
+) -> tuple[float, float]:
+    """Best times of ``ours`` and ``peer``, run alternately (a shared machine's load then
+    weighs on both alike)."""
+    a, b = [], []
+    for _ in range(repeat):
+        a.append(best(ours, 1))
+        b.append(best(peer, 1))
+    return min(a), min(b)
+
+
 def report(what: str, ours: float, peer: float, peer_name: str, goal: str, ok: bool) -> None:
     print(
         f"{what:<58} photogeom {ours * 1e3:8.1f} ms  {peer_name} {peer * 1e3:8.1f} ms  "
@@ -44,9 +56,9 @@ def geodesy() -> None:
     h = rng.uniform(-100.0, 9000.0, n)
     origin = np.array([0.91, 0.087, 40.0])
     g = np.stack([lat, lon, h], -1)
-    ours = best(lambda: geodetic_to_enu(g, origin))
-    theirs = best(
-        lambda: pymap3d.geodetic2enu(lat, lon, h, origin[0], origin[1], origin[2], deg=False)
+    ours, theirs = paired(
+        lambda: geodetic_to_enu(g, origin),
+        lambda: pymap3d.geodetic2enu(lat, lon, h, origin[0], origin[1], origin[2], deg=False),
     )
     ref = np.stack(
         pymap3d.geodetic2enu(lat, lon, h, origin[0], origin[1], origin[2], deg=False), -1
@@ -75,8 +87,7 @@ def resampling() -> None:
     def peer() -> object:
         return cv2.remap(image, map_c, map_r, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT)
 
-    theirs = best(peer)
-    fast = best(lambda: fast_warp(image, t, method="bilinear"))
+    fast, theirs = paired(lambda: fast_warp(image, t, method="bilinear"), peer)
     report(
         "bilinear warp 2048^2, photogeom.resample (OpenCV path)",
         fast,
@@ -85,7 +96,7 @@ def resampling() -> None:
         "within 2x",
         theirs / fast >= 0.5,
     )
-    core = best(lambda: core_warp(image, t, method="bilinear"), repeat=3)
+    core, theirs = paired(lambda: core_warp(image, t, method="bilinear"), peer, repeat=3)
     report(
         "bilinear warp 2048^2, core numpy reference (maps incl.)",
         core,
@@ -94,7 +105,9 @@ def resampling() -> None:
         "within 2x",
         theirs / core >= 0.5,
     )
-    core_remap = best(lambda: remap(image, map_c, map_r, method="bilinear"), repeat=3)
+    core_remap, theirs = paired(
+        lambda: remap(image, map_c, map_r, method="bilinear"), peer, repeat=3
+    )
     report(
         "bilinear remap 2048^2, core numpy, same maps as the peer",
         core_remap,
