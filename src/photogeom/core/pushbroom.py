@@ -162,12 +162,19 @@ class PolynomialTrajectory:
 
     @staticmethod
     def _poly(coef: FloatArray, t: FloatArray, derivative: bool = False) -> FloatArray:
-        k = np.arange(coef.shape[1])
+        """sum_k coef[:, k] t^k (or its derivative) by Horner's scheme, shape (..., 3)."""
+        c = coef
         if derivative:
-            powers = np.where(k > 0, k * t[..., None] ** np.maximum(k - 1, 0), 0.0)
-        else:
-            powers = t[..., None] ** k
-        return np.einsum("ik,...k->...i", coef, powers)
+            k = np.arange(1, coef.shape[1])
+            c = coef[:, 1:] * k
+            if c.shape[1] == 0:
+                return np.zeros((*t.shape, 3))
+        tt = t[..., None]
+        out = np.broadcast_to(c[:, -1], (*t.shape, 3)).copy()
+        for j in range(c.shape[1] - 2, -1, -1):
+            out *= tt
+            out += c[:, j]
+        return out
 
     def position_at(self, t: ArrayLike) -> FloatArray:
         """X0(t), shape (..., 3), metres, for times t (...) in seconds."""
@@ -235,8 +242,16 @@ class PushbroomScanner:
     trajectory: PolynomialTrajectory
 
     def rotation_at(self, t: ArrayLike) -> FloatArray:
-        """R(t) = R_opk(t) @ R_phi(-tilt), shape (..., 3, 3): sensor frame -> object."""
-        return matrix_from_opk(self.trajectory.attitude_at(t)) @ self.sensor.mounting
+        """R(t) = R_opk(t) @ R_phi(-tilt), shape (..., 3, 3): sensor frame -> object.
+
+        A fixed attitude (version 1) gives one matrix broadcast to the shape of t.
+        """
+        tt = as_array(t, "t")
+        att = self.trajectory.attitude
+        if np.all(att[:, 1:] == 0):
+            R = matrix_from_opk(att[:, 0]) @ self.sensor.mounting
+            return np.broadcast_to(R, (*tt.shape, 3, 3))
+        return matrix_from_opk(self.trajectory.attitude_at(tt)) @ self.sensor.mounting
 
     def photo_of_pixel(self, pixel: ArrayLike) -> FloatArray:
         """Image vectors (0, j0 - j, -c) (..., 3) of pixel coordinates j, in pixels."""
@@ -375,8 +390,7 @@ class PushbroomScanner:
 
 def _direct_time(scanner: PushbroomScanner, X: FloatArray, t0: FloatArray) -> FloatArray:
     """Version 1's closed form around t0: ``t = t0 + r1.(X - X0(t0)) / r1.V(t0)``."""
-    R = scanner.rotation_at(t0)
-    r1 = R[..., :, 0]
+    r1 = scanner.rotation_at(t0)[..., :, 0]
     V = scanner.trajectory.velocity_at(t0)
     den = np.sum(r1 * V, axis=-1)
     if np.any(np.abs(den) <= 1e-12 * np.linalg.norm(V, axis=-1)):
@@ -393,9 +407,12 @@ def _finish(
     iterations: NDArray[np.int64],
     converged: BoolArray,
 ) -> GroundToImage:
-    R = scanner.rotation_at(t)
     D = X - scanner.trajectory.position_at(t)
-    p = np.einsum("...ji,...j->...i", R, D)  # R^T (X - X0): sensor-frame coordinates
+    if np.all(scanner.trajectory.attitude[:, 1:] == 0):  # fixed attitude: one matrix
+        p = D @ scanner.rotation_at(0.0)
+    else:
+        p = np.einsum("...ji,...j->...i", scanner.rotation_at(t), D)
+    # p = R^T (X - X0): sensor-frame coordinates
     c = scanner.sensor.principal_distance
     with np.errstate(divide="ignore", invalid="ignore"):
         y = -c * p[..., 1] / p[..., 2]
