@@ -139,3 +139,19 @@ def test_relative_orientation_exact_and_adjusted():
     s2 = np.linalg.norm(m2[:, [1, 3]] - m2[:, :1], axis=-1)
     np.testing.assert_allclose(s1[:, 0] / s2[:, 0], s1[:, 1] / s2[:, 1], rtol=1e-9)
     assert np.all(np.abs(ro.photo_points_1 - noisy1) < 3.0)  # px
+
+
+def test_two_fold_ambiguity_is_reported_per_problem():
+    obj = parallelogram(4.0, 3.0, np.pi / 2)
+    cam = FrameCamera(1000.0, [2.0, -8.0, 5.0], matrix_from_opk(np.radians([60.0, 5.0, 3.0])))
+    m = _model(cam.project(obj), 1000.0)
+    one = obj.copy()
+    one[2:] = np.nan
+    one[2, 2] = 0.0  # Z of P3 only: the plane may be tilted up or down about P1P2
+    two = obj.copy()
+    two[3] = np.nan
+    two[2, 0] = np.nan  # Y and Z of P3: unique
+    eo = exterior_orientation(np.stack([m, m]), np.stack([one, two]))
+    assert list(eo.ambiguous) == [True, False]
+    assert "more than one exterior orientation" in eo.warnings[0]
+    np.testing.assert_allclose(eo.rotation[1], cam.rotation, atol=1e-9)

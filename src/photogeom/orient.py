@@ -254,38 +254,25 @@ class _Batch:
     def run(
         self, stage: Callable[[NDArray[np.intp]], dict[str, Any]], idx: NDArray[np.intp]
     ) -> tuple[NDArray[np.intp], dict[str, Any]]:
-        """Run ``stage`` on the rows ``idx`` at once; if it fails, row by row so that only
-        the bad rows fail. Returns the rows that succeeded and their stacked outputs."""
+        """Run ``stage`` on the rows ``idx`` at once; if it fails, bisect so that only the
+        bad rows fail (a few bad rows cost O(log n) extra calls, not n). Returns the rows
+        that succeeded and their stacked outputs."""
         if idx.size == 0:
             return idx, {}
         try:
             return idx, stage(idx)
-        except PhotogeomError:
+        except PhotogeomError as exc:
             if idx.size == 1:
-                raise
-        ok: list[int] = []
-        parts: list[dict[str, Any]] = []
-        for i in idx:
-            try:
-                parts.append(stage(np.array([i])))
-                ok.append(int(i))
-            except PhotogeomError as exc:
-                self.fail(int(i), exc)
-        if not parts:
-            return np.array([], dtype=np.intp), {}
-        out = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
-        return np.array(ok, dtype=np.intp), out
-
-
-def _single(
-    batch: _Batch, stage: Callable[[NDArray[np.intp]], dict[str, Any]], idx: NDArray[np.intp]
-) -> tuple[NDArray[np.intp], dict[str, Any]]:
-    """:meth:`_Batch.run`, turning the exception of a lone row into its status."""
-    try:
-        return batch.run(stage, idx)
-    except PhotogeomError as exc:
-        batch.fail(int(idx[0]), exc)
-        return np.array([], dtype=np.intp), {}
+                self.fail(int(idx[0]), exc)
+                return idx[:0], {}
+        half = idx.size // 2
+        ia, a = self.run(stage, idx[:half])
+        ib, b = self.run(stage, idx[half:])
+        if not a:
+            return ib, b
+        if not b:
+            return ia, a
+        return np.concatenate([ia, ib]), {k: np.concatenate([a[k], b[k]]) for k in a}
 
 
 def _flat(
@@ -427,7 +414,7 @@ def orient_parallelogram(
             def focal(idx: NDArray[np.intp]) -> dict[str, Any]:
                 return {"c": focal_length_from_ratio(xy[idx], r)}
 
-        ok, out = _single(batch, focal, batch.good)
+        ok, out = batch.run(focal, batch.good)
         if ok.size:
             c[ok] = out["c"]
 
@@ -447,7 +434,7 @@ def orient_parallelogram(
             t = rectangularity_test(xy[idx], c[idx], sigma=sig[idx], alpha=alpha)
             return {"statistic": t.statistic, "p_value": t.p_value, "accepted": t.accepted}
 
-        ok, out = _single(batch, test, batch.good)
+        ok, out = batch.run(test, batch.good)
         for k in ("statistic", "p_value", "accepted"):
             if ok.size:
                 rect[k][ok] = out[k]
@@ -463,7 +450,7 @@ def orient_parallelogram(
             def adjust(idx: NDArray[np.intp]) -> dict[str, Any]:
                 return {"xy": impose_rectangle(xy[idx], c[idx], sigma=sig[idx])[0]}
 
-            ok, out = _single(batch, adjust, todo)
+            ok, out = batch.run(adjust, todo)
             if ok.size:
                 xy_used[ok] = out["xy"]
                 imposed[ok] = True
@@ -484,7 +471,7 @@ def orient_parallelogram(
     model = np.full((n, 4, 3), np.nan)
     whr = np.full(n, np.nan)
     ang = np.full(n, np.nan)
-    ok, out = _single(batch, step1, batch.good)
+    ok, out = batch.run(step1, batch.good)
     if ok.size:
         distances[ok], model[ok], whr[ok], ang[ok] = (
             out["distances"],
@@ -506,11 +493,11 @@ def orient_parallelogram(
 
         def step2(idx: NDArray[np.intp]) -> dict[str, Any]:
             res = exterior_orientation(model[idx], o[idx])
-            for i in idx:
+            for i in idx[np.asarray(res.ambiguous).reshape(-1)]:
                 batch.warnings[i].extend(res.warnings)
             return {"X0": res.projection_centre, "R": res.rotation, "scale": res.scale}
 
-        ok, out = _single(batch, step2, batch.good)
+        ok, out = batch.run(step2, batch.good)
         if ok.size:
             eo["projection_centre"][ok] = out["X0"]
             eo["rotation_matrix"][ok] = out["R"]
@@ -538,7 +525,7 @@ def orient_parallelogram(
                 "s": res.scale_ratio,
             }
 
-        ok, out = _single(batch, relative, batch.good)
+        ok, out = batch.run(relative, batch.good)
         if ok.size:
             ro["rotation_matrix"][ok] = out["R"]
             ro["base"][ok] = out["b"]

@@ -103,8 +103,11 @@ class ExteriorOrientation:
     residuals : ndarray, shape (..., 4, 3)
         Given minus fitted object coordinates (NaN where not given).
     redundancy : int
-        Number of given coordinates minus 7.
+        Number of given coordinates minus 7 (the smallest in a batch).
+    ambiguous : ndarray of bool, shape (...)
+        True where another orientation fits the given coordinates equally well.
     warnings : tuple of str
+        The distinct warnings of the batch.
     """
 
     rotation: FloatArray
@@ -112,6 +115,7 @@ class ExteriorOrientation:
     scale: FloatArray
     residuals: FloatArray
     redundancy: int
+    ambiguous: NDArray[np.bool_]
     warnings: tuple[str, ...] = ()
 
 
@@ -390,6 +394,7 @@ def exterior_orientation(model: ArrayLike, object_points: ArrayLike) -> Exterior
     X0 = np.zeros((*shape, 3))
     lam = np.zeros(shape)
     warnings: list[str] = []
+    ambiguous = np.zeros(shape, dtype=bool)
     if np.any(complete):
         try:
             R[complete], X0[complete], lam[complete] = cayley_similarity(Xm[complete], X[complete])
@@ -407,18 +412,22 @@ def exterior_orientation(model: ArrayLike, object_points: ArrayLike) -> Exterior
             np.zeros(len(flat_mask)),
         )
         Xm_p, X_p = Xm[part], X[part]
+        amb_p = np.zeros(len(flat_mask), dtype=bool)
         for u in range(len(patterns)):
             sel = inverse.reshape(-1) == u
             msk = np.broadcast_to(patterns[u].reshape(4, 3), (int(sel.sum()), 4, 3))
             Rb, X0b, lb, cost, other = _partial_solution(Xm_p[sel], X_p[sel], msk)
             scale2 = np.sum(np.where(msk, np.nan_to_num(X_p[sel]) ** 2, 0), axis=(-2, -1)) + 1e-300
-            if np.any(other <= 1e-20 * scale2 + 1e2 * cost):
+            twin = other <= 1e-20 * scale2 + 1e2 * cost
+            if np.any(twin):
                 warnings.append(
                     "object_points admit more than one exterior orientation that fits the "
                     "given coordinates equally well; the first found is reported"
                 )
+            amb_p[sel] = twin
             Rp[sel], X0p[sel], lp[sel] = Rb, X0b, lb
         R[part], X0[part], lam[part] = Rp, X0p, lp
+        ambiguous[part] = amb_p
     name = _datum_check(R, X0, lam, Xm, known)
     if name is not None:
         raise DegenerateConfigurationError(
@@ -432,6 +441,7 @@ def exterior_orientation(model: ArrayLike, object_points: ArrayLike) -> Exterior
         scale=lam,
         residuals=np.where(given, Xo - fitted, np.nan),
         redundancy=int(np.min(n_given)) - 7,
+        ambiguous=ambiguous,
         warnings=tuple(dict.fromkeys(warnings)),
     )
 
