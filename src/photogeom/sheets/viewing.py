@@ -341,7 +341,7 @@ def overview_panel(
     Returns
     -------
     Panel
-        Kind "overview", no axes, equal aspect, ranges fixed to 1.4 x 0.9 times the image
+        Kind "overview", no axes, equal aspect, ranges fixed to 1.5 x 0.96 times the image
         size of the object (``view_size``) about the photo origin (so movies do not
         jump). In anaglyph mode every layer is drawn twice, left eye's picture in cyan
         and right eye's in red, on white (see the module docstring).
@@ -374,8 +374,8 @@ def overview_panel(
         title=title,
         kind="overview",
         items=tuple(items),
-        x_range=(-0.7 * S, 0.7 * S),
-        y_range=(-0.45 * S, 0.45 * S),
+        x_range=(-0.75 * S, 0.75 * S),
+        y_range=(-0.48 * S, 0.48 * S),
         frame=False,
         equal_aspect=True,
         background="white",
