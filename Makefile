@@ -20,8 +20,8 @@ lab: $(STAMP)
 	.venv/bin/photogeom lab --host 127.0.0.1 --port 8050
 
 lint: $(STAMP)
-	.venv/bin/ruff check src tests benchmarks examples
-	.venv/bin/ruff format --check src tests benchmarks examples
+	.venv/bin/ruff check .
+	.venv/bin/ruff format --check .
 	.venv/bin/mypy
 	.venv/bin/lint-imports
 
