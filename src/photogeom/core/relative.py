@@ -102,15 +102,28 @@ def _image_vectors(camera: FrameCamera, photo: FloatArray) -> FloatArray:
 def _parallaxes(
     base: FloatArray, R1: FloatArray, R2: FloatArray, p1: FloatArray, p2: FloatArray
 ) -> FloatArray:
-    """Signed distances (N,) of image points 2 from the epipolar lines of image points 1."""
-    d1 = p1 @ R1.T
-    n = np.cross(base, d1)  # normal of the epipolar plane, object space
+    """Signed distances (..., N) of image points 2 from the epipolar lines of points 1.
+
+    ``base`` (..., 3), ``R1``, ``R2`` (..., 3, 3) may carry a batch of K trial
+    orientations (for the Jacobian); ``p1``, ``p2`` (N, 3) are the image vectors.
+    """
+    d1 = p1 @ np.swapaxes(R1, -1, -2)
+    b = base[..., None, :]
+    # n = b x d1: the normal of the epipolar plane, in object space
+    n = np.stack(
+        [
+            b[..., 1] * d1[..., 2] - b[..., 2] * d1[..., 1],
+            b[..., 2] * d1[..., 0] - b[..., 0] * d1[..., 2],
+            b[..., 0] * d1[..., 1] - b[..., 1] * d1[..., 0],
+        ],
+        axis=-1,
+    )
     n2 = n @ R2  # ... in camera 2's photo frame
-    num = np.einsum("ni,ni->n", n2, p2)  # = b . (d1 x d2): the coplanarity condition
-    den = np.hypot(n2[:, 0], n2[:, 1])
-    sign = 1.0 if base[0] >= 0 else -1.0
+    num = (n2 * p2).sum(axis=-1)  # = b . (d1 x d2): the coplanarity condition
+    den = np.hypot(n2[..., 0], n2[..., 1])
+    sign = np.where(base[..., :1] >= 0, 1.0, -1.0)
     with np.errstate(divide="ignore", invalid="ignore"):
-        return sign * num / den
+        return np.asarray(sign * num / den, dtype=np.float64)
 
 
 def y_parallaxes(
@@ -238,12 +251,26 @@ def relative_orientation(
         x0 = np.array([opk1[1], opk1[2], *opk2])
 
     def unpack(x: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Base (..., 3) and rotations (..., 3, 3) for parameter vectors x (..., 5)."""
+        lead = x.shape[:-1]
         if pair == "dependent":
-            return np.array([base0[0], x[0], x[1]]), camera1.rotation, matrix_from_opk(x[2:])
-        return base0, matrix_from_opk(np.array([opk1[0], x[0], x[1]])), matrix_from_opk(x[2:])
+            base = np.concatenate([np.full((*lead, 1), base0[0]), x[..., :2]], axis=-1)
+            R1 = np.broadcast_to(camera1.rotation, (*lead, 3, 3))
+        else:
+            base = np.broadcast_to(base0, (*lead, 3))
+            R1 = matrix_from_opk(
+                np.concatenate([np.full((*lead, 1), opk1[0]), x[..., :2]], axis=-1)
+            )
+        return base, R1, matrix_from_opk(x[..., 2:])
 
     def residual(x: FloatArray) -> FloatArray:
         return _parallaxes(*unpack(x), v1, v2)
+
+    def jacobian(x: FloatArray) -> FloatArray:
+        """Central differences, all ten trial vectors in one batched evaluation."""
+        steps = np.concatenate([np.diag(h), -np.diag(h)])
+        r = residual(x + steps)  # (10, N)
+        return ((r[:5] - r[5:]) / (2.0 * h[:, None])).T
 
     # Steps of the numerical Jacobian: radians for angles, metres (relative to |b|) for base.
     h = np.full(5, 1e-6)
@@ -253,16 +280,12 @@ def relative_orientation(
     r = residual(x)
     iterations = 0
     converged = False
-    A = np.zeros((p1.shape[0], 5))
     for iterations in range(1, int(max_iterations) + 1):  # noqa: B007
         if not np.all(np.isfinite(r)):
             raise DegenerateConfigurationError(
                 "an image point lies on the base line (an epipole), so its y-parallax is undefined"
             )
-        for k in range(5):  # central differences, 10 residual evaluations of N points
-            e = np.zeros(5)
-            e[k] = h[k]
-            A[:, k] = (residual(x + e) - residual(x - e)) / (2.0 * h[k])
+        A = jacobian(x)
         N = A.T @ A
         if np.linalg.cond(N) > 1e14:
             raise DegenerateConfigurationError(
@@ -280,14 +303,12 @@ def relative_orientation(
         raise DegenerateConfigurationError(
             f"{pair} relative orientation did not converge in {max_iterations} iterations"
         )
-    for k in range(5):  # the Jacobian at the solution, for the covariance
-        e = np.zeros(5)
-        e[k] = h[k]
-        A[:, k] = (residual(x + e) - residual(x - e)) / (2.0 * h[k])
+    A = jacobian(x)  # at the solution, for the covariance
     redundancy = p1.shape[0] - 5
     sigma0 = float(np.sqrt(r @ r / redundancy))
     covariance = np.asarray(sigma0**2 * np.linalg.inv(A.T @ A), dtype=np.float64)
-    base, R1, R2 = unpack(x)
+    base_, R1_, R2_ = unpack(x)
+    base, R1, R2 = np.array(base_), np.array(R1_), np.array(R2_)
     cam1 = FrameCamera(
         camera1.principal_distance, camera1.projection_centre, R1, camera1.principal_point
     )
