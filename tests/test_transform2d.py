@@ -270,3 +270,29 @@ def test_fast_path_agrees_with_reference(camera, transform):
             assert np.median(diff) < 0.5
     same = fast_warp(camera, transform, method="bicubic", fast=True)  # a = -0.5: reference
     assert np.array_equal(same, warp(camera, transform, method="bicubic"))
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    st.sampled_from(["bilinear", "affine", "conformal", "projective"]),
+    st.lists(st.floats(-0.5, 0.5), min_size=8, max_size=8),
+    st.integers(0, 2**32 - 1),
+)
+def test_hypothesis_estimate_recovers_exact_parameters(kind, p, seed):
+    """Exact control points of a random transformation of each kind give it back."""
+    a = np.zeros(10)
+    a[[0, 1, 2, 4, 5, 6]] = [50 * p[0], 1 + p[1], p[2], 50 * p[3], p[4], 1 + p[5]]
+    if kind == "bilinear":
+        a[3], a[7] = 1e-3 * p[6], 1e-3 * p[7]
+    if kind == "projective":
+        a[8], a[9] = 1e-3 * p[6], 1e-3 * p[7]
+    if kind == "conformal":
+        a[5], a[6] = -a[2], a[1]
+    cls = transform_class(kind)
+    truth = cls(a)
+    src = np.random.default_rng(seed).uniform(0, 100, (15, 2))
+    fit = cls.estimate(src, truth(src))
+    # same mapping over the area (1e-6 px), whatever the conditioning of the coefficients
+    grid = np.stack(np.meshgrid(np.linspace(0, 100, 5), np.linspace(0, 100, 5)), -1)
+    assert np.allclose(fit(grid), truth(grid), atol=1e-6)
+    assert fit.residuals(src, truth(src)).max() < 1e-6
