@@ -48,7 +48,6 @@ from photogeom.core.rotation import (
     check_rotation_matrix,
     matrix_from_rotvec,
     opk_from_matrix,
-    skew,
 )
 from photogeom.core.validation import as_array, as_positive, check_choice
 
@@ -56,11 +55,11 @@ __all__ = ["RefinedSolution", "refine_parallelogram"]
 
 FloatArray = NDArray[np.float64]
 
-_SHAPES = ("parallelogram", "rectangle", "ratio")
 _MAX_ITERATIONS = 50
 _STEP_TOLERANCE = 1e-11  # relative step size at which an iteration has converged
-_RCOND = 1e-12
-_MAX_STEP = 0.2  # reciprocal condition of the bordered normal matrix below which: degenerate
+_RCOND = 1e-12  # reciprocal condition of the (equilibrated) bordered matrix: degenerate
+_MAX_STEP = 0.2  # trust region, relative to each parameter's scale
+_SECOND_ITERATIONS = 20  # a start by reflection that needs more is not near-affine
 
 
 @dataclass(frozen=True)
@@ -206,8 +205,7 @@ def _corners(st: _Structure, xk: FloatArray, s: _State) -> tuple[FloatArray, Flo
     X = (xk @ st.base.T + s.z @ st.gen.T).reshape(-1, 4, 3)
     if not st.object_frame:
         return X, X
-    p = np.einsum("nji,naj->nai", s.R, X - s.X0[:, None, :])
-    return X, p
+    return X, (X - s.X0[:, None, :]) @ s.R
 
 
 def _project(p: FloatArray, c: FloatArray) -> FloatArray:
@@ -218,30 +216,35 @@ def _project(p: FloatArray, c: FloatArray) -> FloatArray:
 def _jacobian(st: _Structure, s: _State, p: FloatArray, xy: FloatArray) -> FloatArray:
     """d(photo coordinates)/d(parameters), shape (n, 8, P).
 
-    Parameters: rotation increment (R <- R exp([d]x), dp/dd = [p]x), projection centre
-    (dp/dX0 = -R^T), free object coordinates z (dp/dz = R^T G_i), focal length.
+    With ``g = d(x, y)/dp`` (n, 4, 2, 3): rotation increment (R <- R exp([d]x), so
+    dp/dd = [p]x and the row is ``g x p``), projection centre (dp/dX0 = -R^T, row
+    ``-R g``), free object coordinates z (row ``(R g) G_i``), focal length (``x / c``).
     """
     n = p.shape[0]
-    c = s.c[:, None]
-    inv_z = 1.0 / p[..., 2]
-    Jp = np.zeros((n, 4, 2, 3))
-    Jp[..., 0, 0] = -c * inv_z
-    Jp[..., 1, 1] = -c * inv_z
-    Jp[..., 0, 2] = -xy[..., 0] * inv_z  # d(-c px/pz)/dpz = c px / pz^2 = -x / pz
-    Jp[..., 1, 2] = -xy[..., 1] * inv_z
-    blocks = []
+    f = -s.c[:, None] / p[..., 2]  # (n, 4)
+    u = p[..., :2] / p[..., 2:3]  # (n, 4, 2)
+    g = np.zeros((n, 4, 2, 3))
+    g[..., 0, 0] = f
+    g[..., 1, 1] = f
+    g[..., 2] = -f[..., None] * u  # d(-c p_x / p_z)/dp_z = c p_x / p_z^2
     G = st.gen.reshape(4, 3, st.m)
     if st.object_frame:
-        blocks.append(skew(p))
-        blocks.append(np.broadcast_to(-np.swapaxes(s.R, -1, -2)[:, None], (n, 4, 3, 3)))
-        blocks.append(np.einsum("nji,ajm->naim", s.R, G))
+        pp = p[:, :, None, :]
+        rot = np.stack(
+            [
+                g[..., 1] * pp[..., 2] - g[..., 2] * pp[..., 1],
+                g[..., 2] * pp[..., 0] - g[..., 0] * pp[..., 2],
+                g[..., 0] * pp[..., 1] - g[..., 1] * pp[..., 0],
+            ],
+            axis=-1,
+        )
+        q = g @ np.swapaxes(s.R, -1, -2)[:, None]  # rows R g
+        blocks = [rot, -q, q @ G[None]]
     else:
-        blocks.append(np.broadcast_to(G, (n, 4, 3, st.m)))
-    dp = np.concatenate(blocks, axis=-1)
-    J = np.einsum("naij,najp->naip", Jp, dp).reshape(n, 8, -1)
+        blocks = [g @ G[None]]
     if st.estimate_focal:
-        J = np.concatenate([J, (xy / s.c[:, None, None]).reshape(n, 8, 1)], axis=-1)
-    return J
+        blocks.append((xy / s.c[:, None, None])[..., None])
+    return np.concatenate(blocks, axis=-1).reshape(n, 8, st.n_params)
 
 
 def _constraints(
@@ -312,7 +315,7 @@ def _bordered(
     K = st.n_slots
     n = J.shape[0]
     M = np.zeros((n, P + K, P + K))
-    M[:, :P, :P] = np.einsum("nip,niq->npq", J, J)
+    M[:, :P, :P] = np.swapaxes(J, -1, -2) @ J
     M[:, :P, P:] = C
     M[:, P:, :P] = np.swapaxes(C, -1, -2)
     if st.shape != "parallelogram":
@@ -379,7 +382,7 @@ def _output_covariances(
         if key == "omega_phi_kappa_deg":
             diff = (diff + 180.0) % 360.0 - 180.0
         Jo = np.moveaxis(diff / (2.0 * steps.T[:, :, None]), 0, -1)  # (n, out, P)
-        cov[key] = np.einsum("nip,npq,njq->nij", Jo, Q, Jo)
+        cov[key] = Jo @ Q @ np.swapaxes(Jo, -1, -2)
     for key in ("width_height_ratio", "angle_deg", "focal_length"):
         cov[key] = cov[key][:, 0, 0]
     if not st.estimate_focal:
@@ -435,7 +438,13 @@ def _solve_group(
     sigma: FloatArray,
     s: _State,
     length: FloatArray,
+    max_iterations: int = _MAX_ITERATIONS,
+    avoid_normal: FloatArray | None = None,
 ) -> _GroupResult:
+    """Gauss-Newton (SQP) on the bordered normal equations; each iteration works on the
+    problems that have not converged yet. With ``avoid_normal`` (n, 3), the search for a
+    second minimum, a problem is given up as soon as its plane normal comes back within
+    1e-4 rad of the first solution's or a corner goes behind the camera."""
     n = obs.shape[0]
     active = _shape_activity(st, xk)
     P = st.n_params
@@ -449,36 +458,48 @@ def _solve_group(
     hess = _constraint_hessians(st)
     zs = slice(2 * st.n_rot, 2 * st.n_rot + st.m)
     mu = np.zeros((n, st.n_slots))
-    for _ in range(_MAX_ITERATIONS):
-        X, p = _corners(st, xk, s)
-        xy = _project(p, s.c)
-        J = _jacobian(st, s, p, xy) * w
-        r = ((obs - xy) * w).reshape(n, 8)
-        h, C = _constraints(st, X, active)
-        M, _ = _bordered(st, J, C, active)
+    gave_up = np.zeros(n, dtype=bool)
+    R, X0, z, c = s.R.copy(), s.X0.copy(), s.z.copy(), s.c.copy()
+    for _ in range(max_iterations):
+        act = np.flatnonzero(~done)
+        if act.size == 0:
+            break
+        sa = _State(R[act], X0[act], z[act], c[act])
+        wa, aa = w[act], active[act]
+        X, p = _corners(st, xk[act], sa)
+        xy = _project(p, sa.c)
+        J = _jacobian(st, sa, p, xy) * wa
+        r = ((obs[act] - xy) * wa).reshape(-1, 8, 1)
+        h, C = _constraints(st, X, aa)
+        M, _ = _bordered(st, J, C, aa)
         # SQP: the Hessian of the Lagrangian carries the constraints' curvature times the
         # multipliers of the last step (else the convergence is only linear with noise)
-        M[:, zs, zs] += np.einsum("nk,kij->nij", mu, hess)
-        rhs = np.concatenate([np.einsum("nip,ni->np", J, r), -h], axis=-1)
+        if st.n_slots and st.m:
+            M[:, zs, zs] += (mu[act] @ hess.reshape(st.n_slots, -1)).reshape(-1, st.m, st.m)
+        rhs = np.concatenate([(np.swapaxes(J, -1, -2) @ r)[..., 0], -h], axis=-1)
         S = _equilibration(M, P)
         Ms = M * S[:, :, None] * S[:, None, :]
         try:
             sol = np.linalg.solve(Ms, (rhs * S)[..., None])[..., 0] * S
         except np.linalg.LinAlgError:
-            sol = np.einsum("nij,nj->ni", np.linalg.pinv(Ms), rhs * S) * S
-        mu = np.where(np.isfinite(sol[:, P:]), sol[:, P:], 0.0)
-        step = np.where(done[:, None], 0.0, sol[:, :P])
-        step = np.where(np.isfinite(step), step, 0.0)
+            sol = (np.linalg.pinv(Ms) @ (rhs * S)[..., None])[..., 0] * S
+        mu[act] = np.where(np.isfinite(sol[:, P:]), sol[:, P:], 0.0)
+        step = np.where(np.isfinite(sol[:, :P]), sol[:, :P], 0.0)
         # a trust region: no step larger than 0.2 of each parameter's scale (radians, the
         # object distance, the focal length), so a poor start cannot throw it far away
-        big = np.abs(step / scale).max(axis=-1, initial=0.0)
-        step *= np.minimum(1.0, _MAX_STEP / np.maximum(big, 1e-300))[:, None]
-        s = _retract(st, s, step)
-        iterations += ~done
-        rel = np.abs(step / scale).max(axis=-1, initial=0.0)
-        done |= rel < _STEP_TOLERANCE
-        if done.all():
-            break
+        rel = np.abs(step / scale[act]).max(axis=-1, initial=0.0)
+        step *= np.minimum(1.0, _MAX_STEP / np.maximum(rel, 1e-300))[:, None]
+        moved = _retract(st, sa, step)
+        R[act], X0[act], z[act], c[act] = moved.R, moved.X0, moved.z, moved.c
+        iterations[act] += 1
+        done[act] = rel < _STEP_TOLERANCE
+        if avoid_normal is not None:
+            _, p_new = _corners(st, xk[act], moved)
+            back = np.sum(_plane_normal(p_new) * avoid_normal[act], axis=-1) > np.cos(1e-4)
+            lost = back | ~(p_new[..., 2] < 0).all(axis=-1)
+            done[act] |= lost
+            gave_up[act] |= lost
+    s = _State(R, X0, z, c)
     X, p = _corners(st, xk, s)
     xy = _project(p, s.c)
     J = _jacobian(st, s, p, xy) * w
@@ -486,13 +507,13 @@ def _solve_group(
     M, _ = _bordered(st, J, C, active)
     S = _equilibration(M, P)
     Ms = M * S[:, :, None] * S[:, None, :]
-    sv = np.linalg.svd(Ms, compute_uv=False)
-    regular = sv[:, -1] > _RCOND * sv[:, 0]
+    ev = np.abs(np.linalg.eigvalsh(Ms))
+    regular = ev.min(axis=-1) > _RCOND * ev.max(axis=-1)
     Minv = np.full_like(M, np.nan)
     if regular.any():
         Minv[regular] = np.linalg.inv(Ms[regular]) * S[regular, :, None] * S[regular, None, :]
     finite = np.isfinite(p).all(axis=(-2, -1)) & (p[..., 2] < 0).all(axis=-1)
-    converged = done & regular & finite
+    converged = done & ~gave_up & regular & finite
     redundancy = (8 - P + np.round(active).astype(np.int64) + int(not st.object_frame)).astype(
         np.int64
     )
@@ -736,7 +757,9 @@ def refine_parallelogram(
 
         # the two-fold planar ambiguity
         s2 = _flip_state(st, out.state, out.p)
-        out2 = _solve_group(st, xkg, obs[idx], sg[idx], s2, length)
+        out2 = _solve_group(
+            st, xkg, obs[idx], sg[idx], s2, length, _SECOND_ITERATIONS, _plane_normal(out.p)
+        )
         cos_n = np.sum(_plane_normal(out.p) * _plane_normal(out2.p), axis=-1)
         distinct = np.arccos(np.clip(cos_n, -1.0, 1.0)) > 1e-6
         found = out2.converged & out.converged & distinct
@@ -767,7 +790,7 @@ def refine_parallelogram(
         )
 
     def shaped(a: NDArray[Any], trailing: tuple[int, ...] = ()) -> NDArray[Any]:
-        return a.reshape(*batch, *trailing)
+        return a.reshape((*batch, *trailing))
 
     covariance = {k: shaped(v, v.shape[1:]) for k, v in cov.items()}
     red_unique = np.unique(res_red)
