@@ -147,6 +147,7 @@ def test_frame_times_are_measured_elsewhere_but_defaults_draw():
     for name, extremes in (
         ("geocentric", {"latitude": 90.0, "ellipsoid": True, "exaggeration": 150.0}),
         ("grid_transform", {"transform": "projective", "a8": 0.2, "a9": 0.2}),
+        ("grid_transform", {"transform": "projective", "a8": -0.2}),  # horizon in the grid
         ("resampling", {"zoom": 20.0, "crop_c": 0.0, "crop_r": 511.0, "shear": 1.0}),
     ):
         sheet = get_sheet(name)

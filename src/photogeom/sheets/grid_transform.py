@@ -31,7 +31,7 @@ from photogeom.core.transform2d import TRANSFORMS, PlaneTransform, transform_cla
 from photogeom.drawing import Drawing, Label, Panel, Points, Polyline, Style, Table
 from photogeom.sheets.base import Parameter, ParamValue, Sheet
 
-__all__ = ["SHEET", "draw", "transform_from_params"]
+__all__ = ["SHEET", "draw", "mapped", "transform_from_params"]
 
 FloatArray = NDArray[np.float64]
 KINDS = tuple(TRANSFORMS)
@@ -103,17 +103,31 @@ def _outline(t: PlaneTransform, size: int) -> FloatArray:
         [np.stack([s, lo], -1), np.stack([hi, s], -1), np.stack([s[::-1], hi], -1),
          np.stack([lo, s[::-1]], -1)]
     )  # fmt: skip
-    return t(ring)
+    return mapped(t, ring)
+
+
+def mapped(t: PlaneTransform, points: FloatArray) -> FloatArray:
+    """``t(points)``, with NaN for input points on or beyond the line that a projective
+    transformation sends to infinity (1 + a8 c + a9 r <= 0: the "horizon")."""
+    a = t.coefficients
+    w = 1.0 + a[8] * points[:, 0] + a[9] * points[:, 1]
+    ok = w > 1e-9
+    out = np.full(points.shape, np.nan)
+    out[ok] = t(points[ok])
+    return out
 
 
 def _transform_panel(t: PlaneTransform, size: int) -> Panel:
     c, r = np.meshgrid(np.arange(size, dtype=float), np.arange(size, dtype=float))
-    centres = t(np.stack([c.ravel(), r.ravel()], -1))
+    centres = mapped(t, np.stack([c.ravel(), r.ravel()], -1))
     outline = _outline(t, size)
     both = np.concatenate([centres, outline, [[0.0, 0.0], [size - 1.0, size - 1.0]]])
+    both = both[np.isfinite(both).all(axis=1)]
     lo = np.floor(both.min(axis=0) + 0.5).astype(int)
     hi = np.ceil(both.max(axis=0) - 0.5).astype(int)
-    mid = (lo + hi) // 2
+    # A wild projective setting: keep a window of MAX_GRID pixels about the image centre.
+    middle = mapped(t, np.array([[(size - 1) / 2.0, (size - 1) / 2.0]]))[0]
+    mid = np.rint(middle).astype(int) if np.isfinite(middle).all() else (lo + hi) // 2
     lo = np.maximum(lo, mid - MAX_GRID // 2)
     hi = np.minimum(hi, mid + MAX_GRID // 2)
     grid = _grid_lines(int(lo[0]), int(hi[0]), int(lo[1]), int(hi[1]))
@@ -124,8 +138,8 @@ def _transform_panel(t: PlaneTransform, size: int) -> Panel:
                  "input image border"),
         Points(_flip(centres), Style(color="#1f4e79", marker="circle", width=0.0, size=6),
                "input pixel centres"),
-        Points(_flip(t([[0.0, 0.0]])), Style(color="#d62728", marker="circle", width=0.0,
-                                            size=9), "input pixel (0, 0)"),
+        Points(_flip(mapped(t, np.zeros((1, 2)))),
+               Style(color="#d62728", marker="circle", width=0.0, size=9), "input pixel (0, 0)"),
     )  # fmt: skip
     return Panel(
         key="grid",
@@ -149,7 +163,9 @@ def _estimate_panel(
     ranges: tuple[tuple[float, float], tuple[float, float]],
 ) -> tuple[Panel, PlaneTransform | None, FloatArray | None, str]:
     src, noise = _control_sources(n_points, size)
-    dst = t(src) + sigma * noise
+    dst = mapped(t, src) + sigma * noise
+    seen = np.isfinite(dst).all(axis=1)  # control points beyond the horizon are lost
+    src, dst = src[seen], dst[seen]
     items: list[Polyline | Points | Label] = [
         Points(_flip(dst), Style(color="#222222", marker="cross", width=0.0, size=8),
                "measured control points"),
@@ -173,11 +189,12 @@ def _estimate_panel(
         ]  # fmt: skip
         rms = float(np.sqrt(np.mean(np.sum(res * res, axis=1))))
         message = f"RMS residual {rms:.3f} px"
-    corner = (ranges[0][0] + 0.3, ranges[1][1] + 0.6)
+    (x0, x1), (y_bottom, y_top) = ranges
+    corner = (x0 + 0.04 * (x1 - x0), y_top + 0.06 * (y_bottom - y_top))
     items.append(Label(corner, message))
     panel = Panel(
         key="estimate",
-        title=f"{fit_kind.capitalize()} fit, {n_points} control points",
+        title=f"{fit_kind.capitalize()} fit, {len(src)} control points",
         kind="map",
         items=tuple(items),
         x_label="x [output pixels]",
