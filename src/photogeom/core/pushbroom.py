@@ -100,23 +100,37 @@ class LineSensor:
         return matrix_from_opk([0.0, -self.tilt, 0.0])
 
 
-def _opk_derivatives(opk: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
-    """R and its partial derivatives by omega, phi and kappa, each (..., 3, 3)."""
-    o, p, k = opk[..., 0], opk[..., 1], opk[..., 2]
-    z, one = np.zeros_like(o), np.ones_like(o)
+def _scan_normal_and_rate(
+    opk: FloatArray, rate: FloatArray, m: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """r1 = R_opk m and its time derivative, each (N, 3), without building matrices.
 
-    def mat(rows: list[list[FloatArray]]) -> FloatArray:
-        return np.stack([np.stack(r, axis=-1) for r in rows], axis=-2)
+    ``R = R_omega R_phi R_kappa``; ``m`` (3,) is the first column of the sensor mounting,
+    so r1 is the normal of the scan plane. ``rate`` (N, 3) holds d(omega, phi, kappa)/dt:
+    dr1/dt = w' R_omega' R_phi R_kappa m + p' R_omega R_phi' R_kappa m
+    + k' R_omega R_phi R_kappa' m.
+    """
+    so, co = np.sin(opk[:, 0]), np.cos(opk[:, 0])
+    sp, cp = np.sin(opk[:, 1]), np.cos(opk[:, 1])
+    sk, ck = np.sin(opk[:, 2]), np.cos(opk[:, 2])
+    m0, m1, m2 = m
+    # v = R_kappa m, vk = R_kappa' m
+    v0, v1 = ck * m0 - sk * m1, sk * m0 + ck * m1
+    vk0, vk1 = -sk * m0 - ck * m1, ck * m0 - sk * m1
 
-    so, co, sp, cp, sk, ck = np.sin(o), np.cos(o), np.sin(p), np.cos(p), np.sin(k), np.cos(k)
-    Ro = mat([[one, z, z], [z, co, -so], [z, so, co]])
-    Rp = mat([[cp, z, sp], [z, one, z], [-sp, z, cp]])
-    Rk = mat([[ck, -sk, z], [sk, ck, z], [z, z, one]])
-    dRo = mat([[z, z, z], [z, -so, -co], [z, co, -so]])
-    dRp = mat([[-sp, z, cp], [z, z, z], [-cp, z, -sp]])
-    dRk = mat([[-sk, -ck, z], [ck, -sk, z], [z, z, z]])
-    RpRk = Rp @ Rk
-    return Ro @ RpRk, dRo @ RpRk, Ro @ dRp @ Rk, Ro @ Rp @ dRk
+    def phi(x0: FloatArray, x1: FloatArray, x2: FloatArray | float) -> tuple[FloatArray, ...]:
+        return cp * x0 + sp * x2, x1, -sp * x0 + cp * x2
+
+    def omega(x0: FloatArray, x1: FloatArray, x2: FloatArray) -> FloatArray:
+        return np.stack([x0, co * x1 - so * x2, so * x1 + co * x2], axis=-1)
+
+    w0, w1, w2 = phi(v0, v1, m2)  # R_phi v
+    r1 = omega(w0, w1, w2)
+    d_omega = np.stack([np.zeros_like(w0), -so * w1 - co * w2, co * w1 - so * w2], axis=-1)
+    d_phi = omega(-sp * v0 + cp * m2, np.zeros_like(v0), -cp * v0 - sp * m2)
+    d_kappa = omega(*phi(vk0, vk1, 0.0))
+    dr1 = rate[:, 0:1] * d_omega + rate[:, 1:2] * d_phi + rate[:, 2:3] * d_kappa
+    return r1, dr1
 
 
 @dataclass(frozen=True)
@@ -363,15 +377,9 @@ class PushbroomScanner:
             if not active.any():
                 break
             ta, Xa = t[active], X[active]
-            R, dRo, dRp, dRk = _opk_derivatives(self.trajectory.attitude_at(ta))
             rate = PolynomialTrajectory._poly(att, ta, derivative=True)  # (n, 3) rad/s
-            dR = (
-                dRo * rate[:, 0, None, None]
-                + dRp * rate[:, 1, None, None]
-                + dRk * rate[:, 2, None, None]
-            )
-            r1 = (R @ mount)[..., :, 0]
-            dr1 = (dR @ mount)[..., :, 0]
+            opk = PolynomialTrajectory._poly(att, ta)
+            r1, dr1 = _scan_normal_and_rate(opk, rate, mount[:, 0])
             D = Xa - self.trajectory.position_at(ta)
             V = self.trajectory.velocity_at(ta)
             f = np.sum(r1 * D, axis=-1)
@@ -380,7 +388,7 @@ class PushbroomScanner:
             step = np.where(ok, f / np.where(ok, fp, 1.0), 0.0)
             t[active] = ta - step
             iterations[active] += 1
-            still = np.abs(step) >= tol
+            still = ~(np.abs(step) < tol)  # NaN steps stay active: never "converged"
             idx = np.flatnonzero(active)
             active[idx[~still]] = False
         return _finish(
