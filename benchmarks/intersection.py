@@ -84,17 +84,24 @@ def frame_benchmark() -> None:
         ("errors set, simplified", {"method": "simplified", "err2_omega": 0.3, "err1_c": 1.0}),
         ("exercise + solve", {"mode": "exercise", "solve": True}),
     ]
-    print("restitution sheet frame compute time (SHEET.draw, median of 40):")
+    print(
+        "restitution sheet frame compute time (SHEET.draw, median of 40; wall clock and this "
+        "process's CPU time, which other jobs on a shared machine disturb less):"
+    )
     for label, values in cases:
         params = sheet.resolve(values)
         sheet.draw_function(params)  # warm caches (scene, imports)
-        times = []
+        wall, cpu = [], []
         for _ in range(40):
-            t = time.perf_counter()
+            t, c = time.perf_counter(), time.process_time()
             sheet.draw_function(params)
-            times.append(time.perf_counter() - t)
-        ms = 1000 * statistics.median(times)
-        print(f"  {label:28s} {ms:6.2f} ms   goal <= 10 ms   {verdict(ms <= 10.0)}")
+            wall.append(time.perf_counter() - t)
+            cpu.append(time.process_time() - c)
+        w, c = 1000 * statistics.median(wall), 1000 * statistics.median(cpu)
+        print(
+            f"  {label:24s} wall {w:6.2f} ms {verdict(w <= 10.0)}   cpu {c:6.2f} ms "
+            f"{verdict(c <= 10.0)}   goal <= 10 ms"
+        )
 
 
 if __name__ == "__main__":

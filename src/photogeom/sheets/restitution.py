@@ -25,6 +25,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 from numpy.typing import NDArray
@@ -84,6 +85,12 @@ HIDDEN_ANGLE_DEG = 1.5
 
 
 # --- cameras ---------------------------------------------------------------------------
+#: The original cameras' parameters, those of the cameras sheet.
+CAMERA_PARAMETERS = tuple(
+    p for p in CAMERAS_SHEET.parameters if p.group in ("camera 1", "camera 2")
+)
+
+
 def _error_parameters() -> tuple[Parameter, ...]:
     out: list[Parameter] = []
     for i in (1, 2):
@@ -236,6 +243,28 @@ def _y_parallax_image(
     return y_parallaxes(rest[0], xy1, rest[1], xy2)
 
 
+@lru_cache(maxsize=8)
+def _imaged(
+    scene_name: str, camera_values: tuple[float, ...]
+) -> tuple[tuple[FloatArray, ...], FloatArray, FloatArray, FloatArray, NDArray[np.bool_]]:
+    """The image points of the original cameras, computed once per scene and cameras
+    (they do not change while only the restitution errors move): every layer's vertices,
+    the characteristic points and the von Gruber points, in one imaging."""
+    scene = get_scene(scene_name)
+    names = [p.name for p in CAMERA_PARAMETERS if p.numeric]
+    originals = original_cameras(dict(zip(names, camera_values, strict=True)))
+    gruber = gruber_points(*originals, float(scene.centre[2]))
+    points = scene.points
+    if len(points) > MAX_PARALLAX_POINTS:
+        points = points[:: math.ceil(len(points) / MAX_PARALLAX_POINTS)]
+    parts = [np.asarray(layer.lines) for layer in scene.layers] + [points, gruber]
+    bounds = np.cumsum([0] + [len(a) for a in parts])
+    xy1, xy2, seen = _image(*originals, np.concatenate(parts))
+    for a in (xy1, xy2, seen, gruber, bounds):
+        a.flags.writeable = False
+    return tuple(parts), bounds, xy1, xy2, seen
+
+
 def restitution_state(params: Mapping[str, ParamValue]) -> RestitutionState:
     """Image, restitute and (optionally) solve, for resolved sheet parameters."""
     scene = get_scene(str(params["scene"]))
@@ -250,15 +279,9 @@ def restitution_state(params: Mapping[str, ParamValue]) -> RestitutionState:
         )
     errors = {k: student.get(k, 0.0) + hidden.get(k, 0.0) for k in student}
     rest = restitution_cameras(originals, errors)
-    gruber = gruber_points(*originals, float(scene.centre[2]))
-    points = scene.points
-    if len(points) > MAX_PARALLAX_POINTS:
-        points = points[:: math.ceil(len(points) / MAX_PARALLAX_POINTS)]
-    # one imaging and one intersection for everything: the layers' vertices, the
-    # characteristic points and the von Gruber points
-    parts = [np.asarray(layer.lines) for layer in scene.layers] + [points, gruber]
-    bounds = np.cumsum([0] + [len(a) for a in parts])
-    xy1, xy2, seen = _image(*originals, np.concatenate(parts))
+    key = tuple(float(params[p.name]) for p in CAMERA_PARAMETERS if p.numeric)
+    parts, bounds, xy1, xy2, seen = _imaged(scene.name, key)
+    points, gruber = parts[-2], parts[-1]
     p_sl = slice(bounds[-3], bounds[-2])
     g_sl = slice(bounds[-2], bounds[-1])
     solution: RelativeOrientation | None = None
@@ -505,7 +528,7 @@ def _parameters() -> tuple[Parameter, ...]:
                   choices=("dependent", "independent"), group="exercise"),
         Parameter("solve", "solve by least squares", False, kind="bool", group="exercise"),
         Parameter("reveal", "reveal the hidden errors", False, kind="bool", group="exercise"),
-        *(p for p in CAMERAS_SHEET.parameters if p.group in ("camera 1", "camera 2")),
+        *CAMERA_PARAMETERS,
         *_error_parameters(),
         *view_parameters(view_kappa=25.0, view_omega=-15.0, view_distance=3.0),
     )  # fmt: skip
