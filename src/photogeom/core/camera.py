@@ -257,6 +257,13 @@ def clip_segments_to_front(
     return A2, B2, fa | fb
 
 
+def _image_of_camera_frame(camera: FrameCamera, p: FloatArray) -> FloatArray:
+    """Collinearity for camera-frame points p (N, 3) of a single camera (NaN rows stay NaN)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        scale = -float(camera.principal_distance) / p[:, 2]
+    return camera.principal_point + p[:, :2] * scale[:, None]
+
+
 def project_polylines(
     camera: FrameCamera,
     polylines: ArrayLike,
@@ -283,7 +290,7 @@ def project_polylines(
         teaching toggle that shows the false long lines).
     near : float, optional
         Minimal depth kept when clipping, in metres; default 1e-6 times the largest
-        distance of a point from the projection centre.
+        absolute depth of a point (at least 1e-6 m).
 
     Returns
     -------
@@ -302,7 +309,8 @@ def project_polylines(
     P = as_array(polylines, "polylines", (None, 3), finite=False)
     if P.ndim != 2:
         raise InputError(f"polylines: expected an array of shape (N, 3), got shape {P.shape}")
-    if np.any(np.isinf(P)):
+    bad = ~np.isfinite(P)
+    if bad.any() and np.isinf(P[bad]).any():
         raise InputError("polylines: contains inf; use rows of NaN to separate parts")
     if camera.projection_centre.shape != (3,):
         raise InputError(
@@ -311,17 +319,17 @@ def project_polylines(
         )
     if P.shape[0] == 0 or not clip:
         return camera.project(P)
-    finite: NDArray[np.bool_] = np.asarray(~np.isnan(P).any(axis=1))
-    depth = camera.depth(P)
+    finite: NDArray[np.bool_] = np.asarray(~bad.any(axis=1))
+    p = (P - camera.projection_centre) @ camera.rotation  # camera frame, R^T (X - X0)
+    depth = -p[:, 2]
     if near is None:
-        rel = np.abs(P[finite] - camera.projection_centre)
-        near = 1e-6 * float(rel.max(initial=1.0))
+        deepest = np.abs(depth[finite]).max(initial=1.0)
+        near = 1e-6 * float(deepest)
     elif not np.isfinite(near) or near <= 0.0:
         raise InputError(f"near: must be a positive depth in metres, got {near!r}")
-    with np.errstate(invalid="ignore"):
-        front: NDArray[np.bool_] = np.asarray(depth >= near)  # NaN rows compare False
+    front: NDArray[np.bool_] = np.asarray(depth >= near)  # NaN rows compare False
     if np.all(front | ~finite):
-        return camera.project(P)  # fast path: nothing to clip
+        return _image_of_camera_frame(camera, p)  # fast path: nothing to clip
     # Segments join consecutive finite rows; those crossing the critical plane are cut.
     segment = finite[:-1] & finite[1:]
     leaving = segment & front[:-1] & ~front[1:]
