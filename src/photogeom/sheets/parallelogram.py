@@ -1,0 +1,729 @@
+"""Sheet "parallelogram": van den Heuvel's (1997) direct orientation at work (seed 000).
+
+parameters -> scene (a parallelogram on the ground Z = 0 and a frame camera aimed at its
+centre) -> the camera's photo (true corners plus noise) -> the library's solution
+(:func:`photogeom.orient_parallelogram` and the step-1 functions of
+:mod:`photogeom.core.parallelogram`) -> Drawing with four pictures and a read-out:
+
+- *image*: the photo (pixels, photo frame: origin at the principal point, x right, y up)
+  with the four corners, the two vanishing points of the pairs of parallel sides and the
+  image lines through them. A vanishing point far outside the panel (or at infinity, when
+  a pair of sides is parallel to the image plane) is not drawn; its lines run to the
+  panel's edge and a label there says where it is;
+- *overview*: seed 001's view camera looking at the scene: the projection centre O, the
+  rays to the corners, the image plane with the image points, the plane's normal, the
+  direction vectors r1, r2 and the normal n of the vanishing-point approach drawn at O
+  (the seed's figure 2, eq. 6), the model recovered at an arbitrary scale (half the true
+  one: it lies on the rays, similar to the object), and the Monte Carlo cloud of O;
+- *focal_histogram*: the focal lengths of 200 noisy repetitions beside the normal density
+  with the standard deviation that the library states (refinement covariance);
+- *centre_cloud*: the projection centres of the repetitions in the plane of the two
+  largest principal axes of the stated covariance, with its 1- and 2-sigma ellipses;
+- *readout*: every result beside its true value.
+
+The noise is seeded and scaled by sigma (one standard-normal pattern per seed), so moving
+sigma makes the cloud grow smoothly. The Monte Carlo runs through the batch API (one call
+for 200 problems, no Python loop over samples) without object coordinates, and fits each
+recovered model to the object by the batched similarity (:mod:`photogeom.core.similarity`),
+whose translation is the projection centre.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from functools import lru_cache
+from typing import Any, Literal
+
+import numpy as np
+from numpy.typing import NDArray
+
+from photogeom.core.camera import FrameCamera
+from photogeom.core.errors import DegenerateConfigurationError, PhotogeomError
+from photogeom.core.parallelogram import (
+    distance_ratios_vanishing,
+    distance_ratios_volumetric,
+    distances_from_ratios,
+    image_vectors,
+    rectangularity_test,
+)
+from photogeom.core.rotation import opk_from_matrix
+from photogeom.core.similarity import similarity_transform
+from photogeom.drawing import Drawing, Item, Label, Panel, Points, Polyline, Style, Table
+from photogeom.orient import OrientationResult, orient_parallelogram
+from photogeom.sheets.base import Parameter, ParamValue, Sheet
+from photogeom.sheets.viewing import overview_panel, view_parameters
+
+__all__ = [
+    "FRAME_SIZE",
+    "MC_SAMPLES",
+    "SHEET",
+    "Scene",
+    "Solution",
+    "draw",
+    "scene_from_params",
+    "solve",
+    "vanishing_points",
+]
+
+FloatArray = NDArray[np.float64]
+
+#: The photo: columns x rows in pixels, principal point in the middle.
+FRAME_SIZE = (1600.0, 1200.0)
+#: Number of noisy repetitions of the Monte Carlo.
+MC_SAMPLES = 200
+#: Significance level of the rectangularity test.
+ALPHA = 0.05
+#: sigma used for the tests and the stated covariance when the noise is switched off.
+_SIGMA_FLOOR = 1e-3
+#: A vanishing point farther than this (in frame widths) from the principal point counts
+#: as "far": its lines run to the panel edge.
+_FAR = 40.0
+
+_CORNER = Style(color="#d62728", marker="circle", width=0.0, size=8)
+_OUTLINE = Style(color="#1f4e79", width=2.2)
+_VP1 = Style(color="#2ca02c", width=1.0, dash="dash")
+_VP2 = Style(color="#9467bd", width=1.0, dash="dash")
+_RAY = Style(color="#888888", width=0.8)
+_MODEL = Style(color="#ff7f0e", width=1.8, dash="dash")
+_CLOUD = Style(color="#17becf", marker="circle", width=0.0, size=3, opacity=0.7)
+_CENTRE = Style(color="#222222", marker="diamond", width=0.0, size=9)
+_NORMAL = Style(color="#8c564b", width=2.0)
+_ELLIPSE = Style(color="#d62728", width=1.5)
+_FRAME = Style(color="#444444", width=1.0)
+_TRUE = Style(color="#d62728", width=1.5, dash="dot")
+
+
+# --------------------------------------------------------------------------------------
+# the scene
+# --------------------------------------------------------------------------------------
+@dataclass(frozen=True, eq=False)
+class Scene:
+    """The true configuration (metres, radians, pixels).
+
+    Attributes
+    ----------
+    corners : ndarray, shape (4, 3)
+        P1..P4 in object space (Z = 0), metres.
+    camera : FrameCamera
+        Principal distance in pixels, photo coordinates in pixels.
+    photo : ndarray, shape (4, 2)
+        True photo coordinates of P1..P4 (pixels, y up, origin at the principal point).
+    width, height, angle_deg : float
+        |P1P2|, |P1P4| (m) and the angle at P1 (degrees).
+    """
+
+    corners: FloatArray
+    camera: FrameCamera
+    photo: FloatArray
+    width: float
+    height: float
+    angle_deg: float
+
+    @property
+    def focal_length(self) -> float:
+        return float(self.camera.principal_distance)
+
+    @property
+    def rectangle(self) -> bool:
+        return abs(self.angle_deg - 90.0) < 1e-9
+
+
+def _camera_rotation(tilt: float, azimuth: float, roll: float) -> FloatArray:
+    """R (photo frame -> object) of a camera whose axis makes ``tilt`` with the vertical.
+
+    The camera looks from azimuth ``azimuth`` (0: from -Y towards +Y) down at the target;
+    its x axis is horizontal ``(cos a, sin a, 0)`` before the roll about the axis, so the
+    rotation is continuous through tilt 0 (looking straight down).
+    """
+    z = np.array([math.sin(tilt) * math.sin(azimuth), -math.sin(tilt) * math.cos(azimuth),
+                  math.cos(tilt)])  # fmt: skip
+    x = np.array([math.cos(azimuth), math.sin(azimuth), 0.0])
+    y = np.cross(z, x)
+    cr, sr = math.cos(roll), math.sin(roll)
+    x, y = cr * x + sr * y, -sr * x + cr * y
+    return np.stack([x, y, z], axis=-1)
+
+
+def scene_from_params(params: Mapping[str, ParamValue]) -> Scene:
+    """The true parallelogram and camera for the sheet's parameter values."""
+    w, h = float(params["pg_width"]), float(params["pg_height"])
+    angle = float(params["pg_angle"])
+    a = math.radians(angle)
+    p2 = np.array([w, 0.0, 0.0])
+    p4 = np.array([h * math.cos(a), h * math.sin(a), 0.0])
+    corners = np.stack([np.zeros(3), p2, p2 + p4, p4])
+    centre = corners.mean(axis=0)
+    R = _camera_rotation(
+        math.radians(float(params["cam_tilt"])),
+        math.radians(float(params["cam_azimuth"])),
+        math.radians(float(params["cam_roll"])),
+    )
+    X0 = centre + float(params["cam_distance"]) * R[:, 2]
+    camera = FrameCamera(float(params["cam_focal"]), X0, R)
+    if np.any(camera.depth(corners) <= 0):
+        raise DegenerateConfigurationError(
+            "the camera is too close: a corner of the parallelogram lies behind it"
+        )
+    return Scene(corners, camera, camera.project(corners), w, h, angle)
+
+
+@lru_cache(maxsize=8)
+def _noise(seed: int) -> FloatArray:
+    """Standard-normal noise (1 + MC_SAMPLES, 4, 2): row 0 for the observed photo."""
+    return np.random.default_rng(seed).standard_normal((1 + MC_SAMPLES, 4, 2))
+
+
+# --------------------------------------------------------------------------------------
+# the solution
+# --------------------------------------------------------------------------------------
+def _problem(scene: Scene, source: str) -> dict[str, Any]:
+    """orient_parallelogram's focal_length / shape for a focal-length source."""
+    if source == "rectangle":
+        return {"focal_length": None, "shape": "rectangle"}
+    if source == "ratio":
+        return {"focal_length": None, "shape": {"width_height_ratio": scene.width / scene.height}}
+    return {
+        "focal_length": scene.focal_length,
+        "shape": "rectangle" if scene.rectangle else "parallelogram",
+    }
+
+
+@dataclass(frozen=True, eq=False)
+class Solution:
+    """What the sheet computes for one set of parameters (see :func:`solve`)."""
+
+    scene: Scene
+    observed: FloatArray
+    source: str
+    sigma: float
+    result: OrientationResult
+    focal_message: str
+    distances_volumetric: FloatArray
+    distances_vanishing: FloatArray
+    rect_test: Any
+    refined_mc: bool
+    stated_centre_cov: FloatArray | None
+    stated_focal_sd: float | None
+    stated_message: str
+    mc_centres: FloatArray
+    mc_focal: FloatArray
+    mc_failed: int
+    mc_failure: str
+
+
+@lru_cache(maxsize=64)
+def _stated(key: tuple[float, ...], source: str) -> tuple[FloatArray | None, float | None, str]:
+    """Covariance of X0 (3, 3) and sd of c for sigma = 1 px from the refinement of the
+    noise-free photo; (None, None, why) when the library refuses the configuration."""
+    params = dict(zip(_GEOMETRY, key, strict=True))
+    scene = scene_from_params(params)
+    try:
+        res = orient_parallelogram(
+            scene.photo,
+            frame="photo",
+            object_points=scene.corners,
+            sigma=1.0,
+            refine=True,
+            **_problem(scene, source),
+        )
+    except PhotogeomError as exc:
+        return None, None, str(exc)
+    cov = res.covariance.get("projection_centre")
+    if cov is None:
+        return None, None, "the refinement gave no covariance"
+    sd = res.covariance.get("focal_length")
+    return np.asarray(cov), (None if sd is None else float(np.sqrt(sd))), ""
+
+
+def _monte_carlo(
+    scene: Scene, source: str, sigma: float, noise: FloatArray, refined: bool
+) -> tuple[FloatArray, FloatArray, int, str]:
+    """Centres (n_ok, 3), focal lengths (n_ok,), number failed, first failure message.
+
+    ``refined``: every sample through the least-squares refinement with the object
+    coordinates (the estimator whose covariance the library states; slow); else the direct
+    solution (eqs. 4-19) and the batched similarity to the object.
+    """
+    if sigma <= 0.0:
+        return np.empty((0, 3)), np.empty(0), 0, ""
+    photos = scene.photo + sigma * noise
+    res = orient_parallelogram(
+        photos, frame="photo", sigma=sigma, refine=refined, errors="status",
+        object_points=scene.corners if refined else None, **_problem(scene, source),
+    )  # fmt: skip
+    ok = np.asarray(res.status == "ok")
+    failed = int(np.count_nonzero(~ok))
+    message = str(res.message[~ok][0]) if failed else ""
+    if not np.any(ok):
+        return np.empty((0, 3)), np.empty(0), failed, message
+    if refined and res.exterior_orientation is not None:
+        centres = np.asarray(res.exterior_orientation["projection_centre"])[ok]
+        return centres, np.asarray(res.focal_length)[ok], failed, message
+    # the model's origin is the projection centre: X = s R m + t, so X0 = t
+    sim = similarity_transform(res.model_points[ok], scene.corners)
+    return sim.translation, np.asarray(res.focal_length)[ok], failed, message
+
+
+_GEOMETRY = ("pg_width", "pg_height", "pg_angle", "cam_focal", "cam_distance", "cam_tilt",
+             "cam_azimuth", "cam_roll")  # fmt: skip
+
+
+def solve(params: Mapping[str, ParamValue]) -> Solution:
+    """The library's results for the sheet's parameters (no drawing).
+
+    The observed photo is the true one plus sigma times seeded standard-normal noise. The
+    orientation uses the chosen focal-length source; when the focal length cannot be
+    estimated (optical axis perpendicular to the plane) the message is kept and the
+    orientation is computed with the camera's focal length instead.
+    """
+    scene = scene_from_params(params)
+    source = str(params["focal_source"])
+    if source == "rectangle" and not scene.rectangle:
+        source = "ratio"  # not a rectangle: eq. (19) does not apply, the known ratio does
+    sigma = float(params["sigma"])
+    sig = max(sigma, _SIGMA_FLOOR)
+    noise = _noise(int(params["seed"]))
+    observed = scene.photo + sigma * noise[0]
+    focal_message = ""
+    try:
+        result = orient_parallelogram(
+            observed, frame="photo", object_points=scene.corners, sigma=sig, refine=False,
+            **_problem(scene, source),
+        )  # fmt: skip
+    except DegenerateConfigurationError as exc:
+        if source == "given":
+            raise
+        focal_message = str(exc)
+        result = orient_parallelogram(
+            observed, frame="photo", object_points=scene.corners, sigma=sig, refine=False,
+            **_problem(scene, "given"),
+        )  # fmt: skip
+    c = float(result.focal_length)
+    h = image_vectors(observed, c)
+    d_vol = distances_from_ratios(distance_ratios_volumetric(h), h)  # eq. (4)
+    d_van = distances_from_ratios(distance_ratios_vanishing(h), h)  # eqs. (6)-(8)
+    rect = rectangularity_test(observed, scene.focal_length, sigma=sig, alpha=ALPHA)  # eq. (20)
+    key = tuple(float(params[k]) for k in _GEOMETRY)
+    cov1, sd1, stated_message = _stated(key, source)
+    cov = None if cov1 is None else cov1 * sigma**2
+    sd = None if sd1 is None else sd1 * sigma
+    centres, focal, failed, failure = _monte_carlo(
+        scene, source, sigma, noise[1:], bool(params["mc_refine"])
+    )
+    return Solution(
+        scene=scene, observed=observed, source=source, sigma=sigma, result=result,
+        focal_message=focal_message, distances_volumetric=d_vol, distances_vanishing=d_van,
+        rect_test=rect, refined_mc=bool(params["mc_refine"]), stated_centre_cov=cov,
+        stated_focal_sd=sd,
+        stated_message=stated_message, mc_centres=centres, mc_focal=focal, mc_failed=failed,
+        mc_failure=failure,
+    )  # fmt: skip
+
+
+# --------------------------------------------------------------------------------------
+# vanishing points and clipping
+# --------------------------------------------------------------------------------------
+def vanishing_points(photo: FloatArray, focal_length: float) -> tuple[FloatArray, FloatArray]:
+    """r1, r2 of eq. (6) (camera frame, shape (2, 3)) and the vanishing points (2, 3)
+    as homogeneous photo points ``(x, y, w)``: w = 0 for a vanishing point at infinity.
+
+    ``r1 = (x1 x x2) x (x4 x x3)`` is the direction of the sides P1P2 and P4P3 (as
+    ``x_i = (x, y, -c)``), ``r2 = (x1 x x4) x (x2 x x3)`` that of P1P4 and P2P3; the image
+    of a direction r is ``(-c r_x / r_z, -c r_y / r_z)``.
+    """
+    h = image_vectors(photo, focal_length)
+    x1, x2, x3, x4 = h
+    r = np.stack([np.cross(np.cross(x1, x2), np.cross(x4, x3)),  # eq. (6)
+                  np.cross(np.cross(x1, x4), np.cross(x2, x3))])  # fmt: skip
+    r = r / np.linalg.norm(r, axis=-1, keepdims=True)
+    vp = np.stack([-focal_length * r[:, 0], -focal_length * r[:, 1], r[:, 2]], axis=-1)
+    return r, vp
+
+
+def _clip(p: FloatArray, q: FloatArray, box: tuple[float, float, float, float]) -> FloatArray:
+    """Liang-Barsky: the part of segment p -> q (2,) inside box (x0, x1, y0, y1); (2, 2)
+    or (0, 2) when nothing is inside."""
+    d = q - p
+    t0, t1 = 0.0, 1.0
+    for pk, qk in ((-d[0], p[0] - box[0]), (d[0], box[1] - p[0]),
+                   (-d[1], p[1] - box[2]), (d[1], box[3] - p[1])):  # fmt: skip
+        if pk == 0.0:
+            if qk < 0.0:
+                return np.empty((0, 2))
+            continue
+        t = qk / pk
+        if pk < 0.0:
+            t0 = max(t0, t)
+        else:
+            t1 = min(t1, t)
+    if t0 > t1:
+        return np.empty((0, 2))
+    return np.stack([p + t0 * d, p + t1 * d])
+
+
+def _vp_items(
+    photo: FloatArray, vp: FloatArray, box: tuple[float, float, float, float]
+) -> list[Item]:
+    """Lines from the corners to each vanishing point, clipped to the box, and labels."""
+    items: list[Item] = []
+    span = max(box[1] - box[0], box[3] - box[2])
+    pairs = (((0, 1), (3, 2)), ((0, 3), (1, 2)))
+    for k, (style, pair) in enumerate(zip((_VP1, _VP2), pairs, strict=True)):
+        x, y, w = vp[k]
+        finite = abs(w) > 1e-12 and math.hypot(x / w, y / w) < _FAR * span
+        parts: list[FloatArray] = []
+        exits: list[FloatArray] = []
+        for i, j in pair:
+            a, b = photo[i], photo[j]
+            if finite:
+                target = np.array([x / w, y / w])
+                # from the corner farther from the vanishing point to the vanishing point
+                start = a if np.linalg.norm(a - target) > np.linalg.norm(b - target) else b
+                seg = _clip(start, target, box)
+            else:
+                direction = b - a
+                direction = direction / np.linalg.norm(direction)
+                if abs(w) > 1e-12:  # far: point the lines towards it
+                    towards = np.array([x / w, y / w]) - a
+                    direction = direction * (1.0 if direction @ towards > 0 else -1.0)
+                seg = _clip(a - 4 * span * direction, a + 4 * span * direction, box)
+            if len(seg):
+                parts.append(seg)
+                exits.append(seg[-1])
+            parts.append(np.full((1, 2), np.nan))
+        name = f"V{k + 1}"
+        items.append(Polyline(np.concatenate(parts), style, f"lines through {name}"))
+        inside = finite and box[0] <= x / w <= box[1] and box[2] <= y / w <= box[3]
+        if inside:
+            items.append(
+                Points(
+                    np.array([[x / w, y / w]]),
+                    Style(color=style.color, marker="x", width=0.0, size=10),
+                    name,
+                )
+            )
+            items.append(Label((x / w, y / w), f" {name}", Style(color=style.color, size=12)))
+        elif exits:
+            where = ("at infinity" if abs(w) <= 1e-12 else
+                     f"at ({x / w:,.0f}, {y / w:,.0f}) px")  # fmt: skip
+            pos = exits[0]
+            anchor: Literal["left", "right"] = (
+                "right" if pos[0] > 0.5 * (box[0] + box[1]) else "left"
+            )
+            items.append(Label((float(pos[0]), float(pos[1])), f"{name} {where}",
+                               Style(color=style.color, size=11), anchor))  # fmt: skip
+    return items
+
+
+# --------------------------------------------------------------------------------------
+# panels
+# --------------------------------------------------------------------------------------
+def _image_panel(sol: Solution) -> Panel:
+    W, H = FRAME_SIZE
+    box = (-W, W, -0.75 * W, 0.75 * W)
+    c = float(sol.result.focal_length)
+    _, vp = vanishing_points(sol.observed, c)
+    frame = np.array([[-W / 2, -H / 2], [W / 2, -H / 2], [W / 2, H / 2], [-W / 2, H / 2],
+                      [-W / 2, -H / 2]])  # fmt: skip
+    quad = np.vstack([sol.observed, sol.observed[:1]])
+    items: list[Item] = [
+        Polyline(frame, _FRAME, "photo frame"),
+        *_vp_items(sol.observed, vp, box),
+        Polyline(quad, _OUTLINE, "parallelogram"),
+        Points(sol.observed, _CORNER, "corners"),
+        *(Label((float(p[0]), float(p[1])), f" P{i + 1}") for i, p in enumerate(sol.observed)),
+        Points(np.zeros((1, 2)), Style(color="#444444", marker="cross", width=0.0, size=8),
+               "principal point"),
+    ]  # fmt: skip
+    return Panel(
+        key="image", title="Photo: corners and vanishing points", kind="image",
+        items=tuple(items), x_label="x [px]", y_label="y [px]", x_range=box[:2],
+        y_range=box[2:],
+    )  # fmt: skip
+
+
+def _ellipsoid_lines(centre: FloatArray, cov: FloatArray, k: float) -> FloatArray:
+    """Three principal ellipses (k sigma) of a 3-D covariance, polylines (N, 3)."""
+    vals, vecs = np.linalg.eigh(cov)
+    axes = vecs * (k * np.sqrt(np.maximum(vals, 0.0)))
+    t = np.linspace(0.0, 2 * np.pi, 49)
+    parts = []
+    for a, b in ((0, 1), (1, 2), (0, 2)):
+        ring = centre + np.outer(np.cos(t), axes[:, a]) + np.outer(np.sin(t), axes[:, b])
+        parts.extend([ring, np.full((1, 3), np.nan)])
+    return np.concatenate(parts)
+
+
+def _overview_panel(sol: Solution, params: Mapping[str, ParamValue]) -> Panel:
+    sc = sol.scene
+    cam = sc.camera
+    X0 = cam.projection_centre
+    R = cam.rotation
+    D = float(params["cam_distance"])
+    gap = np.full((1, 3), np.nan)
+    outline = np.vstack([sc.corners, sc.corners[:1]])
+    rays = np.concatenate([np.vstack([X0, p, gap[0]]) for p in sc.corners])
+    # the image plane (positive) at 15 % of the distance, with the image points on it
+    k = 0.15 * D / sc.focal_length
+    W, H = FRAME_SIZE
+    frame_xy = np.array([[-W / 2, -H / 2], [W / 2, -H / 2], [W / 2, H / 2], [-W / 2, H / 2],
+                         [-W / 2, -H / 2]])  # fmt: skip
+    frame3 = cam.photo_to_object(frame_xy, k)
+    image_pts = cam.photo_to_object(sol.observed, k)
+    # figure 2: r1, r2 and n = r1 x r2 at the projection centre (camera frame -> object)
+    r, _ = vanishing_points(sol.observed, float(sol.result.focal_length))
+    n = np.cross(r[0], r[1])
+    n = n / np.linalg.norm(n)
+    L = 0.25 * D
+    vec = np.concatenate([np.vstack([X0, X0 + L * (R @ v), gap[0]]) for v in (*r, n)])
+    centre = sc.corners.mean(axis=0)
+    size = max(sc.width, sc.height)
+    normal = np.vstack([centre, centre + np.array([0.0, 0.0, 0.6 * size])])
+    # the model at an arbitrary scale: half the true one, on the rays
+    eo = sol.result.exterior_orientation
+    layers: list[tuple[Any, Style, str]] = [
+        (outline, _OUTLINE, "parallelogram"),
+        (rays, _RAY, "rays"),
+        (frame3, _FRAME, "image plane"),
+        (image_pts, Style(color="#d62728", marker="circle", width=0.0, size=5), "image points"),
+        (normal, _NORMAL, "plane normal"),
+        (vec, Style(color="#2ca02c", width=2.0), "r1, r2, n (eq. 6)"),
+    ]
+    if eo is not None:
+        m = np.asarray(sol.result.model_points)
+        scale = 0.5 * float(np.asarray(eo["scale"]))
+        model = X0 + scale * m @ R.T
+        layers.append((np.vstack([model, model[:1]]), _MODEL, "model at arbitrary scale"))
+    if len(sol.mc_centres):
+        layers.append((sol.mc_centres, _CLOUD, "Monte Carlo centres"))
+    if sol.stated_centre_cov is not None and sol.sigma > 0:
+        layers.append((_ellipsoid_lines(X0, sol.stated_centre_cov, 2.0), _ELLIPSE,
+                       "stated 2-sigma ellipsoid"))  # fmt: skip
+    layers.append((X0[None, :], _CENTRE, "projection centre"))
+    mid = 0.5 * (centre + X0)
+    return overview_panel(params, layers, centre=mid, size=0.5 * (D + size),
+                          title="Overview: rays, r1, r2, n and the model")  # fmt: skip
+
+
+def _gauss(x: FloatArray, mean: float, sd: float) -> FloatArray:
+    return np.exp(-0.5 * ((x - mean) / sd) ** 2) / (sd * math.sqrt(2 * math.pi))
+
+
+def _histogram_panel(sol: Solution) -> Panel:
+    c = sol.scene.focal_length
+    items: list[Item] = []
+    title = "Focal length of 200 noisy photos"
+    if sol.source == "given":
+        items.append(Label((0.0, 0.5), "focal length given: nothing to estimate",
+                           anchor="center"))  # fmt: skip
+        return Panel(key="focal_histogram", title=title, kind="plot", items=tuple(items),
+                     x_label="c - c_true [px]", y_label="count", equal_aspect=False,
+                     x_range=(-1.0, 1.0), y_range=(0.0, 1.0))  # fmt: skip
+    sd = sol.stated_focal_sd
+    half = 0.5 * c if sd is None else min(max(4.0 * sd, 0.005 * c), 0.5 * c)
+    edges = np.linspace(-half, half, 41)
+    dev = sol.mc_focal - c
+    counts, _ = np.histogram(dev, bins=edges)
+    outside = int(np.count_nonzero((dev < -half) | (dev > half)))
+    step = np.stack([edges[:-1], edges[1:]], axis=-1).reshape(-1)
+    top = max(float(counts.max(initial=0)), 1.0)
+    outline = np.column_stack([np.concatenate([[edges[0]], step, [edges[-1]]]),
+                               np.concatenate([[0.0], np.repeat(counts, 2), [0.0]])])  # fmt: skip
+    items.append(Polyline(outline, Style(color="#17becf", width=1.5, fill="rgba(23,190,207,0.3)"),
+                          "histogram"))  # fmt: skip
+    ymax = top
+    if sd is not None and sd > 0 and sol.sigma > 0:
+        x = np.linspace(-half, half, 121)
+        dens = MC_SAMPLES * (edges[1] - edges[0]) * _gauss(x, 0.0, sd)
+        ymax = max(ymax, float(dens.max()))
+        items.append(Polyline(np.column_stack([x, dens]), _ELLIPSE, "stated normal density"))
+    items.append(Polyline(np.array([[0.0, 0.0], [0.0, 1.05 * ymax]]), _TRUE, "true c"))
+    ok = len(sol.mc_focal)
+    note = [f"{ok} of {MC_SAMPLES} solved"]
+    if outside:
+        note.append(f"{outside} outside ±{half:,.0f} px")
+    if sol.mc_failed:
+        note.append(f"{sol.mc_failed} failed")
+    if sol.sigma <= 0:
+        note = ["sigma = 0: no noise"]
+    items.append(Label((-half, 1.12 * ymax), ", ".join(note), anchor="left"))
+    sd_text = "not determinable" if sd is None else f"{sd:,.2f} px"
+    items.append(Label((half, 1.2 * ymax), f"stated sd {sd_text}", anchor="right"))
+    return Panel(key="focal_histogram", title=title, kind="plot", items=tuple(items),
+                 x_label="c - c_true [px]", y_label="count", equal_aspect=False,
+                 x_range=(-half, half), y_range=(0.0, 1.3 * ymax))  # fmt: skip
+
+
+def _cloud_panel(sol: Solution) -> Panel:
+    X0 = sol.scene.camera.projection_centre
+    cov = sol.stated_centre_cov
+    items: list[Item] = []
+    if cov is None or sol.sigma <= 0:
+        basis = np.eye(3)[:, :2]
+        half = 0.01
+    else:
+        vals, vecs = np.linalg.eigh(cov)
+        basis = vecs[:, ::-1][:, :2]
+        half = 3.0 * math.sqrt(max(float(vals[-1]), 1e-30))
+        t = np.linspace(0, 2 * np.pi, 97)
+        for k in (1.0, 2.0):
+            ring = np.column_stack([np.cos(t), np.sin(t)]) * (k * np.sqrt(vals[::-1][:2]))
+            items.append(Polyline(100 * ring, _ELLIPSE, f"stated {k:g}-sigma ellipse"))
+    if len(sol.mc_centres):
+        xy = (sol.mc_centres - X0) @ basis
+        items.append(Points(100 * xy, _CLOUD, "Monte Carlo centres"))
+    items.append(Points(np.zeros((1, 2)), _CENTRE, "true projection centre"))
+    h = 100 * half
+    return Panel(key="centre_cloud", title="Projection centres (principal axes)", kind="plot",
+                 items=tuple(items), x_label="axis 1 [cm]", y_label="axis 2 [cm]",
+                 x_range=(-h, h), y_range=(-h, h), equal_aspect=True)  # fmt: skip
+
+
+def _f(v: float, digits: int = 4) -> str:
+    return f"{v:.{digits}f}" if math.isfinite(v) else "—"
+
+
+def _vec(v: FloatArray, digits: int = 3) -> str:
+    return ", ".join(_f(float(x), digits) for x in v)
+
+
+def readout_rows(sol: Solution) -> tuple[tuple[str, str, str], ...]:
+    """The read-out rows (quantity, recovered, true) as formatted strings."""
+    sc = sol.scene
+    cam = sc.camera
+    true_d = np.linalg.norm(sc.corners - cam.projection_centre, axis=-1)
+    true_d = true_d / true_d[0]
+    res = sol.result
+    rows: list[tuple[str, str, str]] = [
+        ("distances d2, d3, d4 / d1, volumetric (eq. 4)", _vec(sol.distances_volumetric[1:], 5),
+         _vec(true_d[1:], 5)),
+        ("distances d2, d3, d4 / d1, vanishing points (eq. 8)",
+         _vec(sol.distances_vanishing[1:], 5), _vec(true_d[1:], 5)),
+        ("width/height ratio (eq. 17)", _f(float(res.width_height_ratio)),
+         _f(sc.width / sc.height)),
+        ("angle at P1 (eq. 18)", _f(float(res.angle_deg), 3) + "°", _f(sc.angle_deg, 3) + "°"),
+    ]  # fmt: skip
+    eq = {"rectangle": "rectangularity (eq. 19)", "ratio": "known ratio (eq. 17)",
+          "given": "given"}[sol.source]  # fmt: skip
+    if sol.focal_message:
+        rows.append((f"focal length from {eq}", "not determinable: " + sol.focal_message,
+                     _f(sc.focal_length, 2) + " px"))  # fmt: skip
+    elif sol.source != "given" and sol.stated_message:
+        rows.append((f"focal length, {eq}", _f(float(res.focal_length), 2) + " px, but not "
+                     "determinable without noise: " + sol.stated_message,
+                     _f(sc.focal_length, 2) + " px"))  # fmt: skip
+    else:
+        rows.append((f"focal length, {eq}", _f(float(res.focal_length), 2) + " px",
+                     _f(sc.focal_length, 2) + " px"))  # fmt: skip
+    t = sol.rect_test
+    verdict = "accepted" if bool(t.accepted) else "rejected"
+    rows.append((f"rectangularity test (eq. 20, c true, alpha {ALPHA:g})",
+                 f"z = {_f(float(t.statistic), 3)}, p = {_f(float(t.p_value), 3)}: {verdict}",
+                 "rectangle" if sc.rectangle else f"not a rectangle ({sc.angle_deg:g}°)"),
+                )  # fmt: skip
+    eo = res.exterior_orientation
+    if eo is not None:
+        rows.append(("projection centre X0 [m]", _vec(np.asarray(eo["projection_centre"])),
+                     _vec(cam.projection_centre)))  # fmt: skip
+        rows.append(("omega, phi, kappa [deg]", _vec(np.asarray(eo["omega_phi_kappa_deg"])),
+                     _vec(np.degrees(opk_from_matrix(cam.rotation)))))  # fmt: skip
+    if sol.sigma > 0 and len(sol.mc_centres) > 1:
+        sd_mc = np.std(sol.mc_centres, axis=0, ddof=1)
+        stated = ("—" if sol.stated_centre_cov is None
+                  else _vec(100 * np.sqrt(np.diag(sol.stated_centre_cov)), 2))  # fmt: skip
+        how = "refined" if sol.refined_mc else "direct"
+        rows.append((f"sd of X0 [cm]: Monte Carlo ({how}) | stated", _vec(100 * sd_mc, 2),
+                     stated))  # fmt: skip
+        if sol.source != "given" and len(sol.mc_focal) > 1:
+            stated_c = ("not determinable" if sol.stated_focal_sd is None
+                        else _f(sol.stated_focal_sd, 2) + " px")  # fmt: skip
+            rows.append(
+                (
+                    f"sd of c: Monte Carlo ({how}) | stated",
+                    _f(float(np.std(sol.mc_focal, ddof=1)), 2) + " px",
+                    stated_c,
+                )
+            )
+    if sol.mc_failed:
+        rows.append(("Monte Carlo samples refused", f"{sol.mc_failed} of {MC_SAMPLES}",
+                     sol.mc_failure))  # fmt: skip
+    return tuple(rows)
+
+
+CAPTION = (
+    "van den Heuvel (1997): the distance ratios from the projection centre to the corners "
+    "follow from parallelism alone, either from the volumes of four tetrahedra (eq. 4) or "
+    "from the vanishing points, whose directions r1, r2 span the plane with normal n = r1 x "
+    "r2 (eqs. 6-8); both give the same numbers. The model at arbitrary scale (dashed, "
+    "orange) lies on the rays; the shape (eqs. 17, 18) needs the focal length, which in "
+    "turn follows from a known shape (eq. 19 for a rectangle). Hold Q on tilt down to 0: "
+    "with the optical axis perpendicular to the plane every ratio is 1 and the focal length "
+    "drops out of eq. (19): the histogram spreads and the read-out says it is not "
+    "determinable. It is just as lost when a pair of sides is parallel to the image plane "
+    "(azimuth 0, 90, ...): that vanishing point goes to infinity."
+)
+
+
+def draw(params: Mapping[str, ParamValue]) -> Drawing:
+    """The four pictures and the read-out for one set of parameter values."""
+    sol = solve(params)
+    readout = Panel(
+        key="readout", title="Read-out", kind="readout", frame=False,
+        items=(Table(("quantity", "recovered", "true"), readout_rows(sol),
+                     title="Recovered beside true"),),
+    )  # fmt: skip
+    caption = CAPTION
+    if sol.focal_message:
+        caption = (
+            "The focal length is not determinable here: " + sol.focal_message + ". The "
+            "orientation is shown with the camera's focal length. " + CAPTION
+        )
+    return Drawing(
+        title="Exterior orientation from a parallelogram (van den Heuvel 1997)",
+        panels=(_image_panel(sol), _overview_panel(sol, params), _histogram_panel(sol),
+                _cloud_panel(sol), readout),
+        caption=caption,
+    )  # fmt: skip
+
+
+def _parameters() -> tuple[Parameter, ...]:
+    o, c, s = "parallelogram", "camera", "solution"
+    return (
+        Parameter("pg_width", "width |P1P2|", 4.0, "m", 0.1, 100.0, 0.1, group=o),
+        Parameter("pg_height", "height |P1P4|", 3.0, "m", 0.1, 100.0, 0.1, group=o),
+        Parameter("pg_angle", "angle at P1", 90.0, "deg", 20.0, 160.0, 1.0, group=o,
+                  help="90: a rectangle."),
+        Parameter("cam_focal", "focal length c", 1200.0, "px", 100.0, 20000.0, 50.0, group=c),
+        Parameter("cam_distance", "distance to the centre", 10.0, "m", 1.0, 1000.0, 0.5,
+                  group=c),
+        Parameter("cam_tilt", "tilt of the axis from the plane normal", 40.0, "deg", 0.0,
+                  85.0, 1.0, group=c, help="0: the optical axis is perpendicular to the plane."),
+        Parameter("cam_azimuth", "azimuth", 30.0, "deg", -180.0, 180.0, 5.0, group=c,
+                  wrap=True, help="0: seen from -Y, sides P1P2 parallel to the image plane."),
+        Parameter("cam_roll", "roll about the axis", 0.0, "deg", -180.0, 180.0, 5.0,
+                  group=c, wrap=True),
+        Parameter("focal_source", "focal length", "rectangle", kind="choice",
+                  choices=("rectangle", "ratio", "given"), group=s,
+                  help="Estimate c from rectangularity (eq. 19), from the known ratio "
+                  "(eq. 17), or use the camera's."),
+        Parameter("sigma", "image noise sigma", 0.5, "px", 0.0, 20.0, 0.1, group=s),
+        Parameter("seed", "noise seed", 1.0, "", 0.0, 1e6, 1.0, kind="int", group=s),
+        Parameter("mc_refine", "Monte Carlo through the refinement (slow)", False,
+                  kind="bool", group=s,
+                  help="Off: the direct solution of the paper; on: the least-squares "
+                  "refinement, whose covariance is the one stated (about 1 s a frame)."),
+        *view_parameters(view_kappa=35.0, view_omega=-30.0, view_distance=3.0),
+    )  # fmt: skip
+
+
+SHEET = Sheet(
+    name="parallelogram",
+    title="Parallelogram orientation",
+    summary="Seed 000: distance ratios, vanishing points, shape, focal length and pose from "
+    "the four corners of a parallelogram, with a Monte Carlo of the noise.",
+    parameters=_parameters(),
+    draw_function=draw,
+    order=60,
+)

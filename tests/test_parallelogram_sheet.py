@@ -1,0 +1,237 @@
+"""Sheet "parallelogram": the read-out against the library and the truth, the vanishing
+points against an independent construction, the Monte Carlo against the stated covariance,
+and the degenerate views (optical axis perpendicular to the plane, a pair of sides parallel
+to the image plane) drawn without a crash or a NaN."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from photogeom.core.rotation import opk_from_matrix
+from photogeom.drawing import Label, Points, Polyline, Table
+from photogeom.orient import orient_parallelogram
+from photogeom.sheets import get_sheet
+from photogeom.sheets.parallelogram import MC_SAMPLES, scene_from_params, solve, vanishing_points
+
+SHEET = get_sheet("parallelogram")
+
+
+def params(**kw: object) -> dict:
+    return SHEET.resolve(kw)
+
+
+def rows_of(drawing) -> dict[str, tuple[str, str]]:
+    table = drawing.panel("readout").items[0]
+    assert isinstance(table, Table)
+    return {r[0]: (r[1], r[2]) for r in table.rows}
+
+
+def all_text(drawing) -> list[str]:
+    out = [drawing.caption]
+    for panel in drawing.panels:
+        for item in panel.items:
+            if isinstance(item, Table):
+                out.extend(c for row in item.rows for c in row)
+            elif isinstance(item, Label):
+                out.append(item.text)
+    return out
+
+
+# --- smoke / shape ---------------------------------------------------------------------
+def test_registered_and_draws_its_panels() -> None:
+    d = SHEET.draw()
+    assert [p.key for p in d.panels] == [
+        "image",
+        "overview",
+        "focal_histogram",
+        "centre_cloud",
+        "readout",
+    ]
+
+
+# --- accuracy: noise-free read-out equals the truth and the library --------------------
+@pytest.mark.parametrize("source", ["rectangle", "ratio", "given"])
+@pytest.mark.parametrize(
+    "geometry",
+    [
+        {},
+        {"cam_tilt": 60.0, "cam_azimuth": -50.0, "cam_roll": 20.0, "pg_width": 2.0},
+        {"cam_tilt": 25.0, "cam_azimuth": 130.0, "cam_focal": 3000.0, "cam_distance": 30.0},
+    ],
+)
+def test_noise_free_solution_is_the_truth(source: str, geometry: dict) -> None:
+    p = params(sigma=0.0, focal_source=source, **geometry)
+    sol = solve(p)
+    sc = scene_from_params(p)
+    res = sol.result
+    true_d = np.linalg.norm(sc.corners - sc.camera.projection_centre, axis=-1)
+    true_d /= true_d[0]
+    # 1e-9 relative: the direct solution is exact on exact data
+    np.testing.assert_allclose(sol.distances_volumetric, true_d, rtol=1e-9)
+    np.testing.assert_allclose(sol.distances_vanishing, true_d, rtol=1e-9)
+    np.testing.assert_allclose(res.distances, true_d, rtol=1e-9)
+    assert float(res.width_height_ratio) == pytest.approx(sc.width / sc.height, rel=1e-9)
+    assert float(res.angle_deg) == pytest.approx(90.0, abs=1e-7)  # degrees
+    assert float(res.focal_length) == pytest.approx(sc.focal_length, rel=1e-8)
+    eo = res.exterior_orientation
+    assert eo is not None
+    np.testing.assert_allclose(eo["projection_centre"], sc.camera.projection_centre, atol=1e-7)
+    np.testing.assert_allclose(
+        eo["omega_phi_kappa_deg"], np.degrees(opk_from_matrix(sc.camera.rotation)), atol=1e-7
+    )
+    # the read-out shows recovered == true for every quantity of the solution
+    rows = rows_of(SHEET.draw(p))
+    for key, (recovered, true) in rows.items():
+        if key.startswith(("distances", "width", "angle", "focal", "projection", "omega")):
+            assert recovered == true, key
+
+
+def test_readout_equals_the_library_on_a_noisy_photo() -> None:
+    p = params(sigma=0.8, seed=7, cam_tilt=50.0)
+    sol = solve(p)
+    sc = sol.scene
+    ref = orient_parallelogram(
+        sol.observed,
+        frame="photo",
+        shape="rectangle",
+        object_points=sc.corners,
+        sigma=0.8,
+        refine=False,
+    )
+    rows = rows_of(SHEET.draw(p))
+    assert rows["width/height ratio (eq. 17)"][0] == f"{float(ref.width_height_ratio):.4f}"
+    assert rows["focal length, rectangularity (eq. 19)"][0] == f"{float(ref.focal_length):.2f} px"
+    X0 = ref.exterior_orientation["projection_centre"]
+    assert rows["projection centre X0 [m]"][0] == ", ".join(f"{v:.3f}" for v in X0)
+    d = ", ".join(f"{v:.5f}" for v in np.asarray(ref.distances)[1:])
+    assert rows["distances d2, d3, d4 / d1, volumetric (eq. 4)"][0] == d
+    # the two approaches of step 1 agree to rounding on noisy data too (eqs. 9-15)
+    np.testing.assert_allclose(sol.distances_vanishing, sol.distances_volumetric, rtol=1e-12)
+    # the observed corners are the true ones plus the seeded noise
+    assert not np.allclose(sol.observed, sc.photo)
+
+
+def test_vanishing_points_match_the_intersection_of_image_lines() -> None:
+    sol = solve(params(sigma=0.0, cam_tilt=55.0, cam_azimuth=20.0))
+    xy = sol.observed
+    r, vp = vanishing_points(xy, sol.scene.focal_length)
+    h = np.column_stack([xy, np.ones(4)])  # independent: homogeneous lines in the photo
+    for k, ((a, b), (c, d)) in enumerate((((0, 1), (3, 2)), ((0, 3), (1, 2)))):
+        v = np.cross(np.cross(h[a], h[b]), np.cross(h[c], h[d]))
+        np.testing.assert_allclose(vp[k, :2] / vp[k, 2], v[:2] / v[2], rtol=1e-9)
+    # r1, r2 are the object directions of the sides in the camera frame (eq. 6)
+    R = sol.scene.camera.rotation
+    P = sol.scene.corners
+    for k, (a, b) in enumerate(((0, 1), (0, 3))):
+        side = R.T @ (P[b] - P[a])
+        assert abs(abs(side @ r[k]) / np.linalg.norm(side) - 1.0) < 1e-9
+
+
+def test_vanishing_point_at_infinity_is_labelled_not_drawn() -> None:
+    # azimuth 0 and no roll: P1P2 is parallel to the image plane and to the x axis
+    d = SHEET.draw(params(sigma=0.0, cam_azimuth=0.0, focal_source="given"))
+    texts = [t for t in all_text(d) if t.startswith("V1")]
+    assert texts == ["V1 at infinity"]
+    lines = [it for it in d.panel("image").items if isinstance(it, Polyline)]
+    xr = d.panel("image").x_range
+    for line in lines:  # everything stays inside the panel (clipped)
+        pts = line.points[np.isfinite(line.points[:, 0])]
+        assert np.all(pts[:, 0] >= xr[0] - 1e-6) and np.all(pts[:, 0] <= xr[1] + 1e-6)
+
+
+# --- Monte Carlo -------------------------------------------------------------------------
+def test_monte_carlo_cloud_size_and_seed() -> None:
+    a = solve(params(sigma=0.5, seed=3))
+    b = solve(params(sigma=0.5, seed=3))
+    c = solve(params(sigma=0.5, seed=4))
+    assert len(a.mc_centres) + a.mc_failed == MC_SAMPLES
+    assert len(a.mc_focal) == len(a.mc_centres)
+    np.testing.assert_array_equal(a.mc_centres, b.mc_centres)
+    assert not np.allclose(a.mc_centres, c.mc_centres)
+    cloud = d_cloud = SHEET.draw(params(sigma=0.5, seed=3)).panel("centre_cloud")
+    pts = [it for it in d_cloud.items if isinstance(it, Points) and it.name.startswith("Monte")]
+    assert pts and len(pts[0].points) == len(a.mc_centres)
+    assert cloud.kind == "plot"
+
+
+def test_refined_monte_carlo_matches_the_stated_covariance() -> None:
+    sol = solve(params(sigma=1.0, seed=11, mc_refine=True, cam_tilt=50.0))
+    assert sol.mc_failed == 0 and sol.stated_centre_cov is not None
+    assert sol.stated_focal_sd is not None
+    sd_mc = np.std(sol.mc_centres, axis=0, ddof=1)
+    sd_stated = np.sqrt(np.diag(sol.stated_centre_cov))
+    # 200 samples: the sample sd is within about 3 x 5 % of the truth; allow 25 %
+    np.testing.assert_allclose(sd_mc, sd_stated, rtol=0.25)
+    assert np.std(sol.mc_focal, ddof=1) == pytest.approx(sol.stated_focal_sd, rel=0.25)
+    # the direct solution scatters at least as much as the optimum, within sampling noise
+    direct = solve(params(sigma=1.0, seed=11, cam_tilt=50.0))
+    assert np.std(direct.mc_focal, ddof=1) >= 0.8 * sol.stated_focal_sd
+
+
+def test_cloud_grows_linearly_with_sigma() -> None:
+    a = solve(params(sigma=0.2, seed=5))
+    b = solve(params(sigma=0.4, seed=5))
+    X0 = a.scene.camera.projection_centre
+    ra = np.sqrt(np.mean(np.sum((a.mc_centres - X0) ** 2, -1)))
+    rb = np.sqrt(np.mean(np.sum((b.mc_centres - X0) ** 2, -1)))
+    assert rb / ra == pytest.approx(2.0, rel=0.05)  # linear regime: twice the noise
+
+
+# --- degenerate views ----------------------------------------------------------------------
+@pytest.mark.parametrize("tilt", [0.0, 0.5, 2.0])
+def test_perpendicular_view_says_why_and_never_shows_nan(tilt: float) -> None:
+    d = SHEET.draw(params(cam_tilt=tilt, sigma=0.5))
+    text = all_text(d)
+    assert not any("nan" in t.lower() for t in text)
+    rows = rows_of(d)
+    focal = next(v for k, v in rows.items() if k.startswith("focal length"))
+    if tilt == 0.0:
+        assert "not determinable" in focal[0]
+        assert "perpendicular" in focal[0]
+    hist = d.panel("focal_histogram")
+    labels = [it.text for it in hist.items if isinstance(it, Label)]
+    assert any("stated sd" in t for t in labels)
+
+
+def test_histogram_blows_up_towards_the_perpendicular_view() -> None:
+    spread = []
+    for tilt in (40.0, 10.0, 3.0):
+        sol = solve(params(cam_tilt=tilt, sigma=0.5, seed=2))
+        spread.append(np.median(np.abs(sol.mc_focal - sol.scene.focal_length)))
+    assert spread[0] < spread[1] < spread[2]
+    assert spread[2] > 20 * spread[0]
+
+
+def test_not_a_rectangle_uses_the_known_ratio() -> None:
+    d = SHEET.draw(params(pg_angle=75.0, sigma=0.0))
+    rows = rows_of(d)
+    assert "focal length, known ratio (eq. 17)" in rows
+    test = next(v for k, v in rows.items() if k.startswith("rectangularity"))
+    assert "rejected" in test[0] and "not a rectangle" in test[1]
+
+
+@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    tilt=st.floats(0.0, 80.0),
+    azimuth=st.floats(-180.0, 180.0),
+    roll=st.floats(-180.0, 180.0),
+    angle=st.sampled_from([90.0, 60.0, 120.0]),
+    sigma=st.sampled_from([0.0, 0.3, 3.0]),
+)
+def test_any_view_draws_without_nan_text(
+    tilt: float, azimuth: float, roll: float, angle: float, sigma: float
+) -> None:
+    d = SHEET.draw(
+        params(cam_tilt=tilt, cam_azimuth=azimuth, cam_roll=roll, pg_angle=angle, sigma=sigma)
+    )
+    assert not any("nan" in t.lower() for t in all_text(d))
+    for panel in d.panels:
+        for item in panel.items:
+            if isinstance(item, Polyline | Points):
+                assert not np.any(np.isinf(item.points))
+    assert math.isfinite(float(d.panel("image").x_range[1]))
