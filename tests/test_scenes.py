@@ -87,3 +87,12 @@ def test_grid_lines_layout_and_errors():
         grid_lines([0.0], [0.0], [0.0])
     with pytest.raises(InputError, match="the scenes are box"):
         get_scene("moon")
+
+
+def test_dem_is_read_once():
+    from photogeom.scenes.dem import load_dem
+
+    assert load_dem() is load_dem()
+    z, dx, dy = load_dem()
+    assert z.shape == (344, 403) and not z.flags.writeable
+    assert 70.0 < dx < 80.0 and 90.0 < dy < 95.0  # m: 3 arc-seconds at 36.7° N

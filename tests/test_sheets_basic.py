@@ -152,3 +152,18 @@ def test_cameras_image_in_the_enlarged_image_plane_lies_on_the_rays():
     assert np.allclose(cos, 1.0, atol=1e-12)
     depth = -(u @ cam.rotation[:, 2])
     assert np.allclose(depth, 1200.0 * 0.153)  # m: k * c
+
+
+def test_cameras_vertical_projection_and_anaglyph():
+    sheet = get_sheet("cameras")
+    params = sheet.resolve({"plane_height": -200.0})
+    scene = get_scene("dtm")
+    from photogeom.sheets import cameras
+
+    flat = cameras._vertical_projection(scene, scene.centre[2] - 200.0)
+    lines = scene.layer("grid").lines
+    ok = ~np.isnan(lines[:, 0])
+    assert np.allclose(flat[ok, :2], lines[ok, :2])  # straight down
+    assert np.allclose(flat[ok, 2], scene.centre[2] - 200.0)  # m, on the horizontal plane
+    ana = sheet.draw({**params, "anaglyph": True}).panel("overview")
+    assert {it.style.color for it in ana.items} == {"#00ffff", "#ff0000"}
