@@ -289,6 +289,56 @@ def test_monte_carlo_covariance_rectangle_unknown_focal():
     assert np.allclose(cov["angle_deg"], 0.0, atol=1e-10)  # the angle is fixed at 90 degrees
 
 
+def test_monte_carlo_covariance_parallelogram_shape():
+    rng = np.random.default_rng(11)
+    _, _, xy, model = scene(rng, 1, obj=_parallelogram(75.0), tilt=0.5)
+    N, sigma = 4000, 0.5
+    noisy = xy + rng.normal(0.0, sigma, (N, 4, 2))
+    sol = refine_parallelogram(
+        noisy,
+        FOCAL,
+        estimate_focal=False,
+        shape="parallelogram",
+        initial_model_points=model,
+        sigma=sigma,
+    )
+    assert sol.converged.all()
+    assert sol.redundancy == 0
+    cov = sol.covariance
+    assert np.mean(sol.angle_deg) == pytest.approx(75.0, abs=0.1)
+    _variance_check(sol.angle_deg, cov["angle_deg"].mean(), "angle_deg")
+    _variance_check(sol.width_height_ratio, cov["width_height_ratio"].mean(), "ratio")
+    _variance_check(sol.distances[:, 1:], cov["distances"].mean(axis=0).diagonal()[1:], "d")
+
+
+def test_single_problem_near_affine_reports_the_second_solution():
+    rng = np.random.default_rng(12)
+    R, X0, xy, model = scene(rng, 1, distance=40.0)
+    xy = xy + rng.normal(0.0, 0.3, xy.shape)
+    sol = refine_parallelogram(
+        xy[0],
+        FOCAL,
+        estimate_focal=False,
+        shape="parallelogram",
+        initial_model_points=model[0],
+        object_points=RECT,
+        initial_rotation=R[0],
+        initial_centre=X0[0],
+        sigma=0.3,
+    )
+    assert sol.model_points.shape == (4, 3)
+    assert sol.rotation.shape == (3, 3)
+    assert sol.focal_length.shape == ()
+    assert sol.covariance["omega_phi_kappa_deg"].shape == (3, 3)
+    assert isinstance(sol.redundancy, int)
+    second = sol.second_solution
+    assert second is not None and bool(second["found"])
+    assert second["rotation"].shape == (3, 3)
+    angle = np.degrees(np.arccos((np.trace(second["rotation"].T @ sol.rotation) - 1) / 2))
+    assert angle > 1.0  # a distinct pose, degrees
+    assert float(second["residual_rms"]) >= np.sqrt(np.mean(sol.residuals**2))
+
+
 def _ratio(sol):
     m = sol.model_points
     return np.linalg.norm(m[:, 1] - m[:, 0], axis=-1) / np.linalg.norm(m[:, 3] - m[:, 0], axis=-1)

@@ -48,6 +48,7 @@ from photogeom.core.rotation import (
     check_rotation_matrix,
     matrix_from_rotvec,
     opk_from_matrix,
+    skew,
 )
 from photogeom.core.validation import as_array, as_positive, check_choice
 
@@ -56,10 +57,14 @@ __all__ = ["RefinedSolution", "refine_parallelogram"]
 FloatArray = NDArray[np.float64]
 
 _MAX_ITERATIONS = 50
-_STEP_TOLERANCE = 1e-11  # relative step size at which an iteration has converged
+_STEP_TOLERANCE = 1e-10  # relative step size at which an iteration has converged
 _RCOND = 1e-12  # reciprocal condition of the (equilibrated) bordered matrix: degenerate
 _MAX_STEP = 0.2  # trust region, relative to each parameter's scale
 _SECOND_ITERATIONS = 20  # a start by reflection that needs more is not near-affine
+#: the view counts as near-affine (and the second minimum is searched) when the reflected
+#: start reprojects within this RMS, in units of sigma: the perspective cue that tells the
+#: two solutions apart is then weak
+_NEAR_AFFINE_RMS = 25.0
 
 
 @dataclass(frozen=True)
@@ -335,58 +340,70 @@ def _retract(st: _Structure, s: _State, d: FloatArray) -> _State:
     return _State(R, X0, z, c)
 
 
-def _outputs(st: _Structure, xk: FloatArray, s: _State) -> dict[str, FloatArray]:
-    """The derived quantities whose covariances are reported, flattened per problem."""
-    X, p = _corners(st, xk, s)
-    d1 = np.linalg.norm(p[:, 0], axis=-1)
-    model = p / d1[:, None, None]
-    E1, E2 = X[:, 1] - X[:, 0], X[:, 3] - X[:, 0]
-    n1, n2 = np.linalg.norm(E1, axis=-1), np.linalg.norm(E2, axis=-1)
-    cos_a = np.clip(np.sum(E1 * E2, axis=-1) / (n1 * n2), -1.0, 1.0)
-    out = {
-        "distances": np.linalg.norm(p, axis=-1) / d1[:, None],  # eq. (4): C = d_j / d_1
-        "model_points": model.reshape(-1, 12),  # eq. (5)
-        "width_height_ratio": n1 / n2,  # eq. (17)
-        "angle_deg": np.degrees(np.arccos(cos_a)),  # eq. (18)
-        "focal_length": s.c.copy(),
-    }
-    if st.object_frame:
-        out["projection_centre"] = s.X0.copy()
-        out["omega_phi_kappa_deg"] = np.degrees(opk_from_matrix(s.R))
-    return out
-
-
 def _output_covariances(
-    st: _Structure, xk: FloatArray, s: _State, Q: FloatArray, length: FloatArray
+    st: _Structure, xk: FloatArray, s: _State, Q: FloatArray
 ) -> dict[str, FloatArray]:
-    """Propagate the parameter covariance Q (n, P, P) through the outputs' Jacobians,
-    which are taken by central differences (step 1e-6 of each parameter's scale)."""
+    """Propagate the parameter covariance Q (n, P, P) to every output, ``Jo Q Jo^T``.
+
+    The outputs' Jacobians are analytic in the corners: model points ``p / |p1|`` (eq. 5),
+    distance ratios ``|p_j| / |p1|`` (eq. 4), ``|E1| / |E2|`` (eq. 17) and the angle
+    between E1 and E2 (eq. 18), with ``E1 = P2 - P1``, ``E2 = P4 - P1``; the focal length
+    and X0 are parameters; omega-phi-kappa by central differences in the rotation
+    increment (step 1e-6 rad).
+    """
     n, P = Q.shape[0], st.n_params
-    steps = np.empty((n, P))
-    steps[:, : st.n_rot] = 1e-6
-    steps[:, st.n_rot : 2 * st.n_rot + st.m] = 1e-6 * length[:, None]
+    X, p = _corners(st, xk, s)
+    G = st.gen.reshape(4, 3, st.m)
+    zs = slice(2 * st.n_rot, 2 * st.n_rot + st.m)
+    dX = np.zeros((n, 4, 3, P))
+    dX[..., zs] = G
+    if st.object_frame:
+        Rt = np.swapaxes(s.R, -1, -2)
+        dp = np.zeros((n, 4, 3, P))
+        dp[..., 0:3] = skew(p)
+        dp[..., 3:6] = -Rt[:, None]
+        dp[..., zs] = Rt[:, None] @ G[None]
+    else:
+        dp = dX
+    dist = np.linalg.norm(p, axis=-1)  # (n, 4)
+    ddist = np.sum(p[..., None] * dp, axis=-2) / dist[..., None]  # (n, 4, P)
+    d1, dd1 = dist[:, 0], ddist[:, 0]
+    J: dict[str, FloatArray] = {}
+    J["model_points"] = (
+        dp / d1[:, None, None, None] - p[..., None] * (dd1 / d1[:, None] ** 2)[:, None, None, :]
+    ).reshape(n, 12, P)
+    J["distances"] = (
+        ddist / d1[:, None, None] - (dist / d1[:, None] ** 2)[..., None] * dd1[:, None, :]
+    )
+    E1, E2 = X[:, 1] - X[:, 0], X[:, 3] - X[:, 0]
+    dE1, dE2 = dX[:, 1] - dX[:, 0], dX[:, 3] - dX[:, 0]
+    n1, n2 = np.linalg.norm(E1, axis=-1), np.linalg.norm(E2, axis=-1)
+    dn1 = np.sum(E1[..., None] * dE1, axis=-2) / n1[:, None]
+    dn2 = np.sum(E2[..., None] * dE2, axis=-2) / n2[:, None]
+    J["width_height_ratio"] = (dn1 / n2[:, None] - (n1 / n2**2)[:, None] * dn2)[:, None]
+    cos_a = np.sum(E1 * E2, axis=-1) / (n1 * n2)
+    dcos = np.sum(dE1 * E2[..., None] + E1[..., None] * dE2, axis=-2) / (n1 * n2)[:, None] - cos_a[
+        :, None
+    ] * (dn1 / n1[:, None] + dn2 / n2[:, None])
+    sin_a = np.sqrt(np.maximum(1.0 - cos_a**2, 1e-300))
+    J["angle_deg"] = np.degrees(-dcos / sin_a[:, None])[:, None]
     if st.estimate_focal:
-        steps[:, -1] = 1e-6 * s.c
-    eye = np.eye(P)
-    d = np.concatenate([eye[:, None] * steps[None], -eye[:, None] * steps[None]])  # (2P,n,P)
-
-    def tile(a: FloatArray) -> FloatArray:
-        return np.broadcast_to(a, (2 * P, *a.shape)).reshape(2 * P * n, *a.shape[1:])
-
-    big = _State(tile(s.R), tile(s.X0), tile(s.z), tile(s.c))
-    moved = _outputs(st, tile(xk), _retract(st, big, d.reshape(-1, P)))
-    cov: dict[str, FloatArray] = {}
-    for key, val in moved.items():
-        val = val.reshape(2, P, n, -1)
-        diff = val[0] - val[1]
-        if key == "omega_phi_kappa_deg":
-            diff = (diff + 180.0) % 360.0 - 180.0
-        Jo = np.moveaxis(diff / (2.0 * steps.T[:, :, None]), 0, -1)  # (n, out, P)
-        cov[key] = Jo @ Q @ np.swapaxes(Jo, -1, -2)
+        J["focal_length"] = np.zeros((n, 1, P))
+        J["focal_length"][:, 0, -1] = 1.0
+    if st.object_frame:
+        J["projection_centre"] = np.zeros((n, 3, P))
+        J["projection_centre"][:, :, 3:6] = np.eye(3)
+        h = 1e-6
+        eye = np.eye(3) * h
+        Rpm = s.R[None] @ matrix_from_rotvec(np.concatenate([eye, -eye]))[:, None]  # (6,n,3,3)
+        opk = opk_from_matrix(Rpm.reshape(-1, 3, 3)).reshape(2, 3, n, 3)
+        diff = (opk[0] - opk[1] + np.pi) % (2.0 * np.pi) - np.pi  # (3, n, 3)
+        J["omega_phi_kappa_deg"] = np.zeros((n, 3, P))
+        J["omega_phi_kappa_deg"][:, :, 0:3] = np.degrees(np.moveaxis(diff, 0, -1) / (2.0 * h))
+    cov = {key: Jo @ Q @ np.swapaxes(Jo, -1, -2) for key, Jo in J.items()}
     for key in ("width_height_ratio", "angle_deg", "focal_length"):
-        cov[key] = cov[key][:, 0, 0]
-    if not st.estimate_focal:
-        del cov["focal_length"]
+        if key in cov:
+            cov[key] = cov[key][:, 0, 0]
     return cov
 
 
@@ -507,11 +524,18 @@ def _solve_group(
     M, _ = _bordered(st, J, C, active)
     S = _equilibration(M, P)
     Ms = M * S[:, :, None] * S[:, None, :]
-    ev = np.abs(np.linalg.eigvalsh(Ms))
-    regular = ev.min(axis=-1) > _RCOND * ev.max(axis=-1)
-    Minv = np.full_like(M, np.nan)
-    if regular.any():
-        Minv[regular] = np.linalg.inv(Ms[regular]) * S[regular, :, None] * S[regular, None, :]
+    try:
+        inv_s = np.linalg.inv(Ms)
+        # 1-norm condition number of the equilibrated matrix
+        cond = np.abs(Ms).sum(axis=-2).max(axis=-1) * np.abs(inv_s).sum(axis=-2).max(axis=-1)
+        regular = np.isfinite(cond) & (cond < 1.0 / _RCOND)
+    except np.linalg.LinAlgError:  # an exactly singular matrix somewhere in the batch
+        ev = np.abs(np.linalg.eigvalsh(Ms))
+        regular = ev.min(axis=-1) > _RCOND * ev.max(axis=-1)
+        inv_s = np.full_like(M, np.nan)
+        if regular.any():
+            inv_s[regular] = np.linalg.inv(Ms[regular])
+    Minv = np.where(regular[:, None, None], inv_s * S[:, :, None] * S[:, None, :], np.nan)
     finite = np.isfinite(p).all(axis=(-2, -1)) & (p[..., 2] < 0).all(axis=-1)
     converged = done & ~gave_up & regular & finite
     redundancy = (8 - P + np.round(active).astype(np.int64) + int(not st.object_frame)).astype(
@@ -694,8 +718,12 @@ def refine_parallelogram(
                 )
         X_init = np.tile(X0, 4) + lam[:, None] * ray
         xk = np.where(known, ob, 0.0)
-        patterns, group_of = np.unique(known, axis=0, return_inverse=True)
-        group_of = group_of.reshape(n)
+        if obj.ndim == 2:  # one pattern for the whole batch
+            patterns, group_of = known[:1], np.zeros(n, dtype=np.int64)
+        else:  # 12 bits per problem as one integer code
+            codes = known @ (1 << np.arange(12))
+            ucodes, group_of = np.unique(codes, return_inverse=True)
+            patterns = ((ucodes[:, None] >> np.arange(12)) & 1).astype(bool)
     else:
         R, X0 = np.broadcast_to(np.eye(3), (n, 3, 3)), np.zeros((n, 3))
         X_init = mp.reshape(n, 12)
@@ -749,7 +777,7 @@ def refine_parallelogram(
                 out.redundancy > 0, np.sqrt(v2 / np.maximum(out.redundancy, 1)), np.nan
             )
         res_red[idx], res_it[idx], res_conv[idx] = out.redundancy, out.iterations, out.converged
-        gcov = _output_covariances(st, xkg, out.state, out.Q, length)
+        gcov = _output_covariances(st, xkg, out.state, out.Q)
         for key, val in gcov.items():
             if key not in cov:
                 cov[key] = np.full((n, *val.shape[1:]), np.nan)
@@ -757,19 +785,29 @@ def refine_parallelogram(
 
         # the two-fold planar ambiguity
         s2 = _flip_state(st, out.state, out.p)
+        _, p2 = _corners(st, xkg, s2)
+        rms2 = np.sqrt(np.mean((_project(p2, s2.c) - obs[idx]) ** 2, axis=(-2, -1))) / sg[idx]
+        near_affine = out.converged & (rms2 <= _NEAR_AFFINE_RMS)
+        sub = np.flatnonzero(near_affine)
         out2 = _solve_group(
-            st, xkg, obs[idx], sg[idx], s2, length, _SECOND_ITERATIONS, _plane_normal(out.p)
+            st,
+            xkg[sub],
+            obs[idx][sub],
+            sg[idx][sub],
+            _State(s2.R[sub], s2.X0[sub], s2.z[sub], s2.c[sub]),
+            length[sub],
+            _SECOND_ITERATIONS,
+            _plane_normal(out.p[sub]),
         )
-        cos_n = np.sum(_plane_normal(out.p) * _plane_normal(out2.p), axis=-1)
-        distinct = np.arccos(np.clip(cos_n, -1.0, 1.0)) > 1e-6
-        found = out2.converged & out.converged & distinct
-        sec_found[idx] = found
-        d12 = np.linalg.norm(out2.p[:, 0], axis=-1)
-        sec_model[idx] = np.where(found[:, None, None], out2.p / d12[:, None, None], np.nan)
-        sec_R[idx] = np.where(found[:, None, None], out2.state.R, np.nan)
-        sec_X0[idx] = np.where(found[:, None], out2.state.X0, np.nan)
-        rms = np.sqrt(np.mean((out2.xy - obs[idx]) ** 2, axis=(-2, -1)))
-        sec_rms[idx] = np.where(found, rms, np.nan)
+        cos_n = np.sum(_plane_normal(out.p[sub]) * _plane_normal(out2.p), axis=-1)
+        found = out2.converged & (np.arccos(np.clip(cos_n, -1.0, 1.0)) > 1e-6)
+        hit, fsub = idx[sub[found]], sub[found]
+        sec_found[hit] = True
+        p2f = out2.p[found]
+        sec_model[hit] = p2f / np.linalg.norm(p2f[:, 0], axis=-1)[:, None, None]
+        sec_R[hit] = out2.state.R[found]
+        sec_X0[hit] = out2.state.X0[found]
+        sec_rms[hit] = np.sqrt(np.mean((out2.xy[found] - obs[idx][fsub]) ** 2, axis=(-2, -1)))
 
     if batch == () and not res_conv[0]:
         if not np.isfinite(cov["distances"][0]).all():
