@@ -130,8 +130,16 @@ def test_anaglyph_cameras_share_m_and_separate_along_image_x():
     scene = get_scene("box")
     panel = overview_panel(params, scene_layers(scene), centre=scene.centre, size=scene.size)
     colours = [item.style.color for item in panel.items]
-    assert colours == [ANAGLYPH_LEFT, ANAGLYPH_RIGHT]
+    assert colours == [ANAGLYPH_LEFT, ANAGLYPH_RIGHT]  # red lens left: left picture cyan
     assert panel.background == "white"
+    swapped = overview_panel(
+        {**params, "glasses": "red lens right"},
+        scene_layers(scene),
+        centre=scene.centre,
+        size=scene.size,
+    )
+    assert [item.style.color for item in swapped.items] == [ANAGLYPH_RIGHT, ANAGLYPH_LEFT]
+    assert np.allclose(swapped.items[0].points, panel.items[0].points, equal_nan=True)
 
 
 def test_overview_clip_toggle_shows_false_long_lines():

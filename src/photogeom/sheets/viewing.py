@@ -188,6 +188,10 @@ def anaglyph_parameters(**defaults: ParamValue) -> tuple[Parameter, ...]:
                   group=VIEW_GROUP),
         Parameter("eye_base", "eye base", 6.0, "% of D", 0.0, 50.0, 1.0, group=VIEW_GROUP,
                   help="Separation of the two view cameras along the image x axis."),
+        Parameter("glasses", "anaglyph glasses", "red lens left", kind="choice",
+                  choices=("red lens left", "red lens right"), group=VIEW_GROUP,
+                  help="Which eye has the red lens; each eye sees the lines of the other "
+                       "colour, so its picture is drawn in the colour of the other lens."),
     )  # fmt: skip
     return _with_defaults(params, defaults)
 
@@ -351,8 +355,11 @@ def overview_panel(
     if bool(params["anaglyph"]):
         left_cam, right_cam = anaglyph_cameras(params, centre=centre, size=size)
         items: list[Item] = []
-        for cam, color, eye in ((left_cam, ANAGLYPH_LEFT, "left"),
-                                (right_cam, ANAGLYPH_RIGHT, "right")):  # fmt: skip
+        left_color, right_color = ANAGLYPH_LEFT, ANAGLYPH_RIGHT
+        if params.get("glasses") == "red lens right":
+            left_color, right_color = ANAGLYPH_RIGHT, ANAGLYPH_LEFT
+        for cam, color, eye in ((left_cam, left_color, "left"),
+                                (right_cam, right_color, "right")):  # fmt: skip
             projected = _items(cam, layers, clip)
             lines: list[ArrayLike] = [xy for xy, st, _ in projected if not _is_marker(st)]
             marks = [xy for xy, st, _ in projected if _is_marker(st)]
