@@ -61,7 +61,8 @@ PARAMETERS = (
     Parameter("beam_angle", "beam inclination (up +)", 0.0, "deg", -60.0, 60.0, 1.0,
               group=G_BEAM),
     Parameter("source_distance", "source distance left of the axis", 0.5, "m", 0.1, 5.0,
-              0.05, group=G_BEAM),
+              0.05, group=G_BEAM, help="Kept outside the mirror (at least 1.1 x its radius "
+              "plus the beam height)."),
     Parameter("height", "mirror height above the ground", 0.8, "m", 0.2, 100.0, 0.1,
               group=G_SCAN),
     Parameter("advance", "platform advance per facet", 0.08, "m", 0.0, 2.0, 0.01,
@@ -96,7 +97,10 @@ def draw(params: Mapping[str, ParamValue]) -> Drawing:
     beam = np.array([math.cos(angle), math.sin(angle)])
     # The source lies on the beam line that passes the axis at height beam_offset.
     through = np.array([0.0, float(params["beam_offset"])])
-    source = through - float(params["source_distance"]) / max(beam[0], 1e-9) * beam
+    # Keep the source outside the mirror: more than its circumradius from the axis.
+    dist = float(params["source_distance"]) / max(beam[0], 1e-9)
+    dist = max(dist, 1.1 * (mirror.radius + abs(through[1])))
+    source = through - dist * beam
     dtheta = mirror.facet_angle / per
     theta = step * dtheta
     hit = hit_mirror(mirror, theta, source, beam)
@@ -161,7 +165,11 @@ def draw(params: Mapping[str, ParamValue]) -> Drawing:
     breaks = np.concatenate([[False], np.diff(hits.facet) != 0])
     plan_pts = np.where(ok[:, None], plan_pts, np.nan)
     parts: list[ArrayLike] = list(np.split(plan_pts, np.flatnonzero(breaks)))
-    plan_items: list[Item] = [Polyline(join_polylines(parts), TRACE_OLD, "scan lines")]
+    plan_items: list[Item] = [
+        Polyline(np.array([[0.0, x_now - k_hist / per * adv], [0.0, x_now]]),
+                 Style(color="#555555", width=0.8, dash="dot"), "nadir track"),
+        Polyline(join_polylines(parts), TRACE_OLD, "scan lines"),
+    ]  # fmt: skip
     if bool(on_ground):
         plan_items.append(Points(np.array([[spot[0], x_along[-1]]]), SPOT, "laser spot"))
     ymax = max(1.2 * H, 0.6)
