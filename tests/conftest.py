@@ -96,14 +96,23 @@ def browser() -> Iterator[Any]:
             chromium.close()
 
 
+@pytest.fixture(scope="session")
+def browser_context(browser: Any) -> Iterator[Any]:
+    """One context (1400 x 1000, downloads allowed) whose cache the pages share."""
+    context = browser.new_context(viewport={"width": 1400, "height": 1000}, accept_downloads=True)
+    try:
+        yield context
+    finally:
+        context.close()
+
+
 @pytest.fixture
-def page(browser: Any) -> Iterator[Any]:
-    """A fresh page (1400 x 1000, downloads allowed) that records console errors.
+def page(browser_context: Any) -> Iterator[Any]:
+    """A fresh page that records console errors.
 
     ``page.console_errors`` lists console errors and uncaught exceptions.
     """
-    context = browser.new_context(viewport={"width": 1400, "height": 1000}, accept_downloads=True)
-    pg = context.new_page()
+    pg = browser_context.new_page()
     errors: list[str] = []
     pg.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
     pg.on("pageerror", lambda exc: errors.append(f"uncaught: {exc}"))
@@ -112,4 +121,4 @@ def page(browser: Any) -> Iterator[Any]:
     try:
         yield pg
     finally:
-        context.close()
+        pg.close()

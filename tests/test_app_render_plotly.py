@@ -120,9 +120,11 @@ def test_payload_nan_gaps_become_null(rows):
     finite = np.isfinite(pts[:, 0])
     assert [v is None for v in trace["x"]] == list(~finite)
     span = np.ptp(pts[finite], axis=0).max() if finite.any() else 1.0
+    if span == 0:  # one distinct point: 1e-5 of its size
+        span = np.abs(pts[finite]).max() if finite.any() else 1.0
     got = np.array([v for v in trace["x"] if v is not None])
-    # Rounded to at most 1e-5 of the span (or to 1e-12 for tiny spans).
-    np.testing.assert_allclose(got, pts[finite, 0], atol=max(span, 1e-7) * 1e-5)
+    # Rounded to at most 1e-5 of the span (spans below 1e-12 are rounded to 12 decimals).
+    np.testing.assert_allclose(got, pts[finite, 0], rtol=0, atol=max(span * 1e-5, 1e-12))
 
 
 @pytest.mark.parametrize("sheet", sheets_with_demo(), ids=lambda s: s.name)

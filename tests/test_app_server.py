@@ -46,7 +46,10 @@ def test_page_is_built_from_the_declaration(sheet):
         content, menu, title = render_page(f"/{sheet.name}", "")
     ids = by_id(content)
     rows = [c for c in walk(content) if "pg-param" in (getattr(c, "className", "") or "")]
-    assert [r.id for r in rows] == [f"pg-param-{p.name}" for p in sheet.parameters]
+    groups_in_order: dict[str, list[str]] = {}
+    for p in sheet.parameters:  # grouped, groups in the order they first appear
+        groups_in_order.setdefault(p.group or "Parameters", []).append(f"pg-param-{p.name}")
+    assert [r.id for r in rows] == [n for names in groups_in_order.values() for n in names]
     for p in sheet.parameters:
         assert f"pg-v-{p.name}" in ids
     groups = [c for c in walk(content) if getattr(c, "className", "") == "pg-group"]

@@ -276,7 +276,8 @@ def readout_tables(panels: list[dict[str, Any]]) -> list[Any]:
     for panel in panels:
         tables = []
         for t in panel["tables"]:
-            parts: list[Any] = [html.Caption(t["title"])] if t["title"] else []
+            shown = t["title"] and t["title"] != panel["title"]
+            parts: list[Any] = [html.Caption(t["title"])] if shown else []
             parts.append(html.Thead(html.Tr([html.Th(c) for c in t["columns"]])))
             parts.append(html.Tbody([html.Tr([html.Td(c) for c in row]) for row in t["rows"]]))
             tables.append(html.Table(parts, className="pg-table"))

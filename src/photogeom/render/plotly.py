@@ -102,7 +102,7 @@ class _Coords:
 
 def _decimals(panel: Panel) -> int:
     """Decimals that keep 1e-5 of the panel's span (a sub-pixel quantum on any screen)."""
-    spans = []
+    spans, sizes = [], []
     for rng in (panel.x_range, panel.y_range):
         if rng is not None:
             spans.append(abs(rng[1] - rng[0]))
@@ -111,7 +111,9 @@ def _decimals(panel: Panel) -> int:
             finite = item.points[np.isfinite(item.points).all(axis=1)]
             if finite.size:
                 spans.append(float(np.ptp(finite, axis=0).max()))
-    span = max((s for s in spans if s > 0), default=1.0)
+                sizes.append(float(np.abs(finite).max()))
+    # A single point has no span: keep 1e-5 of its size instead.
+    span = max((s for s in spans if s > 0), default=max((s for s in sizes if s > 0), default=1.0))
     return int(max(0, min(12, math.ceil(5 - math.log10(span)))))
 
 
@@ -363,6 +365,9 @@ def _build(
             continue
         layout[f"xaxis{suffix}"] = _axis(panel, domain[0], panel.x_label, panel.x_range)
         yaxis = _axis(panel, domain[1], panel.y_label, panel.y_range)
+        if any(isinstance(it, Raster) for it in panel.items):
+            # Grid lines would be drawn over the picture.
+            yaxis["showgrid"] = layout[f"xaxis{suffix}"]["showgrid"] = False
         yaxis["anchor"] = axes[0]
         layout[f"xaxis{suffix}"]["anchor"] = axes[1]
         if panel.equal_aspect:

@@ -304,7 +304,7 @@
       return "<div class=\"pg-readout\"><h4>" + esc(p.title) + "</h4>" +
         p.tables.map(function (t) {
           return "<table class=\"pg-table\">" +
-            (t.title ? "<caption>" + esc(t.title) + "</caption>" : "") +
+            (t.title && t.title !== p.title ? "<caption>" + esc(t.title) + "</caption>" : "") +
             "<thead><tr>" + t.columns.map(function (c) { return "<th>" + esc(c) + "</th>"; }).join("") +
             "</tr></thead><tbody>" + t.rows.map(function (r) {
               return "<tr>" + r.map(function (c) { return "<td>" + esc(c) + "</td>"; }).join("") + "</tr>";
@@ -377,6 +377,10 @@
 
   /* ---------- events (delegated: the page is re-rendered by Dash) ---------- */
 
+  function isValueInput(t) {
+    return !!(t && t.tagName === "INPUT" && t.id && t.id.indexOf("pg-v-") === 0);
+  }
+
   function inTextField(t) {
     if (!t || !t.tagName) { return false; }
     var tag = t.tagName.toLowerCase();
@@ -391,7 +395,7 @@
     if (!current()) { return; }
     var key = (e.key || "").toLowerCase();
     if (inTextField(e.target)) {
-      if (e.key === "Enter" && e.target.classList.contains("pg-input")) {
+      if (e.key === "Enter" && isValueInput(e.target)) {
         commitTyped(e.target);
         e.target.blur();
       } else if (e.key === "Escape") {
@@ -423,7 +427,7 @@
   document.addEventListener("change", function (e) {
     var t = e.target;
     if (!t || !current()) { return; }
-    if (t.classList && t.classList.contains("pg-input")) { commitTyped(t); return; }
+    if (isValueInput(t)) { commitTyped(t); return; }
     var row = t.closest && t.closest(".pg-param");
     if (!row) { return; }
     var name = row.getAttribute("data-name"), p = S.params[name];
