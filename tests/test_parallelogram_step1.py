@@ -182,7 +182,7 @@ def test_impose_rectangle_gives_right_angle_with_minimum_corrections():
     from photogeom.core.adjustment import complex_step_jacobian
     from photogeom.core.parallelogram import _rect_condition
 
-    _, B = complex_step_jacobian(_rect_condition(case.focal_length), adj.reshape(-1, 8))
+    _, B = complex_step_jacobian(_rect_condition, adj.reshape(-1, 8), (case.focal_length,))
     g = B[:, 0]
     vv = v.reshape(-1, 8)
     cosang = np.abs(np.sum(g * vv, -1)) / np.linalg.norm(g, axis=-1) / np.linalg.norm(vv, axis=-1)

@@ -16,7 +16,7 @@ only (``+ - * /``, ``sqrt``, ``np.cross``; no ``abs``, ``norm``, ``arctan2``).
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -35,19 +35,24 @@ __all__ = [
 ]
 
 FloatArray = NDArray[np.float64]
-ConditionFunction = Callable[[NDArray[np.complex128]], NDArray[np.complex128]]
+ConditionFunction = Callable[..., NDArray[np.complex128]]
 
 _STEP = 1e-30  # complex step; any tiny value gives the derivative to machine precision
 
 
-def complex_step_jacobian(func: ConditionFunction, x: ArrayLike) -> tuple[FloatArray, FloatArray]:
+def complex_step_jacobian(
+    func: ConditionFunction, x: ArrayLike, params: Sequence[ArrayLike] = ()
+) -> tuple[FloatArray, FloatArray]:
     """Value and Jacobian of ``func`` at ``x`` by the complex step.
 
     Parameters
     ----------
     func : callable
-        Maps complex arrays of shape (..., n) to shape (..., m), analytically.
+        ``func(x, *params)`` maps complex arrays of shape (..., n) to shape (..., m),
+        analytically; it must broadcast over leading dimensions.
     x : array-like, shape (..., n)
+    params : sequence of array-like, each of shape (...)
+        Per-problem constants passed to ``func`` (broadcast against x's leading shape).
 
     Returns
     -------
@@ -56,9 +61,11 @@ def complex_step_jacobian(func: ConditionFunction, x: ArrayLike) -> tuple[FloatA
     """
     x = as_array(x, "x", (None,))
     n = x.shape[-1]
+    lead = x.shape[:-1]
+    ps = [np.broadcast_to(np.asarray(p, dtype=np.float64), lead) for p in params]
     xc = x[..., None, :] + 1j * _STEP * np.eye(n)  # (..., n, n): row j perturbs x_j
-    g = np.asarray(func(xc))  # (..., n, m)
-    value = np.asarray(func(x.astype(np.complex128))).real
+    g = np.asarray(func(xc, *[p[..., None] for p in ps]))  # (..., n, m)
+    value = np.asarray(func(x.astype(np.complex128), *ps)).real
     return value, np.swapaxes(g.imag / _STEP, -1, -2)
 
 
@@ -151,26 +158,31 @@ def adjust_conditions(
     observations: ArrayLike,
     condition: ConditionFunction,
     *,
+    params: Sequence[ArrayLike] = (),
     sigma: ArrayLike = 1.0,
     alpha: float = 0.05,
     max_iterations: int = 100,
     tolerance: float = 1e-12,
 ) -> AdjustmentResult:
-    """Minimum-norm corrections so that ``condition(observations + v) == 0``.
+    """Minimum-norm corrections so that ``condition(observations + v, *params) == 0``.
 
     Parameters
     ----------
     observations : array-like, shape (..., n)
     condition : callable
-        Complex-analytic map (..., n) -> (..., r), ``r < n``.
+        Complex-analytic map ``(x (..., n), *params) -> (..., r)``, ``r < n``.
+    params : sequence of array-like, each of shape (...)
+        Per-problem constants of the conditions (e.g. the focal length).
     sigma : float or array-like, shape (...)
         Standard deviation of the observations (equal weights, so it only enters the test).
     alpha : float
         Significance level of the test.
     max_iterations : int
-        The iteration converges linearly, faster the flatter the conditions are.
+        The iteration converges linearly, faster the flatter the conditions are; each
+        problem stops on its own.
     tolerance : float
-        Stop when the largest change of ``v`` relative to the largest ``|l|`` is below this.
+        A problem has converged when the largest change of its ``v`` relative to its
+        largest ``|l|`` is below this.
 
     Raises
     ------
@@ -178,22 +190,35 @@ def adjust_conditions(
         When the conditions are dependent or the iteration does not converge.
     """
     obs = as_array(observations, "observations", (None,))
-    w0, B0 = complex_step_jacobian(condition, obs)
+    lead = obs.shape[:-1]
+    ps = [np.broadcast_to(np.asarray(p, dtype=np.float64), lead) for p in params]
+    w0, B0 = complex_step_jacobian(condition, obs, ps)
     if w0.shape[-1] >= obs.shape[-1]:
         raise InputError(
             f"condition: {w0.shape[-1]} conditions on {obs.shape[-1]} observations; need fewer"
         )
     test = conditions_test(w0, B0, sigma, alpha)
-    v = np.zeros_like(obs)
-    g, B = w0, B0
-    scale = max(float(np.max(np.abs(obs), initial=0.0)), 1e-300)
+    flat = obs.reshape(-1, obs.shape[-1])
+    pf = [p.reshape(-1) for p in ps]
+    v = np.zeros_like(flat)
+    g = w0.reshape(len(flat), -1)
+    B = B0.reshape(len(flat), *B0.shape[-2:])
+    scale = np.maximum(np.max(np.abs(flat), axis=-1), 1e-300)
+    active = np.arange(len(flat))  # problems still iterating
     for it in range(1, max_iterations + 1):
-        v_new = _solve_normal(B, np.einsum("...rn,...n->...r", B, v) - g)
-        step = float(np.max(np.abs(v_new - v), initial=0.0))
-        v = v_new
-        g, B = complex_step_jacobian(condition, obs + v)
-        if step <= tolerance * scale:
-            return AdjustmentResult(adjusted=obs + v, residuals=v, test=test, iterations=it)
+        rhs = np.einsum("...rn,...n->...r", B, v[active]) - g
+        v_new = _solve_normal(B, rhs)
+        step = np.max(np.abs(v_new - v[active]), axis=-1)
+        v[active] = v_new
+        active = active[step > tolerance * scale[active]]
+        if active.size == 0:
+            return AdjustmentResult(
+                adjusted=(flat + v).reshape(obs.shape),
+                residuals=v.reshape(obs.shape),
+                test=test,
+                iterations=it,
+            )
+        g, B = complex_step_jacobian(condition, flat[active] + v[active], [p[active] for p in pf])
     raise DegenerateConfigurationError(
         f"the condition adjustment did not converge in {max_iterations} iterations"
     )

@@ -20,7 +20,6 @@ carry exactly the eight parameters of pose and shape, so the shape is not redund
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -193,7 +192,12 @@ def image_vectors(photo_points: ArrayLike, focal_length: ArrayLike) -> FloatArra
 
 
 def _det3(a: NDArray[np.inexact], b: NDArray[np.inexact], c: NDArray[np.inexact]) -> NDArray:
-    return np.sum(a * np.cross(b, c), axis=-1)
+    """det(a, b, c) of 3-vectors along the last axis, written out (complex-safe)."""
+    return (
+        a[..., 0] * (b[..., 1] * c[..., 2] - b[..., 2] * c[..., 1])
+        + a[..., 1] * (b[..., 2] * c[..., 0] - b[..., 0] * c[..., 2])
+        + a[..., 2] * (b[..., 0] * c[..., 1] - b[..., 1] * c[..., 0])
+    )
 
 
 def _ratios(h: NDArray) -> NDArray:
@@ -208,9 +212,19 @@ def _ratios(h: NDArray) -> NDArray:
     return np.stack([D[m] / D[0] for m in range(4)], axis=-1)
 
 
-def _homogeneous(xy: NDArray) -> NDArray:
-    one = np.ones_like(xy[..., :1])
-    return np.concatenate([xy, -one], axis=-1)
+def _ratios_2d(xy: NDArray) -> NDArray:
+    """Eq. (4) from photo coordinates (..., 4, 2) directly, complex-safe: with a common third
+    component the determinants [j, k, l] reduce to twice the signed triangle areas (c
+    cancels, remark 1 after eq. 4)."""
+    x, y = xy[..., 0], xy[..., 1]
+    D = []
+    for m in range(4):
+        a, b, c = (m + 1) % 4, (m + 2) % 4, (m + 3) % 4
+        D.append(
+            (x[..., b] - x[..., a]) * (y[..., c] - y[..., a])
+            - (x[..., c] - x[..., a]) * (y[..., b] - y[..., a])
+        )
+    return np.stack([D[0] / D[0], D[1] / D[0], D[2] / D[0], D[3] / D[0]], axis=-1)
 
 
 def distance_ratios_volumetric(image_vectors: ArrayLike) -> FloatArray:
@@ -331,7 +345,7 @@ def angle_at_p1(model: ArrayLike) -> FloatArray:
 
 def _cos_angle(xy: NDArray, c: NDArray) -> NDArray:
     """cos of the angle at P1 (eq. 18) from corners (..., 4, 2) and c (...); complex-safe."""
-    C = _ratios(_homogeneous(xy))
+    C = _ratios_2d(xy)
     p = C[..., None] * xy
     u2, v2 = p[..., 1, :] - p[..., 0, :], p[..., 3, :] - p[..., 0, :]
     du, dv = c * (C[..., 1] - 1.0), c * (C[..., 3] - 1.0)
@@ -343,7 +357,7 @@ def _cos_angle(xy: NDArray, c: NDArray) -> NDArray:
 
 def _ratio_sq(xy: NDArray, c: NDArray) -> NDArray:
     """Square of the width/height ratio from corners (..., 4, 2) and c; complex-safe."""
-    C = _ratios(_homogeneous(xy))
+    C = _ratios_2d(xy)
     p = C[..., None] * xy
     u2, v2 = p[..., 1, :] - p[..., 0, :], p[..., 3, :] - p[..., 0, :]
     du, dv = c * (C[..., 1] - 1.0), c * (C[..., 3] - 1.0)
@@ -357,7 +371,7 @@ def _corner_terms(xy: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, F
     """Per corner i (axis -1 of the results, shape (..., 4)), with C normalised to C_i = 1:
     ``|u|^2, |v|^2, u.v`` of the planar parts of the sides to the width and height
     neighbours, and ``du = C_w - 1``, ``dv = C_h - 1`` (their third components are -c du)."""
-    C = _ratios(_homogeneous(xy))
+    C = _ratios_2d(xy)
     uu, vv, uv, du, dv = [], [], [], [], []
     for i in range(4):
         w, h = _WIDTH_NEIGHBOUR[i], _HEIGHT_NEIGHBOUR[i]
@@ -471,15 +485,9 @@ class RectangularityTest:
     alpha: float
 
 
-def _rect_condition(c: FloatArray) -> Callable[[ComplexArray], ComplexArray]:
-    """The condition cos(angle at P1) = 0 on the flattened corners (..., 8) (eq. 20)."""
-
-    def g(obs: ComplexArray) -> ComplexArray:
-        xy = obs.reshape(*obs.shape[:-1], 4, 2)
-        cc = c.reshape(c.shape + (1,) * (obs.ndim - 1 - c.ndim))
-        return _cos_angle(xy, cc)[..., None]
-
-    return g
+def _rect_condition(obs: ComplexArray, c: FloatArray) -> ComplexArray:
+    """The condition cos(angle at P1) = 0 (eq. 20) on flattened corners (..., 8), c (...)."""
+    return _cos_angle(obs.reshape(*obs.shape[:-1], 4, 2), c)[..., None]
 
 
 def rectangularity_test(
@@ -509,7 +517,7 @@ def rectangularity_test(
     xy = np.broadcast_to(xy, (*shape, 4, 2))
     c = np.broadcast_to(c, shape)
     obs = xy.reshape(*shape, 8)
-    w, B = complex_step_jacobian(_rect_condition(np.asarray(c)), obs)
+    w, B = complex_step_jacobian(_rect_condition, obs, (c,))
     w = w[..., 0]
     sig_w = np.broadcast_to(s, shape) * np.sqrt(np.sum(B[..., 0, :] ** 2, axis=-1))
     if np.any(sig_w <= 0):
@@ -538,6 +546,6 @@ def impose_rectangle(
     shape = np.broadcast_shapes(xy.shape[:-2], c.shape)
     xy = np.broadcast_to(xy, (*shape, 4, 2))
     c = np.broadcast_to(c, shape)
-    res = adjust_conditions(xy.reshape(*shape, 8), _rect_condition(np.asarray(c)), sigma=sigma)
+    res = adjust_conditions(xy.reshape(*shape, 8), _rect_condition, params=(c,), sigma=sigma)
     adjusted = res.adjusted.reshape(*shape, 4, 2)
     return adjusted, adjusted - xy

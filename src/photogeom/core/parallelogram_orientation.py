@@ -119,8 +119,11 @@ class ExteriorOrientation:
     warnings: tuple[str, ...] = ()
 
 
-def _cayley_once(Y: FloatArray, X: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """Eqs. (25)-(26) by least squares for whole points; Y, X (..., N, 3) -> q, w, cond."""
+def _cayley_once(Y: FloatArray, X: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Eqs. (25)-(26) by least squares for whole points; Y, X (..., N, 3) -> q, w.
+
+    Rows whose normal matrix is singular get q = inf (the caller tries another
+    pre-rotation)."""
     s = X + Y
     n = s.shape[-2]
     A = np.zeros((*s.shape[:-2], n, 3, 6))
@@ -131,13 +134,30 @@ def _cayley_once(Y: FloatArray, X: FloatArray) -> tuple[FloatArray, FloatArray, 
     A = A.reshape(*s.shape[:-2], 3 * n, 6)
     b = (X - Y).reshape(*s.shape[:-2], 3 * n)
     N = np.swapaxes(A, -1, -2) @ A
-    cond = np.linalg.cond(N)
-    with np.errstate(all="ignore"):
-        sol = np.linalg.solve(
-            np.where(np.isfinite(cond)[..., None, None], N, np.eye(6)),
-            np.einsum("...mi,...m->...i", A, b)[..., None],
-        )[..., 0]
-    return sol[..., :3], sol[..., 3:], cond
+    rhs = np.einsum("...mi,...m->...i", A, b)[..., None]
+    try:
+        sol = np.linalg.solve(N, rhs)[..., 0]
+    except np.linalg.LinAlgError:
+        tr = np.trace(N, axis1=-2, axis2=-1)[..., None, None]
+        sol = np.linalg.solve(N + 1e-13 * tr * np.eye(6), rhs)[..., 0]
+    bad = ~np.all(np.isfinite(sol), axis=-1) | (np.abs(np.linalg.det(N)) == 0)
+    sol[bad] = np.inf
+    return sol[..., :3], sol[..., 3:]
+
+
+def _x0_from_w(q: FloatArray, w: FloatArray) -> FloatArray:
+    """Eq. (26): ``w = (I - S) X0``, so ``X0 = (I - S)^-1 w`` with S = skew(q)."""
+    S = np.zeros((*q.shape[:-1], 3, 3))
+    S[..., 0, 1], S[..., 0, 2], S[..., 1, 2] = -q[..., 2], q[..., 1], -q[..., 0]
+    S[..., 1, 0], S[..., 2, 0], S[..., 2, 1] = q[..., 2], -q[..., 1], q[..., 0]
+    return np.asarray(np.linalg.solve(np.eye(3) - S, w[..., None])[..., 0], dtype=np.float64)
+
+
+def _collinear(P: FloatArray) -> NDArray[np.bool_]:
+    """Points (..., N, 3) on (or within 1e-10 relative of) one line, or coincident."""
+    c = P - P.mean(axis=-2, keepdims=True)
+    ev = np.linalg.eigvalsh(np.swapaxes(c, -1, -2) @ c)  # ascending
+    return ev[..., 1] <= 1e-20 * np.maximum(ev[..., 2], 1e-300) + (ev[..., 2] <= 0)
 
 
 def cayley_similarity(
@@ -168,50 +188,53 @@ def cayley_similarity(
 
     Notes
     -----
-    The Cayley form cannot represent a rotation by 180 degrees. The model is therefore also
-    pre-rotated by 180 degrees about each axis, and the candidate with the smallest |q|
-    (the best-conditioned, farthest from the singularity) is kept.
+    The Cayley form cannot represent a rotation by 180 degrees (q -> inf). The model is
+    therefore pre-rotated by P, the identity or 180 degrees about x, y or z, whichever
+    leaves the remaining rotation ``R P`` smallest (at most 120 degrees, as the traces of
+    the four ``R P`` sum to zero), judged from a rough R0 of the SVD of the 3x3
+    cross-covariance; the Cayley system is then solved for ``R P``.
+
+    Raises
+    ------
+    DegenerateConfigurationError
+        When the model or the target points lie on one line or coincide.
     """
     Xm = as_array(model, "model", (None, 3))
     X = as_array(target, "target", (None, 3))
     shape = np.broadcast_shapes(Xm.shape[:-2], X.shape[:-2])
     Xm = np.broadcast_to(Xm, (*shape, *Xm.shape[-2:]))
     X = np.broadcast_to(X, (*shape, *X.shape[-2:]))
+    if np.any(_collinear(X)) or np.any(_collinear(Xm)):
+        raise DegenerateConfigurationError(
+            "target: the points lie on one line (or coincide), so the rotation about it "
+            "and the scale are not fixed"
+        )
     a = Xm - Xm.mean(axis=-2, keepdims=True)
     b = X - X.mean(axis=-2, keepdims=True)
-    spread_m = np.sqrt(np.sum(a * a, axis=(-2, -1)))
-    spread = np.sqrt(np.sum(b * b, axis=(-2, -1)))
-    if np.any(spread_m <= 0) or np.any(spread <= 0):
-        raise DegenerateConfigurationError("target: all points coincide, the scale is not fixed")
     fixed = scale is not None
     # eq. (22) unless the scale is given
-    lam = spread / spread_m if scale is None else as_positive(scale, "scale") * np.ones(shape)
-    P = _PRE_ROTATIONS.reshape((4,) + (1,) * len(shape) + (3, 3))
-    XmP = _apply(P, Xm[None])  # (4, ..., N, 3)
+    lam = (
+        np.sqrt(np.sum(b * b, axis=(-2, -1)) / np.sum(a * a, axis=(-2, -1)))
+        if scale is None
+        else as_positive(scale, "scale") * np.ones(shape)
+    )
+    # The pre-rotation: a rough R0 (SVD of the 3x3 cross-covariance) tells which of the
+    # four leaves the Cayley rotation R P_k farthest from 180 degrees (max trace(R0 P_k)).
+    U, _, Vt = np.linalg.svd(np.swapaxes(b, -1, -2) @ a)
+    R0 = U @ Vt
+    k = np.argmax(np.einsum("...ij,kji->...k", R0, _PRE_ROTATIONS), axis=-1)
+    XmP = _apply(_PRE_ROTATIONS[k], Xm)
     R = np.zeros((*shape, 3, 3))
     X0 = np.zeros((*shape, 3))
     for _ in range(max_iterations):
-        q, w, cond = _cayley_once(lam[..., None, None] * XmP, X[None])
-        badness = np.where(np.isfinite(cond) & (cond < 1e15), np.sum(q * q, axis=-1), np.inf)
-        k = np.argmin(badness, axis=0)  # best-conditioned pre-rotation per problem
-        if np.any(~np.isfinite(np.min(badness, axis=0))):
-            raise DegenerateConfigurationError(
-                "target: the points lie on one line, so the rotation about it is not fixed"
-            )
-        qk = np.take_along_axis(q, k[None, ..., None], 0)[0]
-        wk = np.take_along_axis(w, k[None, ..., None], 0)[0]
-        Rq = matrix_from_cayley(qk)
-        R = Rq @ _PRE_ROTATIONS[k]
-        # w = (I - S) X0  ->  X0 = (I - S)^-1 w   (eq. 26)
-        S = np.zeros((*shape, 3, 3))
-        S[..., 0, 1], S[..., 0, 2], S[..., 1, 2] = -qk[..., 2], qk[..., 1], -qk[..., 0]
-        S[..., 1, 0], S[..., 2, 0], S[..., 2, 1] = qk[..., 2], -qk[..., 1], qk[..., 0]
-        X0 = np.linalg.solve(np.eye(3) - S, wk[..., None])[..., 0]
+        q, w = _cayley_once(lam[..., None, None] * XmP, X)
+        R = matrix_from_cayley(q) @ _PRE_ROTATIONS[k]  # eq. (24)
+        X0 = _x0_from_w(q, w)
         if fixed:
             break
         RXm = _apply(R, Xm)
         new = np.sum((X - X0[..., None, :]) * RXm, axis=(-2, -1)) / np.sum(Xm * Xm, axis=(-2, -1))
-        done = np.all(np.abs(new - lam) <= 1e-15 * np.abs(lam))
+        done = np.all(np.abs(new - lam) <= 1e-14 * np.abs(lam))
         lam = new
         if done:
             break
@@ -428,7 +451,11 @@ def exterior_orientation(model: ArrayLike, object_points: ArrayLike) -> Exterior
             Rp[sel], X0p[sel], lp[sel] = Rb, X0b, lb
         R[part], X0[part], lam[part] = Rp, X0p, lp
         ambiguous[part] = amb_p
-    name = _datum_check(R, X0, lam, Xm, known)
+    # complete problems fix the datum unless collinear (refused by cayley_similarity); the
+    # others get the rank test of their design at the solution
+    name = (
+        _datum_check(R[part], X0[part], lam[part], Xm[part], known[part]) if np.any(part) else None
+    )
     if name is not None:
         raise DegenerateConfigurationError(
             f"object_points do not fix the datum: the {name} is not determined by the "
@@ -533,11 +560,11 @@ def relative_orientation(
     ratios = sides(m1) / sides(m2)  # eq. (28), from the width and from the height
     if adjust:
 
-        def g(obs: NDArray[np.complex128]) -> NDArray[np.complex128]:
-            extra = (1,) * (obs.ndim - 1 - len(shape))
+        def g(
+            obs: NDArray[np.complex128], k1: FloatArray, k2: FloatArray
+        ) -> NDArray[np.complex128]:
             a = obs[..., :8].reshape(*obs.shape[:-1], 4, 2)
             b = obs[..., 8:].reshape(*obs.shape[:-1], 4, 2)
-            k1, k2 = c1.reshape(shape + extra), c2.reshape(shape + extra)
             return np.stack(
                 [
                     _ratio_sq(a, k1) - _ratio_sq(b, k2),  # eq. (17) in both images
@@ -547,7 +574,7 @@ def relative_orientation(
             )
 
         obs = np.concatenate([xy1.reshape(*shape, 8), xy2.reshape(*shape, 8)], axis=-1)
-        res = adjust_conditions(obs, g, sigma=sigma)
+        res = adjust_conditions(obs, g, params=(c1, c2), sigma=sigma)
         xy1 = res.adjusted[..., :8].reshape(*shape, 4, 2)
         xy2 = res.adjusted[..., 8:].reshape(*shape, 4, 2)
         m1, m2 = _model(xy1, c1), _model(xy2, c2)
