@@ -132,6 +132,21 @@ def test_non_convergence_is_flagged_not_hidden() -> None:
     assert np.all(res.iterations == 1)
 
 
+def test_standing_start_is_flagged_or_solved_never_raised() -> None:
+    # At rest at t = 0, accelerating along X: no direct start; Newton from t = 0 has a zero
+    # derivative there, so it stops and flags the points instead of calling them solved.
+    sensor = LineSensor(C, PIXELS, 0.0, PERIOD)
+    still = PushbroomScanner(sensor, PolynomialTrajectory([[0, 0, 2.0], [0, 0, 0], [H, 0, 0]]))
+    X = ground(10)
+    X[:, 0] = np.abs(X[:, 0]) + 500.0
+    res = still.ground_to_image(X)
+    assert not res.converged.any()
+    # Started near the answer (t = sqrt(X / 2)), the same points converge.
+    res = still.ground_to_image(X, initial_time=np.sqrt(X[:, 0] / 2.0) + 1.0)
+    assert res.converged.all()
+    np.testing.assert_allclose(res.time, np.sqrt(X[:, 0] / 2.0), atol=1e-6)  # seconds
+
+
 def test_restitution_with_true_orientation_is_exact() -> None:
     fwd, bwd = v1(20.0), v1(-20.0)
     X = ground(50)
@@ -174,7 +189,8 @@ def test_bad_input() -> None:
         LineSensor(C, 100), PolynomialTrajectory.straight([0, 0, H], [0, SPEED, 0])
     )
     with pytest.raises(DegenerateConfigurationError, match="scan plane"):
-        scanner.ground_to_image(ground(3))
+        ground_to_image_parallel(scanner, ground(3))
+    assert not scanner.ground_to_image(ground(3)).converged.any()  # flagged, not raised
     up = PushbroomScanner(
         LineSensor(C, 100), PolynomialTrajectory.straight([0, 0, H], [SPEED, 0, 0], (np.pi, 0, 0))
     )

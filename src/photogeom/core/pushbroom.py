@@ -354,7 +354,8 @@ class PushbroomScanner:
             Points that do not converge within this are flagged (``converged`` False).
         initial_time : array-like, optional
             Starting times (s); default the direct solution of the linearised trajectory
-            at t = 0 (exact for version 1, so one step confirms it).
+            at t = 0 (exact for version 1, so one step confirms it), or t = 0 where the
+            sensor does not move across its scan plane at t = 0.
 
         Returns
         -------
@@ -365,7 +366,12 @@ class PushbroomScanner:
         X = X_in.reshape(-1, 3)
         tol = float(as_positive(tolerance, "tolerance")) * self.sensor.line_period
         if initial_time is None:
-            t = _direct_time(self, X, np.zeros(X.shape[0]))
+            try:
+                t = _direct_time(self, X, np.zeros(X.shape[0]))
+            except DegenerateConfigurationError:
+                # Not moving across the scan plane at t = 0: Newton starts at t = 0 and
+                # points it cannot solve are flagged, not raised.
+                t = np.zeros(X.shape[0])
         else:
             t0 = as_array(initial_time, "initial_time")
             t = np.broadcast_to(t0, batch).reshape(-1).copy()
@@ -388,7 +394,8 @@ class PushbroomScanner:
             step = np.where(ok, f / np.where(ok, fp, 1.0), 0.0)
             t[active] = ta - step
             iterations[active] += 1
-            still = ~(np.abs(step) < tol)  # NaN steps stay active: never "converged"
+            # NaN steps, and a zero derivative (no step known), are never "converged".
+            still = ~(np.abs(step) < tol) | ~ok
             idx = np.flatnonzero(active)
             active[idx[~still]] = False
         return _finish(

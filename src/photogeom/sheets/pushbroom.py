@@ -32,7 +32,7 @@ from photogeom.sheets.viewing import (
     view_parameters,
 )
 
-__all__ = ["SHEET", "SPEED", "draw", "scanners"]
+__all__ = ["SHEET", "SPEED", "draw", "rays_to_plane", "scanners"]
 
 FloatArray = NDArray[np.float64]
 
@@ -128,6 +128,15 @@ def scanners(params: Mapping[str, ParamValue]) -> tuple[PushbroomScanner, Pushbr
     return PushbroomScanner(fwd, path), PushbroomScanner(bwd, path)
 
 
+def rays_to_plane(X0: FloatArray, d: FloatArray, height: float) -> FloatArray:
+    """Ray-plane intersections (..., 3) with ``Z = height``; NaN where a ray does not go
+    down to the plane (a wide-angle sensor rolled far enough sees the horizon)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = (height - X0[..., 2]) / d[..., 2]
+    s = np.where((d[..., 2] < 0) & (s > 0), s, np.nan)
+    return X0 + s[..., None] * d
+
+
 def _with_errors(
     scanner: PushbroomScanner, params: Mapping[str, ParamValue], prefix: str
 ) -> PushbroomScanner:
@@ -221,7 +230,7 @@ def draw(params: Mapping[str, ParamValue]) -> Drawing:
         lp = sc.sensor.line_period
         lines = np.array([t, t, t_lo, t_hi, t_lo, t_hi]) / lp
         pixels = np.array([0.0, n - 1.0, 0.0, 0.0, n - 1.0, n - 1.0])
-        G = sc.image_to_ground(lines, pixels, z_ground)
+        G = rays_to_plane(*sc.rays(lines, pixels), z_ground)
         now = np.stack([X0[0], G[0], G[1], X0[0], nan3, G[2], G[3], nan3, G[4], G[5]])
         layers.append((now, style, f"{name}: extreme rays, imaged line; strip edges"))
     centre = np.array([scene.centre[0], scene.centre[1], 0.5 * (z_ground + H)])
@@ -259,22 +268,29 @@ def draw(params: Mapping[str, ParamValue]) -> Drawing:
     good = res.ok
 
     def rms(v: FloatArray) -> float:
-        return float(np.sqrt(np.mean(v[good] ** 2))) if good.any() else float("nan")
+        return float(np.sqrt(np.mean(v[good] ** 2)))
 
     gsd = H / fwd.sensor.principal_distance
     swath = n * gsd
     bh = math.tan(fwd.sensor.tilt) - math.tan(bwd.sensor.tilt)
+    stats: tuple[tuple[str, str], ...]
+    if good.any():
+        stats = (
+            ("RMS parallax (common perpendicular)", f"{rms(res.distance):.3f} m"),
+            ("RMS y-parallax", f"{rms(res.y_parallax):.3f} m"),
+            ("RMS error X / Y / Z",
+             f"{rms(d[:, 0]):.2f} / {rms(d[:, 1]):.2f} / {rms(d[:, 2]):.2f} m"),
+        )  # fmt: skip
+    else:
+        stats = (("restitution", "none: the two rays of every point are parallel"),)
     rows = (
         ("ground pixel at nadir", f"{gsd:.3f} m"),
         ("swath width at nadir", f"{swath:,.0f} m"),
         ("base / height ratio (tan f + tan b)", f"{bh:.3f}"),
         ("time between the two looks", f"{bh * (H - z_ground) / SPEED:.1f} s"),
-        ("RMS parallax (common perpendicular)", f"{rms(res.distance):.3f} m"),
-        ("RMS y-parallax", f"{rms(res.y_parallax):.3f} m"),
-        ("RMS error X / Y / Z",
-         f"{rms(d[:, 0]):.2f} / {rms(d[:, 1]):.2f} / {rms(d[:, 2]):.2f} m"),
+        *stats,
         ("points restituted", f"{int(good.sum())} of {len(good)}"),
-    )  # fmt: skip
+    )
     readout = Panel(
         key="readout",
         title="Read-out",

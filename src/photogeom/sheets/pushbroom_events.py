@@ -16,6 +16,7 @@ from numpy.typing import NDArray
 from photogeom.core.pushbroom import LineSensor, PolynomialTrajectory, PushbroomScanner
 from photogeom.drawing import Drawing, Item, Panel, Polyline, Style, Table
 from photogeom.sheets.base import Parameter, ParamValue, Sheet
+from photogeom.sheets.pushbroom import rays_to_plane
 from photogeom.sheets.viewing import LayerSpec, overview_panel, view_parameters
 
 __all__ = ["SHEET", "draw", "scanner"]
@@ -122,14 +123,6 @@ def scanner(params: Mapping[str, ParamValue]) -> PushbroomScanner:
     return PushbroomScanner(sensor, PolynomialTrajectory(pos, att))
 
 
-def _to_plane(X0: FloatArray, d: FloatArray, height: float) -> FloatArray:
-    """Ray-plane intersections (..., 3); NaN where a ray does not go down to the plane."""
-    with np.errstate(divide="ignore", invalid="ignore"):
-        s = (height - X0[..., 2]) / d[..., 2]
-    s = np.where((d[..., 2] < 0) & (s > 0), s, np.nan)
-    return X0 + s[..., None] * d
-
-
 def draw(params: Mapping[str, ParamValue]) -> Drawing:
     """Overview of the imaging events, the image of a ground grid, read-out."""
     sc = scanner(params)
@@ -143,7 +136,7 @@ def draw(params: Mapping[str, ParamValue]) -> Drawing:
     lines = np.repeat(times / lp, 2)
     pixels = np.tile([0.0, n - 1.0], n_ev)
     X0, d = sc.rays(lines, pixels)
-    G = _to_plane(X0, d, h).reshape(n_ev, 2, 3)
+    G = rays_to_plane(X0, d, h).reshape(n_ev, 2, 3)
     X0 = X0.reshape(n_ev, 2, 3)[:, 0]
     d = d.reshape(n_ev, 2, 3)
     height = np.maximum(X0[:, 2] - h, 1.0)
@@ -198,7 +191,7 @@ def draw(params: Mapping[str, ParamValue]) -> Drawing:
              f"{int(img.iterations.max())} / {float(img.iterations.mean()):.2f}"),
             ("points not converged", f"{int((~img.converged).sum())} of {len(img.line)}"),
             ("error after the seed's 3 iterations",
-             f"{float(err3.max()) if err3.size else 0.0:.2e} lines"),
+             f"{float(err3.max()):.2e} lines" if err3.size else "no converged point"),
         ]  # fmt: skip
     else:
         rows.append(("ground", "no ray reaches the ground plane"))
