@@ -27,6 +27,7 @@ from dash import Dash, Input, Output, State, dcc, html, no_update
 from flask import Response, request
 
 from photogeom import sheets as registry
+from photogeom.app import photo
 from photogeom.app.export import EXPORT_FORMATS, export_bytes
 from photogeom.app.layout import header, menu, page, sheet_spec
 from photogeom.app.state import (
@@ -153,6 +154,9 @@ def render_page(pathname: str | None, search: str | None) -> tuple[Any, list[Any
     """The page for a URL: (content, menu, document title). Bad URLs give a message."""
     messages: list[str] = []
     name = (pathname or "/").strip("/").split("/")[0]
+    if name == photo.PAGE:
+        items = [*menu(registry.all_sheets(), ""), photo.menu_link(True)]
+        return photo.page(), items, "Photo · photogeom lab"
     try:
         sheet = registry.get_sheet(name) if name else default_sheet()
     except InputError as exc:
@@ -183,7 +187,8 @@ def render_page(pathname: str | None, search: str | None) -> tuple[Any, list[Any
         caption = drawing.caption
         title = drawing.title or sheet.title
     content = page(state, figure, messages, title, caption, tables)
-    return content, menu(registry.all_sheets(), sheet.name), f"{sheet.title} · photogeom lab"
+    items = [*menu(registry.all_sheets(), sheet.name), photo.menu_link(False)]
+    return content, items, f"{sheet.title} · photogeom lab"
 
 
 def load_file(contents: str | None, filename: str | None) -> tuple[Any, str]:
@@ -246,4 +251,5 @@ def create_app() -> Dash:
         return load_file(contents, filename)
 
     _register_api(app)
+    photo.register(app)
     return app

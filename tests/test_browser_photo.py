@@ -1,0 +1,235 @@
+"""The photo mode (/photo) in headless Chromium: the default photo, dragging a corner,
+loading a PNG, and refusing a non-image and an oversized photo while the page keeps
+working. The upload checks and the analysis are also tested directly (no browser).
+
+Screenshots go to /tmp/photogeom-shots/.
+"""
+
+from __future__ import annotations
+
+import base64
+import io
+import re
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from conftest import SHOTS
+from photogeom.app import photo as ph
+from photogeom.core.camera import FrameCamera
+from photogeom.core.errors import InputError
+from photogeom.core.rotation import matrix_from_opk
+
+GRAPH = "#pgp-graph .main-svg"
+
+# A synthetic photo: a 4 m x 3 m rectangle seen obliquely by a camera with c = 900 px,
+# principal point in the middle of a 800 x 600 image.
+FOCAL = 900.0
+SIZE = (800, 600)
+
+
+def synthetic_corners() -> np.ndarray:
+    cam = FrameCamera(FOCAL, [1.0, -6.0, 5.0], matrix_from_opk(np.radians([48.0, 8.0, 12.0])))
+    obj = np.array([[-2.0, -1.5, 0.0], [2.0, -1.5, 0.0], [2.0, 1.5, 0.0], [-2.0, 1.5, 0.0]])
+    xy = cam.project(obj)
+    u0, v0 = (SIZE[0] - 1) / 2, (SIZE[1] - 1) / 2
+    return np.column_stack([xy[:, 0] + u0, v0 - xy[:, 1]])
+
+
+def synthetic_png(path: Path) -> Path:
+    from PIL import ImageDraw
+
+    img = Image.new("RGB", SIZE, (200, 210, 220))
+    ImageDraw.Draw(img).polygon([tuple(p) for p in synthetic_corners()], fill=(60, 90, 160))
+    img.save(path, format="PNG")
+    return path
+
+
+def data_url(raw: bytes, mime: str = "image/png") -> str:
+    return f"data:{mime};base64," + base64.b64encode(raw).decode()
+
+
+def png_bytes(shape: tuple[int, int], mode: str = "L") -> bytes:
+    buf = io.BytesIO()
+    Image.new(mode, shape).save(buf, format="PNG")
+    return buf.getvalue()
+
+
+# --- the upload checks and the analysis, without a browser -------------------------------
+def test_decode_upload_refusals() -> None:
+    with pytest.raises(InputError, match="not an image"):
+        ph.decode_upload(data_url(b"hello, this is text"), "notes.png")
+    with pytest.raises(InputError, match="only PNG and JPEG"):
+        buf = io.BytesIO()
+        Image.new("RGB", (40, 40)).save(buf, format="GIF")
+        ph.decode_upload(data_url(buf.getvalue(), "image/gif"), "anim.gif")
+    with pytest.raises(InputError, match=r"5000 x 4000 pixels \(20.0 Mpx\); the limit is 16"):
+        ph.decode_upload(data_url(png_bytes((5000, 4000))), "big.png")
+    with pytest.raises(InputError, match="the limit is 8 MB"):
+        ph.decode_upload(data_url(b"\0" * (ph.MAX_UPLOAD_BYTES + 10)), "huge.png")
+    with pytest.raises(InputError, match="corrupt or truncated"):
+        ph.decode_upload(data_url(png_bytes((300, 200), "RGB")[:-40]), "cut.png")
+    with pytest.raises(InputError, match="could not be decoded"):
+        ph.decode_upload("data:image/png;base64,@@@@", "bad.png")
+
+
+def test_decode_upload_accepts_png_and_jpeg() -> None:
+    buf = io.BytesIO()
+    Image.new("RGB", (64, 48), (10, 20, 30)).save(buf, format="JPEG")
+    photo = ph.decode_upload(data_url(buf.getvalue(), "image/jpeg"), "a.jpg")
+    assert photo.size == (64, 48) and photo.mimetype == "image/jpeg"
+    assert photo.principal_point == (31.5, 23.5) and photo.focal_length is None
+    photo = ph.decode_upload(data_url(png_bytes((30, 20))), "g.png")
+    assert photo.image.shape == (20, 30, 3) and photo.image.dtype == np.uint8
+
+
+def test_analysis_recovers_the_synthetic_camera(tmp_path: Path) -> None:
+    raw = synthetic_png(tmp_path / "s.png").read_bytes()
+    photo = ph.decode_upload(data_url(raw), "s.png")
+    an = ph.analyse(photo, synthetic_corners(), mode="estimate", sigma=0.5)
+    assert an.estimated is not None and an.used is an.estimated
+    assert float(an.estimated.focal_length) == pytest.approx(FOCAL, rel=1e-6)
+    assert float(an.estimated.width_height_ratio) == pytest.approx(4 / 3, rel=1e-6)
+    assert an.rectified is not None
+    r = an.rectified.image.shape
+    assert (r[1] - 1) / (r[0] - 1) == pytest.approx(4 / 3, rel=0.02)
+    out = an.to_json()
+    assert out["focal_length_source"] == "rectangle" and out["status"] == "ok"
+    assert {"distances", "model_points", "exterior_orientation", "covariance"} <= out.keys()
+    # with the calibration known the rectangularity test is run
+    an2 = ph.analyse(photo, synthetic_corners(), mode="calibrated", focal_length=FOCAL)
+    assert an2.used is an2.calibrated and bool(an2.calibrated.rectangularity["accepted"])
+
+
+def test_default_photo_analysis_and_bad_corners() -> None:
+    photo = ph.default_photo()
+    assert photo.size == (741, 500) and photo.focal_length == ph.MOTORCYCLE_FOCAL
+    an = ph.analyse(photo, ph.DEFAULT_CORNERS)
+    assert an.used is not None and an.rectified is not None
+    assert any(r[0].startswith("rectangularity test") and "accepted" in r[1] for r in an.rows)
+    an = ph.analyse(photo, [[0, 0], [10, 10], [20, 20], [0, 30]])  # three on one line
+    assert an.used is None and "one line" in an.message
+    with pytest.raises(InputError, match="four pairs"):
+        ph.parse_corners("1 2; 3 4")
+
+
+# --- the browser ----------------------------------------------------------------------------
+def open_photo(page: Any, base: str) -> None:
+    page.goto(base + "/photo")
+    page.wait_for_selector(GRAPH, timeout=30_000)
+    page.wait_for_selector("#pgp-table")
+
+
+def table_text(page: Any) -> str:
+    return page.inner_text("#pgp-table")
+
+
+def corners_value(page: Any) -> str:
+    return page.input_value("#pgp-corners")
+
+
+def wait_changed(page: Any, selector: str, before: str, prop: str = "innerText") -> None:
+    page.wait_for_function(
+        "([sel, old, prop]) => { const e = document.querySelector(sel);"
+        " return e && e[prop] !== old; }",
+        arg=[selector, before, prop],
+        timeout=20_000,
+    )
+
+
+@pytest.mark.browser
+def test_default_photo_page(lab_server: Any, page: Any) -> None:
+    open_photo(page, lab_server.url)
+    text = table_text(page)
+    assert "focal length from the rectangle (eq. 19)" in text
+    assert "994.978 px (calibrated)" in text
+    assert "accepted" in text
+    src = page.get_attribute("#pgp-rectified", "src")
+    assert src and src.startswith("data:image/png;base64,")
+    assert page.locator(".shapelayer path").count() == 4
+    page.screenshot(path=str(SHOTS / "photo_default.png"), full_page=True)
+    assert page.console_errors == []
+
+
+@pytest.mark.browser
+def test_dragging_a_corner_updates_the_readout(lab_server: Any, page: Any) -> None:
+    open_photo(page, lab_server.url)
+    before_table, before_corners = table_text(page), corners_value(page)
+    box = page.locator(".shapelayer path").nth(2).bounding_box()  # P3
+    x, y = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
+    page.mouse.move(x, y)
+    page.mouse.down()
+    for k in range(1, 11):
+        page.mouse.move(x + 4 * k, y + 5 * k)
+    page.mouse.up()
+    wait_changed(page, "#pgp-table", before_table)
+    after = corners_value(page)
+    assert after != before_corners
+    p3_before = [float(v) for v in before_corners.split(";")[2].split()]
+    p3_after = [float(v) for v in after.split(";")[2].split()]
+    assert p3_after[0] > p3_before[0] + 5 and p3_after[1] > p3_before[1] + 5  # moved right, down
+    assert [c.split() for c in after.split(";")[:2]] == [
+        c.split() for c in before_corners.split(";")[:2]
+    ]
+    page.screenshot(path=str(SHOTS / "photo_dragged.png"), full_page=True)
+    assert page.console_errors == []
+
+
+@pytest.mark.browser
+def test_loading_a_png_and_typing_corners(lab_server: Any, page: Any, tmp_path: Path) -> None:
+    open_photo(page, lab_server.url)
+    png = synthetic_png(tmp_path / "rectangle.png")
+    page.set_input_files("#pgp-upload input[type=file]", str(png))
+    page.wait_for_function(
+        "document.querySelector('#pgp-photo-name').innerText === 'rectangle.png'",
+        timeout=20_000,
+    )
+    assert page.input_value("#pgp-focal") == ""
+    before = table_text(page)
+    text = "; ".join(f"{u:.3f} {v:.3f}" for u, v in synthetic_corners())
+    page.fill("#pgp-corners", text)
+    page.press("#pgp-corners", "Enter")
+    wait_changed(page, "#pgp-table", before)
+    table = table_text(page)
+    match = re.search(r"focal length from the rectangle \(eq. 19\)\s+([\d,.]+) px", table)
+    assert match, table
+    assert float(match.group(1).replace(",", "")) == pytest.approx(FOCAL, abs=0.5)  # px
+    image = page.get_attribute("#pgp-graph .layer-below image, #pgp-graph image", "href")
+    assert image and image.startswith("/api/photo/")
+    page.screenshot(path=str(SHOTS / "photo_loaded.png"), full_page=True)
+    assert page.console_errors == []
+
+
+@pytest.mark.browser
+@pytest.mark.parametrize(
+    ("name", "make", "message"),
+    [
+        ("notes.png", lambda: b"these are not pixels\n" * 20, "not an image"),
+        ("big.png", lambda: png_bytes((5000, 4000)), "the limit is 16 Mpx"),
+    ],
+)
+def test_bad_uploads_give_a_message_and_keep_the_page(
+    lab_server: Any, page: Any, tmp_path: Path, name: str, make: Any, message: str
+) -> None:
+    open_photo(page, lab_server.url)
+    path = tmp_path / name
+    path.write_bytes(make())
+    page.set_input_files("#pgp-upload input[type=file]", str(path))
+    page.wait_for_function(
+        "msg => document.querySelector('#pgp-message').innerText.includes(msg)",
+        arg=message,
+        timeout=20_000,
+    )
+    text = page.inner_text("#pgp-message")
+    assert text.startswith(f"Could not load {name}:") and "The photo shown is kept." in text
+    assert page.inner_text("#pgp-photo-name") == "Middlebury motorcycle (scikit-image)"
+    page.screenshot(path=str(SHOTS / f"photo_refused_{name}.png"), full_page=True)
+    # the page still works: typed corners update the read-out
+    before = table_text(page)
+    page.fill("#pgp-corners", "344 93; 701 110; 701 170; 344 158")
+    page.press("#pgp-corners", "Enter")
+    wait_changed(page, "#pgp-table", before)
+    assert page.input_value("#pgp-corners").startswith("344.0 93.0; 701.0 110.0")
