@@ -178,7 +178,9 @@ def land_fraction(block: int = 60) -> FloatArray:
         band_bytes = block * cols
         for i in range(rows // block):
             band = np.frombuffer(stream.read(band_bytes), dtype=np.uint8)
-            ocean = band.reshape(block, cols // block, block).sum(axis=(0, 2))
+            # Sum the rows first (contiguous), then the blocks of columns.
+            column_sums = band.reshape(block, cols).sum(axis=0, dtype=np.uint32)
+            ocean = column_sums.reshape(cols // block, block).sum(axis=1)
             out[i] = 1.0 - ocean / (block * block)
     out.setflags(write=False)
     return out
@@ -195,6 +197,8 @@ def _coastlines_latlon_cached(block: int, tolerance: float, min_points: int) -> 
     padded = np.concatenate([frac[:, -1:], frac, frac[:, :1]], axis=1)
     parts: list[FloatArray] = []
     for c in find_contours(padded, 0.5):
+        if len(c) < 2 * min_points:  # islands and lakes of a few cells: skip early
+            continue
         # Cut at the date line first (padded columns lie outside +-180), then simplify
         # each run, so that no simplified segment jumps across the cut.
         inside = (c[:, 1] >= 0.5) & (c[:, 1] <= padded.shape[1] - 1.5)
