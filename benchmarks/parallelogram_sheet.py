@@ -1,0 +1,159 @@
+"""The parallelogram sheet and the photo mode (issue 6).
+
+- frame compute time of sheet "parallelogram" with its 200-sample Monte Carlo: the draw
+  alone and draw + the JSON payload of ``/api/frame`` (goal <= 20 ms), while a geometry
+  parameter moves (every frame recomputes the stated covariance) and while sigma moves
+  (the stated covariance is cached); peer: the Monte Carlo's 200 orientations against a
+  Python loop of 200 OpenCV ``solvePnP`` (IPPE) calls on the same noisy corners;
+- rectification of the default photo (the Middlebury motorcycle, the shelf rectangle)
+  (goal <= 50 ms), photogeom against ``cv2.getPerspectiveTransform`` +
+  ``cv2.warpPerspective`` to the same output size, and photogeom's numpy reference path.
+
+Each figure is the best of several runs; ratios are peer / photogeom (> 1: photogeom is
+faster).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+
+import cv2
+import numpy as np
+
+from photogeom.app.photo import DEFAULT_CORNERS, default_photo
+from photogeom.orient import orient_parallelogram
+from photogeom.rectify import rectify_parallelogram
+from photogeom.render.plotly import frame_payload
+from photogeom.sheets import get_sheet
+from photogeom.sheets.parallelogram import MC_SAMPLES, _noise, scene_from_params
+
+
+def best(fn: Callable[[], object], repeat: int = 7) -> float:
+    times = []
+    for _ in range(repeat):
+        start = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - start)
+    return min(times)
+
+
+def line(what: str, ms: float, goal_ms: float | None, extra: str = "") -> None:
+    verdict = "" if goal_ms is None else ("PASS" if ms <= goal_ms else "MISS")
+    goal = "" if goal_ms is None else f"goal <= {goal_ms:g} ms"
+    print(f"{what:<72} {ms:8.2f} ms  {extra:<42} {goal:<15} {verdict}".rstrip())
+
+
+def sheet_frames() -> None:
+    sheet = get_sheet("parallelogram")
+    base = sheet.defaults()
+    azimuths = iter(np.linspace(20.0, 70.0, 400))
+    sigmas = iter(np.linspace(0.3, 2.0, 400))
+
+    def moving(name: str, values: object, payload: bool) -> Callable[[], object]:
+        def frame() -> object:
+            params = dict(base, **{name: float(next(values))})  # type: ignore[call-overload]
+            drawing = sheet.draw(params)
+            return frame_payload(drawing) if payload else drawing
+
+        return frame
+
+    sheet.draw(base)  # warm up imports and caches
+    for label, name, values in (
+        ("azimuth moving (stated covariance recomputed)", "cam_azimuth", azimuths),
+        ("sigma moving (stated covariance cached)", "sigma", sigmas),
+    ):
+        line(f"sheet draw, {label}", 1e3 * best(moving(name, values, False), 9), 20.0)
+        line(f"sheet draw + frame JSON, {label}", 1e3 * best(moving(name, values, True), 9), 20.0)
+
+
+def monte_carlo_vs_opencv() -> None:
+    params = get_sheet("parallelogram").defaults()
+    scene = scene_from_params(params)
+    sigma = float(params["sigma"])
+    photos = scene.photo + sigma * _noise(int(params["seed"]))[1:]
+    c = scene.focal_length
+    K = np.array([[c, 0, 0], [0, c, 0], [0, 0, 1.0]])
+    pixels = np.ascontiguousarray(np.stack([photos[..., 0], -photos[..., 1]], -1))  # y down
+    obj = np.ascontiguousarray(scene.corners)
+
+    def ours_given() -> object:
+        return orient_parallelogram(
+            photos, frame="photo", focal_length=c, sigma=sigma, refine=False, errors="status"
+        )
+
+    def ours_rectangle() -> object:
+        return orient_parallelogram(
+            photos, frame="photo", shape="rectangle", sigma=sigma, refine=False, errors="status"
+        )
+
+    def opencv_loop() -> object:
+        out = []
+        for p in pixels:
+            out.append(cv2.solvePnP(obj, p, K, None, flags=cv2.SOLVEPNP_IPPE))
+        return out
+
+    ours_g, ours_r, peer = best(ours_given), best(ours_rectangle), best(opencv_loop)
+    line(
+        f"Monte Carlo {MC_SAMPLES} orientations, focal given (batch API)",
+        1e3 * ours_g,
+        None,
+        f"OpenCV IPPE loop {1e3 * peer:.2f} ms, ratio {peer / ours_g:.2f}x",
+    )
+    line(
+        f"Monte Carlo {MC_SAMPLES} orientations, focal from rectangle",
+        1e3 * ours_r,
+        None,
+        f"(OpenCV cannot estimate c) ratio {peer / ours_r:.2f}x",
+    )
+
+
+def rectification() -> None:
+    photo = default_photo()
+    corners = np.asarray(DEFAULT_CORNERS)
+    res = orient_parallelogram(
+        corners,
+        principal_point=photo.principal_point,
+        focal_length=photo.focal_length,
+        shape="rectangle",
+    )
+    ratio = float(res.width_height_ratio)
+    rect = rectify_parallelogram(photo.image, corners, ratio)
+    rows, cols = rect.image.shape[:2]
+    src32 = corners.astype(np.float32)
+    dst32 = rect.corners.astype(np.float32)
+
+    def peer() -> object:
+        H = cv2.getPerspectiveTransform(src32, dst32)
+        return cv2.warpPerspective(photo.image, H, (cols, rows), flags=cv2.INTER_LINEAR)
+
+    ours = best(lambda: rectify_parallelogram(photo.image, corners, ratio), 15)
+    ref = best(lambda: rectify_parallelogram(photo.image, corners, ratio, fast=False), 7)
+    theirs = best(peer, 15)
+    diff = np.abs(peer().astype(float) - rect.image.astype(float))[1:-1, 1:-1]
+    line(
+        f"rectify default photo ({cols} x {rows} px out), OpenCV path",
+        1e3 * ours,
+        50.0,
+        f"cv2 warpPerspective {1e3 * theirs:.2f} ms, ratio {theirs / ours:.2f}x",
+    )
+    line(
+        "rectify default photo, numpy reference path",
+        1e3 * ref,
+        50.0,
+        f"ratio to cv2 {theirs / ref:.2f}x",
+    )
+    print(f"  rectified vs OpenCV: mean |difference| {diff.mean():.3f} grey levels")
+    big = np.ascontiguousarray(np.tile(photo.image, (3, 3, 1)))
+    big_corners = corners * 3
+    line(
+        "rectify a 2223 x 1500 photo (the default tiled 3 x 3), OpenCV path",
+        1e3 * best(lambda: rectify_parallelogram(big, big_corners, ratio), 5),
+        None,
+    )
+
+
+if __name__ == "__main__":
+    sheet_frames()
+    monte_carlo_vs_opencv()
+    rectification()
