@@ -9,13 +9,39 @@ from photogeom.core import DegenerateConfigurationError, InputError
 from photogeom.core.rotation import matrix_from_opk
 from photogeom.drawing import Points, Polyline
 from photogeom.sheets import get_sheet
-from photogeom.sheets.restitution import hidden_errors, restitution_state
+from photogeom.sheets.restitution import DEFAULT_ERRORS, hidden_errors, restitution_state
 
 SHEET = get_sheet("restitution")
 
 
 def state(**values):
-    return restitution_state(SHEET.resolve(values))
+    """The sheet's state with no errors but those given (the sheet opens with an error)."""
+    return restitution_state(SHEET.resolve({**dict.fromkeys(DEFAULT_ERRORS, 0.0), **values}))
+
+
+def test_the_sheet_opens_with_a_telling_error():
+    """The default shows the point: the model deforms and every von Gruber point has a
+    y-parallax, in the image about c (1 + y^2 / c^2) d_omega (first order, normal case)."""
+    assert any(v != 0.0 for v in DEFAULT_ERRORS.values())
+    st = restitution_state(SHEET.resolve({}))
+    assert np.all(np.abs(st.gruber_image_py) > 0.3)  # mm, image units
+    assert np.all(np.abs(st.gruber_result.y_parallax) > 1.0)  # m, model units
+    cam1, cam2 = st.originals
+    c = float(cam1.principal_distance)
+    y = cam2.project(st.gruber)[:, 1]
+    first_order = c * (1 + (y / c) ** 2) * np.radians(DEFAULT_ERRORS["err2_omega"])
+    assert np.allclose(st.gruber_image_py, first_order, rtol=0.02)  # 2 %: second order
+    moved = [np.abs(r.points - lines)[s & r.ok].max() for lines, r, s in st.lines]
+    assert max(moved) > 1.0  # metres: the restituted object is not the original
+    table = SHEET.draw().panel("gruber").items[0]
+    cells = [cell for row in table.rows for cell in row[1:]]
+    assert all(cell[0] in "+-" and float(cell) != 0.0 for cell in cells), cells
+    assert all(len(col) <= 15 for col in table.columns)  # headers fit the read-out column
+
+
+def test_zero_values_carry_no_sign():
+    table = SHEET.draw({"err2_omega": 0.0}).panel("gruber").items[0]
+    assert {cell for row in table.rows for cell in row[1:]} <= {"0.000", "0.0"}
 
 
 def test_without_errors_the_object_is_restituted_exactly():
@@ -165,3 +191,18 @@ def test_drawing_layout():
                      "restitution cameras", "von Gruber points"):  # fmt: skip
         assert expected in names
     assert any(n.startswith("parallaxes x") for n in names)
+
+
+def test_von_gruber_layout_and_the_kappa_pattern():
+    """Layout 3 4 / 1 2 / 5 6 (base along +X, 3 and 4 at +Y): a kappa error of camera 2
+    gives y-parallaxes about -x_2 d_kappa, so 2, 4 and 6 (under camera 2, x_2 = 0) stay
+    nearly free while 1, 3 and 5 (x_2 = -c B / H) carry about c B / H d_kappa."""
+    st = state(err2_kappa=0.3)
+    g = st.gruber
+    B = 540.0  # m, the default base along X
+    assert np.allclose(g[[2, 3], 1] - g[[0, 1], 1], B) and np.allclose(g[[4, 5], 1], -B)
+    assert np.allclose(g[[0, 2, 4], 0], -270.0) and np.allclose(g[[1, 3, 5], 0], 270.0)
+    py = st.gruber_image_py
+    assert np.all(np.abs(py[[1, 3, 5]]) < 0.01 * np.abs(py[[0, 2, 4]]).min())
+    c, H = 153.0, 970.0 - float(st.scene.centre[2])  # mm, m
+    assert np.allclose(np.abs(py[[0, 2, 4]]), c * B / H * np.radians(0.3), rtol=0.05)

@@ -40,7 +40,12 @@ from photogeom.core.intersection import (
     intersect_cameras,
     simplified_unsuitability,
 )
-from photogeom.core.relative import PARAMETER_NAMES, RelativeOrientation, relative_orientation
+from photogeom.core.relative import (
+    PARAMETER_NAMES,
+    RelativeOrientation,
+    relative_orientation,
+    y_parallaxes,
+)
 from photogeom.core.rotation import matrix_from_opk, opk_from_matrix
 from photogeom.drawing import Drawing, Panel, Style, Table
 from photogeom.scenes import Scene, get_scene
@@ -82,6 +87,9 @@ MAX_PARALLAX_POINTS = 160
 #: 1.5 degrees.
 HIDDEN_BASE_SHARE = 0.03
 HIDDEN_ANGLE_DEG = 1.5
+#: The errors set when the sheet opens, so that the first picture shows its point: an omega
+#: error of camera 2 deforms the model and gives y-parallaxes at every von Gruber point.
+DEFAULT_ERRORS = {"err2_omega": 0.2}
 
 
 # --- cameras ---------------------------------------------------------------------------
@@ -98,7 +106,8 @@ def _error_parameters() -> tuple[Parameter, ...]:
         for name, label, unit, inc in ELEMENTS:
             limit = {"m": 1e4, "deg": 180.0, "mm": 100.0}[unit]
             out.append(
-                Parameter(f"err{i}_{name}", f"camera {i}: error of {label}", 0.0, unit,
+                Parameter(f"err{i}_{name}", f"camera {i}: error of {label}",
+                          DEFAULT_ERRORS.get(f"err{i}_{name}", 0.0), unit,
                           -limit, limit, inc, group=g, wrap=unit == "deg",
                           help="Added to the original value in the restitution.")
             )  # fmt: skip
@@ -159,8 +168,13 @@ def gruber_points(cam1: FrameCamera, cam2: FrameCamera, height: float) -> FloatA
     """The six standard (von Gruber) points, shape (6, 3), on the plane Z = height.
 
     Points 1 and 2 lie under the projection centres (where the camera axes would meet the
-    plane for vertical photographs), points 3, 5 and 4, 6 beside them at plus and minus
-    one base length across the base.
+    plane for vertical photographs); points 3 and 4 lie one base length to the left of the
+    base (seen from camera 1 towards camera 2: +Y for a base along +X) beside 1 and 2,
+    points 5 and 6 one base length to the right, in the usual layout::
+
+        3   4
+        1   2
+        5   6
     """
     X1, X2 = cam1.projection_centre, cam2.projection_centre
     b = X2[:2] - X1[:2]
@@ -168,7 +182,7 @@ def gruber_points(cam1: FrameCamera, cam2: FrameCamera, height: float) -> FloatA
     if nb == 0.0:
         raise DegenerateConfigurationError("the two cameras stand above each other: no base")
     across = np.array([-b[1], b[0]])  # length nb, perpendicular to the base
-    P = np.array([X1[:2], X2[:2], X1[:2] + across, X1[:2] - across, X2[:2] + across,
+    P = np.array([X1[:2], X2[:2], X1[:2] + across, X2[:2] + across, X1[:2] - across,
                   X2[:2] - across])  # fmt: skip
     return np.column_stack([P, np.full(6, height)])
 
@@ -232,15 +246,6 @@ def _take(result: Intersection, part: slice) -> Intersection:
         status=result.status[part],
         method=result.method,
     )
-
-
-def _y_parallax_image(
-    rest: tuple[FrameCamera, FrameCamera], xy1: FloatArray, xy2: FloatArray
-) -> FloatArray:
-    """Image y-parallax (mm): distance of each point of image 2 from its epipolar line."""
-    from photogeom.core.relative import y_parallaxes
-
-    return y_parallaxes(rest[0], xy1, rest[1], xy2)
 
 
 @lru_cache(maxsize=8)
@@ -308,8 +313,8 @@ def restitution_state(params: Mapping[str, ParamValue]) -> RestitutionState:
             rest[1].projection_centre,
             -rest[1].rotation[:, 2],
         )
-    try:
-        g_py = _y_parallax_image(rest, xy1[g_sl], xy2[g_sl])
+    try:  # image y-parallax (mm): distance of each point of image 2 from its epipolar line
+        g_py = y_parallaxes(rest[0], xy1[g_sl], rest[1], xy2[g_sl])
     except DegenerateConfigurationError:
         g_py = np.full(6, np.nan)
     return RestitutionState(
@@ -376,7 +381,11 @@ def _view_frame(scene: Scene, cams: tuple[FrameCamera, FrameCamera]) -> tuple[Fl
 
 
 def _fmt(x: float, digits: int = 3) -> str:
-    return "—" if not math.isfinite(x) else f"{x:+.{digits}f}"
+    """Signed, fixed digits; "—" for NaN; no sign where the value rounds to zero."""
+    if not math.isfinite(x):
+        return "—"
+    text = f"{x:+.{digits}f}"
+    return text[1:] if float(text) == 0.0 else text
 
 
 def _flag_text(status: int) -> str:
@@ -428,19 +437,21 @@ def draw(params: Mapping[str, ParamValue]) -> Drawing:
     overview = overview_panel(params, layers, centre=centre, size=size, title=title)
 
     # the von Gruber table
+    # Model y-parallax (V component, m), for the strict method also the signed length of
+    # the common perpendicular (m), and the image y-parallax (µm; photo units are mm).
     method = str(params["method"])
+    strict = method == "strict"
     rows = []
     for i in range(6):
         flag = _flag_text(int(gr.status[i]))
-        model = flag or _fmt(float(gr.y_parallax[i]))
-        rows.append((str(i + 1), model, _fmt(float(gr.distance[i])) if not flag else "—",
-                     _fmt(1000.0 * float(st.gruber_image_py[i]), 1)))  # fmt: skip
-    size_col = "p_y = V2 - V1 [m]" if method == "simplified" else "|perpendicular| [m]"
-    gruber_table = Table(
-        ("point", "y-parallax (model, V) [m]", size_col, "image y-parallax [µm]"),
-        tuple(rows),
-        "y-parallaxes at the six von Gruber points",
-    )
+        row = [str(i + 1), flag or _fmt(float(gr.y_parallax[i]))]
+        if strict:
+            row.append("—" if flag else _fmt(float(gr.distance[i])))
+        row.append(_fmt(1000.0 * float(st.gruber_image_py[i]), 1))
+        rows.append(tuple(row))
+    columns = ("pt", "p_y [m]", "perp. [m]", "image p_y [µm]") if strict else (
+        "pt", "V2 - V1 [m]", "image p_y [µm]")  # fmt: skip
+    gruber_table = Table(columns, tuple(rows), "y-parallaxes at the six von Gruber points")
     gruber_panel = Panel(key="gruber", title="von Gruber points", kind="readout",
                          items=(gruber_table,), frame=False)  # fmt: skip
 
