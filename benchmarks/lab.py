@@ -1,0 +1,200 @@
+"""The lab's hot path: frame compute per sheet, and redraws in headless Chromium.
+
+1. Compute, for every sheet at its defaults: ``sheet.draw`` plus the compact frame
+   payload (``photogeom.render.plotly.frame_payload``), median over repeats; the peer is
+   the conventional route, ``plotly.graph_objects.Figure(...).to_json()`` of the same
+   figure. Goal: <= 10 ms a frame.
+2. Browser, for every sheet: the lab served on a free port, Debian Chromium driven by
+   Playwright. Q is held on the sheet's default parameter for 2 s: redraws per second
+   (goal >= 20). Q is tapped 8 times: median key-to-redraw latency, from the keydown to
+   the resolved ``Plotly.react`` promise (``performance.now()`` marks in assets/lab.js;
+   goal <= 50 ms). The peer is ``Plotly.react`` alone on the same payloads in the same
+   page (no request, no compute): the floor of any redraw path.
+
+Runs in a few minutes; prints PASS/MISS beside each goal. Usage: python benchmarks/lab.py
+[SHEET ...]
+"""
+
+from __future__ import annotations
+
+import statistics
+import sys
+import threading
+import time
+from typing import Any
+
+COMPUTE_GOAL_MS = 10.0
+RATE_GOAL = 20.0
+LATENCY_GOAL_MS = 50.0
+CHROMIUM = "/usr/bin/chromium"
+CHROMIUM_ARGS = [
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--no-first-run",
+]
+
+
+def verdict(ok: bool) -> str:
+    return "PASS" if ok else "MISS"
+
+
+def median_ms(function: Any, repeats: int, budget_s: float = 3.0) -> float:
+    times = []
+    start = time.perf_counter()
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        function()
+        times.append((time.perf_counter() - t0) * 1e3)
+        if time.perf_counter() - start > budget_s and len(times) >= 3:
+            break
+    return statistics.median(times)
+
+
+def compute(sheets: list[Any]) -> None:
+    import plotly.graph_objects as go
+
+    from photogeom.render.plotly import figure_dict, frame_payload
+
+    print("frame compute at the defaults (median; goal <= 10 ms a frame)")
+    print(f"{'sheet':<18}{'draw':>8}{'payload':>9}{'frame':>8}{'peer':>9}{'peer/ours':>10}  goal")
+    for sheet in sheets:
+        values = sheet.defaults()
+        drawing = sheet.draw(values)
+        draw = median_ms(lambda s=sheet, v=values: s.draw(v), 15)
+        payload = median_ms(lambda d=drawing: frame_payload(d), 15)
+        frame = median_ms(lambda s=sheet, v=values: frame_payload(s.draw(v)), 15)
+        peer = median_ms(lambda s=sheet, v=values: go.Figure(figure_dict(s.draw(v))).to_json(), 5)
+        print(
+            f"{sheet.name:<18}{draw:>6.1f}ms{payload:>7.1f}ms{frame:>6.1f}ms{peer:>7.1f}ms"
+            f"{peer / frame:>9.1f}x  {verdict(frame <= COMPUTE_GOAL_MS)}"
+        )
+
+
+REACT_ONLY = """async (n) => {
+  const gd = document.querySelector('#pg-graph .js-plotly-plot');
+  const S = window.pgLab, name = S.selected, p = S.params[name];
+  const frames = [];
+  for (const k of [1, 2]) {
+    const v = Object.assign({}, S.values);
+    if (p.kind === 'float' || p.kind === 'int') { v[name] = S.values[name]; }
+    const q = S.order.map(m => encodeURIComponent(m) + '=' + encodeURIComponent(
+      m === name && (p.kind === 'float' || p.kind === 'int')
+        ? String(Math.min(p.max ?? Infinity, Math.max(p.min ?? -Infinity,
+                 S.values[m] + k * S.inc[m])))
+        : String(v[m]))).join('&');
+    const r = await fetch('/api/frame/' + S.sheet + '?' + q);
+    frames.push(await r.json());
+  }
+  const times = [];
+  for (let i = 0; i < n; i++) {
+    const f = frames[i % 2];
+    const t0 = performance.now();
+    await Plotly.react(gd, f.data, f.layout);
+    times.push(performance.now() - t0);
+  }
+  times.sort((a, b) => a - b);
+  return times[Math.floor(times.length / 2)];
+}"""
+
+
+def browser(sheets: list[Any]) -> None:
+    from playwright.sync_api import sync_playwright
+    from werkzeug.serving import WSGIRequestHandler, make_server
+
+    from photogeom.app import create_app
+
+    class Quiet(WSGIRequestHandler):
+        def log_request(self, *args: object, **kwargs: object) -> None:
+            pass
+
+    app = create_app()
+    server = make_server("127.0.0.1", 0, app.server, threaded=True, request_handler=Quiet)
+    thread = threading.Thread(target=server.serve_forever, daemon=True)
+    thread.start()
+    base = f"http://127.0.0.1:{server.port}"
+    print("\nredraws in headless Chromium, Q held on the default parameter")
+    print(
+        f"{'sheet':<18}{'param':<14}{'redraws/s':>10}  goal{'latency':>10}  goal"
+        f"{'react only':>12}{'ours/react':>11}"
+    )
+    try:
+        with sync_playwright() as pw:
+            chromium = pw.chromium.launch(
+                executable_path=CHROMIUM, args=CHROMIUM_ARGS, headless=True
+            )
+            context = chromium.new_context(viewport={"width": 1400, "height": 1000})
+            for sheet in sheets:
+                page = context.new_page()
+                try:
+                    measure(page, base, sheet)
+                finally:
+                    page.close()
+            chromium.close()
+    finally:
+        server.shutdown()
+        server.server_close()
+
+
+def settle(page: Any) -> None:
+    page.wait_for_function(
+        "!window.pgLab.inflight && !window.pgLab.dirty && !window.pgLab.hold", timeout=30_000
+    )
+
+
+def measure(page: Any, base: str, sheet: Any) -> None:
+    page.goto(f"{base}/{sheet.name}")
+    page.wait_for_selector("#pg-graph .js-plotly-plot .main-svg", timeout=60_000)
+    page.wait_for_function(
+        "n => window.pgLab && window.pgLab.sheet === n && window.Plotly", arg=sheet.name
+    )
+    param = page.evaluate("window.pgLab.selected")
+    page.mouse.click(5, 990)  # focus the page, not a field
+    # Warm up: a few frames.
+    page.keyboard.down("q")
+    page.wait_for_timeout(400)
+    page.keyboard.up("q")
+    settle(page)
+    frames0 = page.evaluate("window.pgLab.frames")
+    t0 = time.perf_counter()
+    page.keyboard.down("q")
+    page.wait_for_timeout(2000)
+    page.keyboard.up("q")
+    held = time.perf_counter() - t0
+    settle(page)
+    rate = (page.evaluate("window.pgLab.frames") - frames0) / held
+    page.evaluate("window.pgLab.latencies = []")
+    for _ in range(8):
+        page.keyboard.press("q")
+        settle(page)
+        page.wait_for_timeout(60)
+    latencies = page.evaluate("window.pgLab.latencies")
+    latency = statistics.median(latencies) if latencies else float("nan")
+    react = page.evaluate(REACT_ONLY, 10)
+    errors = page.evaluate("window.pgLab.errors")
+    note = f"  ({errors} draw errors)" if errors else ""
+    print(
+        f"{sheet.name:<18}{param[:13]:<14}{rate:>10.1f}  {verdict(rate >= RATE_GOAL)}"
+        f"{latency:>8.0f}ms  {verdict(latency <= LATENCY_GOAL_MS)}"
+        f"{react:>10.0f}ms{(1000 / max(rate, 1e-9)) / react:>10.1f}x{note}",
+        flush=True,
+    )
+
+
+def main() -> int:
+    from photogeom.sheets import all_sheets
+
+    only = set(sys.argv[1:])
+    sheets = [s for s in all_sheets() if not only or s.name in only]
+    if not sheets:
+        print("no sheets to measure")
+        return 1
+    compute(sheets)
+    browser(sheets)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
