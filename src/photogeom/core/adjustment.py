@@ -161,7 +161,7 @@ def adjust_conditions(
     params: Sequence[ArrayLike] = (),
     sigma: ArrayLike = 1.0,
     alpha: float = 0.05,
-    max_iterations: int = 100,
+    max_iterations: int = 200,
     tolerance: float = 1e-12,
 ) -> AdjustmentResult:
     """Minimum-norm corrections so that ``condition(observations + v, *params) == 0``.
@@ -205,12 +205,32 @@ def adjust_conditions(
     B = B0.reshape(len(flat), *B0.shape[-2:])
     scale = np.maximum(np.max(np.abs(flat), axis=-1), 1e-300)
     active = np.arange(len(flat))  # problems still iterating
+    gnorm = np.linalg.norm(g, axis=-1)
+    # Backtracking guards only against overshooting far from the solution: it is off once
+    # the misclosure is below 1e-3 of the initial one (or at the rounding level), where the
+    # iteration's slow tangential correction may raise the misclosure a little.
+    g_floor = np.maximum(1e-3 * gnorm, 1e-13 * np.linalg.norm(B, axis=(-2, -1)) * scale)
     for it in range(1, max_iterations + 1):
         rhs = np.einsum("...rn,...n->...r", B, v[active]) - g
-        v_new = _solve_normal(B, rhs)
+        v_full = _solve_normal(B, rhs)
+        # accept the full step, or the longest halving that does not make the misclosure
+        # worse
+        t = np.ones(active.size)
+        v_new = v_full
+        for _ in range(30):
+            g_try = np.asarray(
+                condition((flat[active] + v_new).astype(np.complex128), *[p[active] for p in pf])
+            ).real
+            n_try = np.linalg.norm(g_try, axis=-1)
+            worse = (n_try > gnorm) & (n_try > g_floor[active])
+            if not np.any(worse):
+                break
+            t = np.where(worse, t / 2, t)
+            v_new = v[active] + t[:, None] * (v_full - v[active])
         step = np.max(np.abs(v_new - v[active]), axis=-1)
         v[active] = v_new
-        active = active[step > tolerance * scale[active]]
+        keep = step > tolerance * scale[active]
+        active = active[keep]
         if active.size == 0:
             return AdjustmentResult(
                 adjusted=(flat + v).reshape(obs.shape),
@@ -219,6 +239,7 @@ def adjust_conditions(
                 iterations=it,
             )
         g, B = complex_step_jacobian(condition, flat[active] + v[active], [p[active] for p in pf])
+        gnorm = np.linalg.norm(g, axis=-1)
     raise DegenerateConfigurationError(
         f"the condition adjustment did not converge in {max_iterations} iterations"
     )

@@ -232,8 +232,8 @@ def cayley_similarity(
         X0 = _x0_from_w(q, w)
         if fixed:
             break
-        RXm = _apply(R, Xm)
-        new = np.sum((X - X0[..., None, :]) * RXm, axis=(-2, -1)) / np.sum(Xm * Xm, axis=(-2, -1))
+        # least-squares scale given R (with X0 free, so from the centred coordinates)
+        new = np.sum(b * _apply(R, a), axis=(-2, -1)) / np.sum(a * a, axis=(-2, -1))
         done = np.all(np.abs(new - lam) <= 1e-14 * np.abs(lam))
         lam = new
         if done:
