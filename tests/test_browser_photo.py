@@ -233,3 +233,31 @@ def test_bad_uploads_give_a_message_and_keep_the_page(
     page.press("#pgp-corners", "Enter")
     wait_changed(page, "#pgp-table", before)
     assert page.input_value("#pgp-corners").startswith("344.0 93.0; 701.0 110.0")
+
+
+@pytest.mark.browser
+def test_export_json_and_rectified_png(lab_server: Any, page: Any) -> None:
+    import json
+
+    open_photo(page, lab_server.url)
+    with page.expect_download() as info:
+        page.click("#pgp-save-json")
+    path = info.value.path()
+    assert info.value.suggested_filename == "photogeom-photo.json"
+    out = json.loads(Path(path).read_text())
+    for key in ("distances", "model_points", "width_height_ratio", "angle_deg",
+                "focal_length", "focal_length_source", "rectangularity",
+                "exterior_orientation", "covariance", "warnings"):  # fmt: skip
+        assert key in out, key
+    # the shelf: c is not estimable, so the calibrated focal length was used
+    assert out["focal_length_source"] == "given"
+    assert out["focal_length"] == pytest.approx(ph.MOTORCYCLE_FOCAL)
+    assert out["image_points"] == [list(c) for c in ph.DEFAULT_CORNERS]
+    with page.expect_download() as info:
+        page.click("#pgp-save-png")
+    raw = Path(info.value.path()).read_bytes()
+    assert raw.startswith(b"\x89PNG")
+    img = Image.open(io.BytesIO(raw))
+    expected = ph.analyse(ph.default_photo(), ph.DEFAULT_CORNERS).rectified
+    assert expected is not None and img.size == expected.image.shape[1::-1]
+    assert page.console_errors == []
