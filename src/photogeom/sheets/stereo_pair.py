@@ -266,18 +266,19 @@ def draw(params: Mapping[str, ParamValue]) -> Drawing:
                               title="Restituted scene (strict intersection, eq. 4)")  # fmt: skip
     py = rec.y_parallax[rec.ok]
     gap_max = float(np.linalg.norm(rec.parallax[rec.ok], axis=1).max(initial=0.0))
-    Z = FOCAL * BASELINE / (rec.disparity + DOFFS)
+    depth = pts[:, 1]  # metres along the camera axes (+Y), from the intersection
     rows = (
         ("f", f"{FOCAL:.3f} px"),
-        ("u0, v0", f"{PRINCIPAL_POINT[0]:.3f}, {PRINCIPAL_POINT[1]:.3f} px"),
+        ("u0", f"{PRINCIPAL_POINT[0]:.3f} px"),
+        ("v0", f"{PRINCIPAL_POINT[1]:.3f} px"),
         ("dx (doffs)", f"{DOFFS:.3f} px"),
         ("baseline B", f"{1000 * BASELINE:.3f} mm"),
         ("points", f"{int(rec.ok.sum()):,} of {len(rec.ok):,}"),
-        ("depth f B / (d + dx)", f"{Z.min():.2f} to {Z.max():.2f} m"),
-        ("y-parallax rms/max", f"{np.sqrt(np.mean(py**2)) if len(py) else 0.0:.3f} / "
-                                 f"{np.abs(py).max(initial=0.0):.3f} px"),
+        ("depth Y", f"{depth.min():.2f} to {depth.max():.2f} m" if len(depth) else "—"),
+        ("y-parallax rms", f"{np.sqrt(np.mean(py**2)) if len(py) else 0.0:.3f} px"),
+        ("y-parallax max", f"{np.abs(py).max(initial=0.0):.3f} px"),
         ("ray gap max", f"{1000 * gap_max:.1f} mm"),
-    )  # fmt: skip
+    )
     readout = Panel(key="readout", title="Calibration and restitution", kind="readout",
                     items=(Table(("quantity", "value"), rows, "Motorcycle pair"),))  # fmt: skip
     behind = int((~rec.ok).sum())
@@ -285,11 +286,11 @@ def draw(params: Mapping[str, ParamValue]) -> Drawing:
         "The Middlebury 2014 Motorcycle pair (scikit-image), rectified: corresponding points "
         "lie on the same image row, so there is no y-parallax. Each pixel with ground-truth "
         "disparity d is restituted by the strict intersection of its two rays (seed 001, "
-        "eq. 4); the depth is f B / (d + dx). The anaglyph puts the left image into the red "
+        "eq. 4); its depth Y equals f B / (d + dx). The anaglyph puts the left image into the red "
         "channel and the right into green and blue: view it with red-cyan glasses. Turn the "
         "right camera with the error parameters: the rays no longer meet, the y-parallaxes "
-        "(distance of each right point from its epipolar line, px) and the common "
-        "perpendiculars (red, exaggerated) appear, and the point cloud deforms."
+        "(the row offset between the two rays in the rectified right image, px) and the "
+        "common perpendiculars (red, exaggerated) appear, and the point cloud deforms."
     )
     if behind:
         caption += f" {behind} points are flagged (parallel rays or behind a camera), not drawn."
