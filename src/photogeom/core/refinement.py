@@ -32,7 +32,15 @@ minima whose plane normals are mirror images about the line of sight (Collins & 
 IPPE). The second minimum is reached by reflecting the refined normal about the line of
 sight to the centroid, rotating the corners about the centroid accordingly, and refining
 again; it is reported with its residual when it is a distinct local minimum in front of
-the camera.
+the camera. The view counts as near-affine, and the search is made, when that reflected
+start reprojects within 25 sigma (RMS) of the observations; beyond that the perspective
+tells the two apart and no second minimum of any statistical weight exists.
+
+Numerics: the step is a sequential-quadratic-programming step (the constraints' curvature
+times the last multipliers is added to the normal matrix, which keeps the convergence fast
+when a constraint works against the data), limited to a trust region of 0.2 of each
+parameter's scale; the bordered matrix is equilibrated (Jacobi scaling) before it is
+solved, and its 1-norm condition decides degeneracy (above 1e12).
 """
 
 from __future__ import annotations
@@ -221,35 +229,36 @@ def _project(p: FloatArray, c: FloatArray) -> FloatArray:
 def _jacobian(st: _Structure, s: _State, p: FloatArray, xy: FloatArray) -> FloatArray:
     """d(photo coordinates)/d(parameters), shape (n, 8, P).
 
-    With ``g = d(x, y)/dp`` (n, 4, 2, 3): rotation increment (R <- R exp([d]x), so
-    dp/dd = [p]x and the row is ``g x p``), projection centre (dp/dX0 = -R^T, row
-    ``-R g``), free object coordinates z (row ``(R g) G_i``), focal length (``x / c``).
+    With ``f = -c / p_z`` and ``u = p_xy / p_z``, ``d(x, y)/dp`` has the rows
+    ``g_x = f (1, 0, -u_x)`` and ``g_y = f (0, 1, -u_y)``. Rotation increment
+    (R <- R exp([d]x), dp/dd = [p]x, row ``g x p``), projection centre (dp/dX0 = -R^T,
+    row ``-R g``), free object coordinates z (row ``(R g) G_i``), focal length (``x / c``).
     """
     n = p.shape[0]
     f = -s.c[:, None] / p[..., 2]  # (n, 4)
-    u = p[..., :2] / p[..., 2:3]  # (n, 4, 2)
-    g = np.zeros((n, 4, 2, 3))
-    g[..., 0, 0] = f
-    g[..., 1, 1] = f
-    g[..., 2] = -f[..., None] * u  # d(-c p_x / p_z)/dp_z = c p_x / p_z^2
+    ux, uy = p[..., 0] / p[..., 2], p[..., 1] / p[..., 2]
+    J = np.empty((n, 4, 2, st.n_params))
     G = st.gen.reshape(4, 3, st.m)
+    zs = slice(2 * st.n_rot, 2 * st.n_rot + st.m)
     if st.object_frame:
-        pp = p[:, :, None, :]
-        rot = np.stack(
-            [
-                g[..., 1] * pp[..., 2] - g[..., 2] * pp[..., 1],
-                g[..., 2] * pp[..., 0] - g[..., 0] * pp[..., 2],
-                g[..., 0] * pp[..., 1] - g[..., 1] * pp[..., 0],
-            ],
-            axis=-1,
-        )
-        q = g @ np.swapaxes(s.R, -1, -2)[:, None]  # rows R g
-        blocks = [rot, -q, q @ G[None]]
+        px, py, pz = p[..., 0], p[..., 1], p[..., 2]
+        J[:, :, 0, 0], J[:, :, 0, 1], J[:, :, 0, 2] = f * ux * py, -f * (ux * px + pz), f * py
+        J[:, :, 1, 0], J[:, :, 1, 1], J[:, :, 1, 2] = f * (pz + uy * py), -f * uy * px, -f * px
+        R = s.R[:, None]  # (n, 1, 3, 3); R g is a combination of R's columns
+        qx = f[..., None] * (R[..., 0] - ux[..., None] * R[..., 2])  # (n, 4, 3)
+        qy = f[..., None] * (R[..., 1] - uy[..., None] * R[..., 2])
+        J[:, :, 0, 3:6], J[:, :, 1, 3:6] = -qx, -qy
+        if st.m:
+            J[:, :, 0, zs] = np.einsum("nai,aim->nam", qx, G)
+            J[:, :, 1, zs] = np.einsum("nai,aim->nam", qy, G)
     else:
-        blocks = [g @ G[None]]
+        g = np.zeros((n, 4, 2, 3))
+        g[..., 0, 0], g[..., 1, 1] = f, f
+        g[..., 0, 2], g[..., 1, 2] = -f * ux, -f * uy
+        J[..., zs] = g @ G[None]
     if st.estimate_focal:
-        blocks.append((xy / s.c[:, None, None])[..., None])
-    return np.concatenate(blocks, axis=-1).reshape(n, 8, st.n_params)
+        J[..., -1] = xy / s.c[:, None, None]
+    return J.reshape(n, 8, st.n_params)
 
 
 def _constraints(

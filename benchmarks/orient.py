@@ -1,0 +1,434 @@
+"""The parallelogram orientation against OpenCV's solvePnP (SOLVEPNP_IPPE), on the same
+inputs in the same run: latency, throughput, accuracy against the Cramér-Rao bound, the
+focal length of rectangles, and the rectangularity test.
+
+The scene: a 4 m x 3 m rectangle seen from about 10 m by a camera with c = 1000 px, tilted
+by 0.15 to 0.6 rad in omega and phi, any kappa; 0.5 px noise where noise is asked for.
+photogeom is ``photogeom.orient_parallelogram`` when it exists; else van den Heuvel's
+direct solution (eq. 4 as a linear system, eq. 5, eq. 19, a 3-D similarity for step 2)
+followed by :func:`photogeom.core.refinement.refine_parallelogram`. The bounds are
+computed here, independently of photogeom: ``sigma^2 (J^T J)^-1`` with J by central
+differences of the collinearity equations.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from typing import Any
+
+import cv2
+import numpy as np
+from scipy import stats
+
+from photogeom.core.camera import FrameCamera, exterior_from_opencv
+from photogeom.core.refinement import refine_parallelogram
+from photogeom.core.rotation import matrix_from_opk, matrix_from_rotvec
+
+try:
+    from photogeom import orient_parallelogram as _orient  # type: ignore[attr-defined]
+except ImportError:
+    _orient = None
+
+FOCAL = 1000.0  # px
+SIGMA = 0.5  # px
+RECT = np.array([[0.0, 0.0, 0.0], [4.0, 0.0, 0.0], [4.0, 3.0, 0.0], [0.0, 3.0, 0.0]])
+K_CV = np.diag([FOCAL, FOCAL, 1.0])
+
+
+# ------------------------------------------------------------------------------ inputs
+def scene(rng: np.random.Generator, n: int, obj: np.ndarray = RECT, distance: float = 10.0):
+    opk = rng.uniform(0.15, 0.6, (n, 3)) * rng.choice([-1.0, 1.0], (n, 3))
+    opk[:, 2] = rng.uniform(-np.pi, np.pi, n)
+    R = matrix_from_opk(opk)
+    X0 = obj.mean(axis=0) + distance * R[..., :, 2] + rng.uniform(-0.5, 0.5, (n, 3))
+    return R, X0, FrameCamera(FOCAL, X0, R).project(obj)
+
+
+def parallelogram(angle_deg: float) -> np.ndarray:
+    a = np.radians(angle_deg)
+    e = 3.0 * np.array([np.cos(a), np.sin(a), 0.0])
+    return np.array([[0.0, 0, 0], [4.0, 0, 0], [4.0 + e[0], e[1], 0], [e[0], e[1], 0]])
+
+
+def to_opencv(xy: np.ndarray) -> np.ndarray:
+    """Photo frame (y up) to OpenCV's image frame (v down), principal point at 0."""
+    return np.ascontiguousarray(xy * [1.0, -1.0])
+
+
+# ---------------------------------------------------------------- photogeom's pipeline
+def direct_model(xy: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """Step 1: d1 x1 - d2 x2 + d3 x3 - d4 x4 = 0 with d1 = 1 (eq. 4 is its Cramer's rule),
+    model points by eq. (5) scaled to |P1| = 1; (n, 4, 2) -> (n, 4, 3)."""
+    v = np.concatenate([xy, np.broadcast_to(-c[:, None, None], (*xy.shape[:-1], 1))], -1)
+    A = np.stack([-v[:, 1], v[:, 2], -v[:, 3]], axis=-1)
+    d = np.linalg.solve(A, -v[:, 0][..., None])[..., 0]
+    P = v * np.concatenate([np.ones((len(v), 1)), d], -1)[..., None]
+    return P / np.linalg.norm(P[:, :1], axis=-1, keepdims=True)
+
+
+def focal_from_rectangle(xy: np.ndarray) -> np.ndarray:
+    """Eq. (19): c^2 = -(C2 x2 - x1).(C4 x4 - x1) / ((C2 - 1)(C4 - 1)); the ratios C do not
+    depend on c, so they are taken from step 1 with any c."""
+    P = direct_model(xy, np.full(len(xy), FOCAL))
+    C = P[..., 2] / P[:, :1, 2]  # d_j / d_1 along the image vectors
+    e1 = C[:, 1, None] * xy[:, 1] - xy[:, 0]
+    e2 = C[:, 3, None] * xy[:, 3] - xy[:, 0]
+    return np.sqrt(-np.sum(e1 * e2, -1) / ((C[:, 1] - 1.0) * (C[:, 3] - 1.0)))
+
+
+def similarity(model: np.ndarray, obj: np.ndarray):
+    """Step 2 for fully known object points: X = X0 + lambda R model (Umeyama's SVD)."""
+    mc, oc = model.mean(1, keepdims=True), obj.mean(0)
+    A, B = model - mc, obj - oc
+    U, s, Vt = np.linalg.svd(np.swapaxes(B[None], -1, -2) @ A)
+    D = np.ones((len(model), 3))
+    D[:, 2] = np.sign(np.linalg.det(U @ Vt))
+    R = (U * D[:, None]) @ Vt
+    lam = np.sum(s * D, -1) / np.sum(A * A, axis=(-2, -1))
+    X0 = oc - lam[:, None] * (R @ mc[:, 0, :, None])[..., 0]
+    return R, X0, lam
+
+
+def photogeom_pose(
+    xy: np.ndarray, obj: np.ndarray = RECT, refine: bool = True
+) -> tuple[np.ndarray, np.ndarray]:
+    """Known focal length and object points: (R, X0) of every problem."""
+    if _orient is not None:
+        res = _orient(
+            xy,
+            frame="photo",
+            focal_length=FOCAL,
+            shape="rectangle",
+            object_points=obj,
+            sigma=SIGMA,
+            refine=refine,
+        )
+        eo = res.exterior_orientation
+        return np.asarray(eo["rotation_matrix"]), np.asarray(eo["projection_centre"])
+    c = np.full(len(xy), FOCAL)
+    model = direct_model(xy, c)
+    R, X0, lam = similarity(model, obj)
+    if not refine:
+        return R, X0
+    sol = refine_parallelogram(
+        xy,
+        c,
+        estimate_focal=False,
+        shape="rectangle",
+        initial_model_points=model,
+        object_points=obj,
+        initial_rotation=R,
+        initial_centre=X0,
+        initial_scale=lam,
+        sigma=SIGMA,
+    )
+    assert sol.rotation is not None and sol.projection_centre is not None
+    return sol.rotation, sol.projection_centre
+
+
+def photogeom_focal(xy: np.ndarray) -> np.ndarray:
+    """Rectangle with unknown focal length: the adjusted focal length of every problem."""
+    if _orient is not None:
+        res = _orient(xy, frame="photo", focal_length=None, shape="rectangle", sigma=SIGMA)
+        return np.asarray(res.focal_length)
+    c0 = focal_from_rectangle(xy)
+    sol = refine_parallelogram(
+        xy,
+        c0,
+        estimate_focal=True,
+        shape="rectangle",
+        initial_model_points=direct_model(xy, c0),
+        sigma=SIGMA,
+    )
+    return sol.focal_length
+
+
+def lr_rect_test(xy: np.ndarray, alpha: float) -> tuple[np.ndarray, np.ndarray]:
+    """The likelihood-ratio test of the adjustment (known focal length): rejections and
+    the statistic ``v^T v / sigma^2``, chi^2(1) under the rectangle hypothesis."""
+    c = np.full(len(xy), FOCAL)
+    sol = refine_parallelogram(
+        xy,
+        c,
+        estimate_focal=False,
+        shape="rectangle",
+        initial_model_points=direct_model(xy, c),
+        sigma=SIGMA,
+    )
+    T = np.sum(sol.residuals**2, axis=(-2, -1)) / SIGMA**2
+    return stats.chi2.sf(T, sol.redundancy) < alpha, T
+
+
+def eq20_rect_test(xy: np.ndarray, alpha: float) -> tuple[np.ndarray, np.ndarray] | None:
+    """orient_parallelogram's test of eq. (20): rejections and its |z| statistic."""
+    if _orient is None:
+        return None
+    res = _orient(
+        xy,
+        frame="photo",
+        focal_length=FOCAL,
+        shape="rectangle",
+        sigma=SIGMA,
+        alpha=alpha,
+        refine=False,
+    )
+    rect = res.rectangularity
+    return ~np.asarray(rect["accepted"]), np.asarray(rect["statistic"])
+
+
+# ------------------------------------------------------------------------------- OpenCV
+def opencv_ippe(img: np.ndarray) -> tuple[Any, ...]:
+    return cv2.solvePnP(RECT, img, K_CV, None, flags=cv2.SOLVEPNP_IPPE)
+
+
+def opencv_best_of_two(xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    Rs, X0s = np.empty((len(xy), 3, 3)), np.empty((len(xy), 3))
+    for i, pts in enumerate(xy):
+        n, rv, tv, err = cv2.solvePnPGeneric(
+            RECT, to_opencv(pts), K_CV, None, flags=cv2.SOLVEPNP_IPPE
+        )
+        j = int(np.argmin(np.ravel(err)[:n]))  # the better of its two: lower reprojection error
+        Rs[i], X0s[i] = exterior_from_opencv(rv[j].ravel(), tv[j].ravel())
+    return Rs, X0s
+
+
+# ------------------------------------------------------------------------------ bounds
+def numeric_jacobian(f: Callable[[np.ndarray], np.ndarray], theta: np.ndarray) -> np.ndarray:
+    """Central differences of f: (n, p) -> (n, 8); returns (n, 8, p)."""
+    h = 1e-6 * np.maximum(1.0, np.abs(theta))
+    cols = []
+    for k in range(theta.shape[1]):
+        d = np.zeros_like(theta)
+        d[:, k] = h[:, k]
+        cols.append((f(theta + d) - f(theta - d)) / (2.0 * h[:, k, None]))
+    return np.stack(cols, -1)
+
+
+def pose_bound(R: np.ndarray, X0: np.ndarray) -> tuple[float, float]:
+    """RMS rotation angle (deg) and position error (m) of an efficient estimator."""
+
+    def f(theta: np.ndarray) -> np.ndarray:
+        Rt = R @ matrix_from_rotvec(theta[:, :3])
+        return FrameCamera(FOCAL, theta[:, 3:], Rt).project(RECT).reshape(-1, 8)
+
+    J = numeric_jacobian(f, np.concatenate([np.zeros((len(R), 3)), X0], -1))
+    cov = SIGMA**2 * np.linalg.inv(np.swapaxes(J, -1, -2) @ J)
+    tr_rot = np.trace(cov[:, :3, :3], axis1=-2, axis2=-1)
+    tr_pos = np.trace(cov[:, 3:, 3:], axis1=-2, axis2=-1)
+    return float(np.degrees(np.sqrt(tr_rot.mean()))), float(np.sqrt(tr_pos.mean()))
+
+
+def focal_bound(R: np.ndarray, X0: np.ndarray) -> float:
+    """RMS relative focal error of an efficient estimator for a rectangle of unknown size
+    and ratio: parameters centre t (3), rotation (3), height (1), focal length (1); the
+    width is the datum of scale."""
+    t0 = np.einsum("nji,nj->ni", R, RECT[0] - X0)  # P1 in the photo camera frame
+
+    def f(theta: np.ndarray) -> np.ndarray:
+        Q = np.swapaxes(R, -1, -2) @ matrix_from_rotvec(theta[:, 3:6])
+        local = np.zeros((len(theta), 4, 3))
+        local[:, 1:3, 0] = 4.0  # the width: the datum of scale
+        local[:, 2:, 1] = theta[:, 6:7]  # the height
+        p = theta[:, None, :3] + local @ np.swapaxes(Q, -1, -2)
+        return (-theta[:, 7, None, None] * p[..., :2] / p[..., 2:3]).reshape(-1, 8)
+
+    n = len(R)
+    theta = np.concatenate([t0, np.zeros((n, 3)), np.full((n, 1), 3.0), np.full((n, 1), FOCAL)], -1)
+    J = numeric_jacobian(f, theta)
+    cov = SIGMA**2 * np.linalg.inv(np.swapaxes(J, -1, -2) @ J)
+    return float(np.sqrt(np.mean(cov[:, 7, 7])) / FOCAL)
+
+
+def rotation_error_deg(R: np.ndarray, Rt: np.ndarray) -> np.ndarray:
+    cos = (np.trace(np.swapaxes(R, -1, -2) @ Rt, axis1=-2, axis2=-1) - 1.0) / 2.0
+    return np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
+
+
+# ------------------------------------------------------------------------------ report
+def best_time(fn: Callable[[], object], repeat: int = 5, number: int = 1) -> float:
+    times = []
+    for _ in range(repeat):
+        start = time.perf_counter()
+        for _ in range(number):
+            fn()
+        times.append((time.perf_counter() - start) / number)
+    return min(times)
+
+
+def line(what: str, value: str, goal: str, ok: bool | None) -> None:
+    verdict = "" if ok is None else ("PASS" if ok else "MISS")
+    print(f"{what:<62} {value:<34} goal {goal:<16} {verdict}", flush=True)
+
+
+def main() -> None:
+    rng = np.random.default_rng(20261212)
+    who = "orient_parallelogram" if _orient is not None else "direct + refine_parallelogram"
+    print(f"photogeom = {who}; peer = OpenCV {cv2.__version__} solvePnP(SOLVEPNP_IPPE)")
+
+    # 1. single-problem latency
+    R, X0, xy = scene(rng, 1)
+    img = to_opencv(xy[0])
+    t_cv = best_time(lambda: opencv_ippe(img), number=200)
+    t_pg = best_time(lambda: photogeom_pose(xy[0]), number=10)
+    t_dir = best_time(lambda: photogeom_pose(xy[0], refine=False), number=10)
+    line(
+        "single problem, latency photogeom / OpenCV",
+        f"{t_pg * 1e6:.0f} us / {t_cv * 1e6:.0f} us = {t_pg / t_cv:.1f}",
+        "<= 1.0",
+        t_pg <= t_cv,
+    )
+    line(
+        "  (direct solution only, refine=False) / OpenCV",
+        f"{t_dir * 1e6:.0f} us / {t_cv * 1e6:.0f} us = {t_dir / t_cv:.1f}",
+        "",
+        None,
+    )
+
+    # 2. throughput on 100,000 problems
+    n = 100_000
+    R, X0, xy = scene(rng, n)
+    xy = xy + rng.normal(0.0, SIGMA, xy.shape)
+    imgs = [to_opencv(p) for p in xy]
+    start = time.perf_counter()
+    for im in imgs:
+        opencv_ippe(im)
+    t_cv = time.perf_counter() - start
+    start = time.perf_counter()
+    Rp, X0p = photogeom_pose(xy)
+    t_pg = time.perf_counter() - start
+    line(
+        "100,000 problems, throughput photogeom batch / OpenCV loop",
+        f"{t_pg:.2f} s vs {t_cv:.2f} s = {t_cv / t_pg:.2f}x",
+        ">= 100",
+        t_cv / t_pg >= 100,
+    )
+    start = time.perf_counter()
+    Rd, X0d = photogeom_pose(xy, refine=False)
+    t_dir = time.perf_counter() - start
+    line(
+        "  (direct solution only, refine=False)",
+        f"{t_dir:.2f} s vs {t_cv:.2f} s = {t_cv / t_dir:.2f}x",
+        "",
+        None,
+    )
+    # the refinement alone, from the direct solution, against OpenCV's LM refinement
+    c = np.full(n, FOCAL)
+    model = np.einsum("nji,naj->nai", Rd, RECT - X0d[:, None])
+    lam = np.linalg.norm(model[:, 0], axis=-1)
+    start = time.perf_counter()
+    refine_parallelogram(
+        xy,
+        c,
+        estimate_focal=False,
+        shape="rectangle",
+        initial_model_points=model / lam[:, None, None],
+        object_points=RECT,
+        initial_rotation=Rd,
+        initial_centre=X0d,
+        initial_scale=lam,
+        sigma=SIGMA,
+    )
+    t_ref = time.perf_counter() - start
+    rv_tv = [opencv_ippe(im)[1:] for im in imgs[:20_000]]
+    start = time.perf_counter()
+    for im, (rv, tv) in zip(imgs[:20_000], rv_tv, strict=True):
+        cv2.solvePnPRefineLM(RECT, im, K_CV, None, rv, tv)
+    t_lm = (time.perf_counter() - start) * n / 20_000
+    line(
+        "  refine_parallelogram alone / solvePnPRefineLM loop",
+        f"{t_ref:.2f} s vs {t_lm:.2f} s = {t_lm / t_ref:.2f}x",
+        "",
+        None,
+    )
+
+    # 3. accuracy with 0.5 px noise, against OpenCV and the Cramér-Rao bound
+    m = 5000
+    R, X0, xy = R[:m], X0[:m], xy[:m]
+    Rp, X0p = Rp[:m], X0p[:m]
+    Rc, X0c = opencv_best_of_two(xy)
+    rot_pg = np.sqrt(np.mean(rotation_error_deg(Rp, R) ** 2))
+    rot_cv = np.sqrt(np.mean(rotation_error_deg(Rc, R) ** 2))
+    pos_pg = np.sqrt(np.mean(np.sum((X0p - X0) ** 2, -1)))
+    pos_cv = np.sqrt(np.mean(np.sum((X0c - X0) ** 2, -1)))
+    rot_b, pos_b = pose_bound(R, X0)
+    line(
+        f"RMS rotation error (deg), n = {m}: photogeom / OpenCV IPPE",
+        f"{rot_pg:.4f} / {rot_cv:.4f} = {rot_pg / rot_cv:.3f}",
+        "<= 1",
+        rot_pg <= rot_cv,
+    )
+    line(
+        "RMS rotation error (deg): photogeom / Cramér-Rao bound",
+        f"{rot_pg:.4f} / {rot_b:.4f} = {rot_pg / rot_b:.3f}",
+        "<= 1.05",
+        rot_pg <= 1.05 * rot_b,
+    )
+    line(
+        "RMS position error (m): photogeom / OpenCV IPPE",
+        f"{pos_pg:.4f} / {pos_cv:.4f} = {pos_pg / pos_cv:.3f}",
+        "<= 1",
+        pos_pg <= pos_cv,
+    )
+    line(
+        "RMS position error (m): photogeom / Cramér-Rao bound",
+        f"{pos_pg:.4f} / {pos_b:.4f} = {pos_pg / pos_b:.3f}",
+        "<= 1.05",
+        pos_pg <= 1.05 * pos_b,
+    )
+
+    # 4. rectangles with unknown focal length
+    R, X0, xy = scene(rng, m)
+    xy = xy + rng.normal(0.0, SIGMA, xy.shape)
+    f_pg = photogeom_focal(xy)
+    rel = np.sqrt(np.mean((f_pg / FOCAL - 1.0) ** 2))
+    f_b = focal_bound(R, X0)
+    line(
+        "rectangle, unknown focal: RMS relative focal error / bound",
+        f"{rel:.5f} / {f_b:.5f} = {rel / f_b:.3f}",
+        "<= 1.05",
+        rel <= 1.05 * f_b,
+    )
+
+    # 5. the rectangularity test at alpha = 0.05
+    m, alpha = 8000, 0.05
+    _, _, xy = scene(rng, m)
+    noisy = xy + rng.normal(0.0, SIGMA, xy.shape)
+    _, _, xy87 = scene(rng, m, obj=parallelogram(87.0), distance=25.0)
+    noisy87 = xy87 + rng.normal(0.0, SIGMA, xy87.shape)
+    se = np.sqrt(alpha * (1 - alpha) / m)
+    tests = [("LR test of the adjustment", lr_rect_test)]
+    if _orient is not None:
+        tests.insert(0, ("eq. (20) test of orient", eq20_rect_test))  # type: ignore[arg-type]
+    for name, test in tests:
+        out = test(noisy, alpha)
+        assert out is not None
+        rate = out[0].mean()
+        line(
+            f"{name}: false-alarm rate (alpha {alpha}, n {m})",
+            f"{rate:.4f} (3 sigma = {3 * se:.4f})",
+            f"{alpha} +- 3 sigma",
+            abs(rate - alpha) <= 3 * se,
+        )
+        power_obs = test(noisy87, alpha)
+        exact = test(xy87, alpha)
+        assert power_obs is not None and exact is not None
+        # theory from the noise-free statistic: non-central chi^2(1) with lambda = T, or
+        # a normal |z| test shifted by the noise-free z
+        if name.startswith("LR"):
+            power = float(np.mean(stats.ncx2.sf(stats.chi2.isf(alpha, 1), 1, exact[1])))
+        else:
+            zc = stats.norm.isf(alpha / 2)
+            d = exact[1]
+            power = float(np.mean(stats.norm.sf(zc - d) + stats.norm.cdf(-zc - d)))
+        se_p = np.sqrt(power * (1 - power) / m)
+        line(
+            f"{name}: power against an 87-degree parallelogram",
+            f"{power_obs[0].mean():.4f} (theory {power:.4f})",
+            "theory +- 3 sigma",
+            abs(power_obs[0].mean() - power) <= 3 * se_p + 1e-3,
+        )
+
+
+if __name__ == "__main__":
+    main()
