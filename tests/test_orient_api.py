@@ -198,3 +198,36 @@ def test_from_json_round_trip_and_errors():
             from_json(data | change)
     with pytest.raises(InputError, match="expected a JSON object"):
         from_json([1, 2])
+
+
+def test_noisy_batch_solves_every_problem_and_bisects_to_bad_rows():
+    rng = np.random.default_rng(24)
+    case = random_cases(rng, 3000, rectangle=True)
+    noisy = case.photo_points + rng.normal(0, 0.5, case.photo_points.shape)
+    frontal = FrameCamera(1000.0, [2.0, 1.5, 10.0], np.eye(3)).project(FACADE)
+    noisy[1234] = frontal  # the focal length of this one cannot be estimated
+    res = orient_parallelogram(
+        noisy, frame="photo", shape="rectangle", errors="status", refine=False, sigma=0.5
+    )
+    assert res.status[1234] == "degenerate" and "perpendicular" in res.message[1234]
+    ok = np.delete(np.arange(3000), 1234)
+    # with noise, a weakly tilted view can give c^2 <= 0: only such rows may fail
+    failed = ok[res.status[ok] != "ok"]
+    assert failed.size < 0.1 * ok.size
+    assert all("focal_length cannot be estimated" in m for m in res.message[failed])
+    assert np.all(np.isfinite(res.focal_length[res.status == "ok"]))
+    # with the focal length known, the rectangle test, adjustment and step 2 run on all
+    res = orient_parallelogram(
+        noisy[ok],
+        frame="photo",
+        focal_length=case.focal_length[ok],
+        shape="rectangle",
+        object_points=case.object_points[ok],
+        errors="status",
+        refine=False,
+        sigma=0.5,
+    )
+    assert np.all(res.status == "ok"), res.message[res.status != "ok"]
+    rejected = 1 - res.rectangularity["accepted"].mean()
+    assert rejected < 0.05 + 4 * np.sqrt(0.05 * 0.95 / ok.size)  # at most alpha, binomial
+    np.testing.assert_allclose(res.angle_deg[res.rectangularity["accepted"]], 90.0, atol=1e-9)
