@@ -243,8 +243,8 @@ def _monte_carlo(
     """Centres (n_ok, 3), focal lengths (n_ok,), number failed, first failure message.
 
     ``refined``: every sample through the least-squares refinement with the object
-    coordinates (the estimator whose covariance the library states; slow); else the direct
-    solution (eqs. 4-19) and the batched similarity to the object.
+    coordinates (the estimator whose covariance the library states; about twice the
+    time); else the direct solution (eqs. 4-19) and the batched similarity to the object.
     """
     if sigma <= 0.0:
         return np.empty((0, 3)), np.empty(0), 0, ""
@@ -710,10 +710,11 @@ def _parameters() -> tuple[Parameter, ...]:
                   "(eq. 17), or use the camera's."),
         Parameter("sigma", "image noise sigma", 0.5, "px", 0.0, 20.0, 0.1, group=s),
         Parameter("seed", "noise seed", 1.0, "", 0.0, 1e6, 1.0, kind="int", group=s),
-        Parameter("mc_refine", "Monte Carlo through the refinement (slow)", False,
+        Parameter("mc_refine", "Monte Carlo through the refinement", False,
                   kind="bool", group=s,
                   help="Off: the direct solution of the paper; on: the least-squares "
-                  "refinement, whose covariance is the one stated (about 1 s a frame)."),
+                  "refinement, whose covariance is the one stated (about twice the "
+                  "frame time)."),
         *view_parameters(view_kappa=35.0, view_omega=-30.0, view_distance=3.0),
     )  # fmt: skip
 
