@@ -798,6 +798,8 @@ def refine_parallelogram(
         rms2 = np.sqrt(np.mean((_project(p2, s2.c) - obs[idx]) ** 2, axis=(-2, -1))) / sg[idx]
         near_affine = out.converged & (rms2 <= _NEAR_AFFINE_RMS)
         sub = np.flatnonzero(near_affine)
+        if sub.size == 0:
+            continue
         out2 = _solve_group(
             st,
             xkg[sub],
@@ -840,9 +842,8 @@ def refine_parallelogram(
         return a.reshape((*batch, *trailing))
 
     covariance = {k: shaped(v, v.shape[1:]) for k, v in cov.items()}
-    red_unique = np.unique(res_red)
     redundancy: int | NDArray[np.int64] = (
-        int(red_unique[0]) if red_unique.size == 1 else shaped(res_red)
+        int(res_red[0]) if res_red.min() == res_red.max() else shaped(res_red)
     )
     second: dict[str, Any] | None = None
     if sec_found.any():
