@@ -47,7 +47,7 @@ CAPTION = (
 G_MIRROR, G_BEAM, G_SCAN = "mirror", "beam", "scan"
 
 PARAMETERS = (
-    Parameter("step", "step (mirror rotation)", 0.0, "steps", 0.0, 1e6, 1.0, kind="int",
+    Parameter("step", "step (mirror rotation)", 40.0, "steps", 0.0, 1e6, 1.0, kind="int",
               group=G_MIRROR, help="Each step turns the mirror by 360 / (facets x steps per "
               "facet) degrees. Hold Q to rotate."),
     Parameter("facets", "number of facets", 6.0, "", 3.0, 20.0, 1.0, kind="int",

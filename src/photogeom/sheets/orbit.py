@@ -61,9 +61,10 @@ G_TIME, G_EARTH, G_ORBIT, G_SENSOR, G_SHOW = "time", "globe", "orbit", "sensor",
 
 
 def _view_params() -> tuple[Parameter, ...]:
-    # The view offsets of the shared view group step by 10 m: on a globe we need 100 km.
+    # The view offsets of the shared view group step by 10 m: on a globe we need 100 km. The
+    # default view looks down on Europe at t = 0 (the seed's figure shows The Netherlands).
     out = []
-    for p in view_parameters(view_kappa=35.0, view_omega=-20.0, view_distance=2.5,
+    for p in view_parameters(view_kappa=95.0, view_omega=-45.0, view_distance=2.5,
                              view_size=100.0):  # fmt: skip
         if p.name in ("view_u", "view_v", "view_w"):
             p = replace(p, unit="km", minimum=-50_000.0, maximum=50_000.0, increment=100.0,
@@ -200,7 +201,7 @@ def draw(params: Mapping[str, ParamValue]) -> Drawing:
     line_ef, line_hit = swath_footprint(orbit, np.array([t]), fwd, side, swath, 21)
 
     # --- overview: inertial frame at time t -------------------------------------------
-    size = 2.8 * float(np.linalg.norm(sat))  # the orbit fills about 70 % of the panel
+    size = 2.3 * float(np.linalg.norm(sat))  # the orbit fills most of the panel
     centre = (0.0, 0.0, 0.0)
     view = {**params}
     for k in ("view_u", "view_v", "view_w"):

@@ -49,7 +49,8 @@ _ORDERS = ((0, "", 1.0), (1, "/s", 0.1), (2, "/s^2", 0.01))
 
 def _poly_parameters() -> tuple[Parameter, ...]:
     out: list[Parameter] = []
-    pos_default = {("x", 1): NOMINAL_SPEED, ("z", 0): 2000.0}
+    # Defaults with a little of several orders, so that the first picture shows the model.
+    pos_default = {("x", 1): NOMINAL_SPEED, ("y", 2): 1.0, ("z", 0): 2000.0, ("z", 1): 2.0}
     pos_step = {0: 10.0, 1: 1.0, 2: 0.1}
     for axis in ("x", "y", "z"):
         for order, per, _ in _ORDERS:
@@ -66,6 +67,7 @@ def _poly_parameters() -> tuple[Parameter, ...]:
                 )
             )
     att_step = {0: 0.5, 1: 0.05, 2: 0.005}
+    att_default = {("omega", 1): 0.2, ("phi", 0): 2.0, ("kappa", 2): 0.01}
     att_range = {0: 45.0, 1: 5.0, 2: 0.5}
     for angle in ("omega", "phi", "kappa"):
         for order, per, _ in _ORDERS:
@@ -74,7 +76,7 @@ def _poly_parameters() -> tuple[Parameter, ...]:
                 Parameter(
                     f"{angle}{order}",
                     f"{angle}: b{order} (t^{order})",
-                    0.0,
+                    att_default.get((angle, order), 0.0),
                     f"deg{per}",
                     -r,
                     r,
@@ -204,7 +206,7 @@ def draw(params: Mapping[str, ParamValue]) -> Drawing:
     ]
     allg = np.concatenate([g, X0]) if len(g) else X0
     centre = 0.5 * (np.nanmin(allg, axis=0) + np.nanmax(allg, axis=0))
-    size = float(np.nanmax(np.nanmax(allg, axis=0) - np.nanmin(allg, axis=0))) * 1.1 + 1.0
+    size = float(np.nanmax(np.nanmax(allg, axis=0) - np.nanmin(allg, axis=0))) * 1.5 + 1.0
     overview = overview_panel(params, layers, centre=centre, size=size, title="Line imaging events")
     image = Panel(
         key="image",
