@@ -64,6 +64,8 @@ def test_bad_inputs_exit_2_with_one_line(tmp_path, capsys):
         path.write_text(text)
         _bad(["orient", str(path)], capsys, message)
     _bad(["orient", str(tmp_path / "missing.json")], capsys, "No such file")
+    (tmp_path / "binary.json").write_bytes(b"\xff\xfe\x00")
+    _bad(["orient", str(tmp_path / "binary.json")], capsys, "not a UTF-8 text file")
     _bad(["orient"], capsys, "give INPUT.json")
 
 
@@ -128,3 +130,17 @@ def test_help_lists_the_columns(capsys):
         main(["orient", "--help"])
     text = capsys.readouterr().out
     assert "focal_length" in text and "rect_p_value" in text and "status" in text
+
+
+def test_progress_bar_on_request(capsys):
+    case = random_cases(np.random.default_rng(32), 12, rectangle=True)
+    cols = {
+        f"{a}{i}": case.photo_points[:, i - 1, k].tolist()
+        for i in range(1, 5)
+        for k, a in enumerate("uv")
+    }
+    cols["focal_length"] = case.focal_length.tolist()
+    out = solve_table(cols, frame="photo", shape="rectangle", refine=False, progress=True)
+    assert "photogeom orient" in capsys.readouterr().err
+    assert out["status"] == ["ok"] * 12
+    assert "X0" not in out  # no object coordinates, no exterior orientation columns

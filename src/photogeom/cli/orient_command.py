@@ -114,7 +114,10 @@ def run(args: argparse.Namespace) -> int:
         return 0
     if args.input is None:
         raise InputError("give INPUT.json (or --batch IN --out OUT)")
-    text = sys.stdin.read() if args.input == "-" else Path(args.input).read_text("utf-8")
+    try:
+        text = sys.stdin.read() if args.input == "-" else Path(args.input).read_text("utf-8")
+    except UnicodeDecodeError as exc:
+        raise InputError(f"{args.input}: not a UTF-8 text file ({exc.reason})") from None
     try:
         data = json.loads(text)
     except json.JSONDecodeError as exc:
@@ -170,9 +173,11 @@ def read_table(path: str) -> dict[str, list[Any]]:
         reader = csv.reader(f)
         try:
             header = next(reader)
+            rows = list(reader)
         except StopIteration:
             raise InputError(f"{path}: empty file, expected a header row") from None
-        rows = list(reader)
+        except (UnicodeDecodeError, csv.Error) as exc:
+            raise InputError(f"{path}: not a readable CSV file ({exc})") from None
     header = [h.strip() for h in header]
     cols: dict[str, list[Any]] = {h: [] for h in header}
     for n, row in enumerate(rows, start=2):
