@@ -10,6 +10,8 @@ from __future__ import annotations
 import cv2
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from photogeom.core import DegenerateConfigurationError, FrameCamera, InputError
 from photogeom.core.camera import exterior_from_opencv
@@ -144,6 +146,53 @@ def test_unknown_focal_with_object_points():
     assert sol.redundancy == 1
     assert np.allclose(sol.focal_length, FOCAL, rtol=1e-9)
     assert np.allclose(sol.projection_centre, X0, atol=1e-8)
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    omega=st.floats(0.15, 0.7),
+    phi=st.floats(-0.7, -0.15),
+    kappa=st.floats(-np.pi, np.pi),
+    distance=st.floats(4.0, 30.0),
+    angle=st.floats(60.0, 120.0),
+    kind=st.sampled_from(["parallelogram", "ratio", "ratio-focal", "object"]),
+    seed=st.integers(0, 2**16),
+)
+def test_property_noise_free_recovery(omega, phi, kappa, distance, angle, kind, seed):
+    """Any view of any parallelogram: the adjustment recovers the truth from a start 1 %
+    (model) / 0.02 rad (rotation) / 2 % (focal length) away."""
+    rng = np.random.default_rng(seed)
+    obj = _parallelogram(angle)
+    R = matrix_from_opk([omega, phi, kappa])
+    X0 = obj.mean(axis=0) + distance * R[:, 2]
+    cam = FrameCamera(FOCAL, X0, R)
+    xy = cam.project(obj)
+    p = cam.to_camera_frame(obj)
+    model = p / np.linalg.norm(p[0])
+    m0 = model + rng.normal(0.0, 0.01, model.shape)
+    kwargs = {}
+    estimate = kind == "ratio-focal"
+    shape = ("ratio", 4.0 / 3.0) if kind.startswith("ratio") else "parallelogram"
+    if kind == "object":
+        kwargs = {
+            "object_points": obj,
+            "initial_rotation": R @ matrix_from_opk(rng.normal(0.0, 0.02, 3)),
+            "initial_centre": X0 + rng.normal(0.0, 0.02 * distance, 3),
+        }
+    sol = refine_parallelogram(
+        xy,
+        FOCAL * (1.02 if estimate else 1.0),
+        estimate_focal=estimate,
+        shape=shape,
+        initial_model_points=m0,
+        **kwargs,
+    )
+    assert bool(sol.converged)
+    assert np.allclose(sol.model_points, model, rtol=0, atol=1e-9)
+    assert sol.focal_length == pytest.approx(FOCAL, rel=1e-9)
+    assert sol.angle_deg == pytest.approx(angle, abs=1e-7)  # degrees
+    if kind == "object":
+        assert np.allclose(sol.rotation, R, atol=1e-9)
 
 
 def _opencv_refined(img, obj):
