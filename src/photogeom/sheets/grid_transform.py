@@ -43,7 +43,8 @@ CAPTION = (
     "Output-driven resampling (seed 001, 'Transformations of square grid patterns'): the "
     "square grid shows the pixels of the image to be created, the circles the centres of "
     "the existing pixels transformed into that geometry by x = a0 + a1 c + a2 r + a3 c r, "
-    "y = a4 + a5 c + a6 r + a7 c r (eq. 5). Each new pixel takes its value from the input "
+    "y = a4 + a5 c + a6 r + a7 c r (eq. 5); the large red dot is input pixel (0, 0), the "
+    "dashed line the input image's border. Each new pixel takes its value from the input "
     "at the inverse-mapped position (nearest, bilinear or bicubic: see the 'resampling' "
     "sheet). Select a0 ... a7 and hold Q to watch shift (a0, a4), scale and rotation (a1, "
     "a2, a5, a6) and the bilinear bending (a3, a7). Affine sets a3 = a7 = 0; conformal "
@@ -90,11 +91,6 @@ def _grid_lines(x0: int, x1: int, y0: int, y1: int) -> FloatArray:
     return np.concatenate([v.reshape(-1, 2), h.reshape(-1, 2)])[:-1]
 
 
-def _flip(xy: FloatArray) -> FloatArray:
-    """Output image coordinates as they are: the panels run y downwards (reversed range)."""
-    return xy
-
-
 def _outline(t: PlaneTransform, size: int) -> FloatArray:
     """The input image's border (pixel edges) mapped to the output, 40 points a side."""
     s = np.linspace(-0.5, size - 0.5, 41)
@@ -133,12 +129,12 @@ def _transform_panel(t: PlaneTransform, size: int) -> Panel:
     grid = _grid_lines(int(lo[0]), int(hi[0]), int(lo[1]), int(hi[1]))
     pad = 1.0
     items = (
-        Polyline(_flip(grid), Style(color="#9aa7b5", width=0.8), "output pixels"),
-        Polyline(_flip(outline), Style(color="#d62728", width=1.2, dash="dash"),
+        Polyline(grid, Style(color="#9aa7b5", width=0.8), "output pixels"),
+        Polyline(outline, Style(color="#d62728", width=1.2, dash="dash"),
                  "input image border"),
-        Points(_flip(centres), Style(color="#1f4e79", marker="circle", width=0.0, size=6),
+        Points(centres, Style(color="#1f4e79", marker="circle", width=0.0, size=6),
                "input pixel centres"),
-        Points(_flip(mapped(t, np.zeros((1, 2)))),
+        Points(mapped(t, np.zeros((1, 2))),
                Style(color="#d62728", marker="circle", width=0.0, size=9), "input pixel (0, 0)"),
     )  # fmt: skip
     return Panel(
@@ -167,7 +163,7 @@ def _estimate_panel(
     seen = np.isfinite(dst).all(axis=1)  # control points beyond the horizon are lost
     src, dst = src[seen], dst[seen]
     items: list[Polyline | Points | Label] = [
-        Points(_flip(dst), Style(color="#222222", marker="cross", width=0.0, size=8),
+        Points(dst, Style(color="#222222", marker="cross", width=0.0, size=8),
                "measured control points"),
     ]  # fmt: skip
     fit: PlaneTransform | None = None
@@ -182,9 +178,9 @@ def _estimate_panel(
         tips = fitted + magnify * res
         seg = np.stack([fitted, tips, np.full_like(fitted, np.nan)], 1).reshape(-1, 2)
         items += [
-            Polyline(_flip(_outline(fit, size)), Style(color="#2ca02c", width=1.0),
+            Polyline(_outline(fit, size), Style(color="#2ca02c", width=1.0),
                      "estimated border"),
-            Polyline(_flip(seg), Style(color="#d62728", width=1.5),
+            Polyline(seg, Style(color="#d62728", width=1.5),
                      f"residuals x {magnify:g}"),
         ]  # fmt: skip
         rms = float(np.sqrt(np.mean(np.sum(res * res, axis=1))))
@@ -225,14 +221,14 @@ def draw(params: Mapping[str, ParamValue]) -> Drawing:
     for i in range(10):
         value = f"{t.coefficients[i]:.5g}"
         if kind == "conformal" and i in (5, 6):
-            value += " (= -a2)" if i == 5 else " (= a1)"
-        elif not (i in USED[kind] or (kind == "conformal" and i in (5, 6))):
-            value += " (unused)"
+            value = "= -a2" if i == 5 else "= a1"
+        elif i not in USED[kind]:
+            value = "unused"
         est = f"{fit.coefficients[i]:.5g}" if fit is not None else "-"
         rows.append((f"a{i}", value, est))
     rows.append(("fit", fit_kind, message.replace("RMS residual ", "RMS ")))
     if res is not None:
-        rows.append(("max residual", "", f"{np.hypot(*res.T).max():.3f} px"))
+        rows.append(("max res.", "", f"{np.hypot(*res.T).max():.3f} px"))
     table = Table(columns=("", "set", "estimated"), rows=tuple(rows), title="Parameters")
     readout = Panel(key="readout", title="Parameters", kind="readout", items=(table,), frame=False)
     return Drawing(
