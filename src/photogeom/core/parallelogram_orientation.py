@@ -154,10 +154,24 @@ def _x0_from_w(q: FloatArray, w: FloatArray) -> FloatArray:
 
 
 def _collinear(P: FloatArray) -> NDArray[np.bool_]:
-    """Points (..., N, 3) on (or within 1e-10 relative of) one line, or coincident."""
-    c = P - P.mean(axis=-2, keepdims=True)
-    ev = np.linalg.eigvalsh(np.swapaxes(c, -1, -2) @ c)  # ascending
-    return ev[..., 1] <= 1e-20 * np.maximum(ev[..., 2], 1e-300) + (ev[..., 2] <= 0)
+    """Points (..., N, 3) on (or within 1e-10 relative of) one line, or coincident: the
+    largest ``|(P_j - P_0) x (P_k - P_0)|`` is tiny against the largest ``|P_j - P_0|^2``."""
+    d = P - P[..., :1, :]
+    area = np.cross(d[..., :, None, :], d[..., None, :, :])
+    a2 = np.max(np.sum(area * area, axis=-1), axis=(-2, -1))
+    l2 = np.max(np.sum(d * d, axis=-1), axis=-1)
+    return (a2 <= 1e-20 * l2 * l2) | (l2 <= 0)
+
+
+def _edge_frame(P: FloatArray) -> FloatArray:
+    """Orthonormal frames (..., 3, 3) from the first three points: columns along P1 - P0,
+    in the plane, and along the normal (NaN where those three are collinear)."""
+    e1 = P[..., 1, :] - P[..., 0, :]
+    e3 = np.cross(e1, P[..., 2, :] - P[..., 0, :])
+    with np.errstate(invalid="ignore", divide="ignore"):
+        e1 = e1 / np.linalg.norm(e1, axis=-1, keepdims=True)
+        e3 = e3 / np.linalg.norm(e3, axis=-1, keepdims=True)
+    return np.stack([e1, np.cross(e3, e1), e3], axis=-1)
 
 
 def cayley_similarity(
@@ -191,8 +205,8 @@ def cayley_similarity(
     The Cayley form cannot represent a rotation by 180 degrees (q -> inf). The model is
     therefore pre-rotated by P, the identity or 180 degrees about x, y or z, whichever
     leaves the remaining rotation ``R P`` smallest (at most 120 degrees, as the traces of
-    the four ``R P`` sum to zero), judged from a rough R0 of the SVD of the 3x3
-    cross-covariance; the Cayley system is then solved for ``R P``.
+    the four ``R P`` sum to zero), judged from a rough R0 (the rotation between the frames
+    of the first three points); the Cayley system is then solved for ``R P``.
 
     Raises
     ------
@@ -218,10 +232,14 @@ def cayley_similarity(
         if scale is None
         else as_positive(scale, "scale") * np.ones(shape)
     )
-    # The pre-rotation: a rough R0 (SVD of the 3x3 cross-covariance) tells which of the
-    # four leaves the Cayley rotation R P_k farthest from 180 degrees (max trace(R0 P_k)).
-    U, _, Vt = np.linalg.svd(np.swapaxes(b, -1, -2) @ a)
-    R0 = U @ Vt
+    # The pre-rotation: a rough R0 tells which of the four leaves the Cayley rotation R P_k
+    # farthest from 180 degrees (max trace(R0 P_k)). R0 aligns the frames of the first
+    # three points (exact without noise), or comes from the SVD of the cross-covariance.
+    R0 = _edge_frame(X) @ np.swapaxes(_edge_frame(Xm), -1, -2)
+    rough = ~np.all(np.isfinite(R0), axis=(-2, -1))
+    if np.any(rough):
+        U, _, Vt = np.linalg.svd(np.swapaxes(b[rough], -1, -2) @ a[rough])
+        R0[rough] = U @ Vt
     k = np.argmax(np.einsum("...ij,kji->...k", R0, _PRE_ROTATIONS), axis=-1)
     XmP = _apply(_PRE_ROTATIONS[k], Xm)
     R = np.zeros((*shape, 3, 3))
