@@ -7,8 +7,9 @@ import json
 import sys
 from typing import Any
 
+from photogeom import sheets as registry
 from photogeom.cli.sheet_options import parameter_record
-from photogeom.sheets import Parameter, all_sheets
+from photogeom.sheets import Parameter
 
 __all__ = ["register", "run"]
 
@@ -44,7 +45,7 @@ def _default(p: Parameter) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    sheets = all_sheets()
+    sheets = registry.all_sheets()  # looked up at call time
     if args.json:
         records = [
             {
