@@ -140,124 +140,115 @@ def wait_changed(page: Any, selector: str, before: str, prop: str = "innerText")
     )
 
 
-@pytest.mark.browser
-def test_default_photo_page(lab_server: Any, page: Any) -> None:
-    open_photo(page, lab_server.url)
-    text = table_text(page)
-    assert "focal length from the rectangle (eq. 19)" in text
-    assert "994.978 px (calibrated)" in text
-    assert "accepted" in text
-    src = page.get_attribute("#pgp-rectified", "src")
-    assert src and src.startswith("data:image/png;base64,")
-    assert page.locator(".shapelayer path").count() == 4
-    page.screenshot(path=str(SHOTS / "photo_default.png"), full_page=True)
-    assert page.console_errors == []
-
-
-@pytest.mark.browser
-def test_dragging_a_corner_updates_the_readout(lab_server: Any, page: Any) -> None:
-    open_photo(page, lab_server.url)
-    before_table, before_corners = table_text(page), corners_value(page)
-    box = page.locator(".shapelayer path").nth(2).bounding_box()  # P3
+def drag(page: Any, index: int, dx: float, dy: float) -> None:
+    """Drag corner circle ``index`` by (dx, dy) screen pixels in small steps."""
+    box = page.locator(".shapelayer path").nth(index).bounding_box()
     x, y = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
     page.mouse.move(x, y)
     page.mouse.down()
     for k in range(1, 11):
-        page.mouse.move(x + 4 * k, y + 5 * k)
+        page.mouse.move(x + dx * k / 10, y + dy * k / 10)
     page.mouse.up()
+
+
+def upload(page: Any, path: Path) -> None:
+    page.set_input_files("#pgp-upload input[type=file]", str(path))
+
+
+def type_corners(page: Any, text: str) -> None:
+    before = table_text(page)
+    page.fill("#pgp-corners", text)
+    page.press("#pgp-corners", "Enter")
+    wait_changed(page, "#pgp-table", before)
+
+
+@pytest.mark.browser
+def test_default_photo_drag_and_export(lab_server: Any, page: Any) -> None:
+    import json
+
+    open_photo(page, lab_server.url)
+    text = table_text(page)
+    assert "focal length from the rectangle (eq. 19)" in text
+    assert "994.978 px (calibrated)" in text and "accepted" in text
+    src = page.get_attribute("#pgp-rectified", "src")
+    assert src and src.startswith("data:image/png;base64,")
+    assert page.locator(".shapelayer path").count() == 4
+    page.screenshot(path=str(SHOTS / "photo_default.png"), full_page=True)
+
+    # dragging P3 right and down moves only P3 and updates the read-out
+    before_table, before = table_text(page), corners_value(page)
+    drag(page, 2, 40.0, 50.0)
     wait_changed(page, "#pgp-table", before_table)
     after = corners_value(page)
-    assert after != before_corners
-    p3_before = [float(v) for v in before_corners.split(";")[2].split()]
+    p3_before = [float(v) for v in before.split(";")[2].split()]
     p3_after = [float(v) for v in after.split(";")[2].split()]
-    assert p3_after[0] > p3_before[0] + 5 and p3_after[1] > p3_before[1] + 5  # moved right, down
-    assert [c.split() for c in after.split(";")[:2]] == [
-        c.split() for c in before_corners.split(";")[:2]
-    ]
+    assert p3_after[0] > p3_before[0] + 5 and p3_after[1] > p3_before[1] + 5
+    assert [c.split() for c in after.split(";")[:2]] == [c.split() for c in before.split(";")[:2]]
+    assert table_text(page) != before_table
     page.screenshot(path=str(SHOTS / "photo_dragged.png"), full_page=True)
+
+    # export: DESIGN.md's JSON of the solution shown, and the rectified PNG
+    with page.expect_download() as info:
+        page.click("#pgp-save-json")
+    assert info.value.suggested_filename == "photogeom-photo.json"
+    out = json.loads(Path(info.value.path()).read_text())
+    for key in ("distances", "model_points", "width_height_ratio", "angle_deg",
+                "focal_length", "focal_length_source", "rectangularity",
+                "exterior_orientation", "covariance", "warnings"):  # fmt: skip
+        assert key in out, key
+    corners = [[float(v) for v in c.split()] for c in after.split(";")]
+    np.testing.assert_allclose(out["image_points"], corners, atol=0.05)  # px, as displayed
+    expected = ph.analyse(ph.default_photo(), out["image_points"])
+    assert out["focal_length"] == pytest.approx(float(expected.used.focal_length), rel=1e-9)
+    with page.expect_download() as info:
+        page.click("#pgp-save-png")
+    raw = Path(info.value.path()).read_bytes()
+    assert raw.startswith(b"\x89PNG")
+    assert expected.rectified is not None
+    assert Image.open(io.BytesIO(raw)).size == expected.rectified.image.shape[1::-1]
     assert page.console_errors == []
 
 
 @pytest.mark.browser
-def test_loading_a_png_and_typing_corners(lab_server: Any, page: Any, tmp_path: Path) -> None:
+def test_uploads_bad_ones_refused_and_a_png_loaded(
+    lab_server: Any, page: Any, tmp_path: Path
+) -> None:
     open_photo(page, lab_server.url)
+    bad = [
+        ("notes.png", b"these are not pixels\n" * 20, "not an image"),
+        ("big.png", png_bytes((5000, 4000)), "the limit is 16 Mpx"),
+    ]
+    for k, (name, raw, message) in enumerate(bad):
+        path = tmp_path / name
+        path.write_bytes(raw)
+        upload(page, path)
+        page.wait_for_function(
+            "msg => document.querySelector('#pgp-message').innerText.includes(msg)",
+            arg=message,
+            timeout=20_000,
+        )
+        text = page.inner_text("#pgp-message")
+        assert text.startswith(f"Could not load {name}:") and "The photo shown is kept." in text
+        assert page.inner_text("#pgp-photo-name") == "Middlebury motorcycle (scikit-image)"
+        page.screenshot(path=str(SHOTS / f"photo_refused_{name}.png"), full_page=True)
+        # the page still works: typed corners update the read-out
+        type_corners(page, f"344 93; 701 {110 + k}; 701 170; 344 158")
+        assert page.input_value("#pgp-corners").startswith(f"344.0 93.0; 701.0 {110 + k}.0")
+        assert "Could not load" not in page.inner_text("#pgp-message")
+
     png = synthetic_png(tmp_path / "rectangle.png")
-    page.set_input_files("#pgp-upload input[type=file]", str(png))
+    upload(page, png)
     page.wait_for_function(
         "document.querySelector('#pgp-photo-name').innerText === 'rectangle.png'",
         timeout=20_000,
     )
     assert page.input_value("#pgp-focal") == ""
-    before = table_text(page)
-    text = "; ".join(f"{u:.3f} {v:.3f}" for u, v in synthetic_corners())
-    page.fill("#pgp-corners", text)
-    page.press("#pgp-corners", "Enter")
-    wait_changed(page, "#pgp-table", before)
+    type_corners(page, "; ".join(f"{u:.3f} {v:.3f}" for u, v in synthetic_corners()))
     table = table_text(page)
     match = re.search(r"focal length from the rectangle \(eq. 19\)\s+([\d,.]+) px", table)
     assert match, table
     assert float(match.group(1).replace(",", "")) == pytest.approx(FOCAL, abs=0.5)  # px
-    image = page.get_attribute("#pgp-graph .layer-below image, #pgp-graph image", "href")
+    image = page.get_attribute("#pgp-graph image", "href")
     assert image and image.startswith("/api/photo/")
     page.screenshot(path=str(SHOTS / "photo_loaded.png"), full_page=True)
-    assert page.console_errors == []
-
-
-@pytest.mark.browser
-@pytest.mark.parametrize(
-    ("name", "make", "message"),
-    [
-        ("notes.png", lambda: b"these are not pixels\n" * 20, "not an image"),
-        ("big.png", lambda: png_bytes((5000, 4000)), "the limit is 16 Mpx"),
-    ],
-)
-def test_bad_uploads_give_a_message_and_keep_the_page(
-    lab_server: Any, page: Any, tmp_path: Path, name: str, make: Any, message: str
-) -> None:
-    open_photo(page, lab_server.url)
-    path = tmp_path / name
-    path.write_bytes(make())
-    page.set_input_files("#pgp-upload input[type=file]", str(path))
-    page.wait_for_function(
-        "msg => document.querySelector('#pgp-message').innerText.includes(msg)",
-        arg=message,
-        timeout=20_000,
-    )
-    text = page.inner_text("#pgp-message")
-    assert text.startswith(f"Could not load {name}:") and "The photo shown is kept." in text
-    assert page.inner_text("#pgp-photo-name") == "Middlebury motorcycle (scikit-image)"
-    page.screenshot(path=str(SHOTS / f"photo_refused_{name}.png"), full_page=True)
-    # the page still works: typed corners update the read-out
-    before = table_text(page)
-    page.fill("#pgp-corners", "344 93; 701 110; 701 170; 344 158")
-    page.press("#pgp-corners", "Enter")
-    wait_changed(page, "#pgp-table", before)
-    assert page.input_value("#pgp-corners").startswith("344.0 93.0; 701.0 110.0")
-
-
-@pytest.mark.browser
-def test_export_json_and_rectified_png(lab_server: Any, page: Any) -> None:
-    import json
-
-    open_photo(page, lab_server.url)
-    with page.expect_download() as info:
-        page.click("#pgp-save-json")
-    path = info.value.path()
-    assert info.value.suggested_filename == "photogeom-photo.json"
-    out = json.loads(Path(path).read_text())
-    for key in ("distances", "model_points", "width_height_ratio", "angle_deg",
-                "focal_length", "focal_length_source", "rectangularity",
-                "exterior_orientation", "covariance", "warnings"):  # fmt: skip
-        assert key in out, key
-    # the shelf: c is not estimable, so the calibrated focal length was used
-    assert out["focal_length_source"] == "given"
-    assert out["focal_length"] == pytest.approx(ph.MOTORCYCLE_FOCAL)
-    assert out["image_points"] == [list(c) for c in ph.DEFAULT_CORNERS]
-    with page.expect_download() as info:
-        page.click("#pgp-save-png")
-    raw = Path(info.value.path()).read_bytes()
-    assert raw.startswith(b"\x89PNG")
-    img = Image.open(io.BytesIO(raw))
-    expected = ph.analyse(ph.default_photo(), ph.DEFAULT_CORNERS).rectified
-    assert expected is not None and img.size == expected.image.shape[1::-1]
     assert page.console_errors == []
