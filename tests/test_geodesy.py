@@ -152,3 +152,17 @@ def test_errors():
         Ellipsoid(6e6, 1.5)
     with pytest.raises(InputError, match="Ellipsoid"):
         geodetic_to_ecef([0.0, 0.0, 0.0], "WGS84")
+    with pytest.raises(InputError, match="must be numbers"):
+        Ellipsoid("6378 km", 0.0)  # type: ignore[arg-type]
+    with pytest.raises(InputError, match="latitude"):
+        enu_rotation([3.0, 0.0])  # radians, not degrees
+    with pytest.raises(InputError, match=r"shape \(\.\.\., 2\) or \(\.\.\., 3\)"):
+        enu_rotation([0.5])
+    with pytest.raises(InputError, match=r"shapes \(4, 3\) and \(3, 3\) do not broadcast"):
+        geodetic_to_enu(np.zeros((4, 3)), np.zeros((3, 3)))
+    with pytest.raises(InputError, match="do not broadcast"):
+        ecef_to_enu(np.full((4, 3), 7e6), np.zeros((3, 3)))
+    with pytest.raises(InputError, match="do not broadcast"):
+        enu_to_ecef(np.zeros((4, 3)), np.zeros((3, 3)))
+    with pytest.raises(InputError, match="at least 2 points"):
+        WGS84.meridian(1)

@@ -249,3 +249,16 @@ def test_bad_input():
         intersect_cameras(cam1, [[0, 0]], cam2, [[0, 0]], method="dlt")
     with pytest.raises(InputError, match="same number of points"):
         intersect_cameras(cam1, [[0, 0]], cam2, [[0, 0], [1, 1]])
+
+
+def test_bad_options_and_cameras():
+    with pytest.raises(InputError, match="must be below 1"):
+        intersect_strict([0, 0, 0], [0, 0, 1], [1, 0, 0], [0, 1, 1], parallel_tolerance=5.0)
+    with pytest.raises(InputError, match="parallel_tolerance: must be positive"):
+        intersect_simplified([0, 0, 0], [0, 0, 1], [1, 0, 0], [0, 1, 1], parallel_tolerance=0)
+    for limit in (np.nan, 0.0, 90.0, 200.0):
+        with pytest.raises(InputError, match="limit_deg"):
+            simplified_unsuitability([0, 0, 0], [0, 0, -1], [1, 0, 0], [0, 0, -1], limit_deg=limit)
+    _, cam2 = aerial_pair()
+    with pytest.raises(InputError, match="camera1: expected a FrameCamera, got str"):
+        intersect_cameras("camera", [[0, 0]], cam2, [[0, 0]])

@@ -123,3 +123,15 @@ def test_bad_and_degenerate_input():
     cam_y = FrameCamera(C, cam1.projection_centre + np.array([0.0, 600.0, 0.0]), cam2.rotation)
     with pytest.raises(DegenerateConfigurationError, match="bx is zero"):
         relative_orientation(cam1, p1, cam_y, cam_y.project(X))
+
+
+@pytest.mark.parametrize(
+    ("option", "value"),
+    [("tolerance", -1.0), ("tolerance", np.nan), ("tolerance", 2.0), ("max_iterations", 0),
+     ("max_iterations", np.nan), ("max_iterations", "ten")],
+)  # fmt: skip
+def test_bad_iteration_options(option, value):
+    cam1, cam2 = true_pair()
+    X = gruber_like_points(8)
+    with pytest.raises(InputError, match=option):
+        relative_orientation(cam1, cam1.project(X), cam2, cam2.project(X), **{option: value})

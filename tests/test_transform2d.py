@@ -171,6 +171,19 @@ def test_errors():
         remap(np.zeros((4, 4)), [np.nan], [0.0])
     with pytest.raises(InputError, match="image"):
         warp(np.zeros(4), AffineTransform.identity())
+    from photogeom.resample import warp as fast_warp
+
+    for fn in (warp, fast_warp):  # the reference and the OpenCV path refuse alike
+        with pytest.raises(InputError, match="output_shape: expected two positive integers"):
+            fn(np.zeros((4, 4)), AffineTransform.identity(), "ab")  # type: ignore[arg-type]
+        with pytest.raises(InputError, match="output_shape"):
+            fn(np.zeros((4, 4)), AffineTransform.identity(), (0, 4))
+        with pytest.raises(InputError, match="cval: expected a finite number"):
+            fn(np.zeros((4, 4)), AffineTransform.identity(), cval="white")  # type: ignore[arg-type]
+        with pytest.raises(InputError, match="cval"):
+            fn(np.zeros((4, 4)), AffineTransform.identity(), cval=np.inf)
+        with pytest.raises(InputError, match=r"image: expected .*\(0, 4\)"):
+            fn(np.zeros((0, 4)), AffineTransform.identity())
 
 
 # -- resampling against skimage.transform.warp -------------------------------------------------

@@ -23,12 +23,12 @@ from numpy.typing import ArrayLike, NDArray
 
 from photogeom.core.errors import InputError
 from photogeom.core.transform2d import (
-    INTERPOLATIONS,
     BilinearTransform,
     PlaneTransform,
+    _check_options,
+    _check_output_shape,
 )
 from photogeom.core.transform2d import warp as reference_warp
-from photogeom.core.validation import check_choice
 
 __all__ = ["HAVE_OPENCV", "warp"]
 
@@ -88,7 +88,7 @@ def warp(
     ndarray, shape (rows, columns) or (rows, columns, C)
         float32 from the OpenCV path, float64 from the reference.
     """
-    check_choice(method, "method", INTERPOLATIONS)
+    _check_options(method, cval, cubic_a)
     flag = _fast_flag(method, cubic_a) if fast else None
     raw = np.asarray(image)
     if flag is None or raw.ndim not in (2, 3) or (raw.ndim == 3 and raw.shape[2] > 4):
@@ -97,11 +97,7 @@ def warp(
         )
     if not isinstance(transform, PlaneTransform):
         raise InputError(f"transform: expected a PlaneTransform, got {type(transform).__name__}")
-    shape = raw.shape[:2] if output_shape is None else tuple(int(n) for n in output_shape)
-    if len(shape) != 2 or min(shape) < 1:
-        raise InputError(f"output_shape: expected two positive integers, got {output_shape!r}")
-    if not np.isfinite(cval):
-        raise InputError(f"cval: expected a finite number, got {cval!r}")
+    shape = _check_output_shape(output_shape, raw.shape)
     # float32 without a float64 round trip (a 2048^2 image: 16 MB instead of 32 + 16)
     try:
         src = np.ascontiguousarray(raw, dtype=np.float32)

@@ -63,8 +63,14 @@ class Ellipsoid:
     name: str = ""
 
     def __post_init__(self) -> None:
-        a = float(self.semi_major_axis)
-        f = float(self.flattening)
+        try:
+            a = float(self.semi_major_axis)
+            f = float(self.flattening)
+        except (TypeError, ValueError):
+            raise InputError(
+                "Ellipsoid: semi_major_axis and flattening must be numbers, got "
+                f"{self.semi_major_axis!r} and {self.flattening!r}"
+            ) from None
         if not (np.isfinite(a) and a > 0):
             raise InputError(f"semi_major_axis: must be a positive length in metres, got {a!r}")
         if not (np.isfinite(f) and 0.0 <= f < 1.0):
@@ -92,6 +98,8 @@ class Ellipsoid:
 
         Runs from the south pole to the north pole through the equator on the positive side.
         """
+        if not (isinstance(n, int | np.integer) and n >= 2):
+            raise InputError(f"n: expected an integer of at least 2 points, got {n!r}")
         beta = np.linspace(-np.pi / 2, np.pi / 2, int(n))
         return np.stack(
             [self.semi_major_axis * np.cos(beta), self.semi_minor_axis * np.sin(beta)], -1
@@ -108,12 +116,23 @@ def _check_ellipsoid(ellipsoid: object) -> Ellipsoid:
     return ellipsoid
 
 
-def _geodetic(value: ArrayLike, name: str) -> FloatArray:
-    arr = as_array(value, name, (3,))
+def _geodetic(value: ArrayLike, name: str, trailing: tuple[int | None, ...] = (3,)) -> FloatArray:
+    """Geodetic coordinates (..., 3) (or ``trailing``), latitude within +-pi/2 radians."""
+    arr = as_array(value, name, trailing)
     if np.any(np.abs(arr[..., 0]) > np.pi / 2 + 1e-12):
         bad = np.abs(arr[..., 0]).max()
         raise InputError(f"{name}: latitude must lie in [-pi/2, pi/2] rad, got {bad:.6g}")
     return arr
+
+
+def _broadcast(points: FloatArray, name: str, origin: FloatArray) -> tuple[int, ...]:
+    """The common shape of points and origin, or an InputError naming both shapes."""
+    try:
+        return np.broadcast_shapes(points.shape, origin.shape)
+    except ValueError:
+        raise InputError(
+            f"{name} and origin: shapes {points.shape} and {origin.shape} do not broadcast"
+        ) from None
 
 
 def geodetic_to_ecef(geodetic: ArrayLike, ellipsoid: Ellipsoid = WGS84) -> FloatArray:
@@ -221,6 +240,7 @@ def enu_rotation(origin: ArrayLike) -> FloatArray:
     o = as_array(origin, "origin", (None,))
     if o.shape[-1] not in (2, 3):
         raise InputError(f"origin: expected an array of shape (..., 2) or (..., 3), got {o.shape}")
+    o = _geodetic(o, "origin", (None,))
     lat, lon = o[..., 0], o[..., 1]
     sl, cl = np.sin(lat), np.cos(lat)
     so, co = np.sin(lon), np.cos(lon)
@@ -254,6 +274,7 @@ def ecef_to_enu(ecef: ArrayLike, origin: ArrayLike, ellipsoid: Ellipsoid = WGS84
     """
     xyz = as_array(ecef, "ecef", (3,))
     o = _geodetic(origin, "origin")
+    _broadcast(xyz, "ecef", o)
     m = enu_rotation(o)
     d = xyz - geodetic_to_ecef(o, ellipsoid)
     return np.einsum("...ij,...j->...i", m, d)
@@ -263,6 +284,7 @@ def enu_to_ecef(enu: ArrayLike, origin: ArrayLike, ellipsoid: Ellipsoid = WGS84)
     """Local east, north, up (metres, shape (..., 3)) about ``origin`` to ECEF metres."""
     local = as_array(enu, "enu", (3,))
     o = _geodetic(origin, "origin")
+    _broadcast(local, "enu", o)
     m = enu_rotation(o)
     return geodetic_to_ecef(o, ellipsoid) + np.einsum("...ji,...j->...i", m, local)
 
@@ -288,7 +310,7 @@ def geodetic_to_enu(
     ell = _check_ellipsoid(ellipsoid)
     g = _geodetic(geodetic, "geodetic")
     o = _geodetic(origin, "origin")
-    shape = np.broadcast_shapes(g.shape, o.shape)
+    shape = _broadcast(g, "geodetic", o)
     if o.ndim == 1:
         # One origin (the usual case): blocks of points small enough for the temporaries
         # to stay in cache, about twice as fast for a million points.

@@ -136,6 +136,17 @@ def _flat(a: FloatArray, m: int) -> FloatArray:
     return np.ascontiguousarray(a).reshape(m, 3)
 
 
+def _tolerance(value: float) -> float:
+    """The parallel tolerance, a sine: finite and in (0, 1)."""
+    tol = float(as_positive(value, "parallel_tolerance"))
+    if not tol < 1.0:
+        raise InputError(
+            f"parallel_tolerance: is the sine of an angle and must be below 1, got {tol:g} "
+            "(every pair would be flagged parallel)"
+        )
+    return tol
+
+
 def _status(parallel: NDArray[np.bool_], t1: FloatArray, t2: FloatArray) -> NDArray[np.uint8]:
     status = np.where(parallel, PARALLEL, OK).astype(np.uint8)
     with np.errstate(invalid="ignore"):
@@ -177,7 +188,7 @@ def intersect_strict(
     ``t_1 = (b x d_2) . n / |n|^2``, ``t_2 = (b x d_1) . n / |n|^2``, ``t_3 = b . n / |n|^2``.
     """
     X1, d1, X2, d2 = _rays(centre1, direction1, centre2, direction2)
-    tol = float(as_positive(parallel_tolerance, "parallel_tolerance"))
+    tol = _tolerance(parallel_tolerance)
     shape = X1.shape
     m = int(np.prod(shape[:-1], dtype=np.int64))
     flat = [_flat(a, m) for a in (X1, d1, X2, d2)]
@@ -296,7 +307,7 @@ def intersect_simplified(
     ``V_i = t_i v_i + V0_i``, ``V = (V_1 + V_2) / 2``, ``p_y = V_2 - V_1`` (eq. 3).
     """
     X1, d1, X2, d2 = _rays(centre1, direction1, centre2, direction2)
-    tol = float(as_positive(parallel_tolerance, "parallel_tolerance"))
+    tol = _tolerance(parallel_tolerance)
     u1, v1, w1 = d1[..., 0], d1[..., 1], d1[..., 2]
     u2, v2, w2 = d2[..., 0], d2[..., 1], d2[..., 2]
     bu, bw = X2[..., 0] - X1[..., 0], X2[..., 2] - X1[..., 2]
@@ -360,6 +371,10 @@ def simplified_unsuitability(
     a2 = as_array(axis2, "axis2", (3,), min_ndim=1)
     if X1.ndim != 1 or X2.ndim != 1 or a1.ndim != 1 or a2.ndim != 1:
         raise InputError("simplified_unsuitability: expects one camera pair, arrays of shape (3,)")
+    if not 0.0 < float(limit_deg) < 90.0:
+        raise InputError(
+            f"limit_deg: must lie strictly between 0 and 90 degrees, got {limit_deg!r}"
+        )
     limit = np.sin(np.radians(float(limit_deg)))
     base = X2 - X1
     nb = float(np.linalg.norm(base))
@@ -428,6 +443,9 @@ def intersect_cameras(
     Intersection
     """
     check_choice(method, "method", METHODS)
+    for cam, name in ((camera1, "camera1"), (camera2, "camera2")):
+        if not isinstance(cam, FrameCamera):
+            raise InputError(f"{name}: expected a FrameCamera, got {type(cam).__name__}")
     xy1 = as_array(photo1, "photo1", (None, 2))
     xy2 = as_array(photo2, "photo2", (None, 2))
     if xy1.shape[-2] != xy2.shape[-2]:

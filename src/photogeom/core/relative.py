@@ -232,8 +232,15 @@ def relative_orientation(
     _check_camera(camera1, "camera1")
     _check_camera(camera2, "camera2")
     p1, p2 = _check_points(photo1, photo2, minimum=MIN_POINTS)
-    if not 1 <= int(max_iterations) <= 1000:
-        raise InputError(f"max_iterations: must be 1 to 1000, got {max_iterations}")
+    if not (isinstance(max_iterations, int | np.integer) and 1 <= max_iterations <= 1000):
+        raise InputError(
+            f"max_iterations: must be an integer from 1 to 1000, got {max_iterations!r}"
+        )
+    if not (isinstance(tolerance, float | int) and 0.0 < tolerance < 1.0):
+        raise InputError(
+            f"tolerance: must be a number between 0 and 1 (radians, or relative to the base), "
+            f"got {tolerance!r}"
+        )
     v1, v2 = _image_vectors(camera1, p1), _image_vectors(camera2, p2)
     base0 = camera2.projection_centre - camera1.projection_centre
     scale = float(np.linalg.norm(base0))

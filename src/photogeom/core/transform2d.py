@@ -538,11 +538,29 @@ def _check_image(image: ArrayLike) -> FloatArray:
 
 
 def _check_options(method: str, cval: float, cubic_a: float) -> None:
+    """Refuse an unknown method and a cval or cubic_a that is not a finite number."""
     check_choice(method, "method", INTERPOLATIONS)
-    if not np.isfinite(cval):
-        raise InputError(f"cval: expected a finite number, got {cval!r}")
-    if not np.isfinite(cubic_a):
-        raise InputError(f"cubic_a: expected a finite number, got {cubic_a!r}")
+    for value, name in ((cval, "cval"), (cubic_a, "cubic_a")):
+        if not (isinstance(value, int | float | np.number) and np.isfinite(value)):
+            raise InputError(f"{name}: expected a finite number, got {value!r}")
+
+
+def _check_output_shape(
+    output_shape: tuple[int, int] | None, default: tuple[int, ...]
+) -> tuple[int, int]:
+    """(rows, columns) of a warp's output: ``default[:2]`` or two positive integers."""
+    shape = default[:2] if output_shape is None else output_shape
+    try:
+        rows, cols = (int(n) for n in shape)
+    except (TypeError, ValueError):
+        raise InputError(
+            f"output_shape: expected two positive integers, got {output_shape!r}"
+        ) from None
+    if min(rows, cols) < 1:
+        if output_shape is None:
+            raise InputError(f"image: expected at least one row and column, got shape {default}")
+        raise InputError(f"output_shape: expected two positive integers, got {output_shape!r}")
+    return rows, cols
 
 
 _PAD = {"nearest": 1, "bilinear": 1, "bicubic": 3}
@@ -625,10 +643,7 @@ def warp(
         raise InputError(f"transform: expected a PlaneTransform, got {type(transform).__name__}")
     _check_options(method, cval, cubic_a)
     img = _check_image(image)
-    shape = img.shape[:2] if output_shape is None else tuple(int(n) for n in output_shape)
-    if len(shape) != 2 or min(shape) < 1:
-        raise InputError(f"output_shape: expected two positive integers, got {output_shape!r}")
-    n_rows, n_cols = shape
+    n_rows, n_cols = _check_output_shape(output_shape, img.shape)
     padded = _Padded(img, _PAD[method], cval)
     out = np.empty((n_rows, n_cols, *img.shape[2:]))
     xs = np.arange(n_cols, dtype=np.float64)
