@@ -90,7 +90,7 @@ def register(subparsers: Any) -> None:
     parser.add_argument("--alpha", type=float, default=0.05, help="batch: test level (0.05)")
     parser.add_argument("--no-refine", action="store_true", help="skip the refinement")
     parser.add_argument("--quiet", action="store_true", help="batch: no progress bar")
-    parser.add_argument("--indent", type=int, default=2, help="JSON indent (2)")
+    parser.add_argument("--indent", type=int, default=2, help="JSON indent (2; 0 prints one line)")
     parser.set_defaults(func=run)
 
 
@@ -128,7 +128,8 @@ def run(args: argparse.Namespace) -> int:
     if args.no_refine:
         kwargs["refine"] = False
     result = orient_parallelogram(**kwargs)
-    print(json.dumps(result.to_json(), indent=args.indent, allow_nan=False))
+    indent = args.indent if args.indent > 0 else None
+    print(json.dumps(result.to_json(), indent=indent, allow_nan=False))
     return 0
 
 
