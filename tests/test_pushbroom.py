@@ -126,6 +126,22 @@ def test_ground_to_image_to_ground_on_a_dtm() -> None:
     np.testing.assert_allclose(back, X, atol=1e-4)  # 0.1 mm
 
 
+def test_scan_plane_normal_rate_is_its_time_derivative() -> None:
+    # The analytic derivative that Newton's method uses, against central differences.
+    from photogeom.core.pushbroom import _scan_normal_and_rate
+
+    scanner = v2()
+    att = scanner.trajectory
+    t = np.linspace(-20.0, 40.0, 7)
+    m = scanner.sensor.mounting[:, 0]
+    rate = att._poly(att.attitude, t, derivative=True)
+    r1, dr1 = _scan_normal_and_rate(att.attitude_at(t), rate, m)
+    np.testing.assert_allclose(r1, scanner.rotation_at(t)[:, :, 0], atol=1e-15)
+    h = 1e-4  # s
+    num = (scanner.rotation_at(t + h)[:, :, 0] - scanner.rotation_at(t - h)[:, :, 0]) / (2 * h)
+    np.testing.assert_allclose(dr1, num, atol=1e-10)  # 1/s
+
+
 def test_non_convergence_is_flagged_not_hidden() -> None:
     res = v2().ground_to_image(ground(20), max_iterations=1)
     assert not res.converged.all()
