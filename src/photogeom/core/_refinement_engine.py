@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from photogeom.core.rotation import matrix_from_rotvec, opk_from_matrix, skew
+from photogeom.core.rotation import opk_from_matrix
 
 FloatArray = NDArray[np.float64]
 
@@ -29,6 +29,39 @@ SECOND_ITERATIONS = 20  # a start by reflection that needs more is not near-affi
 #: start reprojects within this RMS, in units of sigma: the perspective cue that tells the
 #: two solutions apart is then weak
 NEAR_AFFINE_RMS = 25.0
+
+
+# --------------------------------------------------------------------------------------
+# Small unchecked helpers for the inner loop (the inputs are the engine's own arrays)
+# --------------------------------------------------------------------------------------
+def _skew(v: FloatArray) -> FloatArray:
+    """``[v]x`` (..., 3, 3) of v (..., 3), without the input checks of rotation.skew."""
+    z = np.zeros(v.shape[:-1])
+    x, y, w = v[..., 0], v[..., 1], v[..., 2]
+    return np.stack([z, -w, y, w, z, -x, -y, x, z], axis=-1).reshape(*v.shape[:-1], 3, 3)
+
+
+def _cross(a: FloatArray, b: FloatArray) -> FloatArray:
+    """Cross products of (..., 3) arrays."""
+    return np.stack(
+        [
+            a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1],
+            a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2],
+            a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0],
+        ],
+        axis=-1,
+    )
+
+
+def _exp_rotation(d: FloatArray) -> FloatArray:
+    """Rodrigues' formula ``exp([d]x)`` (n, 3, 3) for rotation vectors d (n, 3)."""
+    theta2 = np.sum(d * d, axis=-1)[:, None, None]
+    small = theta2 < 1e-16
+    theta = np.sqrt(np.where(small, 1.0, theta2))
+    a = np.where(small, 1.0 - theta2 / 6.0, np.sin(theta) / theta)
+    b = np.where(small, 0.5 - theta2 / 24.0, (1.0 - np.cos(theta)) / (theta * theta))
+    K = _skew(d)
+    return np.eye(3) + a * K + b * (K @ K)
 
 
 # --------------------------------------------------------------------------------------
@@ -234,7 +267,7 @@ def retract(st: Structure, s: State, d: FloatArray) -> State:
     o = 2 * st.n_rot
     R, X0 = s.R, s.X0
     if st.object_frame:
-        R = R @ matrix_from_rotvec(d[:, :3])
+        R = R @ _exp_rotation(d[:, :3])
         X0 = X0 + d[:, 3:6]
     z = s.z + d[:, o : o + st.m]
     c = s.c + d[:, -1] if st.estimate_focal else s.c
@@ -261,7 +294,7 @@ def output_covariances(
     if st.object_frame:
         Rt = np.swapaxes(s.R, -1, -2)
         dp = np.zeros((n, 4, 3, P))
-        dp[..., 0:3] = skew(p)
+        dp[..., 0:3] = _skew(p)
         dp[..., 3:6] = -Rt[:, None]
         dp[..., zs] = Rt[:, None] @ G[None]
     else:
@@ -296,7 +329,7 @@ def output_covariances(
         J["projection_centre"][:, :, 3:6] = np.eye(3)
         h = 1e-6
         eye = np.eye(3) * h
-        Rpm = s.R[None] @ matrix_from_rotvec(np.concatenate([eye, -eye]))[:, None]  # (6,n,3,3)
+        Rpm = s.R[None] @ _exp_rotation(np.concatenate([eye, -eye]))[:, None]  # (6,n,3,3)
         opk = opk_from_matrix(Rpm.reshape(-1, 3, 3)).reshape(2, 3, n, 3)
         diff = (opk[0] - opk[1] + np.pi) % (2.0 * np.pi) - np.pi  # (3, n, 3)
         J["omega_phi_kappa_deg"] = np.zeros((n, 3, P))
@@ -454,13 +487,13 @@ def flip_state(st: Structure, s: State, p: FloatArray) -> State:
     and rotate the corners about the centroid accordingly."""
     centroid = p.mean(axis=1)
     v = centroid / np.linalg.norm(centroid, axis=-1, keepdims=True)
-    n1 = np.cross(p[:, 1] - p[:, 0], p[:, 3] - p[:, 0])
+    n1 = _cross(p[:, 1] - p[:, 0], p[:, 3] - p[:, 0])
     n1 /= np.linalg.norm(n1, axis=-1, keepdims=True)
     n2 = 2.0 * np.sum(n1 * v, axis=-1, keepdims=True) * v - n1
-    axis = np.cross(n1, n2)
+    axis = _cross(n1, n2)
     sin_t = np.linalg.norm(axis, axis=-1, keepdims=True)
     angle = np.arctan2(sin_t, np.sum(n1 * n2, axis=-1, keepdims=True))
-    Rf = matrix_from_rotvec(axis / np.where(sin_t > 0, sin_t, 1.0) * angle)
+    Rf = _exp_rotation(axis / np.where(sin_t > 0, sin_t, 1.0) * angle)
     if st.object_frame:
         R2 = s.R @ np.swapaxes(Rf, -1, -2)
         shift = centroid - np.einsum("nji,nj->ni", Rf, centroid)
@@ -472,5 +505,5 @@ def flip_state(st: Structure, s: State, p: FloatArray) -> State:
 
 
 def plane_normal(p: FloatArray) -> FloatArray:
-    n = np.cross(p[:, 1] - p[:, 0], p[:, 3] - p[:, 0])
+    n = _cross(p[:, 1] - p[:, 0], p[:, 3] - p[:, 0])
     return n / np.linalg.norm(n, axis=-1, keepdims=True)
