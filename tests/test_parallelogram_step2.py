@@ -83,6 +83,9 @@ def test_datum_not_fixed_is_refused_with_the_reason():
         exterior_orientation(m, axis)
     with pytest.raises(InputError, match="inf"):
         exterior_orientation(m, np.full((4, 3), np.inf))
+    line = np.outer([0.0, 1.0, 2.0, 1.0], [1.0, 2.0, 0.5])  # a "parallelogram" on one line
+    with pytest.raises(DegenerateConfigurationError, match="datum: the corners lie on one line"):
+        exterior_orientation(m, line)
 
 
 def test_pose_equals_one_of_the_two_opencv_ippe_solutions():

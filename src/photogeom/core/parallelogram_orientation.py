@@ -439,9 +439,10 @@ def exterior_orientation(model: ArrayLike, object_points: ArrayLike) -> Exterior
     if np.any(complete):
         try:
             R[complete], X0[complete], lam[complete] = cayley_similarity(Xm[complete], X[complete])
-        except DegenerateConfigurationError as exc:
+        except DegenerateConfigurationError:
             raise DegenerateConfigurationError(
-                f"object_points do not fix the datum: {exc}"
+                "object_points do not fix the datum: the corners lie on one line (or "
+                "coincide), so the rotation about that line and the scale are free"
             ) from None
     part = ~complete
     if np.any(part):
