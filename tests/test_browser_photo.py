@@ -114,6 +114,20 @@ def test_default_photo_analysis_and_bad_corners() -> None:
     assert an.used is None and "one line" in an.message
     with pytest.raises(InputError, match="four pairs"):
         ph.parse_corners("1 2; 3 4")
+    assert ph.parse_principal_point("311.193, 254.877") == (311.193, 254.877)
+    with pytest.raises(InputError, match="two numbers"):
+        ph.parse_principal_point("311")
+
+
+def test_principal_point_override(tmp_path: Path) -> None:
+    raw = synthetic_png(tmp_path / "s.png").read_bytes()
+    photo = ph.decode_upload(data_url(raw), "s.png")
+    uv = synthetic_corners()
+    same = ph.analyse(photo, uv, principal_point=photo.principal_point)
+    assert float(same.used.focal_length) == pytest.approx(FOCAL, rel=1e-6)
+    # a wrong principal point gives a different focal length (eq. 19 is not shift-invariant)
+    off = ph.analyse(photo, uv, principal_point=(300.0, 250.0))
+    assert abs(float(off.used.focal_length) - FOCAL) > 1.0
 
 
 # --- the browser ----------------------------------------------------------------------------
@@ -243,6 +257,7 @@ def test_uploads_bad_ones_refused_and_a_png_loaded(
         timeout=20_000,
     )
     assert page.input_value("#pgp-focal") == ""
+    assert page.input_value("#pgp-pp") == "399.5 299.5"  # the centre of the 800 x 600 photo
     type_corners(page, "; ".join(f"{u:.3f} {v:.3f}" for u, v in synthetic_corners()))
     table = table_text(page)
     match = re.search(r"focal length from the rectangle \(eq. 19\)\s+([\d,.]+) px", table)

@@ -236,7 +236,7 @@ class Analysis:
 
 
 def _orient(
-    photo: Photo,
+    pp: tuple[float, float],
     corners: NDArray[np.float64],
     sigma: float,
     focal: float | None,
@@ -249,7 +249,7 @@ def _orient(
     return orient_parallelogram(
         corners,
         frame="pixel",
-        principal_point=photo.principal_point,
+        principal_point=pp,
         focal_length=focal,
         shape="rectangle",
         object_points=obj,
@@ -264,6 +264,7 @@ def analyse(
     mode: str = "estimate",
     sigma: float = 1.0,
     focal_length: float | None = None,
+    principal_point: tuple[float, float] | None = None,
 ) -> Analysis:
     """Orient the photo from the four corners of a rectangle and rectify the plane.
 
@@ -278,6 +279,8 @@ def analyse(
         Standard deviation of the corner coordinates, pixels.
     focal_length : float, optional
         The calibrated focal length in pixels (overrides the photo's own).
+    principal_point : (float, float), optional
+        (u0, v0) in pixels (overrides the photo's own: its calibration, or the centre).
 
     Returns
     -------
@@ -292,16 +295,20 @@ def analyse(
     if not (math.isfinite(sigma) and sigma > 0):
         raise InputError(f"sigma: expected a positive number of pixels, got {sigma!r}")
     f_cal = focal_length if focal_length is not None else photo.focal_length
+    pp = photo.principal_point if principal_point is None else principal_point
+    if len(pp) != 2 or not all(math.isfinite(float(x)) for x in pp):
+        raise InputError(f"principal_point: expected two finite numbers (u0, v0), got {pp!r}")
+    pp = (float(pp[0]), float(pp[1]))
     an = Analysis(uv)
     try:
-        first = _orient(photo, uv, sigma, None, None)
-        an.estimated = _orient(photo, uv, sigma, None, float(first.width_height_ratio))
+        first = _orient(pp, uv, sigma, None, None)
+        an.estimated = _orient(pp, uv, sigma, None, float(first.width_height_ratio))
     except PhotogeomError as exc:
         an.estimate_message = str(exc)
     if f_cal is not None:
         try:
-            first = _orient(photo, uv, sigma, f_cal, None)
-            an.calibrated = _orient(photo, uv, sigma, f_cal, float(first.width_height_ratio))
+            first = _orient(pp, uv, sigma, f_cal, None)
+            an.calibrated = _orient(pp, uv, sigma, f_cal, float(first.width_height_ratio))
         except PhotogeomError as exc:
             an.calibrated_message = str(exc)
     if mode == "calibrated":
@@ -411,6 +418,24 @@ def _rows(an: Analysis, f_cal: float | None) -> list[tuple[str, str, str]]:
 # --------------------------------------------------------------------------------------
 def _corner_text(corners: Any) -> str:
     return "; ".join(f"{u:.1f} {v:.1f}" for u, v in np.asarray(corners, dtype=float))
+
+
+def _pp_text(pp: tuple[float, float]) -> str:
+    return f"{pp[0]:g} {pp[1]:g}"
+
+
+def parse_principal_point(text: Any) -> tuple[float, float]:
+    """``"u0 v0"`` (pixels; a comma is allowed) -> (u0, v0); InputError otherwise."""
+    parts = str(text or "").replace(",", " ").split()
+    try:
+        u0, v0 = (float(x) for x in parts)
+    except ValueError:
+        raise InputError(
+            f"principal point: expected two numbers 'u0 v0' in pixels, got {text!r}"
+        ) from None
+    if not (math.isfinite(u0) and math.isfinite(v0)):
+        raise InputError(f"principal point: expected finite numbers, got {text!r}")
+    return u0, v0
 
 
 def parse_corners(text: str) -> NDArray[np.float64]:
@@ -607,6 +632,14 @@ def page() -> html.Div:
                         debounce=True,
                         className="pg-input",
                     ),
+                    html.Label("principal point u0 v0 (px)", htmlFor="pgp-pp"),
+                    dcc.Input(
+                        id="pgp-pp",
+                        type="text",
+                        value=_pp_text(photo.principal_point),
+                        debounce=True,
+                        className="pg-input",
+                    ),
                     html.Label("sigma of the corners (px)", htmlFor="pgp-sigma"),
                     dcc.Input(
                         id="pgp-sigma", type="text", value="1", debounce=True, className="pg-input"
@@ -713,6 +746,7 @@ def register(app: Dash) -> None:
         Output("pgp-message", "className"),
         Output("pgp-corners", "value"),
         Output("pgp-focal", "value"),
+        Output("pgp-pp", "value"),
         Output("pgp-photo-name", "children"),
         Input("pgp-graph", "relayoutData"),
         Input("pgp-upload", "contents"),
@@ -720,6 +754,7 @@ def register(app: Dash) -> None:
         Input("pgp-corners", "value"),
         Input("pgp-mode", "value"),
         Input("pgp-focal", "value"),
+        Input("pgp-pp", "value"),
         Input("pgp-sigma", "value"),
         State("pgp-upload", "filename"),
         State("pgp-store", "data"),
@@ -732,6 +767,7 @@ def register(app: Dash) -> None:
         corner_text: Any,
         mode: Any,
         focal_text: Any,
+        pp_text: Any,
         sigma_text: Any,
         filename: Any,
         state: Any,
@@ -741,6 +777,7 @@ def register(app: Dash) -> None:
         photo = PHOTOS.get(str(state.get("key", ""))) or default_photo()
         corners = np.asarray(state.get("corners", DEFAULT_CORNERS), dtype=float)
         focal_out: Any = no_update
+        pp_out: Any = no_update
         name_out: Any = no_update
         errors: list[str] = []
         if trigger == "pgp-upload":
@@ -753,11 +790,13 @@ def register(app: Dash) -> None:
                 corners = np.asarray(upload_corners(photo))
                 focal_out, name_out = "", photo.name
                 focal_text = ""
+                pp_out = pp_text = _pp_text(photo.principal_point)
         elif trigger == "pgp-reset":
             photo = default_photo()
             corners = np.asarray(DEFAULT_CORNERS)
             focal_out, name_out = f"{MOTORCYCLE_FOCAL:g}", photo.name
             focal_text = focal_out
+            pp_out = pp_text = _pp_text(photo.principal_point)
         elif trigger == "pgp-graph":
             corners = _dragged(relayout, corners)
         elif trigger == "pgp-corners":
@@ -771,19 +810,32 @@ def register(app: Dash) -> None:
             errors.append(str(exc) + "; the photo's own calibration is used")
             focal = None
         try:
+            pp = parse_principal_point(pp_text)
+        except InputError as exc:
+            errors.append(str(exc) + "; the photo's own principal point is used")
+            pp = photo.principal_point
+        try:
             sigma = _number(sigma_text, "sigma") or 1.0
         except InputError as exc:
             errors.append(str(exc) + "; sigma = 1 px is used")
             sigma = 1.0
         w, h = photo.size
         corners = np.clip(corners, -0.5, [w - 0.5, h - 0.5])
-        an = analyse(photo, corners, mode=str(mode or "estimate"), sigma=sigma, focal_length=focal)
+        an = analyse(
+            photo,
+            corners,
+            mode=str(mode or "estimate"),
+            sigma=sigma,
+            focal_length=focal,
+            principal_point=pp,
+        )
         fig, table, src, msg = _views(photo, an)
         text = " ".join([*errors, msg]).strip()
         state = {
             "key": photo.key,
             "corners": corners.tolist(),
             "focal": focal,
+            "pp": list(pp),
             "sigma": sigma,
             "mode": str(mode or "estimate"),
         }
@@ -796,6 +848,7 @@ def register(app: Dash) -> None:
             "pg-message" + (" pg-visible" if text else ""),
             _corner_text(corners),
             focal_out,
+            pp_out,
             name_out,
         )
 
@@ -815,6 +868,7 @@ def register(app: Dash) -> None:
             mode=str(state.get("mode", "estimate")),
             sigma=float(state.get("sigma", 1.0)),
             focal_length=state.get("focal"),
+            principal_point=tuple(state["pp"]) if state.get("pp") else None,
         )
         if an.used is None:
             return no_update
