@@ -210,9 +210,23 @@ def adjust_conditions(
     # the misclosure is below 1e-3 of the initial one (or at the rounding level), where the
     # iteration's slow tangential correction may raise the misclosure a little.
     g_floor = np.maximum(1e-3 * gnorm, 1e-13 * np.linalg.norm(B, axis=(-2, -1)) * scale)
+    # Anderson acceleration (depth 1) of the fixed-point map near the solution, where the
+    # plain iteration converges linearly; it keeps the same fixed point.
+    F_prev = np.zeros_like(flat)
+    f_prev = np.zeros_like(flat)
+    has_prev = np.zeros(len(flat), dtype=bool)
     for it in range(1, max_iterations + 1):
         rhs = np.einsum("...rn,...n->...r", B, v[active]) - g
         v_full = _solve_normal(B, rhs)
+        f = v_full - v[active]
+        near = gnorm <= g_floor[active]
+        df = f - f_prev[active]
+        dd = np.sum(df * df, axis=-1)
+        use = near & has_prev[active] & (dd > 0)
+        gamma = np.where(use, np.sum(df * f, axis=-1) / np.where(dd > 0, dd, 1.0), 0.0)
+        dF = v_full - F_prev[active]
+        F_prev[active], f_prev[active], has_prev[active] = v_full, f, near
+        v_full = v_full - gamma[:, None] * dF
         # accept the full step, or the longest halving that does not make the misclosure
         # worse
         t = np.ones(active.size)
@@ -227,9 +241,10 @@ def adjust_conditions(
                 break
             t = np.where(worse, t / 2, t)
             v_new = v[active] + t[:, None] * (v_full - v[active])
-        step = np.max(np.abs(v_new - v[active]), axis=-1)
-        v[active] = v_new
-        keep = step > tolerance * scale[active]
+        # converged: the plain fixed-point residual F(v) - v is negligible (then F(v) is kept)
+        done = np.max(np.abs(f), axis=-1) <= tolerance * scale[active]
+        v[active] = np.where(done[:, None], f + v[active], v_new)
+        keep = ~done
         active = active[keep]
         if active.size == 0:
             return AdjustmentResult(
