@@ -308,3 +308,22 @@ def test_export_downloads_a_valid_svg(lab_server, page, tmp_path):
     assert root.tag == "{http://www.w3.org/2000/svg}svg"
     assert len(list(root.iter("{http://www.w3.org/2000/svg}path"))) > 10
     assert page.console_errors == []
+
+
+def test_menu_switches_sheets_and_the_keys_follow(lab_server, page):
+    open_sheet(page, lab_server.url, "/labdemo?kappa=50", "labdemo")
+    page.evaluate("window.__sameDocument = true")
+    other = next(s for s in sheets_with_demo() if s.name != "labdemo")
+    page.click(f"#pg-menu-{other.name}")
+    page.wait_for_function("n => window.pgLab.sheet === n", arg=other.name, timeout=30_000)
+    assert page.evaluate("window.__sameDocument") is True  # no page reload
+    page.wait_for_function(f"location.pathname === '/{other.name}'")
+    assert lab(page, "S.selected") in [p.name for p in other.parameters]
+    frames0 = lab(page, "S.frames")
+    page.keyboard.press("q")
+    settle(page)
+    assert lab(page, "S.frames") == frames0 + 1
+    page.go_back()
+    page.wait_for_function("window.pgLab.sheet === 'labdemo'", timeout=30_000)
+    assert lab(page, "S.values.kappa") == 50
+    assert page.console_errors == []

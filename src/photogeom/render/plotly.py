@@ -74,7 +74,7 @@ def grid_shape(n_panels: int) -> tuple[int, int]:
 
 def _domains(n_panels: int) -> list[tuple[list[float], list[float]]]:
     rows, cols = grid_shape(n_panels)
-    gap_x, gap_y = 0.05, 0.12 / rows
+    gap_x, gap_y = 0.07, 0.12 / rows
     width = (1.0 - gap_x * (cols - 1)) / cols
     height = (1.0 - gap_y * (rows - 1)) / rows
     out = []

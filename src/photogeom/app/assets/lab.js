@@ -18,7 +18,7 @@
   var URL_EVERY_MS = 300;
 
   var S = {
-    root: null, sheet: "", spec: null, params: {}, order: [],
+    root: null, rootKey: "", sheet: "", spec: null, params: {}, order: [],
     values: {}, good: {}, inc: {}, selected: "",
     hold: 0, play: null, inflight: false, dirty: false,
     urlTimer: null, keyMark: null,
@@ -69,8 +69,12 @@
   }
 
   function current() {
+    /* React may reuse the #pg-root element for a new page: compare its contents too. */
     var root = el("pg-root");
-    if (root && root !== S.root) { init(root); }
+    if (root) {
+      var key = root.getAttribute("data-sheet") + "|" + root.getAttribute("data-state");
+      if (root !== S.root || key !== S.rootKey) { S.rootKey = key; init(root); }
+    }
     return S.root && document.body.contains(S.root);
   }
 
