@@ -26,7 +26,7 @@ from photogeom.orient import orient_parallelogram
 from photogeom.rectify import rectify_parallelogram
 from photogeom.render.plotly import frame_payload
 from photogeom.sheets import get_sheet
-from photogeom.sheets.parallelogram import MC_SAMPLES, _noise, scene_from_params
+from photogeom.sheets._parallelogram_model import MC_SAMPLES, _noise, scene_from_params
 
 
 def best(fn: Callable[[], object], repeat: int = 7) -> float:

@@ -32,26 +32,23 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass
-from functools import lru_cache
 from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import NDArray
 
-from photogeom.core.camera import FrameCamera
-from photogeom.core.errors import DegenerateConfigurationError, PhotogeomError
-from photogeom.core.parallelogram import (
-    distance_ratios_vanishing,
-    distance_ratios_volumetric,
-    distances_from_ratios,
-    image_vectors,
-    rectangularity_test,
-)
 from photogeom.core.rotation import opk_from_matrix
-from photogeom.core.similarity import similarity_transform
 from photogeom.drawing import Drawing, Item, Label, Panel, Points, Polyline, Style, Table
-from photogeom.orient import OrientationResult, orient_parallelogram
+from photogeom.sheets._parallelogram_model import (
+    ALPHA,
+    FRAME_SIZE,
+    MC_SAMPLES,
+    Scene,
+    Solution,
+    scene_from_params,
+    solve,
+    vanishing_points,
+)
 from photogeom.sheets.base import Parameter, ParamValue, Sheet
 from photogeom.sheets.viewing import overview_panel, view_parameters
 
@@ -62,6 +59,7 @@ __all__ = [
     "Scene",
     "Solution",
     "draw",
+    "readout_rows",
     "scene_from_params",
     "solve",
     "vanishing_points",
@@ -69,14 +67,6 @@ __all__ = [
 
 FloatArray = NDArray[np.float64]
 
-#: The photo: columns x rows in pixels, principal point in the middle.
-FRAME_SIZE = (1600.0, 1200.0)
-#: Number of noisy repetitions of the Monte Carlo.
-MC_SAMPLES = 200
-#: Significance level of the rectangularity test.
-ALPHA = 0.05
-#: sigma used for the tests and the stated covariance when the noise is switched off.
-_SIGMA_FLOOR = 1e-3
 #: A vanishing point farther than this (in frame widths) from the principal point counts
 #: as "far": its lines run to the panel edge.
 _FAR = 40.0
@@ -93,253 +83,6 @@ _NORMAL = Style(color="#8c564b", width=2.0)
 _ELLIPSE = Style(color="#d62728", width=1.5)
 _FRAME = Style(color="#444444", width=1.0)
 _TRUE = Style(color="#d62728", width=1.5, dash="dot")
-
-
-# --------------------------------------------------------------------------------------
-# the scene
-# --------------------------------------------------------------------------------------
-@dataclass(frozen=True, eq=False)
-class Scene:
-    """The true configuration (metres, radians, pixels).
-
-    Attributes
-    ----------
-    corners : ndarray, shape (4, 3)
-        P1..P4 in object space (Z = 0), metres.
-    camera : FrameCamera
-        Principal distance in pixels, photo coordinates in pixels.
-    photo : ndarray, shape (4, 2)
-        True photo coordinates of P1..P4 (pixels, y up, origin at the principal point).
-    width, height, angle_deg : float
-        |P1P2|, |P1P4| (m) and the angle at P1 (degrees).
-    """
-
-    corners: FloatArray
-    camera: FrameCamera
-    photo: FloatArray
-    width: float
-    height: float
-    angle_deg: float
-
-    @property
-    def focal_length(self) -> float:
-        return float(self.camera.principal_distance)
-
-    @property
-    def rectangle(self) -> bool:
-        return abs(self.angle_deg - 90.0) < 1e-9
-
-
-def _camera_rotation(tilt: float, azimuth: float, roll: float) -> FloatArray:
-    """R (photo frame -> object) of a camera whose axis makes ``tilt`` with the vertical.
-
-    The camera looks from azimuth ``azimuth`` (0: from -Y towards +Y) down at the target;
-    its x axis is horizontal ``(cos a, sin a, 0)`` before the roll about the axis, so the
-    rotation is continuous through tilt 0 (looking straight down).
-    """
-    z = np.array([math.sin(tilt) * math.sin(azimuth), -math.sin(tilt) * math.cos(azimuth),
-                  math.cos(tilt)])  # fmt: skip
-    x = np.array([math.cos(azimuth), math.sin(azimuth), 0.0])
-    y = np.cross(z, x)
-    cr, sr = math.cos(roll), math.sin(roll)
-    x, y = cr * x + sr * y, -sr * x + cr * y
-    return np.stack([x, y, z], axis=-1)
-
-
-def scene_from_params(params: Mapping[str, ParamValue]) -> Scene:
-    """The true parallelogram and camera for the sheet's parameter values."""
-    w, h = float(params["pg_width"]), float(params["pg_height"])
-    angle = float(params["pg_angle"])
-    a = math.radians(angle)
-    p2 = np.array([w, 0.0, 0.0])
-    p4 = np.array([h * math.cos(a), h * math.sin(a), 0.0])
-    corners = np.stack([np.zeros(3), p2, p2 + p4, p4])
-    centre = corners.mean(axis=0)
-    R = _camera_rotation(
-        math.radians(float(params["cam_tilt"])),
-        math.radians(float(params["cam_azimuth"])),
-        math.radians(float(params["cam_roll"])),
-    )
-    X0 = centre + float(params["cam_distance"]) * R[:, 2]
-    camera = FrameCamera(float(params["cam_focal"]), X0, R)
-    if np.any(camera.depth(corners) <= 0):
-        raise DegenerateConfigurationError(
-            "the camera is too close: a corner of the parallelogram lies behind it"
-        )
-    return Scene(corners, camera, camera.project(corners), w, h, angle)
-
-
-@lru_cache(maxsize=8)
-def _noise(seed: int) -> FloatArray:
-    """Standard-normal noise (1 + MC_SAMPLES, 4, 2): row 0 for the observed photo."""
-    return np.random.default_rng(seed).standard_normal((1 + MC_SAMPLES, 4, 2))
-
-
-# --------------------------------------------------------------------------------------
-# the solution
-# --------------------------------------------------------------------------------------
-def _problem(scene: Scene, source: str) -> dict[str, Any]:
-    """orient_parallelogram's focal_length / shape for a focal-length source."""
-    if source == "rectangle":
-        return {"focal_length": None, "shape": "rectangle"}
-    if source == "ratio":
-        return {"focal_length": None, "shape": {"width_height_ratio": scene.width / scene.height}}
-    return {
-        "focal_length": scene.focal_length,
-        "shape": "rectangle" if scene.rectangle else "parallelogram",
-    }
-
-
-@dataclass(frozen=True, eq=False)
-class Solution:
-    """What the sheet computes for one set of parameters (see :func:`solve`)."""
-
-    scene: Scene
-    observed: FloatArray
-    source: str
-    sigma: float
-    result: OrientationResult
-    focal_message: str
-    distances_volumetric: FloatArray
-    distances_vanishing: FloatArray
-    rect_test: Any
-    refined_mc: bool
-    stated_centre_cov: FloatArray | None
-    stated_focal_sd: float | None
-    stated_message: str
-    mc_centres: FloatArray
-    mc_focal: FloatArray
-    mc_failed: int
-    mc_failure: str
-
-
-@lru_cache(maxsize=64)
-def _stated(key: tuple[float, ...], source: str) -> tuple[FloatArray | None, float | None, str]:
-    """Covariance of X0 (3, 3) and sd of c for sigma = 1 px from the refinement of the
-    noise-free photo; (None, None, why) when the library refuses the configuration."""
-    params = dict(zip(_GEOMETRY, key, strict=True))
-    scene = scene_from_params(params)
-    try:
-        res = orient_parallelogram(
-            scene.photo,
-            frame="photo",
-            object_points=scene.corners,
-            sigma=1.0,
-            refine=True,
-            **_problem(scene, source),
-        )
-    except PhotogeomError as exc:
-        return None, None, str(exc)
-    cov = res.covariance.get("projection_centre")
-    if cov is None:
-        return None, None, "the refinement gave no covariance"
-    sd = res.covariance.get("focal_length")
-    return np.asarray(cov), (None if sd is None else float(np.sqrt(sd))), ""
-
-
-def _monte_carlo(
-    scene: Scene, source: str, sigma: float, noise: FloatArray, refined: bool
-) -> tuple[FloatArray, FloatArray, int, str]:
-    """Centres (n_ok, 3), focal lengths (n_ok,), number failed, first failure message.
-
-    ``refined``: every sample through the least-squares refinement with the object
-    coordinates (the estimator whose covariance the library states; about twice the
-    time); else the direct solution (eqs. 4-19) and the batched similarity to the object.
-    """
-    if sigma <= 0.0:
-        return np.empty((0, 3)), np.empty(0), 0, ""
-    photos = scene.photo + sigma * noise
-    res = orient_parallelogram(
-        photos, frame="photo", sigma=sigma, refine=refined, errors="status",
-        object_points=scene.corners if refined else None, **_problem(scene, source),
-    )  # fmt: skip
-    ok = np.asarray(res.status == "ok")
-    failed = int(np.count_nonzero(~ok))
-    message = str(res.message[~ok][0]) if failed else ""
-    if not np.any(ok):
-        return np.empty((0, 3)), np.empty(0), failed, message
-    if refined and res.exterior_orientation is not None:
-        centres = np.asarray(res.exterior_orientation["projection_centre"])[ok]
-        return centres, np.asarray(res.focal_length)[ok], failed, message
-    # the model's origin is the projection centre: X = s R m + t, so X0 = t
-    sim = similarity_transform(res.model_points[ok], scene.corners)
-    return sim.translation, np.asarray(res.focal_length)[ok], failed, message
-
-
-_GEOMETRY = ("pg_width", "pg_height", "pg_angle", "cam_focal", "cam_distance", "cam_tilt",
-             "cam_azimuth", "cam_roll")  # fmt: skip
-
-
-def solve(params: Mapping[str, ParamValue]) -> Solution:
-    """The library's results for the sheet's parameters (no drawing).
-
-    The observed photo is the true one plus sigma times seeded standard-normal noise. The
-    orientation uses the chosen focal-length source; when the focal length cannot be
-    estimated (optical axis perpendicular to the plane) the message is kept and the
-    orientation is computed with the camera's focal length instead.
-    """
-    scene = scene_from_params(params)
-    source = str(params["focal_source"])
-    if source == "rectangle" and not scene.rectangle:
-        source = "ratio"  # not a rectangle: eq. (19) does not apply, the known ratio does
-    sigma = float(params["sigma"])
-    sig = max(sigma, _SIGMA_FLOOR)
-    noise = _noise(int(params["seed"]))
-    observed = scene.photo + sigma * noise[0]
-    focal_message = ""
-    try:
-        result = orient_parallelogram(
-            observed, frame="photo", object_points=scene.corners, sigma=sig, refine=False,
-            **_problem(scene, source),
-        )  # fmt: skip
-    except DegenerateConfigurationError as exc:
-        if source == "given":
-            raise
-        focal_message = str(exc)
-        result = orient_parallelogram(
-            observed, frame="photo", object_points=scene.corners, sigma=sig, refine=False,
-            **_problem(scene, "given"),
-        )  # fmt: skip
-    c = float(result.focal_length)
-    h = image_vectors(observed, c)
-    d_vol = distances_from_ratios(distance_ratios_volumetric(h), h)  # eq. (4)
-    d_van = distances_from_ratios(distance_ratios_vanishing(h), h)  # eqs. (6)-(8)
-    rect = rectangularity_test(observed, scene.focal_length, sigma=sig, alpha=ALPHA)  # eq. (20)
-    key = tuple(float(params[k]) for k in _GEOMETRY)
-    cov1, sd1, stated_message = _stated(key, source)
-    cov = None if cov1 is None else cov1 * sigma**2
-    sd = None if sd1 is None else sd1 * sigma
-    centres, focal, failed, failure = _monte_carlo(
-        scene, source, sigma, noise[1:], bool(params["mc_refine"])
-    )
-    return Solution(
-        scene=scene, observed=observed, source=source, sigma=sigma, result=result,
-        focal_message=focal_message, distances_volumetric=d_vol, distances_vanishing=d_van,
-        rect_test=rect, refined_mc=bool(params["mc_refine"]), stated_centre_cov=cov,
-        stated_focal_sd=sd,
-        stated_message=stated_message, mc_centres=centres, mc_focal=focal, mc_failed=failed,
-        mc_failure=failure,
-    )  # fmt: skip
-
-
-# --------------------------------------------------------------------------------------
-# vanishing points and clipping
-# --------------------------------------------------------------------------------------
-def vanishing_points(photo: FloatArray, focal_length: float) -> tuple[FloatArray, FloatArray]:
-    """r1, r2 of eq. (6) (camera frame, shape (2, 3)) and the vanishing points (2, 3)
-    as homogeneous photo points ``(x, y, w)``: w = 0 for a vanishing point at infinity.
-
-    ``r1 = (x1 x x2) x (x4 x x3)`` is the direction of the sides P1P2 and P4P3 (as
-    ``x_i = (x, y, -c)``), ``r2 = (x1 x x4) x (x2 x x3)`` that of P1P4 and P2P3; the image
-    of a direction r is ``(-c r_x / r_z, -c r_y / r_z)``.
-    """
-    h = image_vectors(photo, focal_length)
-    x1, x2, x3, x4 = h
-    r = np.stack([np.cross(np.cross(x1, x2), np.cross(x4, x3)),  # eq. (6)
-                  np.cross(np.cross(x1, x4), np.cross(x2, x3))])  # fmt: skip
-    r = r / np.linalg.norm(r, axis=-1, keepdims=True)
-    vp = np.stack([-focal_length * r[:, 0], -focal_length * r[:, 1], r[:, 2]], axis=-1)
-    return r, vp
 
 
 def _clip(p: FloatArray, q: FloatArray, box: tuple[float, float, float, float]) -> FloatArray:
