@@ -537,7 +537,7 @@ def orient_parallelogram(
     second: dict[str, FloatArray] | None = None
     if refine:
         covariance, second = _refine(
-            batch, xy, c, source, kind, ratio, imposed, rect, model, obj, eo, sig,
+            batch, xy, c, source, kind, ratio, imposed, model, obj, eo, sig,
             distances, whr, ang,
         )  # fmt: skip
 
@@ -598,7 +598,6 @@ def _refine(
     kind: str,
     ratio: float | None,
     imposed: NDArray[np.bool_],
-    rect: dict[str, Any] | None,
     model: FloatArray,
     obj: FloatArray | None,
     eo: dict[str, FloatArray] | None,
