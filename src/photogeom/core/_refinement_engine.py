@@ -21,7 +21,7 @@ from photogeom.core.rotation import opk_from_matrix
 FloatArray = NDArray[np.float64]
 
 MAX_ITERATIONS = 50
-STEP_TOLERANCE = 1e-10  # relative step size at which an iteration has converged
+STEP_TOLERANCE = 1e-8  # relative step at which an iteration has converged (error ~1e-16 noise-free)
 RCOND = 1e-12  # reciprocal condition of the (equilibrated) bordered matrix: degenerate
 MAX_STEP = 0.2  # trust region, relative to each parameter's scale
 SECOND_ITERATIONS = 20  # a start by reflection that needs more is not near-affine
