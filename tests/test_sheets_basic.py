@@ -50,20 +50,7 @@ def test_there_are_sheets_in_order():
     assert get_sheet("perspective").order == 10 and get_sheet("cameras").order == 20
 
 
-#: Known failures of other sheets, reported to the lead (not strict: they pass once fixed).
-KNOWN = {
-    "laser": "raises InputError 'the beam source lies inside the mirror' for in-range values "
-    "(source_distance 0.115 < radius 0.236)",
-}
-SHEET_CASES = [
-    pytest.param(s, id=s.name, marks=pytest.mark.xfail(strict=False, reason=KNOWN[s.name]))
-    if s.name in KNOWN
-    else pytest.param(s, id=s.name)
-    for s in SHEETS
-]
-
-
-@pytest.mark.parametrize("sheet", SHEET_CASES)
+@pytest.mark.parametrize("sheet", SHEETS, ids=lambda s: s.name)
 def test_every_sheet_draws_defaults_and_random_parameters(sheet):
     check_drawing(sheet, sheet.draw(), sheet.defaults())
     rng = np.random.default_rng(sum(map(ord, sheet.name)))
