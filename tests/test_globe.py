@@ -43,6 +43,11 @@ def test_coastlines_separate_land_from_sea() -> None:
     assert not land(np.array([54.5, 0.0]), np.array([3.0, -150.0])).any()
 
 
+def test_prefetch_fills_the_cache() -> None:
+    globe.prefetch_coastlines().join(timeout=120)
+    assert globe.coastlines_latlon() is globe.coastlines_latlon()  # cached, same array
+
+
 def test_rotate_about_z_is_the_earth_rotation() -> None:
     p = globe.latlon_to_xyz(np.deg2rad([[10.0, 20.0]]), R)
     q = globe.rotate_about_z(p, np.deg2rad(30.0))

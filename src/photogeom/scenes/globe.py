@@ -19,6 +19,7 @@ angle ``omega_E * t`` takes Earth-fixed points into the inertial frame of the sa
 
 from __future__ import annotations
 
+import threading
 import zipfile
 from functools import cache
 from importlib import resources
@@ -38,6 +39,7 @@ __all__ = [
     "meridian",
     "occluded_by_sphere",
     "parallel",
+    "prefetch_coastlines",
     "rotate_about_z",
     "split_front_back",
 ]
@@ -246,6 +248,14 @@ def coastlines_latlon(
     if int(min_points) != min_points or min_points < 2:
         raise InputError(f"min_points: expected an integer >= 2, got {min_points!r}")
     return _coastlines_latlon_cached(block, tol, int(min_points))
+
+
+def prefetch_coastlines() -> threading.Thread:
+    """Contour the default coastlines in a daemon thread (for an app to call at start-up,
+    so that the first picture of a globe does not wait 2 to 5 s); returns the thread."""
+    worker = threading.Thread(target=coastlines_latlon, name="photogeom-coastlines", daemon=True)
+    worker.start()
+    return worker
 
 
 def coastlines(
