@@ -283,6 +283,7 @@ class PushbroomScanner:
         ln, j = np.broadcast_arrays(ln, j)
         t = ln * self.sensor.line_period
         R = self.rotation_at(t)
+        # Seed eq. (2) for a line sensor: (u, v, w) = R(t) (0, y, -c), y = j0 - j.
         d = np.einsum("...ij,...j->...i", R, self.photo_of_pixel(j))
         return self.trajectory.position_at(t), d
 
@@ -388,6 +389,7 @@ class PushbroomScanner:
             r1, dr1 = _scan_normal_and_rate(opk, rate, mount[:, 0])
             D = Xa - self.trajectory.position_at(ta)
             V = self.trajectory.velocity_at(ta)
+            # Collinearity x(t) = 0 of the scan plane: f(t) = r1(t).(X - X0(t)), Newton step.
             f = np.sum(r1 * D, axis=-1)
             fp = np.sum(dr1 * D, axis=-1) - np.sum(r1 * V, axis=-1)
             ok = np.abs(fp) > 0
