@@ -138,6 +138,11 @@ def test_simplified_method_says_when_it_does_not_suit():
         {"method": "simplified", "cam1_omega": 90.0, "cam2_omega": 90.0, "scene": "box"}
     )
     assert "horizontal camera axis" in horizontal.caption
+    # the von Gruber points under the horizontal cameras lie on their critical planes: they
+    # are said to be not imaged, never given as meaningless numbers
+    rows = horizontal.panel("gruber").items[0].rows
+    assert [r[1] for r in rows[:2]] == ["not imaged"] * 2
+    assert all(len(cell) < 12 for r in rows for cell in r), rows
     assert "suits" in dict(SHEET.draw().panel("readout").items[0].rows)["suitability"]
     # the dependent pair cannot fix the scale with bx = 0: solve says so instead of failing
     d = SHEET.draw({"solve": True, "cam2_x0": -270.0, "cam2_y0": 540.0})

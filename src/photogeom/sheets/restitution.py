@@ -203,7 +203,8 @@ class RestitutionState:
     points_seen: NDArray[np.bool_]  # (K,) imaged by both cameras
     gruber: FloatArray  # (6, 3)
     gruber_result: Intersection
-    gruber_image_py: FloatArray  # (6,) image y-parallax, mm
+    gruber_seen: NDArray[np.bool_]  # (6,) inside both original images
+    gruber_image_py: FloatArray  # (6,) image y-parallax, mm (NaN where not seen)
     unsuitable: str
     solution: RelativeOrientation | None
     solve_error: str
@@ -317,6 +318,15 @@ def restitution_state(params: Mapping[str, ParamValue]) -> RestitutionState:
         g_py = y_parallaxes(rest[0], xy1[g_sl], rest[1], xy2[g_sl])
     except DegenerateConfigurationError:
         g_py = np.full(6, np.nan)
+    # a von Gruber point is an image point: in front of both original cameras and inside
+    # both image frames (under a horizontal camera it lies on the critical plane)
+    half = np.array(_frames(params)) / 2
+    with np.errstate(invalid="ignore"):
+        inside = (np.abs(xy1[g_sl]) <= half[0]).all(axis=1) & (np.abs(xy2[g_sl]) <= half[1]).all(
+            axis=1
+        )
+    g_seen = seen[g_sl] & inside
+    g_py = np.where(g_seen, g_py, np.nan)
     return RestitutionState(
         scene=scene,
         originals=originals,
@@ -329,6 +339,7 @@ def restitution_state(params: Mapping[str, ParamValue]) -> RestitutionState:
         points_seen=seen[p_sl],
         gruber=gruber,
         gruber_result=_take(result, g_sl),
+        gruber_seen=g_seen,
         gruber_image_py=g_py,
         unsuitable=unsuitable,
         solution=solution,
@@ -443,7 +454,7 @@ def draw(params: Mapping[str, ParamValue]) -> Drawing:
     strict = method == "strict"
     rows = []
     for i in range(6):
-        flag = _flag_text(int(gr.status[i]))
+        flag = _flag_text(int(gr.status[i])) if st.gruber_seen[i] else "not imaged"
         row = [str(i + 1), flag or _fmt(float(gr.y_parallax[i]))]
         if strict:
             row.append("—" if flag else _fmt(float(gr.distance[i])))
@@ -461,33 +472,11 @@ def draw(params: Mapping[str, ParamValue]) -> Drawing:
     rms = float(np.sqrt(np.mean(pres.y_parallax[good] ** 2))) if good.any() else math.nan
     status_rows: list[tuple[str, str]] = [
         ("intersection", "simplified, eq. (3)" if method == "simplified" else "strict, eq. (4)"),
-        ("suitability", st.unsuitable or "suits this pair"),
+        ("suitability", "does not suit: see below" if st.unsuitable else "suits this pair"),
         ("flagged vertices", f"{n_flag} ({n_par} near-parallel, {n_flag - n_par} behind)"),
-        ("rms y-parallax (object points)", f"{rms:.3f} m" if math.isfinite(rms) else "—"),
+        ("rms p_y, points", f"{rms:.3f} m" if math.isfinite(rms) else "—"),
     ]
-    pair = str(params["pair"])
-    if str(params["mode"]) == "exercise":
-        status_rows.append(("exercise", f"{pair} pair, seed {int(params['exercise_seed'])}"))
-        if bool(params["reveal"]):
-            for name, value in st.hidden.items():
-                unit = "m" if name.endswith(("Y0", "Z0")) else "deg"
-                status_rows.append((f"hidden {name}", f"{value:+.3f} {unit}; set "
-                                    f"{name} = {-value:+.3f} to remove it"))  # fmt: skip
-        else:
-            status_rows.append(("hidden errors", "set reveal to show them"))
-    if st.solution is not None:
-        ro = st.solution
-        status_rows.append(("least squares", f"{ro.pair} pair, {ro.iterations} iterations, "
-                            f"sigma0 {1000 * ro.sigma0:.2f} µm"))  # fmt: skip
-        for name, dx, sd in zip(ro.names, ro.corrections, ro.standard_deviations, strict=True):
-            if name in ("by", "bz"):
-                status_rows.append((f"correction {name}", f"{dx:+.3f} m ± {sd:.3f}"))
-            else:
-                status_rows.append((f"correction {name}", f"{math.degrees(dx):+.4f}° ± "
-                                    f"{math.degrees(sd):.4f}"))  # fmt: skip
-        status_rows.append(("remaining parallaxes", "see the von Gruber table"))
-    elif st.solve_error:
-        status_rows.append(("least squares", st.solve_error))
+    status_rows += _exercise_rows(params, st)
     readout = Panel(key="readout", title="Restitution", kind="readout",
                     items=(Table(("", "value"), tuple(status_rows), "Restitution"),),
                     frame=False)  # fmt: skip
@@ -496,6 +485,44 @@ def draw(params: Mapping[str, ParamValue]) -> Drawing:
         panels=(overview, gruber_panel, readout),
         caption=_caption(params, st),
     )
+
+
+def _exercise_rows(params: Mapping[str, ParamValue], st: RestitutionState) -> list[tuple[str, str]]:
+    """Read-out rows of the exercise and of "solve": one row per element of the pair, with
+    the hidden error (when revealed) and the least-squares correction (when solved)."""
+    rows: list[tuple[str, str]] = []
+    exercise = str(params["mode"]) == "exercise"
+    reveal = exercise and bool(params["reveal"])
+    if exercise:
+        rows.append(("exercise", f"{params['pair']} pair, seed {int(params['exercise_seed'])}"))
+        if not reveal:
+            rows.append(("hidden errors", "set reveal to show them"))
+    ro = st.solution
+    if ro is not None:
+        rows.append(("least squares", f"{ro.pair}, {ro.iterations} it., "
+                     f"sigma0 {1000 * ro.sigma0:.2f} µm"))  # fmt: skip
+    elif st.solve_error:
+        rows.append(("least squares", st.solve_error))
+    hidden = list(st.hidden.items()) if reveal else []
+    solved = list(zip(ro.names, ro.corrections, ro.standard_deviations, strict=True)) if ro else []
+    for k in range(max(len(hidden), len(solved))):
+        parts, label = [], ""
+        if hidden:  # the same order as PARAMETER_NAMES: err2_Y0 ~ by, ..., err2_kappa ~ kappa2
+            name, value = hidden[k]
+            unit = " m" if name.endswith(("Y0", "Z0")) else "°"
+            label = name if solved else f"hidden {name}"
+            parts.append(f"hidden {_fmt(value)}{unit}" if solved else
+                         f"{_fmt(value)}{unit} (set {_fmt(-value)})")  # fmt: skip
+        if solved:
+            name, dx, sd = solved[k]
+            label = label or f"correction {name}"
+            metres = name in ("by", "bz")
+            value, sd = (dx, sd) if metres else (math.degrees(dx), math.degrees(sd))
+            text = f"{_fmt(value)} m" if metres else f"{_fmt(value, 4)}°"
+            # beside the hidden error, the correction alone (its ± without reveal)
+            parts.append(f"LSQ {text}" if hidden else f"{text} ± {sd:.{3 if metres else 4}f}")
+        rows.append((label, ", ".join(parts)))
+    return rows
 
 
 def _caption(params: Mapping[str, ParamValue], st: RestitutionState) -> str:
