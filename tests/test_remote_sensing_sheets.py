@@ -116,3 +116,13 @@ def test_laser_sheet_reflection_on_the_drawn_active_facet(facets: int) -> None:
         assert rows["active facet"] == f"{int(ref.facet) + 1} of {facets}"
         assert math.isclose(float(rows["position on the facet"].split()[0]),
                             float(ref.position), abs_tol=1e-3)  # fmt: skip
+
+
+def test_orbit_sheet_far_from_the_tle_epoch_says_why() -> None:
+    # SGP4 gives up on 29238 about 70 days after its epoch: the sheet still draws the globe.
+    d = get_sheet("orbit").draw(
+        {"coastlines": False, "source": "TLE (sgp4)", "satellite": "29238", "time": 100_000.0}
+    )
+    rows = _table(d)
+    assert rows["satellite"] == "29238: not propagated"
+    assert "sgp4 cannot propagate" in rows["why"]

@@ -14,6 +14,7 @@ from functools import lru_cache
 import numpy as np
 from numpy.typing import NDArray
 
+from photogeom.core.errors import DegenerateConfigurationError
 from photogeom.core.orbit import (
     EARTH_ROTATION_RATE,
     CircularOrbit,
@@ -181,6 +182,51 @@ def _limb(eye: FloatArray, R: float, samples: int = 181) -> FloatArray:
 def draw(params: Mapping[str, ParamValue]) -> Drawing:
     """Overview of globe and orbit, the map with the ground track, and a read-out."""
     orbit = _orbit(params)
+    try:
+        return _draw(params, orbit)
+    except DegenerateConfigurationError as exc:
+        if not isinstance(orbit, TLEOrbit):
+            raise
+        # SGP4 gives up far from the epoch (e.g. the modelled orbit has decayed): say so.
+        return _out_of_reach(params, orbit, str(exc))
+
+
+def _out_of_reach(params: Mapping[str, ParamValue], orbit: TLEOrbit, why: str) -> Drawing:
+    """The globe alone and a read-out that says why there is no satellite."""
+    R = orbit.earth_radius
+    t = float(params["time"]) * 60.0
+    view = {**params}
+    for k in ("view_u", "view_v", "view_w"):
+        view[k] = float(params[k]) * 1e3
+    size = 2.3 * (R + 700e3)
+    eye = view_camera(view, centre=(0.0, 0.0, 0.0), size=size).projection_centre
+    grat_ef, coast_ef = _globe_lines(R, bool(params["coastlines"]))
+    angle = float(orbit.earth_angle(t))
+    layers: list[LayerSpec] = [
+        (globe.split_front_back(inertial_from_earth_fixed(grat_ef, angle), eye, R)[0],
+         GRATICULE, "graticule"),
+        (globe.split_front_back(inertial_from_earth_fixed(coast_ef, angle), eye, R)[0],
+         COAST, "coastlines"),
+        (_limb(eye, R), LIMB, "globe outline"),
+    ]  # fmt: skip
+    overview = overview_panel(view, layers, centre=(0.0, 0.0, 0.0), size=size,
+                              title="Globe (no satellite at this time)")  # fmt: skip
+    rows = (
+        ("satellite", f"{params['satellite']}: not propagated"),
+        ("why", why.split(": ", 1)[-1]),
+        ("advice", "choose a time closer to the element set's epoch (time 0)"),
+    )
+    readout = Panel(
+        key="readout",
+        title="Read-out",
+        kind="readout",
+        items=(Table(("quantity", "value"), rows, title="Orbit"),),
+        frame=False,
+    )
+    return Drawing(title="Orbiting satellite", panels=(overview, readout), caption=CAPTION)
+
+
+def _draw(params: Mapping[str, ParamValue], orbit: CircularOrbit | TLEOrbit) -> Drawing:
     R = orbit.earth_radius
     t = float(params["time"]) * 60.0
     trail = float(params["trail"]) * 60.0
