@@ -511,3 +511,19 @@ def test_focal_not_estimable_face_on():
             shape="rectangle",
             initial_model_points=p / np.linalg.norm(p[0]),
         )
+
+
+def test_a_degenerate_row_does_not_fail_the_batch():
+    rng = np.random.default_rng(13)
+    _, _, xy, model = scene(rng, 3, tilt=0.5)
+    face_on = FrameCamera(FOCAL, [2.0, 1.5, 10.0], np.eye(3))
+    xy[1] = face_on.project(RECT)
+    p = face_on.to_camera_frame(RECT)
+    model[1] = p / np.linalg.norm(p[0])
+    sol = refine_parallelogram(
+        xy, FOCAL, estimate_focal=True, shape="rectangle", initial_model_points=model
+    )
+    assert sol.converged.tolist() == [True, False, True]
+    assert np.isnan(sol.covariance["focal_length"][1])
+    assert np.allclose(sol.focal_length[[0, 2]], FOCAL, rtol=1e-9)
+    assert np.isfinite(sol.covariance["focal_length"][[0, 2]]).all()
