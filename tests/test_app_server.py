@@ -6,6 +6,7 @@ from __future__ import annotations
 import base64
 import json
 from collections.abc import Iterator
+from pathlib import Path
 from typing import Any
 
 import orjson
@@ -217,3 +218,50 @@ def test_lab_refuses_a_busy_port(capsys):
 
 def test_input_error_is_a_value_error():
     assert issubclass(InputError, ValueError)
+
+
+def test_export_endpoint_gives_files_that_open(client):
+    from xml.etree import ElementTree
+
+    from PIL import Image
+
+    r = client.get("/api/export/labdemo.svg?kappa=60")
+    assert r.status_code == 200 and r.mimetype == "image/svg+xml"
+    assert r.headers["Content-Disposition"] == 'attachment; filename="photogeom-labdemo.svg"'
+    root = ElementTree.fromstring(r.data)
+    assert root.tag == "{http://www.w3.org/2000/svg}svg"
+    r = client.get("/api/export/labdemo.png")
+    assert r.mimetype == "image/png"
+    with Image.open(__import__("io").BytesIO(r.data)) as image:
+        assert image.size[0] > image.size[1] > 100  # a landscape slide
+    r = client.get("/api/export/labdemo.pdf")
+    assert r.mimetype == "application/pdf" and r.data.startswith(b"%PDF-")
+
+
+def test_photogeom_lab_serves_and_prints_its_url():
+    import socket
+    import subprocess
+    import sys
+    import urllib.request
+
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        port = sock.getsockname()[1]
+    script = Path(sys.executable).with_name("photogeom")  # the console script
+    assert script.exists(), f"the photogeom console script is missing at {script}"
+    command = [str(script), "lab", "--port", str(port)]
+    with subprocess.Popen(
+        command, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True
+    ) as proc:
+        assert proc.stdout is not None
+        try:
+            line = proc.stdout.readline()
+            assert line.startswith(f"photogeom lab: serving on http://127.0.0.1:{port}/")
+            url = f"http://127.0.0.1:{port}/api/frame/perspective"
+            with urllib.request.urlopen(url, timeout=30) as response:
+                assert orjson.loads(response.read())["data"]
+            with urllib.request.urlopen(f"http://127.0.0.1:{port}/", timeout=30) as response:
+                assert response.status == 200 and b"_dash-config" in response.read()
+        finally:
+            proc.terminate()
+            proc.wait(timeout=20)
