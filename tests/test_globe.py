@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import json
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 
@@ -46,6 +50,33 @@ def test_coastlines_separate_land_from_sea() -> None:
 def test_prefetch_fills_the_cache() -> None:
     globe.prefetch_coastlines().join(timeout=120)
     assert globe.coastlines_latlon() is globe.coastlines_latlon()  # cached, same array
+
+
+def test_land_fraction_against_global_land_mask_itself() -> None:
+    # Independent check of the streamed block average: global-land-mask's own is_land at
+    # every 1 km cell of 40 random 0.5-degree blocks. Run in a child process, because
+    # importing global_land_mask holds its whole 0.9 GB mask in memory.
+    rng = np.random.default_rng(4)
+    blocks = np.c_[rng.integers(0, 360, 40), rng.integers(0, 720, 40)]
+    blocks[0] = (75, 370)  # 52.25 N, 5.25 E: The Netherlands, a mixed coastal block
+    code = f"""
+import json, numpy as np
+from global_land_mask import globe
+out = []
+for i, j in {blocks.tolist()}:
+    r = np.arange(60 * i, 60 * i + 60) + 0.5
+    c = np.arange(60 * j, 60 * j + 60) + 0.5
+    lat, lon = np.meshgrid(90.0 - r / 120.0, -180.0 + c / 120.0, indexing="ij")
+    out.append(float(globe.is_land(lat, lon).mean()))
+print(json.dumps(out))
+"""
+    done = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=300
+    )
+    theirs = np.array(json.loads(done.stdout))
+    ours = globe.land_fraction(60)[blocks[:, 0], blocks[:, 1]]
+    np.testing.assert_allclose(ours, theirs, atol=1e-12)  # the same cells counted
+    assert 0.0 < ours[0] < 1.0
 
 
 def test_rotate_about_z_is_the_earth_rotation() -> None:
