@@ -153,3 +153,34 @@ def test_frame_times_are_measured_elsewhere_but_defaults_draw():
         sheet = get_sheet(name)
         assert sheet.draw().panels
         assert sheet.draw(extremes).panels
+
+
+def test_geocentric_ellipsoid_normal_meets_the_polar_axis_at_n():
+    """On the ellipsoid the local up is the normal; drawn down from the origin over the
+    prime-vertical radius N it ends on the polar axis at Z = -N e^2 sin(lat) (below the
+    centre in the north), which pymap3d's ECEF of the origin confirms."""
+    sheet = get_sheet("geocentric")
+    params = sheet.resolve({"ellipsoid": True, "latitude": 40.0, "longitude": -75.0})
+    origin, axes, ell = local_frame(params)
+    lat = np.radians(40.0)
+    n = ell.semi_major_axis / np.sqrt(1 - ell.eccentricity_squared * np.sin(lat) ** 2)
+    foot = origin - n * axes[2]
+    assert np.allclose(foot[:2], 0.0, atol=1e-6)  # 1 µm from the axis
+    assert foot[2] == pytest.approx(-n * ell.eccentricity_squared * np.sin(lat), abs=1e-6)
+    d = sheet.draw(params)
+    cam = view_camera(params, centre=(0, 0, 0), size=2.2 * 1000.0 * float(params["radius"]))
+    drawn = _ours_layer(d, "normal (N)")
+    assert np.allclose(drawn[[0, 1]], cam.project(np.stack([origin, foot])), atol=1e-9)
+
+
+def _read_out(sheet, values):
+    return {row[0]: row[1] for row in sheet.draw(values).panel("readout").items[0].rows}
+
+
+def test_grid_transform_read_out_marks_unused_and_coupled_parameters():
+    sheet = get_sheet("grid_transform")
+    rows = _read_out(sheet, {"transform": "conformal"})
+    assert rows["a5"] == "= -a2" and rows["a6"] == "= a1"
+    assert all(rows[f"a{i}"] == "unused" for i in (3, 7, 8, 9))
+    rows = _read_out(sheet, {"transform": "projective"})
+    assert rows["a3"] == rows["a7"] == "unused" and rows["a8"] != "unused"
