@@ -213,14 +213,12 @@ def test_simplified_flags_rays_along_v():
 
 
 def test_base_in_v_direction_is_unsuitable():
-    cam1, _ = aerial_pair()
     msg = simplified_unsuitability([0, 0, 1500], [0, 0, -1], [0, 600, 1500], [0, 0, -1])
     assert "base" in msg
     assert simplified_unsuitability([0, 0, 1500], [0, 0, -1], [600, 0, 1500], [0, 0, -1]) == ""
     # per point: both projected centres coincide in (U, W), the rays meet at t = 0
     r = intersect_simplified([0, 0, 1500], [[0.01, 0.02, -1]], [0, 600, 1500], [[0.02, -0.02, -1]])
     assert r.status[0] & (BEHIND_1 | BEHIND_2)
-    assert cam1 is not None
 
 
 # --- shapes and bad input ---------------------------------------------------------------
