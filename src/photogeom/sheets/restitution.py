@@ -444,7 +444,8 @@ def draw(params: Mapping[str, ParamValue]) -> Drawing:
     layers.append((gr.points, Style(color=PARALLAX, marker="circle", width=0.0, size=7),
                    "von Gruber points"))  # fmt: skip
     centre, size = _view_frame(scene, st.originals)
-    title = "Original (grey) and restituted (red) object and cameras"
+    title = ("Original and restituted object and cameras (anaglyph)" if bool(params["anaglyph"])
+             else "Original (grey) and restituted (red) object and cameras")  # fmt: skip
     overview = overview_panel(params, layers, centre=centre, size=size, title=title)
 
     # the von Gruber table
