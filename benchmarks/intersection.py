@@ -80,7 +80,7 @@ def intersection_benchmark() -> None:
 def frame_benchmark() -> None:
     sheet = get_sheet("restitution")
     cases = [
-        ("default (DTM, strict)", {}),
+        ("default (DTM, strict, omega2 0.2°)", {}),
         ("errors set, simplified", {"method": "simplified", "err2_omega": 0.3, "err1_c": 1.0}),
         ("exercise + solve", {"mode": "exercise", "solve": True}),
     ]
@@ -99,7 +99,7 @@ def frame_benchmark() -> None:
             cpu.append(time.process_time() - c)
         w, c = 1000 * statistics.median(wall), 1000 * statistics.median(cpu)
         print(
-            f"  {label:24s} wall {w:6.2f} ms {verdict(w <= 10.0)}   cpu {c:6.2f} ms "
+            f"  {label:34s} wall {w:6.2f} ms {verdict(w <= 10.0)}   cpu {c:6.2f} ms "
             f"{verdict(c <= 10.0)}   goal <= 10 ms"
         )
 
