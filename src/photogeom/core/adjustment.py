@@ -227,20 +227,21 @@ def adjust_conditions(
         dF = v_full - F_prev[active]
         F_prev[active], f_prev[active], has_prev[active] = v_full, f, near
         v_full = v_full - gamma[:, None] * dF
-        # accept the full step, or the longest halving that does not make the misclosure
-        # worse
-        t = np.ones(active.size)
-        v_new = v_full
-        for _ in range(30):
+        # accept the full step, or the longest of up to 10 halvings that does not make the
+        # misclosure worse (only the rows that need it are re-evaluated)
+        v_new = v_full.copy()
+        trial = np.arange(active.size)
+        for _ in range(10):
+            rows = active[trial]
             g_try = np.asarray(
-                condition((flat[active] + v_new).astype(np.complex128), *[p[active] for p in pf])
+                condition((flat[rows] + v_new[trial]).astype(np.complex128), *[p[rows] for p in pf])
             ).real
             n_try = np.linalg.norm(g_try, axis=-1)
-            worse = (n_try > gnorm) & (n_try > g_floor[active])
-            if not np.any(worse):
+            worse = (n_try > gnorm[trial]) & (n_try > g_floor[rows])
+            trial = trial[worse]
+            if trial.size == 0:
                 break
-            t = np.where(worse, t / 2, t)
-            v_new = v[active] + t[:, None] * (v_full - v[active])
+            v_new[trial] = 0.5 * (v[active[trial]] + v_new[trial])
         # converged: the plain fixed-point residual F(v) - v is negligible (then F(v) is kept)
         done = np.max(np.abs(f), axis=-1) <= tolerance * scale[active]
         v[active] = np.where(done[:, None], f + v[active], v_new)

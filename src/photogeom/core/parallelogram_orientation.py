@@ -227,10 +227,11 @@ def cayley_similarity(
     b = X - X.mean(axis=-2, keepdims=True)
     fixed = scale is not None
     # eq. (22) unless the scale is given
-    lam = (
+    lam = np.array(
         np.sqrt(np.sum(b * b, axis=(-2, -1)) / np.sum(a * a, axis=(-2, -1)))
         if scale is None
-        else as_positive(scale, "scale") * np.ones(shape)
+        else as_positive(scale, "scale") * np.ones(shape),
+        dtype=np.float64,
     )
     # The pre-rotation: a rough R0 tells which of the four leaves the Cayley rotation R P_k
     # farthest from 180 degrees (max trace(R0 P_k)). R0 aligns the frames of the first
@@ -244,18 +245,25 @@ def cayley_similarity(
     XmP = _apply(_PRE_ROTATIONS[k], Xm)
     R = np.zeros((*shape, 3, 3))
     X0 = np.zeros((*shape, 3))
+    rows: NDArray[np.bool_] = np.ones(shape, dtype=bool)  # problems whose scale still changes
     for _ in range(max_iterations):
-        q, w = _cayley_once(lam[..., None, None] * XmP, X)
-        R = matrix_from_cayley(q) @ _PRE_ROTATIONS[k]  # eq. (24)
-        X0 = _x0_from_w(q, w)
+        q, w = _cayley_once(lam[rows][..., None, None] * XmP[rows], X[rows])
+        R[rows] = matrix_from_cayley(q) @ _PRE_ROTATIONS[k[rows]]  # eq. (24)
+        X0[rows] = _x0_from_w(q, w)
         if fixed:
             break
         # least-squares scale given R (with X0 free, so from the centred coordinates)
-        new = np.sum(b * _apply(R, a), axis=(-2, -1)) / np.sum(a * a, axis=(-2, -1))
-        done = np.all(np.abs(new - lam) <= 1e-14 * np.abs(lam))
-        lam = new
-        if done:
+        new = np.sum(b[rows] * _apply(R[rows], a[rows]), axis=(-2, -1)) / np.sum(
+            a[rows] * a[rows], axis=(-2, -1)
+        )
+        moving = np.abs(new - lam[rows]) > 1e-13 * np.abs(new)
+        lam[rows] = new
+        if not np.any(moving):
             break
+        idx = np.flatnonzero(rows.reshape(-1))[moving.reshape(-1)]
+        flat_rows = np.zeros(rows.size, dtype=bool)
+        flat_rows[idx] = True
+        rows = flat_rows.reshape(shape)
     return R, X0, lam
 
 
