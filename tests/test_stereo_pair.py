@@ -80,3 +80,19 @@ def test_anaglyph_channels():
     b = np.full((2, 3, 3), 200, dtype=np.uint8)
     out = anaglyph(a, b)
     assert out[..., 0].max() == 10 and out[..., 1:].min() == 200 and b[0, 0, 0] == 200
+
+
+def test_point_layers_are_painted_far_to_near():
+    """One layer per palette colour, far layers first, so near points end up on top."""
+    from photogeom.sheets.stereo_pair import _binned_layers
+
+    rng = np.random.default_rng(3)
+    points = rng.uniform(-1, 1, (500, 3))
+    colours = rng.integers(0, 256, (500, 3)).astype(np.uint8)
+    depth = rng.uniform(1.0, 9.0, 500) + 4.0 * (colours[:, 0] // 64)  # red bins lie far
+    layers = _binned_layers(points, colours, 2.0, depth)
+    assert sum(len(p) for p, _, _ in layers) == 500 and len(layers) <= 64
+    row = {tuple(p): k for k, p in enumerate(points)}
+    means = [np.mean(depth[[row[tuple(q)] for q in pts]]) for pts, _, _ in layers]
+    assert np.all(np.diff(means) <= 0)  # metres, far to near
+    assert _binned_layers(points[:0], colours[:0], 2.0, depth[:0]) == []  # no points: no layer

@@ -31,7 +31,7 @@ from photogeom.core.intersection import intersect_cameras
 from photogeom.core.rotation import matrix_from_opk
 from photogeom.drawing import Drawing, Panel, Raster, Style, Table
 from photogeom.sheets.base import Parameter, ParamValue, Sheet
-from photogeom.sheets.viewing import LayerSpec, overview_panel, view_parameters
+from photogeom.sheets.viewing import LayerSpec, overview_panel, view_camera, view_parameters
 
 __all__ = [
     "BASELINE",
@@ -209,16 +209,22 @@ def _depth_colour(t: FloatArray) -> NDArray[np.uint8]:
     return (stops[i] * (1 - f) + stops[i + 1] * f).astype(np.uint8)
 
 
-def _binned_layers(points: FloatArray, colors: NDArray[np.uint8], size: float) -> list[LayerSpec]:
-    """One marker layer per colour of a 4-level-per-channel palette (at most 64 items)."""
+def _binned_layers(
+    points: FloatArray, colors: NDArray[np.uint8], size: float, depth: FloatArray
+) -> list[LayerSpec]:
+    """One marker layer per colour of a 4-level-per-channel palette (at most 64 items),
+    the layers far to near by their mean ``depth`` (a painter's order per colour: the
+    near motorcycle is not buried under the wall behind it)."""
     q = (colors.astype(np.intp) * 4) // 256  # 0..3 per channel
     code = q[:, 0] * 16 + q[:, 1] * 4 + q[:, 2]
     order = np.argsort(code, kind="stable")
     code_sorted = code[order]
     starts = np.flatnonzero(np.r_[True, code_sorted[1:] != code_sorted[:-1]])
     ends = np.r_[starts[1:], len(order)]
+    mean_depth = np.add.reduceat(depth[order], starts) / (ends - starts) if len(order) else []
     layers: list[LayerSpec] = []
-    for s, e in zip(starts, ends, strict=True):
+    for k in np.argsort(-np.asarray(mean_depth), kind="stable"):
+        s, e = int(starts[k]), int(ends[k])
         k = int(code_sorted[s])
         rgb = [round((c + 0.5) * 64) for c in (k // 16, (k // 4) % 4, k % 4)]
         style = Style(color="#{:02x}{:02x}{:02x}".format(*rgb), marker="circle", width=0.0,
@@ -249,7 +255,8 @@ def draw(params: Mapping[str, ParamValue]) -> Drawing:
         colors = _depth_colour(1.0 - (depth - lo) / max(hi - lo, 1e-9))
     else:
         colors = rec.colors[rec.ok]
-    layers = _binned_layers(pts, colors, 2.0)
+    view = view_camera(params, centre=CENTRE, size=SIZE)
+    layers = _binned_layers(pts, colors, 2.0, view.depth(pts))
     k = float(params["exaggeration"])
     has_error = any(e != 0.0 for e in rot)
     if has_error and k > 0.0:
