@@ -87,7 +87,7 @@ def test_noise_free_solution_is_the_truth(source: str, geometry: dict) -> None:
     # the read-out shows recovered == true for every quantity of the solution
     rows = rows_of(SHEET.draw(p))
     for key, (recovered, true) in rows.items():
-        if key.startswith(("distances", "width", "angle", "focal", "projection", "omega")):
+        if key.startswith(("distances", "width", "angle", "focal", "projection", "omega", "(C2")):
             assert recovered == true, key
 
 
@@ -193,6 +193,11 @@ def test_perpendicular_view_says_why_and_never_shows_nan(tilt: float) -> None:
     if tilt == 0.0:
         assert "not determinable" in focal[0]
         assert "perpendicular" in focal[0]
+    # the denominator of eq. (19): exactly 0 for the true photo at tilt 0, small near it
+    den = rows["(C2 - 1)(C4 - 1), the denominator of eq. (19)"]
+    if tilt == 0.0:
+        assert den[1] == "0.000e+00"
+    assert abs(float(den[1])) < 1e-3 and abs(float(den[0])) < 1e-3
     hist = d.panel("focal_histogram")
     labels = [it.text for it in hist.items if isinstance(it, Label)]
     assert any("stated sd" in t for t in labels)

@@ -160,6 +160,8 @@ class Solution:
     sigma: float
     result: OrientationResult
     focal_message: str
+    ratios: FloatArray
+    true_ratios: FloatArray
     distances_volumetric: FloatArray
     distances_vanishing: FloatArray
     rect_test: Any
@@ -262,7 +264,9 @@ def solve(params: Mapping[str, ParamValue]) -> Solution:
         )  # fmt: skip
     c = float(result.focal_length)
     h = image_vectors(observed, c)
-    d_vol = distances_from_ratios(distance_ratios_volumetric(h), h)  # eq. (4)
+    C = distance_ratios_volumetric(h)  # eq. (4): independent of c
+    C_true = distance_ratios_volumetric(image_vectors(scene.photo, scene.focal_length))
+    d_vol = distances_from_ratios(C, h)
     d_van = distances_from_ratios(distance_ratios_vanishing(h), h)  # eqs. (6)-(8)
     rect = rectangularity_test(observed, scene.focal_length, sigma=sig, alpha=ALPHA)  # eq. (20)
     key = tuple(float(params[k]) for k in _GEOMETRY)
@@ -274,7 +278,8 @@ def solve(params: Mapping[str, ParamValue]) -> Solution:
     )
     return Solution(
         scene=scene, observed=observed, source=source, sigma=sigma, result=result,
-        focal_message=focal_message, distances_volumetric=d_vol, distances_vanishing=d_van,
+        focal_message=focal_message, ratios=C, true_ratios=C_true,
+        distances_volumetric=d_vol, distances_vanishing=d_van,
         rect_test=rect, refined_mc=bool(params["mc_refine"]), stated_centre_cov=cov,
         stated_focal_sd=sd,
         stated_message=stated_message, mc_centres=centres, mc_focal=focal, mc_failed=failed,

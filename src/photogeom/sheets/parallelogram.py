@@ -360,6 +360,12 @@ def readout_rows(sol: Solution) -> tuple[tuple[str, str, str], ...]:
     else:
         rows.append((f"focal length, {eq}", _f(float(res.focal_length), 2) + " px",
                      _f(sc.focal_length, 2) + " px"))  # fmt: skip
+    if sol.source == "rectangle":
+        # eq. (19) at P1 divides by (C2 - 1)(C4 - 1): zero when the axis is perpendicular
+        den = (sol.ratios[1] - 1.0) * (sol.ratios[3] - 1.0)
+        den_true = (sol.true_ratios[1] - 1.0) * (sol.true_ratios[3] - 1.0)
+        rows.append(("(C2 - 1)(C4 - 1), the denominator of eq. (19)", f"{den:.3e}",
+                     f"{den_true + 0.0:.3e}"))  # fmt: skip
     t = sol.rect_test
     verdict = "accepted" if bool(t.accepted) else "rejected"
     rows.append((f"rectangularity test (eq. 20, c true, alpha {ALPHA:g})",
