@@ -485,7 +485,8 @@
   document.addEventListener("pointercancel", releaseButton);
   document.addEventListener("lostpointercapture", releaseButton, true);
 
-  /* Initialise when Dash renders (or re-renders) the page. */
-  new MutationObserver(function () { current(); }).observe(document.documentElement,
-    {childList: true, subtree: true});
+  /* Initialise when Dash renders (or re-renders) the page. Every handler checks too; a
+   * slow poll (not a MutationObserver, which would see every node Plotly.react touches)
+   * catches pages that appear without an event. */
+  window.setInterval(current, 200);
 })();
