@@ -156,9 +156,10 @@ def _x0_from_w(q: FloatArray, w: FloatArray) -> FloatArray:
 def _collinear(P: FloatArray) -> NDArray[np.bool_]:
     """Points (..., N, 3) on (or within 1e-10 relative of) one line, or coincident: the
     largest ``|(P_j - P_0) x (P_k - P_0)|`` is tiny against the largest ``|P_j - P_0|^2``."""
-    d = P - P[..., :1, :]
-    area = np.cross(d[..., :, None, :], d[..., None, :, :])
-    a2 = np.max(np.sum(area * area, axis=-1), axis=(-2, -1))
+    d = P[..., 1:, :] - P[..., :1, :]
+    i, j = np.triu_indices(d.shape[-2], 1)
+    area = np.cross(d[..., i, :], d[..., j, :])
+    a2 = np.max(np.sum(area * area, axis=-1), axis=-1)
     l2 = np.max(np.sum(d * d, axis=-1), axis=-1)
     return (a2 <= 1e-20 * l2 * l2) | (l2 <= 0)
 
