@@ -267,3 +267,20 @@ def test_uploads_bad_ones_refused_and_a_png_loaded(
     assert image and image.startswith("/api/photo/")
     page.screenshot(path=str(SHOTS / "photo_loaded.png"), full_page=True)
     assert page.console_errors == []
+
+
+@pytest.mark.browser
+def test_clicking_moves_the_nearest_corner(lab_server: Any, page: Any) -> None:
+    open_photo(page, lab_server.url)
+    before_table, before = table_text(page), corners_value(page)
+    # a click 30 screen px left of P4 (and clear of its circle) moves P4 there
+    box = page.locator(".shapelayer path").nth(3).bounding_box()
+    page.mouse.click(box["x"] - 30, box["y"] + box["height"] / 2)
+    wait_changed(page, "#pgp-table", before_table)
+    after = corners_value(page)
+    p4_before = [float(v) for v in before.split(";")[3].split()]
+    p4_after = [float(v) for v in after.split(";")[3].split()]
+    assert p4_after[0] < p4_before[0] - 5  # moved left
+    assert abs(p4_after[1] - p4_before[1]) < 5  # on the same row, within the click grid
+    assert after.split(";")[:3] == before.split(";")[:3]
+    assert page.console_errors == []

@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 import orjson
-from dash import Dash, Input, Output, State, ctx, dcc, html, no_update
+from dash import Dash, Input, Output, Patch, State, ctx, dcc, html, no_update
 from flask import Response
 from numpy.typing import NDArray
 from PIL import Image
@@ -81,6 +81,9 @@ def figure(photo: Photo, corners: Any) -> dict[str, Any]:
     w, h = photo.size
     r = max(5.0, 0.012 * max(w, h))
     ring = np.vstack([uv, uv[:1]])
+    step = max(2.0, max(w, h) / 200.0)  # the click grid: at most 200 cells a side
+    xs = np.arange(step / 2 - 0.5, w - 0.5, step)
+    ys = np.arange(step / 2 - 0.5, h - 0.5, step)
     shapes = [
         {
             "type": "circle",
@@ -98,6 +101,16 @@ def figure(photo: Photo, corners: Any) -> dict[str, Any]:
     ]
     return {
         "data": [
+            {  # invisible, only to turn a click on the photo into its (u, v)
+                "type": "heatmap",
+                "x": np.round(xs, 2).tolist(),
+                "y": np.round(ys, 2).tolist(),
+                "z": np.zeros((len(ys), len(xs)), dtype=np.int8).tolist(),
+                "opacity": 0.0,
+                "showscale": False,
+                "hoverinfo": "none",
+                "name": "click",
+            },
             {
                 "type": "scatter",
                 "x": ring[:, 0].tolist(),
@@ -283,7 +296,8 @@ def page() -> html.Div:
                     ),
                     html.P(
                         "Drag the red circles onto the corners of a rectangle in the photo "
-                        "(in cyclic order), or type them. van den Heuvel (1997): the focal "
+                        "(in cyclic order), click next to a corner to move it there, or type "
+                        "them. van den Heuvel (1997): the focal "
                         "length from rectangularity (eq. 19), the pose, the rectangularity "
                         "test (eq. 20) and the plane rectified to its true shape.",
                         className="pg-summary",
@@ -318,6 +332,17 @@ def page() -> html.Div:
 # --------------------------------------------------------------------------------------
 # callbacks
 # --------------------------------------------------------------------------------------
+def _clicked(click: dict[str, Any] | None, corners: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Move the corner nearest to a click on the photo (``clickData``) to it."""
+    out = corners.copy()
+    points = (click or {}).get("points") or []
+    if not points or "x" not in points[0] or "y" not in points[0]:
+        return out
+    p = np.array([float(points[0]["x"]), float(points[0]["y"])])
+    out[int(np.argmin(np.linalg.norm(out - p, axis=-1)))] = p
+    return out
+
+
 def _dragged(relayout: dict[str, Any] | None, corners: NDArray[np.float64]) -> NDArray[np.float64]:
     """Apply shape moves from ``relayoutData`` (``shapes[i].x0`` ...) to the corners."""
     out = corners.copy()
@@ -369,6 +394,7 @@ def register(app: Dash) -> None:
         Output("pgp-pp", "value"),
         Output("pgp-photo-name", "children"),
         Input("pgp-graph", "relayoutData"),
+        Input("pgp-graph", "clickData"),
         Input("pgp-upload", "contents"),
         Input("pgp-reset", "n_clicks"),
         Input("pgp-corners", "value"),
@@ -382,6 +408,7 @@ def register(app: Dash) -> None:
     )
     def _update(
         relayout: Any,
+        click: Any,
         contents: Any,
         _reset: Any,
         corner_text: Any,
@@ -395,6 +422,7 @@ def register(app: Dash) -> None:
         trigger = ctx.triggered_id
         state = dict(state or {})
         photo = PHOTOS.get(str(state.get("key", ""))) or default_photo()
+        shown = photo.key  # the photo in the figure before this update
         corners = np.asarray(state.get("corners", DEFAULT_CORNERS), dtype=float)
         focal_out: Any = no_update
         pp_out: Any = no_update
@@ -417,6 +445,8 @@ def register(app: Dash) -> None:
             focal_out, name_out = f"{MOTORCYCLE_FOCAL:g}", photo.name
             focal_text = focal_out
             pp_out = pp_text = format_principal_point(photo.principal_point)
+        elif trigger == "pgp-graph" and "pgp-graph.clickData" in ctx.triggered_prop_ids:
+            corners = _clicked(click, corners)
         elif trigger == "pgp-graph":
             corners = _dragged(relayout, corners)
         elif trigger == "pgp-corners":
@@ -449,7 +479,15 @@ def register(app: Dash) -> None:
             focal_length=focal,
             principal_point=pp,
         )
-        fig, table, src, msg = _views(photo, an)
+        full, table, src, msg = _views(photo, an)
+        fig: Any = full
+        if photo.key == shown and trigger != "pgp-reset":
+            # same photo: send only what moved (not the photo's click grid)
+            fig = Patch()
+            for i in (1, 2):
+                fig["data"][i]["x"] = full["data"][i]["x"]
+                fig["data"][i]["y"] = full["data"][i]["y"]
+            fig["layout"]["shapes"] = full["layout"]["shapes"]
         text = " ".join([*errors, msg]).strip()
         state = {
             "key": photo.key,
