@@ -9,7 +9,13 @@ from photogeom.core import DegenerateConfigurationError, InputError
 from photogeom.core.rotation import matrix_from_opk
 from photogeom.drawing import Points, Polyline
 from photogeom.sheets import get_sheet
-from photogeom.sheets.restitution import DEFAULT_ERRORS, hidden_errors, restitution_state
+from photogeom.sheets.restitution import (
+    DEFAULT_ERRORS,
+    gruber_points,
+    hidden_errors,
+    restitution_cameras,
+    restitution_state,
+)
 
 SHEET = get_sheet("restitution")
 
@@ -184,6 +190,16 @@ def test_bad_input():
         SHEET.draw({"err3_omega": 1.0})
     with pytest.raises(DegenerateConfigurationError, match="principal distance"):
         SHEET.draw({"cam1_c": 50.0, "err1_c": -60.0})
+    # the module's public helpers refuse bad values with one sentence, too
+    with pytest.raises(InputError, match="valid choices are dependent, independent"):
+        hidden_errors(1, "free", 540.0)
+    with pytest.raises(InputError, match="base_length: must be positive"):
+        hidden_errors(1, "dependent", -5.0)
+    cams = state().originals
+    with pytest.raises(InputError, match="height: contains NaN"):
+        gruber_points(*cams, float("nan"))
+    with pytest.raises(InputError, match="errors of camera 2: expected numbers"):
+        restitution_cameras(cams, {"err2_omega": "a lot"})
 
 
 def test_drawing_layout():

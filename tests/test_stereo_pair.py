@@ -96,3 +96,14 @@ def test_point_layers_are_painted_far_to_near():
     means = [np.mean(depth[[row[tuple(q)] for q in pts]]) for pts, _, _ in layers]
     assert np.all(np.diff(means) <= 0)  # metres, far to near
     assert _binned_layers(points[:0], colours[:0], 2.0, depth[:0]) == []  # no points: no layer
+
+
+def test_bad_input():
+    from photogeom.core import InputError
+
+    with pytest.raises(InputError, match="step: expected a positive integer"):
+        restitute(0, (0.0, 0.0, 0.0))
+    with pytest.raises(InputError, match="rotation_error: contains NaN"):
+        restitute(8, (0.0, float("nan"), 0.0))
+    with pytest.raises(InputError, match=r"one shape \(H, W, 3\)"):
+        anaglyph(np.zeros((2, 2, 3), np.uint8), np.zeros((3, 3, 3), np.uint8))

@@ -41,12 +41,14 @@ from photogeom.core.intersection import (
     simplified_unsuitability,
 )
 from photogeom.core.relative import (
+    PAIRS,
     PARAMETER_NAMES,
     RelativeOrientation,
     relative_orientation,
     y_parallaxes,
 )
 from photogeom.core.rotation import matrix_from_opk, opk_from_matrix
+from photogeom.core.validation import as_array, as_positive, check_choice
 from photogeom.drawing import Drawing, Panel, Style, Table
 from photogeom.scenes import Scene, get_scene
 from photogeom.sheets.base import Parameter, ParamValue, Sheet
@@ -126,6 +128,8 @@ def _frames(params: Mapping[str, ParamValue]) -> tuple[float, float]:
 def hidden_errors(seed: int, pair: str, base_length: float) -> dict[str, float]:
     """The exercise's hidden errors: parameter name (``err2_Y0`` ...) -> value, in the
     parameters' units (m, deg), for the five elements of the pair."""
+    check_choice(pair, "pair", PAIRS)
+    as_positive(base_length, "base_length")
     rng = np.random.default_rng(int(seed))
     names = {
         "dependent": ("err2_Y0", "err2_Z0", "err2_omega", "err2_phi", "err2_kappa"),
@@ -145,7 +149,9 @@ def restitution_cameras(
     """The originals with the errors ``err{i}_{element}`` added (m, deg, mm)."""
     out = []
     for i, cam in zip((1, 2), originals, strict=True):
-        e = {name: float(errors.get(f"err{i}_{name}", 0.0)) for name, *_ in ELEMENTS}
+        e = {name: errors.get(f"err{i}_{name}", 0.0) for name, *_ in ELEMENTS}
+        values = as_array(list(e.values()), f"errors of camera {i}", (len(ELEMENTS),))
+        e = dict(zip(e, (float(v) for v in values), strict=True))
         opk = opk_from_matrix(cam.rotation) + np.radians([e["omega"], e["phi"], e["kappa"]])
         c = float(cam.principal_distance) + e["c"]
         if c <= 0:
@@ -176,6 +182,7 @@ def gruber_points(cam1: FrameCamera, cam2: FrameCamera, height: float) -> FloatA
         1   2
         5   6
     """
+    height = float(as_array(height, "height"))
     X1, X2 = cam1.projection_centre, cam2.projection_centre
     b = X2[:2] - X1[:2]
     nb = float(np.hypot(*b))

@@ -27,8 +27,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from photogeom.core.camera import FrameCamera, pixel_to_photo
+from photogeom.core.errors import InputError
 from photogeom.core.intersection import intersect_cameras
 from photogeom.core.rotation import matrix_from_opk
+from photogeom.core.validation import as_array
 from photogeom.drawing import Drawing, Panel, Raster, Style, Table
 from photogeom.sheets.base import Parameter, ParamValue, Sheet
 from photogeom.sheets.viewing import LayerSpec, overview_panel, view_camera, view_parameters
@@ -94,8 +96,14 @@ def load() -> StereoData:
 def anaglyph(left: NDArray[np.uint8], right: NDArray[np.uint8]) -> NDArray[np.uint8]:
     """Red-cyan anaglyph (H, W, 3) uint8: red from the left image, green and blue from the
     right (red lens on the left eye)."""
-    out = np.array(right, dtype=np.uint8, copy=True)
-    out[..., 0] = left[..., 0]
+    a, b = np.asarray(left), np.asarray(right)
+    if a.ndim != 3 or a.shape[2] != 3 or a.shape != b.shape:
+        raise InputError(
+            f"left, right: expected two RGB images of one shape (H, W, 3), got {a.shape} and "
+            f"{b.shape}"
+        )
+    out = np.array(b, dtype=np.uint8, copy=True)
+    out[..., 0] = a[..., 0]
     return out
 
 
@@ -137,6 +145,9 @@ def restitute(step: int, rotation_error: tuple[float, float, float]) -> Restitut
     perpendicular imaged by the nominal (rectified, error-free) right camera: the row
     offset a viewer of the rectified pair would see between the two rays.
     """
+    if not (isinstance(step, int | np.integer) and step >= 1):
+        raise InputError(f"step: expected a positive integer (every n-th pixel), got {step!r}")
+    as_array(rotation_error, "rotation_error", (3,))
     data = load()
     H, W = data.disparity.shape
     v, u = np.mgrid[0:H:step, 0:W:step]
