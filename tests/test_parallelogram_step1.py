@@ -222,3 +222,16 @@ def test_bad_focal_length_and_behind_camera():
         model_points([1.0, 0.5, -0.2, 0.7], h)
     with pytest.raises(InputError, match="alpha"):
         rectangularity_test(GOOD, 100.0, alpha=1.5)
+
+
+def test_analytic_gradient_of_the_angle_matches_the_complex_step():
+    from photogeom.core.adjustment import complex_step_jacobian
+    from photogeom.core.parallelogram import _rect_condition, _rect_jacobian
+
+    rng = np.random.default_rng(9)
+    case = random_cases(rng, 500)
+    obs = (case.photo_points + rng.normal(0, 2.0, case.photo_points.shape)).reshape(-1, 8)
+    w_cs, B_cs = complex_step_jacobian(_rect_condition, obs, (case.focal_length,))
+    w, B = _rect_jacobian(obs, case.focal_length)
+    np.testing.assert_allclose(w, w_cs, rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(B, B_cs, rtol=1e-9, atol=1e-12 * np.abs(B_cs).max())

@@ -163,6 +163,7 @@ def adjust_conditions(
     alpha: float = 0.05,
     max_iterations: int = 200,
     tolerance: float = 1e-12,
+    jacobian: Callable[..., tuple[FloatArray, FloatArray]] | None = None,
 ) -> AdjustmentResult:
     """Minimum-norm corrections so that ``condition(observations + v, *params) == 0``.
 
@@ -180,6 +181,9 @@ def adjust_conditions(
     max_iterations : int
         The iteration converges linearly, faster the flatter the conditions are; each
         problem stops on its own.
+    jacobian : callable, optional
+        ``jacobian(x, *params) -> (value (..., r), B (..., r, n))`` analytically; by
+        default the complex step of ``condition``.
     tolerance : float
         A problem has converged when the largest change of its ``v`` relative to its
         largest ``|l|`` is below this.
@@ -192,7 +196,15 @@ def adjust_conditions(
     obs = as_array(observations, "observations", (None,))
     lead = obs.shape[:-1]
     ps = [np.broadcast_to(np.asarray(p, dtype=np.float64), lead) for p in params]
-    w0, B0 = complex_step_jacobian(condition, obs, ps)
+
+    def value_and_jacobian(
+        x: FloatArray, pars: Sequence[FloatArray]
+    ) -> tuple[FloatArray, FloatArray]:
+        if jacobian is not None:
+            return jacobian(x, *pars)
+        return complex_step_jacobian(condition, x, pars)
+
+    w0, B0 = value_and_jacobian(obs, ps)
     if w0.shape[-1] >= obs.shape[-1]:
         raise InputError(
             f"condition: {w0.shape[-1]} conditions on {obs.shape[-1]} observations; need fewer"
@@ -254,7 +266,7 @@ def adjust_conditions(
                 test=test,
                 iterations=it,
             )
-        g, B = complex_step_jacobian(condition, flat[active] + v[active], [p[active] for p in pf])
+        g, B = value_and_jacobian(flat[active] + v[active], [p[active] for p in pf])
         gnorm = np.linalg.norm(g, axis=-1)
     raise DegenerateConfigurationError(
         f"the condition adjustment did not converge in {max_iterations} iterations"

@@ -26,7 +26,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy import special
 
-from photogeom.core.adjustment import adjust_conditions, complex_step_jacobian
+from photogeom.core.adjustment import adjust_conditions
 from photogeom.core.errors import DegenerateConfigurationError, InputError
 from photogeom.core.validation import as_array, as_positive
 
@@ -355,6 +355,50 @@ def _cos_angle(xy: NDArray, c: NDArray) -> NDArray:
     return uv / np.sqrt(uu * vv)
 
 
+def _cos_angle_gradient(xy: FloatArray, c: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """cos of the angle at P1 and its gradient (..., 4, 2) w.r.t. the corners, analytically
+    (reverse mode through eqs. 4, 5 and 18; the tests check it against the complex step)."""
+    x = xy
+    D = []
+    for m in range(4):
+        a, b, e = (m + 1) % 4, (m + 2) % 4, (m + 3) % 4
+        D.append(
+            (x[..., b, 0] - x[..., a, 0]) * (x[..., e, 1] - x[..., a, 1])
+            - (x[..., e, 0] - x[..., a, 0]) * (x[..., b, 1] - x[..., a, 1])
+        )
+    C1, C3 = D[1] / D[0], D[3] / D[0]
+    u = C1[..., None] * x[..., 1, :] - x[..., 0, :]
+    v = C3[..., None] * x[..., 3, :] - x[..., 0, :]
+    du, dv = c * (C1 - 1.0), c * (C3 - 1.0)
+    uv = np.sum(u * v, axis=-1) + du * dv
+    uu = np.sum(u * u, axis=-1) + du * du
+    vv = np.sum(v * v, axis=-1) + dv * dv
+    s = 1.0 / np.sqrt(uu * vv)
+    cos = uv * s
+    g_uu, g_vv = -cos / (2 * uu), -cos / (2 * vv)
+    ub = s[..., None] * v + 2 * g_uu[..., None] * u
+    vb = s[..., None] * u + 2 * g_vv[..., None] * v
+    dub = s * dv + 2 * g_uu * du
+    dvb = s * du + 2 * g_vv * dv
+    grad = np.zeros_like(x)
+    grad[..., 1, :] += C1[..., None] * ub
+    grad[..., 3, :] += C3[..., None] * vb
+    grad[..., 0, :] -= ub + vb
+    Cb1 = np.sum(ub * x[..., 1, :], axis=-1) + c * dub
+    Cb3 = np.sum(vb * x[..., 3, :], axis=-1) + c * dvb
+    Db = {1: Cb1 / D[0], 3: Cb3 / D[0], 0: -(Cb1 * C1 + Cb3 * C3) / D[0]}
+    for m, dbar in Db.items():
+        a, b, e = (m + 1) % 4, (m + 2) % 4, (m + 3) % 4
+        xa, xb, xe = x[..., a, :], x[..., b, :], x[..., e, :]
+        grad[..., a, 0] += dbar * (xb[..., 1] - xe[..., 1])
+        grad[..., a, 1] += dbar * (xe[..., 0] - xb[..., 0])
+        grad[..., b, 0] += dbar * (xe[..., 1] - xa[..., 1])
+        grad[..., b, 1] -= dbar * (xe[..., 0] - xa[..., 0])
+        grad[..., e, 0] -= dbar * (xb[..., 1] - xa[..., 1])
+        grad[..., e, 1] += dbar * (xb[..., 0] - xa[..., 0])
+    return cos, grad
+
+
 def _ratio_sq(xy: NDArray, c: NDArray) -> NDArray:
     """Square of the width/height ratio from corners (..., 4, 2) and c; complex-safe."""
     C = _ratios_2d(xy)
@@ -490,13 +534,20 @@ def _rect_condition(obs: ComplexArray, c: FloatArray) -> ComplexArray:
     return _cos_angle(obs.reshape(*obs.shape[:-1], 4, 2), c)[..., None]
 
 
+def _rect_jacobian(obs: FloatArray, c: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Value (..., 1) and Jacobian (..., 1, 8) of :func:`_rect_condition`, analytically."""
+    cos, grad = _cos_angle_gradient(obs.reshape(*obs.shape[:-1], 4, 2), c)
+    return cos[..., None], grad.reshape(*obs.shape[:-1], 1, 8)
+
+
 def rectangularity_test(
     photo_points: ArrayLike, focal_length: ArrayLike, *, sigma: ArrayLike = 1.0, alpha: float = 0.05
 ) -> RectangularityTest:
     """Test the hypothesis that the parallelogram is a rectangle (eq. 20).
 
     The condition ``cos(alpha) = 0`` (eq. 18) is linearised in the eight photo coordinates
-    (exact complex-step derivatives), and ``sigma`` is propagated to the misclosure.
+    (analytic derivatives, checked against the complex step in the tests), and ``sigma`` is
+    propagated to the misclosure.
 
     Parameters
     ----------
@@ -517,7 +568,7 @@ def rectangularity_test(
     xy = np.broadcast_to(xy, (*shape, 4, 2))
     c = np.broadcast_to(c, shape)
     obs = xy.reshape(*shape, 8)
-    w, B = complex_step_jacobian(_rect_condition, obs, (c,))
+    w, B = _rect_jacobian(obs, c)
     w = w[..., 0]
     sig_w = np.broadcast_to(s, shape) * np.sqrt(np.sum(B[..., 0, :] ** 2, axis=-1))
     if np.any(sig_w <= 0):
@@ -546,6 +597,8 @@ def impose_rectangle(
     shape = np.broadcast_shapes(xy.shape[:-2], c.shape)
     xy = np.broadcast_to(xy, (*shape, 4, 2))
     c = np.broadcast_to(c, shape)
-    res = adjust_conditions(xy.reshape(*shape, 8), _rect_condition, params=(c,), sigma=sigma)
+    res = adjust_conditions(
+        xy.reshape(*shape, 8), _rect_condition, params=(c,), sigma=sigma, jacobian=_rect_jacobian
+    )
     adjusted = res.adjusted.reshape(*shape, 4, 2)
     return adjusted, adjusted - xy
