@@ -184,3 +184,17 @@ def test_grid_transform_read_out_marks_unused_and_coupled_parameters():
     assert all(rows[f"a{i}"] == "unused" for i in (3, 7, 8, 9))
     rows = _read_out(sheet, {"transform": "projective"})
     assert rows["a3"] == rows["a7"] == "unused" and rows["a8"] != "unused"
+
+
+def test_mapped_refuses_bad_points():
+    from photogeom.core.errors import InputError
+    from photogeom.sheets.grid_transform import mapped
+
+    t = transform_from_params(get_sheet("grid_transform").defaults(), "projective")
+    with pytest.raises(InputError, match=r"points: expected shape \(N, 2\)"):
+        mapped(t, np.zeros((2, 3, 2)))
+    with pytest.raises(InputError, match="NaN"):
+        mapped(t, [[np.nan, 0.0]])
+    # beyond the projective horizon (1 + a8 c + a9 r <= 0): NaN by design, not an error
+    t = transform_from_params(get_sheet("grid_transform").resolve({"a8": -0.2}), "projective")
+    assert np.isnan(mapped(t, [[10.0, 0.0]])).all() and np.isfinite(mapped(t, [[1.0, 0.0]])).all()

@@ -24,10 +24,11 @@ from collections.abc import Mapping
 from functools import cache
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
-from photogeom.core.errors import DegenerateConfigurationError
+from photogeom.core.errors import DegenerateConfigurationError, InputError
 from photogeom.core.transform2d import TRANSFORMS, PlaneTransform, transform_class
+from photogeom.core.validation import as_array
 from photogeom.drawing import Drawing, Label, Panel, Points, Polyline, Style, Table
 from photogeom.sheets.base import Parameter, ParamValue, Sheet
 
@@ -102,9 +103,12 @@ def _outline(t: PlaneTransform, size: int) -> FloatArray:
     return mapped(t, ring)
 
 
-def mapped(t: PlaneTransform, points: FloatArray) -> FloatArray:
+def mapped(t: PlaneTransform, points: ArrayLike) -> FloatArray:
     """``t(points)``, with NaN for input points on or beyond the line that a projective
     transformation sends to infinity (1 + a8 c + a9 r <= 0: the "horizon")."""
+    points = as_array(points, "points", (None, 2))
+    if points.ndim != 2:
+        raise InputError(f"points: expected shape (N, 2), got {points.shape}")
     a = t.coefficients
     w = 1.0 + a[8] * points[:, 0] + a[9] * points[:, 1]
     ok = w > 1e-9
