@@ -95,6 +95,13 @@ class ConditionTest:
 
 def _solve_normal(B: FloatArray, rhs: FloatArray) -> FloatArray:
     """``B^T (B B^T)^-1 rhs`` for B (..., r, n), rhs (..., r); raises if B B^T is singular."""
+    if B.shape[-2] == 1:  # one condition: B B^T is the squared norm of the gradient
+        n2 = np.sum(B[..., 0, :] ** 2, axis=-1)
+        if np.any(~(n2 > 0) | ~np.isfinite(n2)):
+            raise DegenerateConfigurationError(
+                "the condition equation is insensitive to the observations"
+            )
+        return B[..., 0, :] * (rhs[..., 0] / n2)[..., None]
     N = B @ np.swapaxes(B, -1, -2)
     cond = np.linalg.cond(N)
     if np.any(~np.isfinite(cond) | (cond > 1e14)):
