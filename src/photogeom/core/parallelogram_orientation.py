@@ -247,6 +247,7 @@ def cayley_similarity(
     R = np.zeros((*shape, 3, 3))
     X0 = np.zeros((*shape, 3))
     rows: NDArray[np.bool_] = np.ones(shape, dtype=bool)  # problems whose scale still changes
+    before = np.full(shape, np.nan)  # the scale of the previous iteration (Aitken's history)
     for _ in range(max_iterations):
         q, w = _cayley_once(lam[rows][..., None, None] * XmP[rows], X[rows])
         R[rows] = matrix_from_cayley(q) @ _PRE_ROTATIONS[k[rows]]  # eq. (24)
@@ -257,7 +258,17 @@ def cayley_similarity(
         new = np.sum(b[rows] * _apply(R[rows], a[rows]), axis=(-2, -1)) / np.sum(
             a[rows] * a[rows], axis=(-2, -1)
         )
-        moving = np.abs(new - lam[rows]) > 1e-13 * np.abs(new)
+        # The iteration converges linearly; Aitken's delta-squared extrapolation of three
+        # successive scales (where they converge monotonically) jumps to the limit.
+        prev, old = before[rows], lam[rows]
+        ratio = (new - old) / np.where(old != prev, old - prev, np.nan)
+        jump = np.isfinite(ratio) & (ratio > 0) & (ratio < 0.95)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            extrapolated = new - (new - old) ** 2 / (new - 2 * old + prev)
+        jump &= np.isfinite(extrapolated) & (extrapolated > 0)
+        new = np.where(jump, extrapolated, new)
+        before[rows] = np.where(jump, np.nan, old)
+        moving = np.abs(new - old) > 1e-13 * np.abs(new)
         lam[rows] = new
         if not np.any(moving):
             break
