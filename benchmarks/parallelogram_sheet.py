@@ -63,8 +63,8 @@ def sheet_frames() -> None:
         ("azimuth moving (stated covariance recomputed)", "cam_azimuth", azimuths),
         ("sigma moving (stated covariance cached)", "sigma", sigmas),
     ):
-        line(f"sheet draw, {label}", 1e3 * best(moving(name, values, False), 9), 20.0)
-        line(f"sheet draw + frame JSON, {label}", 1e3 * best(moving(name, values, True), 9), 20.0)
+        line(f"sheet draw, {label}", 1e3 * best(moving(name, values, False), 25), 20.0)
+        line(f"sheet draw + frame JSON, {label}", 1e3 * best(moving(name, values, True), 25), 20.0)
 
 
 def monte_carlo_vs_opencv() -> None:
