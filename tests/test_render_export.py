@@ -177,3 +177,104 @@ def test_movie_input_errors(tmp_path):
     with pytest.raises(InputError, match="fps"):
         write_movie(sheet, "view_kappa", 0, 10, 2, tmp_path / "a.gif", fps=0.0)
     assert sweep_values(sheet, "view_kappa", 170.0, 190.0, 3) == [170.0, -180.0, -170.0]
+
+
+# --- slide layout: tables fit, nothing overlaps, photos without a grid -------------------
+
+
+def _drawn(drawing: Drawing):
+    """The figure of a drawing after one full Agg draw, with its renderer."""
+    from photogeom.render._mpl_table import TableBlock
+
+    fig = figure(drawing)
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()  # type: ignore[attr-defined]
+    blocks = [a for ax in fig.axes for a in ax.artists if isinstance(a, TableBlock)]
+    return fig, renderer, blocks
+
+
+def _overlap(a, b, tol=1.0) -> bool:
+    """Boxes overlap by more than ``tol`` display pixels in both directions."""
+    return min(a.x1, b.x1) - max(a.x0, b.x0) > tol and min(a.y1, b.y1) - max(a.y0, b.y0) > tol
+
+
+WIDE = Table(
+    ("quantity", "recovered value", "true value"),
+    tuple(
+        (f"a long quantity name number {k} (eq. {k + 3})", "0.86192, 1.03273, 1.15048", "ok")
+        for k in range(12)
+    ),
+)
+
+
+@pytest.mark.parametrize(
+    "drawing",
+    [
+        pytest.param(lambda: get_sheet("restitution").draw(), id="restitution"),
+        pytest.param(lambda: get_sheet("pushbroom").draw(), id="pushbroom"),
+        pytest.param(
+            lambda: Drawing(
+                "Wide", (Panel("p", "Plot", "plot", ()), Panel("r", "R", "readout", (WIDE,)))
+            ),
+            id="wide-table",
+        ),
+    ],
+)
+def test_table_text_stays_in_its_cell_and_the_cell_in_its_panel(drawing):
+    _fig, renderer, blocks = _drawn(drawing())
+    assert blocks and all(b.cells for b in blocks)
+    for block in blocks:
+        panel = block.axes.get_window_extent(renderer)
+        for text, cell in block.cells:
+            box = text.get_window_extent(renderer)
+            # 1 px of slack at 100 dpi (0.25 mm) for anti-aliasing and rounding
+            assert box.x0 >= cell.x0 - 1 and box.x1 <= cell.x1 + 1, text.get_text()
+            assert box.y0 >= cell.y0 - 1 and box.y1 <= cell.y1 + 1, text.get_text()
+            assert cell.x0 >= panel.x0 - 1 and cell.x1 <= panel.x1 + 1
+            assert cell.y0 >= panel.y0 - 1 and cell.y1 <= panel.y1 + 1
+        assert block.font >= 7.0
+
+
+def test_a_wide_table_wraps_its_cells_rather_than_cutting_them():
+    _, _, (block,) = _drawn(
+        Drawing("Wide", (Panel("p", "Plot", "plot", ()), Panel("r", "R", "readout", (WIDE,))))
+    )
+    texts = [t.get_text() for t, _ in block.cells]
+    assert any("\n" in t for t in texts)  # wrapped at spaces
+    words = " ".join(t.replace("\n", " ") for t in texts).split()
+    assert words.count("(eq.") == 12 and "1.15048" in words  # every word still there
+    assert block.font >= 9.0  # wrapped before it would shrink below 9 points
+
+
+@pytest.mark.parametrize("name", ["parallelogram", "grid_transform"])
+def test_caption_titles_and_axis_labels_do_not_overlap(name):
+    fig, renderer, _ = _drawn(get_sheet(name).draw())
+    caption = fig.texts[-1].get_window_extent(renderer)
+    for ax in fig.axes:
+        tight = ax.get_tightbbox(renderer)  # axes with ticks, tick labels, labels, title
+        assert not _overlap(tight, caption), ax.get_title()
+    titles = [ax.title.get_window_extent(renderer) for ax in fig.axes if ax.get_title()]
+    for k, a in enumerate(titles):
+        assert all(not _overlap(a, b) for b in titles[k + 1 :])
+    width = fig.bbox.width
+    for ax in fig.axes:  # y labels and tick labels stay on the page
+        tight = ax.get_tightbbox(renderer)
+        assert tight.x0 >= 0 and tight.x1 <= width + 1
+
+
+def test_photos_get_no_grid_but_plots_do():
+    fig, _, _ = _drawn(every_item_drawing())
+    plot, raster, _ = fig.axes
+    assert any(g.get_visible() for g in plot.get_xgridlines())
+    assert not any(g.get_visible() for g in raster.get_xgridlines() + raster.get_ygridlines())
+
+
+def test_closed_polylines_are_filled():
+    square = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0], [0.0, 0.0]])
+    drawing = Drawing(
+        "Fill",
+        (Panel("m", "Map", "map", (Polyline(square, Style(fill="rgba(255,0,0,0.5)")),)),),
+    )
+    (ax,) = figure(drawing).axes
+    (coll,) = ax.collections
+    assert coll.get_facecolor()[0] == pytest.approx([1.0, 0.0, 0.0, 0.5])

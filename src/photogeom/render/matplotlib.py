@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import math
 import re
-import textwrap
 from pathlib import Path
 from typing import Any
 
@@ -25,13 +24,15 @@ import matplotlib
 import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.collections import PolyCollection
 from matplotlib.figure import Figure
 from matplotlib.gridspec import GridSpec, SubplotSpec
-from matplotlib.transforms import Bbox
+from matplotlib.layout_engine import ConstrainedLayoutEngine
 from numpy.typing import NDArray
 
 from photogeom.core.errors import InputError
 from photogeom.drawing import Drawing, Label, Panel, Points, Polyline, Raster, Style, Table
+from photogeom.render._mpl_table import FONT_FAMILY, TableBlock, block_size, wrap
 
 __all__ = ["FORMATS", "SLIDE_SIZE", "figure", "save", "to_rgb"]
 
@@ -42,9 +43,9 @@ SLIDE_SIZE = (16 * 7.5 / 9, 7.5)
 _DASH = {"solid": "-", "dash": "--", "dot": ":", "dashdot": "-."}
 _MARKER = {"circle": "o", "square": "s", "cross": "+", "x": "x", "diamond": "D", "triangle-up": "^"}
 _RC: Any = {
-    "font.family": "DejaVu Sans",
+    "font.family": FONT_FAMILY,
     "font.size": 12.0,
-    "axes.titlesize": 14.0,
+    "axes.titlesize": 13.0,
     "axes.labelsize": 12.0,
     "xtick.labelsize": 10.0,
     "ytick.labelsize": 10.0,
@@ -65,46 +66,118 @@ def _color(css: str) -> Any:
     return (*rgb, parts[3] if len(parts) > 3 else 1.0)
 
 
-def _layout(fig: Figure, panels: tuple[Panel, ...], top: float, bottom: float) -> list[Axes]:
-    """One Axes per panel, in the order of ``panels``."""
-    pictures = [i for i, p in enumerate(panels) if p.kind != "readout"]
-    readouts = [i for i, p in enumerate(panels) if p.kind == "readout"]
+_TITLE_FONT = 13.0  # panel titles, points
+_CAPTION_FONT = 11.0
+_TABLE_FONT = 12.0  # largest read-out font, points
+_MARGIN = 0.25  # figure margin, inches
+
+
+def _tables(panel: Panel) -> tuple[Table, ...]:
+    return tuple(it for it in panel.items if isinstance(it, Table))
+
+
+def _is_readout(panel: Panel) -> bool:
+    items = panel.items
+    return panel.kind == "readout" or (bool(items) and all(isinstance(it, Table) for it in items))
+
+
+def _layout(
+    fig: Figure, panels: tuple[Panel, ...], width: float, height: float
+) -> tuple[list[Axes], list[float]]:
+    """One Axes per panel, in the order of ``panels``, and each panel's width in inches.
+
+    ``width`` x ``height`` (inches) is the area the panels share. Read-out columns are as
+    wide as their tables need at the largest table font (between a fifth and two fifths of
+    the width); a read-out beside other pictures gets the height its rows need.
+    """
+    pictures = [i for i, p in enumerate(panels) if not _is_readout(p)]
+    readouts = [i for i, p in enumerate(panels) if _is_readout(p)]
+    need = {i: block_size(_tables(panels[i]), _TABLE_FONT) for i in readouts}
+    table_w = max((need[i][0] for i in readouts), default=0.0) + 0.1
     specs: dict[int, SubplotSpec] = {}
-    gs_kw = {
-        "left": 0.03,
-        "right": 0.98,
-        "top": top,
-        "bottom": bottom,
-        "wspace": 0.12,
-        "hspace": 0.55,
-    }
-    has_overview = bool(pictures) and panels[pictures[0]].kind == "overview"
-    if has_overview:
+    widths: dict[int, float] = {}
+    if pictures and panels[pictures[0]].kind == "overview":
         side = pictures[1:] + readouts
         if not side:
-            specs[pictures[0]] = GridSpec(1, 1, figure=fig, **gs_kw)[0, 0]
+            specs[pictures[0]] = GridSpec(1, 1, figure=fig)[0, 0]
+            widths[pictures[0]] = width
         else:
-            ratios = [0.6 if panels[i].kind == "readout" else 1.0 for i in side]
-            gs = GridSpec(
-                len(side), 2, figure=fig, width_ratios=[3, 2], height_ratios=ratios, **gs_kw
-            )
-            specs[pictures[0]] = gs[:, 0]
-            for row, i in enumerate(side):
-                specs[i] = gs[row, 1]
+            _overview_layout(fig, panels, pictures[0], side, need, width, height, specs, widths)
     else:
         n = max(len(pictures), 1)
         cols = n if n <= 3 else math.ceil(math.sqrt(n))
         rows = math.ceil(n / cols)
-        extra = 1 if readouts else 0
-        widths = [1.0] * cols + ([0.6] if extra else [])
-        gs = GridSpec(
-            max(rows, len(readouts), 1), cols + extra, figure=fig, width_ratios=widths, **gs_kw
-        )
+        side_w = min(max(table_w, 0.2 * width), 0.4 * width) if readouts else 0.0
+        pic_w = (width - side_w) / cols
+        ratios = [1.0] * cols + ([side_w / pic_w] if readouts else [])
+        n_rows = max(rows, len(readouts), 1)
+        gs = GridSpec(n_rows, len(ratios), figure=fig, width_ratios=ratios)
         for k, i in enumerate(pictures):
             specs[i] = gs[k // cols, k % cols]
+            widths[i] = pic_w
         for row, i in enumerate(readouts):
-            specs[i] = gs[row, cols]
-    return [fig.add_subplot(specs[i]) for i in range(len(panels))]
+            specs[i] = gs[:, cols] if len(readouts) == 1 else gs[row, cols]
+            widths[i] = side_w
+    axes = [fig.add_subplot(specs[i]) for i in range(len(panels))]
+    return axes, [widths[i] for i in range(len(panels))]
+
+
+_TITLE_H = 0.35  # a panel title, inches
+_AXIS_H = 0.55  # tick labels and axis title under a framed picture, inches
+_MIN_PIC = 0.9  # smallest picture height beside a read-out, inches
+
+
+def _overview_layout(
+    fig: Figure,
+    panels: tuple[Panel, ...],
+    overview: int,
+    side: list[int],
+    need: dict[int, tuple[float, float]],
+    width: float,
+    height: float,
+    specs: dict[int, SubplotSpec],
+    widths: dict[int, float],
+) -> None:
+    """The overview on the left, the other pictures and the read-outs beside it.
+
+    The read-outs share the pictures' column when their rows fit there at 8 points or more
+    with every picture at least ``_MIN_PIC`` high; otherwise they get a third column. The
+    grid's height ratios are those of the axes without their titles and tick labels (as
+    constrained layout keeps them).
+    """
+    readouts = [i for i in side if i in need]
+    pics = [i for i in side if i not in need]
+    table_w = max((need[i][0] for i in readouts), default=0.0) + 0.1
+    margins = {i: _TITLE_H + (_AXIS_H if panels[i].frame and i not in need else 0.0) for i in side}
+    rows_h = sum(need[i][1] for i in readouts) / _TABLE_FONT  # inches per point of font
+    inner = height - sum(margins.values())
+    if readouts and pics and inner - 8.0 * rows_h < len(pics) * _MIN_PIC:
+        third = min(max(table_w * 10.0 / _TABLE_FONT / width, 0.22), 0.35)
+        gs = GridSpec(len(pics), 3, figure=fig, width_ratios=[0.68 - third, 0.32, third])
+        specs[overview], widths[overview] = gs[:, 0], (0.68 - third) * width
+        for row, i in enumerate(pics):
+            specs[i], widths[i] = gs[row, 1], 0.32 * width
+        column = gs[:, 2].subgridspec(len(readouts), 1) if len(readouts) > 1 else None
+        for row, i in enumerate(readouts):
+            specs[i] = column[row, 0] if column is not None else gs[:, 2]
+            widths[i] = third * width
+        return
+    frac = 0.4 if not readouts else min(max(table_w / width, 0.4), 0.5)
+    # read-out font: 12 points while each picture keeps 2 inches, else down to 10, and
+    # below 10 (to 8) only as far as needed to keep the pictures _MIN_PIC high
+    font = min(max((inner - len(pics) * 2.0) / max(rows_h, 1e-9), 10.0), _TABLE_FONT)
+    if inner - font * rows_h < len(pics) * _MIN_PIC:
+        font = max((inner - len(pics) * _MIN_PIC) / max(rows_h, 1e-9), 8.0)
+    fixed = {i: need[i][1] * font / _TABLE_FONT for i in readouts}
+    free = inner - sum(fixed.values())
+    pic_h = max(free / len(pics), _MIN_PIC) if pics else 0.0
+    ratios = [fixed.get(i, pic_h) for i in side]
+    if not pics:  # read-outs only: they share the column's height
+        ratios = [max(r, inner / len(side)) for r in ratios]
+    gs = GridSpec(len(side), 2, figure=fig, width_ratios=[1 - frac, frac], height_ratios=ratios)
+    specs[overview], widths[overview] = gs[:, 0], (1 - frac) * width
+    for row, i in enumerate(side):
+        specs[i], widths[i] = gs[row, 1], frac * width
 
 
 def _line_kw(style: Style) -> dict[str, Any]:
@@ -116,31 +189,29 @@ def _line_kw(style: Style) -> dict[str, Any]:
     }
 
 
-def _draw_table(ax: Axes, table: Table, bbox: tuple[float, float, float, float]) -> None:
-    cells = [list(r) for r in table.rows] or [[""] * len(table.columns)]
-    t = ax.table(
-        cellText=cells,
-        colLabels=list(table.columns),
-        bbox=Bbox.from_bounds(*bbox),
-        cellLoc="left",
-        colLoc="left",
-    )
-    t.auto_set_font_size(False)
-    t.set_fontsize(10.5)
-    t.auto_set_column_width(list(range(len(table.columns))))
-    for (row, _), cell in t.get_celld().items():
-        cell.set_edgecolor("#cccccc")
-        if row == 0:
-            cell.set_text_props(weight="bold")
-            cell.set_facecolor("#f0f0f0")
+def _fill(ax: Axes, item: Polyline) -> None:
+    """Fill each NaN-separated part of a closed polyline with its style's fill colour."""
+    pts = item.points
+    gaps = np.flatnonzero(~np.isfinite(pts).all(axis=1))
+    parts = [p for p in np.split(pts, gaps) if len(p)]
+    polys = [p[np.isfinite(p).all(axis=1)] for p in parts]
+    polys = [p for p in polys if len(p) >= 3]
+    if polys:
+        ax.add_collection(
+            PolyCollection(polys, facecolors=[_color(item.style.fill or "none")], edgecolors="none")
+        )
 
 
-def _draw_panel(ax: Axes, panel: Panel) -> None:
+def _draw_panel(ax: Axes, panel: Panel, width_in: float) -> None:
     ax.set_facecolor(_color(panel.background))
-    ax.set_title(panel.title, loc="left")
-    tables = [it for it in panel.items if isinstance(it, Table)]
+    title = "\n".join(wrap(panel.title, max(width_in - 0.2, 1.0) * 72.0, _TITLE_FONT))
+    ax.set_title(title, loc="left", fontsize=_TITLE_FONT)
+    tables = _tables(panel)
+    has_raster = False
     for item in panel.items:
         if isinstance(item, Polyline):
+            if item.style.fill:
+                _fill(ax, item)
             ax.plot(
                 item.points[:, 0],
                 item.points[:, 1],
@@ -169,42 +240,46 @@ def _draw_panel(ax: Axes, panel: Panel) -> None:
                 color=_color(item.style.color),
                 fontsize=item.style.size,
                 alpha=item.style.opacity,
+                clip_on=True,  # as in the browser: a label outside the picture is not shown
             )
         elif isinstance(item, Raster):
+            has_raster = True
             ax.imshow(
                 item.image,
                 extent=item.extent,
                 origin="upper",
                 alpha=item.opacity,
                 cmap="gray" if item.image.ndim == 2 else None,
+                vmin=0,
+                vmax=255,
                 interpolation="nearest",
                 aspect="auto",
             )
-    if panel.kind == "readout" or (tables and len(tables) == len(panel.items)):
+    if _is_readout(panel):
         ax.set_axis_off()
-        fig = ax.get_figure(root=True)
-        assert fig is not None
-        height_in = ax.get_position().height * fig.get_size_inches()[1]
-        top = 1.0
-        for table in tables:  # stacked from the top, rows about 0.3 inch high
-            h = min(top, 0.3 * (len(table.rows) + 1) / max(height_in, 1e-3))
-            _draw_table(ax, table, (0.0, top - h, 1.0, h))
-            top -= h + 0.05
+        ax.add_artist(TableBlock(tables, (0.0, 0.0, 1.0, 1.0), max_font=_TABLE_FONT, stretch=True))
         return
-    for k, table in enumerate(tables):  # a small read-out inside a picture
-        _draw_table(ax, table, (0.6, 0.02 + 0.3 * k, 0.39, 0.28))
+    if tables:  # a small read-out in the lower right corner of a picture
+        ax.add_artist(
+            TableBlock(
+                tables, (0.5, 0.02, 0.48, 0.45), max_font=10.0, stretch=False, anchor="bottom-right"
+            )
+        )
     if panel.x_range is not None:
         ax.set_xlim(*panel.x_range)
     if panel.y_range is not None:
         ax.set_ylim(*panel.y_range)
     if panel.equal_aspect:
         fixed = panel.x_range is not None and panel.y_range is not None
-        ax.set_aspect("equal", adjustable="box" if fixed else "datalim")
+        ax.set_aspect("equal", adjustable="box" if fixed or has_raster else "datalim")
     if panel.frame:
         ax.set_xlabel(panel.x_label)
         ax.set_ylabel(panel.y_label)
-        ax.grid(True, color="#e6e6e6", linewidth=0.6)
-        ax.set_axisbelow(True)
+        if not has_raster:  # no grid over a photo
+            ax.grid(True, color="#e6e6e6", linewidth=0.6)
+            ax.set_axisbelow(True)
+        for side in ("top", "right"):
+            ax.spines[side].set_color("#999999")
     else:
         ax.set_xticks([])
         ax.set_yticks([])
@@ -230,35 +305,85 @@ def figure(
         Dots per inch for raster output.
     caption : bool
         Print the drawing's caption, wrapped, under the panels.
+
+    Returns
+    -------
+    Figure
+        Constrained layout inside the band between the title and the caption, so tick
+        labels, axis titles and the caption never overlap.
     """
     if not isinstance(drawing, Drawing):
         raise InputError(f"drawing: expected a Drawing, got {type(drawing).__name__}")
     w, h = (float(v) for v in size)
     if not (w > 0 and h > 0 and math.isfinite(w) and math.isfinite(h)):
         raise InputError(f"size: expected positive width and height in inches, got {size!r}")
+    if not (math.isfinite(dpi) and dpi > 0):
+        raise InputError(f"dpi: expected a positive number of dots per inch, got {dpi!r}")
     with matplotlib.rc_context(_RC):
-        fig = Figure(figsize=(w, h), dpi=dpi, facecolor="white")
+        fig = Figure(figsize=(w, h), dpi=dpi, facecolor="white", layout="constrained")
         FigureCanvasAgg(fig)
-        fig.suptitle(drawing.title, x=0.03, ha="left", fontsize=18, fontweight="bold")
-        text = drawing.caption if caption else ""
-        lines = textwrap.wrap(text, width=max(40, int(w * 11.5))) if text else []
-        line_h = 0.22 / h  # about 16 points of 12-point text, as a fraction of the height
-        bottom = 0.06 + len(lines) * line_h
+        text_w = (w - 2 * _MARGIN) * 72.0
+        title = wrap(drawing.title, text_w, 18.0, bold=True)[:2]
+        fig.text(
+            _MARGIN / w,
+            1.0 - 0.15 / h,
+            "\n".join(title),
+            ha="left",
+            va="top",
+            fontsize=18,
+            fontweight="bold",
+        )
+        top_in = 0.15 + len(title) * 18 * 1.25 / 72 + 0.1
+        lines = wrap(drawing.caption, text_w, _CAPTION_FONT) if caption and drawing.caption else []
+        line_in = _CAPTION_FONT * 1.35 / 72.0
+        bottom_in = 0.12 + len(lines) * line_in + (0.12 if lines else 0.0)
         if lines:
             fig.text(
-                0.03,
-                0.02,
+                _MARGIN / w,
+                0.12 / h,
                 "\n".join(lines),
                 ha="left",
                 va="bottom",
-                fontsize=11,
+                fontsize=_CAPTION_FONT,
                 color="#333333",
                 linespacing=1.35,
             )
-        axes = _layout(fig, drawing.panels, top=1.0 - 0.75 / h, bottom=bottom)
-        for ax, panel in zip(axes, drawing.panels, strict=True):
-            _draw_panel(ax, panel)
+        bottom_in = min(bottom_in, 0.45 * h)
+        engine = fig.get_layout_engine()
+        assert isinstance(engine, ConstrainedLayoutEngine)
+        engine.set(
+            rect=(
+                _MARGIN / w * 0.5,
+                bottom_in / h,
+                1.0 - _MARGIN / w,
+                1.0 - top_in / h - bottom_in / h,
+            ),
+            w_pad=0.04,
+            h_pad=0.04,
+            wspace=0.03,
+            hspace=0.04,
+        )
+        axes, widths = _layout(fig, drawing.panels, w - 2 * _MARGIN, h - top_in - bottom_in)
+        for ax, panel, width_in in zip(axes, drawing.panels, widths, strict=True):
+            _draw_panel(ax, panel, width_in)
+        _rewrap_titles(fig, axes, drawing.panels)
     return fig
+
+
+def _rewrap_titles(fig: Figure, axes: list[Axes], panels: tuple[Panel, ...]) -> None:
+    """Wrap each panel title to the width its axes has after layout and aspect.
+
+    An equal-aspect picture is often narrower than its grid cell, and a left-aligned title
+    longer than the picture would run into its neighbour.
+    """
+    fig.draw_without_rendering()
+    fig_w = fig.get_size_inches()[0]
+    for ax, panel in zip(axes, panels, strict=True):
+        box = ax.get_position(original=False)
+        room = box.width * fig_w * 72.0  # points
+        room = max(room, 2.5 * 72.0)  # a narrow picture's title may overhang it a little
+        lines = wrap(panel.title, room, _TITLE_FONT)
+        ax.set_title("\n".join(lines), loc="left", fontsize=_TITLE_FONT)
 
 
 def save(
