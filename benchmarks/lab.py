@@ -8,8 +8,11 @@
    Playwright. Q is held on the sheet's default parameter for 2 s: redraws per second
    (goal >= 20). Q is tapped 8 times: median key-to-redraw latency, from the keydown to
    the resolved ``Plotly.react`` promise (``performance.now()`` marks in assets/lab.js;
-   goal <= 50 ms). The peer is ``Plotly.react`` alone on the same payloads in the same
-   page (no request, no compute): the floor of any redraw path.
+   goal <= 50 ms). Two peers in the same page: ``Plotly.react`` alone on the same
+   payloads (no request, no compute: the floor of any redraw path), and the plain Dash
+   route — a callback that returns the figure to ``dcc.Graph`` (``set_props`` on a Store,
+   one request in flight, timed to ``plotly_afterplot``), the path DESIGN.md measured at
+   about 14 redraws a second.
 
 Runs in a few minutes; prints PASS/MISS beside each goal. Usage: python benchmarks/lab.py
 [SHEET ...]
@@ -100,25 +103,64 @@ REACT_ONLY = """async (n) => {
 }"""
 
 
+DASH_PEER = """async (n) => {
+  const gd = document.querySelector('#pg-graph .js-plotly-plot');
+  const S = window.pgLab, name = S.selected, p = S.params[name];
+  const numeric = p.kind === 'float' || p.kind === 'int';
+  const times = [];
+  for (let i = 0; i < n; i++) {
+    const values = Object.assign({}, S.values);
+    if (numeric) { values[name] = S.values[name] + (i % 2 ? 0 : 1) * S.inc[name]; }
+    else if (p.kind === 'bool') { values[name] = i % 2 ? S.values[name] : !S.values[name]; }
+    const t0 = performance.now();
+    const drawn = new Promise((resolve, reject) => {
+      const timer = setTimeout(() => reject(new Error('no redraw in 20 s')), 20000);
+      gd.once('plotly_afterplot', () => { clearTimeout(timer); resolve(); });
+    });
+    window.dash_clientside.set_props('bench-tick', {data: {sheet: S.sheet, values, i}});
+    await drawn;
+    times.push(performance.now() - t0);
+  }
+  times.sort((a, b) => a - b);
+  return times[Math.floor(times.length / 2)];
+}"""
+
+
+def add_dash_peer(app: Any) -> None:
+    """The peer route: a Dash callback that redraws the lab's graph from a Store."""
+    from dash import Input, Output, dcc
+
+    from photogeom.app.server import RASTER_URL
+    from photogeom.render.plotly import figure_dict
+    from photogeom.sheets import get_sheet
+
+    app.layout.children.append(dcc.Store(id="bench-tick"))
+
+    @app.callback(
+        Output("pg-graph", "figure"), Input("bench-tick", "data"), prevent_initial_call=True
+    )
+    def _redraw(tick: dict[str, Any]) -> dict[str, Any]:
+        sheet = get_sheet(tick["sheet"])
+        drawing = sheet.draw(tick["values"])
+        return figure_dict(drawing, with_readouts=False, raster_url=RASTER_URL)
+
+
 def browser(sheets: list[Any]) -> None:
     from playwright.sync_api import sync_playwright
-    from werkzeug.serving import WSGIRequestHandler, make_server
 
     from photogeom.app import create_app
-
-    class Quiet(WSGIRequestHandler):
-        def log_request(self, *args: object, **kwargs: object) -> None:
-            pass
+    from photogeom.app.serving import make_lab_server
 
     app = create_app()
-    server = make_server("127.0.0.1", 0, app.server, threaded=True, request_handler=Quiet)
+    add_dash_peer(app)
+    server = make_lab_server("127.0.0.1", 0, app.server, quiet=True)
     thread = threading.Thread(target=server.serve_forever, daemon=True)
     thread.start()
     base = f"http://127.0.0.1:{server.port}"
     print("\nredraws in headless Chromium, Q held on the default parameter")
     print(
         f"{'sheet':<18}{'param':<14}{'redraws/s':>10}  goal{'latency':>10}  goal"
-        f"{'react only':>12}{'ours/react':>11}"
+        f"{'react only':>12}{'period/react':>13}{'Dash cb/s':>10}{'ours/Dash':>10}"
     )
     try:
         with sync_playwright() as pw:
@@ -144,6 +186,40 @@ def settle(page: Any) -> None:
     )
 
 
+ROOM = """() => {
+  const S = window.pgLab, p = S.params[S.selected], v = S.values[S.selected];
+  const numeric = p.kind === 'float' || p.kind === 'int';
+  if (!numeric || p.wrap) { return [Infinity, 1, S.inc[S.selected]]; }
+  const up = p.max === null ? Infinity : p.max - v, down = p.min === null ? Infinity : v - p.min;
+  return [Math.max(up, down) / S.inc[S.selected], up >= down ? 1 : -1, S.inc[S.selected]];
+}"""
+
+
+def room_to_move(page: Any) -> str:
+    """The key that moves the selected parameter away from its nearer limit, after
+    dividing its step (Shift+W) until 150 steps fit: a held key must not stall at a
+    limit during the measurement."""
+    steps, direction, inc = page.evaluate(ROOM)
+    while steps < 150 and inc / 10 >= 0.001:
+        page.keyboard.press("Shift+W")
+        steps, direction, inc = page.evaluate(ROOM)
+    return "q" if direction > 0 else "Shift+Q"
+
+
+def hold(page: Any, key: str, ms: int) -> float:
+    """Hold Q (or Shift+Q) for ``ms``; return the seconds between press and release."""
+    keys = key.split("+")
+    for k in keys:
+        page.keyboard.down(k)
+    t0 = time.perf_counter()
+    page.wait_for_timeout(ms)
+    page.keyboard.up(keys[-1])
+    held = time.perf_counter() - t0
+    for k in reversed(keys[:-1]):
+        page.keyboard.up(k)
+    return held
+
+
 def measure(page: Any, base: str, sheet: Any) -> None:
     page.goto(f"{base}/{sheet.name}")
     page.wait_for_selector("#pg-graph .js-plotly-plot .main-svg", timeout=60_000)
@@ -152,33 +228,31 @@ def measure(page: Any, base: str, sheet: Any) -> None:
     )
     param = page.evaluate("window.pgLab.selected")
     page.mouse.click(5, 990)  # focus the page, not a field
-    # Warm up: a few frames.
-    page.keyboard.down("q")
-    page.wait_for_timeout(400)
-    page.keyboard.up("q")
+    key = room_to_move(page)
+    hold(page, key, 400)  # warm up: a few frames
     settle(page)
     frames0 = page.evaluate("window.pgLab.frames")
-    t0 = time.perf_counter()
-    page.keyboard.down("q")
-    page.wait_for_timeout(2000)
-    page.keyboard.up("q")
-    held = time.perf_counter() - t0
+    page.evaluate("window.pgLab.drawTimes = []")
+    held = hold(page, key, 2000)
     settle(page)
+
     rate = (page.evaluate("window.pgLab.frames") - frames0) / held
     page.evaluate("window.pgLab.latencies = []")
-    for _ in range(8):
-        page.keyboard.press("q")
+    for i in range(8):
+        page.keyboard.press("q" if i % 2 else "Shift+Q")
         settle(page)
         page.wait_for_timeout(60)
     latencies = page.evaluate("window.pgLab.latencies")
     latency = statistics.median(latencies) if latencies else float("nan")
     react = page.evaluate(REACT_ONLY, 10)
+    dash_rate = 1000.0 / page.evaluate(DASH_PEER, 8)
     errors = page.evaluate("window.pgLab.errors")
     note = f"  ({errors} draw errors)" if errors else ""
     print(
         f"{sheet.name:<18}{param[:13]:<14}{rate:>10.1f}  {verdict(rate >= RATE_GOAL)}"
         f"{latency:>8.0f}ms  {verdict(latency <= LATENCY_GOAL_MS)}"
-        f"{react:>10.0f}ms{(1000 / max(rate, 1e-9)) / react:>10.1f}x{note}",
+        f"{react:>10.0f}ms{(1000 / max(rate, 1e-9)) / react:>12.1f}x"
+        f"{dash_rate:>10.1f}{rate / dash_rate:>9.1f}x{note}",
         flush=True,
     )
 

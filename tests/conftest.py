@@ -28,28 +28,15 @@ CHROMIUM_ARGS = [
 SHOTS = Path("/tmp/photogeom-shots")
 
 
-def _quiet_handler() -> Any:
-    from werkzeug.serving import WSGIRequestHandler
-
-    class Quiet(WSGIRequestHandler):
-        def log_request(self, *args: object, **kwargs: object) -> None:
-            pass
-
-    return Quiet
-
-
 class LabServer:
     """A running lab: ``url`` is its base address (no trailing slash)."""
 
     def __init__(self) -> None:
-        from werkzeug.serving import make_server
-
         from photogeom.app import create_app
+        from photogeom.app.serving import make_lab_server
 
         self.app = create_app()
-        self.server = make_server(
-            "127.0.0.1", 0, self.app.server, threaded=True, request_handler=_quiet_handler()
-        )
+        self.server = make_lab_server("127.0.0.1", 0, self.app.server, quiet=True)
         self.url = f"http://127.0.0.1:{self.server.port}"
         self.thread = threading.Thread(target=self.server.serve_forever, daemon=True)
 

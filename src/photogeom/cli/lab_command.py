@@ -58,13 +58,12 @@ def _check_free(host: str, port: int) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Serve until interrupted."""
-    from werkzeug.serving import make_server
-
     from photogeom.app import create_app
+    from photogeom.app.serving import make_lab_server
 
     _check_free(args.host, args.port)
     app = create_app()
-    server = make_server(args.host, args.port, app.server, threaded=True)
+    server = make_lab_server(args.host, args.port, app.server)
     host = "127.0.0.1" if args.host in ("", "0.0.0.0") else args.host
     shown = f"[{host}]" if ":" in host else host
     print(f"photogeom lab: serving on http://{shown}:{server.port}/ (Ctrl-C stops)", flush=True)

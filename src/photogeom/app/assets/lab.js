@@ -22,7 +22,7 @@
     values: {}, good: {}, inc: {}, selected: "",
     hold: 0, play: null, inflight: false, dirty: false,
     urlTimer: null, keyMark: null,
-    frames: 0, latencies: [], drawTimes: [], errors: 0, lastError: ""
+    frames: 0, latencies: [], drawTimes: [], fetchTimes: [], errors: 0, lastError: ""
   };
   window.pgLab = S;
 
@@ -267,6 +267,8 @@
         var ok = res[0], j = res[1];
         if (sheet !== S.sheet) { return null; }
         if (!ok || j.error) { return fail(j.error || "the frame could not be drawn"); }
+        var tFetched = performance.now();
+        S.fetchTimes.push(tFetched - t0);
         return window.Plotly.react(gd, j.data, j.layout).then(function () {
           var t1 = performance.now();
           S.frames += 1;
@@ -289,7 +291,9 @@
       .catch(function (err) { fail("The frame could not be fetched: " + err); })
       .then(function () {
         S.inflight = false;
-        if (busy() || S.dirty) { setTimeout(pump, 0); }
+        /* Ask for the next frame at once: the browser paints this one while the request
+         * is in flight. */
+        if (busy() || S.dirty) { pump(); }
       });
   }
 
