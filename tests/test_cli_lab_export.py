@@ -8,6 +8,7 @@ import xml.etree.ElementTree as ET
 import imageio.v3 as iio
 import pytest
 
+import photogeom.sheets as registry
 from photogeom.cli import main
 from photogeom.sheets import all_sheets
 
@@ -40,7 +41,8 @@ def test_sheets_json(capsys):
     assert code == 0
     data = json.loads(out)
     names = [s["name"] for s in data]
-    assert names == [s.name for s in all_sheets()]
+    # the registry as the command sees it (the browser fixtures add a demo sheet meanwhile)
+    assert names == [s.name for s in registry.all_sheets()]
     persp = data[names.index("perspective")]
     kappa = next(p for p in persp["parameters"] if p["name"] == "view_kappa")
     assert kappa == {
