@@ -20,7 +20,7 @@
   var S = {
     root: null, rootKey: "", sheet: "", spec: null, params: {}, order: [],
     values: {}, good: {}, inc: {}, selected: "",
-    hold: 0, play: null, inflight: false, dirty: false,
+    hold: 0, play: null, inflight: false, dirty: false, gen: 0,
     urlTimer: null, keyMark: null,
     frames: 0, latencies: [], drawTimes: [], fetchTimes: [], errors: 0, lastError: ""
   };
@@ -63,7 +63,7 @@
         : S.params[n].increment;
     });
     S.selected = st.selected || S.order[0] || "";
-    S.hold = 0; stopPlay(); S.inflight = false; S.dirty = false;
+    S.hold = 0; stopPlay(); S.inflight = false; S.dirty = false; S.gen += 1;
     showSelection();
     writeURL(true);
   }
@@ -158,6 +158,7 @@
     if (isNumeric(p)) {
       return setValue(name, clampWrap(p, S.values[name] + direction * S.inc[name]));
     }
+    S.hold = 0;  /* choices and switches move one step a press, not 30 a second */
     if (p.kind === "choice") {
       var i = p.choices.indexOf(S.values[name]), n = p.choices.length;
       return setValue(name, p.choices[(i + direction + n) % n]);
@@ -257,7 +258,7 @@
     if (!gd || !window.Plotly) { setTimeout(pump, 50); return; }
     S.dirty = false;
     S.inflight = true;
-    var sheet = S.sheet, values = Object.assign({}, S.values), mark = S.keyMark;
+    var sheet = S.sheet, gen = S.gen, values = Object.assign({}, S.values), mark = S.keyMark;
     S.keyMark = null;
     var t0 = performance.now();
     fetch("/api/frame/" + encodeURIComponent(sheet) + "?" + query(values, false),
@@ -265,7 +266,7 @@
       .then(function (r) { return r.json().then(function (j) { return [r.ok, j]; }); })
       .then(function (res) {
         var ok = res[0], j = res[1];
-        if (sheet !== S.sheet) { return null; }
+        if (gen !== S.gen) { return null; }  /* the page changed meanwhile */
         if (!ok || j.error) { return fail(j.error || "the frame could not be drawn"); }
         var tFetched = performance.now();
         S.fetchTimes.push(tFetched - t0);
@@ -288,8 +289,11 @@
           if (!busy()) { writeURL(true); S.order.forEach(syncDash); }
         });
       })
-      .catch(function (err) { fail("The frame could not be fetched: " + err); })
+      .catch(function (err) {
+        if (gen === S.gen) { fail("The frame could not be fetched: " + err); }
+      })
       .then(function () {
+        if (gen !== S.gen) { return; }
         S.inflight = false;
         /* Ask for the next frame at once: the browser paints this one while the request
          * is in flight. */
