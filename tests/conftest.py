@@ -1,9 +1,10 @@
 """Shared fixtures: the lab served in a thread, and headless Chromium driven by Playwright.
 
-The lab runs on werkzeug's ``make_server`` on a free port of 127.0.0.1 and is shut down at
-the end of the session. The browser is Debian's Chromium (DESIGN.md, "Testing"); when it is
-missing, the browser tests fail with a message that says how to install it (nothing is
-skipped silently). Browser tests carry ``@pytest.mark.browser``.
+The lab runs on werkzeug (``photogeom.app.serving``) on a free port of 127.0.0.1, one
+server per test module, shut down at its end. The browser is Debian's Chromium
+(DESIGN.md, "Testing"), one per session; when it is missing, the browser tests fail with a
+message that says how to install it (nothing is skipped silently). Browser tests carry
+``@pytest.mark.browser``.
 """
 
 from __future__ import annotations
@@ -50,9 +51,13 @@ class LabServer:
         self.thread.join(timeout=10)
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="module")
 def lab_server() -> Iterator[LabServer]:
-    """The lab, with the real sheets and the tests' demo sheet, served in a thread."""
+    """The lab, with the real sheets and the tests' demo sheet, served in a thread.
+
+    Module-scoped, so that the demo sheet is in the registry only while the module that
+    asked for the server runs (other tests see the real sheets alone).
+    """
     from lab_support import registry_with_demo
 
     with registry_with_demo(), LabServer() as server:
