@@ -96,3 +96,14 @@ def test_dem_is_read_once():
     z, dx, dy = load_dem()
     assert z.shape == (344, 403) and not z.flags.writeable
     assert 70.0 < dx < 80.0 and 90.0 < dy < 95.0  # m: 3 arc-seconds at 36.7° N
+
+
+@pytest.mark.parametrize("name", sorted(SCENES))
+def test_joined_lines_hold_every_layer_once(name):
+    scene = get_scene(name)
+    joined = scene.joined_lines
+    assert joined is scene.joined_lines and not joined.flags.writeable  # built once
+    finite = joined[~np.isnan(joined[:, 0])]
+    parts = np.concatenate([layer.lines for layer in scene.layers])
+    assert np.array_equal(finite, parts[~np.isnan(parts[:, 0])])
+    assert len(joined) == sum(len(layer.lines) for layer in scene.layers) + len(scene.layers) - 1

@@ -5,7 +5,10 @@ from collections.abc import Mapping
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
+from photogeom.core.errors import InputError
 from photogeom.core.rotation import matrix_from_opk
 from photogeom.drawing import Drawing, Points, Polyline
 from photogeom.scenes import get_scene
@@ -147,10 +150,53 @@ def test_cameras_vertical_projection_and_anaglyph():
     scene = get_scene("dtm")
     from photogeom.sheets import cameras
 
-    flat = cameras._vertical_projection(scene, scene.centre[2] - 200.0)
+    flat = cameras._vertical_projection(scene.name, float(scene.centre[2]) - 200.0)
     lines = scene.layer("grid").lines
     ok = ~np.isnan(lines[:, 0])
     assert np.allclose(flat[ok, :2], lines[ok, :2])  # straight down
     assert np.allclose(flat[ok, 2], scene.centre[2] - 200.0)  # m, on the horizontal plane
     ana = sheet.draw({**params, "anaglyph": True}).panel("overview")
     assert {it.style.color for it in ana.items} == {"#00ffff", "#ff0000"}
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    dx=st.floats(-400.0, 400.0),
+    dy=st.floats(-400.0, 400.0),
+    kappa=st.floats(-90.0, 90.0),
+    phi=st.floats(-15.0, 15.0),
+)
+def test_cameras_overlap_against_a_sampled_area(dx, dy, kappa, phi):
+    """Overlap of two footprints against point sampling with matplotlib's Path (an
+    independent point-in-polygon test), on a 400 x 400 grid over the first footprint."""
+    from matplotlib.path import Path
+
+    from photogeom.core.camera import FrameCamera
+    from photogeom.sheets.cameras import _footprint, overlap
+
+    a = FrameCamera.from_opk(153.0, [0.0, 0.0, 970.0], np.radians([0.0, 0.0, 0.0]))
+    b = FrameCamera.from_opk(153.0, [dx, dy, 970.0], np.radians([0.0, phi, kappa]))
+    got = overlap((a, b), (230.0, 230.0), 0.0)
+    fa, fb = _footprint(a, 230.0, 0.0), _footprint(b, 230.0, 0.0)
+    assert got is not None and fa is not None and fb is not None
+    lo, hi = fa.min(axis=0), fa.max(axis=0)
+    u = (np.arange(400) + 0.5) / 400
+    grid = np.stack(np.meshgrid(lo[0] + u * (hi - lo)[0], lo[1] + u * (hi - lo)[1]), -1)
+    grid = grid.reshape(-1, 2)
+    in_b = Path(fb).contains_points(grid)  # fa is the sampled square itself
+    # sampling error of a 400 x 400 grid: about (perimeter / side) / 400 < 1 %
+    assert got == pytest.approx(in_b.mean(), abs=0.01)
+
+
+def test_cameras_overlap_and_frame_refuse_bad_input():
+    from photogeom.core.camera import FrameCamera
+    from photogeom.sheets.cameras import frame_corners, overlap
+
+    cam = FrameCamera.from_opk(153.0, [0.0, 0.0, 970.0], np.zeros(3))
+    with pytest.raises(InputError, match="frame"):
+        frame_corners(cam, 0.0)
+    with pytest.raises(InputError, match="height"):
+        overlap((cam, cam), (230.0, 230.0), float("nan"))
+    assert overlap((cam, cam), (230.0, 230.0), 0.0) == pytest.approx(1.0)
+    up = FrameCamera.from_opk(153.0, [0.0, 0.0, 970.0], np.radians([180.0, 0.0, 0.0]))
+    assert overlap((cam, up), (230.0, 230.0), 0.0) is None  # looks up: no footprint

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -152,6 +153,11 @@ class Scene:
                 return layer
         names = ", ".join(layer.name for layer in self.layers)
         raise InputError(f"scene {self.name!r} has no layer {name!r}; its layers are {names}")
+
+    @cached_property
+    def joined_lines(self) -> FloatArray:
+        """(M, 3), read-only: every layer's lines in one array, a NaN row between layers."""
+        return _frozen(polyline3d([layer.lines for layer in self.layers]))
 
     def bounds(self) -> FloatArray:
         """(2, 3): the minimum and maximum object coordinates over all layers."""

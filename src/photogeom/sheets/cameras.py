@@ -11,15 +11,19 @@ points outside it stay visible, as in the seed, to show coverage errors.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
+from functools import lru_cache
 
 import numpy as np
 from numpy.typing import NDArray
 
 from photogeom.core.camera import FrameCamera, project_polylines
+from photogeom.core.errors import InputError
 from photogeom.core.rotation import matrix_from_opk
+from photogeom.core.validation import as_positive
 from photogeom.drawing import Drawing, Panel, Points, Polyline, Style, Table
-from photogeom.scenes import Scene, get_scene
+from photogeom.scenes import get_scene
 from photogeom.sheets.base import Parameter, ParamValue, Sheet
 from photogeom.sheets.viewing import LayerSpec, overview_panel, scene_layers, view_parameters
 
@@ -90,8 +94,8 @@ def camera_from_params(params: Mapping[str, ParamValue], i: int) -> FrameCamera:
 
 def frame_corners(camera: FrameCamera, frame: float) -> FloatArray:
     """The square frame's corners (4, 2) in photo coordinates (mm), centred on the
-    fiducial centre (0, 0)."""
-    h = frame / 2
+    fiducial centre (0, 0); ``frame`` is the side in mm (InputError unless positive)."""
+    h = float(as_positive(frame, "frame")) / 2
     return np.array([[-h, -h], [h, -h], [h, h], [-h, h]])
 
 
@@ -117,22 +121,21 @@ def _footprint(camera: FrameCamera, frame: float, height: float) -> FloatArray |
 
 def _clip_polygon(subject: FloatArray, clipper: FloatArray) -> FloatArray:
     """Sutherland-Hodgman: the part of polygon ``subject`` (N, 2) inside the convex
-    polygon ``clipper`` (4, 2), both counter-clockwise."""
+    polygon ``clipper`` (K, 2), both counter-clockwise; each clip edge in one numpy pass."""
     out = subject
     for a, b in zip(clipper, np.roll(clipper, -1, axis=0), strict=True):
         if len(out) == 0:
             break
         e = b - a
-        side = e[0] * (out[:, 1] - a[1]) - e[1] * (out[:, 0] - a[0])  # > 0: inside
-        nxt = np.roll(out, -1, axis=0)
-        side_n = np.roll(side, -1)
-        pts = []
-        for p, q, sp, sq in zip(out, nxt, side, side_n, strict=True):
-            if sp >= 0:
-                pts.append(p)
-            if (sp >= 0) != (sq >= 0):
-                pts.append(p + (sp / (sp - sq)) * (q - p))
-        out = np.array(pts).reshape(-1, 2)
+        side = e[0] * (out[:, 1] - a[1]) - e[1] * (out[:, 0] - a[0])  # >= 0: inside
+        nxt, side_n = np.roll(out, -1, axis=0), np.roll(side, -1)
+        inside = side >= 0
+        crossing = inside != (side_n >= 0)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = np.where(crossing, side / np.where(crossing, side - side_n, 1.0), 0.0)
+        # per vertex: the vertex if inside, then the crossing point of the edge it starts
+        candidates = np.stack([out, out + t[:, None] * (nxt - out)], axis=1)
+        out = candidates[np.stack([inside, crossing], axis=1)]
     return out
 
 
@@ -151,7 +154,19 @@ def overlap(
     cams: tuple[FrameCamera, FrameCamera], frames: tuple[float, float], height: float
 ) -> float | None:
     """Stereo overlap: the area common to both footprints on Z = height divided by the
-    first footprint's area (0..1), or None if a footprint is unbounded."""
+    first footprint's area (0..1), or None if a footprint is unbounded.
+
+    Parameters
+    ----------
+    cams : (FrameCamera, FrameCamera)
+        Single cameras, photo coordinates in mm, object in metres.
+    frames : (float, float)
+        Sides of the square frames, mm.
+    height : float
+        Height Z of the horizontal plane, metres.
+    """
+    if not math.isfinite(height):
+        raise InputError(f"height: expected a finite height in metres, got {height!r}")
     fa = _footprint(cams[0], frames[0], height)
     fb = _footprint(cams[1], frames[1], height)
     if fa is None or fb is None:
@@ -160,10 +175,14 @@ def overlap(
     return _area(_clip_polygon(a, b)) / _area(a)
 
 
-def _vertical_projection(scene: Scene, height: float) -> FloatArray:
+@lru_cache(maxsize=32)
+def _vertical_projection(scene_name: str, height: float) -> FloatArray:
+    """The scene's non-base layers projected vertically onto Z = height, (N, 3), read-only."""
+    scene = get_scene(scene_name)
     lines = np.concatenate([layer.lines for layer in scene.layers if layer.role != "base"])
     out = lines.copy()
     out[:, 2] = np.where(np.isnan(lines[:, 2]), np.nan, height)
+    out.setflags(write=False)
     return out
 
 
@@ -175,13 +194,11 @@ def draw(params: Mapping[str, ParamValue]) -> Drawing:
     k = float(params["plane_scale"])
     cams = [camera_from_params(params, i) for i in range(1, n + 1)]
     frames = [float(params[f"cam{i}_frame"]) for i in range(1, n + 1)]
-    object_lines = np.concatenate(
-        [np.vstack([layer.lines, np.full((1, 3), np.nan)]) for layer in scene.layers]
-    )[:-1]
+    object_lines = scene.joined_lines
     base_z = scene.centre[2] + float(params["plane_height"])
     layers: list[LayerSpec] = [
         (
-            _vertical_projection(scene, base_z),
+            _vertical_projection(scene.name, base_z),
             Style(color="#b0b0b0", width=0.8),
             "vertical projection",
         ),
