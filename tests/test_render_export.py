@@ -278,3 +278,21 @@ def test_closed_polylines_are_filled():
     (ax,) = figure(drawing).axes
     (coll,) = ax.collections
     assert coll.get_facecolor()[0] == pytest.approx([1.0, 0.0, 0.0, 0.5])
+
+
+def _plot_drawing(top: float) -> Drawing:
+    line = np.array([[0.0, 0.0], [1.0, top]])
+    panel = Panel("p", "Plot", "plot", (Polyline(line),), "x [m]", "y [m]", equal_aspect=False)
+    return Drawing("Sweep", (panel, Panel("r", "R", "readout", (Table(("a",), (("1",),)),))))
+
+
+def test_movie_frames_keep_the_first_frames_layout():
+    from photogeom.render.matplotlib import rgb_frame
+
+    _, first = rgb_frame(_plot_drawing(1.0), 320, 180)
+    _, free = rgb_frame(_plot_drawing(123456.0), 320, 180)  # wide tick labels
+    assert not np.allclose(free[0], first[0])  # laid out alone, the plot would move
+    _, kept = rgb_frame(_plot_drawing(123456.0), 320, 180, first)
+    assert np.allclose(kept, first)
+    with pytest.raises(InputError, match="boxes"):
+        figure(_plot_drawing(1.0), boxes=first[:1])

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 import re
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -34,7 +35,16 @@ from photogeom.core.errors import InputError
 from photogeom.drawing import Drawing, Label, Panel, Points, Polyline, Raster, Style, Table
 from photogeom.render._mpl_table import FONT_FAMILY, TableBlock, block_size, wrap
 
-__all__ = ["FORMATS", "SLIDE_SIZE", "figure", "save", "to_rgb"]
+__all__ = [
+    "FORMATS",
+    "SLIDE_SIZE",
+    "axes_boxes",
+    "figure",
+    "output_path",
+    "rgb_frame",
+    "save",
+    "to_rgb",
+]
 
 #: The file formats :func:`save` writes, by extension.
 FORMATS = (".svg", ".pdf", ".png")
@@ -53,6 +63,8 @@ _RC: Any = {
     "pdf.fonttype": 42,
     "axes.linewidth": 0.8,
 }
+#: An axes box in figure fractions: (left, bottom, width, height).
+Box = tuple[float, float, float, float]
 _RGBA = re.compile(r"rgba?\(([^)]*)\)")
 
 
@@ -293,6 +305,7 @@ def figure(
     size: tuple[float, float] = SLIDE_SIZE,
     dpi: float = 100.0,
     caption: bool = True,
+    boxes: Sequence[Box] | None = None,
 ) -> Figure:
     """The drawing as a matplotlib Figure (no pyplot).
 
@@ -305,6 +318,10 @@ def figure(
         Dots per inch for raster output.
     caption : bool
         Print the drawing's caption, wrapped, under the panels.
+    boxes : sequence of (left, bottom, width, height), optional
+        One axes box per panel in figure fractions, as :func:`axes_boxes` gives them:
+        the panels are placed there and no layout is computed (the frames of a movie keep
+        the layout of its first frame and do not jump).
 
     Returns
     -------
@@ -319,8 +336,14 @@ def figure(
         raise InputError(f"size: expected positive width and height in inches, got {size!r}")
     if not (math.isfinite(dpi) and dpi > 0):
         raise InputError(f"dpi: expected a positive number of dots per inch, got {dpi!r}")
+    fixed = None if boxes is None else _checked_boxes(boxes, len(drawing.panels))
     with matplotlib.rc_context(_RC):
-        fig = Figure(figsize=(w, h), dpi=dpi, facecolor="white", layout="constrained")
+        fig = Figure(
+            figsize=(w, h),
+            dpi=dpi,
+            facecolor="white",
+            layout="constrained" if fixed is None else None,
+        )
         FigureCanvasAgg(fig)
         text_w = (w - 2 * _MARGIN) * 72.0
         title = wrap(drawing.title, text_w, 18.0, bold=True)[:2]
@@ -349,6 +372,11 @@ def figure(
                 linespacing=1.35,
             )
         bottom_in = min(bottom_in, 0.45 * h)
+        if fixed is not None:
+            axes = [fig.add_axes(box) for box in fixed]
+            for ax, panel, box in zip(axes, drawing.panels, fixed, strict=True):
+                _draw_panel(ax, panel, max(box[2] * w, 2.5))
+            return fig
         engine = fig.get_layout_engine()
         assert isinstance(engine, ConstrainedLayoutEngine)
         engine.set(
@@ -370,6 +398,27 @@ def figure(
     return fig
 
 
+def _checked_boxes(boxes: Sequence[Box], n: int) -> list[Box]:
+    out = [tuple(float(v) for v in b) for b in boxes]
+    if len(out) != n or any(len(b) != 4 for b in out):
+        raise InputError(f"boxes: expected {n} boxes (left, bottom, width, height), got {boxes!r}")
+    if not all(math.isfinite(v) for b in out for v in b) or any(
+        b[2] <= 0 or b[3] <= 0 for b in out
+    ):
+        raise InputError("boxes: expected finite boxes of positive width and height")
+    return [(b[0], b[1], b[2], b[3]) for b in out]
+
+
+def axes_boxes(fig: Figure) -> list[Box]:
+    """The boxes (left, bottom, width, height; figure fractions) of the figure's axes as
+    laid out at its last draw, for :func:`figure`'s ``boxes``."""
+    out: list[Box] = []
+    for ax in fig.axes:
+        x0, y0, bw, bh = ax.get_position(original=True).bounds
+        out.append((float(x0), float(y0), float(bw), float(bh)))
+    return out
+
+
 def _rewrap_titles(fig: Figure, axes: list[Axes], panels: tuple[Panel, ...]) -> None:
     """Wrap each panel title to the width its axes has after layout and aspect.
 
@@ -386,6 +435,24 @@ def _rewrap_titles(fig: Figure, axes: list[Axes], panels: tuple[Panel, ...]) -> 
         ax.set_title("\n".join(lines), loc="left", fontsize=_TITLE_FONT)
 
 
+def output_path(path: str | Path, formats: tuple[str, ...]) -> tuple[Path, str]:
+    """``path`` as a Path and its lower-case extension, which must be one of ``formats``.
+
+    Raises
+    ------
+    InputError
+        For any other extension (the message lists the valid ones).
+    """
+    out = Path(path)
+    ext = out.suffix.lower()
+    if ext not in formats:
+        raise InputError(
+            f"cannot write {out.name!r}: unknown extension {ext or '(none)'!r}; "
+            f"valid extensions are {', '.join(formats)}"
+        )
+    return out, ext
+
+
 def save(
     drawing: Drawing,
     path: str | Path,
@@ -400,13 +467,7 @@ def save(
     InputError
         For any other extension (the message lists the valid ones).
     """
-    out = Path(path)
-    ext = out.suffix.lower()
-    if ext not in FORMATS:
-        raise InputError(
-            f"cannot write {out.name!r}: unknown extension {ext or '(none)'!r}; "
-            f"valid extensions are {', '.join(FORMATS)}"
-        )
+    out, ext = output_path(path, FORMATS)
     fig = figure(drawing, size=size, dpi=dpi)
     with matplotlib.rc_context(_RC):
         fig.savefig(out, format=ext[1:], dpi=dpi, facecolor="white")
@@ -419,12 +480,23 @@ def to_rgb(drawing: Drawing, width: int, height: int) -> NDArray[np.uint8]:
     The layout is that of a 7.5-inch-high slide scaled to the pixel size, so small frames
     look like large ones, only coarser.
     """
+    return rgb_frame(drawing, width, height)[0]
+
+
+def rgb_frame(
+    drawing: Drawing, width: int, height: int, boxes: Sequence[Box] | None = None
+) -> tuple[NDArray[np.uint8], list[Box]]:
+    """:func:`to_rgb` for movies: the pixels, shape (H, W, 3), and the axes boxes used.
+
+    Pass the boxes of the first frame to every later one with the same panels, and the
+    pictures stay where they were (see :func:`figure`).
+    """
     for name, v in (("width", width), ("height", height)):
         if int(v) != v or v < 16:
             raise InputError(f"{name}: expected a whole number of pixels >= 16, got {v!r}")
     width, height = int(width), int(height)
     dpi = height / SLIDE_SIZE[1]
-    fig = figure(drawing, size=(width / dpi, SLIDE_SIZE[1]), dpi=dpi)
+    fig = figure(drawing, size=(width / dpi, SLIDE_SIZE[1]), dpi=dpi, boxes=boxes)
     canvas = fig.canvas
     assert isinstance(canvas, FigureCanvasAgg)
     with matplotlib.rc_context(_RC):
@@ -433,4 +505,4 @@ def to_rgb(drawing: Drawing, width: int, height: int) -> NDArray[np.uint8]:
     img = np.full((height, width, 3), 255, dtype=np.uint8)  # pad / crop rounding to size
     h, w = min(height, rgba.shape[0]), min(width, rgba.shape[1])
     img[:h, :w] = rgba[:h, :w, :3]
-    return img
+    return img, axes_boxes(fig)

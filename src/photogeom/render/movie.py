@@ -1,7 +1,8 @@
 """Movies of a parameter sweep: GIF (imageio, Pillow) or MP4 (H.264, imageio-ffmpeg).
 
 Each frame is the sheet drawn for one value of the swept parameter and rendered by
-:func:`photogeom.render.matplotlib.to_rgb` at exactly the asked frame size. MP4 needs an
+:func:`photogeom.render.matplotlib.rgb_frame` at exactly the asked frame size, every
+frame in the layout of the first (the pictures do not jump while tick labels change). MP4 needs an
 even width and height (yuv420p); the frames are never rescaled (``macro_block_size=1``).
 A tqdm progress bar reports on stderr.
 """
@@ -19,7 +20,7 @@ from numpy.typing import NDArray
 from tqdm import tqdm
 
 from photogeom.core.errors import InputError
-from photogeom.render.matplotlib import to_rgb
+from photogeom.render.matplotlib import Box, output_path, rgb_frame
 from photogeom.sheets import Sheet
 
 __all__ = ["MOVIE_FORMATS", "sweep_frames", "sweep_values", "write_movie"]
@@ -69,8 +70,13 @@ def sweep_frames(
     bar = tqdm(
         values, desc=f"{sheet.name}: {name}", unit="frame", disable=not progress, leave=False
     )
+    boxes: list[Box] | None = None  # the first frame's layout, kept while the panels are
     for v in bar:
-        yield to_rgb(sheet.draw({**base, name: v}), width, height)
+        drawing = sheet.draw({**base, name: v})
+        if boxes is not None and len(boxes) != len(drawing.panels):
+            boxes = None
+        img, boxes = rgb_frame(drawing, width, height, boxes)
+        yield img
 
 
 def write_movie(
@@ -96,13 +102,7 @@ def write_movie(
         Unknown extension, non-numeric parameter, bad range, fps or frame size (MP4 needs
         an even width and height).
     """
-    out = Path(path)
-    ext = out.suffix.lower()
-    if ext not in MOVIE_FORMATS:
-        raise InputError(
-            f"cannot write {out.name!r}: unknown extension {ext or '(none)'!r}; "
-            f"valid extensions are {', '.join(MOVIE_FORMATS)}"
-        )
+    out, ext = output_path(path, MOVIE_FORMATS)
     if not (math.isfinite(fps) and 0.1 <= fps <= 120.0):
         raise InputError(f"fps: expected a frame rate from 0.1 to 120, got {fps!r}")
     for label, v in (("width", width), ("height", height)):
