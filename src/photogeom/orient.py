@@ -18,6 +18,7 @@ instead of failing the batch.
 from __future__ import annotations
 
 import math
+from collections import defaultdict
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -25,18 +26,19 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from photogeom.core import _parallelogram_fast as fast
 from photogeom.core.errors import DegenerateConfigurationError, InputError, PhotogeomError
 from photogeom.core.parallelogram import (
+    _focal_message,
     angle_at_p1,
     distance_ratios_volumetric,
     distances_from_ratios,
-    focal_length_from_ratio,
-    focal_length_from_rectangle,
+    focal_ratio_status,
+    focal_rectangle_status,
     image_vectors,
     impose_rectangle,
     model_points,
     quadrilateral_status,
-    rectangularity_test,
     width_height_ratio,
 )
 from photogeom.core.parallelogram_orientation import exterior_orientation, relative_orientation
@@ -95,7 +97,7 @@ class OrientationResult:
     covariance : dict
         From the refinement (see photogeom.core.refinement); {} without it.
     warnings : ndarray of object, shape (...)
-        A list of str per problem.
+        A tuple of str per problem (empty when there is none).
     status : ndarray of str, shape (...)
         "ok", "invalid_input" or "degenerate".
     message : ndarray of str, shape (...)
@@ -236,12 +238,13 @@ class _Batch:
         self.errors = errors
         self.shape = shape
         self.status = np.full(n, _STATUS_OK, dtype=object)
+        self.ok = np.ones(n, dtype=bool)
         self.message = np.full(n, "", dtype=object)
-        self.warnings: list[list[str]] = [[] for _ in range(n)]
+        self.warnings: defaultdict[int, list[str]] = defaultdict(list)  # rows with warnings
 
     @property
     def good(self) -> NDArray[np.intp]:
-        return np.flatnonzero(self.status == _STATUS_OK)
+        return np.flatnonzero(self.ok)
 
     def fail(self, i: int, exc: PhotogeomError) -> None:
         if self.errors == "raise":
@@ -249,6 +252,7 @@ class _Batch:
             where = "" if not pos else f" (problem {pos[0] if len(pos) == 1 else pos})"
             raise type(exc)(f"{exc}{where}") from None
         self.status[i] = "invalid_input" if isinstance(exc, InputError) else "degenerate"
+        self.ok[i] = False
         self.message[i] = str(exc)
 
     def run(
@@ -287,6 +291,20 @@ def _flat(
             f"inputs: an argument of shape {a.shape} does not broadcast to the batch {shape}"
         ) from None
     return np.array(b, dtype=np.float64).reshape(n, *trailing)
+
+
+def _columns(a: FloatArray) -> tuple[Any, list[Any]]:
+    """The fast kernels' namespace and columns of ``a`` (m, ...): Python floats for one
+    problem (m == 1), contiguous arrays (m,) otherwise; C order of the trailing axes."""
+    flat = a.reshape(len(a), -1)
+    if len(a) == 1:
+        return fast.SCALAR, flat[0].tolist()
+    return fast.NUMPY, list(np.ascontiguousarray(flat.T))
+
+
+def _column(a: FloatArray, K: Any) -> Any:
+    """One column (m,) for the namespace K (a float for the scalar one)."""
+    return float(a[0]) if K is fast.SCALAR else np.ascontiguousarray(a)
 
 
 # --------------------------------------------------------------------------------------
@@ -356,10 +374,13 @@ def orient_parallelogram(
         )
     sig = _flat(as_positive(sigma, "sigma"), lead, n, ())
     obj = None
+    obj_shared: list[float] | None = None
     if object_points is not None:
         obj = as_array(object_points, "object_points", (4, 3), finite=False)
         if np.any(np.isinf(obj)):
             raise InputError("object_points: contains inf (use null/NaN for unknown ones)")
+        if obj.ndim == 2 and not np.any(np.isnan(obj)):
+            obj_shared = obj.reshape(-1).tolist()  # one set of points for the whole batch
         obj = _flat(obj, lead, n, (4, 3))
     xy = _flat(xy_all, lead, n, (4, 2))
     c = _flat(c_in, lead, n, ()) if c_in is not None else np.full(n, np.nan)
@@ -390,33 +411,36 @@ def orient_parallelogram(
         if pts is None:
             continue
         finite = np.all(np.isfinite(pts), axis=(-2, -1))
-        for i in np.flatnonzero(~finite & (batch.status == _STATUS_OK)):
+        for i in np.flatnonzero(~finite & batch.ok):
             batch.fail(int(i), InputError(f"{name}: contains NaN or inf"))
         good = batch.good
         if good.size:
-            st, msgs = quadrilateral_status(pts[good])
-            for j in np.flatnonzero(st):
-                text = msgs[j].replace("photo_points", name)
-                batch.fail(int(good[j]), DegenerateConfigurationError(text))
+            K, cols = _columns(pts[good])
+            code, _ = fast.quadrilateral_codes(cols[0::2], cols[1::2], K)
+            bad = np.flatnonzero(np.atleast_1d(code))
+            if bad.size:  # the messages from the general classifier, for the bad rows only
+                st, msgs = quadrilateral_status(pts[good[bad]])
+                for j in np.flatnonzero(st):
+                    text = msgs[j].replace("photo_points", name)
+                    batch.fail(int(good[bad[j]]), DegenerateConfigurationError(text))
 
     # -- focal length ---------------------------------------------------------------------
     source = "given"
     if c_in is None:
         source = kind
-        if kind == "rectangle":
-
-            def focal(idx: NDArray[np.intp]) -> dict[str, Any]:
-                return {"c": focal_length_from_rectangle(xy[idx])}
-
-        else:
-            r = float(ratio)  # type: ignore[arg-type]
-
-            def focal(idx: NDArray[np.intp]) -> dict[str, Any]:
-                return {"c": focal_length_from_ratio(xy[idx], r)}
-
-        ok, out = batch.run(focal, batch.good)
-        if ok.size:
-            c[ok] = out["c"]
+        good = batch.good
+        if good.size:
+            if kind == "rectangle":
+                c_est, code = focal_rectangle_status(xy[good])
+                what = "rectangle"
+            else:
+                c_est, code = focal_ratio_status(xy[good], float(ratio))  # type: ignore[arg-type]
+                what = "width/height ratio"
+            for j in np.flatnonzero(code):
+                batch.fail(
+                    int(good[j]), DegenerateConfigurationError(_focal_message(code[j], what))
+                )
+            c[good] = c_est
 
     # -- rectangularity (eq. 20) ----------------------------------------------------------
     rect: dict[str, Any] | None = None
@@ -429,31 +453,58 @@ def orient_parallelogram(
             "accepted": np.zeros(n, dtype=bool),
             "alpha": float(alpha),
         }
-
-        def test(idx: NDArray[np.intp]) -> dict[str, Any]:
-            t = rectangularity_test(xy[idx], c[idx], sigma=sig[idx], alpha=alpha)
-            return {"statistic": t.statistic, "p_value": t.p_value, "accepted": t.accepted}
-
-        ok, out = batch.run(test, batch.good)
-        for k in ("statistic", "p_value", "accepted"):
-            if ok.size:
-                rect[k][ok] = out[k]
-        if kind == "rectangle":
-            rejected = batch.good[~rect["accepted"][batch.good]]
-            for i in rejected:
-                batch.warnings[i].append(
-                    f"rectangularity rejected at alpha = {alpha:g} (p = "
-                    f"{rect['p_value'][i]:.3g}): the right angle was not imposed"
+        good = batch.good
+        if good.size:
+            K, cols = _columns(xy[good])
+            cg, sg = _column(c[good], K), _column(sig[good], K)
+            first = fast.cos_angle_gradient(cols[0::2], cols[1::2], cg, K)
+            z, p, fine = fast.rectangularity_statistic(*first, sg, K)
+            fine = np.atleast_1d(fine)
+            for j in np.flatnonzero(~fine):
+                batch.fail(
+                    int(good[j]),
+                    DegenerateConfigurationError(
+                        "the angle does not depend on the image coordinates"
+                    ),
                 )
-            todo = batch.good[rect["accepted"][batch.good]]
+            rect["statistic"][good] = z
+            rect["p_value"][good] = p
+            rect["accepted"][good] = np.atleast_1d(p >= alpha) & fine
+            if kind == "rectangle":
+                accepted = rect["accepted"][good]
+                for i in good[fine & ~accepted]:
+                    batch.warnings[i].append(
+                        f"rectangularity rejected at alpha = {alpha:g} (p = "
+                        f"{rect['p_value'][i]:.3g}): the right angle was not imposed"
+                    )
+                sel = np.flatnonzero(accepted)
+                if sel.size:
+                    todo = good[sel]
+                    if K is fast.SCALAR:
+                        sub_cols, sub_c, sub_first = cols, cg, first
+                    else:
+                        sub_cols = [col[sel] for col in cols]
+                        sub_c = cg[sel]
+                        sub_first = (
+                            first[0][sel],
+                            [g[sel] for g in first[1]],
+                            [g[sel] for g in first[2]],
+                        )
+                    ax, ay, done = fast.impose_rectangle_fast(
+                        sub_cols[0::2], sub_cols[1::2], sub_c, sub_first, K
+                    )
+                    done = np.atleast_1d(done)
+                    xy_used[todo, :, 0] = np.stack(np.broadcast_arrays(*ax), axis=-1)
+                    xy_used[todo, :, 1] = np.stack(np.broadcast_arrays(*ay), axis=-1)
+                    imposed[todo[done]] = True
 
-            def adjust(idx: NDArray[np.intp]) -> dict[str, Any]:
-                return {"xy": impose_rectangle(xy[idx], c[idx], sigma=sig[idx])[0]}
+                    def adjust(idx: NDArray[np.intp]) -> dict[str, Any]:
+                        return {"xy": impose_rectangle(xy[idx], c[idx], sigma=sig[idx])[0]}
 
-            ok, out = batch.run(adjust, todo)
-            if ok.size:
-                xy_used[ok] = out["xy"]
-                imposed[ok] = True
+                    ok, out = batch.run(adjust, todo[~done])  # the general path, rarely
+                    if ok.size:
+                        xy_used[ok] = out["xy"]
+                        imposed[ok] = True
 
     # -- step 1: ratios, model, shape -----------------------------------------------------
     def step1(idx: NDArray[np.intp]) -> dict[str, Any]:
@@ -471,14 +522,28 @@ def orient_parallelogram(
     model = np.full((n, 4, 3), np.nan)
     whr = np.full(n, np.nan)
     ang = np.full(n, np.nan)
-    ok, out = batch.run(step1, batch.good)
-    if ok.size:
-        distances[ok], model[ok], whr[ok], ang[ok] = (
-            out["distances"],
-            out["model"],
-            out["ratio"],
-            out["angle"],
+    good = batch.good
+    if good.size:
+        K, cols = _columns(xy_used[good])
+        d_f, m_f, r_f, a_f, fine = fast.step1_outputs(
+            cols[0::2], cols[1::2], _column(c[good], K), K
         )
+        fine = np.atleast_1d(fine)
+        distances[good] = np.stack(np.broadcast_arrays(*d_f), axis=-1)
+        model[good] = np.stack([np.stack(np.broadcast_arrays(*p), axis=-1) for p in m_f], axis=-2)
+        whr[good] = r_f
+        ang[good] = np.degrees(a_f)
+        if not np.all(fine):  # the general path gives the message
+            for arr in (distances, model, whr, ang):
+                arr[good[~fine]] = np.nan
+            ok, out = batch.run(step1, good[~fine])
+            if ok.size:
+                distances[ok], model[ok], whr[ok], ang[ok] = (
+                    out["distances"],
+                    out["model"],
+                    out["ratio"],
+                    out["angle"],
+                )
 
     # -- step 2 -----------------------------------------------------------------------------
     eo: dict[str, FloatArray] | None = None
@@ -497,7 +562,27 @@ def orient_parallelogram(
                 batch.warnings[i].extend(res.warnings)
             return {"X0": res.projection_centre, "R": res.rotation, "scale": res.scale}
 
-        ok, out = batch.run(step2, batch.good)
+        good = batch.good
+        complete = ~np.any(np.isnan(obj[good]), axis=(-2, -1))
+        general = good[~complete]
+        if np.any(complete):
+            sel = np.flatnonzero(complete)
+            rows = good[sel]
+            K, mcols = _columns(model[rows])
+            ocols = obj_shared if obj_shared is not None else _columns(obj[rows])[1]
+            R_f, X0_f, lam_f, fine = fast.step2_complete(
+                [mcols[3 * i : 3 * i + 3] for i in range(4)],
+                [ocols[3 * i : 3 * i + 3] for i in range(4)],
+                K,
+            )
+            fine = np.atleast_1d(fine)
+            eo["rotation_matrix"][rows] = np.stack(np.broadcast_arrays(*R_f), axis=-1).reshape(
+                -1, 3, 3
+            )
+            eo["projection_centre"][rows] = np.stack(np.broadcast_arrays(*X0_f), axis=-1)
+            eo["scale"][rows] = lam_f
+            general = np.sort(np.concatenate([general, rows[~fine]]))
+        ok, out = batch.run(step2, general)  # partly known points, or degenerate rows
         if ok.size:
             eo["projection_centre"][ok] = out["X0"]
             eo["rotation_matrix"][ok] = out["R"]
@@ -542,7 +627,7 @@ def orient_parallelogram(
         )  # fmt: skip
 
     # -- output -----------------------------------------------------------------------------
-    bad = batch.status != _STATUS_OK
+    bad = ~batch.ok
     for arr in (distances, model, whr, ang, c):
         arr[bad] = np.nan
     if eo is not None:
@@ -568,8 +653,11 @@ def orient_parallelogram(
         return a.reshape((*lead, *a.shape[1:]))
 
     warnings = np.empty(n, dtype=object)
-    for row in range(n):
-        warnings[row] = list(dict.fromkeys(batch.warnings[row]))
+    warnings.fill(())
+    for row, texts in batch.warnings.items():
+        if texts:
+            warnings[row] = tuple(dict.fromkeys(texts))
+    failed = bool(np.any(bad))
     return OrientationResult(
         distances=shaped(distances),
         model_points=shaped(model),
@@ -584,8 +672,8 @@ def orient_parallelogram(
         relative_orientation=None if ro is None else {k: shaped(v) for k, v in ro.items()},
         covariance={k: shaped(v) for k, v in covariance.items()},
         warnings=warnings.reshape(lead),
-        status=batch.status.astype(str).reshape(lead),
-        message=batch.message.astype(str).reshape(lead),
+        status=batch.status.astype(str).reshape(lead) if failed else np.full(lead, _STATUS_OK),
+        message=batch.message.astype(str).reshape(lead) if failed else np.full(lead, ""),
         second_solution=None if second is None else {k: shaped(v) for k, v in second.items()},
     )
 

@@ -43,6 +43,8 @@ __all__ = [
     "distances_from_ratios",
     "focal_length_from_ratio",
     "focal_length_from_rectangle",
+    "focal_ratio_status",
+    "focal_rectangle_status",
     "image_vectors",
     "impose_rectangle",
     "model_points",
@@ -431,22 +433,69 @@ def _corner_terms(xy: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, F
     return st[0], st[1], st[2], np.stack([st[3], st[4]], axis=-1)
 
 
-def _pick_corner(c2: FloatArray, sensitivity: FloatArray, what: str) -> FloatArray:
-    """Choose per problem the best-conditioned corner; raise when none determines c."""
-    best = np.argmax(np.where(np.isfinite(sensitivity), sensitivity, -1.0), axis=-1)
-    s = np.take_along_axis(sensitivity, best[..., None], -1)[..., 0]
-    c2b = np.take_along_axis(c2, best[..., None], -1)[..., 0]
-    if np.any(~np.isfinite(s) | (s < MIN_FOCAL_SENSITIVITY)):
-        raise DegenerateConfigurationError(
+#: Status codes of the focal-length estimation (per problem, 0 is good).
+FOCAL_OK, FOCAL_NOT_DETERMINED, FOCAL_NO_REAL = 0, 1, 2
+
+
+def _focal_message(code: int, what: str) -> str:
+    """The one-sentence message of a focal-length status code."""
+    if code == FOCAL_NOT_DETERMINED:
+        return (
             f"focal_length cannot be estimated from the {what}: the optical axis is "
             "(nearly) perpendicular to the plane of the parallelogram"
         )
-    if np.any(c2b <= 0):
-        raise DegenerateConfigurationError(
-            f"focal_length cannot be estimated from the {what}: the corners are "
-            "inconsistent with it for every real focal length (c^2 <= 0)"
+    return (
+        f"focal_length cannot be estimated from the {what}: the corners are "
+        "inconsistent with it for every real focal length (c^2 <= 0)"
+    )
+
+
+def _pick_corner_status(
+    c2: FloatArray, sensitivity: FloatArray
+) -> tuple[FloatArray, NDArray[np.int_]]:
+    """Choose per problem the best-conditioned corner: c (...) (NaN where it is not
+    determined) and a status code (...) per problem, without raising."""
+    best = np.argmax(np.where(np.isfinite(sensitivity), sensitivity, -1.0), axis=-1)
+    s = np.take_along_axis(sensitivity, best[..., None], -1)[..., 0]
+    c2b = np.take_along_axis(c2, best[..., None], -1)[..., 0]
+    code = np.where(
+        ~np.isfinite(s) | (s < MIN_FOCAL_SENSITIVITY),
+        FOCAL_NOT_DETERMINED,
+        np.where(c2b <= 0, FOCAL_NO_REAL, FOCAL_OK),
+    )
+    with np.errstate(invalid="ignore"):
+        c = np.where(code == FOCAL_OK, np.sqrt(np.where(code == FOCAL_OK, c2b, 1.0)), np.nan)
+    return c, code
+
+
+def focal_rectangle_status(xy: FloatArray) -> tuple[FloatArray, NDArray[np.int_]]:
+    """:func:`focal_length_from_rectangle` for checked corners (..., 4, 2) without raising:
+    c (...) (NaN where it fails) and a status code per problem (FOCAL_OK,
+    FOCAL_NOT_DETERMINED, FOCAL_NO_REAL; the messages are ``_focal_message``)."""
+    uu, vv, uv, d = _corner_terms(xy)
+    dd = d[..., 0] * d[..., 1]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        c2 = -uv / dd
+        sens = (
+            np.abs(dd)
+            * np.abs(c2)
+            / np.sqrt((uu + c2 * d[..., 0] ** 2) * (vv + c2 * d[..., 1] ** 2))
         )
-    return np.sqrt(c2b)
+    return _pick_corner_status(c2, sens)
+
+
+def focal_ratio_status(
+    xy: FloatArray, ratio: FloatArray | float
+) -> tuple[FloatArray, NDArray[np.int_]]:
+    """:func:`focal_length_from_ratio` for checked corners (..., 4, 2) and positive ratios
+    (...) without raising: c (NaN where it fails) and a status code per problem."""
+    r = np.asarray(ratio, dtype=np.float64)[..., None]
+    uu, vv, _, d = _corner_terms(xy)
+    du2, dv2 = d[..., 0] ** 2, d[..., 1] ** 2
+    with np.errstate(divide="ignore", invalid="ignore"):
+        c2 = (r**2 * vv - uu) / (du2 - r**2 * dv2)
+        sens = np.abs(c2 * du2 / (uu + c2 * du2) - c2 * dv2 / (vv + c2 * dv2))
+    return _pick_corner_status(c2, sens)
 
 
 def focal_length_from_rectangle(photo_points: ArrayLike) -> FloatArray:
@@ -468,16 +517,9 @@ def focal_length_from_rectangle(photo_points: ArrayLike) -> FloatArray:
         When c is not determined (optical axis perpendicular to the plane) or c^2 <= 0.
     """
     xy = check_quadrilateral(photo_points)
-    uu, vv, uv, d = _corner_terms(xy)
-    dd = d[..., 0] * d[..., 1]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        c2 = -uv / dd
-        sens = (
-            np.abs(dd)
-            * np.abs(c2)
-            / np.sqrt((uu + c2 * d[..., 0] ** 2) * (vv + c2 * d[..., 1] ** 2))
-        )
-    return _pick_corner(c2, sens, "rectangle")
+    c, code = focal_rectangle_status(xy)
+    _raise_focal(code, "rectangle")
+    return c
 
 
 def focal_length_from_ratio(photo_points: ArrayLike, ratio: ArrayLike) -> FloatArray:
@@ -495,13 +537,17 @@ def focal_length_from_ratio(photo_points: ArrayLike, ratio: ArrayLike) -> FloatA
         The known ``|P1P2| / |P1P4|``, positive.
     """
     xy = check_quadrilateral(photo_points)
-    r = as_positive(ratio, "ratio")[..., None]
-    uu, vv, _, d = _corner_terms(xy)
-    du2, dv2 = d[..., 0] ** 2, d[..., 1] ** 2
-    with np.errstate(divide="ignore", invalid="ignore"):
-        c2 = (r**2 * vv - uu) / (du2 - r**2 * dv2)
-        sens = np.abs(c2 * du2 / (uu + c2 * du2) - c2 * dv2 / (vv + c2 * dv2))
-    return _pick_corner(c2, sens, "width/height ratio")
+    c, code = focal_ratio_status(xy, as_positive(ratio, "ratio"))
+    _raise_focal(code, "width/height ratio")
+    return c
+
+
+def _raise_focal(code: NDArray[np.int_], what: str) -> None:
+    """Raise the first kind of failure present in a batch (as before: any row not
+    determined, else any without a real solution)."""
+    for bad in (FOCAL_NOT_DETERMINED, FOCAL_NO_REAL):
+        if np.any(code == bad):
+            raise DegenerateConfigurationError(_focal_message(bad, what))
 
 
 # --------------------------------------------------------------------------------------
