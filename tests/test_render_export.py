@@ -240,8 +240,9 @@ def test_a_wide_table_wraps_its_cells_rather_than_cutting_them():
         Drawing("Wide", (Panel("p", "Plot", "plot", ()), Panel("r", "R", "readout", (WIDE,))))
     )
     texts = [t.get_text() for t, _ in block.cells]
-    assert any("\n" in t for t in texts)  # wrapped at spaces
-    words = " ".join(t.replace("\n", " ") for t in texts).split()
+    per_cell = [sum(c is cell for _, c in block.cells) for _, cell in block.cells]
+    assert max(per_cell) > 1  # some cells wrapped at spaces onto several lines
+    words = " ".join(texts).split()
     assert words.count("(eq.") == 12 and "1.15048" in words  # every word still there
     assert block.font >= 9.0  # wrapped before it would shrink below 9 points
 

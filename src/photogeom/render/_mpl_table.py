@@ -73,6 +73,7 @@ def wrap(text: str, width_pt: float, size: float, bold: bool = False) -> list[st
 
 _SAFETY = 1.05  # Agg's hinting widens small text a little
 _LEAD = 1.2  # line spacing inside a wrapped cell, em
+_BASELINE = 0.36  # baseline below the middle of a line: half the cap height, em
 _WRAP_BELOW = 9.0  # wrap cells rather than shrink the font below this size, points
 
 
@@ -265,21 +266,23 @@ class TableBlock(Artist):
             row_top, row_h = edges[-1], heights[i]
             x = x0
             for j, cw in enumerate(cols):
-                if row[j] and em >= 1.5:  # no text under 1.5 pixels (thumbnails)
+                cell = Bbox.from_bounds(x, row_top - row_h, cw, row_h)
+                lines = row[j].split("\n") if row[j] and em >= 1.5 else []  # none < 1.5 px
+                for k, line in enumerate(lines):
+                    # one Text per line on its own baseline: vector and raster backends
+                    # agree on baselines, not on the tops of text boxes
                     t = Text(
                         x + _PAD * em,
-                        row_top - 0.33 * em,
-                        row[j],
+                        row_top - (0.5 * _ROW + _BASELINE + _LEAD * k) * em,
+                        line,
                         fontsize=font,
                         fontweight="bold" if i == 0 else "normal",
                         fontfamily=FONT_FAMILY,
                         color="#1a1a1a",
-                        va="top",
+                        va="baseline",
                         ha="left",
-                        linespacing=_LEAD,
                         parse_math=False,
                     )
-                    cell = Bbox.from_bounds(x, row_top - row_h, cw, row_h)
                     t.set_clip_box(cell)
                     self._child(t, renderer)
                     self.cells.append((t, cell))
