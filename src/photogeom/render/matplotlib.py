@@ -425,9 +425,12 @@ def _rewrap_titles(fig: Figure, axes: list[Axes], panels: tuple[Panel, ...]) -> 
     An equal-aspect picture is often narrower than its grid cell, and a left-aligned title
     longer than the picture would run into its neighbour.
     """
-    fig.draw_without_rendering()
+    engine = fig.get_layout_engine()
+    assert engine is not None
+    engine.execute(fig)  # the layout alone, nothing drawn
     fig_w = fig.get_size_inches()[0]
     for ax, panel in zip(axes, panels, strict=True):
+        ax.apply_aspect()
         box = ax.get_position(original=False)
         room = box.width * fig_w * 72.0  # points
         room = max(room, 2.5 * 72.0)  # a narrow picture's title may overhang it a little
