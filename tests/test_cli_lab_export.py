@@ -107,134 +107,40 @@ def test_animate_gif_with_n_frames(capsys, tmp_path):
     assert iio.imread(out_file, index=None).shape == (3, 54, 96, 3)
 
 
+#: The start of an ``animate`` call that is valid so far.
+ANIMATE = "animate perspective --param view_kappa --from 0 --to 1 --frames 2"
+
+
 @pytest.mark.parametrize(
     ("argv", "needle"),
     [
-        (["render", "nosuch", "--out", "x.svg"], "unknown sheet 'nosuch'; the sheets are"),
-        (["render", "perspective", "--set", "kappa", "--out", "x.svg"], "expected NAME=VALUE"),
+        ("render nosuch --out x.svg", "unknown sheet 'nosuch'; the sheets are"),
+        ("render perspective --set kappa --out x.svg", "expected NAME=VALUE"),
+        ("render perspective --set view_distance=-3 --out x.svg", "outside the range"),
+        ("render perspective --set clip=maybe --out x.svg", "expected true or false"),
+        ("render perspective --out x.jpg", "valid extensions are .svg, .pdf, .png"),
         (
-            ["render", "perspective", "--set", "view_distance=-3", "--out", "x.svg"],
-            "outside the range",
-        ),
-        (
-            ["render", "perspective", "--set", "clip=maybe", "--out", "x.svg"],
-            "expected true or false",
-        ),
-        (["render", "perspective", "--out", "x.jpg"], "valid extensions are .svg, .pdf, .png"),
-        (
-            [
-                "animate",
-                "perspective",
-                "--param",
-                "scene",
-                "--from",
-                "0",
-                "--to",
-                "1",
-                "--frames",
-                "2",
-                "--out",
-                "x.gif",
-            ],
+            "animate perspective --param scene --from 0 --to 1 --frames 2 --out x.gif",
             "only numbers can be swept",
         ),
-        (
-            [
-                "animate",
-                "perspective",
-                "--param",
-                "view_kappa",
-                "--from",
-                "0",
-                "--to",
-                "1",
-                "--frames",
-                "0",
-                "--out",
-                "x.gif",
-            ],
-            "frames",
-        ),
-        (
-            [
-                "animate",
-                "perspective",
-                "--param",
-                "view_kappa",
-                "--from",
-                "0",
-                "--to",
-                "1",
-                "--frames",
-                "2",
-                "--size",
-                "99x50",
-                "--out",
-                "x.mp4",
-            ],
-            "even number of pixels",
-        ),
-        (
-            [
-                "animate",
-                "perspective",
-                "--param",
-                "view_kappa",
-                "--from",
-                "0",
-                "--to",
-                "1",
-                "--frames",
-                "2",
-                "--set",
-                "view_kappa=3",
-                "--out",
-                "x.gif",
-            ],
-            "cannot also be set",
-        ),
+        ("animate perspective --param view_kappa --from 0 --to 1 --frames 0 --out x.gif", "frames"),
+        (f"{ANIMATE} --size 99x50 --out x.mp4", "even number of pixels"),
+        (f"{ANIMATE} --set view_kappa=3 --out x.gif", "cannot also be set"),
     ],
 )
 def test_errors_are_one_line_with_exit_2(capsys, tmp_path, monkeypatch, argv, needle):
     monkeypatch.chdir(tmp_path)
-    code, _, err = run(capsys, *argv)
+    code, _, err = run(capsys, *argv.split())
     assert code == 2
     assert err.count("\n") == 1 and needle in err
     assert not list(tmp_path.iterdir())  # nothing half-written
 
 
 def test_argparse_errors_are_one_line_with_exit_2(capsys):
-    code, _, err = run_exit(
-        capsys,
-        "animate",
-        "perspective",
-        "--from",
-        "0",
-        "--to",
-        "1",
-        "--frames",
-        "2",
-        "--out",
-        "x.gif",
-    )
+    no_param = "animate perspective --from 0 --to 1 --frames 2 --out x.gif"
+    code, _, err = run_exit(capsys, *no_param.split())
     assert code == 2 and err.count("\n") == 1 and "--param" in err
-    code, _, err = run_exit(
-        capsys,
-        "animate",
-        "perspective",
-        "--param",
-        "view_kappa",
-        "--from",
-        "0",
-        "--to",
-        "1",
-        "--frames",
-        "2",
-        "--size",
-        "big",
-        "--out",
-        "x.gif",
-    )
+    code, _, err = run_exit(capsys, *f"{ANIMATE} --size big --out x.gif".split())
     assert code == 2 and err.count("\n") == 1 and "WIDTHxHEIGHT" in err
 
 
