@@ -372,7 +372,7 @@ def orient_parallelogram(
         raise InputError(
             'focal_length: required unless shape is "rectangle" or {"width_height_ratio": r}'
         )
-    sig = _flat(as_positive(sigma, "sigma"), lead, n, ())
+    sig_in = as_positive(sigma, "sigma")
     obj = None
     obj_shared: list[float] | None = None
     if object_points is not None:
@@ -381,6 +381,20 @@ def orient_parallelogram(
             raise InputError("object_points: contains inf (use null/NaN for unknown ones)")
         if obj.ndim == 2 and not np.any(np.isnan(obj)):
             obj_shared = obj.reshape(-1).tolist()  # one set of points for the whole batch
+    if (
+        not lead
+        and second_image is None
+        and not refine
+        and sig_in.ndim == 0
+        and (c_in is None or c_in.ndim == 0)
+        and (obj is None or obj.ndim == 2)
+    ):
+        # one problem: the scalar path (Python floats); None sends it to the general one
+        one = _orient_one(xy_all, c_in, kind, ratio, float(sig_in), float(alpha), obj)
+        if one is not None:
+            return one
+    sig = _flat(sig_in, lead, n, ())
+    if obj is not None:
         obj = _flat(obj, lead, n, (4, 3))
     xy = _flat(xy_all, lead, n, (4, 2))
     c = _flat(c_in, lead, n, ()) if c_in is not None else np.full(n, np.nan)
@@ -635,9 +649,7 @@ def orient_parallelogram(
             arr[bad] = np.nan
         fine = ~np.isnan(eo["rotation_matrix"][:, 0, 0])
         if np.any(fine):
-            eo["omega_phi_kappa_deg"][fine] = np.degrees(
-                opk_from_matrix(eo["rotation_matrix"][fine])
-            )
+            eo["omega_phi_kappa_deg"][fine] = fast.opk_degrees(eo["rotation_matrix"][fine])
     if ro is not None:
         fine = ~np.isnan(ro["rotation_matrix"][:, 0, 0])
         if np.any(fine):
@@ -675,6 +687,103 @@ def orient_parallelogram(
         status=batch.status.astype(str).reshape(lead) if failed else np.full(lead, _STATUS_OK),
         message=batch.message.astype(str).reshape(lead) if failed else np.full(lead, ""),
         second_solution=None if second is None else {k: shaped(v) for k, v in second.items()},
+    )
+
+
+def _orient_one(
+    xy: FloatArray,
+    c_in: FloatArray | None,
+    kind: str,
+    ratio: float | None,
+    sigma: float,
+    alpha: float,
+    obj: FloatArray | None,
+) -> OrientationResult | None:
+    """The direct solution of one good problem with Python floats (the same kernels and
+    numbers as the batch); None when anything is amiss, so that the general path gives
+    the status or the exception with its message."""
+    K = fast.SCALAR
+    vals = xy.reshape(8).tolist()
+    if not all(map(math.isfinite, vals)):
+        return None
+    x, y = vals[0::2], vals[1::2]
+    warnings: list[str] = []
+    try:
+        code, _ = fast.quadrilateral_codes(x, y, K)
+        if code:
+            return None
+        source = "given"
+        if c_in is None:
+            source = kind
+            if kind == "rectangle":
+                c_est, status = focal_rectangle_status(xy)
+            else:
+                c_est, status = focal_ratio_status(xy, float(ratio))  # type: ignore[arg-type]
+            if status:
+                return None
+            c = float(c_est)
+        else:
+            c = float(c_in)
+        rect: dict[str, Any] | None = None
+        xu, yu = x, y
+        if source == "given":
+            first = fast.cos_angle_gradient(x, y, c, K)
+            z, p, fine = fast.rectangularity_statistic(*first, sigma, K)
+            if not fine:
+                return None
+            accepted = bool(p >= alpha)
+            rect = {
+                "statistic": np.array(z),
+                "p_value": np.array(p),
+                "accepted": np.array(accepted),
+                "alpha": alpha,
+            }
+            if kind == "rectangle":
+                if accepted:
+                    xu, yu, done = fast.impose_rectangle_fast(x, y, c, first, K)
+                    if not done:
+                        return None
+                else:
+                    warnings.append(
+                        f"rectangularity rejected at alpha = {alpha:g} (p = {p:.3g}): the "
+                        "right angle was not imposed"
+                    )
+        d, m, r, a, fine = fast.step1_outputs(xu, yu, c, K)
+        if not fine:
+            return None
+        eo: dict[str, FloatArray] | None = None
+        if obj is not None:
+            ov = obj.reshape(12).tolist()
+            if not all(map(math.isfinite, ov)):
+                return None  # partly known points: the general path
+            R, X0, lam, fine = fast.step2_complete(m, [ov[3 * i : 3 * i + 3] for i in range(4)], K)
+            if not fine:
+                return None
+            eo = {
+                "projection_centre": np.array(X0),
+                "rotation_matrix": np.array(R).reshape(3, 3),
+                "omega_phi_kappa_deg": np.array(fast.opk_degrees_scalar(R)),
+                "scale": np.array(lam),
+            }
+    except (ZeroDivisionError, OverflowError, ValueError):
+        return None
+    warn = np.empty(1, dtype=object)
+    warn[0] = tuple(warnings)
+    return OrientationResult(
+        distances=np.array(d),
+        model_points=np.array(m),
+        width_height_ratio=np.array(r),
+        angle_deg=np.array(math.degrees(a)),
+        focal_length=np.array(c),
+        focal_length_source=source,
+        rectangularity=rect,
+        exterior_orientation=eo,
+        relative_orientation=None,
+        covariance={},
+        warnings=warn.reshape(()),
+        status=np.array(_STATUS_OK),
+        message=np.array(""),
+        second_solution=None,
     )
 
 

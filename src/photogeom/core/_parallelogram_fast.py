@@ -20,6 +20,7 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 from scipy import special
 
 from photogeom.core.parallelogram import COLLINEAR_TOLERANCE
@@ -30,6 +31,8 @@ __all__ = [
     "cayley_scale_iteration",
     "cos_angle_gradient",
     "impose_rectangle_fast",
+    "opk_degrees",
+    "opk_degrees_scalar",
     "quadrilateral_codes",
     "rectangularity_statistic",
     "step1_outputs",
@@ -37,6 +40,7 @@ __all__ = [
 ]
 
 Col = Any  # a float64 array of shape (n,) or a Python float
+FloatArray = NDArray[np.float64]
 
 
 class _Namespace:
@@ -215,7 +219,7 @@ def impose_rectangle_fast(
     first: tuple[Col, list[Col], list[Col]],
     K: _Namespace,
     *,
-    iterations: int = 8,
+    iterations: int = 12,
     tolerance: float = 1e-12,
 ) -> tuple[list[Col], list[Col], Col]:
     """Minimum-norm corrections making the angle at P1 right (eq. 20), by the iterated
@@ -224,7 +228,10 @@ def impose_rectangle_fast(
 
     ``first`` is (cos, gx, gy) at the observations. The iteration runs a fixed number of
     times at most; a problem is done when the largest change of v is below ``tolerance``
-    times its largest coordinate. Returns the adjusted x, y and ``ok`` (converged)."""
+    times its largest coordinate. Returns the adjusted x, y and ``ok`` (converged); where
+    not converged, the observations unchanged."""
+    if K is NUMPY:
+        return _impose_rectangle_batch(x, y, c, first, iterations, tolerance)
     scale: Col = K.abs(x[0])
     for col in (*x, *y):
         scale = K.maximum(scale, K.abs(col))
@@ -270,6 +277,56 @@ def impose_rectangle_fast(
             [x[i] + vx[i] for i in range(4)], [y[i] + vy[i] for i in range(4)], c, K
         )
     return [x[i] + vx[i] for i in range(4)], [y[i] + vy[i] for i in range(4)], done
+
+
+def _impose_rectangle_batch(
+    x: Sequence[Col],
+    y: Sequence[Col],
+    c: Col,
+    first: tuple[Col, list[Col], list[Col]],
+    iterations: int,
+    tolerance: float,
+) -> tuple[list[Col], list[Col], Col]:
+    """:func:`impose_rectangle_fast` for arrays: the same iteration on (4, m) / (8, m)
+    stacks, and the problems that are done leave the stack (each iteration works on the
+    problems still changing only)."""
+    X, Y = np.array(x, dtype=np.float64), np.array(y, dtype=np.float64)
+    n = X.shape[1]
+    out_x, out_y = X.copy(), Y.copy()
+    ok = np.zeros(n, dtype=bool)
+    C = np.broadcast_to(np.asarray(c, dtype=np.float64), (n,)).copy()
+    scale = np.max(np.abs(np.concatenate([X, Y])), axis=0)
+    idx = np.arange(n)
+    cos = np.asarray(first[0])
+    G = np.concatenate([np.array(first[1]), np.array(first[2])])  # (8, m): gx, gy
+    V = np.zeros((8, n))
+    PF = PD = V
+    for it in range(iterations):
+        k = (np.sum(G * V, axis=0) - cos) / np.sum(G * G, axis=0)
+        full = G * k
+        f = full - V
+        done = np.max(np.abs(f), axis=0) <= tolerance * scale
+        nxt = full
+        if it:  # Anderson acceleration (depth 1), as adjust_conditions
+            df = f - PD
+            dd = np.sum(df * df, axis=0)
+            gamma = np.where(dd > 0, np.sum(df * f, axis=0) / np.where(dd > 0, dd, 1.0), 0.0)
+            nxt = np.where(done, full, full - gamma * (full - PF))
+        rows = idx[done]
+        out_x[:, rows] = X[:, done] + full[:4, done]
+        out_y[:, rows] = Y[:, done] + full[4:, done]
+        ok[rows] = True
+        keep = ~done
+        if not np.any(keep):
+            break
+        if np.any(done):
+            X, Y, C, scale, idx = X[:, keep], Y[:, keep], C[keep], scale[keep], idx[keep]
+            V, PF, PD = nxt[:, keep], full[:, keep], f[:, keep]
+        else:
+            V, PF, PD = nxt, full, f
+        cos, gx, gy = cos_angle_gradient(list(X + V[:4]), list(Y + V[4:]), C, NUMPY)
+        G = np.concatenate([np.array(gx), np.array(gy)])
+    return list(out_x), list(out_y), ok
 
 
 # --------------------------------------------------------------------------------------
@@ -516,3 +573,26 @@ def step2_complete(
 
 def _sum_points(P: Sequence[Sequence[Col]]) -> list[Col]:
     return [sum((p[k] for p in P[1:]), P[0][k]) for k in range(3)]
+
+
+def opk_degrees(R: FloatArray) -> FloatArray:
+    """``degrees(rotation.opk_from_matrix(R))`` for rotation matrices (m, 3, 3) that are
+    rotations by construction (no check): omega, phi, kappa (m, 3) in degrees."""
+    phi = np.arcsin(np.clip(R[:, 0, 2], -1.0, 1.0))
+    omega = np.arctan2(-R[:, 1, 2], R[:, 2, 2])
+    kappa = np.arctan2(-R[:, 0, 1], R[:, 0, 0])
+    lock = np.hypot(R[:, 0, 0], R[:, 0, 1]) < 1e-12
+    if np.any(lock):
+        omega = np.where(lock, np.arctan2(R[:, 2, 1], R[:, 1, 1]), omega)
+        kappa = np.where(lock, 0.0, kappa)
+    return np.degrees(np.stack([omega, phi, kappa], axis=-1))
+
+
+def opk_degrees_scalar(R: Sequence[float]) -> list[float]:
+    """:func:`opk_degrees` of one rotation matrix given as 9 floats (row-major)."""
+    phi = math.asin(min(max(R[2], -1.0), 1.0))
+    omega = math.atan2(-R[5], R[8])
+    kappa = math.atan2(-R[1], R[0])
+    if math.hypot(R[0], R[1]) < 1e-12:
+        omega, kappa = math.atan2(R[7], R[4]), 0.0
+    return [math.degrees(omega), math.degrees(phi), math.degrees(kappa)]
