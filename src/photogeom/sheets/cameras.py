@@ -123,12 +123,13 @@ def _clip_polygon(subject: FloatArray, clipper: FloatArray) -> FloatArray:
     """Sutherland-Hodgman: the part of polygon ``subject`` (N, 2) inside the convex
     polygon ``clipper`` (K, 2), both counter-clockwise; each clip edge in one numpy pass."""
     out = subject
-    for a, b in zip(clipper, np.roll(clipper, -1, axis=0), strict=True):
+    for a, b in zip(clipper, clipper[_next(len(clipper))], strict=True):
         if len(out) == 0:
             break
         e = b - a
         side = e[0] * (out[:, 1] - a[1]) - e[1] * (out[:, 0] - a[0])  # >= 0: inside
-        nxt, side_n = np.roll(out, -1, axis=0), np.roll(side, -1)
+        following = _next(len(out))
+        nxt, side_n = out[following], side[following]
         inside = side >= 0
         crossing = inside != (side_n >= 0)
         with np.errstate(divide="ignore", invalid="ignore"):
@@ -139,11 +140,18 @@ def _clip_polygon(subject: FloatArray, clipper: FloatArray) -> FloatArray:
     return out
 
 
+def _next(n: int) -> NDArray[np.intp]:
+    """Index of each vertex's successor around a closed polygon of n vertices."""
+    return (np.arange(n) + 1) % max(n, 1)
+
+
 def _area(poly: FloatArray) -> float:
+    """Signed area (shoelace), positive for counter-clockwise vertices."""
     if len(poly) < 3:
         return 0.0
     x, y = poly[:, 0], poly[:, 1]
-    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)))
+    following = _next(len(poly))
+    return 0.5 * float(x @ y[following] - y @ x[following])
 
 
 def _ccw(poly: FloatArray) -> FloatArray:
