@@ -6,13 +6,14 @@
    figure. Goal: <= 10 ms a frame.
 2. Browser, for every sheet: the lab served on a free port, Debian Chromium driven by
    Playwright. Q is held on the sheet's default parameter for 2 s: redraws per second
-   (goal >= 20). Q is tapped 8 times: median key-to-redraw latency, from the keydown to
-   the resolved ``Plotly.react`` promise (``performance.now()`` marks in assets/lab.js;
-   goal <= 50 ms). Two peers in the same page: ``Plotly.react`` alone on the same
-   payloads (no request, no compute: the floor of any redraw path), and the plain Dash
-   route — a callback that returns the figure to ``dcc.Graph`` (``set_props`` on a Store,
-   one request in flight, timed to ``plotly_afterplot``), the path DESIGN.md measured at
-   about 14 redraws a second.
+   once the key repeats (after the lab's 0.2 s repeat delay; goal >= 20). Q is tapped
+   8 times: median key-to-redraw latency, from the keydown to the resolved
+   ``Plotly.react`` promise (``performance.now()`` marks in assets/lab.js; goal <= 50 ms).
+   Two peers in the same page: ``Plotly.react`` alone on the same payloads (no request,
+   no compute: the floor of any redraw path), and the plain Dash route, a callback that
+   returns the figure to ``dcc.Graph`` (``set_props`` on a Store, one request in flight,
+   timed to ``plotly_afterplot``), the path DESIGN.md measured at about 14 redraws a
+   second.
 
 Runs in a few minutes; prints PASS/MISS beside each goal. Usage: python benchmarks/lab.py
 [SHEET ...]
@@ -236,7 +237,9 @@ def measure(page: Any, base: str, sheet: Any) -> None:
     held = hold(page, key, 2000)
     settle(page)
 
-    rate = (page.evaluate("window.pgLab.frames") - frames0) / held
+    # The first step comes at the press, the repeats after the repeat delay (0.2 s).
+    delay = page.evaluate("window.pgLab.repeatDelay") / 1000.0
+    rate = (page.evaluate("window.pgLab.frames") - frames0 - 1) / (held - delay)
     page.evaluate("window.pgLab.latencies = []")
     for i in range(8):
         page.keyboard.press("q" if i % 2 else "Shift+Q")

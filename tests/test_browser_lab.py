@@ -113,6 +113,7 @@ def test_holding_q_moves_kappa_and_redraws(lab_server, page):
     settle(page)
     v1, frames1 = lab(page, f"[S.values['{kappa}'], S.frames]")
     steps = cyclic_steps(sheet, kappa, v0, v1, inc)
+    # One step at the press, then repeats after 0.2 s at the pace of the redraws.
     assert steps >= 5, f"only {steps} increments in a second of holding Q"
     assert steps == pytest.approx(frames1 - frames0, abs=1e-6)  # one increment per redraw
     assert first_line_path(page) != path0
@@ -232,10 +233,10 @@ def test_plus_minus_buttons_repeat_while_pressed(lab_server, page, browser):
     assert lab(page, "S.values.kappa") == 29  # a click is one increment
     page.hover("#pg-plus")
     page.mouse.down()
-    page.wait_for_timeout(800)
+    page.wait_for_timeout(1000)
     page.mouse.up()
     settle(page)
-    assert lab(page, "S.values.kappa") >= 29 + 4
+    assert lab(page, "S.values.kappa") >= 29 + 4  # held: it repeats after 0.2 s
     # Touch: a tap is one increment too.
     context = browser.new_context(has_touch=True, viewport={"width": 900, "height": 900})
     try:

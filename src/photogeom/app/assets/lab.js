@@ -16,11 +16,15 @@
 
   var INC_LIMITS = [0.001, 1000];
   var URL_EVERY_MS = 300;
+  /* A press is one step; held longer than this, the key repeats (like a keyboard's
+   * auto-repeat, but at the pace of the redraws). */
+  var REPEAT_DELAY_MS = 200;
 
   var S = {
     root: null, rootKey: "", sheet: "", spec: null, params: {}, order: [],
     values: {}, good: {}, inc: {}, selected: "",
-    hold: 0, play: null, inflight: false, dirty: false, gen: 0,
+    hold: 0, holdStart: 0, holdSteps: 0, holdTimer: null, repeatDelay: REPEAT_DELAY_MS,
+    play: null, inflight: false, dirty: false, gen: 0,
     urlTimer: null, keyMark: null,
     frames: 0, latencies: [], drawTimes: [], fetchTimes: [], errors: 0, lastError: ""
   };
@@ -248,11 +252,30 @@
     if (!S.urlTimer) { S.urlTimer = setTimeout(doIt, URL_EVERY_MS); }
   }
 
+  /* Start a hold. A press always moves at least one step: with a frame in flight the
+   * step is taken now and drawn when that frame is done. */
+  function press(direction) {
+    S.hold = direction;
+    S.holdStart = S.keyMark = performance.now();
+    S.holdSteps = 0;
+    if (S.inflight) { step(direction); S.holdSteps = 1; } else { pump(); }
+  }
+
   function busy() { return S.hold !== 0 || S.play !== null; }
 
   function pump() {
     if (!current() || S.inflight) { return; }
-    if (S.hold) { step(S.hold); } else if (S.play) { playStep(); }
+    if (S.hold) {
+      var wait = S.holdStart + REPEAT_DELAY_MS - performance.now();
+      if (S.holdSteps === 0 || wait <= 0) {
+        S.holdSteps += 1;
+        step(S.hold);
+      } else if (!S.dirty) {
+        clearTimeout(S.holdTimer);
+        S.holdTimer = setTimeout(pump, wait);
+        return;
+      }
+    } else if (S.play) { playStep(); }
     if (!S.dirty) { return; }
     var gd = graphDiv();
     if (!gd || !window.Plotly) { setTimeout(pump, 50); return; }
@@ -419,9 +442,7 @@
       e.preventDefault();
       if (e.repeat && S.hold) { return; }
       stopPlay();
-      S.hold = e.shiftKey ? -1 : 1;
-      S.keyMark = performance.now();
-      pump();
+      press(e.shiftKey ? -1 : 1);
     } else if (key === "w" || e.code === "KeyW") {
       e.preventDefault();
       if (!e.repeat) { scaleIncrement(e.shiftKey ? 0.1 : 10); }
@@ -480,12 +501,10 @@
     if (!b || !current()) { return; }
     e.preventDefault();
     stopPlay();
-    S.hold = b.id === "pg-plus" ? 1 : -1;
-    S.keyMark = performance.now();
     if (b.setPointerCapture && e.pointerId !== undefined) {
       try { b.setPointerCapture(e.pointerId); } catch (err) { /* ignore */ }
     }
-    pump();
+    press(b.id === "pg-plus" ? 1 : -1);
   }
   function releaseButton() { if (S.hold) { S.hold = 0; } }
   document.addEventListener("pointerdown", holdButton);
