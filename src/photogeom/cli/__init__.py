@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import sys
+import warnings
 from collections.abc import Sequence
 from typing import NoReturn
 
@@ -46,7 +47,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        return int(args.func(args) or 0)
+        # Floating-point warnings (overflow on absurd coordinates, ...) are not for the user:
+        # every command validates its results and reports a problem as one line.
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            return int(args.func(args) or 0)
     except (PhotogeomError, OSError) as exc:
         print(f"photogeom {args.command}: error: {exc}", file=sys.stderr)
         return 2
