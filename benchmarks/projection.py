@@ -66,7 +66,7 @@ def main() -> None:
 
     print(
         "\nsheet draw (defaults) against projectPoints of the same vertex count; goal for "
-        "the draw itself: <= 5 ms"
+        "the draw itself: <= 5 ms (cameras <= 4 ms)"
     )
     cases = [("perspective", {"scene": s}) for s in ("box", "buildings", "landscape", "dtm", "dem")]
     cases += [("perspective", {"scene": "dtm", "anaglyph": True}), ("cameras", {})]
@@ -87,9 +87,10 @@ def main() -> None:
         )
         label = f"{name} {values}"[:46]
         line(label, ours, peer, 25.0)
+        goal_ms = 4.0 if name == "cameras" else 5.0  # cameras: two cameras and the view
         print(
             f"{'':<46} draw {ours * 1e3:.2f} ms for {n:,} vertices: "
-            f"{'ok' if ours <= 5e-3 else 'MISSED'} (goal <= 5 ms)"
+            f"{'ok' if ours <= goal_ms * 1e-3 else 'MISSED'} (goal <= {goal_ms:g} ms)"
         )
 
 

@@ -102,10 +102,12 @@ def frame_corners(camera: FrameCamera, frame: float) -> FloatArray:
 def _in_plane(camera: FrameCamera, xy: FloatArray, scale: float) -> FloatArray:
     """Photo points (N, 2) in mm placed on the positive image plane drawn ``scale`` times
     enlarged: X0 + scale/1000 * R (x - x_h, y - y_h, -c), metres; NaN rows stay NaN."""
-    v = np.empty((len(xy), 3))
-    v[:, :2] = xy - camera.principal_point
-    v[:, 2] = -float(camera.principal_distance)
-    return camera.projection_centre + (scale / 1000.0) * (v @ camera.rotation.T)
+    k = scale / 1000.0
+    R = camera.rotation
+    # X0 + k R (x - x_h, y - y_h, -c): one (N, 2) x (2, 3) product and one shift
+    shift = camera.projection_centre - k * float(camera.principal_distance) * R[:, 2]
+    shift = shift - (k * R[:, :2]) @ camera.principal_point
+    return xy @ (k * R[:, :2]).T + shift
 
 
 def _footprint(camera: FrameCamera, frame: float, height: float) -> FloatArray | None:
