@@ -403,20 +403,16 @@ def _cayley_step(S: Sequence[Col], lam: Col, K: _Namespace) -> tuple[list[Col], 
 
 
 def moment_sums(a: Sequence[Sequence[Col]], b: Sequence[Sequence[Col]]) -> list[Col]:
-    """The 22 sums of :func:`_cayley_step` from centred points a[i][k], b[i][k] (N points)."""
+    """The 22 sums of :func:`_cayley_step` from 4 centred points a[i][k], b[i][k]."""
+    a0, a1, a2, a3 = a
+    b0, b1, b2, b3 = b
     out: list[Col] = []
-    for p, q in ((a, a), (b, b)):
+    for p0, p1, p2, p3 in ((a0, a1, a2, a3), (b0, b1, b2, b3)):
         for j, k in ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2)):
-            t = p[0][j] * q[0][k]
-            for i in range(1, len(p)):
-                t = t + p[i][j] * q[i][k]
-            out.append(t)
+            out.append(p0[j] * p0[k] + p1[j] * p1[k] + p2[j] * p2[k] + p3[j] * p3[k])
     for j in range(3):
         for k in range(3):
-            t = a[0][j] * b[0][k]
-            for i in range(1, len(a)):
-                t = t + a[i][j] * b[i][k]
-            out.append(t)
+            out.append(a0[j] * b0[k] + a1[j] * b1[k] + a2[j] * b2[k] + a3[j] * b3[k])
     out.append(out[0] + out[1] + out[2])
     return out
 
