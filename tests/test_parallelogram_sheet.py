@@ -173,6 +173,45 @@ def test_refined_monte_carlo_matches_the_stated_covariance() -> None:
     assert np.std(direct.mc_focal, ddof=1) >= 0.8 * sol.stated_focal_sd
 
 
+def _sd_cells(text: str) -> np.ndarray:
+    return np.array([float(v) for v in text.replace("px", "").split(",")])
+
+
+@pytest.mark.parametrize("mc_refine", [False, True])
+def test_default_readout_compares_like_with_like(mc_refine: bool) -> None:
+    """The default read-out (and its refined toggle): the Monte Carlo sd of X0 and of c
+    beside the sd stated for the same estimator, and the row names which one it is."""
+    rows = rows_of(SHEET.draw(params(mc_refine=mc_refine)))
+    word = "refinement" if mc_refine else "direct solution"
+    (x0,) = [k for k in rows if k.startswith("sd of X0") and word in k]
+    (c,) = [k for k in rows if k.startswith("sd of c") and word in k]
+    # 200 normal samples: the relative sd of a sample sd is 1 / sqrt(2 * 199) = 5.0 %;
+    # 15 % is three of those (the linearisation at sigma 0.5 px adds well under 1 %)
+    for key in (x0, c):
+        mc, stated = (_sd_cells(v) for v in rows[key])
+        np.testing.assert_allclose(mc, stated, rtol=0.15)
+    if not mc_refine:  # the optimum is shown too, and the direct scatter is larger in Y
+        (best,) = [k for k in rows if k.startswith("sd stated by the least-squares")]
+        optimum = _sd_cells(rows[best][0].split(";")[0])
+        assert optimum[1] < 0.8 * _sd_cells(rows[x0][1])[1]
+
+
+def test_direct_covariance_against_a_large_monte_carlo() -> None:
+    """The direct solution's propagated covariance against 4000 samples (sd within 5 %:
+    2.2 % sampling sd of a sample sd, times about two)."""
+    from photogeom.sheets._parallelogram_model import _direct_estimates
+
+    sol = solve(params(sigma=0.5))
+    rng = np.random.default_rng(42)
+    photos = sol.scene.photo + 0.5 * rng.standard_normal((4000, 4, 2))
+    centres, focal, ok, _ = _direct_estimates(sol.scene, "rectangle", photos, 0.5)
+    assert ok.all() and sol.stated_centre_cov is not None and sol.stated_focal_sd is not None
+    np.testing.assert_allclose(
+        np.std(centres, axis=0, ddof=1), np.sqrt(np.diag(sol.stated_centre_cov)), rtol=0.05
+    )
+    assert np.std(focal, ddof=1) == pytest.approx(sol.stated_focal_sd, rel=0.05)
+
+
 def test_cloud_grows_linearly_with_sigma() -> None:
     a = solve(params(sigma=0.2, seed=5))
     b = solve(params(sigma=0.4, seed=5))

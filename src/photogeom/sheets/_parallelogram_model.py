@@ -4,8 +4,10 @@ parameters -> scene (a parallelogram on the ground Z = 0 and a frame camera aime
 centre) -> the camera's photo (true corners plus seeded noise) -> the library's solution
 (:func:`photogeom.orient_parallelogram`, the step-1 functions of
 :mod:`photogeom.core.parallelogram`) and a Monte Carlo of 200 noisy photos through the
-batch API, next to the covariance that the refinement states. No drawing here: the
-pictures are made in :mod:`photogeom.sheets.parallelogram`.
+batch API, next to the covariance stated for the same estimator: the direct solution's
+own (the image covariance propagated through the direct method's Jacobian) for the
+direct Monte Carlo, the refinement's for the refined one. No drawing here: the pictures
+are made in :mod:`photogeom.sheets.parallelogram`.
 """
 
 from __future__ import annotations
@@ -169,6 +171,9 @@ class Solution:
     stated_centre_cov: FloatArray | None
     stated_focal_sd: float | None
     stated_message: str
+    stated_source: str
+    refined_centre_cov: FloatArray | None
+    refined_focal_sd: float | None
     mc_centres: FloatArray
     mc_focal: FloatArray
     mc_failed: int
@@ -199,6 +204,52 @@ def _stated(key: tuple[float, ...], source: str) -> tuple[FloatArray | None, flo
     return np.asarray(cov), (None if sd is None else float(np.sqrt(sd))), ""
 
 
+#: Step of the central differences of the direct method's Jacobian (pixels): the direct
+#: solution is smooth, so the truncation error (~ step^2) and the rounding error
+#: (~ 1e-16 / step) are both far below the 1e-6 relative level.
+_JACOBIAN_STEP = 1e-4
+
+
+def _direct_estimates(
+    scene: Scene, source: str, photos: FloatArray, sigma: float
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """The direct solution (eqs. 4-19, no refinement) of photos (n, 4, 2) in one batch
+    call: centres (n, 3) from the batched similarity of each model to the object (the
+    model's origin is the projection centre: X = s R m + t, so X0 = t), focal lengths
+    (n,), the mask of solved problems (n,) and their messages (n,)."""
+    res = orient_parallelogram(
+        photos, frame="photo", sigma=sigma, refine=False, errors="status",
+        **_problem(scene, source),
+    )  # fmt: skip
+    ok = np.asarray(res.status == "ok")
+    centres = np.full((len(photos), 3), np.nan)
+    if np.any(ok):
+        centres[ok] = similarity_transform(res.model_points[ok], scene.corners).translation
+    return centres, np.asarray(res.focal_length, dtype=float), ok, np.asarray(res.message)
+
+
+@lru_cache(maxsize=64)
+def _stated_direct(
+    key: tuple[float, ...], source: str
+) -> tuple[FloatArray | None, float | None, str]:
+    """Covariance of X0 (3, 3) and sd of c of the *direct* solution for sigma = 1 px:
+    ``J J^T`` with J (4, 8) the Jacobian of (X0, c) with respect to the eight photo
+    coordinates, by central differences at the noise-free photo (16 problems in one batch
+    call); (None, None, why) when the direct method refuses a neighbouring photo."""
+    scene = scene_from_params(dict(zip(_GEOMETRY, key, strict=True)))
+    h = _JACOBIAN_STEP
+    steps = h * np.eye(8).reshape(8, 4, 2)
+    photos = scene.photo + np.concatenate([steps, -steps])
+    centres, focal, ok, message = _direct_estimates(scene, source, photos, 1.0)
+    if not np.all(ok):
+        return None, None, str(message[~ok][0])
+    est = np.column_stack([centres, focal])
+    J = (est[:8] - est[8:]).T / (2.0 * h)  # (4, 8): d(X0, c) / d(x1, y1, ..., y4)
+    cov = J @ J.T  # sigma = 1 px, independent coordinates
+    sd = None if source == "given" else float(np.sqrt(cov[3, 3]))
+    return cov[:3, :3], sd, ""
+
+
 def _monte_carlo(
     scene: Scene, source: str, sigma: float, noise: FloatArray, refined: bool
 ) -> tuple[FloatArray, FloatArray, int, str]:
@@ -211,21 +262,22 @@ def _monte_carlo(
     if sigma <= 0.0:
         return np.empty((0, 3)), np.empty(0), 0, ""
     photos = scene.photo + sigma * noise
+    if not refined:
+        centres, focal, ok, messages = _direct_estimates(scene, source, photos, sigma)
+        failed = int(np.count_nonzero(~ok))
+        message = str(messages[~ok][0]) if failed else ""
+        return centres[ok], focal[ok], failed, message
     res = orient_parallelogram(
-        photos, frame="photo", sigma=sigma, refine=refined, errors="status",
-        object_points=scene.corners if refined else None, **_problem(scene, source),
+        photos, frame="photo", sigma=sigma, refine=True, errors="status",
+        object_points=scene.corners, **_problem(scene, source),
     )  # fmt: skip
     ok = np.asarray(res.status == "ok")
     failed = int(np.count_nonzero(~ok))
     message = str(res.message[~ok][0]) if failed else ""
-    if not np.any(ok):
-        return np.empty((0, 3)), np.empty(0), failed, message
-    if refined and res.exterior_orientation is not None:
-        centres = np.asarray(res.exterior_orientation["projection_centre"])[ok]
-        return centres, np.asarray(res.focal_length)[ok], failed, message
-    # the model's origin is the projection centre: X = s R m + t, so X0 = t
-    sim = similarity_transform(res.model_points[ok], scene.corners)
-    return sim.translation, np.asarray(res.focal_length)[ok], failed, message
+    if not np.any(ok) or res.exterior_orientation is None:
+        return np.empty((0, 3)), np.empty(0), len(ok), message or "no orientation"
+    centres = np.asarray(res.exterior_orientation["projection_centre"])[ok]
+    return centres, np.asarray(res.focal_length)[ok], failed, message
 
 
 _GEOMETRY = ("pg_width", "pg_height", "pg_angle", "cam_focal", "cam_distance", "cam_tilt",
@@ -270,19 +322,27 @@ def solve(params: Mapping[str, ParamValue]) -> Solution:
     d_van = distances_from_ratios(distance_ratios_vanishing(h), h)  # eqs. (6)-(8)
     rect = rectangularity_test(observed, scene.focal_length, sigma=sig, alpha=ALPHA)  # eq. (20)
     key = tuple(float(params[k]) for k in _GEOMETRY)
-    cov1, sd1, stated_message = _stated(key, source)
-    cov = None if cov1 is None else cov1 * sigma**2
-    sd = None if sd1 is None else sd1 * sigma
-    centres, focal, failed, failure = _monte_carlo(
-        scene, source, sigma, noise[1:], bool(params["mc_refine"])
-    )
+    refined_mc = bool(params["mc_refine"])
+    # like for like: the stated covariance belongs to the estimator of the Monte Carlo
+    rcov1, rsd1, refined_message = _stated(key, source)
+    rcov = None if rcov1 is None else rcov1 * sigma**2
+    rsd = None if rsd1 is None else rsd1 * sigma
+    if refined_mc:
+        cov, sd, stated_message = rcov, rsd, refined_message
+    else:
+        dcov1, dsd1, stated_message = _stated_direct(key, source)
+        cov = None if dcov1 is None else dcov1 * sigma**2
+        sd = None if dsd1 is None else dsd1 * sigma
+    centres, focal, failed, failure = _monte_carlo(scene, source, sigma, noise[1:], refined_mc)
     return Solution(
         scene=scene, observed=observed, source=source, sigma=sigma, result=result,
         focal_message=focal_message, ratios=C, true_ratios=C_true,
         distances_volumetric=d_vol, distances_vanishing=d_van,
-        rect_test=rect, refined_mc=bool(params["mc_refine"]), stated_centre_cov=cov,
-        stated_focal_sd=sd,
-        stated_message=stated_message, mc_centres=centres, mc_focal=focal, mc_failed=failed,
+        rect_test=rect, refined_mc=refined_mc, stated_centre_cov=cov, stated_focal_sd=sd,
+        stated_message=stated_message,
+        stated_source="refinement" if refined_mc else "direct (propagated)",
+        refined_centre_cov=rcov, refined_focal_sd=rsd, mc_centres=centres, mc_focal=focal,
+        mc_failed=failed,
         mc_failure=failure,
     )  # fmt: skip
 

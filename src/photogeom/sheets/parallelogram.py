@@ -16,7 +16,8 @@ centre) -> the camera's photo (true corners plus noise) -> the library's solutio
   (the seed's figure 2, eq. 6), the model recovered at an arbitrary scale (half the true
   one: it lies on the rays, similar to the object), and the Monte Carlo cloud of O;
 - *focal_histogram*: the focal lengths of 200 noisy repetitions beside the normal density
-  with the standard deviation that the library states (refinement covariance);
+  with the standard deviation stated for the same estimator (the direct solution's own,
+  propagated through its Jacobian, or the refinement's when ``mc_refine`` is on);
 - *centre_cloud*: the projection centres of the repetitions in the plane of the two
   largest principal axes of the stated covariance, with its 1- and 2-sigma ellipses;
 - *readout*: every result beside its true value.
@@ -379,22 +380,25 @@ def readout_rows(sol: Solution) -> tuple[tuple[str, str, str], ...]:
         rows.append(("omega, phi, kappa [deg]", _vec(np.asarray(eo["omega_phi_kappa_deg"])),
                      _vec(np.degrees(opk_from_matrix(cam.rotation)))))  # fmt: skip
     if sol.sigma > 0 and len(sol.mc_centres) > 1:
+        # like for like: the Monte Carlo of an estimator beside that estimator's stated sd
+        how = ("the refinement", "refinement covariance") if sol.refined_mc else (
+            "the direct solution", "its own, propagated through eqs. 4-19")  # fmt: skip
         sd_mc = np.std(sol.mc_centres, axis=0, ddof=1)
         stated = ("—" if sol.stated_centre_cov is None
                   else _vec(100 * np.sqrt(np.diag(sol.stated_centre_cov)), 2))  # fmt: skip
-        how = "refined" if sol.refined_mc else "direct"
-        rows.append((f"sd of X0 [cm]: Monte Carlo ({how}) | stated", _vec(100 * sd_mc, 2),
-                     stated))  # fmt: skip
+        rows.append((f"sd of X0 [cm]: Monte Carlo of {how[0]} | stated ({how[1]})",
+                     _vec(100 * sd_mc, 2), stated))  # fmt: skip
         if sol.source != "given" and len(sol.mc_focal) > 1:
             stated_c = ("not determinable" if sol.stated_focal_sd is None
                         else _f(sol.stated_focal_sd, 2) + " px")  # fmt: skip
-            rows.append(
-                (
-                    f"sd of c: Monte Carlo ({how}) | stated",
-                    _f(float(np.std(sol.mc_focal, ddof=1)), 2) + " px",
-                    stated_c,
-                )
-            )
+            rows.append((f"sd of c: Monte Carlo of {how[0]} | stated ({how[1]})",
+                         _f(float(np.std(sol.mc_focal, ddof=1)), 2) + " px", stated_c))  # fmt: skip
+        if not sol.refined_mc and sol.refined_centre_cov is not None:
+            best = _vec(100 * np.sqrt(np.diag(sol.refined_centre_cov)), 2)
+            if sol.source != "given" and sol.refined_focal_sd is not None:
+                best += f"; c {_f(sol.refined_focal_sd, 2)} px"
+            rows.append(("sd stated by the least-squares refinement (the optimum; "
+                         "mc_refine samples it)", best, "—"))  # fmt: skip
     if sol.mc_failed:
         rows.append(("Monte Carlo samples refused", f"{sol.mc_failed} of {MC_SAMPLES}",
                      sol.mc_failure))  # fmt: skip
@@ -461,9 +465,9 @@ def _parameters() -> tuple[Parameter, ...]:
         Parameter("seed", "noise seed", 1.0, "", 0.0, 1e6, 1.0, kind="int", group=s),
         Parameter("mc_refine", "Monte Carlo through the refinement", False,
                   kind="bool", group=s,
-                  help="Off: the direct solution of the paper; on: the least-squares "
-                  "refinement, whose covariance is the one stated (about twice the "
-                  "frame time)."),
+                  help="Off: the direct solution of the paper, beside its own covariance "
+                  "(propagated through eqs. 4-19); on: the least-squares refinement, "
+                  "beside its covariance (about twice the frame time)."),
         *view_parameters(view_kappa=35.0, view_omega=-30.0, view_distance=3.0),
     )  # fmt: skip
 
