@@ -212,7 +212,7 @@ _JACOBIAN_STEP = 1e-4
 
 def _direct_estimates(
     scene: Scene, source: str, photos: FloatArray, sigma: float
-) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+) -> tuple[FloatArray, FloatArray, NDArray[np.bool_], NDArray[np.str_]]:
     """The direct solution (eqs. 4-19, no refinement) of photos (n, 4, 2) in one batch
     call: centres (n, 3) from the batched similarity of each model to the object (the
     model's origin is the projection centre: X = s R m + t, so X0 = t), focal lengths
@@ -221,7 +221,7 @@ def _direct_estimates(
         photos, frame="photo", sigma=sigma, refine=False, errors="status",
         **_problem(scene, source),
     )  # fmt: skip
-    ok = np.asarray(res.status == "ok")
+    ok: NDArray[np.bool_] = np.asarray(res.status == "ok", dtype=bool)
     centres = np.full((len(photos), 3), np.nan)
     if np.any(ok):
         centres[ok] = similarity_transform(res.model_points[ok], scene.corners).translation
@@ -271,7 +271,7 @@ def _monte_carlo(
         photos, frame="photo", sigma=sigma, refine=True, errors="status",
         object_points=scene.corners, **_problem(scene, source),
     )  # fmt: skip
-    ok = np.asarray(res.status == "ok")
+    ok = np.asarray(res.status == "ok", dtype=bool)
     failed = int(np.count_nonzero(~ok))
     message = str(res.message[~ok][0]) if failed else ""
     if not np.any(ok) or res.exterior_orientation is None:
