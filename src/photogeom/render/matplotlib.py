@@ -380,10 +380,10 @@ def figure(
         engine = fig.get_layout_engine()
         assert isinstance(engine, ConstrainedLayoutEngine)
         engine.set(
-            rect=(
-                _MARGIN / w * 0.5,
+            rect=(  # the panels' left edge in line with the title and the caption
+                _MARGIN / w,
                 bottom_in / h,
-                1.0 - _MARGIN / w,
+                1.0 - 1.5 * _MARGIN / w,
                 1.0 - top_in / h - bottom_in / h,
             ),
             w_pad=0.04,
