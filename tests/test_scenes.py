@@ -107,3 +107,22 @@ def test_joined_lines_hold_every_layer_once(name):
     parts = np.concatenate([layer.lines for layer in scene.layers])
     assert np.array_equal(finite, parts[~np.isnan(parts[:, 0])])
     assert len(joined) == sum(len(layer.lines) for layer in scene.layers) + len(scene.layers) - 1
+
+
+def test_scene_helpers_refuse_bad_input():
+    from photogeom.scenes.base import polyline3d
+    from photogeom.scenes.buildings import prism_edges
+    from photogeom.scenes.landscape import terrain_height
+
+    with pytest.raises(InputError, match="part 1"):
+        polyline3d([np.zeros((2, 3)), np.zeros((3, 2))])  # (3, 2) would reshape to (2, 3)
+    assert polyline3d([np.zeros(3), np.ones((2, 3))]).shape == (4, 3)  # a point, a break
+    with pytest.raises(InputError, match="do not broadcast"):
+        relief(np.zeros(3), np.zeros(4))
+    with pytest.raises(InputError, match="NaN"):
+        terrain_height([0.0, np.nan], 0.0)
+    with pytest.raises(InputError, match="corners"):
+        prism_edges(np.zeros((3, 2)), 0.0, 10.0)
+    with pytest.raises(InputError, match="below the floor"):
+        prism_edges(np.zeros((4, 2)), 10.0, 0.0)
+    assert relief(0.0, [0.0, 10.0]).shape == (2,)

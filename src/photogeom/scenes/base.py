@@ -18,7 +18,7 @@ from numpy.typing import ArrayLike, NDArray
 from photogeom.core.errors import InputError
 from photogeom.core.validation import as_array, as_positive, check_choice
 
-__all__ = ["ROLES", "ROLE_COLORS", "Layer", "Scene", "grid_lines", "polyline3d"]
+__all__ = ["ROLES", "ROLE_COLORS", "Layer", "Scene", "grid_lines", "ground_xy", "polyline3d"]
 
 FloatArray = NDArray[np.float64]
 
@@ -43,8 +43,11 @@ def _frozen(a: FloatArray) -> FloatArray:
 
 
 def polyline3d(parts: Sequence[ArrayLike]) -> FloatArray:
-    """Join arrays of shape (N_i, 3) into one (N, 3) array separated by NaN rows."""
-    arrays = [np.asarray(p, dtype=np.float64).reshape(-1, 3) for p in parts]
+    """Join arrays of shape (N_i, 3) (or single points, shape (3,)) into one (N, 3) array
+    separated by NaN rows; InputError names a part of another shape."""
+    arrays = [
+        as_array(p, f"part {k}", (3,), finite=False).reshape(-1, 3) for k, p in enumerate(parts)
+    ]
     arrays = [a for a in arrays if a.size]
     if not arrays:
         return np.empty((0, 3))
@@ -55,6 +58,16 @@ def polyline3d(parts: Sequence[ArrayLike]) -> FloatArray:
             out.append(gap)
         out.append(a)
     return np.concatenate(out)
+
+
+def ground_xy(x: ArrayLike, y: ArrayLike) -> tuple[FloatArray, FloatArray]:
+    """Ground positions for a height function: finite x, y (metres) broadcast together."""
+    xa, ya = as_array(x, "x"), as_array(y, "y")
+    try:
+        shape = np.broadcast_shapes(xa.shape, ya.shape)
+    except ValueError:
+        raise InputError(f"x and y: shapes {xa.shape} and {ya.shape} do not broadcast") from None
+    return np.broadcast_to(xa, shape), np.broadcast_to(ya, shape)
 
 
 def grid_lines(X: ArrayLike, Y: ArrayLike, Z: ArrayLike) -> FloatArray:

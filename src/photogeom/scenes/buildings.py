@@ -5,6 +5,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from photogeom.core.errors import InputError
+from photogeom.core.validation import as_array
 from photogeom.scenes.base import Layer, Scene, polyline3d
 
 __all__ = ["buildings", "prism_edges"]
@@ -29,6 +31,12 @@ def prism_edges(corners: NDArray[np.float64], base: float, top: float) -> NDArra
     -------
     ndarray, shape (N, 3), NaN-separated: floor loop, roof loop and four verticals.
     """
+    corners = as_array(corners, "corners", (4, 2))
+    if corners.ndim != 2:
+        raise InputError(f"corners: expected shape (4, 2), got {corners.shape}")
+    base, top = float(as_array(base, "base")), float(as_array(top, "top"))
+    if top < base:
+        raise InputError(f"top: the roof ({top:g} m) lies below the floor ({base:g} m)")
     ring = np.concatenate([corners, corners[:1]])
     floor = np.column_stack([ring, np.full(5, base)])
     roof = np.column_stack([ring, np.full(5, top)])

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from photogeom.scenes.base import Layer, Scene, grid_lines
+from photogeom.scenes.base import Layer, Scene, grid_lines, ground_xy
 
 __all__ = ["NODES", "SPACING", "dtm", "relief"]
 
@@ -17,8 +17,7 @@ SPACING = 25.0
 def relief(x: ArrayLike, y: ArrayLike) -> NDArray[np.float64]:
     """Terrain height (metres, 0 to about 150) at ground positions x, y (metres): a hill,
     a hollow and a gentle undulation, smooth everywhere."""
-    x = np.asarray(x, dtype=np.float64)
-    y = np.asarray(y, dtype=np.float64)
+    x, y = ground_xy(x, y)
     hill = 110.0 * np.exp(-((x - 180.0) ** 2 + (y - 120.0) ** 2) / (2 * 210.0**2))
     hollow = -45.0 * np.exp(-((x + 230.0) ** 2 + (y + 200.0) ** 2) / (2 * 160.0**2))
     wave = 18.0 * np.sin(2 * np.pi * x / 900.0) * np.cos(2 * np.pi * y / 1300.0)

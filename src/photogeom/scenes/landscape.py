@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from photogeom.scenes.base import Layer, Scene, grid_lines, polyline3d
+from photogeom.scenes.base import Layer, Scene, grid_lines, ground_xy, polyline3d
 
 __all__ = ["LAKE_CENTRE", "lake_level", "landscape", "terrain_height"]
 
@@ -19,8 +19,7 @@ HOUSE = (160.0, -120.0)  # centre of the house's footprint (metres)
 def terrain_height(x: ArrayLike, y: ArrayLike) -> NDArray[np.float64]:
     """Terrain height (metres) at x, y (metres): rolling hills and a basin that holds the
     lake."""
-    x = np.asarray(x, dtype=np.float64)
-    y = np.asarray(y, dtype=np.float64)
+    x, y = ground_xy(x, y)
     r2 = ((x - LAKE_CENTRE[0]) / 260.0) ** 2 + ((y - LAKE_CENTRE[1]) / 200.0) ** 2
     basin = -42.0 * np.exp(-r2)
     hills = 28.0 * np.sin(x / 170.0) * np.sin(y / 210.0 + 0.6) + 0.05 * (x - y)
