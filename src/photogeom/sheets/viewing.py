@@ -409,4 +409,4 @@ def view_readout(
         ("principal distance c = s D", f"{float(cam.principal_distance):,.1f} mm"),
         ("projection centre O", f"{X0[0]:.1f}, {X0[1]:.1f}, {X0[2]:.1f} m"),
     )
-    return Table(columns=("view camera", "value"), rows=rows, title="View camera")
+    return Table(columns=("quantity", "value"), rows=rows, title="View camera")
