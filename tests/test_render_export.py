@@ -81,6 +81,7 @@ def test_svg_parses_and_holds_the_title(tmp_path, cameras_drawing):
     assert root.tag.endswith("svg")
     text = out.read_text()
     assert "Cameras above the object" in text  # text kept as text (svg.fonttype none)
+    assert "overlap at mean height" in text and "60 %" in text  # read-out cells as text
     assert text.count("<path") > 10  # vector lines, not an embedded bitmap
     assert "<image" not in text
 
