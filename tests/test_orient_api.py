@@ -106,6 +106,13 @@ def test_relative_orientation_through_the_api():
     b = CAM.rotation.T @ (cam2.projection_centre - CAM.projection_centre)
     np.testing.assert_allclose(ro["rotation_matrix"], R_true, atol=1e-9)
     np.testing.assert_allclose(ro["base_direction"], b / np.linalg.norm(b), atol=1e-9)
+    cov = res.covariance  # of the adjusted relative orientation, with refine=True
+    for key in ("omega_phi_kappa_deg", "base", "base_direction"):
+        c = cov[f"relative_{key}"]
+        assert c.shape == (3, 3) and np.all(np.linalg.eigvalsh(c) >= -1e-12 * np.trace(c))
+        assert np.trace(c) > 0
+    assert cov["relative_scale_ratio"] > 0
+    assert res.to_json()["covariance"]["relative_scale_ratio"] == float(cov["relative_scale_ratio"])
 
 
 def test_status_mode_isolates_bad_rows():

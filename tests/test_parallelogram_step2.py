@@ -13,8 +13,9 @@ from photogeom.core.parallelogram_orientation import (
     complete_parallelogram,
     exterior_orientation,
     relative_orientation,
+    relative_orientation_covariance,
 )
-from photogeom.core.rotation import matrix_from_opk, matrix_from_rotvec
+from photogeom.core.rotation import matrix_from_opk, matrix_from_rotvec, opk_from_matrix
 
 RTOL = 1e-9
 
@@ -158,3 +159,35 @@ def test_two_fold_ambiguity_is_reported_per_problem():
     assert list(eo.ambiguous) == [True, False]
     assert "more than one exterior orientation" in eo.warnings[0]
     np.testing.assert_allclose(eo.rotation[1], cam.rotation, atol=1e-9)
+
+
+@pytest.mark.parametrize("k", [0, 1])
+def test_relative_orientation_covariance_matches_monte_carlo(k):
+    """Stated covariances of the adjusted relative orientation (section 7) against the
+    scatter of 4000 seeded noisy pairs: every variance within 10 % (4.5 standard errors
+    of a sample variance are 10 %)."""
+    rng = np.random.default_rng(15)
+    a, b = random_cases(rng, 2), random_cases(rng, 2)
+    shift = a.object_points.mean(1) - b.object_points.mean(1)
+    cam2 = FrameCamera(b.focal_length, b.projection_centre + shift, b.rotation)
+    xy1, xy2 = a.photo_points[k], cam2.project(a.object_points)[k]
+    c1, c2, sig, m = a.focal_length[k], b.focal_length[k], 0.3, 4000
+    ro0 = relative_orientation(xy1, c1, xy2, c2)
+    cov = relative_orientation_covariance(ro0, c1, c2, sigma=sig)
+    ro = relative_orientation(
+        xy1 + rng.normal(0, sig, (m, 4, 2)), c1, xy2 + rng.normal(0, sig, (m, 4, 2)), c2, sigma=sig
+    )
+    opk0 = np.degrees(opk_from_matrix(ro0.rotation))
+    opk = (np.degrees(opk_from_matrix(ro.rotation)) - opk0 + 180.0) % 360.0 - 180.0
+    for key, v in (
+        ("omega_phi_kappa_deg", opk),
+        ("base", ro.base),
+        ("base_direction", ro.base_direction),
+    ):
+        assert cov[key].shape == (3, 3)
+        np.testing.assert_allclose(np.diag(np.cov(v.T)), np.diag(cov[key]), rtol=0.10)
+    assert np.var(ro.scale_ratio, ddof=1) == pytest.approx(cov["scale_ratio"], rel=0.10)
+    with pytest.raises(InputError, match="adjusted relative orientation only"):
+        relative_orientation_covariance(
+            relative_orientation(xy1, c1, xy2, c2, adjust=False), c1, c2, sigma=sig
+        )

@@ -41,7 +41,11 @@ from photogeom.core.parallelogram import (
     quadrilateral_status,
     width_height_ratio,
 )
-from photogeom.core.parallelogram_orientation import exterior_orientation, relative_orientation
+from photogeom.core.parallelogram_orientation import (
+    exterior_orientation,
+    relative_orientation,
+    relative_orientation_covariance,
+)
 from photogeom.core.rotation import opk_from_matrix
 from photogeom.core.validation import as_array, as_positive, check_choice
 
@@ -95,7 +99,11 @@ class OrientationResult:
         "rotation_matrix" (..., 3, 3) (camera 2 to camera 1), "base_direction" (..., 3),
         "base" (..., 3) in model-1 units, "scale_ratio" (...), "omega_phi_kappa_deg".
     covariance : dict
-        From the refinement (see photogeom.core.refinement); {} without it.
+        From the refinement (see photogeom.core.refinement); with a second image also
+        "relative_omega_phi_kappa_deg", "relative_base", "relative_base_direction"
+        (..., 3, 3) and "relative_scale_ratio" (...) of the adjusted relative orientation
+        (photogeom.core.parallelogram_orientation.relative_orientation_covariance);
+        {} with refine=False.
     warnings : ndarray of object, shape (...)
         A tuple of str per problem (empty when there is none).
     status : ndarray of str, shape (...)
@@ -604,6 +612,7 @@ def orient_parallelogram(
 
     # -- relative orientation -----------------------------------------------------------
     ro: dict[str, FloatArray] | None = None
+    ro_cov: dict[str, FloatArray] = {}
     if xy2 is not None:
         ro = {
             "rotation_matrix": np.full((n, 3, 3), np.nan),
@@ -617,12 +626,16 @@ def orient_parallelogram(
         def relative(idx: NDArray[np.intp]) -> dict[str, Any]:
             cc2 = c[idx] if c2 is None else c2[idx]
             res = relative_orientation(xy_used[idx], c[idx], p2[idx], cc2, sigma=sig[idx])
-            return {
+            out = {
                 "R": res.rotation,
                 "b": res.base,
                 "bd": res.base_direction,
                 "s": res.scale_ratio,
             }
+            if refine:  # the covariances come with refine=True, as the refinement's
+                cov = relative_orientation_covariance(res, c[idx], cc2, sigma=sig[idx])
+                out.update({f"cov_{k}": v for k, v in cov.items()})
+            return out
 
         ok, out = batch.run(relative, batch.good)
         if ok.size:
@@ -630,6 +643,10 @@ def orient_parallelogram(
             ro["base"][ok] = out["b"]
             ro["base_direction"][ok] = out["bd"]
             ro["scale_ratio"][ok] = out["s"]
+            for k in [k for k in out if k.startswith("cov_")]:
+                full = np.full((n, *out[k].shape[1:]), np.nan)
+                full[ok] = out[k]
+                ro_cov[f"relative_{k[4:]}"] = full
 
     # -- refinement -------------------------------------------------------------------------
     covariance: dict[str, FloatArray] = {}
@@ -639,6 +656,8 @@ def orient_parallelogram(
             batch, xy, c, source, kind, ratio, imposed, model, obj, eo, sig,
             distances, whr, ang,
         )  # fmt: skip
+
+    covariance.update(ro_cov)
 
     # -- output -----------------------------------------------------------------------------
     bad = ~batch.ok
