@@ -11,6 +11,7 @@ import math
 import numpy as np
 import pytest
 
+from photogeom.core.errors import DegenerateConfigurationError
 from photogeom.core.laser import PolygonMirror, hit_mirror
 from photogeom.drawing import Drawing, Points, Polyline, Table
 from photogeom.sheets import get_sheet
@@ -126,3 +127,107 @@ def test_orbit_sheet_far_from_the_tle_epoch_says_why() -> None:
     rows = _table(d)
     assert rows["satellite"] == "29238: not propagated"
     assert "sgp4 cannot propagate" in rows["why"]
+
+
+# --- push-broom pair: interior orientation errors --------------------------------------
+
+
+def _rms_xyz(rows: dict[str, str]) -> tuple[float, float, float]:
+    x, y, z = rows["RMS error X / Y / Z"].removesuffix(" m").split(" / ")
+    return float(x), float(y), float(z)
+
+
+def _metres(text: str) -> float:
+    return float(text.removesuffix(" m"))
+
+
+def _dtm_points() -> np.ndarray:
+    from photogeom.scenes import get_scene, polyline3d
+
+    pts = polyline3d([layer.lines for layer in get_scene("dtm").layers])
+    return pts[~np.isnan(pts[:, 0])]
+
+
+# Defaults of the sheet: H = 2000 m, c = 60 mm / 10 um = 6000 px, looks +-20 deg.
+PB_H, PB_C, PB_TAU = 2000.0, 6000.0, math.radians(20.0)
+
+
+def _rms(v: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(v**2)))
+
+
+def test_pushbroom_interior_error_parameters_reach_the_sensors() -> None:
+    from photogeom.sheets.pushbroom import restitution_scanners
+
+    sheet = get_sheet("pushbroom")
+    names = {p.name: p for p in sheet.parameters}
+    for prefix in ("f", "b"):
+        for key, unit in (("dc", "mm"), ("dxh", "px"), ("dyh", "px")):
+            p = names[f"{prefix}_{key}"]
+            assert p.unit == unit and p.default == 0.0 and p.increment > 0
+    params = sheet.resolve({"f_dc": 0.06, "f_dxh": 3.0, "b_dyh": -2.0, "pixel_size": 12.0})
+    fwd, bwd = restitution_scanners(params)
+    assert fwd.sensor.principal_distance == pytest.approx(5000.0 + 5.0)  # px: 0.06 mm / 12 um
+    assert fwd.sensor.principal_point == (3.0, 0.0)
+    assert bwd.sensor.principal_distance == pytest.approx(5000.0)
+    assert bwd.sensor.principal_point == (0.0, -2.0)
+    # One increment moves the model visibly: about a ground pixel (0.33 m) at the edges.
+    gsd, half_swath = PB_H / PB_C, 2000.0 * PB_H / PB_C
+    assert 0.1 * gsd < half_swath * names["f_dc"].increment / 60.0 < 3 * gsd
+    assert 0.1 * gsd < PB_H * names["f_dyh"].increment / PB_C < 3 * gsd
+    with pytest.raises(DegenerateConfigurationError, match="forward restitution sensor"):
+        restitution_scanners(sheet.resolve({"focal_length": 10.0, "pixel_size": 50.0,
+                                            "tilt_forward": 45.0, "f_dxh": -200.0}))  # fmt: skip
+
+
+def test_pushbroom_common_focal_error_scales_across_track_without_parallax() -> None:
+    # Sensor line on x = 0: c does not enter the along-track look, so X and Z stay and the
+    # distance from the flight line (Y = 0) scales by c / (c + dc).
+    dc_mm = 0.5
+    rows = _table(get_sheet("pushbroom").draw({"scene": "dtm", "f_dc": dc_mm, "b_dc": dc_mm}))
+    assert _metres(rows["RMS parallax (common perpendicular)"]) == 0.0
+    x, y, z = _rms_xyz(rows)
+    dc = dc_mm * 100.0  # px
+    assert x == 0.0 and z == 0.0
+    assert y == pytest.approx(_rms(_dtm_points()[:, 1] * dc / (PB_C + dc)), abs=0.006)  # m
+
+
+def test_pushbroom_focal_error_of_one_sensor_leaves_y_parallax() -> None:
+    rows = _table(get_sheet("pushbroom").draw({"scene": "dtm", "f_dc": 0.5}))
+    pred = _rms(_dtm_points()[:, 1] * 50.0 / PB_C)  # ~ Y dc / c, first order
+    assert _metres(rows["RMS y-parallax"]) == pytest.approx(pred, rel=0.06)  # |Y|/H <= 0.25
+    assert _rms_xyz(rows)[2] < 0.05  # m: heights stay to first order
+
+
+def test_pushbroom_principal_point_along_the_line_shears_the_model() -> None:
+    # dy_h on both: every ray turns across the flight; at height Z the model moves by
+    # -(H - Z) dy_h / (c cos tau) in Y (a shear: vertical lines tilt), without parallax.
+    sheet = get_sheet("pushbroom")
+    rows = _table(sheet.draw({"scene": "dtm", "f_dyh": 2.0, "b_dyh": 2.0}))
+    assert _metres(rows["RMS parallax (common perpendicular)"]) == 0.0
+    x, y, z = _rms_xyz(rows)
+    pred = _rms((PB_H - _dtm_points()[:, 2]) * 2.0 / (PB_C * math.cos(PB_TAU)))
+    assert x == 0.0 and z == 0.0
+    assert y == pytest.approx(pred, abs=0.006)  # m
+    # One sensor: y-parallax like a roll of dy_h / c.
+    rows = _table(sheet.draw({"scene": "dtm", "f_dyh": 2.0}))
+    assert _metres(rows["RMS y-parallax"]) == pytest.approx(pred, rel=0.05)
+
+
+def test_pushbroom_principal_point_across_the_line_changes_heights() -> None:
+    # dx_h turns one look by -atan(dx_h / c): the base/height ratio changes and heights
+    # scale: H - Z' = (H - Z) 2 tan tau / (tan(tau - a) + tan tau), exact on the flight
+    # line's plane, to ~1 % over the 1 km DTM.
+    sheet = get_sheet("pushbroom")
+    pts = _dtm_points()
+    a = math.atan(5.0 / PB_C)
+    depth = (PB_H - pts[:, 2]) * 2 * math.tan(PB_TAU) / (math.tan(PB_TAU - a) + math.tan(PB_TAU))
+    pred = _rms(PB_H - depth - pts[:, 2])  # ~2.5 m
+    for params in ({"f_dxh": 5.0}, {"b_dxh": -5.0}):
+        z = _rms_xyz(_table(sheet.draw({"scene": "dtm", **params})))[2]
+        assert z == pytest.approx(pred, rel=0.02)
+    # Both sensors alike: a shift along the flight, heights only to second order.
+    x, _, z = _rms_xyz(_table(sheet.draw({"scene": "dtm", "f_dxh": 5.0, "b_dxh": 5.0})))
+    assert z < 0.05
+    pred_x = _rms((PB_H - pts[:, 2]) * a / math.cos(PB_TAU) ** 2)
+    assert x == pytest.approx(pred_x, abs=0.01)  # m

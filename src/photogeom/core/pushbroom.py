@@ -3,11 +3,14 @@ restitution of a forward / backward pair by the strict intersection.
 
 Seed 001, "Push broom scanner(s)". A line sensor images one line at each instant t. Its
 photo frame is that of a frame camera (x along the flight, y across, image vector
-``(x, y, -c)``), with the sensor line on ``x = 0``: a pixel ``j`` has ``y = j0 - j``
-(``j0 = (pixels - 1) / 2``; photo units are pixels, so c is the principal distance in
-pixels). So pixel 0 is at the left end of the line looking along the flight, and an image
-drawn with the lines upwards (in flight direction) and pixels to the right shows the
-ground as seen from above. Line ``l`` is imaged at ``t = l * line_period``.
+``(x - x_h, y - y_h, -c)``), with the sensor line on ``x = 0``: a pixel ``j`` has
+``y = j0 - j`` (``j0 = (pixels - 1) / 2``; photo units are pixels, so c is the principal
+distance in pixels). The interior orientation is c and the principal point
+``(x_h, y_h)`` (pixels; usually 0, 0): ``x_h`` lies across the sensor line (along the
+flight) and turns the scan plane about the sensor's y axis by ``-atan(x_h / c)``, ``y_h``
+lies along the sensor line. Pixel 0 is at the left end of the line looking along the
+flight: an image drawn with the lines upwards (in flight direction) and pixels to the
+right shows the ground as seen from above. Line ``l`` is imaged at ``t = l * line_period``.
 
 The sensor is tilted about its y axis by the look angle ``tilt`` (positive: forward,
 negative: backward), and the platform carries it along the trajectory::
@@ -17,24 +20,28 @@ negative: backward), and the platform carries it along the trajectory::
     R(t) = R_opk(omega, phi, kappa) @ R_phi(-tilt)
 
 **Ground -> image.** A point X is imaged at the time t where it lies in the scan plane,
-``x(t) = -c r1(t).(X - X0(t)) / r3(t).(X - X0(t)) = 0``, i.e. ``f(t) = r1(t).(X - X0(t)) = 0``;
-then ``y = -c r2.(X - X0) / r3.(X - X0)``. Version 1 of the seed (straight flight, fixed
+``x(t) = x_h - c r1(t).(X - X0(t)) / r3(t).(X - X0(t)) = 0`` (seed eq. 2 solved for
+the image point, on the line ``x = 0``), i.e. ``f(t) = n(t).(X - X0(t)) = 0`` with the
+scan-plane normal ``n = c r1 - x_h r3`` (``= R (c, 0, -x_h)``; ``n = c r1`` for ``x_h = 0``); then
+``y = y_h - c r2.(X - X0) / r3.(X - X0)``. Version 1 of the seed (straight flight, fixed
 attitude: parallel projection along the flight, central across it) solves this directly,
-``t = r1.(X - X0(0)) / r1.V`` (:func:`ground_to_image_parallel`). In general the seed
+``t = n.(X - X0(0)) / n.V`` (:func:`ground_to_image_parallel`). In general the seed
 plans three fixed iterations; here Newton's method on f with the analytic derivative
-``f'(t) = dr1/dt.(X - X0) - r1.dX0/dt`` runs until the step is below a tolerance in lines,
+``f'(t) = dn/dt.(X - X0) - n.dX0/dt`` runs until the step is below a tolerance in lines,
 and reports the iterations used per point (:meth:`PushbroomScanner.ground_to_image`).
 
-**Image -> ground.** The ray ``X0(t) + s R(t) (0, y, -c)`` meets a plane ``Z = h``
+**Image -> ground.** The ray ``X0(t) + s R(t) (-x_h, y - y_h, -c)`` meets a plane ``Z = h``
 directly, a DTM ``Z = h(X, Y)`` by fixed-point iteration on the height.
 
 **Restitution.** The rays of a point's image in the forward and in the backward image,
-taken with erroneous orientations, are intersected by the common perpendicular (seed eq.
+taken with erroneous orientations (exterior: :meth:`PolynomialTrajectory.perturbed`;
+interior: :meth:`LineSensor.perturbed`), are intersected by the common perpendicular (seed eq.
 4, :func:`photogeom.core.intersection.intersect_strict`); its length is the parallax.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -74,12 +81,16 @@ class LineSensor:
         Look angle along the flight in radians; positive looks forward.
     line_period : float
         Seconds between two lines.
+    principal_point : tuple of float, shape (2,)
+        ``(x_h, y_h)`` in pixels: x_h across the sensor line (along the flight), y_h along
+        it. The image vector of pixel j is ``(-x_h, j0 - j - y_h, -c)``.
     """
 
     principal_distance: float
     pixels: int
     tilt: float = 0.0
     line_period: float = 1e-3
+    principal_point: tuple[float, float] = (0.0, 0.0)
 
     def __post_init__(self) -> None:
         as_positive(self.principal_distance, "principal_distance")
@@ -88,6 +99,47 @@ class LineSensor:
             raise InputError(f"pixels: expected an integer >= 2, got {self.pixels!r}")
         if not abs(float(as_array(self.tilt, "tilt"))) < np.pi / 2:
             raise InputError(f"tilt: expected |tilt| < 90 degrees, got {self.tilt!r} rad")
+        pp = as_array(self.principal_point, "principal_point", (2,))
+        if pp.shape != (2,):
+            raise InputError(f"principal_point: expected (x_h, y_h), got shape {pp.shape}")
+        object.__setattr__(self, "principal_point", (float(pp[0]), float(pp[1])))
+        look = float(self.tilt) - math.atan2(pp[0], float(self.principal_distance))
+        if not abs(look) < np.pi / 2:
+            raise InputError(
+                f"principal_point: x_h = {pp[0]:g} px turns the scan plane to "
+                f"{math.degrees(look):.1f} deg from the nadir; it must stay within 90 deg"
+            )
+
+    def perturbed(
+        self, principal_distance_error: float = 0.0, principal_point_error: ArrayLike = (0, 0)
+    ) -> LineSensor:
+        """The same sensor with interior orientation errors added (pixels).
+
+        Parameters
+        ----------
+        principal_distance_error : float
+            dc, pixels; ``c + dc`` must stay positive.
+        principal_point_error : array-like, shape (2,)
+            ``(dx_h, dy_h)``, pixels.
+
+        Raises
+        ------
+        DegenerateConfigurationError
+            If the principal distance with its error is not positive.
+        """
+        dc = float(as_array(principal_distance_error, "principal_distance_error"))
+        dpp = as_array(principal_point_error, "principal_point_error", (2,))
+        if dpp.shape != (2,):
+            raise InputError(f"principal_point_error: expected (dx_h, dy_h), got {dpp.shape}")
+        c = float(self.principal_distance) + dc
+        if not c > 0:
+            raise DegenerateConfigurationError(
+                f"principal_distance_error: c + dc = {c:g} px; the principal distance must "
+                "stay positive"
+            )
+        x_h, y_h = self.principal_point
+        pp = (x_h + float(dpp[0]), y_h + float(dpp[1]))
+        return LineSensor(c, self.pixels, self.tilt, self.line_period, pp)
 
     @property
     def centre_pixel(self) -> float:
@@ -99,14 +151,22 @@ class LineSensor:
         """R_phi(-tilt), shape (3, 3): sensor frame -> platform frame."""
         return matrix_from_opk([0.0, -self.tilt, 0.0])
 
+    @property
+    def scan_normal(self) -> FloatArray:
+        """Unit normal (3,) of the scan plane in the sensor frame: ``(c, 0, -x_h)``
+        normalised, normal to every image vector ``(-x_h, y - y_h, -c)``."""
+        n = np.array([float(self.principal_distance), 0.0, -self.principal_point[0]])
+        return n / np.linalg.norm(n)
+
 
 def _scan_normal_and_rate(
     opk: FloatArray, rate: FloatArray, m: FloatArray
 ) -> tuple[FloatArray, FloatArray]:
     """r1 = R_opk m and its time derivative, each (N, 3), without building matrices.
 
-    ``R = R_omega R_phi R_kappa``; ``m`` (3,) is the first column of the sensor mounting,
-    so r1 is the normal of the scan plane. ``rate`` (N, 3) holds d(omega, phi, kappa)/dt:
+    ``R = R_omega R_phi R_kappa``; ``m`` (3,) is the scan-plane normal in the platform
+    frame (mounting @ scan_normal; the mounting's first column for x_h = 0), so r1 is the
+    normal of the scan plane. ``rate`` (N, 3) holds d(omega, phi, kappa)/dt:
     dr1/dt = w' R_omega' R_phi R_kappa m + p' R_omega R_phi' R_kappa m
     + k' R_omega R_phi R_kappa' m.
     """
@@ -268,11 +328,14 @@ class PushbroomScanner:
         return matrix_from_opk(self.trajectory.attitude_at(tt)) @ self.sensor.mounting
 
     def photo_of_pixel(self, pixel: ArrayLike) -> FloatArray:
-        """Image vectors (0, j0 - j, -c) (..., 3) of pixel coordinates j, in pixels."""
+        """Image vectors (-x_h, j0 - j - y_h, -c) (..., 3) of pixel coordinates j, in
+        pixels (the sensor line is x = 0 of the photo frame)."""
         j = as_array(pixel, "pixel")
-        y = self.sensor.centre_pixel - j
+        x_h, y_h = self.sensor.principal_point
+        y = self.sensor.centre_pixel - j - y_h
         return np.stack(
-            [np.zeros_like(y), y, np.full_like(y, -self.sensor.principal_distance)], axis=-1
+            [np.full_like(y, -x_h), y, np.full_like(y, -self.sensor.principal_distance)],
+            axis=-1,
         )
 
     def rays(self, line: ArrayLike, pixel: ArrayLike) -> tuple[FloatArray, FloatArray]:
@@ -283,7 +346,7 @@ class PushbroomScanner:
         ln, j = np.broadcast_arrays(ln, j)
         t = ln * self.sensor.line_period
         R = self.rotation_at(t)
-        # Seed eq. (2) for a line sensor: (u, v, w) = R(t) (0, y, -c), y = j0 - j.
+        # Seed eq. (2) for a line sensor: (u, v, w) = R(t) (-x_h, y - y_h, -c), y = j0 - j.
         d = np.einsum("...ij,...j->...i", R, self.photo_of_pixel(j))
         return self.trajectory.position_at(t), d
 
@@ -378,7 +441,7 @@ class PushbroomScanner:
             t = np.broadcast_to(t0, batch).reshape(-1).copy()
         iterations = np.zeros(X.shape[0], dtype=np.int64)
         active = np.ones(X.shape[0], dtype=bool)
-        mount = self.sensor.mounting
+        normal = self.sensor.mounting @ self.sensor.scan_normal  # platform frame
         att = self.trajectory.attitude
         for _ in range(int(max_iterations)):
             if not active.any():
@@ -386,10 +449,10 @@ class PushbroomScanner:
             ta, Xa = t[active], X[active]
             rate = PolynomialTrajectory._poly(att, ta, derivative=True)  # (n, 3) rad/s
             opk = PolynomialTrajectory._poly(att, ta)
-            r1, dr1 = _scan_normal_and_rate(opk, rate, mount[:, 0])
+            r1, dr1 = _scan_normal_and_rate(opk, rate, normal)
             D = Xa - self.trajectory.position_at(ta)
             V = self.trajectory.velocity_at(ta)
-            # Collinearity x(t) = 0 of the scan plane: f(t) = r1(t).(X - X0(t)), Newton step.
+            # Collinearity x(t) = 0 of the scan plane: f(t) = n(t).(X - X0(t)), Newton step.
             f = np.sum(r1 * D, axis=-1)
             fp = np.sum(dr1 * D, axis=-1) - np.sum(r1 * V, axis=-1)
             ok = np.abs(fp) > 0
@@ -406,8 +469,8 @@ class PushbroomScanner:
 
 
 def _direct_time(scanner: PushbroomScanner, X: FloatArray, t0: FloatArray) -> FloatArray:
-    """Version 1's closed form around t0: ``t = t0 + r1.(X - X0(t0)) / r1.V(t0)``."""
-    r1 = scanner.rotation_at(t0)[..., :, 0]
+    """Version 1's closed form around t0: ``t = t0 + n.(X - X0(t0)) / n.V(t0)``."""
+    r1 = scanner.rotation_at(t0) @ scanner.sensor.scan_normal  # scan-plane normal n
     V = scanner.trajectory.velocity_at(t0)
     den = np.sum(r1 * V, axis=-1)
     if np.any(np.abs(den) <= 1e-12 * np.linalg.norm(V, axis=-1)):
@@ -429,10 +492,11 @@ def _finish(
         p = D @ scanner.rotation_at(0.0)
     else:
         p = np.einsum("...ji,...j->...i", scanner.rotation_at(t), D)
-    # p = R^T (X - X0): sensor-frame coordinates
+    # p = R^T (X - X0): sensor-frame coordinates; seed eq. (2) inverted: y = y_h - c p2/p3.
     c = scanner.sensor.principal_distance
+    y_h = scanner.sensor.principal_point[1]
     with np.errstate(divide="ignore", invalid="ignore"):
-        y = -c * p[..., 1] / p[..., 2]
+        y = y_h - c * p[..., 1] / p[..., 2]
     return GroundToImage(
         line=t / scanner.sensor.line_period,
         pixel=scanner.sensor.centre_pixel - y,
@@ -447,7 +511,7 @@ def ground_to_image_parallel(scanner: PushbroomScanner, points: ArrayLike) -> Gr
     """Version 1 of the seed, directly: parallel projection along the flight line.
 
     With a straight path ``X0 + V t`` and a fixed attitude, the scan planes are parallel:
-    ``t = r1.(X - X0) / r1.V``, then the central projection across the flight.
+    ``t = n.(X - X0) / n.V``, then the central projection across the flight.
 
     Raises
     ------

@@ -14,6 +14,7 @@ from collections.abc import Mapping
 import numpy as np
 from numpy.typing import NDArray
 
+from photogeom.core.errors import DegenerateConfigurationError, InputError
 from photogeom.core.pushbroom import (
     LineSensor,
     PolynomialTrajectory,
@@ -32,7 +33,7 @@ from photogeom.sheets.viewing import (
     view_parameters,
 )
 
-__all__ = ["SHEET", "SPEED", "draw", "rays_to_plane", "scanners"]
+__all__ = ["SHEET", "SPEED", "draw", "rays_to_plane", "restitution_scanners", "scanners"]
 
 FloatArray = NDArray[np.float64]
 
@@ -53,7 +54,9 @@ CAPTION = (
     "sensor records it (line number upwards in flight direction, pixel to the right). "
     "Restitution intersects the two rays of every point strictly (the common "
     "perpendicular, seed eq. 4) with the orientation you give, true values plus the "
-    "errors; the parallaxes left are drawn exaggerated. Hold Q on 'time' to fly."
+    "errors of the exterior (position, angles) and of the interior orientation (focal "
+    "length, principal point across and along the sensor line); the parallaxes left are "
+    "drawn exaggerated. Hold Q on 'time' to fly."
 )
 
 G_FLIGHT, G_SENSOR, G_ERR_F, G_ERR_B, G_REST = (
@@ -76,6 +79,19 @@ def _error_parameters(prefix: str, group: str) -> tuple[Parameter, ...]:
         Parameter(f"{prefix}_dx", f"{who}: d X0", 0.0, "m", -500.0, 500.0, 1.0, group=group),
         Parameter(f"{prefix}_dy", f"{who}: d Y0", 0.0, "m", -500.0, 500.0, 1.0, group=group),
         Parameter(f"{prefix}_dz", f"{who}: d Z0", 0.0, "m", -500.0, 500.0, 1.0, group=group),
+        # Interior orientation: principal distance, principal point (x_h across the sensor
+        # line, i.e. along the flight; y_h along the sensor line).
+        Parameter(f"{prefix}_dc", f"{who}: d focal length", 0.0, "mm", -5.0, 5.0, 0.02,
+                  group=group,
+                  help="Error of the principal distance: scales the across-track angles."),
+        Parameter(f"{prefix}_dxh", f"{who}: d x_h (across the line)", 0.0, "px", -200.0,
+                  200.0, 1.0, group=group,
+                  help="Principal point error along the flight, across the sensor line: "
+                       "turns the look angle by atan(dx_h / c)."),
+        Parameter(f"{prefix}_dyh", f"{who}: d y_h (along the line)", 0.0, "px", -200.0,
+                  200.0, 1.0, group=group,
+                  help="Principal point error along the sensor line: turns the rays "
+                       "across the flight, like a roll of about dy_h / c."),
     )  # fmt: skip
 
 
@@ -140,10 +156,27 @@ def rays_to_plane(X0: FloatArray, d: FloatArray, height: float) -> FloatArray:
 def _with_errors(
     scanner: PushbroomScanner, params: Mapping[str, ParamValue], prefix: str
 ) -> PushbroomScanner:
-    """The scanner with the orientation errors of parameter group ``prefix`` added."""
+    """The scanner with the orientation errors of parameter group ``prefix`` added:
+    exterior (m, deg) to the trajectory, interior (mm, px) to the sensor."""
     dpos = [float(params[f"{prefix}_{k}"]) for k in ("dx", "dy", "dz")]
     datt = np.radians([float(params[f"{prefix}_{k}"]) for k in ("domega", "dphi", "dkappa")])
-    return PushbroomScanner(scanner.sensor, scanner.trajectory.perturbed(dpos, datt))
+    dc = float(params[f"{prefix}_dc"]) * 1e3 / float(params["pixel_size"])  # mm -> px
+    dpp = [float(params[f"{prefix}_dxh"]), float(params[f"{prefix}_dyh"])]  # px
+    try:
+        sensor = scanner.sensor.perturbed(dc, dpp)
+    except (DegenerateConfigurationError, InputError) as exc:
+        who = "forward" if prefix == "f" else "backward"
+        raise DegenerateConfigurationError(f"{who} restitution sensor: {exc}") from exc
+    return PushbroomScanner(sensor, scanner.trajectory.perturbed(dpos, datt))
+
+
+def restitution_scanners(
+    params: Mapping[str, ParamValue],
+) -> tuple[PushbroomScanner, PushbroomScanner]:
+    """The forward and backward scanners used for restitution: the true ones (from
+    :func:`scanners`) with the exterior and interior orientation errors added."""
+    fwd, bwd = scanners(params)
+    return _with_errors(fwd, params, "f"), _with_errors(bwd, params, "b")
 
 
 def _image_of(scanner: PushbroomScanner, lines: FloatArray) -> FloatArray:
