@@ -245,6 +245,15 @@ def test_plus_minus_buttons_repeat_while_pressed(lab_server, page, browser):
         touch.tap("#pg-plus")
         settle(touch)
         assert lab(touch, "S.values.kappa") == 101
+        # A finger held on "−" repeats (touch events through the DevTools protocol).
+        box = touch.locator("#pg-minus").bounding_box()
+        point = {"x": box["x"] + box["width"] / 2, "y": box["y"] + box["height"] / 2}
+        cdp = context.new_cdp_session(touch)
+        cdp.send("Input.dispatchTouchEvent", {"type": "touchStart", "touchPoints": [point]})
+        touch.wait_for_timeout(1000)
+        cdp.send("Input.dispatchTouchEvent", {"type": "touchEnd", "touchPoints": []})
+        settle(touch)
+        assert lab(touch, "S.values.kappa") <= 101 - 4
         touch.screenshot(path=str(SHOTS / "narrow-touch.png"), full_page=True)
     finally:
         context.close()
