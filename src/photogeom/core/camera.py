@@ -329,8 +329,7 @@ def project_polylines(
     P = as_array(polylines, "polylines", (None, 3), finite=False)
     if P.ndim != 2:
         raise InputError(f"polylines: expected an array of shape (N, 3), got shape {P.shape}")
-    bad = ~np.isfinite(P)
-    if bad.any() and np.isinf(P[bad]).any():
+    if np.isinf(P).any():
         raise InputError("polylines: contains inf; use rows of NaN to separate parts")
     if camera.projection_centre.shape != (3,):
         raise InputError(
@@ -339,7 +338,8 @@ def project_polylines(
         )
     if P.shape[0] == 0 or not clip:
         return camera.project(P)
-    finite: NDArray[np.bool_] = np.asarray(~bad.any(axis=1))
+    # per row, column by column (a reduction over a trailing 3 is 8 times slower)
+    finite: NDArray[np.bool_] = np.isfinite(P[:, 0]) & np.isfinite(P[:, 1]) & np.isfinite(P[:, 2])
     p = _camera_frame(camera, P)
     depth = -p[:, 2]
     if near is None:
