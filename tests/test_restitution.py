@@ -227,3 +227,70 @@ def test_von_gruber_layout_and_the_kappa_pattern():
     assert np.all(np.abs(py[[1, 3, 5]]) < 0.01 * np.abs(py[[0, 2, 4]]).min())
     c, H = 153.0, 970.0 - float(st.scene.centre[2])  # mm, m
     assert np.allclose(np.abs(py[[0, 2, 4]]), c * B / H * np.radians(0.3), rtol=0.05)
+
+
+def _drawn(d, name_start):
+    for it in d.panel("overview").items:
+        if it.name.startswith(name_start):
+            return it.points
+    raise AssertionError(f"no overview item {name_start!r}")
+
+
+@pytest.mark.parametrize("method", ["strict", "simplified"])
+def test_parallax_exaggeration_scales_the_vectors_and_only_them(method, monkeypatch):
+    """Drawn at factors k1 and k2, each parallax vector is P +- k p / 2 about the same
+    restituted point P: in object space its length scales by exactly k2 / k1; on the
+    drawing (a perspective view, so lengths are not proportional) the four drawn ends of
+    a vector have the cross-ratio (1 + r)^2 / (4 r), r = k2 / k1, the projective invariant
+    of that scaling; nothing else moves."""
+    import photogeom.sheets.restitution as module
+
+    handed: list[list] = []
+    real = module.overview_panel
+
+    def recording(params, layers, **kwargs):
+        handed.append(list(layers))
+        return real(params, layers, **kwargs)
+
+    monkeypatch.setattr(module, "overview_panel", recording)
+    k1, k2 = 10.0, 37.0
+    r = k2 / k1
+    d1 = SHEET.draw({"method": method, "exaggeration": k1})
+    d2 = SHEET.draw({"method": method, "exaggeration": k2})
+
+    # Object space: segments (a, b, NaN) from the layers given to the view.
+    def segments(layers, k):
+        (seg,) = [pts for pts, _, name in layers if name == f"parallaxes x {k:g}"]
+        return seg.reshape(-1, 3, 3)
+
+    s1, s2 = segments(handed[0], k1), segments(handed[1], k2)
+    assert s1.shape == s2.shape and len(s1) > 100
+    assert np.isnan(s1[:, 2]).all() and np.isnan(s2[:, 2]).all()
+    v1, v2 = s1[:, 1] - s1[:, 0], s2[:, 1] - s2[:, 0]
+    len1, len2 = np.linalg.norm(v1, axis=1), np.linalg.norm(v2, axis=1)
+    assert np.all(len1 > 0)  # the default errors leave a parallax everywhere
+    np.testing.assert_allclose(len2 / len1, r, rtol=1e-12)  # exact up to rounding
+    np.testing.assert_allclose(v2, r * v1, rtol=1e-12, atol=1e-12)  # same direction
+    mid1, mid2 = s1[:, :2].mean(axis=1), s2[:, :2].mean(axis=1)
+    np.testing.assert_allclose(mid1, mid2, rtol=0, atol=1e-9)  # m: the points stay
+    st = state(method=method, **DEFAULT_ERRORS)
+    good = st.points_seen & st.points_result.ok
+    np.testing.assert_allclose(mid1, st.points_result.points[good], atol=1e-9)  # m
+    np.testing.assert_allclose(v1, k1 * st.points_result.parallax[good], atol=1e-9)  # m
+
+    # The drawing: the restituted object and everything but the parallaxes are identical.
+    for it1, it2 in zip(d1.panel("overview").items, d2.panel("overview").items, strict=True):
+        if not it1.name.startswith("parallaxes x"):
+            assert it1.name == it2.name
+            np.testing.assert_array_equal(it1.points, it2.points)
+    p1 = _drawn(d1, "parallaxes x").reshape(-1, 3, 2)
+    p2 = _drawn(d2, "parallaxes x").reshape(-1, 3, 2)
+    assert p1.shape == p2.shape == (len(s1), 3, 2)
+    # Ends on one line, in order A = far end at k2, B, C at k1, D: cross-ratio
+    # (AC * BD) / (BC * AD) = (1 + r)^2 / (4 r).
+    A, B, C, D = p2[:, 0], p1[:, 0], p1[:, 1], p2[:, 1]
+    dist = lambda u, w: np.linalg.norm(w - u, axis=1)  # noqa: E731
+    cr = dist(A, C) * dist(B, D) / (dist(B, C) * dist(A, D))
+    np.testing.assert_allclose(cr, (1 + r) ** 2 / (4 * r), rtol=1e-9)
+    cross = (C - B)[:, 0] * (D - A)[:, 1] - (C - B)[:, 1] * (D - A)[:, 0]
+    assert np.all(np.abs(cross) <= 1e-9 * dist(B, C) * dist(A, D))  # collinear
