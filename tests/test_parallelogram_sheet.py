@@ -279,3 +279,31 @@ def test_any_view_draws_without_nan_text(
             if isinstance(item, Polyline | Points):
                 assert not np.any(np.isinf(item.points))
     assert math.isfinite(float(d.panel("image").x_range[1]))
+
+
+@pytest.mark.parametrize(
+    "geometry",
+    [{}, {"cam_azimuth": 0.0}, {"cam_azimuth": 60.0, "cam_tilt": 60.0}, {"cam_roll": 90.0},
+     {"cam_tilt": 5.0, "cam_azimuth": -120.0}, {"pg_angle": 60.0, "cam_distance": 6.0}],
+)  # fmt: skip
+def test_image_labels_inside_the_panel_and_clear_of_lines_and_markers(geometry: dict) -> None:
+    """Finding of the audit: the vanishing-point labels were cut off at the top and lay on
+    the dashed lines, P1 covered the principal-point cross. Every label's estimated box
+    (the sheet's own generous size estimate) lies inside the panel; the vanishing-point
+    labels cover no line or marker; no corner label covers the principal point."""
+    from photogeom.sheets.parallelogram import _label_box, _obstacle_points
+
+    panel = SHEET.draw(params(**geometry)).panel("image")
+    box = (*panel.x_range, *panel.y_range)
+    labels = [it for it in panel.items if isinstance(it, Label)]
+    assert {lab.text[:2] for lab in labels} >= {"P1", "P2", "P3", "P4", "V1", "V2"}
+    obstacles = _obstacle_points([it for it in panel.items if not isinstance(it, Label)], box)
+    for lab in labels:
+        x0, x1, y0, y1 = _label_box(lab.position, lab.text, lab.anchor, box)
+        assert box[0] <= x0 and x1 <= box[1] and box[2] <= y0 and y1 <= box[3], lab.text
+        if not lab.text.startswith("P"):  # a vanishing-point label (or its second line)
+            inside = (obstacles[:, 0] > x0) & (obstacles[:, 0] < x1)
+            inside &= (obstacles[:, 1] > y0) & (obstacles[:, 1] < y1)
+            assert not inside.any(), lab.text
+        else:
+            assert not (x0 < 0.0 < x1 and y0 < 0.0 < y1), lab.text

@@ -31,6 +31,7 @@ whose translation is the projection centre.
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Mapping
 from typing import Any, Literal
@@ -107,11 +108,135 @@ def _clip(p: FloatArray, q: FloatArray, box: tuple[float, float, float, float]) 
     return np.stack([p + t0 * d, p + t1 * d])
 
 
+#: Estimated size of a label in panel units, as fractions of the panel's span: a
+#: character's width and a line's height (10-11 pt in a panel some 400 px wide; a
+#: generous estimate, so a label placed clear of the obstacles stays clear in the app too).
+_CHAR_W = 0.028
+_LINE_H = 0.075
+
+
+def _label_box(
+    pos: tuple[float, float],
+    text: str,
+    anchor: str,
+    box: tuple[float, float, float, float],
+    lines: int = 1,
+) -> tuple[float, float, float, float]:
+    """(x0, x1, y0, y1) of a label's estimated extent (panel units): ``lines`` lines of at
+    most ``len(text)`` characters centred on ``pos[1]``."""
+    w = _CHAR_W * (box[1] - box[0]) * len(text)
+    h = _LINE_H * (box[3] - box[2]) * lines
+    x0 = {"left": pos[0], "right": pos[0] - w, "center": pos[0] - w / 2}[anchor]
+    return (x0, x0 + w, pos[1] - h / 2, pos[1] + h / 2)
+
+
+def _obstacle_points(items: list[Item], box: tuple[float, float, float, float]) -> FloatArray:
+    """Points (N, 2) sampled every ~1/200 of the panel along every polyline and at every
+    marker of ``items`` (NaN gaps skipped): what a label must not cover."""
+    step = max(box[1] - box[0], box[3] - box[2]) / 200.0
+    out = [np.empty((0, 2))]
+    for it in items:
+        if isinstance(it, Points):
+            out.append(np.asarray(it.points, dtype=float)[:, :2])
+        elif isinstance(it, Polyline):
+            pts = np.asarray(it.points, dtype=float)[:, :2]
+            a, b = pts[:-1], pts[1:]
+            good = np.all(np.isfinite(a) & np.isfinite(b), axis=-1)
+            for p, q in zip(a[good], b[good], strict=True):
+                n = max(2, int(np.linalg.norm(q - p) / step) + 1)
+                out.append(p + np.linspace(0.0, 1.0, n)[:, None] * (q - p))
+    return np.concatenate(out)
+
+
+def _best_spot(
+    texts: list[str],
+    near: tuple[float, float],
+    obstacles: FloatArray,
+    taken: list[tuple[float, float, float, float]],
+    box: tuple[float, float, float, float],
+) -> tuple[tuple[float, float], tuple[float, float, float, float], float, float]:
+    """The best position (left/right-anchored block of ``texts``, one per line) on a grid
+    over the inside of the panel: (pos, its box, anchor sign, hits)."""
+    sx, sy = box[1] - box[0], box[3] - box[2]
+    n = len(texts)
+    longest = max(texts, key=len)
+    m = 0.02 * sx
+    w, h = _CHAR_W * sx * len(longest), _LINE_H * sy * n
+    ys = np.linspace(box[2] + 0.03 * sy + h / 2, box[3] - 0.03 * sy - h / 2, 15)
+    xs = np.linspace(box[0] + m, max(box[0] + m, box[1] - m - w), 9)
+    cands: list[tuple[tuple[float, float], str]] = []
+    cands += [((box[0] + m, float(y)), "left") for y in ys]
+    cands += [((box[1] - m, float(y)), "right") for y in ys]
+    cands += [((float(x), float(y)), "left") for x in xs[1:-1] for y in ys]
+    pad = _LINE_H * sy / 3
+    best: tuple[float, float] | None = None
+    out = (cands[0][0], _label_box(cands[0][0], longest, cands[0][1], box, n), 1.0, 0.0)
+    for pos, anchor in cands:
+        x0, x1, y0, y1 = lb = _label_box(pos, longest, anchor, box, n)
+        inside = ((obstacles[:, 0] > x0 - pad) & (obstacles[:, 0] < x1 + pad)
+                  & (obstacles[:, 1] > y0 - pad) & (obstacles[:, 1] < y1 + pad))  # fmt: skip
+        hits = float(np.count_nonzero(inside))
+        hits += 1e3 * sum(
+            1 for t in taken if x0 < t[1] and t[0] < x1 and y0 - pad < t[3] and t[2] < y1 + pad
+        )
+        score = (hits, math.hypot(0.5 * (x0 + x1) - near[0], pos[1] - near[1]))
+        if best is None or score < best:
+            best, out = score, (pos, lb, 1.0 if anchor == "left" else -1.0, hits)
+    return out
+
+
+def _place_labels(
+    labels: list[tuple[str, Style, tuple[float, float]]],
+    obstacles: FloatArray,
+    taken: list[tuple[float, float, float, float]],
+    box: tuple[float, float, float, float],
+) -> list[Label]:
+    """The vanishing-point labels inside the panel, clear of the obstacle points, of the
+    labels already placed (``taken``) and of each other, each as near as possible to its
+    point. Each label is on one line or broken after the name ("V2 at" over the
+    coordinates); every order of placement and choice of breaks is tried (at most 2 x 4
+    combinations) and the one covering the fewest points (a margin of a third of a line)
+    wins, one-line labels preferred on a tie."""
+    variants: list[list[list[str]]] = []
+    for text, _, _ in labels:
+        v = [[text]]
+        if " at (" in text:
+            head, tail = text.split(" at (", 1)
+            v.append([head + " at", "(" + tail])
+        variants.append(v)
+    best: tuple[float, int] | None = None
+    plan: list[tuple[int, list[str], tuple[float, float], float]] = []
+    orders = [list(range(len(labels))), list(range(len(labels)))[::-1]]
+    for order in orders:
+        for breaks in itertools.product(*(range(len(variants[i])) for i in order)):
+            placed = list(taken)
+            total, trial = 0.0, []
+            for i, b in zip(order, breaks, strict=True):
+                lines = variants[i][b]
+                pos, lb, sign, hits = _best_spot(lines, labels[i][2], obstacles, placed, box)
+                placed.append(lb)
+                total += hits
+                trial.append((i, lines, pos, sign))
+            score = (total, sum(breaks))
+            if best is None or score < best:
+                best, plan = score, trial
+    out: list[Label] = []
+    dy = _LINE_H * (box[3] - box[2])
+    for i, lines, (x, y), sign in sorted(plan, key=lambda t: t[0]):
+        anchor: Literal["left", "right"] = "left" if sign > 0 else "right"
+        top = y + 0.5 * dy * (len(lines) - 1)
+        out.extend(Label((x, top - k * dy), t, labels[i][1], anchor) for k, t in enumerate(lines))
+    return out
+
+
 def _vp_items(
     photo: FloatArray, vp: FloatArray, box: tuple[float, float, float, float]
-) -> list[Item]:
-    """Lines from the corners to each vanishing point, clipped to the box, and labels."""
+) -> tuple[list[Item], list[tuple[str, Style, tuple[float, float]]]]:
+    """Lines from the corners to each vanishing point, clipped to the box, the marker of a
+    vanishing point inside the box, and the labels still to be placed (text, style, the
+    point they belong near): placed by :func:`_image_panel` once every line is known."""
     items: list[Item] = []
+    labels: list[tuple[str, Style, tuple[float, float]]] = []
     span = max(box[1] - box[0], box[3] - box[2])
     pairs = (((0, 1), (3, 2)), ((0, 3), (1, 2)))
     for k, (style, pair) in enumerate(zip((_VP1, _VP2), pairs, strict=True)):
@@ -140,6 +265,7 @@ def _vp_items(
         name = f"V{k + 1}"
         items.append(Polyline(np.concatenate(parts), style, f"lines through {name}"))
         inside = finite and box[0] <= x / w <= box[1] and box[2] <= y / w <= box[3]
+        text_style = Style(color=style.color, size=10)
         if inside:
             items.append(
                 Points(
@@ -148,17 +274,32 @@ def _vp_items(
                     name,
                 )
             )
-            items.append(Label((x / w, y / w), f" {name}", Style(color=style.color, size=12)))
+            labels.append((name, text_style, (float(x / w), float(y / w))))
         elif exits:
             where = ("at infinity" if abs(w) <= 1e-12 else
-                     f"at ({x / w:,.0f}, {y / w:,.0f}) px")  # fmt: skip
-            pos = exits[0]
-            anchor: Literal["left", "right"] = (
-                "right" if pos[0] > 0.5 * (box[0] + box[1]) else "left"
-            )
-            items.append(Label((float(pos[0]), float(pos[1])), f"{name} {where}",
-                               Style(color=style.color, size=11), anchor))  # fmt: skip
-    return items
+                     f"at ({x / w:,.0f}, {y / w:,.0f})")  # fmt: skip
+            labels.append((f"{name} {where}", text_style, (float(exits[0][0]),
+                                                            float(exits[0][1]))))  # fmt: skip
+    return items, labels
+
+
+def _corner_labels(photo: FloatArray, box: tuple[float, float, float, float]) -> list[Item]:
+    """P1..P4 beside their markers, pushed outwards along the diagonal from the centroid:
+    the outward diagonal lies between the two sides (and their extensions to the vanishing
+    points) that meet at the corner, and away from the principal point inside."""
+    centre = photo.mean(axis=0)
+    off = 0.035 * max(box[1] - box[0], box[3] - box[2])
+    out: list[Item] = []
+    for i, p in enumerate(photo):
+        d = p - centre
+        n = float(np.linalg.norm(d))
+        d = d / n if n > 0 else np.array([1.0, 0.0])
+        pos = p + off * d
+        anchor: Literal["left", "right", "center"] = (
+            "left" if d[0] > 0.3 else "right" if d[0] < -0.3 else "center"
+        )
+        out.append(Label((float(pos[0]), float(pos[1])), f"P{i + 1}", anchor=anchor))
+    return out
 
 
 # --------------------------------------------------------------------------------------
@@ -172,15 +313,24 @@ def _image_panel(sol: Solution) -> Panel:
     frame = np.array([[-W / 2, -H / 2], [W / 2, -H / 2], [W / 2, H / 2], [-W / 2, H / 2],
                       [-W / 2, -H / 2]])  # fmt: skip
     quad = np.vstack([sol.observed, sol.observed[:1]])
+    vp_lines, vp_labels = _vp_items(sol.observed, vp, box)
+    corner_labels = _corner_labels(sol.observed, box)
     items: list[Item] = [
         Polyline(frame, _FRAME, "photo frame"),
-        *_vp_items(sol.observed, vp, box),
+        *vp_lines,
         Polyline(quad, _OUTLINE, "parallelogram"),
         Points(sol.observed, _CORNER, "corners"),
-        *(Label((float(p[0]), float(p[1])), f" P{i + 1}") for i, p in enumerate(sol.observed)),
+        *corner_labels,
         Points(np.zeros((1, 2)), Style(color="#444444", marker="cross", width=0.0, size=8),
                "principal point"),
     ]  # fmt: skip
+    obstacles = _obstacle_points(items, box)
+    taken = [
+        _label_box(lab.position, lab.text, lab.anchor, box)
+        for lab in corner_labels
+        if isinstance(lab, Label)
+    ]
+    items.extend(_place_labels(vp_labels, obstacles, taken, box))
     return Panel(
         key="image", title="Photo: corners and vanishing points", kind="image",
         items=tuple(items), x_label="x [px]", y_label="y [px]", x_range=box[:2],
