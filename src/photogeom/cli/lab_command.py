@@ -62,6 +62,9 @@ def run(args: argparse.Namespace) -> int:
     from photogeom.app.serving import make_lab_server
 
     _check_free(args.host, args.port)
+    from photogeom.scenes.globe import prefetch_coastlines
+
+    prefetch_coastlines()  # contour the coastlines in the background: the globes open at once
     app = create_app()
     server = make_lab_server(args.host, args.port, app.server)
     host = "127.0.0.1" if args.host in ("", "0.0.0.0") else args.host
