@@ -186,10 +186,37 @@ def _overview_layout(
     ratios = [fixed.get(i, pic_h) for i in side]
     if not pics:  # read-outs only: they share the column's height
         ratios = [max(r, inner / len(side)) for r in ratios]
+    # squarish pictures side by side when that makes them larger than stacked
+    in_row = 2 <= len(pics) <= 3 and all(_squarish(panels[i]) for i in pics)
+    if in_row:
+        row_free = free + (len(pics) - 1) * (_TITLE_H + _AXIS_H)  # one row of margins
+        stacked = min(pic_h, frac * width)
+        side_by_side = min(row_free, frac * width / len(pics) - _AXIS_H)
+        in_row = side_by_side > 1.15 * stacked
+    if in_row:
+        rows = [pics, *([i] for i in readouts)]
+        ratios = [row_free, *(fixed[i] for i in readouts)]
+        gs = GridSpec(len(rows), 2, figure=fig, width_ratios=[1 - frac, frac], height_ratios=ratios)
+        specs[overview], widths[overview] = gs[:, 0], (1 - frac) * width
+        cells = gs[0, 1].subgridspec(1, len(pics))
+        for k, i in enumerate(pics):
+            specs[i], widths[i] = cells[0, k], frac * width / len(pics)
+        for row, i in enumerate(readouts, 1):
+            specs[i], widths[i] = gs[row, 1], frac * width
+        return
     gs = GridSpec(len(side), 2, figure=fig, width_ratios=[1 - frac, frac], height_ratios=ratios)
     specs[overview], widths[overview] = gs[:, 0], (1 - frac) * width
     for row, i in enumerate(side):
         specs[i], widths[i] = gs[row, 1], frac * width
+
+
+def _squarish(panel: Panel) -> bool:
+    """An equal-aspect picture with fixed ranges about as high as wide (0.67 to 1.5)."""
+    if not panel.equal_aspect or panel.x_range is None or panel.y_range is None:
+        return False
+    dx = abs(panel.x_range[1] - panel.x_range[0])
+    dy = abs(panel.y_range[1] - panel.y_range[0])
+    return dy > 0 and 0.67 <= dx / dy <= 1.5
 
 
 def _line_kw(style: Style) -> dict[str, Any]:
@@ -433,7 +460,8 @@ def _rewrap_titles(fig: Figure, axes: list[Axes], panels: tuple[Panel, ...]) -> 
         ax.apply_aspect()
         box = ax.get_position(original=False)
         room = box.width * fig_w * 72.0  # points
-        room = max(room, 2.5 * 72.0)  # a narrow picture's title may overhang it a little
+        room = max(room, 2.5 * 72.0)  # a narrow picture's title may overhang it a little,
+        room = min(room, ((1.0 - box.x0) * fig_w - _MARGIN) * 72.0)  # not off the page
         lines = wrap(panel.title, room, _TITLE_FONT)
         ax.set_title("\n".join(lines), loc="left", fontsize=_TITLE_FONT)
 
