@@ -284,3 +284,34 @@ def test_clicking_moves_the_nearest_corner(lab_server: Any, page: Any) -> None:
     assert abs(p4_after[1] - p4_before[1]) < 5  # on the same row, within the click grid
     assert after.split(";")[:3] == before.split(";")[:3]
     assert page.console_errors == []
+
+
+def test_default_shelf_reads_as_a_teaching_point_not_an_error() -> None:
+    """The default shelf is seen nearly face-on: the estimate is refused as degenerate, the
+    calibrated focal length is used, and the message is neutral information in one
+    sentence naming the reason (the plane is nearly parallel to the image)."""
+    photo = ph.default_photo()
+    an = ph.analyse(photo, ph.DEFAULT_CORNERS, mode="estimate", sigma=1.0)
+    assert an.estimate_degenerate and an.estimated is None
+    assert an.used is an.calibrated and an.used is not None
+    assert an.message_kind == "info"
+    assert "nearly parallel to the image" in an.message
+    assert not re.search(r"[a-z)]\. [A-Z]", an.message)  # one sentence
+    from photogeom.app.photo import INFO_STYLE, page
+
+    bar = [c for c in _walk(page()) if getattr(c, "id", None) == "pgp-message"]
+    assert bar and bar[0].style == INFO_STYLE
+    # a real error keeps the error look
+    bad = ph.analyse(photo, [[10, 10], [20, 10], [20, 10.0000001], [10, 20]], sigma=1.0)
+    assert bad.message_kind == "error"
+
+
+def _walk(node: object) -> list[object]:
+    out = [node]
+    children = getattr(node, "children", None)
+    if isinstance(children, (list, tuple)):
+        for c in children:
+            out.extend(_walk(c))
+    elif children is not None and not isinstance(children, str):
+        out.extend(_walk(children))
+    return out

@@ -191,6 +191,15 @@ def _table(rows: list[tuple[str, str, str]]) -> html.Table:
     )
 
 
+#: Inline style of the message bar for a teaching point (neutral blue, not the red of an
+#: error; the stylesheet's .pg-message.pg-visible gives the error look).
+INFO_STYLE = {"background": "#e8f1fb", "color": "#1f4e79", "border": "1px solid #b6d0ee"}
+
+
+def _message_style(kind: str) -> dict[str, str]:
+    return dict(INFO_STYLE) if kind == "info" else {}
+
+
 def _views(photo: Photo, an: Analysis) -> tuple[Any, Any, str, str]:
     """(figure, read-out, rectified image src, message) for the page."""
     src = "" if an.rectified is None else _png_uri(an.rectified.image)
@@ -306,7 +315,10 @@ def page() -> html.Div:
                         msg,
                         id="pgp-message",
                         role="alert",
-                        className="pg-message" + (" pg-visible" if msg else ""),
+                        className="pg-message"
+                        + (" pg-visible" if msg else "")
+                        + (" pgp-info" if an.message_kind == "info" and msg else ""),
+                        style=_message_style(an.message_kind if msg else "error"),
                     ),
                     dcc.Graph(id="pgp-graph", figure=fig, config=GRAPH_CONFIG),
                     html.Div(table, id="pgp-readout", className="pg-readouts"),
@@ -389,6 +401,7 @@ def register(app: Dash) -> None:
         Output("pgp-rectified", "src"),
         Output("pgp-message", "children"),
         Output("pgp-message", "className"),
+        Output("pgp-message", "style"),
         Output("pgp-corners", "value"),
         Output("pgp-focal", "value"),
         Output("pgp-pp", "value"),
@@ -489,6 +502,7 @@ def register(app: Dash) -> None:
                 fig["data"][i]["y"] = full["data"][i]["y"]
             fig["layout"]["shapes"] = full["layout"]["shapes"]
         text = " ".join([*errors, msg]).strip()
+        info = bool(text) and not errors and an.message_kind == "info" and not an.rectify_message
         state = {
             "key": photo.key,
             "corners": corners.tolist(),
@@ -503,7 +517,8 @@ def register(app: Dash) -> None:
             table,
             src,
             text,
-            "pg-message" + (" pg-visible" if text else ""),
+            "pg-message" + (" pg-visible" if text else "") + (" pgp-info" if info else ""),
+            _message_style("info" if info else "error"),
             format_corners(corners),
             focal_out,
             pp_out,

@@ -26,7 +26,7 @@ import numpy as np
 from numpy.typing import NDArray
 from PIL import Image, ImageOps, UnidentifiedImageError
 
-from photogeom.core.errors import InputError, PhotogeomError
+from photogeom.core.errors import DegenerateConfigurationError, InputError, PhotogeomError
 from photogeom.orient import OrientationResult, orient_parallelogram
 from photogeom.rectify import Rectification, rectify_parallelogram
 
@@ -215,6 +215,11 @@ class Analysis:
     rectify_message: str = ""
     rows: list[tuple[str, str, str]] = field(default_factory=list)
     message: str = ""
+    #: "error" (something could not be computed) or "info" (a teaching point: the plane
+    #: is nearly parallel to the image, so the focal length is not estimable and the
+    #: calibrated one is used; nothing is wrong)
+    message_kind: str = "error"
+    estimate_degenerate: bool = False
 
     def to_json(self) -> dict[str, Any]:
         """DESIGN.md's output JSON of the solution shown (plus the input corners)."""
@@ -293,6 +298,9 @@ def analyse(
     try:
         first = _orient(pp, uv, sigma, None, None)
         an.estimated = _orient(pp, uv, sigma, None, float(first.width_height_ratio))
+    except DegenerateConfigurationError as exc:
+        an.estimate_message = str(exc)
+        an.estimate_degenerate = True
     except PhotogeomError as exc:
         an.estimate_message = str(exc)
     if f_cal is not None:
@@ -318,6 +326,15 @@ def analyse(
         )
         if an.calibrated_message:
             an.message += f"; with the focal length given: {an.calibrated_message}"
+    elif mode == "estimate" and an.estimated is None and an.estimate_degenerate:
+        # eq. (19) is 0/0 when the plane is (nearly) parallel to the image: a lesson
+        an.message_kind = "info"
+        an.message = (
+            "Teaching point: the focal length cannot be estimated here because the "
+            "rectangle's plane is nearly parallel to the image (eq. 19 becomes 0/0), so the "
+            "calibrated focal length is used; drag the corners onto a rectangle seen at an "
+            "angle to see it estimated."
+        )
     elif mode == "estimate" and an.estimated is None:
         an.message = (
             "The focal length cannot be estimated from this rectangle ("
