@@ -424,6 +424,8 @@ def cayley_scale_iteration(
 
     Returns the Cayley rotation (9 columns) of the last solve, the scale used in it, the
     final scale, and ok (converged with regular normal matrices)."""
+    if K is NUMPY:
+        return _cayley_scale_batch(S, lam, max_iterations)
     before: Col = math.nan
     moving: Col = True
     R, new, ok = _cayley_step(S, lam, K)
@@ -450,6 +452,43 @@ def cayley_scale_iteration(
         if not K.any(moving):
             return R, used, lam, ok
     return R, used, lam, (ok & ~moving) if K is NUMPY else (ok and not moving)
+
+
+def _cayley_scale_batch(
+    S: Sequence[Col], lam: Col, max_iterations: int
+) -> tuple[list[Col], Col, Col, Col]:
+    """:func:`cayley_scale_iteration` for arrays: each iteration solves only the problems
+    whose scale is still changing (the others leave the (22, m) stack of sums)."""
+    Sa = np.array(np.broadcast_arrays(*S), dtype=np.float64)  # (22, m)
+    n = Sa.shape[1]
+    lam_a = np.broadcast_to(np.asarray(lam, dtype=np.float64), (n,)).copy()
+    R_out = np.empty((9, n))
+    used_out = lam_a.copy()
+    lam_out = lam_a.copy()
+    ok_out = np.zeros(n, dtype=bool)
+    act = np.arange(n)
+    before = np.full(n, np.nan)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for _ in range(max_iterations):
+            R_a, new, ok_a = _cayley_step(list(Sa), lam_a, NUMPY)
+            R_out[:, act] = R_a
+            used_out[act] = lam_a
+            ok_out[act] = ok_a
+            prev, old = before, lam_a
+            # Aitken's delta-squared extrapolation where three scales converge monotonically
+            ratio = (new - old) / np.where(old != prev, old - prev, np.nan)
+            jump = np.isfinite(ratio) & (ratio > 0) & (ratio < 0.95)
+            extra = new - (new - old) ** 2 / (new - 2 * old + prev)
+            jump &= np.isfinite(extra) & (extra > 0)
+            nxt = np.where(jump, extra, new)
+            lam_out[act] = nxt
+            keep = np.abs(nxt - old) > 1e-13 * np.abs(nxt)
+            if not np.any(keep):
+                return list(R_out), used_out, lam_out, ok_out
+            before = np.where(jump, np.nan, old)[keep]
+            act, Sa, lam_a = act[keep], Sa[:, keep], nxt[keep]
+    ok_out[act] = False
+    return list(R_out), used_out, lam_out, ok_out
 
 
 def _divide(a: Col, b: Col, K: _Namespace) -> Col:
