@@ -16,8 +16,6 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from photogeom.core.rotation import opk_from_matrix
-
 FloatArray = NDArray[np.float64]
 
 MAX_ITERATIONS = 50
@@ -51,6 +49,19 @@ def _cross(a: FloatArray, b: FloatArray) -> FloatArray:
         ],
         axis=-1,
     )
+
+
+def _opk(R: FloatArray) -> FloatArray:
+    """omega, phi, kappa (m, 3) in radians of the engine's own rotations (m, 3, 3): the
+    formulas of rotation.opk_from_matrix without its input check."""
+    phi = np.arcsin(np.clip(R[:, 0, 2], -1.0, 1.0))
+    omega = np.arctan2(-R[:, 1, 2], R[:, 2, 2])
+    kappa = np.arctan2(-R[:, 0, 1], R[:, 0, 0])
+    lock = np.hypot(R[:, 0, 0], R[:, 0, 1]) < 1e-12
+    if np.any(lock):
+        omega = np.where(lock, np.arctan2(R[:, 2, 1], R[:, 1, 1]), omega)
+        kappa = np.where(lock, 0.0, kappa)
+    return np.stack([omega, phi, kappa], axis=-1)
 
 
 def _exp_rotation(d: FloatArray) -> FloatArray:
@@ -330,7 +341,7 @@ def output_covariances(
         h = 1e-6
         eye = np.eye(3) * h
         Rpm = s.R[None] @ _exp_rotation(np.concatenate([eye, -eye]))[:, None]  # (6,n,3,3)
-        opk = opk_from_matrix(Rpm.reshape(-1, 3, 3)).reshape(2, 3, n, 3)
+        opk = _opk(Rpm.reshape(-1, 3, 3)).reshape(2, 3, n, 3)
         diff = (opk[0] - opk[1] + np.pi) % (2.0 * np.pi) - np.pi  # (3, n, 3)
         J["omega_phi_kappa_deg"] = np.zeros((n, 3, P))
         J["omega_phi_kappa_deg"][:, :, 0:3] = np.degrees(np.moveaxis(diff, 0, -1) / (2.0 * h))
