@@ -301,6 +301,14 @@ def _flat(
     return np.array(b, dtype=np.float64).reshape(n, *trailing)
 
 
+def _positive(value: ArrayLike, name: str) -> FloatArray:
+    """``as_positive(value, name)``, with a shortcut for a plain positive finite float (the
+    common single-problem call); anything else goes through as_positive."""
+    if type(value) is float and 0.0 < value < math.inf:
+        return np.array(value)
+    return as_positive(value, name)
+
+
 def _columns(a: FloatArray) -> tuple[Any, list[Any]]:
     """The fast kernels' namespace and columns of ``a`` (m, ...): Python floats for one
     problem (m == 1), contiguous arrays (m,) otherwise; C order of the trailing axes."""
@@ -375,12 +383,12 @@ def orient_parallelogram(
     xy_all = _to_photo(image_points, frame, principal_point, "image_points")
     lead = tuple(xy_all.shape[:-2])
     n = int(np.prod(lead, dtype=np.int64))
-    c_in = None if focal_length is None else as_positive(focal_length, "focal_length")
+    c_in = None if focal_length is None else _positive(focal_length, "focal_length")
     if c_in is None and kind == "parallelogram":
         raise InputError(
             'focal_length: required unless shape is "rectangle" or {"width_height_ratio": r}'
         )
-    sig_in = as_positive(sigma, "sigma")
+    sig_in = _positive(sigma, "sigma")
     obj = None
     obj_shared: list[float] | None = None
     if object_points is not None:
