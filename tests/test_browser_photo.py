@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import base64
 import io
+import math
 import re
 from pathlib import Path
 from typing import Any
@@ -315,3 +316,45 @@ def _walk(node: object) -> list[object]:
     elif children is not None and not isinstance(children, str):
         out.extend(_walk(children))
     return out
+
+
+def test_chessboard_sample_gives_the_focal_length_beside_the_known_one() -> None:
+    """The second embedded sample (a chessboard rendered by a camera with c = 800 px):
+    through the page's own analysis its outer corners give a finite estimate within 1 %
+    of 800 px, with a stated sd that makes sense (a few percent at sigma 1 px), and the
+    rendered corners lie on the picture's black/white edge."""
+    photo = ph.sample_photo()
+    assert photo.size == (640, 480) and photo.focal_length == ph.SAMPLE_FOCAL
+    corners = ph.sample_corners()
+    an = ph.analyse(photo, corners, mode="estimate", sigma=1.0)
+    assert an.estimated is not None and an.used is an.estimated and not an.message
+    c = float(an.estimated.focal_length)
+    assert c == pytest.approx(ph.SAMPLE_FOCAL, rel=0.01)  # exact corners: ~1e-9 in fact
+    sd = math.sqrt(float(an.estimated.covariance["focal_length"]))
+    assert 0.005 * c < sd < 0.1 * c
+    assert float(an.estimated.width_height_ratio) == pytest.approx(7 / 5, rel=1e-6)
+    row = next(r for r in an.rows if r[0].startswith("focal length from the rectangle"))
+    assert "800.00 px" in row[1] and "800.000 px (calibrated)" in row[2]
+    # the rendering is consistent with the corners: black just inside each corner (a step
+    # of 4 px towards the centroid), white margin just outside
+    uv = np.asarray(corners)
+    centre = uv.mean(axis=0)
+    grey = photo.image.mean(axis=-1)
+    for p in uv:
+        d = (centre - p) / np.linalg.norm(centre - p)
+        inside, outside = np.rint(p + 4 * d).astype(int), np.rint(p - 4 * d).astype(int)
+        assert grey[inside[1], inside[0]] < 60 and grey[outside[1], outside[0]] > 200
+    assert ph.PHOTOS.get("chessboard") is photo
+
+
+@pytest.mark.browser
+def test_chessboard_sample_button(lab_server: Any, page: Any) -> None:
+    open_photo(page, lab_server.url)
+    before = table_text(page)
+    page.click("#pgp-sample")
+    wait_changed(page, "#pgp-table", before)
+    text = table_text(page)
+    assert "800.00 px ±" in text and "800.000 px (calibrated)" in text
+    assert page.input_value("#pgp-focal") == "800"
+    assert page.inner_text("#pgp-message").strip() == ""
+    page.screenshot(path=str(SHOTS / "photo_chessboard.png"), full_page=True)

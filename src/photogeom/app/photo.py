@@ -2,7 +2,11 @@
 
 A page of the lab at ``/photo``. It starts from the Middlebury motorcycle image that ships
 with scikit-image (left view; its calibration: focal length 994.978 px, principal point
-(311.193, 254.877) px) with the corners on the front of the shelf; any PNG or JPEG photo
+(311.193, 254.877) px) with the corners on the front of the shelf, which is seen nearly
+face-on: the focal length is not estimable from it, and the message bar says so as a
+teaching point (neutral styling), not an error. A second embedded sample, a chessboard on
+a table rendered by a camera with c = 800 px (:func:`photogeom.app.photo_model.sample_photo`),
+shows the focal length estimated beside the known one. Any PNG or JPEG photo
 can be loaded instead (checked with PIL: type, size in bytes and pixels, integrity — a
 clear message for anything else, and the page keeps working). The four corners are
 circles on the photo that can be dragged (Plotly editable shapes) or typed. Every change
@@ -40,6 +44,7 @@ from photogeom.app.photo_model import (
     MOTORCYCLE_FOCAL,
     PHOTO_URL,
     PHOTOS,
+    SAMPLE_FOCAL,
     Analysis,
     Photo,
     analyse,
@@ -49,6 +54,8 @@ from photogeom.app.photo_model import (
     format_principal_point,
     parse_corners,
     parse_principal_point,
+    sample_corners,
+    sample_photo,
     upload_corners,
 )
 from photogeom.core.errors import InputError
@@ -248,6 +255,9 @@ def page() -> html.Div:
                         multiple=False,
                     ),
                     html.Button("Motorcycle (default)", id="pgp-reset", className="pg-button"),
+                    html.Button(
+                        "Chessboard (rendered, c = 800 px)", id="pgp-sample", className="pg-button"
+                    ),
                     html.P(photo.name, id="pgp-photo-name", className="pg-summary"),
                     html.Label("corners u v (pixels), P1; P2; P3; P4", htmlFor="pgp-corners"),
                     dcc.Input(
@@ -410,6 +420,7 @@ def register(app: Dash) -> None:
         Input("pgp-graph", "clickData"),
         Input("pgp-upload", "contents"),
         Input("pgp-reset", "n_clicks"),
+        Input("pgp-sample", "n_clicks"),
         Input("pgp-corners", "value"),
         Input("pgp-mode", "value"),
         Input("pgp-focal", "value"),
@@ -424,6 +435,7 @@ def register(app: Dash) -> None:
         click: Any,
         contents: Any,
         _reset: Any,
+        _sample: Any,
         corner_text: Any,
         mode: Any,
         focal_text: Any,
@@ -456,6 +468,12 @@ def register(app: Dash) -> None:
             photo = default_photo()
             corners = np.asarray(DEFAULT_CORNERS)
             focal_out, name_out = f"{MOTORCYCLE_FOCAL:g}", photo.name
+            focal_text = focal_out
+            pp_out = pp_text = format_principal_point(photo.principal_point)
+        elif trigger == "pgp-sample":
+            photo = sample_photo()
+            corners = np.asarray(sample_corners())
+            focal_out, name_out = f"{SAMPLE_FOCAL:g}", photo.name
             focal_text = focal_out
             pp_out = pp_text = format_principal_point(photo.principal_point)
         elif trigger == "pgp-graph" and "pgp-graph.clickData" in ctx.triggered_prop_ids:

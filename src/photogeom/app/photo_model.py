@@ -4,7 +4,8 @@ analysis of four corners (orientation, rectangularity test, rectified plane).
 No Dash here; :mod:`photogeom.app.photo` builds the page and its callbacks on it. The
 default photo is the left image of the Middlebury "Motorcycle" pair that ships with
 scikit-image, with its calibration (focal length 994.978 px, principal point (311.193,
-254.877) px). The pose is given in a frame on the rectangle: origin P1, X along P1P2,
+254.877) px); the second sample is a chessboard rendered by a known camera
+(:func:`sample_photo`). The pose is given in a frame on the rectangle: origin P1, X along P1P2,
 Y along P1P4, Z = X x Y, in units of the height |P1P4| (a single photo has no scale).
 """
 
@@ -38,6 +39,7 @@ __all__ = [
     "MOTORCYCLE_PP",
     "PHOTOS",
     "PHOTO_URL",
+    "SAMPLE_FOCAL",
     "Analysis",
     "Photo",
     "analyse",
@@ -47,6 +49,8 @@ __all__ = [
     "format_principal_point",
     "parse_corners",
     "parse_principal_point",
+    "sample_corners",
+    "sample_photo",
     "upload_corners",
 ]
 
@@ -100,6 +104,8 @@ class _PhotoStore:
     def get(self, key: str) -> Photo | None:
         if key == "motorcycle":
             return default_photo()
+        if key == "chessboard":
+            return sample_photo()
         with self._lock:
             return self._items.get(key)
 
@@ -123,6 +129,88 @@ def default_photo() -> Photo:
         "image/png",
         MOTORCYCLE_FOCAL,
         MOTORCYCLE_PP,
+    )
+
+
+#: The second embedded sample: a chessboard on a table rendered by a known camera.
+SAMPLE_FOCAL = 800.0
+#: (columns, rows) and principal point (the image centre) of the sample, pixels.
+_SAMPLE_SIZE = (640, 480)
+_SAMPLE_PP = (319.5, 239.5)
+#: The board: 7 x 5 squares of 5 cm (0.35 m x 0.25 m; odd counts, so all four outer
+#: corners are corners of black squares) with a 2.5 cm white margin; the
+#: camera 0.9 m from its centre, axis 55 deg from the table's normal, seen from 25 deg.
+_SQUARE, _NX, _NY, _MARGIN = 0.05, 7, 5, 0.025
+_SAMPLE_VIEW = (math.radians(55.0), math.radians(25.0), 0.9)
+
+
+def _sample_camera() -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """(R (3, 3) photo frame -> object, X0 (3,) metres) of the sample's camera: x axis
+    horizontal, optical axis tilted from the vertical through the board's centre."""
+    tilt, az, dist = _SAMPLE_VIEW
+    z = np.array([math.sin(tilt) * math.sin(az), -math.sin(tilt) * math.cos(az), math.cos(tilt)])
+    x = np.array([math.cos(az), math.sin(az), 0.0])
+    R = np.stack([x, np.cross(z, x), z], axis=-1)
+    centre = np.array([0.5 * _NX * _SQUARE, 0.5 * _NY * _SQUARE, 0.0])
+    return R, centre + dist * z
+
+
+def sample_corners() -> tuple[tuple[float, float], ...]:
+    """The outer corners of the sample's checker pattern, P1..P4 in pixels (u, v): the
+    exact projections (collinearity with the photo frame y up), cyclic order."""
+    R, X0 = _sample_camera()
+    P = np.array([[0, 0, 0], [_NX, 0, 0], [_NX, _NY, 0], [0, _NY, 0]], float) * _SQUARE
+    q = (P - X0) @ R  # camera frame
+    x = -SAMPLE_FOCAL * q[:, 0] / q[:, 2]
+    y = -SAMPLE_FOCAL * q[:, 1] / q[:, 2]
+    return tuple(
+        (float(u + _SAMPLE_PP[0]), float(_SAMPLE_PP[1] - v)) for u, v in zip(x, y, strict=True)
+    )
+
+
+@cache
+def sample_photo() -> Photo:
+    """A chessboard on a table seen obliquely, rendered (not downloaded) by a camera with
+    c = 800 px and the principal point at the centre: a rectangle with real perspective,
+    so the focal length can be estimated from it beside the known one.
+
+    Every pixel's ray (2 x 2 samples per pixel, averaged) is intersected with the table
+    Z = 0; the board is the checker pattern with a white margin, the table a brown tone
+    darkening with distance.
+    """
+    R, X0 = _sample_camera()
+    cols, rows = _SAMPLE_SIZE
+    off = np.array([-0.25, 0.25])
+    u = (np.arange(cols)[None, :, None, None] + off[None, None, :, None]).astype(float)
+    v = (np.arange(rows)[:, None, None, None] + off[None, None, None, :]).astype(float)
+    x = np.broadcast_to(u - _SAMPLE_PP[0], (rows, cols, 2, 2))
+    y = np.broadcast_to(_SAMPLE_PP[1] - v, (rows, cols, 2, 2))
+    d = R[:, 0] * x[..., None] + R[:, 1] * y[..., None] - SAMPLE_FOCAL * R[:, 2]
+    down = d[..., 2] < -1e-9
+    lam = np.where(down, -X0[2] / np.where(down, d[..., 2], -1.0), np.nan)
+    X = X0[0] + lam * d[..., 0]
+    Y = X0[1] + lam * d[..., 1]
+    W, H = _NX * _SQUARE, _NY * _SQUARE
+    rng = np.hypot(X - 0.5 * W, Y - 0.5 * H)
+    grey = np.where(down, 0.55 - 0.12 * np.clip(np.nan_to_num(rng, nan=3.0), 0, 2.5), 0.3)
+    board = (X > -_MARGIN) & (X < W + _MARGIN) & (Y > -_MARGIN) & (Y < H + _MARGIN)
+    checker = (X >= 0) & (X < W) & (Y >= 0) & (Y < H)
+    black = (np.floor(X / _SQUARE) + np.floor(Y / _SQUARE)) % 2 == 0
+    val = np.where(board, np.where(checker & black, 0.08, 0.93), grey).mean(axis=(2, 3))
+    tone = np.where(board.mean(axis=(2, 3)) > 0.5, 1.0, 0.0)[..., None]
+    brown = np.array([1.0, 0.78, 0.58])
+    rgb = val[..., None] * (tone + (1.0 - tone) * brown)
+    image = np.ascontiguousarray(np.clip(255.0 * rgb + 0.5, 0, 255).astype(np.uint8))
+    buf = io.BytesIO()
+    Image.fromarray(image).save(buf, format="PNG")
+    return Photo(
+        "chessboard",
+        "Chessboard on a table (rendered, c = 800 px)",
+        image,
+        buf.getvalue(),
+        "image/png",
+        SAMPLE_FOCAL,
+        _SAMPLE_PP,
     )
 
 
