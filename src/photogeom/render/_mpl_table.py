@@ -201,11 +201,23 @@ class TableBlock(Artist):
         px = float(renderer.points_to_pixels(1.0))  # display units per point
         mets = _stack(self.tables)
         width_em = max(m.width for m in mets)
-        if w / (width_em * px) < min(_WRAP_BELOW, self.max_font):  # too wide: wrap cells
-            mets = _stack(self.tables, w / (min(_WRAP_BELOW, self.max_font) * px))
-            width_em = max(m.width for m in mets)
         height_em = sum(m.height for m in mets) + _GAP * (len(mets) - 1)
         font = min(self.max_font, w / (width_em * px), h / (height_em * px))
+        if w / (width_em * px) < min(_WRAP_BELOW, self.max_font):  # too wide: wrap cells
+            # the largest font (bisection) whose table, wrapped to the width, fits the height
+            def fits(size: float) -> bool:
+                trial = _stack(self.tables, w / (size * px))
+                tall = sum(m.height for m in trial) + _GAP * (len(trial) - 1)
+                return tall * size * px <= h
+
+            lo, hi = MIN_FONT, max(min(_WRAP_BELOW, self.max_font), MIN_FONT)
+            if fits(hi):
+                lo = hi
+            for _ in range(8 if lo < hi else 0):
+                mid = 0.5 * (lo + hi)
+                lo, hi = (mid, hi) if fits(mid) else (lo, mid)
+            font = lo
+            mets = _stack(self.tables, w / (font * px))
         font = max(font, MIN_FONT)
         self.font = font
         self.cells = []
