@@ -188,7 +188,7 @@ def _drawn(drawing: Drawing):
     from photogeom.render._mpl_table import TableBlock
 
     fig = figure(drawing)
-    fig.canvas.draw()
+    fig.draw_without_rendering()  # layout and every artist, no pixels
     renderer = fig.canvas.get_renderer()  # type: ignore[attr-defined]
     blocks = [a for ax in fig.axes for a in ax.artists if isinstance(a, TableBlock)]
     return fig, renderer, blocks
