@@ -27,15 +27,19 @@ from photogeom.core.parallelogram import COLLINEAR_TOLERANCE
 
 __all__ = [
     "NUMPY",
+    "PRE_ROTATIONS",
     "SCALAR",
     "cayley_scale_iteration",
+    "collinear",
     "cos_angle_gradient",
     "impose_rectangle_fast",
+    "moment_sums",
     "opk_degrees",
     "opk_degrees_scalar",
     "quadrilateral_codes",
     "rectangularity_statistic",
     "step1_outputs",
+    "step2_complete",
     "triangle_dets",
 ]
 
