@@ -131,9 +131,9 @@ def _label_box(
 
 
 def _obstacle_points(items: list[Item], box: tuple[float, float, float, float]) -> FloatArray:
-    """Points (N, 2) sampled every ~1/200 of the panel along every polyline and at every
+    """Points (N, 2) sampled every ~1/120 of the panel along every polyline and at every
     marker of ``items`` (NaN gaps skipped): what a label must not cover."""
-    step = max(box[1] - box[0], box[3] - box[2]) / 200.0
+    step = max(box[1] - box[0], box[3] - box[2]) / 120.0
     out = [np.empty((0, 2))]
     for it in items:
         if isinstance(it, Points):
@@ -148,41 +148,60 @@ def _obstacle_points(items: list[Item], box: tuple[float, float, float, float]) 
     return np.concatenate(out)
 
 
-def _best_spot(
+def _spots(
     texts: list[str],
     near: tuple[float, float],
     obstacles: FloatArray,
-    taken: list[tuple[float, float, float, float]],
     box: tuple[float, float, float, float],
-) -> tuple[tuple[float, float], tuple[float, float, float, float], float, float]:
-    """The best position (left/right-anchored block of ``texts``, one per line) on a grid
-    over the inside of the panel: (pos, its box, anchor sign, hits)."""
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """Candidate positions of a block of ``texts`` (one per line) on a grid over the
+    inside of the panel (along the left and right edges anchored so that the text reads
+    inwards): positions (K, 2), boxes (K, 4) = (x0, x1, y0, y1), anchor signs (K,) (+1
+    left, -1 right) and the score (K, 2): obstacle points covered (with a margin of a
+    third of a line) and the distance of the box centre from ``near``. One broadcast, no
+    loop over candidates."""
     sx, sy = box[1] - box[0], box[3] - box[2]
     n = len(texts)
-    longest = max(texts, key=len)
     m = 0.02 * sx
-    w, h = _CHAR_W * sx * len(longest), _LINE_H * sy * n
-    ys = np.linspace(box[2] + 0.03 * sy + h / 2, box[3] - 0.03 * sy - h / 2, 15)
-    xs = np.linspace(box[0] + m, max(box[0] + m, box[1] - m - w), 9)
-    cands: list[tuple[tuple[float, float], str]] = []
-    cands += [((box[0] + m, float(y)), "left") for y in ys]
-    cands += [((box[1] - m, float(y)), "right") for y in ys]
-    cands += [((float(x), float(y)), "left") for x in xs[1:-1] for y in ys]
+    w = _CHAR_W * sx * max(len(t) for t in texts)
+    h = _LINE_H * sy * n
+    ys = np.linspace(box[2] + 0.03 * sy + h / 2, box[3] - 0.03 * sy - h / 2, 13)
+    xs = np.linspace(box[0] + m, max(box[0] + m, box[1] - m - w), 7)[1:-1]
+    x_left = np.concatenate([np.full(len(ys), box[0] + m), np.repeat(xs, len(ys))])
+    y_all = np.concatenate([ys, np.tile(ys, len(xs)), ys])
+    x_pos = np.concatenate([x_left, np.full(len(ys), box[1] - m)])
+    sign = np.concatenate([np.ones(len(x_left)), -np.ones(len(ys))])
+    x0 = np.where(sign > 0, x_pos, x_pos - w)
+    boxes = np.column_stack([x0, x0 + w, y_all - h / 2, y_all + h / 2])
     pad = _LINE_H * sy / 3
-    best: tuple[float, float] | None = None
-    out = (cands[0][0], _label_box(cands[0][0], longest, cands[0][1], box, n), 1.0, 0.0)
-    for pos, anchor in cands:
-        x0, x1, y0, y1 = lb = _label_box(pos, longest, anchor, box, n)
-        inside = ((obstacles[:, 0] > x0 - pad) & (obstacles[:, 0] < x1 + pad)
-                  & (obstacles[:, 1] > y0 - pad) & (obstacles[:, 1] < y1 + pad))  # fmt: skip
-        hits = float(np.count_nonzero(inside))
-        hits += 1e3 * sum(
-            1 for t in taken if x0 < t[1] and t[0] < x1 and y0 - pad < t[3] and t[2] < y1 + pad
-        )
-        score = (hits, math.hypot(0.5 * (x0 + x1) - near[0], pos[1] - near[1]))
-        if best is None or score < best:
-            best, out = score, (pos, lb, 1.0 if anchor == "left" else -1.0, hits)
-    return out
+    ox, oy = obstacles[None, :, 0], obstacles[None, :, 1]
+    inside = ((ox > boxes[:, :1] - pad) & (ox < boxes[:, 1:2] + pad)
+              & (oy > boxes[:, 2:3] - pad) & (oy < boxes[:, 3:4] + pad))  # fmt: skip
+    hits = np.count_nonzero(inside, axis=1).astype(float)
+    dist = np.hypot(x0 + w / 2 - near[0], y_all - near[1])
+    return np.column_stack([x_pos, y_all]), boxes, sign, np.column_stack([hits, dist])
+
+
+def _best_spot(
+    spots: tuple[FloatArray, FloatArray, FloatArray, FloatArray],
+    taken: list[tuple[float, float, float, float]],
+    pad: float,
+) -> tuple[tuple[float, float], tuple[float, float, float, float], float, float]:
+    """The best of the candidates of :func:`_spots` given the labels already placed
+    (each overlap counts as 1000 covered points): (pos, box, anchor sign, hits)."""
+    pos, boxes, sign, score = spots
+    hits = score[:, 0].copy()
+    if taken:
+        t = np.asarray(taken)[None, :, :]  # (1, T, 4)
+        c = boxes[:, None, :]  # (K, 1, 4)
+        overlap = ((c[..., 0] < t[..., 1]) & (t[..., 0] < c[..., 1])
+                   & (c[..., 2] - pad < t[..., 3]) & (t[..., 2] < c[..., 3] + pad))  # fmt: skip
+        hits += 1e3 * np.count_nonzero(overlap, axis=1)
+    k = int(np.lexsort((score[:, 1], hits))[0])
+    b = boxes[k]
+    return ((float(pos[k, 0]), float(pos[k, 1])),
+            (float(b[0]), float(b[1]), float(b[2]), float(b[3])), float(sign[k]),
+            float(hits[k]))  # fmt: skip
 
 
 def _place_labels(
@@ -204,6 +223,9 @@ def _place_labels(
             head, tail = text.split(" at (", 1)
             v.append([head + " at", "(" + tail])
         variants.append(v)
+    spots = [[_spots(v, lab[2], obstacles, box) for v in vs]
+             for vs, lab in zip(variants, labels, strict=True)]  # fmt: skip
+    pad = _LINE_H * (box[3] - box[2]) / 3
     best: tuple[float, int] | None = None
     plan: list[tuple[int, list[str], tuple[float, float], float]] = []
     orders = [list(range(len(labels))), list(range(len(labels)))[::-1]]
@@ -213,13 +235,17 @@ def _place_labels(
             total, trial = 0.0, []
             for i, b in zip(order, breaks, strict=True):
                 lines = variants[i][b]
-                pos, lb, sign, hits = _best_spot(lines, labels[i][2], obstacles, placed, box)
+                pos, lb, sign, hits = _best_spot(spots[i][b], placed, pad)
                 placed.append(lb)
                 total += hits
                 trial.append((i, lines, pos, sign))
             score = (total, sum(breaks))
             if best is None or score < best:
                 best, plan = score, trial
+            if best == (0.0, 0):  # every label clear on one line: nothing beats it
+                break
+        if best == (0.0, 0):
+            break
     out: list[Label] = []
     dy = _LINE_H * (box[3] - box[2])
     for i, lines, (x, y), sign in sorted(plan, key=lambda t: t[0]):
