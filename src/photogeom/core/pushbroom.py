@@ -470,7 +470,9 @@ class PushbroomScanner:
 
 def _direct_time(scanner: PushbroomScanner, X: FloatArray, t0: FloatArray) -> FloatArray:
     """Version 1's closed form around t0: ``t = t0 + n.(X - X0(t0)) / n.V(t0)``."""
-    r1 = scanner.rotation_at(t0) @ scanner.sensor.scan_normal  # scan-plane normal n
+    R = scanner.rotation_at(t0)
+    sn = scanner.sensor.scan_normal  # (c, 0, -x_h) / norm: columns 1 and 3 of R only
+    r1 = R[..., :, 0] if sn[2] == 0 else sn[0] * R[..., :, 0] + sn[2] * R[..., :, 2]
     V = scanner.trajectory.velocity_at(t0)
     den = np.sum(r1 * V, axis=-1)
     if np.any(np.abs(den) <= 1e-12 * np.linalg.norm(V, axis=-1)):
