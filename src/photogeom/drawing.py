@@ -19,6 +19,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from photogeom.core.polyline import join_parts
 from photogeom.core.validation import as_array, check_choice
 
 __all__ = [
@@ -172,15 +173,7 @@ class Drawing:
 
 
 def join_polylines(parts: list[ArrayLike]) -> FloatArray:
-    """Join arrays of shape (N_i, D) into one, separated by NaN rows (for one trace)."""
-    arrays = [a for a in (np.asarray(p, dtype=np.float64) for p in parts) if a.size]
-    if not arrays:
-        return np.empty((0, 2))
-    dim = arrays[0].shape[1]
-    gap = np.full((1, dim), np.nan)
-    out: list[FloatArray] = []
-    for a in arrays:
-        if out:
-            out.append(gap)
-        out.append(a)
-    return np.concatenate(out)
+    """Join arrays of shape (N_i, D) into one, separated by NaN rows (for one trace); D is
+    taken from the first non-empty part (2 when there is none)."""
+    dims = [np.shape(p)[-1] for p in parts if np.size(p)]
+    return join_parts(parts, dims[0] if dims else 2)

@@ -16,6 +16,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from photogeom.core.errors import InputError
+from photogeom.core.polyline import join_parts
 from photogeom.core.validation import as_array, as_positive, check_choice
 
 __all__ = ["ROLES", "ROLE_COLORS", "Layer", "Scene", "grid_lines", "ground_xy", "polyline3d"]
@@ -45,19 +46,7 @@ def _frozen(a: FloatArray) -> FloatArray:
 def polyline3d(parts: Sequence[ArrayLike]) -> FloatArray:
     """Join arrays of shape (N_i, 3) (or single points, shape (3,)) into one (N, 3) array
     separated by NaN rows; InputError names a part of another shape."""
-    arrays = [
-        as_array(p, f"part {k}", (3,), finite=False).reshape(-1, 3) for k, p in enumerate(parts)
-    ]
-    arrays = [a for a in arrays if a.size]
-    if not arrays:
-        return np.empty((0, 3))
-    gap = np.full((1, 3), np.nan)
-    out: list[FloatArray] = []
-    for a in arrays:
-        if out:
-            out.append(gap)
-        out.append(a)
-    return np.concatenate(out)
+    return join_parts(parts, 3)
 
 
 def ground_xy(x: ArrayLike, y: ArrayLike) -> tuple[FloatArray, FloatArray]:
