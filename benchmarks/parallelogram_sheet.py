@@ -5,8 +5,10 @@
   parameter moves (every frame recomputes the stated covariance) and while sigma moves
   (the stated covariance is cached); peer: the Monte Carlo's 200 orientations against a
   Python loop of 200 OpenCV ``solvePnP`` (IPPE) calls on the same noisy corners;
+- the frame with ``mc_refine`` on (the refined Monte Carlo, not the default: over budget);
 - rectification of the default photo (the Middlebury motorcycle, the shelf rectangle)
-  (goal <= 50 ms), photogeom against ``cv2.getPerspectiveTransform`` +
+  and of the rendered chessboard sample (goal <= 50 ms), photogeom against
+  ``cv2.getPerspectiveTransform`` +
   ``cv2.warpPerspective`` to the same output size, and photogeom's numpy reference path.
 
 Each figure is the best of several runs; ratios are peer / photogeom (> 1: photogeom is
@@ -22,6 +24,7 @@ import cv2
 import numpy as np
 
 from photogeom.app.photo import DEFAULT_CORNERS, default_photo
+from photogeom.app.photo_model import sample_corners, sample_photo
 from photogeom.orient import orient_parallelogram
 from photogeom.rectify import rectify_parallelogram
 from photogeom.render.plotly import frame_payload
@@ -65,6 +68,16 @@ def sheet_frames() -> None:
     ):
         line(f"sheet draw, {label}", 1e3 * best(moving(name, values, False), 25), 20.0)
         line(f"sheet draw + frame JSON, {label}", 1e3 * best(moving(name, values, True), 25), 20.0)
+    # why the default Monte Carlo is the direct one (compared with its own propagated
+    # covariance): through the refinement the frame is over budget
+    base = dict(base, mc_refine=True)
+    sheet.draw(base)
+    line(
+        "sheet draw, mc_refine on, sigma moving (not the default)",
+        1e3 * best(moving("sigma", iter(np.linspace(0.3, 2.0, 400)), False), 25),
+        None,
+        "over the 20 ms goal: hence the direct default",
+    )
 
 
 def monte_carlo_vs_opencv() -> None:
@@ -144,6 +157,16 @@ def rectification() -> None:
         f"ratio to cv2 {theirs / ref:.2f}x",
     )
     print(f"  rectified vs OpenCV: mean |difference| {diff.mean():.3f} grey levels")
+    sample = sample_photo()
+    sc = np.asarray(sample_corners())
+    sres = orient_parallelogram(sc, principal_point=sample.principal_point, shape="rectangle")
+    sratio = float(sres.width_height_ratio)
+    line(
+        "rectify the chessboard sample (640 x 480 px in), OpenCV path",
+        1e3 * best(lambda: rectify_parallelogram(sample.image, sc, sratio, max_side=768), 15),
+        50.0,
+        f"its focal length estimated: {float(sres.focal_length):.3f} px (true 800)",
+    )
     big = np.ascontiguousarray(np.tile(photo.image, (3, 3, 1)))
     big_corners = corners * 3
     line(

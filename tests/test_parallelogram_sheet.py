@@ -307,3 +307,23 @@ def test_image_labels_inside_the_panel_and_clear_of_lines_and_markers(geometry: 
             assert not inside.any(), lab.text
         else:
             assert not (x0 < 0.0 < x1 and y0 < 0.0 < y1), lab.text
+
+
+def test_direct_covariance_riding_along_the_monte_carlo_equals_its_own_call() -> None:
+    """The 16 Jacobian photos solved in the Monte Carlo's batch give the same covariance
+    as a call of their own (to rounding: 1e-12 relative)."""
+    from photogeom.sheets import _parallelogram_model as m
+
+    p = params(cam_azimuth=41.0, sigma=0.7)
+    key = tuple(float(p[k]) for k in m._GEOMETRY)
+    m._DIRECT_COV.pop((key, "rectangle"), None)
+    sol = solve(p)  # fills the cache from the combined call
+    cov, sd, msg = m._DIRECT_COV[(key, "rectangle")]
+    own = m._direct_covariance(
+        *m._direct_estimates(sol.scene, "rectangle", m._jacobian_photos(sol.scene), 1.0),
+        "rectangle",
+    )
+    assert msg == "" and own[2] == "" and cov is not None and own[0] is not None
+    np.testing.assert_allclose(cov, own[0], rtol=1e-9)
+    assert sd == pytest.approx(own[1], rel=1e-9)
+    np.testing.assert_allclose(sol.stated_centre_cov, cov * 0.7**2, rtol=1e-12)

@@ -13,6 +13,7 @@ are made in :mod:`photogeom.sheets.parallelogram`.
 from __future__ import annotations
 
 import math
+from collections import OrderedDict
 from collections.abc import Mapping
 from dataclasses import dataclass
 from functools import lru_cache
@@ -228,32 +229,75 @@ def _direct_estimates(
     return centres, np.asarray(res.focal_length, dtype=float), ok, np.asarray(res.message)
 
 
-@lru_cache(maxsize=64)
-def _stated_direct(
-    key: tuple[float, ...], source: str
+def _jacobian_photos(scene: Scene) -> FloatArray:
+    """The 16 photos (16, 4, 2) of the central differences: each of the eight photo
+    coordinates of the noise-free photo moved by +step, then by -step."""
+    steps = _JACOBIAN_STEP * np.eye(8).reshape(8, 4, 2)
+    return scene.photo + np.concatenate([steps, -steps])
+
+
+def _direct_covariance(
+    centres: FloatArray,
+    focal: FloatArray,
+    ok: NDArray[np.bool_],
+    message: NDArray[np.str_],
+    source: str,
 ) -> tuple[FloatArray | None, float | None, str]:
-    """Covariance of X0 (3, 3) and sd of c of the *direct* solution for sigma = 1 px:
-    ``J J^T`` with J (4, 8) the Jacobian of (X0, c) with respect to the eight photo
-    coordinates, by central differences at the noise-free photo (16 problems in one batch
-    call); (None, None, why) when the direct method refuses a neighbouring photo."""
-    scene = scene_from_params(dict(zip(_GEOMETRY, key, strict=True)))
-    h = _JACOBIAN_STEP
-    steps = h * np.eye(8).reshape(8, 4, 2)
-    photos = scene.photo + np.concatenate([steps, -steps])
-    centres, focal, ok, message = _direct_estimates(scene, source, photos, 1.0)
+    """Covariance of X0 (3, 3) and sd of c of the *direct* solution for sigma = 1 px from
+    its estimates at the 16 photos of :func:`_jacobian_photos`: ``J J^T`` with J (4, 8)
+    the Jacobian of (X0, c) with respect to the eight photo coordinates (independent, sd
+    1 px); (None, None, why) when the direct method refuses a neighbouring photo."""
     if not np.all(ok):
         return None, None, str(message[~ok][0])
     est = np.column_stack([centres, focal])
-    J = (est[:8] - est[8:]).T / (2.0 * h)  # (4, 8): d(X0, c) / d(x1, y1, ..., y4)
-    cov = J @ J.T  # sigma = 1 px, independent coordinates
+    J = (est[:8] - est[8:]).T / (2.0 * _JACOBIAN_STEP)  # (4, 8): d(X0, c) / d(x1, ..., y4)
+    cov = J @ J.T
     sd = None if source == "given" else float(np.sqrt(cov[3, 3]))
-    return cov[:3, :3], sd, ""
+    return cov[:3, :3], sd, ""  # fmt: skip
+
+
+#: (geometry, source) -> the direct solution's covariance for sigma = 1 px (LRU, 64).
+_DirectCov = tuple[FloatArray | None, float | None, str]
+_DIRECT_COV: OrderedDict[tuple[tuple[float, ...], str], _DirectCov] = OrderedDict()
+
+
+def _remember(
+    ck: tuple[tuple[float, ...], str], value: tuple[FloatArray | None, float | None, str]
+) -> tuple[FloatArray | None, float | None, str]:
+    _DIRECT_COV[ck] = value
+    _DIRECT_COV.move_to_end(ck)
+    while len(_DIRECT_COV) > 64:
+        _DIRECT_COV.popitem(last=False)
+    return value
+
+
+def _stated_direct(
+    key: tuple[float, ...], source: str
+) -> tuple[FloatArray | None, float | None, str]:
+    """The direct solution's covariance for sigma = 1 px (see :func:`_direct_covariance`),
+    cached per geometry; the 16 problems in one batch call."""
+    ck = (key, source)
+    if ck in _DIRECT_COV:
+        _DIRECT_COV.move_to_end(ck)
+        return _DIRECT_COV[ck]
+    scene = scene_from_params(dict(zip(_GEOMETRY, key, strict=True)))
+    est = _direct_estimates(scene, source, _jacobian_photos(scene), 1.0)
+    return _remember(ck, _direct_covariance(*est, source))
 
 
 def _monte_carlo(
-    scene: Scene, source: str, sigma: float, noise: FloatArray, refined: bool
+    scene: Scene,
+    source: str,
+    sigma: float,
+    noise: FloatArray,
+    refined: bool,
+    key: tuple[float, ...] = (),
 ) -> tuple[FloatArray, FloatArray, int, str]:
     """Centres (n_ok, 3), focal lengths (n_ok,), number failed, first failure message.
+
+    For the direct solution of a geometry ``key`` whose direct covariance is not yet
+    cached, the 16 photos of its Jacobian ride along in the same batch call (one call per
+    frame instead of two) and the covariance is cached.
 
     ``refined``: every sample through the least-squares refinement with the object
     coordinates (the estimator whose covariance the library states; about twice the
@@ -263,7 +307,15 @@ def _monte_carlo(
         return np.empty((0, 3)), np.empty(0), 0, ""
     photos = scene.photo + sigma * noise
     if not refined:
+        ck = (tuple(float(v) for v in key), source)
+        if ck not in _DIRECT_COV:  # a new geometry: the 16 Jacobian photos in the same call
+            photos = np.concatenate([photos, _jacobian_photos(scene)])
         centres, focal, ok, messages = _direct_estimates(scene, source, photos, sigma)
+        if len(photos) > len(noise):
+            n = len(noise)
+            _remember(ck, _direct_covariance(centres[n:], focal[n:], ok[n:], messages[n:],
+                                             source))  # fmt: skip
+            centres, focal, ok, messages = centres[:n], focal[:n], ok[:n], messages[:n]
         failed = int(np.count_nonzero(~ok))
         message = str(messages[~ok][0]) if failed else ""
         return centres[ok], focal[ok], failed, message
@@ -327,13 +379,13 @@ def solve(params: Mapping[str, ParamValue]) -> Solution:
     rcov1, rsd1, refined_message = _stated(key, source)
     rcov = None if rcov1 is None else rcov1 * sigma**2
     rsd = None if rsd1 is None else rsd1 * sigma
+    centres, focal, failed, failure = _monte_carlo(scene, source, sigma, noise[1:], refined_mc, key)
     if refined_mc:
         cov, sd, stated_message = rcov, rsd, refined_message
     else:
-        dcov1, dsd1, stated_message = _stated_direct(key, source)
+        dcov1, dsd1, stated_message = _stated_direct(key, source)  # cached by the MC
         cov = None if dcov1 is None else dcov1 * sigma**2
         sd = None if dsd1 is None else dsd1 * sigma
-    centres, focal, failed, failure = _monte_carlo(scene, source, sigma, noise[1:], refined_mc)
     return Solution(
         scene=scene, observed=observed, source=source, sigma=sigma, result=result,
         focal_message=focal_message, ratios=C, true_ratios=C_true,
