@@ -18,6 +18,7 @@ from scipy.optimize import brentq, least_squares, root
 from pg_cases import look_at, parallelogram, random_cases
 from photogeom import orient_parallelogram
 from photogeom.core.camera import FrameCamera, exterior_from_opencv, photo_to_pixel
+from photogeom.core.rotation import matrix_from_opk
 
 PP = np.array([640.0, 480.0])  # principal point, pixels
 # The Cayley pre-rotations of step 2 (docs/parallelogram.md): identity, 180 deg about x, y, z.
@@ -305,11 +306,13 @@ def test_second_solution_in_the_json_matches_opencv_other_ippe_solution():
         out = res.to_json(i)
         assert "second_solution" in out, f"problem {i}: no second solution in the JSON"
         second = out["second_solution"]
-        # The audit: the first solution's keys are rotation_matrix / projection_centre, the
-        # second's rotation / projection_centre. Accept the current name (see the report).
-        rot_key = "rotation_matrix" if "rotation_matrix" in second else "rotation"
-        assert {rot_key, "projection_centre", "residual_rms", "model_points"} <= set(second)
-        R2, X02 = np.array(second[rot_key]), np.array(second["projection_centre"])
+        # named as in exterior_orientation
+        keys = {"rotation_matrix", "omega_phi_kappa_deg", "projection_centre", "residual_rms"}
+        assert keys | {"model_points"} <= set(second)
+        R2, X02 = np.array(second["rotation_matrix"]), np.array(second["projection_centre"])
+        assert np.allclose(
+            matrix_from_opk(np.radians(second["omega_phi_kappa_deg"])), R2, atol=1e-12
+        )
         first = out["exterior_orientation"]
         R1, X01 = np.array(first["rotation_matrix"]), np.array(first["projection_centre"])
         angle = np.degrees(np.arccos(np.clip((np.trace(R1.T @ R2) - 1) / 2, -1, 1)))

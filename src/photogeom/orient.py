@@ -907,10 +907,19 @@ def _refine(
                 if v is None:
                     continue
                 arr = np.asarray(v)
-                if k not in second:
+                # named as in exterior_orientation
+                name = "rotation_matrix" if k == "rotation" else k
+                if name not in second:
                     fill: Any = False if arr.dtype == bool else np.nan
-                    second[k] = np.full((n, *arr.shape[1:]), fill, dtype=arr.dtype)
-                second[k][use] = arr[sel]
+                    second[name] = np.full((n, *arr.shape[1:]), fill, dtype=arr.dtype)
+                second[name][use] = arr[sel]
+    if second is not None and "rotation_matrix" in second:
+        R = second["rotation_matrix"]
+        ok = np.all(np.isfinite(R), axis=(-2, -1))
+        opk = np.full((n, 3), np.nan)
+        if np.any(ok):
+            opk[ok] = np.degrees(opk_from_matrix(R[ok]))
+        second["omega_phi_kappa_deg"] = opk
     return covariance, second
 
 
