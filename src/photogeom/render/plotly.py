@@ -120,9 +120,50 @@ def _decimals(panel: Panel) -> int:
     return int(max(0, min(12, math.ceil(5 - math.log10(span)))))
 
 
-def _line_trace(item: Polyline | Points, axes: tuple[str, str], coords: _Coords, dec: int):
+def _merge_key(item: Polyline | Points) -> tuple[Any, ...] | None:
+    """Items with equal keys draw the same picture as one trace (None: never merged).
+
+    Points may differ in colour (the merged trace takes a colour array); Polylines must
+    share their whole style; filled polylines stay alone (a fill spans one trace)."""
+    st = item.style
+    if isinstance(item, Points):
+        return ("points", st.marker or "circle", st.size, st.width, st.opacity)
+    if st.fill:
+        return None
+    return ("line", st.color, st.width, st.dash, st.marker, st.size, st.opacity)
+
+
+def _runs(items: tuple[Any, ...]) -> list[list[Any]]:
+    """Consecutive items grouped into runs that merge (same :func:`_merge_key`); other
+    items are runs of one. Only neighbours merge, so the painting order is unchanged."""
+    runs: list[list[Any]] = []
+    last: tuple[Any, ...] | None = None
+    for item in items:
+        key = _merge_key(item) if isinstance(item, Polyline | Points) else None
+        if key is not None and key == last:
+            runs[-1].append(item)
+        else:
+            runs.append([item])
+        last = key
+    return runs
+
+
+def _line_trace(
+    run: list[Polyline | Points], axes: tuple[str, str], coords: _Coords, dec: int
+) -> dict[str, Any]:
+    """One scatter trace for a run of mergeable items (see :func:`_runs`): Polylines
+    joined with NaN breaks, Points concatenated with a per-point colour array when their
+    colours differ, per-point hover text when their names differ."""
+    item = run[0]
     style: Style = item.style
-    pts = item.points
+    if len(run) == 1:
+        pts = item.points
+    elif isinstance(item, Points):
+        pts = np.concatenate([it.points for it in run])
+    else:
+        gap = np.full((1, 2), np.nan)
+        pts = np.concatenate([part for it in run for part in (it.points, gap)][:-1])
+    names = {it.name for it in run}
     trace: dict[str, Any] = {
         "type": "scatter",
         "x": coords(pts[:, 0], dec),
@@ -134,14 +175,24 @@ def _line_trace(item: Polyline | Points, axes: tuple[str, str], coords: _Coords,
         "hoverinfo": "name" if item.name else "skip",
         "opacity": style.opacity,
     }
+    if len(names) > 1:
+        # hover names per point (a NaN break of a polyline takes the next item's name)
+        breaks = [int(isinstance(it, Polyline) and k > 0) for k, it in enumerate(run)]
+        trace["hovertext"] = [
+            n for it, b in zip(run, breaks, strict=True) for n in [it.name] * (len(it.points) + b)
+        ]
+        trace["hoverinfo"] = "text"
+    color: str | list[str] = style.color
+    if isinstance(item, Points) and len({it.style.color for it in run}) > 1:
+        color = [c for it in run for c in [it.style.color] * len(it.points)]
     marker = {
         "symbol": style.marker or "circle",
         "size": style.size,
-        "color": style.color,
+        "color": color,
     }
     if isinstance(item, Points):
         trace["mode"] = "markers"
-        marker["line"] = {"width": style.width, "color": style.color}
+        marker["line"] = {"width": style.width, "color": color}
         trace["marker"] = marker
     else:
         trace["mode"] = "lines+markers" if style.marker else "lines"
@@ -187,18 +238,39 @@ class RasterStore:
     def __init__(self, capacity: int = 64) -> None:
         self.capacity = capacity
         self._png: OrderedDict[str, bytes] = OrderedDict()
+        # id -> (the array itself, its key), for read-only arrays: holding the array keeps
+        # its id from being reused, and a read-only array cannot change its pixels.
+        self._known: OrderedDict[int, tuple[NDArray[np.uint8], str]] = OrderedDict()
         self._lock = threading.Lock()
 
     @staticmethod
     def key(image: NDArray[np.uint8]) -> str:
+        """Digest (hex) of the pixels, shape and dtype."""
         pixels = np.ascontiguousarray(image)
         digest = hashlib.blake2b(pixels.data, digest_size=16)
         digest.update(repr((pixels.shape, pixels.dtype.str)).encode())
         return digest.hexdigest()
 
+    def _cheap_key(self, image: NDArray[np.uint8]) -> str:
+        """The key, by array identity for a read-only array seen before (sheets draw the
+        same frozen image frame after frame: no pixel hashing), else by digest."""
+        frozen = isinstance(image, np.ndarray) and not image.flags.writeable
+        if frozen:
+            with self._lock:
+                known = self._known.get(id(image))
+            if known is not None and known[0] is image:
+                return known[1]
+        key = self.key(image)
+        if frozen:
+            with self._lock:
+                self._known[id(image)] = (image, key)
+                while len(self._known) > self.capacity:
+                    self._known.popitem(last=False)
+        return key
+
     def put(self, image: NDArray[np.uint8]) -> str:
         """Encode (once) and keep the image; return its key."""
-        key = self.key(image)
+        key = self._cheap_key(image)
         with self._lock:
             if key in self._png:
                 self._png.move_to_end(key)
@@ -396,9 +468,10 @@ def _build(
             )
         dec = _decimals(panel)
         labels: list[Label] = []
-        for item in panel.items:
+        for run in _runs(panel.items):
+            item = run[0]
             if isinstance(item, Polyline | Points):
-                data.append(_line_trace(item, axes, coords, dec))
+                data.append(_line_trace(run, axes, coords, dec))
             elif isinstance(item, Label):
                 labels.append(item)
             elif isinstance(item, Raster):

@@ -11,6 +11,7 @@ points outside it stay visible, as in the seed, to show coverage errors.
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Mapping
 from functools import lru_cache
@@ -24,6 +25,7 @@ from photogeom.core.rotation import matrix_from_opk
 from photogeom.core.validation import as_positive
 from photogeom.drawing import Drawing, Panel, Points, Polyline, Style, Table
 from photogeom.scenes import get_scene
+from photogeom.scenes.base import grid_lines
 from photogeom.sheets.base import Parameter, ParamValue, Sheet
 from photogeom.sheets.viewing import LayerSpec, overview_panel, scene_layers, view_parameters
 
@@ -185,6 +187,63 @@ def overlap(
     return _area(_clip_polygon(a, b)) / _area(a)
 
 
+def _drop_collinear(lines: FloatArray) -> FloatArray:
+    """NaN-separated polylines (N, 3) without the interior vertices that lie on the
+    straight line through their neighbours (relative tolerance 1e-9): the same picture
+    under any perspective, with fewer vertices to draw."""
+    prev, here, nxt = lines[:-2], lines[1:-1], lines[2:]
+    a, b = here - prev, nxt - here
+    with np.errstate(invalid="ignore"):
+        cross = np.linalg.norm(np.cross(a, b), axis=1)
+        scale = np.linalg.norm(a, axis=1) * np.linalg.norm(b, axis=1)
+        straight = cross <= 1e-9 * scale  # False where a neighbour is NaN
+    keep = np.ones(len(lines), dtype=bool)
+    keep[1:-1] = ~straight
+    return lines[keep]
+
+
+def _parts(lines: FloatArray) -> list[FloatArray]:
+    """The NaN-separated parts of polylines (N, 3)."""
+    gaps = np.flatnonzero(np.isnan(lines[:, 0]))
+    bounds = np.r_[-1, gaps, len(lines)]
+    return [lines[a + 1 : b] for a, b in itertools.pairwise(bounds) if b > a + 1]
+
+
+def _coarse_grid(lines: FloatArray) -> FloatArray:
+    """A grid layer (rows then columns, as :func:`photogeom.scenes.base.grid_lines` makes
+    it) with every second row and column (first and last kept): a quarter of the
+    vertices. Lines that are not such a grid come back unchanged."""
+    parts = _parts(lines)
+    n_cols = len(parts[0]) if parts else 0
+    n_rows = len(parts) - n_cols
+    if (
+        n_rows < 5
+        or n_cols < 5
+        or any(len(q) != n_cols for q in parts[:n_rows])
+        or any(len(q) != n_rows for q in parts[n_rows:])
+    ):
+        return lines
+    nodes = np.stack(parts[:n_rows])  # (R, C, 3)
+    if not np.array_equal(np.stack(parts[n_rows:]), np.swapaxes(nodes, 0, 1)):
+        return lines  # the columns are not the rows' nodes: not a grid
+    r = np.unique(np.r_[0:n_rows:2, n_rows - 1])
+    c = np.unique(np.r_[0:n_cols:2, n_cols - 1])
+    sub = nodes[r][:, c]
+    return grid_lines(sub[..., 0], sub[..., 1], sub[..., 2])
+
+
+@lru_cache(maxsize=8)
+def _coarse_object(scene_name: str) -> FloatArray:
+    """The scene's lines for the small image-plane copies: grid layers at every second
+    line (:func:`_coarse_grid`), the others whole; NaN-joined, read-only."""
+    scene = get_scene(scene_name)
+    gap = np.full((1, 3), np.nan)
+    pieces = [q for layer in scene.layers for q in (_coarse_grid(layer.lines), gap)][:-1]
+    out = np.concatenate(pieces)
+    out.setflags(write=False)
+    return out
+
+
 @lru_cache(maxsize=32)
 def _vertical_projection(scene_name: str, height: float) -> FloatArray:
     """The scene's non-base layers projected vertically onto Z = height, (N, 3), read-only."""
@@ -192,6 +251,15 @@ def _vertical_projection(scene_name: str, height: float) -> FloatArray:
     lines = np.concatenate([layer.lines for layer in scene.layers if layer.role != "base"])
     out = lines.copy()
     out[:, 2] = np.where(np.isnan(lines[:, 2]), np.nan, height)
+    out.setflags(write=False)
+    return out
+
+
+@lru_cache(maxsize=32)
+def _vertical_projection_lines(scene_name: str, height: float) -> FloatArray:
+    """:func:`_vertical_projection` with straight runs reduced to their end points
+    (:func:`_drop_collinear`), as drawn: a DTM grid becomes its 82 straight lines."""
+    out = _drop_collinear(_vertical_projection(scene_name, height))
     out.setflags(write=False)
     return out
 
@@ -205,10 +273,11 @@ def draw(params: Mapping[str, ParamValue]) -> Drawing:
     cams = [camera_from_params(params, i) for i in range(1, n + 1)]
     frames = [float(params[f"cam{i}_frame"]) for i in range(1, n + 1)]
     object_lines = scene.joined_lines
+    coarse_lines = _coarse_object(scene.name)
     base_z = scene.centre[2] + float(params["plane_height"])
     layers: list[LayerSpec] = [
         (
-            _vertical_projection(scene.name, base_z),
+            _vertical_projection_lines(scene.name, base_z),
             Style(color="#b0b0b0", width=0.8),
             "vertical projection",
         ),
@@ -228,7 +297,11 @@ def draw(params: Mapping[str, ParamValue]) -> Drawing:
                 Style(color=color, width=1.4),
                 f"camera {i}",
             ),
-            (_in_plane(cam, img, k), Style(color=color, width=0.8), f"image {i}"),
+            (
+                _in_plane(cam, project_polylines(cam, coarse_lines, clip=clip), k),
+                Style(color=color, width=0.8),
+                f"image {i}",
+            ),
             (
                 X0[None],
                 Style(color=color, marker="circle", width=0.0, size=7),
@@ -284,7 +357,9 @@ def draw(params: Mapping[str, ParamValue]) -> Drawing:
         "Grabmaier's spreadsheets (seed 001). Each image frame is drawn as a square in "
         f"the image plane, {k:,.0f} times enlarged (1 mm of the photo = {k / 1000:g} m in "
         "the overview), with its corners joined to the projection centre; the image of the "
-        "object is drawn in that plane, where the rays cross it. The grey grid is the "
+        "object is drawn in that plane, where the rays cross it (a grid there shows every "
+        "second line, enough at that size; the photo panels show every line). The grey grid "
+        "is the "
         "vertical projection of the object onto a horizontal plane. The image panels show "
         "each photo in photo coordinates (mm); nothing is cut at the frame, so tilts that "
         "move the object out of the frame show as lines outside it (coverage errors)."
