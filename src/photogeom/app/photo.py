@@ -88,6 +88,17 @@ def figure(photo: Photo, corners: Any) -> dict[str, Any]:
     w, h = photo.size
     r = max(5.0, 0.012 * max(w, h))
     ring = np.vstack([uv, uv[:1]])
+    # labels pushed outwards along the diagonal from the centroid, anchored away from it
+    out = uv - uv.mean(axis=0)
+    norm = np.linalg.norm(out, axis=-1, keepdims=True)
+    out = np.where(norm > 0, out / np.where(norm > 0, norm, 1.0), np.array([1.0, 0.0]))
+    label_uv = uv + 1.3 * r * out
+    positions = [
+        ("top" if dv < -0.3 else "bottom" if dv > 0.3 else "middle")  # v grows downwards
+        + " "
+        + ("right" if du > 0.3 else "left" if du < -0.3 else "center")
+        for du, dv in out
+    ]
     step = max(2.0, max(w, h) / 200.0)  # the click grid: at most 200 cells a side
     xs = np.arange(step / 2 - 0.5, w - 0.5, step)
     ys = np.arange(step / 2 - 0.5, h - 0.5, step)
@@ -127,13 +138,13 @@ def figure(photo: Photo, corners: Any) -> dict[str, Any]:
                 "hoverinfo": "skip",
                 "name": "rectangle",
             },
-            {
+            {  # outside the circle, away from the quadrilateral (not over its lines)
                 "type": "scatter",
-                "x": uv[:, 0].tolist(),
-                "y": uv[:, 1].tolist(),
+                "x": label_uv[:, 0].tolist(),
+                "y": label_uv[:, 1].tolist(),
                 "mode": "text",
                 "text": [f"P{i + 1}" for i in range(4)],
-                "textposition": "top right",
+                "textposition": positions,
                 "textfont": {"color": "#ffd400", "size": 14},
                 "hoverinfo": "skip",
                 "name": "labels",
