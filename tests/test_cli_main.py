@@ -1,5 +1,6 @@
 """The command line's own contract: one line on stderr and exit 2 for bad input."""
 
+import csv
 import json
 import subprocess
 import sys
@@ -43,3 +44,28 @@ def test_floating_point_warnings_do_not_reach_the_user(tmp_path):
     assert len(lines) == 1, run.stderr
     assert lines[0].startswith("photogeom orient: error: image_points")
     assert "Warning" not in run.stderr
+
+
+def test_the_batch_example_gives_a_status_per_row(tmp_path):
+    out = tmp_path / "results.csv"
+    code = main(
+        [
+            "orient",
+            "--batch",
+            "examples/batch_facades.csv",
+            "--out",
+            str(out),
+            "--shape",
+            "rectangle",
+            "--quiet",
+        ]
+    )
+    assert code == 0
+    with out.open(newline="") as f:
+        rows = {r["id"]: r for r in csv.DictReader(f)}
+    assert rows["facade_known_focal"]["status"] == "ok"
+    assert float(rows["facade_rectangle_unknown_focal"]["focal_length"]) == pytest.approx(
+        994.978, rel=2e-5
+    )  # c from eq. 19; the corners are rounded to 0.001 px in the file
+    bad = rows["three_corners_on_a_line"]
+    assert bad["status"] == "degenerate" and "line" in bad["message"]
