@@ -83,19 +83,32 @@ def test_anaglyph_channels():
 
 
 def test_point_layers_are_painted_far_to_near():
-    """One layer per palette colour, far layers first, so near points end up on top."""
-    from photogeom.sheets.stereo_pair import _binned_layers
+    """Depth slabs far to near, one layer per palette colour inside a slab: every point of
+    a later layer's slab is nearer than every point of an earlier slab."""
+    from photogeom.sheets.stereo_pair import _marker_layers
 
     rng = np.random.default_rng(3)
     points = rng.uniform(-1, 1, (500, 3))
     colours = rng.integers(0, 256, (500, 3)).astype(np.uint8)
-    depth = rng.uniform(1.0, 9.0, 500) + 4.0 * (colours[:, 0] // 64)  # red bins lie far
-    layers = _binned_layers(points, colours, 2.0, depth)
-    assert sum(len(p) for p, _, _ in layers) == 500 and len(layers) <= 64
+    depth = rng.uniform(1.0, 9.0, 500)
+    layers = _marker_layers(points, colours, depth, 2.0, levels=4, slabs=5)
+    assert sum(len(p) for p, _, _ in layers) == 500 and len(layers) <= 5 * 64
     row = {tuple(p): k for k, p in enumerate(points)}
-    means = [np.mean(depth[[row[tuple(q)] for q in pts]]) for pts, _, _ in layers]
-    assert np.all(np.diff(means) <= 0)  # metres, far to near
-    assert _binned_layers(points[:0], colours[:0], 2.0, depth[:0]) == []  # no points: no layer
+    depths = [depth[[row[tuple(q)] for q in pts]] for pts, _, _ in layers]
+    slab_of = np.argsort(np.argsort(-depth)) * 5 // 500  # 0 = the farthest 100 points
+    slabs = [int(slab_of[row[tuple(pts[0])]]) for pts, _, _ in layers]
+    assert slabs == sorted(slabs) and set(slabs) == set(range(5))
+    for k in range(4):  # metres: the farthest of slab k + 1 is nearer than slab k's nearest
+        this = np.concatenate([d for d, s in zip(depths, slabs, strict=True) if s == k])
+        after = np.concatenate([d for d, s in zip(depths, slabs, strict=True) if s == k + 1])
+        assert after.max() <= this.min()
+    # each layer's colour is its points' palette bin centre (4 levels: 32, 96, 160, 224)
+    for pts, style, _ in layers:
+        c = colours[row[tuple(pts[0])]]
+        assert style.color == "#{:02x}{:02x}{:02x}".format(*((c // 64) * 64 + 32))
+    exact = _marker_layers(points, colours, depth, 2.0, levels=256, slabs=1)
+    assert {st.color for _, st, _ in exact} == {"#{:02x}{:02x}{:02x}".format(*c) for c in colours}
+    assert _marker_layers(points[:0], colours[:0], depth[:0], 2.0) == []  # no points: no layer
 
 
 def test_bad_input():

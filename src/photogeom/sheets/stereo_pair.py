@@ -58,6 +58,7 @@ BASELINE = 0.193001  # m
 #: Cameras looking along +Y with image x along +X and image y along +Z (Z up).
 LOOK_ALONG_Y = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
 RASTER_STEP = 2  # image panels show every second pixel
+POINT_SIZE = 5.0  # px, markers of the restituted points
 
 
 @dataclass(frozen=True, eq=False)
@@ -187,9 +188,9 @@ def _rasters() -> tuple[NDArray[np.uint8], NDArray[np.uint8], NDArray[np.uint8]]
 
 
 PARAMETERS = (
-    Parameter("step", "point cloud: every n-th pixel", 8.0, "px", 2.0, 40.0, 1.0, kind="int",
+    Parameter("step", "point cloud: every n-th pixel", 14.0, "px", 2.0, 40.0, 1.0, kind="int",
               group="reconstruction", help="Subsampling of the disparity map for speed."),
-    Parameter("color_by", "colour the points by", "image", kind="choice",
+    Parameter("color_by", "colour the points by", "depth", kind="choice",
               choices=("image", "depth"), group="reconstruction"),
     Parameter("omega_error", "right camera: omega error", 0.0, "deg", -10.0, 10.0, 0.05,
               group="right camera error",
@@ -202,13 +203,14 @@ PARAMETERS = (
               group="right camera error",
               help="The common perpendiculars (parallax vectors) are drawn this many times "
               "longer."),
-    *view_parameters(view_kappa=30.0, view_omega=-20.0, view_distance=2.0, view_size=150.0),
+    # from the front, a little to the right and above: the motorcycle stands out of the wall
+    *view_parameters(view_kappa=15.0, view_omega=-15.0, view_distance=2.0, view_size=150.0),
 )  # fmt: skip
 
 #: The reconstruction's centre and size (metres) for the view camera, fixed so that the
 #: view does not jump when the rotation error changes.
-CENTRE = (0.0, 3.0, 0.3)
-SIZE = 3.5
+CENTRE = (0.1, 2.9, 0.0)
+SIZE = 2.6
 
 
 def _depth_colour(t: FloatArray) -> NDArray[np.uint8]:
@@ -220,27 +222,42 @@ def _depth_colour(t: FloatArray) -> NDArray[np.uint8]:
     return (stops[i] * (1 - f) + stops[i + 1] * f).astype(np.uint8)
 
 
-def _binned_layers(
-    points: FloatArray, colors: NDArray[np.uint8], size: float, depth: FloatArray
+def _marker_layers(
+    points: FloatArray,
+    colors: NDArray[np.uint8],
+    depth: FloatArray,
+    size: float,
+    *,
+    levels: int = 6,
+    slabs: int = 6,
 ) -> list[LayerSpec]:
-    """One marker layer per colour of a 4-level-per-channel palette (at most 64 items),
-    the layers far to near by their mean ``depth`` (a painter's order per colour: the
-    near motorcycle is not buried under the wall behind it)."""
-    q = (colors.astype(np.intp) * 4) // 256  # 0..3 per channel
-    code = q[:, 0] * 16 + q[:, 1] * 4 + q[:, 2]
-    order = np.argsort(code, kind="stable")
-    code_sorted = code[order]
-    starts = np.flatnonzero(np.r_[True, code_sorted[1:] != code_sorted[:-1]])
-    ends = np.r_[starts[1:], len(order)]
-    mean_depth = np.add.reduceat(depth[order], starts) / (ends - starts) if len(order) else []
+    """Marker layers, far to near: the points cut into ``slabs`` depth slabs of equal count
+    (by the view camera's ``depth``), each slab one layer per colour of a palette of
+    ``levels`` per channel. Neighbouring marker layers become one trace with a colour
+    array in the lab (:mod:`photogeom.render.plotly`), and the slabs give a painter's
+    order: the near motorcycle is drawn over the wall behind it."""
+    n = len(points)
+    if n == 0:
+        return []
+    q = (colors.astype(np.intp) * levels) // 256  # 0 .. levels - 1 per channel
+    code = (q[:, 0] * levels + q[:, 1]) * levels + q[:, 2]
+    far_first = np.empty(n, dtype=np.intp)
+    far_first[np.argsort(-depth, kind="stable")] = np.arange(n)
+    key = (far_first * slabs // n) * levels**3 + code
+    order = np.argsort(key, kind="stable")
+    key_sorted = key[order]
+    starts = np.flatnonzero(np.r_[True, key_sorted[1:] != key_sorted[:-1]])
+    ends = np.r_[starts[1:], n]
     layers: list[LayerSpec] = []
-    for k in np.argsort(-np.asarray(mean_depth), kind="stable"):
-        s, e = int(starts[k]), int(ends[k])
-        k = int(code_sorted[s])
-        rgb = [round((c + 0.5) * 64) for c in (k // 16, (k // 4) % 4, k % 4)]
+    for s, e in zip(starts.tolist(), ends.tolist(), strict=True):
+        c = int(key_sorted[s]) % levels**3
+        rgb = [
+            v * 256 // levels + 128 // levels  # bin centre; exact for levels = 256
+            for v in (c // levels**2, (c // levels) % levels, c % levels)
+        ]
         style = Style(color="#{:02x}{:02x}{:02x}".format(*rgb), marker="circle", width=0.0,
                       size=size)  # fmt: skip
-        layers.append((points[order[s:e]], style, f"points {k}"))
+        layers.append((points[order[s:e]], style, "restituted points"))
     return layers
 
 
@@ -263,11 +280,13 @@ def draw(params: Mapping[str, ParamValue]) -> Drawing:
     if str(params["color_by"]) == "depth":
         depth = pts[:, 1]
         lo, hi = np.percentile(depth, [2, 98]) if len(depth) else (0.0, 1.0)
-        colors = _depth_colour(1.0 - (depth - lo) / max(hi - lo, 1e-9))
+        # 16 colours along the ramp, each exact in the palette below (levels = 256)
+        t = (np.floor(np.clip(1.0 - (depth - lo) / max(hi - lo, 1e-9), 0, 1) * 15.999) + 0.5) / 16
+        colors, levels = _depth_colour(t), 256
     else:
-        colors = rec.colors[rec.ok]
+        colors, levels = rec.colors[rec.ok], 6
     view = view_camera(params, centre=CENTRE, size=SIZE)
-    layers = _binned_layers(pts, colors, 2.0, view.depth(pts))
+    layers = _marker_layers(pts, colors, view.depth(pts), POINT_SIZE, levels=levels)
     k = float(params["exaggeration"])
     has_error = any(e != 0.0 for e in rot)
     if has_error and k > 0.0:
@@ -308,7 +327,9 @@ def draw(params: Mapping[str, ParamValue]) -> Drawing:
         "channel and the right into green and blue: view it with red-cyan glasses. Turn the "
         "right camera with the error parameters: the rays no longer meet, the y-parallaxes "
         "(the row offset between the two rays in the rectified right image, px) and the "
-        "common perpendiculars (red, exaggerated) appear, and the point cloud deforms."
+        "common perpendiculars (red, exaggerated) appear, and the point cloud deforms. The "
+        "points are coloured by depth (yellow = near) or by the left image, and painted far "
+        "to near."
     )
     if behind:
         caption += f" {behind} points are flagged (parallel rays or behind a camera), not drawn."
