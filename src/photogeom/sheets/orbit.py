@@ -10,6 +10,7 @@ import math
 from collections.abc import Mapping
 from dataclasses import replace
 from functools import lru_cache
+from typing import Literal
 
 import numpy as np
 from numpy.typing import NDArray
@@ -179,6 +180,40 @@ def _limb(eye: FloatArray, R: float, samples: int = 181) -> FloatArray:
     return centre + rho * (np.cos(ang)[:, None] * a + np.sin(ang)[:, None] * b)
 
 
+def _time_label(here: FloatArray, obstacles: FloatArray, text: str) -> Label:
+    """The time label beside the sub-satellite point ``here`` (lat, lon in degrees), where
+    it stays clearest of the drawn ``obstacles`` (M, 2) (lon, lat; NaN rows ignored).
+
+    Eight directions around the point at 9, 16 and 24 deg, each with the text running
+    away from the point; the text's box (about 5 deg a character, 10 deg high, in the
+    map's degrees) is sampled at 15 points and scored by its smallest distance to an
+    obstacle vertex, up to 8 deg (clear enough: the nearest such place wins); boxes that
+    leave the map score lowest. All candidates in one broadcast."""
+    pts = obstacles[~np.isnan(obstacles[:, 0])]
+    angles = np.tile(np.radians(np.arange(0.0, 360.0, 45.0)), 3)
+    u = np.column_stack([np.cos(angles), np.sin(angles)])
+    radius = np.repeat([9.0, 16.0, 24.0], 8)
+    pos = np.array([here[1], here[0]]) + radius[:, None] * u  # (24, 2) lon, lat
+    width = 5.0 * len(text)
+    start = np.where(u[:, 0] > 0.3, 0.0, np.where(u[:, 0] < -0.3, -width, -width / 2))
+    fx, fy = np.meshgrid(np.linspace(0.0, 1.0, 5), np.array([-5.0, 0.0, 5.0]))
+    box = np.stack(
+        [pos[:, None, 0] + start[:, None] + width * fx.ravel(), pos[:, None, 1] + fy.ravel()],
+        axis=-1,
+    )  # (24, 15, 2)
+    if len(pts):
+        dist = np.sqrt(((box[:, :, None, :] - pts[None, None]) ** 2).sum(-1)).min(axis=(1, 2))
+    else:
+        dist = np.full(len(pos), np.inf)
+    outside = (np.abs(box[..., 0]) > 180.0).any(axis=1) | (np.abs(box[..., 1]) > 90.0).any(axis=1)
+    score = np.where(outside, -1.0, np.minimum(dist, 8.0))
+    k = int(np.argmax(score))  # the first best: nearest, east first
+    anchor: Literal["left", "center", "right"] = (
+        "left" if u[k, 0] > 0.3 else ("right" if u[k, 0] < -0.3 else "center")
+    )
+    return Label((float(pos[k, 0]), float(pos[k, 1])), text, anchor=anchor)
+
+
 def draw(params: Mapping[str, ParamValue]) -> Drawing:
     """Overview of globe and orbit, the map with the ground track, and a read-out."""
     orbit = _orbit(params)
@@ -299,7 +334,8 @@ def _draw(params: Mapping[str, ParamValue], orbit: CircularOrbit | TLEOrbit) -> 
     glines = [np.array([[x, -90.0], [x, 90.0], [np.nan, np.nan]]) for x in grat]
     glines += [np.array([[-180.0, y], [180.0, y], [np.nan, np.nan]]) for y in grat[2:-2]]
     map_items.append(Polyline(np.concatenate(glines), GRATICULE, "graticule"))
-    if bool(params["coastlines"]):
+    coastlines = bool(params["coastlines"])
+    if coastlines:
         coast = np.rad2deg(globe.coastlines_latlon()[:, ::-1])
         map_items.append(Polyline(coast, COAST, "coastlines"))
     map_items.append(Polyline(lonlat(track_ef), TRACK, "ground track (past)"))
@@ -309,7 +345,8 @@ def _draw(params: Mapping[str, ParamValue], orbit: CircularOrbit | TLEOrbit) -> 
     map_items.append(Polyline(lonlat(line_ef[0]), SWATH_NOW, "imaged line"))
     sub_ll = np.rad2deg(orbit.subsatellite_point(np.array([t]))[0])
     map_items.append(Points(np.array([[sub_ll[1], sub_ll[0]]]), SUBPOINT, "sub-satellite point"))
-    map_items.append(Label((sub_ll[1] + 3.0, sub_ll[0] + 3.0), f"t = {t / 60:.0f} min"))
+    drawn = np.concatenate([it.points for it in map_items[2 if coastlines else 1 :]])
+    map_items.append(_time_label(sub_ll, drawn, f"t = {t / 60:.0f} min"))
     world = Panel(
         key="map",
         title="Ground track (longitude, spherical latitude)",

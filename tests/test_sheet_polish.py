@@ -1,0 +1,27 @@
+"""Sheet polish for the lab: the orbit's time label stays off the tracks, the restitution
+overview is framed on the cameras and the object, Parameter.record is the one record of a
+parameter used by the CLI and the app."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from photogeom.drawing import Label, Polyline
+from photogeom.sheets import get_sheet
+
+
+@pytest.mark.parametrize("minutes", [0.0, 13.0, 37.0, 71.0])
+def test_orbit_time_label_is_off_the_tracks(minutes):
+    sheet = get_sheet("orbit")
+    panel = sheet.draw(sheet.resolve({"time": minutes})).panel("map")
+    (label,) = [it for it in panel.items if isinstance(it, Label)]
+    tracks = np.concatenate(
+        [it.points for it in panel.items if isinstance(it, Polyline) and "track" in it.name]
+    )
+    tracks = tracks[~np.isnan(tracks[:, 0])]
+    # the label's anchor point, deg of the map: clear of every track vertex by 5 deg
+    gap = np.min(np.hypot(*(tracks - np.array(label.position)).T))
+    assert gap > 5.0, gap
+    x, y = label.position
+    assert -180.0 <= x <= 180.0 and -90.0 <= y <= 90.0
