@@ -345,7 +345,9 @@ def _draw(params: Mapping[str, ParamValue], orbit: CircularOrbit | TLEOrbit) -> 
     map_items.append(Polyline(lonlat(line_ef[0]), SWATH_NOW, "imaged line"))
     sub_ll = np.rad2deg(orbit.subsatellite_point(np.array([t]))[0])
     map_items.append(Points(np.array([[sub_ll[1], sub_ll[0]]]), SUBPOINT, "sub-satellite point"))
-    drawn = np.concatenate([it.points for it in map_items[2 if coastlines else 1 :]])
+    drawn = np.concatenate(
+        [it.points for it in map_items[2 if coastlines else 1 :] if isinstance(it, Polyline)]
+    )
     map_items.append(_time_label(sub_ll, drawn, f"t = {t / 60:.0f} min"))
     world = Panel(
         key="map",
