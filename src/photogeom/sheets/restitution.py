@@ -391,11 +391,16 @@ def _parallax_segments(result: Intersection, good: NDArray[np.bool_], k: float) 
 
 
 def _view_frame(scene: Scene, cams: tuple[FrameCamera, FrameCamera]) -> tuple[FloatArray, float]:
-    """Centre and size for the view camera: the object and the original cameras."""
+    """Centre and size for the view camera: the object and the original cameras, framed
+    tightly. The centre sits 33 % of the way up from the object's base to the cameras
+    (the object's near edge reaches further down the picture than the cameras reach up,
+    when the view looks down), and the size is 1.45 times the largest extent."""
     lo, hi = scene.bounds()
     X = np.array([cams[0].projection_centre, cams[1].projection_centre])
     lo, hi = np.minimum(lo, X.min(axis=0)), np.maximum(hi, X.max(axis=0))
-    return 0.5 * (lo + hi), 1.25 * float(max(np.max(hi - lo), scene.size))
+    centre = 0.5 * (lo + hi)
+    centre[2] = lo[2] + 0.33 * (hi[2] - lo[2])
+    return centre, 1.45 * float(max(np.max(hi - lo), scene.size))
 
 
 def _fmt(x: float, digits: int = 3) -> str:
@@ -576,7 +581,7 @@ def _parameters() -> tuple[Parameter, ...]:
         Parameter("reveal", "reveal the hidden errors", False, kind="bool", group="exercise"),
         *CAMERA_PARAMETERS,
         *_error_parameters(),
-        *view_parameters(view_kappa=25.0, view_omega=-15.0, view_distance=3.0),
+        *view_parameters(view_kappa=25.0, view_omega=-35.0, view_distance=3.0),
     )  # fmt: skip
 
 
