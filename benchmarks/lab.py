@@ -86,7 +86,7 @@ REACT_ONLY = """async (n) => {
     if (p.kind === 'float' || p.kind === 'int') { v[name] = S.values[name]; }
     const q = S.order.map(m => encodeURIComponent(m) + '=' + encodeURIComponent(
       m === name && (p.kind === 'float' || p.kind === 'int')
-        ? String(Math.min(p.max ?? Infinity, Math.max(p.min ?? -Infinity,
+        ? String(Math.min(p.maximum ?? Infinity, Math.max(p.minimum ?? -Infinity,
                  S.values[m] + k * S.inc[m])))
         : String(v[m]))).join('&');
     const r = await fetch('/api/frame/' + S.sheet + '?' + q);
@@ -191,7 +191,8 @@ ROOM = """() => {
   const S = window.pgLab, p = S.params[S.selected], v = S.values[S.selected];
   const numeric = p.kind === 'float' || p.kind === 'int';
   if (!numeric || p.wrap) { return [Infinity, 1, S.inc[S.selected]]; }
-  const up = p.max === null ? Infinity : p.max - v, down = p.min === null ? Infinity : v - p.min;
+  const up = p.maximum === null ? Infinity : p.maximum - v;
+  const down = p.minimum === null ? Infinity : v - p.minimum;
   return [Math.max(up, down) / S.inc[S.selected], up >= down ? 1 : -1, S.inc[S.selected]];
 }"""
 

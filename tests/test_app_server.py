@@ -183,13 +183,20 @@ def test_sheets_endpoint(client):
         "label": "D",
         "unit": "m",
         "kind": "float",
-        "min": 1.0,
-        "max": None,
+        "minimum": 1.0,
+        "maximum": None,
         "increment": 5.0,
         "wrap": False,
         "choices": [],
         "default": 80.0,
+        "group": demo[2]["group"],
+        "help": demo[2]["help"],
     }
+    # the one record of a parameter: the same as `photogeom sheets --json` gives
+    from photogeom.cli.sheet_options import parameter_record
+
+    sheet = sheets_with_demo()[-1]
+    assert demo == [orjson.loads(orjson.dumps(parameter_record(p))) for p in sheet.parameters]
 
 
 def test_lab_command_line(capsys):

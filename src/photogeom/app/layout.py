@@ -44,30 +44,13 @@ def _data(attributes: dict[str, str]) -> Any:
     return attributes
 
 
-def _number(value: float) -> float | None:
-    return value if math.isfinite(value) else None
-
-
 def sheet_spec(sheet: Sheet) -> dict[str, Any]:
-    """The declaration the page script needs (infinite limits as null)."""
+    """The declaration the page script needs: :meth:`Parameter.record` of each parameter
+    (infinite limits as null)."""
     return {
         "name": sheet.name,
         "title": sheet.title,
-        "parameters": [
-            {
-                "name": p.name,
-                "label": p.label,
-                "unit": p.unit,
-                "kind": p.kind,
-                "min": _number(p.minimum),
-                "max": _number(p.maximum),
-                "increment": p.increment,
-                "wrap": p.wrap,
-                "choices": list(p.choices),
-                "default": p.default,
-            }
-            for p in sheet.parameters
-        ],
+        "parameters": [p.record() for p in sheet.parameters],
     }
 
 

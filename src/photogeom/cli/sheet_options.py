@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from typing import Any
 
@@ -36,23 +35,6 @@ def parse_sets(sheet: Sheet, items: Sequence[str]) -> dict[str, object]:
     return values
 
 
-def _number(x: float) -> float | None:
-    return None if math.isinf(x) else x
-
-
 def parameter_record(p: Parameter) -> dict[str, object]:
-    """One parameter as a JSON-ready dict (infinite bounds as null)."""
-    return {
-        "name": p.name,
-        "label": p.label,
-        "kind": p.kind,
-        "unit": p.unit,
-        "default": p.default,
-        "minimum": _number(p.minimum) if p.numeric else None,
-        "maximum": _number(p.maximum) if p.numeric else None,
-        "increment": p.increment if p.numeric else None,
-        "wrap": p.wrap,
-        "choices": list(p.choices),
-        "group": p.group,
-        "help": p.help,
-    }
+    """One parameter as a JSON-ready dict (infinite bounds as null): :meth:`Parameter.record`."""
+    return p.record()

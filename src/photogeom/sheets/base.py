@@ -48,6 +48,30 @@ class Parameter:
     def numeric(self) -> bool:
         return self.kind in ("float", "int")
 
+    def record(self) -> dict[str, object]:
+        """The declaration as a JSON-ready dict, the one used by ``photogeom sheets
+        --json``, ``/api/sheets`` and the lab's page script: name, label, kind, unit,
+        default, minimum, maximum and increment (null for choices and on/off, infinite
+        bounds as null), wrap, choices, group, help."""
+
+        def bound(x: float) -> float | None:
+            return x if self.numeric and math.isfinite(x) else None
+
+        return {
+            "name": self.name,
+            "label": self.label,
+            "kind": self.kind,
+            "unit": self.unit,
+            "default": self.default,
+            "minimum": bound(self.minimum),
+            "maximum": bound(self.maximum),
+            "increment": self.increment if self.numeric else None,
+            "wrap": self.wrap,
+            "choices": list(self.choices),
+            "group": self.group,
+            "help": self.help,
+        }
+
     def coerce(self, value: object) -> ParamValue:
         """Check and convert one value (from the URL, JSON or the CLI); raise InputError."""
         where = f"parameter {self.name!r}"

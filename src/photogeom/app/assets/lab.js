@@ -64,7 +64,7 @@
     S.inc = {};
     S.order.forEach(function (n) {
       S.inc[n] = (st.increments && st.increments[n] !== undefined) ? st.increments[n]
-        : S.params[n].increment;
+        : (S.params[n].increment === null ? 1 : S.params[n].increment);
     });
     S.selected = st.selected || S.order[0] || "";
     S.hold = 0; stopPlay(); S.inflight = false; S.dirty = false; S.gen += 1;
@@ -137,7 +137,7 @@
   /* ---------- changing values ---------- */
 
   function clampWrap(p, v) {
-    var lo = p.min === null ? -Infinity : p.min, hi = p.max === null ? Infinity : p.max;
+    var lo = p.minimum === null ? -Infinity : p.minimum, hi = p.maximum === null ? Infinity : p.maximum;
     if (p.wrap && isFinite(lo) && isFinite(hi)) {
       var span = hi - lo;
       v = lo + (((v - lo) % span) + span) % span;
@@ -199,9 +199,9 @@
     var p = S.params[S.selected];
     if (!p || !isNumeric(p)) { message("Play sweeps a numeric parameter: select one first."); return; }
     var v = S.values[p.name], inc = S.inc[p.name];
-    var lo = p.min === null ? v - 25 * inc : p.min, hi = p.max === null ? v + 25 * inc : p.max;
-    if (p.min !== null && p.max === null) { hi = Math.max(v, lo) + 50 * inc; }
-    if (p.max !== null && p.min === null) { lo = Math.min(v, hi) - 50 * inc; }
+    var lo = p.minimum === null ? v - 25 * inc : p.minimum, hi = p.maximum === null ? v + 25 * inc : p.maximum;
+    if (p.minimum !== null && p.maximum === null) { hi = Math.max(v, lo) + 50 * inc; }
+    if (p.maximum !== null && p.minimum === null) { lo = Math.min(v, hi) - 50 * inc; }
     var stride = Math.max(inc, (hi - lo) / 150);
     if (p.kind === "int") { stride = Math.max(1, Math.round(stride)); }
     S.play = {name: p.name, lo: lo, hi: hi, stride: stride, dir: 1};
@@ -376,7 +376,7 @@
       input.value = fmt(S.values[name]);
       return;
     }
-    var lo = p.min === null ? -Infinity : p.min, hi = p.max === null ? Infinity : p.max;
+    var lo = p.minimum === null ? -Infinity : p.minimum, hi = p.maximum === null ? Infinity : p.maximum;
     if (!p.wrap && (v < lo || v > hi)) {
       message(p.label + ": " + text + " is outside the range " + fmt(lo) + " to " + fmt(hi) + ".");
       input.value = fmt(S.values[name]);
