@@ -67,7 +67,7 @@
         : (S.params[n].increment === null ? 1 : S.params[n].increment);
     });
     S.selected = st.selected || S.order[0] || "";
-    S.hold = 0; stopPlay(); S.inflight = false; S.dirty = false; S.gen += 1;
+    S.hold = 0; stopPlay(); S.inflight = false; S.dirty = false; S.gen += 1; S.drawnKey = null;
     showSelection();
     writeURL(true);
   }
@@ -263,6 +263,25 @@
 
   function busy() { return S.hold !== 0 || S.play !== null; }
 
+  /* A frame whose layout and trace structure equal the last frame's only moves the
+   * traces: Plotly.animate without redraw skips the axes, titles and images (about 40 %
+   * of a Plotly.react on the multi-panel sheets). Anything else goes through react. */
+  function traceShape(t) {
+    return [t.type, t.mode, t.xaxis, t.yaxis, t.fill || "", Object.keys(t).join(","),
+            Object.keys(t.marker || {}).join(","), Object.keys(t.line || {}).join(","),
+            Object.keys(t.textfont || {}).join(",")].join("|");
+  }
+  function redraw(gd, j) {
+    var key = JSON.stringify(j.layout) + "#" + j.data.map(traceShape).join(";");
+    if (key === S.drawnKey && gd.data && gd.data.length === j.data.length) {
+      var idx = j.data.map(function (_, k) { return k; });
+      return window.Plotly.animate(gd, {data: j.data, traces: idx}, {
+        transition: {duration: 0}, frame: {duration: 0, redraw: false}, mode: "immediate"});
+    }
+    S.drawnKey = null;
+    return window.Plotly.react(gd, j.data, j.layout).then(function () { S.drawnKey = key; });
+  }
+
   function pump() {
     if (!current() || S.inflight) { return; }
     if (S.hold) {
@@ -293,7 +312,7 @@
         if (!ok || j.error) { return fail(j.error || "the frame could not be drawn"); }
         var tFetched = performance.now();
         S.fetchTimes.push(tFetched - t0);
-        return window.Plotly.react(gd, j.data, j.layout).then(function () {
+        return redraw(gd, j).then(function () {
           var t1 = performance.now();
           S.frames += 1;
           S.drawTimes.push(t1 - t0);
