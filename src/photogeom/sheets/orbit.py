@@ -188,7 +188,7 @@ def _time_label(here: FloatArray, obstacles: FloatArray, text: str) -> Label:
     away from the point; the text's box (about 5 deg a character, 10 deg high, in the
     map's degrees) is sampled at 15 points and scored by its smallest distance to an
     obstacle vertex, up to 8 deg (clear enough: the nearest such place wins); boxes that
-    leave the map score lowest. All candidates in one broadcast."""
+    leave the map score lowest. All candidates in one k-d tree query."""
     pts = obstacles[~np.isnan(obstacles[:, 0])]
     angles = np.tile(np.radians(np.arange(0.0, 360.0, 45.0)), 3)
     u = np.column_stack([np.cos(angles), np.sin(angles)])
@@ -202,7 +202,9 @@ def _time_label(here: FloatArray, obstacles: FloatArray, text: str) -> Label:
         axis=-1,
     )  # (24, 15, 2)
     if len(pts):
-        dist = np.sqrt(((box[:, :, None, :] - pts[None, None]) ** 2).sum(-1)).min(axis=(1, 2))
+        from scipy.spatial import cKDTree  # nearest obstacle vertex of each box sample
+
+        dist = cKDTree(pts).query(box.reshape(-1, 2))[0].reshape(box.shape[:2]).min(axis=1)
     else:
         dist = np.full(len(pos), np.inf)
     outside = (np.abs(box[..., 0]) > 180.0).any(axis=1) | (np.abs(box[..., 1]) > 90.0).any(axis=1)
