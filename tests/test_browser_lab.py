@@ -105,7 +105,11 @@ def test_holding_q_moves_kappa_and_redraws(lab_server, page):
     sheet, kappa = kappa_sheet()
     open_sheet(page, lab_server.url, f"/{sheet.name}", sheet.name)
     select(page, kappa)
+    # A tenth of the step, so that a second of fast redraws cannot wrap kappa past half a
+    # turn (which would make the number of steps ambiguous).
+    page.keyboard.press("Shift+W")
     v0, inc, frames0 = lab(page, f"[S.values['{kappa}'], S.inc['{kappa}'], S.frames]")
+    assert inc == pytest.approx(sheet.parameter(kappa).increment / 10)
     path0 = first_line_path(page)
     page.keyboard.down("q")
     page.wait_for_timeout(1000)
