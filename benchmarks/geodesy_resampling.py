@@ -6,27 +6,18 @@ Each figure is the best of several runs, photogeom / peer as a ratio with the go
 
 from __future__ import annotations
 
-import time
 from collections.abc import Callable
 
 import cv2
 import numpy as np
 import pymap3d
 
+from _timing import best_time  # benchmarks/_timing.py
 from photogeom.core.geodesy import geodetic_to_enu
 from photogeom.core.transform2d import AffineTransform, remap
 from photogeom.core.transform2d import warp as core_warp
 from photogeom.resample import warp as fast_warp
 from photogeom.sheets import get_sheet
-
-
-def best(fn: Callable[[], object], repeat: int = 5) -> float:
-    times = []
-    for _ in range(repeat):
-        start = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - start)
-    return min(times)
 
 
 def paired(
@@ -36,8 +27,8 @@ def paired(
     weighs on both alike)."""
     a, b = [], []
     for _ in range(repeat):
-        a.append(best(ours, 1))
-        b.append(best(peer, 1))
+        a.append(best_time(ours, 1))
+        b.append(best_time(peer, 1))
     return min(a), min(b)
 
 
@@ -127,7 +118,7 @@ def sheets() -> None:
             continue
         params = sheet.defaults()
         sheet.draw(params)
-        t = best(lambda s=sheet, p=params: s.draw(p), repeat=20)
+        t = best_time(lambda s=sheet, p=params: s.draw(p), repeat=20)
         print(
             f"sheet {name:<16} draw {t * 1e3:6.2f} ms  goal <= 10 ms  "
             f"{'PASS' if t <= 0.01 else 'MISS'}"

@@ -21,6 +21,7 @@ import cv2
 import numpy as np
 from scipy import stats
 
+from _timing import best_time  # benchmarks/_timing.py
 from photogeom.core.camera import FrameCamera, exterior_from_opencv
 from photogeom.core.refinement import refine_parallelogram
 from photogeom.core.rotation import matrix_from_opk, matrix_from_rotvec
@@ -248,14 +249,6 @@ def rotation_error_deg(R: np.ndarray, Rt: np.ndarray) -> np.ndarray:
 
 
 # ------------------------------------------------------------------------------ report
-def best_time(fn: Callable[[], object], repeat: int = 5, number: int = 1) -> float:
-    times = []
-    for _ in range(repeat):
-        start = time.perf_counter()
-        for _ in range(number):
-            fn()
-        times.append((time.perf_counter() - start) / number)
-    return min(times)
 
 
 def line(what: str, value: str, goal: str, ok: bool | None) -> None:

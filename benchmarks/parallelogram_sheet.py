@@ -17,12 +17,12 @@ faster).
 
 from __future__ import annotations
 
-import time
 from collections.abc import Callable
 
 import cv2
 import numpy as np
 
+from _timing import best_time  # benchmarks/_timing.py
 from photogeom.app.photo import DEFAULT_CORNERS, default_photo
 from photogeom.app.photo_model import sample_corners, sample_photo
 from photogeom.orient import orient_parallelogram
@@ -30,15 +30,6 @@ from photogeom.rectify import rectify_parallelogram
 from photogeom.render.plotly import frame_payload
 from photogeom.sheets import get_sheet
 from photogeom.sheets._parallelogram_model import MC_SAMPLES, _noise, scene_from_params
-
-
-def best(fn: Callable[[], object], repeat: int = 7) -> float:
-    times = []
-    for _ in range(repeat):
-        start = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - start)
-    return min(times)
 
 
 def line(what: str, ms: float, goal_ms: float | None, extra: str = "") -> None:
@@ -66,15 +57,19 @@ def sheet_frames() -> None:
         ("azimuth moving (stated covariance recomputed)", "cam_azimuth", azimuths),
         ("sigma moving (stated covariance cached)", "sigma", sigmas),
     ):
-        line(f"sheet draw, {label}", 1e3 * best(moving(name, values, False), 25), 20.0)
-        line(f"sheet draw + frame JSON, {label}", 1e3 * best(moving(name, values, True), 25), 20.0)
+        line(f"sheet draw, {label}", 1e3 * best_time(moving(name, values, False), 25), 20.0)
+        line(
+            f"sheet draw + frame JSON, {label}",
+            1e3 * best_time(moving(name, values, True), 25),
+            20.0,
+        )
     # why the default Monte Carlo is the direct one (compared with its own propagated
     # covariance): through the refinement the frame is over budget
     base = dict(base, mc_refine=True)
     sheet.draw(base)
     line(
         "sheet draw, mc_refine on, sigma moving (not the default)",
-        1e3 * best(moving("sigma", iter(np.linspace(0.3, 2.0, 400)), False), 25),
+        1e3 * best_time(moving("sigma", iter(np.linspace(0.3, 2.0, 400)), False), 25),
         None,
         "over the 20 ms goal: hence the direct default",
     )
@@ -106,7 +101,7 @@ def monte_carlo_vs_opencv() -> None:
             out.append(cv2.solvePnP(obj, p, K, None, flags=cv2.SOLVEPNP_IPPE))
         return out
 
-    ours_g, ours_r, peer = best(ours_given), best(ours_rectangle), best(opencv_loop)
+    ours_g, ours_r, peer = best_time(ours_given), best_time(ours_rectangle), best_time(opencv_loop)
     line(
         f"Monte Carlo {MC_SAMPLES} orientations, focal given (batch API)",
         1e3 * ours_g,
@@ -140,9 +135,9 @@ def rectification() -> None:
         H = cv2.getPerspectiveTransform(src32, dst32)
         return cv2.warpPerspective(photo.image, H, (cols, rows), flags=cv2.INTER_LINEAR)
 
-    ours = best(lambda: rectify_parallelogram(photo.image, corners, ratio), 15)
-    ref = best(lambda: rectify_parallelogram(photo.image, corners, ratio, fast=False), 7)
-    theirs = best(peer, 15)
+    ours = best_time(lambda: rectify_parallelogram(photo.image, corners, ratio), 15)
+    ref = best_time(lambda: rectify_parallelogram(photo.image, corners, ratio, fast=False), 7)
+    theirs = best_time(peer, 15)
     diff = np.abs(peer().astype(float) - rect.image.astype(float))[1:-1, 1:-1]
     line(
         f"rectify default photo ({cols} x {rows} px out), OpenCV path",
@@ -163,7 +158,7 @@ def rectification() -> None:
     sratio = float(sres.width_height_ratio)
     line(
         "rectify the chessboard sample (640 x 480 px in), OpenCV path",
-        1e3 * best(lambda: rectify_parallelogram(sample.image, sc, sratio, max_side=768), 15),
+        1e3 * best_time(lambda: rectify_parallelogram(sample.image, sc, sratio, max_side=768), 15),
         50.0,
         f"its focal length estimated: {float(sres.focal_length):.3f} px (true 800)",
     )
@@ -171,7 +166,7 @@ def rectification() -> None:
     big_corners = corners * 3
     line(
         "rectify a 2223 x 1500 photo (the default tiled 3 x 3), OpenCV path",
-        1e3 * best(lambda: rectify_parallelogram(big, big_corners, ratio), 5),
+        1e3 * best_time(lambda: rectify_parallelogram(big, big_corners, ratio), 5),
         None,
     )
 

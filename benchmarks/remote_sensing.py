@@ -17,26 +17,17 @@ import numpy as np
 from skyfield.api import EarthSatellite, load
 from skyfield.framelib import itrs
 
+from _timing import best_time  # benchmarks/_timing.py
 from photogeom.core.orbit import TLEOrbit, latlon_from_xyz, sgp4_verification_tles
 from photogeom.core.pushbroom import LineSensor, PolynomialTrajectory, PushbroomScanner
 from photogeom.sheets import get_sheet
 
 
-def best(fn: Callable[[], object], repeat: int = 5, number: int = 1) -> float:
-    times = []
-    for _ in range(repeat):
-        start = time.perf_counter()
-        for _ in range(number):
-            fn()
-        times.append((time.perf_counter() - start) / number)
-    return min(times)
-
-
 def paired(ours: Callable[[], object], peer: Callable[[], object], repeat: int = 7):
     a, b = [], []
     for _ in range(repeat):
-        a.append(best(ours, 1))
-        b.append(best(peer, 1))
+        a.append(best_time(ours, 1))
+        b.append(best_time(peer, 1))
     return min(a), min(b)
 
 
@@ -60,7 +51,7 @@ def frame_times() -> None:
         sheet = get_sheet(name)
         sheet.draw()  # warm: the orbit sheet's first draw contours the coastlines
         cpu = cpu_best(sheet.draw) * 1e3
-        wall = best(sheet.draw, 5, 20) * 1e3
+        wall = best_time(sheet.draw, 5, 20) * 1e3
         print(
             f"  {name:<20} CPU {cpu:6.2f} ms  wall {wall:6.2f} ms   goal <= 10 ms   "
             f"{'PASS' if cpu <= 10 else 'MISS'}"
