@@ -16,7 +16,7 @@ import pytest
 from scipy.optimize import brentq, least_squares, root
 
 from pg_cases import look_at, parallelogram, random_cases
-from photogeom import orient_parallelogram
+from photogeom import DegenerateConfigurationError, orient_parallelogram
 from photogeom.core.camera import FrameCamera, exterior_from_opencv, photo_to_pixel
 from photogeom.core.rotation import matrix_from_opk
 
@@ -448,3 +448,13 @@ def test_batch_with_bad_rows_gives_statuses_and_good_rows_equal_single_results(r
         one = orient_parallelogram(xy[k], focal_length=c[k], object_points=obj[k], **kw)
         for name, a in _outputs(one).items():
             np.testing.assert_allclose(a, outs[name][k], rtol=1e-12, atol=1e-12, err_msg=name)
+
+
+def test_absurd_coordinates_give_the_package_error_and_no_warning():
+    # pytest turns warnings into errors: an overflow inside the check would fail this test
+    with pytest.raises(DegenerateConfigurationError, match="one line"):
+        orient_parallelogram(
+            [[-1e300, -5.0], [1e300, -5.0], [10.0, 5.0], [-10.0, 5.0]],
+            frame="photo",
+            focal_length=1000.0,
+        )

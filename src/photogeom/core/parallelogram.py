@@ -115,6 +115,11 @@ def quadrilateral_status(photo_points: ArrayLike) -> tuple[NDArray[np.int_], lis
         One sentence per quadrilateral in C order ("" where the status is OK).
     """
     xy = as_array(photo_points, "photo_points", (4, 2))
+    # The test is scale-free; centring and scaling first keeps squares of huge coordinates
+    # finite (no overflow), and leaves the signs of the determinants as they are.
+    xy = xy - xy.mean(axis=-2, keepdims=True)
+    scale = np.max(np.abs(xy), axis=(-2, -1), keepdims=True)
+    xy = xy / np.where(scale > 0, scale, 1.0)
     dets = _triangle_dets(xy)
     diff = xy[..., :, None, :] - xy[..., None, :, :]
     longest2 = np.max(np.sum(diff * diff, axis=-1), axis=(-2, -1))
