@@ -26,7 +26,6 @@ header and :func:`register` for the callbacks and the photo endpoint.
 from __future__ import annotations
 
 import base64
-import io
 import math
 from typing import Any
 
@@ -35,7 +34,6 @@ import orjson
 from dash import Dash, Input, Output, Patch, State, ctx, dcc, html, no_update
 from flask import Response
 from numpy.typing import NDArray
-from PIL import Image
 
 from photogeom.app.photo_model import (
     DEFAULT_CORNERS,
@@ -59,6 +57,7 @@ from photogeom.app.photo_model import (
     upload_corners,
 )
 from photogeom.core.errors import InputError
+from photogeom.render.plotly import encode_png
 
 __all__ = [
     "DEFAULT_CORNERS",
@@ -193,9 +192,7 @@ def figure(photo: Photo, corners: Any) -> dict[str, Any]:
 
 
 def _png_uri(image: NDArray[np.uint8]) -> str:
-    buf = io.BytesIO()
-    Image.fromarray(image).save(buf, format="PNG")
-    return "data:image/png;base64," + base64.b64encode(buf.getvalue()).decode()
+    return "data:image/png;base64," + base64.b64encode(encode_png(image)).decode()
 
 
 def _table(rows: list[tuple[str, str, str]]) -> html.Table:
@@ -581,6 +578,4 @@ def register(app: Dash) -> None:
             return dcc.send_bytes(body, "photogeom-photo.json")
         if an.rectified is None:
             return no_update
-        buf = io.BytesIO()
-        Image.fromarray(an.rectified.image).save(buf, format="PNG")
-        return dcc.send_bytes(buf.getvalue(), "photogeom-rectified.png")
+        return dcc.send_bytes(encode_png(an.rectified.image), "photogeom-rectified.png")

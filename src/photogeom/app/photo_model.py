@@ -30,6 +30,7 @@ from PIL import Image, ImageOps, UnidentifiedImageError
 from photogeom.core.errors import DegenerateConfigurationError, InputError, PhotogeomError
 from photogeom.orient import OrientationResult, orient_parallelogram
 from photogeom.rectify import Rectification, rectify_parallelogram
+from photogeom.render.plotly import encode_png
 
 __all__ = [
     "DEFAULT_CORNERS",
@@ -119,13 +120,11 @@ def default_photo() -> Photo:
     from skimage import data
 
     image = np.ascontiguousarray(data.stereo_motorcycle()[0], dtype=np.uint8)
-    buf = io.BytesIO()
-    Image.fromarray(image).save(buf, format="PNG")
     return Photo(
         "motorcycle",
         "Middlebury motorcycle (scikit-image)",
         image,
-        buf.getvalue(),
+        encode_png(image),
         "image/png",
         MOTORCYCLE_FOCAL,
         MOTORCYCLE_PP,
@@ -201,13 +200,11 @@ def sample_photo() -> Photo:
     brown = np.array([1.0, 0.78, 0.58])
     rgb = val[..., None] * (tone + (1.0 - tone) * brown)
     image = np.ascontiguousarray(np.clip(255.0 * rgb + 0.5, 0, 255).astype(np.uint8))
-    buf = io.BytesIO()
-    Image.fromarray(image).save(buf, format="PNG")
     return Photo(
         "chessboard",
         "Chessboard on a table (rendered, c = 800 px)",
         image,
-        buf.getvalue(),
+        encode_png(image),
         "image/png",
         SAMPLE_FOCAL,
         _SAMPLE_PP,
@@ -273,9 +270,7 @@ def decode_upload(contents: str | None, filename: str | None) -> Photo:
     h, w = image.shape[:2]
     mimetype = "image/png" if fmt == "PNG" else "image/jpeg"
     if image.shape[:2] != (rows, cols):  # turned by its EXIF orientation: serve as PNG
-        buf = io.BytesIO()
-        Image.fromarray(image).save(buf, format="PNG")
-        raw, mimetype = buf.getvalue(), "image/png"
+        raw, mimetype = encode_png(image), "image/png"
     return Photo(key, name, image, raw, mimetype, None, ((w - 1) / 2.0, (h - 1) / 2.0))
 
 

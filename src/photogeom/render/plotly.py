@@ -47,6 +47,7 @@ __all__ = [
     "PANEL_HEIGHT",
     "RASTERS",
     "RasterStore",
+    "encode_png",
     "figure",
     "figure_dict",
     "frame_payload",
@@ -275,7 +276,7 @@ class RasterStore:
             if key in self._png:
                 self._png.move_to_end(key)
                 return key
-        png = _encode_png(image)
+        png = encode_png(image)
         with self._lock:
             self._png[key] = png
             while len(self._png) > self.capacity:
@@ -292,7 +293,8 @@ class RasterStore:
 RASTERS = RasterStore()
 
 
-def _encode_png(image: NDArray[np.uint8]) -> bytes:
+def encode_png(image: NDArray[np.uint8]) -> bytes:
+    """PNG bytes of a uint8 image (H, W) or (H, W, 3), fast compression."""
     from PIL import Image  # lazy: only sheets with rasters pay for it
 
     buf = io.BytesIO()
@@ -303,7 +305,7 @@ def _encode_png(image: NDArray[np.uint8]) -> bytes:
 def _png_data_uri(image: NDArray[np.uint8]) -> str:
     png = RASTERS.get(RASTERS.put(image))
     if png is None:  # evicted at once by other threads: encode directly
-        png = _encode_png(image)
+        png = encode_png(image)
     return "data:image/png;base64," + base64.b64encode(png).decode("ascii")
 
 
