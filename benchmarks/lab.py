@@ -27,18 +27,11 @@ import threading
 import time
 from typing import Any
 
+from photogeom.app.chromium import CHROMIUM, CHROMIUM_ARGS
+
 COMPUTE_GOAL_MS = 10.0
 RATE_GOAL = 20.0
 LATENCY_GOAL_MS = 50.0
-CHROMIUM = "/usr/bin/chromium"
-CHROMIUM_ARGS = [
-    "--no-sandbox",
-    "--disable-gpu",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-    "--no-first-run",
-]
 
 
 def verdict(ok: bool) -> str:
@@ -166,7 +159,7 @@ def browser(sheets: list[Any]) -> None:
     try:
         with sync_playwright() as pw:
             chromium = pw.chromium.launch(
-                executable_path=CHROMIUM, args=CHROMIUM_ARGS, headless=True
+                executable_path=CHROMIUM, args=list(CHROMIUM_ARGS), headless=True
             )
             context = chromium.new_context(viewport={"width": 1400, "height": 1000})
             for sheet in sheets:

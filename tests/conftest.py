@@ -17,15 +17,8 @@ from typing import Any
 
 import pytest
 
-CHROMIUM = "/usr/bin/chromium"
-CHROMIUM_ARGS = [
-    "--no-sandbox",
-    "--disable-gpu",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-    "--no-first-run",
-]
+from photogeom.app.chromium import CHROMIUM, CHROMIUM_ARGS
+
 SHOTS = Path("/tmp/photogeom-shots")
 
 
@@ -72,7 +65,9 @@ def launch_chromium(playwright: Any) -> Any:
             "'apt-get install chromium' (make test does this)",
             pytrace=False,
         )
-    return playwright.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS, headless=True)
+    return playwright.chromium.launch(
+        executable_path=CHROMIUM, args=list(CHROMIUM_ARGS), headless=True
+    )
 
 
 @pytest.fixture(scope="session")
