@@ -64,14 +64,15 @@ def sheet_frames() -> None:
             20.0,
         )
     # why the default Monte Carlo is the direct one (compared with its own propagated
-    # covariance): through the refinement the frame is over budget
+    # covariance): through the refinement the frame is at or over the budget
     base = dict(base, mc_refine=True)
     sheet.draw(base)
+    refined_ms = 1e3 * best_time(moving("sigma", iter(np.linspace(0.3, 2.0, 400)), False), 25)
     line(
         "sheet draw, mc_refine on, sigma moving (not the default)",
-        1e3 * best_time(moving("sigma", iter(np.linspace(0.3, 2.0, 400)), False), 25),
+        refined_ms,
         None,
-        "over the 20 ms goal: hence the direct default",
+        "over the 20 ms goal here" if refined_ms > 20.0 else "within 20 ms here, at the limit",
     )
 
 
