@@ -17,18 +17,22 @@ instead of failing the batch.
 
 from __future__ import annotations
 
+import itertools
 import math
+import os
 from collections import defaultdict
 from collections.abc import Callable, Mapping
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from photogeom.core import _parallelogram_fast as fast
+from photogeom.core import _direct
 from photogeom.core.errors import DegenerateConfigurationError, InputError, PhotogeomError
 from photogeom.core.parallelogram import (
+    COLLINEAR_TOLERANCE,
     _focal_message,
     angle_at_p1,
     distance_ratios_volumetric,
@@ -39,6 +43,7 @@ from photogeom.core.parallelogram import (
     impose_rectangle,
     model_points,
     quadrilateral_status,
+    rectangularity_test,
     width_height_ratio,
 )
 from photogeom.core.parallelogram_orientation import (
@@ -245,9 +250,8 @@ class _Batch:
         self.n = n
         self.errors = errors
         self.shape = shape
-        self.status = np.full(n, _STATUS_OK, dtype=object)
         self.ok = np.ones(n, dtype=bool)
-        self.message = np.full(n, "", dtype=object)
+        self.failures: dict[int, tuple[str, str]] = {}  # row -> (status, message)
         self.warnings: defaultdict[int, list[str]] = defaultdict(list)  # rows with warnings
 
     @property
@@ -259,9 +263,11 @@ class _Batch:
             pos = tuple(int(k) for k in np.unravel_index(i, self.shape))
             where = "" if not pos else f" (problem {pos[0] if len(pos) == 1 else pos})"
             raise type(exc)(f"{exc}{where}") from None
-        self.status[i] = "invalid_input" if isinstance(exc, InputError) else "degenerate"
         self.ok[i] = False
-        self.message[i] = str(exc)
+        self.failures[i] = (
+            "invalid_input" if isinstance(exc, InputError) else "degenerate",
+            str(exc),
+        )
 
     def run(
         self, stage: Callable[[NDArray[np.intp]], dict[str, Any]], idx: NDArray[np.intp]
@@ -309,18 +315,96 @@ def _positive(value: ArrayLike, name: str) -> FloatArray:
     return as_positive(value, name)
 
 
-def _columns(a: FloatArray) -> tuple[Any, list[Any]]:
-    """The fast kernels' namespace and columns of ``a`` (m, ...): Python floats for one
-    problem (m == 1), contiguous arrays (m,) otherwise; C order of the trailing axes."""
-    flat = a.reshape(len(a), -1)
-    if len(a) == 1:
-        return fast.SCALAR, flat[0].tolist()
-    return fast.NUMPY, list(np.ascontiguousarray(flat.T))
+#: Batches of at least twice this many problems are split across the CPU cores (the
+#: kernel releases the GIL).
+_ROWS_PER_THREAD = 20_000
+_POOL: ThreadPoolExecutor | None = None
 
 
-def _column(a: FloatArray, K: Any) -> Any:
-    """One column (m,) for the namespace K (a float for the scalar one)."""
-    return float(a[0]) if K is fast.SCALAR else np.ascontiguousarray(a)
+def _cores() -> int:
+    if hasattr(os, "sched_getaffinity"):
+        return len(os.sched_getaffinity(0))
+    return os.cpu_count() or 1  # pragma: no cover - not Linux
+
+
+class _Direct(NamedTuple):
+    """What core/_direct.c wrote for n problems."""
+
+    table: FloatArray  # (n, N_OUT): the OUT_* columns
+    codes: NDArray[np.int8]  # (n,): a CODE_* per problem
+    adjusted: FloatArray | None  # (n, 4, 2): the corners that step 1 used (with impose)
+
+
+def _kernel(
+    xy: FloatArray,
+    c: FloatArray,
+    sig: FloatArray,
+    obj: FloatArray | None,
+    *,
+    validate_only: bool = False,
+    test: bool = False,
+    impose: bool = False,
+    alpha: float = 0.05,
+) -> _Direct:
+    """The direct solution of core/_direct.c on n problems: xy (n, 4, 2), c and sig (n,),
+    obj None, (12,) for all problems or (n, 4, 3)."""
+    global _POOL
+    n = len(xy)
+    xy8 = np.ascontiguousarray(xy, dtype=np.float64).reshape(n, 8)
+    c = np.ascontiguousarray(c, dtype=np.float64)
+    sig = np.ascontiguousarray(sig, dtype=np.float64)
+    stride = 0
+    if obj is not None:
+        obj = np.ascontiguousarray(obj, dtype=np.float64)
+        if obj.size != 12:
+            stride, obj = 12, obj.reshape(n, 12)
+    res = _Direct(
+        np.empty((n, _direct.N_OUT)),
+        np.empty(n, dtype=np.int8),
+        np.empty((n, 4, 2)) if impose else None,
+    )
+    flags = (validate_only, test, impose, alpha, COLLINEAR_TOLERANCE)
+    parts = min(n // _ROWS_PER_THREAD, _cores()) if n >= 2 * _ROWS_PER_THREAD else 1
+    if parts <= 1:
+        _direct.solve(xy8, c, sig, obj, stride, *flags, *res)
+        return res
+    if _POOL is None:
+        _POOL = ThreadPoolExecutor(max_workers=_cores(), thread_name_prefix="photogeom")
+    cut = np.linspace(0, n, parts + 1).astype(int)
+    jobs = [
+        _POOL.submit(
+            _direct.solve,
+            xy8[a:b],
+            c[a:b],
+            sig[a:b],
+            obj if obj is None or stride == 0 else obj[a:b],
+            stride,
+            *flags,
+            *(None if part is None else part[a:b] for part in res),
+        )
+        for a, b in itertools.pairwise(cut)
+    ]
+    for job in jobs:
+        job.result()
+    return res
+
+
+def _fail_invalid(
+    batch: _Batch, codes: NDArray[np.int8], name: str, pts: FloatArray
+) -> NDArray[np.intp]:
+    """Fail the problems whose corners the kernel found not finite or not a convex
+    quadrilateral, with the message of the general classifier. Returns the rows that the
+    kernel refused but the classifier accepts (at its tolerance), for the general path."""
+    for i in np.flatnonzero((codes == _direct.CODE_NOT_FINITE) & batch.ok):
+        batch.fail(int(i), InputError(f"{name}: contains NaN or inf"))
+    rows = np.flatnonzero((codes == _direct.CODE_QUADRILATERAL) & batch.ok)
+    if rows.size == 0:
+        return rows
+    status, messages = quadrilateral_status(pts[rows])
+    for j in np.flatnonzero(status):
+        text = messages[j].replace("photo_points", name)
+        batch.fail(int(rows[j]), DegenerateConfigurationError(text))
+    return rows[status == 0]
 
 
 # --------------------------------------------------------------------------------------
@@ -390,29 +474,38 @@ def orient_parallelogram(
         )
     sig_in = _positive(sigma, "sigma")
     obj = None
-    obj_shared: list[float] | None = None
+    obj_kernel: FloatArray | None = None  # the kernel's object points: (12,) or (n, 4, 3)
+    obj_complete: NDArray[np.bool_] | None = None
     if object_points is not None:
         obj = as_array(object_points, "object_points", (4, 3), finite=False)
         if np.any(np.isinf(obj)):
             raise InputError("object_points: contains inf (use null/NaN for unknown ones)")
-        if obj.ndim == 2 and not np.any(np.isnan(obj)):
-            obj_shared = obj.reshape(-1).tolist()  # one set of points for the whole batch
+        obj_complete = ~np.any(np.isnan(obj), axis=(-2, -1))
+        obj_kernel = obj.reshape(12) if obj.ndim == 2 else obj  # one set for the whole batch
     if (
         not lead
         and second_image is None
         and not refine
         and sig_in.ndim == 0
-        and (c_in is None or c_in.ndim == 0)
-        and (obj is None or obj.ndim == 2)
+        and c_in is not None
+        and c_in.ndim == 0
+        and (obj is None or (obj.ndim == 2 and bool(obj_complete)))
     ):
-        # one problem: the scalar path (Python floats); None sends it to the general one
-        one = _orient_one(xy_all, c_in, kind, ratio, float(sig_in), float(alpha), obj)
+        # one problem: one call of the kernel; None sends it to the general path
+        one = _orient_one(xy_all, float(c_in), kind, float(sig_in), float(alpha), obj_kernel)
         if one is not None:
             return one
     sig = _flat(sig_in, lead, n, ())
-    if obj is not None:
-        obj = _flat(obj, lead, n, (4, 3))
-    xy = _flat(xy_all, lead, n, (4, 2))
+    if obj is not None and obj_complete is not None:
+        if obj.ndim == 2:
+            obj = np.broadcast_to(obj, (n, 4, 3))
+            obj_complete = np.broadcast_to(obj_complete, (n,))
+        else:
+            each = _flat(obj, lead, n, (4, 3))
+            assert each is not None
+            obj = obj_kernel = each
+            obj_complete = ~np.any(np.isnan(each), axis=(-2, -1))
+    xy = np.ascontiguousarray(xy_all, dtype=np.float64).reshape(n, 4, 2)
     c = _flat(c_in, lead, n, ()) if c_in is not None else np.full(n, np.nan)
     assert xy is not None and c is not None and sig is not None
     xy2, c2 = None, None
@@ -436,28 +529,13 @@ def orient_parallelogram(
         )
 
     batch = _Batch(n, errors, lead)
-    # -- validation of each problem -----------------------------------------------------
-    for name, pts in (("image_points", xy), ("second_image", xy2)):
-        if pts is None:
-            continue
-        finite = np.all(np.isfinite(pts), axis=(-2, -1))
-        for i in np.flatnonzero(~finite & batch.ok):
-            batch.fail(int(i), InputError(f"{name}: contains NaN or inf"))
-        good = batch.good
-        if good.size:
-            K, cols = _columns(pts[good])
-            code, _ = fast.quadrilateral_codes(cols[0::2], cols[1::2], K)
-            bad = np.flatnonzero(np.atleast_1d(code))
-            if bad.size:  # the messages from the general classifier, for the bad rows only
-                st, msgs = quadrilateral_status(pts[good[bad]])
-                for j in np.flatnonzero(st):
-                    text = msgs[j].replace("photo_points", name)
-                    batch.fail(int(good[bad[j]]), DegenerateConfigurationError(text))
 
     # -- focal length ---------------------------------------------------------------------
     source = "given"
     if c_in is None:
         source = kind
+        valid = _kernel(xy, c, sig, None, validate_only=True)
+        _fail_invalid(batch, valid.codes, "image_points", xy)
         good = batch.good
         if good.size:
             if kind == "rectangle":
@@ -472,72 +550,55 @@ def orient_parallelogram(
                 )
             c[good] = c_est
 
-    # -- rectangularity (eq. 20) ----------------------------------------------------------
-    rect: dict[str, Any] | None = None
-    xy_used = xy.copy()
-    imposed = np.zeros(n, dtype=bool)
-    if source == "given":
-        rect = {
-            "statistic": np.full(n, np.nan),
-            "p_value": np.full(n, np.nan),
-            "accepted": np.zeros(n, dtype=bool),
-            "alpha": float(alpha),
-        }
-        good = batch.good
-        if good.size:
-            K, cols = _columns(xy[good])
-            cg, sg = _column(c[good], K), _column(sig[good], K)
-            first = fast.cos_angle_gradient(cols[0::2], cols[1::2], cg, K)
-            z, p, fine = fast.rectangularity_statistic(*first, sg, K)
-            fine = np.atleast_1d(fine)
-            for j in np.flatnonzero(~fine):
-                batch.fail(
-                    int(good[j]),
-                    DegenerateConfigurationError(
-                        "the angle does not depend on the image coordinates"
-                    ),
-                )
-            rect["statistic"][good] = z
-            rect["p_value"][good] = p
-            rect["accepted"][good] = np.atleast_1d(p >= alpha) & fine
-            if kind == "rectangle":
-                accepted = rect["accepted"][good]
-                for i in good[fine & ~accepted]:
-                    batch.warnings[i].append(
-                        f"rectangularity rejected at alpha = {alpha:g} (p = "
-                        f"{rect['p_value'][i]:.3g}): the right angle was not imposed"
-                    )
-                sel = np.flatnonzero(accepted)
-                if sel.size:
-                    todo = good[sel]
-                    if K is fast.SCALAR:
-                        sub_cols, sub_c, sub_first = cols, cg, first
-                    else:
-                        sub_cols = [col[sel] for col in cols]
-                        sub_c = cg[sel]
-                        sub_first = (
-                            first[0][sel],
-                            [g[sel] for g in first[1]],
-                            [g[sel] for g in first[2]],
-                        )
-                    ax, ay, done = fast.impose_rectangle_fast(
-                        sub_cols[0::2], sub_cols[1::2], sub_c, sub_first, K
-                    )
-                    done = np.atleast_1d(done)
-                    xy_used[todo, :, 0] = np.stack(np.broadcast_arrays(*ax), axis=-1)
-                    xy_used[todo, :, 1] = np.stack(np.broadcast_arrays(*ay), axis=-1)
-                    imposed[todo[done]] = True
+    # -- the direct solution: validation, eq. (20), step 1, step 2 (core/_direct.c) ---------
+    test = source == "given"
+    impose = test and kind == "rectangle"
+    table, codes, adjusted = _kernel(xy, c, sig, obj_kernel, test=test, impose=impose, alpha=alpha)
+    codes[~batch.ok] = _direct.CODE_OK  # failed already (focal length)
+    retest = _fail_invalid(batch, codes, "image_points", xy)
+    for i in np.flatnonzero(codes == _direct.CODE_FLAT_ANGLE):
+        batch.fail(
+            int(i),
+            DegenerateConfigurationError("the angle does not depend on the image coordinates"),
+        )
+    if xy2 is not None:
+        valid = _kernel(xy2, c, sig, None, validate_only=True)
+        _fail_invalid(batch, valid.codes, "second_image", xy2)
+    # the problems the kernel did not finish go to the general functions, which give the
+    # message where one fails (rarely more than a few rows)
+    xy_used = xy if adjusted is None else adjusted
+    distances = table[:, _direct.OUT_DISTANCES : _direct.OUT_DISTANCES + 4]
+    model = table[:, _direct.OUT_MODEL : _direct.OUT_MODEL + 12].reshape(n, 4, 3)
+    whr = table[:, _direct.OUT_RATIO]
+    ang = table[:, _direct.OUT_ANGLE_DEG]
+    rows = np.concatenate([retest, np.flatnonzero(codes == _direct.CODE_IMPOSE)])
+    rows = rows[batch.ok[rows]]
+    if rows.size:
 
-                    def adjust(idx: NDArray[np.intp]) -> dict[str, Any]:
-                        return {"xy": impose_rectangle(xy[idx], c[idx], sigma=sig[idx])[0]}
+        def general_test(idx: NDArray[np.intp]) -> dict[str, Any]:
+            used, m = xy[idx].copy(), idx.size
+            z, p = np.full(m, np.nan), np.full(m, np.nan)
+            acc, done = np.zeros(m, dtype=bool), np.zeros(m, dtype=bool)
+            if test:
+                t = rectangularity_test(xy[idx], c[idx], sigma=sig[idx], alpha=alpha)
+                z, p, acc = t.statistic, t.p_value, t.accepted
+                if impose and np.any(acc):
+                    used[acc] = impose_rectangle(xy[idx][acc], c[idx][acc], sigma=sig[idx][acc])[0]
+                    done = acc
+            return {"z": z, "p": p, "acc": acc, "xy": used, "imp": done}
 
-                    ok, out = batch.run(adjust, todo[~done])  # the general path, rarely
-                    if ok.size:
-                        xy_used[ok] = out["xy"]
-                        imposed[ok] = True
+        rows, res = batch.run(general_test, np.sort(rows))
+        if rows.size:
+            table[rows, _direct.OUT_STATISTIC] = res["z"]
+            table[rows, _direct.OUT_P_VALUE] = res["p"]
+            table[rows, _direct.OUT_ACCEPTED] = res["acc"]
+            table[rows, _direct.OUT_IMPOSED] = res["imp"]
+            if adjusted is not None:
+                adjusted[rows] = res["xy"]
+    rows = np.sort(np.concatenate([rows, np.flatnonzero(codes == _direct.CODE_STEP1)]))
+    rows = rows[batch.ok[rows]]
 
-    # -- step 1: ratios, model, shape -----------------------------------------------------
-    def step1(idx: NDArray[np.intp]) -> dict[str, Any]:
+    def general_step1(idx: NDArray[np.intp]) -> dict[str, Any]:
         h = image_vectors(xy_used[idx], c[idx])
         C = distance_ratios_volumetric(h)
         m = model_points(C, h)
@@ -548,75 +609,54 @@ def orient_parallelogram(
             "angle": np.degrees(angle_at_p1(m)),
         }
 
-    distances = np.full((n, 4), np.nan)
-    model = np.full((n, 4, 3), np.nan)
-    whr = np.full(n, np.nan)
-    ang = np.full(n, np.nan)
-    good = batch.good
-    if good.size:
-        K, cols = _columns(xy_used[good])
-        d_f, m_f, r_f, a_f, fine = fast.step1_outputs(
-            cols[0::2], cols[1::2], _column(c[good], K), K
-        )
-        fine = np.atleast_1d(fine)
-        distances[good] = np.stack(np.broadcast_arrays(*d_f), axis=-1)
-        model[good] = np.stack([np.stack(np.broadcast_arrays(*p), axis=-1) for p in m_f], axis=-2)
-        whr[good] = r_f
-        ang[good] = np.degrees(a_f)
-        if not np.all(fine):  # the general path gives the message
-            for arr in (distances, model, whr, ang):
-                arr[good[~fine]] = np.nan
-            ok, out = batch.run(step1, good[~fine])
-            if ok.size:
-                distances[ok], model[ok], whr[ok], ang[ok] = (
-                    out["distances"],
-                    out["model"],
-                    out["ratio"],
-                    out["angle"],
+    rows, res = batch.run(general_step1, rows)
+    if rows.size:
+        distances[rows], model[rows] = res["distances"], res["model"]
+        whr[rows], ang[rows] = res["ratio"], res["angle"]
+    rect: dict[str, Any] | None = None
+    if test:
+        rect = {
+            "statistic": table[:, _direct.OUT_STATISTIC],
+            "p_value": table[:, _direct.OUT_P_VALUE],
+            "accepted": table[:, _direct.OUT_ACCEPTED] == 1.0,
+            "alpha": float(alpha),
+        }
+        if kind == "rectangle":
+            for row in np.flatnonzero(batch.ok & ~rect["accepted"]).tolist():
+                batch.warnings[row].append(
+                    f"rectangularity rejected at alpha = {alpha:g} (p = "
+                    f"{rect['p_value'][row]:.3g}): the right angle was not imposed"
                 )
+    imposed = table[:, _direct.OUT_IMPOSED] == 1.0
 
     # -- step 2 -----------------------------------------------------------------------------
     eo: dict[str, FloatArray] | None = None
-    if obj is not None:
+    if obj is not None and obj_complete is not None:
         eo = {
-            "projection_centre": np.full((n, 3), np.nan),
-            "rotation_matrix": np.full((n, 3, 3), np.nan),
-            "omega_phi_kappa_deg": np.full((n, 3), np.nan),
-            "scale": np.full(n, np.nan),
+            "projection_centre": table[:, _direct.OUT_CENTRE : _direct.OUT_CENTRE + 3],
+            "rotation_matrix": table[:, _direct.OUT_ROTATION : _direct.OUT_ROTATION + 9].reshape(
+                n, 3, 3
+            ),
+            "omega_phi_kappa_deg": table[:, _direct.OUT_OPK_DEG : _direct.OUT_OPK_DEG + 3],
+            "scale": table[:, _direct.OUT_SCALE],
         }
         o = obj
 
-        def step2(idx: NDArray[np.intp]) -> dict[str, Any]:
+        def general_step2(idx: NDArray[np.intp]) -> dict[str, Any]:
             res = exterior_orientation(model[idx], o[idx])
             for i in idx[np.asarray(res.ambiguous).reshape(-1)]:
                 batch.warnings[i].extend(res.warnings)
             return {"X0": res.projection_centre, "R": res.rotation, "scale": res.scale}
 
-        good = batch.good
-        complete = ~np.any(np.isnan(obj[good]), axis=(-2, -1))
-        general = good[~complete]
-        if np.any(complete):
-            sel = np.flatnonzero(complete)
-            rows = good[sel]
-            K, mcols = _columns(model[rows])
-            ocols = obj_shared if obj_shared is not None else _columns(obj[rows])[1]
-            R_f, X0_f, lam_f, fine = fast.step2_complete(
-                [mcols[3 * i : 3 * i + 3] for i in range(4)],
-                [ocols[3 * i : 3 * i + 3] for i in range(4)],
-                K,
-            )
-            fine = np.atleast_1d(fine)
-            eo["rotation_matrix"][rows] = np.stack(np.broadcast_arrays(*R_f), axis=-1).reshape(
-                -1, 3, 3
-            )
-            eo["projection_centre"][rows] = np.stack(np.broadcast_arrays(*X0_f), axis=-1)
-            eo["scale"][rows] = lam_f
-            general = np.sort(np.concatenate([general, rows[~fine]]))
-        ok, out = batch.run(step2, general)  # partly known points, or degenerate rows
-        if ok.size:
-            eo["projection_centre"][ok] = out["X0"]
-            eo["rotation_matrix"][ok] = out["R"]
-            eo["scale"][ok] = out["scale"]
+        partial = np.flatnonzero(~obj_complete)
+        rows = np.concatenate([rows, partial, np.flatnonzero(codes == _direct.CODE_STEP2)])
+        rows = np.unique(rows[batch.ok[rows]])
+        rows, res = batch.run(general_step2, rows)
+        if rows.size:
+            eo["projection_centre"][rows] = res["X0"]
+            eo["rotation_matrix"][rows] = res["R"]
+            eo["scale"][rows] = res["scale"]
+            eo["omega_phi_kappa_deg"][rows] = np.degrees(opk_from_matrix(res["R"]))
 
     # -- relative orientation -----------------------------------------------------------
     ro: dict[str, FloatArray] | None = None
@@ -674,9 +714,6 @@ def orient_parallelogram(
     if eo is not None:
         for arr in eo.values():
             arr[bad] = np.nan
-        fine = ~np.isnan(eo["rotation_matrix"][:, 0, 0])
-        if np.any(fine):
-            eo["omega_phi_kappa_deg"][fine] = fast.opk_degrees(eo["rotation_matrix"][fine])
     if ro is not None:
         fine = ~np.isnan(ro["rotation_matrix"][:, 0, 0])
         if np.any(fine):
@@ -696,7 +733,12 @@ def orient_parallelogram(
     for row, texts in batch.warnings.items():
         if texts:
             warnings[row] = tuple(dict.fromkeys(texts))
-    failed = bool(np.any(bad))
+    status, message = np.full(n, _STATUS_OK), np.full(n, "")
+    if batch.failures:
+        st, msg = status.astype(object), message.astype(object)
+        for row, (why, text) in batch.failures.items():
+            st[row], msg[row] = why, text
+        status, message = st.astype(str), msg.astype(str)
     return OrientationResult(
         distances=shaped(distances),
         model_points=shaped(model),
@@ -711,103 +753,65 @@ def orient_parallelogram(
         relative_orientation=None if ro is None else {k: shaped(v) for k, v in ro.items()},
         covariance={k: shaped(v) for k, v in covariance.items()},
         warnings=warnings.reshape(lead),
-        status=batch.status.astype(str).reshape(lead) if failed else np.full(lead, _STATUS_OK),
-        message=batch.message.astype(str).reshape(lead) if failed else np.full(lead, ""),
+        status=status.reshape(lead),
+        message=message.reshape(lead),
         second_solution=None if second is None else {k: shaped(v) for k, v in second.items()},
     )
 
 
 def _orient_one(
-    xy: FloatArray,
-    c_in: FloatArray | None,
-    kind: str,
-    ratio: float | None,
-    sigma: float,
-    alpha: float,
-    obj: FloatArray | None,
+    xy: FloatArray, c: float, kind: str, sigma: float, alpha: float, obj: FloatArray | None
 ) -> OrientationResult | None:
-    """The direct solution of one good problem with Python floats (the same kernels and
-    numbers as the batch); None when anything is amiss, so that the general path gives
-    the status or the exception with its message."""
-    K = fast.SCALAR
-    vals = xy.reshape(8).tolist()
-    if not all(map(math.isfinite, vals)):
+    """One problem with a given focal length and whole (or no) object points: one call of
+    the kernel, the result as views of its row. None when the kernel did not finish it, so
+    that the general path gives the result or the message."""
+    out, code = np.empty((1, _direct.N_OUT)), np.empty(1, dtype=np.int8)
+    _direct.solve(
+        np.ascontiguousarray(xy, dtype=np.float64), np.array([c]), np.array([sigma]),
+        None if obj is None else np.ascontiguousarray(obj, dtype=np.float64), 0,
+        False, True, kind == "rectangle", alpha, COLLINEAR_TOLERANCE, out, code, None,
+    )  # fmt: skip
+    if code[0] != _direct.CODE_OK:
         return None
-    x, y = vals[0::2], vals[1::2]
-    warnings: list[str] = []
-    try:
-        code, _ = fast.quadrilateral_codes(x, y, K)
-        if code:
-            return None
-        source = "given"
-        if c_in is None:
-            source = kind
-            if kind == "rectangle":
-                c_est, status = focal_rectangle_status(xy)
-            else:
-                c_est, status = focal_ratio_status(xy, float(ratio))  # type: ignore[arg-type]
-            if status:
-                return None
-            c = float(c_est)
-        else:
-            c = float(c_in)
-        rect: dict[str, Any] | None = None
-        xu, yu = x, y
-        if source == "given":
-            first = fast.cos_angle_gradient(x, y, c, K)
-            z, p, fine = fast.rectangularity_statistic(*first, sigma, K)
-            if not fine:
-                return None
-            accepted = bool(p >= alpha)
-            rect = {
-                "statistic": np.array(z),
-                "p_value": np.array(p),
-                "accepted": np.array(accepted),
-                "alpha": alpha,
-            }
-            if kind == "rectangle":
-                if accepted:
-                    xu, yu, done = fast.impose_rectangle_fast(x, y, c, first, K)
-                    if not done:
-                        return None
-                else:
-                    warnings.append(
-                        f"rectangularity rejected at alpha = {alpha:g} (p = {p:.3g}): the "
-                        "right angle was not imposed"
-                    )
-        d, m, r, a, fine = fast.step1_outputs(xu, yu, c, K)
-        if not fine:
-            return None
-        eo: dict[str, FloatArray] | None = None
-        if obj is not None:
-            ov = obj.reshape(12).tolist()
-            if not all(map(math.isfinite, ov)):
-                return None  # partly known points: the general path
-            R, X0, lam, fine = fast.step2_complete(m, [ov[3 * i : 3 * i + 3] for i in range(4)], K)
-            if not fine:
-                return None
-            eo = {
-                "projection_centre": np.array(X0),
-                "rotation_matrix": np.array(R).reshape(3, 3),
-                "omega_phi_kappa_deg": np.array(fast.opk_degrees_scalar(R)),
-                "scale": np.array(lam),
-            }
-    except (ZeroDivisionError, OverflowError, ValueError):
-        return None
-    warn = np.empty(1, dtype=object)
-    warn[0] = tuple(warnings)
+    row = out[0]
+
+    def one(k: int) -> FloatArray:
+        return row[k : k + 1].reshape(())
+
+    warn = np.empty((), dtype=object)
+    warn[()] = ()
+    accepted = row[_direct.OUT_ACCEPTED] == 1.0
+    if kind == "rectangle" and not accepted:
+        p = row[_direct.OUT_P_VALUE]
+        warn[()] = (
+            f"rectangularity rejected at alpha = {alpha:g} (p = {p:.3g}): the right angle "
+            "was not imposed",
+        )
+    eo: dict[str, FloatArray] | None = None
+    if obj is not None:
+        eo = {
+            "projection_centre": row[_direct.OUT_CENTRE : _direct.OUT_CENTRE + 3],
+            "rotation_matrix": row[_direct.OUT_ROTATION : _direct.OUT_ROTATION + 9].reshape(3, 3),
+            "omega_phi_kappa_deg": row[_direct.OUT_OPK_DEG : _direct.OUT_OPK_DEG + 3],
+            "scale": one(_direct.OUT_SCALE),
+        }
     return OrientationResult(
-        distances=np.array(d),
-        model_points=np.array(m),
-        width_height_ratio=np.array(r),
-        angle_deg=np.array(math.degrees(a)),
+        distances=row[_direct.OUT_DISTANCES : _direct.OUT_DISTANCES + 4],
+        model_points=row[_direct.OUT_MODEL : _direct.OUT_MODEL + 12].reshape(4, 3),
+        width_height_ratio=one(_direct.OUT_RATIO),
+        angle_deg=one(_direct.OUT_ANGLE_DEG),
         focal_length=np.array(c),
-        focal_length_source=source,
-        rectangularity=rect,
+        focal_length_source="given",
+        rectangularity={
+            "statistic": one(_direct.OUT_STATISTIC),
+            "p_value": one(_direct.OUT_P_VALUE),
+            "accepted": np.array(accepted),
+            "alpha": alpha,
+        },
         exterior_orientation=eo,
         relative_orientation=None,
         covariance={},
-        warnings=warn.reshape(()),
+        warnings=warn,
         status=np.array(_STATUS_OK),
         message=np.array(""),
         second_solution=None,
@@ -893,6 +897,7 @@ def _refine(
         c[use] = sol.focal_length[sel]
         if eo is not None and sol.rotation is not None and sol.projection_centre is not None:
             eo["rotation_matrix"][use] = sol.rotation[sel]
+            eo["omega_phi_kappa_deg"][use] = np.degrees(opk_from_matrix(sol.rotation[sel]))
             eo["projection_centre"][use] = sol.projection_centre[sel]
             if sol.scale is not None:
                 eo["scale"][use] = sol.scale[sel]

@@ -348,7 +348,9 @@ def output_covariances(
     cov = {key: Jo @ Q @ np.swapaxes(Jo, -1, -2) for key, Jo in J.items()}
     for key in ("width_height_ratio", "angle_deg", "focal_length"):
         if key in cov:
-            cov[key] = cov[key][:, 0, 0]
+            # a variance; a quantity fixed by the constraints (a known ratio) has 0, which
+            # rounding can leave a few ulps below it
+            cov[key] = np.maximum(cov[key][:, 0, 0], 0.0)
     return cov
 
 

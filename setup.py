@@ -1,0 +1,25 @@
+"""The one compiled part of photogeom; everything else is declared in pyproject.toml.
+
+photogeom.core._direct is van den Heuvel's (1997) direct solution as one loop over a batch
+(src/photogeom/core/_direct.c): plain C and the Python C API, no other library. pip builds
+it with the machine's C compiler when it installs the package.
+"""
+
+from setuptools import Extension, setup
+
+setup(
+    ext_modules=[
+        Extension(
+            "photogeom.core._direct",
+            sources=["src/photogeom/core/_direct.c"],
+            extra_compile_args=[
+                "-O3",
+                "-std=gnu11",
+                "-fno-math-errno",
+                "-fno-trapping-math",
+                "-Wall",
+                "-Wextra",
+            ],
+        )
+    ]
+)
