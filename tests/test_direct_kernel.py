@@ -1,15 +1,19 @@
-"""The fast paths of orient_parallelogram (photogeom.core._parallelogram_fast) against the
-general functions of photogeom.core.parallelogram(_orientation): the same numbers."""
+"""The compiled direct solution of orient_parallelogram (photogeom.core._direct, from
+src/photogeom/core/_direct.c) against the general functions of
+photogeom.core.parallelogram(_orientation): the same numbers, the same verdicts."""
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import photogeom.orient as orient_module
 from pg_cases import random_cases
 from photogeom import orient_parallelogram
-from photogeom.core import _parallelogram_fast as fast
+from photogeom.core import _direct
 from photogeom.core.errors import DegenerateConfigurationError
 from photogeom.core.parallelogram import (
+    COLLINEAR_TOLERANCE,
     FOCAL_OK,
     angle_at_p1,
     distance_ratios_volumetric,
@@ -19,6 +23,7 @@ from photogeom.core.parallelogram import (
     image_vectors,
     impose_rectangle,
     model_points,
+    quadrilateral_status,
     rectangularity_test,
     width_height_ratio,
 )
@@ -96,7 +101,8 @@ def test_fast_path_does_not_call_the_general_functions(monkeypatch):
 
 @pytest.mark.parametrize("shape", ["rectangle", "parallelogram", {"width_height_ratio": 1.5}])
 def test_single_problem_equals_its_row_of_the_batch(shape):
-    """The scalar path (Python floats) gives the batch's numbers to 1e-12."""
+    """The single-problem path (one kernel call, no batch machinery) gives the batch's
+    numbers to 1e-12."""
     case, xy = _noisy(9, 20, rectangle=shape != "parallelogram")
     given = shape != {"width_height_ratio": 1.5}
     kw = {"frame": "photo", "shape": shape, "sigma": 0.3, "refine": False}
@@ -121,44 +127,115 @@ def test_single_problem_equals_its_row_of_the_batch(shape):
         assert tuple(one.warnings[()]) == tuple(batch.warnings[i])
 
 
-def test_kernels_scalar_equal_numpy():
-    case, xy = _noisy(10, 30, rectangle=True)
+def _solve(xy, c, sigma=0.3, obj=None, *, validate_only=False, test=True, impose=False):
+    """One call of the kernel on xy (n, 4, 2): (table, codes, adjusted)."""
+    n = len(xy)
+    out, codes, adjusted = np.empty((n, _direct.N_OUT)), np.empty(n, np.int8), np.empty((n, 8))
+    stride = 0 if obj is None or obj.size == 12 else 12
+    _direct.solve(
+        np.ascontiguousarray(xy, dtype=float), np.ascontiguousarray(np.broadcast_to(c, (n,))),
+        np.full(n, float(sigma)), None if obj is None else np.ascontiguousarray(obj, dtype=float),
+        stride, validate_only, test, impose, 0.05, COLLINEAR_TOLERANCE, out, codes, adjusted,
+    )  # fmt: skip
+    return out, codes, adjusted.reshape(n, 4, 2)
+
+
+def test_kernel_adjustment_equals_impose_rectangle():
+    case, xy = _noisy(10, 300, rectangle=True)
     c = case.focal_length
-    x = [np.ascontiguousarray(xy[:, i, 0]) for i in range(4)]
-    y = [np.ascontiguousarray(xy[:, i, 1]) for i in range(4)]
-    first = fast.cos_angle_gradient(x, y, c, fast.NUMPY)
-    ax, ay, ok = fast.impose_rectangle_fast(x, y, c, first, fast.NUMPY)
-    assert np.all(ok)
+    out, codes, adjusted = _solve(xy, c, impose=True)
+    acc = out[:, _direct.OUT_ACCEPTED] == 1.0
+    assert np.all(codes == _direct.CODE_OK) and 250 < acc.sum() < 300
+    np.testing.assert_array_equal(out[:, _direct.OUT_IMPOSED] == 1.0, acc)
     np.testing.assert_allclose(
-        np.stack([np.stack(ax, -1), np.stack(ay, -1)], -1),
-        impose_rectangle(xy, c, sigma=0.3)[0],
-        rtol=0,
-        atol=1e-9,
+        adjusted[acc], impose_rectangle(xy[acc], c[acc], sigma=0.3)[0], rtol=0, atol=1e-9
     )  # photo units (pixels); both stop at 1e-12 of the largest coordinate
-    for j in range(5):
-        xs, ys = [float(v[j]) for v in x], [float(v[j]) for v in y]
-        f1 = fast.cos_angle_gradient(xs, ys, float(c[j]), fast.SCALAR)
-        assert f1[0] == pytest.approx(first[0][j], rel=1e-12, abs=1e-15)
-        axs, ays, oks = fast.impose_rectangle_fast(xs, ys, float(c[j]), f1, fast.SCALAR)
-        assert oks
-        np.testing.assert_allclose(axs, [v[j] for v in ax], rtol=1e-12)
-        np.testing.assert_allclose(ays, [v[j] for v in ay], rtol=1e-12)
+    np.testing.assert_array_equal(adjusted[~acc], xy[~acc])  # rejected: not adjusted
+    np.testing.assert_allclose(np.radians(out[acc, _direct.OUT_ANGLE_DEG]), np.pi / 2, atol=1e-10)
 
 
 def test_cayley_kernel_equals_cayley_similarity():
     case, xy = _noisy(11, 200, rectangle=False, noise=1.0)
     h = image_vectors(xy, case.focal_length)
     m = model_points(distance_ratios_volumetric(h), h)
-    R, X0, lam, ok = fast.step2_complete(
-        [[m[:, i, k] for k in range(3)] for i in range(4)],
-        [[case.object_points[:, i, k] for k in range(3)] for i in range(4)],
-        fast.NUMPY,
+    for obj in (case.object_points, case.object_points[0]):  # one set each, one for all
+        out, codes, _ = _solve(xy, case.focal_length, obj=obj)
+        assert np.all(codes == _direct.CODE_OK)
+        rows = slice(None) if obj.ndim == 3 else slice(0, 1)  # the rows that fit the points
+        Rg, X0g, lg = cayley_similarity(m[rows], np.broadcast_to(obj, (len(xy), 4, 3))[rows])
+        R = out[rows, _direct.OUT_ROTATION : _direct.OUT_ROTATION + 9].reshape(-1, 3, 3)
+        np.testing.assert_allclose(R, Rg, atol=1e-11)
+        X0 = out[rows, _direct.OUT_CENTRE : _direct.OUT_CENTRE + 3]
+        np.testing.assert_allclose(X0, X0g, atol=1e-9)  # metres
+        np.testing.assert_allclose(out[rows, _direct.OUT_SCALE], lg, rtol=1e-12)
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    st.lists(st.floats(-1e3, 1e3, allow_nan=False, allow_subnormal=False), min_size=8, max_size=8),
+    st.sampled_from([0, 1, 2, 3]),
+)
+def test_kernel_classifies_quadrilaterals_as_the_general_classifier(coords, squash):
+    """Random quadrilaterals, some squashed towards a line: the kernel's verdict (good /
+    bad) is quadrilateral_status's, so every refused row gets the general message."""
+    xy = np.array(coords).reshape(1, 4, 2)
+    if squash:  # move corner `squash` onto (near) the line of two others
+        a, b = xy[0, (squash + 1) % 4], xy[0, (squash + 2) % 4]
+        xy[0, squash] = a + 0.37 * (b - a) + 1e-7 * squash * (b - a)[::-1]
+    _, codes, _ = _solve(xy, 1000.0, validate_only=True)
+    status, _ = quadrilateral_status(xy)
+    assert (codes[0] == _direct.CODE_QUADRILATERAL) == (status[0] != 0)
+
+
+def test_kernel_codes_name_the_stage_that_failed():
+    case, xy = _noisy(13, 4, rectangle=False)
+    bad = xy.copy()
+    bad[0, 2, 0] = np.nan  # not finite
+    bad[1, 2] = bad[1, 0] + 0.5 * (bad[1, 1] - bad[1, 0])  # P3 on the line P1 P2
+    bad[2, [1, 2]] = bad[2, [2, 1]]  # self-intersecting
+    _, codes, adjusted = _solve(bad, case.focal_length)
+    assert codes.tolist() == [
+        _direct.CODE_NOT_FINITE, _direct.CODE_QUADRILATERAL, _direct.CODE_QUADRILATERAL,
+        _direct.CODE_OK,
+    ]  # fmt: skip
+    assert np.all(np.isnan(adjusted[:3])) and np.array_equal(adjusted[3], bad[3])
+    flat = np.repeat(case.object_points[:1], 4, axis=0)
+    flat[:, :, 1] = 0.0  # the object points on one line: step 2 refuses
+    _, codes, _ = _solve(xy, case.focal_length, obj=flat)
+    assert np.all(codes == _direct.CODE_STEP2)
+
+
+def test_kernel_refuses_buffers_of_the_wrong_size():
+    xy = np.zeros((3, 8))
+    out, codes = np.empty((3, _direct.N_OUT)), np.empty(3, np.int8)
+    args = (np.ones(3), np.ones(3), None, 0, False, True, False, 0.05, 1e-9)
+    with pytest.raises(ValueError, match="xy must hold 24 items"):
+        _direct.solve(np.zeros((2, 8)), *args, out, codes, None)
+    with pytest.raises(ValueError, match="out must hold"):
+        _direct.solve(xy, *args, np.empty((3, 5)), codes, None)
+    with pytest.raises(ValueError, match="format d"):
+        _direct.solve(xy.astype(np.float32), *args, out, codes, None)
+    with pytest.raises(ValueError, match="obj_stride"):
+        _direct.solve(xy, np.ones(3), np.ones(3), None, 5, *args[4:], out, codes, None)
+
+
+def test_batch_split_across_threads_gives_the_same_numbers(monkeypatch):
+    case, xy = _noisy(14, 900, rectangle=True)
+    kw = {
+        "frame": "photo", "focal_length": case.focal_length, "shape": "rectangle",
+        "object_points": case.object_points, "sigma": 0.3, "refine": False,
+    }  # fmt: skip
+    whole = orient_parallelogram(xy, **kw)
+    monkeypatch.setattr(orient_module, "_ROWS_PER_THREAD", 100)
+    monkeypatch.setattr(orient_module, "_cores", lambda: 3)  # three parts, whatever the machine
+    split = orient_parallelogram(xy, **kw)
+    for name in ("distances", "model_points", "width_height_ratio", "angle_deg"):
+        np.testing.assert_array_equal(getattr(split, name), getattr(whole, name))
+    for k, v in whole.exterior_orientation.items():
+        np.testing.assert_array_equal(split.exterior_orientation[k], v)
+    np.testing.assert_array_equal(
+        split.rectangularity["statistic"], whole.rectangularity["statistic"]
     )
-    Rg, X0g, lg = cayley_similarity(m, case.object_points)
-    assert np.all(ok)
-    np.testing.assert_allclose(np.stack(R, -1).reshape(-1, 3, 3), Rg, atol=1e-11)
-    np.testing.assert_allclose(np.stack(X0, -1), X0g, atol=1e-9)  # metres
-    np.testing.assert_allclose(lam, lg, rtol=1e-12)
 
 
 def test_near_perpendicular_views_get_a_status_per_row_without_bisection(monkeypatch):
