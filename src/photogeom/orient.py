@@ -466,7 +466,7 @@ def orient_parallelogram(
     kind, ratio = _parse_shape(shape)
     xy_all = _to_photo(image_points, frame, principal_point, "image_points")
     lead = tuple(xy_all.shape[:-2])
-    n = int(np.prod(lead, dtype=np.int64))
+    n = math.prod(lead)
     c_in = None if focal_length is None else _positive(focal_length, "focal_length")
     if c_in is None and kind == "parallelogram":
         raise InputError(
@@ -478,9 +478,9 @@ def orient_parallelogram(
     obj_complete: NDArray[np.bool_] | None = None
     if object_points is not None:
         obj = as_array(object_points, "object_points", (4, 3), finite=False)
-        if np.any(np.isinf(obj)):
+        if np.isinf(obj).any():
             raise InputError("object_points: contains inf (use null/NaN for unknown ones)")
-        obj_complete = ~np.any(np.isnan(obj), axis=(-2, -1))
+        obj_complete = ~np.isnan(obj).any(axis=(-2, -1))
         obj_kernel = obj.reshape(12) if obj.ndim == 2 else obj  # one set for the whole batch
     if (
         not lead

@@ -83,9 +83,10 @@ static int quadrilateral_code(const double x0[4], const double y0[4], double tol
         scale = larger(scale, larger(fabs(x[i]), fabs(y[i])));
     }
     if (scale > 0) {
+        double inv = 1.0 / scale;
         for (int i = 0; i < 4; i++) {
-            x[i] /= scale;
-            y[i] /= scale;
+            x[i] *= inv;
+            y[i] *= inv;
         }
     }
     double D[4], longest2 = 0.0;
@@ -249,7 +250,7 @@ static int step1(const double x[4], const double y[4], double c, double dist[4],
     }
     double uu = u[0] * u[0] + u[1] * u[1] + u[2] * u[2];
     double vv = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
-    *ratio = sqrt(uu) / sqrt(vv);
+    *ratio = sqrt(uu / vv);
     double w0 = u[1] * v[2] - u[2] * v[1], w1 = u[2] * v[0] - u[0] * v[2],
            w2 = u[0] * v[1] - u[1] * v[0];
     double cross = sqrt(w0 * w0 + w1 * w1 + w2 * w2);
@@ -306,17 +307,18 @@ static void edge_frame(const double *P, double E[3][3]) {
     memcpy(E[2], e3, sizeof e3);
 }
 
-/* One linear Cayley solution for a given scale from the moment sums S (22: Saa xx yy zz xy
- * xz yz, Sbb likewise, Sab row-major sum a_i b_j, sum |a|^2) of the centred, pre-rotated
- * model a and the centred object points b. With s = b + lam a and d = b - lam a, the least
- * squares of eq. (25) after eliminating w (eq. 26) is (sum |s|^2 I - s s^T) q = 2 lam sum
- * a x b. Writes the Cayley rotation (eq. 24) and returns the new scale
- * sum b.(R a) / sum |a|^2; *ok = 0 where the normal matrix is singular. */
-static double cayley_step(const double S[22], double lam, double R[9], int *ok) {
+/* One linear Cayley solution for a given scale from the moment sums S (23: Saa xx yy zz
+ * xy xz yz, Sbb likewise, Sab row-major sum a_i b_j, sum |a|^2 and its inverse) of the
+ * centred, pre-rotated model a and the centred object points b. With s = b + lam a and
+ * d = b - lam a, the least squares of eq. (25) after eliminating w (eq. 26) is
+ * (sum |s|^2 I - s s^T) q = 2 lam sum a x b. Writes the Cayley rotation (eq. 24) and
+ * returns the new scale sum b.(R a) / sum |a|^2; *ok = 0 where the normal matrix is
+ * singular. */
+static double cayley_step(const double S[23], double lam, double R[9], int *ok) {
     double axx = S[0], ayy = S[1], azz = S[2], axy = S[3], axz = S[4], ayz = S[5];
     double bxx = S[6], byy = S[7], bzz = S[8], bxy = S[9], bxz = S[10], byz = S[11];
     const double *ab = S + 12;
-    double aa = S[21];
+    double aa = S[21], inv_aa = S[22];
     double l2 = lam * lam;
     double tr = (bxx + byy + bzz) + 2 * lam * (ab[0] + ab[4] + ab[8]) + l2 * aa;
     double mxx = tr - (bxx + 2 * lam * ab[0] + l2 * axx);
@@ -356,7 +358,7 @@ static double cayley_step(const double S[22], double lam, double R[9], int *ok) 
     R[8] = 1.0 - f * (xx + yy);
     double tb = R[0] * ab[0] + R[1] * ab[3] + R[2] * ab[6] + R[3] * ab[1] + R[4] * ab[4] +
                 R[5] * ab[7] + R[6] * ab[2] + R[7] * ab[5] + R[8] * ab[8];
-    return tb / aa;
+    return tb * inv_aa;
 }
 
 /* What step 2 needs of the four object points; computed once for a whole batch when all
@@ -415,7 +417,7 @@ static int step2(const double model[12], const ObjectFrame *F, double R[9], doub
     for (int i = 0; i < 4; i++)
         for (int k = 0; k < 3; k++) ap[i][k] = a[i][k] * sign[k];
     /* the moment sums of cayley_step */
-    double S[22];
+    double S[23];
     const int jk[6][2] = {{0, 0}, {1, 1}, {2, 2}, {0, 1}, {0, 2}, {1, 2}};
     for (int t = 0; t < 6; t++) {
         int j = jk[t][0], k = jk[t][1];
@@ -427,6 +429,7 @@ static int step2(const double model[12], const ObjectFrame *F, double R[9], doub
             S[12 + 3 * j + k] = ap[0][j] * b[0][k] + ap[1][j] * b[1][k] + ap[2][j] * b[2][k] +
                                 ap[3][j] * b[3][k];
     S[21] = S[0] + S[1] + S[2];
+    S[22] = 1.0 / S[21];
     /* the scale iteration with Aitken's delta-squared extrapolation where three scales
      * converge monotonically */
     const int max_iterations = 30;
@@ -438,12 +441,17 @@ static int step2(const double model[12], const ObjectFrame *F, double R[9], doub
             next = cayley_step(S, lam, Rc, &ok);
             used = lam;
         }
-        double prev = before, old = lam;
-        double ratio = (next - old) / (old != prev ? old - prev : NAN);
-        int jump = isfinite(ratio) && ratio > 0 && ratio < 0.95;
-        double extra = next - (next - old) * (next - old) / (next - 2 * old + prev);
-        jump = jump && isfinite(extra) && extra > 0;
-        double nxt = jump ? extra : next;
+        double old = lam, d1 = next - old, d0 = old - before; /* before: NaN at first */
+        /* the ratio d1 / d0 of the last two steps in (0, 0.95), without dividing */
+        int jump = ((d1 > 0 && d0 > 0) || (d1 < 0 && d0 < 0)) && fabs(d1) < 0.95 * fabs(d0);
+        double nxt = next;
+        if (jump) {
+            double extra = next - d1 * d1 / (d1 - d0);
+            if (isfinite(extra) && extra > 0)
+                nxt = extra;
+            else
+                jump = 0;
+        }
         lam = nxt;
         before = jump ? NAN : old;
         if (!(fabs(nxt - old) > 1e-13 * fabs(nxt))) {

@@ -55,16 +55,21 @@ def as_array(
         arr = np.asarray(value, dtype=np.float64)
     except (TypeError, ValueError) as exc:
         raise InputError(f"{name}: expected numbers, got {type(value).__name__} ({exc})") from None
-    need = len(trailing) if min_ndim is None else min_ndim
-    ok = arr.ndim >= need and all(
-        want is None or arr.shape[arr.ndim - len(trailing) + i] == want
-        for i, want in enumerate(trailing)
+    k = len(trailing)
+    need = k if min_ndim is None else min_ndim
+    tail = arr.shape[arr.ndim - k :] if k else ()
+    ok = arr.ndim >= need and (
+        tail == tuple(trailing)
+        or (
+            len(tail) == k
+            and all(want is None or s == want for s, want in zip(tail, trailing, strict=True))
+        )
     )
     if not ok:
         raise InputError(
             f"{name}: expected an array of shape {_shape_text(trailing)}, got shape {arr.shape}"
         )
-    if finite and not np.all(np.isfinite(arr)):
+    if finite and not np.isfinite(arr).all():
         bad = tuple(int(i) for i in np.argwhere(~np.isfinite(arr))[0])
         raise InputError(f"{name}: contains NaN or inf (first at index {bad})")
     return arr
@@ -73,7 +78,7 @@ def as_array(
 def as_positive(value: ArrayLike, name: str) -> FloatArray:
     """Return ``value`` as a float64 array of finite, strictly positive numbers."""
     arr = as_array(value, name)
-    if np.any(arr <= 0):
+    if (arr <= 0).any():
         raise InputError(f"{name}: must be positive, got {arr[arr <= 0].ravel()[0]:g}")
     return arr
 
