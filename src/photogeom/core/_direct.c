@@ -1,12 +1,12 @@
 /*
- * photogeom.core._direct - the direct solution of van den Heuvel (1997) as one compiled
- * loop over a batch of problems.
+ * photogeom.core._direct - the direct solution of van den Heuvel (1997), compiled, for a
+ * batch of problems.
  *
  * For every problem (four photo corners, a principal distance c, the sigma of the image
- * coordinates and optionally the four object points) the loop runs the same stages as
+ * coordinates and optionally the four object points) it runs the stages of
  * photogeom.orient_parallelogram with the general numpy functions of
  * photogeom.core.parallelogram and photogeom.core.parallelogram_orientation, and gives the
- * same numbers (tests/test_direct_kernel.py checks 1e-12):
+ * same numbers (tests/test_direct_kernel.py checks them against those functions):
  *
  *   1. the corners are finite and form a convex quadrilateral (quadrilateral_status);
  *   2. the rectangularity test of eq. (20): z = |cos| / (sigma |grad cos|) and its p-value;
@@ -19,6 +19,13 @@
  *      180 degrees that keeps the Cayley form away from its singularity (cayley_similarity);
  *   6. omega, phi, kappa of the rotation.
  *
+ * The problems go through in blocks of L. Each stage is a loop over the L lanes of a block
+ * whose body is the formula for one problem, written without branches (a condition is a
+ * selection), so that the compiler turns it into vector instructions; the iterations of
+ * stages 3 and 5 run in lock step, a lane that has converged keeping its values. Only the
+ * classifier, the object points and the library functions (erfc, atan2, asin) go one
+ * problem at a time.
+ *
  * Nothing here raises for bad geometry: every problem gets a code (CODE_* below) naming the
  * first stage that failed, and the caller hands those problems to the general functions,
  * which give the message. The kernel reads and writes plain float64 buffers, holds no
@@ -29,8 +36,26 @@
 #include <math.h>
 #include <string.h>
 
-/* the larger of two numbers (fmax is a library call at -O2) */
+/* Problems per block: the lanes of every stage loop. */
+#define L 8
+
+/* On x86-64, gcc compiles the block solver twice, for AVX2 and for the baseline, and the
+ * loader picks the one the processor runs. No FMA: the roundings are the same either way. */
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+#define VECTOR_CLONES __attribute__((target_clones("avx2", "default")))
+#else
+#define VECTOR_CLONES
+#endif
+
+/* The stages of a block: always inlined, so that each clone of solve_block compiles them
+ * for its own instruction set. */
+#define STAGE static inline __attribute__((always_inline))
+
+/* the larger of two numbers (fmax is a library call) */
 static inline double larger(double a, double b) { return a > b ? a : b; }
+
+/* finite (not NaN, not inf), in a form that vectorises */
+static inline int is_finite(double a) { return a - a == 0.0; }
 
 /* ---------------------------------------------------------------- the output row */
 enum {
@@ -59,12 +84,12 @@ enum {
     CODE_STEP2 = 6          /* collinear points, or the scale iteration did not settle */
 };
 
-static const double PRE_ROTATIONS[4][3] = {
-    {1.0, 1.0, 1.0}, {1.0, -1.0, -1.0}, {-1.0, 1.0, -1.0}, {-1.0, -1.0, 1.0}};
+
+/* ======================================================== one problem at a time */
 
 /* Twice the signed areas D_m of the triangles (P_{m+1}, P_{m+2}, P_{m+3}). With the common
  * third component -c the determinants of eq. (4) are -c D_m, so C_j = D_j / D_0. */
-static void triangle_dets(const double x[4], const double y[4], double D[4]) {
+static inline void triangle_dets(const double x[4], const double y[4], double D[4]) {
     for (int m = 0; m < 4; m++) {
         int a = (m + 1) % 4, b = (m + 2) % 4, e = (m + 3) % 4;
         D[m] = (x[b] - x[a]) * (y[e] - y[a]) - (x[e] - x[a]) * (y[b] - y[a]);
@@ -105,157 +130,6 @@ static int quadrilateral_code(const double x0[4], const double y0[4], double tol
     }
     /* two of each sign: self-intersecting; one of one sign: not convex */
     return (positive == 0 || positive == 4) ? CODE_OK : CODE_QUADRILATERAL;
-}
-
-/* cos of the angle at P1 (eqs. 4, 5, 18) and its gradient with respect to x_i, y_i by
- * reverse-mode differentiation (parallelogram._cos_angle_gradient). */
-static double cos_angle_gradient(const double x[4], const double y[4], double c, double gx[4],
-                                 double gy[4]) {
-    double D[4];
-    triangle_dets(x, y, D);
-    double C1 = D[1] / D[0], C3 = D[3] / D[0];
-    double ux = C1 * x[1] - x[0], uy = C1 * y[1] - y[0];
-    double vx = C3 * x[3] - x[0], vy = C3 * y[3] - y[0];
-    double du = c * (C1 - 1.0), dv = c * (C3 - 1.0);
-    double uv = ux * vx + uy * vy + du * dv;
-    double uu = ux * ux + uy * uy + du * du;
-    double vv = vx * vx + vy * vy + dv * dv;
-    double s = 1.0 / sqrt(uu * vv);
-    double cosine = uv * s;
-    double g_uu = -cosine / (2 * uu), g_vv = -cosine / (2 * vv);
-    double ubx = s * vx + 2 * g_uu * ux, uby = s * vy + 2 * g_uu * uy;
-    double vbx = s * ux + 2 * g_vv * vx, vby = s * uy + 2 * g_vv * vy;
-    double dub = s * dv + 2 * g_uu * du;
-    double dvb = s * du + 2 * g_vv * dv;
-    gx[0] = -(ubx + vbx);
-    gx[1] = C1 * ubx;
-    gx[2] = 0.0;
-    gx[3] = C3 * vbx;
-    gy[0] = -(uby + vby);
-    gy[1] = C1 * uby;
-    gy[2] = 0.0;
-    gy[3] = C3 * vby;
-    double Cb1 = ubx * x[1] + uby * y[1] + c * dub;
-    double Cb3 = vbx * x[3] + vby * y[3] + c * dvb;
-    /* the adjoints of D_1, D_3 and D_0, in this order */
-    const int ms[3] = {1, 3, 0};
-    const double dbars[3] = {Cb1 / D[0], Cb3 / D[0], -(Cb1 * C1 + Cb3 * C3) / D[0]};
-    for (int k = 0; k < 3; k++) {
-        int m = ms[k], a = (m + 1) % 4, b = (m + 2) % 4, e = (m + 3) % 4;
-        double dbar = dbars[k];
-        gx[a] = gx[a] + dbar * (y[b] - y[e]);
-        gy[a] = gy[a] + dbar * (x[e] - x[b]);
-        gx[b] = gx[b] + dbar * (y[e] - y[a]);
-        gy[b] = gy[b] - dbar * (x[e] - x[a]);
-        gx[e] = gx[e] - dbar * (y[b] - y[a]);
-        gy[e] = gy[e] + dbar * (x[b] - x[a]);
-    }
-    return cosine;
-}
-
-/* Eq. (20) as a test; returns 0 where the angle does not depend on the corners. */
-static int rectangularity_statistic(double cosine, const double gx[4], const double gy[4],
-                                    double sigma, double *z, double *p) {
-    double g2 = gx[0] * gx[0] + gy[0] * gy[0];
-    for (int i = 1; i < 4; i++) g2 = g2 + gx[i] * gx[i] + gy[i] * gy[i];
-    double sig_w = sigma * sqrt(g2);
-    int ok = sig_w > 0;
-    *z = fabs(cosine) / (ok ? sig_w : 1.0);
-    *p = erfc(*z / sqrt(2.0));
-    return ok;
-}
-
-/* Minimum-norm corrections v making the angle at P1 right: the iterated linearisation of
- * adjustment.adjust_conditions with one condition, v_{k+1} = B_k^T (B_k v_k - g_k) /
- * (B_k B_k^T), with Anderson acceleration of depth 1. Returns 1 when the largest change of
- * v fell below tolerance times the largest coordinate. */
-static int impose_rectangle(const double x[4], const double y[4], double c, double cosine,
-                            double gx[4], double gy[4], double ax[4], double ay[4]) {
-    const int iterations = 12;
-    const double tolerance = 1e-12;
-    double scale = fabs(x[0]);
-    for (int i = 0; i < 4; i++) scale = larger(scale, larger(fabs(x[i]), fabs(y[i])));
-    double v[8] = {0}, full[8], f[8], nxt[8], prev_full[8], prev_f[8];
-    int have_prev = 0;
-    for (int it = 0; it < iterations; it++) {
-        double n2 = gx[0] * gx[0] + gy[0] * gy[0];
-        double bv = gx[0] * v[0] + gy[0] * v[4];
-        for (int i = 1; i < 4; i++) {
-            n2 = n2 + gx[i] * gx[i] + gy[i] * gy[i];
-            bv = bv + gx[i] * v[i] + gy[i] * v[4 + i];
-        }
-        double k = (bv - cosine) / n2;
-        for (int i = 0; i < 4; i++) {
-            full[i] = gx[i] * k;
-            full[4 + i] = gy[i] * k;
-        }
-        double change = 0.0;
-        for (int j = 0; j < 8; j++) {
-            f[j] = full[j] - v[j];
-            change = j ? larger(change, fabs(f[j])) : fabs(f[0]);
-        }
-        if (change <= tolerance * scale) { /* done: the plain step F(v) */
-            for (int i = 0; i < 4; i++) {
-                ax[i] = x[i] + full[i];
-                ay[i] = y[i] + full[4 + i];
-            }
-            return 1;
-        }
-        memcpy(nxt, full, sizeof nxt);
-        if (have_prev) {
-            double dd = 0.0, dfd = 0.0;
-            for (int j = 0; j < 8; j++) {
-                double df = f[j] - prev_f[j];
-                dd = j ? dd + df * df : df * df;
-                dfd = j ? dfd + df * f[j] : df * f[j];
-            }
-            double gamma = dd > 0 ? dfd / dd : 0.0;
-            for (int j = 0; j < 8; j++) nxt[j] = full[j] - gamma * (full[j] - prev_full[j]);
-        }
-        memcpy(prev_full, full, sizeof full);
-        memcpy(prev_f, f, sizeof f);
-        have_prev = 1;
-        memcpy(v, nxt, sizeof v);
-        double xv[4], yv[4];
-        for (int i = 0; i < 4; i++) {
-            xv[i] = x[i] + v[i];
-            yv[i] = y[i] + v[4 + i];
-        }
-        cosine = cos_angle_gradient(xv, yv, c, gx, gy);
-    }
-    return 0;
-}
-
-/* Step 1: distances (eqs. 4, 5), model (eq. 5, |X_1| = 1), ratio (eq. 17), angle at P1
- * (eq. 18, radians). Returns 0 where a ratio C_i is not positive or not finite. */
-static int step1(const double x[4], const double y[4], double c, double dist[4],
-                 double model[12], double *ratio, double *angle) {
-    double D[4], C[4], d[4];
-    triangle_dets(x, y, D);
-    double inv0 = 1.0 / D[0];
-    for (int m = 0; m < 4; m++) C[m] = D[m] * inv0; /* eq. (4) */
-    double inv1 = 1.0 / sqrt(x[0] * x[0] + y[0] * y[0] + c * c);
-    for (int i = 0; i < 4; i++) d[i] = C[i] * sqrt(x[i] * x[i] + y[i] * y[i] + c * c);
-    double invd = 1.0 / d[0];
-    for (int i = 0; i < 4; i++) {
-        dist[i] = d[i] * invd;
-        model[3 * i] = C[i] * x[i] * inv1;
-        model[3 * i + 1] = C[i] * y[i] * inv1;
-        model[3 * i + 2] = -(C[i] * c) * inv1;
-    }
-    double u[3], v[3];
-    for (int k = 0; k < 3; k++) {
-        u[k] = model[3 + k] - model[k];
-        v[k] = model[9 + k] - model[k];
-    }
-    double uu = u[0] * u[0] + u[1] * u[1] + u[2] * u[2];
-    double vv = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
-    *ratio = sqrt(uu / vv);
-    double w0 = u[1] * v[2] - u[2] * v[1], w1 = u[2] * v[0] - u[0] * v[2],
-           w2 = u[0] * v[1] - u[1] * v[0];
-    double cross = sqrt(w0 * w0 + w1 * w1 + w2 * w2);
-    *angle = atan2(cross, u[0] * v[0] + u[1] * v[1] + u[2] * v[2]);
-    return C[1] > 0 && C[2] > 0 && C[3] > 0 && isfinite(C[1] + C[2] + C[3] + *ratio);
 }
 
 static void cross3(const double u[3], const double v[3], double w[3]) {
@@ -307,68 +181,14 @@ static void edge_frame(const double *P, double E[3][3]) {
     memcpy(E[2], e3, sizeof e3);
 }
 
-/* One linear Cayley solution for a given scale from the moment sums S (23: Saa xx yy zz
- * xy xz yz, Sbb likewise, Sab row-major sum a_i b_j, sum |a|^2 and its inverse) of the
- * centred, pre-rotated model a and the centred object points b. With s = b + lam a and
- * d = b - lam a, the least squares of eq. (25) after eliminating w (eq. 26) is
- * (sum |s|^2 I - s s^T) q = 2 lam sum a x b. Writes the Cayley rotation (eq. 24) and
- * returns the new scale sum b.(R a) / sum |a|^2; *ok = 0 where the normal matrix is
- * singular. */
-static double cayley_step(const double S[23], double lam, double R[9], int *ok) {
-    double axx = S[0], ayy = S[1], azz = S[2], axy = S[3], axz = S[4], ayz = S[5];
-    double bxx = S[6], byy = S[7], bzz = S[8], bxy = S[9], bxz = S[10], byz = S[11];
-    const double *ab = S + 12;
-    double aa = S[21], inv_aa = S[22];
-    double l2 = lam * lam;
-    double tr = (bxx + byy + bzz) + 2 * lam * (ab[0] + ab[4] + ab[8]) + l2 * aa;
-    double mxx = tr - (bxx + 2 * lam * ab[0] + l2 * axx);
-    double myy = tr - (byy + 2 * lam * ab[4] + l2 * ayy);
-    double mzz = tr - (bzz + 2 * lam * ab[8] + l2 * azz);
-    double mxy = -(bxy + lam * (ab[1] + ab[3]) + l2 * axy);
-    double mxz = -(bxz + lam * (ab[2] + ab[6]) + l2 * axz);
-    double myz = -(byz + lam * (ab[5] + ab[7]) + l2 * ayz);
-    double rx = 2 * lam * (ab[5] - ab[7]);
-    double ry = 2 * lam * (ab[6] - ab[2]);
-    double rz = 2 * lam * (ab[1] - ab[3]);
-    /* the symmetric 3x3 system by its adjugate */
-    double c00 = myy * mzz - myz * myz;
-    double c01 = mxz * myz - mxy * mzz;
-    double c02 = mxy * myz - mxz * myy;
-    double c11 = mxx * mzz - mxz * mxz;
-    double c12 = mxy * mxz - mxx * myz;
-    double c22 = mxx * myy - mxy * mxy;
-    double det = mxx * c00 + mxy * c01 + mxz * c02;
-    *ok = fabs(det) > 1e-30 * tr * tr * tr;
-    double inv = 1.0 / (*ok ? det : 1.0);
-    double qx = (c00 * rx + c01 * ry + c02 * rz) * inv;
-    double qy = (c01 * rx + c11 * ry + c12 * rz) * inv;
-    double qz = (c02 * rx + c12 * ry + c22 * rz) * inv;
-    /* eq. (24): R = I + 2 (S + S^2) / (1 + q.q), S = skew(q) */
-    double f = 2.0 / (1.0 + (qx * qx + qy * qy + qz * qz));
-    double xx = qx * qx, yy = qy * qy, zz = qz * qz;
-    double xy = qx * qy, xz = qx * qz, yz = qy * qz;
-    R[0] = 1.0 - f * (yy + zz);
-    R[1] = f * (xy - qz);
-    R[2] = f * (xz + qy);
-    R[3] = f * (xy + qz);
-    R[4] = 1.0 - f * (xx + zz);
-    R[5] = f * (yz - qx);
-    R[6] = f * (xz - qy);
-    R[7] = f * (yz + qx);
-    R[8] = 1.0 - f * (xx + yy);
-    double tb = R[0] * ab[0] + R[1] * ab[3] + R[2] * ab[6] + R[3] * ab[1] + R[4] * ab[4] +
-                R[5] * ab[7] + R[6] * ab[2] + R[7] * ab[5] + R[8] * ab[8];
-    return tb * inv_aa;
-}
-
 /* What step 2 needs of the four object points; computed once for a whole batch when all
  * problems share them. */
 typedef struct {
-    int bad;          /* collinear, or no edge frame */
-    double mean[3];   /* of the points */
-    double b[4][3];   /* the centred points */
-    double bb;        /* sum |b|^2 */
-    double E[3][3];   /* edge_frame */
+    int bad;        /* collinear, or no edge frame */
+    double mean[3]; /* of the points */
+    double b[4][3]; /* the centred points */
+    double bb;      /* sum |b|^2 */
+    double E[3][3]; /* edge_frame */
 } ObjectFrame;
 
 static void object_frame(const double obj[12], ObjectFrame *F) {
@@ -379,94 +199,6 @@ static void object_frame(const double obj[12], ObjectFrame *F) {
     for (int i = 1; i < 4; i++) F->bb += dot3(F->b[i], F->b[i]);
     edge_frame(obj, F->E);
     F->bad = collinear(obj) || !isfinite(F->E[0][0] + F->E[1][1] + F->E[2][2]);
-}
-
-/* Step 2 with 4 whole points (cayley_similarity): X = X0 + lam R model. Returns 0 where the
- * points are collinear, the rough rotation is not defined, or the scale did not settle. */
-static int step2(const double model[12], const ObjectFrame *F, double R[9], double X0[3],
-                 double *scale) {
-    if (F->bad || collinear(model)) return 0;
-    const double(*b)[3] = F->b;
-    const double *mo = F->mean;
-    double mm[3], a[4][3];
-    for (int k = 0; k < 3; k++) mm[k] = (model[k] + model[3 + k] + model[6 + k] + model[9 + k]) / 4;
-    for (int i = 0; i < 4; i++)
-        for (int k = 0; k < 3; k++) a[i][k] = model[3 * i + k] - mm[k];
-    double aa = dot3(a[0], a[0]), bb = F->bb;
-    for (int i = 1; i < 4; i++) aa += dot3(a[i], a[i]);
-    double lam = sqrt(bb / aa); /* eq. (22) */
-    /* the pre-rotation from the rough R0 = E_X E_m^T: only its diagonal is needed */
-    double Em[3][3], r[3];
-    const double(*EX)[3] = F->E;
-    edge_frame(model, Em);
-    for (int i = 0; i < 3; i++)
-        r[i] = EX[0][i] * Em[0][i] + EX[1][i] * Em[1][i] + EX[2][i] * Em[2][i];
-    if (!isfinite(r[0] + r[1] + r[2])) return 0;
-    int best = 0;
-    double best_trace = r[0] + r[1] + r[2];
-    for (int k = 1; k < 4; k++) {
-        double t = PRE_ROTATIONS[k][0] * r[0] + PRE_ROTATIONS[k][1] * r[1] +
-                   PRE_ROTATIONS[k][2] * r[2];
-        if (t > best_trace) {
-            best_trace = t;
-            best = k;
-        }
-    }
-    const double *sign = PRE_ROTATIONS[best];
-    double ap[4][3];
-    for (int i = 0; i < 4; i++)
-        for (int k = 0; k < 3; k++) ap[i][k] = a[i][k] * sign[k];
-    /* the moment sums of cayley_step */
-    double S[23];
-    const int jk[6][2] = {{0, 0}, {1, 1}, {2, 2}, {0, 1}, {0, 2}, {1, 2}};
-    for (int t = 0; t < 6; t++) {
-        int j = jk[t][0], k = jk[t][1];
-        S[t] = ap[0][j] * ap[0][k] + ap[1][j] * ap[1][k] + ap[2][j] * ap[2][k] + ap[3][j] * ap[3][k];
-        S[6 + t] = b[0][j] * b[0][k] + b[1][j] * b[1][k] + b[2][j] * b[2][k] + b[3][j] * b[3][k];
-    }
-    for (int j = 0; j < 3; j++)
-        for (int k = 0; k < 3; k++)
-            S[12 + 3 * j + k] = ap[0][j] * b[0][k] + ap[1][j] * b[1][k] + ap[2][j] * b[2][k] +
-                                ap[3][j] * b[3][k];
-    S[21] = S[0] + S[1] + S[2];
-    S[22] = 1.0 / S[21];
-    /* the scale iteration with Aitken's delta-squared extrapolation where three scales
-     * converge monotonically */
-    const int max_iterations = 30;
-    double Rc[9], before = NAN, used = lam;
-    int ok = 0, settled = 0;
-    double next = cayley_step(S, lam, Rc, &ok);
-    for (int it = 0; it < max_iterations; it++) {
-        if (it) {
-            next = cayley_step(S, lam, Rc, &ok);
-            used = lam;
-        }
-        double old = lam, d1 = next - old, d0 = old - before; /* before: NaN at first */
-        /* the ratio d1 / d0 of the last two steps in (0, 0.95), without dividing */
-        int jump = ((d1 > 0 && d0 > 0) || (d1 < 0 && d0 < 0)) && fabs(d1) < 0.95 * fabs(d0);
-        double nxt = next;
-        if (jump) {
-            double extra = next - d1 * d1 / (d1 - d0);
-            if (isfinite(extra) && extra > 0)
-                nxt = extra;
-            else
-                jump = 0;
-        }
-        lam = nxt;
-        before = jump ? NAN : old;
-        if (!(fabs(nxt - old) > 1e-13 * fabs(nxt))) {
-            settled = 1;
-            break;
-        }
-    }
-    if (!(ok && settled)) return 0;
-    /* R = Rc P (P diagonal); X0 = mean X - lam R mean Xm (eq. 26 with w eliminated) */
-    for (int j = 0; j < 3; j++)
-        for (int k = 0; k < 3; k++) R[3 * j + k] = Rc[3 * j + k] * sign[k];
-    for (int j = 0; j < 3; j++)
-        X0[j] = mo[j] - used * (R[3 * j] * mm[0] + R[3 * j + 1] * mm[1] + R[3 * j + 2] * mm[2]);
-    *scale = lam;
-    return 1;
 }
 
 /* rotation.opk_from_matrix in degrees, for a rotation by construction */
@@ -484,6 +216,424 @@ static void opk_degrees(const double R[9], double out[3]) {
     out[2] = kappa * deg;
 }
 
+/* ============================================================ a block of L lanes */
+
+/* cos of the angle at P1 (eqs. 4, 5, 18) and its gradient with respect to x_i, y_i by
+ * reverse-mode differentiation (parallelogram._cos_angle_gradient). */
+STAGE void cos_angle_gradient(const double x[4][L], const double y[4][L],
+                                      const double c[L], double cosine[L], double gx[4][L],
+                                      double gy[4][L]) {
+    for (int j = 0; j < L; j++) {
+        double X0 = x[0][j], X1 = x[1][j], X2 = x[2][j], X3 = x[3][j];
+        double Y0 = y[0][j], Y1 = y[1][j], Y2 = y[2][j], Y3 = y[3][j];
+        /* twice the signed areas D_m of the triangles (P_{m+1}, P_{m+2}, P_{m+3}); with the
+         * common third component -c the determinants of eq. (4) are -c D_m */
+        double D0 = (X2 - X1) * (Y3 - Y1) - (X3 - X1) * (Y2 - Y1);
+        double D1 = (X3 - X2) * (Y0 - Y2) - (X0 - X2) * (Y3 - Y2);
+        double D3 = (X1 - X0) * (Y2 - Y0) - (X2 - X0) * (Y1 - Y0);
+        double C1 = D1 / D0, C3 = D3 / D0, cc = c[j];
+        double ux = C1 * X1 - X0, uy = C1 * Y1 - Y0;
+        double vx = C3 * X3 - X0, vy = C3 * Y3 - Y0;
+        double du = cc * (C1 - 1.0), dv = cc * (C3 - 1.0);
+        double uv = ux * vx + uy * vy + du * dv;
+        double uu = ux * ux + uy * uy + du * du;
+        double vv = vx * vx + vy * vy + dv * dv;
+        double s = 1.0 / sqrt(uu * vv);
+        double cs = uv * s;
+        double g_uu = -cs / (2 * uu), g_vv = -cs / (2 * vv);
+        double ubx = s * vx + 2 * g_uu * ux, uby = s * vy + 2 * g_uu * uy;
+        double vbx = s * ux + 2 * g_vv * vx, vby = s * uy + 2 * g_vv * vy;
+        double dub = s * dv + 2 * g_uu * du;
+        double dvb = s * du + 2 * g_vv * dv;
+        double GX0 = -(ubx + vbx), GX1 = C1 * ubx, GX2 = 0.0, GX3 = C3 * vbx;
+        double GY0 = -(uby + vby), GY1 = C1 * uby, GY2 = 0.0, GY3 = C3 * vby;
+        double Cb1 = ubx * X1 + uby * Y1 + cc * dub;
+        double Cb3 = vbx * X3 + vby * Y3 + cc * dvb;
+        /* the adjoint of D_1 (its corners P3, P4, P1) */
+        double d = Cb1 / D0;
+        GX2 = GX2 + d * (Y3 - Y0);
+        GY2 = GY2 + d * (X0 - X3);
+        GX3 = GX3 + d * (Y0 - Y2);
+        GY3 = GY3 - d * (X0 - X2);
+        GX0 = GX0 - d * (Y3 - Y2);
+        GY0 = GY0 + d * (X3 - X2);
+        /* of D_3 (P1, P2, P3) */
+        d = Cb3 / D0;
+        GX0 = GX0 + d * (Y1 - Y2);
+        GY0 = GY0 + d * (X2 - X1);
+        GX1 = GX1 + d * (Y2 - Y0);
+        GY1 = GY1 - d * (X2 - X0);
+        GX2 = GX2 - d * (Y1 - Y0);
+        GY2 = GY2 + d * (X1 - X0);
+        /* of D_0 (P2, P3, P4) */
+        d = -(Cb1 * C1 + Cb3 * C3) / D0;
+        GX1 = GX1 + d * (Y2 - Y3);
+        GY1 = GY1 + d * (X3 - X2);
+        GX2 = GX2 + d * (Y3 - Y1);
+        GY2 = GY2 - d * (X3 - X1);
+        GX3 = GX3 - d * (Y2 - Y1);
+        GY3 = GY3 + d * (X2 - X1);
+        cosine[j] = cs;
+        gx[0][j] = GX0;
+        gx[1][j] = GX1;
+        gx[2][j] = GX2;
+        gx[3][j] = GX3;
+        gy[0][j] = GY0;
+        gy[1][j] = GY1;
+        gy[2][j] = GY2;
+        gy[3][j] = GY3;
+    }
+}
+
+/* Minimum-norm corrections making the angle at P1 right, in the lanes where `todo`: the
+ * iterated linearisation of adjustment.adjust_conditions with one condition,
+ * v_{k+1} = B_k^T (B_k v_k - g_k) / (B_k B_k^T), with Anderson acceleration of depth 1; a
+ * lane is done when the largest change of v falls below 1e-12 of its largest coordinate.
+ * Adds the corrections to x, y where done; returns done per lane in `done`. cosine, gx, gy
+ * hold the condition and its gradient at the observations and are overwritten. */
+STAGE void impose_rectangle(double x[4][L], double y[4][L], const double c[L],
+                                    const int todo[L], double cosine[L], double gx[4][L],
+                                    double gy[4][L], int done[L]) {
+    const int iterations = 12;
+    const double tolerance = 1e-12;
+    double scale[L], v[8][L], prev_full[8][L], prev_f[8][L];
+    int finished[L]; /* done, or nothing to do */
+    for (int j = 0; j < L; j++) {
+        scale[j] = fabs(x[0][j]);
+        for (int i = 0; i < 4; i++) scale[j] = larger(scale[j], larger(fabs(x[i][j]), fabs(y[i][j])));
+        for (int k = 0; k < 8; k++) v[k][j] = prev_full[k][j] = prev_f[k][j] = 0.0;
+        finished[j] = !todo[j];
+        done[j] = 0;
+    }
+    for (int it = 0; it < iterations; it++) {
+        int left = 0;
+        for (int j = 0; j < L; j++) {
+            double n2 = gx[0][j] * gx[0][j] + gy[0][j] * gy[0][j];
+            double bv = gx[0][j] * v[0][j] + gy[0][j] * v[4][j];
+            for (int i = 1; i < 4; i++) {
+                n2 = n2 + gx[i][j] * gx[i][j] + gy[i][j] * gy[i][j];
+                bv = bv + gx[i][j] * v[i][j] + gy[i][j] * v[4 + i][j];
+            }
+            double k = (bv - cosine[j]) / n2;
+            double full[8], f[8], change = 0.0;
+            for (int i = 0; i < 4; i++) {
+                full[i] = gx[i][j] * k;
+                full[4 + i] = gy[i][j] * k;
+            }
+            for (int q = 0; q < 8; q++) {
+                f[q] = full[q] - v[q][j];
+                change = q ? larger(change, fabs(f[q])) : fabs(f[0]);
+            }
+            int step_done = change <= tolerance * scale[j];
+            double gamma = 0.0;
+            if (it) {
+                double dd = 0.0, dfd = 0.0;
+                for (int q = 0; q < 8; q++) {
+                    double df = f[q] - prev_f[q][j];
+                    dd = q ? dd + df * df : df * df;
+                    dfd = q ? dfd + df * f[q] : df * f[q];
+                }
+                gamma = dd > 0 ? dfd / dd : 0.0;
+            }
+            for (int q = 0; q < 8; q++) {
+                /* done now: the plain step F(v); going on: the accelerated one */
+                double nxt = step_done ? full[q] : full[q] - gamma * (full[q] - prev_full[q][j]);
+                v[q][j] = finished[j] ? v[q][j] : nxt;
+                prev_full[q][j] = full[q];
+                prev_f[q][j] = f[q];
+            }
+            done[j] = done[j] || (!finished[j] && step_done);
+            finished[j] = finished[j] || step_done;
+            left += !finished[j];
+        }
+        if (!left) break;
+        double xv[4][L], yv[4][L];
+        for (int i = 0; i < 4; i++)
+            for (int j = 0; j < L; j++) {
+                xv[i][j] = x[i][j] + v[i][j];
+                yv[i][j] = y[i][j] + v[4 + i][j];
+            }
+        cos_angle_gradient(xv, yv, c, cosine, gx, gy);
+    }
+    for (int i = 0; i < 4; i++)
+        for (int j = 0; j < L; j++) {
+            x[i][j] = done[j] ? x[i][j] + v[i][j] : x[i][j];
+            y[i][j] = done[j] ? y[i][j] + v[4 + i][j] : y[i][j];
+        }
+}
+
+/* Step 1: distances (eqs. 4, 5), model (eq. 5, |X_1| = 1), ratio (eq. 17); the angle at P1
+ * (eq. 18) as the two arguments of its atan2. ok = 0 where a ratio C_i is not positive or
+ * not finite. */
+STAGE void step1(const double x[4][L], const double y[4][L], const double c[L],
+                         double dist[4][L], double model[12][L], double ratio[L],
+                         double sin_part[L], double cos_part[L], int ok[L]) {
+    for (int j = 0; j < L; j++) {
+        double X0 = x[0][j], X1 = x[1][j], X2 = x[2][j], X3 = x[3][j];
+        double Y0 = y[0][j], Y1 = y[1][j], Y2 = y[2][j], Y3 = y[3][j], cc = c[j];
+        double D0 = (X2 - X1) * (Y3 - Y1) - (X3 - X1) * (Y2 - Y1);
+        double D1 = (X3 - X2) * (Y0 - Y2) - (X0 - X2) * (Y3 - Y2);
+        double D2 = (X0 - X3) * (Y1 - Y3) - (X1 - X3) * (Y0 - Y3);
+        double D3 = (X1 - X0) * (Y2 - Y0) - (X2 - X0) * (Y1 - Y0);
+        double inv0 = 1.0 / D0;
+        double C0 = D0 * inv0, C1 = D1 * inv0, C2 = D2 * inv0, C3 = D3 * inv0; /* eq. (4) */
+        double inv1 = 1.0 / sqrt(X0 * X0 + Y0 * Y0 + cc * cc);
+        double d0 = C0 * sqrt(X0 * X0 + Y0 * Y0 + cc * cc);
+        double d1 = C1 * sqrt(X1 * X1 + Y1 * Y1 + cc * cc);
+        double d2 = C2 * sqrt(X2 * X2 + Y2 * Y2 + cc * cc);
+        double d3 = C3 * sqrt(X3 * X3 + Y3 * Y3 + cc * cc);
+        double invd = 1.0 / d0;
+        dist[0][j] = d0 * invd;
+        dist[1][j] = d1 * invd;
+        dist[2][j] = d2 * invd;
+        dist[3][j] = d3 * invd;
+        /* eq. (5): X_i = C_i (x_i, y_i, -c) / |(x_1, y_1, -c)| */
+        double P0x = C0 * X0 * inv1, P0y = C0 * Y0 * inv1, P0z = -(C0 * cc) * inv1;
+        double P1x = C1 * X1 * inv1, P1y = C1 * Y1 * inv1, P1z = -(C1 * cc) * inv1;
+        double P2x = C2 * X2 * inv1, P2y = C2 * Y2 * inv1, P2z = -(C2 * cc) * inv1;
+        double P3x = C3 * X3 * inv1, P3y = C3 * Y3 * inv1, P3z = -(C3 * cc) * inv1;
+        model[0][j] = P0x;
+        model[1][j] = P0y;
+        model[2][j] = P0z;
+        model[3][j] = P1x;
+        model[4][j] = P1y;
+        model[5][j] = P1z;
+        model[6][j] = P2x;
+        model[7][j] = P2y;
+        model[8][j] = P2z;
+        model[9][j] = P3x;
+        model[10][j] = P3y;
+        model[11][j] = P3z;
+        double ux = P1x - P0x, uy = P1y - P0y, uz = P1z - P0z;
+        double vx = P3x - P0x, vy = P3y - P0y, vz = P3z - P0z;
+        double uu = ux * ux + uy * uy + uz * uz;
+        double vv = vx * vx + vy * vy + vz * vz;
+        double r = sqrt(uu / vv); /* eq. (17) */
+        double w0 = uy * vz - uz * vy, w1 = uz * vx - ux * vz, w2 = ux * vy - uy * vx;
+        sin_part[j] = sqrt(w0 * w0 + w1 * w1 + w2 * w2); /* eq. (18) */
+        cos_part[j] = ux * vx + uy * vy + uz * vz;
+        ratio[j] = r;
+        ok[j] = C1 > 0 && C2 > 0 && C3 > 0 && is_finite(C1 + C2 + C3 + r);
+    }
+}
+
+/* The object points of each lane, as step 2 needs them. */
+typedef struct {
+    double mean[3][L], b[4][3][L], bb[L], E[3][3][L];
+} ObjectLanes;
+
+/* Step 2 in three parts (cayley_similarity): the moment sums, the starting scale of
+ * eq. (22) and the pre-rotation; the scale iteration; the rotation and the centre. */
+typedef struct {
+    double S[23][L]; /* Saa (xx yy zz xy xz yz), Sbb likewise, Sab row-major sum a_i b_j,
+                        sum |a|^2 and its inverse, of the centred, pre-rotated model a and
+                        the centred object points b */
+    double mm[3][L];   /* the mean of the model */
+    double sign[3][L]; /* the pre-rotation, a diagonal */
+    double lam[L];     /* the scale */
+    int ok[L];         /* the model is not collinear and the rough rotation defined */
+} Step2Start;
+
+STAGE void step2_start(const double model[restrict 12][L],
+                               const ObjectLanes *restrict F, Step2Start *restrict T) {
+    for (int j = 0; j < L; j++) {
+        double P0x = model[0][j], P0y = model[1][j], P0z = model[2][j];
+        double P1x = model[3][j], P1y = model[4][j], P1z = model[5][j];
+        double P2x = model[6][j], P2y = model[7][j], P2z = model[8][j];
+        double P3x = model[9][j], P3y = model[10][j], P3z = model[11][j];
+        /* model points on one line (parallelogram_orientation._collinear) */
+        double e1x = P1x - P0x, e1y = P1y - P0y, e1z = P1z - P0z;
+        double e2x = P2x - P0x, e2y = P2y - P0y, e2z = P2z - P0z;
+        double e3x = P3x - P0x, e3y = P3y - P0y, e3z = P3z - P0z;
+        double l2 = larger(larger(e1x * e1x + e1y * e1y + e1z * e1z,
+                                  e2x * e2x + e2y * e2y + e2z * e2z),
+                           e3x * e3x + e3y * e3y + e3z * e3z);
+        double c12x = e1y * e2z - e1z * e2y, c12y = e1z * e2x - e1x * e2z,
+               c12z = e1x * e2y - e1y * e2x;
+        double c13x = e1y * e3z - e1z * e3y, c13y = e1z * e3x - e1x * e3z,
+               c13z = e1x * e3y - e1y * e3x;
+        double c23x = e2y * e3z - e2z * e3y, c23y = e2z * e3x - e2x * e3z,
+               c23z = e2x * e3y - e2y * e3x;
+        double a2 = larger(larger(c12x * c12x + c12y * c12y + c12z * c12z,
+                                  c13x * c13x + c13y * c13y + c13z * c13z),
+                           c23x * c23x + c23y * c23y + c23z * c23z);
+        int line = (a2 <= 1e-20 * l2 * l2) | (l2 <= 0);
+        /* centred model a */
+        double mx = (P0x + P1x + P2x + P3x) / 4, my = (P0y + P1y + P2y + P3y) / 4,
+               mz = (P0z + P1z + P2z + P3z) / 4;
+        double a0x = P0x - mx, a0y = P0y - my, a0z = P0z - mz;
+        double a1x = P1x - mx, a1y = P1y - my, a1z = P1z - mz;
+        double a2x = P2x - mx, a2y = P2y - my, a2z = P2z - mz;
+        double a3x = P3x - mx, a3y = P3y - my, a3z = P3z - mz;
+        double aa = a0x * a0x + a0y * a0y + a0z * a0z;
+        aa += a1x * a1x + a1y * a1y + a1z * a1z;
+        aa += a2x * a2x + a2y * a2y + a2z * a2z;
+        aa += a3x * a3x + a3y * a3y + a3z * a3z;
+        T->lam[j] = sqrt(F->bb[j] / aa); /* eq. (22) */
+        /* the pre-rotation from the rough R0 = E_X E_m^T (edge frames e1, e2, e3 of the
+         * first three points): only its diagonal is needed */
+        double i1 = 1.0 / sqrt(e1x * e1x + e1y * e1y + e1z * e1z);
+        double i3 = 1.0 / sqrt(c12x * c12x + c12y * c12y + c12z * c12z);
+        double u1x = e1x * i1, u1y = e1y * i1, u1z = e1z * i1;
+        double u3x = c12x * i3, u3y = c12y * i3, u3z = c12z * i3;
+        double u2x = u3y * u1z - u3z * u1y, u2y = u3z * u1x - u3x * u1z,
+               u2z = u3x * u1y - u3y * u1x;
+        double rx = F->E[0][0][j] * u1x + F->E[1][0][j] * u2x + F->E[2][0][j] * u3x;
+        double ry = F->E[0][1][j] * u1y + F->E[1][1][j] * u2y + F->E[2][1][j] * u3y;
+        double rz = F->E[0][2][j] * u1z + F->E[1][2][j] * u2z + F->E[2][2][j] * u3z;
+        /* the trace of P R0 for P = I and the three rotations by 180 degrees about x, y, z
+         * (diag(1, -1, -1), diag(-1, 1, -1), diag(-1, -1, 1)): the largest wins */
+        double best = rx + ry + rz, sx = 1.0, sy = 1.0, sz = 1.0;
+        double t = rx - ry - rz;
+        int better = t > best;
+        best = better ? t : best;
+        sx = better ? 1.0 : sx, sy = better ? -1.0 : sy, sz = better ? -1.0 : sz;
+        t = -rx + ry - rz;
+        better = t > best;
+        best = better ? t : best;
+        sx = better ? -1.0 : sx, sy = better ? 1.0 : sy, sz = better ? -1.0 : sz;
+        t = -rx - ry + rz;
+        better = t > best;
+        sx = better ? -1.0 : sx, sy = better ? -1.0 : sy, sz = better ? 1.0 : sz;
+        T->ok[j] = (!line) & is_finite(rx + ry + rz);
+        /* the moment sums of the pre-rotated a and the centred object points b */
+        a0x *= sx, a1x *= sx, a2x *= sx, a3x *= sx;
+        a0y *= sy, a1y *= sy, a2y *= sy, a3y *= sy;
+        a0z *= sz, a1z *= sz, a2z *= sz, a3z *= sz;
+        double b0x = F->b[0][0][j], b0y = F->b[0][1][j], b0z = F->b[0][2][j];
+        double b1x = F->b[1][0][j], b1y = F->b[1][1][j], b1z = F->b[1][2][j];
+        double b2x = F->b[2][0][j], b2y = F->b[2][1][j], b2z = F->b[2][2][j];
+        double b3x = F->b[3][0][j], b3y = F->b[3][1][j], b3z = F->b[3][2][j];
+        T->S[0][j] = a0x * a0x + a1x * a1x + a2x * a2x + a3x * a3x;
+        T->S[1][j] = a0y * a0y + a1y * a1y + a2y * a2y + a3y * a3y;
+        T->S[2][j] = a0z * a0z + a1z * a1z + a2z * a2z + a3z * a3z;
+        T->S[3][j] = a0x * a0y + a1x * a1y + a2x * a2y + a3x * a3y;
+        T->S[4][j] = a0x * a0z + a1x * a1z + a2x * a2z + a3x * a3z;
+        T->S[5][j] = a0y * a0z + a1y * a1z + a2y * a2z + a3y * a3z;
+        T->S[6][j] = b0x * b0x + b1x * b1x + b2x * b2x + b3x * b3x;
+        T->S[7][j] = b0y * b0y + b1y * b1y + b2y * b2y + b3y * b3y;
+        T->S[8][j] = b0z * b0z + b1z * b1z + b2z * b2z + b3z * b3z;
+        T->S[9][j] = b0x * b0y + b1x * b1y + b2x * b2y + b3x * b3y;
+        T->S[10][j] = b0x * b0z + b1x * b1z + b2x * b2z + b3x * b3z;
+        T->S[11][j] = b0y * b0z + b1y * b1z + b2y * b2z + b3y * b3z;
+        T->S[12][j] = a0x * b0x + a1x * b1x + a2x * b2x + a3x * b3x;
+        T->S[13][j] = a0x * b0y + a1x * b1y + a2x * b2y + a3x * b3y;
+        T->S[14][j] = a0x * b0z + a1x * b1z + a2x * b2z + a3x * b3z;
+        T->S[15][j] = a0y * b0x + a1y * b1x + a2y * b2x + a3y * b3x;
+        T->S[16][j] = a0y * b0y + a1y * b1y + a2y * b2y + a3y * b3y;
+        T->S[17][j] = a0y * b0z + a1y * b1z + a2y * b2z + a3y * b3z;
+        T->S[18][j] = a0z * b0x + a1z * b1x + a2z * b2x + a3z * b3x;
+        T->S[19][j] = a0z * b0y + a1z * b1y + a2z * b2y + a3z * b3y;
+        T->S[20][j] = a0z * b0z + a1z * b1z + a2z * b2z + a3z * b3z;
+        T->S[21][j] = T->S[0][j] + T->S[1][j] + T->S[2][j];
+        T->S[22][j] = 1.0 / T->S[21][j];
+        T->mm[0][j] = mx;
+        T->mm[1][j] = my;
+        T->mm[2][j] = mz;
+        T->sign[0][j] = sx;
+        T->sign[1][j] = sy;
+        T->sign[2][j] = sz;
+    }
+}
+
+/* One linear Cayley solution per lane at the scales lam: with s = b + lam a and
+ * d = b - lam a, the least squares of eq. (25) after eliminating w (eq. 26) is
+ * (sum |s|^2 I - s s^T) q = 2 lam sum a x b, solved by its adjugate; R by eq. (24); the new
+ * scale sum b.(R a) / sum |a|^2. ok = 0 where the normal matrix is singular. */
+STAGE void cayley_step(const double S[23][L], const double lam[L], double R[9][L],
+                               double next[L], int ok[L]) {
+    for (int j = 0; j < L; j++) {
+        double axx = S[0][j], ayy = S[1][j], azz = S[2][j], axy = S[3][j], axz = S[4][j],
+               ayz = S[5][j];
+        double bxx = S[6][j], byy = S[7][j], bzz = S[8][j], bxy = S[9][j], bxz = S[10][j],
+               byz = S[11][j];
+        double ab0 = S[12][j], ab1 = S[13][j], ab2 = S[14][j], ab3 = S[15][j], ab4 = S[16][j],
+               ab5 = S[17][j], ab6 = S[18][j], ab7 = S[19][j], ab8 = S[20][j];
+        double aa = S[21][j], inv_aa = S[22][j], l = lam[j], l2 = l * l;
+        double tr = (bxx + byy + bzz) + 2 * l * (ab0 + ab4 + ab8) + l2 * aa;
+        double mxx = tr - (bxx + 2 * l * ab0 + l2 * axx);
+        double myy = tr - (byy + 2 * l * ab4 + l2 * ayy);
+        double mzz = tr - (bzz + 2 * l * ab8 + l2 * azz);
+        double mxy = -(bxy + l * (ab1 + ab3) + l2 * axy);
+        double mxz = -(bxz + l * (ab2 + ab6) + l2 * axz);
+        double myz = -(byz + l * (ab5 + ab7) + l2 * ayz);
+        double rx = 2 * l * (ab5 - ab7);
+        double ry = 2 * l * (ab6 - ab2);
+        double rz = 2 * l * (ab1 - ab3);
+        double c00 = myy * mzz - myz * myz;
+        double c01 = mxz * myz - mxy * mzz;
+        double c02 = mxy * myz - mxz * myy;
+        double c11 = mxx * mzz - mxz * mxz;
+        double c12 = mxy * mxz - mxx * myz;
+        double c22 = mxx * myy - mxy * mxy;
+        double det = mxx * c00 + mxy * c01 + mxz * c02;
+        int regular = fabs(det) > 1e-30 * tr * tr * tr;
+        double inv = 1.0 / (regular ? det : 1.0);
+        double qx = (c00 * rx + c01 * ry + c02 * rz) * inv;
+        double qy = (c01 * rx + c11 * ry + c12 * rz) * inv;
+        double qz = (c02 * rx + c12 * ry + c22 * rz) * inv;
+        /* eq. (24): R = I + 2 (S + S^2) / (1 + q.q), S = skew(q) */
+        double f = 2.0 / (1.0 + (qx * qx + qy * qy + qz * qz));
+        double xx = qx * qx, yy = qy * qy, zz = qz * qz;
+        double xy = qx * qy, xz = qx * qz, yz = qy * qz;
+        double r0 = 1.0 - f * (yy + zz), r1 = f * (xy - qz), r2 = f * (xz + qy);
+        double r3 = f * (xy + qz), r4 = 1.0 - f * (xx + zz), r5 = f * (yz - qx);
+        double r6 = f * (xz - qy), r7 = f * (yz + qx), r8 = 1.0 - f * (xx + yy);
+        double tb = r0 * ab0 + r1 * ab3 + r2 * ab6 + r3 * ab1 + r4 * ab4 + r5 * ab7 + r6 * ab2 +
+                    r7 * ab5 + r8 * ab8;
+        R[0][j] = r0;
+        R[1][j] = r1;
+        R[2][j] = r2;
+        R[3][j] = r3;
+        R[4][j] = r4;
+        R[5][j] = r5;
+        R[6][j] = r6;
+        R[7][j] = r7;
+        R[8][j] = r8;
+        next[j] = tb * inv_aa;
+        ok[j] = regular;
+    }
+}
+
+/* The scale iteration of cayley_similarity in the lanes where `todo`, in lock step:
+ * repeated Cayley solutions with Aitken's delta-squared extrapolation where three scales
+ * converge monotonically, until the scale moves by less than 1e-13 (at most 30 steps).
+ * Writes the last solution Rc, the scale it used, the final scale and settled per lane. */
+STAGE void scale_iteration(const Step2Start *T, const int todo[L], double Rc[9][L],
+                                   double used[L], double lam[L], int good[L]) {
+    const int max_iterations = 30;
+    double before[L], next[L], R[9][L];
+    int settled[L], ok[L], regular[L];
+    for (int j = 0; j < L; j++) {
+        lam[j] = used[j] = T->lam[j];
+        before[j] = NAN;
+        settled[j] = !todo[j];
+        ok[j] = 0;
+    }
+    for (int it = 0; it < max_iterations; it++) {
+        cayley_step(T->S, lam, R, next, regular);
+        int moving = 0;
+        for (int j = 0; j < L; j++) {
+            double old = lam[j], d1 = next[j] - old, d0 = old - before[j];
+            /* the ratio d1 / d0 of the last two steps in (0, 0.95), without dividing */
+            int jump = ((d1 > 0 && d0 > 0) || (d1 < 0 && d0 < 0)) && fabs(d1) < 0.95 * fabs(d0);
+            double extra = next[j] - d1 * d1 / (jump ? d1 - d0 : 1.0);
+            jump = jump && is_finite(extra) && extra > 0;
+            double nxt = jump ? extra : next[j];
+            int keep = settled[j];
+            for (int k = 0; k < 9; k++) Rc[k][j] = keep ? Rc[k][j] : R[k][j];
+            ok[j] = keep ? ok[j] : regular[j];
+            used[j] = keep ? used[j] : old;
+            lam[j] = keep ? old : nxt;
+            before[j] = keep ? before[j] : (jump ? NAN : old);
+            settled[j] = keep || !(fabs(nxt - old) > 1e-13 * fabs(nxt));
+            moving += !settled[j];
+        }
+        if (!moving) break;
+    }
+    for (int j = 0; j < L; j++) good[j] = todo[j] && ok[j] && settled[j];
+}
+
 typedef struct {
     Py_ssize_t n;
     const double *xy, *c, *sigma, *obj;
@@ -496,65 +646,185 @@ typedef struct {
     ObjectFrame shared; /* of obj, when obj_stride is 0 */
 } Batch;
 
-static int solve_one(const Batch *B, Py_ssize_t i) {
-    double *o = B->out + i * N_OUT;
-    for (int k = 0; k < N_OUT; k++) o[k] = NAN;
-    o[OUT_ACCEPTED] = 0.0;
-    o[OUT_IMPOSED] = 0.0;
-    double x[4], y[4];
-    int finite = 1;
-    for (int k = 0; k < 4; k++) {
-        x[k] = B->xy[8 * i + 2 * k];
-        y[k] = B->xy[8 * i + 2 * k + 1];
-        finite = finite && isfinite(x[k]) && isfinite(y[k]);
+/* A problem that every stage accepts, for the lanes past the end of the batch and those
+ * refused early, so that no lane computes with NaN or inf. */
+static const double FILLER_X[4] = {-1.0, 1.0, 1.0, -1.0}, FILLER_Y[4] = {-1.0, -1.0, 1.0, 1.0};
+
+/* Problems first..first+m-1 (m <= L). */
+VECTOR_CLONES
+static void solve_block(const Batch *B, Py_ssize_t first, int m) {
+    double x[4][L], y[4][L], c[L], sigma[L];
+    int code[L], live[L]; /* live: the stages so far accepted the lane */
+    /* 1. finite corners, a convex quadrilateral; one problem at a time */
+    for (int j = 0; j < L; j++) {
+        code[j] = CODE_OK;
+        if (j < m) {
+            const double *p = B->xy + 8 * (first + j);
+            double X[4], Y[4];
+            int fin = 1;
+            for (int k = 0; k < 4; k++) {
+                X[k] = p[2 * k];
+                Y[k] = p[2 * k + 1];
+                fin = fin && isfinite(X[k]) && isfinite(Y[k]);
+            }
+            code[j] = !fin ? CODE_NOT_FINITE
+                           : quadrilateral_code(X, Y, B->collinear_tolerance);
+            for (int k = 0; k < 4; k++) {
+                x[k][j] = code[j] == CODE_OK ? X[k] : FILLER_X[k];
+                y[k][j] = code[j] == CODE_OK ? Y[k] : FILLER_Y[k];
+            }
+            c[j] = code[j] == CODE_OK ? B->c[first + j] : 1.0;
+            sigma[j] = code[j] == CODE_OK ? B->sigma[first + j] : 1.0;
+        } else {
+            for (int k = 0; k < 4; k++) {
+                x[k][j] = FILLER_X[k];
+                y[k][j] = FILLER_Y[k];
+            }
+            c[j] = sigma[j] = 1.0;
+        }
+        live[j] = code[j] == CODE_OK && !B->validate_only && j < m;
     }
-    if (B->adjusted)
-        for (int k = 0; k < 8; k++) B->adjusted[8 * i + k] = NAN;
-    if (!finite) return CODE_NOT_FINITE;
-    if (quadrilateral_code(x, y, B->collinear_tolerance)) return CODE_QUADRILATERAL;
-    if (B->validate_only) return CODE_OK;
-    double c = B->c[i], *xu = x, *yu = y, ax[4], ay[4];
+    if (B->validate_only) {
+        for (int j = 0; j < m; j++) {
+            double *o = B->out + (first + j) * N_OUT;
+            for (int k = 0; k < N_OUT; k++) o[k] = NAN;
+            o[OUT_ACCEPTED] = o[OUT_IMPOSED] = 0.0;
+            if (B->adjusted)
+                for (int k = 0; k < 8; k++) B->adjusted[8 * (first + j) + k] = NAN;
+            B->codes[first + j] = (signed char)code[j];
+        }
+        return;
+    }
+    /* 2. the test of eq. (20); 3. the right angle imposed where it passes */
+    double z[L], p[L], cosine[L], gx[4][L], gy[4][L];
+    int tested[L], accepted[L], imposed[L];
+    for (int j = 0; j < L; j++) tested[j] = accepted[j] = imposed[j] = 0;
     if (B->test) {
-        double gx[4], gy[4], z, p;
-        double cosine = cos_angle_gradient(x, y, c, gx, gy);
-        if (!rectangularity_statistic(cosine, gx, gy, B->sigma[i], &z, &p)) return CODE_FLAT_ANGLE;
-        o[OUT_STATISTIC] = z;
-        o[OUT_P_VALUE] = p;
-        o[OUT_ACCEPTED] = p >= B->alpha;
-        if (B->impose && p >= B->alpha) {
-            if (!impose_rectangle(x, y, c, cosine, gx, gy, ax, ay)) return CODE_IMPOSE;
-            o[OUT_IMPOSED] = 1.0;
-            xu = ax;
-            yu = ay;
+        cos_angle_gradient(x, y, c, cosine, gx, gy);
+        for (int j = 0; j < L; j++) {
+            double g2 = gx[0][j] * gx[0][j] + gy[0][j] * gy[0][j];
+            for (int i = 1; i < 4; i++) g2 = g2 + gx[i][j] * gx[i][j] + gy[i][j] * gy[i][j];
+            double sig_w = sigma[j] * sqrt(g2);
+            int flat = !(sig_w > 0);
+            z[j] = fabs(cosine[j]) / (flat ? 1.0 : sig_w);
+            code[j] = live[j] && flat ? CODE_FLAT_ANGLE : code[j];
+            live[j] = live[j] && !flat;
+            tested[j] = live[j];
+        }
+        for (int j = 0; j < L; j++) {
+            p[j] = erfc(z[j] / sqrt(2.0));
+            accepted[j] = tested[j] && p[j] >= B->alpha;
+        }
+        if (B->impose) {
+            int done[L], any = 0;
+            for (int j = 0; j < L; j++) any |= accepted[j];
+            if (any) {
+                impose_rectangle(x, y, c, accepted, cosine, gx, gy, done);
+                for (int j = 0; j < L; j++) {
+                    imposed[j] = accepted[j] && done[j];
+                    code[j] = accepted[j] && !done[j] ? CODE_IMPOSE : code[j];
+                    live[j] = live[j] && (!accepted[j] || done[j]);
+                }
+            }
         }
     }
-    if (B->adjusted)
-        for (int k = 0; k < 4; k++) {
-            B->adjusted[8 * i + 2 * k] = xu[k];
-            B->adjusted[8 * i + 2 * k + 1] = yu[k];
+    /* 4. step 1 */
+    double dist[4][L], model[12][L], ratio[L], sin_part[L], cos_part[L], angle[L];
+    int fine1[L], stepped1[L], reached1[L];
+    for (int j = 0; j < L; j++) reached1[j] = live[j];
+    step1(x, y, c, dist, model, ratio, sin_part, cos_part, fine1);
+    for (int j = 0; j < L; j++) {
+        stepped1[j] = live[j] && fine1[j];
+        code[j] = live[j] && !fine1[j] ? CODE_STEP1 : code[j];
+        angle[j] = atan2(sin_part[j], cos_part[j]) * (180.0 / M_PI);
+    }
+    /* 5. step 2 where all four object points are known */
+    int todo2[L], good2[L];
+    double Rc[9][L], used[L], lam[L];
+    int any2 = 0;
+    for (int j = 0; j < L; j++) todo2[j] = good2[j] = 0;
+    if (B->has_obj) {
+        ObjectLanes F;
+        for (int j = 0; j < L; j++) {
+            const ObjectFrame *frame = &B->shared;
+            ObjectFrame own;
+            int known = 1;
+            if (stepped1[j] && B->obj_stride) {
+                const double *obj = B->obj + 12 * (first + j);
+                for (int k = 0; k < 12; k++) known = known && isfinite(obj[k]);
+                if (known) {
+                    object_frame(obj, &own);
+                    frame = &own;
+                }
+            } else if (!B->obj_stride) {
+                for (int k = 0; k < 12; k++) known = known && isfinite(B->obj[k]);
+            }
+            /* partly known points: the general step 2 */
+            todo2[j] = stepped1[j] && known;
+            if (todo2[j] && frame->bad) {
+                code[j] = CODE_STEP2;
+                todo2[j] = 0;
+            }
+            if (!todo2[j]) frame = &B->shared; /* any finite values: the lane is not used */
+            for (int k = 0; k < 3; k++) F.mean[k][j] = frame->mean[k];
+            for (int i = 0; i < 4; i++)
+                for (int k = 0; k < 3; k++) F.b[i][k][j] = frame->b[i][k];
+            F.bb[j] = frame->bb;
+            for (int i = 0; i < 3; i++)
+                for (int k = 0; k < 3; k++) F.E[i][k][j] = frame->E[i][k];
+            any2 |= todo2[j];
         }
-    double angle;
-    if (!step1(xu, yu, c, o + OUT_DISTANCES, o + OUT_MODEL, o + OUT_RATIO, &angle)) {
-        for (int k = OUT_DISTANCES; k <= OUT_RATIO; k++) o[k] = NAN;
-        return CODE_STEP1;
+        if (any2) {
+            Step2Start T;
+            step2_start(model, &F, &T);
+            for (int j = 0; j < L; j++) {
+                code[j] = todo2[j] && !T.ok[j] ? CODE_STEP2 : code[j];
+                todo2[j] = todo2[j] && T.ok[j];
+            }
+            scale_iteration(&T, todo2, Rc, used, lam, good2);
+            double X0[3][L];
+            for (int j = 0; j < L; j++) {
+                code[j] = todo2[j] && !good2[j] ? CODE_STEP2 : code[j];
+                /* R = Rc P (P the pre-rotation); X0 = mean X - lam R mean Xm (eq. 26 with w
+                 * eliminated) */
+                for (int k = 0; k < 9; k++) Rc[k][j] = Rc[k][j] * T.sign[k % 3][j];
+                for (int k = 0; k < 3; k++)
+                    X0[k][j] = F.mean[k][j] - used[j] * (Rc[3 * k][j] * T.mm[0][j] +
+                                                         Rc[3 * k + 1][j] * T.mm[1][j] +
+                                                         Rc[3 * k + 2][j] * T.mm[2][j]);
+            }
+            for (int j = 0; j < m; j++) {
+                if (!good2[j]) continue;
+                double *o = B->out + (first + j) * N_OUT;
+                for (int k = 0; k < 9; k++) o[OUT_ROTATION + k] = Rc[k][j];
+                for (int k = 0; k < 3; k++) o[OUT_CENTRE + k] = X0[k][j];
+                o[OUT_SCALE] = lam[j];
+                opk_degrees(o + OUT_ROTATION, o + OUT_OPK_DEG);
+            }
+        }
     }
-    o[OUT_ANGLE_DEG] = angle * (180.0 / M_PI);
-    if (!B->has_obj) return CODE_OK;
-    const double *obj = B->obj + B->obj_stride * i;
-    for (int k = 0; k < 12; k++)
-        if (!isfinite(obj[k])) return CODE_OK; /* partly known points: the general step 2 */
-    ObjectFrame own;
-    const ObjectFrame *F = &B->shared;
-    if (B->obj_stride) {
-        object_frame(obj, &own);
-        F = &own;
+    /* the outputs of the stages each problem passed; NaN for the others */
+    for (int j = 0; j < m; j++) {
+        double *o = B->out + (first + j) * N_OUT;
+        o[OUT_STATISTIC] = tested[j] ? z[j] : NAN;
+        o[OUT_P_VALUE] = tested[j] ? p[j] : NAN;
+        o[OUT_ACCEPTED] = accepted[j];
+        o[OUT_IMPOSED] = imposed[j];
+        for (int k = 0; k < 4; k++) o[OUT_DISTANCES + k] = stepped1[j] ? dist[k][j] : NAN;
+        for (int k = 0; k < 12; k++) o[OUT_MODEL + k] = stepped1[j] ? model[k][j] : NAN;
+        o[OUT_RATIO] = stepped1[j] ? ratio[j] : NAN;
+        o[OUT_ANGLE_DEG] = stepped1[j] ? angle[j] : NAN;
+        if (!good2[j])
+            for (int k = OUT_ROTATION; k < N_OUT; k++) o[k] = NAN;
+        if (B->adjusted) {
+            double *a = B->adjusted + 8 * (first + j);
+            for (int k = 0; k < 4; k++) {
+                a[2 * k] = reached1[j] ? x[k][j] : NAN;
+                a[2 * k + 1] = reached1[j] ? y[k][j] : NAN;
+            }
+        }
+        B->codes[first + j] = (signed char)code[j];
     }
-    if (!step2(o + OUT_MODEL, F, o + OUT_ROTATION, o + OUT_CENTRE, o + OUT_SCALE)) {
-        for (int k = OUT_ROTATION; k < OUT_OPK_DEG; k++) o[k] = NAN;
-        return CODE_STEP2;
-    }
-    opk_degrees(o + OUT_ROTATION, o + OUT_OPK_DEG);
-    return CODE_OK;
 }
 
 /* A C-contiguous buffer of `count` items of the struct format `format` ("d" float64, "b"
@@ -629,7 +899,7 @@ static PyObject *solve(PyObject *Py_UNUSED(self), PyObject *args) {
     };
     Py_BEGIN_ALLOW_THREADS;
     if (has_obj && obj_stride == 0) object_frame(B.obj, &B.shared);
-    for (Py_ssize_t i = 0; i < n; i++) B.codes[i] = (signed char)solve_one(&B, i);
+    for (Py_ssize_t i = 0; i < n; i += L) solve_block(&B, i, n - i < L ? (int)(n - i) : L);
     Py_END_ALLOW_THREADS;
     result = Py_None;
     Py_INCREF(result);
