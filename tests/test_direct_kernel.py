@@ -267,3 +267,59 @@ def test_near_perpendicular_views_get_a_status_per_row_without_bisection(monkeyp
             focal_length_from_rectangle(xy[i])
         assert str(exc.value) == res.message[i]
     np.testing.assert_allclose(res.focal_length[~bad], c[~bad], rtol=1e-12)
+
+
+def _baseline_module(tmp_path):
+    """core/_direct.c built again without the AVX2 clone (the instruction set every x86-64
+    processor has), with the compiler and flags Python was built with."""
+    import importlib.util
+    import subprocess
+    import sysconfig
+    from pathlib import Path
+
+    source = Path(_direct.__file__).with_name("_direct.c")
+    target = tmp_path / ("_direct" + sysconfig.get_config_var("EXT_SUFFIX"))
+    cc = sysconfig.get_config_var("CC").split()
+    flags = ["-shared", "-fPIC", "-O3", "-std=gnu11", "-fno-math-errno", "-fno-trapping-math"]
+    include = "-I" + sysconfig.get_paths()["include"]
+    subprocess.run(
+        [*cc, *flags, "-DPHOTOGEOM_NO_CLONES", include, str(source), "-o", str(target), "-lm"],
+        check=True,
+        capture_output=True,
+    )
+    spec = importlib.util.spec_from_file_location("_direct", target)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_baseline_build_gives_the_same_numbers_bit_for_bit(tmp_path):
+    """Whatever clone the loader picked here (AVX2 on most machines), the baseline build
+    gives the very same bits: no FMA, no reassociation, only the lanes differ."""
+    baseline = _baseline_module(tmp_path)
+    rng = np.random.default_rng(15)
+    for rectangle, shared in ((True, False), (False, True)):
+        case = random_cases(rng, 203, rectangle=rectangle)  # not a multiple of the block
+        xy = case.photo_points + rng.normal(0.0, 0.3, case.photo_points.shape)
+        xy[5, 0, 0] = np.nan
+        xy[7, 2] = xy[7, 0]
+        n = len(xy)
+        obj = case.object_points[0].reshape(12) if shared else case.object_points.reshape(n, 12)
+        results = []
+        for module in (_direct, baseline):
+            out, codes, adjusted = (
+                np.empty((n, module.N_OUT)),
+                np.empty(n, np.int8),
+                np.empty((n, 8)),
+            )
+            module.solve(
+                np.ascontiguousarray(xy.reshape(n, 8)), np.ascontiguousarray(case.focal_length),
+                np.full(n, 0.3), np.ascontiguousarray(obj), 0 if shared else 12, False, True,
+                rectangle, 0.05, COLLINEAR_TOLERANCE, out, codes, adjusted,
+            )  # fmt: skip
+            results.append((out, codes, adjusted))
+        (o1, c1, a1), (o2, c2, a2) = results
+        np.testing.assert_array_equal(c1, c2)
+        np.testing.assert_array_equal(o1, o2)  # NaN where NaN, and every other bit equal
+        np.testing.assert_array_equal(a1, a2)
+        assert np.count_nonzero(c1 == _direct.CODE_OK) > 190

@@ -40,8 +40,10 @@
 #define L 8
 
 /* On x86-64, gcc compiles the block solver twice, for AVX2 and for the baseline, and the
- * loader picks the one the processor runs. No FMA: the roundings are the same either way. */
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+ * loader picks the one the processor runs. No FMA: the roundings are the same either way
+ * (tests/test_direct_kernel.py builds the baseline alone with PHOTOGEOM_NO_CLONES and
+ * compares). */
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(PHOTOGEOM_NO_CLONES)
 #define VECTOR_CLONES __attribute__((target_clones("avx2", "default")))
 #else
 #define VECTOR_CLONES
@@ -300,7 +302,8 @@ STAGE void impose_rectangle(double x[4][L], double y[4][L], const double c[L],
     int finished[L]; /* done, or nothing to do */
     for (int j = 0; j < L; j++) {
         scale[j] = fabs(x[0][j]);
-        for (int i = 0; i < 4; i++) scale[j] = larger(scale[j], larger(fabs(x[i][j]), fabs(y[i][j])));
+        for (int i = 0; i < 4; i++)
+            scale[j] = larger(scale[j], larger(fabs(x[i][j]), fabs(y[i][j])));
         for (int k = 0; k < 8; k++) v[k][j] = prev_full[k][j] = prev_f[k][j] = 0.0;
         finished[j] = !todo[j];
         done[j] = 0;
