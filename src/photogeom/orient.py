@@ -480,7 +480,7 @@ def orient_parallelogram(
         obj = as_array(object_points, "object_points", (4, 3), finite=False)
         if np.isinf(obj).any():
             raise InputError("object_points: contains inf (use null/NaN for unknown ones)")
-        obj_complete = ~np.isnan(obj).any(axis=(-2, -1))
+        obj_complete = np.asarray(~np.isnan(obj).any(axis=(-2, -1)))
         obj_kernel = obj.reshape(12) if obj.ndim == 2 else obj  # one set for the whole batch
     if (
         not lead
