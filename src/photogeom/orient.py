@@ -475,12 +475,13 @@ def orient_parallelogram(
     sig_in = _positive(sigma, "sigma")
     obj = None
     obj_kernel: FloatArray | None = None  # the kernel's object points: (12,) or (n, 4, 3)
-    obj_complete: NDArray[np.bool_] | None = None
+    obj_complete: Any = None  # bool, or (n,) bools
     if object_points is not None:
         obj = as_array(object_points, "object_points", (4, 3), finite=False)
-        if np.isinf(obj).any():
+        finite = np.isfinite(obj)
+        if not finite.all() and np.isinf(obj).any():
             raise InputError("object_points: contains inf (use null/NaN for unknown ones)")
-        obj_complete = np.asarray(~np.isnan(obj).any(axis=(-2, -1)))
+        obj_complete = finite.all(axis=(-2, -1))
         obj_kernel = obj.reshape(12) if obj.ndim == 2 else obj  # one set for the whole batch
     if (
         not lead
@@ -776,7 +777,7 @@ def _orient_one(
     row = out[0]
 
     def one(k: int) -> FloatArray:
-        return row[k : k + 1].reshape(())
+        return row[k, ...]  # a 0-d view, as the batch path gives for one problem
 
     warn = np.empty((), dtype=object)
     warn[()] = ()
