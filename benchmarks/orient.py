@@ -4,7 +4,9 @@ focal length of rectangles, and the rectangularity test.
 
 The scene: a 4 m x 3 m rectangle seen from about 10 m by a camera with c = 1000 px, tilted
 by 0.15 to 0.6 rad in omega and phi, any kappa; 0.5 px noise where noise is asked for.
-photogeom is ``photogeom.orient_parallelogram`` when it exists; else van den Heuvel's
+photogeom is ``photogeom.orient_parallelogram`` (its direct solution is the compiled kernel
+photogeom.core._direct, a batch of 40,000 or more split across the CPU cores; OpenCV's loop
+runs on one) when it exists; else van den Heuvel's
 direct solution (eq. 4 as a linear system, eq. 5, eq. 19, a 3-D similarity for step 2)
 followed by :func:`photogeom.core.refinement.refine_parallelogram`. The bounds are
 computed here, independently of photogeom: ``sigma^2 (J^T J)^-1`` with J by central
@@ -13,6 +15,7 @@ differences of the collinearity equations.
 
 from __future__ import annotations
 
+import os
 import time
 from collections.abc import Callable
 from typing import Any
@@ -259,7 +262,11 @@ def line(what: str, value: str, goal: str, ok: bool | None) -> None:
 def main() -> None:
     rng = np.random.default_rng(20261212)
     who = "orient_parallelogram" if _orient is not None else "direct + refine_parallelogram"
-    print(f"photogeom = {who}; peer = OpenCV {cv2.__version__} solvePnP(SOLVEPNP_IPPE)")
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    print(
+        f"photogeom = {who} (batches on {cores} cores); "
+        f"peer = OpenCV {cv2.__version__} solvePnP(SOLVEPNP_IPPE), one call at a time"
+    )
 
     # 1. single-problem latency. The comparable call: known focal length and object
     # coordinates, direct solution (refine=False), no shape constraint; IPPE is direct too.
