@@ -116,7 +116,8 @@ def test_payload_matches_dict_within_rounding():
 def test_payload_nan_gaps_become_null(rows):
     pts = np.array([(math.nan, math.nan) if r is None else r for r in rows], dtype=float)
     drawing = Drawing("t", (Panel("p", "p", "plot", (Polyline(pts),)),))
-    trace = orjson.loads(frame_payload(drawing))["data"][0]
+    # every vertex (the simplified payload is tested in test_render_simplify.py)
+    trace = orjson.loads(frame_payload(drawing, simplify_px=None))["data"][0]
     finite = np.isfinite(pts[:, 0])
     assert [v is None for v in trace["x"]] == list(~finite)
     span = np.ptp(pts[finite], axis=0).max() if finite.any() else 1.0

@@ -136,6 +136,50 @@ def test_holding_q_moves_kappa_and_redraws(lab_server, page):
     assert page.console_errors == []
 
 
+TRACE_MARKUP = """() => Array.from(document.querySelectorAll('#pg-graph .scatterlayer')).map(
+  layer => Array.from(layer.querySelectorAll(':scope > g.trace')).map(
+    g => Array.from(g.querySelectorAll('path, text')).map(n => ['class', 'd', 'transform',
+      'style', 'x', 'y'].map(a => n.getAttribute(a)).join('|') + '|' + n.textContent)))"""
+TITLES = """() => Array.from(document.querySelectorAll('#pg-graph g.annotation text'))
+  .map(n => n.textContent)"""
+FRESH_PLOT = """async () => {
+  const gd = document.querySelector('#pg-graph .js-plotly-plot');
+  const data = JSON.parse(JSON.stringify(window.pgLab.drawnData));
+  await Plotly.newPlot(gd, data, JSON.parse(JSON.stringify(gd.layout)), gd._context);
+}"""
+
+
+@pytest.mark.parametrize("param", ["cam1_omega", "cam1_c", "view_kappa"])
+def test_held_frames_draw_what_a_fresh_plot_draws(lab_server, page, param):
+    """While a key is held only the traces that changed are moved (Plotly's defaults
+    skipped, value titles written in place); the SVG left behind is the one a fresh
+    plot of the same frame draws: every panel, every trace in its painting order."""
+    if not any(s.name == "cameras" for s in sheets_with_demo()):
+        pytest.skip("the cameras sheet is not registered")
+    open_sheet(page, lab_server.url, "/cameras", "cameras")
+    select(page, param)
+    page.keyboard.press("Shift+W")
+    n_traces = page.evaluate("document.querySelector('#pg-graph .js-plotly-plot').data.length")
+    frames0 = lab(page, "S.frames")
+    page.keyboard.down("q")
+    page.wait_for_timeout(700)
+    page.keyboard.up("q")
+    settle(page)
+    assert lab(page, "S.frames") >= frames0 + 3
+    if param != "view_kappa":  # one camera moves: the other one's panel is not drawn again
+        assert lab(page, "S.redrawn") < n_traces
+    held, titles = page.evaluate(TRACE_MARKUP), page.evaluate(TITLES)
+    c = lab(page, "S.values.cam1_c")
+    assert f"Camera 1, c = {c:.1f} mm" in titles
+    page.evaluate(FRESH_PLOT)
+    assert page.evaluate(TITLES) == titles
+    fresh = page.evaluate(TRACE_MARKUP)
+    assert [len(layer) for layer in held] == [len(layer) for layer in fresh]
+    assert held == fresh
+    assert page.console_errors == []
+    page.screenshot(path=str(SHOTS / f"held-cameras-{param}.png"), full_page=True)
+
+
 def test_w_and_shift_w_keep_the_increment_within_limits(lab_server, page):
     sheet, kappa = kappa_sheet()
     open_sheet(page, lab_server.url, f"/{sheet.name}", sheet.name)

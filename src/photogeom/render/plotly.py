@@ -5,7 +5,8 @@ Three entry points share one builder:
 - :func:`figure_dict` returns the figure as a plain ``{"data": [...], "layout": {...}}``
   dict of Python lists (NaN gaps as ``None``), what ``dcc.Graph`` and plotly.js take;
 - :func:`frame_payload` returns the same figure as compact JSON bytes (orjson, coordinates
-  rounded to 1e-5 of the panel's span, NaN gaps as ``null``): the lab's hot path sends
+  rounded to 1e-5 of the panel's span, NaN gaps as ``null``, lines without the vertices
+  that move them by less than :data:`SIMPLIFY_PX` of a pixel): the lab's hot path sends
   this from ``/api/frame/<sheet>`` to ``Plotly.react``;
 - :func:`figure` and :func:`show` wrap the dict in a ``plotly.graph_objects.Figure``. In a
   notebook a sheet displays as an interactive figure::
@@ -41,12 +42,17 @@ from numpy.typing import NDArray
 from photogeom import sheets as registry
 from photogeom.core.errors import InputError
 from photogeom.drawing import Drawing, Label, Panel, Points, Polyline, Raster, Style, Table
+from photogeom.render.simplify import simplify_polyline
 from photogeom.sheets import Sheet
 
 __all__ = [
     "PANEL_HEIGHT",
     "RASTERS",
+    "SIMPLIFIED",
+    "SIMPLIFY_PX",
+    "WIDEST_PX",
     "RasterStore",
+    "SimplifiedStore",
     "encode_png",
     "figure",
     "figure_dict",
@@ -58,6 +64,16 @@ __all__ = [
 
 #: Height of one row of panels in pixels.
 PANEL_HEIGHT = 400
+#: The lab's frame payload leaves out the vertices whose removal moves their line by at
+#: most this many pixels of the panel as displayed at its finest (see :func:`_pixel`).
+#: Plotly then drops the vertices within 0.75 px of their neighbours' chord anyway
+#: (``baseTolerance`` of plotly.js's line simplification), so the picture is the same.
+SIMPLIFY_PX = 0.25
+#: The widest a figure is assumed to be drawn (CSS pixels). The renderer knows the height
+#: of every panel but not the width of the page: along x a panel's pixel is bounded with
+#: this width.
+WIDEST_PX = 3840.0
+_MARGIN_X = 70  # left + right margin of the layout, pixels
 _DASH = {"solid": "solid", "dash": "dash", "dot": "dot", "dashdot": "dashdot"}
 _TEXT_POSITION = {"left": "middle right", "center": "middle center", "right": "middle left"}
 _FONT = "DejaVu Sans, Arial, sans-serif"
@@ -101,12 +117,13 @@ class _Coords:
         return out.tolist()
 
 
-def _decimals(panel: Panel) -> int:
-    """Decimals that keep 1e-5 of the panel's span (a sub-pixel quantum on any screen)."""
-    spans, sizes = [], []
-    for rng in (panel.x_range, panel.y_range):
-        if rng is not None:
-            spans.append(abs(rng[1] - rng[0]))
+Bounds = list[tuple[FloatArray, FloatArray]]
+
+
+def _bounds(panel: Panel) -> Bounds:
+    """(low, high) of every Polyline and Points item with a finite vertex, shape (2,)
+    each: the extents :func:`_decimals` and :func:`_pixel` need, taken once."""
+    out = []
     for item in panel.items:
         if isinstance(item, Polyline | Points) and item.points.size:
             # fmax / fmin skip NaN without copying (3x faster than masking).
@@ -114,11 +131,50 @@ def _decimals(panel: Panel) -> int:
                 high = np.fmax.reduce(item.points, axis=0)
                 low = np.fmin.reduce(item.points, axis=0)
             if np.all(np.isfinite(high)) and np.all(np.isfinite(low)):
-                spans.append(float(np.max(high - low)))
-                sizes.append(float(max(np.max(np.abs(high)), np.max(np.abs(low)))))
+                out.append((low, high))
+    return out
+
+
+def _decimals(panel: Panel, bounds: Bounds) -> int:
+    """Decimals that keep 1e-5 of the panel's span (a sub-pixel quantum on any screen)."""
+    spans, sizes = [], []
+    for rng in (panel.x_range, panel.y_range):
+        if rng is not None:
+            spans.append(abs(rng[1] - rng[0]))
+    for low, high in bounds:
+        spans.append(float(np.max(high - low)))
+        sizes.append(float(max(np.max(np.abs(high)), np.max(np.abs(low)))))
     # A single point has no span: keep 1e-5 of its size instead.
     span = max((s for s in spans if s > 0), default=max((s for s in sizes if s > 0), default=1.0))
     return int(max(0, min(12, math.ceil(5 - math.log10(span)))))
+
+
+def _pixel(
+    panel: Panel, domain: tuple[list[float], list[float]], plot_height: float, bounds: Bounds
+) -> tuple[float, float] | None:
+    """The smallest a pixel of the panel can be, in panel units (x, y), or None when it
+    is not bounded (an empty or degenerate panel).
+
+    The panel spans its fixed ranges or, without them, at least its items' extent
+    (``bounds``, see :func:`_bounds`). Its height in pixels is known (the layout's
+    height); its width at most the domain's share of :data:`WIDEST_PX`. An equal-aspect
+    panel has one scale, set by the tighter of the two; otherwise each axis has its own."""
+    spans = [math.inf, math.inf]
+    if bounds:
+        low = np.min([b[0] for b in bounds], axis=0)
+        high = np.max([b[1] for b in bounds], axis=0)
+        spans = [float(high[0] - low[0]), float(high[1] - low[1])]
+    for axis, rng in enumerate((panel.x_range, panel.y_range)):
+        if rng is not None:
+            spans[axis] = abs(float(rng[1]) - float(rng[0]))
+    width = (domain[0][1] - domain[0][0]) * (WIDEST_PX - _MARGIN_X)
+    height = (domain[1][1] - domain[1][0]) * plot_height
+    if width <= 0 or height <= 0 or not all(math.isfinite(v) for v in spans):
+        return None
+    x, y = spans[0] / width, spans[1] / height
+    if panel.equal_aspect:
+        x = y = max(x, y)
+    return (x, y) if x > 0 and y > 0 else None
 
 
 def _merge_key(item: Polyline | Points) -> tuple[Any, ...] | None:
@@ -150,20 +206,32 @@ def _runs(items: tuple[Any, ...]) -> list[list[Any]]:
 
 
 def _line_trace(
-    run: list[Polyline | Points], axes: tuple[str, str], coords: _Coords, dec: int
+    run: list[Polyline | Points],
+    axes: tuple[str, str],
+    coords: _Coords,
+    dec: int,
+    tolerance: tuple[float, float] | None = None,
 ) -> dict[str, Any]:
     """One scatter trace for a run of mergeable items (see :func:`_runs`): Polylines
     joined with NaN breaks, Points concatenated with a per-point colour array when their
-    colours differ, per-point hover text when their names differ."""
+    colours differ, per-point hover text when their names differ. With a ``tolerance``
+    (x, y in panel units), polylines without markers are simplified within it first
+    (:func:`photogeom.render.simplify.simplify_polyline`)."""
     item = run[0]
     style: Style = item.style
+    arrays = [
+        SIMPLIFIED.get(it.points, tolerance)
+        if tolerance is not None and isinstance(it, Polyline) and not it.style.marker
+        else it.points
+        for it in run
+    ]
     if len(run) == 1:
-        pts = item.points
+        pts = arrays[0]
     elif isinstance(item, Points):
-        pts = np.concatenate([it.points for it in run])
+        pts = np.concatenate(arrays)
     else:
         gap = np.full((1, 2), np.nan)
-        pts = np.concatenate([part for it in run for part in (it.points, gap)][:-1])
+        pts = np.concatenate([part for a in arrays for part in (a, gap)][:-1])
     names = {it.name for it in run}
     trace: dict[str, Any] = {
         "type": "scatter",
@@ -180,7 +248,9 @@ def _line_trace(
         # hover names per point (a NaN break of a polyline takes the next item's name)
         breaks = [int(isinstance(it, Polyline) and k > 0) for k, it in enumerate(run)]
         trace["hovertext"] = [
-            n for it, b in zip(run, breaks, strict=True) for n in [it.name] * (len(it.points) + b)
+            n
+            for it, a, b in zip(run, arrays, breaks, strict=True)
+            for n in [it.name] * (len(a) + b)
         ]
         trace["hoverinfo"] = "text"
     color: str | list[str] = style.color
@@ -205,6 +275,47 @@ def _line_trace(
             trace["fillcolor"] = style.fill
         trace["connectgaps"] = False
     return trace
+
+
+class SimplifiedStore:
+    """Simplified polylines (:func:`photogeom.render.simplify.simplify_polyline`) keyed by
+    a digest of their vertices and the tolerance (LRU, bounded).
+
+    While one parameter moves, most polylines of a sheet stay the same from frame to
+    frame (the other camera's photo, the object in the overview): hashing them costs a
+    twentieth of simplifying them again. Polylines of fewer than ``min_vertices`` are
+    returned whole, since simplifying them costs more than it saves.
+    """
+
+    def __init__(self, capacity: int = 128, min_vertices: int = 16) -> None:
+        self.capacity = capacity
+        self.min_vertices = min_vertices
+        self._lines: OrderedDict[bytes, FloatArray] = OrderedDict()
+        self._lock = threading.Lock()
+
+    def get(self, points: FloatArray, tolerance: tuple[float, float]) -> FloatArray:
+        """``points`` (N, 2) simplified within ``tolerance`` (x, y in their units)."""
+        if len(points) < self.min_vertices:
+            return points
+        digest = hashlib.blake2b(np.ascontiguousarray(points).data, digest_size=16)
+        digest.update(np.asarray(tolerance, dtype=np.float64).tobytes())
+        key = digest.digest()
+        with self._lock:
+            hit = self._lines.get(key)
+            if hit is not None:
+                self._lines.move_to_end(key)
+                return hit
+        out = simplify_polyline(points, tolerance)
+        out.setflags(write=False)
+        with self._lock:
+            self._lines[key] = out
+            while len(self._lines) > self.capacity:
+                self._lines.popitem(last=False)
+        return out
+
+
+#: The simplified polylines of recent frames (see :func:`frame_payload`).
+SIMPLIFIED = SimplifiedStore()
 
 
 def _label_trace(labels: list[Label], axes: tuple[str, str]) -> dict[str, Any]:
@@ -390,6 +501,7 @@ def _build(
     title: bool,
     with_readouts: bool = True,
     raster_url: str | None = None,
+    simplify_px: float | None = None,
 ) -> dict[str, Any]:
     if not isinstance(drawing, Drawing):
         raise InputError(f"expected a photogeom Drawing, got {type(drawing).__name__}")
@@ -400,9 +512,10 @@ def _build(
     domains = _domains(len(panels))
     rows, _ = grid_shape(len(panels))
     data: list[dict[str, Any]] = []
+    margin = {"l": 50, "r": 20, "t": 60 if title else 36, "b": 40}
     layout: dict[str, Any] = {
         "height": 60 + rows * PANEL_HEIGHT,
-        "margin": {"l": 50, "r": 20, "t": 60 if title else 36, "b": 40},
+        "margin": margin,
         "showlegend": False,
         "plot_bgcolor": "white",
         "paper_bgcolor": "white",
@@ -468,12 +581,18 @@ def _build(
                     "layer": "below",
                 }
             )
-        dec = _decimals(panel)
+        bounds = _bounds(panel)
+        dec = _decimals(panel, bounds)
+        tolerance = None
+        if simplify_px:
+            pixel = _pixel(panel, domain, layout["height"] - margin["t"] - margin["b"], bounds)
+            if pixel is not None:
+                tolerance = (simplify_px * pixel[0], simplify_px * pixel[1])
         labels: list[Label] = []
         for run in _runs(panel.items):
             item = run[0]
             if isinstance(item, Polyline | Points):
-                data.append(_line_trace(run, axes, coords, dec))
+                data.append(_line_trace(run, axes, coords, dec, tolerance))
             elif isinstance(item, Label):
                 labels.append(item)
             elif isinstance(item, Raster):
@@ -574,17 +693,29 @@ def frame_payload(
     extra: Mapping[str, Any] | None = None,
     *,
     raster_url: str | None = "/api/raster/",
+    simplify_px: float | None = SIMPLIFY_PX,
 ) -> bytes:
     """The Drawing as compact JSON bytes for the lab's ``/api/frame`` endpoint.
 
     Coordinates are rounded to 1e-5 of each panel's span and NaN gaps written as
-    ``null``. Read-out panels are not drawn as traces but listed under ``"readouts"``
-    (see :func:`readouts`); rasters are referenced as ``raster_url + key + ".png"``
-    (kept in :data:`RASTERS`), or sent inline when ``raster_url`` is None. ``extra``
-    entries are merged into the top-level object beside ``data``, ``layout``,
-    ``title`` and ``caption``.
+    ``null``. Polylines without markers leave out the vertices whose removal moves them
+    by at most ``simplify_px`` pixels of their panel as displayed at its finest (see
+    :data:`SIMPLIFY_PX`; None or 0 sends every vertex). Read-out panels are not drawn as
+    traces but listed under ``"readouts"`` (see :func:`readouts`); rasters are
+    referenced as ``raster_url + key + ".png"`` (kept in :data:`RASTERS`), or sent inline
+    when ``raster_url`` is None. ``extra`` entries are merged into the top-level object
+    beside ``data``, ``layout``, ``title`` and ``caption``.
     """
-    fig = _build(drawing, compact=True, title=False, with_readouts=False, raster_url=raster_url)
+    if simplify_px is not None and not (math.isfinite(simplify_px) and simplify_px >= 0):
+        raise InputError(f"simplify_px: expected a pixel fraction >= 0, got {simplify_px!r}")
+    fig = _build(
+        drawing,
+        compact=True,
+        title=False,
+        with_readouts=False,
+        raster_url=raster_url,
+        simplify_px=simplify_px,
+    )
     fig["title"] = drawing.title
     fig["caption"] = drawing.caption
     fig["readouts"] = readouts(drawing)

@@ -25,6 +25,8 @@
     values: {}, good: {}, inc: {}, selected: "",
     hold: 0, holdStart: 0, holdSteps: 0, holdTimer: null, repeatDelay: REPEAT_DELAY_MS,
     play: null, inflight: false, dirty: false, gen: 0,
+    drawnKey: null, drawnData: null, drawnArray: null, drawnTexts: [], redrawn: 0,
+    fastDefaults: true, skipped: false,
     urlTimer: null, keyMark: null,
     frames: 0, latencies: [], drawTimes: [], fetchTimes: [], errors: 0, lastError: ""
   };
@@ -67,7 +69,8 @@
         : (S.params[n].increment === null ? 1 : S.params[n].increment);
     });
     S.selected = st.selected || S.order[0] || "";
-    S.hold = 0; stopPlay(); S.inflight = false; S.dirty = false; S.gen += 1; S.drawnKey = null;
+    S.hold = 0; stopPlay(); S.inflight = false; S.dirty = false; S.gen += 1;
+    S.drawnKey = S.drawnData = S.drawnArray = null;
     showSelection();
     writeURL(true);
   }
@@ -265,21 +268,176 @@
 
   /* A frame whose layout and trace structure equal the last frame's only moves the
    * traces: Plotly.animate without redraw skips the axes, titles and images (about 40 %
-   * of a Plotly.react on the multi-panel sheets). Anything else goes through react. */
+   * of a Plotly.react on the multi-panel sheets), and it is given only the traces that
+   * changed, so a panel whose data stay the same is not drawn again (Plotly styles every
+   * NaN-separated part of a line as its own SVG path: a DTM grid is 82 of them). Anything
+   * else goes through react. */
   function traceShape(t) {
     return [t.type, t.mode, t.xaxis, t.yaxis, t.fill || "", Object.keys(t).join(","),
             Object.keys(t.marker || {}).join(","), Object.keys(t.line || {}).join(","),
             Object.keys(t.textfont || {}).join(",")].join("|");
   }
-  function redraw(gd, j) {
-    var key = JSON.stringify(j.layout) + "#" + j.data.map(traceShape).join(";");
-    if (key === S.drawnKey && gd.data && gd.data.length === j.data.length) {
-      var idx = j.data.map(function (_, k) { return k; });
-      return window.Plotly.animate(gd, {data: j.data, traces: idx}, {
-        transition: {duration: 0}, frame: {duration: 0, redraw: false}, mode: "immediate"});
+  /* Equal plain JSON values (a frame's traces): a loop over the arrays, cheap beside a
+   * redraw. */
+  function same(a, b) {
+    if (a === b) { return true; }
+    if (typeof a !== "object" || typeof b !== "object" || a === null || b === null) {
+      return false;
     }
-    S.drawnKey = null;
-    return window.Plotly.react(gd, j.data, j.layout).then(function () { S.drawnKey = key; });
+    var i;
+    if (Array.isArray(a)) {
+      if (!Array.isArray(b) || a.length !== b.length) { return false; }
+      for (i = 0; i < a.length; i++) {
+        if (a[i] !== b[i] && !same(a[i], b[i])) { return false; }
+      }
+      return true;
+    }
+    if (Array.isArray(b)) { return false; }
+    var keys = Object.keys(a);
+    if (keys.length !== Object.keys(b).length) { return false; }
+    for (i = 0; i < keys.length; i++) {
+      if (!Object.prototype.hasOwnProperty.call(b, keys[i]) || !same(a[keys[i]], b[keys[i]])) {
+        return false;
+      }
+    }
+    return true;
+  }
+  /* The traces to move: in every panel (pair of axes) those from its first to its last
+   * trace that differs from the last frame's, or its smallest trace when none differs.
+   * A transition removes the layers of a panel it gets no trace for, and it puts the
+   * traces it gets next to each other (d3's order()), so a trace in between would be
+   * painted in another order. All traces when one is not a scatter. */
+  function changedTraces(data, last) {
+    var first = {}, end = {}, spare = {}, any = false, k;
+    var size = function (t) { return (t.x ? t.x.length : 0) + (t.y ? t.y.length : 0); };
+    var panels = data.map(function (t) { return (t.xaxis || "x") + "/" + (t.yaxis || "y"); });
+    for (k = 0; k < data.length; k++) {
+      var t = data[k], p = panels[k];
+      if (t.type !== "scatter") { return data.map(function (_, n) { return n; }); }
+      if (!same(t, last[k])) {
+        any = true;
+        if (first[p] === undefined) { first[p] = k; }
+        end[p] = k;
+      }
+      if (spare[p] === undefined || size(t) < size(data[spare[p]])) { spare[p] = k; }
+    }
+    if (!any) { return []; }
+    var idx = [];
+    for (k = 0; k < data.length; k++) {
+      var q = panels[k];
+      if (first[q] === undefined ? spare[q] === k : first[q] <= k && k <= end[q]) { idx.push(k); }
+    }
+    return idx;
+  }
+
+  /* The attributes a frame may change without Plotly working out the trace's defaults
+   * again: its coordinates and hover texts, which supplyDefaults takes over by reference
+   * (and the number of points from them). */
+  var MOVING = {x: true, y: true, hovertext: true};
+  function movedOnly(t, old) {
+    var keys = Object.keys(t);
+    for (var i = 0; i < keys.length; i++) {
+      if (!MOVING[keys[i]] && !same(t[keys[i]], old[keys[i]])) { return false; }
+    }
+    return true;
+  }
+  /* Plotly.animate runs supplyDefaults on the whole figure (a third of a frame on the
+   * multi-panel sheets), although nothing but coordinates changed: hand the new arrays
+   * to the traces' defaults directly and let the transition skip that step. Only when
+   * the defaults hold exactly the arrays drawn last; otherwise false (the full path). */
+  function skipDefaults(gd, idx, changed, last) {
+    var full = gd._fullData, layout = gd._fullLayout;
+    if (!S.fastDefaults || !Array.isArray(full) || !layout || full.length !== last.length) {
+      return false;
+    }
+    for (var i = 0; i < idx.length; i++) {
+      var f = full[idx[i]], t = changed[i], old = last[idx[i]];
+      if (!f || f.index !== idx[i] || f.type !== "scatter" || f.x !== old.x || f.y !== old.y ||
+          !Array.isArray(t.x) || !Array.isArray(t.y) || !movedOnly(t, old)) {
+        return false;
+      }
+    }
+    idx.forEach(function (k, n) {
+      var f = full[k], t = changed[n];
+      f.x = t.x; f.y = t.y;
+      if (t.hovertext !== undefined) { f.hovertext = t.hovertext; }
+      f._length = Math.min(t.x.length, t.y.length);
+    });
+    layout._skipDefaults = true;  /* read and cleared by the next supplyDefaults */
+    return true;
+  }
+  /* The layout as a key without the annotations' texts, and the texts: panel titles
+   * that show a value change from frame to frame while nothing else in the layout does. */
+  function layoutKey(layout) {
+    var texts = [], copy = Object.assign({}, layout);
+    if (Array.isArray(layout.annotations)) {
+      copy.annotations = layout.annotations.map(function (a) {
+        texts.push(a.text);
+        var b = Object.assign({}, a);
+        delete b.text;
+        return b;
+      });
+    }
+    return {key: JSON.stringify(copy), texts: texts};
+  }
+  /* Panel titles that show a value ("<b>Camera 1, c = 153.0 mm</b>") change while the
+   * rest of the layout stays: write the new texts into the drawn titles and into the
+   * figure's layout, since Plotly.relayout of an annotation's text draws the whole
+   * figure again (75-130 ms for three panels). False, changing nothing, unless every
+   * changed text is plain bold text drawn as one tspan that holds the old text alone. */
+  var BOLD = /^<b>([^<>&]*)<\/b>$/;
+  function retitle(gd, texts) {
+    var todo = [], i;
+    for (i = 0; i < texts.length; i++) {
+      if (texts[i] === S.drawnTexts[i]) { continue; }
+      var now = BOLD.exec(texts[i] || ""), was = BOLD.exec(S.drawnTexts[i] || "");
+      var node = gd.querySelector("g.annotation[data-index='" + i + "'] text.annotation-text");
+      var span = node && node.children.length === 1 &&
+        node.textContent === node.children[0].textContent ? node.children[0] : null;
+      var ann = gd.layout.annotations, full = gd._fullLayout && gd._fullLayout.annotations;
+      if (!now || !was || !span || span.nodeName !== "tspan" || span.children.length ||
+          span.textContent !== was[1] ||
+          !ann || !ann[i] || !full || !full[i]) {
+        return false;
+      }
+      todo.push([i, node, span, now[1]]);
+    }
+    todo.forEach(function (t) {
+      t[2].textContent = t[3];
+      t[1].setAttribute("data-unformatted", texts[t[0]]);
+      gd.layout.annotations[t[0]].text = texts[t[0]];
+      gd._fullLayout.annotations[t[0]].text = texts[t[0]];
+    });
+    S.drawnTexts = texts;
+    return true;
+  }
+  function redraw(gd, j) {
+    var lk = layoutKey(j.layout);
+    var key = lk.key + "#" + j.data.map(traceShape).join(";");
+    var last = S.drawnData;
+    /* gd.data is the array given to our last react: nobody else redrew the graph since */
+    if (key === S.drawnKey && last && gd.data === S.drawnArray &&
+        gd.data.length === j.data.length && retitle(gd, lk.texts)) {
+      var idx = changedTraces(j.data, last);
+      S.redrawn = idx.length;
+      if (!idx.length) { return Promise.resolve(); }
+      var changed = idx.map(function (k) { return j.data[k]; });
+      var layout = gd._fullLayout;
+      S.skipped = skipDefaults(gd, idx, changed, last);
+      var done = function () { if (layout) { delete layout._skipDefaults; } };
+      return window.Plotly.animate(gd, {data: changed, traces: idx}, {
+        transition: {duration: 0}, frame: {duration: 0, redraw: false}, mode: "immediate"
+      }).then(function () { done(); S.drawnData = j.data; },
+              function (err) { done(); S.drawnKey = null; throw err; });
+    }
+    S.drawnKey = S.drawnData = S.drawnArray = null;
+    S.redrawn = j.data.length;
+    return window.Plotly.react(gd, j.data, j.layout).then(function () {
+      S.drawnKey = key;
+      S.drawnData = j.data.slice();
+      S.drawnArray = gd.data;
+      S.drawnTexts = lk.texts;
+    });
   }
 
   function pump() {
