@@ -98,42 +98,6 @@ static inline void triangle_dets(const double x[4], const double y[4], double D[
     }
 }
 
-/* quadrilateral_status: 0 good, else CODE_QUADRILATERAL. Centred and scaled first, as the
- * general function, so that squares of huge coordinates stay finite. */
-static int quadrilateral_code(const double x0[4], const double y0[4], double tolerance) {
-    double mx = (x0[0] + x0[1] + x0[2] + x0[3]) / 4.0;
-    double my = (y0[0] + y0[1] + y0[2] + y0[3]) / 4.0;
-    double x[4], y[4], scale = 0.0;
-    for (int i = 0; i < 4; i++) {
-        x[i] = x0[i] - mx;
-        y[i] = y0[i] - my;
-        scale = larger(scale, larger(fabs(x[i]), fabs(y[i])));
-    }
-    if (scale > 0) {
-        double inv = 1.0 / scale;
-        for (int i = 0; i < 4; i++) {
-            x[i] *= inv;
-            y[i] *= inv;
-        }
-    }
-    double D[4], longest2 = 0.0;
-    triangle_dets(x, y, D);
-    for (int i = 0; i < 4; i++) {
-        for (int j = i + 1; j < 4; j++) {
-            double dx = x[i] - x[j], dy = y[i] - y[j];
-            longest2 = larger(longest2, dx * dx + dy * dy);
-        }
-    }
-    if (longest2 == 0) return CODE_QUADRILATERAL;
-    int positive = 0;
-    for (int m = 0; m < 4; m++) {
-        if (fabs(D[m]) <= tolerance * longest2) return CODE_QUADRILATERAL; /* collinear */
-        positive += D[m] > 0;
-    }
-    /* two of each sign: self-intersecting; one of one sign: not convex */
-    return (positive == 0 || positive == 4) ? CODE_OK : CODE_QUADRILATERAL;
-}
-
 static void cross3(const double u[3], const double v[3], double w[3]) {
     w[0] = u[1] * v[2] - u[2] * v[1];
     w[1] = u[2] * v[0] - u[0] * v[2];
@@ -219,6 +183,47 @@ static void opk_degrees(const double R[9], double out[3]) {
 }
 
 /* ============================================================ a block of L lanes */
+
+/* quadrilateral_status per lane: CODE_NOT_FINITE, CODE_QUADRILATERAL (three corners on or
+ * near one line, self-intersecting, not convex) or CODE_OK. The corners are centred and
+ * scaled first, as in the general function, so that squares of huge coordinates stay
+ * finite. */
+STAGE void quadrilateral_codes(const double x[4][L], const double y[4][L], double tolerance,
+                               int code[L]) {
+    for (int j = 0; j < L; j++) {
+        double X0 = x[0][j], X1 = x[1][j], X2 = x[2][j], X3 = x[3][j];
+        double Y0 = y[0][j], Y1 = y[1][j], Y2 = y[2][j], Y3 = y[3][j];
+        int fin = is_finite(X0) & is_finite(X1) & is_finite(X2) & is_finite(X3) &
+                  is_finite(Y0) & is_finite(Y1) & is_finite(Y2) & is_finite(Y3);
+        double mx = (X0 + X1 + X2 + X3) / 4.0, my = (Y0 + Y1 + Y2 + Y3) / 4.0;
+        X0 -= mx, X1 -= mx, X2 -= mx, X3 -= mx;
+        Y0 -= my, Y1 -= my, Y2 -= my, Y3 -= my;
+        double scale = larger(larger(larger(fabs(X0), fabs(Y0)), larger(fabs(X1), fabs(Y1))),
+                              larger(larger(fabs(X2), fabs(Y2)), larger(fabs(X3), fabs(Y3))));
+        double inv = scale > 0 ? 1.0 / scale : 1.0;
+        X0 *= inv, X1 *= inv, X2 *= inv, X3 *= inv;
+        Y0 *= inv, Y1 *= inv, Y2 *= inv, Y3 *= inv;
+        /* twice the signed areas of the triangles (P_{m+1}, P_{m+2}, P_{m+3}) */
+        double D0 = (X2 - X1) * (Y3 - Y1) - (X3 - X1) * (Y2 - Y1);
+        double D1 = (X3 - X2) * (Y0 - Y2) - (X0 - X2) * (Y3 - Y2);
+        double D2 = (X0 - X3) * (Y1 - Y3) - (X1 - X3) * (Y0 - Y3);
+        double D3 = (X1 - X0) * (Y2 - Y0) - (X2 - X0) * (Y1 - Y0);
+        double l01 = (X0 - X1) * (X0 - X1) + (Y0 - Y1) * (Y0 - Y1);
+        double l02 = (X0 - X2) * (X0 - X2) + (Y0 - Y2) * (Y0 - Y2);
+        double l03 = (X0 - X3) * (X0 - X3) + (Y0 - Y3) * (Y0 - Y3);
+        double l12 = (X1 - X2) * (X1 - X2) + (Y1 - Y2) * (Y1 - Y2);
+        double l13 = (X1 - X3) * (X1 - X3) + (Y1 - Y3) * (Y1 - Y3);
+        double l23 = (X2 - X3) * (X2 - X3) + (Y2 - Y3) * (Y2 - Y3);
+        double longest2 = larger(larger(larger(l01, l02), larger(l03, l12)), larger(l13, l23));
+        double near = tolerance * longest2;
+        int line = (longest2 == 0) | (fabs(D0) <= near) | (fabs(D1) <= near) |
+                   (fabs(D2) <= near) | (fabs(D3) <= near);
+        /* two of each sign: self-intersecting; one of one sign: not convex */
+        int positive = (D0 > 0) + (D1 > 0) + (D2 > 0) + (D3 > 0);
+        int convex = (positive == 0) | (positive == 4);
+        code[j] = !fin ? CODE_NOT_FINITE : (line | !convex) ? CODE_QUADRILATERAL : CODE_OK;
+    }
+}
 
 /* cos of the angle at P1 (eqs. 4, 5, 18) and its gradient with respect to x_i, y_i by
  * reverse-mode differentiation (parallelogram._cos_angle_gradient). */
@@ -424,6 +429,15 @@ STAGE void step1(const double x[4][L], const double y[4][L], const double c[L],
 typedef struct {
     double mean[3][L], b[4][3][L], bb[L], E[3][3][L];
 } ObjectLanes;
+
+static void lane_of_frame(const ObjectFrame *f, ObjectLanes *F, int j) {
+    for (int k = 0; k < 3; k++) F->mean[k][j] = f->mean[k];
+    for (int i = 0; i < 4; i++)
+        for (int k = 0; k < 3; k++) F->b[i][k][j] = f->b[i][k];
+    F->bb[j] = f->bb;
+    for (int i = 0; i < 3; i++)
+        for (int k = 0; k < 3; k++) F->E[i][k][j] = f->E[i][k];
+}
 
 /* Step 2 in three parts (cayley_similarity): the moment sums, the starting scale of
  * eq. (22) and the pre-rotation; the scale iteration; the rotation and the centre. */
@@ -646,7 +660,10 @@ typedef struct {
     double *out;
     signed char *codes; /* CODE_* per problem */
     double *adjusted;   /* NULL, or the corners used by step 1 (n, 8) */
-    ObjectFrame shared; /* of obj, when obj_stride is 0 */
+    ObjectFrame shared;       /* of obj, when obj_stride is 0 */
+    int shared_known;         /* ... and all its points are known */
+    ObjectLanes shared_lanes; /* ... in every lane */
+    ObjectFrame filler;       /* a rectangle, for the lanes without step 2 */
 } Batch;
 
 /* A problem that every stage accepts, for the lanes past the end of the batch and those
@@ -658,34 +675,27 @@ VECTOR_CLONES
 static void solve_block(const Batch *B, Py_ssize_t first, int m) {
     double x[4][L], y[4][L], c[L], sigma[L];
     int code[L], live[L]; /* live: the stages so far accepted the lane */
-    /* 1. finite corners, a convex quadrilateral; one problem at a time */
+    /* 1. finite corners, a convex quadrilateral */
     for (int j = 0; j < L; j++) {
-        code[j] = CODE_OK;
-        if (j < m) {
-            const double *p = B->xy + 8 * (first + j);
-            double X[4], Y[4];
-            int fin = 1;
-            for (int k = 0; k < 4; k++) {
-                X[k] = p[2 * k];
-                Y[k] = p[2 * k + 1];
-                fin = fin && isfinite(X[k]) && isfinite(Y[k]);
-            }
-            code[j] = !fin ? CODE_NOT_FINITE
-                           : quadrilateral_code(X, Y, B->collinear_tolerance);
-            for (int k = 0; k < 4; k++) {
-                x[k][j] = code[j] == CODE_OK ? X[k] : FILLER_X[k];
-                y[k][j] = code[j] == CODE_OK ? Y[k] : FILLER_Y[k];
-            }
-            c[j] = code[j] == CODE_OK ? B->c[first + j] : 1.0;
-            sigma[j] = code[j] == CODE_OK ? B->sigma[first + j] : 1.0;
-        } else {
-            for (int k = 0; k < 4; k++) {
-                x[k][j] = FILLER_X[k];
-                y[k][j] = FILLER_Y[k];
-            }
-            c[j] = sigma[j] = 1.0;
+        const double *p = j < m ? B->xy + 8 * (first + j) : NULL;
+        for (int k = 0; k < 4; k++) {
+            x[k][j] = p ? p[2 * k] : FILLER_X[k];
+            y[k][j] = p ? p[2 * k + 1] : FILLER_Y[k];
         }
-        live[j] = code[j] == CODE_OK && !B->validate_only && j < m;
+        c[j] = p ? B->c[first + j] : 1.0;
+        sigma[j] = p ? B->sigma[first + j] : 1.0;
+    }
+    quadrilateral_codes(x, y, B->collinear_tolerance, code);
+    for (int j = 0; j < L; j++) {
+        /* a refused problem computes on as the filler, so that no lane meets NaN or inf */
+        int good = code[j] == CODE_OK;
+        for (int k = 0; k < 4; k++) {
+            x[k][j] = good ? x[k][j] : FILLER_X[k];
+            y[k][j] = good ? y[k][j] : FILLER_Y[k];
+        }
+        c[j] = good ? c[j] : 1.0;
+        sigma[j] = good ? sigma[j] : 1.0;
+        live[j] = good && !B->validate_only && j < m;
     }
     if (B->validate_only) {
         for (int j = 0; j < m; j++) {
@@ -747,20 +757,22 @@ static void solve_block(const Batch *B, Py_ssize_t first, int m) {
     int any2 = 0;
     for (int j = 0; j < L; j++) todo2[j] = good2[j] = 0;
     if (B->has_obj) {
-        ObjectLanes F;
+        ObjectLanes own;
+        const ObjectLanes *F = &B->shared_lanes;
         for (int j = 0; j < L; j++) {
-            const ObjectFrame *frame = &B->shared;
-            ObjectFrame own;
-            int known = 1;
-            if (stepped1[j] && B->obj_stride) {
+            const ObjectFrame *frame = &B->filler; /* for the lanes without step 2 */
+            ObjectFrame mine;
+            int known = B->shared_known;
+            if (B->obj_stride) {
                 const double *obj = B->obj + 12 * (first + j);
+                known = stepped1[j];
                 for (int k = 0; k < 12; k++) known = known && isfinite(obj[k]);
                 if (known) {
-                    object_frame(obj, &own);
-                    frame = &own;
+                    object_frame(obj, &mine);
+                    frame = &mine;
                 }
-            } else if (!B->obj_stride) {
-                for (int k = 0; k < 12; k++) known = known && isfinite(B->obj[k]);
+            } else {
+                frame = &B->shared;
             }
             /* partly known points: the general step 2 */
             todo2[j] = stepped1[j] && known;
@@ -768,18 +780,15 @@ static void solve_block(const Batch *B, Py_ssize_t first, int m) {
                 code[j] = CODE_STEP2;
                 todo2[j] = 0;
             }
-            if (!todo2[j]) frame = &B->shared; /* any finite values: the lane is not used */
-            for (int k = 0; k < 3; k++) F.mean[k][j] = frame->mean[k];
-            for (int i = 0; i < 4; i++)
-                for (int k = 0; k < 3; k++) F.b[i][k][j] = frame->b[i][k];
-            F.bb[j] = frame->bb;
-            for (int i = 0; i < 3; i++)
-                for (int k = 0; k < 3; k++) F.E[i][k][j] = frame->E[i][k];
+            if (B->obj_stride) {
+                F = &own;
+                lane_of_frame(todo2[j] ? frame : &B->filler, &own, j);
+            }
             any2 |= todo2[j];
         }
         if (any2) {
             Step2Start T;
-            step2_start(model, &F, &T);
+            step2_start(model, F, &T);
             for (int j = 0; j < L; j++) {
                 code[j] = todo2[j] && !T.ok[j] ? CODE_STEP2 : code[j];
                 todo2[j] = todo2[j] && T.ok[j];
@@ -792,7 +801,7 @@ static void solve_block(const Batch *B, Py_ssize_t first, int m) {
                  * eliminated) */
                 for (int k = 0; k < 9; k++) Rc[k][j] = Rc[k][j] * T.sign[k % 3][j];
                 for (int k = 0; k < 3; k++)
-                    X0[k][j] = F.mean[k][j] - used[j] * (Rc[3 * k][j] * T.mm[0][j] +
+                    X0[k][j] = F->mean[k][j] - used[j] * (Rc[3 * k][j] * T.mm[0][j] +
                                                          Rc[3 * k + 1][j] * T.mm[1][j] +
                                                          Rc[3 * k + 2][j] * T.mm[2][j]);
             }
@@ -901,7 +910,14 @@ static PyObject *solve(PyObject *Py_UNUSED(self), PyObject *args) {
         .adjusted = has_adjusted ? adjusted.buf : NULL,
     };
     Py_BEGIN_ALLOW_THREADS;
-    if (has_obj && obj_stride == 0) object_frame(B.obj, &B.shared);
+    static const double FILLER_OBJECT[12] = {0, 0, 0, 2, 0, 0, 2, 2, 0, 0, 2, 0};
+    object_frame(FILLER_OBJECT, &B.filler);
+    if (has_obj && obj_stride == 0) {
+        object_frame(B.obj, &B.shared);
+        B.shared_known = 1;
+        for (int k = 0; k < 12; k++) B.shared_known = B.shared_known && isfinite(B.obj[k]);
+        for (int j = 0; j < L; j++) lane_of_frame(&B.shared, &B.shared_lanes, j);
+    }
     for (Py_ssize_t i = 0; i < n; i += L) solve_block(&B, i, n - i < L ? (int)(n - i) : L);
     Py_END_ALLOW_THREADS;
     result = Py_None;
