@@ -323,3 +323,31 @@ def test_baseline_build_gives_the_same_numbers_bit_for_bit(tmp_path):
         np.testing.assert_array_equal(o1, o2)  # NaN where NaN, and every other bit equal
         np.testing.assert_array_equal(a1, a2)
         assert np.count_nonzero(c1 == _direct.CODE_OK) > 190
+
+
+@pytest.mark.skipif(not hasattr(orient_module.os, "fork"), reason="needs fork")
+def test_split_batch_works_in_a_forked_child(monkeypatch):
+    """The thread pool of a parent does not survive fork: the child makes its own."""
+    import os
+    import signal
+    import warnings
+
+    monkeypatch.setattr(orient_module, "_ROWS_PER_THREAD", 10)
+    case, xy = _noisy(16, 60, rectangle=False)
+    kw = {"frame": "photo", "focal_length": case.focal_length, "refine": False}
+    parent = orient_parallelogram(xy, **kw)  # the parent's pool exists now
+    read, write = os.pipe()
+    with warnings.catch_warnings():  # Python 3.12+ warns about fork with threads running
+        warnings.simplefilter("ignore", DeprecationWarning)
+        pid = os.fork()
+    if pid == 0:  # the child: solve, report, leave without running pytest's teardown
+        signal.alarm(30)  # a child that hangs (waiting for the parent's threads) dies
+        try:
+            child = orient_parallelogram(xy, **kw)
+            ok = np.array_equal(child.distances, parent.distances)
+            os.write(write, b"1" if ok else b"0")
+        finally:
+            os._exit(0)
+    os.close(write)
+    _, status = os.waitpid(pid, 0)
+    assert os.read(read, 1) == b"1" and status == 0

@@ -318,7 +318,7 @@ def _positive(value: ArrayLike, name: str) -> FloatArray:
 #: Batches of at least twice this many problems are split across the CPU cores (the
 #: kernel releases the GIL).
 _ROWS_PER_THREAD = 20_000
-_POOL: ThreadPoolExecutor | None = None
+_POOL: tuple[int, ThreadPoolExecutor] | None = None  # (the process that made it, the pool)
 
 
 def _cores() -> int:
@@ -335,6 +335,14 @@ class _Direct(NamedTuple):
     adjusted: FloatArray | None  # (n, 4, 2): the corners that step 1 used (with impose)
 
 
+def _pool() -> ThreadPoolExecutor:
+    """The threads of the batch kernel; a new pool in a forked child (its threads are gone)."""
+    global _POOL
+    if _POOL is None or _POOL[0] != os.getpid():
+        _POOL = (os.getpid(), ThreadPoolExecutor(_cores(), thread_name_prefix="photogeom"))
+    return _POOL[1]
+
+
 def _kernel(
     xy: FloatArray,
     c: FloatArray,
@@ -348,7 +356,6 @@ def _kernel(
 ) -> _Direct:
     """The direct solution of core/_direct.c on n problems: xy (n, 4, 2), c and sig (n,),
     obj None, (12,) for all problems or (n, 4, 3)."""
-    global _POOL
     n = len(xy)
     xy8 = np.ascontiguousarray(xy, dtype=np.float64).reshape(n, 8)
     c = np.ascontiguousarray(c, dtype=np.float64)
@@ -368,11 +375,10 @@ def _kernel(
     if parts <= 1:
         _direct.solve(xy8, c, sig, obj, stride, *flags, *res)
         return res
-    if _POOL is None:
-        _POOL = ThreadPoolExecutor(max_workers=_cores(), thread_name_prefix="photogeom")
+    pool = _pool()
     cut = np.linspace(0, n, parts + 1).astype(int)
     jobs = [
-        _POOL.submit(
+        pool.submit(
             _direct.solve,
             xy8[a:b],
             c[a:b],
