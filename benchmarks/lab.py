@@ -1,9 +1,11 @@
 """The lab's hot path: frame compute per sheet, and redraws in headless Chromium.
 
-1. Compute, for every sheet at its defaults: ``sheet.draw`` plus the compact frame
-   payload (``photogeom.render.plotly.frame_payload``), median over repeats; the peer is
-   the conventional route, ``plotly.graph_objects.Figure(...).to_json()`` of the same
-   figure. Goal: <= 10 ms a frame.
+1. Compute, for every sheet from its defaults on, the lab's default parameter moving by
+   one increment a frame (as while Q is held, so that caches of unchanged lines help no
+   more than they do in the lab): ``sheet.draw`` plus the compact frame payload
+   (``photogeom.render.plotly.frame_payload``), median over the frames; the peer is the
+   conventional route, ``plotly.graph_objects.Figure(...).to_json()`` of the same
+   figures. Goal: <= 10 ms a frame.
 2. Browser, for every sheet: the lab served on a free port, Debian Chromium driven by
    Playwright. Q is held on the sheet's default parameter for 2 s: redraws per second
    once the key repeats (after the lab's 0.2 s repeat delay; goal >= 20). Q is tapped
@@ -14,13 +16,17 @@
    returns the figure to ``dcc.Graph`` (``set_props`` on a Store, one request in flight,
    timed to ``plotly_afterplot``), the path DESIGN.md measured at about 14 redraws a
    second.
+3. Other parameters held, for sheets where the default one does not show the worst case
+   (:data:`OTHER_HOLDS`: on "cameras" the view's kappa moves the whole overview, a
+   camera's c changes a panel title), measured the same way.
 
 Runs in a few minutes; prints PASS/MISS beside each goal. Usage: python benchmarks/lab.py
-[SHEET ...]
+[SHEET | SHEET:PARAMETER ...] (a SHEET:PARAMETER argument holds that parameter).
 """
 
 from __future__ import annotations
 
+import math
 import statistics
 import sys
 import threading
@@ -32,6 +38,8 @@ from photogeom.app.chromium import CHROMIUM, CHROMIUM_ARGS
 COMPUTE_GOAL_MS = 10.0
 RATE_GOAL = 20.0
 LATENCY_GOAL_MS = 50.0
+#: (sheet, parameter) held besides each sheet's default parameter.
+OTHER_HOLDS = (("cameras", "view_kappa"), ("cameras", "cam2_kappa"), ("cameras", "cam1_c"))
 
 
 def verdict(ok: bool) -> str:
@@ -39,15 +47,42 @@ def verdict(ok: bool) -> str:
 
 
 def median_ms(function: Any, repeats: int, budget_s: float = 3.0) -> float:
+    """Median of ``function(k)`` for k = 0, 1, ... (at most ``repeats``, within a budget)."""
     times = []
     start = time.perf_counter()
-    for _ in range(repeats):
+    for k in range(repeats):
         t0 = time.perf_counter()
-        function()
+        function(k)
         times.append((time.perf_counter() - t0) * 1e3)
         if time.perf_counter() - start > budget_s and len(times) >= 3:
             break
     return statistics.median(times)
+
+
+def moving_values(sheet: Any, n: int) -> list[dict[str, Any]]:
+    """The values of ``n`` frames: the defaults, the lab's default parameter moving by
+    one increment a frame, away from its nearer limit (wrapping where it wraps)."""
+    from photogeom.app.state import default_selection
+
+    values = sheet.defaults()
+    p = sheet.parameter(default_selection(sheet))
+    if not p.numeric:
+        return [dict(values) for _ in range(n)]
+    inc = p.increment or 1.0
+    v0 = float(values[p.name])
+    up = math.inf if p.maximum is None else p.maximum - v0
+    down = math.inf if p.minimum is None else v0 - p.minimum
+    sign = 1.0 if p.wrap or up >= down else -1.0
+    while not p.wrap and n * inc > max(up, down) and inc > 1e-3:
+        inc /= 10  # as the benchmark's Shift+W in the browser
+    frames = []
+    for k in range(n):
+        v = v0 + sign * k * inc
+        if p.wrap and p.minimum is not None and p.maximum is not None:
+            span = p.maximum - p.minimum
+            v = p.minimum + (v - p.minimum) % span
+        frames.append({**values, p.name: p.coerce(round(v, 9))})
+    return frames
 
 
 def compute(sheets: list[Any]) -> None:
@@ -55,15 +90,18 @@ def compute(sheets: list[Any]) -> None:
 
     from photogeom.render.plotly import figure_dict, frame_payload
 
-    print("frame compute at the defaults (median; goal <= 10 ms a frame)")
+    print("frame compute, the default parameter moving (median; goal <= 10 ms a frame)")
     print(f"{'sheet':<18}{'draw':>8}{'payload':>9}{'frame':>8}{'peer':>9}{'peer/ours':>10}  goal")
+    n = 15
     for sheet in sheets:
-        values = sheet.defaults()
-        drawing = sheet.draw(values)
-        draw = median_ms(lambda s=sheet, v=values: s.draw(v), 15)
-        payload = median_ms(lambda d=drawing: frame_payload(d), 15)
-        frame = median_ms(lambda s=sheet, v=values: frame_payload(s.draw(v)), 15)
-        peer = median_ms(lambda s=sheet, v=values: go.Figure(figure_dict(s.draw(v))).to_json(), 5)
+        frames = moving_values(sheet, 3 * n)
+        drawings = [sheet.draw(v) for v in frames[:n]]
+        draw = median_ms(lambda k, s=sheet, f=frames: s.draw(f[k]), n)
+        payload = median_ms(lambda k, d=drawings: frame_payload(d[k]), n)
+        frame = median_ms(lambda k, s=sheet, f=frames: frame_payload(s.draw(f[n + k])), n)
+        peer = median_ms(
+            lambda k, s=sheet, f=frames: go.Figure(figure_dict(s.draw(f[2 * n + k]))).to_json(), 5
+        )
         print(
             f"{sheet.name:<18}{draw:>6.1f}ms{payload:>7.1f}ms{frame:>6.1f}ms{peer:>7.1f}ms"
             f"{peer / frame:>9.1f}x  {verdict(frame <= COMPUTE_GOAL_MS)}"
@@ -139,7 +177,7 @@ def add_dash_peer(app: Any) -> None:
         return figure_dict(drawing, with_readouts=False, raster_url=RASTER_URL)
 
 
-def browser(sheets: list[Any]) -> None:
+def browser(sheets: list[Any], holds: list[tuple[Any, str]]) -> None:
     from playwright.sync_api import sync_playwright
 
     from photogeom.app import create_app
@@ -151,8 +189,7 @@ def browser(sheets: list[Any]) -> None:
     thread = threading.Thread(target=server.serve_forever, daemon=True)
     thread.start()
     base = f"http://127.0.0.1:{server.port}"
-    print("\nredraws in headless Chromium, Q held on the default parameter")
-    print(
+    header = (
         f"{'sheet':<18}{'param':<14}{'redraws/s':>10}  goal{'latency':>10}  goal"
         f"{'react only':>12}{'period/react':>13}{'Dash cb/s':>10}{'ours/Dash':>10}"
     )
@@ -162,12 +199,20 @@ def browser(sheets: list[Any]) -> None:
                 executable_path=CHROMIUM, args=list(CHROMIUM_ARGS), headless=True
             )
             context = chromium.new_context(viewport={"width": 1400, "height": 1000})
-            for sheet in sheets:
-                page = context.new_page()
-                try:
-                    measure(page, base, sheet)
-                finally:
-                    page.close()
+            for title, runs in (
+                ("Q held on the default parameter", [(s, None) for s in sheets]),
+                ("Q held on other parameters", holds),
+            ):
+                if not runs:
+                    continue
+                print(f"\nredraws in headless Chromium, {title}")
+                print(header)
+                for sheet, param in runs:
+                    page = context.new_page()
+                    try:
+                        measure(page, base, sheet, param)
+                    finally:
+                        page.close()
             chromium.close()
     finally:
         server.shutdown()
@@ -215,8 +260,9 @@ def hold(page: Any, key: str, ms: int) -> float:
     return held
 
 
-def measure(page: Any, base: str, sheet: Any) -> None:
-    page.goto(f"{base}/{sheet.name}")
+def measure(page: Any, base: str, sheet: Any, param: str | None = None) -> None:
+    """One row: Q held on ``param`` (the page's default selection when None)."""
+    page.goto(f"{base}/{sheet.name}" + (f"?_sel={param}" if param else ""))
     page.wait_for_selector("#pg-graph .js-plotly-plot .main-svg", timeout=60_000)
     page.wait_for_function(
         "n => window.pgLab && window.pgLab.sheet === n && window.Plotly", arg=sheet.name
@@ -255,15 +301,22 @@ def measure(page: Any, base: str, sheet: Any) -> None:
 
 
 def main() -> int:
-    from photogeom.sheets import all_sheets
+    from photogeom.sheets import all_sheets, get_sheet
 
-    only = set(sys.argv[1:])
-    sheets = [s for s in all_sheets() if not only or s.name in only]
-    if not sheets:
+    args = sys.argv[1:]
+    only = {a for a in args if ":" not in a}
+    asked = [tuple(a.split(":", 1)) for a in args if ":" in a]
+    sheets = [s for s in all_sheets() if not args or s.name in only]
+    names = {s.name for s in all_sheets()}
+    chosen = {s.name for s in sheets}
+    pairs = asked or [h for h in OTHER_HOLDS if h[0] in names and h[0] in chosen]
+    holds = [(get_sheet(name), param) for name, param in pairs]
+    if not sheets and not holds:
         print("no sheets to measure")
         return 1
-    compute(sheets)
-    browser(sheets)
+    if sheets:
+        compute(sheets)
+    browser(sheets, holds)
     return 0
 
 

@@ -192,7 +192,7 @@ def test_cameras_payload_within_a_fraction_of_a_pixel_and_lighter():
 
 
 def test_markers_points_and_exports_keep_every_vertex():
-    x = np.linspace(0.0, 1.0, 50)
+    x = np.linspace(0.0, 1.0, 400)
     line = np.stack([x, 0 * x], axis=1)
     items = (
         Polyline(line, Style(color="#000000"), "plain"),
@@ -201,16 +201,16 @@ def test_markers_points_and_exports_keep_every_vertex():
     )
     drawing = Drawing("t", (Panel("p", "p", "plot", items, x_range=(0, 1), y_range=(-1, 1)),))
     sent = orjson.loads(frame_payload(drawing))["data"]
-    assert [len(t["x"]) for t in sent] == [2, 50, 50]
-    assert [len(t["x"]) for t in figure_dict(drawing)["data"]] == [50, 50, 50]
+    assert [len(t["x"]) for t in sent] == [2, 400, 400]
+    assert [len(t["x"]) for t in figure_dict(drawing)["data"]] == [400, 400, 400]
     every = orjson.loads(frame_payload(drawing, simplify_px=None))["data"]
-    assert [len(t["x"]) for t in every] == [50, 50, 50]
+    assert [len(t["x"]) for t in every] == [400, 400, 400]
     with pytest.raises(InputError, match="simplify_px: expected a pixel fraction >= 0"):
         frame_payload(drawing, simplify_px=-1.0)
 
 
 def test_merged_lines_keep_their_hover_names_per_vertex():
-    x = np.linspace(0.0, 1.0, 30)
+    x = np.linspace(0.0, 1.0, 300)
     style = Style(color="#123456", width=1.0)
     one = Polyline(np.stack([x, 0 * x], axis=1), style, "one")
     two = Polyline(np.stack([x, 0 * x + 1], axis=1), style, "two")
@@ -218,6 +218,20 @@ def test_merged_lines_keep_their_hover_names_per_vertex():
     (trace,) = orjson.loads(frame_payload(drawing))["data"]
     assert trace["x"] == [0.0, 1.0, None, 0.0, 1.0]
     assert trace["hovertext"] == ["one", "one", "two", "two", "two"]
+
+
+def test_lines_that_cannot_gain_are_sent_whole():
+    # short lines, and lines cut into parts of two or three vertices, cost more to
+    # simplify than they could save: the payload sends them as they are
+    x = np.linspace(0.0, 1.0, 120)
+    short = Polyline(np.stack([x, 0 * x], axis=1), Style(color="#000000"), "short")
+    pieces = np.full((3 * 200, 2), np.nan)
+    pieces[0::3] = np.stack([np.arange(200.0), np.zeros(200)], axis=1)
+    pieces[1::3] = pieces[0::3] + np.array([0.5, 0.0])
+    cut = Polyline(pieces[:-1], Style(color="#ff0000"), "cut")
+    drawing = Drawing("t", (Panel("p", "p", "plot", (short, cut)),))
+    sent = orjson.loads(frame_payload(drawing))["data"]
+    assert [len(t["x"]) for t in sent] == [120, 3 * 200 - 1]
 
 
 def test_a_pixel_of_a_panel_is_bounded_by_its_height_and_the_widest_page():

@@ -283,11 +283,14 @@ class SimplifiedStore:
 
     While one parameter moves, most polylines of a sheet stay the same from frame to
     frame (the other camera's photo, the object in the overview): hashing them costs a
-    twentieth of simplifying them again. Polylines of fewer than ``min_vertices`` are
-    returned whole, since simplifying them costs more than it saves.
+    tenth of simplifying them again. A polyline is returned whole when simplifying it
+    cannot pay: fewer than ``min_vertices`` (the passes cost more than the vertices they
+    could save cost the browser), or parts so short that less than a quarter of its
+    vertices lie inside a part (part ends always stay: a coastline cut into pieces by
+    the critical plane, a graticule of short arcs).
     """
 
-    def __init__(self, capacity: int = 128, min_vertices: int = 16) -> None:
+    def __init__(self, capacity: int = 128, min_vertices: int = 300) -> None:
         self.capacity = capacity
         self.min_vertices = min_vertices
         self._lines: OrderedDict[bytes, FloatArray] = OrderedDict()
@@ -295,7 +298,11 @@ class SimplifiedStore:
 
     def get(self, points: FloatArray, tolerance: tuple[float, float]) -> FloatArray:
         """``points`` (N, 2) simplified within ``tolerance`` (x, y in their units)."""
-        if len(points) < self.min_vertices:
+        n = len(points)
+        if n < self.min_vertices:
+            return points
+        breaks = int(np.count_nonzero(np.isnan(points[:, 0])))
+        if n - breaks - 2 * (breaks + 1) < n / 4:
             return points
         digest = hashlib.blake2b(np.ascontiguousarray(points).data, digest_size=16)
         digest.update(np.asarray(tolerance, dtype=np.float64).tobytes())
@@ -581,7 +588,9 @@ def _build(
                     "layer": "below",
                 }
             )
-        bounds = _bounds(panel)
+        # A panel with both ranges fixed is rounded and simplified by them alone.
+        fixed = panel.x_range is not None and panel.y_range is not None
+        bounds = [] if fixed else _bounds(panel)
         dec = _decimals(panel, bounds)
         tolerance = None
         if simplify_px:
