@@ -15,6 +15,7 @@ import itertools
 import math
 from collections.abc import Mapping
 from functools import lru_cache
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -264,6 +265,49 @@ def _vertical_projection_lines(scene_name: str, height: float) -> FloatArray:
     return out
 
 
+_CAMERA_KEYS = ("c", "xh", "yh", "x0", "y0", "z0", "omega", "phi", "kappa")
+
+
+def _camera_key(params: Mapping[str, ParamValue], i: int) -> tuple[float, ...]:
+    """Camera ``i``'s parameter values, in the order of :data:`_CAMERA_KEYS`."""
+    return tuple(float(params[f"cam{i}_{name}"]) for name in _CAMERA_KEYS)
+
+
+class _CameraLines(NamedTuple):
+    """What one camera contributes, read-only: its frame ring (5, 2) in photo mm; the
+    frame in the enlarged image plane joined to the centre and the image-plane copy of
+    the object, both (N, 3) in metres; the photo of the object (N, 2) in mm."""
+
+    ring: FloatArray
+    frustum: FloatArray
+    copy: FloatArray
+    photo: FloatArray
+
+
+@lru_cache(maxsize=8)
+def _camera_lines(
+    scene_name: str, key: tuple[float, ...], frame: float, k: float, clip: bool
+) -> _CameraLines:
+    """:class:`_CameraLines` of the camera with parameter values ``key`` (see
+    :func:`_camera_key`), kept for the next frames: while one camera or the view moves,
+    the other camera draws the same lines."""
+    cam = camera_from_params({f"cam1_{n}": v for n, v in zip(_CAMERA_KEYS, key, strict=True)}, 1)
+    corners = frame_corners(cam, frame)
+    ring = np.vstack([corners, corners[:1]])
+    frame3d = _in_plane(cam, ring, k)
+    X0 = cam.projection_centre
+    rays = np.concatenate([np.vstack([X0, c, np.full(3, np.nan)]) for c in frame3d[:4]])
+    out = _CameraLines(
+        ring,
+        np.vstack([frame3d, np.full((1, 3), np.nan), rays[:-1]]),
+        _in_plane(cam, project_polylines(cam, _coarse_object(scene_name), clip=clip), k),
+        project_polylines(cam, get_scene(scene_name).joined_lines, clip=clip),
+    )
+    for a in out:
+        a.setflags(write=False)
+    return out
+
+
 def draw(params: Mapping[str, ParamValue]) -> Drawing:
     """Overview, one image panel per camera and a read-out."""
     scene = get_scene(str(params["scene"]))
@@ -272,8 +316,6 @@ def draw(params: Mapping[str, ParamValue]) -> Drawing:
     k = float(params["plane_scale"])
     cams = [camera_from_params(params, i) for i in range(1, n + 1)]
     frames = [float(params[f"cam{i}_frame"]) for i in range(1, n + 1)]
-    object_lines = scene.joined_lines
-    coarse_lines = _coarse_object(scene.name)
     base_z = scene.centre[2] + float(params["plane_height"])
     layers: list[LayerSpec] = [
         (
@@ -285,23 +327,12 @@ def draw(params: Mapping[str, ParamValue]) -> Drawing:
     ]
     image_panels = []
     for i, (cam, frame, color) in enumerate(zip(cams, frames, CAMERA_COLORS, strict=False), 1):
-        corners = frame_corners(cam, frame)
-        ring = np.vstack([corners, corners[:1]])
-        frame3d = _in_plane(cam, ring, k)
+        lines = _camera_lines(scene.name, _camera_key(params, i), frame, k, clip)
+        ring, img = lines.ring, lines.photo
         X0 = cam.projection_centre
-        rays = np.concatenate([np.vstack([X0, c, np.full(3, np.nan)]) for c in frame3d[:4]])
-        img = project_polylines(cam, object_lines, clip=clip)
         layers += [
-            (
-                np.vstack([frame3d, np.full((1, 3), np.nan), rays[:-1]]),
-                Style(color=color, width=1.4),
-                f"camera {i}",
-            ),
-            (
-                _in_plane(cam, project_polylines(cam, coarse_lines, clip=clip), k),
-                Style(color=color, width=0.8),
-                f"image {i}",
-            ),
+            (lines.frustum, Style(color=color, width=1.4), f"camera {i}"),
+            (lines.copy, Style(color=color, width=0.8), f"image {i}"),
             (
                 X0[None],
                 Style(color=color, marker="circle", width=0.0, size=7),
