@@ -427,8 +427,13 @@
       var done = function () { if (layout) { delete layout._skipDefaults; } };
       return window.Plotly.animate(gd, {data: changed, traces: idx}, {
         transition: {duration: 0}, frame: {duration: 0, redraw: false}, mode: "immediate"
-      }).then(function () { done(); S.drawnData = j.data; },
-              function (err) { done(); S.drawnKey = null; throw err; });
+      }).then(function () {
+        done();
+        /* the traces not moved keep the arrays Plotly holds (equal to the new ones) */
+        var moved = {};
+        idx.forEach(function (k) { moved[k] = true; });
+        S.drawnData = j.data.map(function (t, k) { return moved[k] ? t : last[k]; });
+      }, function (err) { done(); S.drawnKey = null; throw err; });
     }
     S.drawnKey = S.drawnData = S.drawnArray = null;
     S.redrawn = j.data.length;
