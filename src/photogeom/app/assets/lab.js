@@ -1,9 +1,15 @@
 /* photogeom lab: the keyboard macros, the +/- buttons, play, save / export, URL state.
  *
  * The lean redraw path of DESIGN.md: one request in flight to /api/frame/<sheet>; the
- * next is asked for when the last frame is drawn with Plotly.react. While Q (or a +/-
- * button) is held, every drawn frame adds one increment to the selected parameter, so the
- * motion runs as fast as the pictures can be drawn and never queues up.
+ * next is asked for when the last frame is drawn. While Q (or a +/- button) is held,
+ * every drawn frame adds one increment to the selected parameter, so the motion runs as
+ * fast as the pictures can be drawn and never queues up.
+ *
+ * A frame is drawn by Plotly.react, or, when its layout and trace structure are the last
+ * frame's (redraw below), by Plotly.animate on the traces that changed only, with the
+ * defaults of coordinates-only changes handed to Plotly directly and changed bold panel
+ * titles written in place. tests/test_browser_lab.py checks that what these leave is
+ * what a fresh plot of the same frame draws.
  *
  * Q adds the increment, Shift+Q subtracts it (held: repeated); W multiplies the increment
  * by 10, Shift+W divides it, never outside INCREMENT_LIMITS (seed 001, "Movie like
