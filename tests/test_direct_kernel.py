@@ -351,3 +351,21 @@ def test_split_batch_works_in_a_forked_child(monkeypatch):
     os.close(write)
     _, status = os.waitpid(pid, 0)
     assert os.read(read, 1) == b"1" and status == 0
+
+
+def test_first_distance_is_exactly_one():
+    """distances[0] == 1 exactly (DESIGN.md), also where 1 / d1 * d1 would not round back
+    to 1 (found by the fuzz test: a long thin quadrilateral)."""
+    xy = np.array([[1830.5, 0.0], [1.0, 0.0], [0.0, 1.0], [1.0, 1.0]])
+    out, codes, _ = _solve(xy[None], 800.0, test=False)
+    assert codes[0] == _direct.CODE_OK
+    assert out[0, _direct.OUT_DISTANCES] == 1.0
+    res = orient_parallelogram(xy, frame="photo", focal_length=800.0, refine=False)
+    assert res.distances[0] == 1.0
+    rng = np.random.default_rng(17)
+    case, noisy = _noisy(17, 400, rectangle=False, noise=0.5)
+    batch = orient_parallelogram(
+        noisy * rng.uniform(0.01, 3.0, (400, 1, 1)), frame="photo",
+        focal_length=case.focal_length, refine=False,
+    )  # fmt: skip
+    assert np.all(batch.distances[:, 0] == 1.0)

@@ -383,18 +383,17 @@ STAGE void step1(const double x[4][L], const double y[4][L], const double c[L],
         double D1 = (X3 - X2) * (Y0 - Y2) - (X0 - X2) * (Y3 - Y2);
         double D2 = (X0 - X3) * (Y1 - Y3) - (X1 - X3) * (Y0 - Y3);
         double D3 = (X1 - X0) * (Y2 - Y0) - (X2 - X0) * (Y1 - Y0);
-        double inv0 = 1.0 / D0;
-        double C0 = D0 * inv0, C1 = D1 * inv0, C2 = D2 * inv0, C3 = D3 * inv0; /* eq. (4) */
+        /* eq. (4); divided (not multiplied by 1 / D0), so that C0 is exactly 1 */
+        double C0 = D0 / D0, C1 = D1 / D0, C2 = D2 / D0, C3 = D3 / D0;
         double inv1 = 1.0 / sqrt(X0 * X0 + Y0 * Y0 + cc * cc);
         double d0 = C0 * sqrt(X0 * X0 + Y0 * Y0 + cc * cc);
         double d1 = C1 * sqrt(X1 * X1 + Y1 * Y1 + cc * cc);
         double d2 = C2 * sqrt(X2 * X2 + Y2 * Y2 + cc * cc);
         double d3 = C3 * sqrt(X3 * X3 + Y3 * Y3 + cc * cc);
-        double invd = 1.0 / d0;
-        dist[0][j] = d0 * invd;
-        dist[1][j] = d1 * invd;
-        dist[2][j] = d2 * invd;
-        dist[3][j] = d3 * invd;
+        dist[0][j] = d0 / d0; /* exactly 1 (DESIGN.md) */
+        dist[1][j] = d1 / d0;
+        dist[2][j] = d2 / d0;
+        dist[3][j] = d3 / d0;
         /* eq. (5): X_i = C_i (x_i, y_i, -c) / |(x_1, y_1, -c)| */
         double P0x = C0 * X0 * inv1, P0y = C0 * Y0 * inv1, P0z = -(C0 * cc) * inv1;
         double P1x = C1 * X1 * inv1, P1y = C1 * Y1 * inv1, P1z = -(C1 * cc) * inv1;
