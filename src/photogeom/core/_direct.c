@@ -22,9 +22,11 @@
  * The problems go through in blocks of L. Each stage is a loop over the L lanes of a block
  * whose body is the formula for one problem, written without branches (a condition is a
  * selection), so that the compiler turns it into vector instructions; the iterations of
- * stages 3 and 5 run in lock step, a lane that has converged keeping its values. Only the
- * classifier, the object points and the library functions (erfc, atan2, asin) go one
- * problem at a time.
+ * stages 3 and 5 run in lock step, a lane that has converged keeping its values. The
+ * triangle determinants are written out in each stage that needs them: a helper with
+ * array arguments keeps gcc from vectorising the loop. Only the object points (when each
+ * problem has its own) and the library functions (erfc, atan2, asin) go one problem at a
+ * time.
  *
  * Nothing here raises for bad geometry: every problem gets a code (CODE_* below) naming the
  * first stage that failed, and the caller hands those problems to the general functions,
@@ -87,16 +89,7 @@ enum {
 };
 
 
-/* ======================================================== one problem at a time */
-
-/* Twice the signed areas D_m of the triangles (P_{m+1}, P_{m+2}, P_{m+3}). With the common
- * third component -c the determinants of eq. (4) are -c D_m, so C_j = D_j / D_0. */
-static inline void triangle_dets(const double x[4], const double y[4], double D[4]) {
-    for (int m = 0; m < 4; m++) {
-        int a = (m + 1) % 4, b = (m + 2) % 4, e = (m + 3) % 4;
-        D[m] = (x[b] - x[a]) * (y[e] - y[a]) - (x[e] - x[a]) * (y[b] - y[a]);
-    }
-}
+/* ================================================ one problem at a time: the object points */
 
 static void cross3(const double u[3], const double v[3], double w[3]) {
     w[0] = u[1] * v[2] - u[2] * v[1];
@@ -651,7 +644,6 @@ STAGE void scale_iteration(const Step2Start *T, const int todo[L], double Rc[9][
 }
 
 typedef struct {
-    Py_ssize_t n;
     const double *xy, *c, *sigma, *obj;
     Py_ssize_t obj_stride; /* 0: one set of object points for all problems; 12: one each */
     int validate_only, test, impose, has_obj;
@@ -892,7 +884,6 @@ static PyObject *solve(PyObject *Py_UNUSED(self), PyObject *args) {
     if (has_adjusted && get_buffer(adjusted_o, &adjusted, n * 8, "d", 1, "adjusted") < 0)
         goto release_obj;
     Batch B = {
-        .n = n,
         .xy = xy.buf,
         .c = c.buf,
         .sigma = sigma.buf,
