@@ -64,7 +64,7 @@ def test_from_json_fails_only_with_input_errors(data):
         assert "\n" not in str(exc)
 
 
-@pytest.mark.parametrize("bad", [None, 3, "x", [[1, 2]] * 3])
+@pytest.mark.parametrize("bad", [None, 3, "x", [[1, 2]] * 3, [[], 0.0], [[1, 2], [3]] * 2])
 def test_from_json_rejects_non_objects_and_bad_points(bad):
     with pytest.raises(PhotogeomError):
         from_json(bad if not isinstance(bad, list) else {"image_points": bad})

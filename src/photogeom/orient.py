@@ -950,7 +950,12 @@ def _number_array(
             raise InputError(f"{name}: expected numbers{' or null' if nulls else ''}, got {v!r}")
         return float(v)
 
-    arr = np.asarray(conv(value), dtype=np.float64)
+    try:
+        arr = np.asarray(conv(value), dtype=np.float64)
+    except ValueError:  # nested lists of unequal lengths
+        raise InputError(
+            f"{name}: expected an array of shape {shape}, got nested lists of unequal lengths"
+        ) from None
     if arr.shape != shape:
         raise InputError(f"{name}: expected an array of shape {shape}, got shape {arr.shape}")
     if not nulls and not np.all(np.isfinite(arr)):
