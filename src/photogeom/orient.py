@@ -950,8 +950,9 @@ def _number_array(
             raise InputError(f"{name}: expected numbers{' or null' if nulls else ''}, got {v!r}")
         return float(v)
 
+    numbers = conv(value)
     try:
-        arr = np.asarray(conv(value), dtype=np.float64)
+        arr = np.asarray(numbers, dtype=np.float64)
     except ValueError:  # nested lists of unequal lengths
         raise InputError(
             f"{name}: expected an array of shape {shape}, got nested lists of unequal lengths"
