@@ -7,7 +7,7 @@ CHROME  := /usr/bin/chromium
 
 .PHONY: lab test bench lint chromium clean
 
-$(STAMP): pyproject.toml setup.py src/photogeom/core/_direct.c
+$(STAMP): pyproject.toml setup.py src/photogeom/parallelogram/_direct.c
 	test -x $(PY) || python3 -m venv .venv
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -e '.[dev]'

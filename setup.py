@@ -1,7 +1,7 @@
 """The one compiled part of photogeom; everything else is declared in pyproject.toml.
 
-photogeom.core._direct is van den Heuvel's (1997) direct solution as one loop over a batch
-(src/photogeom/core/_direct.c): plain C and the Python C API, no other library. pip builds
+photogeom.parallelogram._direct is van den Heuvel's (1997) direct solution as one loop over a batch
+(src/photogeom/parallelogram/_direct.c): plain C and the Python C API, no other library. pip builds
 it with the machine's C compiler when it installs the package.
 """
 
@@ -10,8 +10,8 @@ from setuptools import Extension, setup
 setup(
     ext_modules=[
         Extension(
-            "photogeom.core._direct",
-            sources=["src/photogeom/core/_direct.c"],
+            "photogeom.parallelogram._direct",
+            sources=["src/photogeom/parallelogram/_direct.c"],
             extra_compile_args=[
                 "-O3",
                 "-std=gnu11",

@@ -13,11 +13,11 @@ import numpy as np
 import pymap3d
 
 from _timing import best_time  # benchmarks/_timing.py
-from photogeom.core.geodesy import geodetic_to_enu
-from photogeom.core.transform2d import AffineTransform, remap
-from photogeom.core.transform2d import warp as core_warp
-from photogeom.resample import warp as fast_warp
-from photogeom.sheets import get_sheet
+from photogeom.geodesy import geodetic_to_enu
+from photogeom.imaging.resample import warp as fast_warp
+from photogeom.imaging.transform2d import AffineTransform, remap
+from photogeom.imaging.transform2d import warp as core_warp
+from photogeom.lab.sheets import get_sheet
 
 
 def paired(
@@ -80,7 +80,7 @@ def resampling() -> None:
 
     fast, theirs = paired(lambda: fast_warp(image, t, method="bilinear"), peer)
     report(
-        "bilinear warp 2048^2, photogeom.resample (OpenCV path)",
+        "bilinear warp 2048^2, photogeom.imaging.resample (OpenCV path)",
         fast,
         theirs,
         "cv2.remap",

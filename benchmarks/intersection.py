@@ -21,7 +21,7 @@ import numpy as np
 
 from photogeom.core import FrameCamera
 from photogeom.core.intersection import intersect_cameras, intersect_strict
-from photogeom.sheets import get_sheet
+from photogeom.lab.sheets import get_sheet
 
 N = 1_000_000
 REPEAT = 3

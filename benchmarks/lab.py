@@ -3,7 +3,7 @@
 1. Compute, for every sheet from its defaults on, the lab's default parameter moving by
    one increment a frame (as while Q is held, so that caches of unchanged lines help no
    more than they do in the lab): ``sheet.draw`` plus the compact frame payload
-   (``photogeom.render.plotly.frame_payload``), median over the frames; the peer is the
+   (``photogeom.lab.render.plotly.frame_payload``), median over the frames; the peer is the
    conventional route, ``plotly.graph_objects.Figure(...).to_json()`` of the same
    figures. Goal: <= 10 ms a frame.
 2. Browser, for every sheet: the lab served on a free port, Debian Chromium driven by
@@ -33,7 +33,7 @@ import threading
 import time
 from typing import Any
 
-from photogeom.app.chromium import CHROMIUM, CHROMIUM_ARGS
+from photogeom.lab.app.chromium import CHROMIUM, CHROMIUM_ARGS
 
 COMPUTE_GOAL_MS = 10.0
 RATE_GOAL = 20.0
@@ -62,7 +62,7 @@ def median_ms(function: Any, repeats: int, budget_s: float = 3.0) -> float:
 def moving_values(sheet: Any, n: int) -> list[dict[str, Any]]:
     """The values of ``n`` frames: the defaults, the lab's default parameter moving by
     one increment a frame, away from its nearer limit (wrapping where it wraps)."""
-    from photogeom.app.state import default_selection
+    from photogeom.lab.app.state import default_selection
 
     values = sheet.defaults()
     p = sheet.parameter(default_selection(sheet))
@@ -88,7 +88,7 @@ def moving_values(sheet: Any, n: int) -> list[dict[str, Any]]:
 def compute(sheets: list[Any]) -> None:
     import plotly.graph_objects as go
 
-    from photogeom.render.plotly import figure_dict, frame_payload
+    from photogeom.lab.render.plotly import figure_dict, frame_payload
 
     print("frame compute, the default parameter moving (median; goal <= 10 ms a frame)")
     print(f"{'sheet':<18}{'draw':>8}{'payload':>9}{'frame':>8}{'peer':>9}{'peer/ours':>10}  goal")
@@ -162,9 +162,9 @@ def add_dash_peer(app: Any) -> None:
     """The peer route: a Dash callback that redraws the lab's graph from a Store."""
     from dash import Input, Output, dcc
 
-    from photogeom.app.server import RASTER_URL
-    from photogeom.render.plotly import figure_dict
-    from photogeom.sheets import get_sheet
+    from photogeom.lab.app.server import RASTER_URL
+    from photogeom.lab.render.plotly import figure_dict
+    from photogeom.lab.sheets import get_sheet
 
     app.layout.children.append(dcc.Store(id="bench-tick"))
 
@@ -180,8 +180,8 @@ def add_dash_peer(app: Any) -> None:
 def browser(sheets: list[Any], holds: list[tuple[Any, str]]) -> None:
     from playwright.sync_api import sync_playwright
 
-    from photogeom.app import create_app
-    from photogeom.app.serving import make_lab_server
+    from photogeom.lab.app import create_app
+    from photogeom.lab.app.serving import make_lab_server
 
     app = create_app()
     add_dash_peer(app)
@@ -301,7 +301,7 @@ def measure(page: Any, base: str, sheet: Any, param: str | None = None) -> None:
 
 
 def main() -> int:
-    from photogeom.sheets import all_sheets, get_sheet
+    from photogeom.lab.sheets import all_sheets, get_sheet
 
     args = sys.argv[1:]
     only = {a for a in args if ":" not in a}

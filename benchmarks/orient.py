@@ -5,10 +5,10 @@ focal length of rectangles, and the rectangularity test.
 The scene: a 4 m x 3 m rectangle seen from about 10 m by a camera with c = 1000 px, tilted
 by 0.15 to 0.6 rad in omega and phi, any kappa; 0.5 px noise where noise is asked for.
 photogeom is ``photogeom.orient_parallelogram`` (its direct solution is the compiled kernel
-photogeom.core._direct, a batch of 40,000 or more split across the CPU cores; OpenCV's loop
+photogeom.parallelogram._direct, a batch of 40,000 or more split across the CPU cores; OpenCV's loop
 runs on one) when it exists; else van den Heuvel's
 direct solution (eq. 4 as a linear system, eq. 5, eq. 19, a 3-D similarity for step 2)
-followed by :func:`photogeom.core.refinement.refine_parallelogram`. The bounds are
+followed by :func:`photogeom.parallelogram._refinement.refine_parallelogram`. The bounds are
 computed here, independently of photogeom: ``sigma^2 (J^T J)^-1`` with J by central
 differences of the collinearity equations.
 """
@@ -26,8 +26,8 @@ from scipy import stats
 
 from _timing import best_time  # benchmarks/_timing.py
 from photogeom.core.camera import FrameCamera, exterior_from_opencv
-from photogeom.core.refinement import refine_parallelogram
 from photogeom.core.rotation import matrix_from_opk, matrix_from_rotvec
+from photogeom.parallelogram._refinement import refine_parallelogram
 
 try:
     from photogeom import orient_parallelogram as _orient  # type: ignore[attr-defined]

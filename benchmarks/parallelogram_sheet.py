@@ -23,13 +23,13 @@ import cv2
 import numpy as np
 
 from _timing import best_time  # benchmarks/_timing.py
-from photogeom.app.photo import DEFAULT_CORNERS, default_photo
-from photogeom.app.photo_model import sample_corners, sample_photo
-from photogeom.orient import orient_parallelogram
-from photogeom.rectify import rectify_parallelogram
-from photogeom.render.plotly import frame_payload
-from photogeom.sheets import get_sheet
-from photogeom.sheets._parallelogram_model import MC_SAMPLES, _noise, scene_from_params
+from photogeom.imaging.rectify import rectify_parallelogram
+from photogeom.lab.app.photo import DEFAULT_CORNERS, default_photo
+from photogeom.lab.app.photo_model import sample_corners, sample_photo
+from photogeom.lab.render.plotly import frame_payload
+from photogeom.lab.sheets import get_sheet
+from photogeom.lab.sheets._parallelogram_model import MC_SAMPLES, _noise, scene_from_params
+from photogeom.parallelogram import orient_parallelogram
 
 
 def line(what: str, ms: float, goal_ms: float | None, extra: str = "") -> None:

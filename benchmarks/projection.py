@@ -17,9 +17,9 @@ import numpy as np
 
 from photogeom.core import FrameCamera
 from photogeom.core.camera import project_polylines
-from photogeom.drawing import Points, Polyline
-from photogeom.scenes import get_scene
-from photogeom.sheets import get_sheet
+from photogeom.lab.drawing import Points, Polyline
+from photogeom.lab.scenes import get_scene
+from photogeom.lab.sheets import get_sheet
 
 
 def paired(

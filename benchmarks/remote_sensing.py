@@ -18,9 +18,9 @@ from skyfield.api import EarthSatellite, load
 from skyfield.framelib import itrs
 
 from _timing import best_time  # benchmarks/_timing.py
-from photogeom.core.orbit import TLEOrbit, latlon_from_xyz, sgp4_verification_tles
-from photogeom.core.pushbroom import LineSensor, PolynomialTrajectory, PushbroomScanner
-from photogeom.sheets import get_sheet
+from photogeom.lab.sheets import get_sheet
+from photogeom.remote_sensing.orbit import TLEOrbit, latlon_from_xyz, sgp4_verification_tles
+from photogeom.remote_sensing.pushbroom import LineSensor, PolynomialTrajectory, PushbroomScanner
 
 
 def paired(ours: Callable[[], object], peer: Callable[[], object], repeat: int = 7):

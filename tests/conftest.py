@@ -1,6 +1,6 @@
 """Shared fixtures: the lab served in a thread, and headless Chromium driven by Playwright.
 
-The lab runs on werkzeug (``photogeom.app.serving``) on a free port of 127.0.0.1, one
+The lab runs on werkzeug (``photogeom.lab.app.serving``) on a free port of 127.0.0.1, one
 server per test module, shut down at its end. The browser is Debian's Chromium
 (DESIGN.md, "Testing"), one per session; when it is missing, the browser tests fail with a
 message that says how to install it (nothing is skipped silently). Browser tests carry
@@ -17,7 +17,7 @@ from typing import Any
 
 import pytest
 
-from photogeom.app.chromium import CHROMIUM, CHROMIUM_ARGS
+from photogeom.lab.app.chromium import CHROMIUM, CHROMIUM_ARGS
 
 SHOTS = Path("/tmp/photogeom-shots")
 
@@ -26,8 +26,8 @@ class LabServer:
     """A running lab: ``url`` is its base address (no trailing slash)."""
 
     def __init__(self) -> None:
-        from photogeom.app import create_app
-        from photogeom.app.serving import make_lab_server
+        from photogeom.lab.app import create_app
+        from photogeom.lab.app.serving import make_lab_server
 
         self.app = create_app()
         self.server = make_lab_server("127.0.0.1", 0, self.app.server, quiet=True)

@@ -1,6 +1,6 @@
 """A small sheet for the lab's tests, with every kind of parameter and panel.
 
-It lives in the tests (not in ``photogeom.sheets``), so the tests of the app do not depend
+It lives in the tests (not in ``photogeom.lab.sheets``), so the tests of the app do not depend
 on the geometry of the real sheets; :func:`registry_with_demo` adds it to the registry.
 """
 
@@ -13,10 +13,10 @@ from contextlib import contextmanager
 import numpy as np
 import pytest
 
-import photogeom.sheets as registry
-from photogeom.core.errors import DegenerateConfigurationError
+import photogeom.lab.sheets as registry
 from photogeom.core.rotation import matrix_from_opk
-from photogeom.drawing import (
+from photogeom.errors import DegenerateConfigurationError
+from photogeom.lab.drawing import (
     Drawing,
     Label,
     Panel,
@@ -27,7 +27,7 @@ from photogeom.drawing import (
     Table,
     join_polylines,
 )
-from photogeom.sheets import Parameter, ParamValue, Sheet
+from photogeom.lab.sheets import Parameter, ParamValue, Sheet
 
 _BOX = np.array(
     [[x, y, z] for x in (-15.0, 0.0, 15.0) for y in (-15.0, 0.0, 15.0) for z in (0.0, 20.0)]

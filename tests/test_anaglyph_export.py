@@ -1,6 +1,6 @@
 """Anaglyph mode in ``photogeom animate`` and ``photogeom render``: for every sheet with an
 ``anaglyph`` parameter, the exported pictures hold both eyes' line colours (red and cyan,
-:data:`photogeom.sheets.viewing.ANAGLYPH_RIGHT` / ``ANAGLYPH_LEFT``) on white.
+:data:`photogeom.lab.sheets.viewing.ANAGLYPH_RIGHT` / ``ANAGLYPH_LEFT``) on white.
 
 Colours are classified by hue, not matched exactly: lines are antialiased against white
 (pure red blends to (255, v, v), pure cyan to (v, 255, 255)) and a GIF's 256-colour palette
@@ -16,8 +16,8 @@ import numpy as np
 import pytest
 
 from photogeom.cli import main
-from photogeom.sheets import all_sheets
-from photogeom.sheets.viewing import ANAGLYPH_LEFT, ANAGLYPH_RIGHT
+from photogeom.lab.sheets import all_sheets
+from photogeom.lab.sheets.viewing import ANAGLYPH_LEFT, ANAGLYPH_RIGHT
 
 ANAGLYPH_SHEETS = [s.name for s in all_sheets() if any(p.name == "anaglyph" for p in s.parameters)]
 #: ``animate`` on a subset: all nine sheets took about 50 s of CPU (over 2 min on the

@@ -1,4 +1,4 @@
-"""photogeom.render.plotly: neighbouring items of one look merge into one trace, the raster
+"""photogeom.lab.render.plotly: neighbouring items of one look merge into one trace, the raster
 key is cheap for frozen arrays; the cameras sheet draws its small copies lean.
 
 Merging must not change the picture: the merged trace holds the same coordinates in the
@@ -14,11 +14,11 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from photogeom.core.camera import project_polylines
-from photogeom.drawing import Drawing, Panel, Points, Polyline, Style
-from photogeom.render.plotly import RasterStore, figure_dict
-from photogeom.scenes import get_scene
-from photogeom.sheets import get_sheet
-from photogeom.sheets.cameras import (
+from photogeom.lab.drawing import Drawing, Panel, Points, Polyline, Style
+from photogeom.lab.render.plotly import RasterStore, figure_dict
+from photogeom.lab.scenes import get_scene
+from photogeom.lab.sheets import get_sheet
+from photogeom.lab.sheets.cameras import (
     _coarse_grid,
     _drop_collinear,
     _vertical_projection_lines,

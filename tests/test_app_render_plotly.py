@@ -1,4 +1,4 @@
-"""photogeom.render.plotly: Drawing -> Plotly figure dict, compact frame payload, notebook figure.
+"""photogeom.lab.render.plotly: Drawing -> Plotly figure dict, frame payload, notebook figure.
 
 The figure dicts are checked against plotly's own schema (``plotly.graph_objects.Figure``
 validates every property and refuses unknown ones), for the demo sheet and for every
@@ -17,9 +17,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from lab_support import DEMO, RASTER, registry_with_demo, sheets_with_demo
-from photogeom.core.errors import InputError
-from photogeom.drawing import Drawing, Panel, Polyline
-from photogeom.render.plotly import (
+from photogeom.errors import InputError
+from photogeom.lab.drawing import Drawing, Panel, Polyline
+from photogeom.lab.render.plotly import (
     RASTERS,
     RasterStore,
     figure,

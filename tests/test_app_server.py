@@ -13,11 +13,11 @@ import orjson
 import pytest
 
 from lab_support import DEMO, registry_with_demo, sheets_with_demo
-from photogeom.app import create_app
-from photogeom.app.server import default_sheet, load_file, render_page
 from photogeom.cli import build_parser, main
-from photogeom.core.errors import InputError
-from photogeom.sheets import Parameter, Sheet
+from photogeom.errors import InputError
+from photogeom.lab.app import create_app
+from photogeom.lab.app.server import default_sheet, load_file, render_page
+from photogeom.lab.sheets import Parameter, Sheet
 
 
 def walk(component: Any) -> Iterator[Any]:
@@ -137,7 +137,7 @@ def test_a_broken_sheet_gives_one_line_not_a_traceback():
 
     sheet = Sheet("broken", "Broken", "draws nothing", (Parameter("a", "a", 1.0),), broken)
     with registry_with_demo(), pytest.MonkeyPatch.context() as mp:
-        import photogeom.sheets as registry
+        import photogeom.lab.sheets as registry
 
         mp.setattr(registry, "all_sheets", lambda: (DEMO, sheet))
         client = create_app().server.test_client()

@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from lab_support import DEMO, registry_with_demo, sheets_with_demo
-from photogeom.app.state import (
+from photogeom.errors import InputError
+from photogeom.lab.app.state import (
     LabState,
     coerce_increment,
     format_query,
@@ -17,8 +18,7 @@ from photogeom.app.state import (
     state_to_json,
     values_from_query,
 )
-from photogeom.core.errors import InputError
-from photogeom.sheets import Sheet
+from photogeom.lab.sheets import Sheet
 
 RNG = np.random.default_rng(20261212)
 

@@ -17,7 +17,7 @@ import pytest
 
 from conftest import SHOTS
 from lab_support import DEMO, sheets_with_demo
-from photogeom.sheets import Sheet
+from photogeom.lab.sheets import Sheet
 
 pytestmark = pytest.mark.browser
 

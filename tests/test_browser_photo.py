@@ -19,10 +19,10 @@ import pytest
 from PIL import Image
 
 from conftest import SHOTS
-from photogeom.app import photo as ph
 from photogeom.core.camera import FrameCamera
-from photogeom.core.errors import InputError
 from photogeom.core.rotation import matrix_from_opk
+from photogeom.errors import InputError
+from photogeom.lab.app import photo as ph
 
 GRAPH = "#pgp-graph .main-svg"
 
@@ -298,7 +298,7 @@ def test_default_shelf_reads_as_a_teaching_point_not_an_error() -> None:
     assert an.message_kind == "info"
     assert "nearly parallel to the image" in an.message
     assert not re.search(r"[a-z)]\. [A-Z]", an.message)  # one sentence
-    from photogeom.app.photo import INFO_STYLE, page
+    from photogeom.lab.app.photo import INFO_STYLE, page
 
     bar = [c for c in _walk(page()) if getattr(c, "id", None) == "pgp-message"]
     assert bar and bar[0].style == INFO_STYLE

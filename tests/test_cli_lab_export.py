@@ -8,9 +8,9 @@ import xml.etree.ElementTree as ET
 import imageio.v3 as iio
 import pytest
 
-import photogeom.sheets as registry
+import photogeom.lab.sheets as registry
 from photogeom.cli import main
-from photogeom.sheets import all_sheets
+from photogeom.lab.sheets import all_sheets
 
 
 def run(capsys, *argv):

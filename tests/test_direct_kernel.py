@@ -1,19 +1,20 @@
-"""The compiled direct solution of orient_parallelogram (photogeom.core._direct, from
-src/photogeom/core/_direct.c) against the general functions of
-photogeom.core.parallelogram(_orientation): the same numbers, the same verdicts."""
+"""The compiled direct solution of orient_parallelogram (photogeom.parallelogram._direct, from
+src/photogeom/parallelogram/_direct.c) against the general functions of
+photogeom.parallelogram._step1(_orientation): the same numbers, the same verdicts."""
 
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-import photogeom.orient as orient_module
+import photogeom.parallelogram._orient as orient_module
 from pg_cases import random_cases
 from photogeom import orient_parallelogram
-from photogeom.core import _direct
-from photogeom.core.errors import DegenerateConfigurationError
-from photogeom.core.parallelogram import (
-    COLLINEAR_TOLERANCE,
+from photogeom.core.quadrilateral import COLLINEAR_TOLERANCE, quadrilateral_status
+from photogeom.core.rotation import opk_from_matrix
+from photogeom.errors import DegenerateConfigurationError
+from photogeom.parallelogram import _direct
+from photogeom.parallelogram._step1 import (
     FOCAL_OK,
     angle_at_p1,
     distance_ratios_volumetric,
@@ -23,12 +24,10 @@ from photogeom.core.parallelogram import (
     image_vectors,
     impose_rectangle,
     model_points,
-    quadrilateral_status,
     rectangularity_test,
     width_height_ratio,
 )
-from photogeom.core.parallelogram_orientation import cayley_similarity, exterior_orientation
-from photogeom.core.rotation import opk_from_matrix
+from photogeom.parallelogram._step2 import cayley_similarity, exterior_orientation
 
 
 def _noisy(seed, n, rectangle, noise=0.3):

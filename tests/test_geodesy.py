@@ -13,8 +13,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from photogeom.core.errors import DegenerateConfigurationError, InputError
-from photogeom.core.geodesy import (
+from photogeom.errors import DegenerateConfigurationError, InputError
+from photogeom.geodesy import (
     WGS84,
     Ellipsoid,
     ecef_to_enu,

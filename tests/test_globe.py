@@ -9,8 +9,8 @@ import sys
 import numpy as np
 import pytest
 
-from photogeom.core.errors import InputError
-from photogeom.scenes import globe
+from photogeom.errors import InputError
+from photogeom.lab.scenes import globe
 
 R = 6_371_000.0  # metres
 

@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from photogeom.core import DegenerateConfigurationError, FrameCamera, InputError
+from photogeom.core import FrameCamera
 from photogeom.core.intersection import (
     BEHIND_1,
     BEHIND_2,
@@ -19,6 +19,7 @@ from photogeom.core.intersection import (
     simplified_unsuitability,
 )
 from photogeom.core.rotation import matrix_from_opk
+from photogeom.errors import DegenerateConfigurationError, InputError
 
 RNG = np.random.default_rng(4)
 C = 0.153  # principal distance, metres (a 153 mm wide-angle aerial camera)

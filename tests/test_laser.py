@@ -8,8 +8,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from photogeom.core.errors import InputError
-from photogeom.core.laser import PolygonMirror, beam_to_ground, hit_mirror, reflect
+from photogeom.errors import InputError
+from photogeom.remote_sensing.laser import PolygonMirror, beam_to_ground, hit_mirror, reflect
 
 SOURCE = np.array([-0.5, -0.05])  # metres, left of the mirror, a little below its axis
 BEAM = np.array([1.0, 0.0])  # horizontal, towards the mirror

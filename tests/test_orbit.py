@@ -8,8 +8,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from photogeom.core.errors import InputError
-from photogeom.core.orbit import (
+from photogeom.errors import InputError
+from photogeom.remote_sensing.orbit import (
     EARTH_GM,
     CircularOrbit,
     TLEOrbit,

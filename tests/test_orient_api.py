@@ -9,9 +9,9 @@ import photogeom
 from pg_cases import camera_frame, random_cases
 from photogeom import orient_parallelogram
 from photogeom.core.camera import FrameCamera, photo_to_pixel
-from photogeom.core.errors import DegenerateConfigurationError, InputError
 from photogeom.core.rotation import matrix_from_opk
-from photogeom.orient import from_json
+from photogeom.errors import DegenerateConfigurationError, InputError
+from photogeom.parallelogram import from_json
 
 RTOL = 1e-9
 PP = np.array([640.0, 480.0])

@@ -114,7 +114,7 @@ def test_batch_round_trip(tmp_path, ext, capsys):
 
 
 def test_solve_table_checks_columns():
-    from photogeom.core.errors import InputError
+    from photogeom.errors import InputError
 
     with pytest.raises(InputError, match="missing column u1"):
         solve_table({"v1": [1.0]})

@@ -7,8 +7,8 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 from photogeom import orient_parallelogram
-from photogeom.core.errors import PhotogeomError
-from photogeom.orient import from_json
+from photogeom.errors import PhotogeomError
+from photogeom.parallelogram import from_json
 
 coords = st.floats(-2000, 2000, allow_nan=False, allow_infinity=False)
 

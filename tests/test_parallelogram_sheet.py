@@ -13,10 +13,15 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from photogeom.core.rotation import opk_from_matrix
-from photogeom.drawing import Label, Points, Polyline, Table
-from photogeom.orient import orient_parallelogram
-from photogeom.sheets import get_sheet
-from photogeom.sheets.parallelogram import MC_SAMPLES, scene_from_params, solve, vanishing_points
+from photogeom.lab.drawing import Label, Points, Polyline, Table
+from photogeom.lab.sheets import get_sheet
+from photogeom.lab.sheets.parallelogram import (
+    MC_SAMPLES,
+    scene_from_params,
+    solve,
+    vanishing_points,
+)
+from photogeom.parallelogram import orient_parallelogram
 
 SHEET = get_sheet("parallelogram")
 
@@ -199,7 +204,7 @@ def test_default_readout_compares_like_with_like(mc_refine: bool) -> None:
 def test_direct_covariance_against_a_large_monte_carlo() -> None:
     """The direct solution's propagated covariance against 4000 samples (sd within 5 %:
     2.2 % sampling sd of a sample sd, times about two)."""
-    from photogeom.sheets._parallelogram_model import _direct_estimates
+    from photogeom.lab.sheets._parallelogram_model import _direct_estimates
 
     sol = solve(params(sigma=0.5))
     rng = np.random.default_rng(42)
@@ -291,7 +296,7 @@ def test_image_labels_inside_the_panel_and_clear_of_lines_and_markers(geometry: 
     the dashed lines, P1 covered the principal-point cross. Every label's estimated box
     (the sheet's own generous size estimate) lies inside the panel; the vanishing-point
     labels cover no line or marker; no corner label covers the principal point."""
-    from photogeom.sheets.parallelogram import _label_box, _obstacle_points
+    from photogeom.lab.sheets.parallelogram import _label_box, _obstacle_points
 
     panel = SHEET.draw(params(**geometry)).panel("image")
     box = (*panel.x_range, *panel.y_range)
@@ -312,7 +317,7 @@ def test_image_labels_inside_the_panel_and_clear_of_lines_and_markers(geometry: 
 def test_direct_covariance_riding_along_the_monte_carlo_equals_its_own_call() -> None:
     """The 16 Jacobian photos solved in the Monte Carlo's batch give the same covariance
     as a call of their own (to rounding: 1e-12 relative)."""
-    from photogeom.sheets import _parallelogram_model as m
+    from photogeom.lab.sheets import _parallelogram_model as m
 
     p = params(cam_azimuth=41.0, sigma=0.7)
     key = tuple(float(p[k]) for k in m._GEOMETRY)

@@ -1,5 +1,5 @@
 """Step 1 of van den Heuvel (1997): distance ratios, model, shape, focal length,
-rectangularity test and adjustment (photogeom.core.parallelogram)."""
+rectangularity test and adjustment (photogeom.parallelogram._step1)."""
 
 import numpy as np
 import pytest
@@ -7,11 +7,11 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from pg_cases import camera_frame, parallelogram, random_cases
-from photogeom.core.errors import DegenerateConfigurationError, InputError
-from photogeom.core.parallelogram import (
+from photogeom.core.quadrilateral import check_quadrilateral
+from photogeom.errors import DegenerateConfigurationError, InputError
+from photogeom.parallelogram._step1 import (
     SEGMENT_COMBINATIONS,
     angle_at_p1,
-    check_quadrilateral,
     distance_ratios_vanishing,
     distance_ratios_volumetric,
     distances_from_ratios,
@@ -158,7 +158,7 @@ def test_rectangularity_false_alarm_rate_and_power():
 
 
 def check_ok(xy):
-    from photogeom.core.parallelogram import quadrilateral_status
+    from photogeom.core.quadrilateral import quadrilateral_status
 
     return quadrilateral_status(xy)[0] == 0
 
@@ -180,7 +180,7 @@ def test_impose_rectangle_gives_right_angle_with_minimum_corrections():
     assert np.all(np.abs(v) < 5.0)  # px: corrections of the size of the noise
     # minimum norm: v is parallel to the gradient of the condition at the adjusted point
     from photogeom.core.adjustment import complex_step_jacobian
-    from photogeom.core.parallelogram import _rect_condition
+    from photogeom.parallelogram._step1 import _rect_condition
 
     _, B = complex_step_jacobian(_rect_condition, adj.reshape(-1, 8), (case.focal_length,))
     g = B[:, 0]
@@ -226,7 +226,7 @@ def test_bad_focal_length_and_behind_camera():
 
 def test_analytic_gradient_of_the_angle_matches_the_complex_step():
     from photogeom.core.adjustment import complex_step_jacobian
-    from photogeom.core.parallelogram import _rect_condition, _rect_jacobian
+    from photogeom.parallelogram._step1 import _rect_condition, _rect_jacobian
 
     rng = np.random.default_rng(9)
     case = random_cases(rng, 500)

@@ -6,16 +6,16 @@ import pytest
 
 from pg_cases import parallelogram, random_cases
 from photogeom.core.camera import FrameCamera, exterior_from_opencv
-from photogeom.core.errors import DegenerateConfigurationError, InputError
-from photogeom.core.parallelogram import distance_ratios_volumetric, image_vectors, model_points
-from photogeom.core.parallelogram_orientation import (
+from photogeom.core.rotation import matrix_from_opk, matrix_from_rotvec, opk_from_matrix
+from photogeom.errors import DegenerateConfigurationError, InputError
+from photogeom.parallelogram._step1 import distance_ratios_volumetric, image_vectors, model_points
+from photogeom.parallelogram._step2 import (
     cayley_similarity,
     complete_parallelogram,
     exterior_orientation,
     relative_orientation,
     relative_orientation_covariance,
 )
-from photogeom.core.rotation import matrix_from_opk, matrix_from_rotvec, opk_from_matrix
 
 RTOL = 1e-9
 

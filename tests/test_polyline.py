@@ -3,10 +3,10 @@
 import numpy as np
 import pytest
 
-from photogeom.core import InputError
 from photogeom.core.polyline import join_parts
-from photogeom.drawing import join_polylines
-from photogeom.scenes.base import polyline3d
+from photogeom.errors import InputError
+from photogeom.lab.drawing import join_polylines
+from photogeom.lab.scenes.base import polyline3d
 
 
 def test_parts_are_separated_by_one_nan_row_and_empty_parts_skipped():

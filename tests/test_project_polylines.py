@@ -5,9 +5,10 @@ import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from photogeom.core import FrameCamera, InputError
+from photogeom.core import FrameCamera
 from photogeom.core.camera import project_polylines
-from photogeom.scenes import get_scene
+from photogeom.errors import InputError
+from photogeom.lab.scenes import get_scene
 
 RNG = np.random.default_rng(3)
 

@@ -9,8 +9,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from photogeom.core.camera import FrameCamera
-from photogeom.core.errors import DegenerateConfigurationError, InputError
-from photogeom.core.pushbroom import (
+from photogeom.errors import DegenerateConfigurationError, InputError
+from photogeom.remote_sensing.pushbroom import (
     LineSensor,
     PolynomialTrajectory,
     PushbroomScanner,
@@ -128,7 +128,7 @@ def test_ground_to_image_to_ground_on_a_dtm() -> None:
 
 def test_scan_plane_normal_rate_is_its_time_derivative() -> None:
     # The analytic derivative that Newton's method uses, against central differences.
-    from photogeom.core.pushbroom import _scan_normal_and_rate
+    from photogeom.remote_sensing.pushbroom import _scan_normal_and_rate
 
     scanner = v2()
     att = scanner.trajectory

@@ -9,8 +9,8 @@ import pytest
 from skimage import data
 from skimage.transform import ProjectiveTransform as SkProjective
 
-from photogeom.core.errors import DegenerateConfigurationError, InputError
-from photogeom.rectify import rectified_corners, rectify_parallelogram
+from photogeom.errors import DegenerateConfigurationError, InputError
+from photogeom.imaging.rectify import rectified_corners, rectify_parallelogram
 
 
 def texture(rows: int = 120, cols: int = 180) -> np.ndarray:

@@ -13,10 +13,11 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from photogeom.core import DegenerateConfigurationError, FrameCamera, InputError
+from photogeom.core import FrameCamera
 from photogeom.core.camera import exterior_from_opencv
-from photogeom.core.refinement import refine_parallelogram
 from photogeom.core.rotation import matrix_from_opk, opk_from_matrix
+from photogeom.errors import DegenerateConfigurationError, InputError
+from photogeom.parallelogram._refinement import refine_parallelogram
 
 FOCAL = 1000.0  # pixels
 RECT = np.array([[0.0, 0.0, 0.0], [4.0, 0.0, 0.0], [4.0, 3.0, 0.0], [0.0, 3.0, 0.0]])  # m

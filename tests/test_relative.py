@@ -4,9 +4,10 @@ Monte Carlo scatter, y-parallaxes against the normal case, bad and degenerate in
 import numpy as np
 import pytest
 
-from photogeom.core import DegenerateConfigurationError, FrameCamera, InputError
+from photogeom.core import FrameCamera
 from photogeom.core.relative import relative_orientation, y_parallaxes
 from photogeom.core.rotation import opk_from_matrix
+from photogeom.errors import DegenerateConfigurationError, InputError
 
 RNG = np.random.default_rng(44)
 C = 0.153  # metres

@@ -11,10 +11,10 @@ import math
 import numpy as np
 import pytest
 
-from photogeom.core.errors import DegenerateConfigurationError
-from photogeom.core.laser import PolygonMirror, hit_mirror
-from photogeom.drawing import Drawing, Points, Polyline, Table
-from photogeom.sheets import get_sheet
+from photogeom.errors import DegenerateConfigurationError
+from photogeom.lab.drawing import Drawing, Points, Polyline, Table
+from photogeom.lab.sheets import get_sheet
+from photogeom.remote_sensing.laser import PolygonMirror, hit_mirror
 
 
 def _item(drawing: Drawing, panel: str, name: str) -> Polyline | Points:
@@ -142,7 +142,7 @@ def _metres(text: str) -> float:
 
 
 def _dtm_points() -> np.ndarray:
-    from photogeom.scenes import get_scene, polyline3d
+    from photogeom.lab.scenes import get_scene, polyline3d
 
     pts = polyline3d([layer.lines for layer in get_scene("dtm").layers])
     return pts[~np.isnan(pts[:, 0])]
@@ -157,7 +157,7 @@ def _rms(v: np.ndarray) -> float:
 
 
 def test_pushbroom_interior_error_parameters_reach_the_sensors() -> None:
-    from photogeom.sheets.pushbroom import restitution_scanners
+    from photogeom.lab.sheets.pushbroom import restitution_scanners
 
     sheet = get_sheet("pushbroom")
     names = {p.name: p for p in sheet.parameters}

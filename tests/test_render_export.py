@@ -11,11 +11,11 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from photogeom.core import InputError
-from photogeom.drawing import Drawing, Label, Panel, Points, Polyline, Raster, Style, Table
-from photogeom.render.matplotlib import figure, save, to_rgb
-from photogeom.render.movie import sweep_values, write_movie
-from photogeom.sheets import get_sheet
+from photogeom.errors import InputError
+from photogeom.lab.drawing import Drawing, Label, Panel, Points, Polyline, Raster, Style, Table
+from photogeom.lab.render.matplotlib import figure, save, to_rgb
+from photogeom.lab.render.movie import sweep_values, write_movie
+from photogeom.lab.sheets import get_sheet
 
 
 def probe(path) -> dict:
@@ -185,7 +185,7 @@ def test_movie_input_errors(tmp_path):
 
 def _drawn(drawing: Drawing):
     """The figure of a drawing after one full Agg draw, with its renderer."""
-    from photogeom.render._mpl_table import TableBlock
+    from photogeom.lab.render._mpl_table import TableBlock
 
     fig = figure(drawing)
     fig.draw_without_rendering()  # layout and every artist, no pixels
@@ -289,7 +289,7 @@ def _plot_drawing(top: float) -> Drawing:
 
 
 def test_movie_frames_keep_the_first_frames_layout():
-    from photogeom.render.matplotlib import rgb_frame
+    from photogeom.lab.render.matplotlib import rgb_frame
 
     _, first = rgb_frame(_plot_drawing(1.0), 320, 180)
     _, free = rgb_frame(_plot_drawing(123456.0), 320, 180)  # wide tick labels

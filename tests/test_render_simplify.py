@@ -1,5 +1,5 @@
-"""photogeom.render.simplify: decimation of polylines within a tolerance, and its use at the
-edge of the lab's frame payload (photogeom.render.plotly.frame_payload).
+"""photogeom.lab.render.simplify: decimation of polylines within a tolerance, and its use at the
+edge of the lab's frame payload (photogeom.lab.render.plotly.frame_payload).
 
 The simplified polyline must stay within the tolerance of the original everywhere (both
 ways: every original point near the simplified line, every simplified point near the
@@ -18,11 +18,11 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from photogeom.core.errors import InputError
-from photogeom.drawing import Drawing, Panel, Points, Polyline, Style
-from photogeom.render.plotly import PANEL_HEIGHT, SIMPLIFY_PX, figure_dict, frame_payload
-from photogeom.render.simplify import simplify_polyline
-from photogeom.sheets import all_sheets, get_sheet
+from photogeom.errors import InputError
+from photogeom.lab.drawing import Drawing, Panel, Points, Polyline, Style
+from photogeom.lab.render.plotly import PANEL_HEIGHT, SIMPLIFY_PX, figure_dict, frame_payload
+from photogeom.lab.render.simplify import simplify_polyline
+from photogeom.lab.sheets import all_sheets, get_sheet
 
 
 def parts(points: np.ndarray) -> list[np.ndarray]:
@@ -236,7 +236,7 @@ def test_lines_that_cannot_gain_are_sent_whole():
 
 def test_a_pixel_of_a_panel_is_bounded_by_its_height_and_the_widest_page():
     # A plot (no equal aspect), 10 units wide and 1 high: x is bounded by WIDEST_PX.
-    from photogeom.render.plotly import WIDEST_PX
+    from photogeom.lab.render.plotly import WIDEST_PX
 
     x = np.linspace(0.0, 10.0, 2001)
     wave = np.stack([x, 0.5 + 0.5 * np.sin(x * 2.5)], axis=1)

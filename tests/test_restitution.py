@@ -5,11 +5,11 @@ configurations are said and flagged."""
 import numpy as np
 import pytest
 
-from photogeom.core import DegenerateConfigurationError, InputError
 from photogeom.core.rotation import matrix_from_opk
-from photogeom.drawing import Points, Polyline
-from photogeom.sheets import get_sheet
-from photogeom.sheets.restitution import (
+from photogeom.errors import DegenerateConfigurationError, InputError
+from photogeom.lab.drawing import Points, Polyline
+from photogeom.lab.sheets import get_sheet
+from photogeom.lab.sheets.restitution import (
     DEFAULT_ERRORS,
     gruber_points,
     hidden_errors,
@@ -243,7 +243,7 @@ def test_parallax_exaggeration_scales_the_vectors_and_only_them(method, monkeypa
     drawing (a perspective view, so lengths are not proportional) the four drawn ends of
     a vector have the cross-ratio (1 + r)^2 / (4 r), r = k2 / k1, the projective invariant
     of that scaling; nothing else moves."""
-    import photogeom.sheets.restitution as module
+    import photogeom.lab.sheets.restitution as module
 
     handed: list[list] = []
     real = module.overview_panel

@@ -4,7 +4,7 @@ import cv2
 import numpy as np
 import pytest
 
-from photogeom.core import FrameCamera, InputError
+from photogeom.core import FrameCamera
 from photogeom.core.camera import (
     clip_segments_to_front,
     exterior_from_opencv,
@@ -22,6 +22,7 @@ from photogeom.core.rotation import (
     rotvec_from_matrix,
     skew,
 )
+from photogeom.errors import InputError
 
 RNG = np.random.default_rng(20261212)
 

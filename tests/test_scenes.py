@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 from matplotlib.cbook import get_sample_data
 
-from photogeom.core import InputError
-from photogeom.scenes import ROLE_COLORS, SCENES, get_scene, grid_lines
-from photogeom.scenes.dtm import relief
+from photogeom.errors import InputError
+from photogeom.lab.scenes import ROLE_COLORS, SCENES, get_scene, grid_lines
+from photogeom.lab.scenes.dtm import relief
 
 
 @pytest.mark.parametrize("name", list(SCENES))
@@ -90,7 +90,7 @@ def test_grid_lines_layout_and_errors():
 
 
 def test_dem_is_read_once():
-    from photogeom.scenes.dem import load_dem
+    from photogeom.lab.scenes.dem import load_dem
 
     assert load_dem() is load_dem()
     z, dx, dy = load_dem()
@@ -110,9 +110,9 @@ def test_joined_lines_hold_every_layer_once(name):
 
 
 def test_scene_helpers_refuse_bad_input():
-    from photogeom.scenes.base import polyline3d
-    from photogeom.scenes.buildings import prism_edges
-    from photogeom.scenes.landscape import terrain_height
+    from photogeom.lab.scenes.base import polyline3d
+    from photogeom.lab.scenes.buildings import prism_edges
+    from photogeom.lab.scenes.landscape import terrain_height
 
     with pytest.raises(InputError, match="part 1"):
         polyline3d([np.zeros((2, 3)), np.zeros((3, 2))])  # (3, 2) would reshape to (2, 3)

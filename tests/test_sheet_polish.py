@@ -7,8 +7,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from photogeom.drawing import Label, Polyline
-from photogeom.sheets import get_sheet
+from photogeom.lab.drawing import Label, Polyline
+from photogeom.lab.sheets import get_sheet
 
 
 @pytest.mark.parametrize("minutes", [0.0, 13.0, 37.0, 71.0])

@@ -8,13 +8,13 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from photogeom.core.errors import InputError
 from photogeom.core.rotation import matrix_from_opk
-from photogeom.drawing import Drawing, Points, Polyline
-from photogeom.scenes import get_scene
-from photogeom.sheets import Parameter, Sheet, all_sheets, get_sheet
-from photogeom.sheets.cameras import camera_from_params
-from photogeom.sheets.viewing import view_camera
+from photogeom.errors import InputError
+from photogeom.lab.drawing import Drawing, Points, Polyline
+from photogeom.lab.scenes import get_scene
+from photogeom.lab.sheets import Parameter, Sheet, all_sheets, get_sheet
+from photogeom.lab.sheets.cameras import camera_from_params
+from photogeom.lab.sheets.viewing import view_camera
 
 SHEETS = all_sheets()
 #: Moving the view point M metres off a small object can rightly leave the object behind
@@ -127,7 +127,7 @@ def test_cameras_points_outside_the_frame_stay_visible():
 def test_cameras_image_in_the_enlarged_image_plane_lies_on_the_rays():
     """The image drawn in the overview's image plane lies on the ray from the object point
     to the projection centre, at k * c in front of it."""
-    from photogeom.sheets import cameras
+    from photogeom.lab.sheets import cameras
 
     sheet = get_sheet("cameras")
     params = sheet.resolve({"cam1_omega": 5.0})
@@ -148,7 +148,7 @@ def test_cameras_vertical_projection_and_anaglyph():
     sheet = get_sheet("cameras")
     params = sheet.resolve({"plane_height": -200.0})
     scene = get_scene("dtm")
-    from photogeom.sheets import cameras
+    from photogeom.lab.sheets import cameras
 
     flat = cameras._vertical_projection(scene.name, float(scene.centre[2]) - 200.0)
     lines = scene.layer("grid").lines
@@ -172,7 +172,7 @@ def test_cameras_overlap_against_a_sampled_area(dx, dy, kappa, phi):
     from matplotlib.path import Path
 
     from photogeom.core.camera import FrameCamera
-    from photogeom.sheets.cameras import _footprint, overlap
+    from photogeom.lab.sheets.cameras import _footprint, overlap
 
     a = FrameCamera.from_opk(153.0, [0.0, 0.0, 970.0], np.radians([0.0, 0.0, 0.0]))
     b = FrameCamera.from_opk(153.0, [dx, dy, 970.0], np.radians([0.0, phi, kappa]))
@@ -190,7 +190,7 @@ def test_cameras_overlap_against_a_sampled_area(dx, dy, kappa, phi):
 
 def test_cameras_overlap_and_frame_refuse_bad_input():
     from photogeom.core.camera import FrameCamera
-    from photogeom.sheets.cameras import frame_corners, overlap
+    from photogeom.lab.sheets.cameras import frame_corners, overlap
 
     cam = FrameCamera.from_opk(153.0, [0.0, 0.0, 970.0], np.zeros(3))
     with pytest.raises(InputError, match="frame"):

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from photogeom.core.errors import DegenerateConfigurationError, InputError
 from photogeom.core.rotation import matrix_from_quaternion
 from photogeom.core.similarity import similarity_transform
+from photogeom.errors import DegenerateConfigurationError, InputError
 
 RNG = np.random.default_rng(1991)
 

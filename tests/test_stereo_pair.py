@@ -6,8 +6,8 @@ import pytest
 
 from photogeom.core.relative import y_parallaxes
 from photogeom.core.rotation import matrix_from_opk
-from photogeom.sheets import get_sheet
-from photogeom.sheets.stereo_pair import (
+from photogeom.lab.sheets import get_sheet
+from photogeom.lab.sheets.stereo_pair import (
     BASELINE,
     DOFFS,
     FOCAL,
@@ -85,7 +85,7 @@ def test_anaglyph_channels():
 def test_point_layers_are_painted_far_to_near():
     """Depth slabs far to near, one layer per palette colour inside a slab: every point of
     a later layer's slab is nearer than every point of an earlier slab."""
-    from photogeom.sheets.stereo_pair import _marker_layers
+    from photogeom.lab.sheets.stereo_pair import _marker_layers
 
     rng = np.random.default_rng(3)
     points = rng.uniform(-1, 1, (500, 3))
@@ -112,7 +112,7 @@ def test_point_layers_are_painted_far_to_near():
 
 
 def test_bad_input():
-    from photogeom.core import InputError
+    from photogeom.errors import InputError
 
     with pytest.raises(InputError, match="step: expected a positive integer"):
         restitute(0, (0.0, 0.0, 0.0))

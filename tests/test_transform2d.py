@@ -15,8 +15,8 @@ import skimage.transform as skt
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from photogeom.core.errors import DegenerateConfigurationError, InputError
-from photogeom.core.transform2d import (
+from photogeom.errors import DegenerateConfigurationError, InputError
+from photogeom.imaging.transform2d import (
     AffineTransform,
     BilinearTransform,
     ConformalTransform,
@@ -171,7 +171,7 @@ def test_errors():
         remap(np.zeros((4, 4)), [np.nan], [0.0])
     with pytest.raises(InputError, match="image"):
         warp(np.zeros(4), AffineTransform.identity())
-    from photogeom.resample import warp as fast_warp
+    from photogeom.imaging.resample import warp as fast_warp
 
     for fn in (warp, fast_warp):  # the reference and the OpenCV path refuse alike
         with pytest.raises(InputError, match="output_shape: expected two positive integers"):
@@ -254,7 +254,7 @@ def test_output_driven_identity_and_shift(camera):
     assert np.all(out[:3] == 0)
 
 
-# -- the OpenCV fast path (photogeom.resample) -----------------------------------------------
+# -- the OpenCV fast path (photogeom.imaging.resample) ---------------------------------------
 @pytest.mark.parametrize(
     "transform",
     [
@@ -265,8 +265,8 @@ def test_output_driven_identity_and_shift(camera):
     ids=["affine", "projective", "bilinear"],
 )
 def test_fast_path_agrees_with_reference(camera, transform):
-    from photogeom.resample import HAVE_OPENCV
-    from photogeom.resample import warp as fast_warp
+    from photogeom.imaging.resample import HAVE_OPENCV
+    from photogeom.imaging.resample import warp as fast_warp
 
     assert HAVE_OPENCV
     gradient = np.hypot(*np.gradient(camera)).max()

@@ -4,12 +4,12 @@ import numpy as np
 import pymap3d
 import pytest
 
-from photogeom.core.transform2d import warp
-from photogeom.sheets import get_sheet
-from photogeom.sheets.geocentric import local_frame
-from photogeom.sheets.grid_transform import transform_from_params
-from photogeom.sheets.resampling import crop_transform, image
-from photogeom.sheets.viewing import view_camera
+from photogeom.imaging.transform2d import warp
+from photogeom.lab.sheets import get_sheet
+from photogeom.lab.sheets.geocentric import local_frame
+from photogeom.lab.sheets.grid_transform import transform_from_params
+from photogeom.lab.sheets.resampling import crop_transform, image
+from photogeom.lab.sheets.viewing import view_camera
 
 
 # -- grid_transform ---------------------------------------------------------------------------
@@ -187,8 +187,8 @@ def test_grid_transform_read_out_marks_unused_and_coupled_parameters():
 
 
 def test_mapped_refuses_bad_points():
-    from photogeom.core.errors import InputError
-    from photogeom.sheets.grid_transform import mapped
+    from photogeom.errors import InputError
+    from photogeom.lab.sheets.grid_transform import mapped
 
     t = transform_from_params(get_sheet("grid_transform").defaults(), "projective")
     with pytest.raises(InputError, match=r"points: expected shape \(N, 2\)"):

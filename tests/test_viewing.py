@@ -8,10 +8,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from photogeom.core import InputError
-from photogeom.drawing import Style
-from photogeom.scenes import get_scene
-from photogeom.sheets.viewing import (
+from photogeom.errors import InputError
+from photogeom.lab.drawing import Style
+from photogeom.lab.scenes import get_scene
+from photogeom.lab.sheets.viewing import (
     ANAGLYPH_LEFT,
     ANAGLYPH_RIGHT,
     anaglyph_cameras,

@@ -14,7 +14,7 @@ import warnings
 from collections.abc import Sequence
 from typing import NoReturn
 
-from photogeom.core.errors import PhotogeomError
+from photogeom.errors import PhotogeomError
 
 #: Subcommand modules, in the order ``photogeom --help`` lists them.
 COMMAND_MODULES = ("orient", "sheets", "render", "animate", "lab")

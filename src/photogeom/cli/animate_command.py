@@ -7,9 +7,9 @@ import re
 from typing import Any
 
 from photogeom.cli.sheet_options import add_set_option, parse_sets
-from photogeom.core.errors import InputError
-from photogeom.render.movie import MOVIE_FORMATS, write_movie
-from photogeom.sheets import get_sheet
+from photogeom.errors import InputError
+from photogeom.lab.render.movie import MOVIE_FORMATS, write_movie
+from photogeom.lab.sheets import get_sheet
 
 __all__ = ["register", "run"]
 

@@ -10,7 +10,7 @@ import argparse
 import socket
 from typing import Any
 
-from photogeom.core.errors import InputError
+from photogeom.errors import InputError
 
 __all__ = ["register", "run"]
 
@@ -58,11 +58,11 @@ def _check_free(host: str, port: int) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Serve until interrupted."""
-    from photogeom.app import create_app
-    from photogeom.app.serving import make_lab_server
+    from photogeom.lab.app import create_app
+    from photogeom.lab.app.serving import make_lab_server
 
     _check_free(args.host, args.port)
-    from photogeom.scenes.globe import prefetch_coastlines
+    from photogeom.lab.scenes.globe import prefetch_coastlines
 
     prefetch_coastlines()  # contour the coastlines in the background: the globes open at once
     app = create_app()

@@ -19,8 +19,8 @@ from typing import Any
 
 import numpy as np
 
-from photogeom.core.errors import InputError
-from photogeom.orient import from_json, orient_parallelogram
+from photogeom.errors import InputError
+from photogeom.parallelogram import from_json, orient_parallelogram
 
 __all__ = [
     "INPUT_COLUMNS",

@@ -6,9 +6,9 @@ import argparse
 from typing import Any
 
 from photogeom.cli.sheet_options import add_set_option, parse_sets
-from photogeom.core.errors import InputError
-from photogeom.render.matplotlib import FORMATS, save
-from photogeom.sheets import get_sheet
+from photogeom.errors import InputError
+from photogeom.lab.render.matplotlib import FORMATS, save
+from photogeom.lab.sheets import get_sheet
 
 __all__ = ["register", "run"]
 

@@ -5,8 +5,8 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
-from photogeom.core.errors import InputError
-from photogeom.sheets import Parameter, Sheet
+from photogeom.errors import InputError
+from photogeom.lab.sheets import Parameter, Sheet
 
 __all__ = ["add_set_option", "parameter_record", "parse_sets"]
 

@@ -7,9 +7,9 @@ import json
 import sys
 from typing import Any
 
-from photogeom import sheets as registry
 from photogeom.cli.sheet_options import parameter_record
-from photogeom.sheets import Parameter
+from photogeom.lab import sheets as registry
+from photogeom.lab.sheets import Parameter
 
 __all__ = ["register", "run"]
 

@@ -23,8 +23,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy import special
 
-from photogeom.core.errors import DegenerateConfigurationError, InputError
+from photogeom._typing import FloatArray
 from photogeom.core.validation import as_array, as_positive
+from photogeom.errors import DegenerateConfigurationError, InputError
 
 __all__ = [
     "AdjustmentResult",
@@ -34,7 +35,6 @@ __all__ = [
     "conditions_test",
 ]
 
-FloatArray = NDArray[np.float64]
 ConditionFunction = Callable[..., NDArray[np.complex128]]
 
 _STEP = 1e-30  # complex step; any tiny value gives the derivative to machine precision

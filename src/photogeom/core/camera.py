@@ -15,10 +15,11 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from photogeom.core.errors import InputError
+from photogeom._typing import FloatArray
 from photogeom.core.rotation import check_rotation_matrix, matrix_from_opk, matrix_from_rotvec
 from photogeom.core.rotation import rotvec_from_matrix as _rotvec_from_matrix
 from photogeom.core.validation import as_array, as_positive
+from photogeom.errors import InputError
 
 __all__ = [
     "OPENCV_FLIP",
@@ -31,7 +32,6 @@ __all__ = [
     "project_polylines",
 ]
 
-FloatArray = NDArray[np.float64]
 
 #: ``D = diag(1, -1, -1)``: OpenCV's camera frame is ``D @`` the photo camera frame.
 OPENCV_FLIP = np.diag([1.0, -1.0, -1.0])

@@ -29,9 +29,10 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from photogeom._typing import FloatArray
 from photogeom.core.camera import FrameCamera
-from photogeom.core.errors import DegenerateConfigurationError, InputError
 from photogeom.core.validation import as_array, as_positive, check_choice
+from photogeom.errors import DegenerateConfigurationError, InputError
 
 __all__ = [
     "BEHIND_1",
@@ -46,7 +47,6 @@ __all__ = [
     "simplified_unsuitability",
 ]
 
-FloatArray = NDArray[np.float64]
 Method = Literal["simplified", "strict"]
 METHODS: tuple[str, ...] = ("simplified", "strict")
 

@@ -6,13 +6,12 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
+from photogeom._typing import FloatArray
 from photogeom.core.validation import as_array
 
 __all__ = ["join_parts"]
-
-FloatArray = NDArray[np.float64]
 
 
 def join_parts(parts: Sequence[ArrayLike], dim: int) -> FloatArray:

@@ -23,12 +23,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
+from photogeom._typing import FloatArray
 from photogeom.core.camera import FrameCamera
-from photogeom.core.errors import DegenerateConfigurationError, InputError
 from photogeom.core.rotation import matrix_from_opk, opk_from_matrix
 from photogeom.core.validation import as_array, check_choice
+from photogeom.errors import DegenerateConfigurationError, InputError
 
 __all__ = [
     "PAIRS",
@@ -38,7 +39,6 @@ __all__ = [
     "y_parallaxes",
 ]
 
-FloatArray = NDArray[np.float64]
 PAIRS: tuple[str, ...] = ("dependent", "independent")
 #: The unknowns of each pair, in the order of ``RelativeOrientation.parameters``.
 PARAMETER_NAMES: dict[str, tuple[str, ...]] = {

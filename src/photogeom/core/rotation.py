@@ -9,10 +9,11 @@ over leading dimensions and work in radians.
 from __future__ import annotations
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
-from photogeom.core.errors import InputError
+from photogeom._typing import FloatArray
 from photogeom.core.validation import as_array
+from photogeom.errors import InputError
 
 __all__ = [
     "cayley_from_matrix",
@@ -26,8 +27,6 @@ __all__ = [
     "rotvec_from_matrix",
     "skew",
 ]
-
-FloatArray = NDArray[np.float64]
 
 
 def skew(v: ArrayLike) -> FloatArray:

@@ -11,14 +11,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
-from photogeom.core.errors import DegenerateConfigurationError, InputError
+from photogeom._typing import FloatArray
 from photogeom.core.validation import as_array
+from photogeom.errors import DegenerateConfigurationError, InputError
 
 __all__ = ["Similarity", "similarity_transform"]
-
-FloatArray = NDArray[np.float64]
 
 
 @dataclass(frozen=True)

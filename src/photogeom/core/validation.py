@@ -9,13 +9,12 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
-from photogeom.core.errors import InputError
+from photogeom._typing import FloatArray
+from photogeom.errors import InputError
 
 __all__ = ["as_array", "as_positive", "check_choice"]
-
-FloatArray = NDArray[np.float64]
 
 
 def _shape_text(shape: Sequence[int | None]) -> str:

@@ -1,0 +1,255 @@
+"""The lab's Dash app and its lean JSON endpoints on the same Flask server.
+
+Dash builds the page (sheet menu, controls from the declarations, the first picture)
+from the URL and handles loading a JSON file. Continuous motion does not go through Dash
+callbacks: ``assets/lab.js`` asks ``/api/frame/<sheet>?name=value...`` for the next frame
+when the last one is drawn (one request in flight) and applies it with ``Plotly.react``
+(DESIGN.md, "The lab's hot path"). The endpoints:
+
+- ``GET /api/frame/<sheet>?...``: the frame as compact JSON (``data``, ``layout``,
+  ``title``, ``caption``), or status 400 and ``{"error": "one sentence"}``;
+- ``GET /api/export/<sheet>.<svg|pdf|png>?...``: the figure file (attachment);
+- ``GET /api/save/<sheet>?...``: the state as a JSON file (attachment);
+- ``GET /api/raster/<key>.png``: a raster of a recent frame (cached by the browser);
+- ``GET /api/sheets``: every sheet's declaration.
+"""
+
+from __future__ import annotations
+
+import base64
+import binascii
+import logging
+from pathlib import Path
+from typing import Any
+
+import orjson
+from dash import Dash, Input, Output, State, dcc, html, no_update
+from flask import Response, request
+
+from photogeom.errors import InputError, PhotogeomError
+from photogeom.lab import sheets as registry
+from photogeom.lab.app import photo
+from photogeom.lab.app.export import EXPORT_FORMATS, export_bytes
+from photogeom.lab.app.layout import header, menu, page, sheet_spec
+from photogeom.lab.app.state import (
+    LabState,
+    default_selection,
+    format_query,
+    parse_query,
+    state_from_json,
+    state_to_json,
+    values_from_query,
+)
+from photogeom.lab.render.plotly import RASTERS, figure_dict, frame_payload, readouts
+from photogeom.lab.sheets import Sheet
+
+__all__ = ["DEFAULT_SHEET", "create_app", "default_sheet", "draw_frame"]
+
+#: The sheet a newcomer sees first, when it exists (else the first in the menu).
+DEFAULT_SHEET = "perspective"
+RASTER_URL = "/api/raster/"
+ASSETS = Path(__file__).resolve().parent / "assets"
+log = logging.getLogger(__name__)
+
+
+def default_sheet() -> Sheet:
+    """The sheet shown at ``/``."""
+    sheets = registry.all_sheets()
+    if not sheets:
+        raise InputError("photogeom has no sheets installed")
+    for s in sheets:
+        if s.name == DEFAULT_SHEET:
+            return s
+    return sheets[0]
+
+
+def _json_error(message: str, status: int) -> Response:
+    body = orjson.dumps({"error": message})
+    return Response(body, status=status, mimetype="application/json")
+
+
+def _one_line(exc: BaseException) -> str:
+    text = " ".join(str(exc).split())
+    return text or type(exc).__name__
+
+
+def draw_frame(sheet: Sheet, query: Any) -> bytes:
+    """Parse a frame request strictly, draw the sheet and return the JSON payload."""
+    values = values_from_query(sheet, query)
+    drawing = sheet.draw(values)
+    return frame_payload(drawing, raster_url=RASTER_URL)
+
+
+def _attachment(body: bytes, filename: str, mimetype: str) -> Response:
+    response = Response(body, mimetype=mimetype)
+    response.headers["Content-Disposition"] = f'attachment; filename="{filename}"'
+    response.headers["Cache-Control"] = "no-store"
+    return response
+
+
+def _register_api(app: Dash) -> None:
+    server = app.server
+
+    def sheet_or_error(name: str) -> Sheet:
+        return registry.get_sheet(name)
+
+    @server.get("/api/frame/<name>")
+    def api_frame(name: str) -> Response:
+        try:
+            sheet = sheet_or_error(name)
+            body = draw_frame(sheet, request.args.to_dict(flat=True))
+        except PhotogeomError as exc:
+            return _json_error(_one_line(exc), 400)
+        except Exception as exc:  # a bug in a sheet: one line to the page, the trace to the log
+            log.exception("sheet %s failed to draw", name)
+            return _json_error(f"internal error in sheet {name!r}: {_one_line(exc)}", 500)
+        response = Response(body, mimetype="application/json")
+        response.headers["Cache-Control"] = "no-store"
+        return response
+
+    @server.get("/api/export/<name>.<fmt>")
+    def api_export(name: str, fmt: str) -> Response:
+        try:
+            sheet = sheet_or_error(name)
+            if fmt not in EXPORT_FORMATS:
+                raise InputError(
+                    f"unknown export format {fmt!r}; valid formats are {', '.join(EXPORT_FORMATS)}"
+                )
+            drawing = sheet.draw(values_from_query(sheet, request.args.to_dict(flat=True)))
+            body, mimetype = export_bytes(drawing, fmt)
+        except PhotogeomError as exc:
+            return _json_error(_one_line(exc), 400)
+        except Exception as exc:
+            log.exception("export of sheet %s failed", name)
+            return _json_error(f"export of {name!r} failed: {_one_line(exc)}", 500)
+        return _attachment(body, f"photogeom-{sheet.name}.{fmt}", mimetype)
+
+    @server.get("/api/save/<name>")
+    def api_save(name: str) -> Response:
+        try:
+            sheet = sheet_or_error(name)
+            state, messages = parse_query(sheet, request.args.to_dict(flat=True))
+            if messages:
+                raise InputError(messages[0])
+        except PhotogeomError as exc:
+            return _json_error(_one_line(exc), 400)
+        return _attachment(state_to_json(state), f"photogeom-{sheet.name}.json", "application/json")
+
+    @server.get("/api/raster/<key>.png")
+    def api_raster(key: str) -> Response:
+        png = RASTERS.get(key)
+        if png is None:
+            return _json_error(f"no raster {key!r} (it may have expired); redraw the sheet", 404)
+        response = Response(png, mimetype="image/png")
+        response.headers["Cache-Control"] = "public, max-age=86400, immutable"
+        return response
+
+    @server.get("/api/sheets")
+    def api_sheets() -> Response:
+        body = orjson.dumps([sheet_spec(s) for s in registry.all_sheets()])
+        return Response(body, mimetype="application/json")
+
+
+def render_page(pathname: str | None, search: str | None) -> tuple[Any, list[Any], str]:
+    """The page for a URL: (content, menu, document title). Bad URLs give a message."""
+    messages: list[str] = []
+    name = (pathname or "/").strip("/").split("/")[0]
+    if name == photo.PAGE:
+        items = [*menu(registry.all_sheets(), ""), photo.menu_link(True)]
+        return photo.page(), items, "Photo · photogeom lab"
+    try:
+        sheet = registry.get_sheet(name) if name else default_sheet()
+    except InputError as exc:
+        messages.append(_one_line(exc) + ".")
+        sheet = default_sheet()
+        search = ""
+    state, bad = parse_query(sheet, search or "")
+    if bad:
+        messages.append(
+            "Some values in the link were not valid and were reset to their defaults: "
+            + "; ".join(bad)
+            + "."
+        )
+    figure, caption, title, tables = None, "", sheet.title, []
+    try:
+        drawing = sheet.draw(state.values)
+    except PhotogeomError as exc:
+        messages.append(f"These values cannot be drawn ({_one_line(exc)}); showing the defaults.")
+        state = LabState(sheet, sheet.defaults(), state.increments, state.selected)
+        try:
+            drawing = sheet.draw(state.values)
+        except PhotogeomError as exc2:
+            drawing = None
+            messages.append(f"The sheet cannot draw its defaults: {_one_line(exc2)}")
+    if drawing is not None:
+        figure = figure_dict(drawing, with_readouts=False, raster_url=RASTER_URL)
+        tables = readouts(drawing)
+        caption = drawing.caption
+        title = drawing.title or sheet.title
+    content = page(state, figure, messages, title, caption, tables)
+    items = [*menu(registry.all_sheets(), sheet.name), photo.menu_link(False)]
+    return content, items, f"{sheet.title} · photogeom lab"
+
+
+def load_file(contents: str | None, filename: str | None) -> tuple[Any, str]:
+    """Decode an uploaded lab file: (URL to go to, message); one of them is no_update."""
+    if not contents:
+        return no_update, ""
+    try:
+        _, _, encoded = contents.partition(",")
+        try:
+            raw = base64.b64decode(encoded, validate=True)
+        except (binascii.Error, ValueError):
+            raise InputError("the upload could not be decoded") from None
+        state = state_from_json(raw)
+    except PhotogeomError as exc:
+        where = f"{filename}: " if filename else ""
+        return no_update, f"Could not load {where}{_one_line(exc)}"
+    if not state.selected:
+        state.selected = default_selection(state.sheet)
+    return f"/{state.sheet.name}?{format_query(state)}", ""
+
+
+def create_app() -> Dash:
+    """The lab as a Dash app; ``app.server`` is the Flask (WSGI) application."""
+    app = Dash(
+        __name__,
+        title="photogeom lab",
+        update_title="",
+        assets_folder=str(ASSETS),
+        serve_locally=True,
+        suppress_callback_exceptions=True,
+    )
+    app.layout = html.Div(
+        className="pg-app",
+        children=[
+            dcc.Location(id="pg-url", refresh=False),
+            dcc.Location(id="pg-goto", refresh=True),
+            header(),
+            html.Div(id="pg-page", className="pg-page-holder"),
+        ],
+    )
+
+    @app.callback(
+        Output("pg-page", "children"),
+        Output("pg-menu", "children"),
+        Input("pg-url", "pathname"),
+        Input("pg-url", "search"),
+    )
+    def _page(pathname: str | None, search: str | None) -> tuple[Any, list[Any]]:
+        content, items, _ = render_page(pathname, search)
+        return content, items
+
+    @app.callback(
+        Output("pg-goto", "href"),
+        Output("pg-load-message", "children"),
+        Input("pg-upload", "contents"),
+        State("pg-upload", "filename"),
+        prevent_initial_call=True,
+    )
+    def _load(contents: str | None, filename: str | None) -> tuple[Any, str]:
+        return load_file(contents, filename)
+
+    _register_api(app)
+    photo.register(app)
+    return app

@@ -1,0 +1,189 @@
+"""The lab's state: a sheet, its parameter values, the increments and the selection.
+
+The state lives in the URL's query string, so that a shared or bookmarked link restores
+it exactly, and in JSON files (save / load). Both forms are written and read here:
+
+- query string: one ``name=value`` per parameter (all of them, so that a link does not
+  depend on defaults that may change), ``_sel=name`` for the selected parameter and
+  ``_inc.name=value`` for each increment that differs from the sheet's declaration;
+- JSON: ``{"photogeom_lab": 1, "sheet": ..., "values": {...}, "increments": {...},
+  "selected": ...}``.
+
+Reading a URL is lenient (a bad entry gives a message and falls back to the default);
+reading a file or a frame request is strict (InputError with one sentence).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+from urllib.parse import parse_qsl, urlencode
+
+import orjson
+
+from photogeom.errors import InputError
+from photogeom.lab import sheets as registry
+from photogeom.lab.sheets import Parameter, ParamValue, Sheet
+from photogeom.lab.sheets.base import INCREMENT_LIMITS
+
+__all__ = [
+    "FILE_FORMAT",
+    "INC_PREFIX",
+    "SELECT_KEY",
+    "LabState",
+    "coerce_increment",
+    "default_selection",
+    "format_query",
+    "format_value",
+    "parse_query",
+    "state_from_json",
+    "state_to_json",
+    "values_from_query",
+]
+
+SELECT_KEY = "_sel"
+INC_PREFIX = "_inc."
+FILE_FORMAT = 1
+
+
+@dataclass
+class LabState:
+    """One state of the lab. ``increments`` holds only those that differ from the sheet's."""
+
+    sheet: Sheet
+    values: dict[str, ParamValue]
+    increments: dict[str, float] = field(default_factory=dict)
+    selected: str = ""
+
+    def increment(self, name: str) -> float:
+        return self.increments.get(name, self.sheet.parameter(name).increment)
+
+
+def format_value(value: ParamValue) -> str:
+    """A value as it appears in a URL: numbers with 12 significant digits."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float | int):
+        text = f"{float(value):.12g}"
+        return "0" if text == "-0" else text
+    return str(value)
+
+
+def default_selection(sheet: Sheet) -> str:
+    """The parameter selected when nothing else is asked: the first cyclic one (an angle,
+    whose motion shows most), else the first numeric one, else the first."""
+    for p in sheet.parameters:
+        if p.numeric and p.wrap:
+            return p.name
+    for p in sheet.parameters:
+        if p.numeric:
+            return p.name
+    return sheet.parameters[0].name if sheet.parameters else ""
+
+
+def coerce_increment(parameter: Parameter, value: object) -> float:
+    """Check an increment: a number within INCREMENT_LIMITS (at least 1 for "int")."""
+    where = f"increment of {parameter.name!r}"
+    if isinstance(value, bool):
+        raise InputError(f"{where}: expected a number, got {value!r}")
+    try:
+        number = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise InputError(f"{where}: expected a number, got {value!r}") from None
+    low, high = INCREMENT_LIMITS
+    if parameter.kind == "int":
+        low = max(low, 1.0)
+    if not (math.isfinite(number) and low <= number <= high):
+        raise InputError(f"{where}: {value!r} is outside {low:g} to {high:g}")
+    return number
+
+
+def _split(query: str | Mapping[str, str]) -> list[tuple[str, str]]:
+    if isinstance(query, str):
+        return parse_qsl(query.lstrip("?"), keep_blank_values=True)
+    return [(str(k), str(v)) for k, v in query.items()]
+
+
+def parse_query(sheet: Sheet, query: str | Mapping[str, str]) -> tuple[LabState, list[str]]:
+    """Read a URL query leniently: every bad entry gives a message and its default."""
+    state = LabState(sheet, sheet.defaults(), {}, default_selection(sheet))
+    messages: list[str] = []
+    names = {p.name for p in sheet.parameters}
+    for key, raw in _split(query):
+        try:
+            if key == SELECT_KEY:
+                if raw not in names:
+                    raise InputError(f"cannot select {raw!r}: sheet {sheet.name!r} has no such")
+                state.selected = raw
+            elif key.startswith(INC_PREFIX):
+                param = sheet.parameter(key[len(INC_PREFIX) :])
+                state.increments[param.name] = coerce_increment(param, raw)
+            else:
+                state.values[key] = sheet.parameter(key).coerce(raw)
+        except InputError as exc:
+            messages.append(str(exc))
+    for name, inc in list(state.increments.items()):
+        if inc == sheet.parameter(name).increment:
+            del state.increments[name]
+    return state, messages
+
+
+def values_from_query(sheet: Sheet, query: str | Mapping[str, str]) -> dict[str, ParamValue]:
+    """Read the parameter values of a frame request strictly (InputError on the first bad
+    one); selection and increments are ignored."""
+    values: dict[str, object] = {}
+    for key, raw in _split(query):
+        if key == SELECT_KEY or key.startswith(INC_PREFIX):
+            continue
+        values[key] = raw
+    return sheet.resolve(values)
+
+
+def format_query(state: LabState) -> str:
+    """The state as a URL query string (without the leading "?")."""
+    pairs = [(p.name, format_value(state.values[p.name])) for p in state.sheet.parameters]
+    if state.selected:
+        pairs.append((SELECT_KEY, state.selected))
+    for p in state.sheet.parameters:
+        if p.name in state.increments and state.increments[p.name] != p.increment:
+            pairs.append((INC_PREFIX + p.name, format_value(state.increments[p.name])))
+    return urlencode(pairs)
+
+
+def state_to_json(state: LabState) -> bytes:
+    """The state as a JSON file (indented, UTF-8)."""
+    doc = {
+        "photogeom_lab": FILE_FORMAT,
+        "sheet": state.sheet.name,
+        "values": {p.name: state.values[p.name] for p in state.sheet.parameters},
+        "increments": dict(state.increments),
+        "selected": state.selected,
+    }
+    return orjson.dumps(doc, option=orjson.OPT_INDENT_2)
+
+
+def state_from_json(text: str | bytes) -> LabState:
+    """Read a saved state strictly; one InputError sentence names the first problem."""
+    try:
+        doc: Any = orjson.loads(text)
+    except orjson.JSONDecodeError as exc:
+        raise InputError(f"the file is not valid JSON ({exc})") from None
+    if not isinstance(doc, dict) or "sheet" not in doc or "values" not in doc:
+        raise InputError("the file is not a photogeom lab state: it needs 'sheet' and 'values'")
+    if doc.get("photogeom_lab", FILE_FORMAT) != FILE_FORMAT:
+        raise InputError(f"unsupported lab file version {doc.get('photogeom_lab')!r}")
+    sheet = registry.get_sheet(str(doc["sheet"]))
+    values, increments = doc["values"], doc.get("increments") or {}
+    if not isinstance(values, dict) or not isinstance(increments, dict):
+        raise InputError("'values' and 'increments' must be JSON objects of name: value")
+    state = LabState(sheet, sheet.resolve(values), {}, default_selection(sheet))
+    for name, inc in increments.items():
+        param = sheet.parameter(str(name))
+        number = coerce_increment(param, inc)
+        if number != param.increment:
+            state.increments[param.name] = number
+    selected = doc.get("selected") or state.selected
+    state.selected = sheet.parameter(str(selected)).name
+    return state

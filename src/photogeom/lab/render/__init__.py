@@ -1,0 +1,1 @@
+"""photogeom.lab.render."""

@@ -1,0 +1,539 @@
+"""Drawing -> matplotlib Figure: slide-quality figures and movie frames.
+
+No pyplot state is touched: every figure is a fresh :class:`matplotlib.figure.Figure` with
+its own Agg canvas, so nothing leaks between calls (or into a user's pyplot session).
+
+- :func:`figure` builds the Figure (16:9 by default, 13.33 x 7.5 inches, fonts readable on
+  a projected slide);
+- :func:`save` writes SVG or PDF (vector, text kept as text) or PNG, by the extension;
+- :func:`to_rgb` renders exactly ``width x height`` pixels (for :mod:`photogeom.lab.render.movie`).
+
+Layout: an overview panel takes the left three fifths with the other pictures stacked on
+the right; otherwise the pictures sit on a grid; read-out panels (tables) go to the right
+column. The title is on top, the caption, wrapped, at the bottom.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.collections import PolyCollection
+from matplotlib.figure import Figure
+from matplotlib.gridspec import GridSpec, SubplotSpec
+from matplotlib.layout_engine import ConstrainedLayoutEngine
+from numpy.typing import NDArray
+
+from photogeom.errors import InputError
+from photogeom.lab.drawing import Drawing, Label, Panel, Points, Polyline, Raster, Style, Table
+from photogeom.lab.render._mpl_table import FONT_FAMILY, TableBlock, block_size, wrap
+
+__all__ = [
+    "FORMATS",
+    "SLIDE_SIZE",
+    "axes_boxes",
+    "figure",
+    "output_path",
+    "rgb_frame",
+    "save",
+    "to_rgb",
+]
+
+#: The file formats :func:`save` writes, by extension.
+FORMATS = (".svg", ".pdf", ".png")
+#: Figure size in inches (16:9).
+SLIDE_SIZE = (16 * 7.5 / 9, 7.5)
+_DASH = {"solid": "-", "dash": "--", "dot": ":", "dashdot": "-."}
+_MARKER = {"circle": "o", "square": "s", "cross": "+", "x": "x", "diamond": "D", "triangle-up": "^"}
+_RC: Any = {
+    "font.family": FONT_FAMILY,
+    "font.size": 12.0,
+    "axes.titlesize": 13.0,
+    "axes.labelsize": 12.0,
+    "xtick.labelsize": 10.0,
+    "ytick.labelsize": 10.0,
+    "svg.fonttype": "none",
+    "pdf.fonttype": 42,
+    "axes.linewidth": 0.8,
+}
+#: An axes box in figure fractions: (left, bottom, width, height).
+Box = tuple[float, float, float, float]
+_RGBA = re.compile(r"rgba?\(([^)]*)\)")
+
+
+def _color(css: str) -> Any:
+    """CSS colour -> matplotlib colour ("rgb(r,g,b)" / "rgba(r,g,b,a)" converted)."""
+    m = _RGBA.fullmatch(css.strip())
+    if m is None:
+        return css
+    parts = [float(v) for v in m.group(1).split(",")]
+    rgb = [v / 255.0 for v in parts[:3]]
+    return (*rgb, parts[3] if len(parts) > 3 else 1.0)
+
+
+_TITLE_FONT = 13.0  # panel titles, points
+_CAPTION_FONT = 11.0
+_TABLE_FONT = 12.0  # largest read-out font, points
+_MARGIN = 0.25  # figure margin, inches
+
+
+def _tables(panel: Panel) -> tuple[Table, ...]:
+    return tuple(it for it in panel.items if isinstance(it, Table))
+
+
+def _is_readout(panel: Panel) -> bool:
+    items = panel.items
+    return panel.kind == "readout" or (bool(items) and all(isinstance(it, Table) for it in items))
+
+
+def _layout(
+    fig: Figure, panels: tuple[Panel, ...], width: float, height: float
+) -> tuple[list[Axes], list[float]]:
+    """One Axes per panel, in the order of ``panels``, and each panel's width in inches.
+
+    ``width`` x ``height`` (inches) is the area the panels share. Read-out columns are as
+    wide as their tables need at the largest table font (between a fifth and two fifths of
+    the width); a read-out beside other pictures gets the height its rows need.
+    """
+    pictures = [i for i, p in enumerate(panels) if not _is_readout(p)]
+    readouts = [i for i, p in enumerate(panels) if _is_readout(p)]
+    need = {i: block_size(_tables(panels[i]), _TABLE_FONT) for i in readouts}
+    table_w = max((need[i][0] for i in readouts), default=0.0) + 0.1
+    specs: dict[int, SubplotSpec] = {}
+    widths: dict[int, float] = {}
+    if pictures and panels[pictures[0]].kind == "overview":
+        side = pictures[1:] + readouts
+        if not side:
+            specs[pictures[0]] = GridSpec(1, 1, figure=fig)[0, 0]
+            widths[pictures[0]] = width
+        else:
+            _overview_layout(fig, panels, pictures[0], side, need, width, height, specs, widths)
+    else:
+        n = max(len(pictures), 1)
+        cols = n if n <= 3 else math.ceil(math.sqrt(n))
+        rows = math.ceil(n / cols)
+        side_w = min(max(table_w, 0.2 * width), 0.4 * width) if readouts else 0.0
+        pic_w = (width - side_w) / cols
+        ratios = [1.0] * cols + ([side_w / pic_w] if readouts else [])
+        n_rows = max(rows, len(readouts), 1)
+        gs = GridSpec(n_rows, len(ratios), figure=fig, width_ratios=ratios)
+        for k, i in enumerate(pictures):
+            specs[i] = gs[k // cols, k % cols]
+            widths[i] = pic_w
+        for row, i in enumerate(readouts):
+            specs[i] = gs[:, cols] if len(readouts) == 1 else gs[row, cols]
+            widths[i] = side_w
+    axes = [fig.add_subplot(specs[i]) for i in range(len(panels))]
+    return axes, [widths[i] for i in range(len(panels))]
+
+
+_TITLE_H = 0.35  # a panel title, inches
+_AXIS_H = 0.55  # tick labels and axis title under a framed picture, inches
+_MIN_PIC = 0.9  # smallest picture height beside a read-out, inches
+
+
+def _overview_layout(
+    fig: Figure,
+    panels: tuple[Panel, ...],
+    overview: int,
+    side: list[int],
+    need: dict[int, tuple[float, float]],
+    width: float,
+    height: float,
+    specs: dict[int, SubplotSpec],
+    widths: dict[int, float],
+) -> None:
+    """The overview on the left, the other pictures and the read-outs beside it.
+
+    The read-outs share the pictures' column when their rows fit there at 8 points or more
+    with every picture at least ``_MIN_PIC`` high; otherwise they get a third column. The
+    grid's height ratios are those of the axes without their titles and tick labels (as
+    constrained layout keeps them).
+    """
+    readouts = [i for i in side if i in need]
+    pics = [i for i in side if i not in need]
+    table_w = max((need[i][0] for i in readouts), default=0.0) + 0.1
+    margins = {i: _TITLE_H + (_AXIS_H if panels[i].frame and i not in need else 0.0) for i in side}
+    rows_h = sum(need[i][1] for i in readouts) / _TABLE_FONT  # inches per point of font
+    inner = height - sum(margins.values())
+    if readouts and pics and inner - 8.0 * rows_h < len(pics) * _MIN_PIC:
+        third = min(max(table_w * 10.0 / _TABLE_FONT / width, 0.22), 0.35)
+        gs = GridSpec(len(pics), 3, figure=fig, width_ratios=[0.68 - third, 0.32, third])
+        specs[overview], widths[overview] = gs[:, 0], (0.68 - third) * width
+        for row, i in enumerate(pics):
+            specs[i], widths[i] = gs[row, 1], 0.32 * width
+        column = gs[:, 2].subgridspec(len(readouts), 1) if len(readouts) > 1 else None
+        for row, i in enumerate(readouts):
+            specs[i] = column[row, 0] if column is not None else gs[:, 2]
+            widths[i] = third * width
+        return
+    frac = 0.4 if not readouts else min(max(table_w / width, 0.4), 0.5)
+    # read-out font: 12 points while each picture keeps 2 inches, else down to 10, and
+    # below 10 (to 8) only as far as needed to keep the pictures _MIN_PIC high
+    font = min(max((inner - len(pics) * 2.0) / max(rows_h, 1e-9), 10.0), _TABLE_FONT)
+    if inner - font * rows_h < len(pics) * _MIN_PIC:
+        font = max((inner - len(pics) * _MIN_PIC) / max(rows_h, 1e-9), 8.0)
+    fixed = {i: need[i][1] * font / _TABLE_FONT for i in readouts}
+    free = inner - sum(fixed.values())
+    pic_h = max(free / len(pics), _MIN_PIC) if pics else 0.0
+    ratios = [fixed.get(i, pic_h) for i in side]
+    if not pics:  # read-outs only: they share the column's height
+        ratios = [max(r, inner / len(side)) for r in ratios]
+    # squarish pictures side by side when that makes them larger than stacked
+    in_row = 2 <= len(pics) <= 3 and all(_squarish(panels[i]) for i in pics)
+    if in_row:
+        row_free = free + (len(pics) - 1) * (_TITLE_H + _AXIS_H)  # one row of margins
+        stacked = min(pic_h, frac * width)
+        side_by_side = min(row_free, frac * width / len(pics) - _AXIS_H)
+        in_row = side_by_side > 1.15 * stacked
+    if in_row:
+        rows = [pics, *([i] for i in readouts)]
+        ratios = [row_free, *(fixed[i] for i in readouts)]
+        gs = GridSpec(len(rows), 2, figure=fig, width_ratios=[1 - frac, frac], height_ratios=ratios)
+        specs[overview], widths[overview] = gs[:, 0], (1 - frac) * width
+        cells = gs[0, 1].subgridspec(1, len(pics))
+        for k, i in enumerate(pics):
+            specs[i], widths[i] = cells[0, k], frac * width / len(pics)
+        for row, i in enumerate(readouts, 1):
+            specs[i], widths[i] = gs[row, 1], frac * width
+        return
+    gs = GridSpec(len(side), 2, figure=fig, width_ratios=[1 - frac, frac], height_ratios=ratios)
+    specs[overview], widths[overview] = gs[:, 0], (1 - frac) * width
+    for row, i in enumerate(side):
+        specs[i], widths[i] = gs[row, 1], frac * width
+
+
+def _squarish(panel: Panel) -> bool:
+    """An equal-aspect picture with fixed ranges about as high as wide (0.67 to 1.5)."""
+    if not panel.equal_aspect or panel.x_range is None or panel.y_range is None:
+        return False
+    dx = abs(panel.x_range[1] - panel.x_range[0])
+    dy = abs(panel.y_range[1] - panel.y_range[0])
+    return dy > 0 and 0.67 <= dx / dy <= 1.5
+
+
+def _line_kw(style: Style) -> dict[str, Any]:
+    return {
+        "color": _color(style.color),
+        "linewidth": style.width,
+        "linestyle": _DASH[style.dash],
+        "alpha": style.opacity,
+    }
+
+
+def _fill(ax: Axes, item: Polyline) -> None:
+    """Fill each NaN-separated part of a closed polyline with its style's fill colour."""
+    pts = item.points
+    gaps = np.flatnonzero(~np.isfinite(pts).all(axis=1))
+    parts = [p for p in np.split(pts, gaps) if len(p)]
+    polys = [p[np.isfinite(p).all(axis=1)] for p in parts]
+    polys = [p for p in polys if len(p) >= 3]
+    if polys:
+        ax.add_collection(
+            PolyCollection(polys, facecolors=[_color(item.style.fill or "none")], edgecolors="none")
+        )
+
+
+def _draw_panel(ax: Axes, panel: Panel, width_in: float) -> None:
+    ax.set_facecolor(_color(panel.background))
+    title = "\n".join(wrap(panel.title, max(width_in - 0.2, 1.0) * 72.0, _TITLE_FONT))
+    ax.set_title(title, loc="left", fontsize=_TITLE_FONT)
+    tables = _tables(panel)
+    has_raster = False
+    for item in panel.items:
+        if isinstance(item, Polyline):
+            if item.style.fill:
+                _fill(ax, item)
+            ax.plot(
+                item.points[:, 0],
+                item.points[:, 1],
+                label=item.name or None,
+                **_line_kw(item.style),
+            )
+        elif isinstance(item, Points):
+            st = item.style
+            ax.plot(
+                item.points[:, 0],
+                item.points[:, 1],
+                linestyle="none",
+                marker=_MARKER.get(st.marker or "circle", "o"),
+                markersize=st.size,
+                color=_color(st.color),
+                alpha=st.opacity,
+                markeredgewidth=1.5,
+                label=item.name or None,
+            )
+        elif isinstance(item, Label):
+            ax.text(
+                *item.position,
+                item.text,
+                ha=item.anchor,
+                va="center",
+                color=_color(item.style.color),
+                fontsize=item.style.size,
+                alpha=item.style.opacity,
+                clip_on=True,  # as in the browser: a label outside the picture is not shown
+            )
+        elif isinstance(item, Raster):
+            has_raster = True
+            ax.imshow(
+                item.image,
+                extent=item.extent,
+                origin="upper",
+                alpha=item.opacity,
+                cmap="gray" if item.image.ndim == 2 else None,
+                vmin=0,
+                vmax=255,
+                interpolation="nearest",
+                aspect="auto",
+            )
+    if _is_readout(panel):
+        ax.set_axis_off()
+        ax.add_artist(TableBlock(tables, (0.0, 0.0, 1.0, 1.0), max_font=_TABLE_FONT, stretch=True))
+        return
+    if tables:  # a small read-out in the lower right corner of a picture
+        ax.add_artist(
+            TableBlock(
+                tables, (0.5, 0.02, 0.48, 0.45), max_font=10.0, stretch=False, anchor="bottom-right"
+            )
+        )
+    if panel.x_range is not None:
+        ax.set_xlim(*panel.x_range)
+    if panel.y_range is not None:
+        ax.set_ylim(*panel.y_range)
+    if panel.equal_aspect:
+        fixed = panel.x_range is not None and panel.y_range is not None
+        ax.set_aspect("equal", adjustable="box" if fixed or has_raster else "datalim")
+    if panel.frame:
+        ax.set_xlabel(panel.x_label)
+        ax.set_ylabel(panel.y_label)
+        if not has_raster:  # no grid over a photo
+            ax.grid(True, color="#e6e6e6", linewidth=0.6)
+            ax.set_axisbelow(True)
+        for side in ("top", "right"):
+            ax.spines[side].set_color("#999999")
+    else:
+        ax.set_xticks([])
+        ax.set_yticks([])
+        for spine in ax.spines.values():
+            spine.set_visible(False)
+
+
+def figure(
+    drawing: Drawing,
+    *,
+    size: tuple[float, float] = SLIDE_SIZE,
+    dpi: float = 100.0,
+    caption: bool = True,
+    boxes: Sequence[Box] | None = None,
+) -> Figure:
+    """The drawing as a matplotlib Figure (no pyplot).
+
+    Parameters
+    ----------
+    drawing : Drawing
+    size : (float, float)
+        Width and height in inches (default 16:9, 13.33 x 7.5).
+    dpi : float
+        Dots per inch for raster output.
+    caption : bool
+        Print the drawing's caption, wrapped, under the panels.
+    boxes : sequence of (left, bottom, width, height), optional
+        One axes box per panel in figure fractions, as :func:`axes_boxes` gives them:
+        the panels are placed there and no layout is computed (the frames of a movie keep
+        the layout of its first frame and do not jump).
+
+    Returns
+    -------
+    Figure
+        Constrained layout inside the band between the title and the caption, so tick
+        labels, axis titles and the caption never overlap.
+    """
+    if not isinstance(drawing, Drawing):
+        raise InputError(f"drawing: expected a Drawing, got {type(drawing).__name__}")
+    w, h = (float(v) for v in size)
+    if not (w > 0 and h > 0 and math.isfinite(w) and math.isfinite(h)):
+        raise InputError(f"size: expected positive width and height in inches, got {size!r}")
+    if not (math.isfinite(dpi) and dpi > 0):
+        raise InputError(f"dpi: expected a positive number of dots per inch, got {dpi!r}")
+    fixed = None if boxes is None else _checked_boxes(boxes, len(drawing.panels))
+    with matplotlib.rc_context(_RC):
+        fig = Figure(
+            figsize=(w, h),
+            dpi=dpi,
+            facecolor="white",
+            layout="constrained" if fixed is None else None,
+        )
+        FigureCanvasAgg(fig)
+        text_w = (w - 2 * _MARGIN) * 72.0
+        title = wrap(drawing.title, text_w, 18.0, bold=True)[:2]
+        fig.text(
+            _MARGIN / w,
+            1.0 - 0.15 / h,
+            "\n".join(title),
+            ha="left",
+            va="top",
+            fontsize=18,
+            fontweight="bold",
+        )
+        top_in = 0.15 + len(title) * 18 * 1.25 / 72 + 0.1
+        lines = wrap(drawing.caption, text_w, _CAPTION_FONT) if caption and drawing.caption else []
+        line_in = _CAPTION_FONT * 1.35 / 72.0
+        bottom_in = 0.12 + len(lines) * line_in + (0.12 if lines else 0.0)
+        if lines:
+            fig.text(
+                _MARGIN / w,
+                0.12 / h,
+                "\n".join(lines),
+                ha="left",
+                va="bottom",
+                fontsize=_CAPTION_FONT,
+                color="#333333",
+                linespacing=1.35,
+            )
+        bottom_in = min(bottom_in, 0.45 * h)
+        if fixed is not None:
+            axes = [fig.add_axes(box) for box in fixed]
+            for ax, panel, box in zip(axes, drawing.panels, fixed, strict=True):
+                _draw_panel(ax, panel, max(box[2] * w, 2.5))
+            return fig
+        engine = fig.get_layout_engine()
+        assert isinstance(engine, ConstrainedLayoutEngine)
+        engine.set(
+            rect=(  # the panels' left edge in line with the title and the caption
+                _MARGIN / w,
+                bottom_in / h,
+                1.0 - 1.5 * _MARGIN / w,
+                1.0 - top_in / h - bottom_in / h,
+            ),
+            w_pad=0.04,
+            h_pad=0.04,
+            wspace=0.03,
+            hspace=0.04,
+        )
+        axes, widths = _layout(fig, drawing.panels, w - 2 * _MARGIN, h - top_in - bottom_in)
+        for ax, panel, width_in in zip(axes, drawing.panels, widths, strict=True):
+            _draw_panel(ax, panel, width_in)
+        _rewrap_titles(fig, axes, drawing.panels)
+    return fig
+
+
+def _checked_boxes(boxes: Sequence[Box], n: int) -> list[Box]:
+    out = [tuple(float(v) for v in b) for b in boxes]
+    if len(out) != n or any(len(b) != 4 for b in out):
+        raise InputError(f"boxes: expected {n} boxes (left, bottom, width, height), got {boxes!r}")
+    if not all(math.isfinite(v) for b in out for v in b) or any(
+        b[2] <= 0 or b[3] <= 0 for b in out
+    ):
+        raise InputError("boxes: expected finite boxes of positive width and height")
+    return [(b[0], b[1], b[2], b[3]) for b in out]
+
+
+def axes_boxes(fig: Figure) -> list[Box]:
+    """The boxes (left, bottom, width, height; figure fractions) of the figure's axes as
+    laid out at its last draw, for :func:`figure`'s ``boxes``."""
+    out: list[Box] = []
+    for ax in fig.axes:
+        x0, y0, bw, bh = ax.get_position(original=True).bounds
+        out.append((float(x0), float(y0), float(bw), float(bh)))
+    return out
+
+
+def _rewrap_titles(fig: Figure, axes: list[Axes], panels: tuple[Panel, ...]) -> None:
+    """Wrap each panel title to the width its axes has after layout and aspect.
+
+    An equal-aspect picture is often narrower than its grid cell, and a left-aligned title
+    longer than the picture would run into its neighbour.
+    """
+    engine = fig.get_layout_engine()
+    assert engine is not None
+    engine.execute(fig)  # the layout alone, nothing drawn
+    fig_w = fig.get_size_inches()[0]
+    for ax, panel in zip(axes, panels, strict=True):
+        ax.apply_aspect()
+        box = ax.get_position(original=False)
+        room = box.width * fig_w * 72.0  # points
+        room = max(room, 2.5 * 72.0)  # a narrow picture's title may overhang it a little,
+        room = min(room, ((1.0 - box.x0) * fig_w - _MARGIN) * 72.0)  # not off the page
+        lines = wrap(panel.title, room, _TITLE_FONT)
+        ax.set_title("\n".join(lines), loc="left", fontsize=_TITLE_FONT)
+
+
+def output_path(path: str | Path, formats: tuple[str, ...]) -> tuple[Path, str]:
+    """``path`` as a Path and its lower-case extension, which must be one of ``formats``.
+
+    Raises
+    ------
+    InputError
+        For any other extension (the message lists the valid ones).
+    """
+    out = Path(path)
+    ext = out.suffix.lower()
+    if ext not in formats:
+        raise InputError(
+            f"cannot write {out.name!r}: unknown extension {ext or '(none)'!r}; "
+            f"valid extensions are {', '.join(formats)}"
+        )
+    return out, ext
+
+
+def save(
+    drawing: Drawing,
+    path: str | Path,
+    *,
+    size: tuple[float, float] = SLIDE_SIZE,
+    dpi: float = 150.0,
+) -> Path:
+    """Write the drawing to ``path``: SVG or PDF (vector) or PNG, by the extension.
+
+    Raises
+    ------
+    InputError
+        For any other extension (the message lists the valid ones).
+    """
+    out, ext = output_path(path, FORMATS)
+    fig = figure(drawing, size=size, dpi=dpi)
+    with matplotlib.rc_context(_RC):
+        fig.savefig(out, format=ext[1:], dpi=dpi, facecolor="white")
+    return out
+
+
+def to_rgb(drawing: Drawing, width: int, height: int) -> NDArray[np.uint8]:
+    """The drawing rendered to exactly ``height x width`` RGB pixels, shape (H, W, 3).
+
+    The layout is that of a 7.5-inch-high slide scaled to the pixel size, so small frames
+    look like large ones, only coarser.
+    """
+    return rgb_frame(drawing, width, height)[0]
+
+
+def rgb_frame(
+    drawing: Drawing, width: int, height: int, boxes: Sequence[Box] | None = None
+) -> tuple[NDArray[np.uint8], list[Box]]:
+    """:func:`to_rgb` for movies: the pixels, shape (H, W, 3), and the axes boxes used.
+
+    Pass the boxes of the first frame to every later one with the same panels, and the
+    pictures stay where they were (see :func:`figure`).
+    """
+    for name, v in (("width", width), ("height", height)):
+        if int(v) != v or v < 16:
+            raise InputError(f"{name}: expected a whole number of pixels >= 16, got {v!r}")
+    width, height = int(width), int(height)
+    dpi = height / SLIDE_SIZE[1]
+    fig = figure(drawing, size=(width / dpi, SLIDE_SIZE[1]), dpi=dpi, boxes=boxes)
+    canvas = fig.canvas
+    assert isinstance(canvas, FigureCanvasAgg)
+    with matplotlib.rc_context(_RC):
+        canvas.draw()
+    rgba = np.asarray(canvas.buffer_rgba())
+    img = np.full((height, width, 3), 255, dtype=np.uint8)  # pad / crop rounding to size
+    h, w = min(height, rgba.shape[0]), min(width, rgba.shape[1])
+    img[:h, :w] = rgba[:h, :w, :3]
+    return img, axes_boxes(fig)

@@ -1,0 +1,138 @@
+"""Movies of a parameter sweep: GIF (imageio, Pillow) or MP4 (H.264, imageio-ffmpeg).
+
+Each frame is the sheet drawn for one value of the swept parameter and rendered by
+:func:`photogeom.lab.render.matplotlib.rgb_frame` at exactly the asked frame size, every
+frame in the layout of the first (the pictures do not jump while tick labels change). MP4 needs an
+even width and height (yuv420p); the frames are never rescaled (``macro_block_size=1``).
+A tqdm progress bar reports on stderr.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterator, Mapping
+from pathlib import Path
+
+import imageio.v3 as iio
+import imageio_ffmpeg
+import numpy as np
+from numpy.typing import NDArray
+from tqdm import tqdm
+
+from photogeom.errors import InputError
+from photogeom.lab.render.matplotlib import Box, output_path, rgb_frame
+from photogeom.lab.sheets import Sheet
+
+__all__ = ["MOVIE_FORMATS", "sweep_frames", "sweep_values", "write_movie"]
+
+MOVIE_FORMATS = (".gif", ".mp4")
+
+
+def sweep_values(sheet: Sheet, name: str, start: float, stop: float, frames: int) -> list[float]:
+    """``frames`` values of parameter ``name`` from ``start`` to ``stop`` (both included),
+    each checked by the parameter (wrapping angles are wrapped, others must be in range).
+    """
+    param = sheet.parameter(name)
+    if not param.numeric:
+        raise InputError(f"parameter {name!r} is a {param.kind}; only numbers can be swept")
+    if int(frames) != frames or frames < 1:
+        raise InputError(f"frames: expected a whole number >= 1, got {frames!r}")
+    for label, v in (("from", start), ("to", stop)):
+        if not math.isfinite(float(v)):
+            raise InputError(f"{label}: expected a finite number, got {v!r}")
+    values = np.linspace(float(start), float(stop), int(frames))
+    return [float(param.coerce(float(v))) for v in values]
+
+
+def _distinct(stack: NDArray[np.uint8]) -> NDArray[np.uint8]:
+    """Pillow's GIF writer merges a frame identical to the one before it (the movie would
+    lose frames); mark such a frame by turning its bottom-right pixel light grey."""
+    for k in range(1, len(stack)):  # one comparison per frame, against the marked one
+        if np.array_equal(stack[k], stack[k - 1]):
+            corner = stack[k, -1, -1]
+            stack[k, -1, -1] = 160 if int(corner.mean()) > 200 else 255
+    return stack
+
+
+def sweep_frames(
+    sheet: Sheet,
+    name: str,
+    values: list[float],
+    *,
+    width: int,
+    height: int,
+    fixed: Mapping[str, object] | None = None,
+    progress: bool = True,
+) -> Iterator[NDArray[np.uint8]]:
+    """RGB frames (height, width, 3) of the sheet for each value of parameter ``name``."""
+    base = dict(fixed or {})
+    sheet.resolve(base)  # refuse bad fixed values before the first frame
+    bar = tqdm(
+        values, desc=f"{sheet.name}: {name}", unit="frame", disable=not progress, leave=False
+    )
+    boxes: list[Box] | None = None  # the first frame's layout, kept while the panels are
+    for v in bar:
+        drawing = sheet.draw({**base, name: v})
+        if boxes is not None and len(boxes) != len(drawing.panels):
+            boxes = None
+        img, boxes = rgb_frame(drawing, width, height, boxes)
+        yield img
+
+
+def write_movie(
+    sheet: Sheet,
+    name: str,
+    start: float,
+    stop: float,
+    frames: int,
+    path: str | Path,
+    *,
+    fps: float = 12.0,
+    width: int = 1280,
+    height: int = 720,
+    fixed: Mapping[str, object] | None = None,
+    progress: bool = True,
+) -> Path:
+    """Sweep parameter ``name`` from ``start`` to ``stop`` over ``frames`` frames and write
+    a GIF or an MP4 (by the extension of ``path``) of ``width x height`` pixels.
+
+    Raises
+    ------
+    InputError
+        Unknown extension, non-numeric parameter, bad range, fps or frame size (MP4 needs
+        an even width and height).
+    """
+    out, ext = output_path(path, MOVIE_FORMATS)
+    if not (math.isfinite(fps) and 0.1 <= fps <= 120.0):
+        raise InputError(f"fps: expected a frame rate from 0.1 to 120, got {fps!r}")
+    for label, v in (("width", width), ("height", height)):
+        if int(v) != v or v < 16 or v > 7680:
+            raise InputError(f"{label}: expected a whole number of pixels 16..7680, got {v!r}")
+        if ext == ".mp4" and int(v) % 2:
+            raise InputError(f"{label}: H.264 (yuv420p) needs an even number of pixels, got {v}")
+    values = sweep_values(sheet, name, start, stop, frames)
+    images = sweep_frames(
+        sheet, name, values, width=int(width), height=int(height), fixed=fixed, progress=progress
+    )
+    if ext == ".gif":
+        stack = _distinct(np.stack(list(images)))
+        iio.imwrite(out, stack, extension=".gif", duration=1000.0 / fps, loop=0)
+    else:
+        writer = imageio_ffmpeg.write_frames(
+            str(out),
+            (int(width), int(height)),
+            fps=fps,
+            codec="libx264",
+            pix_fmt_in="rgb24",
+            pix_fmt_out="yuv420p",
+            macro_block_size=1,
+            quality=None,
+            output_params=["-crf", "20", "-preset", "veryfast"],
+        )
+        writer.send(None)  # start ffmpeg
+        try:
+            for img in images:
+                writer.send(np.ascontiguousarray(img))
+        finally:
+            writer.close()
+    return out

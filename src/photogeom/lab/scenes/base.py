@@ -1,0 +1,167 @@
+"""The scene model: 3-D objects as named line layers in object space.
+
+A :class:`Scene` is pure data (numpy arrays, read-only): line layers of shape (N, 3) in
+which a row of NaN separates the parts, a centre point M and a size used for default views,
+and the scene's characteristic points. Object space is X, Y, Z (seed 001's U, V, W) with
+Z up, in metres.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from photogeom._typing import FloatArray
+from photogeom.core.polyline import join_parts
+from photogeom.core.validation import as_array, as_positive, check_choice
+from photogeom.errors import InputError
+
+__all__ = ["ROLES", "ROLE_COLORS", "Layer", "Scene", "grid_lines", "ground_xy", "polyline3d"]
+
+
+#: What a layer shows; renderers and sheets pick a colour from :data:`ROLE_COLORS`.
+ROLES = ("terrain", "grid", "building", "road", "water", "box", "base")
+#: The colour hint of each role (CSS colours).
+ROLE_COLORS = {
+    "terrain": "#6b8e23",
+    "grid": "#1f4e79",
+    "building": "#7f3f00",
+    "road": "#555555",
+    "water": "#1f77b4",
+    "box": "#1f4e79",
+    "base": "#b0b0b0",
+}
+
+
+def _frozen(a: FloatArray) -> FloatArray:
+    a = np.array(a, dtype=np.float64)
+    a.flags.writeable = False
+    return a
+
+
+def polyline3d(parts: Sequence[ArrayLike]) -> FloatArray:
+    """Join arrays of shape (N_i, 3) (or single points, shape (3,)) into one (N, 3) array
+    separated by NaN rows; InputError names a part of another shape."""
+    return join_parts(parts, 3)
+
+
+def ground_xy(x: ArrayLike, y: ArrayLike) -> tuple[FloatArray, FloatArray]:
+    """Ground positions for a height function: finite x, y (metres) broadcast together."""
+    xa, ya = as_array(x, "x"), as_array(y, "y")
+    try:
+        shape = np.broadcast_shapes(xa.shape, ya.shape)
+    except ValueError:
+        raise InputError(f"x and y: shapes {xa.shape} and {ya.shape} do not broadcast") from None
+    return np.broadcast_to(xa, shape), np.broadcast_to(ya, shape)
+
+
+def grid_lines(X: ArrayLike, Y: ArrayLike, Z: ArrayLike) -> FloatArray:
+    """The lines of a regular grid: every row, then every column, NaN-separated.
+
+    Parameters
+    ----------
+    X, Y, Z : array-like, shape (R, C)
+        Node coordinates in metres (row index along Y, column index along X).
+
+    Returns
+    -------
+    ndarray, shape (R * (C + 1) + C * (R + 1) - 1, 3)
+    """
+    nodes = np.stack(np.broadcast_arrays(X, Y, Z), axis=-1).astype(np.float64)
+    if nodes.ndim != 3 or min(nodes.shape[:2]) < 2:
+        raise InputError(
+            f"grid: expected node arrays of shape (R, C), R, C >= 2, got {nodes.shape[:-1]}"
+        )
+    gap_r = np.full((nodes.shape[0], 1, 3), np.nan)
+    rows = np.concatenate([nodes, gap_r], axis=1).reshape(-1, 3)
+    cols_nodes = np.swapaxes(nodes, 0, 1)
+    gap_c = np.full((cols_nodes.shape[0], 1, 3), np.nan)
+    cols = np.concatenate([cols_nodes, gap_c], axis=1).reshape(-1, 3)
+    return np.concatenate([rows, cols[:-1]])
+
+
+@dataclass(frozen=True, eq=False)
+class Layer:
+    """One named line set of a scene.
+
+    Attributes
+    ----------
+    name : str
+        "terrain", "roofs", "lake", ...
+    lines : ndarray, shape (N, 3)
+        Object coordinates in metres; NaN rows separate the parts. Read-only.
+    role : str
+        One of :data:`ROLES`; the colour hint is ``ROLE_COLORS[role]``.
+    """
+
+    name: str
+    lines: FloatArray
+    role: str
+
+    def __post_init__(self) -> None:
+        lines = as_array(self.lines, f"layer {self.name!r} lines", (None, 3), finite=False)
+        if lines.ndim != 2 or np.any(np.isinf(lines)):
+            raise InputError(f"layer {self.name!r}: expected finite (N, 3) lines with NaN breaks")
+        object.__setattr__(self, "lines", _frozen(lines))
+        check_choice(self.role, "layer role", ROLES)
+
+    @property
+    def color(self) -> str:
+        return ROLE_COLORS[self.role]
+
+
+@dataclass(frozen=True, eq=False)
+class Scene:
+    """A 3-D object for the lab's sheets.
+
+    Attributes
+    ----------
+    name : str
+        Key in :data:`photogeom.lab.scenes.SCENES`.
+    title : str
+        Human-readable name.
+    layers : tuple of Layer
+    centre : ndarray, shape (3,)
+        The default view point M (metres): the middle of the object.
+    size : float
+        A characteristic extent (metres), for default view distances and image sizes.
+    points : ndarray, shape (K, 3)
+        The object's characteristic points (grid nodes, corners); may be empty.
+    """
+
+    name: str
+    title: str
+    layers: tuple[Layer, ...]
+    centre: FloatArray
+    size: float
+    points: FloatArray
+
+    def __post_init__(self) -> None:
+        if not self.layers:
+            raise InputError(f"scene {self.name!r}: needs at least one layer")
+        object.__setattr__(self, "centre", _frozen(as_array(self.centre, "centre", (3,))))
+        object.__setattr__(self, "size", float(as_positive(self.size, "size")))
+        pts = as_array(self.points, "points", (None, 3))
+        object.__setattr__(self, "points", _frozen(pts.reshape(-1, 3)))
+
+    def layer(self, name: str) -> Layer:
+        """The layer called ``name``; InputError lists the layers there are."""
+        for layer in self.layers:
+            if layer.name == name:
+                return layer
+        names = ", ".join(layer.name for layer in self.layers)
+        raise InputError(f"scene {self.name!r} has no layer {name!r}; its layers are {names}")
+
+    @cached_property
+    def joined_lines(self) -> FloatArray:
+        """(M, 3), read-only: every layer's lines in one array, a NaN row between layers."""
+        return _frozen(polyline3d([layer.lines for layer in self.layers]))
+
+    def bounds(self) -> FloatArray:
+        """(2, 3): the minimum and maximum object coordinates over all layers."""
+        allp = np.concatenate([layer.lines for layer in self.layers])
+        return np.stack([np.nanmin(allp, axis=0), np.nanmax(allp, axis=0)])

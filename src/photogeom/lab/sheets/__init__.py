@@ -1,0 +1,38 @@
+"""The lab's sheets. Every module of this package that defines ``SHEET`` is a sheet.
+
+Adding a sheet means adding a module; nothing here needs editing.
+"""
+
+from __future__ import annotations
+
+import importlib
+import pkgutil
+from functools import cache
+
+from photogeom.errors import InputError
+from photogeom.lab.sheets.base import Parameter, ParamValue, Sheet
+
+__all__ = ["ParamValue", "Parameter", "Sheet", "all_sheets", "get_sheet"]
+
+
+@cache
+def all_sheets() -> tuple[Sheet, ...]:
+    """All sheets, sorted by their ``order`` then name."""
+    found: list[Sheet] = []
+    for info in pkgutil.iter_modules(__path__):
+        if info.name.startswith("_") or info.name == "base":
+            continue
+        module = importlib.import_module(f"{__name__}.{info.name}")
+        sheet = getattr(module, "SHEET", None)
+        if isinstance(sheet, Sheet):
+            found.append(sheet)
+    return tuple(sorted(found, key=lambda s: (s.order, s.name)))
+
+
+def get_sheet(name: str) -> Sheet:
+    """The sheet called ``name``; InputError lists the sheets there are."""
+    for sheet in all_sheets():
+        if sheet.name == name:
+            return sheet
+    names = ", ".join(s.name for s in all_sheets())
+    raise InputError(f"unknown sheet {name!r}; the sheets are {names}")

@@ -1,0 +1,417 @@
+"""The model of sheet "parallelogram": the scene, the library's solution, the Monte Carlo.
+
+parameters -> scene (a parallelogram on the ground Z = 0 and a frame camera aimed at its
+centre) -> the camera's photo (true corners plus seeded noise) -> the library's solution
+(:func:`photogeom.orient_parallelogram`, the step-1 functions of
+:mod:`photogeom.parallelogram._step1`) and a Monte Carlo of 200 noisy photos through the
+batch API, next to the covariance stated for the same estimator: the direct solution's
+own (the image covariance propagated through the direct method's Jacobian) for the
+direct Monte Carlo, the refinement's for the refined one. No drawing here: the pictures
+are made in :mod:`photogeom.lab.sheets.parallelogram`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import OrderedDict
+from collections.abc import Mapping
+from dataclasses import dataclass
+from functools import lru_cache
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from photogeom._typing import FloatArray
+from photogeom.core.camera import FrameCamera
+from photogeom.core.similarity import similarity_transform
+from photogeom.errors import DegenerateConfigurationError, PhotogeomError
+from photogeom.lab.sheets.base import ParamValue
+from photogeom.parallelogram import (
+    OrientationResult,
+    distance_ratios_vanishing,
+    distance_ratios_volumetric,
+    distances_from_ratios,
+    image_vectors,
+    orient_parallelogram,
+    rectangularity_test,
+)
+
+__all__ = [
+    "ALPHA",
+    "FRAME_SIZE",
+    "MC_SAMPLES",
+    "Scene",
+    "Solution",
+    "scene_from_params",
+    "solve",
+    "vanishing_points",
+]
+
+
+#: The photo: columns x rows in pixels, principal point in the middle.
+FRAME_SIZE = (1600.0, 1200.0)
+#: Number of noisy repetitions of the Monte Carlo.
+MC_SAMPLES = 200
+#: Significance level of the rectangularity test.
+ALPHA = 0.05
+#: sigma used for the tests and the stated covariance when the noise is switched off.
+_SIGMA_FLOOR = 1e-3
+
+
+# --------------------------------------------------------------------------------------
+# the scene
+# --------------------------------------------------------------------------------------
+@dataclass(frozen=True, eq=False)
+class Scene:
+    """The true configuration (metres, radians, pixels).
+
+    Attributes
+    ----------
+    corners : ndarray, shape (4, 3)
+        P1..P4 in object space (Z = 0), metres.
+    camera : FrameCamera
+        Principal distance in pixels, photo coordinates in pixels.
+    photo : ndarray, shape (4, 2)
+        True photo coordinates of P1..P4 (pixels, y up, origin at the principal point).
+    width, height, angle_deg : float
+        |P1P2|, |P1P4| (m) and the angle at P1 (degrees).
+    """
+
+    corners: FloatArray
+    camera: FrameCamera
+    photo: FloatArray
+    width: float
+    height: float
+    angle_deg: float
+
+    @property
+    def focal_length(self) -> float:
+        return float(self.camera.principal_distance)
+
+    @property
+    def rectangle(self) -> bool:
+        return abs(self.angle_deg - 90.0) < 1e-9
+
+
+def _camera_rotation(tilt: float, azimuth: float, roll: float) -> FloatArray:
+    """R (photo frame -> object) of a camera whose axis makes ``tilt`` with the vertical.
+
+    The camera looks from azimuth ``azimuth`` (0: from -Y towards +Y) down at the target;
+    its x axis is horizontal ``(cos a, sin a, 0)`` before the roll about the axis, so the
+    rotation is continuous through tilt 0 (looking straight down).
+    """
+    z = np.array([math.sin(tilt) * math.sin(azimuth), -math.sin(tilt) * math.cos(azimuth),
+                  math.cos(tilt)])  # fmt: skip
+    x = np.array([math.cos(azimuth), math.sin(azimuth), 0.0])
+    y = np.cross(z, x)
+    cr, sr = math.cos(roll), math.sin(roll)
+    x, y = cr * x + sr * y, -sr * x + cr * y
+    return np.stack([x, y, z], axis=-1)
+
+
+def scene_from_params(params: Mapping[str, ParamValue]) -> Scene:
+    """The true parallelogram and camera for the sheet's parameter values."""
+    w, h = float(params["pg_width"]), float(params["pg_height"])
+    angle = float(params["pg_angle"])
+    a = math.radians(angle)
+    p2 = np.array([w, 0.0, 0.0])
+    p4 = np.array([h * math.cos(a), h * math.sin(a), 0.0])
+    corners = np.stack([np.zeros(3), p2, p2 + p4, p4])
+    centre = corners.mean(axis=0)
+    R = _camera_rotation(
+        math.radians(float(params["cam_tilt"])),
+        math.radians(float(params["cam_azimuth"])),
+        math.radians(float(params["cam_roll"])),
+    )
+    X0 = centre + float(params["cam_distance"]) * R[:, 2]
+    camera = FrameCamera(float(params["cam_focal"]), X0, R)
+    if np.any(camera.depth(corners) <= 0):
+        raise DegenerateConfigurationError(
+            "the camera is too close: a corner of the parallelogram lies behind it"
+        )
+    return Scene(corners, camera, camera.project(corners), w, h, angle)
+
+
+@lru_cache(maxsize=8)
+def _noise(seed: int) -> FloatArray:
+    """Standard-normal noise (1 + MC_SAMPLES, 4, 2): row 0 for the observed photo."""
+    return np.random.default_rng(seed).standard_normal((1 + MC_SAMPLES, 4, 2))
+
+
+# --------------------------------------------------------------------------------------
+# the solution
+# --------------------------------------------------------------------------------------
+def _problem(scene: Scene, source: str) -> dict[str, Any]:
+    """orient_parallelogram's focal_length / shape for a focal-length source."""
+    if source == "rectangle":
+        return {"focal_length": None, "shape": "rectangle"}
+    if source == "ratio":
+        return {"focal_length": None, "shape": {"width_height_ratio": scene.width / scene.height}}
+    return {
+        "focal_length": scene.focal_length,
+        "shape": "rectangle" if scene.rectangle else "parallelogram",
+    }
+
+
+@dataclass(frozen=True, eq=False)
+class Solution:
+    """What the sheet computes for one set of parameters (see :func:`solve`)."""
+
+    scene: Scene
+    observed: FloatArray
+    source: str
+    sigma: float
+    result: OrientationResult
+    focal_message: str
+    ratios: FloatArray
+    true_ratios: FloatArray
+    distances_volumetric: FloatArray
+    distances_vanishing: FloatArray
+    rect_test: Any
+    refined_mc: bool
+    stated_centre_cov: FloatArray | None
+    stated_focal_sd: float | None
+    stated_message: str
+    stated_source: str
+    refined_centre_cov: FloatArray | None
+    refined_focal_sd: float | None
+    mc_centres: FloatArray
+    mc_focal: FloatArray
+    mc_failed: int
+    mc_failure: str
+
+
+@lru_cache(maxsize=64)
+def _stated(key: tuple[float, ...], source: str) -> tuple[FloatArray | None, float | None, str]:
+    """Covariance of X0 (3, 3) and sd of c for sigma = 1 px from the refinement of the
+    noise-free photo; (None, None, why) when the library refuses the configuration."""
+    params = dict(zip(_GEOMETRY, key, strict=True))
+    scene = scene_from_params(params)
+    try:
+        res = orient_parallelogram(
+            scene.photo,
+            frame="photo",
+            object_points=scene.corners,
+            sigma=1.0,
+            refine=True,
+            **_problem(scene, source),
+        )
+    except PhotogeomError as exc:
+        return None, None, str(exc)
+    cov = res.covariance.get("projection_centre")
+    if cov is None:
+        return None, None, "the refinement gave no covariance"
+    sd = res.covariance.get("focal_length")
+    return np.asarray(cov), (None if sd is None else float(np.sqrt(sd))), ""
+
+
+#: Step of the central differences of the direct method's Jacobian (pixels): the direct
+#: solution is smooth, so the truncation error (~ step^2) and the rounding error
+#: (~ 1e-16 / step) are both far below the 1e-6 relative level.
+_JACOBIAN_STEP = 1e-4
+
+
+def _direct_estimates(
+    scene: Scene, source: str, photos: FloatArray, sigma: float
+) -> tuple[FloatArray, FloatArray, NDArray[np.bool_], NDArray[np.str_]]:
+    """The direct solution (eqs. 4-19, no refinement) of photos (n, 4, 2) in one batch
+    call: centres (n, 3) from the batched similarity of each model to the object (the
+    model's origin is the projection centre: X = s R m + t, so X0 = t), focal lengths
+    (n,), the mask of solved problems (n,) and their messages (n,)."""
+    res = orient_parallelogram(
+        photos, frame="photo", sigma=sigma, refine=False, errors="status",
+        **_problem(scene, source),
+    )  # fmt: skip
+    ok: NDArray[np.bool_] = np.asarray(res.status == "ok", dtype=bool)
+    centres = np.full((len(photos), 3), np.nan)
+    if np.any(ok):
+        centres[ok] = similarity_transform(res.model_points[ok], scene.corners).translation
+    return centres, np.asarray(res.focal_length, dtype=float), ok, np.asarray(res.message)
+
+
+def _jacobian_photos(scene: Scene) -> FloatArray:
+    """The 16 photos (16, 4, 2) of the central differences: each of the eight photo
+    coordinates of the noise-free photo moved by +step, then by -step."""
+    steps = _JACOBIAN_STEP * np.eye(8).reshape(8, 4, 2)
+    return scene.photo + np.concatenate([steps, -steps])
+
+
+def _direct_covariance(
+    centres: FloatArray,
+    focal: FloatArray,
+    ok: NDArray[np.bool_],
+    message: NDArray[np.str_],
+    source: str,
+) -> tuple[FloatArray | None, float | None, str]:
+    """Covariance of X0 (3, 3) and sd of c of the *direct* solution for sigma = 1 px from
+    its estimates at the 16 photos of :func:`_jacobian_photos`: ``J J^T`` with J (4, 8)
+    the Jacobian of (X0, c) with respect to the eight photo coordinates (independent, sd
+    1 px); (None, None, why) when the direct method refuses a neighbouring photo."""
+    if not np.all(ok):
+        return None, None, str(message[~ok][0])
+    est = np.column_stack([centres, focal])
+    J = (est[:8] - est[8:]).T / (2.0 * _JACOBIAN_STEP)  # (4, 8): d(X0, c) / d(x1, ..., y4)
+    cov = J @ J.T
+    sd = None if source == "given" else float(np.sqrt(cov[3, 3]))
+    return cov[:3, :3], sd, ""  # fmt: skip
+
+
+#: (geometry, source) -> the direct solution's covariance for sigma = 1 px (LRU, 64).
+_DirectCov = tuple[FloatArray | None, float | None, str]
+_DIRECT_COV: OrderedDict[tuple[tuple[float, ...], str], _DirectCov] = OrderedDict()
+
+
+def _remember(
+    ck: tuple[tuple[float, ...], str], value: tuple[FloatArray | None, float | None, str]
+) -> tuple[FloatArray | None, float | None, str]:
+    _DIRECT_COV[ck] = value
+    _DIRECT_COV.move_to_end(ck)
+    while len(_DIRECT_COV) > 64:
+        _DIRECT_COV.popitem(last=False)
+    return value
+
+
+def _stated_direct(
+    key: tuple[float, ...], source: str
+) -> tuple[FloatArray | None, float | None, str]:
+    """The direct solution's covariance for sigma = 1 px (see :func:`_direct_covariance`),
+    cached per geometry; the 16 problems in one batch call."""
+    ck = (key, source)
+    if ck in _DIRECT_COV:
+        _DIRECT_COV.move_to_end(ck)
+        return _DIRECT_COV[ck]
+    scene = scene_from_params(dict(zip(_GEOMETRY, key, strict=True)))
+    est = _direct_estimates(scene, source, _jacobian_photos(scene), 1.0)
+    return _remember(ck, _direct_covariance(*est, source))
+
+
+def _monte_carlo(
+    scene: Scene,
+    source: str,
+    sigma: float,
+    noise: FloatArray,
+    refined: bool,
+    key: tuple[float, ...] = (),
+) -> tuple[FloatArray, FloatArray, int, str]:
+    """Centres (n_ok, 3), focal lengths (n_ok,), number failed, first failure message.
+
+    For the direct solution of a geometry ``key`` whose direct covariance is not yet
+    cached, the 16 photos of its Jacobian ride along in the same batch call (one call per
+    frame instead of two) and the covariance is cached.
+
+    ``refined``: every sample through the least-squares refinement with the object
+    coordinates (the estimator whose covariance the library states; about twice the
+    time); else the direct solution (eqs. 4-19) and the batched similarity to the object.
+    """
+    if sigma <= 0.0:
+        return np.empty((0, 3)), np.empty(0), 0, ""
+    photos = scene.photo + sigma * noise
+    if not refined:
+        ck = (tuple(float(v) for v in key), source)
+        if ck not in _DIRECT_COV:  # a new geometry: the 16 Jacobian photos in the same call
+            photos = np.concatenate([photos, _jacobian_photos(scene)])
+        centres, focal, ok, messages = _direct_estimates(scene, source, photos, sigma)
+        if len(photos) > len(noise):
+            n = len(noise)
+            _remember(ck, _direct_covariance(centres[n:], focal[n:], ok[n:], messages[n:],
+                                             source))  # fmt: skip
+            centres, focal, ok, messages = centres[:n], focal[:n], ok[:n], messages[:n]
+        failed = int(np.count_nonzero(~ok))
+        message = str(messages[~ok][0]) if failed else ""
+        return centres[ok], focal[ok], failed, message
+    res = orient_parallelogram(
+        photos, frame="photo", sigma=sigma, refine=True, errors="status",
+        object_points=scene.corners, **_problem(scene, source),
+    )  # fmt: skip
+    ok = np.asarray(res.status == "ok", dtype=bool)
+    failed = int(np.count_nonzero(~ok))
+    message = str(res.message[~ok][0]) if failed else ""
+    if not np.any(ok) or res.exterior_orientation is None:
+        return np.empty((0, 3)), np.empty(0), len(ok), message or "no orientation"
+    centres = np.asarray(res.exterior_orientation["projection_centre"])[ok]
+    return centres, np.asarray(res.focal_length)[ok], failed, message
+
+
+_GEOMETRY = ("pg_width", "pg_height", "pg_angle", "cam_focal", "cam_distance", "cam_tilt",
+             "cam_azimuth", "cam_roll")  # fmt: skip
+
+
+def solve(params: Mapping[str, ParamValue]) -> Solution:
+    """The library's results for the sheet's parameters (no drawing).
+
+    The observed photo is the true one plus sigma times seeded standard-normal noise. The
+    orientation uses the chosen focal-length source; when the focal length cannot be
+    estimated (optical axis perpendicular to the plane) the message is kept and the
+    orientation is computed with the camera's focal length instead.
+    """
+    scene = scene_from_params(params)
+    source = str(params["focal_source"])
+    if source == "rectangle" and not scene.rectangle:
+        source = "ratio"  # not a rectangle: eq. (19) does not apply, the known ratio does
+    sigma = float(params["sigma"])
+    sig = max(sigma, _SIGMA_FLOOR)
+    noise = _noise(int(params["seed"]))
+    observed = scene.photo + sigma * noise[0]
+    focal_message = ""
+    try:
+        result = orient_parallelogram(
+            observed, frame="photo", object_points=scene.corners, sigma=sig, refine=False,
+            **_problem(scene, source),
+        )  # fmt: skip
+    except DegenerateConfigurationError as exc:
+        if source == "given":
+            raise
+        focal_message = str(exc)
+        result = orient_parallelogram(
+            observed, frame="photo", object_points=scene.corners, sigma=sig, refine=False,
+            **_problem(scene, "given"),
+        )  # fmt: skip
+    c = float(result.focal_length)
+    h = image_vectors(observed, c)
+    C = distance_ratios_volumetric(h)  # eq. (4): independent of c
+    C_true = distance_ratios_volumetric(image_vectors(scene.photo, scene.focal_length))
+    d_vol = distances_from_ratios(C, h)
+    d_van = distances_from_ratios(distance_ratios_vanishing(h), h)  # eqs. (6)-(8)
+    rect = rectangularity_test(observed, scene.focal_length, sigma=sig, alpha=ALPHA)  # eq. (20)
+    key = tuple(float(params[k]) for k in _GEOMETRY)
+    refined_mc = bool(params["mc_refine"])
+    # like for like: the stated covariance belongs to the estimator of the Monte Carlo
+    rcov1, rsd1, refined_message = _stated(key, source)
+    rcov = None if rcov1 is None else rcov1 * sigma**2
+    rsd = None if rsd1 is None else rsd1 * sigma
+    centres, focal, failed, failure = _monte_carlo(scene, source, sigma, noise[1:], refined_mc, key)
+    if refined_mc:
+        cov, sd, stated_message = rcov, rsd, refined_message
+    else:
+        dcov1, dsd1, stated_message = _stated_direct(key, source)  # cached by the MC
+        cov = None if dcov1 is None else dcov1 * sigma**2
+        sd = None if dsd1 is None else dsd1 * sigma
+    return Solution(
+        scene=scene, observed=observed, source=source, sigma=sigma, result=result,
+        focal_message=focal_message, ratios=C, true_ratios=C_true,
+        distances_volumetric=d_vol, distances_vanishing=d_van,
+        rect_test=rect, refined_mc=refined_mc, stated_centre_cov=cov, stated_focal_sd=sd,
+        stated_message=stated_message,
+        stated_source="refinement" if refined_mc else "direct (propagated)",
+        refined_centre_cov=rcov, refined_focal_sd=rsd, mc_centres=centres, mc_focal=focal,
+        mc_failed=failed,
+        mc_failure=failure,
+    )  # fmt: skip
+
+
+def vanishing_points(photo: FloatArray, focal_length: float) -> tuple[FloatArray, FloatArray]:
+    """r1, r2 of eq. (6) (camera frame, shape (2, 3)) and the vanishing points (2, 3)
+    as homogeneous photo points ``(x, y, w)``: w = 0 for a vanishing point at infinity.
+
+    ``r1 = (x1 x x2) x (x4 x x3)`` is the direction of the sides P1P2 and P4P3 (as
+    ``x_i = (x, y, -c)``), ``r2 = (x1 x x4) x (x2 x x3)`` that of P1P4 and P2P3; the image
+    of a direction r is ``(-c r_x / r_z, -c r_y / r_z)``.
+    """
+    h = image_vectors(photo, focal_length)
+    x1, x2, x3, x4 = h
+    r = np.stack([np.cross(np.cross(x1, x2), np.cross(x4, x3)),  # eq. (6)
+                  np.cross(np.cross(x1, x4), np.cross(x2, x3))])  # fmt: skip
+    r = r / np.linalg.norm(r, axis=-1, keepdims=True)
+    vp = np.stack([-focal_length * r[:, 0], -focal_length * r[:, 1], r[:, 2]], axis=-1)
+    return r, vp

@@ -1,0 +1,441 @@
+"""Sheet "cameras": one or two frame cameras above the object (seed 001, "Camera(s) above
+the object").
+
+parameters -> scene (3-D polylines) -> frame cameras (projection with clipping) and the
+view camera -> Drawing. The overview shows the object, its vertical projection onto a
+horizontal plane, each camera's projection centre and square image frame joined to it, and
+the image of the object drawn in each (enlarged) image plane; one image panel per camera
+shows the photo in photo coordinates (mm) with its frame. Nothing is cut at the frame:
+points outside it stay visible, as in the seed, to show coverage errors.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Mapping
+from functools import lru_cache
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import NDArray
+
+from photogeom._typing import FloatArray
+from photogeom.core.camera import FrameCamera, project_polylines
+from photogeom.core.rotation import matrix_from_opk
+from photogeom.core.validation import as_positive
+from photogeom.errors import InputError
+from photogeom.lab.drawing import Drawing, Panel, Points, Polyline, Style, Table
+from photogeom.lab.scenes import get_scene
+from photogeom.lab.scenes.base import grid_lines
+from photogeom.lab.sheets.base import Parameter, ParamValue, Sheet
+from photogeom.lab.sheets.viewing import LayerSpec, overview_panel, scene_layers, view_parameters
+
+__all__ = ["CAMERA_COLORS", "SHEET", "camera_from_params", "draw", "frame_corners", "overlap"]
+
+SCENES = ("dtm", "box", "buildings", "landscape")
+CAMERA_COLORS = ("#d62728", "#2ca02c")
+#: Aerial defaults: a wide-angle camera (c = 153 mm, 230 mm frame) 900 m above the DTM's
+#: mean height, base 540 m: a vertical stereo pair with 60 % forward overlap.
+HEIGHT = 970.0
+BASE = 540.0
+
+
+def _camera_parameters(i: int, x0: float) -> tuple[Parameter, ...]:
+    g = f"camera {i}"
+    p = f"cam{i}_"
+    return (
+        Parameter(
+            p + "c", f"camera {i}: principal distance c", 153.0, "mm", 10.0, 2000.0, 1.0, group=g
+        ),
+        Parameter(
+            p + "xh", f"camera {i}: principal point x_h", 0.0, "mm", -200.0, 200.0, 1.0, group=g
+        ),
+        Parameter(
+            p + "yh", f"camera {i}: principal point y_h", 0.0, "mm", -200.0, 200.0, 1.0, group=g
+        ),
+        Parameter(
+            p + "frame",
+            f"camera {i}: frame size",
+            230.0,
+            "mm",
+            1.0,
+            1000.0,
+            5.0,
+            group=g,
+            help="Side of the square image frame.",
+        ),
+        Parameter(p + "x0", f"camera {i}: X0", x0, "m", -1e5, 1e5, 10.0, group=g),
+        Parameter(p + "y0", f"camera {i}: Y0", 0.0, "m", -1e5, 1e5, 10.0, group=g),
+        Parameter(p + "z0", f"camera {i}: Z0", HEIGHT, "m", -1e5, 1e5, 10.0, group=g),
+        Parameter(
+            p + "omega", f"camera {i}: omega", 0.0, "deg", -180.0, 180.0, 1.0, group=g, wrap=True
+        ),
+        Parameter(
+            p + "phi", f"camera {i}: phi", 0.0, "deg", -180.0, 180.0, 1.0, group=g, wrap=True
+        ),
+        Parameter(
+            p + "kappa", f"camera {i}: kappa", 0.0, "deg", -180.0, 180.0, 1.0, group=g, wrap=True
+        ),
+    )
+
+
+def camera_from_params(params: Mapping[str, ParamValue], i: int) -> FrameCamera:
+    """Camera ``i`` (1 or 2) from the sheet's parameters: photo coordinates in mm, object
+    in metres (R = R_omega R_phi R_kappa, angles given in degrees)."""
+    p = f"cam{i}_"
+    opk = np.radians(
+        [float(params[p + "omega"]), float(params[p + "phi"]), float(params[p + "kappa"])]
+    )
+    return FrameCamera(
+        float(params[p + "c"]),
+        [float(params[p + "x0"]), float(params[p + "y0"]), float(params[p + "z0"])],
+        matrix_from_opk(opk),
+        (float(params[p + "xh"]), float(params[p + "yh"])),
+    )
+
+
+def frame_corners(camera: FrameCamera, frame: float) -> FloatArray:
+    """The square frame's corners (4, 2) in photo coordinates (mm), centred on the
+    fiducial centre (0, 0); ``frame`` is the side in mm (InputError unless positive)."""
+    h = float(as_positive(frame, "frame")) / 2
+    return np.array([[-h, -h], [h, -h], [h, h], [-h, h]])
+
+
+def _in_plane(camera: FrameCamera, xy: FloatArray, scale: float) -> FloatArray:
+    """Photo points (N, 2) in mm placed on the positive image plane drawn ``scale`` times
+    enlarged: X0 + scale/1000 * R (x - x_h, y - y_h, -c), metres; NaN rows stay NaN."""
+    k = scale / 1000.0
+    R = camera.rotation
+    # X0 + k R (x - x_h, y - y_h, -c): one (N, 2) x (2, 3) product and one shift
+    shift = camera.projection_centre - k * float(camera.principal_distance) * R[:, 2]
+    shift = shift - (k * R[:, :2]) @ camera.principal_point
+    return xy @ (k * R[:, :2]).T + shift
+
+
+def _footprint(camera: FrameCamera, frame: float, height: float) -> FloatArray | None:
+    """The frame's corners on the plane Z = height (4, 2), or None if a corner ray does not
+    reach it downwards in front of the camera."""
+    d = camera.ray_directions(frame_corners(camera, frame))
+    dz = d[:, 2]
+    t = (height - camera.projection_centre[2]) / np.where(dz == 0.0, np.nan, dz)
+    if not np.all(np.isfinite(t)) or np.any(t <= 0.0):
+        return None
+    return (camera.projection_centre + t[:, None] * d)[:, :2]
+
+
+def _clip_polygon(subject: FloatArray, clipper: FloatArray) -> FloatArray:
+    """Sutherland-Hodgman: the part of polygon ``subject`` (N, 2) inside the convex
+    polygon ``clipper`` (K, 2), both counter-clockwise; each clip edge in one numpy pass."""
+    out = subject
+    for a, b in zip(clipper, clipper[_next(len(clipper))], strict=True):
+        if len(out) == 0:
+            break
+        e = b - a
+        side = e[0] * (out[:, 1] - a[1]) - e[1] * (out[:, 0] - a[0])  # >= 0: inside
+        following = _next(len(out))
+        nxt, side_n = out[following], side[following]
+        inside = side >= 0
+        crossing = inside != (side_n >= 0)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = np.where(crossing, side / np.where(crossing, side - side_n, 1.0), 0.0)
+        # per vertex: the vertex if inside, then the crossing point of the edge it starts
+        candidates = np.stack([out, out + t[:, None] * (nxt - out)], axis=1)
+        out = candidates[np.stack([inside, crossing], axis=1)]
+    return out
+
+
+def _next(n: int) -> NDArray[np.intp]:
+    """Index of each vertex's successor around a closed polygon of n vertices."""
+    return (np.arange(n) + 1) % max(n, 1)
+
+
+def _area(poly: FloatArray) -> float:
+    """Signed area (shoelace), positive for counter-clockwise vertices."""
+    if len(poly) < 3:
+        return 0.0
+    x, y = poly[:, 0], poly[:, 1]
+    following = _next(len(poly))
+    return 0.5 * float(x @ y[following] - y @ x[following])
+
+
+def _ccw(poly: FloatArray) -> FloatArray:
+    return poly if _area(poly) >= 0 else poly[::-1]
+
+
+def overlap(
+    cams: tuple[FrameCamera, FrameCamera], frames: tuple[float, float], height: float
+) -> float | None:
+    """Stereo overlap: the area common to both footprints on Z = height divided by the
+    first footprint's area (0..1), or None if a footprint is unbounded.
+
+    Parameters
+    ----------
+    cams : (FrameCamera, FrameCamera)
+        Single cameras, photo coordinates in mm, object in metres.
+    frames : (float, float)
+        Sides of the square frames, mm.
+    height : float
+        Height Z of the horizontal plane, metres.
+    """
+    if not math.isfinite(height):
+        raise InputError(f"height: expected a finite height in metres, got {height!r}")
+    fa = _footprint(cams[0], frames[0], height)
+    fb = _footprint(cams[1], frames[1], height)
+    if fa is None or fb is None:
+        return None
+    a, b = _ccw(fa), _ccw(fb)
+    return _area(_clip_polygon(a, b)) / _area(a)
+
+
+def _drop_collinear(lines: FloatArray) -> FloatArray:
+    """NaN-separated polylines (N, 3) without the interior vertices that lie on the
+    straight line through their neighbours (relative tolerance 1e-9): the same picture
+    under any perspective, with fewer vertices to draw."""
+    prev, here, nxt = lines[:-2], lines[1:-1], lines[2:]
+    a, b = here - prev, nxt - here
+    with np.errstate(invalid="ignore"):
+        cross = np.linalg.norm(np.cross(a, b), axis=1)
+        scale = np.linalg.norm(a, axis=1) * np.linalg.norm(b, axis=1)
+        straight = cross <= 1e-9 * scale  # False where a neighbour is NaN
+    keep = np.ones(len(lines), dtype=bool)
+    keep[1:-1] = ~straight
+    return lines[keep]
+
+
+def _parts(lines: FloatArray) -> list[FloatArray]:
+    """The NaN-separated parts of polylines (N, 3)."""
+    gaps = np.flatnonzero(np.isnan(lines[:, 0]))
+    bounds = np.r_[-1, gaps, len(lines)]
+    return [lines[a + 1 : b] for a, b in itertools.pairwise(bounds) if b > a + 1]
+
+
+def _coarse_grid(lines: FloatArray) -> FloatArray:
+    """A grid layer (rows then columns, as :func:`photogeom.lab.scenes.base.grid_lines` makes
+    it) with every second row and column (first and last kept): a quarter of the
+    vertices. Lines that are not such a grid come back unchanged."""
+    parts = _parts(lines)
+    n_cols = len(parts[0]) if parts else 0
+    n_rows = len(parts) - n_cols
+    if (
+        n_rows < 5
+        or n_cols < 5
+        or any(len(q) != n_cols for q in parts[:n_rows])
+        or any(len(q) != n_rows for q in parts[n_rows:])
+    ):
+        return lines
+    nodes = np.stack(parts[:n_rows])  # (R, C, 3)
+    if not np.array_equal(np.stack(parts[n_rows:]), np.swapaxes(nodes, 0, 1)):
+        return lines  # the columns are not the rows' nodes: not a grid
+    r = np.unique(np.r_[0:n_rows:2, n_rows - 1])
+    c = np.unique(np.r_[0:n_cols:2, n_cols - 1])
+    sub = nodes[r][:, c]
+    return grid_lines(sub[..., 0], sub[..., 1], sub[..., 2])
+
+
+@lru_cache(maxsize=8)
+def _coarse_object(scene_name: str) -> FloatArray:
+    """The scene's lines for the small image-plane copies: grid layers at every second
+    line (:func:`_coarse_grid`), the others whole; NaN-joined, read-only."""
+    scene = get_scene(scene_name)
+    gap = np.full((1, 3), np.nan)
+    pieces = [q for layer in scene.layers for q in (_coarse_grid(layer.lines), gap)][:-1]
+    out = np.concatenate(pieces)
+    out.setflags(write=False)
+    return out
+
+
+@lru_cache(maxsize=32)
+def _vertical_projection(scene_name: str, height: float) -> FloatArray:
+    """The scene's non-base layers projected vertically onto Z = height, (N, 3), read-only."""
+    scene = get_scene(scene_name)
+    lines = np.concatenate([layer.lines for layer in scene.layers if layer.role != "base"])
+    out = lines.copy()
+    out[:, 2] = np.where(np.isnan(lines[:, 2]), np.nan, height)
+    out.setflags(write=False)
+    return out
+
+
+@lru_cache(maxsize=32)
+def _vertical_projection_lines(scene_name: str, height: float) -> FloatArray:
+    """:func:`_vertical_projection` with straight runs reduced to their end points
+    (:func:`_drop_collinear`), as drawn: a DTM grid becomes its 82 straight lines."""
+    out = _drop_collinear(_vertical_projection(scene_name, height))
+    out.setflags(write=False)
+    return out
+
+
+_CAMERA_KEYS = ("c", "xh", "yh", "x0", "y0", "z0", "omega", "phi", "kappa")
+
+
+def _camera_key(params: Mapping[str, ParamValue], i: int) -> tuple[float, ...]:
+    """Camera ``i``'s parameter values, in the order of :data:`_CAMERA_KEYS`."""
+    return tuple(float(params[f"cam{i}_{name}"]) for name in _CAMERA_KEYS)
+
+
+class _CameraLines(NamedTuple):
+    """What one camera contributes, read-only: its frame ring (5, 2) in photo mm; the
+    frame in the enlarged image plane joined to the centre and the image-plane copy of
+    the object, both (N, 3) in metres; the photo of the object (N, 2) in mm."""
+
+    ring: FloatArray
+    frustum: FloatArray
+    copy: FloatArray
+    photo: FloatArray
+
+
+@lru_cache(maxsize=8)
+def _camera_lines(
+    scene_name: str, key: tuple[float, ...], frame: float, k: float, clip: bool
+) -> _CameraLines:
+    """:class:`_CameraLines` of the camera with parameter values ``key`` (see
+    :func:`_camera_key`), kept for the next frames: while one camera or the view moves,
+    the other camera draws the same lines."""
+    cam = camera_from_params({f"cam1_{n}": v for n, v in zip(_CAMERA_KEYS, key, strict=True)}, 1)
+    corners = frame_corners(cam, frame)
+    ring = np.vstack([corners, corners[:1]])
+    frame3d = _in_plane(cam, ring, k)
+    X0 = cam.projection_centre
+    rays = np.concatenate([np.vstack([X0, c, np.full(3, np.nan)]) for c in frame3d[:4]])
+    out = _CameraLines(
+        ring,
+        np.vstack([frame3d, np.full((1, 3), np.nan), rays[:-1]]),
+        _in_plane(cam, project_polylines(cam, _coarse_object(scene_name), clip=clip), k),
+        project_polylines(cam, get_scene(scene_name).joined_lines, clip=clip),
+    )
+    for a in out:
+        a.setflags(write=False)
+    return out
+
+
+def draw(params: Mapping[str, ParamValue]) -> Drawing:
+    """Overview, one image panel per camera and a read-out."""
+    scene = get_scene(str(params["scene"]))
+    n = int(params["n_cameras"])
+    clip = bool(params["clip"])
+    k = float(params["plane_scale"])
+    cams = [camera_from_params(params, i) for i in range(1, n + 1)]
+    frames = [float(params[f"cam{i}_frame"]) for i in range(1, n + 1)]
+    base_z = scene.centre[2] + float(params["plane_height"])
+    layers: list[LayerSpec] = [
+        (
+            _vertical_projection_lines(scene.name, base_z),
+            Style(color="#b0b0b0", width=0.8),
+            "vertical projection",
+        ),
+        *scene_layers(scene),
+    ]
+    image_panels = []
+    for i, (cam, frame, color) in enumerate(zip(cams, frames, CAMERA_COLORS, strict=False), 1):
+        lines = _camera_lines(scene.name, _camera_key(params, i), frame, k, clip)
+        ring, img = lines.ring, lines.photo
+        X0 = cam.projection_centre
+        layers += [
+            (lines.frustum, Style(color=color, width=1.4), f"camera {i}"),
+            (lines.copy, Style(color=color, width=0.8), f"image {i}"),
+            (
+                X0[None],
+                Style(color=color, marker="circle", width=0.0, size=7),
+                f"projection centre {i}",
+            ),
+        ]
+        h = 0.8 * frame
+        cam_c = float(cam.principal_distance)
+        image_panels.append(
+            Panel(
+                key=f"image_{i}",
+                title=f"Camera {i}, c = {cam_c:.1f} mm",
+                kind="image",
+                items=(
+                    Polyline(ring, Style(color=color, width=1.6), "frame"),
+                    Polyline(img, Style(color="#1f4e79", width=0.6), "object"),
+                    Points(
+                        cam.principal_point[None],
+                        Style(color=color, marker="cross", width=0.0, size=9),
+                        "principal point",
+                    ),
+                ),
+                x_label="x [mm]",
+                y_label="y [mm]",
+                x_range=(-h, h),
+                y_range=(-h, h),
+            )
+        )
+    centre = scene.centre + np.array([0.0, 0.0, 0.4 * scene.size])
+    title = f"{scene.title} and {n} camera{'s' if n > 1 else ''}"
+    overview = overview_panel(params, layers, centre=centre, size=1.5 * scene.size, title=title)
+    rows = [("image planes drawn", f"{k:,.0f} x enlarged")]
+    for i, cam in enumerate(cams, 1):
+        H = float(cam.projection_centre[2] - scene.centre[2])
+        rows.append(
+            (
+                f"camera {i} scale at mean height",
+                f"1 : {1000 * H / float(cam.principal_distance):,.0f}",
+            )
+        )
+    if n == 2:
+        ov = overlap((cams[0], cams[1]), (frames[0], frames[1]), float(scene.centre[2]))
+        rows.append(("overlap at mean height", "n/a" if ov is None else f"{100 * ov:.0f} %"))
+    readout = Panel(
+        key="readout",
+        title="Cameras",
+        kind="readout",
+        frame=False,
+        items=(Table(("quantity", "value"), tuple(rows), "Cameras"),),
+    )
+    caption = (
+        f"{'Two frame cameras' if n == 2 else 'A frame camera'} above the object, as in "
+        "Grabmaier's spreadsheets (seed 001). Each image frame is drawn as a square in "
+        f"the image plane, {k:,.0f} times enlarged (1 mm of the photo = {k / 1000:g} m in "
+        "the overview), with its corners joined to the projection centre; the image of the "
+        "object is drawn in that plane, where the rays cross it (a grid there shows every "
+        "second line, enough at that size; the photo panels show every line). The grey grid "
+        "is the "
+        "vertical projection of the object onto a horizontal plane. The image panels show "
+        "each photo in photo coordinates (mm); nothing is cut at the frame, so tilts that "
+        "move the object out of the frame show as lines outside it (coverage errors)."
+    )
+    return Drawing(
+        title="Cameras above the object", panels=(overview, *image_panels, readout), caption=caption
+    )
+
+
+SHEET = Sheet(
+    name="cameras",
+    title="Cameras above the object",
+    summary="One or two frame cameras imaging the object; the images in object space and "
+    "in photo coordinates (seed 001).",
+    parameters=(
+        Parameter("scene", "object", "dtm", kind="choice", choices=SCENES, group="object"),
+        Parameter(
+            "n_cameras", "number of cameras", 2.0, "", 1.0, 2.0, 1.0, kind="int", group="object"
+        ),
+        Parameter(
+            "plane_scale",
+            "image planes drawn enlarged",
+            1200.0,
+            "x",
+            1.0,
+            1e5,
+            100.0,
+            group="object",
+            help="The image plane in the overview, enlarged k times.",
+        ),
+        Parameter(
+            "plane_height",
+            "projection plane below the centre",
+            -150.0,
+            "m",
+            -1e5,
+            1e5,
+            10.0,
+            group="object",
+            help="Height of the horizontal plane, relative to the object's centre.",
+        ),
+        *_camera_parameters(1, -BASE / 2),
+        *_camera_parameters(2, BASE / 2),
+        *view_parameters(view_kappa=25.0, view_omega=-20.0, view_distance=2.2, view_size=120.0),
+    ),
+    draw_function=draw,
+    order=20,
+)

@@ -1,0 +1,412 @@
+"""The view camera of seed 001 (Grabmaier, "Perspective view", eq. 1) and the overview panel.
+
+Every sheet's overview picture is taken by this camera, a :class:`FrameCamera`, through
+the same projection routine as the frame cameras
+(:func:`photogeom.core.camera.project_polylines`).
+
+The seed's construction: the rotations turn the view about the *view point* M (put it in
+the middle of the object), not about the projection centre, so the object stays in view
+while the angles change. The projection centre lies on the camera axis at the object
+distance D before M, ``O = M - D * v`` with v the viewing direction, and the principal
+distance is ``c = s * D`` with s the image scale, so D changes the amount of perspective
+but not the size of the object's image at M. Eq. (1) of the seed::
+
+    x = D s (r11 dU + r21 dV + r31 dW) / (r12 dU + r22 dV + r32 dW + D) + x_m
+    y = D s (r13 dU + r23 dV + r33 dW) / (r12 dU + r22 dV + r32 dW + D) + y_m
+
+with (dU, dV, dW) = (U - U_M, V - V_M, W - W_M). So the seed's rotation matrix has as
+columns the image x axis, the viewing direction and the image y axis: with zero rotations
+the view looks along +V with x parallel to U and y parallel to W. Here
+``R_seed = R_kappa(about W) @ R_omega(about U) @ R_phi(about V)``, each a right-handed
+rotation: kappa turns the view about the vertical through M (kappa > 0 turns the viewing
+direction from +V towards -U), omega inclines it (omega < 0 looks down), phi turns the
+picture about the viewing axis. In the photo-frame convention of the core
+(``X - X0 = lambda R (x, y, -c)``) the camera's rotation is ``R = R_seed @ P`` with
+``P = [[1, 0, 0], [0, 0, -1], [0, 1, 0]]`` (photo x -> image x axis, photo y -> image y
+axis, photo -z -> viewing direction).
+
+So that one set of view parameters suits every object of the lab — a 1 km DTM and a 30 km
+DEM alike — the sheet parameters give M as an offset from the object's centre in metres,
+D as a multiple of the object's size and s through the image size of the object (mm);
+:func:`view_readout` shows the resulting D in metres, s as 1 : N and c.
+
+Anaglyph: two view cameras separated by the eye base along the image x axis, with
+principal points shifted so that M has no parallax (it appears in the plane of the
+screen). For red-cyan glasses (red lens on the LEFT eye) on a white background each eye
+sees the lines of the complementary colour, so the left eye's picture is drawn in cyan
+and the right eye's in red — exactly what putting the left image into the red channel of
+an anaglyph photograph does to dark lines on white.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import replace
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from photogeom._typing import FloatArray
+from photogeom.core.camera import FrameCamera, project_polylines
+from photogeom.core.validation import as_array, as_positive
+from photogeom.errors import InputError
+from photogeom.lab.drawing import Item, Panel, Points, Polyline, Style, Table, join_polylines
+from photogeom.lab.scenes import ROLE_COLORS, Scene
+from photogeom.lab.sheets.base import Parameter, ParamValue
+
+__all__ = [
+    "ANAGLYPH_LEFT",
+    "ANAGLYPH_RIGHT",
+    "SEED_TO_PHOTO",
+    "VIEW_GROUP",
+    "LayerSpec",
+    "anaglyph_cameras",
+    "anaglyph_parameters",
+    "overview_panel",
+    "role_style",
+    "scene_layers",
+    "seed_view_camera",
+    "seed_view_rotation",
+    "view_camera",
+    "view_parameters",
+    "view_readout",
+]
+
+#: One layer for :func:`overview_panel`: (polyline (N, 3) in metres with NaN breaks,
+#: style, name). A style with a marker and zero width draws markers instead of lines.
+LayerSpec = tuple[ArrayLike, Style, str]
+
+VIEW_GROUP = "view"
+#: Columns of the seed's matrix (x axis, viewing direction, y axis) -> photo frame.
+SEED_TO_PHOTO = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
+#: Colours of the anaglyph: the left eye (red lens) sees cyan lines, the right eye red.
+ANAGLYPH_LEFT = "#00ffff"
+ANAGLYPH_RIGHT = "#ff0000"
+
+
+# --- the geometry (radians, metres) ----------------------------------------------------
+def seed_view_rotation(kappa: float, omega: float, phi: float = 0.0) -> FloatArray:
+    """The seed's rotation matrix r_ij of eq. (1), shape (3, 3), angles in radians.
+
+    ``R_seed = R_kappa @ R_omega @ R_phi`` about the W, U and V axes; its columns are the
+    image x axis, the viewing direction and the image y axis in object space.
+    """
+    for name, value in (("kappa", kappa), ("omega", omega), ("phi", phi)):
+        if not math.isfinite(value):
+            raise InputError(f"{name}: expected a finite angle in radians, got {value!r}")
+    ck, sk = math.cos(kappa), math.sin(kappa)
+    co, so = math.cos(omega), math.sin(omega)
+    cp, sp = math.cos(phi), math.sin(phi)
+    Rk = np.array([[ck, -sk, 0.0], [sk, ck, 0.0], [0.0, 0.0, 1.0]])
+    Ro = np.array([[1.0, 0.0, 0.0], [0.0, co, -so], [0.0, so, co]])
+    Rp = np.array([[cp, 0.0, sp], [0.0, 1.0, 0.0], [-sp, 0.0, cp]])
+    return Rk @ Ro @ Rp
+
+
+def seed_view_camera(
+    view_point: ArrayLike,
+    distance: float,
+    scale: float,
+    principal_point: ArrayLike = (0.0, 0.0),
+    kappa: float = 0.0,
+    omega: float = 0.0,
+    phi: float = 0.0,
+) -> FrameCamera:
+    """The view camera of eq. (1) as a :class:`FrameCamera`.
+
+    Parameters
+    ----------
+    view_point : array-like, shape (3,)
+        M = (U_M, V_M, W_M), metres.
+    distance : float
+        Object distance D from the projection centre to M, metres.
+    scale : float
+        Image scale s = c / D, in photo units per metre (mm/m for pictures in mm).
+    principal_point : array-like, shape (2,)
+        (x_m, y_m), the image of M, photo units.
+    kappa, omega, phi : float
+        Radians; see the module docstring.
+
+    Returns
+    -------
+    FrameCamera
+        c = s * D, X0 = M - D * (viewing direction), R = R_seed @ SEED_TO_PHOTO.
+    """
+    M = as_array(view_point, "view_point", (3,))
+    if M.shape != (3,):
+        raise InputError(f"view_point: expected shape (3,), got {M.shape}")
+    D = float(as_positive(distance, "distance"))
+    s = float(as_positive(scale, "scale"))
+    Rs = seed_view_rotation(kappa, omega, phi)
+    return FrameCamera(s * D, M - D * Rs[:, 1], Rs @ SEED_TO_PHOTO, principal_point)
+
+
+# --- sheet parameters (degrees at this edge) ------------------------------------------
+def view_parameters(**defaults: ParamValue) -> tuple[Parameter, ...]:
+    """The view group of parameters, with the anaglyph ones; ``defaults`` override any
+    default by parameter name (e.g. ``view_parameters(view_kappa=40.0, view_omega=-35.0)``).
+
+    Names: ``view_u``, ``view_v``, ``view_w`` (M as offset from the object's centre, m),
+    ``view_distance`` (D in object sizes), ``view_size`` (image size of the object, mm:
+    s = view_size / object size), ``view_xm``, ``view_ym`` (mm), ``view_kappa``,
+    ``view_omega``, ``view_phi`` (degrees, wrapping), ``clip``, and those of
+    :func:`anaglyph_parameters`.
+    """
+    g = VIEW_GROUP
+    params = (
+        Parameter("view_u", "M: U offset", 0.0, "m", -1e6, 1e6, 10.0, group=g,
+                  help="View point M = object centre + (U, V, W) offset."),
+        Parameter("view_v", "M: V offset", 0.0, "m", -1e6, 1e6, 10.0, group=g),
+        Parameter("view_w", "M: W offset", 0.0, "m", -1e6, 1e6, 10.0, group=g),
+        Parameter("view_distance", "object distance D", 2.5, "x object size", 0.1, 100.0,
+                  0.1, group=g,
+                  help="D = this times the object's size; changes the perspective, not "
+                  "the size of the image at M."),
+        Parameter("view_size", "image scale s (image size of the object)", 100.0, "mm",
+                  1.0, 5000.0, 5.0, group=g,
+                  help="s = this / object size; principal distance c = s * D."),
+        Parameter("view_xm", "x_m (image of M)", 0.0, "mm", -1000.0, 1000.0, 5.0, group=g),
+        Parameter("view_ym", "y_m (image of M)", 0.0, "mm", -1000.0, 1000.0, 5.0, group=g),
+        Parameter("view_kappa", "kappa (turn about the vertical)", 30.0, "deg", -180.0,
+                  180.0, 5.0, group=g, wrap=True),
+        Parameter("view_omega", "omega (inclination, < 0 looks down)", -25.0, "deg",
+                  -180.0, 180.0, 5.0, group=g, wrap=True),
+        Parameter("view_phi", "phi (turn about the viewing axis)", 0.0, "deg", -180.0,
+                  180.0, 5.0, group=g, wrap=True),
+        Parameter("clip", "clip at the critical plane", True, kind="bool", group=g,
+                  help="Off shows the unclipped mathematics: false long lines."),
+        *anaglyph_parameters(),
+    )  # fmt: skip
+    return _with_defaults(params, defaults)
+
+
+def anaglyph_parameters(**defaults: ParamValue) -> tuple[Parameter, ...]:
+    """``anaglyph`` (bool) and ``eye_base`` (% of D), part of the view group."""
+    params = (
+        Parameter("anaglyph", "anaglyph (red-cyan glasses)", False, kind="bool",
+                  group=VIEW_GROUP),
+        Parameter("eye_base", "eye base", 6.0, "% of D", 0.0, 50.0, 1.0, group=VIEW_GROUP,
+                  help="Separation of the two view cameras along the image x axis."),
+        Parameter("glasses", "anaglyph glasses", "red lens left", kind="choice",
+                  choices=("red lens left", "red lens right"), group=VIEW_GROUP,
+                  help="Which eye has the red lens; each eye sees the lines of the other "
+                       "colour, so its picture is drawn in the colour of the other lens."),
+    )  # fmt: skip
+    return _with_defaults(params, defaults)
+
+
+def _with_defaults(
+    params: tuple[Parameter, ...], defaults: Mapping[str, ParamValue]
+) -> tuple[Parameter, ...]:
+    names = {p.name for p in params}
+    unknown = sorted(set(defaults) - names)
+    if unknown:
+        raise InputError(
+            f"view parameters: unknown name {unknown[0]!r}; they are {', '.join(sorted(names))}"
+        )
+    out = []
+    for p in params:
+        if p.name in defaults:
+            p = replace(p, default=p.coerce(defaults[p.name]))
+        out.append(p)
+    return tuple(out)
+
+
+# --- cameras from parameters -----------------------------------------------------------
+def _frame(centre: ArrayLike, size: float) -> tuple[FloatArray, float]:
+    c = as_array(centre, "centre", (3,))
+    if c.shape != (3,):
+        raise InputError(f"centre: expected shape (3,), got {c.shape}")
+    return c, float(as_positive(size, "size"))
+
+
+def view_camera(
+    params: Mapping[str, ParamValue],
+    *,
+    centre: ArrayLike = (0.0, 0.0, 0.0),
+    size: float = 1000.0,
+) -> FrameCamera:
+    """The view camera for a sheet's parameter values (see :func:`view_parameters`).
+
+    Parameters
+    ----------
+    params : mapping
+        Resolved parameter values (degrees at this edge).
+    centre : array-like, shape (3,)
+        The object's centre (metres); M = centre + (view_u, view_v, view_w).
+    size : float
+        The object's size (metres); D = view_distance * size, s = view_size / size.
+
+    Returns
+    -------
+    FrameCamera
+        Photo coordinates in mm (c = s * D in mm, object in metres).
+    """
+    c, L = _frame(centre, size)
+    M = c + np.array([float(params["view_u"]), float(params["view_v"]), float(params["view_w"])])
+    return seed_view_camera(
+        M,
+        float(params["view_distance"]) * L,
+        float(params["view_size"]) / L,
+        (float(params["view_xm"]), float(params["view_ym"])),
+        math.radians(float(params["view_kappa"])),
+        math.radians(float(params["view_omega"])),
+        math.radians(float(params["view_phi"])),
+    )
+
+
+def anaglyph_cameras(
+    params: Mapping[str, ParamValue],
+    *,
+    centre: ArrayLike = (0.0, 0.0, 0.0),
+    size: float = 1000.0,
+) -> tuple[FrameCamera, FrameCamera]:
+    """(left, right): the view camera moved by -b/2 and +b/2 along its image x axis,
+    b = eye_base / 100 * D, principal points shifted by -/+ c b / (2 D) so that M keeps
+    its image (x_m, y_m) in both (zero parallax at M)."""
+    cam = view_camera(params, centre=centre, size=size)
+    _, L = _frame(centre, size)
+    D = float(params["view_distance"]) * L
+    b = float(params["eye_base"]) / 100.0 * D
+    axis = cam.rotation[:, 0]
+    shift = np.array([float(cam.principal_distance) * b / (2 * D), 0.0])
+    left = FrameCamera(
+        cam.principal_distance,
+        cam.projection_centre - 0.5 * b * axis,
+        cam.rotation,
+        cam.principal_point - shift,
+    )
+    right = FrameCamera(
+        cam.principal_distance,
+        cam.projection_centre + 0.5 * b * axis,
+        cam.rotation,
+        cam.principal_point + shift,
+    )
+    return left, right
+
+
+# --- the overview panel ----------------------------------------------------------------
+def role_style(role: str, width: float = 1.2) -> Style:
+    """The line style for a scene layer's role (colour from ROLE_COLORS)."""
+    color = ROLE_COLORS.get(role)
+    if color is None:
+        raise InputError(f"unknown role {role!r}; the roles are {', '.join(ROLE_COLORS)}")
+    return Style(color=color, width=width)
+
+
+def scene_layers(scene: Scene) -> list[LayerSpec]:
+    """The scene's layers as (lines, style, name) for :func:`overview_panel`."""
+    return [(layer.lines, role_style(layer.role), layer.name) for layer in scene.layers]
+
+
+def _is_marker(style: Style) -> bool:
+    return style.marker is not None and style.width == 0.0
+
+
+def _items(
+    camera: FrameCamera, layers: Sequence[LayerSpec], clip: bool
+) -> list[tuple[FloatArray, Style, str]]:
+    out = []
+    for lines, style, name in layers:
+        if _is_marker(style):
+            pts = as_array(lines, f"layer {name!r}", (None, 3), finite=False).reshape(-1, 3)
+            front = camera.depth(pts) > 0 if clip else np.ones(len(pts), dtype=bool)
+            xy = camera.project(pts)
+            out.append((np.where(front[:, None], xy, np.nan), style, name))
+        else:
+            out.append((project_polylines(camera, lines, clip=clip), style, name))
+    return out
+
+
+def overview_panel(
+    params: Mapping[str, ParamValue],
+    layers: Sequence[LayerSpec],
+    *,
+    centre: ArrayLike = (0.0, 0.0, 0.0),
+    size: float = 1000.0,
+    key: str = "overview",
+    title: str = "Perspective view",
+) -> Panel:
+    """The 3-D layers as the view camera sees them (photo coordinates, mm).
+
+    Parameters
+    ----------
+    params : mapping
+        Resolved values of :func:`view_parameters` (``clip``, ``anaglyph``, ``eye_base``
+        included).
+    layers : sequence of (array-like (N, 3), Style, str)
+        Object-space polylines in metres with NaN breaks, their style and name.
+    centre, size
+        The object's centre and size, as for :func:`view_camera`.
+    key, title : str
+        Of the returned panel.
+
+    Returns
+    -------
+    Panel
+        Kind "overview", no axes, equal aspect, ranges fixed to 1.5 x 0.96 times the image
+        size of the object (``view_size``) about the photo origin (so movies do not
+        jump). In anaglyph mode every layer is drawn twice, left eye's picture in cyan
+        and right eye's in red, on white (see the module docstring).
+    """
+    clip = bool(params["clip"])
+    S = float(params["view_size"])
+    if bool(params["anaglyph"]):
+        left_cam, right_cam = anaglyph_cameras(params, centre=centre, size=size)
+        items: list[Item] = []
+        left_color, right_color = ANAGLYPH_LEFT, ANAGLYPH_RIGHT
+        if params.get("glasses") == "red lens right":
+            left_color, right_color = ANAGLYPH_RIGHT, ANAGLYPH_LEFT
+        for cam, color, eye in ((left_cam, left_color, "left"),
+                                (right_cam, right_color, "right")):  # fmt: skip
+            projected = _items(cam, layers, clip)
+            lines: list[ArrayLike] = [xy for xy, st, _ in projected if not _is_marker(st)]
+            marks = [xy for xy, st, _ in projected if _is_marker(st)]
+            if lines:
+                items.append(Polyline(join_polylines(lines), Style(color=color, width=1.3),
+                                      f"{eye} eye"))  # fmt: skip
+            if marks:
+                items.append(Points(np.concatenate(marks),
+                                    Style(color=color, marker="circle", width=0.0, size=5),
+                                    f"{eye} eye points"))  # fmt: skip
+    else:
+        cam = view_camera(params, centre=centre, size=size)
+        items = [
+            Points(xy, st, name) if _is_marker(st) else Polyline(xy, st, name)
+            for xy, st, name in _items(cam, layers, clip)
+        ]
+    return Panel(
+        key=key,
+        title=title,
+        kind="overview",
+        items=tuple(items),
+        x_range=(-0.75 * S, 0.75 * S),
+        y_range=(-0.48 * S, 0.48 * S),
+        frame=False,
+        equal_aspect=True,
+        background="white",
+    )
+
+
+def view_readout(
+    params: Mapping[str, ParamValue],
+    *,
+    centre: ArrayLike = (0.0, 0.0, 0.0),
+    size: float = 1000.0,
+) -> Table:
+    """A read-out of the view camera: M, D (m), s (1 : N), c (mm) and O."""
+    cam = view_camera(params, centre=centre, size=size)
+    c, L = _frame(centre, size)
+    M = c + np.array([float(params["view_u"]), float(params["view_v"]), float(params["view_w"])])
+    D = float(params["view_distance"]) * L
+    s = float(params["view_size"]) / L  # mm per m
+    X0 = cam.projection_centre
+    rows = (
+        ("view point M", f"{M[0]:.1f}, {M[1]:.1f}, {M[2]:.1f} m"),
+        ("object distance D", f"{D:,.1f} m"),
+        ("image scale s", f"1 : {1000.0 / s:,.0f}"),
+        ("principal distance c = s D", f"{float(cam.principal_distance):,.1f} mm"),
+        ("projection centre O", f"{X0[0]:.1f}, {X0[1]:.1f}, {X0[2]:.1f} m"),
+    )
+    return Table(columns=("quantity", "value"), rows=rows, title="View camera")

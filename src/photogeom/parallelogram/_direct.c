@@ -1,0 +1,967 @@
+/*
+ * photogeom.parallelogram._direct - the direct solution of van den Heuvel (1997), compiled, for a
+ * batch of problems.
+ *
+ * For every problem (four photo corners, a principal distance c, the sigma of the image
+ * coordinates and optionally the four object points) it runs the stages of
+ * photogeom.orient_parallelogram with the general numpy functions of
+ * photogeom.parallelogram._step1 and photogeom.parallelogram._step2, and gives the
+ * same numbers (tests/test_direct_kernel.py checks them against those functions):
+ *
+ *   1. the corners are finite and form a convex quadrilateral (quadrilateral_status);
+ *   2. the rectangularity test of eq. (20): z = |cos| / (sigma |grad cos|) and its p-value;
+ *   3. for a rectangle that passes, the minimum-norm corrections that make the angle at P1
+ *      right (impose_rectangle: iterated linearisation, Anderson-accelerated);
+ *   4. step 1: the distance ratios of eq. (4), the model of eq. (5) with |X_1| = 1, the
+ *      width/height ratio of eq. (17) and the angle of eq. (18);
+ *   5. step 2 with four known object points: the linear Cayley solution of eqs. (23)-(26)
+ *      with the scale of eq. (22) iterated (Aitken-accelerated), after the pre-rotation by
+ *      180 degrees that keeps the Cayley form away from its singularity (cayley_similarity);
+ *   6. omega, phi, kappa of the rotation.
+ *
+ * The problems go through in blocks of L. Each stage is a loop over the L lanes of a block
+ * whose body is the formula for one problem, written without branches (a condition is a
+ * selection), so that the compiler turns it into vector instructions; the iterations of
+ * stages 3 and 5 run in lock step, a lane that has converged keeping its values. The
+ * triangle determinants are written out in each stage that needs them: a helper with
+ * array arguments keeps gcc from vectorising the loop. Only the object points (when each
+ * problem has its own) and the library functions (erfc, atan2, asin) go one problem at a
+ * time.
+ *
+ * Nothing here raises for bad geometry: every problem gets a code (CODE_* below) naming the
+ * first stage that failed, and the caller hands those problems to the general functions,
+ * which give the message. The kernel reads and writes plain float64 buffers, holds no
+ * Python object while it loops and releases the GIL.
+ */
+#define PY_SSIZE_T_CLEAN
+#include <Python.h>
+#include <math.h>
+#include <string.h>
+
+/* Problems per block: the lanes of every stage loop. */
+#define L 8
+
+/* On x86-64, gcc compiles the block solver twice, for AVX2 and for the baseline, and the
+ * loader picks the one the processor runs. No FMA: the roundings are the same either way
+ * (tests/test_direct_kernel.py builds the baseline alone with PHOTOGEOM_NO_CLONES and
+ * compares). */
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(PHOTOGEOM_NO_CLONES)
+#define VECTOR_CLONES __attribute__((target_clones("avx2", "default")))
+#else
+#define VECTOR_CLONES
+#endif
+
+/* The stages of a block: always inlined, so that each clone of solve_block compiles them
+ * for its own instruction set. */
+#define STAGE static inline __attribute__((always_inline))
+
+/* the larger of two numbers (fmax is a library call) */
+static inline double larger(double a, double b) { return a > b ? a : b; }
+
+/* finite (not NaN, not inf), in a form that vectorises */
+static inline int is_finite(double a) { return a - a == 0.0; }
+
+/* ---------------------------------------------------------------- the output row */
+enum {
+    OUT_STATISTIC = 0, /* eq. (20): |z| */
+    OUT_P_VALUE = 1,
+    OUT_ACCEPTED = 2,   /* 1.0 where p >= alpha */
+    OUT_IMPOSED = 3,    /* 1.0 where the right angle was imposed on the corners */
+    OUT_DISTANCES = 4,  /* 4 */
+    OUT_MODEL = 8,      /* 12: X, Y, Z of P1..P4 */
+    OUT_RATIO = 20,
+    OUT_ANGLE_DEG = 21,
+    OUT_ROTATION = 22,  /* 9, row-major, photo frame to object space */
+    OUT_CENTRE = 31,    /* 3 */
+    OUT_SCALE = 34,
+    OUT_OPK_DEG = 35,   /* 3 */
+    N_OUT = 38
+};
+
+enum {
+    CODE_OK = 0,
+    CODE_NOT_FINITE = 1,    /* NaN or inf among the corners */
+    CODE_QUADRILATERAL = 2, /* collinear, self-intersecting or not convex */
+    CODE_FLAT_ANGLE = 3,    /* the angle at P1 does not depend on the corners */
+    CODE_IMPOSE = 4,        /* the adjustment to a right angle did not converge */
+    CODE_STEP1 = 5,         /* a distance ratio not positive, or not finite */
+    CODE_STEP2 = 6          /* collinear points, or the scale iteration did not settle */
+};
+
+
+/* ================================================ one problem at a time: the object points */
+
+static void cross3(const double u[3], const double v[3], double w[3]) {
+    w[0] = u[1] * v[2] - u[2] * v[1];
+    w[1] = u[2] * v[0] - u[0] * v[2];
+    w[2] = u[0] * v[1] - u[1] * v[0];
+}
+
+static double dot3(const double u[3], const double v[3]) {
+    return u[0] * v[0] + u[1] * v[1] + u[2] * v[2];
+}
+
+/* parallelogram_orientation._collinear of 4 points P (12): on (or within 1e-10 relative
+ * of) one line, or coincident. */
+static int collinear(const double *P) {
+    double d[3][3], a2 = 0.0, l2 = 0.0;
+    for (int i = 0; i < 3; i++)
+        for (int k = 0; k < 3; k++) d[i][k] = P[3 * (i + 1) + k] - P[k];
+    for (int i = 0; i < 3; i++) {
+        double n = dot3(d[i], d[i]);
+        if (n > l2) l2 = n;
+        for (int j = i + 1; j < 3; j++) {
+            double w[3];
+            cross3(d[i], d[j], w);
+            n = dot3(w, w);
+            if (n > a2) a2 = n;
+        }
+    }
+    return (a2 <= 1e-20 * l2 * l2) || (l2 <= 0);
+}
+
+/* The columns e1, e2, e3 of parallelogram_orientation._edge_frame: E[j][k] is component k
+ * of e_j. */
+static void edge_frame(const double *P, double E[3][3]) {
+    double e1[3], e2[3], e3[3];
+    for (int k = 0; k < 3; k++) {
+        e1[k] = P[3 + k] - P[k];
+        e2[k] = P[6 + k] - P[k];
+    }
+    cross3(e1, e2, e3);
+    double i1 = 1.0 / sqrt(dot3(e1, e1)), i3 = 1.0 / sqrt(dot3(e3, e3));
+    for (int k = 0; k < 3; k++) {
+        e1[k] = e1[k] * i1;
+        e3[k] = e3[k] * i3;
+    }
+    cross3(e3, e1, e2);
+    memcpy(E[0], e1, sizeof e1);
+    memcpy(E[1], e2, sizeof e2);
+    memcpy(E[2], e3, sizeof e3);
+}
+
+/* What step 2 needs of the four object points; computed once for a whole batch when all
+ * problems share them. */
+typedef struct {
+    int bad;        /* collinear, or no edge frame */
+    double mean[3]; /* of the points */
+    double b[4][3]; /* the centred points */
+    double bb;      /* sum |b|^2 */
+    double E[3][3]; /* edge_frame */
+} ObjectFrame;
+
+static void object_frame(const double obj[12], ObjectFrame *F) {
+    for (int k = 0; k < 3; k++) F->mean[k] = (obj[k] + obj[3 + k] + obj[6 + k] + obj[9 + k]) / 4;
+    for (int i = 0; i < 4; i++)
+        for (int k = 0; k < 3; k++) F->b[i][k] = obj[3 * i + k] - F->mean[k];
+    F->bb = dot3(F->b[0], F->b[0]);
+    for (int i = 1; i < 4; i++) F->bb += dot3(F->b[i], F->b[i]);
+    edge_frame(obj, F->E);
+    F->bad = collinear(obj) || !isfinite(F->E[0][0] + F->E[1][1] + F->E[2][2]);
+}
+
+/* rotation.opk_from_matrix in degrees, for a rotation by construction */
+static void opk_degrees(const double R[9], double out[3]) {
+    const double deg = 180.0 / M_PI;
+    double phi = asin(R[2] < -1.0 ? -1.0 : R[2] > 1.0 ? 1.0 : R[2]);
+    double omega = atan2(-R[5], R[8]);
+    double kappa = atan2(-R[1], R[0]);
+    if (sqrt(R[0] * R[0] + R[1] * R[1]) < 1e-12) { /* gimbal lock */
+        omega = atan2(R[7], R[4]);
+        kappa = 0.0;
+    }
+    out[0] = omega * deg;
+    out[1] = phi * deg;
+    out[2] = kappa * deg;
+}
+
+/* ============================================================ a block of L lanes */
+
+/* quadrilateral_status per lane: CODE_NOT_FINITE, CODE_QUADRILATERAL (three corners on or
+ * near one line, self-intersecting, not convex) or CODE_OK. The corners are centred and
+ * scaled first, as in the general function, so that squares of huge coordinates stay
+ * finite. */
+STAGE void quadrilateral_codes(const double x[4][L], const double y[4][L], double tolerance,
+                               int code[L]) {
+    for (int j = 0; j < L; j++) {
+        double X0 = x[0][j], X1 = x[1][j], X2 = x[2][j], X3 = x[3][j];
+        double Y0 = y[0][j], Y1 = y[1][j], Y2 = y[2][j], Y3 = y[3][j];
+        int fin = is_finite(X0) & is_finite(X1) & is_finite(X2) & is_finite(X3) &
+                  is_finite(Y0) & is_finite(Y1) & is_finite(Y2) & is_finite(Y3);
+        double mx = (X0 + X1 + X2 + X3) / 4.0, my = (Y0 + Y1 + Y2 + Y3) / 4.0;
+        X0 -= mx, X1 -= mx, X2 -= mx, X3 -= mx;
+        Y0 -= my, Y1 -= my, Y2 -= my, Y3 -= my;
+        double scale = larger(larger(larger(fabs(X0), fabs(Y0)), larger(fabs(X1), fabs(Y1))),
+                              larger(larger(fabs(X2), fabs(Y2)), larger(fabs(X3), fabs(Y3))));
+        double inv = scale > 0 ? 1.0 / scale : 1.0;
+        X0 *= inv, X1 *= inv, X2 *= inv, X3 *= inv;
+        Y0 *= inv, Y1 *= inv, Y2 *= inv, Y3 *= inv;
+        /* twice the signed areas of the triangles (P_{m+1}, P_{m+2}, P_{m+3}) */
+        double D0 = (X2 - X1) * (Y3 - Y1) - (X3 - X1) * (Y2 - Y1);
+        double D1 = (X3 - X2) * (Y0 - Y2) - (X0 - X2) * (Y3 - Y2);
+        double D2 = (X0 - X3) * (Y1 - Y3) - (X1 - X3) * (Y0 - Y3);
+        double D3 = (X1 - X0) * (Y2 - Y0) - (X2 - X0) * (Y1 - Y0);
+        double l01 = (X0 - X1) * (X0 - X1) + (Y0 - Y1) * (Y0 - Y1);
+        double l02 = (X0 - X2) * (X0 - X2) + (Y0 - Y2) * (Y0 - Y2);
+        double l03 = (X0 - X3) * (X0 - X3) + (Y0 - Y3) * (Y0 - Y3);
+        double l12 = (X1 - X2) * (X1 - X2) + (Y1 - Y2) * (Y1 - Y2);
+        double l13 = (X1 - X3) * (X1 - X3) + (Y1 - Y3) * (Y1 - Y3);
+        double l23 = (X2 - X3) * (X2 - X3) + (Y2 - Y3) * (Y2 - Y3);
+        double longest2 = larger(larger(larger(l01, l02), larger(l03, l12)), larger(l13, l23));
+        double near = tolerance * longest2;
+        int line = (longest2 == 0) | (fabs(D0) <= near) | (fabs(D1) <= near) |
+                   (fabs(D2) <= near) | (fabs(D3) <= near);
+        /* two of each sign: self-intersecting; one of one sign: not convex */
+        int positive = (D0 > 0) + (D1 > 0) + (D2 > 0) + (D3 > 0);
+        int convex = (positive == 0) | (positive == 4);
+        code[j] = !fin ? CODE_NOT_FINITE : (line | !convex) ? CODE_QUADRILATERAL : CODE_OK;
+    }
+}
+
+/* cos of the angle at P1 (eqs. 4, 5, 18) and its gradient with respect to x_i, y_i by
+ * reverse-mode differentiation (parallelogram._cos_angle_gradient). */
+STAGE void cos_angle_gradient(const double x[4][L], const double y[4][L],
+                                      const double c[L], double cosine[L], double gx[4][L],
+                                      double gy[4][L]) {
+    for (int j = 0; j < L; j++) {
+        double X0 = x[0][j], X1 = x[1][j], X2 = x[2][j], X3 = x[3][j];
+        double Y0 = y[0][j], Y1 = y[1][j], Y2 = y[2][j], Y3 = y[3][j];
+        /* twice the signed areas D_m of the triangles (P_{m+1}, P_{m+2}, P_{m+3}); with the
+         * common third component -c the determinants of eq. (4) are -c D_m */
+        double D0 = (X2 - X1) * (Y3 - Y1) - (X3 - X1) * (Y2 - Y1);
+        double D1 = (X3 - X2) * (Y0 - Y2) - (X0 - X2) * (Y3 - Y2);
+        double D3 = (X1 - X0) * (Y2 - Y0) - (X2 - X0) * (Y1 - Y0);
+        double C1 = D1 / D0, C3 = D3 / D0, cc = c[j];
+        double ux = C1 * X1 - X0, uy = C1 * Y1 - Y0;
+        double vx = C3 * X3 - X0, vy = C3 * Y3 - Y0;
+        double du = cc * (C1 - 1.0), dv = cc * (C3 - 1.0);
+        double uv = ux * vx + uy * vy + du * dv;
+        double uu = ux * ux + uy * uy + du * du;
+        double vv = vx * vx + vy * vy + dv * dv;
+        double s = 1.0 / sqrt(uu * vv);
+        double cs = uv * s;
+        double g_uu = -cs / (2 * uu), g_vv = -cs / (2 * vv);
+        double ubx = s * vx + 2 * g_uu * ux, uby = s * vy + 2 * g_uu * uy;
+        double vbx = s * ux + 2 * g_vv * vx, vby = s * uy + 2 * g_vv * vy;
+        double dub = s * dv + 2 * g_uu * du;
+        double dvb = s * du + 2 * g_vv * dv;
+        double GX0 = -(ubx + vbx), GX1 = C1 * ubx, GX2 = 0.0, GX3 = C3 * vbx;
+        double GY0 = -(uby + vby), GY1 = C1 * uby, GY2 = 0.0, GY3 = C3 * vby;
+        double Cb1 = ubx * X1 + uby * Y1 + cc * dub;
+        double Cb3 = vbx * X3 + vby * Y3 + cc * dvb;
+        /* the adjoint of D_1 (its corners P3, P4, P1) */
+        double d = Cb1 / D0;
+        GX2 = GX2 + d * (Y3 - Y0);
+        GY2 = GY2 + d * (X0 - X3);
+        GX3 = GX3 + d * (Y0 - Y2);
+        GY3 = GY3 - d * (X0 - X2);
+        GX0 = GX0 - d * (Y3 - Y2);
+        GY0 = GY0 + d * (X3 - X2);
+        /* of D_3 (P1, P2, P3) */
+        d = Cb3 / D0;
+        GX0 = GX0 + d * (Y1 - Y2);
+        GY0 = GY0 + d * (X2 - X1);
+        GX1 = GX1 + d * (Y2 - Y0);
+        GY1 = GY1 - d * (X2 - X0);
+        GX2 = GX2 - d * (Y1 - Y0);
+        GY2 = GY2 + d * (X1 - X0);
+        /* of D_0 (P2, P3, P4) */
+        d = -(Cb1 * C1 + Cb3 * C3) / D0;
+        GX1 = GX1 + d * (Y2 - Y3);
+        GY1 = GY1 + d * (X3 - X2);
+        GX2 = GX2 + d * (Y3 - Y1);
+        GY2 = GY2 - d * (X3 - X1);
+        GX3 = GX3 - d * (Y2 - Y1);
+        GY3 = GY3 + d * (X2 - X1);
+        cosine[j] = cs;
+        gx[0][j] = GX0;
+        gx[1][j] = GX1;
+        gx[2][j] = GX2;
+        gx[3][j] = GX3;
+        gy[0][j] = GY0;
+        gy[1][j] = GY1;
+        gy[2][j] = GY2;
+        gy[3][j] = GY3;
+    }
+}
+
+/* Minimum-norm corrections making the angle at P1 right, in the lanes where `todo`: the
+ * iterated linearisation of adjustment.adjust_conditions with one condition,
+ * v_{k+1} = B_k^T (B_k v_k - g_k) / (B_k B_k^T), with Anderson acceleration of depth 1; a
+ * lane is done when the largest change of v falls below 1e-12 of its largest coordinate.
+ * Adds the corrections to x, y where done; returns done per lane in `done`. cosine, gx, gy
+ * hold the condition and its gradient at the observations and are overwritten. */
+STAGE void impose_rectangle(double x[4][L], double y[4][L], const double c[L],
+                                    const int todo[L], double cosine[L], double gx[4][L],
+                                    double gy[4][L], int done[L]) {
+    const int iterations = 12;
+    const double tolerance = 1e-12;
+    double scale[L], v[8][L], prev_full[8][L], prev_f[8][L];
+    int finished[L]; /* done, or nothing to do */
+    for (int j = 0; j < L; j++) {
+        scale[j] = fabs(x[0][j]);
+        for (int i = 0; i < 4; i++)
+            scale[j] = larger(scale[j], larger(fabs(x[i][j]), fabs(y[i][j])));
+        for (int k = 0; k < 8; k++) v[k][j] = prev_full[k][j] = prev_f[k][j] = 0.0;
+        finished[j] = !todo[j];
+        done[j] = 0;
+    }
+    for (int it = 0; it < iterations; it++) {
+        int left = 0;
+        for (int j = 0; j < L; j++) {
+            double n2 = gx[0][j] * gx[0][j] + gy[0][j] * gy[0][j];
+            double bv = gx[0][j] * v[0][j] + gy[0][j] * v[4][j];
+            for (int i = 1; i < 4; i++) {
+                n2 = n2 + gx[i][j] * gx[i][j] + gy[i][j] * gy[i][j];
+                bv = bv + gx[i][j] * v[i][j] + gy[i][j] * v[4 + i][j];
+            }
+            double k = (bv - cosine[j]) / n2;
+            double full[8], f[8], change = 0.0;
+            for (int i = 0; i < 4; i++) {
+                full[i] = gx[i][j] * k;
+                full[4 + i] = gy[i][j] * k;
+            }
+            for (int q = 0; q < 8; q++) {
+                f[q] = full[q] - v[q][j];
+                change = q ? larger(change, fabs(f[q])) : fabs(f[0]);
+            }
+            int step_done = change <= tolerance * scale[j];
+            double gamma = 0.0;
+            if (it) {
+                double dd = 0.0, dfd = 0.0;
+                for (int q = 0; q < 8; q++) {
+                    double df = f[q] - prev_f[q][j];
+                    dd = q ? dd + df * df : df * df;
+                    dfd = q ? dfd + df * f[q] : df * f[q];
+                }
+                gamma = dd > 0 ? dfd / dd : 0.0;
+            }
+            for (int q = 0; q < 8; q++) {
+                /* done now: the plain step F(v); going on: the accelerated one */
+                double nxt = step_done ? full[q] : full[q] - gamma * (full[q] - prev_full[q][j]);
+                v[q][j] = finished[j] ? v[q][j] : nxt;
+                prev_full[q][j] = full[q];
+                prev_f[q][j] = f[q];
+            }
+            done[j] = done[j] || (!finished[j] && step_done);
+            finished[j] = finished[j] || step_done;
+            left += !finished[j];
+        }
+        if (!left) break;
+        double xv[4][L], yv[4][L];
+        for (int i = 0; i < 4; i++)
+            for (int j = 0; j < L; j++) {
+                xv[i][j] = x[i][j] + v[i][j];
+                yv[i][j] = y[i][j] + v[4 + i][j];
+            }
+        cos_angle_gradient(xv, yv, c, cosine, gx, gy);
+    }
+    for (int i = 0; i < 4; i++)
+        for (int j = 0; j < L; j++) {
+            x[i][j] = done[j] ? x[i][j] + v[i][j] : x[i][j];
+            y[i][j] = done[j] ? y[i][j] + v[4 + i][j] : y[i][j];
+        }
+}
+
+/* Step 1: distances (eqs. 4, 5), model (eq. 5, |X_1| = 1), ratio (eq. 17); the angle at P1
+ * (eq. 18) as the two arguments of its atan2. ok = 0 where a ratio C_i is not positive or
+ * not finite. */
+STAGE void step1(const double x[4][L], const double y[4][L], const double c[L],
+                         double dist[4][L], double model[12][L], double ratio[L],
+                         double sin_part[L], double cos_part[L], int ok[L]) {
+    for (int j = 0; j < L; j++) {
+        double X0 = x[0][j], X1 = x[1][j], X2 = x[2][j], X3 = x[3][j];
+        double Y0 = y[0][j], Y1 = y[1][j], Y2 = y[2][j], Y3 = y[3][j], cc = c[j];
+        double D0 = (X2 - X1) * (Y3 - Y1) - (X3 - X1) * (Y2 - Y1);
+        double D1 = (X3 - X2) * (Y0 - Y2) - (X0 - X2) * (Y3 - Y2);
+        double D2 = (X0 - X3) * (Y1 - Y3) - (X1 - X3) * (Y0 - Y3);
+        double D3 = (X1 - X0) * (Y2 - Y0) - (X2 - X0) * (Y1 - Y0);
+        /* eq. (4); divided (not multiplied by 1 / D0), so that C0 is exactly 1 */
+        double C0 = D0 / D0, C1 = D1 / D0, C2 = D2 / D0, C3 = D3 / D0;
+        double inv1 = 1.0 / sqrt(X0 * X0 + Y0 * Y0 + cc * cc);
+        double d0 = C0 * sqrt(X0 * X0 + Y0 * Y0 + cc * cc);
+        double d1 = C1 * sqrt(X1 * X1 + Y1 * Y1 + cc * cc);
+        double d2 = C2 * sqrt(X2 * X2 + Y2 * Y2 + cc * cc);
+        double d3 = C3 * sqrt(X3 * X3 + Y3 * Y3 + cc * cc);
+        dist[0][j] = d0 / d0; /* exactly 1 (DESIGN.md) */
+        dist[1][j] = d1 / d0;
+        dist[2][j] = d2 / d0;
+        dist[3][j] = d3 / d0;
+        /* eq. (5): X_i = C_i (x_i, y_i, -c) / |(x_1, y_1, -c)| */
+        double P0x = C0 * X0 * inv1, P0y = C0 * Y0 * inv1, P0z = -(C0 * cc) * inv1;
+        double P1x = C1 * X1 * inv1, P1y = C1 * Y1 * inv1, P1z = -(C1 * cc) * inv1;
+        double P2x = C2 * X2 * inv1, P2y = C2 * Y2 * inv1, P2z = -(C2 * cc) * inv1;
+        double P3x = C3 * X3 * inv1, P3y = C3 * Y3 * inv1, P3z = -(C3 * cc) * inv1;
+        model[0][j] = P0x;
+        model[1][j] = P0y;
+        model[2][j] = P0z;
+        model[3][j] = P1x;
+        model[4][j] = P1y;
+        model[5][j] = P1z;
+        model[6][j] = P2x;
+        model[7][j] = P2y;
+        model[8][j] = P2z;
+        model[9][j] = P3x;
+        model[10][j] = P3y;
+        model[11][j] = P3z;
+        double ux = P1x - P0x, uy = P1y - P0y, uz = P1z - P0z;
+        double vx = P3x - P0x, vy = P3y - P0y, vz = P3z - P0z;
+        double uu = ux * ux + uy * uy + uz * uz;
+        double vv = vx * vx + vy * vy + vz * vz;
+        double r = sqrt(uu / vv); /* eq. (17) */
+        double w0 = uy * vz - uz * vy, w1 = uz * vx - ux * vz, w2 = ux * vy - uy * vx;
+        sin_part[j] = sqrt(w0 * w0 + w1 * w1 + w2 * w2); /* eq. (18) */
+        cos_part[j] = ux * vx + uy * vy + uz * vz;
+        ratio[j] = r;
+        ok[j] = C1 > 0 && C2 > 0 && C3 > 0 && is_finite(C1 + C2 + C3 + r);
+    }
+}
+
+/* The object points of each lane, as step 2 needs them. */
+typedef struct {
+    double mean[3][L], b[4][3][L], bb[L], E[3][3][L];
+} ObjectLanes;
+
+static void lane_of_frame(const ObjectFrame *f, ObjectLanes *F, int j) {
+    for (int k = 0; k < 3; k++) F->mean[k][j] = f->mean[k];
+    for (int i = 0; i < 4; i++)
+        for (int k = 0; k < 3; k++) F->b[i][k][j] = f->b[i][k];
+    F->bb[j] = f->bb;
+    for (int i = 0; i < 3; i++)
+        for (int k = 0; k < 3; k++) F->E[i][k][j] = f->E[i][k];
+}
+
+/* Step 2 in three parts (cayley_similarity): the moment sums, the starting scale of
+ * eq. (22) and the pre-rotation; the scale iteration; the rotation and the centre. */
+typedef struct {
+    double S[23][L]; /* Saa (xx yy zz xy xz yz), Sbb likewise, Sab row-major sum a_i b_j,
+                        sum |a|^2 and its inverse, of the centred, pre-rotated model a and
+                        the centred object points b */
+    double mm[3][L];   /* the mean of the model */
+    double sign[3][L]; /* the pre-rotation, a diagonal */
+    double lam[L];     /* the scale */
+    int ok[L];         /* the model is not collinear and the rough rotation defined */
+} Step2Start;
+
+STAGE void step2_start(const double model[restrict 12][L],
+                               const ObjectLanes *restrict F, Step2Start *restrict T) {
+    for (int j = 0; j < L; j++) {
+        double P0x = model[0][j], P0y = model[1][j], P0z = model[2][j];
+        double P1x = model[3][j], P1y = model[4][j], P1z = model[5][j];
+        double P2x = model[6][j], P2y = model[7][j], P2z = model[8][j];
+        double P3x = model[9][j], P3y = model[10][j], P3z = model[11][j];
+        /* model points on one line (parallelogram_orientation._collinear) */
+        double e1x = P1x - P0x, e1y = P1y - P0y, e1z = P1z - P0z;
+        double e2x = P2x - P0x, e2y = P2y - P0y, e2z = P2z - P0z;
+        double e3x = P3x - P0x, e3y = P3y - P0y, e3z = P3z - P0z;
+        double l2 = larger(larger(e1x * e1x + e1y * e1y + e1z * e1z,
+                                  e2x * e2x + e2y * e2y + e2z * e2z),
+                           e3x * e3x + e3y * e3y + e3z * e3z);
+        double c12x = e1y * e2z - e1z * e2y, c12y = e1z * e2x - e1x * e2z,
+               c12z = e1x * e2y - e1y * e2x;
+        double c13x = e1y * e3z - e1z * e3y, c13y = e1z * e3x - e1x * e3z,
+               c13z = e1x * e3y - e1y * e3x;
+        double c23x = e2y * e3z - e2z * e3y, c23y = e2z * e3x - e2x * e3z,
+               c23z = e2x * e3y - e2y * e3x;
+        double a2 = larger(larger(c12x * c12x + c12y * c12y + c12z * c12z,
+                                  c13x * c13x + c13y * c13y + c13z * c13z),
+                           c23x * c23x + c23y * c23y + c23z * c23z);
+        int line = (a2 <= 1e-20 * l2 * l2) | (l2 <= 0);
+        /* centred model a */
+        double mx = (P0x + P1x + P2x + P3x) / 4, my = (P0y + P1y + P2y + P3y) / 4,
+               mz = (P0z + P1z + P2z + P3z) / 4;
+        double a0x = P0x - mx, a0y = P0y - my, a0z = P0z - mz;
+        double a1x = P1x - mx, a1y = P1y - my, a1z = P1z - mz;
+        double a2x = P2x - mx, a2y = P2y - my, a2z = P2z - mz;
+        double a3x = P3x - mx, a3y = P3y - my, a3z = P3z - mz;
+        double aa = a0x * a0x + a0y * a0y + a0z * a0z;
+        aa += a1x * a1x + a1y * a1y + a1z * a1z;
+        aa += a2x * a2x + a2y * a2y + a2z * a2z;
+        aa += a3x * a3x + a3y * a3y + a3z * a3z;
+        T->lam[j] = sqrt(F->bb[j] / aa); /* eq. (22) */
+        /* the pre-rotation from the rough R0 = E_X E_m^T (edge frames e1, e2, e3 of the
+         * first three points): only its diagonal is needed */
+        double i1 = 1.0 / sqrt(e1x * e1x + e1y * e1y + e1z * e1z);
+        double i3 = 1.0 / sqrt(c12x * c12x + c12y * c12y + c12z * c12z);
+        double u1x = e1x * i1, u1y = e1y * i1, u1z = e1z * i1;
+        double u3x = c12x * i3, u3y = c12y * i3, u3z = c12z * i3;
+        double u2x = u3y * u1z - u3z * u1y, u2y = u3z * u1x - u3x * u1z,
+               u2z = u3x * u1y - u3y * u1x;
+        double rx = F->E[0][0][j] * u1x + F->E[1][0][j] * u2x + F->E[2][0][j] * u3x;
+        double ry = F->E[0][1][j] * u1y + F->E[1][1][j] * u2y + F->E[2][1][j] * u3y;
+        double rz = F->E[0][2][j] * u1z + F->E[1][2][j] * u2z + F->E[2][2][j] * u3z;
+        /* the trace of P R0 for P = I and the three rotations by 180 degrees about x, y, z
+         * (diag(1, -1, -1), diag(-1, 1, -1), diag(-1, -1, 1)): the largest wins */
+        double best = rx + ry + rz, sx = 1.0, sy = 1.0, sz = 1.0;
+        double t = rx - ry - rz;
+        int better = t > best;
+        best = better ? t : best;
+        sx = better ? 1.0 : sx, sy = better ? -1.0 : sy, sz = better ? -1.0 : sz;
+        t = -rx + ry - rz;
+        better = t > best;
+        best = better ? t : best;
+        sx = better ? -1.0 : sx, sy = better ? 1.0 : sy, sz = better ? -1.0 : sz;
+        t = -rx - ry + rz;
+        better = t > best;
+        sx = better ? -1.0 : sx, sy = better ? -1.0 : sy, sz = better ? 1.0 : sz;
+        T->ok[j] = (!line) & is_finite(rx + ry + rz);
+        /* the moment sums of the pre-rotated a and the centred object points b */
+        a0x *= sx, a1x *= sx, a2x *= sx, a3x *= sx;
+        a0y *= sy, a1y *= sy, a2y *= sy, a3y *= sy;
+        a0z *= sz, a1z *= sz, a2z *= sz, a3z *= sz;
+        double b0x = F->b[0][0][j], b0y = F->b[0][1][j], b0z = F->b[0][2][j];
+        double b1x = F->b[1][0][j], b1y = F->b[1][1][j], b1z = F->b[1][2][j];
+        double b2x = F->b[2][0][j], b2y = F->b[2][1][j], b2z = F->b[2][2][j];
+        double b3x = F->b[3][0][j], b3y = F->b[3][1][j], b3z = F->b[3][2][j];
+        T->S[0][j] = a0x * a0x + a1x * a1x + a2x * a2x + a3x * a3x;
+        T->S[1][j] = a0y * a0y + a1y * a1y + a2y * a2y + a3y * a3y;
+        T->S[2][j] = a0z * a0z + a1z * a1z + a2z * a2z + a3z * a3z;
+        T->S[3][j] = a0x * a0y + a1x * a1y + a2x * a2y + a3x * a3y;
+        T->S[4][j] = a0x * a0z + a1x * a1z + a2x * a2z + a3x * a3z;
+        T->S[5][j] = a0y * a0z + a1y * a1z + a2y * a2z + a3y * a3z;
+        T->S[6][j] = b0x * b0x + b1x * b1x + b2x * b2x + b3x * b3x;
+        T->S[7][j] = b0y * b0y + b1y * b1y + b2y * b2y + b3y * b3y;
+        T->S[8][j] = b0z * b0z + b1z * b1z + b2z * b2z + b3z * b3z;
+        T->S[9][j] = b0x * b0y + b1x * b1y + b2x * b2y + b3x * b3y;
+        T->S[10][j] = b0x * b0z + b1x * b1z + b2x * b2z + b3x * b3z;
+        T->S[11][j] = b0y * b0z + b1y * b1z + b2y * b2z + b3y * b3z;
+        T->S[12][j] = a0x * b0x + a1x * b1x + a2x * b2x + a3x * b3x;
+        T->S[13][j] = a0x * b0y + a1x * b1y + a2x * b2y + a3x * b3y;
+        T->S[14][j] = a0x * b0z + a1x * b1z + a2x * b2z + a3x * b3z;
+        T->S[15][j] = a0y * b0x + a1y * b1x + a2y * b2x + a3y * b3x;
+        T->S[16][j] = a0y * b0y + a1y * b1y + a2y * b2y + a3y * b3y;
+        T->S[17][j] = a0y * b0z + a1y * b1z + a2y * b2z + a3y * b3z;
+        T->S[18][j] = a0z * b0x + a1z * b1x + a2z * b2x + a3z * b3x;
+        T->S[19][j] = a0z * b0y + a1z * b1y + a2z * b2y + a3z * b3y;
+        T->S[20][j] = a0z * b0z + a1z * b1z + a2z * b2z + a3z * b3z;
+        T->S[21][j] = T->S[0][j] + T->S[1][j] + T->S[2][j];
+        T->S[22][j] = 1.0 / T->S[21][j];
+        T->mm[0][j] = mx;
+        T->mm[1][j] = my;
+        T->mm[2][j] = mz;
+        T->sign[0][j] = sx;
+        T->sign[1][j] = sy;
+        T->sign[2][j] = sz;
+    }
+}
+
+/* One linear Cayley solution per lane at the scales lam: with s = b + lam a and
+ * d = b - lam a, the least squares of eq. (25) after eliminating w (eq. 26) is
+ * (sum |s|^2 I - s s^T) q = 2 lam sum a x b, solved by its adjugate; R by eq. (24); the new
+ * scale sum b.(R a) / sum |a|^2. ok = 0 where the normal matrix is singular. */
+STAGE void cayley_step(const double S[23][L], const double lam[L], double R[9][L],
+                               double next[L], int ok[L]) {
+    for (int j = 0; j < L; j++) {
+        double axx = S[0][j], ayy = S[1][j], azz = S[2][j], axy = S[3][j], axz = S[4][j],
+               ayz = S[5][j];
+        double bxx = S[6][j], byy = S[7][j], bzz = S[8][j], bxy = S[9][j], bxz = S[10][j],
+               byz = S[11][j];
+        double ab0 = S[12][j], ab1 = S[13][j], ab2 = S[14][j], ab3 = S[15][j], ab4 = S[16][j],
+               ab5 = S[17][j], ab6 = S[18][j], ab7 = S[19][j], ab8 = S[20][j];
+        double aa = S[21][j], inv_aa = S[22][j], l = lam[j], l2 = l * l;
+        double tr = (bxx + byy + bzz) + 2 * l * (ab0 + ab4 + ab8) + l2 * aa;
+        double mxx = tr - (bxx + 2 * l * ab0 + l2 * axx);
+        double myy = tr - (byy + 2 * l * ab4 + l2 * ayy);
+        double mzz = tr - (bzz + 2 * l * ab8 + l2 * azz);
+        double mxy = -(bxy + l * (ab1 + ab3) + l2 * axy);
+        double mxz = -(bxz + l * (ab2 + ab6) + l2 * axz);
+        double myz = -(byz + l * (ab5 + ab7) + l2 * ayz);
+        double rx = 2 * l * (ab5 - ab7);
+        double ry = 2 * l * (ab6 - ab2);
+        double rz = 2 * l * (ab1 - ab3);
+        double c00 = myy * mzz - myz * myz;
+        double c01 = mxz * myz - mxy * mzz;
+        double c02 = mxy * myz - mxz * myy;
+        double c11 = mxx * mzz - mxz * mxz;
+        double c12 = mxy * mxz - mxx * myz;
+        double c22 = mxx * myy - mxy * mxy;
+        double det = mxx * c00 + mxy * c01 + mxz * c02;
+        int regular = fabs(det) > 1e-30 * tr * tr * tr;
+        double inv = 1.0 / (regular ? det : 1.0);
+        double qx = (c00 * rx + c01 * ry + c02 * rz) * inv;
+        double qy = (c01 * rx + c11 * ry + c12 * rz) * inv;
+        double qz = (c02 * rx + c12 * ry + c22 * rz) * inv;
+        /* eq. (24): R = I + 2 (S + S^2) / (1 + q.q), S = skew(q) */
+        double f = 2.0 / (1.0 + (qx * qx + qy * qy + qz * qz));
+        double xx = qx * qx, yy = qy * qy, zz = qz * qz;
+        double xy = qx * qy, xz = qx * qz, yz = qy * qz;
+        double r0 = 1.0 - f * (yy + zz), r1 = f * (xy - qz), r2 = f * (xz + qy);
+        double r3 = f * (xy + qz), r4 = 1.0 - f * (xx + zz), r5 = f * (yz - qx);
+        double r6 = f * (xz - qy), r7 = f * (yz + qx), r8 = 1.0 - f * (xx + yy);
+        double tb = r0 * ab0 + r1 * ab3 + r2 * ab6 + r3 * ab1 + r4 * ab4 + r5 * ab7 + r6 * ab2 +
+                    r7 * ab5 + r8 * ab8;
+        R[0][j] = r0;
+        R[1][j] = r1;
+        R[2][j] = r2;
+        R[3][j] = r3;
+        R[4][j] = r4;
+        R[5][j] = r5;
+        R[6][j] = r6;
+        R[7][j] = r7;
+        R[8][j] = r8;
+        next[j] = tb * inv_aa;
+        ok[j] = regular;
+    }
+}
+
+/* The scale iteration of cayley_similarity in the lanes where `todo`, in lock step:
+ * repeated Cayley solutions with Aitken's delta-squared extrapolation where three scales
+ * converge monotonically, until the scale moves by less than 1e-13 (at most 30 steps).
+ * Writes the last solution Rc, the scale it used, the final scale and settled per lane. */
+STAGE void scale_iteration(const Step2Start *T, const int todo[L], double Rc[9][L],
+                                   double used[L], double lam[L], int good[L]) {
+    const int max_iterations = 30;
+    double before[L], next[L], R[9][L];
+    int settled[L], ok[L], regular[L];
+    for (int j = 0; j < L; j++) {
+        lam[j] = used[j] = T->lam[j];
+        before[j] = NAN;
+        settled[j] = !todo[j];
+        ok[j] = 0;
+    }
+    for (int it = 0; it < max_iterations; it++) {
+        cayley_step(T->S, lam, R, next, regular);
+        int moving = 0;
+        for (int j = 0; j < L; j++) {
+            double old = lam[j], d1 = next[j] - old, d0 = old - before[j];
+            /* the ratio d1 / d0 of the last two steps in (0, 0.95), without dividing */
+            int jump = ((d1 > 0 && d0 > 0) || (d1 < 0 && d0 < 0)) && fabs(d1) < 0.95 * fabs(d0);
+            double extra = next[j] - d1 * d1 / (jump ? d1 - d0 : 1.0);
+            jump = jump && is_finite(extra) && extra > 0;
+            double nxt = jump ? extra : next[j];
+            int keep = settled[j];
+            for (int k = 0; k < 9; k++) Rc[k][j] = keep ? Rc[k][j] : R[k][j];
+            ok[j] = keep ? ok[j] : regular[j];
+            used[j] = keep ? used[j] : old;
+            lam[j] = keep ? old : nxt;
+            before[j] = keep ? before[j] : (jump ? NAN : old);
+            settled[j] = keep || !(fabs(nxt - old) > 1e-13 * fabs(nxt));
+            moving += !settled[j];
+        }
+        if (!moving) break;
+    }
+    for (int j = 0; j < L; j++) good[j] = todo[j] && ok[j] && settled[j];
+}
+
+typedef struct {
+    const double *xy, *c, *sigma, *obj;
+    Py_ssize_t obj_stride; /* 0: one set of object points for all problems; 12: one each */
+    int validate_only, test, impose, has_obj;
+    double alpha, collinear_tolerance;
+    double *out;
+    signed char *codes; /* CODE_* per problem */
+    double *adjusted;   /* NULL, or the corners used by step 1 (n, 8) */
+    ObjectFrame shared;       /* of obj, when obj_stride is 0 */
+    int shared_known;         /* ... and all its points are known */
+    ObjectLanes shared_lanes; /* ... in every lane */
+    ObjectFrame filler;       /* a rectangle, for the lanes without step 2 */
+} Batch;
+
+/* A problem that every stage accepts, for the lanes past the end of the batch and those
+ * refused early, so that no lane computes with NaN or inf. */
+static const double FILLER_X[4] = {-1.0, 1.0, 1.0, -1.0}, FILLER_Y[4] = {-1.0, -1.0, 1.0, 1.0};
+
+/* Problems first..first+m-1 (m <= L). */
+VECTOR_CLONES
+static void solve_block(const Batch *B, Py_ssize_t first, int m) {
+    double x[4][L], y[4][L], c[L], sigma[L];
+    int code[L], live[L]; /* live: the stages so far accepted the lane */
+    /* 1. finite corners, a convex quadrilateral */
+    for (int j = 0; j < L; j++) {
+        const double *p = j < m ? B->xy + 8 * (first + j) : NULL;
+        for (int k = 0; k < 4; k++) {
+            x[k][j] = p ? p[2 * k] : FILLER_X[k];
+            y[k][j] = p ? p[2 * k + 1] : FILLER_Y[k];
+        }
+        c[j] = p ? B->c[first + j] : 1.0;
+        sigma[j] = p ? B->sigma[first + j] : 1.0;
+    }
+    quadrilateral_codes(x, y, B->collinear_tolerance, code);
+    for (int j = 0; j < L; j++) {
+        /* a refused problem computes on as the filler, so that no lane meets NaN or inf */
+        int good = code[j] == CODE_OK;
+        for (int k = 0; k < 4; k++) {
+            x[k][j] = good ? x[k][j] : FILLER_X[k];
+            y[k][j] = good ? y[k][j] : FILLER_Y[k];
+        }
+        c[j] = good ? c[j] : 1.0;
+        sigma[j] = good ? sigma[j] : 1.0;
+        live[j] = good && !B->validate_only && j < m;
+    }
+    if (B->validate_only) {
+        for (int j = 0; j < m; j++) {
+            double *o = B->out + (first + j) * N_OUT;
+            for (int k = 0; k < N_OUT; k++) o[k] = NAN;
+            o[OUT_ACCEPTED] = o[OUT_IMPOSED] = 0.0;
+            if (B->adjusted)
+                for (int k = 0; k < 8; k++) B->adjusted[8 * (first + j) + k] = NAN;
+            B->codes[first + j] = (signed char)code[j];
+        }
+        return;
+    }
+    /* 2. the test of eq. (20); 3. the right angle imposed where it passes */
+    double z[L], p[L], cosine[L], gx[4][L], gy[4][L];
+    int tested[L], accepted[L], imposed[L];
+    for (int j = 0; j < L; j++) tested[j] = accepted[j] = imposed[j] = 0;
+    if (B->test) {
+        cos_angle_gradient(x, y, c, cosine, gx, gy);
+        for (int j = 0; j < L; j++) {
+            double g2 = gx[0][j] * gx[0][j] + gy[0][j] * gy[0][j];
+            for (int i = 1; i < 4; i++) g2 = g2 + gx[i][j] * gx[i][j] + gy[i][j] * gy[i][j];
+            double sig_w = sigma[j] * sqrt(g2);
+            int flat = !(sig_w > 0);
+            z[j] = fabs(cosine[j]) / (flat ? 1.0 : sig_w);
+            code[j] = live[j] && flat ? CODE_FLAT_ANGLE : code[j];
+            live[j] = live[j] && !flat;
+            tested[j] = live[j];
+        }
+        for (int j = 0; j < L; j++) {
+            p[j] = erfc(z[j] / sqrt(2.0));
+            accepted[j] = tested[j] && p[j] >= B->alpha;
+        }
+        if (B->impose) {
+            int done[L], any = 0;
+            for (int j = 0; j < L; j++) any |= accepted[j];
+            if (any) {
+                impose_rectangle(x, y, c, accepted, cosine, gx, gy, done);
+                for (int j = 0; j < L; j++) {
+                    imposed[j] = accepted[j] && done[j];
+                    code[j] = accepted[j] && !done[j] ? CODE_IMPOSE : code[j];
+                    live[j] = live[j] && (!accepted[j] || done[j]);
+                }
+            }
+        }
+    }
+    /* 4. step 1 */
+    double dist[4][L], model[12][L], ratio[L], sin_part[L], cos_part[L], angle[L];
+    int fine1[L], stepped1[L], reached1[L];
+    for (int j = 0; j < L; j++) reached1[j] = live[j];
+    step1(x, y, c, dist, model, ratio, sin_part, cos_part, fine1);
+    for (int j = 0; j < L; j++) {
+        stepped1[j] = live[j] && fine1[j];
+        code[j] = live[j] && !fine1[j] ? CODE_STEP1 : code[j];
+        angle[j] = atan2(sin_part[j], cos_part[j]) * (180.0 / M_PI);
+    }
+    /* 5. step 2 where all four object points are known */
+    int todo2[L], good2[L];
+    double Rc[9][L], used[L], lam[L];
+    int any2 = 0;
+    for (int j = 0; j < L; j++) todo2[j] = good2[j] = 0;
+    if (B->has_obj) {
+        ObjectLanes own;
+        const ObjectLanes *F = &B->shared_lanes;
+        for (int j = 0; j < L; j++) {
+            const ObjectFrame *frame = &B->filler; /* for the lanes without step 2 */
+            ObjectFrame mine;
+            int known = B->shared_known;
+            if (B->obj_stride) {
+                const double *obj = B->obj + 12 * (first + j);
+                known = stepped1[j];
+                for (int k = 0; k < 12; k++) known = known && isfinite(obj[k]);
+                if (known) {
+                    object_frame(obj, &mine);
+                    frame = &mine;
+                }
+            } else {
+                frame = &B->shared;
+            }
+            /* partly known points: the general step 2 */
+            todo2[j] = stepped1[j] && known;
+            if (todo2[j] && frame->bad) {
+                code[j] = CODE_STEP2;
+                todo2[j] = 0;
+            }
+            if (B->obj_stride) {
+                F = &own;
+                lane_of_frame(todo2[j] ? frame : &B->filler, &own, j);
+            }
+            any2 |= todo2[j];
+        }
+        if (any2) {
+            Step2Start T;
+            step2_start(model, F, &T);
+            for (int j = 0; j < L; j++) {
+                code[j] = todo2[j] && !T.ok[j] ? CODE_STEP2 : code[j];
+                todo2[j] = todo2[j] && T.ok[j];
+            }
+            scale_iteration(&T, todo2, Rc, used, lam, good2);
+            double X0[3][L];
+            for (int j = 0; j < L; j++) {
+                code[j] = todo2[j] && !good2[j] ? CODE_STEP2 : code[j];
+                /* R = Rc P (P the pre-rotation); X0 = mean X - lam R mean Xm (eq. 26 with w
+                 * eliminated) */
+                for (int k = 0; k < 9; k++) Rc[k][j] = Rc[k][j] * T.sign[k % 3][j];
+                for (int k = 0; k < 3; k++)
+                    X0[k][j] = F->mean[k][j] - used[j] * (Rc[3 * k][j] * T.mm[0][j] +
+                                                         Rc[3 * k + 1][j] * T.mm[1][j] +
+                                                         Rc[3 * k + 2][j] * T.mm[2][j]);
+            }
+            for (int j = 0; j < m; j++) {
+                if (!good2[j]) continue;
+                double *o = B->out + (first + j) * N_OUT;
+                for (int k = 0; k < 9; k++) o[OUT_ROTATION + k] = Rc[k][j];
+                for (int k = 0; k < 3; k++) o[OUT_CENTRE + k] = X0[k][j];
+                o[OUT_SCALE] = lam[j];
+                opk_degrees(o + OUT_ROTATION, o + OUT_OPK_DEG);
+            }
+        }
+    }
+    /* the outputs of the stages each problem passed; NaN for the others */
+    for (int j = 0; j < m; j++) {
+        double *o = B->out + (first + j) * N_OUT;
+        o[OUT_STATISTIC] = tested[j] ? z[j] : NAN;
+        o[OUT_P_VALUE] = tested[j] ? p[j] : NAN;
+        o[OUT_ACCEPTED] = accepted[j];
+        o[OUT_IMPOSED] = imposed[j];
+        for (int k = 0; k < 4; k++) o[OUT_DISTANCES + k] = stepped1[j] ? dist[k][j] : NAN;
+        for (int k = 0; k < 12; k++) o[OUT_MODEL + k] = stepped1[j] ? model[k][j] : NAN;
+        o[OUT_RATIO] = stepped1[j] ? ratio[j] : NAN;
+        o[OUT_ANGLE_DEG] = stepped1[j] ? angle[j] : NAN;
+        if (!good2[j])
+            for (int k = OUT_ROTATION; k < N_OUT; k++) o[k] = NAN;
+        if (B->adjusted) {
+            double *a = B->adjusted + 8 * (first + j);
+            for (int k = 0; k < 4; k++) {
+                a[2 * k] = reached1[j] ? x[k][j] : NAN;
+                a[2 * k + 1] = reached1[j] ? y[k][j] : NAN;
+            }
+        }
+        B->codes[first + j] = (signed char)code[j];
+    }
+}
+
+/* A C-contiguous buffer of `count` items of the struct format `format` ("d" float64, "b"
+ * int8), or -1 with a ValueError. */
+static int get_buffer(PyObject *obj, Py_buffer *view, Py_ssize_t count, const char *format,
+                      int writable, const char *name) {
+    int flags = PyBUF_C_CONTIGUOUS | PyBUF_FORMAT | (writable ? PyBUF_WRITABLE : 0);
+    if (PyObject_GetBuffer(obj, view, flags) < 0) return -1;
+    if (view->format == NULL || strcmp(view->format, format) != 0 ||
+        view->len != count * view->itemsize) {
+        PyErr_Format(PyExc_ValueError, "solve: %s must hold %zd items of format %s", name,
+                     count, format);
+        PyBuffer_Release(view);
+        return -1;
+    }
+    return 0;
+}
+
+PyDoc_STRVAR(solve_doc,
+             "solve(xy, c, sigma, obj, obj_stride, validate_only, test, impose, alpha,\n"
+             "      collinear_tolerance, out, codes, adjusted)\n\n"
+             "Solve n problems. xy (n, 8), c (n,), sigma (n,): float64, C-contiguous; obj:\n"
+             "None, (12,) with obj_stride 0, or (n, 12) with obj_stride 12. Writes out (n, N_OUT)\n"
+             "float64 (the OUT_* columns), codes (n,) int8 (a CODE_* per problem) and, unless\n"
+             "None, adjusted (n, 8) float64: the corners that step 1 used.");
+
+static PyObject *solve(PyObject *Py_UNUSED(self), PyObject *args) {
+    PyObject *xy_o, *c_o, *sigma_o, *obj_o, *out_o, *codes_o, *adjusted_o;
+    Py_ssize_t obj_stride;
+    int validate_only, test, impose;
+    double alpha, tolerance;
+    if (!PyArg_ParseTuple(args, "OOOOnpppddOOO", &xy_o, &c_o, &sigma_o, &obj_o, &obj_stride,
+                          &validate_only, &test, &impose, &alpha, &tolerance, &out_o, &codes_o,
+                          &adjusted_o))
+        return NULL;
+    if (obj_stride != 0 && obj_stride != 12) {
+        PyErr_SetString(PyExc_ValueError, "solve: obj_stride must be 0 or 12");
+        return NULL;
+    }
+    Py_buffer codes, xy, c, sigma, out, obj, adjusted;
+    if (PyObject_GetBuffer(codes_o, &codes, PyBUF_C_CONTIGUOUS | PyBUF_WRITABLE) < 0)
+        return NULL;
+    Py_ssize_t n = codes.len;
+    PyBuffer_Release(&codes);
+    int has_obj = obj_o != Py_None, has_adjusted = adjusted_o != Py_None;
+    PyObject *result = NULL;
+    if (get_buffer(codes_o, &codes, n, "b", 1, "codes") < 0) return NULL;
+    if (get_buffer(out_o, &out, n * N_OUT, "d", 1, "out") < 0) goto release_codes;
+    if (get_buffer(xy_o, &xy, n * 8, "d", 0, "xy") < 0) goto release_out;
+    if (get_buffer(c_o, &c, n, "d", 0, "c") < 0) goto release_xy;
+    if (get_buffer(sigma_o, &sigma, n, "d", 0, "sigma") < 0) goto release_c;
+    if (has_obj && get_buffer(obj_o, &obj, obj_stride ? n * 12 : 12, "d", 0, "obj") < 0)
+        goto release_sigma;
+    if (has_adjusted && get_buffer(adjusted_o, &adjusted, n * 8, "d", 1, "adjusted") < 0)
+        goto release_obj;
+    Batch B = {
+        .xy = xy.buf,
+        .c = c.buf,
+        .sigma = sigma.buf,
+        .obj = has_obj ? obj.buf : NULL,
+        .obj_stride = obj_stride,
+        .validate_only = validate_only,
+        .test = test,
+        .impose = impose,
+        .has_obj = has_obj,
+        .alpha = alpha,
+        .collinear_tolerance = tolerance,
+        .out = out.buf,
+        .codes = codes.buf,
+        .adjusted = has_adjusted ? adjusted.buf : NULL,
+    };
+    Py_BEGIN_ALLOW_THREADS;
+    static const double FILLER_OBJECT[12] = {0, 0, 0, 2, 0, 0, 2, 2, 0, 0, 2, 0};
+    object_frame(FILLER_OBJECT, &B.filler);
+    if (has_obj && obj_stride == 0) {
+        object_frame(B.obj, &B.shared);
+        B.shared_known = 1;
+        for (int k = 0; k < 12; k++) B.shared_known = B.shared_known && isfinite(B.obj[k]);
+        for (int j = 0; j < L; j++) lane_of_frame(&B.shared, &B.shared_lanes, j);
+    }
+    for (Py_ssize_t i = 0; i < n; i += L) solve_block(&B, i, n - i < L ? (int)(n - i) : L);
+    Py_END_ALLOW_THREADS;
+    result = Py_None;
+    Py_INCREF(result);
+    if (has_adjusted) PyBuffer_Release(&adjusted);
+release_obj:
+    if (has_obj) PyBuffer_Release(&obj);
+release_sigma:
+    PyBuffer_Release(&sigma);
+release_c:
+    PyBuffer_Release(&c);
+release_xy:
+    PyBuffer_Release(&xy);
+release_out:
+    PyBuffer_Release(&out);
+release_codes:
+    PyBuffer_Release(&codes);
+    return result;
+}
+
+static PyMethodDef methods[] = {{"solve", solve, METH_VARARGS, solve_doc},
+                                {NULL, NULL, 0, NULL}};
+
+static struct PyModuleDef module = {
+    PyModuleDef_HEAD_INIT,
+    .m_name = "_direct",
+    .m_doc = "The direct solution of van den Heuvel (1997), compiled.",
+    .m_size = -1,
+    .m_methods = methods,
+};
+
+PyMODINIT_FUNC PyInit__direct(void) {
+    PyObject *m = PyModule_Create(&module);
+    if (m == NULL) return NULL;
+    struct {
+        const char *name;
+        long value;
+    } constants[] = {
+        {"OUT_STATISTIC", OUT_STATISTIC}, {"OUT_P_VALUE", OUT_P_VALUE},
+        {"OUT_ACCEPTED", OUT_ACCEPTED},   {"OUT_IMPOSED", OUT_IMPOSED},
+        {"OUT_DISTANCES", OUT_DISTANCES}, {"OUT_MODEL", OUT_MODEL},
+        {"OUT_RATIO", OUT_RATIO},         {"OUT_ANGLE_DEG", OUT_ANGLE_DEG},
+        {"OUT_ROTATION", OUT_ROTATION},   {"OUT_CENTRE", OUT_CENTRE},
+        {"OUT_SCALE", OUT_SCALE},         {"OUT_OPK_DEG", OUT_OPK_DEG},
+        {"N_OUT", N_OUT},                 {"CODE_OK", CODE_OK},
+        {"CODE_NOT_FINITE", CODE_NOT_FINITE}, {"CODE_QUADRILATERAL", CODE_QUADRILATERAL},
+        {"CODE_FLAT_ANGLE", CODE_FLAT_ANGLE}, {"CODE_IMPOSE", CODE_IMPOSE},
+        {"CODE_STEP1", CODE_STEP1},       {"CODE_STEP2", CODE_STEP2},
+    };
+    for (size_t k = 0; k < sizeof constants / sizeof constants[0]; k++) {
+        if (PyModule_AddIntConstant(m, constants[k].name, constants[k].value) < 0) {
+            Py_DECREF(m);
+            return NULL;
+        }
+    }
+    return m;
+}

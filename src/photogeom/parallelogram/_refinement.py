@@ -1,0 +1,439 @@
+"""Least-squares refinement of the parallelogram orientation, with covariances, and the
+two-fold planar ambiguity.
+
+Beyond van den Heuvel (1997): the direct solution (eqs. 4-5, 17-26) uses the eight image
+coordinates of the four corners without redundancy, or imposes the rectangularity
+condition (eq. 20) on the observations only. Here all eight image coordinates are adjusted
+together under every constraint that applies — the parallelogram ``P1 + P3 = P2 + P4``, a
+right angle (eq. 20), a known width/height ratio (eq. 17) — with the focal length as an
+unknown when it is to be estimated. The model is Gauss-Markov with constraints: the
+observations are the photo coordinates ``l``, the adjusted ones ``l + v = f(theta)`` follow
+the collinearity equations (DESIGN.md: ``X - X0 = lambda R (x, y, -c)``), and each
+Gauss-Newton step solves the bordered (KKT) normal equations
+
+    [ J^T P J   C ] [ dtheta ]   [ J^T P (l - f) ]
+    [ C^T       0 ] [ mu     ] = [ -h            ]
+
+for all problems at once (numpy batched linear algebra). The upper-left block of the
+inverse of the bordered matrix is the covariance of ``theta`` (the a-priori ``sigma`` is
+in ``P``); every output's covariance is propagated through its Jacobian.
+
+Two datums:
+
+- *camera frame* (no object coordinates): the unknowns are the model points in the photo
+  camera frame (``P3 = P2 + P4 - P1`` eliminated), the scale fixed by ``|P1| = 1``;
+- *object frame* (object coordinates with NaN for unknown ones, at least 7 known): a
+  resection with rotation, projection centre and the unknown object coordinates (under the
+  parallelogram condition) as parameters; known coordinates are held fixed.
+
+The planar ambiguity: for a plane seen nearly affinely the reprojection error has two local
+minima whose plane normals are mirror images about the line of sight (Collins & Bartoli
+2014, "Infinitesimal plane-based pose estimation", IJCV 109: the two-fold solution of
+IPPE). The second minimum is reached by reflecting the refined normal about the line of
+sight to the centroid, rotating the corners about the centroid accordingly, and refining
+again; it is reported with its residual when it is a distinct local minimum in front of
+the camera. The view counts as near-affine, and the search is made, when that reflected
+start reprojects within 25 sigma (RMS) of the observations; beyond that the perspective
+tells the two apart and no second minimum of any statistical weight exists.
+
+Numerics: the step is a sequential-quadratic-programming step (the constraints' curvature
+times the last multipliers is added to the normal matrix, which keeps the convergence fast
+when a constraint works against the data), limited to a trust region of 0.2 of each
+parameter's scale; the bordered matrix is equilibrated (Jacobi scaling) before it is
+solved, and its 1-norm condition decides degeneracy (above 1e12).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from photogeom._typing import FloatArray
+from photogeom.core.rotation import check_rotation_matrix
+from photogeom.core.validation import as_array, as_positive, check_choice
+from photogeom.errors import DegenerateConfigurationError, InputError
+from photogeom.parallelogram._refinement_engine import (
+    MAX_ITERATIONS,
+    NEAR_AFFINE_RMS,
+    SECOND_ITERATIONS,
+    State,
+    Structure,
+    corner_coordinates,
+    flip_state,
+    linear_structure,
+    output_covariances,
+    plane_normal,
+    project,
+    solve_group,
+)
+
+__all__ = ["RefinedSolution", "refine_parallelogram"]
+
+
+@dataclass(frozen=True)
+class RefinedSolution:
+    """The statistically optimal pose and shape of a parallelogram, with covariances.
+
+    Attributes
+    ----------
+    model_points : ndarray, shape (..., 4, 3)
+        Corners in the photo camera frame (z < 0 in front), scaled so that ``|P1| = 1``.
+    distances : ndarray, shape (..., 4)
+        ``|P_j| / |P1|`` (eq. 4).
+    width_height_ratio : ndarray, shape (...)
+        ``|P1P2| / |P1P4|`` (eq. 17).
+    angle_deg : ndarray, shape (...)
+        Interior angle at P1 in degrees (eq. 18).
+    focal_length : ndarray, shape (...)
+        The focal length (adjusted when estimated, else the given one), photo units.
+    rotation : ndarray, shape (..., 3, 3) or None
+        R (photo frame to object frame); None without object coordinates.
+    projection_centre : ndarray, shape (..., 3) or None
+        X0 in object units; None without object coordinates.
+    scale : ndarray, shape (...) or None
+        lambda with ``X - X0 = scale * R @ model_point``: the object distance to P1.
+    adjusted_image_points : ndarray, shape (..., 4, 2)
+        The adjusted photo coordinates ``l + v``.
+    residuals : ndarray, shape (..., 4, 2)
+        ``v = adjusted - observed``, photo units.
+    sigma0 : ndarray, shape (...)
+        A-posteriori standard deviation of unit weight ``sqrt(v^T v / sigma^2 / r)``;
+        NaN where the redundancy ``r`` is 0 (nothing to estimate it from).
+    redundancy : int or ndarray of int, shape (...)
+        Observations minus free parameters; an int when the same for every problem.
+    covariance : dict of str to ndarray
+        Covariances computed with the a-priori ``sigma`` (multiply by ``sigma0**2`` for the
+        a-posteriori ones): ``"distances"`` (..., 4, 4), ``"width_height_ratio"`` (...),
+        ``"angle_deg"`` (...) in deg², ``"model_points"`` (..., 12, 12) (P1 x, y, z, P2 ...),
+        and where they apply ``"focal_length"`` (...), ``"projection_centre"``
+        (..., 3, 3), ``"omega_phi_kappa_deg"`` (..., 3, 3) in deg².
+    iterations : ndarray of int, shape (...)
+        Gauss-Newton iterations used.
+    converged : ndarray of bool, shape (...)
+        False where the iteration did not converge or the normal equations were singular
+        (only possible in a batch; a single problem raises instead).
+    second_solution : dict or None
+        The other local minimum of the two-fold planar ambiguity: ``"model_points"``
+        (..., 4, 3), ``"rotation"`` (..., 3, 3) and ``"projection_centre"`` (..., 3) (None
+        without object coordinates), ``"residual_rms"`` (...) in photo units and
+        ``"found"`` (...) bool (entries where it is False are NaN). None when no problem
+        has a distinct second minimum.
+    """
+
+    model_points: FloatArray
+    distances: FloatArray
+    width_height_ratio: FloatArray
+    angle_deg: FloatArray
+    focal_length: FloatArray
+    rotation: FloatArray | None
+    projection_centre: FloatArray | None
+    scale: FloatArray | None
+    adjusted_image_points: FloatArray
+    residuals: FloatArray
+    sigma0: FloatArray
+    redundancy: int | NDArray[np.int64]
+    covariance: dict[str, FloatArray]
+    iterations: NDArray[np.int64]
+    converged: NDArray[np.bool_]
+    second_solution: dict[str, Any] | None
+
+
+# --------------------------------------------------------------------------------------
+# The public function
+# --------------------------------------------------------------------------------------
+def _parse_shape(shape: object) -> tuple[str, float]:
+    if isinstance(shape, str):
+        check_choice(shape, "shape", ["parallelogram", "rectangle", "('ratio', r)"])
+        return shape, 0.0
+    if (
+        isinstance(shape, tuple | list)
+        and len(shape) == 2
+        and isinstance(shape[0], str)
+        and shape[0] == "ratio"
+    ):
+        r = float(as_positive(shape[1], "shape ratio"))
+        return "ratio", r
+    raise InputError(
+        f"shape: unknown value {shape!r}; valid choices are parallelogram, rectangle, ('ratio', r)"
+    )
+
+
+def refine_parallelogram(
+    photo_points: ArrayLike,
+    focal_length: ArrayLike,
+    *,
+    estimate_focal: bool,
+    shape: object,
+    initial_model_points: ArrayLike,
+    object_points: ArrayLike | None = None,
+    initial_rotation: ArrayLike | None = None,
+    initial_centre: ArrayLike | None = None,
+    initial_scale: ArrayLike | None = None,
+    sigma: ArrayLike = 1.0,
+) -> RefinedSolution:
+    """Least-squares adjustment of the four image corners of a parallelogram.
+
+    Parameters
+    ----------
+    photo_points : array-like, shape (..., 4, 2)
+        Observed corners P1..P4 in cyclic order, photo frame (x right, y up, origin at the
+        principal point), in the unit of ``focal_length``.
+    focal_length : array-like, shape (...)
+        The focal length; the initial value when ``estimate_focal``.
+    estimate_focal : bool
+        Treat the focal length as an unknown.
+    shape : {"parallelogram", "rectangle"} or ("ratio", r)
+        The shape condition in object space: none beyond parallelism, a right angle at P1
+        (eq. 20), or a known width/height ratio ``|P1P2| / |P1P4| = r`` (eq. 17).
+    initial_model_points : array-like, shape (..., 4, 3)
+        Initial corners in the photo camera frame, ``|P1| = 1``, z < 0 (from eq. 5).
+    object_points : array-like, shape (..., 4, 3), optional
+        Object coordinates of the corners, NaN where unknown, at least 7 known. When given,
+        the adjustment is a resection in the object frame; else the datum is the camera
+        frame at the scale ``|P1| = 1``.
+    initial_rotation : array-like, shape (..., 3, 3), optional
+        Initial R (required with ``object_points``; eqs. 23-26).
+    initial_centre : array-like, shape (..., 3), optional
+        Initial X0 (required with ``object_points``).
+    initial_scale : array-like, shape (...), optional
+        Initial lambda of eq. (22) with ``X - X0 = lambda R P_model``; by default fitted to
+        the known object coordinates.
+    sigma : array-like, shape (...)
+        A-priori standard deviation of each image coordinate, in photo units.
+
+    Returns
+    -------
+    RefinedSolution
+        Pose, shape, adjusted observations, covariances, sigma0, redundancy and the second
+        solution of the planar ambiguity.
+
+    Raises
+    ------
+    InputError
+        Wrong shapes, NaN or inf, non-positive focal length or sigma, unknown shape, corners
+        behind the camera, fewer than 7 known object coordinates, missing initial pose.
+    DegenerateConfigurationError
+        For a single problem: singular normal equations (the object coordinates do not fix
+        the datum, or the focal length is not estimable because the optical axis is
+        perpendicular to the plane) or no convergence.
+    """
+    xy = as_array(photo_points, "photo_points", (4, 2))
+    c0 = as_positive(focal_length, "focal_length")
+    sig = as_positive(sigma, "sigma")
+    kind, ratio = _parse_shape(shape)
+    model0 = as_array(initial_model_points, "initial_model_points", (4, 3))
+    if np.any(model0[..., 2] >= 0):
+        raise InputError(
+            "initial_model_points: every corner must be in front of the camera (z < 0)"
+        )
+    estimate_focal = bool(estimate_focal)
+    object_frame = object_points is not None
+    if estimate_focal and not object_frame and kind == "parallelogram":
+        raise InputError(
+            "estimate_focal: the focal length of a parallelogram of unknown shape cannot be "
+            "estimated; give shape 'rectangle' or ('ratio', r), or object_points"
+        )
+    shapes = [xy.shape[:-2], c0.shape, sig.shape, model0.shape[:-2]]
+    if object_points is not None:
+        obj = as_array(object_points, "object_points", (4, 3), finite=False)
+        if np.any(np.isinf(obj)):
+            raise InputError("object_points: contains inf (use NaN for an unknown coordinate)")
+        n_known = np.isfinite(obj).sum(axis=(-2, -1))
+        if np.any(n_known < 7):
+            raise InputError(
+                f"object_points: at least 7 known coordinates are needed to fix the datum, "
+                f"got {int(n_known.min())}"
+            )
+        if initial_rotation is None or initial_centre is None:
+            raise InputError(
+                "initial_rotation and initial_centre: both are required with object_points"
+            )
+        R0 = check_rotation_matrix(initial_rotation, "initial_rotation")
+        X00 = as_array(initial_centre, "initial_centre", (3,))
+        shapes += [obj.shape[:-2], R0.shape[:-2], X00.shape[:-1]]
+        lam0 = None if initial_scale is None else as_positive(initial_scale, "initial_scale")
+        if lam0 is not None:
+            shapes.append(lam0.shape)
+    try:
+        batch = np.broadcast_shapes(*shapes)
+    except ValueError:
+        raise InputError(
+            "inputs: leading dimensions do not broadcast: " + ", ".join(str(s) for s in shapes)
+        ) from None
+    n = int(np.prod(batch, dtype=np.int64))
+
+    def flat(a: FloatArray, trailing: tuple[int, ...]) -> FloatArray:
+        return np.broadcast_to(a, (*batch, *trailing)).reshape(n, *trailing).copy()
+
+    obs, c, sg, mp = flat(xy, (4, 2)), flat(c0, ()), flat(sig, ()), flat(model0, (4, 3))
+    if object_frame:
+        ob = flat(obj, (4, 3)).reshape(n, 12)
+        known = np.isfinite(ob)
+        R, X0 = flat(R0, (3, 3)), flat(X00, (3,))
+        ray = np.einsum("nij,naj->nai", R, mp).reshape(n, 12)  # R P_model
+        if lam0 is not None:
+            lam = flat(lam0, ())
+        else:  # least-squares scale on the known coordinates: X - X0 = lam R P
+            dX = np.where(known, ob - np.tile(X0, 4), 0.0)
+            a = np.where(known, ray, 0.0)
+            lam = np.sum(a * dX, axis=-1) / np.maximum(np.sum(a * a, axis=-1), 1e-300)
+            if np.any(lam <= 0):
+                raise InputError(
+                    "initial_rotation, initial_centre: the known object points are behind "
+                    "the initial camera"
+                )
+        X_init = np.tile(X0, 4) + lam[:, None] * ray
+        xk = np.where(known, ob, 0.0)
+        if obj.ndim == 2:  # one pattern for the whole batch
+            patterns, group_of = known[:1], np.zeros(n, dtype=np.int64)
+        else:  # 12 bits per problem as one integer code
+            codes = known @ (1 << np.arange(12))
+            ucodes, group_of = np.unique(codes, return_inverse=True)
+            patterns = ((ucodes[:, None] >> np.arange(12)) & 1).astype(bool)
+    else:
+        R, X0 = np.broadcast_to(np.eye(3), (n, 3, 3)), np.zeros((n, 3))
+        X_init = mp.reshape(n, 12)
+        xk = np.zeros((n, 12))
+        patterns = np.zeros((1, 12), dtype=bool)
+        group_of = np.zeros(n, dtype=np.int64)
+        lam = np.ones(n)
+
+    # output buffers
+    res_model = np.full((n, 4, 3), np.nan)
+    res_c = c.copy()
+    res_R = np.full((n, 3, 3), np.nan)
+    res_X0 = np.full((n, 3), np.nan)
+    res_xy = np.full((n, 4, 2), np.nan)
+    res_sigma0 = np.full(n, np.nan)
+    res_scale = np.full(n, np.nan)
+    res_red = np.zeros(n, dtype=np.int64)
+    res_it = np.zeros(n, dtype=np.int64)
+    res_conv = np.zeros(n, dtype=bool)
+    cov: dict[str, FloatArray] = {}
+    sec_model = np.full((n, 4, 3), np.nan)
+    sec_R = np.full((n, 3, 3), np.nan)
+    sec_X0 = np.full((n, 3), np.nan)
+    sec_rms = np.full(n, np.nan)
+    sec_found = np.zeros(n, dtype=bool)
+
+    for g, pattern in enumerate(patterns):
+        idx = np.flatnonzero(group_of == g)
+        base, gen = (
+            linear_structure(pattern)
+            if object_frame
+            else linear_structure(np.zeros(12, dtype=bool))
+        )
+        if not object_frame:
+            base = np.zeros((12, 12))
+        st = Structure(object_frame, estimate_focal, kind, ratio, base, gen, 3 * object_frame)
+        xkg = xk[idx]
+        z0 = (X_init[idx] - xkg @ base.T) @ gen
+        s0 = State(R[idx].copy(), X0[idx].copy(), z0, c[idx].copy())
+        length = lam[idx] * np.linalg.norm(mp[idx, 0], axis=-1) if object_frame else lam[idx]
+        out = solve_group(st, xkg, obs[idx], sg[idx], s0, length)
+        d1 = np.linalg.norm(out.p[:, 0], axis=-1)
+        res_model[idx] = out.p / d1[:, None, None]
+        res_scale[idx] = d1
+        res_c[idx] = out.state.c
+        res_R[idx], res_X0[idx] = out.state.R, out.state.X0
+        res_xy[idx] = out.xy
+        v2 = np.sum(((out.xy - obs[idx]) / sg[idx, None, None]) ** 2, axis=(-2, -1))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            res_sigma0[idx] = np.where(
+                out.redundancy > 0, np.sqrt(v2 / np.maximum(out.redundancy, 1)), np.nan
+            )
+        res_red[idx], res_it[idx], res_conv[idx] = out.redundancy, out.iterations, out.converged
+        gcov = output_covariances(st, xkg, out.state, out.Q)
+        for key, val in gcov.items():
+            if key not in cov:
+                cov[key] = np.full((n, *val.shape[1:]), np.nan)
+            cov[key][idx] = val
+
+        # the two-fold planar ambiguity
+        s2 = flip_state(st, out.state, out.p)
+        _, p2 = corner_coordinates(st, xkg, s2)
+        rms2 = np.sqrt(np.mean((project(p2, s2.c) - obs[idx]) ** 2, axis=(-2, -1))) / sg[idx]
+        near_affine = out.converged & (rms2 <= NEAR_AFFINE_RMS)
+        sub = np.flatnonzero(near_affine)
+        if sub.size == 0:
+            continue
+        out2 = solve_group(
+            st,
+            xkg[sub],
+            obs[idx][sub],
+            sg[idx][sub],
+            State(s2.R[sub], s2.X0[sub], s2.z[sub], s2.c[sub]),
+            length[sub],
+            SECOND_ITERATIONS,
+            plane_normal(out.p[sub]),
+        )
+        cos_n = np.sum(plane_normal(out.p[sub]) * plane_normal(out2.p), axis=-1)
+        found = out2.converged & (np.arccos(np.clip(cos_n, -1.0, 1.0)) > 1e-6)
+        hit, fsub = idx[sub[found]], sub[found]
+        sec_found[hit] = True
+        p2f = out2.p[found]
+        sec_model[hit] = p2f / np.linalg.norm(p2f[:, 0], axis=-1)[:, None, None]
+        sec_R[hit] = out2.state.R[found]
+        sec_X0[hit] = out2.state.X0[found]
+        sec_rms[hit] = np.sqrt(np.mean((out2.xy[found] - obs[idx][fsub]) ** 2, axis=(-2, -1)))
+
+    if batch == () and not res_conv[0]:
+        if not np.isfinite(cov["distances"][0]).all():
+            what = (
+                "the object coordinates do not fix the datum"
+                if object_frame and not estimate_focal
+                else "the focal length is not estimable (optical axis perpendicular to the "
+                "parallelogram) or the object coordinates do not fix the datum"
+                if estimate_focal
+                else "the corners do not determine the model"
+            )
+            raise DegenerateConfigurationError(
+                f"refine_parallelogram: singular normal equations: {what}"
+            )
+        raise DegenerateConfigurationError(
+            f"refine_parallelogram: the adjustment did not converge in {MAX_ITERATIONS} "
+            "iterations or put corners behind the camera"
+        )
+
+    def shaped(a: NDArray[Any], trailing: tuple[int, ...] = ()) -> NDArray[Any]:
+        return a.reshape((*batch, *trailing))
+
+    covariance = {k: shaped(v, v.shape[1:]) for k, v in cov.items()}
+    redundancy: int | NDArray[np.int64] = (
+        int(res_red[0]) if res_red.min() == res_red.max() else shaped(res_red)
+    )
+    second: dict[str, Any] | None = None
+    if sec_found.any():
+        second = {
+            "model_points": shaped(sec_model, (4, 3)),
+            "rotation": shaped(sec_R, (3, 3)) if object_frame else None,
+            "projection_centre": shaped(sec_X0, (3,)) if object_frame else None,
+            "residual_rms": shaped(sec_rms),
+            "found": shaped(sec_found),
+        }
+    scale_out = shaped(res_scale) if object_frame else None
+    E1 = res_model[:, 1] - res_model[:, 0]
+    E2 = res_model[:, 3] - res_model[:, 0]
+    n1, n2 = np.linalg.norm(E1, axis=-1), np.linalg.norm(E2, axis=-1)
+    cos_a = np.clip(np.sum(E1 * E2, axis=-1) / (n1 * n2), -1.0, 1.0)
+    return RefinedSolution(
+        model_points=shaped(res_model, (4, 3)),
+        distances=shaped(np.linalg.norm(res_model, axis=-1), (4,)),
+        width_height_ratio=shaped(n1 / n2),
+        angle_deg=shaped(np.degrees(np.arccos(cos_a))),
+        focal_length=shaped(res_c),
+        rotation=shaped(res_R, (3, 3)) if object_frame else None,
+        projection_centre=shaped(res_X0, (3,)) if object_frame else None,
+        scale=scale_out,
+        adjusted_image_points=shaped(res_xy, (4, 2)),
+        residuals=shaped(res_xy - obs, (4, 2)),
+        sigma0=shaped(res_sigma0),
+        redundancy=redundancy,
+        covariance=covariance,
+        iterations=shaped(res_it),
+        converged=shaped(res_conv),
+        second_solution=second,
+    )

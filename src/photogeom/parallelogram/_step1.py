@@ -1,0 +1,543 @@
+"""The direct orientation from a parallelogram of F.A. van den Heuvel (1997), "Exterior
+orientation using coplanar parallel lines", Proc. 10th SCIA, pp. 71-78.
+
+Step 1 (sections 3-5): from the photo coordinates of the four corners P1..P4 (in cyclic
+order) the ratios of the distances from the projection centre to the corners, the model
+coordinates in the camera frame at arbitrary scale, the shape (width/height ratio and angle),
+the focal length when the shape is partly known, and the rectangularity test and adjustment.
+Step 2 (section 6) is in :mod:`photogeom.parallelogram._step2`.
+
+Notation. ``x_i = (x_i, y_i, -c)`` is the image vector of corner i; ``[i, j, k]`` is
+``det(x_i, x_j, x_k)``; the model point is ``X_i = lambda C_i x_i`` (eq. 5) where
+``C_i = d_i / d_1`` is the ratio of the *scale factors of the image vectors* (the paper's
+"distance ratio"). The Euclidean distance ratios reported as ``distances`` are
+``C_i |x_i| / |x_1|``. Everything is batched over leading dimensions: corners (..., 4, 2).
+
+The ratios C do not depend on c (remark 1 after eq. 4), and for every c the model points
+form an exact parallelogram (``C_1 x_1 + C_3 x_3 = C_2 x_2 + C_4 x_4``): four image points
+carry exactly the eight parameters of pose and shape, so the shape is not redundant.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy import special
+
+from photogeom._typing import ComplexArray, FloatArray
+from photogeom.core.adjustment import adjust_conditions
+from photogeom.core.quadrilateral import (
+    check_quadrilateral,
+)
+from photogeom.core.validation import as_array, as_positive
+from photogeom.errors import DegenerateConfigurationError, InputError
+
+__all__ = [
+    "MIN_FOCAL_SENSITIVITY",
+    "SEGMENT_COMBINATIONS",
+    "RectangularityTest",
+    "angle_at_p1",
+    "distance_ratios_vanishing",
+    "distance_ratios_volumetric",
+    "distances_from_ratios",
+    "focal_length_from_ratio",
+    "focal_length_from_rectangle",
+    "focal_ratio_status",
+    "focal_rectangle_status",
+    "image_vectors",
+    "impose_rectangle",
+    "model_points",
+    "rectangularity_test",
+    "segment_ratios",
+    "width_height_ratio",
+]
+
+
+#: The focal length is refused as not determinable when a relative change of c changes
+#: the known shape parameter (ratio, or cos of the angle) by less than this (the optical
+#: axis is then perpendicular to the parallelogram, or to one of its diagonals' symmetry).
+MIN_FOCAL_SENSITIVITY = 1e-7
+
+#: The 12 combinations (i, j, k) of eq. (17): ratio ``S_ij / S_ik`` of the two segments
+#: from corner i to corners j and k (0-based corner numbers; diagonals included).
+SEGMENT_COMBINATIONS: tuple[tuple[int, int, int], ...] = tuple(
+    (i, (i + a) % 4, (i + b) % 4) for i in range(4) for a, b in ((1, 3), (1, 2), (2, 3))
+)
+
+# At each corner: (neighbour along the width P1P2 direction, neighbour along the height).
+_WIDTH_NEIGHBOUR = (1, 0, 3, 2)
+_HEIGHT_NEIGHBOUR = (3, 2, 1, 0)
+
+
+# --------------------------------------------------------------------------------------
+# step 1: distance ratios and model coordinates
+# --------------------------------------------------------------------------------------
+def image_vectors(photo_points: ArrayLike, focal_length: ArrayLike) -> FloatArray:
+    """Image vectors ``(x, y, -c)`` (..., 4, 3) from photo coordinates (..., 4, 2).
+
+    ``focal_length`` (shape (...)) is c in the units of the photo coordinates.
+    """
+    xy = as_array(photo_points, "photo_points", (4, 2))
+    c = as_positive(focal_length, "focal_length")
+    c = np.broadcast_to(c[..., None, None], (*np.broadcast_shapes(xy.shape[:-2], c.shape), 4, 1))
+    xy = np.broadcast_to(xy, (*c.shape[:-2], 4, 2))
+    return np.concatenate([xy, -c], axis=-1)
+
+
+def _det3(a: NDArray[np.inexact], b: NDArray[np.inexact], c: NDArray[np.inexact]) -> NDArray:
+    """det(a, b, c) of 3-vectors along the last axis, written out (complex-safe)."""
+    return (
+        a[..., 0] * (b[..., 1] * c[..., 2] - b[..., 2] * c[..., 1])
+        + a[..., 1] * (b[..., 2] * c[..., 0] - b[..., 0] * c[..., 2])
+        + a[..., 2] * (b[..., 0] * c[..., 1] - b[..., 1] * c[..., 0])
+    )
+
+
+def _ratios(h: NDArray) -> NDArray:
+    """Eq. (4) on image vectors (..., 4, 3), real or complex: C (..., 4) with C_1 = 1."""
+    # d_m is proportional to the determinant of the three corners that follow m cyclically:
+    # from d1 d2 d3 [1,2,3] = d2 d3 d4 [2,3,4] = d3 d4 d1 [3,4,1] = d4 d1 d2 [4,1,2] (eq. 3),
+    # C_j = d_j / d_i = [k, l, i] / [j, k, l]  (eq. 4).
+    D = [
+        _det3(h[..., (m + 1) % 4, :], h[..., (m + 2) % 4, :], h[..., (m + 3) % 4, :])
+        for m in range(4)
+    ]
+    return np.stack([D[m] / D[0] for m in range(4)], axis=-1)
+
+
+def _ratios_2d(xy: NDArray) -> NDArray:
+    """Eq. (4) from photo coordinates (..., 4, 2) directly, complex-safe: with a common third
+    component the determinants [j, k, l] reduce to twice the signed triangle areas (c
+    cancels, remark 1 after eq. 4)."""
+    x, y = xy[..., 0], xy[..., 1]
+    D = []
+    for m in range(4):
+        a, b, c = (m + 1) % 4, (m + 2) % 4, (m + 3) % 4
+        D.append(
+            (x[..., b] - x[..., a]) * (y[..., c] - y[..., a])
+            - (x[..., c] - x[..., a]) * (y[..., b] - y[..., a])
+        )
+    return np.stack([D[0] / D[0], D[1] / D[0], D[2] / D[0], D[3] / D[0]], axis=-1)
+
+
+def distance_ratios_volumetric(image_vectors: ArrayLike) -> FloatArray:
+    """The ratios C_i = d_i / d_1 by the volumetric approach, eqs. (1)-(4).
+
+    Parameters
+    ----------
+    image_vectors : array-like, shape (..., 4, 3)
+        ``(x, y, -c)`` of P1..P4; any common c (it cancels).
+
+    Returns
+    -------
+    C : ndarray, shape (..., 4)
+        Scale factors of the image vectors relative to P1's (``C[..., 0] == 1``); the model
+        point i is ``C_i x_i`` up to one common scale (eq. 5). Negative values mean that a
+        corner would lie behind the camera (see :func:`check_quadrilateral`).
+    """
+    h = as_array(image_vectors, "image_vectors", (4, 3))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        C = _ratios(h)
+    if not np.all(np.isfinite(C)):
+        raise DegenerateConfigurationError("image_vectors: three corners lie on one line")
+    return C
+
+
+def distance_ratios_vanishing(image_vectors: ArrayLike) -> FloatArray:
+    """The ratios C_i by the vanishing-point ("non-volumetric") approach, eqs. (6)-(8).
+
+    ``r1 = (x1 x x2) x (x4 x x3)`` and ``r2 = (x1 x x4) x (x2 x x3)`` are the directions
+    of the two pairs of parallel sides (the vanishing points), ``n = r1 x r2`` the normal
+    of the plane, and ``C_i = [x_1, r1, r2] / [x_i, r1, r2]`` (eq. 8). Same shapes as
+    :func:`distance_ratios_volumetric`, whose result this equals (eqs. 9-15).
+    """
+    h = as_array(image_vectors, "image_vectors", (4, 3))
+    x1, x2, x3, x4 = (h[..., i, :] for i in range(4))
+    r1 = np.cross(np.cross(x1, x2), np.cross(x4, x3))  # eq. (6)
+    r2 = np.cross(np.cross(x1, x4), np.cross(x2, x3))
+    n = np.cross(r1, r2)
+    nx = np.einsum("...j,...ij->...i", n, h)  # n . x_i = [x_i, r1, r2]  (eq. 7)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        C = nx[..., :1] / nx  # eq. (8)
+    if not np.all(np.isfinite(C)):
+        raise DegenerateConfigurationError("image_vectors: three corners lie on one line")
+    return C
+
+
+def distances_from_ratios(ratios: ArrayLike, image_vectors: ArrayLike) -> FloatArray:
+    """Euclidean distance ratios ``C_i |x_i| / (C_1 |x_1|)`` (..., 4), first entry 1."""
+    C = as_array(ratios, "ratios", (4,))
+    h = as_array(image_vectors, "image_vectors", (4, 3))
+    d = C * np.linalg.norm(h, axis=-1)
+    return d / d[..., :1]
+
+
+def model_points(ratios: ArrayLike, image_vectors: ArrayLike) -> FloatArray:
+    """Eq. (5): model points ``C_i x_i / |x_1|`` (..., 4, 3) in the photo camera frame.
+
+    The scale is fixed by ``|X_1| = 1``; points in front of the camera have z < 0.
+
+    Raises
+    ------
+    DegenerateConfigurationError
+        If a ratio is not positive (that corner would lie behind the camera).
+    """
+    C = as_array(ratios, "ratios", (4,))
+    h = as_array(image_vectors, "image_vectors", (4, 3))
+    if np.any(C <= 0):
+        i = int(np.argwhere(C <= 0)[0][-1])
+        raise DegenerateConfigurationError(
+            f"ratios: the distance ratio of P{i + 1} is not positive: the corner is behind "
+            "the camera"
+        )
+    return C[..., None] * h / np.linalg.norm(h[..., :1, :], axis=-1, keepdims=True)
+
+
+# --------------------------------------------------------------------------------------
+# shape parameters, eqs. (16)-(18)
+# --------------------------------------------------------------------------------------
+def segment_ratios(model: ArrayLike) -> FloatArray:
+    """All 12 ratios ``S_ij / S_ik`` of eq. (17), in the order of SEGMENT_COMBINATIONS.
+
+    Parameters
+    ----------
+    model : array-like, shape (..., 4, 3)
+        Model points (any scale).
+
+    Returns
+    -------
+    ratios : ndarray, shape (..., 12)
+        For a parallelogram, the entries (0, 1, 3), (1, 0, 2)^-1 ... the adjacent-side
+        ratios at each corner equal the width/height ratio or its inverse; the others
+        involve a diagonal (eq. 16: ``S_ij = lambda |C_j x_j - C_i x_i|``).
+    """
+    X = as_array(model, "model", (4, 3))
+    out = []
+    for i, j, k in SEGMENT_COMBINATIONS:
+        out.append(
+            np.linalg.norm(X[..., j, :] - X[..., i, :], axis=-1)
+            / np.linalg.norm(X[..., k, :] - X[..., i, :], axis=-1)
+        )
+    return np.stack(out, axis=-1)
+
+
+def width_height_ratio(model: ArrayLike) -> FloatArray:
+    """``|P1P2| / |P1P4|`` (...) from model points (..., 4, 3) (eq. 17, i=1, j=2, k=4)."""
+    X = as_array(model, "model", (4, 3))
+    return np.linalg.norm(X[..., 1, :] - X[..., 0, :], axis=-1) / np.linalg.norm(
+        X[..., 3, :] - X[..., 0, :], axis=-1
+    )
+
+
+def angle_at_p1(model: ArrayLike) -> FloatArray:
+    """Eq. (18): the interior angle at P1 between P1->P2 and P1->P4, radians, shape (...)."""
+    X = as_array(model, "model", (4, 3))
+    u, v = X[..., 1, :] - X[..., 0, :], X[..., 3, :] - X[..., 0, :]
+    return np.arctan2(np.linalg.norm(np.cross(u, v), axis=-1), np.sum(u * v, axis=-1))
+
+
+def _cos_angle(xy: NDArray, c: NDArray) -> NDArray:
+    """cos of the angle at P1 (eq. 18) from corners (..., 4, 2) and c (...); complex-safe."""
+    C = _ratios_2d(xy)
+    p = C[..., None] * xy
+    u2, v2 = p[..., 1, :] - p[..., 0, :], p[..., 3, :] - p[..., 0, :]
+    du, dv = c * (C[..., 1] - 1.0), c * (C[..., 3] - 1.0)
+    uv = np.sum(u2 * v2, axis=-1) + du * dv
+    uu = np.sum(u2 * u2, axis=-1) + du * du
+    vv = np.sum(v2 * v2, axis=-1) + dv * dv
+    return uv / np.sqrt(uu * vv)
+
+
+def _cos_angle_gradient(xy: FloatArray, c: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """cos of the angle at P1 and its gradient (..., 4, 2) w.r.t. the corners, analytically
+    (reverse mode through eqs. 4, 5 and 18; the tests check it against the complex step)."""
+    x = xy
+    D = []
+    for m in range(4):
+        a, b, e = (m + 1) % 4, (m + 2) % 4, (m + 3) % 4
+        D.append(
+            (x[..., b, 0] - x[..., a, 0]) * (x[..., e, 1] - x[..., a, 1])
+            - (x[..., e, 0] - x[..., a, 0]) * (x[..., b, 1] - x[..., a, 1])
+        )
+    C1, C3 = D[1] / D[0], D[3] / D[0]
+    u = C1[..., None] * x[..., 1, :] - x[..., 0, :]
+    v = C3[..., None] * x[..., 3, :] - x[..., 0, :]
+    du, dv = c * (C1 - 1.0), c * (C3 - 1.0)
+    uv = np.sum(u * v, axis=-1) + du * dv
+    uu = np.sum(u * u, axis=-1) + du * du
+    vv = np.sum(v * v, axis=-1) + dv * dv
+    s = 1.0 / np.sqrt(uu * vv)
+    cos = uv * s
+    g_uu, g_vv = -cos / (2 * uu), -cos / (2 * vv)
+    ub = s[..., None] * v + 2 * g_uu[..., None] * u
+    vb = s[..., None] * u + 2 * g_vv[..., None] * v
+    dub = s * dv + 2 * g_uu * du
+    dvb = s * du + 2 * g_vv * dv
+    grad = np.zeros_like(x)
+    grad[..., 1, :] += C1[..., None] * ub
+    grad[..., 3, :] += C3[..., None] * vb
+    grad[..., 0, :] -= ub + vb
+    Cb1 = np.sum(ub * x[..., 1, :], axis=-1) + c * dub
+    Cb3 = np.sum(vb * x[..., 3, :], axis=-1) + c * dvb
+    Db = {1: Cb1 / D[0], 3: Cb3 / D[0], 0: -(Cb1 * C1 + Cb3 * C3) / D[0]}
+    for m, dbar in Db.items():
+        a, b, e = (m + 1) % 4, (m + 2) % 4, (m + 3) % 4
+        xa, xb, xe = x[..., a, :], x[..., b, :], x[..., e, :]
+        grad[..., a, 0] += dbar * (xb[..., 1] - xe[..., 1])
+        grad[..., a, 1] += dbar * (xe[..., 0] - xb[..., 0])
+        grad[..., b, 0] += dbar * (xe[..., 1] - xa[..., 1])
+        grad[..., b, 1] -= dbar * (xe[..., 0] - xa[..., 0])
+        grad[..., e, 0] -= dbar * (xb[..., 1] - xa[..., 1])
+        grad[..., e, 1] += dbar * (xb[..., 0] - xa[..., 0])
+    return cos, grad
+
+
+def _ratio_sq(xy: NDArray, c: NDArray) -> NDArray:
+    """Square of the width/height ratio from corners (..., 4, 2) and c; complex-safe."""
+    C = _ratios_2d(xy)
+    p = C[..., None] * xy
+    u2, v2 = p[..., 1, :] - p[..., 0, :], p[..., 3, :] - p[..., 0, :]
+    du, dv = c * (C[..., 1] - 1.0), c * (C[..., 3] - 1.0)
+    return (np.sum(u2 * u2, axis=-1) + du * du) / (np.sum(v2 * v2, axis=-1) + dv * dv)
+
+
+# --------------------------------------------------------------------------------------
+# focal length, eqs. (17) and (19)
+# --------------------------------------------------------------------------------------
+def _corner_terms(xy: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """Per corner i (axis -1 of the results, shape (..., 4)), with C normalised to C_i = 1:
+    ``|u|^2, |v|^2, u.v`` of the planar parts of the sides to the width and height
+    neighbours, and ``du = C_w - 1``, ``dv = C_h - 1`` (their third components are -c du)."""
+    C = _ratios_2d(xy)
+    uu, vv, uv, du, dv = [], [], [], [], []
+    for i in range(4):
+        w, h = _WIDTH_NEIGHBOUR[i], _HEIGHT_NEIGHBOUR[i]
+        cw, ch = C[..., w] / C[..., i], C[..., h] / C[..., i]
+        u = cw[..., None] * xy[..., w, :] - xy[..., i, :]
+        v = ch[..., None] * xy[..., h, :] - xy[..., i, :]
+        uu.append(np.sum(u * u, -1))
+        vv.append(np.sum(v * v, -1))
+        uv.append(np.sum(u * v, -1))
+        du.append(cw - 1.0)
+        dv.append(ch - 1.0)
+    st = [np.stack(a, axis=-1) for a in (uu, vv, uv, du, dv)]
+    return st[0], st[1], st[2], np.stack([st[3], st[4]], axis=-1)
+
+
+#: Status codes of the focal-length estimation (per problem, 0 is good).
+FOCAL_OK, FOCAL_NOT_DETERMINED, FOCAL_NO_REAL = 0, 1, 2
+
+
+def _focal_message(code: int, what: str) -> str:
+    """The one-sentence message of a focal-length status code."""
+    if code == FOCAL_NOT_DETERMINED:
+        return (
+            f"focal_length cannot be estimated from the {what}: the optical axis is "
+            "(nearly) perpendicular to the plane of the parallelogram"
+        )
+    return (
+        f"focal_length cannot be estimated from the {what}: the corners are "
+        "inconsistent with it for every real focal length (c^2 <= 0)"
+    )
+
+
+def _pick_corner_status(
+    c2: FloatArray, sensitivity: FloatArray
+) -> tuple[FloatArray, NDArray[np.int_]]:
+    """Choose per problem the best-conditioned corner: c (...) (NaN where it is not
+    determined) and a status code (...) per problem, without raising."""
+    best = np.argmax(np.where(np.isfinite(sensitivity), sensitivity, -1.0), axis=-1)
+    s = np.take_along_axis(sensitivity, best[..., None], -1)[..., 0]
+    c2b = np.take_along_axis(c2, best[..., None], -1)[..., 0]
+    code = np.where(
+        ~np.isfinite(s) | (s < MIN_FOCAL_SENSITIVITY),
+        FOCAL_NOT_DETERMINED,
+        np.where(c2b <= 0, FOCAL_NO_REAL, FOCAL_OK),
+    )
+    with np.errstate(invalid="ignore"):
+        c = np.where(code == FOCAL_OK, np.sqrt(np.where(code == FOCAL_OK, c2b, 1.0)), np.nan)
+    return c, code
+
+
+def focal_rectangle_status(xy: FloatArray) -> tuple[FloatArray, NDArray[np.int_]]:
+    """:func:`focal_length_from_rectangle` for checked corners (..., 4, 2) without raising:
+    c (...) (NaN where it fails) and a status code per problem (FOCAL_OK,
+    FOCAL_NOT_DETERMINED, FOCAL_NO_REAL; the messages are ``_focal_message``)."""
+    uu, vv, uv, d = _corner_terms(xy)
+    dd = d[..., 0] * d[..., 1]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        c2 = -uv / dd
+        sens = (
+            np.abs(dd)
+            * np.abs(c2)
+            / np.sqrt((uu + c2 * d[..., 0] ** 2) * (vv + c2 * d[..., 1] ** 2))
+        )
+    return _pick_corner_status(c2, sens)
+
+
+def focal_ratio_status(
+    xy: FloatArray, ratio: FloatArray | float
+) -> tuple[FloatArray, NDArray[np.int_]]:
+    """:func:`focal_length_from_ratio` for checked corners (..., 4, 2) and positive ratios
+    (...) without raising: c (NaN where it fails) and a status code per problem."""
+    r = np.asarray(ratio, dtype=np.float64)[..., None]
+    uu, vv, _, d = _corner_terms(xy)
+    du2, dv2 = d[..., 0] ** 2, d[..., 1] ** 2
+    with np.errstate(divide="ignore", invalid="ignore"):
+        c2 = (r**2 * vv - uu) / (du2 - r**2 * dv2)
+        sens = np.abs(c2 * du2 / (uu + c2 * du2) - c2 * dv2 / (vv + c2 * dv2))
+    return _pick_corner_status(c2, sens)
+
+
+def focal_length_from_rectangle(photo_points: ArrayLike) -> FloatArray:
+    """Eq. (19): the focal length (...) that makes the parallelogram a rectangle.
+
+    At corner i (with ``C_i = 1``): ``c^2 = -(u . v) / (du dv)`` where u, v are the planar
+    parts of the sides ``C_j x_j - x_i`` to the two neighbours. For every c the model is a
+    parallelogram, so the four corners give the same equation; the corner whose cos(angle)
+    is most sensitive to c (``|d cos / d ln c^2|``) is used.
+
+    Parameters
+    ----------
+    photo_points : array-like, shape (..., 4, 2)
+        Photo coordinates (principal point at the origin).
+
+    Raises
+    ------
+    DegenerateConfigurationError
+        When c is not determined (optical axis perpendicular to the plane) or c^2 <= 0.
+    """
+    xy = check_quadrilateral(photo_points)
+    c, code = focal_rectangle_status(xy)
+    _raise_focal(code, "rectangle")
+    return c
+
+
+def focal_length_from_ratio(photo_points: ArrayLike, ratio: ArrayLike) -> FloatArray:
+    """Eq. (17) solved for c: the focal length (...) giving the known width/height ratio.
+
+    At corner i: ``|u|^2 + c^2 du^2 = r_i^2 (|v|^2 + c^2 dv^2)`` with ``r_i`` the known
+    ratio of the side along P1P2 to the side along P1P4, so
+    ``c^2 = (r^2 |v|^2 - |u|^2) / (du^2 - r^2 dv^2)``. The four corners give the same
+    equation; the one with the largest ``|d ln(ratio^2) / d ln c^2|`` is used.
+
+    Parameters
+    ----------
+    photo_points : array-like, shape (..., 4, 2)
+    ratio : array-like, shape (...)
+        The known ``|P1P2| / |P1P4|``, positive.
+    """
+    xy = check_quadrilateral(photo_points)
+    c, code = focal_ratio_status(xy, as_positive(ratio, "ratio"))
+    _raise_focal(code, "width/height ratio")
+    return c
+
+
+def _raise_focal(code: NDArray[np.int_], what: str) -> None:
+    """Raise the first kind of failure present in a batch (as before: any row not
+    determined, else any without a real solution)."""
+    for bad in (FOCAL_NOT_DETERMINED, FOCAL_NO_REAL):
+        if np.any(code == bad):
+            raise DegenerateConfigurationError(_focal_message(bad, what))
+
+
+# --------------------------------------------------------------------------------------
+# rectangularity: test and adjustment, eq. (20)
+# --------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class RectangularityTest:
+    """The test of eq. (20) on cos(angle at P1), which is scale-free.
+
+    Attributes (all shape (...))
+    ----------
+    cos_angle : the misclosure ``w = cos(alpha)`` of the condition.
+    sigma_cos : its standard deviation ``sigma sqrt(B B^T)`` propagated from the corners.
+    statistic : ``|w| / sigma_cos``, standard normal under the rectangle hypothesis.
+    p_value : two-sided, ``erfc(statistic / sqrt 2)``.
+    accepted : ``p_value >= alpha``.
+    alpha : the significance level (float).
+    """
+
+    cos_angle: FloatArray
+    sigma_cos: FloatArray
+    statistic: FloatArray
+    p_value: FloatArray
+    accepted: NDArray[np.bool_]
+    alpha: float
+
+
+def _rect_condition(obs: ComplexArray, c: FloatArray) -> ComplexArray:
+    """The condition cos(angle at P1) = 0 (eq. 20) on flattened corners (..., 8), c (...)."""
+    return _cos_angle(obs.reshape(*obs.shape[:-1], 4, 2), c)[..., None]
+
+
+def _rect_jacobian(obs: FloatArray, c: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Value (..., 1) and Jacobian (..., 1, 8) of :func:`_rect_condition`, analytically."""
+    cos, grad = _cos_angle_gradient(obs.reshape(*obs.shape[:-1], 4, 2), c)
+    return cos[..., None], grad.reshape(*obs.shape[:-1], 1, 8)
+
+
+def rectangularity_test(
+    photo_points: ArrayLike, focal_length: ArrayLike, *, sigma: ArrayLike = 1.0, alpha: float = 0.05
+) -> RectangularityTest:
+    """Test the hypothesis that the parallelogram is a rectangle (eq. 20).
+
+    The condition ``cos(alpha) = 0`` (eq. 18) is linearised in the eight photo coordinates
+    (analytic derivatives, checked against the complex step in the tests), and ``sigma`` is
+    propagated to the misclosure.
+
+    Parameters
+    ----------
+    photo_points : array-like, shape (..., 4, 2)
+        Photo coordinates, same units as ``focal_length`` and ``sigma``.
+    focal_length : array-like, shape (...)
+    sigma : float or array-like, shape (...)
+        Standard deviation of each image coordinate.
+    alpha : float
+        Significance level.
+    """
+    xy = check_quadrilateral(photo_points)
+    c = as_positive(focal_length, "focal_length")
+    s = as_positive(sigma, "sigma")
+    if not 0.0 < alpha < 1.0:
+        raise InputError(f"alpha: must lie between 0 and 1, got {alpha:g}")
+    shape = np.broadcast_shapes(xy.shape[:-2], c.shape, s.shape)
+    xy = np.broadcast_to(xy, (*shape, 4, 2))
+    c = np.broadcast_to(c, shape)
+    obs = xy.reshape(*shape, 8)
+    w, B = _rect_jacobian(obs, c)
+    w = w[..., 0]
+    sig_w = np.broadcast_to(s, shape) * np.sqrt(np.sum(B[..., 0, :] ** 2, axis=-1))
+    if np.any(sig_w <= 0):
+        raise DegenerateConfigurationError("the angle does not depend on the image coordinates")
+    z = np.abs(w) / sig_w
+    p = special.erfc(z / np.sqrt(2.0))
+    return RectangularityTest(
+        cos_angle=w, sigma_cos=sig_w, statistic=z, p_value=p, accepted=p >= alpha, alpha=alpha
+    )
+
+
+def impose_rectangle(
+    photo_points: ArrayLike, focal_length: ArrayLike, *, sigma: ArrayLike = 1.0
+) -> tuple[FloatArray, FloatArray]:
+    """Impose eq. (20) on the corners by least squares: minimum-norm corrections of the
+    eight coordinates (iterated) such that the angle at P1 is exactly 90 degrees.
+
+    Returns
+    -------
+    adjusted : ndarray, shape (..., 4, 2)
+    residuals : ndarray, shape (..., 4, 2)
+        ``adjusted - photo_points``.
+    """
+    xy = check_quadrilateral(photo_points)
+    c = as_positive(focal_length, "focal_length")
+    shape = np.broadcast_shapes(xy.shape[:-2], c.shape)
+    xy = np.broadcast_to(xy, (*shape, 4, 2))
+    c = np.broadcast_to(c, shape)
+    res = adjust_conditions(
+        xy.reshape(*shape, 8), _rect_condition, params=(c,), sigma=sigma, jacobian=_rect_jacobian
+    )
+    adjusted = res.adjusted.reshape(*shape, 4, 2)
+    return adjusted, adjusted - xy

@@ -1,1 +1,0 @@
-"""photogeom.render."""
