@@ -129,8 +129,8 @@ def photogeom_pose(
         initial_scale=lam,
         sigma=SIGMA,
     )
-    assert sol.rotation is not None and sol.projection_centre is not None
-    return sol.rotation, sol.projection_centre
+    assert sol.rotation_matrix is not None and sol.projection_centre is not None
+    return sol.rotation_matrix, sol.projection_centre
 
 
 def photogeom_focal(xy: np.ndarray) -> np.ndarray:

@@ -18,7 +18,7 @@ class Case:
     object_points: np.ndarray  # (n, 4, 3)
     photo_points: np.ndarray  # (n, 4, 2)
     focal_length: np.ndarray  # (n,)
-    rotation: np.ndarray  # (n, 3, 3)
+    rotation_matrix: np.ndarray  # (n, 3, 3)
     projection_centre: np.ndarray  # (n, 3)
     width_height_ratio: np.ndarray  # (n,)
     angle: np.ndarray  # (n,) radians
@@ -79,6 +79,6 @@ def random_cases(rng, n, *, rectangle=False, min_tilt_deg=20.0, max_tilt_deg=70.
 def camera_frame(case: Case) -> np.ndarray:
     """True corners in the photo camera frame scaled to |P1| = 1, (n, 4, 3)."""
     p = np.einsum(
-        "nji,nkj->nki", case.rotation, case.object_points - case.projection_centre[:, None]
+        "nji,nkj->nki", case.rotation_matrix, case.object_points - case.projection_centre[:, None]
     )
     return p / np.linalg.norm(p[:, :1], axis=-1, keepdims=True)

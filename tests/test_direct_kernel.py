@@ -69,11 +69,11 @@ def test_batch_fast_path_equals_the_general_functions(shape):
     np.testing.assert_allclose(res.width_height_ratio, ratio, rtol=1e-10)
     np.testing.assert_allclose(np.radians(res.angle_deg), angle, rtol=1e-10)
     e = res.exterior_orientation
-    np.testing.assert_allclose(e["rotation_matrix"], eo.rotation, atol=1e-10)  # unitless
+    np.testing.assert_allclose(e["rotation_matrix"], eo.rotation_matrix, atol=1e-10)  # unitless
     np.testing.assert_allclose(e["projection_centre"], eo.projection_centre, atol=1e-9)  # m
     np.testing.assert_allclose(e["scale"], eo.scale, rtol=1e-10)
     np.testing.assert_allclose(
-        e["omega_phi_kappa_deg"], np.degrees(opk_from_matrix(eo.rotation)), atol=1e-8
+        e["omega_phi_kappa_deg"], np.degrees(opk_from_matrix(eo.rotation_matrix)), atol=1e-8
     )  # degrees
 
 

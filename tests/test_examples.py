@@ -57,7 +57,7 @@ def test_exterior_orientation_example(capsys):
     eo = out["exterior_orientation"]
     np.testing.assert_allclose(eo["projection_centre"], [1.0, -13.0, 1.6], atol=1e-9)  # m
     np.testing.assert_allclose(eo["omega_phi_kappa_deg"], [96.1, -12.9, 3.1], atol=1e-9)  # deg
-    np.testing.assert_allclose(eo["rotation_matrix"], CAM1.rotation, atol=RTOL)
+    np.testing.assert_allclose(eo["rotation_matrix"], CAM1.rotation_matrix, atol=RTOL)
     assert eo["scale"] == pytest.approx(np.linalg.norm(CAM1.projection_centre), rel=RTOL)
 
 
@@ -65,8 +65,8 @@ def test_relative_orientation_example(capsys):
     out = _run("facade_relative_orientation", capsys)
     _check_step1(out)
     ro = out["relative_orientation"]
-    R = CAM1.rotation.T @ CAM2.rotation
-    b = CAM1.rotation.T @ (CAM2.projection_centre - CAM1.projection_centre)
+    R = CAM1.rotation_matrix.T @ CAM2.rotation_matrix
+    b = CAM1.rotation_matrix.T @ (CAM2.projection_centre - CAM1.projection_centre)
     np.testing.assert_allclose(ro["rotation_matrix"], R, atol=RTOL)
     np.testing.assert_allclose(ro["base_direction"], b / np.linalg.norm(b), atol=RTOL)
     d1 = np.linalg.norm(CAM1.projection_centre)  # distance to P1 at the origin

@@ -44,7 +44,7 @@ def test_batch_noise_free_outputs_are_exact(refine):
     np.testing.assert_allclose(res.width_height_ratio, case.width_height_ratio, rtol=RTOL)
     np.testing.assert_allclose(res.angle_deg, 90.0, rtol=RTOL)
     eo = res.exterior_orientation
-    np.testing.assert_allclose(eo["rotation_matrix"], case.rotation, atol=RTOL)
+    np.testing.assert_allclose(eo["rotation_matrix"], case.rotation_matrix, atol=RTOL)
     np.testing.assert_allclose(eo["projection_centre"], case.projection_centre, atol=1e-8)  # m
     np.testing.assert_allclose(eo["scale"], true[:, 0], rtol=RTOL)
     assert np.all(res.rectangularity["accepted"])
@@ -60,7 +60,7 @@ def test_focal_length_estimated(shape, source):
         from pg_cases import parallelogram
 
         obj = parallelogram(np.full(100, 3.0), np.full(100, 3.0), case.angle)
-        cam = FrameCamera(case.focal_length, case.projection_centre, case.rotation)
+        cam = FrameCamera(case.focal_length, case.projection_centre, case.rotation_matrix)
         case.photo_points = cam.project(obj)
     res = orient_parallelogram(case.photo_points, frame="photo", shape=shp, refine=False)
     assert res.focal_length_source == source
@@ -102,8 +102,8 @@ def test_relative_orientation_through_the_api():
         second_image={"image_points": uv2, "focal_length": 1000.0},
     )
     ro = res.to_json()["relative_orientation"]
-    R_true = CAM.rotation.T @ cam2.rotation
-    b = CAM.rotation.T @ (cam2.projection_centre - CAM.projection_centre)
+    R_true = CAM.rotation_matrix.T @ cam2.rotation_matrix
+    b = CAM.rotation_matrix.T @ (cam2.projection_centre - CAM.projection_centre)
     np.testing.assert_allclose(ro["rotation_matrix"], R_true, atol=1e-9)
     np.testing.assert_allclose(ro["base_direction"], b / np.linalg.norm(b), atol=1e-9)
     cov = res.covariance  # of the adjusted relative orientation, with refine=True

@@ -116,7 +116,7 @@ def test_step2_with_redundancy_is_the_iterated_scale_fixed_point():
     for i in range(n):
         Xm, X = res.model_points[i], obj[i]  # the model of step 1 (eq. 5), |P1| = 1
         R, X0, lam = eo["rotation_matrix"][i], eo["projection_centre"][i], eo["scale"][i]
-        start = (case.rotation[i], case.projection_centre[i], eo["scale"][i] * 1.01)
+        start = (case.rotation_matrix[i], case.projection_centre[i], eo["scale"][i] * 1.01)
         Rg, X0g, lamg = _geometric_similarity(Xm, X, *start)
         Rf, X0f, lamf = _paper_fixed_point(Xm, X, Rg)
         np.testing.assert_allclose(R, Rf, atol=1e-10)  # rotation elements

@@ -87,7 +87,7 @@ def test_noise_free_solution_is_the_truth(source: str, geometry: dict) -> None:
     assert eo is not None
     np.testing.assert_allclose(eo["projection_centre"], sc.camera.projection_centre, atol=1e-7)
     np.testing.assert_allclose(
-        eo["omega_phi_kappa_deg"], np.degrees(opk_from_matrix(sc.camera.rotation)), atol=1e-7
+        eo["omega_phi_kappa_deg"], np.degrees(opk_from_matrix(sc.camera.rotation_matrix)), atol=1e-7
     )
     # the read-out shows recovered == true for every quantity of the solution
     rows = rows_of(SHEET.draw(p))
@@ -130,7 +130,7 @@ def test_vanishing_points_match_the_intersection_of_image_lines() -> None:
         v = np.cross(np.cross(h[a], h[b]), np.cross(h[c], h[d]))
         np.testing.assert_allclose(vp[k, :2] / vp[k, 2], v[:2] / v[2], rtol=1e-9)
     # r1, r2 are the object directions of the sides in the camera frame (eq. 6)
-    R = sol.scene.camera.rotation
+    R = sol.scene.camera.rotation_matrix
     P = sol.scene.corners
     for k, (a, b) in enumerate(((0, 1), (0, 3))):
         side = R.T @ (P[b] - P[a])

@@ -150,7 +150,7 @@ def test_rectangularity_false_alarm_rate_and_power():
     skew = random_cases(rng, n, rectangle=True, c=1000.0)
     from photogeom.core.camera import FrameCamera
 
-    xy = FrameCamera(1000.0, skew.projection_centre, skew.rotation).project(obj)
+    xy = FrameCamera(1000.0, skew.projection_centre, skew.rotation_matrix).project(obj)
     ok = check_ok(xy)
     noisy = xy[ok] + rng.normal(0, 0.2, xy[ok].shape)
     power = 1 - rectangularity_test(noisy, 1000.0, sigma=0.2).accepted.mean()

@@ -29,7 +29,7 @@ def test_full_object_coordinates_exact():
     case = random_cases(np.random.default_rng(11), 300)
     m = _model(case.photo_points, case.focal_length)
     eo = exterior_orientation(m, case.object_points)
-    np.testing.assert_allclose(eo.rotation, case.rotation, atol=RTOL)
+    np.testing.assert_allclose(eo.rotation_matrix, case.rotation_matrix, atol=RTOL)
     scale = np.linalg.norm(case.projection_centre, axis=-1)
     assert np.all(np.abs(eo.projection_centre - case.projection_centre) <= RTOL * scale[:, None])
     dist1 = np.linalg.norm(case.object_points[:, 0] - case.projection_centre, axis=-1)
@@ -58,7 +58,7 @@ def test_partial_object_coordinates():
     X[:, 3] = np.nan  # P4 unknown: completed from the parallelogram
     X[:, 2, 0] = np.nan  # and X of P3: then X3 and X4 stay unknown
     eo = exterior_orientation(m, X)
-    np.testing.assert_allclose(eo.rotation, case.rotation, atol=1e-8)
+    np.testing.assert_allclose(eo.rotation_matrix, case.rotation_matrix, atol=1e-8)
     np.testing.assert_allclose(eo.projection_centre, case.projection_centre, atol=1e-7)  # m
     assert eo.redundancy == 1
     filled = complete_parallelogram(case.object_points * np.where([[1], [1], [1], [np.nan]], 1, 1))
@@ -105,7 +105,10 @@ def test_pose_equals_one_of_the_two_opencv_ippe_solutions():
             exterior_from_opencv(r.ravel(), t.ravel()) for r, t in zip(rvecs, tvecs, strict=True)
         ]
         err = min(
-            max(np.abs(R - eo.rotation[n]).max(), np.abs(X0 - eo.projection_centre[n]).max() / 30)
+            max(
+                np.abs(R - eo.rotation_matrix[n]).max(),
+                np.abs(X0 - eo.projection_centre[n]).max() / 30,
+            )
             for R, X0 in poses
         )
         assert err < 1e-8  # rotation elements, and metres per 30 m of distance
@@ -117,18 +120,18 @@ def test_relative_orientation_exact_and_adjusted():
     # a second camera looking at the same parallelograms from elsewhere
     b_cam = random_cases(rng, 50)
     shift = a.object_points.mean(1) - b_cam.object_points.mean(1)
-    cam2 = FrameCamera(b_cam.focal_length, b_cam.projection_centre + shift, b_cam.rotation)
+    cam2 = FrameCamera(b_cam.focal_length, b_cam.projection_centre + shift, b_cam.rotation_matrix)
     b_cam.projection_centre = cam2.projection_centre
     xy2 = cam2.project(a.object_points)
-    R1, X1 = a.rotation, a.projection_centre
+    R1, X1 = a.rotation_matrix, a.projection_centre
     d1 = np.linalg.norm(a.object_points[:, 0] - X1, axis=-1)
-    R_true = np.swapaxes(R1, -1, -2) @ b_cam.rotation
+    R_true = np.swapaxes(R1, -1, -2) @ b_cam.rotation_matrix
     base_true = np.einsum("nji,nj->ni", R1, b_cam.projection_centre - X1) / d1[:, None]
     for adjust in (False, True):
         ro = relative_orientation(
             a.photo_points, a.focal_length, xy2, b_cam.focal_length, adjust=adjust
         )
-        np.testing.assert_allclose(ro.rotation, R_true, atol=1e-9)
+        np.testing.assert_allclose(ro.rotation_matrix, R_true, atol=1e-9)
         assert np.all(
             np.abs(ro.base - base_true) <= 1e-9 * np.linalg.norm(base_true, axis=-1)[:, None]
         )
@@ -158,7 +161,7 @@ def test_two_fold_ambiguity_is_reported_per_problem():
     eo = exterior_orientation(np.stack([m, m]), np.stack([one, two]))
     assert list(eo.ambiguous) == [True, False]
     assert "more than one exterior orientation" in eo.warnings[0]
-    np.testing.assert_allclose(eo.rotation[1], cam.rotation, atol=1e-9)
+    np.testing.assert_allclose(eo.rotation_matrix[1], cam.rotation_matrix, atol=1e-9)
 
 
 @pytest.mark.parametrize("k", [0, 1])
@@ -169,7 +172,7 @@ def test_relative_orientation_covariance_matches_monte_carlo(k):
     rng = np.random.default_rng(15)
     a, b = random_cases(rng, 2), random_cases(rng, 2)
     shift = a.object_points.mean(1) - b.object_points.mean(1)
-    cam2 = FrameCamera(b.focal_length, b.projection_centre + shift, b.rotation)
+    cam2 = FrameCamera(b.focal_length, b.projection_centre + shift, b.rotation_matrix)
     xy1, xy2 = a.photo_points[k], cam2.project(a.object_points)[k]
     c1, c2, sig, m = a.focal_length[k], b.focal_length[k], 0.3, 4000
     ro0 = relative_orientation(xy1, c1, xy2, c2)
@@ -177,8 +180,8 @@ def test_relative_orientation_covariance_matches_monte_carlo(k):
     ro = relative_orientation(
         xy1 + rng.normal(0, sig, (m, 4, 2)), c1, xy2 + rng.normal(0, sig, (m, 4, 2)), c2, sigma=sig
     )
-    opk0 = np.degrees(opk_from_matrix(ro0.rotation))
-    opk = (np.degrees(opk_from_matrix(ro.rotation)) - opk0 + 180.0) % 360.0 - 180.0
+    opk0 = np.degrees(opk_from_matrix(ro0.rotation_matrix))
+    opk = (np.degrees(opk_from_matrix(ro.rotation_matrix)) - opk0 + 180.0) % 360.0 - 180.0
     for key, v in (
         ("omega_phi_kappa_deg", opk),
         ("base", ro.base),

@@ -78,7 +78,7 @@ def test_noise_free_camera_frame_converges_to_truth(shape, estimate_focal, redun
     assert np.allclose(sol.model_points, model, rtol=0, atol=1e-9)  # 1e-9 of |P1|
     assert np.allclose(sol.focal_length, FOCAL, rtol=1e-9, atol=0)
     assert np.abs(sol.residuals).max() < 1e-9  # pixels
-    assert sol.rotation is None
+    assert sol.rotation_matrix is None
     assert sol.projection_centre is None
     d = np.linalg.norm(model, axis=-1)
     assert np.allclose(
@@ -122,7 +122,7 @@ def test_noise_free_object_frame_converges_to_truth(known):
     )
     assert sol.converged.all()
     assert sol.redundancy == {"all": 2, "design": 2, "seven": 1}[known]
-    assert np.allclose(sol.rotation, R, rtol=0, atol=1e-9)
+    assert np.allclose(sol.rotation_matrix, R, rtol=0, atol=1e-9)
     assert np.allclose(sol.projection_centre, X0, rtol=0, atol=1e-8)  # 10 nm at 10 m
     assert np.allclose(sol.model_points, model, rtol=0, atol=1e-9)
     assert np.allclose(sol.scale, np.linalg.norm(RECT[0] - X0, axis=-1), rtol=1e-9)
@@ -193,7 +193,7 @@ def test_property_noise_free_recovery(omega, phi, kappa, distance, angle, kind, 
     assert sol.focal_length == pytest.approx(FOCAL, rel=1e-9)
     assert sol.angle_deg == pytest.approx(angle, abs=1e-7)  # degrees
     if kind == "object":
-        assert np.allclose(sol.rotation, R, atol=1e-9)
+        assert np.allclose(sol.rotation_matrix, R, atol=1e-9)
 
 
 def _opencv_refined(img, obj):
@@ -233,7 +233,8 @@ def test_noise_free_pose_is_an_ippe_solution():
             Rj, X0j = exterior_from_opencv(rvecs[j].ravel(), tvecs[j].ravel())
             errs.append(
                 max(
-                    np.abs(Rj - sol.rotation[i]).max(), np.abs(X0j - sol.projection_centre[i]).max()
+                    np.abs(Rj - sol.rotation_matrix[i]).max(),
+                    np.abs(X0j - sol.projection_centre[i]).max(),
                 )
             )
         assert min(errs) < 1e-8  # rad and metres (10 nm at 10 m)
@@ -259,7 +260,7 @@ def test_noisy_pose_equals_opencv_refined_ippe():
     for i in range(30):
         img = np.ascontiguousarray(xy[i] * [1.0, -1.0])
         best = min(_opencv_refined(img, RECT), key=lambda t: t[2])
-        assert np.abs(best[0] - sol.rotation[i]).max() < 1e-6  # rad
+        assert np.abs(best[0] - sol.rotation_matrix[i]).max() < 1e-6  # rad
         assert np.abs(best[1] - sol.projection_centre[i]).max() < 1e-5  # 10 µm at 8 m
         assert np.sum(sol.residuals[i] ** 2) == pytest.approx(best[2], rel=1e-6)
 
@@ -291,7 +292,7 @@ def test_second_solution_matches_opencv_other_ippe_solution():
         if len(sols) < 2 or np.abs(sols[0][0] - sols[1][0]).max() < 1e-3:
             continue  # OpenCV's second solution fell into the first minimum
         other = sols[1]
-        assert np.abs(other[0] - second["rotation"][i]).max() < 1e-5  # rad
+        assert np.abs(other[0] - second["rotation_matrix"][i]).max() < 1e-5  # rad
         assert np.abs(other[1] - second["projection_centre"][i]).max() < 1e-4  # 0.1 mm at 40 m
         assert second["residual_rms"][i] == pytest.approx(np.sqrt(other[2] / 8), rel=1e-5)
         # the first solution is the better one
@@ -377,14 +378,16 @@ def test_single_problem_near_affine_reports_the_second_solution():
         sigma=0.3,
     )
     assert sol.model_points.shape == (4, 3)
-    assert sol.rotation.shape == (3, 3)
+    assert sol.rotation_matrix.shape == (3, 3)
     assert sol.focal_length.shape == ()
     assert sol.covariance["omega_phi_kappa_deg"].shape == (3, 3)
     assert isinstance(sol.redundancy, int)
     second = sol.second_solution
     assert second is not None and bool(second["found"])
-    assert second["rotation"].shape == (3, 3)
-    angle = np.degrees(np.arccos((np.trace(second["rotation"].T @ sol.rotation) - 1) / 2))
+    assert second["rotation_matrix"].shape == (3, 3)
+    angle = np.degrees(
+        np.arccos((np.trace(second["rotation_matrix"].T @ sol.rotation_matrix) - 1) / 2)
+    )
     assert angle > 1.0  # a distinct pose, degrees
     assert float(second["residual_rms"]) >= np.sqrt(np.mean(sol.residuals**2))
 
@@ -417,7 +420,7 @@ def test_monte_carlo_covariance_resection_and_sigma0():
     assert sol.redundancy == 2
     cov = sol.covariance
     _variance_check(sol.projection_centre, cov["projection_centre"].mean(axis=0).diagonal(), "X0")
-    opk = np.degrees(opk_from_matrix(sol.rotation))
+    opk = np.degrees(opk_from_matrix(sol.rotation_matrix))
     _variance_check(opk, cov["omega_phi_kappa_deg"].mean(axis=0).diagonal(), "opk")
     # a-posteriori variance factor: v^T P v / sigma^2 is chi-square with 2 degrees of
     # freedom, so mean(sigma0^2) = 1 with a standard error of 1 / sqrt(N) = 1.6 %
@@ -441,10 +444,10 @@ def test_batch_shapes_and_mixed_object_patterns():
         initial_rotation=R0.reshape(2, 3, 3, 3),
         initial_centre=X00.reshape(2, 3, 3),
     )
-    assert sol.rotation.shape == (2, 3, 3, 3)
+    assert sol.rotation_matrix.shape == (2, 3, 3, 3)
     assert sol.covariance["distances"].shape == (2, 3, 4, 4)
     assert sol.iterations.shape == (2, 3)
-    assert np.allclose(sol.rotation.reshape(6, 3, 3), R, atol=1e-9)
+    assert np.allclose(sol.rotation_matrix.reshape(6, 3, 3), R, atol=1e-9)
 
 
 # --------------------------------------------------------------------------- errors

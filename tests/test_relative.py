@@ -44,26 +44,28 @@ def test_recovers_known_errors_without_noise(pair):
         start2 = FrameCamera.from_opk(
             C,
             cam2.projection_centre + np.array([0.0, 25.0, -30.0]),
-            opk_from_matrix(cam2.rotation) + np.array([0.02, -0.03, 0.025]),
+            opk_from_matrix(cam2.rotation_matrix) + np.array([0.02, -0.03, 0.025]),
         )
         ro = relative_orientation(cam1, p1, start2, p2, pair=pair)
         assert np.allclose(ro.camera2.projection_centre, cam2.projection_centre, atol=1e-7)
-        assert np.allclose(ro.camera2.rotation, cam2.rotation, atol=1e-11)
+        assert np.allclose(ro.camera2.rotation_matrix, cam2.rotation_matrix, atol=1e-11)
         assert ro.names == ("by", "bz", "omega2", "phi2", "kappa2")
         assert np.allclose(ro.corrections[:2], [-25.0, 30.0], atol=1e-7)  # metres
     else:
         # base and omega1 are the datum: the model is the true one
         start1 = FrameCamera.from_opk(
-            C, cam1.projection_centre, opk_from_matrix(cam1.rotation) + np.array([0.0, 0.02, -0.03])
+            C,
+            cam1.projection_centre,
+            opk_from_matrix(cam1.rotation_matrix) + np.array([0.0, 0.02, -0.03]),
         )
         start2 = FrameCamera.from_opk(
             C,
             cam2.projection_centre,
-            opk_from_matrix(cam2.rotation) + np.array([-0.02, 0.01, 0.03]),
+            opk_from_matrix(cam2.rotation_matrix) + np.array([-0.02, 0.01, 0.03]),
         )
         ro = relative_orientation(start1, p1, start2, p2, pair=pair)
-        assert np.allclose(ro.camera1.rotation, cam1.rotation, atol=1e-11)
-        assert np.allclose(ro.camera2.rotation, cam2.rotation, atol=1e-11)
+        assert np.allclose(ro.camera1.rotation_matrix, cam1.rotation_matrix, atol=1e-11)
+        assert np.allclose(ro.camera2.rotation_matrix, cam2.rotation_matrix, atol=1e-11)
         assert np.allclose(ro.corrections, [-0.02, 0.03, 0.02, -0.01, -0.03], atol=1e-10)
     assert np.abs(ro.residuals).max() < 1e-12  # metres in the image
     assert ro.sigma0 < 1e-12
@@ -114,14 +116,18 @@ def test_bad_and_degenerate_input():
     with pytest.raises(InputError, match="NaN"):
         relative_orientation(cam1, np.full((6, 2), np.nan), cam2, p2[:6])
     with pytest.raises(DegenerateConfigurationError, match="no base"):
-        relative_orientation(cam1, p1, FrameCamera(C, cam1.projection_centre, cam2.rotation), p2)
+        relative_orientation(
+            cam1, p1, FrameCamera(C, cam1.projection_centre, cam2.rotation_matrix), p2
+        )
     # all points on one line of the model: the normal matrix is singular
     t = np.linspace(0, 1, 10)[:, None]
     line = np.array([0.0, -500.0, 0.0]) + t * [600.0, 1000.0, 50.0]
     with pytest.raises(DegenerateConfigurationError, match="singular"):
         relative_orientation(cam1, cam1.project(line), cam2, cam2.project(line))
     # dependent pair with a base along Y: bx = 0 cannot fix the scale
-    cam_y = FrameCamera(C, cam1.projection_centre + np.array([0.0, 600.0, 0.0]), cam2.rotation)
+    cam_y = FrameCamera(
+        C, cam1.projection_centre + np.array([0.0, 600.0, 0.0]), cam2.rotation_matrix
+    )
     with pytest.raises(DegenerateConfigurationError, match="bx is zero"):
         relative_orientation(cam1, p1, cam_y, cam_y.project(X))
 

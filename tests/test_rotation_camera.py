@@ -63,7 +63,7 @@ def test_projection_equals_opencv_project_points():
     for opk in random_opk(20):
         X0 = RNG.uniform(-100, 100, 3)
         cam = FrameCamera.from_opk(850.0, X0, opk, principal_point=(12.0, -7.0))
-        R = cam.rotation
+        R = cam.rotation_matrix
         # points 20..80 m in front of the camera
         v = np.c_[RNG.uniform(-0.4, 0.4, (30, 2)), -np.ones(30)] * RNG.uniform(20, 80, (30, 1))
         X = X0 + v @ R.T

@@ -140,7 +140,7 @@ def test_cameras_image_in_the_enlarged_image_plane_lies_on_the_rays():
     v = X - cam.projection_centre
     cos = np.sum(u * v, axis=1) / np.linalg.norm(u, axis=1) / np.linalg.norm(v, axis=1)
     assert np.allclose(cos, 1.0, atol=1e-12)
-    depth = -(u @ cam.rotation[:, 2])
+    depth = -(u @ cam.rotation_matrix[:, 2])
     assert np.allclose(depth, 1200.0 * 0.153)  # m: k * c
 
 

@@ -18,7 +18,7 @@ def test_recovers_a_batch_of_similarities_exactly():
     A = RNG.normal(0, 5, (n, 6, 3))
     B = s[:, None, None] * np.einsum("nij,nkj->nki", R, A) + t[:, None]
     sim = similarity_transform(A, B)
-    np.testing.assert_allclose(sim.rotation, R, atol=1e-12)
+    np.testing.assert_allclose(sim.rotation_matrix, R, atol=1e-12)
     np.testing.assert_allclose(sim.scale, s, rtol=1e-12)
     np.testing.assert_allclose(sim.translation, t, atol=1e-9)  # object units
     np.testing.assert_allclose(sim(A), B, atol=1e-9)
@@ -33,9 +33,9 @@ def test_weights_ignore_an_outlier_and_reflection_is_excluded():
     w = np.ones(8)
     w[0] = 0.0
     sim = similarity_transform(A, B, weights=w)
-    np.testing.assert_allclose(sim.rotation, R, atol=1e-12)
+    np.testing.assert_allclose(sim.rotation_matrix, R, atol=1e-12)
     mirrored = similarity_transform(A, -A)  # a reflection is the best fit: forced proper
-    assert np.linalg.det(mirrored.rotation) > 0
+    assert np.linalg.det(mirrored.rotation_matrix) > 0
 
 
 def test_rigid_and_planar_points():
@@ -44,7 +44,7 @@ def test_rigid_and_planar_points():
     B = A @ R.T + 5
     sim = similarity_transform(A, B, with_scale=False)
     assert sim.scale == 1.0
-    np.testing.assert_allclose(sim.rotation, R, atol=1e-12)
+    np.testing.assert_allclose(sim.rotation_matrix, R, atol=1e-12)
 
 
 def test_bad_input():

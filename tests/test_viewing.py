@@ -63,7 +63,7 @@ def test_eq1_against_formula_and_opencv(kappa, omega, phi, D, s, xm, ym):
 
 def test_zero_rotations_look_along_plus_v_with_x_along_u_and_y_along_w():
     cam = seed_view_camera([0.0, 0.0, 0.0], 100.0, 0.5)
-    R = cam.rotation
+    R = cam.rotation_matrix
     assert np.allclose(R @ [0.0, 0.0, -1.0], [0.0, 1.0, 0.0])  # viewing direction +V
     assert np.allclose(R[:, 0], [1.0, 0.0, 0.0])  # x || U
     assert np.allclose(R[:, 1], [0.0, 0.0, 1.0])  # y || W
@@ -84,9 +84,9 @@ def test_kappa_turns_about_the_vertical_through_m_and_m_stays_put():
             # horizontal distance fixed by omega alone: a circle about the vertical through M
             assert np.hypot(*(X0 - M)[:2]) == pytest.approx(500.0 * math.cos(omega))
     cam = seed_view_camera(M, 500.0, 0.2, kappa=math.radians(90.0))
-    assert np.allclose(cam.rotation @ [0, 0, -1.0], [-1.0, 0.0, 0.0], atol=1e-15)  # +V -> -U
+    assert np.allclose(cam.rotation_matrix @ [0, 0, -1.0], [-1.0, 0.0, 0.0], atol=1e-15)  # +V -> -U
     down = seed_view_camera(M, 500.0, 0.2, omega=math.radians(-30.0))
-    assert (down.rotation @ [0, 0, -1.0])[2] < 0  # omega < 0 looks down
+    assert (down.rotation_matrix @ [0, 0, -1.0])[2] < 0  # omega < 0 looks down
 
 
 def test_changing_d_keeps_the_image_size_at_m():
@@ -122,7 +122,7 @@ def test_anaglyph_cameras_share_m_and_separate_along_image_x():
     left, right = anaglyph_cameras(params, centre=(0.0, 0.0, 0.0), size=100.0)
     base = right.projection_centre - left.projection_centre
     assert np.linalg.norm(base) == pytest.approx(25.0)  # 10 % of D = 250 m
-    assert np.allclose(base / 25.0, left.rotation[:, 0])  # along the image x axis
+    assert np.allclose(base / 25.0, left.rotation_matrix[:, 0])  # along the image x axis
     M = np.zeros((1, 3))
     assert np.allclose(left.project(M), right.project(M), atol=1e-12)  # no parallax at M
     near = np.array([[0.0, -60.0, 0.0]])  # nearer than M: crossed parallax

@@ -47,7 +47,7 @@ class FrameCamera:
         c, in the units of the photo coordinates (mm, or pixels).
     projection_centre : ndarray, shape (..., 3)
         X0 in object space (metres).
-    rotation : ndarray, shape (..., 3, 3)
+    rotation_matrix : ndarray, shape (..., 3, 3)
         R, rotating photo-frame vectors into object space.
     principal_point : ndarray, shape (..., 2)
         (x_h, y_h): the principal point in the photo frame (usually 0, 0).
@@ -55,14 +55,14 @@ class FrameCamera:
 
     principal_distance: FloatArray
     projection_centre: FloatArray
-    rotation: FloatArray
+    rotation_matrix: FloatArray
     principal_point: FloatArray
 
     def __init__(
         self,
         principal_distance: ArrayLike,
         projection_centre: ArrayLike,
-        rotation: ArrayLike,
+        rotation_matrix: ArrayLike,
         principal_point: ArrayLike = (0.0, 0.0),
     ) -> None:
         object.__setattr__(
@@ -71,7 +71,9 @@ class FrameCamera:
         object.__setattr__(
             self, "projection_centre", as_array(projection_centre, "projection_centre", (3,))
         )
-        object.__setattr__(self, "rotation", check_rotation_matrix(rotation, "rotation"))
+        object.__setattr__(
+            self, "rotation_matrix", check_rotation_matrix(rotation_matrix, "rotation_matrix")
+        )
         object.__setattr__(
             self, "principal_point", as_array(principal_point, "principal_point", (2,))
         )
@@ -97,7 +99,7 @@ class FrameCamera:
         """
         X = as_array(points, "points", (None, 3), finite=False)
         d = X - self.projection_centre[..., None, :]
-        return np.einsum("...ji,...nj->...ni", self.rotation, d)
+        return np.einsum("...ji,...nj->...ni", self.rotation_matrix, d)
 
     def depth(self, points: ArrayLike) -> FloatArray:
         """Distance in front of the camera along its axis, ``-r3 . (X - X0)``, shape (..., N)."""
@@ -127,7 +129,7 @@ class FrameCamera:
             ],
             axis=-1,
         )
-        return np.einsum("...ij,...nj->...ni", self.rotation, v)
+        return np.einsum("...ij,...nj->...ni", self.rotation_matrix, v)
 
     def photo_to_object(self, photo_points: ArrayLike, scale: ArrayLike = 1.0) -> FloatArray:
         """Points ``X0 + scale * R (x - x_h, y - y_h, -c)``: the image plane placed in object
@@ -171,7 +173,7 @@ class FrameCamera:
 
     def opencv_pose(self) -> tuple[FloatArray, FloatArray]:
         """(rvec, tvec), each (..., 3), of this camera's pose in OpenCV's convention."""
-        return opencv_from_exterior(self.rotation, self.projection_centre)
+        return opencv_from_exterior(self.rotation_matrix, self.projection_centre)
 
 
 def opencv_from_exterior(
@@ -263,8 +265,8 @@ def _camera_frame(camera: FrameCamera, P: FloatArray) -> FloatArray:
     Written as P R - X0 R column by column: long 1-D loops instead of broadcasting over a
     trailing 3, twice as fast; the difference is rounding at 1e-16 of the coordinates.
     """
-    p = P @ camera.rotation
-    shift = camera.projection_centre @ camera.rotation
+    p = P @ camera.rotation_matrix
+    shift = camera.projection_centre @ camera.rotation_matrix
     for j in range(3):
         p[:, j] -= shift[j]
     return p

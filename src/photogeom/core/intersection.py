@@ -400,9 +400,9 @@ def simplified_unsuitability(
 
 def _ray_directions(camera: FrameCamera, xy: FloatArray) -> FloatArray:
     """Eq. (2), ``R (x - x_h, y - y_h, -c)``; one matrix product for a single camera."""
-    if camera.rotation.ndim != 2 or xy.ndim != 2:
+    if camera.rotation_matrix.ndim != 2 or xy.ndim != 2:
         return camera.ray_directions(xy)
-    R = camera.rotation
+    R = camera.rotation_matrix
     x = xy[:, 0] - camera.principal_point[0]
     y = xy[:, 1] - camera.principal_point[1]
     c = float(camera.principal_distance)
@@ -460,13 +460,13 @@ def intersect_cameras(
     if method == "strict":
         return intersect_strict(X1, d1, X2, d2, parallel_tolerance=parallel_tolerance)
     if require_suitable:
-        if camera1.rotation.ndim != 2 or camera2.rotation.ndim != 2:
+        if camera1.rotation_matrix.ndim != 2 or camera2.rotation_matrix.ndim != 2:
             raise InputError("require_suitable: needs cameras without batch dimensions")
         why = simplified_unsuitability(
             camera1.projection_centre,
-            -camera1.rotation[:, 2],
+            -camera1.rotation_matrix[:, 2],
             camera2.projection_centre,
-            -camera2.rotation[:, 2],
+            -camera2.rotation_matrix[:, 2],
         )
         if why:
             raise DegenerateConfigurationError(why)

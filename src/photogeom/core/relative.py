@@ -152,8 +152,8 @@ def y_parallaxes(
         raise DegenerateConfigurationError("the projection centres coincide: no base")
     r = _parallaxes(
         base,
-        camera1.rotation,
-        camera2.rotation,
+        camera1.rotation_matrix,
+        camera2.rotation_matrix,
         _image_vectors(camera1, p1),
         _image_vectors(camera2, p2),
     )
@@ -167,9 +167,9 @@ def y_parallaxes(
 def _check_camera(camera: FrameCamera, name: str) -> None:
     if not isinstance(camera, FrameCamera):
         raise InputError(f"{name}: expected a FrameCamera, got {type(camera).__name__}")
-    if camera.rotation.ndim != 2:
+    if camera.rotation_matrix.ndim != 2:
         raise InputError(
-            f"{name}: expected a single camera, got batch shape {camera.rotation.shape[:-2]}"
+            f"{name}: expected a single camera, got batch shape {camera.rotation_matrix.shape[:-2]}"
         )
 
 
@@ -250,8 +250,8 @@ def relative_orientation(
         raise DegenerateConfigurationError(
             "dependent pair: the base component bx is zero, so it cannot fix the scale"
         )
-    opk1 = opk_from_matrix(camera1.rotation)
-    opk2 = opk_from_matrix(camera2.rotation)
+    opk1 = opk_from_matrix(camera1.rotation_matrix)
+    opk2 = opk_from_matrix(camera2.rotation_matrix)
     if pair == "dependent":
         x0 = np.array([base0[1], base0[2], *opk2])
     else:
@@ -262,7 +262,7 @@ def relative_orientation(
         lead = x.shape[:-1]
         if pair == "dependent":
             base = np.concatenate([np.full((*lead, 1), base0[0]), x[..., :2]], axis=-1)
-            R1 = np.broadcast_to(camera1.rotation, (*lead, 3, 3))
+            R1 = np.broadcast_to(camera1.rotation_matrix, (*lead, 3, 3))
         else:
             base = np.broadcast_to(base0, (*lead, 3))
             R1 = matrix_from_opk(

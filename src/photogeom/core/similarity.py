@@ -34,7 +34,7 @@ class Similarity:
     """
 
     scale: FloatArray
-    rotation: FloatArray
+    rotation_matrix: FloatArray
     translation: FloatArray
     residuals: FloatArray
 
@@ -42,7 +42,7 @@ class Similarity:
         """Transform source points (..., M, 3) into the target system."""
         X = as_array(points, "points", (None, 3))
         return (
-            self.scale[..., None, None] * np.einsum("...ij,...nj->...ni", self.rotation, X)
+            self.scale[..., None, None] * np.einsum("...ij,...nj->...ni", self.rotation_matrix, X)
             + self.translation[..., None, :]
         )
 
@@ -116,4 +116,4 @@ def similarity_transform(
     scale = np.sum(d * S, axis=-1) / var_a if with_scale else np.ones(d.shape[:-1])  # eq. (42)
     t = mb - scale[..., None] * np.einsum("...ij,...j->...i", R, ma)  # eq. (41)
     fitted = scale[..., None, None] * np.einsum("...ij,...nj->...ni", R, A) + t[..., None, :]
-    return Similarity(scale=scale, rotation=R, translation=t, residuals=B - fitted)
+    return Similarity(scale=scale, rotation_matrix=R, translation=t, residuals=B - fitted)

@@ -652,7 +652,7 @@ def orient_parallelogram(
             res = exterior_orientation(model[idx], o[idx])
             for i in idx[np.asarray(res.ambiguous).reshape(-1)]:
                 batch.warnings[i].extend(res.warnings)
-            return {"X0": res.projection_centre, "R": res.rotation, "scale": res.scale}
+            return {"X0": res.projection_centre, "R": res.rotation_matrix, "scale": res.scale}
 
         partial = np.flatnonzero(~obj_complete)
         rows = np.concatenate([rows, partial, np.flatnonzero(codes == _direct.CODE_STEP2)])
@@ -681,7 +681,7 @@ def orient_parallelogram(
             cc2 = c[idx] if c2 is None else c2[idx]
             res = relative_orientation(xy_used[idx], c[idx], p2[idx], cc2, sigma=sig[idx])
             out = {
-                "R": res.rotation,
+                "R": res.rotation_matrix,
                 "b": res.base,
                 "bd": res.base_direction,
                 "s": res.scale_ratio,
@@ -901,9 +901,9 @@ def _refine(
         whr[use] = sol.width_height_ratio[sel]
         ang[use] = sol.angle_deg[sel]
         c[use] = sol.focal_length[sel]
-        if eo is not None and sol.rotation is not None and sol.projection_centre is not None:
-            eo["rotation_matrix"][use] = sol.rotation[sel]
-            eo["omega_phi_kappa_deg"][use] = np.degrees(opk_from_matrix(sol.rotation[sel]))
+        if eo is not None and sol.rotation_matrix is not None and sol.projection_centre is not None:
+            eo["rotation_matrix"][use] = sol.rotation_matrix[sel]
+            eo["omega_phi_kappa_deg"][use] = np.degrees(opk_from_matrix(sol.rotation_matrix[sel]))
             eo["projection_centre"][use] = sol.projection_centre[sel]
             if sol.scale is not None:
                 eo["scale"][use] = sol.scale[sel]
@@ -919,7 +919,7 @@ def _refine(
                     continue
                 arr = np.asarray(v)
                 # named as in exterior_orientation
-                name = "rotation_matrix" if k == "rotation" else k
+                name = k
                 if name not in second:
                     fill: Any = False if arr.dtype == bool else np.nan
                     second[name] = np.full((n, *arr.shape[1:]), fill, dtype=arr.dtype)

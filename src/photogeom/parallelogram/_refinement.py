@@ -89,7 +89,7 @@ class RefinedSolution:
         Interior angle at P1 in degrees (eq. 18).
     focal_length : ndarray, shape (...)
         The focal length (adjusted when estimated, else the given one), photo units.
-    rotation : ndarray, shape (..., 3, 3) or None
+    rotation_matrix : ndarray, shape (..., 3, 3) or None
         R (photo frame to object frame); None without object coordinates.
     projection_centre : ndarray, shape (..., 3) or None
         X0 in object units; None without object coordinates.
@@ -117,7 +117,7 @@ class RefinedSolution:
         (only possible in a batch; a single problem raises instead).
     second_solution : dict or None
         The other local minimum of the two-fold planar ambiguity: ``"model_points"``
-        (..., 4, 3), ``"rotation"`` (..., 3, 3) and ``"projection_centre"`` (..., 3) (None
+        (..., 4, 3), ``"rotation_matrix"`` (..., 3, 3) and ``"projection_centre"`` (..., 3) (None
         without object coordinates), ``"residual_rms"`` (...) in photo units and
         ``"found"`` (...) bool (entries where it is False are NaN). None when no problem
         has a distinct second minimum.
@@ -128,7 +128,7 @@ class RefinedSolution:
     width_height_ratio: FloatArray
     angle_deg: FloatArray
     focal_length: FloatArray
-    rotation: FloatArray | None
+    rotation_matrix: FloatArray | None
     projection_centre: FloatArray | None
     scale: FloatArray | None
     adjusted_image_points: FloatArray
@@ -409,7 +409,7 @@ def refine_parallelogram(
     if sec_found.any():
         second = {
             "model_points": shaped(sec_model, (4, 3)),
-            "rotation": shaped(sec_R, (3, 3)) if object_frame else None,
+            "rotation_matrix": shaped(sec_R, (3, 3)) if object_frame else None,
             "projection_centre": shaped(sec_X0, (3,)) if object_frame else None,
             "residual_rms": shaped(sec_rms),
             "found": shaped(sec_found),
@@ -425,7 +425,7 @@ def refine_parallelogram(
         width_height_ratio=shaped(n1 / n2),
         angle_deg=shaped(np.degrees(np.arccos(cos_a))),
         focal_length=shaped(res_c),
-        rotation=shaped(res_R, (3, 3)) if object_frame else None,
+        rotation_matrix=shaped(res_R, (3, 3)) if object_frame else None,
         projection_centre=shaped(res_X0, (3,)) if object_frame else None,
         scale=scale_out,
         adjusted_image_points=shaped(res_xy, (4, 2)),

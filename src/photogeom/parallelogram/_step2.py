@@ -100,7 +100,7 @@ class ExteriorOrientation:
 
     Attributes
     ----------
-    rotation : ndarray, shape (..., 3, 3)
+    rotation_matrix : ndarray, shape (..., 3, 3)
         R, photo frame to object space.
     projection_centre : ndarray, shape (..., 3)
         X0, object units.
@@ -116,7 +116,7 @@ class ExteriorOrientation:
         The distinct warnings of the batch.
     """
 
-    rotation: FloatArray
+    rotation_matrix: FloatArray
     projection_centre: FloatArray
     scale: FloatArray
     residuals: FloatArray
@@ -203,7 +203,7 @@ def cayley_similarity(
 
     Returns
     -------
-    rotation : ndarray, shape (..., 3, 3)
+    rotation_matrix : ndarray, shape (..., 3, 3)
     projection_centre : ndarray, shape (..., 3)
     scale : ndarray, shape (...)
 
@@ -508,7 +508,7 @@ def exterior_orientation(model: ArrayLike, object_points: ArrayLike) -> Exterior
         )
     fitted = X0[..., None, :] + lam[..., None, None] * _apply(R, Xm)
     return ExteriorOrientation(
-        rotation=R,
+        rotation_matrix=R,
         projection_centre=X0,
         scale=lam,
         residuals=np.where(given, Xo - fitted, np.nan),
@@ -527,7 +527,7 @@ class RelativeOrientation:
 
     Attributes
     ----------
-    rotation : ndarray, shape (..., 3, 3)
+    rotation_matrix : ndarray, shape (..., 3, 3)
         Rotates camera-2 vectors into the camera-1 frame.
     base : ndarray, shape (..., 3)
         Projection centre of image 2 in the camera-1 frame, in model-1 units (|P1| = 1).
@@ -543,7 +543,7 @@ class RelativeOrientation:
         The (adjusted) corners used.
     """
 
-    rotation: FloatArray
+    rotation_matrix: FloatArray
     base: FloatArray
     base_direction: FloatArray
     scale_ratio: FloatArray
@@ -619,7 +619,7 @@ def relative_orientation(
             "second_image: both images were taken from the same point (zero base)"
         )
     return RelativeOrientation(
-        rotation=R,
+        rotation_matrix=R,
         base=base,
         base_direction=base / norm,
         scale_ratio=lam_out,
@@ -639,7 +639,7 @@ def _relative_outputs(
         obs[:, :8].reshape(-1, 4, 2), c1, obs[:, 8:].reshape(-1, 4, 2), c2, adjust=False
     )
     return (
-        np.degrees(opk_from_matrix(ro.rotation)),
+        np.degrees(opk_from_matrix(ro.rotation_matrix)),
         ro.base,
         ro.base_direction,
         ro.scale_ratio,

@@ -106,7 +106,7 @@ def _in_plane(camera: FrameCamera, xy: FloatArray, scale: float) -> FloatArray:
     """Photo points (N, 2) in mm placed on the positive image plane drawn ``scale`` times
     enlarged: X0 + scale/1000 * R (x - x_h, y - y_h, -c), metres; NaN rows stay NaN."""
     k = scale / 1000.0
-    R = camera.rotation
+    R = camera.rotation_matrix
     # X0 + k R (x - x_h, y - y_h, -c): one (N, 2) x (2, 3) product and one shift
     shift = camera.projection_centre - k * float(camera.principal_distance) * R[:, 2]
     shift = shift - (k * R[:, :2]) @ camera.principal_point

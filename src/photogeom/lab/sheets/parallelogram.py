@@ -379,7 +379,7 @@ def _overview_panel(sol: Solution, params: Mapping[str, ParamValue]) -> Panel:
     sc = sol.scene
     cam = sc.camera
     X0 = cam.projection_centre
-    R = cam.rotation
+    R = cam.rotation_matrix
     D = float(params["cam_distance"])
     gap = np.full((1, 3), np.nan)
     outline = np.vstack([sc.corners, sc.corners[:1]])
@@ -553,7 +553,7 @@ def readout_rows(sol: Solution) -> tuple[tuple[str, str, str], ...]:
         rows.append(("projection centre X0 [m]", _vec(np.asarray(eo["projection_centre"])),
                      _vec(cam.projection_centre)))  # fmt: skip
         rows.append(("omega, phi, kappa [deg]", _vec(np.asarray(eo["omega_phi_kappa_deg"])),
-                     _vec(np.degrees(opk_from_matrix(cam.rotation)))))  # fmt: skip
+                     _vec(np.degrees(opk_from_matrix(cam.rotation_matrix)))))  # fmt: skip
     if sol.sigma > 0 and len(sol.mc_centres) > 1:
         # like for like: the Monte Carlo of an estimator beside that estimator's stated sd
         how = ("the refinement", "refinement covariance") if sol.refined_mc else (

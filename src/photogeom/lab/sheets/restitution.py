@@ -152,7 +152,7 @@ def restitution_cameras(
         e = {name: errors.get(f"err{i}_{name}", 0.0) for name, *_ in ELEMENTS}
         values = as_array(list(e.values()), f"errors of camera {i}", (len(ELEMENTS),))
         e = dict(zip(e, (float(v) for v in values), strict=True))
-        opk = opk_from_matrix(cam.rotation) + np.radians([e["omega"], e["phi"], e["kappa"]])
+        opk = opk_from_matrix(cam.rotation_matrix) + np.radians([e["omega"], e["phi"], e["kappa"]])
         c = float(cam.principal_distance) + e["c"]
         if c <= 0:
             raise DegenerateConfigurationError(
@@ -317,9 +317,9 @@ def restitution_state(params: Mapping[str, ParamValue]) -> RestitutionState:
     if method == "simplified":
         unsuitable = simplified_unsuitability(
             rest[0].projection_centre,
-            -rest[0].rotation[:, 2],
+            -rest[0].rotation_matrix[:, 2],
             rest[1].projection_centre,
-            -rest[1].rotation[:, 2],
+            -rest[1].rotation_matrix[:, 2],
         )
     try:  # image y-parallax (mm): distance of each point of image 2 from its epipolar line
         g_py = y_parallaxes(rest[0], xy1[g_sl], rest[1], xy2[g_sl])

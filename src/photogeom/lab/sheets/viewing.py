@@ -269,18 +269,18 @@ def anaglyph_cameras(
     _, L = _frame(centre, size)
     D = float(params["view_distance"]) * L
     b = float(params["eye_base"]) / 100.0 * D
-    axis = cam.rotation[:, 0]
+    axis = cam.rotation_matrix[:, 0]
     shift = np.array([float(cam.principal_distance) * b / (2 * D), 0.0])
     left = FrameCamera(
         cam.principal_distance,
         cam.projection_centre - 0.5 * b * axis,
-        cam.rotation,
+        cam.rotation_matrix,
         cam.principal_point - shift,
     )
     right = FrameCamera(
         cam.principal_distance,
         cam.projection_centre + 0.5 * b * axis,
-        cam.rotation,
+        cam.rotation_matrix,
         cam.principal_point + shift,
     )
     return left, right
