@@ -28,7 +28,7 @@ from numpy.typing import NDArray
 from PIL import Image, ImageOps, UnidentifiedImageError
 
 from photogeom.errors import DegenerateConfigurationError, InputError, PhotogeomError
-from photogeom.imaging.rectify import Rectification, rectify_parallelogram
+from photogeom.imaging import Rectification, rectify_parallelogram
 from photogeom.lab.render.plotly import encode_png
 from photogeom.parallelogram import OrientationResult, orient_parallelogram
 

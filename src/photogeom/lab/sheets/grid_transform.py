@@ -29,7 +29,7 @@ from numpy.typing import ArrayLike
 from photogeom._typing import FloatArray
 from photogeom.core.validation import as_array
 from photogeom.errors import DegenerateConfigurationError, InputError
-from photogeom.imaging.transform2d import TRANSFORMS, PlaneTransform, transform_class
+from photogeom.imaging import TRANSFORMS, PlaneTransform, transform_class
 from photogeom.lab.drawing import Drawing, Label, Panel, Points, Polyline, Style, Table
 from photogeom.lab.sheets.base import Parameter, ParamValue, Sheet
 

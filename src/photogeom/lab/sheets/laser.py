@@ -25,7 +25,7 @@ from photogeom.lab.drawing import (
     join_polylines,
 )
 from photogeom.lab.sheets.base import Parameter, ParamValue, Sheet
-from photogeom.remote_sensing.laser import PolygonMirror, beam_to_ground, hit_mirror
+from photogeom.remote_sensing import PolygonMirror, beam_to_ground, hit_mirror
 
 __all__ = ["SHEET", "draw"]
 

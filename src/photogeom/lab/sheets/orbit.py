@@ -21,7 +21,7 @@ from photogeom.lab.drawing import Drawing, Item, Label, Panel, Points, Polyline,
 from photogeom.lab.scenes import globe
 from photogeom.lab.sheets.base import Parameter, ParamValue, Sheet
 from photogeom.lab.sheets.viewing import LayerSpec, overview_panel, view_camera, view_parameters
-from photogeom.remote_sensing.orbit import (
+from photogeom.remote_sensing import (
     EARTH_ROTATION_RATE,
     CircularOrbit,
     TLEOrbit,

@@ -25,7 +25,7 @@ from photogeom.lab.sheets.viewing import (
     scene_layers,
     view_parameters,
 )
-from photogeom.remote_sensing.pushbroom import (
+from photogeom.remote_sensing import (
     LineSensor,
     PolynomialTrajectory,
     PushbroomScanner,

@@ -16,7 +16,7 @@ from photogeom.lab.drawing import Drawing, Item, Panel, Polyline, Style, Table
 from photogeom.lab.sheets.base import Parameter, ParamValue, Sheet
 from photogeom.lab.sheets.pushbroom import rays_to_plane
 from photogeom.lab.sheets.viewing import LayerSpec, overview_panel, view_parameters
-from photogeom.remote_sensing.pushbroom import LineSensor, PolynomialTrajectory, PushbroomScanner
+from photogeom.remote_sensing import LineSensor, PolynomialTrajectory, PushbroomScanner
 
 __all__ = ["SHEET", "draw", "scanner"]
 

@@ -23,8 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from photogeom._typing import FloatArray
-from photogeom.imaging.resample import warp
-from photogeom.imaging.transform2d import AffineTransform, PlaneTransform
+from photogeom.imaging import AffineTransform, PlaneTransform, warp
 from photogeom.lab.drawing import Drawing, Panel, Polyline, Raster, Style, Table
 from photogeom.lab.sheets.base import Parameter, ParamValue, Sheet
 
