@@ -10,7 +10,7 @@ from skimage import data
 from skimage.transform import ProjectiveTransform as SkProjective
 
 from photogeom.errors import DegenerateConfigurationError, InputError
-from photogeom.imaging.rectify import rectified_corners, rectify_parallelogram
+from photogeom.imaging import rectified_corners, rectify_parallelogram
 
 
 def texture(rows: int = 120, cols: int = 180) -> np.ndarray:
@@ -33,12 +33,12 @@ def photo_of(tex: np.ndarray, corners_photo: np.ndarray, size=(400, 600)) -> np.
 CORNERS = np.array([[120.0, 60.0], [520.0, 110.0], [470.0, 330.0], [90.0, 300.0]])
 
 
-@pytest.mark.parametrize("fast", [True, False])
-def test_recovers_the_fronto_parallel_texture(fast: bool) -> None:
+@pytest.mark.parametrize("backend", ["auto", "numpy"])
+def test_recovers_the_fronto_parallel_texture(backend: str) -> None:
     tex = texture()
     photo = photo_of(tex, CORNERS)
     ratio = (tex.shape[1] - 1) / (tex.shape[0] - 1)
-    rect = rectify_parallelogram(photo, CORNERS, ratio, 90.0, fast=fast)
+    rect = rectify_parallelogram(photo, CORNERS, ratio, 90.0, backend=backend)
     # the corners land on the true-shape rectangle
     c = rect.corners
     assert np.linalg.norm(c[1] - c[0]) / np.linalg.norm(c[3] - c[0]) == pytest.approx(ratio)

@@ -1,15 +1,16 @@
-"""Plane transformations of image grids and output-driven resampling.
+"""Plane transformations of image grids, estimated from point pairs.
 
-One general form covers the four transformations of seed 001 ("Transformations of square
-grid patterns") and the projective one. Input pixel coordinates are (c, r) — column and row,
-pixel centres at integers, c right and r down — and output coordinates are (x, y):
+One general form covers the four transformations of Grabmaier's ITC sheet
+"Transformations of square grid patterns" and the projective one. Input pixel coordinates
+are (c, r) — column and row, pixel centres at integers, c right and r down — and output
+coordinates are (x, y)::
 
     x = (a0 + a1 c + a2 r + a3 c r) / (1 + a8 c + a9 r)
     y = (a4 + a5 c + a6 r + a7 c r) / (1 + a8 c + a9 r)
 
-- bilinear: a8 = a9 = 0 — seed eq. (5);
+- bilinear: a8 = a9 = 0 — Grabmaier (ITC), eq. (5);
 - affine: also a3 = a7 = 0;
-- conformal (similarity): also a6 = a1 and a5 = -a2 (the coupling the seed suggests);
+- conformal (similarity): also a6 = a1 and a5 = -a2 (the coupling Grabmaier suggests);
 - projective: a3 = a7 = 0, a8 and a9 free (the homography [[a1, a2, a0], [a5, a6, a4],
   [a8, a9, 1]]).
 
@@ -18,11 +19,6 @@ Each transformation is a small class in the style of scikit-image: ``T(points)``
 bilinear one), ``T.residuals(src, dst)`` gives the distances, and
 ``Cls.estimate(src, dst)`` fits the parameters to control points by least squares (with
 Hartley normalisation for the projective one) or raises DegenerateConfigurationError.
-
-Resampling is output-driven: for each output pixel the input position is found with the
-inverse transformation and the input image is interpolated there (nearest neighbour,
-bilinear, or bicubic convolution). Pixels outside the input count as ``cval`` (the
-"constant" border of scikit-image and OpenCV).
 """
 
 from __future__ import annotations
@@ -35,57 +31,17 @@ from numpy.typing import ArrayLike
 from photogeom._typing import FloatArray
 from photogeom.core.validation import as_array, check_choice
 from photogeom.errors import DegenerateConfigurationError, InputError
+from photogeom.imaging._estimation import normalisation, pairs, solve
 
 __all__ = [
-    "INTERPOLATIONS",
     "TRANSFORMS",
     "AffineTransform",
     "BilinearTransform",
     "ConformalTransform",
     "PlaneTransform",
     "ProjectiveTransform",
-    "remap",
     "transform_class",
-    "warp",
 ]
-
-
-#: Interpolation methods of :func:`remap` and :func:`warp`.
-INTERPOLATIONS = ("nearest", "bilinear", "bicubic")
-
-
-def _pairs(src: ArrayLike, dst: ArrayLike) -> tuple[FloatArray, FloatArray]:
-    s = as_array(src, "src", (None, 2))
-    d = as_array(dst, "dst", (None, 2))
-    if s.ndim != 2 or d.ndim != 2:
-        raise InputError(f"src, dst: expected shape (N, 2) each, got {s.shape} and {d.shape}")
-    if s.shape != d.shape:
-        raise InputError(f"src, dst: expected the same shape, got {s.shape} and {d.shape}")
-    return s, d
-
-
-def _solve(design: FloatArray, rhs: FloatArray, what: str, rcond: float = 1e-10) -> FloatArray:
-    """Least squares with a rank check (columns of ``design`` are scaled first)."""
-    scale = np.linalg.norm(design, axis=0)
-    scale[scale == 0] = 1.0
-    sol, _, rank, sv = np.linalg.lstsq(design / scale, rhs, rcond=None)
-    if rank < design.shape[1] or sv[-1] < rcond * sv[0]:
-        raise DegenerateConfigurationError(
-            f"the control points do not determine a {what} transformation "
-            f"(rank {rank} of {design.shape[1]}; e.g. too few points, or points on one line)"
-        )
-    sol = sol / (scale[:, None] if sol.ndim == 2 else scale)
-    return np.asarray(sol, dtype=np.float64)
-
-
-def _normalisation(points: FloatArray) -> FloatArray:
-    """Hartley's similarity: centroid to the origin, mean distance sqrt(2). Shape (3, 3)."""
-    centre = points.mean(axis=0)
-    mean_dist = np.mean(np.linalg.norm(points - centre, axis=1))
-    if not mean_dist > 0:
-        raise DegenerateConfigurationError("the control points all coincide")
-    s = np.sqrt(2.0) / mean_dist
-    return np.array([[s, 0.0, -s * centre[0]], [0.0, s, -s * centre[1]], [0.0, 0.0, 1.0]])
 
 
 class PlaneTransform:
@@ -100,6 +56,15 @@ class PlaneTransform:
     ----------
     coefficients : ndarray, shape (10,)
         Read-only copy.
+
+    Examples
+    --------
+    >>> from photogeom.imaging import PlaneTransform
+    >>> t = PlaneTransform([1.0, 2.0, 0.0, 0.0, 3.0, 0.0, 1.0, 0.0, 0.0, 0.0])
+    >>> t([[1.0, 1.0]])  # x = 1 + 2 c, y = 3 + r
+    array([[3., 4.]])
+    >>> t.inverse([[3.0, 4.0]])
+    array([[1., 1.]])
     """
 
     name: ClassVar[str] = "general"
@@ -155,7 +120,7 @@ class PlaneTransform:
         a = self.coefficients
         cr = c * r
         out = np.empty((*np.shape(c), 2))
-        # Seed eq. (5), divided by the projective denominator (1 for all but projective).
+        # Grabmaier (ITC) eq. (5), divided by the projective denominator (1 for all but projective).
         out[..., 0] = a[0] + a[1] * c + a[2] * r + a[3] * cr
         out[..., 1] = a[4] + a[5] * c + a[6] * r + a[7] * cr
         if a[8] != 0.0 or a[9] != 0.0:
@@ -204,7 +169,7 @@ class PlaneTransform:
 
     def residuals(self, src: ArrayLike, dst: ArrayLike) -> FloatArray:
         """Distances |T(src) - dst|, shape (N,), in output units."""
-        s, d = _pairs(src, dst)
+        s, d = pairs(src, dst)
         return np.asarray(np.linalg.norm(self(s) - d, axis=-1), dtype=np.float64)
 
     # -- estimation ----------------------------------------------------------------------
@@ -229,7 +194,7 @@ class PlaneTransform:
         DegenerateConfigurationError
             Too few points, or points that do not determine the parameters (collinear).
         """
-        s, d = _pairs(src, dst)
+        s, d = pairs(src, dst)
         if len(s) < cls.minimum_points:
             raise DegenerateConfigurationError(
                 f"a {cls.name} transformation needs at least {cls.minimum_points} control "
@@ -243,11 +208,22 @@ class PlaneTransform:
 
 
 class BilinearTransform(PlaneTransform):
-    """x = a0 + a1 c + a2 r + a3 c r, y = a4 + a5 c + a6 r + a7 c r (seed eq. 5).
+    """x = a0 + a1 c + a2 r + a3 c r, y = a4 + a5 c + a6 r + a7 c r (Grabmaier (ITC), eq. (5)).
 
     The inverse is found by Newton's method from the affine part's inverse; it fails
     (DegenerateConfigurationError) where the Jacobian vanishes or the iteration does not
     converge, e.g. beyond a fold of the mapping.
+
+    Examples
+    --------
+    >>> from photogeom.imaging import BilinearTransform
+    >>> src = [[0, 0], [10, 0], [10, 10], [0, 10], [5, 5]]
+    >>> dst = [[0, 0], [20, 0], [22, 11], [0, 10], [10.5, 5.25]]
+    >>> t = BilinearTransform.estimate(src, dst)
+    >>> t.coefficients.round(9) + 0.0  # + 0.0: no negative zeros
+    array([0.  , 2.  , 0.  , 0.02, 0.  , 0.  , 1.  , 0.01, 0.  , 0.  ])
+    >>> t.inverse([[22.0, 11.0]]).round(9)
+    array([[10., 10.]])
     """
 
     name = "bilinear"
@@ -263,7 +239,7 @@ class BilinearTransform(PlaneTransform):
         # Centre the input for conditioning: x = b0 + b1 c' + b2 r' + b3 c' r', c' = c - c0.
         cc, rr = c - c0, r - r0
         design = np.stack([np.ones_like(c), cc, rr, cc * rr], -1)
-        b = _solve(design, d, cls.name)  # (4, 2): columns x and y
+        b = solve(design, d, cls.name)  # (4, 2): columns x and y
         a = np.zeros(10)
         for k, col in ((0, 0), (4, 1)):
             b0, b1, b2, b3 = b[:, col]
@@ -317,7 +293,19 @@ class BilinearTransform(PlaneTransform):
 
 
 class AffineTransform(PlaneTransform):
-    """x = a0 + a1 c + a2 r, y = a4 + a5 c + a6 r (seed eq. 5 with a3 = a7 = 0)."""
+    """x = a0 + a1 c + a2 r, y = a4 + a5 c + a6 r (Grabmaier (ITC), eq. (5) with a3 = a7 = 0).
+
+    Examples
+    --------
+    >>> from photogeom.imaging import AffineTransform
+    >>> t = AffineTransform.estimate([[0, 0], [1, 0], [0, 1]], [[5, 5], [7, 5], [5, 8]])
+    >>> t([[1.0, 1.0]]).round(12)
+    array([[7., 8.]])
+    >>> t.matrix.round(12) + 0.0
+    array([[2., 0., 5.],
+           [0., 3., 5.],
+           [0., 0., 1.]])
+    """
 
     name = "affine"
     free = (0, 1, 2, 4, 5, 6)
@@ -328,7 +316,7 @@ class AffineTransform(PlaneTransform):
         centre = s.mean(axis=0)
         cc = s - centre
         design = np.column_stack([np.ones(len(s)), cc])
-        b = _solve(design, d, cls.name)  # rows: constant, c, r; columns: x, y
+        b = solve(design, d, cls.name)  # rows: constant, c, r; columns: x, y
         a = np.zeros(10)
         a[1], a[2] = b[1, 0], b[2, 0]
         a[5], a[6] = b[1, 1], b[2, 1]
@@ -342,6 +330,17 @@ class ConformalTransform(PlaneTransform):
 
     Scale sqrt(a1^2 + a2^2); with c right and r down, the input axes turn by
     atan2(-a2, a1) in the output frame. No reflection.
+
+    Examples
+    --------
+    >>> from photogeom.imaging import ConformalTransform
+    >>> t = ConformalTransform.from_parameters(10.0, 0.0, 2.0, 0.0)  # scale 2, turned
+    >>> t([[1.0, 0.0], [0.0, 1.0]])
+    array([[10., -2.],
+           [12.,  0.]])
+    >>> fit = ConformalTransform.estimate([[1, 0], [0, 1]], t([[1, 0], [0, 1]]))
+    >>> fit.coefficients[:3].round(12) + 0.0
+    array([10.,  0.,  2.])
     """
 
     name = "conformal"
@@ -376,14 +375,25 @@ class ConformalTransform(PlaneTransform):
             [np.stack([one, cc, rr, zero], -1), np.stack([zero, rr, -cc, one], -1)]
         )
         rhs = np.concatenate([d[:, 0], d[:, 1]])
-        b0, a1, a2, b4 = _solve(design, rhs, cls.name)
+        b0, a1, a2, b4 = solve(design, rhs, cls.name)
         a0 = b0 - a1 * centre[0] - a2 * centre[1]
         a4 = b4 + a2 * centre[0] - a1 * centre[1]
         return np.array([a0, a1, a2, 0.0, a4, -a2, a1, 0.0, 0.0, 0.0])
 
 
 class ProjectiveTransform(PlaneTransform):
-    """x = (a0 + a1 c + a2 r) / (1 + a8 c + a9 r), y = (a4 + a5 c + a6 r) / (...)."""
+    """x = (a0 + a1 c + a2 r) / (1 + a8 c + a9 r), y = (a4 + a5 c + a6 r) / (...).
+
+    Examples
+    --------
+    >>> from photogeom.imaging import ProjectiveTransform
+    >>> square = [[0, 0], [1, 0], [1, 1], [0, 1]]
+    >>> t = ProjectiveTransform.estimate(square, [[0, 0], [2, 0], [1.5, 1], [0.5, 1]])
+    >>> t([[0.5, 0.5]]).round(6)
+    array([[1.      , 0.666667]])
+    >>> t.inverse(t([[0.25, 0.75]])).round(12)
+    array([[0.25, 0.75]])
+    """
 
     name = "projective"
     free = (0, 1, 2, 4, 5, 6, 8, 9)
@@ -408,7 +418,7 @@ class ProjectiveTransform(PlaneTransform):
     def _fit(cls, s: FloatArray, d: FloatArray) -> FloatArray:
         # Direct linear transformation with Hartley normalisation (Hartley & Zisserman,
         # "Multiple View Geometry", 2nd ed., algorithm 4.2).
-        ts, td = _normalisation(s), _normalisation(d)
+        ts, td = normalisation(s), normalisation(d)
         sn = s @ ts[:2, :2].T + ts[:2, 2]
         dn = d @ td[:2, :2].T + td[:2, 2]
         n = len(s)
@@ -439,221 +449,25 @@ TRANSFORMS: dict[str, type[PlaneTransform]] = {
 
 
 def transform_class(name: str) -> type[PlaneTransform]:
-    """The class called ``name`` (one of :data:`TRANSFORMS`)."""
+    """The class called ``name`` (one of :data:`TRANSFORMS`).
+
+    Parameters
+    ----------
+    name : {"bilinear", "affine", "conformal", "projective"}
+
+    Returns
+    -------
+    type of PlaneTransform
+
+    Raises
+    ------
+    InputError
+        An unknown name, with the list of valid choices.
+
+    Examples
+    --------
+    >>> from photogeom.imaging import transform_class
+    >>> transform_class("affine").__name__
+    'AffineTransform'
+    """
     return TRANSFORMS[check_choice(name, "transform", tuple(TRANSFORMS))]
-
-
-# -- resampling -----------------------------------------------------------------------------
-def _cubic_weights(t: FloatArray, a: float) -> tuple[FloatArray, ...]:
-    """Keys' cubic convolution weights of the 4 samples at offsets -1, 0, 1, 2 from floor.
-
-    ``t`` in [0, 1) is the fractional position; ``a`` = -0.5 is Keys (1981), IEEE ASSP 29,
-    eq. (15) (Catmull-Rom; scikit-image's order 3); OpenCV's INTER_CUBIC uses a = -0.75.
-    """
-    t2 = t * t
-    t3 = t2 * t
-    w0 = a * (t3 - 2.0 * t2 + t)
-    w1 = (a + 2.0) * t3 - (a + 3.0) * t2 + 1.0
-    w2 = -(a + 2.0) * t3 + (2.0 * a + 3.0) * t2 - a * t
-    w3 = a * (t2 - t3)
-    return w0, w1, w2, w3
-
-
-#: Output samples interpolated per block: small enough for the temporaries to stay in cache.
-_BLOCK = 16384
-
-
-class _Padded:
-    """The image with a border of ``cval`` wide enough for the interpolation kernel."""
-
-    def __init__(self, img: FloatArray, pad: int, cval: float) -> None:
-        h, w = img.shape[:2]
-        self.chans = img.shape[2:]
-        self.pad = pad
-        self.wp = w + 2 * pad
-        self.hp = h + 2 * pad
-        padded = np.full((self.hp, self.wp, *self.chans), float(cval))
-        padded[pad : pad + h, pad : pad + w] = img
-        self.flat = padded.reshape(-1, *self.chans)
-
-    def sample(self, col: FloatArray, row: FloatArray, method: str, cubic_a: float) -> FloatArray:
-        """Interpolate at 1-D input positions ``col``, ``row`` (unpadded pixel coordinates)."""
-        flat, wp, hp, pad = self.flat, self.wp, self.hp, self.pad
-        col = col + pad
-        row = row + pad
-        if method == "nearest":
-            # Rounding half up; outside positions clamp onto the cval border.
-            ci = np.floor(np.clip(col, 0.0, wp - 1.0) + 0.5).astype(np.intp)
-            ri = np.floor(np.clip(row, 0.0, hp - 1.0) + 0.5).astype(np.intp)
-            return flat[ri * wp + ci]
-        if method == "bilinear":
-            # Clamped to the border, whose 1-pixel width of cval makes outside samples cval.
-            np.clip(col, 0.0, wp - 1.0, out=col)
-            np.clip(row, 0.0, hp - 1.0, out=row)
-            ci = np.minimum(col.astype(np.intp), wp - 2)
-            ri = np.minimum(row.astype(np.intp), hp - 2)
-            tc = col - ci
-            tr = row - ri
-            if self.chans:
-                tc = tc[:, None]
-                tr = tr[:, None]
-            i00 = ri * wp + ci
-            v00 = flat[i00]
-            v01 = flat[i00 + 1]
-            top = v00 + tc * (v01 - v00)
-            i00 += wp
-            v10 = flat[i00]
-            v11 = flat[i00 + 1]
-            bottom = v10 + tc * (v11 - v10)
-            return top + tr * (bottom - top)
-        # Bicubic: the 4 x 4 neighbours floor-1 .. floor+2; a border of 3 pixels of cval
-        # makes every position beyond 2 pixels outside read cval exactly.
-        np.clip(col, 1.0, wp - 2.0, out=col)
-        np.clip(row, 1.0, hp - 2.0, out=row)
-        ci = np.minimum(col.astype(np.intp), wp - 3)
-        ri = np.minimum(row.astype(np.intp), hp - 3)
-        wc = _cubic_weights(col - ci, cubic_a)
-        wr = _cubic_weights(row - ri, cubic_a)
-        if self.chans:
-            wc = tuple(w[:, None] for w in wc)
-            wr = tuple(w[:, None] for w in wr)
-        base = ri * wp + ci
-        acc: FloatArray | None = None
-        for j in range(4):
-            start = base + (j - 1) * wp
-            line = wc[0] * flat[start - 1]
-            for i in range(1, 4):
-                line += wc[i] * flat[start + (i - 1)]
-            line *= wr[j]
-            acc = line if acc is None else acc + line
-        assert acc is not None
-        return acc
-
-
-def _check_image(image: ArrayLike) -> FloatArray:
-    img = as_array(image, "image", (), min_ndim=2)
-    if img.ndim not in (2, 3) or img.shape[0] < 1 or img.shape[1] < 1:
-        raise InputError(f"image: expected shape (H, W) or (H, W, C), got {img.shape}")
-    return img
-
-
-def _check_options(method: str, cval: float, cubic_a: float) -> None:
-    """Refuse an unknown method and a cval or cubic_a that is not a finite number."""
-    check_choice(method, "method", INTERPOLATIONS)
-    for value, name in ((cval, "cval"), (cubic_a, "cubic_a")):
-        if not (isinstance(value, int | float | np.number) and np.isfinite(value)):
-            raise InputError(f"{name}: expected a finite number, got {value!r}")
-
-
-def _check_output_shape(
-    output_shape: tuple[int, int] | None, default: tuple[int, ...]
-) -> tuple[int, int]:
-    """(rows, columns) of a warp's output: ``default[:2]`` or two positive integers."""
-    shape = default[:2] if output_shape is None else output_shape
-    try:
-        rows, cols = (int(n) for n in shape)
-    except (TypeError, ValueError):
-        raise InputError(
-            f"output_shape: expected two positive integers, got {output_shape!r}"
-        ) from None
-    if min(rows, cols) < 1:
-        if output_shape is None:
-            raise InputError(f"image: expected at least one row and column, got shape {default}")
-        raise InputError(f"output_shape: expected two positive integers, got {output_shape!r}")
-    return rows, cols
-
-
-_PAD = {"nearest": 1, "bilinear": 1, "bicubic": 3}
-
-
-def remap(
-    image: ArrayLike,
-    columns: ArrayLike,
-    rows: ArrayLike,
-    *,
-    method: str = "bilinear",
-    cval: float = 0.0,
-    cubic_a: float = -0.5,
-) -> FloatArray:
-    """Interpolate ``image`` at given input positions (like OpenCV's ``remap``).
-
-    Parameters
-    ----------
-    image : array-like, shape (H, W) or (H, W, C)
-        The input image; pixel ``image[r, c]`` has its centre at column c, row r.
-    columns, rows : array-like, shape (...)
-        Input positions (pixels) of every output sample; the same shape.
-    method : {"nearest", "bilinear", "bicubic"}
-        Nearest neighbour (rounding half up), bilinear, or cubic convolution.
-    cval : float
-        Value of every pixel outside the image (constant border).
-    cubic_a : float
-        The free parameter of cubic convolution (-0.5: Keys / Catmull-Rom).
-
-    Returns
-    -------
-    ndarray, shape (...) or (..., C)
-        float64 samples.
-    """
-    _check_options(method, cval, cubic_a)
-    img = _check_image(image)
-    col = as_array(columns, "columns")
-    row = as_array(rows, "rows")
-    if col.shape != row.shape:
-        raise InputError(f"columns, rows: expected the same shape, got {col.shape} and {row.shape}")
-    padded = _Padded(img, _PAD[method], cval)
-    c, r = col.ravel(), row.ravel()
-    out = np.empty((c.size, *img.shape[2:]))
-    for k in range(0, c.size, _BLOCK):
-        sl = slice(k, k + _BLOCK)
-        out[sl] = padded.sample(c[sl], r[sl], method, cubic_a)
-    return out.reshape(*col.shape, *img.shape[2:])
-
-
-def warp(
-    image: ArrayLike,
-    transform: PlaneTransform,
-    output_shape: tuple[int, int] | None = None,
-    *,
-    method: str = "bilinear",
-    cval: float = 0.0,
-    cubic_a: float = -0.5,
-) -> FloatArray:
-    """Output-driven resampling of ``image`` into the geometry of ``transform``.
-
-    For every output pixel (x, y) (centres at integers, x right, y down) the input
-    position (c, r) = T^-1(x, y) is interpolated as in :func:`remap`.
-
-    Parameters
-    ----------
-    image : array-like, shape (H, W) or (H, W, C)
-    transform : PlaneTransform
-        Maps input (c, r) to output (x, y).
-    output_shape : (int, int), optional
-        (rows, columns) of the output; default the input's.
-    method, cval, cubic_a
-        As in :func:`remap`.
-
-    Returns
-    -------
-    ndarray, shape (rows, columns) or (rows, columns, C)
-        float64.
-    """
-    if not isinstance(transform, PlaneTransform):
-        raise InputError(f"transform: expected a PlaneTransform, got {type(transform).__name__}")
-    _check_options(method, cval, cubic_a)
-    img = _check_image(image)
-    n_rows, n_cols = _check_output_shape(output_shape, img.shape)
-    padded = _Padded(img, _PAD[method], cval)
-    out = np.empty((n_rows, n_cols, *img.shape[2:]))
-    xs = np.arange(n_cols, dtype=np.float64)
-    step = max(1, _BLOCK // n_cols)
-    for r0 in range(0, n_rows, step):
-        ys = np.arange(r0, min(r0 + step, n_rows), dtype=np.float64)
-        x = np.broadcast_to(xs, (ys.size, n_cols)).ravel()
-        y = np.repeat(ys, n_cols)
-        cr = transform._inverse(x, y)
-        out[r0 : r0 + ys.size] = padded.sample(
-            np.ascontiguousarray(cr[:, 0]), np.ascontiguousarray(cr[:, 1]), method, cubic_a
-        ).reshape(ys.size, n_cols, *img.shape[2:])
-    return out
