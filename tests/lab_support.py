@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterator, Mapping
 from contextlib import contextmanager
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -28,6 +29,9 @@ from photogeom.lab.drawing import (
     join_polylines,
 )
 from photogeom.lab.sheets import Parameter, ParamValue, Sheet
+
+#: Where the browser tests put their screenshots.
+SHOTS = Path("/tmp/photogeom-shots")
 
 _BOX = np.array(
     [[x, y, z] for x in (-15.0, 0.0, 15.0) for y in (-15.0, 0.0, 15.0) for z in (0.0, 20.0)]
