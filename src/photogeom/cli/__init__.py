@@ -3,29 +3,122 @@
 Each subcommand lives in its own module of this package and provides ``register(subparsers)``
 which adds its parser and sets ``func``. Errors of the package (and bad arguments) end with
 exit code 2 and one line on stderr that names the problem, never a traceback.
+
+``pip install photogeom`` has what ``photogeom orient`` needs; the lab commands (``sheets``,
+``render``, ``animate``, ``lab``) need the extra ``[lab]``. Their modules import the lab
+inside ``run()`` only and register their parser with ``needs_extra="lab"``: without the
+extra they say in one line how to install it (exit 2), ``--help`` included.
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import importlib.util
 import sys
 import warnings
 from collections.abc import Sequence
-from typing import NoReturn
+from typing import Any, NoReturn
 
 from photogeom.errors import PhotogeomError
+
+__all__ = [
+    "COMMAND_MODULES",
+    "EXTRA_MODULES",
+    "build_parser",
+    "extra_message",
+    "main",
+    "missing_module",
+]
 
 #: Subcommand modules, in the order ``photogeom --help`` lists them.
 COMMAND_MODULES = ("orient", "sheets", "render", "animate", "lab")
 
 
+#: The modules each extra brings, by import name (pyproject.toml lists the distributions).
+EXTRA_MODULES: dict[str, tuple[str, ...]] = {
+    "lab": (
+        "dash",
+        "flask",
+        "plotly",
+        "orjson",
+        "matplotlib",
+        "imageio",
+        "imageio_ffmpeg",
+        "PIL",
+        "skimage",
+        "sgp4",
+        "global_land_mask",
+    ),
+    "parquet": ("pyarrow",),
+}
+_WHAT = {"lab": "the lab", "parquet": "Parquet I/O"}
+
+
+def extra_message(extra: str, module: str) -> str:
+    """The one line that says how to install a missing extra.
+
+    Examples
+    --------
+    >>> extra_message("lab", "dash")
+    "the lab needs the extra: pip install 'photogeom[lab]' (module dash is missing)"
+    """
+    return (
+        f"{_WHAT.get(extra, extra)} needs the extra: pip install 'photogeom[{extra}]' "
+        f"(module {module} is missing)"
+    )
+
+
+def _importable(name: str) -> bool:
+    try:
+        return importlib.util.find_spec(name) is not None
+    except (ImportError, ValueError):
+        return False
+
+
+def missing_module(extra: str) -> str | None:
+    """The first module of ``extra`` that cannot be imported, or None when all can.
+
+    Examples
+    --------
+    >>> missing_module("lab") is None  # the extra is installed here
+    True
+    """
+    return next((m for m in EXTRA_MODULES[extra] if not _importable(m)), None)
+
+
+def _extra_of(exc: ModuleNotFoundError) -> str | None:
+    top = (exc.name or "").partition(".")[0]
+    return next((e for e, mods in EXTRA_MODULES.items() if top in mods), None)
+
+
 class _Parser(argparse.ArgumentParser):
+    """One-line errors; ``needs_extra`` refuses a command whose extra is not installed."""
+
+    def __init__(self, *args: Any, needs_extra: str | None = None, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self.needs_extra = needs_extra
+
     def error(self, message: str) -> NoReturn:  # one line, exit 2
         self.exit(2, f"photogeom: error: {message}\n")
 
+    def parse_known_args(self, args: Any = None, namespace: Any = None) -> Any:
+        if self.needs_extra is not None:
+            missing = missing_module(self.needs_extra)
+            if missing is not None:
+                self.exit(2, f"{self.prog}: error: {extra_message(self.needs_extra, missing)}\n")
+        return super().parse_known_args(args, namespace)
+
 
 def build_parser() -> argparse.ArgumentParser:
+    """The ``photogeom`` parser with every subcommand of :data:`COMMAND_MODULES`.
+
+    Examples
+    --------
+    >>> args = build_parser().parse_args(["orient", "examples/facade_known_focal.json"])
+    >>> args.command, args.input
+    ('orient', 'examples/facade_known_focal.json')
+    """
     parser = _Parser(
         prog="photogeom",
         description="Geometry of photogrammetry and remote sensing.",
@@ -43,7 +136,23 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the console script; returns the exit code."""
+    """Entry point of the console script; returns the exit code.
+
+    Parameters
+    ----------
+    argv : sequence of str, optional
+        The arguments after ``photogeom`` (default: ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        0 on success, 2 for bad input (one line on stderr), 130 when interrupted.
+
+    Examples
+    --------
+    >>> main(["orient", "no-such-file.json"])  # the message goes to stderr
+    2
+    """
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
@@ -54,6 +163,13 @@ def main(argv: Sequence[str] | None = None) -> int:
             return int(args.func(args) or 0)
     except (PhotogeomError, OSError) as exc:
         print(f"photogeom {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except ModuleNotFoundError as exc:
+        extra = _extra_of(exc)
+        if extra is None:
+            raise
+        message = extra_message(extra, exc.name or "?")
+        print(f"photogeom {args.command}: error: {message}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"photogeom {args.command}: interrupted", file=sys.stderr)

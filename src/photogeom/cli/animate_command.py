@@ -1,4 +1,7 @@
-"""``photogeom animate SHEET --param NAME --from A --to B --frames N --out FILE``: a movie."""
+"""``photogeom animate SHEET --param NAME --from A --to B --frames N --out FILE``: a movie.
+
+Needs the extra ``[lab]``: the lab is imported inside :func:`run`.
+"""
 
 from __future__ import annotations
 
@@ -8,8 +11,6 @@ from typing import Any
 
 from photogeom.cli.sheet_options import add_set_option, parse_sets
 from photogeom.errors import InputError
-from photogeom.lab.render.movie import MOVIE_FORMATS, write_movie
-from photogeom.lab.sheets import get_sheet
 
 __all__ = ["register", "run"]
 
@@ -25,9 +26,10 @@ def register(subparsers: Any) -> None:
     """Add the ``animate`` subcommand."""
     parser = subparsers.add_parser(
         "animate",
+        needs_extra="lab",
         help="write a movie (GIF or MP4) of a parameter sweep",
         description="Sweep one parameter of SHEET from A to B over N frames and write "
-        f"{' or '.join(MOVIE_FORMATS)} (MP4: H.264 by imageio-ffmpeg), with a progress bar.",
+        ".gif or .mp4 (MP4: H.264 by imageio-ffmpeg), with a progress bar.",
     )
     parser.add_argument("sheet", help="sheet name (see `photogeom sheets`)")
     parser.add_argument("--param", required=True, help="the parameter to sweep")
@@ -48,6 +50,10 @@ def register(subparsers: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Sweep the parameter and write the movie; prints the path written."""
+    from photogeom.lab.render.movie import write_movie
+    from photogeom.lab.sheets import get_sheet
+
     sheet = get_sheet(args.sheet)
     fixed = parse_sets(sheet, args.sets)
     if args.param in fixed:

@@ -1,7 +1,8 @@
 """``photogeom lab``: serve the lab in the browser.
 
 Localhost only unless ``--host`` says otherwise; Dash's debug mode stays off (no reloader,
-no tracebacks in the page).
+no tracebacks in the page). Needs the extra ``[lab]``: the lab is imported inside
+:func:`run`.
 """
 
 from __future__ import annotations
@@ -29,6 +30,7 @@ def register(subparsers: Any) -> None:
     """Add the ``lab`` subcommand."""
     parser = subparsers.add_parser(
         "lab",
+        needs_extra="lab",
         help="serve the lab of animated sheets in the browser",
         description="Serve the lab on http://HOST:PORT (default http://127.0.0.1:8050).",
     )

@@ -1,4 +1,7 @@
-"""``photogeom render SHEET [--set name=value ...] --out FILE``: a slide-quality figure."""
+"""``photogeom render SHEET [--set name=value ...] --out FILE``: a slide-quality figure.
+
+Needs the extra ``[lab]``: the lab is imported inside :func:`run`.
+"""
 
 from __future__ import annotations
 
@@ -7,8 +10,6 @@ from typing import Any
 
 from photogeom.cli.sheet_options import add_set_option, parse_sets
 from photogeom.errors import InputError
-from photogeom.lab.render.matplotlib import FORMATS, save
-from photogeom.lab.sheets import get_sheet
 
 __all__ = ["register", "run"]
 
@@ -17,9 +18,10 @@ def register(subparsers: Any) -> None:
     """Add the ``render`` subcommand."""
     parser = subparsers.add_parser(
         "render",
+        needs_extra="lab",
         help="write a sheet as SVG, PDF or PNG",
         description="Draw SHEET for the given parameters and write it as a 16:9 figure: "
-        f"{', '.join(FORMATS)} by the extension of --out (SVG and PDF are vector).",
+        ".svg, .pdf or .png by the extension of --out (SVG and PDF are vector).",
     )
     parser.add_argument("sheet", help="sheet name (see `photogeom sheets`)")
     add_set_option(parser)
@@ -29,6 +31,10 @@ def register(subparsers: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Draw the sheet and write the figure; prints the path written."""
+    from photogeom.lab.render.matplotlib import save
+    from photogeom.lab.sheets import get_sheet
+
     sheet = get_sheet(args.sheet)
     values = parse_sets(sheet, args.sets)
     if not 10.0 <= args.dpi <= 1200.0:

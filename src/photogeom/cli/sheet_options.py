@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from photogeom.errors import InputError
-from photogeom.lab.sheets import Parameter, Sheet
+
+if TYPE_CHECKING:  # the lab is the extra [lab]: imported by the commands' run() only
+    from photogeom.lab.sheets import Parameter, Sheet
 
 __all__ = ["add_set_option", "parameter_record", "parse_sets"]
 

@@ -1,15 +1,19 @@
-"""``photogeom sheets [--json]``: the lab's sheets with their parameters."""
+"""``photogeom sheets [--json]``: the lab's sheets with their parameters.
+
+Needs the extra ``[lab]``: the lab is imported inside :func:`run`.
+"""
 
 from __future__ import annotations
 
 import argparse
 import json
 import sys
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from photogeom.cli.sheet_options import parameter_record
-from photogeom.lab import sheets as registry
-from photogeom.lab.sheets import Parameter
+
+if TYPE_CHECKING:
+    from photogeom.lab.sheets import Parameter
 
 __all__ = ["register", "run"]
 
@@ -18,6 +22,7 @@ def register(subparsers: Any) -> None:
     """Add the ``sheets`` subcommand."""
     parser = subparsers.add_parser(
         "sheets",
+        needs_extra="lab",
         help="list the lab's sheets and their parameters",
         description="List the sheets with their parameters: name, unit, default, range, "
         "increment (the step of the Q key).",
@@ -45,6 +50,9 @@ def _default(p: Parameter) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Print the sheets and their parameters (tables, or JSON with ``--json``)."""
+    from photogeom.lab import sheets as registry
+
     sheets = registry.all_sheets()  # looked up at call time
     if args.json:
         records = [

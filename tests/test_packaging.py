@@ -1,0 +1,146 @@
+"""Packaging: one version source, lower bounds, and a light install that runs ``orient``.
+
+The light install (``pip install photogeom``: numpy, scipy, tqdm) is imitated without
+building a virtual environment: the CLI runs in a subprocess whose ``sys.meta_path`` refuses
+every module of the extras ``[lab]`` and ``[parquet]``. ``photogeom orient`` must work there,
+and every lab command must say in one line how to install the extra (exit 2, no traceback).
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import subprocess
+import sys
+import tomllib
+from pathlib import Path
+
+import pytest
+
+import photogeom
+from photogeom.cli import EXTRA_MODULES, extra_message
+
+ROOT = Path(__file__).resolve().parents[1]
+PYPROJECT = tomllib.loads((ROOT / "pyproject.toml").read_text())
+
+#: Runs ``photogeom ARGS`` with the extras' modules made unimportable.
+LIGHT = """
+import sys
+BLOCKED = set(sys.argv[1].split(","))
+
+class Refuse:
+    def find_spec(self, name, path=None, target=None):
+        if name.partition(".")[0] in BLOCKED:
+            raise ModuleNotFoundError(f"No module named {name!r}", name=name)
+        return None
+
+sys.meta_path.insert(0, Refuse())
+from photogeom.cli import main
+code = main(sys.argv[2:])
+leaked = sorted(m for m in sys.modules if m.partition(".")[0] in BLOCKED)
+assert not leaked, leaked
+sys.exit(code)
+"""
+BLOCKED = ",".join(EXTRA_MODULES["lab"] + EXTRA_MODULES["parquet"] + ("werkzeug",))
+
+
+def light(*args: str, cwd: Path = ROOT) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-c", LIGHT, BLOCKED, *args],
+        capture_output=True,
+        text=True,
+        check=False,
+        timeout=120,
+        cwd=cwd,
+    )
+
+
+def test_the_version_is_written_once():
+    assert PYPROJECT["project"]["dynamic"] == ["version"]
+    assert "version" not in PYPROJECT["project"]
+    attr = PYPROJECT["tool"]["setuptools"]["dynamic"]["version"]["attr"]
+    assert attr == "photogeom.__version__"
+    assert re.fullmatch(r"\d+\.\d+\.\d+", photogeom.__version__)
+
+
+def test_dependencies_are_lower_bounds():
+    project = PYPROJECT["project"]
+    requirements = list(project["dependencies"])
+    for extra in project["optional-dependencies"].values():
+        requirements += extra
+    for req in requirements:
+        if req.startswith("photogeom["):
+            continue
+        assert "==" not in req, req
+        if "<" in req:  # the one known break: lab.js uses plotly.js internals
+            assert req == "plotly>=7.2,<7.3", req
+    names = [re.split(r"[<>=\[]", r)[0] for r in project["dependencies"]]
+    assert names == ["numpy", "scipy", "tqdm"]
+
+
+def test_the_lock_file_pins_every_locked_distribution():
+    lines = (ROOT / "requirements" / "lock.txt").read_text().splitlines()
+    pins = [line for line in lines if line and not line.startswith("#")]
+    assert pins, "requirements/lock.txt is empty"
+    assert all(re.fullmatch(r"[A-Za-z0-9._-]+==[^=\s]+", p) for p in pins), pins
+    locked = {p.split("==")[0].lower().replace("_", "-") for p in pins}
+    assert {"numpy", "scipy", "tqdm", "dash", "plotly", "pyarrow", "pytest", "mkdocs"} <= locked
+    assert "photogeom" not in locked
+
+
+def test_orient_works_without_the_extras(tmp_path):
+    run = light("orient", "examples/facade_known_focal.json")
+    assert run.returncode == 0, run.stderr
+    result = json.loads(run.stdout)
+    assert result["distances"][0] == 1.0
+    out = tmp_path / "results.csv"
+    args = ("--batch", "examples/batch_facades.csv", "--out", str(out), "--shape", "rectangle")
+    batch = light("orient", *args, "--quiet")
+    assert batch.returncode == 0, batch.stderr
+    assert "facade_known_focal" in out.read_text()
+
+
+def test_parquet_without_the_extra_says_how_to_install_it(tmp_path):
+    out = tmp_path / "results.parquet"
+    run = light("orient", "--batch", "examples/batch_facades.csv", "--out", str(out), "--quiet")
+    assert run.returncode == 2
+    assert run.stderr.count("\n") == 1, run.stderr
+    assert "pip install 'photogeom[parquet]'" in run.stderr
+    assert "Traceback" not in run.stderr
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        "lab --help",
+        "lab --port 0",
+        "sheets",
+        "sheets --json",
+        "render cameras --out x.svg",
+        "render --help",
+        "animate perspective --param view_kappa --from 0 --to 1 --frames 2 --out x.gif",
+    ],
+)
+def test_a_lab_command_without_the_extra_says_how_to_install_it(tmp_path, argv):
+    run = light(*argv.split(), cwd=tmp_path)
+    assert run.returncode == 2
+    assert run.stderr.count("\n") == 1, run.stderr
+    assert "Traceback" not in run.stderr
+    command = argv.split()[0]
+    assert run.stderr.startswith(f"photogeom {command}: error: the lab needs the extra: ")
+    assert "pip install 'photogeom[lab]'" in run.stderr
+    assert not run.stdout and not list(tmp_path.iterdir())
+
+
+def test_the_command_list_shows_without_the_extras():
+    run = light("--help")
+    assert run.returncode == 0, run.stderr
+    for name in ("orient", "sheets", "render", "animate", "lab"):
+        assert name in run.stdout
+
+
+def test_the_message_names_the_extra_and_the_missing_module():
+    assert extra_message("lab", "dash") == (
+        "the lab needs the extra: pip install 'photogeom[lab]' (module dash is missing)"
+    )
+    assert extra_message("parquet", "pyarrow").startswith("Parquet I/O needs the extra: ")
