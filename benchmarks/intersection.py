@@ -1,7 +1,7 @@
 """Stereo intersection: photogeom against OpenCV's triangulatePoints, and the frame time of
 the restitution sheet.
 
-1. Strict intersection (seed 001, eq. 4) of 1,000,000 ray pairs of a convergent aerial
+1. Strict intersection (Grabmaier (ITC), eq. (4)) of 1,000,000 ray pairs of a convergent aerial
    pair, photogeom / cv2.triangulatePoints on the same image points (both starting from
    image coordinates and the two cameras), goal >= 1 (photogeom faster). The ratio is
    OpenCV's time divided by photogeom's; the accuracy of both against the true points is

@@ -5,10 +5,10 @@ Units: radians and metres, always. Geodetic coordinates are arrays of shape (...
 coordinates are (..., 3) arrays (X, Y, Z) and (east, north, up). Every function is batched
 over the leading dimensions, and the local origin broadcasts against the points.
 
-Seed 001 ("Local and global coordinates") draws a spherical globe with the geocentric axes,
-the local meridian and the axes of a local Cartesian system on the surface; here the same
-relations hold on an ellipsoid of revolution (WGS84 by default; :meth:`Ellipsoid.sphere` for
-the seed's globe).
+Grabmaier's ITC sheet "Local and global coordinates" draws a spherical globe with the
+geocentric axes, the local meridian and the axes of a local Cartesian system on the surface;
+here the same relations hold on an ellipsoid of revolution (WGS84 by default;
+:meth:`Ellipsoid.sphere` for his globe).
 
 ECEF -> geodetic uses the closed form of Vermeille (2004), "Computing geodetic coordinates
 from geocentric coordinates", J. Geodesy 78:94-95 (no iteration, exact to rounding for every

@@ -23,7 +23,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy import special
 
-from photogeom._typing import FloatArray
+from photogeom._typing import BoolArray, FloatArray, IntArray
 from photogeom.core.validation import as_array, as_positive
 from photogeom.errors import DegenerateConfigurationError, InputError
 
@@ -36,6 +36,7 @@ __all__ = [
 ]
 
 ConditionFunction = Callable[..., NDArray[np.complex128]]
+JacobianFunction = Callable[..., tuple[FloatArray, FloatArray]]
 
 _STEP = 1e-30  # complex step; any tiny value gives the derivative to machine precision
 
@@ -170,7 +171,7 @@ def adjust_conditions(
     alpha: float = 0.05,
     max_iterations: int = 200,
     tolerance: float = 1e-12,
-    jacobian: Callable[..., tuple[FloatArray, FloatArray]] | None = None,
+    jacobian: JacobianFunction | None = None,
 ) -> AdjustmentResult:
     """Minimum-norm corrections so that ``condition(observations + v, *params) == 0``.
 
@@ -199,29 +200,131 @@ def adjust_conditions(
     ------
     DegenerateConfigurationError
         When the conditions are dependent or the iteration does not converge.
+
+    Examples
+    --------
+    Three measured angles of a triangle must sum to pi (one condition, three
+    observations): the misclosure is spread equally.
+
+    >>> import numpy as np
+    >>> from photogeom.core.adjustment import adjust_conditions
+    >>> angles = np.radians([60.01, 59.99, 60.03])
+    >>> res = adjust_conditions(angles, lambda x: x.sum(axis=-1, keepdims=True) - np.pi)
+    >>> np.degrees(res.residuals).round(6)
+    array([-0.01, -0.01, -0.01])
+    >>> round(float(np.degrees(res.adjusted).sum()), 9), res.test.dof
+    (180.0, 1)
     """
     obs = as_array(observations, "observations", (None,))
     lead = obs.shape[:-1]
     ps = [np.broadcast_to(np.asarray(p, dtype=np.float64), lead) for p in params]
-
-    def value_and_jacobian(
-        x: FloatArray, pars: Sequence[FloatArray]
-    ) -> tuple[FloatArray, FloatArray]:
-        if jacobian is not None:
-            return jacobian(x, *pars)
-        return complex_step_jacobian(condition, x, pars)
-
-    w0, B0 = value_and_jacobian(obs, ps)
+    w0, B0 = _value_and_jacobian(condition, jacobian, obs, ps)
     if w0.shape[-1] >= obs.shape[-1]:
         raise InputError(
             f"condition: {w0.shape[-1]} conditions on {obs.shape[-1]} observations; need fewer"
         )
     test = conditions_test(w0, B0, sigma, alpha)
     flat = obs.reshape(-1, obs.shape[-1])
-    pf = [p.reshape(-1) for p in ps]
+    v, iterations = _iterate(
+        _Problems(flat, [p.reshape(-1) for p in ps], condition, jacobian),
+        w0.reshape(len(flat), -1),
+        B0.reshape(len(flat), *B0.shape[-2:]),
+        max_iterations,
+        tolerance,
+    )
+    return AdjustmentResult(
+        adjusted=(flat + v).reshape(obs.shape),
+        residuals=v.reshape(obs.shape),
+        test=test,
+        iterations=iterations,
+    )
+
+
+def _value_and_jacobian(
+    condition: ConditionFunction,
+    jacobian: JacobianFunction | None,
+    x: FloatArray,
+    pars: Sequence[FloatArray],
+) -> tuple[FloatArray, FloatArray]:
+    if jacobian is not None:
+        return jacobian(x, *pars)
+    return complex_step_jacobian(condition, x, pars)
+
+
+@dataclass(frozen=True)
+class _Problems:
+    """The flattened problems of one call: observations (P, n), constants, conditions."""
+
+    flat: FloatArray
+    params: list[FloatArray]
+    condition: ConditionFunction
+    jacobian: JacobianFunction | None
+
+    def value_and_jacobian(
+        self, x: FloatArray, pars: Sequence[FloatArray]
+    ) -> tuple[FloatArray, FloatArray]:
+        """``g(x)`` (..., r) and ``B = dg/dx`` (..., r, n)."""
+        return _value_and_jacobian(self.condition, self.jacobian, x, pars)
+
+    def misclosure_norm(self, rows: IntArray, v: FloatArray) -> FloatArray:
+        """``|g(l + v)|`` of the problems ``rows`` with corrections ``v`` (len(rows), n)."""
+        g = self.condition(
+            (self.flat[rows] + v).astype(np.complex128), *[p[rows] for p in self.params]
+        )
+        return np.asarray(np.linalg.norm(np.asarray(g).real, axis=-1), dtype=np.float64)
+
+
+class _Anderson:
+    """Anderson acceleration (depth 1) of the fixed-point map near the solution, where the
+    plain iteration converges linearly; it keeps the same fixed point."""
+
+    def __init__(self, shape: tuple[int, ...]) -> None:
+        self.F_prev = np.zeros(shape)
+        self.f_prev = np.zeros(shape)
+        self.has_prev = np.zeros(shape[0], dtype=bool)
+
+    def step(
+        self, active: IntArray, v_full: FloatArray, f: FloatArray, near: BoolArray
+    ) -> FloatArray:
+        """The accelerated step of the ``active`` problems (plain where not ``near``)."""
+        df = f - self.f_prev[active]
+        dd = np.sum(df * df, axis=-1)
+        use = near & self.has_prev[active] & (dd > 0)
+        gamma = np.where(use, np.sum(df * f, axis=-1) / np.where(dd > 0, dd, 1.0), 0.0)
+        dF = v_full - self.F_prev[active]
+        self.F_prev[active], self.f_prev[active], self.has_prev[active] = v_full, f, near
+        return np.asarray(v_full - gamma[:, None] * dF, dtype=np.float64)
+
+
+def _backtrack(
+    problems: _Problems,
+    active: IntArray,
+    v: FloatArray,
+    v_full: FloatArray,
+    gnorm: FloatArray,
+    g_floor: FloatArray,
+) -> FloatArray:
+    """The full step, or the longest of up to 10 halvings that does not make the misclosure
+    worse (only the rows that need it are re-evaluated)."""
+    v_new = v_full.copy()
+    trial = np.arange(active.size)
+    for _ in range(10):
+        rows = active[trial]
+        n_try = problems.misclosure_norm(rows, v_new[trial])
+        worse = (n_try > gnorm[trial]) & (n_try > g_floor[rows])
+        trial = trial[worse]
+        if trial.size == 0:
+            break
+        v_new[trial] = 0.5 * (v[active[trial]] + v_new[trial])
+    return v_new
+
+
+def _iterate(
+    problems: _Problems, g: FloatArray, B: FloatArray, max_iterations: int, tolerance: float
+) -> tuple[FloatArray, int]:
+    """The corrections v (P, n) of every problem and the iterations of the slowest."""
+    flat = problems.flat
     v = np.zeros_like(flat)
-    g = w0.reshape(len(flat), -1)
-    B = B0.reshape(len(flat), *B0.shape[-2:])
     scale = np.maximum(np.max(np.abs(flat), axis=-1), 1e-300)
     active = np.arange(len(flat))  # problems still iterating
     gnorm = np.linalg.norm(g, axis=-1)
@@ -229,51 +332,22 @@ def adjust_conditions(
     # the misclosure is below 1e-3 of the initial one (or at the rounding level), where the
     # iteration's slow tangential correction may raise the misclosure a little.
     g_floor = np.maximum(1e-3 * gnorm, 1e-13 * np.linalg.norm(B, axis=(-2, -1)) * scale)
-    # Anderson acceleration (depth 1) of the fixed-point map near the solution, where the
-    # plain iteration converges linearly; it keeps the same fixed point.
-    F_prev = np.zeros_like(flat)
-    f_prev = np.zeros_like(flat)
-    has_prev = np.zeros(len(flat), dtype=bool)
+    anderson = _Anderson(flat.shape)
     for it in range(1, max_iterations + 1):
         rhs = np.einsum("...rn,...n->...r", B, v[active]) - g
         v_full = _solve_normal(B, rhs)
         f = v_full - v[active]
-        near = gnorm <= g_floor[active]
-        df = f - f_prev[active]
-        dd = np.sum(df * df, axis=-1)
-        use = near & has_prev[active] & (dd > 0)
-        gamma = np.where(use, np.sum(df * f, axis=-1) / np.where(dd > 0, dd, 1.0), 0.0)
-        dF = v_full - F_prev[active]
-        F_prev[active], f_prev[active], has_prev[active] = v_full, f, near
-        v_full = v_full - gamma[:, None] * dF
-        # accept the full step, or the longest of up to 10 halvings that does not make the
-        # misclosure worse (only the rows that need it are re-evaluated)
-        v_new = v_full.copy()
-        trial = np.arange(active.size)
-        for _ in range(10):
-            rows = active[trial]
-            g_try = np.asarray(
-                condition((flat[rows] + v_new[trial]).astype(np.complex128), *[p[rows] for p in pf])
-            ).real
-            n_try = np.linalg.norm(g_try, axis=-1)
-            worse = (n_try > gnorm[trial]) & (n_try > g_floor[rows])
-            trial = trial[worse]
-            if trial.size == 0:
-                break
-            v_new[trial] = 0.5 * (v[active[trial]] + v_new[trial])
+        v_full = anderson.step(active, v_full, f, gnorm <= g_floor[active])
+        v_new = _backtrack(problems, active, v, v_full, gnorm, g_floor)
         # converged: the plain fixed-point residual F(v) - v is negligible (then F(v) is kept)
         done = np.max(np.abs(f), axis=-1) <= tolerance * scale[active]
         v[active] = np.where(done[:, None], f + v[active], v_new)
-        keep = ~done
-        active = active[keep]
+        active = active[~done]
         if active.size == 0:
-            return AdjustmentResult(
-                adjusted=(flat + v).reshape(obs.shape),
-                residuals=v.reshape(obs.shape),
-                test=test,
-                iterations=it,
-            )
-        g, B = value_and_jacobian(flat[active] + v[active], [p[active] for p in pf])
+            return v, it
+        g, B = problems.value_and_jacobian(
+            flat[active] + v[active], [p[active] for p in problems.params]
+        )
         gnorm = np.linalg.norm(g, axis=-1)
     raise DegenerateConfigurationError(
         f"the condition adjustment did not converge in {max_iterations} iterations"

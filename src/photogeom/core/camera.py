@@ -328,16 +328,7 @@ def project_polylines(
     InputError
         If ``polylines`` is not of shape (N, 3), holds inf, or the camera is batched.
     """
-    P = as_array(polylines, "polylines", (None, 3), finite=False)
-    if P.ndim != 2:
-        raise InputError(f"polylines: expected an array of shape (N, 3), got shape {P.shape}")
-    if np.isinf(P).any():
-        raise InputError("polylines: contains inf; use rows of NaN to separate parts")
-    if camera.projection_centre.shape != (3,):
-        raise InputError(
-            "camera: expected a single camera, got projection centres of shape "
-            f"{camera.projection_centre.shape}"
-        )
+    P = _check_polylines(camera, polylines)
     if P.shape[0] == 0 or not clip:
         return camera.project(P)
     # per row, column by column (a reduction over a trailing 3 is 8 times slower)
@@ -352,6 +343,36 @@ def project_polylines(
     front: NDArray[np.bool_] = np.asarray(depth >= near)  # NaN rows compare False
     if np.all(front | ~finite):
         return _image_of_camera_frame(camera, p)  # fast path: nothing to clip
+    kept = _clipped_polylines(camera, P, finite, front, near)
+    solid = np.flatnonzero(~np.isnan(kept[:, 0]))
+    if solid.size == 0:
+        return np.full((1, 2), np.nan)
+    return camera.project(kept[solid[0] : solid[-1] + 1])  # no leading / trailing breaks
+
+
+def _check_polylines(camera: FrameCamera, polylines: ArrayLike) -> FloatArray:
+    """Polylines (N, 3) with NaN breaks and no inf, for a single camera; else InputError."""
+    P = as_array(polylines, "polylines", (None, 3), finite=False)
+    if P.ndim != 2:
+        raise InputError(f"polylines: expected an array of shape (N, 3), got shape {P.shape}")
+    if np.isinf(P).any():
+        raise InputError("polylines: contains inf; use rows of NaN to separate parts")
+    if camera.projection_centre.shape != (3,):
+        raise InputError(
+            "camera: expected a single camera, got projection centres of shape "
+            f"{camera.projection_centre.shape}"
+        )
+    return P
+
+
+def _clipped_polylines(
+    camera: FrameCamera,
+    P: FloatArray,
+    finite: NDArray[np.bool_],
+    front: NDArray[np.bool_],
+    near: float,
+) -> FloatArray:
+    """The object points (M, 3) of the parts in front of ``near``, one NaN row per break."""
     # Segments join consecutive finite rows; those crossing the critical plane are cut.
     segment = finite[:-1] & finite[1:]
     leaving = segment & front[:-1] & ~front[1:]
@@ -374,8 +395,4 @@ def project_polylines(
     gap = np.asarray(np.isnan(out[:, 0]), dtype=bool)
     keep = np.logical_not(gap)
     keep[1:] |= gap[1:] & ~gap[:-1]  # one NaN row per break
-    kept = out[keep]
-    solid = np.flatnonzero(~np.isnan(kept[:, 0]))
-    if solid.size == 0:
-        return np.full((1, 2), np.nan)
-    return camera.project(kept[solid[0] : solid[-1] + 1])  # no leading / trailing breaks
+    return np.asarray(out[keep], dtype=np.float64)

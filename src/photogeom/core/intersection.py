@@ -1,6 +1,6 @@
-"""Stereo intersection of two bundles of rays: the simplified and the strict method of seed 001.
+"""Stereo intersection of two bundles of rays: Grabmaier's simplified and strict methods.
 
-Seed 001 (Grabmaier, section "Restitution") restitutes each image point by projecting it
+Grabmaier (ITC), section "Restitution", restitutes each image point by projecting it
 back with the (possibly erroneous) orientation, eq. (2)::
 
     (u_i, v_i, w_i) = R_i @ (x_i - x_h,i, y_i - y_h,i, -c_i)        i = 1, 2
@@ -17,7 +17,7 @@ and intersecting the two rays ``X = X0_i + t_i (u_i, v_i, w_i)`` in one of two w
 
 Both are batched: ray arrays of shape (..., N, 3) broadcast against each other, and the
 result carries a per-ray status (bit flags) instead of raising for single bad rays. The
-seed's sign of the difference is lost in the transcription; here every parallax is ray 2
+paper's sign of the difference is lost in the transcription; here every parallax is ray 2
 minus ray 1.
 """
 
@@ -163,7 +163,7 @@ def intersect_strict(
     *,
     parallel_tolerance: float = PARALLEL_TOLERANCE,
 ) -> Intersection:
-    """Strict intersection, eq. (4) of seed 001: the common perpendicular of two rays.
+    """Strict intersection, Grabmaier (ITC), eq. (4): the common perpendicular of two rays.
 
     Parameters
     ----------
@@ -197,13 +197,13 @@ def intersect_strict(
     distance: FloatArray = np.empty(m)
     scale: FloatArray = np.empty((m, 2))
     parallel: NDArray[np.bool_] = np.empty(m, dtype=bool)
-    fX1, fd1, fX2, fd2 = flat
     # Chunks small enough for the temporaries to stay in the CPU cache.
     for i0 in range(0, m, CHUNK):
         i1 = min(i0 + CHUNK, m)
-        _strict_kernel(_rows(fX1, i0, i1), _rows(fd1, i0, i1), _rows(fX2, i0, i1),
-                       _rows(fd2, i0, i1), tol * tol, points[i0:i1], parallax[i0:i1],
-                       distance[i0:i1], scale[i0:i1], parallel[i0:i1])  # fmt: skip
+        X1c, d1c, X2c, d2c = (_rows(a, i0, i1) for a in flat)
+        sl = slice(i0, i1)
+        out = (points[sl], parallax[sl], distance[sl], scale[sl], parallel[sl])
+        _strict_kernel(X1c, d1c, X2c, d2c, tol * tol, *out)
     lead = shape[:-1]
     scale = scale.reshape(*lead, 2)
     parallel = parallel.reshape(lead)
@@ -281,7 +281,7 @@ def intersect_simplified(
     *,
     parallel_tolerance: float = PARALLEL_TOLERANCE,
 ) -> Intersection:
-    """Simplified intersection, eq. (3) of seed 001: in the (U, W) plane, V as the mean.
+    """Simplified intersection, Grabmaier (ITC), eq. (3): in the (U, W) plane, V as the mean.
 
     Parameters
     ----------
@@ -348,7 +348,7 @@ def simplified_unsuitability(
 
     The method of eq. (3) intersects in the (U, W) plane and measures the parallax along V,
     so it needs a base mostly in the (U, W) plane and camera axes that are not turned
-    towards V (seed 001: "for horizontal camera axes or for a base in V direction it is not
+    towards V (Grabmaier (ITC): "for horizontal camera axes or for a base in V direction it is not
     suitable").
 
     Parameters

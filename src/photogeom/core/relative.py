@@ -1,7 +1,7 @@
 """Relative orientation of two frame cameras by least squares from homologous image points.
 
 The observation is the coplanarity condition ``b . (d_1 x d_2) = 0`` of the base ``b`` and
-the two rays ``d_i = R_i (x_i - x_h,i, y_i - y_h,i, -c_i)`` (eq. (2) of seed 001), divided so
+the two rays ``d_i = R_i (x_i - x_h,i, y_i - y_h,i, -c_i)`` (Grabmaier (ITC), eq. (2)), divided so
 that it is the distance of image point 2 from the epipolar line of image point 1, in the
 units of the photo coordinates: the y-parallax. For the normal case (base along x, no
 rotations) it is exactly ``y_2 - y_1``; it is what an operator of an analogue plotter
@@ -72,6 +72,21 @@ class RelativeOrientation:
         ``sigma0^2 (A^T A)^-1`` of the parameters.
     iterations : int
         Gauss-Newton iterations used.
+
+    The pair in the vocabulary of the parallelogram method's relative orientation
+    (:class:`photogeom.parallelogram.RelativeOrientationResult`): :attr:`rotation_matrix`
+    turns camera 2's photo frame into camera 1's, :attr:`base` is projection centre 2 in
+    camera 1's photo frame.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from photogeom.core.relative import relative_orientation
+    >>> ro = relative_orientation(*_example_pair())
+    >>> ro.pair, ro.names[:2], ro.iterations > 0
+    ('dependent', ('by', 'bz'), True)
+    >>> ro.base.round(6), ro.rotation_matrix.shape
+    (array([100.,   2.,  -1.]), (3, 3))
     """
 
     camera1: FrameCamera
@@ -89,6 +104,36 @@ class RelativeOrientation:
     def standard_deviations(self) -> FloatArray:
         """Square roots of the covariance diagonal, shape (5,)."""
         return np.sqrt(np.diag(self.covariance))
+
+    @property
+    def rotation_matrix(self) -> FloatArray:
+        """``R_1^T R_2``, shape (3, 3): camera 2's photo frame into camera 1's."""
+        R1 = self.camera1.rotation_matrix
+        return np.asarray(R1.T @ self.camera2.rotation_matrix, dtype=np.float64)
+
+    @property
+    def base(self) -> FloatArray:
+        """``R_1^T (X0_2 - X0_1)``, shape (3,): projection centre 2 in camera 1's photo
+        frame, object units (metres)."""
+        d = self.camera2.projection_centre - self.camera1.projection_centre
+        return np.asarray(self.camera1.rotation_matrix.T @ d, dtype=np.float64)
+
+
+def _example_pair() -> tuple[FrameCamera, FloatArray, FrameCamera, FloatArray]:
+    """A stereo pair for the docstrings: 12 points imaged exactly, camera 2 then disturbed."""
+    ground = np.array(
+        [
+            [x, y, 0.02 * x + (0.1 * y) % 7.0]
+            for x in (-40.0, 50.0, 140.0)
+            for y in (-60.0, 0.0, 60.0, 100.0)
+        ]
+    )
+    cam1 = FrameCamera(0.15, [0.0, 0.0, 300.0], np.eye(3))
+    cam2 = FrameCamera.from_opk(0.15, [100.0, 2.0, 299.0], [0.01, -0.02, 0.03])
+    photo1 = cam1.project(ground)
+    photo2 = cam2.project(ground)
+    guess = FrameCamera(0.15, [100.0, 0.0, 300.0], np.eye(3))
+    return cam1, photo1, guess, photo2
 
 
 def _image_vectors(camera: FrameCamera, photo: FloatArray) -> FloatArray:
@@ -190,6 +235,107 @@ def _check_points(
     return p1, p2
 
 
+def _check_options(max_iterations: int, tolerance: float) -> None:
+    if not (isinstance(max_iterations, int | np.integer) and 1 <= max_iterations <= 1000):
+        raise InputError(
+            f"max_iterations: must be an integer from 1 to 1000, got {max_iterations!r}"
+        )
+    if not (isinstance(tolerance, float | int) and 0.0 < tolerance < 1.0):
+        raise InputError(
+            f"tolerance: must be a number between 0 and 1 (radians, or relative to the base), "
+            f"got {tolerance!r}"
+        )
+
+
+class _Model:
+    """The five unknowns of one pair and the y-parallaxes they give (the observations)."""
+
+    def __init__(
+        self,
+        pair: str,
+        camera1: FrameCamera,
+        camera2: FrameCamera,
+        v1: FloatArray,
+        v2: FloatArray,
+    ) -> None:
+        self.pair, self.camera1, self.camera2, self.v1, self.v2 = pair, camera1, camera2, v1, v2
+        self.base0 = camera2.projection_centre - camera1.projection_centre
+        self.scale = float(np.linalg.norm(self.base0))
+        if self.scale == 0.0:
+            raise DegenerateConfigurationError("the projection centres coincide: there is no base")
+        if pair == "dependent" and abs(self.base0[0]) < 1e-9 * self.scale:
+            raise DegenerateConfigurationError(
+                "dependent pair: the base component bx is zero, so it cannot fix the scale"
+            )
+        self.opk1 = opk_from_matrix(camera1.rotation_matrix)
+        opk2 = opk_from_matrix(camera2.rotation_matrix)
+        if pair == "dependent":
+            self.x0 = np.array([self.base0[1], self.base0[2], *opk2])
+        else:
+            self.x0 = np.array([self.opk1[1], self.opk1[2], *opk2])
+        # Steps of the numerical Jacobian: radians for angles, metres (relative to |b|)
+        # for the base.
+        self.h = np.full(5, 1e-6)
+        if pair == "dependent":
+            self.h[:2] = 1e-6 * self.scale
+
+    def unpack(self, x: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Base (..., 3) and rotations (..., 3, 3) for parameter vectors x (..., 5)."""
+        lead = x.shape[:-1]
+        if self.pair == "dependent":
+            base = np.concatenate([np.full((*lead, 1), self.base0[0]), x[..., :2]], axis=-1)
+            R1 = np.broadcast_to(self.camera1.rotation_matrix, (*lead, 3, 3))
+        else:
+            base = np.broadcast_to(self.base0, (*lead, 3))
+            R1 = matrix_from_opk(
+                np.concatenate([np.full((*lead, 1), self.opk1[0]), x[..., :2]], axis=-1)
+            )
+        return base, R1, matrix_from_opk(x[..., 2:])
+
+    def residual(self, x: FloatArray) -> FloatArray:
+        return _parallaxes(*self.unpack(x), self.v1, self.v2)
+
+    def jacobian(self, x: FloatArray) -> FloatArray:
+        """Central differences, all ten trial vectors in one batched evaluation."""
+        h = self.h
+        steps = np.concatenate([np.diag(h), -np.diag(h)])
+        r = self.residual(x + steps)  # (10, N)
+        return ((r[:5] - r[5:]) / (2.0 * h[:, None])).T
+
+    def correction_size(self, dx: ArrayLike) -> float:
+        """The largest correction: radians, base components relative to ``|b|``."""
+        base_scale = self.scale if self.pair == "dependent" else 1.0
+        return float((np.abs(dx) / np.where(np.arange(5) < 2, base_scale, 1.0)).max())
+
+
+def _gauss_newton(
+    model: _Model, max_iterations: int, tolerance: float
+) -> tuple[FloatArray, FloatArray, int]:
+    """Adjusted parameters (5,), remaining y-parallaxes (N,) and the iterations used."""
+    x = model.x0.copy()
+    r = model.residual(x)
+    for iterations in range(1, int(max_iterations) + 1):
+        if not np.all(np.isfinite(r)):
+            raise DegenerateConfigurationError(
+                "an image point lies on the base line (an epipole), so its y-parallax is undefined"
+            )
+        A = model.jacobian(x)
+        N = A.T @ A
+        if np.linalg.cond(N) > 1e14:
+            raise DegenerateConfigurationError(
+                f"{model.pair} relative orientation: the normal matrix is singular (condition "
+                f"{np.linalg.cond(N):.1e}); the points lie on a line or on a critical surface"
+            )
+        dx = np.linalg.solve(N, -A.T @ r)
+        x = x + dx
+        r = model.residual(x)
+        if model.correction_size(dx) < tolerance:
+            return x, r, iterations
+    raise DegenerateConfigurationError(
+        f"{model.pair} relative orientation did not converge in {max_iterations} iterations"
+    )
+
+
 def relative_orientation(
     camera1: FrameCamera,
     photo1: ArrayLike,
@@ -227,95 +373,36 @@ def relative_orientation(
     DegenerateConfigurationError
         No base, a singular normal matrix (points on a line, a critical configuration, or
         a dependent pair with ``bx = 0``), or no convergence.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from photogeom.core.relative import relative_orientation
+    >>> cam1, photo1, guess, photo2 = _example_pair()  # 12 points, camera 2 near its truth
+    >>> ro = relative_orientation(cam1, photo1, guess, photo2)
+    >>> dict(zip(ro.names, ro.parameters.round(6).tolist()))
+    {'by': 2.0, 'bz': -1.0, 'omega2': 0.01, 'phi2': -0.02, 'kappa2': 0.03}
+    >>> bool(ro.sigma0 < 1e-12)  # exact observations
+    True
     """
     check_choice(pair, "pair", PAIRS)
     _check_camera(camera1, "camera1")
     _check_camera(camera2, "camera2")
     p1, p2 = _check_points(photo1, photo2, minimum=MIN_POINTS)
-    if not (isinstance(max_iterations, int | np.integer) and 1 <= max_iterations <= 1000):
-        raise InputError(
-            f"max_iterations: must be an integer from 1 to 1000, got {max_iterations!r}"
-        )
-    if not (isinstance(tolerance, float | int) and 0.0 < tolerance < 1.0):
-        raise InputError(
-            f"tolerance: must be a number between 0 and 1 (radians, or relative to the base), "
-            f"got {tolerance!r}"
-        )
-    v1, v2 = _image_vectors(camera1, p1), _image_vectors(camera2, p2)
-    base0 = camera2.projection_centre - camera1.projection_centre
-    scale = float(np.linalg.norm(base0))
-    if scale == 0.0:
-        raise DegenerateConfigurationError("the projection centres coincide: there is no base")
-    if pair == "dependent" and abs(base0[0]) < 1e-9 * scale:
-        raise DegenerateConfigurationError(
-            "dependent pair: the base component bx is zero, so it cannot fix the scale"
-        )
-    opk1 = opk_from_matrix(camera1.rotation_matrix)
-    opk2 = opk_from_matrix(camera2.rotation_matrix)
-    if pair == "dependent":
-        x0 = np.array([base0[1], base0[2], *opk2])
-    else:
-        x0 = np.array([opk1[1], opk1[2], *opk2])
+    _check_options(max_iterations, tolerance)
+    model = _Model(pair, camera1, camera2, _image_vectors(camera1, p1), _image_vectors(camera2, p2))
+    x, r, iterations = _gauss_newton(model, max_iterations, tolerance)
+    return _result(model, x, r, iterations)
 
-    def unpack(x: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """Base (..., 3) and rotations (..., 3, 3) for parameter vectors x (..., 5)."""
-        lead = x.shape[:-1]
-        if pair == "dependent":
-            base = np.concatenate([np.full((*lead, 1), base0[0]), x[..., :2]], axis=-1)
-            R1 = np.broadcast_to(camera1.rotation_matrix, (*lead, 3, 3))
-        else:
-            base = np.broadcast_to(base0, (*lead, 3))
-            R1 = matrix_from_opk(
-                np.concatenate([np.full((*lead, 1), opk1[0]), x[..., :2]], axis=-1)
-            )
-        return base, R1, matrix_from_opk(x[..., 2:])
 
-    def residual(x: FloatArray) -> FloatArray:
-        return _parallaxes(*unpack(x), v1, v2)
-
-    def jacobian(x: FloatArray) -> FloatArray:
-        """Central differences, all ten trial vectors in one batched evaluation."""
-        steps = np.concatenate([np.diag(h), -np.diag(h)])
-        r = residual(x + steps)  # (10, N)
-        return ((r[:5] - r[5:]) / (2.0 * h[:, None])).T
-
-    # Steps of the numerical Jacobian: radians for angles, metres (relative to |b|) for base.
-    h = np.full(5, 1e-6)
-    if pair == "dependent":
-        h[:2] = 1e-6 * scale
-    x = x0.copy()
-    r = residual(x)
-    iterations = 0
-    converged = False
-    for iterations in range(1, int(max_iterations) + 1):  # noqa: B007
-        if not np.all(np.isfinite(r)):
-            raise DegenerateConfigurationError(
-                "an image point lies on the base line (an epipole), so its y-parallax is undefined"
-            )
-        A = jacobian(x)
-        N = A.T @ A
-        if np.linalg.cond(N) > 1e14:
-            raise DegenerateConfigurationError(
-                f"{pair} relative orientation: the normal matrix is singular (condition "
-                f"{np.linalg.cond(N):.1e}); the points lie on a line or on a critical surface"
-            )
-        dx = np.linalg.solve(N, -A.T @ r)
-        x = x + dx
-        r = residual(x)
-        size = np.abs(dx) / np.where(np.arange(5) < 2, scale if pair == "dependent" else 1.0, 1.0)
-        if float(size.max()) < tolerance:
-            converged = True
-            break
-    if not converged:
-        raise DegenerateConfigurationError(
-            f"{pair} relative orientation did not converge in {max_iterations} iterations"
-        )
-    A = jacobian(x)  # at the solution, for the covariance
-    redundancy = p1.shape[0] - 5
+def _result(model: _Model, x: FloatArray, r: FloatArray, iterations: int) -> RelativeOrientation:
+    """The adjusted cameras, sigma0 and the covariance at the solution ``x``."""
+    camera1, camera2, pair = model.camera1, model.camera2, model.pair
+    A = model.jacobian(x)  # at the solution, for the covariance
+    redundancy = r.shape[0] - 5
     sigma0 = float(np.sqrt(r @ r / redundancy))
     covariance = np.asarray(sigma0**2 * np.linalg.inv(A.T @ A), dtype=np.float64)
-    base_, R1_, R2_ = unpack(x)
-    base, R1, R2 = np.array(base_), np.array(R1_), np.array(R2_)
+    base, R1, R2 = (np.array(a) for a in model.unpack(x))
     cam1 = FrameCamera(
         camera1.principal_distance, camera1.projection_centre, R1, camera1.principal_point
     )
@@ -331,7 +418,7 @@ def relative_orientation(
         pair=pair,
         names=PARAMETER_NAMES[pair],
         parameters=x,
-        corrections=x - x0,
+        corrections=x - model.x0,
         residuals=r,
         sigma0=sigma0,
         covariance=covariance,

@@ -1,4 +1,4 @@
-"""A laser scanner with a rotating regular polygon mirror (seed 001, "Laser Scanning").
+"""A laser scanner with a rotating regular polygon mirror (Grabmaier (ITC), "Laser Scanning").
 
 The geometry modelled: the beam lies in the mirror's plane of rotation (the across-track
 plane, coordinates (y, z) with z up), the mirror is a regular polygon of n facets (3..20)
@@ -11,7 +11,7 @@ scan lines in one direction (unlike the zigzag of an oscillating mirror).
 The facet that the beam actually hits is computed from the polygon and the beam line
 (Cyrus-Beck clipping of the line against the convex polygon): the entry point of the line
 into the polygon is the reflection point, and the facet through it is the active facet. So
-the reflection always lies on the facet hit, whatever the number of facets -- the seed's
+the reflection always lies on the facet hit, whatever the number of facets -- Grabmaier's
 spreadsheet, which kept the facet index of the previous configuration, showed reflections
 outside the facet after the number of facets changed.
 

@@ -8,7 +8,7 @@ turns with the Earth about Z at ``omega_E`` and coincides with the inertial one 
 Greenwich mean sidereal time). Units: metres, seconds, radians; latitudes are spherical
 (geocentric) latitudes.
 
-Circular orbit (seed 001, "Orbiting Satellite"): radius ``a = R + h``, inclination ``i``,
+Circular orbit (Grabmaier (ITC), "Orbiting Satellite"): radius ``a = R + h``, inclination ``i``,
 right ascension of the ascending node ``Omega`` (inertial, at t = 0 equal to the longitude
 of the node), argument of latitude ``u(t) = u0 + n t`` (angle from the ascending node,
 ``u0`` the "position of the satellite at time zero"), angular speed ``n`` (by default the

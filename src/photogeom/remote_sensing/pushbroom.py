@@ -1,7 +1,7 @@
 """Push-broom (line) scanners: ground -> image by iteration, image -> ground, and the
 restitution of a forward / backward pair by the strict intersection.
 
-Seed 001, "Push broom scanner(s)". A line sensor images one line at each instant t. Its
+Grabmaier (ITC), "Push broom scanner(s)". A line sensor images one line at each instant t. Its
 photo frame is that of a frame camera (x along the flight, y across, image vector
 ``(x - x_h, y - y_h, -c)``), with the sensor line on ``x = 0``: a pixel ``j`` has
 ``y = j0 - j`` (``j0 = (pixels - 1) / 2``; photo units are pixels, so c is the principal
@@ -20,12 +20,12 @@ negative: backward), and the platform carries it along the trajectory::
     R(t) = R_opk(omega, phi, kappa) @ R_phi(-tilt)
 
 **Ground -> image.** A point X is imaged at the time t where it lies in the scan plane,
-``x(t) = x_h - c r1(t).(X - X0(t)) / r3(t).(X - X0(t)) = 0`` (seed eq. 2 solved for
+``x(t) = x_h - c r1(t).(X - X0(t)) / r3(t).(X - X0(t)) = 0`` (Grabmaier's eq. (2) solved for
 the image point, on the line ``x = 0``), i.e. ``f(t) = n(t).(X - X0(t)) = 0`` with the
 scan-plane normal ``n = c r1 - x_h r3`` (``= R (c, 0, -x_h)``; ``n = c r1`` for ``x_h = 0``); then
-``y = y_h - c r2.(X - X0) / r3.(X - X0)``. Version 1 of the seed (straight flight, fixed
+``y = y_h - c r2.(X - X0) / r3.(X - X0)``. Grabmaier's first version (straight flight, fixed
 attitude: parallel projection along the flight, central across it) solves this directly,
-``t = n.(X - X0(0)) / n.V`` (:func:`ground_to_image_parallel`). In general the seed
+``t = n.(X - X0(0)) / n.V`` (:func:`ground_to_image_parallel`). In general Grabmaier
 plans three fixed iterations; here Newton's method on f with the analytic derivative
 ``f'(t) = dn/dt.(X - X0) - n.dX0/dt`` runs until the step is below a tolerance in lines,
 and reports the iterations used per point (:meth:`PushbroomScanner.ground_to_image`).
@@ -35,8 +35,9 @@ directly, a DTM ``Z = h(X, Y)`` by fixed-point iteration on the height.
 
 **Restitution.** The rays of a point's image in the forward and in the backward image,
 taken with erroneous orientations (exterior: :meth:`PolynomialTrajectory.perturbed`;
-interior: :meth:`LineSensor.perturbed`), are intersected by the common perpendicular (seed eq.
-4, :func:`photogeom.core.intersection.intersect_strict`); its length is the parallax.
+interior: :meth:`LineSensor.perturbed`), are intersected by the common perpendicular
+(Grabmaier's eq. (4), :func:`photogeom.core.intersection.intersect_strict`); its length is
+the parallax.
 """
 
 from __future__ import annotations
@@ -194,7 +195,7 @@ def _scan_normal_and_rate(
 
 @dataclass(frozen=True)
 class PolynomialTrajectory:
-    """Flight path and attitude as polynomials of time (seed: second order).
+    """Flight path and attitude as polynomials of time (Grabmaier's: second order).
 
     Attributes
     ----------
@@ -345,7 +346,7 @@ class PushbroomScanner:
         ln, j = np.broadcast_arrays(ln, j)
         t = ln * self.sensor.line_period
         R = self.rotation_at(t)
-        # Seed eq. (2) for a line sensor: (u, v, w) = R(t) (-x_h, y - y_h, -c), y = j0 - j.
+        # Grabmaier's eq. (2) for a line sensor: (u, v, w) = R(t) (-x_h, y - y_h, -c), y = j0 - j.
         d = np.einsum("...ij,...j->...i", R, self.photo_of_pixel(j))
         return self.trajectory.position_at(t), d
 
@@ -493,7 +494,7 @@ def _finish(
         p = D @ scanner.rotation_at(0.0)
     else:
         p = np.einsum("...ji,...j->...i", scanner.rotation_at(t), D)
-    # p = R^T (X - X0): sensor-frame coordinates; seed eq. (2) inverted: y = y_h - c p2/p3.
+    # p = R^T (X - X0): sensor-frame coordinates; Grabmaier's eq. (2) inverted: y = y_h - c p2/p3.
     c = scanner.sensor.principal_distance
     y_h = scanner.sensor.principal_point[1]
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -509,7 +510,7 @@ def _finish(
 
 
 def ground_to_image_parallel(scanner: PushbroomScanner, points: ArrayLike) -> GroundToImage:
-    """Version 1 of the seed, directly: parallel projection along the flight line.
+    """Grabmaier's first push-broom version, directly: parallel projection along the flight line.
 
     With a straight path ``X0 + V t`` and a fixed attitude, the scan planes are parallel:
     ``t = n.(X - X0) / n.V``, then the central projection across the flight.
@@ -536,7 +537,7 @@ def restitute_pair(
     scanner2: PushbroomScanner,
     image2: tuple[ArrayLike, ArrayLike],
 ) -> Intersection:
-    """Strict intersection (seed eq. 4) of the rays of two push-broom images.
+    """Strict intersection (Grabmaier (ITC), eq. (4)) of the rays of two push-broom images.
 
     Parameters
     ----------
