@@ -1,13 +1,11 @@
 """The README's Python example runs and says what it claims."""
 
 import re
-from pathlib import Path
-
-README = Path(__file__).resolve().parents[2] / "README.md"
 
 
-def test_readme_python_example_runs(capsys):
-    blocks = re.findall(r"```python\n(.*?)```", README.read_text(), flags=re.S)
+def test_readme_python_example_runs(capsys, project_root):
+    readme = project_root / "README.md"
+    blocks = re.findall(r"```python\n(.*?)```", readme.read_text(), flags=re.S)
     assert blocks, "README.md has no python example"
     exec(compile(blocks[0], "README.md", "exec"), {})
     out = capsys.readouterr().out.splitlines()
