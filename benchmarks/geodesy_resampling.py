@@ -14,9 +14,7 @@ import pymap3d
 
 from _timing import best_time  # benchmarks/_timing.py
 from photogeom.geodesy import geodetic_to_enu
-from photogeom.imaging.resample import warp as fast_warp
-from photogeom.imaging.transform2d import AffineTransform, remap
-from photogeom.imaging.transform2d import warp as core_warp
+from photogeom.imaging import AffineTransform, remap, warp
 from photogeom.lab.sheets import get_sheet
 
 
@@ -78,18 +76,20 @@ def resampling() -> None:
     def peer() -> object:
         return cv2.remap(image, map_c, map_r, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT)
 
-    fast, theirs = paired(lambda: fast_warp(image, t, method="bilinear"), peer)
+    fast, theirs = paired(lambda: warp(image, t, method="bilinear"), peer)
     report(
-        "bilinear warp 2048^2, photogeom.imaging.resample (OpenCV path)",
+        "bilinear warp 2048^2, photogeom.imaging.warp (OpenCV path)",
         fast,
         theirs,
         "cv2.remap",
         "within 2x",
         theirs / fast >= 0.5,
     )
-    core, theirs = paired(lambda: core_warp(image, t, method="bilinear"), peer, repeat=3)
+    core, theirs = paired(
+        lambda: warp(image, t, method="bilinear", backend="numpy"), peer, repeat=3
+    )
     report(
-        "bilinear warp 2048^2, core numpy reference (maps incl.)",
+        'bilinear warp 2048^2, numpy reference, backend="numpy" (maps incl.)',
         core,
         theirs,
         "cv2.remap",

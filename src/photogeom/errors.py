@@ -11,11 +11,29 @@ __all__ = ["DegenerateConfigurationError", "InputError", "PhotogeomError"]
 
 
 class PhotogeomError(Exception):
-    """Base class of all errors raised by photogeom."""
+    """Base class of all errors raised by photogeom.
+
+    Examples
+    --------
+    >>> from photogeom.errors import InputError, PhotogeomError
+    >>> issubclass(InputError, PhotogeomError)
+    True
+    """
 
 
 class InputError(PhotogeomError, ValueError):
-    """The input has the wrong shape, type, range, or contains NaN or inf."""
+    """The input has the wrong shape, type, range, or contains NaN or inf.
+
+    Examples
+    --------
+    >>> from photogeom.core.validation import as_positive
+    >>> from photogeom.errors import InputError
+    >>> try:
+    ...     as_positive(-1.0, "focal_length")
+    ... except ValueError as exc:  # an InputError is a ValueError
+    ...     print(type(exc).__name__, exc)
+    InputError focal_length: must be positive, got -1
+    """
 
 
 class DegenerateConfigurationError(PhotogeomError, ArithmeticError):
@@ -24,4 +42,14 @@ class DegenerateConfigurationError(PhotogeomError, ArithmeticError):
     Examples: three image corners on one line, the optical axis perpendicular to the
     parallelogram when the focal length is to be estimated, object coordinates that do not
     fix the datum.
+
+    Examples
+    --------
+    >>> from photogeom.core.quadrilateral import check_quadrilateral
+    >>> from photogeom.errors import DegenerateConfigurationError
+    >>> try:
+    ...     check_quadrilateral([[0, 0], [1, 1], [2, 2], [0, 1]])
+    ... except ArithmeticError as exc:  # a DegenerateConfigurationError is an ArithmeticError
+    ...     print(type(exc).__name__)
+    DegenerateConfigurationError
     """

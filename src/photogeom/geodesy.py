@@ -56,6 +56,16 @@ class Ellipsoid:
     flattening : float
         f = (a - b) / a, dimensionless, 0 <= f < 1 (0: a sphere of radius a).
     name : str
+
+    Examples
+    --------
+    >>> from photogeom.geodesy import WGS84, Ellipsoid
+    >>> round(WGS84.semi_minor_axis, 4), round(WGS84.eccentricity_squared, 12)
+    (6356752.3142, 0.00669437999)
+    >>> Ellipsoid.sphere(1000.0).meridian(3).round(6) + 0.0
+    array([[    0., -1000.],
+           [ 1000.,     0.],
+           [    0.,  1000.]])
     """
 
     semi_major_axis: float
@@ -148,6 +158,15 @@ def geodetic_to_ecef(geodetic: ArrayLike, ellipsoid: Ellipsoid = WGS84) -> Float
     -------
     ndarray, shape (..., 3)
         ECEF coordinates in metres.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from photogeom.geodesy import geodetic_to_ecef
+    >>> geodetic_to_ecef([0.0, 0.0, 0.0])  # on the equator at Greenwich: X = a
+    array([6378137.,       0.,       0.])
+    >>> geodetic_to_ecef([np.pi / 2, 0.0, 100.0]).round(4) + 0.0  # the north pole, 100 m up
+    array([      0.    ,       0.    , 6356852.3142])
     """
     ell = _check_ellipsoid(ellipsoid)
     g = _geodetic(geodetic, "geodetic")
@@ -185,6 +204,15 @@ def ecef_to_geodetic(ecef: ArrayLike, ellipsoid: Ellipsoid = WGS84) -> FloatArra
         For a point inside the evolute of the meridian ellipse (within about 43 km of the
         centre for WGS84; only the centre itself for a sphere), where the geodetic
         coordinates are not unique.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from photogeom.geodesy import ecef_to_geodetic, geodetic_to_ecef
+    >>> enschede = np.array([np.radians(52.22), np.radians(6.89), 40.0])
+    >>> back = ecef_to_geodetic(geodetic_to_ecef(enschede))
+    >>> np.degrees(back[:2]).round(9), round(float(back[2]), 6)
+    (array([52.22,  6.89]), 40.0)
     """
     ell = _check_ellipsoid(ellipsoid)
     xyz = as_array(ecef, "ecef", (3,))
@@ -236,6 +264,14 @@ def enu_rotation(origin: ArrayLike) -> FloatArray:
     ndarray, shape (..., 3, 3)
         M whose rows are the unit vectors east, north and up in ECEF, so that
         ``enu = M @ (X - X_origin)``.
+
+    Examples
+    --------
+    >>> from photogeom.geodesy import enu_rotation
+    >>> enu_rotation([0.0, 0.0]).round(12) + 0.0  # rows: east, north, up at (0, 0)
+    array([[0., 1., 0.],
+           [0., 0., 1.],
+           [1., 0., 0.]])
     """
     o = as_array(origin, "origin", (None,))
     if o.shape[-1] not in (2, 3):
@@ -271,6 +307,13 @@ def ecef_to_enu(ecef: ArrayLike, origin: ArrayLike, ellipsoid: Ellipsoid = WGS84
     -------
     ndarray, shape (..., 3)
         East, north, up in metres.
+
+    Examples
+    --------
+    >>> from photogeom.geodesy import WGS84, ecef_to_enu
+    >>> a = WGS84.semi_major_axis
+    >>> ecef_to_enu([a + 10.0, 5.0, 2.0], [0.0, 0.0, 0.0]).round(9) + 0.0  # east 5, north 2, up 10
+    array([ 5.,  2., 10.])
     """
     xyz = as_array(ecef, "ecef", (3,))
     o = _geodetic(origin, "origin")
@@ -281,7 +324,14 @@ def ecef_to_enu(ecef: ArrayLike, origin: ArrayLike, ellipsoid: Ellipsoid = WGS84
 
 
 def enu_to_ecef(enu: ArrayLike, origin: ArrayLike, ellipsoid: Ellipsoid = WGS84) -> FloatArray:
-    """Local east, north, up (metres, shape (..., 3)) about ``origin`` to ECEF metres."""
+    """Local east, north, up (metres, shape (..., 3)) about ``origin`` to ECEF metres.
+
+    Examples
+    --------
+    >>> from photogeom.geodesy import enu_to_ecef
+    >>> enu_to_ecef([5.0, 2.0, 10.0], [0.0, 0.0, 0.0]).round(6)
+    array([6.378147e+06, 5.000000e+00, 2.000000e+00])
+    """
     local = as_array(enu, "enu", (3,))
     o = _geodetic(origin, "origin")
     _broadcast(local, "enu", o)
@@ -306,6 +356,14 @@ def geodetic_to_enu(
     -------
     ndarray, shape (..., 3)
         East, north, up in metres.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from photogeom.geodesy import geodetic_to_enu
+    >>> origin = [np.radians(52.0), np.radians(6.0), 0.0]
+    >>> geodetic_to_enu([np.radians(52.0), np.radians(6.0), 25.0], origin).round(9) + 0.0
+    array([ 0.,  0., 25.])
     """
     ell = _check_ellipsoid(ellipsoid)
     g = _geodetic(geodetic, "geodetic")
@@ -354,5 +412,15 @@ def _enu_block(g: FloatArray, o: FloatArray, ell: Ellipsoid) -> FloatArray:
 
 
 def enu_to_geodetic(enu: ArrayLike, origin: ArrayLike, ellipsoid: Ellipsoid = WGS84) -> FloatArray:
-    """Local east, north, up (metres, (..., 3)) about ``origin`` to geodetic (rad, rad, m)."""
+    """Local east, north, up (metres, (..., 3)) about ``origin`` to geodetic (rad, rad, m).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from photogeom.geodesy import enu_to_geodetic
+    >>> origin = [np.radians(52.0), np.radians(6.0), 0.0]
+    >>> lat, lon, h = enu_to_geodetic([0.0, 0.0, 25.0], origin)
+    >>> round(float(np.degrees(lat)), 9), round(float(np.degrees(lon)), 9), round(float(h), 6)
+    (52.0, 6.0, 25.0)
+    """
     return ecef_to_geodetic(enu_to_ecef(enu, origin, ellipsoid), ellipsoid)

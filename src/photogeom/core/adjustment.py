@@ -59,6 +59,14 @@ def complex_step_jacobian(
     -------
     value : ndarray, shape (..., m)
     jacobian : ndarray, shape (..., m, n)
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from photogeom.core.adjustment import complex_step_jacobian
+    >>> value, jac = complex_step_jacobian(lambda x: x[..., :1] * x[..., 1:], [3.0, 4.0])
+    >>> value, jac  # d(x0 x1) / d(x0, x1) = (x1, x0)
+    (array([12.]), array([[4., 3.]]))
     """
     x = as_array(x, "x", (None,))
     n = x.shape[-1]
@@ -85,6 +93,13 @@ class ConditionTest:
     accepted : ndarray of bool, shape (...)
         ``p_value >= alpha``.
     alpha : float
+
+    Examples
+    --------
+    >>> from photogeom.core.adjustment import conditions_test
+    >>> test = conditions_test([0.3], [[1.0, 1.0, 1.0]], sigma=0.1)
+    >>> round(float(test.chi2), 6), test.dof, bool(test.accepted)
+    (3.0, 1, True)
     """
 
     chi2: FloatArray
@@ -128,6 +143,14 @@ def conditions_test(
         Standard deviation of each observation (all uncorrelated, equal precision).
     alpha : float
         Significance level, 0 < alpha < 1.
+
+    Examples
+    --------
+    >>> from photogeom.core.adjustment import conditions_test
+    >>> # three angles with sigma 0.01 rad that miss their sum by 0.05 rad: chi2 = 8.33
+    >>> test = conditions_test([0.05], [[1.0, 1.0, 1.0]], sigma=0.01, alpha=0.05)
+    >>> round(float(test.chi2), 2), round(float(test.p_value), 4), bool(test.accepted)
+    (8.33, 0.0039, False)
     """
     w = as_array(misclosure, "misclosure", (None,))
     B = as_array(jacobian, "jacobian", (None, None))
@@ -154,6 +177,14 @@ class AdjustmentResult:
     test : ConditionTest
         The test of the misclosure before adjustment.
     iterations : int
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from photogeom.core.adjustment import adjust_conditions
+    >>> res = adjust_conditions([1.0, 2.0, 0.5], lambda x: x[..., :1] + x[..., 1:2] - x[..., 2:])
+    >>> res.adjusted.round(12), res.iterations
+    (array([0.16666667, 1.16666667, 1.33333333]), 2)
     """
 
     adjusted: FloatArray

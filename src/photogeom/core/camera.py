@@ -51,6 +51,18 @@ class FrameCamera:
         R, rotating photo-frame vectors into object space.
     principal_point : ndarray, shape (..., 2)
         (x_h, y_h): the principal point in the photo frame (usually 0, 0).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from photogeom.core import FrameCamera
+    >>> cam = FrameCamera(0.1, [0.0, 0.0, 1000.0], np.eye(3))  # nadir, 1000 m above ground
+    >>> cam.project([[100.0, 50.0, 0.0]])  # photo coordinates, metres (scale 1:10000)
+    array([[0.01 , 0.005]])
+    >>> cam.back_project_to_height([[0.01, 0.005]], 0.0).round(9)
+    array([[100.,  50.,   0.]])
+    >>> cam.depth([[0.0, 0.0, 0.0]])
+    array([1000.])
     """
 
     principal_distance: FloatArray
@@ -179,7 +191,16 @@ class FrameCamera:
 def opencv_from_exterior(
     rotation: ArrayLike, projection_centre: ArrayLike
 ) -> tuple[FloatArray, FloatArray]:
-    """``R_cv = D R^T``, ``t_cv = -D R^T X0``; returns (rvec, tvec), each (..., 3)."""
+    """``R_cv = D R^T``, ``t_cv = -D R^T X0``; returns (rvec, tvec), each (..., 3).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from photogeom.core.camera import opencv_from_exterior
+    >>> rvec, tvec = opencv_from_exterior(np.eye(3), [0.0, 0.0, 10.0])
+    >>> rvec.round(12) + 0.0, tvec.round(12) + 0.0  # 180 degrees about x: OpenCV looks along +z
+    (array([3.14159265, 0.        , 0.        ]), array([ 0.,  0., 10.]))
+    """
     R = check_rotation_matrix(rotation, "rotation")
     X0 = as_array(projection_centre, "projection_centre", (3,))
     R_cv = OPENCV_FLIP @ np.swapaxes(R, -1, -2)
@@ -188,7 +209,18 @@ def opencv_from_exterior(
 
 
 def exterior_from_opencv(rvec: ArrayLike, tvec: ArrayLike) -> tuple[FloatArray, FloatArray]:
-    """Inverse of :func:`opencv_from_exterior`: ``R = R_cv^T D``, ``X0 = -R_cv^T t_cv``."""
+    """Inverse of :func:`opencv_from_exterior`: ``R = R_cv^T D``, ``X0 = -R_cv^T t_cv``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from photogeom.core.camera import exterior_from_opencv
+    >>> R, X0 = exterior_from_opencv([np.pi, 0.0, 0.0], [0.0, 0.0, 10.0])
+    >>> R.round(12) + 0.0, X0.round(12) + 0.0
+    (array([[1., 0., 0.],
+           [0., 1., 0.],
+           [0., 0., 1.]]), array([ 0.,  0., 10.]))
+    """
     R_cv = matrix_from_rotvec(as_array(rvec, "rvec", (3,)))
     t = as_array(tvec, "tvec", (3,))
     R_cvT = np.swapaxes(R_cv, -1, -2)
@@ -200,6 +232,13 @@ def pixel_to_photo(
 ) -> FloatArray:
     """Pixel (u right, v down, origin at the top-left pixel's centre) to photo coordinates:
     ``x = (u - u0) * size``, ``y = -(v - v0) * size``; shapes (..., 2).
+
+    Examples
+    --------
+    >>> from photogeom.core.camera import pixel_to_photo
+    >>> pixel_to_photo([[0.0, 0.0], [640.0, 480.0]], [320.0, 240.0], pixel_size=0.005)
+    array([[-1.6,  1.2],
+           [ 1.6, -1.2]])
     """
     uv = as_array(pixels, "pixels", (2,))
     uv0 = as_array(principal_point_px, "principal_point", (2,))
@@ -210,7 +249,14 @@ def pixel_to_photo(
 def photo_to_pixel(
     photo: ArrayLike, principal_point_px: ArrayLike, pixel_size: float = 1.0
 ) -> FloatArray:
-    """Inverse of :func:`pixel_to_photo`."""
+    """Inverse of :func:`pixel_to_photo`.
+
+    Examples
+    --------
+    >>> from photogeom.core.camera import photo_to_pixel
+    >>> photo_to_pixel([[-1.6, 1.2]], [320.0, 240.0], pixel_size=0.005)
+    array([[0., 0.]])
+    """
     xy = as_array(photo, "photo", (2,), finite=False)
     uv0 = as_array(principal_point_px, "principal_point", (2,))
     size = float(as_positive(pixel_size, "pixel_size"))
@@ -241,6 +287,17 @@ def clip_segments_to_front(
         Clipped end points (unchanged where the segment is wholly in front).
     visible : ndarray of bool, shape (N,)
         False where the segment lies wholly behind ``near``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from photogeom.core import FrameCamera
+    >>> from photogeom.core.camera import clip_segments_to_front
+    >>> cam = FrameCamera(1.0, [0.0, 0.0, 0.0], np.eye(3))  # looks along -Z
+    >>> a, b = [[0.0, 0.0, -2.0]], [[0.0, 0.0, 2.0]]  # from 2 m in front to 2 m behind
+    >>> start, end, visible = clip_segments_to_front(cam, a, b, near=0.5)
+    >>> end, visible  # cut at depth 0.5
+    (array([[ 0. ,  0. , -0.5]]), array([ True]))
     """
     A = as_array(start, "start", (None, 3))
     B = as_array(end, "end", (None, 3))
@@ -327,6 +384,23 @@ def project_polylines(
     ------
     InputError
         If ``polylines`` is not of shape (N, 3), holds inf, or the camera is batched.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from photogeom.core import FrameCamera
+    >>> from photogeom.core.camera import project_polylines
+    >>> cam = FrameCamera(1.0, [0.0, 0.0, 0.0], np.eye(3))  # looks along -Z
+    >>> nan = [np.nan] * 3
+    >>> line = [[1.0, 0.0, -1.0], [1.0, 0.0, -2.0], nan, [0.0, 1.0, -1.0], [0.0, 1.0, 1.0]]
+    >>> project_polylines(cam, line, near=0.5)  # the second part is cut at depth 0.5
+    array([[1. , 0. ],
+           [0.5, 0. ],
+           [nan, nan],
+           [0. , 1. ],
+           [0. , 2. ]])
+    >>> project_polylines(cam, line, clip=False)[-1]  # the point behind is mirrored
+    array([ 0., -1.])
     """
     P = _check_polylines(camera, polylines)
     if P.shape[0] == 0 or not clip:

@@ -88,6 +88,13 @@ class Intersection:
         Bit flags :data:`PARALLEL`, :data:`BEHIND_1`, :data:`BEHIND_2`; 0 where all is well.
     method : str
         "simplified" or "strict".
+
+    Examples
+    --------
+    >>> from photogeom.core.intersection import OK, intersect_strict
+    >>> res = intersect_strict([0, 0, 10], [1, 0, -1], [20, 0, 10], [-1, 0.1, -1])
+    >>> res.points.round(6), round(float(res.distance), 6), bool(res.status == OK)
+    (array([10.024876,  0.497512,  0.024876]), 0.997509, True)
     """
 
     points: FloatArray
@@ -186,6 +193,13 @@ def intersect_strict(
     Eq. (4) writes ``X0_1 + t_1 d_1 + t_3 (d_1 x d_2) = X0_2 + t_2 d_2``. With
     ``b = X0_2 - X0_1`` and ``n = d_1 x d_2`` Cramer's rule gives
     ``t_1 = (b x d_2) . n / |n|^2``, ``t_2 = (b x d_1) . n / |n|^2``, ``t_3 = b . n / |n|^2``.
+
+    Examples
+    --------
+    >>> from photogeom.core.intersection import intersect_strict
+    >>> res = intersect_strict([0, 0, 10], [1, 0, -1], [20, 0, 10], [-1, 0, -1])
+    >>> res.points, float(res.distance), res.scale
+    (array([10.,  0.,  0.]), 0.0, array([10., 10.]))
     """
     X1, d1, X2, d2 = _rays(centre1, direction1, centre2, direction2)
     tol = _tolerance(parallel_tolerance)
@@ -305,6 +319,13 @@ def intersect_simplified(
     ``t_1 = ((U0_2 - U0_1) w_2 - (W0_2 - W0_1) u_2) / (u_1 w_2 - w_1 u_2)`` and
     ``t_2 = ((U0_2 - U0_1) w_1 - (W0_2 - W0_1) u_1) / (u_1 w_2 - w_1 u_2)``; then
     ``V_i = t_i v_i + V0_i``, ``V = (V_1 + V_2) / 2``, ``p_y = V_2 - V_1`` (eq. 3).
+
+    Examples
+    --------
+    >>> from photogeom.core.intersection import intersect_simplified
+    >>> res = intersect_simplified([0, 0, 10], [1, 0, -1], [20, 0, 10], [-1, 0.1, -1])
+    >>> res.points.round(6), float(res.y_parallax)  # V is the mean of 0 and 1
+    (array([10. ,  0.5,  0. ]), 1.0)
     """
     X1, d1, X2, d2 = _rays(centre1, direction1, centre2, direction2)
     tol = _tolerance(parallel_tolerance)
@@ -364,6 +385,14 @@ def simplified_unsuitability(
     -------
     str
         One sentence naming the problem, or the empty string.
+
+    Examples
+    --------
+    >>> from photogeom.core.intersection import simplified_unsuitability
+    >>> simplified_unsuitability([0, 0, 10], [0, 0, -1], [20, 0, 10], [0, 0, -1])
+    ''
+    >>> print(simplified_unsuitability([0, 0, 10], [0, 0, -1], [0, 20, 10], [0, 0, -1])[:68])
+    The base points 90° out of the (U, W) plane (a base in V direction),
     """
     X1 = as_array(centre1, "centre1", (3,), min_ndim=1)
     X2 = as_array(centre2, "centre2", (3,), min_ndim=1)
@@ -441,6 +470,19 @@ def intersect_cameras(
     Returns
     -------
     Intersection
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from photogeom.core import FrameCamera
+    >>> from photogeom.core.intersection import intersect_cameras
+    >>> cam1 = FrameCamera(0.1, [0.0, 0.0, 1000.0], np.eye(3))
+    >>> cam2 = FrameCamera(0.1, [600.0, 0.0, 1000.0], np.eye(3))
+    >>> ground = [[100.0, 50.0, 20.0], [400.0, -80.0, 0.0]]
+    >>> res = intersect_cameras(cam1, cam1.project(ground), cam2, cam2.project(ground))
+    >>> res.points.round(6) + 0.0, res.y_parallax.round(9) + 0.0
+    (array([[100.,  50.,  20.],
+           [400., -80.,   0.]]), array([0., 0.]))
     """
     check_choice(method, "method", METHODS)
     for cam, name in ((camera1, "camera1"), (camera2, "camera2")):

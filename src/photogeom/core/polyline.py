@@ -22,6 +22,16 @@ def join_parts(parts: Sequence[ArrayLike], dim: int) -> FloatArray:
     ------
     InputError
         Naming the first part of another shape.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from photogeom.core.polyline import join_parts
+    >>> join_parts([[[0, 0], [1, 0]], np.empty((0, 2)), [2, 2]], 2)  # the empty part is skipped
+    array([[ 0.,  0.],
+           [ 1.,  0.],
+           [nan, nan],
+           [ 2.,  2.]])
     """
     arrays = [
         a

@@ -28,7 +28,15 @@ COLLINEAR_TOLERANCE = 1e-9
 
 
 class QuadrilateralStatus:
-    """Status codes of :func:`quadrilateral_status` (0 is good)."""
+    """Status codes of :func:`quadrilateral_status` (0 is good).
+
+    Examples
+    --------
+    >>> from photogeom.core.quadrilateral import QuadrilateralStatus, quadrilateral_status
+    >>> status, messages = quadrilateral_status([[0, 0], [4, 0], [1, 1], [0, 4]])  # a dart
+    >>> int(status) == QuadrilateralStatus.NON_CONVEX
+    True
+    """
 
     OK = 0
     COLLINEAR = 1
@@ -60,6 +68,16 @@ def quadrilateral_status(photo_points: ArrayLike) -> tuple[NDArray[np.int_], lis
         A :class:`QuadrilateralStatus` code per quadrilateral.
     messages : list of str
         One sentence per quadrilateral in C order ("" where the status is OK).
+
+    Examples
+    --------
+    >>> from photogeom.core.quadrilateral import quadrilateral_status
+    >>> status, messages = quadrilateral_status([[[0, 0], [2, 0], [2, 1], [0, 1]],
+    ...                                          [[0, 0], [1, 1], [2, 2], [0, 1]]])
+    >>> status.tolist(), messages[0]
+    ([0, 1], '')
+    >>> messages[1]
+    'photo_points: three corners (P1, P2, P3) lie on or near one line'
     """
     xy = as_array(photo_points, "photo_points", (4, 2))
     # The test is scale-free; centring and scaling first keeps squares of huge coordinates
@@ -120,6 +138,16 @@ def check_quadrilateral(photo_points: ArrayLike) -> FloatArray:
     DegenerateConfigurationError
         Three corners on (or near) one line, a self-intersecting or a non-convex
         quadrilateral (which no parallelogram in front of the camera projects to).
+
+    Examples
+    --------
+    >>> from photogeom.core.quadrilateral import check_quadrilateral
+    >>> check_quadrilateral([[0, 0], [2, 0], [2, 1], [0, 1]]).shape
+    (4, 2)
+    >>> check_quadrilateral([[0, 0], [2, 1], [2, 0], [0, 1]])  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    photogeom.errors.DegenerateConfigurationError: ...
     """
     xy = as_array(photo_points, "photo_points", (4, 2))
     status, messages = quadrilateral_status(xy)

@@ -188,6 +188,16 @@ def y_parallaxes(
     ndarray, shape (N,)
         Signed distance of each point of image 2 from the epipolar line of its partner in
         image 1, photo units; ``y_2 - y_1`` in the normal case (base along +x).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from photogeom.core import FrameCamera
+    >>> from photogeom.core.relative import y_parallaxes
+    >>> cam1 = FrameCamera(0.15, [0.0, 0.0, 0.0], np.eye(3))
+    >>> cam2 = FrameCamera(0.15, [1.0, 0.0, 0.0], np.eye(3))  # the normal case
+    >>> y_parallaxes(cam1, [[0.01, 0.02]], cam2, [[-0.03, 0.0205]]).round(12)  # y2 - y1
+    array([0.0005])
     """
     _check_camera(camera1, "camera1")
     _check_camera(camera2, "camera2")

@@ -30,7 +30,14 @@ __all__ = [
 
 
 def skew(v: ArrayLike) -> FloatArray:
-    """Cross-product matrix: ``skew(v) @ a == cross(v, a)``; v shape (..., 3) -> (..., 3, 3)."""
+    """Cross-product matrix: ``skew(v) @ a == cross(v, a)``; v shape (..., 3) -> (..., 3, 3).
+
+    Examples
+    --------
+    >>> from photogeom.core.rotation import skew
+    >>> skew([1.0, 2.0, 3.0]) @ [0.0, 0.0, 1.0]  # = cross((1, 2, 3), (0, 0, 1))
+    array([ 2., -1.,  0.])
+    """
     v = as_array(v, "v", (3,))
     out = np.zeros((*v.shape[:-1], 3, 3))
     out[..., 0, 1], out[..., 0, 2] = -v[..., 2], v[..., 1]
@@ -50,6 +57,16 @@ def matrix_from_opk(opk: ArrayLike) -> FloatArray:
     Returns
     -------
     R : ndarray, shape (..., 3, 3)
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from photogeom.core.rotation import matrix_from_opk
+    >>> R = matrix_from_opk([0.0, 0.0, np.pi / 2])  # kappa = 90 degrees
+    >>> (R @ [1.0, 0.0, 0.0]).round(12) + 0.0
+    array([0., 1., 0.])
+    >>> matrix_from_opk(np.zeros((5, 3))).shape  # batched
+    (5, 3, 3)
     """
     opk = as_array(opk, "opk", (3,))
     so, sp, sk = np.sin(opk[..., 0]), np.sin(opk[..., 1]), np.sin(opk[..., 2])
@@ -68,7 +85,19 @@ def matrix_from_opk(opk: ArrayLike) -> FloatArray:
 
 
 def check_rotation_matrix(R: ArrayLike, name: str = "R", tol: float = 1e-6) -> FloatArray:
-    """Return ``R`` as float64 of shape (..., 3, 3) after checking it is a proper rotation."""
+    """Return ``R`` as float64 of shape (..., 3, 3) after checking it is a proper rotation.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from photogeom.core.rotation import check_rotation_matrix
+    >>> check_rotation_matrix(np.eye(3)).shape
+    (3, 3)
+    >>> check_rotation_matrix(np.diag([1.0, 1.0, -1.0]))  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    photogeom.errors.InputError: R: ...
+    """
     R = as_array(R, name, (3, 3))
     err = np.abs(R @ np.swapaxes(R, -1, -2) - np.eye(3)).max(axis=(-2, -1))
     if np.any(err > tol) or np.any(np.linalg.det(R) < 0):
@@ -80,6 +109,12 @@ def opk_from_matrix(R: ArrayLike) -> FloatArray:
     """omega, phi, kappa in radians, shape (..., 3), from ``R`` (inverse of matrix_from_opk).
 
     phi is in [-pi/2, pi/2]; at phi = +-pi/2 (gimbal lock) kappa is set to 0.
+
+    Examples
+    --------
+    >>> from photogeom.core.rotation import matrix_from_opk, opk_from_matrix
+    >>> opk_from_matrix(matrix_from_opk([0.1, -0.2, 0.3])).round(12)
+    array([ 0.1, -0.2,  0.3])
     """
     R = check_rotation_matrix(R)
     phi = np.arcsin(np.clip(R[..., 0, 2], -1.0, 1.0))
@@ -97,6 +132,17 @@ def matrix_from_cayley(q: ArrayLike) -> FloatArray:
 
     ``q`` (shape (..., 3)) holds the "normalised quaternion elements": the rotation axis
     times tan(angle / 2). Closed form: ``R = I + 2 (S + S^2) / (1 + q.q)``.
+
+    Examples
+    --------
+    >>> from photogeom.core.rotation import cayley_from_matrix, matrix_from_cayley
+    >>> R = matrix_from_cayley([0.0, 0.0, 1.0])  # tan(angle / 2) = 1: 90 degrees about z
+    >>> R.round(12) + 0.0
+    array([[ 0., -1.,  0.],
+           [ 1.,  0.,  0.],
+           [ 0.,  0.,  1.]])
+    >>> cayley_from_matrix(R).round(12) + 0.0
+    array([0., 0., 1.])
     """
     q = as_array(q, "q", (3,))
     S = skew(q)
@@ -105,7 +151,14 @@ def matrix_from_cayley(q: ArrayLike) -> FloatArray:
 
 
 def cayley_from_matrix(R: ArrayLike) -> FloatArray:
-    """Inverse of :func:`matrix_from_cayley`; undefined (error) for 180-degree rotations."""
+    """Inverse of :func:`matrix_from_cayley`; undefined (error) for 180-degree rotations.
+
+    Examples
+    --------
+    >>> from photogeom.core.rotation import cayley_from_matrix, matrix_from_opk
+    >>> cayley_from_matrix(matrix_from_opk([0.2, 0.0, 0.0])).round(6)  # tan(0.1) about x
+    array([0.100335, 0.      , 0.      ])
+    """
     R = check_rotation_matrix(R)
     trace = np.trace(R, axis1=-2, axis2=-1)
     if np.any(1.0 + trace < 1e-9):
@@ -118,7 +171,16 @@ def cayley_from_matrix(R: ArrayLike) -> FloatArray:
 
 
 def matrix_from_quaternion(q: ArrayLike) -> FloatArray:
-    """Rotation matrix from quaternions (w, x, y, z), shape (..., 4); normalised first."""
+    """Rotation matrix from quaternions (w, x, y, z), shape (..., 4); normalised first.
+
+    Examples
+    --------
+    >>> from photogeom.core.rotation import matrix_from_quaternion
+    >>> matrix_from_quaternion([2.0, 0.0, 0.0, 0.0])  # normalised first: the identity
+    array([[1., 0., 0.],
+           [0., 1., 0.],
+           [0., 0., 1.]])
+    """
     q = as_array(q, "q", (4,))
     n = np.linalg.norm(q, axis=-1, keepdims=True)
     if np.any(n < 1e-12):
@@ -138,7 +200,15 @@ def matrix_from_quaternion(q: ArrayLike) -> FloatArray:
 
 
 def quaternion_from_matrix(R: ArrayLike) -> FloatArray:
-    """Unit quaternions (w, x, y, z) with w >= 0, shape (..., 4), from rotation matrices."""
+    """Unit quaternions (w, x, y, z) with w >= 0, shape (..., 4), from rotation matrices.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from photogeom.core.rotation import matrix_from_opk, quaternion_from_matrix
+    >>> quaternion_from_matrix(matrix_from_opk([0.0, 0.0, np.pi / 2])).round(6)
+    array([0.707107, 0.      , 0.      , 0.707107])
+    """
     R = check_rotation_matrix(R)
     # Shepperd's method: pick the best-conditioned of the four formulas per matrix.
     d = np.stack(
@@ -198,7 +268,15 @@ def quaternion_from_matrix(R: ArrayLike) -> FloatArray:
 
 
 def matrix_from_rotvec(rvec: ArrayLike) -> FloatArray:
-    """Rodrigues' formula: rotation vectors (axis times angle, shape (..., 3)) to matrices."""
+    """Rodrigues' formula: rotation vectors (axis times angle, shape (..., 3)) to matrices.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from photogeom.core.rotation import matrix_from_rotvec
+    >>> (matrix_from_rotvec([0.0, 0.0, np.pi / 2]) @ [1.0, 0.0, 0.0]).round(12) + 0.0
+    array([0., 1., 0.])
+    """
     rvec = as_array(rvec, "rvec", (3,))
     theta = np.linalg.norm(rvec, axis=-1)[..., None, None]
     K = skew(rvec)
@@ -210,7 +288,17 @@ def matrix_from_rotvec(rvec: ArrayLike) -> FloatArray:
 
 
 def rotvec_from_matrix(R: ArrayLike) -> FloatArray:
-    """Rotation vectors (shape (..., 3)) from rotation matrices, via quaternions (stable at 180)."""
+    """Rotation vectors (shape (..., 3)) from rotation matrices, via quaternions (stable at 180).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from photogeom.core.rotation import matrix_from_rotvec, rotvec_from_matrix
+    >>> rotvec_from_matrix(matrix_from_rotvec([0.3, -0.1, 0.2])).round(12)
+    array([ 0.3, -0.1,  0.2])
+    >>> rotvec_from_matrix(np.diag([1.0, -1.0, -1.0])).round(6) + 0.0  # 180 degrees about x
+    array([3.141593, 0.      , 0.      ])
+    """
     q = quaternion_from_matrix(R)
     s = np.linalg.norm(q[..., 1:], axis=-1)
     angle = 2.0 * np.arctan2(s, q[..., 0])

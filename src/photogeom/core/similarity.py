@@ -27,10 +27,19 @@ class Similarity:
     Attributes
     ----------
     scale : ndarray, shape (...)
-    rotation : ndarray, shape (..., 3, 3)
+    rotation_matrix : ndarray, shape (..., 3, 3)
     translation : ndarray, shape (..., 3)
     residuals : ndarray, shape (..., N, 3)
         ``target - transformed source``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from photogeom.core.similarity import similarity_transform
+    >>> src = np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]])
+    >>> fit = similarity_transform(src, 2.0 * src + [10.0, 0.0, 0.0])
+    >>> round(float(fit.scale), 12), fit.translation.round(12) + 0.0
+    (2.0, array([10.,  0.,  0.]))
     """
 
     scale: FloatArray
@@ -75,6 +84,19 @@ def similarity_transform(
         Mismatched shapes, fewer than 3 points, negative weights.
     DegenerateConfigurationError
         The (weighted) source or target points lie on one line.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from photogeom.core.rotation import matrix_from_opk
+    >>> from photogeom.core.similarity import similarity_transform
+    >>> src = np.array([[0.0, 0, 0], [4, 0, 0], [0, 3, 0], [1, 1, 2]])
+    >>> R = matrix_from_opk([0.1, 0.2, 0.3])
+    >>> fit = similarity_transform(src, 1.5 * src @ R.T + [5.0, 6.0, 7.0])
+    >>> round(float(fit.scale), 12), bool(np.allclose(fit.rotation_matrix, R))
+    (1.5, True)
+    >>> float(np.abs(fit.residuals).max()) < 1e-12
+    True
     """
     A = as_array(source, "source", (None, 3))
     B = as_array(target, "target", (None, 3))

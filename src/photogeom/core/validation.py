@@ -49,6 +49,16 @@ def as_array(
     ------
     InputError
         With the expected and the actual shape, or the position of a non-finite value.
+
+    Examples
+    --------
+    >>> from photogeom.core.validation import as_array
+    >>> as_array([[1, 2]], "point", (2,))
+    array([[1., 2.]])
+    >>> as_array([1, 2, 3], "point", (2,))
+    Traceback (most recent call last):
+    ...
+    photogeom.errors.InputError: point: expected an array of shape (..., 2), got shape (3,)
     """
     try:
         arr = np.asarray(value, dtype=np.float64)
@@ -75,7 +85,18 @@ def as_array(
 
 
 def as_positive(value: ArrayLike, name: str) -> FloatArray:
-    """Return ``value`` as a float64 array of finite, strictly positive numbers."""
+    """Return ``value`` as a float64 array of finite, strictly positive numbers.
+
+    Examples
+    --------
+    >>> from photogeom.core.validation import as_positive
+    >>> as_positive(2, "focal_length")
+    array(2.)
+    >>> as_positive([1.0, -3.0], "sigma")
+    Traceback (most recent call last):
+    ...
+    photogeom.errors.InputError: sigma: must be positive, got -3
+    """
     arr = as_array(value, name)
     if (arr <= 0).any():
         raise InputError(f"{name}: must be positive, got {arr[arr <= 0].ravel()[0]:g}")
@@ -83,7 +104,18 @@ def as_positive(value: ArrayLike, name: str) -> FloatArray:
 
 
 def check_choice(value: str, name: str, choices: Sequence[str]) -> str:
-    """Return ``value`` if it is one of ``choices``, else raise with the valid choices."""
+    """Return ``value`` if it is one of ``choices``, else raise with the valid choices.
+
+    Examples
+    --------
+    >>> from photogeom.core.validation import check_choice
+    >>> check_choice("strict", "method", ("strict", "simplified"))
+    'strict'
+    >>> check_choice("fast", "method", ("strict", "simplified"))
+    Traceback (most recent call last):
+    ...
+    photogeom.errors.InputError: method: unknown value 'fast'; valid choices are strict, simplified
+    """
     if value not in choices:
         raise InputError(f"{name}: unknown value {value!r}; valid choices are {', '.join(choices)}")
     return value

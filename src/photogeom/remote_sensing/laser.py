@@ -55,6 +55,19 @@ class PolygonMirror:
         Circumradius, metres.
     centre : tuple of float
         Centre (y, z), metres; the axis of rotation is perpendicular to the plane.
+
+    Examples
+    --------
+    >>> from photogeom.remote_sensing import PolygonMirror
+    >>> mirror = PolygonMirror(facets=4, radius=0.1)
+    >>> round(mirror.apothem, 6), round(mirror.facet_angle, 6)
+    (0.070711, 1.570796)
+    >>> mirror.outline(0.0).round(6)
+    array([[-0.070711, -0.070711],
+           [ 0.070711, -0.070711],
+           [ 0.070711,  0.070711],
+           [-0.070711,  0.070711],
+           [-0.070711, -0.070711]])
     """
 
     facets: int
@@ -124,6 +137,13 @@ class BeamHit:
         Angle between the reversed beam and the normal, radians (= angle of reflection).
     reflected : ndarray, shape (..., 2)
         Unit direction of the reflected beam.
+
+    Examples
+    --------
+    >>> from photogeom.remote_sensing import PolygonMirror, hit_mirror
+    >>> hit = hit_mirror(PolygonMirror(4, 0.1), 0.0, source=[-1.0, 0.0], direction=[1.0, 0.0])
+    >>> bool(hit.hit), int(hit.facet), hit.point.round(6), hit.reflected.round(6) + 0.0
+    (True, 3, array([-0.070711,  0.      ]), array([-1.,  0.]))
     """
 
     hit: BoolArray
@@ -136,7 +156,14 @@ class BeamHit:
 
 
 def reflect(direction: ArrayLike, normal: ArrayLike) -> FloatArray:
-    """Mirror reflection ``b - 2 (b . n) n`` of directions (..., D) at unit normals (..., D)."""
+    """Mirror reflection ``b - 2 (b . n) n`` of directions (..., D) at unit normals (..., D).
+
+    Examples
+    --------
+    >>> from photogeom.remote_sensing import reflect
+    >>> reflect([1.0, -1.0], [0.0, 1.0])  # off a horizontal mirror
+    array([1., 1.])
+    """
     b = as_array(direction, "direction", (None,))
     n = as_array(normal, "normal", (None,), finite=False)
     return b - 2.0 * np.sum(b * n, axis=-1, keepdims=True) * n
@@ -160,6 +187,15 @@ def hit_mirror(
     Returns
     -------
     BeamHit
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from photogeom.remote_sensing import PolygonMirror, hit_mirror
+    >>> mirror = PolygonMirror(6, 0.05)
+    >>> hit = hit_mirror(mirror, np.radians([0.0, 10.0]), [0.0, 0.5], [0.0, -1.0])  # beam down
+    >>> hit.facet, np.degrees(hit.incidence).round(3)
+    (array([3, 3]), array([ 0., 10.]))
     """
     th = as_array(rotation, "rotation")
     S = as_array(source, "source", (2,))
@@ -219,6 +255,17 @@ def beam_to_ground(beam: BeamHit, ground_height: float) -> tuple[FloatArray, Boo
         beam does not go down to the ground.
     hit : ndarray of bool, shape (...)
         The per-beam status.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from photogeom.remote_sensing import PolygonMirror, beam_to_ground, hit_mirror
+    >>> mirror = PolygonMirror(6, 0.05)
+    >>> hit = hit_mirror(mirror, np.radians([0.0, 10.0]), [-1.0, 0.0], [1.0, 0.0])  # beam along +y
+    >>> ground, ok = beam_to_ground(hit, ground_height=-500.0)
+    >>> ground.round(3), ok  # at 10 degrees the beam is reflected upwards
+    (array([[-288.725, -500.   ],
+           [     nan,      nan]]), array([ True, False]))
     """
     z = float(as_array(ground_height, "ground_height"))
     P, r = beam.point, beam.reflected

@@ -73,13 +73,29 @@ def _rot_z(points: FloatArray, angle: FloatArray) -> FloatArray:
 
 
 def inertial_from_earth_fixed(points: ArrayLike, earth_angle: ArrayLike) -> FloatArray:
-    """Rotate Earth-fixed points (..., 3) by the Earth rotation angle (...) into inertial."""
+    """Rotate Earth-fixed points (..., 3) by the Earth rotation angle (...) into inertial.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from photogeom.remote_sensing import inertial_from_earth_fixed
+    >>> inertial_from_earth_fixed([1.0, 0.0, 0.0], np.pi / 2).round(12) + 0.0
+    array([0., 1., 0.])
+    """
     p = as_array(points, "points", (3,), finite=False)
     return _rot_z(p, as_array(earth_angle, "earth_angle"))
 
 
 def earth_fixed_from_inertial(points: ArrayLike, earth_angle: ArrayLike) -> FloatArray:
-    """Inverse of :func:`inertial_from_earth_fixed`: rotate by ``-earth_angle``."""
+    """Inverse of :func:`inertial_from_earth_fixed`: rotate by ``-earth_angle``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from photogeom.remote_sensing import earth_fixed_from_inertial
+    >>> earth_fixed_from_inertial([0.0, 1.0, 0.0], np.pi / 2).round(12) + 0.0
+    array([1., 0., 0.])
+    """
     p = as_array(points, "points", (3,), finite=False)
     return _rot_z(p, -as_array(earth_angle, "earth_angle"))
 
@@ -88,6 +104,14 @@ def latlon_from_xyz(points: ArrayLike) -> FloatArray:
     """Spherical (geocentric) latitude and longitude (..., 2) in radians of points (..., 3).
 
     Longitudes lie in (-pi, pi]; the centre of the sphere is refused.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from photogeom.remote_sensing import latlon_from_xyz
+    >>> np.degrees(latlon_from_xyz([[0.0, 1.0, 1.0], [-1.0, 0.0, 0.0]]))
+    array([[ 45.,  90.],
+           [  0., 180.]])
     """
     p = as_array(points, "points", (3,))
     r = np.linalg.norm(p, axis=-1)
@@ -117,6 +141,15 @@ def ray_sphere_intersection(
         misses (see ``hit``).
     hit : ndarray of bool, shape (...)
         The per-ray status: False where the ray passes beside the sphere or points away.
+
+    Examples
+    --------
+    >>> from photogeom.remote_sensing import ray_sphere_intersection
+    >>> origins, directions = [[0, 0, 10.0], [0, 0, 10.0]], [[0, 0, -1], [1, 0, 0]]
+    >>> points, hit = ray_sphere_intersection(origins, directions, 1.0)
+    >>> points, hit
+    (array([[ 0.,  0.,  1.],
+           [nan, nan, nan]]), array([ True, False]))
     """
     o = as_array(origin, "origin", (3,))
     d = as_array(direction, "direction", (3,))
@@ -154,6 +187,16 @@ def look_directions(
     offsets : array-like, shape (K,)
         Across-track angles ``theta`` of the pixels in radians (``+-swath / 2`` at the
         ends), added to ``sideward``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from photogeom.remote_sensing import look_directions
+    >>> d = look_directions([0, 0, 7e6], [7e3, 0, 0], 0.0, 0.0, np.radians([-10.0, 0.0, 10.0]))
+    >>> d.round(6) + 0.0  # nadir and 10 degrees to either side
+    array([[ 0.      ,  0.173648, -0.984808],
+           [ 0.      ,  0.      , -1.      ],
+           [ 0.      , -0.173648, -0.984808]])
     """
     r = as_array(position, "position", (3,))
     v = as_array(velocity, "velocity", (3,))
@@ -180,7 +223,15 @@ def _gmst_from_jd(jd_ut1: FloatArray) -> FloatArray:
 
 
 def gmst82(jd_ut1: ArrayLike) -> FloatArray:
-    """Greenwich mean sidereal time (IAU 1982) in radians for Julian dates (UT1), shape (...)."""
+    """Greenwich mean sidereal time (IAU 1982) in radians for Julian dates (UT1), shape (...).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from photogeom.remote_sensing import gmst82
+    >>> round(float(np.degrees(gmst82(2451545.0))), 6)  # J2000.0
+    280.460618
+    """
     return _gmst_from_jd(as_array(jd_ut1, "jd_ut1"))
 
 
@@ -204,6 +255,17 @@ class CircularOrbit:
         Metres.
     earth_rotation_rate : float
         rad/s (0 for a non-rotating globe; negative is allowed for demonstrations).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from photogeom.remote_sensing import CircularOrbit
+    >>> orbit = CircularOrbit(height=700e3, inclination=np.radians(98.2))
+    >>> round(orbit.period / 60.0, 2)  # minutes
+    98.62
+    >>> np.degrees(orbit.subsatellite_point([0.0, 600.0])).round(3)  # latitude, longitude
+    array([[ 0.   ,  0.   ],
+           [36.07 , -8.532]])
     """
 
     height: float
@@ -309,6 +371,17 @@ def swath_footprint(
         Ground points in the Earth-fixed frame, metres; NaN where a ray misses the Earth.
     hit : ndarray of bool, shape (T, pixels)
         Per-ray status.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from photogeom.remote_sensing import CircularOrbit, swath_footprint
+    >>> orbit = CircularOrbit(height=700e3, inclination=np.radians(98.2))
+    >>> ground, hit = swath_footprint(orbit, [0.0], 0.0, 0.0, np.radians(20.0), pixels=3)
+    >>> ground.shape, hit.tolist()
+    ((1, 3, 3), [[True, True, True]])
+    >>> (np.linalg.norm(ground, axis=-1) - orbit.earth_radius).round(3) + 0.0  # on the sphere
+    array([[0., 0., 0.]])
     """
     tt = np.atleast_1d(as_array(t, "t"))
     if tt.ndim != 1:
@@ -336,6 +409,13 @@ def sgp4_verification_tles() -> dict[str, tuple[str, str]]:
     -------
     dict
         ``{"28057": (line1, line2), ...}``, lines cut to the standard 69 characters.
+
+    Examples
+    --------
+    >>> from photogeom.remote_sensing import sgp4_verification_tles
+    >>> tles = sgp4_verification_tles()
+    >>> len(tles["00005"][0]), tles["00005"][0][:18]
+    (69, '1 00005U 58002B   ')
     """
     import sgp4
 
@@ -359,6 +439,16 @@ class TLEOrbit:
     Times are seconds after the TLE epoch. The inertial frame is TEME; the Earth angle is
     GMST (IAU 1982) at the epoch plus the elapsed time, with UT1 taken equal to UTC (an
     error below 0.9 s of Earth rotation, 0.004 degrees of longitude).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from photogeom.remote_sensing import TLEOrbit, sgp4_verification_tles
+    >>> orbit = TLEOrbit(*sgp4_verification_tles()["00005"])  # Vanguard 1
+    >>> round(float(np.degrees(orbit.inclination)), 4), round(orbit.period / 60.0, 2)
+    (34.2682, 133.04)
+    >>> float(np.linalg.norm(orbit.position_inertial(0.0))) > orbit.earth_radius
+    True
     """
 
     line1: str

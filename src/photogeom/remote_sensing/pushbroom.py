@@ -84,6 +84,14 @@ class LineSensor:
     principal_point : tuple of float, shape (2,)
         ``(x_h, y_h)`` in pixels: x_h across the sensor line (along the flight), y_h along
         it. The image vector of pixel j is ``(-x_h, j0 - j - y_h, -c)``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from photogeom.remote_sensing import LineSensor
+    >>> sensor = LineSensor(principal_distance=1000.0, pixels=101, tilt=np.radians(20.0))
+    >>> sensor.centre_pixel, sensor.scan_normal.round(6) + 0.0
+    (50.0, array([1., 0., 0.]))
     """
 
     principal_distance: float
@@ -203,6 +211,14 @@ class PolynomialTrajectory:
         Coefficients of X0(t): column k multiplies t^k (metres, m/s, m/s^2, ...).
     attitude : ndarray, shape (3, K)
         Coefficients of (omega, phi, kappa)(t) in rad, rad/s, rad/s^2, ...
+
+    Examples
+    --------
+    >>> from photogeom.remote_sensing import PolynomialTrajectory
+    >>> path = PolynomialTrajectory.straight([0.0, 0.0, 1000.0], [100.0, 0.0, 0.0])
+    >>> path.position_at([0.0, 2.0]), path.is_straight
+    (array([[   0.,    0., 1000.],
+           [ 200.,    0., 1000.]]), True)
     """
 
     position: FloatArray
@@ -293,6 +309,15 @@ class GroundToImage:
         False where the tolerance was not reached (line, pixel are the last iterate).
     in_front : ndarray of bool, shape (...)
         True where the point lies in front of the sensor (``r3.(X - X0) < 0``).
+
+    Examples
+    --------
+    >>> from photogeom.remote_sensing import LineSensor, PolynomialTrajectory, PushbroomScanner
+    >>> path = PolynomialTrajectory.straight([0.0, 0.0, 1000.0], [100.0, 0.0, 0.0])
+    >>> scanner = PushbroomScanner(LineSensor(1000.0, 101, line_period=0.01), path)
+    >>> img = scanner.ground_to_image([[50.0, 20.0, 0.0]])
+    >>> img.line.round(6), img.pixel.round(6), img.inside
+    (array([50.]), array([30.]), array([ True]))
     """
 
     line: FloatArray
@@ -310,7 +335,20 @@ class GroundToImage:
 
 @dataclass(frozen=True)
 class PushbroomScanner:
-    """A line sensor on a trajectory (see the module text for the model)."""
+    """A line sensor on a trajectory (see the module text for the model).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from photogeom.remote_sensing import LineSensor, PolynomialTrajectory, PushbroomScanner
+    >>> position = [[0, 100, 0.5], [0, 0, 0], [1000, 0, 0]]  # X0(t) = (100 t + t^2 / 2, 0, 1000)
+    >>> path = PolynomialTrajectory(position, [[0, 1e-3], [0, 0], [0, 0]])  # omega turns
+    >>> scanner = PushbroomScanner(LineSensor(1000.0, 101, line_period=0.01), path)
+    >>> img = scanner.ground_to_image([[150.0, -30.0, 0.0]])
+    >>> origin, direction = scanner.rays(img.line, img.pixel)  # and back to the ground
+    >>> (origin + direction * (-origin[..., 2:] / direction[..., 2:])).round(6) + 0.0
+    array([[150., -30.,   0.]])
+    """
 
     sensor: LineSensor
     trajectory: PolynomialTrajectory
@@ -519,6 +557,16 @@ def ground_to_image_parallel(scanner: PushbroomScanner, points: ArrayLike) -> Gr
     ------
     InputError
         If the trajectory is not straight with a fixed attitude.
+
+    Examples
+    --------
+    >>> from photogeom.remote_sensing import (
+    ...     LineSensor, PolynomialTrajectory, PushbroomScanner, ground_to_image_parallel)
+    >>> path = PolynomialTrajectory.straight([0.0, 0.0, 1000.0], [100.0, 0.0, 0.0])
+    >>> scanner = PushbroomScanner(LineSensor(1000.0, 101, line_period=0.01), path)
+    >>> img = ground_to_image_parallel(scanner, [[50.0, 20.0, 0.0]])
+    >>> img.line, img.pixel, img.iterations
+    (array([50.]), array([30.]), array([0]))
     """
     if not scanner.trajectory.is_straight:
         raise InputError(
@@ -550,6 +598,20 @@ def restitute_pair(
     -------
     Intersection
         Points (..., 3), the parallax vector from ray 1 to ray 2 and a per-point status.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from photogeom.remote_sensing import (
+    ...     LineSensor, PolynomialTrajectory, PushbroomScanner, restitute_pair)
+    >>> path = PolynomialTrajectory.straight([0.0, 0.0, 1000.0], [100.0, 0.0, 0.0])
+    >>> fore = PushbroomScanner(LineSensor(1000.0, 101, np.radians(20.0), 0.01), path)
+    >>> aft = PushbroomScanner(LineSensor(1000.0, 101, np.radians(-20.0), 0.01), path)
+    >>> ground = [[300.0, 40.0, 15.0]]
+    >>> a, b = fore.ground_to_image(ground), aft.ground_to_image(ground)
+    >>> res = restitute_pair(fore, (a.line, a.pixel), aft, (b.line, b.pixel))
+    >>> res.points.round(6), res.distance.round(9) + 0.0
+    (array([[300.,  40.,  15.]]), array([0.]))
     """
     X1, d1 = scanner1.rays(*image1)
     X2, d2 = scanner2.rays(*image2)
