@@ -23,7 +23,16 @@ def _size(text: str) -> tuple[int, int]:
 
 
 def register(subparsers: Any) -> None:
-    """Add the ``animate`` subcommand."""
+    """Add the ``animate`` subcommand to the subparsers of :func:`photogeom.cli.build_parser`.
+
+    Examples
+    --------
+    >>> from photogeom.cli import build_parser
+    >>> argv = "animate perspective --param view_kappa --from 0 --to 90 --frames 10 --out k.gif"
+    >>> args = build_parser().parse_args(argv.split())
+    >>> args.param, args.start, args.stop, args.frames, args.fps, args.size
+    ('view_kappa', 0.0, 90.0, 10, 12.0, (1280, 720))
+    """
     parser = subparsers.add_parser(
         "animate",
         needs_extra="lab",
@@ -50,7 +59,19 @@ def register(subparsers: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Sweep the parameter and write the movie; prints the path written."""
+    """Sweep the parameter and write the movie; prints the path written and returns 0.
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> from photogeom.cli import build_parser
+    >>> out = pathlib.Path(tempfile.mkdtemp()) / "turn.gif"
+    >>> argv = "animate perspective --param view_kappa --from 0 --to 10 --frames 2"
+    >>> run(build_parser().parse_args([*argv.split(), "--size", "64x36", "--quiet",
+    ...                                "--out", str(out)]))
+    /.../turn.gif
+    0
+    """
     from photogeom.lab.render.movie import write_movie
     from photogeom.lab.sheets import get_sheet
 

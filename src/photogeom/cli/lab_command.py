@@ -27,7 +27,15 @@ def _port(text: str) -> int:
 
 
 def register(subparsers: Any) -> None:
-    """Add the ``lab`` subcommand."""
+    """Add the ``lab`` subcommand to the subparsers of :func:`photogeom.cli.build_parser`.
+
+    Examples
+    --------
+    >>> from photogeom.cli import build_parser
+    >>> args = build_parser().parse_args(["lab", "--port", "8051"])
+    >>> args.host, args.port
+    ('127.0.0.1', 8051)
+    """
     parser = subparsers.add_parser(
         "lab",
         needs_extra="lab",
@@ -59,7 +67,21 @@ def _check_free(host: str, port: int) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Serve until interrupted."""
+    """Serve the lab until interrupted (Ctrl-C); a busy port is an InputError.
+
+    Examples
+    --------
+    >>> import socket
+    >>> from photogeom.cli import build_parser
+    >>> with socket.socket() as busy:
+    ...     busy.bind(("127.0.0.1", 0))
+    ...     busy.listen()
+    ...     port = busy.getsockname()[1]
+    ...     run(build_parser().parse_args(["lab", "--port", str(port)]))
+    Traceback (most recent call last):
+    ...
+    photogeom.errors.InputError: cannot listen on 127.0.0.1:... (Address already in use)
+    """
     from photogeom.lab.app import create_app
     from photogeom.lab.app.serving import make_lab_server
 

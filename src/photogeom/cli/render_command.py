@@ -15,7 +15,15 @@ __all__ = ["register", "run"]
 
 
 def register(subparsers: Any) -> None:
-    """Add the ``render`` subcommand."""
+    """Add the ``render`` subcommand to the subparsers of :func:`photogeom.cli.build_parser`.
+
+    Examples
+    --------
+    >>> from photogeom.cli import build_parser
+    >>> args = build_parser().parse_args(["render", "perspective", "--out", "p.svg"])
+    >>> args.sheet, args.sets, args.out, args.dpi
+    ('perspective', [], 'p.svg', 150.0)
+    """
     parser = subparsers.add_parser(
         "render",
         needs_extra="lab",
@@ -31,7 +39,18 @@ def register(subparsers: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Draw the sheet and write the figure; prints the path written."""
+    """Draw the sheet and write the figure; prints the path written and returns 0.
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> from photogeom.cli import build_parser
+    >>> out = pathlib.Path(tempfile.mkdtemp()) / "box.svg"
+    >>> run(build_parser().parse_args(["render", "perspective", "--set", "scene=box",
+    ...                                "--out", str(out)]))
+    /.../box.svg
+    0
+    """
     from photogeom.lab.render.matplotlib import save
     from photogeom.lab.sheets import get_sheet
 

@@ -19,7 +19,14 @@ __all__ = ["register", "run"]
 
 
 def register(subparsers: Any) -> None:
-    """Add the ``sheets`` subcommand."""
+    """Add the ``sheets`` subcommand to the subparsers of :func:`photogeom.cli.build_parser`.
+
+    Examples
+    --------
+    >>> from photogeom.cli import build_parser
+    >>> build_parser().parse_args(["sheets", "--json"]).json
+    True
+    """
     parser = subparsers.add_parser(
         "sheets",
         needs_extra="lab",
@@ -50,7 +57,18 @@ def _default(p: Parameter) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Print the sheets and their parameters (tables, or JSON with ``--json``)."""
+    """Print the sheets and their parameters (tables, or JSON with ``--json``); returns 0.
+
+    Examples
+    --------
+    >>> from photogeom.cli import build_parser
+    >>> run(build_parser().parse_args(["sheets"]))
+    perspective: Perspective view
+    ...
+      view_kappa ... deg   30 ... -180 .. 180 (wraps)  5
+    ...
+    0
+    """
     from photogeom.lab import sheets as registry
 
     sheets = registry.all_sheets()  # looked up at call time
