@@ -142,3 +142,20 @@ def test_bad_iteration_options(option, value):
     X = gruber_like_points(8)
     with pytest.raises(InputError, match=option):
         relative_orientation(cam1, cam1.project(X), cam2, cam2.project(X), **{option: value})
+
+
+def test_rotation_matrix_and_base_in_camera_1_frame():
+    """The vocabulary of the parallelogram's relative orientation: R_1^T R_2 and
+    R_1^T (X0_2 - X0_1), computed from the adjusted cameras."""
+    cam1, cam2 = true_pair()
+    X = np.column_stack(
+        [np.linspace(-150, 750, 12), np.tile([-600.0, 0.0, 600.0], 4), np.linspace(0, 120, 12)]
+    )
+    ro = relative_orientation(cam1, cam1.project(X), cam2, cam2.project(X), pair="independent")
+    R1, R2 = cam1.rotation_matrix, cam2.rotation_matrix
+    assert np.allclose(ro.rotation_matrix, R1.T @ R2, atol=1e-12)
+    assert np.allclose(ro.rotation_matrix @ ro.rotation_matrix.T, np.eye(3), atol=1e-12)
+    base = R1.T @ (cam2.projection_centre - cam1.projection_centre)
+    assert np.allclose(ro.base, base, atol=1e-9)  # metres
+    # camera 2's projection centre, seen from camera 1, is camera 1's frame vector `base`
+    assert np.allclose(cam1.projection_centre + R1 @ ro.base, ro.camera2.projection_centre)
