@@ -19,8 +19,14 @@ from skyfield.framelib import itrs
 
 from _timing import best_time  # benchmarks/_timing.py
 from photogeom.lab.sheets import get_sheet
-from photogeom.remote_sensing.orbit import TLEOrbit, latlon_from_xyz, sgp4_verification_tles
-from photogeom.remote_sensing.pushbroom import LineSensor, PolynomialTrajectory, PushbroomScanner
+from photogeom.remote_sensing import (
+    LineSensor,
+    PolynomialTrajectory,
+    PushbroomScanner,
+    TLEOrbit,
+    latlon_from_xyz,
+    sgp4_verification_tles,
+)
 
 
 def paired(ours: Callable[[], object], peer: Callable[[], object], repeat: int = 7):

@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 
 from photogeom.core.camera import FrameCamera
 from photogeom.errors import DegenerateConfigurationError, InputError
-from photogeom.remote_sensing.pushbroom import (
+from photogeom.remote_sensing import (
     LineSensor,
     PolynomialTrajectory,
     PushbroomScanner,

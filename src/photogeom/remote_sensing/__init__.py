@@ -1,7 +1,8 @@
 """photogeom.remote_sensing: the sensors of Grabmaier's remote-sensing sheets.
 
 - :mod:`~photogeom.remote_sensing.pushbroom`: line (push-broom) scanners on linear or
-  polynomial trajectories, ground-to-image and the restitution of a pair;
+  polynomial trajectories (:mod:`~photogeom.remote_sensing.trajectory`), ground-to-image
+  and the restitution of a pair;
 - :mod:`~photogeom.remote_sensing.orbit`: circular and SGP4 (TLE) orbits, Earth rotation,
   look directions and swath footprints;
 - :mod:`~photogeom.remote_sensing.laser`: the airborne laser scanner with a polygon mirror.
@@ -34,11 +35,11 @@ from photogeom.remote_sensing.orbit import (
 from photogeom.remote_sensing.pushbroom import (
     GroundToImage,
     LineSensor,
-    PolynomialTrajectory,
     PushbroomScanner,
     ground_to_image_parallel,
     restitute_pair,
 )
+from photogeom.remote_sensing.trajectory import PolynomialTrajectory
 
 __all__ = [
     "EARTH_GM",
