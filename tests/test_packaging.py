@@ -144,3 +144,15 @@ def test_the_message_names_the_extra_and_the_missing_module():
         "the lab needs the extra: pip install 'photogeom[lab]' (module dash is missing)"
     )
     assert extra_message("parquet", "pyarrow").startswith("Parquet I/O needs the extra: ")
+
+
+def test_the_installed_metadata_carries_the_package_version():
+    from importlib.metadata import version
+
+    assert version("photogeom") == photogeom.__version__
+
+
+def test_the_top_level_names_are_importable():
+    assert sorted(photogeom.__all__) == sorted(set(photogeom.__all__))
+    for name in photogeom.__all__:
+        assert getattr(photogeom, name) is not None, name
