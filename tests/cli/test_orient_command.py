@@ -15,7 +15,7 @@ from photogeom.cli import main
 from photogeom.cli.orient_command import OUTPUT_COLUMNS, read_table, solve_table
 from photogeom.core.camera import photo_to_pixel
 
-EXAMPLE = Path(__file__).resolve().parent.parent / "examples" / "facade_known_focal.json"
+EXAMPLE = Path(__file__).resolve().parents[2] / "examples" / "facade_known_focal.json"
 PP = (640.0, 480.0)
 SCRIPT = "import sys; from photogeom.cli import main; sys.exit(main())"
 
@@ -144,3 +144,28 @@ def test_progress_bar_on_request(capsys):
     assert "photogeom orient" in capsys.readouterr().err
     assert out["status"] == ["ok"] * 12
     assert "X0" not in out  # no object coordinates, no exterior orientation columns
+
+
+def test_shape_option_has_one_spelling_of_the_ratio(tmp_path, capsys):
+    case = random_cases(np.random.default_rng(33), 6, rectangle=True)
+    header = [*(f"{a}{i}" for i in range(1, 5) for a in "uv"), "focal_length"]
+    rows = np.concatenate([case.photo_points.reshape(6, 8), case.focal_length[:, None]], 1)
+    src, out = tmp_path / "in.csv", tmp_path / "out.csv"
+    _write_csv(src, rows.tolist(), header)
+    base = ["orient", "--batch", str(src), "--out", str(out), "--frame", "photo", "--quiet"]
+    ratio = case.width_height_ratio[0]
+    assert main([*base, "--shape", f"width_height_ratio={ratio}"]) == 0
+    assert read_table(str(out))["status"][0] == "ok"
+    _bad([*base, "--shape", "ratio=1.5"], capsys, "valid choices are parallelogram, rectangle")
+    _bad([*base, "--shape", "width_height_ratio=-1"], capsys, "expected a positive number")
+
+
+def test_parquet_without_pyarrow_says_how_to_install_it(tmp_path, capsys, monkeypatch):
+    src = tmp_path / "in.csv"
+    _write_csv(src, [[0.0] * 8], [f"{a}{i}" for i in range(1, 5) for a in "uv"])
+    monkeypatch.setitem(sys.modules, "pyarrow", None)
+    monkeypatch.setitem(sys.modules, "pyarrow.parquet", None)
+    message = "reading/writing Parquet needs pyarrow: pip install 'photogeom[parquet]'"
+    _bad(["orient", "--batch", str(tmp_path / "in.parquet"), "--out", "x.csv"], capsys, message)
+    out = str(tmp_path / "out.parquet")
+    _bad(["orient", "--batch", str(src), "--out", out, "--frame", "photo"], capsys, message)

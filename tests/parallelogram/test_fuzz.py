@@ -8,7 +8,7 @@ from hypothesis.extra.numpy import arrays
 
 from photogeom import orient_parallelogram
 from photogeom.errors import PhotogeomError
-from photogeom.parallelogram import from_json
+from photogeom.parallelogram import problem_from_json
 
 coords = st.floats(-2000, 2000, allow_nan=False, allow_infinity=False)
 
@@ -52,9 +52,9 @@ fields = st.sampled_from([*FIELDS, "sigma", "alpha", "second_image", "refine", "
 
 @settings(max_examples=200, deadline=None)
 @given(data=st.dictionaries(fields, json_values, max_size=6))
-def test_from_json_fails_only_with_input_errors(data):
+def test_problem_from_json_fails_only_with_input_errors(data):
     try:
-        kwargs = from_json(data)
+        kwargs = problem_from_json(data)
     except PhotogeomError as exc:
         assert "\n" not in str(exc)
         return
@@ -65,6 +65,6 @@ def test_from_json_fails_only_with_input_errors(data):
 
 
 @pytest.mark.parametrize("bad", [None, 3, "x", [[1, 2]] * 3, [[], 0.0], [[1, 2], [3]] * 2])
-def test_from_json_rejects_non_objects_and_bad_points(bad):
+def test_problem_from_json_rejects_non_objects_and_bad_points(bad):
     with pytest.raises(PhotogeomError):
-        from_json(bad if not isinstance(bad, list) else {"image_points": bad})
+        problem_from_json(bad if not isinstance(bad, list) else {"image_points": bad})

@@ -2,23 +2,28 @@
 src/photogeom/parallelogram/_direct.c) against the general functions of
 photogeom.parallelogram._step1(_orientation): the same numbers, the same verdicts."""
 
+import os
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+import photogeom.parallelogram._batch as batch_module
+import photogeom.parallelogram._kernel_layout as kernel_layout
 import photogeom.parallelogram._orient as orient_module
 from pg_cases import random_cases
 from photogeom import orient_parallelogram
 from photogeom.core.quadrilateral import COLLINEAR_TOLERANCE, quadrilateral_status
 from photogeom.core.rotation import opk_from_matrix
 from photogeom.errors import DegenerateConfigurationError
-from photogeom.parallelogram import _direct
-from photogeom.parallelogram._step1 import (
-    FOCAL_OK,
+from photogeom.parallelogram import (
+    _direct,
     angle_at_p1,
+    cayley_similarity,
     distance_ratios_volumetric,
     distances_from_ratios,
+    exterior_orientation,
     focal_length_from_rectangle,
     focal_rectangle_status,
     image_vectors,
@@ -27,7 +32,7 @@ from photogeom.parallelogram._step1 import (
     rectangularity_test,
     width_height_ratio,
 )
-from photogeom.parallelogram._step2 import cayley_similarity, exterior_orientation
+from photogeom.parallelogram._step1 import FOCAL_OK  # the status code has no public name
 
 
 def _noisy(seed, n, rectangle, noise=0.3):
@@ -55,9 +60,14 @@ def test_batch_fast_path_equals_the_general_functions(shape):
     case, xy = _noisy(7, 300, rectangle=shape == "rectangle")
     c = case.focal_length
     res = orient_parallelogram(
-        xy, frame="photo", focal_length=c, shape=shape, object_points=case.object_points,
-        sigma=0.3, refine=False,
-    )  # fmt: skip
+        xy,
+        frame="photo",
+        focal_length=c,
+        shape=shape,
+        object_points=case.object_points,
+        sigma=0.3,
+        refine=False,
+    )
     t, dist, m, ratio, angle, eo = _general(xy, c, case.object_points, shape, 0.3)
     assert np.all(res.status == "ok")
     # relative 1e-12 on the test; the adjustment stops at 1e-12 of the coordinates, so the
@@ -87,14 +97,24 @@ def test_fast_path_does_not_call_the_general_functions(monkeypatch):
     for name in ("impose_rectangle", "exterior_orientation", "image_vectors"):
         monkeypatch.setattr(orient_module, name, boom)
     res = orient_parallelogram(
-        xy, frame="photo", focal_length=case.focal_length, shape="rectangle",
-        object_points=case.object_points, sigma=0.3, refine=False,
-    )  # fmt: skip
+        xy,
+        frame="photo",
+        focal_length=case.focal_length,
+        shape="rectangle",
+        object_points=case.object_points,
+        sigma=0.3,
+        refine=False,
+    )
     assert np.all(res.status == "ok")
     one = orient_parallelogram(
-        xy[0], frame="photo", focal_length=case.focal_length[0], shape="rectangle",
-        object_points=case.object_points[0], sigma=0.3, refine=False,
-    )  # fmt: skip
+        xy[0],
+        frame="photo",
+        focal_length=case.focal_length[0],
+        shape="rectangle",
+        object_points=case.object_points[0],
+        sigma=0.3,
+        refine=False,
+    )
     assert one.status == "ok"
 
 
@@ -107,9 +127,12 @@ def test_single_problem_equals_its_row_of_the_batch(shape):
     kw = {"frame": "photo", "shape": shape, "sigma": 0.3, "refine": False}
     obj = case.object_points[0]  # one set of object points: only the rows that fit it
     batch = orient_parallelogram(
-        xy, focal_length=case.focal_length if given else None, object_points=obj,
-        errors="status", **kw,
-    )  # fmt: skip
+        xy,
+        focal_length=case.focal_length if given else None,
+        object_points=obj,
+        errors="status",
+        **kw,
+    )
     for i in range(8):
         fl = case.focal_length[i] if given else None
         if batch.status[i] != "ok":  # (a ratio of 1.5 does not fit every rectangle)
@@ -132,10 +155,20 @@ def _solve(xy, c, sigma=0.3, obj=None, *, validate_only=False, test=True, impose
     out, codes, adjusted = np.empty((n, _direct.N_OUT)), np.empty(n, np.int8), np.empty((n, 8))
     stride = 0 if obj is None or obj.size == 12 else 12
     _direct.solve(
-        np.ascontiguousarray(xy, dtype=float), np.ascontiguousarray(np.broadcast_to(c, (n,))),
-        np.full(n, float(sigma)), None if obj is None else np.ascontiguousarray(obj, dtype=float),
-        stride, validate_only, test, impose, 0.05, COLLINEAR_TOLERANCE, out, codes, adjusted,
-    )  # fmt: skip
+        np.ascontiguousarray(xy, dtype=float),
+        np.ascontiguousarray(np.broadcast_to(c, (n,))),
+        np.full(n, float(sigma)),
+        None if obj is None else np.ascontiguousarray(obj, dtype=float),
+        stride,
+        validate_only,
+        test,
+        impose,
+        0.05,
+        COLLINEAR_TOLERANCE,
+        out,
+        codes,
+        adjusted,
+    )
     return out, codes, adjusted.reshape(n, 4, 2)
 
 
@@ -194,9 +227,11 @@ def test_kernel_codes_name_the_stage_that_failed():
     bad[2, [1, 2]] = bad[2, [2, 1]]  # self-intersecting
     _, codes, adjusted = _solve(bad, case.focal_length)
     assert codes.tolist() == [
-        _direct.CODE_NOT_FINITE, _direct.CODE_QUADRILATERAL, _direct.CODE_QUADRILATERAL,
+        _direct.CODE_NOT_FINITE,
+        _direct.CODE_QUADRILATERAL,
+        _direct.CODE_QUADRILATERAL,
         _direct.CODE_OK,
-    ]  # fmt: skip
+    ]
     assert np.all(np.isnan(adjusted[:3])) and np.array_equal(adjusted[3], bad[3])
     flat = np.repeat(case.object_points[:1], 4, axis=0)
     flat[:, :, 1] = 0.0  # the object points on one line: step 2 refuses
@@ -221,12 +256,16 @@ def test_kernel_refuses_buffers_of_the_wrong_size():
 def test_batch_split_across_threads_gives_the_same_numbers(monkeypatch):
     case, xy = _noisy(14, 900, rectangle=True)
     kw = {
-        "frame": "photo", "focal_length": case.focal_length, "shape": "rectangle",
-        "object_points": case.object_points, "sigma": 0.3, "refine": False,
-    }  # fmt: skip
+        "frame": "photo",
+        "focal_length": case.focal_length,
+        "shape": "rectangle",
+        "object_points": case.object_points,
+        "sigma": 0.3,
+        "refine": False,
+    }
     whole = orient_parallelogram(xy, **kw)
-    monkeypatch.setattr(orient_module, "_ROWS_PER_THREAD", 100)
-    monkeypatch.setattr(orient_module, "_cores", lambda: 3)  # three parts, whatever the machine
+    monkeypatch.setattr(kernel_layout, "_ROWS_PER_THREAD", 100)
+    monkeypatch.setattr(kernel_layout, "_cores", lambda: 3)  # three parts, whatever the machine
     split = orient_parallelogram(xy, **kw)
     for name in ("distances", "model_points", "width_height_ratio", "angle_deg"):
         np.testing.assert_array_equal(getattr(split, name), getattr(whole, name))
@@ -244,17 +283,22 @@ def test_near_perpendicular_views_get_a_status_per_row_without_bisection(monkeyp
     case = random_cases(rng, 200, rectangle=True, min_tilt_deg=0.0, max_tilt_deg=3.0)
     xy = case.photo_points + rng.normal(0.0, 0.5, case.photo_points.shape)
     calls = []
-    run = orient_module._Batch.run
+    run = batch_module.Batch.run
 
     def counting(self, stage, idx):
         calls.append(idx.size)
         return run(self, stage, idx)
 
-    monkeypatch.setattr(orient_module._Batch, "run", counting)
+    monkeypatch.setattr(batch_module.Batch, "run", counting)
     res = orient_parallelogram(
-        xy, frame="photo", focal_length=None, shape="rectangle", sigma=0.5, errors="status",
+        xy,
+        frame="photo",
+        focal_length=None,
+        shape="rectangle",
+        sigma=0.5,
+        errors="status",
         refine=False,
-    )  # fmt: skip
+    )
     assert all(size == 0 for size in calls)
     c, code = focal_rectangle_status(xy)
     bad = code != FOCAL_OK
@@ -312,10 +356,20 @@ def test_baseline_build_gives_the_same_numbers_bit_for_bit(tmp_path):
                 np.empty((n, 8)),
             )
             module.solve(
-                np.ascontiguousarray(xy.reshape(n, 8)), np.ascontiguousarray(case.focal_length),
-                np.full(n, 0.3), np.ascontiguousarray(obj), 0 if shared else 12, False, True,
-                rectangle, 0.05, COLLINEAR_TOLERANCE, out, codes, adjusted,
-            )  # fmt: skip
+                np.ascontiguousarray(xy.reshape(n, 8)),
+                np.ascontiguousarray(case.focal_length),
+                np.full(n, 0.3),
+                np.ascontiguousarray(obj),
+                0 if shared else 12,
+                False,
+                True,
+                rectangle,
+                0.05,
+                COLLINEAR_TOLERANCE,
+                out,
+                codes,
+                adjusted,
+            )
             results.append((out, codes, adjusted))
         (o1, c1, a1), (o2, c2, a2) = results
         np.testing.assert_array_equal(c1, c2)
@@ -324,14 +378,14 @@ def test_baseline_build_gives_the_same_numbers_bit_for_bit(tmp_path):
         assert np.count_nonzero(c1 == _direct.CODE_OK) > 190
 
 
-@pytest.mark.skipif(not hasattr(orient_module.os, "fork"), reason="needs fork")
+@pytest.mark.skipif(not hasattr(os, "fork"), reason="needs fork")
 def test_split_batch_works_in_a_forked_child(monkeypatch):
     """The thread pool of a parent does not survive fork: the child makes its own."""
     import os
     import signal
     import warnings
 
-    monkeypatch.setattr(orient_module, "_ROWS_PER_THREAD", 10)
+    monkeypatch.setattr(kernel_layout, "_ROWS_PER_THREAD", 10)
     case, xy = _noisy(16, 60, rectangle=False)
     kw = {"frame": "photo", "focal_length": case.focal_length, "refine": False}
     parent = orient_parallelogram(xy, **kw)  # the parent's pool exists now
@@ -364,7 +418,9 @@ def test_first_distance_is_exactly_one():
     rng = np.random.default_rng(17)
     case, noisy = _noisy(17, 400, rectangle=False, noise=0.5)
     batch = orient_parallelogram(
-        noisy * rng.uniform(0.01, 3.0, (400, 1, 1)), frame="photo",
-        focal_length=case.focal_length, refine=False,
-    )  # fmt: skip
+        noisy * rng.uniform(0.01, 3.0, (400, 1, 1)),
+        frame="photo",
+        focal_length=case.focal_length,
+        refine=False,
+    )
     assert np.all(batch.distances[:, 0] == 1.0)

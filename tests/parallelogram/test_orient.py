@@ -1,9 +1,9 @@
-"""photogeom.orient_parallelogram: the public API, batches, statuses and the JSON."""
-
-import json
+"""photogeom.orient_parallelogram: the public API, batches and statuses (the JSON in and
+out: test_json.py)."""
 
 import numpy as np
 import pytest
+from scipy.optimize import root
 
 import photogeom
 from pg_cases import camera_frame, random_cases
@@ -11,7 +11,6 @@ from photogeom import orient_parallelogram
 from photogeom.core.camera import FrameCamera, photo_to_pixel
 from photogeom.core.rotation import matrix_from_opk
 from photogeom.errors import DegenerateConfigurationError, InputError
-from photogeom.parallelogram import from_json
 
 RTOL = 1e-9
 PP = np.array([640.0, 480.0])
@@ -66,30 +65,6 @@ def test_focal_length_estimated(shape, source):
     assert res.focal_length_source == source
     assert res.rectangularity is None
     np.testing.assert_allclose(res.focal_length, case.focal_length, rtol=RTOL)
-
-
-def test_single_problem_json_matches_design():
-    res = orient_parallelogram(
-        UV.tolist(),
-        principal_point=PP.tolist(),
-        focal_length=994.978,
-        shape="rectangle",
-        object_points=[[0, 0, 0], [4, 0, 0], [4, 3, 0], [0, None, None]],
-        sigma=0.5,
-    )
-    out = json.loads(json.dumps(res.to_json()))  # plain JSON types only
-    assert out["distances"][0] == 1.0
-    assert all(p[2] < 0 for p in out["model_points"])
-    assert out["width_height_ratio"] == pytest.approx(4 / 3, rel=RTOL)
-    assert out["angle_deg"] == pytest.approx(90.0, rel=RTOL)
-    assert out["focal_length_source"] == "given"
-    assert set(out["rectangularity"]) == {"statistic", "p_value", "alpha", "accepted"}
-    eo = out["exterior_orientation"]
-    np.testing.assert_allclose(eo["projection_centre"], [2, -8, 3], atol=1e-9)  # m
-    np.testing.assert_allclose(eo["omega_phi_kappa_deg"], [75, 10, 5], atol=1e-9)  # deg
-    assert out["relative_orientation"] is None
-    assert {"distances", "width_height_ratio", "angle_deg"} <= set(out["covariance"])
-    assert out["warnings"] == []
 
 
 def test_relative_orientation_through_the_api():
@@ -174,39 +149,6 @@ def test_frontal_rectangle_focal_length_not_estimable():
         orient_parallelogram(cam.project(FACADE), frame="photo", shape="rectangle")
 
 
-def test_from_json_round_trip_and_errors():
-    data = {
-        "_comment": "ignored",
-        "image_points": UV.tolist(),
-        "principal_point": PP.tolist(),
-        "focal_length": 994.978,
-        "shape": "rectangle",
-        "object_points": [[0, 0, 0], [4, 0, 0], [4, 3, 0], [0, None, None]],
-        "sigma": 0.5,
-        "alpha": 0.05,
-    }
-    kwargs = from_json(data)
-    assert np.isnan(kwargs["object_points"][3, 1])
-    res = orient_parallelogram(**kwargs)
-    assert res.exterior_orientation is not None
-    bad = [
-        ({"image_points": [[1, 2]] * 3}, "image_points: expected an array of shape"),
-        ({"image_points": [[1, "a"]] * 4}, "image_points: expected numbers"),
-        ({"focal_length": "long"}, "focal_length: expected a positive number or null"),
-        ({"frame": 3}, "frame"),
-        ({"colour": 1}, "unknown field 'colour'"),
-        ({"sigma": -1}, "sigma"),
-        ({"refine": "yes"}, "refine"),
-        ({"second_image": {"foo": 1}}, "second_image: unknown field"),
-        ({"object_points": [[0, 0]] * 4}, "object_points: expected an array"),
-    ]
-    for change, message in bad:
-        with pytest.raises(InputError, match=message):
-            from_json(data | change)
-    with pytest.raises(InputError, match="expected a JSON object"):
-        from_json([1, 2])
-
-
 def test_noisy_batch_solves_every_problem_and_bisects_to_bad_rows():
     rng = np.random.default_rng(24)
     case = random_cases(rng, 3000, rectangle=True)
@@ -238,3 +180,104 @@ def test_noisy_batch_solves_every_problem_and_bisects_to_bad_rows():
     rejected = 1 - res.rectangularity["accepted"].mean()
     assert rejected < 0.05 + 4 * np.sqrt(0.05 * 0.95 / ok.size)  # at most alpha, binomial
     np.testing.assert_allclose(res.angle_deg[res.rectangularity["accepted"]], 90.0, atol=1e-9)
+
+
+# --------------------------------------------------------------------------------------
+# the rectangularity condition imposed on the observations (eq. 20): the adjusted corners,
+# recomputed here as the minimum-norm solution of the condition, feed step 1 and step 2
+# --------------------------------------------------------------------------------------
+def _cos_angle(xy, c):
+    """cos of the angle at P1 of the model, by the vanishing-point approach (eqs. 6-8),
+    written out here independently of photogeom; complex-safe for the complex step."""
+    h = np.concatenate([xy, np.full((4, 1), -c, dtype=xy.dtype)], axis=-1)
+    r1 = np.cross(np.cross(h[0], h[1]), np.cross(h[3], h[2]))
+    r2 = np.cross(np.cross(h[0], h[3]), np.cross(h[1], h[2]))
+    n = np.cross(r1, r2)
+    C = (h[0] @ n) / (h @ n)  # [x1, r1, r2] / [xi, r1, r2]
+    m = C[:, None] * h
+    u, v = m[1] - m[0], m[3] - m[0]
+    return (u @ v) / np.sqrt((u @ u) * (v @ v))
+
+
+def _adjusted_corners(xy, c):
+    """The minimum-norm correction v of the 8 coordinates with cos(angle) = 0 at xy + v
+    (equal weights): the KKT system v = mu grad w(xy + v), w(xy + v) = 0, solved by
+    scipy's root with the gradient by the complex step."""
+
+    def grad(p):
+        g = np.empty(8)
+        for k in range(8):
+            z = p.astype(complex).ravel()
+            z[k] += 1e-30j
+            g[k] = _cos_angle(z.reshape(4, 2), c).imag / 1e-30
+        return g
+
+    def kkt(u):
+        p = xy + u[:8].reshape(4, 2)
+        return np.r_[u[:8] - u[8] * grad(p), _cos_angle(p, c)]
+
+    sol = root(kkt, np.zeros(9), method="hybr", options={"xtol": 1e-14})
+    # converged when the KKT equations hold (hybr may only complain that xtol is too small)
+    assert np.abs(kkt(sol.x)).max() < 1e-12, sol.message  # px, and cos
+    return xy + sol.x[:8].reshape(4, 2)
+
+
+def test_accepted_rectangle_uses_the_adjusted_corners_and_rejected_is_not_imposed():
+    rng = np.random.default_rng(102)
+    n_rect, n_par = 16, 8
+    rect = random_cases(rng, n_rect, rectangle=True)
+    par = random_cases(rng, n_par, c=1500.0)  # angles 34-143 deg: most rejected at 0.05 px
+    sigma = np.r_[np.full(n_rect, 0.5), np.full(n_par, 0.05)]  # px
+    xy = np.concatenate([rect.photo_points, par.photo_points])
+    xy = xy + rng.normal(0.0, 1.0, xy.shape) * sigma[:, None, None]
+    c = np.r_[rect.focal_length, par.focal_length]
+    obj = np.concatenate([rect.object_points, par.object_points])
+    kw = {"frame": "photo", "focal_length": c, "object_points": obj, "refine": False}
+    res = orient_parallelogram(xy, shape="rectangle", sigma=sigma, **kw)
+    accepted = res.rectangularity["accepted"]
+    assert accepted[:n_rect].sum() >= n_rect - 3 and (~accepted[n_rect:]).sum() >= n_par - 2
+    np.testing.assert_allclose(res.angle_deg[accepted], 90.0, atol=1e-9)  # degrees
+    assert all(w == () for w in res.warnings[accepted])
+    assert all("right angle was not imposed" in w[0] for w in res.warnings[~accepted])
+    # the same corners taken as a parallelogram: what step 1 and step 2 give without the
+    # condition; with the adjusted corners they must give the rectangle's results
+    plain = orient_parallelogram(xy, shape="parallelogram", sigma=sigma, **kw)
+    adjusted = xy.copy()
+    for i in np.flatnonzero(accepted):
+        adjusted[i] = _adjusted_corners(xy[i], c[i])
+        assert abs(_cos_angle(adjusted[i], c[i])) < 1e-14
+    fed = orient_parallelogram(adjusted, shape="parallelogram", sigma=sigma, **kw)
+    for name in ("distances", "model_points", "width_height_ratio"):
+        np.testing.assert_allclose(
+            getattr(res, name)[accepted], getattr(fed, name)[accepted], rtol=1e-10, atol=1e-12
+        )
+        # rejected: nothing imposed, exactly the parallelogram's numbers
+        np.testing.assert_array_equal(
+            getattr(res, name)[~accepted], getattr(plain, name)[~accepted]
+        )
+    np.testing.assert_array_equal(res.angle_deg[~accepted], plain.angle_deg[~accepted])
+    assert np.all(np.abs(res.angle_deg[~accepted] - 90.0) > 1.0)
+    eo, eo_fed, eo_plain = (r.exterior_orientation for r in (res, fed, plain))
+    np.testing.assert_allclose(
+        eo["rotation_matrix"][accepted], eo_fed["rotation_matrix"][accepted], atol=1e-10
+    )  # rotation elements
+    np.testing.assert_allclose(
+        eo["projection_centre"][accepted], eo_fed["projection_centre"][accepted], atol=1e-8
+    )  # metres at 8-30 m
+    np.testing.assert_allclose(eo["scale"][accepted], eo_fed["scale"][accepted], rtol=1e-9)
+    for key in ("rotation_matrix", "projection_centre", "scale"):
+        np.testing.assert_array_equal(eo[key][~accepted], eo_plain[key][~accepted])
+    # the adjustment did change the observations of the accepted ones (noise of 0.5 px)
+    assert np.all(np.abs(plain.angle_deg[accepted] - 90.0) > 1e-6)
+    # a single problem (the scalar path) imposes the same condition
+    i = int(np.flatnonzero(accepted)[0])
+    one = orient_parallelogram(
+        xy[i],
+        frame="photo",
+        focal_length=c[i],
+        object_points=obj[i],
+        refine=False,
+        shape="rectangle",
+        sigma=float(sigma[i]),
+    )
+    np.testing.assert_allclose(one.model_points, fed.model_points[i], rtol=1e-9, atol=1e-12)

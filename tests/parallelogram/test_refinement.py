@@ -17,7 +17,7 @@ from photogeom.core import FrameCamera
 from photogeom.core.camera import exterior_from_opencv
 from photogeom.core.rotation import matrix_from_opk, opk_from_matrix
 from photogeom.errors import DegenerateConfigurationError, InputError
-from photogeom.parallelogram._refinement import refine_parallelogram
+from photogeom.parallelogram import refine_parallelogram
 
 FOCAL = 1000.0  # pixels
 RECT = np.array([[0.0, 0.0, 0.0], [4.0, 0.0, 0.0], [4.0, 3.0, 0.0], [0.0, 3.0, 0.0]])  # m
@@ -61,8 +61,8 @@ def perturbed(rng, model, R, X0):
         ("parallelogram", False, 0),
         ("rectangle", False, 1),
         ("rectangle", True, 0),
-        (("ratio", 4.0 / 3.0), False, 1),
-        (("ratio", 4.0 / 3.0), True, 0),
+        ({"width_height_ratio": 4.0 / 3.0}, False, 1),
+        ({"width_height_ratio": 4.0 / 3.0}, True, 0),
     ],
 )
 def test_noise_free_camera_frame_converges_to_truth(shape, estimate_focal, redundancy):
@@ -173,7 +173,7 @@ def test_property_noise_free_recovery(omega, phi, kappa, distance, angle, kind, 
     m0 = model + rng.normal(0.0, 0.01, model.shape)
     kwargs = {}
     estimate = kind == "ratio-focal"
-    shape = ("ratio", 4.0 / 3.0) if kind.startswith("ratio") else "parallelogram"
+    shape = {"width_height_ratio": 4.0 / 3.0} if kind.startswith("ratio") else "parallelogram"
     if kind == "object":
         kwargs = {
             "object_points": obj,
@@ -465,7 +465,11 @@ def _good():
         ({"focal_length": -5.0}, "focal_length: must be positive"),
         ({"sigma": 0.0}, "sigma: must be positive"),
         ({"shape": "square"}, "shape: unknown value 'square'"),
-        ({"shape": ("ratio", -1.0)}, "shape ratio: must be positive"),
+        ({"shape": {"width_height_ratio": -1.0}}, "width_height_ratio: expected a positive number"),
+        (
+            {"shape": ("ratio", 1.5)},
+            'expected one of parallelogram, rectangle, {"width_height_ratio"',
+        ),
         ({"initial_model_points": np.ones((4, 3))}, "in front of the camera"),
         ({"estimate_focal": True, "shape": "parallelogram"}, "cannot be estimated"),
         ({"object_points": np.full((4, 3), np.nan)}, "at least 7 known coordinates"),

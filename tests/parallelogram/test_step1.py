@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 from pg_cases import camera_frame, parallelogram, random_cases
 from photogeom.core.quadrilateral import check_quadrilateral
 from photogeom.errors import DegenerateConfigurationError, InputError
-from photogeom.parallelogram._step1 import (
+from photogeom.parallelogram import (
     SEGMENT_COMBINATIONS,
     angle_at_p1,
     distance_ratios_vanishing,

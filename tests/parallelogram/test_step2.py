@@ -1,20 +1,22 @@
-"""Step 2 (exterior orientation, eqs. 21-26) and the relative orientation (section 7)."""
+"""Step 2 (exterior orientation, van den Heuvel 1997, section 6, eqs. 21-26)."""
 
 import cv2
 import numpy as np
 import pytest
+from scipy.optimize import brentq, least_squares
 
 from pg_cases import parallelogram, random_cases
+from photogeom import orient_parallelogram
 from photogeom.core.camera import FrameCamera, exterior_from_opencv
-from photogeom.core.rotation import matrix_from_opk, matrix_from_rotvec, opk_from_matrix
+from photogeom.core.rotation import matrix_from_opk, matrix_from_rotvec
 from photogeom.errors import DegenerateConfigurationError, InputError
-from photogeom.parallelogram._step1 import distance_ratios_volumetric, image_vectors, model_points
-from photogeom.parallelogram._step2 import (
+from photogeom.parallelogram import (
     cayley_similarity,
     complete_parallelogram,
+    distance_ratios_volumetric,
     exterior_orientation,
-    relative_orientation,
-    relative_orientation_covariance,
+    image_vectors,
+    model_points,
 )
 
 RTOL = 1e-9
@@ -114,40 +116,6 @@ def test_pose_equals_one_of_the_two_opencv_ippe_solutions():
         assert err < 1e-8  # rotation elements, and metres per 30 m of distance
 
 
-def test_relative_orientation_exact_and_adjusted():
-    rng = np.random.default_rng(15)
-    a = random_cases(rng, 50)
-    # a second camera looking at the same parallelograms from elsewhere
-    b_cam = random_cases(rng, 50)
-    shift = a.object_points.mean(1) - b_cam.object_points.mean(1)
-    cam2 = FrameCamera(b_cam.focal_length, b_cam.projection_centre + shift, b_cam.rotation_matrix)
-    b_cam.projection_centre = cam2.projection_centre
-    xy2 = cam2.project(a.object_points)
-    R1, X1 = a.rotation_matrix, a.projection_centre
-    d1 = np.linalg.norm(a.object_points[:, 0] - X1, axis=-1)
-    R_true = np.swapaxes(R1, -1, -2) @ b_cam.rotation_matrix
-    base_true = np.einsum("nji,nj->ni", R1, b_cam.projection_centre - X1) / d1[:, None]
-    for adjust in (False, True):
-        ro = relative_orientation(
-            a.photo_points, a.focal_length, xy2, b_cam.focal_length, adjust=adjust
-        )
-        np.testing.assert_allclose(ro.rotation_matrix, R_true, atol=1e-9)
-        assert np.all(
-            np.abs(ro.base - base_true) <= 1e-9 * np.linalg.norm(base_true, axis=-1)[:, None]
-        )
-        np.testing.assert_allclose(ro.scale_ratios[:, 0], ro.scale_ratios[:, 1], rtol=1e-9)
-    # with noise, the adjusted models agree in ratio and angle, so lambda is unique
-    noisy1 = a.photo_points + rng.normal(0, 0.3, a.photo_points.shape)
-    noisy2 = xy2 + rng.normal(0, 0.3, xy2.shape)
-    ro = relative_orientation(noisy1, a.focal_length, noisy2, b_cam.focal_length)
-    m1 = _model(ro.photo_points_1, a.focal_length)
-    m2 = _model(ro.photo_points_2, b_cam.focal_length)
-    s1 = np.linalg.norm(m1[:, [1, 3]] - m1[:, :1], axis=-1)
-    s2 = np.linalg.norm(m2[:, [1, 3]] - m2[:, :1], axis=-1)
-    np.testing.assert_allclose(s1[:, 0] / s2[:, 0], s1[:, 1] / s2[:, 1], rtol=1e-9)
-    assert np.all(np.abs(ro.photo_points_1 - noisy1) < 3.0)  # px
-
-
 def test_two_fold_ambiguity_is_reported_per_problem():
     obj = parallelogram(4.0, 3.0, np.pi / 2)
     cam = FrameCamera(1000.0, [2.0, -8.0, 5.0], matrix_from_opk(np.radians([60.0, 5.0, 3.0])))
@@ -164,33 +132,136 @@ def test_two_fold_ambiguity_is_reported_per_problem():
     np.testing.assert_allclose(eo.rotation_matrix[1], cam.rotation_matrix, atol=1e-9)
 
 
-@pytest.mark.parametrize("k", [0, 1])
-def test_relative_orientation_covariance_matches_monte_carlo(k):
-    """Stated covariances of the adjusted relative orientation (section 7) against the
-    scatter of 4000 seeded noisy pairs: every variance within 10 % (4.5 standard errors
-    of a sample variance are 10 %)."""
-    rng = np.random.default_rng(15)
-    a, b = random_cases(rng, 2), random_cases(rng, 2)
-    shift = a.object_points.mean(1) - b.object_points.mean(1)
-    cam2 = FrameCamera(b.focal_length, b.projection_centre + shift, b.rotation_matrix)
-    xy1, xy2 = a.photo_points[k], cam2.project(a.object_points)[k]
-    c1, c2, sig, m = a.focal_length[k], b.focal_length[k], 0.3, 4000
-    ro0 = relative_orientation(xy1, c1, xy2, c2)
-    cov = relative_orientation_covariance(ro0, c1, c2, sigma=sig)
-    ro = relative_orientation(
-        xy1 + rng.normal(0, sig, (m, 4, 2)), c1, xy2 + rng.normal(0, sig, (m, 4, 2)), c2, sigma=sig
-    )
-    opk0 = np.degrees(opk_from_matrix(ro0.rotation_matrix))
-    opk = (np.degrees(opk_from_matrix(ro.rotation_matrix)) - opk0 + 180.0) % 360.0 - 180.0
-    for key, v in (
-        ("omega_phi_kappa_deg", opk),
-        ("base", ro.base),
-        ("base_direction", ro.base_direction),
-    ):
-        assert cov[key].shape == (3, 3)
-        np.testing.assert_allclose(np.diag(np.cov(v.T)), np.diag(cov[key]), rtol=0.10)
-    assert np.var(ro.scale_ratio, ddof=1) == pytest.approx(cov["scale_ratio"], rel=0.10)
-    with pytest.raises(InputError, match="adjusted relative orientation only"):
-        relative_orientation_covariance(
-            relative_orientation(xy1, c1, xy2, c2, adjust=False), c1, c2, sigma=sig
-        )
+# --------------------------------------------------------------------------------------
+# step 2 with redundancy through orient_parallelogram: the fixed point of the paper's
+# "least squares with an iterated scale", recomputed here with scipy
+# --------------------------------------------------------------------------------------
+# The Cayley pre-rotations of step 2 (docs/parallelogram.md): identity, 180 deg about x, y, z.
+PRE_ROTATIONS = np.array(
+    [np.eye(3), np.diag([1.0, -1, -1]), np.diag([-1.0, 1, -1]), np.diag([-1.0, -1, 1])]
+)
+TIGHT = {"xtol": 1e-15, "ftol": 1e-15, "gtol": 1e-15}
+
+
+def _skew(q):
+    return np.array([[0.0, -q[2], q[1]], [q[2], 0.0, -q[0]], [-q[1], q[0], 0.0]])
+
+
+def _rotvec_matrix(r):
+    """Rodrigues' formula (independent of photogeom.core.rotation)."""
+    t = np.linalg.norm(r)
+    K = _skew(r / t) if t > 0 else np.zeros((3, 3))
+    return np.eye(3) + np.sin(t) * K + (1.0 - np.cos(t)) * K @ K
+
+
+def _rotvec(R):
+    t = np.arccos(np.clip((np.trace(R) - 1.0) / 2.0, -1.0, 1.0))
+    axis = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    return axis / np.linalg.norm(axis) * t
+
+
+def _geometric_similarity(Xm, X, start_R, start_X0, start_lam):
+    """argmin over (R, X0, lambda) of sum |X - lambda R Xm - X0|^2 by scipy (rotation
+    vector, X0, lambda)."""
+
+    def res(p):
+        return (X - p[3:6] - p[6] * Xm @ _rotvec_matrix(p[:3]).T).ravel()
+
+    p0 = np.r_[_rotvec(start_R), start_X0, start_lam]
+    p = least_squares(res, p0, method="lm", **TIGHT).x
+    return _rotvec_matrix(p[:3]), p[3:6], p[6]
+
+
+def _paper_fixed_point(Xm, X, R_near):
+    """The solution of eqs. (22)-(26) with the scale iterated, recomputed with scipy.
+
+    For a given lambda, R and X0 are the least-squares solution of eq. (25) with Y =
+    lambda P Xm (P the pre-rotation, R = (I - S)^-1 (I + S) P, eq. 24), i.e. of the 12
+    residuals ``(I - S) X - (I + S) Y - w`` in (q, w), X0 = (I - S)^-1 w (eq. 26). lambda
+    is then the least-squares scale given R with X0 free (centred coordinates). The fixed
+    point lambda* (where the re-estimated scale equals the one used) is found by Brent's
+    method on lambda; each evaluation solves eq. (25) with scipy's Levenberg-Marquardt.
+    """
+    # the pre-rotation as docs/parallelogram.md defines it: the one that leaves R P farthest
+    # from 180 degrees (judged here from R_near, the geometric optimum)
+    P = PRE_ROTATIONS[np.argmax([np.trace(R_near @ Pk) for Pk in PRE_ROTATIONS])]
+    a, b = Xm - Xm.mean(0), X - X.mean(0)
+    Rc = R_near @ P
+    S0 = (Rc - np.eye(3)) @ np.linalg.inv(Rc + np.eye(3))
+    q0 = np.array([S0[2, 1], S0[0, 2], S0[1, 0]])
+    I3 = np.eye(3)
+
+    def solve(lam):
+        Y = lam * Xm @ P
+        jac = np.concatenate([np.concatenate([_skew(s), -I3], 1) for s in X + Y])
+
+        def res(p):
+            S = _skew(p[:3])
+            return (X @ (I3 - S).T - Y @ (I3 + S).T - p[3:]).ravel()
+
+        p = least_squares(res, np.r_[q0, np.zeros(3)], jac=lambda p: jac, method="lm", **TIGHT).x
+        S = _skew(p[:3])
+        R = np.linalg.solve(I3 - S, I3 + S) @ P
+        return R, np.linalg.solve(I3 - S, p[3:])
+
+    def excess(lam):
+        R = solve(lam)[0]
+        return np.sum(b * (a @ R.T)) / np.sum(a * a) - lam
+
+    lam0 = np.sqrt(np.sum(b * b) / np.sum(a * a))  # eq. (22), only to bracket the root
+    lam = brentq(excess, 0.9 * lam0, 1.1 * lam0, xtol=1e-14 * lam0, rtol=1e-15)
+    R, X0 = solve(lam)
+    return R, X0, lam
+
+
+def test_step2_with_redundancy_is_the_iterated_scale_fixed_point():
+    rng = np.random.default_rng(101)
+    n = 24
+    case = random_cases(rng, n)
+    noisy = case.photo_points + rng.normal(0.0, 0.5, case.photo_points.shape)  # 0.5 px
+    obj = case.object_points + rng.normal(0.0, 0.01, case.object_points.shape)  # 1 cm
+    kwargs = {"frame": "photo", "shape": "parallelogram", "refine": False, "sigma": 0.5}
+    res = orient_parallelogram(noisy, focal_length=case.focal_length, object_points=obj, **kwargs)
+    assert np.all(res.status == "ok")
+    eo = res.exterior_orientation
+    moved = 0.0
+    for i in range(n):
+        Xm, X = res.model_points[i], obj[i]  # the model of step 1 (eq. 5), |P1| = 1
+        R, X0, lam = eo["rotation_matrix"][i], eo["projection_centre"][i], eo["scale"][i]
+        start = (case.rotation_matrix[i], case.projection_centre[i], eo["scale"][i] * 1.01)
+        Rg, X0g, lamg = _geometric_similarity(Xm, X, *start)
+        Rf, X0f, lamf = _paper_fixed_point(Xm, X, Rg)
+        np.testing.assert_allclose(R, Rf, atol=1e-10)  # rotation elements
+        np.testing.assert_allclose(X0, X0f, atol=1e-9)  # metres (at 8-30 m)
+        assert lam == pytest.approx(lamf, rel=1e-10)  # metres per model unit
+        # The objectives differ: eq. (25) is solved by least squares on its algebraic
+        # residual (I - S) e, e = X - X0 - lambda R Xm the 3-D similarity residual, so that
+        # |(I - S) e|^2 = e^T ((1 + |q|^2) I - q q^T) e weights e by the Cayley vector of
+        # R P, not uniformly. What they share: given R, X0 and lambda are the least-squares
+        # values of the similarity residuals (the scale update and eq. 26 via w).
+        a, b = Xm - Xm.mean(0), X - X.mean(0)
+        assert lam == pytest.approx(np.sum(b * (a @ R.T)) / np.sum(a * a), rel=1e-12)
+        np.testing.assert_allclose(X0, X.mean(0) - lam * R @ Xm.mean(0), atol=1e-10)  # m
+
+        def given_R(p, R=R, X=X, Xm=Xm):
+            return (X - p[:3] - p[3] * Xm @ R.T).ravel()
+
+        jac = np.concatenate([np.tile(-np.eye(3), (4, 1)), -(Xm @ R.T).reshape(12, 1)], 1)
+        p = least_squares(given_R, np.r_[X0g, lamg], jac=lambda p, j=jac: j, method="lm", **TIGHT).x
+        np.testing.assert_allclose(p[:3], X0, atol=1e-9)  # m
+        assert p[3] == pytest.approx(lam, rel=1e-10)
+        # and the rotation is close to, not equal to, the geometric optimum: the geometric
+        # cost of the solver's pose is at least the optimum's
+        cost = np.sum((X - X0 - lam * Xm @ R.T) ** 2)
+        assert cost >= np.sum((X - X0g - lamg * Xm @ Rg.T) ** 2) * (1 - 1e-12)
+        moved = max(moved, np.abs(R - Rg).max())
+    assert moved > 1e-6  # the two objectives are indeed different (rotation elements)
+    # the single-problem (scalar) path gives the same fixed point
+    for i in (0, 7):
+        one = orient_parallelogram(
+            noisy[i], focal_length=case.focal_length[i], object_points=obj[i], **kwargs
+        ).exterior_orientation
+        np.testing.assert_allclose(one["rotation_matrix"], eo["rotation_matrix"][i], atol=1e-12)
+        np.testing.assert_allclose(
+            one["projection_centre"], eo["projection_centre"][i], atol=1e-10
+        )  # m

@@ -1,10 +1,12 @@
 """``photogeom orient``: van den Heuvel's (1997) orientation from a parallelogram.
 
-``photogeom orient INPUT.json`` prints the result JSON (DESIGN.md) on stdout;
+``photogeom orient INPUT.json`` prints the result JSON (the fields of
+:class:`photogeom.parallelogram.OrientationResult`, docs/parallelogram.md) on stdout;
 ``photogeom orient --batch IN.csv --out OUT.csv`` (CSV or Parquet, by extension) solves
 one problem per row with a per-row status. The batch columns are listed in
 :data:`INPUT_COLUMNS` / :data:`OUTPUT_COLUMNS` and in docs/parallelogram.md. All file I/O
-of the solver lives here, not in the core.
+of the solver lives here, not in the core; pyarrow is imported only for Parquet (the extra
+``photogeom[parquet]``).
 """
 
 from __future__ import annotations
@@ -20,7 +22,7 @@ from typing import Any
 import numpy as np
 
 from photogeom.errors import InputError
-from photogeom.parallelogram import from_json, orient_parallelogram
+from photogeom.parallelogram import OrientationResult, orient_parallelogram, problem_from_json
 
 __all__ = [
     "INPUT_COLUMNS",
@@ -72,9 +74,9 @@ def register(subparsers: Any) -> None:
         "orient",
         help="exterior orientation from the four image corners of a parallelogram",
         description="Direct exterior orientation from a parallelogram (van den Heuvel 1997). "
-        "INPUT.json holds the fields of DESIGN.md (image_points, frame, principal_point, "
-        "focal_length, shape, object_points, sigma, alpha, second_image); the result JSON "
-        "is printed on stdout.",
+        "INPUT.json holds the input fields of docs/parallelogram.md (image_points, frame, "
+        "principal_point, focal_length, shape, object_points, sigma, alpha, second_image, "
+        "refine); the result JSON is printed on stdout.",
         epilog=_BATCH_HELP,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
@@ -84,7 +86,7 @@ def register(subparsers: Any) -> None:
     parser.add_argument(
         "--shape",
         default="parallelogram",
-        help="batch: parallelogram, rectangle or ratio=R (default parallelogram)",
+        help="batch: parallelogram, rectangle or width_height_ratio=R (default parallelogram)",
     )
     parser.add_argument("--frame", default="pixel", choices=("pixel", "photo"), help="batch")
     parser.add_argument("--alpha", type=float, default=0.05, help="batch: test level (0.05)")
@@ -124,7 +126,7 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(
             f"{args.input}: not valid JSON ({exc.msg} at line {exc.lineno}, column {exc.colno})"
         ) from None
-    kwargs = from_json(data)
+    kwargs = problem_from_json(data)
     if args.no_refine:
         kwargs["refine"] = False
     result = orient_parallelogram(**kwargs)
@@ -133,18 +135,26 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
+_SHAPE_CHOICES = "parallelogram, rectangle, width_height_ratio=R"
+_RATIO = "width_height_ratio="
+
+
 def _shape_option(text: str) -> Any:
+    """``--shape`` -> the ``shape`` of orient_parallelogram."""
     if text in ("parallelogram", "rectangle"):
         return text
-    if text.startswith("ratio="):
+    if text.startswith(_RATIO):
+        value = text[len(_RATIO) :]
         try:
-            r = float(text[6:])
+            r = float(value)
         except ValueError:
             r = float("nan")
         if not (r > 0 and math.isfinite(r)):
-            raise InputError(f"--shape: ratio=R needs a positive number, got {text[6:]!r}")
+            raise InputError(
+                f"--shape: width_height_ratio: expected a positive number, got {value!r}"
+            )
         return {"width_height_ratio": r}
-    raise InputError(f"--shape: expected parallelogram, rectangle or ratio=R, got {text!r}")
+    raise InputError(f"--shape: unknown value {text!r}; valid choices are {_SHAPE_CHOICES}")
 
 
 # --------------------------------------------------------------------------------------
@@ -159,11 +169,21 @@ def _kind(path: str) -> str:
     raise InputError(f"{path}: unknown table type {suffix!r}; use .csv or .parquet")
 
 
+def _parquet() -> Any:
+    """pyarrow.parquet, imported lazily; an InputError (exit 2) when it is missing."""
+    try:
+        import pyarrow.parquet as pq
+    except ImportError:
+        raise InputError(
+            "reading/writing Parquet needs pyarrow: pip install 'photogeom[parquet]'"
+        ) from None
+    return pq
+
+
 def read_table(path: str) -> dict[str, list[Any]]:
     """Columns of a CSV (header row) or Parquet file as lists (CSV cells as str)."""
     if _kind(path) == "parquet":
-        import pyarrow.parquet as pq
-
+        pq = _parquet()
         try:
             return pq.read_table(path).to_pydict()
         except (OSError, ValueError) as exc:
@@ -192,8 +212,8 @@ def read_table(path: str) -> dict[str, list[Any]]:
 def write_table(columns: dict[str, list[Any]], path: str) -> None:
     """Write columns (lists of equal length) as CSV or Parquet, by extension."""
     if _kind(path) == "parquet":
+        pq = _parquet()
         import pyarrow as pa
-        import pyarrow.parquet as pq
 
         pq.write_table(pa.table(columns), path)
         return
@@ -286,6 +306,29 @@ def _bad_sigma_rows(sigma: np.ndarray) -> np.ndarray:
     return ~(sigma > 0) | ~np.isfinite(sigma)
 
 
+def _refuse_bad_rows(
+    out: dict[str, list[Any]],
+    sel: np.ndarray,
+    pp: np.ndarray,
+    focal: np.ndarray,
+    sigma: np.ndarray,
+) -> np.ndarray:
+    """Give the rows of ``sel`` with a bad sigma, principal point or focal length their
+    status and message; returns the others."""
+    bad_sigma = _bad_sigma_rows(sigma[sel])
+    bad_pp = ~np.all(np.isfinite(pp[sel]), axis=-1)
+    bad_f = np.isfinite(focal[sel]) & ~(focal[sel] > 0)
+    for mask, msg in (
+        (bad_sigma, "sigma: must be positive"),
+        (bad_pp, "principal_point: expected numbers in u0 and v0"),
+        (bad_f, "focal_length: must be positive"),
+    ):
+        for i in sel[mask]:
+            if out["status"][i] is None:
+                out["status"][i], out["message"][i] = "invalid_input", msg
+    return sel[~(bad_sigma | bad_pp | bad_f)]
+
+
 def _solve_rows(
     out: dict[str, list[Any]],
     sel: np.ndarray,
@@ -299,18 +342,7 @@ def _solve_rows(
     alpha: float,
     refine: bool,
 ) -> None:
-    bad_sigma = _bad_sigma_rows(sigma[sel])
-    bad_pp = ~np.all(np.isfinite(pp[sel]), axis=-1)
-    bad_f = np.isfinite(focal[sel]) & ~(focal[sel] > 0)
-    for mask, msg in (
-        (bad_sigma, "sigma: must be positive"),
-        (bad_pp, "principal_point: u0 and v0 must be numbers"),
-        (bad_f, "focal_length: must be positive"),
-    ):
-        for i in sel[mask]:
-            if out["status"][i] is None:
-                out["status"][i], out["message"][i] = "invalid_input", msg
-    keep = sel[~(bad_sigma | bad_pp | bad_f)]
+    keep = _refuse_bad_rows(out, sel, pp, focal, sigma)
     if keep.size == 0:
         return
     f = focal[keep]
@@ -318,7 +350,9 @@ def _solve_rows(
     if not given and shape == "parallelogram":
         for i in keep:
             out["status"][i] = "invalid_input"
-            out["message"][i] = "focal_length: required unless --shape is rectangle or ratio=R"
+            out["message"][i] = (
+                "focal_length: required unless --shape is rectangle or width_height_ratio=R"
+            )
         return
     res = orient_parallelogram(
         uv[keep],
@@ -332,10 +366,15 @@ def _solve_rows(
         refine=refine,
         errors="status",
     )
+    _put_result(out, keep, res)
 
-    def put(name: str, values: np.ndarray) -> None:
+
+def _put_result(out: dict[str, list[Any]], keep: np.ndarray, res: OrientationResult) -> None:
+    """The result of the rows ``keep`` into the output columns (NaN as None)."""
+
+    def put(name: str, values: Any) -> None:
         col = out[name]
-        for i, v in zip(keep, values.tolist(), strict=True):
+        for i, v in zip(keep, np.asarray(values).tolist(), strict=True):
             col[i] = None if isinstance(v, float) and math.isnan(v) else v
 
     put("status", res.status)
@@ -348,21 +387,21 @@ def _solve_rows(
     put("angle_deg", res.angle_deg)
     put("focal_length", res.focal_length)
     put("focal_length_source", np.full(keep.size, res.focal_length_source))
-    if res.rectangularity is not None:
-        put("rect_statistic", res.rectangularity["statistic"])
-        put("rect_p_value", res.rectangularity["p_value"])
+    rect = res.rectangularity
+    if rect is not None:
+        put("rect_statistic", rect.statistic)
+        put("rect_p_value", rect.p_value)
         accepted = [
-            bool(a) if s == "ok" else None
-            for a, s in zip(res.rectangularity["accepted"], res.status, strict=True)
+            bool(a) if s == "ok" else None for a, s in zip(rect.accepted, res.status, strict=True)
         ]
         put("rect_accepted", np.array(accepted, dtype=object))
     eo = res.exterior_orientation
     if eo is not None:
         for a, name in enumerate(("X0", "Y0", "Z0")):
-            put(name, eo["projection_centre"][:, a])
+            put(name, eo.projection_centre[:, a])
         for a, name in enumerate(("omega_deg", "phi_deg", "kappa_deg")):
-            put(name, eo["omega_phi_kappa_deg"][:, a])
-        put("scale", eo["scale"])
+            put(name, eo.omega_phi_kappa_deg[:, a])
+        put("scale", eo.scale)
     for key in ("width_height_ratio", "angle_deg", "focal_length"):
         if key in res.covariance:
             put(f"sd_{key}", np.sqrt(res.covariance[key]))

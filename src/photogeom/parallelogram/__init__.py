@@ -1,27 +1,41 @@
 """photogeom.parallelogram: the exterior orientation from coplanar parallel lines.
 
 F.A. van den Heuvel (1997), "Exterior orientation using coplanar parallel lines", Proc. 10th
-Scandinavian Conference on Image Analysis, pp. 71-78 (docs/references.md). The method end to
-end:
+Scandinavian Conference on Image Analysis, Lappeenranta, pp. 71-78 (docs/references.md).
+The method end to end:
 
 - :func:`orient_parallelogram`: the whole solution from the image corners (pixel or photo
   frame), batched over leading dimensions, with its typed result
-  :class:`OrientationResult` (``to_json`` / :func:`from_json` for the JSON of
-  ``photogeom orient``);
-- step 1 (sections 3-5): distance ratios (eqs. 4, 5), shape (eqs. 10-14), focal length
-  (eqs. 17-19), the rectangularity test (eq. 20) and adjustment;
-- step 2 (section 6): the similarity onto known object points (eqs. 22-26);
-- the relative orientation of two images (section 7);
+  :class:`OrientationResult` (``to_json`` / ``from_json``) and the input JSON of
+  ``photogeom orient`` (:func:`problem_from_json`);
+- step 1 (sections 3-5): distance ratios (eqs. 4, 5), shape (eqs. 10-18), focal length
+  (eqs. 17-19), the rectangularity test (eq. 20) and its adjustment;
+- step 2 (section 6): the similarity onto known object points (eqs. 21-26);
+- the relative orientation of two images of the parallelogram (section 7, eqs. 27-28);
 - the least-squares refinement with covariances and the planar ambiguity.
+
+Where the code is: ``_problem`` (input, JSON in), ``_orient`` (the stages),
+``_kernel_layout`` and ``_direct.c`` (the compiled direct solution), ``_step1``,
+``_step2``, ``_relative``, ``_refinement`` / ``_refinement_engine`` / ``_refine_stage``,
+``_batch``, ``_result`` (the typed result, JSON out).
 """
 
-from photogeom.parallelogram._orient import (
-    INPUT_FIELDS,
-    OrientationResult,
-    from_json,
-    orient_parallelogram,
-)
+from photogeom.parallelogram._orient import orient_parallelogram
+from photogeom.parallelogram._problem import INPUT_FIELDS, problem_from_json
 from photogeom.parallelogram._refinement import RefinedSolution, refine_parallelogram
+from photogeom.parallelogram._relative import (
+    ParallelogramRelativeOrientation,
+    parallelogram_relative_orientation,
+    relative_orientation_covariance,
+)
+from photogeom.parallelogram._result import (
+    ExteriorOrientationResult,
+    OrientationResult,
+    RectangularityResult,
+    RelativeOrientationResult,
+    SecondSolution,
+    Status,
+)
 from photogeom.parallelogram._step1 import (
     MIN_FOCAL_SENSITIVITY,
     SEGMENT_COMBINATIONS,
@@ -43,12 +57,9 @@ from photogeom.parallelogram._step1 import (
 )
 from photogeom.parallelogram._step2 import (
     ExteriorOrientation,
-    RelativeOrientation,
     cayley_similarity,
     complete_parallelogram,
     exterior_orientation,
-    relative_orientation,
-    relative_orientation_covariance,
 )
 
 __all__ = [
@@ -56,10 +67,15 @@ __all__ = [
     "MIN_FOCAL_SENSITIVITY",
     "SEGMENT_COMBINATIONS",
     "ExteriorOrientation",
+    "ExteriorOrientationResult",
     "OrientationResult",
+    "ParallelogramRelativeOrientation",
+    "RectangularityResult",
     "RectangularityTest",
     "RefinedSolution",
-    "RelativeOrientation",
+    "RelativeOrientationResult",
+    "SecondSolution",
+    "Status",
     "angle_at_p1",
     "cayley_similarity",
     "complete_parallelogram",
@@ -71,14 +87,14 @@ __all__ = [
     "focal_length_from_rectangle",
     "focal_ratio_status",
     "focal_rectangle_status",
-    "from_json",
     "image_vectors",
     "impose_rectangle",
     "model_points",
     "orient_parallelogram",
+    "parallelogram_relative_orientation",
+    "problem_from_json",
     "rectangularity_test",
     "refine_parallelogram",
-    "relative_orientation",
     "relative_orientation_covariance",
     "segment_ratios",
     "width_height_ratio",

@@ -8,7 +8,7 @@ together under every constraint that applies — the parallelogram ``P1 + P3 = P
 right angle (eq. 20), a known width/height ratio (eq. 17) — with the focal length as an
 unknown when it is to be estimated. The model is Gauss-Markov with constraints: the
 observations are the photo coordinates ``l``, the adjusted ones ``l + v = f(theta)`` follow
-the collinearity equations (DESIGN.md: ``X - X0 = lambda R (x, y, -c)``), and each
+the collinearity equations (``X - X0 = lambda R (x, y, -c)``, docs/conventions.md), and each
 Gauss-Newton step solves the bordered (KKT) normal equations
 
     [ J^T P J   C ] [ dtheta ]   [ J^T P (l - f) ]
@@ -53,8 +53,9 @@ from numpy.typing import ArrayLike, NDArray
 
 from photogeom._typing import FloatArray
 from photogeom.core.rotation import check_rotation_matrix
-from photogeom.core.validation import as_array, as_positive, check_choice
+from photogeom.core.validation import as_array, as_positive
 from photogeom.errors import DegenerateConfigurationError, InputError
+from photogeom.parallelogram._problem import parse_shape
 from photogeom.parallelogram._refinement_engine import (
     MAX_ITERATIONS,
     NEAR_AFFINE_RMS,
@@ -145,20 +146,9 @@ class RefinedSolution:
 # The public function
 # --------------------------------------------------------------------------------------
 def _parse_shape(shape: object) -> tuple[str, float]:
-    if isinstance(shape, str):
-        check_choice(shape, "shape", ["parallelogram", "rectangle", "('ratio', r)"])
-        return shape, 0.0
-    if (
-        isinstance(shape, tuple | list)
-        and len(shape) == 2
-        and isinstance(shape[0], str)
-        and shape[0] == "ratio"
-    ):
-        r = float(as_positive(shape[1], "shape ratio"))
-        return "ratio", r
-    raise InputError(
-        f"shape: unknown value {shape!r}; valid choices are parallelogram, rectangle, ('ratio', r)"
-    )
+    """The shape condition as orient_parallelogram spells it; (kind, ratio or 0.0)."""
+    kind, ratio = parse_shape(shape)
+    return kind, 0.0 if ratio is None else ratio
 
 
 def refine_parallelogram(
@@ -185,7 +175,7 @@ def refine_parallelogram(
         The focal length; the initial value when ``estimate_focal``.
     estimate_focal : bool
         Treat the focal length as an unknown.
-    shape : {"parallelogram", "rectangle"} or ("ratio", r)
+    shape : "parallelogram", "rectangle" or {"width_height_ratio": r}
         The shape condition in object space: none beyond parallelism, a right angle at P1
         (eq. 20), or a known width/height ratio ``|P1P2| / |P1P4| = r`` (eq. 17).
     initial_model_points : array-like, shape (..., 4, 3)
@@ -234,7 +224,7 @@ def refine_parallelogram(
     if estimate_focal and not object_frame and kind == "parallelogram":
         raise InputError(
             "estimate_focal: the focal length of a parallelogram of unknown shape cannot be "
-            "estimated; give shape 'rectangle' or ('ratio', r), or object_points"
+            'estimated; give shape "rectangle" or {"width_height_ratio": r}, or object_points'
         )
     shapes = [xy.shape[:-2], c0.shape, sig.shape, model0.shape[:-2]]
     if object_points is not None:

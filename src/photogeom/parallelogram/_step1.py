@@ -238,7 +238,7 @@ def angle_at_p1(model: ArrayLike) -> FloatArray:
     return np.arctan2(np.linalg.norm(np.cross(u, v), axis=-1), np.sum(u * v, axis=-1))
 
 
-def _cos_angle(xy: NDArray, c: NDArray) -> NDArray:
+def cos_angle_from_image(xy: NDArray, c: NDArray) -> NDArray:
     """cos of the angle at P1 (eq. 18) from corners (..., 4, 2) and c (...); complex-safe."""
     C = _ratios_2d(xy)
     p = C[..., None] * xy
@@ -294,7 +294,7 @@ def _cos_angle_gradient(xy: FloatArray, c: FloatArray) -> tuple[FloatArray, Floa
     return cos, grad
 
 
-def _ratio_sq(xy: NDArray, c: NDArray) -> NDArray:
+def ratio_squared_from_image(xy: NDArray, c: NDArray) -> NDArray:
     """Square of the width/height ratio from corners (..., 4, 2) and c; complex-safe."""
     C = _ratios_2d(xy)
     p = C[..., None] * xy
@@ -330,7 +330,7 @@ def _corner_terms(xy: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, F
 FOCAL_OK, FOCAL_NOT_DETERMINED, FOCAL_NO_REAL = 0, 1, 2
 
 
-def _focal_message(code: int, what: str) -> str:
+def focal_failure_message(code: int, what: str) -> str:
     """The one-sentence message of a focal-length status code."""
     if code == FOCAL_NOT_DETERMINED:
         return (
@@ -364,7 +364,7 @@ def _pick_corner_status(
 def focal_rectangle_status(xy: FloatArray) -> tuple[FloatArray, NDArray[np.int_]]:
     """:func:`focal_length_from_rectangle` for checked corners (..., 4, 2) without raising:
     c (...) (NaN where it fails) and a status code per problem (FOCAL_OK,
-    FOCAL_NOT_DETERMINED, FOCAL_NO_REAL; the messages are ``_focal_message``)."""
+    FOCAL_NOT_DETERMINED, FOCAL_NO_REAL; the messages are ``focal_failure_message``)."""
     uu, vv, uv, d = _corner_terms(xy)
     dd = d[..., 0] * d[..., 1]
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -440,7 +440,7 @@ def _raise_focal(code: NDArray[np.int_], what: str) -> None:
     determined, else any without a real solution)."""
     for bad in (FOCAL_NOT_DETERMINED, FOCAL_NO_REAL):
         if np.any(code == bad):
-            raise DegenerateConfigurationError(_focal_message(bad, what))
+            raise DegenerateConfigurationError(focal_failure_message(bad, what))
 
 
 # --------------------------------------------------------------------------------------
@@ -470,7 +470,7 @@ class RectangularityTest:
 
 def _rect_condition(obs: ComplexArray, c: FloatArray) -> ComplexArray:
     """The condition cos(angle at P1) = 0 (eq. 20) on flattened corners (..., 8), c (...)."""
-    return _cos_angle(obs.reshape(*obs.shape[:-1], 4, 2), c)[..., None]
+    return cos_angle_from_image(obs.reshape(*obs.shape[:-1], 4, 2), c)[..., None]
 
 
 def _rect_jacobian(obs: FloatArray, c: FloatArray) -> tuple[FloatArray, FloatArray]:

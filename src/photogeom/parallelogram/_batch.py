@@ -1,0 +1,83 @@
+"""Per-problem status of a batch of parallelogram problems: a bad problem fails alone.
+
+With ``errors="raise"`` the first bad problem raises, its index in the message; with
+``errors="status"`` it gets a status ("invalid_input" for an InputError, "degenerate" for a
+DegenerateConfigurationError) and the message, and the others are solved.
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from photogeom._typing import FloatArray
+from photogeom.errors import InputError, PhotogeomError
+
+__all__ = ["Batch", "flat"]
+
+
+class Batch:
+    """Per-problem status of a flattened batch of n problems of leading shape ``shape``."""
+
+    def __init__(self, n: int, errors: str, shape: tuple[int, ...]) -> None:
+        self.n = n
+        self.errors = errors
+        self.shape = shape
+        self.ok = np.ones(n, dtype=bool)
+        self.failures: dict[int, tuple[str, str]] = {}  # row -> (status, message)
+        self.warnings: defaultdict[int, list[str]] = defaultdict(list)  # rows with warnings
+
+    @property
+    def good(self) -> NDArray[np.intp]:
+        """The rows that have not failed."""
+        return np.flatnonzero(self.ok)
+
+    def fail(self, i: int, exc: PhotogeomError) -> None:
+        """Row ``i`` failed with ``exc`` (raised at once with errors="raise")."""
+        if self.errors == "raise":
+            pos = tuple(int(k) for k in np.unravel_index(i, self.shape))
+            where = "" if not pos else f" (problem {pos[0] if len(pos) == 1 else pos})"
+            raise type(exc)(f"{exc}{where}") from None
+        self.ok[i] = False
+        self.failures[i] = (
+            "invalid_input" if isinstance(exc, InputError) else "degenerate",
+            str(exc),
+        )
+
+    def run(
+        self, stage: Callable[[NDArray[np.intp]], dict[str, Any]], idx: NDArray[np.intp]
+    ) -> tuple[NDArray[np.intp], dict[str, Any]]:
+        """Run ``stage`` on the rows ``idx`` at once; if it fails, bisect so that only the
+        bad rows fail (a few bad rows cost O(log n) extra calls, not n). Returns the rows
+        that succeeded and their stacked outputs."""
+        if idx.size == 0:
+            return idx, {}
+        try:
+            return idx, stage(idx)
+        except PhotogeomError as exc:
+            if idx.size == 1:
+                self.fail(int(idx[0]), exc)
+                return idx[:0], {}
+        half = idx.size // 2
+        ia, a = self.run(stage, idx[:half])
+        ib, b = self.run(stage, idx[half:])
+        if not a:
+            return ib, b
+        if not b:
+            return ia, a
+        return np.concatenate([ia, ib]), {k: np.concatenate([a[k], b[k]]) for k in a}
+
+
+def flat(a: FloatArray, shape: tuple[int, ...], n: int, trailing: tuple[int, ...]) -> FloatArray:
+    """``a`` broadcast to the batch ``shape`` and flattened to (n, *trailing), a copy."""
+    try:
+        b = np.broadcast_to(a, (*shape, *trailing))
+    except ValueError:
+        raise InputError(
+            f"inputs: an argument of shape {a.shape} does not broadcast to the batch {shape}"
+        ) from None
+    return np.array(b, dtype=np.float64).reshape(n, *trailing)

@@ -1,0 +1,240 @@
+"""The compiled kernel ``_direct.c`` described once: its inputs, its output columns, and a
+typed wrapper that calls it (split across the CPU cores for large batches).
+
+The kernel solves, per problem, the validation of the corners, the rectangularity test of
+van den Heuvel (1997), eq. (20), the adjustment that imposes the right angle, step 1
+(distance ratios, eq. 4; the model, eq. 5; shape, eqs. 17-18) and step 2 (the Cayley
+similarity, eqs. 22-26). It writes one row of :data:`N_OUT` floats per problem; the columns
+are named in :data:`OUTPUT_COLUMNS`, from which every slice is computed. A problem it does
+not finish gets a code (``CODE_*``) naming the stage, and the general numpy functions give
+the result or the message.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import os
+from concurrent.futures import ThreadPoolExecutor
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import NDArray
+
+from photogeom._typing import FloatArray
+from photogeom.core.quadrilateral import COLLINEAR_TOLERANCE
+from photogeom.parallelogram import _direct
+
+__all__ = [
+    "CODE_FLAT_ANGLE",
+    "CODE_IMPOSE",
+    "CODE_NOT_FINITE",
+    "CODE_OK",
+    "CODE_QUADRILATERAL",
+    "CODE_STEP1",
+    "CODE_STEP2",
+    "N_OUT",
+    "OUTPUT_COLUMNS",
+    "KernelOutput",
+    "column",
+    "columns",
+    "run_kernel",
+]
+
+#: The output columns of one problem, in order: (name, trailing shape, the C constant of the
+#: first column). Names are those of the result (photogeom.parallelogram.OrientationResult).
+OUTPUT_COLUMNS: tuple[tuple[str, tuple[int, ...], int], ...] = (
+    ("statistic", (), _direct.OUT_STATISTIC),  # eq. (20): |z|
+    ("p_value", (), _direct.OUT_P_VALUE),
+    ("accepted", (), _direct.OUT_ACCEPTED),  # 1.0 where p >= alpha
+    ("imposed", (), _direct.OUT_IMPOSED),  # 1.0 where the right angle was imposed
+    ("distances", (4,), _direct.OUT_DISTANCES),  # eq. (4), distances[0] == 1
+    ("model_points", (4, 3), _direct.OUT_MODEL),  # eq. (5), |P1| == 1
+    ("width_height_ratio", (), _direct.OUT_RATIO),  # eq. (17)
+    ("angle_deg", (), _direct.OUT_ANGLE_DEG),  # eq. (18)
+    ("rotation_matrix", (3, 3), _direct.OUT_ROTATION),  # eq. (24), row-major
+    ("projection_centre", (3,), _direct.OUT_CENTRE),  # eq. (26)
+    ("scale", (), _direct.OUT_SCALE),  # eq. (22)
+    ("omega_phi_kappa_deg", (3,), _direct.OUT_OPK_DEG),
+)
+
+
+class _Column(NamedTuple):
+    where: int | slice
+    shape: tuple[int, ...]
+
+
+def _columns() -> dict[str, _Column]:
+    """Offsets from the widths; checked against the kernel's own constants."""
+    out, start = {}, 0
+    for name, shape, c_start in OUTPUT_COLUMNS:
+        if start != c_start:  # pragma: no cover - the table and _direct.c disagree
+            raise ImportError(f"_kernel_layout: column {name} starts at {c_start}, not {start}")
+        width = math.prod(shape)
+        out[name] = _Column(start if not shape else slice(start, start + width), shape)
+        start += width
+    if start != _direct.N_OUT:  # pragma: no cover
+        raise ImportError(f"_kernel_layout: {start} columns, the kernel writes {_direct.N_OUT}")
+    return out
+
+
+_COLUMNS = _columns()
+N_OUT = _direct.N_OUT
+CODE_OK = _direct.CODE_OK
+CODE_NOT_FINITE = _direct.CODE_NOT_FINITE  # NaN or inf among the corners
+CODE_QUADRILATERAL = _direct.CODE_QUADRILATERAL  # collinear, self-intersecting, not convex
+CODE_FLAT_ANGLE = _direct.CODE_FLAT_ANGLE  # the angle at P1 does not depend on the corners
+CODE_IMPOSE = _direct.CODE_IMPOSE  # the adjustment to a right angle did not converge
+CODE_STEP1 = _direct.CODE_STEP1  # a distance ratio not positive, or not finite
+CODE_STEP2 = _direct.CODE_STEP2  # collinear points, or the scale iteration did not settle
+
+
+def column(table: FloatArray, name: str) -> FloatArray:
+    """The column ``name`` of kernel rows ``table`` (..., N_OUT) as a writable view of
+    shape (..., *trailing shape); ``()``-shaped columns of one row are 0-d views."""
+    where, shape = _COLUMNS[name]
+    if not shape:
+        return table[..., where]
+    return table[..., where].reshape(*table.shape[:-1], *shape)
+
+
+_VIEWS = tuple((name, *_COLUMNS[name]) for name, _, _ in OUTPUT_COLUMNS)
+
+
+def columns(table: FloatArray) -> dict[str, FloatArray]:
+    """Every column of kernel rows ``table`` (..., N_OUT) as a writable view (..., *shape);
+    one row (N_OUT,) gives 0-d views for the scalar columns."""
+    lead = table.shape[:-1]
+    return {
+        name: table[..., where] if len(shape) < 2 else table[..., where].reshape(*lead, *shape)
+        for name, where, shape in _VIEWS
+    }
+
+
+class KernelOutput(NamedTuple):
+    """What the kernel wrote for n problems."""
+
+    table: FloatArray  # (n, N_OUT): the OUTPUT_COLUMNS
+    codes: NDArray[np.int8]  # (n,): a CODE_* per problem
+    adjusted: FloatArray | None  # (n, 4, 2): the corners step 1 used (with impose)
+
+
+#: Batches of at least twice this many problems are split across the CPU cores (the
+#: kernel releases the GIL).
+_ROWS_PER_THREAD = 20_000
+_POOL: tuple[int, ThreadPoolExecutor] | None = None  # (the process that made it, the pool)
+
+
+def _cores() -> int:
+    if hasattr(os, "sched_getaffinity"):
+        return len(os.sched_getaffinity(0))
+    return os.cpu_count() or 1  # pragma: no cover - not Linux
+
+
+def _pool() -> ThreadPoolExecutor:
+    """The threads of the batch kernel; a new pool in a forked child (its threads are gone)."""
+    global _POOL
+    if _POOL is None or _POOL[0] != os.getpid():
+        _POOL = (os.getpid(), ThreadPoolExecutor(_cores(), thread_name_prefix="photogeom"))
+    return _POOL[1]
+
+
+def _call(
+    *,
+    xy: FloatArray,
+    focal_length: FloatArray,
+    sigma: FloatArray,
+    object_points: FloatArray | None,
+    object_stride: int,
+    validate_only: bool,
+    test: bool,
+    impose: bool,
+    alpha: float,
+    out: FloatArray,
+    codes: NDArray[np.int8],
+    adjusted: FloatArray | None,
+) -> None:
+    """``_direct.solve`` with named arguments: xy (n, 8), focal_length and sigma (n,),
+    object_points None, (12,) for every problem (stride 0) or (n, 12) (stride 12); out
+    (n, N_OUT), codes (n,), adjusted (n, 4, 2) or None, all C-contiguous float64 (int8)."""
+    _direct.solve(
+        xy,
+        focal_length,
+        sigma,
+        object_points,
+        object_stride,
+        validate_only,
+        test,
+        impose,
+        alpha,
+        COLLINEAR_TOLERANCE,
+        out,
+        codes,
+        adjusted,
+    )
+
+
+def run_kernel(
+    xy: FloatArray,
+    focal_length: FloatArray,
+    sigma: FloatArray,
+    object_points: FloatArray | None = None,
+    *,
+    validate_only: bool = False,
+    test: bool = False,
+    impose: bool = False,
+    alpha: float = 0.05,
+) -> KernelOutput:
+    """The direct solution on n problems: xy (n, 4, 2) photo coordinates, focal_length and
+    sigma (n,), object_points None, (12,) or (4, 3) for all problems, or (n, 4, 3)."""
+    n = len(xy)
+    xy8 = np.ascontiguousarray(xy, dtype=np.float64).reshape(n, 8)
+    c = np.ascontiguousarray(focal_length, dtype=np.float64)
+    sig = np.ascontiguousarray(sigma, dtype=np.float64)
+    stride, obj = 0, object_points
+    if obj is not None:
+        obj = np.ascontiguousarray(obj, dtype=np.float64)
+        if obj.size != 12:
+            stride, obj = 12, obj.reshape(n, 12)
+    res = KernelOutput(
+        np.empty((n, N_OUT)), np.empty(n, dtype=np.int8), np.empty((n, 4, 2)) if impose else None
+    )
+    parts = min(n // _ROWS_PER_THREAD, _cores()) if n >= 2 * _ROWS_PER_THREAD else 1
+    if parts <= 1:
+        _call(
+            xy=xy8,
+            focal_length=c,
+            sigma=sig,
+            object_points=obj,
+            object_stride=stride,
+            out=res.table,
+            codes=res.codes,
+            adjusted=res.adjusted,
+            validate_only=validate_only,
+            test=test,
+            impose=impose,
+            alpha=alpha,
+        )
+        return res
+    cut = np.linspace(0, n, parts + 1).astype(int)
+    jobs = [
+        _pool().submit(
+            _call,
+            xy=xy8[a:b],
+            focal_length=c[a:b],
+            sigma=sig[a:b],
+            object_points=obj if obj is None or stride == 0 else obj[a:b],
+            object_stride=stride,
+            out=res.table[a:b],
+            codes=res.codes[a:b],
+            adjusted=None if res.adjusted is None else res.adjusted[a:b],
+            validate_only=validate_only,
+            test=test,
+            impose=impose,
+            alpha=alpha,
+        )
+        for a, b in itertools.pairwise(cut)
+    ]
+    for job in jobs:
+        job.result()
+    return res

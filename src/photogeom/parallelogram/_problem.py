@@ -1,0 +1,270 @@
+"""The input of :func:`photogeom.parallelogram.orient_parallelogram`, validated once for the
+API and for the JSON of ``photogeom orient``.
+
+The keyword arguments of the API are the fields of the input JSON. :func:`problem_from_json`
+checks the JSON types (numbers, null, objects) and hands every value to the same checks as
+the API, so that one bad value gets one message, whichever way it came in; keys starting
+with ``_`` are comments, in the JSON and in ``second_image`` of the API alike.
+
+The shape condition is spelt one way: ``"parallelogram"``, ``"rectangle"`` (van den Heuvel
+1997, eqs. 19-20) or ``{"width_height_ratio": r}`` (eq. 17).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from typing import Any, Literal
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from photogeom._typing import FloatArray
+from photogeom.core.validation import as_array, as_positive, check_choice
+from photogeom.errors import InputError
+
+__all__ = [
+    "INPUT_FIELDS",
+    "SECOND_IMAGE_FIELDS",
+    "SHAPE_CHOICES",
+    "ShapeKind",
+    "check_alpha",
+    "check_fields",
+    "check_frame",
+    "check_refine",
+    "parse_shape",
+    "positive",
+    "problem_from_json",
+    "second_image_fields",
+    "to_photo",
+]
+
+#: The JSON input fields (= the keywords of orient_parallelogram); keys starting with "_"
+#: (comments) are ignored.
+INPUT_FIELDS = (
+    "image_points",
+    "frame",
+    "principal_point",
+    "focal_length",
+    "shape",
+    "object_points",
+    "sigma",
+    "alpha",
+    "second_image",
+    "refine",
+)
+#: The fields of ``second_image``; missing ones are taken from the first image.
+SECOND_IMAGE_FIELDS = ("image_points", "frame", "principal_point", "focal_length")
+#: The valid spellings of ``shape``.
+SHAPE_CHOICES = ("parallelogram", "rectangle", '{"width_height_ratio": r}')
+#: The shape condition after parsing: "ratio" is a known width/height ratio.
+ShapeKind = Literal["parallelogram", "rectangle", "ratio"]
+
+
+def _is_number(value: object) -> bool:
+    return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(
+        value, (bool, np.bool_)
+    )
+
+
+def check_fields(data: Mapping[Any, Any], valid: Sequence[str], where: str) -> None:
+    """Refuse a key of ``data`` that is not in ``valid`` (keys starting with "_" are
+    comments)."""
+    for key in data:
+        if key not in valid and not str(key).startswith("_"):
+            raise InputError(f"{where}: unknown field {key!r}; valid fields are {', '.join(valid)}")
+
+
+def parse_shape(shape: object) -> tuple[ShapeKind, float | None]:
+    """``shape`` -> (kind, ratio): ("parallelogram" | "rectangle", None) or ("ratio", r)."""
+    if shape == "parallelogram" or shape == "rectangle":
+        return shape, None
+    if isinstance(shape, str):
+        raise InputError(
+            f"shape: unknown value {shape!r}; valid choices are {', '.join(SHAPE_CHOICES)}"
+        )
+    if isinstance(shape, Mapping) and set(shape) == {"width_height_ratio"}:
+        r = shape["width_height_ratio"]
+        if not _is_number(r) or not 0 < r < math.inf:
+            raise InputError(f"shape: width_height_ratio: expected a positive number, got {r!r}")
+        return "ratio", float(r)
+    raise InputError(f"shape: expected one of {', '.join(SHAPE_CHOICES)}, got {shape!r}")
+
+
+def check_alpha(alpha: object) -> float:
+    """The significance level of the rectangularity test (eq. 20), 0 < alpha < 1."""
+    if not _is_number(alpha) or not 0 < alpha < 1:  # type: ignore[operator]
+        raise InputError(f"alpha: expected a number between 0 and 1, got {alpha!r}")
+    return float(alpha)  # type: ignore[arg-type]
+
+
+def check_refine(refine: object) -> bool:
+    """The ``refine`` switch: True or False."""
+    if not isinstance(refine, bool):
+        raise InputError(f"refine: expected true or false, got {refine!r}")
+    return refine
+
+
+def check_frame(frame: object, name: str = "frame") -> str:
+    """``"pixel"`` or ``"photo"``."""
+    if not isinstance(frame, str):
+        raise InputError(f'{name}: expected "pixel" or "photo", got {frame!r}')
+    return check_choice(frame, name, ("pixel", "photo"))
+
+
+def positive(value: ArrayLike, name: str) -> FloatArray:
+    """A positive finite number or array of them (``as_positive``), with a shortcut for a
+    plain positive float (the common single-problem call). Text and booleans are refused."""
+    if type(value) is float and 0.0 < value < math.inf:
+        return np.array(value)
+    if isinstance(value, (str, bytes, bool, np.bool_)):
+        raise InputError(f"{name}: expected a positive number, got {value!r}")
+    return as_positive(value, name)
+
+
+def to_photo(
+    points: ArrayLike, frame: str, principal_point: ArrayLike | None, name: str
+) -> FloatArray:
+    """Corners (..., 4, 2) in the photo frame (origin at the principal point, y up)."""
+    xy = as_array(points, name, (4, 2), finite=False)
+    check_frame(frame)
+    if frame == "photo":
+        if principal_point is not None:
+            pp = as_array(principal_point, "principal_point", (2,))
+            return xy - pp[..., None, :]
+        return xy
+    if principal_point is None:
+        raise InputError('principal_point: required with frame "pixel" (u0, v0 in pixels)')
+    pp = as_array(principal_point, "principal_point", (2,))
+    # pixel (u right, v down) -> photo (x right, y up): x = u - u0, y = -(v - v0)
+    return np.stack([xy[..., 0] - pp[..., None, 0], -(xy[..., 1] - pp[..., None, 1])], axis=-1)
+
+
+def second_image_fields(second: object) -> Mapping[str, Any]:
+    """``second_image`` checked: a mapping with image_points and only known fields."""
+    if not isinstance(second, Mapping):
+        raise InputError("second_image: expected a mapping (a JSON object) with image_points")
+    check_fields(second, SECOND_IMAGE_FIELDS, "second_image")
+    if "image_points" not in second:
+        raise InputError("second_image.image_points: required")
+    return second
+
+
+# --------------------------------------------------------------------------------------
+# JSON input
+# --------------------------------------------------------------------------------------
+def _json_array(
+    value: object, name: str, shape: tuple[int, ...], *, nulls: bool = False
+) -> FloatArray:
+    """Nested JSON lists of numbers (null -> NaN with ``nulls``) of exactly ``shape``."""
+
+    def conv(v: object) -> object:
+        if isinstance(v, list):
+            return [conv(x) for x in v]
+        if v is None and nulls:
+            return float("nan")
+        if not _is_number(v):
+            raise InputError(f"{name}: expected numbers{' or null' if nulls else ''}, got {v!r}")
+        return float(v)  # type: ignore[arg-type]
+
+    numbers = conv(value)
+    try:
+        arr = np.asarray(numbers, dtype=np.float64)
+    except ValueError:  # nested lists of unequal lengths
+        raise InputError(
+            f"{name}: expected an array of shape {shape}, got nested lists of unequal lengths"
+        ) from None
+    if arr.shape != shape:
+        raise InputError(f"{name}: expected an array of shape {shape}, got shape {arr.shape}")
+    if not nulls and not np.all(np.isfinite(arr)):
+        raise InputError(f"{name}: contains NaN or inf")
+    return arr
+
+
+def _json_positive(value: object, name: str) -> float | None:
+    """A JSON number or null; the value checked as the API checks it."""
+    if value is None:
+        return None
+    if not _is_number(value):
+        raise InputError(f"{name}: expected a positive number or null, got {value!r}")
+    return float(positive(float(value), name))  # type: ignore[arg-type]
+
+
+def _json_second_image(second: object) -> dict[str, Any]:
+    second = second_image_fields(second)
+    out: dict[str, Any] = {
+        "image_points": _json_array(second["image_points"], "second_image.image_points", (4, 2))
+    }
+    if second.get("principal_point") is not None:
+        out["principal_point"] = _json_array(
+            second["principal_point"], "second_image.principal_point", (2,)
+        )
+    if "frame" in second:
+        out["frame"] = check_frame(second["frame"], "second_image.frame")
+    focal = _json_positive(second.get("focal_length"), "second_image.focal_length")
+    if focal is not None:
+        out["focal_length"] = focal
+    return out
+
+
+def problem_from_json(data: object) -> dict[str, Any]:
+    """Keyword arguments of :func:`~photogeom.parallelogram.orient_parallelogram` from the
+    input JSON of one problem (parsed, e.g. by ``json.load``).
+
+    Parameters
+    ----------
+    data : dict
+        The JSON object: the fields of :data:`INPUT_FIELDS` (``image_points`` required;
+        keys starting with "_" are comments).
+
+    Returns
+    -------
+    dict
+        The keyword arguments, arrays as float64 ndarrays (null object coordinates as
+        NaN), defaults filled in.
+
+    Raises
+    ------
+    InputError
+        One line naming the first bad field.
+
+    Examples
+    --------
+    >>> from photogeom.parallelogram import orient_parallelogram, problem_from_json
+    >>> kwargs = problem_from_json({
+    ...     "image_points": [[-80, -60], [90, -50], [70, 70], [-60, 50]],
+    ...     "frame": "photo", "focal_length": 200, "_note": "a comment"})
+    >>> sorted(kwargs)[:4]
+    ['alpha', 'focal_length', 'frame', 'image_points']
+    >>> round(float(orient_parallelogram(**kwargs).width_height_ratio), 4)
+    1.1762
+    >>> problem_from_json({"image_points": [[0, 0]], "colour": 1})
+    Traceback (most recent call last):
+    ...
+    photogeom.errors.InputError: input: unknown field 'colour'; valid fields are image_points, frame, principal_point, focal_length, shape, object_points, sigma, alpha, second_image, refine
+    """  # noqa: E501
+    if not isinstance(data, Mapping):
+        raise InputError(f"input: expected a JSON object, got {type(data).__name__}")
+    check_fields(data, INPUT_FIELDS, "input")
+    if "image_points" not in data:
+        raise InputError("image_points: required (four [u, v] corners in cyclic order)")
+    out: dict[str, Any] = {
+        "image_points": _json_array(data["image_points"], "image_points", (4, 2)),
+        "frame": check_frame(data.get("frame", "pixel")),
+    }
+    if data.get("principal_point") is not None:
+        out["principal_point"] = _json_array(data["principal_point"], "principal_point", (2,))
+    out["focal_length"] = _json_positive(data.get("focal_length"), "focal_length")
+    out["shape"] = data.get("shape", "parallelogram")
+    parse_shape(out["shape"])
+    if data.get("object_points") is not None:
+        out["object_points"] = _json_array(
+            data["object_points"], "object_points", (4, 3), nulls=True
+        )
+    sigma = _json_positive(data.get("sigma", 1.0), "sigma")
+    out["sigma"] = 1.0 if sigma is None else sigma
+    out["alpha"] = check_alpha(data.get("alpha", 0.05))
+    out["refine"] = check_refine(data.get("refine", True))
+    if data.get("second_image") is not None:
+        out["second_image"] = _json_second_image(data["second_image"])
+    return out

@@ -1,0 +1,140 @@
+"""The refinement stage of :func:`~photogeom.parallelogram.orient_parallelogram`: the direct
+solution of van den Heuvel (1997) (eqs. 4-5, 17-26) refined by least squares
+(:func:`~photogeom.parallelogram.refine_parallelogram`), with the covariances and the second
+solution of the planar ambiguity, written into the batch's arrays.
+
+A rectangle that failed its test (eq. 20) is refined as a parallelogram; one that passed
+(or whose focal length came from it, eq. 19) keeps the right angle. A problem whose
+refinement fails or does not converge keeps its direct solution, with a warning.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from photogeom._typing import FloatArray
+from photogeom.core.rotation import opk_from_matrix
+from photogeom.errors import PhotogeomError
+from photogeom.parallelogram._refinement import RefinedSolution, refine_parallelogram
+
+if TYPE_CHECKING:
+    from photogeom.parallelogram._orient import _Work
+
+__all__ = ["refine_stage"]
+
+
+def _groups(w: _Work, good: NDArray[np.intp]) -> list[tuple[NDArray[np.intp], object]]:
+    """The rows to refine together, each with its shape condition."""
+    kind = w.inp.kind
+    if kind == "rectangle" and w.source == "given":
+        imposed = w.column("imposed")[good] == 1.0
+        return [(good[imposed], "rectangle"), (good[~imposed], "parallelogram")]
+    if kind == "ratio":
+        return [(good, {"width_height_ratio": w.inp.ratio})]
+    return [(good, kind)]
+
+
+def _refine_rows(w: _Work, idx: NDArray[np.intp], shape: object) -> RefinedSolution | None:
+    """refine_parallelogram on the rows idx; None (and a warning per row) if it fails."""
+    kwargs: dict[str, Any] = {}
+    if w.objects is not None and w.exterior is not None:
+        kwargs = {
+            "object_points": w.objects[idx],
+            "initial_rotation": w.exterior["rotation_matrix"][idx],
+            "initial_centre": w.exterior["projection_centre"][idx],
+            "initial_scale": w.exterior["scale"][idx],
+        }
+    try:
+        return refine_parallelogram(
+            w.xy[idx],
+            w.c[idx],
+            estimate_focal=w.source != "given",
+            shape=shape,
+            initial_model_points=w.column("model_points")[idx],
+            sigma=w.sigma[idx],
+            **kwargs,
+        )
+    except PhotogeomError as exc:
+        for i in idx:
+            w.batch.warnings[i].append(f"refinement failed ({exc}); direct solution reported")
+        return None
+
+
+def _store(
+    w: _Work,
+    use: NDArray[np.intp],
+    sel: NDArray[np.intp],
+    sol: RefinedSolution,
+    covariance: dict[str, FloatArray],
+) -> None:
+    """The refined values of the rows ``use`` (rows ``sel`` of ``sol``) over the direct ones."""
+    # renormalise exactly: distances[0] == 1 and |P1| == 1
+    mp = sol.model_points[sel]
+    w.column("model_points")[use] = mp / np.linalg.norm(mp[:, :1], axis=-1, keepdims=True)
+    w.column("distances")[use] = sol.distances[sel] / sol.distances[sel][:, :1]
+    w.column("width_height_ratio")[use] = sol.width_height_ratio[sel]
+    w.column("angle_deg")[use] = sol.angle_deg[sel]
+    w.c[use] = sol.focal_length[sel]
+    eo = w.exterior
+    if eo is not None and sol.rotation_matrix is not None and sol.projection_centre is not None:
+        eo["rotation_matrix"][use] = sol.rotation_matrix[sel]
+        eo["omega_phi_kappa_deg"][use] = np.degrees(opk_from_matrix(sol.rotation_matrix[sel]))
+        eo["projection_centre"][use] = sol.projection_centre[sel]
+        if sol.scale is not None:
+            eo["scale"][use] = sol.scale[sel]
+    for k, v in sol.covariance.items():
+        if k not in covariance:
+            covariance[k] = np.full((w.n, *v.shape[1:]), np.nan)
+        covariance[k][use] = v[sel]
+
+
+def _store_second(
+    w: _Work, use: NDArray[np.intp], sel: NDArray[np.intp], sol: RefinedSolution
+) -> None:
+    """The second solution of the planar ambiguity of the rows ``use``."""
+    if sol.second_solution is None:
+        return
+    if w.second is None:
+        w.second = {}
+    for k, v in sol.second_solution.items():
+        if v is None:
+            continue
+        arr = np.asarray(v)
+        if k not in w.second:
+            fill: Any = False if arr.dtype == bool else np.nan
+            w.second[k] = np.full((w.n, *arr.shape[1:]), fill, dtype=arr.dtype)
+        w.second[k][use] = arr[sel]
+
+
+def refine_stage(w: _Work) -> None:
+    """Refine every good problem of the batch ``w`` (with object points: those whose
+    step 2 succeeded); the covariances go to ``w.covariance`` before those already there."""
+    good = w.batch.good
+    if w.exterior is not None:
+        good = good[~np.isnan(w.exterior["rotation_matrix"][good, 0, 0])]
+    if good.size == 0:
+        return
+    covariance: dict[str, FloatArray] = {}
+    for idx, shape in _groups(w, good):
+        if idx.size == 0:
+            continue
+        sol = _refine_rows(w, idx, shape)
+        if sol is None:
+            continue
+        conv = np.asarray(sol.converged, dtype=bool).reshape(idx.size)
+        for i in idx[~conv]:
+            w.batch.warnings[i].append("refinement did not converge; direct solution reported")
+        use, sel = idx[conv], np.flatnonzero(conv)
+        _store(w, use, sel, sol, covariance)
+        _store_second(w, use, sel, sol)
+    w.covariance = covariance | w.covariance
+    if w.second is not None and "rotation_matrix" in w.second:
+        R = w.second["rotation_matrix"]
+        ok = np.all(np.isfinite(R), axis=(-2, -1))
+        opk = np.full((w.n, 3), np.nan)
+        if np.any(ok):
+            opk[ok] = np.degrees(opk_from_matrix(R[ok]))
+        w.second["omega_phi_kappa_deg"] = opk
