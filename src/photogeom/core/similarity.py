@@ -56,6 +56,21 @@ class Similarity:
         )
 
 
+def _normalised_weights(weights: ArrayLike | None, shape: tuple[int, ...], n: int) -> FloatArray:
+    """Weights (..., n) of the point pairs divided by their sum; refuses negative ones."""
+    if weights is None:
+        w = np.ones((*shape, n))
+    else:
+        w = as_array(weights, "weights", (n,))
+        if np.any(w < 0):
+            raise InputError("weights: must be non-negative")
+        w = np.broadcast_to(w, (*np.broadcast_shapes(shape, w.shape[:-1]), n))
+    wsum = np.sum(w, axis=-1)
+    if np.any(np.sum(w > 0, axis=-1) < 3):
+        raise InputError("weights: at least three point pairs need a positive weight")
+    return np.asarray(w / wsum[..., None], dtype=np.float64)
+
+
 def similarity_transform(
     source: ArrayLike,
     target: ArrayLike,
@@ -107,18 +122,7 @@ def similarity_transform(
     n = A.shape[-2]
     if n < 3:
         raise InputError(f"source: need at least 3 point pairs, got {n}")
-    shape = np.broadcast_shapes(A.shape[:-2], B.shape[:-2])
-    if weights is None:
-        w = np.ones((*shape, n))
-    else:
-        w = as_array(weights, "weights", (n,))
-        if np.any(w < 0):
-            raise InputError("weights: must be non-negative")
-        w = np.broadcast_to(w, (*np.broadcast_shapes(shape, w.shape[:-1]), n))
-    wsum = np.sum(w, axis=-1)
-    if np.any(np.sum(w > 0, axis=-1) < 3):
-        raise InputError("weights: at least three point pairs need a positive weight")
-    wn = w / wsum[..., None]
+    wn = _normalised_weights(weights, np.broadcast_shapes(A.shape[:-2], B.shape[:-2]), n)
     ma = np.einsum("...n,...ni->...i", wn, A)
     mb = np.einsum("...n,...ni->...i", wn, B)
     a = A - ma[..., None, :]
