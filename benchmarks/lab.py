@@ -14,7 +14,7 @@
    Two peers in the same page: ``Plotly.react`` alone on the same payloads (no request,
    no compute: the floor of any redraw path), and the plain Dash route, a callback that
    returns the figure to ``dcc.Graph`` (``set_props`` on a Store, one request in flight,
-   timed to ``plotly_afterplot``), the path DESIGN.md measured at about 14 redraws a
+   timed to ``plotly_afterplot``), the path docs/app.md measured at about 14 redraws a
    second.
 3. Other parameters held, for sheets where the default one does not show the worst case
    (:data:`OTHER_HOLDS`: on "cameras" the view's kappa moves the whole overview, a

@@ -47,7 +47,30 @@ PANEL_KINDS = ("overview", "image", "map", "plot", "readout")
 
 @dataclass(frozen=True)
 class Style:
-    """How an item looks. Colours are CSS strings ("#d62728", "red", "rgba(0,0,0,0.5)")."""
+    """How an item looks. Colours are CSS strings ("#d62728", "red", "rgba(0,0,0,0.5)").
+
+    Parameters
+    ----------
+    color : str
+        Line, marker or text colour.
+    width : float
+        Line width, points (0 for markers without an outline).
+    dash : {"solid", "dash", "dot", "dashdot"}
+    marker : str, optional
+        "circle", "square", "cross", "x", "diamond" or "triangle-up"; None: no marker.
+    size : float
+        Marker size or font size, points.
+    opacity : float
+        0 (invisible) to 1.
+    fill : str, optional
+        Fill colour of closed polylines; None: no fill.
+
+    Examples
+    --------
+    >>> from photogeom.lab.drawing import Style
+    >>> Style(color="#d62728", dash="dash").width
+    1.5
+    """
 
     color: str = "#1f4e79"
     width: float = 1.5
@@ -60,7 +83,23 @@ class Style:
 
 @dataclass(frozen=True, eq=False)
 class Polyline:
-    """Connected line parts; shape (N, 2), NaN rows separate parts."""
+    """Connected line parts in panel units.
+
+    Parameters
+    ----------
+    points : array-like, shape (N, 2)
+        Vertices; a row of NaN separates parts (one item, one trace for a wire frame).
+    style : Style
+    name : str
+        Shown on hover.
+
+    Examples
+    --------
+    >>> from photogeom.lab.drawing import Polyline
+    >>> square = Polyline([[0, 0], [1, 0], [1, 1], [0, 1], [0, 0]], name="square")
+    >>> square.points.shape
+    (5, 2)
+    """
 
     points: FloatArray
     style: Style = field(default_factory=Style)
@@ -74,7 +113,22 @@ class Polyline:
 
 @dataclass(frozen=True, eq=False)
 class Points:
-    """Unconnected markers, shape (N, 2); NaN rows are skipped."""
+    """Unconnected markers in panel units.
+
+    Parameters
+    ----------
+    points : array-like, shape (N, 2)
+        Marker positions; NaN rows are skipped.
+    style : Style
+        By default circles without an outline.
+    name : str
+
+    Examples
+    --------
+    >>> from photogeom.lab.drawing import Points
+    >>> Points([[0.0, 0.0], [2.0, 1.0]], name="corners").style.marker
+    'circle'
+    """
 
     points: FloatArray
     style: Style = field(default_factory=lambda: Style(marker="circle", width=0.0))
@@ -86,7 +140,23 @@ class Points:
 
 @dataclass(frozen=True)
 class Label:
-    """A text at a position; ``anchor`` as in matplotlib ("left", "center", "right")."""
+    """A text at a position in panel units.
+
+    Parameters
+    ----------
+    position : (float, float)
+    text : str
+    style : Style
+        Colour and font size (``size``, points).
+    anchor : {"left", "center", "right"}
+        Which end of the text sits at ``position``, as matplotlib's ``ha``.
+
+    Examples
+    --------
+    >>> from photogeom.lab.drawing import Label
+    >>> Label((1.0, 2.0), "P1", anchor="right").style.size
+    11.0
+    """
 
     position: tuple[float, float]
     text: str
@@ -96,9 +166,23 @@ class Label:
 
 @dataclass(frozen=True, eq=False)
 class Raster:
-    """An image: uint8 array (H, W) grey or (H, W, 3) RGB; row 0 is the top.
+    """An image drawn under a panel's lines.
 
-    ``extent`` = (x_left, x_right, y_bottom, y_top) in panel units.
+    Parameters
+    ----------
+    image : ndarray of uint8, shape (H, W) or (H, W, 3)
+        Grey or RGB pixels; row 0 is the top.
+    extent : (float, float, float, float)
+        (x_left, x_right, y_bottom, y_top) in panel units.
+    name : str
+    opacity : float
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from photogeom.lab.drawing import Raster
+    >>> Raster(np.zeros((2, 3), dtype=np.uint8), (0.0, 3.0, -2.0, 0.0)).image.shape
+    (2, 3)
     """
 
     image: NDArray[np.uint8]
@@ -109,7 +193,22 @@ class Raster:
 
 @dataclass(frozen=True)
 class Table:
-    """A read-out: a header row and rows of already-formatted strings."""
+    """A read-out: a header row and rows of already-formatted strings.
+
+    Parameters
+    ----------
+    columns : tuple of str
+        The header.
+    rows : tuple of tuple of str
+        One tuple of cells per row.
+    title : str
+
+    Examples
+    --------
+    >>> from photogeom.lab.drawing import Table
+    >>> Table(("quantity", "value"), (("c", "153.0 mm"),), "Camera").rows[0][1]
+    '153.0 mm'
+    """
 
     columns: tuple[str, ...]
     rows: tuple[tuple[str, ...], ...]
@@ -139,6 +238,15 @@ class Panel:
         Fixed axis ranges; None lets the renderer fit the items.
     frame : bool
         Draw axes and ticks (False for overviews, whose coordinates mean nothing).
+    background : str
+        CSS colour of the plot area.
+
+    Examples
+    --------
+    >>> from photogeom.lab.drawing import Panel, Polyline
+    >>> panel = Panel("map", "A map", "map", (Polyline([[0, 0], [1, 1]]),), "x [m]", "y [m]")
+    >>> panel.kind, len(panel.items)
+    ('map', 1)
     """
 
     key: str
@@ -159,14 +267,38 @@ class Panel:
 
 @dataclass(frozen=True)
 class Drawing:
-    """What a sheet draws for one set of parameters."""
+    """What a sheet draws for one set of parameters.
+
+    Parameters
+    ----------
+    title : str
+    panels : tuple of Panel
+        The pictures, in the order they are laid out.
+    caption : str
+        What the pictures show, a paragraph.
+
+    Examples
+    --------
+    >>> from photogeom.lab.drawing import Drawing, Panel
+    >>> d = Drawing("Demo", (Panel("plot", "A plot", "plot"),), "A caption.")
+    >>> d.panel("plot").title
+    'A plot'
+    """
 
     title: str
     panels: tuple[Panel, ...]
     caption: str = ""
 
     def panel(self, key: str) -> Panel:
-        """The panel with this key (KeyError names the keys there are)."""
+        """The panel with this key (KeyError names the keys there are).
+
+        Examples
+        --------
+        >>> from photogeom.lab.sheets import get_sheet
+        >>> drawing = get_sheet("perspective").draw()
+        >>> drawing.panel("overview").kind
+        'overview'
+        """
         for p in self.panels:
             if p.key == key:
                 return p
@@ -174,7 +306,26 @@ class Drawing:
 
 
 def join_polylines(parts: list[ArrayLike]) -> FloatArray:
-    """Join arrays of shape (N_i, D) into one, separated by NaN rows (for one trace); D is
-    taken from the first non-empty part (2 when there is none)."""
+    """Join arrays into one, separated by NaN rows (for one trace).
+
+    Parameters
+    ----------
+    parts : list of array-like, shape (N_i, D)
+        D is taken from the first non-empty part (2 when there is none).
+
+    Returns
+    -------
+    ndarray, shape (sum(N_i) + len(parts) - 1, D)
+
+    Examples
+    --------
+    >>> from photogeom.lab.drawing import join_polylines
+    >>> join_polylines([[[0, 0], [1, 0]], [[2, 2], [3, 3]]])
+    array([[ 0.,  0.],
+           [ 1.,  0.],
+           [nan, nan],
+           [ 2.,  2.],
+           [ 3.,  3.]])
+    """
     dims = [np.shape(p)[-1] for p in parts if np.size(p)]
     return join_parts(parts, dims[0] if dims else 2)

@@ -202,14 +202,24 @@ def test_default_photo_drag_and_export(lab_server: Any, page: Any) -> None:
     assert table_text(page) != before_table
     page.screenshot(path=str(SHOTS / "photo_dragged.png"), full_page=True)
 
-    # export: DESIGN.md's JSON of the solution shown, and the rectified PNG
+    # export: the output JSON (OrientationResult.to_json) of the solution shown, and the
+    # rectified PNG
     with page.expect_download() as info:
         page.click("#pgp-save-json")
     assert info.value.suggested_filename == "photogeom-photo.json"
     out = json.loads(Path(info.value.path()).read_text())
-    for key in ("distances", "model_points", "width_height_ratio", "angle_deg",
-                "focal_length", "focal_length_source", "rectangularity",
-                "exterior_orientation", "covariance", "warnings"):  # fmt: skip
+    for key in (
+        "distances",
+        "model_points",
+        "width_height_ratio",
+        "angle_deg",
+        "focal_length",
+        "focal_length_source",
+        "rectangularity",
+        "exterior_orientation",
+        "covariance",
+        "warnings",
+    ):
         assert key in out, key
     corners = [[float(v) for v in c.split()] for c in after.split(";")]
     np.testing.assert_allclose(out["image_points"], corners, atol=0.05)  # px, as displayed

@@ -25,8 +25,9 @@ ANAGLYPH_SHEETS = [s.name for s in all_sheets() if any(p.name == "anaglyph" for 
 #: ``viewing.overview_panel`` anaglyph path; these four cover the restitution sheet of
 #: issue 4, a push-broom sheet, the stereo pair (raster panels beside the overview) and
 #: the fastest sheet. ``render`` runs on every anaglyph sheet.
-ANIMATE_SHEETS = [n for n in ("geocentric", "restitution", "pushbroom", "stereo_pair")
-                  if n in ANAGLYPH_SHEETS]  # fmt: skip
+ANIMATE_SHEETS = [
+    n for n in ("geocentric", "restitution", "pushbroom", "stereo_pair") if n in ANAGLYPH_SHEETS
+]
 #: Sheet options that only save time (the orbit's land-mask contours).
 FAST = {"orbit": ["--set", "coastlines=off"]}
 #: Small frames keep the test fast. Where the two eyes' pictures coincide (eye base 2 %,
@@ -82,9 +83,26 @@ def test_animate_with_anaglyph_gives_red_and_cyan_frames(
 ) -> None:
     out = tmp_path / f"{name}.gif"
     extra = FAST.get(name, [])
-    argv = ["animate", name, "--param", "eye_base", "--from", "2", "--to", "8",
-            "--frames", "3", "--set", "anaglyph=on", *extra, "--size", SIZE,
-            "--out", str(out), "--quiet"]  # fmt: skip
+    argv = [
+        "animate",
+        name,
+        "--param",
+        "eye_base",
+        "--from",
+        "2",
+        "--to",
+        "8",
+        "--frames",
+        "3",
+        "--set",
+        "anaglyph=on",
+        *extra,
+        "--size",
+        SIZE,
+        "--out",
+        str(out),
+        "--quiet",
+    ]
     code = main(argv)
     _, err = capsys.readouterr()
     assert code == 0, err

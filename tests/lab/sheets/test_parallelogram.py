@@ -288,15 +288,21 @@ def test_any_view_draws_without_nan_text(
 
 @pytest.mark.parametrize(
     "geometry",
-    [{}, {"cam_azimuth": 0.0}, {"cam_azimuth": 60.0, "cam_tilt": 60.0}, {"cam_roll": 90.0},
-     {"cam_tilt": 5.0, "cam_azimuth": -120.0}, {"pg_angle": 60.0, "cam_distance": 6.0}],
-)  # fmt: skip
+    [
+        {},
+        {"cam_azimuth": 0.0},
+        {"cam_azimuth": 60.0, "cam_tilt": 60.0},
+        {"cam_roll": 90.0},
+        {"cam_tilt": 5.0, "cam_azimuth": -120.0},
+        {"pg_angle": 60.0, "cam_distance": 6.0},
+    ],
+)
 def test_image_labels_inside_the_panel_and_clear_of_lines_and_markers(geometry: dict) -> None:
     """Finding of the audit: the vanishing-point labels were cut off at the top and lay on
     the dashed lines, P1 covered the principal-point cross. Every label's estimated box
     (the sheet's own generous size estimate) lies inside the panel; the vanishing-point
     labels cover no line or marker; no corner label covers the principal point."""
-    from photogeom.lab.sheets.parallelogram import _label_box, _obstacle_points
+    from photogeom.lab.sheets._parallelogram_photo import _label_box, _obstacle_points
 
     panel = SHEET.draw(params(**geometry)).panel("image")
     box = (*panel.x_range, *panel.y_range)

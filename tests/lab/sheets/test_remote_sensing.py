@@ -115,8 +115,9 @@ def test_laser_sheet_reflection_on_the_drawn_active_facet(facets: int) -> None:
         assert abs(np.cross(np.append(b - a, 0), np.append(hit - a, 0))[2]) < 1e-9
         ref = hit_mirror(mirror, theta, beam[0], beam[1] - beam[0])
         assert rows["active facet"] == f"{int(ref.facet) + 1} of {facets}"
-        assert math.isclose(float(rows["position on the facet"].split()[0]),
-                            float(ref.position), abs_tol=1e-3)  # fmt: skip
+        assert math.isclose(
+            float(rows["position on the facet"].split()[0]), float(ref.position), abs_tol=1e-3
+        )
 
 
 def test_orbit_sheet_far_from_the_tle_epoch_says_why() -> None:
@@ -176,8 +177,11 @@ def test_pushbroom_interior_error_parameters_reach_the_sensors() -> None:
     assert 0.1 * gsd < half_swath * names["f_dc"].increment / 60.0 < 3 * gsd
     assert 0.1 * gsd < PB_H * names["f_dyh"].increment / PB_C < 3 * gsd
     with pytest.raises(DegenerateConfigurationError, match="forward restitution sensor"):
-        restitution_scanners(sheet.resolve({"focal_length": 10.0, "pixel_size": 50.0,
-                                            "tilt_forward": 45.0, "f_dxh": -200.0}))  # fmt: skip
+        restitution_scanners(
+            sheet.resolve(
+                {"focal_length": 10.0, "pixel_size": 50.0, "tilt_forward": 45.0, "f_dxh": -200.0}
+            )
+        )
 
 
 def test_pushbroom_common_focal_error_scales_across_track_without_parallax() -> None:

@@ -208,8 +208,13 @@ def test_drawing_layout():
     table = d.panel("gruber").items[0]
     assert [r[0] for r in table.rows] == ["1", "2", "3", "4", "5", "6"]
     names = {it.name for it in d.panel("overview").items}
-    for expected in ("original object", "restituted object", "original cameras",
-                     "restitution cameras", "von Gruber points"):  # fmt: skip
+    for expected in (
+        "original object",
+        "restituted object",
+        "original cameras",
+        "restitution cameras",
+        "von Gruber points",
+    ):
         assert expected in names
     assert any(n.startswith("parallaxes x") for n in names)
 

@@ -23,14 +23,14 @@ def test_grid_transform_draws_the_transformed_centres(kind):
     n = int(params["grid"])
     c, r = np.meshgrid(np.arange(n, dtype=float), np.arange(n, dtype=float))
     a = [float(params[f"a{i}"]) for i in range(10)]
-    if kind == "conformal":  # the seed's coupling: a6 = a1, a5 = -a2
+    if kind == "conformal":  # Grabmaier's coupling: a6 = a1, a5 = -a2
         a[5], a[6] = -a[2], a[1]
     if kind != "bilinear":
         a[3] = a[7] = 0.0
     if kind != "projective":
         a[8] = a[9] = 0.0
     w = 1 + a[8] * c + a[9] * r
-    x = (a[0] + a[1] * c + a[2] * r + a[3] * c * r) / w  # seed eq. (5) / denominator
+    x = (a[0] + a[1] * c + a[2] * r + a[3] * c * r) / w  # Grabmaier, eq. (5) / denominator
     y = (a[4] + a[5] * c + a[6] * r + a[7] * c * r) / w
     assert np.allclose(centres, np.stack([x.ravel(), y.ravel()], -1), atol=1e-12)
     # the output grid covers every transformed centre

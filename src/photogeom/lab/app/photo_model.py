@@ -378,6 +378,28 @@ def analyse(
         raise InputError(f"principal_point: expected two finite numbers (u0, v0), got {pp!r}")
     pp = (float(pp[0]), float(pp[1]))
     an = Analysis(uv)
+    _orient_both(an, pp, sigma, f_cal)
+    if mode == "calibrated":
+        an.used = an.calibrated if an.calibrated is not None else an.estimated
+    else:
+        an.used = an.estimated if an.estimated is not None else an.calibrated
+    an.message_kind, an.message = _message(an, mode, f_cal)
+    if an.used is not None:
+        try:
+            an.rectified = rectify_parallelogram(
+                photo.image, uv, float(an.used.width_height_ratio), 90.0, max_side=768
+            )
+        except PhotogeomError as exc:
+            an.rectify_message = str(exc)
+    an.rows = _rows(an, f_cal)
+    return an
+
+
+def _orient_both(an: Analysis, pp: tuple[float, float], sigma: float, f_cal: float | None) -> None:
+    """Orient with the focal length estimated and, when one is known, with ``f_cal``;
+    each a first call for the width/height ratio, a second for the pose on the
+    rectangle."""
+    uv = an.corners
     try:
         first = _orient(pp, uv, sigma, None, None)
         an.estimated = _orient(pp, uv, sigma, None, float(first.width_height_ratio))
@@ -392,12 +414,13 @@ def analyse(
             an.calibrated = _orient(pp, uv, sigma, f_cal, float(first.width_height_ratio))
         except PhotogeomError as exc:
             an.calibrated_message = str(exc)
-    if mode == "calibrated":
-        an.used = an.calibrated if an.calibrated is not None else an.estimated
-    else:
-        an.used = an.estimated if an.estimated is not None else an.calibrated
+
+
+def _message(an: Analysis, mode: str, f_cal: float | None) -> tuple[str, str]:
+    """(kind, text) of the message bar: "error" for what could not be computed, "info"
+    for the teaching point of a plane nearly parallel to the image; "" when all is well."""
     if an.used is None:
-        an.message = (
+        message = (
             "No orientation: "
             + (an.estimate_message or "the focal length could not be estimated")
             + (
@@ -408,37 +431,29 @@ def analyse(
             )
         )
         if an.calibrated_message:
-            an.message += f"; with the focal length given: {an.calibrated_message}"
-    elif mode == "estimate" and an.estimated is None and an.estimate_degenerate:
+            message += f"; with the focal length given: {an.calibrated_message}"
+        return "error", message
+    if mode == "estimate" and an.estimated is None and an.estimate_degenerate:
         # eq. (19) is 0/0 when the plane is (nearly) parallel to the image: a lesson
-        an.message_kind = "info"
-        an.message = (
+        return "info", (
             "Teaching point: the focal length cannot be estimated here because the "
             "rectangle's plane is nearly parallel to the image (eq. 19 becomes 0/0), so the "
             "calibrated focal length is used; drag the corners onto a rectangle seen at an "
             "angle to see it estimated."
         )
-    elif mode == "estimate" and an.estimated is None:
-        an.message = (
+    if mode == "estimate" and an.estimated is None:
+        return "error", (
             "The focal length cannot be estimated from this rectangle ("
             + an.estimate_message
             + "); the calibrated one is used."
         )
-    elif mode == "calibrated" and an.calibrated is None:
-        an.message = (
+    if mode == "calibrated" and an.calibrated is None:
+        return "error", (
             "No calibrated focal length is known for this photo: the estimated one is used."
             if f_cal is None
             else f"With the focal length given: {an.calibrated_message}"
         )
-    if an.used is not None:
-        try:
-            an.rectified = rectify_parallelogram(
-                photo.image, uv, float(an.used.width_height_ratio), 90.0, max_side=768
-            )
-        except PhotogeomError as exc:
-            an.rectify_message = str(exc)
-    an.rows = _rows(an, f_cal)
-    return an
+    return "error", ""
 
 
 def _num(v: Any, digits: int = 2) -> str:

@@ -226,6 +226,48 @@ class TableBlock(Artist):
         for table, m in zip(self.tables, mets, strict=True):
             top = self._draw_table(renderer, table, m, x0, w, top, em, font) - _GAP * em
 
+    def _draw_cells(
+        self,
+        renderer: Any,
+        m: _Metrics,
+        cols: list[float],
+        heights: list[float],
+        corner: tuple[float, float],
+        em: float,
+        font: float,
+    ) -> list[float]:
+        """Draw the cells' text, row by row from the top-left ``corner`` (display units),
+        clipped to each cell; return the rows' edges from the top down."""
+        x0, top = corner
+        edges = [top]
+        for i, row in enumerate(m.cells):
+            row_top, row_h = edges[-1], heights[i]
+            x = x0
+            for j, cw in enumerate(cols):
+                cell = Bbox.from_bounds(x, row_top - row_h, cw, row_h)
+                lines = row[j].split("\n") if row[j] and em >= 1.5 else []  # none < 1.5 px
+                for k, line in enumerate(lines):
+                    # one Text per line on its own baseline: vector and raster backends
+                    # agree on baselines, not on the tops of text boxes
+                    t = Text(
+                        x + _PAD * em,
+                        row_top - (0.5 * _ROW + _BASELINE + _LEAD * k) * em,
+                        line,
+                        fontsize=font,
+                        fontweight="bold" if i == 0 else "normal",
+                        fontfamily=FONT_FAMILY,
+                        color="#1a1a1a",
+                        va="baseline",
+                        ha="left",
+                        parse_math=False,
+                    )
+                    t.set_clip_box(cell)
+                    self._child(t, renderer)
+                    self.cells.append((t, cell))
+                x += cw
+            edges.append(row_top - row_h)
+        return edges
+
     def _draw_table(
         self,
         renderer: Any,
@@ -273,33 +315,7 @@ class TableBlock(Artist):
             Rectangle((x0, top - heights[0]), width, heights[0], facecolor=_HEAD, edgecolor="none"),
             renderer,
         )
-        edges = [top]
-        for i, row in enumerate(m.cells):
-            row_top, row_h = edges[-1], heights[i]
-            x = x0
-            for j, cw in enumerate(cols):
-                cell = Bbox.from_bounds(x, row_top - row_h, cw, row_h)
-                lines = row[j].split("\n") if row[j] and em >= 1.5 else []  # none < 1.5 px
-                for k, line in enumerate(lines):
-                    # one Text per line on its own baseline: vector and raster backends
-                    # agree on baselines, not on the tops of text boxes
-                    t = Text(
-                        x + _PAD * em,
-                        row_top - (0.5 * _ROW + _BASELINE + _LEAD * k) * em,
-                        line,
-                        fontsize=font,
-                        fontweight="bold" if i == 0 else "normal",
-                        fontfamily=FONT_FAMILY,
-                        color="#1a1a1a",
-                        va="baseline",
-                        ha="left",
-                        parse_math=False,
-                    )
-                    t.set_clip_box(cell)
-                    self._child(t, renderer)
-                    self.cells.append((t, cell))
-                x += cw
-            edges.append(row_top - row_h)
+        edges = self._draw_cells(renderer, m, cols, heights, (x0, top), em, font)
         for y in edges:
             self._child(Line2D([x0, x0 + width], [y, y], color=_EDGE, linewidth=0.8), renderer)
         xs = [x0]

@@ -241,69 +241,57 @@ def _fill(ax: Axes, item: Polyline) -> None:
         )
 
 
-def _draw_panel(ax: Axes, panel: Panel, width_in: float) -> None:
-    ax.set_facecolor(_color(panel.background))
-    title = "\n".join(wrap(panel.title, max(width_in - 0.2, 1.0) * 72.0, _TITLE_FONT))
-    ax.set_title(title, loc="left", fontsize=_TITLE_FONT)
-    tables = _tables(panel)
-    has_raster = False
-    for item in panel.items:
-        if isinstance(item, Polyline):
-            if item.style.fill:
-                _fill(ax, item)
-            ax.plot(
-                item.points[:, 0],
-                item.points[:, 1],
-                label=item.name or None,
-                **_line_kw(item.style),
-            )
-        elif isinstance(item, Points):
-            st = item.style
-            ax.plot(
-                item.points[:, 0],
-                item.points[:, 1],
-                linestyle="none",
-                marker=_MARKER.get(st.marker or "circle", "o"),
-                markersize=st.size,
-                color=_color(st.color),
-                alpha=st.opacity,
-                markeredgewidth=1.5,
-                label=item.name or None,
-            )
-        elif isinstance(item, Label):
-            ax.text(
-                *item.position,
-                item.text,
-                ha=item.anchor,
-                va="center",
-                color=_color(item.style.color),
-                fontsize=item.style.size,
-                alpha=item.style.opacity,
-                clip_on=True,  # as in the browser: a label outside the picture is not shown
-            )
-        elif isinstance(item, Raster):
-            has_raster = True
-            ax.imshow(
-                item.image,
-                extent=item.extent,
-                origin="upper",
-                alpha=item.opacity,
-                cmap="gray" if item.image.ndim == 2 else None,
-                vmin=0,
-                vmax=255,
-                interpolation="nearest",
-                aspect="auto",
-            )
-    if _is_readout(panel):
-        ax.set_axis_off()
-        ax.add_artist(TableBlock(tables, (0.0, 0.0, 1.0, 1.0), max_font=_TABLE_FONT, stretch=True))
-        return
-    if tables:  # a small read-out in the lower right corner of a picture
-        ax.add_artist(
-            TableBlock(
-                tables, (0.5, 0.02, 0.48, 0.45), max_font=10.0, stretch=False, anchor="bottom-right"
-            )
+def _draw_item(ax: Axes, item: object) -> None:
+    """Draw one Polyline, Points, Label or Raster item of a panel on ``ax``."""
+    if isinstance(item, Polyline):
+        if item.style.fill:
+            _fill(ax, item)
+        ax.plot(
+            item.points[:, 0],
+            item.points[:, 1],
+            label=item.name or None,
+            **_line_kw(item.style),
         )
+    elif isinstance(item, Points):
+        st = item.style
+        ax.plot(
+            item.points[:, 0],
+            item.points[:, 1],
+            linestyle="none",
+            marker=_MARKER.get(st.marker or "circle", "o"),
+            markersize=st.size,
+            color=_color(st.color),
+            alpha=st.opacity,
+            markeredgewidth=1.5,
+            label=item.name or None,
+        )
+    elif isinstance(item, Label):
+        ax.text(
+            *item.position,
+            item.text,
+            ha=item.anchor,
+            va="center",
+            color=_color(item.style.color),
+            fontsize=item.style.size,
+            alpha=item.style.opacity,
+            clip_on=True,  # as in the browser: a label outside the picture is not shown
+        )
+    elif isinstance(item, Raster):
+        ax.imshow(
+            item.image,
+            extent=item.extent,
+            origin="upper",
+            alpha=item.opacity,
+            cmap="gray" if item.image.ndim == 2 else None,
+            vmin=0,
+            vmax=255,
+            interpolation="nearest",
+            aspect="auto",
+        )
+
+
+def _set_frame(ax: Axes, panel: Panel, has_raster: bool) -> None:
+    """Ranges, aspect, axis labels, grid and spines of a picture panel."""
     if panel.x_range is not None:
         ax.set_xlim(*panel.x_range)
     if panel.y_range is not None:
@@ -324,6 +312,93 @@ def _draw_panel(ax: Axes, panel: Panel, width_in: float) -> None:
         ax.set_yticks([])
         for spine in ax.spines.values():
             spine.set_visible(False)
+
+
+def _draw_panel(ax: Axes, panel: Panel, width_in: float) -> None:
+    """Draw the panel on ``ax``, its title wrapped to ``width_in`` inches."""
+    ax.set_facecolor(_color(panel.background))
+    title = "\n".join(wrap(panel.title, max(width_in - 0.2, 1.0) * 72.0, _TITLE_FONT))
+    ax.set_title(title, loc="left", fontsize=_TITLE_FONT)
+    tables = _tables(panel)
+    for item in panel.items:
+        _draw_item(ax, item)
+    if _is_readout(panel):
+        ax.set_axis_off()
+        ax.add_artist(TableBlock(tables, (0.0, 0.0, 1.0, 1.0), max_font=_TABLE_FONT, stretch=True))
+        return
+    if tables:  # a small read-out in the lower right corner of a picture
+        ax.add_artist(
+            TableBlock(
+                tables, (0.5, 0.02, 0.48, 0.45), max_font=10.0, stretch=False, anchor="bottom-right"
+            )
+        )
+    _set_frame(ax, panel, any(isinstance(it, Raster) for it in panel.items))
+
+
+def _checked_size(size: tuple[float, float], dpi: float) -> tuple[float, float]:
+    """(width, height) in inches, both positive and finite, and a valid ``dpi``."""
+    w, h = (float(v) for v in size)
+    if not (w > 0 and h > 0 and math.isfinite(w) and math.isfinite(h)):
+        raise InputError(f"size: expected positive width and height in inches, got {size!r}")
+    if not (math.isfinite(dpi) and dpi > 0):
+        raise InputError(f"dpi: expected a positive number of dots per inch, got {dpi!r}")
+    return w, h
+
+
+def _title_and_caption(fig: Figure, drawing: Drawing, caption: bool) -> tuple[float, float]:
+    """Write the title (bold, at most two lines) on top and the caption, wrapped, at the
+    bottom; return the heights (inches) they take at the top and at the bottom."""
+    w, h = (float(v) for v in fig.get_size_inches())
+    text_w = (w - 2 * _MARGIN) * 72.0
+    title = wrap(drawing.title, text_w, 18.0, bold=True)[:2]
+    fig.text(
+        _MARGIN / w,
+        1.0 - 0.15 / h,
+        "\n".join(title),
+        ha="left",
+        va="top",
+        fontsize=18,
+        fontweight="bold",
+    )
+    top_in = 0.15 + len(title) * 18 * 1.25 / 72 + 0.1
+    lines = wrap(drawing.caption, text_w, _CAPTION_FONT) if caption and drawing.caption else []
+    line_in = _CAPTION_FONT * 1.35 / 72.0
+    bottom_in = 0.12 + len(lines) * line_in + (0.12 if lines else 0.0)
+    if lines:
+        fig.text(
+            _MARGIN / w,
+            0.12 / h,
+            "\n".join(lines),
+            ha="left",
+            va="bottom",
+            fontsize=_CAPTION_FONT,
+            color="#333333",
+            linespacing=1.35,
+        )
+    return top_in, min(bottom_in, 0.45 * h)
+
+
+def _constrained_panels(fig: Figure, drawing: Drawing, top_in: float, bottom_in: float) -> None:
+    """Lay the panels out (constrained layout) in the band between title and caption."""
+    w, h = (float(v) for v in fig.get_size_inches())
+    engine = fig.get_layout_engine()
+    assert isinstance(engine, ConstrainedLayoutEngine)
+    engine.set(
+        rect=(  # the panels' left edge in line with the title and the caption
+            _MARGIN / w,
+            bottom_in / h,
+            1.0 - 1.5 * _MARGIN / w,
+            1.0 - top_in / h - bottom_in / h,
+        ),
+        w_pad=0.04,
+        h_pad=0.04,
+        wspace=0.03,
+        hspace=0.04,
+    )
+    axes, widths = _layout(fig, drawing.panels, w - 2 * _MARGIN, h - top_in - bottom_in)
+    for ax, panel, width_in in zip(axes, drawing.panels, widths, strict=True):
+        _draw_panel(ax, panel, width_in)
+    _rewrap_titles(fig, axes, drawing.panels)
 
 
 def figure(
@@ -358,11 +433,7 @@ def figure(
     """
     if not isinstance(drawing, Drawing):
         raise InputError(f"drawing: expected a Drawing, got {type(drawing).__name__}")
-    w, h = (float(v) for v in size)
-    if not (w > 0 and h > 0 and math.isfinite(w) and math.isfinite(h)):
-        raise InputError(f"size: expected positive width and height in inches, got {size!r}")
-    if not (math.isfinite(dpi) and dpi > 0):
-        raise InputError(f"dpi: expected a positive number of dots per inch, got {dpi!r}")
+    w, h = _checked_size(size, dpi)
     fixed = None if boxes is None else _checked_boxes(boxes, len(drawing.panels))
     with matplotlib.rc_context(_RC):
         fig = Figure(
@@ -372,56 +443,13 @@ def figure(
             layout="constrained" if fixed is None else None,
         )
         FigureCanvasAgg(fig)
-        text_w = (w - 2 * _MARGIN) * 72.0
-        title = wrap(drawing.title, text_w, 18.0, bold=True)[:2]
-        fig.text(
-            _MARGIN / w,
-            1.0 - 0.15 / h,
-            "\n".join(title),
-            ha="left",
-            va="top",
-            fontsize=18,
-            fontweight="bold",
-        )
-        top_in = 0.15 + len(title) * 18 * 1.25 / 72 + 0.1
-        lines = wrap(drawing.caption, text_w, _CAPTION_FONT) if caption and drawing.caption else []
-        line_in = _CAPTION_FONT * 1.35 / 72.0
-        bottom_in = 0.12 + len(lines) * line_in + (0.12 if lines else 0.0)
-        if lines:
-            fig.text(
-                _MARGIN / w,
-                0.12 / h,
-                "\n".join(lines),
-                ha="left",
-                va="bottom",
-                fontsize=_CAPTION_FONT,
-                color="#333333",
-                linespacing=1.35,
-            )
-        bottom_in = min(bottom_in, 0.45 * h)
+        top_in, bottom_in = _title_and_caption(fig, drawing, caption)
         if fixed is not None:
             axes = [fig.add_axes(box) for box in fixed]
             for ax, panel, box in zip(axes, drawing.panels, fixed, strict=True):
                 _draw_panel(ax, panel, max(box[2] * w, 2.5))
             return fig
-        engine = fig.get_layout_engine()
-        assert isinstance(engine, ConstrainedLayoutEngine)
-        engine.set(
-            rect=(  # the panels' left edge in line with the title and the caption
-                _MARGIN / w,
-                bottom_in / h,
-                1.0 - 1.5 * _MARGIN / w,
-                1.0 - top_in / h - bottom_in / h,
-            ),
-            w_pad=0.04,
-            h_pad=0.04,
-            wspace=0.03,
-            hspace=0.04,
-        )
-        axes, widths = _layout(fig, drawing.panels, w - 2 * _MARGIN, h - top_in - bottom_in)
-        for ax, panel, width_in in zip(axes, drawing.panels, widths, strict=True):
-            _draw_panel(ax, panel, width_in)
-        _rewrap_titles(fig, axes, drawing.panels)
+        _constrained_panels(fig, drawing, top_in, bottom_in)
     return fig
 
 

@@ -17,7 +17,19 @@ __all__ = ["ParamValue", "Parameter", "Sheet", "all_sheets", "get_sheet"]
 
 @cache
 def all_sheets() -> tuple[Sheet, ...]:
-    """All sheets, sorted by their ``order`` then name."""
+    """All sheets, sorted by their ``order`` then name.
+
+    Returns
+    -------
+    tuple of Sheet
+        Every module of this package that defines ``SHEET``.
+
+    Examples
+    --------
+    >>> from photogeom.lab.sheets import all_sheets
+    >>> [sheet.name for sheet in all_sheets()][:3]
+    ['perspective', 'cameras', 'restitution']
+    """
     found: list[Sheet] = []
     for info in pkgutil.iter_modules(__path__):
         if info.name.startswith("_") or info.name == "base":
@@ -30,7 +42,19 @@ def all_sheets() -> tuple[Sheet, ...]:
 
 
 def get_sheet(name: str) -> Sheet:
-    """The sheet called ``name``; InputError lists the sheets there are."""
+    """The sheet called ``name``.
+
+    Raises
+    ------
+    InputError
+        For an unknown name; the message lists the sheets there are.
+
+    Examples
+    --------
+    >>> from photogeom.lab.sheets import get_sheet
+    >>> get_sheet("parallelogram").title
+    'Parallelogram orientation'
+    """
     for sheet in all_sheets():
         if sheet.name == name:
             return sheet

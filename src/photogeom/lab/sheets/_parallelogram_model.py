@@ -101,8 +101,9 @@ def _camera_rotation(tilt: float, azimuth: float, roll: float) -> FloatArray:
     its x axis is horizontal ``(cos a, sin a, 0)`` before the roll about the axis, so the
     rotation is continuous through tilt 0 (looking straight down).
     """
-    z = np.array([math.sin(tilt) * math.sin(azimuth), -math.sin(tilt) * math.cos(azimuth),
-                  math.cos(tilt)])  # fmt: skip
+    z = np.array(
+        [math.sin(tilt) * math.sin(azimuth), -math.sin(tilt) * math.cos(azimuth), math.cos(tilt)]
+    )
     x = np.array([math.cos(azimuth), math.sin(azimuth), 0.0])
     y = np.cross(z, x)
     cr, sr = math.cos(roll), math.sin(roll)
@@ -220,9 +221,13 @@ def _direct_estimates(
     model's origin is the projection centre: X = s R m + t, so X0 = t), focal lengths
     (n,), the mask of solved problems (n,) and their messages (n,)."""
     res = orient_parallelogram(
-        photos, frame="photo", sigma=sigma, refine=False, errors="status",
+        photos,
+        frame="photo",
+        sigma=sigma,
+        refine=False,
+        errors="status",
         **_problem(scene, source),
-    )  # fmt: skip
+    )
     ok: NDArray[np.bool_] = np.asarray(res.status == "ok", dtype=bool)
     centres = np.full((len(photos), 3), np.nan)
     if np.any(ok):
@@ -254,7 +259,7 @@ def _direct_covariance(
     J = (est[:8] - est[8:]).T / (2.0 * _JACOBIAN_STEP)  # (4, 8): d(X0, c) / d(x1, ..., y4)
     cov = J @ J.T
     sd = None if source == "given" else float(np.sqrt(cov[3, 3]))
-    return cov[:3, :3], sd, ""  # fmt: skip
+    return cov[:3, :3], sd, ""
 
 
 #: (geometry, source) -> the direct solution's covariance for sigma = 1 px (LRU, 64).
@@ -314,16 +319,20 @@ def _monte_carlo(
         centres, focal, ok, messages = _direct_estimates(scene, source, photos, sigma)
         if len(photos) > len(noise):
             n = len(noise)
-            _remember(ck, _direct_covariance(centres[n:], focal[n:], ok[n:], messages[n:],
-                                             source))  # fmt: skip
+            _remember(ck, _direct_covariance(centres[n:], focal[n:], ok[n:], messages[n:], source))
             centres, focal, ok, messages = centres[:n], focal[:n], ok[:n], messages[:n]
         failed = int(np.count_nonzero(~ok))
         message = str(messages[~ok][0]) if failed else ""
         return centres[ok], focal[ok], failed, message
     res = orient_parallelogram(
-        photos, frame="photo", sigma=sigma, refine=True, errors="status",
-        object_points=scene.corners, **_problem(scene, source),
-    )  # fmt: skip
+        photos,
+        frame="photo",
+        sigma=sigma,
+        refine=True,
+        errors="status",
+        object_points=scene.corners,
+        **_problem(scene, source),
+    )
     ok = np.asarray(res.status == "ok", dtype=bool)
     failed = int(np.count_nonzero(~ok))
     message = str(res.message[~ok][0]) if failed else ""
@@ -333,8 +342,45 @@ def _monte_carlo(
     return centres, np.asarray(res.focal_length)[ok], failed, message
 
 
-_GEOMETRY = ("pg_width", "pg_height", "pg_angle", "cam_focal", "cam_distance", "cam_tilt",
-             "cam_azimuth", "cam_roll")  # fmt: skip
+_GEOMETRY = (
+    "pg_width",
+    "pg_height",
+    "pg_angle",
+    "cam_focal",
+    "cam_distance",
+    "cam_tilt",
+    "cam_azimuth",
+    "cam_roll",
+)
+
+
+def _orient(
+    observed: FloatArray, scene: Scene, source: str, sigma: float
+) -> tuple[OrientationResult, str]:
+    """The direct solution for the observed photo, and "" or why the focal length could
+    not be estimated (then the orientation uses the camera's focal length)."""
+    try:
+        result = orient_parallelogram(
+            observed,
+            frame="photo",
+            object_points=scene.corners,
+            sigma=sigma,
+            refine=False,
+            **_problem(scene, source),
+        )
+    except DegenerateConfigurationError as exc:
+        if source == "given":
+            raise
+        result = orient_parallelogram(
+            observed,
+            frame="photo",
+            object_points=scene.corners,
+            sigma=sigma,
+            refine=False,
+            **_problem(scene, "given"),
+        )
+        return result, str(exc)
+    return result, ""
 
 
 def solve(params: Mapping[str, ParamValue]) -> Solution:
@@ -353,20 +399,7 @@ def solve(params: Mapping[str, ParamValue]) -> Solution:
     sig = max(sigma, _SIGMA_FLOOR)
     noise = _noise(int(params["seed"]))
     observed = scene.photo + sigma * noise[0]
-    focal_message = ""
-    try:
-        result = orient_parallelogram(
-            observed, frame="photo", object_points=scene.corners, sigma=sig, refine=False,
-            **_problem(scene, source),
-        )  # fmt: skip
-    except DegenerateConfigurationError as exc:
-        if source == "given":
-            raise
-        focal_message = str(exc)
-        result = orient_parallelogram(
-            observed, frame="photo", object_points=scene.corners, sigma=sig, refine=False,
-            **_problem(scene, "given"),
-        )  # fmt: skip
+    result, focal_message = _orient(observed, scene, source, sig)
     c = float(result.focal_length)
     h = image_vectors(observed, c)
     C = distance_ratios_volumetric(h)  # eq. (4): independent of c
@@ -388,16 +421,29 @@ def solve(params: Mapping[str, ParamValue]) -> Solution:
         cov = None if dcov1 is None else dcov1 * sigma**2
         sd = None if dsd1 is None else dsd1 * sigma
     return Solution(
-        scene=scene, observed=observed, source=source, sigma=sigma, result=result,
-        focal_message=focal_message, ratios=C, true_ratios=C_true,
-        distances_volumetric=d_vol, distances_vanishing=d_van,
-        rect_test=rect, refined_mc=refined_mc, stated_centre_cov=cov, stated_focal_sd=sd,
+        scene=scene,
+        observed=observed,
+        source=source,
+        sigma=sigma,
+        result=result,
+        focal_message=focal_message,
+        ratios=C,
+        true_ratios=C_true,
+        distances_volumetric=d_vol,
+        distances_vanishing=d_van,
+        rect_test=rect,
+        refined_mc=refined_mc,
+        stated_centre_cov=cov,
+        stated_focal_sd=sd,
         stated_message=stated_message,
         stated_source="refinement" if refined_mc else "direct (propagated)",
-        refined_centre_cov=rcov, refined_focal_sd=rsd, mc_centres=centres, mc_focal=focal,
+        refined_centre_cov=rcov,
+        refined_focal_sd=rsd,
+        mc_centres=centres,
+        mc_focal=focal,
         mc_failed=failed,
         mc_failure=failure,
-    )  # fmt: skip
+    )
 
 
 def vanishing_points(photo: FloatArray, focal_length: float) -> tuple[FloatArray, FloatArray]:
@@ -410,8 +456,12 @@ def vanishing_points(photo: FloatArray, focal_length: float) -> tuple[FloatArray
     """
     h = image_vectors(photo, focal_length)
     x1, x2, x3, x4 = h
-    r = np.stack([np.cross(np.cross(x1, x2), np.cross(x4, x3)),  # eq. (6)
-                  np.cross(np.cross(x1, x4), np.cross(x2, x3))])  # fmt: skip
+    r = np.stack(
+        [
+            np.cross(np.cross(x1, x2), np.cross(x4, x3)),  # eq. (6)
+            np.cross(np.cross(x1, x4), np.cross(x2, x3)),
+        ]
+    )
     r = r / np.linalg.norm(r, axis=-1, keepdims=True)
     vp = np.stack([-focal_length * r[:, 0], -focal_length * r[:, 1], r[:, 2]], axis=-1)
     return r, vp

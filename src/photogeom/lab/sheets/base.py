@@ -27,8 +27,37 @@ INCREMENT_LIMITS = (0.001, 1000.0)
 class Parameter:
     """One parameter of a sheet.
 
-    ``increment`` is what one press of Q adds; ``wrap`` makes the value cyclic over
-    [minimum, maximum) (angles); otherwise values are clamped to the range.
+    Parameters
+    ----------
+    name : str
+        The key in the URL, the JSON state and ``--set NAME=VALUE``.
+    label : str
+        What the lab's control says.
+    default : float, str or bool
+    unit : str
+        The unit of the value ("m", "deg", "mm", ...; degrees at this edge).
+    minimum, maximum : float
+        The range; values outside it are refused (or wrapped, see ``wrap``).
+    increment : float
+        What one press of Q adds (Shift+Q subtracts), as in Grabmaier's macros.
+    kind : {"float", "int", "choice", "bool"}
+    choices : tuple of str
+        The values of a "choice" parameter.
+    group : str
+        The heading the lab shows the parameter under.
+    help : str
+        A sentence for the tooltip.
+    wrap : bool
+        The value is cyclic over [minimum, maximum) (angles); otherwise it is clamped.
+
+    Examples
+    --------
+    >>> from photogeom.lab.sheets import Parameter
+    >>> kappa = Parameter("kappa", "kappa", 0.0, "deg", -180.0, 180.0, 5.0, wrap=True)
+    >>> kappa.coerce("190")
+    -170.0
+    >>> kappa.step(175.0, 2)
+    -175.0
     """
 
     name: str
@@ -46,6 +75,7 @@ class Parameter:
 
     @property
     def numeric(self) -> bool:
+        """True for "float" and "int" parameters."""
         return self.kind in ("float", "int")
 
     def record(self) -> dict[str, object]:
@@ -121,7 +151,31 @@ class Parameter:
 
 @dataclass(frozen=True)
 class Sheet:
-    """A lab sheet. ``order`` sorts the sheets in the lab's menu."""
+    """A lab sheet: its parameters and a pure ``draw_function(params) -> Drawing``.
+
+    Parameters
+    ----------
+    name : str
+        The sheet's key (``/sheet/<name>``, ``photogeom render <name>``).
+    title : str
+    summary : str
+        One sentence for the sheet list, citing the paper it follows.
+    parameters : tuple of Parameter
+    draw_function : callable
+        Resolved parameter values -> :class:`~photogeom.lab.drawing.Drawing`.
+    order : int
+        Sorts the sheets in the lab's menu.
+
+    Examples
+    --------
+    >>> from photogeom.lab.sheets import get_sheet
+    >>> sheet = get_sheet("perspective")
+    >>> sheet.parameter("view_kappa").unit
+    'deg'
+    >>> drawing = sheet.draw({"scene": "box", "view_kappa": 40})
+    >>> [panel.key for panel in drawing.panels]
+    ['overview', 'readout']
+    """
 
     name: str
     title: str
@@ -131,6 +185,7 @@ class Sheet:
     order: int = 100
 
     def parameter(self, name: str) -> Parameter:
+        """The parameter called ``name``; InputError lists the sheet's parameters."""
         for p in self.parameters:
             if p.name == name:
                 return p
@@ -140,6 +195,7 @@ class Sheet:
         )
 
     def defaults(self) -> dict[str, ParamValue]:
+        """Parameter name -> default value."""
         return {p.name: p.default for p in self.parameters}
 
     def resolve(self, values: Mapping[str, object] | None = None) -> dict[str, ParamValue]:

@@ -26,7 +26,7 @@ from photogeom.core.rotation import matrix_from_opk
 from photogeom.core.validation import as_positive
 from photogeom.errors import InputError
 from photogeom.lab.drawing import Drawing, Panel, Points, Polyline, Style, Table
-from photogeom.lab.scenes import get_scene
+from photogeom.lab.scenes import Scene, get_scene
 from photogeom.lab.scenes.base import grid_lines
 from photogeom.lab.sheets.base import Parameter, ParamValue, Sheet
 from photogeom.lab.sheets.viewing import LayerSpec, overview_panel, scene_layers, view_parameters
@@ -308,6 +308,68 @@ def _camera_lines(
     return out
 
 
+def _image_panel(i: int, cam: FrameCamera, frame: float, color: str, lines: _CameraLines) -> Panel:
+    """Camera ``i``'s photo in photo coordinates (mm): frame, object, principal point."""
+    h = 0.8 * frame
+    cam_c = float(cam.principal_distance)
+    return Panel(
+        key=f"image_{i}",
+        title=f"Camera {i}, c = {cam_c:.1f} mm",
+        kind="image",
+        items=(
+            Polyline(lines.ring, Style(color=color, width=1.6), "frame"),
+            Polyline(lines.photo, Style(color="#1f4e79", width=0.6), "object"),
+            Points(
+                cam.principal_point[None],
+                Style(color=color, marker="cross", width=0.0, size=9),
+                "principal point",
+            ),
+        ),
+        x_label="x [mm]",
+        y_label="y [mm]",
+        x_range=(-h, h),
+        y_range=(-h, h),
+    )
+
+
+def _readout(cams: list[FrameCamera], frames: list[float], scene: Scene, k: float) -> Panel:
+    """The enlargement, each camera's scale and (two cameras) their overlap."""
+    rows = [("image planes drawn", f"{k:,.0f} x enlarged")]
+    for i, cam in enumerate(cams, 1):
+        H = float(cam.projection_centre[2] - scene.centre[2])
+        rows.append(
+            (
+                f"camera {i} scale at mean height",
+                f"1 : {1000 * H / float(cam.principal_distance):,.0f}",
+            )
+        )
+    if len(cams) == 2:
+        ov = overlap((cams[0], cams[1]), (frames[0], frames[1]), float(scene.centre[2]))
+        rows.append(("overlap at mean height", "n/a" if ov is None else f"{100 * ov:.0f} %"))
+    return Panel(
+        key="readout",
+        title="Cameras",
+        kind="readout",
+        frame=False,
+        items=(Table(("quantity", "value"), tuple(rows), "Cameras"),),
+    )
+
+
+def _caption(n: int, k: float) -> str:
+    return (
+        f"{'Two frame cameras' if n == 2 else 'A frame camera'} above the object, as in "
+        "Grabmaier's spreadsheets (seed 001). Each image frame is drawn as a square in "
+        f"the image plane, {k:,.0f} times enlarged (1 mm of the photo = {k / 1000:g} m in "
+        "the overview), with its corners joined to the projection centre; the image of the "
+        "object is drawn in that plane, where the rays cross it (a grid there shows every "
+        "second line, enough at that size; the photo panels show every line). The grey grid "
+        "is the "
+        "vertical projection of the object onto a horizontal plane. The image panels show "
+        "each photo in photo coordinates (mm); nothing is cut at the frame, so tilts that "
+        "move the object out of the frame show as lines outside it (coverage errors)."
+    )
+
+
 def draw(params: Mapping[str, ParamValue]) -> Drawing:
     """Overview, one image panel per camera and a read-out."""
     scene = get_scene(str(params["scene"]))
@@ -328,75 +390,23 @@ def draw(params: Mapping[str, ParamValue]) -> Drawing:
     image_panels = []
     for i, (cam, frame, color) in enumerate(zip(cams, frames, CAMERA_COLORS, strict=False), 1):
         lines = _camera_lines(scene.name, _camera_key(params, i), frame, k, clip)
-        ring, img = lines.ring, lines.photo
-        X0 = cam.projection_centre
         layers += [
             (lines.frustum, Style(color=color, width=1.4), f"camera {i}"),
             (lines.copy, Style(color=color, width=0.8), f"image {i}"),
             (
-                X0[None],
+                cam.projection_centre[None],
                 Style(color=color, marker="circle", width=0.0, size=7),
                 f"projection centre {i}",
             ),
         ]
-        h = 0.8 * frame
-        cam_c = float(cam.principal_distance)
-        image_panels.append(
-            Panel(
-                key=f"image_{i}",
-                title=f"Camera {i}, c = {cam_c:.1f} mm",
-                kind="image",
-                items=(
-                    Polyline(ring, Style(color=color, width=1.6), "frame"),
-                    Polyline(img, Style(color="#1f4e79", width=0.6), "object"),
-                    Points(
-                        cam.principal_point[None],
-                        Style(color=color, marker="cross", width=0.0, size=9),
-                        "principal point",
-                    ),
-                ),
-                x_label="x [mm]",
-                y_label="y [mm]",
-                x_range=(-h, h),
-                y_range=(-h, h),
-            )
-        )
+        image_panels.append(_image_panel(i, cam, frame, color, lines))
     centre = scene.centre + np.array([0.0, 0.0, 0.4 * scene.size])
     title = f"{scene.title} and {n} camera{'s' if n > 1 else ''}"
     overview = overview_panel(params, layers, centre=centre, size=1.5 * scene.size, title=title)
-    rows = [("image planes drawn", f"{k:,.0f} x enlarged")]
-    for i, cam in enumerate(cams, 1):
-        H = float(cam.projection_centre[2] - scene.centre[2])
-        rows.append(
-            (
-                f"camera {i} scale at mean height",
-                f"1 : {1000 * H / float(cam.principal_distance):,.0f}",
-            )
-        )
-    if n == 2:
-        ov = overlap((cams[0], cams[1]), (frames[0], frames[1]), float(scene.centre[2]))
-        rows.append(("overlap at mean height", "n/a" if ov is None else f"{100 * ov:.0f} %"))
-    readout = Panel(
-        key="readout",
-        title="Cameras",
-        kind="readout",
-        frame=False,
-        items=(Table(("quantity", "value"), tuple(rows), "Cameras"),),
-    )
-    caption = (
-        f"{'Two frame cameras' if n == 2 else 'A frame camera'} above the object, as in "
-        "Grabmaier's spreadsheets (seed 001). Each image frame is drawn as a square in "
-        f"the image plane, {k:,.0f} times enlarged (1 mm of the photo = {k / 1000:g} m in "
-        "the overview), with its corners joined to the projection centre; the image of the "
-        "object is drawn in that plane, where the rays cross it (a grid there shows every "
-        "second line, enough at that size; the photo panels show every line). The grey grid "
-        "is the "
-        "vertical projection of the object onto a horizontal plane. The image panels show "
-        "each photo in photo coordinates (mm); nothing is cut at the frame, so tilts that "
-        "move the object out of the frame show as lines outside it (coverage errors)."
-    )
     return Drawing(
-        title="Cameras above the object", panels=(overview, *image_panels, readout), caption=caption
+        title="Cameras above the object",
+        panels=(overview, *image_panels, _readout(cams, frames, scene, k)),
+        caption=_caption(n, k),
     )
 
 

@@ -23,6 +23,7 @@ from functools import cache
 import numpy as np
 
 from photogeom._typing import FloatArray
+from photogeom.core.camera import FrameCamera
 from photogeom.geodesy import WGS84, Ellipsoid, enu_rotation, geodetic_to_ecef
 from photogeom.lab.drawing import Drawing, Label, Panel, Style, Table
 from photogeom.lab.scenes.globe import coastlines, graticule, meridian, split_front_back
@@ -122,16 +123,43 @@ def draw(params: Mapping[str, ParamValue]) -> Drawing:
     cam = view_camera(params, centre=(0.0, 0.0, 0.0), size=size)
     eye = cam.projection_centre
     origin, axes, ell = local_frame(params)
-    lon = math.radians(float(params["longitude"]))
+    layers = _globe_layers(params, eye, radius, origin, axes, ell)
+    layers += _frame_layers(radius, side, origin, axes)
+    panel = overview_panel(
+        params, layers, centre=(0.0, 0.0, 0.0), size=size, title="Geocentric and local coordinates"
+    )
+    if not bool(params["anaglyph"]):
+        panel = replace(panel, items=(*panel.items, *_axis_labels(cam, radius, side, origin, axes)))
+    readout = Panel(
+        key="readout", title="Origin", kind="readout", items=(_readout(params, ell),), frame=False
+    )
+    return Drawing(
+        title="Local and geocentric coordinates", panels=(panel, readout), caption=CAPTION
+    )
 
+
+def _globe_layers(
+    params: Mapping[str, ParamValue],
+    eye: FloatArray,
+    radius: float,
+    origin: FloatArray,
+    axes: FloatArray,
+    ell: Ellipsoid,
+) -> list[LayerSpec]:
+    """Graticule, coastlines and the local meridian (front solid, back dotted); the
+    ellipsoid's meridian and the normal N; the geocentric radius to the origin."""
+    lon = math.radians(float(params["longitude"]))
     layers: list[LayerSpec] = []
-    layers += _front_back(_graticule(radius), eye, radius, Style(color="#8ea3b8", width=0.8),
-                          "graticule")  # fmt: skip
+    layers += _front_back(
+        _graticule(radius), eye, radius, Style(color="#8ea3b8", width=0.8), "graticule"
+    )
     if bool(params["coastlines"]):
-        layers += _front_back(_coast(radius), eye, radius, Style(color="#6b8e23", width=0.9),
-                              "coastlines")  # fmt: skip
-    layers += _front_back(meridian(lon, radius, 91), eye, radius,
-                          Style(color="#d62728", width=2.0), "local meridian")  # fmt: skip
+        layers += _front_back(
+            _coast(radius), eye, radius, Style(color="#6b8e23", width=0.9), "coastlines"
+        )
+    layers += _front_back(
+        meridian(lon, radius, 91), eye, radius, Style(color="#d62728", width=2.0), "local meridian"
+    )
     if ell.flattening > 0:
         rings = _meridian_ellipse(radius, ell.flattening, lon)
         layers.append((rings, Style(color="#ff7f0e", width=1.6), "ellipsoid meridian"))
@@ -140,11 +168,24 @@ def draw(params: Mapping[str, ParamValue]) -> Drawing:
             1 - ell.eccentricity_squared * math.sin(math.radians(float(params["latitude"]))) ** 2
         )
         foot = origin - n * axes[2]
-        layers.append((_segments((origin, foot)), Style(color="#1f77b4", width=1.2,
-                                                        dash="dash"), "normal (N)"))  # fmt: skip
-    layers.append((_segments((np.zeros(3), origin)), Style(color="#555555", width=1.0,
-                                                           dash="dash"), "radius"))  # fmt: skip
+        layers.append(
+            (
+                _segments((origin, foot)),
+                Style(color="#1f77b4", width=1.2, dash="dash"),
+                "normal (N)",
+            )
+        )
+    layers.append(
+        (_segments((np.zeros(3), origin)), Style(color="#555555", width=1.0, dash="dash"), "radius")
+    )
+    return layers
 
+
+def _frame_layers(
+    radius: float, side: float, origin: FloatArray, axes: FloatArray
+) -> list[LayerSpec]:
+    """The geocentric axes, the local east-north-up axes, the square and the origin."""
+    layers: list[LayerSpec] = []
     # geocentric axes, 10 % longer than the radius: inside the globe dotted, outside solid
     unit = np.eye(3)
     inside = _segments(*((np.zeros(3), radius * u) for u in unit))
@@ -155,33 +196,43 @@ def draw(params: Mapping[str, ParamValue]) -> Drawing:
 
     # local east-north-up axes as long as the square's sides, and the square about the origin
     for row, name in zip(axes, ("east", "north", "up"), strict=True):
-        layers.append((_segments((origin, origin + side * row)),
-                       Style(color=AXIS_COLORS[name], width=2.5), name))  # fmt: skip
-    e, nn = 0.5 * side * axes[0], 0.5 * side * axes[1]
-    square = np.stack([origin - e - nn, origin + e - nn, origin + e + nn, origin - e + nn,
-                       origin - e - nn])  # fmt: skip
-    layers.append((square, Style(color="#9467bd", width=2.0, fill="rgba(148,103,189,0.25)"),
-                   "horizontal square"))  # fmt: skip
-    layers.append((origin[None], Style(color="#9467bd", marker="circle", width=0.0, size=8),
-                   "local origin"))  # fmt: skip
-
-    panel = overview_panel(params, layers, centre=(0.0, 0.0, 0.0), size=size,
-                           title="Geocentric and local coordinates")  # fmt: skip
-    if not bool(params["anaglyph"]):
-        tips = np.concatenate([1.16 * radius * unit, origin + 1.15 * side * axes])
-        xy = cam.project(tips)
-        names = ("X", "Y", "Z", "E", "N", "U")
-        colors = ("#222222",) * 3 + tuple(AXIS_COLORS.values())
-        labels = tuple(
-            Label((float(p[0]), float(p[1])), t, Style(color=c, size=13.0), anchor="center")
-            for p, t, c in zip(xy, names, colors, strict=True)
-            if cam.depth(tips[names.index(t)][None])[0] > 0
+        layers.append(
+            (
+                _segments((origin, origin + side * row)),
+                Style(color=AXIS_COLORS[name], width=2.5),
+                name,
+            )
         )
-        panel = replace(panel, items=(*panel.items, *labels))
-    readout = Panel(key="readout", title="Origin", kind="readout",
-                    items=(_readout(params, ell),), frame=False)  # fmt: skip
-    return Drawing(title="Local and geocentric coordinates", panels=(panel, readout),
-                   caption=CAPTION)  # fmt: skip
+    e, nn = 0.5 * side * axes[0], 0.5 * side * axes[1]
+    square = np.stack(
+        [origin - e - nn, origin + e - nn, origin + e + nn, origin - e + nn, origin - e - nn]
+    )
+    layers.append(
+        (
+            square,
+            Style(color="#9467bd", width=2.0, fill="rgba(148,103,189,0.25)"),
+            "horizontal square",
+        )
+    )
+    layers.append(
+        (origin[None], Style(color="#9467bd", marker="circle", width=0.0, size=8), "local origin")
+    )
+    return layers
+
+
+def _axis_labels(
+    cam: FrameCamera, radius: float, side: float, origin: FloatArray, axes: FloatArray
+) -> tuple[Label, ...]:
+    """X, Y, Z and E, N, U at the tips of the axes, where they are in front of the view."""
+    tips = np.concatenate([1.16 * radius * np.eye(3), origin + 1.15 * side * axes])
+    xy = cam.project(tips)
+    names = ("X", "Y", "Z", "E", "N", "U")
+    colors = ("#222222",) * 3 + tuple(AXIS_COLORS.values())
+    return tuple(
+        Label((float(p[0]), float(p[1])), t, Style(color=c, size=13.0), anchor="center")
+        for p, t, c in zip(xy, names, colors, strict=True)
+        if cam.depth(tips[names.index(t)][None])[0] > 0
+    )
 
 
 def _readout(params: Mapping[str, ParamValue], drawn: Ellipsoid) -> Table:

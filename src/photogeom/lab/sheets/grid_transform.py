@@ -97,9 +97,13 @@ def _outline(t: PlaneTransform, size: int) -> FloatArray:
     s = np.linspace(-0.5, size - 0.5, 41)
     lo, hi = np.full_like(s, -0.5), np.full_like(s, size - 0.5)
     ring = np.concatenate(
-        [np.stack([s, lo], -1), np.stack([hi, s], -1), np.stack([s[::-1], hi], -1),
-         np.stack([lo, s[::-1]], -1)]
-    )  # fmt: skip
+        [
+            np.stack([s, lo], -1),
+            np.stack([hi, s], -1),
+            np.stack([s[::-1], hi], -1),
+            np.stack([lo, s[::-1]], -1),
+        ]
+    )
     return mapped(t, ring)
 
 
@@ -134,13 +138,18 @@ def _transform_panel(t: PlaneTransform, size: int) -> Panel:
     pad = 1.0
     items = (
         Polyline(grid, Style(color="#9aa7b5", width=0.8), "output pixels"),
-        Polyline(outline, Style(color="#d62728", width=1.2, dash="dash"),
-                 "input image border"),
-        Points(centres, Style(color="#1f4e79", marker="circle", width=0.0, size=6),
-               "input pixel centres"),
-        Points(mapped(t, np.zeros((1, 2))),
-               Style(color="#d62728", marker="circle", width=0.0, size=9), "input pixel (0, 0)"),
-    )  # fmt: skip
+        Polyline(outline, Style(color="#d62728", width=1.2, dash="dash"), "input image border"),
+        Points(
+            centres,
+            Style(color="#1f4e79", marker="circle", width=0.0, size=6),
+            "input pixel centres",
+        ),
+        Points(
+            mapped(t, np.zeros((1, 2))),
+            Style(color="#d62728", marker="circle", width=0.0, size=9),
+            "input pixel (0, 0)",
+        ),
+    )
     return Panel(
         key="grid",
         title=f"{t.name.capitalize()}: output pixels, input centres (o)",
@@ -167,9 +176,12 @@ def _estimate_panel(
     seen = np.isfinite(dst).all(axis=1)  # control points beyond the horizon are lost
     src, dst = src[seen], dst[seen]
     items: list[Polyline | Points | Label] = [
-        Points(dst, Style(color="#222222", marker="cross", width=0.0, size=8),
-               "measured control points"),
-    ]  # fmt: skip
+        Points(
+            dst,
+            Style(color="#222222", marker="cross", width=0.0, size=8),
+            "measured control points",
+        ),
+    ]
     fit: PlaneTransform | None = None
     res: FloatArray | None = None
     try:
@@ -182,11 +194,9 @@ def _estimate_panel(
         tips = fitted + magnify * res
         seg = np.stack([fitted, tips, np.full_like(fitted, np.nan)], 1).reshape(-1, 2)
         items += [
-            Polyline(_outline(fit, size), Style(color="#2ca02c", width=1.0),
-                     "estimated border"),
-            Polyline(seg, Style(color="#d62728", width=1.5),
-                     f"residuals x {magnify:g}"),
-        ]  # fmt: skip
+            Polyline(_outline(fit, size), Style(color="#2ca02c", width=1.0), "estimated border"),
+            Polyline(seg, Style(color="#d62728", width=1.5), f"residuals x {magnify:g}"),
+        ]
         rms = float(np.sqrt(np.mean(np.sum(res * res, axis=1))))
         message = f"RMS residual {rms:.3f} px"
     (x0, x1), (y_bottom, y_top) = ranges

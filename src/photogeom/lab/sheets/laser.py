@@ -9,10 +9,13 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
+from photogeom._typing import FloatArray
 from photogeom.lab.drawing import (
     Drawing,
     Item,
@@ -47,30 +50,74 @@ CAPTION = (
 G_MIRROR, G_BEAM, G_SCAN = "mirror", "beam", "scan"
 
 PARAMETERS = (
-    Parameter("step", "step (mirror rotation)", 40.0, "steps", 0.0, 1e6, 1.0, kind="int",
-              group=G_MIRROR, help="Each step turns the mirror by 360 / (facets x steps per "
-              "facet) degrees. Hold Q to rotate."),
-    Parameter("facets", "number of facets", 6.0, "", 3.0, 20.0, 1.0, kind="int",
-              group=G_MIRROR),
-    Parameter("steps_per_facet", "steps per facet (speed)", 12.0, "", 3.0, 30.0, 1.0,
-              kind="int", group=G_MIRROR, help="30: slow motion, 3: fast."),
-    Parameter("radius", "mirror radius (centre to corner)", 0.15, "m", 0.02, 0.5, 0.01,
-              group=G_MIRROR),
-    Parameter("beam_offset", "beam height above the mirror axis", -0.06, "m", -0.5, 0.5,
-              0.005, group=G_BEAM, help="Where the incoming horizontal beam passes the axis."),
-    Parameter("beam_angle", "beam inclination (up +)", 0.0, "deg", -60.0, 60.0, 1.0,
-              group=G_BEAM),
-    Parameter("source_distance", "source distance left of the axis", 0.5, "m", 0.1, 5.0,
-              0.05, group=G_BEAM, help="Kept outside the mirror (at least 1.1 x its radius "
-              "plus the beam height)."),
-    Parameter("height", "mirror height above the ground", 0.8, "m", 0.2, 100.0, 0.1,
-              group=G_SCAN),
-    Parameter("advance", "platform advance per facet", 0.08, "m", 0.0, 2.0, 0.01,
-              group=G_SCAN, help="Forward motion while one facet sweeps: the spacing of the "
-              "scan lines on the ground."),
-    Parameter("history", "facets traced on the ground", 5.0, "", 1.0, 40.0, 1.0, kind="int",
-              group=G_SCAN),
-)  # fmt: skip
+    Parameter(
+        "step",
+        "step (mirror rotation)",
+        40.0,
+        "steps",
+        0.0,
+        1e6,
+        1.0,
+        kind="int",
+        group=G_MIRROR,
+        help="Each step turns the mirror by 360 / (facets x steps per "
+        "facet) degrees. Hold Q to rotate.",
+    ),
+    Parameter("facets", "number of facets", 6.0, "", 3.0, 20.0, 1.0, kind="int", group=G_MIRROR),
+    Parameter(
+        "steps_per_facet",
+        "steps per facet (speed)",
+        12.0,
+        "",
+        3.0,
+        30.0,
+        1.0,
+        kind="int",
+        group=G_MIRROR,
+        help="30: slow motion, 3: fast.",
+    ),
+    Parameter(
+        "radius", "mirror radius (centre to corner)", 0.15, "m", 0.02, 0.5, 0.01, group=G_MIRROR
+    ),
+    Parameter(
+        "beam_offset",
+        "beam height above the mirror axis",
+        -0.06,
+        "m",
+        -0.5,
+        0.5,
+        0.005,
+        group=G_BEAM,
+        help="Where the incoming horizontal beam passes the axis.",
+    ),
+    Parameter("beam_angle", "beam inclination (up +)", 0.0, "deg", -60.0, 60.0, 1.0, group=G_BEAM),
+    Parameter(
+        "source_distance",
+        "source distance left of the axis",
+        0.5,
+        "m",
+        0.1,
+        5.0,
+        0.05,
+        group=G_BEAM,
+        help="Kept outside the mirror (at least 1.1 x its radius plus the beam height).",
+    ),
+    Parameter("height", "mirror height above the ground", 0.8, "m", 0.2, 100.0, 0.1, group=G_SCAN),
+    Parameter(
+        "advance",
+        "platform advance per facet",
+        0.08,
+        "m",
+        0.0,
+        2.0,
+        0.01,
+        group=G_SCAN,
+        help="Forward motion while one facet sweeps: the spacing of the scan lines on the ground.",
+    ),
+    Parameter(
+        "history", "facets traced on the ground", 5.0, "", 1.0, 40.0, 1.0, kind="int", group=G_SCAN
+    ),
+)
 
 GREY = Style(color="#9a9a9a", width=1.2)
 MIRROR = Style(color="#1f4e79", width=2.0, fill="rgba(31,78,121,0.12)")
@@ -85,14 +132,33 @@ SPOT = Style(color="#d62728", marker="circle", width=0.0, size=9.0)
 SOURCE = Style(color="#2ca02c", marker="square", width=0.0, size=9.0)
 
 
-def draw(params: Mapping[str, ParamValue]) -> Drawing:
-    """Side view in the plane of rotation, ground plan of the scan lines, read-out."""
+@dataclass(frozen=True)
+class _Scan:
+    """The mirror, the beam and where it falls now and over the traced history."""
+
+    n: int  # facets
+    per: int  # steps per facet
+    k_hist: int  # steps traced
+    mirror: PolygonMirror
+    H: float  # mirror height above the ground, m
+    source: FloatArray  # (2,) laser source, m
+    beam: FloatArray  # (2,) unit direction of the incoming beam
+    theta: float  # mirror rotation, rad
+    hit: Any  # the beam on the mirror now (hit_mirror)
+    spot: FloatArray  # (2,) laser spot on the ground
+    on_ground: bool
+    steps: FloatArray  # (K,) the traced steps
+    hits: Any  # the beam on the mirror at every traced step
+    spots: FloatArray  # (K, 2) their spots
+    ok: NDArray[np.bool_]  # (K,) which spots reach the ground
+
+
+def _scan(params: Mapping[str, ParamValue]) -> _Scan:
     n = int(float(params["facets"]))
     per = int(float(params["steps_per_facet"]))
     step = float(params["step"])
     mirror = PolygonMirror(n, float(params["radius"]))
     H = float(params["height"])
-    ground_z = -H
     angle = math.radians(float(params["beam_angle"]))
     beam = np.array([math.cos(angle), math.sin(angle)])
     # The source lies on the beam line that passes the axis at height beam_offset.
@@ -104,47 +170,67 @@ def draw(params: Mapping[str, ParamValue]) -> Drawing:
     dtheta = mirror.facet_angle / per
     theta = step * dtheta
     hit = hit_mirror(mirror, theta, source, beam)
-    spot, on_ground = beam_to_ground(hit, ground_z)
-
+    spot, on_ground = beam_to_ground(hit, -H)
     # The history: every step of the last `history` facets, and where each spot fell.
     k_hist = int(float(params["history"])) * per
     steps = step - np.arange(k_hist, -1, -1, dtype=np.float64)
     steps = steps[steps >= 0]
     hits = hit_mirror(mirror, steps * dtheta, source, beam)
-    spots, ok = beam_to_ground(hits, ground_z)
+    spots, ok = beam_to_ground(hits, -H)
+    return _Scan(
+        n,
+        per,
+        k_hist,
+        mirror,
+        H,
+        source,
+        beam,
+        theta,
+        hit,
+        spot,
+        bool(on_ground),
+        steps,
+        hits,
+        spots,
+        ok,
+    )
 
-    # --- side view (y across track, z up) ----------------------------------------------
+
+def _side_panel(s: _Scan, source_distance: float) -> Panel:
+    """Side view in the plane of rotation (y across track, z up)."""
+    H, ground_z, hit, source = s.H, -s.H, s.hit, s.source
     items: list[Item] = [
-        Polyline(np.array([[-2.0 * H - 1.0, ground_z], [2.0 * H + 1.0, ground_z]]), GROUND,
-                 "ground"),
-        Polyline(mirror.outline(theta), MIRROR, "polygon mirror"),
+        Polyline(
+            np.array([[-2.0 * H - 1.0, ground_z], [2.0 * H + 1.0, ground_z]]), GROUND, "ground"
+        ),
+        Polyline(s.mirror.outline(s.theta), MIRROR, "polygon mirror"),
         Points(source[None], SOURCE, "laser source"),
-    ]  # fmt: skip
-    reach = 3.0 * H + float(params["source_distance"])
+    ]
+    reach = 3.0 * H + source_distance
     if bool(hit.hit):
         f = int(hit.facet)
-        v = mirror.vertices(theta)
-        items.append(Polyline(np.stack([v[f], v[(f + 1) % n]]), ACTIVE, "active facet"))
+        v = s.mirror.vertices(s.theta)
+        items.append(Polyline(np.stack([v[f], v[(f + 1) % s.n]]), ACTIVE, "active facet"))
         items.append(Polyline(np.stack([source, hit.point]), BEAM_IN, "incoming beam"))
-        end = spot if bool(on_ground) else hit.point + reach * hit.reflected
+        end = s.spot if s.on_ground else hit.point + reach * hit.reflected
         items.append(Polyline(np.stack([hit.point, end]), BEAM_OUT, "reflected beam"))
         items.append(
             Polyline(
-                np.stack([hit.point, hit.point + 0.6 * mirror.radius * hit.normal]),
+                np.stack([hit.point, hit.point + 0.6 * s.mirror.radius * hit.normal]),
                 NORMAL,
                 "facet normal",
             )
         )
     else:
-        items.append(Polyline(np.stack([source, source + reach * beam]), BEAM_IN, "beam"))
+        items.append(Polyline(np.stack([source, source + reach * s.beam]), BEAM_IN, "beam"))
     # The current facet's sweep so far: the run of steps since the facet last changed.
-    other = np.flatnonzero(hits.facet != hits.facet[-1])
+    other = np.flatnonzero(s.hits.facet != s.hits.facet[-1])
     start = int(other[-1]) + 1 if other.size else 0
-    trace = np.where(ok[:, None], spots, np.nan)[start:]
+    trace = np.where(s.ok[:, None], s.spots, np.nan)[start:]
     items.append(Polyline(trace, TRACE, "scan line (this facet)"))
-    if bool(on_ground):
-        items.append(Points(spot[None], SPOT, "laser spot"))
-    side = Panel(
+    if s.on_ground:
+        items.append(Points(s.spot[None], SPOT, "laser spot"))
+    return Panel(
         key="side",
         title="In the plane of rotation (across track)",
         kind="plot",
@@ -153,28 +239,34 @@ def draw(params: Mapping[str, ParamValue]) -> Drawing:
         y_label="z [m]",
         equal_aspect=True,
         x_range=(-max(1.2 * H, 0.6), max(1.2 * H, 0.6)),
-        y_range=(ground_z - 0.1 * H, max(0.3 * H, 2.0 * mirror.radius, source[1] + 0.1)),
+        y_range=(ground_z - 0.1 * H, max(0.3 * H, 2.0 * s.mirror.radius, source[1] + 0.1)),
     )
 
-    # --- ground plan (y across, x along track) -----------------------------------------
-    adv = max(float(params["advance"]), 1e-3)
-    x_along = steps / per * adv
+
+def _plan_panel(s: _Scan, advance: float) -> Panel:
+    """Ground plan of the scan lines (y across, x along track)."""
+    adv = max(advance, 1e-3)
+    per, k_hist = s.per, s.k_hist
+    x_along = s.steps / per * adv
     x_now = float(x_along[-1])
-    plan_pts = np.stack([spots[:, 0], x_along], axis=-1)
+    plan_pts = np.stack([s.spots[:, 0], x_along], axis=-1)
     # Break the polyline where the facet changes (the jump back) or the beam misses.
-    breaks = np.concatenate([[False], np.diff(hits.facet) != 0])
-    plan_pts = np.where(ok[:, None], plan_pts, np.nan)
+    breaks = np.concatenate([[False], np.diff(s.hits.facet) != 0])
+    plan_pts = np.where(s.ok[:, None], plan_pts, np.nan)
     parts: list[ArrayLike] = list(np.split(plan_pts, np.flatnonzero(breaks)))
     plan_items: list[Item] = [
-        Polyline(np.array([[0.0, x_now - k_hist / per * adv], [0.0, x_now]]),
-                 Style(color="#555555", width=0.8, dash="dot"), "nadir track"),
+        Polyline(
+            np.array([[0.0, x_now - k_hist / per * adv], [0.0, x_now]]),
+            Style(color="#555555", width=0.8, dash="dot"),
+            "nadir track",
+        ),
         Polyline(join_polylines(parts), TRACE_OLD, "scan lines"),
-    ]  # fmt: skip
-    if bool(on_ground):
-        plan_items.append(Points(np.array([[spot[0], x_along[-1]]]), SPOT, "laser spot"))
-    ymax = max(1.2 * H, 0.6)
+    ]
+    if s.on_ground:
+        plan_items.append(Points(np.array([[s.spot[0], x_along[-1]]]), SPOT, "laser spot"))
+    ymax = max(1.2 * s.H, 0.6)
     plan_items.append(Label((-ymax * 0.95, x_along[-1]), "flight direction ↑", anchor="left"))
-    plan = Panel(
+    return Panel(
         key="ground",
         title="Ground plan: scan lines while the platform moves",
         kind="map",
@@ -186,32 +278,43 @@ def draw(params: Mapping[str, ParamValue]) -> Drawing:
         y_range=(x_now - k_hist / per * adv - 0.1 * adv, x_now + 0.3 * adv),
     )
 
-    # --- read-out ------------------------------------------------------------------------
-    def deg(a: float) -> str:
-        return f"{math.degrees(a):.2f} deg"
 
+def _deg(a: float) -> str:
+    return f"{math.degrees(a):.2f} deg"
+
+
+def _readout(s: _Scan) -> Panel:
+    """Active facet, angles, the sweep per facet and the spot."""
+    hit, n = s.hit, s.n
     if bool(hit.hit):
         out = hit.reflected
         nadir = math.atan2(out[0], -out[1])
         rows = [
             ("active facet", f"{int(hit.facet) + 1} of {n}"),
-            ("mirror rotation", deg(theta % (2 * math.pi))),
-            ("angle of incidence = reflection", deg(float(hit.incidence))),
-            ("reflected beam from nadir", deg(nadir)),
+            ("mirror rotation", _deg(s.theta % (2 * math.pi))),
+            ("angle of incidence = reflection", _deg(float(hit.incidence))),
+            ("reflected beam from nadir", _deg(nadir)),
             ("position on the facet", f"{float(hit.position):.3f} (0..1)"),
         ]
     else:
         rows = [("active facet", "none: the beam passes beside the mirror")]
     rows.append(("sweep per facet (2 x 360/n)", f"{720.0 / n:.1f} deg"))
-    rows.append(("laser spot on the ground", f"y = {spot[0]:.3f} m" if bool(on_ground) else "none"))
-    readout = Panel(
+    rows.append(("laser spot on the ground", f"y = {s.spot[0]:.3f} m" if s.on_ground else "none"))
+    return Panel(
         key="readout",
         title="Read-out",
         kind="readout",
         items=(Table(("quantity", "value"), tuple(rows), title="Laser scanner"),),
         frame=False,
     )
-    return Drawing(title="Laser scanner", panels=(side, plan, readout), caption=CAPTION)
+
+
+def draw(params: Mapping[str, ParamValue]) -> Drawing:
+    """Side view in the plane of rotation, ground plan of the scan lines, read-out."""
+    s = _scan(params)
+    side = _side_panel(s, float(params["source_distance"]))
+    plan = _plan_panel(s, float(params["advance"]))
+    return Drawing(title="Laser scanner", panels=(side, plan, _readout(s)), caption=CAPTION)
 
 
 SHEET = Sheet(

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from functools import lru_cache
 from typing import Literal
 
@@ -66,46 +66,114 @@ def _view_params() -> tuple[Parameter, ...]:
     # The view offsets of the shared view group step by 10 m: on a globe we need 100 km. The
     # default view looks down on Europe at t = 0 (the seed's figure shows The Netherlands).
     out = []
-    for p in view_parameters(view_kappa=95.0, view_omega=-45.0, view_distance=2.5,
-                             view_size=100.0):  # fmt: skip
+    for p in view_parameters(view_kappa=95.0, view_omega=-45.0, view_distance=2.5, view_size=100.0):
         if p.name in ("view_u", "view_v", "view_w"):
-            p = replace(p, unit="km", minimum=-50_000.0, maximum=50_000.0, increment=100.0,
-                        help="View point M = Earth's centre + (U, V, W), km.")  # fmt: skip
+            p = replace(
+                p,
+                unit="km",
+                minimum=-50_000.0,
+                maximum=50_000.0,
+                increment=100.0,
+                help="View point M = Earth's centre + (U, V, W), km.",
+            )
         out.append(p)
     return tuple(out)
 
 
 PARAMETERS = (
-    Parameter("time", "time", 0.0, "min", -100_000.0, 100_000.0, 1.0, group=G_TIME,
-              help="Moves the satellite and turns the globe. Hold Q."),
-    Parameter("source", "orbit source", "circular", kind="choice",
-              choices=("circular", "TLE (sgp4)"), group=G_ORBIT),
-    Parameter("satellite", "TLE satellite (sgp4 verification set)", "28057", kind="choice",
-              choices=tuple(TLE_SATELLITES), group=G_ORBIT,
-              help="; ".join(f"{k}: {v}" for k, v in TLE_SATELLITES.items())),
-    Parameter("earth_radius", "globe radius", 6371.0, "km", 1000.0, 20_000.0, 100.0,
-              group=G_EARTH),
-    Parameter("earth_rotation", "globe rotation speed", 0.2507, "deg/min", -10.0, 10.0, 0.05,
-              group=G_EARTH, help="The Earth: 360 deg per sidereal day = 0.2507 deg/min."),
+    Parameter(
+        "time",
+        "time",
+        0.0,
+        "min",
+        -100_000.0,
+        100_000.0,
+        1.0,
+        group=G_TIME,
+        help="Moves the satellite and turns the globe. Hold Q.",
+    ),
+    Parameter(
+        "source",
+        "orbit source",
+        "circular",
+        kind="choice",
+        choices=("circular", "TLE (sgp4)"),
+        group=G_ORBIT,
+    ),
+    Parameter(
+        "satellite",
+        "TLE satellite (sgp4 verification set)",
+        "28057",
+        kind="choice",
+        choices=tuple(TLE_SATELLITES),
+        group=G_ORBIT,
+        help="; ".join(f"{k}: {v}" for k, v in TLE_SATELLITES.items()),
+    ),
+    Parameter("earth_radius", "globe radius", 6371.0, "km", 1000.0, 20_000.0, 100.0, group=G_EARTH),
+    Parameter(
+        "earth_rotation",
+        "globe rotation speed",
+        0.2507,
+        "deg/min",
+        -10.0,
+        10.0,
+        0.05,
+        group=G_EARTH,
+        help="The Earth: 360 deg per sidereal day = 0.2507 deg/min.",
+    ),
     Parameter("height", "orbit height", 700.0, "km", 100.0, 40_000.0, 10.0, group=G_ORBIT),
     Parameter("inclination", "inclination", 98.0, "deg", 0.0, 180.0, 1.0, group=G_ORBIT),
-    Parameter("position0", "position at time zero (from the node)", 0.0, "deg", -180.0,
-              180.0, 5.0, group=G_ORBIT, wrap=True),
-    Parameter("node", "longitude of the ascending node at time zero", 0.0, "deg", -180.0,
-              180.0, 5.0, group=G_ORBIT, wrap=True),
+    Parameter(
+        "position0",
+        "position at time zero (from the node)",
+        0.0,
+        "deg",
+        -180.0,
+        180.0,
+        5.0,
+        group=G_ORBIT,
+        wrap=True,
+    ),
+    Parameter(
+        "node",
+        "longitude of the ascending node at time zero",
+        0.0,
+        "deg",
+        -180.0,
+        180.0,
+        5.0,
+        group=G_ORBIT,
+        wrap=True,
+    ),
     Parameter("kepler", "angular speed from Kepler's law", True, kind="bool", group=G_ORBIT),
-    Parameter("angular_speed", "angular speed (if not Kepler)", 3.6, "deg/min", 0.01, 100.0,
-              0.1, group=G_ORBIT),
+    Parameter(
+        "angular_speed",
+        "angular speed (if not Kepler)",
+        3.6,
+        "deg/min",
+        0.01,
+        100.0,
+        0.1,
+        group=G_ORBIT,
+    ),
     Parameter("swath", "swath angle", 20.0, "deg", 0.5, 170.0, 1.0, group=G_SENSOR),
-    Parameter("forward_look", "forward look angle", 0.0, "deg", -70.0, 70.0, 1.0,
-              group=G_SENSOR),
-    Parameter("sideward_look", "sideward look angle (right +)", 0.0, "deg", -70.0, 70.0, 1.0,
-              group=G_SENSOR),
-    Parameter("trail", "track shown (before and after now)", 100.0, "min", 1.0, 3000.0, 10.0,
-              group=G_SHOW),
+    Parameter("forward_look", "forward look angle", 0.0, "deg", -70.0, 70.0, 1.0, group=G_SENSOR),
+    Parameter(
+        "sideward_look",
+        "sideward look angle (right +)",
+        0.0,
+        "deg",
+        -70.0,
+        70.0,
+        1.0,
+        group=G_SENSOR,
+    ),
+    Parameter(
+        "trail", "track shown (before and after now)", 100.0, "min", 1.0, 3000.0, 10.0, group=G_SHOW
+    ),
     Parameter("coastlines", "coastlines", True, kind="bool", group=G_SHOW),
     *_view_params(),
-)  # fmt: skip
+)
 
 COAST = Style(color="#2f6f3f", width=1.0)
 GRATICULE = Style(color="#9fb6cd", width=0.7)
@@ -232,22 +300,27 @@ def _out_of_reach(params: Mapping[str, ParamValue], orbit: TLEOrbit, why: str) -
     """The globe alone and a read-out that says why there is no satellite."""
     R = orbit.earth_radius
     t = float(params["time"]) * 60.0
-    view = {**params}
-    for k in ("view_u", "view_v", "view_w"):
-        view[k] = float(params[k]) * 1e3
+    view = _view_in_metres(params)
     size = 2.3 * (R + 700e3)
     eye = view_camera(view, centre=(0.0, 0.0, 0.0), size=size).projection_centre
     grat_ef, coast_ef = _globe_lines(R, bool(params["coastlines"]))
     angle = float(orbit.earth_angle(t))
     layers: list[LayerSpec] = [
-        (globe.split_front_back(inertial_from_earth_fixed(grat_ef, angle), eye, R)[0],
-         GRATICULE, "graticule"),
-        (globe.split_front_back(inertial_from_earth_fixed(coast_ef, angle), eye, R)[0],
-         COAST, "coastlines"),
+        (
+            globe.split_front_back(inertial_from_earth_fixed(grat_ef, angle), eye, R)[0],
+            GRATICULE,
+            "graticule",
+        ),
+        (
+            globe.split_front_back(inertial_from_earth_fixed(coast_ef, angle), eye, R)[0],
+            COAST,
+            "coastlines",
+        ),
         (_limb(eye, R), LIMB, "globe outline"),
-    ]  # fmt: skip
-    overview = overview_panel(view, layers, centre=(0.0, 0.0, 0.0), size=size,
-                              title="Globe (no satellite at this time)")  # fmt: skip
+    ]
+    overview = overview_panel(
+        view, layers, centre=(0.0, 0.0, 0.0), size=size, title="Globe (no satellite at this time)"
+    )
     rows = (
         ("satellite", f"{params['satellite']}: not propagated"),
         ("why", why.split(": ", 1)[-1]),
@@ -263,8 +336,32 @@ def _out_of_reach(params: Mapping[str, ParamValue], orbit: TLEOrbit, why: str) -
     return Drawing(title="Orbiting satellite", panels=(overview, readout), caption=CAPTION)
 
 
-def _draw(params: Mapping[str, ParamValue], orbit: CircularOrbit | TLEOrbit) -> Drawing:
-    R = orbit.earth_radius
+def _view_in_metres(params: Mapping[str, ParamValue]) -> dict[str, ParamValue]:
+    """The parameters with the view point (U, V, W) from km to metres."""
+    view = {**params}
+    for k in ("view_u", "view_v", "view_w"):
+        view[k] = float(params[k]) * 1e3
+    return view
+
+
+@dataclass(frozen=True)
+class _Pass:
+    """The satellite at time ``t`` (s), its orbit ring, track and swath around it."""
+
+    orbit: CircularOrbit | TLEOrbit
+    t: float
+    past: FloatArray  # (K,) times of the trail before t, s
+    future: FloatArray  # (K,) times of the trail after t, s
+    angle_now: float  # the Earth's rotation angle at t, rad
+    sat: FloatArray  # (3,) satellite, inertial, m
+    ring: FloatArray  # (121, 3) one revolution around t, inertial, m
+    track_ef: FloatArray  # (K, 3) sub-satellite track of the past, Earth-fixed, m
+    edges_ef: FloatArray  # (M, 2, 3) the swath's edges over the past, Earth-fixed, m
+    line_ef: FloatArray  # (1, 21, 3) the line imaged at t, Earth-fixed, m
+    line_hit: NDArray[np.bool_]  # (1, 21) which rays of that line meet the Earth
+
+
+def _pass(params: Mapping[str, ParamValue], orbit: CircularOrbit | TLEOrbit) -> _Pass:
     t = float(params["time"]) * 60.0
     trail = float(params["trail"]) * 60.0
     period = orbit.period
@@ -274,21 +371,37 @@ def _draw(params: Mapping[str, ParamValue], orbit: CircularOrbit | TLEOrbit) -> 
     fwd = math.radians(float(params["forward_look"]))
     side = math.radians(float(params["sideward_look"]))
     swath = math.radians(float(params["swath"]))
-    angle_now = float(orbit.earth_angle(t))
-
     sat = orbit.position_inertial(np.array([t]))[0]
-    ring_t = t + np.linspace(-0.5, 0.5, 121) * period
-    ring = orbit.position_inertial(ring_t)
-    track_ef = orbit.ground_track(past)
+    ring = orbit.position_inertial(t + np.linspace(-0.5, 0.5, 121) * period)
     edges_ef, _ = swath_footprint(orbit, past[:: max(1, n_trail // 100)], fwd, side, swath, 2)
     line_ef, line_hit = swath_footprint(orbit, np.array([t]), fwd, side, swath, 21)
+    return _Pass(
+        orbit,
+        t,
+        past,
+        future,
+        float(orbit.earth_angle(t)),
+        sat,
+        ring,
+        orbit.ground_track(past),
+        edges_ef,
+        line_ef,
+        line_hit,
+    )
 
-    # --- overview: inertial frame at time t -------------------------------------------
+
+def _swath_edges(s: _Pass) -> FloatArray:
+    """Left and right edge of the swath footprint, joined by a NaN break."""
+    return np.concatenate([s.edges_ef[:, 0], np.full((1, 3), np.nan), s.edges_ef[:, -1]])
+
+
+def _overview(params: Mapping[str, ParamValue], s: _Pass) -> Panel:
+    """The globe and the orbit in the inertial frame at time t."""
+    orbit, sat, angle_now = s.orbit, s.sat, s.angle_now
+    R = orbit.earth_radius
     size = 2.3 * float(np.linalg.norm(sat))  # the orbit fills most of the panel
     centre = (0.0, 0.0, 0.0)
-    view = {**params}
-    for k in ("view_u", "view_v", "view_w"):
-        view[k] = float(params[k]) * 1e3
+    view = _view_in_metres(params)
     eye = view_camera(view, centre=centre, size=size).projection_centre
 
     def on_globe(ef: FloatArray) -> FloatArray:
@@ -300,58 +413,60 @@ def _draw(params: Mapping[str, ParamValue], orbit: CircularOrbit | TLEOrbit) -> 
     if bool(params["coastlines"]):
         layers.append((on_globe(coast_ef), COAST, "coastlines"))
     layers.append((_limb(eye, R), LIMB, "globe outline"))
-    hidden = globe.occluded_by_sphere(ring, eye, R)
-    layers.append((_nan_rows(hidden, ring), ORBIT, "orbit"))
-    layers.append((_nan_rows(~hidden, ring), ORBIT_HIDDEN, "orbit (hidden)"))
-    layers.append((on_globe(track_ef), TRACK, "sub-satellite track"))
-    left, right = edges_ef[:, 0], edges_ef[:, -1]
-    gap = np.full((1, 3), np.nan)
-    layers.append((on_globe(np.concatenate([left, gap, right])), SWATH, "swath footprint"))
-    now_in = inertial_from_earth_fixed(line_ef[0], angle_now)
+    hidden = globe.occluded_by_sphere(s.ring, eye, R)
+    layers.append((_nan_rows(hidden, s.ring), ORBIT, "orbit"))
+    layers.append((_nan_rows(~hidden, s.ring), ORBIT_HIDDEN, "orbit (hidden)"))
+    layers.append((on_globe(s.track_ef), TRACK, "sub-satellite track"))
+    layers.append((on_globe(_swath_edges(s)), SWATH, "swath footprint"))
+    now_in = inertial_from_earth_fixed(s.line_ef[0], angle_now)
     layers.append((globe.split_front_back(now_in, eye, R)[0], SWATH_NOW, "imaged line"))
     ends = now_in[[0, -1]]
-    sub_now = inertial_from_earth_fixed(orbit.ground_track(np.array([t]))[0], angle_now)
+    sub_now = inertial_from_earth_fixed(orbit.ground_track(np.array([s.t]))[0], angle_now)
     gap1 = [np.nan] * 3
     rays = np.array([sat, ends[0], gap1, sat, ends[1], gap1, sat, sub_now])
     layers.append((rays, RAY, "extreme rays and nadir"))
     sat_hidden = bool(globe.occluded_by_sphere(sat[None], eye, R)[0])
-    layers.append((sat[None], replace(SATELLITE, opacity=0.35 if sat_hidden else 1.0),
-                   "satellite"))  # fmt: skip
+    layers.append((sat[None], replace(SATELLITE, opacity=0.35 if sat_hidden else 1.0), "satellite"))
     if not bool(globe.occluded_by_sphere(sub_now[None], eye, R)[0]):
         layers.append((sub_now[None], SUBPOINT, "sub-satellite point"))
-    overview = overview_panel(
+    return overview_panel(
         view, layers, centre=centre, size=size, title="Globe and orbit (inertial frame)"
     )
 
-    # --- map ---------------------------------------------------------------------------
-    def lonlat(ef: FloatArray) -> FloatArray:
-        ok = ~np.isnan(ef[:, 0])
-        out = np.full((len(ef), 2), np.nan)
-        ll = latlon_from_xyz(ef[ok])
-        out[ok] = np.rad2deg(ll[:, ::-1])
-        return _break_dateline(out)
 
+def _lonlat(ef: FloatArray) -> FloatArray:
+    """Earth-fixed points (N, 3) as (longitude, latitude) in degrees, broken at the
+    dateline; NaN rows stay NaN."""
+    ok = ~np.isnan(ef[:, 0])
+    out = np.full((len(ef), 2), np.nan)
+    ll = latlon_from_xyz(ef[ok])
+    out[ok] = np.rad2deg(ll[:, ::-1])
+    return _break_dateline(out)
+
+
+def _map(coastlines: bool, s: _Pass) -> Panel:
+    """The ground track, swath and sub-satellite point on a longitude-latitude map."""
     map_items: list[Item] = []
     grat = np.arange(-180.0, 181.0, 30.0)
     glines = [np.array([[x, -90.0], [x, 90.0], [np.nan, np.nan]]) for x in grat]
     glines += [np.array([[-180.0, y], [180.0, y], [np.nan, np.nan]]) for y in grat[2:-2]]
     map_items.append(Polyline(np.concatenate(glines), GRATICULE, "graticule"))
-    coastlines = bool(params["coastlines"])
     if coastlines:
         coast = np.rad2deg(globe.coastlines_latlon()[:, ::-1])
         map_items.append(Polyline(coast, COAST, "coastlines"))
-    map_items.append(Polyline(lonlat(track_ef), TRACK, "ground track (past)"))
-    map_items.append(Polyline(lonlat(orbit.ground_track(future)), TRACK_FUTURE,
-                              "ground track (to come)"))  # fmt: skip
-    map_items.append(Polyline(lonlat(np.concatenate([left, gap, right])), SWATH, "swath"))
-    map_items.append(Polyline(lonlat(line_ef[0]), SWATH_NOW, "imaged line"))
-    sub_ll = np.rad2deg(orbit.subsatellite_point(np.array([t]))[0])
+    map_items.append(Polyline(_lonlat(s.track_ef), TRACK, "ground track (past)"))
+    map_items.append(
+        Polyline(_lonlat(s.orbit.ground_track(s.future)), TRACK_FUTURE, "ground track (to come)")
+    )
+    map_items.append(Polyline(_lonlat(_swath_edges(s)), SWATH, "swath"))
+    map_items.append(Polyline(_lonlat(s.line_ef[0]), SWATH_NOW, "imaged line"))
+    sub_ll = np.rad2deg(s.orbit.subsatellite_point(np.array([s.t]))[0])
     map_items.append(Points(np.array([[sub_ll[1], sub_ll[0]]]), SUBPOINT, "sub-satellite point"))
     drawn = np.concatenate(
         [it.points for it in map_items[2 if coastlines else 1 :] if isinstance(it, Polyline)]
     )
-    map_items.append(_time_label(sub_ll, drawn, f"t = {t / 60:.0f} min"))
-    world = Panel(
+    map_items.append(_time_label(sub_ll, drawn, f"t = {s.t / 60:.0f} min"))
+    return Panel(
         key="map",
         title="Ground track (longitude, spherical latitude)",
         kind="map",
@@ -362,9 +477,14 @@ def _draw(params: Mapping[str, ParamValue], orbit: CircularOrbit | TLEOrbit) -> 
         y_range=(-90.0, 90.0),
     )
 
-    # --- read-out ----------------------------------------------------------------------
+
+def _readout(params: Mapping[str, ParamValue], s: _Pass) -> Panel:
+    """Period, radius, speed, inclination, sub-satellite point, swath width."""
+    orbit, t, sat = s.orbit, s.t, s.sat
+    R, period = orbit.earth_radius, orbit.period
     v = float(np.linalg.norm(orbit.velocity_inertial(np.array([t]))[0]))
     a = float(np.linalg.norm(sat))
+    sub_ll = np.rad2deg(orbit.subsatellite_point(np.array([t]))[0])
     rows: list[tuple[str, str]] = []
     if isinstance(orbit, TLEOrbit):
         rows.append(
@@ -378,25 +498,29 @@ def _draw(params: Mapping[str, ParamValue], orbit: CircularOrbit | TLEOrbit) -> 
         ("orbital speed", f"{v / 1e3:.3f} km/s"),
         ("inclination", f"{math.degrees(orbit.inclination):.2f} deg"),
         ("sub-satellite point", f"{sub_ll[0]:.2f} N, {sub_ll[1]:.2f} E"),
-        ("globe rotation since t = 0", f"{math.degrees(angle_now) % 360:.2f} deg"),
+        ("globe rotation since t = 0", f"{math.degrees(s.angle_now) % 360:.2f} deg"),
         ("revolutions per day", f"{86400 / period:.3f}"),
-        ("shift west per revolution",
-         f"{math.degrees(_rate(orbit) * period):.2f} deg"),
-    ]  # fmt: skip
-    if bool(line_hit[0, 0] and line_hit[0, -1]):
-        p, q = line_ef[0, 0], line_ef[0, -1]
+        ("shift west per revolution", f"{math.degrees(_rate(orbit) * period):.2f} deg"),
+    ]
+    if bool(s.line_hit[0, 0] and s.line_hit[0, -1]):
+        p, q = s.line_ef[0, 0], s.line_ef[0, -1]
         width = R * math.acos(min(1.0, float(p @ q) / (R * R)))
         rows.append(("swath width on the ground", f"{width / 1e3:,.1f} km"))
     else:
         rows.append(("swath width on the ground", "the swath reaches beyond the horizon"))
-    readout = Panel(
+    return Panel(
         key="readout",
         title="Read-out",
         kind="readout",
         items=(Table(("quantity", "value"), tuple(rows), title="Orbit"),),
         frame=False,
     )
-    return Drawing(title="Orbiting satellite", panels=(overview, world, readout), caption=CAPTION)
+
+
+def _draw(params: Mapping[str, ParamValue], orbit: CircularOrbit | TLEOrbit) -> Drawing:
+    s = _pass(params, orbit)
+    panels = (_overview(params, s), _map(bool(params["coastlines"]), s), _readout(params, s))
+    return Drawing(title="Orbiting satellite", panels=panels, caption=CAPTION)
 
 
 def _rate(orbit: CircularOrbit | TLEOrbit) -> float:

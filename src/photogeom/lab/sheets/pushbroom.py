@@ -12,8 +12,10 @@ import math
 from collections.abc import Mapping
 
 import numpy as np
+from numpy.typing import NDArray
 
 from photogeom._typing import FloatArray
+from photogeom.core.intersection import Intersection
 from photogeom.errors import DegenerateConfigurationError, InputError
 from photogeom.lab.drawing import Drawing, Item, Panel, Polyline, Style, Table
 from photogeom.lab.scenes import Scene, get_scene, polyline3d, scene_names
@@ -70,55 +72,86 @@ G_FLIGHT, G_SENSOR, G_ERR_F, G_ERR_B, G_REST = (
 def _error_parameters(prefix: str, group: str) -> tuple[Parameter, ...]:
     who = "forward" if prefix == "f" else "backward"
     return (
-        Parameter(f"{prefix}_domega", f"{who}: d omega", 0.0, "deg", -5.0, 5.0, 0.01,
-                  group=group),
+        Parameter(f"{prefix}_domega", f"{who}: d omega", 0.0, "deg", -5.0, 5.0, 0.01, group=group),
         Parameter(f"{prefix}_dphi", f"{who}: d phi", 0.0, "deg", -5.0, 5.0, 0.01, group=group),
-        Parameter(f"{prefix}_dkappa", f"{who}: d kappa", 0.0, "deg", -5.0, 5.0, 0.01,
-                  group=group),
+        Parameter(f"{prefix}_dkappa", f"{who}: d kappa", 0.0, "deg", -5.0, 5.0, 0.01, group=group),
         Parameter(f"{prefix}_dx", f"{who}: d X0", 0.0, "m", -500.0, 500.0, 1.0, group=group),
         Parameter(f"{prefix}_dy", f"{who}: d Y0", 0.0, "m", -500.0, 500.0, 1.0, group=group),
         Parameter(f"{prefix}_dz", f"{who}: d Z0", 0.0, "m", -500.0, 500.0, 1.0, group=group),
         # Interior orientation: principal distance, principal point (x_h across the sensor
         # line, i.e. along the flight; y_h along the sensor line).
-        Parameter(f"{prefix}_dc", f"{who}: d focal length", 0.0, "mm", -5.0, 5.0, 0.02,
-                  group=group,
-                  help="Error of the principal distance: scales the across-track angles."),
-        Parameter(f"{prefix}_dxh", f"{who}: d x_h (across the line)", 0.0, "px", -200.0,
-                  200.0, 1.0, group=group,
-                  help="Principal point error along the flight, across the sensor line: "
-                       "turns the look angle by atan(dx_h / c)."),
-        Parameter(f"{prefix}_dyh", f"{who}: d y_h (along the line)", 0.0, "px", -200.0,
-                  200.0, 1.0, group=group,
-                  help="Principal point error along the sensor line: turns the rays "
-                       "across the flight, like a roll of about dy_h / c."),
-    )  # fmt: skip
+        Parameter(
+            f"{prefix}_dc",
+            f"{who}: d focal length",
+            0.0,
+            "mm",
+            -5.0,
+            5.0,
+            0.02,
+            group=group,
+            help="Error of the principal distance: scales the across-track angles.",
+        ),
+        Parameter(
+            f"{prefix}_dxh",
+            f"{who}: d x_h (across the line)",
+            0.0,
+            "px",
+            -200.0,
+            200.0,
+            1.0,
+            group=group,
+            help="Principal point error along the flight, across the sensor line: "
+            "turns the look angle by atan(dx_h / c).",
+        ),
+        Parameter(
+            f"{prefix}_dyh",
+            f"{who}: d y_h (along the line)",
+            0.0,
+            "px",
+            -200.0,
+            200.0,
+            1.0,
+            group=group,
+            help="Principal point error along the sensor line: turns the rays "
+            "across the flight, like a roll of about dy_h / c.",
+        ),
+    )
 
 
 PARAMETERS = (
-    Parameter("scene", "object", "landscape", kind="choice", choices=scene_names(),
-              group=G_FLIGHT),
-    Parameter("time", "time (platform position)", 0.0, "s", -60.0, 60.0, 0.5, group=G_FLIGHT,
-              help=f"The platform flies along +X at {SPEED:g} m/s; X0 = {SPEED:g} m/s x t."),
+    Parameter("scene", "object", "landscape", kind="choice", choices=scene_names(), group=G_FLIGHT),
+    Parameter(
+        "time",
+        "time (platform position)",
+        0.0,
+        "s",
+        -60.0,
+        60.0,
+        0.5,
+        group=G_FLIGHT,
+        help=f"The platform flies along +X at {SPEED:g} m/s; X0 = {SPEED:g} m/s x t.",
+    ),
     Parameter("height", "flying height", 2000.0, "m", 300.0, 20_000.0, 50.0, group=G_FLIGHT),
-    Parameter("flight_y", "flight line offset (Y)", 0.0, "m", -2000.0, 2000.0, 10.0,
-              group=G_FLIGHT),
+    Parameter(
+        "flight_y", "flight line offset (Y)", 0.0, "m", -2000.0, 2000.0, 10.0, group=G_FLIGHT
+    ),
     Parameter("omega", "platform omega (roll)", 0.0, "deg", -30.0, 30.0, 0.5, group=G_FLIGHT),
     Parameter("phi", "platform phi (pitch)", 0.0, "deg", -30.0, 30.0, 0.5, group=G_FLIGHT),
     Parameter("kappa", "platform kappa (yaw)", 0.0, "deg", -30.0, 30.0, 0.5, group=G_FLIGHT),
     Parameter("focal_length", "focal length", 60.0, "mm", 10.0, 1000.0, 5.0, group=G_SENSOR),
     Parameter("pixel_size", "pixel size", 10.0, "um", 1.0, 50.0, 1.0, group=G_SENSOR),
-    Parameter("pixels", "pixels per line", 4000.0, "", 100.0, 30_000.0, 100.0, kind="int",
-              group=G_SENSOR),
-    Parameter("tilt_forward", "forward look angle", 20.0, "deg", 0.0, 45.0, 1.0,
-              group=G_SENSOR),
-    Parameter("tilt_backward", "backward look angle", 20.0, "deg", 0.0, 45.0, 1.0,
-              group=G_SENSOR),
+    Parameter(
+        "pixels", "pixels per line", 4000.0, "", 100.0, 30_000.0, 100.0, kind="int", group=G_SENSOR
+    ),
+    Parameter("tilt_forward", "forward look angle", 20.0, "deg", 0.0, 45.0, 1.0, group=G_SENSOR),
+    Parameter("tilt_backward", "backward look angle", 20.0, "deg", 0.0, 45.0, 1.0, group=G_SENSOR),
     *_error_parameters("f", G_ERR_F),
     *_error_parameters("b", G_ERR_B),
-    Parameter("parallax_factor", "parallax exaggeration", 20.0, "x", 1.0, 10_000.0, 5.0,
-              group=G_REST),
+    Parameter(
+        "parallax_factor", "parallax exaggeration", 20.0, "x", 1.0, 10_000.0, 5.0, group=G_REST
+    ),
     *view_parameters(view_kappa=-50.0, view_omega=-20.0, view_distance=2.2, view_size=90.0),
-)  # fmt: skip
+)
 
 FORWARD = Style(color="#d62728", width=1.5)
 BACKWARD = Style(color="#1f77b4", width=1.5)
@@ -213,8 +246,16 @@ def _image_panel(
     lo, hi = float(np.nanmin(image[:, 1])), float(np.nanmax(image[:, 1]))
     n = scanner.sensor.pixels
     margin = 0.05 * (hi - lo + 1.0)
-    frame = np.array([[0, lo - margin], [n - 1, lo - margin], [n - 1, hi + margin],
-                      [0, hi + margin], [0, lo - margin]], dtype=float)  # fmt: skip
+    frame = np.array(
+        [
+            [0, lo - margin],
+            [n - 1, lo - margin],
+            [n - 1, hi + margin],
+            [0, hi + margin],
+            [0, lo - margin],
+        ],
+        dtype=float,
+    )
     items.insert(0, Polyline(frame, Style(color="#777777", width=1.0), "image strip"))
     now = t_now / scanner.sensor.line_period
     items.append(Polyline(np.array([[0.0, now], [n - 1.0, now]]), style, "line imaged now"))
@@ -236,21 +277,45 @@ def draw(params: Mapping[str, ParamValue]) -> Drawing:
     scene = get_scene(str(params["scene"]))
     fwd, bwd = scanners(params)
     t = float(params["time"])
-    H = float(params["height"])
     z_ground = float(scene.centre[2])
-    n = fwd.sensor.pixels
-
-    # --- overview -----------------------------------------------------------------------
     # All layers in one array (NaN rows between them): one projection per sensor.
     allp = _all_points(scene)
     im_f, im_b = _image_of(fwd, allp), _image_of(bwd, allp)
     ok = ~(np.isnan(im_f[:, 0]) | np.isnan(im_b[:, 0]))  # breaks, and points behind
-    img_f, (lo_f, hi_f) = _image_panel("image_forward", "Forward image", fwd, scene, im_f, t,
-                                       FORWARD)  # fmt: skip
-    img_b, (lo_b, hi_b) = _image_panel("image_backward", "Backward image", bwd, scene, im_b, t,
-                                       BACKWARD)  # fmt: skip
+    img_f, (lo_f, hi_f) = _image_panel(
+        "image_forward", "Forward image", fwd, scene, im_f, t, FORWARD
+    )
+    img_b, (lo_b, hi_b) = _image_panel(
+        "image_backward", "Backward image", bwd, scene, im_b, t, BACKWARD
+    )
     t_lo = min(lo_f * fwd.sensor.line_period, lo_b * bwd.sensor.line_period, t)
     t_hi = max(hi_f * fwd.sensor.line_period, hi_b * bwd.sensor.line_period, t)
+    overview = _overview(params, scene, (fwd, bwd), (t, t_lo, t_hi))
+    fwd_e, bwd_e = _with_errors(fwd, params, "f"), _with_errors(bwd, params, "b")
+    # The measured images are the true ones: ground -> image with the true orientation.
+    res = restitute_pair(fwd_e, (im_f[ok, 1], im_f[ok, 0]), bwd_e, (im_b[ok, 1], im_b[ok, 0]))
+    restitution = _restitution_panel(params, scene, allp, ok, res)
+    readout = _readout(float(params["height"]), z_ground, (fwd, bwd), res, allp[ok])
+    return Drawing(
+        title="Push-broom scanner: forward and backward images",
+        panels=(overview, img_f, img_b, restitution, readout),
+        caption=CAPTION,
+    )
+
+
+def _overview(
+    params: Mapping[str, ParamValue],
+    scene: Scene,
+    pair: tuple[PushbroomScanner, PushbroomScanner],
+    times: tuple[float, float, float],
+) -> Panel:
+    """The object, the flight line over the strip's times ``(t, t_lo, t_hi)`` and each
+    sensor's extreme rays and imaged line now."""
+    fwd, bwd = pair
+    t, t_lo, t_hi = times
+    H = float(params["height"])
+    z_ground = float(scene.centre[2])
+    n = fwd.sensor.pixels
     path = fwd.trajectory
     flight = path.position_at(np.array([t_lo, t_hi]))
     layers: list[LayerSpec] = [*scene_layers(scene), (flight, FLIGHT, "flight line")]
@@ -267,12 +332,17 @@ def draw(params: Mapping[str, ParamValue]) -> Drawing:
         layers.append((now, style, f"{name}: extreme rays, imaged line; strip edges"))
     centre = np.array([scene.centre[0], scene.centre[1], 0.5 * (z_ground + H)])
     size = 1.3 * max(scene.size, H)
-    overview = overview_panel(params, layers, centre=centre, size=size, title="Overview")
+    return overview_panel(params, layers, centre=centre, size=size, title="Overview")
 
-    # --- restitution ----------------------------------------------------------------------
-    fwd_e, bwd_e = _with_errors(fwd, params, "f"), _with_errors(bwd, params, "b")
-    # The measured images are the true ones: ground -> image with the true orientation.
-    res_all = restitute_pair(fwd_e, (im_f[ok, 1], im_f[ok, 0]), bwd_e, (im_b[ok, 1], im_b[ok, 0]))
+
+def _restitution_panel(
+    params: Mapping[str, ParamValue],
+    scene: Scene,
+    allp: FloatArray,
+    ok: NDArray[np.bool_],
+    res_all: Intersection,
+) -> Panel:
+    """The restituted object over the true one, with parallax vectors at ~150 points."""
     P = np.full_like(allp, np.nan)
     P[ok] = res_all.points
     rest_layers: list[LayerSpec] = [
@@ -285,7 +355,7 @@ def draw(params: Mapping[str, ParamValue]) -> Drawing:
     k = float(params["parallax_factor"])
     vec = np.stack([foot, foot + k * par, np.full_like(foot, np.nan)], axis=1).reshape(-1, 3)
     rest_layers.append((vec, PARALLAX, f"parallax x {k:g}"))
-    restitution = overview_panel(
+    return overview_panel(
         params,
         rest_layers,
         centre=scene.centre,
@@ -294,9 +364,18 @@ def draw(params: Mapping[str, ParamValue]) -> Drawing:
         title="Restituted model (brown) over the true one (grey)",
     )
 
-    # --- read-out ---------------------------------------------------------------------------
-    res = res_all
-    d = res.points - allp[ok]
+
+def _readout(
+    H: float,
+    z_ground: float,
+    pair: tuple[PushbroomScanner, PushbroomScanner],
+    res: Intersection,
+    true_points: FloatArray,
+) -> Panel:
+    """Ground pixel, swath, base/height ratio and the restitution's RMS errors."""
+    fwd, bwd = pair
+    n = fwd.sensor.pixels
+    d = res.points - true_points
     good = res.ok
 
     def rms(v: FloatArray) -> float:
@@ -310,9 +389,11 @@ def draw(params: Mapping[str, ParamValue]) -> Drawing:
         stats = (
             ("RMS parallax (common perpendicular)", f"{rms(res.distance):.3f} m"),
             ("RMS y-parallax", f"{rms(res.y_parallax):.3f} m"),
-            ("RMS error X / Y / Z",
-             f"{rms(d[:, 0]):.2f} / {rms(d[:, 1]):.2f} / {rms(d[:, 2]):.2f} m"),
-        )  # fmt: skip
+            (
+                "RMS error X / Y / Z",
+                f"{rms(d[:, 0]):.2f} / {rms(d[:, 1]):.2f} / {rms(d[:, 2]):.2f} m",
+            ),
+        )
     else:
         stats = (("restitution", "none: the two rays of every point are parallel"),)
     rows = (
@@ -323,17 +404,12 @@ def draw(params: Mapping[str, ParamValue]) -> Drawing:
         *stats,
         ("points restituted", f"{int(good.sum())} of {len(good)}"),
     )
-    readout = Panel(
+    return Panel(
         key="readout",
         title="Read-out",
         kind="readout",
         items=(Table(("quantity", "value"), rows, title="Push-broom pair"),),
         frame=False,
-    )
-    return Drawing(
-        title="Push-broom scanner: forward and backward images",
-        panels=(overview, img_f, img_b, restitution, readout),
-        caption=CAPTION,
     )
 
 

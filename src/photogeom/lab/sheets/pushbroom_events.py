@@ -12,6 +12,7 @@ from collections.abc import Mapping
 
 import numpy as np
 
+from photogeom._typing import FloatArray
 from photogeom.lab.drawing import Drawing, Item, Panel, Polyline, Style, Table
 from photogeom.lab.sheets.base import Parameter, ParamValue, Sheet
 from photogeom.lab.sheets.pushbroom import rays_to_plane
@@ -87,20 +88,19 @@ def _poly_parameters() -> tuple[Parameter, ...]:
 
 PARAMETERS = (
     *_poly_parameters(),
-    Parameter("events", "number of events", 12.0, "", 2.0, 60.0, 1.0, kind="int",
-              group=G_EVENTS),
+    Parameter("events", "number of events", 12.0, "", 2.0, 60.0, 1.0, kind="int", group=G_EVENTS),
     Parameter("interval", "time between events", 2.0, "s", 0.1, 30.0, 0.1, group=G_EVENTS),
-    Parameter("t_first", "time of the first event", -11.0, "s", -300.0, 300.0, 0.5,
-              group=G_EVENTS),
+    Parameter("t_first", "time of the first event", -11.0, "s", -300.0, 300.0, 0.5, group=G_EVENTS),
     Parameter("ground", "ground height", 0.0, "m", -1000.0, 5000.0, 10.0, group=G_EVENTS),
     Parameter("focal_length", "focal length", 60.0, "mm", 10.0, 1000.0, 5.0, group=G_SENSOR),
     Parameter("pixel_size", "pixel size", 10.0, "um", 1.0, 50.0, 1.0, group=G_SENSOR),
-    Parameter("pixels", "pixels per line", 4000.0, "", 100.0, 30_000.0, 100.0, kind="int",
-              group=G_SENSOR),
+    Parameter(
+        "pixels", "pixels per line", 4000.0, "", 100.0, 30_000.0, 100.0, kind="int", group=G_SENSOR
+    ),
     Parameter("tilt", "look angle (forward +)", 0.0, "deg", -45.0, 45.0, 1.0, group=G_SENSOR),
     Parameter("grid", "ground grid spacing", 200.0, "m", 10.0, 5000.0, 10.0, group=G_SENSOR),
     *view_parameters(view_kappa=-55.0, view_omega=-25.0, view_distance=2.2, view_size=75.0),
-)  # fmt: skip
+)
 
 SENSOR = Style(color="#000000", width=2.5)
 RAY = Style(color="#1f77b4", width=1.0)
@@ -113,26 +113,26 @@ GRID_IMAGE = Style(color="#6b8e23", width=1.2)
 def scanner(params: Mapping[str, ParamValue]) -> PushbroomScanner:
     """The scanner of the parameter values (coefficients in m, m/s, m/s^2 and degrees)."""
     pos = [[float(params[f"{a}{k}"]) for k in range(3)] for a in ("x", "y", "z")]
-    att = [[math.radians(float(params[f"{a}{k}"])) for k in range(3)]
-           for a in ("omega", "phi", "kappa")]  # fmt: skip
+    att = [
+        [math.radians(float(params[f"{a}{k}"])) for k in range(3)]
+        for a in ("omega", "phi", "kappa")
+    ]
     c = float(params["focal_length"]) * 1e-3 / (float(params["pixel_size"]) * 1e-6)
     h = float(params["z0"]) - float(params["ground"])
     period = max(abs(h), 1.0) / c / NOMINAL_SPEED
-    sensor = LineSensor(c, int(float(params["pixels"])), math.radians(float(params["tilt"])),
-                        period)  # fmt: skip
+    sensor = LineSensor(
+        c, int(float(params["pixels"])), math.radians(float(params["tilt"])), period
+    )
     return PushbroomScanner(sensor, PolynomialTrajectory(pos, att))
 
 
-def draw(params: Mapping[str, ParamValue]) -> Drawing:
-    """Overview of the imaging events, the image of a ground grid, read-out."""
-    sc = scanner(params)
-    n_ev = int(float(params["events"]))
-    times = float(params["t_first"]) + float(params["interval"]) * np.arange(n_ev)
-    lp = sc.sensor.line_period
-    n = sc.sensor.pixels
-    h = float(params["ground"])
-
-    # --- events: sensor line, two extreme rays, imaged ground line ----------------------
+def _events(
+    sc: PushbroomScanner, times: FloatArray, h: float
+) -> tuple[FloatArray, FloatArray, list[LayerSpec]]:
+    """The projection centres (E, 3), the extreme rays' ground points (E, 2, 3) on the
+    plane Z = ``h`` at the event ``times`` (s), and the layers that draw each event: the
+    sensor line (enlarged), the two extreme rays and the imaged ground line."""
+    n_ev, lp, n = len(times), sc.sensor.line_period, sc.sensor.pixels
     lines = np.repeat(times / lp, 2)
     pixels = np.tile([0.0, n - 1.0], n_ev)
     X0, d = sc.rays(lines, pixels)
@@ -146,62 +146,94 @@ def draw(params: Mapping[str, ParamValue]) -> Drawing:
     sensor_lines = np.concatenate([S, nan], axis=1).reshape(-1, 3)
     rays = np.concatenate([X0[:, None], G[:, :1], nan, X0[:, None], G[:, 1:], nan], axis=1)
     ground_lines = np.concatenate([G, nan], axis=1).reshape(-1, 3)
-    t_path = np.linspace(times[0], times[-1], 100)
-    path = sc.trajectory.position_at(t_path)
-
-    # --- a ground grid around the imaged area, and its image ---------------------------
-    g = G.reshape(-1, 3)
-    g = g[~np.isnan(g[:, 0])]
-    spacing = float(params["grid"])
-    layers: list[LayerSpec] = []
-    image_items: list[Item] = []
-    rows: list[tuple[str, str]] = []
-    if len(g):
-        lo = np.floor(g[:, :2].min(axis=0) / spacing) * spacing
-        hi = np.ceil(g[:, :2].max(axis=0) / spacing) * spacing
-        count = np.minimum(((hi - lo) / spacing).astype(int) + 1, 25)
-        xs = np.linspace(lo[0], hi[0], count[0])
-        ys = np.linspace(lo[1], hi[1], count[1])
-        m = 13  # samples along each grid line (straight on the ground, curved in the image)
-        sx, sy = np.linspace(lo[0], hi[0], m), np.linspace(lo[1], hi[1], m)
-        gx = np.stack(np.broadcast_arrays(xs[:, None], sy[None, :], h), axis=-1)
-        gy = np.stack(np.broadcast_arrays(sx[None, :], ys[:, None], h), axis=-1)
-        grid = np.concatenate(
-            [np.concatenate([gx, np.full((len(xs), 1, 3), np.nan)], axis=1).reshape(-1, 3),
-             np.concatenate([gy, np.full((len(ys), 1, 3), np.nan)], axis=1).reshape(-1, 3)]
-        )  # fmt: skip
-        layers.append((grid, GRID, "ground grid"))
-        ok = ~np.isnan(grid[:, 0])
-        img = sc.ground_to_image(grid[ok], tolerance=1e-6, max_iterations=30)
-        # The seed's plan, three fixed iterations, on every fifth point.
-        seed3 = sc.ground_to_image(grid[ok][::5], tolerance=1e-12, max_iterations=3)
-        xy = np.full((len(grid), 2), np.nan)
-        good = img.converged & img.in_front
-        xy[ok] = np.where(good[:, None], np.stack([img.pixel, img.line], axis=-1), np.nan)
-        image_items.append(Polyline(xy, GRID_IMAGE, "ground grid"))
-        l0, l1 = times[0] / lp, times[-1] / lp
-        strip = np.array([[0, l0], [n - 1, l0], [n - 1, l1], [0, l1], [0, l0]])
-        image_items.insert(0, Polyline(strip, Style(color="#777777", width=1.0), "events"))
-        ev = np.stack([np.tile([0.0, n - 1.0, np.nan], n_ev),
-                       np.repeat(times / lp, 3)], axis=-1)  # fmt: skip
-        image_items.append(Polyline(ev, Style(color="#d62728", width=1.0), "event lines"))
-        err3 = np.abs(seed3.line - img.line[::5])[good[::5]]
-        rows += [
-            ("iterations used (max / mean)",
-             f"{int(img.iterations.max())} / {float(img.iterations.mean()):.2f}"),
-            ("points not converged", f"{int((~img.converged).sum())} of {len(img.line)}"),
-            ("error after the seed's 3 iterations",
-             f"{float(err3.max()):.2e} lines" if err3.size else "no converged point"),
-        ]  # fmt: skip
-    else:
-        rows.append(("ground", "no ray reaches the ground plane"))
-
-    layers += [
+    path = sc.trajectory.position_at(np.linspace(times[0], times[-1], 100))
+    layers: list[LayerSpec] = [
         (path, PATH, "flight path"),
         (sensor_lines, SENSOR, "sensor lines (enlarged)"),
         (rays.reshape(-1, 3), RAY, "extreme rays"),
         (ground_lines, GROUND_LINE, "imaged ground lines"),
     ]
+    return X0, G, layers
+
+
+def _ground_grid(g: FloatArray, spacing: float, h: float) -> FloatArray:
+    """Grid lines of ``spacing`` (m) on the plane Z = ``h`` around the ground points ``g``
+    (N, 3), at most 25 each way, 13 samples a line, NaN rows between lines."""
+    lo = np.floor(g[:, :2].min(axis=0) / spacing) * spacing
+    hi = np.ceil(g[:, :2].max(axis=0) / spacing) * spacing
+    count = np.minimum(((hi - lo) / spacing).astype(int) + 1, 25)
+    xs = np.linspace(lo[0], hi[0], count[0])
+    ys = np.linspace(lo[1], hi[1], count[1])
+    m = 13  # samples along each grid line (straight on the ground, curved in the image)
+    sx, sy = np.linspace(lo[0], hi[0], m), np.linspace(lo[1], hi[1], m)
+    gx = np.stack(np.broadcast_arrays(xs[:, None], sy[None, :], h), axis=-1)
+    gy = np.stack(np.broadcast_arrays(sx[None, :], ys[:, None], h), axis=-1)
+    return np.concatenate(
+        [
+            np.concatenate([gx, np.full((len(xs), 1, 3), np.nan)], axis=1).reshape(-1, 3),
+            np.concatenate([gy, np.full((len(ys), 1, 3), np.nan)], axis=1).reshape(-1, 3),
+        ]
+    )
+
+
+def _grid_in_image(
+    sc: PushbroomScanner, grid: FloatArray, times: FloatArray
+) -> tuple[list[Item], list[tuple[str, str]]]:
+    """The image of the ground grid (ground -> image by iteration), the strip of the
+    events and their lines; read-out rows on the iterations."""
+    n_ev, lp, n = len(times), sc.sensor.line_period, sc.sensor.pixels
+    ok = ~np.isnan(grid[:, 0])
+    img = sc.ground_to_image(grid[ok], tolerance=1e-6, max_iterations=30)
+    # The seed's plan, three fixed iterations, on every fifth point.
+    seed3 = sc.ground_to_image(grid[ok][::5], tolerance=1e-12, max_iterations=3)
+    xy = np.full((len(grid), 2), np.nan)
+    good = img.converged & img.in_front
+    xy[ok] = np.where(good[:, None], np.stack([img.pixel, img.line], axis=-1), np.nan)
+    l0, l1 = times[0] / lp, times[-1] / lp
+    strip = np.array([[0, l0], [n - 1, l0], [n - 1, l1], [0, l1], [0, l0]])
+    ev = np.stack([np.tile([0.0, n - 1.0, np.nan], n_ev), np.repeat(times / lp, 3)], axis=-1)
+    items: list[Item] = [
+        Polyline(strip, Style(color="#777777", width=1.0), "events"),
+        Polyline(xy, GRID_IMAGE, "ground grid"),
+        Polyline(ev, Style(color="#d62728", width=1.0), "event lines"),
+    ]
+    err3 = np.abs(seed3.line - img.line[::5])[good[::5]]
+    rows = [
+        (
+            "iterations used (max / mean)",
+            f"{int(img.iterations.max())} / {float(img.iterations.mean()):.2f}",
+        ),
+        ("points not converged", f"{int((~img.converged).sum())} of {len(img.line)}"),
+        (
+            "error after the seed's 3 iterations",
+            f"{float(err3.max()):.2e} lines" if err3.size else "no converged point",
+        ),
+    ]
+    return items, rows
+
+
+def draw(params: Mapping[str, ParamValue]) -> Drawing:
+    """Overview of the imaging events, the image of a ground grid, read-out."""
+    sc = scanner(params)
+    n_ev = int(float(params["events"]))
+    t_first, interval = float(params["t_first"]), float(params["interval"])
+    times = np.asarray(t_first + interval * np.arange(n_ev), dtype=np.float64)
+    lp = sc.sensor.line_period
+    h = float(params["ground"])
+    X0, G, event_layers = _events(sc, times, h)
+    # a ground grid around the imaged area, and its image
+    g = G.reshape(-1, 3)
+    g = g[~np.isnan(g[:, 0])]
+    layers: list[LayerSpec] = []
+    image_items: list[Item] = []
+    rows: list[tuple[str, str]] = []
+    if len(g):
+        grid = _ground_grid(g, float(params["grid"]), h)
+        layers.append((grid, GRID, "ground grid"))
+        image_items, rows = _grid_in_image(sc, grid, times)
+    else:
+        rows.append(("ground", "no ray reaches the ground plane"))
+    layers += event_layers
     allg = np.concatenate([g, X0]) if len(g) else X0
     centre = 0.5 * (np.nanmin(allg, axis=0) + np.nanmax(allg, axis=0))
     size = float(np.nanmax(np.nanmax(allg, axis=0) - np.nanmin(allg, axis=0))) * 1.5 + 1.0

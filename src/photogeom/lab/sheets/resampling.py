@@ -140,10 +140,12 @@ def draw(params: Mapping[str, ParamValue]) -> Drawing:
         ("bicubic range", f"{crops['bicubic'].min():.1f} .. {crops['bicubic'].max():.1f}"),
     )
     table = Table(columns=("", "value"), rows=rows, title="Resampling")
-    panels.append(Panel(key="readout", title="Read-out", kind="readout", items=(table,),
-                        frame=False))  # fmt: skip
-    return Drawing(title="Resampling: nearest, bilinear, bicubic", panels=tuple(panels),
-                   caption=CAPTION)  # fmt: skip
+    panels.append(
+        Panel(key="readout", title="Read-out", kind="readout", items=(table,), frame=False)
+    )
+    return Drawing(
+        title="Resampling: nearest, bilinear, bicubic", panels=tuple(panels), caption=CAPTION
+    )
 
 
 SHEET = Sheet(

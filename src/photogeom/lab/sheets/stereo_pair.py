@@ -188,24 +188,71 @@ def _rasters() -> tuple[NDArray[np.uint8], NDArray[np.uint8], NDArray[np.uint8]]
 
 
 PARAMETERS = (
-    Parameter("step", "point cloud: every n-th pixel", 14.0, "px", 2.0, 40.0, 1.0, kind="int",
-              group="reconstruction", help="Subsampling of the disparity map for speed."),
-    Parameter("color_by", "colour the points by", "depth", kind="choice",
-              choices=("image", "depth"), group="reconstruction"),
-    Parameter("omega_error", "right camera: omega error", 0.0, "deg", -10.0, 10.0, 0.05,
-              group="right camera error",
-              help="Rotation of the right camera about its x axis used in the restitution."),
-    Parameter("phi_error", "right camera: phi error", 0.0, "deg", -10.0, 10.0, 0.05,
-              group="right camera error"),
-    Parameter("kappa_error", "right camera: kappa error", 0.0, "deg", -10.0, 10.0, 0.05,
-              group="right camera error"),
-    Parameter("exaggeration", "parallax exaggeration", 2.0, "x", 0.0, 1000.0, 5.0,
-              group="right camera error",
-              help="The common perpendiculars (parallax vectors) are drawn this many times "
-              "longer."),
+    Parameter(
+        "step",
+        "point cloud: every n-th pixel",
+        14.0,
+        "px",
+        2.0,
+        40.0,
+        1.0,
+        kind="int",
+        group="reconstruction",
+        help="Subsampling of the disparity map for speed.",
+    ),
+    Parameter(
+        "color_by",
+        "colour the points by",
+        "depth",
+        kind="choice",
+        choices=("image", "depth"),
+        group="reconstruction",
+    ),
+    Parameter(
+        "omega_error",
+        "right camera: omega error",
+        0.0,
+        "deg",
+        -10.0,
+        10.0,
+        0.05,
+        group="right camera error",
+        help="Rotation of the right camera about its x axis used in the restitution.",
+    ),
+    Parameter(
+        "phi_error",
+        "right camera: phi error",
+        0.0,
+        "deg",
+        -10.0,
+        10.0,
+        0.05,
+        group="right camera error",
+    ),
+    Parameter(
+        "kappa_error",
+        "right camera: kappa error",
+        0.0,
+        "deg",
+        -10.0,
+        10.0,
+        0.05,
+        group="right camera error",
+    ),
+    Parameter(
+        "exaggeration",
+        "parallax exaggeration",
+        2.0,
+        "x",
+        0.0,
+        1000.0,
+        5.0,
+        group="right camera error",
+        help="The common perpendiculars (parallax vectors) are drawn this many times longer.",
+    ),
     # from the front, a little to the right and above: the motorcycle stands out of the wall
     *view_parameters(view_kappa=15.0, view_omega=-15.0, view_distance=2.0, view_size=150.0),
-)  # fmt: skip
+)
 
 #: The reconstruction's centre and size (metres) for the view camera, fixed so that the
 #: view does not jump when the rotation error changes.
@@ -255,27 +302,48 @@ def _marker_layers(
             v * 256 // levels + 128 // levels  # bin centre; exact for levels = 256
             for v in (c // levels**2, (c // levels) % levels, c % levels)
         ]
-        style = Style(color="#{:02x}{:02x}{:02x}".format(*rgb), marker="circle", width=0.0,
-                      size=size)  # fmt: skip
+        style = Style(
+            color="#{:02x}{:02x}{:02x}".format(*rgb), marker="circle", width=0.0, size=size
+        )
         layers.append((points[order[s:e]], style, "restituted points"))
     return layers
 
 
-def draw(params: Mapping[str, ParamValue]) -> Drawing:
-    """Draw the sheet: the pair, its anaglyph, the restituted point cloud and a read-out."""
-    data = load()
-    err = tuple(math.radians(float(params[k])) for k in ("omega_error", "phi_error", "kappa_error"))
-    rot = (err[0], err[1], err[2])
-    rec = restitute(int(params["step"]), rot)
-    H, W = data.disparity.shape
-    extent = (0.0, float(W), -float(H), 0.0)
-    left_img, right_img, anaglyph_img = _rasters()
+CAPTION = (
+    "The Middlebury 2014 Motorcycle pair (scikit-image), rectified: corresponding points "
+    "lie on the same image row, so there is no y-parallax. Each pixel with ground-truth "
+    "disparity d is restituted by the strict intersection of its two rays (seed 001, "
+    "eq. 4); its depth Y equals f B / (d + dx). The anaglyph puts the left image into the red "
+    "channel and the right into green and blue: view it with red-cyan glasses. Turn the "
+    "right camera with the error parameters: the rays no longer meet, the y-parallaxes "
+    "(the row offset between the two rays in the rectified right image, px) and the "
+    "common perpendiculars (red, exaggerated) appear, and the point cloud deforms. The "
+    "points are coloured by depth (yellow = near) or by the left image, and painted far "
+    "to near."
+)
 
-    def image_panel(key: str, title: str, img: NDArray[np.uint8]) -> Panel:
-        return Panel(key=key, title=title, kind="image", items=(Raster(img, extent),),
-                     x_label="u [px]", y_label="-v [px]", x_range=(0.0, float(W)),
-                     y_range=(-float(H), 0.0))  # fmt: skip
 
+def _image_panel(key: str, title: str, img: NDArray[np.uint8]) -> Panel:
+    """One of the pair's images (or the anaglyph, either subsampled) over the full image
+    in pixels, v down."""
+    H, W = load().disparity.shape
+    return Panel(
+        key=key,
+        title=title,
+        kind="image",
+        items=(Raster(img, (0.0, float(W), -float(H), 0.0)),),
+        x_label="u [px]",
+        y_label="-v [px]",
+        x_range=(0.0, float(W)),
+        y_range=(-float(H), 0.0),
+    )
+
+
+def _overview(
+    params: Mapping[str, ParamValue], rec: Restitution, rot: tuple[float, float, float]
+) -> Panel:
+    """The restituted points, coloured by depth or by the left image, the exaggerated
+    parallax vectors and the base."""
     pts = rec.points[rec.ok]
     if str(params["color_by"]) == "depth":
         depth = pts[:, 1]
@@ -299,8 +367,18 @@ def draw(params: Mapping[str, ParamValue]) -> Drawing:
     cams = pair_cameras(rot)
     base = np.array([cams[0].projection_centre, cams[1].projection_centre])
     layers.append((base, Style(color="#222222", width=2.5), "base"))
-    overview = overview_panel(params, layers, centre=CENTRE, size=SIZE,
-                              title="Restituted scene (strict intersection, eq. 4)")  # fmt: skip
+    return overview_panel(
+        params,
+        layers,
+        centre=CENTRE,
+        size=SIZE,
+        title="Restituted scene (strict intersection, eq. 4)",
+    )
+
+
+def _readout(rec: Restitution) -> Panel:
+    """The calibration and the restitution's depth range and parallaxes."""
+    pts = rec.points[rec.ok]
     py = rec.y_parallax[rec.ok]
     gap_max = float(np.linalg.norm(rec.parallax[rec.ok], axis=1).max(initial=0.0))
     depth = pts[:, 1]  # metres along the camera axes (+Y), from the intersection
@@ -316,31 +394,32 @@ def draw(params: Mapping[str, ParamValue]) -> Drawing:
         ("y-parallax max", f"{np.abs(py).max(initial=0.0):.3f} px"),
         ("ray gap max", f"{1000 * gap_max:.1f} mm"),
     )
-    readout = Panel(key="readout", title="Calibration and restitution", kind="readout",
-                    items=(Table(("quantity", "value"), rows, "Motorcycle pair"),))  # fmt: skip
-    behind = int((~rec.ok).sum())
-    caption = (
-        "The Middlebury 2014 Motorcycle pair (scikit-image), rectified: corresponding points "
-        "lie on the same image row, so there is no y-parallax. Each pixel with ground-truth "
-        "disparity d is restituted by the strict intersection of its two rays (seed 001, "
-        "eq. 4); its depth Y equals f B / (d + dx). The anaglyph puts the left image into the red "
-        "channel and the right into green and blue: view it with red-cyan glasses. Turn the "
-        "right camera with the error parameters: the rays no longer meet, the y-parallaxes "
-        "(the row offset between the two rays in the rectified right image, px) and the "
-        "common perpendiculars (red, exaggerated) appear, and the point cloud deforms. The "
-        "points are coloured by depth (yellow = near) or by the left image, and painted far "
-        "to near."
+    return Panel(
+        key="readout",
+        title="Calibration and restitution",
+        kind="readout",
+        items=(Table(("quantity", "value"), rows, "Motorcycle pair"),),
     )
+
+
+def draw(params: Mapping[str, ParamValue]) -> Drawing:
+    """Draw the sheet: the pair, its anaglyph, the restituted point cloud and a read-out."""
+    err = tuple(math.radians(float(params[k])) for k in ("omega_error", "phi_error", "kappa_error"))
+    rot = (err[0], err[1], err[2])
+    rec = restitute(int(params["step"]), rot)
+    left_img, right_img, anaglyph_img = _rasters()
+    behind = int((~rec.ok).sum())
+    caption = CAPTION
     if behind:
         caption += f" {behind} points are flagged (parallel rays or behind a camera), not drawn."
     return Drawing(
         title="Real stereo pair: Middlebury Motorcycle",
         panels=(
-            image_panel("left", "Left image", left_img),
-            image_panel("right", "Right image", right_img),
-            image_panel("anaglyph", "Anaglyph (red = left, cyan = right)", anaglyph_img),
-            overview,
-            readout,
+            _image_panel("left", "Left image", left_img),
+            _image_panel("right", "Right image", right_img),
+            _image_panel("anaglyph", "Anaglyph (red = left, cyan = right)", anaglyph_img),
+            _overview(params, rec, rot),
+            _readout(rec),
         ),
         caption=caption,
     )

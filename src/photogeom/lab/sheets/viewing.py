@@ -143,6 +143,90 @@ def seed_view_camera(
 
 
 # --- sheet parameters (degrees at this edge) ------------------------------------------
+#: The view group without the anaglyph parameters (see :func:`view_parameters`).
+_VIEW = (
+    Parameter(
+        "view_u",
+        "M: U offset",
+        0.0,
+        "m",
+        -1e6,
+        1e6,
+        10.0,
+        group=VIEW_GROUP,
+        help="View point M = object centre + (U, V, W) offset.",
+    ),
+    Parameter("view_v", "M: V offset", 0.0, "m", -1e6, 1e6, 10.0, group=VIEW_GROUP),
+    Parameter("view_w", "M: W offset", 0.0, "m", -1e6, 1e6, 10.0, group=VIEW_GROUP),
+    Parameter(
+        "view_distance",
+        "object distance D",
+        2.5,
+        "x object size",
+        0.1,
+        100.0,
+        0.1,
+        group=VIEW_GROUP,
+        help="D = this times the object's size; changes the perspective, not "
+        "the size of the image at M.",
+    ),
+    Parameter(
+        "view_size",
+        "image scale s (image size of the object)",
+        100.0,
+        "mm",
+        1.0,
+        5000.0,
+        5.0,
+        group=VIEW_GROUP,
+        help="s = this / object size; principal distance c = s * D.",
+    ),
+    Parameter("view_xm", "x_m (image of M)", 0.0, "mm", -1000.0, 1000.0, 5.0, group=VIEW_GROUP),
+    Parameter("view_ym", "y_m (image of M)", 0.0, "mm", -1000.0, 1000.0, 5.0, group=VIEW_GROUP),
+    Parameter(
+        "view_kappa",
+        "kappa (turn about the vertical)",
+        30.0,
+        "deg",
+        -180.0,
+        180.0,
+        5.0,
+        group=VIEW_GROUP,
+        wrap=True,
+    ),
+    Parameter(
+        "view_omega",
+        "omega (inclination, < 0 looks down)",
+        -25.0,
+        "deg",
+        -180.0,
+        180.0,
+        5.0,
+        group=VIEW_GROUP,
+        wrap=True,
+    ),
+    Parameter(
+        "view_phi",
+        "phi (turn about the viewing axis)",
+        0.0,
+        "deg",
+        -180.0,
+        180.0,
+        5.0,
+        group=VIEW_GROUP,
+        wrap=True,
+    ),
+    Parameter(
+        "clip",
+        "clip at the critical plane",
+        True,
+        kind="bool",
+        group=VIEW_GROUP,
+        help="Off shows the unclipped mathematics: false long lines.",
+    ),
+)
+
+
 def view_parameters(**defaults: ParamValue) -> tuple[Parameter, ...]:
     """The view group of parameters, with the anaglyph ones; ``defaults`` override any
     default by parameter name (e.g. ``view_parameters(view_kappa=40.0, view_omega=-35.0)``).
@@ -153,46 +237,35 @@ def view_parameters(**defaults: ParamValue) -> tuple[Parameter, ...]:
     ``view_omega``, ``view_phi`` (degrees, wrapping), ``clip``, and those of
     :func:`anaglyph_parameters`.
     """
-    g = VIEW_GROUP
-    params = (
-        Parameter("view_u", "M: U offset", 0.0, "m", -1e6, 1e6, 10.0, group=g,
-                  help="View point M = object centre + (U, V, W) offset."),
-        Parameter("view_v", "M: V offset", 0.0, "m", -1e6, 1e6, 10.0, group=g),
-        Parameter("view_w", "M: W offset", 0.0, "m", -1e6, 1e6, 10.0, group=g),
-        Parameter("view_distance", "object distance D", 2.5, "x object size", 0.1, 100.0,
-                  0.1, group=g,
-                  help="D = this times the object's size; changes the perspective, not "
-                  "the size of the image at M."),
-        Parameter("view_size", "image scale s (image size of the object)", 100.0, "mm",
-                  1.0, 5000.0, 5.0, group=g,
-                  help="s = this / object size; principal distance c = s * D."),
-        Parameter("view_xm", "x_m (image of M)", 0.0, "mm", -1000.0, 1000.0, 5.0, group=g),
-        Parameter("view_ym", "y_m (image of M)", 0.0, "mm", -1000.0, 1000.0, 5.0, group=g),
-        Parameter("view_kappa", "kappa (turn about the vertical)", 30.0, "deg", -180.0,
-                  180.0, 5.0, group=g, wrap=True),
-        Parameter("view_omega", "omega (inclination, < 0 looks down)", -25.0, "deg",
-                  -180.0, 180.0, 5.0, group=g, wrap=True),
-        Parameter("view_phi", "phi (turn about the viewing axis)", 0.0, "deg", -180.0,
-                  180.0, 5.0, group=g, wrap=True),
-        Parameter("clip", "clip at the critical plane", True, kind="bool", group=g,
-                  help="Off shows the unclipped mathematics: false long lines."),
-        *anaglyph_parameters(),
-    )  # fmt: skip
-    return _with_defaults(params, defaults)
+    return _with_defaults((*_VIEW, *anaglyph_parameters()), defaults)
 
 
 def anaglyph_parameters(**defaults: ParamValue) -> tuple[Parameter, ...]:
     """``anaglyph`` (bool) and ``eye_base`` (% of D), part of the view group."""
     params = (
-        Parameter("anaglyph", "anaglyph (red-cyan glasses)", False, kind="bool",
-                  group=VIEW_GROUP),
-        Parameter("eye_base", "eye base", 6.0, "% of D", 0.0, 50.0, 1.0, group=VIEW_GROUP,
-                  help="Separation of the two view cameras along the image x axis."),
-        Parameter("glasses", "anaglyph glasses", "red lens left", kind="choice",
-                  choices=("red lens left", "red lens right"), group=VIEW_GROUP,
-                  help="Which eye has the red lens; each eye sees the lines of the other "
-                       "colour, so its picture is drawn in the colour of the other lens."),
-    )  # fmt: skip
+        Parameter("anaglyph", "anaglyph (red-cyan glasses)", False, kind="bool", group=VIEW_GROUP),
+        Parameter(
+            "eye_base",
+            "eye base",
+            6.0,
+            "% of D",
+            0.0,
+            50.0,
+            1.0,
+            group=VIEW_GROUP,
+            help="Separation of the two view cameras along the image x axis.",
+        ),
+        Parameter(
+            "glasses",
+            "anaglyph glasses",
+            "red lens left",
+            kind="choice",
+            choices=("red lens left", "red lens right"),
+            group=VIEW_GROUP,
+            help="Which eye has the red lens; each eye sees the lines of the other "
+            "colour, so its picture is drawn in the colour of the other lens.",
+        ),
+    )
     return _with_defaults(params, defaults)
 
 
@@ -358,18 +431,22 @@ def overview_panel(
         left_color, right_color = ANAGLYPH_LEFT, ANAGLYPH_RIGHT
         if params.get("glasses") == "red lens right":
             left_color, right_color = ANAGLYPH_RIGHT, ANAGLYPH_LEFT
-        for cam, color, eye in ((left_cam, left_color, "left"),
-                                (right_cam, right_color, "right")):  # fmt: skip
+        for cam, color, eye in ((left_cam, left_color, "left"), (right_cam, right_color, "right")):
             projected = _items(cam, layers, clip)
             lines: list[ArrayLike] = [xy for xy, st, _ in projected if not _is_marker(st)]
             marks = [xy for xy, st, _ in projected if _is_marker(st)]
             if lines:
-                items.append(Polyline(join_polylines(lines), Style(color=color, width=1.3),
-                                      f"{eye} eye"))  # fmt: skip
+                items.append(
+                    Polyline(join_polylines(lines), Style(color=color, width=1.3), f"{eye} eye")
+                )
             if marks:
-                items.append(Points(np.concatenate(marks),
-                                    Style(color=color, marker="circle", width=0.0, size=5),
-                                    f"{eye} eye points"))  # fmt: skip
+                items.append(
+                    Points(
+                        np.concatenate(marks),
+                        Style(color=color, marker="circle", width=0.0, size=5),
+                        f"{eye} eye points",
+                    )
+                )
     else:
         cam = view_camera(params, centre=centre, size=size)
         items = [

@@ -1,0 +1,328 @@
+"""The photo panel of sheet "parallelogram": corners, vanishing points and the lines through
+them, and labels placed where they hide nothing."""
+
+from __future__ import annotations
+
+import itertools
+import math
+from typing import Literal
+
+import numpy as np
+
+from photogeom._typing import FloatArray
+from photogeom.lab.drawing import Item, Label, Panel, Points, Polyline, Style
+from photogeom.lab.sheets._parallelogram_model import FRAME_SIZE, Solution, vanishing_points
+
+__all__ = ["FRAME", "OUTLINE", "image_panel"]
+
+
+#: A vanishing point farther than this (in frame widths) from the principal point counts
+#: as "far": its lines run to the panel edge.
+_FAR = 40.0
+
+_CORNER = Style(color="#d62728", marker="circle", width=0.0, size=8)
+OUTLINE = Style(color="#1f4e79", width=2.2)
+_VP1 = Style(color="#2ca02c", width=1.0, dash="dash")
+_VP2 = Style(color="#9467bd", width=1.0, dash="dash")
+FRAME = Style(color="#444444", width=1.0)
+
+
+def _clip(p: FloatArray, q: FloatArray, box: tuple[float, float, float, float]) -> FloatArray:
+    """Liang-Barsky: the part of segment p -> q (2,) inside box (x0, x1, y0, y1); (2, 2)
+    or (0, 2) when nothing is inside."""
+    d = q - p
+    t0, t1 = 0.0, 1.0
+    for pk, qk in (
+        (-d[0], p[0] - box[0]),
+        (d[0], box[1] - p[0]),
+        (-d[1], p[1] - box[2]),
+        (d[1], box[3] - p[1]),
+    ):
+        if pk == 0.0:
+            if qk < 0.0:
+                return np.empty((0, 2))
+            continue
+        t = qk / pk
+        if pk < 0.0:
+            t0 = max(t0, t)
+        else:
+            t1 = min(t1, t)
+    if t0 > t1:
+        return np.empty((0, 2))
+    return np.stack([p + t0 * d, p + t1 * d])
+
+
+#: Estimated size of a label in panel units, as fractions of the panel's span: a
+#: character's width and a line's height (10-11 pt in a panel some 400 px wide; a
+#: generous estimate, so a label placed clear of the obstacles stays clear in the app too).
+_CHAR_W = 0.028
+_LINE_H = 0.075
+
+
+def _label_box(
+    pos: tuple[float, float],
+    text: str,
+    anchor: str,
+    box: tuple[float, float, float, float],
+    lines: int = 1,
+) -> tuple[float, float, float, float]:
+    """(x0, x1, y0, y1) of a label's estimated extent (panel units): ``lines`` lines of at
+    most ``len(text)`` characters centred on ``pos[1]``."""
+    w = _CHAR_W * (box[1] - box[0]) * len(text)
+    h = _LINE_H * (box[3] - box[2]) * lines
+    x0 = {"left": pos[0], "right": pos[0] - w, "center": pos[0] - w / 2}[anchor]
+    return (x0, x0 + w, pos[1] - h / 2, pos[1] + h / 2)
+
+
+def _obstacle_points(items: list[Item], box: tuple[float, float, float, float]) -> FloatArray:
+    """Points (N, 2) sampled every ~1/120 of the panel along every polyline and at every
+    marker of ``items`` (NaN gaps skipped): what a label must not cover."""
+    step = max(box[1] - box[0], box[3] - box[2]) / 120.0
+    out = [np.empty((0, 2))]
+    for it in items:
+        if isinstance(it, Points):
+            out.append(np.asarray(it.points, dtype=float)[:, :2])
+        elif isinstance(it, Polyline):
+            pts = np.asarray(it.points, dtype=float)[:, :2]
+            a, b = pts[:-1], pts[1:]
+            good = np.all(np.isfinite(a) & np.isfinite(b), axis=-1)
+            for p, q in zip(a[good], b[good], strict=True):
+                n = max(2, int(np.linalg.norm(q - p) / step) + 1)
+                out.append(p + np.linspace(0.0, 1.0, n)[:, None] * (q - p))
+    return np.concatenate(out)
+
+
+def _spots(
+    texts: list[str],
+    near: tuple[float, float],
+    obstacles: FloatArray,
+    box: tuple[float, float, float, float],
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """Candidate positions of a block of ``texts`` (one per line) on a grid over the
+    inside of the panel (along the left and right edges anchored so that the text reads
+    inwards): positions (K, 2), boxes (K, 4) = (x0, x1, y0, y1), anchor signs (K,) (+1
+    left, -1 right) and the score (K, 2): obstacle points covered (with a margin of a
+    third of a line) and the distance of the box centre from ``near``. One broadcast, no
+    loop over candidates."""
+    sx, sy = box[1] - box[0], box[3] - box[2]
+    n = len(texts)
+    m = 0.02 * sx
+    w = _CHAR_W * sx * max(len(t) for t in texts)
+    h = _LINE_H * sy * n
+    ys = np.linspace(box[2] + 0.03 * sy + h / 2, box[3] - 0.03 * sy - h / 2, 13)
+    xs = np.linspace(box[0] + m, max(box[0] + m, box[1] - m - w), 7)[1:-1]
+    x_left = np.concatenate([np.full(len(ys), box[0] + m), np.repeat(xs, len(ys))])
+    y_all = np.concatenate([ys, np.tile(ys, len(xs)), ys])
+    x_pos = np.concatenate([x_left, np.full(len(ys), box[1] - m)])
+    sign = np.concatenate([np.ones(len(x_left)), -np.ones(len(ys))])
+    x0 = np.where(sign > 0, x_pos, x_pos - w)
+    boxes = np.column_stack([x0, x0 + w, y_all - h / 2, y_all + h / 2])
+    pad = _LINE_H * sy / 3
+    ox, oy = obstacles[None, :, 0], obstacles[None, :, 1]
+    inside = (
+        (ox > boxes[:, :1] - pad)
+        & (ox < boxes[:, 1:2] + pad)
+        & (oy > boxes[:, 2:3] - pad)
+        & (oy < boxes[:, 3:4] + pad)
+    )
+    hits = np.count_nonzero(inside, axis=1).astype(float)
+    dist = np.hypot(x0 + w / 2 - near[0], y_all - near[1])
+    return np.column_stack([x_pos, y_all]), boxes, sign, np.column_stack([hits, dist])
+
+
+def _best_spot(
+    spots: tuple[FloatArray, FloatArray, FloatArray, FloatArray],
+    taken: list[tuple[float, float, float, float]],
+    pad: float,
+) -> tuple[tuple[float, float], tuple[float, float, float, float], float, float]:
+    """The best of the candidates of :func:`_spots` given the labels already placed
+    (each overlap counts as 1000 covered points): (pos, box, anchor sign, hits)."""
+    pos, boxes, sign, score = spots
+    hits = score[:, 0].copy()
+    if taken:
+        t = np.asarray(taken)[None, :, :]  # (1, T, 4)
+        c = boxes[:, None, :]  # (K, 1, 4)
+        overlap = (
+            (c[..., 0] < t[..., 1])
+            & (t[..., 0] < c[..., 1])
+            & (c[..., 2] - pad < t[..., 3])
+            & (t[..., 2] < c[..., 3] + pad)
+        )
+        hits += 1e3 * np.count_nonzero(overlap, axis=1)
+    k = int(np.lexsort((score[:, 1], hits))[0])
+    b = boxes[k]
+    return (
+        (float(pos[k, 0]), float(pos[k, 1])),
+        (float(b[0]), float(b[1]), float(b[2]), float(b[3])),
+        float(sign[k]),
+        float(hits[k]),
+    )
+
+
+def _place_labels(
+    labels: list[tuple[str, Style, tuple[float, float]]],
+    obstacles: FloatArray,
+    taken: list[tuple[float, float, float, float]],
+    box: tuple[float, float, float, float],
+) -> list[Label]:
+    """The vanishing-point labels inside the panel, clear of the obstacle points, of the
+    labels already placed (``taken``) and of each other, each as near as possible to its
+    point. Each label is on one line or broken after the name ("V2 at" over the
+    coordinates); every order of placement and choice of breaks is tried (at most 2 x 4
+    combinations) and the one covering the fewest points (a margin of a third of a line)
+    wins, one-line labels preferred on a tie."""
+    variants: list[list[list[str]]] = []
+    for text, _, _ in labels:
+        v = [[text]]
+        if " at (" in text:
+            head, tail = text.split(" at (", 1)
+            v.append([head + " at", "(" + tail])
+        variants.append(v)
+    spots = [
+        [_spots(v, lab[2], obstacles, box) for v in vs]
+        for vs, lab in zip(variants, labels, strict=True)
+    ]
+    pad = _LINE_H * (box[3] - box[2]) / 3
+    best: tuple[float, int] | None = None
+    plan: list[tuple[int, list[str], tuple[float, float], float]] = []
+    orders = [list(range(len(labels))), list(range(len(labels)))[::-1]]
+    for order in orders:
+        for breaks in itertools.product(*(range(len(variants[i])) for i in order)):
+            placed = list(taken)
+            total, trial = 0.0, []
+            for i, b in zip(order, breaks, strict=True):
+                lines = variants[i][b]
+                pos, lb, sign, hits = _best_spot(spots[i][b], placed, pad)
+                placed.append(lb)
+                total += hits
+                trial.append((i, lines, pos, sign))
+            score = (total, sum(breaks))
+            if best is None or score < best:
+                best, plan = score, trial
+            if best == (0.0, 0):  # every label clear on one line: nothing beats it
+                break
+        if best == (0.0, 0):
+            break
+    out: list[Label] = []
+    dy = _LINE_H * (box[3] - box[2])
+    for i, lines, (x, y), sign in sorted(plan, key=lambda t: t[0]):
+        anchor: Literal["left", "right"] = "left" if sign > 0 else "right"
+        top = y + 0.5 * dy * (len(lines) - 1)
+        out.extend(Label((x, top - k * dy), t, labels[i][1], anchor) for k, t in enumerate(lines))
+    return out
+
+
+def _vp_items(
+    photo: FloatArray, vp: FloatArray, box: tuple[float, float, float, float]
+) -> tuple[list[Item], list[tuple[str, Style, tuple[float, float]]]]:
+    """Lines from the corners to each vanishing point, clipped to the box, the marker of a
+    vanishing point inside the box, and the labels still to be placed (text, style, the
+    point they belong near): placed by :func:`_image_panel` once every line is known."""
+    items: list[Item] = []
+    labels: list[tuple[str, Style, tuple[float, float]]] = []
+    span = max(box[1] - box[0], box[3] - box[2])
+    pairs = (((0, 1), (3, 2)), ((0, 3), (1, 2)))
+    for k, (style, pair) in enumerate(zip((_VP1, _VP2), pairs, strict=True)):
+        x, y, w = vp[k]
+        finite = abs(w) > 1e-12 and math.hypot(x / w, y / w) < _FAR * span
+        parts: list[FloatArray] = []
+        exits: list[FloatArray] = []
+        for i, j in pair:
+            a, b = photo[i], photo[j]
+            if finite:
+                target = np.array([x / w, y / w])
+                # from the corner farther from the vanishing point to the vanishing point
+                start = a if np.linalg.norm(a - target) > np.linalg.norm(b - target) else b
+                seg = _clip(start, target, box)
+            else:
+                direction = b - a
+                direction = direction / np.linalg.norm(direction)
+                if abs(w) > 1e-12:  # far: point the lines towards it
+                    towards = np.array([x / w, y / w]) - a
+                    direction = direction * (1.0 if direction @ towards > 0 else -1.0)
+                seg = _clip(a - 4 * span * direction, a + 4 * span * direction, box)
+            if len(seg):
+                parts.append(seg)
+                exits.append(seg[-1])
+            parts.append(np.full((1, 2), np.nan))
+        name = f"V{k + 1}"
+        items.append(Polyline(np.concatenate(parts), style, f"lines through {name}"))
+        inside = finite and box[0] <= x / w <= box[1] and box[2] <= y / w <= box[3]
+        text_style = Style(color=style.color, size=10)
+        if inside:
+            items.append(
+                Points(
+                    np.array([[x / w, y / w]]),
+                    Style(color=style.color, marker="x", width=0.0, size=10),
+                    name,
+                )
+            )
+            labels.append((name, text_style, (float(x / w), float(y / w))))
+        elif exits:
+            where = "at infinity" if abs(w) <= 1e-12 else f"at ({x / w:,.0f}, {y / w:,.0f})"
+            labels.append((f"{name} {where}", text_style, (float(exits[0][0]), float(exits[0][1]))))
+    return items, labels
+
+
+def _corner_labels(photo: FloatArray, box: tuple[float, float, float, float]) -> list[Item]:
+    """P1..P4 beside their markers, pushed outwards along the diagonal from the centroid:
+    the outward diagonal lies between the two sides (and their extensions to the vanishing
+    points) that meet at the corner, and away from the principal point inside."""
+    centre = photo.mean(axis=0)
+    off = 0.035 * max(box[1] - box[0], box[3] - box[2])
+    out: list[Item] = []
+    for i, p in enumerate(photo):
+        d = p - centre
+        n = float(np.linalg.norm(d))
+        d = d / n if n > 0 else np.array([1.0, 0.0])
+        pos = p + off * d
+        anchor: Literal["left", "right", "center"] = (
+            "left" if d[0] > 0.3 else "right" if d[0] < -0.3 else "center"
+        )
+        out.append(Label((float(pos[0]), float(pos[1])), f"P{i + 1}", anchor=anchor))
+    return out
+
+
+def image_panel(sol: Solution) -> Panel:
+    """The photo (pixels, origin at the principal point, x right, y up): the frame, the
+    corners, the vanishing points and the lines through them, labels placed clear of
+    every line."""
+    W, H = FRAME_SIZE
+    box = (-W, W, -0.75 * W, 0.75 * W)
+    c = float(sol.result.focal_length)
+    _, vp = vanishing_points(sol.observed, c)
+    frame = np.array(
+        [[-W / 2, -H / 2], [W / 2, -H / 2], [W / 2, H / 2], [-W / 2, H / 2], [-W / 2, -H / 2]]
+    )
+    quad = np.vstack([sol.observed, sol.observed[:1]])
+    vp_lines, vp_labels = _vp_items(sol.observed, vp, box)
+    corner_labels = _corner_labels(sol.observed, box)
+    items: list[Item] = [
+        Polyline(frame, FRAME, "photo frame"),
+        *vp_lines,
+        Polyline(quad, OUTLINE, "parallelogram"),
+        Points(sol.observed, _CORNER, "corners"),
+        *corner_labels,
+        Points(
+            np.zeros((1, 2)),
+            Style(color="#444444", marker="cross", width=0.0, size=8),
+            "principal point",
+        ),
+    ]
+    obstacles = _obstacle_points(items, box)
+    taken = [
+        _label_box(lab.position, lab.text, lab.anchor, box)
+        for lab in corner_labels
+        if isinstance(lab, Label)
+    ]
+    items.extend(_place_labels(vp_labels, obstacles, taken, box))
+    return Panel(
+        key="image",
+        title="Photo: corners and vanishing points",
+        kind="image",
+        items=tuple(items),
+        x_label="x [px]",
+        y_label="y [px]",
+        x_range=box[:2],
+        y_range=box[2:],
+    )
