@@ -156,3 +156,22 @@ def test_the_top_level_names_are_importable():
     assert sorted(photogeom.__all__) == sorted(set(photogeom.__all__))
     for name in photogeom.__all__:
         assert getattr(photogeom, name) is not None, name
+
+
+def test_make_installs_from_the_lock_file():
+    makefile = (ROOT / "Makefile").read_text()
+    stamp = next(line for line in makefile.splitlines() if line.startswith("$(STAMP):"))
+    assert "$(LOCK)" in stamp and "LOCK    := requirements/lock.txt" in makefile
+    assert "pip install --quiet -c $(LOCK) -e '.[dev]'" in makefile
+
+
+def test_pre_commit_runs_the_checks_of_make_lint():
+    makefile = (ROOT / "Makefile").read_text()
+    lint = makefile.split("\nlint:", 1)[1].split("\n\n", 1)[0]
+    tools = [line.split()[0].removeprefix(".venv/bin/") for line in lint.splitlines()[1:]]
+    assert tools == ["ruff", "ruff", "mypy", "lint-imports"]
+    config = (ROOT / ".pre-commit-config.yaml").read_text()
+    assert "repo: local" in config and "language: system" in config
+    for entry in (".venv/bin/ruff check", ".venv/bin/ruff format --check", ".venv/bin/mypy"):
+        assert f"entry: {entry}" in config
+    assert "entry: .venv/bin/lint-imports" in config
