@@ -89,7 +89,7 @@ def resampling() -> None:
         lambda: warp(image, t, method="bilinear", backend="numpy"), peer, repeat=3
     )
     report(
-        'bilinear warp 2048^2, numpy reference, backend="numpy" (maps incl.)',
+        'bilinear warp 2048^2, warp backend="numpy" (maps incl.)',
         core,
         theirs,
         "cv2.remap",

@@ -81,8 +81,13 @@ class RelativeOrientation:
     Examples
     --------
     >>> import numpy as np
-    >>> from photogeom.core.relative import relative_orientation
-    >>> ro = relative_orientation(*_example_pair())
+    >>> from photogeom.core import FrameCamera, relative_orientation
+    >>> rng = np.random.default_rng(1)
+    >>> ground = np.c_[rng.uniform(-50.0, 150.0, (12, 2)), rng.uniform(0.0, 20.0, 12)]
+    >>> cam1 = FrameCamera(0.15, [0.0, 0.0, 300.0], np.eye(3))
+    >>> cam2 = FrameCamera.from_opk(0.15, [100.0, 2.0, 299.0], [0.01, -0.02, 0.03])
+    >>> guess = FrameCamera(0.15, [100.0, 0.0, 300.0], np.eye(3))  # the normal case
+    >>> ro = relative_orientation(cam1, cam1.project(ground), guess, cam2.project(ground))
     >>> ro.pair, ro.names[:2], ro.iterations > 0
     ('dependent', ('by', 'bz'), True)
     >>> ro.base.round(6), ro.rotation_matrix.shape
@@ -117,23 +122,6 @@ class RelativeOrientation:
         frame, object units (metres)."""
         d = self.camera2.projection_centre - self.camera1.projection_centre
         return np.asarray(self.camera1.rotation_matrix.T @ d, dtype=np.float64)
-
-
-def _example_pair() -> tuple[FrameCamera, FloatArray, FrameCamera, FloatArray]:
-    """A stereo pair for the docstrings: 12 points imaged exactly, camera 2 then disturbed."""
-    ground = np.array(
-        [
-            [x, y, 0.02 * x + (0.1 * y) % 7.0]
-            for x in (-40.0, 50.0, 140.0)
-            for y in (-60.0, 0.0, 60.0, 100.0)
-        ]
-    )
-    cam1 = FrameCamera(0.15, [0.0, 0.0, 300.0], np.eye(3))
-    cam2 = FrameCamera.from_opk(0.15, [100.0, 2.0, 299.0], [0.01, -0.02, 0.03])
-    photo1 = cam1.project(ground)
-    photo2 = cam2.project(ground)
-    guess = FrameCamera(0.15, [100.0, 0.0, 300.0], np.eye(3))
-    return cam1, photo1, guess, photo2
 
 
 def _image_vectors(camera: FrameCamera, photo: FloatArray) -> FloatArray:
@@ -387,9 +375,13 @@ def relative_orientation(
     Examples
     --------
     >>> import numpy as np
-    >>> from photogeom.core.relative import relative_orientation
-    >>> cam1, photo1, guess, photo2 = _example_pair()  # 12 points, camera 2 near its truth
-    >>> ro = relative_orientation(cam1, photo1, guess, photo2)
+    >>> from photogeom.core import FrameCamera, relative_orientation
+    >>> rng = np.random.default_rng(1)
+    >>> ground = np.c_[rng.uniform(-50.0, 150.0, (12, 2)), rng.uniform(0.0, 20.0, 12)]
+    >>> cam1 = FrameCamera(0.15, [0.0, 0.0, 300.0], np.eye(3))
+    >>> cam2 = FrameCamera.from_opk(0.15, [100.0, 2.0, 299.0], [0.01, -0.02, 0.03])
+    >>> guess = FrameCamera(0.15, [100.0, 0.0, 300.0], np.eye(3))  # the normal case
+    >>> ro = relative_orientation(cam1, cam1.project(ground), guess, cam2.project(ground))
     >>> dict(zip(ro.names, ro.parameters.round(6).tolist()))
     {'by': 2.0, 'bz': -1.0, 'omega2': 0.01, 'phi2': -0.02, 'kappa2': 0.03}
     >>> bool(ro.sigma0 < 1e-12)  # exact observations

@@ -34,7 +34,8 @@ __all__ = ["BACKENDS", "HAVE_OPENCV", "warp"]
 #: The backends of :func:`warp`: OpenCV where it can, else numpy; always numpy; OpenCV.
 BACKENDS = ("auto", "numpy", "opencv")
 
-#: True when OpenCV is installed (found without importing it).
+#: True when OpenCV is installed (found without importing it; a broken installation that
+#: fails to import makes ``backend="auto"`` fall back to numpy).
 HAVE_OPENCV = importlib.util.find_spec("cv2") is not None
 
 
@@ -58,7 +59,9 @@ def _opencv_flag(cv2: Any, method: str, cubic_a: float) -> int | None:
     return None
 
 
-def _choose_opencv(raw: NDArray[Any], method: str, cubic_a: float, backend: str) -> Any:
+def _choose_opencv(
+    raw: NDArray[Any], method: str, cubic_a: float, backend: str
+) -> tuple[Any, int] | None:
     """(cv2, flag) when OpenCV resamples this call, else None; refuses what it cannot do."""
     if backend == "numpy":
         return None
