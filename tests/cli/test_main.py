@@ -69,3 +69,12 @@ def test_the_batch_example_gives_a_status_per_row(tmp_path):
     )  # c from eq. 19; the corners are rounded to 0.001 px in the file
     bad = rows["three_corners_on_a_line"]
     assert bad["status"] == "degenerate" and "line" in bad["message"]
+
+
+def test_version_is_the_package_version(capsys):
+    import photogeom
+
+    with pytest.raises(SystemExit) as exc:
+        main(["--version"])
+    assert exc.value.code == 0
+    assert capsys.readouterr().out.strip() == f"photogeom {photogeom.__version__}"

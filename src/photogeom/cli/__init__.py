@@ -21,6 +21,7 @@ import warnings
 from collections.abc import Sequence
 from typing import Any, NoReturn
 
+from photogeom import __version__
 from photogeom.errors import PhotogeomError
 
 __all__ = [
@@ -124,6 +125,7 @@ def build_parser() -> argparse.ArgumentParser:
         prog="photogeom",
         description="Geometry of photogrammetry and remote sensing.",
     )
+    parser.add_argument("--version", action="version", version=f"photogeom {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     for name in COMMAND_MODULES:
         try:
