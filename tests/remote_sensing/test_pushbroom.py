@@ -134,7 +134,7 @@ def test_scan_plane_normal_rate_is_its_time_derivative() -> None:
     att = scanner.trajectory
     t = np.linspace(-20.0, 40.0, 7)
     m = scanner.sensor.mounting[:, 0]
-    rate = att._poly(att.attitude, t, derivative=True)
+    rate = att.attitude_rate_at(t)
     r1, dr1 = _scan_normal_and_rate(att.attitude_at(t), rate, m)
     np.testing.assert_allclose(r1, scanner.rotation_at(t)[:, :, 0], atol=1e-15)
     h = 1e-4  # s

@@ -103,6 +103,10 @@ class PolynomialTrajectory:
         """(omega, phi, kappa)(t), shape (..., 3), radians."""
         return self._poly(self.attitude, as_array(t, "t"))
 
+    def attitude_rate_at(self, t: ArrayLike) -> FloatArray:
+        """d(omega, phi, kappa)/dt, shape (..., 3), rad/s."""
+        return self._poly(self.attitude, as_array(t, "t"), derivative=True)
+
     def perturbed(
         self, position_error: ArrayLike = (0.0, 0.0, 0.0), attitude_error: ArrayLike = (0, 0, 0)
     ) -> PolynomialTrajectory:
