@@ -22,9 +22,7 @@ instead of failing the batch.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
-from dataclasses import dataclass, field
 from functools import partial
 from typing import Any
 
@@ -34,19 +32,10 @@ from numpy.typing import ArrayLike, NDArray
 from photogeom._typing import FloatArray
 from photogeom.core.quadrilateral import quadrilateral_status
 from photogeom.core.rotation import opk_from_matrix
-from photogeom.core.validation import as_array, check_choice
 from photogeom.errors import DegenerateConfigurationError, InputError
 from photogeom.parallelogram import _kernel_layout as kl
-from photogeom.parallelogram._batch import Batch, flat
-from photogeom.parallelogram._problem import (
-    ShapeKind,
-    check_alpha,
-    check_refine,
-    parse_shape,
-    positive,
-    second_image_fields,
-    to_photo,
-)
+from photogeom.parallelogram._batch import Batch
+from photogeom.parallelogram._problem import Problem, parse_problem
 from photogeom.parallelogram._refine_stage import refine_stage
 from photogeom.parallelogram._relative import (
     parallelogram_relative_orientation,
@@ -78,164 +67,9 @@ from photogeom.parallelogram._step1 import (
     width_height_ratio,
 )
 from photogeom.parallelogram._step2 import exterior_orientation
+from photogeom.parallelogram._work import Work, flatten
 
 __all__ = ["orient_parallelogram"]
-
-
-@dataclass(eq=False)
-class _Input:
-    """The validated arguments, leading dimensions ``lead`` not yet flattened."""
-
-    kind: ShapeKind
-    ratio: float | None
-    alpha: float
-    refine: bool
-    errors: str
-    xy: FloatArray  # (*lead, 4, 2) photo frame
-    focal_length: FloatArray | None
-    sigma: FloatArray
-    object_points: FloatArray | None  # (4, 3) or (..., 4, 3), NaN unknown
-    kernel_objects: FloatArray | None  # (12,) for all problems, or (..., 4, 3)
-    complete: Any  # bool or (...) bools: every object coordinate known
-    second_image: Mapping[str, Any] | None
-    frame: str
-    principal_point: ArrayLike | None
-
-    @property
-    def lead(self) -> tuple[int, ...]:
-        return tuple(self.xy.shape[:-2])
-
-
-@dataclass(eq=False, slots=True)
-class _Work:
-    """A flattened batch of n problems on its way through the stages (mutable)."""
-
-    inp: _Input
-    n: int
-    batch: Batch
-    xy: FloatArray  # (n, 4, 2)
-    c: FloatArray  # (n,), NaN until estimated
-    sigma: FloatArray  # (n,)
-    objects: FloatArray | None = None  # (n, 4, 3)
-    kernel_objects: FloatArray | None = None
-    complete: Any = None  # (n,) bools
-    xy2: FloatArray | None = None  # (n, 4, 2): the second image
-    c2: FloatArray | None = None
-    source: str = "given"
-    kernel: kl.KernelOutput | None = None
-    views: dict[str, FloatArray] = field(default_factory=dict)  # the kernel's columns
-    xy_used: FloatArray | None = None  # the corners step 1 used (adjusted with impose)
-    general_rows: NDArray[np.intp] | None = None  # the rows step 1 solved in numpy
-    rectangularity: dict[str, Any] | None = None
-    exterior: dict[str, FloatArray] | None = None
-    relative: dict[str, FloatArray] | None = None
-    covariance: dict[str, FloatArray] = field(default_factory=dict)
-    second: dict[str, FloatArray] | None = None
-
-    def run_kernel(self, *, test: bool, impose: bool) -> kl.KernelOutput:
-        """The direct solution of every problem; its columns as ``views``."""
-        self.kernel = kl.run_kernel(
-            self.xy,
-            self.c,
-            self.sigma,
-            self.kernel_objects,
-            test=test,
-            impose=impose,
-            alpha=self.inp.alpha,
-        )
-        self.views = kl.columns(self.kernel.table)
-        return self.kernel
-
-    def column(self, name: str) -> FloatArray:
-        """A column of the kernel's table (a writable view, n first)."""
-        return self.views[name]
-
-
-# --------------------------------------------------------------------------------------
-# 1. parse and validate
-# --------------------------------------------------------------------------------------
-def _parse(
-    image_points: ArrayLike,
-    frame: str,
-    principal_point: ArrayLike | None,
-    focal_length: ArrayLike | None,
-    shape: object,
-    object_points: ArrayLike | None,
-    sigma: ArrayLike,
-    alpha: object,
-    second_image: Mapping[str, Any] | None,
-    refine: bool,
-    errors: str,
-) -> _Input:
-    check_choice(errors, "errors", ("raise", "status"))
-    alpha = check_alpha(alpha)
-    refine = check_refine(refine)
-    kind, ratio = parse_shape(shape)
-    xy = to_photo(image_points, frame, principal_point, "image_points")
-    c = None if focal_length is None else positive(focal_length, "focal_length")
-    if c is None and kind == "parallelogram":
-        raise InputError(
-            'focal_length: required unless shape is "rectangle" or {"width_height_ratio": r}'
-        )
-    sig = positive(sigma, "sigma")
-    obj = kernel_obj = complete = None
-    if object_points is not None:
-        obj = as_array(object_points, "object_points", (4, 3), finite=False)
-        finite = np.isfinite(obj)
-        if not finite.all() and np.isinf(obj).any():
-            raise InputError("object_points: contains inf (use null/NaN for unknown ones)")
-        complete = finite.all(axis=(-2, -1))
-        kernel_obj = obj.reshape(12) if obj.ndim == 2 else obj  # one set for the whole batch
-    return _Input(
-        kind=kind,
-        ratio=ratio,
-        alpha=alpha,
-        refine=refine,
-        errors=errors,
-        xy=xy,
-        focal_length=c,
-        sigma=sig,
-        object_points=obj,
-        kernel_objects=kernel_obj,
-        complete=complete,
-        second_image=second_image,
-        frame=frame,
-        principal_point=principal_point,
-    )
-
-
-def _flatten(inp: _Input) -> _Work:
-    lead = inp.lead
-    n = math.prod(lead)
-    w = _Work(
-        inp=inp,
-        n=n,
-        batch=Batch(n, inp.errors, lead),
-        xy=np.ascontiguousarray(inp.xy, dtype=np.float64).reshape(n, 4, 2),
-        c=np.full(n, np.nan) if inp.focal_length is None else flat(inp.focal_length, lead, n, ()),
-        sigma=flat(inp.sigma, lead, n, ()),
-        kernel_objects=inp.kernel_objects,
-    )
-    if inp.object_points is not None:
-        if inp.object_points.ndim == 2:
-            w.objects = np.broadcast_to(inp.object_points, (n, 4, 3))
-            w.complete = np.broadcast_to(inp.complete, (n,))
-        else:
-            w.objects = w.kernel_objects = flat(inp.object_points, lead, n, (4, 3))
-            w.complete = ~np.any(np.isnan(w.objects), axis=(-2, -1))
-    if inp.second_image is not None:
-        second = second_image_fields(inp.second_image)
-        xy2 = to_photo(
-            second["image_points"],
-            second.get("frame", inp.frame),
-            second.get("principal_point", inp.principal_point),
-            "second_image",
-        )
-        w.xy2 = flat(xy2, lead, n, (4, 2))
-        f2 = second.get("focal_length")
-        if f2 is not None:
-            w.c2 = flat(positive(f2, "second_image.focal_length"), lead, n, ())
-    return w
 
 
 # --------------------------------------------------------------------------------------
@@ -259,7 +93,7 @@ def _fail_invalid(
     return rows[status == 0]
 
 
-def _focal_length(w: _Work) -> None:
+def _focal_length(w: Work) -> None:
     """Eq. (19) for a rectangle, eq. (17) for a known ratio, where no focal length is given."""
     if w.inp.focal_length is not None:
         return
@@ -286,7 +120,7 @@ def _focal_length(w: _Work) -> None:
 # --------------------------------------------------------------------------------------
 # 3. the direct solution: the kernel, then the general functions for what it left
 # --------------------------------------------------------------------------------------
-def _general_test(w: _Work, impose: bool, idx: NDArray[np.intp]) -> dict[str, Any]:
+def _general_test(w: Work, impose: bool, idx: NDArray[np.intp]) -> dict[str, Any]:
     """Eq. (20) and the adjustment to a right angle by the general functions."""
     xy, c, sig = w.xy[idx], w.c[idx], w.sigma[idx]
     used, m = xy.copy(), idx.size
@@ -301,7 +135,7 @@ def _general_test(w: _Work, impose: bool, idx: NDArray[np.intp]) -> dict[str, An
     return {"statistic": z, "p_value": p, "accepted": acc, "xy": used, "imposed": done}
 
 
-def _general_step1(w: _Work, idx: NDArray[np.intp]) -> dict[str, Any]:
+def _general_step1(w: Work, idx: NDArray[np.intp]) -> dict[str, Any]:
     """Step 1 (eqs. 4, 5, 17, 18) by the general functions."""
     assert w.xy_used is not None
     h = image_vectors(w.xy_used[idx], w.c[idx])
@@ -315,7 +149,7 @@ def _general_step1(w: _Work, idx: NDArray[np.intp]) -> dict[str, Any]:
     }
 
 
-def _direct(w: _Work) -> None:
+def _direct(w: Work) -> None:
     """The kernel on every problem; its codes sent to messages or to the general path."""
     test = w.source == "given"
     impose = test and w.inp.kind == "rectangle"
@@ -350,7 +184,7 @@ def _direct(w: _Work) -> None:
     _rectangularity(w)
 
 
-def _rectangularity(w: _Work) -> None:
+def _rectangularity(w: Work) -> None:
     """The test of eq. (20) (with a given focal length), and the warning of a rectangle
     whose right angle it rejected."""
     if w.source != "given":
@@ -374,7 +208,7 @@ def _rectangularity(w: _Work) -> None:
 _EXTERIOR = ("projection_centre", "rotation_matrix", "omega_phi_kappa_deg", "scale")
 
 
-def _general_step2(w: _Work, idx: NDArray[np.intp]) -> dict[str, Any]:
+def _general_step2(w: Work, idx: NDArray[np.intp]) -> dict[str, Any]:
     assert w.objects is not None
     res = exterior_orientation(w.column("model_points")[idx], w.objects[idx])
     for i in idx[np.asarray(res.ambiguous).reshape(-1)]:
@@ -387,7 +221,7 @@ def _general_step2(w: _Work, idx: NDArray[np.intp]) -> dict[str, Any]:
     }
 
 
-def _step2(w: _Work) -> None:
+def _step2(w: Work) -> None:
     """The kernel's step 2, redone by the general functions where step 1 was, where some
     object coordinates are unknown, and where the kernel did not finish it."""
     if w.objects is None:
@@ -411,7 +245,7 @@ def _step2(w: _Work) -> None:
 # --------------------------------------------------------------------------------------
 # 5. relative orientation (section 7)
 # --------------------------------------------------------------------------------------
-def _general_relative(w: _Work, idx: NDArray[np.intp]) -> dict[str, Any]:
+def _general_relative(w: Work, idx: NDArray[np.intp]) -> dict[str, Any]:
     assert w.xy_used is not None and w.xy2 is not None
     c1 = w.c[idx]
     c2 = c1 if w.c2 is None else w.c2[idx]
@@ -428,7 +262,7 @@ def _general_relative(w: _Work, idx: NDArray[np.intp]) -> dict[str, Any]:
     return out
 
 
-def _relative(w: _Work) -> None:
+def _relative(w: Work) -> None:
     if w.xy2 is None:
         return
     n = w.n
@@ -451,7 +285,7 @@ def _relative(w: _Work) -> None:
 # --------------------------------------------------------------------------------------
 # 7. the result
 # --------------------------------------------------------------------------------------
-def _result(w: _Work) -> OrientationResult:
+def _result(w: Work) -> OrientationResult:
     """Bad rows to NaN, the relative angles, and the one result builder."""
     v, lead = w.views, w.batch.shape
     if w.batch.failures:
@@ -488,10 +322,19 @@ def _result(w: _Work) -> OrientationResult:
     )
 
 
-def _single(inp: _Input) -> OrientationResult | None:
-    """One problem with a given focal length and whole (or no) object points: one call of
-    the kernel, the result from views of its row. None when the kernel did not finish it,
-    so that the general path gives the result or the message."""
+def _single(inp: Problem) -> OrientationResult | None:
+    """One problem with a given focal length and whole (or no) object points (and neither
+    refinement nor second image): one call of the kernel, the result from views of its
+    row. None for any other problem, and when the kernel did not finish it, so that the
+    general path gives the result or the message."""
+    if (
+        inp.lead
+        or inp.sigma.ndim
+        or inp.focal_length is None
+        or inp.focal_length.ndim
+        or (inp.object_points is not None and (inp.object_points.ndim != 2 or not inp.complete))
+    ):
+        return None
     c = np.array(inp.focal_length, dtype=np.float64)
     impose = inp.kind == "rectangle"
     kernel = kl.run_kernel(
@@ -556,43 +399,40 @@ def orient_parallelogram(
         Corners P1..P4 in cyclic order; pixels (u right, v down) or photo coordinates.
     frame : {"pixel", "photo"}
     principal_point : array-like, shape (2,) or (..., 2)
-        (u0, v0) in pixels; required for frame "pixel" (for "photo": optional offset).
+        (u0, v0) pixels; required for frame "pixel" (for "photo": an optional offset).
     focal_length : float or array-like, shape (...), optional
-        In the units of the image coordinates. None: estimated, which needs ``shape``
-        "rectangle" (eq. 19) or ``{"width_height_ratio": r}`` (eq. 17).
+        Image units. None: estimated by eq. (19) for a rectangle, eq. (17) for a ratio.
     shape : "parallelogram", "rectangle" or {"width_height_ratio": r}
         The known shape; ``r = |P1P2| / |P1P4|``.
     object_points : array-like, shape (4, 3) or (..., 4, 3), optional
         Object coordinates (metres), NaN (null) for unknown ones; at least 7 that fix the
         datum -> ``exterior_orientation`` (eqs. 21-26).
     sigma : float or array-like, shape (...)
-        Standard deviation of each image coordinate (image units), for the tests and the
-        covariances.
+        Standard deviation of each image coordinate (image units).
     alpha : float
         Significance level of the rectangularity test (eq. 20).
     second_image : dict, optional
-        {"image_points", "principal_point", "focal_length", "frame"} of a second image of
-        the same parallelogram (missing fields are taken from the first image) ->
-        ``relative_orientation`` (section 7).
+        {"image_points", "principal_point", "focal_length", "frame"} of a second image (missing
+        fields from the first) -> ``relative_orientation`` (section 7).
     refine : bool
         Run the least-squares refinement (covariances, optimal pose).
     errors : {"raise", "status"}
-        "raise": a bad problem raises (naming the problem index in a batch); "status":
-        bad problems get NaN outputs, ``status`` and ``message``.
+        "raise": a bad problem raises (naming its index in a batch); "status": bad problems
+        get NaN outputs, a ``status`` and a ``message``.
 
     Returns
     -------
     OrientationResult
-        Named as the output JSON (:meth:`OrientationResult.to_json`).
+        Named as the output JSON.
 
     Raises
     ------
     InputError, DegenerateConfigurationError
-        See docs/parallelogram.md for every case.
+        Bad input, or a configuration without a solution (docs/parallelogram.md).
 
     Examples
     --------
-    A rectangle in photo coordinates, its focal length estimated by eq. (19):
+    A rectangle in photo coordinates, its focal length from eq. (19), and a bad row:
 
     >>> from photogeom.parallelogram import orient_parallelogram
     >>> xy = [[-80.0, -60.0], [90.0, -50.0], [70.0, 70.0], [-60.0, 50.0]]
@@ -601,41 +441,15 @@ def orient_parallelogram(
     ('rectangle', 257.14)
     >>> np.round(res.distances, 4)
     array([1.    , 0.8722, 1.1547, 1.2541])
-
-    A batch with a per-row status:
-
-    >>> bad = [[0.0, 0.0], [1.0, 0.0], [2.0, 0.0], [3.0, 0.0]]
-    >>> res = orient_parallelogram([xy, bad], frame="photo", focal_length=200.0,
-    ...                            refine=False, errors="status")
-    >>> res.status.tolist()
+    >>> line = [[0.0, 0.0], [1.0, 0.0], [2.0, 0.0], [3.0, 0.0]]
+    >>> orient_parallelogram([xy, line], frame="photo", focal_length=200.0,
+    ...                      errors="status").status.tolist()
     ['ok', 'degenerate']
     """
-    inp = _parse(
-        image_points,
-        frame,
-        principal_point,
-        focal_length,
-        shape,
-        object_points,
-        sigma,
-        alpha,
-        second_image,
-        refine,
-        errors,
-    )
-    if (
-        not inp.lead
-        and second_image is None
-        and not refine
-        and inp.sigma.ndim == 0
-        and inp.focal_length is not None
-        and inp.focal_length.ndim == 0
-        and (inp.object_points is None or (inp.object_points.ndim == 2 and bool(inp.complete)))
-    ):
-        one = _single(inp)
-        if one is not None:
-            return one
-    w = _flatten(inp)
+    inp = parse_problem(**locals())  # the arguments, named as the parameters of parse_problem
+    if not refine and second_image is None and (one := _single(inp)) is not None:
+        return one
+    w = flatten(inp)
     _focal_length(w)
     _direct(w)
     _step2(w)

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from typing import Any, Literal
 
 import numpy as np
@@ -27,11 +28,13 @@ __all__ = [
     "INPUT_FIELDS",
     "SECOND_IMAGE_FIELDS",
     "SHAPE_CHOICES",
+    "Problem",
     "ShapeKind",
     "check_alpha",
     "check_fields",
     "check_frame",
     "check_refine",
+    "parse_problem",
     "parse_shape",
     "positive",
     "problem_from_json",
@@ -148,6 +151,87 @@ def second_image_fields(second: object) -> Mapping[str, Any]:
     if "image_points" not in second:
         raise InputError("second_image.image_points: required")
     return second
+
+
+# --------------------------------------------------------------------------------------
+# the arguments of orient_parallelogram
+# --------------------------------------------------------------------------------------
+@dataclass(eq=False)
+class Problem:
+    """The validated arguments of orient_parallelogram, leading dimensions ``lead`` not yet
+    flattened."""
+
+    kind: ShapeKind
+    ratio: float | None
+    alpha: float
+    refine: bool
+    errors: str
+    xy: FloatArray  # (*lead, 4, 2) photo frame
+    focal_length: FloatArray | None
+    sigma: FloatArray
+    object_points: FloatArray | None  # (4, 3) or (..., 4, 3), NaN unknown
+    kernel_objects: FloatArray | None  # (12,) for all problems, or (..., 4, 3)
+    complete: Any  # bool or (...) bools: every object coordinate known
+    second_image: Mapping[str, Any] | None
+    frame: str
+    principal_point: ArrayLike | None
+
+    @property
+    def lead(self) -> tuple[int, ...]:
+        """The leading dimensions of image_points."""
+        return tuple(self.xy.shape[:-2])
+
+
+def parse_problem(
+    image_points: ArrayLike,
+    frame: str,
+    principal_point: ArrayLike | None,
+    focal_length: ArrayLike | None,
+    shape: object,
+    object_points: ArrayLike | None,
+    sigma: ArrayLike,
+    alpha: object,
+    second_image: Mapping[str, Any] | None,
+    refine: bool,
+    errors: str,
+) -> Problem:
+    """The arguments of orient_parallelogram checked (InputError naming the first bad one);
+    the corners in the photo frame."""
+    check_choice(errors, "errors", ("raise", "status"))
+    alpha = check_alpha(alpha)
+    refine = check_refine(refine)
+    kind, ratio = parse_shape(shape)
+    xy = to_photo(image_points, frame, principal_point, "image_points")
+    c = None if focal_length is None else positive(focal_length, "focal_length")
+    if c is None and kind == "parallelogram":
+        raise InputError(
+            'focal_length: required unless shape is "rectangle" or {"width_height_ratio": r}'
+        )
+    sig = positive(sigma, "sigma")
+    obj = kernel_obj = complete = None
+    if object_points is not None:
+        obj = as_array(object_points, "object_points", (4, 3), finite=False)
+        finite = np.isfinite(obj)
+        if not finite.all() and np.isinf(obj).any():
+            raise InputError("object_points: contains inf (use null/NaN for unknown ones)")
+        complete = finite.all(axis=(-2, -1))
+        kernel_obj = obj.reshape(12) if obj.ndim == 2 else obj  # one set for the whole batch
+    return Problem(
+        kind=kind,
+        ratio=ratio,
+        alpha=alpha,
+        refine=refine,
+        errors=errors,
+        xy=xy,
+        focal_length=c,
+        sigma=sig,
+        object_points=obj,
+        kernel_objects=kernel_obj,
+        complete=complete,
+        second_image=second_image,
+        frame=frame,
+        principal_point=principal_point,
+    )
 
 
 # --------------------------------------------------------------------------------------

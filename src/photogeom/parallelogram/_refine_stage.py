@@ -21,12 +21,12 @@ from photogeom.errors import PhotogeomError
 from photogeom.parallelogram._refinement import RefinedSolution, refine_parallelogram
 
 if TYPE_CHECKING:
-    from photogeom.parallelogram._orient import _Work
+    from photogeom.parallelogram._work import Work
 
 __all__ = ["refine_stage"]
 
 
-def _groups(w: _Work, good: NDArray[np.intp]) -> list[tuple[NDArray[np.intp], object]]:
+def _groups(w: Work, good: NDArray[np.intp]) -> list[tuple[NDArray[np.intp], object]]:
     """The rows to refine together, each with its shape condition."""
     kind = w.inp.kind
     if kind == "rectangle" and w.source == "given":
@@ -37,7 +37,7 @@ def _groups(w: _Work, good: NDArray[np.intp]) -> list[tuple[NDArray[np.intp], ob
     return [(good, kind)]
 
 
-def _refine_rows(w: _Work, idx: NDArray[np.intp], shape: object) -> RefinedSolution | None:
+def _refine_rows(w: Work, idx: NDArray[np.intp], shape: object) -> RefinedSolution | None:
     """refine_parallelogram on the rows idx; None (and a warning per row) if it fails."""
     kwargs: dict[str, Any] = {}
     if w.objects is not None and w.exterior is not None:
@@ -64,7 +64,7 @@ def _refine_rows(w: _Work, idx: NDArray[np.intp], shape: object) -> RefinedSolut
 
 
 def _store(
-    w: _Work,
+    w: Work,
     use: NDArray[np.intp],
     sel: NDArray[np.intp],
     sol: RefinedSolution,
@@ -92,7 +92,7 @@ def _store(
 
 
 def _store_second(
-    w: _Work, use: NDArray[np.intp], sel: NDArray[np.intp], sol: RefinedSolution
+    w: Work, use: NDArray[np.intp], sel: NDArray[np.intp], sol: RefinedSolution
 ) -> None:
     """The second solution of the planar ambiguity of the rows ``use``."""
     if sol.second_solution is None:
@@ -109,7 +109,7 @@ def _store_second(
         w.second[k][use] = arr[sel]
 
 
-def refine_stage(w: _Work) -> None:
+def refine_stage(w: Work) -> None:
     """Refine every good problem of the batch ``w`` (with object points: those whose
     step 2 succeeded); the covariances go to ``w.covariance`` before those already there."""
     good = w.batch.good

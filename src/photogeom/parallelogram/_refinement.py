@@ -210,6 +210,54 @@ def refine_parallelogram(
         the datum, or the focal length is not estimable because the optical axis is
         perpendicular to the plane) or no convergence.
     """
+    inp = _check(**locals())  # the arguments, named as the parameters of _check
+    start = _start(inp)
+    out = _Buffers.empty(inp.n, start.c)
+    for g, pattern in enumerate(start.patterns):
+        _solve_pattern(inp, start, out, np.flatnonzero(start.group_of == g), pattern)
+    if inp.batch == () and not out.conv[0]:
+        _raise_single(inp, out)
+    return _solution(inp, out)
+
+
+@dataclass(frozen=True)
+class _Inputs:
+    """The checked arguments, flattened to n problems of leading shape ``batch``."""
+
+    batch: tuple[int, ...]
+    n: int
+    kind: str
+    ratio: float
+    estimate_focal: bool
+    obs: FloatArray  # (n, 4, 2)
+    c: FloatArray  # (n,)
+    sigma: FloatArray  # (n,)
+    model: FloatArray  # (n, 4, 3)
+    objects: FloatArray | None  # (n, 12) with NaN, in the object frame
+    one_pattern: bool  # one set of object points for the whole batch
+    R: FloatArray | None  # (n, 3, 3)
+    X0: FloatArray | None  # (n, 3)
+    scale: FloatArray | None  # (n,)
+
+    @property
+    def object_frame(self) -> bool:
+        return self.objects is not None
+
+
+def _check(
+    *,
+    photo_points: ArrayLike,
+    focal_length: ArrayLike,
+    estimate_focal: bool,
+    shape: object,
+    initial_model_points: ArrayLike,
+    object_points: ArrayLike | None,
+    initial_rotation: ArrayLike | None,
+    initial_centre: ArrayLike | None,
+    initial_scale: ArrayLike | None,
+    sigma: ArrayLike,
+) -> _Inputs:
+    """The arguments of refine_parallelogram checked and broadcast to one batch."""
     xy = as_array(photo_points, "photo_points", (4, 2))
     c0 = as_positive(focal_length, "focal_length")
     sig = as_positive(sigma, "sigma")
@@ -220,31 +268,18 @@ def refine_parallelogram(
             "initial_model_points: every corner must be in front of the camera (z < 0)"
         )
     estimate_focal = bool(estimate_focal)
-    object_frame = object_points is not None
-    if estimate_focal and not object_frame and kind == "parallelogram":
+    if estimate_focal and object_points is None and kind == "parallelogram":
         raise InputError(
             "estimate_focal: the focal length of a parallelogram of unknown shape cannot be "
             'estimated; give shape "rectangle" or {"width_height_ratio": r}, or object_points'
         )
     shapes = [xy.shape[:-2], c0.shape, sig.shape, model0.shape[:-2]]
+    obj = R0 = X00 = lam0 = None
     if object_points is not None:
-        obj = as_array(object_points, "object_points", (4, 3), finite=False)
-        if np.any(np.isinf(obj)):
-            raise InputError("object_points: contains inf (use NaN for an unknown coordinate)")
-        n_known = np.isfinite(obj).sum(axis=(-2, -1))
-        if np.any(n_known < 7):
-            raise InputError(
-                f"object_points: at least 7 known coordinates are needed to fix the datum, "
-                f"got {int(n_known.min())}"
-            )
-        if initial_rotation is None or initial_centre is None:
-            raise InputError(
-                "initial_rotation and initial_centre: both are required with object_points"
-            )
-        R0 = check_rotation_matrix(initial_rotation, "initial_rotation")
-        X00 = as_array(initial_centre, "initial_centre", (3,))
+        obj, R0, X00, lam0 = _check_object_frame(
+            object_points, initial_rotation, initial_centre, initial_scale
+        )
         shapes += [obj.shape[:-2], R0.shape[:-2], X00.shape[:-1]]
-        lam0 = None if initial_scale is None else as_positive(initial_scale, "initial_scale")
         if lam0 is not None:
             shapes.append(lam0.shape)
     try:
@@ -258,172 +293,279 @@ def refine_parallelogram(
     def flat(a: FloatArray, trailing: tuple[int, ...]) -> FloatArray:
         return np.broadcast_to(a, (*batch, *trailing)).reshape(n, *trailing).copy()
 
-    obs, c, sg, mp = flat(xy, (4, 2)), flat(c0, ()), flat(sig, ()), flat(model0, (4, 3))
-    if object_frame:
-        ob = flat(obj, (4, 3)).reshape(n, 12)
-        known = np.isfinite(ob)
-        R, X0 = flat(R0, (3, 3)), flat(X00, (3,))
-        ray = np.einsum("nij,naj->nai", R, mp).reshape(n, 12)  # R P_model
-        if lam0 is not None:
-            lam = flat(lam0, ())
-        else:  # least-squares scale on the known coordinates: X - X0 = lam R P
-            dX = np.where(known, ob - np.tile(X0, 4), 0.0)
-            a = np.where(known, ray, 0.0)
-            lam = np.sum(a * dX, axis=-1) / np.maximum(np.sum(a * a, axis=-1), 1e-300)
-            if np.any(lam <= 0):
-                raise InputError(
-                    "initial_rotation, initial_centre: the known object points are behind "
-                    "the initial camera"
-                )
-        X_init = np.tile(X0, 4) + lam[:, None] * ray
-        xk = np.where(known, ob, 0.0)
-        if obj.ndim == 2:  # one pattern for the whole batch
-            patterns, group_of = known[:1], np.zeros(n, dtype=np.int64)
-        else:  # 12 bits per problem as one integer code
-            codes = known @ (1 << np.arange(12))
-            ucodes, group_of = np.unique(codes, return_inverse=True)
-            patterns = ((ucodes[:, None] >> np.arange(12)) & 1).astype(bool)
-    else:
-        R, X0 = np.broadcast_to(np.eye(3), (n, 3, 3)), np.zeros((n, 3))
-        X_init = mp.reshape(n, 12)
-        xk = np.zeros((n, 12))
-        patterns = np.zeros((1, 12), dtype=bool)
-        group_of = np.zeros(n, dtype=np.int64)
-        lam = np.ones(n)
+    return _Inputs(
+        batch=batch,
+        n=n,
+        kind=kind,
+        ratio=ratio,
+        estimate_focal=estimate_focal,
+        obs=flat(xy, (4, 2)),
+        c=flat(c0, ()),
+        sigma=flat(sig, ()),
+        model=flat(model0, (4, 3)),
+        objects=None if obj is None else flat(obj, (4, 3)).reshape(n, 12),
+        one_pattern=obj is not None and obj.ndim == 2,
+        R=None if R0 is None else flat(R0, (3, 3)),
+        X0=None if X00 is None else flat(X00, (3,)),
+        scale=None if lam0 is None else flat(lam0, ()),
+    )
 
-    # output buffers
-    res_model = np.full((n, 4, 3), np.nan)
-    res_c = c.copy()
-    res_R = np.full((n, 3, 3), np.nan)
-    res_X0 = np.full((n, 3), np.nan)
-    res_xy = np.full((n, 4, 2), np.nan)
-    res_sigma0 = np.full(n, np.nan)
-    res_scale = np.full(n, np.nan)
-    res_red = np.zeros(n, dtype=np.int64)
-    res_it = np.zeros(n, dtype=np.int64)
-    res_conv = np.zeros(n, dtype=bool)
-    cov: dict[str, FloatArray] = {}
-    sec_model = np.full((n, 4, 3), np.nan)
-    sec_R = np.full((n, 3, 3), np.nan)
-    sec_X0 = np.full((n, 3), np.nan)
-    sec_rms = np.full(n, np.nan)
-    sec_found = np.zeros(n, dtype=bool)
 
-    for g, pattern in enumerate(patterns):
-        idx = np.flatnonzero(group_of == g)
-        base, gen = (
-            linear_structure(pattern)
-            if object_frame
-            else linear_structure(np.zeros(12, dtype=bool))
+def _check_object_frame(
+    object_points: ArrayLike,
+    initial_rotation: ArrayLike | None,
+    initial_centre: ArrayLike | None,
+    initial_scale: ArrayLike | None,
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray | None]:
+    """Object points (>= 7 known) and the initial pose of a resection."""
+    obj = as_array(object_points, "object_points", (4, 3), finite=False)
+    if np.any(np.isinf(obj)):
+        raise InputError("object_points: contains inf (use NaN for an unknown coordinate)")
+    n_known = np.isfinite(obj).sum(axis=(-2, -1))
+    if np.any(n_known < 7):
+        raise InputError(
+            f"object_points: at least 7 known coordinates are needed to fix the datum, "
+            f"got {int(n_known.min())}"
         )
-        if not object_frame:
-            base = np.zeros((12, 12))
-        st = Structure(object_frame, estimate_focal, kind, ratio, base, gen, 3 * object_frame)
-        xkg = xk[idx]
-        z0 = (X_init[idx] - xkg @ base.T) @ gen
-        s0 = State(R[idx].copy(), X0[idx].copy(), z0, c[idx].copy())
-        length = lam[idx] * np.linalg.norm(mp[idx, 0], axis=-1) if object_frame else lam[idx]
-        out = solve_group(st, xkg, obs[idx], sg[idx], s0, length)
-        d1 = np.linalg.norm(out.p[:, 0], axis=-1)
-        res_model[idx] = out.p / d1[:, None, None]
-        res_scale[idx] = d1
-        res_c[idx] = out.state.c
-        res_R[idx], res_X0[idx] = out.state.R, out.state.X0
-        res_xy[idx] = out.xy
-        v2 = np.sum(((out.xy - obs[idx]) / sg[idx, None, None]) ** 2, axis=(-2, -1))
-        with np.errstate(divide="ignore", invalid="ignore"):
-            res_sigma0[idx] = np.where(
-                out.redundancy > 0, np.sqrt(v2 / np.maximum(out.redundancy, 1)), np.nan
-            )
-        res_red[idx], res_it[idx], res_conv[idx] = out.redundancy, out.iterations, out.converged
-        gcov = output_covariances(st, xkg, out.state, out.Q)
-        for key, val in gcov.items():
-            if key not in cov:
-                cov[key] = np.full((n, *val.shape[1:]), np.nan)
-            cov[key][idx] = val
-
-        # the two-fold planar ambiguity
-        s2 = flip_state(st, out.state, out.p)
-        _, p2 = corner_coordinates(st, xkg, s2)
-        rms2 = np.sqrt(np.mean((project(p2, s2.c) - obs[idx]) ** 2, axis=(-2, -1))) / sg[idx]
-        near_affine = out.converged & (rms2 <= NEAR_AFFINE_RMS)
-        sub = np.flatnonzero(near_affine)
-        if sub.size == 0:
-            continue
-        out2 = solve_group(
-            st,
-            xkg[sub],
-            obs[idx][sub],
-            sg[idx][sub],
-            State(s2.R[sub], s2.X0[sub], s2.z[sub], s2.c[sub]),
-            length[sub],
-            SECOND_ITERATIONS,
-            plane_normal(out.p[sub]),
+    if initial_rotation is None or initial_centre is None:
+        raise InputError(
+            "initial_rotation and initial_centre: both are required with object_points"
         )
-        cos_n = np.sum(plane_normal(out.p[sub]) * plane_normal(out2.p), axis=-1)
-        found = out2.converged & (np.arccos(np.clip(cos_n, -1.0, 1.0)) > 1e-6)
-        hit, fsub = idx[sub[found]], sub[found]
-        sec_found[hit] = True
-        p2f = out2.p[found]
-        sec_model[hit] = p2f / np.linalg.norm(p2f[:, 0], axis=-1)[:, None, None]
-        sec_R[hit] = out2.state.R[found]
-        sec_X0[hit] = out2.state.X0[found]
-        sec_rms[hit] = np.sqrt(np.mean((out2.xy[found] - obs[idx][fsub]) ** 2, axis=(-2, -1)))
+    R0 = check_rotation_matrix(initial_rotation, "initial_rotation")
+    X00 = as_array(initial_centre, "initial_centre", (3,))
+    lam0 = None if initial_scale is None else as_positive(initial_scale, "initial_scale")
+    return obj, R0, X00, lam0
 
-    if batch == () and not res_conv[0]:
-        if not np.isfinite(cov["distances"][0]).all():
-            what = (
-                "the object coordinates do not fix the datum"
-                if object_frame and not estimate_focal
-                else "the focal length is not estimable (optical axis perpendicular to the "
-                "parallelogram) or the object coordinates do not fix the datum"
-                if estimate_focal
-                else "the corners do not determine the model"
+
+@dataclass(frozen=True)
+class _Start:
+    """The initial state of every problem and the groups of one pattern of known
+    coordinates."""
+
+    R: FloatArray
+    X0: FloatArray
+    lam: FloatArray
+    X_init: FloatArray  # (n, 12) initial corners in the datum frame
+    xk: FloatArray  # (n, 12) the known coordinates (0 elsewhere)
+    c: FloatArray
+    patterns: NDArray[np.bool_]  # (g, 12)
+    group_of: NDArray[np.int64]  # (n,)
+
+
+def _start(inp: _Inputs) -> _Start:
+    n, mp = inp.n, inp.model
+    if inp.objects is None:
+        return _Start(
+            R=np.broadcast_to(np.eye(3), (n, 3, 3)),
+            X0=np.zeros((n, 3)),
+            lam=np.ones(n),
+            X_init=mp.reshape(n, 12),
+            xk=np.zeros((n, 12)),
+            c=inp.c,
+            patterns=np.zeros((1, 12), dtype=bool),
+            group_of=np.zeros(n, dtype=np.int64),
+        )
+    assert inp.R is not None and inp.X0 is not None
+    ob, R, X0 = inp.objects, inp.R, inp.X0
+    known = np.isfinite(ob)
+    ray = np.einsum("nij,naj->nai", R, mp).reshape(n, 12)  # R P_model
+    if inp.scale is not None:
+        lam = inp.scale
+    else:  # least-squares scale on the known coordinates: X - X0 = lam R P
+        dX = np.where(known, ob - np.tile(X0, 4), 0.0)
+        a = np.where(known, ray, 0.0)
+        lam = np.sum(a * dX, axis=-1) / np.maximum(np.sum(a * a, axis=-1), 1e-300)
+        if np.any(lam <= 0):
+            raise InputError(
+                "initial_rotation, initial_centre: the known object points are behind "
+                "the initial camera"
             )
-            raise DegenerateConfigurationError(
-                f"refine_parallelogram: singular normal equations: {what}"
-            )
+    if inp.one_pattern:  # one pattern for the whole batch
+        patterns, group_of = known[:1], np.zeros(n, dtype=np.int64)
+    else:  # 12 bits per problem as one integer code
+        codes = known @ (1 << np.arange(12))
+        ucodes, group_of = np.unique(codes, return_inverse=True)
+        patterns = ((ucodes[:, None] >> np.arange(12)) & 1).astype(bool)
+    X_init = np.tile(X0, 4) + lam[:, None] * ray
+    return _Start(R, X0, lam, X_init, np.where(known, ob, 0.0), inp.c, patterns, group_of)
+
+
+@dataclass(frozen=True)
+class _Buffers:
+    """The outputs of n problems, filled one group at a time."""
+
+    model: FloatArray
+    c: FloatArray
+    R: FloatArray
+    X0: FloatArray
+    xy: FloatArray
+    sigma0: FloatArray
+    scale: FloatArray
+    red: NDArray[np.int64]
+    it: NDArray[np.int64]
+    conv: NDArray[np.bool_]
+    cov: dict[str, FloatArray]
+    sec_model: FloatArray
+    sec_R: FloatArray
+    sec_X0: FloatArray
+    sec_rms: FloatArray
+    sec_found: NDArray[np.bool_]
+
+    @classmethod
+    def empty(cls, n: int, c: FloatArray) -> _Buffers:
+        nan = np.nan
+        return cls(
+            model=np.full((n, 4, 3), nan),
+            c=c.copy(),
+            R=np.full((n, 3, 3), nan),
+            X0=np.full((n, 3), nan),
+            xy=np.full((n, 4, 2), nan),
+            sigma0=np.full(n, nan),
+            scale=np.full(n, nan),
+            red=np.zeros(n, dtype=np.int64),
+            it=np.zeros(n, dtype=np.int64),
+            conv=np.zeros(n, dtype=bool),
+            cov={},
+            sec_model=np.full((n, 4, 3), nan),
+            sec_R=np.full((n, 3, 3), nan),
+            sec_X0=np.full((n, 3), nan),
+            sec_rms=np.full(n, nan),
+            sec_found=np.zeros(n, dtype=bool),
+        )
+
+
+def _solve_pattern(
+    inp: _Inputs, start: _Start, out: _Buffers, idx: NDArray[np.intp], pattern: NDArray[np.bool_]
+) -> None:
+    """Refine the problems ``idx`` (one pattern of known coordinates) into ``out``."""
+    object_frame = inp.object_frame
+    base, gen = linear_structure(pattern if object_frame else np.zeros(12, dtype=bool))
+    if not object_frame:
+        base = np.zeros((12, 12))
+    st = Structure(
+        object_frame, inp.estimate_focal, inp.kind, inp.ratio, base, gen, 3 * object_frame
+    )
+    xkg, obs, sg = start.xk[idx], inp.obs[idx], inp.sigma[idx]
+    z0 = (start.X_init[idx] - xkg @ base.T) @ gen
+    s0 = State(start.R[idx].copy(), start.X0[idx].copy(), z0, start.c[idx].copy())
+    lam = start.lam[idx]
+    length = lam * np.linalg.norm(inp.model[idx, 0], axis=-1) if object_frame else lam
+    res = solve_group(st, xkg, obs, sg, s0, length)
+    d1 = np.linalg.norm(res.p[:, 0], axis=-1)
+    out.model[idx] = res.p / d1[:, None, None]
+    out.scale[idx] = d1
+    out.c[idx] = res.state.c
+    out.R[idx], out.X0[idx] = res.state.R, res.state.X0
+    out.xy[idx] = res.xy
+    v2 = np.sum(((res.xy - obs) / sg[:, None, None]) ** 2, axis=(-2, -1))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        out.sigma0[idx] = np.where(
+            res.redundancy > 0, np.sqrt(v2 / np.maximum(res.redundancy, 1)), np.nan
+        )
+    out.red[idx], out.it[idx], out.conv[idx] = res.redundancy, res.iterations, res.converged
+    for key, val in output_covariances(st, xkg, res.state, res.Q).items():
+        if key not in out.cov:
+            out.cov[key] = np.full((inp.n, *val.shape[1:]), np.nan)
+        out.cov[key][idx] = val
+    _second_minimum(st, xkg, obs, sg, length, res, out, idx)
+
+
+def _second_minimum(
+    st: Structure,
+    xkg: FloatArray,
+    obs: FloatArray,
+    sg: FloatArray,
+    length: FloatArray,
+    res: Any,
+    out: _Buffers,
+    idx: NDArray[np.intp],
+) -> None:
+    """The two-fold planar ambiguity: refine again from the reflected start where the view
+    is near-affine, and keep a distinct second minimum in front of the camera."""
+    s2 = flip_state(st, res.state, res.p)
+    _, p2 = corner_coordinates(st, xkg, s2)
+    rms2 = np.sqrt(np.mean((project(p2, s2.c) - obs) ** 2, axis=(-2, -1))) / sg
+    sub = np.flatnonzero(res.converged & (rms2 <= NEAR_AFFINE_RMS))
+    if sub.size == 0:
+        return
+    out2 = solve_group(
+        st,
+        xkg[sub],
+        obs[sub],
+        sg[sub],
+        State(s2.R[sub], s2.X0[sub], s2.z[sub], s2.c[sub]),
+        length[sub],
+        SECOND_ITERATIONS,
+        plane_normal(res.p[sub]),
+    )
+    cos_n = np.sum(plane_normal(res.p[sub]) * plane_normal(out2.p), axis=-1)
+    found = out2.converged & (np.arccos(np.clip(cos_n, -1.0, 1.0)) > 1e-6)
+    hit, fsub = idx[sub[found]], sub[found]
+    out.sec_found[hit] = True
+    p2f = out2.p[found]
+    out.sec_model[hit] = p2f / np.linalg.norm(p2f[:, 0], axis=-1)[:, None, None]
+    out.sec_R[hit] = out2.state.R[found]
+    out.sec_X0[hit] = out2.state.X0[found]
+    out.sec_rms[hit] = np.sqrt(np.mean((out2.xy[found] - obs[fsub]) ** 2, axis=(-2, -1)))
+
+
+def _raise_single(inp: _Inputs, out: _Buffers) -> None:
+    """A single problem that did not converge raises, naming why."""
+    if not np.isfinite(out.cov["distances"][0]).all():
+        what = (
+            "the object coordinates do not fix the datum"
+            if inp.object_frame and not inp.estimate_focal
+            else "the focal length is not estimable (optical axis perpendicular to the "
+            "parallelogram) or the object coordinates do not fix the datum"
+            if inp.estimate_focal
+            else "the corners do not determine the model"
+        )
         raise DegenerateConfigurationError(
-            f"refine_parallelogram: the adjustment did not converge in {MAX_ITERATIONS} "
-            "iterations or put corners behind the camera"
+            f"refine_parallelogram: singular normal equations: {what}"
         )
+    raise DegenerateConfigurationError(
+        f"refine_parallelogram: the adjustment did not converge in {MAX_ITERATIONS} "
+        "iterations or put corners behind the camera"
+    )
+
+
+def _solution(inp: _Inputs, out: _Buffers) -> RefinedSolution:
+    batch, object_frame = inp.batch, inp.object_frame
 
     def shaped(a: NDArray[Any], trailing: tuple[int, ...] = ()) -> NDArray[Any]:
         return a.reshape((*batch, *trailing))
 
-    covariance = {k: shaped(v, v.shape[1:]) for k, v in cov.items()}
     redundancy: int | NDArray[np.int64] = (
-        int(res_red[0]) if res_red.min() == res_red.max() else shaped(res_red)
+        int(out.red[0]) if out.red.min() == out.red.max() else shaped(out.red)
     )
     second: dict[str, Any] | None = None
-    if sec_found.any():
+    if out.sec_found.any():
         second = {
-            "model_points": shaped(sec_model, (4, 3)),
-            "rotation_matrix": shaped(sec_R, (3, 3)) if object_frame else None,
-            "projection_centre": shaped(sec_X0, (3,)) if object_frame else None,
-            "residual_rms": shaped(sec_rms),
-            "found": shaped(sec_found),
+            "model_points": shaped(out.sec_model, (4, 3)),
+            "rotation_matrix": shaped(out.sec_R, (3, 3)) if object_frame else None,
+            "projection_centre": shaped(out.sec_X0, (3,)) if object_frame else None,
+            "residual_rms": shaped(out.sec_rms),
+            "found": shaped(out.sec_found),
         }
-    scale_out = shaped(res_scale) if object_frame else None
-    E1 = res_model[:, 1] - res_model[:, 0]
-    E2 = res_model[:, 3] - res_model[:, 0]
+    m = out.model
+    E1, E2 = m[:, 1] - m[:, 0], m[:, 3] - m[:, 0]
     n1, n2 = np.linalg.norm(E1, axis=-1), np.linalg.norm(E2, axis=-1)
     cos_a = np.clip(np.sum(E1 * E2, axis=-1) / (n1 * n2), -1.0, 1.0)
     return RefinedSolution(
-        model_points=shaped(res_model, (4, 3)),
-        distances=shaped(np.linalg.norm(res_model, axis=-1), (4,)),
+        model_points=shaped(m, (4, 3)),
+        distances=shaped(np.linalg.norm(m, axis=-1), (4,)),
         width_height_ratio=shaped(n1 / n2),
         angle_deg=shaped(np.degrees(np.arccos(cos_a))),
-        focal_length=shaped(res_c),
-        rotation_matrix=shaped(res_R, (3, 3)) if object_frame else None,
-        projection_centre=shaped(res_X0, (3,)) if object_frame else None,
-        scale=scale_out,
-        adjusted_image_points=shaped(res_xy, (4, 2)),
-        residuals=shaped(res_xy - obs, (4, 2)),
-        sigma0=shaped(res_sigma0),
+        focal_length=shaped(out.c),
+        rotation_matrix=shaped(out.R, (3, 3)) if object_frame else None,
+        projection_centre=shaped(out.X0, (3,)) if object_frame else None,
+        scale=shaped(out.scale) if object_frame else None,
+        adjusted_image_points=shaped(out.xy, (4, 2)),
+        residuals=shaped(out.xy - inp.obs, (4, 2)),
+        sigma0=shaped(out.sigma0),
         redundancy=redundancy,
-        covariance=covariance,
-        iterations=shaped(res_it),
-        converged=shaped(res_conv),
+        covariance={k: shaped(v, v.shape[1:]) for k, v in out.cov.items()},
+        iterations=shaped(out.it),
+        converged=shaped(out.conv),
         second_solution=second,
     )

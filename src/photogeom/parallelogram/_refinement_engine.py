@@ -398,6 +398,69 @@ def shape_activity(st: Structure, xk: FloatArray) -> FloatArray:
     return on.astype(float)
 
 
+def _newton_step(
+    st: Structure,
+    xk: FloatArray,
+    obs: FloatArray,
+    w: FloatArray,
+    active: FloatArray,
+    mu: FloatArray,
+    s: State,
+    hess: FloatArray,
+) -> tuple[FloatArray, FloatArray]:
+    """One Gauss-Newton (SQP) step of the problems of ``s``: the step (m, P) and the new
+    multipliers (m, n_slots), NaN replaced by zero; ``hess`` the constraints' Hessians."""
+    P = st.n_params
+    X, p = corner_coordinates(st, xk, s)
+    xy = project(p, s.c)
+    J = jacobian(st, s, p, xy) * w
+    r = ((obs - xy) * w).reshape(-1, 8, 1)
+    h, C = constraint_values(st, X, active)
+    M, _ = bordered_matrix(st, J, C, active)
+    # SQP: the Hessian of the Lagrangian carries the constraints' curvature times the
+    # multipliers of the last step (else the convergence is only linear with noise)
+    if st.n_slots and st.m:
+        zs = slice(2 * st.n_rot, 2 * st.n_rot + st.m)
+        M[:, zs, zs] += (mu @ hess.reshape(st.n_slots, -1)).reshape(-1, st.m, st.m)
+    rhs = np.concatenate([(np.swapaxes(J, -1, -2) @ r)[..., 0], -h], axis=-1)
+    S = equilibration(M, P)
+    Ms = M * S[:, :, None] * S[:, None, :]
+    try:
+        sol = np.linalg.solve(Ms, (rhs * S)[..., None])[..., 0] * S
+    except np.linalg.LinAlgError:
+        sol = (np.linalg.pinv(Ms) @ (rhs * S)[..., None])[..., 0] * S
+    mu_new = np.where(np.isfinite(sol[:, P:]), sol[:, P:], 0.0)
+    return np.where(np.isfinite(sol[:, :P]), sol[:, :P], 0.0), mu_new
+
+
+def _inverse_at(
+    st: Structure, xk: FloatArray, s: State, w: FloatArray, active: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, NDArray[np.bool_]]:
+    """At the solution ``s``: corners X, model p, projections xy, the inverse of the
+    bordered matrix (NaN where it is singular: 1-norm condition of the equilibrated matrix
+    above 1/RCOND) and where it is regular."""
+    X, p = corner_coordinates(st, xk, s)
+    xy = project(p, s.c)
+    J = jacobian(st, s, p, xy) * w
+    _, C = constraint_values(st, X, active)
+    M, _ = bordered_matrix(st, J, C, active)
+    S = equilibration(M, st.n_params)
+    Ms = M * S[:, :, None] * S[:, None, :]
+    try:
+        inv_s = np.linalg.inv(Ms)
+        # 1-norm condition number of the equilibrated matrix
+        cond = np.abs(Ms).sum(axis=-2).max(axis=-1) * np.abs(inv_s).sum(axis=-2).max(axis=-1)
+        regular = np.isfinite(cond) & (cond < 1.0 / RCOND)
+    except np.linalg.LinAlgError:  # an exactly singular matrix somewhere in the batch
+        ev = np.abs(np.linalg.eigvalsh(Ms))
+        regular = ev.min(axis=-1) > RCOND * ev.max(axis=-1)
+        inv_s = np.full_like(M, np.nan)
+        if regular.any():
+            inv_s[regular] = np.linalg.inv(Ms[regular])
+    Minv = np.where(regular[:, None, None], inv_s * S[:, :, None] * S[:, None, :], np.nan)
+    return X, p, xy, Minv, regular
+
+
 def solve_group(
     st: Structure,
     xk: FloatArray,
@@ -422,9 +485,8 @@ def solve_group(
     if st.estimate_focal:
         scale[:, -1] = s.c
     w = 1.0 / sigma[:, None, None]
-    hess = constraint_hessians(st)
-    zs = slice(2 * st.n_rot, 2 * st.n_rot + st.m)
     mu = np.zeros((n, st.n_slots))
+    hess = constraint_hessians(st)
     gave_up = np.zeros(n, dtype=bool)
     R, X0, z, c = s.R.copy(), s.X0.copy(), s.z.copy(), s.c.copy()
     for _ in range(max_iterations):
@@ -432,26 +494,7 @@ def solve_group(
         if act.size == 0:
             break
         sa = State(R[act], X0[act], z[act], c[act])
-        wa, aa = w[act], active[act]
-        X, p = corner_coordinates(st, xk[act], sa)
-        xy = project(p, sa.c)
-        J = jacobian(st, sa, p, xy) * wa
-        r = ((obs[act] - xy) * wa).reshape(-1, 8, 1)
-        h, C = constraint_values(st, X, aa)
-        M, _ = bordered_matrix(st, J, C, aa)
-        # SQP: the Hessian of the Lagrangian carries the constraints' curvature times the
-        # multipliers of the last step (else the convergence is only linear with noise)
-        if st.n_slots and st.m:
-            M[:, zs, zs] += (mu[act] @ hess.reshape(st.n_slots, -1)).reshape(-1, st.m, st.m)
-        rhs = np.concatenate([(np.swapaxes(J, -1, -2) @ r)[..., 0], -h], axis=-1)
-        S = equilibration(M, P)
-        Ms = M * S[:, :, None] * S[:, None, :]
-        try:
-            sol = np.linalg.solve(Ms, (rhs * S)[..., None])[..., 0] * S
-        except np.linalg.LinAlgError:
-            sol = (np.linalg.pinv(Ms) @ (rhs * S)[..., None])[..., 0] * S
-        mu[act] = np.where(np.isfinite(sol[:, P:]), sol[:, P:], 0.0)
-        step = np.where(np.isfinite(sol[:, :P]), sol[:, :P], 0.0)
+        step, mu[act] = _newton_step(st, xk[act], obs[act], w[act], active[act], mu[act], sa, hess)
         # a trust region: no step larger than 0.2 of each parameter's scale (radians, the
         # object distance, the focal length), so a poor start cannot throw it far away
         rel = np.abs(step / scale[act]).max(axis=-1, initial=0.0)
@@ -467,25 +510,7 @@ def solve_group(
             done[act] |= lost
             gave_up[act] |= lost
     s = State(R, X0, z, c)
-    X, p = corner_coordinates(st, xk, s)
-    xy = project(p, s.c)
-    J = jacobian(st, s, p, xy) * w
-    h, C = constraint_values(st, X, active)
-    M, _ = bordered_matrix(st, J, C, active)
-    S = equilibration(M, P)
-    Ms = M * S[:, :, None] * S[:, None, :]
-    try:
-        inv_s = np.linalg.inv(Ms)
-        # 1-norm condition number of the equilibrated matrix
-        cond = np.abs(Ms).sum(axis=-2).max(axis=-1) * np.abs(inv_s).sum(axis=-2).max(axis=-1)
-        regular = np.isfinite(cond) & (cond < 1.0 / RCOND)
-    except np.linalg.LinAlgError:  # an exactly singular matrix somewhere in the batch
-        ev = np.abs(np.linalg.eigvalsh(Ms))
-        regular = ev.min(axis=-1) > RCOND * ev.max(axis=-1)
-        inv_s = np.full_like(M, np.nan)
-        if regular.any():
-            inv_s[regular] = np.linalg.inv(Ms[regular])
-    Minv = np.where(regular[:, None, None], inv_s * S[:, :, None] * S[:, None, :], np.nan)
+    X, p, xy, Minv, regular = _inverse_at(st, xk, s, w, active)
     finite = np.isfinite(p).all(axis=(-2, -1)) & (p[..., 2] < 0).all(axis=-1)
     converged = done & ~gave_up & regular & finite
     redundancy = (8 - P + np.round(active).astype(np.int64) + int(not st.object_frame)).astype(

@@ -218,7 +218,6 @@ def cayley_similarity(
         )
     a = Xm - Xm.mean(axis=-2, keepdims=True)
     b = X - X.mean(axis=-2, keepdims=True)
-    fixed = scale is not None
     # eq. (22) unless the scale is given
     lam = np.array(
         np.sqrt(np.sum(b * b, axis=(-2, -1)) / np.sum(a * a, axis=(-2, -1)))
@@ -226,40 +225,66 @@ def cayley_similarity(
         else as_positive(scale, "scale") * np.ones(shape),
         dtype=np.float64,
     )
-    # The pre-rotation: a rough R0 tells which of the four leaves the Cayley rotation R P_k
-    # farthest from 180 degrees (max trace(R0 P_k)). R0 aligns the frames of the first
-    # three points (exact without noise), or comes from the SVD of the cross-covariance.
+    k = _pre_rotation(Xm, X, a, b)
+    return _iterate_scale(Xm, X, a, b, lam, k, fixed=scale is not None, steps=max_iterations)
+
+
+def _pre_rotation(Xm: FloatArray, X: FloatArray, a: FloatArray, b: FloatArray) -> NDArray[np.intp]:
+    """Which of the four pre-rotations leaves the Cayley rotation R P_k farthest from 180
+    degrees (max trace(R0 P_k)), judged from a rough R0: the rotation between the frames of
+    the first three points (exact without noise), or from the SVD of the cross-covariance
+    of the centred points ``a``, ``b``."""
     R0 = _edge_frame(X) @ np.swapaxes(_edge_frame(Xm), -1, -2)
     rough = ~np.all(np.isfinite(R0), axis=(-2, -1))
     if np.any(rough):
         U, _, Vt = np.linalg.svd(np.swapaxes(b[rough], -1, -2) @ a[rough])
         R0[rough] = U @ Vt
-    k = np.argmax(np.einsum("...ij,kji->...k", R0, _PRE_ROTATIONS), axis=-1)
+    return np.asarray(np.argmax(np.einsum("...ij,kji->...k", R0, _PRE_ROTATIONS), axis=-1))
+
+
+def _aitken(new: FloatArray, old: FloatArray, prev: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Aitken's delta-squared extrapolation of three successive scales where they converge
+    monotonically (the iteration converges linearly): the next scale, and the history to
+    keep (NaN after a jump)."""
+    ratio = (new - old) / np.where(old != prev, old - prev, np.nan)
+    jump = np.isfinite(ratio) & (ratio > 0) & (ratio < 0.95)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        extrapolated = new - (new - old) ** 2 / (new - 2 * old + prev)
+    jump &= np.isfinite(extrapolated) & (extrapolated > 0)
+    return np.where(jump, extrapolated, new), np.where(jump, np.nan, old)
+
+
+def _iterate_scale(
+    Xm: FloatArray,
+    X: FloatArray,
+    a: FloatArray,
+    b: FloatArray,
+    lam: FloatArray,
+    k: NDArray[np.intp],
+    *,
+    fixed: bool,
+    steps: int,
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Eqs. (24)-(26) for the model pre-rotated by P_k at the scale lam, then the
+    least-squares scale given R (X0 free, so from the centred a, b), until the scale no
+    longer changes (once with a fixed scale). Returns R, X0, lam."""
+    shape = lam.shape
     XmP = _apply(_PRE_ROTATIONS[k], Xm)
     R = np.zeros((*shape, 3, 3))
     X0 = np.zeros((*shape, 3))
     rows: NDArray[np.bool_] = np.ones(shape, dtype=bool)  # problems whose scale still changes
     before = np.full(shape, np.nan)  # the scale of the previous iteration (Aitken's history)
-    for _ in range(max_iterations):
+    for _ in range(steps):
         q, w = _cayley_once(lam[rows][..., None, None] * XmP[rows], X[rows])
         R[rows] = matrix_from_cayley(q) @ _PRE_ROTATIONS[k[rows]]  # eq. (24)
         X0[rows] = _x0_from_w(q, w)
         if fixed:
             break
-        # least-squares scale given R (with X0 free, so from the centred coordinates)
         new = np.sum(b[rows] * _apply(R[rows], a[rows]), axis=(-2, -1)) / np.sum(
             a[rows] * a[rows], axis=(-2, -1)
         )
-        # The iteration converges linearly; Aitken's delta-squared extrapolation of three
-        # successive scales (where they converge monotonically) jumps to the limit.
-        prev, old = before[rows], lam[rows]
-        ratio = (new - old) / np.where(old != prev, old - prev, np.nan)
-        jump = np.isfinite(ratio) & (ratio > 0) & (ratio < 0.95)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            extrapolated = new - (new - old) ** 2 / (new - 2 * old + prev)
-        jump &= np.isfinite(extrapolated) & (extrapolated > 0)
-        new = np.where(jump, extrapolated, new)
-        before[rows] = np.where(jump, np.nan, old)
+        old = lam[rows]
+        new, before[rows] = _aitken(new, old, before[rows])
         moving = np.abs(new - old) > 1e-13 * np.abs(new)
         lam[rows] = new
         if not np.any(moving):
@@ -420,6 +445,52 @@ def exterior_orientation(model: ArrayLike, object_points: ArrayLike) -> Exterior
         Fewer than 7 coordinates, or the known ones leave a datum parameter free (named in
         the message, e.g. "translation along Z" when no Z is given).
     """
+    Xm, Xo = _checked_points(model, object_points)
+    given = ~np.isnan(Xo)
+    n_given = np.sum(given, axis=(-2, -1))
+    X = complete_parallelogram(Xo)
+    known = ~np.isnan(X)
+    complete = np.all(known, axis=(-2, -1))
+    shape = complete.shape
+    R, X0, lam = np.zeros((*shape, 3, 3)), np.zeros((*shape, 3)), np.zeros(shape)
+    ambiguous = np.zeros(shape, dtype=bool)
+    warnings: tuple[str, ...] = ()
+    if np.any(complete):
+        try:
+            R[complete], X0[complete], lam[complete] = cayley_similarity(Xm[complete], X[complete])
+        except DegenerateConfigurationError:
+            raise DegenerateConfigurationError(
+                "object_points do not fix the datum: the corners lie on one line (or "
+                "coincide), so the rotation about that line and the scale are free"
+            ) from None
+    part = ~complete
+    if np.any(part):
+        R[part], X0[part], lam[part], ambiguous[part], warnings = _partial_patterns(
+            Xm[part], X[part], known[part]
+        )
+        # complete problems fix the datum unless collinear (refused by cayley_similarity);
+        # the others get the rank test of their design at the solution
+        name = _datum_check(R[part], X0[part], lam[part], Xm[part], known[part])
+        if name is not None:
+            raise DegenerateConfigurationError(
+                f"object_points do not fix the datum: the {name} is not determined by the "
+                "given coordinates"
+            )
+    fitted = X0[..., None, :] + lam[..., None, None] * _apply(R, Xm)
+    return ExteriorOrientation(
+        rotation_matrix=R,
+        projection_centre=X0,
+        scale=lam,
+        residuals=np.where(given, Xo - fitted, np.nan),
+        redundancy=int(np.min(n_given)) - 7,
+        ambiguous=ambiguous,
+        warnings=warnings,
+    )
+
+
+def _checked_points(model: ArrayLike, object_points: ArrayLike) -> tuple[FloatArray, FloatArray]:
+    """Model and object points broadcast to one leading shape; refused when fewer than 7
+    coordinates are given or an axis has none."""
     Xm = as_array(model, "model", (4, 3))
     Xo = as_array(object_points, "object_points", (4, 3), finite=False)
     if np.any(np.isinf(Xo)):
@@ -440,65 +511,30 @@ def exterior_orientation(model: ArrayLike, object_points: ArrayLike) -> Exterior
                 f"object_points do not fix the datum: no {_AXES[k]} coordinate is given, "
                 f"so the translation along {_AXES[k]} is free"
             )
-    X = complete_parallelogram(Xo)
-    known = ~np.isnan(X)
-    complete = np.all(known, axis=(-2, -1))
-    R = np.zeros((*shape, 3, 3))
-    X0 = np.zeros((*shape, 3))
-    lam = np.zeros(shape)
+    return Xm, Xo
+
+
+def _partial_patterns(
+    Xm: FloatArray, X: FloatArray, known: NDArray[np.bool_]
+) -> tuple[FloatArray, FloatArray, FloatArray, NDArray[np.bool_], tuple[str, ...]]:
+    """The similarity of m problems (m, 4, 3) with unknown coordinates, one pattern of
+    known coordinates at a time: R, X0, lam, ambiguous and the warnings."""
+    m = len(known)
+    patterns, inverse = np.unique(known.reshape(-1, 12), axis=0, return_inverse=True)
+    R, X0, lam = np.zeros((m, 3, 3)), np.zeros((m, 3)), np.zeros(m)
+    ambiguous = np.zeros(m, dtype=bool)
     warnings: list[str] = []
-    ambiguous = np.zeros(shape, dtype=bool)
-    if np.any(complete):
-        try:
-            R[complete], X0[complete], lam[complete] = cayley_similarity(Xm[complete], X[complete])
-        except DegenerateConfigurationError:
-            raise DegenerateConfigurationError(
-                "object_points do not fix the datum: the corners lie on one line (or "
-                "coincide), so the rotation about that line and the scale are free"
-            ) from None
-    part = ~complete
-    if np.any(part):
-        flat_mask = known[part]
-        patterns, inverse = np.unique(flat_mask.reshape(-1, 12), axis=0, return_inverse=True)
-        Rp, X0p, lp = (
-            np.zeros((len(flat_mask), 3, 3)),
-            np.zeros((len(flat_mask), 3)),
-            np.zeros(len(flat_mask)),
-        )
-        Xm_p, X_p = Xm[part], X[part]
-        amb_p = np.zeros(len(flat_mask), dtype=bool)
-        for u in range(len(patterns)):
-            sel = inverse.reshape(-1) == u
-            msk = np.broadcast_to(patterns[u].reshape(4, 3), (int(sel.sum()), 4, 3))
-            Rb, X0b, lb, cost, other = _partial_solution(Xm_p[sel], X_p[sel], msk)
-            scale2 = np.sum(np.where(msk, np.nan_to_num(X_p[sel]) ** 2, 0), axis=(-2, -1)) + 1e-300
-            twin = other <= 1e-20 * scale2 + 1e2 * cost
-            if np.any(twin):
-                warnings.append(
-                    "object_points admit more than one exterior orientation that fits the "
-                    "given coordinates equally well; the first found is reported"
-                )
-            amb_p[sel] = twin
-            Rp[sel], X0p[sel], lp[sel] = Rb, X0b, lb
-        R[part], X0[part], lam[part] = Rp, X0p, lp
-        ambiguous[part] = amb_p
-    # complete problems fix the datum unless collinear (refused by cayley_similarity); the
-    # others get the rank test of their design at the solution
-    name = (
-        _datum_check(R[part], X0[part], lam[part], Xm[part], known[part]) if np.any(part) else None
-    )
-    if name is not None:
-        raise DegenerateConfigurationError(
-            f"object_points do not fix the datum: the {name} is not determined by the "
-            "given coordinates"
-        )
-    fitted = X0[..., None, :] + lam[..., None, None] * _apply(R, Xm)
-    return ExteriorOrientation(
-        rotation_matrix=R,
-        projection_centre=X0,
-        scale=lam,
-        residuals=np.where(given, Xo - fitted, np.nan),
-        redundancy=int(np.min(n_given)) - 7,
-        ambiguous=ambiguous,
-        warnings=tuple(dict.fromkeys(warnings)),
-    )
+    for u in range(len(patterns)):
+        sel = inverse.reshape(-1) == u
+        msk = np.broadcast_to(patterns[u].reshape(4, 3), (int(sel.sum()), 4, 3))
+        Rb, X0b, lb, cost, other = _partial_solution(Xm[sel], X[sel], msk)
+        scale2 = np.sum(np.where(msk, np.nan_to_num(X[sel]) ** 2, 0), axis=(-2, -1)) + 1e-300
+        twin = other <= 1e-20 * scale2 + 1e2 * cost
+        if np.any(twin):
+            warnings.append(
+                "object_points admit more than one exterior orientation that fits the "
+                "given coordinates equally well; the first found is reported"
+            )
+        ambiguous[sel] = twin
+        R[sel], X0[sel], lam[sel] = Rb, X0b, lb
+    return R, X0, lam, ambiguous, tuple(dict.fromkeys(warnings))

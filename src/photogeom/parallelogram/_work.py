@@ -1,0 +1,101 @@
+"""A flattened batch of parallelogram problems on its way through the stages of
+:func:`~photogeom.parallelogram.orient_parallelogram` (van den Heuvel 1997, sections 3-7):
+the arguments broadcast to n rows, the kernel's columns, and the parts of the result
+filled in by each stage.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from photogeom._typing import FloatArray
+from photogeom.parallelogram import _kernel_layout as kl
+from photogeom.parallelogram._batch import Batch, flat
+from photogeom.parallelogram._problem import Problem, positive, second_image_fields, to_photo
+
+__all__ = ["Work", "flatten"]
+
+
+@dataclass(eq=False, slots=True)
+class Work:
+    """A flattened batch of n problems on its way through the stages (mutable)."""
+
+    inp: Problem
+    n: int
+    batch: Batch
+    xy: FloatArray  # (n, 4, 2)
+    c: FloatArray  # (n,), NaN until estimated
+    sigma: FloatArray  # (n,)
+    objects: FloatArray | None = None  # (n, 4, 3)
+    kernel_objects: FloatArray | None = None
+    complete: Any = None  # (n,) bools
+    xy2: FloatArray | None = None  # (n, 4, 2): the second image
+    c2: FloatArray | None = None
+    source: str = "given"
+    kernel: kl.KernelOutput | None = None
+    views: dict[str, FloatArray] = field(default_factory=dict)  # the kernel's columns
+    xy_used: FloatArray | None = None  # the corners step 1 used (adjusted with impose)
+    general_rows: NDArray[np.intp] | None = None  # the rows step 1 solved in numpy
+    rectangularity: dict[str, Any] | None = None
+    exterior: dict[str, FloatArray] | None = None
+    relative: dict[str, FloatArray] | None = None
+    covariance: dict[str, FloatArray] = field(default_factory=dict)
+    second: dict[str, FloatArray] | None = None
+
+    def run_kernel(self, *, test: bool, impose: bool) -> kl.KernelOutput:
+        """The direct solution of every problem; its columns as ``views``."""
+        self.kernel = kl.run_kernel(
+            self.xy,
+            self.c,
+            self.sigma,
+            self.kernel_objects,
+            test=test,
+            impose=impose,
+            alpha=self.inp.alpha,
+        )
+        self.views = kl.columns(self.kernel.table)
+        return self.kernel
+
+    def column(self, name: str) -> FloatArray:
+        """A column of the kernel's table (a writable view, n first)."""
+        return self.views[name]
+
+
+def flatten(inp: Problem) -> Work:
+    """The problems flattened to n = prod(lead) rows, every argument broadcast."""
+    lead = inp.lead
+    n = math.prod(lead)
+    w = Work(
+        inp=inp,
+        n=n,
+        batch=Batch(n, inp.errors, lead),
+        xy=np.ascontiguousarray(inp.xy, dtype=np.float64).reshape(n, 4, 2),
+        c=np.full(n, np.nan) if inp.focal_length is None else flat(inp.focal_length, lead, n, ()),
+        sigma=flat(inp.sigma, lead, n, ()),
+        kernel_objects=inp.kernel_objects,
+    )
+    if inp.object_points is not None:
+        if inp.object_points.ndim == 2:
+            w.objects = np.broadcast_to(inp.object_points, (n, 4, 3))
+            w.complete = np.broadcast_to(inp.complete, (n,))
+        else:
+            w.objects = w.kernel_objects = flat(inp.object_points, lead, n, (4, 3))
+            w.complete = ~np.any(np.isnan(w.objects), axis=(-2, -1))
+    if inp.second_image is not None:
+        second = second_image_fields(inp.second_image)
+        xy2 = to_photo(
+            second["image_points"],
+            second.get("frame", inp.frame),
+            second.get("principal_point", inp.principal_point),
+            "second_image",
+        )
+        w.xy2 = flat(xy2, lead, n, (4, 2))
+        f2 = second.get("focal_length")
+        if f2 is not None:
+            w.c2 = flat(positive(f2, "second_image.focal_length"), lead, n, ())
+    return w
