@@ -74,9 +74,9 @@ class RelativeOrientation:
         Gauss-Newton iterations used.
 
     The pair in the vocabulary of the parallelogram method's relative orientation
-    (:class:`photogeom.parallelogram.RelativeOrientationResult`): :attr:`rotation_matrix`
-    turns camera 2's photo frame into camera 1's, :attr:`base` is projection centre 2 in
-    camera 1's photo frame.
+    (:class:`photogeom.parallelogram.ParallelogramRelativeOrientation`, van den Heuvel
+    (1997), eq. (27)): :attr:`rotation_matrix` turns camera 2's photo frame into camera 1's,
+    :attr:`base` is projection centre 2 in camera 1's photo frame (docs/conventions.md).
 
     Examples
     --------
