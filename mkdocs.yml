@@ -10,6 +10,9 @@ site_dir: site
 repo_url: null
 edit_uri: ""
 strict: true
+# The griffe extension of the API reference lives beside its pages; it is not a page.
+exclude_docs: |
+  *.py
 theme:
   name: readthedocs
   navigation_depth: 3
@@ -37,6 +40,8 @@ plugins:
         python:
           paths: [src]
           options:
+            extensions:
+              - docs/api/_sphinx_roles.py
             docstring_style: numpy
             docstring_section_style: table
             show_source: false
