@@ -1,4 +1,4 @@
-"""The view camera of seed 001 (eq. 1) against OpenCV and against eq. (1) written out."""
+"""The view camera of Grabmaier (ITC), eq. (1), against OpenCV and against eq. (1) written out."""
 
 import math
 
@@ -15,11 +15,11 @@ from photogeom.lab.sheets.viewing import (
     ANAGLYPH_LEFT,
     ANAGLYPH_RIGHT,
     anaglyph_cameras,
+    grabmaier_camera,
+    grabmaier_rotation,
     overview_panel,
     role_style,
     scene_layers,
-    seed_view_camera,
-    seed_view_rotation,
     view_camera,
     view_parameters,
 )
@@ -29,7 +29,7 @@ DEFAULTS = {p.name: p.default for p in view_parameters()}
 
 
 def eq1(points, M, D, s, xm, ym, r):
-    """Seed 001, eq. (1), exactly as printed (r = the seed's r_ij, indices from 1)."""
+    """Grabmaier (ITC), eq. (1), exactly as printed (r = its r_ij, indices from 1)."""
     dU, dV, dW = (points - M).T
     den = r[0, 1] * dU + r[1, 1] * dV + r[2, 1] * dW + D
     x = D * s * (r[0, 0] * dU + r[1, 0] * dV + r[2, 0] * dW) / den + xm
@@ -50,10 +50,10 @@ def eq1(points, M, D, s, xm, ym, r):
 def test_eq1_against_formula_and_opencv(kappa, omega, phi, D, s, xm, ym):
     M = np.array([120.0, -40.0, 60.0])
     k, o, p = np.radians([kappa, omega, phi])
-    cam = seed_view_camera(M, D, s, (xm, ym), k, o, p)
+    cam = grabmaier_camera(M, D, s, (xm, ym), k, o, p)
     X = M + RNG.uniform(-100.0, 100.0, (30, 3))  # within the object, well in front (D >= 200 m)
     xy = cam.project(X)
-    r = seed_view_rotation(k, o, p)
+    r = grabmaier_rotation(k, o, p)
     assert np.allclose(xy, eq1(X, M, D, s, xm, ym, r), atol=1e-9, rtol=1e-12)  # mm
     rvec, tvec = cam.opencv_pose()
     uv, _ = cv2.projectPoints(X, rvec, tvec, cam.opencv_camera_matrix(), None)
@@ -62,7 +62,7 @@ def test_eq1_against_formula_and_opencv(kappa, omega, phi, D, s, xm, ym):
 
 
 def test_zero_rotations_look_along_plus_v_with_x_along_u_and_y_along_w():
-    cam = seed_view_camera([0.0, 0.0, 0.0], 100.0, 0.5)
+    cam = grabmaier_camera([0.0, 0.0, 0.0], 100.0, 0.5)
     R = cam.rotation_matrix
     assert np.allclose(R @ [0.0, 0.0, -1.0], [0.0, 1.0, 0.0])  # viewing direction +V
     assert np.allclose(R[:, 0], [1.0, 0.0, 0.0])  # x || U
@@ -77,15 +77,15 @@ def test_kappa_turns_about_the_vertical_through_m_and_m_stays_put():
     M = np.array([10.0, 20.0, 30.0])
     for kappa in np.radians([0.0, 30.0, 90.0, 200.0]):
         for omega in np.radians([-60.0, 0.0, 20.0]):
-            cam = seed_view_camera(M, 500.0, 0.2, (3.0, -4.0), kappa, omega)
+            cam = grabmaier_camera(M, 500.0, 0.2, (3.0, -4.0), kappa, omega)
             assert np.allclose(cam.project(M[None]), [[3.0, -4.0]], atol=1e-12)  # mm
             X0 = cam.projection_centre
             assert np.linalg.norm(X0 - M) == pytest.approx(500.0)
             # horizontal distance fixed by omega alone: a circle about the vertical through M
             assert np.hypot(*(X0 - M)[:2]) == pytest.approx(500.0 * math.cos(omega))
-    cam = seed_view_camera(M, 500.0, 0.2, kappa=math.radians(90.0))
+    cam = grabmaier_camera(M, 500.0, 0.2, kappa=math.radians(90.0))
     assert np.allclose(cam.rotation_matrix @ [0, 0, -1.0], [-1.0, 0.0, 0.0], atol=1e-15)  # +V -> -U
-    down = seed_view_camera(M, 500.0, 0.2, omega=math.radians(-30.0))
+    down = grabmaier_camera(M, 500.0, 0.2, omega=math.radians(-30.0))
     assert (down.rotation_matrix @ [0, 0, -1.0])[2] < 0  # omega < 0 looks down
 
 
@@ -94,7 +94,7 @@ def test_changing_d_keeps_the_image_size_at_m():
     probe = np.array([[-1.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 0.0, 1.0]])
     sizes = []
     for D in (50.0, 200.0, 1000.0, 20000.0):
-        cam = seed_view_camera(M, D, 0.4, kappa=0.3, omega=-0.4)
+        cam = grabmaier_camera(M, D, 0.4, kappa=0.3, omega=-0.4)
         xy = cam.project(M + 0.01 * probe)  # 1 cm about M
         sizes.append(np.linalg.norm(xy[1] - xy[0]) + np.linalg.norm(xy[3] - xy[2]))
     assert np.allclose(sizes, sizes[0], rtol=1e-3)
@@ -181,11 +181,11 @@ def test_view_parameters_overrides_and_errors():
     with pytest.raises(InputError, match="unknown name"):
         view_parameters(view_zoom=2.0)
     with pytest.raises(InputError, match="distance"):
-        seed_view_camera([0, 0, 0], -1.0, 0.5)
+        grabmaier_camera([0, 0, 0], -1.0, 0.5)
     with pytest.raises(InputError, match="view_point"):
-        seed_view_camera([0, 0], 10.0, 0.5)
+        grabmaier_camera([0, 0], 10.0, 0.5)
     with pytest.raises(InputError, match="kappa"):
-        seed_view_rotation(float("nan"), 0.0)
+        grabmaier_rotation(float("nan"), 0.0)
     with pytest.raises(InputError, match="size"):
         overview_panel(DEFAULTS, [(np.zeros((2, 3)), Style(), "x")], size=-1.0)
     with pytest.raises(InputError, match="the roles are"):

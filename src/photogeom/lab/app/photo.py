@@ -17,7 +17,8 @@ shows the estimated beside the calibrated focal length, the pose, the test, and 
 rectified to its true width/height ratio (:func:`photogeom.imaging.rectify.rectify_parallelogram`).
 The pose is given in a frame on the rectangle: origin P1, X along P1P2, Y along P1P4,
 Z = X x Y, in units of the height |P1P4| (a single photo has no scale).
-The result downloads as the JSON of DESIGN.md, the rectified plane as PNG.
+The result downloads as the JSON of :meth:`photogeom.parallelogram.OrientationResult.to_json`
+(docs/parallelogram.md), the rectified plane as PNG.
 
 Hooks into the app (``server.py``): :func:`page` for the path, :func:`menu_link` for the
 header and :func:`register` for the callbacks and the photo endpoint. The page is built in

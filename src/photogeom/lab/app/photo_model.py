@@ -71,7 +71,15 @@ _MODES = ("estimate", "calibrated")
 
 @dataclass(frozen=True, eq=False)
 class Photo:
-    """A photo the page can show: RGB pixels, the original bytes and what is known."""
+    """A photo the page can show: RGB pixels, the original bytes and what is known.
+
+    Examples
+    --------
+    >>> from photogeom.lab.app.photo_model import default_photo
+    >>> photo = default_photo()
+    >>> photo.size, photo.focal_length, photo.principal_point
+    ((741, 500), 994.978, (311.193, 254.877))
+    """
 
     key: str
     name: str
@@ -156,7 +164,14 @@ def _sample_camera() -> tuple[NDArray[np.float64], NDArray[np.float64]]:
 
 def sample_corners() -> tuple[tuple[float, float], ...]:
     """The outer corners of the sample's checker pattern, P1..P4 in pixels (u, v): the
-    exact projections (collinearity with the photo frame y up), cyclic order."""
+    exact projections (collinearity with the photo frame y up), cyclic order.
+
+      Examples
+      --------
+      >>> from photogeom.lab.app.photo_model import sample_corners
+      >>> [(round(u, 1), round(v, 1)) for u, v in sample_corners()]
+      [(124.6, 260.3), (432.8, 354.6), (500.9, 220.1), (239.2, 157.9)]
+    """
     R, X0 = _sample_camera()
     P = np.array([[0, 0, 0], [_NX, 0, 0], [_NX, _NY, 0], [0, _NY, 0]], float) * _SQUARE
     q = (P - X0) @ R  # camera frame
@@ -219,6 +234,22 @@ def decode_upload(contents: str | None, filename: str | None) -> Photo:
     InputError
         One sentence naming the problem: not decodable, too large (bytes or pixels), not
         an image, not PNG or JPEG, corrupt or truncated.
+
+      Examples
+      --------
+      >>> import base64, io
+      >>> from PIL import Image
+      >>> from photogeom.lab.app.photo_model import decode_upload
+      >>> buf = io.BytesIO()
+      >>> Image.new("RGB", (32, 24), (200, 100, 50)).save(buf, "PNG")
+      >>> url = "data:image/png;base64," + base64.b64encode(buf.getvalue()).decode()
+    >>> photo = decode_upload(url, "tiny.png")
+      >>> photo.size, photo.mimetype, photo.principal_point
+      ((32, 24), 'image/png', (15.5, 11.5))
+      >>> decode_upload("data:text/plain;base64,aGVsbG8=", "notes.txt")
+      Traceback (most recent call last):
+      ...
+      photogeom.errors.InputError: notes.txt: not an image; load a PNG or JPEG photo
     """
     name = filename or "the upload"
     if not contents or "," not in contents:
@@ -275,7 +306,14 @@ def decode_upload(contents: str | None, filename: str | None) -> Photo:
 
 
 def upload_corners(photo: Photo) -> tuple[tuple[float, float], ...]:
-    """Starting corners for a new photo: a quadrilateral in the middle of it."""
+    """Starting corners for a new photo: a quadrilateral in the middle of it.
+
+    Examples
+    --------
+    >>> from photogeom.lab.app.photo_model import default_photo, upload_corners
+    >>> upload_corners(default_photo())
+    ((222.0, 159.7), (518.0, 139.7), (532.8, 349.3), (207.2, 329.3))
+    """
     w, h = photo.size
     rel = ((0.3, 0.32), (0.7, 0.28), (0.72, 0.7), (0.28, 0.66))
     return tuple((round(a * (w - 1), 1), round(b * (h - 1), 1)) for a, b in rel)
@@ -286,7 +324,15 @@ def upload_corners(photo: Photo) -> tuple[tuple[float, float], ...]:
 # --------------------------------------------------------------------------------------
 @dataclass(eq=False)
 class Analysis:
-    """What the page shows for a photo and four corners."""
+    """What the page shows for a photo and four corners.
+
+    Examples
+    --------
+    >>> from photogeom.lab.app.photo_model import analyse, sample_corners, sample_photo
+    >>> an = analyse(sample_photo(), sample_corners())
+    >>> round(float(an.estimated.focal_length), 1), an.message
+    (800.0, '')
+    """
 
     corners: NDArray[np.float64]
     estimated: OrientationResult | None = None
@@ -305,7 +351,8 @@ class Analysis:
     estimate_degenerate: bool = False
 
     def to_json(self) -> dict[str, Any]:
-        """DESIGN.md's output JSON of the solution shown (plus the input corners)."""
+        """The output JSON of the solution shown (``OrientationResult.to_json``, as
+        ``photogeom orient`` writes it) plus the input corners."""
         if self.used is None:
             raise InputError(self.message or "there is no solution to export")
         out = self.used.to_json()
@@ -364,6 +411,15 @@ def analyse(
     -------
     Analysis
         Never raises for bad geometry: the messages say what could not be computed.
+
+      Examples
+      --------
+      >>> from photogeom.lab.app.photo_model import DEFAULT_CORNERS, analyse, default_photo
+      >>> an = analyse(default_photo(), DEFAULT_CORNERS)  # the shelf, seen nearly face-on
+      >>> an.message_kind, an.used is not None
+      ('info', True)
+      >>> an.rows[0][0]
+      'focal length from the rectangle (eq. 19)'
     """
     if mode not in _MODES:
         raise InputError(f"mode: unknown value {mode!r}; valid choices are {', '.join(_MODES)}")
@@ -522,17 +578,38 @@ def _rows(an: Analysis, f_cal: float | None) -> list[tuple[str, str, str]]:
 # the page
 # --------------------------------------------------------------------------------------
 def format_corners(corners: Any) -> str:
-    """(4, 2) pixels -> ``"u1 v1; u2 v2; u3 v3; u4 v4"`` with 0.1 px."""
+    """(4, 2) pixels -> ``"u1 v1; u2 v2; u3 v3; u4 v4"`` with 0.1 px.
+
+    Examples
+    --------
+    >>> from photogeom.lab.app.photo_model import DEFAULT_CORNERS, format_corners
+    >>> format_corners(DEFAULT_CORNERS)
+    '344.0 93.0; 701.0 104.0; 701.0 166.0; 344.0 158.0'
+    """
     return "; ".join(f"{u:.1f} {v:.1f}" for u, v in np.asarray(corners, dtype=float))
 
 
 def format_principal_point(pp: tuple[float, float]) -> str:
-    """(u0, v0) -> ``"u0 v0"``."""
+    """(u0, v0) -> ``"u0 v0"``.
+
+    Examples
+    --------
+    >>> from photogeom.lab.app.photo_model import format_principal_point
+    >>> format_principal_point((311.193, 254.877))
+    '311.193 254.877'
+    """
     return f"{pp[0]:g} {pp[1]:g}"
 
 
 def parse_principal_point(text: Any) -> tuple[float, float]:
-    """``"u0 v0"`` (pixels; a comma is allowed) -> (u0, v0); InputError otherwise."""
+    """``"u0 v0"`` (pixels; a comma is allowed) -> (u0, v0); InputError otherwise.
+
+    Examples
+    --------
+    >>> from photogeom.lab.app.photo_model import parse_principal_point
+    >>> parse_principal_point("311.2 254.9")
+    (311.2, 254.9)
+    """
     parts = str(text or "").replace(",", " ").split()
     try:
         u0, v0 = (float(x) for x in parts)
@@ -546,7 +623,14 @@ def parse_principal_point(text: Any) -> tuple[float, float]:
 
 
 def parse_corners(text: str) -> NDArray[np.float64]:
-    """``"u1 v1; u2 v2; u3 v3; u4 v4"`` (commas allowed) -> (4, 2); InputError otherwise."""
+    """``"u1 v1; u2 v2; u3 v3; u4 v4"`` (commas allowed) -> (4, 2); InputError otherwise.
+
+    Examples
+    --------
+    >>> from photogeom.lab.app.photo_model import parse_corners
+    >>> parse_corners("1 2; 3 4; 5 6; 7 8").tolist()
+    [[1.0, 2.0], [3.0, 4.0], [5.0, 6.0], [7.0, 8.0]]
+    """
     parts = [p for p in str(text).replace(",", " ").split(";") if p.strip()]
     try:
         values = [[float(x) for x in p.split()] for p in parts]

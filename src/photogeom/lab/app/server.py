@@ -4,7 +4,7 @@ Dash builds the page (sheet menu, controls from the declarations, the first pict
 from the URL and handles loading a JSON file. Continuous motion does not go through Dash
 callbacks: ``assets/lab.js`` asks ``/api/frame/<sheet>?name=value...`` for the next frame
 when the last one is drawn (one request in flight) and applies it with ``Plotly.react``
-(DESIGN.md, "The lab's hot path"). The endpoints:
+(docs/app.md, "How it works"). The endpoints:
 
 - ``GET /api/frame/<sheet>?...``: the frame as compact JSON (``data``, ``layout``,
   ``title``, ``caption``), or status 400 and ``{"error": "one sentence"}``;
@@ -53,7 +53,15 @@ log = logging.getLogger(__name__)
 
 
 def default_sheet() -> Sheet:
-    """The sheet shown at ``/``."""
+    """The sheet shown at ``/``: :data:`DEFAULT_SHEET` when it exists, else the first in
+    the menu.
+
+    Examples
+    --------
+    >>> from photogeom.lab.app import default_sheet
+    >>> default_sheet().name
+    'perspective'
+    """
     sheets = registry.all_sheets()
     if not sheets:
         raise InputError("photogeom has no sheets installed")
@@ -74,7 +82,28 @@ def _one_line(exc: BaseException) -> str:
 
 
 def draw_frame(sheet: Sheet, query: Any) -> bytes:
-    """Parse a frame request strictly, draw the sheet and return the JSON payload."""
+    """Parse a frame request strictly, draw the sheet and return the JSON payload.
+
+    Parameters
+    ----------
+    sheet : Sheet
+    query : mapping of str to str
+        The request's parameters (``name=value``), checked against the declaration.
+
+    Returns
+    -------
+    bytes
+        :func:`photogeom.lab.render.plotly.frame_payload` of the drawing.
+
+    Examples
+    --------
+    >>> import json
+    >>> from photogeom.lab.app.server import draw_frame
+    >>> from photogeom.lab.sheets import get_sheet
+    >>> frame = json.loads(draw_frame(get_sheet("perspective"), {"view_kappa": "40"}))
+    >>> frame["title"]
+    'Perspective view'
+    """
     values = values_from_query(sheet, query)
     drawing = sheet.draw(values)
     return frame_payload(drawing, raster_url=RASTER_URL)
@@ -211,7 +240,25 @@ def load_file(contents: str | None, filename: str | None) -> tuple[Any, str]:
 
 
 def create_app() -> Dash:
-    """The lab as a Dash app; ``app.server`` is the Flask (WSGI) application."""
+    """The lab as a Dash app; ``app.server`` is the Flask (WSGI) application.
+
+    Returns
+    -------
+    dash.Dash
+        The pages of every sheet and the photo page, the JSON endpoints
+        (``/api/frame/<sheet>``, ``/api/export/<sheet>.<fmt>``, ``/api/raster/<key>.png``,
+        ``/api/photo/<key>``); ``photogeom lab`` serves it.
+
+    Examples
+    --------
+    >>> from photogeom.lab.app import create_app
+    >>> app = create_app()
+    >>> client = app.server.test_client()  # no server: Flask's test client
+    >>> client.get("/api/frame/perspective?view_kappa=40").status_code
+    200
+    >>> client.get("/api/frame/nonsense").status_code
+    400
+    """
     app = Dash(
         __name__,
         title="photogeom lab",

@@ -26,7 +26,7 @@ import orjson
 from photogeom.errors import InputError
 from photogeom.lab import sheets as registry
 from photogeom.lab.sheets import Parameter, ParamValue, Sheet
-from photogeom.lab.sheets.base import INCREMENT_LIMITS
+from photogeom.lab.sheets.base import INCREMENT_LIMITS, as_number
 
 __all__ = [
     "FILE_FORMAT",
@@ -50,7 +50,17 @@ FILE_FORMAT = 1
 
 @dataclass
 class LabState:
-    """One state of the lab. ``increments`` holds only those that differ from the sheet's."""
+    """One state of the lab. ``increments`` holds only those that differ from the sheet's.
+
+    Examples
+    --------
+    >>> from photogeom.lab.app.state import LabState
+    >>> from photogeom.lab.sheets import get_sheet
+    >>> sheet = get_sheet("perspective")
+    >>> state = LabState(sheet, sheet.resolve({"view_kappa": 40}), selected="view_kappa")
+    >>> state.values["view_kappa"], state.selected
+    (40.0, 'view_kappa')
+    """
 
     sheet: Sheet
     values: dict[str, ParamValue]
@@ -62,7 +72,14 @@ class LabState:
 
 
 def format_value(value: ParamValue) -> str:
-    """A value as it appears in a URL: numbers with 12 significant digits."""
+    """A value as it appears in a URL: numbers with 12 significant digits.
+
+    Examples
+    --------
+    >>> from photogeom.lab.app.state import format_value
+    >>> format_value(30.0), format_value(True), format_value("box"), format_value(0.1 + 0.2)
+    ('30', 'true', 'box', '0.3')
+    """
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, float | int):
@@ -73,7 +90,15 @@ def format_value(value: ParamValue) -> str:
 
 def default_selection(sheet: Sheet) -> str:
     """The parameter selected when nothing else is asked: the first cyclic one (an angle,
-    whose motion shows most), else the first numeric one, else the first."""
+    whose motion shows most), else the first numeric one, else the first.
+
+      Examples
+      --------
+      >>> from photogeom.lab.app.state import default_selection
+      >>> from photogeom.lab.sheets import get_sheet
+      >>> default_selection(get_sheet("perspective"))
+      'view_kappa'
+    """
     for p in sheet.parameters:
         if p.numeric and p.wrap:
             return p.name
@@ -84,14 +109,17 @@ def default_selection(sheet: Sheet) -> str:
 
 
 def coerce_increment(parameter: Parameter, value: object) -> float:
-    """Check an increment: a number within INCREMENT_LIMITS (at least 1 for "int")."""
+    """Check an increment: a number within INCREMENT_LIMITS (at least 1 for "int").
+
+    Examples
+    --------
+    >>> from photogeom.lab.app.state import coerce_increment
+    >>> from photogeom.lab.sheets import get_sheet
+    >>> coerce_increment(get_sheet("perspective").parameter("view_kappa"), "10")
+    10.0
+    """
     where = f"increment of {parameter.name!r}"
-    if isinstance(value, bool):
-        raise InputError(f"{where}: expected a number, got {value!r}")
-    try:
-        number = float(value)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        raise InputError(f"{where}: expected a number, got {value!r}") from None
+    number = as_number(value, where)
     low, high = INCREMENT_LIMITS
     if parameter.kind == "int":
         low = max(low, 1.0)
@@ -107,7 +135,16 @@ def _split(query: str | Mapping[str, str]) -> list[tuple[str, str]]:
 
 
 def parse_query(sheet: Sheet, query: str | Mapping[str, str]) -> tuple[LabState, list[str]]:
-    """Read a URL query leniently: every bad entry gives a message and its default."""
+    """Read a URL query leniently: every bad entry gives a message and its default.
+
+    Examples
+    --------
+    >>> from photogeom.lab.app.state import parse_query
+    >>> from photogeom.lab.sheets import get_sheet
+    >>> state, messages = parse_query(get_sheet("perspective"), "view_kappa=40&nonsense=1")
+    >>> state.values["view_kappa"], messages[0][:47]
+    (40.0, "sheet 'perspective' has no parameter 'nonsense'")
+    """
     state = LabState(sheet, sheet.defaults(), {}, default_selection(sheet))
     messages: list[str] = []
     names = {p.name for p in sheet.parameters}
@@ -132,7 +169,15 @@ def parse_query(sheet: Sheet, query: str | Mapping[str, str]) -> tuple[LabState,
 
 def values_from_query(sheet: Sheet, query: str | Mapping[str, str]) -> dict[str, ParamValue]:
     """Read the parameter values of a frame request strictly (InputError on the first bad
-    one); selection and increments are ignored."""
+    one); selection and increments are ignored.
+
+      Examples
+      --------
+      >>> from photogeom.lab.app.state import values_from_query
+      >>> from photogeom.lab.sheets import get_sheet
+      >>> values_from_query(get_sheet("perspective"), {"view_kappa": "40"})["view_kappa"]
+      40.0
+    """
     values: dict[str, object] = {}
     for key, raw in _split(query):
         if key == SELECT_KEY or key.startswith(INC_PREFIX):
@@ -142,7 +187,16 @@ def values_from_query(sheet: Sheet, query: str | Mapping[str, str]) -> dict[str,
 
 
 def format_query(state: LabState) -> str:
-    """The state as a URL query string (without the leading "?")."""
+    """The state as a URL query string (without the leading "?").
+
+    Examples
+    --------
+    >>> from photogeom.lab.app.state import format_query, parse_query
+    >>> from photogeom.lab.sheets import get_sheet
+    >>> state, _ = parse_query(get_sheet("perspective"), "view_kappa=40")
+    >>> format_query(state)[:40]
+    'scene=buildings&view_u=0&view_v=0&view_w'
+    """
     pairs = [(p.name, format_value(state.values[p.name])) for p in state.sheet.parameters]
     if state.selected:
         pairs.append((SELECT_KEY, state.selected))
@@ -153,7 +207,16 @@ def format_query(state: LabState) -> str:
 
 
 def state_to_json(state: LabState) -> bytes:
-    """The state as a JSON file (indented, UTF-8)."""
+    """The state as a JSON file (indented, UTF-8).
+
+    Examples
+    --------
+    >>> from photogeom.lab.app.state import parse_query, state_from_json, state_to_json
+    >>> from photogeom.lab.sheets import get_sheet
+    >>> state, _ = parse_query(get_sheet("perspective"), "view_kappa=40")
+    >>> state_from_json(state_to_json(state)) == state
+    True
+    """
     doc = {
         "photogeom_lab": FILE_FORMAT,
         "sheet": state.sheet.name,
@@ -165,7 +228,15 @@ def state_to_json(state: LabState) -> bytes:
 
 
 def state_from_json(text: str | bytes) -> LabState:
-    """Read a saved state strictly; one InputError sentence names the first problem."""
+    """Read a saved state strictly; one InputError sentence names the first problem.
+
+    Examples
+    --------
+    >>> from photogeom.lab.app.state import state_from_json
+    >>> state = state_from_json(b'{"photogeom_lab": 1, "sheet": "perspective", "values": {}}')
+    >>> state.sheet.name, state.values["view_kappa"]
+    ('perspective', 30.0)
+    """
     try:
         doc: Any = orjson.loads(text)
     except orjson.JSONDecodeError as exc:

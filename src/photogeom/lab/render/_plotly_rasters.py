@@ -24,6 +24,20 @@ class RasterStore:
     Sheets often draw the same image frame after frame; encoding it once and sending its
     URL (``/api/raster/<key>.png``) instead of a data URI keeps the frame payload small and
     lets the browser cache the picture.
+
+    Parameters
+    ----------
+    capacity : int
+        The most PNGs kept; the least recently used go first.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from photogeom.lab.render.plotly import RasterStore
+    >>> store = RasterStore(capacity=2)
+    >>> key = store.put(np.zeros((4, 4), dtype=np.uint8))
+    >>> store.get(key)[:4], store.get("unknown")
+    (b'\\x89PNG', None)
     """
 
     def __init__(self, capacity: int = 64) -> None:

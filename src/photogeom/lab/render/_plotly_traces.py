@@ -234,6 +234,22 @@ class SimplifiedStore:
     could save cost the browser), or parts so short that less than a quarter of its
     vertices lie inside a part (part ends always stay: a coastline cut into pieces by
     the critical plane, a graticule of short arcs).
+
+    Parameters
+    ----------
+    capacity : int
+        The most polylines kept; the least recently used go first.
+    min_vertices : int
+        Polylines with fewer vertices are returned whole.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from photogeom.lab.render.plotly import SimplifiedStore
+    >>> x = np.linspace(0.0, 1.0, 500)
+    >>> line = np.column_stack([x, 0.0 * x])  # 500 vertices on a straight line
+    >>> SimplifiedStore().get(line, (0.01, 0.01)).shape
+    (2, 2)
     """
 
     def __init__(self, capacity: int = 128, min_vertices: int = 300) -> None:

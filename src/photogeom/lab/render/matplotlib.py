@@ -414,6 +414,7 @@ def figure(
     Parameters
     ----------
     drawing : Drawing
+        What a sheet drew.
     size : (float, float)
         Width and height in inches (default 16:9, 13.33 x 7.5).
     dpi : float
@@ -430,6 +431,14 @@ def figure(
     Figure
         Constrained layout inside the band between the title and the caption, so tick
         labels, axis titles and the caption never overlap.
+
+    Examples
+    --------
+    >>> from photogeom.lab.render.matplotlib import figure
+    >>> from photogeom.lab.sheets import get_sheet
+    >>> fig = figure(get_sheet("perspective").draw({"scene": "box"}))
+    >>> [round(float(v), 2) for v in fig.get_size_inches()], len(fig.axes)
+    ([13.33, 7.5], 2)
     """
     if not isinstance(drawing, Drawing):
         raise InputError(f"drawing: expected a Drawing, got {type(drawing).__name__}")
@@ -466,7 +475,18 @@ def _checked_boxes(boxes: Sequence[Box], n: int) -> list[Box]:
 
 def axes_boxes(fig: Figure) -> list[Box]:
     """The boxes (left, bottom, width, height; figure fractions) of the figure's axes as
-    laid out at its last draw, for :func:`figure`'s ``boxes``."""
+    laid out at its last draw, for :func:`figure`'s ``boxes``.
+
+    Examples
+    --------
+    >>> from photogeom.lab.render.matplotlib import axes_boxes, figure
+    >>> from photogeom.lab.sheets import get_sheet
+    >>> fig = figure(get_sheet("perspective").draw({"scene": "box"}))
+    >>> fig.canvas.draw()
+    >>> boxes = axes_boxes(fig)
+    >>> len(boxes), all(0.0 <= v <= 1.0 for box in boxes for v in box)
+    (2, True)
+    """
     out: list[Box] = []
     for ax in fig.axes:
         x0, y0, bw, bh = ax.get_position(original=True).bounds
@@ -501,6 +521,16 @@ def output_path(path: str | Path, formats: tuple[str, ...]) -> tuple[Path, str]:
     ------
     InputError
         For any other extension (the message lists the valid ones).
+
+    Examples
+    --------
+    >>> from photogeom.lab.render.matplotlib import FORMATS, output_path
+    >>> output_path("slide.SVG", FORMATS)
+    (PosixPath('slide.SVG'), '.svg')
+    >>> output_path("slide.jpg", FORMATS)  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    photogeom.errors.InputError: cannot write 'slide.jpg': unknown extension '.jpg'; ...
     """
     out = Path(path)
     ext = out.suffix.lower()
@@ -521,10 +551,37 @@ def save(
 ) -> Path:
     """Write the drawing to ``path``: SVG or PDF (vector) or PNG, by the extension.
 
+    Parameters
+    ----------
+    drawing : Drawing
+    path : str or Path
+        Ends in .svg, .pdf or .png.
+    size : (float, float)
+        Inches (default 16:9, 13.33 x 7.5).
+    dpi : float
+        PNG resolution.
+
+    Returns
+    -------
+    Path
+        The file written.
+
     Raises
     ------
     InputError
         For any other extension (the message lists the valid ones).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> from photogeom.lab.render.matplotlib import save
+    >>> from photogeom.lab.sheets import get_sheet
+    >>> drawing = get_sheet("perspective").draw({"scene": "box"})
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     out = save(drawing, Path(tmp) / "box.svg")
+    ...     print(out.name, "<svg" in out.read_text())
+    box.svg True
     """
     out, ext = output_path(path, FORMATS)
     fig = figure(drawing, size=size, dpi=dpi)
@@ -538,6 +595,14 @@ def to_rgb(drawing: Drawing, width: int, height: int) -> NDArray[np.uint8]:
 
     The layout is that of a 7.5-inch-high slide scaled to the pixel size, so small frames
     look like large ones, only coarser.
+
+    Examples
+    --------
+    >>> from photogeom.lab.render.matplotlib import to_rgb
+    >>> from photogeom.lab.sheets import get_sheet
+    >>> rgb = to_rgb(get_sheet("perspective").draw({"scene": "box"}), 160, 90)
+    >>> rgb.shape, rgb.dtype.name
+    ((90, 160, 3), 'uint8')
     """
     return rgb_frame(drawing, width, height)[0]
 
@@ -549,6 +614,16 @@ def rgb_frame(
 
     Pass the boxes of the first frame to every later one with the same panels, and the
     pictures stay where they were (see :func:`figure`).
+
+    Examples
+    --------
+    >>> from photogeom.lab.render.matplotlib import rgb_frame
+    >>> from photogeom.lab.sheets import get_sheet
+    >>> sheet = get_sheet("perspective")
+    >>> first, boxes = rgb_frame(sheet.draw({"scene": "box"}), 160, 90)
+    >>> later, same = rgb_frame(sheet.draw({"scene": "box", "view_kappa": 60}), 160, 90, boxes)
+    >>> same == boxes
+    True
     """
     for name, v in (("width", width), ("height", height)):
         if int(v) != v or v < 16:

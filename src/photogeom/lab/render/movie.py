@@ -31,6 +31,27 @@ MOVIE_FORMATS = (".gif", ".mp4")
 def sweep_values(sheet: Sheet, name: str, start: float, stop: float, frames: int) -> list[float]:
     """``frames`` values of parameter ``name`` from ``start`` to ``stop`` (both included),
     each checked by the parameter (wrapping angles are wrapped, others must be in range).
+
+    Parameters
+    ----------
+    sheet : Sheet
+    name : str
+        A numeric parameter of the sheet.
+    start, stop : float
+        In the parameter's unit.
+    frames : int
+        At least 1.
+
+    Returns
+    -------
+    list of float
+
+    Examples
+    --------
+    >>> from photogeom.lab.render.movie import sweep_values
+    >>> from photogeom.lab.sheets import get_sheet
+    >>> sweep_values(get_sheet("perspective"), "view_kappa", 170.0, 190.0, 3)
+    [170.0, -180.0, -170.0]
     """
     param = sheet.parameter(name)
     if not param.numeric:
@@ -64,7 +85,40 @@ def sweep_frames(
     fixed: Mapping[str, object] | None = None,
     progress: bool = True,
 ) -> Iterator[NDArray[np.uint8]]:
-    """RGB frames (height, width, 3) of the sheet for each value of parameter ``name``."""
+    """RGB frames of the sheet for each value of parameter ``name``.
+
+    Every frame keeps the layout of the first while the panels stay the same, so the
+    pictures do not jump.
+
+    Parameters
+    ----------
+    sheet : Sheet
+    name : str
+        The parameter swept.
+    values : list of float
+        Its values, as :func:`sweep_values` gives them.
+    width, height : int
+        Pixels of each frame.
+    fixed : mapping, optional
+        The other parameters' values (defaults for the rest).
+    progress : bool
+        Show a progress bar (tqdm) on stderr.
+
+    Yields
+    ------
+    ndarray of uint8, shape (height, width, 3)
+
+    Examples
+    --------
+    >>> from photogeom.lab.render.movie import sweep_frames
+    >>> from photogeom.lab.sheets import get_sheet
+    >>> frames = sweep_frames(
+    ...     get_sheet("perspective"), "view_kappa", [0.0, 30.0], width=64, height=36,
+    ...     fixed={"scene": "box"}, progress=False,
+    ... )
+    >>> [frame.shape for frame in frames]
+    [(36, 64, 3), (36, 64, 3)]
+    """
     base = dict(fixed or {})
     sheet.resolve(base)  # refuse bad fixed values before the first frame
     bar = tqdm(
@@ -96,11 +150,49 @@ def write_movie(
     """Sweep parameter ``name`` from ``start`` to ``stop`` over ``frames`` frames and write
     a GIF or an MP4 (by the extension of ``path``) of ``width x height`` pixels.
 
+    Parameters
+    ----------
+    sheet : Sheet
+    name : str
+        A numeric parameter of the sheet.
+    start, stop : float
+        The sweep, in the parameter's unit (both included).
+    frames : int
+    path : str or Path
+        Ends in .gif or .mp4 (H.264, yuv420p).
+    fps : float
+        Frames per second, 0.1 to 120.
+    width, height : int
+        Pixels, 16 to 7680 (even for MP4).
+    fixed : mapping, optional
+        The other parameters' values.
+    progress : bool
+        Show a progress bar on stderr.
+
+    Returns
+    -------
+    Path
+        The file written.
+
     Raises
     ------
     InputError
         Unknown extension, non-numeric parameter, bad range, fps or frame size (MP4 needs
         an even width and height).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> from photogeom.lab.render.movie import write_movie
+    >>> from photogeom.lab.sheets import get_sheet
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     out = write_movie(
+    ...         get_sheet("perspective"), "view_kappa", 0.0, 20.0, 2, Path(tmp) / "turn.gif",
+    ...         width=64, height=36, fixed={"scene": "box"}, progress=False,
+    ...     )
+    ...     print(out.name, out.stat().st_size > 0)
+    turn.gif True
     """
     out, ext = output_path(path, MOVIE_FORMATS)
     if not (math.isfinite(fps) and 0.1 <= fps <= 120.0):

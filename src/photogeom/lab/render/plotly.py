@@ -12,7 +12,7 @@ Three entry points share one builder:
   notebook a sheet displays as an interactive figure::
 
       from photogeom.lab.render.plotly import show
-      show("perspective", kappa=30, omega=-20)
+      show("perspective", view_kappa=30, view_omega=-20)
 
 The figure is built as dicts directly (not through graph_objects, which validates every
 property and costs tens of milliseconds a frame). Every Polyline and Points item is one SVG
@@ -89,7 +89,14 @@ Domain = tuple[list[float], list[float]]
 
 
 def grid_shape(n_panels: int) -> tuple[int, int]:
-    """(rows, columns) of the panel grid: one row up to three panels, 2 x 2 for four."""
+    """(rows, columns) of the panel grid: one row up to three panels, 2 x 2 for four.
+
+    Examples
+    --------
+    >>> from photogeom.lab.render.plotly import grid_shape
+    >>> grid_shape(3), grid_shape(4), grid_shape(5)
+    ((1, 3), (2, 2), (2, 3))
+    """
     if n_panels <= 0:
         return (1, 1)
     cols = 2 if n_panels == 4 else min(n_panels, 3)
@@ -117,6 +124,14 @@ def readouts(drawing: Drawing) -> list[dict[str, Any]]:
     -------
     list of dict
         ``{"key", "title", "tables": [{"title", "columns", "rows"}]}`` per read-out panel.
+
+    Examples
+    --------
+    >>> from photogeom.lab.render.plotly import readouts
+    >>> from photogeom.lab.sheets import get_sheet
+    >>> (panel,) = readouts(get_sheet("perspective").draw({"scene": "box"}))
+    >>> panel["key"], panel["tables"][0]["columns"]
+    ('readout', ['quantity', 'value'])
     """
     return [
         {
@@ -340,6 +355,16 @@ def figure_dict(
     -------
     dict
         ``{"data": [trace, ...], "layout": {...}}``; NaN separators are ``None``.
+
+    Examples
+    --------
+    >>> from photogeom.lab.render.plotly import figure_dict
+    >>> from photogeom.lab.sheets import get_sheet
+    >>> fig = figure_dict(get_sheet("perspective").draw({"scene": "box"}))
+    >>> [(trace["type"], trace["name"]) for trace in fig["data"]]
+    [('scatter', 'box'), ('table', 'View camera')]
+    >>> fig["layout"]["height"]
+    460
     """
     return _build(
         drawing, compact=False, title=title, with_readouts=with_readouts, raster_url=raster_url
@@ -363,6 +388,17 @@ def frame_payload(
     referenced as ``raster_url + key + ".png"`` (kept in :data:`RASTERS`), or sent inline
     when ``raster_url`` is None. ``extra`` entries are merged into the top-level object
     beside ``data``, ``layout``, ``title`` and ``caption``.
+
+    Examples
+    --------
+    >>> import json
+    >>> from photogeom.lab.render.plotly import frame_payload
+    >>> from photogeom.lab.sheets import get_sheet
+    >>> frame = json.loads(frame_payload(get_sheet("perspective").draw({"scene": "box"})))
+    >>> sorted(frame)
+    ['caption', 'data', 'layout', 'readouts', 'title']
+    >>> frame["readouts"][0]["title"], len(frame["data"])
+    ('View camera', 1)
     """
     if simplify_px is not None and not (math.isfinite(simplify_px) and simplify_px >= 0):
         raise InputError(f"simplify_px: expected a pixel fraction >= 0, got {simplify_px!r}")
@@ -383,7 +419,16 @@ def frame_payload(
 
 
 def figure(drawing: Drawing, *, title: bool = True) -> Any:
-    """The Drawing as a ``plotly.graph_objects.Figure`` (for notebooks and scripts)."""
+    """The Drawing as a ``plotly.graph_objects.Figure`` (for notebooks and scripts).
+
+    Examples
+    --------
+    >>> from photogeom.lab.render.plotly import figure
+    >>> from photogeom.lab.sheets import get_sheet
+    >>> fig = figure(get_sheet("perspective").draw({"scene": "box"}))
+    >>> type(fig).__name__, fig.layout.title.text
+    ('Figure', 'Perspective view')
+    """
     import plotly.graph_objects as go  # lazy: the lab's hot path never needs it
 
     return go.Figure(figure_dict(drawing, title=title))
@@ -395,6 +440,13 @@ def show(sheet: Sheet | str, **params: object) -> Any:
     In a notebook the returned figure displays itself as an interactive Plotly figure;
     elsewhere call its ``.show()``. Unknown parameter names and bad values raise
     InputError, as everywhere in the lab.
+
+    Examples
+    --------
+    >>> from photogeom.lab.render.plotly import show
+    >>> fig = show("perspective", scene="box", view_kappa=40)
+    >>> len(fig.data)
+    2
     """
     if isinstance(sheet, str):
         sheet = registry.get_sheet(sheet)

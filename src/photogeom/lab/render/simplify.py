@@ -73,6 +73,14 @@ def simplify_polyline(points: ArrayLike, tolerance: float | Sequence[float]) -> 
         A subset of the rows of ``points`` in their order (M <= N): every non-finite row,
         the first and last vertex of every part, and the vertices needed to keep every
         dropped vertex within the tolerance of the segment that replaces it.
+
+    Examples
+    --------
+    >>> from photogeom.lab.render.simplify import simplify_polyline
+    >>> simplify_polyline([[0, 0], [1, 0.01], [2, 0], [2, 1]], 0.05)
+    array([[0., 0.],
+           [2., 0.],
+           [2., 1.]])
     """
     pts = as_array(points, "points", (2,), finite=False)
     if pts.ndim != 2:

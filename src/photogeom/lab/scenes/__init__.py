@@ -1,7 +1,7 @@
 """photogeom.lab.scenes: the lab's 3-D objects as line layers in object space (pure data).
 
-Object space is X, Y, Z (seed 001's U, V, W), Z up, metres. Every factory returns a
-:class:`Scene`; scenes are immutable and built once per process.
+Object space is X, Y, Z (the U, V, W of Grabmaier's ITC sheets), Z up, metres. Every
+factory returns a :class:`Scene`; scenes are immutable and built once per process.
 """
 
 from __future__ import annotations
@@ -40,12 +40,31 @@ SCENES: dict[str, Callable[[], Scene]] = {
 
 
 def scene_names() -> tuple[str, ...]:
-    """The scene names, in menu order."""
+    """The scene names, in menu order.
+
+    Examples
+    --------
+    >>> from photogeom.lab.scenes import scene_names
+    >>> scene_names()
+    ('box', 'buildings', 'landscape', 'dtm', 'dem')
+    """
     return tuple(SCENES)
 
 
 def get_scene(name: str) -> Scene:
-    """The scene called ``name``; InputError lists the names there are."""
+    """The scene called ``name``, built once per process.
+
+    Raises
+    ------
+    InputError
+        For an unknown name; the message lists the names there are.
+
+    Examples
+    --------
+    >>> from photogeom.lab.scenes import get_scene
+    >>> [layer.name for layer in get_scene("box").layers]
+    ['box']
+    """
     factory = SCENES.get(name)
     if factory is None:
         raise InputError(f"unknown scene {name!r}; the scenes are {', '.join(SCENES)}")

@@ -2,8 +2,8 @@
 
 A :class:`Scene` is pure data (numpy arrays, read-only): line layers of shape (N, 3) in
 which a row of NaN separates the parts, a centre point M and a size used for default views,
-and the scene's characteristic points. Object space is X, Y, Z (seed 001's U, V, W) with
-Z up, in metres.
+and the scene's characteristic points. Object space is X, Y, Z (the U, V, W of
+Grabmaier's ITC sheets) with Z up, in metres.
 """
 
 from __future__ import annotations
@@ -44,8 +44,31 @@ def _frozen(a: FloatArray) -> FloatArray:
 
 
 def polyline3d(parts: Sequence[ArrayLike]) -> FloatArray:
-    """Join arrays of shape (N_i, 3) (or single points, shape (3,)) into one (N, 3) array
-    separated by NaN rows; InputError names a part of another shape."""
+    """Join 3-D polylines into one array separated by NaN rows.
+
+    Parameters
+    ----------
+    parts : sequence of array-like, shape (N_i, 3) or (3,)
+        Polylines or single points, metres.
+
+    Returns
+    -------
+    ndarray, shape (sum(N_i) + len(parts) - 1, 3)
+
+    Raises
+    ------
+    InputError
+        Naming a part of another shape.
+
+    Examples
+    --------
+    >>> from photogeom.lab.scenes import polyline3d
+    >>> polyline3d([[[0, 0, 0], [1, 0, 0]], [2, 2, 2]])
+    array([[ 0.,  0.,  0.],
+           [ 1.,  0.,  0.],
+           [nan, nan, nan],
+           [ 2.,  2.,  2.]])
+    """
     return join_parts(parts, 3)
 
 
@@ -70,6 +93,17 @@ def grid_lines(X: ArrayLike, Y: ArrayLike, Z: ArrayLike) -> FloatArray:
     Returns
     -------
     ndarray, shape (R * (C + 1) + C * (R + 1) - 1, 3)
+
+    Examples
+    --------
+    >>> from photogeom.lab.scenes import grid_lines
+    >>> lines = grid_lines([[0, 1], [0, 1]], [[0, 0], [1, 1]], 0.0)  # one square, 1 m
+    >>> lines.shape
+    (11, 3)
+    >>> lines[:3]
+    array([[ 0.,  0.,  0.],
+           [ 1.,  0.,  0.],
+           [nan, nan, nan]])
     """
     nodes = np.stack(np.broadcast_arrays(X, Y, Z), axis=-1).astype(np.float64)
     if nodes.ndim != 3 or min(nodes.shape[:2]) < 2:
@@ -96,6 +130,13 @@ class Layer:
         Object coordinates in metres; NaN rows separate the parts. Read-only.
     role : str
         One of :data:`ROLES`; the colour hint is ``ROLE_COLORS[role]``.
+
+    Examples
+    --------
+    >>> from photogeom.lab.scenes import Layer
+    >>> layer = Layer("edge", [[0, 0, 0], [100, 0, 0]], "road")
+    >>> layer.lines.flags.writeable, layer.color
+    (False, '#555555')
     """
 
     name: str
@@ -111,6 +152,7 @@ class Layer:
 
     @property
     def color(self) -> str:
+        """The CSS colour of the layer's role."""
         return ROLE_COLORS[self.role]
 
 
@@ -131,6 +173,16 @@ class Scene:
         A characteristic extent (metres), for default view distances and image sizes.
     points : ndarray, shape (K, 3)
         The object's characteristic points (grid nodes, corners); may be empty.
+
+    Examples
+    --------
+    >>> from photogeom.lab.scenes import get_scene
+    >>> box = get_scene("box")
+    >>> box.title, box.size, box.centre.tolist()
+    ('Box of 3 x 3 x 2 points', 800.0, [0.0, 0.0, 150.0])
+    >>> box.bounds()
+    array([[-400., -400.,    0.],
+           [ 400.,  400.,  300.]])
     """
 
     name: str

@@ -1,4 +1,5 @@
-"""The box of seed 001: 3 x 3 x 2 points connected in a rectangular pattern."""
+"""The box of Grabmaier (ITC), "Perspective View": 3 x 3 x 2 points connected in a
+rectangular pattern."""
 
 from __future__ import annotations
 

@@ -1,7 +1,7 @@
 """The model of sheet "parallelogram": the scene, the library's solution, the Monte Carlo.
 
 parameters -> scene (a parallelogram on the ground Z = 0 and a frame camera aimed at its
-centre) -> the camera's photo (true corners plus seeded noise) -> the library's solution
+centre) -> the camera's photo (true corners plus noise from a fixed rng) -> the library's solution
 (:func:`photogeom.orient_parallelogram`, the step-1 functions of
 :mod:`photogeom.parallelogram._step1`) and a Monte Carlo of 200 noisy photos through the
 batch API, next to the covariance stated for the same estimator: the direct solution's
@@ -135,9 +135,9 @@ def scene_from_params(params: Mapping[str, ParamValue]) -> Scene:
 
 
 @lru_cache(maxsize=8)
-def _noise(seed: int) -> FloatArray:
+def _noise(rng_seed: int) -> FloatArray:
     """Standard-normal noise (1 + MC_SAMPLES, 4, 2): row 0 for the observed photo."""
-    return np.random.default_rng(seed).standard_normal((1 + MC_SAMPLES, 4, 2))
+    return np.random.default_rng(rng_seed).standard_normal((1 + MC_SAMPLES, 4, 2))
 
 
 # --------------------------------------------------------------------------------------
@@ -359,34 +359,30 @@ def _orient(
 ) -> tuple[OrientationResult, str]:
     """The direct solution for the observed photo, and "" or why the focal length could
     not be estimated (then the orientation uses the camera's focal length)."""
-    try:
-        result = orient_parallelogram(
+
+    def orient(focal_source: str) -> OrientationResult:
+        return orient_parallelogram(
             observed,
             frame="photo",
             object_points=scene.corners,
             sigma=sigma,
             refine=False,
-            **_problem(scene, source),
+            **_problem(scene, focal_source),
         )
+
+    try:
+        return orient(source), ""
     except DegenerateConfigurationError as exc:
         if source == "given":
             raise
-        result = orient_parallelogram(
-            observed,
-            frame="photo",
-            object_points=scene.corners,
-            sigma=sigma,
-            refine=False,
-            **_problem(scene, "given"),
-        )
-        return result, str(exc)
-    return result, ""
+        return orient("given"), str(exc)
 
 
 def solve(params: Mapping[str, ParamValue]) -> Solution:
     """The library's results for the sheet's parameters (no drawing).
 
-    The observed photo is the true one plus sigma times seeded standard-normal noise. The
+    The observed photo is the true one plus sigma times standard-normal noise
+    (the rng seeded by the parameter ``seed``). The
     orientation uses the chosen focal-length source; when the focal length cannot be
     estimated (optical axis perpendicular to the plane) the message is kept and the
     orientation is computed with the camera's focal length instead.

@@ -16,11 +16,38 @@ from typing import Literal
 from photogeom.errors import InputError
 from photogeom.lab.drawing import Drawing
 
-__all__ = ["INCREMENT_LIMITS", "ParamValue", "Parameter", "Sheet"]
+__all__ = ["INCREMENT_LIMITS", "ParamValue", "Parameter", "Sheet", "as_number"]
 
+#: A parameter value: a float ("float" and "int" parameters), a str ("choice") or a bool.
 ParamValue = float | str | bool
 #: The W macro multiplies the increment by 10, Shift+W divides it, never outside these.
 INCREMENT_LIMITS = (0.001, 1000.0)
+
+
+def as_number(value: object, where: str) -> float:
+    """``value`` (a number or its text, from the URL, JSON or the CLI) as a float.
+
+    Raises
+    ------
+    InputError
+        "<where>: expected a number, got ..." for a bool or anything ``float`` refuses.
+
+    Examples
+    --------
+    >>> from photogeom.lab.sheets.base import as_number
+    >>> as_number("2.5", "parameter 'x'")
+    2.5
+    >>> as_number(True, "parameter 'x'")
+    Traceback (most recent call last):
+    ...
+    photogeom.errors.InputError: parameter 'x': expected a number, got True
+    """
+    if isinstance(value, bool):
+        raise InputError(f"{where}: expected a number, got {value!r}")
+    try:
+        return float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise InputError(f"{where}: expected a number, got {value!r}") from None
 
 
 @dataclass(frozen=True)
@@ -121,12 +148,7 @@ class Parameter:
                     f"{where}: unknown value {text!r}; valid choices are {', '.join(self.choices)}"
                 )
             return text
-        if isinstance(value, bool):
-            raise InputError(f"{where}: expected a number, got {value!r}")
-        try:
-            number = float(value)  # type: ignore[arg-type]
-        except (TypeError, ValueError):
-            raise InputError(f"{where}: expected a number, got {value!r}") from None
+        number = as_number(value, where)
         if not math.isfinite(number):
             raise InputError(f"{where}: expected a finite number, got {value!r}")
         if self.wrap and math.isfinite(self.minimum) and math.isfinite(self.maximum):

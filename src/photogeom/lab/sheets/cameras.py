@@ -1,12 +1,12 @@
-"""Sheet "cameras": one or two frame cameras above the object (seed 001, "Camera(s) above
-the object").
+"""Sheet "cameras": one or two frame cameras above the object (Grabmaier (ITC), sheet
+"Camera(s) above the object").
 
 parameters -> scene (3-D polylines) -> frame cameras (projection with clipping) and the
 view camera -> Drawing. The overview shows the object, its vertical projection onto a
 horizontal plane, each camera's projection centre and square image frame joined to it, and
 the image of the object drawn in each (enlarged) image plane; one image panel per camera
 shows the photo in photo coordinates (mm) with its frame. Nothing is cut at the frame:
-points outside it stay visible, as in the seed, to show coverage errors.
+points outside it stay visible, as in Grabmaier's sheet, to show coverage errors.
 """
 
 from __future__ import annotations
@@ -358,20 +358,36 @@ def _readout(cams: list[FrameCamera], frames: list[float], scene: Scene, k: floa
 def _caption(n: int, k: float) -> str:
     return (
         f"{'Two frame cameras' if n == 2 else 'A frame camera'} above the object, as in "
-        "Grabmaier's spreadsheets (seed 001). Each image frame is drawn as a square in "
-        f"the image plane, {k:,.0f} times enlarged (1 mm of the photo = {k / 1000:g} m in "
-        "the overview), with its corners joined to the projection centre; the image of the "
-        "object is drawn in that plane, where the rays cross it (a grid there shows every "
-        "second line, enough at that size; the photo panels show every line). The grey grid "
-        "is the "
-        "vertical projection of the object onto a horizontal plane. The image panels show "
-        "each photo in photo coordinates (mm); nothing is cut at the frame, so tilts that "
-        "move the object out of the frame show as lines outside it (coverage errors)."
+        "Grabmaier's ITC sheet 'Camera(s) above the object'. Each image frame is drawn as a "
+        f"square in the image plane, {k:,.0f} times enlarged (1 mm of the photo = "
+        f"{k / 1000:g} m in the overview), with its corners joined to the projection centre; "
+        "the image of the object is drawn in that plane, where the rays cross it (a grid "
+        "there shows every second line, enough at that size; the photo panels show every "
+        "line). The grey grid is the vertical projection of the object onto a horizontal "
+        "plane. The image panels show each photo in photo coordinates (mm); nothing is cut "
+        "at the frame, so tilts that move the object out of the frame show as lines outside "
+        "it (coverage errors)."
     )
 
 
 def draw(params: Mapping[str, ParamValue]) -> Drawing:
-    """Overview, one image panel per camera and a read-out."""
+    """Overview, one image panel per camera and a read-out.
+
+    Parameters
+    ----------
+    params : mapping
+        Resolved parameter values (:meth:`~photogeom.lab.sheets.Sheet.resolve`).
+
+    Returns
+    -------
+    Drawing
+
+    Examples
+    --------
+    >>> from photogeom.lab.sheets.cameras import SHEET, draw
+    >>> [panel.key for panel in draw(SHEET.resolve()).panels]
+    ['overview', 'image_1', 'image_2', 'readout']
+    """
     scene = get_scene(str(params["scene"]))
     n = int(params["n_cameras"])
     clip = bool(params["clip"])
@@ -414,7 +430,7 @@ SHEET = Sheet(
     name="cameras",
     title="Cameras above the object",
     summary="One or two frame cameras imaging the object; the images in object space and "
-    "in photo coordinates (seed 001).",
+    "in photo coordinates (Grabmaier (ITC), sheet 'Camera(s) above the object').",
     parameters=(
         Parameter("scene", "object", "dtm", kind="choice", choices=SCENES, group="object"),
         Parameter(

@@ -1,11 +1,11 @@
-"""Sheet "geocentric": local and geocentric coordinates (seed 001, "Local and global
+"""Sheet "geocentric": local and geocentric coordinates (Grabmaier (ITC), sheet "Local and global
 coordinates").
 
 parameters -> scene (globe graticule, geocentric axes, local meridian, local east-north-up
 axes and a horizontal square about the local origin) -> view camera -> Drawing.
 
-As in the seed, the geocentric axes are 10 % longer than the globe's radius and the local
-axes are as long as the sides of the square. Beyond the seed: the sphere can be replaced by
+As in Grabmaier's sheet, the geocentric axes are 10 % longer than the globe's radius and the local
+axes are as long as the sides of the square. Beyond that sheet: the sphere can be replaced by
 an ellipsoid of revolution (WGS84's flattening, exaggerated for teaching), on which the
 local "up" is the ellipsoid normal at the geodetic latitude and does not pass through the
 centre (the normal is drawn down to the polar axis: its length is the prime-vertical radius
@@ -44,10 +44,10 @@ CAPTION = (
     "A geocentric (earth-centred, earth-fixed) Cartesian system X, Y, Z — origin at the "
     "centre, Z to the north pole, X to longitude 0 on the equator — and a local system at a "
     "point of the surface: east, north and up, with a horizontal square about the local "
-    "origin (seed 001, 'Local and global coordinates'). The geocentric axes are 10 % longer "
-    "than the radius, the local axes as long as the square's sides; the local meridian is "
-    "drawn in red. Move the origin with longitude and latitude and watch the local system "
-    "turn: up follows the radius on a sphere. Switch on the ellipsoid (flattening "
+    "origin (Grabmaier (ITC), sheet 'Local and global coordinates'). The geocentric axes are "
+    "10 % longer than the radius, the local axes as long as the square's sides; the local "
+    "meridian is drawn in red. Move the origin with longitude and latitude and watch the "
+    "local system turn: up follows the radius on a sphere. Switch on the ellipsoid (flattening "
     "exaggerated) to see that the local up is the ellipsoid normal, which meets the polar "
     "axis below the centre (northern hemisphere) at the distance N, the prime-vertical "
     "radius; the read-out gives the coordinates on the real WGS84 ellipsoid."
@@ -116,7 +116,23 @@ def _front_back(
 
 
 def draw(params: Mapping[str, ParamValue]) -> Drawing:
-    """The globe with both coordinate systems, and the read-out of the origin."""
+    """The globe with both coordinate systems, and the read-out of the origin.
+
+    Parameters
+    ----------
+    params : mapping
+        Resolved parameter values (:meth:`~photogeom.lab.sheets.Sheet.resolve`).
+
+    Returns
+    -------
+    Drawing
+
+    Examples
+    --------
+    >>> from photogeom.lab.sheets.geocentric import SHEET, draw
+    >>> [panel.key for panel in draw(SHEET.resolve()).panels]
+    ['overview', 'readout']
+    """
     radius = 1000.0 * float(params["radius"])
     side = 1000.0 * float(params["square"])
     size = 2.2 * radius

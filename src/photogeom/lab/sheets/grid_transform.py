@@ -1,4 +1,5 @@
-"""Sheet "grid_transform": transformations of square grid patterns (seed 001, eq. 5).
+"""Sheet "grid_transform": transformations of square grid patterns (Grabmaier (ITC), sheet
+"Transformations of square grid patterns", eq. (5)).
 
 parameters -> transformation (a0 ... a9) -> the output pixel grid and, as circles, the input
 pixel centres mapped into the output geometry -> Drawing; beside it, the same kind of
@@ -7,10 +8,10 @@ transformation estimated from noisy control points, with its residuals.
 The transformation maps input (c, r) — column and row of the existing image — to output
 (x, y), the geometry of the image to be created:
 
-    x = a0 + a1 c + a2 r + a3 c r        (seed eq. 5; divided by 1 + a8 c + a9 r
+    x = a0 + a1 c + a2 r + a3 c r        (Grabmaier, eq. (5); divided by 1 + a8 c + a9 r
     y = a4 + a5 c + a6 r + a7 c r         for the projective transformation)
 
-Affine uses a3 = a7 = 0; conformal also a6 = a1 and a5 = -a2 (the coupling the seed
+Affine uses a3 = a7 = 0; conformal also a6 = a1 and a5 = -a2 (the coupling Grabmaier
 proposes); projective uses a8, a9 instead of a3, a7. Parameters a type does not use are
 kept but ignored (the read-out says which). Output-driven resampling reads, for every pixel
 of the output grid, the input image at the inverse-mapped position; the circles show where
@@ -41,7 +42,8 @@ MAX_GRID = 80
 USED = {name: cls.free for name, cls in TRANSFORMS.items()}
 
 CAPTION = (
-    "Output-driven resampling (seed 001, 'Transformations of square grid patterns'): the "
+    "Output-driven resampling (Grabmaier (ITC), sheet 'Transformations of square grid "
+    "patterns', eq. (5)): the "
     "square grid shows the pixels of the image to be created, the circles the centres of "
     "the existing pixels transformed into that geometry by x = a0 + a1 c + a2 r + a3 c r, "
     "y = a4 + a5 c + a6 r + a7 c r (eq. 5); the large red dot is input pixel (0, 0), the "
@@ -68,7 +70,7 @@ def transform_from_params(params: Mapping[str, ParamValue], kind: str) -> PlaneT
 
 @cache
 def _control_sources(n_points: int, size: int) -> tuple[FloatArray, FloatArray]:
-    """Seeded control points in the input grid and unit noise (so motion stays smooth)."""
+    """Control points (a fixed rng) in the input grid and unit noise (so motion stays smooth)."""
     rng = np.random.default_rng(5)
     src = rng.uniform(-0.5, size - 0.5, (n_points, 2))
     noise = rng.standard_normal((n_points, 2))
@@ -216,7 +218,23 @@ def _estimate_panel(
 
 
 def draw(params: Mapping[str, ParamValue]) -> Drawing:
-    """The output grid with the transformed input pixel centres, and the estimation."""
+    """The output grid with the transformed input pixel centres, and the estimation.
+
+    Parameters
+    ----------
+    params : mapping
+        Resolved parameter values (:meth:`~photogeom.lab.sheets.Sheet.resolve`).
+
+    Returns
+    -------
+    Drawing
+
+    Examples
+    --------
+    >>> from photogeom.lab.sheets.grid_transform import SHEET, draw
+    >>> [panel.key for panel in draw(SHEET.resolve()).panels]
+    ['grid', 'estimate', 'readout']
+    """
     kind = str(params["transform"])
     size = int(params["grid"])
     t = transform_from_params(params, kind)
@@ -270,7 +288,8 @@ _A_HELP = {
 SHEET = Sheet(
     name="grid_transform",
     title="Grid transformations",
-    summary="Output pixel grid and transformed input pixel centres; a0..a7 of seed eq. (5).",
+    summary="Output pixel grid and transformed input pixel centres; a0..a7 of Grabmaier (ITC), "
+    "eq. (5).",
     parameters=(
         Parameter(
             "transform",

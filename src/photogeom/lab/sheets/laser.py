@@ -1,5 +1,5 @@
-"""Sheet "laser": a laser beam deflected by a rotating polygon mirror (seed 001, "Laser
-Scanning").
+"""Sheet "laser": a laser beam deflected by a rotating polygon mirror (Grabmaier (ITC), sheet
+"Laser Scanning").
 
 parameters -> mirror, beam (core.laser: active facet by clipping, reflection) -> side view,
 ground plan, read-out.
@@ -33,7 +33,8 @@ from photogeom.remote_sensing import PolygonMirror, beam_to_ground, hit_mirror
 __all__ = ["SHEET", "draw"]
 
 CAPTION = (
-    "A laser beam deflected by a rotating regular polygon mirror (seed 001). The geometry "
+    "A laser beam deflected by a rotating regular polygon mirror (Grabmaier (ITC), sheet 'Laser "
+    "Scanning'). The geometry "
     "modelled: the beam lies in the plane of rotation of the mirror, and each facet is a "
     "plane mirror, so the angle of reflection equals the angle of incidence and turning "
     "the mirror by an angle turns the reflected beam by twice that angle - one facet sweeps "
@@ -310,7 +311,23 @@ def _readout(s: _Scan) -> Panel:
 
 
 def draw(params: Mapping[str, ParamValue]) -> Drawing:
-    """Side view in the plane of rotation, ground plan of the scan lines, read-out."""
+    """Side view in the plane of rotation, ground plan of the scan lines, read-out.
+
+    Parameters
+    ----------
+    params : mapping
+        Resolved parameter values (:meth:`~photogeom.lab.sheets.Sheet.resolve`).
+
+    Returns
+    -------
+    Drawing
+
+    Examples
+    --------
+    >>> from photogeom.lab.sheets.laser import SHEET, draw
+    >>> [panel.key for panel in draw(SHEET.resolve()).panels]
+    ['side', 'ground', 'readout']
+    """
     s = _scan(params)
     side = _side_panel(s, float(params["source_distance"]))
     plan = _plan_panel(s, float(params["advance"]))

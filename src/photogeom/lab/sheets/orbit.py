@@ -1,4 +1,5 @@
-"""Sheet "orbit": a satellite orbiting a rotating globe (seed 001, "Orbiting Satellite").
+"""Sheet "orbit": a satellite orbiting a rotating globe (Grabmaier (ITC), sheet
+"Orbiting Satellite").
 
 parameters -> orbit (core.orbit: circular, or a real TLE with sgp4) and globe (scenes.globe)
 -> swath footprint, sub-satellite track -> view camera overview, map, read-out.
@@ -43,7 +44,8 @@ TLE_SATELLITES = {
 }
 
 CAPTION = (
-    "A satellite on a circular orbit around a spherical, rotating globe (seed 001). The "
+    "A satellite on a circular orbit around a spherical, rotating globe (Grabmaier (ITC), "
+    "sheet 'Orbiting Satellite'). The "
     "orbit is fixed in space (inertial frame); the globe turns under it at its rotation "
     "speed, so each revolution's ground track lies further west. Time (minutes) moves the "
     "satellite and turns the globe: select it and hold Q. The orbit has a height, an "
@@ -64,7 +66,7 @@ G_TIME, G_EARTH, G_ORBIT, G_SENSOR, G_SHOW = "time", "globe", "orbit", "sensor",
 
 def _view_params() -> tuple[Parameter, ...]:
     # The view offsets of the shared view group step by 10 m: on a globe we need 100 km. The
-    # default view looks down on Europe at t = 0 (the seed's figure shows The Netherlands).
+    # default view looks down on Europe at t = 0 (Grabmaier's figure 9 shows The Netherlands).
     out = []
     for p in view_parameters(view_kappa=95.0, view_omega=-45.0, view_distance=2.5, view_size=100.0):
         if p.name in ("view_u", "view_v", "view_w"):
@@ -285,7 +287,23 @@ def _time_label(here: FloatArray, obstacles: FloatArray, text: str) -> Label:
 
 
 def draw(params: Mapping[str, ParamValue]) -> Drawing:
-    """Overview of globe and orbit, the map with the ground track, and a read-out."""
+    """Overview of globe and orbit, the map with the ground track, and a read-out.
+
+    Parameters
+    ----------
+    params : mapping
+        Resolved parameter values (:meth:`~photogeom.lab.sheets.Sheet.resolve`).
+
+    Returns
+    -------
+    Drawing
+
+    Examples
+    --------
+    >>> from photogeom.lab.sheets.orbit import SHEET, draw
+    >>> [panel.key for panel in draw(SHEET.resolve({"coastlines": False})).panels]
+    ['overview', 'map', 'readout']
+    """
     orbit = _orbit(params)
     try:
         return _draw(params, orbit)

@@ -1,4 +1,5 @@
-"""Sheet "parallelogram": van den Heuvel's (1997) direct orientation at work (seed 000).
+"""Sheet "parallelogram": van den Heuvel's (1997) direct orientation at work
+(van den Heuvel (1997), sections 2-4).
 
 parameters -> scene (a parallelogram on the ground Z = 0 and a frame camera aimed at its
 centre) -> the camera's photo (true corners plus noise) -> the library's solution
@@ -10,11 +11,12 @@ centre) -> the camera's photo (true corners plus noise) -> the library's solutio
   image lines through them. A vanishing point far outside the panel (or at infinity, when
   a pair of sides is parallel to the image plane) is not drawn; its lines run to the
   panel's edge and a label there says where it is;
-- *overview*: seed 001's view camera looking at the scene: the projection centre O, the
-  rays to the corners, the image plane with the image points, the plane's normal, the
-  direction vectors r1, r2 and the normal n of the vanishing-point approach drawn at O
-  (the seed's figure 2, eq. 6), the model recovered at an arbitrary scale (half the true
-  one: it lies on the rays, similar to the object), and the Monte Carlo cloud of O;
+- *overview*: the view camera of Grabmaier (ITC), eq. (1), looking at the scene: the
+  projection centre O, the rays to the corners, the image plane with the image points,
+  the plane's normal, the direction vectors r1, r2 and the normal n of the
+  vanishing-point approach drawn at O (van den Heuvel (1997), figure 2, eq. (6)), the
+  model recovered at an arbitrary scale (half the true one: it lies on the rays, similar
+  to the object), and the Monte Carlo cloud of O;
 - *focal_histogram*: the focal lengths of 200 noisy repetitions beside the normal density
   with the standard deviation stated for the same estimator (the direct solution's own,
   propagated through its Jacobian, or the refinement's when ``mc_refine`` is on);
@@ -22,11 +24,12 @@ centre) -> the camera's photo (true corners plus noise) -> the library's solutio
   largest principal axes of the stated covariance, with its 1- and 2-sigma ellipses;
 - *readout*: every result beside its true value.
 
-The noise is seeded and scaled by sigma (one standard-normal pattern per seed), so moving
-sigma makes the cloud grow smoothly. The Monte Carlo runs through the batch API (one call
-for 200 problems, no Python loop over samples) without object coordinates, and fits each
-recovered model to the object by the batched similarity (:mod:`photogeom.core.similarity`),
-whose translation is the projection centre.
+The noise comes from an rng seeded by the parameter ``seed`` and is scaled by sigma (one
+standard-normal pattern per seed value), so moving sigma makes the cloud grow smoothly. The
+Monte Carlo runs through the batch API (one call for 200 problems, no Python loop over
+samples) without object coordinates, and fits each recovered model to the object by the
+batched similarity (:mod:`photogeom.core.similarity`), whose translation is the projection
+centre.
 """
 
 from __future__ import annotations
@@ -149,23 +152,28 @@ def _gauss(x: FloatArray, mean: float, sd: float) -> FloatArray:
     return np.exp(-0.5 * ((x - mean) / sd) ** 2) / (sd * math.sqrt(2 * math.pi))
 
 
+def _histogram(items: list[Item], x_range: tuple[float, float], y_top: float) -> Panel:
+    """The panel of the focal lengths' histogram (c - c_true in px, counts)."""
+    return Panel(
+        key="focal_histogram",
+        title="Focal length of 200 noisy photos",
+        kind="plot",
+        items=tuple(items),
+        x_label="c - c_true [px]",
+        y_label="count",
+        equal_aspect=False,
+        x_range=x_range,
+        y_range=(0.0, y_top),
+    )
+
+
 def _histogram_panel(sol: Solution) -> Panel:
+    """The Monte Carlo's focal lengths beside the stated normal density."""
     c = sol.scene.focal_length
     items: list[Item] = []
-    title = "Focal length of 200 noisy photos"
     if sol.source == "given":
         items.append(Label((0.0, 0.5), "focal length given: nothing to estimate", anchor="center"))
-        return Panel(
-            key="focal_histogram",
-            title=title,
-            kind="plot",
-            items=tuple(items),
-            x_label="c - c_true [px]",
-            y_label="count",
-            equal_aspect=False,
-            x_range=(-1.0, 1.0),
-            y_range=(0.0, 1.0),
-        )
+        return _histogram(items, (-1.0, 1.0), 1.0)
     sd = sol.stated_focal_sd
     half = 0.5 * c if sd is None else min(max(4.0 * sd, 0.005 * c), 0.5 * c)
     edges = np.linspace(-half, half, 41)
@@ -203,17 +211,7 @@ def _histogram_panel(sol: Solution) -> Panel:
     items.append(Label((-half, 1.12 * ymax), ", ".join(note), anchor="left"))
     sd_text = "not determinable" if sd is None else f"{sd:,.2f} px"
     items.append(Label((half, 1.2 * ymax), f"stated sd {sd_text}", anchor="right"))
-    return Panel(
-        key="focal_histogram",
-        title=title,
-        kind="plot",
-        items=tuple(items),
-        x_label="c - c_true [px]",
-        y_label="count",
-        equal_aspect=False,
-        x_range=(-half, half),
-        y_range=(0.0, 1.3 * ymax),
-    )
+    return _histogram(items, (-half, half), 1.3 * ymax)
 
 
 def _cloud_panel(sol: Solution) -> Panel:
@@ -264,7 +262,23 @@ CAPTION = (
 
 
 def draw(params: Mapping[str, ParamValue]) -> Drawing:
-    """The four pictures and the read-out for one set of parameter values."""
+    """The four pictures and the read-out for one set of parameter values.
+
+    Parameters
+    ----------
+    params : mapping
+        Resolved parameter values (:meth:`~photogeom.lab.sheets.Sheet.resolve`).
+
+    Returns
+    -------
+    Drawing
+
+    Examples
+    --------
+    >>> from photogeom.lab.sheets.parallelogram import SHEET, draw
+    >>> [panel.key for panel in draw(SHEET.resolve()).panels]
+    ['image', 'overview', 'focal_histogram', 'centre_cloud', 'readout']
+    """
     sol = solve(params)
     readout = Panel(
         key="readout",
@@ -273,7 +287,9 @@ def draw(params: Mapping[str, ParamValue]) -> Drawing:
         frame=False,
         items=(
             Table(
-                ("quantity", "recovered", "true"), readout_rows(sol), title="Recovered beside true"
+                ("quantity", "recovered", "true"),
+                readout_rows(sol),
+                title="Recovered beside true; eq. (N): van den Heuvel (1997)",
             ),
         ),
     )
@@ -369,8 +385,8 @@ def _parameters() -> tuple[Parameter, ...]:
 SHEET = Sheet(
     name="parallelogram",
     title="Parallelogram orientation",
-    summary="Seed 000: distance ratios, vanishing points, shape, focal length and pose from "
-    "the four corners of a parallelogram, with a Monte Carlo of the noise.",
+    summary="van den Heuvel (1997): distance ratios, vanishing points, shape, focal length and "
+    "pose from the four corners of a parallelogram, with a Monte Carlo of the noise.",
     parameters=_parameters(),
     draw_function=draw,
     order=60,

@@ -1,4 +1,5 @@
-"""Sheet "perspective": any object of the lab seen through seed 001's view camera (eq. 1).
+"""Sheet "perspective": any object of the lab seen through the view camera of
+Grabmaier (ITC), sheet "Perspective View", eq. (1).
 
 parameters -> scene (3-D polylines) -> view camera (projection with clipping) -> Drawing.
 """
@@ -15,7 +16,8 @@ from photogeom.lab.sheets.viewing import overview_panel, scene_layers, view_para
 __all__ = ["SHEET", "draw"]
 
 CAPTION = (
-    "A perspective view as in Grabmaier's spreadsheets (seed 001, eq. 1). The camera "
+    "A perspective view as in Grabmaier (ITC), sheet 'Perspective View', "
+    "eq. (1). The camera "
     "always looks at the view point M in the middle of the object: kappa walks around the "
     "object about the vertical through M, omega raises or lowers the view (negative looks "
     "down), phi turns the picture. The projection centre O lies at the object distance D "
@@ -28,7 +30,23 @@ CAPTION = (
 
 
 def draw(params: Mapping[str, ParamValue]) -> Drawing:
-    """The overview of the chosen scene and a read-out of the view camera."""
+    """The overview of the chosen scene and a read-out of the view camera.
+
+    Parameters
+    ----------
+    params : mapping
+        Resolved parameter values (:meth:`~photogeom.lab.sheets.Sheet.resolve`).
+
+    Returns
+    -------
+    Drawing
+
+    Examples
+    --------
+    >>> from photogeom.lab.sheets.perspective import SHEET, draw
+    >>> [panel.key for panel in draw(SHEET.resolve()).panels]
+    ['overview', 'readout']
+    """
     scene = get_scene(str(params["scene"]))
     overview = overview_panel(
         params, scene_layers(scene), centre=scene.centre, size=scene.size, title=scene.title
@@ -46,7 +64,7 @@ def draw(params: Mapping[str, ParamValue]) -> Drawing:
 SHEET = Sheet(
     name="perspective",
     title="Perspective view",
-    summary="Any object through the view camera: M, D, s, kappa, omega (seed 001, eq. 1).",
+    summary="Any object through the view camera: M, D, s, kappa, omega (Grabmaier (ITC), eq. (1)).",
     parameters=(
         Parameter(
             "scene",

@@ -1,5 +1,5 @@
 """Sheet "pushbroom": two push-broom sensors, forward and backward looking, on a straight
-flight (version 1 of seed 001, "Push broom scanner(s)"), with the images and the
+flight (version 1 of Grabmaier (ITC), sheet "Push broom scanner(s)"), with the images and the
 restitution of the pair with orientation errors by the strict intersection.
 
 parameters -> scene -> scanners (core.pushbroom: parallel projection along the flight,
@@ -44,7 +44,8 @@ SPEED = 100.0
 
 CAPTION = (
     "Two push-broom (line) sensors on one platform flying a straight line at constant "
-    "attitude: one looks forward, one backward (version 1 of seed 001). Each images one "
+    "attitude: one looks forward, one backward (version 1 of Grabmaier's ITC sheet 'Push "
+    "broom scanner(s)'). Each images one "
     "line of the ground at a time through its lens, so across the flight the image is a "
     "central projection (relief displacement across track) while along the flight it is a "
     "parallel projection: every line is taken from a new position. The forward image sees "
@@ -54,7 +55,7 @@ CAPTION = (
     "imaged ground lines, and each sensor's strip. The images show the object as each "
     "sensor records it (line number upwards in flight direction, pixel to the right). "
     "Restitution intersects the two rays of every point strictly (the common "
-    "perpendicular, seed eq. 4) with the orientation you give, true values plus the "
+    "perpendicular, Grabmaier (ITC), eq. (4)) with the orientation you give, true values plus the "
     "errors of the exterior (position, angles) and of the interior orientation (focal "
     "length, principal point across and along the sensor line); the parallaxes left are "
     "drawn exaggerated. Hold Q on 'time' to fly."
@@ -273,7 +274,23 @@ def _image_panel(
 
 
 def draw(params: Mapping[str, ParamValue]) -> Drawing:
-    """Overview, forward and backward images, restitution with errors, read-out."""
+    """Overview, forward and backward images, restitution with errors, read-out.
+
+    Parameters
+    ----------
+    params : mapping
+        Resolved parameter values (:meth:`~photogeom.lab.sheets.Sheet.resolve`).
+
+    Returns
+    -------
+    Drawing
+
+    Examples
+    --------
+    >>> from photogeom.lab.sheets.pushbroom import SHEET, draw
+    >>> [panel.key for panel in draw(SHEET.resolve()).panels]
+    ['overview', 'image_forward', 'image_backward', 'restitution', 'readout']
+    """
     scene = get_scene(str(params["scene"]))
     fwd, bwd = scanners(params)
     t = float(params["time"])

@@ -1,5 +1,6 @@
 """Sheet "pushbroom_events": a series of line imaging events of a push-broom scanner whose
-flight path and attitude are second-order polynomials of time (version 2 of seed 001).
+flight path and attitude are second-order polynomials of time (version 2 of
+Grabmaier (ITC), sheet "Push broom scanner(s)").
 
 parameters -> trajectory polynomials (core.pushbroom) -> events (sensor line, two extreme
 rays, imaged ground line) -> overview; a ground grid imaged by iteration -> image, read-out.
@@ -26,18 +27,19 @@ __all__ = ["SHEET", "draw", "scanner"]
 NOMINAL_SPEED = 100.0
 
 CAPTION = (
-    "A push-broom scanner as a series of line imaging events (version 2 of seed 001). The "
+    "A push-broom scanner as a series of line imaging events (version 2 of Grabmaier's ITC "
+    "sheet 'Push broom scanner(s)'). The "
     "flight path X0(t), Y0(t), Z0(t) and the attitude angles omega(t), phi(t), kappa(t) "
     "are second-order polynomials of time: a0 + a1 t + a2 t^2. Each event is drawn with "
-    "four lines, as in the seed: the sensor line (enlarged, in the positive position below "
-    "the projection centre), the two imaging rays of its extreme pixels, and the straight "
+    "four lines, as in Grabmaier's sheet: the sensor line (enlarged, in the positive position "
+    "below the projection centre), the two imaging rays of its extreme pixels, and the straight "
     "ground line they image on a horizontal plane. Change a coefficient with Q: the zero "
     "order terms shift, the first order terms tilt and the second order terms bend the "
     "pattern; their increments differ by order (a second-order term at t = 10 s acts 100 "
-    "times). Beyond the seed, the image panel shows a square ground grid as this scanner "
+    "times). Beyond that sheet, the image panel shows a square ground grid as this scanner "
     "records it: ground to image needs iteration here, since the orientation depends on the "
     "line in which a point is imaged. Newton's method on the scan-plane condition runs to "
-    "1e-6 lines; the read-out gives the iterations used and the error the seed's fixed "
+    "1e-6 lines; the read-out gives the iterations used and the error Grabmaier's fixed "
     "three iterations would leave."
 )
 
@@ -184,8 +186,8 @@ def _grid_in_image(
     n_ev, lp, n = len(times), sc.sensor.line_period, sc.sensor.pixels
     ok = ~np.isnan(grid[:, 0])
     img = sc.ground_to_image(grid[ok], tolerance=1e-6, max_iterations=30)
-    # The seed's plan, three fixed iterations, on every fifth point.
-    seed3 = sc.ground_to_image(grid[ok][::5], tolerance=1e-12, max_iterations=3)
+    # Grabmaier's plan, three fixed iterations, on every fifth point.
+    fixed3 = sc.ground_to_image(grid[ok][::5], tolerance=1e-12, max_iterations=3)
     xy = np.full((len(grid), 2), np.nan)
     good = img.converged & img.in_front
     xy[ok] = np.where(good[:, None], np.stack([img.pixel, img.line], axis=-1), np.nan)
@@ -197,7 +199,7 @@ def _grid_in_image(
         Polyline(xy, GRID_IMAGE, "ground grid"),
         Polyline(ev, Style(color="#d62728", width=1.0), "event lines"),
     ]
-    err3 = np.abs(seed3.line - img.line[::5])[good[::5]]
+    err3 = np.abs(fixed3.line - img.line[::5])[good[::5]]
     rows = [
         (
             "iterations used (max / mean)",
@@ -205,7 +207,7 @@ def _grid_in_image(
         ),
         ("points not converged", f"{int((~img.converged).sum())} of {len(img.line)}"),
         (
-            "error after the seed's 3 iterations",
+            "error after Grabmaier's 3 iterations",
             f"{float(err3.max()):.2e} lines" if err3.size else "no converged point",
         ),
     ]
@@ -213,7 +215,23 @@ def _grid_in_image(
 
 
 def draw(params: Mapping[str, ParamValue]) -> Drawing:
-    """Overview of the imaging events, the image of a ground grid, read-out."""
+    """Overview of the imaging events, the image of a ground grid, read-out.
+
+    Parameters
+    ----------
+    params : mapping
+        Resolved parameter values (:meth:`~photogeom.lab.sheets.Sheet.resolve`).
+
+    Returns
+    -------
+    Drawing
+
+    Examples
+    --------
+    >>> from photogeom.lab.sheets.pushbroom_events import SHEET, draw
+    >>> [panel.key for panel in draw(SHEET.resolve()).panels]
+    ['overview', 'image', 'readout']
+    """
     sc = scanner(params)
     n_ev = int(float(params["events"]))
     t_first, interval = float(params["t_first"]), float(params["interval"])

@@ -111,7 +111,23 @@ def _crop_outline(over: PlaneTransform, crop: PlaneTransform, n: int) -> FloatAr
 
 
 def draw(params: Mapping[str, ParamValue]) -> Drawing:
-    """The overview with the crop outline and the crop resampled by each method."""
+    """The overview with the crop outline and the crop resampled by each method.
+
+    Parameters
+    ----------
+    params : mapping
+        Resolved parameter values (:meth:`~photogeom.lab.sheets.Sheet.resolve`).
+
+    Returns
+    -------
+    Drawing
+
+    Examples
+    --------
+    >>> from photogeom.lab.sheets.resampling import SHEET, draw
+    >>> [panel.key for panel in draw(SHEET.resolve()).panels]
+    ['overview', 'nearest', 'bilinear', 'bicubic', 'readout']
+    """
     img = image()
     over = overview_transform(params)
     crop = crop_transform(params)

@@ -1,5 +1,5 @@
 """Sheet "restitution": stereo restitution with orientation errors, y-parallaxes, and the
-relative orientation as an exercise (seed 001, section "Restitution", eqs. (2)-(4)).
+relative orientation as an exercise (Grabmaier (ITC), sheet "Restitution", eqs. (2)-(4)).
 
 parameters -> scene (3-D polylines) -> original cameras (image points by the collinearity
 equations) -> restitution cameras (original + errors) -> back-projection, eq. (2) ->
@@ -159,7 +159,23 @@ def _flag_text(status: int) -> str:
 
 def draw(params: Mapping[str, ParamValue]) -> Drawing:
     """The overview (original and restituted object, both camera pairs, parallaxes), the
-    y-parallaxes at the von Gruber points, and the exercise read-out."""
+    y-parallaxes at the von Gruber points, and the exercise read-out.
+
+    Parameters
+    ----------
+    params : mapping
+        Resolved parameter values (:meth:`~photogeom.lab.sheets.Sheet.resolve`).
+
+    Returns
+    -------
+    Drawing
+
+    Examples
+    --------
+    >>> from photogeom.lab.sheets.restitution import SHEET, draw
+    >>> [panel.key for panel in draw(SHEET.resolve()).panels]
+    ['overview', 'gruber', 'readout']
+    """
     st = restitution_state(params)
     return Drawing(
         title="Restitution with orientation errors",
@@ -326,7 +342,7 @@ def _caption(params: Mapping[str, ParamValue], st: RestitutionState) -> str:
         "Each image point of the two original cameras (grey) is projected back with the "
         "restitution cameras (red), whose exterior (X0, Y0, Z0, omega, phi, kappa) and "
         "interior (c, x_h, y_h) orientation carry the errors you set, and the two rays are "
-        "intersected (seed 001, eq. 2). The simplified method (eq. 3) intersects in the "
+        "intersected (Grabmaier (ITC), eq. (2)). The simplified method (eq. (3)) intersects in the "
         "(U, W) plane and takes the difference of the two V values as the y-parallax; the "
         "strict method (eq. 4) takes the midpoint of the common perpendicular and the "
         "perpendicular as the parallax vector. Parallaxes are drawn exaggerated (purple); "
@@ -393,7 +409,7 @@ SHEET = Sheet(
     title="Restitution and y-parallax",
     summary="Restitution with errors in every orientation parameter, the simplified and the "
     "strict intersection, y-parallaxes at the von Gruber points, relative orientation as an "
-    "exercise (seed 001, eqs. 2-4).",
+    "exercise (Grabmaier (ITC), sheet 'Restitution', eqs. (2)-(4)).",
     parameters=_parameters(),
     draw_function=draw,
     order=30,

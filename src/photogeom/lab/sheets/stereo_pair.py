@@ -1,6 +1,6 @@
 """Sheet "stereo_pair": the real Middlebury 2014 "Motorcycle" pair, its anaglyph, and the
-scene restituted from the ground-truth disparity by the strict intersection (eq. (4) of
-seed 001), with a rotation error of the right camera that shows the y-parallax it causes.
+scene restituted from the ground-truth disparity by the strict intersection (Grabmaier (ITC),
+eq. (4)), with a rotation error of the right camera that shows the y-parallax it causes.
 
 Data: ``skimage.data.stereo_motorcycle()`` (Scharstein et al., GCPR 2014), rectified and
 down-sampled by 4; its docstring gives the calibration, valid for these images:
@@ -9,8 +9,9 @@ down-sampled by 4; its docstring gives the calibration, valid for these images:
     principal point offset dx = 31.086 px (doffs: the right principal point lies at
     u = 311.193 + 31.086), baseline 193.001 mm.
 
-Geometry (docs/stereo.md): object space with Z up, the cameras look along +Y (the seed's
-zero view direction), the base runs along +X. Photo coordinates are pixels:
+Geometry (docs/stereo.md): object space with Z up, the cameras look along +Y (the zero
+view direction of Grabmaier's perspective view, eq. (1)), the base runs along +X. Photo
+coordinates are pixels:
 ``x = u - u_0``, ``y = -(v - v_0)`` with each camera's principal point. A left pixel
 (u, v) with disparity d has its partner at (u - d, v), so ``x_1 - x_2 = d + dx`` and the
 depth is ``Y = f B / (d + dx)``.
@@ -208,36 +209,23 @@ PARAMETERS = (
         choices=("image", "depth"),
         group="reconstruction",
     ),
-    Parameter(
-        "omega_error",
-        "right camera: omega error",
-        0.0,
-        "deg",
-        -10.0,
-        10.0,
-        0.05,
-        group="right camera error",
-        help="Rotation of the right camera about its x axis used in the restitution.",
-    ),
-    Parameter(
-        "phi_error",
-        "right camera: phi error",
-        0.0,
-        "deg",
-        -10.0,
-        10.0,
-        0.05,
-        group="right camera error",
-    ),
-    Parameter(
-        "kappa_error",
-        "right camera: kappa error",
-        0.0,
-        "deg",
-        -10.0,
-        10.0,
-        0.05,
-        group="right camera error",
+    *(
+        Parameter(
+            f"{angle}_error",
+            f"right camera: {angle} error",
+            0.0,
+            "deg",
+            -10.0,
+            10.0,
+            0.05,
+            group="right camera error",
+            help=help_text,
+        )
+        for angle, help_text in (
+            ("omega", "Rotation of the right camera about its x axis used in the restitution."),
+            ("phi", ""),
+            ("kappa", ""),
+        )
     ),
     Parameter(
         "exaggeration",
@@ -312,8 +300,8 @@ def _marker_layers(
 CAPTION = (
     "The Middlebury 2014 Motorcycle pair (scikit-image), rectified: corresponding points "
     "lie on the same image row, so there is no y-parallax. Each pixel with ground-truth "
-    "disparity d is restituted by the strict intersection of its two rays (seed 001, "
-    "eq. 4); its depth Y equals f B / (d + dx). The anaglyph puts the left image into the red "
+    "disparity d is restituted by the strict intersection of its two rays (Grabmaier (ITC), "
+    "eq. (4)); its depth Y equals f B / (d + dx). The anaglyph puts the left image into the red "
     "channel and the right into green and blue: view it with red-cyan glasses. Turn the "
     "right camera with the error parameters: the rays no longer meet, the y-parallaxes "
     "(the row offset between the two rays in the rectified right image, px) and the "
@@ -403,7 +391,23 @@ def _readout(rec: Restitution) -> Panel:
 
 
 def draw(params: Mapping[str, ParamValue]) -> Drawing:
-    """Draw the sheet: the pair, its anaglyph, the restituted point cloud and a read-out."""
+    """Draw the sheet: the pair, its anaglyph, the restituted point cloud and a read-out.
+
+    Parameters
+    ----------
+    params : mapping
+        Resolved parameter values (:meth:`~photogeom.lab.sheets.Sheet.resolve`).
+
+    Returns
+    -------
+    Drawing
+
+    Examples
+    --------
+    >>> from photogeom.lab.sheets.stereo_pair import SHEET, draw
+    >>> [panel.key for panel in draw(SHEET.resolve()).panels]
+    ['left', 'right', 'anaglyph', 'overview', 'readout']
+    """
     err = tuple(math.radians(float(params[k])) for k in ("omega_error", "phi_error", "kappa_error"))
     rot = (err[0], err[1], err[2])
     rec = restitute(int(params["step"]), rot)

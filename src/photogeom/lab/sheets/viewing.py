@@ -1,27 +1,28 @@
-"""The view camera of seed 001 (Grabmaier, "Perspective view", eq. 1) and the overview panel.
+"""The view camera of Grabmaier (ITC), sheet "Perspective View", eq. (1), and the overview
+panel.
 
 Every sheet's overview picture is taken by this camera, a :class:`FrameCamera`, through
 the same projection routine as the frame cameras
 (:func:`photogeom.core.camera.project_polylines`).
 
-The seed's construction: the rotations turn the view about the *view point* M (put it in
+Grabmaier's construction: the rotations turn the view about the *view point* M (put it in
 the middle of the object), not about the projection centre, so the object stays in view
 while the angles change. The projection centre lies on the camera axis at the object
 distance D before M, ``O = M - D * v`` with v the viewing direction, and the principal
 distance is ``c = s * D`` with s the image scale, so D changes the amount of perspective
-but not the size of the object's image at M. Eq. (1) of the seed::
+but not the size of the object's image at M. Grabmaier (ITC), eq. (1)::
 
     x = D s (r11 dU + r21 dV + r31 dW) / (r12 dU + r22 dV + r32 dW + D) + x_m
     y = D s (r13 dU + r23 dV + r33 dW) / (r12 dU + r22 dV + r32 dW + D) + y_m
 
-with (dU, dV, dW) = (U - U_M, V - V_M, W - W_M). So the seed's rotation matrix has as
+with (dU, dV, dW) = (U - U_M, V - V_M, W - W_M). So Grabmaier's rotation matrix has as
 columns the image x axis, the viewing direction and the image y axis: with zero rotations
 the view looks along +V with x parallel to U and y parallel to W. Here
-``R_seed = R_kappa(about W) @ R_omega(about U) @ R_phi(about V)``, each a right-handed
+``R_g = R_kappa(about W) @ R_omega(about U) @ R_phi(about V)``, each a right-handed
 rotation: kappa turns the view about the vertical through M (kappa > 0 turns the viewing
 direction from +V towards -U), omega inclines it (omega < 0 looks down), phi turns the
 picture about the viewing axis. In the photo-frame convention of the core
-(``X - X0 = lambda R (x, y, -c)``) the camera's rotation is ``R = R_seed @ P`` with
+(``X - X0 = lambda R (x, y, -c)``) the camera's rotation is ``R = R_g @ P`` with
 ``P = [[1, 0, 0], [0, 0, -1], [0, 1, 0]]`` (photo x -> image x axis, photo y -> image y
 axis, photo -z -> viewing direction).
 
@@ -58,16 +59,16 @@ from photogeom.lab.sheets.base import Parameter, ParamValue
 __all__ = [
     "ANAGLYPH_LEFT",
     "ANAGLYPH_RIGHT",
-    "SEED_TO_PHOTO",
+    "GRABMAIER_TO_PHOTO",
     "VIEW_GROUP",
     "LayerSpec",
     "anaglyph_cameras",
     "anaglyph_parameters",
+    "grabmaier_camera",
+    "grabmaier_rotation",
     "overview_panel",
     "role_style",
     "scene_layers",
-    "seed_view_camera",
-    "seed_view_rotation",
     "view_camera",
     "view_parameters",
     "view_readout",
@@ -78,19 +79,27 @@ __all__ = [
 LayerSpec = tuple[ArrayLike, Style, str]
 
 VIEW_GROUP = "view"
-#: Columns of the seed's matrix (x axis, viewing direction, y axis) -> photo frame.
-SEED_TO_PHOTO = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
+#: Columns of Grabmaier's matrix (x axis, viewing direction, y axis) -> photo frame.
+GRABMAIER_TO_PHOTO = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
 #: Colours of the anaglyph: the left eye (red lens) sees cyan lines, the right eye red.
 ANAGLYPH_LEFT = "#00ffff"
 ANAGLYPH_RIGHT = "#ff0000"
 
 
 # --- the geometry (radians, metres) ----------------------------------------------------
-def seed_view_rotation(kappa: float, omega: float, phi: float = 0.0) -> FloatArray:
-    """The seed's rotation matrix r_ij of eq. (1), shape (3, 3), angles in radians.
+def grabmaier_rotation(kappa: float, omega: float, phi: float = 0.0) -> FloatArray:
+    """Grabmaier's rotation matrix r_ij of eq. (1), shape (3, 3), angles in radians.
 
-    ``R_seed = R_kappa @ R_omega @ R_phi`` about the W, U and V axes; its columns are the
+    ``R_g = R_kappa @ R_omega @ R_phi`` about the W, U and V axes; its columns are the
     image x axis, the viewing direction and the image y axis in object space.
+
+    Examples
+    --------
+    >>> from photogeom.lab.sheets.viewing import grabmaier_rotation
+    >>> grabmaier_rotation(0.0, 0.0)  # zero rotations: x along U, looking along +V, y along W
+    array([[1., 0., 0.],
+           [0., 1., 0.],
+           [0., 0., 1.]])
     """
     for name, value in (("kappa", kappa), ("omega", omega), ("phi", phi)):
         if not math.isfinite(value):
@@ -104,7 +113,7 @@ def seed_view_rotation(kappa: float, omega: float, phi: float = 0.0) -> FloatArr
     return Rk @ Ro @ Rp
 
 
-def seed_view_camera(
+def grabmaier_camera(
     view_point: ArrayLike,
     distance: float,
     scale: float,
@@ -131,18 +140,33 @@ def seed_view_camera(
     Returns
     -------
     FrameCamera
-        c = s * D, X0 = M - D * (viewing direction), R = R_seed @ SEED_TO_PHOTO.
+        c = s * D, X0 = M - D * (viewing direction), R = R_g @ GRABMAIER_TO_PHOTO.
+
+      Examples
+      --------
+      >>> import numpy as np
+      >>> from photogeom.lab.sheets.viewing import grabmaier_camera
+      >>> cam = grabmaier_camera([0.0, 0.0, 0.0], 100.0, 0.5)  # M at the origin, D = 100, s = 0.5
+      >>> float(cam.principal_distance), cam.projection_centre.tolist()
+      (50.0, [0.0, -100.0, 0.0])
+      >>> cam.project(np.array([[10.0, 0.0, 5.0]]))  # eq. (1): x = D s dU / D, y = D s dW / D
+      array([[5. , 2.5]])
     """
     M = as_array(view_point, "view_point", (3,))
     if M.shape != (3,):
         raise InputError(f"view_point: expected shape (3,), got {M.shape}")
     D = float(as_positive(distance, "distance"))
     s = float(as_positive(scale, "scale"))
-    Rs = seed_view_rotation(kappa, omega, phi)
-    return FrameCamera(s * D, M - D * Rs[:, 1], Rs @ SEED_TO_PHOTO, principal_point)
+    Rs = grabmaier_rotation(kappa, omega, phi)
+    return FrameCamera(s * D, M - D * Rs[:, 1], Rs @ GRABMAIER_TO_PHOTO, principal_point)
 
 
 # --- sheet parameters (degrees at this edge) ------------------------------------------
+def _angle(name: str, label: str, default: float) -> Parameter:
+    """A view angle: degrees, wrapping over [-180, 180), 5 degrees a step."""
+    return Parameter(name, label, default, "deg", -180.0, 180.0, 5.0, group=VIEW_GROUP, wrap=True)
+
+
 #: The view group without the anaglyph parameters (see :func:`view_parameters`).
 _VIEW = (
     Parameter(
@@ -183,39 +207,9 @@ _VIEW = (
     ),
     Parameter("view_xm", "x_m (image of M)", 0.0, "mm", -1000.0, 1000.0, 5.0, group=VIEW_GROUP),
     Parameter("view_ym", "y_m (image of M)", 0.0, "mm", -1000.0, 1000.0, 5.0, group=VIEW_GROUP),
-    Parameter(
-        "view_kappa",
-        "kappa (turn about the vertical)",
-        30.0,
-        "deg",
-        -180.0,
-        180.0,
-        5.0,
-        group=VIEW_GROUP,
-        wrap=True,
-    ),
-    Parameter(
-        "view_omega",
-        "omega (inclination, < 0 looks down)",
-        -25.0,
-        "deg",
-        -180.0,
-        180.0,
-        5.0,
-        group=VIEW_GROUP,
-        wrap=True,
-    ),
-    Parameter(
-        "view_phi",
-        "phi (turn about the viewing axis)",
-        0.0,
-        "deg",
-        -180.0,
-        180.0,
-        5.0,
-        group=VIEW_GROUP,
-        wrap=True,
-    ),
+    _angle("view_kappa", "kappa (turn about the vertical)", 30.0),
+    _angle("view_omega", "omega (inclination, < 0 looks down)", -25.0),
+    _angle("view_phi", "phi (turn about the viewing axis)", 0.0),
     Parameter(
         "clip",
         "clip at the critical plane",
@@ -236,12 +230,26 @@ def view_parameters(**defaults: ParamValue) -> tuple[Parameter, ...]:
     s = view_size / object size), ``view_xm``, ``view_ym`` (mm), ``view_kappa``,
     ``view_omega``, ``view_phi`` (degrees, wrapping), ``clip``, and those of
     :func:`anaglyph_parameters`.
+
+      Examples
+      --------
+      >>> from photogeom.lab.sheets.viewing import view_parameters
+      >>> params = view_parameters(view_kappa=40.0)
+      >>> [p.name for p in params][:4], params[7].name, params[7].default
+      (['view_u', 'view_v', 'view_w', 'view_distance'], 'view_kappa', 40.0)
     """
     return _with_defaults((*_VIEW, *anaglyph_parameters()), defaults)
 
 
 def anaglyph_parameters(**defaults: ParamValue) -> tuple[Parameter, ...]:
-    """``anaglyph`` (bool) and ``eye_base`` (% of D), part of the view group."""
+    """``anaglyph`` (bool) and ``eye_base`` (% of D), part of the view group.
+
+    Examples
+    --------
+    >>> from photogeom.lab.sheets.viewing import anaglyph_parameters
+    >>> [(p.name, p.default) for p in anaglyph_parameters()]
+    [('anaglyph', False), ('eye_base', 6.0), ('glasses', 'red lens left')]
+    """
     params = (
         Parameter("anaglyph", "anaglyph (red-cyan glasses)", False, kind="bool", group=VIEW_GROUP),
         Parameter(
@@ -315,10 +323,18 @@ def view_camera(
     -------
     FrameCamera
         Photo coordinates in mm (c = s * D in mm, object in metres).
+
+      Examples
+      --------
+      >>> from photogeom.lab.sheets import get_sheet
+      >>> from photogeom.lab.sheets.viewing import view_camera
+      >>> cam = view_camera(get_sheet("perspective").resolve(), size=100.0)
+      >>> float(cam.principal_distance)  # c = s D = (100 mm / 100 m) * 2.5 * 100 m
+      250.0
     """
     c, L = _frame(centre, size)
     M = c + np.array([float(params["view_u"]), float(params["view_v"]), float(params["view_w"])])
-    return seed_view_camera(
+    return grabmaier_camera(
         M,
         float(params["view_distance"]) * L,
         float(params["view_size"]) / L,
@@ -337,7 +353,16 @@ def anaglyph_cameras(
 ) -> tuple[FrameCamera, FrameCamera]:
     """(left, right): the view camera moved by -b/2 and +b/2 along its image x axis,
     b = eye_base / 100 * D, principal points shifted by -/+ c b / (2 D) so that M keeps
-    its image (x_m, y_m) in both (zero parallax at M)."""
+    its image (x_m, y_m) in both (zero parallax at M).
+
+      Examples
+      --------
+      >>> from photogeom.lab.sheets import get_sheet
+      >>> from photogeom.lab.sheets.viewing import anaglyph_cameras
+      >>> left, right = anaglyph_cameras(get_sheet("perspective").resolve(), size=100.0)
+      >>> (right.projection_centre - left.projection_centre).round(2)  # 6 % of D = 250 m
+      array([12.99,  7.5 ,  0.  ])
+    """
     cam = view_camera(params, centre=centre, size=size)
     _, L = _frame(centre, size)
     D = float(params["view_distance"]) * L
@@ -361,7 +386,14 @@ def anaglyph_cameras(
 
 # --- the overview panel ----------------------------------------------------------------
 def role_style(role: str, width: float = 1.2) -> Style:
-    """The line style for a scene layer's role (colour from ROLE_COLORS)."""
+    """The line style for a scene layer's role (colour from ROLE_COLORS).
+
+    Examples
+    --------
+    >>> from photogeom.lab.sheets.viewing import role_style
+    >>> role_style("road").color
+    '#555555'
+    """
     color = ROLE_COLORS.get(role)
     if color is None:
         raise InputError(f"unknown role {role!r}; the roles are {', '.join(ROLE_COLORS)}")
@@ -369,7 +401,15 @@ def role_style(role: str, width: float = 1.2) -> Style:
 
 
 def scene_layers(scene: Scene) -> list[LayerSpec]:
-    """The scene's layers as (lines, style, name) for :func:`overview_panel`."""
+    """The scene's layers as (lines, style, name) for :func:`overview_panel`.
+
+    Examples
+    --------
+    >>> from photogeom.lab.scenes import get_scene
+    >>> from photogeom.lab.sheets.viewing import scene_layers
+    >>> [(name, style.color) for _, style, name in scene_layers(get_scene("box"))]
+    [('box', '#1f4e79')]
+    """
     return [(layer.lines, role_style(layer.role), layer.name) for layer in scene.layers]
 
 
@@ -422,6 +462,17 @@ def overview_panel(
         size of the object (``view_size``) about the photo origin (so movies do not
         jump). In anaglyph mode every layer is drawn twice, left eye's picture in cyan
         and right eye's in red, on white (see the module docstring).
+
+      Examples
+      --------
+      >>> from photogeom.lab.scenes import get_scene
+      >>> from photogeom.lab.sheets import get_sheet
+      >>> from photogeom.lab.sheets.viewing import overview_panel, scene_layers
+      >>> box = get_scene("box")
+      >>> params = get_sheet("perspective").resolve()
+      >>> panel = overview_panel(params, scene_layers(box), centre=box.centre, size=box.size)
+      >>> panel.key, panel.kind, [item.name for item in panel.items]
+      ('overview', 'overview', ['box'])
     """
     clip = bool(params["clip"])
     S = float(params["view_size"])
@@ -472,7 +523,16 @@ def view_readout(
     centre: ArrayLike = (0.0, 0.0, 0.0),
     size: float = 1000.0,
 ) -> Table:
-    """A read-out of the view camera: M, D (m), s (1 : N), c (mm) and O."""
+    """A read-out of the view camera: M, D (m), s (1 : N), c (mm) and O.
+
+    Examples
+    --------
+    >>> from photogeom.lab.sheets import get_sheet
+    >>> from photogeom.lab.sheets.viewing import view_readout
+    >>> table = view_readout(get_sheet("perspective").resolve(), size=100.0)
+    >>> table.rows[:2]
+    (('view point M', '0.0, 0.0, 0.0 m'), ('object distance D', '250.0 m'))
+    """
     cam = view_camera(params, centre=centre, size=size)
     c, L = _frame(centre, size)
     M = c + np.array([float(params["view_u"]), float(params["view_v"]), float(params["view_w"])])

@@ -1,6 +1,6 @@
 /* photogeom lab: the keyboard macros, the +/- buttons, play, save / export, URL state.
  *
- * The lean redraw path of DESIGN.md: one request in flight to /api/frame/<sheet>; the
+ * The lean redraw path (docs/app.md, "How it works"): one request in flight to /api/frame/<sheet>; the
  * next is asked for when the last frame is drawn. While Q (or a +/- button) is held,
  * every drawn frame adds one increment to the selected parameter, so the motion runs as
  * fast as the pictures can be drawn and never queues up.
@@ -12,8 +12,8 @@
  * what a fresh plot of the same frame draws.
  *
  * Q adds the increment, Shift+Q subtracts it (held: repeated); W multiplies the increment
- * by 10, Shift+W divides it, never outside INCREMENT_LIMITS (seed 001, "Movie like
- * motion"). Keys act when the focus is not in a text field.
+ * by 10, Shift+W divides it, never outside INCREMENT_LIMITS (Grabmaier (ITC), "Movie
+ * like motion"). Keys act when the focus is not in a text field.
  *
  * window.pgLab exposes the state and counters for the tests and the benchmark.
  */
