@@ -247,7 +247,17 @@ def _save(_json: Any, _png: Any, state: Any) -> Any:
 
 
 def register(app: Dash) -> None:
-    """The page's callbacks and the endpoint ``/api/photo/<key>`` (the photo's bytes)."""
+    """The page's callbacks and the endpoint ``/api/photo/<key>`` (the photo's bytes).
+
+    Examples
+    --------
+    >>> from dash import Dash
+    >>> from photogeom.lab.app.photo import register
+    >>> app = Dash(__name__)
+    >>> register(app)
+    >>> any(rule.rule == "/api/photo/<key>" for rule in app.server.url_map.iter_rules())
+    True
+    """
     app.server.get(f"{PHOTO_URL}<key>")(_photo_bytes)
     app.callback(
         Output("pgp-store", "data"),

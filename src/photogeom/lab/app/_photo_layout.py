@@ -60,7 +60,15 @@ def views(photo: Photo, an: Analysis) -> tuple[Any, Any, str, str]:
 
 
 def menu_link(current: bool) -> dcc.Link:
-    """The header's link to this page."""
+    """The header's link to this page.
+
+    Examples
+    --------
+    >>> from photogeom.lab.app.photo import menu_link
+    >>> link = menu_link(True)
+    >>> link.href, link.className
+    ('/photo', 'pg-menu-item pg-current')
+    """
     return dcc.Link(
         "Photo: orient from 4 corners",
         href=f"/{PAGE}",

@@ -27,6 +27,14 @@ def export_bytes(drawing: Drawing, fmt: str) -> tuple[bytes, str]:
 
     The picture is the slide-quality figure of ``photogeom render`` (16:9, vector for SVG
     and PDF).
+
+    Examples
+    --------
+    >>> from photogeom.lab.app.export import export_bytes
+    >>> from photogeom.lab.sheets import get_sheet
+    >>> body, mimetype = export_bytes(get_sheet("perspective").draw({"scene": "box"}), "svg")
+    >>> mimetype, b"<svg" in body
+    ('image/svg+xml', True)
     """
     if fmt not in MIME_TYPES:
         raise InputError(f"unknown export format {fmt!r}; valid formats are svg, pdf, png")

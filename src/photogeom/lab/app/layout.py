@@ -46,7 +46,16 @@ def _data(attributes: dict[str, str]) -> Any:
 
 def sheet_spec(sheet: Sheet) -> dict[str, Any]:
     """The declaration the page script needs: :meth:`Parameter.record` of each parameter
-    (infinite limits as null)."""
+    (infinite limits as null).
+
+    Examples
+    --------
+    >>> from photogeom.lab.app.layout import sheet_spec
+    >>> from photogeom.lab.sheets import get_sheet
+    >>> spec = sheet_spec(get_sheet("perspective"))
+    >>> sorted(spec), spec["parameters"][0]["name"]
+    (['name', 'parameters', 'title'], 'scene')
+    """
     return {
         "name": sheet.name,
         "title": sheet.title,
@@ -96,7 +105,19 @@ def _value_control(p: Parameter, value: ParamValue) -> Any:
 
 
 def control_row(p: Parameter, state: LabState) -> html.Div:
-    """One parameter: label, value control, unit, range and increment; click to select."""
+    """One parameter: label, value control, unit, range and increment; click to select.
+
+    Examples
+    --------
+    >>> from photogeom.lab.app.layout import control_row
+    >>> from photogeom.lab.app.state import parse_query
+    >>> from photogeom.lab.sheets import get_sheet
+    >>> sheet = get_sheet("perspective")
+    >>> state, _ = parse_query(sheet, "")
+    >>> row = control_row(sheet.parameter("view_kappa"), state)
+    >>> row.id, row.className
+    ('pg-param-view_kappa', 'pg-param pg-selected')
+    """
     selected = p.name == state.selected
     inc = state.increment(p.name)
     return html.Div(
@@ -120,7 +141,17 @@ def control_row(p: Parameter, state: LabState) -> html.Div:
 
 
 def controls(state: LabState) -> list[Any]:
-    """The parameter groups, in declaration order of their first parameter."""
+    """The parameter groups, in declaration order of their first parameter.
+
+    Examples
+    --------
+    >>> from photogeom.lab.app.layout import controls
+    >>> from photogeom.lab.app.state import parse_query
+    >>> from photogeom.lab.sheets import get_sheet
+    >>> state, _ = parse_query(get_sheet("perspective"), "")
+    >>> [type(group).__name__ for group in controls(state)]
+    ['Fieldset', 'Fieldset']
+    """
     groups: dict[str, list[Parameter]] = {}
     for p in state.sheet.parameters:
         groups.setdefault(p.group or "Parameters", []).append(p)
@@ -203,7 +234,17 @@ def page(
     caption: str = "",
     tables: list[dict[str, Any]] | None = None,
 ) -> html.Div:
-    """The page of one sheet in one state; ``messages`` go to the message bar."""
+    """The page of one sheet in one state; ``messages`` go to the message bar.
+
+    Examples
+    --------
+    >>> from photogeom.lab.app.layout import page
+    >>> from photogeom.lab.app.state import parse_query
+    >>> from photogeom.lab.sheets import get_sheet
+    >>> state, _ = parse_query(get_sheet("perspective"), "")
+    >>> type(page(state, None, [], "Perspective view")).__name__
+    'Div'
+    """
     sheet = state.sheet
     doc_state = {
         "values": state.values,
@@ -254,7 +295,17 @@ def page(
 
 
 def readout_tables(panels: list[dict[str, Any]]) -> list[Any]:
-    """Read-out panels as HTML tables (``assets/lab.js`` renders the same structure)."""
+    """Read-out panels as HTML tables (``assets/lab.js`` renders the same structure).
+
+    Examples
+    --------
+    >>> from photogeom.lab.app.layout import readout_tables
+    >>> from photogeom.lab.render.plotly import readouts
+    >>> from photogeom.lab.sheets import get_sheet
+    >>> tables = readout_tables(readouts(get_sheet("perspective").draw({"scene": "box"})))
+    >>> len(tables), type(tables[0]).__name__
+    (1, 'Div')
+    """
     out = []
     for panel in panels:
         tables = []
@@ -269,7 +320,16 @@ def readout_tables(panels: list[dict[str, Any]]) -> list[Any]:
 
 
 def menu(sheets: tuple[Sheet, ...], current: str) -> list[Any]:
-    """The sheet menu: one link per sheet, the current one marked."""
+    """The sheet menu: one link per sheet, the current one marked.
+
+    Examples
+    --------
+    >>> from photogeom.lab.app.layout import menu
+    >>> from photogeom.lab.sheets import all_sheets
+    >>> links = menu(all_sheets(), "perspective")
+    >>> links[0].children, links[0].className
+    ('Perspective view', 'pg-menu-item pg-current')
+    """
     return [
         dcc.Link(
             s.title,
@@ -282,7 +342,14 @@ def menu(sheets: tuple[Sheet, ...], current: str) -> list[Any]:
 
 
 def header() -> html.Header:
-    """The fixed top of the app: name, sheet menu, the load message."""
+    """The fixed top of the app: name, sheet menu, the load message.
+
+    Examples
+    --------
+    >>> from photogeom.lab.app.layout import header
+    >>> header().className
+    'pg-header'
+    """
     return html.Header(
         className="pg-header",
         children=[

@@ -166,11 +166,11 @@ def sample_corners() -> tuple[tuple[float, float], ...]:
     """The outer corners of the sample's checker pattern, P1..P4 in pixels (u, v): the
     exact projections (collinearity with the photo frame y up), cyclic order.
 
-      Examples
-      --------
-      >>> from photogeom.lab.app.photo_model import sample_corners
-      >>> [(round(u, 1), round(v, 1)) for u, v in sample_corners()]
-      [(124.6, 260.3), (432.8, 354.6), (500.9, 220.1), (239.2, 157.9)]
+    Examples
+    --------
+    >>> from photogeom.lab.app.photo_model import sample_corners
+    >>> [(round(u, 1), round(v, 1)) for u, v in sample_corners()]
+    [(124.6, 260.3), (432.8, 354.6), (500.9, 220.1), (239.2, 157.9)]
     """
     R, X0 = _sample_camera()
     P = np.array([[0, 0, 0], [_NX, 0, 0], [_NX, _NY, 0], [0, _NY, 0]], float) * _SQUARE
@@ -235,21 +235,21 @@ def decode_upload(contents: str | None, filename: str | None) -> Photo:
         One sentence naming the problem: not decodable, too large (bytes or pixels), not
         an image, not PNG or JPEG, corrupt or truncated.
 
-      Examples
-      --------
-      >>> import base64, io
-      >>> from PIL import Image
-      >>> from photogeom.lab.app.photo_model import decode_upload
-      >>> buf = io.BytesIO()
-      >>> Image.new("RGB", (32, 24), (200, 100, 50)).save(buf, "PNG")
-      >>> url = "data:image/png;base64," + base64.b64encode(buf.getvalue()).decode()
+    Examples
+    --------
+    >>> import base64, io
+    >>> from PIL import Image
+    >>> from photogeom.lab.app.photo_model import decode_upload
+    >>> buf = io.BytesIO()
+    >>> Image.new("RGB", (32, 24), (200, 100, 50)).save(buf, "PNG")
+    >>> url = "data:image/png;base64," + base64.b64encode(buf.getvalue()).decode()
     >>> photo = decode_upload(url, "tiny.png")
-      >>> photo.size, photo.mimetype, photo.principal_point
-      ((32, 24), 'image/png', (15.5, 11.5))
-      >>> decode_upload("data:text/plain;base64,aGVsbG8=", "notes.txt")
-      Traceback (most recent call last):
-      ...
-      photogeom.errors.InputError: notes.txt: not an image; load a PNG or JPEG photo
+    >>> photo.size, photo.mimetype, photo.principal_point
+    ((32, 24), 'image/png', (15.5, 11.5))
+    >>> decode_upload("data:text/plain;base64,aGVsbG8=", "notes.txt")
+    Traceback (most recent call last):
+    ...
+    photogeom.errors.InputError: notes.txt: not an image; load a PNG or JPEG photo
     """
     name = filename or "the upload"
     if not contents or "," not in contents:
@@ -412,14 +412,14 @@ def analyse(
     Analysis
         Never raises for bad geometry: the messages say what could not be computed.
 
-      Examples
-      --------
-      >>> from photogeom.lab.app.photo_model import DEFAULT_CORNERS, analyse, default_photo
-      >>> an = analyse(default_photo(), DEFAULT_CORNERS)  # the shelf, seen nearly face-on
-      >>> an.message_kind, an.used is not None
-      ('info', True)
-      >>> an.rows[0][0]
-      'focal length from the rectangle (eq. 19)'
+    Examples
+    --------
+    >>> from photogeom.lab.app.photo_model import DEFAULT_CORNERS, analyse, default_photo
+    >>> an = analyse(default_photo(), DEFAULT_CORNERS)  # the shelf, seen nearly face-on
+    >>> an.message_kind, an.used is not None
+    ('info', True)
+    >>> an.rows[0][0]
+    'focal length from the rectangle (eq. 19)'
     """
     if mode not in _MODES:
         raise InputError(f"mode: unknown value {mode!r}; valid choices are {', '.join(_MODES)}")

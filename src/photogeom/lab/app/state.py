@@ -92,12 +92,12 @@ def default_selection(sheet: Sheet) -> str:
     """The parameter selected when nothing else is asked: the first cyclic one (an angle,
     whose motion shows most), else the first numeric one, else the first.
 
-      Examples
-      --------
-      >>> from photogeom.lab.app.state import default_selection
-      >>> from photogeom.lab.sheets import get_sheet
-      >>> default_selection(get_sheet("perspective"))
-      'view_kappa'
+    Examples
+    --------
+    >>> from photogeom.lab.app.state import default_selection
+    >>> from photogeom.lab.sheets import get_sheet
+    >>> default_selection(get_sheet("perspective"))
+    'view_kappa'
     """
     for p in sheet.parameters:
         if p.numeric and p.wrap:
@@ -171,12 +171,12 @@ def values_from_query(sheet: Sheet, query: str | Mapping[str, str]) -> dict[str,
     """Read the parameter values of a frame request strictly (InputError on the first bad
     one); selection and increments are ignored.
 
-      Examples
-      --------
-      >>> from photogeom.lab.app.state import values_from_query
-      >>> from photogeom.lab.sheets import get_sheet
-      >>> values_from_query(get_sheet("perspective"), {"view_kappa": "40"})["view_kappa"]
-      40.0
+    Examples
+    --------
+    >>> from photogeom.lab.app.state import values_from_query
+    >>> from photogeom.lab.sheets import get_sheet
+    >>> values_from_query(get_sheet("perspective"), {"view_kappa": "40"})["view_kappa"]
+    40.0
     """
     values: dict[str, object] = {}
     for key, raw in _split(query):

@@ -73,7 +73,14 @@ def polyline3d(parts: Sequence[ArrayLike]) -> FloatArray:
 
 
 def ground_xy(x: ArrayLike, y: ArrayLike) -> tuple[FloatArray, FloatArray]:
-    """Ground positions for a height function: finite x, y (metres) broadcast together."""
+    """Ground positions for a height function: finite x, y (metres) broadcast together.
+
+    Examples
+    --------
+    >>> from photogeom.lab.scenes.base import ground_xy
+    >>> ground_xy([0.0, 1.0], [2.0])
+    (array([0., 1.]), array([2., 2.]))
+    """
     xa, ya = as_array(x, "x"), as_array(y, "y")
     try:
         shape = np.broadcast_shapes(xa.shape, ya.shape)

@@ -19,6 +19,15 @@ def box() -> Scene:
 
     Every line runs between lattice neighbours: 6 lines along X, 6 along Y (each through
     3 points) and 9 verticals.
+
+    Examples
+    --------
+    >>> from photogeom.lab.scenes import get_scene
+    >>> scene = get_scene("box")
+    >>> scene.title
+    'Box of 3 x 3 x 2 points'
+    >>> [layer.name for layer in scene.layers]
+    ['box']
     """
     c = np.array([-SPACING, 0.0, SPACING])
     z = np.array([0.0, HEIGHT])

@@ -30,6 +30,15 @@ def prism_edges(corners: NDArray[np.float64], base: float, top: float) -> NDArra
     Returns
     -------
     ndarray, shape (N, 3), NaN-separated: floor loop, roof loop and four verticals.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from photogeom.lab.scenes.buildings import prism_edges
+    >>> square = np.array([[0.0, 0.0], [10.0, 0.0], [10.0, 10.0], [0.0, 10.0]])
+    >>> edges = prism_edges(square, 0.0, 30.0)
+    >>> float(np.nanmax(edges[:, 2])), int(np.isnan(edges[:, 0]).sum())
+    (30.0, 5)
     """
     corners = as_array(corners, "corners", (4, 2))
     if corners.ndim != 2:
@@ -46,7 +55,17 @@ def prism_edges(corners: NDArray[np.float64], base: float, top: float) -> NDArra
 
 def buildings() -> Scene:
     """Nine 80 m x 80 m towers (70 m to 175 m high) on a 3 x 3 block pattern, a two-lane
-    road along their south side and the outline of the ground plot."""
+    road along their south side and the outline of the ground plot.
+
+    Examples
+    --------
+    >>> from photogeom.lab.scenes import get_scene
+    >>> scene = get_scene("buildings")
+    >>> scene.title
+    'Nine high-rise buildings and a road'
+    >>> [layer.name for layer in scene.layers]
+    ['ground', 'road', 'buildings']
+    """
     half = FOOTPRINT / 2
     square = np.array([[-half, -half], [half, -half], [half, half], [-half, half]])
     towers, roofs, corners = [], [], []

@@ -39,7 +39,17 @@ def load_dem() -> tuple[NDArray[np.float64], float, float]:
 
 def dem() -> Scene:
     """The Jacksboro DEM subsampled every 9th node (about 670 m x 830 m cells over
-    30 km x 32 km), true heights (236 m to 1,076 m), no vertical exaggeration."""
+    30 km x 32 km), true heights (236 m to 1,076 m), no vertical exaggeration.
+
+    Examples
+    --------
+    >>> from photogeom.lab.scenes import get_scene
+    >>> scene = get_scene("dem")
+    >>> scene.title
+    'Real terrain: Jacksboro fault DEM (matplotlib sample)'
+    >>> [layer.name for layer in scene.layers]
+    ['terrain']
+    """
     z, dx, dy = load_dem()
     sub = z[::STEP, ::STEP]
     rows, cols = sub.shape

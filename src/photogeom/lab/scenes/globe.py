@@ -63,6 +63,14 @@ def latlon_to_xyz(latlon: ArrayLike, radius: ArrayLike = 1.0) -> FloatArray:
     -------
     xyz : ndarray, shape (..., 3)
         ``R (cos lat cos lon, cos lat sin lon, sin lat)``, Earth-fixed, metres.
+
+    Examples
+    --------
+    >>> import math
+    >>> from photogeom.lab.scenes.globe import latlon_to_xyz
+    >>> latlon_to_xyz([[0.0, 0.0], [math.pi / 2, 0.0]], 2.0).round(6)  # (0, 0), north pole
+    array([[2., 0., 0.],
+           [0., 0., 2.]])
     """
     ll = as_array(latlon, "latlon", (2,), finite=False)
     r = as_positive(radius, "radius")
@@ -77,6 +85,13 @@ def rotate_about_z(points: ArrayLike, angle: float) -> FloatArray:
     With ``angle = omega_E * t`` (Earth rotation rate times time) this takes Earth-fixed
     coordinates into the inertial frame that coincides with the Earth-fixed one at t = 0.
     NaN rows stay NaN.
+
+    Examples
+    --------
+    >>> import math
+    >>> from photogeom.lab.scenes.globe import rotate_about_z
+    >>> rotate_about_z([1.0, 0.0, 0.0], math.pi / 2).round(3)
+    array([0., 1., 0.])
     """
     p = as_array(points, "points", (3,), finite=False)
     a = float(as_array(angle, "angle"))
@@ -110,6 +125,16 @@ def meridian(longitude: ArrayLike, radius: float = 1.0, samples: int = 73) -> Fl
     -------
     polyline : ndarray, shape (M * (samples + 1) - 1, 3)
         The meridians separated by NaN rows.
+
+    Examples
+    --------
+    >>> from photogeom.lab.scenes.globe import meridian
+    >>> meridian(0.0, 1.0, 5).round(3)
+    array([[ 0.   ,  0.   , -1.   ],
+           [ 0.707,  0.   , -0.707],
+           [ 1.   ,  0.   ,  0.   ],
+           [ 0.707,  0.   ,  0.707],
+           [ 0.   ,  0.   ,  1.   ]])
     """
     lon = np.atleast_1d(as_array(longitude, "longitude"))
     if lon.ndim != 1:
@@ -124,7 +149,14 @@ def meridian(longitude: ArrayLike, radius: float = 1.0, samples: int = 73) -> Fl
 
 
 def parallel(latitude: ArrayLike, radius: float = 1.0, samples: int = 145) -> FloatArray:
-    """Closed small circles of constant latitude (radians), separated by NaN rows (M, 3)."""
+    """Closed small circles of constant latitude (radians), separated by NaN rows (M, 3).
+
+    Examples
+    --------
+    >>> from photogeom.lab.scenes.globe import parallel
+    >>> parallel(0.0, 1.0, 5).shape  # the equator, closed
+    (5, 3)
+    """
     lat = np.atleast_1d(as_array(latitude, "latitude"))
     if lat.ndim != 1:
         raise InputError(f"latitude: expected a scalar or shape (M,), got shape {lat.shape}")
@@ -142,6 +174,12 @@ def graticule(radius: float = 1.0, step_deg: float = 30.0, samples: int = 73) ->
 
     The parallels exclude the poles; the equator is included when 90 is a multiple of the
     step.
+
+    Examples
+    --------
+    >>> from photogeom.lab.scenes.globe import graticule
+    >>> graticule(1.0, 90.0, 5).shape
+    (33, 3)
     """
     step = float(as_positive(step_deg, "step_deg"))
     if step > 90.0:
@@ -292,6 +330,17 @@ def split_front_back(
     -------
     front, back : ndarray, shape (N, 3)
         Copies of the polyline with the hidden (respectively visible) points set to NaN.
+
+    Examples
+    --------
+    >>> from photogeom.lab.scenes.globe import meridian, split_front_back
+    >>> front, back = split_front_back(meridian(0.0, 1.0, 5), [10.0, 0.0, 0.0], 1.0)
+    >>> front.round(3)  # seen from +X: the middle of the meridian; the poles are on the limb
+    array([[   nan,    nan,    nan],
+           [ 0.707,  0.   , -0.707],
+           [ 1.   ,  0.   ,  0.   ],
+           [ 0.707,  0.   ,  0.707],
+           [   nan,    nan,    nan]])
     """
     P = as_array(polyline, "polyline", (None, 3), finite=False)
     E = as_array(eye, "eye", (3,))
@@ -315,6 +364,12 @@ def occluded_by_sphere(
     The sight line from E to P is hidden when it enters the sphere before reaching P (more
     than 1e-9 of the distance before it, so points on the visible surface count as seen).
     NaN rows give False.
+
+    Examples
+    --------
+    >>> from photogeom.lab.scenes.globe import occluded_by_sphere
+    >>> occluded_by_sphere([[0.0, 0.0, -2.0], [0.0, 0.0, 2.0]], [0.0, 0.0, 10.0], 1.0)
+    array([ True, False])
     """
     P = as_array(points, "points", (None, 3), finite=False)
     E = as_array(eye, "eye", (3,))

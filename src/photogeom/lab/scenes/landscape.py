@@ -18,7 +18,14 @@ HOUSE = (160.0, -120.0)  # centre of the house's footprint (metres)
 
 def terrain_height(x: ArrayLike, y: ArrayLike) -> NDArray[np.float64]:
     """Terrain height (metres) at x, y (metres): rolling hills and a basin that holds the
-    lake."""
+    lake.
+
+    Examples
+    --------
+    >>> from photogeom.lab.scenes.landscape import terrain_height
+    >>> terrain_height([0.0], [0.0]).round(3)
+    array([40.869])
+    """
     x, y = ground_xy(x, y)
     r2 = ((x - LAKE_CENTRE[0]) / 260.0) ** 2 + ((y - LAKE_CENTRE[1]) / 200.0) ** 2
     basin = -42.0 * np.exp(-r2)
@@ -27,7 +34,14 @@ def terrain_height(x: ArrayLike, y: ArrayLike) -> NDArray[np.float64]:
 
 
 def lake_level() -> float:
-    """The lake's water level (metres): the basin's bottom plus LAKE_DEPTH."""
+    """The lake's water level (metres): the basin's bottom plus LAKE_DEPTH.
+
+    Examples
+    --------
+    >>> from photogeom.lab.scenes.landscape import lake_level
+    >>> round(lake_level(), 3)
+    -32.761
+    """
     return float(terrain_height(*LAKE_CENTRE)) + LAKE_DEPTH
 
 
@@ -52,7 +66,17 @@ def _house(cx: float, cy: float) -> NDArray[np.float64]:
 
 def landscape() -> Scene:
     """Terrain as a 21 x 21 grid at 50 m (1 km x 1 km), a winding road draped on it, a
-    house with a gable roof and the shore line of a lake at its water level."""
+    house with a gable roof and the shore line of a lake at its water level.
+
+    Examples
+    --------
+    >>> from photogeom.lab.scenes import get_scene
+    >>> scene = get_scene("landscape")
+    >>> scene.title
+    'Landscape with a road, a house and a lake'
+    >>> [layer.name for layer in scene.layers]
+    ['terrain', 'road', 'lake', 'house']
+    """
     c = 50.0 * (np.arange(21) - 10)
     X, Y = np.meshgrid(c, c)
     Z = terrain_height(X, Y)

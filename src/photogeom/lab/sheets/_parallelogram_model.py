@@ -76,6 +76,14 @@ class Scene:
         True photo coordinates of P1..P4 (pixels, y up, origin at the principal point).
     width, height, angle_deg : float
         |P1P2|, |P1P4| (m) and the angle at P1 (degrees).
+
+    Examples
+    --------
+    >>> from photogeom.lab.sheets import get_sheet
+    >>> from photogeom.lab.sheets.parallelogram import scene_from_params
+    >>> scene = scene_from_params(get_sheet("parallelogram").resolve())
+    >>> scene.width, scene.height, scene.focal_length, scene.rectangle
+    (4.0, 3.0, 1200.0, True)
     """
 
     corners: FloatArray
@@ -112,7 +120,15 @@ def _camera_rotation(tilt: float, azimuth: float, roll: float) -> FloatArray:
 
 
 def scene_from_params(params: Mapping[str, ParamValue]) -> Scene:
-    """The true parallelogram and camera for the sheet's parameter values."""
+    """The true parallelogram and camera for the sheet's parameter values.
+
+    Examples
+    --------
+    >>> from photogeom.lab.sheets import get_sheet
+    >>> from photogeom.lab.sheets.parallelogram import scene_from_params
+    >>> scene_from_params(get_sheet("parallelogram").resolve()).photo.shape  # the 4 corners, px
+    (4, 2)
+    """
     w, h = float(params["pg_width"]), float(params["pg_height"])
     angle = float(params["pg_angle"])
     a = math.radians(angle)
@@ -157,7 +173,16 @@ def _problem(scene: Scene, source: str) -> dict[str, Any]:
 
 @dataclass(frozen=True, eq=False)
 class Solution:
-    """What the sheet computes for one set of parameters (see :func:`solve`)."""
+    """What the sheet computes for one set of parameters (see :func:`solve`).
+
+    Examples
+    --------
+    >>> from photogeom.lab.sheets import get_sheet
+    >>> from photogeom.lab.sheets.parallelogram import solve
+    >>> sol = solve(get_sheet("parallelogram").resolve())
+    >>> sol.source, len(sol.mc_centres)
+    ('rectangle', 200)
+    """
 
     scene: Scene
     observed: FloatArray
@@ -386,6 +411,14 @@ def solve(params: Mapping[str, ParamValue]) -> Solution:
     orientation uses the chosen focal-length source; when the focal length cannot be
     estimated (optical axis perpendicular to the plane) the message is kept and the
     orientation is computed with the camera's focal length instead.
+
+    Examples
+    --------
+    >>> from photogeom.lab.sheets import get_sheet
+    >>> from photogeom.lab.sheets.parallelogram import solve
+    >>> sol = solve(get_sheet("parallelogram").resolve())  # c = 1200 px, sigma = 1 px
+    >>> round(float(sol.result.focal_length), 2)  # van den Heuvel (1997), eq. (19)
+    1181.71
     """
     scene = scene_from_params(params)
     source = str(params["focal_source"])
@@ -449,6 +482,15 @@ def vanishing_points(photo: FloatArray, focal_length: float) -> tuple[FloatArray
     ``r1 = (x1 x x2) x (x4 x x3)`` is the direction of the sides P1P2 and P4P3 (as
     ``x_i = (x, y, -c)``), ``r2 = (x1 x x4) x (x2 x x3)`` that of P1P4 and P2P3; the image
     of a direction r is ``(-c r_x / r_z, -c r_y / r_z)``.
+
+    Examples
+    --------
+    >>> from photogeom.lab.sheets import get_sheet
+    >>> from photogeom.lab.sheets.parallelogram import scene_from_params, vanishing_points
+    >>> scene = scene_from_params(get_sheet("parallelogram").resolve())
+    >>> _, vp = vanishing_points(scene.photo, scene.focal_length)
+    >>> (vp[:, :2] / vp[:, 2:]).round(1).tolist()  # V1, V2 from homogeneous (x, y, w), px
+    [[-3233.5, 1430.1], [1077.8, 1430.1]]
     """
     h = image_vectors(photo, focal_length)
     x1, x2, x3, x4 = h

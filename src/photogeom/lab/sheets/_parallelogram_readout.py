@@ -26,7 +26,16 @@ Row = tuple[str, str, str]
 
 
 def readout_rows(sol: Solution) -> tuple[Row, ...]:
-    """The read-out rows (quantity, recovered, true) as formatted strings."""
+    """The read-out rows (quantity, recovered, true) as formatted strings.
+
+    Examples
+    --------
+    >>> from photogeom.lab.sheets import get_sheet
+    >>> from photogeom.lab.sheets.parallelogram import readout_rows, solve
+    >>> rows = readout_rows(solve(get_sheet("parallelogram").resolve()))
+    >>> rows[2]  # (quantity, recovered, true)
+    ('width/height ratio (eq. 17)', '1.3429', '1.3333')
+    """
     return (
         *_shape_rows(sol),
         *_focal_rows(sol),

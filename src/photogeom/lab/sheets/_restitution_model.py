@@ -81,7 +81,16 @@ CAMERA_PARAMETERS = tuple(
 
 
 def original_cameras(params: Mapping[str, ParamValue]) -> tuple[FrameCamera, FrameCamera]:
-    """The two original cameras of the cameras sheet (photo coordinates in mm, metres)."""
+    """The two original cameras of the cameras sheet (photo coordinates in mm, metres).
+
+    Examples
+    --------
+    >>> from photogeom.lab.sheets import get_sheet
+    >>> from photogeom.lab.sheets.restitution import original_cameras
+    >>> cameras = original_cameras(get_sheet("restitution").resolve())
+    >>> [cam.projection_centre.tolist() for cam in cameras]
+    [[-270.0, 0.0, 970.0], [270.0, 0.0, 970.0]]
+    """
     return camera_from_params(params, 1), camera_from_params(params, 2)
 
 
@@ -92,7 +101,16 @@ def frames(params: Mapping[str, ParamValue]) -> tuple[float, float]:
 
 def hidden_errors(seed: int, pair: str, base_length: float) -> dict[str, float]:
     """The exercise's hidden errors: parameter name (``err2_Y0`` ...) -> value, in the
-    parameters' units (m, deg), for the five elements of the pair."""
+    parameters' units (m, deg), for the five elements of the pair.
+
+    Examples
+    --------
+    >>> from photogeom.lab.sheets.restitution import hidden_errors
+    >>> errors = hidden_errors(7, "dependent", 540.0)  # rng seed 7, base 540 m
+    >>> {name: round(value, 3) for name, value in errors.items()}  # doctest: +NORMALIZE_WHITESPACE
+    {'err2_Y0': -11.949, 'err2_Z0': 15.034, 'err2_omega': 1.264,
+     'err2_phi': -0.686, 'err2_kappa': -0.765}
+    """
     check_choice(pair, "pair", PAIRS)
     as_positive(base_length, "base_length")
     rng = np.random.default_rng(int(seed))
@@ -111,7 +129,17 @@ def hidden_errors(seed: int, pair: str, base_length: float) -> dict[str, float]:
 def restitution_cameras(
     originals: tuple[FrameCamera, FrameCamera], errors: Mapping[str, float]
 ) -> tuple[FrameCamera, FrameCamera]:
-    """The originals with the errors ``err{i}_{element}`` added (m, deg, mm)."""
+    """The originals with the errors ``err{i}_{element}`` added (m, deg, mm).
+
+    Examples
+    --------
+    >>> from photogeom.lab.sheets import get_sheet
+    >>> from photogeom.lab.sheets.restitution import original_cameras, restitution_cameras
+    >>> originals = original_cameras(get_sheet("restitution").resolve())
+    >>> first, second = restitution_cameras(originals, {"err2_Z0": 5.0})
+    >>> float(second.projection_centre[2] - originals[1].projection_centre[2])
+    5.0
+    """
     out = []
     for i, cam in zip((1, 2), originals, strict=True):
         e = {name: errors.get(f"err{i}_{name}", 0.0) for name, *_ in ELEMENTS}
@@ -146,6 +174,18 @@ def gruber_points(cam1: FrameCamera, cam2: FrameCamera, height: float) -> FloatA
         3   4
         1   2
         5   6
+
+    Examples
+    --------
+    >>> from photogeom.lab.sheets import get_sheet
+    >>> from photogeom.lab.sheets.restitution import gruber_points, original_cameras
+    >>> gruber_points(*original_cameras(get_sheet("restitution").resolve()), 0.0)
+    array([[-270.,    0.,    0.],
+           [ 270.,    0.,    0.],
+           [-270.,  540.,    0.],
+           [ 270.,  540.,    0.],
+           [-270., -540.,    0.],
+           [ 270., -540.,    0.]])
     """
     height = float(as_array(height, "height"))
     X1, X2 = cam1.projection_centre, cam2.projection_centre
@@ -163,7 +203,16 @@ def gruber_points(cam1: FrameCamera, cam2: FrameCamera, height: float) -> FloatA
 # --- the computation -------------------------------------------------------------------
 @dataclass(frozen=True)
 class RestitutionState:
-    """Everything the sheet draws, computed from the parameters."""
+    """Everything the sheet draws, computed from the parameters.
+
+    Examples
+    --------
+    >>> from photogeom.lab.sheets import get_sheet
+    >>> from photogeom.lab.sheets.restitution import restitution_state
+    >>> st = restitution_state(get_sheet("restitution").resolve())  # omega error 0.2 deg, camera 2
+    >>> st.gruber_result.y_parallax.round(3)  # m, at the six von Gruber points
+    array([3.141, 3.141, 3.141, 3.135, 3.141, 3.148])
+    """
 
     scene: Scene
     originals: tuple[FrameCamera, FrameCamera]
@@ -245,7 +294,16 @@ def _imaged(
 
 
 def restitution_state(params: Mapping[str, ParamValue]) -> RestitutionState:
-    """Image, restitute and (optionally) solve, for resolved sheet parameters."""
+    """Image, restitute and (optionally) solve, for resolved sheet parameters.
+
+    Examples
+    --------
+    >>> from photogeom.lab.sheets import get_sheet
+    >>> from photogeom.lab.sheets.restitution import restitution_state
+    >>> st = restitution_state(get_sheet("restitution").resolve({"err2_omega": 0.0}))
+    >>> float(abs(st.gruber_result.y_parallax).max()) < 1e-9  # no error: no y-parallax
+    True
+    """
     scene = get_scene(str(params["scene"]))
     method = str(params["method"])
     originals = original_cameras(params)

@@ -82,7 +82,16 @@ def _camera_parameters(i: int, x0: float) -> tuple[Parameter, ...]:
 
 def camera_from_params(params: Mapping[str, ParamValue], i: int) -> FrameCamera:
     """Camera ``i`` (1 or 2) from the sheet's parameters: photo coordinates in mm, object
-    in metres (R = R_omega R_phi R_kappa, angles given in degrees)."""
+    in metres (R = R_omega R_phi R_kappa, angles given in degrees).
+
+    Examples
+    --------
+    >>> from photogeom.lab.sheets import get_sheet
+    >>> from photogeom.lab.sheets.cameras import camera_from_params
+    >>> cam = camera_from_params(get_sheet("cameras").resolve(), 1)
+    >>> float(cam.principal_distance), cam.projection_centre.tolist()
+    (153.0, [-270.0, 0.0, 970.0])
+    """
     p = f"cam{i}_"
     opk = np.radians(
         [float(params[p + "omega"]), float(params[p + "phi"]), float(params[p + "kappa"])]
@@ -97,7 +106,18 @@ def camera_from_params(params: Mapping[str, ParamValue], i: int) -> FrameCamera:
 
 def frame_corners(camera: FrameCamera, frame: float) -> FloatArray:
     """The square frame's corners (4, 2) in photo coordinates (mm), centred on the
-    fiducial centre (0, 0); ``frame`` is the side in mm (InputError unless positive)."""
+    fiducial centre (0, 0); ``frame`` is the side in mm (InputError unless positive).
+
+    Examples
+    --------
+    >>> from photogeom.lab.sheets import get_sheet
+    >>> from photogeom.lab.sheets.cameras import camera_from_params, frame_corners
+    >>> frame_corners(camera_from_params(get_sheet("cameras").resolve(), 1), 230.0)
+    array([[-115., -115.],
+           [ 115., -115.],
+           [ 115.,  115.],
+           [-115.,  115.]])
+    """
     h = float(as_positive(frame, "frame")) / 2
     return np.array([[-h, -h], [h, -h], [h, h], [-h, h]])
 
@@ -177,6 +197,15 @@ def overlap(
         Sides of the square frames, mm.
     height : float
         Height Z of the horizontal plane, metres.
+
+    Examples
+    --------
+    >>> from photogeom.lab.sheets import get_sheet
+    >>> from photogeom.lab.sheets.cameras import camera_from_params, overlap
+    >>> params = get_sheet("cameras").resolve()
+    >>> pair = (camera_from_params(params, 1), camera_from_params(params, 2))
+    >>> round(overlap(pair, (230.0, 230.0), 0.0), 3)  # at the height of the object's centre
+    0.63
     """
     if not math.isfinite(height):
         raise InputError(f"height: expected a finite height in metres, got {height!r}")

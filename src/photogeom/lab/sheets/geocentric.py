@@ -63,7 +63,20 @@ def _ellipsoid(params: Mapping[str, ParamValue]) -> Ellipsoid:
 
 
 def local_frame(params: Mapping[str, ParamValue]) -> tuple[FloatArray, FloatArray, Ellipsoid]:
-    """The local origin (ECEF, metres, shape (3,)) and its east, north, up rows (3, 3)."""
+    """The local origin (ECEF, metres, shape (3,)) and its east, north, up rows (3, 3).
+
+    Examples
+    --------
+    >>> from photogeom.lab.sheets import get_sheet
+    >>> from photogeom.lab.sheets.geocentric import local_frame
+    >>> origin, axes, ellipsoid = local_frame(get_sheet("geocentric").resolve())
+    >>> axes.round(3)  # rows: east, north, up
+    array([[-0.5  ,  0.866,  0.   ],
+           [-0.663, -0.383,  0.643],
+           [ 0.557,  0.321,  0.766]])
+    >>> ellipsoid.name
+    'sphere, R = 6371 km'
+    """
     ell = _ellipsoid(params)
     origin = np.array(
         [math.radians(float(params["latitude"])), math.radians(float(params["longitude"])), 0.0]

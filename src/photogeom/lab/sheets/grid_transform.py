@@ -59,7 +59,15 @@ CAPTION = (
 
 def transform_from_params(params: Mapping[str, ParamValue], kind: str) -> PlaneTransform:
     """The transformation of type ``kind`` from the sheet's a0 ... a9 (unused ones zeroed,
-    conformal's a5 and a6 taken from a2 and a1)."""
+    conformal's a5 and a6 taken from a2 and a1).
+
+    Examples
+    --------
+    >>> from photogeom.lab.sheets import get_sheet
+    >>> from photogeom.lab.sheets.grid_transform import transform_from_params
+    >>> type(transform_from_params(get_sheet("grid_transform").resolve(), "affine")).__name__
+    'AffineTransform'
+    """
     cls = transform_class(kind)
     a = np.array([float(params[f"a{i}"]) for i in range(10)])
     a[[i for i in range(10) if i not in cls.free]] = 0.0
@@ -111,7 +119,17 @@ def _outline(t: PlaneTransform, size: int) -> FloatArray:
 
 def mapped(t: PlaneTransform, points: ArrayLike) -> FloatArray:
     """``t(points)``, with NaN for input points on or beyond the line that a projective
-    transformation sends to infinity (1 + a8 c + a9 r <= 0: the "horizon")."""
+    transformation sends to infinity (1 + a8 c + a9 r <= 0: the "horizon").
+
+    Examples
+    --------
+    >>> from photogeom.lab.sheets import get_sheet
+    >>> from photogeom.lab.sheets.grid_transform import mapped, transform_from_params
+    >>> t = transform_from_params(get_sheet("grid_transform").resolve(), "affine")
+    >>> mapped(t, [[0.0, 0.0], [1.0, 1.0]]).round(3)
+    array([[0.6 , 0.9 ],
+           [1.74, 1.67]])
+    """
     points = as_array(points, "points", (None, 2))
     if points.ndim != 2:
         raise InputError(f"points: expected shape (N, 2), got {points.shape}")

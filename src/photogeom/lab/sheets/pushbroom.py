@@ -164,7 +164,17 @@ PARALLAX = Style(color="#d62728", width=1.5)
 
 
 def scanners(params: Mapping[str, ParamValue]) -> tuple[PushbroomScanner, PushbroomScanner]:
-    """The forward and backward scanners (true orientation) for the parameter values."""
+    """The forward and backward scanners (true orientation) for the parameter values.
+
+    Examples
+    --------
+    >>> import math
+    >>> from photogeom.lab.sheets import get_sheet
+    >>> from photogeom.lab.sheets.pushbroom import scanners
+    >>> forward, backward = scanners(get_sheet("pushbroom").resolve())
+    >>> forward.sensor.pixels, round(math.degrees(forward.sensor.tilt), 1)
+    (4000, 20.0)
+    """
     H = float(params["height"])
     c = float(params["focal_length"]) * 1e-3 / (float(params["pixel_size"]) * 1e-6)  # px
     gsd = H / c  # ground pixel at nadir, m
@@ -179,7 +189,15 @@ def scanners(params: Mapping[str, ParamValue]) -> tuple[PushbroomScanner, Pushbr
 
 def rays_to_plane(X0: FloatArray, d: FloatArray, height: float) -> FloatArray:
     """Ray-plane intersections (..., 3) with ``Z = height``; NaN where a ray does not go
-    down to the plane (a wide-angle sensor rolled far enough sees the horizon)."""
+    down to the plane (a wide-angle sensor rolled far enough sees the horizon).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from photogeom.lab.sheets.pushbroom import rays_to_plane
+    >>> rays_to_plane(np.array([[0.0, 0.0, 100.0]]), np.array([[0.0, 0.6, -0.8]]), 0.0)
+    array([[ 0., 75.,  0.]])
+    """
     with np.errstate(divide="ignore", invalid="ignore"):
         s = (height - X0[..., 2]) / d[..., 2]
     s = np.where((d[..., 2] < 0) & (s > 0), s, np.nan)
@@ -207,7 +225,16 @@ def restitution_scanners(
     params: Mapping[str, ParamValue],
 ) -> tuple[PushbroomScanner, PushbroomScanner]:
     """The forward and backward scanners used for restitution: the true ones (from
-    :func:`scanners`) with the exterior and interior orientation errors added."""
+    :func:`scanners`) with the exterior and interior orientation errors added.
+
+    Examples
+    --------
+    >>> from photogeom.lab.sheets import get_sheet
+    >>> from photogeom.lab.sheets.pushbroom import restitution_scanners
+    >>> forward, backward = restitution_scanners(get_sheet("pushbroom").resolve())
+    >>> forward.sensor.pixels
+    4000
+    """
     fwd, bwd = scanners(params)
     return _with_errors(fwd, params, "f"), _with_errors(bwd, params, "b")
 

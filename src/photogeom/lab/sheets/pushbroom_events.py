@@ -113,7 +113,15 @@ GRID_IMAGE = Style(color="#6b8e23", width=1.2)
 
 
 def scanner(params: Mapping[str, ParamValue]) -> PushbroomScanner:
-    """The scanner of the parameter values (coefficients in m, m/s, m/s^2 and degrees)."""
+    """The scanner of the parameter values (coefficients in m, m/s, m/s^2 and degrees).
+
+    Examples
+    --------
+    >>> from photogeom.lab.sheets import get_sheet
+    >>> from photogeom.lab.sheets.pushbroom_events import scanner
+    >>> scanner(get_sheet("pushbroom_events").resolve()).sensor.pixels
+    4000
+    """
     pos = [[float(params[f"{a}{k}"]) for k in range(3)] for a in ("x", "y", "z")]
     att = [
         [math.radians(float(params[f"{a}{k}"])) for k in range(3)]

@@ -70,14 +70,31 @@ def _affine(m: FloatArray, centre_in: FloatArray, centre_out: FloatArray) -> Aff
 
 
 def overview_transform(params: Mapping[str, ParamValue]) -> AffineTransform:
-    """The input image, turned and sheared about its centre, into the overview panel."""
+    """The input image, turned and sheared about its centre, into the overview panel.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from photogeom.lab.sheets import get_sheet
+    >>> from photogeom.lab.sheets.resampling import overview_transform
+    >>> overview_transform(get_sheet("resampling").resolve())(np.array([[0.0, 0.0]])).round(3)
+    array([[10.719, 41.845]])
+    """
     m = _linear(float(params["angle"]), 0.75 * OVERVIEW_SIZE / 512.0, float(params["shear"]))
     half = (OVERVIEW_SIZE - 1) / 2.0
     return _affine(m, np.array([255.5, 255.5]), np.array([half, half]))
 
 
 def crop_transform(params: Mapping[str, ParamValue]) -> AffineTransform:
-    """The same turn and shear, magnified ``zoom`` times about the crop centre."""
+    """The same turn and shear, magnified ``zoom`` times about the crop centre.
+
+    Examples
+    --------
+    >>> from photogeom.lab.sheets import get_sheet
+    >>> from photogeom.lab.sheets.resampling import crop_transform
+    >>> type(crop_transform(get_sheet("resampling").resolve())).__name__
+    'AffineTransform'
+    """
     m = _linear(float(params["angle"]), float(params["zoom"]), float(params["shear"]))
     half = (int(params["crop"]) - 1) / 2.0
     centre = np.array([float(params["crop_c"]), float(params["crop_r"])])

@@ -64,7 +64,15 @@ POINT_SIZE = 5.0  # px, markers of the restituted points
 
 @dataclass(frozen=True, eq=False)
 class StereoData:
-    """The pair, read-only: images (H, W, 3) uint8, disparity (H, W) px (NaN = unknown)."""
+    """The pair, read-only: images (H, W, 3) uint8, disparity (H, W) px (NaN = unknown).
+
+    Examples
+    --------
+    >>> from photogeom.lab.sheets.stereo_pair import load
+    >>> data = load()
+    >>> data.left.shape, data.disparity.shape
+    ((500, 741, 3), (500, 741))
+    """
 
     left: NDArray[np.uint8]
     right: NDArray[np.uint8]
@@ -97,7 +105,17 @@ def load() -> StereoData:
 
 def anaglyph(left: NDArray[np.uint8], right: NDArray[np.uint8]) -> NDArray[np.uint8]:
     """Red-cyan anaglyph (H, W, 3) uint8: red from the left image, green and blue from the
-    right (red lens on the left eye)."""
+    right (red lens on the left eye).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from photogeom.lab.sheets.stereo_pair import anaglyph
+    >>> left = np.full((2, 2, 3), 200, dtype=np.uint8)
+    >>> right = np.full((2, 2, 3), 50, dtype=np.uint8)
+    >>> anaglyph(left, right)[0, 0]  # red from the left image, green and blue from the right
+    array([200,  50,  50], dtype=uint8)
+    """
     a, b = np.asarray(left), np.asarray(right)
     if a.ndim != 3 or a.shape[2] != 3 or a.shape != b.shape:
         raise InputError(
@@ -116,6 +134,13 @@ def pair_cameras(
 
     ``rotation_error`` = (omega, phi, kappa) in radians, applied to the right camera in
     its own frame: ``R_2 = R_look @ R(omega, phi, kappa)``.
+
+    Examples
+    --------
+    >>> from photogeom.lab.sheets.stereo_pair import pair_cameras
+    >>> left, right = pair_cameras()
+    >>> (right.projection_centre - left.projection_centre).round(4)  # the base B along +X, m
+    array([0.193, 0.   , 0.   ])
     """
     left = FrameCamera(FOCAL, [0.0, 0.0, 0.0], LOOK_ALONG_Y)
     right = FrameCamera(
@@ -146,6 +171,13 @@ def restitute(step: int, rotation_error: tuple[float, float, float]) -> Restitut
     The y-parallax (px) is the y difference of the two foot points of the common
     perpendicular imaged by the nominal (rectified, error-free) right camera: the row
     offset a viewer of the rectified pair would see between the two rays.
+
+    Examples
+    --------
+    >>> from photogeom.lab.sheets.stereo_pair import restitute
+    >>> rec = restitute(40, (0.0, 0.0, 0.0))  # every 40th pixel, no rotation error
+    >>> rec.points.shape, int(rec.ok.sum())
+    ((226, 3), 226)
     """
     if not (isinstance(step, int | np.integer) and step >= 1):
         raise InputError(f"step: expected a positive integer (every n-th pixel), got {step!r}")

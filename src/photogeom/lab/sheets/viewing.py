@@ -142,15 +142,15 @@ def grabmaier_camera(
     FrameCamera
         c = s * D, X0 = M - D * (viewing direction), R = R_g @ GRABMAIER_TO_PHOTO.
 
-      Examples
-      --------
-      >>> import numpy as np
-      >>> from photogeom.lab.sheets.viewing import grabmaier_camera
-      >>> cam = grabmaier_camera([0.0, 0.0, 0.0], 100.0, 0.5)  # M at the origin, D = 100, s = 0.5
-      >>> float(cam.principal_distance), cam.projection_centre.tolist()
-      (50.0, [0.0, -100.0, 0.0])
-      >>> cam.project(np.array([[10.0, 0.0, 5.0]]))  # eq. (1): x = D s dU / D, y = D s dW / D
-      array([[5. , 2.5]])
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from photogeom.lab.sheets.viewing import grabmaier_camera
+    >>> cam = grabmaier_camera([0.0, 0.0, 0.0], 100.0, 0.5)  # M at the origin, D = 100, s = 0.5
+    >>> float(cam.principal_distance), cam.projection_centre.tolist()
+    (50.0, [0.0, -100.0, 0.0])
+    >>> cam.project(np.array([[10.0, 0.0, 5.0]]))  # eq. (1): x = D s dU / D, y = D s dW / D
+    array([[5. , 2.5]])
     """
     M = as_array(view_point, "view_point", (3,))
     if M.shape != (3,):
@@ -231,12 +231,12 @@ def view_parameters(**defaults: ParamValue) -> tuple[Parameter, ...]:
     ``view_omega``, ``view_phi`` (degrees, wrapping), ``clip``, and those of
     :func:`anaglyph_parameters`.
 
-      Examples
-      --------
-      >>> from photogeom.lab.sheets.viewing import view_parameters
-      >>> params = view_parameters(view_kappa=40.0)
-      >>> [p.name for p in params][:4], params[7].name, params[7].default
-      (['view_u', 'view_v', 'view_w', 'view_distance'], 'view_kappa', 40.0)
+    Examples
+    --------
+    >>> from photogeom.lab.sheets.viewing import view_parameters
+    >>> params = view_parameters(view_kappa=40.0)
+    >>> [p.name for p in params][:4], params[7].name, params[7].default
+    (['view_u', 'view_v', 'view_w', 'view_distance'], 'view_kappa', 40.0)
     """
     return _with_defaults((*_VIEW, *anaglyph_parameters()), defaults)
 
@@ -324,13 +324,13 @@ def view_camera(
     FrameCamera
         Photo coordinates in mm (c = s * D in mm, object in metres).
 
-      Examples
-      --------
-      >>> from photogeom.lab.sheets import get_sheet
-      >>> from photogeom.lab.sheets.viewing import view_camera
-      >>> cam = view_camera(get_sheet("perspective").resolve(), size=100.0)
-      >>> float(cam.principal_distance)  # c = s D = (100 mm / 100 m) * 2.5 * 100 m
-      250.0
+    Examples
+    --------
+    >>> from photogeom.lab.sheets import get_sheet
+    >>> from photogeom.lab.sheets.viewing import view_camera
+    >>> cam = view_camera(get_sheet("perspective").resolve(), size=100.0)
+    >>> float(cam.principal_distance)  # c = s D = (100 mm / 100 m) * 2.5 * 100 m
+    250.0
     """
     c, L = _frame(centre, size)
     M = c + np.array([float(params["view_u"]), float(params["view_v"]), float(params["view_w"])])
@@ -355,13 +355,13 @@ def anaglyph_cameras(
     b = eye_base / 100 * D, principal points shifted by -/+ c b / (2 D) so that M keeps
     its image (x_m, y_m) in both (zero parallax at M).
 
-      Examples
-      --------
-      >>> from photogeom.lab.sheets import get_sheet
-      >>> from photogeom.lab.sheets.viewing import anaglyph_cameras
-      >>> left, right = anaglyph_cameras(get_sheet("perspective").resolve(), size=100.0)
-      >>> (right.projection_centre - left.projection_centre).round(2)  # 6 % of D = 250 m
-      array([12.99,  7.5 ,  0.  ])
+    Examples
+    --------
+    >>> from photogeom.lab.sheets import get_sheet
+    >>> from photogeom.lab.sheets.viewing import anaglyph_cameras
+    >>> left, right = anaglyph_cameras(get_sheet("perspective").resolve(), size=100.0)
+    >>> (right.projection_centre - left.projection_centre).round(2)  # 6 % of D = 250 m
+    array([12.99,  7.5 ,  0.  ])
     """
     cam = view_camera(params, centre=centre, size=size)
     _, L = _frame(centre, size)
@@ -463,16 +463,16 @@ def overview_panel(
         jump). In anaglyph mode every layer is drawn twice, left eye's picture in cyan
         and right eye's in red, on white (see the module docstring).
 
-      Examples
-      --------
-      >>> from photogeom.lab.scenes import get_scene
-      >>> from photogeom.lab.sheets import get_sheet
-      >>> from photogeom.lab.sheets.viewing import overview_panel, scene_layers
-      >>> box = get_scene("box")
-      >>> params = get_sheet("perspective").resolve()
-      >>> panel = overview_panel(params, scene_layers(box), centre=box.centre, size=box.size)
-      >>> panel.key, panel.kind, [item.name for item in panel.items]
-      ('overview', 'overview', ['box'])
+    Examples
+    --------
+    >>> from photogeom.lab.scenes import get_scene
+    >>> from photogeom.lab.sheets import get_sheet
+    >>> from photogeom.lab.sheets.viewing import overview_panel, scene_layers
+    >>> box = get_scene("box")
+    >>> params = get_sheet("perspective").resolve()
+    >>> panel = overview_panel(params, scene_layers(box), centre=box.centre, size=box.size)
+    >>> panel.key, panel.kind, [item.name for item in panel.items]
+    ('overview', 'overview', ['box'])
     """
     clip = bool(params["clip"])
     S = float(params["view_size"])
