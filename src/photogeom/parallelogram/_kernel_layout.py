@@ -38,6 +38,7 @@ __all__ = [
     "KernelOutput",
     "column",
     "columns",
+    "row_columns",
     "run_kernel",
 ]
 
@@ -102,12 +103,30 @@ _VIEWS = tuple((name, *_COLUMNS[name]) for name, _, _ in OUTPUT_COLUMNS)
 
 
 def columns(table: FloatArray) -> dict[str, FloatArray]:
-    """Every column of kernel rows ``table`` (..., N_OUT) as a writable view (..., *shape);
-    one row (N_OUT,) gives 0-d views for the scalar columns."""
-    lead = table.shape[:-1]
+    """Every column of kernel rows ``table`` (n, N_OUT) as a writable view (n, *shape)."""
+    n = len(table)
     return {
-        name: table[..., where] if len(shape) < 2 else table[..., where].reshape(*lead, *shape)
+        name: table[:, where] if len(shape) < 2 else table[:, where].reshape(n, *shape)
         for name, where, shape in _VIEWS
+    }
+
+
+_ROW_VIEWS: dict[tuple[str, ...], tuple[tuple[str, int | slice, tuple[int, ...]], ...]] = {}
+
+
+def row_columns(row: FloatArray, names: tuple[str, ...]) -> dict[str, FloatArray]:
+    """The columns ``names`` of one kernel row (N_OUT,): 0-d views for the scalar columns,
+    (k,) or (k, m) views for the others (the one-problem path)."""
+    views = _ROW_VIEWS.get(names)
+    if views is None:
+        views = _ROW_VIEWS[names] = tuple((k, *_COLUMNS[k]) for k in names)
+    return {
+        name: row[where, ...]
+        if not shape
+        else row[where]
+        if len(shape) == 1
+        else row[where].reshape(shape)
+        for name, where, shape in views
     }
 
 
@@ -139,41 +158,6 @@ def _pool() -> ThreadPoolExecutor:
     return _POOL[1]
 
 
-def _call(
-    *,
-    xy: FloatArray,
-    focal_length: FloatArray,
-    sigma: FloatArray,
-    object_points: FloatArray | None,
-    object_stride: int,
-    validate_only: bool,
-    test: bool,
-    impose: bool,
-    alpha: float,
-    out: FloatArray,
-    codes: NDArray[np.int8],
-    adjusted: FloatArray | None,
-) -> None:
-    """``_direct.solve`` with named arguments: xy (n, 8), focal_length and sigma (n,),
-    object_points None, (12,) for every problem (stride 0) or (n, 12) (stride 12); out
-    (n, N_OUT), codes (n,), adjusted (n, 4, 2) or None, all C-contiguous float64 (int8)."""
-    _direct.solve(
-        xy,
-        focal_length,
-        sigma,
-        object_points,
-        object_stride,
-        validate_only,
-        test,
-        impose,
-        alpha,
-        COLLINEAR_TOLERANCE,
-        out,
-        codes,
-        adjusted,
-    )
-
-
 def run_kernel(
     xy: FloatArray,
     focal_length: FloatArray,
@@ -185,10 +169,17 @@ def run_kernel(
     impose: bool = False,
     alpha: float = 0.05,
 ) -> KernelOutput:
-    """The direct solution on n problems: xy (n, 4, 2) photo coordinates, focal_length and
-    sigma (n,), object_points None, (12,) or (4, 3) for all problems, or (n, 4, 3)."""
-    n = len(xy)
-    xy8 = np.ascontiguousarray(xy, dtype=np.float64).reshape(n, 8)
+    """The direct solution on n problems: xy (n, 4, 2) photo coordinates (or (4, 2) for one),
+    focal_length and sigma (n,) (or () for one), object_points None, (12,) or (4, 3) for
+    all problems, or (n, 4, 3).
+
+    The one place that calls ``_direct.solve``, whose positional arguments are, in order:
+    xy (n, 8), focal_length (n,), sigma (n,), object_points (None, (12,) with stride 0 or
+    (n, 12) with stride 12), the stride, validate_only, test, impose, alpha, the collinear
+    tolerance, and the buffers it fills: out (n, N_OUT), codes (n,) int8, adjusted
+    (n, 4, 2) or None; all C-contiguous float64."""
+    xy8 = np.ascontiguousarray(xy, dtype=np.float64)  # (n, 4, 2) read as (n, 8)
+    n = xy8.size // 8
     c = np.ascontiguousarray(focal_length, dtype=np.float64)
     sig = np.ascontiguousarray(sigma, dtype=np.float64)
     stride, obj = 0, object_points
@@ -200,38 +191,22 @@ def run_kernel(
         np.empty((n, N_OUT)), np.empty(n, dtype=np.int8), np.empty((n, 4, 2)) if impose else None
     )
     parts = min(n // _ROWS_PER_THREAD, _cores()) if n >= 2 * _ROWS_PER_THREAD else 1
+    flags = (validate_only, test, impose, alpha, COLLINEAR_TOLERANCE)
     if parts <= 1:
-        _call(
-            xy=xy8,
-            focal_length=c,
-            sigma=sig,
-            object_points=obj,
-            object_stride=stride,
-            out=res.table,
-            codes=res.codes,
-            adjusted=res.adjusted,
-            validate_only=validate_only,
-            test=test,
-            impose=impose,
-            alpha=alpha,
-        )
+        _direct.solve(xy8, c, sig, obj, stride, *flags, *res)
         return res
+    xy8 = xy8.reshape(n, 8)
     cut = np.linspace(0, n, parts + 1).astype(int)
     jobs = [
         _pool().submit(
-            _call,
-            xy=xy8[a:b],
-            focal_length=c[a:b],
-            sigma=sig[a:b],
-            object_points=obj if obj is None or stride == 0 else obj[a:b],
-            object_stride=stride,
-            out=res.table[a:b],
-            codes=res.codes[a:b],
-            adjusted=None if res.adjusted is None else res.adjusted[a:b],
-            validate_only=validate_only,
-            test=test,
-            impose=impose,
-            alpha=alpha,
+            _direct.solve,
+            xy8[a:b],
+            c[a:b],
+            sig[a:b],
+            obj if obj is None or stride == 0 else obj[a:b],
+            stride,
+            *flags,
+            *(None if part is None else part[a:b] for part in res),
         )
         for a, b in itertools.pairwise(cut)
     ]

@@ -322,6 +322,11 @@ def _result(w: Work) -> OrientationResult:
     )
 
 
+_ARRAYS = ("distances", "model_points", "width_height_ratio", "angle_deg")
+_SINGLE = ("statistic", "p_value", "accepted", *_ARRAYS)
+_SINGLE_EO = (*_SINGLE, *_EXTERIOR)
+
+
 def _single(inp: Problem) -> OrientationResult | None:
     """One problem with a given focal length and whole (or no) object points (and neither
     refinement nor second image): one call of the kernel, the result from views of its
@@ -338,24 +343,20 @@ def _single(inp: Problem) -> OrientationResult | None:
     c = np.array(inp.focal_length, dtype=np.float64)
     impose = inp.kind == "rectangle"
     kernel = kl.run_kernel(
-        inp.xy.reshape(1, 4, 2),
-        c.reshape(1),
-        inp.sigma.reshape(1),
-        inp.kernel_objects,
-        test=True,
-        impose=impose,
-        alpha=inp.alpha,
+        inp.xy, c, inp.sigma, inp.kernel_objects, test=True, impose=impose, alpha=inp.alpha
     )
     if kernel.codes[0] != kl.CODE_OK:
         return None
-    v = kl.columns(kernel.table[0])
-    accepted = v["accepted"] == 1.0
+    v = kl.row_columns(kernel.table[0], _SINGLE if inp.kernel_objects is None else _SINGLE_EO)
+    accepted = np.equal(v["accepted"], 1.0)
     warnings = {}
     if impose and not accepted:
         warnings[0] = [rejected_rectangle_warning(inp.alpha, float(v["p_value"]))]
     exterior = None
     if inp.kernel_objects is not None:
-        exterior = construct(ExteriorOrientationResult, **{name: v[name] for name in _EXTERIOR})
+        exterior = construct(ExteriorOrientationResult, {name: v[name] for name in _EXTERIOR})
+    rectangularity: dict[str, Any] = {"statistic": v["statistic"], "p_value": v["p_value"]}
+    rectangularity |= {"accepted": accepted, "alpha": inp.alpha}
     return build_result(
         lead=(),
         distances=v["distances"],
@@ -364,13 +365,7 @@ def _single(inp: Problem) -> OrientationResult | None:
         angle_deg=v["angle_deg"],
         focal_length=c,
         focal_length_source="given",
-        rectangularity=construct(
-            RectangularityResult,
-            statistic=v["statistic"],
-            p_value=v["p_value"],
-            accepted=accepted,
-            alpha=inp.alpha,
-        ),
+        rectangularity=construct(RectangularityResult, rectangularity),
         exterior_orientation=exterior,
         failures={},
         warnings=warnings,

@@ -65,6 +65,8 @@ ShapeKind = Literal["parallelogram", "rectangle", "ratio"]
 
 
 def _is_number(value: object) -> bool:
+    if type(value) is float or type(value) is int:
+        return True
     return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(
         value, (bool, np.bool_)
     )
@@ -156,7 +158,7 @@ def second_image_fields(second: object) -> Mapping[str, Any]:
 # --------------------------------------------------------------------------------------
 # the arguments of orient_parallelogram
 # --------------------------------------------------------------------------------------
-@dataclass(eq=False)
+@dataclass(eq=False, slots=True)
 class Problem:
     """The validated arguments of orient_parallelogram, leading dimensions ``lead`` not yet
     flattened."""
@@ -208,14 +210,18 @@ def parse_problem(
             'focal_length: required unless shape is "rectangle" or {"width_height_ratio": r}'
         )
     sig = positive(sigma, "sigma")
-    obj = kernel_obj = complete = None
+    obj = kernel_obj = None
+    complete: Any = None
     if object_points is not None:
         obj = as_array(object_points, "object_points", (4, 3), finite=False)
         finite = np.isfinite(obj)
-        if not finite.all() and np.isinf(obj).any():
+        whole = bool(finite.all())
+        if not whole and np.isinf(obj).any():
             raise InputError("object_points: contains inf (use null/NaN for unknown ones)")
-        complete = finite.all(axis=(-2, -1))
-        kernel_obj = obj.reshape(12) if obj.ndim == 2 else obj  # one set for the whole batch
+        if obj.ndim == 2:  # one set for the whole batch
+            complete, kernel_obj = whole, obj.reshape(12)
+        else:
+            complete, kernel_obj = finite.all(axis=(-2, -1)), obj
     return Problem(
         kind=kind,
         ratio=ratio,

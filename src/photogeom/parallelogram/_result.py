@@ -61,8 +61,10 @@ class _Part(Mapping[str, Any]):
         return tuple(k for k in _field_names(type(self)) if getattr(self, k) is not None)
 
     def __getitem__(self, key: str) -> Any:
-        if key in self._keys():
-            return getattr(self, key)
+        if key in _field_names(type(self)):
+            value = getattr(self, key)
+            if value is not None:
+                return value
         raise KeyError(key)
 
     def __iter__(self) -> Iterator[str]:
@@ -401,8 +403,9 @@ def _part_from_json(kind: type[_Part], part: Mapping[str, Any] | None) -> Any:
     return kind(**values)
 
 
-for _kind in (SecondSolution, OrientationResult):
-    _DEFAULTS[_kind] = {f.name: f.default for f in fields(_kind) if f.default is not MISSING}
+_DEFAULTS[SecondSolution] = {
+    f.name: f.default for f in fields(SecondSolution) if f.default is not MISSING
+}
 
 _ARRAYS = ("distances", "model_points", "width_height_ratio", "angle_deg", "focal_length")
 _REQUIRED = (*_ARRAYS, "focal_length_source", "status")
@@ -445,18 +448,17 @@ def shaped_part(kind: type[_Part], values: Mapping[str, Any] | None, lead: tuple
     """A part (RectangularityResult, ...) from n-first arrays, or None."""
     if values is None:
         return None
-    return construct(
-        kind, **{k: (v if k == "alpha" else shaped(v, lead)) for k, v in values.items()}
-    )
+    return construct(kind, {k: (v if k == "alpha" else shaped(v, lead)) for k, v in values.items()})
 
 
-def construct(kind: type[Any], **values: Any) -> Any:
+def construct(kind: type[Any], values: dict[str, Any]) -> Any:
     """``kind(**values)`` for the frozen result dataclasses without the per-field
     ``object.__setattr__`` of their ``__init__`` (the one-problem path is tuned to a few
-    microseconds); every field must be given, except those with defaults."""
+    microseconds); every field must be given, except those with defaults. ``values`` is
+    taken over (not copied)."""
     obj = object.__new__(kind)
-    obj.__dict__.update(_DEFAULTS.get(kind, {}))
-    obj.__dict__.update(values)
+    defaults = _DEFAULTS.get(kind)
+    object.__setattr__(obj, "__dict__", values if defaults is None else defaults | values)
     return obj
 
 
@@ -522,18 +524,20 @@ def build_result(
     texts, status, message = _texts(lead, failures, warnings)
     return construct(
         OrientationResult,
-        distances=distances,
-        model_points=model_points,
-        width_height_ratio=width_height_ratio,
-        angle_deg=angle_deg,
-        focal_length=focal_length,
-        focal_length_source=focal_length_source,
-        rectangularity=rectangularity,
-        exterior_orientation=exterior_orientation,
-        relative_orientation=relative_orientation,
-        covariance=dict(covariance or {}),
-        warnings=texts,
-        status=status,
-        message=message,
-        second_solution=second_solution,
+        {
+            "distances": distances,
+            "model_points": model_points,
+            "width_height_ratio": width_height_ratio,
+            "angle_deg": angle_deg,
+            "focal_length": focal_length,
+            "focal_length_source": focal_length_source,
+            "rectangularity": rectangularity,
+            "exterior_orientation": exterior_orientation,
+            "relative_orientation": relative_orientation,
+            "covariance": {} if covariance is None else dict(covariance),
+            "warnings": texts,
+            "status": status,
+            "message": message,
+            "second_solution": second_solution,
+        },
     )
