@@ -14,14 +14,21 @@ The method end to end:
 - the relative orientation of two images of the parallelogram (section 7, eqs. 27-28);
 - the least-squares refinement with covariances and the planar ambiguity.
 
-Where the code is: ``_problem`` (input, JSON in), ``_orient`` (the stages),
-``_kernel_layout`` and ``_direct.c`` (the compiled direct solution), ``_step1``,
-``_step2``, ``_relative``, ``_refinement`` / ``_refinement_engine`` / ``_refine_stage``,
-``_batch``, ``_result`` (the typed result, JSON out).
+Where the code is (docs/parallelogram.md has the table): ``_problem`` (input, JSON in),
+``_orient`` (the stages), ``_work`` and ``_batch`` (a batch on its way), ``_kernel_layout``
+and ``_direct.c`` (the compiled direct solution), ``_step1`` (eqs. 4-19),
+``_rectangularity`` (eq. 20), ``_step2`` (eqs. 21-26), ``_relative`` (section 7),
+``_refinement``, ``_refinement_engine`` and ``_refine_stage`` (least squares), ``_result``
+(the typed result, JSON out).
 """
 
 from photogeom.parallelogram._orient import orient_parallelogram
 from photogeom.parallelogram._problem import INPUT_FIELDS, problem_from_json
+from photogeom.parallelogram._rectangularity import (
+    RectangularityTest,
+    impose_rectangle,
+    rectangularity_test,
+)
 from photogeom.parallelogram._refinement import RefinedSolution, refine_parallelogram
 from photogeom.parallelogram._relative import (
     ParallelogramRelativeOrientation,
@@ -39,7 +46,6 @@ from photogeom.parallelogram._result import (
 from photogeom.parallelogram._step1 import (
     MIN_FOCAL_SENSITIVITY,
     SEGMENT_COMBINATIONS,
-    RectangularityTest,
     angle_at_p1,
     distance_ratios_vanishing,
     distance_ratios_volumetric,
@@ -49,9 +55,7 @@ from photogeom.parallelogram._step1 import (
     focal_ratio_status,
     focal_rectangle_status,
     image_vectors,
-    impose_rectangle,
     model_points,
-    rectangularity_test,
     segment_ratios,
     width_height_ratio,
 )

@@ -36,6 +36,7 @@ from photogeom.errors import DegenerateConfigurationError, InputError
 from photogeom.parallelogram import _kernel_layout as kl
 from photogeom.parallelogram._batch import Batch
 from photogeom.parallelogram._problem import Problem, parse_problem
+from photogeom.parallelogram._rectangularity import impose_rectangle, rectangularity_test
 from photogeom.parallelogram._refine_stage import refine_stage
 from photogeom.parallelogram._relative import (
     parallelogram_relative_orientation,
@@ -61,9 +62,7 @@ from photogeom.parallelogram._step1 import (
     focal_ratio_status,
     focal_rectangle_status,
     image_vectors,
-    impose_rectangle,
     model_points,
-    rectangularity_test,
     width_height_ratio,
 )
 from photogeom.parallelogram._step2 import exterior_orientation

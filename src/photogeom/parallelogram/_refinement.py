@@ -122,6 +122,16 @@ class RefinedSolution:
         without object coordinates), ``"residual_rms"`` (...) in photo units and
         ``"found"`` (...) bool (entries where it is False are NaN). None when no problem
         has a distinct second minimum.
+
+    Examples
+    --------
+    >>> from photogeom.parallelogram import orient_parallelogram, refine_parallelogram
+    >>> xy = np.array([[-80, -60], [90, -50], [70, 70], [-60, 50]], dtype=float)
+    >>> direct = orient_parallelogram(xy, frame='photo', focal_length=200.0, refine=False)
+    >>> sol = refine_parallelogram(xy, 200.0, estimate_focal=False, shape='parallelogram',
+    ...                            initial_model_points=direct.model_points)
+    >>> type(sol).__name__, bool(sol.converged), sol.redundancy
+    ('RefinedSolution', True, 0)
     """
 
     model_points: FloatArray
@@ -209,6 +219,16 @@ def refine_parallelogram(
         For a single problem: singular normal equations (the object coordinates do not fix
         the datum, or the focal length is not estimable because the optical axis is
         perpendicular to the plane) or no convergence.
+
+    Examples
+    --------
+    >>> from photogeom.parallelogram import orient_parallelogram, refine_parallelogram
+    >>> xy = np.array([[-80, -60], [90, -50], [70, 70], [-60, 50]], dtype=float)
+    >>> direct = orient_parallelogram(xy, frame='photo', shape='rectangle', refine=False)
+    >>> sol = refine_parallelogram(xy, direct.focal_length, estimate_focal=True,
+    ...                            shape='rectangle', initial_model_points=direct.model_points)
+    >>> round(float(sol.angle_deg), 9), round(float(sol.focal_length), 2), sol.redundancy
+    (90.0, 257.14, 0)
     """
     inp = _check(**locals())  # the arguments, named as the parameters of _check
     start = _start(inp)

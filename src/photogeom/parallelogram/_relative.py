@@ -60,6 +60,15 @@ class ParallelogramRelativeOrientation:
         Whether the conditions (equal ratio and angle, eqs. 17, 19) were imposed.
     photo_points_1, photo_points_2 : ndarray, shape (..., 4, 2)
         The (adjusted) corners used.
+
+    Examples
+    --------
+    >>> from photogeom.parallelogram import parallelogram_relative_orientation
+    >>> xy1 = [[-80, -60], [90, -50], [70, 70], [-60, 50]]
+    >>> xy2 = [[-70, -65], [95, -45], [80, 75], [-55, 48]]
+    >>> ro = parallelogram_relative_orientation(xy1, 200.0, xy2, 200.0)
+    >>> type(ro).__name__, ro.rotation_matrix.shape, bool(ro.adjusted)
+    ('ParallelogramRelativeOrientation', (3, 3), True)
     """
 
     rotation_matrix: FloatArray
@@ -70,6 +79,17 @@ class ParallelogramRelativeOrientation:
     adjusted: bool
     photo_points_1: FloatArray
     photo_points_2: FloatArray
+
+
+def _sides(m: FloatArray) -> FloatArray:
+    """|P1P2| and |P1P4| of models (..., 4, 3) -> (..., 2)."""
+    return np.stack(
+        [
+            np.linalg.norm(m[..., 1, :] - m[..., 0, :], axis=-1),
+            np.linalg.norm(m[..., 3, :] - m[..., 0, :], axis=-1),
+        ],
+        axis=-1,
+    )
 
 
 def _model(xy: FloatArray, c: FloatArray) -> FloatArray:
@@ -100,6 +120,20 @@ def parallelogram_relative_orientation(
         values of eq. (28).
     sigma : float or array-like
         Standard deviation of the coordinates (enters only the adjustment's test).
+
+    Examples
+    --------
+    >>> from photogeom.parallelogram import parallelogram_relative_orientation
+    >>> from photogeom.core.camera import FrameCamera
+    >>> from photogeom.core.rotation import matrix_from_opk
+    >>> rect = np.array([[0, 0, 0], [4, 0, 0], [4, 3, 0], [0, 3, 0]], dtype=float)
+    >>> cam1 = FrameCamera(1000.0, [2.0, -8.0, 6.0], matrix_from_opk(np.radians([50, 10, 5])))
+    >>> cam2 = FrameCamera(1000.0, [6.0, -7.0, 6.0], matrix_from_opk(np.radians([50, 30, 8])))
+    >>> ro = parallelogram_relative_orientation(
+    ...     cam1.project(rect), 1000.0, cam2.project(rect), 1000.0, adjust=False)
+    >>> R_true = cam1.rotation_matrix.T @ cam2.rotation_matrix
+    >>> bool(np.allclose(ro.rotation_matrix, R_true)), np.round(ro.base_direction, 6)
+    (True, array([ 0.997496,  0.069225, -0.014507]))
     """
     xy1 = check_quadrilateral(photo_points_1)
     xy2 = check_quadrilateral(photo_points_2)
@@ -112,23 +146,14 @@ def parallelogram_relative_orientation(
     c2 = np.broadcast_to(c2, shape)
     m1, m2 = _model(xy1, c1), _model(xy2, c2)
 
-    def sides(m: FloatArray) -> FloatArray:
-        return np.stack(
-            [
-                np.linalg.norm(m[..., 1, :] - m[..., 0, :], axis=-1),
-                np.linalg.norm(m[..., 3, :] - m[..., 0, :], axis=-1),
-            ],
-            axis=-1,
-        )
-
-    ratios = sides(m1) / sides(m2)  # eq. (28), from the width and from the height
+    ratios = _sides(m1) / _sides(m2)  # eq. (28), from the width and from the height
     if adjust:
         obs = np.concatenate([xy1.reshape(*shape, 8), xy2.reshape(*shape, 8)], axis=-1)
         res = adjust_conditions(obs, _relative_conditions, params=(c1, c2), sigma=sigma)
         xy1 = res.adjusted[..., :8].reshape(*shape, 4, 2)
         xy2 = res.adjusted[..., 8:].reshape(*shape, 4, 2)
         m1, m2 = _model(xy1, c1), _model(xy2, c2)
-        lam = np.mean(sides(m1) / sides(m2), axis=-1)
+        lam = np.mean(_sides(m1) / _sides(m2), axis=-1)
     else:
         lam = np.mean(ratios, axis=-1)
     R, base, lam_out = cayley_similarity(m2, m1, scale=lam)
@@ -201,6 +226,17 @@ def relative_orientation_covariance(
     dict
         ``"omega_phi_kappa_deg"`` (..., 3, 3) in deg^2, ``"base"`` and
         ``"base_direction"`` (..., 3, 3) in (model-1 units)^2, ``"scale_ratio"`` (...).
+
+    Examples
+    --------
+    >>> from photogeom.parallelogram import (
+    ...     parallelogram_relative_orientation, relative_orientation_covariance)
+    >>> xy1 = [[-80, -60], [90, -50], [70, 70], [-60, 50]]
+    >>> xy2 = [[-70, -65], [95, -45], [80, 75], [-55, 48]]
+    >>> ro = parallelogram_relative_orientation(xy1, 200.0, xy2, 200.0)
+    >>> cov = relative_orientation_covariance(ro, 200.0, 200.0, sigma=0.5)
+    >>> sorted(cov), cov['base'].shape
+    (['base', 'base_direction', 'omega_phi_kappa_deg', 'scale_ratio'], (3, 3))
     """
     if not relative.adjusted:
         raise InputError(
@@ -215,6 +251,17 @@ def relative_orientation_covariance(
     c2 = np.broadcast_to(as_positive(focal_length_2, "focal_length_2"), shape).reshape(n)
     s = np.broadcast_to(as_positive(sigma, "sigma"), shape).reshape(n)
     obs = np.concatenate([xy1.reshape(n, 8), xy2.reshape(n, 8)], axis=-1)
+    Q = (s**2)[:, None, None] * _adjusted_projection(obs, c1, c2)
+    cov: dict[str, FloatArray] = {}
+    for key, J in _output_jacobians(obs, c1, c2).items():
+        C = J @ Q @ np.swapaxes(J, -1, -2)
+        cov[key] = C[:, 0, 0].reshape(shape) if key == "scale_ratio" else C.reshape(*shape, 3, 3)
+    return cov
+
+
+def _adjusted_projection(obs: FloatArray, c1: FloatArray, c2: FloatArray) -> FloatArray:
+    """``I - B^T (B B^T)^-1 B`` (n, 16, 16) with B the Jacobian of the conditions of equal
+    shape at the adjusted coordinates obs (n, 16)."""
     B = complex_step_jacobian(_relative_conditions, obs, (c1, c2))[1]  # (n, 2, 16)
     BBt = B @ np.swapaxes(B, -1, -2)
     cond = np.linalg.cond(BBt)
@@ -222,8 +269,13 @@ def relative_orientation_covariance(
         raise DegenerateConfigurationError(
             "the conditions of equal shape are dependent: the covariance is not defined"
         )
-    proj = np.eye(16) - np.swapaxes(B, -1, -2) @ np.linalg.solve(BBt, B)
-    Q = (s**2)[:, None, None] * proj
+    return np.asarray(np.eye(16) - np.swapaxes(B, -1, -2) @ np.linalg.solve(BBt, B))
+
+
+def _output_jacobians(obs: FloatArray, c1: FloatArray, c2: FloatArray) -> dict[str, FloatArray]:
+    """Jacobians (n, k, 16) of the outputs by central differences (step 1e-6 of the largest
+    coordinate; angle differences wrapped to +-180 degrees)."""
+    n = len(obs)
     h = 1e-6 * np.max(np.abs(obs), axis=-1)  # (n,)
     steps = h[:, None, None] * np.eye(16)  # (n, 16, 16)
     plus = (obs[:, None, :] + steps).reshape(-1, 16)
@@ -231,17 +283,15 @@ def relative_orientation_covariance(
     cc1, cc2 = np.repeat(c1, 16), np.repeat(c2, 16)
     outs_p = _relative_outputs(plus, cc1, cc2)
     outs_m = _relative_outputs(minus, cc1, cc2)
-    cov: dict[str, FloatArray] = {}
+    jacobians: dict[str, FloatArray] = {}
     keys = ("omega_phi_kappa_deg", "base", "base_direction", "scale_ratio")
     for key, a, b in zip(keys, outs_p, outs_m, strict=True):
         d = a - b
         if key == "omega_phi_kappa_deg":
             d = (d + 180.0) % 360.0 - 180.0
         d = d.reshape(n, 16, -1)
-        J = np.swapaxes(d / (2.0 * h[:, None, None]), -1, -2)  # (n, k, 16)
-        C = J @ Q @ np.swapaxes(J, -1, -2)
-        cov[key] = C[:, 0, 0].reshape(shape) if key == "scale_ratio" else C.reshape(*shape, 3, 3)
-    return cov
+        jacobians[key] = np.swapaxes(d / (2.0 * h[:, None, None]), -1, -2)
+    return jacobians
 
 
 def _relative_conditions(

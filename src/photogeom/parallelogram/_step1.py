@@ -1,11 +1,11 @@
-"""The direct orientation from a parallelogram of F.A. van den Heuvel (1997), "Exterior
-orientation using coplanar parallel lines", Proc. 10th SCIA, pp. 71-78.
+"""Step 1 of the direct orientation from a parallelogram of F.A. van den Heuvel (1997),
+"Exterior orientation using coplanar parallel lines", Proc. 10th SCIA, pp. 71-78.
 
 Step 1 (sections 3-5): from the photo coordinates of the four corners P1..P4 (in cyclic
 order) the ratios of the distances from the projection centre to the corners, the model
 coordinates in the camera frame at arbitrary scale, the shape (width/height ratio and angle),
-the focal length when the shape is partly known, and the rectangularity test and adjustment.
-Step 2 (section 6) is in :mod:`photogeom.parallelogram._step2`.
+the focal length when the shape is partly known (eqs. 17-19). The rectangularity test and
+adjustment (eq. 20) are in ``_rectangularity``, step 2 (section 6) in ``_step2``.
 
 Notation. ``x_i = (x_i, y_i, -c)`` is the image vector of corner i; ``[i, j, k]`` is
 ``det(x_i, x_j, x_k)``; the model point is ``X_i = lambda C_i x_i`` (eq. 5) where
@@ -20,24 +20,19 @@ carry exactly the eight parameters of pose and shape, so the shape is not redund
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy import special
 
-from photogeom._typing import ComplexArray, FloatArray
-from photogeom.core.adjustment import adjust_conditions
+from photogeom._typing import FloatArray
 from photogeom.core.quadrilateral import (
     check_quadrilateral,
 )
 from photogeom.core.validation import as_array, as_positive
-from photogeom.errors import DegenerateConfigurationError, InputError
+from photogeom.errors import DegenerateConfigurationError
 
 __all__ = [
     "MIN_FOCAL_SENSITIVITY",
     "SEGMENT_COMBINATIONS",
-    "RectangularityTest",
     "angle_at_p1",
     "distance_ratios_vanishing",
     "distance_ratios_volumetric",
@@ -47,9 +42,7 @@ __all__ = [
     "focal_ratio_status",
     "focal_rectangle_status",
     "image_vectors",
-    "impose_rectangle",
     "model_points",
-    "rectangularity_test",
     "segment_ratios",
     "width_height_ratio",
 ]
@@ -78,6 +71,12 @@ def image_vectors(photo_points: ArrayLike, focal_length: ArrayLike) -> FloatArra
     """Image vectors ``(x, y, -c)`` (..., 4, 3) from photo coordinates (..., 4, 2).
 
     ``focal_length`` (shape (...)) is c in the units of the photo coordinates.
+
+    Examples
+    --------
+    >>> from photogeom.parallelogram import image_vectors
+    >>> image_vectors([[-80, -60], [90, -50], [70, 70], [-60, 50]], 200.0)[0]
+    array([ -80.,  -60., -200.])
     """
     xy = as_array(photo_points, "photo_points", (4, 2))
     c = as_positive(focal_length, "focal_length")
@@ -136,6 +135,13 @@ def distance_ratios_volumetric(image_vectors: ArrayLike) -> FloatArray:
         Scale factors of the image vectors relative to P1's (``C[..., 0] == 1``); the model
         point i is ``C_i x_i`` up to one common scale (eq. 5). Negative values mean that a
         corner would lie behind the camera (see :func:`check_quadrilateral`).
+
+    Examples
+    --------
+    >>> from photogeom.parallelogram import distance_ratios_volumetric, image_vectors
+    >>> h = image_vectors([[-80, -60], [90, -50], [70, 70], [-60, 50]], 200.0)
+    >>> np.round(distance_ratios_volumetric(h), 4)
+    array([1.    , 0.8688, 1.1562, 1.2875])
     """
     h = as_array(image_vectors, "image_vectors", (4, 3))
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -152,6 +158,13 @@ def distance_ratios_vanishing(image_vectors: ArrayLike) -> FloatArray:
     of the two pairs of parallel sides (the vanishing points), ``n = r1 x r2`` the normal
     of the plane, and ``C_i = [x_1, r1, r2] / [x_i, r1, r2]`` (eq. 8). Same shapes as
     :func:`distance_ratios_volumetric`, whose result this equals (eqs. 9-15).
+
+    Examples
+    --------
+    >>> from photogeom.parallelogram import distance_ratios_vanishing, image_vectors
+    >>> h = image_vectors([[-80, -60], [90, -50], [70, 70], [-60, 50]], 200.0)
+    >>> np.round(distance_ratios_vanishing(h), 4)
+    array([1.    , 0.8688, 1.1562, 1.2875])
     """
     h = as_array(image_vectors, "image_vectors", (4, 3))
     x1, x2, x3, x4 = (h[..., i, :] for i in range(4))
@@ -167,7 +180,16 @@ def distance_ratios_vanishing(image_vectors: ArrayLike) -> FloatArray:
 
 
 def distances_from_ratios(ratios: ArrayLike, image_vectors: ArrayLike) -> FloatArray:
-    """Euclidean distance ratios ``C_i |x_i| / (C_1 |x_1|)`` (..., 4), first entry 1."""
+    """Euclidean distance ratios ``C_i |x_i| / (C_1 |x_1|)`` (..., 4), first entry 1.
+
+    Examples
+    --------
+    >>> from photogeom.parallelogram import (
+    ...     distance_ratios_volumetric, distances_from_ratios, image_vectors)
+    >>> h = image_vectors([[-80, -60], [90, -50], [70, 70], [-60, 50]], 200.0)
+    >>> np.round(distances_from_ratios(distance_ratios_volumetric(h), h), 4)
+    array([1.    , 0.8739, 1.1539, 1.2363])
+    """
     C = as_array(ratios, "ratios", (4,))
     h = as_array(image_vectors, "image_vectors", (4, 3))
     d = C * np.linalg.norm(h, axis=-1)
@@ -183,6 +205,14 @@ def model_points(ratios: ArrayLike, image_vectors: ArrayLike) -> FloatArray:
     ------
     DegenerateConfigurationError
         If a ratio is not positive (that corner would lie behind the camera).
+
+    Examples
+    --------
+    >>> from photogeom.parallelogram import distance_ratios_volumetric, image_vectors, model_points
+    >>> h = image_vectors([[-80, -60], [90, -50], [70, 70], [-60, 50]], 200.0)
+    >>> m = model_points(distance_ratios_volumetric(h), h)
+    >>> m.shape, round(float(np.linalg.norm(m[0])), 12)
+    ((4, 3), 1.0)
     """
     C = as_array(ratios, "ratios", (4,))
     h = as_array(image_vectors, "image_vectors", (4, 3))
@@ -212,6 +242,13 @@ def segment_ratios(model: ArrayLike) -> FloatArray:
         For a parallelogram, the entries (0, 1, 3), (1, 0, 2)^-1 ... the adjacent-side
         ratios at each corner equal the width/height ratio or its inverse; the others
         involve a diagonal (eq. 16: ``S_ij = lambda |C_j x_j - C_i x_i|``).
+
+    Examples
+    --------
+    >>> from photogeom.parallelogram import segment_ratios
+    >>> rect = [[0, 0, -10], [4, 0, -10], [4, 3, -10], [0, 3, -10]]
+    >>> np.round(segment_ratios(rect)[:3], 4)
+    array([1.3333, 0.8   , 1.6667])
     """
     X = as_array(model, "model", (4, 3))
     out = []
@@ -224,7 +261,14 @@ def segment_ratios(model: ArrayLike) -> FloatArray:
 
 
 def width_height_ratio(model: ArrayLike) -> FloatArray:
-    """``|P1P2| / |P1P4|`` (...) from model points (..., 4, 3) (eq. 17, i=1, j=2, k=4)."""
+    """``|P1P2| / |P1P4|`` (...) from model points (..., 4, 3) (eq. 17, i=1, j=2, k=4).
+
+    Examples
+    --------
+    >>> from photogeom.parallelogram import width_height_ratio
+    >>> float(width_height_ratio([[0, 0, -10], [4, 0, -10], [4, 3, -10], [0, 3, -10]]))
+    1.3333333333333333
+    """
     X = as_array(model, "model", (4, 3))
     return np.linalg.norm(X[..., 1, :] - X[..., 0, :], axis=-1) / np.linalg.norm(
         X[..., 3, :] - X[..., 0, :], axis=-1
@@ -232,7 +276,14 @@ def width_height_ratio(model: ArrayLike) -> FloatArray:
 
 
 def angle_at_p1(model: ArrayLike) -> FloatArray:
-    """Eq. (18): the interior angle at P1 between P1->P2 and P1->P4, radians, shape (...)."""
+    """Eq. (18): the interior angle at P1 between P1->P2 and P1->P4, radians, shape (...).
+
+    Examples
+    --------
+    >>> from photogeom.parallelogram import angle_at_p1
+    >>> float(np.degrees(angle_at_p1([[0, 0, -10], [4, 0, -10], [5, 3, -10], [1, 3, -10]])))
+    71.56505117707799
+    """
     X = as_array(model, "model", (4, 3))
     u, v = X[..., 1, :] - X[..., 0, :], X[..., 3, :] - X[..., 0, :]
     return np.arctan2(np.linalg.norm(np.cross(u, v), axis=-1), np.sum(u * v, axis=-1))
@@ -250,7 +301,7 @@ def cos_angle_from_image(xy: NDArray, c: NDArray) -> NDArray:
     return uv / np.sqrt(uu * vv)
 
 
-def _cos_angle_gradient(xy: FloatArray, c: FloatArray) -> tuple[FloatArray, FloatArray]:
+def cos_angle_gradient_from_image(xy: FloatArray, c: FloatArray) -> tuple[FloatArray, FloatArray]:
     """cos of the angle at P1 and its gradient (..., 4, 2) w.r.t. the corners, analytically
     (reverse mode through eqs. 4, 5 and 18; the tests check it against the complex step)."""
     x = xy
@@ -364,7 +415,17 @@ def _pick_corner_status(
 def focal_rectangle_status(xy: FloatArray) -> tuple[FloatArray, NDArray[np.int_]]:
     """:func:`focal_length_from_rectangle` for checked corners (..., 4, 2) without raising:
     c (...) (NaN where it fails) and a status code per problem (FOCAL_OK,
-    FOCAL_NOT_DETERMINED, FOCAL_NO_REAL; the messages are ``focal_failure_message``)."""
+    FOCAL_NOT_DETERMINED, FOCAL_NO_REAL; the messages are ``focal_failure_message``).
+
+    Examples
+    --------
+    >>> from photogeom.parallelogram import focal_rectangle_status
+    >>> xy = np.array([[[-80, -60], [90, -50], [70, 70], [-60, 50]],
+    ...                [[-50, -50], [50, -50], [50, 50], [-50, 50]]], dtype=float)
+    >>> c, code = focal_rectangle_status(xy)
+    >>> np.round(c, 2), code
+    (array([257.14,    nan]), array([0, 1]))
+    """
     uu, vv, uv, d = _corner_terms(xy)
     dd = d[..., 0] * d[..., 1]
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -381,7 +442,16 @@ def focal_ratio_status(
     xy: FloatArray, ratio: FloatArray | float
 ) -> tuple[FloatArray, NDArray[np.int_]]:
     """:func:`focal_length_from_ratio` for checked corners (..., 4, 2) and positive ratios
-    (...) without raising: c (NaN where it fails) and a status code per problem."""
+    (...) without raising: c (NaN where it fails) and a status code per problem.
+
+    Examples
+    --------
+    >>> from photogeom.parallelogram import focal_ratio_status
+    >>> xy = np.array([[[-80, -60], [90, -50], [70, 70], [-60, 50]]], dtype=float)
+    >>> c, code = focal_ratio_status(xy, 1.2)
+    >>> np.round(c, 2), code
+    (array([171.99]), array([0]))
+    """
     r = np.asarray(ratio, dtype=np.float64)[..., None]
     uu, vv, _, d = _corner_terms(xy)
     du2, dv2 = d[..., 0] ** 2, d[..., 1] ** 2
@@ -408,6 +478,12 @@ def focal_length_from_rectangle(photo_points: ArrayLike) -> FloatArray:
     ------
     DegenerateConfigurationError
         When c is not determined (optical axis perpendicular to the plane) or c^2 <= 0.
+
+    Examples
+    --------
+    >>> from photogeom.parallelogram import focal_length_from_rectangle
+    >>> round(float(focal_length_from_rectangle([[-80, -60], [90, -50], [70, 70], [-60, 50]])), 2)
+    257.14
     """
     xy = check_quadrilateral(photo_points)
     c, code = focal_rectangle_status(xy)
@@ -428,6 +504,13 @@ def focal_length_from_ratio(photo_points: ArrayLike, ratio: ArrayLike) -> FloatA
     photo_points : array-like, shape (..., 4, 2)
     ratio : array-like, shape (...)
         The known ``|P1P2| / |P1P4|``, positive.
+
+    Examples
+    --------
+    >>> from photogeom.parallelogram import focal_length_from_ratio
+    >>> xy = [[-80, -60], [90, -50], [70, 70], [-60, 50]]
+    >>> round(float(focal_length_from_ratio(xy, 1.2)), 2)
+    171.99
     """
     xy = check_quadrilateral(photo_points)
     c, code = focal_ratio_status(xy, as_positive(ratio, "ratio"))
@@ -441,103 +524,3 @@ def _raise_focal(code: NDArray[np.int_], what: str) -> None:
     for bad in (FOCAL_NOT_DETERMINED, FOCAL_NO_REAL):
         if np.any(code == bad):
             raise DegenerateConfigurationError(focal_failure_message(bad, what))
-
-
-# --------------------------------------------------------------------------------------
-# rectangularity: test and adjustment, eq. (20)
-# --------------------------------------------------------------------------------------
-@dataclass(frozen=True)
-class RectangularityTest:
-    """The test of eq. (20) on cos(angle at P1), which is scale-free.
-
-    Attributes (all shape (...))
-    ----------
-    cos_angle : the misclosure ``w = cos(alpha)`` of the condition.
-    sigma_cos : its standard deviation ``sigma sqrt(B B^T)`` propagated from the corners.
-    statistic : ``|w| / sigma_cos``, standard normal under the rectangle hypothesis.
-    p_value : two-sided, ``erfc(statistic / sqrt 2)``.
-    accepted : ``p_value >= alpha``.
-    alpha : the significance level (float).
-    """
-
-    cos_angle: FloatArray
-    sigma_cos: FloatArray
-    statistic: FloatArray
-    p_value: FloatArray
-    accepted: NDArray[np.bool_]
-    alpha: float
-
-
-def _rect_condition(obs: ComplexArray, c: FloatArray) -> ComplexArray:
-    """The condition cos(angle at P1) = 0 (eq. 20) on flattened corners (..., 8), c (...)."""
-    return cos_angle_from_image(obs.reshape(*obs.shape[:-1], 4, 2), c)[..., None]
-
-
-def _rect_jacobian(obs: FloatArray, c: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """Value (..., 1) and Jacobian (..., 1, 8) of :func:`_rect_condition`, analytically."""
-    cos, grad = _cos_angle_gradient(obs.reshape(*obs.shape[:-1], 4, 2), c)
-    return cos[..., None], grad.reshape(*obs.shape[:-1], 1, 8)
-
-
-def rectangularity_test(
-    photo_points: ArrayLike, focal_length: ArrayLike, *, sigma: ArrayLike = 1.0, alpha: float = 0.05
-) -> RectangularityTest:
-    """Test the hypothesis that the parallelogram is a rectangle (eq. 20).
-
-    The condition ``cos(alpha) = 0`` (eq. 18) is linearised in the eight photo coordinates
-    (analytic derivatives, checked against the complex step in the tests), and ``sigma`` is
-    propagated to the misclosure.
-
-    Parameters
-    ----------
-    photo_points : array-like, shape (..., 4, 2)
-        Photo coordinates, same units as ``focal_length`` and ``sigma``.
-    focal_length : array-like, shape (...)
-    sigma : float or array-like, shape (...)
-        Standard deviation of each image coordinate.
-    alpha : float
-        Significance level.
-    """
-    xy = check_quadrilateral(photo_points)
-    c = as_positive(focal_length, "focal_length")
-    s = as_positive(sigma, "sigma")
-    if not 0.0 < alpha < 1.0:
-        raise InputError(f"alpha: must lie between 0 and 1, got {alpha:g}")
-    shape = np.broadcast_shapes(xy.shape[:-2], c.shape, s.shape)
-    xy = np.broadcast_to(xy, (*shape, 4, 2))
-    c = np.broadcast_to(c, shape)
-    obs = xy.reshape(*shape, 8)
-    w, B = _rect_jacobian(obs, c)
-    w = w[..., 0]
-    sig_w = np.broadcast_to(s, shape) * np.sqrt(np.sum(B[..., 0, :] ** 2, axis=-1))
-    if np.any(sig_w <= 0):
-        raise DegenerateConfigurationError("the angle does not depend on the image coordinates")
-    z = np.abs(w) / sig_w
-    p = special.erfc(z / np.sqrt(2.0))
-    return RectangularityTest(
-        cos_angle=w, sigma_cos=sig_w, statistic=z, p_value=p, accepted=p >= alpha, alpha=alpha
-    )
-
-
-def impose_rectangle(
-    photo_points: ArrayLike, focal_length: ArrayLike, *, sigma: ArrayLike = 1.0
-) -> tuple[FloatArray, FloatArray]:
-    """Impose eq. (20) on the corners by least squares: minimum-norm corrections of the
-    eight coordinates (iterated) such that the angle at P1 is exactly 90 degrees.
-
-    Returns
-    -------
-    adjusted : ndarray, shape (..., 4, 2)
-    residuals : ndarray, shape (..., 4, 2)
-        ``adjusted - photo_points``.
-    """
-    xy = check_quadrilateral(photo_points)
-    c = as_positive(focal_length, "focal_length")
-    shape = np.broadcast_shapes(xy.shape[:-2], c.shape)
-    xy = np.broadcast_to(xy, (*shape, 4, 2))
-    c = np.broadcast_to(c, shape)
-    res = adjust_conditions(
-        xy.reshape(*shape, 8), _rect_condition, params=(c,), sigma=sigma, jacobian=_rect_jacobian
-    )
-    adjusted = res.adjusted.reshape(*shape, 4, 2)
-    return adjusted, adjusted - xy

@@ -66,6 +66,16 @@ def complete_parallelogram(object_points: ArrayLike) -> FloatArray:
     ----------
     object_points : array-like, shape (..., 4, 3)
         NaN marks an unknown coordinate; inf is refused.
+
+    Examples
+    --------
+    >>> from photogeom.parallelogram import complete_parallelogram
+    >>> nan = float('nan')
+    >>> complete_parallelogram([[0, 0, 0], [4, 0, 0], [4, 3, nan], [nan, 3, 0]])
+    array([[ 0.,  0.,  0.],
+           [ 4.,  0.,  0.],
+           [ 4.,  3., -0.],
+           [ 0.,  3.,  0.]])
     """
     X = as_array(object_points, "object_points", (4, 3), finite=False)
     if np.any(np.isinf(X)):
@@ -100,6 +110,17 @@ class ExteriorOrientation:
         True where another orientation fits the given coordinates equally well.
     warnings : tuple of str
         The distinct warnings of the batch.
+
+    Examples
+    --------
+    >>> from photogeom.parallelogram import exterior_orientation
+    >>> from photogeom.core.camera import FrameCamera
+    >>> rect = np.array([[0, 0, 0], [4, 0, 0], [4, 3, 0], [0, 3, 0]], dtype=float)
+    >>> cam = FrameCamera(1000.0, [2.0, -8.0, 6.0], np.eye(3))
+    >>> model = cam.to_camera_frame(rect) / 10.0  # any scale
+    >>> eo = exterior_orientation(model, rect)
+    >>> type(eo).__name__, np.round(eo.projection_centre, 6), eo.redundancy
+    ('ExteriorOrientation', array([ 2., -8.,  6.]), 5)
     """
 
     rotation_matrix: FloatArray
@@ -205,6 +226,17 @@ def cayley_similarity(
     ------
     DegenerateConfigurationError
         When the model or the target points lie on one line or coincide.
+
+    Examples
+    --------
+    >>> from photogeom.parallelogram import cayley_similarity
+    >>> from photogeom.core.rotation import matrix_from_opk
+    >>> X = np.array([[0, 0, 0], [4, 0, 0], [4, 3, 0], [0, 3, 0]], dtype=float)
+    >>> R = matrix_from_opk(np.radians([170.0, 20.0, -30.0]))  # near the Cayley singularity
+    >>> model = (X - [1.0, 2.0, 3.0]) @ R / 2.0  # X = X0 + 2 R model
+    >>> R_out, X0, scale = cayley_similarity(model, X)
+    >>> bool(np.allclose(R_out, R)), np.round(X0, 9), round(float(scale), 9)
+    (True, array([1., 2., 3.]), 2.0)
     """
     Xm = as_array(model, "model", (None, 3))
     X = as_array(target, "target", (None, 3))
@@ -444,6 +476,19 @@ def exterior_orientation(model: ArrayLike, object_points: ArrayLike) -> Exterior
     DegenerateConfigurationError
         Fewer than 7 coordinates, or the known ones leave a datum parameter free (named in
         the message, e.g. "translation along Z" when no Z is given).
+
+    Examples
+    --------
+    >>> from photogeom.parallelogram import exterior_orientation
+    >>> from photogeom.core.camera import FrameCamera
+    >>> from photogeom.core.rotation import matrix_from_opk
+    >>> rect = np.array([[0, 0, 0], [4, 0, 0], [4, 3, 0], [0, 3, 0]], dtype=float)
+    >>> cam = FrameCamera(1000.0, [2.0, -8.0, 6.0], matrix_from_opk(np.radians([50, 10, 5])))
+    >>> model = cam.to_camera_frame(rect)
+    >>> known = rect.copy(); known[3] = np.nan  # P4 unknown: 9 coordinates given
+    >>> eo = exterior_orientation(model, known)
+    >>> np.round(eo.projection_centre, 6), round(float(eo.scale), 6)
+    (array([ 2., -8.,  6.]), 1.0)
     """
     Xm, Xo = _checked_points(model, object_points)
     given = ~np.isnan(Xo)
