@@ -8,7 +8,7 @@ photogeom is ``photogeom.orient_parallelogram`` (its direct solution is the comp
 photogeom.parallelogram._direct, a batch of 40,000 or more split across the CPU cores; OpenCV's loop
 runs on one) when it exists; else van den Heuvel's
 direct solution (eq. 4 as a linear system, eq. 5, eq. 19, a 3-D similarity for step 2)
-followed by :func:`photogeom.parallelogram._refinement.refine_parallelogram`. The bounds are
+followed by :func:`photogeom.parallelogram.refine_parallelogram`. The bounds are
 computed here, independently of photogeom: ``sigma^2 (J^T J)^-1`` with J by central
 differences of the collinearity equations.
 """
@@ -27,7 +27,7 @@ from scipy import stats
 from _timing import best_time  # benchmarks/_timing.py
 from photogeom.core.camera import FrameCamera, exterior_from_opencv
 from photogeom.core.rotation import matrix_from_opk, matrix_from_rotvec
-from photogeom.parallelogram._refinement import refine_parallelogram
+from photogeom.parallelogram import refine_parallelogram
 
 try:
     from photogeom import orient_parallelogram as _orient  # type: ignore[attr-defined]

@@ -35,8 +35,8 @@ from photogeom.parallelogram import (
 from photogeom.parallelogram._step1 import FOCAL_OK  # the status code has no public name
 
 
-def _noisy(seed, n, rectangle, noise=0.3):
-    rng = np.random.default_rng(seed)
+def _noisy(state, n, rectangle, noise=0.3):
+    rng = np.random.default_rng(state)
     case = random_cases(rng, n, rectangle=rectangle)
     return case, case.photo_points + rng.normal(0.0, noise, case.photo_points.shape)
 
@@ -407,8 +407,8 @@ def test_split_batch_works_in_a_forked_child(monkeypatch):
 
 
 def test_first_distance_is_exactly_one():
-    """distances[0] == 1 exactly (DESIGN.md), also where 1 / d1 * d1 would not round back
-    to 1 (found by the fuzz test: a long thin quadrilateral)."""
+    """distances[0] == 1 exactly (as the output JSON promises), also where 1 / d1 * d1
+    would not round back to 1 (found by the fuzz test: a long thin quadrilateral)."""
     xy = np.array([[1830.5, 0.0], [1.0, 0.0], [0.0, 1.0], [1.0, 1.0]])
     out, codes, _ = _solve(xy[None], 800.0, test=False)
     assert codes[0] == _direct.CODE_OK

@@ -2,7 +2,7 @@
 
 Initial values come from the truth plus perturbations, so these tests do not depend on the
 direct solution. References: OpenCV's solvePnPGeneric(SOLVEPNP_IPPE) and solvePnPRefineLM
-run in the test; Monte Carlo with seeded noise for the covariances.
+run in the test; Monte Carlo with noise from fixed generators for the covariances.
 """
 
 from __future__ import annotations
@@ -96,7 +96,7 @@ def test_noise_free_camera_frame_converges_to_truth(shape, estimate_focal, redun
     "known",
     [
         "all",
-        "design",  # DESIGN.md's example: P4 = (0, null, null)
+        "design",  # the docs' example: P4 = (0, null, null)
         "seven",  # P1, P2 and P4's Z: the rectangle condition fixes P4's X
     ],
 )
@@ -157,12 +157,12 @@ def test_unknown_focal_with_object_points():
     distance=st.floats(4.0, 30.0),
     angle=st.floats(60.0, 120.0),
     kind=st.sampled_from(["parallelogram", "ratio", "ratio-focal", "object"]),
-    seed=st.integers(0, 2**16),
+    state=st.integers(0, 2**16),
 )
-def test_property_noise_free_recovery(omega, phi, kappa, distance, angle, kind, seed):
+def test_property_noise_free_recovery(omega, phi, kappa, distance, angle, kind, state):
     """Any view of any parallelogram: the adjustment recovers the truth from a start 1 %
     (model) / 0.02 rad (rotation) / 2 % (focal length) away."""
-    rng = np.random.default_rng(seed)
+    rng = np.random.default_rng(state)
     obj = _parallelogram(angle)
     R = matrix_from_opk([omega, phi, kappa])
     X0 = obj.mean(axis=0) + distance * R[:, 2]

@@ -59,8 +59,8 @@ def test_relative_orientation_exact_and_adjusted():
 @pytest.mark.parametrize("k", [0, 1])
 def test_relative_orientation_covariance_matches_monte_carlo(k):
     """Stated covariances of the adjusted relative orientation (section 7) against the
-    scatter of 4000 seeded noisy pairs: every variance within 10 % (4.5 standard errors
-    of a sample variance are 10 %)."""
+    scatter of 4000 noisy pairs from a fixed generator: every variance within 10 % (4.5
+    standard errors of a sample variance are 10 %)."""
     rng = np.random.default_rng(15)
     a, b = random_cases(rng, 2), random_cases(rng, 2)
     shift = a.object_points.mean(1) - b.object_points.mean(1)

@@ -2,7 +2,9 @@
 
 With ``errors="raise"`` the first bad problem raises, its index in the message; with
 ``errors="status"`` it gets a status ("invalid_input" for an InputError, "degenerate" for a
-DegenerateConfigurationError) and the message, and the others are solved.
+DegenerateConfigurationError) and the message, and the others are solved. A stage of
+van den Heuvel's (1997) method that fails on a block of rows (e.g. step 2, eqs. 22-26, on
+collinear object points) is bisected down to the rows that fail.
 """
 
 from __future__ import annotations

@@ -383,7 +383,7 @@ STAGE void step1(const double x[4][L], const double y[4][L], const double c[L],
         double d1 = C1 * sqrt(X1 * X1 + Y1 * Y1 + cc * cc);
         double d2 = C2 * sqrt(X2 * X2 + Y2 * Y2 + cc * cc);
         double d3 = C3 * sqrt(X3 * X3 + Y3 * Y3 + cc * cc);
-        dist[0][j] = d0 / d0; /* exactly 1 (DESIGN.md) */
+        dist[0][j] = d0 / d0; /* exactly 1, as the output JSON promises */
         dist[1][j] = d1 / d0;
         dist[2][j] = d2 / d0;
         dist[3][j] = d3 / d0;

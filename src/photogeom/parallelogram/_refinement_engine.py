@@ -1,5 +1,6 @@
-"""The engine of :mod:`photogeom.parallelogram._refinement`: a batched Gauss-Newton (SQP) adjustment
-of the eight photo coordinates of a parallelogram's corners under its constraints.
+"""The engine of the refinement: a batched Gauss-Newton (SQP) adjustment of the eight photo
+coordinates of a parallelogram's corners under its constraints (van den Heuvel 1997, eq. 17
+and eq. 20 as conditions; the collinearity equations).
 
 Internal: the public entry point is :func:`photogeom.parallelogram.refine_parallelogram`,
 whose module docstring describes the model, the datums and the numerics. Here: the
