@@ -195,13 +195,7 @@ def write_movie(
     turn.gif True
     """
     out, ext = output_path(path, MOVIE_FORMATS)
-    if not (math.isfinite(fps) and 0.1 <= fps <= 120.0):
-        raise InputError(f"fps: expected a frame rate from 0.1 to 120, got {fps!r}")
-    for label, v in (("width", width), ("height", height)):
-        if int(v) != v or v < 16 or v > 7680:
-            raise InputError(f"{label}: expected a whole number of pixels 16..7680, got {v!r}")
-        if ext == ".mp4" and int(v) % 2:
-            raise InputError(f"{label}: H.264 (yuv420p) needs an even number of pixels, got {v}")
+    _check_movie(ext, fps, width, height)
     values = sweep_values(sheet, name, start, stop, frames)
     images = sweep_frames(
         sheet, name, values, width=int(width), height=int(height), fixed=fixed, progress=progress
@@ -210,21 +204,40 @@ def write_movie(
         stack = _distinct(np.stack(list(images)))
         iio.imwrite(out, stack, extension=".gif", duration=1000.0 / fps, loop=0)
     else:
-        writer = imageio_ffmpeg.write_frames(
-            str(out),
-            (int(width), int(height)),
-            fps=fps,
-            codec="libx264",
-            pix_fmt_in="rgb24",
-            pix_fmt_out="yuv420p",
-            macro_block_size=1,
-            quality=None,
-            output_params=["-crf", "20", "-preset", "veryfast"],
-        )
-        writer.send(None)  # start ffmpeg
-        try:
-            for img in images:
-                writer.send(np.ascontiguousarray(img))
-        finally:
-            writer.close()
+        _write_mp4(out, images, fps, (int(width), int(height)))
     return out
+
+
+def _check_movie(ext: str, fps: float, width: int, height: int) -> None:
+    """Refuse a frame rate outside 0.1..120 and a frame size outside 16..7680 pixels (odd
+    sizes too for MP4)."""
+    if not (math.isfinite(fps) and 0.1 <= fps <= 120.0):
+        raise InputError(f"fps: expected a frame rate from 0.1 to 120, got {fps!r}")
+    for label, v in (("width", width), ("height", height)):
+        if int(v) != v or v < 16 or v > 7680:
+            raise InputError(f"{label}: expected a whole number of pixels 16..7680, got {v!r}")
+        if ext == ".mp4" and int(v) % 2:
+            raise InputError(f"{label}: H.264 (yuv420p) needs an even number of pixels, got {v}")
+
+
+def _write_mp4(
+    out: Path, images: Iterator[NDArray[np.uint8]], fps: float, size: tuple[int, int]
+) -> None:
+    """Stream the frames to ffmpeg: H.264, yuv420p, CRF 20."""
+    writer = imageio_ffmpeg.write_frames(
+        str(out),
+        size,
+        fps=fps,
+        codec="libx264",
+        pix_fmt_in="rgb24",
+        pix_fmt_out="yuv420p",
+        macro_block_size=1,
+        quality=None,
+        output_params=["-crf", "20", "-preset", "veryfast"],
+    )
+    writer.send(None)  # start ffmpeg
+    try:
+        for img in images:
+            writer.send(np.ascontiguousarray(img))
+    finally:
+        writer.close()

@@ -99,7 +99,7 @@ def frames(params: Mapping[str, ParamValue]) -> tuple[float, float]:
     return float(params["cam1_frame"]), float(params["cam2_frame"])
 
 
-def hidden_errors(seed: int, pair: str, base_length: float) -> dict[str, float]:
+def hidden_errors(rng_seed: int, pair: str, base_length: float) -> dict[str, float]:
     """The exercise's hidden errors: parameter name (``err2_Y0`` ...) -> value, in the
     parameters' units (m, deg), for the five elements of the pair.
 
@@ -113,7 +113,7 @@ def hidden_errors(seed: int, pair: str, base_length: float) -> dict[str, float]:
     """
     check_choice(pair, "pair", PAIRS)
     as_positive(base_length, "base_length")
-    rng = np.random.default_rng(int(seed))
+    rng = np.random.default_rng(int(rng_seed))
     names = {
         "dependent": ("err2_Y0", "err2_Z0", "err2_omega", "err2_phi", "err2_kappa"),
         "independent": ("err1_phi", "err1_kappa", "err2_omega", "err2_phi", "err2_kappa"),
@@ -293,6 +293,28 @@ def _imaged(
     return tuple(parts), bounds, xy1, xy2, seen
 
 
+def _gruber_image_parallaxes(
+    params: Mapping[str, ParamValue],
+    rest: tuple[FrameCamera, FrameCamera],
+    xy1: FloatArray,
+    xy2: FloatArray,
+    seen: NDArray[np.bool_],
+) -> tuple[NDArray[np.bool_], FloatArray]:
+    """Which von Gruber points are imaged, and their image y-parallaxes (mm; NaN where
+    not imaged): the distance of each point of image 2 from its epipolar line."""
+    try:
+        g_py = y_parallaxes(rest[0], xy1, rest[1], xy2)
+    except DegenerateConfigurationError:
+        g_py = np.full(6, np.nan)
+    # a von Gruber point is an image point: in front of both original cameras and inside
+    # both image frames (under a horizontal camera it lies on the critical plane)
+    half = np.array(frames(params)) / 2
+    with np.errstate(invalid="ignore"):
+        inside = (np.abs(xy1) <= half[0]).all(axis=1) & (np.abs(xy2) <= half[1]).all(axis=1)
+    g_seen = seen & inside
+    return g_seen, np.where(g_seen, g_py, np.nan)
+
+
 def restitution_state(params: Mapping[str, ParamValue]) -> RestitutionState:
     """Image, restitute and (optionally) solve, for resolved sheet parameters.
 
@@ -345,19 +367,7 @@ def restitution_state(params: Mapping[str, ParamValue]) -> RestitutionState:
             rest[1].projection_centre,
             -rest[1].rotation_matrix[:, 2],
         )
-    try:  # image y-parallax (mm): distance of each point of image 2 from its epipolar line
-        g_py = y_parallaxes(rest[0], xy1[g_sl], rest[1], xy2[g_sl])
-    except DegenerateConfigurationError:
-        g_py = np.full(6, np.nan)
-    # a von Gruber point is an image point: in front of both original cameras and inside
-    # both image frames (under a horizontal camera it lies on the critical plane)
-    half = np.array(frames(params)) / 2
-    with np.errstate(invalid="ignore"):
-        inside = (np.abs(xy1[g_sl]) <= half[0]).all(axis=1) & (np.abs(xy2[g_sl]) <= half[1]).all(
-            axis=1
-        )
-    g_seen = seen[g_sl] & inside
-    g_py = np.where(g_seen, g_py, np.nan)
+    g_seen, g_py = _gruber_image_parallaxes(params, rest, xy1[g_sl], xy2[g_sl], seen[g_sl])
     return RestitutionState(
         scene=scene,
         originals=originals,

@@ -302,7 +302,7 @@ def _exercise_rows(params: Mapping[str, ParamValue], st: RestitutionState) -> li
     exercise = str(params["mode"]) == "exercise"
     reveal = exercise and bool(params["reveal"])
     if exercise:
-        rows.append(("exercise", f"{params['pair']} pair, seed {int(params['exercise_seed'])}"))
+        rows.append(("exercise", f"{params['pair']} pair, number {int(params['exercise_seed'])}"))
         if not reveal:
             rows.append(("hidden errors", "set reveal to show them"))
     ro = st.solution

@@ -432,6 +432,38 @@ def _items(
     return out
 
 
+def _anaglyph_items(
+    params: Mapping[str, ParamValue],
+    layers: Sequence[LayerSpec],
+    centre: ArrayLike,
+    size: float,
+) -> list[Item]:
+    """Each eye's picture in one colour: its lines as one polyline, its markers as points."""
+    clip = bool(params["clip"])
+    left_cam, right_cam = anaglyph_cameras(params, centre=centre, size=size)
+    items: list[Item] = []
+    left_color, right_color = ANAGLYPH_LEFT, ANAGLYPH_RIGHT
+    if params.get("glasses") == "red lens right":
+        left_color, right_color = ANAGLYPH_RIGHT, ANAGLYPH_LEFT
+    for cam, color, eye in ((left_cam, left_color, "left"), (right_cam, right_color, "right")):
+        projected = _items(cam, layers, clip)
+        lines: list[ArrayLike] = [xy for xy, st, _ in projected if not _is_marker(st)]
+        marks = [xy for xy, st, _ in projected if _is_marker(st)]
+        if lines:
+            items.append(
+                Polyline(join_polylines(lines), Style(color=color, width=1.3), f"{eye} eye")
+            )
+        if marks:
+            items.append(
+                Points(
+                    np.concatenate(marks),
+                    Style(color=color, marker="circle", width=0.0, size=5),
+                    f"{eye} eye points",
+                )
+            )
+    return items
+
+
 def overview_panel(
     params: Mapping[str, ParamValue],
     layers: Sequence[LayerSpec],
@@ -476,28 +508,9 @@ def overview_panel(
     """
     clip = bool(params["clip"])
     S = float(params["view_size"])
+    items: list[Item]
     if bool(params["anaglyph"]):
-        left_cam, right_cam = anaglyph_cameras(params, centre=centre, size=size)
-        items: list[Item] = []
-        left_color, right_color = ANAGLYPH_LEFT, ANAGLYPH_RIGHT
-        if params.get("glasses") == "red lens right":
-            left_color, right_color = ANAGLYPH_RIGHT, ANAGLYPH_LEFT
-        for cam, color, eye in ((left_cam, left_color, "left"), (right_cam, right_color, "right")):
-            projected = _items(cam, layers, clip)
-            lines: list[ArrayLike] = [xy for xy, st, _ in projected if not _is_marker(st)]
-            marks = [xy for xy, st, _ in projected if _is_marker(st)]
-            if lines:
-                items.append(
-                    Polyline(join_polylines(lines), Style(color=color, width=1.3), f"{eye} eye")
-                )
-            if marks:
-                items.append(
-                    Points(
-                        np.concatenate(marks),
-                        Style(color=color, marker="circle", width=0.0, size=5),
-                        f"{eye} eye points",
-                    )
-                )
+        items = _anaglyph_items(params, layers, centre, size)
     else:
         cam = view_camera(params, centre=centre, size=size)
         items = [

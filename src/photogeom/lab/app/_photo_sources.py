@@ -1,0 +1,302 @@
+"""The photos of the photo page: the default (the Middlebury motorcycle with its
+calibration), the rendered chessboard sample, the store of loaded photos, and the checks
+of an upload (see :mod:`photogeom.lab.app.photo_model`)."""
+
+from __future__ import annotations
+
+import base64
+import binascii
+import hashlib
+import io
+import math
+import threading
+import warnings
+from collections import OrderedDict
+from dataclasses import dataclass
+from functools import cache
+
+import numpy as np
+from numpy.typing import NDArray
+from PIL import Image, ImageOps, UnidentifiedImageError
+
+from photogeom.errors import InputError
+from photogeom.lab.render.plotly import encode_png
+
+__all__ = [
+    "DEFAULT_CORNERS",
+    "MAX_UPLOAD_BYTES",
+    "MAX_UPLOAD_PIXELS",
+    "MOTORCYCLE_FOCAL",
+    "MOTORCYCLE_PP",
+    "PHOTOS",
+    "PHOTO_URL",
+    "SAMPLE_FOCAL",
+    "Photo",
+    "decode_upload",
+    "default_photo",
+    "sample_corners",
+    "sample_photo",
+    "upload_corners",
+]
+
+#: Uploads larger than this many bytes are refused.
+MAX_UPLOAD_BYTES = 8 * 1024 * 1024
+#: Uploads with more pixels than this are refused (4000 x 4000).
+MAX_UPLOAD_PIXELS = 16_000_000
+#: The calibration of the Middlebury motorcycle (left) image: focal length and principal
+#: point in pixels (Scharstein et al. 2014, calib.txt of "Motorcycle").
+MOTORCYCLE_FOCAL = 994.978
+MOTORCYCLE_PP = (311.193, 254.877)
+#: The front of the upper shelf in the motorcycle image: the two posts and the two rails.
+DEFAULT_CORNERS = ((344.0, 93.0), (701.0, 104.0), (701.0, 166.0), (344.0, 158.0))
+PHOTO_URL = "/api/photo/"
+
+
+@dataclass(frozen=True, eq=False)
+class Photo:
+    """A photo the page can show: RGB pixels, the original bytes and what is known.
+
+    Examples
+    --------
+    >>> from photogeom.lab.app.photo_model import default_photo
+    >>> photo = default_photo()
+    >>> photo.size, photo.focal_length, photo.principal_point
+    ((741, 500), 994.978, (311.193, 254.877))
+    """
+
+    key: str
+    name: str
+    image: NDArray[np.uint8]
+    data: bytes
+    mimetype: str
+    focal_length: float | None
+    principal_point: tuple[float, float]
+
+    @property
+    def size(self) -> tuple[int, int]:
+        """(columns, rows)."""
+        return int(self.image.shape[1]), int(self.image.shape[0])
+
+
+class _PhotoStore:
+    """The photos of the running lab (the default and the last uploads), thread-safe."""
+
+    def __init__(self, capacity: int = 12) -> None:
+        self.capacity = capacity
+        self._items: OrderedDict[str, Photo] = OrderedDict()
+        self._lock = threading.Lock()
+
+    def put(self, photo: Photo) -> None:
+        with self._lock:
+            self._items[photo.key] = photo
+            self._items.move_to_end(photo.key)
+            while len(self._items) > self.capacity:
+                self._items.popitem(last=False)
+
+    def get(self, key: str) -> Photo | None:
+        if key == "motorcycle":
+            return default_photo()
+        if key == "chessboard":
+            return sample_photo()
+        with self._lock:
+            return self._items.get(key)
+
+
+PHOTOS = _PhotoStore()
+
+
+@cache
+def default_photo() -> Photo:
+    """The Middlebury motorcycle (left view) with its calibration."""
+    from skimage import data
+
+    image = np.ascontiguousarray(data.stereo_motorcycle()[0], dtype=np.uint8)
+    return Photo(
+        "motorcycle",
+        "Middlebury motorcycle (scikit-image)",
+        image,
+        encode_png(image),
+        "image/png",
+        MOTORCYCLE_FOCAL,
+        MOTORCYCLE_PP,
+    )
+
+
+#: The second embedded sample: a chessboard on a table rendered by a known camera.
+SAMPLE_FOCAL = 800.0
+#: (columns, rows) and principal point (the image centre) of the sample, pixels.
+_SAMPLE_SIZE = (640, 480)
+_SAMPLE_PP = (319.5, 239.5)
+#: The board: 7 x 5 squares of 5 cm (0.35 m x 0.25 m; odd counts, so all four outer
+#: corners are corners of black squares) with a 2.5 cm white margin; the
+#: camera 0.9 m from its centre, axis 55 deg from the table's normal, seen from 25 deg.
+_SQUARE, _NX, _NY, _MARGIN = 0.05, 7, 5, 0.025
+_SAMPLE_VIEW = (math.radians(55.0), math.radians(25.0), 0.9)
+
+
+def _sample_camera() -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """(R (3, 3) photo frame -> object, X0 (3,) metres) of the sample's camera: x axis
+    horizontal, optical axis tilted from the vertical through the board's centre."""
+    tilt, az, dist = _SAMPLE_VIEW
+    z = np.array([math.sin(tilt) * math.sin(az), -math.sin(tilt) * math.cos(az), math.cos(tilt)])
+    x = np.array([math.cos(az), math.sin(az), 0.0])
+    R = np.stack([x, np.cross(z, x), z], axis=-1)
+    centre = np.array([0.5 * _NX * _SQUARE, 0.5 * _NY * _SQUARE, 0.0])
+    return R, centre + dist * z
+
+
+def sample_corners() -> tuple[tuple[float, float], ...]:
+    """The outer corners of the sample's checker pattern, P1..P4 in pixels (u, v): the
+    exact projections (collinearity with the photo frame y up), cyclic order.
+
+    Examples
+    --------
+    >>> from photogeom.lab.app.photo_model import sample_corners
+    >>> [(round(u, 1), round(v, 1)) for u, v in sample_corners()]
+    [(124.6, 260.3), (432.8, 354.6), (500.9, 220.1), (239.2, 157.9)]
+    """
+    R, X0 = _sample_camera()
+    P = np.array([[0, 0, 0], [_NX, 0, 0], [_NX, _NY, 0], [0, _NY, 0]], float) * _SQUARE
+    q = (P - X0) @ R  # camera frame
+    x = -SAMPLE_FOCAL * q[:, 0] / q[:, 2]
+    y = -SAMPLE_FOCAL * q[:, 1] / q[:, 2]
+    return tuple(
+        (float(u + _SAMPLE_PP[0]), float(_SAMPLE_PP[1] - v)) for u, v in zip(x, y, strict=True)
+    )
+
+
+@cache
+def sample_photo() -> Photo:
+    """A chessboard on a table seen obliquely, rendered (not downloaded) by a camera with
+    c = 800 px and the principal point at the centre: a rectangle with real perspective,
+    so the focal length can be estimated from it beside the known one.
+
+    Every pixel's ray (2 x 2 samples per pixel, averaged) is intersected with the table
+    Z = 0; the board is the checker pattern with a white margin, the table a brown tone
+    darkening with distance.
+    """
+    R, X0 = _sample_camera()
+    cols, rows = _SAMPLE_SIZE
+    off = np.array([-0.25, 0.25])
+    u = (np.arange(cols)[None, :, None, None] + off[None, None, :, None]).astype(float)
+    v = (np.arange(rows)[:, None, None, None] + off[None, None, None, :]).astype(float)
+    x = np.broadcast_to(u - _SAMPLE_PP[0], (rows, cols, 2, 2))
+    y = np.broadcast_to(_SAMPLE_PP[1] - v, (rows, cols, 2, 2))
+    d = R[:, 0] * x[..., None] + R[:, 1] * y[..., None] - SAMPLE_FOCAL * R[:, 2]
+    down = d[..., 2] < -1e-9
+    lam = np.where(down, -X0[2] / np.where(down, d[..., 2], -1.0), np.nan)
+    X = X0[0] + lam * d[..., 0]
+    Y = X0[1] + lam * d[..., 1]
+    W, H = _NX * _SQUARE, _NY * _SQUARE
+    rng = np.hypot(X - 0.5 * W, Y - 0.5 * H)
+    grey = np.where(down, 0.55 - 0.12 * np.clip(np.nan_to_num(rng, nan=3.0), 0, 2.5), 0.3)
+    board = (X > -_MARGIN) & (X < W + _MARGIN) & (Y > -_MARGIN) & (Y < H + _MARGIN)
+    checker = (X >= 0) & (X < W) & (Y >= 0) & (Y < H)
+    black = (np.floor(X / _SQUARE) + np.floor(Y / _SQUARE)) % 2 == 0
+    val = np.where(board, np.where(checker & black, 0.08, 0.93), grey).mean(axis=(2, 3))
+    tone = np.where(board.mean(axis=(2, 3)) > 0.5, 1.0, 0.0)[..., None]
+    brown = np.array([1.0, 0.78, 0.58])
+    rgb = val[..., None] * (tone + (1.0 - tone) * brown)
+    image = np.ascontiguousarray(np.clip(255.0 * rgb + 0.5, 0, 255).astype(np.uint8))
+    return Photo(
+        "chessboard",
+        "Chessboard on a table (rendered, c = 800 px)",
+        image,
+        encode_png(image),
+        "image/png",
+        SAMPLE_FOCAL,
+        _SAMPLE_PP,
+    )
+
+
+def decode_upload(contents: str | None, filename: str | None) -> Photo:
+    """Check and decode an uploaded photo (a ``data:...;base64,`` URL from dcc.Upload).
+
+    Raises
+    ------
+    InputError
+        One sentence naming the problem: not decodable, too large (bytes or pixels), not
+        an image, not PNG or JPEG, corrupt or truncated.
+
+    Examples
+    --------
+    >>> import base64, io
+    >>> from PIL import Image
+    >>> from photogeom.lab.app.photo_model import decode_upload
+    >>> buf = io.BytesIO()
+    >>> Image.new("RGB", (32, 24), (200, 100, 50)).save(buf, "PNG")
+    >>> url = "data:image/png;base64," + base64.b64encode(buf.getvalue()).decode()
+    >>> photo = decode_upload(url, "tiny.png")
+    >>> photo.size, photo.mimetype, photo.principal_point
+    ((32, 24), 'image/png', (15.5, 11.5))
+    >>> decode_upload("data:text/plain;base64,aGVsbG8=", "notes.txt")
+    Traceback (most recent call last):
+    ...
+    photogeom.errors.InputError: notes.txt: not an image; load a PNG or JPEG photo
+    """
+    name = filename or "the upload"
+    if not contents or "," not in contents:
+        raise InputError(f"{name}: nothing was uploaded")
+    encoded = contents.partition(",")[2]
+    if len(encoded) * 3 // 4 > MAX_UPLOAD_BYTES + 3:
+        raise InputError(
+            f"{name}: the file is {len(encoded) * 3 / 4 / 2**20:.1f} MB; the limit is "
+            f"{MAX_UPLOAD_BYTES / 2**20:.0f} MB"
+        )
+    try:
+        raw = base64.b64decode(encoded, validate=True)
+    except (binascii.Error, ValueError):
+        raise InputError(f"{name}: the upload could not be decoded") from None
+    if len(raw) > MAX_UPLOAD_BYTES:
+        raise InputError(
+            f"{name}: the file is {len(raw) / 2**20:.1f} MB; the limit is "
+            f"{MAX_UPLOAD_BYTES / 2**20:.0f} MB"
+        )
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", Image.DecompressionBombWarning)
+            img = Image.open(io.BytesIO(raw))
+            fmt = img.format
+            if fmt not in ("PNG", "JPEG"):
+                raise InputError(
+                    f"{name}: a {fmt or 'unknown'} image; only PNG and JPEG photos can be loaded"
+                )
+            cols, rows = img.size
+            if cols * rows > MAX_UPLOAD_PIXELS:
+                raise InputError(
+                    f"{name}: the photo is {cols} x {rows} pixels ({cols * rows / 1e6:.1f} Mpx); "
+                    f"the limit is {MAX_UPLOAD_PIXELS / 1e6:.0f} Mpx"
+                )
+            if min(cols, rows) < 16:
+                raise InputError(f"{name}: the photo is only {cols} x {rows} pixels")
+            img.load()
+            rgb = ImageOps.exif_transpose(img).convert("RGB")
+    except InputError:
+        raise
+    except UnidentifiedImageError:
+        raise InputError(f"{name}: not an image; load a PNG or JPEG photo") from None
+    except (Image.DecompressionBombWarning, Image.DecompressionBombError):
+        raise InputError(f"{name}: the photo has too many pixels") from None
+    except (OSError, SyntaxError, ValueError) as exc:
+        raise InputError(f"{name}: the image is corrupt or truncated ({exc})") from None
+    image = np.ascontiguousarray(np.asarray(rgb, dtype=np.uint8))
+    key = hashlib.sha1(raw).hexdigest()[:16]
+    h, w = image.shape[:2]
+    mimetype = "image/png" if fmt == "PNG" else "image/jpeg"
+    if image.shape[:2] != (rows, cols):  # turned by its EXIF orientation: serve as PNG
+        raw, mimetype = encode_png(image), "image/png"
+    return Photo(key, name, image, raw, mimetype, None, ((w - 1) / 2.0, (h - 1) / 2.0))
+
+
+def upload_corners(photo: Photo) -> tuple[tuple[float, float], ...]:
+    """Starting corners for a new photo: a quadrilateral in the middle of it.
+
+    Examples
+    --------
+    >>> from photogeom.lab.app.photo_model import default_photo, upload_corners
+    >>> upload_corners(default_photo())
+    ((222.0, 159.7), (518.0, 139.7), (532.8, 349.3), (207.2, 329.3))
+    """
+    w, h = photo.size
+    rel = ((0.3, 0.32), (0.7, 0.28), (0.72, 0.7), (0.28, 0.66))
+    return tuple((round(a * (w - 1), 1), round(b * (h - 1), 1)) for a, b in rel)
