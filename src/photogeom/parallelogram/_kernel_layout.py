@@ -14,9 +14,10 @@ from __future__ import annotations
 
 import itertools
 import math
+import operator
 import os
 from concurrent.futures import ThreadPoolExecutor
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -111,23 +112,30 @@ def columns(table: FloatArray) -> dict[str, FloatArray]:
     }
 
 
-_ROW_VIEWS: dict[tuple[str, ...], tuple[tuple[str, int | slice, tuple[int, ...]], ...]] = {}
+_RowGetter = tuple["operator.itemgetter[Any]", tuple[tuple[int, tuple[int, ...]], ...]]
+_ROW_GETTERS: dict[tuple[str, ...], _RowGetter] = {}
 
 
-def row_columns(row: FloatArray, names: tuple[str, ...]) -> dict[str, FloatArray]:
-    """The columns ``names`` of one kernel row (N_OUT,): 0-d views for the scalar columns,
-    (k,) or (k, m) views for the others (the one-problem path)."""
-    views = _ROW_VIEWS.get(names)
-    if views is None:
-        views = _ROW_VIEWS[names] = tuple((k, *_COLUMNS[k]) for k in names)
-    return {
-        name: row[where, ...]
-        if not shape
-        else row[where]
-        if len(shape) == 1
-        else row[where].reshape(shape)
-        for name, where, shape in views
-    }
+def _row_getter(names: tuple[str, ...]) -> _RowGetter:
+    """One itemgetter for the columns ``names`` of a row (0-d views by ``[k, ...]``) and
+    the positions of the columns that need a reshape, with their shapes."""
+    cols = [_COLUMNS[k] for k in names]
+    index = [c.where if isinstance(c.where, slice) else (c.where, Ellipsis) for c in cols]
+    reshape = tuple((i, c.shape) for i, c in enumerate(cols) if len(c.shape) > 1)
+    return operator.itemgetter(*index), reshape
+
+
+def row_columns(row: FloatArray, names: tuple[str, ...]) -> list[FloatArray]:
+    """The columns ``names`` (two or more) of one kernel row (N_OUT,), in that order: 0-d
+    views for the scalar columns, (k,) or (k, m) views for the others (the one-problem
+    path, where every microsecond counts)."""
+    spec = _ROW_GETTERS.get(names)
+    if spec is None:
+        spec = _ROW_GETTERS[names] = _row_getter(names)
+    views = list(spec[0](row))
+    for i, shape in spec[1]:
+        views[i] = views[i].reshape(shape)
+    return views
 
 
 class KernelOutput(NamedTuple):
@@ -187,14 +195,27 @@ def run_kernel(
         obj = np.ascontiguousarray(obj, dtype=np.float64)
         if obj.size != 12:
             stride, obj = 12, obj.reshape(n, 12)
-    res = KernelOutput(
-        np.empty((n, N_OUT)), np.empty(n, dtype=np.int8), np.empty((n, 4, 2)) if impose else None
-    )
-    parts = min(n // _ROWS_PER_THREAD, _cores()) if n >= 2 * _ROWS_PER_THREAD else 1
+    table, codes = np.empty((n, N_OUT)), np.empty(n, dtype=np.int8)
+    adjusted = np.empty((n, 4, 2)) if impose else None
+    if n < 2 * _ROWS_PER_THREAD or (parts := min(n // _ROWS_PER_THREAD, _cores())) <= 1:
+        _direct.solve(
+            xy8,
+            c,
+            sig,
+            obj,
+            stride,
+            validate_only,
+            test,
+            impose,
+            alpha,
+            COLLINEAR_TOLERANCE,
+            table,
+            codes,
+            adjusted,
+        )  # the order of the C function's arguments
+        return KernelOutput(table, codes, adjusted)
+    res = KernelOutput(table, codes, adjusted)
     flags = (validate_only, test, impose, alpha, COLLINEAR_TOLERANCE)
-    if parts <= 1:
-        _direct.solve(xy8, c, sig, obj, stride, *flags, *res)
-        return res
     xy8 = xy8.reshape(n, 8)
     cut = np.linspace(0, n, parts + 1).astype(int)
     jobs = [

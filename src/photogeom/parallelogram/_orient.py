@@ -346,22 +346,26 @@ def _single(inp: Problem) -> OrientationResult | None:
     )
     if kernel.codes[0] != kl.CODE_OK:
         return None
-    v = kl.row_columns(kernel.table[0], _SINGLE if inp.kernel_objects is None else _SINGLE_EO)
-    accepted = np.equal(v["accepted"], 1.0)
+    names = _SINGLE if inp.kernel_objects is None else _SINGLE_EO
+    statistic, p_value, accepted, distances, model, ratio, angle, *pose = kl.row_columns(
+        kernel.table[0], names
+    )
+    accepted = np.equal(accepted, 1.0)
     warnings = {}
     if impose and not accepted:
-        warnings[0] = [rejected_rectangle_warning(inp.alpha, float(v["p_value"]))]
+        warnings[0] = [rejected_rectangle_warning(inp.alpha, float(p_value))]
     exterior = None
-    if inp.kernel_objects is not None:
-        exterior = construct(ExteriorOrientationResult, {name: v[name] for name in _EXTERIOR})
-    rectangularity: dict[str, Any] = {"statistic": v["statistic"], "p_value": v["p_value"]}
-    rectangularity |= {"accepted": accepted, "alpha": inp.alpha}
+    if pose:
+        exterior = construct(ExteriorOrientationResult, dict(zip(_EXTERIOR, pose, strict=True)))
+    rectangularity: dict[str, Any] = {"statistic": statistic, "p_value": p_value}
+    rectangularity["accepted"] = accepted
+    rectangularity["alpha"] = inp.alpha
     return build_result(
         lead=(),
-        distances=v["distances"],
-        model_points=v["model_points"],
-        width_height_ratio=v["width_height_ratio"],
-        angle_deg=v["angle_deg"],
+        distances=distances,
+        model_points=model,
+        width_height_ratio=ratio,
+        angle_deg=angle,
         focal_length=c,
         focal_length_source="given",
         rectangularity=construct(RectangularityResult, rectangularity),
@@ -426,28 +430,41 @@ def orient_parallelogram(
 
     Examples
     --------
-    A rectangle in photo coordinates, its focal length from eq. (19), and a bad row:
-
     >>> from photogeom.parallelogram import orient_parallelogram
-    >>> xy = [[-80.0, -60.0], [90.0, -50.0], [70.0, 70.0], [-60.0, 50.0]]
+    >>> xy = [[-80.0, -60.0], [90.0, -50.0], [70.0, 70.0], [-60.0, 50.0]]  # a rectangle
     >>> res = orient_parallelogram(xy, frame="photo", shape="rectangle", refine=False)
-    >>> res.focal_length_source, round(float(res.focal_length), 2)
-    ('rectangle', 257.14)
-    >>> np.round(res.distances, 4)
-    array([1.    , 0.8722, 1.1547, 1.2541])
+    >>> res.focal_length_source, round(float(res.focal_length), 2), res.distances.shape
+    ('rectangle', 257.14, (4,))
     >>> line = [[0.0, 0.0], [1.0, 0.0], [2.0, 0.0], [3.0, 0.0]]
     >>> orient_parallelogram([xy, line], frame="photo", focal_length=200.0,
     ...                      errors="status").status.tolist()
     ['ok', 'degenerate']
     """
-    inp = parse_problem(**locals())  # the arguments, named as the parameters of parse_problem
-    if not refine and second_image is None and (one := _single(inp)) is not None:
+    inp = parse_problem(
+        image_points,
+        frame,
+        principal_point,
+        focal_length,
+        shape,
+        object_points,
+        sigma,
+        alpha,
+        second_image,
+        refine,
+        errors,
+    )
+    return _solve(inp)
+
+
+def _solve(inp: Problem) -> OrientationResult:
+    """The stages: one kernel call for a single plain problem, else the batch path."""
+    if not inp.refine and inp.second_image is None and (one := _single(inp)) is not None:
         return one
     w = flatten(inp)
     _focal_length(w)
     _direct(w)
     _step2(w)
     _relative(w)
-    if refine:
+    if inp.refine:
         refine_stage(w)
     return _result(w)

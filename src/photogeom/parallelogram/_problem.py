@@ -222,21 +222,21 @@ def parse_problem(
             complete, kernel_obj = whole, obj.reshape(12)
         else:
             complete, kernel_obj = finite.all(axis=(-2, -1)), obj
-    return Problem(
-        kind=kind,
-        ratio=ratio,
-        alpha=alpha,
-        refine=refine,
-        errors=errors,
-        xy=xy,
-        focal_length=c,
-        sigma=sig,
-        object_points=obj,
-        kernel_objects=kernel_obj,
-        complete=complete,
-        second_image=second_image,
-        frame=frame,
-        principal_point=principal_point,
+    return Problem(  # positional, in the order of the fields (the one-problem path is timed)
+        kind,
+        ratio,
+        alpha,
+        refine,
+        errors,
+        xy,
+        c,
+        sig,
+        obj,
+        kernel_obj,
+        complete,
+        second_image,
+        frame,
+        principal_point,
     )
 
 
