@@ -137,7 +137,7 @@ def rectification() -> None:
         return cv2.warpPerspective(photo.image, H, (cols, rows), flags=cv2.INTER_LINEAR)
 
     ours = best_time(lambda: rectify_parallelogram(photo.image, corners, ratio), 15)
-    ref = best_time(lambda: rectify_parallelogram(photo.image, corners, ratio, fast=False), 7)
+    ref = best_time(lambda: rectify_parallelogram(photo.image, corners, ratio, backend="numpy"), 7)
     theirs = best_time(peer, 15)
     diff = np.abs(peer().astype(float) - rect.image.astype(float))[1:-1, 1:-1]
     line(

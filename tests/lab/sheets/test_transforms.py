@@ -72,7 +72,7 @@ def test_resampling_crops_are_the_three_interpolations():
     t = crop_transform(params)
     for method in ("nearest", "bilinear", "bicubic"):
         raster = d.panel(method).items[0]
-        ref = warp(image(), t, (n, n), method=method, cval=255.0, cubic_a=-0.5)
+        ref = warp(image(), t, (n, n), method=method, cval=255.0, cubic_a=-0.5, backend="numpy")
         # uint8 display; OpenCV's 1/32-px positions on the fast path: within 3 grey levels
         # for 99 % of the pixels
         diff = np.abs(raster.image.astype(float) - np.clip(np.rint(ref), 0, 255))

@@ -8,9 +8,10 @@ the package). The first panel shows it rotated, scaled and sheared (bilinear) wi
 outline of the zoomed crop; the three others show that crop magnified, resampled from the
 input by each method, so the blocks of nearest neighbour, the blur of bilinear and the
 sharper, slightly overshooting edges of cubic convolution are seen next to each other.
-The numpy reference :func:`photogeom.imaging.transform2d.warp` is used for bicubic (Keys'
-kernel, a = -0.5 by default) and, through :mod:`photogeom.imaging.resample`, OpenCV for nearest and
-bilinear when it is installed (positions quantised to 1/32 pixel, invisible here).
+One :func:`photogeom.imaging.warp` resamples: its numpy reference for bicubic (Keys'
+kernel, a = -0.5 by default, which OpenCV does not offer) and OpenCV for nearest and
+bilinear when it is installed (``backend="auto"``; positions quantised to 1/32 pixel,
+invisible here).
 """
 
 from __future__ import annotations
