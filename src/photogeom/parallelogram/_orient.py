@@ -332,7 +332,7 @@ def _single(inp: Problem) -> OrientationResult | None:
     row. None for any other problem, and when the kernel did not finish it, so that the
     general path gives the result or the message."""
     if (
-        inp.lead
+        inp.xy.ndim != 2
         or inp.sigma.ndim
         or inp.focal_length is None
         or inp.focal_length.ndim
@@ -350,7 +350,7 @@ def _single(inp: Problem) -> OrientationResult | None:
     statistic, p_value, accepted, distances, model, ratio, angle, *pose = kl.row_columns(
         kernel.table[0], names
     )
-    accepted = np.equal(accepted, 1.0)
+    accepted = np.array(float(accepted) == 1.0)
     warnings = {}
     if impose and not accepted:
         warnings[0] = [rejected_rectangle_warning(inp.alpha, float(p_value))]
