@@ -213,7 +213,7 @@ def run_kernel(
             codes,
             adjusted,
         )  # the order of the C function's arguments
-        return KernelOutput(table, codes, adjusted)
+        return tuple.__new__(KernelOutput, (table, codes, adjusted))  # without a Python frame
     res = KernelOutput(table, codes, adjusted)
     flags = (validate_only, test, impose, alpha, COLLINEAR_TOLERANCE)
     xy8 = xy8.reshape(n, 8)

@@ -61,11 +61,10 @@ class _Part(Mapping[str, Any]):
         return tuple(k for k in _field_names(type(self)) if getattr(self, k) is not None)
 
     def __getitem__(self, key: str) -> Any:
-        if key in _field_names(type(self)):
-            value = getattr(self, key)
-            if value is not None:
-                return value
-        raise KeyError(key)
+        value = self.__dict__.get(key)  # the fields (a frozen dataclass holds nothing else)
+        if value is None:
+            raise KeyError(key)
+        return value
 
     def __iter__(self) -> Iterator[str]:
         return iter(self._keys())
