@@ -19,7 +19,8 @@ from photogeom._typing import ComplexArray, FloatArray
 from photogeom.core.adjustment import adjust_conditions
 from photogeom.core.quadrilateral import check_quadrilateral
 from photogeom.core.validation import as_positive
-from photogeom.errors import DegenerateConfigurationError, InputError
+from photogeom.errors import DegenerateConfigurationError
+from photogeom.parallelogram._problem import check_alpha
 from photogeom.parallelogram._step1 import cos_angle_from_image, cos_angle_gradient_from_image
 
 __all__ = ["RectangularityTest", "impose_rectangle", "rectangularity_test"]
@@ -95,8 +96,7 @@ def rectangularity_test(
     xy = check_quadrilateral(photo_points)
     c = as_positive(focal_length, "focal_length")
     s = as_positive(sigma, "sigma")
-    if not 0.0 < alpha < 1.0:
-        raise InputError(f"alpha: must lie between 0 and 1, got {alpha:g}")
+    alpha = check_alpha(alpha)
     shape = np.broadcast_shapes(xy.shape[:-2], c.shape, s.shape)
     xy = np.broadcast_to(xy, (*shape, 4, 2))
     c = np.broadcast_to(c, shape)

@@ -285,7 +285,7 @@ def _check(
     model0 = as_array(initial_model_points, "initial_model_points", (4, 3))
     if np.any(model0[..., 2] >= 0):
         raise InputError(
-            "initial_model_points: every corner must be in front of the camera (z < 0)"
+            "initial_model_points: expected every corner in front of the camera (z < 0)"
         )
     estimate_focal = bool(estimate_focal)
     if estimate_focal and object_points is None and kind == "parallelogram":
