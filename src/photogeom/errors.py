@@ -2,7 +2,7 @@
 
 Every public function validates its input and raises one of these with a sentence that
 names the problem (expected versus actual). Batch solvers never raise for a bad row; they
-report a per-row status instead (see :mod:`photogeom.parallelogram._orient`).
+report a per-row status instead (see :func:`photogeom.parallelogram.orient_parallelogram`).
 """
 
 from __future__ import annotations
