@@ -33,12 +33,17 @@ __all__ = [
     "Points",
     "Polyline",
     "Raster",
+    "Source",
     "Style",
     "Table",
     "join_polylines",
 ]
 
 Dash = Literal["solid", "dash", "dot", "dashdot"]
+#: Where a drawing came from: (sheet name, ((parameter, value), ...) that differ from the
+#: sheet's defaults). The lab's raster URLs carry it, so that any worker process can
+#: redraw a raster it does not hold (see ``photogeom.lab.render.plotly.raster_png``).
+Source = tuple[str, tuple[tuple[str, float | str | bool], ...]]
 
 #: "overview": a 3-D scene seen through the view camera; "image": photo coordinates of a
 #: camera; "map": a plan or map; "plot": any x-y graph; "readout": tables only.
@@ -276,6 +281,9 @@ class Drawing:
         The pictures, in the order they are laid out.
     caption : str
         What the pictures show, a paragraph.
+    source : (str, tuple of (str, value)), optional
+        The sheet and the parameter values that differ from its defaults;
+        :meth:`photogeom.lab.sheets.Sheet.draw` fills it in (None: drawn otherwise).
 
     Examples
     --------
@@ -288,6 +296,7 @@ class Drawing:
     title: str
     panels: tuple[Panel, ...]
     caption: str = ""
+    source: Source | None = None
 
     def panel(self, key: str) -> Panel:
         """The panel with this key (KeyError names the keys there are).

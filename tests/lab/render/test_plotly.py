@@ -8,6 +8,7 @@ sheet of the registry at its defaults.
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import orjson
@@ -75,7 +76,10 @@ def test_payload_matches_dict_within_rounding():
     compact = orjson.loads(frame_payload(drawing, {"extra": 1}, raster_url="/r/"))
     assert compact["extra"] == 1 and compact["caption"] == drawing.caption
     assert compact["layout"] == full["layout"]
-    assert compact["layout"]["images"][0]["source"] == f"/r/{RASTERS.key(RASTER)}.png"
+    source = compact["layout"]["images"][0]["source"]
+    # the pixels' digest, then (for a first sight of these pixels) the drawing's recipe
+    assert re.fullmatch(rf"/r/{RASTERS.key(RASTER)}(-[A-Za-z0-9_-]+)?\.png", source)
+    assert RASTERS.get(source[3:-4]).startswith(b"\x89PNG")
     assert RASTERS.get(RASTERS.key(RASTER)).startswith(b"\x89PNG")
     assert "table" not in [t["type"] for t in compact["data"]]
     assert compact["readouts"] == [

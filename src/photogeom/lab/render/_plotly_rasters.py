@@ -7,15 +7,66 @@ import base64
 import hashlib
 import io
 import threading
+import zlib
 from collections import OrderedDict
 from typing import Any
 
 import numpy as np
+import orjson
 from numpy.typing import NDArray
 
-from photogeom.lab.drawing import Raster
+from photogeom.errors import InputError
+from photogeom.lab.drawing import Raster, Source
 
-__all__ = ["RASTERS", "RasterStore", "encode_png", "png_data_uri", "raster_corners", "raster_image"]
+__all__ = [
+    "MAX_KEY_CHARS",
+    "RASTERS",
+    "RasterStore",
+    "encode_png",
+    "png_data_uri",
+    "raster_corners",
+    "raster_image",
+    "raster_png",
+]
+
+
+#: The longest raster key accepted (a digest and a recipe of a few hundred characters).
+MAX_KEY_CHARS = 4096
+_DIGEST_CHARS = 32
+_RECIPE_BYTES = 65536  # the decompressed recipe, at most
+
+
+def _recipe_token(source: Source) -> str:
+    """The drawing's source as URL-safe text: zlib-compressed JSON in base64url."""
+    name, values = source
+    raw = orjson.dumps([name, [[k, v] for k, v in values]])
+    return base64.urlsafe_b64encode(zlib.compress(raw, 6)).decode("ascii").rstrip("=")
+
+
+def _recipe(token: str) -> tuple[str, dict[str, object]]:
+    """(sheet name, values) from a recipe token; InputError for anything malformed."""
+    bad = InputError("malformed raster key; redraw the sheet")
+    if not token or not token.isascii() or not set(token) <= _B64URL:
+        raise bad
+    try:
+        packed = base64.urlsafe_b64decode(token + "=" * (-len(token) % 4))
+        inflate = zlib.decompressobj()
+        raw = inflate.decompress(packed, _RECIPE_BYTES)
+        if inflate.unconsumed_tail:
+            raise bad
+        doc = orjson.loads(raw)
+    except (ValueError, zlib.error, orjson.JSONDecodeError):
+        raise bad from None
+    if not (isinstance(doc, list) and len(doc) == 2 and isinstance(doc[0], str)):
+        raise bad
+    if not isinstance(doc[1], list) or not all(
+        isinstance(kv, list) and len(kv) == 2 and isinstance(kv[0], str) for kv in doc[1]
+    ):
+        raise bad
+    return doc[0], dict(doc[1])
+
+
+_B64URL = frozenset("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789-_")
 
 
 class RasterStore:
@@ -23,12 +74,19 @@ class RasterStore:
 
     Sheets often draw the same image frame after frame; encoding it once and sending its
     URL (``/api/raster/<key>.png``) instead of a data URI keeps the frame payload small and
-    lets the browser cache the picture.
+    lets the browser cache the picture. A key is the pixels' digest, followed, for a
+    drawing made by a sheet, by ``-`` and its recipe (the sheet and its non-default
+    values, compressed): a store that no longer holds a raster, or never did (another
+    worker process drew the frame), redraws the sheet and encodes it again
+    (:meth:`png`). The first key given for a digest is reused for the same pixels, so
+    that a raster unchanged from frame to frame keeps its URL.
 
     Parameters
     ----------
     capacity : int
         The most PNGs kept; the least recently used go first.
+    max_bytes : int
+        The most bytes of PNG kept (the newest is kept even when larger).
 
     Examples
     --------
@@ -40,25 +98,30 @@ class RasterStore:
     (b'\\x89PNG', None)
     """
 
-    def __init__(self, capacity: int = 64) -> None:
+    def __init__(self, capacity: int = 64, max_bytes: int = 32 * 2**20) -> None:
         self.capacity = capacity
+        self.max_bytes = max_bytes
         self._png: OrderedDict[str, bytes] = OrderedDict()
-        # id -> (the array itself, its key), for read-only arrays: holding the array keeps
-        # its id from being reused, and a read-only array cannot change its pixels.
+        self._bytes = 0
+        # digest -> the URL key first given for it (kept as long as its PNG)
+        self._urls: dict[str, str] = {}
+        # id -> (the array itself, its digest), for read-only arrays: holding the array
+        # keeps its id from being reused, and a read-only array cannot change its pixels.
         self._known: OrderedDict[int, tuple[NDArray[np.uint8], str]] = OrderedDict()
+        self._known_bytes = 0
         self._lock = threading.Lock()
 
     @staticmethod
     def key(image: NDArray[np.uint8]) -> str:
-        """Digest (hex) of the pixels, shape and dtype."""
+        """Digest (32 hex digits) of the pixels, shape and dtype."""
         pixels = np.ascontiguousarray(image)
         digest = hashlib.blake2b(pixels.data, digest_size=16)
         digest.update(repr((pixels.shape, pixels.dtype.str)).encode())
         return digest.hexdigest()
 
     def _cheap_key(self, image: NDArray[np.uint8]) -> str:
-        """The key, by array identity for a read-only array seen before (sheets draw the
-        same frozen image frame after frame: no pixel hashing), else by digest."""
+        """The digest, by array identity for a read-only array seen before (sheets draw
+        the same frozen image frame after frame: no pixel hashing), else hashed."""
         frozen = isinstance(image, np.ndarray) and not image.flags.writeable
         if frozen:
             with self._lock:
@@ -68,33 +131,138 @@ class RasterStore:
         key = self.key(image)
         if frozen:
             with self._lock:
+                old = self._known.pop(id(image), None)
+                self._known_bytes -= 0 if old is None else old[0].nbytes
                 self._known[id(image)] = (image, key)
-                while len(self._known) > self.capacity:
-                    self._known.popitem(last=False)
+                self._known_bytes += image.nbytes
+                while len(self._known) > 1 and (
+                    len(self._known) > self.capacity or self._known_bytes > self.max_bytes
+                ):
+                    self._known_bytes -= self._known.popitem(last=False)[1][0].nbytes
         return key
 
-    def put(self, image: NDArray[np.uint8]) -> str:
-        """Encode (once) and keep the image; return its key."""
-        key = self._cheap_key(image)
+    def _keep(self, digest: str, url_key: str, png: bytes) -> str:
+        """Store ``png`` under ``digest`` (lock held); the URL key to use for it."""
+        if digest in self._png:
+            self._png.move_to_end(digest)
+            return self._urls.get(digest, url_key)
+        self._png[digest] = png
+        self._bytes += len(png)
+        self._urls[digest] = url_key
+        while len(self._png) > 1 and (
+            len(self._png) > self.capacity or self._bytes > self.max_bytes
+        ):
+            old, data = self._png.popitem(last=False)
+            self._bytes -= len(data)
+            self._urls.pop(old, None)
+        return url_key
+
+    def put(self, image: NDArray[np.uint8], source: Source | None = None) -> str:
+        """Encode (once) and keep the image; return its key (with the recipe of
+        ``source``, the drawing's :attr:`~photogeom.lab.drawing.Drawing.source`)."""
+        digest = self._cheap_key(image)
         with self._lock:
-            if key in self._png:
-                self._png.move_to_end(key)
-                return key
+            if digest in self._png:
+                self._png.move_to_end(digest)
+                return self._urls.get(digest, digest)
+        url_key = digest if source is None else f"{digest}-{_recipe_token(source)}"
         png = encode_png(image)
         with self._lock:
-            self._png[key] = png
-            while len(self._png) > self.capacity:
-                self._png.popitem(last=False)
-        return key
+            return self._keep(digest, url_key, png)
 
     def get(self, key: str) -> bytes | None:
-        """The PNG bytes of a stored raster, or None when unknown (or evicted)."""
-        with self._lock:
-            return self._png.get(key)
+        """The PNG bytes of a raster, redrawn when it is not held; None when the key is
+        unknown, malformed or its sheet no longer draws these pixels."""
+        try:
+            return self.png(key)
+        except (InputError, KeyError):
+            return None
 
+    def forget(self, key: str) -> None:
+        """Drop the PNG of ``key`` (its digest part), as if it had been evicted."""
+        digest = str(key).partition("-")[0]
+        with self._lock:
+            data = self._png.pop(digest, None)
+            self._bytes -= 0 if data is None else len(data)
+            self._urls.pop(digest, None)
+
+    def png(self, key: str) -> bytes:
+        """The PNG bytes of the raster ``key``, redrawing its sheet when it is not held.
+
+        Raises
+        ------
+        InputError
+            A malformed key (not a digest and a recipe), or a recipe the sheet refuses.
+        KeyError
+            A well-formed key whose pixels are not held and cannot be redrawn (a digest
+            without a recipe, or a sheet that now draws other pixels).
+        """
+        if not isinstance(key, str) or len(key) > MAX_KEY_CHARS:
+            raise InputError("malformed raster key; redraw the sheet")
+        digest, _, token = key.partition("-")
+        if len(digest) != _DIGEST_CHARS or not set(digest) <= _HEX:
+            raise InputError("malformed raster key; redraw the sheet")
+        with self._lock:
+            png = self._png.get(digest)
+            if png is not None:
+                self._png.move_to_end(digest)
+                return png
+        if not token:
+            raise KeyError("this raster has expired; redraw the sheet")
+        name, values = _recipe(token)
+        from photogeom.lab import sheets as registry  # the sheets draw with this renderer
+
+        drawing = registry.get_sheet(name).draw(values)
+        for panel in drawing.panels:
+            for item in panel.items:
+                if isinstance(item, Raster) and self._cheap_key(item.image) == digest:
+                    png = encode_png(item.image)
+                    with self._lock:
+                        self._keep(digest, key, png)
+                    return png
+        raise KeyError("this raster is no longer drawn by its sheet; redraw the sheet")
+
+
+_HEX = frozenset("0123456789abcdef")
 
 #: The rasters of recent frames, served by the lab at ``/api/raster/<key>.png``.
 RASTERS = RasterStore()
+
+
+def raster_png(key: str) -> bytes:
+    """The PNG of ``/api/raster/<key>.png``: held, or redrawn from the key's recipe.
+
+    Parameters
+    ----------
+    key : str
+        What a frame's layout image names: 32 hex digits of the pixels' digest, then
+        ``-`` and the recipe (the sheet and its non-default values).
+
+    Returns
+    -------
+    bytes
+        The PNG file.
+
+    Raises
+    ------
+    InputError
+        A malformed key or a recipe with bad values (one sentence, for a 400).
+    KeyError
+        A raster that can no longer be drawn (for a 404).
+
+    Examples
+    --------
+    >>> import json
+    >>> from photogeom.lab.render.plotly import RASTERS, frame_payload, raster_png
+    >>> from photogeom.lab.sheets import get_sheet
+    >>> frame = json.loads(frame_payload(get_sheet("resampling").draw({"angle": 20})))
+    >>> url = frame["layout"]["images"][0]["source"]
+    >>> key = url.removeprefix("/api/raster/").removesuffix(".png")
+    >>> RASTERS.forget(key)  # as in a worker process that never drew the frame
+    >>> raster_png(key)[:4]
+    b'\\x89PNG'
+    """
+    return RASTERS.png(key)
 
 
 def encode_png(image: NDArray[np.uint8]) -> bytes:
@@ -134,13 +302,18 @@ def png_data_uri(image: NDArray[np.uint8]) -> str:
     return "data:image/png;base64," + base64.b64encode(png).decode("ascii")
 
 
-def raster_image(item: Raster, axes: tuple[str, str], raster_url: str | None) -> dict[str, Any]:
+def raster_image(
+    item: Raster, axes: tuple[str, str], raster_url: str | None, source: Source | None = None
+) -> dict[str, Any]:
     """The layout image of a raster on the panel's ``axes``: a URL ``raster_url + key +
-    ".png"`` into :data:`RASTERS`, or an inline PNG when ``raster_url`` is None."""
+    ".png"`` into :data:`RASTERS` (with the recipe of the drawing's ``source``), or an
+    inline PNG when ``raster_url`` is None."""
     xl, xr, yb, yt = (float(v) for v in item.extent)
     return {
         "source": (
-            f"{raster_url}{RASTERS.put(item.image)}.png" if raster_url else png_data_uri(item.image)
+            f"{raster_url}{RASTERS.put(item.image, source)}.png"
+            if raster_url
+            else png_data_uri(item.image)
         ),
         "xref": axes[0],
         "yref": axes[1],

@@ -41,6 +41,7 @@ from photogeom.lab.render._plotly_rasters import (
     encode_png,
     raster_corners,
     raster_image,
+    raster_png,
 )
 from photogeom.lab.render._plotly_traces import (
     FONT,
@@ -73,6 +74,7 @@ __all__ = [
     "figure_dict",
     "frame_payload",
     "grid_shape",
+    "raster_png",
     "readouts",
     "show",
 ]
@@ -244,8 +246,9 @@ def _table_annotation(table: Table, domain: Domain, k: int) -> dict[str, Any]:
 class _Figure:
     """The traces and layout of a figure, filled panel by panel (see :func:`_build`)."""
 
-    def __init__(self, layout: dict[str, Any], coords: Coords) -> None:
+    def __init__(self, layout: dict[str, Any], coords: Coords, source: Any = None) -> None:
         self.layout = layout
+        self.source = source
         self.coords = coords
         self.data: list[dict[str, Any]] = []
         self.annotations: list[dict[str, Any]] = []
@@ -289,7 +292,7 @@ class _Figure:
             elif isinstance(item, Label):
                 labels.append(item)
             elif isinstance(item, Raster):
-                self.images.append(raster_image(item, axes, raster_url))
+                self.images.append(raster_image(item, axes, raster_url, self.source))
                 self.data.append(raster_corners(item, axes))
         if labels:
             self.data.append(label_trace(labels, axes))
@@ -322,7 +325,7 @@ def _build(
     if not with_readouts:
         panels = tuple(p for p in panels if p.kind != "readout")
     rows, _ = grid_shape(len(panels))
-    fig = _Figure(_base_layout(drawing, rows, title), Coords(compact))
+    fig = _Figure(_base_layout(drawing, rows, title), Coords(compact), drawing.source)
     for i, (panel, domain) in enumerate(zip(panels, _domains(len(panels)), strict=True)):
         fig.add_panel(panel, domain, "" if i == 0 else str(i + 1), raster_url, simplify_px)
     return fig.as_dict()

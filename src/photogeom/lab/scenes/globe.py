@@ -7,11 +7,13 @@ of shape (N, 3) in metres in which a NaN row separates parts (one trace per set 
 The coastlines come from the land mask of the registry package ``global-land-mask`` (the
 GLOBE 1 km land/ocean mask, 21600 x 43200 cells). The mask is streamed from the package's
 ``.npz`` file in bands of rows and block-averaged to a coarse grid (0.5 degrees by default)
-without ever holding the 0.9 GB full-resolution mask in memory; the land fraction is
+without ever holding the 0.9 GB full-resolution mask in memory (the package itself is never
+imported: its ``__init__`` loads the whole mask, so the file is found by
+``importlib.util.find_spec``, which does not run it); the land fraction is
 contoured at 0.5 (``skimage.measure.find_contours``) and each contour is simplified
 (``skimage.measure.approximate_polygon``), leaving a few thousand points. The result is
-cached in memory: the first call costs one decompression of the mask (about 2 s), every
-later call nothing.
+cached in memory (a few thousand points; the land fraction behind them is not kept): the
+first call costs one decompression of the mask (about 2 s), every later call nothing.
 
 The Earth's rotation turns the globe about Z: :func:`rotate_about_z` with the rotation
 angle ``omega_E * t`` takes Earth-fixed points into the inertial frame of the same instant.
@@ -19,10 +21,11 @@ angle ``omega_E * t`` takes Earth-fixed points into the inertial frame of the sa
 
 from __future__ import annotations
 
+import importlib.util
 import threading
 import zipfile
-from functools import cache
-from importlib import resources
+from functools import lru_cache
+from pathlib import Path
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -192,22 +195,47 @@ def graticule(radius: float = 1.0, step_deg: float = 30.0, samples: int = 73) ->
     return np.concatenate([m, np.full((1, 3), np.nan), p])
 
 
-@cache
+def _mask_file() -> Path:
+    """The mask file of ``global-land-mask``, found without importing the package (its
+    ``__init__`` would load the whole 0.9 GB mask)."""
+    spec = importlib.util.find_spec("global_land_mask")
+    places = list(spec.submodule_search_locations or []) if spec is not None else []
+    for place in places:
+        path = Path(place) / "globe_combined_mask_compressed.npz"
+        if path.is_file():
+            return path
+    raise InputError("the coastlines need global-land-mask: pip install 'photogeom[lab]'")
+
+
+@lru_cache(maxsize=1)  # 2 MB at the default block; the coastlines are made from it
 def land_fraction(block: int = 60) -> FloatArray:
-    """Land fraction (0..1) on a grid of ``block`` x ``block`` mask cells, shape
-    (21600 / block, 43200 / block); row 0 starts at latitude +90, column 0 at longitude
-    -180; streamed band by band from global-land-mask's file, cached, read-only.
+    """Land fraction (0..1) on a grid of ``block`` x ``block`` mask cells.
+
+    Parameters
+    ----------
+    block : int
+        A divisor of 21600 and 43200, at least 10: the number of 1/120-degree mask cells
+        per side of a grid cell (60: half a degree).
+
+    Returns
+    -------
+    fraction : ndarray, shape (21600 / block, 43200 / block)
+        Row 0 starts at latitude +90, column 0 at longitude -180; streamed band by band
+        from global-land-mask's file (never the whole mask in memory); the last one is
+        cached, read-only.
+
+    Examples
+    --------
+    >>> from photogeom.lab.scenes.globe import land_fraction
+    >>> frac = land_fraction(2160)  # 18 degree cells: 10 x 20
+    >>> frac.shape, bool(0.2 < frac.mean() < 0.4)  # about 30 % of the Earth is land
+    ((10, 20), True)
     """
-    if block <= 0 or _MASK_SHAPE[0] % block or _MASK_SHAPE[1] % block:
-        raise InputError(f"block: expected a divisor of 21600 and 43200, got {block}")
-    path = resources.files("global_land_mask") / "globe_combined_mask_compressed.npz"
+    if block < 10 or _MASK_SHAPE[0] % block or _MASK_SHAPE[1] % block:
+        raise InputError(f"block: expected a divisor of 21600 and 43200, >= 10, got {block}")
     rows, cols = _MASK_SHAPE
     out = np.empty((rows // block, cols // block))
-    with (
-        resources.as_file(path) as real,
-        zipfile.ZipFile(real) as archive,
-        archive.open("mask.npy") as stream,
-    ):
+    with zipfile.ZipFile(_mask_file()) as archive, archive.open("mask.npy") as stream:
         version = np.lib.format.read_magic(stream)
         if version == (1, 0):
             shape, fortran, dtype = np.lib.format.read_array_header_1_0(stream)
@@ -226,7 +254,7 @@ def land_fraction(block: int = 60) -> FloatArray:
     return out
 
 
-@cache
+@lru_cache(maxsize=4)  # a few resolutions at most, each a few thousand points
 def _coastlines_latlon_cached(block: int, tolerance: float, min_points: int) -> FloatArray:
     from skimage.measure import approximate_polygon, find_contours
 

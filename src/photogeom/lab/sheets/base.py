@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Literal
 
 from photogeom.errors import InputError
@@ -228,5 +228,11 @@ class Sheet:
         return params
 
     def draw(self, values: Mapping[str, object] | None = None) -> Drawing:
-        """Draw the sheet for these parameter values (defaults for the rest)."""
-        return self.draw_function(self.resolve(values))
+        """Draw the sheet for these parameter values (defaults for the rest); the
+        drawing's ``source`` names the sheet and the values that differ from the
+        defaults."""
+        params = self.resolve(values)
+        drawing = self.draw_function(params)
+        defaults = self.defaults()
+        changed = tuple((k, v) for k, v in params.items() if v != defaults.get(k))
+        return replace(drawing, source=(self.name, changed))

@@ -18,7 +18,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import replace
-from functools import cache
+from functools import cache, lru_cache
 
 import numpy as np
 
@@ -85,16 +85,27 @@ def local_frame(params: Mapping[str, ParamValue]) -> tuple[FloatArray, FloatArra
 
 
 @cache
+def _unit_graticule() -> FloatArray:
+    """The graticule on the unit sphere, built once (the radius scales it: a cache keyed
+    by the radius would grow with every distinct radius asked)."""
+    return graticule(1.0, 30.0, 73)
+
+
+@cache
+def _unit_coast() -> FloatArray:
+    """The coastlines on the unit sphere, built once."""
+    return coastlines(1.0)
+
+
 def _graticule(radius: float) -> FloatArray:
-    return graticule(radius, 30.0, 73)
+    return radius * _unit_graticule()
 
 
-@cache
 def _coast(radius: float) -> FloatArray:
-    return coastlines(radius)
+    return radius * _unit_coast()
 
 
-@cache
+@lru_cache(maxsize=16)  # (a, f, lon) follow the parameters: a few recent ones
 def _meridian_ellipse(a: float, f: float, lon: float) -> FloatArray:
     """The meridian ellipse at longitude ``lon`` as a closed polyline (N, 3)."""
     ell = Ellipsoid(a, f)

@@ -22,7 +22,7 @@ the existing pixel centres fall in that grid, so shift, scale, shear and the bil
 from __future__ import annotations
 
 from collections.abc import Mapping
-from functools import cache
+from functools import lru_cache
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -76,7 +76,7 @@ def transform_from_params(params: Mapping[str, ParamValue], kind: str) -> PlaneT
     return cls(a)
 
 
-@cache
+@lru_cache(maxsize=16)
 def _control_sources(n_points: int, size: int) -> tuple[FloatArray, FloatArray]:
     """Control points (a fixed rng) in the input grid and unit noise (so motion stays smooth)."""
     rng = np.random.default_rng(5)
