@@ -13,6 +13,7 @@ import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
+from pg_cases import random_cases
 from photogeom.core import FrameCamera
 from photogeom.core.camera import exterior_from_opencv
 from photogeom.core.rotation import matrix_from_opk, opk_from_matrix
@@ -21,6 +22,7 @@ from photogeom.parallelogram import (
     distance_ratios_volumetric,
     image_vectors,
     model_points,
+    orient_parallelogram,
     refine_parallelogram,
     width_height_ratio,
 )
@@ -559,3 +561,36 @@ def test_a_degenerate_row_does_not_fail_the_batch():
     assert np.isnan(sol.covariance["focal_length"][1])
     assert np.allclose(sol.focal_length[[0, 2]], FOCAL, rtol=1e-9)
     assert np.isfinite(sol.covariance["focal_length"][[0, 2]]).all()
+
+
+# A rectangle seen straight down from 1 m (the lab's parallelogram sheet at cam_distance=1,
+# cam_tilt=0, a Monte Carlo sample): eq. (19) gives c = 324,413, and the refinement of c
+# runs it to 0, where the Jacobian divides by c (issue 15, defect 1: LinAlgError from pinv).
+FRONTAL = [
+    [-2978.5302967451985, -358.8292267599977],
+    [1177.748294602218, -2758.679320005421],
+    [2978.135328576431, 359.2769492101476],
+    [-1178.52376512467, 2759.1803034323843],
+]
+FRONTAL_OBJECTS = [[0.0, 0.0, 0.0], [4.0, 0.0, 0.0], [4.0, 3.0, 0.0], [0.0, 3.0, 0.0]]
+DIVERGED = "the refinement diverged: the focal length went to 0"
+
+
+def test_a_refinement_that_sends_c_to_zero_fails_that_problem_alone():
+    kwargs = {"frame": "photo", "shape": "rectangle", "object_points": FRONTAL_OBJECTS}
+    with pytest.raises(DegenerateConfigurationError, match=DIVERGED):
+        orient_parallelogram(FRONTAL, **kwargs, sigma=0.5)
+    good = random_cases(np.random.default_rng(151), 3, rectangle=True)
+    xy = np.concatenate([good.photo_points, [FRONTAL]])
+    res = orient_parallelogram(
+        xy,
+        frame="photo",
+        shape="rectangle",
+        object_points=np.concatenate([good.object_points, [FRONTAL_OBJECTS]]),
+        sigma=0.5,
+        errors="status",
+    )
+    assert res.status.tolist() == ["ok", "ok", "ok", "degenerate"]
+    assert res.message[3] == DIVERGED
+    np.testing.assert_allclose(res.focal_length[:3], good.focal_length, rtol=1e-6)
+    assert orient_parallelogram(FRONTAL, **kwargs, sigma=0.5, refine=False).status == "ok"

@@ -1,5 +1,7 @@
 """Per-problem status of a batch of parallelogram problems: a bad problem fails alone.
 
+A failure of LAPACK inside a stage (``LinAlgError``) counts as a degenerate problem.
+
 With ``errors="raise"`` the first bad problem raises, its index in the message; with
 ``errors="status"`` it gets a status ("invalid_input" for an InputError, "degenerate" for a
 DegenerateConfigurationError) and the message, and the others are solved. A stage of
@@ -17,7 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from photogeom._typing import FloatArray
-from photogeom.errors import InputError, PhotogeomError
+from photogeom.errors import DegenerateConfigurationError, InputError, PhotogeomError
 
 __all__ = ["Batch", "flat"]
 
@@ -60,9 +62,9 @@ class Batch:
             return idx, {}
         try:
             return idx, stage(idx)
-        except PhotogeomError as exc:
+        except (PhotogeomError, np.linalg.LinAlgError) as exc:
             if idx.size == 1:
-                self.fail(int(idx[0]), exc)
+                self.fail(int(idx[0]), _package_error(exc))
                 return idx[:0], {}
         half = idx.size // 2
         ia, a = self.run(stage, idx[:half])
@@ -72,6 +74,13 @@ class Batch:
         if not b:
             return ia, a
         return np.concatenate([ia, ib]), {k: np.concatenate([a[k], b[k]]) for k in a}
+
+
+def _package_error(exc: Exception) -> PhotogeomError:
+    """A LAPACK failure (an SVD that did not converge, ...) as the problem's failure."""
+    if isinstance(exc, PhotogeomError):
+        return exc
+    return DegenerateConfigurationError(f"numerical failure of the solution ({exc})")
 
 
 def flat(a: FloatArray, shape: tuple[int, ...], n: int, trailing: tuple[int, ...]) -> FloatArray:

@@ -284,9 +284,25 @@ def _relative(w: Work) -> None:
 # --------------------------------------------------------------------------------------
 # 7. the result
 # --------------------------------------------------------------------------------------
+def _fail_not_finite(w: Work) -> None:
+    """A problem whose solution overflowed (coordinates near the float limits) fails."""
+    v = w.views
+    finite = (
+        np.isfinite(v["distances"]).all(axis=-1)
+        & np.isfinite(v["model_points"]).all(axis=(-2, -1))
+        & np.isfinite(v["width_height_ratio"])
+        & np.isfinite(v["angle_deg"])
+        & np.isfinite(w.c)
+    )
+    for i in np.flatnonzero(w.batch.ok & ~finite).tolist():
+        message = "the solution is not finite: the coordinates overflow the arithmetic"
+        w.batch.fail(i, DegenerateConfigurationError(message))
+
+
 def _result(w: Work) -> OrientationResult:
     """Bad rows to NaN, the relative angles, and the one result builder."""
     v, lead = w.views, w.batch.shape
+    _fail_not_finite(w)
     if w.batch.failures:
         bad = ~w.batch.ok
         for name in ("distances", "model_points", "width_height_ratio", "angle_deg"):

@@ -5,7 +5,9 @@ solution of the planar ambiguity, written into the batch's arrays.
 
 A rectangle that failed its test (eq. 20) is refined as a parallelogram; one that passed
 (or whose focal length came from it, eq. 19) keeps the right angle. A problem whose
-refinement fails or does not converge keeps its direct solution, with a warning.
+refinement fails or does not converge keeps its direct solution, with a warning; one whose
+refinement diverges (the focal length went to 0, values became infinite or NaN: the data
+do not determine the solution the direct one claimed) fails with that message, alone.
 """
 
 from __future__ import annotations
@@ -17,7 +19,7 @@ from numpy.typing import NDArray
 
 from photogeom._typing import FloatArray
 from photogeom.core.rotation import opk_from_matrix
-from photogeom.errors import PhotogeomError
+from photogeom.errors import DegenerateConfigurationError, PhotogeomError
 from photogeom.parallelogram._refinement import RefinedSolution, refine_parallelogram
 
 if TYPE_CHECKING:
@@ -37,8 +39,12 @@ def _groups(w: Work, good: NDArray[np.intp]) -> list[tuple[NDArray[np.intp], obj
     return [(good, kind)]
 
 
-def _refine_rows(w: Work, idx: NDArray[np.intp], shape: object) -> RefinedSolution | None:
-    """refine_parallelogram on the rows idx; None (and a warning per row) if it fails."""
+def _refine_rows(
+    w: Work, idx: NDArray[np.intp], shape: object, covariance: dict[str, FloatArray]
+) -> RefinedSolution | None:
+    """refine_parallelogram on the rows idx; None (and a warning per row) if it fails.
+    A numerical failure of LAPACK (not expected: the engine solves only finite systems)
+    fails the rows concerned alone: the group is bisected down to them."""
     kwargs: dict[str, Any] = {}
     if w.objects is not None and w.exterior is not None:
         kwargs = {
@@ -60,6 +66,15 @@ def _refine_rows(w: Work, idx: NDArray[np.intp], shape: object) -> RefinedSoluti
     except PhotogeomError as exc:
         for i in idx:
             w.batch.warnings[i].append(f"refinement failed ({exc}); direct solution reported")
+        return None
+    except np.linalg.LinAlgError as exc:
+        if idx.size == 1:
+            message = f"the refinement failed: numerical failure ({exc})"
+            w.batch.fail(int(idx[0]), DegenerateConfigurationError(message))
+            return None
+        half = idx.size // 2
+        for part in (idx[:half], idx[half:]):
+            _refine_and_store(w, part, shape, covariance)
         return None
 
 
@@ -109,6 +124,26 @@ def _store_second(
         w.second[k][use] = arr[sel]
 
 
+def _refine_and_store(
+    w: Work, idx: NDArray[np.intp], shape: object, covariance: dict[str, FloatArray]
+) -> None:
+    """Refine the rows ``idx`` and store what converged; a diverged row fails with the
+    reason, one that did not converge keeps its direct solution with a warning."""
+    sol = _refine_rows(w, idx, shape, covariance)
+    if sol is None:
+        return
+    conv = np.asarray(sol.converged, dtype=bool).reshape(idx.size)
+    failure = np.asarray(sol.failure).reshape(idx.size)
+    for i, why in zip(idx[~conv].tolist(), failure[~conv].tolist(), strict=True):
+        if why:
+            w.batch.fail(i, DegenerateConfigurationError(why))
+        else:
+            w.batch.warnings[i].append("refinement did not converge; direct solution reported")
+    use, sel = idx[conv], np.flatnonzero(conv)
+    _store(w, use, sel, sol, covariance)
+    _store_second(w, use, sel, sol)
+
+
 def refine_stage(w: Work) -> None:
     """Refine every good problem of the batch ``w`` (with object points: those whose
     step 2 succeeded); the covariances go to ``w.covariance`` before those already there."""
@@ -119,17 +154,8 @@ def refine_stage(w: Work) -> None:
         return
     covariance: dict[str, FloatArray] = {}
     for idx, shape in _groups(w, good):
-        if idx.size == 0:
-            continue
-        sol = _refine_rows(w, idx, shape)
-        if sol is None:
-            continue
-        conv = np.asarray(sol.converged, dtype=bool).reshape(idx.size)
-        for i in idx[~conv]:
-            w.batch.warnings[i].append("refinement did not converge; direct solution reported")
-        use, sel = idx[conv], np.flatnonzero(conv)
-        _store(w, use, sel, sol, covariance)
-        _store_second(w, use, sel, sol)
+        if idx.size:
+            _refine_and_store(w, idx, shape, covariance)
     w.covariance = covariance | w.covariance
     if w.second is not None and "rotation_matrix" in w.second:
         R = w.second["rotation_matrix"]

@@ -45,7 +45,7 @@ solved, and its 1-norm condition decides degeneracy (above 1e12).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -57,6 +57,7 @@ from photogeom.core.validation import as_array, as_positive
 from photogeom.errors import DegenerateConfigurationError, InputError
 from photogeom.parallelogram._problem import parse_shape
 from photogeom.parallelogram._refinement_engine import (
+    DIVERGED,
     MAX_ITERATIONS,
     NEAR_AFFINE_RMS,
     SECOND_ITERATIONS,
@@ -116,6 +117,9 @@ class RefinedSolution:
     converged : ndarray of bool, shape (...)
         False where the iteration did not converge or the normal equations were singular
         (only possible in a batch; a single problem raises instead).
+    failure : ndarray of str, shape (...)
+        Why the iteration was stopped as diverged ("the refinement diverged: the focal
+        length went to 0", ...), "" where it did not diverge.
     second_solution : dict or None
         The other local minimum of the two-fold planar ambiguity: ``"model_points"``
         (..., 4, 3), ``"rotation_matrix"`` (..., 3, 3) and ``"projection_centre"`` (..., 3) (None
@@ -150,6 +154,7 @@ class RefinedSolution:
     iterations: NDArray[np.int64]
     converged: NDArray[np.bool_]
     second_solution: dict[str, Any] | None
+    failure: NDArray[np.str_] = field(default_factory=lambda: np.array(""))
 
 
 # --------------------------------------------------------------------------------------
@@ -233,8 +238,10 @@ def refine_parallelogram(
     inp = _check(**locals())  # the arguments, named as the parameters of _check
     start = _start(inp)
     out = _Buffers.empty(inp.n, start.c)
-    for g, pattern in enumerate(start.patterns):
-        _solve_pattern(inp, start, out, np.flatnonzero(start.group_of == g), pattern)
+    # a problem that diverges overflows on its way: it is found (DIVERGED) and reported
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        for g, pattern in enumerate(start.patterns):
+            _solve_pattern(inp, start, out, np.flatnonzero(start.group_of == g), pattern)
     if inp.batch == () and not out.conv[0]:
         _raise_single(inp, out)
     return _solution(inp, out)
@@ -424,6 +431,7 @@ class _Buffers:
     red: NDArray[np.int64]
     it: NDArray[np.int64]
     conv: NDArray[np.bool_]
+    diverged: NDArray[np.int8]
     cov: dict[str, FloatArray]
     sec_model: FloatArray
     sec_R: FloatArray
@@ -445,6 +453,7 @@ class _Buffers:
             red=np.zeros(n, dtype=np.int64),
             it=np.zeros(n, dtype=np.int64),
             conv=np.zeros(n, dtype=bool),
+            diverged=np.zeros(n, dtype=np.int8),
             cov={},
             sec_model=np.full((n, 4, 3), nan),
             sec_R=np.full((n, 3, 3), nan),
@@ -483,6 +492,7 @@ def _solve_pattern(
             res.redundancy > 0, np.sqrt(v2 / np.maximum(res.redundancy, 1)), np.nan
         )
     out.red[idx], out.it[idx], out.conv[idx] = res.redundancy, res.iterations, res.converged
+    out.diverged[idx] = res.diverged
     for key, val in output_covariances(st, xkg, res.state, res.Q).items():
         if key not in out.cov:
             out.cov[key] = np.full((inp.n, *val.shape[1:]), np.nan)
@@ -531,6 +541,8 @@ def _second_minimum(
 
 def _raise_single(inp: _Inputs, out: _Buffers) -> None:
     """A single problem that did not converge raises, naming why."""
+    if out.diverged[0]:
+        raise DegenerateConfigurationError(DIVERGED[int(out.diverged[0])])
     if not np.isfinite(out.cov["distances"][0]).all():
         what = (
             "the object coordinates do not fix the datum"
@@ -588,4 +600,5 @@ def _solution(inp: _Inputs, out: _Buffers) -> RefinedSolution:
         iterations=shaped(out.it),
         converged=shaped(out.conv),
         second_solution=second,
+        failure=shaped(np.array([DIVERGED.get(int(k), "") for k in out.diverged], dtype=np.str_)),
     )

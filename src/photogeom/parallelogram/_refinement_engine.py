@@ -12,6 +12,7 @@ outputs, and the reflected start for the second minimum of the planar ambiguity.
 
 from __future__ import annotations
 
+import contextlib
 from dataclasses import dataclass
 
 import numpy as np
@@ -28,6 +29,12 @@ SECOND_ITERATIONS = 20  # a start by reflection that needs more is not near-affi
 #: start reprojects within this RMS, in units of sigma: the perspective cue that tells the
 #: two solutions apart is then weak
 NEAR_AFFINE_RMS = 25.0
+#: why a problem's iteration was stopped as diverged (GroupResult.diverged, 0: it was not)
+DIVERGED = {
+    1: "the refinement diverged: the focal length went to 0",
+    2: "the refinement diverged: a parameter became infinite or NaN",
+    3: "the refinement diverged: the normal equations became infinite or NaN",
+}
 
 
 # --------------------------------------------------------------------------------------
@@ -371,6 +378,7 @@ class GroupResult:
     converged: NDArray[np.bool_]
     Q: FloatArray
     redundancy: NDArray[np.int64]
+    diverged: NDArray[np.int8]  # a key of DIVERGED, 0 where the iteration did not diverge
 
 
 def shape_activity(st: Structure, xk: FloatArray) -> FloatArray:
@@ -408,9 +416,10 @@ def _newton_step(
     mu: FloatArray,
     s: State,
     hess: FloatArray,
-) -> tuple[FloatArray, FloatArray]:
+) -> tuple[FloatArray, FloatArray, NDArray[np.bool_]]:
     """One Gauss-Newton (SQP) step of the problems of ``s``: the step (m, P) and the new
-    multipliers (m, n_slots), NaN replaced by zero; ``hess`` the constraints' Hessians."""
+    multipliers (m, n_slots), NaN replaced by zero, and where the solution was not finite
+    (normal equations with infinite or NaN entries); ``hess`` the constraints' Hessians."""
     P = st.n_params
     X, p = corner_coordinates(st, xk, s)
     xy = project(p, s.c)
@@ -425,13 +434,31 @@ def _newton_step(
         M[:, zs, zs] += (mu @ hess.reshape(st.n_slots, -1)).reshape(-1, st.m, st.m)
     rhs = np.concatenate([(np.swapaxes(J, -1, -2) @ r)[..., 0], -h], axis=-1)
     S = equilibration(M, P)
-    Ms = M * S[:, :, None] * S[:, None, :]
-    try:
-        sol = np.linalg.solve(Ms, (rhs * S)[..., None])[..., 0] * S
-    except np.linalg.LinAlgError:
-        sol = (np.linalg.pinv(Ms) @ (rhs * S)[..., None])[..., 0] * S
+    sol = solve_finite(M * S[:, :, None] * S[:, None, :], rhs * S) * S
     mu_new = np.where(np.isfinite(sol[:, P:]), sol[:, P:], 0.0)
-    return np.where(np.isfinite(sol[:, :P]), sol[:, :P], 0.0), mu_new
+    broken = np.asarray(~np.isfinite(sol).all(axis=-1), dtype=bool)
+    return np.where(np.isfinite(sol[:, :P]), sol[:, :P], 0.0), mu_new, broken
+
+
+def solve_finite(A: FloatArray, b: FloatArray) -> FloatArray:
+    """``A x = b`` for each of n systems (n, k, k), (n, k); NaN for a system with a
+    non-finite entry or one that LAPACK cannot solve (minimum-norm where singular)."""
+    x = np.full(b.shape, np.nan)
+    ok = np.flatnonzero(np.isfinite(A).all(axis=(-2, -1)) & np.isfinite(b).all(axis=-1))
+    if ok.size == 0:
+        return x
+    try:
+        x[ok] = np.linalg.solve(A[ok], b[ok][..., None])[..., 0]
+        return x
+    except np.linalg.LinAlgError:  # a singular system somewhere: one at a time
+        pass
+    for i in ok:
+        try:
+            x[i] = np.linalg.solve(A[i], b[i])
+        except np.linalg.LinAlgError:
+            with contextlib.suppress(np.linalg.LinAlgError):  # no SVD: x stays NaN
+                x[i] = np.linalg.pinv(A[i]) @ b[i]
+    return x
 
 
 def _inverse_at(
@@ -447,14 +474,16 @@ def _inverse_at(
     M, _ = bordered_matrix(st, J, C, active)
     S = equilibration(M, st.n_params)
     Ms = M * S[:, :, None] * S[:, None, :]
+    finite = np.isfinite(Ms).all(axis=(-2, -1))
+    Ms[~finite] = np.eye(Ms.shape[-1])  # a diverged problem: not regular, below
     try:
         inv_s = np.linalg.inv(Ms)
         # 1-norm condition number of the equilibrated matrix
         cond = np.abs(Ms).sum(axis=-2).max(axis=-1) * np.abs(inv_s).sum(axis=-2).max(axis=-1)
-        regular = np.isfinite(cond) & (cond < 1.0 / RCOND)
+        regular = finite & np.isfinite(cond) & (cond < 1.0 / RCOND)
     except np.linalg.LinAlgError:  # an exactly singular matrix somewhere in the batch
         ev = np.abs(np.linalg.eigvalsh(Ms))
-        regular = ev.min(axis=-1) > RCOND * ev.max(axis=-1)
+        regular = finite & (ev.min(axis=-1) > RCOND * ev.max(axis=-1))
         inv_s = np.full_like(M, np.nan)
         if regular.any():
             inv_s[regular] = np.linalg.inv(Ms[regular])
@@ -489,13 +518,16 @@ def solve_group(
     mu = np.zeros((n, st.n_slots))
     hess = constraint_hessians(st)
     gave_up = np.zeros(n, dtype=bool)
+    diverged = np.zeros(n, dtype=np.int8)
     R, X0, z, c = s.R.copy(), s.X0.copy(), s.z.copy(), s.c.copy()
     for _ in range(max_iterations):
         act = np.flatnonzero(~done)
         if act.size == 0:
             break
         sa = State(R[act], X0[act], z[act], c[act])
-        step, mu[act] = _newton_step(st, xk[act], obs[act], w[act], active[act], mu[act], sa, hess)
+        step, mu[act], broken = _newton_step(
+            st, xk[act], obs[act], w[act], active[act], mu[act], sa, hess
+        )
         # a trust region: no step larger than 0.2 of each parameter's scale (radians, the
         # object distance, the focal length), so a poor start cannot throw it far away
         rel = np.abs(step / scale[act]).max(axis=-1, initial=0.0)
@@ -504,6 +536,9 @@ def solve_group(
         R[act], X0[act], z[act], c[act] = moved.R, moved.X0, moved.z, moved.c
         iterations[act] += 1
         done[act] = rel < STEP_TOLERANCE
+        code = divergence(st, moved, scale[act, -1], broken)
+        diverged[act] = code
+        done[act] |= code > 0
         if avoid_normal is not None:
             _, p_new = corner_coordinates(st, xk[act], moved)
             back = np.sum(plane_normal(p_new) * avoid_normal[act], axis=-1) > np.cos(1e-4)
@@ -513,11 +548,32 @@ def solve_group(
     s = State(R, X0, z, c)
     X, p, xy, Minv, regular = _inverse_at(st, xk, s, w, active)
     finite = np.isfinite(p).all(axis=(-2, -1)) & (p[..., 2] < 0).all(axis=-1)
-    converged = done & ~gave_up & regular & finite
+    converged = done & ~gave_up & regular & finite & (diverged == 0)
     redundancy = (8 - P + np.round(active).astype(np.int64) + int(not st.object_frame)).astype(
         np.int64
     )
-    return GroupResult(s, X, p, xy, iterations, converged, Minv[:, :P, :P], redundancy)
+    Q = Minv[:, :P, :P]
+    return GroupResult(s, X, p, xy, iterations, converged, Q, redundancy, diverged)
+
+
+def divergence(
+    st: Structure, s: State, c_start: FloatArray, broken: NDArray[np.bool_]
+) -> NDArray[np.int8]:
+    """Which problems of ``s`` (m,) diverged, as a key of :data:`DIVERGED` (0: none): an
+    estimated focal length at or below 1e-9 of its start, a state that is not finite, or
+    a step that was not (``broken``, from normal equations with infinite or NaN entries)."""
+    finite = (
+        np.isfinite(s.R).all(axis=(-2, -1))
+        & np.isfinite(s.X0).all(axis=-1)
+        & np.isfinite(s.z).all(axis=-1)
+        & np.isfinite(s.c)
+    )
+    code = np.zeros(s.c.shape[0], dtype=np.int8)
+    code[broken] = 3
+    code[~finite] = 2
+    if st.estimate_focal:
+        code[finite & ~(s.c > 1e-9 * np.abs(c_start))] = 1
+    return code
 
 
 def flip_state(st: Structure, s: State, p: FloatArray) -> State:
