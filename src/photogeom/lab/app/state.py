@@ -26,7 +26,7 @@ import orjson
 from photogeom.errors import InputError
 from photogeom.lab import sheets as registry
 from photogeom.lab.sheets import Parameter, ParamValue, Sheet
-from photogeom.lab.sheets.base import INCREMENT_LIMITS, as_number
+from photogeom.lab.sheets.base import INCREMENT_LIMITS, as_number, quote
 
 __all__ = [
     "FILE_FORMAT",
@@ -124,7 +124,7 @@ def coerce_increment(parameter: Parameter, value: object) -> float:
     if parameter.kind == "int":
         low = max(low, 1.0)
     if not (math.isfinite(number) and low <= number <= high):
-        raise InputError(f"{where}: {value!r} is outside {low:g} to {high:g}")
+        raise InputError(f"{where}: {quote(value)} is outside {low:g} to {high:g}")
     return number
 
 
@@ -152,7 +152,9 @@ def parse_query(sheet: Sheet, query: str | Mapping[str, str]) -> tuple[LabState,
         try:
             if key == SELECT_KEY:
                 if raw not in names:
-                    raise InputError(f"cannot select {raw!r}: sheet {sheet.name!r} has no such")
+                    raise InputError(
+                        f"cannot select {quote(raw)}: sheet {sheet.name!r} has no such parameter"
+                    )
                 state.selected = raw
             elif key.startswith(INC_PREFIX):
                 param = sheet.parameter(key[len(INC_PREFIX) :])
@@ -244,7 +246,7 @@ def state_from_json(text: str | bytes) -> LabState:
     if not isinstance(doc, dict) or "sheet" not in doc or "values" not in doc:
         raise InputError("the file is not a photogeom lab state: it needs 'sheet' and 'values'")
     if doc.get("photogeom_lab", FILE_FORMAT) != FILE_FORMAT:
-        raise InputError(f"unsupported lab file version {doc.get('photogeom_lab')!r}")
+        raise InputError(f"unsupported lab file version {quote(doc.get('photogeom_lab'))}")
     sheet = registry.get_sheet(str(doc["sheet"]))
     values, increments = doc["values"], doc.get("increments") or {}
     if not isinstance(values, dict) or not isinstance(increments, dict):

@@ -86,12 +86,16 @@ def decimals(panel: Panel, bounds: Bounds) -> int:
     spans, sizes = [], []
     for rng in (panel.x_range, panel.y_range):
         if rng is not None:
-            spans.append(abs(rng[1] - rng[0]))
-    for low, high in bounds:
-        spans.append(float(np.max(high - low)))
-        sizes.append(float(max(np.max(np.abs(high)), np.max(np.abs(low)))))
-    # A single point has no span: keep 1e-5 of its size instead.
-    span = max((s for s in spans if s > 0), default=max((s for s in sizes if s > 0), default=1.0))
+            spans.append(abs(float(rng[1]) - float(rng[0])))
+    with np.errstate(over="ignore", invalid="ignore"):
+        for low, high in bounds:
+            spans.append(float(np.max(high - low)))
+            sizes.append(float(max(np.max(np.abs(high)), np.max(np.abs(low)))))
+    # A single point has no span: keep 1e-5 of its size instead. Infinite or NaN spans
+    # (a range that overflowed) say nothing: never an int of infinity.
+    spans = [s for s in spans if math.isfinite(s) and s > 0]
+    sizes = [s for s in sizes if math.isfinite(s) and s > 0]
+    span = max(spans, default=max(sizes, default=1.0))
     return int(max(0, min(12, math.ceil(5 - math.log10(span)))))
 
 
@@ -109,10 +113,12 @@ def pixel_size(
     if bounds:
         low = np.min([b[0] for b in bounds], axis=0)
         high = np.max([b[1] for b in bounds], axis=0)
-        spans = [float(high[0] - low[0]), float(high[1] - low[1])]
+        with np.errstate(over="ignore", invalid="ignore"):
+            spans = [float(high[0] - low[0]), float(high[1] - low[1])]
     for axis, rng in enumerate((panel.x_range, panel.y_range)):
         if rng is not None:
-            spans[axis] = abs(float(rng[1]) - float(rng[0]))
+            with np.errstate(over="ignore", invalid="ignore"):
+                spans[axis] = abs(float(rng[1]) - float(rng[0]))
     width = (domain[0][1] - domain[0][0]) * (WIDEST_PX - _MARGIN_X)
     height = (domain[1][1] - domain[1][0]) * plot_height
     if width <= 0 or height <= 0 or not all(math.isfinite(v) for v in spans):

@@ -18,6 +18,7 @@ from __future__ import annotations
 import math
 import re
 from collections.abc import Sequence
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -155,11 +156,56 @@ def _draw_item(ax: Axes, item: object) -> None:
         )
 
 
+#: Coordinates beyond this (panel units) are not drawn: matplotlib's autoscaling
+#: overflows to infinite axis limits near 1e308 and refuses them.
+_FAR = 1e100
+
+
+def _quiet() -> Any:
+    """Huge coordinates overflow inside matplotlib's autoscaling: no warning for it."""
+    return np.errstate(over="ignore", invalid="ignore")
+
+
+def _drawable(item: object) -> object | None:
+    """The item with vertices beyond :data:`_FAR` as gaps; None for a label or raster
+    that cannot be placed."""
+    if isinstance(item, Polyline | Points):
+        with _quiet():
+            far = ~(np.abs(item.points) <= _FAR).all(axis=1) & ~np.isnan(item.points).any(axis=1)
+        if far.any():
+            points = item.points.copy()
+            points[far] = np.nan
+            return replace(item, points=points)
+    elif isinstance(item, Label):
+        if not all(abs(v) <= _FAR for v in item.position):
+            return None
+    elif isinstance(item, Raster) and not all(abs(float(v)) <= _FAR for v in item.extent):
+        return None
+    return item
+
+
+def _whole(v: object) -> bool:
+    """True for a finite whole number (never ``int`` of infinity or NaN)."""
+    if isinstance(v, bool) or not isinstance(v, int | float | np.integer | np.floating):
+        return False
+    try:
+        x = float(v)
+    except OverflowError:
+        return False
+    return math.isfinite(x) and x == round(x)
+
+
+def _finite_range(rng: tuple[float, float] | None) -> bool:
+    """A range matplotlib can set: two distinct finite numbers (an overflowed range is
+    left to autoscaling)."""
+    return rng is not None and all(math.isfinite(float(v)) for v in rng) and rng[0] != rng[1]
+
+
 def _set_frame(ax: Axes, panel: Panel, has_raster: bool) -> None:
     """Ranges, aspect, axis labels, grid and spines of a picture panel."""
-    if panel.x_range is not None:
+    if panel.x_range is not None and _finite_range(panel.x_range):
         ax.set_xlim(*panel.x_range)
-    if panel.y_range is not None:
+    if panel.y_range is not None and _finite_range(panel.y_range):
         ax.set_ylim(*panel.y_range)
     if panel.equal_aspect:
         fixed = panel.x_range is not None and panel.y_range is not None
@@ -186,7 +232,9 @@ def _draw_panel(ax: Axes, panel: Panel, width_in: float) -> None:
     ax.set_title(title, loc="left", fontsize=_TITLE_FONT)
     tables = panel_tables(panel)
     for item in panel.items:
-        _draw_item(ax, item)
+        drawable = _drawable(item)
+        if drawable is not None:
+            _draw_item(ax, drawable)
     if is_readout(panel):
         ax.set_axis_off()
         ax.add_artist(TableBlock(tables, (0.0, 0.0, 1.0, 1.0), max_font=TABLE_FONT, stretch=True))
@@ -449,9 +497,10 @@ def save(
     box.svg True
     """
     out, ext = output_path(path, FORMATS)
-    fig = figure(drawing, size=size, dpi=dpi)
-    with matplotlib.rc_context(_RC):
-        fig.savefig(out, format=ext[1:], dpi=dpi, facecolor="white")
+    with _quiet():  # huge coordinates overflow inside matplotlib's autoscaling: no warning
+        fig = figure(drawing, size=size, dpi=dpi)
+        with matplotlib.rc_context(_RC):
+            fig.savefig(out, format=ext[1:], dpi=dpi, facecolor="white")
     return out
 
 
@@ -491,15 +540,16 @@ def rgb_frame(
     True
     """
     for name, v in (("width", width), ("height", height)):
-        if int(v) != v or v < 16:
+        if not _whole(v) or float(v) < 16:  # type: ignore[arg-type]
             raise InputError(f"{name}: expected a whole number of pixels >= 16, got {v!r}")
     width, height = int(width), int(height)
     dpi = height / SLIDE_SIZE[1]
-    fig = figure(drawing, size=(width / dpi, SLIDE_SIZE[1]), dpi=dpi, boxes=boxes)
-    canvas = fig.canvas
-    assert isinstance(canvas, FigureCanvasAgg)
-    with matplotlib.rc_context(_RC):
-        canvas.draw()
+    with _quiet():
+        fig = figure(drawing, size=(width / dpi, SLIDE_SIZE[1]), dpi=dpi, boxes=boxes)
+        canvas = fig.canvas
+        assert isinstance(canvas, FigureCanvasAgg)
+        with matplotlib.rc_context(_RC):
+            canvas.draw()
     rgba = np.asarray(canvas.buffer_rgba())
     img = np.full((height, width, 3), 255, dtype=np.uint8)  # pad / crop rounding to size
     h, w = min(height, rgba.shape[0]), min(width, rgba.shape[1])

@@ -23,9 +23,31 @@ from photogeom.errors import InputError
 from photogeom.lab.render.matplotlib import Box, output_path, rgb_frame
 from photogeom.lab.sheets import Sheet
 
-__all__ = ["MOVIE_FORMATS", "sweep_frames", "sweep_values", "write_movie"]
+__all__ = [
+    "MAX_FRAMES",
+    "MAX_GIF_BYTES",
+    "MOVIE_FORMATS",
+    "sweep_frames",
+    "sweep_values",
+    "write_movie",
+]
 
 MOVIE_FORMATS = (".gif", ".mp4")
+#: The most frames of a sweep (14 minutes at 12 frames a second).
+MAX_FRAMES = 10_000
+#: A GIF is assembled in memory: frames x width x height x 3 bytes may not exceed this.
+MAX_GIF_BYTES = 2 * 2**30
+
+
+def _whole(v: object) -> bool:
+    """True for a finite whole number (never ``int`` of infinity or NaN)."""
+    if isinstance(v, bool) or not isinstance(v, int | float | np.integer | np.floating):
+        return False
+    try:
+        x = float(v)
+    except OverflowError:
+        return False
+    return math.isfinite(x) and x == round(x)
 
 
 def sweep_values(sheet: Sheet, name: str, start: float, stop: float, frames: int) -> list[float]:
@@ -40,7 +62,7 @@ def sweep_values(sheet: Sheet, name: str, start: float, stop: float, frames: int
     start, stop : float
         In the parameter's unit.
     frames : int
-        At least 1.
+        1 to :data:`MAX_FRAMES`.
 
     Returns
     -------
@@ -56,8 +78,8 @@ def sweep_values(sheet: Sheet, name: str, start: float, stop: float, frames: int
     param = sheet.parameter(name)
     if not param.numeric:
         raise InputError(f"parameter {name!r} is a {param.kind}; only numbers can be swept")
-    if int(frames) != frames or frames < 1:
-        raise InputError(f"frames: expected a whole number >= 1, got {frames!r}")
+    if not _whole(frames) or not 1 <= float(frames) <= MAX_FRAMES:
+        raise InputError(f"frames: expected a whole number from 1 to {MAX_FRAMES}, got {frames!r}")
     for label, v in (("from", start), ("to", stop)):
         if not math.isfinite(float(v)):
             raise InputError(f"{label}: expected a finite number, got {v!r}")
@@ -197,6 +219,11 @@ def write_movie(
     out, ext = output_path(path, MOVIE_FORMATS)
     _check_movie(ext, fps, width, height)
     values = sweep_values(sheet, name, start, stop, frames)
+    if ext == ".gif" and len(values) * int(width) * int(height) * 3 > MAX_GIF_BYTES:
+        raise InputError(
+            f"a GIF of {len(values)} frames of {int(width)} x {int(height)} pixels needs more "
+            f"than {MAX_GIF_BYTES // 2**30} GB of memory; write an MP4 or fewer, smaller frames"
+        )
     images = sweep_frames(
         sheet, name, values, width=int(width), height=int(height), fixed=fixed, progress=progress
     )
@@ -214,7 +241,7 @@ def _check_movie(ext: str, fps: float, width: int, height: int) -> None:
     if not (math.isfinite(fps) and 0.1 <= fps <= 120.0):
         raise InputError(f"fps: expected a frame rate from 0.1 to 120, got {fps!r}")
     for label, v in (("width", width), ("height", height)):
-        if int(v) != v or v < 16 or v > 7680:
+        if not _whole(v) or not 16 <= float(v) <= 7680:
             raise InputError(f"{label}: expected a whole number of pixels 16..7680, got {v!r}")
         if ext == ".mp4" and int(v) % 2:
             raise InputError(f"{label}: H.264 (yuv420p) needs an even number of pixels, got {v}")

@@ -10,7 +10,7 @@ import pkgutil
 from functools import cache
 
 from photogeom.errors import InputError
-from photogeom.lab.sheets.base import Parameter, ParamValue, Sheet
+from photogeom.lab.sheets.base import Parameter, ParamValue, Sheet, one_sentence, quote
 
 __all__ = ["ParamValue", "Parameter", "Sheet", "all_sheets", "get_sheet"]
 
@@ -58,5 +58,6 @@ def get_sheet(name: str) -> Sheet:
     for sheet in all_sheets():
         if sheet.name == name:
             return sheet
-    names = ", ".join(s.name for s in all_sheets())
-    raise InputError(f"unknown sheet {name!r}; the sheets are {names}")
+    names = [s.name for s in all_sheets()]
+    head = f"unknown sheet {quote(name)}"
+    raise InputError(one_sentence(head, "the sheets are", names, "photogeom sheets"))

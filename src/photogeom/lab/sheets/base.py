@@ -8,7 +8,10 @@ units that :attr:`Parameter.unit` names (degrees at this edge; radians in the co
 
 from __future__ import annotations
 
+import difflib
 import math
+import numbers
+import re
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, replace
 from typing import Literal
@@ -16,7 +19,18 @@ from typing import Literal
 from photogeom.errors import InputError
 from photogeom.lab.drawing import Drawing
 
-__all__ = ["INCREMENT_LIMITS", "ParamValue", "Parameter", "Sheet", "as_number"]
+__all__ = [
+    "INCREMENT_LIMITS",
+    "MAX_NUMBER_CHARS",
+    "QUOTE_CHARS",
+    "RESOLUTION",
+    "ParamValue",
+    "Parameter",
+    "Sheet",
+    "as_number",
+    "one_sentence",
+    "quote",
+]
 
 #: A parameter value: a float ("float" and "int" parameters), a str ("choice") or a bool.
 ParamValue = float | str | bool
@@ -24,30 +38,91 @@ ParamValue = float | str | bool
 INCREMENT_LIMITS = (0.001, 1000.0)
 
 
+#: The longest text read as a number (a value with more characters is refused unread).
+MAX_NUMBER_CHARS = 64
+#: Values quoted in messages are cut to this many characters.
+QUOTE_CHARS = 40
+#: Non-zero values smaller than this fraction of a parameter's increment are read as 0:
+#: below any resolution the lab shows, and the subnormal numbers among them overflow
+#: the sheets' arithmetic (1 / 1e-310 is infinite).
+RESOLUTION = 1e-9
+
+# ASCII digits only (float() also takes "٥", "５", "1_0", " 1 " and "infinity").
+_NUMBER = re.compile(r"[+-]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]{1,4})?")
+_BOOLS = {"true": True, "on": True, "yes": True, "1": True}
+_BOOLS.update({"false": False, "off": False, "no": False, "0": False})
+
+
+def quote(value: object, limit: int = QUOTE_CHARS) -> str:
+    """``repr(value)`` cut to ``limit`` characters (with "..."), for messages.
+
+    Examples
+    --------
+    >>> from photogeom.lab.sheets.base import quote
+    >>> quote("abc"), quote("x" * 100)
+    ("'abc'", "'xxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxx...")
+    """
+    if isinstance(value, str | bytes) and len(value) > 4 * limit:
+        value = value[: 4 * limit]  # no repr of a 60 KB value
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def one_sentence(head: str, listing: str, names: list[str], where: str) -> str:
+    """``head; <listing> a, b, c`` when that fits in 200 characters, else the names
+    closest to the one asked (quoted last in ``head``) and where to find them all.
+
+    Examples
+    --------
+    >>> from photogeom.lab.sheets.base import one_sentence
+    >>> one_sentence("no parameter 'kapa'", "the parameters are", ["kappa", "phi"], "x")
+    "no parameter 'kapa'; the parameters are kappa, phi"
+    >>> names = [f"name_{i}" for i in range(40)]
+    >>> one_sentence("no parameter 'name_x1'", "the parameters are", names, "the docs")
+    "no parameter 'name_x1'; did you mean name_1, name_31, name_21? the docs lists them all"
+    """
+    text = f"{head}; {listing} {', '.join(names)}"
+    if len(text) <= 200:
+        return text
+    asked = head.rsplit("'", 2)[-2] if head.count("'") >= 2 else ""
+    close = difflib.get_close_matches(asked, names, n=3, cutoff=0.6)
+    hint = f"did you mean {', '.join(close)}? " if close else ""
+    return f"{head}; {hint}{where} lists them all"[:200]
+
+
 def as_number(value: object, where: str) -> float:
     """``value`` (a number or its text, from the URL, JSON or the CLI) as a float.
+
+    Text must be a plain ASCII decimal number (digits 0-9, an optional sign, point and
+    exponent, no spaces, at most :data:`MAX_NUMBER_CHARS` characters).
 
     Raises
     ------
     InputError
-        "<where>: expected a number, got ..." for a bool or anything ``float`` refuses.
+        "<where>: expected a number, got ..." for a bool, text that is not a plain
+        decimal number, or anything else; the value is quoted to 40 characters.
 
     Examples
     --------
     >>> from photogeom.lab.sheets.base import as_number
-    >>> as_number("2.5", "parameter 'x'")
-    2.5
-    >>> as_number(True, "parameter 'x'")
+    >>> as_number("2.5", "parameter 'x'"), as_number("-1e3", "parameter 'x'")
+    (2.5, -1000.0)
+    >>> as_number("1_0", "parameter 'x'")
     Traceback (most recent call last):
     ...
-    photogeom.errors.InputError: parameter 'x': expected a number, got True
+    photogeom.errors.InputError: parameter 'x': expected a number, got '1_0'
     """
     if isinstance(value, bool):
-        raise InputError(f"{where}: expected a number, got {value!r}")
+        raise InputError(f"{where}: expected a number, got {quote(value)}")
+    if isinstance(value, str):
+        if len(value) > MAX_NUMBER_CHARS or not _NUMBER.fullmatch(value):
+            raise InputError(f"{where}: expected a number, got {quote(value)}")
+    elif not isinstance(value, numbers.Real):
+        raise InputError(f"{where}: expected a number, got {quote(value)}")
     try:
-        return float(value)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        raise InputError(f"{where}: expected a number, got {value!r}") from None
+        return float(value)
+    except (TypeError, ValueError, OverflowError):
+        raise InputError(f"{where}: expected a number, got {quote(value)}") from None
 
 
 @dataclass(frozen=True)
@@ -130,27 +205,39 @@ class Parameter:
         }
 
     def coerce(self, value: object) -> ParamValue:
-        """Check and convert one value (from the URL, JSON or the CLI); raise InputError."""
+        """Check and convert one value (from the URL, JSON or the CLI); raise InputError.
+
+        Booleans are ``true``/``false`` (or ``on``/``off``, ``yes``/``no``, ``1``/``0``,
+        any case, no spaces); numbers are plain ASCII decimals within the range (wrapped
+        for cyclic parameters); a non-zero number smaller than :data:`RESOLUTION` times
+        the increment reads as 0, and -0 as 0.
+
+        Examples
+        --------
+        >>> from photogeom.lab.sheets import get_sheet
+        >>> sigma = get_sheet("parallelogram").parameter("sigma")
+        >>> sigma.coerce("1e-310"), sigma.coerce("-0"), sigma.coerce("0.25")
+        (0.0, 0.0, 0.25)
+        """
         where = f"parameter {self.name!r}"
         if self.kind == "bool":
             if isinstance(value, bool):
                 return value
-            text = str(value).strip().lower()
-            if text in ("1", "true", "on", "yes"):
-                return True
-            if text in ("0", "false", "off", "no"):
-                return False
-            raise InputError(f"{where}: expected true or false, got {value!r}")
+            text = value.lower() if isinstance(value, str) and value.isascii() else None
+            if text in _BOOLS:
+                return _BOOLS[text]
+            raise InputError(f"{where}: expected true or false, got {quote(value)}")
         if self.kind == "choice":
-            text = str(value)
+            text = str(value) if isinstance(value, str | int | float) else ""
             if text not in self.choices:
                 raise InputError(
-                    f"{where}: unknown value {text!r}; valid choices are {', '.join(self.choices)}"
+                    f"{where}: unknown value {quote(value)}; valid choices are "
+                    + ", ".join(self.choices)
                 )
             return text
         number = as_number(value, where)
         if not math.isfinite(number):
-            raise InputError(f"{where}: expected a finite number, got {value!r}")
+            raise InputError(f"{where}: expected a finite number, got {quote(value)}")
         if self.wrap and math.isfinite(self.minimum) and math.isfinite(self.maximum):
             span = self.maximum - self.minimum
             number = self.minimum + (number - self.minimum) % span
@@ -158,9 +245,11 @@ class Parameter:
             raise InputError(
                 f"{where}: {number:g} is outside the range {self.minimum:g} to {self.maximum:g}"
             )
+        if abs(number) < RESOLUTION * abs(self.increment):
+            number = 0.0
         if self.kind == "int":
             number = float(round(number))
-        return number
+        return number + 0.0  # -0.0 -> 0.0
 
     def step(self, value: float, increments: float) -> float:
         """``value + increments * increment``, wrapped or clamped to the range."""
@@ -211,9 +300,10 @@ class Sheet:
         for p in self.parameters:
             if p.name == name:
                 return p
+        names = [p.name for p in self.parameters]
+        head = f"sheet {self.name!r} has no parameter {quote(name)}"
         raise InputError(
-            f"sheet {self.name!r} has no parameter {name!r}; "
-            f"its parameters are {', '.join(p.name for p in self.parameters)}"
+            one_sentence(head, "its parameters are", names, f"photogeom sheets {self.name}")
         )
 
     def defaults(self) -> dict[str, ParamValue]:
