@@ -60,7 +60,6 @@ ANIMATE = "animate perspective --param view_kappa --from 0 --to 1 --frames 2"
             "animate perspective --param scene --from 0 --to 1 --frames 2 --out x.gif",
             "only numbers can be swept",
         ),
-        ("animate perspective --param view_kappa --from 0 --to 1 --frames 0 --out x.gif", "frames"),
         (f"{ANIMATE} --size 99x50 --out x.mp4", "even number of pixels"),
         (f"{ANIMATE} --set view_kappa=3 --out x.gif", "cannot also be set"),
     ],
@@ -79,6 +78,19 @@ def test_argparse_errors_are_one_line_with_exit_2(capsys):
     assert code == 2 and err.count("\n") == 1 and "--param" in err
     code, _, err = run_exit(capsys, *f"{ANIMATE} --size big --out x.gif".split())
     assert code == 2 and err.count("\n") == 1 and "WIDTHxHEIGHT" in err
+
+
+def test_bounds_are_checked_before_the_work(capsys, tmp_path, monkeypatch):
+    # --frames is bounded by argparse (1 to 10,000, stated in --help): one line, exit 2
+    monkeypatch.chdir(tmp_path)
+    for frames in ("0", "100000000", "1e400", "9" * 5000):
+        argv = f"animate perspective --param view_kappa --from 0 --to 1 --frames {frames}"
+        code, _, err = run_exit(capsys, *argv.split(), "--out", "x.gif")
+        assert code == 2 and err.count("\n") == 1 and "frames" in err and len(err) < 200
+    assert not list(tmp_path.iterdir())  # nothing half-written
+    for option in ("--fps 1e9", "--size 100000000x10", "--from nan"):
+        code, _, err = run_exit(capsys, *f"{ANIMATE} {option} --out x.gif".split())
+        assert code == 2 and err.count("\n") == 1
 
 
 def test_the_help_names_every_format(capsys):

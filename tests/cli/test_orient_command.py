@@ -89,11 +89,9 @@ def test_batch_round_trip(tmp_path, ext, capsys):
         obj = [str(v) for v in case.object_points[n].ravel().tolist()]
         obj[9:] = ["", "", ""]  # P4 unknown
         rows.append([f"p{n}", *map(str, uv[n].tolist()), *map(repr, PP), f, "0.5", *obj])
-    rows[5][1] = "abc"  # not a number -> whole batch refused
     src = tmp_path / "in.csv"
-    _write_csv(src, rows, header)
-    _bad(["orient", "--batch", str(src), "--out", str(tmp_path / f"o.{ext}")], capsys, "u1")
     rows[5][1] = ""  # an empty corner -> that row's status
+    rows[6][2] = "abc"  # not a number -> that row's status (issue 15: not the whole batch)
     rows[7][1:9] = ["0", "0", "1", "0", "2", "0", "0", "1"]  # collinear
     _write_csv(src, rows, header)
     out = tmp_path / f"out.{ext}"
@@ -104,7 +102,9 @@ def test_batch_round_trip(tmp_path, ext, capsys):
     status = table["status"]
     assert status[5] == "invalid_input" and status[7] == "degenerate"
     assert "one line" in table["message"][7]
-    good = [n for n in range(30) if n not in (5, 7)]
+    assert status[6] == "invalid_input"
+    assert table["message"][6] == "column v1, line 8: not a number: 'abc'"
+    good = [n for n in range(30) if n not in (5, 6, 7)]
     assert all(status[n] == "ok" for n in good)
     f = np.array([float(table["focal_length"][n]) for n in good])
     np.testing.assert_allclose(f, case.focal_length[good], rtol=1e-9)

@@ -2,7 +2,8 @@
 
 Each subcommand lives in its own module of this package and provides ``register(subparsers)``
 which adds its parser and sets ``func``. Errors of the package (and bad arguments) end with
-exit code 2 and one line on stderr that names the problem, never a traceback.
+exit code 2 and one line on stderr that names the problem, never a traceback; every numeric
+option has a range stated in ``--help`` and checked before the work starts.
 
 ``pip install photogeom`` has what ``photogeom orient`` needs; the lab commands (``sheets``,
 ``render``, ``animate``, ``lab``) need the extra ``[lab]``. Their modules import the lab
@@ -149,7 +150,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     Returns
     -------
     int
-        0 on success, 2 for bad input (one line on stderr), 130 when interrupted.
+        0 on success, 2 for bad input or any other failure (one line on stderr, at most
+        200 characters, never a traceback; PHOTOGEOM_TRACEBACK=1 re-raises an internal
+        error), 130 when interrupted (SIGINT; SIGTERM while a batch output is written).
 
     Examples
     --------
@@ -168,19 +171,40 @@ def main(argv: Sequence[str] | None = None) -> int:
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
         return 1
-    except (PhotogeomError, OSError) as exc:
-        print(f"photogeom {args.command}: error: {exc}", file=sys.stderr)
-        return 2
-    except ModuleNotFoundError as exc:
-        extra = _extra_of(exc)
-        if extra is None:
-            raise
-        message = extra_message(extra, exc.name or "?")
-        print(f"photogeom {args.command}: error: {message}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print(f"photogeom {args.command}: interrupted", file=sys.stderr)
+    except KeyboardInterrupt:  # SIGINT (and SIGTERM while a batch output is written)
+        _say(args.command, "interrupted")
         return 130
+    except BaseException as exc:  # the last line of defence: see _failure
+        if isinstance(exc, SystemExit) or os.environ.get("PHOTOGEOM_TRACEBACK"):
+            raise
+        _say(args.command, _failure(exc))
+        return 2
+
+
+#: The longest message the command line prints for an error (after "photogeom CMD: ").
+MAX_MESSAGE = 220
+
+
+def _say(command: str, text: str) -> None:
+    text = " ".join(text.split())
+    if len(text) > MAX_MESSAGE:
+        text = text[: MAX_MESSAGE - 3] + "..."
+    print(f"photogeom {command}: {text}", file=sys.stderr)
+
+
+def _failure(exc: BaseException) -> str:
+    """The one line for an error: the package's and the system's (bad input, a missing
+    file, a missing extra, no memory) as they are; anything else is a defect, named as an
+    internal error (PHOTOGEOM_TRACEBACK=1 shows the traceback instead)."""
+    if isinstance(exc, (PhotogeomError, OSError)):
+        return f"error: {exc}"
+    if isinstance(exc, ModuleNotFoundError) and (extra := _extra_of(exc)) is not None:
+        return f"error: {extra_message(extra, exc.name or '?')}"
+    if isinstance(exc, MemoryError):
+        return "error: out of memory"
+    if isinstance(exc, RecursionError):
+        return "error: the input is nested too deeply"
+    return f"internal error: {type(exc).__name__}: {exc} (please report it)"
 
 
 if __name__ == "__main__":

@@ -9,17 +9,27 @@ import argparse
 import re
 from typing import Any
 
+from photogeom.cli._bounds import bounded_float, bounded_int, quote
 from photogeom.cli.sheet_options import add_set_option, parse_sets
 from photogeom.errors import InputError
 
 __all__ = ["register", "run"]
 
 
+MAX_FRAMES = 10_000  # as photogeom.lab.render.movie.write_movie
+MAX_SIZE = (7680, 7680)
+_SWEEP = 1e6  # |--from|, |--to| at most this (the sheet's own range then applies)
+
+
 def _size(text: str) -> tuple[int, int]:
-    m = re.fullmatch(r"\s*(\d+)\s*[xX]\s*(\d+)\s*", text)
-    if m is None:
-        raise argparse.ArgumentTypeError(f"size must be WIDTHxHEIGHT in pixels, got {text!r}")
-    return int(m.group(1)), int(m.group(2))
+    m = re.fullmatch(r"\s*(\d{1,5})\s*[xX]\s*(\d{1,5})\s*", text)
+    w, h = (int(m.group(1)), int(m.group(2))) if m is not None else (0, 0)
+    if not (16 <= w <= MAX_SIZE[0] and 16 <= h <= MAX_SIZE[1]):
+        raise argparse.ArgumentTypeError(
+            f"size must be WIDTHxHEIGHT pixels from 16x16 to {MAX_SIZE[0]}x{MAX_SIZE[1]}, "
+            f"got {quote(text)}"
+        )
+    return w, h
 
 
 def register(subparsers: Any) -> None:
@@ -42,15 +52,29 @@ def register(subparsers: Any) -> None:
     )
     parser.add_argument("sheet", help="sheet name (see `photogeom sheets`)")
     parser.add_argument("--param", required=True, help="the parameter to sweep")
-    parser.add_argument("--from", dest="start", type=float, required=True, help="first value")
-    parser.add_argument("--to", dest="stop", type=float, required=True, help="last value")
-    parser.add_argument("--frames", type=int, required=True, help="number of frames")
-    parser.add_argument("--fps", type=float, default=12.0, help="frames per second (12)")
+    sweep = bounded_float(-_SWEEP, _SWEEP)
+    parser.add_argument(
+        "--from", dest="start", type=sweep, required=True, help="first value (|A| <= 1e6)"
+    )
+    parser.add_argument("--to", dest="stop", type=sweep, required=True, help="last value")
+    parser.add_argument(
+        "--frames",
+        type=bounded_int(1, MAX_FRAMES),
+        required=True,
+        help=f"number of frames, 1 to {MAX_FRAMES:,}",
+    )
+    parser.add_argument(
+        "--fps",
+        type=bounded_float(0.1, 120.0),
+        default=12.0,
+        help="frames per second, 0.1 to 120 (12)",
+    )
     parser.add_argument(
         "--size",
         type=_size,
         default=(1280, 720),
-        help="frame size WIDTHxHEIGHT in pixels (default 1280x720)",
+        help=f"frame size WIDTHxHEIGHT in pixels, 16x16 to {MAX_SIZE[0]}x{MAX_SIZE[1]} "
+        "(default 1280x720)",
     )
     add_set_option(parser)
     parser.add_argument("--out", required=True, help="output file (.gif or .mp4)")

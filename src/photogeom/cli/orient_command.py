@@ -12,16 +12,16 @@ of the solver lives here, not in the core; pyarrow is imported only for Parquet 
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 import math
 import sys
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from photogeom.errors import InputError
+from photogeom.cli import _tables
+from photogeom.cli._bounds import bounded_float, bounded_int, quote
+from photogeom.errors import InputError, PhotogeomError
 from photogeom.parallelogram import OrientationResult, orient_parallelogram, problem_from_json
 
 __all__ = [
@@ -58,14 +58,23 @@ OUTPUT_COLUMNS = (
     + ["sd_width_height_ratio", "sd_angle_deg", "sd_focal_length", "warnings"]
 )
 
+#: The largest INPUT.json (one problem is a few hundred bytes).
+MAX_JSON_BYTES = 1_000_000
+
 _BATCH_HELP = f"""\
 batch input columns (CSV header or Parquet names): {", ".join(INPUT_COLUMNS)}.
 u1..v4 are required; an empty focal_length is estimated from --shape; empty X/Y/Z are
 unknown object coordinates. Output columns: {", ".join(OUTPUT_COLUMNS)}.
-status is ok, invalid_input or degenerate; message says why."""
+status is ok, invalid_input or degenerate; message says why (a short row or a cell that
+is not a number costs only its row). The output is written to a temporary file and renamed
+when complete: an interrupted run leaves the old output intact.
+limits: INPUT.json at most {MAX_JSON_BYTES:,} bytes; a batch table at most
+{_tables.MAX_TABLE_BYTES:,} bytes and {_tables.MAX_ROWS:,} rows."""
 
 _PROGRESS_ROWS = 20_000  # show a progress bar from this many rows (or on a TTY)
 _CHUNK = 5_000
+MAX_INDENT = 16
+_NUMERIC = set(INPUT_COLUMNS) - {"id"}
 
 
 def register(subparsers: Any) -> None:
@@ -89,44 +98,80 @@ def register(subparsers: Any) -> None:
         help="batch: parallelogram, rectangle or width_height_ratio=R (default parallelogram)",
     )
     parser.add_argument("--frame", default="pixel", choices=("pixel", "photo"), help="batch")
-    parser.add_argument("--alpha", type=float, default=0.05, help="batch: test level (0.05)")
+    parser.add_argument(
+        "--alpha",
+        type=bounded_float(1e-12, 0.5),
+        default=0.05,
+        help="batch: test level, 1e-12 to 0.5 (0.05)",
+    )
     parser.add_argument("--no-refine", action="store_true", help="skip the refinement")
     parser.add_argument("--quiet", action="store_true", help="batch: no progress bar")
-    parser.add_argument("--indent", type=int, default=2, help="JSON indent (2; 0 prints one line)")
+    parser.add_argument(
+        "--indent",
+        type=bounded_int(0, MAX_INDENT),
+        default=2,
+        help=f"JSON indent, 0 to {MAX_INDENT} (2; 0 prints one line)",
+    )
     parser.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run the subcommand; errors are PhotogeomErrors (exit 2 in the dispatcher)."""
-    if args.batch is not None:
-        if args.out is None:
-            raise InputError("--out: required with --batch")
-        if args.input is not None:
-            raise InputError("give either INPUT.json or --batch IN, not both")
-        table = read_table(args.batch)
-        out = solve_table(
-            table,
-            shape=_shape_option(args.shape),
-            frame=args.frame,
-            alpha=args.alpha,
-            refine=not args.no_refine,
-            progress=None if not args.quiet else False,
-        )
-        write_table(out, args.out)
-        return 0
-    if args.input is None:
-        raise InputError("give INPUT.json (or --batch IN --out OUT)")
+    """Run the subcommand; errors are PhotogeomErrors (exit 2 in the dispatcher). Every
+    option is checked before the work starts."""
+    if args.batch is None:
+        return _run_one(args)
+    if args.out is None:
+        raise InputError("--out: required with --batch")
+    if args.input is not None:
+        raise InputError("give either INPUT.json or --batch IN, not both")
+    shape = _shape_option(args.shape)
+    _tables.check_output(args.out)
+    table = read_table(args.batch)
+    out = solve_table(
+        table,
+        shape=shape,
+        frame=args.frame,
+        alpha=args.alpha,
+        refine=not args.no_refine,
+        progress=None if not args.quiet else False,
+    )
+    write_table(out, args.out)
+    return 0
+
+
+def _read_json(name: str) -> Any:
+    """The input JSON, at most MAX_JSON_BYTES, parsed; InputError for anything else."""
+    if name == "-":
+        raw = sys.stdin.buffer.read(MAX_JSON_BYTES + 1)
+    else:
+        with open(name, "rb") as f:
+            raw = f.read(MAX_JSON_BYTES + 1)
+    if len(raw) > MAX_JSON_BYTES:
+        raise InputError(f"{quote(name)}: more than {MAX_JSON_BYTES:,} bytes, the maximum")
     try:
-        text = sys.stdin.read() if args.input == "-" else Path(args.input).read_text("utf-8")
+        text = raw.decode("utf-8")
     except UnicodeDecodeError as exc:
-        raise InputError(f"{args.input}: not a UTF-8 text file ({exc.reason})") from None
+        raise InputError(f"{quote(name)}: not a UTF-8 text file ({exc.reason})") from None
     try:
-        data = json.loads(text)
+        return json.loads(text)
     except json.JSONDecodeError as exc:
         raise InputError(
-            f"{args.input}: not valid JSON ({exc.msg} at line {exc.lineno}, column {exc.colno})"
+            f"{quote(name)}: not valid JSON ({exc.msg} at line {exc.lineno}, column {exc.colno})"
         ) from None
-    kwargs = problem_from_json(data)
+    except RecursionError:
+        raise InputError(f"{quote(name)}: JSON nested too deeply") from None
+    except ValueError as exc:  # an integer of more than 4,300 digits
+        raise InputError(f"{quote(name)}: not valid JSON ({str(exc)[:80]})") from None
+
+
+def _run_one(args: argparse.Namespace) -> int:
+    if args.input is None:
+        raise InputError("give INPUT.json (or --batch IN --out OUT)")
+    data = _read_json(args.input)
+    try:
+        kwargs = problem_from_json(data)
+    except RecursionError:
+        raise InputError(f"{quote(args.input)}: JSON nested too deeply") from None
     if args.no_refine:
         kwargs["refine"] = False
     result = orient_parallelogram(**kwargs)
@@ -151,96 +196,27 @@ def _shape_option(text: str) -> Any:
             r = float("nan")
         if not (r > 0 and math.isfinite(r)):
             raise InputError(
-                f"--shape: width_height_ratio: expected a positive number, got {value!r}"
+                f"--shape: width_height_ratio: expected a positive number, got {quote(value)}"
             )
         return {"width_height_ratio": r}
-    raise InputError(f"--shape: unknown value {text!r}; valid choices are {_SHAPE_CHOICES}")
+    raise InputError(f"--shape: unknown value {quote(text)}; valid choices are {_SHAPE_CHOICES}")
 
 
 # --------------------------------------------------------------------------------------
-# tables
+# tables (photogeom.cli._tables)
 # --------------------------------------------------------------------------------------
-def _kind(path: str) -> str:
-    suffix = Path(path).suffix.lower()
-    if suffix == ".csv":
-        return "csv"
-    if suffix in (".parquet", ".pq"):
-        return "parquet"
-    raise InputError(f"{path}: unknown table type {suffix!r}; use .csv or .parquet")
-
-
-def _parquet() -> Any:
-    """pyarrow.parquet, imported lazily; an InputError (exit 2) when it is missing."""
-    try:
-        import pyarrow.parquet as pq
-    except ImportError:
-        raise InputError(
-            "reading/writing Parquet needs pyarrow: pip install 'photogeom[parquet]'"
-        ) from None
-    return pq
-
-
 def read_table(path: str) -> dict[str, list[Any]]:
-    """Columns of a CSV (header row) or Parquet file as lists (CSV cells as str)."""
-    if _kind(path) == "parquet":
-        pq = _parquet()
-        try:
-            return pq.read_table(path).to_pydict()
-        except (OSError, ValueError) as exc:
-            if isinstance(exc, FileNotFoundError):
-                raise
-            raise InputError(f"{path}: not a readable Parquet file ({exc})") from None
-    with open(path, newline="", encoding="utf-8") as f:
-        reader = csv.reader(f)
-        try:
-            header = next(reader)
-            rows = list(reader)
-        except StopIteration:
-            raise InputError(f"{path}: empty file, expected a header row") from None
-        except (UnicodeDecodeError, csv.Error) as exc:
-            raise InputError(f"{path}: not a readable CSV file ({exc})") from None
-    header = [h.strip() for h in header]
-    cols: dict[str, list[Any]] = {h: [] for h in header}
-    for n, row in enumerate(rows, start=2):
-        if len(row) != len(header):
-            raise InputError(f"{path}: line {n} has {len(row)} cells, the header {len(header)}")
-        for h, v in zip(header, row, strict=True):
-            cols[h].append(v)
-    return cols
+    """Columns of a CSV (header row) or Parquet file as lists (CSV cells as str); the rows'
+    problems (a short row, ...) in ``.row_errors`` of the returned table."""
+    if _tables.kind(path) == "parquet":
+        return _tables.read_parquet(path, _NUMERIC)
+    return _tables.read_csv(path)
 
 
 def write_table(columns: dict[str, list[Any]], path: str) -> None:
-    """Write columns (lists of equal length) as CSV or Parquet, by extension."""
-    if _kind(path) == "parquet":
-        pq = _parquet()
-        import pyarrow as pa
-
-        pq.write_table(pa.table(columns), path)
-        return
-    names = list(columns)
-    n = len(next(iter(columns.values()))) if columns else 0
-    with open(path, "w", newline="", encoding="utf-8") as f:
-        w = csv.writer(f)
-        w.writerow(names)
-        for i in range(n):
-            w.writerow(["" if _missing(columns[k][i]) else columns[k][i] for k in names])
-
-
-def _missing(v: Any) -> bool:
-    return v is None or (isinstance(v, float) and math.isnan(v))
-
-
-def _numbers(values: list[Any], name: str) -> np.ndarray:
-    out = np.empty(len(values))
-    for i, v in enumerate(values):
-        if v is None or (isinstance(v, str) and v.strip() == ""):
-            out[i] = np.nan
-            continue
-        try:
-            out[i] = float(v)
-        except (TypeError, ValueError):
-            raise InputError(f"column {name}, row {i + 1}: not a number: {v!r}") from None
-    return out
+    """Write columns (lists of equal length) as CSV or Parquet, by extension, atomically:
+    a temporary file in the same directory renamed over ``path`` when complete."""
+    _tables.write_atomic(columns, path)
 
 
 def solve_table(
@@ -256,17 +232,19 @@ def solve_table(
 
     ``progress``: None shows a tqdm bar on stderr for long runs or a TTY; False never.
     """
-    missing = [c for c in _CORNERS if c not in table]
+    t = table if isinstance(table, _tables.Table) else _tables.Table(table)
+    missing = [c for c in _CORNERS if c not in t]
     if missing:
         raise InputError(f"batch: missing column {missing[0]}; required columns are u1..v4")
-    unknown = [c for c in table if c not in INPUT_COLUMNS]
+    unknown = [c for c in t if c not in INPUT_COLUMNS]
     if unknown:
         raise InputError(
-            f"batch: unknown column {unknown[0]!r}; valid columns are {', '.join(INPUT_COLUMNS)}"
+            f"batch: unknown column {quote(unknown[0])}; valid columns are "
+            f"{', '.join(INPUT_COLUMNS)}"
         )
-    n = len(table[_CORNERS[0]])
-    uv = np.stack([_numbers(table[c], c) for c in _CORNERS], -1).reshape(n, 4, 2)
-    col = {c: _numbers(table[c], c) for c in ("u0", "v0", "focal_length", "sigma") if c in table}
+    n = len(t[_CORNERS[0]])
+    uv = np.stack([_tables.numbers(t, c) for c in _CORNERS], -1).reshape(n, 4, 2)
+    col = {c: _tables.numbers(t, c) for c in ("u0", "v0", "focal_length", "sigma") if c in t}
     if frame == "pixel" and ("u0" not in col or "v0" not in col):
         raise InputError("batch: columns u0 and v0 are required with frame pixel")
     pp = np.stack([col["u0"], col["v0"]], -1) if "u0" in col and "v0" in col else np.zeros((n, 2))
@@ -274,19 +252,21 @@ def solve_table(
     sigma = col.get("sigma", np.full(n, np.nan))
     sigma = np.where(np.isnan(sigma), 1.0, sigma)
     obj = None
-    if any(c in table for c in _OBJECT):
+    if any(c in t for c in _OBJECT):
         obj = np.stack(
-            [_numbers(table[c], c) if c in table else np.full(n, np.nan) for c in _OBJECT], -1
+            [_tables.numbers(t, c) if c in t else np.full(n, np.nan) for c in _OBJECT], -1
         ).reshape(n, 4, 3)
     out: dict[str, list[Any]] = {c: [None] * n for c in OUTPUT_COLUMNS}
-    out["id"] = list(table["id"]) if "id" in table else list(range(1, n + 1))
+    for i, message in t.row_errors.items():
+        out["status"][i], out["message"][i] = "invalid_input", message
+    out["id"] = list(t["id"]) if "id" in t else list(range(1, n + 1))
     show = progress if progress is not None else (n >= _PROGRESS_ROWS or sys.stderr.isatty())
     bar = None
     if show and n:
         from tqdm import tqdm
 
         bar = tqdm(total=n, unit="problem", file=sys.stderr, desc="photogeom orient")
-    given = np.isfinite(focal)
+    given = ~np.isnan(focal)
     for start in range(0, n, _CHUNK):
         rows = np.arange(start, min(n, start + _CHUNK))
         for sel in (rows[given[rows]], rows[~given[rows]]):
@@ -312,21 +292,27 @@ def _refuse_bad_rows(
     pp: np.ndarray,
     focal: np.ndarray,
     sigma: np.ndarray,
+    obj: np.ndarray | None = None,
 ) -> np.ndarray:
     """Give the rows of ``sel`` with a bad sigma, principal point or focal length their
-    status and message; returns the others."""
+    status and message; returns the others (and not those refused when read)."""
     bad_sigma = _bad_sigma_rows(sigma[sel])
     bad_pp = ~np.all(np.isfinite(pp[sel]), axis=-1)
-    bad_f = np.isfinite(focal[sel]) & ~(focal[sel] > 0)
+    bad_f = ~np.isnan(focal[sel]) & ~((focal[sel] > 0) & np.isfinite(focal[sel]))
+    bad_obj = (
+        np.zeros(sel.size, dtype=bool) if obj is None else np.isinf(obj[sel]).any(axis=(-2, -1))
+    )
     for mask, msg in (
         (bad_sigma, "sigma: must be positive"),
         (bad_pp, "principal_point: expected numbers in u0 and v0"),
-        (bad_f, "focal_length: must be positive"),
+        (bad_f, "focal_length: must be a positive finite number"),
+        (bad_obj, "object_points: contains inf (leave a cell empty for an unknown one)"),
     ):
         for i in sel[mask]:
             if out["status"][i] is None:
                 out["status"][i], out["message"][i] = "invalid_input", msg
-    return sel[~(bad_sigma | bad_pp | bad_f)]
+    refused = np.array([out["status"][i] is not None for i in sel], dtype=bool)
+    return sel[~(bad_sigma | bad_pp | bad_f | bad_obj | refused)]
 
 
 def _solve_rows(
@@ -342,11 +328,11 @@ def _solve_rows(
     alpha: float,
     refine: bool,
 ) -> None:
-    keep = _refuse_bad_rows(out, sel, pp, focal, sigma)
+    keep = _refuse_bad_rows(out, sel, pp, focal, sigma, obj)
     if keep.size == 0:
         return
     f = focal[keep]
-    given = bool(np.isfinite(f[0]))
+    given = not np.isnan(f[0])
     if not given and shape == "parallelogram":
         for i in keep:
             out["status"][i] = "invalid_input"
@@ -354,18 +340,34 @@ def _solve_rows(
                 "focal_length: required unless --shape is rectangle or width_height_ratio=R"
             )
         return
-    res = orient_parallelogram(
-        uv[keep],
-        frame=frame,
-        principal_point=pp[keep],
-        focal_length=f if given else None,
-        shape=shape,
-        object_points=None if obj is None else obj[keep],
-        sigma=sigma[keep],
-        alpha=alpha,
-        refine=refine,
-        errors="status",
-    )
+    kwargs = {"frame": frame, "shape": shape, "alpha": alpha, "refine": refine}
+    arrays = {"image_points": uv, "principal_point": pp, "sigma": sigma, "object_points": obj}
+    if given:
+        arrays["focal_length"] = focal
+    _solve_kept(out, keep, arrays, kwargs)
+
+
+def _solve_kept(
+    out: dict[str, list[Any]],
+    keep: np.ndarray,
+    arrays: dict[str, np.ndarray | None],
+    kwargs: dict[str, Any],
+) -> None:
+    """orient_parallelogram on the rows ``keep`` (errors="status"). Should it raise for the
+    block (it is not meant to), the block is bisected so that only the rows at fault fail."""
+    rows: dict[str, Any] = {k: None if v is None else v[keep] for k, v in arrays.items()}
+    try:
+        res = orient_parallelogram(**rows, **kwargs, errors="status")
+    except (PhotogeomError, ArithmeticError, ValueError, np.linalg.LinAlgError) as exc:
+        if keep.size > 1:
+            half = keep.size // 2
+            _solve_kept(out, keep[:half], arrays, kwargs)
+            _solve_kept(out, keep[half:], arrays, kwargs)
+            return
+        i = int(keep[0])
+        out["status"][i] = "invalid_input" if isinstance(exc, ValueError) else "degenerate"
+        out["message"][i] = str(exc)[:200]
+        return
     _put_result(out, keep, res)
 
 

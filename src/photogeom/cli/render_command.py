@@ -8,8 +8,8 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
+from photogeom.cli._bounds import bounded_float
 from photogeom.cli.sheet_options import add_set_option, parse_sets
-from photogeom.errors import InputError
 
 __all__ = ["register", "run"]
 
@@ -34,7 +34,12 @@ def register(subparsers: Any) -> None:
     parser.add_argument("sheet", help="sheet name (see `photogeom sheets`)")
     add_set_option(parser)
     parser.add_argument("--out", required=True, help="output file (.svg, .pdf or .png)")
-    parser.add_argument("--dpi", type=float, default=150.0, help="PNG resolution (default 150)")
+    parser.add_argument(
+        "--dpi",
+        type=bounded_float(10.0, 1200.0),
+        default=150.0,
+        help="PNG resolution, 10 to 1200 (default 150)",
+    )
     parser.set_defaults(func=run)
 
 
@@ -56,8 +61,6 @@ def run(args: argparse.Namespace) -> int:
 
     sheet = get_sheet(args.sheet)
     values = parse_sets(sheet, args.sets)
-    if not 10.0 <= args.dpi <= 1200.0:
-        raise InputError(f"--dpi: expected 10 to 1200, got {args.dpi:g}")
     path = save(sheet.draw(values), args.out, dpi=args.dpi)
     print(path)
     return 0
