@@ -194,9 +194,10 @@ def _shape_option(text: str) -> Any:
             r = float(value)
         except ValueError:
             r = float("nan")
-        if not (r > 0 and math.isfinite(r)):
+        if not 1e-6 <= r <= 1e6:  # the library's bound
             raise InputError(
-                f"--shape: width_height_ratio: expected a positive number, got {quote(value)}"
+                "--shape: width_height_ratio: expected a positive number, "
+                f"got {quote(value)} (from 1e-06 to 1e+06)"
             )
         return {"width_height_ratio": r}
     raise InputError(f"--shape: unknown value {quote(text)}; valid choices are {_SHAPE_CHOICES}")

@@ -476,11 +476,14 @@ def _solve(inp: Problem) -> OrientationResult:
     """The stages: one kernel call for a single plain problem, else the batch path."""
     if not inp.refine and inp.second_image is None and (one := _single(inp)) is not None:
         return one
-    w = flatten(inp)
-    _focal_length(w)
-    _direct(w)
-    _step2(w)
-    _relative(w)
-    if inp.refine:
-        refine_stage(w)
-    return _result(w)
+    # hostile values (near the float limits, subnormal) overflow on their way; every
+    # stage checks its results and the last check (_fail_not_finite) catches the rest
+    with np.errstate(all="ignore"):
+        w = flatten(inp)
+        _focal_length(w)
+        _direct(w)
+        _step2(w)
+        _relative(w)
+        if inp.refine:
+            refine_stage(w)
+        return _result(w)
