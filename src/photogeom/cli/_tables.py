@@ -35,7 +35,9 @@ __all__: list[str] = []
 
 MAX_TABLE_BYTES = 4 * 1024**3  # 4 GiB
 MAX_ROWS = 20_000_000
-_NUMBER = re.compile(r"[+-]?((\d+\.?\d*|\.\d+)([eE][+-]?\d+)?|inf|infinity|nan)", re.IGNORECASE)
+_NUMBER = re.compile(
+    r"[+-]?(([0-9]+\.?[0-9]*|\.[0-9]+)([eE][+-]?[0-9]+)?|inf|infinity|nan)", re.IGNORECASE
+)
 csv.field_size_limit(1 << 20)  # a cell of more than 1 MiB is not a number
 
 
@@ -182,7 +184,7 @@ def numbers(table: Table, name: str) -> np.ndarray:
 
 
 @contextlib.contextmanager
-def _sigterm_as_interrupt() -> Iterator[None]:
+def sigterm_as_interrupt() -> Iterator[None]:
     """SIGTERM raises KeyboardInterrupt while the block runs (so the temporary file is
     removed); outside the main thread (no signals there) nothing changes."""
     if threading.current_thread() is not threading.main_thread():
@@ -203,11 +205,12 @@ def write_atomic(columns: dict[str, list[Any]], path: str) -> None:
     """Write columns as CSV or Parquet (by extension): a temporary file in the same
     directory, renamed over ``path`` once complete; removed on any failure."""
     target = Path(path)
-    with _sigterm_as_interrupt():
+    with sigterm_as_interrupt():
         fd, tmp = tempfile.mkstemp(
             dir=target.resolve().parent, prefix=f".{target.name}.", suffix=".part"
         )
         try:
+            os.chmod(tmp, _mode(target))
             with os.fdopen(fd, "wb") as fb:
                 if kind(path) == "parquet":
                     import pyarrow as pa
@@ -221,6 +224,16 @@ def write_atomic(columns: dict[str, list[Any]], path: str) -> None:
             with contextlib.suppress(OSError):
                 os.unlink(tmp)
             raise
+
+
+def _mode(target: Path) -> int:
+    """The permissions of the output: the old file's, else those of a new file (umask)."""
+    try:
+        return target.stat().st_mode & 0o7777
+    except OSError:
+        umask = os.umask(0o022)
+        os.umask(umask)
+        return 0o666 & ~umask
 
 
 def _write_csv(columns: dict[str, list[Any]], f: Any) -> None:

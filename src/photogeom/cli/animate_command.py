@@ -22,7 +22,7 @@ _SWEEP = 1e6  # |--from|, |--to| at most this (the sheet's own range then applie
 
 
 def _size(text: str) -> tuple[int, int]:
-    m = re.fullmatch(r"\s*(\d{1,5})\s*[xX]\s*(\d{1,5})\s*", text)
+    m = re.fullmatch(r"\s*(\d{1,5})\s*[xX]\s*(\d{1,5})\s*", text, re.ASCII)
     w, h = (int(m.group(1)), int(m.group(2))) if m is not None else (0, 0)
     if not (16 <= w <= MAX_SIZE[0] and 16 <= h <= MAX_SIZE[1]):
         raise argparse.ArgumentTypeError(

@@ -1,14 +1,20 @@
 """``photogeom lab``: serve the lab in the browser.
 
-Localhost only unless ``--host`` says otherwise; Dash's debug mode stays off (no reloader,
-no tracebacks in the page). Needs the extra ``[lab]``: the lab is imported inside
-:func:`run`.
+Localhost only unless ``--host`` says otherwise (then it prints the address it is bound
+to and a one-line warning that the lab is reachable from the network); requests whose
+Host is not localhost, 127.0.0.1, ::1, the bound address or a name given with
+``--allow-host`` are refused (docs/app.md, "Security and limits"). Dash's debug mode
+stays off (no reloader, no tracebacks in the page). Needs the extra ``[lab]``: the lab is
+imported inside :func:`run`.
 """
 
 from __future__ import annotations
 
 import argparse
+import ipaddress
+import re
 import socket
+import sys
 from typing import Any
 
 from photogeom.errors import InputError
@@ -26,15 +32,33 @@ def _port(text: str) -> int:
     return port
 
 
+_HOST_NAME = re.compile(r"[A-Za-z0-9]([A-Za-z0-9.-]{0,251}[A-Za-z0-9])?\.?")
+
+
+def _allowed_host(text: str) -> str:
+    """A host name or IP address for ``--allow-host`` (no port, no scheme)."""
+    name = text.strip()
+    bare = name[1:-1] if name.startswith("[") and name.endswith("]") else name
+    try:
+        ipaddress.ip_address(bare)
+    except ValueError:
+        if not _HOST_NAME.fullmatch(name):
+            shown = name if len(name) <= 60 else name[:60] + "..."
+            raise argparse.ArgumentTypeError(
+                f"expected a host name or an IP address (no port), got {shown!r}"
+            ) from None
+    return bare
+
+
 def register(subparsers: Any) -> None:
     """Add the ``lab`` subcommand to the subparsers of :func:`photogeom.cli.build_parser`.
 
     Examples
     --------
     >>> from photogeom.cli import build_parser
-    >>> args = build_parser().parse_args(["lab", "--port", "8051"])
-    >>> args.host, args.port
-    ('127.0.0.1', 8051)
+    >>> args = build_parser().parse_args(["lab", "--port", "8051", "--allow-host", "lab.local"])
+    >>> args.host, args.port, args.allow_host
+    ('127.0.0.1', 8051, ['lab.local'])
     """
     parser = subparsers.add_parser(
         "lab",
@@ -47,6 +71,15 @@ def register(subparsers: Any) -> None:
         "--host",
         default="127.0.0.1",
         help="interface to listen on (default 127.0.0.1; 0.0.0.0 serves the network)",
+    )
+    parser.add_argument(
+        "--allow-host",
+        metavar="NAME",
+        action="append",
+        type=_allowed_host,
+        default=[],
+        help="also answer requests for this host name (repeatable; localhost, 127.0.0.1, "
+        "::1 and the bound address are always allowed, other names are refused)",
     )
     parser.set_defaults(func=run)
 
@@ -89,13 +122,29 @@ def run(args: argparse.Namespace) -> int:
     from photogeom.lab.scenes.globe import prefetch_coastlines
 
     prefetch_coastlines()  # contour the coastlines in the background: the globes open at once
-    app = create_app()
+    bound = _bound_address(args.host)
+    wildcard = bound.is_unspecified
+    app = create_app(allow_hosts=[*args.allow_host, args.host, str(bound)], any_address=wildcard)
     server = make_lab_server(args.host, args.port, app.server)
-    host = "127.0.0.1" if args.host in ("", "0.0.0.0") else args.host
-    shown = f"[{host}]" if ":" in host else host
+    address = str(server.server_address[0])
+    shown = f"[{address}]" if ":" in address else address
     print(f"photogeom lab: serving on http://{shown}:{server.port}/ (Ctrl-C stops)", flush=True)
+    if not bound.is_loopback:
+        where = "every interface" if wildcard else address
+        print(
+            f"photogeom lab: warning: listening on {where}, the lab is reachable from the "
+            "network (anyone who can reach this machine can use it)",
+            file=sys.stderr,
+            flush=True,
+        )
     try:
         server.serve_forever()
     finally:
         server.server_close()
     return 0
+
+
+def _bound_address(host: str) -> ipaddress.IPv4Address | ipaddress.IPv6Address:
+    """The address ``host`` binds to (the first that getaddrinfo gives)."""
+    infos = socket.getaddrinfo(host or None, 0, type=socket.SOCK_STREAM)
+    return ipaddress.ip_address(str(infos[0][4][0]).partition("%")[0])

@@ -126,16 +126,17 @@ def run(args: argparse.Namespace) -> int:
         raise InputError("give either INPUT.json or --batch IN, not both")
     shape = _shape_option(args.shape)
     _tables.check_output(args.out)
-    table = read_table(args.batch)
-    out = solve_table(
-        table,
-        shape=shape,
-        frame=args.frame,
-        alpha=args.alpha,
-        refine=not args.no_refine,
-        progress=None if not args.quiet else False,
-    )
-    write_table(out, args.out)
+    with _tables.sigterm_as_interrupt():  # SIGTERM, like SIGINT: exit 130, old output kept
+        table = read_table(args.batch)
+        out = solve_table(
+            table,
+            shape=shape,
+            frame=args.frame,
+            alpha=args.alpha,
+            refine=not args.no_refine,
+            progress=None if not args.quiet else False,
+        )
+        write_table(out, args.out)
     return 0
 
 
@@ -268,15 +269,17 @@ def solve_table(
 
         bar = tqdm(total=n, unit="problem", file=sys.stderr, desc="photogeom orient")
     given = ~np.isnan(focal)
-    for start in range(0, n, _CHUNK):
-        rows = np.arange(start, min(n, start + _CHUNK))
-        for sel in (rows[given[rows]], rows[~given[rows]]):
-            if sel.size:
-                _solve_rows(out, sel, uv, pp, focal, sigma, obj, shape, frame, alpha, refine)
+    try:
+        for start in range(0, n, _CHUNK):
+            rows = np.arange(start, min(n, start + _CHUNK))
+            for sel in (rows[given[rows]], rows[~given[rows]]):
+                if sel.size:
+                    _solve_rows(out, sel, uv, pp, focal, sigma, obj, shape, frame, alpha, refine)
+            if bar is not None:
+                bar.update(rows.size)
+    finally:  # closed before an interruption's message
         if bar is not None:
-            bar.update(rows.size)
-    if bar is not None:
-        bar.close()
+            bar.close()
     if obj is None:
         for c in ("X0", "Y0", "Z0", "omega_deg", "phi_deg", "kappa_deg", "scale"):
             del out[c]
