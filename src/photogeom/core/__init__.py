@@ -1,4 +1,4 @@
-"""photogeom.core: frame-camera geometry in numpy and scipy only; metres and radians.
+"""photogeom.core: frame-camera geometry in numpy alone; metres and radians.
 
 Rotations, the frame camera and its projection with clipping, the similarity transform,
 the least-squares adjustment of condition equations, ray intersection, the relative

@@ -21,9 +21,9 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy import special
 
 from photogeom._typing import BoolArray, FloatArray, IntArray
+from photogeom.core.statistics import chi2_sf
 from photogeom.core.validation import as_array, as_positive
 from photogeom.errors import DegenerateConfigurationError, InputError
 
@@ -160,7 +160,7 @@ def conditions_test(
     N = B @ np.swapaxes(B, -1, -2) * (s**2)[..., None, None]
     chi2 = np.einsum("...r,...r->...", w, np.linalg.solve(N, w[..., None])[..., 0])
     r = w.shape[-1]
-    p = special.gammaincc(r / 2.0, chi2 / 2.0)  # chi-square survival function
+    p = chi2_sf(chi2, r)
     return ConditionTest(chi2=chi2, dof=r, p_value=p, accepted=p >= alpha, alpha=float(alpha))
 
 

@@ -13,11 +13,11 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy import special
 
 from photogeom._typing import ComplexArray, FloatArray
 from photogeom.core.adjustment import adjust_conditions
 from photogeom.core.quadrilateral import check_quadrilateral
+from photogeom.core.statistics import normal_two_sided_p
 from photogeom.core.validation import as_positive
 from photogeom.errors import DegenerateConfigurationError
 from photogeom.parallelogram._problem import check_alpha
@@ -107,7 +107,7 @@ def rectangularity_test(
     if np.any(sig_w <= 0):
         raise DegenerateConfigurationError("the angle does not depend on the image coordinates")
     z = np.abs(w) / sig_w
-    p = special.erfc(z / np.sqrt(2.0))
+    p = normal_two_sided_p(z)
     return RectangularityTest(
         cos_angle=w, sigma_cos=sig_w, statistic=z, p_value=p, accepted=p >= alpha, alpha=alpha
     )
