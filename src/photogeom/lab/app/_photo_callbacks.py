@@ -17,10 +17,12 @@ from photogeom.errors import InputError
 from photogeom.lab.app._photo_layout import message_style, views
 from photogeom.lab.app.photo_model import (
     DEFAULT_CORNERS,
+    MODES,
     MOTORCYCLE_FOCAL,
     PHOTO_URL,
     PHOTOS,
     SAMPLE_FOCAL,
+    Analysis,
     Photo,
     analyse,
     decode_upload,
@@ -34,45 +36,119 @@ from photogeom.lab.app.photo_model import (
     upload_corners,
 )
 from photogeom.lab.render.plotly import encode_png
+from photogeom.lab.sheets.base import as_number, quote
 
 __all__ = ["register"]
 
 
-def _clicked(click: dict[str, Any] | None, corners: NDArray[np.float64]) -> NDArray[np.float64]:
+#: The bounds of what can be typed: the calibrated focal length and the sigma of the
+#: corners (pixels).
+FOCAL_RANGE = (1.0, 1e6)
+SIGMA_RANGE = (1e-4, 1e3)
+
+
+def _finite(value: Any) -> float | None:
+    """A finite number from Plotly's event data (a number, or its plain text), else None."""
+    try:
+        x = as_number(value, "value")
+    except InputError:
+        return None
+    return x if math.isfinite(x) else None
+
+
+def _clicked(click: Any, corners: NDArray[np.float64], errors: list[str]) -> NDArray[np.float64]:
     """Move the corner nearest to a click on the photo (``clickData``) to it."""
     out = corners.copy()
-    points = (click or {}).get("points") or []
-    if not points or "x" not in points[0] or "y" not in points[0]:
+    if not click:
         return out
-    p = np.array([float(points[0]["x"]), float(points[0]["y"])])
+    points = click.get("points") if isinstance(click, dict) else None
+    first = points[0] if isinstance(points, list) and points else None
+    if not isinstance(first, dict):
+        errors.append("The click could not be read; the corners are kept.")
+        return out
+    x, y = _finite(first.get("x")), _finite(first.get("y"))
+    if x is None or y is None:
+        errors.append("The click is not at a finite (u, v) position; the corners are kept.")
+        return out
+    p = np.array([x, y])
     out[int(np.argmin(np.linalg.norm(out - p, axis=-1)))] = p
     return out
 
 
-def _dragged(relayout: dict[str, Any] | None, corners: NDArray[np.float64]) -> NDArray[np.float64]:
+def _dragged(relayout: Any, corners: NDArray[np.float64], errors: list[str]) -> NDArray[np.float64]:
     """Apply shape moves from ``relayoutData`` (``shapes[i].x0`` ...) to the corners."""
     out = corners.copy()
     if not relayout:
         return out
+    if not isinstance(relayout, dict):
+        errors.append("The corner moved could not be read; the corners are kept.")
+        return out
     for i in range(4):
         keys = [f"shapes[{i}].{k}" for k in ("x0", "x1", "y0", "y1")]
         if all(k in relayout for k in keys):
-            x0, x1, y0, y1 = (float(relayout[k]) for k in keys)
+            x0, x1, y0, y1 = (_finite(relayout[k]) for k in keys)
+            if x0 is None or x1 is None or y0 is None or y1 is None:
+                errors.append(f"P{i + 1} was not moved: its new position is not finite.")
+                continue
             out[i] = ((x0 + x1) / 2.0, (y0 + y1) / 2.0)
     return out
 
 
-def _number(text: Any, name: str, *, optional: bool = False) -> float | None:
-    s = "" if text is None else str(text).strip()
-    if not s and optional:
+def _number(
+    text: Any, name: str, bounds: tuple[float, float], *, optional: bool = False
+) -> float | None:
+    """A typed number within ``bounds`` (None for an empty optional one); InputError
+    names the field as the page labels it."""
+    s = text.strip() if isinstance(text, str) else "" if text is None else text
+    if isinstance(s, str) and not s and optional:
         return None
+    low, high = bounds
+    why = f"{name}: expected a number of pixels from {low:g} to {high:g}, got {quote(s)}"
     try:
-        x = float(s)
-    except ValueError:
-        raise InputError(f"{name}: expected a positive number, got {s!r}") from None
-    if not (math.isfinite(x) and x > 0):
-        raise InputError(f"{name}: expected a positive number, got {s!r}")
+        x = as_number(s, name)
+    except InputError:
+        raise InputError(why) from None
+    if not (math.isfinite(x) and low <= x <= high):
+        raise InputError(why)
     return x
+
+
+def _corners(value: Any) -> NDArray[np.float64] | None:
+    """Four finite (u, v) pairs from the page's store, else None."""
+    if not isinstance(value, list | tuple) or len(value) != 4:
+        return None
+    pairs = [v for v in value if isinstance(v, list | tuple) and len(v) == 2]
+    numbers = [_finite(x) for pair in pairs for x in pair]
+    if len(numbers) != 8 or any(x is None for x in numbers):
+        return None
+    return np.array(numbers, dtype=np.float64).reshape(4, 2)
+
+
+def _read_state(state: Any, errors: list[str]) -> tuple[Photo, NDArray[np.float64], dict[str, Any]]:
+    """The photo, corners and settings the page's store holds; anything unreadable is
+    said in ``errors`` and replaced by the default."""
+    if state is not None and not isinstance(state, dict):
+        errors.append("The page's state could not be read; the default photo is shown.")
+    doc: dict[str, Any] = state if isinstance(state, dict) else {}
+    key = doc.get("key")
+    photo = PHOTOS.get(key) if isinstance(key, str) else None
+    if photo is None:
+        if key is not None:
+            errors.append("That photo is no longer held by the lab; load it again.")
+        photo = default_photo()
+    corners = _corners(doc.get("corners", DEFAULT_CORNERS))
+    if corners is None:
+        errors.append("The corners in the page's state are not four (u, v) pairs; reset.")
+        corners = np.asarray(DEFAULT_CORNERS, dtype=np.float64)
+    return photo, corners, doc
+
+
+def _short(name: Any) -> str | None:
+    """An upload's file name for messages: text only, at most 40 characters."""
+    if not isinstance(name, str) or not name:
+        return None
+    name = " ".join(name.split())
+    return name if len(name) <= 40 else name[:37] + "..."
 
 
 def _photo_bytes(key: str) -> Response:
@@ -109,11 +185,14 @@ class _Step:
         self.pp_out = self.pp_text = format_principal_point(photo.principal_point)
 
 
-def _apply_trigger(step: _Step, trigger: Any, values: dict[str, Any]) -> None:
-    """Change ``step`` as the input that fired (``trigger``) asks."""
+def _apply_trigger(step: _Step, trigger: Any, props: list[str], values: dict[str, Any]) -> None:
+    """Change ``step`` as the input that fired (``trigger``; ``props`` the properties that
+    fired) asks."""
     if trigger == "pgp-upload":
+        name = _short(values["filename"])
         try:
-            photo = decode_upload(values["contents"], values["filename"])
+            contents = values["contents"]
+            photo = decode_upload(contents if isinstance(contents, str) else None, name)
         except InputError as exc:
             step.errors.append(f"Could not load {exc}. The photo shown is kept.")
         else:
@@ -123,10 +202,10 @@ def _apply_trigger(step: _Step, trigger: Any, values: dict[str, Any]) -> None:
         step.switch(default_photo(), DEFAULT_CORNERS, f"{MOTORCYCLE_FOCAL:g}")
     elif trigger == "pgp-sample":
         step.switch(sample_photo(), sample_corners(), f"{SAMPLE_FOCAL:g}")
-    elif trigger == "pgp-graph" and "pgp-graph.clickData" in ctx.triggered_prop_ids:
-        step.corners = _clicked(values["click"], step.corners)
+    elif trigger == "pgp-graph" and "pgp-graph.clickData" in props:
+        step.corners = _clicked(values["click"], step.corners, step.errors)
     elif trigger == "pgp-graph":
-        step.corners = _dragged(values["relayout"], step.corners)
+        step.corners = _dragged(values["relayout"], step.corners, step.errors)
     elif trigger == "pgp-corners":
         try:
             step.corners = parse_corners(values["corner_text"])
@@ -134,25 +213,48 @@ def _apply_trigger(step: _Step, trigger: Any, values: dict[str, Any]) -> None:
             step.errors.append(str(exc))
 
 
-def _settings(step: _Step, sigma_text: Any) -> tuple[float | None, tuple[float, float], float]:
-    """The focal length (None: unknown), principal point and sigma typed; a bad value is
-    said in ``step.errors`` and replaced by the photo's own (or sigma = 1 px)."""
+def _settings(
+    step: _Step, sigma_text: Any, mode: Any
+) -> tuple[float | None, tuple[float, float], float, str]:
+    """The focal length (None: unknown), principal point, sigma and mode chosen; a bad
+    value is said in ``step.errors`` and replaced by the photo's own (sigma = 1 px, the
+    focal length estimated)."""
     try:
-        focal = _number(step.focal_text, "focal length", optional=True)
+        focal = _number(step.focal_text, "calibrated focal length", FOCAL_RANGE, optional=True)
     except InputError as exc:
-        step.errors.append(str(exc) + "; the photo's own calibration is used")
+        step.errors.append(str(exc) + "; the photo's own calibration is used.")
         focal = None
     try:
         pp = parse_principal_point(step.pp_text)
     except InputError as exc:
-        step.errors.append(str(exc) + "; the photo's own principal point is used")
+        step.errors.append(str(exc) + "; the photo's own principal point is used.")
         pp = step.photo.principal_point
     try:
-        sigma = _number(sigma_text, "sigma") or 1.0
+        sigma = _number(sigma_text, "sigma of the corners", SIGMA_RANGE) or 1.0
     except InputError as exc:
-        step.errors.append(str(exc) + "; sigma = 1 px is used")
+        step.errors.append(str(exc) + "; sigma = 1 px is used.")
         sigma = 1.0
-    return focal, pp, sigma
+    if mode is None:
+        mode = "estimate"
+    elif mode not in MODES:
+        step.errors.append(
+            f"focal length used: unknown choice {quote(mode)}; the estimated one is used."
+        )
+        mode = "estimate"
+    return focal, pp, sigma, str(mode)
+
+
+def _analyse(step: _Step, corners: NDArray[np.float64], settings: tuple[Any, ...]) -> Analysis:
+    """The analysis of the photo and corners; a refusal (a principal point far off, say)
+    is said and the photo's own calibration used instead."""
+    focal, pp, sigma, mode = settings
+    try:
+        return analyse(
+            step.photo, corners, mode=mode, sigma=sigma, focal_length=focal, principal_point=pp
+        )
+    except InputError as exc:
+        step.errors.append(f"{exc}; the photo's own calibration is used.")
+        return analyse(step.photo, corners, mode=mode)
 
 
 def _update(
@@ -169,13 +271,16 @@ def _update(
     filename: Any,
     state: Any,
 ) -> tuple[Any, ...]:
-    """Every input of the page -> the store, figure, read-out, rectified plane, message."""
-    trigger = ctx.triggered_id
-    state = dict(state or {})
-    photo = PHOTOS.get(str(state.get("key", ""))) or default_photo()
+    """Every input of the page -> the store, figure, read-out, rectified plane, message.
+
+    Any input may be hostile (a crafted request): what cannot be read is said in the
+    message bar and replaced by the current or default value; nothing raises.
+    """
+    trigger, props = ctx.triggered_id, list(ctx.triggered_prop_ids)
+    errors: list[str] = []
+    photo, corners, _ = _read_state(state, errors)
     shown = photo.key  # the photo in the figure before this update
-    corners = np.asarray(state.get("corners", DEFAULT_CORNERS), dtype=float)
-    step = _Step(photo, corners, focal_text, pp_text)
+    step = _Step(photo, corners, focal_text, pp_text, errors=errors)
     values = {
         "contents": contents,
         "filename": filename,
@@ -183,13 +288,12 @@ def _update(
         "relayout": relayout,
         "corner_text": corner_text,
     }
-    _apply_trigger(step, trigger, values)
-    focal, pp, sigma = _settings(step, sigma_text)
+    _apply_trigger(step, trigger, props, values)
+    settings = _settings(step, sigma_text, mode)
     photo = step.photo
     w, h = photo.size
     corners = np.clip(step.corners, -0.5, [w - 0.5, h - 0.5])
-    mode = str(mode or "estimate")
-    an = analyse(photo, corners, mode=mode, sigma=sigma, focal_length=focal, principal_point=pp)
+    an = _analyse(step, corners, settings)
     full, table, src, msg = views(photo, an)
     fig: Any = full
     if photo.key == shown and trigger != "pgp-reset":
@@ -201,7 +305,8 @@ def _update(
         fig["layout"]["shapes"] = full["layout"]["shapes"]
     text = " ".join([*step.errors, msg]).strip()
     info = bool(text) and not step.errors and an.message_kind == "info" and not an.rectify_message
-    state = {
+    focal, pp, sigma, mode = settings
+    store = {
         "key": photo.key,
         "corners": corners.tolist(),
         "focal": focal,
@@ -210,7 +315,7 @@ def _update(
         "mode": mode,
     }
     return (
-        state,
+        store,
         fig,
         table,
         src,
@@ -224,26 +329,42 @@ def _update(
     )
 
 
-def _save(_json: Any, _png: Any, state: Any) -> Any:
-    """The result as JSON, or the rectified plane as PNG, for the download."""
-    state = dict(state or {})
-    photo = PHOTOS.get(str(state.get("key", ""))) or default_photo()
-    an = analyse(
-        photo,
-        state.get("corners", DEFAULT_CORNERS),
-        mode=str(state.get("mode", "estimate")),
-        sigma=float(state.get("sigma", 1.0)),
-        focal_length=state.get("focal"),
-        principal_point=tuple(state["pp"]) if state.get("pp") else None,
-    )
-    if an.used is None:
-        return no_update
-    if ctx.triggered_id == "pgp-save-json":
-        body = orjson.dumps(an.to_json(), option=orjson.OPT_INDENT_2 | orjson.OPT_SERIALIZE_NUMPY)
-        return dcc.send_bytes(body, "photogeom-photo.json")
-    if an.rectified is None:
-        return no_update
-    return dcc.send_bytes(encode_png(an.rectified.image), "photogeom-rectified.png")
+def _saved_settings(photo: Photo, doc: dict[str, Any], errors: list[str]) -> tuple[Any, ...]:
+    """(mode, sigma, focal, principal point) from the store, checked like typed values."""
+    pp = doc.get("pp")
+    if pp is None:
+        pp_text: Any = format_principal_point(photo.principal_point)
+    else:
+        pp_text = " ".join(str(v) for v in pp) if isinstance(pp, list | tuple) else pp
+    step = _Step(photo, np.zeros((4, 2)), doc.get("focal"), pp_text, errors=errors)
+    sigma = doc.get("sigma", 1.0)
+    focal, pp_out, sigma_out, mode = _settings(step, sigma, doc.get("mode", "estimate"))
+    return mode, sigma_out, focal, pp_out
+
+
+def _save(_json: Any, _png: Any, state: Any) -> tuple[Any, ...]:
+    """The result as JSON, or the rectified plane as PNG, for the download; a message
+    when the page's state cannot be read or there is nothing to save."""
+    errors: list[str] = []
+    photo, corners, doc = _read_state(state, errors)
+    mode, sigma, focal, pp = _saved_settings(photo, doc, errors)
+    try:
+        an = analyse(photo, corners, mode=mode, sigma=sigma, focal_length=focal, principal_point=pp)
+    except InputError as exc:
+        errors.append(str(exc))
+        an = None
+    refused = "Nothing was saved: " + " ".join(errors) if errors else ""
+    if an is not None and an.used is not None and not refused:
+        if ctx.triggered_id == "pgp-save-json":
+            option = orjson.OPT_INDENT_2 | orjson.OPT_SERIALIZE_NUMPY
+            body = orjson.dumps(an.to_json(), option=option)
+            return dcc.send_bytes(body, "photogeom-photo.json"), no_update, no_update, no_update
+        if an.rectified is not None:
+            png = encode_png(an.rectified.image)
+            return dcc.send_bytes(png, "photogeom-rectified.png"), no_update, no_update, no_update
+        refused = "Nothing was saved: there is no rectified plane to save."
+    refused = refused or "Nothing was saved: there is no orientation to save."
+    return no_update, refused[:200], "pg-message pg-visible", message_style("error")
 
 
 def register(app: Dash) -> None:
@@ -287,6 +408,9 @@ def register(app: Dash) -> None:
     )(_update)
     app.callback(
         Output("pgp-download", "data"),
+        Output("pgp-message", "children", allow_duplicate=True),
+        Output("pgp-message", "className", allow_duplicate=True),
+        Output("pgp-message", "style", allow_duplicate=True),
         Input("pgp-save-json", "n_clicks"),
         Input("pgp-save-png", "n_clicks"),
         State("pgp-store", "data"),

@@ -13,6 +13,7 @@ from numpy.typing import NDArray
 from photogeom.lab.app._photo_figure import figure
 from photogeom.lab.app.photo_model import (
     DEFAULT_CORNERS,
+    MAX_UPLOAD_BYTES,
     MOTORCYCLE_FOCAL,
     Analysis,
     Photo,
@@ -91,11 +92,24 @@ def _side(photo: Photo) -> html.Aside:
         className="pg-side",
         children=[
             html.H3("Photo"),
-            dcc.Upload(
-                html.Button("Load a photo (PNG or JPEG)", className="pg-button"),
-                id="pgp-upload",
-                accept="image/png,image/jpeg",
-                multiple=False,
+            # No accept filter: a file of another type reaches the server, which says why
+            # it is refused; one over the size limit is refused by assets/lab.js in the
+            # page before it is sent.
+            html.Div(
+                dcc.Upload(
+                    html.Button("Load a photo (PNG or JPEG)", className="pg-button"),
+                    id="pgp-upload",
+                    multiple=False,
+                ),
+                className="pg-upload-holder",
+                **_holder_attributes(
+                    {
+                        "data-max-bytes": str(MAX_UPLOAD_BYTES),
+                        "data-message-id": "pgp-message",
+                        "data-message-class": "pg-message pg-visible",
+                        "data-message-tail": " The photo shown is kept.",
+                    }
+                ),
             ),
             html.Button("Motorcycle (default)", id="pgp-reset", className="pg-button"),
             html.Button(
@@ -218,3 +232,8 @@ def page() -> html.Div:
             _main(msg, an.message_kind, fig, table, src),
         ],
     )
+
+
+def _holder_attributes(attributes: dict[str, str]) -> dict[str, Any]:
+    """``data-*`` attributes for an html.Div (typed loosely: Dash takes them as keywords)."""
+    return dict(attributes)

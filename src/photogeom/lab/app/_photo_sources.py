@@ -24,6 +24,7 @@ from photogeom.lab.render.plotly import encode_png
 
 __all__ = [
     "DEFAULT_CORNERS",
+    "MAX_STORE_BYTES",
     "MAX_UPLOAD_BYTES",
     "MAX_UPLOAD_PIXELS",
     "MOTORCYCLE_FOCAL",
@@ -43,6 +44,9 @@ __all__ = [
 MAX_UPLOAD_BYTES = 8 * 1024 * 1024
 #: Uploads with more pixels than this are refused (4000 x 4000).
 MAX_UPLOAD_PIXELS = 16_000_000
+#: The loaded photos kept (their pixels and files) take at most this many bytes; the
+#: least recently used go first.
+MAX_STORE_BYTES = 96 * 2**20
 #: The calibration of the Middlebury motorcycle (left) image: focal length and principal
 #: point in pixels (Scharstein et al. 2014, calib.txt of "Motorcycle").
 MOTORCYCLE_FOCAL = 994.978
@@ -79,27 +83,49 @@ class Photo:
 
 
 class _PhotoStore:
-    """The photos of the running lab (the default and the last uploads), thread-safe."""
+    """The photos of the running lab (the default and the last uploads), thread-safe,
+    keyed by a digest of the file (content-keyed), bounded by count and by bytes (pixels
+    and file; the newest is kept even when larger)."""
 
-    def __init__(self, capacity: int = 12) -> None:
+    def __init__(self, capacity: int = 12, max_bytes: int = MAX_STORE_BYTES) -> None:
         self.capacity = capacity
+        self.max_bytes = max_bytes
         self._items: OrderedDict[str, Photo] = OrderedDict()
+        self._bytes = 0
         self._lock = threading.Lock()
+
+    @staticmethod
+    def _size(photo: Photo) -> int:
+        return int(photo.image.nbytes) + len(photo.data)
 
     def put(self, photo: Photo) -> None:
         with self._lock:
+            old = self._items.pop(photo.key, None)
+            self._bytes -= 0 if old is None else self._size(old)
             self._items[photo.key] = photo
-            self._items.move_to_end(photo.key)
-            while len(self._items) > self.capacity:
-                self._items.popitem(last=False)
+            self._bytes += self._size(photo)
+            while len(self._items) > 1 and (
+                len(self._items) > self.capacity or self._bytes > self.max_bytes
+            ):
+                self._bytes -= self._size(self._items.popitem(last=False)[1])
 
-    def get(self, key: str) -> Photo | None:
+    def get(self, key: object) -> Photo | None:
+        if not isinstance(key, str):
+            return None
         if key == "motorcycle":
             return default_photo()
         if key == "chessboard":
             return sample_photo()
         with self._lock:
-            return self._items.get(key)
+            photo = self._items.get(key)
+            if photo is not None:
+                self._items.move_to_end(key)
+            return photo
+
+    @property
+    def nbytes(self) -> int:
+        """Bytes held (pixels and files of the uploads)."""
+        return self._bytes
 
 
 PHOTOS = _PhotoStore()
@@ -234,8 +260,9 @@ def decode_upload(contents: str | None, filename: str | None) -> Photo:
     ...
     photogeom.errors.InputError: notes.txt: not an image; load a PNG or JPEG photo
     """
-    name = filename or "the upload"
-    if not contents or "," not in contents:
+    name = " ".join(filename.split())[:40] if isinstance(filename, str) and filename else ""
+    name = name or "the upload"
+    if not isinstance(contents, str) or "," not in contents:
         raise InputError(f"{name}: nothing was uploaded")
     encoded = contents.partition(",")[2]
     if len(encoded) * 3 // 4 > MAX_UPLOAD_BYTES + 3:
@@ -277,8 +304,9 @@ def decode_upload(contents: str | None, filename: str | None) -> Photo:
         raise InputError(f"{name}: not an image; load a PNG or JPEG photo") from None
     except (Image.DecompressionBombWarning, Image.DecompressionBombError):
         raise InputError(f"{name}: the photo has too many pixels") from None
-    except (OSError, SyntaxError, ValueError) as exc:
-        raise InputError(f"{name}: the image is corrupt or truncated ({exc})") from None
+    except (OSError, SyntaxError, ValueError, EOFError) as exc:
+        detail = " ".join(str(exc).split())[:60]
+        raise InputError(f"{name}: the image is corrupt or truncated ({detail})") from None
     image = np.ascontiguousarray(np.asarray(rgb, dtype=np.uint8))
     key = hashlib.sha1(raw).hexdigest()[:16]
     h, w = image.shape[:2]

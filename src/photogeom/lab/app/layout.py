@@ -18,7 +18,7 @@ from typing import Any
 import orjson
 from dash import dcc, html
 
-from photogeom.lab.app.state import LabState, format_query, format_value
+from photogeom.lab.app.state import MAX_STATE_BYTES, LabState, format_query, format_value
 from photogeom.lab.sheets import Parameter, ParamValue, Sheet
 
 __all__ = [
@@ -210,12 +210,24 @@ def _files() -> html.Div:
         className="pg-files",
         children=[
             html.Button("Save JSON", id="pg-save", className="pg-button"),
-            dcc.Upload(
-                html.Button("Load JSON", className="pg-button"),
-                id="pg-upload",
-                accept=".json,application/json",
-                multiple=False,
-                className="pg-upload",
+            # No accept filter: a file of another type reaches the server, which says
+            # why it is refused (a filter drops it without a word). Files over the size
+            # limit are refused in the page (assets/lab.js) before they are sent.
+            html.Div(
+                dcc.Upload(
+                    html.Button("Load JSON", className="pg-button"),
+                    id="pg-upload",
+                    multiple=False,
+                    className="pg-upload",
+                ),
+                className="pg-upload-holder",
+                **_holder_attributes(
+                    {
+                        "data-max-bytes": str(MAX_STATE_BYTES),
+                        "data-message-id": "pg-load-message",
+                        "data-message-class": "pg-message pg-visible",
+                    }
+                ),
             ),
             html.Span("Export:", className="pg-export-label"),
             *(
@@ -358,3 +370,8 @@ def header() -> html.Header:
             html.Div("", id="pg-load-message", className="pg-message", role="alert"),
         ],
     )
+
+
+def _holder_attributes(attributes: dict[str, str]) -> dict[str, Any]:
+    """``data-*`` attributes for an html.Div (typed loosely: Dash takes them as keywords)."""
+    return dict(attributes)

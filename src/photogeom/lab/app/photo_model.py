@@ -36,18 +36,24 @@ from photogeom.lab.app._photo_sources import (
     sample_photo,
     upload_corners,
 )
+from photogeom.lab.sheets.base import as_number, quote
 from photogeom.parallelogram import OrientationResult, orient_parallelogram
 
-_MODES = ("estimate", "calibrated")
+#: The choices of "focal length used": estimated from the rectangle, or calibrated.
+MODES = ("estimate", "calibrated")
+#: The principal point may lie at most this far from the photo's origin, pixels.
+PP_LIMIT = 1e6
 
 __all__ = [
     "DEFAULT_CORNERS",
     "MAX_UPLOAD_BYTES",
     "MAX_UPLOAD_PIXELS",
+    "MODES",
     "MOTORCYCLE_FOCAL",
     "MOTORCYCLE_PP",
     "PHOTOS",
     "PHOTO_URL",
+    "PP_LIMIT",
     "SAMPLE_FOCAL",
     "Analysis",
     "Photo",
@@ -166,17 +172,20 @@ def analyse(
     >>> an.rows[0][0]
     'focal length from the rectangle (eq. 19)'
     """
-    if mode not in _MODES:
-        raise InputError(f"mode: unknown value {mode!r}; valid choices are {', '.join(_MODES)}")
+    if not isinstance(mode, str) or mode not in MODES:
+        raise InputError(f"mode: unknown value {quote(mode)}; valid choices are {', '.join(MODES)}")
     uv = np.asarray(corners, dtype=np.float64)
     if uv.shape != (4, 2) or not np.all(np.isfinite(uv)):
         raise InputError(f"corners: expected four finite (u, v) pairs, got shape {uv.shape}")
     if not (math.isfinite(sigma) and sigma > 0):
-        raise InputError(f"sigma: expected a positive number of pixels, got {sigma!r}")
+        raise InputError(f"sigma: expected a positive number of pixels, got {quote(sigma)}")
     f_cal = focal_length if focal_length is not None else photo.focal_length
     pp = photo.principal_point if principal_point is None else principal_point
-    if len(pp) != 2 or not all(math.isfinite(float(x)) for x in pp):
-        raise InputError(f"principal_point: expected two finite numbers (u0, v0), got {pp!r}")
+    if len(pp) != 2 or not all(math.isfinite(float(x)) and abs(float(x)) <= PP_LIMIT for x in pp):
+        raise InputError(
+            f"principal point: expected two numbers (u0, v0) within ±{PP_LIMIT:g} px, "
+            f"got {quote(pp)}"
+        )
     pp = (float(pp[0]), float(pp[1]))
     an = Analysis(uv)
     _orient_both(an, pp, sigma, f_cal)
@@ -349,26 +358,35 @@ def format_principal_point(pp: tuple[float, float]) -> str:
 def parse_principal_point(text: Any) -> tuple[float, float]:
     """``"u0 v0"`` (pixels; a comma is allowed) -> (u0, v0); InputError otherwise.
 
+    Each number is a plain ASCII decimal within ±:data:`PP_LIMIT`.
+
     Examples
     --------
     >>> from photogeom.lab.app.photo_model import parse_principal_point
     >>> parse_principal_point("311.2 254.9")
     (311.2, 254.9)
     """
-    parts = str(text or "").replace(",", " ").split()
+    why = f"principal point: expected two numbers 'u0 v0' in pixels, got {quote(text)}"
+    if not isinstance(text, str):
+        raise InputError(why)
+    parts = text.replace(",", " ").split()
+    if len(parts) != 2:
+        raise InputError(why)
     try:
-        u0, v0 = (float(x) for x in parts)
-    except ValueError:
+        u0, v0 = (as_number(x, "principal point") for x in parts)
+    except InputError:
+        raise InputError(why) from None
+    if not all(math.isfinite(x) and abs(x) <= PP_LIMIT for x in (u0, v0)):
         raise InputError(
-            f"principal point: expected two numbers 'u0 v0' in pixels, got {text!r}"
-        ) from None
-    if not (math.isfinite(u0) and math.isfinite(v0)):
-        raise InputError(f"principal point: expected finite numbers, got {text!r}")
+            f"principal point: expected numbers within ±{PP_LIMIT:g} px, got {quote(text)}"
+        )
     return u0, v0
 
 
-def parse_corners(text: str) -> NDArray[np.float64]:
+def parse_corners(text: Any) -> NDArray[np.float64]:
     """``"u1 v1; u2 v2; u3 v3; u4 v4"`` (commas allowed) -> (4, 2); InputError otherwise.
+
+    Each number is a plain ASCII decimal (see :func:`photogeom.lab.sheets.base.as_number`).
 
     Examples
     --------
@@ -376,16 +394,21 @@ def parse_corners(text: str) -> NDArray[np.float64]:
     >>> parse_corners("1 2; 3 4; 5 6; 7 8").tolist()
     [[1.0, 2.0], [3.0, 4.0], [5.0, 6.0], [7.0, 8.0]]
     """
-    parts = [p for p in str(text).replace(",", " ").split(";") if p.strip()]
+    example = (
+        "corners: expected four pairs 'u v' separated by ';', e.g. '10 20; 90 20; 90 70; 10 70'"
+    )
+    if not isinstance(text, str) or len(text) > 1000:
+        raise InputError(example)
+    parts = [p for p in text.replace(",", " ").split(";") if p.strip()]
     try:
-        values = [[float(x) for x in p.split()] for p in parts]
-    except ValueError:
-        raise InputError(
-            "corners: expected four pairs 'u v' separated by ';', e.g. '10 20; 90 20; 90 70; 10 70'"
-        ) from None
-    uv = np.array(values, dtype=np.float64) if values else np.empty((0, 2))
-    if uv.shape != (4, 2) or not np.all(np.isfinite(uv)):
+        values = [[as_number(x, "corners") for x in p.split()] for p in parts]
+    except InputError:
+        raise InputError(example) from None
+    if len(values) != 4 or any(len(v) != 2 for v in values):
         raise InputError(
             f"corners: expected four pairs 'u v' separated by ';', got {len(values)} entries"
         )
+    uv = np.array(values, dtype=np.float64)
+    if not np.all(np.isfinite(uv)):
+        raise InputError("corners: expected finite numbers")
     return uv

@@ -31,6 +31,7 @@ from photogeom.lab.sheets.base import INCREMENT_LIMITS, as_number, quote
 __all__ = [
     "FILE_FORMAT",
     "INC_PREFIX",
+    "MAX_STATE_BYTES",
     "SELECT_KEY",
     "LabState",
     "coerce_increment",
@@ -43,6 +44,8 @@ __all__ = [
     "values_from_query",
 ]
 
+#: A saved lab state larger than this is refused unread (a real one is a few KB).
+MAX_STATE_BYTES = 1_000_000
 SELECT_KEY = "_sel"
 INC_PREFIX = "_inc."
 FILE_FORMAT = 1
@@ -128,10 +131,26 @@ def coerce_increment(parameter: Parameter, value: object) -> float:
     return number
 
 
-def _split(query: str | Mapping[str, str]) -> list[tuple[str, str]]:
-    if isinstance(query, str):
-        return parse_qsl(query.lstrip("?"), keep_blank_values=True)
-    return [(str(k), str(v)) for k, v in query.items()]
+#: The most entries read from one query (a sheet has at most a few dozen parameters).
+MAX_QUERY_FIELDS = 1000
+
+
+def _split(query: object) -> list[tuple[str, str]]:
+    """(name, value) pairs of a query string or mapping; InputError for anything else."""
+    try:
+        if query is None:
+            return []
+        if isinstance(query, str):
+            return parse_qsl(
+                query.lstrip("?"), keep_blank_values=True, max_num_fields=MAX_QUERY_FIELDS
+            )
+        if isinstance(query, Mapping):
+            if len(query) > MAX_QUERY_FIELDS:
+                raise ValueError("too many fields")
+            return [(str(k), str(v)) for k, v in query.items()]
+    except ValueError:
+        raise InputError(f"the query has more than {MAX_QUERY_FIELDS} entries") from None
+    raise InputError(f"expected a query string, got {quote(query)}")
 
 
 def parse_query(sheet: Sheet, query: str | Mapping[str, str]) -> tuple[LabState, list[str]]:
@@ -148,7 +167,11 @@ def parse_query(sheet: Sheet, query: str | Mapping[str, str]) -> tuple[LabState,
     state = LabState(sheet, sheet.defaults(), {}, default_selection(sheet))
     messages: list[str] = []
     names = {p.name for p in sheet.parameters}
-    for key, raw in _split(query):
+    try:
+        pairs = _split(query)
+    except InputError as exc:
+        return state, [str(exc)]
+    for key, raw in pairs:
         try:
             if key == SELECT_KEY:
                 if raw not in names:
@@ -239,24 +262,30 @@ def state_from_json(text: str | bytes) -> LabState:
     >>> state.sheet.name, state.values["view_kappa"]
     ('perspective', 30.0)
     """
+    if not isinstance(text, str | bytes) or len(text) > MAX_STATE_BYTES:
+        raise InputError(f"the file is not a lab state of at most {MAX_STATE_BYTES:,} bytes")
     try:
         doc: Any = orjson.loads(text)
     except orjson.JSONDecodeError as exc:
-        raise InputError(f"the file is not valid JSON ({exc})") from None
+        raise InputError(f"the file is not valid JSON ({str(exc)[:80]})") from None
     if not isinstance(doc, dict) or "sheet" not in doc or "values" not in doc:
         raise InputError("the file is not a photogeom lab state: it needs 'sheet' and 'values'")
     if doc.get("photogeom_lab", FILE_FORMAT) != FILE_FORMAT:
         raise InputError(f"unsupported lab file version {quote(doc.get('photogeom_lab'))}")
-    sheet = registry.get_sheet(str(doc["sheet"]))
+    if not isinstance(doc["sheet"], str):
+        raise InputError(f"'sheet' must be the name of a sheet, got {quote(doc['sheet'])}")
+    sheet = registry.get_sheet(doc["sheet"])
     values, increments = doc["values"], doc.get("increments") or {}
     if not isinstance(values, dict) or not isinstance(increments, dict):
         raise InputError("'values' and 'increments' must be JSON objects of name: value")
     state = LabState(sheet, sheet.resolve(values), {}, default_selection(sheet))
     for name, inc in increments.items():
-        param = sheet.parameter(str(name))
+        param = sheet.parameter(name)
         number = coerce_increment(param, inc)
         if number != param.increment:
             state.increments[param.name] = number
     selected = doc.get("selected") or state.selected
-    state.selected = sheet.parameter(str(selected)).name
+    if not isinstance(selected, str):
+        raise InputError(f"'selected' must be a parameter name, got {quote(selected)}")
+    state.selected = sheet.parameter(selected).name
     return state

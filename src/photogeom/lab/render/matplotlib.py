@@ -540,7 +540,7 @@ def rgb_frame(
     True
     """
     for name, v in (("width", width), ("height", height)):
-        if not _whole(v) or float(v) < 16:  # type: ignore[arg-type]
+        if not _whole(v) or float(v) < 16:
             raise InputError(f"{name}: expected a whole number of pixels >= 16, got {v!r}")
     width, height = int(width), int(height)
     dpi = height / SLIDE_SIZE[1]

@@ -700,6 +700,34 @@
   document.addEventListener("pointercancel", releaseButton);
   document.addEventListener("lostpointercapture", releaseButton, true);
 
+  /* Uploads: a file over the holder's data-max-bytes is refused here, before the browser
+   * reads and sends it (the server would refuse so large a request without a word in the
+   * page); the message goes where data-message-id says. Type, pixels and content are
+   * checked by the server, which answers with a message too. */
+  function refuseUpload(e, files, holder) {
+    var limit = Number(holder.getAttribute("data-max-bytes"));
+    var f = files && files[0];
+    if (!f || !(limit > 0) || f.size <= limit) { return; }
+    e.preventDefault();
+    e.stopImmediatePropagation();
+    if (e.target && e.target.type === "file") { e.target.value = ""; }
+    var name = f.name.length > 40 ? f.name.slice(0, 37) + "..." : f.name;
+    var text = "Could not load " + name + ": the file is " + (f.size / 1048576).toFixed(1) +
+      " MB; the limit is " + (limit / 1048576).toFixed(0) + " MB." +
+      (holder.getAttribute("data-message-tail") || "");
+    setProps(holder.getAttribute("data-message-id"),
+             {children: text, className: holder.getAttribute("data-message-class") || "pg-message pg-visible"});
+  }
+  document.addEventListener("change", function (e) {
+    var t = e.target;
+    var holder = t && t.type === "file" && t.closest && t.closest("[data-max-bytes]");
+    if (holder) { refuseUpload(e, t.files, holder); }
+  }, true);
+  document.addEventListener("drop", function (e) {
+    var holder = e.target && e.target.closest && e.target.closest("[data-max-bytes]");
+    if (holder && e.dataTransfer) { refuseUpload(e, e.dataTransfer.files, holder); }
+  }, true);
+
   /* Initialise when Dash renders (or re-renders) the page. Every handler checks too; a
    * slow poll (not a MutationObserver, which would see every node Plotly.react touches)
    * catches pages that appear without an event. */
