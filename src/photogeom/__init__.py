@@ -6,7 +6,7 @@ The packages, by problem (each re-exports its public names in its ``__init__``):
   image corners of a parallelogram, batched; :func:`orient_parallelogram` and its typed
   result :class:`OrientationResult` are re-exported here;
 - :mod:`photogeom.core`: rotations, the frame camera, similarity, intersection, relative
-  orientation, least-squares adjustment (numpy and scipy only; metres and radians);
+  orientation, least-squares adjustment (numpy alone; metres and radians);
 - :mod:`photogeom.imaging`: 2-D transformations, resampling and rectification;
 - :mod:`photogeom.remote_sensing`: push-broom scanners, orbits, the laser scanner;
 - :mod:`photogeom.geodesy`: geodetic, geocentric and local coordinates;
@@ -15,7 +15,7 @@ The packages, by problem (each re-exports its public names in its ``__init__``):
 - :mod:`photogeom.lab` (``pip install "photogeom[lab]"``): Grabmaier's animated ITC teaching
   sheets rebuilt for the browser, served by ``photogeom lab``.
 
-``pip install photogeom`` brings numpy, scipy and tqdm only; the lab and Parquet tables are
+``pip install photogeom`` brings numpy and tqdm only; the lab and Parquet tables are
 the extras ``[lab]`` and ``[parquet]``.
 
 Examples
