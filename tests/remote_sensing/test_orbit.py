@@ -157,3 +157,29 @@ def test_bad_input() -> None:
     orbit = CircularOrbit(700e3, 1.0)
     with pytest.raises(InputError, match="swath"):
         swath_footprint(orbit, [0.0], 0.0, 0.0, 4.0)
+
+
+def test_tle_orbits_without_sgp4_say_how_to_install_it() -> None:
+    """In a light install (no sgp4) a TLE orbit is one ImportError naming the package."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys\n"
+        "class Block:\n"
+        "    def find_spec(self, name, path=None, target=None):\n"
+        "        if name == 'sgp4' or name.startswith('sgp4.'):\n"
+        "            raise ModuleNotFoundError(name=name)\n"
+        "sys.meta_path.insert(0, Block())\n"
+        "from photogeom.remote_sensing import sgp4_verification_tles\n"
+        "try:\n"
+        "    sgp4_verification_tles()\n"
+        "except ImportError as exc:\n"
+        "    print(exc)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0, out.stderr
+    assert (
+        out.stdout.strip()
+        == "TLE orbits need sgp4: pip install sgp4 (it comes with photogeom[lab])"
+    )

@@ -33,6 +33,7 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass
 from functools import cache
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -402,6 +403,17 @@ def swath_footprint(
 
 
 @cache
+def _sgp4() -> Any:
+    """The optional sgp4 package, or an ImportError that says how to install it."""
+    try:
+        import sgp4.api
+    except ModuleNotFoundError as exc:
+        raise ImportError(
+            "TLE orbits need sgp4: pip install sgp4 (it comes with photogeom[lab])"
+        ) from exc
+    return sgp4
+
+
 def sgp4_verification_tles() -> dict[str, tuple[str, str]]:
     """The TLEs of sgp4's shipped verification file ``SGP4-VER.TLE``, by catalogue number.
 
@@ -417,8 +429,7 @@ def sgp4_verification_tles() -> dict[str, tuple[str, str]]:
     >>> len(tles["00005"][0]), tles["00005"][0][:18]
     (69, '1 00005U 58002B   ')
     """
-    import sgp4
-
+    sgp4 = _sgp4()
     path = os.path.join(os.path.dirname(sgp4.__file__), "SGP4-VER.TLE")
     out: dict[str, tuple[str, str]] = {}
     line1 = ""
@@ -456,8 +467,7 @@ class TLEOrbit:
     earth_radius: float = 6_378_135.0  # WGS72 equatorial radius of sgp4, metres
 
     def __post_init__(self) -> None:
-        from sgp4.api import Satrec
-
+        Satrec = _sgp4().api.Satrec
         try:
             sat = Satrec.twoline2rv(self.line1, self.line2)
         except (ValueError, IndexError) as exc:
