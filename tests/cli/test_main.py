@@ -1,5 +1,6 @@
 """The command line's own contract: one line on stderr and exit 2 for bad input."""
 
+import argparse
 import csv
 import json
 import subprocess
@@ -78,3 +79,64 @@ def test_version_is_the_package_version(capsys):
         main(["--version"])
     assert exc.value.code == 0
     assert capsys.readouterr().out.strip() == f"photogeom {photogeom.__version__}"
+
+
+def _subparsers():
+    parser = build_parser()
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    return sub.choices
+
+
+def test_every_numeric_option_is_bounded_and_says_so():
+    # issue 15, defect 7: no bare int/float option; the bound is in the help text
+    for name, parser in _subparsers().items():
+        for action in parser._actions:
+            assert action.type not in (int, float), f"{name} {action.option_strings}"
+            if getattr(action.type, "__qualname__", "").startswith("bounded_"):
+                assert " to " in action.help, f"{name} {action.option_strings}: {action.help}"
+
+
+HOSTILE = [
+    "orient examples/facade_known_focal.json --indent 100000000",
+    "orient examples/facade_known_focal.json --indent -1",
+    "orient --batch in.csv --out o.csv --alpha nan",
+    "orient --batch in.csv --out o.csv --alpha 1e400",
+    "render perspective --out x.png --dpi 1e9",
+    "render perspective --out x.png --dpi ٥٠",
+    "animate perspective --param view_kappa --from 0 --to 1e400 --frames 2 --out x.gif",
+    "animate perspective --param view_kappa --from 0 --to 1 --frames 1_0 --out x.gif",
+    "animate perspective --param view_kappa --from 0 --to 1 --frames 2 --fps 0 --out x.gif",
+    "animate perspective --param view_kappa --from 0 --to 1 --frames 2 --size 9x9 --out x.gif",
+    "sheets --json --bogus 1e400",
+]
+
+
+@pytest.mark.parametrize("argv", HOSTILE)
+def test_hostile_arguments_are_one_line_with_exit_2(capsys, argv):
+    with pytest.raises(SystemExit) as exc:
+        main(argv.split())
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Traceback" not in err and len(err) < 250, err
+
+
+def test_any_failure_is_one_line_and_exit_2(capsys, monkeypatch):
+    import photogeom.cli.orient_command as orient
+
+    for exc, needle in [
+        (MemoryError(), "out of memory"),
+        (RecursionError(), "nested too deeply"),
+        (OSError(28, "No space left on device"), "No space left"),
+        (ZeroDivisionError("x" * 10_000), "internal error: ZeroDivisionError"),
+    ]:
+
+        def boom(args, exc=exc):
+            raise exc
+
+        monkeypatch.setattr(orient, "run", boom)  # looked up by register() in main()
+        assert main(["orient", "examples/facade_known_focal.json"]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and needle in err and len(err) < 250, err
+    monkeypatch.setattr(orient, "run", lambda args: (_ for _ in ()).throw(KeyboardInterrupt))
+    assert main(["orient", "examples/facade_known_focal.json"]) == 130
+    assert capsys.readouterr().err == "photogeom orient: interrupted\n"

@@ -10,6 +10,7 @@ import argparse
 import math
 import re
 from collections.abc import Callable
+from pathlib import Path
 
 __all__: list[str] = []
 
@@ -22,6 +23,14 @@ def quote(value: object) -> str:
     """``repr`` of a value, cut to about 40 characters (messages never echo big inputs)."""
     text = repr(value)
     return text if len(text) <= MAX_QUOTE else f"{text[: MAX_QUOTE - 5]}...{text[-2:]}"
+
+
+def file_name(path: str) -> str:
+    """A file named in a message: the path as given, or ``.../name`` when it is long."""
+    if len(path) <= 60:
+        return path
+    name = Path(path).name
+    return f".../{name}" if len(name) <= 56 else quote(name)
 
 
 def bounded_int(lo: int, hi: int) -> Callable[[str], int]:

@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from photogeom.cli._bounds import quote
+from photogeom.cli._bounds import file_name, quote
 from photogeom.errors import InputError
 
 __all__: list[str] = []
@@ -62,7 +62,7 @@ def kind(path: str) -> str:
         return "csv"
     if suffix in (".parquet", ".pq"):
         return "parquet"
-    raise InputError(f"{quote(path)}: unknown table type {quote(suffix)}; use .csv or .parquet")
+    raise InputError(f"{file_name(path)}: unknown table type {quote(suffix)}; use .csv or .parquet")
 
 
 def parquet() -> Any:
@@ -90,7 +90,7 @@ def check_output(path: str) -> None:
 def _check_size(path: str) -> None:
     size = os.stat(path).st_size
     if size > MAX_TABLE_BYTES:
-        raise InputError(f"{quote(path)}: {size:,} bytes, the maximum is {MAX_TABLE_BYTES:,}")
+        raise InputError(f"{file_name(path)}: {size:,} bytes, the maximum is {MAX_TABLE_BYTES:,}")
 
 
 def _header(header: list[str], path: str) -> list[str]:
@@ -98,7 +98,7 @@ def _header(header: list[str], path: str) -> list[str]:
     seen: set[str] = set()
     for h in names:
         if h in seen:
-            raise InputError(f"{quote(path)}: duplicate column {quote(h)}")
+            raise InputError(f"{file_name(path)}: duplicate column {quote(h)}")
         seen.add(h)
     return names
 
@@ -116,7 +116,7 @@ def read_csv(path: str) -> Table:
             for row in reader:
                 i = len(where)
                 if i >= MAX_ROWS:
-                    raise InputError(f"{quote(path)}: more than {MAX_ROWS:,} rows")
+                    raise InputError(f"{file_name(path)}: more than {MAX_ROWS:,} rows")
                 where.append(f"line {reader.line_num}")
                 if len(row) != len(header):
                     errors[i] = (
@@ -126,9 +126,9 @@ def read_csv(path: str) -> Table:
                 for h, v in zip(header, row, strict=True):
                     cols[h].append(v)
         except StopIteration:
-            raise InputError(f"{quote(path)}: empty file, expected a header row") from None
+            raise InputError(f"{file_name(path)}: empty file, expected a header row") from None
         except (UnicodeDecodeError, csv.Error) as exc:
-            raise InputError(f"{quote(path)}: not a readable CSV file ({exc})"[:200]) from None
+            raise InputError(f"{file_name(path)}: not a readable CSV file ({exc})"[:200]) from None
     table = Table(cols, where)
     table.row_errors = errors
     return table
@@ -144,20 +144,20 @@ def read_parquet(path: str, numeric: set[str]) -> Table:
         pf = pq.ParquetFile(path)
         schema = pf.schema_arrow
         if pf.metadata.num_rows > MAX_ROWS:
-            raise InputError(f"{quote(path)}: more than {MAX_ROWS:,} rows")
+            raise InputError(f"{file_name(path)}: more than {MAX_ROWS:,} rows")
         names = _header([str(n) for n in schema.names], path)
         for name, typ in zip(names, schema.types, strict=True):
             ok = pt.is_integer(typ) or pt.is_floating(typ) or pt.is_decimal(typ)
             ok = ok or pt.is_string(typ) or pt.is_large_string(typ) or pt.is_null(typ)
             if name in numeric and not ok:
                 raise InputError(
-                    f"{quote(path)}: column {quote(name)}: expected numbers, got {typ}"
+                    f"{file_name(path)}: column {quote(name)}: expected numbers, got {typ}"
                 )
         return Table(pf.read().to_pydict())
     except (OSError, ValueError) as exc:
         if isinstance(exc, (FileNotFoundError, InputError)):
             raise
-        raise InputError(f"{quote(path)}: not a readable Parquet file ({exc})"[:200]) from None
+        raise InputError(f"{file_name(path)}: not a readable Parquet file ({exc})"[:200]) from None
 
 
 def numbers(table: Table, name: str) -> np.ndarray:

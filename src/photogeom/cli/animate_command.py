@@ -54,9 +54,11 @@ def register(subparsers: Any) -> None:
     parser.add_argument("--param", required=True, help="the parameter to sweep")
     sweep = bounded_float(-_SWEEP, _SWEEP)
     parser.add_argument(
-        "--from", dest="start", type=sweep, required=True, help="first value (|A| <= 1e6)"
+        "--from", dest="start", type=sweep, required=True, help="first value, -1e6 to 1e6"
     )
-    parser.add_argument("--to", dest="stop", type=sweep, required=True, help="last value")
+    parser.add_argument(
+        "--to", dest="stop", type=sweep, required=True, help="last value, -1e6 to 1e6"
+    )
     parser.add_argument(
         "--frames",
         type=bounded_int(1, MAX_FRAMES),

@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from photogeom.cli import _tables
-from photogeom.cli._bounds import bounded_float, bounded_int, quote
+from photogeom.cli._bounds import bounded_float, bounded_int, file_name, quote
 from photogeom.errors import InputError, PhotogeomError
 from photogeom.parallelogram import OrientationResult, orient_parallelogram, problem_from_json
 
@@ -148,21 +148,22 @@ def _read_json(name: str) -> Any:
         with open(name, "rb") as f:
             raw = f.read(MAX_JSON_BYTES + 1)
     if len(raw) > MAX_JSON_BYTES:
-        raise InputError(f"{quote(name)}: more than {MAX_JSON_BYTES:,} bytes, the maximum")
+        raise InputError(f"{file_name(name)}: more than {MAX_JSON_BYTES:,} bytes, the maximum")
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError as exc:
-        raise InputError(f"{quote(name)}: not a UTF-8 text file ({exc.reason})") from None
+        raise InputError(f"{file_name(name)}: not a UTF-8 text file ({exc.reason})") from None
     try:
         return json.loads(text)
     except json.JSONDecodeError as exc:
         raise InputError(
-            f"{quote(name)}: not valid JSON ({exc.msg} at line {exc.lineno}, column {exc.colno})"
+            f"{file_name(name)}: not valid JSON "
+            f"({exc.msg} at line {exc.lineno}, column {exc.colno})"
         ) from None
     except RecursionError:
-        raise InputError(f"{quote(name)}: JSON nested too deeply") from None
+        raise InputError(f"{file_name(name)}: JSON nested too deeply") from None
     except ValueError as exc:  # an integer of more than 4,300 digits
-        raise InputError(f"{quote(name)}: not valid JSON ({str(exc)[:80]})") from None
+        raise InputError(f"{file_name(name)}: not valid JSON ({str(exc)[:80]})") from None
 
 
 def _run_one(args: argparse.Namespace) -> int:
@@ -172,7 +173,7 @@ def _run_one(args: argparse.Namespace) -> int:
     try:
         kwargs = problem_from_json(data)
     except RecursionError:
-        raise InputError(f"{quote(args.input)}: JSON nested too deeply") from None
+        raise InputError(f"{file_name(args.input)}: JSON nested too deeply") from None
     if args.no_refine:
         kwargs["refine"] = False
     result = orient_parallelogram(**kwargs)

@@ -18,8 +18,8 @@ Where the code is (docs/parallelogram.md has the table): ``_problem`` (input, JS
 ``_orient`` (the stages), ``_work`` and ``_batch`` (a batch on its way), ``_kernel_layout``
 and ``_direct.c`` (the compiled direct solution), ``_step1`` (eqs. 4-19),
 ``_rectangularity`` (eq. 20), ``_step2`` (eqs. 21-26), ``_relative`` (section 7),
-``_refinement``, ``_refinement_engine`` and ``_refine_stage`` (least squares), ``_result``
-(the typed result, JSON out).
+``_refinement``, ``_refinement_engine``, ``_refinement_guard`` and ``_refine_stage`` (least
+squares), ``_result`` (the typed result, JSON out).
 """
 
 from photogeom.parallelogram._orient import orient_parallelogram

@@ -57,7 +57,6 @@ from photogeom.core.validation import as_array, as_positive
 from photogeom.errors import DegenerateConfigurationError, InputError
 from photogeom.parallelogram._problem import parse_shape
 from photogeom.parallelogram._refinement_engine import (
-    DIVERGED,
     MAX_ITERATIONS,
     NEAR_AFFINE_RMS,
     SECOND_ITERATIONS,
@@ -71,6 +70,7 @@ from photogeom.parallelogram._refinement_engine import (
     project,
     solve_group,
 )
+from photogeom.parallelogram._refinement_guard import DIVERGED, single_failure
 
 __all__ = ["RefinedSolution", "refine_parallelogram"]
 
@@ -541,23 +541,11 @@ def _second_minimum(
 
 def _raise_single(inp: _Inputs, out: _Buffers) -> None:
     """A single problem that did not converge raises, naming why."""
-    if out.diverged[0]:
-        raise DegenerateConfigurationError(DIVERGED[int(out.diverged[0])])
-    if not np.isfinite(out.cov["distances"][0]).all():
-        what = (
-            "the object coordinates do not fix the datum"
-            if inp.object_frame and not inp.estimate_focal
-            else "the focal length is not estimable (optical axis perpendicular to the "
-            "parallelogram) or the object coordinates do not fix the datum"
-            if inp.estimate_focal
-            else "the corners do not determine the model"
-        )
-        raise DegenerateConfigurationError(
-            f"refine_parallelogram: singular normal equations: {what}"
-        )
+    singular = not np.isfinite(out.cov["distances"][0]).all()
     raise DegenerateConfigurationError(
-        f"refine_parallelogram: the adjustment did not converge in {MAX_ITERATIONS} "
-        "iterations or put corners behind the camera"
+        single_failure(
+            int(out.diverged[0]), singular, inp.object_frame, inp.estimate_focal, MAX_ITERATIONS
+        )
     )
 
 

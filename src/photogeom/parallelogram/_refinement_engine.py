@@ -12,13 +12,13 @@ outputs, and the reflected start for the second minimum of the planar ambiguity.
 
 from __future__ import annotations
 
-import contextlib
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
 from photogeom._typing import FloatArray
+from photogeom.parallelogram._refinement_guard import divergence, solve_finite
 
 MAX_ITERATIONS = 50
 STEP_TOLERANCE = 1e-8  # relative step at which an iteration has converged (error ~1e-16 noise-free)
@@ -29,12 +29,6 @@ SECOND_ITERATIONS = 20  # a start by reflection that needs more is not near-affi
 #: start reprojects within this RMS, in units of sigma: the perspective cue that tells the
 #: two solutions apart is then weak
 NEAR_AFFINE_RMS = 25.0
-#: why a problem's iteration was stopped as diverged (GroupResult.diverged, 0: it was not)
-DIVERGED = {
-    1: "the refinement diverged: the focal length went to 0",
-    2: "the refinement diverged: a parameter became infinite or NaN",
-    3: "the refinement diverged: the normal equations became infinite or NaN",
-}
 
 
 # --------------------------------------------------------------------------------------
@@ -440,27 +434,6 @@ def _newton_step(
     return np.where(np.isfinite(sol[:, :P]), sol[:, :P], 0.0), mu_new, broken
 
 
-def solve_finite(A: FloatArray, b: FloatArray) -> FloatArray:
-    """``A x = b`` for each of n systems (n, k, k), (n, k); NaN for a system with a
-    non-finite entry or one that LAPACK cannot solve (minimum-norm where singular)."""
-    x = np.full(b.shape, np.nan)
-    ok = np.flatnonzero(np.isfinite(A).all(axis=(-2, -1)) & np.isfinite(b).all(axis=-1))
-    if ok.size == 0:
-        return x
-    try:
-        x[ok] = np.linalg.solve(A[ok], b[ok][..., None])[..., 0]
-        return x
-    except np.linalg.LinAlgError:  # a singular system somewhere: one at a time
-        pass
-    for i in ok:
-        try:
-            x[i] = np.linalg.solve(A[i], b[i])
-        except np.linalg.LinAlgError:
-            with contextlib.suppress(np.linalg.LinAlgError):  # no SVD: x stays NaN
-                x[i] = np.linalg.pinv(A[i]) @ b[i]
-    return x
-
-
 def _inverse_at(
     st: Structure, xk: FloatArray, s: State, w: FloatArray, active: FloatArray
 ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, NDArray[np.bool_]]:
@@ -554,26 +527,6 @@ def solve_group(
     )
     Q = Minv[:, :P, :P]
     return GroupResult(s, X, p, xy, iterations, converged, Q, redundancy, diverged)
-
-
-def divergence(
-    st: Structure, s: State, c_start: FloatArray, broken: NDArray[np.bool_]
-) -> NDArray[np.int8]:
-    """Which problems of ``s`` (m,) diverged, as a key of :data:`DIVERGED` (0: none): an
-    estimated focal length at or below 1e-9 of its start, a state that is not finite, or
-    a step that was not (``broken``, from normal equations with infinite or NaN entries)."""
-    finite = (
-        np.isfinite(s.R).all(axis=(-2, -1))
-        & np.isfinite(s.X0).all(axis=-1)
-        & np.isfinite(s.z).all(axis=-1)
-        & np.isfinite(s.c)
-    )
-    code = np.zeros(s.c.shape[0], dtype=np.int8)
-    code[broken] = 3
-    code[~finite] = 2
-    if st.estimate_focal:
-        code[finite & ~(s.c > 1e-9 * np.abs(c_start))] = 1
-    return code
 
 
 def flip_state(st: Structure, s: State, p: FloatArray) -> State:
