@@ -19,17 +19,22 @@ from __future__ import annotations
 import base64
 import binascii
 import logging
+from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
 import orjson
 from dash import Dash, Input, Output, State, dcc, html, no_update
+from dash.exceptions import DependencyException
 from flask import Response, request
+from werkzeug.exceptions import HTTPException
 
 from photogeom.errors import InputError, PhotogeomError
 from photogeom.lab import sheets as registry
 from photogeom.lab.app import photo
-from photogeom.lab.app.export import EXPORT_FORMATS, export_bytes
+from photogeom.lab.app._export_pool import ExportBusy, export_file
+from photogeom.lab.app._security import LabGuard
+from photogeom.lab.app.export import EXPORT_FORMATS, MIME_TYPES
 from photogeom.lab.app.layout import header, menu, page, sheet_spec
 from photogeom.lab.app.state import (
     LabState,
@@ -144,14 +149,18 @@ def _register_api(app: Dash) -> None:
                 raise InputError(
                     f"unknown export format {fmt!r}; valid formats are {', '.join(EXPORT_FORMATS)}"
                 )
-            drawing = sheet.draw(values_from_query(sheet, request.args.to_dict(flat=True)))
-            body, mimetype = export_bytes(drawing, fmt)
+            values = values_from_query(sheet, request.args.to_dict(flat=True))
+            body = export_file(sheet, values, fmt)  # in a worker process: no one is stalled
         except PhotogeomError as exc:
             return _json_error(_one_line(exc), 400)
+        except ExportBusy as exc:
+            response = _json_error(_one_line(exc), 503)
+            response.headers["Retry-After"] = "30"
+            return response
         except Exception as exc:
             log.exception("export of sheet %s failed", name)
             return _json_error(f"export of {name!r} failed: {_one_line(exc)}", 500)
-        return _attachment(body, f"photogeom-{sheet.name}.{fmt}", mimetype)
+        return _attachment(body, f"photogeom-{sheet.name}.{fmt}", MIME_TYPES[fmt])
 
     @server.get("/api/save/<name>")
     def api_save(name: str) -> Response:
@@ -179,8 +188,54 @@ def _register_api(app: Dash) -> None:
         return Response(body, mimetype="application/json")
 
 
+#: The sentence of each HTTP error under /api/ (and the Dash endpoints).
+_HTTP_ERRORS = {
+    400: "the request could not be read",
+    404: "there is no such address in the lab's API (GET /api/sheets lists the sheets)",
+    405: "this address of the lab's API does not take that method",
+    413: "the request body is too large",
+    500: "internal error; the details are in the server log",
+}
+
+
+def _http_error(exc: HTTPException) -> Any:
+    """JSON ``{"error": "one sentence"}`` for an HTTP error under /api/ and /_dash-*,
+    the usual page elsewhere."""
+    code = exc.code or 500
+    if code < 400 or not request.path.startswith(("/api", "/_dash-")):
+        return exc
+    sentence = _HTTP_ERRORS.get(code, "the request cannot be served")
+    response = _json_error(sentence, code)
+    for key, value in exc.get_headers():
+        if key.lower() == "allow":
+            response.headers[key] = value
+    return response
+
+
+def _register_errors(app: Dash) -> None:
+    """No Dash page under /api/ (a typo is a JSON 404), JSON errors there, and a 404 for
+    an unknown file of a Dash component (Dash raises instead)."""
+    server = app.server
+
+    def api_unknown(rest: str = "") -> Response:
+        return _json_error(_HTTP_ERRORS[404], 404)
+
+    for rule in ("/api", "/api/", "/api/<path:rest>"):
+        server.add_url_rule(rule, f"api_unknown{rule.count('/')}{len(rule)}", api_unknown)
+    server.register_error_handler(HTTPException, _http_error)
+    server.register_error_handler(
+        DependencyException, lambda _exc: _json_error("no such file of the lab's components", 404)
+    )
+
+
 def render_page(pathname: str | None, search: str | None) -> tuple[Any, list[Any], str]:
-    """The page for a URL: (content, menu, document title). Bad URLs give a message."""
+    """The page for a URL: (content, menu, document title). Bad URLs give a message.
+
+    ``pathname`` and ``search`` come from the browser (a Dash callback): anything but a
+    string counts as missing.
+    """
+    pathname = pathname if isinstance(pathname, str) else None
+    search = search if isinstance(search, str) else None
     messages: list[str] = []
     name = (pathname or "/").strip("/").split("/")[0]
     if name == photo.PAGE:
@@ -221,9 +276,16 @@ def render_page(pathname: str | None, search: str | None) -> tuple[Any, list[Any
 
 
 def load_file(contents: str | None, filename: str | None) -> tuple[Any, str]:
-    """Decode an uploaded lab file: (URL to go to, message); one of them is no_update."""
+    """Decode an uploaded lab file: (URL to go to, message); one of them is no_update.
+
+    ``contents`` is the upload's data URL and ``filename`` its name, from the browser:
+    anything else is refused with a message.
+    """
+    filename = filename if isinstance(filename, str) else None
     if not contents:
         return no_update, ""
+    if not isinstance(contents, str):
+        return no_update, "Could not load the file: the upload could not be decoded"
     try:
         _, _, encoded = contents.partition(",")
         try:
@@ -232,22 +294,32 @@ def load_file(contents: str | None, filename: str | None) -> tuple[Any, str]:
             raise InputError("the upload could not be decoded") from None
         state = state_from_json(raw)
     except PhotogeomError as exc:
-        where = f"{filename}: " if filename else ""
+        shown = filename if filename is None or len(filename) <= 40 else filename[:40] + "..."
+        where = f"{shown}: " if shown else ""
         return no_update, f"Could not load {where}{_one_line(exc)}"
     if not state.selected:
         state.selected = default_selection(state.sheet)
     return f"/{state.sheet.name}?{format_query(state)}", ""
 
 
-def create_app() -> Dash:
+def create_app(*, allow_hosts: Iterable[str] = (), any_address: bool = False) -> Dash:
     """The lab as a Dash app; ``app.server`` is the Flask (WSGI) application.
+
+    Parameters
+    ----------
+    allow_hosts : iterable of str
+        Host names the lab answers to besides localhost, 127.0.0.1 and ::1
+        (``photogeom lab --allow-host``); requests for another Host are refused (403).
+    any_address : bool
+        Also answer to every IP address as Host (a lab bound to every interface).
 
     Returns
     -------
     dash.Dash
         The pages of every sheet and the photo page, the JSON endpoints
         (``/api/frame/<sheet>``, ``/api/export/<sheet>.<fmt>``, ``/api/raster/<key>.png``,
-        ``/api/photo/<key>``); ``photogeom lab`` serves it.
+        ``/api/photo/<key>``); ``photogeom lab`` serves it. Every request passes the
+        checks of docs/app.md, "Security and limits" (Host, body size, cross-site).
 
     Examples
     --------
@@ -258,6 +330,8 @@ def create_app() -> Dash:
     200
     >>> client.get("/api/frame/nonsense").status_code
     400
+    >>> client.get("/api/frame/perspective", headers={"Host": "evil.example"}).status_code
+    403
     """
     app = Dash(
         __name__,
@@ -298,5 +372,9 @@ def create_app() -> Dash:
         return load_file(contents, filename)
 
     _register_api(app)
+    _register_errors(app)
     photo.register(app)
+    app.server.wsgi_app = LabGuard(
+        app.server.wsgi_app, allow_hosts=allow_hosts, any_address=any_address
+    )
     return app
