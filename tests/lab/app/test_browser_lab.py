@@ -384,3 +384,29 @@ def test_menu_switches_sheets_and_the_keys_follow(lab_server, page):
     page.wait_for_function("window.pgLab.sheet === 'labdemo'", timeout=30_000)
     assert lab(page, "S.values.kappa") == 50
     assert page.console_errors == []
+
+
+@pytest.mark.browser
+def test_load_json_refusals_are_said_in_the_page(lab_server, page, tmp_path):
+    # issue 15, defect 10: no accept filter drops a file without a word; a file over the
+    # limit is refused in the page before it is sent
+    from photogeom.lab.app.state import MAX_STATE_BYTES
+
+    open_sheet(page, lab_server.url, "/perspective", "perspective")
+    for name, raw, expect in (
+        ("notes.txt", b"plain text\n", "Could not load notes.txt:"),
+        ("photo.png", b"\x89PNG\r\n\x1a\n" + b"\0" * 64, "Could not load photo.png:"),
+        ("huge.json", b" " * (MAX_STATE_BYTES + 1), "over the limit of"),
+    ):
+        path = tmp_path / name
+        path.write_bytes(raw)
+        page.set_input_files("#pg-upload input[type=file]", str(path))
+        page.wait_for_function(
+            "t => document.querySelector('#pg-load-message').innerText.includes(t)",
+            arg=expect,
+            timeout=20_000,
+        )
+        text = page.inner_text("#pg-load-message")
+        assert len(text) <= 200 and page.is_visible("#pg-load-message"), text
+    page.screenshot(path=str(SHOTS / "lab_load_refused.png"))
+    assert lab(page, "S.sheet") == "perspective"  # the page keeps working

@@ -53,6 +53,12 @@ def data_url(raw: bytes, mime: str = "image/png") -> str:
     return f"data:{mime};base64," + base64.b64encode(raw).decode()
 
 
+def image_bytes(fmt: str, shape: tuple[int, int] = (64, 48)) -> bytes:
+    buf = io.BytesIO()
+    Image.new("RGB", shape, (90, 120, 200)).save(buf, format=fmt)
+    return buf.getvalue()
+
+
 def png_bytes(shape: tuple[int, int], mode: str = "L") -> bytes:
     buf = io.BytesIO()
     Image.new(mode, shape).save(buf, format="PNG")
@@ -242,6 +248,12 @@ def test_uploads_bad_ones_refused_and_a_png_loaded(
     bad = [
         ("notes.png", b"these are not pixels\n" * 20, "not an image"),
         ("big.png", png_bytes((5000, 4000)), "the limit is 16 Mpx"),
+        # other types reach the server (no accept filter drops them without a word)
+        ("notes.txt", b"plain text\n", "not an image"),
+        ("drawing.svg", b"<svg xmlns='http://www.w3.org/2000/svg'/>", "not an image"),
+        ("photo.webp", image_bytes("WEBP"), "only PNG and JPEG photos"),
+        # over the size limit: refused in the page before it is sent
+        ("huge.jpg", b"\xff\xd8" + b"\0" * (ph.MAX_UPLOAD_BYTES + 10), "over the limit of 8 MB"),
     ]
     for k, (name, raw, message) in enumerate(bad):
         path = tmp_path / name
@@ -254,6 +266,8 @@ def test_uploads_bad_ones_refused_and_a_png_loaded(
         )
         text = page.inner_text("#pgp-message")
         assert text.startswith(f"Could not load {name}:") and "The photo shown is kept." in text
+        refusal = text.split(" The photo shown is kept.")[0]  # (a teaching point may follow)
+        assert len(refusal) <= 200 and page.is_visible("#pgp-message")
         assert page.inner_text("#pgp-photo-name") == "Middlebury motorcycle (scikit-image)"
         page.screenshot(path=str(SHOTS / f"photo_refused_{name}.png"), full_page=True)
         # the page still works: typed corners update the read-out

@@ -121,3 +121,41 @@ def test_bad_files_give_one_sentence(text, match):
     with registry_with_demo(), pytest.raises(InputError, match=match) as info:
         state_from_json(text)
     assert "\n" not in str(info.value)
+
+
+def test_url_numbers_and_booleans_are_plain_ascii() -> None:
+    # issue 15, defect 10: "٥", "５", "1_0" and "TRUE " were read as numbers and booleans
+    from photogeom.lab.sheets import get_sheet
+
+    sheet = get_sheet("perspective")
+    for query in ("view_kappa=%D9%A5", "view_kappa=%EF%BC%95", "view_kappa=1_0", "clip=TRUE%20"):
+        state, messages = parse_query(sheet, query)
+        assert len(messages) == 1 and len(messages[0]) <= 200, messages
+        assert state.values == sheet.defaults()
+        with pytest.raises(InputError):
+            values_from_query(sheet, query)
+    state, messages = parse_query(sheet, "view_kappa=1e1&clip=false")
+    assert messages == [] and state.values["view_kappa"] == 10.0 and state.values["clip"] is False
+    with pytest.raises(InputError):
+        coerce_increment(sheet.parameter("view_kappa"), "١٠")
+
+
+def test_hostile_queries_and_files_give_one_sentence() -> None:
+    from photogeom.lab.app.state import MAX_STATE_BYTES
+    from photogeom.lab.sheets import get_sheet
+
+    sheet = get_sheet("perspective")
+    for query in (["a"], 12, True, "&".join(f"x{i}=1" for i in range(2000))):
+        state, messages = parse_query(sheet, query)  # type: ignore[arg-type]
+        assert len(messages) == 1 and len(messages[0]) <= 200 and state.values == sheet.defaults()
+    big = b'{"sheet": "perspective", "values": {}, "_": "' + b"x" * MAX_STATE_BYTES + b'"}'
+    for doc in (
+        big,
+        b'{"sheet": ["perspective"], "values": {}}',
+        b'{"sheet": "perspective", "values": {}, "selected": 3}',
+        b'{"sheet": "perspective", "values": {"view_kappa": "' + b"9" * 60_000 + b'"}}',
+        b"[" * 100_000,
+    ):
+        with pytest.raises(InputError) as info:
+            state_from_json(doc)
+        assert len(str(info.value)) <= 200 and "\n" not in str(info.value)

@@ -712,11 +712,14 @@
     e.stopImmediatePropagation();
     if (e.target && e.target.type === "file") { e.target.value = ""; }
     var name = f.name.length > 40 ? f.name.slice(0, 37) + "..." : f.name;
-    var text = "Could not load " + name + ": the file is " + (f.size / 1048576).toFixed(1) +
-      " MB; the limit is " + (limit / 1048576).toFixed(0) + " MB." +
+    var mb = Number((limit / 1048576).toPrecision(3)).toString() + " MB";
+    var text = "Could not load " + name + ": the file has " + f.size.toLocaleString("en-US") +
+      " bytes, over the limit of " + mb + " (" + limit.toLocaleString("en-US") + " bytes)." +
       (holder.getAttribute("data-message-tail") || "");
-    setProps(holder.getAttribute("data-message-id"),
-             {children: text, className: holder.getAttribute("data-message-class") || "pg-message pg-visible"});
+    setProps(holder.getAttribute("data-message-id"), {
+      children: text, style: {},
+      className: holder.getAttribute("data-message-class") || "pg-message pg-visible"
+    });
   }
   document.addEventListener("change", function (e) {
     var t = e.target;
