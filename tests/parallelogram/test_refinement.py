@@ -572,7 +572,13 @@ FRONTAL = [
     [2978.135328576431, 359.2769492101476],
     [-1178.52376512467, 2759.1803034323843],
 ]
-FRONTAL_OBJECTS = [[0.0, 0.0, 0.0], [4.0, 0.0, 0.0], [4.0, 3.0, 0.0], [0.0, 3.0, 0.0]]
+# P4's X is the lab's 3 m * cos(90 deg): with it the old engine's pinv raised LinAlgError
+FRONTAL_OBJECTS = [
+    [0.0, 0.0, 0.0],
+    [4.0, 0.0, 0.0],
+    [4.0, 3.0, 0.0],
+    [1.8369701987210297e-16, 3.0, 0.0],
+]
 DIVERGED = "the refinement diverged: the focal length went to 0"
 
 
