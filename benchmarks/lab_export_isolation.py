@@ -42,7 +42,7 @@ def free_port() -> int:
 def start_lab(port: int) -> subprocess.Popen[str]:
     """``photogeom lab`` on ``port``, once it has printed its address."""
     command = [sys.executable, "-m", "photogeom.cli", "lab", "--port", str(port)]
-    proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=None, text=True)
+    proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
     assert proc.stdout is not None
     line = proc.stdout.readline()
     if "serving on" not in line:

@@ -8,10 +8,16 @@ when the last one is drawn (one request in flight) and applies it with ``Plotly.
 
 - ``GET /api/frame/<sheet>?...``: the frame as compact JSON (``data``, ``layout``,
   ``title``, ``caption``), or status 400 and ``{"error": "one sentence"}``;
-- ``GET /api/export/<sheet>.<svg|pdf|png>?...``: the figure file (attachment);
+- ``GET /api/export/<sheet>.<svg|pdf|png>?...``: the figure file (attachment), drawn
+  in a worker process (``_export_pool``: matplotlib would hold the GIL and stall every
+  other user's frames), 503 ``{"error": ...}`` when the exports are busy;
 - ``GET /api/save/<sheet>?...``: the state as a JSON file (attachment);
 - ``GET /api/raster/<key>.png``: a raster of a recent frame (cached by the browser);
 - ``GET /api/sheets``: every sheet's declaration.
+
+Any other address under ``/api/`` is a JSON 404, a wrong method a JSON 405. Every request
+first passes ``_security.LabGuard`` (Host check, body size, no cross-site work, no
+framing; docs/app.md, "Security and limits").
 """
 
 from __future__ import annotations
