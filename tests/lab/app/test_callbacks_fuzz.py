@@ -157,19 +157,7 @@ def check_result(result: Any, n_outputs: int) -> None:
             assert "Traceback" not in part and len(part) <= 2000, part[:300]
 
 
-#: The page and file-load callbacks live in server.py (the HTTP layer), whose owner
-#: checks their inputs' types (render_page's pathname, load_file's contents).
-SERVER_CALLBACKS = ("..pg-page.children", "..pg-goto.href")
-
-
-def _param(key: str) -> Any:
-    marks = []
-    if key.startswith(SERVER_CALLBACKS):
-        marks = [pytest.mark.xfail(reason="server.py: type checks of pathname/contents pending")]
-    return pytest.param(key, marks=marks, id=key.strip(".").split(".")[0])
-
-
-@pytest.mark.parametrize("key", [_param(k) for k in CALLBACKS])
+@pytest.mark.parametrize("key", list(CALLBACKS), ids=lambda k: k.strip(".").split(".")[0])
 @settings(
     max_examples=EXAMPLES,
     deadline=None,

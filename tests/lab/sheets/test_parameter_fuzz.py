@@ -197,3 +197,10 @@ def test_any_value_of_any_parameter(sheet: registry.Sheet, data: st.DataObject) 
         else:
             query[name] = data.draw(numbers_as_text)
     attempt(sheet, query)
+
+
+def test_refined_monte_carlo_at_a_degenerate_view() -> None:
+    # issue 15, defect 1 as the lab saw it: /api/frame/parallelogram?mc_refine=true&
+    # cam_distance=1&cam_tilt=0 answered 500 (SVD did not converge)
+    sheet = registry.get_sheet("parallelogram")
+    attempt(sheet, {"mc_refine": "true", "cam_distance": "1", "cam_tilt": "0"})

@@ -46,7 +46,7 @@ MAX_UPLOAD_BYTES = 8 * 1024 * 1024
 MAX_UPLOAD_PIXELS = 16_000_000
 #: The loaded photos kept (their pixels and files) take at most this many bytes; the
 #: least recently used go first.
-MAX_STORE_BYTES = 40 * 2**20
+MAX_STORE_BYTES = 32 * 2**20
 #: The calibration of the Middlebury motorcycle (left) image: focal length and principal
 #: point in pixels (Scharstein et al. 2014, calib.txt of "Motorcycle").
 MOTORCYCLE_FOCAL = 994.978
