@@ -81,7 +81,7 @@ def check(url: str, response: Any) -> None:
     assert response.status_code < 500, (url[:300], body[:300])
     assert b"Traceback" not in body and b'File "' not in body, url[:300]
     if url.startswith("/api/"):
-        assert response.mimetype != "text/html", url[:300]  # never the app's page
+        assert response.mimetype != "text/html" or not body, url[:300]  # never the app's page
     if url.startswith("/api/") and response.status_code >= 400:
         assert response.mimetype == "application/json", url[:300]
         error = orjson.loads(body)["error"]

@@ -222,12 +222,19 @@ def _register_errors(app: Dash) -> None:
     """No Dash page under /api/ (a typo is a JSON 404), JSON errors there, and a 404 for
     an unknown file of a Dash component (Dash raises instead)."""
     server = app.server
+    pages = ("/", "/<path:path>")  # Dash's page rules, which match any address
 
-    def api_unknown(rest: str = "") -> Response:
-        return _json_error(_HTTP_ERRORS[404], 404)
+    @server.before_request
+    def api_unknown() -> Response | None:
+        path, rule = request.path, request.url_rule
+        if not (path == "/api" or path.startswith("/api/")):
+            return None
+        if rule is None and getattr(request.routing_exception, "code", 404) != 404:
+            return None  # a wrong method: its 405 follows
+        if rule is None or rule.rule in pages:
+            return _json_error(_HTTP_ERRORS[404], 404)
+        return None
 
-    for rule in ("/api", "/api/", "/api/<path:rest>"):
-        server.add_url_rule(rule, f"api_unknown{rule.count('/')}{len(rule)}", api_unknown)
     server.register_error_handler(HTTPException, _http_error)
     server.register_error_handler(
         DependencyException, lambda _exc: _json_error("no such file of the lab's components", 404)
