@@ -134,9 +134,15 @@ def test_bad_and_degenerate_input():
 
 @pytest.mark.parametrize(
     ("option", "value"),
-    [("tolerance", -1.0), ("tolerance", np.nan), ("tolerance", 2.0), ("max_iterations", 0),
-     ("max_iterations", np.nan), ("max_iterations", "ten")],
-)  # fmt: skip
+    [
+        ("tolerance", -1.0),
+        ("tolerance", np.nan),
+        ("tolerance", 2.0),
+        ("max_iterations", 0),
+        ("max_iterations", np.nan),
+        ("max_iterations", "ten"),
+    ],
+)
 def test_bad_iteration_options(option, value):
     cam1, cam2 = true_pair()
     X = gruber_like_points(8)
