@@ -9,7 +9,7 @@ STAMP   := .venv/.installed
 LOCK    := requirements/lock.txt
 CHROME  := /usr/bin/chromium
 
-.PHONY: lab test bench lint docs lock chromium clean
+.PHONY: lab test bench fuzz lint docs lock chromium clean
 
 $(STAMP): pyproject.toml setup.py $(LOCK) src/photogeom/parallelogram/_direct.c
 	test -x $(PY) || python3 -m venv .venv
@@ -38,6 +38,13 @@ test: $(STAMP) chromium lint docs
 
 bench: $(STAMP) chromium
 	$(PY) benchmarks/run_all.py $(ONLY)
+
+# The fuzz tests of make test (API, JSON, CSV/Parquet, CLI, sheets, Dash callbacks, HTTP)
+# with many more Hypothesis examples: FUZZ_EXAMPLES=20000 make fuzz for a night's run.
+FUZZ_EXAMPLES ?= 2000
+fuzz: $(STAMP)
+	PHOTOGEOM_FUZZ_EXAMPLES=$(FUZZ_EXAMPLES) $(PY) -m pytest -q -p no:cacheprovider \
+	    $$(find tests -name '*fuzz*.py' | sort)
 
 # Re-resolve the lock file in a throwaway environment: the versions locked now are kept
 # (new dependencies get the newest release that fits); UPGRADE=1 takes the newest release of
