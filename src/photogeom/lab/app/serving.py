@@ -139,7 +139,18 @@ def _content_length(headers: Any) -> int | None:
 
 
 class LabRequestHandler(WSGIRequestHandler):
-    """HTTP/1.1 with keep-alive; hot-path requests are not logged unless they fail."""
+    """HTTP/1.1 with keep-alive; hot-path requests are not logged unless they fail.
+
+    The request handler of :class:`LabServer`: bodies read through a bounded stream,
+    responses framed by Content-Length or chunked, malformed requests answered with one
+    JSON sentence (the module's list).
+
+    Examples
+    --------
+    >>> from photogeom.lab.app.serving import LabRequestHandler
+    >>> LabRequestHandler.protocol_version, LabRequestHandler.disable_nagle_algorithm
+    ('HTTP/1.1', True)
+    """
 
     protocol_version = "HTTP/1.1"
     #: Headers and body go out at once: with Nagle's algorithm a kept-alive connection
@@ -333,7 +344,32 @@ class _Exchange:
 
 
 class LabServer(ThreadedWSGIServer):
-    """A threaded WSGI server with bounded connections and timeouts (see the module)."""
+    """A threaded WSGI server with bounded connections and timeouts (see the module).
+
+    ``open_connections`` counts the connections served now (at most
+    ``max_connections``). Make one with :func:`make_lab_server`.
+
+    Examples
+    --------
+    >>> import http.client, threading
+    >>> from photogeom.lab.app.serving import make_lab_server
+    >>> def hello(environ, start_response):
+    ...     start_response("200 OK", [("Content-Length", "5")])
+    ...     return [b"hello"]
+    >>> server = make_lab_server("127.0.0.1", 0, hello, quiet=True)
+    >>> thread = threading.Thread(target=server.serve_forever, daemon=True)
+    >>> thread.start()
+    >>> conn = http.client.HTTPConnection("127.0.0.1", server.port, timeout=10)
+    >>> for _ in range(2):  # two requests, one connection
+    ...     conn.request("GET", "/")
+    ...     response = conn.getresponse()
+    ...     print(response.status, response.read(), response.getheader("Connection"))
+    200 b'hello' None
+    200 b'hello' None
+    >>> conn.close()
+    >>> server.shutdown()
+    >>> server.server_close()
+    """
 
     block_on_close = False  # closing the server does not wait for idle keep-alive threads
 
