@@ -200,7 +200,8 @@ def write_movie(
     ------
     InputError
         Unknown extension, non-numeric parameter, bad range, fps or frame size (MP4 needs
-        an even width and height).
+        an even width and height), more than :data:`MAX_FRAMES` frames, or a GIF whose
+        frames would take more than :data:`MAX_GIF_BYTES` of memory.
 
     Examples
     --------
