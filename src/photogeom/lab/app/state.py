@@ -45,7 +45,7 @@ __all__ = [
 ]
 
 #: A saved lab state larger than this is refused unread (a real one is a few KB).
-MAX_STATE_BYTES = 2**20
+MAX_STATE_BYTES = 2**19  # 512 KiB: its base64 in a callback stays under the 1 MiB body limit
 SELECT_KEY = "_sel"
 INC_PREFIX = "_inc."
 FILE_FORMAT = 1
