@@ -162,6 +162,9 @@ def test_held_frames_draw_what_a_fresh_plot_draws(lab_server, page, param):
     frames0 = lab(page, "S.frames")
     page.keyboard.down("q")
     page.wait_for_timeout(700)
+    # on a loaded machine 700 ms may hold fewer than three frames: hold on until three are
+    # drawn (at most 15 s), so that the test checks the drawing, not the machine's speed
+    page.wait_for_function(f"window.pgLab.frames >= {frames0 + 3}", timeout=15_000)
     page.keyboard.up("q")
     settle(page)
     assert lab(page, "S.frames") >= frames0 + 3
