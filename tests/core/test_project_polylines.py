@@ -100,8 +100,10 @@ def test_property_single_segment_clipped_image_lies_in_front(coords, omega, near
     assume(np.linalg.norm(u) > 1.0)
     for p in out[~np.isnan(out[:, 0])]:
         r = cam.ray_directions(p[None])[0]
-        if np.linalg.norm(np.cross(r, u)) < 1e-6 * np.linalg.norm(r) * np.linalg.norm(u):
-            continue  # the segment lies along the ray: its image is a point
+        if np.linalg.norm(np.cross(r, u)) < 1e-3 * np.linalg.norm(r) * np.linalg.norm(u):
+            # the segment (nearly) lies along the ray: its image is (nearly) a point, and the
+            # lift back onto it is ill-conditioned (errors grow as 1/sin^2 of the angle)
+            continue
         # closest points of the ray X0 + a r and the segment's line A + t u
         M = np.array([[r @ r, -(r @ u)], [r @ u, -(u @ u)]])
         a, t = np.linalg.solve(M, [r @ (A - X0), u @ (A - X0)])

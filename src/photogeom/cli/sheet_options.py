@@ -53,7 +53,7 @@ def parse_sets(sheet: Sheet, items: Sequence[str]) -> dict[str, object]:
         if not sep or not name.strip():
             raise InputError(f"--set {item!r}: expected NAME=VALUE")
         name = name.strip()
-        values[name] = sheet.parameter(name).coerce(value.strip())
+        values[name] = sheet.parameter(name).coerce(value)
     return values
 
 

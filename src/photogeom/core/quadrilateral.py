@@ -121,9 +121,9 @@ def quadrilateral_status(photo_points: ArrayLike) -> tuple[NDArray[np.int_], lis
             m = int(np.argmax(minority))  # the triangle without corner m has the odd sign
             r = (m + 2) % 4  # ... so the corner opposite m is the reflex one
             messages[n] = (
-                f"photo_points: the quadrilateral is not convex (reflex corner P{r + 1}), so "
-                "no parallelogram in front of the camera projects to it: the distance ratios "
-                f"have mixed signs (P{m + 1} would lie behind the camera)"
+                f"photo_points: the quadrilateral is not convex (reflex corner P{r + 1}): no "
+                f"parallelogram in front of the camera projects to it (P{m + 1} would lie "
+                "behind the camera)"
             )
     return status, messages
 

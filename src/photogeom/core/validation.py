@@ -117,5 +117,6 @@ def check_choice(value: str, name: str, choices: Sequence[str]) -> str:
     photogeom.errors.InputError: method: unknown value 'fast'; valid choices are strict, simplified
     """
     if value not in choices:
-        raise InputError(f"{name}: unknown value {value!r}; valid choices are {', '.join(choices)}")
+        shown = repr(value) if len(repr(value)) <= 40 else repr(value)[:37] + "..."
+        raise InputError(f"{name}: unknown value {shown}; valid choices are {', '.join(choices)}")
     return value

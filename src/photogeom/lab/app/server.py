@@ -183,7 +183,7 @@ def _register_api(app: Dash) -> None:
     def api_raster(key: str) -> Response:
         png = RASTERS.get(key)
         if png is None:
-            return _json_error(f"no raster {key!r} (it may have expired); redraw the sheet", 404)
+            return _json_error("no raster of that name (it may have expired): redraw", 404)
         response = Response(png, mimetype="image/png")
         response.headers["Cache-Control"] = "public, max-age=86400, immutable"
         return response
