@@ -182,7 +182,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 #: The longest message the command line prints for an error (after "photogeom CMD: ").
-MAX_MESSAGE = 220
+MAX_MESSAGE = 200
 
 
 def _say(command: str, text: str) -> None:

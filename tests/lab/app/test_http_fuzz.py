@@ -147,7 +147,7 @@ def test_malformed_request_lines_get_an_answer(lab_server, method, target, versi
     answer = exchange(lab_server.server.port, data)
     assert answer.startswith(b"HTTP/1."), (data[:200], answer[:200])  # no dropped connection
     status = int(answer.split(b" ", 2)[1])
-    assert status < 500 or status == 505, (data[:200], answer[:300])  # 505: HTTP/9.9
+    assert status < 500, (data[:200], answer[:300])
     assert b"Traceback" not in answer
     head, _, body = answer.partition(b"\r\n\r\n")
     if b"application/json" in head:

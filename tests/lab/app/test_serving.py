@@ -141,9 +141,9 @@ def test_http_1_0_and_connection_close_close_after_the_answer(served):
 MALFORMED = [
     (b"GET /" + b"a" * 70_000 + b" HTTP/1.1\r\n\r\n", 414, "longer than 65,536 bytes"),
     (b"garbage\r\n\r\n", 400, "could not be read"),
-    (b"GET / HTTP/9.9\r\n\r\n", 505, "only HTTP/1.0 and HTTP/1.1"),
+    (b"GET / HTTP/9.9\r\n\r\n", 400, "only HTTP/1.0 and HTTP/1.1"),
     (b"GET / HTTP/1.1.1\r\n\r\n", 400, "could not be read"),
-    (b"GET /\r\n\r\n", 505, "only HTTP/1.0 and HTTP/1.1"),  # HTTP/0.9
+    (b"GET /\r\n\r\n", 400, "only HTTP/1.0 and HTTP/1.1"),  # HTTP/0.9
     (b"GET / HTTP/1.1\r\n" + b"X-A: b\r\n" * 101 + b"\r\n", 431, "more than 100 header lines"),
     (b"GET http://[::1 HTTP/1.1\r\n\r\n", 400, "could not be read"),
     (b"POST /x HTTP/1.1\r\nContent-Length: ten\r\n\r\n", 400, "could not be read"),

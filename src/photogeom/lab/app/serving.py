@@ -17,7 +17,7 @@ Limits (docs/app.md, "Security and limits"):
   next one waits for a free thread for up to :data:`ACCEPT_WAIT` seconds and is then
   answered 503;
 - malformed requests get an answer, never a dropped connection: a request line over
-  65,536 bytes 414, a garbage line 400, an HTTP version other than 1.x 505, more than 100
+  65,536 bytes 414, a garbage line 400, an HTTP version other than 1.x 400, more than 100
   header lines or one over 65,536 bytes 431, a chunked request body 411, each with
   ``{"error": "one sentence"}``.
 
@@ -183,7 +183,8 @@ class LabRequestHandler(WSGIRequestHandler):
         if getattr(self, "request_version", "") == "HTTP/0.9":
             self.request_version = ""  # so that the status line and headers are written
         body = _error_body(int(code))
-        self.send_response(int(code))
+        # an HTTP version we do not speak is the client's error: 400 (nothing >= 500 for it)
+        self.send_response(400 if int(code) == 505 else int(code))
         self.send_header("Content-Type", "application/json")
         self.send_header("Content-Length", str(len(body)))
         self.send_header("Connection", "close")
