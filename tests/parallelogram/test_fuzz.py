@@ -120,7 +120,9 @@ def problems(draw):
         "frame": "photo",
         "shape": draw(
             st.sampled_from(["parallelogram", "rectangle"])
-            | st.builds(lambda r: {"width_height_ratio": r}, st.sampled_from([1.5, 0.75, 1e-300, 1e300]))
+            | st.builds(
+                lambda r: {"width_height_ratio": r}, st.sampled_from([1.5, 0.75, 1e-300, 1e300])
+            )
         ),
         "refine": draw(st.booleans()),
         "sigma": draw(st.sampled_from([1.0, 0.5, 1e-310, 1e-8])),
