@@ -1,6 +1,6 @@
 """Packaging: one version source, lower bounds, and a light install that runs ``orient``.
 
-The light install (``pip install photogeom``: numpy, scipy, tqdm) is imitated without
+The light install (``pip install photogeom``: numpy, tqdm) is imitated without
 building a virtual environment: the CLI runs in a subprocess whose ``sys.meta_path`` refuses
 every module of the extras ``[lab]`` and ``[parquet]``. ``photogeom orient`` must work there,
 and every lab command must say in one line how to install the extra (exit 2, no traceback).
@@ -75,7 +75,7 @@ def test_dependencies_are_lower_bounds():
         if "<" in req:  # the one known break: lab.js uses plotly.js internals
             assert req == "plotly>=7.2,<7.3", req
     names = [re.split(r"[<>=\[]", r)[0] for r in project["dependencies"]]
-    assert names == ["numpy", "scipy", "tqdm"]
+    assert names == ["numpy", "tqdm"]  # scipy is in the extras (core.statistics)
 
 
 def test_the_lock_file_pins_every_locked_distribution():

@@ -50,6 +50,7 @@ EXTRA_MODULES: dict[str, tuple[str, ...]] = {
         "imageio_ffmpeg",
         "PIL",
         "skimage",
+        "scipy",
         "sgp4",
         "global_land_mask",
     ),
