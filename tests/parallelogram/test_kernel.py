@@ -424,3 +424,18 @@ def test_first_distance_is_exactly_one():
         refine=False,
     )
     assert np.all(batch.distances[:, 0] == 1.0)
+
+
+def test_step1_finite_looks_at_the_step1_block_only():
+    """The overflow check of the batch: a NaN or inf among distances, model points, ratio or
+    angle fails the row; one in the other columns (step 2 not run) does not."""
+    kl = kernel_layout
+    table = np.ones((7, kl.N_OUT))
+    kl.column(table, "distances")[1, 2] = np.nan
+    kl.column(table, "model_points")[2, 3, 1] = np.inf
+    kl.column(table, "angle_deg")[3] = -np.inf
+    kl.column(table, "rotation_matrix")[4] = np.nan  # outside the block
+    kl.column(table, "p_value")[5] = np.nan  # outside the block
+    kl.column(table, "width_height_ratio")[6] = 1e308
+    kl.column(table, "model_points")[6] = 1e308  # finite terms whose sum overflows
+    assert kl.step1_finite(table).tolist() == [True, False, False, False, True, True, False]

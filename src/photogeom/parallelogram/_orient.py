@@ -286,14 +286,9 @@ def _relative(w: Work) -> None:
 # --------------------------------------------------------------------------------------
 def _fail_not_finite(w: Work) -> None:
     """A problem whose solution overflowed (coordinates near the float limits) fails."""
-    v = w.views
-    finite = (
-        np.isfinite(v["distances"]).all(axis=-1)
-        & np.isfinite(v["model_points"]).all(axis=(-2, -1))
-        & np.isfinite(v["width_height_ratio"])
-        & np.isfinite(v["angle_deg"])
-        & np.isfinite(w.c)
-    )
+    if w.kernel is None:  # nothing was solved
+        return
+    finite = kl.step1_finite(w.kernel.table) & np.isfinite(w.c)
     for i in np.flatnonzero(w.batch.ok & ~finite).tolist():
         message = "the solution is not finite: the coordinates overflow the arithmetic"
         w.batch.fail(i, DegenerateConfigurationError(message))
