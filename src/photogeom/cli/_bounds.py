@@ -12,17 +12,12 @@ import re
 from collections.abc import Callable
 from pathlib import Path
 
+from photogeom.core.validation import quote
+
 __all__: list[str] = []
 
 _NUMBER = re.compile(r"[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?", re.ASCII)
 _INTEGER = re.compile(r"[+-]?\d+", re.ASCII)
-MAX_QUOTE = 40  # characters of a bad value quoted in a message
-
-
-def quote(value: object) -> str:
-    """``repr`` of a value, cut to about 40 characters (messages never echo big inputs)."""
-    text = repr(value)
-    return text if len(text) <= MAX_QUOTE else f"{text[: MAX_QUOTE - 5]}...{text[-2:]}"
 
 
 def file_name(path: str) -> str:

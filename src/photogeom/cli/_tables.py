@@ -28,7 +28,8 @@ from typing import Any
 
 import numpy as np
 
-from photogeom.cli._bounds import file_name, quote
+from photogeom.cli._bounds import file_name
+from photogeom.core.validation import quote
 from photogeom.errors import InputError
 
 __all__: list[str] = []

@@ -9,8 +9,9 @@ import argparse
 import re
 from typing import Any
 
-from photogeom.cli._bounds import bounded_float, bounded_int, quote
+from photogeom.cli._bounds import bounded_float, bounded_int
 from photogeom.cli.sheet_options import add_set_option, parse_sets
+from photogeom.core.validation import quote
 from photogeom.errors import InputError
 
 __all__ = ["register", "run"]

@@ -20,7 +20,8 @@ from typing import Any
 import numpy as np
 
 from photogeom.cli import _tables
-from photogeom.cli._bounds import bounded_float, bounded_int, file_name, quote
+from photogeom.cli._bounds import bounded_float, bounded_int, file_name
+from photogeom.core.validation import quote
 from photogeom.errors import InputError, PhotogeomError
 from photogeom.parallelogram import OrientationResult, orient_parallelogram, problem_from_json
 

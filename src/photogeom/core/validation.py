@@ -14,7 +14,7 @@ from numpy.typing import ArrayLike
 from photogeom._typing import FloatArray
 from photogeom.errors import InputError
 
-__all__ = ["as_array", "as_positive", "check_choice"]
+__all__ = ["QUOTE_CHARS", "as_array", "as_positive", "check_choice", "quote"]
 
 
 def _shape_text(shape: Sequence[int | None]) -> str:
@@ -103,6 +103,25 @@ def as_positive(value: ArrayLike, name: str) -> FloatArray:
     return arr
 
 
+#: Characters of a bad value that a message quotes (messages never echo big inputs).
+QUOTE_CHARS = 40
+
+
+def quote(value: object, limit: int = QUOTE_CHARS) -> str:
+    """``repr(value)`` cut to ``limit`` characters (with "..."), for messages.
+
+    Examples
+    --------
+    >>> from photogeom.core.validation import quote
+    >>> quote("abc"), quote("x" * 100)
+    ("'abc'", "'xxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxx...")
+    """
+    if isinstance(value, str | bytes) and len(value) > 4 * limit:
+        value = value[: 4 * limit]  # no repr of a 60 KB value
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
 def check_choice(value: str, name: str, choices: Sequence[str]) -> str:
     """Return ``value`` if it is one of ``choices``, else raise with the valid choices.
 
@@ -117,6 +136,7 @@ def check_choice(value: str, name: str, choices: Sequence[str]) -> str:
     photogeom.errors.InputError: method: unknown value 'fast'; valid choices are strict, simplified
     """
     if value not in choices:
-        shown = repr(value) if len(repr(value)) <= 40 else repr(value)[:37] + "..."
-        raise InputError(f"{name}: unknown value {shown}; valid choices are {', '.join(choices)}")
+        raise InputError(
+            f"{name}: unknown value {quote(value)}; valid choices are {', '.join(choices)}"
+        )
     return value

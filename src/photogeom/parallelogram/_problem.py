@@ -21,7 +21,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from photogeom._typing import FloatArray
-from photogeom.core.validation import as_array, as_positive, check_choice
+from photogeom.core.validation import as_array, as_positive, check_choice, quote
 from photogeom.errors import InputError
 
 __all__ = [
@@ -66,18 +66,12 @@ MAX_RATIO = 1e6
 ShapeKind = Literal["parallelogram", "rectangle", "ratio"]
 
 
-def _quote(value: object) -> str:
-    """``repr`` of a bad value for a message, cut to about 40 characters."""
-    text = repr(value)
-    return text if len(text) <= 40 else f"{text[:35]}...{text[-2:]}"
-
-
 def _float(value: Any, name: str) -> float:
     """``float(value)`` of a number; an integer beyond the float range is an InputError."""
     try:
         return float(value)
     except OverflowError:
-        raise InputError(f"{name}: {_quote(value)} is beyond the range of a float") from None
+        raise InputError(f"{name}: {quote(value)} is beyond the range of a float") from None
 
 
 def _is_number(value: object) -> bool:
@@ -94,7 +88,7 @@ def check_fields(data: Mapping[Any, Any], valid: Sequence[str], where: str) -> N
     for key in data:
         if key not in valid and not str(key).startswith("_"):
             raise InputError(
-                f"{where}: unknown field {_quote(key)}; valid fields are {', '.join(valid)}"
+                f"{where}: unknown field {quote(key)}; valid fields are {', '.join(valid)}"
             )
 
 
@@ -104,39 +98,39 @@ def parse_shape(shape: object) -> tuple[ShapeKind, float | None]:
         return shape, None
     if isinstance(shape, str):
         raise InputError(
-            f"shape: unknown value {_quote(shape)}; valid choices are {', '.join(SHAPE_CHOICES)}"
+            f"shape: unknown value {quote(shape)}; valid choices are {', '.join(SHAPE_CHOICES)}"
         )
     if isinstance(shape, Mapping) and set(shape) == {"width_height_ratio"}:
         r = shape["width_height_ratio"]
         if not _is_number(r) or not 1.0 / MAX_RATIO <= r <= MAX_RATIO:
             raise InputError(
                 "shape: width_height_ratio: expected a positive number, "
-                f"got {_quote(r)} (from 1e-06 to 1e+06)"
+                f"got {quote(r)} (from 1e-06 to 1e+06)"
             )
         return "ratio", _float(r, "shape: width_height_ratio")
-    raise InputError(f"shape: expected one of {', '.join(SHAPE_CHOICES)}, got {_quote(shape)}")
+    raise InputError(f"shape: expected one of {', '.join(SHAPE_CHOICES)}, got {quote(shape)}")
 
 
 def check_alpha(alpha: object) -> float:
     """The significance level of the rectangularity test (eq. 20), 0 < alpha < 1."""
     if not _is_number(alpha) or not 0 < alpha < 1:  # type: ignore[operator]
-        raise InputError(f"alpha: expected a number between 0 and 1, got {_quote(alpha)}")
+        raise InputError(f"alpha: expected a number between 0 and 1, got {quote(alpha)}")
     return float(alpha)  # type: ignore[arg-type]
 
 
 def check_refine(refine: object) -> bool:
     """The ``refine`` switch: True or False."""
     if not isinstance(refine, bool):
-        raise InputError(f"refine: expected true or false, got {_quote(refine)}")
+        raise InputError(f"refine: expected true or false, got {quote(refine)}")
     return refine
 
 
 def check_frame(frame: object, name: str = "frame") -> str:
     """``"pixel"`` or ``"photo"``."""
     if not isinstance(frame, str):
-        raise InputError(f'{name}: expected "pixel" or "photo", got {_quote(frame)}')
+        raise InputError(f'{name}: expected "pixel" or "photo", got {quote(frame)}')
     if frame not in ("pixel", "photo"):
-        raise InputError(f"{name}: unknown value {_quote(frame)}; valid choices are pixel, photo")
+        raise InputError(f"{name}: unknown value {quote(frame)}; valid choices are pixel, photo")
     return frame
 
 
@@ -146,7 +140,7 @@ def positive(value: ArrayLike, name: str) -> FloatArray:
     if type(value) is float and 0.0 < value < math.inf:
         return np.array(value)
     if isinstance(value, (str, bytes, bool, np.bool_)):
-        raise InputError(f"{name}: expected a positive number, got {_quote(value)}")
+        raise InputError(f"{name}: expected a positive number, got {quote(value)}")
     if isinstance(value, int):
         value = _float(value, name)
     return as_positive(value, name)
@@ -280,7 +274,7 @@ def _json_array(
             return float("nan")
         if not _is_number(v):
             raise InputError(
-                f"{name}: expected numbers{' or null' if nulls else ''}, got {_quote(v)}"
+                f"{name}: expected numbers{' or null' if nulls else ''}, got {quote(v)}"
             )
         return _float(v, name)
 
@@ -303,7 +297,7 @@ def _json_positive(value: object, name: str) -> float | None:
     if value is None:
         return None
     if not _is_number(value):
-        raise InputError(f"{name}: expected a positive number or null, got {_quote(value)}")
+        raise InputError(f"{name}: expected a positive number or null, got {quote(value)}")
     return float(positive(_float(value, name), name))
 
 

@@ -20,6 +20,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from photogeom._typing import FloatArray
+from photogeom.core.validation import quote
 from photogeom.errors import InputError
 
 __all__ = [
@@ -364,7 +365,7 @@ class OrientationResult:
             raise InputError(f"result: expected a JSON object, got {type(data).__name__}")
         missing = [k for k in _REQUIRED if k not in data]
         if missing:
-            raise InputError(f"result: missing field {_quote(missing[0])}")
+            raise InputError(f"result: missing field {quote(missing[0])}")
         parts = {key: _part_from_json(kind, data.get(key)) for key, kind in _PARTS.items()}
         warnings = np.empty((), dtype=object)
         warnings[()] = tuple(str(w) for w in data.get("warnings", ()))
@@ -391,7 +392,7 @@ def _part_from_json(kind: type[_Part], part: Mapping[str, Any] | None) -> Any:
     if part is None:
         return None
     if not isinstance(part, Mapping):
-        raise InputError(f"result: expected a JSON object or null, got {_quote(part)}")
+        raise InputError(f"result: expected a JSON object or null, got {quote(part)}")
     names = _field_names(kind)
     values: dict[str, Any] = {k: _array(v) for k, v in part.items() if k in names}
     if kind is RectangularityResult:
@@ -415,7 +416,7 @@ def _array(value: Any) -> FloatArray:
     try:
         return np.array(value, dtype=np.float64)
     except (TypeError, ValueError):
-        raise InputError(f"result: expected numbers or null, got {_quote(value)}") from None
+        raise InputError(f"result: expected numbers or null, got {quote(value)}") from None
 
 
 def _plain(a: NDArray[Any]) -> Any:
@@ -426,12 +427,6 @@ def _plain(a: NDArray[Any]) -> Any:
     if isinstance(v, float) and not math.isfinite(v):
         return None
     return v
-
-
-def _quote(value: object) -> str:
-    """``repr`` of a bad value for a message, cut to about 40 characters."""
-    text = repr(value)
-    return text if len(text) <= 40 else f"{text[:35]}...{text[-2:]}"
 
 
 def rejected_rectangle_warning(alpha: float, p_value: float) -> str:

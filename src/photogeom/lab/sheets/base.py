@@ -16,6 +16,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, replace
 from typing import Literal
 
+from photogeom.core.validation import QUOTE_CHARS, quote
 from photogeom.errors import InputError
 from photogeom.lab.drawing import Drawing
 
@@ -41,7 +42,6 @@ INCREMENT_LIMITS = (0.001, 1000.0)
 #: The longest text read as a number (a value with more characters is refused unread).
 MAX_NUMBER_CHARS = 64
 #: Values quoted in messages are cut to this many characters.
-QUOTE_CHARS = 40
 #: Non-zero values smaller than this fraction of a parameter's increment are read as 0:
 #: below any resolution the lab shows, and the subnormal numbers among them overflow
 #: the sheets' arithmetic (1 / 1e-310 is infinite).
@@ -51,21 +51,6 @@ RESOLUTION = 1e-9
 _NUMBER = re.compile(r"[+-]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]{1,4})?")
 _BOOLS = {"true": True, "on": True, "yes": True, "1": True}
 _BOOLS.update({"false": False, "off": False, "no": False, "0": False})
-
-
-def quote(value: object, limit: int = QUOTE_CHARS) -> str:
-    """``repr(value)`` cut to ``limit`` characters (with "..."), for messages.
-
-    Examples
-    --------
-    >>> from photogeom.lab.sheets.base import quote
-    >>> quote("abc"), quote("x" * 100)
-    ("'abc'", "'xxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxx...")
-    """
-    if isinstance(value, str | bytes) and len(value) > 4 * limit:
-        value = value[: 4 * limit]  # no repr of a 60 KB value
-    text = repr(value)
-    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 def one_sentence(head: str, listing: str, names: list[str], where: str) -> str:
