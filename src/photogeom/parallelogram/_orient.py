@@ -35,6 +35,7 @@ from photogeom.core.rotation import opk_from_matrix
 from photogeom.errors import DegenerateConfigurationError, InputError
 from photogeom.parallelogram import _kernel_layout as kl
 from photogeom.parallelogram._batch import Batch
+from photogeom.parallelogram._fast_path import EXTERIOR, solve_single
 from photogeom.parallelogram._problem import Problem, parse_problem
 from photogeom.parallelogram._rectangularity import impose_rectangle, rectangularity_test
 from photogeom.parallelogram._refine_stage import refine_stage
@@ -49,7 +50,6 @@ from photogeom.parallelogram._result import (
     RelativeOrientationResult,
     SecondSolution,
     build_result,
-    construct,
     rejected_rectangle_warning,
     shaped,
     shaped_part,
@@ -204,7 +204,6 @@ def _rectangularity(w: Work) -> None:
 # --------------------------------------------------------------------------------------
 # 4. step 2 (section 6)
 # --------------------------------------------------------------------------------------
-_EXTERIOR = ("projection_centre", "rotation_matrix", "omega_phi_kappa_deg", "scale")
 
 
 def _general_step2(w: Work, idx: NDArray[np.intp]) -> dict[str, Any]:
@@ -225,7 +224,7 @@ def _step2(w: Work) -> None:
     object coordinates are unknown, and where the kernel did not finish it."""
     if w.objects is None:
         return
-    w.exterior = {name: w.views[name] for name in _EXTERIOR}
+    w.exterior = {name: w.views[name] for name in EXTERIOR}
     assert w.kernel is not None
     assert w.general_rows is not None
     rows = np.concatenate(
@@ -332,60 +331,6 @@ def _result(w: Work) -> OrientationResult:
     )
 
 
-_ARRAYS = ("distances", "model_points", "width_height_ratio", "angle_deg")
-_SINGLE = ("statistic", "p_value", "accepted", *_ARRAYS)
-_SINGLE_EO = (*_SINGLE, *_EXTERIOR)
-
-
-def _single(inp: Problem) -> OrientationResult | None:
-    """One problem with a given focal length and whole (or no) object points (and neither
-    refinement nor second image): one call of the kernel, the result from views of its
-    row. None for any other problem, and when the kernel did not finish it, so that the
-    general path gives the result or the message."""
-    if (
-        inp.xy.ndim != 2
-        or inp.sigma.ndim
-        or inp.focal_length is None
-        or inp.focal_length.ndim
-        or (inp.object_points is not None and (inp.object_points.ndim != 2 or not inp.complete))
-    ):
-        return None
-    c = np.array(inp.focal_length, dtype=np.float64)
-    impose = inp.kind == "rectangle"
-    kernel = kl.run_kernel(
-        inp.xy, c, inp.sigma, inp.kernel_objects, test=True, impose=impose, alpha=inp.alpha
-    )
-    if kernel.codes[0] != kl.CODE_OK:
-        return None
-    names = _SINGLE if inp.kernel_objects is None else _SINGLE_EO
-    statistic, p_value, accepted, distances, model, ratio, angle, *pose = kl.row_columns(
-        kernel.table[0], names
-    )
-    accepted = np.array(float(accepted) == 1.0)
-    warnings = {}
-    if impose and not accepted:
-        warnings[0] = [rejected_rectangle_warning(inp.alpha, float(p_value))]
-    exterior = None
-    if pose:
-        exterior = construct(ExteriorOrientationResult, dict(zip(_EXTERIOR, pose, strict=True)))
-    rectangularity: dict[str, Any] = {"statistic": statistic, "p_value": p_value}
-    rectangularity["accepted"] = accepted
-    rectangularity["alpha"] = inp.alpha
-    return build_result(
-        lead=(),
-        distances=distances,
-        model_points=model,
-        width_height_ratio=ratio,
-        angle_deg=angle,
-        focal_length=c,
-        focal_length_source="given",
-        rectangularity=construct(RectangularityResult, rectangularity),
-        exterior_orientation=exterior,
-        failures={},
-        warnings=warnings,
-    )
-
-
 def orient_parallelogram(
     image_points: ArrayLike,
     *,
@@ -469,7 +414,7 @@ def orient_parallelogram(
 
 def _solve(inp: Problem) -> OrientationResult:
     """The stages: one kernel call for a single plain problem, else the batch path."""
-    if not inp.refine and inp.second_image is None and (one := _single(inp)) is not None:
+    if (one := solve_single(inp)) is not None:
         return one
     # hostile values (near the float limits, subnormal) overflow on their way; every
     # stage checks its results and the last check (_fail_not_finite) catches the rest
