@@ -38,7 +38,8 @@ def solve_single(inp: Problem) -> OrientationResult | None:
     row. None for any other problem, and when the kernel did not finish it, so that the
     general path gives the result or the message."""
     if (
-        inp.refine
+        not inp.kernel_ready
+        or inp.refine
         or inp.second_image is not None
         or inp.xy.ndim != 2
         or inp.sigma.ndim

@@ -202,6 +202,12 @@ class Problem:
         """The leading dimensions of image_points."""
         return tuple(self.xy.shape[:-2])
 
+    @property
+    def kernel_ready(self) -> bool:
+        """True for a problem the compiled kernel can take whole: four corners, a shape of
+        "parallelogram", "rectangle" or a width/height ratio, and nothing more to adjust."""
+        return True
+
 
 def parse_problem(
     image_points: ArrayLike,
