@@ -315,3 +315,34 @@ def test_restitution_overview_frames_cameras_and_object(scene):
     assert pts[:, 1].min() >= y0 and pts[:, 1].max() <= y1
     # ... and fills most of their height (tight framing: no wide empty band)
     assert np.ptp(pts[:, 1]) > 0.75 * (y1 - y0)
+
+
+def test_the_sheet_opens_on_grabmaiers_simplified_intersection():
+    """Grabmaier's sheet opens on the simplified intersection (his eq. (3)) for the
+    frame-camera pair: the default state's von Gruber points are eq. (3) solved by hand
+    in the (U, W) plane with the restitution cameras' rays, V the mean of V1 and V2 and
+    p_y = V2 - V1; the strict one (eq. 4) is one switch away and differs."""
+    assert SHEET.parameter("method").default == "simplified"
+    st = restitution_state(SHEET.resolve())
+    rays = []
+    for orig, rest in zip(st.originals, st.restitution, strict=True):
+        xy = orig.project(st.gruber)  # measured with the original camera
+        rays.append((rest.projection_centre, rest.ray_directions(xy)))
+    (X1, d1), (X2, d2) = rays
+    det = d1[:, 0] * d2[:, 2] - d1[:, 2] * d2[:, 0]
+    bu, bw = X2[0] - X1[0], X2[2] - X1[2]
+    t1 = (bu * d2[:, 2] - bw * d2[:, 0]) / det
+    t2 = (bu * d1[:, 2] - bw * d1[:, 0]) / det
+    V1, V2 = X1[1] + t1 * d1[:, 1], X2[1] + t2 * d2[:, 1]
+    expected = np.column_stack([X1[0] + t1 * d1[:, 0], 0.5 * (V1 + V2), X1[2] + t1 * d1[:, 2]])
+    assert np.allclose(st.gruber_result.points, expected, atol=1e-6)  # 1 µm
+    assert np.allclose(st.gruber_result.y_parallax, V2 - V1, atol=1e-6)
+    assert np.all(np.abs(V2 - V1) > 1.0)  # the default error shows (metres)
+    drawing = SHEET.draw()
+    rows = dict(drawing.panel("readout").items[0].rows)
+    assert rows["intersection"] == "simplified, eq. (3)"
+    assert rows["suitability"] == "suits this pair"
+    assert "strict one is a switch away" in drawing.caption
+    strict = restitution_state(SHEET.resolve({"method": "strict"}))
+    assert np.abs(strict.gruber_result.points - st.gruber_result.points).max() > 1e-3
+    assert "switch away" not in SHEET.draw({"method": "strict"}).caption

@@ -210,8 +210,8 @@ class RestitutionState:
     >>> from photogeom.lab.sheets import get_sheet
     >>> from photogeom.lab.sheets.restitution import restitution_state
     >>> st = restitution_state(get_sheet("restitution").resolve())  # omega error 0.2 deg, camera 2
-    >>> st.gruber_result.y_parallax.round(3)  # m, at the six von Gruber points
-    array([3.141, 3.141, 3.141, 3.135, 3.141, 3.148])
+    >>> st.gruber_result.y_parallax.round(3)  # V2 - V1 (m, eq. 3) at the von Gruber points
+    array([3.142, 3.142, 4.273, 4.281, 4.273, 4.264])
     """
 
     scene: Scene

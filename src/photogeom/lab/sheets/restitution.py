@@ -3,7 +3,8 @@ relative orientation as an exercise (Grabmaier (ITC), sheet "Restitution", eqs. 
 
 parameters -> scene (3-D polylines) -> original cameras (image points by the collinearity
 equations) -> restitution cameras (original + errors) -> back-projection, eq. (2) ->
-intersection, eq. (3) simplified or eq. (4) strict -> Drawing.
+intersection, eq. (3) simplified (the default, as Grabmaier's sheet opens) or eq. (4)
+strict -> Drawing.
 
 Every vertex of the scene's lines and every characteristic point is imaged by the two
 original cameras; the image coordinates are then projected back with the restitution
@@ -348,6 +349,12 @@ def _caption(params: Mapping[str, ParamValue], st: RestitutionState) -> str:
         "perpendicular as the parallax vector. Parallaxes are drawn exaggerated (purple); "
         "orange crosses mark points whose rays are near-parallel or meet behind a camera."
     )
+    if str(params["method"]) == "simplified":
+        text += (
+            " The sheet opens, as Grabmaier's does, on the simplified intersection, which "
+            "suits this frame-camera pair (base along U, axes near vertical); the strict one "
+            "is a switch away (intersection: strict)."
+        )
     if st.unsuitable:
         text += " " + st.unsuitable
     if str(params["mode"]) == "exercise":
@@ -368,11 +375,13 @@ def _parameters() -> tuple[Parameter, ...]:
         Parameter(
             "method",
             "intersection",
-            "strict",
+            "simplified",
             kind="choice",
             choices=("simplified", "strict"),
             group="restitution",
-            help="simplified: eq. (3), in the (U, W) plane; strict: eq. (4).",
+            help="simplified (the default, as Grabmaier's sheet opens): eq. (3), in the "
+            "(U, W) plane, for a frame-camera pair with a base along U; strict: eq. (4), "
+            "the common perpendicular, for any pair.",
         ),
         Parameter(
             "exaggeration", "parallax exaggeration", 50.0, "x", 0.0, 1e5, 5.0, group="restitution"
