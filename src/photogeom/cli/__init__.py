@@ -5,10 +5,11 @@ which adds its parser and sets ``func``. Errors of the package (and bad argument
 exit code 2 and one line on stderr that names the problem, never a traceback; every numeric
 option has a range stated in ``--help`` and checked before the work starts.
 
-``pip install photogeom`` has what ``photogeom orient`` needs; the lab commands (``sheets``,
-``render``, ``animate``, ``lab``) need the extra ``[lab]``. Their modules import the lab
-inside ``run()`` only and register their parser with ``needs_extra="lab"``: without the
-extra they say in one line how to install it (exit 2), ``--help`` included.
+``pip install photogeom`` has what ``photogeom orient`` and ``photogeom export-camera``
+need; the lab commands (``sheets``, ``render``, ``animate``, ``lab``) need the extra
+``[lab]``. Their modules import the lab inside ``run()`` only and register their parser
+with ``needs_extra="lab"``: without the extra they say in one line how to install it
+(exit 2), ``--help`` included.
 """
 
 from __future__ import annotations
@@ -35,7 +36,7 @@ __all__ = [
 ]
 
 #: Subcommand modules, in the order ``photogeom --help`` lists them.
-COMMAND_MODULES = ("orient", "sheets", "render", "animate", "lab")
+COMMAND_MODULES = ("orient", "export_camera", "sheets", "render", "animate", "lab")
 
 
 #: The modules each extra brings, by import name (pyproject.toml lists the distributions).

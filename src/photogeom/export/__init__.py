@@ -1,0 +1,61 @@
+"""photogeom.export: the camera of an orientation, written for Blender, COLMAP and OpenCV.
+
+:func:`camera_from_result` reads the output JSON of ``photogeom orient`` (van den Heuvel
+1997) into a :class:`CameraModel` (pixels, pose, object corners); one writer per program
+turns it into that program's conventions (docs/export.md has the table of frames):
+
+- :func:`write_blender`: a Python script that creates the camera in Blender (sensor, focal
+  length, lens shift, pose, render size, the photo as background, the corners);
+- :func:`write_colmap`: a COLMAP text model (cameras.txt, images.txt, points3D.txt);
+- :func:`write_opencv`: an OpenCV FileStorage YAML file (camera_matrix, dist_coeffs, rvec,
+  tvec, image size).
+
+:func:`image_size_of` reads a photo's pixel size from its PNG or JPEG header. Only numpy
+and :mod:`photogeom.core` are used: no Blender, COLMAP or OpenCV is needed to write.
+
+Examples
+--------
+>>> import pathlib, tempfile
+>>> from photogeom.export import camera_from_result, write_opencv
+>>> nadir = {"projection_centre": [0.0, 0.0, 10.0], "omega_phi_kappa_deg": [0.0, 0.0, 0.0]}
+>>> result = {"status": "ok", "focal_length": 1000.0, "exterior_orientation": nadir}
+>>> model = camera_from_result(result, image_size=(1280, 960), principal_point=(639.5, 479.5))
+>>> out = write_opencv(model, pathlib.Path(tempfile.mkdtemp()) / "camera.yml")
+>>> out.name, model.project([[0.0, 0.0, 0.0]])
+('camera.yml', array([[639.5, 479.5]]))
+"""
+
+from photogeom.export._camera import (
+    MAX_IMAGE_SIDE,
+    MAX_RESULT_BYTES,
+    NO_POSE,
+    CameraModel,
+    camera_from_result,
+)
+from photogeom.export._image_size import image_size_of
+from photogeom.export.blender import SENSOR_MM, blender_script, blender_values, write_blender
+from photogeom.export.colmap import COLMAP_FILES, COLMAP_PIXEL_OFFSET, colmap_texts, write_colmap
+from photogeom.export.opencv import opencv_yaml, write_opencv
+
+__all__ = [
+    "COLMAP_FILES",
+    "COLMAP_PIXEL_OFFSET",
+    "FORMATS",
+    "MAX_IMAGE_SIDE",
+    "MAX_RESULT_BYTES",
+    "NO_POSE",
+    "SENSOR_MM",
+    "CameraModel",
+    "blender_script",
+    "blender_values",
+    "camera_from_result",
+    "colmap_texts",
+    "image_size_of",
+    "opencv_yaml",
+    "write_blender",
+    "write_colmap",
+    "write_opencv",
+]
+
+#: The formats of ``photogeom export-camera --format``.
+FORMATS = ("blender", "colmap", "opencv")
