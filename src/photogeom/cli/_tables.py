@@ -9,12 +9,19 @@ where numbers are expected is refused.
 
 Writing: to a temporary file in the target's directory, renamed over the target when
 complete; an error, SIGINT or SIGTERM leaves the old output intact and no partial file.
+
+Partitions: ``--batch`` a directory or a glob of table files is a partitioned batch, one
+output file of the same name per input file in the directory ``--out``
+(:func:`partitions`); the partitions run here one after another or on the workers of a
+dask.distributed scheduler (:func:`dask_client`, :func:`run_partitions`; distributed is
+imported there only, the extra ``photogeom[dask]``).
 """
 
 from __future__ import annotations
 
 import contextlib
 import csv
+import glob
 import io
 import math
 import os
@@ -22,7 +29,9 @@ import re
 import signal
 import tempfile
 import threading
-from collections.abc import Iterator
+import uuid
+from collections.abc import Callable, Iterator, Sequence
+from decimal import Decimal
 from pathlib import Path
 from typing import Any
 
@@ -169,7 +178,7 @@ def numbers(table: Table, name: str) -> np.ndarray:
     for i, v in enumerate(values):
         if v is None or (isinstance(v, str) and v.strip() == ""):
             out[i] = np.nan
-        elif isinstance(v, (int, float)) and not isinstance(v, bool):
+        elif isinstance(v, (int, float, Decimal)) and not isinstance(v, bool):
             try:
                 out[i] = float(v)
             except OverflowError:  # a Parquet decimal or int beyond the float range
@@ -248,3 +257,148 @@ def _write_csv(columns: dict[str, list[Any]], f: Any) -> None:
 
 def _missing(v: Any) -> bool:
     return v is None or (isinstance(v, float) and math.isnan(v))
+
+
+# --------------------------------------------------------------------------------------
+# partitioned batches
+# --------------------------------------------------------------------------------------
+MAX_PARTITIONS = 100_000
+MAX_LOCAL_WORKERS = 256
+#: Seconds to wait for the scheduler of ``--scheduler ADDRESS`` to answer.
+CONNECT_TIMEOUT = 20
+_GLOB = re.compile(r"[*?[]")
+_TABLE_SUFFIXES = (".csv", ".parquet", ".pq")
+_ADDRESS = re.compile(r"(tcp|tls|ucx|ws|wss)://[A-Za-z0-9._\[\]:-]{1,200}", re.ASCII)
+_LOCAL = re.compile(r"local:([0-9]{1,4})", re.ASCII)
+
+
+def partitions(batch: str, out: str) -> list[tuple[str, str]] | None:
+    """The (input, output) paths of a partitioned batch, or None when ``batch`` is one file.
+
+    ``batch`` is a directory (its .parquet, .pq and .csv files) or a glob; each output has
+    the name of its input, in the directory ``out`` (made when missing). Refused: no file,
+    two inputs of one name, ``out`` a file or the inputs' own directory.
+    """
+    if Path(batch).is_dir():
+        found = [str(p) for p in Path(batch).iterdir()]
+    elif _GLOB.search(batch):
+        found = glob.glob(batch)
+    else:
+        return None
+    files = sorted(
+        Path(f).resolve()
+        for f in found
+        if Path(f).suffix.lower() in _TABLE_SUFFIXES
+        and not Path(f).name.startswith(".")
+        and Path(f).is_file()
+    )
+    if not files:
+        raise InputError(f"--batch: no .parquet or .csv file in {quote(batch)}")
+    if len(files) > MAX_PARTITIONS:
+        raise InputError(f"--batch: {len(files):,} files, the maximum is {MAX_PARTITIONS:,}")
+    seen: set[str] = set()
+    for f in files:
+        if f.name in seen:
+            raise InputError(
+                f"--batch: two partitions named {quote(f.name)}; outputs keep the names"
+            )
+        seen.add(f.name)
+    target = Path(out).resolve()
+    if target.exists() and not target.is_dir():
+        raise InputError(f"--out: {quote(out)} is a file; a partitioned batch writes a directory")
+    if not target.parent.is_dir():
+        raise InputError(f"--out: no directory {quote(str(target.parent))}")
+    if any(f.parent == target for f in files):
+        raise InputError("--out: the directory of the input partitions; choose another")
+    if any(kind(str(f)) == "parquet" for f in files):
+        parquet()
+    target.mkdir(exist_ok=True)
+    return [(str(f), str(target / f.name)) for f in files]
+
+
+def remove_stale_parts(targets: Sequence[str]) -> None:
+    """Remove the temporary files of ``targets`` that a worker killed while writing left."""
+    for t in targets:
+        path = Path(t)
+        for part in glob.glob(str(path.parent / f".{glob.escape(path.name)}.*.part")):
+            with contextlib.suppress(OSError):
+                os.unlink(part)
+
+
+def check_scheduler(text: str) -> str:
+    """``--scheduler``: ``local:N`` (1 to MAX_LOCAL_WORKERS) or a scheduler address."""
+    local = _LOCAL.fullmatch(text)
+    if local is not None and 1 <= int(local.group(1)) <= MAX_LOCAL_WORKERS:
+        return text
+    if local is None and _ADDRESS.fullmatch(text):
+        return text
+    raise InputError(
+        f"--scheduler: expected tcp://HOST:PORT or local:N (N from 1 to {MAX_LOCAL_WORKERS}), "
+        f"got {quote(text)}"
+    )
+
+
+@contextlib.contextmanager
+def dask_client(address: str) -> Iterator[Any]:
+    """A distributed.Client of the scheduler at ``address``, or of a LocalCluster of N
+    worker processes (one thread each) for ``local:N``; closed (the cluster stopped) after."""
+    try:
+        import distributed
+    except ImportError:
+        raise InputError(
+            "--scheduler needs the extra: pip install 'photogeom[dask]' "
+            "(module distributed is missing)"
+        ) from None
+    local = _LOCAL.fullmatch(address)
+    if local is not None:
+        with (
+            distributed.LocalCluster(
+                n_workers=int(local.group(1)),
+                threads_per_worker=1,
+                processes=True,
+                host="127.0.0.1",
+                dashboard_address=None,
+            ) as cluster,
+            distributed.Client(cluster) as client,
+        ):
+            yield client
+        return
+    try:
+        client = distributed.Client(address, timeout=CONNECT_TIMEOUT)
+    except (OSError, TimeoutError) as exc:
+        raise InputError(
+            f"--scheduler: no scheduler answers at {quote(address)} ({exc})"[:200]
+        ) from None
+    with client:
+        yield client
+
+
+def run_partitions(
+    solve: Callable[..., Any],
+    pairs: Sequence[tuple[str, str]],
+    options: dict[str, Any],
+    client: Any = None,
+) -> Iterator[tuple[tuple[str, str], Any]]:
+    """``solve(source, target, options)`` for every pair: here one after another (``client``
+    None) or as tasks of a distributed.Client; yields (pair, result) as each one finishes.
+
+    A task whose worker dies is run again on another by the scheduler (the output file is
+    written atomically, so a second run overwrites it with the same table); a partition on
+    which workers died too often yields its ``distributed.KilledWorker`` as the result.
+    """
+    if client is None:
+        for pair in pairs:
+            yield pair, solve(*pair, options)
+        return
+    import distributed
+
+    run = uuid.uuid4().hex[:8]
+    keys = [f"photogeom-orient-{Path(s).name}-{run}" for s, _ in pairs]
+    futures = client.map(solve, *zip(*pairs, strict=True), options=options, key=keys, pure=False)
+    pair_of = {f.key: pair for f, pair in zip(futures, pairs, strict=True)}
+    for future in distributed.as_completed(futures):
+        try:
+            result = future.result()
+        except distributed.KilledWorker as exc:
+            result = exc
+        yield pair_of[future.key], result

@@ -3,7 +3,11 @@
 ``photogeom orient INPUT.json`` prints the result JSON (the fields of
 :class:`photogeom.parallelogram.OrientationResult`, docs/parallelogram.md) on stdout;
 ``photogeom orient --batch IN.csv --out OUT.csv`` (CSV or Parquet, by extension) solves
-one problem per row with a per-row status. The batch columns are listed in
+one problem per row with a per-row status; ``--batch 'DIR/*.parquet' --out OUTDIR`` (a glob
+or a directory of partitions) writes one output file per input file, here or spread over
+the workers of a Dask scheduler (``--scheduler tcp://HOST:PORT`` or ``local:N``; docs/dask.md).
+A partition is solved by :func:`solve_partition`, the one code path of every batch. The
+batch columns are listed in
 :data:`INPUT_COLUMNS` / :data:`OUTPUT_COLUMNS` and in docs/parallelogram.md. All file I/O
 of the solver lives here, not in the core; pyarrow is imported only for Parquet (the extra
 ``photogeom[parquet]``).
@@ -12,10 +16,13 @@ of the solver lives here, not in the core; pyarrow is imported only for Parquet 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
 import sys
-from typing import Any
+import time
+from pathlib import Path
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -28,9 +35,11 @@ from photogeom.parallelogram import OrientationResult, orient_parallelogram, pro
 __all__ = [
     "INPUT_COLUMNS",
     "OUTPUT_COLUMNS",
+    "PartitionResult",
     "read_table",
     "register",
     "run",
+    "solve_partition",
     "solve_table",
     "write_table",
 ]
@@ -69,6 +78,11 @@ unknown object coordinates. Output columns: {", ".join(OUTPUT_COLUMNS)}.
 status is ok, invalid_input or degenerate; message says why (a short row or a cell that
 is not a number costs only its row). The output is written to a temporary file and renamed
 when complete: an interrupted run leaves the old output intact.
+partitions: --batch a directory or a quoted glob ('DIR/*.parquet') of .parquet/.csv files
+writes one output of the same name per input into the directory --out; --scheduler
+tcp://HOST:PORT spreads them over the workers of a running dask.distributed scheduler,
+--scheduler local:N over N local worker processes (the extra photogeom[dask]); a worker
+that dies has its partition run again elsewhere. A summary line ends the run.
 limits: INPUT.json at most {MAX_JSON_BYTES:,} bytes; a batch table at most
 {_tables.MAX_TABLE_BYTES:,} bytes and {_tables.MAX_ROWS:,} rows."""
 
@@ -105,6 +119,12 @@ def register(subparsers: Any) -> None:
         default=0.05,
         help="batch: test level, 1e-12 to 0.5 (0.05)",
     )
+    parser.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="partitioned batch: tcp://HOST:PORT of a dask scheduler, or local:N "
+        f"(N from 1 to {_tables.MAX_LOCAL_WORKERS} worker processes); default: this process",
+    )
     parser.add_argument("--no-refine", action="store_true", help="skip the refinement")
     parser.add_argument("--quiet", action="store_true", help="batch: no progress bar")
     parser.add_argument(
@@ -126,18 +146,85 @@ def run(args: argparse.Namespace) -> int:
     if args.input is not None:
         raise InputError("give either INPUT.json or --batch IN, not both")
     shape = _shape_option(args.shape)
+    scheduler = None if args.scheduler is None else _tables.check_scheduler(args.scheduler)
+    options = {"shape": shape, "frame": args.frame, "alpha": args.alpha}
+    options["refine"] = not args.no_refine
+    pairs = _tables.partitions(args.batch, args.out)
+    if pairs is None and scheduler is not None:
+        pairs = [(args.batch, args.out)]
+        _tables.check_output(args.out)
+    if pairs is not None:
+        with _tables.sigterm_as_interrupt():
+            return _run_partitions(pairs, options, scheduler, quiet=args.quiet)
     _tables.check_output(args.out)
     with _tables.sigterm_as_interrupt():  # SIGTERM, like SIGINT: exit 130, old output kept
         table = read_table(args.batch)
-        out = solve_table(
-            table,
-            shape=shape,
-            frame=args.frame,
-            alpha=args.alpha,
-            refine=not args.no_refine,
-            progress=None if not args.quiet else False,
-        )
+        out = solve_table(table, **options, progress=None if not args.quiet else False)
         write_table(out, args.out)
+    return 0
+
+
+class PartitionResult(NamedTuple):
+    """What one partition gave: its rows, how many are ok, or why it was not solved."""
+
+    name: str
+    rows: int
+    ok: int
+    error: str | None = None
+
+
+def solve_partition(source: str, target: str, options: dict[str, Any]) -> PartitionResult:
+    """Read the table ``source``, solve each row (:func:`solve_table` with ``options``) and
+    write the output to ``target`` atomically: one partition of a batch, in this process or
+    as a task on a Dask worker. The same input gives the same file, so a task run again
+    after its worker died overwrites the output with the same table. A partition that
+    cannot be read or written is not solved (its error in the result); the others go on."""
+    name = Path(source).name
+    try:
+        out = solve_table(read_table(source), **options, progress=False)
+        write_table(out, target)
+    except (PhotogeomError, OSError) as exc:
+        return PartitionResult(name, 0, 0, f"{name}: {exc}")
+    return PartitionResult(name, len(out["status"]), out["status"].count("ok"))
+
+
+def _run_partitions(
+    pairs: list[tuple[str, str]], options: dict[str, Any], scheduler: str | None, quiet: bool
+) -> int:
+    """Every partition (here, or on the scheduler's workers), a progress bar over the
+    finished partitions and one summary line; an InputError when a partition failed."""
+    from tqdm import tqdm
+
+    start = time.perf_counter()
+    results: list[PartitionResult] = []
+    with contextlib.ExitStack() as stack:
+        client = None if scheduler is None else stack.enter_context(_tables.dask_client(scheduler))
+        bar = stack.enter_context(
+            tqdm(
+                total=len(pairs),
+                unit="partition",
+                file=sys.stderr,
+                disable=quiet,
+                desc="photogeom orient",
+            )
+        )
+        for (source, _), result in _tables.run_partitions(solve_partition, pairs, options, client):
+            if not isinstance(result, PartitionResult):  # KilledWorker: the workers died
+                result = PartitionResult(Path(source).name, 0, 0, f"{Path(source).name}: {result}")
+            results.append(result)
+            bar.update(1)
+    _tables.remove_stale_parts([t for _, t in pairs])
+    rows = sum(r.rows for r in results)
+    ok = sum(r.ok for r in results)
+    where = "this process" if scheduler is None else scheduler
+    print(
+        f"photogeom orient: {len(pairs):,} partitions, {rows:,} rows: {ok:,} ok, "
+        f"{rows - ok:,} refused ({where}, {time.perf_counter() - start:.1f} s)",
+        file=sys.stderr,
+    )
+    failed = [r.error for r in results if r.error is not None]
+    if failed:
+        raise InputError(f"{len(failed)} of {len(pairs)} partitions not solved: {failed[0]}")
     return 0
 
 
