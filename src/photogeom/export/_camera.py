@@ -34,6 +34,11 @@ MAX_IMAGE_SIDE = 1_000_000
 #: The largest result JSON read from a file.
 MAX_RESULT_BYTES = 20_000_000
 
+# rotation_matrix and omega_phi_kappa_deg (rounded in the JSON) agree to this (radians)
+_ROTATION_AGREEMENT = 1e-6
+# a principal point given beside the result's must be the same, to this (pixels)
+_PRINCIPAL_POINT_AGREEMENT = 1e-6
+
 NO_POSE = (
     "this result has no exterior orientation: give object_points (at least 7 known "
     "coordinates) to photogeom orient, so that the camera is placed in object space"
@@ -226,13 +231,20 @@ def _pose(part: Any) -> tuple[FloatArray, FloatArray]:
     if not isinstance(part, Mapping) or part.get("projection_centre") is None:
         raise InputError(NO_POSE)
     X0 = _numbers(part["projection_centre"], "projection_centre", (3,))
+    R = None
+    if part.get("omega_phi_kappa_deg") is not None:
+        opk = _numbers(part["omega_phi_kappa_deg"], "omega_phi_kappa_deg", (3,))
+        R = matrix_from_opk(np.radians(opk))
     if part.get("rotation_matrix") is not None:
-        R = _numbers(part["rotation_matrix"], "rotation_matrix", (3, 3))
-    elif part.get("omega_phi_kappa_deg") is not None:
-        R = matrix_from_opk(np.radians(_numbers(part["omega_phi_kappa_deg"], "opk", (3,))))
-    else:
+        matrix = check_rotation_matrix(
+            _numbers(part["rotation_matrix"], "rotation_matrix", (3, 3)), "rotation_matrix"
+        )
+        if R is not None and np.abs(matrix - R).max() > _ROTATION_AGREEMENT:
+            raise InputError("rotation_matrix and omega_phi_kappa_deg disagree")
+        R = matrix
+    if R is None:
         raise InputError(NO_POSE)
-    return X0, check_rotation_matrix(R, "rotation_matrix")
+    return X0, R
 
 
 def _numbers(value: Any, name: str, shape: tuple[int, ...]) -> FloatArray:
@@ -249,16 +261,22 @@ def _numbers(value: Any, name: str, shape: tuple[int, ...]) -> FloatArray:
 
 
 def _principal_point(stored: Any, given: ArrayLike | None) -> FloatArray:
-    if stored is not None and given is not None:
-        raise InputError(
-            f"the result holds the principal point {quote(stored)}: leave out principal_point"
-        )
     if stored is None and given is None:
         raise InputError(
             "this result holds no principal point: give it (u0 v0, pixels; the one given "
             "to photogeom orient)"
         )
-    return _numbers(stored if stored is not None else given, "principal_point", (2,))
+    if stored is None:
+        return _numbers(given, "principal_point", (2,))
+    held = _numbers(stored, "principal_point", (2,))
+    if given is not None:
+        other = _numbers(given, "the principal point given", (2,))
+        if np.abs(other - held).max() > _PRINCIPAL_POINT_AGREEMENT:
+            raise InputError(
+                f"the result holds the principal point ({held[0]:g}, {held[1]:g}) px, the one "
+                f"given ({other[0]:g}, {other[1]:g}) differs: leave it out"
+            )
+    return held
 
 
 def _corners(
