@@ -1,0 +1,166 @@
+"""photogeom.export.blender: the script run by Blender (``bpy`` as a module, in a subprocess),
+its camera projecting the corners to the measured pixels (world_to_camera_view)."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import struct
+import subprocess
+import sys
+import zlib
+
+import numpy as np
+import pytest
+
+from export.export_cases import SHOTS, camera_block_result, orient_result
+from photogeom.errors import InputError
+from photogeom.export import blender_values, camera_from_result, write_blender
+
+HAVE_BPY = importlib.util.find_spec("bpy") is not None
+needs_bpy = pytest.mark.skipif(
+    not HAVE_BPY, reason="bpy (Blender as a Python module) is not installed"
+)
+
+#: Runs the script in a fresh Blender scene, then reports what Blender made of it.
+RUN_IN_BLENDER = r"""
+import json, sys
+import bpy
+from bpy_extras.object_utils import world_to_camera_view
+from mathutils import Vector
+
+bpy.ops.wm.read_factory_settings(use_empty=True)
+script, points = sys.argv[1], json.loads(sys.argv[2])
+with open(script) as f:
+    exec(compile(f.read(), script, "exec"), {"__name__": "__main__"})
+scene = bpy.context.scene
+cam = scene.camera
+render = scene.render
+w, h = render.resolution_x, render.resolution_y
+ndc = [list(world_to_camera_view(scene, cam, Vector(p))) for p in points]
+empties = {o.name: list(o.location) for o in bpy.data.objects if o.type == "EMPTY"}
+meshes = [len(o.data.polygons) for o in bpy.data.objects if o.type == "MESH"]
+backgrounds = [b.image.filepath for b in cam.data.background_images if b.image]
+report = {"size": [w, h, render.resolution_percentage], "ndc": ndc, "empties": empties,
+          "faces": meshes, "backgrounds": backgrounds, "fit": cam.data.sensor_fit,
+          "show_background": cam.data.show_background_images, "camera": cam.name}
+print("REPORT " + json.dumps(report))
+"""
+
+
+def _run_blender(script, points):
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-c",
+            RUN_IN_BLENDER,
+            str(script),
+            json.dumps(np.asarray(points).tolist()),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+    )
+    lines = [line for line in proc.stdout.splitlines() if line.startswith("REPORT ")]
+    assert proc.returncode == 0 and lines, proc.stderr[-2000:]
+    return json.loads(lines[-1][len("REPORT ") :])
+
+
+def _pixels(report):
+    """Blender's normalised view (x right, y up, (0, 0) at the image's bottom-left corner)
+    -> photogeom's pixel frame (the centre of the top-left pixel at (0, 0), v down)."""
+    w, h, _ = report["size"]
+    ndc = np.array(report["ndc"])
+    return np.stack([ndc[:, 0] * w - 0.5, (1.0 - ndc[:, 1]) * h - 0.5], axis=-1), ndc[:, 2]
+
+
+@needs_bpy
+def test_blender_runs_the_script_and_its_camera_projects_the_corners_to_the_measured_pixels(
+    shot, tmp_path
+):
+    # bpy 4.4 prints "numpy.core.multiarray failed to import" at import with numpy 2: its
+    # own numpy bridge is lost, the camera API (mathutils, bpy_extras) is not.
+    model = camera_from_result(orient_result(shot), image_size=shot.image_size)
+    script = write_blender(model, tmp_path / "camera.py")
+    report = _run_blender(script, shot.object_points)
+    assert report["size"] == [*shot.image_size, 100]
+    assert report["fit"] == (
+        "HORIZONTAL" if shot.image_size[0] >= shot.image_size[1] else "VERTICAL"
+    )
+    uv, depth = _pixels(report)
+    tol = 1e-6 * max(shot.image_size)  # pixels: 1e-6 of the image size (Blender works in float32)
+    np.testing.assert_allclose(uv, shot.pixels, atol=tol)
+    d = np.linalg.norm(shot.camera.to_camera_frame(shot.object_points), axis=-1)
+    assert (depth > 0).all() and (depth < d + 1e-4).all()  # in front, at most the distance
+    assert sorted(report["empties"]) == ["P1", "P2", "P3", "P4"]
+    np.testing.assert_allclose(
+        [report["empties"][f"P{i + 1}"] for i in range(4)], shot.object_points, atol=1e-5
+    )  # m, float32
+    assert report["faces"] == [1]
+    assert report["backgrounds"] == [] and report["camera"] == "photogeom camera"
+
+
+def _png(path, width, height):
+    ihdr = struct.pack(">IIBBBBB", width, height, 8, 0, 0, 0, 0)
+    rows = b"".join(b"\x00" + bytes(width) for _ in range(height))
+
+    def chunk(kind, data):
+        return (
+            struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
+        )
+
+    path.write_bytes(
+        b"\x89PNG\r\n\x1a\n"
+        + chunk(b"IHDR", ihdr)
+        + chunk(b"IDAT", zlib.compress(rows))
+        + chunk(b"IEND", b"")
+    )
+    return path
+
+
+@needs_bpy
+def test_the_photo_is_the_background_and_two_parallelograms_give_two_faces(tmp_path):
+    shot = SHOTS["landscape"]
+    photo = _png(tmp_path / "facade.png", *shot.image_size)
+    model = camera_from_result(camera_block_result(shot), image_size=shot.image_size)
+    script = write_blender(model, tmp_path / "camera.py", image=photo)
+    report = _run_blender(script, model.points)
+    assert report["backgrounds"] == [str(photo)] and report["show_background"]
+    assert report["faces"] == [2] and len(report["empties"]) == 8
+    uv, _ = _pixels(report)
+    np.testing.assert_allclose(uv, shot.pixels_of(model.points), atol=1e-6 * 1280)  # pixels
+
+
+@needs_bpy
+def test_a_missing_photo_leaves_the_camera_without_background(tmp_path):
+    shot = SHOTS["landscape"]
+    model = camera_from_result(camera_block_result(shot), image_size=shot.image_size)
+    script = write_blender(model, tmp_path / "camera.py", image=tmp_path / "gone.png")
+    report = _run_blender(script, shot.object_points)
+    assert report["backgrounds"] == []
+
+
+def test_the_lens_shift_is_a_fraction_of_the_larger_side():
+    shot = SHOTS["portrait"]  # 960 x 1280: the height is the larger side
+    model = camera_from_result(orient_result(shot), image_size=shot.image_size)
+    v = blender_values(model)
+    assert v["sensor_fit"] == "VERTICAL" and v["sensor_height_mm"] == 36.0
+    assert v["lens_mm"] == pytest.approx(1400.0 * 36.0 / 1280, rel=1e-9)
+    assert v["shift_x"] == pytest.approx((479.5 - 470.2) / 1280, abs=1e-12)
+    assert v["shift_y"] == pytest.approx((655.9 - 639.5) / 1280, abs=1e-12)
+
+
+def test_the_script_is_python_with_the_numbers_exact(tmp_path):
+    shot = SHOTS["landscape"]
+    model = camera_from_result(camera_block_result(shot), image_size=shot.image_size)
+    text = write_blender(model, tmp_path / "camera.py").read_text()
+    compile(text, "camera.py", "exec")
+    assert repr(float(model.rotation_matrix[0, 1])) in text  # repr: the float round-trips
+
+
+def test_a_script_name_not_ending_in_py_is_refused(tmp_path):
+    shot = SHOTS["landscape"]
+    model = camera_from_result(camera_block_result(shot), image_size=shot.image_size)
+    with pytest.raises(InputError, match=r"ending in \.py"):
+        write_blender(model, tmp_path / "camera.txt")
