@@ -43,6 +43,7 @@ __all__ = [
     "MC_SAMPLES",
     "Scene",
     "Solution",
+    "camera_rotation",
     "scene_from_params",
     "solve",
     "vanishing_points",
@@ -102,7 +103,7 @@ class Scene:
         return abs(self.angle_deg - 90.0) < 1e-9
 
 
-def _camera_rotation(tilt: float, azimuth: float, roll: float) -> FloatArray:
+def camera_rotation(tilt: float, azimuth: float, roll: float) -> FloatArray:
     """R (photo frame -> object) of a camera whose axis makes ``tilt`` with the vertical.
 
     The camera looks from azimuth ``azimuth`` (0: from -Y towards +Y) down at the target;
@@ -136,7 +137,7 @@ def scene_from_params(params: Mapping[str, ParamValue]) -> Scene:
     p4 = np.array([h * math.cos(a), h * math.sin(a), 0.0])
     corners = np.stack([np.zeros(3), p2, p2 + p4, p4])
     centre = corners.mean(axis=0)
-    R = _camera_rotation(
+    R = camera_rotation(
         math.radians(float(params["cam_tilt"])),
         math.radians(float(params["cam_azimuth"])),
         math.radians(float(params["cam_roll"])),

@@ -13,7 +13,7 @@ from photogeom._typing import FloatArray
 from photogeom.lab.drawing import Item, Label, Panel, Points, Polyline, Style
 from photogeom.lab.sheets._parallelogram_model import FRAME_SIZE, Solution, vanishing_points
 
-__all__ = ["FRAME", "OUTLINE", "image_panel"]
+__all__ = ["FRAME", "OUTLINE", "image_panel", "photo_panel"]
 
 
 #: A vanishing point farther than this (in frame widths) from the principal point counts
@@ -283,31 +283,51 @@ def _corner_labels(photo: FloatArray, box: tuple[float, float, float, float]) ->
     return out
 
 
-def image_panel(sol: Solution) -> Panel:
+def image_panel(sol: Solution, extra: tuple[Item, ...] = ()) -> Panel:
     """The photo (pixels, origin at the principal point, x right, y up): the frame, the
     corners, the vanishing points and the lines through them, labels placed clear of
-    every line."""
+    every line; ``extra`` items (the rectangle adjustment) drawn over them."""
+    return photo_panel(
+        sol.observed,
+        float(sol.result.focal_length),
+        key="image",
+        title="Photo: corners and vanishing points",
+        extra=extra,
+    )
+
+
+def photo_panel(
+    observed: FloatArray,
+    focal_length: float,
+    *,
+    key: str,
+    title: str,
+    extra: tuple[Item, ...] = (),
+) -> Panel:
+    """A photo of the parallelogram (corners ``observed`` (4, 2) in pixels, y up) with
+    its frame, vanishing points (for ``focal_length``) and labels, as :func:`image_panel`
+    draws it; ``extra`` items are drawn last and kept clear of the labels."""
     W, H = FRAME_SIZE
     box = (-W, W, -0.75 * W, 0.75 * W)
-    c = float(sol.result.focal_length)
-    _, vp = vanishing_points(sol.observed, c)
+    _, vp = vanishing_points(observed, focal_length)
     frame = np.array(
         [[-W / 2, -H / 2], [W / 2, -H / 2], [W / 2, H / 2], [-W / 2, H / 2], [-W / 2, -H / 2]]
     )
-    quad = np.vstack([sol.observed, sol.observed[:1]])
-    vp_lines, vp_labels = _vp_items(sol.observed, vp, box)
-    corner_labels = _corner_labels(sol.observed, box)
+    quad = np.vstack([observed, observed[:1]])
+    vp_lines, vp_labels = _vp_items(observed, vp, box)
+    corner_labels = _corner_labels(observed, box)
     items: list[Item] = [
         Polyline(frame, FRAME, "photo frame"),
         *vp_lines,
         Polyline(quad, OUTLINE, "parallelogram"),
-        Points(sol.observed, _CORNER, "corners"),
+        Points(observed, _CORNER, "corners"),
         *corner_labels,
         Points(
             np.zeros((1, 2)),
             Style(color="#444444", marker="cross", width=0.0, size=8),
             "principal point",
         ),
+        *extra,
     ]
     obstacles = _obstacle_points(items, box)
     taken = [
@@ -317,8 +337,8 @@ def image_panel(sol: Solution) -> Panel:
     ]
     items.extend(_place_labels(vp_labels, obstacles, taken, box))
     return Panel(
-        key="image",
-        title="Photo: corners and vanishing points",
+        key=key,
+        title=title,
         kind="image",
         items=tuple(items),
         x_label="x [px]",

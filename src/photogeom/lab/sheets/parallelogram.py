@@ -42,6 +42,12 @@ import numpy as np
 
 from photogeom._typing import FloatArray
 from photogeom.lab.drawing import Drawing, Item, Label, Panel, Points, Polyline, Style, Table
+from photogeom.lab.sheets._parallelogram_adjust import (
+    ADJUSTMENT_PARAMETERS,
+    adjust_rectangle,
+    adjustment_items,
+    adjustment_table,
+)
 from photogeom.lab.sheets._parallelogram_model import (
     FRAME_SIZE,
     MC_SAMPLES,
@@ -50,6 +56,13 @@ from photogeom.lab.sheets._parallelogram_model import (
     scene_from_params,
     solve,
     vanishing_points,
+)
+from photogeom.lab.sheets._parallelogram_pair import PAIR_PARAMETERS, PairSolution, solve_pair
+from photogeom.lab.sheets._parallelogram_pair_view import (
+    pair_cloud_panel,
+    pair_overview_layers,
+    pair_photo_panel,
+    pair_table,
 )
 from photogeom.lab.sheets._parallelogram_photo import FRAME, OUTLINE, image_panel
 from photogeom.lab.sheets._parallelogram_readout import readout_rows
@@ -90,7 +103,9 @@ def _ellipsoid_lines(centre: FloatArray, cov: FloatArray, k: float) -> FloatArra
     return np.concatenate(parts)
 
 
-def _overview_panel(sol: Solution, params: Mapping[str, ParamValue]) -> Panel:
+def _overview_panel(
+    sol: Solution, params: Mapping[str, ParamValue], pair: PairSolution | None = None
+) -> Panel:
     sc = sol.scene
     cam = sc.camera
     X0 = cam.projection_centre
@@ -139,11 +154,17 @@ def _overview_panel(sol: Solution, params: Mapping[str, ParamValue]) -> Panel:
         )
     layers.append((X0[None, :], _CENTRE, "projection centre"))
     mid = 0.5 * (centre + X0)
+    extent = 0.5 * (D + size)
+    if pair is not None:  # both cameras and the object in the picture
+        layers.extend(pair_overview_layers(pair, sc))
+        box = np.vstack([sc.corners, X0, pair.camera.projection_centre])
+        lo, hi = box.min(axis=0), box.max(axis=0)
+        mid, extent = 0.5 * (lo + hi), 0.9 * float(np.max(hi - lo))
     return overview_panel(
         params,
         layers,
         centre=mid,
-        size=0.5 * (D + size),
+        size=extent,
         title="Overview: rays, r1, r2, n and the model",
     )
 
@@ -261,6 +282,10 @@ CAPTION = (
 )
 
 
+def _readout_panel(key: str, title: str, table: Table) -> Panel:
+    return Panel(key=key, title=title, kind="readout", frame=False, items=(table,))
+
+
 def draw(params: Mapping[str, ParamValue]) -> Drawing:
     """The four pictures and the read-out for one set of parameter values.
 
@@ -280,19 +305,22 @@ def draw(params: Mapping[str, ParamValue]) -> Drawing:
     ['image', 'overview', 'focal_histogram', 'centre_cloud', 'readout']
     """
     sol = solve(params)
-    readout = Panel(
-        key="readout",
-        title="Read-out",
-        kind="readout",
-        frame=False,
-        items=(
-            Table(
-                ("quantity", "recovered", "true"),
-                readout_rows(sol),
-                title="Recovered beside true; eq. (N): van den Heuvel (1997)",
-            ),
-        ),
+    table = Table(
+        ("quantity", "recovered", "true"),
+        readout_rows(sol),
+        title="Recovered beside true; eq. (N): van den Heuvel (1997)",
     )
+    readout = _readout_panel("readout", "Read-out", table)
+    extra: tuple[Item, ...] = ()
+    more: list[Panel] = []
+    if bool(params["adjust_show"]):
+        adjustment, magnify = adjust_rectangle(sol), float(params["adjust_magnify"])
+        extra = adjustment_items(adjustment, magnify)
+        table = adjustment_table(adjustment, magnify)
+        more.append(_readout_panel("adjustment", "Rectangle adjustment", table))
+    pair = solve_pair(params, sol) if bool(params["cam2_show"]) else None
+    if pair is not None:
+        more.append(_readout_panel("relative", "Relative orientation", pair_table(pair)))
     caption = CAPTION
     if sol.focal_message:
         caption = (
@@ -302,11 +330,14 @@ def draw(params: Mapping[str, ParamValue]) -> Drawing:
     return Drawing(
         title="Exterior orientation from a parallelogram (van den Heuvel 1997)",
         panels=(
-            image_panel(sol),
-            _overview_panel(sol, params),
+            image_panel(sol, extra),
+            *(() if pair is None else (pair_photo_panel(pair),)),
+            _overview_panel(sol, params, pair),
             _histogram_panel(sol),
             _cloud_panel(sol),
+            *(() if pair is None else (pair_cloud_panel(pair),)),
             readout,
+            *more,
         ),
         caption=caption,
     )
@@ -378,6 +409,8 @@ def _parameters() -> tuple[Parameter, ...]:
             "(propagated through eqs. 4-19); on: the least-squares refinement, "
             "beside its covariance (about twice the frame time).",
         ),
+        *ADJUSTMENT_PARAMETERS,
+        *PAIR_PARAMETERS,
         *view_parameters(view_kappa=35.0, view_omega=-30.0, view_distance=3.0),
     )
 
