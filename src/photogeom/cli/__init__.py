@@ -35,8 +35,9 @@ __all__ = [
     "missing_module",
 ]
 
-#: Subcommand modules, in the order ``photogeom --help`` lists them.
-COMMAND_MODULES = ("orient", "export_camera", "sheets", "render", "animate", "lab")
+#: The subcommands, in the order ``photogeom --help`` lists them; the module of each is
+#: ``photogeom.cli.<name>_command`` with "-" written "_" (export-camera: export_camera_command).
+COMMAND_MODULES = ("orient", "export-camera", "sheets", "render", "animate", "lab")
 
 
 #: The modules each extra brings, by import name (pyproject.toml lists the distributions).
@@ -131,10 +132,11 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"photogeom {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     for name in COMMAND_MODULES:
+        module_name = f"photogeom.cli.{name.replace('-', '_')}_command"
         try:
-            module = importlib.import_module(f"photogeom.cli.{name}_command")
+            module = importlib.import_module(module_name)
         except ModuleNotFoundError as exc:
-            if exc.name != f"photogeom.cli.{name}_command":
+            if exc.name != module_name:
                 raise
             continue
         module.register(sub)

@@ -21,6 +21,7 @@ from photogeom.export import (
     FORMATS,
     MAX_IMAGE_SIDE,
     camera_from_result,
+    check_output,
     image_size_of,
     write_blender,
     write_colmap,
@@ -93,6 +94,7 @@ def register(subparsers: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     """Write the camera file(s); prints what was written, warnings on stderr; returns 0.
     Errors are PhotogeomErrors or OSErrors (one line, exit 2, in the dispatcher)."""
+    check_output(args.format, args.out)
     size = _image_size(args)
     model = camera_from_result(args.result, image_size=size, principal_point=args.principal_point)
     for warning in model.warnings:

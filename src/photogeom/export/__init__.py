@@ -25,6 +25,10 @@ Examples
 ('camera.yml', array([[639.5, 479.5]]))
 """
 
+import os
+from pathlib import Path
+
+from photogeom.core.validation import check_choice
 from photogeom.export._camera import (
     MAX_IMAGE_SIDE,
     MAX_RESULT_BYTES,
@@ -32,10 +36,23 @@ from photogeom.export._camera import (
     CameraModel,
     camera_from_result,
 )
+from photogeom.export._files import check_output_file
 from photogeom.export._image_size import image_size_of
-from photogeom.export.blender import SENSOR_MM, blender_script, blender_values, write_blender
-from photogeom.export.colmap import COLMAP_FILES, COLMAP_PIXEL_OFFSET, colmap_texts, write_colmap
-from photogeom.export.opencv import opencv_yaml, write_opencv
+from photogeom.export.blender import (
+    BLENDER_SUFFIXES,
+    SENSOR_MM,
+    blender_script,
+    blender_values,
+    write_blender,
+)
+from photogeom.export.colmap import (
+    COLMAP_FILES,
+    COLMAP_PIXEL_OFFSET,
+    check_colmap_directory,
+    colmap_texts,
+    write_colmap,
+)
+from photogeom.export.opencv import OPENCV_SUFFIXES, opencv_yaml, write_opencv
 
 __all__ = [
     "COLMAP_FILES",
@@ -49,6 +66,7 @@ __all__ = [
     "blender_script",
     "blender_values",
     "camera_from_result",
+    "check_output",
     "colmap_texts",
     "image_size_of",
     "opencv_yaml",
@@ -59,3 +77,22 @@ __all__ = [
 
 #: The formats of ``photogeom export-camera --format``.
 FORMATS = ("blender", "colmap", "opencv")
+
+
+def check_output(format: str, path: str | os.PathLike[str]) -> Path:
+    """Refuse an output path before any work: a file ending in .py (blender), a directory
+    whose parent exists (colmap), a file ending in .yml or .yaml (opencv).
+
+    Examples
+    --------
+    >>> check_output("opencv", "camera.yml").name
+    'camera.yml'
+    >>> check_output("maya", "camera.ma")
+    Traceback (most recent call last):
+    ...
+    photogeom.errors.InputError: format: unknown value 'maya'; valid choices are blender, ...
+    """
+    check_choice(format, "format", FORMATS)
+    if format == "colmap":
+        return check_colmap_directory(path)
+    return check_output_file(path, BLENDER_SUFFIXES if format == "blender" else OPENCV_SUFFIXES)

@@ -336,7 +336,6 @@ def _warnings(model: CameraModel) -> tuple[str, ...]:
             n for n, ok, d in zip(model.point_names, inside, depth, strict=True) if not ok or d <= 0
         ]
         if bad:
-            out.append(
-                f"{', '.join(bad)} project outside the {w} x {h} image: is the image size right?"
-            )
+            names = ", ".join(bad[:4]) + (f" and {len(bad) - 4} more" if len(bad) > 4 else "")
+            out.append(f"{names} project outside the {w} x {h} image: is the image size right?")
     return tuple(out)

@@ -29,7 +29,13 @@ from photogeom.errors import InputError
 from photogeom.export._camera import CameraModel
 from photogeom.export._files import write_text_atomically
 
-__all__ = ["COLMAP_FILES", "COLMAP_PIXEL_OFFSET", "colmap_texts", "write_colmap"]
+__all__ = [
+    "COLMAP_FILES",
+    "COLMAP_PIXEL_OFFSET",
+    "check_colmap_directory",
+    "colmap_texts",
+    "write_colmap",
+]
 
 #: The files of a COLMAP text model written here.
 COLMAP_FILES = ("cameras.txt", "images.txt", "points3D.txt")
@@ -100,6 +106,31 @@ def colmap_texts(model: CameraModel, image_name: str = "image.jpg") -> dict[str,
     }
 
 
+def check_colmap_directory(directory: str | os.PathLike[str]) -> Path:
+    """The model directory, refused when it is a file, its parent is missing, or it holds
+    a newer COLMAP model's rigs.txt or frames.txt (which would contradict the files written
+    here).
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> check_colmap_directory(pathlib.Path(tempfile.mkdtemp()) / "sparse").name
+    'sparse'
+    """
+    out = Path(directory)
+    if out.exists() and not out.is_dir():
+        raise InputError(f"out: {quote(str(out))} is a file; COLMAP needs a directory")
+    if not out.resolve().parent.is_dir():
+        raise InputError(f"out: no directory {quote(str(out.resolve().parent))}")
+    old = [name for name in _NEWER_FILES if (out / name).exists()]
+    if old:
+        raise InputError(
+            f"out: {quote(str(out))} holds {old[0]} of another COLMAP model; "
+            "choose an empty directory"
+        )
+    return out
+
+
 def write_colmap(
     model: CameraModel, directory: str | os.PathLike[str], *, image_name: str = "image.jpg"
 ) -> Path:
@@ -138,17 +169,7 @@ def write_colmap(
     ['cameras.txt', 'images.txt', 'points3D.txt']
     """
     texts = colmap_texts(model, image_name)
-    out = Path(directory)
-    if out.exists() and not out.is_dir():
-        raise InputError(f"out: {quote(str(out))} is a file; COLMAP needs a directory")
-    if not out.resolve().parent.is_dir():
-        raise InputError(f"out: no directory {quote(str(out.resolve().parent))}")
-    old = [name for name in _NEWER_FILES if (out / name).exists()]
-    if old:
-        raise InputError(
-            f"out: {quote(str(out))} holds {old[0]} of another COLMAP model; "
-            "choose an empty directory"
-        )
+    out = check_colmap_directory(directory)
     out.mkdir(exist_ok=True)
     for name, text in texts.items():
         write_text_atomically(out / name, text)
