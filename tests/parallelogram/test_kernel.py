@@ -265,7 +265,7 @@ def test_batch_split_across_threads_gives_the_same_numbers(monkeypatch):
     }
     whole = orient_parallelogram(xy, **kw)
     monkeypatch.setattr(kernel_layout, "_ROWS_PER_THREAD", 100)
-    monkeypatch.setattr(kernel_layout, "_cores", lambda: 3)  # three parts, whatever the machine
+    monkeypatch.setattr(kernel_layout, "cores", lambda: 3)  # three parts, whatever the machine
     split = orient_parallelogram(xy, **kw)
     for name in ("distances", "model_points", "width_height_ratio", "angle_deg"):
         np.testing.assert_array_equal(getattr(split, name), getattr(whole, name))

@@ -830,6 +830,529 @@ static void solve_block(const Batch *B, Py_ssize_t first, int m) {
     }
 }
 
+/* ================================================= the refinement, one problem at a time */
+/*
+ * photogeom.parallelogram._refinement (refine_parallelogram) for the problems whose four
+ * object points are all known and whose focal length is given, the default call of
+ * orient_parallelogram: a resection with the rotation (an increment d, R <- R exp([d]x)) and
+ * the projection centre as the 6 unknowns, the 8 photo coordinates as observations. With all
+ * twelve object coordinates known the shape conditions (eqs. 17, 20) are data, not
+ * constraints: their slot of the bordered matrix has a unit diagonal and no coupling, so the
+ * step is that of the 6 x 6 normal equations alone. Every formula follows the numpy engine
+ * (_refinement_engine.py: jacobian, equilibration, solve_group, _inverse_at,
+ * output_covariances, flip_state), in the same order of operations, so that the two agree to
+ * rounding (tests/parallelogram/test_refine_kernel.py); a problem this code cannot judge
+ * (a singular or non-finite system, an iteration that does not converge, a start that
+ * refine_parallelogram would refuse) gets REFINE_GENERAL and is refined by the numpy engine,
+ * which gives the message.
+ */
+
+/* the columns of the refinement's own output row (the refined pose and shape go back into
+ * the row of the direct solution) */
+enum {
+    REF_COV_MODEL = 0,        /* 144: covariance of the 12 model coordinates */
+    REF_COV_DISTANCES = 144,  /* 16 */
+    REF_COV_RATIO = 160,      /* variance of the width/height ratio (0: the object fixes it) */
+    REF_COV_ANGLE = 161,      /* variance of the angle (deg^2) */
+    REF_COV_CENTRE = 162,     /* 9 */
+    REF_COV_OPK = 171,        /* 9, deg^2 */
+    REF_SECOND_FOUND = 180,   /* 1.0 where a distinct second minimum was found */
+    REF_SECOND_MODEL = 181,   /* 12 */
+    REF_SECOND_ROTATION = 193,/* 9 */
+    REF_SECOND_CENTRE = 202,  /* 3 */
+    REF_SECOND_RMS = 205,     /* its RMS residual, photo units */
+    REF_SECOND_OPK = 206,     /* 3, degrees */
+    REF_ITERATIONS = 209,     /* Gauss-Newton iterations of the first minimum */
+    N_REF = 210
+};
+
+enum { REFINE_OK = 0, REFINE_SKIPPED = 1, REFINE_GENERAL = 2 };
+
+/* the constants of _refinement_engine (passed in from Python: one source) */
+typedef struct {
+    int max_iterations, second_iterations;
+    double step_tolerance, rcond, max_step, near_affine_rms;
+} Settings;
+
+typedef struct {
+    double X[4][3]; /* the object points */
+    double obs[8];  /* the observed photo coordinates x1, y1, ..., y4 */
+    double c, sigma, w; /* principal distance; sigma of a coordinate and w = 1 / sigma */
+    double scale[6];/* of each unknown for the trust region: 1 rad, the object distance */
+} Resection;
+
+typedef struct {
+    double R[3][3], X0[3];
+} Pose;
+
+/* p_i = R^T (X_i - X0): the corners in the photo camera frame (corner_coordinates) */
+static void camera_corners(const Resection *q, const Pose *s, double p[4][3]) {
+    for (int i = 0; i < 4; i++) {
+        double d0 = q->X[i][0] - s->X0[0], d1 = q->X[i][1] - s->X0[1];
+        double d2 = q->X[i][2] - s->X0[2];
+        for (int k = 0; k < 3; k++) p[i][k] = d0 * s->R[0][k] + d1 * s->R[1][k] + d2 * s->R[2][k];
+    }
+}
+
+/* collinearity: x = -c p_x / p_z, y = -c p_y / p_z (project) */
+static void project4(const double p[4][3], double c, double xy[8]) {
+    for (int i = 0; i < 4; i++) {
+        xy[2 * i] = -c * p[i][0] / p[i][2];
+        xy[2 * i + 1] = -c * p[i][1] / p[i][2];
+    }
+}
+
+static void unit_normal(const double p[4][3], double n[3]) {
+    double e1[3], e2[3];
+    for (int k = 0; k < 3; k++) {
+        e1[k] = p[1][k] - p[0][k];
+        e2[k] = p[3][k] - p[0][k];
+    }
+    cross3(e1, e2, n);
+    double norm = sqrt(dot3(n, n));
+    for (int k = 0; k < 3; k++) n[k] = n[k] / norm;
+}
+
+/* The weighted normal equations N = J^T J, g = J^T r of the resection at p (jacobian: rows
+ * g_x = f (1, 0, -u_x), g_y = f (0, 1, -u_y) with f = -c / p_z, u = p_xy / p_z; the rotation
+ * columns g x p, the projection-centre columns -R g). */
+static void normal_equations(const Resection *q, const Pose *s, const double p[4][3],
+                             double N[6][6], double g[6]) {
+    double J[8][6], r[8], xy[8];
+    project4(p, q->c, xy);
+    for (int i = 0; i < 4; i++) {
+        double px = p[i][0], py = p[i][1], pz = p[i][2];
+        double f = -q->c / pz, ux = px / pz, uy = py / pz;
+        double *jx = J[2 * i], *jy = J[2 * i + 1];
+        jx[0] = f * ux * py, jx[1] = -f * (ux * px + pz), jx[2] = f * py;
+        jy[0] = f * (pz + uy * py), jy[1] = -f * uy * px, jy[2] = -f * px;
+        for (int j = 0; j < 3; j++) {
+            jx[3 + j] = -(f * (s->R[j][0] - ux * s->R[j][2]));
+            jy[3 + j] = -(f * (s->R[j][1] - uy * s->R[j][2]));
+        }
+    }
+    for (int o = 0; o < 8; o++) {
+        for (int a = 0; a < 6; a++) J[o][a] = J[o][a] * q->w;
+        r[o] = (q->obs[o] - xy[o]) * q->w;
+    }
+    for (int a = 0; a < 6; a++) {
+        for (int b = 0; b < 6; b++) {
+            double t = 0.0;
+            for (int o = 0; o < 8; o++) t += J[o][a] * J[o][b];
+            N[a][b] = t;
+        }
+        double t = 0.0;
+        for (int o = 0; o < 8; o++) t += J[o][a] * r[o];
+        g[a] = t;
+    }
+}
+
+/* Jacobi scaling (equilibration): S_a = 1 / sqrt(N_aa), and A = S N S */
+static void equilibrate(const double N[6][6], double S[6], double A[6][6]) {
+    for (int a = 0; a < 6; a++) S[a] = 1.0 / sqrt(N[a][a] > 0 ? N[a][a] : 1.0);
+    for (int a = 0; a < 6; a++)
+        for (int b = 0; b < 6; b++) A[a][b] = N[a][b] * S[a] * S[b];
+}
+
+/* LU with partial pivoting of A in place (the first largest pivot, as LAPACK's getrf);
+ * 0 when a pivot is zero or anything is not finite. */
+static int lu6(double A[6][6], int perm[6]) {
+    for (int k = 0; k < 6; k++) {
+        int piv = k;
+        for (int i = k + 1; i < 6; i++)
+            if (fabs(A[i][k]) > fabs(A[piv][k])) piv = i;
+        if (!(A[piv][k] != 0.0) || !isfinite(A[piv][k])) return 0;
+        perm[k] = piv;
+        if (piv != k)
+            for (int j = 0; j < 6; j++) {
+                double t = A[k][j];
+                A[k][j] = A[piv][j];
+                A[piv][j] = t;
+            }
+        for (int i = k + 1; i < 6; i++) {
+            double m = A[i][k] / A[k][k];
+            A[i][k] = m;
+            for (int j = k + 1; j < 6; j++) A[i][j] -= m * A[k][j];
+        }
+    }
+    return 1;
+}
+
+static void lu6_solve(const double LU[6][6], const int perm[6], double b[6]) {
+    for (int k = 0; k < 6; k++) {
+        double t = b[k];
+        b[k] = b[perm[k]];
+        b[perm[k]] = t;
+    }
+    for (int i = 1; i < 6; i++)
+        for (int j = 0; j < i; j++) b[i] -= LU[i][j] * b[j];
+    for (int i = 5; i >= 0; i--) {
+        for (int j = i + 1; j < 6; j++) b[i] -= LU[i][j] * b[j];
+        b[i] = b[i] / LU[i][i];
+    }
+}
+
+/* exp([d]x) by Rodrigues' formula (_exp_rotation) */
+static void exp_rotation(const double d[3], double E[3][3]) {
+    double theta2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+    int small = theta2 < 1e-16;
+    double theta = sqrt(small ? 1.0 : theta2);
+    double a = small ? 1.0 - theta2 / 6.0 : sin(theta) / theta;
+    double b = small ? 0.5 - theta2 / 24.0 : (1.0 - cos(theta)) / (theta * theta);
+    double K[3][3] = {{0.0, -d[2], d[1]}, {d[2], 0.0, -d[0]}, {-d[1], d[0], 0.0}};
+    for (int i = 0; i < 3; i++)
+        for (int j = 0; j < 3; j++) {
+            double kk = K[i][0] * K[0][j] + K[i][1] * K[1][j] + K[i][2] * K[2][j];
+            E[i][j] = ((i == j) + a * K[i][j]) + b * kk;
+        }
+}
+
+static void matmul3(const double A[3][3], const double B[3][3], double C[3][3]) {
+    for (int i = 0; i < 3; i++)
+        for (int j = 0; j < 3; j++) C[i][j] = A[i][0] * B[0][j] + A[i][1] * B[1][j] + A[i][2] * B[2][j];
+}
+
+/* What an iteration ended with. */
+typedef struct {
+    int iterations, done, gave_up, diverged, general;
+} Run;
+
+/* Gauss-Newton on one problem (solve_group): at most `max_iterations` steps, each limited
+ * to a trust region of max_step of each unknown's scale, until the largest relative step is
+ * below step_tolerance. With `avoid` (the search for the second minimum) the problem is
+ * given up when its plane normal comes back within 1e-4 rad of `avoid` or a corner goes
+ * behind the camera. */
+static void gauss_newton(const Resection *q, Pose *s, const Settings *cfg, int max_iterations,
+                         const double *avoid, Run *run) {
+    memset(run, 0, sizeof *run);
+    const double cos_back = cos(1e-4);
+    for (int it = 0; it < max_iterations; it++) {
+        double p[4][3], N[6][6], g[6], S[6], A[6][6], step[6], rel = 0.0;
+        int perm[6];
+        camera_corners(q, s, p);
+        normal_equations(q, s, p, N, g);
+        equilibrate(N, S, A);
+        if (!lu6(A, perm)) { /* numpy: NaN steps, or a singular system solved by pinv */
+            run->general = 1;
+            return;
+        }
+        for (int a = 0; a < 6; a++) step[a] = g[a] * S[a];
+        lu6_solve(A, perm, step);
+        for (int a = 0; a < 6; a++) {
+            step[a] = step[a] * S[a];
+            if (!isfinite(step[a])) {
+                run->general = 1;
+                return;
+            }
+            double r = fabs(step[a] / q->scale[a]);
+            rel = r > rel ? r : rel;
+        }
+        double limit = cfg->max_step / larger(rel, 1e-300);
+        double factor = limit < 1.0 ? limit : 1.0;
+        for (int a = 0; a < 6; a++) step[a] = step[a] * factor;
+        double E[3][3], R[3][3];
+        exp_rotation(step, E);
+        matmul3(s->R, E, R);
+        memcpy(s->R, R, sizeof R);
+        for (int k = 0; k < 3; k++) s->X0[k] = s->X0[k] + step[3 + k];
+        run->iterations++;
+        run->done = rel < cfg->step_tolerance;
+        int finite = 1;
+        for (int k = 0; k < 9; k++) finite = finite && isfinite(s->R[k / 3][k % 3]);
+        for (int k = 0; k < 3; k++) finite = finite && isfinite(s->X0[k]);
+        if (!finite) {
+            run->diverged = 2; /* DIVERGED[2]: a parameter became infinite or NaN */
+            run->done = 1;
+        }
+        if (avoid) {
+            double pn[4][3], n[3];
+            camera_corners(q, s, pn);
+            unit_normal(pn, n);
+            int lost = dot3(n, avoid) > cos_back;
+            for (int i = 0; i < 4; i++) lost = lost || !(pn[i][2] < 0);
+            if (lost) run->done = run->gave_up = 1;
+        }
+        if (run->done) return;
+    }
+}
+
+/* At the solution (_inverse_at): the corners p, the adjusted photo coordinates and the
+ * parameter covariance Q = (J^T P J)^-1, through the equilibrated matrix; 0 when it is
+ * singular (1-norm condition above 1 / rcond) or the corners are not all in front. */
+static int covariance_at(const Resection *q, const Pose *s, const Settings *cfg, double p[4][3],
+                         double xy[8], double Q[6][6]) {
+    double N[6][6], g[6], S[6], A[6][6], LU[6][6], inv[6][6];
+    int perm[6];
+    camera_corners(q, s, p);
+    project4(p, q->c, xy);
+    normal_equations(q, s, p, N, g);
+    equilibrate(N, S, A);
+    memcpy(LU, A, sizeof A);
+    if (!lu6(LU, perm)) return 0;
+    for (int j = 0; j < 6; j++) {
+        double col[6] = {0, 0, 0, 0, 0, 0};
+        col[j] = 1.0;
+        lu6_solve(LU, perm, col);
+        for (int i = 0; i < 6; i++) inv[i][j] = col[i];
+    }
+    double norm_a = 0.0, norm_inv = 0.0; /* 1-norms: the largest column sums */
+    for (int j = 0; j < 6; j++) {
+        double ca = 0.0, ci = 0.0;
+        for (int i = 0; i < 6; i++) {
+            ca += fabs(A[i][j]);
+            ci += fabs(inv[i][j]);
+        }
+        norm_a = larger(norm_a, ca);
+        norm_inv = larger(norm_inv, ci);
+    }
+    double cond = norm_a * norm_inv;
+    if (!(isfinite(cond) && cond < 1.0 / cfg->rcond)) return 0;
+    int front = 1;
+    for (int i = 0; i < 4; i++)
+        for (int k = 0; k < 3; k++) front = front && isfinite(p[i][k]);
+    for (int i = 0; i < 4; i++) front = front && p[i][2] < 0;
+    for (int a = 0; a < 6; a++)
+        for (int b = 0; b < 6; b++) Q[a][b] = inv[a][b] * S[a] * S[b];
+    return front;
+}
+
+/* cov = Jo Q Jo^T for an output Jacobian Jo (k x 6), written row-major into out (k x k) */
+static void propagate(const double *Jo, int k, const double Q[6][6], double *out) {
+    double T[12][6];
+    for (int i = 0; i < k; i++)
+        for (int b = 0; b < 6; b++) {
+            double t = 0.0;
+            for (int a = 0; a < 6; a++) t += Jo[6 * i + a] * Q[a][b];
+            T[i][b] = t;
+        }
+    for (int i = 0; i < k; i++)
+        for (int j = 0; j < k; j++) {
+            double t = 0.0;
+            for (int b = 0; b < 6; b++) t += T[i][b] * Jo[6 * j + b];
+            out[k * i + j] = t;
+        }
+}
+
+/* omega, phi, kappa in radians of a rotation (_opk) */
+static void opk_radians(const double R[3][3], double out[3]) {
+    double r02 = R[0][2] < -1.0 ? -1.0 : R[0][2] > 1.0 ? 1.0 : R[0][2];
+    out[1] = asin(r02);
+    out[0] = atan2(-R[1][2], R[2][2]);
+    out[2] = atan2(-R[0][1], R[0][0]);
+    if (hypot(R[0][0], R[0][1]) < 1e-12) {
+        out[0] = atan2(R[2][1], R[1][1]);
+        out[2] = 0.0;
+    }
+}
+
+/* Python's float % (numpy.remainder): the sign of the divisor */
+static double py_mod(double a, double b) {
+    double m = fmod(a, b);
+    if (m != 0.0) {
+        if ((b < 0) != (m < 0)) m += b;
+    } else {
+        m = copysign(0.0, b);
+    }
+    return m;
+}
+
+/* The output covariances (output_covariances with every object coordinate known): model
+ * points p / |p1| (eq. 5), distance ratios |p_j| / |p1| (eq. 4), the projection centre, and
+ * omega-phi-kappa by central differences (1e-6 rad) in the rotation increment; the shape
+ * (eqs. 17, 18) is the object's, with variance 0. */
+static void output_covariances(const Pose *s, const double p[4][3], const double Q[6][6],
+                               double *o) {
+    double dp[4][3][6], dist[4], ddist[4][6];
+    for (int i = 0; i < 4; i++) {
+        double px = p[i][0], py = p[i][1], pz = p[i][2];
+        double K[3][3] = {{0.0, -pz, py}, {pz, 0.0, -px}, {-py, px, 0.0}};
+        for (int k = 0; k < 3; k++)
+            for (int a = 0; a < 3; a++) {
+                dp[i][k][a] = K[k][a];
+                dp[i][k][3 + a] = -s->R[a][k];
+            }
+        dist[i] = sqrt(dot3(p[i], p[i]));
+        for (int a = 0; a < 6; a++)
+            ddist[i][a] = (p[i][0] * dp[i][0][a] + p[i][1] * dp[i][1][a] + p[i][2] * dp[i][2][a]) /
+                          dist[i];
+    }
+    double d1 = dist[0], Jm[12 * 6], Jd[4 * 6], Jc[3 * 6], Jopk[3 * 6];
+    for (int i = 0; i < 4; i++)
+        for (int a = 0; a < 6; a++) {
+            for (int k = 0; k < 3; k++)
+                Jm[6 * (3 * i + k) + a] = dp[i][k][a] / d1 - p[i][k] * (ddist[0][a] / (d1 * d1));
+            Jd[6 * i + a] = ddist[i][a] / d1 - (dist[i] / (d1 * d1)) * ddist[0][a];
+        }
+    memset(Jc, 0, sizeof Jc);
+    for (int k = 0; k < 3; k++) Jc[6 * k + 3 + k] = 1.0;
+    const double h = 1e-6, deg = 180.0 / M_PI;
+    double plus[3][3], minus[3][3];
+    for (int k = 0; k < 3; k++) {
+        double d[3] = {0.0, 0.0, 0.0}, E[3][3], Rk[3][3];
+        d[k] = h;
+        exp_rotation(d, E);
+        matmul3(s->R, E, Rk);
+        opk_radians(Rk, plus[k]);
+        d[k] = -h;
+        exp_rotation(d, E);
+        matmul3(s->R, E, Rk);
+        opk_radians(Rk, minus[k]);
+    }
+    memset(Jopk, 0, sizeof Jopk);
+    for (int angle = 0; angle < 3; angle++)
+        for (int k = 0; k < 3; k++) {
+            double diff = py_mod(plus[k][angle] - minus[k][angle] + M_PI, 2.0 * M_PI) - M_PI;
+            Jopk[6 * angle + k] = diff / (2.0 * h) * deg;
+        }
+    propagate(Jm, 12, Q, o + REF_COV_MODEL);
+    propagate(Jd, 4, Q, o + REF_COV_DISTANCES);
+    o[REF_COV_RATIO] = 0.0;
+    o[REF_COV_ANGLE] = 0.0;
+    propagate(Jc, 3, Q, o + REF_COV_CENTRE);
+    propagate(Jopk, 3, Q, o + REF_COV_OPK);
+}
+
+/* The reflected start of the second minimum (flip_state, object frame): the plane normal
+ * reflected about the line of sight to the centroid, the corners rotated about it. */
+static void flipped_pose(const Pose *s, const double p[4][3], Pose *f) {
+    double centroid[3], v[3], n1[3], n2[3], axis[3];
+    for (int k = 0; k < 3; k++) centroid[k] = (((p[0][k] + p[1][k]) + p[2][k]) + p[3][k]) / 4.0;
+    double len = sqrt(dot3(centroid, centroid));
+    for (int k = 0; k < 3; k++) v[k] = centroid[k] / len;
+    unit_normal(p, n1);
+    double nv = dot3(n1, v);
+    for (int k = 0; k < 3; k++) n2[k] = 2.0 * nv * v[k] - n1[k];
+    cross3(n1, n2, axis);
+    double sin_t = sqrt(dot3(axis, axis));
+    double angle = atan2(sin_t, dot3(n1, n2)), d[3], Rf[3][3], Rft[3][3], shift[3];
+    for (int k = 0; k < 3; k++) d[k] = axis[k] / (sin_t > 0 ? sin_t : 1.0) * angle;
+    exp_rotation(d, Rf);
+    for (int i = 0; i < 3; i++)
+        for (int j = 0; j < 3; j++) Rft[i][j] = Rf[j][i];
+    matmul3(s->R, Rft, f->R);
+    for (int i = 0; i < 3; i++)
+        shift[i] = centroid[i] - (Rf[0][i] * centroid[0] + Rf[1][i] * centroid[1] +
+                                  Rf[2][i] * centroid[2]);
+    for (int i = 0; i < 3; i++)
+        f->X0[i] = s->X0[i] + (s->R[i][0] * shift[0] + s->R[i][1] * shift[1] +
+                               s->R[i][2] * shift[2]);
+}
+
+static double rms8(const double a[8], const double b[8]) {
+    double t = 0.0;
+    for (int o = 0; o < 8; o++) t += (a[o] - b[o]) * (a[o] - b[o]);
+    return sqrt(t / 8.0);
+}
+
+/* The second minimum of the planar ambiguity (_second_minimum) into o; 0 if the numpy
+ * engine must decide. */
+static int second_minimum(const Resection *q, const Pose *first, const double p[4][3],
+                          const Settings *cfg, double *o) {
+    double deg = 180.0 / M_PI;
+    for (int k = REF_SECOND_FOUND; k < REF_ITERATIONS; k++) o[k] = NAN;
+    o[REF_SECOND_FOUND] = 0.0;
+    Pose s;
+    double p2[4][3], xy2[8];
+    flipped_pose(first, p, &s);
+    camera_corners(q, &s, p2);
+    project4(p2, q->c, xy2);
+    if (!(rms8(xy2, q->obs) / q->sigma <= cfg->near_affine_rms)) return 1; /* not near-affine */
+    double avoid[3], Q[6][6], normal[3];
+    unit_normal(p, avoid);
+    Run run;
+    gauss_newton(q, &s, cfg, cfg->second_iterations, avoid, &run);
+    if (run.general) return 0;
+    int regular = covariance_at(q, &s, cfg, p2, xy2, Q);
+    if (!(run.done && !run.gave_up && regular && !run.diverged)) return 1;
+    unit_normal(p2, normal);
+    double cos_n = dot3(avoid, normal);
+    cos_n = cos_n < -1.0 ? -1.0 : cos_n > 1.0 ? 1.0 : cos_n;
+    if (!(acos(cos_n) > 1e-6)) return 1;
+    double d1 = sqrt(dot3(p2[0], p2[0]));
+    o[REF_SECOND_FOUND] = 1.0;
+    for (int i = 0; i < 4; i++)
+        for (int k = 0; k < 3; k++) o[REF_SECOND_MODEL + 3 * i + k] = p2[i][k] / d1;
+    for (int k = 0; k < 9; k++) o[REF_SECOND_ROTATION + k] = s.R[k / 3][k % 3];
+    for (int k = 0; k < 3; k++) o[REF_SECOND_CENTRE + k] = s.X0[k];
+    o[REF_SECOND_RMS] = rms8(xy2, q->obs);
+    double opk[3];
+    opk_radians(s.R, opk);
+    for (int k = 0; k < 3; k++) o[REF_SECOND_OPK + k] = opk[k] * deg;
+    return 1;
+}
+
+/* A start that refine_parallelogram accepts: a finite rotation (orthonormal within 1e-6,
+ * det > 0, as check_rotation_matrix), centre and positive scale, every model corner in
+ * front of the camera (z < 0). */
+static int usable_start(const double *row) {
+    const double *R = row + OUT_ROTATION;
+    int ok = isfinite(row[OUT_SCALE]) && row[OUT_SCALE] > 0;
+    for (int k = 0; k < 3; k++) ok = ok && isfinite(row[OUT_CENTRE + k]);
+    for (int k = 0; k < 9; k++) ok = ok && isfinite(R[k]);
+    for (int i = 0; i < 4; i++) ok = ok && row[OUT_MODEL + 3 * i + 2] < 0;
+    if (!ok) return 0;
+    for (int i = 0; i < 3; i++)
+        for (int j = 0; j < 3; j++) {
+            double t = R[3 * i] * R[3 * j] + R[3 * i + 1] * R[3 * j + 1] + R[3 * i + 2] * R[3 * j + 2];
+            if (fabs(t - (i == j)) > 1e-6) return 0;
+        }
+    double det = R[0] * (R[4] * R[8] - R[5] * R[7]) - R[1] * (R[3] * R[8] - R[5] * R[6]) +
+                 R[2] * (R[3] * R[7] - R[4] * R[6]);
+    return det >= 0;
+}
+
+/* Refine one problem from the direct solution in `row` (N_OUT): on success the refined pose
+ * and shape are written back into `row`, the covariances and the second minimum into `o`
+ * (N_REF), and REFINE_OK returned; else REFINE_GENERAL and `row` is left as it was. */
+static int refine_one(const double *xy, double c, double sigma, const double *obj, double *row,
+                      double *o, const Settings *cfg) {
+    if (!usable_start(row)) return REFINE_GENERAL;
+    Resection q;
+    Pose s;
+    for (int i = 0; i < 4; i++)
+        for (int k = 0; k < 3; k++) q.X[i][k] = obj[3 * i + k];
+    memcpy(q.obs, xy, sizeof q.obs);
+    q.c = c, q.sigma = sigma, q.w = 1.0 / sigma;
+    const double *m0 = row + OUT_MODEL;
+    double length = row[OUT_SCALE] * sqrt(m0[0] * m0[0] + m0[1] * m0[1] + m0[2] * m0[2]);
+    for (int a = 0; a < 6; a++) q.scale[a] = a < 3 ? 1.0 : length;
+    for (int k = 0; k < 9; k++) s.R[k / 3][k % 3] = row[OUT_ROTATION + k];
+    for (int k = 0; k < 3; k++) s.X0[k] = row[OUT_CENTRE + k];
+    Run run;
+    gauss_newton(&q, &s, cfg, cfg->max_iterations, NULL, &run);
+    if (run.general || !run.done || run.diverged) return REFINE_GENERAL;
+    double p[4][3], xy_adjusted[8], Q[6][6];
+    if (!covariance_at(&q, &s, cfg, p, xy_adjusted, Q)) return REFINE_GENERAL;
+    if (!second_minimum(&q, &s, p, cfg, o)) return REFINE_GENERAL;
+    output_covariances(&s, p, Q, o);
+    o[REF_ITERATIONS] = run.iterations;
+    /* the refined solution over the direct one (refine_stage._store): the model p / |p1|,
+     * normalised once more, its distances, ratio (eq. 17) and angle (eq. 18) */
+    double d1 = sqrt(dot3(p[0], p[0])), m[4][3], dist[4], e1[3], e2[3];
+    for (int i = 0; i < 4; i++) {
+        for (int k = 0; k < 3; k++) m[i][k] = p[i][k] / d1;
+        dist[i] = sqrt(dot3(m[i], m[i]));
+    }
+    for (int k = 0; k < 3; k++) {
+        e1[k] = m[1][k] - m[0][k];
+        e2[k] = m[3][k] - m[0][k];
+    }
+    double n1 = sqrt(dot3(e1, e1)), n2 = sqrt(dot3(e2, e2));
+    double cos_a = dot3(e1, e2) / (n1 * n2);
+    cos_a = cos_a < -1.0 ? -1.0 : cos_a > 1.0 ? 1.0 : cos_a;
+    for (int i = 0; i < 4; i++) {
+        for (int k = 0; k < 3; k++) row[OUT_MODEL + 3 * i + k] = m[i][k] / dist[0];
+        row[OUT_DISTANCES + i] = dist[i] / dist[0];
+    }
+    row[OUT_RATIO] = n1 / n2;
+    row[OUT_ANGLE_DEG] = acos(cos_a) * (180.0 / M_PI);
+    for (int k = 0; k < 9; k++) row[OUT_ROTATION + k] = s.R[k / 3][k % 3];
+    for (int k = 0; k < 3; k++) row[OUT_CENTRE + k] = s.X0[k];
+    row[OUT_SCALE] = d1;
+    opk_degrees(row + OUT_ROTATION, row + OUT_OPK_DEG);
+    return REFINE_OK;
+}
+
 /* A C-contiguous buffer of `count` items of the struct format `format` ("d" float64, "b"
  * int8), or -1 with a ValueError. */
 static int get_buffer(PyObject *obj, Py_buffer *view, Py_ssize_t count, const char *format,
@@ -928,7 +1451,82 @@ release_codes:
     return result;
 }
 
+PyDoc_STRVAR(refine_doc,
+             "refine(xy, c, sigma, obj, obj_stride, todo, table, extra, codes, max_iterations,\n"
+             "       second_iterations, step_tolerance, rcond, max_step, near_affine_rms)\n\n"
+             "Refine the problems i with todo[i] != 0 from their direct solution in table\n"
+             "(n, N_OUT), which receives the refined pose and shape. xy (n, 8), c (n,), sigma\n"
+             "(n,): float64; obj (12,) with obj_stride 0 or (n, 12) with obj_stride 12, every\n"
+             "coordinate known; todo, codes (n,) int8. Writes extra (n, N_REF) (the REF_*\n"
+             "columns, NaN where not refined) and a REFINE_* code per problem.");
+
+static PyObject *refine(PyObject *Py_UNUSED(self), PyObject *args) {
+    PyObject *xy_o, *c_o, *sigma_o, *obj_o, *todo_o, *table_o, *extra_o, *codes_o;
+    Py_ssize_t obj_stride;
+    Settings cfg;
+    if (!PyArg_ParseTuple(args, "OOOOnOOOOiidddd", &xy_o, &c_o, &sigma_o, &obj_o, &obj_stride,
+                          &todo_o, &table_o, &extra_o, &codes_o, &cfg.max_iterations,
+                          &cfg.second_iterations, &cfg.step_tolerance, &cfg.rcond, &cfg.max_step,
+                          &cfg.near_affine_rms))
+        return NULL;
+    if (obj_stride != 0 && obj_stride != 12) {
+        PyErr_SetString(PyExc_ValueError, "refine: obj_stride must be 0 or 12");
+        return NULL;
+    }
+    Py_buffer codes, todo, xy, c, sigma, obj, table, extra;
+    if (PyObject_GetBuffer(codes_o, &codes, PyBUF_C_CONTIGUOUS | PyBUF_WRITABLE) < 0)
+        return NULL;
+    Py_ssize_t n = codes.len;
+    PyBuffer_Release(&codes);
+    PyObject *result = NULL;
+    if (get_buffer(codes_o, &codes, n, "b", 1, "codes") < 0) return NULL;
+    if (get_buffer(todo_o, &todo, n, "b", 0, "todo") < 0) goto release_codes;
+    if (get_buffer(xy_o, &xy, n * 8, "d", 0, "xy") < 0) goto release_todo;
+    if (get_buffer(c_o, &c, n, "d", 0, "c") < 0) goto release_xy;
+    if (get_buffer(sigma_o, &sigma, n, "d", 0, "sigma") < 0) goto release_c;
+    if (get_buffer(obj_o, &obj, obj_stride ? n * 12 : 12, "d", 0, "obj") < 0) goto release_sigma;
+    if (get_buffer(table_o, &table, n * N_OUT, "d", 1, "table") < 0) goto release_obj;
+    if (get_buffer(extra_o, &extra, n * N_REF, "d", 1, "extra") < 0) goto release_table;
+    const signed char *todo_p = todo.buf;
+    const double *xy_p = xy.buf, *c_p = c.buf, *sigma_p = sigma.buf, *obj_p = obj.buf;
+    double *table_p = table.buf, *extra_p = extra.buf;
+    signed char *codes_p = codes.buf;
+    Py_BEGIN_ALLOW_THREADS;
+    for (Py_ssize_t i = 0; i < n; i++) {
+        double *o = extra_p + i * N_REF;
+        int code = REFINE_SKIPPED;
+        if (todo_p[i])
+            code = refine_one(xy_p + 8 * i, c_p[i], sigma_p[i], obj_p + obj_stride * i,
+                              table_p + i * N_OUT, o, &cfg);
+        if (code != REFINE_OK) {
+            for (int k = 0; k < N_REF; k++) o[k] = NAN;
+            o[REF_SECOND_FOUND] = 0.0;
+        }
+        codes_p[i] = (signed char)code;
+    }
+    Py_END_ALLOW_THREADS;
+    result = Py_None;
+    Py_INCREF(result);
+    PyBuffer_Release(&extra);
+release_table:
+    PyBuffer_Release(&table);
+release_obj:
+    PyBuffer_Release(&obj);
+release_sigma:
+    PyBuffer_Release(&sigma);
+release_c:
+    PyBuffer_Release(&c);
+release_xy:
+    PyBuffer_Release(&xy);
+release_todo:
+    PyBuffer_Release(&todo);
+release_codes:
+    PyBuffer_Release(&codes);
+    return result;
+}
+
 static PyMethodDef methods[] = {{"solve", solve, METH_VARARGS, solve_doc},
+                                {"refine", refine, METH_VARARGS, refine_doc},
                                 {NULL, NULL, 0, NULL}};
 
 static struct PyModuleDef module = {
@@ -956,6 +1554,15 @@ PyMODINIT_FUNC PyInit__direct(void) {
         {"CODE_NOT_FINITE", CODE_NOT_FINITE}, {"CODE_QUADRILATERAL", CODE_QUADRILATERAL},
         {"CODE_FLAT_ANGLE", CODE_FLAT_ANGLE}, {"CODE_IMPOSE", CODE_IMPOSE},
         {"CODE_STEP1", CODE_STEP1},       {"CODE_STEP2", CODE_STEP2},
+        {"REF_COV_MODEL", REF_COV_MODEL}, {"REF_COV_DISTANCES", REF_COV_DISTANCES},
+        {"REF_COV_RATIO", REF_COV_RATIO}, {"REF_COV_ANGLE", REF_COV_ANGLE},
+        {"REF_COV_CENTRE", REF_COV_CENTRE}, {"REF_COV_OPK", REF_COV_OPK},
+        {"REF_SECOND_FOUND", REF_SECOND_FOUND}, {"REF_SECOND_MODEL", REF_SECOND_MODEL},
+        {"REF_SECOND_ROTATION", REF_SECOND_ROTATION}, {"REF_SECOND_CENTRE", REF_SECOND_CENTRE},
+        {"REF_SECOND_RMS", REF_SECOND_RMS}, {"REF_SECOND_OPK", REF_SECOND_OPK},
+        {"REF_ITERATIONS", REF_ITERATIONS}, {"N_REF", N_REF},
+        {"REFINE_OK", REFINE_OK},         {"REFINE_SKIPPED", REFINE_SKIPPED},
+        {"REFINE_GENERAL", REFINE_GENERAL},
     };
     for (size_t k = 0; k < sizeof constants / sizeof constants[0]; k++) {
         if (PyModule_AddIntConstant(m, constants[k].name, constants[k].value) < 0) {

@@ -22,6 +22,23 @@ CODE_FLAT_ANGLE: int
 CODE_IMPOSE: int
 CODE_STEP1: int
 CODE_STEP2: int
+REF_COV_MODEL: int
+REF_COV_DISTANCES: int
+REF_COV_RATIO: int
+REF_COV_ANGLE: int
+REF_COV_CENTRE: int
+REF_COV_OPK: int
+REF_SECOND_FOUND: int
+REF_SECOND_MODEL: int
+REF_SECOND_ROTATION: int
+REF_SECOND_CENTRE: int
+REF_SECOND_RMS: int
+REF_SECOND_OPK: int
+REF_ITERATIONS: int
+N_REF: int
+REFINE_OK: int
+REFINE_SKIPPED: int
+REFINE_GENERAL: int
 
 def solve(
     xy: Any,
@@ -37,5 +54,23 @@ def solve(
     out: Any,
     codes: Any,
     adjusted: Any | None,
+    /,
+) -> None: ...
+def refine(
+    xy: Any,
+    c: Any,
+    sigma: Any,
+    obj: Any,
+    obj_stride: int,
+    todo: Any,
+    table: Any,
+    extra: Any,
+    codes: Any,
+    max_iterations: int,
+    second_iterations: int,
+    step_tolerance: float,
+    rcond: float,
+    max_step: float,
+    near_affine_rms: float,
     /,
 ) -> None: ...

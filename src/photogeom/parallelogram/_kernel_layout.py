@@ -36,9 +36,12 @@ __all__ = [
     "CODE_STEP2",
     "N_OUT",
     "OUTPUT_COLUMNS",
+    "ROWS_PER_THREAD_REFINE",
     "KernelOutput",
     "column",
     "columns",
+    "cores",
+    "pool",
     "row_columns",
     "run_kernel",
 ]
@@ -168,20 +171,24 @@ class KernelOutput(NamedTuple):
 #: Batches of at least twice this many problems are split across the CPU cores (the
 #: kernel releases the GIL).
 _ROWS_PER_THREAD = 20_000
+#: ... and batches of the refinement (``_kernel_refine``, some microseconds a problem) of
+#: at least twice this many.
+ROWS_PER_THREAD_REFINE = 1_000
 _POOL: tuple[int, ThreadPoolExecutor] | None = None  # (the process that made it, the pool)
 
 
-def _cores() -> int:
+def cores() -> int:
+    """The CPU cores this process may run on (its affinity: ``taskset -c 0`` makes it one)."""
     if hasattr(os, "sched_getaffinity"):
         return len(os.sched_getaffinity(0))
     return os.cpu_count() or 1  # pragma: no cover - not Linux
 
 
-def _pool() -> ThreadPoolExecutor:
+def pool() -> ThreadPoolExecutor:
     """The threads of the batch kernel; a new pool in a forked child (its threads are gone)."""
     global _POOL
     if _POOL is None or _POOL[0] != os.getpid():
-        _POOL = (os.getpid(), ThreadPoolExecutor(_cores(), thread_name_prefix="photogeom"))
+        _POOL = (os.getpid(), ThreadPoolExecutor(cores(), thread_name_prefix="photogeom"))
     return _POOL[1]
 
 
@@ -216,7 +223,7 @@ def run_kernel(
             stride, obj = 12, obj.reshape(n, 12)
     table, codes = np.empty((n, N_OUT)), np.empty(n, dtype=np.int8)
     adjusted = np.empty((n, 4, 2)) if impose else None
-    if n < 2 * _ROWS_PER_THREAD or (parts := min(n // _ROWS_PER_THREAD, _cores())) <= 1:
+    if n < 2 * _ROWS_PER_THREAD or (parts := min(n // _ROWS_PER_THREAD, cores())) <= 1:
         _direct.solve(
             xy8,
             c,
@@ -238,7 +245,7 @@ def run_kernel(
     xy8 = xy8.reshape(n, 8)
     cut = np.linspace(0, n, parts + 1).astype(int)
     jobs = [
-        _pool().submit(
+        pool().submit(
             _direct.solve,
             xy8[a:b],
             c[a:b],

@@ -3,8 +3,11 @@ solution of van den Heuvel (1997) (eqs. 4-5, 17-26) refined by least squares
 (:func:`~photogeom.parallelogram.refine_parallelogram`), with the covariances and the second
 solution of the planar ambiguity, written into the batch's arrays.
 
-A rectangle that failed its test (eq. 20) is refined as a parallelogram; one that passed
-(or whose focal length came from it, eq. 19) keeps the right angle. A problem whose
+The problems of the default call (every object point known, the focal length given) are
+refined by the compiled kernel (``_kernel_refine``), in place in the kernel's table; the
+others, and those the kernel hands back, by the numpy engine. A rectangle that failed its
+test (eq. 20) is refined as a parallelogram; one that passed (or whose focal length came
+from it, eq. 19) keeps the right angle. A problem whose
 refinement fails or does not converge keeps its direct solution, with a warning; one whose
 refinement diverges (the focal length went to 0, values became infinite or NaN: the data
 do not determine the solution the direct one claimed) fails with that message, alone.
@@ -20,6 +23,7 @@ from numpy.typing import NDArray
 from photogeom._typing import FloatArray
 from photogeom.core.rotation import opk_from_matrix
 from photogeom.errors import DegenerateConfigurationError, PhotogeomError
+from photogeom.parallelogram import _kernel_refine as kr
 from photogeom.parallelogram._refinement import RefinedSolution, refine_parallelogram
 
 if TYPE_CHECKING:
@@ -144,6 +148,46 @@ def _refine_and_store(
     _store_second(w, use, sel, sol)
 
 
+#: the second solution's fields and the refinement's columns that hold them
+_SECOND = (
+    ("model_points", "second_model_points"),
+    ("rotation_matrix", "second_rotation_matrix"),
+    ("projection_centre", "second_projection_centre"),
+    ("residual_rms", "second_residual_rms"),
+)
+
+
+def _compiled(
+    w: Work, good: NDArray[np.intp], covariance: dict[str, FloatArray]
+) -> NDArray[np.intp]:
+    """The compiled refinement of the rows of ``good`` it takes (every object point known,
+    the focal length given), in place in the kernel's table; returns the rows left for the
+    numpy engine."""
+    if (
+        w.objects is None
+        or w.source != "given"
+        or w.kernel is None
+        or not w.inp.kernel_ready
+        or w.inp.object_points is None
+    ):
+        return good
+    todo = np.zeros(w.n, dtype=bool)
+    todo[good] = True
+    todo &= w.complete
+    if not todo.any():
+        return good
+    objects = w.inp.object_points if w.inp.object_points.ndim == 2 else w.objects
+    out = kr.run_refine(w.kernel.table, w.xy, w.c, w.sigma, objects, todo)
+    cols = kr.refine_columns(out.extra)
+    for name in kr.COVARIANCE_NAMES:
+        covariance[name] = cols[name]
+    found = cols["second_found"] == 1.0
+    if found.any():
+        w.second = {name: cols[column] for name, column in _SECOND}
+        w.second["found"] = found
+    return good[out.codes[good] != kr.REFINE_OK]
+
+
 def refine_stage(w: Work) -> None:
     """Refine every good problem of the batch ``w`` (with object points: those whose
     step 2 succeeded); the covariances go to ``w.covariance`` before those already there."""
@@ -153,6 +197,7 @@ def refine_stage(w: Work) -> None:
     if good.size == 0:
         return
     covariance: dict[str, FloatArray] = {}
+    good = _compiled(w, good, covariance)
     for idx, shape in _groups(w, good):
         if idx.size:
             _refine_and_store(w, idx, shape, covariance)

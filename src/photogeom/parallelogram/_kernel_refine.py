@@ -1,0 +1,184 @@
+"""The compiled refinement (``_direct.refine``) described once: its output columns and a
+typed wrapper that calls it (split across the CPU cores for large batches).
+
+``_direct.refine`` is :func:`~photogeom.parallelogram.refine_parallelogram` for the problems
+of the default call of orient_parallelogram: all four object points known, the focal
+length given. It is the resection of the numpy engine (``_refinement_engine``: the 6 x 6
+normal equations of the rotation increment and the projection centre, the trust region,
+the equilibration and the condition test), the covariances of every output and the second
+minimum of the planar ambiguity, one problem at a time in C. It starts from the direct
+solution in the kernel's table (``_kernel_layout``) and writes the refined pose and shape
+back into that row; the covariances and the second minimum go to a row of :data:`N_REF`
+floats (:data:`REFINE_COLUMNS`). A problem it cannot judge (a singular system, an iteration
+that does not converge, a start refine_parallelogram would refuse) gets
+:data:`REFINE_GENERAL`, its row untouched, for the numpy engine, which gives the message.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from typing import Any, NamedTuple
+
+import numpy as np
+from numpy.typing import NDArray
+
+from photogeom._typing import FloatArray
+from photogeom.parallelogram import _direct
+from photogeom.parallelogram import _kernel_layout as kl
+from photogeom.parallelogram._refinement_engine import (
+    MAX_ITERATIONS,
+    MAX_STEP,
+    NEAR_AFFINE_RMS,
+    RCOND,
+    SECOND_ITERATIONS,
+    STEP_TOLERANCE,
+)
+
+__all__ = [
+    "COVARIANCE_NAMES",
+    "N_REF",
+    "REFINE_COLUMNS",
+    "REFINE_GENERAL",
+    "REFINE_OK",
+    "REFINE_SKIPPED",
+    "SECOND_FOUND",
+    "RefineOutput",
+    "refine_columns",
+    "refine_row",
+    "run_refine",
+]
+
+#: The columns of the refinement's row: (name, trailing shape, the C constant of the first
+#: column). The covariances are named as in OrientationResult.covariance, the second
+#: minimum's columns as in SecondSolution (with a ``second_`` prefix).
+REFINE_COLUMNS: tuple[tuple[str, tuple[int, ...], int], ...] = (
+    ("model_points", (12, 12), _direct.REF_COV_MODEL),
+    ("distances", (4, 4), _direct.REF_COV_DISTANCES),
+    ("width_height_ratio", (), _direct.REF_COV_RATIO),
+    ("angle_deg", (), _direct.REF_COV_ANGLE),
+    ("projection_centre", (3, 3), _direct.REF_COV_CENTRE),
+    ("omega_phi_kappa_deg", (3, 3), _direct.REF_COV_OPK),
+    ("second_found", (), _direct.REF_SECOND_FOUND),
+    ("second_model_points", (4, 3), _direct.REF_SECOND_MODEL),
+    ("second_rotation_matrix", (3, 3), _direct.REF_SECOND_ROTATION),
+    ("second_projection_centre", (3,), _direct.REF_SECOND_CENTRE),
+    ("second_residual_rms", (), _direct.REF_SECOND_RMS),
+    ("second_omega_phi_kappa_deg", (3,), _direct.REF_SECOND_OPK),
+    ("iterations", (), _direct.REF_ITERATIONS),
+)
+#: The covariances the refinement gives, in the order of the numpy engine.
+COVARIANCE_NAMES = tuple(name for name, _, _ in REFINE_COLUMNS[:6])
+N_REF = _direct.N_REF
+REFINE_OK = _direct.REFINE_OK
+REFINE_SKIPPED = _direct.REFINE_SKIPPED  # not asked for
+REFINE_GENERAL = _direct.REFINE_GENERAL  # for the numpy engine
+SECOND_FOUND = _direct.REF_SECOND_FOUND  # the column: 1.0 where a second minimum was found
+
+#: the engine's constants, in the order of the C function's last arguments
+_SETTINGS: tuple[Any, ...] = (
+    MAX_ITERATIONS,
+    SECOND_ITERATIONS,
+    STEP_TOLERANCE,
+    RCOND,
+    MAX_STEP,
+    NEAR_AFFINE_RMS,
+)
+
+
+def _offsets() -> dict[str, tuple[int | slice, tuple[int, ...]]]:
+    """Offsets from the widths; checked against the kernel's own constants."""
+    out, start = {}, 0
+    for name, shape, c_start in REFINE_COLUMNS:
+        if start != c_start:  # pragma: no cover - the table and _direct.c disagree
+            raise ImportError(f"_kernel_refine: column {name} starts at {c_start}, not {start}")
+        width = math.prod(shape)
+        out[name] = (start if not shape else slice(start, start + width), shape)
+        start += width
+    if start != N_REF:  # pragma: no cover
+        raise ImportError(f"_kernel_refine: {start} columns, the kernel writes {N_REF}")
+    return out
+
+
+_OFFSETS = _offsets()
+
+
+def refine_columns(extra: FloatArray) -> dict[str, FloatArray]:
+    """Every column of refinement rows ``extra`` (..., N_REF) as a view (..., *shape)."""
+    lead = extra.shape[:-1]
+    return {
+        name: extra[..., where] if not shape else extra[..., where].reshape(*lead, *shape)
+        for name, (where, shape) in _OFFSETS.items()
+    }
+
+
+_ROW_INDEX: dict[tuple[str, ...], tuple[tuple[Any, tuple[int, ...]], ...]] = {}
+
+
+def refine_row(row: FloatArray, names: tuple[str, ...]) -> list[FloatArray]:
+    """The columns ``names`` of one refinement row (N_REF,), in that order: 0-d views for
+    the scalar columns, shaped views for the others (the one-problem path)."""
+    index = _ROW_INDEX.get(names)
+    if index is None:
+        index = _ROW_INDEX[names] = tuple(
+            (where, shape) if shape else ((where, Ellipsis), shape)
+            for where, shape in (_OFFSETS[k] for k in names)
+        )
+    return [row[where] if not shape else row[where].reshape(shape) for where, shape in index]
+
+
+class RefineOutput(NamedTuple):
+    """What the refinement wrote for n problems (the table was refined in place)."""
+
+    extra: FloatArray  # (n, N_REF): the REFINE_COLUMNS
+    codes: NDArray[np.int8]  # (n,): a REFINE_* per problem
+
+
+def run_refine(
+    table: FloatArray,
+    xy: FloatArray,
+    focal_length: FloatArray,
+    sigma: FloatArray,
+    object_points: FloatArray,
+    todo: NDArray[np.bool_] | None = None,
+) -> RefineOutput:
+    """Refine n problems from their direct solution in ``table`` (n, N_OUT), in place.
+
+    xy (n, 4, 2) photo coordinates, focal_length and sigma (n,), object_points (12,) or
+    (4, 3) for all problems or (n, 4, 3), every coordinate known; ``todo`` (n,) the rows
+    to refine (all when None). The positional arguments of ``_direct.refine`` are, in
+    order: xy (n, 8), c, sigma, obj, its stride (0 or 12), todo (n,) int8, table, extra
+    (n, N_REF), codes (n,) int8 and the engine's constants; all C-contiguous."""
+    n = len(table)
+    xy8 = np.ascontiguousarray(xy, dtype=np.float64).reshape(n, 8)
+    c = np.ascontiguousarray(focal_length, dtype=np.float64).reshape(n)
+    sig = np.ascontiguousarray(sigma, dtype=np.float64).reshape(n)
+    obj = np.ascontiguousarray(object_points, dtype=np.float64)
+    stride = 0 if obj.size == 12 else 12
+    obj = obj.reshape(12) if stride == 0 else obj.reshape(n, 12)
+    flags = np.ones(n, dtype=np.int8) if todo is None else np.ascontiguousarray(todo, np.int8)
+    extra, codes = np.empty((n, N_REF)), np.empty(n, dtype=np.int8)
+    parts = min(n // kl.ROWS_PER_THREAD_REFINE, kl.cores())
+    if parts <= 1:
+        _direct.refine(xy8, c, sig, obj, stride, flags, table, extra, codes, *_SETTINGS)
+        return RefineOutput(extra, codes)
+    cut = np.linspace(0, n, parts + 1).astype(int)
+    jobs = [
+        kl.pool().submit(
+            _direct.refine,
+            xy8[a:b],
+            c[a:b],
+            sig[a:b],
+            obj if stride == 0 else obj[a:b],
+            stride,
+            flags[a:b],
+            table[a:b],
+            extra[a:b],
+            codes[a:b],
+            *_SETTINGS,
+        )
+        for a, b in itertools.pairwise(cut)
+    ]
+    for job in jobs:
+        job.result()
+    return RefineOutput(extra, codes)
