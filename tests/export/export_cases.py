@@ -38,7 +38,7 @@ class Shot:
         return photo_to_pixel(self.camera.project(points), self.principal_point)
 
 
-def _shot(name, focal, centre, opk_deg, pp, size, points=FACADE) -> Shot:
+def make_shot(name, focal, centre, opk_deg, pp, size, points=FACADE) -> Shot:
     cam = FrameCamera(focal, centre, matrix_from_opk(np.radians(opk_deg)))
     pp = np.asarray(pp, float)
     pixels = photo_to_pixel(cam.project(points), pp)
@@ -47,11 +47,11 @@ def _shot(name, focal, centre, opk_deg, pp, size, points=FACADE) -> Shot:
 
 SHOTS = {
     # landscape, principal point off the image centre
-    "landscape": _shot(
+    "landscape": make_shot(
         "landscape", 1150.0, [2.0, -14.0, 1.8], [95.0, -15.0, 4.0], [652.25, 471.5], (1280, 960)
     ),
     # portrait (sensor fitted to the height in Blender), a longer lens, strong tilt
-    "portrait": _shot(
+    "portrait": make_shot(
         "portrait", 1400.0, [-3.0, -12.0, 7.5], [65.5, -28.3, -6.4], [470.2, 655.9], (960, 1280)
     ),
 }

@@ -13,7 +13,7 @@ import zlib
 import numpy as np
 import pytest
 
-from export.export_cases import SHOTS, camera_block_result, orient_result
+from export.export_cases import SHOTS, camera_block_result, make_shot, orient_result
 from photogeom.errors import InputError
 from photogeom.export import blender_values, camera_from_result, write_blender
 
@@ -164,3 +164,72 @@ def test_a_script_name_not_ending_in_py_is_refused(tmp_path):
     model = camera_from_result(camera_block_result(shot), image_size=shot.image_size)
     with pytest.raises(InputError, match=r"ending in \.py"):
         write_blender(model, tmp_path / "camera.txt")
+
+
+#: Renders the script's scene with Cycles (the face of the corners white, the rest
+#: transparent) to a PNG, at the photo's size.
+RENDER_IN_BLENDER = r"""
+import sys
+import bpy
+
+bpy.ops.wm.read_factory_settings(use_empty=True)
+script, out = sys.argv[1], sys.argv[2]
+with open(script) as f:
+    exec(compile(f.read(), script, "exec"), {"__name__": "__main__"})
+scene = bpy.context.scene
+scene.render.engine = "CYCLES"
+scene.cycles.device = "CPU"
+scene.cycles.samples = 64
+scene.cycles.use_denoising = False
+scene.render.film_transparent = True
+scene.render.filepath = out
+scene.render.image_settings.file_format = "PNG"
+scene.render.image_settings.color_mode = "RGBA"
+material = bpy.data.materials.new("white")
+material.use_nodes = True
+nodes = material.node_tree.nodes
+nodes.clear()
+emission = nodes.new("ShaderNodeEmission")
+output = nodes.new("ShaderNodeOutputMaterial")
+material.node_tree.links.new(emission.outputs[0], output.inputs[0])
+bpy.data.objects["parallelograms"].data.materials.append(material)
+bpy.ops.render.render(write_still=True)
+"""
+
+
+def _polygon_area_centroid(p):
+    """Shoelace area and centroid of a polygon (N, 2)."""
+    x, y = p[:, 0], p[:, 1]
+    x1, y1 = np.roll(x, -1), np.roll(y, -1)
+    cross = x * y1 - x1 * y
+    area = cross.sum() / 2
+    return abs(area), np.array([((x + x1) * cross).sum(), ((y + y1) * cross).sum()]) / (6 * area)
+
+
+@needs_bpy
+def test_blenders_renderer_draws_the_face_on_the_measured_corners(tmp_path):
+    cv2 = pytest.importorskip("cv2")
+    # a small photo, so that the render takes a few seconds; principal point off-centre
+    shot = make_shot(
+        "small", 290.0, [2.0, -14.0, 1.8], [95.0, -15.0, 4.0], [163.3, 116.6], (320, 240)
+    )
+    model = camera_from_result(orient_result(shot), image_size=shot.image_size)
+    script = write_blender(model, tmp_path / "camera.py")
+    png = tmp_path / "render.png"
+    proc = subprocess.run(
+        [sys.executable, "-c", RENDER_IN_BLENDER, str(script), str(png)],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        check=False,
+    )
+    assert proc.returncode == 0 and png.exists(), proc.stderr[-2000:]
+    alpha = cv2.imread(str(png), cv2.IMREAD_UNCHANGED)[:, :, 3] / 255.0
+    assert alpha.shape == (240, 320)
+    # pixel (i, j) of the render covers [j - 0.5, j + 0.5] x [i - 0.5, i + 0.5] of
+    # photogeom's pixel frame: the coverage's area and centroid are the polygon's
+    area, centroid = _polygon_area_centroid(shot.pixels)
+    rows, cols = np.mgrid[: alpha.shape[0], : alpha.shape[1]]
+    rendered = np.array([(alpha * cols).sum(), (alpha * rows).sum()]) / alpha.sum()
+    assert alpha.sum() == pytest.approx(area, rel=5e-4)  # px^2 (Monte Carlo edges: 64 samples)
+    np.testing.assert_allclose(rendered, centroid, atol=0.01)  # px; half a pixel off would fail
