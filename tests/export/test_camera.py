@@ -182,3 +182,26 @@ def test_a_result_file_that_is_not_json_is_refused(tmp_path):
     bad.write_text("[1, 2]")
     _refused(bad, "expected a JSON object, got list")
     _refused(12, "expected a JSON object or a file name")
+
+
+def test_the_object_points_of_a_parallelogram_are_used_when_complete(shot):
+    result = camera_block_result(shot)
+    ground = result["parallelograms"][1]
+    ground["object_points"] = [
+        [0.0, -1.0, 0.0],
+        [0.0, -5.0, 0.0],
+        [6.0, -5.0, 0.0],
+        [6.0, -1.0, 0.0],
+    ]
+    ground["model_points"] = None  # the given corners alone suffice
+    first = result["parallelograms"][0]
+    first["object_points"] = [[0.0, 0.0, 0.0], [8.0, 0.0, 0.0], [8.0, 0.0, 6.0], [0.0, None, None]]
+    model = camera_from_result(result, image_size=shot.image_size)  # partial: model points used
+    np.testing.assert_allclose(model.points[:4], shot.object_points, atol=1e-9)  # m
+    np.testing.assert_array_equal(model.points[4:], ground["object_points"])
+
+
+def test_a_result_in_the_photo_frame_is_refused():
+    result = camera_block_result(SHOTS["landscape"])
+    result["frame"] = "photo"
+    _refused(result, "this result is in the frame 'photo', not in pixels")

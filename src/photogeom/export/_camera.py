@@ -191,6 +191,11 @@ def _check_status(data: Mapping[str, Any]) -> None:
     if status != "ok":
         why = data.get("message") or "no message"
         raise InputError(f"this result's status is {quote(status)}: {quote(str(why), 120)}")
+    if data.get("frame", "pixel") != "pixel":
+        raise InputError(
+            f"this result is in the frame {quote(data.get('frame'))}, not in pixels: orient "
+            'with "frame": "pixel" to export the camera'
+        )
 
 
 def _image_size(image_size: Sequence[int]) -> tuple[int, int]:
@@ -305,8 +310,17 @@ def _corners(
 
 
 def _placed_corners(item: Mapping[str, Any]) -> FloatArray | None:
-    """X = X0 + scale R m (van den Heuvel 1997, eq. 21) for the four model points m, or
-    None when the item has no model points or no exterior orientation with a scale."""
+    """The item's ``object_points`` when all 12 coordinates are numbers (the output of
+    several parallelograms), else X = X0 + scale R m (van den Heuvel 1997, eq. 21) for its
+    four model points m; None when it has neither."""
+    given = item.get("object_points")
+    if isinstance(given, list) and len(given) == 4:
+        try:
+            points = np.array(given, dtype=np.float64)
+        except (TypeError, ValueError):
+            points = np.full(1, np.nan)
+        if points.shape == (4, 3) and np.isfinite(points).all():
+            return points
     eo = item.get("exterior_orientation")
     if not isinstance(eo, Mapping) or eo.get("scale") is None or item.get("model_points") is None:
         return None
