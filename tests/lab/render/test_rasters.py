@@ -19,7 +19,9 @@ from photogeom.lab.sheets import get_sheet
 
 def raster_keys(sheet: str, values: dict[str, object]) -> list[str]:
     frame = orjson.loads(frame_payload(get_sheet(sheet).draw(values), raster_url="/r/"))
-    return [im["source"][3:-4] for im in frame["layout"].get("images", [])]
+    # served rasters only: marker clouds are inline images (test_plotly_clouds.py)
+    images = frame["layout"].get("images", [])
+    return [im["source"][3:-4] for im in images if im["source"].startswith("/r/")]
 
 
 def test_evicted_rasters_are_redrawn_from_their_key(monkeypatch: pytest.MonkeyPatch) -> None:

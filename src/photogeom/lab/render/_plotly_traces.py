@@ -100,14 +100,19 @@ def decimals(panel: Panel, bounds: Bounds) -> int:
 
 
 def pixel_size(
-    panel: Panel, domain: tuple[list[float], list[float]], plot_height: float, bounds: Bounds
+    panel: Panel,
+    domain: tuple[list[float], list[float]],
+    plot_height: float,
+    bounds: Bounds,
+    figure_width: float = WIDEST_PX,
 ) -> tuple[float, float] | None:
     """The smallest a pixel of the panel can be, in panel units (x, y), or None when it
     is not bounded (an empty or degenerate panel).
 
     The panel spans its fixed ranges or, without them, at least its items' extent
     (``bounds``, see :func:`item_bounds`). Its height in pixels is known (the layout's
-    height); its width at most the domain's share of :data:`WIDEST_PX`. An equal-aspect
+    height); its width at most the domain's share of ``figure_width`` (by default
+    :data:`WIDEST_PX`, the widest it is drawn). An equal-aspect
     panel has one scale, set by the tighter of the two; otherwise each axis has its own."""
     spans = [math.inf, math.inf]
     if bounds:
@@ -119,7 +124,7 @@ def pixel_size(
         if rng is not None:
             with np.errstate(over="ignore", invalid="ignore"):
                 spans[axis] = abs(float(rng[1]) - float(rng[0]))
-    width = (domain[0][1] - domain[0][0]) * (WIDEST_PX - _MARGIN_X)
+    width = (domain[0][1] - domain[0][0]) * (figure_width - _MARGIN_X)
     height = (domain[1][1] - domain[1][0]) * plot_height
     if width <= 0 or height <= 0 or not all(math.isfinite(v) for v in spans):
         return None

@@ -16,7 +16,8 @@ Three entry points share one builder:
 
 The figure is built as dicts directly (not through graph_objects, which validates every
 property and costs tens of milliseconds a frame). Every Polyline and Points item is one SVG
-``scatter`` trace (WebGL ``scattergl`` is slower with software rendering, docs/app.md);
+``scatter`` trace (WebGL ``scattergl`` is slower with software rendering, docs/app.md),
+except dense marker clouds in the lab, which are one image each (:data:`DENSE_MARKERS`);
 each panel gets its own pair of axes placed on a grid; equal aspect uses ``scaleanchor``.
 Rasters become layout images (inline PNG, or a URL into :data:`RASTERS` for the lab),
 tables a ``table`` trace (read-out panels) or a monospaced annotation (tables inside a
@@ -36,8 +37,10 @@ from photogeom.errors import InputError
 from photogeom.lab import sheets as registry
 from photogeom.lab.drawing import Drawing, Label, Panel, Points, Polyline, Raster, Table
 from photogeom.lab.render._plotly_rasters import (
+    DENSE_MARKERS,
     RASTERS,
     RasterStore,
+    cloud_image,
     encode_png,
     raster_corners,
     raster_image,
@@ -62,6 +65,8 @@ from photogeom.lab.render._plotly_traces import (
 from photogeom.lab.sheets import Sheet
 
 __all__ = [
+    "DENSE_MARKERS",
+    "DISPLAY_WIDTH_PX",
     "PANEL_HEIGHT",
     "RASTERS",
     "SIMPLIFIED",
@@ -86,6 +91,10 @@ PANEL_HEIGHT = 400
 #: Plotly then drops the vertices within 0.75 px of their neighbours' chord anyway
 #: (``baseTolerance`` of plotly.js's line simplification), so the picture is the same.
 SIMPLIFY_PX = 0.25
+
+#: The width the lab's figure is assumed to have on screen (CSS pixels): marker clouds
+#: drawn as images (:data:`DENSE_MARKERS`) keep their markers' size at this width.
+DISPLAY_WIDTH_PX = 1000.0
 
 Domain = tuple[list[float], list[float]]
 
@@ -262,8 +271,10 @@ class _Figure:
         suffix: str,
         raster_url: str | None,
         simplify_px: float | None,
+        dense_markers: int | None = None,
     ) -> None:
-        """Add one panel on the axes ``x<suffix>``, ``y<suffix>``."""
+        """Add one panel on the axes ``x<suffix>``, ``y<suffix>``; runs of at least
+        ``dense_markers`` markers become one image (None: always SVG markers)."""
         axes = (f"x{suffix}", f"y{suffix}")
         self.annotations.append(_panel_title(panel, domain))
         tables = [it for it in panel.items if isinstance(it, Table)]
@@ -278,16 +289,25 @@ class _Figure:
         bounds = [] if fixed else item_bounds(panel)
         dec = decimals(panel, bounds)
         tolerance = None
+        margin = self.layout["margin"]
+        plot_height = self.layout["height"] - margin["t"] - margin["b"]
         if simplify_px:
-            margin = self.layout["margin"]
-            plot_height = self.layout["height"] - margin["t"] - margin["b"]
             pixel = pixel_size(panel, domain, plot_height, bounds)
             if pixel is not None:
                 tolerance = (simplify_px * pixel[0], simplify_px * pixel[1])
+        screen = None
+        if dense_markers is not None:
+            screen = pixel_size(panel, domain, plot_height, bounds, DISPLAY_WIDTH_PX)
         labels: list[Label] = []
         for run in merge_runs(panel.items):
             item = run[0]
-            if isinstance(item, Polyline | Points):
+            cloud = None
+            if isinstance(item, Points) and screen is not None and dense_markers is not None:
+                cloud = cloud_image(run, axes, screen, dense_markers)
+            if cloud is not None:
+                self.images.append(cloud[0])
+                self.data.append(cloud[1])
+            elif isinstance(item, Polyline | Points):
                 self.data.append(line_trace(run, axes, self.coords, dec, tolerance))
             elif isinstance(item, Label):
                 labels.append(item)
@@ -316,6 +336,7 @@ def _build(
     with_readouts: bool = True,
     raster_url: str | None = None,
     simplify_px: float | None = None,
+    dense_markers: int | None = None,
 ) -> dict[str, Any]:
     """The figure dict shared by :func:`figure_dict` (lists, ``compact=False``) and
     :func:`frame_payload` (rounded arrays, ``compact=True``)."""
@@ -327,7 +348,8 @@ def _build(
     rows, _ = grid_shape(len(panels))
     fig = _Figure(_base_layout(drawing, rows, title), Coords(compact), drawing.source)
     for i, (panel, domain) in enumerate(zip(panels, _domains(len(panels)), strict=True)):
-        fig.add_panel(panel, domain, "" if i == 0 else str(i + 1), raster_url, simplify_px)
+        suffix = "" if i == 0 else str(i + 1)
+        fig.add_panel(panel, domain, suffix, raster_url, simplify_px, dense_markers)
     return fig.as_dict()
 
 
@@ -337,6 +359,7 @@ def figure_dict(
     title: bool = False,
     with_readouts: bool = True,
     raster_url: str | None = None,
+    dense_markers: int | None = None,
 ) -> dict[str, Any]:
     """The Drawing as a Plotly figure dict of plain Python lists.
 
@@ -353,6 +376,10 @@ def figure_dict(
     raster_url : str, optional
         Reference rasters as ``raster_url + key + ".png"`` (kept in :data:`RASTERS`)
         instead of inline PNG data URIs.
+    dense_markers : int, optional
+        Draw a run of at least this many markers as one image (see
+        :data:`DENSE_MARKERS`). None: SVG markers, except with a ``raster_url`` (the
+        lab's page), where the clouds are images as in the lab's frames.
 
     Returns
     -------
@@ -369,8 +396,15 @@ def figure_dict(
     >>> fig["layout"]["height"]
     460
     """
+    if dense_markers is None and raster_url is not None:
+        dense_markers = DENSE_MARKERS
     return _build(
-        drawing, compact=False, title=title, with_readouts=with_readouts, raster_url=raster_url
+        drawing,
+        compact=False,
+        title=title,
+        with_readouts=with_readouts,
+        raster_url=raster_url,
+        dense_markers=dense_markers,
     )
 
 
@@ -380,6 +414,7 @@ def frame_payload(
     *,
     raster_url: str | None = "/api/raster/",
     simplify_px: float | None = SIMPLIFY_PX,
+    dense_markers: int | None = DENSE_MARKERS,
 ) -> bytes:
     """The Drawing as compact JSON bytes for the lab's ``/api/frame`` endpoint.
 
@@ -389,7 +424,9 @@ def frame_payload(
     :data:`SIMPLIFY_PX`; None or 0 sends every vertex). Read-out panels are not drawn as
     traces but listed under ``"readouts"`` (see :func:`readouts`); rasters are
     referenced as ``raster_url + key + ".png"`` (kept in :data:`RASTERS`), or sent inline
-    when ``raster_url`` is None. ``extra`` entries are merged into the top-level object
+    when ``raster_url`` is None; a run of at least ``dense_markers`` markers (a Monte
+    Carlo cloud, a restituted point cloud) is one image below the panel's lines (None:
+    SVG markers always). ``extra`` entries are merged into the top-level object
     beside ``data``, ``layout``, ``title`` and ``caption``.
 
     Examples
@@ -412,6 +449,7 @@ def frame_payload(
         with_readouts=False,
         raster_url=raster_url,
         simplify_px=simplify_px,
+        dense_markers=dense_markers,
     )
     fig["title"] = drawing.title
     fig["caption"] = drawing.caption

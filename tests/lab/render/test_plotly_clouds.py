@@ -1,0 +1,118 @@
+"""Dense marker clouds drawn as one image (render._plotly_rasters.cloud_image): where the
+markers land (checked with OpenCV's connected components), their colours, painting order,
+size, and when a cloud stays SVG markers."""
+
+from __future__ import annotations
+
+import base64
+import io
+
+import cv2
+import numpy as np
+import orjson
+import pytest
+from PIL import Image
+
+from photogeom.lab.drawing import Drawing, Panel, Points, Polyline, Style
+from photogeom.lab.render._plotly_rasters import DENSE_MARKERS, cloud_image
+from photogeom.lab.render.plotly import figure_dict, frame_payload
+
+
+def decode(uri: str) -> np.ndarray:
+    assert uri.startswith("data:image/png;base64,")
+    raw = base64.b64decode(uri.partition(",")[2])
+    return np.asarray(Image.open(io.BytesIO(raw)).convert("RGBA"))
+
+
+def grid_cloud(n_side: int = 15, spacing: float = 1.0) -> np.ndarray:
+    u = np.arange(n_side) * spacing
+    return np.array([[x, y] for x in u for y in u], dtype=float)
+
+
+def test_markers_land_on_their_points_within_half_a_pixel() -> None:
+    pts = grid_cloud() + np.array([0.13, -0.37])  # off the pixel grid
+    pixel = (0.05, 0.05)  # a screen pixel is 0.05 units: points 20 px apart
+    image, corners = cloud_image(
+        [Points(pts, Style(color="#d62728", size=5, width=0))], ("x", "y"), pixel
+    )
+    rgba = decode(image["source"])
+    height, width = rgba.shape[:2]
+    assert image["sizex"] / width == pytest.approx(pixel[0])
+    assert image["sizey"] / height == pytest.approx(pixel[1])
+    mask = (rgba[:, :, 3] > 0).astype(np.uint8)
+    n, _, stats, centroids = cv2.connectedComponentsWithStats(mask, connectivity=8)
+    assert n - 1 == len(pts)  # one blob per marker, none merged or lost
+    # blob centres (pixel centres at +0.5) back to panel units: x right, y up from the top
+    x = image["x"] + (centroids[1:, 0] + 0.5) * pixel[0]
+    y = image["y"] - (centroids[1:, 1] + 0.5) * pixel[1]
+    found = np.column_stack([x, y])
+    nearest = np.min(np.linalg.norm(found[:, None, :] - pts[None, :, :], axis=2), axis=0)
+    assert np.max(nearest) < 0.5 * pixel[0]
+    # a marker of size 5 px: about 5 px across (anti-aliased edge within one pixel)
+    assert np.all(np.abs(stats[1:, cv2.CC_STAT_WIDTH] - 5) <= 1)
+    # the corner trace spans the image, so that autorange includes it
+    assert corners["x"] == pytest.approx([image["x"], image["x"] + image["sizex"]], abs=1e-9)
+    assert corners["y"] == pytest.approx([image["y"] - image["sizey"], image["y"]], abs=1e-9)
+    assert corners["marker"]["opacity"] == 0
+
+
+def test_colours_order_and_opacity() -> None:
+    cloud = grid_cloud(13)  # 169 points >= DENSE_MARKERS
+    first = Points(cloud, Style(color="#1f77b4", size=6, width=0))
+    # a second item on the first's first point, later in painting order: painted over it
+    second = Points(cloud[:1], Style(color="#ff7f0e", size=6, width=0))
+    image, _ = cloud_image([first, second], ("x", "y"), (0.05, 0.05))
+    rgba = decode(image["source"])
+
+    def at(point: np.ndarray) -> np.ndarray:
+        col = int((point[0] - image["x"]) / 0.05)
+        row = int((image["y"] - point[1]) / 0.05)
+        return rgba[row, col]
+
+    assert tuple(at(cloud[0])) == (0xFF, 0x7F, 0x0E, 255)
+    assert tuple(at(cloud[5])) == (0x1F, 0x77, 0xB4, 255)
+    assert at(cloud[0] + 0.5)[3] == 0  # between markers: transparent
+    faint, _ = cloud_image(
+        [Points(cloud, Style(color="#000", size=6, opacity=0.5))], ("x", "y"), (0.05, 0.05)
+    )
+    assert decode(faint["source"])[:, :, 3].max() == 128
+
+
+def test_sparse_odd_or_named_colour_clouds_stay_svg_markers() -> None:
+    pts = grid_cloud(13)
+    style = Style(color="#1f77b4", marker="circle")
+    assert cloud_image([Points(pts[: DENSE_MARKERS - 1], style)], ("x", "y"), (0.05, 0.05)) is None
+    named = Style(color="red", marker="circle")
+    assert cloud_image([Points(pts, named)], ("x", "y"), (0.05, 0.05)) is None
+    cross = Style(color="#1f77b4", marker="cross")
+    assert cloud_image([Points(pts, cross)], ("x", "y"), (0.05, 0.05)) is None
+    nan = np.full_like(pts, np.nan)
+    assert cloud_image([Points(nan, style)], ("x", "y"), (0.05, 0.05)) is None
+
+
+def drawing(n: int) -> Drawing:
+    rng = np.random.default_rng(7)
+    items = (
+        Polyline(np.array([[-3.0, 0.0], [3.0, 0.0]]), Style(color="#222222")),
+        Points(rng.normal(size=(n, 2)), Style(color="#17becf", marker="circle", size=3)),
+    )
+    panel = Panel("cloud", "Cloud", "plot", items, x_range=(-4, 4), y_range=(-4, 4))
+    return Drawing(title="t", caption="c", panels=(panel,))
+
+
+def test_the_lab_draws_dense_clouds_as_images_and_notebooks_as_markers() -> None:
+    frame = orjson.loads(frame_payload(drawing(400)))
+    images = frame["layout"]["images"]
+    assert len(images) == 1 and images[0]["layer"] == "below"
+    assert [t["mode"] for t in frame["data"]] == ["lines", "markers"]
+    assert frame["data"][1]["marker"]["opacity"] == 0 and len(frame["data"][1]["x"]) == 2
+    # the same cloud again: the same image (encoded once, one URI while it does not move)
+    assert orjson.loads(frame_payload(drawing(400)))["layout"]["images"] == images
+    # the lab's page (a raster URL) draws as its frames; a notebook figure keeps markers
+    assert "images" in figure_dict(drawing(400), raster_url="/api/raster/")["layout"]
+    notebook = figure_dict(drawing(400))
+    assert "images" not in notebook["layout"] and len(notebook["data"][1]["x"]) == 400
+    svg = orjson.loads(frame_payload(drawing(400), dense_markers=None))
+    assert "images" not in svg["layout"]
+    sparse = orjson.loads(frame_payload(drawing(DENSE_MARKERS - 1)))
+    assert "images" not in sparse["layout"]
