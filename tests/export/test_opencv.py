@@ -89,6 +89,8 @@ def test_the_file_is_replaced_whole(tmp_path):
     assert path.read_text().startswith("%YAML:1.0")
     assert path.stat().st_mode & 0o777 == 0o640
     assert sorted(p.name for p in tmp_path.iterdir()) == ["camera.yml"]  # no temporary left
+    fresh = write_opencv(model, tmp_path / "new.yml")
+    assert fresh.stat().st_mode & 0o777 == 0o644  # not mkstemp's private 0600
 
 
 @pytest.mark.parametrize(

@@ -41,9 +41,9 @@ def write_text_atomically(path: str | os.PathLike[str], text: str) -> Path:
     out = Path(path)
     fd, tmp = tempfile.mkstemp(dir=out.resolve().parent, prefix=f".{out.name}.", suffix=".tmp")
     try:
-        # mkstemp makes the file private (0600): give it the old file's mode, or 0644
-        os.fchmod(fd, out.stat().st_mode & 0o777 if out.is_file() else 0o644)
         with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as f:
+            # mkstemp makes the file private (0600): give it the old file's mode, or 0644
+            os.fchmod(f.fileno(), out.stat().st_mode & 0o777 if out.is_file() else 0o644)
             f.write(text)
         os.replace(tmp, out)
     except BaseException:
