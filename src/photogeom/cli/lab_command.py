@@ -6,12 +6,19 @@ Host is not localhost, 127.0.0.1, ::1, the bound address or a name given with
 ``--allow-host`` are refused (docs/app.md, "Security and limits"). Dash's debug mode
 stays off (no reloader, no tracebacks in the page). Needs the extra ``[lab]``: the lab is
 imported inside :func:`run`.
+
+``--workers N`` (default: the number of cores) serves with gunicorn, N worker processes
+that fork from a warmed app, so that a class holding keys at once keeps every core busy;
+``--workers 1`` is the lab's own threaded server in one process (the lightest, for one
+user). Uploaded photos go to a directory the workers share (``--store-dir``: one that
+several lab hosts share).
 """
 
 from __future__ import annotations
 
 import argparse
 import ipaddress
+import os
 import re
 import socket
 import sys
@@ -30,6 +37,24 @@ def _port(text: str) -> int:
     if not 1 <= port <= 65535:
         raise argparse.ArgumentTypeError(f"port must be between 1 and 65535, got {port}")
     return port
+
+
+#: Bounds of ``--workers`` and ``--threads``.
+MAX_WORKERS = 64
+MAX_THREADS = 64
+
+
+def _count(limit: int) -> Any:
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+        if not 1 <= value <= limit:
+            raise argparse.ArgumentTypeError(f"must be between 1 and {limit}, got {value}")
+        return value
+
+    return parse
 
 
 _HOST_NAME = re.compile(r"[A-Za-z0-9]([A-Za-z0-9.-]{0,251}[A-Za-z0-9])?\.?")
@@ -59,6 +84,8 @@ def register(subparsers: Any) -> None:
     >>> args = build_parser().parse_args(["lab", "--port", "8051", "--allow-host", "lab.local"])
     >>> args.host, args.port, args.allow_host
     ('127.0.0.1', 8051, ['lab.local'])
+    >>> args.workers == (os.cpu_count() or 1), args.threads, args.store_dir
+    (True, 8, None)
     """
     parser = subparsers.add_parser(
         "lab",
@@ -80,6 +107,26 @@ def register(subparsers: Any) -> None:
         default=[],
         help="also answer requests for this host name (repeatable; localhost, 127.0.0.1, "
         "::1 and the bound address are always allowed, other names are refused)",
+    )
+    parser.add_argument(
+        "--workers",
+        type=_count(MAX_WORKERS),
+        default=min(MAX_WORKERS, os.cpu_count() or 1),
+        help="worker processes (default: the number of cores, here %(default)s; 1 serves "
+        f"with the lab's threaded server in one process; at most {MAX_WORKERS})",
+    )
+    parser.add_argument(
+        "--threads",
+        type=_count(MAX_THREADS),
+        default=8,
+        help=f"threads of each worker process (default 8, at most {MAX_THREADS})",
+    )
+    parser.add_argument(
+        "--store-dir",
+        metavar="DIR",
+        default=None,
+        help="directory of the uploaded photos, shared by the workers and by other lab "
+        "hosts that can see it (default: a temporary directory, removed at the end)",
     )
     parser.set_defaults(func=run)
 
@@ -116,19 +163,46 @@ def run(args: argparse.Namespace) -> int:
     photogeom.errors.InputError: cannot listen on 127.0.0.1:... (Address already in use)
     """
     from photogeom.lab.app import create_app
-    from photogeom.lab.app.serving import make_lab_server
+    from photogeom.lab.app.serving import make_lab_server, serve_workers, share_photos
 
     _check_free(args.host, args.port)
-    from photogeom.lab.scenes.globe import prefetch_coastlines
-
-    prefetch_coastlines()  # contour the coastlines in the background: the globes open at once
     bound = _bound_address(args.host)
     wildcard = bound.is_unspecified
     app = create_app(allow_hosts=[*args.allow_host, args.host, str(bound)], any_address=wildcard)
+    workers = getattr(args, "workers", 1)
+    store_dir = getattr(args, "store_dir", None)
+    if workers > 1:
+        threads = getattr(args, "threads", 8)
+        serve_workers(
+            app.server,
+            args.host,
+            args.port,
+            workers=workers,
+            threads=threads,
+            store_dir=store_dir,
+            on_ready=lambda address, port: _announce(address, port, bound, wildcard),
+        )
+        return 0
+    from photogeom.lab.scenes.globe import prefetch_coastlines
+
+    prefetch_coastlines()  # contour the coastlines in the background: the globes open at once
+    if store_dir is not None:
+        share_photos(store_dir)
     server = make_lab_server(args.host, args.port, app.server)
-    address = str(server.server_address[0])
+    _announce(str(server.server_address[0]), server.port, bound, wildcard)
+    try:
+        server.serve_forever()
+    finally:
+        server.server_close()
+    return 0
+
+
+def _announce(
+    address: str, port: int, bound: ipaddress.IPv4Address | ipaddress.IPv6Address, wildcard: bool
+) -> None:
+    """The line saying where the lab serves, and a warning when the network can reach it."""
     shown = f"[{address}]" if ":" in address else address
-    print(f"photogeom lab: serving on http://{shown}:{server.port}/ (Ctrl-C stops)", flush=True)
+    print(f"photogeom lab: serving on http://{shown}:{port}/ (Ctrl-C stops)", flush=True)
     if not bound.is_loopback:
         where = "every interface" if wildcard else address
         print(
@@ -137,11 +211,6 @@ def run(args: argparse.Namespace) -> int:
             file=sys.stderr,
             flush=True,
         )
-    try:
-        server.serve_forever()
-    finally:
-        server.server_close()
-    return 0
 
 
 def _bound_address(host: str) -> ipaddress.IPv4Address | ipaddress.IPv6Address:

@@ -199,7 +199,7 @@ def test_lab_prints_the_bound_address_and_warns_when_it_serves_the_network(
 
     monkeypatch.setattr(lab_command, "_check_free", lambda h, p: None)
     monkeypatch.setattr(serving, "make_lab_server", fake_server)
-    args = build_parser().parse_args(["lab", "--host", host, "--port", "8123"])
+    args = build_parser().parse_args(["lab", "--host", host, "--port", "8123", "--workers", "1"])
     assert lab_command.run(args) == 0
     out, err = capsys.readouterr()
     assert out == f"photogeom lab: serving on {shown} (Ctrl-C stops)\n"
@@ -211,3 +211,55 @@ def test_lab_prints_the_bound_address_and_warns_when_it_serves_the_network(
     assert guard.host_allowed("localhost:8123")
     assert guard.host_allowed("10.1.2.3") is (warning is not None)
     assert not guard.host_allowed("evil.example")
+
+
+@pytest.mark.parametrize(
+    ("host", "shown", "warning"),
+    [("0.0.0.0", "http://0.0.0.0:8124/", True), ("127.0.0.1", "http://127.0.0.1:8124/", False)],
+)
+def test_lab_with_workers_serves_the_guarded_app_with_gunicorn(
+    host, shown, warning, monkeypatch, capsys
+):
+    """``--workers N`` hands the same guarded app to gunicorn (tests/lab/app/test_workers.py
+    runs it for real), which says where it listens once it does."""
+    import photogeom.cli.lab_command as lab_command
+    import photogeom.lab.app.serving as serving
+
+    made: dict[str, Any] = {}
+
+    def fake_workers(app: Any, h: str, port: int, **options: Any) -> None:
+        made.update(app=app, host=h, port=port, **options)
+        options["on_ready"](h, port)
+
+    monkeypatch.setattr(lab_command, "_check_free", lambda h, p: None)
+    monkeypatch.setattr(serving, "serve_workers", fake_workers)
+    argv = ["lab", "--host", host, "--port", "8124", "--workers", "3", "--threads", "5"]
+    assert lab_command.run(build_parser().parse_args(argv)) == 0
+    out, err = capsys.readouterr()
+    assert out == f"photogeom lab: serving on {shown} (Ctrl-C stops)\n"
+    assert ("reachable from the network" in err) is warning
+    assert (made["workers"], made["threads"], made["store_dir"]) == (3, 5, None)
+    guard = made["app"].wsgi_app
+    assert guard.host_allowed("localhost:8124") and not guard.host_allowed("evil.example")
+
+
+@pytest.mark.parametrize(
+    ("option", "value", "message"),
+    [
+        ("--workers", "0", "must be between 1 and 64"),
+        ("--workers", "65", "must be between 1 and 64"),
+        ("--workers", "two", "expected a whole number"),
+        ("--threads", "0", "must be between 1 and 64"),
+    ],
+)
+def test_workers_and_threads_are_bounded(option, value, message, capsys):
+    with pytest.raises(SystemExit) as exit_info:
+        build_parser().parse_args(["lab", option, value])
+    assert exit_info.value.code == 2
+    assert message in capsys.readouterr().err
+
+
+def test_a_chunked_body_is_refused_by_the_guard_under_any_server(client):
+    r = client.post("/api/frame/labdemo", data=b"x", headers={"Transfer-Encoding": "chunked"})
+    assert r.status_code == 411
+    assert error_of(r) == "a request body needs a Content-Length (chunked bodies are not accepted)"

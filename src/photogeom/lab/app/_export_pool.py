@@ -248,4 +248,28 @@ def export_file(
 
 #: The lab's pool: two workers at most (one on a single core), four requests waiting.
 EXPORTS = ExportPool(workers=min(2, os.cpu_count() or 1))
-atexit.register(EXPORTS.close)
+atexit.register(lambda: EXPORTS.close())
+
+
+def share_exports(server_processes: int) -> ExportPool:
+    """Size :data:`EXPORTS` for a lab served by ``server_processes`` processes, each with
+    its own pool (``photogeom lab --workers N`` calls it before the workers start): the
+    two export processes and four waiting requests of one server are shared out, at least
+    one process and one waiting request each, so at most ``max(2, N)`` export processes
+    (about 180 MB each after the largest export) run for the whole lab.
+
+    Examples
+    --------
+    >>> from photogeom.lab.app import _export_pool
+    >>> pool = _export_pool.share_exports(4)
+    >>> pool.workers, pool.queue, pool is _export_pool.EXPORTS
+    (1, 1, True)
+    >>> _ = _export_pool.share_exports(1)  # back to one server process
+    """
+    global EXPORTS
+    n = max(1, int(server_processes))
+    total = min(2, os.cpu_count() or 1)
+    old = EXPORTS
+    EXPORTS = ExportPool(workers=max(1, total // n), queue=max(1, 4 // n))
+    old.close()
+    return EXPORTS

@@ -9,6 +9,7 @@ import binascii
 import hashlib
 import io
 import math
+import os
 import threading
 import warnings
 from collections import OrderedDict
@@ -16,10 +17,12 @@ from dataclasses import dataclass
 from functools import cache
 
 import numpy as np
+import orjson
 from numpy.typing import NDArray
 from PIL import Image, ImageOps, UnidentifiedImageError
 
 from photogeom.errors import InputError
+from photogeom.lab.app._store import MAX_SHARED_BYTES, SharedFiles
 from photogeom.lab.render.plotly import encode_png
 
 __all__ = [
@@ -85,7 +88,14 @@ class Photo:
 class _PhotoStore:
     """The photos of the running lab (the default and the last uploads), thread-safe,
     keyed by a digest of the file (content-keyed), bounded by count and by bytes (pixels
-    and file; the newest is kept even when larger)."""
+    and file; the newest is kept even when larger).
+
+    With a shared directory (:meth:`share`, which ``photogeom lab --workers N`` sets up
+    before its workers start) every upload is also written there as a file
+    (:class:`~photogeom.lab.app._store.SharedFiles`), so that a worker process that did
+    not receive the upload, or another lab host that shares the directory, finds it and
+    decodes it again.
+    """
 
     def __init__(self, capacity: int = 12, max_bytes: int = MAX_STORE_BYTES) -> None:
         self.capacity = capacity
@@ -93,12 +103,22 @@ class _PhotoStore:
         self._items: OrderedDict[str, Photo] = OrderedDict()
         self._bytes = 0
         self._lock = threading.Lock()
+        self.shared: SharedFiles | None = None
+
+    def share(self, directory: str | os.PathLike[str] | None, max_bytes: int = MAX_SHARED_BYTES):
+        """Keep the uploads in ``directory`` too (None: in this process only)."""
+        self.shared = None if directory is None else SharedFiles(directory, max_bytes)
 
     @staticmethod
     def _size(photo: Photo) -> int:
         return int(photo.image.nbytes) + len(photo.data)
 
     def put(self, photo: Photo) -> None:
+        self._remember(photo)
+        if self.shared is not None:
+            self.shared.put(photo.key, _photo_file(photo))
+
+    def _remember(self, photo: Photo) -> None:
         with self._lock:
             old = self._items.pop(photo.key, None)
             self._bytes -= 0 if old is None else self._size(old)
@@ -120,12 +140,53 @@ class _PhotoStore:
             photo = self._items.get(key)
             if photo is not None:
                 self._items.move_to_end(key)
-            return photo
+                return photo
+        if self.shared is None:
+            return None
+        stored = self.shared.get(key)
+        photo = None if stored is None else _photo_from_file(key, stored)
+        if photo is not None:
+            self._remember(photo)
+        return photo
 
     @property
     def nbytes(self) -> int:
         """Bytes held (pixels and files of the uploads)."""
         return self._bytes
+
+
+def _photo_file(photo: Photo) -> bytes:
+    """A photo as one file: a line of JSON (name, type, calibration), then its bytes."""
+    head = {
+        "name": photo.name,
+        "mimetype": photo.mimetype,
+        "focal_length": photo.focal_length,
+        "principal_point": list(photo.principal_point),
+    }
+    return orjson.dumps(head) + b"\n" + photo.data
+
+
+def _photo_from_file(key: str, stored: bytes) -> Photo | None:
+    """The photo of :func:`_photo_file`'s bytes, decoded again; None when unreadable."""
+    line, _, data = stored.partition(b"\n")
+    try:
+        head = orjson.loads(line)
+        with Image.open(io.BytesIO(data)) as img:
+            rgb = ImageOps.exif_transpose(img).convert("RGB")
+        image = np.ascontiguousarray(np.asarray(rgb, dtype=np.uint8))
+        u, v = head["principal_point"]
+        focal = head["focal_length"]
+        return Photo(
+            key,
+            str(head["name"]),
+            image,
+            data,
+            str(head["mimetype"]),
+            None if focal is None else float(focal),
+            (float(u), float(v)),
+        )
+    except (orjson.JSONDecodeError, OSError, KeyError, TypeError, ValueError):
+        return None
 
 
 PHOTOS = _PhotoStore()

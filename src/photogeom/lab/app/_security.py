@@ -10,6 +10,7 @@ test client sees it too) and refuses, before the application runs or reads a bod
    (``--host 0.0.0.0``) also allows every IP address (a rebinding attack needs a name);
 2. a body larger than :data:`BODY_LIMIT` (1 MiB), or :data:`CALLBACK_BODY_LIMIT` for the
    Dash callbacks, which carry photo uploads (8 MiB as base64 and the page's state): 413;
+   a body without a length (``Transfer-Encoding``, under any server): 411;
 3. cross-site requests for work, ``/api/*`` and the Dash callbacks: a
    ``Sec-Fetch-Site`` of ``cross-site`` or ``same-site`` (another port or sub-domain), or
    an ``Origin`` other than the lab's own: 403 (a page elsewhere cannot make the lab
@@ -175,6 +176,12 @@ class LabGuard:
 
 
 def _body_refusal(environ: dict[str, Any], path: str) -> tuple[str, str] | None:
+    if str(environ.get("HTTP_TRANSFER_ENCODING", "")).strip():
+        # a chunked body has no length to check before it is read (a server that
+        # decodes it, as gunicorn does, would hand the app a body of any size)
+        return "411 LENGTH REQUIRED", (
+            "a request body needs a Content-Length (chunked bodies are not accepted)"
+        )
     text = str(environ.get("CONTENT_LENGTH") or "0").strip()
     if not text.isdigit() or len(text) > 18:
         return "400 BAD REQUEST", "the Content-Length header is not a number of bytes"

@@ -51,6 +51,8 @@ __all__ = [
     "LabRequestHandler",
     "LabServer",
     "make_lab_server",
+    "serve_workers",
+    "share_photos",
 ]
 
 #: Seconds a connection may wait for (the rest of) a request: idle keep-alive and
@@ -484,3 +486,32 @@ def make_lab_server(
     return LabServer(
         host, port, app, handler, max_connections=max_connections, idle_timeout=idle_timeout
     )
+
+
+def serve_workers(app: Any, host: str, port: int, **options: Any) -> None:
+    """Serve ``app`` with gunicorn worker processes (``photogeom lab --workers N``).
+
+    The options and what holds under gunicorn are those of
+    :func:`photogeom.lab.app._workers.serve_workers` (docs/app.md, "A class at once");
+    gunicorn is imported here (it runs on POSIX systems only).
+    """
+    from photogeom.lab.app._workers import serve_workers as serve
+
+    serve(app, host, port, **options)
+
+
+def share_photos(directory: str | None) -> None:
+    """Keep uploaded photos in ``directory`` too, so that other processes or lab hosts
+    that see it find them (None: in this process only).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from photogeom.lab.app.serving import share_photos
+    >>> with tempfile.TemporaryDirectory() as where:
+    ...     share_photos(where)
+    ...     share_photos(None)
+    """
+    from photogeom.lab.app._photo_sources import PHOTOS
+
+    PHOTOS.share(directory)

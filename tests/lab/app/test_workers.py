@@ -1,0 +1,380 @@
+"""``photogeom lab --workers 2`` (gunicorn, issue 14): every endpoint answers, any worker
+finds what another one made (rasters by their recipe, uploaded photos in the shared
+directory), the guards of the lab's own server hold, and a short class of students
+holding keys gets every frame with none starved."""
+
+from __future__ import annotations
+
+import base64
+import http.client
+import io
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Iterator
+from typing import Any
+
+import numpy as np
+import psutil
+import pytest
+from PIL import Image
+
+from photogeom.lab.app import create_app
+from photogeom.lab.drawing import Raster
+from photogeom.lab.render.plotly import frame_payload
+from photogeom.lab.sheets import all_sheets
+
+pytestmark = pytest.mark.slow
+PHOTO_CALLBACK = (
+    "..pgp-store.data...pgp-graph.figure...pgp-readout.children...pgp-rectified.src..."
+    "pgp-message.children...pgp-message.className...pgp-message.style...pgp-corners.value..."
+    "pgp-focal.value...pgp-pp.value...pgp-photo-name.children.."
+)
+
+
+def free_port() -> int:
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        return int(sock.getsockname()[1])
+
+
+class Lab:
+    """``photogeom lab`` in its own process on a free port of 127.0.0.1."""
+
+    def __init__(self, *options: str, env: dict[str, str] | None = None) -> None:
+        self.port = free_port()
+        command = [sys.executable, "-m", "photogeom.cli", "lab", "--port", str(self.port)]
+        self.proc = subprocess.Popen(
+            [*command, *options],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.DEVNULL,
+            text=True,
+            env={**os.environ, **(env or {})},
+        )
+        assert self.proc.stdout is not None
+        line = self.proc.stdout.readline()
+        if "serving on" not in line:
+            self.proc.kill()
+            pytest.fail(f"the lab did not start: {line!r}")
+
+    def get(self, path: str, **headers: str) -> tuple[int, dict[str, str], bytes]:
+        conn = http.client.HTTPConnection("127.0.0.1", self.port, timeout=120)
+        try:
+            conn.request("GET", path, headers=headers)
+            r = conn.getresponse()
+            return r.status, {k.lower(): v for k, v in r.getheaders()}, r.read()
+        finally:
+            conn.close()
+
+    def workers(self) -> list[psutil.Process]:
+        return psutil.Process(self.proc.pid).children()
+
+    def stop(self) -> None:
+        self.proc.send_signal(signal.SIGTERM)
+        try:
+            self.proc.wait(timeout=60)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            self.proc.wait()
+        finally:
+            if self.proc.stdout is not None:
+                self.proc.stdout.close()
+
+
+@pytest.fixture(scope="module")
+def lab() -> Iterator[Lab]:
+    server = Lab("--workers", "2", "--threads", "4")
+    try:
+        yield server
+    finally:
+        server.stop()
+
+
+def png_bytes(size: tuple[int, int] = (64, 48)) -> bytes:
+    buf = io.BytesIO()
+    pixels = np.add.outer(np.arange(size[1]), np.arange(size[0])).astype(np.uint8)
+    Image.fromarray(np.dstack([pixels, 255 - pixels, pixels // 2])).save(buf, "PNG")
+    return buf.getvalue()
+
+
+def photo_callback(port: int, *, upload: bytes | None, store: Any, corners: str | None) -> Any:
+    """The photo page's callback over HTTP, as the page's Dash renderer sends it."""
+    trigger = "pgp-upload.contents" if upload is not None else "pgp-corners.value"
+    contents = (
+        None if upload is None else "data:image/png;base64," + base64.b64encode(upload).decode()
+    )
+    values = {
+        "pgp-upload.contents": contents,
+        "pgp-corners.value": corners,
+        "pgp-mode.value": "estimate",
+        "pgp-sigma.value": "1",
+    }
+    inputs = []
+    for ident in (
+        "pgp-graph.relayoutData",
+        "pgp-graph.clickData",
+        "pgp-upload.contents",
+        "pgp-reset.n_clicks",
+        "pgp-sample.n_clicks",
+        "pgp-corners.value",
+        "pgp-mode.value",
+        "pgp-focal.value",
+        "pgp-pp.value",
+        "pgp-sigma.value",
+    ):  # the callback's inputs, in order
+        component, prop = ident.split(".")
+        inputs.append({"id": component, "property": prop, "value": values.get(ident)})
+    outputs = [
+        {"id": part.rsplit(".", 1)[0], "property": part.rsplit(".", 1)[1]}
+        for part in PHOTO_CALLBACK.strip(".").split("...")
+    ]
+    body = {
+        "output": PHOTO_CALLBACK,
+        "outputs": outputs,
+        "inputs": inputs,
+        "changedPropIds": [trigger],
+        "state": [
+            {"id": "pgp-upload", "property": "filename", "value": "test.png"},
+            {"id": "pgp-store", "property": "data", "value": store},
+        ],
+    }
+    conn = http.client.HTTPConnection("127.0.0.1", port, timeout=120)
+    try:
+        conn.request(
+            "POST",
+            "/_dash-update-component",
+            json.dumps(body),
+            {"Content-Type": "application/json"},
+        )
+        r = conn.getresponse()
+        data = r.read()
+    finally:
+        conn.close()
+    assert r.status == 200, data[:300]
+    return json.loads(data)["response"]
+
+
+def test_frames_sheets_saves_and_exports(lab):
+    status, headers, body = lab.get("/api/frame/cameras?cam1_omega=3")
+    assert status == 200 and headers["content-type"] == "application/json"
+    assert json.loads(body)["title"]
+    assert headers["x-frame-options"] == "DENY"
+    status, _, body = lab.get("/api/sheets")
+    assert status == 200 and {s["name"] for s in json.loads(body)} >= {"cameras", "perspective"}
+    status, _, body = lab.get("/api/save/perspective?view_kappa=40")
+    assert status == 200 and json.loads(body)["values"]["view_kappa"] == 40
+    status, headers, body = lab.get("/api/export/perspective.svg?scene=box")
+    assert status == 200 and body.startswith(b"<?xml"), body[:200]
+    assert headers["content-disposition"] == 'attachment; filename="photogeom-perspective.svg"'
+    status, _, body = lab.get("/api/frame/perspective?view_kappa=abc")
+    assert status == 400 and "view_kappa" in json.loads(body)["error"]
+    status, _, body = lab.get("/")
+    assert status == 200 and b"photogeom lab" in body
+
+
+def rasters_at_defaults() -> list[tuple[str, str, np.ndarray]]:
+    """(sheet, raster key, pixels) of every raster the sheets draw at their defaults,
+    made in this test's process (which the server never saw)."""
+    found = []
+    for sheet in all_sheets():
+        drawing = sheet.draw(sheet.defaults())
+        frame = json.loads(frame_payload(drawing, raster_url="/api/raster/"))
+        urls = [im["source"] for im in frame["layout"].get("images", [])]
+        images = [i.image for p in drawing.panels for i in p.items if isinstance(i, Raster)]
+        for url, image in zip(urls, images, strict=False):
+            key = url.removeprefix("/api/raster/").removesuffix(".png")
+            found.append((sheet.name, key, np.asarray(image)))
+    return found
+
+
+def test_rasters_drawn_in_another_process_are_redrawn_from_their_key(lab):
+    rasters = rasters_at_defaults()
+    assert len({name for name, _, _ in rasters}) >= 2  # resampling and more draw rasters
+    for name, key, image in rasters:
+        status, headers, body = lab.get(f"/api/raster/{key}.png")
+        assert status == 200, (name, body[:200])
+        assert headers["content-type"] == "image/png"
+        served = np.asarray(Image.open(io.BytesIO(body)))
+        np.testing.assert_array_equal(served, image, err_msg=name)  # the same pixels
+    status, _, body = lab.get("/api/raster/" + "0" * 32 + ".png")
+    assert status == 404 and "redraw" in json.loads(body)["error"]
+
+
+def wait_for_new_workers(lab: Lab, old: set[int], count: int) -> None:
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline:
+        pids = {p.pid for p in lab.workers()}
+        if len(pids) == count and not pids & old:
+            status, _, _ = lab.get("/api/sheets")
+            if status == 200:
+                return
+        time.sleep(0.2)
+    pytest.fail("gunicorn did not replace its workers")
+
+
+def test_an_uploaded_photo_outlives_the_worker_that_received_it(lab):
+    photo = png_bytes()
+    response = photo_callback(lab.port, upload=photo, store=None, corners=None)
+    store = response["pgp-store"]["data"]
+    key = store["key"]
+    assert response["pgp-photo-name"]["children"] == "test.png"
+    status, headers, body = lab.get(f"/api/photo/{key}")
+    assert status == 200 and body == photo and headers["content-type"] == "image/png"
+    # every worker that could hold the photo in memory goes; gunicorn forks new ones
+    # from its master, which never saw the upload
+    old = {p.pid for p in lab.workers()}
+    for pid in old:
+        os.kill(pid, signal.SIGKILL)
+    wait_for_new_workers(lab, old, 2)
+    for _ in range(6):  # new connections: both new workers answer some
+        status, _, body = lab.get(f"/api/photo/{key}")
+        assert status == 200 and body == photo
+    moved = photo_callback(lab.port, upload=None, store=store, corners="10 10, 50 12, 52 40, 8 38")
+    assert moved["pgp-store"]["data"]["key"] == key
+    assert "no longer held" not in json.dumps(moved["pgp-message"])
+
+
+def exchange(port: int, data: bytes, timeout: float = 10.0) -> bytes:
+    """Send ``data`` on a new connection; everything the server answers until it closes."""
+    with socket.create_connection(("127.0.0.1", port), timeout=timeout) as sock:
+        sock.sendall(data)
+        answer = b""
+        try:
+            while chunk := sock.recv(65536):
+                answer += chunk
+        except (TimeoutError, ConnectionError):
+            pass
+    return answer
+
+
+def split(answer: bytes) -> tuple[int, dict[str, str], bytes]:
+    head, _, body = answer.partition(b"\r\n\r\n")
+    lines = head.decode("latin-1").split("\r\n")
+    headers = {}
+    for line in lines[1:]:
+        key, _, value = line.partition(":")
+        headers[key.strip().lower()] = value.strip()
+    return int(lines[0].split()[1]), headers, body
+
+
+MALFORMED = [
+    (b"GET /" + b"a" * 9000 + b" HTTP/1.1\r\nHost: localhost\r\n\r\n", 414, "request line"),
+    (b"garbage\r\n\r\n", 400, "could not be read"),
+    (b"GET / HTTP/9.9\r\nHost: localhost\r\n\r\n", 400, "could not be read"),
+    (b"GET / HTTP/1.1.1\r\n\r\n", 400, "could not be read"),
+    (b"GET / HTTP/1.1\r\n" + b"X-A: b\r\n" * 101 + b"\r\n", 431, "more than 100 header lines"),
+    (b"GET / HTTP/1.1\r\nX-A: " + b"b" * 9000 + b"\r\n\r\n", 431, "longer than 8,190"),
+    (b"POST /x HTTP/1.1\r\nHost: localhost\r\nContent-Length: ten\r\n\r\n", 400, "could not"),
+    (
+        b"POST /api/sheets HTTP/1.1\r\nHost: localhost\r\nTransfer-Encoding: gzip\r\n\r\n",
+        400,
+        "could not",
+    ),
+    (
+        b"POST /api/sheets HTTP/1.1\r\nHost: localhost\r\nTransfer-Encoding: chunked\r\n\r\n"
+        b"5\r\nhello\r\n0\r\n\r\n",
+        411,
+        "chunked bodies are not accepted",
+    ),
+]
+
+
+@pytest.mark.parametrize(("request_bytes", "status", "match"), MALFORMED)
+def test_malformed_requests_get_one_json_sentence(lab, request_bytes, status, match):
+    got, headers, body = split(exchange(lab.port, request_bytes))
+    assert got == status, body[:200]
+    assert headers["content-type"] == "application/json"
+    assert headers["x-frame-options"] == "DENY"
+    error = json.loads(body)["error"]
+    assert match in error and len(error) <= 200 and "\n" not in error
+
+
+def test_host_size_and_cross_site_guards_hold(lab):
+    status, headers, body = lab.get("/api/frame/cameras", Host="evil.example")
+    assert status == 403 and "--allow-host" in json.loads(body)["error"]
+    assert headers["content-security-policy"] == "frame-ancestors 'none'"
+    status, _, body = lab.get("/api/frame/cameras", **{"Sec-Fetch-Site": "cross-site"})
+    assert status == 403 and "cross-site" in json.loads(body)["error"]
+    request = (
+        b"POST /api/frame/cameras HTTP/1.1\r\nHost: localhost\r\n"
+        b"Content-Length: %d\r\n\r\n" % (1024 * 1024 + 1)
+    )  # announced, never sent: refused before the body is read
+    status, _, body = split(exchange(lab.port, request))
+    assert status == 413 and "larger than the limit of 1,048,576 bytes" in json.loads(body)["error"]
+    status, _, body = lab.get("/api/frme")
+    assert status == 404 and "no such address" in json.loads(body)["error"]
+
+
+def test_keep_alive_and_timeouts_of_idle_and_half_open_connections(lab):
+    with socket.create_connection(("127.0.0.1", lab.port), timeout=20) as sock:
+        reader = sock.makefile("rb")
+        for _ in range(3):  # three requests, one connection
+            sock.sendall(b"GET /api/sheets HTTP/1.1\r\nHost: localhost\r\n\r\n")
+            assert reader.readline().startswith(b"HTTP/1.1 200")
+            length = 0
+            while (line := reader.readline()) != b"\r\n":
+                if line.lower().startswith(b"content-length:"):
+                    length = int(line.split(b":")[1])
+            reader.read(length)
+    t0 = time.monotonic()
+    answer = exchange(lab.port, b"GET /api/sheets HTTP/1.1\r\nHost: loc", timeout=30)
+    assert answer == b""  # the half-sent request is dropped ...
+    assert time.monotonic() - t0 < 20  # ... after the read timeout (5 s), not never
+    t0 = time.monotonic()
+    assert exchange(lab.port, b"", timeout=30) == b""  # an idle connection too
+    assert time.monotonic() - t0 < 20
+
+
+def student(port: int, index: int, until: float, counts: list[int], errors: list[str]) -> None:
+    conn = http.client.HTTPConnection("127.0.0.1", port, timeout=60)
+    k = 0
+    while time.monotonic() < until:
+        try:
+            conn.request("GET", f"/api/frame/cameras?cam1_omega={index + 0.01 * k:.3f}")
+            r = conn.getresponse()
+            r.read()
+            if r.status == 200:
+                counts[index] += 1
+            else:
+                errors.append(f"status {r.status}")
+        except (OSError, http.client.HTTPException) as exc:
+            errors.append(repr(exc))
+            conn.close()
+        k += 1
+    conn.close()
+
+
+def test_a_class_holding_keys_gets_every_frame_and_no_one_starves(lab):
+    n, seconds = 12, 4.0
+    counts, errors = [0] * n, []
+    until = time.monotonic() + seconds
+    threads = [
+        threading.Thread(target=student, args=(lab.port, i, until, counts, errors))
+        for i in range(n)
+    ]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(timeout=120)
+    assert errors == []
+    assert min(counts) >= 1, counts
+    assert min(counts) / max(counts) >= 0.2, counts  # a sanity bound: the goal is 0.5
+
+
+def test_the_temporary_photo_directory_goes_with_the_server(tmp_path):
+    server = Lab("--workers", "2", "--threads", "2", env={"TMPDIR": str(tmp_path)})
+    try:
+        assert len(list(tmp_path.glob("photogeom-lab-*"))) == 1  # while it serves
+    finally:
+        server.stop()
+    assert list(tmp_path.glob("photogeom-lab-*")) == []
+
+
+def test_create_app_is_what_the_workers_serve():
+    # the callback the tests drive over HTTP is the page's own
+    assert PHOTO_CALLBACK in create_app().callback_map
