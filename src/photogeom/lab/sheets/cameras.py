@@ -25,9 +25,17 @@ from photogeom.core.camera import FrameCamera, project_polylines
 from photogeom.core.rotation import matrix_from_opk
 from photogeom.core.validation import as_positive
 from photogeom.errors import InputError
-from photogeom.lab.drawing import Drawing, Panel, Points, Polyline, Style, Table
+from photogeom.lab.drawing import Drawing, Item, Panel, Points, Polyline, Style, Table
 from photogeom.lab.scenes import Scene, get_scene
 from photogeom.lab.scenes.base import grid_lines
+from photogeom.lab.sheets._relief import (
+    RELIEF_PARAMETERS,
+    RELIEF_STYLE,
+    TILT_STYLE,
+    displacement_items,
+    displacements,
+    ground_points,
+)
 from photogeom.lab.sheets.base import Parameter, ParamValue, Sheet
 from photogeom.lab.sheets.viewing import LayerSpec, overview_panel, scene_layers, view_parameters
 
@@ -337,8 +345,16 @@ def _camera_lines(
     return out
 
 
-def _image_panel(i: int, cam: FrameCamera, frame: float, color: str, lines: _CameraLines) -> Panel:
-    """Camera ``i``'s photo in photo coordinates (mm): frame, object, principal point."""
+def _image_panel(
+    i: int,
+    cam: FrameCamera,
+    frame: float,
+    color: str,
+    lines: _CameraLines,
+    extra: tuple[Item, ...] = (),
+) -> Panel:
+    """Camera ``i``'s photo in photo coordinates (mm): frame, object, principal point,
+    and the ``extra`` items (displacement vectors)."""
     h = 0.8 * frame
     cam_c = float(cam.principal_distance)
     return Panel(
@@ -353,6 +369,7 @@ def _image_panel(i: int, cam: FrameCamera, frame: float, color: str, lines: _Cam
                 Style(color=color, marker="cross", width=0.0, size=9),
                 "principal point",
             ),
+            *extra,
         ),
         x_label="x [mm]",
         y_label="y [mm]",
@@ -361,8 +378,15 @@ def _image_panel(i: int, cam: FrameCamera, frame: float, color: str, lines: _Cam
     )
 
 
-def _readout(cams: list[FrameCamera], frames: list[float], scene: Scene, k: float) -> Panel:
-    """The enlargement, each camera's scale and (two cameras) their overlap."""
+def _readout(
+    cams: list[FrameCamera],
+    frames: list[float],
+    scene: Scene,
+    k: float,
+    more: tuple[tuple[str, str], ...] = (),
+) -> Panel:
+    """The enlargement, each camera's scale, (two cameras) their overlap, and ``more``
+    rows (the largest displacements)."""
     rows = [("image planes drawn", f"{k:,.0f} x enlarged")]
     for i, cam in enumerate(cams, 1):
         H = float(cam.projection_centre[2] - scene.centre[2])
@@ -375,6 +399,7 @@ def _readout(cams: list[FrameCamera], frames: list[float], scene: Scene, k: floa
     if len(cams) == 2:
         ov = overlap((cams[0], cams[1]), (frames[0], frames[1]), float(scene.centre[2]))
         rows.append(("overlap at mean height", "n/a" if ov is None else f"{100 * ov:.0f} %"))
+    rows.extend(more)
     return Panel(
         key="readout",
         title="Cameras",
@@ -397,6 +422,45 @@ def _caption(n: int, k: float) -> str:
         "at the frame, so tilts that move the object out of the frame show as lines outside "
         "it (coverage errors)."
     )
+
+
+_DISPLACEMENT_CAPTION = (
+    " Displacements (Grabmaier draws the DTM under the cameras to show them): relief "
+    "displacement (orange) runs from the image of each point's vertical projection on the "
+    "grey reference plane to the image of the point, radially from the nadir in a vertical "
+    "photo; tilt displacement (purple) from the point's image in a vertical photo of the "
+    "same centre, c and kappa to its image in this photo."
+)
+
+
+def _displacement_parts(
+    params: Mapping[str, ParamValue],
+    scene_name: str,
+    cams: list[FrameCamera],
+    plane_height: float,
+    shown: tuple[bool, bool],
+) -> tuple[list[tuple[Item, ...]], tuple[tuple[str, str], ...]]:
+    """Per camera, the displacement vectors to draw in its photo, and the read-out rows of
+    the largest ones (mm, true length); nothing when both switches are off."""
+    extras: list[tuple[Item, ...]] = [() for _ in cams]
+    rows: list[tuple[str, str]] = []
+    if not any(shown):
+        return extras, ()
+    factor = float(params["displacement_factor"])
+    points = ground_points(scene_name)
+    for i, cam in enumerate(cams):
+        relief, tilt = displacements(cam, points, plane_height)
+        kinds = ((relief, RELIEF_STYLE, "relief"), (tilt, TILT_STYLE, "tilt"))
+        for on, (vectors, style, what) in zip(shown, kinds, strict=True):
+            if on:
+                # both kinds end at the image of the point: one set of tips at factor 1
+                tips = what == "relief" or not shown[0] or factor != 1
+                name = f"{what} displacement"
+                extras[i] += displacement_items(vectors, factor, style, name, tips)
+                big = vectors.largest
+                text = f"{big:.2f} mm" if math.isfinite(big) else "no point in front"
+                rows.append((f"camera {i + 1}: largest {what} displacement", text))
+    return extras, tuple(rows)
 
 
 def draw(params: Mapping[str, ParamValue]) -> Drawing:
@@ -433,6 +497,8 @@ def draw(params: Mapping[str, ParamValue]) -> Drawing:
         *scene_layers(scene),
     ]
     image_panels = []
+    shown = (bool(params["relief_show"]), bool(params["tilt_show"]))
+    extras, more = _displacement_parts(params, scene.name, cams, base_z, shown)
     for i, (cam, frame, color) in enumerate(zip(cams, frames, CAMERA_COLORS, strict=False), 1):
         lines = _camera_lines(scene.name, _camera_key(params, i), frame, k, clip)
         layers += [
@@ -444,14 +510,14 @@ def draw(params: Mapping[str, ParamValue]) -> Drawing:
                 f"projection centre {i}",
             ),
         ]
-        image_panels.append(_image_panel(i, cam, frame, color, lines))
+        image_panels.append(_image_panel(i, cam, frame, color, lines, extras[i - 1]))
     centre = scene.centre + np.array([0.0, 0.0, 0.4 * scene.size])
     title = f"{scene.title} and {n} camera{'s' if n > 1 else ''}"
     overview = overview_panel(params, layers, centre=centre, size=1.5 * scene.size, title=title)
     return Drawing(
         title="Cameras above the object",
-        panels=(overview, *image_panels, _readout(cams, frames, scene, k)),
-        caption=_caption(n, k),
+        panels=(overview, *image_panels, _readout(cams, frames, scene, k, more)),
+        caption=_caption(n, k) + (_DISPLACEMENT_CAPTION if any(shown) else ""),
     )
 
 
@@ -485,8 +551,10 @@ SHEET = Sheet(
             1e5,
             10.0,
             group="object",
-            help="Height of the horizontal plane, relative to the object's centre.",
+            help="Height of the horizontal plane, relative to the object's centre: the "
+            "reference plane of the relief displacement.",
         ),
+        *RELIEF_PARAMETERS,
         *_camera_parameters(1, -BASE / 2),
         *_camera_parameters(2, BASE / 2),
         *view_parameters(view_kappa=25.0, view_omega=-20.0, view_distance=2.2, view_size=120.0),
