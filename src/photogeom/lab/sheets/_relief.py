@@ -24,6 +24,7 @@ from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
+from numpy.typing import NDArray
 
 from photogeom._typing import FloatArray
 from photogeom.core.camera import FrameCamera
@@ -174,7 +175,7 @@ def displacements(
     tilt_ok = in_front & (vertical.depth(points) > 0)
     image = camera.project(points)
 
-    def masked(xy: FloatArray, ok: FloatArray) -> FloatArray:
+    def masked(xy: FloatArray, ok: NDArray[np.bool_]) -> FloatArray:
         return np.where(ok[:, None], xy, np.nan)
 
     relief = Displacements(masked(camera.project(foot), relief_ok), masked(image, relief_ok))
