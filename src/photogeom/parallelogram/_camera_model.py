@@ -1,0 +1,350 @@
+"""The joint adjustment of one camera and several parallelograms: the observation
+equations, the conditions and the constrained Gauss-Newton iteration.
+
+Unknowns x (the layout of :class:`Layout`):
+
+- the camera: focal length c, principal point (u0, v0) (internal frame, u right, v down),
+  an increment q of the rotation (Cayley, van den Heuvel 1997 eq. 24: ``R = R0 (I - S)^-1
+  (I + S)``, folded into R0 after every step) and the projection centre X0;
+- per parallelogram k: its corner P1, and the sides ``a = P2 - P1``, ``b = P4 - P1`` in
+  the object frame, so that ``P3 = P1 + a + b`` (a parallelogram by construction);
+- per further segment: the offset s of its object line in the plane (``P1 + s b + t a``
+  for direction 1, ``P1 + s a + t b`` for direction 2).
+
+Observation equations (each divided by sigma), with the homogeneous image
+``h(X) = M R^T (X - X0)``, ``M = [[c, 0, -u0], [0, -c, -v0], [0, 0, -1]]``, i.e. the
+collinearity equations ``u = u0 + c p_x / w``, ``v = v0 - c p_y / w``, ``w = -p_z``:
+
+- a measured corner: ``(h_u / h_w - u, h_v / h_w - v)``;
+- a segment on a side Pi Pj: the distances of its two endpoints e from the image line
+  ``l = h(Pi) x h(Pj)``, ``l . (e, 1) / hypot(l_0, l_1)``;
+- a further segment: the same with ``l = h(A) x (M R^T a)`` (the line through the image of
+  a point A of the object line and the vanishing point of its direction).
+
+Conditions g(x) = 0: the known shape parameters (``a . b = |a| |b| cos(angle)``, eq. 18;
+``|Pi Pj|^2 = r^2 |Pk Pl|^2``, eq. 17), the known object coordinates, a fixed focal length
+or principal point, and the datum. Dependent conditions (e.g. twelve known coordinates of
+one parallelogram, which has nine parameters) are dropped before the adjustment by a
+rank-revealing selection and checked after it.
+
+The step solves the Karush-Kuhn-Tucker system ``[[J^T J, C^T], [C, 0]] [dx; k] = [-J^T r;
+-g]`` with column equilibration; the covariance of x is the upper-left block of its
+inverse (a priori, from sigma). Jacobians are exact by the complex step
+(:func:`photogeom.core.adjustment.complex_step_jacobian`), so every function here is
+written with analytic operations only.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from photogeom._typing import FloatArray
+from photogeom.core.adjustment import complex_step_jacobian
+from photogeom.errors import DegenerateConfigurationError
+from photogeom.parallelogram._camera_problem import Item
+
+__all__ = [
+    "CORNER_WEIGHTS",
+    "Adjustment",
+    "Arr",
+    "JointModel",
+    "Layout",
+    "adjust",
+    "cayley_complex",
+]
+
+#: P_i = P1 + alpha_i a + beta_i b.
+CORNER_WEIGHTS = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
+N_CAMERA = 9  # c, u0, v0, q (3), X0 (3)
+_MAX_ITERATIONS = 60
+
+#: Arrays of float or complex numbers (the complex step runs through every function).
+Arr = NDArray[Any]
+Constraint = Callable[..., Any]
+
+
+def cayley_complex(q: Arr) -> Arr:
+    """Eq. (24) in closed form, complex-safe: ``I + 2 (S + S^2) / (1 + q . q)``, (..., 3, 3)."""
+    z = np.zeros_like(q[..., 0])
+    S = np.stack(
+        [
+            np.stack([z, -q[..., 2], q[..., 1]], -1),
+            np.stack([q[..., 2], z, -q[..., 0]], -1),
+            np.stack([-q[..., 1], q[..., 0], z], -1),
+        ],
+        -2,
+    )
+    qq = (q[..., 0] ** 2 + q[..., 1] ** 2 + q[..., 2] ** 2)[..., None, None]
+    return np.eye(3) + 2.0 * (S + S @ S) / (1.0 + qq)
+
+
+@dataclass(frozen=True)
+class Layout:
+    """Where each unknown sits in x."""
+
+    item_start: tuple[int, ...]  # first of the 9 parameters of item k
+    line_start: tuple[tuple[int, int], ...]  # first offset of direction 1 and 2 of item k
+    size: int
+
+    @classmethod
+    def of(cls, items: tuple[Item, ...]) -> Layout:
+        """The layout of a problem's items."""
+        starts, lines = [], []
+        pos = N_CAMERA
+        for _ in items:
+            starts.append(pos)
+            pos += 9
+        for item in items:
+            n1, n2 = len(item.lines[0]), len(item.lines[1])
+            lines.append((pos, pos + n1))
+            pos += n1 + n2
+        return cls(tuple(starts), tuple(lines), pos)
+
+    def owner(self, index: int) -> str:
+        """The unknown at ``index``, as a message names it."""
+        if index == 0:
+            return "focal_length"
+        if index < 3:
+            return "principal_point"
+        if index < 6:
+            return "the rotation"
+        if index < N_CAMERA:
+            return "the projection centre"
+        for k in range(len(self.item_start) - 1, -1, -1):
+            first = self.item_start[k]
+            if first <= index < first + 9 or self.line_start[k][0] <= index:
+                return f"parallelograms[{k}]"
+        return "parallelograms[0]"
+
+
+class JointModel:
+    """Observation equations and conditions of one camera and its parallelograms."""
+
+    def __init__(self, items: tuple[Item, ...], sigma: float, R0: FloatArray) -> None:
+        self.items = items
+        self.sigma = float(sigma)
+        self.R0 = np.array(R0, dtype=np.float64)
+        self.layout = Layout.of(items)
+        self.conditions: list[tuple[str, Constraint]] = []
+        self.active: NDArray[np.intp] | None = None  # the independent rows (None: all)
+
+    # --- geometry -----------------------------------------------------------------------
+    def frame_parts(self, x: Arr) -> tuple[Arr, ...]:
+        """c, (u0, v0), R (..., 3, 3), X0 (..., 3) of x (..., n)."""
+        R = self.R0 @ cayley_complex(x[..., 3:6])
+        return x[..., 0], x[..., 1:3], R, x[..., 6:9]
+
+    def sides_of(self, x: Arr, k: int) -> tuple[Arr, ...]:
+        """P1, a, b (each (..., 3)) of item k."""
+        s = self.layout.item_start[k]
+        return x[..., s : s + 3], x[..., s + 3 : s + 6], x[..., s + 6 : s + 9]
+
+    def corners(self, x: Arr, k: int) -> Arr:
+        """The object corners (..., 4, 3) of item k."""
+        P1, a, b = self.sides_of(x, k)
+        w = CORNER_WEIGHTS
+        return P1[..., None, :] + w[:, :1] * a[..., None, :] + w[:, 1:] * b[..., None, :]
+
+    def image(self, x: Arr, X: Arr, *, point: bool = True):
+        """Homogeneous images (..., K, 3) of object points X (..., K, 3), or of directions
+        (``point=False``: their vanishing points)."""
+        c, pp, R, X0 = self.frame_parts(x)
+        d = X - X0[..., None, :] if point else X
+        p = np.einsum("...ij,...ki->...kj", R, d)  # R^T d
+        w = -p[..., 2]
+        u = pp[..., None, 0] * w + c[..., None] * p[..., 0]
+        v = pp[..., None, 1] * w - c[..., None] * p[..., 1]
+        return np.stack([u, v, w], axis=-1)
+
+    # --- observation equations ----------------------------------------------------------
+    def residual_parts(self, x: Arr) -> list[dict[str, Arr]]:
+        """Per item: "image_points" (..., 4, 2), "sides" (..., 4, 2), "direction_1" and
+        "direction_2" (..., n, 2), in image units (not divided by sigma)."""
+        out = []
+        for k, item in enumerate(self.items):
+            part: dict[str, Arr] = {}
+            h = self.image(x, self.corners(x, k))
+            if item.corners is not None:
+                part["image_points"] = h[..., :2] / h[..., 2:] - item.corners
+            if item.sides is not None:
+                lines = _cross(h, np.roll(h, -1, axis=-2))  # side i: P_i x P_{i+1}
+                part["sides"] = _distances(lines, item.sides)
+            P1, a, b = self.sides_of(x, k)
+            for j, (along, across) in enumerate(((a, b), (b, a))):
+                segs = item.lines[j]
+                if not len(segs):
+                    continue
+                s0 = self.layout.line_start[k][j]
+                s = x[..., s0 : s0 + len(segs)]
+                A = P1[..., None, :] + s[..., None] * across[..., None, :]
+                vp = self.image(x, along[..., None, :], point=False)
+                part[f"direction_{j + 1}"] = _distances(_cross(self.image(x, A), vp), segs)
+            out.append(part)
+        return out
+
+    def residuals(self, x: Arr) -> Arr:
+        """All observation equations (..., m), divided by sigma."""
+        flat = [
+            v.reshape(*v.shape[:-2], -1) for part in self.residual_parts(x) for v in part.values()
+        ]
+        return np.concatenate(flat, axis=-1) / self.sigma
+
+    # --- conditions ---------------------------------------------------------------------
+    def add(self, name: str, g: Constraint) -> None:
+        """Conditions ``g(x) = 0`` (g returns (..., r)), named for messages."""
+        self.conditions.append((name, g))
+
+    def all_constraints(self, x: Arr) -> Arr:
+        """Every condition (..., r_all), in the order added."""
+        rows = []
+        for _, g in self.conditions:
+            value = np.asarray(g(x))
+            rows.append(value[..., None] if value.ndim == np.ndim(x) - 1 else value)
+        return np.concatenate(rows, axis=-1)
+
+    def row_names(self, x: FloatArray) -> list[str]:
+        """The name of each row of :meth:`all_constraints` (x of shape (n,))."""
+        return [name for name, g in self.conditions for _ in range(np.size(g(x)))]
+
+    def constraints(self, x: Arr) -> Arr:
+        """The independent conditions (..., r)."""
+        g = self.all_constraints(x)
+        return g if self.active is None else g[..., self.active]
+
+
+def _cross(p: Arr, q: Arr) -> Arr:
+    """p x q along the last axis, written out (complex-safe, broadcasting)."""
+    return np.stack(
+        [
+            p[..., 1] * q[..., 2] - p[..., 2] * q[..., 1],
+            p[..., 2] * q[..., 0] - p[..., 0] * q[..., 2],
+            p[..., 0] * q[..., 1] - p[..., 1] * q[..., 0],
+        ],
+        axis=-1,
+    )
+
+
+def _distances(lines: Arr, segments: FloatArray) -> Arr:
+    """Signed distances (..., n, 2) of the endpoints of segments (n, 4) from lines (..., n, 3)."""
+    norm = np.sqrt(lines[..., 0] ** 2 + lines[..., 1] ** 2)
+    d1 = lines[..., 0] * segments[:, 0] + lines[..., 1] * segments[:, 1] + lines[..., 2]
+    d2 = lines[..., 0] * segments[:, 2] + lines[..., 1] * segments[:, 3] + lines[..., 2]
+    return np.stack([d1 / norm, d2 / norm], axis=-1)
+
+
+# --------------------------------------------------------------------------------------
+# the constrained Gauss-Newton iteration
+# --------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Adjustment:
+    """The solution of :func:`adjust`."""
+
+    x: FloatArray  # (n,), the rotation increment folded into model.R0 (x[3:6] = 0)
+    covariance: FloatArray  # (n, n), a priori
+    residuals: FloatArray  # (m,), divided by sigma
+    redundancy: int
+    iterations: int
+    dropped: tuple[str, ...]  # conditions that depend on the others (checked at the end)
+    dropped_misclosure: float
+
+
+def independent_conditions(model: JointModel, x: FloatArray) -> tuple[list[int], list[int]]:
+    """Indices of a maximal set of independent conditions at x, and of the rest (greedy
+    Gram-Schmidt over the rows of the conditions' Jacobian, in the order given)."""
+    _, C = complex_step_jacobian(model.all_constraints, x)
+    scale = np.maximum(np.abs(C).max(axis=0), 1e-300)
+    basis: list[FloatArray] = []
+    keep, drop = [], []
+    for i, row in enumerate(C / scale):
+        v = row.copy()
+        for e in basis:
+            v -= (v @ e) * e
+        norm = float(np.linalg.norm(v))
+        if norm > 1e-9 * max(float(np.linalg.norm(row)), 1e-300):
+            basis.append(v / norm)
+            keep.append(i)
+        else:
+            drop.append(i)
+    return keep, drop
+
+
+def _kkt(
+    J: FloatArray, r: FloatArray, C: FloatArray, g: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """The equilibrated KKT matrix, its right-hand side and the column scales D."""
+    n = J.shape[1]
+    D = 1.0 / np.maximum(np.sqrt(np.sum(J * J, 0) + np.sum(C * C, 0)), 1e-300)
+    JD, CD = J * D, C * D
+    row = 1.0 / np.maximum(np.linalg.norm(CD, axis=1), 1e-300)
+    CD, g = CD * row[:, None], g * row
+    K = np.zeros((n + len(g), n + len(g)))
+    K[:n, :n] = JD.T @ JD
+    K[:n, n:] = CD.T
+    K[n:, :n] = CD
+    return K, np.concatenate([-JD.T @ r, -g]), D
+
+
+def _check_rank(K: FloatArray, model: JointModel) -> None:
+    """Refuse a singular system, naming the unknown that moves freely."""
+    n = model.layout.size
+    values, vectors = np.linalg.eigh(K)  # K is symmetric (eigh: far faster than svd here)
+    smallest = int(np.argmin(np.abs(values)))
+    if abs(values[smallest]) > 1e-12 * np.abs(values).max():
+        return
+    free = np.abs(vectors[:n, smallest])
+    owner = model.layout.owner(int(np.argmax(free)))
+    hint = {
+        "principal_point": ": it needs three mutually perpendicular directions (e.g. a "
+        "facade and the ground tied by object_points)",
+        "focal_length": ": give focal_length, or a shape that fixes it (rectangle, angle, ratio)",
+    }.get(owner, ": give object_points that fix it")
+    raise DegenerateConfigurationError(
+        f"the input does not determine {owner} (it can move without changing the images){hint}"
+    )
+
+
+def adjust(
+    model: JointModel, x0: FloatArray, *, max_iterations: int = _MAX_ITERATIONS
+) -> Adjustment:
+    """Constrained Gauss-Newton from x0 to the least-squares solution."""
+    keep, drop = independent_conditions(model, x0)
+    model.active = np.array(keep, dtype=np.intp)
+    x = x0.astype(np.float64).copy()
+    for iteration in range(1, max_iterations + 1):
+        r, J = complex_step_jacobian(model.residuals, x)
+        g, C = complex_step_jacobian(model.constraints, x)
+        K, rhs, D = _kkt(J, r, C, g)
+        if iteration == 1:
+            _check_rank(K, model)
+        step = np.linalg.solve(K, rhs)[: len(x)]
+        x = x + D * step
+        model.R0 = model.R0 @ cayley_complex(x[3:6]).real
+        x[3:6] = 0.0
+        if np.max(np.abs(step)) < 1e-10:
+            break
+    else:
+        raise DegenerateConfigurationError(
+            f"the joint adjustment did not converge in {max_iterations} iterations"
+        )
+    r, J = complex_step_jacobian(model.residuals, x)
+    g, C = complex_step_jacobian(model.constraints, x)
+    K, _, D = _kkt(J, r, C, g)
+    Q = np.linalg.inv(K)[: len(x), : len(x)] * D[:, None] * D[None, :]
+    misclosure = 0.0
+    names = model.row_names(x)
+    if drop:
+        misclosure = float(np.max(np.abs(model.all_constraints(x)[drop])))
+    return Adjustment(
+        x,
+        0.5 * (Q + Q.T),
+        r,
+        len(r) - len(x) + len(keep),
+        iteration,
+        tuple(names[i] for i in drop),
+        misclosure,
+    )

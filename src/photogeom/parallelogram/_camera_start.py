@@ -1,0 +1,252 @@
+"""Start values of the joint camera adjustment: the direct solution of each parallelogram
+(van den Heuvel 1997, step 1 eqs. 4-5 and step 2 eqs. 21-26), the focal length from the
+vanishing points (eqs. 17-19) and, for an unknown principal point, the orthocentre of three
+vanishing points of mutually perpendicular directions (Caprile & Torre 1990; fSpy's
+three-point mode).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from photogeom._typing import FloatArray
+from photogeom.errors import DegenerateConfigurationError, InputError
+from photogeom.parallelogram._camera_model import JointModel
+from photogeom.parallelogram._camera_problem import CameraProblem, Item
+from photogeom.parallelogram._lines import (
+    corners_from_sides,
+    fit_vanishing_point,
+    focal_length_from_vanishing_points,
+    oriented_like,
+)
+from photogeom.parallelogram._step1 import (
+    distance_ratios_volumetric,
+    focal_length_from_ratio,
+    image_vectors,
+    model_points,
+)
+from photogeom.parallelogram._step2 import exterior_orientation
+
+__all__ = [
+    "Start",
+    "direction_segments",
+    "focal_length_start",
+    "image_corners",
+    "item_vanishing_points",
+    "principal_point_candidates",
+    "start_values",
+]
+
+
+@dataclass
+class Start:
+    """x0 and R0 of the adjustment; the items whose size nothing fixes; the datum used."""
+
+    x: FloatArray
+    R0: FloatArray
+    free_scale: list[int]
+    datum: str  # "object_points" or "first parallelogram"
+
+
+def image_corners(item: Item) -> FloatArray:
+    """The image corners (4, 2), measured or intersected from the sides (internal frame)."""
+    if item.corners is not None:
+        return item.corners
+    assert item.sides is not None
+    try:
+        return corners_from_sides(item.sides)[0]
+    except DegenerateConfigurationError as exc:
+        raise DegenerateConfigurationError(f"{item.name}.{exc}") from None
+
+
+def direction_segments(item: Item, corners: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """All segments of direction 1 (P1 -> P2) and 2 (P1 -> P4), oriented from P1 along the
+    direction first: the sides (or corner pairs) and then the further lines."""
+    if item.sides is not None:
+        s = item.sides
+        d1 = [_oriented(s[0], corners[0], corners[1]), _oriented(s[2], corners[3], corners[2])]
+        d2 = [_oriented(s[3], corners[0], corners[3]), _oriented(s[1], corners[1], corners[2])]
+    else:
+        d1 = [np.r_[corners[0], corners[1]], np.r_[corners[3], corners[2]]]
+        d2 = [np.r_[corners[0], corners[3]], np.r_[corners[1], corners[2]]]
+    return np.vstack([np.array(d1), item.lines[0]]), np.vstack([np.array(d2), item.lines[1]])
+
+
+def _oriented(seg: FloatArray, a: FloatArray, b: FloatArray) -> FloatArray:
+    """The segment with its endpoints in the order of the corners a -> b."""
+    return seg if (seg[2:] - seg[:2]) @ (b - a) >= 0 else np.r_[seg[2:], seg[:2]]
+
+
+def item_vanishing_points(item: Item, sigma: float) -> tuple[FloatArray, FloatArray]:
+    """The two vanishing points (internal frame, unit homogeneous, oriented P1 -> P2 and
+    P1 -> P4) of an item from all its segments."""
+    corners = image_corners(item)
+    d1, d2 = direction_segments(item, corners)
+    v1 = fit_vanishing_point(d1, sigma, name=f"{item.name}.lines.direction_1").point
+    v2 = fit_vanishing_point(d2, sigma, name=f"{item.name}.lines.direction_2").point
+    return oriented_like(v1, d1[0]), oriented_like(v2, d2[0])
+
+
+def _to_photo(v: FloatArray, pp: FloatArray) -> FloatArray:
+    """Internal (u, v, w) -> photo (x, y, w) about the principal point."""
+    return np.array([v[0] - pp[0] * v[2], -(v[1] - pp[1] * v[2]), v[2]])
+
+
+def focal_length_start(problem: CameraProblem, pp: FloatArray) -> float:
+    """The median of the focal lengths that the items' shapes give (eqs. 17-19)."""
+    found, failures = [], []
+    for item in problem.items:
+        for cond in item.conditions:
+            try:
+                if cond.kind == "angle":
+                    v1, v2 = item_vanishing_points(item, problem.sigma)
+                    found.append(
+                        focal_length_from_vanishing_points(
+                            _to_photo(v1, pp), _to_photo(v2, pp), cond.value
+                        )
+                    )
+                elif cond.segments == ((0, 1), (0, 3)):
+                    xy = _photo_corners(image_corners(item), pp)
+                    found.append(float(focal_length_from_ratio(xy, cond.value)))
+            except DegenerateConfigurationError as exc:
+                failures.append(f"{item.name}: {exc}")
+    if found:
+        return float(np.median(found))
+    if failures:
+        raise DegenerateConfigurationError(failures[0])
+    raise InputError(
+        "focal_length: required unless a parallelogram's shape fixes it (rectangle, "
+        "angle_deg or width_height_ratio)"
+    )
+
+
+def _photo_corners(corners: FloatArray, pp: FloatArray) -> FloatArray:
+    return np.stack([corners[:, 0] - pp[0], -(corners[:, 1] - pp[1])], axis=-1)
+
+
+def _orthocentre(A: FloatArray, B: FloatArray, C: FloatArray) -> FloatArray | None:
+    """The orthocentre of a triangle of finite points, or None if degenerate."""
+    M = np.array([A - B, B - C])
+    rhs = np.array([C @ (A - B), A @ (B - C)])
+    if abs(np.linalg.det(M)) < 1e-9 * float(np.sum(M * M)):
+        return None
+    return np.asarray(np.linalg.solve(M, rhs), dtype=np.float64)
+
+
+def principal_point_candidates(problem: CameraProblem) -> list[tuple[FloatArray, float]]:
+    """(principal point, c) from every triangle of vanishing points made of a right-angled
+    item's two and one of another item: the orthocentre, ``c^2 = -(A - H) . (B - H)``."""
+    vps = [item_vanishing_points(it, problem.sigma) for it in problem.items]
+    out: list[tuple[FloatArray, float]] = []
+    for k, item in enumerate(problem.items):
+        if not any(
+            c.kind == "angle" and abs(c.value - math.pi / 2) < 1e-12 for c in item.conditions
+        ):
+            continue
+        A, B = vps[k]
+        for j, pair in enumerate(vps):
+            for C in pair if j != k else ():
+                if min(abs(A[2]), abs(B[2]), abs(C[2])) < 1e-12:
+                    continue
+                a, b, c = A[:2] / A[2], B[:2] / B[2], C[:2] / C[2]
+                span = float(np.linalg.norm(a - b))
+                if min(np.linalg.norm(c - a), np.linalg.norm(c - b)) < 1e-3 * span:
+                    continue  # the same direction as one of the rectangle's
+                H = _orthocentre(a, b, c)
+                c2 = None if H is None else -float((a - H) @ (b - H))
+                if H is None or c2 is None or c2 <= 0:
+                    continue
+                if not any(np.linalg.norm(H - h) < 0.05 * math.sqrt(c2) for h, _ in out):
+                    out.append((H, math.sqrt(c2)))  # the same within 5 % of c: one start
+    return out
+
+
+def _lines_start(model: JointModel, x: FloatArray) -> None:
+    """The offsets s of the further segments: where each segment's image line crosses the
+    image of the side it is measured from (``h(P1) + s h(b)`` is linear in s)."""
+    for k, item in enumerate(model.items):
+        P1, a, b = model.sides_of(x, k)
+        h1 = model.image(x, P1[None, :])[0]
+        for j, across in enumerate((b, a)):
+            segs = item.lines[j]
+            if not len(segs):
+                continue
+            hd = model.image(x, across[None, :], point=False)[0]
+            p = np.concatenate([segs[:, :2], np.ones((len(segs), 1))], -1)
+            q = np.concatenate([segs[:, 2:], np.ones((len(segs), 1))], -1)
+            lines = np.cross(p, q)
+            s0 = model.layout.line_start[k][j]
+            x[s0 : s0 + len(segs)] = -(lines @ h1) / (lines @ hd)
+
+
+def start_values(problem: CameraProblem, model: JointModel, pp: FloatArray, c: float) -> Start:
+    """x0 from the direct solution of each item, placed by the first item whose object
+    points fix the datum (else the object frame is the first item's plane frame)."""
+    models = []
+    for item in problem.items:
+        h = image_vectors(_photo_corners(image_corners(item), pp), c)
+        try:
+            models.append(model_points(distance_ratios_volumetric(h), h))
+        except DegenerateConfigurationError as exc:
+            raise DegenerateConfigurationError(f"{item.name}: {exc}") from None
+    R, X0, scale, anchor = _anchor(problem, models)
+    x = np.zeros(model.layout.size)
+    x[0], x[1:3], x[6:9] = c, pp, X0
+    free = []
+    for k, item in enumerate(problem.items):
+        s = scale if k == anchor else _scale_from_known(item, models[k], R, X0)
+        if s is None:
+            s = scale
+            if k != anchor:
+                free.append(k)
+        X = X0 + s * models[k] @ R.T
+        first = model.layout.item_start[k]
+        x[first : first + 9] = np.r_[X[0], X[1] - X[0], X[3] - X[0]]
+    model.R0 = R
+    _lines_start(model, x)
+    datum = "object_points" if anchor >= 0 else "first parallelogram"
+    return Start(x, R, free, datum)
+
+
+def _anchor(
+    problem: CameraProblem, models: list[FloatArray]
+) -> tuple[FloatArray, FloatArray, float, int]:
+    """R, X0, scale and the index of the item that fixes the datum (-1: none given)."""
+    failure = None
+    for k, item in enumerate(problem.items):
+        if item.known >= 7:
+            assert item.object_points is not None
+            try:
+                eo = exterior_orientation(models[k], item.object_points)
+            except DegenerateConfigurationError as exc:
+                failure = f"{item.name}.object_points: {exc}"
+                continue
+            return eo.rotation_matrix, eo.projection_centre, float(eo.scale), k
+    if any(item.known for item in problem.items):
+        raise InputError(
+            failure
+            or "object_points: at least one parallelogram needs object points that fix the "
+            "datum (7 or more coordinates), or give none"
+        )
+    m = models[0]
+    e1 = (m[1] - m[0]) / np.linalg.norm(m[1] - m[0])
+    e3 = np.cross(m[1] - m[0], m[3] - m[0])
+    e3 /= np.linalg.norm(e3)
+    R = np.stack([e1, np.cross(e3, e1), e3])  # rows: the plane frame's axes
+    scale = 1.0 / float(np.linalg.norm(m[1] - m[0]))  # |P1P2| = 1
+    return R, -scale * (R @ m[0]), scale, -1
+
+
+def _scale_from_known(item: Item, m: FloatArray, R: FloatArray, X0: FloatArray) -> float | None:
+    """The scale s of ``X = X0 + s R m`` fitted to the known coordinates (None if none)."""
+    if not item.known:
+        return None
+    assert item.object_points is not None
+    Rm = m @ R.T
+    known = np.isfinite(item.object_points)
+    num = float(np.sum(Rm[known] * (item.object_points - X0)[known]))
+    den = float(np.sum(Rm[known] ** 2))
+    return num / den if den > 0 and num > 0 else None

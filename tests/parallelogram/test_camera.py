@@ -1,0 +1,258 @@
+"""Several parallelograms, one camera (_camera): the joint adjustment against the true
+synthetic camera, Monte-Carlo checks of its stated sigmas, the refusals, the JSON, and the
+camera block read by the exporter (photogeom.export) and OpenCV."""
+
+import copy
+import json
+import math
+import pathlib
+
+import cv2
+import numpy as np
+import pytest
+
+from pg_cases import look_at
+from photogeom.core.camera import FrameCamera, opencv_from_exterior, photo_to_pixel
+from photogeom.errors import DegenerateConfigurationError, InputError
+from photogeom.parallelogram._camera import camera_problem_from_json, orient_camera
+from photogeom.parallelogram._camera_result import CameraResult
+
+EXAMPLES = pathlib.Path(__file__).resolve().parents[2] / "examples"
+C_PX = 1500.0
+PP = np.array([960.0, 540.0])
+X0_TRUE = np.array([-4.0, -10.0, 6.5])
+R_TRUE = look_at(X0_TRUE[None], np.array([[2.2, -1.5, 0.8]]), np.array([0.03]))[0]
+CAM = FrameCamera(C_PX, X0_TRUE, R_TRUE)
+GROUND = np.array([[0, -1, 0], [4, -1, 0], [4, -4, 0], [0, -4, 0]], float)
+FACADE = np.array([[0.5, 0, 0.5], [3.5, 0, 0.5], [3.5, 0, 2.5], [0.5, 0, 2.5]], float)
+PLANE_Y0 = [[None, 0.0, None]] * 4  # the facade is in the plane Y = 0, nothing else known
+
+
+def _px(X):
+    return photo_to_pixel(CAM.project(np.asarray(X, float)), PP)
+
+
+def _seg(A, B):
+    return np.concatenate([_px([A])[0], _px([B])[0]])
+
+
+def _sides(P):
+    return np.array(
+        [
+            _seg(P[i] + 0.2 * (P[(i + 1) % 4] - P[i]), P[i] + 0.7 * (P[(i + 1) % 4] - P[i]))
+            for i in range(4)
+        ]
+    )
+
+
+def _facade_lines(n1=3, n2=2):
+    rows = [_seg([0.8, 0, z], [3.2, 0, z]) for z in np.linspace(0.9, 2.2, n1)]
+    cols = [_seg([x, 0, 0.7], [x, 0, 2.3]) for x in np.linspace(1.2, 2.8, n2)]
+    return {"direction_1": np.array(rows), "direction_2": np.array(cols)}
+
+
+def _scene(facade_kind="sides", facade_known=PLANE_Y0, ground_known=GROUND):
+    ground = {"image_points": _px(GROUND), "shape": "rectangle", "object_points": ground_known}
+    facade = {"shape": "rectangle", "object_points": facade_known}
+    if facade_kind == "corners":
+        facade["image_points"] = _px(FACADE)
+    elif facade_kind == "sides":
+        facade["sides"], facade["lines"] = _sides(FACADE), _facade_lines()
+    else:  # lines alone: the first two of each direction are the sides
+        lines = _facade_lines(4, 3)
+        lines["direction_1"] = np.vstack([_sides(FACADE)[[0, 2]], lines["direction_1"]])
+        lines["direction_2"] = np.vstack([_sides(FACADE)[[3, 1]], lines["direction_2"]])
+        facade["lines"] = lines
+    return [ground, facade]
+
+
+def _noisy(items, sigma, rng):
+    out = copy.deepcopy(items)
+    for item in out:
+        for key in ("image_points", "sides"):
+            if key in item:
+                item[key] = item[key] + rng.normal(0, sigma, item[key].shape)
+        for key, segs in item.get("lines", {}).items():
+            item["lines"][key] = segs + rng.normal(0, sigma, segs.shape)
+    return out
+
+
+def _assert_true_camera(res, pp_tol=1e-6):
+    cam = res.camera
+    assert cam.focal_length == pytest.approx(C_PX, rel=1e-9)
+    np.testing.assert_allclose(cam.principal_point, PP, rtol=0, atol=pp_tol)  # 1e-6 px
+    np.testing.assert_allclose(cam.rotation_matrix, R_TRUE, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(cam.projection_centre, X0_TRUE, rtol=0, atol=1e-8)  # 10 nm
+
+
+# --- noise-free: the true camera ---------------------------------------------------------
+@pytest.mark.parametrize("kind", ["corners", "sides", "lines"])
+def test_two_rectangles_give_the_true_camera_and_principal_point(kind):
+    res = orient_camera(_scene(kind), principal_point="estimate", sigma=0.5)
+    _assert_true_camera(res)
+    np.testing.assert_allclose(res.parallelograms[1].object_points, FACADE, atol=1e-8)
+    assert res.parallelograms[1].angle_deg == pytest.approx(90.0, abs=1e-9)
+    assert res.global_test.chi2 < 1e-12
+
+
+def test_known_principal_point_and_focal_length():
+    res = orient_camera(_scene(), principal_point=PP, sigma=0.5)
+    _assert_true_camera(res)
+    fixed = orient_camera(_scene(), principal_point=PP, focal_length=C_PX, sigma=0.5)
+    _assert_true_camera(fixed)
+    assert fixed.redundancy == res.redundancy + 1
+    assert "focal_length" in fixed.camera.covariance and fixed.camera.covariance[
+        "focal_length"
+    ] == pytest.approx(0.0, abs=1e-9)
+
+
+def test_without_object_points_the_rotation_is_relative_to_the_first_plane():
+    items = _scene("corners", facade_known=None, ground_known=None)
+    res = orient_camera(items[:1], principal_point=PP, sigma=0.5)
+    # the ground's plane frame: X along P1 -> P2 (+X), Y towards P4 (-Y), Z = -Z
+    D = np.diag([1.0, -1.0, -1.0])
+    np.testing.assert_allclose(res.camera.rotation_matrix, D @ R_TRUE, atol=1e-9)
+    assert res.camera.focal_length == pytest.approx(C_PX, rel=1e-9)
+    assert res.camera.projection_centre is None and res.datum == "first parallelogram"
+    assert res.parallelograms[0].width_height_ratio == pytest.approx(4 / 3, rel=1e-9)
+    assert any("relative to the first parallelogram" in w for w in res.warnings)
+
+
+def test_the_example_file():
+    with open(EXAMPLES / "camera_two_rectangles.json") as f:
+        kwargs = camera_problem_from_json(json.load(f))
+    res = orient_camera(**kwargs)
+    assert res.camera.focal_length == pytest.approx(C_PX, rel=1e-9)
+    np.testing.assert_allclose(res.camera.principal_point, PP, atol=1e-6)
+    np.testing.assert_allclose(res.camera.projection_centre, X0_TRUE, atol=1e-8)
+
+
+# --- against OpenCV and the exporter ------------------------------------------------------
+def test_camera_block_projects_like_opencv_and_the_exporter():
+    from photogeom.export import camera_from_result
+
+    rng = np.random.default_rng(4)
+    res = orient_camera(_noisy(_scene(), 0.3, rng), principal_point="estimate", sigma=0.3)
+    data = res.to_json()
+    cam = data["camera"]
+    K = np.array(
+        [
+            [cam["focal_length"], 0, cam["principal_point"][0]],
+            [0, cam["focal_length"], cam["principal_point"][1]],
+            [0, 0, 1.0],
+        ]
+    )
+    rvec, tvec = opencv_from_exterior(np.array(cam["rotation_matrix"]), cam["projection_centre"])
+    corners = np.array(data["parallelograms"][0]["object_points"])
+    cv_px = cv2.projectPoints(corners, rvec, tvec, K, None)[0].reshape(-1, 2)
+    model = camera_from_result(data, image_size=(1920, 1080))
+    np.testing.assert_allclose(model.project(corners), cv_px, atol=1e-6)  # 1e-6 px
+    # the adjusted corners project to the measured ones within the noise
+    assert np.max(np.abs(cv_px - _scene()[0]["image_points"])) < 5 * 0.3
+
+
+# --- statistics ---------------------------------------------------------------------------
+def _stated_and_scatter(runs, seed, **kwargs):
+    rng = np.random.default_rng(seed)
+    truth = orient_camera(_scene(), sigma=0.5, **kwargs).camera
+    rows = []
+    for _ in range(runs):
+        cam = orient_camera(_noisy(_scene(), 0.5, rng), sigma=0.5, **kwargs).camera
+        rows.append(np.r_[cam.focal_length, cam.principal_point, cam.omega_phi_kappa_deg])
+    cov = truth.covariance
+    stated = np.sqrt(
+        np.r_[
+            cov["focal_length"],
+            np.diag(cov["principal_point"]),
+            np.diag(cov["omega_phi_kappa_deg"]),
+        ]
+    )
+    return stated, np.std(np.array(rows), axis=0, ddof=1)
+
+
+@pytest.mark.slow
+def test_stated_sigmas_match_monte_carlo():
+    stated, scatter = _stated_and_scatter(300, 21, principal_point="estimate")
+    np.testing.assert_allclose(scatter, stated, rtol=0.10)  # focal length, pp, omega-phi-kappa
+
+
+def test_joint_camera_is_more_precise_than_each_rectangle():
+    items = _scene("corners", facade_known=FACADE)
+    joint = orient_camera(items, principal_point=PP, sigma=0.5).camera.covariance
+    alone = [
+        orient_camera([item], principal_point=PP, sigma=0.5).camera.covariance for item in items
+    ]
+    for key in ("focal_length", "omega_phi_kappa_deg", "projection_centre"):
+        joint_var = np.trace(np.atleast_2d(joint[key]))
+        for single in alone:
+            assert joint_var < np.trace(np.atleast_2d(single[key]))
+
+
+# --- bad input ----------------------------------------------------------------------------
+def test_refusals_name_the_field():
+    items = _scene("lines")
+    items[1]["lines"]["direction_2"] = items[1]["lines"]["direction_2"][:1]
+    with pytest.raises(InputError, match=r"^parallelograms\[1\]\.lines\.direction_2: at least 2"):
+        orient_camera(items, principal_point=PP)
+    with pytest.raises(InputError, match=r"^principal_point: \"estimate\" needs three .* got 1$"):
+        orient_camera(_scene()[:1], principal_point="estimate")
+    untied = _scene("corners", facade_known=None, ground_known=None)
+    with pytest.raises(
+        InputError, match=r"^principal_point: \"estimate\" needs the parallelograms tied"
+    ):
+        orient_camera(untied, principal_point="estimate")
+    mixed = _scene()
+    mixed[1]["frame"] = "photo"
+    with pytest.raises(InputError, match=r"^parallelograms\[1\]\.frame: the camera fields"):
+        orient_camera(mixed, principal_point=PP)
+    with pytest.raises(InputError, match=r"^parallelograms\[0\]\.sides\[3\]: the segment has zero"):
+        orient_camera(
+            [{"sides": [[0, 0, 1, 0], [1, 0, 1, 1], [1, 1, 0, 1], [5, 5, 5, 5]]}],
+            principal_point=PP,
+            focal_length=1000,
+        )
+    with pytest.raises(InputError, match=r"^focal_length: required unless"):
+        orient_camera([{"image_points": _px(GROUND)}], principal_point=PP)
+
+
+def test_undetermined_focal_length_is_named():
+    ground = {"image_points": _px(GROUND), "shape": "parallelogram"}
+    facade = {"image_points": _px(FACADE), "shape": "parallelogram"}
+    with pytest.raises((InputError, DegenerateConfigurationError), match="focal_length"):
+        orient_camera([ground, facade], principal_point=PP)
+
+
+# --- JSON ---------------------------------------------------------------------------------
+def test_json_round_trip():
+    rng = np.random.default_rng(8)
+    res = orient_camera(_noisy(_scene(), 0.5, rng), principal_point="estimate", sigma=0.5)
+    text = json.dumps(res.to_json())
+    back = CameraResult.from_json(json.loads(text))
+    assert back.to_json() == json.loads(text)
+    assert back.camera.focal_length == res.camera.focal_length
+    cam = json.loads(text)["camera"]
+    assert set(cam) >= {
+        "focal_length",
+        "principal_point",
+        "projection_centre",
+        "rotation_matrix",
+        "omega_phi_kappa_deg",
+        "covariance",
+    }
+    assert math.isfinite(json.loads(text)["global_test"]["p_value"])
+
+
+def test_json_input_matches_the_api():
+    items = _scene()
+    data = {
+        "parallelograms": json.loads(json.dumps(items, default=lambda a: a.tolist())),
+        "principal_point": "estimate",
+        "sigma": 0.5,
+        "_note": "a comment",
+    }
+    kwargs = camera_problem_from_json(data)
+    assert orient_camera(**kwargs).camera.focal_length == pytest.approx(C_PX, rel=1e-9)
+    with pytest.raises(InputError, match=r"^input: unknown field 'colour'"):
+        camera_problem_from_json({**data, "colour": 1})
+    with pytest.raises(InputError, match=r"^parallelograms: required"):
+        camera_problem_from_json({"principal_point": "estimate"})
