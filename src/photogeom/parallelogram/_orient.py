@@ -54,13 +54,16 @@ from photogeom.parallelogram._result import (
     shaped,
     shaped_part,
 )
+from photogeom.parallelogram._shape_outputs import (
+    extra_outputs,
+    shape_covariance_stage,
+    with_camera,
+)
+from photogeom.parallelogram._shape_stage import shape_conditions_stage, uses_conditions
 from photogeom.parallelogram._step1 import (
     angle_at_p1,
     distance_ratios_volumetric,
     distances_from_ratios,
-    focal_failure_message,
-    focal_ratio_status,
-    focal_rectangle_status,
     image_vectors,
     model_points,
     width_height_ratio,
@@ -93,27 +96,14 @@ def _fail_invalid(
 
 
 def _focal_length(w: Work) -> None:
-    """Eq. (19) for a rectangle, eq. (17) for a known ratio, where no focal length is given."""
-    if w.inp.focal_length is not None:
+    """The focal length where not given, and the shape conditions (``_shape_stage``): eq. (19)
+    for a rectangle, eq. (17) for a known ratio, else least squares over every condition."""
+    if w.inp.focal_length is not None and not uses_conditions(w):
         return
-    w.source = w.inp.kind
     valid = kl.run_kernel(w.xy, w.c, w.sigma, None, validate_only=True)
     _fail_invalid(w.batch, valid.codes, "image_points", w.xy)
-    good = w.batch.good
-    if not good.size:
-        return
-    if w.inp.kind == "rectangle":
-        c_est, code = focal_rectangle_status(w.xy[good])
-        what = "rectangle"
-    else:
-        assert w.inp.ratio is not None
-        c_est, code = focal_ratio_status(w.xy[good], w.inp.ratio)
-        what = "width/height ratio"
-    for j in np.flatnonzero(code):
-        w.batch.fail(
-            int(good[j]), DegenerateConfigurationError(focal_failure_message(code[j], what))
-        )
-    w.c[good] = c_est
+    if w.batch.good.size:
+        shape_conditions_stage(w)
 
 
 # --------------------------------------------------------------------------------------
@@ -165,6 +155,8 @@ def _direct(w: Work) -> None:
         valid = kl.run_kernel(w.xy2, w.c, w.sigma, None, validate_only=True)
         _fail_invalid(batch, valid.codes, "second_image", w.xy2)
     w.xy_used = w.xy if kernel.adjusted is None else kernel.adjusted
+    if w.xy_direct is not None:
+        w.xy_used = w.xy_direct
     rows = np.concatenate([retest, np.flatnonzero(codes == kl.CODE_IMPOSE)])
     rows = rows[batch.ok[rows]]
     if rows.size:
@@ -328,6 +320,7 @@ def _result(w: Work) -> OrientationResult:
         covariance={k: shaped(c, lead) for k, c in w.covariance.items()},
         failures=w.batch.failures,
         warnings=w.batch.warnings,
+        **extra_outputs(w),
     )
 
 
@@ -415,7 +408,7 @@ def orient_parallelogram(
 def _solve(inp: Problem) -> OrientationResult:
     """The stages: one kernel call for a single plain problem, else the batch path."""
     if (one := solve_single(inp)) is not None:
-        return one
+        return with_camera(one, inp)
     # hostile values (near the float limits, subnormal) overflow on their way; every
     # stage checks its results and the last check (_fail_not_finite) catches the rest
     with np.errstate(all="ignore"):
@@ -424,6 +417,8 @@ def _solve(inp: Problem) -> OrientationResult:
         _direct(w)
         _step2(w)
         _relative(w)
-        if inp.refine:
+        if inp.refine and inp.kind != "general":
             refine_stage(w)
+        elif inp.refine:
+            shape_covariance_stage(w)
         return _result(w)

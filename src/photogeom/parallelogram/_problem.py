@@ -6,8 +6,10 @@ checks the JSON types (numbers, null, objects) and hands every value to the same
 the API, so that one bad value gets one message, whichever way it came in; keys starting
 with ``_`` are comments, in the JSON and in ``second_image`` of the API alike.
 
-The shape condition is spelt one way: ``"parallelogram"``, ``"rectangle"`` (van den Heuvel
-1997, eqs. 19-20) or ``{"width_height_ratio": r}`` (eq. 17).
+The shape condition is ``"parallelogram"``, ``"rectangle"`` (van den Heuvel 1997,
+eqs. 19-20) or an object of known shape parameters: ``width_height_ratio`` (eq. 17),
+``angle_deg`` (eq. 18), ``segment_ratio`` (eq. 17, any two of the six segments), alone or
+together (``_shape_conditions``).
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Any, Literal, cast
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -23,6 +25,7 @@ from numpy.typing import ArrayLike
 from photogeom._typing import FloatArray
 from photogeom.core.validation import as_array, as_positive, check_choice, quote
 from photogeom.errors import InputError
+from photogeom.parallelogram._shape_conditions import SHAPE_CHOICES, ShapeSpec, parse_shape_spec
 
 __all__ = [
     "INPUT_FIELDS",
@@ -58,12 +61,11 @@ INPUT_FIELDS = (
 )
 #: The fields of ``second_image``; missing ones are taken from the first image.
 SECOND_IMAGE_FIELDS = ("image_points", "frame", "principal_point", "focal_length")
-#: The valid spellings of ``shape``.
-SHAPE_CHOICES = ("parallelogram", "rectangle", '{"width_height_ratio": r}')
 #: The largest width/height ratio (and 1/MAX_RATIO the smallest) of a known shape.
 MAX_RATIO = 1e6
-#: The shape condition after parsing: "ratio" is a known width/height ratio.
-ShapeKind = Literal["parallelogram", "rectangle", "ratio"]
+#: The shape condition after parsing: "ratio" is a known width/height ratio alone,
+#: "general" any other known shape (``_shape_conditions``).
+ShapeKind = Literal["parallelogram", "rectangle", "ratio", "general"]
 
 
 def _float(value: Any, name: str) -> float:
@@ -93,22 +95,11 @@ def check_fields(data: Mapping[Any, Any], valid: Sequence[str], where: str) -> N
 
 
 def parse_shape(shape: object) -> tuple[ShapeKind, float | None]:
-    """``shape`` -> (kind, ratio): ("parallelogram" | "rectangle", None) or ("ratio", r)."""
-    if shape == "parallelogram" or shape == "rectangle":
-        return shape, None
-    if isinstance(shape, str):
-        raise InputError(
-            f"shape: unknown value {quote(shape)}; valid choices are {', '.join(SHAPE_CHOICES)}"
-        )
-    if isinstance(shape, Mapping) and set(shape) == {"width_height_ratio"}:
-        r = shape["width_height_ratio"]
-        if not _is_number(r) or not 1.0 / MAX_RATIO <= r <= MAX_RATIO:
-            raise InputError(
-                "shape: width_height_ratio: expected a positive number, "
-                f"got {quote(r)} (from 1e-06 to 1e+06)"
-            )
-        return "ratio", _float(r, "shape: width_height_ratio")
-    raise InputError(f"shape: expected one of {', '.join(SHAPE_CHOICES)}, got {quote(shape)}")
+    """``shape`` -> (kind, ratio): ("parallelogram" | "rectangle", None), ("ratio", r) for a
+    width/height ratio alone, ("general", None) for any other known shape (its conditions:
+    :func:`~photogeom.parallelogram._shape_conditions.parse_shape_spec`)."""
+    spec = parse_shape_spec(shape)
+    return cast(ShapeKind, spec.kind), spec.ratio
 
 
 def check_alpha(alpha: object) -> float:
@@ -174,6 +165,10 @@ def second_image_fields(second: object) -> Mapping[str, Any]:
     return second
 
 
+#: The spec of shape "parallelogram" (no shape condition).
+PARALLELOGRAM = ShapeSpec("parallelogram", ())
+
+
 # --------------------------------------------------------------------------------------
 # the arguments of orient_parallelogram
 # --------------------------------------------------------------------------------------
@@ -196,6 +191,7 @@ class Problem:
     second_image: Mapping[str, Any] | None
     frame: str
     principal_point: ArrayLike | None
+    spec: ShapeSpec = PARALLELOGRAM
 
     @property
     def lead(self) -> tuple[int, ...]:
@@ -206,7 +202,7 @@ class Problem:
     def kernel_ready(self) -> bool:
         """True for a problem the compiled kernel can take whole: four corners, a shape of
         "parallelogram", "rectangle" or a width/height ratio, and nothing more to adjust."""
-        return True
+        return self.kind != "general"
 
 
 def parse_problem(
@@ -227,13 +223,10 @@ def parse_problem(
     check_choice(errors, "errors", ("raise", "status"))
     alpha = check_alpha(alpha)
     refine = check_refine(refine)
-    kind, ratio = parse_shape(shape)
+    spec = parse_shape_spec(shape)
+    kind, ratio = cast(ShapeKind, spec.kind), spec.ratio
     xy = to_photo(image_points, frame, principal_point, "image_points")
     c = None if focal_length is None else positive(focal_length, "focal_length")
-    if c is None and kind == "parallelogram":
-        raise InputError(
-            'focal_length: required unless shape is "rectangle" or {"width_height_ratio": r}'
-        )
     sig = positive(sigma, "sigma")
     obj = kernel_obj = None
     complete: Any = None
@@ -247,6 +240,11 @@ def parse_problem(
             complete, kernel_obj = whole, obj.reshape(12)
         else:
             complete, kernel_obj = finite.all(axis=(-2, -1)), obj
+    if c is None and kind == "parallelogram" and not np.all(complete):
+        raise InputError(
+            "focal_length: required unless the shape is known (a rectangle, a ratio, an "
+            "angle) or all four object points are"
+        )
     return Problem(  # positional, in the order of the fields (the one-problem path is timed)
         kind,
         ratio,
@@ -262,6 +260,7 @@ def parse_problem(
         second_image,
         frame,
         principal_point,
+        spec,
     )
 
 

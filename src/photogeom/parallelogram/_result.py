@@ -22,6 +22,12 @@ from numpy.typing import ArrayLike, NDArray
 from photogeom._typing import FloatArray
 from photogeom.core.validation import quote
 from photogeom.errors import InputError
+from photogeom.parallelogram._shape_result import (
+    EXTRA_FIELDS,
+    ShapeTestResult,
+    extra_from_json,
+    extra_to_json,
+)
 
 __all__ = [
     "STATUS_CHOICES",
@@ -253,6 +259,9 @@ class OrientationResult:
         Why a problem failed ("" when ok).
     second_solution : SecondSolution or None
         The other solution of the two-fold planar ambiguity, when the refinement found one.
+    shape_test, camera, vanishing_points, line_residuals, relative_orientations, image_tests
+        The outputs of known shapes, poses, lines and further images, None when absent
+        (``_shape_result``; in the JSON only when present).
 
     Examples
     --------
@@ -283,6 +292,12 @@ class OrientationResult:
     status: NDArray[np.str_]
     message: NDArray[np.str_]
     second_solution: SecondSolution | None = field(default=None)
+    shape_test: ShapeTestResult | None = field(default=None)
+    camera: dict[str, FloatArray] | None = field(default=None)
+    vanishing_points: FloatArray | None = field(default=None)
+    line_residuals: dict[str, FloatArray] | None = field(default=None)
+    relative_orientations: list[RelativeOrientationResult] | None = field(default=None)
+    image_tests: list[ShapeTestResult | None] | None = field(default=None)
 
     @property
     def shape(self) -> tuple[int, ...]:
@@ -344,6 +359,7 @@ class OrientationResult:
         second = self.second_solution
         if second is not None and bool(np.asarray(second.found)[idx]):
             out["second_solution"] = {k: pick(v) for k, v in second.items() if k != "found"}
+        out.update(extra_to_json(self, pick))
         return out
 
     @classmethod
@@ -384,7 +400,18 @@ class OrientationResult:
             status=np.array(str(data["status"])),
             message=np.array(str(data.get("message", ""))),
             second_solution=parts["second_solution"],
+            **_extra_parts(data),
         )
+
+
+def _extra_parts(data: Mapping[str, Any]) -> dict[str, Any]:
+    """The optional outputs (``_shape_result``), relative orientations as their dataclass."""
+    extra = extra_from_json(data)
+    if "relative_orientations" in extra:
+        extra["relative_orientations"] = [
+            _part_from_json(RelativeOrientationResult, r) for r in data["relative_orientations"]
+        ]
+    return extra
 
 
 def _part_from_json(kind: type[_Part], part: Mapping[str, Any] | None) -> Any:
@@ -517,6 +544,7 @@ def build_result(
     covariance: Mapping[str, FloatArray] | None = None,
     failures: Mapping[int, tuple[str, str]],
     warnings: Mapping[int, list[str]],
+    **extra: Any,
 ) -> OrientationResult:
     """The result of problems of leading shape ``lead`` (arrays and parts already of that
     shape), with the status and message of the failed rows (flat index -> (status,
@@ -539,5 +567,6 @@ def build_result(
             "status": status,
             "message": message,
             "second_solution": second_solution,
+            **{k: extra.get(k) for k in EXTRA_FIELDS},
         },
     )

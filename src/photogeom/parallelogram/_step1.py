@@ -381,17 +381,44 @@ def _corner_terms(xy: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, F
 FOCAL_OK, FOCAL_NOT_DETERMINED, FOCAL_NO_REAL = 0, 1, 2
 
 
-def focal_failure_message(code: int, what: str) -> str:
-    """The one-sentence message of a focal-length status code."""
-    if code == FOCAL_NOT_DETERMINED:
-        return (
-            f"focal_length cannot be estimated from the {what}: the optical axis is "
-            "(nearly) perpendicular to the plane of the parallelogram"
+#: A vanishing point farther from the principal point than this many image sizes (the
+#: largest corner distance) is "near infinity" in the messages.
+FAR_VANISHING_POINT = 10.0
+
+
+def far_vanishing_points(xy: FloatArray) -> tuple[bool, bool]:
+    """Whether the vanishing point of P1P2 / P3P4 and that of P2P3 / P4P1 lie farther than
+    FAR_VANISHING_POINT image sizes from the principal point (corners (4, 2), photo frame)."""
+    h = np.concatenate([np.asarray(xy, dtype=np.float64), np.ones((4, 1))], axis=-1)
+    size = float(np.max(np.linalg.norm(xy, axis=-1))) or 1.0
+    out = []
+    for a, b, c, d in ((0, 1, 3, 2), (0, 3, 1, 2)):
+        vp = np.cross(np.cross(h[a], h[b]), np.cross(h[c], h[d]))  # eq. (6)
+        out.append(bool(abs(vp[2]) * FAR_VANISHING_POINT * size <= np.hypot(vp[0], vp[1])))
+    return out[0], out[1]
+
+
+def focal_failure_message(code: int, what: str, xy: FloatArray | None = None) -> str:
+    """The one-sentence message of a focal-length status code; with the corners (4, 2)
+    it names the cause (a vanishing point near infinity)."""
+    head = f"focal_length cannot be estimated from the {what}: "
+    give = "give focal_length" + ("" if what == "object points" else " or object points")
+    far = far_vanishing_points(xy) if xy is not None else (False, False)
+    if all(far) or (code == FOCAL_NOT_DETERMINED and xy is None):
+        return head + (
+            "the optical axis is (nearly) perpendicular to the plane of the parallelogram "
+            f"(both vanishing points near infinity); {give}"
         )
-    return (
-        f"focal_length cannot be estimated from the {what}: the corners are "
-        "inconsistent with it for every real focal length (c^2 <= 0)"
-    )
+    if any(far):
+        sides = "P1P2 and P3P4" if far[0] else "P2P3 and P4P1"
+        alone = "the right angle alone" if what == "rectangle" else f"the {what}"
+        return head + (
+            f"one vanishing point is near infinity (the sides {sides} are parallel in the "
+            f"image), so {alone} cannot fix the focal length; {give}"
+        )
+    if code == FOCAL_NOT_DETERMINED:
+        return head + "the condition does not depend on the focal length for these corners"
+    return head + ("the corners are inconsistent with it for every real focal length (c^2 <= 0)")
 
 
 def _pick_corner_status(
@@ -487,7 +514,7 @@ def focal_length_from_rectangle(photo_points: ArrayLike) -> FloatArray:
     """
     xy = check_quadrilateral(photo_points)
     c, code = focal_rectangle_status(xy)
-    _raise_focal(code, "rectangle")
+    _raise_focal(code, "rectangle", np.broadcast_to(xy, (*np.shape(code), 4, 2)))
     return c
 
 
@@ -514,13 +541,15 @@ def focal_length_from_ratio(photo_points: ArrayLike, ratio: ArrayLike) -> FloatA
     """
     xy = check_quadrilateral(photo_points)
     c, code = focal_ratio_status(xy, as_positive(ratio, "ratio"))
-    _raise_focal(code, "width/height ratio")
+    _raise_focal(code, "width/height ratio", np.broadcast_to(xy, (*np.shape(code), 4, 2)))
     return c
 
 
-def _raise_focal(code: NDArray[np.int_], what: str) -> None:
+def _raise_focal(code: NDArray[np.int_], what: str, xy: FloatArray) -> None:
     """Raise the first kind of failure present in a batch (as before: any row not
-    determined, else any without a real solution)."""
+    determined, else any without a real solution), with its cause."""
     for bad in (FOCAL_NOT_DETERMINED, FOCAL_NO_REAL):
         if np.any(code == bad):
-            raise DegenerateConfigurationError(focal_failure_message(bad, what))
+            first = int(np.flatnonzero(np.reshape(code, -1) == bad)[0])
+            corners = np.reshape(xy, (-1, 4, 2))[first]
+            raise DegenerateConfigurationError(focal_failure_message(bad, what, corners))

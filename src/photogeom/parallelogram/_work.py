@@ -46,11 +46,14 @@ class Work:
     relative: dict[str, FloatArray] | None = None
     covariance: dict[str, FloatArray] = field(default_factory=dict)
     second: dict[str, FloatArray] | None = None
+    xy_direct: FloatArray | None = None  # (n, 4, 2): corners adjusted to the shape conditions
+    sigma_focal: FloatArray | None = None  # (n,): of an estimated focal length (conditions)
+    shape_test: dict[str, Any] | None = None  # the chi-square test of the shape conditions
 
     def run_kernel(self, *, test: bool, impose: bool) -> kl.KernelOutput:
         """The direct solution of every problem; its columns as ``views``."""
         self.kernel = kl.run_kernel(
-            self.xy,
+            self.xy if self.xy_direct is None else self.xy_direct,
             self.c,
             self.sigma,
             self.kernel_objects,

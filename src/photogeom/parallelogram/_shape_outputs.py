@@ -1,0 +1,154 @@
+"""The outputs of the shape-conditions path of
+:func:`~photogeom.parallelogram.orient_parallelogram`: the shape test and camera blocks
+(``_shape_result``) from a batch's arrays, and the covariances of a problem of a general
+known shape (a known angle, a segment ratio, two conditions).
+
+The least-squares solution of such a problem is the Gauss-Helmert adjustment of
+``_focal_conditions`` itself (the corners carry pose and shape; the conditions are all the
+redundancy there is), followed by the direct steps 1 and 2 (van den Heuvel 1997, eqs. 4-5,
+17-18, 21-26) on the adjusted corners. Its covariances are those of that whole map from
+the observed corners, propagated to first order: ``Cov = sigma^2 J J^T`` with J by central
+differences (step 1e-6 of the image size) through adjustment and steps.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import replace
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from photogeom._typing import FloatArray
+from photogeom.core.rotation import opk_from_matrix
+from photogeom.errors import PhotogeomError
+from photogeom.parallelogram._problem import Problem
+from photogeom.parallelogram._result import OrientationResult, shaped
+from photogeom.parallelogram._shape_result import ShapeTestResult
+from photogeom.parallelogram._shape_stage import adjust_rows, uses_objects
+from photogeom.parallelogram._step1 import (
+    angle_at_p1,
+    distance_ratios_volumetric,
+    image_vectors,
+    model_points,
+    width_height_ratio,
+)
+from photogeom.parallelogram._step2 import exterior_orientation
+
+if TYPE_CHECKING:
+    from photogeom.parallelogram._work import Work
+
+__all__ = ["camera_block", "extra_outputs", "shape_covariance_stage"]
+
+_STEP = 1e-6
+
+
+def camera_block(
+    inp: Problem, focal_length: FloatArray, exterior: Mapping[str, FloatArray] | None
+) -> dict[str, FloatArray] | None:
+    """The camera of each problem where a pose exists (arrays of the exterior's shape)."""
+    if exterior is None:
+        return None
+    cam = {
+        "focal_length": focal_length,
+        "projection_centre": exterior["projection_centre"],
+        "rotation_matrix": exterior["rotation_matrix"],
+        "omega_phi_kappa_deg": exterior["omega_phi_kappa_deg"],
+    }
+    if inp.frame == "pixel" and inp.principal_point is not None:
+        pp = np.asarray(inp.principal_point, dtype=np.float64)
+        lead = np.shape(focal_length)
+        cam["principal_point"] = np.array(np.broadcast_to(pp, (*lead, 2)))
+    return cam
+
+
+def with_camera(result: OrientationResult, inp: Problem) -> OrientationResult:
+    """``result`` (of the one-kernel-call path) with its camera block."""
+    if result.exterior_orientation is None:
+        return result
+    cam = camera_block(inp, result.focal_length, result.exterior_orientation)
+    return replace(result, camera=cam)
+
+
+def extra_outputs(w: Work) -> dict[str, Any]:
+    """The optional result fields of the batch ``w``, shaped to its leading dimensions."""
+    lead = w.batch.shape
+    out: dict[str, Any] = {}
+    t = w.shape_test
+    if t is not None:
+        bad = ~w.batch.ok
+        statistic, p_value = t["statistic"].copy(), t["p_value"].copy()
+        statistic[bad] = p_value[bad] = np.nan
+        out["shape_test"] = ShapeTestResult(
+            statistic=shaped(statistic, lead),
+            p_value=shaped(p_value, lead),
+            accepted=shaped(t["accepted"] & w.batch.ok, lead),
+            dof=int(t["dof"]),
+            alpha=float(t["alpha"]),
+            conditions=tuple(t["conditions"]),
+        )
+    if w.exterior is not None:
+        exterior = {k: shaped(v, lead) for k, v in w.exterior.items()}
+        out["camera"] = camera_block(w.inp, shaped(w.c, lead), exterior)
+    return out
+
+
+def _outputs(w: Work, rows: NDArray[np.intp], xy: FloatArray) -> dict[str, FloatArray]:
+    """The direct solution of ``rows`` from corners xy (rows.size, 4, 2): the map whose
+    Jacobian gives the covariances."""
+    res = adjust_rows(w, rows, uses_objects(w), xy)
+    c = res["c"]
+    h = image_vectors(res["adjusted"], c)
+    m = model_points(distance_ratios_volumetric(h), h)
+    out = {
+        "width_height_ratio": width_height_ratio(m),
+        "angle_deg": np.degrees(angle_at_p1(m)),
+    }
+    if w.inp.focal_length is None:
+        out["focal_length"] = c
+    if w.objects is not None and bool(np.all(w.complete[rows])):
+        eo = exterior_orientation(m, w.objects[rows])
+        out["omega_phi_kappa_deg"] = np.degrees(opk_from_matrix(eo.rotation_matrix))
+        out["projection_centre"] = eo.projection_centre
+    return out
+
+
+def _covariance(w: Work, rows: NDArray[np.intp]) -> dict[str, FloatArray]:
+    k = rows.size
+    xy = w.xy[rows].reshape(k, 8)
+    h = _STEP * np.max(np.abs(xy), axis=-1)
+    steps = h[:, None, None] * np.eye(8)
+    both = np.concatenate([xy[:, None] + steps, xy[:, None] - steps], axis=1)  # (k, 16, 8)
+    rep = np.repeat(rows, 16)
+    outs = _outputs(w, rep, both.reshape(k * 16, 4, 2))
+    cov = {}
+    for key, val in outs.items():
+        v = val.reshape(k, 2, 8, -1)
+        d = v[:, 0] - v[:, 1]
+        if key == "omega_phi_kappa_deg":
+            d = (d + 180.0) % 360.0 - 180.0
+        J = np.swapaxes(d / (2.0 * h[:, None, None]), -1, -2)  # (k, q, 8)
+        C = (w.sigma[rows] ** 2)[:, None, None] * (J @ np.swapaxes(J, -1, -2))
+        cov[key] = C[:, 0, 0] if C.shape[-1] == 1 else C
+    return cov
+
+
+def shape_covariance_stage(w: Work) -> None:
+    """The covariances of the good rows of a general known shape (``w.covariance``); a row
+    whose propagation fails keeps its solution, with a warning."""
+    good = w.batch.good
+    if good.size == 0 or w.shape_test is None:
+        return
+    parts: list[tuple[NDArray[np.intp], dict[str, FloatArray]]] = []
+    for idx in [good] if good.size == 1 else [good[:1], good[1:]]:
+        try:
+            parts.append((idx, _covariance(w, idx)))
+        except (PhotogeomError, np.linalg.LinAlgError) as exc:
+            for i in idx.tolist():
+                w.batch.warnings[i].append(f"the covariance could not be propagated ({exc})")
+    for idx, cov in parts:
+        for key, values in cov.items():
+            if key not in w.covariance:
+                w.covariance[key] = np.full((w.n, *values.shape[1:]), np.nan)
+            w.covariance[key][idx] = values
