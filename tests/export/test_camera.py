@@ -205,3 +205,32 @@ def test_a_result_in_the_photo_frame_is_refused():
     result = camera_block_result(SHOTS["landscape"])
     result["frame"] = "photo"
     _refused(result, "this result is in the frame 'photo', not in pixels")
+
+
+@pytest.mark.parametrize(
+    ("change", "match"),
+    [
+        (("camera", "focal_length", 10**400), "focal_length: expected a finite number"),
+        (("camera", "projection_centre", [10**400, 0, 0]), "too large for a double"),
+        (
+            ("camera", "focal_length", 1e300),
+            "parallelogram 1 P1: its object coordinates or its pixels",
+        ),
+        (("scale", 1e308), "parallelogram 1 P1: its object coordinates or its pixels"),
+        (("plane", None), "parallelogram 1 P1: its object coordinates or its pixels"),
+    ],
+)
+def test_absurd_numbers_are_refused_not_written(change, match):
+    shot = SHOTS["landscape"]
+    result = camera_block_result(shot)
+    first = result["parallelograms"][0]
+    if change[0] == "camera":
+        result["camera"][change[1]] = change[2]
+    elif change[0] == "scale":
+        first["exterior_orientation"]["scale"] = change[1]
+        first["model_points"] = [[1e308, 1e308, 1e308]] * 4
+    else:  # P1 in the plane of the projection centre parallel to the image: at infinity
+        R = np.asarray(result["camera"]["rotation_matrix"])
+        X0 = np.asarray(result["camera"]["projection_centre"])
+        first["object_points"] = [list(X0 + R[:, 0]), *shot.object_points[1:].tolist()]
+    _refused(result, match)

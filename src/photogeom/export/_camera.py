@@ -31,6 +31,8 @@ __all__ = ["MAX_IMAGE_SIDE", "MAX_RESULT_BYTES", "NO_POSE", "CameraModel", "came
 
 #: The largest image side accepted, pixels.
 MAX_IMAGE_SIDE = 1_000_000
+#: The largest pixel coordinate of a corner written (far beyond any image).
+MAX_PIXEL_COORDINATE = 1e12
 #: The largest result JSON read from a file.
 MAX_RESULT_BYTES = 20_000_000
 
@@ -164,6 +166,7 @@ def camera_from_result(
     pp = _principal_point(source.get("principal_point"), principal_point)
     points, names, faces = _corners(data)
     model = CameraModel(focal, pp, size, X0, R, points, names, faces)
+    _check_finite(model)
     return CameraModel(focal, pp, size, X0, R, points, names, faces, _warnings(model))
 
 
@@ -217,9 +220,13 @@ def _image_size(image_size: Sequence[int]) -> tuple[int, int]:
 def _number(value: Any, name: str) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise InputError(f"{name}: expected a number, got {quote(value)}")
-    if not math.isfinite(value):
+    try:
+        number = float(value)
+    except OverflowError:  # a JSON integer of 400 digits
+        number = math.inf
+    if not math.isfinite(number):
         raise InputError(f"{name}: expected a finite number, got {quote(value)}")
-    return float(value)
+    return number
 
 
 def _focal_length(source: Mapping[str, Any]) -> float:
@@ -258,6 +265,8 @@ def _numbers(value: Any, name: str, shape: tuple[int, ...]) -> FloatArray:
         arr = np.array(value, dtype=np.float64)
     except (TypeError, ValueError):
         raise InputError(f"{name}: expected numbers, got {quote(value)}") from None
+    except OverflowError:  # a JSON integer of 400 digits
+        raise InputError(f"{name}: contains a number too large for a double") from None
     if arr.shape != shape:
         raise InputError(f"{name}: expected shape {shape}, got shape {arr.shape}")
     if not np.isfinite(arr).all():
@@ -327,7 +336,23 @@ def _placed_corners(item: Mapping[str, Any]) -> FloatArray | None:
     m = _numbers(item["model_points"], "model_points", (4, 3))
     X0, R = _pose(eo)
     scale = _number(eo["scale"], "scale")
-    return X0 + scale * m @ R.T
+    with np.errstate(all="ignore"):  # an overflow is refused by _check_finite
+        return X0 + scale * m @ R.T
+
+
+def _check_finite(model: CameraModel) -> None:
+    """Refuse corners or pixels that overflow (absurd numbers) or are at infinity (a corner
+    in the plane of the projection centre parallel to the image)."""
+    with np.errstate(all="ignore"):
+        uv = model.project()
+        placed = np.isfinite(model.points).all(axis=-1)
+        imaged = np.isfinite(uv).all(axis=-1) & (np.abs(uv) < MAX_PIXEL_COORDINATE).all(axis=-1)
+    bad = [n for n, ok in zip(model.point_names, placed & imaged, strict=True) if not ok]
+    if bad:
+        raise InputError(
+            f"{bad[0]}: its object coordinates or its pixels are not finite numbers below "
+            f"{MAX_PIXEL_COORDINATE:g} (an overflow, or a corner in the camera's plane)"
+        )
 
 
 def _warnings(model: CameraModel) -> tuple[str, ...]:
