@@ -179,6 +179,10 @@ def test_a_result_file_that_is_not_json_is_refused(tmp_path):
     bad = tmp_path / "result.json"
     bad.write_text("{not json")
     _refused(bad, "not a JSON file")
+    bad.write_text('{"focal_length": ' + "9" * 5000 + "}")
+    _refused(bad, "not a JSON file")
+    bad.write_bytes(b'{"status": "\xff"}')
+    _refused(bad, "not a JSON file")
     bad.write_text("[1, 2]")
     _refused(bad, "expected a JSON object, got list")
     _refused(12, "expected a JSON object or a file name")
@@ -234,3 +238,12 @@ def test_absurd_numbers_are_refused_not_written(change, match):
         X0 = np.asarray(result["camera"]["projection_centre"])
         first["object_points"] = [list(X0 + R[:, 0]), *shot.object_points[1:].tolist()]
     _refused(result, match)
+
+
+def test_a_result_file_too_large_is_refused(tmp_path, monkeypatch):
+    import photogeom.export._camera as camera_module
+
+    monkeypatch.setattr(camera_module, "MAX_RESULT_BYTES", 100)
+    big = tmp_path / "result.json"
+    big.write_text(json.dumps(camera_block_result(SHOTS["landscape"])))
+    _refused(big, "larger than 100 bytes")

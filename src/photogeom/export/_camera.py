@@ -182,7 +182,7 @@ def _read_result(result: Mapping[str, Any] | str | os.PathLike[str]) -> Mapping[
         raise InputError(f"{name}: larger than {MAX_RESULT_BYTES:,} bytes")
     try:
         data = json.loads(raw)
-    except (UnicodeDecodeError, json.JSONDecodeError, RecursionError) as exc:
+    except (ValueError, RecursionError) as exc:  # bad UTF-8 or JSON, a 5,000-digit number
         raise InputError(f"{name}: not a JSON file ({exc})") from None
     if not isinstance(data, Mapping):
         raise InputError(f"{name}: expected a JSON object, got {type(data).__name__}")
