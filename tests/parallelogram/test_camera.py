@@ -256,3 +256,26 @@ def test_json_input_matches_the_api():
         camera_problem_from_json({**data, "colour": 1})
     with pytest.raises(InputError, match=r"^parallelograms: required"):
         camera_problem_from_json({"principal_point": "estimate"})
+
+
+def test_one_rectangle_matches_eq_19_and_its_propagated_sigma():
+    """Redundancy 0: the adjusted focal length is eq. (19)'s, and its stated sigma is the
+    first-order propagation of the corner noise through eq. (19) (central differences)."""
+    from photogeom.parallelogram import focal_length_from_rectangle
+
+    rng = np.random.default_rng(6)
+    px = _px(FACADE) + rng.normal(0, 0.5, (4, 2))
+    res = orient_camera([{"image_points": px, "shape": "rectangle"}], principal_point=PP, sigma=0.5)
+    assert res.redundancy == 0 and res.global_test.p_value is None
+
+    def eq19(flat):
+        uv = flat.reshape(4, 2)
+        return float(focal_length_from_rectangle(np.c_[uv[:, 0] - PP[0], PP[1] - uv[:, 1]]))
+
+    h = 1e-4  # px
+    grad = np.array(
+        [(eq19(px.ravel() + h * e) - eq19(px.ravel() - h * e)) / (2 * h) for e in np.eye(8)]
+    )
+    assert res.camera.focal_length == pytest.approx(eq19(px.ravel()), rel=1e-9)
+    sigma_c = 0.5 * float(np.linalg.norm(grad))
+    assert math.sqrt(res.camera.covariance["focal_length"]) == pytest.approx(sigma_c, rel=1e-5)

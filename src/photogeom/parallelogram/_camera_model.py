@@ -150,10 +150,10 @@ class JointModel:
         w = CORNER_WEIGHTS
         return P1[..., None, :] + w[:, :1] * a[..., None, :] + w[:, 1:] * b[..., None, :]
 
-    def image(self, x: Arr, X: Arr, *, point: bool = True):
+    def image(self, x: Arr, X: Arr, *, point: bool = True, parts: Any = None) -> Arr:
         """Homogeneous images (..., K, 3) of object points X (..., K, 3), or of directions
-        (``point=False``: their vanishing points)."""
-        c, pp, R, X0 = self.frame_parts(x)
+        (``point=False``: their vanishing points); ``parts``: frame_parts(x) if known."""
+        c, pp, R, X0 = self.frame_parts(x) if parts is None else parts
         d = X - X0[..., None, :] if point else X
         p = np.einsum("...ij,...ki->...kj", R, d)  # R^T d
         w = -p[..., 2]
@@ -166,9 +166,10 @@ class JointModel:
         """Per item: "image_points" (..., 4, 2), "sides" (..., 4, 2), "direction_1" and
         "direction_2" (..., n, 2), in image units (not divided by sigma)."""
         out = []
+        cam = self.frame_parts(x)
         for k, item in enumerate(self.items):
             part: dict[str, Arr] = {}
-            h = self.image(x, self.corners(x, k))
+            h = self.image(x, self.corners(x, k), parts=cam)
             if item.corners is not None:
                 part["image_points"] = h[..., :2] / h[..., 2:] - item.corners
             if item.sides is not None:
@@ -182,8 +183,9 @@ class JointModel:
                 s0 = self.layout.line_start[k][j]
                 s = x[..., s0 : s0 + len(segs)]
                 A = P1[..., None, :] + s[..., None] * across[..., None, :]
-                vp = self.image(x, along[..., None, :], point=False)
-                part[f"direction_{j + 1}"] = _distances(_cross(self.image(x, A), vp), segs)
+                vp = self.image(x, along[..., None, :], point=False, parts=cam)
+                hA = self.image(x, A, parts=cam)
+                part[f"direction_{j + 1}"] = _distances(_cross(hA, vp), segs)
             out.append(part)
         return out
 
@@ -292,11 +294,11 @@ def _kkt(
 def _check_rank(K: FloatArray, model: JointModel) -> None:
     """Refuse a singular system, naming the unknown that moves freely."""
     n = model.layout.size
-    values, vectors = np.linalg.eigh(K)  # K is symmetric (eigh: far faster than svd here)
-    smallest = int(np.argmin(np.abs(values)))
-    if abs(values[smallest]) > 1e-12 * np.abs(values).max():
+    values = np.abs(np.linalg.eigvalsh(K))  # K is symmetric
+    if values.min() > 1e-12 * values.max():
         return
-    free = np.abs(vectors[:n, smallest])
+    values, vectors = np.linalg.eigh(K)
+    free = np.abs(vectors[:n, int(np.argmin(np.abs(values)))])
     owner = model.layout.owner(int(np.argmax(free)))
     hint = {
         "principal_point": ": it needs three mutually perpendicular directions (e.g. a "

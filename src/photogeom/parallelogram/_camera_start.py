@@ -196,12 +196,12 @@ def start_values(problem: CameraProblem, model: JointModel, pp: FloatArray, c: f
     x = np.zeros(model.layout.size)
     x[0], x[1:3], x[6:9] = c, pp, X0
     free = []
+    datum_item = anchor if anchor >= 0 else 0  # without object points: the first item
     for k, item in enumerate(problem.items):
-        s = scale if k == anchor else _scale_from_known(item, models[k], R, X0)
+        s = scale if k == datum_item else _scale_from_known(item, models[k], R, X0)
         if s is None:
             s = scale
-            if k != anchor:
-                free.append(k)
+            free.append(k)
         X = X0 + s * models[k] @ R.T
         first = model.layout.item_start[k]
         x[first : first + 9] = np.r_[X[0], X[1] - X[0], X[3] - X[0]]

@@ -1,0 +1,175 @@
+"""Lines against corners, and several parallelograms against one, for the camera of
+``photogeom.parallelogram._camera.orient_camera``; its time per call against OpenCV's
+solvePnP (SOLVEPNP_IPPE) on the same corners.
+
+Scenes (synthetic, noise-free truth known): a 4 m x 3 m facade rectangle seen from about
+12 m by a camera with c = 1500 px, principal point (960, 540), tilted 25-45 degrees; and
+the two-rectangle scene of examples/camera_two_rectangles.json (the ground rectangle with
+its corners known, the facade in the plane Y = 0). Noise: SIGMA px on every measured
+coordinate (corners and segment endpoints alike).
+
+1. Accuracy of the focal length and of the rotation (angle of R_est^T R_true) from the
+   four corners and from 2, 4 and 8 lines per direction (2: the four sides; more: window
+   rows and jambs), rectangle shape, no object points: RMS error against the truth and
+   the mean stated sigma (a RMS / stated ratio near 1 says the covariance is right).
+2. The joint camera of the two rectangles against each rectangle alone (both with known
+   corners here, so that each alone is solvable): RMS error and stated sigma of c.
+3. Time per call, one process, the first call of the process counted separately:
+   orient_camera (corners, known c and object points: the pose and its covariance)
+   against cv2.solvePnP(SOLVEPNP_IPPE) on the same corners.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import sys
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+from _timing import best_time  # benchmarks/_timing.py
+from pg_cases import look_at  # tests/pg_cases.py: the synthetic camera of the tests
+from photogeom.core.camera import FrameCamera, photo_to_pixel
+from photogeom.parallelogram._camera import orient_camera
+
+C_PX = 1500.0
+PP = np.array([960.0, 540.0])
+SIGMA = 0.5  # px
+TRIALS = int(os.environ.get("PHOTOGEOM_BENCH_TRIALS", "150"))
+FACADE = np.array([[0.0, 0, 0], [4.0, 0, 0], [4.0, 0, 3.0], [0.0, 0, 3.0]])
+
+
+def camera(rng: np.random.Generator) -> FrameCamera:
+    tilt = math.radians(rng.uniform(25.0, 45.0))
+    azim = math.radians(rng.uniform(-30.0, 30.0)) - math.pi / 2
+    X0 = np.array([2.0, 0.0, 1.5]) + 12.0 * np.array(
+        [math.cos(tilt) * math.cos(azim), math.cos(tilt) * math.sin(azim), math.sin(tilt)]
+    )
+    R = look_at(X0[None], np.array([[2.0, 0.0, 1.5]]), np.array([rng.uniform(-0.1, 0.1)]))[0]
+    return FrameCamera(C_PX, X0, R)
+
+
+def pixels(cam: FrameCamera, X: np.ndarray) -> np.ndarray:
+    return photo_to_pixel(cam.project(np.asarray(X, float)), PP)
+
+
+def lines_item(cam: FrameCamera, n: int, rng: np.random.Generator) -> dict:
+    """n segments per direction: the sides first, then interior rows and jambs."""
+    rows = [0.0, 3.0, *np.linspace(0.5, 2.5, n - 2)]
+    cols = [0.0, 4.0, *np.linspace(0.6, 3.4, n - 2)]
+    d1 = [np.r_[pixels(cam, [[0.3, 0, z]])[0], pixels(cam, [[3.7, 0, z]])[0]] for z in rows]
+    d2 = [np.r_[pixels(cam, [[x, 0, 0.3]])[0], pixels(cam, [[x, 0, 2.7]])[0]] for x in cols]
+    noisy = [np.array(d) + rng.normal(0, SIGMA, (n, 4)) for d in (d1, d2)]
+    return {"lines": {"direction_1": noisy[0], "direction_2": noisy[1]}, "shape": "rectangle"}
+
+
+def corners_item(cam: FrameCamera, rng: np.random.Generator) -> dict:
+    return {
+        "image_points": pixels(cam, FACADE) + rng.normal(0, SIGMA, (4, 2)),
+        "shape": "rectangle",
+    }
+
+
+def rotation_error_deg(R: np.ndarray, R_true: np.ndarray) -> float:
+    cos = (np.trace(R.T @ R_true) - 1.0) / 2.0
+    return math.degrees(math.acos(min(1.0, max(-1.0, cos))))
+
+
+def accuracy_lines_vs_corners() -> None:
+    print(f"1. one rectangle, c estimated, {TRIALS} trials, sigma {SIGMA} px")
+    print("   input              c RMS err  c stated   R RMS err  R stated (deg)")
+    # the plane frame of FACADE: X along P1->P2 = +X, Y towards P4 = +Z, Z = -Y
+    plane = np.array([[1.0, 0, 0], [0, 0, 1.0], [0, -1.0, 0]])
+    for label, make in [
+        ("4 corners", None),
+        ("2 lines/dir", 2),
+        ("4 lines/dir", 4),
+        ("8 lines/dir", 8),
+    ]:
+        rng = np.random.default_rng(1)
+        dc, dr, sc, sr = [], [], [], []
+        for _ in range(TRIALS):
+            cam = camera(rng)
+            item = corners_item(cam, rng) if make is None else lines_item(cam, make, rng)
+            res = orient_camera([item], principal_point=PP, sigma=SIGMA).camera
+            dc.append(res.focal_length - C_PX)
+            dr.append(rotation_error_deg(res.rotation_matrix, plane @ cam.rotation_matrix))
+            sc.append(math.sqrt(res.covariance["focal_length"]))
+            sr.append(math.degrees(math.sqrt(np.trace(res.covariance["rotation"]))))
+        rms = lambda v: math.sqrt(float(np.mean(np.square(v))))  # noqa: E731
+        c_part = f"{rms(dc):9.2f}  {np.mean(sc):9.2f}"
+        print(f"   {label:16s} {c_part}   {rms(dr):9.4f}  {np.mean(sr):9.4f}")
+
+
+def two_rectangle_items(rng: np.random.Generator) -> list[dict]:
+    X0 = np.array([-4.0, -10.0, 6.5])
+    R = look_at(X0[None], np.array([[2.2, -1.5, 0.8]]), np.array([0.03]))[0]
+    cam = FrameCamera(C_PX, X0, R)
+    ground = np.array([[0, -1, 0], [4, -1, 0], [4, -4, 0], [0, -4, 0]], float)
+    facade = np.array([[0.5, 0, 0.5], [3.5, 0, 0.5], [3.5, 0, 2.5], [0.5, 0, 2.5]], float)
+    return [
+        {
+            "image_points": pixels(cam, P) + rng.normal(0, SIGMA, (4, 2)),
+            "shape": "rectangle",
+            "object_points": P,
+        }
+        for P in (ground, facade)
+    ]
+
+
+def joint_vs_alone() -> None:
+    print(f"2. two rectangles (ground, facade), c estimated, {TRIALS} trials")
+    print("   solution           c RMS err  c stated (px)")
+    for label, pick in [
+        ("joint", slice(0, 2)),
+        ("ground alone", slice(0, 1)),
+        ("facade alone", slice(1, 2)),
+    ]:
+        rng = np.random.default_rng(2)
+        dc, sc = [], []
+        for _ in range(TRIALS):
+            res = orient_camera(two_rectangle_items(rng)[pick], principal_point=PP, sigma=SIGMA)
+            dc.append(res.camera.focal_length - C_PX)
+            sc.append(math.sqrt(res.camera.covariance["focal_length"]))
+        print(f"   {label:16s} {math.sqrt(np.mean(np.square(dc))):9.2f}  {np.mean(sc):9.2f}")
+
+
+def timing() -> None:
+    rng = np.random.default_rng(3)
+    cam = camera(rng)
+    px = pixels(cam, FACADE) + rng.normal(0, SIGMA, (4, 2))
+    item = {"image_points": px, "shape": "rectangle", "object_points": FACADE}
+    K = np.array([[C_PX, 0, PP[0]], [0, C_PX, PP[1]], [0, 0, 1.0]])
+    start = time.perf_counter()
+    orient_camera([item], principal_point=PP, focal_length=C_PX, sigma=SIGMA)
+    first = time.perf_counter() - start
+    ours = best_time(
+        lambda: orient_camera([item], principal_point=PP, focal_length=C_PX, sigma=SIGMA),
+        repeat=5,
+        number=5,
+    )
+    peer = best_time(
+        lambda: cv2.solvePnP(FACADE, px, K, None, flags=cv2.SOLVEPNP_IPPE), repeat=5, number=200
+    )
+    print("3. time per call, 4 corners, known c (one process)")
+    print(
+        f"   orient_camera    {ours * 1e3:9.3f} ms (first call of the process {first * 1e3:.1f} ms)"
+    )
+    print(f"   solvePnP IPPE    {peer * 1e3:9.3f} ms")
+    print(f"   ratio            {ours / peer:9.1f} x (an adjustment with covariances")
+    print("                    against a closed form)")
+
+
+def main() -> None:
+    print(f"cores: {os.cpu_count()}, load average {os.getloadavg()[0]:.2f}")
+    accuracy_lines_vs_corners()
+    joint_vs_alone()
+    timing()
+
+
+if __name__ == "__main__":
+    main()
