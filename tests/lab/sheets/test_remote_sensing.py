@@ -251,3 +251,96 @@ def test_orbit_time_label_is_off_the_tracks(minutes):
     assert gap > 5.0, gap
     x, y = label.position
     assert -180.0 <= x <= 180.0 and -90.0 <= y <= 90.0
+
+
+# --- push-broom version 2: restitution of the polynomial scanner (issue 16) -------------
+def _v2_expected(values: dict) -> dict[str, str]:
+    """The read-out of the version-2 restitution computed with the core alone: the ground
+    grid imaged by both looks (iteration), the error scanners built by hand from the core's
+    trajectory and sensor classes, the strict intersection of the core."""
+    from photogeom.lab.sheets.pushbroom_events import _events, _ground_grid, scanner
+    from photogeom.remote_sensing import (
+        LineSensor,
+        PolynomialTrajectory,
+        PushbroomScanner,
+        restitute_pair,
+    )
+
+    sheet = get_sheet("pushbroom_events")
+    p = sheet.resolve(values)
+    sc = scanner(p)
+    times = float(p["t_first"]) + float(p["interval"]) * np.arange(int(p["events"]))
+    _, G, _ = _events(sc, times, float(p["ground"]))
+    g = G.reshape(-1, 3)
+    grid = _ground_grid(g[~np.isnan(g[:, 0])], float(p["grid"]), float(p["ground"]))
+    pts = grid[~np.isnan(grid[:, 0])]
+    s = sc.sensor
+    look2 = PushbroomScanner(
+        LineSensor(s.principal_distance, s.pixels, math.radians(p["tilt_2"]), s.line_period),
+        sc.trajectory,
+    )
+    scanners = []
+    for prefix, look in (("r1", sc), ("r2", look2)):
+        pos, att = look.trajectory.position.copy(), look.trajectory.attitude.copy()
+        pos[:, 0] += [p[f"{prefix}_d{a}"] for a in ("x", "y", "z")]
+        att[:, 0] += np.radians([p[f"{prefix}_d{a}"] for a in ("omega", "phi", "kappa")])
+        dc = p[f"{prefix}_dc"] * 1e3 / p["pixel_size"]  # mm -> px
+        sensor = LineSensor(
+            look.sensor.principal_distance + dc,
+            look.sensor.pixels,
+            look.sensor.tilt,
+            look.sensor.line_period,
+            (p[f"{prefix}_dxh"], p[f"{prefix}_dyh"]),
+        )
+        scanners.append(PushbroomScanner(sensor, PolynomialTrajectory(pos, att)))
+    im1 = sc.ground_to_image(pts, tolerance=1e-6, max_iterations=30)
+    im2 = look2.ground_to_image(pts, tolerance=1e-6, max_iterations=30)
+    ok = im1.converged & im2.converged & im1.in_front & im2.in_front
+    res = restitute_pair(
+        scanners[0], (im1.line[ok], im1.pixel[ok]), scanners[1], (im2.line[ok], im2.pixel[ok])
+    )
+    d = res.points - pts[ok]
+    return {
+        "RMS parallax (common perpendicular)": f"{_rms(res.distance):.3f} m",
+        "RMS y-parallax": f"{_rms(res.y_parallax):.3f} m",
+        "RMS error X / Y / Z": " / ".join(f"{_rms(d[:, k]):.2f}" for k in range(3)) + " m",
+        "points restituted": f"{int(res.ok.sum())} of {len(pts)}",
+    }
+
+
+def test_pushbroom_events_restitution_is_off_by_default() -> None:
+    sheet = get_sheet("pushbroom_events")
+    assert [p.key for p in sheet.draw().panels] == ["overview", "image", "readout"]
+    d = sheet.draw({"restitution": True})
+    assert [p.key for p in d.panels] == ["overview", "image", "restitution", "readout"]
+
+
+@pytest.mark.parametrize(
+    "errors",
+    [
+        {},
+        {"r2_domega": 0.05, "r1_dx": 5.0, "r2_dc": 0.1, "r1_dyh": 2.0, "tilt_2": -25.0},
+        {"r1_dphi": -0.03, "r2_dkappa": 0.2, "r1_dxh": -3.0, "phi2": 0.002, "omega1": 0.1},
+    ],
+)
+def test_pushbroom_events_restitution_equals_the_core(errors: dict) -> None:
+    values = {"restitution": True, **errors}
+    rows = _table(get_sheet("pushbroom_events").draw(values))
+    for name, text in _v2_expected(values).items():
+        assert rows[name] == text, (name, rows[name], text)
+    if not errors:  # no error: the grid comes back exactly
+        assert rows["RMS error X / Y / Z"] == "0.00 / 0.00 / 0.00 m"
+        assert _metres(rows["RMS parallax (common perpendicular)"]) == 0.0
+    else:
+        assert _metres(rows["RMS y-parallax"]) > 0.1
+
+
+def test_pushbroom_events_common_height_error_shifts_the_model_without_parallax() -> None:
+    rows = _table(
+        get_sheet("pushbroom_events").draw({"restitution": True, "r1_dz": 10.0, "r2_dz": 10.0})
+    )
+    assert _metres(rows["RMS parallax (common perpendicular)"]) == 0.0
+    assert _rms_xyz(rows) == (0.0, 0.0, 10.0)
+    rows = _table(get_sheet("pushbroom_events").draw({"restitution": True, "tilt_2": 0.0}))
+    assert rows["base / height ratio of the two looks"] == "0.000"
+    assert rows["restitution"] == "none: the two rays of every point are parallel"

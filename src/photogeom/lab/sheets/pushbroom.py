@@ -35,7 +35,18 @@ from photogeom.remote_sensing import (
     restitute_pair,
 )
 
-__all__ = ["SHEET", "SPEED", "draw", "rays_to_plane", "restitution_scanners", "scanners"]
+__all__ = [
+    "SHEET",
+    "SPEED",
+    "draw",
+    "error_parameters",
+    "rays_to_plane",
+    "restitution_panel",
+    "restitution_rows",
+    "restitution_scanners",
+    "scanners",
+    "with_errors",
+]
 
 
 #: Ground speed of the platform, m/s (only sets the time scale; the line period follows
@@ -70,8 +81,10 @@ G_FLIGHT, G_SENSOR, G_ERR_F, G_ERR_B, G_REST = (
 )
 
 
-def _error_parameters(prefix: str, group: str) -> tuple[Parameter, ...]:
-    who = "forward" if prefix == "f" else "backward"
+def error_parameters(prefix: str, group: str, who: str = "") -> tuple[Parameter, ...]:
+    """The exterior (position, angles) and interior (focal length, principal point)
+    orientation errors of one sensor, named ``<prefix>_d...``, labelled ``who``."""
+    who = who or ("forward" if prefix == "f" else "backward")
     return (
         Parameter(f"{prefix}_domega", f"{who}: d omega", 0.0, "deg", -5.0, 5.0, 0.01, group=group),
         Parameter(f"{prefix}_dphi", f"{who}: d phi", 0.0, "deg", -5.0, 5.0, 0.01, group=group),
@@ -146,8 +159,8 @@ PARAMETERS = (
     ),
     Parameter("tilt_forward", "forward look angle", 20.0, "deg", 0.0, 45.0, 1.0, group=G_SENSOR),
     Parameter("tilt_backward", "backward look angle", 20.0, "deg", 0.0, 45.0, 1.0, group=G_SENSOR),
-    *_error_parameters("f", G_ERR_F),
-    *_error_parameters("b", G_ERR_B),
+    *error_parameters("f", G_ERR_F),
+    *error_parameters("b", G_ERR_B),
     Parameter(
         "parallax_factor", "parallax exaggeration", 20.0, "x", 1.0, 10_000.0, 5.0, group=G_REST
     ),
@@ -204,11 +217,12 @@ def rays_to_plane(X0: FloatArray, d: FloatArray, height: float) -> FloatArray:
     return X0 + s[..., None] * d
 
 
-def _with_errors(
-    scanner: PushbroomScanner, params: Mapping[str, ParamValue], prefix: str
+def with_errors(
+    scanner: PushbroomScanner, params: Mapping[str, ParamValue], prefix: str, who: str = ""
 ) -> PushbroomScanner:
     """The scanner with the orientation errors of parameter group ``prefix`` added:
-    exterior (m, deg) to the trajectory, interior (mm, px) to the sensor."""
+    exterior (m, deg) to the trajectory, interior (mm, px) to the sensor; ``who`` names
+    the sensor in a refusal."""
     dpos = [float(params[f"{prefix}_{k}"]) for k in ("dx", "dy", "dz")]
     datt = np.radians([float(params[f"{prefix}_{k}"]) for k in ("domega", "dphi", "dkappa")])
     dc = float(params[f"{prefix}_dc"]) * 1e3 / float(params["pixel_size"])  # mm -> px
@@ -216,7 +230,7 @@ def _with_errors(
     try:
         sensor = scanner.sensor.perturbed(dc, dpp)
     except (DegenerateConfigurationError, InputError) as exc:
-        who = "forward" if prefix == "f" else "backward"
+        who = who or ("forward" if prefix == "f" else "backward")
         raise DegenerateConfigurationError(f"{who} restitution sensor: {exc}") from exc
     return PushbroomScanner(sensor, scanner.trajectory.perturbed(dpos, datt))
 
@@ -236,7 +250,7 @@ def restitution_scanners(
     4000
     """
     fwd, bwd = scanners(params)
-    return _with_errors(fwd, params, "f"), _with_errors(bwd, params, "b")
+    return with_errors(fwd, params, "f"), with_errors(bwd, params, "b")
 
 
 def _image_of(scanner: PushbroomScanner, lines: FloatArray) -> FloatArray:
@@ -335,10 +349,17 @@ def draw(params: Mapping[str, ParamValue]) -> Drawing:
     t_lo = min(lo_f * fwd.sensor.line_period, lo_b * bwd.sensor.line_period, t)
     t_hi = max(hi_f * fwd.sensor.line_period, hi_b * bwd.sensor.line_period, t)
     overview = _overview(params, scene, (fwd, bwd), (t, t_lo, t_hi))
-    fwd_e, bwd_e = _with_errors(fwd, params, "f"), _with_errors(bwd, params, "b")
+    fwd_e, bwd_e = with_errors(fwd, params, "f"), with_errors(bwd, params, "b")
     # The measured images are the true ones: ground -> image with the true orientation.
     res = restitute_pair(fwd_e, (im_f[ok, 1], im_f[ok, 0]), bwd_e, (im_b[ok, 1], im_b[ok, 0]))
-    restitution = _restitution_panel(params, scene, allp, ok, res)
+    restitution = restitution_panel(
+        params,
+        allp,
+        ok,
+        res,
+        (scene.centre, scene.size),
+        "Restituted model (brown) over the true one (grey)",
+    )
     readout = _readout(float(params["height"]), z_ground, (fwd, bwd), res, allp[ok])
     return Drawing(
         title="Push-broom scanner: forward and backward images",
@@ -379,14 +400,17 @@ def _overview(
     return overview_panel(params, layers, centre=centre, size=size, title="Overview")
 
 
-def _restitution_panel(
+def restitution_panel(
     params: Mapping[str, ParamValue],
-    scene: Scene,
     allp: FloatArray,
     ok: NDArray[np.bool_],
     res_all: Intersection,
+    frame: tuple[FloatArray, float],
+    title: str,
 ) -> Panel:
-    """The restituted object over the true one, with parallax vectors at ~150 points."""
+    """The restituted object over the true one ``allp`` (N, 3, NaN breaks; ``ok`` the
+    rows restituted in ``res_all``), with parallax vectors at ~150 points, seen by the view
+    camera about ``frame`` = (centre, size)."""
     P = np.full_like(allp, np.nan)
     P[ok] = res_all.points
     rest_layers: list[LayerSpec] = [
@@ -400,12 +424,7 @@ def _restitution_panel(
     vec = np.stack([foot, foot + k * par, np.full_like(foot, np.nan)], axis=1).reshape(-1, 3)
     rest_layers.append((vec, PARALLAX, f"parallax x {k:g}"))
     return overview_panel(
-        params,
-        rest_layers,
-        centre=scene.centre,
-        size=scene.size,
-        key="restitution",
-        title="Restituted model (brown) over the true one (grey)",
+        params, rest_layers, centre=frame[0], size=frame[1], key="restitution", title=title
     )
 
 
@@ -419,15 +438,44 @@ def _readout(
     """Ground pixel, swath, base/height ratio and the restitution's RMS errors."""
     fwd, bwd = pair
     n = fwd.sensor.pixels
-    d = res.points - true_points
-    good = res.ok
-
-    def rms(v: FloatArray) -> float:
-        return float(np.sqrt(np.mean(v[good] ** 2)))
-
     gsd = H / fwd.sensor.principal_distance
     swath = n * gsd
     bh = math.tan(fwd.sensor.tilt) - math.tan(bwd.sensor.tilt)
+    rows = (
+        ("ground pixel at nadir", f"{gsd:.3f} m"),
+        ("swath width at nadir", f"{swath:,.0f} m"),
+        ("base / height ratio (tan f + tan b)", f"{bh:.3f}"),
+        ("time between the two looks", f"{bh * (H - z_ground) / SPEED:.1f} s"),
+        *restitution_rows(res, true_points),
+    )
+    return Panel(
+        key="readout",
+        title="Read-out",
+        kind="readout",
+        items=(Table(("quantity", "value"), rows, title="Push-broom pair"),),
+        frame=False,
+    )
+
+
+def restitution_rows(res: Intersection, true_points: FloatArray) -> tuple[tuple[str, str], ...]:
+    """RMS parallax, y-parallax and errors of the restituted points against the true ones
+    (N, 3), and how many were restituted.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from photogeom.core.intersection import intersect_strict
+    >>> from photogeom.lab.sheets.pushbroom import restitution_rows
+    >>> res = intersect_strict([0, 0, 10], [1, 0, -1], [20, 0, 10], [-1, 0, -1])
+    >>> restitution_rows(res, np.array([10.0, 0.0, 0.0]))[-1]
+    ('points restituted', '1 of 1')
+    """
+    d = np.atleast_2d(res.points - true_points)
+    good = np.atleast_1d(res.ok)
+
+    def rms(v: FloatArray) -> float:
+        return float(np.sqrt(np.mean(np.atleast_1d(v)[good] ** 2)))
+
     stats: tuple[tuple[str, str], ...]
     if good.any():
         stats = (
@@ -440,21 +488,7 @@ def _readout(
         )
     else:
         stats = (("restitution", "none: the two rays of every point are parallel"),)
-    rows = (
-        ("ground pixel at nadir", f"{gsd:.3f} m"),
-        ("swath width at nadir", f"{swath:,.0f} m"),
-        ("base / height ratio (tan f + tan b)", f"{bh:.3f}"),
-        ("time between the two looks", f"{bh * (H - z_ground) / SPEED:.1f} s"),
-        *stats,
-        ("points restituted", f"{int(good.sum())} of {len(good)}"),
-    )
-    return Panel(
-        key="readout",
-        title="Read-out",
-        kind="readout",
-        items=(Table(("quantity", "value"), rows, title="Push-broom pair"),),
-        frame=False,
-    )
+    return (*stats, ("points restituted", f"{int(good.sum())} of {len(good)}"))
 
 
 SHEET = Sheet(

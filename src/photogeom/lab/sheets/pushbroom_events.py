@@ -12,15 +12,27 @@ import math
 from collections.abc import Mapping
 
 import numpy as np
+from numpy.typing import NDArray
 
 from photogeom._typing import FloatArray
 from photogeom.lab.drawing import Drawing, Item, Panel, Polyline, Style, Table
 from photogeom.lab.sheets.base import Parameter, ParamValue, Sheet
-from photogeom.lab.sheets.pushbroom import rays_to_plane
+from photogeom.lab.sheets.pushbroom import (
+    error_parameters,
+    rays_to_plane,
+    restitution_panel,
+    restitution_rows,
+    with_errors,
+)
 from photogeom.lab.sheets.viewing import LayerSpec, overview_panel, view_parameters
-from photogeom.remote_sensing import LineSensor, PolynomialTrajectory, PushbroomScanner
+from photogeom.remote_sensing import (
+    LineSensor,
+    PolynomialTrajectory,
+    PushbroomScanner,
+    restitute_pair,
+)
 
-__all__ = ["SHEET", "draw", "scanner"]
+__all__ = ["SHEET", "draw", "restitution_images", "scanner", "second_scanner"]
 
 
 #: Nominal speed (m/s) that sets the line period: one line per ground pixel at nadir.
@@ -40,10 +52,15 @@ CAPTION = (
     "records it: ground to image needs iteration here, since the orientation depends on the "
     "line in which a point is imaged. Newton's method on the scan-plane condition runs to "
     "1e-6 lines; the read-out gives the iterations used and the error Grabmaier's fixed "
-    "three iterations would leave."
+    "three iterations would leave. Switch 'restitute with a second look' on for the "
+    "restitution of version 1 here: a second sensor on the same platform looks at the "
+    "angle you set, both images of the ground grid are found by iteration and intersected "
+    "strictly (Grabmaier (ITC), eq. (4)) with the orientation errors of each look; the "
+    "parallaxes left are drawn exaggerated."
 )
 
 G_POS, G_ATT, G_EVENTS, G_SENSOR = "flight path", "attitude", "events", "sensor"
+G_REST, G_ERR_1, G_ERR_2 = "restitution", "errors look 1", "errors look 2"
 
 _ORDERS = ((0, "", 1.0), (1, "/s", 0.1), (2, "/s^2", 0.01))
 
@@ -101,6 +118,24 @@ PARAMETERS = (
     ),
     Parameter("tilt", "look angle (forward +)", 0.0, "deg", -45.0, 45.0, 1.0, group=G_SENSOR),
     Parameter("grid", "ground grid spacing", 200.0, "m", 10.0, 5000.0, 10.0, group=G_SENSOR),
+    Parameter(
+        "restitution",
+        "restitute with a second look",
+        False,
+        kind="bool",
+        group=G_REST,
+        help="A second line sensor on the same platform (look angle below) images the "
+        "ground grid too; the two images are restituted by the strict intersection with "
+        "the orientation errors of both looks (as on sheet 'pushbroom').",
+    ),
+    Parameter(
+        "tilt_2", "second look angle (forward +)", -20.0, "deg", -45.0, 45.0, 1.0, group=G_REST
+    ),
+    Parameter(
+        "parallax_factor", "parallax exaggeration", 20.0, "x", 1.0, 10_000.0, 5.0, group=G_REST
+    ),
+    *error_parameters("r1", G_ERR_1, "look 1"),
+    *error_parameters("r2", G_ERR_2, "look 2"),
     *view_parameters(view_kappa=-55.0, view_omega=-25.0, view_distance=2.2, view_size=75.0),
 )
 
@@ -134,6 +169,61 @@ def scanner(params: Mapping[str, ParamValue]) -> PushbroomScanner:
         c, int(float(params["pixels"])), math.radians(float(params["tilt"])), period
     )
     return PushbroomScanner(sensor, PolynomialTrajectory(pos, att))
+
+
+def second_scanner(params: Mapping[str, ParamValue], first: PushbroomScanner) -> PushbroomScanner:
+    """The second look: the first scanner's sensor turned to the look angle ``tilt_2`` on
+    the same platform (same trajectory polynomials, focal length, pixels, line period).
+
+    Examples
+    --------
+    >>> import math
+    >>> from photogeom.lab.sheets import get_sheet
+    >>> from photogeom.lab.sheets.pushbroom_events import scanner, second_scanner
+    >>> params = get_sheet("pushbroom_events").resolve()
+    >>> round(math.degrees(second_scanner(params, scanner(params)).sensor.tilt), 1)
+    -20.0
+    """
+    s = first.sensor
+    sensor = LineSensor(
+        s.principal_distance, s.pixels, math.radians(float(params["tilt_2"])), s.line_period
+    )
+    return PushbroomScanner(sensor, first.trajectory)
+
+
+def restitution_images(
+    params: Mapping[str, ParamValue], first: PushbroomScanner, points: FloatArray
+) -> tuple[NDArray[np.bool_], tuple[FloatArray, FloatArray], tuple[FloatArray, FloatArray]]:
+    """The ground points (N, 3) imaged by both looks, ground -> image by iteration (1e-6
+    lines): the mask of the points both see (converged, in front), and the (line, pixel) of
+    those points in each image."""
+    second = second_scanner(params, first)
+    im1 = first.ground_to_image(points, tolerance=1e-6, max_iterations=30)
+    im2 = second.ground_to_image(points, tolerance=1e-6, max_iterations=30)
+    ok = im1.converged & im1.in_front & im2.converged & im2.in_front
+    return ok, (im1.line[ok], im1.pixel[ok]), (im2.line[ok], im2.pixel[ok])
+
+
+def _restitution(
+    params: Mapping[str, ParamValue], sc: PushbroomScanner, grid: FloatArray
+) -> tuple[Panel, list[tuple[str, str]]]:
+    """The ground grid restituted from the two looks with the errors of both (the strict
+    intersection, Grabmaier (ITC), eq. (4)), as on sheet "pushbroom" for version 1."""
+    rows_ok = ~np.isnan(grid[:, 0])
+    seen, image1, image2 = restitution_images(params, sc, grid[rows_ok])
+    ok = np.zeros(len(grid), dtype=bool)
+    ok[np.flatnonzero(rows_ok)[seen]] = True
+    first = with_errors(sc, params, "r1", "look 1")
+    second = with_errors(second_scanner(params, sc), params, "r2", "look 2")
+    res = restitute_pair(first, image1, second, image2)
+    pts = grid[rows_ok]
+    centre = 0.5 * (pts.min(axis=0) + pts.max(axis=0))
+    size = float(np.max(pts.max(axis=0) - pts.min(axis=0))) + 1.0
+    title = "Ground grid restituted from the two looks (brown) over the true one (grey)"
+    panel = restitution_panel(params, grid, ok, res, (centre, size), title)
+    bh = math.tan(sc.sensor.tilt) - math.tan(math.radians(float(params["tilt_2"])))
+    rows = [("base / height ratio of the two looks", f"{bh:.3f}")]
+    return panel, rows + list(restitution_rows(res, grid[ok]))
 
 
 def _events(
@@ -253,10 +343,14 @@ def draw(params: Mapping[str, ParamValue]) -> Drawing:
     layers: list[LayerSpec] = []
     image_items: list[Item] = []
     rows: list[tuple[str, str]] = []
+    restitution: tuple[Panel, ...] = ()
     if len(g):
         grid = _ground_grid(g, float(params["grid"]), h)
         layers.append((grid, GRID, "ground grid"))
         image_items, rows = _grid_in_image(sc, grid, times)
+        if bool(params["restitution"]):
+            panel, more = _restitution(params, sc, grid)
+            restitution, rows = (panel,), rows + more
     else:
         rows.append(("ground", "no ray reaches the ground plane"))
     layers += event_layers
@@ -288,7 +382,7 @@ def draw(params: Mapping[str, ParamValue]) -> Drawing:
     )
     return Drawing(
         title="Push-broom scanner: line imaging events",
-        panels=(overview, image, readout),
+        panels=(overview, image, *restitution, readout),
         caption=CAPTION,
     )
 
