@@ -18,3 +18,19 @@ def best_time(fn: Callable[[], object], repeat: int = 5, number: int = 1) -> flo
             fn()
         times.append((time.perf_counter() - start) / number)
     return min(times)
+
+
+def best_times(
+    fns: dict[str, Callable[[], object]], repeat: int = 7, number: int = 1
+) -> dict[str, float]:
+    """The best of ``repeat`` rounds for each of ``fns``, seconds per call, the functions
+    interleaved within every round (peer, photogeom, peer, ...), so that a disturbance of
+    the shared machine falls on all of them alike rather than on one."""
+    best = dict.fromkeys(fns, float("inf"))
+    for _ in range(repeat):
+        for name, fn in fns.items():
+            start = time.perf_counter()
+            for _ in range(number):
+                fn()
+            best[name] = min(best[name], (time.perf_counter() - start) / number)
+    return best

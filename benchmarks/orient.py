@@ -15,16 +15,20 @@ differences of the collinearity equations.
 
 from __future__ import annotations
 
+import json
 import os
+import subprocess
+import sys
 import time
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import cv2
 import numpy as np
 from scipy import stats
 
-from _timing import best_time  # benchmarks/_timing.py
+from _timing import best_time, best_times  # benchmarks/_timing.py
 from photogeom.core.camera import FrameCamera, exterior_from_opencv
 from photogeom.core.rotation import matrix_from_opk, matrix_from_rotvec
 from photogeom.parallelogram import refine_parallelogram
@@ -259,44 +263,90 @@ def line(what: str, value: str, goal: str, ok: bool | None) -> None:
     print(f"{what:<62} {value:<34} goal {goal:<16} {verdict}", flush=True)
 
 
-def main() -> None:
-    rng = np.random.default_rng(20261212)
-    who = "orient_parallelogram" if _orient is not None else "direct + refine_parallelogram"
-    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
-    print(
-        f"photogeom = {who} (batches on {cores} cores); "
-        f"peer = OpenCV {cv2.__version__} solvePnP(SOLVEPNP_IPPE), one call at a time"
-    )
+def _fresh_process(cores: int | None) -> dict[str, float]:
+    """The direct solution of 100,000 problems with object points per row in a fresh
+    process (``--fresh-direct``), on one core (affinity and BLAS threads limited) or all:
+    the first call's time and the best of three after it, and the first single calls."""
+    env = dict(os.environ)
+    if cores == 1:
+        env |= {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+    cmd = [sys.executable, str(Path(__file__).resolve()), "--fresh-direct", str(cores or 0)]
+    out = subprocess.run(cmd, env=env, capture_output=True, text=True, check=True).stdout
+    return json.loads(out.strip().splitlines()[-1])
 
-    # 1. single-problem latency. The comparable call: known focal length and object
-    # coordinates, direct solution (refine=False), no shape constraint; IPPE is direct too.
-    R, X0, xy = scene(rng, 1)
-    img = to_opencv(xy[0])
-    t_cv = best_time(lambda: opencv_ippe(img), number=200)
-    t_par = best_time(lambda: photogeom_pose(xy[0], refine=False, shape="parallelogram"), 7, 50)
-    t_dir = best_time(lambda: photogeom_pose(xy[0], refine=False), 7, 50)
-    t_pg = best_time(lambda: photogeom_pose(xy[0]), number=10)
+
+def fresh_direct(cores: int) -> None:
+    """The child of :func:`_fresh_process`: prints its times as JSON."""
+    if cores == 1 and hasattr(os, "sched_setaffinity"):
+        os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})
+    rng = np.random.default_rng(20261213)
+    _, _, xy = scene(rng, N_BATCH)
+    xy = xy + rng.normal(0.0, SIGMA, xy.shape)
+    per_row = np.broadcast_to(RECT, (N_BATCH, 4, 3)).copy()
+    kw = {"frame": "photo", "focal_length": FOCAL, "shape": "parallelogram", "sigma": SIGMA}
+    assert _orient is not None
+    start = time.perf_counter()
+    _orient(xy[0], **kw, object_points=RECT, refine=False)
+    single_direct = time.perf_counter() - start
+    start = time.perf_counter()
+    _orient(xy[1], **kw | {"shape": "rectangle"}, object_points=RECT)
+    single_refined = time.perf_counter() - start
+    start = time.perf_counter()
+    _orient(xy, **kw, object_points=per_row, refine=False)
+    first = time.perf_counter() - start
+    best = best_time(lambda: _orient(xy, **kw, object_points=per_row, refine=False), 3)
+    times = {"first": first, "best": best, "single_direct": single_direct}
+    print(json.dumps(times | {"single_refined": single_refined}))
+
+
+N_BATCH = 100_000
+
+
+def single_latency(rng: np.random.Generator) -> None:
+    """1. One problem: photogeom's calls and OpenCV's, interleaved, best of 7 rounds."""
+    _, _, xy = scene(rng, 1)
+    xy1 = xy[0] + rng.normal(0.0, SIGMA, (4, 2))
+    img = to_opencv(xy1)
+
+    def ippe_lm() -> None:
+        _, rv, tv = opencv_ippe(img)
+        cv2.solvePnPRefineLM(RECT, img, K_CV, None, rv, tv)
+
+    t = best_times(
+        {
+            "ippe": lambda: opencv_ippe(img),
+            "ippe_lm": ippe_lm,
+            "direct": lambda: photogeom_pose(xy1, refine=False, shape="parallelogram"),
+            "rect": lambda: photogeom_pose(xy1, refine=False),
+            "refined": lambda: photogeom_pose(xy1),
+        },
+        repeat=7,
+        number=200,
+    )
+    us = {k: v * 1e6 for k, v in t.items()}
     line(
-        "single problem, latency, direct (parallelogram) / OpenCV IPPE",
-        f"{t_par * 1e6:.0f} us / {t_cv * 1e6:.0f} us = {t_par / t_cv:.1f}",
+        "single problem, direct, object points / OpenCV IPPE",
+        f"{us['direct']:.0f} us / {us['ippe']:.0f} us = {t['direct'] / t['ippe']:.2f}",
+        "<= 0.5",
+        t["direct"] <= 0.5 * t["ippe"],
+    )
+    line(
+        "  direct with eq. 20 test + adjustment (rectangle) / IPPE",
+        f"{us['rect']:.0f} us / {us['ippe']:.0f} us = {t['rect'] / t['ippe']:.2f}",
+        "",
+        None,
+    )
+    line(
+        "single problem, default call (refined, covariances) / IPPE + RefineLM",
+        f"{us['refined']:.0f} us / {us['ippe_lm']:.0f} us = {t['refined'] / t['ippe_lm']:.2f}",
         "<= 1.0",
-        t_par <= t_cv,
-    )
-    line(
-        "  direct with eq. 20 test + adjustment (rectangle) / OpenCV",
-        f"{t_dir * 1e6:.0f} us / {t_cv * 1e6:.0f} us = {t_dir / t_cv:.1f}",
-        "",
-        None,
-    )
-    line(
-        "  refined (rectangle, refine=True, covariances) / OpenCV",
-        f"{t_pg * 1e6:.0f} us / {t_cv * 1e6:.0f} us = {t_pg / t_cv:.1f}",
-        "",
-        None,
+        t["refined"] <= t["ippe_lm"],
     )
 
-    # 2. throughput on 100,000 problems, the same calls batched
-    n = 100_000
+
+def batch_throughput(rng: np.random.Generator) -> tuple[np.ndarray, ...]:
+    """2. 100,000 problems: the batch calls against OpenCV's loop (one core)."""
+    n = N_BATCH
     R, X0, xy = scene(rng, n)
     xy = xy + rng.normal(0.0, SIGMA, xy.shape)
     imgs = [to_opencv(p) for p in xy]
@@ -304,19 +354,48 @@ def main() -> None:
     for im in imgs:
         opencv_ippe(im)
     t_cv = time.perf_counter() - start
+    m = 20_000  # the loop of both calls timed on 20,000 problems, scaled
+    start = time.perf_counter()
+    for im in imgs[:m]:
+        _, rv, tv = opencv_ippe(im)
+        cv2.solvePnPRefineLM(RECT, im, K_CV, None, rv, tv)
+    t_cv_lm = (time.perf_counter() - start) * n / m
+    for cores in (1, None):
+        f = _fresh_process(cores)
+        what = "1 core" if cores == 1 else f"all {CORES} cores"
+        line(
+            f"100,000, direct, object points per row, {what}, 1st call / IPPE loop",
+            f"{f['first']:.3f} s vs {t_cv:.2f} s = {t_cv / f['first']:.0f}x",
+            ">= 100" if cores == 1 else "",
+            t_cv / f["first"] >= 100 if cores == 1 else None,
+        )
+        line(
+            f"  the same, best of 3 after it ({what})",
+            f"{f['best']:.3f} s vs {t_cv:.2f} s = {t_cv / f['best']:.0f}x",
+            "",
+            None,
+        )
+        if cores == 1:
+            first = f"direct {f['single_direct'] * 1e3:.1f} ms, refined "
+            line(
+                "  first single calls of a fresh process (after the import)",
+                first + f"{f['single_refined'] * 1e3:.1f} ms",
+                "",
+                None,
+            )
     t_par = best_time(lambda: photogeom_pose(xy, refine=False, shape="parallelogram"), 3)
     line(
-        "100,000 problems, direct (parallelogram) batch / OpenCV loop",
-        f"{t_par:.3f} s vs {t_cv:.2f} s = {t_cv / t_par:.1f}x",
-        ">= 100",
-        t_cv / t_par >= 100,
+        "  direct, one set of object points, in process / IPPE loop",
+        f"{t_par:.3f} s vs {t_cv:.2f} s = {t_cv / t_par:.0f}x",
+        "",
+        None,
     )
     start = time.perf_counter()
     Rd, X0d = photogeom_pose(xy, refine=False)
     t_dir = time.perf_counter() - start
     line(
-        "  direct with eq. 20 test + adjustment (rectangle) / loop",
-        f"{t_dir:.3f} s vs {t_cv:.2f} s = {t_cv / t_dir:.1f}x",
+        "  direct with eq. 20 test + adjustment (rectangle) / IPPE loop",
+        f"{t_dir:.3f} s vs {t_cv:.2f} s = {t_cv / t_dir:.0f}x",
         "",
         None,
     )
@@ -324,12 +403,13 @@ def main() -> None:
     Rp, X0p = photogeom_pose(xy)
     t_pg = time.perf_counter() - start
     line(
-        "  refined (rectangle, refine=True, covariances) / loop",
-        f"{t_pg:.2f} s vs {t_cv:.2f} s = {t_cv / t_pg:.2f}x",
-        "",
-        None,
+        "100,000, default call (refined, covariances) / IPPE + RefineLM loop",
+        f"{t_pg:.3f} s vs {t_cv_lm:.2f} s = {t_cv_lm / t_pg:.0f}x",
+        ">= 100",
+        t_cv_lm / t_pg >= 100,
     )
-    # the refinement alone, from the direct solution, against OpenCV's LM refinement
+    # the numpy engine alone (the reference the kernel is tested against), from the direct
+    # solution, against OpenCV's LM refinement
     c = np.full(n, FOCAL)
     model = np.einsum("nji,naj->nai", Rd, RECT - X0d[:, None])
     lam = np.linalg.norm(model[:, 0], axis=-1)
@@ -347,17 +427,33 @@ def main() -> None:
         sigma=SIGMA,
     )
     t_ref = time.perf_counter() - start
-    rv_tv = [opencv_ippe(im)[1:] for im in imgs[:20_000]]
+    rv_tv = [opencv_ippe(im)[1:] for im in imgs[:m]]
     start = time.perf_counter()
-    for im, (rv, tv) in zip(imgs[:20_000], rv_tv, strict=True):
+    for im, (rv, tv) in zip(imgs[:m], rv_tv, strict=True):
         cv2.solvePnPRefineLM(RECT, im, K_CV, None, rv, tv)
-    t_lm = (time.perf_counter() - start) * n / 20_000
+    t_lm = (time.perf_counter() - start) * n / m
     line(
-        "  refine_parallelogram alone / solvePnPRefineLM loop",
+        "  refine_parallelogram (numpy engine) alone / RefineLM loop",
         f"{t_ref:.2f} s vs {t_lm:.2f} s = {t_lm / t_ref:.2f}x",
         "",
         None,
     )
+    return R, X0, xy, Rp, X0p
+
+
+CORES = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+
+
+def main() -> None:
+    rng = np.random.default_rng(20261212)
+    who = "orient_parallelogram" if _orient is not None else "direct + refine_parallelogram"
+    print(
+        f"photogeom = {who} (batches on {CORES} cores unless said); peer = OpenCV "
+        f"{cv2.__version__} solvePnP(SOLVEPNP_IPPE) [+ solvePnPRefineLM], one call at a time; "
+        f"load average {os.getloadavg()[0]:.2f}"
+    )
+    single_latency(rng)
+    R, X0, xy, Rp, X0p = batch_throughput(rng)
 
     # 3. accuracy with 0.5 px noise, against OpenCV and the Cramér-Rao bound
     m = 5000
@@ -448,4 +544,7 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    if len(sys.argv) > 2 and sys.argv[1] == "--fresh-direct":
+        fresh_direct(int(sys.argv[2]))
+    else:
+        main()

@@ -84,8 +84,8 @@ def test_compiled_refinement_equals_the_numpy_engine(rectangle, min_tilt, max_ti
     np.testing.assert_array_equal(e["iterations"], ref.iterations)
     for name in ("model_points", "distances", "projection_centre"):
         _close(e[name], ref.covariance[name], 1e-10)
-    # omega-phi-kappa by central differences of 1e-6 rad in both: their rounding error is
-    # about 1e-16 / 1e-6 of the angles, so 1e-10 of the covariance is the method's own noise
+    # omega-phi-kappa: the engine takes central differences of 1e-6 rad, whose rounding
+    # error is about 1e-16 / 1e-6 of the angles; the kernel differentiates exactly
     _close(e["omega_phi_kappa_deg"], ref.covariance["omega_phi_kappa_deg"], 1e-8)
     for name in ("width_height_ratio", "angle_deg"):  # fixed by the object points
         np.testing.assert_array_equal(e[name], ref.covariance[name])
@@ -222,7 +222,7 @@ def _results_equal(a, b, rtol=1e-10):
         np.testing.assert_allclose(a.exterior_orientation[k], v, rtol=rtol, atol=1e-9)
     assert list(a.covariance) == list(b.covariance)
     for k, v in b.covariance.items():
-        tol = 1e-8 if k == "omega_phi_kappa_deg" else rtol  # central differences (above)
+        tol = 1e-8 if k == "omega_phi_kappa_deg" else rtol  # the engine's central differences
         va, vb = np.asarray(a.covariance[k]), np.asarray(v)
         if va.ndim > 1 and ok.any():
             _close(va.reshape(-1, *va.shape[-2:])[ok], vb.reshape(-1, *vb.shape[-2:])[ok], tol)

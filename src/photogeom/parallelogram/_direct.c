@@ -936,10 +936,10 @@ static void normal_equations(const Resection *q, const Pose *s, const double p[4
         r[o] = (q->obs[o] - xy[o]) * q->w;
     }
     for (int a = 0; a < 6; a++) {
-        for (int b = 0; b < 6; b++) {
+        for (int b = 0; b <= a; b++) {
             double t = 0.0;
             for (int o = 0; o < 8; o++) t += J[o][a] * J[o][b];
-            N[a][b] = t;
+            N[a][b] = N[b][a] = t;
         }
         double t = 0.0;
         for (int o = 0; o < 8; o++) t += J[o][a] * r[o];
@@ -954,41 +954,33 @@ static void equilibrate(const double N[6][6], double S[6], double A[6][6]) {
         for (int b = 0; b < 6; b++) A[a][b] = N[a][b] * S[a] * S[b];
 }
 
-/* LU with partial pivoting of A in place (the first largest pivot, as LAPACK's getrf);
- * 0 when a pivot is zero or anything is not finite. */
-static int lu6(double A[6][6], int perm[6]) {
-    for (int k = 0; k < 6; k++) {
-        int piv = k;
-        for (int i = k + 1; i < 6; i++)
-            if (fabs(A[i][k]) > fabs(A[piv][k])) piv = i;
-        if (!(A[piv][k] != 0.0) || !isfinite(A[piv][k])) return 0;
-        perm[k] = piv;
-        if (piv != k)
-            for (int j = 0; j < 6; j++) {
-                double t = A[k][j];
-                A[k][j] = A[piv][j];
-                A[piv][j] = t;
-            }
-        for (int i = k + 1; i < 6; i++) {
-            double m = A[i][k] / A[k][k];
-            A[i][k] = m;
-            for (int j = k + 1; j < 6; j++) A[i][j] -= m * A[k][j];
+/* The Cholesky factor C (A = C C^T) of the symmetric positive definite A (the equilibrated
+ * normal matrix; numpy's engine solves it by LU, the same solution to rounding); 0 when a
+ * pivot is not positive or not finite (the numpy engine then decides). */
+static int cholesky6(const double A[6][6], double C[6][6]) {
+    for (int j = 0; j < 6; j++) {
+        double d = A[j][j];
+        for (int k = 0; k < j; k++) d -= C[j][k] * C[j][k];
+        if (!(d > 0) || !isfinite(d)) return 0;
+        C[j][j] = sqrt(d);
+        for (int i = j + 1; i < 6; i++) {
+            double t = A[i][j];
+            for (int k = 0; k < j; k++) t -= C[i][k] * C[j][k];
+            C[i][j] = t / C[j][j];
         }
     }
     return 1;
 }
 
-static void lu6_solve(const double LU[6][6], const int perm[6], double b[6]) {
-    for (int k = 0; k < 6; k++) {
-        double t = b[k];
-        b[k] = b[perm[k]];
-        b[perm[k]] = t;
+/* b <- A^-1 b with A = C C^T */
+static void cholesky6_solve(const double C[6][6], double b[6]) {
+    for (int i = 0; i < 6; i++) {
+        for (int k = 0; k < i; k++) b[i] -= C[i][k] * b[k];
+        b[i] = b[i] / C[i][i];
     }
-    for (int i = 1; i < 6; i++)
-        for (int j = 0; j < i; j++) b[i] -= LU[i][j] * b[j];
     for (int i = 5; i >= 0; i--) {
-        for (int j = i + 1; j < 6; j++) b[i] -= LU[i][j] * b[j];
-        b[i] = b[i] / LU[i][i];
+        for (int k = i + 1; k < 6; k++) b[i] -= C[k][i] * b[k];
+        b[i] = b[i] / C[i][i];
     }
 }
 
@@ -1027,17 +1019,16 @@ static void gauss_newton(const Resection *q, Pose *s, const Settings *cfg, int m
     memset(run, 0, sizeof *run);
     const double cos_back = cos(1e-4);
     for (int it = 0; it < max_iterations; it++) {
-        double p[4][3], N[6][6], g[6], S[6], A[6][6], step[6], rel = 0.0;
-        int perm[6];
+        double p[4][3], N[6][6], g[6], S[6], A[6][6], C[6][6], step[6], rel = 0.0;
         camera_corners(q, s, p);
         normal_equations(q, s, p, N, g);
         equilibrate(N, S, A);
-        if (!lu6(A, perm)) { /* numpy: NaN steps, or a singular system solved by pinv */
+        if (!cholesky6(A, C)) { /* numpy: NaN steps, or a singular system solved by pinv */
             run->general = 1;
             return;
         }
         for (int a = 0; a < 6; a++) step[a] = g[a] * S[a];
-        lu6_solve(A, perm, step);
+        cholesky6_solve(C, step);
         for (int a = 0; a < 6; a++) {
             step[a] = step[a] * S[a];
             if (!isfinite(step[a])) {
@@ -1081,18 +1072,16 @@ static void gauss_newton(const Resection *q, Pose *s, const Settings *cfg, int m
  * singular (1-norm condition above 1 / rcond) or the corners are not all in front. */
 static int covariance_at(const Resection *q, const Pose *s, const Settings *cfg, double p[4][3],
                          double xy[8], double Q[6][6]) {
-    double N[6][6], g[6], S[6], A[6][6], LU[6][6], inv[6][6];
-    int perm[6];
+    double N[6][6], g[6], S[6], A[6][6], C[6][6], inv[6][6];
     camera_corners(q, s, p);
     project4(p, q->c, xy);
     normal_equations(q, s, p, N, g);
     equilibrate(N, S, A);
-    memcpy(LU, A, sizeof A);
-    if (!lu6(LU, perm)) return 0;
+    if (!cholesky6(A, C)) return 0;
     for (int j = 0; j < 6; j++) {
         double col[6] = {0, 0, 0, 0, 0, 0};
         col[j] = 1.0;
-        lu6_solve(LU, perm, col);
+        cholesky6_solve(C, col);
         for (int i = 0; i < 6; i++) inv[i][j] = col[i];
     }
     double norm_a = 0.0, norm_inv = 0.0; /* 1-norms: the largest column sums */
@@ -1116,7 +1105,8 @@ static int covariance_at(const Resection *q, const Pose *s, const Settings *cfg,
     return front;
 }
 
-/* cov = Jo Q Jo^T for an output Jacobian Jo (k x 6), written row-major into out (k x k) */
+/* cov = Jo Q Jo^T for an output Jacobian Jo (k x 6), written row-major into out (k x k),
+ * symmetric (its upper triangle mirrored) */
 static void propagate(const double *Jo, int k, const double Q[6][6], double *out) {
     double T[12][6];
     for (int i = 0; i < k; i++)
@@ -1126,10 +1116,10 @@ static void propagate(const double *Jo, int k, const double Q[6][6], double *out
             T[i][b] = t;
         }
     for (int i = 0; i < k; i++)
-        for (int j = 0; j < k; j++) {
+        for (int j = i; j < k; j++) {
             double t = 0.0;
             for (int b = 0; b < 6; b++) t += T[i][b] * Jo[6 * j + b];
-            out[k * i + j] = t;
+            out[k * i + j] = out[k * j + i] = t;
         }
 }
 
@@ -1156,10 +1146,53 @@ static double py_mod(double a, double b) {
     return m;
 }
 
+/* d(omega, phi, kappa)/d(rotation increment) in degrees (Jopk, 3 x 6 with zero centre
+ * columns) of R exp([d]x) at d = 0. The numpy engine takes central differences of 1e-6
+ * rad, whose rounding error is about 1e-10 of the result; here the derivative itself:
+ * dR/dd_k = R [e_k]x, and phi = asin(R02), omega = atan2(-R12, R22), kappa =
+ * atan2(-R01, R00) differentiated. At the gimbal lock (|cos phi| < 1e-12, omega and kappa
+ * not separable) the central differences of the engine. */
+static void opk_jacobian(const double R[3][3], double Jopk[3 * 6]) {
+    const double deg = 180.0 / M_PI;
+    memset(Jopk, 0, 3 * 6 * sizeof(double));
+    if (hypot(R[0][0], R[0][1]) < 1e-12 || !(fabs(R[0][2]) < 1.0)) {
+        const double h = 1e-6;
+        for (int k = 0; k < 3; k++) {
+            double d[3] = {0.0, 0.0, 0.0}, E[3][3], Rk[3][3], plus[3], minus[3];
+            d[k] = h;
+            exp_rotation(d, E);
+            matmul3(R, E, Rk);
+            opk_radians(Rk, plus);
+            d[k] = -h;
+            exp_rotation(d, E);
+            matmul3(R, E, Rk);
+            opk_radians(Rk, minus);
+            for (int angle = 0; angle < 3; angle++) {
+                double diff = py_mod(plus[angle] - minus[angle] + M_PI, 2.0 * M_PI) - M_PI;
+                Jopk[6 * angle + k] = diff / (2.0 * h) * deg;
+            }
+        }
+        return;
+    }
+    double w = R[1][2] * R[1][2] + R[2][2] * R[2][2], v = R[0][1] * R[0][1] + R[0][0] * R[0][0];
+    double cphi = sqrt(1.0 - R[0][2] * R[0][2]);
+    for (int k = 0; k < 3; k++) {
+        /* dR = R [e_k]x: column j of [e_k]x is e_k x e_j */
+        double dR[3][3];
+        for (int i = 0; i < 3; i++) {
+            double r0 = R[i][0], r1 = R[i][1], r2 = R[i][2];
+            double row[3][3] = {{0.0, r2, -r1}, {-r2, 0.0, r0}, {r1, -r0, 0.0}};
+            for (int j = 0; j < 3; j++) dR[i][j] = row[k][j];
+        }
+        Jopk[k] = (-dR[1][2] * R[2][2] + R[1][2] * dR[2][2]) / w * deg;
+        Jopk[6 + k] = dR[0][2] / cphi * deg;
+        Jopk[12 + k] = (-dR[0][1] * R[0][0] + R[0][1] * dR[0][0]) / v * deg;
+    }
+}
+
 /* The output covariances (output_covariances with every object coordinate known): model
  * points p / |p1| (eq. 5), distance ratios |p_j| / |p1| (eq. 4), the projection centre, and
- * omega-phi-kappa by central differences (1e-6 rad) in the rotation increment; the shape
- * (eqs. 17, 18) is the object's, with variance 0. */
+ * omega-phi-kappa (opk_jacobian); the shape (eqs. 17, 18) is the object's, with variance 0. */
 static void output_covariances(const Pose *s, const double p[4][3], const double Q[6][6],
                                double *o) {
     double dp[4][3][6], dist[4], ddist[4][6];
@@ -1185,25 +1218,7 @@ static void output_covariances(const Pose *s, const double p[4][3], const double
         }
     memset(Jc, 0, sizeof Jc);
     for (int k = 0; k < 3; k++) Jc[6 * k + 3 + k] = 1.0;
-    const double h = 1e-6, deg = 180.0 / M_PI;
-    double plus[3][3], minus[3][3];
-    for (int k = 0; k < 3; k++) {
-        double d[3] = {0.0, 0.0, 0.0}, E[3][3], Rk[3][3];
-        d[k] = h;
-        exp_rotation(d, E);
-        matmul3(s->R, E, Rk);
-        opk_radians(Rk, plus[k]);
-        d[k] = -h;
-        exp_rotation(d, E);
-        matmul3(s->R, E, Rk);
-        opk_radians(Rk, minus[k]);
-    }
-    memset(Jopk, 0, sizeof Jopk);
-    for (int angle = 0; angle < 3; angle++)
-        for (int k = 0; k < 3; k++) {
-            double diff = py_mod(plus[k][angle] - minus[k][angle] + M_PI, 2.0 * M_PI) - M_PI;
-            Jopk[6 * angle + k] = diff / (2.0 * h) * deg;
-        }
+    opk_jacobian(s->R, Jopk);
     propagate(Jm, 12, Q, o + REF_COV_MODEL);
     propagate(Jd, 4, Q, o + REF_COV_DISTANCES);
     o[REF_COV_RATIO] = 0.0;
