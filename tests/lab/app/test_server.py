@@ -272,3 +272,39 @@ def test_photogeom_lab_serves_and_prints_its_url():
         finally:
             proc.terminate()
             proc.wait(timeout=20)
+
+
+@pytest.mark.parametrize(
+    ("plain", "escaped"),
+    [
+        ("kappa=40&omega=-10", "kappa=4%30&omega=-10"),
+        ("kappa=40&kappa=50", "kappa=40&kappa=5%30"),  # the first value counts
+        ("kappa=abc", "kappa=ab%63"),  # refused: the same sentence
+        ("nosuch=1", "nosu%63h=1"),
+        ("", "%20"),
+        ("labels=false&scene=tower&&count=", "labels=false&scene=tow%65r&&count="),
+    ],
+)
+def test_the_frame_fast_path_answers_as_the_flask_route(client, plain, escaped):
+    """A frame query without escapes is answered before Flask (``FramePath``); one with
+    escapes goes through Flask's route. Both answer alike."""
+    from photogeom.lab.app.server import plain_query
+
+    assert plain_query(plain) is not None and plain_query(escaped) is None
+    fast = client.get(f"/api/frame/labdemo?{plain}")
+    slow = client.get(f"/api/frame/labdemo?{escaped}")
+    if plain == "":
+        slow = client.get("/api/frame/labdemo")  # ' ' is not a parameter: compare bare
+    assert fast.status_code == slow.status_code
+    assert fast.data == slow.data
+    for header in ("Content-Type", "Cache-Control", "X-Frame-Options"):
+        assert fast.headers.get(header) == slow.headers.get(header), header
+    assert client.head(f"/api/frame/labdemo?{plain}").status_code == fast.status_code
+
+
+def test_the_frame_fast_path_keeps_the_guard_and_unknown_sheets(client):
+    r = client.get("/api/frame/nosuch?a=1")
+    assert r.status_code == 400 and "nosuch" in orjson.loads(r.data)["error"]
+    assert client.get("/api/frame/labdemo?a=1", headers={"Host": "evil.example"}).status_code == 403
+    assert client.post("/api/frame/labdemo?a=1").status_code == 405
+    assert client.get("/api/frame/labdemo/x?a=1").status_code == 404

@@ -25,7 +25,7 @@ from __future__ import annotations
 import base64
 import binascii
 import logging
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -54,7 +54,15 @@ from photogeom.lab.app.state import (
 from photogeom.lab.render.plotly import RASTERS, figure_dict, frame_payload, readouts
 from photogeom.lab.sheets import Sheet
 
-__all__ = ["DEFAULT_SHEET", "create_app", "default_sheet", "draw_frame"]
+__all__ = [
+    "DEFAULT_SHEET",
+    "FramePath",
+    "create_app",
+    "default_sheet",
+    "draw_frame",
+    "frame_response",
+    "plain_query",
+]
 
 #: The sheet a newcomer sees first, when it exists (else the first in the menu).
 DEFAULT_SHEET = "perspective"
@@ -120,6 +128,92 @@ def draw_frame(sheet: Sheet, query: Any) -> bytes:
     return frame_payload(drawing, raster_url=RASTER_URL)
 
 
+def frame_response(name: str, query: Mapping[str, str]) -> tuple[int, bytes]:
+    """(status, JSON body) of ``GET /api/frame/<name>?<query>``: the frame, 400 and
+    ``{"error": ...}`` for a request the sheet refuses, 500 for a bug in the sheet (one
+    line to the page, the traceback to the log)."""
+    try:
+        body = draw_frame(registry.get_sheet(name), query)
+    except PhotogeomError as exc:
+        return 400, orjson.dumps({"error": _one_line(exc)})
+    except Exception as exc:
+        log.exception("sheet %s failed to draw", name)
+        return 500, orjson.dumps({"error": f"internal error in sheet {name!r}: {_one_line(exc)}"})
+    return 200, body
+
+
+def plain_query(text: str) -> dict[str, str] | None:
+    """A query string as ``request.args.to_dict()`` reads it (the first value of a
+    repeated name), when nothing in it is escaped (no ``%``, no ``+``, ASCII only: the
+    frames the page asks for); None for any other, which Flask then parses.
+
+    Examples
+    --------
+    >>> from photogeom.lab.app.server import plain_query
+    >>> plain_query("a=1&b=&c&a=2&&d=x=y")
+    {'a': '1', 'b': '', 'c': '', 'd': 'x=y'}
+    >>> plain_query("a=%20") is None, plain_query("a=b+c") is None
+    (True, True)
+    """
+    if not text.isascii() or "%" in text or "+" in text:
+        return None
+    args: dict[str, str] = {}
+    for piece in text.split("&"):
+        if piece:
+            name, _, value = piece.partition("=")
+            args.setdefault(name, value)
+    return args
+
+
+_FRAME_STATUS = {200: "200 OK", 400: "400 BAD REQUEST", 500: "500 INTERNAL SERVER ERROR"}
+
+
+class FramePath:
+    """WSGI middleware: ``GET /api/frame/<sheet>?<plain query>`` answered at once, without
+    Flask's request context, routing and response objects (about 1.3 ms of the 4 to 6 ms
+    of a cameras frame); every other request, and a query with escapes, goes to ``app``.
+    The answer is :func:`frame_response`'s, as the Flask route gives it.
+
+    Examples
+    --------
+    >>> from photogeom.lab.app.server import FramePath
+    >>> def flask(environ, start_response):
+    ...     start_response("404 NOT FOUND", [])
+    ...     return [b"flask"]
+    >>> path = FramePath(flask)
+    >>> def show(status, headers):
+    ...     print(status)
+    >>> body = path({"REQUEST_METHOD": "GET", "PATH_INFO": "/api/frame/perspective",
+    ...              "QUERY_STRING": "view_kappa=40"}, show)
+    200 OK
+    >>> path({"REQUEST_METHOD": "GET", "PATH_INFO": "/", "QUERY_STRING": ""}, show)
+    404 NOT FOUND
+    [b'flask']
+    """
+
+    _PREFIX = "/api/frame/"
+
+    def __init__(self, app: Any) -> None:
+        self.app = app
+
+    def __call__(self, environ: dict[str, Any], start_response: Any) -> Any:
+        path = str(environ.get("PATH_INFO", ""))
+        if environ.get("REQUEST_METHOD") == "GET" and path.startswith(self._PREFIX):
+            name = path[len(self._PREFIX) :]
+            query = plain_query(str(environ.get("QUERY_STRING", "")))
+            if query is not None and name.isascii() and name and "/" not in name:
+                status, body = frame_response(name, query)
+                headers = [
+                    ("Content-Type", "application/json"),
+                    ("Content-Length", str(len(body))),
+                ]
+                if status == 200:
+                    headers.append(("Cache-Control", "no-store"))
+                start_response(_FRAME_STATUS[status], headers)
+                return [body]
+        return self.app(environ, start_response)
+
+
 def _attachment(body: bytes, filename: str, mimetype: str) -> Response:
     response = Response(body, mimetype=mimetype)
     response.headers["Content-Disposition"] = f'attachment; filename="{filename}"'
@@ -135,16 +229,10 @@ def _register_api(app: Dash) -> None:
 
     @server.get("/api/frame/<name>")
     def api_frame(name: str) -> Response:
-        try:
-            sheet = sheet_or_error(name)
-            body = draw_frame(sheet, request.args.to_dict(flat=True))
-        except PhotogeomError as exc:
-            return _json_error(_one_line(exc), 400)
-        except Exception as exc:  # a bug in a sheet: one line to the page, the trace to the log
-            log.exception("sheet %s failed to draw", name)
-            return _json_error(f"internal error in sheet {name!r}: {_one_line(exc)}", 500)
-        response = Response(body, mimetype="application/json")
-        response.headers["Cache-Control"] = "no-store"
+        status, body = frame_response(name, request.args.to_dict(flat=True))
+        response = Response(body, status=status, mimetype="application/json")
+        if status == 200:
+            response.headers["Cache-Control"] = "no-store"
         return response
 
     @server.get("/api/export/<name>.<fmt>")
@@ -388,6 +476,6 @@ def create_app(*, allow_hosts: Iterable[str] = (), any_address: bool = False) ->
     _register_errors(app)
     photo.register(app)
     app.server.wsgi_app = LabGuard(
-        app.server.wsgi_app, allow_hosts=allow_hosts, any_address=any_address
+        FramePath(app.server.wsgi_app), allow_hosts=allow_hosts, any_address=any_address
     )
     return app
