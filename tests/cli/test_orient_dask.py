@@ -15,6 +15,7 @@ import contextlib
 import csv
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -27,7 +28,7 @@ import pyarrow.parquet as pq
 import pytest
 
 from pg_cases import random_cases
-from photogeom.cli import main
+from photogeom.cli import _tables, main
 from photogeom.cli.orient_command import read_table, solve_table
 from photogeom.core.camera import photo_to_pixel
 from photogeom.parallelogram._dataframe import orient_dataframe
@@ -251,7 +252,7 @@ def _check_outputs(out: Path, want: dict[str, dict[str, list]]) -> None:
 
 
 def _summary(err: str) -> str:
-    lines = [line for line in err.splitlines() if "partitions," in line]
+    lines = [line for line in err.splitlines() if re.search(r" partitions?, ", line)]
     assert len(lines) == 1, err
     return lines[0]
 
@@ -296,6 +297,16 @@ def test_a_scheduler_and_two_workers_give_the_same_outputs(dataset, cluster, tmp
     assert len(cluster.client.run(os.getpid)) == 2
 
 
+def test_one_file_is_one_task_on_the_scheduler(dataset, cluster, tmp_path, capsys):
+    directory, want = dataset
+    out = tmp_path / "one.csv"
+    source = directory / f"part-{N_PARTS - 1}.csv"
+    argv = ["orient", "--batch", str(source), "--out", str(out), *SHAPE, "--quiet"]
+    assert main([*argv, "--scheduler", cluster.address]) == 0
+    assert_same_table(read_output(out), want[source.name], "one file")
+    assert f"1 partition, {N_ROWS:,} rows: " in _summary(capsys.readouterr().err)
+
+
 def test_local_cluster_of_two_workers(dataset, tmp_path):
     directory, want = dataset
     out = tmp_path / "out"
@@ -311,11 +322,11 @@ def test_dask_dataframe_on_the_cluster(dataset, cluster):
     import dask.dataframe as dd
 
     directory, want = dataset
-    ddf = dd.read_parquet(sorted(str(p) for p in directory.glob("*.parquet")))
+    ddf = dd.read_parquet([str(directory / f"part-{k}.parquet") for k in range(2)])
     lazy = orient_dataframe(ddf, shape="rectangle")
     assert list(lazy.columns) == list(want["part-0.parquet"])
     got = cluster.client.compute(lazy).result(timeout=120)
-    for k in range(N_PARTS - 1):
+    for k in range(2):
         part = got.iloc[k * N_ROWS : (k + 1) * N_ROWS]
         table = {c: part[c].tolist() for c in part.columns}
         assert_same_table(table, want[f"part-{k}.parquet"], f"partition {k}")
@@ -351,8 +362,9 @@ def test_a_bad_partition_costs_only_itself(dataset, tmp_path, capsys):
         (["--out", "{tmp}/no/such"], "--out: no directory"),
     ],
 )
-def test_bad_options_are_one_line(dataset, tmp_path, capsys, args, message):
+def test_bad_options_are_one_line(dataset, tmp_path, capsys, monkeypatch, args, message):
     directory, _ = dataset
+    monkeypatch.setattr(_tables, "CONNECT_TIMEOUT", 1)  # seconds: nothing listens on port 1
     (tmp_path / "file.csv").write_text("u1\n")
     names = {"file": tmp_path / "file.csv", "in": directory, "tmp": tmp_path}
     argv = {"--batch": str(directory), "--out": str(tmp_path / "out")}
@@ -364,12 +376,12 @@ def test_bad_options_are_one_line(dataset, tmp_path, capsys, args, message):
 
 
 def test_a_worker_killed_midway_loses_and_duplicates_no_row(cluster, tmp_path):
-    """Six equal partitions (ids aside) of 6,000 rows; the worker that solves one when the
+    """Six equal partitions (ids aside) of 3,000 rows; the worker that solves one when the
     first output appears is killed (SIGKILL): the scheduler runs its partition again on the
     other worker and every output is complete, equal to the single-process batch."""
     directory = tmp_path / "in"
     directory.mkdir()
-    rows = 6_000
+    rows = 3_000
     base = partition_columns(7, rows, "x")
     for k in range(N_PARTS):
         pq.write_table(

@@ -150,9 +150,9 @@ def run(args: argparse.Namespace) -> int:
     options = {"shape": shape, "frame": args.frame, "alpha": args.alpha}
     options["refine"] = not args.no_refine
     pairs = _tables.partitions(args.batch, args.out)
-    if pairs is None and scheduler is not None:
-        pairs = [(args.batch, args.out)]
+    if pairs is None and scheduler is not None:  # one file as one task: absolute paths
         _tables.check_output(args.out)
+        pairs = [(str(Path(args.batch).resolve()), str(Path(args.out).resolve()))]
     if pairs is not None:
         with _tables.sigterm_as_interrupt():
             return _run_partitions(pairs, options, scheduler, quiet=args.quiet)
@@ -218,7 +218,8 @@ def _run_partitions(
     ok = sum(r.ok for r in results)
     where = "this process" if scheduler is None else scheduler
     print(
-        f"photogeom orient: {len(pairs):,} partitions, {rows:,} rows: {ok:,} ok, "
+        f"photogeom orient: {len(pairs):,} partition{'s' * (len(pairs) != 1)}, "
+        f"{rows:,} rows: {ok:,} ok, "
         f"{rows - ok:,} refused ({where}, {time.perf_counter() - start:.1f} s)",
         file=sys.stderr,
     )
