@@ -347,7 +347,8 @@ def _check_finite(model: CameraModel) -> None:
         uv = model.project()
         placed = np.isfinite(model.points).all(axis=-1)
         imaged = np.isfinite(uv).all(axis=-1) & (np.abs(uv) < MAX_PIXEL_COORDINATE).all(axis=-1)
-    bad = [n for n, ok in zip(model.point_names, placed & imaged, strict=True) if not ok]
+    good: list[bool] = np.asarray(placed & imaged).tolist()
+    bad = [n for n, ok in zip(model.point_names, good, strict=True) if not ok]
     if bad:
         raise InputError(
             f"{bad[0]}: its object coordinates or its pixels are not finite numbers below "
