@@ -34,6 +34,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 from _timing import best_time  # benchmarks/_timing.py
 from pg_cases import look_at  # tests/pg_cases.py: the synthetic camera of the tests
 from photogeom.core.camera import FrameCamera, photo_to_pixel
+from photogeom.errors import DegenerateConfigurationError
 from photogeom.parallelogram._camera import orient_camera
 
 C_PX = 1500.0
@@ -81,7 +82,7 @@ def rotation_error_deg(R: np.ndarray, R_true: np.ndarray) -> float:
 
 def accuracy_lines_vs_corners() -> None:
     print(f"1. one rectangle, c estimated, {TRIALS} trials, sigma {SIGMA} px")
-    print("   input              c RMS err  c stated   R RMS err  R stated (deg)")
+    print("   input              c RMS err  c stated   R RMS err  R stated (deg)  (px)")
     # the plane frame of FACADE: X along P1->P2 = +X, Y towards P4 = +Z, Z = -Y
     plane = np.array([[1.0, 0, 0], [0, 0, 1.0], [0, -1.0, 0]])
     for label, make in [
@@ -92,17 +93,22 @@ def accuracy_lines_vs_corners() -> None:
     ]:
         rng = np.random.default_rng(1)
         dc, dr, sc, sr = [], [], [], []
+        refused = 0
         for _ in range(TRIALS):
             cam = camera(rng)
             item = corners_item(cam, rng) if make is None else lines_item(cam, make, rng)
-            res = orient_camera([item], principal_point=PP, sigma=SIGMA).camera
+            try:
+                res = orient_camera([item], principal_point=PP, sigma=SIGMA).camera
+            except DegenerateConfigurationError:  # noise made c^2 <= 0: no real solution
+                refused += 1
+                continue
             dc.append(res.focal_length - C_PX)
             dr.append(rotation_error_deg(res.rotation_matrix, plane @ cam.rotation_matrix))
             sc.append(math.sqrt(res.covariance["focal_length"]))
             sr.append(math.degrees(math.sqrt(np.trace(res.covariance["rotation"]))))
         rms = lambda v: math.sqrt(float(np.mean(np.square(v))))  # noqa: E731
         c_part = f"{rms(dc):9.2f}  {np.mean(sc):9.2f}"
-        print(f"   {label:16s} {c_part}   {rms(dr):9.4f}  {np.mean(sr):9.4f}")
+        print(f"   {label:16s} {c_part}   {rms(dr):9.4f}  {np.mean(sr):9.4f}   refused {refused}")
 
 
 def two_rectangle_items(rng: np.random.Generator) -> list[dict]:

@@ -279,3 +279,19 @@ def test_one_rectangle_matches_eq_19_and_its_propagated_sigma():
     assert res.camera.focal_length == pytest.approx(eq19(px.ravel()), rel=1e-9)
     sigma_c = 0.5 * float(np.linalg.norm(grad))
     assert math.sqrt(res.camera.covariance["focal_length"]) == pytest.approx(sigma_c, rel=1e-5)
+
+
+def test_a_vanishing_point_at_infinity_with_object_points_is_not_refused():
+    """Issue 11's refusal: the right angle alone cannot fix c when one pair of sides is
+    parallel in the image, but the known object points can (least squares of all)."""
+    X0 = np.array([2.0, -10.0, 6.0])
+    R = look_at(X0[None], np.array([[2.0, 0.0, 1.5]]), np.array([0.0]))[0]  # X || image x
+    cam = FrameCamera(C_PX, X0, R)
+    px = photo_to_pixel(cam.project(FACADE), PP)
+    with pytest.raises(DegenerateConfigurationError, match=r"direction_1 is \(near\) infinity"):
+        orient_camera([{"image_points": px, "shape": "rectangle"}], principal_point=PP)
+    rng = np.random.default_rng(9)
+    item = {"image_points": px + rng.normal(0, 0.5, (4, 2)), "object_points": FACADE}
+    res = orient_camera([{**item, "shape": "rectangle"}], principal_point=PP, sigma=0.5)
+    sigma_c = math.sqrt(res.camera.covariance["focal_length"])
+    assert abs(res.camera.focal_length - C_PX) < 4 * sigma_c and sigma_c < 0.05 * C_PX

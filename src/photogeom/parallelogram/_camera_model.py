@@ -323,11 +323,15 @@ def adjust(
         K, rhs, D = _kkt(J, r, C, g)
         if iteration == 1:
             _check_rank(K, model)
-        step = np.linalg.solve(K, rhs)[: len(x)]
+        K_inv = np.linalg.inv(K)
+        step = (K_inv @ rhs)[: len(x)]
         x = x + D * step
         model.R0 = model.R0 @ cayley_complex(x[3:6]).real
         x[3:6] = 0.0
-        if np.max(np.abs(step)) < 1e-10:
+        # converged: a step below 1e-10 (equilibrated units) or below 1e-6 of the standard
+        # deviation of every unknown (the rounding floor of an ill-conditioned problem)
+        sd = np.sqrt(np.abs(np.diag(K_inv)[: len(x)]))
+        if np.max(np.abs(step)) < 1e-10 or np.max(np.abs(step) / np.maximum(sd, 1e-300)) < 1e-6:
             break
     else:
         raise DegenerateConfigurationError(

@@ -113,6 +113,8 @@ def focal_length_start(problem: CameraProblem, pp: FloatArray) -> float:
                     found.append(float(focal_length_from_ratio(xy, cond.value)))
             except DegenerateConfigurationError as exc:
                 failures.append(f"{item.name}: {exc}")
+    if not found:  # the known object points of a parallelogram (its homography)
+        found = [c for c in (_focal_from_plane(it, pp) for it in problem.items) if c]
     if found:
         return float(np.median(found))
     if failures:
@@ -121,6 +123,30 @@ def focal_length_start(problem: CameraProblem, pp: FloatArray) -> float:
         "focal_length: required unless a parallelogram's shape fixes it (rectangle, "
         "angle_deg or width_height_ratio)"
     )
+
+
+def _focal_from_plane(item: Item, pp: FloatArray) -> float | None:
+    """c from the homography H of a parallelogram whose four corners are known (Zhang
+    2000): the columns h1, h2 of ``diag(1/c, 1/c, 1) H`` are orthogonal and of equal length,
+    two equations linear in 1/c^2, solved by least squares. None when not determined."""
+    if item.object_points is None or item.known < 12:
+        return None
+    P = item.object_points
+    e1 = (P[1] - P[0]) / np.linalg.norm(P[1] - P[0])
+    n = np.cross(P[1] - P[0], P[3] - P[0])
+    e2 = np.cross(n / np.linalg.norm(n), e1)
+    plane = np.stack([(P - P[0]) @ e1, (P - P[0]) @ e2], axis=-1)
+    xy = _photo_corners(image_corners(item), pp)
+    rows = []
+    for (X, Y), (x, y) in zip(plane, xy, strict=True):  # DLT, x ~ H (X, Y, 1)
+        rows.append([X, Y, 1, 0, 0, 0, -x * X, -x * Y, -x])
+        rows.append([0, 0, 0, X, Y, 1, -y * X, -y * Y, -y])
+    H = np.linalg.svd(np.array(rows))[2][-1].reshape(3, 3)
+    h1, h2 = H[:, 0], H[:, 1]
+    a = np.array([h1[0] * h2[0] + h1[1] * h2[1], h1[0] ** 2 + h1[1] ** 2 - h2[0] ** 2 - h2[1] ** 2])
+    b = np.array([h1[2] * h2[2], h1[2] ** 2 - h2[2] ** 2])
+    inv_c2 = -float(a @ b) / float(a @ a) if float(a @ a) > 0 else 0.0
+    return 1.0 / math.sqrt(inv_c2) if inv_c2 > 0 else None
 
 
 def _photo_corners(corners: FloatArray, pp: FloatArray) -> FloatArray:
