@@ -247,3 +247,23 @@ def test_a_result_file_too_large_is_refused(tmp_path, monkeypatch):
     big = tmp_path / "result.json"
     big.write_text(json.dumps(camera_block_result(SHOTS["landscape"])))
     _refused(big, "larger than 100 bytes")
+
+
+def test_a_result_of_photo_coordinates_in_pixels_is_exported_with_the_principal_point(shot):
+    from photogeom.core.camera import pixel_to_photo
+    from photogeom.parallelogram import orient_parallelogram
+
+    photo = pixel_to_photo(shot.pixels, shot.principal_point)  # x = u - u0, y = -(v - v0)
+    res = orient_parallelogram(
+        photo, frame="photo", shape="rectangle", object_points=shot.object_points, sigma=0.5
+    )
+    result = json.loads(json.dumps(res.to_json()))
+    _refused(
+        result,
+        r"holds no principal point \(was its input in the photo frame\?\)",
+        image_size=shot.image_size,
+    )
+    model = camera_from_result(
+        result, image_size=shot.image_size, principal_point=shot.principal_point
+    )
+    np.testing.assert_allclose(model.project(), shot.pixels, atol=ATOL_PX)

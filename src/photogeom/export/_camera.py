@@ -277,8 +277,8 @@ def _numbers(value: Any, name: str, shape: tuple[int, ...]) -> FloatArray:
 def _principal_point(stored: Any, given: ArrayLike | None) -> FloatArray:
     if stored is None and given is None:
         raise InputError(
-            "this result holds no principal point: give it (u0 v0, pixels; the one given "
-            "to photogeom orient)"
+            "this result holds no principal point (was its input in the photo frame?): give "
+            "it in pixels (u0 v0); the focal length must be in pixels too"
         )
     if stored is None:
         return _numbers(given, "principal_point", (2,))
