@@ -1,7 +1,8 @@
 """``photogeom lab --workers 2`` (gunicorn, issue 14): every endpoint answers, any worker
 finds what another one made (rasters by their recipe, uploaded photos in the shared
 directory), the guards of the lab's own server hold, and a short class of students
-holding keys gets every frame with none starved."""
+holding keys gets every frame with none starved. Two lab hosts behind the round-robin
+proxy of docs/app.md serve one session whichever host answers."""
 
 from __future__ import annotations
 
@@ -17,6 +18,7 @@ import sys
 import threading
 import time
 from collections.abc import Iterator
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -378,3 +380,93 @@ def test_the_temporary_photo_directory_goes_with_the_server(tmp_path):
 def test_create_app_is_what_the_workers_serve():
     # the callback the tests drive over HTTP is the page's own
     assert PHOTO_CALLBACK in create_app().callback_map
+
+
+DOCS = Path(__file__).resolve().parents[3] / "docs" / "app.md"
+
+
+def proxy_script() -> str:
+    """The plain Python proxy of docs/app.md, "Several lab hosts" (tested as printed)."""
+    text = DOCS.read_text(encoding="utf-8")
+    start = text.index("```python\n# lab_proxy.py")
+    end = text.index("```\n", start + 10)
+    return text[start + len("```python\n") : end]
+
+
+@pytest.fixture(scope="module")
+def two_hosts(tmp_path_factory) -> Iterator[tuple[Lab, Lab, int]]:
+    """Two lab processes sharing a photo directory, behind the docs' proxy on a free port."""
+    where = tmp_path_factory.mktemp("hosts")
+    store = where / "photos"
+    script = where / "lab_proxy.py"
+    script.write_text(proxy_script(), encoding="utf-8")
+    hosts = [Lab("--workers", "1", "--store-dir", str(store)) for _ in range(2)]
+    urls = [f"http://127.0.0.1:{h.port}" for h in hosts]
+    proxy = subprocess.Popen(
+        [sys.executable, str(script), "0", *urls], stdout=subprocess.PIPE, text=True
+    )
+    try:
+        assert proxy.stdout is not None
+        line = proxy.stdout.readline()
+        assert line.startswith("proxy on http://127.0.0.1:"), line
+        yield hosts[0], hosts[1], int(line.rsplit(":", 1)[1].strip(" /\n"))
+    finally:
+        proxy.terminate()
+        proxy.wait(timeout=30)
+        if proxy.stdout is not None:
+            proxy.stdout.close()
+        for host in hosts:
+            host.stop()
+
+
+def via(port: int, path: str) -> tuple[int, dict[str, str], bytes]:
+    conn = http.client.HTTPConnection("127.0.0.1", port, timeout=120)
+    try:
+        conn.request("GET", path)
+        r = conn.getresponse()
+        return r.status, {k.lower(): v for k, v in r.getheaders()}, r.read()
+    finally:
+        conn.close()
+
+
+def test_a_session_works_whichever_host_answers(two_hosts):
+    first, second, proxy = two_hosts
+    for k in range(6):  # the proxy takes turns: three frames from each host
+        status, headers, body = via(proxy, f"/api/frame/cameras?cam1_omega={k}")
+        assert status == 200 and json.loads(body)["title"], body[:200]
+        assert headers["x-frame-options"] == "DENY"
+    assert via(proxy, "/")[0] == 200
+    for k in range(2):  # a frame from one host, its raster from the other (and back)
+        status, _, body = via(proxy, f"/api/frame/resampling?angle={20 + k}")
+        source = json.loads(body)["layout"]["images"][0]["source"]
+        status, headers, png = via(proxy, source)
+        assert status == 200 and headers["content-type"] == "image/png"
+        assert png == first.get(source)[2] == second.get(source)[2]
+    photo = png_bytes((80, 60))
+    response = photo_callback(proxy, upload=photo, store=None, corners=None)
+    key = response["pgp-store"]["data"]["key"]
+    for _ in range(2):
+        assert via(proxy, f"/api/photo/{key}")[2] == photo
+    assert first.get(f"/api/photo/{key}")[2] == photo == second.get(f"/api/photo/{key}")[2]
+    moved = photo_callback(
+        proxy, upload=None, store=response["pgp-store"]["data"], corners="9 9, 70 8, 71 50, 8 52"
+    )
+    assert "no longer held" not in json.dumps(moved["pgp-message"])
+
+
+def test_a_host_that_does_not_share_the_photos_says_to_load_again(two_hosts):
+    first, _, _ = two_hosts
+    lone = Lab("--workers", "1")
+    try:
+        photo = png_bytes((70, 50))
+        key = photo_callback(first.port, upload=photo, store=None, corners=None)["pgp-store"][
+            "data"
+        ]["key"]
+        status, _, body = lone.get(f"/api/photo/{key}")
+        assert status == 404 and "load it again" in json.loads(body)["error"]
+        moved = photo_callback(
+            lone.port, upload=None, store={"key": key}, corners="9 9, 60 8, 61 40, 8 42"
+        )
+        assert "no longer held by the lab; load it again" in json.dumps(moved["pgp-message"])
+    finally:
+        lone.stop()
