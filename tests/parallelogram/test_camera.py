@@ -10,6 +10,8 @@ import pathlib
 import cv2
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from pg_cases import look_at
 from photogeom.core.camera import FrameCamera, opencv_from_exterior, photo_to_pixel
@@ -295,3 +297,71 @@ def test_a_vanishing_point_at_infinity_with_object_points_is_not_refused():
     res = orient_camera([{**item, "shape": "rectangle"}], principal_point=PP, sigma=0.5)
     sigma_c = math.sqrt(res.camera.covariance["focal_length"])
     assert abs(res.camera.focal_length - C_PX) < 4 * sigma_c and sigma_c < 0.05 * C_PX
+
+
+def test_photo_frame_gives_the_same_camera():
+    items = _scene("sides")
+    flip = np.array([1.0, -1.0])
+    photo = copy.deepcopy(items)
+    for item in photo:  # photo frame: x = u - u0, y = -(v - v0)
+        if "image_points" in item:
+            item["image_points"] = (item["image_points"] - PP) * flip
+        for key in ("sides",):
+            if key in item:
+                item[key] = (item[key] - np.tile(PP, 2)) * np.tile(flip, 2)
+        for key, segs in item.get("lines", {}).items():
+            item["lines"][key] = (segs - np.tile(PP, 2)) * np.tile(flip, 2)
+    res = orient_camera(photo, frame="photo", principal_point="estimate", sigma=0.5)
+    assert res.camera.focal_length == pytest.approx(C_PX, rel=1e-9)
+    np.testing.assert_allclose(res.camera.principal_point, [0.0, 0.0], atol=1e-6)
+    np.testing.assert_allclose(res.camera.rotation_matrix, R_TRUE, atol=1e-9)
+
+
+def test_vanishing_points_are_the_projected_directions():
+    res = orient_camera(_scene("sides"), principal_point="estimate", sigma=0.5)
+    K = np.array([[C_PX, 0, PP[0]], [0, C_PX, PP[1]], [0, 0, 1.0]])
+    R_cv = np.diag([1.0, -1.0, -1.0]) @ R_TRUE.T  # OpenCV's camera frame
+    for item, P in zip(res.parallelograms, (GROUND, FACADE), strict=True):
+        for V, d in zip(item.vanishing_points, (P[1] - P[0], P[3] - P[0]), strict=True):
+            true = K @ R_cv @ d
+            true /= np.linalg.norm(true) * np.sign(true[2])
+            np.testing.assert_allclose(V, true, atol=1e-9)
+        cov = item.covariance["vanishing_points"]
+        assert cov.shape == (2, 3, 3) and np.all(np.linalg.eigvalsh(cov) > -1e-15)
+
+
+def test_inconsistent_known_corners_are_said():
+    items = _scene("corners", facade_known=FACADE)
+    wrong = GROUND.copy()
+    wrong[2] += [0.05, 0.0, 0.0]  # P3 5 cm off: no longer a parallelogram
+    items[0]["object_points"] = wrong
+    res = orient_camera(items, principal_point=PP, sigma=0.5)
+    assert any("depend on the others and miss by" in w for w in res.warnings)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    field=st.sampled_from(["image_points", "sides", "lines", "shape", "object_points", "other"]),
+    value=st.one_of(
+        st.none(),
+        st.text(max_size=5),
+        st.floats(allow_nan=True, allow_infinity=True),
+        st.lists(st.floats(allow_nan=True, allow_infinity=True), max_size=5),
+        st.lists(st.lists(st.floats(-1e3, 1e3), min_size=1, max_size=5), max_size=6),
+        st.dictionaries(
+            st.sampled_from(["direction_1", "direction_2", "angle_deg", "x"]),
+            st.one_of(
+                st.floats(), st.lists(st.lists(st.floats(-1e3, 1e3), max_size=5), max_size=3)
+            ),
+            max_size=2,
+        ),
+    ),
+)
+def test_bad_values_give_one_sentence(field, value):
+    items = json.loads(json.dumps(_scene("sides"), default=lambda a: a.tolist()))
+    items[1][field] = value
+    try:
+        orient_camera(items, principal_point="estimate", sigma=0.5)
+    except (InputError, DegenerateConfigurationError) as exc:
+        text = str(exc)
+        assert text and "\n" not in text and len(text) < 400
