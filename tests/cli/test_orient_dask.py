@@ -375,6 +375,19 @@ def test_bad_options_are_one_line(dataset, tmp_path, capsys, monkeypatch, args, 
     assert message in err, err
 
 
+def test_without_distributed_the_scheduler_says_how_to_install_it(
+    dataset, tmp_path, capsys, monkeypatch
+):
+    monkeypatch.setitem(sys.modules, "distributed", None)
+    directory, _ = dataset
+    argv = ["orient", "--batch", str(directory), "--out", str(tmp_path / "out")]
+    assert main([*argv, "--scheduler", "local:2"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Traceback" not in err, err
+    assert "--scheduler needs the extra: pip install 'photogeom[dask]'" in err
+    assert not (tmp_path / "out").exists()  # refused before any work
+
+
 def test_a_worker_killed_midway_loses_and_duplicates_no_row(cluster, tmp_path):
     """Six equal partitions (ids aside) of 3,000 rows; the worker that solves one when the
     first output appears is killed (SIGKILL): the scheduler runs its partition again on the

@@ -328,9 +328,10 @@ def remove_stale_parts(targets: Sequence[str]) -> None:
 def check_scheduler(text: str) -> str:
     """``--scheduler``: ``local:N`` (1 to MAX_LOCAL_WORKERS) or a scheduler address."""
     local = _LOCAL.fullmatch(text)
-    if local is not None and 1 <= int(local.group(1)) <= MAX_LOCAL_WORKERS:
-        return text
-    if local is None and _ADDRESS.fullmatch(text):
+    if (local is not None and 1 <= int(local.group(1)) <= MAX_LOCAL_WORKERS) or (
+        local is None and _ADDRESS.fullmatch(text)
+    ):
+        distributed()
         return text
     raise InputError(
         f"--scheduler: expected tcp://HOST:PORT or local:N (N from 1 to {MAX_LOCAL_WORKERS}), "
@@ -338,33 +339,39 @@ def check_scheduler(text: str) -> str:
     )
 
 
-@contextlib.contextmanager
-def dask_client(address: str) -> Iterator[Any]:
-    """A distributed.Client of the scheduler at ``address``, or of a LocalCluster of N
-    worker processes (one thread each) for ``local:N``; closed (the cluster stopped) after."""
+def distributed() -> Any:
+    """dask.distributed, imported lazily; an InputError (exit 2) when it is missing."""
     try:
-        import distributed
+        import distributed as dist
     except ImportError:
         raise InputError(
             "--scheduler needs the extra: pip install 'photogeom[dask]' "
             "(module distributed is missing)"
         ) from None
+    return dist
+
+
+@contextlib.contextmanager
+def dask_client(address: str) -> Iterator[Any]:
+    """A distributed.Client of the scheduler at ``address``, or of a LocalCluster of N
+    worker processes (one thread each) for ``local:N``; closed (the cluster stopped) after."""
+    dist = distributed()
     local = _LOCAL.fullmatch(address)
     if local is not None:
         with (
-            distributed.LocalCluster(
+            dist.LocalCluster(
                 n_workers=int(local.group(1)),
                 threads_per_worker=1,
                 processes=True,
                 host="127.0.0.1",
                 dashboard_address=None,
             ) as cluster,
-            distributed.Client(cluster) as client,
+            dist.Client(cluster) as client,
         ):
             yield client
         return
     try:
-        client = distributed.Client(address, timeout=CONNECT_TIMEOUT)
+        client = dist.Client(address, timeout=CONNECT_TIMEOUT)
     except (OSError, TimeoutError) as exc:
         raise InputError(
             f"--scheduler: no scheduler answers at {quote(address)} ({exc})"[:200]
@@ -390,15 +397,14 @@ def run_partitions(
         for pair in pairs:
             yield pair, solve(*pair, options)
         return
-    import distributed
-
+    dist = distributed()
     run = uuid.uuid4().hex[:8]
     keys = [f"photogeom-orient-{Path(s).name}-{run}" for s, _ in pairs]
     futures = client.map(solve, *zip(*pairs, strict=True), options=options, key=keys, pure=False)
     pair_of = {f.key: pair for f, pair in zip(futures, pairs, strict=True)}
-    for future in distributed.as_completed(futures):
+    for future in dist.as_completed(futures):
         try:
             result = future.result()
-        except distributed.KilledWorker as exc:
+        except dist.KilledWorker as exc:
             result = exc
         yield pair_of[future.key], result
