@@ -365,3 +365,10 @@ def test_bad_values_give_one_sentence(field, value):
     except (InputError, DegenerateConfigurationError) as exc:
         text = str(exc)
         assert text and "\n" not in text and len(text) < 400
+
+
+def test_refine_false_gives_the_direct_start():
+    res = orient_camera(_scene("corners"), principal_point=PP, sigma=0.5, refine=False)
+    assert res.camera.focal_length == pytest.approx(C_PX, rel=1e-9)  # eq. (19), noise-free
+    assert res.camera.covariance == {} and res.iterations == 0 and res.redundancy == 0
+    np.testing.assert_allclose(res.camera.rotation_matrix, R_TRUE, atol=1e-9)
