@@ -21,7 +21,12 @@ from photogeom.lab.sheets.parallelogram import (
     solve,
     vanishing_points,
 )
-from photogeom.parallelogram import orient_parallelogram
+from photogeom.parallelogram import (
+    distance_ratios_volumetric,
+    distances_from_ratios,
+    image_vectors,
+    orient_parallelogram,
+)
 
 SHEET = get_sheet("parallelogram")
 
@@ -100,10 +105,17 @@ def test_readout_equals_the_library_on_a_noisy_photo() -> None:
     p = params(sigma=0.8, seed=7, cam_tilt=50.0)
     sol = solve(p)
     sc = sol.scene
+    # van den Heuvel's order: c from the right angle alone (eq. 19), then the exterior
+    # orientation from the object points with that c (eqs. 21-26)
+    step1 = orient_parallelogram(
+        sol.observed, frame="photo", shape="rectangle", sigma=0.8, refine=False
+    )
+    assert step1.focal_length_source == "rectangle"
     ref = orient_parallelogram(
         sol.observed,
         frame="photo",
         shape="rectangle",
+        focal_length=float(step1.focal_length),
         object_points=sc.corners,
         sigma=0.8,
         refine=False,
@@ -113,7 +125,11 @@ def test_readout_equals_the_library_on_a_noisy_photo() -> None:
     assert rows["focal length, rectangularity (eq. 19)"][0] == f"{float(ref.focal_length):.2f} px"
     X0 = ref.exterior_orientation["projection_centre"]
     assert rows["projection centre X0 [m]"][0] == ", ".join(f"{v:.3f}" for v in X0)
-    d = ", ".join(f"{v:.5f}" for v in np.asarray(ref.distances)[1:])
+    # eq. (4) on the measured corners (the library's result gives them after the shape
+    # conditions are imposed, so the step-1 functions are the reference here)
+    h = image_vectors(sol.observed, float(ref.focal_length))
+    dist = distances_from_ratios(distance_ratios_volumetric(h), h)
+    d = ", ".join(f"{v:.5f}" for v in dist[1:])
     assert rows["distances d2, d3, d4 / d1, volumetric (eq. 4)"][0] == d
     # the two approaches of step 1 agree to rounding on noisy data too (eqs. 9-15)
     np.testing.assert_allclose(sol.distances_vanishing, sol.distances_volumetric, rtol=1e-12)

@@ -384,24 +384,32 @@ def _orient(
     observed: FloatArray, scene: Scene, source: str, sigma: float
 ) -> tuple[OrientationResult, str]:
     """The direct solution for the observed photo, and "" or why the focal length could
-    not be estimated (then the orientation uses the camera's focal length)."""
+    not be estimated (then the orientation uses the camera's focal length).
 
-    def orient(focal_source: str) -> OrientationResult:
+    Van den Heuvel's order: the focal length from the shape alone (step 1, eqs. 17-19,
+    without the object points, which would fix it too), then the exterior orientation
+    from the known object points with that focal length (step 2, eqs. 21-26)."""
+
+    def orient(focal_length: float) -> OrientationResult:
         return orient_parallelogram(
             observed,
             frame="photo",
             object_points=scene.corners,
             sigma=sigma,
             refine=False,
-            **_problem(scene, focal_source),
+            focal_length=focal_length,
+            shape=_problem(scene, "given")["shape"],
         )
 
+    if source == "given":
+        return orient(scene.focal_length), ""
     try:
-        return orient(source), ""
+        step1 = orient_parallelogram(
+            observed, frame="photo", sigma=sigma, refine=False, **_problem(scene, source)
+        )
     except DegenerateConfigurationError as exc:
-        if source == "given":
-            raise
-        return orient("given"), str(exc)
+        return orient(scene.focal_length), str(exc)
+    return orient(float(step1.focal_length)), ""
 
 
 def solve(params: Mapping[str, ParamValue]) -> Solution:
