@@ -82,7 +82,9 @@ def rotation_error_deg(R: np.ndarray, R_true: np.ndarray) -> float:
 
 def accuracy_lines_vs_corners() -> None:
     print(f"1. one rectangle, c estimated, {TRIALS} trials, sigma {SIGMA} px")
-    print("   input              c RMS err  c stated   R RMS err  R stated (deg)  (px)")
+    print("   c: RMS error, robust error (1.4826 x median |error|), median stated sigma, px;")
+    print("   R: RMS angle error, median stated sigma, degrees; refused: no real solution")
+    print("   input         c RMS    robust    stated     R RMS    stated  refused")
     # the plane frame of FACADE: X along P1->P2 = +X, Y towards P4 = +Z, Z = -Y
     plane = np.array([[1.0, 0, 0], [0, 0, 1.0], [0, -1.0, 0]])
     for label, make in [
@@ -91,12 +93,12 @@ def accuracy_lines_vs_corners() -> None:
         ("4 lines/dir", 4),
         ("8 lines/dir", 8),
     ]:
-        rng = np.random.default_rng(1)
+        rng, noise = np.random.default_rng(1), np.random.default_rng(101)  # same cameras
         dc, dr, sc, sr = [], [], [], []
         refused = 0
         for _ in range(TRIALS):
             cam = camera(rng)
-            item = corners_item(cam, rng) if make is None else lines_item(cam, make, rng)
+            item = corners_item(cam, noise) if make is None else lines_item(cam, make, noise)
             try:
                 res = orient_camera([item], principal_point=PP, sigma=SIGMA).camera
             except DegenerateConfigurationError:  # noise made c^2 <= 0: no real solution
@@ -106,9 +108,18 @@ def accuracy_lines_vs_corners() -> None:
             dr.append(rotation_error_deg(res.rotation_matrix, plane @ cam.rotation_matrix))
             sc.append(math.sqrt(res.covariance["focal_length"]))
             sr.append(math.degrees(math.sqrt(np.trace(res.covariance["rotation"]))))
-        rms = lambda v: math.sqrt(float(np.mean(np.square(v))))  # noqa: E731
-        c_part = f"{rms(dc):9.2f}  {np.mean(sc):9.2f}"
-        print(f"   {label:16s} {c_part}   {rms(dr):9.4f}  {np.mean(sr):9.4f}   refused {refused}")
+        c_part = f"{rms(dc):9.2f} {robust(dc):9.2f} {np.median(sc):9.2f}"
+        r_part = f"{rms(dr):9.4f} {np.median(sr):9.4f}"
+        print(f"   {label:12s} {c_part}  {r_part}  {refused:3d}")
+
+
+def rms(values: list[float]) -> float:
+    return math.sqrt(float(np.mean(np.square(values))))
+
+
+def robust(values: list[float]) -> float:
+    """1.4826 x the median absolute error: the sigma of the bulk, blind to a heavy tail."""
+    return 1.4826 * float(np.median(np.abs(values)))
 
 
 def two_rectangle_items(rng: np.random.Generator) -> list[dict]:
@@ -129,7 +140,7 @@ def two_rectangle_items(rng: np.random.Generator) -> list[dict]:
 
 def joint_vs_alone() -> None:
     print(f"2. two rectangles (ground, facade), c estimated, {TRIALS} trials")
-    print("   solution           c RMS err  c stated (px)")
+    print("   solution           c RMS err  median stated sigma (px)")
     for label, pick in [
         ("joint", slice(0, 2)),
         ("ground alone", slice(0, 1)),
@@ -141,7 +152,7 @@ def joint_vs_alone() -> None:
             res = orient_camera(two_rectangle_items(rng)[pick], principal_point=PP, sigma=SIGMA)
             dc.append(res.camera.focal_length - C_PX)
             sc.append(math.sqrt(res.camera.covariance["focal_length"]))
-        print(f"   {label:16s} {math.sqrt(np.mean(np.square(dc))):9.2f}  {np.mean(sc):9.2f}")
+        print(f"   {label:16s} {rms(dc):9.2f}  {np.median(sc):9.2f}")
 
 
 def timing() -> None:

@@ -69,7 +69,17 @@ Constraint = Callable[..., Any]
 
 
 def cayley_complex(q: Arr) -> Arr:
-    """Eq. (24) in closed form, complex-safe: ``I + 2 (S + S^2) / (1 + q . q)``, (..., 3, 3)."""
+    """Eq. (24) in closed form, complex-safe: ``I + 2 (S + S^2) / (1 + q . q)``, (..., 3, 3).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from photogeom.core.rotation import matrix_from_cayley
+    >>> from photogeom.parallelogram._camera_model import cayley_complex
+    >>> q = np.array([0.1, -0.2, 0.3])
+    >>> bool(np.allclose(cayley_complex(q), matrix_from_cayley(q), rtol=0, atol=1e-15))
+    True
+    """
     z = np.zeros_like(q[..., 0])
     S = np.stack(
         [
@@ -93,7 +103,19 @@ class Layout:
 
     @classmethod
     def of(cls, items: tuple[Item, ...]) -> Layout:
-        """The layout of a problem's items."""
+        """The layout of a problem's items.
+
+        Examples
+        --------
+        >>> from photogeom.parallelogram._camera_model import Layout
+        >>> from photogeom.parallelogram._camera_problem import parse_camera_problem
+        >>> rect = {"image_points": [[0, 0], [4, 0], [4, 3], [0, 3]],
+        ...         "lines": {"direction_1": [[0, 1, 4, 1]]}}
+        >>> problem = parse_camera_problem([rect, rect], "photo", focal_length=10.0)
+        >>> layout = Layout.of(problem.items)  # 9 camera, 9 + 9 sides, 1 + 1 line offsets
+        >>> layout.item_start, layout.line_start, layout.size, layout.owner(19)
+        ((9, 18), ((27, 28), (28, 29)), 29, 'parallelograms[1]')
+        """
         starts, lines = [], []
         pos = N_CAMERA
         for _ in items:

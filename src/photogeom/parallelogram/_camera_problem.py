@@ -302,7 +302,20 @@ def parse_camera_problem(
     alpha: float = 0.05,
     refine: bool = True,
 ) -> CameraProblem:
-    """The arguments of orient_camera checked: an InputError naming the first bad field."""
+    """The arguments of orient_camera checked: an InputError naming the first bad field.
+
+    Examples
+    --------
+    >>> from photogeom.parallelogram._camera_problem import parse_camera_problem
+    >>> rect = {"image_points": [[100, 400], [700, 420], [760, 100], [80, 120]]}
+    >>> problem = parse_camera_problem([rect], principal_point=[320, 240])
+    >>> problem.items[0].name, problem.estimate_principal_point
+    ('parallelograms[0]', False)
+    >>> parse_camera_problem([{**rect, "frame": "photo"}], principal_point=[320, 240])
+    Traceback (most recent call last):
+    ...
+    photogeom.errors.InputError: parallelograms[0].frame: the camera fields (frame, principal_point, focal_length, sigma) are shared by all parallelograms: give them once, at the top
+    """  # noqa: E501
     frame = check_frame(frame)
     if isinstance(parallelograms, Mapping | str | bytes) or not isinstance(
         parallelograms, Sequence

@@ -22,7 +22,15 @@ __all__ = ["CameraBlock", "CameraResult", "GlobalTest", "ParallelogramResult", "
 
 
 def plain(value: Any) -> Any:
-    """numpy values as JSON values (NaN and inf as null), recursively."""
+    """numpy values as JSON values (NaN and inf as null), recursively.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from photogeom.parallelogram._camera_result import plain
+    >>> plain({"a": np.array([1.0, np.nan]), "b": np.float64(2.5), "c": np.bool_(True)})
+    {'a': [1.0, None], 'b': 2.5, 'c': True}
+    """
     if isinstance(value, Mapping):
         return {str(k): plain(v) for k, v in value.items()}
     if isinstance(value, np.ndarray):

@@ -164,7 +164,19 @@ def _orthocentre(A: FloatArray, B: FloatArray, C: FloatArray) -> FloatArray | No
 
 def principal_point_candidates(problem: CameraProblem) -> list[tuple[FloatArray, float]]:
     """(principal point, c) from every triangle of vanishing points made of a right-angled
-    item's two and one of another item: the orthocentre, ``c^2 = -(A - H) . (B - H)``."""
+    item's two and one of another item: the orthocentre, ``c^2 = -(A - H) . (B - H)``.
+
+    Examples
+    --------
+    >>> import json
+    >>> from photogeom.parallelogram._camera_problem import parse_camera_problem
+    >>> from photogeom.parallelogram._camera_start import principal_point_candidates
+    >>> with open("examples/camera_two_rectangles.json") as f:
+    ...     data = json.load(f)
+    >>> problem = parse_camera_problem(data["parallelograms"], principal_point="estimate")
+    >>> [(pp.round(6).tolist(), round(c, 6)) for pp, c in principal_point_candidates(problem)]
+    [([960.0, 540.0], 1500.0)]
+    """
     vps = [item_vanishing_points(it, problem.sigma) for it in problem.items]
     out: list[tuple[FloatArray, float]] = []
     for k, item in enumerate(problem.items):
