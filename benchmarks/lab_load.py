@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import contextlib
 import http.client
+import json
 import os
 import socket
 import statistics
@@ -66,14 +67,17 @@ def start_lab(port: int, workers: int | None) -> subprocess.Popen[str]:
     return proc
 
 
-def rss_mb(pid: int) -> float:
-    """Resident memory of the process and its children, MB."""
+def memory_mb(pid: int) -> tuple[float, float]:
+    """(RSS, PSS) of the process and its children, MB: the resident memory, and the
+    proportional share, which counts a page shared by forked workers once in all."""
     main = psutil.Process(pid)
-    total = 0
+    rss = pss = 0
     for proc in [main, *main.children(recursive=True)]:
-        with contextlib.suppress(psutil.NoSuchProcess):
-            total += proc.memory_info().rss
-    return total / 2**20
+        with contextlib.suppress(psutil.NoSuchProcess, psutil.AccessDenied):
+            info = proc.memory_full_info()
+            rss += info.rss
+            pss += getattr(info, "pss", info.rss)
+    return rss / 2**20, pss / 2**20
 
 
 _DEFAULTS = {p.name: p.default for p in get_sheet(SHEET).parameters}
@@ -152,17 +156,30 @@ def run_class(port: int, n: int, seconds: float) -> dict[str, float]:
     }
 
 
+def warm_up(port: int) -> None:
+    """A frame of every sheet (the globes wait for their coastlines, which the threaded
+    server contours in the background), then a second of one student: the measured
+    lines start from a warm server, whichever it is."""
+    conn = http.client.HTTPConnection("127.0.0.1", port, timeout=300)
+    conn.request("GET", "/api/sheets")
+    names = [sheet["name"] for sheet in json.loads(conn.getresponse().read())]
+    for name in names:
+        conn.request("GET", f"/api/frame/{name}")
+        conn.getresponse().read()
+    conn.close()
+    Student(0, port).run(threading.Barrier(1), [time.perf_counter() + 1.0])
+
+
 def measure(name: str, workers: int | None, counts: tuple[int, ...], seconds: float) -> list:
     port = free_port()
     proc = start_lab(port, workers)
     rows = []
     try:
-        warm = Student(0, port)
-        warm.run(threading.Barrier(1), [time.perf_counter() + 1.0])
+        warm_up(port)
         for n in counts:
-            before = rss_mb(proc.pid)
+            before = memory_mb(proc.pid)
             row = run_class(port, n, seconds)
-            row.update(name=name, before=before, after=rss_mb(proc.pid))
+            row.update(name=name, before=before, after=memory_mb(proc.pid))
             rows.append(row)
             print(line(row), flush=True)
     finally:
@@ -173,7 +190,7 @@ def measure(name: str, workers: int | None, counts: tuple[int, ...], seconds: fl
 
 HEAD = (
     f"{'server':<34} {'N':>3} {'frames/s':>9} {'each min/max':>13} {'min/max':>7} "
-    f"{'p50':>8} {'p95':>8} {'errors':>6} {'RSS before -> after':>20}"
+    f"{'p50':>8} {'p95':>8} {'errors':>6}  RSS (PSS) before -> after, MB"
 )
 
 
@@ -181,13 +198,16 @@ def line(r: dict) -> str:
     return (
         f"{r['name']:<34} {r['students']:>3} {r['rate']:>9.1f} "
         f"{r['min']:>6.1f}/{r['max']:<6.1f} {r['fair']:>7.2f} {r['p50']:>6.1f}ms "
-        f"{r['p95']:>6.1f}ms {r['errors']:>6} {r['before']:>8.0f} -> {r['after']:>5.0f} MB"
+        f"{r['p95']:>6.1f}ms {r['errors']:>6}  {r['before'][0]:.0f} ({r['before'][1]:.0f}) -> "
+        f"{r['after'][0]:.0f} ({r['after'][1]:.0f})"
     )
 
 
 def verdicts(rows: list[dict], peer_one: float) -> None:
     one = next(r for r in rows if r["students"] == 1)["rate"]
     top = max(rows, key=lambda r: r["students"])
+    if top["students"] == 1:
+        return
     checks = [
         (
             f"frames/s at {top['students']} / at 1 (goal >= {GOAL_SCALE})",
