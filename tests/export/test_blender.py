@@ -13,7 +13,8 @@ import zlib
 import numpy as np
 import pytest
 
-from export.export_cases import SHOTS, camera_block_result, make_shot, orient_result
+from export.export_cases import SHOTS, Shot, camera_block_result, make_shot, orient_result
+from photogeom.core.camera import FrameCamera
 from photogeom.errors import InputError
 from photogeom.export import blender_values, camera_from_result, write_blender
 
@@ -233,3 +234,29 @@ def test_blenders_renderer_draws_the_face_on_the_measured_corners(tmp_path):
     rendered = np.array([(alpha * cols).sum(), (alpha * rows).sum()]) / alpha.sum()
     assert alpha.sum() == pytest.approx(area, rel=5e-4)  # px^2 (Monte Carlo edges: 64 samples)
     np.testing.assert_allclose(rendered, centroid, atol=0.01)  # px; half a pixel off would fail
+
+
+@needs_bpy
+def test_map_coordinates_are_moved_to_an_origin_near_the_scene_for_single_precision(tmp_path):
+    base = SHOTS["landscape"]
+    shift = np.array([512_345.678, 5_234_567.891, 412.5])  # UTM-like metres
+    cam = base.camera
+    moved = FrameCamera(cam.principal_distance, cam.projection_centre + shift, cam.rotation_matrix)
+    shot = Shot(
+        "utm", moved, base.principal_point, base.image_size, base.object_points + shift, base.pixels
+    )
+    model = camera_from_result(orient_result(shot), image_size=shot.image_size)
+    values = blender_values(model)
+    mean = np.vstack([shot.camera.projection_centre, shot.object_points]).mean(axis=0)
+    np.testing.assert_array_equal(values["origin"], np.round(mean))  # whole metres
+    report = _run_blender(
+        write_blender(model, tmp_path / "camera.py"), shot.object_points - values["origin"]
+    )
+    uv, _ = _pixels(report)
+    # 1e-6 of the image size, as near the origin: the map coordinates cost no precision
+    np.testing.assert_allclose(uv, shot.pixels, atol=1e-6 * 1280)
+    np.testing.assert_allclose(
+        [report["empties"][f"P{i + 1}"] for i in range(4)],
+        shot.object_points - values["origin"],
+        atol=1e-5,  # m: float32 of a few metres
+    )

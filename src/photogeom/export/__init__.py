@@ -40,7 +40,9 @@ from photogeom.export._files import check_output_file
 from photogeom.export._image_size import image_size_of
 from photogeom.export.blender import (
     BLENDER_SUFFIXES,
+    MAX_BLENDER_COORDINATE,
     SENSOR_MM,
+    blender_origin,
     blender_script,
     blender_values,
     write_blender,
@@ -58,11 +60,13 @@ __all__ = [
     "COLMAP_FILES",
     "COLMAP_PIXEL_OFFSET",
     "FORMATS",
+    "MAX_BLENDER_COORDINATE",
     "MAX_IMAGE_SIDE",
     "MAX_RESULT_BYTES",
     "NO_POSE",
     "SENSOR_MM",
     "CameraModel",
+    "blender_origin",
     "blender_script",
     "blender_values",
     "camera_from_result",

@@ -18,6 +18,11 @@ collection "photogeom":
 - the render resolution W x H at 100 %, square pixels, and the scene's active camera;
 - the photo as the camera's background image, when one is given;
 - an empty at each object corner and a mesh with one face per parallelogram.
+
+Blender keeps locations in single precision, so map coordinates (beyond
+:data:`MAX_BLENDER_COORDINATE`) are written relative to an origin of whole metres
+(:func:`blender_origin`), kept in the collection's custom property ``photogeom_origin``:
+object point = Blender location + origin.
 """
 
 from __future__ import annotations
@@ -29,13 +34,24 @@ from typing import Any
 
 import numpy as np
 
+from photogeom._typing import FloatArray
 from photogeom.export._camera import CameraModel
 from photogeom.export._files import check_output_file, write_text_atomically
 
-__all__ = ["BLENDER_SUFFIXES", "SENSOR_MM", "blender_script", "blender_values", "write_blender"]
+__all__ = [
+    "BLENDER_SUFFIXES",
+    "MAX_BLENDER_COORDINATE",
+    "SENSOR_MM",
+    "blender_origin",
+    "blender_script",
+    "blender_values",
+    "write_blender",
+]
 
 #: The sensor size of the larger image side, millimetres (a full-frame width).
 SENSOR_MM = 36.0
+#: The largest object coordinate written as it is, metres (single precision: 0.06 mm at 1 km).
+MAX_BLENDER_COORDINATE = 1_000.0
 #: The file names accepted for the script.
 BLENDER_SUFFIXES = (".py",)
 
@@ -111,6 +127,10 @@ def main(values):
     scene = bpy.context.scene
     collection = bpy.data.collections.new("photogeom")
     scene.collection.children.link(collection)
+    # object frame = Blender's world + origin (non-zero for map coordinates)
+    collection["photogeom_origin"] = values["origin"]
+    if any(values["origin"]):
+        print(f"photogeom camera: Blender's world origin is the object point {{values['origin']}}")
     camera = make_camera(scene, collection, values)
     if values["photo"] is not None:
         add_background(camera, values["photo"])
@@ -121,6 +141,27 @@ def main(values):
 
 main(CAMERA)
 '''
+
+
+def blender_origin(model: CameraModel) -> FloatArray:
+    """The object-frame point placed at Blender's world origin: zero, or, when a coordinate
+    exceeds :data:`MAX_BLENDER_COORDINATE` (map coordinates), the mean of the projection
+    centre and the corners rounded to whole metres. Blender stores locations in single
+    precision (24 bits: 0.06 m at 1,000 km), so large coordinates are made small.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from photogeom.export import CameraModel
+    >>> utm = CameraModel(1000.0, np.array([640.0, 480.0]), (1280, 960),
+    ...                   np.array([512_345.6, 5_234_567.8, 150.0]), np.eye(3))
+    >>> blender_origin(utm).tolist()  # whole metres
+    [512346.0, 5234568.0, 150.0]
+    """
+    every = np.vstack([model.projection_centre[None, :], model.points])
+    if np.abs(every).max() <= MAX_BLENDER_COORDINATE:
+        return np.zeros(3)
+    return np.round(every.mean(axis=0))
 
 
 def blender_values(
@@ -141,8 +182,10 @@ def blender_values(
     w, h = model.image_size
     side = max(w, h)
     u0, v0 = (float(v) for v in model.principal_point)
+    origin = blender_origin(model)
     points = [
-        (n, [float(v) for v in p]) for n, p in zip(model.point_names, model.points, strict=True)
+        (n, [float(v) for v in p - origin])
+        for n, p in zip(model.point_names, model.points, strict=True)
     ]
     reach = (
         np.linalg.norm(model.points - model.projection_centre, axis=-1) if points else np.ones(1)
@@ -159,7 +202,8 @@ def blender_values(
         "shift_y": (v0 - (h - 1) / 2) / side,
         "clip_start": min(0.1, 0.01 * float(reach.min())),
         "clip_end": max(1000.0, 10.0 * float(reach.max())),
-        "projection_centre": [float(v) for v in model.projection_centre],
+        "origin": [float(v) for v in origin],  # object frame = Blender's world + origin
+        "projection_centre": [float(v) for v in model.projection_centre - origin],
         "rotation_matrix": [[float(v) for v in row] for row in model.rotation_matrix],
         "photo": None if image is None else str(Path(image).resolve()),
         "points": points,
