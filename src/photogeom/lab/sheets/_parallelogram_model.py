@@ -44,6 +44,8 @@ __all__ = [
     "Scene",
     "Solution",
     "camera_rotation",
+    "diagonal_ratio",
+    "known_shape_text",
     "scene_from_params",
     "solve",
     "vanishing_points",
@@ -151,6 +153,32 @@ def scene_from_params(params: Mapping[str, ParamValue]) -> Scene:
     return Scene(corners, camera, camera.project(corners), w, h, angle)
 
 
+def diagonal_ratio(scene: Scene) -> float:
+    """|P1P3| / |P2P4|, the ratio of the diagonals (1 for a rectangle).
+
+    Examples
+    --------
+    >>> from photogeom.lab.sheets import get_sheet
+    >>> from photogeom.lab.sheets.parallelogram import scene_from_params
+    >>> from photogeom.lab.sheets._parallelogram_model import diagonal_ratio
+    >>> round(diagonal_ratio(scene_from_params(get_sheet("parallelogram").resolve())), 12)
+    1.0
+    """
+    P = scene.corners
+    return float(np.linalg.norm(P[2] - P[0]) / np.linalg.norm(P[3] - P[1]))
+
+
+def known_shape_text(scene: Scene, source: str) -> str:
+    """The known shape parameter a focal-length source uses, as the read-out says it."""
+    return {
+        "rectangle": "angle at P1 = 90°",
+        "ratio": f"|P1P2| / |P1P4| = {scene.width / scene.height:.4f}",
+        "angle": f"angle at P1 = {scene.angle_deg:g}°",
+        "diagonal": f"|P1P3| / |P2P4| = {diagonal_ratio(scene):.4f}",
+        "given": "none (c given)",
+    }[source]
+
+
 @lru_cache(maxsize=8)
 def _noise(rng_seed: int) -> FloatArray:
     """Standard-normal noise (1 + MC_SAMPLES, 4, 2): row 0 for the observed photo."""
@@ -166,6 +194,11 @@ def _problem(scene: Scene, source: str) -> dict[str, Any]:
         return {"focal_length": None, "shape": "rectangle"}
     if source == "ratio":
         return {"focal_length": None, "shape": {"width_height_ratio": scene.width / scene.height}}
+    if source == "angle":  # any known angle at P1, eq. (18)
+        return {"focal_length": None, "shape": {"angle_deg": scene.angle_deg}}
+    if source == "diagonal":  # the known ratio of the diagonals, eq. (17) for P1P3 / P2P4
+        ratio = {"numerator": "P1P3", "denominator": "P2P4", "value": diagonal_ratio(scene)}
+        return {"focal_length": None, "shape": {"segment_ratio": ratio}}
     return {
         "focal_length": scene.focal_length,
         "shape": "rectangle" if scene.rectangle else "parallelogram",

@@ -9,7 +9,12 @@ import numpy as np
 
 from photogeom._typing import FloatArray
 from photogeom.core.rotation import opk_from_matrix
-from photogeom.lab.sheets._parallelogram_model import ALPHA, MC_SAMPLES, Solution
+from photogeom.lab.sheets._parallelogram_model import (
+    ALPHA,
+    MC_SAMPLES,
+    Solution,
+    known_shape_text,
+)
 
 __all__ = ["Row", "readout_rows"]
 
@@ -79,6 +84,8 @@ def _focal_rows(sol: Solution) -> list[Row]:
     eq = {
         "rectangle": "rectangularity (eq. 19)",
         "ratio": "known ratio (eq. 17)",
+        "angle": "known angle (eq. 18)",
+        "diagonal": "known diagonal ratio (eq. 17)",
         "given": "given",
     }[sol.source]
     if sol.focal_message:
@@ -106,6 +113,7 @@ def _focal_rows(sol: Solution) -> list[Row]:
                 _f(sc.focal_length, 2) + " px",
             )
         )
+    rows.append(("known shape parameter used", known_shape_text(sc, sol.source), "—"))
     if sol.source == "rectangle":
         # eq. (19) at P1 divides by (C2 - 1)(C4 - 1): zero when the axis is perpendicular
         den = (sol.ratios[1] - 1.0) * (sol.ratios[3] - 1.0)

@@ -392,10 +392,11 @@ def _parameters() -> tuple[Parameter, ...]:
             "focal length",
             "rectangle",
             kind="choice",
-            choices=("rectangle", "ratio", "given"),
+            choices=("rectangle", "ratio", "angle", "diagonal", "given"),
             group=s,
-            help="Estimate c from rectangularity (eq. 19), from the known ratio "
-            "(eq. 17), or use the camera's.",
+            help="Estimate c from rectangularity (eq. 19), from the known width/height "
+            "ratio (eq. 17), from the known angle at P1 (any angle, eq. 18), from the known "
+            "ratio of the diagonals |P1P3| / |P2P4| (eq. 17), or use the camera's.",
         ),
         Parameter("sigma", "image noise sigma", 0.5, "px", 0.0, 20.0, 0.1, group=s),
         Parameter("seed", "noise seed", 1.0, "", 0.0, 1e6, 1.0, kind="int", group=s),
