@@ -71,6 +71,7 @@ def test_dependencies_are_lower_bounds():
     for req in requirements:
         if req.startswith("photogeom["):
             continue
+        req = req.split(";")[0].strip()  # an environment marker may compare with ==
         assert "==" not in req, req
         if "<" in req:  # the one known break: lab.js uses plotly.js internals
             assert req == "plotly>=7.2,<7.3", req
