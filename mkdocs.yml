@@ -67,6 +67,7 @@ nav:
       - "The lab: sheets and export": lab.md
       - "The lab in the browser": app.md
       - The parallelogram in the lab: parallelogram_lab.md
+      - "The camera in Blender, COLMAP and OpenCV": export.md
   - References: references.md
   - API reference:
       - api/index.md
@@ -74,6 +75,7 @@ nav:
       - photogeom.parallelogram: api/parallelogram.md
       - photogeom.core: api/core.md
       - photogeom.imaging: api/imaging.md
+      - photogeom.export: api/export.md
       - photogeom.remote_sensing: api/remote_sensing.md
       - photogeom.geodesy: api/geodesy.md
       - photogeom.errors: api/errors.md
