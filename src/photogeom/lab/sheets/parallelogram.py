@@ -159,7 +159,7 @@ def _overview_panel(
         layers.extend(pair_overview_layers(pair, sc))
         box = np.vstack([sc.corners, X0, pair.camera.projection_centre])
         lo, hi = box.min(axis=0), box.max(axis=0)
-        mid, extent = 0.5 * (lo + hi), 0.9 * float(np.max(hi - lo))
+        mid, extent = 0.5 * (lo + hi), 1.25 * float(np.max(hi - lo))
     return overview_panel(
         params,
         layers,
