@@ -391,7 +391,8 @@ def run_partitions(
 
     A task whose worker dies is run again on another by the scheduler (the output file is
     written atomically, so a second run overwrites it with the same table); a partition on
-    which workers died too often yields its ``distributed.KilledWorker`` as the result.
+    which workers died too often yields its ``distributed.KilledWorker`` as the result (any
+    other exception of a task, too: it costs only its partition).
     """
     if client is None:
         for pair in pairs:
@@ -405,6 +406,6 @@ def run_partitions(
     for future in dist.as_completed(futures):
         try:
             result = future.result()
-        except dist.KilledWorker as exc:
+        except Exception as exc:  # KilledWorker, or a defect on that worker: that partition
             result = exc
         yield pair_of[future.key], result

@@ -210,7 +210,8 @@ def _run_partitions(
         )
         for (source, _), result in _tables.run_partitions(solve_partition, pairs, options, client):
             if not isinstance(result, PartitionResult):  # KilledWorker: the workers died
-                result = PartitionResult(Path(source).name, 0, 0, f"{Path(source).name}: {result}")
+                name = Path(source).name
+                result = PartitionResult(name, 0, 0, f"{name}: {type(result).__name__}: {result}")
             results.append(result)
             bar.update(1)
     _tables.remove_stale_parts([t for _, t in pairs])
