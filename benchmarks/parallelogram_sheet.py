@@ -6,6 +6,8 @@
   (the stated covariance is cached); peer: the Monte Carlo's 200 orientations against a
   Python loop of 200 OpenCV ``solvePnP`` (IPPE) calls on the same noisy corners;
 - the frame with ``mc_refine`` on (the refined Monte Carlo, not the default: over budget);
+- the frame with each switchable part of issue 16 on (rectangle adjustment, second camera,
+  focal length from a known angle or from the diagonals), against the default frame;
 - rectification of the default photo (the Middlebury motorcycle, the shelf rectangle)
   and of the rendered chessboard sample (goal <= 50 ms), photogeom against
   ``cv2.getPerspectiveTransform`` +
@@ -172,7 +174,36 @@ def rectification() -> None:
     )
 
 
+def switchable_parts() -> None:
+    """The frame with each part of issue 16 switched on (azimuth moving, so the geometry
+    changes every frame), against the default frame in the same run: the rectangle
+    adjustment, the second camera (section 7, its 200-pair Monte Carlo and the first-order
+    covariance by central differences), and the focal length from a known angle and from
+    the diagonals (the library's general shape conditions instead of the compiled kernel)."""
+    sheet = get_sheet("parallelogram")
+    cases = (
+        ("default (rectangle, one camera)", {}),
+        ("adjust_show on (rectangle adjustment)", {"adjust_show": True}),
+        ("cam2_show on (second camera, section 7)", {"cam2_show": True}),
+        ("focal_source angle, pg_angle 70", {"focal_source": "angle", "pg_angle": 70.0}),
+        ("focal_source diagonal, pg_angle 70", {"focal_source": "diagonal", "pg_angle": 70.0}),
+    )
+    reference = None
+    for label, values in cases:
+        base = dict(sheet.defaults(), **values)
+        azimuths = iter(np.linspace(20.0, 70.0, 400))
+
+        def frame(base: dict = base, azimuths: object = azimuths) -> object:
+            return sheet.draw(dict(base, cam_azimuth=float(next(azimuths))))  # type: ignore[call-overload]
+
+        sheet.draw(base)
+        ms = 1e3 * best_time(frame, 9)
+        reference = ms if reference is None else reference
+        line(f"sheet draw, azimuth moving, {label}", ms, None, f"{ms / reference:.1f}x the default")
+
+
 if __name__ == "__main__":
     sheet_frames()
+    switchable_parts()
     monte_carlo_vs_opencv()
     rectification()
