@@ -99,7 +99,7 @@ def test_output_json_round_trip(refine):
     assert back.rectangularity.alpha == res.rectangularity.alpha
     assert bool(back.rectangularity.accepted) == bool(res.rectangularity.accepted)
     cam2 = FrameCamera(994.978, [5.0, -7.0, 3.5], matrix_from_opk(np.radians([70.0, 20.0, 2.0])))
-    second = {"image_points": photo_to_pixel(cam2.project(FACADE), PP)}
+    second = {"image_points": photo_to_pixel(cam2.project(FACADE), PP), "focal_length": 994.978}
     res2 = orient_parallelogram(UV, second_image=second, **kw)
     out2, back2 = _round_trip(res2)
     assert out2["relative_orientation"] is not None
@@ -185,6 +185,7 @@ def test_api_and_json_validate_alike(field, value, message):
 def test_comment_keys_are_ignored_in_the_api_and_the_json():
     cam2 = FrameCamera(994.978, [5.0, -7.0, 3.5], matrix_from_opk(np.radians([70.0, 20.0, 2.0])))
     second = {"image_points": photo_to_pixel(cam2.project(FACADE), PP).tolist(), "_note": "x"}
+    second["focal_length"] = 994.978
     data = {"image_points": UV.tolist(), "principal_point": PP.tolist(), "focal_length": 994.978}
     kwargs = problem_from_json(data | {"second_image": second, "_note": "y"})
     a = orient_parallelogram(**kwargs)

@@ -229,8 +229,11 @@ def solve_conditions(
         sig = sigma / s
         chi2 = np.sum(v * v, axis=-1) / sig**2
         code = np.full(n, CODE_OK)
-        code[~(np.sqrt(np.abs(info)) >= MIN_SENSITIVITY)] = CODE_NOT_DETERMINED
-        bad = ~done | ~np.isfinite(t) | (t < np.log(_LOW)) | (t > np.log(_HIGH))
+        if estimate:  # a given c needs no sensitivity to it, and cannot run away
+            code[~(np.sqrt(np.abs(info)) >= MIN_SENSITIVITY)] = CODE_NOT_DETERMINED
+            bad = ~done | ~np.isfinite(t) | (t < np.log(_LOW)) | (t > np.log(_HIGH))
+        else:
+            bad = ~done
         code[(code == CODE_OK) & bad] = CODE_NO_SOLUTION
         c = np.where(code == CODE_OK, np.exp(t) * s, np.nan)
         sigma_c = c * sig / np.sqrt(info) if estimate else np.zeros(n)

@@ -22,7 +22,7 @@ instead of failing the batch.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from functools import partial
 from typing import Any
 
@@ -36,13 +36,10 @@ from photogeom.errors import DegenerateConfigurationError, InputError
 from photogeom.parallelogram import _kernel_layout as kl
 from photogeom.parallelogram._batch import Batch
 from photogeom.parallelogram._fast_path import EXTERIOR, solve_single
+from photogeom.parallelogram._images import relative_stage
 from photogeom.parallelogram._problem import Problem, parse_problem
 from photogeom.parallelogram._rectangularity import impose_rectangle, rectangularity_test
 from photogeom.parallelogram._refine_stage import refine_stage
-from photogeom.parallelogram._relative import (
-    parallelogram_relative_orientation,
-    relative_orientation_covariance,
-)
 from photogeom.parallelogram._result import (
     ExteriorOrientationResult,
     OrientationResult,
@@ -151,9 +148,9 @@ def _direct(w: Work) -> None:
             int(i),
             DegenerateConfigurationError("the angle does not depend on the image coordinates"),
         )
-    if w.xy2 is not None:
-        valid = kl.run_kernel(w.xy2, w.c, w.sigma, None, validate_only=True)
-        _fail_invalid(batch, valid.codes, "second_image", w.xy2)
+    for image in w.images:
+        valid = kl.run_kernel(image.xy, w.c, w.sigma, None, validate_only=True)
+        _fail_invalid(batch, valid.codes, image.name, image.xy)
     w.xy_used = w.xy if kernel.adjusted is None else kernel.adjusted
     if w.xy_direct is not None:
         w.xy_used = w.xy_direct
@@ -233,46 +230,6 @@ def _step2(w: Work) -> None:
 
 
 # --------------------------------------------------------------------------------------
-# 5. relative orientation (section 7)
-# --------------------------------------------------------------------------------------
-def _general_relative(w: Work, idx: NDArray[np.intp]) -> dict[str, Any]:
-    assert w.xy_used is not None and w.xy2 is not None
-    c1 = w.c[idx]
-    c2 = c1 if w.c2 is None else w.c2[idx]
-    res = parallelogram_relative_orientation(w.xy_used[idx], c1, w.xy2[idx], c2, sigma=w.sigma[idx])
-    out = {
-        "rotation_matrix": res.rotation_matrix,
-        "base": res.base,
-        "base_direction": res.base_direction,
-        "scale_ratio": res.scale_ratio,
-    }
-    if w.inp.refine:  # the covariances come with refine=True, as the refinement's
-        cov = relative_orientation_covariance(res, c1, c2, sigma=w.sigma[idx])
-        out.update({f"relative_{k}": v for k, v in cov.items()})
-    return out
-
-
-def _relative(w: Work) -> None:
-    if w.xy2 is None:
-        return
-    n = w.n
-    w.relative = ro = {
-        "rotation_matrix": np.full((n, 3, 3), np.nan),
-        "base_direction": np.full((n, 3), np.nan),
-        "base": np.full((n, 3), np.nan),
-        "scale_ratio": np.full(n, np.nan),
-        "omega_phi_kappa_deg": np.full((n, 3), np.nan),
-    }
-    ok, out = w.batch.run(partial(_general_relative, w), w.batch.good)
-    for key, values in out.items():
-        if key in ro:
-            ro[key][ok] = values
-        else:
-            w.covariance[key] = np.full((n, *values.shape[1:]), np.nan)
-            w.covariance[key][ok] = values
-
-
-# --------------------------------------------------------------------------------------
 # 7. the result
 # --------------------------------------------------------------------------------------
 def _fail_not_finite(w: Work) -> None:
@@ -300,11 +257,13 @@ def _result(w: Work) -> OrientationResult:
             for key in ("statistic", "p_value"):
                 w.rectangularity[key][bad] = np.nan
             w.rectangularity["accepted"][bad] = False
-    if w.relative is not None:
-        R = w.relative["rotation_matrix"]
+    for ro in w.relatives or ():
+        for arr in ro.values():
+            arr[~w.batch.ok] = np.nan
+        R = ro["rotation_matrix"]
         fine = ~np.isnan(R[:, 0, 0])
         if np.any(fine):
-            w.relative["omega_phi_kappa_deg"][fine] = np.degrees(opk_from_matrix(R[fine]))
+            ro["omega_phi_kappa_deg"][fine] = np.degrees(opk_from_matrix(R[fine]))
     return build_result(
         lead=lead,
         distances=shaped(v["distances"], lead),
@@ -316,6 +275,10 @@ def _result(w: Work) -> OrientationResult:
         rectangularity=shaped_part(RectangularityResult, w.rectangularity, lead),
         exterior_orientation=shaped_part(ExteriorOrientationResult, w.exterior, lead),
         relative_orientation=shaped_part(RelativeOrientationResult, w.relative, lead),
+        relative_orientations=None
+        if w.relatives is None
+        else [shaped_part(RelativeOrientationResult, ro, lead) for ro in w.relatives],
+        image_tests=w.image_tests,
         second_solution=shaped_part(SecondSolution, w.second, lead),
         covariance={k: shaped(c, lead) for k, c in w.covariance.items()},
         failures=w.batch.failures,
@@ -337,6 +300,7 @@ def orient_parallelogram(
     second_image: Mapping[str, Any] | None = None,
     refine: bool = True,
     errors: str = "raise",
+    images: Sequence[Mapping[str, Any]] | None = None,
 ) -> OrientationResult:
     """Exterior orientation from the four image corners of a parallelogram.
 
@@ -359,13 +323,17 @@ def orient_parallelogram(
     alpha : float
         Significance level of the rectangularity test (eq. 20).
     second_image : dict, optional
-        {"image_points", "principal_point", "focal_length", "frame"} of a second image (missing
-        fields from the first) -> ``relative_orientation`` (section 7).
+        {"image_points", "principal_point", "focal_length", "frame"} of a second image
+        (frame and principal point, if missing, from the first; focal length, if missing,
+        estimated from that image's shape) -> ``relative_orientation`` (section 7).
     refine : bool
         Run the least-squares refinement (covariances, optimal pose).
     errors : {"raise", "status"}
         "raise": a bad problem raises (naming its index in a batch); "status": bad problems
         get NaN outputs, a ``status`` and a ``message``.
+    images : list of dict, optional
+        Further images as ``second_image`` (not with it) -> ``relative_orientations`` (one
+        per image; the first also as ``relative_orientation``) and ``image_tests``.
 
     Returns
     -------
@@ -389,20 +357,8 @@ def orient_parallelogram(
     ...                      errors="status").status.tolist()
     ['ok', 'degenerate']
     """
-    inp = parse_problem(
-        image_points,
-        frame,
-        principal_point,
-        focal_length,
-        shape,
-        object_points,
-        sigma,
-        alpha,
-        second_image,
-        refine,
-        errors,
-    )
-    return _solve(inp)
+    args = (image_points, frame, principal_point, focal_length, shape, object_points, sigma)
+    return _solve(parse_problem(*args, alpha, second_image, refine, errors, images))
 
 
 def _solve(inp: Problem) -> OrientationResult:
@@ -416,7 +372,7 @@ def _solve(inp: Problem) -> OrientationResult:
         _focal_length(w)
         _direct(w)
         _step2(w)
-        _relative(w)
+        relative_stage(w)
         if inp.refine and inp.kind != "general":
             refine_stage(w)
         elif inp.refine:

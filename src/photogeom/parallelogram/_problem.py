@@ -58,8 +58,10 @@ INPUT_FIELDS = (
     "alpha",
     "second_image",
     "refine",
+    "images",
 )
-#: The fields of ``second_image``; missing ones are taken from the first image.
+#: The fields of ``second_image`` and of each of ``images``; a missing frame or principal
+#: point is the first image's; a missing focal length is estimated from that image.
 SECOND_IMAGE_FIELDS = ("image_points", "frame", "principal_point", "focal_length")
 #: The largest width/height ratio (and 1/MAX_RATIO the smallest) of a known shape.
 MAX_RATIO = 1e6
@@ -169,6 +171,33 @@ def second_image_fields(second: object) -> Mapping[str, Any]:
 PARALLELOGRAM = ShapeSpec("parallelogram", ())
 
 
+def images_of(
+    second_image: object, images: object, spec: ShapeSpec
+) -> tuple[tuple[str, Mapping[str, Any]], ...]:
+    """The further images as (name, fields): mappings with image_points and known fields,
+    and a focal length where the shape cannot give one."""
+    if second_image is not None and images is not None:
+        raise InputError("images: give either images or second_image (a list of one), not both")
+    if images is None:
+        items = [] if second_image is None else [("second_image", second_image)]
+    elif isinstance(images, (str, bytes, Mapping)) or not isinstance(images, Sequence):
+        raise InputError("images: expected a list of images (JSON objects with image_points)")
+    else:
+        items = [(f"images[{k}]", item) for k, item in enumerate(images)]
+    for name, item in items:
+        if not isinstance(item, Mapping):
+            raise InputError(f"{name}: expected a mapping (a JSON object) with image_points")
+        check_fields(item, SECOND_IMAGE_FIELDS, name)
+        if "image_points" not in item:
+            raise InputError(f"{name}.image_points: required")
+        if item.get("focal_length") is None and not spec.conditions:
+            raise InputError(
+                f'{name}.focal_length: required: with shape "parallelogram" an image cannot '
+                "give its own focal length (give it, or a known shape)"
+            )
+    return tuple((name, cast(Mapping[str, Any], item)) for name, item in items)
+
+
 # --------------------------------------------------------------------------------------
 # the arguments of orient_parallelogram
 # --------------------------------------------------------------------------------------
@@ -192,6 +221,7 @@ class Problem:
     frame: str
     principal_point: ArrayLike | None
     spec: ShapeSpec = PARALLELOGRAM
+    images: tuple[tuple[str, Mapping[str, Any]], ...] = ()
 
     @property
     def lead(self) -> tuple[int, ...]:
@@ -202,7 +232,7 @@ class Problem:
     def kernel_ready(self) -> bool:
         """True for a problem the compiled kernel can take whole: four corners, a shape of
         "parallelogram", "rectangle" or a width/height ratio, and nothing more to adjust."""
-        return self.kind != "general"
+        return self.kind != "general" and not self.images
 
 
 def parse_problem(
@@ -217,6 +247,7 @@ def parse_problem(
     second_image: Mapping[str, Any] | None,
     refine: bool,
     errors: str,
+    images: Sequence[Mapping[str, Any]] | None = None,
 ) -> Problem:
     """The arguments of orient_parallelogram checked (InputError naming the first bad one);
     the corners in the photo frame."""
@@ -245,6 +276,7 @@ def parse_problem(
             "focal_length: required unless the shape is known (a rectangle, a ratio, an "
             "angle) or all four object points are"
         )
+    further = images_of(second_image, images, spec) if second_image or images else ()
     return Problem(  # positional, in the order of the fields (the one-problem path is timed)
         kind,
         ratio,
@@ -261,6 +293,7 @@ def parse_problem(
         frame,
         principal_point,
         spec,
+        further,
     )
 
 
@@ -306,18 +339,22 @@ def _json_positive(value: object, name: str) -> float | None:
     return float(positive(_float(value, name), name))
 
 
-def _json_second_image(second: object) -> dict[str, Any]:
-    second = second_image_fields(second)
+def _json_second_image(second: object, name: str = "second_image") -> dict[str, Any]:
+    if not isinstance(second, Mapping):
+        raise InputError(f"{name}: expected a mapping (a JSON object) with image_points")
+    check_fields(second, SECOND_IMAGE_FIELDS, name)
+    if "image_points" not in second:
+        raise InputError(f"{name}.image_points: required")
     out: dict[str, Any] = {
-        "image_points": _json_array(second["image_points"], "second_image.image_points", (4, 2))
+        "image_points": _json_array(second["image_points"], f"{name}.image_points", (4, 2))
     }
     if second.get("principal_point") is not None:
         out["principal_point"] = _json_array(
-            second["principal_point"], "second_image.principal_point", (2,)
+            second["principal_point"], f"{name}.principal_point", (2,)
         )
     if "frame" in second:
-        out["frame"] = check_frame(second["frame"], "second_image.frame")
-    focal = _json_positive(second.get("focal_length"), "second_image.focal_length")
+        out["frame"] = check_frame(second["frame"], f"{name}.frame")
+    focal = _json_positive(second.get("focal_length"), f"{name}.focal_length")
     if focal is not None:
         out["focal_length"] = focal
     return out
@@ -383,4 +420,11 @@ def problem_from_json(data: object) -> dict[str, Any]:
     out["refine"] = check_refine(data.get("refine", True))
     if data.get("second_image") is not None:
         out["second_image"] = _json_second_image(data["second_image"])
+    if data.get("images") is not None:
+        if not isinstance(data["images"], list):
+            raise InputError("images: expected a list of images (JSON objects with image_points)")
+        out["images"] = [
+            _json_second_image(v, f"images[{k}]") for k, v in enumerate(data["images"])
+        ]
+    images_of(out.get("second_image"), out.get("images"), parse_shape_spec(out["shape"]))
     return out

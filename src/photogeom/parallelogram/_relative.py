@@ -14,6 +14,7 @@ points is :func:`photogeom.core.relative.relative_orientation`.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import partial
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -24,6 +25,7 @@ from photogeom.core.quadrilateral import check_quadrilateral
 from photogeom.core.rotation import opk_from_matrix
 from photogeom.core.validation import as_array, as_positive
 from photogeom.errors import DegenerateConfigurationError, InputError
+from photogeom.parallelogram._shape_conditions import ShapeCondition, condition_values
 from photogeom.parallelogram._step1 import (
     cos_angle_from_image,
     distance_ratios_volumetric,
@@ -60,6 +62,8 @@ class ParallelogramRelativeOrientation:
         Whether the conditions (equal ratio and angle, eqs. 17, 19) were imposed.
     photo_points_1, photo_points_2 : ndarray, shape (..., 4, 2)
         The (adjusted) corners used.
+    conditions : tuple of ShapeCondition
+        The known shape imposed with them (on image 1, so on both).
 
     Examples
     --------
@@ -79,6 +83,7 @@ class ParallelogramRelativeOrientation:
     adjusted: bool
     photo_points_1: FloatArray
     photo_points_2: FloatArray
+    conditions: tuple[ShapeCondition, ...] = ()
 
 
 def _sides(m: FloatArray) -> FloatArray:
@@ -105,6 +110,7 @@ def parallelogram_relative_orientation(
     *,
     adjust: bool = True,
     sigma: ArrayLike = 1.0,
+    conditions: tuple[ShapeCondition, ...] = (),
 ) -> ParallelogramRelativeOrientation:
     """Relative orientation from two images of one parallelogram (section 7).
 
@@ -120,6 +126,8 @@ def parallelogram_relative_orientation(
         values of eq. (28).
     sigma : float or array-like
         Standard deviation of the coordinates (enters only the adjustment's test).
+    conditions : tuple of ShapeCondition
+        The known shape (e.g. a right angle), imposed in the same adjustment (``adjust``).
 
     Examples
     --------
@@ -149,7 +157,8 @@ def parallelogram_relative_orientation(
     ratios = _sides(m1) / _sides(m2)  # eq. (28), from the width and from the height
     if adjust:
         obs = np.concatenate([xy1.reshape(*shape, 8), xy2.reshape(*shape, 8)], axis=-1)
-        res = adjust_conditions(obs, _relative_conditions, params=(c1, c2), sigma=sigma)
+        fn = partial(_relative_conditions, conditions=conditions)
+        res = adjust_conditions(obs, fn, params=(c1, c2), sigma=sigma)
         xy1 = res.adjusted[..., :8].reshape(*shape, 4, 2)
         xy2 = res.adjusted[..., 8:].reshape(*shape, 4, 2)
         m1, m2 = _model(xy1, c1), _model(xy2, c2)
@@ -171,6 +180,7 @@ def parallelogram_relative_orientation(
         adjusted=adjust,
         photo_points_1=xy1,
         photo_points_2=xy2,
+        conditions=tuple(conditions) if adjust else (),
     )
 
 
@@ -251,7 +261,7 @@ def relative_orientation_covariance(
     c2 = np.broadcast_to(as_positive(focal_length_2, "focal_length_2"), shape).reshape(n)
     s = np.broadcast_to(as_positive(sigma, "sigma"), shape).reshape(n)
     obs = np.concatenate([xy1.reshape(n, 8), xy2.reshape(n, 8)], axis=-1)
-    Q = (s**2)[:, None, None] * _adjusted_projection(obs, c1, c2)
+    Q = (s**2)[:, None, None] * _adjusted_projection(obs, c1, c2, relative.conditions)
     cov: dict[str, FloatArray] = {}
     for key, J in _output_jacobians(obs, c1, c2).items():
         C = J @ Q @ np.swapaxes(J, -1, -2)
@@ -259,10 +269,13 @@ def relative_orientation_covariance(
     return cov
 
 
-def _adjusted_projection(obs: FloatArray, c1: FloatArray, c2: FloatArray) -> FloatArray:
+def _adjusted_projection(
+    obs: FloatArray, c1: FloatArray, c2: FloatArray, conditions: tuple[ShapeCondition, ...]
+) -> FloatArray:
     """``I - B^T (B B^T)^-1 B`` (n, 16, 16) with B the Jacobian of the conditions of equal
-    shape at the adjusted coordinates obs (n, 16)."""
-    B = complex_step_jacobian(_relative_conditions, obs, (c1, c2))[1]  # (n, 2, 16)
+    (and known) shape at the adjusted coordinates obs (n, 16)."""
+    fn = partial(_relative_conditions, conditions=conditions)
+    B = complex_step_jacobian(fn, obs, (c1, c2))[1]  # (n, 2 + k, 16)
     BBt = B @ np.swapaxes(B, -1, -2)
     cond = np.linalg.cond(BBt)
     if np.any(~np.isfinite(cond) | (cond > 1e14)):
@@ -295,15 +308,22 @@ def _output_jacobians(obs: FloatArray, c1: FloatArray, c2: FloatArray) -> dict[s
 
 
 def _relative_conditions(
-    obs: NDArray[np.complex128], k1: FloatArray, k2: FloatArray
+    obs: NDArray[np.complex128],
+    k1: FloatArray,
+    k2: FloatArray,
+    conditions: tuple[ShapeCondition, ...] = (),
 ) -> NDArray[np.complex128]:
-    """Equal width/height ratio (eq. 17) and angle (eqs. 18, 19) in both images."""
+    """Equal width/height ratio (eq. 17) and angle (eqs. 18, 19) in both images, and the
+    known shape (eqs. 17-19) in image 1."""
     a = obs[..., :8].reshape(*obs.shape[:-1], 4, 2)
     b = obs[..., 8:].reshape(*obs.shape[:-1], 4, 2)
-    return np.stack(
+    equal = np.stack(
         [
             ratio_squared_from_image(a, k1) - ratio_squared_from_image(b, k2),
             cos_angle_from_image(a, k1) - cos_angle_from_image(b, k2),
         ],
         axis=-1,
     )
+    if not conditions:
+        return equal
+    return np.concatenate([equal, condition_values(a, k1, conditions)], axis=-1)

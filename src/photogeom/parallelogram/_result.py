@@ -159,14 +159,16 @@ class RelativeOrientationResult(_Part):
         lambda of eq. (28).
     omega_phi_kappa_deg : ndarray, shape (..., 3)
         The angles of rotation_matrix, degrees.
+    focal_length : ndarray, shape (...), or None
+        Of that image (in ``relative_orientations``: given, or estimated from it).
 
     Examples
     --------
     >>> from photogeom.parallelogram import orient_parallelogram
     >>> xy = [[-80, -60], [90, -50], [70, 70], [-60, 50]]
     >>> xy2 = [[-70, -65], [95, -45], [80, 75], [-55, 48]]
-    >>> res = orient_parallelogram(xy, frame="photo", focal_length=200.0,
-    ...                            second_image={"image_points": xy2}, refine=False)
+    >>> res = orient_parallelogram(xy, frame="photo", focal_length=200.0, refine=False,
+    ...                            second_image={"image_points": xy2, "focal_length": 200.0})
     >>> ro = res.relative_orientation
     >>> float(np.linalg.norm(ro.base_direction)), ro["rotation_matrix"].shape
     (1.0, (3, 3))
@@ -177,6 +179,7 @@ class RelativeOrientationResult(_Part):
     base: FloatArray
     scale_ratio: FloatArray
     omega_phi_kappa_deg: FloatArray
+    focal_length: FloatArray | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -430,6 +433,7 @@ def _part_from_json(kind: type[_Part], part: Mapping[str, Any] | None) -> Any:
     return kind(**values)
 
 
+_DEFAULTS[RelativeOrientationResult] = {"focal_length": None}
 _DEFAULTS[SecondSolution] = {
     f.name: f.default for f in fields(SecondSolution) if f.default is not MISSING
 }

@@ -16,7 +16,8 @@ from numpy.typing import NDArray
 from photogeom._typing import FloatArray
 from photogeom.parallelogram import _kernel_layout as kl
 from photogeom.parallelogram._batch import Batch, flat
-from photogeom.parallelogram._problem import Problem, positive, second_image_fields, to_photo
+from photogeom.parallelogram._images import FurtherImage, flatten_images
+from photogeom.parallelogram._problem import Problem
 
 __all__ = ["Work", "flatten"]
 
@@ -49,6 +50,9 @@ class Work:
     xy_direct: FloatArray | None = None  # (n, 4, 2): corners adjusted to the shape conditions
     sigma_focal: FloatArray | None = None  # (n,): of an estimated focal length (conditions)
     shape_test: dict[str, Any] | None = None  # the chi-square test of the shape conditions
+    images: list[FurtherImage] = field(default_factory=list)  # the further images
+    relatives: list[dict[str, FloatArray]] | None = None  # section 7, one per further image
+    image_tests: list[Any] | None = None  # the shape test of each further image
 
     def run_kernel(self, *, test: bool, impose: bool) -> kl.KernelOutput:
         """The direct solution of every problem; its columns as ``views``."""
@@ -89,16 +93,7 @@ def flatten(inp: Problem) -> Work:
         else:
             w.objects = w.kernel_objects = flat(inp.object_points, lead, n, (4, 3))
             w.complete = ~np.any(np.isnan(w.objects), axis=(-2, -1))
-    if inp.second_image is not None:
-        second = second_image_fields(inp.second_image)
-        xy2 = to_photo(
-            second["image_points"],
-            second.get("frame", inp.frame),
-            second.get("principal_point", inp.principal_point),
-            "second_image",
-        )
-        w.xy2 = flat(xy2, lead, n, (4, 2))
-        f2 = second.get("focal_length")
-        if f2 is not None:
-            w.c2 = flat(positive(f2, "second_image.focal_length"), lead, n, ())
+    w.images = flatten_images(inp, n)
+    if w.images:
+        w.xy2, w.c2 = w.images[0].xy, w.images[0].c
     return w
