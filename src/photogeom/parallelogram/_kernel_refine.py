@@ -148,7 +148,30 @@ def run_refine(
     (4, 3) for all problems or (n, 4, 3), every coordinate known; ``todo`` (n,) the rows
     to refine (all when None). The positional arguments of ``_direct.refine`` are, in
     order: xy (n, 8), c, sigma, obj, its stride (0 or 12), todo (n,) int8, table, extra
-    (n, N_REF), codes (n,) int8 and the engine's constants; all C-contiguous."""
+    (n, N_REF), codes (n,) int8 and the engine's constants; all C-contiguous.
+
+    Examples
+    --------
+    A 4 m x 3 m rectangle seen from 10 m, its corners 0.5 px off the exact projection:
+
+    >>> import numpy as np
+    >>> from photogeom.core.camera import FrameCamera
+    >>> from photogeom.core.rotation import matrix_from_opk
+    >>> from photogeom.parallelogram import _kernel_layout as kl
+    >>> from photogeom.parallelogram._kernel_refine import run_refine, refine_columns
+    >>> P = np.array([[0.0, 0, 0], [4, 0, 0], [4, 3, 0], [0, 3, 0]])
+    >>> camera = FrameCamera(1000.0, [2.0, 1.5, 10.0], matrix_from_opk([0.3, -0.2, 0.5]))
+    >>> xy = camera.project(P)[None] + [[0.5, -0.5], [-0.5, 0.5], [0.5, 0.5], [-0.5, -0.5]]
+    >>> c, sigma = np.array([1000.0]), np.array([0.5])
+    >>> direct = kl.run_kernel(xy, c, sigma, P, test=True)
+    >>> out = run_refine(direct.table, xy, c, sigma, P)
+    >>> out.codes.tolist(), refine_columns(out.extra)["projection_centre"].shape
+    ([0], (1, 3, 3))
+    >>> error = kl.column(direct.table, "projection_centre")[0] - [2.0, 1.5, 10.0]
+    >>> std = np.sqrt(np.diag(refine_columns(out.extra)["projection_centre"][0]))
+    >>> std.round(3).tolist(), bool(np.all(np.abs(error) < 3 * std))
+    ([0.077, 0.078, 0.009], True)
+    """
     n = len(table)
     xy8 = np.ascontiguousarray(xy, dtype=np.float64).reshape(n, 8)
     c = np.ascontiguousarray(focal_length, dtype=np.float64).reshape(n)
