@@ -391,11 +391,11 @@ def problem_from_json(data: object) -> dict[str, Any]:
     ['alpha', 'focal_length', 'frame', 'image_points']
     >>> round(float(orient_parallelogram(**kwargs).width_height_ratio), 4)
     1.1762
-    >>> problem_from_json({"image_points": [[0, 0]], "colour": 1})
+    >>> problem_from_json({"image_points": [[0, 0]], "colour": 1})  # doctest: +ELLIPSIS
     Traceback (most recent call last):
     ...
-    photogeom.errors.InputError: input: unknown field 'colour'; valid fields are image_points, frame, principal_point, focal_length, shape, object_points, sigma, alpha, second_image, refine
-    """  # noqa: E501
+    photogeom.errors.InputError: input: unknown field 'colour'; valid fields are image_points, ...
+    """
     if not isinstance(data, Mapping):
         raise InputError(f"input: expected a JSON object, got {type(data).__name__}")
     check_fields(data, INPUT_FIELDS, "input")
