@@ -133,6 +133,10 @@ def test_bad_tables_are_refused_at_once():
         orient_dataframe(dd.from_pandas(df.drop(columns="v3"), npartitions=2))
     with pytest.raises(InputError, match="unknown column 'colour'"):
         orient_dataframe(dd.from_pandas(df.assign(colour=1.0), npartitions=2))
+    with pytest.raises(InputError, match="duplicate column 'u1'"):
+        orient_dataframe(pd.concat([df, df[["u1"]]], axis=1))
+    with pytest.raises(InputError, match="expected a pandas or dask DataFrame, got Series"):
+        orient_dataframe(dd.from_pandas(df, npartitions=2)["u1"])
     with pytest.raises(InputError, match="columns u0 and v0 are required with frame pixel"):
         orient_dataframe(df.drop(columns="u0"), shape="rectangle")
 

@@ -101,7 +101,11 @@ def cell_numbers(
 
 
 def check_columns(names: list[str]) -> None:
-    """Refuse a table without the corner columns or with a column not in INPUT_COLUMNS."""
+    """Refuse a table without the corner columns, with a column not in INPUT_COLUMNS or
+    with one column twice."""
+    twice = next((c for i, c in enumerate(names) if c in names[:i]), None)
+    if twice is not None:
+        raise InputError(f"batch: duplicate column {quote(twice)}")
     missing = [c for c in CORNER_COLUMNS if c not in names]
     if missing:
         raise InputError(f"batch: missing column {missing[0]}; required columns are u1..v4")
@@ -382,10 +386,13 @@ def orient_dataframe(
     1.5
     """
     options = {"shape": shape, "frame": frame, "alpha": alpha, "refine": refine}
-    if type(df).__module__.startswith("dask.") and hasattr(df, "map_partitions"):
-        names = [str(c) for c in df.columns]
-        check_columns(names)
-        return df.map_partitions(_orient_pandas, meta=_output_meta(names), **options)
+    if type(df).__module__.startswith("dask."):
+        import dask.dataframe as dd
+
+        if isinstance(df, dd.DataFrame):
+            names = [str(c) for c in df.columns]
+            check_columns(names)
+            return df.map_partitions(_orient_pandas, meta=_output_meta(names), **options)
     try:
         import pandas as pd
     except ImportError:
