@@ -339,7 +339,7 @@ def test_inconsistent_known_corners_are_said():
     assert any("depend on the others and miss by" in w for w in res.warnings)
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=80, deadline=None)
 @given(
     field=st.sampled_from(["image_points", "sides", "lines", "shape", "object_points", "other"]),
     value=st.one_of(
@@ -372,3 +372,53 @@ def test_refine_false_gives_the_direct_start():
     assert res.camera.focal_length == pytest.approx(C_PX, rel=1e-9)  # eq. (19), noise-free
     assert res.camera.covariance == {} and res.iterations == 0 and res.redundancy == 0
     np.testing.assert_allclose(res.camera.rotation_matrix, R_TRUE, atol=1e-9)
+
+
+@pytest.mark.parametrize(
+    "shape",
+    [
+        {"angle_deg": 70.0},
+        {"width_height_ratio": 1.5, "angle_deg": 70.0},
+        {"segment_ratio": {"numerator": "P1P3", "denominator": "P1P2", "value": None}},
+    ],
+)
+def test_any_known_shape_parameter_gives_the_true_focal_length(shape):
+    a = math.radians(70.0)
+    P = np.array([[0, 0, 0], [3, 0, 0], [3 + 2 * math.cos(a), 0, 2 * math.sin(a)], [0, 0, 0]])
+    P[3] = P[0] + P[2] - P[1]  # a 3 x 2 parallelogram with 70 degrees at P1, in Y = 0
+    shape = copy.deepcopy(shape)
+    if "segment_ratio" in shape:
+        shape["segment_ratio"]["value"] = float(np.linalg.norm(P[2] - P[0]) / 3.0)
+    item = {"image_points": _px(P), "shape": shape}
+    res = orient_camera([item], principal_point=PP, sigma=0.5)
+    assert res.camera.focal_length == pytest.approx(C_PX, rel=1e-9)
+    assert res.parallelograms[0].angle_deg == pytest.approx(70.0, abs=1e-9)
+    assert res.redundancy == (1 if len(shape) == 2 else 0)
+
+
+@settings(max_examples=100, deadline=None)
+@given(
+    field=st.sampled_from(
+        ["parallelograms", "frame", "principal_point", "focal_length", "sigma", "alpha", "refine"]
+    ),
+    value=st.one_of(
+        st.none(),
+        st.booleans(),
+        st.text(max_size=8),
+        st.floats(allow_nan=True, allow_infinity=True),
+        st.integers(-(10**30), 10**30),
+        st.lists(st.floats(allow_nan=True, allow_infinity=True), max_size=3),
+        st.lists(st.dictionaries(st.text(max_size=3), st.integers(), max_size=2), max_size=2),
+    ),
+)
+def test_bad_top_level_values_give_one_sentence(field, value):
+    data = {
+        "parallelograms": json.loads(json.dumps(_scene("corners"), default=lambda a: a.tolist())),
+        "principal_point": PP.tolist(),
+        field: value,
+    }
+    try:
+        orient_camera(**camera_problem_from_json(data))
+    except (InputError, DegenerateConfigurationError) as exc:
+        text = str(exc)
+        assert text and "\n" not in text and len(text) < 400

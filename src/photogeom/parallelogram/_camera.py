@@ -114,12 +114,20 @@ def orient_camera(
     problem = parse_camera_problem(
         parallelograms, frame, principal_point, focal_length, sigma, alpha, refine
     )
-    if not problem.estimate_principal_point:
-        assert problem.principal_point is not None
-        pp = problem.principal_point
-        c = problem.focal_length or focal_length_start(problem, pp)
-        return _result(problem, *_solve(problem, pp, c))
-    return _result(problem, *_solve_with_principal_point(problem))
+    with np.errstate(all="ignore"):  # hostile values: the results are checked instead
+        if not problem.estimate_principal_point:
+            assert problem.principal_point is not None
+            pp = problem.principal_point
+            c = problem.focal_length or focal_length_start(problem, pp)
+            result = _result(problem, *_solve(problem, pp, c))
+        else:
+            result = _result(problem, *_solve_with_principal_point(problem))
+    cam = result.camera
+    if not (np.isfinite(cam.focal_length) and np.isfinite(cam.rotation_matrix).all()):
+        raise DegenerateConfigurationError(
+            "the input does not give a finite camera (coordinates beyond the float range?)"
+        )
+    return result
 
 
 def _solve_with_principal_point(
@@ -417,7 +425,7 @@ def camera_problem_from_json(data: object) -> dict[str, Any]:
     if not isinstance(data, Mapping):
         raise InputError(f"input: expected a JSON object, got {type(data).__name__}")
     check_fields(data, CAMERA_FIELDS, "input")
-    if "parallelograms" not in data:
+    if data.get("parallelograms") is None:
         raise InputError("parallelograms: required (a list of parallelograms)")
     kwargs: dict[str, Any] = {k: data[k] for k in CAMERA_FIELDS if data.get(k) is not None}
     parse_camera_problem(**kwargs)  # every field checked here, once

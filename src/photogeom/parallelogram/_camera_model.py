@@ -332,21 +332,45 @@ def _check_rank(K: FloatArray, model: JointModel) -> None:
     )
 
 
+DIVERGED = (
+    "the joint adjustment diverged: a measurement is far from what the others say (look "
+    "for a wrong corner, side or line) or the start values are too far off"
+)
+
+
 def adjust(
     model: JointModel, x0: FloatArray, *, max_iterations: int = _MAX_ITERATIONS
 ) -> Adjustment:
-    """Constrained Gauss-Newton from x0 to the least-squares solution."""
+    """Constrained Gauss-Newton from x0 to the least-squares solution.
+
+    A singular or non-finite system on the way, or a cost 1e6 times the start's, is refused
+    with :data:`DIVERGED` (gross errors; hostile values never leave a NaN behind)."""
+    with np.errstate(all="ignore"):
+        try:
+            return _adjust(model, x0, max_iterations)
+        except np.linalg.LinAlgError:
+            raise DegenerateConfigurationError(DIVERGED) from None
+
+
+def _adjust(model: JointModel, x0: FloatArray, max_iterations: int) -> Adjustment:
     keep, drop = independent_conditions(model, x0)
     model.active = np.array(keep, dtype=np.intp)
     x = x0.astype(np.float64).copy()
+    cost0 = None
     for iteration in range(1, max_iterations + 1):
         r, J = complex_step_jacobian(model.residuals, x)
         g, C = complex_step_jacobian(model.constraints, x)
+        cost = float(np.sum(r * r))
+        cost0 = cost if cost0 is None else cost0
+        if not (np.isfinite(J).all() and np.isfinite(C).all()) or cost > 1e6 * (cost0 + 1.0):
+            raise DegenerateConfigurationError(DIVERGED)
         K, rhs, D = _kkt(J, r, C, g)
         if iteration == 1:
             _check_rank(K, model)
         K_inv = np.linalg.inv(K)
         step = (K_inv @ rhs)[: len(x)]
+        if not np.isfinite(step).all():
+            raise DegenerateConfigurationError(DIVERGED)
         x = x + D * step
         model.R0 = model.R0 @ cayley_complex(x[3:6]).real
         x[3:6] = 0.0
@@ -363,6 +387,8 @@ def adjust(
     g, C = complex_step_jacobian(model.constraints, x)
     K, _, D = _kkt(J, r, C, g)
     Q = np.linalg.inv(K)[: len(x), : len(x)] * D[:, None] * D[None, :]
+    if not (np.isfinite(Q).all() and np.isfinite(r).all()):
+        raise DegenerateConfigurationError(DIVERGED)
     misclosure = 0.0
     names = model.row_names(x)
     if drop:

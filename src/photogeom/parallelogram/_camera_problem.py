@@ -250,6 +250,10 @@ def _lines(value: object, name: str, frame: str, *, need: bool) -> tuple[FloatAr
     for key in ("direction_1", "direction_2"):
         segs = value.get(key)
         segs = [] if segs is None else segs
+        if not isinstance(segs, list | tuple | np.ndarray):
+            raise InputError(
+                f"{name}.{key}: expected a list of segments [u1, v1, u2, v2], got {quote(segs)}"
+            )
         if need and len(segs) < 2:
             raise InputError(
                 f"{name}.{key}: at least 2 segments are needed when lines alone give the "

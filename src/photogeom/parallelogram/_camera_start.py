@@ -15,7 +15,7 @@ import numpy as np
 from photogeom._typing import FloatArray
 from photogeom.errors import DegenerateConfigurationError, InputError
 from photogeom.parallelogram._camera_model import JointModel
-from photogeom.parallelogram._camera_problem import CameraProblem, Item
+from photogeom.parallelogram._camera_problem import CameraProblem, Condition, Item
 from photogeom.parallelogram._lines import (
     corners_from_sides,
     fit_vanishing_point,
@@ -111,6 +111,10 @@ def focal_length_start(problem: CameraProblem, pp: FloatArray) -> float:
                 elif cond.segments == ((0, 1), (0, 3)):
                     xy = _photo_corners(image_corners(item), pp)
                     found.append(float(focal_length_from_ratio(xy, cond.value)))
+                else:
+                    found += _focal_from_segment_ratio(
+                        _photo_corners(image_corners(item), pp), cond
+                    )
             except DegenerateConfigurationError as exc:
                 failures.append(f"{item.name}: {exc}")
     if not found:  # the known object points of a parallelogram (its homography)
@@ -123,6 +127,30 @@ def focal_length_start(problem: CameraProblem, pp: FloatArray) -> float:
         "focal_length: required unless a parallelogram's shape fixes it (rectangle, "
         "angle_deg or width_height_ratio)"
     )
+
+
+def _focal_from_segment_ratio(xy: FloatArray, cond: Condition) -> list[float]:
+    """Eq. (17) for any two segments: the c whose model (eqs. 4-5) has the known ratio,
+    found by a scan of c over five decades around the image size and bisection; the root
+    where the ratio is most sensitive to c is returned (none: an empty list)."""
+    (i, j), (k, m) = cond.segments
+
+    def misfit(c: float) -> float:
+        h = image_vectors(xy, c)
+        X = model_points(distance_ratios_volumetric(h), h)
+        return float(np.linalg.norm(X[j] - X[i]) / np.linalg.norm(X[m] - X[k])) - cond.value
+
+    span = float(np.ptp(xy, axis=0).max())
+    grid = span * np.logspace(-1.5, 2.5, 81)
+    values = np.array([misfit(c) for c in grid])
+    roots = []
+    for n in np.nonzero(np.sign(values[:-1]) * np.sign(values[1:]) < 0)[0]:
+        lo, hi = float(grid[n]), float(grid[n + 1])
+        for _ in range(60):
+            mid = math.sqrt(lo * hi)
+            lo, hi = (mid, hi) if np.sign(misfit(mid)) == np.sign(values[n]) else (lo, mid)
+        roots.append((abs(values[n + 1] - values[n]), math.sqrt(lo * hi)))
+    return [max(roots)[1]] if roots else []
 
 
 def _focal_from_plane(item: Item, pp: FloatArray) -> float | None:

@@ -454,7 +454,17 @@ def fit_vanishing_point(
     T = _conditioning(ends.reshape(-1, 2))
     scale = T[0, 0]
     ends_c = ends * scale + T[:2, 2]
-    Vc, Qc, r, _, iterations = _gauss_newton(ends_c, name)
+    with np.errstate(all="ignore"):
+        try:
+            Vc, Qc, r, _, iterations = _gauss_newton(ends_c, name)
+        except np.linalg.LinAlgError:
+            Vc = Qc = r = np.array([np.nan])
+            iterations = 0
+    if not (np.isfinite(Vc).all() and np.isfinite(Qc).all() and np.isfinite(r).all()):
+        raise DegenerateConfigurationError(
+            f"{name}: the vanishing point fit failed: the segments are far from meeting in "
+            "one point (look for a segment of another direction)"
+        )
     # back to the photo frame: V = T^-1 Vc, normalised (first-order covariance)
     Ti = np.linalg.inv(T)
     V = Ti @ Vc
