@@ -51,6 +51,7 @@ from photogeom.parallelogram._result import (
     shaped,
     shaped_part,
 )
+from photogeom.parallelogram._scale import scale_stage
 from photogeom.parallelogram._shape_outputs import (
     extra_outputs,
     shape_covariance_stage,
@@ -301,6 +302,7 @@ def orient_parallelogram(
     refine: bool = True,
     errors: str = "raise",
     images: Sequence[Mapping[str, Any]] | None = None,
+    known_distance: Mapping[str, Any] | None = None,
 ) -> OrientationResult:
     """Exterior orientation from the four image corners of a parallelogram.
 
@@ -334,6 +336,9 @@ def orient_parallelogram(
     images : list of dict, optional
         Further images as ``second_image`` (not with it) -> ``relative_orientations`` (one
         per image; the first also as ``relative_orientation``) and ``image_tests``.
+    known_distance : dict, optional
+        ``{"between": ["P1", "P2"], "value": d}``: the scale; without object points the pose
+        and ``object_points`` in the plane frame (``_scale``).
 
     Returns
     -------
@@ -358,7 +363,7 @@ def orient_parallelogram(
     ['ok', 'degenerate']
     """
     args = (image_points, frame, principal_point, focal_length, shape, object_points, sigma)
-    return _solve(parse_problem(*args, alpha, second_image, refine, errors, images))
+    return _solve(parse_problem(*args, alpha, second_image, refine, errors, images, known_distance))
 
 
 def _solve(inp: Problem) -> OrientationResult:
@@ -377,4 +382,5 @@ def _solve(inp: Problem) -> OrientationResult:
             refine_stage(w)
         elif inp.refine:
             shape_covariance_stage(w)
+        scale_stage(w)
         return _result(w)

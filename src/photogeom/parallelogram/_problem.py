@@ -25,6 +25,7 @@ from numpy.typing import ArrayLike
 from photogeom._typing import FloatArray
 from photogeom.core.validation import as_array, as_positive, check_choice, quote
 from photogeom.errors import InputError
+from photogeom.parallelogram._scale import KnownDistance, parse_known_distance
 from photogeom.parallelogram._shape_conditions import SHAPE_CHOICES, ShapeSpec, parse_shape_spec
 
 __all__ = [
@@ -59,6 +60,7 @@ INPUT_FIELDS = (
     "second_image",
     "refine",
     "images",
+    "known_distance",
 )
 #: The fields of ``second_image`` and of each of ``images``; a missing frame or principal
 #: point is the first image's; a missing focal length is estimated from that image.
@@ -222,6 +224,7 @@ class Problem:
     principal_point: ArrayLike | None
     spec: ShapeSpec = PARALLELOGRAM
     images: tuple[tuple[str, Mapping[str, Any]], ...] = ()
+    known_distance: KnownDistance | None = None
 
     @property
     def lead(self) -> tuple[int, ...]:
@@ -232,7 +235,7 @@ class Problem:
     def kernel_ready(self) -> bool:
         """True for a problem the compiled kernel can take whole: four corners, a shape of
         "parallelogram", "rectangle" or a width/height ratio, and nothing more to adjust."""
-        return self.kind != "general" and not self.images
+        return self.kind != "general" and not self.images and self.known_distance is None
 
 
 def parse_problem(
@@ -248,6 +251,7 @@ def parse_problem(
     refine: bool,
     errors: str,
     images: Sequence[Mapping[str, Any]] | None = None,
+    known_distance: object = None,
 ) -> Problem:
     """The arguments of orient_parallelogram checked (InputError naming the first bad one);
     the corners in the photo frame."""
@@ -294,6 +298,7 @@ def parse_problem(
         principal_point,
         spec,
         further,
+        None if known_distance is None else parse_known_distance(known_distance),
     )
 
 
@@ -427,4 +432,7 @@ def problem_from_json(data: object) -> dict[str, Any]:
             _json_second_image(v, f"images[{k}]") for k, v in enumerate(data["images"])
         ]
     images_of(out.get("second_image"), out.get("images"), parse_shape_spec(out["shape"]))
+    if data.get("known_distance") is not None:
+        out["known_distance"] = data["known_distance"]
+        parse_known_distance(out["known_distance"])
     return out

@@ -262,7 +262,8 @@ class OrientationResult:
         Why a problem failed ("" when ok).
     second_solution : SecondSolution or None
         The other solution of the two-fold planar ambiguity, when the refinement found one.
-    shape_test, camera, vanishing_points, line_residuals, relative_orientations, image_tests
+    shape_test, camera, vanishing_points, line_residuals, relative_orientations, image_tests,
+    object_points
         The outputs of known shapes, poses, lines and further images, None when absent
         (``_shape_result``; in the JSON only when present).
 
@@ -301,6 +302,7 @@ class OrientationResult:
     line_residuals: dict[str, FloatArray] | None = field(default=None)
     relative_orientations: list[RelativeOrientationResult] | None = field(default=None)
     image_tests: list[ShapeTestResult | None] | None = field(default=None)
+    object_points: FloatArray | None = field(default=None)
 
     @property
     def shape(self) -> tuple[int, ...]:

@@ -88,6 +88,10 @@ def extra_outputs(w: Work) -> dict[str, Any]:
             alpha=float(t["alpha"]),
             conditions=tuple(t["conditions"]),
         )
+    if w.plane_objects is not None:
+        objects = w.plane_objects
+        objects[~w.batch.ok] = np.nan
+        out["object_points"] = shaped(objects, lead)
     if w.exterior is not None:
         exterior = {k: shaped(v, lead) for k, v in w.exterior.items()}
         out["camera"] = camera_block(w.inp, shaped(w.c, lead), exterior)

@@ -9,7 +9,8 @@ single image of four corners, and their JSON (``OrientationResult.to_json`` and
   block the camera export reads;
 - ``vanishing_points`` and ``line_residuals`` when lines were measured;
 - ``relative_orientations``: one relative orientation per further image (the first is also
-  ``relative_orientation``), and ``image_tests``: the shape test of each further image.
+  ``relative_orientation``), and ``image_tests``: the shape test of each further image;
+- ``object_points``: the corners in the plane frame, from a known distance (``_scale``).
 """
 
 from __future__ import annotations
@@ -35,6 +36,7 @@ EXTRA_FIELDS = (
     "line_residuals",
     "relative_orientations",
     "image_tests",
+    "object_points",
 )
 
 

@@ -53,6 +53,7 @@ class Work:
     images: list[FurtherImage] = field(default_factory=list)  # the further images
     relatives: list[dict[str, FloatArray]] | None = None  # section 7, one per further image
     image_tests: list[Any] | None = None  # the shape test of each further image
+    plane_objects: FloatArray | None = None  # (n, 4, 3): from a known distance
 
     def run_kernel(self, *, test: bool, impose: bool) -> kl.KernelOutput:
         """The direct solution of every problem; its columns as ``views``."""
