@@ -73,8 +73,45 @@ def test_relative_orientation_example(capsys):
     np.testing.assert_allclose(ro["base"], b / d1, atol=RTOL)
 
 
+def test_shape_conditions_example(capsys):
+    out = _run("facade_shape_conditions", capsys)
+    _check_step1(out)
+    assert out["focal_length_source"] == "shape"
+    assert out["shape_test"]["dof"] == 1 and out["shape_test"]["accepted"] is True
+    assert out["covariance"]["focal_length"] > 0
+
+
+def test_object_points_focal_example(capsys):
+    out = _run("facade_object_points_focal", capsys)
+    _check_step1(out)
+    assert out["focal_length_source"] == "object_points"
+    np.testing.assert_allclose(out["camera"]["projection_centre"], [1.0, -13.0, 1.6], atol=1e-9)
+    assert out["camera"]["principal_point"] == [640.0, 480.0]
+
+
+def test_two_images_example(capsys):
+    out = _run("facade_two_images", capsys)
+    _check_step1(out)
+    (ro,) = out["relative_orientations"]
+    assert ro["focal_length"] == pytest.approx(1000.0, rel=RTOL)  # from the second image
+    R = CAM1.rotation_matrix.T @ CAM2.rotation_matrix
+    np.testing.assert_allclose(ro["rotation_matrix"], R, atol=RTOL)
+    assert out["relative_orientation"] == {k: v for k, v in ro.items() if k != "focal_length"}
+    assert out["image_tests"][0]["dof"] == 0  # its focal length came from its right angle
+
+
+def test_known_distance_example(capsys):
+    out = _run("facade_known_distance", capsys)
+    _check_step1(out)
+    plane = np.array([[1, 0, 0], [0, 0, 1], [0, -1, 0.0]])  # world -> plane frame
+    np.testing.assert_allclose(out["object_points"], FACADE @ plane.T, atol=1e-9)
+    eo = out["exterior_orientation"]
+    np.testing.assert_allclose(eo["projection_centre"], [1.0, 1.6, 13.0], atol=1e-9)
+    np.testing.assert_allclose(eo["rotation_matrix"], plane @ CAM1.rotation_matrix, atol=RTOL)
+
+
 def test_every_example_is_covered():
     names = sorted(p.stem for p in EXAMPLES.glob("facade_*.json"))
-    assert len(names) == 5
+    assert len(names) == 9
     for p in EXAMPLES.glob("facade_*.json"):
         assert "_comment" in json.loads(p.read_text())
