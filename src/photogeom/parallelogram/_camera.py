@@ -21,6 +21,7 @@ from numpy.typing import ArrayLike
 
 from photogeom._typing import FloatArray
 from photogeom.core.adjustment import complex_step_jacobian
+from photogeom.core.rotation import opk_from_matrix
 from photogeom.core.statistics import chi2_sf
 from photogeom.errors import DegenerateConfigurationError, InputError
 from photogeom.parallelogram._camera_model import (
@@ -257,9 +258,7 @@ def _opk_deg(model: JointModel, x: Arr) -> Arr:
 
 
 def _opk_exact(R: FloatArray) -> FloatArray:
-    from photogeom.core.rotation import opk_from_matrix
-
-    return np.degrees(opk_from_matrix(R))
+    return np.asarray(np.degrees(opk_from_matrix(R)), dtype=np.float64)
 
 
 def _propagate(func: Any, x: FloatArray, Q: FloatArray | None) -> FloatArray | None:
