@@ -955,33 +955,59 @@ static void equilibrate(const double N[6][6], double S[6], double A[6][6]) {
 }
 
 /* The Cholesky factor C (A = C C^T) of the symmetric positive definite A (the equilibrated
- * normal matrix; numpy's engine solves it by LU, the same solution to rounding); 0 when a
- * pivot is not positive or not finite (the numpy engine then decides). */
-static int cholesky6(const double A[6][6], double C[6][6]) {
+ * normal matrix; numpy's engine solves it by LU, the same solution to rounding), with the
+ * reciprocals of its diagonal (multiplications instead of the divisions of the dependent
+ * substitutions); 0 when a pivot is not positive or not finite (the numpy engine then
+ * decides). */
+typedef struct {
+    double C[6][6], r[6];
+} Cholesky;
+
+static int cholesky6(const double A[6][6], Cholesky *F) {
     for (int j = 0; j < 6; j++) {
         double d = A[j][j];
-        for (int k = 0; k < j; k++) d -= C[j][k] * C[j][k];
+        for (int k = 0; k < j; k++) d -= F->C[j][k] * F->C[j][k];
         if (!(d > 0) || !isfinite(d)) return 0;
-        C[j][j] = sqrt(d);
+        F->C[j][j] = sqrt(d);
+        F->r[j] = 1.0 / F->C[j][j];
         for (int i = j + 1; i < 6; i++) {
             double t = A[i][j];
-            for (int k = 0; k < j; k++) t -= C[i][k] * C[j][k];
-            C[i][j] = t / C[j][j];
+            for (int k = 0; k < j; k++) t -= F->C[i][k] * F->C[j][k];
+            F->C[i][j] = t * F->r[j];
         }
     }
     return 1;
 }
 
 /* b <- A^-1 b with A = C C^T */
-static void cholesky6_solve(const double C[6][6], double b[6]) {
+static void cholesky6_solve(const Cholesky *F, double b[6]) {
     for (int i = 0; i < 6; i++) {
-        for (int k = 0; k < i; k++) b[i] -= C[i][k] * b[k];
-        b[i] = b[i] / C[i][i];
+        for (int k = 0; k < i; k++) b[i] -= F->C[i][k] * b[k];
+        b[i] = b[i] * F->r[i];
     }
     for (int i = 5; i >= 0; i--) {
-        for (int k = i + 1; k < 6; k++) b[i] -= C[k][i] * b[k];
-        b[i] = b[i] / C[i][i];
+        for (int k = i + 1; k < 6; k++) b[i] -= F->C[k][i] * b[k];
+        b[i] = b[i] * F->r[i];
     }
+}
+
+/* A^-1 = W^T W with W = C^-1 (lower triangular) */
+static void cholesky6_inverse(const Cholesky *F, double inv[6][6]) {
+    double W[6][6] = {{0}};
+    for (int j = 0; j < 6; j++) {
+        W[j][j] = F->r[j];
+        for (int i = j + 1; i < 6; i++) {
+            double t = 0.0;
+            for (int k = j; k < i; k++) t += F->C[i][k] * W[k][j];
+            W[i][j] = -t * F->r[i];
+        }
+    }
+    for (int a = 0; a < 6; a++)
+        for (int b = 0; b <= a; b++) {
+            double t = 0.0;
+            for (int k = a; k < 6; k++) t += W[k][a] * W[k][b];
+            inv[a][b] = inv[b][a] = t;
+        }
 }
 
 /* exp([d]x) by Rodrigues' formula (_exp_rotation) */
@@ -1019,16 +1045,17 @@ static void gauss_newton(const Resection *q, Pose *s, const Settings *cfg, int m
     memset(run, 0, sizeof *run);
     const double cos_back = cos(1e-4);
     for (int it = 0; it < max_iterations; it++) {
-        double p[4][3], N[6][6], g[6], S[6], A[6][6], C[6][6], step[6], rel = 0.0;
+        double p[4][3], N[6][6], g[6], S[6], A[6][6], step[6], rel = 0.0;
+        Cholesky C;
         camera_corners(q, s, p);
         normal_equations(q, s, p, N, g);
         equilibrate(N, S, A);
-        if (!cholesky6(A, C)) { /* numpy: NaN steps, or a singular system solved by pinv */
+        if (!cholesky6(A, &C)) { /* numpy: NaN steps, or a singular system solved by pinv */
             run->general = 1;
             return;
         }
         for (int a = 0; a < 6; a++) step[a] = g[a] * S[a];
-        cholesky6_solve(C, step);
+        cholesky6_solve(&C, step);
         for (int a = 0; a < 6; a++) {
             step[a] = step[a] * S[a];
             if (!isfinite(step[a])) {
@@ -1072,18 +1099,14 @@ static void gauss_newton(const Resection *q, Pose *s, const Settings *cfg, int m
  * singular (1-norm condition above 1 / rcond) or the corners are not all in front. */
 static int covariance_at(const Resection *q, const Pose *s, const Settings *cfg, double p[4][3],
                          double xy[8], double Q[6][6]) {
-    double N[6][6], g[6], S[6], A[6][6], C[6][6], inv[6][6];
+    double N[6][6], g[6], S[6], A[6][6], inv[6][6];
+    Cholesky C;
     camera_corners(q, s, p);
     project4(p, q->c, xy);
     normal_equations(q, s, p, N, g);
     equilibrate(N, S, A);
-    if (!cholesky6(A, C)) return 0;
-    for (int j = 0; j < 6; j++) {
-        double col[6] = {0, 0, 0, 0, 0, 0};
-        col[j] = 1.0;
-        cholesky6_solve(C, col);
-        for (int i = 0; i < 6; i++) inv[i][j] = col[i];
-    }
+    if (!cholesky6(A, &C)) return 0;
+    cholesky6_inverse(&C, inv);
     double norm_a = 0.0, norm_inv = 0.0; /* 1-norms: the largest column sums */
     for (int j = 0; j < 6; j++) {
         double ca = 0.0, ci = 0.0;
