@@ -422,3 +422,18 @@ def test_bad_top_level_values_give_one_sentence(field, value):
     except (InputError, DegenerateConfigurationError) as exc:
         text = str(exc)
         assert text and "\n" not in text and len(text) < 400
+
+
+def test_a_bad_line_stands_out_in_the_line_residuals():
+    rng = np.random.default_rng(12)
+    items = _noisy(_scene("sides"), 0.3, rng)
+    # window row 2 tilted: its second endpoint 6 px off (a shift alone would be another row)
+    items[1]["lines"]["direction_1"][1] += [0.0, 0.0, 0.0, 6.0]
+    res = orient_camera(items, principal_point=PP, sigma=0.3)
+    residuals = res.line_residuals[1]
+    worst = {key: float(np.abs(v).max()) for key, v in residuals.items()}
+    assert max(worst, key=worst.get) == "direction_1"
+    assert int(np.argmax(np.abs(residuals["direction_1"]).max(axis=1))) == 1
+    assert res.global_test.accepted is False and any(
+        "global test rejects" in w for w in res.warnings
+    )
