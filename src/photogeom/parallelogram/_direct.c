@@ -6,7 +6,7 @@
  * coordinates and optionally the four object points) it runs the stages of
  * photogeom.orient_parallelogram with the general numpy functions of
  * photogeom.parallelogram._step1 and photogeom.parallelogram._step2, and gives the
- * same numbers (tests/test_direct_kernel.py checks them against those functions):
+ * same numbers (tests/parallelogram/test_kernel.py checks them against those functions):
  *
  *   1. the corners are finite and form a convex quadrilateral (quadrilateral_status);
  *   2. the rectangularity test of eq. (20): z = |cos| / (sigma |grad cos|) and its p-value;
@@ -32,6 +32,11 @@
  * first stage that failed, and the caller hands those problems to the general functions,
  * which give the message. The kernel reads and writes plain float64 buffers, holds no
  * Python object while it loops and releases the GIL.
+ *
+ * refine() (the last section) is the least-squares refinement of the default call, all
+ * four object points known and the focal length given, one problem at a time, from the
+ * direct solution in solve()'s output rows (photogeom.parallelogram._kernel_refine;
+ * tests/parallelogram/test_refine_kernel.py compares it with the numpy engine).
  */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
@@ -43,8 +48,8 @@
 
 /* On x86-64, gcc compiles the block solver twice, for AVX2 and for the baseline, and the
  * loader picks the one the processor runs. No FMA: the roundings are the same either way
- * (tests/test_direct_kernel.py builds the baseline alone with PHOTOGEOM_NO_CLONES and
- * compares). */
+ * (tests/parallelogram/test_kernel.py builds the baseline alone with PHOTOGEOM_NO_CLONES
+ * and compares). */
 #if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(PHOTOGEOM_NO_CLONES)
 #define VECTOR_CLONES __attribute__((target_clones("avx2", "default")))
 #else
