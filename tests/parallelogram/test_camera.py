@@ -149,6 +149,10 @@ def test_camera_block_projects_like_opencv_and_the_exporter():
     cv_px = cv2.projectPoints(corners, rvec, tvec, K, None)[0].reshape(-1, 2)
     model = camera_from_result(data, image_size=(1920, 1080))
     np.testing.assert_allclose(model.project(corners), cv_px, atol=1e-6)  # 1e-6 px
+    # the exporter places each parallelogram's corners by X = X0 + scale R m (eq. 21)
+    both = np.concatenate([p["object_points"] for p in data["parallelograms"]])
+    np.testing.assert_allclose(model.points, both, atol=1e-9)
+    assert len(model.faces) == 2
     # the adjusted corners project to the measured ones within the noise
     assert np.max(np.abs(cv_px - _scene()[0]["image_points"])) < 5 * 0.3
 
