@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from photogeom._typing import FloatArray
+from photogeom.core.similarity import similarity_transform
 from photogeom.errors import DegenerateConfigurationError, InputError
 from photogeom.parallelogram._camera_model import JointModel
 from photogeom.parallelogram._camera_problem import CameraProblem, Condition, Item
@@ -285,6 +286,13 @@ def _anchor(
     for k, item in enumerate(problem.items):
         if item.known >= 7:
             assert item.object_points is not None
+            if item.known == 12:  # all corners known: the similarity directly (eq. 21)
+                try:
+                    fit = similarity_transform(models[k], item.object_points)
+                except DegenerateConfigurationError:
+                    pass
+                else:
+                    return fit.rotation_matrix, fit.translation, float(fit.scale), k
             try:
                 eo = exterior_orientation(models[k], item.object_points)
             except DegenerateConfigurationError as exc:
