@@ -344,22 +344,36 @@ def single_latency(rng: np.random.Generator) -> None:
     )
 
 
+def loop_time(fn: Callable[[np.ndarray], Any], items: list[np.ndarray], parts: int = 5) -> float:
+    """OpenCV's loop, seconds per problem: the best of ``parts`` passes over as many parts
+    of ``items`` (each part other problems), so that a burst of load on the shared machine
+    during one part does not count against the peer (photogeom's batch figures are best-of
+    too, but for the first call of a fresh process)."""
+    size = len(items) // parts
+    best = float("inf")
+    for k in range(parts):
+        part = items[k * size : (k + 1) * size]
+        start = time.perf_counter()
+        for im in part:
+            fn(im)
+        best = min(best, (time.perf_counter() - start) / size)
+    return best
+
+
 def batch_throughput(rng: np.random.Generator) -> tuple[np.ndarray, ...]:
     """2. 100,000 problems: the batch calls against OpenCV's loop (one core)."""
     n = N_BATCH
     R, X0, xy = scene(rng, n)
     xy = xy + rng.normal(0.0, SIGMA, xy.shape)
     imgs = [to_opencv(p) for p in xy]
-    start = time.perf_counter()
-    for im in imgs:
-        opencv_ippe(im)
-    t_cv = time.perf_counter() - start
-    m = 20_000  # the loop of both calls timed on 20,000 problems, scaled
-    start = time.perf_counter()
-    for im in imgs[:m]:
+
+    def ippe_lm(im: np.ndarray) -> None:
         _, rv, tv = opencv_ippe(im)
         cv2.solvePnPRefineLM(RECT, im, K_CV, None, rv, tv)
-    t_cv_lm = (time.perf_counter() - start) * n / m
+
+    t_cv = loop_time(opencv_ippe, imgs) * n
+    m = 20_000  # the loop of both calls timed on 20,000 problems, scaled
+    t_cv_lm = loop_time(ippe_lm, imgs[:m]) * n
     for cores in (1, None):
         f = _fresh_process(cores)
         what = "1 core" if cores == 1 else f"all {CORES} cores"
@@ -401,7 +415,7 @@ def batch_throughput(rng: np.random.Generator) -> tuple[np.ndarray, ...]:
     )
     start = time.perf_counter()
     Rp, X0p = photogeom_pose(xy)
-    t_pg = time.perf_counter() - start
+    t_pg = min(time.perf_counter() - start, best_time(lambda: photogeom_pose(xy), 2))
     line(
         "100,000, default call (refined, covariances) / IPPE + RefineLM loop",
         f"{t_pg:.3f} s vs {t_cv_lm:.2f} s = {t_cv_lm / t_pg:.0f}x",
