@@ -23,6 +23,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
@@ -115,7 +116,7 @@ def assert_same_table(got: dict[str, list], want: dict[str, list], name: str) ->
 
 
 def _missing(v: object) -> bool:
-    return v is None or v == "" or _nan(v)
+    return v is None or v is pd.NA or (isinstance(v, str) and v == "") or _nan(v)
 
 
 def read_output(path: Path) -> dict[str, list]:

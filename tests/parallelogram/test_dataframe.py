@@ -30,7 +30,7 @@ N = 120
 
 def _frame(n=N, seed=5, objects=True):
     """Rectangles in pixels, P4's object point unknown; bad rows: a NaN corner (3),
-    collinear corners (7), sigma -1 (11), focal length 0 (13), text 'abc' in v2 (17), an
+    collinear corners (7), sigma -1 (11), focal length 0 (13), text 'abc' in v2 (5), an
     estimated focal length (19); a text column of numbers and an int column."""
     case = random_cases(np.random.default_rng(seed), n, rectangle=True)
     uv = photo_to_pixel(case.photo_points, PP).reshape(n, 8)
@@ -48,7 +48,7 @@ def _frame(n=N, seed=5, objects=True):
     cols["u3"][7], cols["v3"][7] = 200, 0
     cols["sigma"][11], cols["focal_length"][13], cols["focal_length"][19] = -1, 0, np.nan
     v2 = [repr(v) for v in cols["v2"].tolist()]
-    v2[17] = "abc"
+    v2[5] = "abc"
     cols["v2"] = v2
     return pd.DataFrame(cols, index=pd.RangeIndex(1000, 1000 + n))
 
@@ -59,7 +59,7 @@ def _as_table(df):
 
 
 def _nan(v):
-    return v is None or (isinstance(v, float) and v != v)
+    return v is None or v is pd.NA or (isinstance(v, float) and v != v)
 
 
 def _assert_equal(frame, table):
@@ -76,18 +76,20 @@ def test_pandas_equals_the_table_batch():
     _assert_equal(out, want)
     assert (out.index == df.index).all()
     status = out["status"].tolist()
-    assert [status[i] for i in (3, 7, 11, 13, 17, 19)] == [
+    assert [status[i] for i in (3, 5, 7, 11, 13, 19)] == [
+        "invalid_input",
         "invalid_input",
         "degenerate",
         "invalid_input",
         "invalid_input",
-        "invalid_input",
         "ok",
     ]
-    assert out["message"][1017] == "column v2, row 18: not a number: 'abc'"
+    assert out["message"][1005] == "column v2, row 6: not a number: 'abc'"
     assert status.count("ok") == N - 5
-    numeric = [c for c in out.columns if c not in TEXT_COLUMNS]
+    numeric = [c for c in out.columns if c not in (*TEXT_COLUMNS, "id", "rect_accepted")]
     assert all(out[c].dtype == np.float64 for c in numeric)
+    assert all(out[c].dtype == pd.StringDtype() for c in TEXT_COLUMNS)
+    assert out["rect_accepted"].dtype == pd.BooleanDtype() and out["id"].dtype == df["id"].dtype
     assert out.loc[1000, "focal_length_source"] == "given"
     assert out.loc[1019, "focal_length_source"] == "rectangle"  # estimated from the shape
 
@@ -111,6 +113,16 @@ def test_dask_is_lazy_and_equal_whatever_the_split(npartitions):
     assert (got.index == df.index).all()
 
 
+def test_a_message_counts_the_rows_of_its_partition():
+    df = _frame(24)
+    df.loc[1014, "v2"] = "xyz"  # row 3 of the second partition of 12 rows
+    lazy = orient_dataframe(dd.from_pandas(df, npartitions=2), shape="rectangle")
+    with dask.config.set(scheduler="sync"):
+        message = lazy.compute()["message"]
+    assert message[1005] == "column v2, row 6: not a number: 'abc'"
+    assert message[1014] == "column v2, row 3: not a number: 'xyz'"
+
+
 def test_without_an_id_each_partition_counts_its_rows():
     df = _frame(24).drop(columns="id")
     lazy = orient_dataframe(dd.from_pandas(df, npartitions=2), frame="pixel", shape="rectangle")
@@ -123,6 +135,15 @@ def test_an_empty_frame_gives_the_empty_columns():
     df = _frame(24).iloc[:0]
     out = orient_dataframe(df, shape="rectangle")
     assert list(out.columns) == OUTPUT_COLUMNS and len(out) == 0
+
+
+def test_a_dask_result_writes_to_parquet(tmp_path):
+    df = _frame(24)
+    lazy = orient_dataframe(dd.from_pandas(df, npartitions=2), shape="rectangle")
+    with dask.config.set(scheduler="sync"):
+        lazy.to_parquet(tmp_path / "out")
+        back = dd.read_parquet(tmp_path / "out").compute()
+    _assert_equal(back, solve_table(_as_table(df), shape="rectangle", progress=False))
 
 
 def test_bad_tables_are_refused_at_once():

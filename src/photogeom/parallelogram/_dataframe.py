@@ -56,8 +56,8 @@ OUTPUT_COLUMNS = (
     + EXTERIOR_COLUMNS
     + ["sd_width_height_ratio", "sd_angle_deg", "sd_focal_length", "warnings"]
 )
-#: The output columns that are not numbers (the others are float64, NaN when missing).
-TEXT_COLUMNS = ("id", "status", "message", "focal_length_source", "rect_accepted", "warnings")
+#: The output columns of text (the others: id, rect_accepted a boolean, float64 numbers).
+TEXT_COLUMNS = ("status", "message", "focal_length_source", "warnings")
 
 #: Rows per call of orient_parallelogram (and per step of the progress callback).
 BLOCK_ROWS = 5_000
@@ -392,7 +392,9 @@ def orient_dataframe(
         if isinstance(df, dd.DataFrame):
             names = [str(c) for c in df.columns]
             check_columns(names)
-            return df.map_partitions(_orient_pandas, meta=_output_meta(names), **options)
+            id_dtype = df["id"].dtype if "id" in names else None
+            meta = _output_meta(names, id_dtype)
+            return df.map_partitions(_orient_pandas, meta=meta, **options)
     try:
         import pandas as pd
     except ImportError:
@@ -425,27 +427,29 @@ def _orient_pandas(df: Any, **options: Any) -> Any:
             columns[name] = cell_numbers(values, name, row_errors, lambda i: f"row {i + 1}")
     ids = df["id"].tolist() if "id" in names else None
     out = orient_columns(columns, ids=ids, row_errors=row_errors, **options)
-    return _as_frame(out, df.index, _output_meta(names))
+    id_dtype = df["id"].dtype if "id" in names else None
+    return _as_frame(out, df.index, _output_meta(names, id_dtype))
 
 
-def _output_meta(names: list[str]) -> Any:
-    """The empty output DataFrame (columns and dtypes) for an input with columns ``names``."""
+def _output_meta(names: list[str], id_dtype: Any = None) -> Any:
+    """The empty output DataFrame (columns and dtypes) for an input with columns ``names``:
+    id of the input's dtype (int64 when counted), status, message, focal_length_source and
+    warnings strings, rect_accepted a nullable boolean, the others float64."""
     import pandas as pd
 
     with_eo = any(c in names for c in OBJECT_COLUMNS)
+    dtypes = {c: np.dtype(np.float64) for c in OUTPUT_COLUMNS}
+    dtypes |= {c: pd.StringDtype() for c in TEXT_COLUMNS}
+    dtypes |= {"id": np.dtype(np.int64) if id_dtype is None else id_dtype}
+    dtypes["rect_accepted"] = pd.BooleanDtype()
     cols = [c for c in OUTPUT_COLUMNS if with_eo or c not in EXTERIOR_COLUMNS]
-    return pd.DataFrame(
-        {c: pd.Series([], dtype=object if c in TEXT_COLUMNS else np.float64) for c in cols}
-    )
+    return pd.DataFrame({c: pd.Series([], dtype=dtypes[c]) for c in cols})
 
 
 def _as_frame(out: dict[str, list[Any]], index: Any, meta: Any) -> Any:
     import pandas as pd
 
-    data = {
-        c: pd.Series(out[c], index=index, dtype=meta[c].dtype)
-        if c in TEXT_COLUMNS
-        else pd.Series(np.array(out[c], dtype=np.float64), index=index)
-        for c in meta.columns
-    }
-    return pd.DataFrame(data, index=index)
+    return pd.DataFrame(
+        {c: pd.Series(out[c], index=index, dtype=meta[c].dtype) for c in meta.columns},
+        index=index,
+    )
