@@ -60,6 +60,7 @@ nav:
   - User guide:
       - Conventions: conventions.md
       - "Orientation from a parallelogram": parallelogram.md
+      - "Several parallelograms, one camera": cameras.md
       - The refinement: refinement.md
       - Stereo: stereo.md
       - Remote sensing: remote_sensing.md
