@@ -438,7 +438,7 @@ def _output_meta(names: list[str], id_dtype: Any = None) -> Any:
     import pandas as pd
 
     with_eo = any(c in names for c in OBJECT_COLUMNS)
-    dtypes = {c: np.dtype(np.float64) for c in OUTPUT_COLUMNS}
+    dtypes: dict[str, Any] = {c: np.dtype(np.float64) for c in OUTPUT_COLUMNS}
     dtypes |= {c: pd.StringDtype() for c in TEXT_COLUMNS}
     dtypes |= {"id": np.dtype(np.int64) if id_dtype is None else id_dtype}
     dtypes["rect_accepted"] = pd.BooleanDtype()
