@@ -312,17 +312,32 @@ def test_host_size_and_cross_site_guards_hold(lab):
     assert status == 404 and "no such address" in json.loads(body)["error"]
 
 
+def read_answer(reader: Any) -> tuple[bytes, dict[str, str]]:
+    status = reader.readline()
+    headers = {}
+    while (line := reader.readline()) != b"\r\n":
+        key, _, value = line.decode("latin-1").partition(":")
+        headers[key.strip().lower()] = value.strip()
+    reader.read(int(headers.get("content-length", 0)))
+    return status, headers
+
+
 def test_keep_alive_and_timeouts_of_idle_and_half_open_connections(lab):
+    from photogeom.lab.app._workers_http import CONNECTION_SECONDS
+
+    request = b"GET /api/sheets HTTP/1.1\r\nHost: localhost\r\n\r\n"
     with socket.create_connection(("127.0.0.1", lab.port), timeout=20) as sock:
         reader = sock.makefile("rb")
-        for _ in range(3):  # three requests, one connection
-            sock.sendall(b"GET /api/sheets HTTP/1.1\r\nHost: localhost\r\n\r\n")
-            assert reader.readline().startswith(b"HTTP/1.1 200")
-            length = 0
-            while (line := reader.readline()) != b"\r\n":
-                if line.lower().startswith(b"content-length:"):
-                    length = int(line.split(b":")[1])
-            reader.read(length)
+        sock.sendall(request)
+        status, headers = read_answer(reader)
+        assert status.startswith(b"HTTP/1.1 200") and headers["connection"] == "keep-alive"
+        sock.sendall(request)  # the same connection serves the next request
+        assert read_answer(reader)[0].startswith(b"HTTP/1.1 200")
+        time.sleep(CONNECTION_SECONDS + 0.2)
+        sock.sendall(request)  # an old connection: answered, then closed (the client
+        status, headers = read_answer(reader)  # reconnects to the least busy worker)
+        assert status.startswith(b"HTTP/1.1 200") and headers["connection"] == "close"
+        reader.close()
     t0 = time.monotonic()
     answer = exchange(lab.port, b"GET /api/sheets HTTP/1.1\r\nHost: loc", timeout=30)
     assert answer == b""  # the half-sent request is dropped ...

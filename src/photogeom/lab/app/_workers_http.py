@@ -11,10 +11,12 @@ what the lab's own server (:mod:`photogeom.lab.app.serving`) does besides:
 - a request must arrive within :data:`~photogeom.lab.app.serving.IDLE_TIMEOUT` seconds
   once it has begun (gunicorn would wait for the rest of a half-sent request for ever),
   and its answer be sent within :data:`~photogeom.lab.app.serving.SEND_TIMEOUT`;
-- a connection is closed after :data:`REQUESTS_PER_CONNECTION` requests: the client opens
-  a new one, which the least busy worker accepts first (its main thread waits least for
-  the interpreter), so that held keys spread over the workers as students come and go
-  instead of staying where their first connection landed.
+- a connection is closed after a request once it has been open for
+  :data:`CONNECTION_SECONDS` (or has served :data:`REQUESTS_PER_CONNECTION` requests): the
+  client opens a new one, which the least busy worker accepts first (its main thread
+  waits least for the interpreter), so that held keys spread over the workers every
+  second instead of staying where their first connection landed (a worker that got 22
+  of 30 students gave each of them a quarter of the frames the other worker's 8 got).
 
 Examples
 --------
@@ -30,6 +32,7 @@ from __future__ import annotations
 import contextlib
 import json
 import logging
+import time
 from typing import Any
 
 from gunicorn.http import errors as http_errors
@@ -38,10 +41,17 @@ from gunicorn.workers.gthread import TConn, ThreadWorker
 
 from photogeom.lab.app._security import SECURITY_HEADERS
 
-__all__ = ["REQUESTS_PER_CONNECTION", "LabThreadWorker", "error_response"]
+__all__ = [
+    "CONNECTION_SECONDS",
+    "REQUESTS_PER_CONNECTION",
+    "LabThreadWorker",
+    "error_response",
+]
 
 #: Requests served on one connection before it is closed (and reopened by the client).
 REQUESTS_PER_CONNECTION = 200
+#: Seconds a connection stays open for more requests (a new one costs a TCP handshake).
+CONNECTION_SECONDS = 1.0
 #: Seconds to receive the rest of a request once it has begun.
 READ_TIMEOUT = 5.0
 #: Seconds to read a request's body and send its answer.
@@ -99,6 +109,7 @@ class _LabConn(TConn):
     def __init__(self, cfg: Any, sock: Any, client: Any, server: Any) -> None:
         super().__init__(cfg, sock, client, server)
         self.requests = 0
+        self.opened = time.monotonic()
 
     def init(self) -> None:
         super().init()
@@ -139,13 +150,13 @@ class LabThreadWorker(ThreadWorker):
 
     def handle_request(self, req: Any, conn: Any) -> Any:
         """Serve one request (the body and answer within :data:`WRITE_TIMEOUT`); close
-        the connection after :data:`REQUESTS_PER_CONNECTION` of them."""
+        the connection after it when the connection is old (see the module)."""
         conn.sock.settimeout(WRITE_TIMEOUT)
-        count = getattr(conn, "requests", 0) + 1
         if isinstance(conn, _LabConn):
-            conn.requests = count
-        if count >= REQUESTS_PER_CONNECTION:
-            req.must_close = True
+            conn.requests += 1
+            age = time.monotonic() - conn.opened
+            if conn.requests >= REQUESTS_PER_CONNECTION or age >= CONNECTION_SECONDS:
+                req.must_close = True
         return super().handle_request(req, conn)
 
     def handle_error(self, req: Any, client: Any, addr: Any, exc: BaseException) -> None:
