@@ -376,6 +376,20 @@ def test_bad_options_are_one_line(dataset, tmp_path, capsys, monkeypatch, args, 
     assert message in err, err
 
 
+def test_csv_partitions_need_no_pyarrow(dataset, tmp_path, capsys, monkeypatch):
+    directory, want = dataset
+    name = f"part-{N_PARTS - 1}.csv"
+    (tmp_path / "in").mkdir()
+    for copy in ("a.csv", "b.csv"):
+        (tmp_path / "in" / copy).write_bytes((directory / name).read_bytes())
+    monkeypatch.setitem(sys.modules, "pyarrow", None)
+    monkeypatch.setitem(sys.modules, "pyarrow.parquet", None)
+    out = tmp_path / "out"
+    argv = ["orient", "--batch", str(tmp_path / "in"), "--out", str(out), *SHAPE, "--quiet"]
+    assert main(argv) == 0, capsys.readouterr().err
+    _check_outputs(out, {"a.csv": want[name], "b.csv": want[name]})
+
+
 def test_without_distributed_the_scheduler_says_how_to_install_it(
     dataset, tmp_path, capsys, monkeypatch
 ):
