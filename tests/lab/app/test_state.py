@@ -159,3 +159,21 @@ def test_hostile_queries_and_files_give_one_sentence() -> None:
         with pytest.raises(InputError) as info:
             state_from_json(doc)
         assert len(str(info.value)) <= 200 and "\n" not in str(info.value)
+
+
+def test_presenter_view_in_the_url_round_trips_and_frames_ignore_it() -> None:
+    state, messages = parse_query(DEMO, "kappa=40&_view=present&_sel=omega")
+    assert messages == [] and state.view == "present" and state.selected == "omega"
+    text = format_query(state)
+    assert text.endswith("&_view=present")
+    again, _ = parse_query(DEMO, text)
+    assert again == state
+    normal, _ = parse_query(DEMO, "kappa=40")
+    assert normal.view == "" and "_view" not in format_query(normal)
+    # an empty view is the normal page; anything else is refused with one sentence
+    assert parse_query(DEMO, "_view=")[0].view == ""
+    bad, messages = parse_query(DEMO, "_view=cinema&kappa=50")
+    assert bad.view == "" and bad.values["kappa"] == 50
+    assert messages == ["_view: expected 'present' or nothing, got 'cinema'"]
+    # a frame request carries no view, and one that does is not refused
+    assert values_from_query(DEMO, {"kappa": "40", "_view": "present"})["kappa"] == 40

@@ -22,9 +22,11 @@ from photogeom.lab.app.state import MAX_STATE_BYTES, LabState, format_query, for
 from photogeom.lab.sheets import Parameter, ParamValue, Sheet
 
 __all__ = [
+    "KEYS",
     "control_row",
     "controls",
     "header",
+    "keys_help",
     "menu",
     "page",
     "readout_tables",
@@ -188,19 +190,53 @@ def _toolbar() -> html.Div:
                     html.B("", id="pg-sel-inc"),
                 ],
             ),
-            html.P(
-                [
-                    html.Kbd("Q"),
-                    " hold to add the step, ",
-                    html.Kbd("Shift+Q"),
-                    " to subtract; ",
-                    html.Kbd("W"),
-                    " step ×10, ",
-                    html.Kbd("Shift+W"),
-                    " step ÷10. Click a parameter to select it.",
-                ],
-                className="pg-keys",
-            ),
+            html.P(keys_help(), className="pg-keys", id="pg-keys"),
+        ],
+    )
+
+
+#: The keys of the page (assets/lab.js), as (keys, what they do), for the help line.
+KEYS = (
+    (("Q", "Shift+Q"), "hold to add / subtract the step"),
+    (("W", "Shift+W"), "step ×10 / ÷10"),
+    (("A", "Shift+A"), "next / previous parameter (also ↓ / ↑)"),
+    (("S", "Shift+S"), "next / previous group"),
+    (("R",), "reset the parameter to its default"),
+    (("P",), "play / stop"),
+    (("V",), "presenter view on / off"),
+    (("Esc",), "stop"),
+)
+
+
+def keys_help() -> list[Any]:
+    """The help line: every key of :data:`KEYS` with what it does.
+
+    Examples
+    --------
+    >>> from photogeom.lab.app.layout import keys_help
+    >>> [getattr(part, "children", part) for part in keys_help()[:4]]
+    ['Q', ' / ', 'Shift+Q', ' hold to add / subtract the step; ']
+    """
+    parts: list[Any] = []
+    for keys, text in KEYS:
+        for k, key in enumerate(keys):
+            parts += [" / "] if k else []
+            parts.append(html.Kbd(key))
+        parts.append(f" {text}; " if keys != KEYS[-1][0] else f" {text}.")
+    parts.append(" Click a parameter to select it.")
+    return parts
+
+
+def _presenter_bar() -> html.Div:
+    """What the presenter view shows instead of the controls: the selected parameter,
+    its value and step, large (filled by assets/lab.js)."""
+    return html.Div(
+        className="pg-present-bar",
+        id="pg-present-bar",
+        children=[
+            html.Span("", id="pg-present-name", className="pg-present-name"),
+            html.Span("", id="pg-present-value", className="pg-present-value"),
+            html.Span("", id="pg-present-step", className="pg-present-step"),
         ],
     )
 
@@ -262,11 +298,12 @@ def page(
         "values": state.values,
         "increments": state.increments,
         "selected": state.selected,
+        "view": state.view,
         "query": format_query(state),
     }
     return html.Div(
         id="pg-root",
-        className="pg-page",
+        className="pg-page" + (" pg-present" if state.view == "present" else ""),
         children=[
             html.Aside(
                 className="pg-side",
@@ -275,6 +312,7 @@ def page(
             html.Main(
                 className="pg-main",
                 children=[
+                    _presenter_bar(),
                     html.H2(title, className="pg-title", id="pg-title"),
                     html.P(sheet.summary, className="pg-summary"),
                     html.Div(

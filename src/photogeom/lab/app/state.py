@@ -4,8 +4,9 @@ The state lives in the URL's query string, so that a shared or bookmarked link r
 it exactly, and in JSON files (save / load). Both forms are written and read here:
 
 - query string: one ``name=value`` per parameter (all of them, so that a link does not
-  depend on defaults that may change), ``_sel=name`` for the selected parameter and
-  ``_inc.name=value`` for each increment that differs from the sheet's declaration;
+  depend on defaults that may change), ``_sel=name`` for the selected parameter,
+  ``_inc.name=value`` for each increment that differs from the sheet's declaration and
+  ``_view=present`` for the presenter view (docs/classroom.md);
 - JSON: ``{"photogeom_lab": 1, "sheet": ..., "values": {...}, "increments": {...},
   "selected": ...}``.
 
@@ -33,6 +34,8 @@ __all__ = [
     "INC_PREFIX",
     "MAX_STATE_BYTES",
     "SELECT_KEY",
+    "VIEWS",
+    "VIEW_KEY",
     "LabState",
     "coerce_increment",
     "default_selection",
@@ -48,6 +51,10 @@ __all__ = [
 MAX_STATE_BYTES = 2**19  # 512 KiB: its base64 in a callback stays under the 1 MiB body limit
 SELECT_KEY = "_sel"
 INC_PREFIX = "_inc."
+#: The query key of the page's view, and its values: "" the controls beside the pictures,
+#: "present" the presenter view (controls hidden, pictures and read-outs large).
+VIEW_KEY = "_view"
+VIEWS = ("", "present")
 FILE_FORMAT = 1
 
 
@@ -69,6 +76,7 @@ class LabState:
     values: dict[str, ParamValue]
     increments: dict[str, float] = field(default_factory=dict)
     selected: str = ""
+    view: str = ""  # one of VIEWS
 
     def increment(self, name: str) -> float:
         return self.increments.get(name, self.sheet.parameter(name).increment)
@@ -179,6 +187,10 @@ def parse_query(sheet: Sheet, query: str | Mapping[str, str]) -> tuple[LabState,
                         f"cannot select {quote(raw)}: sheet {sheet.name!r} has no such parameter"
                     )
                 state.selected = raw
+            elif key == VIEW_KEY:
+                if raw not in VIEWS:
+                    raise InputError(f"{VIEW_KEY}: expected 'present' or nothing, got {quote(raw)}")
+                state.view = raw
             elif key.startswith(INC_PREFIX):
                 param = sheet.parameter(key[len(INC_PREFIX) :])
                 state.increments[param.name] = coerce_increment(param, raw)
@@ -205,7 +217,7 @@ def values_from_query(sheet: Sheet, query: str | Mapping[str, str]) -> dict[str,
     """
     values: dict[str, object] = {}
     for key, raw in _split(query):
-        if key == SELECT_KEY or key.startswith(INC_PREFIX):
+        if key in (SELECT_KEY, VIEW_KEY) or key.startswith(INC_PREFIX):
             continue
         values[key] = raw
     return sheet.resolve(values)
@@ -228,6 +240,8 @@ def format_query(state: LabState) -> str:
     for p in state.sheet.parameters:
         if p.name in state.increments and state.increments[p.name] != p.increment:
             pairs.append((INC_PREFIX + p.name, format_value(state.increments[p.name])))
+    if state.view:
+        pairs.append((VIEW_KEY, state.view))
     return urlencode(pairs)
 
 

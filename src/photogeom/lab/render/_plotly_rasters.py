@@ -408,6 +408,37 @@ def _splat(
     return image.reshape(height, width, 4)
 
 
+def _cloud_uri(
+    points: NDArray[np.float64],
+    rgb: NDArray[np.uint8],
+    style: tuple[str, float, float],
+    low: NDArray[np.float64],
+    high: NDArray[np.float64],
+    px: NDArray[np.float64],
+    shape: tuple[int, int],
+) -> str:
+    """The PNG data URI of a cloud (``style``: symbol, radius in raster pixels, opacity)
+    over ``low``..``high`` in raster pixels of ``px``; encoded once while it stays the
+    same (a panel whose cloud does not move keeps its image)."""
+    digest = hashlib.blake2b(np.ascontiguousarray(points).data, digest_size=16)
+    digest.update(rgb.tobytes())
+    digest.update(repr((style, low.tolist(), px.tolist(), shape)).encode())
+    key = digest.digest()
+    with _CLOUDS_LOCK:
+        uri = _CLOUDS.get(key)
+        if uri is not None:
+            _CLOUDS.move_to_end(key)
+            return uri
+    centres = np.column_stack([(points[:, 0] - low[0]) / px[0], (high[1] - points[:, 1]) / px[1]])
+    pixels = _splat(centres, rgb, style[1], shape, style[0], style[2])
+    uri = "data:image/png;base64," + base64.b64encode(encode_png(pixels)).decode("ascii")
+    with _CLOUDS_LOCK:
+        _CLOUDS[key] = uri
+        while len(_CLOUDS) > _CLOUDS_CAPACITY:
+            _CLOUDS.popitem(last=False)
+    return uri
+
+
 def cloud_image(
     run: list[Any],
     axes: tuple[str, str],
@@ -454,24 +485,8 @@ def cloud_image(
     px, radius = px * scale, radius / scale
     shape = (int(np.ceil((high[1] - low[1]) / px[1])), int(np.ceil((high[0] - low[0]) / px[0])))
     high = low + np.array([shape[1], shape[0]]) * px
-    digest = hashlib.blake2b(np.ascontiguousarray(points).data, digest_size=16)
-    digest.update(rgb.tobytes())
-    digest.update(repr((symbol, radius, first.opacity, low.tolist(), px.tolist())).encode())
-    key = digest.digest()
-    with _CLOUDS_LOCK:
-        uri = _CLOUDS.get(key)
-        if uri is not None:
-            _CLOUDS.move_to_end(key)
-    if uri is None:
-        centres = np.column_stack(
-            [(points[:, 0] - low[0]) / px[0], (high[1] - points[:, 1]) / px[1]]
-        )
-        pixels = _splat(centres, rgb, radius, shape, symbol, first.opacity)
-        uri = "data:image/png;base64," + base64.b64encode(encode_png(pixels)).decode("ascii")
-        with _CLOUDS_LOCK:
-            _CLOUDS[key] = uri
-            while len(_CLOUDS) > _CLOUDS_CAPACITY:
-                _CLOUDS.popitem(last=False)
+    style = (symbol, radius, first.opacity)
+    uri = _cloud_uri(points, rgb, style, low, high, px, shape)
     image = {
         "source": uri,
         "xref": axes[0],

@@ -13,7 +13,13 @@
  *
  * Q adds the increment, Shift+Q subtracts it (held: repeated); W multiplies the increment
  * by 10, Shift+W divides it, never outside INCREMENT_LIMITS (Grabmaier (ITC), "Movie
- * like motion"). Keys act when the focus is not in a text field.
+ * like motion"). For driving the lab by the keyboard alone (his "macros to select
+ * parameters without seeing them"): A / Shift+A (or the down / up arrow) select the
+ * next / previous parameter, S / Shift+S the first parameter of the next / previous
+ * group, R resets the selected parameter to its default, P starts and stops play, V
+ * turns the presenter view (_view=present: controls hidden, pictures and read-outs
+ * large) on and off. Keys act when the focus is not in a text field (layout.KEYS lists
+ * them for the help line; docs/classroom.md).
  *
  * window.pgLab exposes the state and counters for the tests and the benchmark.
  */
@@ -32,7 +38,7 @@
     hold: 0, holdStart: 0, holdSteps: 0, holdTimer: null, repeatDelay: REPEAT_DELAY_MS,
     play: null, inflight: false, dirty: false, gen: 0,
     drawnKey: null, drawnData: null, drawnArray: null, drawnTexts: [], redrawn: 0,
-    fastDefaults: true, skipped: false,
+    fastDefaults: true, skipped: false, view: "", presentHeight: 0, resizeNext: false,
     urlTimer: null, keyMark: null,
     frames: 0, latencies: [], drawTimes: [], fetchTimes: [], errors: 0, lastError: ""
   };
@@ -77,8 +83,13 @@
     S.selected = st.selected || S.order[0] || "";
     S.hold = 0; stopPlay(); S.inflight = false; S.dirty = false; S.gen += 1;
     S.drawnKey = S.drawnData = S.drawnArray = null;
+    var asked = new URLSearchParams(window.location.search).get("_view");
+    S.view = st.view === "present" || asked === "present" ? "present" : "";
+    showView();
     showSelection();
     writeURL(true);
+    /* the page's figure is drawn for the controls' view: draw the presenter's now */
+    if (S.view) { S.dirty = true; pump(); }
   }
 
   function current() {
@@ -100,6 +111,7 @@
 
   function showValue(name) {
     var p = S.params[name], v = S.values[name], node = el("pg-v-" + name);
+    if (name === S.selected) { showPresenter(); }
     if (!node) { return; }
     if (p.kind === "float" || p.kind === "int") {
       if (document.activeElement !== node) { node.value = fmt(v); }
@@ -132,6 +144,93 @@
     });
     var play = el("pg-play");
     if (play) { play.textContent = S.play ? "■ stop" : "▶ play"; }
+    showPresenter();
+  }
+
+  /* The presenter's bar: the selected parameter, its value and step, large. */
+  function showPresenter() {
+    var p = S.params[S.selected], name = el("pg-present-name");
+    if (!name || !p) { return; }
+    var value = S.values[p.name], text;
+    if (isNumeric(p)) { text = fmt(value) + (p.unit ? " " + p.unit : ""); }
+    else if (p.kind === "bool") { text = value ? "on" : "off"; }
+    else { text = String(value); }
+    name.textContent = p.label;
+    el("pg-present-value").textContent = "= " + text;
+    el("pg-present-step").textContent = isNumeric(p) ? "step " + fmt(S.inc[p.name]) : "Q: next";
+  }
+
+  /* ---------- the presenter view ---------- */
+
+  var PRESENT_SCALE = 1.6;  /* fonts of the pictures in the presenter view, x normal */
+
+  function showView() {
+    var present = S.view === "present";
+    if (S.root) { S.root.classList.toggle("pg-present", present); }
+    document.body.classList.toggle("pg-presenting", present);
+    /* the picture fills the screen below the bar (at least its normal height) */
+    S.presentHeight = Math.max(400, window.innerHeight - 110);
+  }
+
+  function setView(view) {
+    if (view === S.view) { return; }
+    S.view = view;
+    showView();
+    writeURL(true);
+    S.drawnKey = null;  /* another layout: the next frame goes through Plotly.react */
+    S.resizeNext = true;
+    S.dirty = true;
+    pump();
+  }
+
+  function scaled(font, size) {
+    return Object.assign({}, font, {size: Math.round(((font && font.size) || size) * PRESENT_SCALE)});
+  }
+
+  /* The frame's layout for the presenter view: every font PRESENT_SCALE times larger,
+   * margins to match, the figure higher, fewer ticks; with several rows
+   * of panels the panels' tops and titles move down (the larger tick labels and axis
+   * titles of the row above need the room). */
+  function presentLayout(layout) {
+    var out = Object.assign({}, layout), m = layout.margin || {};
+    out.font = scaled(layout.font, 12);
+    out.margin = {l: Math.round((m.l || 50) * PRESENT_SCALE), r: m.r || 20,
+                  t: Math.round((m.t || 36) * PRESENT_SCALE), b: Math.round((m.b || 40) * PRESENT_SCALE)};
+    /* higher, up to the screen's height: a row of wide panels gains little from more */
+    out.height = Math.round(Math.max(layout.height || 0,
+                                     Math.min(S.presentHeight, PRESENT_SCALE * (layout.height || 0))));
+    var rows = Object.keys(layout).some(function (k) {
+      return /^yaxis/.test(k) && layout[k] && layout[k].domain && layout[k].domain[1] < 0.99;
+    });
+    var drop = rows ? 50 / (out.height - out.margin.t - out.margin.b) : 0;  /* 50 px */
+    if (Array.isArray(layout.annotations)) {
+      out.annotations = layout.annotations.map(function (a) {
+        var b = Object.assign({}, a, {font: scaled(a.font, 12)});
+        if (drop && a.yref === "paper" && a.yanchor === "bottom") { b.y = a.y - drop; }
+        return b;
+      });
+    }
+    Object.keys(layout).forEach(function (k) {
+      if (!AXIS.test(k) || !layout[k]) { return; }
+      var ax = out[k] = Object.assign({}, layout[k]);
+      if (ax.title) { ax.title = Object.assign({}, ax.title, {font: scaled(ax.title.font, 12)}); }
+      ax.tickfont = scaled(ax.tickfont, 12);
+      ax.nticks = 6;
+      if (drop && k[0] === "y" && Array.isArray(ax.domain)) {
+        ax.domain = [ax.domain[0], Math.max(ax.domain[0] + drop, ax.domain[1] - drop)];
+      }
+    });
+    return out;
+  }
+  /* Text traces (labels in the pictures) PRESENT_SCALE times larger too. */
+  function presentData(data) {
+    return data.map(function (t) {
+      if (!t.textfont || t.textfont.size === undefined) { return t; }
+      var size = t.textfont.size;
+      var big = Array.isArray(size) ? size.map(function (v) { return Math.round(v * PRESENT_SCALE); })
+        : Math.round(size * PRESENT_SCALE);
+      return Object.assign({}, t, {textfont: Object.assign({}, t.textfont, {size: big})});
+    });
   }
 
   function message(text) {
@@ -202,6 +301,49 @@
     writeURL(false);
   }
 
+  /* ---------- keyboard-only driving ---------- */
+
+  function groupOf(name) { return S.params[name].group || "Parameters"; }
+
+  function reveal() {
+    var row = el("pg-param-" + S.selected);
+    if (row && row.scrollIntoView) { row.scrollIntoView({block: "nearest"}); }
+  }
+
+  /* The next (+1) or previous (-1) parameter, round the end of the list. */
+  function selectNext(direction) {
+    var n = S.order.length, i = S.order.indexOf(S.selected);
+    if (!n) { return; }
+    select(S.order[i < 0 ? 0 : ((i + direction) % n + n) % n]);
+    reveal();
+  }
+
+  /* The first parameter of the next (+1) or previous (-1) group, round the end. */
+  function selectGroup(direction) {
+    var groups = [], first = {};
+    S.order.forEach(function (n) {
+      var g = groupOf(n);
+      if (first[g] === undefined) { first[g] = n; groups.push(g); }
+    });
+    if (!groups.length) { return; }
+    var i = S.params[S.selected] ? groups.indexOf(groupOf(S.selected)) : -1;
+    var k = groups.length;
+    select(first[groups[i < 0 ? 0 : ((i + direction) % k + k) % k]]);
+    reveal();
+  }
+
+  function resetSelected() {
+    var p = S.params[S.selected];
+    if (!p) { return; }
+    S.hold = 0;
+    stopPlay();
+    if (setValue(p.name, p.default)) { pump(); }
+  }
+
+  function togglePlay() {
+    if (S.play) { stopPlay(); } else { S.hold = 0; startPlay(); }
+  }
+
   /* ---------- play: sweep the selected parameter back and forth ---------- */
 
   function startPlay() {
@@ -244,6 +386,7 @@
           parts.push("_inc." + encodeURIComponent(n) + "=" + encodeURIComponent(fmt(S.inc[n])));
         }
       });
+      if (S.view) { parts.push("_view=" + encodeURIComponent(S.view)); }
     }
     return parts.join("&");
   }
@@ -373,7 +516,11 @@
     return true;
   }
   /* The layout as a key without the annotations' texts, and the texts: panel titles
-   * that show a value change from frame to frame while nothing else in the layout does. */
+   * that show a value change from frame to frame while nothing else in the layout does.
+   * Images (rasters, marker clouds) are part of the key: a frame whose images changed
+   * goes through Plotly.react, since Plotly.relayout, the one public call that moves
+   * images alone, makes dcc.Graph draw its own (the page's first) figure again. */
+  var AXIS = /^[xy]axis[0-9]*$/;
   function layoutKey(layout) {
     var texts = [], copy = Object.assign({}, layout);
     if (Array.isArray(layout.annotations)) {
@@ -418,6 +565,7 @@
     return true;
   }
   function redraw(gd, j) {
+    if (S.view === "present") { j.layout = presentLayout(j.layout); j.data = presentData(j.data); }
     var lk = layoutKey(j.layout);
     var key = lk.key + "#" + j.data.map(traceShape).join(";");
     var last = S.drawnData;
@@ -444,6 +592,12 @@
     S.drawnKey = S.drawnData = S.drawnArray = null;
     S.redrawn = j.data.length;
     return window.Plotly.react(gd, j.data, j.layout).then(function () {
+      if (S.resizeNext) {
+        /* the controls came or went: the graph's width changed, not the window's */
+        S.resizeNext = false;
+        return window.Plotly.Plots.resize(gd);
+      }
+    }).then(function () {
       S.drawnKey = key;
       S.drawnData = j.data.slice();
       S.drawnArray = gd.data;
@@ -626,14 +780,30 @@
       }
       return;
     }
-    if (key === "q" || e.code === "KeyQ") {
+    var code = e.code || "";
+    if (key === "q" || code === "KeyQ") {
       e.preventDefault();
       if (e.repeat && S.hold) { return; }
       stopPlay();
       press(e.shiftKey ? -1 : 1);
-    } else if (key === "w" || e.code === "KeyW") {
+    } else if (key === "w" || code === "KeyW") {
       e.preventDefault();
       if (!e.repeat) { scaleIncrement(e.shiftKey ? 0.1 : 10); }
+    } else if (key === "a" || code === "KeyA" || e.key === "ArrowDown" || e.key === "ArrowUp") {
+      e.preventDefault();
+      selectNext(e.key === "ArrowUp" || (e.shiftKey && e.key !== "ArrowDown") ? -1 : 1);
+    } else if (key === "s" || code === "KeyS") {
+      e.preventDefault();
+      selectGroup(e.shiftKey ? -1 : 1);
+    } else if (key === "r" || code === "KeyR") {
+      e.preventDefault();
+      if (!e.repeat) { resetSelected(); }
+    } else if (key === "p" || code === "KeyP") {
+      e.preventDefault();
+      if (!e.repeat) { togglePlay(); }
+    } else if (key === "v" || code === "KeyV") {
+      e.preventDefault();
+      if (!e.repeat) { setView(S.view === "present" ? "" : "present"); }
     } else if (e.key === "Escape") {
       S.hold = 0; stopPlay();
     }
@@ -671,7 +841,7 @@
     var b = t.closest && t.closest("button");
     if (!b) { return; }
     var id = b.id || "";
-    if (id === "pg-play") { if (S.play) { stopPlay(); } else { S.hold = 0; startPlay(); } }
+    if (id === "pg-play") { togglePlay(); }
     else if (id === "pg-inc-up") { scaleIncrement(10); }
     else if (id === "pg-inc-down") { scaleIncrement(0.1); }
     else if (id === "pg-save") {
