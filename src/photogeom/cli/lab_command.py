@@ -171,6 +171,8 @@ def run(args: argparse.Namespace) -> int:
     app = create_app(allow_hosts=[*args.allow_host, args.host, str(bound)], any_address=wildcard)
     workers = getattr(args, "workers", 1)
     store_dir = getattr(args, "store_dir", None)
+    if store_dir is not None:
+        _check_store_dir(store_dir)
     if workers > 1:
         threads = getattr(args, "threads", 8)
         serve_workers(
@@ -195,6 +197,28 @@ def run(args: argparse.Namespace) -> int:
     finally:
         server.server_close()
     return 0
+
+
+def _check_store_dir(directory: str) -> None:
+    """Refuse a ``--store-dir`` that cannot hold files, with one sentence.
+
+    Examples
+    --------
+    >>> _check_store_dir("/proc/version/photos")
+    Traceback (most recent call last):
+    ...
+    photogeom.errors.InputError: cannot keep photos in --store-dir /proc/version/photos (...)
+    """
+    import tempfile
+
+    try:
+        os.makedirs(directory, exist_ok=True)
+        with tempfile.TemporaryFile(dir=directory):
+            pass
+    except OSError as exc:
+        raise InputError(
+            f"cannot keep photos in --store-dir {directory} ({exc.strerror or exc})"
+        ) from None
 
 
 def _announce(
