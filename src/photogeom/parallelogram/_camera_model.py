@@ -44,7 +44,6 @@ import numpy as np
 from numpy.typing import NDArray
 
 from photogeom._typing import FloatArray
-from photogeom.core.adjustment import complex_step_jacobian
 from photogeom.errors import DegenerateConfigurationError
 from photogeom.parallelogram._camera_problem import Item
 
@@ -69,7 +68,8 @@ Constraint = Callable[..., Any]
 
 
 def cayley_complex(q: Arr) -> Arr:
-    """Eq. (24) in closed form, complex-safe: ``I + 2 (S + S^2) / (1 + q . q)``, (..., 3, 3).
+    """Eq. (24) in closed form, complex-safe: ``I + 2 (S + S^2) / (1 + q . q)``, (..., 3, 3),
+    each element written out (no stacking: this runs in every evaluation of the model).
 
     Examples
     --------
@@ -80,17 +80,20 @@ def cayley_complex(q: Arr) -> Arr:
     >>> bool(np.allclose(cayley_complex(q), matrix_from_cayley(q), rtol=0, atol=1e-15))
     True
     """
-    z = np.zeros_like(q[..., 0])
-    S = np.stack(
-        [
-            np.stack([z, -q[..., 2], q[..., 1]], -1),
-            np.stack([q[..., 2], z, -q[..., 0]], -1),
-            np.stack([-q[..., 1], q[..., 0], z], -1),
-        ],
-        -2,
-    )
-    qq = (q[..., 0] ** 2 + q[..., 1] ** 2 + q[..., 2] ** 2)[..., None, None]
-    return np.eye(3) + 2.0 * (S + S @ S) / (1.0 + qq)
+    q0, q1, q2 = q[..., 0], q[..., 1], q[..., 2]
+    f = 2.0 / (1.0 + q0 * q0 + q1 * q1 + q2 * q2)
+    out = np.empty((*q.shape[:-1], 3, 3), dtype=np.result_type(q, np.float64))
+    # S + S^2 written out: S = [q]_x, S^2 = q q^T - (q . q) I
+    out[..., 0, 0] = 1.0 - f * (q1 * q1 + q2 * q2)
+    out[..., 1, 1] = 1.0 - f * (q0 * q0 + q2 * q2)
+    out[..., 2, 2] = 1.0 - f * (q0 * q0 + q1 * q1)
+    out[..., 0, 1] = f * (q0 * q1 - q2)
+    out[..., 1, 0] = f * (q0 * q1 + q2)
+    out[..., 0, 2] = f * (q0 * q2 + q1)
+    out[..., 2, 0] = f * (q0 * q2 - q1)
+    out[..., 1, 2] = f * (q1 * q2 - q0)
+    out[..., 2, 1] = f * (q1 * q2 + q0)
+    return out
 
 
 @dataclass(frozen=True)
@@ -277,20 +280,56 @@ class Adjustment:
     dropped_misclosure: float
 
 
+_STEP = 1e-30  # the complex step: the derivative to machine precision
+
+
+def linearise(model: JointModel, x: FloatArray) -> tuple[FloatArray, ...]:
+    """Residuals r (m,), their Jacobian J (m, n), conditions g (r,) and their Jacobian C
+    (r, n) at x, by the complex step in one evaluation of the model: row 0 of the batch is
+    x itself (its real part gives the values), row j + 1 perturbs x_j by i 1e-30.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from photogeom.core.adjustment import complex_step_jacobian
+    >>> from photogeom.parallelogram._camera_model import JointModel, linearise
+    >>> from photogeom.parallelogram._camera_problem import parse_camera_problem
+    >>> rect = {"image_points": [[-2, -1], [2, -1.2], [2.1, 1], [-2, 1.1]]}
+    >>> model = JointModel(parse_camera_problem([rect], "photo").items, 0.5, np.eye(3))
+    >>> model.add("focal_length", lambda x: x[..., 0] - 10.0)
+    >>> x = np.r_[9.0, 0, 0, 0.1, 0.2, 0.3, 0, 0, 20, -2, -1, 0, 4, 0, 0, 0, 2, 0]
+    >>> r, J, g, C = linearise(model, x)
+    >>> r_ref, J_ref = complex_step_jacobian(model.residuals, x)
+    >>> bool(np.array_equal(r, r_ref) and np.array_equal(J, J_ref)), g, C[0, :2]
+    (True, array([-1.]), array([1., 0.]))
+    """
+    n = x.shape[-1]
+    xc = np.empty((n + 1, n), dtype=np.complex128)
+    xc[:] = x
+    xc[1:] += 1j * _STEP * np.eye(n)
+    r = model.residuals(xc)
+    g = model.constraints(xc)
+    return r[0].real, (r[1:].imag / _STEP).T, g[0].real, (g[1:].imag / _STEP).T
+
+
 def independent_conditions(model: JointModel, x: FloatArray) -> tuple[list[int], list[int]]:
     """Indices of a maximal set of independent conditions at x, and of the rest (greedy
-    Gram-Schmidt over the rows of the conditions' Jacobian, in the order given)."""
-    _, C = complex_step_jacobian(model.all_constraints, x)
+    Gram-Schmidt over the rows of the conditions' Jacobian, in the order given; each row
+    projected off the basis twice, classical Gram-Schmidt with reorthogonalisation)."""
+    n = x.shape[-1]
+    xc = np.empty((n, n), dtype=np.complex128)
+    xc[:] = x
+    xc += 1j * _STEP * np.eye(n)
+    C = (model.all_constraints(xc).imag / _STEP).T
     scale = np.maximum(np.abs(C).max(axis=0), 1e-300)
-    basis: list[FloatArray] = []
+    basis = np.zeros((0, n))
     keep, drop = [], []
     for i, row in enumerate(C / scale):
-        v = row.copy()
-        for e in basis:
-            v -= (v @ e) * e
+        v = row - basis.T @ (basis @ row)
+        v -= basis.T @ (basis @ v)
         norm = float(np.linalg.norm(v))
         if norm > 1e-9 * max(float(np.linalg.norm(row)), 1e-300):
-            basis.append(v / norm)
+            basis = np.vstack([basis, v / norm])
             keep.append(i)
         else:
             drop.append(i)
@@ -358,8 +397,7 @@ def _adjust(model: JointModel, x0: FloatArray, max_iterations: int) -> Adjustmen
     x = x0.astype(np.float64).copy()
     cost0 = None
     for iteration in range(1, max_iterations + 1):
-        r, J = complex_step_jacobian(model.residuals, x)
-        g, C = complex_step_jacobian(model.constraints, x)
+        r, J, g, C = linearise(model, x)
         cost = float(np.sum(r * r))
         cost0 = cost if cost0 is None else cost0
         if not (np.isfinite(J).all() and np.isfinite(C).all()) or cost > 1e6 * (cost0 + 1.0):
@@ -383,8 +421,7 @@ def _adjust(model: JointModel, x0: FloatArray, max_iterations: int) -> Adjustmen
         raise DegenerateConfigurationError(
             f"the joint adjustment did not converge in {max_iterations} iterations"
         )
-    r, J = complex_step_jacobian(model.residuals, x)
-    g, C = complex_step_jacobian(model.constraints, x)
+    r, J, g, C = linearise(model, x)
     K, _, D = _kkt(J, r, C, g)
     Q = np.linalg.inv(K)[: len(x), : len(x)] * D[:, None] * D[None, :]
     if not (np.isfinite(Q).all() and np.isfinite(r).all()):
