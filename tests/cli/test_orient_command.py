@@ -169,3 +169,23 @@ def test_parquet_without_pyarrow_says_how_to_install_it(tmp_path, capsys, monkey
     _bad(["orient", "--batch", str(tmp_path / "in.parquet"), "--out", "x.csv"], capsys, message)
     out = str(tmp_path / "out.parquet")
     _bad(["orient", "--batch", str(src), "--out", out, "--frame", "photo"], capsys, message)
+
+
+def test_parquet_decimal_columns_are_numbers(tmp_path):
+    from decimal import Decimal
+
+    import pyarrow as pa
+
+    case = random_cases(np.random.default_rng(34), 4, rectangle=True)
+    cols = {
+        f"{a}{i}": case.photo_points[:, i - 1, k].tolist()
+        for i in range(1, 5)
+        for k, a in enumerate("uv")
+    }
+    cols["focal_length"] = [Decimal(f"{f:.6f}") for f in case.focal_length]
+    src = tmp_path / "in.parquet"
+    pq.write_table(pa.table(cols), src)  # focal_length: decimal128
+    assert pa.types.is_decimal(pq.read_schema(src).field("focal_length").type)
+    out = solve_table(read_table(str(src)), frame="photo", shape="rectangle", progress=False)
+    assert out["status"] == ["ok"] * 4
+    assert out["focal_length"] == [float(f) for f in cols["focal_length"]]  # as given
