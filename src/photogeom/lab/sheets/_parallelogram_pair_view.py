@@ -100,7 +100,11 @@ def pair_cloud_panel(pair: PairSolution) -> Panel:
 
 
 def _f(v: float, digits: int = 4) -> str:
-    return f"{v:.{digits}f}" if math.isfinite(v) else "—"
+    """Fixed digits, "—" for NaN, no sign on a value that rounds to zero."""
+    if not math.isfinite(v):
+        return "—"
+    text = f"{v:.{digits}f}"
+    return text[1:] if text.startswith("-") and float(text) == 0.0 else text
 
 
 def _vec(v: FloatArray, digits: int = 4) -> str:

@@ -20,7 +20,11 @@ __all__ = ["Row", "readout_rows"]
 
 
 def _f(v: float, digits: int = 4) -> str:
-    return f"{v:.{digits}f}" if math.isfinite(v) else "—"
+    """Fixed digits, "—" for NaN, no sign on a value that rounds to zero."""
+    if not math.isfinite(v):
+        return "—"
+    text = f"{v:.{digits}f}"
+    return text[1:] if text.startswith("-") and float(text) == 0.0 else text
 
 
 def _vec(v: FloatArray, digits: int = 3) -> str:
