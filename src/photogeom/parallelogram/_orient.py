@@ -289,7 +289,7 @@ def _result(w: Work) -> OrientationResult:
 
 
 def orient_parallelogram(
-    image_points: ArrayLike,
+    image_points: ArrayLike | None = None,
     *,
     frame: str = "pixel",
     principal_point: ArrayLike | None = None,
@@ -303,6 +303,8 @@ def orient_parallelogram(
     errors: str = "raise",
     images: Sequence[Mapping[str, Any]] | None = None,
     known_distance: Mapping[str, Any] | None = None,
+    sides: ArrayLike | None = None,
+    lines: Mapping[str, Any] | None = None,
 ) -> OrientationResult:
     """Exterior orientation from the four image corners of a parallelogram.
 
@@ -337,8 +339,11 @@ def orient_parallelogram(
         Further images as ``second_image`` (not with it) -> ``relative_orientations`` (one
         per image; the first also as ``relative_orientation``) and ``image_tests``.
     known_distance : dict, optional
-        ``{"between": ["P1", "P2"], "value": d}``: the scale; without object points the pose
-        and ``object_points`` in the plane frame (``_scale``).
+        ``{"between": ["P1", "P2"], "value": d}``: the scale (``_scale``).
+    sides : array-like, shape (..., 4, 4), optional
+        Instead of image_points: segments on P1P2, P2P3, P3P4, P4P1 (``_shape_lines``).
+    lines : dict, optional
+        ``{"direction_1": [...], "direction_2": [...]}``: segments parallel to P1->P2, P1->P4.
 
     Returns
     -------
@@ -363,7 +368,8 @@ def orient_parallelogram(
     ['ok', 'degenerate']
     """
     args = (image_points, frame, principal_point, focal_length, shape, object_points, sigma)
-    return _solve(parse_problem(*args, alpha, second_image, refine, errors, images, known_distance))
+    more = (images, known_distance, sides, lines)
+    return _solve(parse_problem(*args, alpha, second_image, refine, errors, *more))
 
 
 def _solve(inp: Problem) -> OrientationResult:
@@ -378,7 +384,7 @@ def _solve(inp: Problem) -> OrientationResult:
         _direct(w)
         _step2(w)
         relative_stage(w)
-        if inp.refine and inp.kind != "general":
+        if inp.refine and inp.kind != "general" and not inp.measured_lines:
             refine_stage(w)
         elif inp.refine:
             shape_covariance_stage(w)

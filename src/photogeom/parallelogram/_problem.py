@@ -25,8 +25,10 @@ from numpy.typing import ArrayLike
 from photogeom._typing import FloatArray
 from photogeom.core.validation import as_array, as_positive, check_choice, quote
 from photogeom.errors import InputError
+from photogeom.parallelogram._lines import segments_to_photo
 from photogeom.parallelogram._scale import KnownDistance, parse_known_distance
 from photogeom.parallelogram._shape_conditions import SHAPE_CHOICES, ShapeSpec, parse_shape_spec
+from photogeom.parallelogram._shape_lines import LINE_FIELDS, Layout, corners_of, parse_lines
 
 __all__ = [
     "INPUT_FIELDS",
@@ -61,6 +63,8 @@ INPUT_FIELDS = (
     "refine",
     "images",
     "known_distance",
+    "sides",
+    "lines",
 )
 #: The fields of ``second_image`` and of each of ``images``; a missing frame or principal
 #: point is the first image's; a missing focal length is estimated from that image.
@@ -225,6 +229,13 @@ class Problem:
     spec: ShapeSpec = PARALLELOGRAM
     images: tuple[tuple[str, Mapping[str, Any]], ...] = ()
     known_distance: KnownDistance | None = None
+    sides: FloatArray | None = None  # (*lead, 4, 4) photo frame
+    lines: tuple[FloatArray, FloatArray] | None = None  # (N1, 4), (N2, 4) photo frame
+
+    @property
+    def measured_lines(self) -> bool:
+        """Whether sides or lines were measured (the corners are not the observations)."""
+        return self.sides is not None or self.lines is not None
 
     @property
     def lead(self) -> tuple[int, ...]:
@@ -235,11 +246,56 @@ class Problem:
     def kernel_ready(self) -> bool:
         """True for a problem the compiled kernel can take whole: four corners, a shape of
         "parallelogram", "rectangle" or a width/height ratio, and nothing more to adjust."""
-        return self.kind != "general" and not self.images and self.known_distance is None
+        return (
+            self.kind != "general"
+            and not self.images
+            and self.known_distance is None
+            and not self.measured_lines
+        )
+
+
+def _corners_and_lines(
+    image_points: ArrayLike | None,
+    sides: ArrayLike | None,
+    lines: object,
+    frame: str,
+    principal_point: ArrayLike | None,
+) -> tuple[FloatArray, FloatArray | None, tuple[FloatArray, FloatArray] | None]:
+    """The corners (photo frame) from image_points or sides, and the further lines."""
+    if image_points is not None and sides is not None:
+        raise InputError("sides: give either image_points or sides (the corners), not both")
+    if image_points is None and sides is None:
+        if lines is not None:
+            raise InputError(
+                "lines: lines alone (without image_points or sides) are not supported by "
+                "orient_parallelogram yet; give the corners or the four sides as well"
+            )
+        raise InputError("image_points: required (four [u, v] corners in cyclic order), or sides")
+    side_segments = None
+    if sides is not None:
+        side_segments = segments_to_photo(sides, check_frame(frame), principal_point, "sides")
+        if side_segments.shape[-2] != 4:
+            raise InputError(
+                f"sides: expected four segments (on P1P2, P2P3, P3P4, P4P1), got "
+                f"{side_segments.shape[-2]}"
+            )
+        lead = side_segments.shape[:-2]
+        xy = corners_of(side_segments.reshape(*lead, 16), Layout(sides=True))
+    else:
+        xy = to_photo(image_points, frame, principal_point, "image_points")  # type: ignore[arg-type]
+    further = None
+    if lines is not None:
+        if xy.ndim != 2:
+            raise InputError(
+                f"lines: for one problem only (a batch of shape {xy.shape[:-2]} cannot take "
+                "lines of variable number)"
+            )
+        further = parse_lines(lines, frame, principal_point)
+    return xy, side_segments, further
 
 
 def parse_problem(
-    image_points: ArrayLike,
+    image_points: ArrayLike | None,
     frame: str,
     principal_point: ArrayLike | None,
     focal_length: ArrayLike | None,
@@ -252,6 +308,8 @@ def parse_problem(
     errors: str,
     images: Sequence[Mapping[str, Any]] | None = None,
     known_distance: object = None,
+    sides: ArrayLike | None = None,
+    lines: object = None,
 ) -> Problem:
     """The arguments of orient_parallelogram checked (InputError naming the first bad one);
     the corners in the photo frame."""
@@ -260,7 +318,9 @@ def parse_problem(
     refine = check_refine(refine)
     spec = parse_shape_spec(shape)
     kind, ratio = cast(ShapeKind, spec.kind), spec.ratio
-    xy = to_photo(image_points, frame, principal_point, "image_points")
+    xy, side_segments, further_lines = _corners_and_lines(
+        image_points, sides, lines, frame, principal_point
+    )
     c = None if focal_length is None else positive(focal_length, "focal_length")
     sig = positive(sigma, "sigma")
     obj = kernel_obj = None
@@ -299,6 +359,8 @@ def parse_problem(
         spec,
         further,
         None if known_distance is None else parse_known_distance(known_distance),
+        side_segments,
+        further_lines,
     )
 
 
@@ -365,6 +427,19 @@ def _json_second_image(second: object, name: str = "second_image") -> dict[str, 
     return out
 
 
+def _json_lines(lines: object) -> dict[str, Any]:
+    if not isinstance(lines, Mapping):
+        raise InputError('lines: expected {"direction_1": [[u1, v1, u2, v2], ...], ...}')
+    check_fields(lines, LINE_FIELDS, "lines")
+    out: dict[str, Any] = {}
+    for key in LINE_FIELDS:
+        value = lines.get(key, [])
+        if not isinstance(value, list):
+            raise InputError(f"lines.{key}: expected a list of segments [u1, v1, u2, v2]")
+        out[key] = _json_array(value, f"lines.{key}", (len(value), 4)) if value else []
+    return out
+
+
 def problem_from_json(data: object) -> dict[str, Any]:
     """Keyword arguments of :func:`~photogeom.parallelogram.orient_parallelogram` from the
     input JSON of one problem (parsed, e.g. by ``json.load``).
@@ -404,12 +479,15 @@ def problem_from_json(data: object) -> dict[str, Any]:
     if not isinstance(data, Mapping):
         raise InputError(f"input: expected a JSON object, got {type(data).__name__}")
     check_fields(data, INPUT_FIELDS, "input")
-    if "image_points" not in data:
-        raise InputError("image_points: required (four [u, v] corners in cyclic order)")
-    out: dict[str, Any] = {
-        "image_points": _json_array(data["image_points"], "image_points", (4, 2)),
-        "frame": check_frame(data.get("frame", "pixel")),
-    }
+    if "image_points" not in data and "sides" not in data:
+        raise InputError("image_points: required (four [u, v] corners in cyclic order), or sides")
+    out: dict[str, Any] = {"frame": check_frame(data.get("frame", "pixel"))}
+    if "image_points" in data:
+        out["image_points"] = _json_array(data["image_points"], "image_points", (4, 2))
+    if data.get("sides") is not None:
+        out["sides"] = _json_array(data["sides"], "sides", (4, 4))
+    if data.get("lines") is not None:
+        out["lines"] = _json_lines(data["lines"])
     if data.get("principal_point") is not None:
         out["principal_point"] = _json_array(data["principal_point"], "principal_point", (2,))
     out["focal_length"] = _json_positive(data.get("focal_length"), "focal_length")

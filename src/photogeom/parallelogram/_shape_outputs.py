@@ -25,6 +25,7 @@ from photogeom.core.rotation import opk_from_matrix
 from photogeom.errors import PhotogeomError
 from photogeom.parallelogram._problem import Problem
 from photogeom.parallelogram._result import OrientationResult, shaped
+from photogeom.parallelogram._shape_lines import residuals_of, vanishing_points_pixel
 from photogeom.parallelogram._shape_result import ShapeTestResult
 from photogeom.parallelogram._shape_stage import adjust_rows, uses_objects
 from photogeom.parallelogram._step1 import (
@@ -88,6 +89,17 @@ def extra_outputs(w: Work) -> dict[str, Any]:
             alpha=float(t["alpha"]),
             conditions=tuple(t["conditions"]),
         )
+    if w.layout is not None:
+        corners = w.xy if w.xy_direct is None else w.xy_direct
+        vp = np.full((w.n, 2, 3), np.nan)
+        good = w.batch.good
+        if good.size:
+            vp[good] = _unit_vanishing_points(w, corners[good])
+        out["vanishing_points"] = shaped(vp, lead)
+        if w.adjusted_obs is not None and w.n == 1 and w.batch.ok[0]:
+            assert w.obs is not None
+            res = residuals_of(w.obs[0], w.adjusted_obs[0], w.layout)
+            out["line_residuals"] = _pixel_residuals(res)
     if w.plane_objects is not None:
         objects = w.plane_objects
         objects[~w.batch.ok] = np.nan
@@ -98,10 +110,15 @@ def extra_outputs(w: Work) -> dict[str, Any]:
     return out
 
 
-def _outputs(w: Work, rows: NDArray[np.intp], xy: FloatArray) -> dict[str, FloatArray]:
-    """The direct solution of ``rows`` from corners xy (rows.size, 4, 2): the map whose
+def _pixel_residuals(res: dict[str, FloatArray]) -> dict[str, FloatArray]:
+    """The residuals are distances: the same in pixels and in the photo frame."""
+    return {k: np.asarray(v) for k, v in res.items()}
+
+
+def _outputs(w: Work, rows: NDArray[np.intp], obs: FloatArray) -> dict[str, FloatArray]:
+    """The direct solution of ``rows`` from observations obs (rows.size, m): the map whose
     Jacobian gives the covariances."""
-    res = adjust_rows(w, rows, uses_objects(w), xy)
+    res = adjust_rows(w, rows, uses_objects(w), obs)
     c = res["c"]
     h = image_vectors(res["adjusted"], c)
     m = model_points(distance_ratios_volumetric(h), h)
@@ -111,6 +128,9 @@ def _outputs(w: Work, rows: NDArray[np.intp], xy: FloatArray) -> dict[str, Float
     }
     if w.inp.focal_length is None:
         out["focal_length"] = c
+    if w.layout is not None:
+        vp = _unit_vanishing_points(w, res["adjusted"])
+        out["vanishing_point_1"], out["vanishing_point_2"] = vp[:, 0], vp[:, 1]
     if w.objects is not None and bool(np.all(w.complete[rows])):
         eo = exterior_orientation(m, w.objects[rows])
         out["omega_phi_kappa_deg"] = np.degrees(opk_from_matrix(eo.rotation_matrix))
@@ -118,21 +138,30 @@ def _outputs(w: Work, rows: NDArray[np.intp], xy: FloatArray) -> dict[str, Float
     return out
 
 
+def _unit_vanishing_points(w: Work, corners: FloatArray) -> FloatArray:
+    """Unit-norm vanishing points (n, 2, 3) of corners (n, 4, 2), pixels for pixel input."""
+    pp = None
+    if w.inp.frame == "pixel" and w.inp.principal_point is not None:
+        pp = np.asarray(w.inp.principal_point, dtype=np.float64)
+    return np.stack([vanishing_points_pixel(xy, pp) for xy in corners])
+
+
 def _covariance(w: Work, rows: NDArray[np.intp]) -> dict[str, FloatArray]:
     k = rows.size
-    xy = w.xy[rows].reshape(k, 8)
-    h = _STEP * np.max(np.abs(xy), axis=-1)
-    steps = h[:, None, None] * np.eye(8)
-    both = np.concatenate([xy[:, None] + steps, xy[:, None] - steps], axis=1)  # (k, 16, 8)
-    rep = np.repeat(rows, 16)
-    outs = _outputs(w, rep, both.reshape(k * 16, 4, 2))
+    obs = w.xy[rows].reshape(k, 8) if w.obs is None else w.obs[rows]
+    m = obs.shape[-1]
+    h = _STEP * np.max(np.abs(obs), axis=-1)
+    steps = h[:, None, None] * np.eye(m)
+    both = np.concatenate([obs[:, None] + steps, obs[:, None] - steps], axis=1)  # (k, 2m, m)
+    rep = np.repeat(rows, 2 * m)
+    outs = _outputs(w, rep, both.reshape(k * 2 * m, m))
     cov = {}
     for key, val in outs.items():
-        v = val.reshape(k, 2, 8, -1)
+        v = val.reshape(k, 2, m, -1)
         d = v[:, 0] - v[:, 1]
         if key == "omega_phi_kappa_deg":
             d = (d + 180.0) % 360.0 - 180.0
-        J = np.swapaxes(d / (2.0 * h[:, None, None]), -1, -2)  # (k, q, 8)
+        J = np.swapaxes(d / (2.0 * h[:, None, None]), -1, -2)  # (k, q, m)
         C = (w.sigma[rows] ** 2)[:, None, None] * (J @ np.swapaxes(J, -1, -2))
         cov[key] = C[:, 0, 0] if C.shape[-1] == 1 else C
     return cov

@@ -30,6 +30,7 @@ from photogeom.parallelogram._shape_conditions import (
     condition_values,
     model_condition_values,
 )
+from photogeom.parallelogram._shape_lines import Layout, corners_of, line_conditions
 from photogeom.parallelogram._step1 import (
     FOCAL_NO_REAL,
     FOCAL_NOT_DETERMINED,
@@ -55,9 +56,18 @@ def _object_conditions(obs: NDArray, c: NDArray, plane: FloatArray) -> NDArray:
     return fc.homography_conditions(obs.reshape(*obs.shape[:-1], 4, 2), c, plane)
 
 
+def _with_lines(obs: NDArray, c: NDArray, *params: NDArray, base: Any, layout: Layout) -> NDArray:
+    """The conditions ``base`` on the corners of obs, then one per further line."""
+    corners = corners_of(obs, layout)
+    parts = [] if base is None else [base(corners.reshape(*corners.shape[:-2], 8), c, *params)]
+    if layout.n1 + layout.n2:
+        parts.append(line_conditions(obs, layout))
+    return np.concatenate(parts, axis=-1)
+
+
 def uses_conditions(w: Work) -> bool:
     """Whether the problem needs this stage (else the closed forms and the kernel do)."""
-    if w.inp.kind == "general":
+    if w.inp.kind == "general" or w.layout is not None:
         return True
     return uses_objects(w)
 
@@ -112,22 +122,42 @@ def _closed_form(w: Work, rows: NDArray[np.intp]) -> None:
 
 
 def adjust_rows(
-    w: Work, rows: NDArray[np.intp], objects: bool, xy: FloatArray | None = None
+    w: Work, rows: NDArray[np.intp], objects: bool, obs: FloatArray | None = None
 ) -> dict[str, Any]:
-    """The Gauss-Helmert adjustment of the rows (of corners ``xy``, (rows.size, 4, 2), by
-    default the observed ones)."""
-    obs = (w.xy[rows] if xy is None else xy).reshape(rows.size, 8)
+    """The Gauss-Helmert adjustment of the rows (observations ``obs``, (rows.size, m), by
+    default the observed ones: the corners, or sides and lines)."""
+    layout = w.layout
+    if obs is None:
+        obs = w.xy[rows].reshape(rows.size, 8) if layout is None else w.obs[rows]  # type: ignore[index]
     given = None if w.inp.focal_length is None else w.c[rows]
+    params: tuple[FloatArray, ...] = ()
+    base: Any = None
     if objects:
         assert w.objects is not None
-        plane = fc.plane_coordinates(w.objects[rows])
-        sol = fc.solve_conditions(obs, _object_conditions, w.sigma[rows], given, (plane,))
-    else:
-        fn = partial(_corner_conditions, conditions=w.inp.spec.conditions)
-        sol = fc.solve_conditions(obs, fn, w.sigma[rows], given)
+        params, base = (fc.plane_coordinates(w.objects[rows]),), _object_conditions
+    elif w.inp.spec.conditions:
+        base = partial(_corner_conditions, conditions=w.inp.spec.conditions)
+    if layout is not None and base is None and layout.n1 + layout.n2 == 0:
+        assert given is not None  # sides, no condition: the corners are the intersections
+        n = rows.size
+        zero = np.zeros(n)
+        corners = corners_of(obs, layout)
+        return {
+            "c": given,
+            "adjusted": corners,
+            "adjusted_obs": obs,
+            "chi2": zero,
+            "dof": np.zeros(n, dtype=int),
+            "sigma_c": zero,
+            "code": np.zeros(n, dtype=int),
+        }
+    fn = base if layout is None else partial(_with_lines, base=base, layout=layout)
+    sol = fc.solve_conditions(obs, fn, w.sigma[rows], given, params)
+    adjusted = sol.adjusted if layout is None else corners_of(sol.adjusted, layout)
     return {
         "c": sol.focal_length,
-        "adjusted": sol.adjusted.reshape(rows.size, 4, 2),
+        "adjusted": adjusted.reshape(rows.size, 4, 2),
+        "adjusted_obs": sol.adjusted,
         "chi2": sol.chi2,
         "dof": np.full(rows.size, sol.dof),
         "sigma_c": sol.sigma_focal,
@@ -155,7 +185,7 @@ def shape_conditions_stage(w: Work) -> None:
     """The focal length (where not given) and the corners for step 1 of the good rows."""
     good = w.batch.good
     objects = uses_objects(w)
-    if not objects and w.inp.kind in ("rectangle", "ratio"):
+    if not objects and w.inp.kind in ("rectangle", "ratio") and w.layout is None:
         w.source = w.inp.kind
         _closed_form(w, good)
         return
@@ -184,15 +214,22 @@ def shape_conditions_stage(w: Work) -> None:
     keep = (res["code"] == fc.CODE_OK) & w.batch.ok[rows]
     rows = rows[keep]
     res = {k: v[keep] for k, v in res.items()}
-    dof = int(res["dof"][0]) if rows.size else (2 if objects else len(conditions))
+    dof = int(res["dof"][0]) if rows.size else 0
     test = _test(w, res["chi2"], dof)
     w.c[rows] = res["c"]
     w.sigma_focal = np.full(w.n, np.nan)
     w.sigma_focal[rows] = res["sigma_c"]
-    _store_test(w, rows, test, [c.name for c in conditions] or ["object points"])
+    names = [c.name for c in conditions] or (["object points"] if objects else [])
+    if w.layout is not None and w.layout.n1 + w.layout.n2:
+        names.append(f"lines through the vanishing points ({w.layout.n1} + {w.layout.n2})")
+    _store_test(w, rows, test, names)
     accepted = np.asarray(test["accepted"], dtype=bool)
     w.xy_direct = w.xy.copy()
     w.xy_direct[rows[accepted]] = res["adjusted"][accepted]
+    if w.layout is not None:
+        assert w.obs is not None
+        w.adjusted_obs = w.obs.copy()
+        w.adjusted_obs[rows] = res["adjusted_obs"]
     for i, p in zip(rows[~accepted].tolist(), test["p_value"][~accepted].tolist(), strict=True):
         w.batch.warnings[i].append(
             f"shape conditions rejected at alpha = {w.inp.alpha:g} (p = {p:.3g}): "

@@ -18,6 +18,7 @@ from photogeom.parallelogram import _kernel_layout as kl
 from photogeom.parallelogram._batch import Batch, flat
 from photogeom.parallelogram._images import FurtherImage, flatten_images
 from photogeom.parallelogram._problem import Problem
+from photogeom.parallelogram._shape_lines import Layout
 
 __all__ = ["Work", "flatten"]
 
@@ -54,6 +55,9 @@ class Work:
     relatives: list[dict[str, FloatArray]] | None = None  # section 7, one per further image
     image_tests: list[Any] | None = None  # the shape test of each further image
     plane_objects: FloatArray | None = None  # (n, 4, 3): from a known distance
+    obs: FloatArray | None = None  # (n, m): sides and lines, photo frame (else the corners)
+    layout: Layout | None = None  # where they are in obs
+    adjusted_obs: FloatArray | None = None  # (n, m): obs adjusted to the conditions
 
     def run_kernel(self, *, test: bool, impose: bool) -> kl.KernelOutput:
         """The direct solution of every problem; its columns as ``views``."""
@@ -94,6 +98,15 @@ def flatten(inp: Problem) -> Work:
         else:
             w.objects = w.kernel_objects = flat(inp.object_points, lead, n, (4, 3))
             w.complete = ~np.any(np.isnan(w.objects), axis=(-2, -1))
+    if inp.measured_lines:
+        head = w.xy.reshape(n, 8) if inp.sides is None else flat(inp.sides, lead, n, (4, 4))
+        n1 = n2 = 0
+        parts = [head.reshape(n, -1)]
+        if inp.lines is not None:
+            n1, n2 = len(inp.lines[0]), len(inp.lines[1])
+            parts += [np.broadcast_to(seg.reshape(1, -1), (n, seg.size)) for seg in inp.lines]
+        w.obs = np.ascontiguousarray(np.concatenate(parts, axis=-1))
+        w.layout = Layout(sides=inp.sides is not None, n1=n1, n2=n2)
     w.images = flatten_images(inp, n)
     if w.images:
         w.xy2, w.c2 = w.images[0].xy, w.images[0].c
