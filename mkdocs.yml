@@ -61,6 +61,7 @@ nav:
       - Conventions: conventions.md
       - "Orientation from a parallelogram": parallelogram.md
       - "Several parallelograms, one camera": cameras.md
+      - "Millions of photos: Dask": dask.md
       - The refinement: refinement.md
       - Stereo: stereo.md
       - Remote sensing: remote_sensing.md
