@@ -26,6 +26,7 @@ import psutil
 import pytest
 from PIL import Image
 
+from lab_support import SHOTS
 from photogeom.lab.app import create_app
 from photogeom.lab.drawing import Raster
 from photogeom.lab.render.plotly import frame_payload
@@ -485,3 +486,22 @@ def test_a_host_that_does_not_share_the_photos_says_to_load_again(two_hosts):
         assert "no longer held by the lab; load it again" in json.dumps(moved["pgp-message"])
     finally:
         lone.stop()
+
+
+@pytest.mark.browser
+def test_the_page_holds_a_key_served_by_the_workers(lab, page):
+    """The whole page under gunicorn: Dash's files, the first picture, a held key whose
+    frames come from both workers over connections closed every second."""
+    base = f"http://127.0.0.1:{lab.port}"
+    page.goto(f"{base}/cameras?_sel=cam1_omega")
+    page.wait_for_selector("#pg-graph .js-plotly-plot .main-svg", timeout=60_000)
+    page.wait_for_function("window.pgLab && window.pgLab.sheet === 'cameras'", timeout=60_000)
+    frames0 = page.evaluate("window.pgLab.frames")
+    page.keyboard.down("q")
+    page.wait_for_timeout(1500)
+    page.wait_for_function(f"window.pgLab.frames >= {frames0 + 5}", timeout=30_000)
+    page.keyboard.up("q")
+    page.wait_for_function("!window.pgLab.inflight && !window.pgLab.hold", timeout=30_000)
+    assert page.console_errors == []
+    assert page.inner_text("#pg-message").strip() == ""
+    page.screenshot(path=str(SHOTS / "workers-cameras.png"))
