@@ -316,16 +316,15 @@ def orient_parallelogram(
     principal_point : array-like, shape (2,) or (..., 2)
         (u0, v0) pixels; required for frame "pixel" (for "photo": an optional offset).
     focal_length : float or array-like, shape (...), optional
-        Image units. None: estimated by eq. (19) for a rectangle, eq. (17) for a ratio.
-    shape : "parallelogram", "rectangle" or {"width_height_ratio": r}
-        The known shape; ``r = |P1P2| / |P1P4|``.
+        Image units. None: estimated from the shape (eqs. 17-19) or the object points.
+    shape : "parallelogram", "rectangle" or a dict of known shape parameters (``_problem``)
     object_points : array-like, shape (4, 3) or (..., 4, 3), optional
         Object coordinates (metres), NaN (null) for unknown ones; at least 7 that fix the
         datum -> ``exterior_orientation`` (eqs. 21-26).
     sigma : float or array-like, shape (...)
         Standard deviation of each image coordinate (image units).
     alpha : float
-        Significance level of the rectangularity test (eq. 20).
+        Significance level of the rectangularity (eq. 20) and shape tests.
     second_image : dict, optional
         {"image_points", "principal_point", "focal_length", "frame"} of a second image
         (frame and principal point, if missing, from the first; focal length, if missing,
@@ -333,8 +332,7 @@ def orient_parallelogram(
     refine : bool
         Run the least-squares refinement (covariances, optimal pose).
     errors : {"raise", "status"}
-        "raise": a bad problem raises (naming its index in a batch); "status": bad problems
-        get NaN outputs, a ``status`` and a ``message``.
+        "raise": a bad problem raises; "status": it gets NaN, a ``status`` and ``message``.
     images : list of dict, optional
         Further images as ``second_image`` (not with it) -> ``relative_orientations`` (one
         per image; the first also as ``relative_orientation``) and ``image_tests``.
@@ -368,8 +366,8 @@ def orient_parallelogram(
     ['ok', 'degenerate']
     """
     args = (image_points, frame, principal_point, focal_length, shape, object_points, sigma)
-    more = (images, known_distance, sides, lines)
-    return _solve(parse_problem(*args, alpha, second_image, refine, errors, *more))
+    more = (alpha, second_image, refine, errors, images, known_distance, sides, lines)
+    return _solve(parse_problem(*args, *more))
 
 
 def _solve(inp: Problem) -> OrientationResult:
