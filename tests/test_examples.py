@@ -110,8 +110,22 @@ def test_known_distance_example(capsys):
     np.testing.assert_allclose(eo["rotation_matrix"], plane @ CAM1.rotation_matrix, atol=RTOL)
 
 
+def test_lines_example(capsys):
+    out = _run("facade_lines", capsys)
+    _check_step1(out)
+    np.testing.assert_allclose(out["camera"]["projection_centre"], [1.0, -13.0, 1.6], atol=1e-9)
+    assert set(out["line_residuals"]) == {"sides", "direction_1", "direction_2"}
+    for values in out["line_residuals"].values():
+        assert np.max(np.abs(values)) < 1e-8
+    R = CAM1.rotation_matrix  # the vanishing point of P1P2: the image of the X axis
+    d = R.T @ [1.0, 0.0, 0.0]
+    vp = np.array([d[0] / -d[2] * 994.978 + 640.0, 480.0 - d[1] / -d[2] * 994.978])
+    (u, v, w), _ = out["vanishing_points"]
+    np.testing.assert_allclose([u / w, v / w], vp, rtol=1e-9)
+
+
 def test_every_example_is_covered():
     names = sorted(p.stem for p in EXAMPLES.glob("facade_*.json"))
-    assert len(names) == 9
+    assert len(names) == 10
     for p in EXAMPLES.glob("facade_*.json"):
         assert "_comment" in json.loads(p.read_text())
