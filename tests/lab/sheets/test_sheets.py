@@ -9,7 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from photogeom.core.rotation import matrix_from_opk
-from photogeom.errors import InputError
+from photogeom.errors import DegenerateConfigurationError, InputError
 from photogeom.lab.drawing import Drawing, Points, Polyline
 from photogeom.lab.scenes import get_scene
 from photogeom.lab.sheets import Parameter, Sheet, all_sheets, get_sheet
@@ -57,10 +57,18 @@ def test_there_are_sheets_in_order():
 def test_every_sheet_draws_defaults_and_random_parameters(sheet):
     check_drawing(sheet, sheet.draw(), sheet.defaults())
     rng = np.random.default_rng(sum(map(ord, sheet.name)))
+    drawn = 0
     for _ in range(6):
         values = {p.name: random_value(p, rng) for p in sheet.parameters}
         values = {k: v for k, v in values.items() if k not in VIEW_POINT}
-        check_drawing(sheet, sheet.draw(values), values)
+        try:
+            drawing = sheet.draw(values)
+        except DegenerateConfigurationError as exc:  # a geometry without a picture: one sentence
+            assert "\n" not in str(exc) and len(str(exc)) <= 200
+            continue
+        check_drawing(sheet, drawing, values)
+        drawn += 1
+    assert drawn >= 4
 
 
 @pytest.mark.parametrize("scene_name", ["box", "dem"])
