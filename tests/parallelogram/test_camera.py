@@ -441,3 +441,110 @@ def test_a_bad_line_stands_out_in_the_line_residuals():
     assert res.global_test.accepted is False and any(
         "global test rejects" in w for w in res.warnings
     )
+
+
+# --- known_distance: the scale without object points --------------------------------------
+def _plane_frame(P):
+    """Rows: X along P1 -> P2, Y in the plane towards P4, Z = the normal a x b."""
+    e1 = (P[1] - P[0]) / np.linalg.norm(P[1] - P[0])
+    e3 = np.cross(P[1] - P[0], P[3] - P[0])
+    e3 /= np.linalg.norm(e3)
+    return np.stack([e1, np.cross(e3, e1), e3])
+
+
+@pytest.mark.parametrize("kind", ["corners", "sides", "lines"])
+def test_known_distances_give_the_true_pose_in_the_plane_frame(kind):
+    items = _scene(kind, facade_known=None, ground_known=None)
+    items[0]["known_distance"] = {"between": ["P1", "P3"], "value": 5.0}  # the diagonal
+    items[1]["known_distance"] = {"between": ["P2", "P3"], "value": 2.0}
+    res = orient_camera(items, principal_point=PP, sigma=0.5)
+    Rp = _plane_frame(GROUND)
+    assert res.datum == "known_distance"
+    assert res.camera.focal_length == pytest.approx(C_PX, rel=1e-9)
+    np.testing.assert_allclose(res.camera.rotation_matrix, Rp @ R_TRUE, rtol=0, atol=1e-9)
+    X0 = Rp @ (X0_TRUE - GROUND[0])
+    np.testing.assert_allclose(res.camera.projection_centre, X0, rtol=0, atol=1e-9 * 14)
+    for k, P in enumerate((GROUND, FACADE)):
+        np.testing.assert_allclose(
+            res.parallelograms[k].object_points, (P - GROUND[0]) @ Rp.T, rtol=0, atol=1e-8
+        )
+    assert res.camera.covariance["projection_centre"].shape == (3, 3)
+    assert any("scaled by its known_distance" in w for w in res.warnings)
+
+
+def test_a_known_distance_of_the_first_alone_leaves_the_second_unsized():
+    items = _scene("corners", facade_known=None, ground_known=None)
+    items[0]["known_distance"] = {"between": ["P1", "P2"], "value": 4.0}
+    res = orient_camera(items, principal_point=PP, sigma=0.5)
+    Rp = _plane_frame(GROUND)
+    np.testing.assert_allclose(res.camera.projection_centre, Rp @ (X0_TRUE - GROUND[0]), atol=1e-8)
+    assert res.parallelograms[1].object_points is None
+    assert any("parallelograms[1]: no object points fix its size" in w for w in res.warnings)
+
+
+def test_a_known_distance_with_object_points_is_one_more_condition():
+    base = orient_camera(_scene(), principal_point=PP, sigma=0.5)
+    items = _scene()
+    items[1]["known_distance"] = {"between": ["P1", "P2"], "value": 3.0}
+    res = orient_camera(items, principal_point=PP, sigma=0.5)
+    _assert_true_camera(res)
+    assert res.redundancy == base.redundancy + 1
+    # a distance that the object points give in full is checked, not added
+    items[0]["known_distance"] = {"between": ["P2", "P3"], "value": 3.0}
+    assert orient_camera(items, principal_point=PP, sigma=0.5).redundancy == res.redundancy
+
+
+def test_known_distance_noisy_scale_matches_its_stated_sigma():
+    rng = np.random.default_rng(11)
+    items = _scene("corners", facade_known=None, ground_known=None)[:1]
+    items[0]["known_distance"] = {"between": ["P1", "P2"], "value": 4.0}
+    X0 = _plane_frame(GROUND) @ (X0_TRUE - GROUND[0])
+    errors, stated = [], []
+    for _ in range(150):
+        res = orient_camera(_noisy(items, 0.5, rng), principal_point=PP, sigma=0.5)
+        errors.append(res.camera.projection_centre - X0)
+        stated.append(np.sqrt(np.diag(res.camera.covariance["projection_centre"])))
+    ratio = np.std(errors, axis=0) / np.median(stated, axis=0)
+    assert np.all((ratio > 0.75) & (ratio < 1.3)), ratio  # 150 runs: about +-12 % (2 sd)
+
+
+@pytest.mark.parametrize(
+    ("where", "value", "message"),
+    [
+        (
+            0,
+            {"between": ["P1", "P1"], "value": 2.0},
+            r"^parallelograms\[0\]\.known_distance"
+            r"\.between: expected two different corners of P1\.\.P4, got \['P1', 'P1'\]$",
+        ),
+        (
+            0,
+            {"between": ["P1", "P2"], "value": -1},
+            r"^parallelograms\[0\]\.known_distance"
+            r"\.value: expected a positive number, got -1$",
+        ),
+        (0, {"between": ["P1", "P2"]}, r"^parallelograms\[0\]\.known_distance: expected "),
+        (
+            1,
+            {"between": ["P1", "P2"], "value": 3.0},
+            r"^parallelograms\[1\]\.known_distance: "
+            r"without object points .* needs a known_distance on parallelograms\[0\] first$",
+        ),
+    ],
+)
+def test_bad_known_distances_are_refused_in_one_sentence(where, value, message):
+    items = _scene("corners", facade_known=None, ground_known=None)
+    items[where]["known_distance"] = value
+    with pytest.raises(InputError, match=message):
+        camera_problem_from_json({"parallelograms": items, "principal_point": [960, 540]})
+
+
+def test_a_known_distance_against_the_object_points_is_refused():
+    items = _scene()
+    items[0]["known_distance"] = {"between": ["P1", "P2"], "value": 4.5}
+    with pytest.raises(
+        InputError,
+        match=r"^parallelograms\[0\]\.known_distance: 4\.5 between P1 and P2, but its object "
+        r"points give 4; remove one or correct it$",
+    ):
+        orient_camera(items, principal_point=PP)

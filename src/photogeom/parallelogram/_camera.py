@@ -74,7 +74,9 @@ def orient_camera(
         ({"direction_1": [...], "direction_2": [...]}; with neither corners nor sides the
         first two of each direction are the sides), ``shape`` ("parallelogram",
         "rectangle" or {"width_height_ratio", "angle_deg", "segment_ratio"}),
-        ``object_points`` (4 x [X, Y, Z] in one common object frame, null unknown)}.
+        ``object_points`` (4 x [X, Y, Z] in one common object frame, null unknown),
+        ``known_distance`` ({"between": ["P1", "P3"], "value": d}: the scale without
+        object points, on the first parallelogram first)}.
     frame : {"pixel", "photo"}
         Of every image measurement.
     principal_point : [u0, v0] or "estimate"
@@ -201,6 +203,9 @@ def _add_conditions(model: JointModel, problem: CameraProblem, start: Start) -> 
         index = model.layout.item_start[0] + np.array([0, 1, 2, 3, 4, 5, 8])
         values = np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0])
         model.add("datum", lambda x, i=index, v=values: x[..., i] - v)
+    if start.datum == "known_distance":  # P1 = 0, a along X, b in the XY plane; the scale:
+        index = model.layout.item_start[0] + np.array([0, 1, 2, 4, 5, 8])
+        model.add("datum", lambda x, i=index: x[..., i])  # the known distance below
     for k in start.free_scale:
         s = model.layout.item_start[k]
         d2 = float(np.sum((start.x[s : s + 3] - start.x[6:9]) ** 2))
@@ -216,6 +221,27 @@ def _add_conditions(model: JointModel, problem: CameraProblem, start: Start) -> 
             )
         for cond in item.conditions:
             model.add(f"{item.name}.shape", _shape_condition(model, k, cond.kind, cond))
+        if item.known_distance is not None and not _given_by_object_points(item):
+            model.add(f"{item.name}.known_distance", _distance_condition(model, k, item))
+
+
+def _given_by_object_points(item: Any) -> bool:
+    """Both corners of the known distance known: checked against it when parsed."""
+    i, j, _ = item.known_distance
+    P = item.object_points
+    return P is not None and bool(np.isfinite(P[[i, j]]).all())
+
+
+def _distance_condition(model: JointModel, k: int, item: Any) -> Any:
+    """``|P_j - P_i|^2 - d^2``: the scale from one known distance (eq. 21's lambda)."""
+    i, j, d = item.known_distance
+
+    def distance(x: Arr) -> Arr:
+        P = model.corners(x, k)
+        e = P[..., j, :] - P[..., i, :]
+        return np.sum(e * e, axis=-1) - d * d
+
+    return distance
 
 
 def _dist2(x: Arr, s: int) -> Arr:
@@ -337,12 +363,12 @@ def _camera_block(
         cov["principal_point"] = Q[1:3, 1:3] * np.outer(flip, flip)
         cov["rotation"] = 4.0 * Q[3:6, 3:6]  # rotation vector = 2 q to first order
         cov["omega_phi_kappa_deg"] = _propagate(lambda z: _opk_deg(model, z), x, Q)
-        if datum == "object_points":
+        if datum != "first parallelogram":
             cov["projection_centre"] = Q[6:9, 6:9]
     return CameraBlock(
         focal_length=float(c),
         principal_point=pp * flip,
-        projection_centre=X0 if datum == "object_points" else None,
+        projection_centre=X0 if datum != "first parallelogram" else None,
         rotation_matrix=R,
         omega_phi_kappa_deg=_opk_exact(R),
         covariance=cov,
@@ -355,8 +381,14 @@ def _result(
     x = start.x if adj is None else adj.x
     Q = None if adj is None else adj.covariance
     warnings = list(problem.warnings)
-    placed_all = start.datum == "object_points"
-    if not placed_all:
+    placed_all = start.placed
+    if start.datum == "known_distance":
+        warnings.append(
+            "no object points: the pose and the object points are in the first "
+            "parallelogram's plane frame (origin P1, X along P1->P2, Z its normal), scaled "
+            "by its known_distance"
+        )
+    elif not placed_all:
         warnings.append(
             "no object points: the rotation is relative to the first parallelogram's plane "
             "frame (X along P1->P2, Z its normal); the projection centre and the object "

@@ -28,6 +28,7 @@ from photogeom.core.validation import as_array, quote
 from photogeom.errors import InputError
 from photogeom.parallelogram._lines import check_segments
 from photogeom.parallelogram._problem import check_alpha, check_fields, check_frame, check_refine
+from photogeom.parallelogram._scale import KnownDistance, parse_known_distance
 
 __all__ = [
     "CAMERA_FIELDS",
@@ -36,6 +37,7 @@ __all__ = [
     "CameraProblem",
     "Condition",
     "Item",
+    "check_known_distances",
     "parse_camera_problem",
     "parse_item",
     "parse_shape_conditions",
@@ -52,13 +54,15 @@ CAMERA_FIELDS = (
     "refine",
 )
 #: The fields of one item of ``parallelograms``.
-ITEM_FIELDS = ("image_points", "sides", "lines", "shape", "object_points")
+ITEM_FIELDS = ("image_points", "sides", "lines", "shape", "object_points", "known_distance")
 #: The six segments between corners that a ``segment_ratio`` may name.
 SEGMENT_NAMES = ("P1P2", "P1P3", "P1P4", "P2P3", "P2P4", "P3P4")
 _SHAPE_KEYS = ("width_height_ratio", "angle_deg", "segment_ratio")
 _SHARED = ("frame", "principal_point", "focal_length", "sigma")
 MAX_ITEMS = 64
 MAX_SEGMENTS = 1000
+#: Relative disagreement of a known distance with the object points that is refused.
+KNOWN_DISTANCE_AGREEMENT = 1e-3
 
 
 @dataclass(frozen=True)
@@ -85,6 +89,7 @@ class Item:
     conditions: tuple[Condition, ...]
     object_points: FloatArray | None  # (4, 3), NaN unknown
     from_lines: bool = False  # the sides are the first two lines of each direction
+    known_distance: KnownDistance | None = None  # (i, j, d): |P_i P_j| = d, corners 0..3
 
     @property
     def name(self) -> str:
@@ -234,7 +239,13 @@ def parse_item(data: object, index: int, frame: str) -> Item:
         obj = _exact(data["object_points"], f"{name}.object_points", (4, 3), nulls=True)
         if np.isinf(obj).any():
             raise InputError(f"{name}.object_points: contains inf (use null for unknown ones)")
-    return Item(index, corners, sides, lines, conditions, obj, from_lines)
+    known = None
+    if data.get("known_distance") is not None:
+        try:
+            known = parse_known_distance(data["known_distance"])
+        except InputError as exc:  # "known_distance...: ..." named inside its item
+            raise InputError(f"{name}.{exc}") from None
+    return Item(index, corners, sides, lines, conditions, obj, from_lines, known)
 
 
 def _lines(value: object, name: str, frame: str, *, need: bool) -> tuple[FloatArray, FloatArray]:
@@ -297,6 +308,32 @@ def _exact(value: object, name: str, shape: tuple[int, ...], *, nulls: bool = Fa
     return arr
 
 
+def check_known_distances(items: Sequence[Item]) -> None:
+    """Refuse a known distance that cannot scale anything or that contradicts the object
+    points: without object points the scale of the object frame (the first
+    parallelogram's plane frame) comes from the first parallelogram's known_distance; with
+    both corners of a known distance given in object_points they must agree (to 1e-3)."""
+    tied = any(item.known for item in items)
+    for item in items:
+        if item.known_distance is None:
+            continue
+        i, j, d = item.known_distance
+        if not tied and item.index > 0 and items[0].known_distance is None:
+            raise InputError(
+                f"{item.name}.known_distance: without object points the object frame is the "
+                "plane frame of parallelograms[0], so its scale needs a known_distance on "
+                "parallelograms[0] first"
+            )
+        P = item.object_points
+        if P is not None and np.isfinite(P[[i, j]]).all():
+            given = float(np.linalg.norm(P[j] - P[i]))
+            if abs(given - d) > KNOWN_DISTANCE_AGREEMENT * d:
+                raise InputError(
+                    f"{item.name}.known_distance: {d:g} between P{i + 1} and P{j + 1}, but "
+                    f"its object points give {given:g}; remove one or correct it"
+                )
+
+
 def parse_camera_problem(
     parallelograms: Sequence[Mapping[str, Any]],
     frame: str = "pixel",
@@ -328,6 +365,7 @@ def parse_camera_problem(
     if not 1 <= len(parallelograms) <= MAX_ITEMS:
         raise InputError(f"parallelograms: expected 1 to {MAX_ITEMS}, got {len(parallelograms)}")
     items = tuple(parse_item(p, k, frame) for k, p in enumerate(parallelograms))
+    check_known_distances(items)
     pp: FloatArray | None
     if isinstance(principal_point, str):
         if principal_point != "estimate":

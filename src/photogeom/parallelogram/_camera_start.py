@@ -49,7 +49,12 @@ class Start:
     x: FloatArray
     R0: FloatArray
     free_scale: list[int]
-    datum: str  # "object_points" or "first parallelogram"
+    datum: str  # "object_points", "known_distance" or "first parallelogram"
+
+    @property
+    def placed(self) -> bool:
+        """True when the object frame has a scale: the projection centre is determined."""
+        return self.datum != "first parallelogram"
 
 
 def image_corners(item: Item) -> FloatArray:
@@ -266,6 +271,7 @@ def start_values(problem: CameraProblem, model: JointModel, pp: FloatArray, c: f
     datum_item = anchor if anchor >= 0 else 0  # without object points: the first item
     for k, item in enumerate(problem.items):
         s = scale if k == datum_item else _scale_from_known(item, models[k], R, X0)
+        s = _scale_from_distance(item, models[k]) if s is None else s
         if s is None:
             s = scale
             free.append(k)
@@ -275,7 +281,17 @@ def start_values(problem: CameraProblem, model: JointModel, pp: FloatArray, c: f
     model.R0 = R
     _lines_start(model, x)
     datum = "object_points" if anchor >= 0 else "first parallelogram"
+    if anchor < 0 and problem.items[0].known_distance is not None:
+        datum = "known_distance"
     return Start(x, R, free, datum)
+
+
+def _scale_from_distance(item: Item, m: FloatArray) -> float | None:
+    """The scale of the model m (camera frame) that its known distance gives, or None."""
+    if item.known_distance is None:
+        return None
+    i, j, d = item.known_distance
+    return d / float(np.linalg.norm(m[j] - m[i]))
 
 
 def _anchor(
@@ -310,7 +326,7 @@ def _anchor(
     e3 = np.cross(m[1] - m[0], m[3] - m[0])
     e3 /= np.linalg.norm(e3)
     R = np.stack([e1, np.cross(e3, e1), e3])  # rows: the plane frame's axes
-    scale = 1.0 / float(np.linalg.norm(m[1] - m[0]))  # |P1P2| = 1
+    scale = _scale_from_distance(problem.items[0], m) or 1.0 / float(np.linalg.norm(m[1] - m[0]))
     return R, -scale * (R @ m[0]), scale, -1
 
 
