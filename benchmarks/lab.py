@@ -8,9 +8,9 @@
    figures. Goal: <= 10 ms a frame.
 2. Browser, for every sheet: the lab served on a free port, Debian Chromium driven by
    Playwright. Q is held on the sheet's default parameter for 2 s: redraws per second
-   once the key repeats (after the lab's 0.2 s repeat delay; goal >= 20). Q is tapped
+   once the key repeats (after the lab's 0.2 s repeat delay; goals below). Q is tapped
    8 times: median key-to-redraw latency, from the keydown to the resolved
-   ``Plotly.react`` promise (``performance.now()`` marks in assets/lab.js; goal <= 50 ms).
+   ``Plotly.react`` promise (``performance.now()`` marks in assets/lab.js).
    Two peers in the same page: ``Plotly.react`` alone on the same payloads (no request,
    no compute: the floor of any redraw path), and the plain Dash route, a callback that
    returns the figure to ``dcc.Graph`` (``set_props`` on a Store, one request in flight,
@@ -19,6 +19,13 @@
 3. Other parameters held, for sheets where the default one does not show the worst case
    (:data:`OTHER_HOLDS`: on "cameras" the view's kappa moves the whole overview, a
    camera's c changes a panel title), measured the same way.
+4. Dense marker clouds (:data:`CLOUD_SHEETS`), the same run and server: drawn as one
+   image each (the lab's way, ``render.plotly.DENSE_MARKERS``) and, as the peer, as
+   SVG markers (``dense_markers=None``, the lab before).
+
+Goals (issue 14): >= 30 redraws a second on every sheet, 60 on the light ones
+(:data:`LIGHT_SHEETS`), median key-to-redraw latency <= 33 ms. The machine's cores and
+load average are printed with the figures: on a shared machine they are lower bounds.
 
 Runs in a few minutes; prints PASS/MISS beside each goal. Usage: python benchmarks/lab.py
 [SHEET | SHEET:PARAMETER ...] (a SHEET:PARAMETER argument holds that parameter).
@@ -36,10 +43,40 @@ from typing import Any
 from photogeom.lab.app.chromium import CHROMIUM, CHROMIUM_ARGS
 
 COMPUTE_GOAL_MS = 10.0
-RATE_GOAL = 20.0
-LATENCY_GOAL_MS = 50.0
+RATE_GOAL = 30.0
+LIGHT_RATE_GOAL = 60.0
+LATENCY_GOAL_MS = 33.0
+#: Sheets that draw few SVG parts (about 100 line parts and markers or fewer): the
+#: display's rate is their goal.
+LIGHT_SHEETS = ("perspective", "pushbroom_events", "grid_transform", "laser", "geocentric")
 #: (sheet, parameter) held besides each sheet's default parameter.
 OTHER_HOLDS = (("cameras", "view_kappa"), ("cameras", "cam2_kappa"), ("cameras", "cam1_c"))
+#: Sheets with dense marker clouds, measured with the clouds as images and as markers.
+CLOUD_SHEETS = ("parallelogram", "stereo_pair")
+_SVG_MARKERS = threading.Event()  # set: the server draws clouds as SVG markers (the peer)
+
+
+def switchable_clouds() -> None:
+    """Let :data:`_SVG_MARKERS` switch the lab's frames and pages to SVG markers."""
+    import photogeom.lab.app.server as server
+
+    payload, figure = server.frame_payload, server.figure_dict
+
+    def frame_payload(drawing: Any, *args: Any, **kwargs: Any) -> Any:
+        if _SVG_MARKERS.is_set():
+            kwargs["dense_markers"] = None
+        return payload(drawing, *args, **kwargs)
+
+    def figure_dict(drawing: Any, *args: Any, **kwargs: Any) -> Any:
+        if _SVG_MARKERS.is_set():
+            kwargs["dense_markers"] = 2**62  # no cloud is that dense
+        return figure(drawing, *args, **kwargs)
+
+    server.frame_payload, server.figure_dict = frame_payload, figure_dict
+
+
+def rate_goal(sheet: str) -> float:
+    return LIGHT_RATE_GOAL if sheet in LIGHT_SHEETS else RATE_GOAL
 
 
 def verdict(ok: bool) -> str:
@@ -183,6 +220,7 @@ def browser(sheets: list[Any], holds: list[tuple[Any, str]]) -> None:
     from photogeom.lab.app import create_app
     from photogeom.lab.app.serving import make_lab_server
 
+    switchable_clouds()
     app = create_app()
     add_dash_peer(app)
     server = make_lab_server("127.0.0.1", 0, app.server, quiet=True)
@@ -199,24 +237,37 @@ def browser(sheets: list[Any], holds: list[tuple[Any, str]]) -> None:
                 executable_path=CHROMIUM, args=list(CHROMIUM_ARGS), headless=True
             )
             context = chromium.new_context(viewport={"width": 1400, "height": 1000})
-            for title, runs in (
-                ("Q held on the default parameter", [(s, None) for s in sheets]),
-                ("Q held on other parameters", holds),
+            clouds = [(s, None) for s in sheets if s.name in CLOUD_SHEETS]
+            for title, runs, svg in (
+                ("Q held on the default parameter", [(s, None) for s in sheets], False),
+                ("Q held on other parameters", holds, False),
+                ("dense clouds as SVG markers (the peer: the lab before)", clouds, True),
             ):
                 if not runs:
                     continue
-                print(f"\nredraws in headless Chromium, {title}")
+                print(f"\nredraws in headless Chromium, {title}  [{load()}]")
                 print(header)
                 for sheet, param in runs:
                     page = context.new_page()
+                    if svg:
+                        _SVG_MARKERS.set()
                     try:
                         measure(page, base, sheet, param)
                     finally:
+                        _SVG_MARKERS.clear()
                         page.close()
             chromium.close()
     finally:
         server.shutdown()
         server.server_close()
+
+
+def load() -> str:
+    """The cores and the load average, printed beside the figures."""
+    import os
+
+    one, five, _ = os.getloadavg()
+    return f"{os.cpu_count()} cores, load average {one:.1f} (1 min), {five:.1f} (5 min)"
 
 
 def settle(page: Any) -> None:
@@ -292,7 +343,7 @@ def measure(page: Any, base: str, sheet: Any, param: str | None = None) -> None:
     errors = page.evaluate("window.pgLab.errors")
     note = f"  ({errors} draw errors)" if errors else ""
     print(
-        f"{sheet.name:<18}{param[:13]:<14}{rate:>10.1f}  {verdict(rate >= RATE_GOAL)}"
+        f"{sheet.name:<18}{param[:13]:<14}{rate:>10.1f}  {verdict(rate >= rate_goal(sheet.name))}"
         f"{latency:>8.0f}ms  {verdict(latency <= LATENCY_GOAL_MS)}"
         f"{react:>10.0f}ms{(1000 / max(rate, 1e-9)) / react:>12.1f}x"
         f"{dash_rate:>10.1f}{rate / dash_rate:>9.1f}x{note}",
