@@ -20,7 +20,6 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from photogeom._typing import FloatArray
-from photogeom.core.adjustment import complex_step_jacobian
 from photogeom.core.rotation import opk_from_matrix
 from photogeom.core.statistics import chi2_sf
 from photogeom.errors import DegenerateConfigurationError, InputError
@@ -30,6 +29,7 @@ from photogeom.parallelogram._camera_model import (
     JointModel,
     adjust,
     cayley_complex,
+    jacobian,
 )
 from photogeom.parallelogram._camera_problem import (
     CAMERA_FIELDS,
@@ -290,7 +290,7 @@ def _opk_exact(R: FloatArray) -> FloatArray:
 def _propagate(func: Any, x: FloatArray, Q: FloatArray | None) -> FloatArray | None:
     if Q is None:
         return None
-    _, J = complex_step_jacobian(func, x)
+    J = jacobian(func, x)
     return np.asarray(J @ Q @ J.T, dtype=np.float64)
 
 

@@ -55,6 +55,8 @@ __all__ = [
     "Layout",
     "adjust",
     "cayley_complex",
+    "jacobian",
+    "linearise",
 ]
 
 #: P_i = P1 + alpha_i a + beta_i b.
@@ -312,17 +314,31 @@ def linearise(model: JointModel, x: FloatArray) -> tuple[FloatArray, ...]:
     return r[0].real, (r[1:].imag / _STEP).T, g[0].real, (g[1:].imag / _STEP).T
 
 
-def independent_conditions(model: JointModel, x: FloatArray) -> tuple[list[int], list[int]]:
-    """Indices of a maximal set of independent conditions at x, and of the rest (greedy
-    Gram-Schmidt over the rows of the conditions' Jacobian, in the order given; each row
-    projected off the basis twice, classical Gram-Schmidt with reorthogonalisation)."""
+def jacobian(func: Callable[[Arr], Arr], x: FloatArray) -> FloatArray:
+    """The Jacobian (m, n) of ``func`` ((..., n) -> (..., m), analytic) at x (n,), by the
+    complex step in one batch evaluation (no separate evaluation of the value).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from photogeom.parallelogram._camera_model import jacobian
+    >>> jacobian(lambda x: x[..., :1] * x[..., 1:], np.array([3.0, 4.0]))
+    array([[4., 3.]])
+    """
     n = x.shape[-1]
     xc = np.empty((n, n), dtype=np.complex128)
     xc[:] = x
     xc += 1j * _STEP * np.eye(n)
-    C = (model.all_constraints(xc).imag / _STEP).T
+    return np.asarray((func(xc).imag / _STEP).T, dtype=np.float64)
+
+
+def independent_conditions(model: JointModel, x: FloatArray) -> tuple[list[int], list[int]]:
+    """Indices of a maximal set of independent conditions at x, and of the rest (greedy
+    Gram-Schmidt over the rows of the conditions' Jacobian, in the order given; each row
+    projected off the basis twice, classical Gram-Schmidt with reorthogonalisation)."""
+    C = jacobian(model.all_constraints, x)
     scale = np.maximum(np.abs(C).max(axis=0), 1e-300)
-    basis = np.zeros((0, n))
+    basis = np.zeros((0, C.shape[1]))
     keep, drop = [], []
     for i, row in enumerate(C / scale):
         v = row - basis.T @ (basis @ row)
