@@ -10,8 +10,14 @@ coordinate (corners and segment endpoints alike).
 
 1. Accuracy of the focal length and of the rotation (angle of R_est^T R_true) from the
    four corners and from 2, 4 and 8 lines per direction (2: the four sides; more: window
-   rows and jambs), rectangle shape, no object points: RMS error against the truth and
-   the mean stated sigma (a RMS / stated ratio near 1 says the covariance is right).
+   rows and jambs), rectangle shape, no object points: RMS and robust error against the
+   truth, the median stated sigma and the RMS of each error divided by its own stated
+   sigma (near 1: the covariance is right). The heavy tail of the RMS comes from near-
+   critical views, counted: a side nearly parallel to the image plane (its vanishing
+   point beyond 10 c), where the right angle hardly fixes c; each such problem states a
+   large sigma of its own (hundreds to thousands of px), so the errors agree with their
+   own sigmas. They are not wrong minima: restarting each trial from c = 1000, 1500 and
+   2500 px reached no lower cost in any of the 150 (helper J, December 2026).
 2. The joint camera of the two rectangles against each rectangle alone (both with known
    corners here, so that each alone is solvable): RMS error and stated sigma of c.
 3. Time per call, one process, the first call of the process counted separately:
@@ -29,6 +35,7 @@ from pathlib import Path
 
 import cv2
 import numpy as np
+from numpy.typing import ArrayLike
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 from _timing import best_time  # benchmarks/_timing.py
@@ -54,7 +61,7 @@ def camera(rng: np.random.Generator) -> FrameCamera:
     return FrameCamera(C_PX, X0, R)
 
 
-def pixels(cam: FrameCamera, X: np.ndarray) -> np.ndarray:
+def pixels(cam: FrameCamera, X: ArrayLike) -> np.ndarray:
     return photo_to_pixel(cam.project(np.asarray(X, float)), PP)
 
 
@@ -80,13 +87,31 @@ def rotation_error_deg(R: np.ndarray, R_true: np.ndarray) -> float:
     return math.degrees(math.acos(min(1.0, max(-1.0, cos))))
 
 
+#: A side direction within this angle of the image plane has its vanishing point beyond
+#: cot(5.7 deg) = 10 focal lengths from the principal point: the right angle alone then
+#: hardly fixes c (c^2 = -(x1 x2 + y1 y2) / (w1 w2) with w1 -> 0, van den Heuvel 1997 eq. 19).
+NEAR_CRITICAL_DEG = 5.7
+
+
+def vanishing_angle_deg(cam: FrameCamera) -> float:
+    """The smallest angle (degrees) between a side direction of FACADE and the image plane."""
+    p = cam.rotation_matrix.T @ np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0]]).T
+    return float(np.degrees(np.arcsin(np.abs(p[2]).min())))
+
+
 def accuracy_lines_vs_corners() -> None:
     print(f"1. one rectangle, c estimated, {TRIALS} trials, sigma {SIGMA} px")
     print("   c: RMS error, robust error (1.4826 x median |error|), median stated sigma, px;")
-    print("   R: RMS angle error, median stated sigma, degrees; refused: no real solution")
-    print("   input         c RMS    robust    stated     R RMS    stated  refused")
+    print("   z: RMS of error / its own stated sigma (1 when the covariance is right);")
+    print(f"   near: trials with a side within {NEAR_CRITICAL_DEG} deg of the image plane (its")
+    print("   vanishing point beyond 10 c: near the critical configuration where the right")
+    print("   angle cannot fix c), c RMS without them; R: RMS angle error, median stated")
+    print("   sigma, RMS without the near ones, degrees; ref: refused, no real solution")
+    print("   input         c RMS  robust  stated   z RMS  near  c RMS far", end="")
+    print("   R RMS  stated  far  refused")
     # the plane frame of FACADE: X along P1->P2 = +X, Y towards P4 = +Z, Z = -Y
     plane = np.array([[1.0, 0, 0], [0, 0, 1.0], [0, -1.0, 0]])
+    geometry: tuple[list[float], list[bool], list[float]] = ([], [], [])
     for label, make in [
         ("4 corners", None),
         ("2 lines/dir", 2),
@@ -94,8 +119,8 @@ def accuracy_lines_vs_corners() -> None:
         ("8 lines/dir", 8),
     ]:
         rng, noise = np.random.default_rng(1), np.random.default_rng(101)  # same cameras
-        dc, dr, sc, sr = [], [], [], []
-        refused = 0
+        dc, dr, sc, sr, near, azimuths = [], [], [], [], [], []
+        refused = refused_near = 0
         for _ in range(TRIALS):
             cam = camera(rng)
             item = corners_item(cam, noise) if make is None else lines_item(cam, make, noise)
@@ -103,14 +128,35 @@ def accuracy_lines_vs_corners() -> None:
                 res = orient_camera([item], principal_point=PP, sigma=SIGMA).camera
             except DegenerateConfigurationError:  # noise made c^2 <= 0: no real solution
                 refused += 1
+                refused_near += vanishing_angle_deg(cam) < NEAR_CRITICAL_DEG
                 continue
             dc.append(res.focal_length - C_PX)
             dr.append(rotation_error_deg(res.rotation_matrix, plane @ cam.rotation_matrix))
             sc.append(math.sqrt(res.covariance["focal_length"]))
             sr.append(math.degrees(math.sqrt(np.trace(res.covariance["rotation"]))))
-        c_part = f"{rms(dc):9.2f} {robust(dc):9.2f} {np.median(sc):9.2f}"
-        r_part = f"{rms(dr):9.4f} {np.median(sr):9.4f}"
-        print(f"   {label:12s} {c_part}  {r_part}  {refused:3d}")
+            near.append(vanishing_angle_deg(cam) < NEAR_CRITICAL_DEG)
+            off = cam.projection_centre - np.array([2.0, 0.0, 1.5])
+            azimuths.append(math.degrees(math.atan2(off[0], -off[1])))
+        z = np.divide(dc, sc)
+        far = [d for d, n in zip(dc, near, strict=True) if not n]
+        far_r = [d for d, n in zip(dr, near, strict=True) if not n]
+        c_part = f"{rms(dc):7.1f} {robust(dc):7.1f} {np.median(sc):7.1f} {rms(list(z)):7.2f}"
+        r_part = f"{rms(dr):7.3f} {np.median(sr):7.3f} {rms(far_r):5.2f}"
+        tail = f"{refused:4d} ({refused_near} near)"
+        print(f"   {label:12s} {c_part} {sum(near):5d} {rms(far):10.1f} {r_part} {tail}")
+        if make is None:
+            geometry = (sc, near, azimuths)
+    sc, near, azimuths = geometry
+    stated_near = [s for s, n in zip(sc, near, strict=True) if n]
+    azim_near = [a for a, n in zip(azimuths, near, strict=True) if n]
+    print(
+        f"   the near ones (4 corners): camera azimuth {min(azim_near):+.1f} to "
+        f"{max(azim_near):+.1f} deg off the facade normal (drawn from -30 to +30:"
+    )
+    print(
+        "   the horizontal sides nearly parallel to the image plane), stated c sigma "
+        f"{min(stated_near):.0f} to {max(stated_near):.0f} px (median {np.median(stated_near):.0f})"
+    )
 
 
 def rms(values: list[float]) -> float:
