@@ -548,3 +548,22 @@ def test_a_known_distance_against_the_object_points_is_refused():
         r"points give 4; remove one or correct it$",
     ):
         orient_camera(items, principal_point=PP)
+
+
+def test_a_known_distance_camera_exports_to_opencv():
+    from photogeom.export import camera_from_result
+
+    items = _scene("sides", facade_known=None, ground_known=None)
+    items[0]["known_distance"] = {"between": ["P1", "P2"], "value": 4.0}
+    items[1]["known_distance"] = {"between": ["P1", "P4"], "value": 2.0}
+    data = orient_camera(items, principal_point=PP, sigma=0.5).to_json()
+    assert CameraResult.from_json(data).datum == "known_distance"
+    cam = data["camera"]
+    K = np.array([[C_PX, 0, PP[0]], [0, C_PX, PP[1]], [0, 0, 1.0]])
+    rvec, tvec = opencv_from_exterior(np.array(cam["rotation_matrix"]), cam["projection_centre"])
+    model = camera_from_result(data, image_size=(1920, 1080))
+    for k, P in enumerate((GROUND, FACADE)):
+        corners = np.array(data["parallelograms"][k]["object_points"])
+        cv_px = cv2.projectPoints(corners, rvec, tvec, K, None)[0].reshape(-1, 2)
+        np.testing.assert_allclose(cv_px, _px(P), rtol=0, atol=1e-6)  # the true pixels
+        np.testing.assert_allclose(model.project(corners), cv_px, rtol=0, atol=1e-6)
