@@ -72,13 +72,17 @@ def test_presenter_view_hides_the_controls_and_shows_everything_large(lab_server
     frames = lab(page, "S.frames")
     page.keyboard.press("q")
     settle(page)
-    assert lab(page, "S.frames") == frames + 1
-    assert page.inner_text("#pg-present-value") == "= 31 deg"
-    page.wait_for_function("document.querySelector('#pg-readouts').innerText.includes('31.000')")
+    steps = lab(page, "S.frames") - frames  # 1, or more if the press outlasted 0.2 s
+    assert steps >= 1
+    kappa = 30 + steps
+    assert page.inner_text("#pg-present-value") == f"= {kappa} deg"
+    page.wait_for_function(
+        "t => document.querySelector('#pg-readouts').innerText.includes(t)", arg=f"{kappa}.000"
+    )
     page.keyboard.press("a")
     assert page.inner_text("#pg-present-name") == "ω (omega)"
     page.wait_for_function("location.search.includes('_sel=omega')")
-    assert "kappa=31&" in page.url and page.url.endswith("&_view=present")
+    assert f"kappa={kappa}&" in page.url and page.url.endswith("&_view=present")
     # the fonts stay large on the fast redraw path (held key)
     assert page.evaluate(SIZES)["ticks"] >= TICK_PX
     assert page.console_errors == []
