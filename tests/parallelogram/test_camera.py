@@ -345,7 +345,9 @@ def test_inconsistent_known_corners_are_said():
 
 @settings(max_examples=80, deadline=None)
 @given(
-    field=st.sampled_from(["image_points", "sides", "lines", "shape", "object_points", "other"]),
+    field=st.sampled_from(
+        ["image_points", "sides", "lines", "shape", "object_points", "known_distance", "other"]
+    ),
     value=st.one_of(
         st.none(),
         st.text(max_size=5),
@@ -353,9 +355,11 @@ def test_inconsistent_known_corners_are_said():
         st.lists(st.floats(allow_nan=True, allow_infinity=True), max_size=5),
         st.lists(st.lists(st.floats(-1e3, 1e3), min_size=1, max_size=5), max_size=6),
         st.dictionaries(
-            st.sampled_from(["direction_1", "direction_2", "angle_deg", "x"]),
+            st.sampled_from(["direction_1", "direction_2", "angle_deg", "between", "value", "x"]),
             st.one_of(
-                st.floats(), st.lists(st.lists(st.floats(-1e3, 1e3), max_size=5), max_size=3)
+                st.floats(),
+                st.lists(st.lists(st.floats(-1e3, 1e3), max_size=5), max_size=3),
+                st.lists(st.sampled_from(["P1", "P2", "P3", "P4", "P5"]), max_size=3),
             ),
             max_size=2,
         ),
@@ -567,3 +571,22 @@ def test_a_known_distance_camera_exports_to_opencv():
         cv_px = cv2.projectPoints(corners, rvec, tvec, K, None)[0].reshape(-1, 2)
         np.testing.assert_allclose(cv_px, _px(P), rtol=0, atol=1e-6)  # the true pixels
         np.testing.assert_allclose(model.project(corners), cv_px, rtol=0, atol=1e-6)
+
+
+def test_gross_known_distances_are_refused_in_one_sentence():
+    untied = _scene("corners", facade_known=None, ground_known=None)
+    untied[0]["known_distance"] = {"between": ["P1", "P2"], "value": 1e300}
+    with pytest.raises(
+        InputError,
+        match=r"^parallelograms\[0\]\.known_distance\.value: expected a distance from 1e-06 to "
+        r"1e\+09 \(object units\), got 1e\+300$",
+    ):
+        orient_camera(untied, principal_point=PP)
+    tied = _scene()  # the facade's size follows from the plane Y = 0 and the image: 3 m
+    tied[1]["known_distance"] = {"between": ["P1", "P2"], "value": 30.0}
+    with pytest.raises(
+        InputError,
+        match=r"^parallelograms\[1\]\.known_distance: 30 between P1 and P2, but the object "
+        r"points and the image give about 3; remove one or correct it$",
+    ):
+        orient_camera(tied, principal_point=PP, sigma=0.5)

@@ -222,6 +222,7 @@ def _add_conditions(model: JointModel, problem: CameraProblem, start: Start) -> 
         for cond in item.conditions:
             model.add(f"{item.name}.shape", _shape_condition(model, k, cond.kind, cond))
         if item.known_distance is not None and not _given_by_object_points(item):
+            _check_distance_against_start(model, start, k, item)
             model.add(f"{item.name}.known_distance", _distance_condition(model, k, item))
 
 
@@ -230,6 +231,26 @@ def _given_by_object_points(item: Any) -> bool:
     i, j, _ = item.known_distance
     P = item.object_points
     return P is not None and bool(np.isfinite(P[[i, j]]).all())
+
+
+#: A known distance off by more than this fraction from what the object points and the
+#: image give at the start is a gross error (a wrong value or pair of corners), refused.
+DISTANCE_MISFIT = 0.25
+
+
+def _check_distance_against_start(model: JointModel, start: Start, k: int, item: Any) -> None:
+    """With object points the start places every sized parallelogram: a known distance
+    far from the start's is refused with both values (the adjustment would diverge)."""
+    if start.datum != "object_points" or k in start.free_scale:
+        return
+    i, j, d = item.known_distance
+    P = model.corners(start.x, k)
+    found = float(np.linalg.norm(P[j] - P[i]))
+    if abs(found - d) > DISTANCE_MISFIT * d:
+        raise InputError(
+            f"{item.name}.known_distance: {d:g} between P{i + 1} and P{j + 1}, but the object "
+            f"points and the image give about {found:.4g}; remove one or correct it"
+        )
 
 
 def _distance_condition(model: JointModel, k: int, item: Any) -> Any:

@@ -63,6 +63,7 @@ MAX_ITEMS = 64
 MAX_SEGMENTS = 1000
 #: Relative disagreement of a known distance with the object points that is refused.
 KNOWN_DISTANCE_AGREEMENT = 1e-3
+MIN_DISTANCE, MAX_DISTANCE = 1e-6, 1e9  # a known distance beyond these is a unit error
 
 
 @dataclass(frozen=True)
@@ -245,6 +246,11 @@ def parse_item(data: object, index: int, frame: str) -> Item:
             known = parse_known_distance(data["known_distance"])
         except InputError as exc:  # "known_distance...: ..." named inside its item
             raise InputError(f"{name}.{exc}") from None
+        if not MIN_DISTANCE <= known[2] <= MAX_DISTANCE:
+            raise InputError(
+                f"{name}.known_distance.value: expected a distance from {MIN_DISTANCE:g} to "
+                f"{MAX_DISTANCE:g} (object units), got {known[2]:g}"
+            )
     return Item(index, corners, sides, lines, conditions, obj, from_lines, known)
 
 
