@@ -142,3 +142,43 @@ def test_lines_and_sides_in_json_and_back():
         problem_from_json(data | {"lines": {"direction_3": []}})
     with pytest.raises(InputError, match=r"sides: expected an array of shape \(4, 4\)"):
         problem_from_json(data | {"sides": SIDES[:3].tolist()})
+
+
+def test_lines_alone_give_focal_length_rotation_and_vanishing_points():
+    res = orient_parallelogram(principal_point=PP, lines=LINES, shape="rectangle")
+    assert res.focal_length_source == "vanishing_points"
+    assert res.focal_length == pytest.approx(1000.0, rel=1e-9)
+    np.testing.assert_allclose(res.camera["rotation_matrix"], CAM.rotation_matrix, atol=1e-9)
+    assert np.all(np.isnan(res.distances)) and res.angle_deg == pytest.approx(90.0)
+    with_corners = orient_parallelogram(UV, principal_point=PP, focal_length=1000.0, lines=LINES)
+    np.testing.assert_allclose(res.vanishing_points, with_corners.vanishing_points, atol=1e-9)
+    out = res.to_json()
+    assert OrientationResult.from_json(out).to_json() == out
+    with pytest.raises(InputError, match="at least 2 segments per direction"):
+        orient_parallelogram(
+            principal_point=PP,
+            lines={**LINES, "direction_2": LINES["direction_2"][:1]},
+            shape="rectangle",
+        )
+    with pytest.raises(InputError, match="a right angle or a known angle"):
+        orient_parallelogram(principal_point=PP, lines=LINES, shape={"width_height_ratio": 1.3})
+
+
+def test_stated_sigmas_from_lines_alone_match_monte_carlo():
+    """200 noisy sets of lines (0.05 px: the far vanishing point of direction 1 makes c
+    nonlinear in the endpoints beyond that): the scatter of c and of the rotation angles within
+    10 % of the stated first-order standard deviations."""
+    rng = np.random.default_rng(5)
+    stated = orient_parallelogram(principal_point=PP, lines=LINES, shape="rectangle", sigma=0.05)
+    c, opk = [], []
+    for _ in range(200):
+        noisy = {k: np.array(v) + rng.normal(0.0, 0.05, np.shape(v)) for k, v in LINES.items()}
+        r = orient_parallelogram(
+            principal_point=PP, lines=noisy, shape="rectangle", sigma=0.05, refine=False
+        )
+        c.append(float(r.focal_length))
+        opk.append(r.camera["omega_phi_kappa_deg"])
+    assert np.std(c) == pytest.approx(np.sqrt(stated.covariance["focal_length"]), rel=0.10)
+    np.testing.assert_allclose(
+        np.std(opk, axis=0), np.sqrt(np.diag(stated.covariance["omega_phi_kappa_deg"])), rtol=0.10
+    )

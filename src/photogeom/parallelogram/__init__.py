@@ -19,7 +19,10 @@ Where the code is (docs/parallelogram.md has the table): ``_problem`` (input, JS
 and ``_direct.c`` (the compiled direct solution), ``_step1`` (eqs. 4-19),
 ``_rectangularity`` (eq. 20), ``_step2`` (eqs. 21-26), ``_relative`` (section 7),
 ``_refinement``, ``_refinement_engine``, ``_refinement_guard`` and ``_refine_stage`` (least
-squares), ``_result`` (the typed result, JSON out).
+squares), ``_result`` (the typed result, JSON out); known shapes and every condition on the
+focal length: ``_shape_conditions``, ``_focal_conditions``, ``_shape_stage``,
+``_shape_outputs``, ``_shape_result``; measured lines ``_shape_lines``,
+``_shape_lines_only``; further images ``_images``; a known distance ``_scale``.
 """
 
 from photogeom.parallelogram._orient import orient_parallelogram
@@ -43,6 +46,7 @@ from photogeom.parallelogram._result import (
     SecondSolution,
     Status,
 )
+from photogeom.parallelogram._shape_result import ShapeTestResult
 from photogeom.parallelogram._step1 import (
     MIN_FOCAL_SENSITIVITY,
     SEGMENT_COMBINATIONS,
@@ -79,6 +83,7 @@ __all__ = [
     "RefinedSolution",
     "RelativeOrientationResult",
     "SecondSolution",
+    "ShapeTestResult",
     "Status",
     "angle_at_p1",
     "cayley_similarity",

@@ -52,6 +52,7 @@ from photogeom.parallelogram._result import (
     shaped_part,
 )
 from photogeom.parallelogram._scale import scale_stage
+from photogeom.parallelogram._shape_lines_only import orient_from_lines
 from photogeom.parallelogram._shape_outputs import (
     extra_outputs,
     shape_covariance_stage,
@@ -351,7 +352,6 @@ def orient_parallelogram(
     Raises
     ------
     InputError, DegenerateConfigurationError
-        Bad input, or a configuration without a solution (docs/parallelogram.md).
 
     Examples
     --------
@@ -361,13 +361,27 @@ def orient_parallelogram(
     >>> res.focal_length_source, round(float(res.focal_length), 2), res.distances.shape
     ('rectangle', 257.14, (4,))
     >>> line = [[0.0, 0.0], [1.0, 0.0], [2.0, 0.0], [3.0, 0.0]]
-    >>> orient_parallelogram([xy, line], frame="photo", focal_length=200.0,
-    ...                      errors="status").status.tolist()
-    ['ok', 'degenerate']
+    >>> orient_parallelogram([xy, line], frame="photo", focal_length=200.0, errors="status").status
+    array(['ok', 'degenerate'], dtype='<U10')
     """
     args = (image_points, frame, principal_point, focal_length, shape, object_points, sigma)
     more = (alpha, second_image, refine, errors, images, known_distance, sides, lines)
-    return _solve(parse_problem(*args, *more))
+    if image_points is None and sides is None and lines is not None:
+        return _lines_alone(*args, *more)
+    return _solve(parse_problem(*args, *more))  # type: ignore[arg-type]
+
+
+def _lines_alone(*args: Any) -> OrientationResult:
+    """Lines without corners or sides (``_shape_lines_only``), the arguments of
+    orient_parallelogram in their order."""
+    _, frame, pp, focal, shape, obj, sigma, alpha, second, refine, _, images, known, _, lines = args
+    if obj is not None or second is not None or images is not None or known is not None:
+        raise InputError(
+            "lines: lines alone (without image_points or sides) give no distances, so they "
+            "take no object_points, further images or known_distance"
+        )
+    kw = {"frame": frame, "principal_point": pp, "focal_length": focal, "shape": shape}
+    return orient_from_lines(lines, sigma=sigma, alpha=alpha, refine=refine, **kw)
 
 
 def _solve(inp: Problem) -> OrientationResult:

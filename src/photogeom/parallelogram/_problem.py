@@ -267,8 +267,8 @@ def _corners_and_lines(
     if image_points is None and sides is None:
         if lines is not None:
             raise InputError(
-                "lines: lines alone (without image_points or sides) are not supported by "
-                "orient_parallelogram yet; give the corners or the four sides as well"
+                "lines: lines alone (without image_points or sides) give no distances, so "
+                "they take no object_points, further images or known_distance"
             )
         raise InputError("image_points: required (four [u, v] corners in cyclic order), or sides")
     side_segments = None
@@ -479,7 +479,7 @@ def problem_from_json(data: object) -> dict[str, Any]:
     if not isinstance(data, Mapping):
         raise InputError(f"input: expected a JSON object, got {type(data).__name__}")
     check_fields(data, INPUT_FIELDS, "input")
-    if "image_points" not in data and "sides" not in data:
+    if "image_points" not in data and "sides" not in data and "lines" not in data:
         raise InputError("image_points: required (four [u, v] corners in cyclic order), or sides")
     out: dict[str, Any] = {"frame": check_frame(data.get("frame", "pixel"))}
     if "image_points" in data:
