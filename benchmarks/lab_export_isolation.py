@@ -41,7 +41,7 @@ def free_port() -> int:
 
 def start_lab(port: int) -> subprocess.Popen[str]:
     """``photogeom lab`` on ``port``, once it has printed its address."""
-    command = [sys.executable, "-m", "photogeom.cli", "lab", "--port", str(port)]
+    command = [sys.executable, "-m", "photogeom.cli", "lab", "--port", str(port), "--workers", "1"]
     proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
     assert proc.stdout is not None
     line = proc.stdout.readline()
