@@ -36,6 +36,7 @@ written with analytic operations only.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -338,14 +339,18 @@ def independent_conditions(model: JointModel, x: FloatArray) -> tuple[list[int],
     projected off the basis twice, classical Gram-Schmidt with reorthogonalisation)."""
     C = jacobian(model.all_constraints, x)
     scale = np.maximum(np.abs(C).max(axis=0), 1e-300)
-    basis = np.zeros((0, C.shape[1]))
-    keep, drop = [], []
-    for i, row in enumerate(C / scale):
-        v = row - basis.T @ (basis @ row)
-        v -= basis.T @ (basis @ v)
-        norm = float(np.linalg.norm(v))
-        if norm > 1e-9 * max(float(np.linalg.norm(row)), 1e-300):
-            basis = np.vstack([basis, v / norm])
+    rows = C / scale
+    norms = np.sqrt(np.sum(rows * rows, axis=1))
+    basis = np.zeros((min(rows.shape), rows.shape[1]))  # its first len(keep) rows
+    keep: list[int] = []
+    drop: list[int] = []
+    for i, row in enumerate(rows):
+        B = basis[: len(keep)]
+        v = row - (row @ B.T) @ B
+        v -= (v @ B.T) @ B
+        norm = math.sqrt(float(v @ v))
+        if norm > 1e-9 * max(float(norms[i]), 1e-300) and len(keep) < len(basis):
+            basis[len(keep)] = v / norm
             keep.append(i)
         else:
             drop.append(i)
