@@ -333,6 +333,7 @@ def _item_result(
     problem: CameraProblem,
     placed: bool,
     parts: dict[str, Any],
+    opk: FloatArray,
 ) -> ParallelogramResult:
     frame = problem.frame
     _, a, b = (v.real for v in model.sides_of(x, k))
@@ -355,7 +356,7 @@ def _item_result(
         eo = {
             "projection_centre": X0,
             "rotation_matrix": R,
-            "omega_phi_kappa_deg": _opk_exact(R),
+            "omega_phi_kappa_deg": opk.copy(),  # the camera's R: one camera
             "scale": dist,
         }
     residuals = {key: np.real(v) for key, v in parts.items()}
@@ -422,8 +423,18 @@ def _result(
                 "are not determined"
             )
     parts = model.residual_parts(x)
+    camera = _camera_block(model, x, Q, problem.frame, start.datum)
     items = tuple(
-        _item_result(model, x, Q, k, problem, placed_all and k not in start.free_scale, parts[k])
+        _item_result(
+            model,
+            x,
+            Q,
+            k,
+            problem,
+            placed_all and k not in start.free_scale,
+            parts[k],
+            camera.omega_phi_kappa_deg,
+        )
         for k in range(len(problem.items))
     )
     r = model.residuals(x) if adj is None else adj.residuals
@@ -453,7 +464,7 @@ def _result(
         message=None,
         frame=problem.frame,
         datum=start.datum,
-        camera=_camera_block(model, x, Q, problem.frame, start.datum),
+        camera=camera,
         parallelograms=items,
         redundancy=dof,
         global_test=test,
