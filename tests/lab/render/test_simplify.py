@@ -200,10 +200,12 @@ def test_markers_points_and_exports_keep_every_vertex():
         Points(line, Style(color="#00ff00", marker="circle", width=0.0), "points"),
     )
     drawing = Drawing("t", (Panel("p", "p", "plot", items, x_range=(0, 1), y_range=(-1, 1)),))
-    sent = orjson.loads(frame_payload(drawing))["data"]
+    # dense_markers=None: the 400 points stay markers (not one cloud image, see
+    # test_plotly_clouds.py), so that the vertices sent can be counted
+    sent = orjson.loads(frame_payload(drawing, dense_markers=None))["data"]
     assert [len(t["x"]) for t in sent] == [2, 400, 400]
     assert [len(t["x"]) for t in figure_dict(drawing)["data"]] == [400, 400, 400]
-    every = orjson.loads(frame_payload(drawing, simplify_px=None))["data"]
+    every = orjson.loads(frame_payload(drawing, simplify_px=None, dense_markers=None))["data"]
     assert [len(t["x"]) for t in every] == [400, 400, 400]
     with pytest.raises(InputError, match="simplify_px: expected a pixel fraction >= 0"):
         frame_payload(drawing, simplify_px=-1.0)
@@ -254,7 +256,8 @@ def test_a_pixel_of_a_panel_is_bounded_by_its_height_and_the_widest_page():
 @pytest.mark.parametrize("sheet", all_sheets(), ids=lambda s: s.name)
 def test_every_sheet_payload_keeps_its_traces_and_breaks(sheet):
     drawing = sheet.draw()
-    full = figure_dict(drawing, with_readouts=False)["data"]
+    # the lab's page figure (a raster URL: dense clouds as images, as in the frames)
+    full = figure_dict(drawing, with_readouts=False, raster_url="/api/raster/")["data"]
     sent = orjson.loads(frame_payload(drawing))["data"]
     assert len(sent) == len(full)
     for a, b in zip(full, sent, strict=True):
