@@ -68,6 +68,7 @@ nav:
       - "Transformations and geodesy": transformations_geodesy.md
       - "The lab: sheets and export": lab.md
       - "The lab in the browser": app.md
+      - "Teaching with the lab": classroom.md
       - The parallelogram in the lab: parallelogram_lab.md
       - "The camera in Blender, COLMAP and OpenCV": export.md
   - References: references.md

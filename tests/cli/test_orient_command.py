@@ -189,3 +189,24 @@ def test_parquet_decimal_columns_are_numbers(tmp_path):
     out = solve_table(read_table(str(src)), frame="photo", shape="rectangle", progress=False)
     assert out["status"] == ["ok"] * 4
     assert out["focal_length"] == [float(f) for f in cols["focal_length"]]  # as given
+
+
+def test_a_file_of_several_parallelograms_is_solved_as_one_camera(capsys):
+    """``parallelograms`` at the top level: orient_camera, the same numbers as the API."""
+    from photogeom.parallelogram import camera_problem_from_json, orient_camera
+
+    path = EXAMPLE.parent / "camera_two_rectangles.json"
+    assert main(["orient", str(path)]) == 0
+    out = json.loads(capsys.readouterr().out)
+    expected = orient_camera(**camera_problem_from_json(json.loads(path.read_text())))
+    assert out == json.loads(json.dumps(expected.to_json()))
+    assert out["camera"]["focal_length"] == pytest.approx(1500.0, rel=1e-9)
+    assert len(out["parallelograms"]) == 2
+
+
+def test_a_bad_item_of_parallelograms_is_one_line(tmp_path, capsys):
+    data = json.loads((EXAMPLE.parent / "camera_two_rectangles.json").read_text())
+    data["parallelograms"][1]["shape"] = "circle"
+    path = tmp_path / "bad.json"
+    path.write_text(json.dumps(data))
+    _bad(["orient", str(path)], capsys, "shape")

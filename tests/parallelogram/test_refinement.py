@@ -600,3 +600,16 @@ def test_a_refinement_that_sends_c_to_zero_fails_that_problem_alone():
     assert res.message[3] == DIVERGED
     np.testing.assert_allclose(res.focal_length[:3], good.focal_length, rtol=1e-6)
     assert orient_parallelogram(FRONTAL, **kwargs, sigma=0.5, refine=False).status == "ok"
+
+
+@pytest.mark.parametrize(
+    "shape", [{"angle_deg": 80.0}, {"width_height_ratio": 1.3, "angle_deg": 90}]
+)
+def test_a_shape_it_does_not_model_is_refused_in_one_sentence(shape):
+    """refine_parallelogram models the right angle and the width/height ratio; any other
+    known shape is orient_parallelogram's (a sentence, not "singular normal equations")."""
+    rng = np.random.default_rng(3)
+    R, X0, xy, model = scene(rng, 20, tilt=0.6)
+    m0, R0, X00 = perturbed(rng, model, R, X0)
+    with pytest.raises(InputError, match="refine_parallelogram takes"):
+        refine_parallelogram(xy, FOCAL, estimate_focal=False, shape=shape, initial_model_points=m0)

@@ -18,19 +18,24 @@ from __future__ import annotations
 import argparse
 import contextlib
 import json
-import math
 import sys
 import time
 from pathlib import Path
 from typing import Any, NamedTuple
 
-import numpy as np
-
 from photogeom.cli import _tables
 from photogeom.cli._bounds import bounded_float, bounded_int, file_name
 from photogeom.core.validation import quote
 from photogeom.errors import InputError, PhotogeomError
-from photogeom.parallelogram import OrientationResult, orient_parallelogram, problem_from_json
+from photogeom.parallelogram import BATCH_INPUT_COLUMNS as INPUT_COLUMNS
+from photogeom.parallelogram import BATCH_OUTPUT_COLUMNS as OUTPUT_COLUMNS
+from photogeom.parallelogram import (
+    camera_problem_from_json,
+    orient_camera,
+    orient_columns,
+    orient_parallelogram,
+    problem_from_json,
+)
 
 __all__ = [
     "INPUT_COLUMNS",
@@ -43,30 +48,6 @@ __all__ = [
     "solve_table",
     "write_table",
 ]
-
-#: Batch input columns. Required: u1..v4. Optional (empty cell = unknown / default):
-#: id (copied through), u0, v0 (principal point; required for frame pixel), focal_length
-#: (empty: estimated from --shape), sigma, X1, Y1, Z1, ..., X4, Y4, Z4 (object coordinates).
-INPUT_COLUMNS = (
-    ["id"]
-    + [f"{a}{i}" for i in range(1, 5) for a in "uv"]
-    + ["u0", "v0", "focal_length", "sigma"]
-    + [f"{a}{i}" for i in range(1, 5) for a in "XYZ"]
-)
-_CORNERS = [f"{a}{i}" for i in range(1, 5) for a in "uv"]
-_OBJECT = [f"{a}{i}" for i in range(1, 5) for a in "XYZ"]
-
-#: Batch output columns (exterior orientation columns only when object coordinates are
-#: given; sd_* are standard deviations from the refinement's covariances).
-OUTPUT_COLUMNS = (
-    ["id", "status", "message"]
-    + ["d1", "d2", "d3", "d4"]
-    + [f"m{i}{a}" for i in range(1, 5) for a in "xyz"]
-    + ["width_height_ratio", "angle_deg", "focal_length", "focal_length_source"]
-    + ["rect_statistic", "rect_p_value", "rect_accepted"]
-    + ["X0", "Y0", "Z0", "omega_deg", "phi_deg", "kappa_deg", "scale"]
-    + ["sd_width_height_ratio", "sd_angle_deg", "sd_focal_length", "warnings"]
-)
 
 #: The largest INPUT.json (one problem is a few hundred bytes).
 MAX_JSON_BYTES = 1_000_000
@@ -87,9 +68,9 @@ limits: INPUT.json at most {MAX_JSON_BYTES:,} bytes; a batch table at most
 {_tables.MAX_TABLE_BYTES:,} bytes and {_tables.MAX_ROWS:,} rows."""
 
 _PROGRESS_ROWS = 20_000  # show a progress bar from this many rows (or on a TTY)
-_CHUNK = 5_000
 MAX_INDENT = 16
 _NUMERIC = set(INPUT_COLUMNS) - {"id"}
+_CORNERS = [f"{a}{i}" for i in range(1, 5) for a in "uv"]
 
 
 def register(subparsers: Any) -> None:
@@ -100,7 +81,8 @@ def register(subparsers: Any) -> None:
         description="Direct exterior orientation from a parallelogram (van den Heuvel 1997). "
         "INPUT.json holds the input fields of docs/parallelogram.md (image_points, frame, "
         "principal_point, focal_length, shape, object_points, sigma, alpha, second_image, "
-        "refine); the result JSON is printed on stdout.",
+        "refine, images, known_distance, sides, lines; or a list 'parallelograms' sharing "
+        "one camera); the result JSON is printed on stdout.",
         epilog=_BATCH_HELP,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
@@ -189,7 +171,10 @@ def solve_partition(source: str, target: str, options: dict[str, Any]) -> Partit
 
 
 def _run_partitions(
-    pairs: list[tuple[str, str]], options: dict[str, Any], scheduler: str | None, quiet: bool
+    pairs: list[tuple[str, str]],
+    options: dict[str, Any],
+    scheduler: str | None,
+    quiet: bool,
 ) -> int:
     """Every partition (here, or on the scheduler's workers), a progress bar over the
     finished partitions and one summary line; an InputError when a partition failed."""
@@ -260,13 +245,17 @@ def _run_one(args: argparse.Namespace) -> int:
     if args.input is None:
         raise InputError("give INPUT.json (or --batch IN --out OUT)")
     data = _read_json(args.input)
+    solve: Any = orient_parallelogram
     try:
-        kwargs = problem_from_json(data)
+        if isinstance(data, dict) and "parallelograms" in data:  # one camera, several planes
+            kwargs, solve = camera_problem_from_json(data), orient_camera
+        else:
+            kwargs = problem_from_json(data)
     except RecursionError:
         raise InputError(f"{file_name(args.input)}: JSON nested too deeply") from None
     if args.no_refine:
         kwargs["refine"] = False
-    result = orient_parallelogram(**kwargs)
+    result = solve(**kwargs)
     indent = args.indent if args.indent > 0 else None
     print(json.dumps(result.to_json(), indent=indent, allow_nan=False))
     return 0
@@ -326,180 +315,25 @@ def solve_table(
     ``progress``: None shows a tqdm bar on stderr for long runs or a TTY; False never.
     """
     t = table if isinstance(table, _tables.Table) else _tables.Table(table)
-    missing = [c for c in _CORNERS if c not in t]
-    if missing:
-        raise InputError(f"batch: missing column {missing[0]}; required columns are u1..v4")
-    unknown = [c for c in t if c not in INPUT_COLUMNS]
-    if unknown:
-        raise InputError(
-            f"batch: unknown column {quote(unknown[0])}; valid columns are "
-            f"{', '.join(INPUT_COLUMNS)}"
-        )
-    n = len(t[_CORNERS[0]])
-    uv = np.stack([_tables.numbers(t, c) for c in _CORNERS], -1).reshape(n, 4, 2)
-    col = {c: _tables.numbers(t, c) for c in ("u0", "v0", "focal_length", "sigma") if c in t}
-    if frame == "pixel" and ("u0" not in col or "v0" not in col):
-        raise InputError("batch: columns u0 and v0 are required with frame pixel")
-    pp = np.stack([col["u0"], col["v0"]], -1) if "u0" in col and "v0" in col else np.zeros((n, 2))
-    focal = col.get("focal_length", np.full(n, np.nan))
-    sigma = col.get("sigma", np.full(n, np.nan))
-    sigma = np.where(np.isnan(sigma), 1.0, sigma)
-    obj = None
-    if any(c in t for c in _OBJECT):
-        obj = np.stack(
-            [_tables.numbers(t, c) if c in t else np.full(n, np.nan) for c in _OBJECT], -1
-        ).reshape(n, 4, 3)
-    out: dict[str, list[Any]] = {c: [None] * n for c in OUTPUT_COLUMNS}
-    for i, message in t.row_errors.items():
-        out["status"][i], out["message"][i] = "invalid_input", message
-    out["id"] = list(t["id"]) if "id" in t else list(range(1, n + 1))
+    columns = {c: _tables.numbers(t, c) for c in t if c != "id"}
+    n = len(t[_CORNERS[0]]) if _CORNERS[0] in t else 0
     show = progress if progress is not None else (n >= _PROGRESS_ROWS or sys.stderr.isatty())
     bar = None
     if show and n:
         from tqdm import tqdm
 
         bar = tqdm(total=n, unit="problem", file=sys.stderr, desc="photogeom orient")
-    given = ~np.isnan(focal)
     try:
-        for start in range(0, n, _CHUNK):
-            rows = np.arange(start, min(n, start + _CHUNK))
-            for sel in (rows[given[rows]], rows[~given[rows]]):
-                if sel.size:
-                    _solve_rows(out, sel, uv, pp, focal, sigma, obj, shape, frame, alpha, refine)
-            if bar is not None:
-                bar.update(rows.size)
+        return orient_columns(
+            columns,
+            ids=list(t["id"]) if "id" in t else None,
+            row_errors=t.row_errors,
+            shape=shape,
+            frame=frame,
+            alpha=alpha,
+            refine=refine,
+            progress=None if bar is None else bar.update,
+        )
     finally:  # closed before an interruption's message
         if bar is not None:
             bar.close()
-    if obj is None:
-        for c in ("X0", "Y0", "Z0", "omega_deg", "phi_deg", "kappa_deg", "scale"):
-            del out[c]
-    return out
-
-
-def _bad_sigma_rows(sigma: np.ndarray) -> np.ndarray:
-    return ~(sigma > 0) | ~np.isfinite(sigma)
-
-
-def _refuse_bad_rows(
-    out: dict[str, list[Any]],
-    sel: np.ndarray,
-    pp: np.ndarray,
-    focal: np.ndarray,
-    sigma: np.ndarray,
-    obj: np.ndarray | None = None,
-) -> np.ndarray:
-    """Give the rows of ``sel`` with a bad sigma, principal point or focal length their
-    status and message; returns the others (and not those refused when read)."""
-    bad_sigma = _bad_sigma_rows(sigma[sel])
-    bad_pp = ~np.all(np.isfinite(pp[sel]), axis=-1)
-    bad_f = ~np.isnan(focal[sel]) & ~((focal[sel] > 0) & np.isfinite(focal[sel]))
-    bad_obj = (
-        np.zeros(sel.size, dtype=bool) if obj is None else np.isinf(obj[sel]).any(axis=(-2, -1))
-    )
-    for mask, msg in (
-        (bad_sigma, "sigma: must be positive"),
-        (bad_pp, "principal_point: expected numbers in u0 and v0"),
-        (bad_f, "focal_length: must be a positive finite number"),
-        (bad_obj, "object_points: contains inf (leave a cell empty for an unknown one)"),
-    ):
-        for i in sel[mask]:
-            if out["status"][i] is None:
-                out["status"][i], out["message"][i] = "invalid_input", msg
-    refused = np.array([out["status"][i] is not None for i in sel], dtype=bool)
-    return sel[~(bad_sigma | bad_pp | bad_f | bad_obj | refused)]
-
-
-def _solve_rows(
-    out: dict[str, list[Any]],
-    sel: np.ndarray,
-    uv: np.ndarray,
-    pp: np.ndarray,
-    focal: np.ndarray,
-    sigma: np.ndarray,
-    obj: np.ndarray | None,
-    shape: Any,
-    frame: str,
-    alpha: float,
-    refine: bool,
-) -> None:
-    keep = _refuse_bad_rows(out, sel, pp, focal, sigma, obj)
-    if keep.size == 0:
-        return
-    f = focal[keep]
-    given = not np.isnan(f[0])
-    if not given and shape == "parallelogram":
-        for i in keep:
-            out["status"][i] = "invalid_input"
-            out["message"][i] = (
-                "focal_length: required unless --shape is rectangle or width_height_ratio=R"
-            )
-        return
-    kwargs = {"frame": frame, "shape": shape, "alpha": alpha, "refine": refine}
-    arrays = {"image_points": uv, "principal_point": pp, "sigma": sigma, "object_points": obj}
-    if given:
-        arrays["focal_length"] = focal
-    _solve_kept(out, keep, arrays, kwargs)
-
-
-def _solve_kept(
-    out: dict[str, list[Any]],
-    keep: np.ndarray,
-    arrays: dict[str, np.ndarray | None],
-    kwargs: dict[str, Any],
-) -> None:
-    """orient_parallelogram on the rows ``keep`` (errors="status"). Should it raise for the
-    block (it is not meant to), the block is bisected so that only the rows at fault fail."""
-    rows: dict[str, Any] = {k: None if v is None else v[keep] for k, v in arrays.items()}
-    try:
-        res = orient_parallelogram(**rows, **kwargs, errors="status")
-    except (PhotogeomError, ArithmeticError, ValueError, np.linalg.LinAlgError) as exc:
-        if keep.size > 1:
-            half = keep.size // 2
-            _solve_kept(out, keep[:half], arrays, kwargs)
-            _solve_kept(out, keep[half:], arrays, kwargs)
-            return
-        i = int(keep[0])
-        out["status"][i] = "invalid_input" if isinstance(exc, ValueError) else "degenerate"
-        out["message"][i] = str(exc)[:200]
-        return
-    _put_result(out, keep, res)
-
-
-def _put_result(out: dict[str, list[Any]], keep: np.ndarray, res: OrientationResult) -> None:
-    """The result of the rows ``keep`` into the output columns (NaN as None)."""
-
-    def put(name: str, values: Any) -> None:
-        col = out[name]
-        for i, v in zip(keep, np.asarray(values).tolist(), strict=True):
-            col[i] = None if isinstance(v, float) and math.isnan(v) else v
-
-    put("status", res.status)
-    put("message", res.message)
-    for k in range(4):
-        put(f"d{k + 1}", res.distances[:, k])
-        for a, axis in enumerate("xyz"):
-            put(f"m{k + 1}{axis}", res.model_points[:, k, a])
-    put("width_height_ratio", res.width_height_ratio)
-    put("angle_deg", res.angle_deg)
-    put("focal_length", res.focal_length)
-    put("focal_length_source", np.full(keep.size, res.focal_length_source))
-    rect = res.rectangularity
-    if rect is not None:
-        put("rect_statistic", rect.statistic)
-        put("rect_p_value", rect.p_value)
-        accepted = [
-            bool(a) if s == "ok" else None for a, s in zip(rect.accepted, res.status, strict=True)
-        ]
-        put("rect_accepted", np.array(accepted, dtype=object))
-    eo = res.exterior_orientation
-    if eo is not None:
-        for a, name in enumerate(("X0", "Y0", "Z0")):
-            put(name, eo.projection_centre[:, a])
-        for a, name in enumerate(("omega_deg", "phi_deg", "kappa_deg")):
-            put(name, eo.omega_phi_kappa_deg[:, a])
-        put("scale", eo.scale)
-    for key in ("width_height_ratio", "angle_deg", "focal_length"):
-        if key in res.covariance:
-            put(f"sd_{key}", np.sqrt(res.covariance[key]))
-    put("warnings", np.array(["; ".join(w) for w in res.warnings], dtype=object))

@@ -12,7 +12,12 @@ The method end to end:
   (eqs. 17-19), the rectangularity test (eq. 20) and its adjustment;
 - step 2 (section 6): the similarity onto known object points (eqs. 21-26);
 - the relative orientation of two images of the parallelogram (section 7, eqs. 27-28);
-- the least-squares refinement with covariances and the planar ambiguity.
+- the least-squares refinement with covariances and the planar ambiguity;
+- measured lines: :func:`fit_vanishing_point` (any number of segments, at infinity too) and
+  :func:`corners_from_sides`; several parallelograms sharing one camera,
+  :func:`orient_camera` (the principal point from three perpendicular directions);
+- tables of problems: :func:`orient_columns`, and :func:`orient_dataframe` for pandas and
+  Dask (``photogeom[dask]``).
 
 Where the code is (docs/parallelogram.md has the table): ``_problem`` (input, JSON in),
 ``_orient`` (the stages), ``_work`` and ``_batch`` (a batch on its way), ``_kernel_layout``
@@ -22,9 +27,18 @@ and ``_direct.c`` (the compiled direct solution), ``_step1`` (eqs. 4-19),
 squares), ``_result`` (the typed result, JSON out); known shapes and every condition on the
 focal length: ``_shape_conditions``, ``_focal_conditions``, ``_shape_stage``,
 ``_shape_outputs``, ``_shape_result``; measured lines ``_shape_lines``,
-``_shape_lines_only``; further images ``_images``; a known distance ``_scale``.
+``_shape_lines_only``; further images ``_images``; a known distance ``_scale``; segments and
+vanishing points ``_lines``; several parallelograms ``_camera`` (+ ``_camera_problem``,
+``_camera_model``, ``_camera_start``, ``_camera_vanishing``, ``_camera_result``); tables and
+data frames ``_dataframe``; the compiled refinement ``_kernel_refine``, ``_fast_path``.
 """
 
+from photogeom.parallelogram._camera import camera_problem_from_json, orient_camera
+from photogeom.parallelogram._camera_result import CameraResult
+from photogeom.parallelogram._dataframe import INPUT_COLUMNS as BATCH_INPUT_COLUMNS
+from photogeom.parallelogram._dataframe import OUTPUT_COLUMNS as BATCH_OUTPUT_COLUMNS
+from photogeom.parallelogram._dataframe import orient_columns, orient_dataframe
+from photogeom.parallelogram._lines import VanishingPoint, corners_from_sides, fit_vanishing_point
 from photogeom.parallelogram._orient import orient_parallelogram
 from photogeom.parallelogram._problem import INPUT_FIELDS, problem_from_json
 from photogeom.parallelogram._rectangularity import (
@@ -71,9 +85,12 @@ from photogeom.parallelogram._step2 import (
 )
 
 __all__ = [
+    "BATCH_INPUT_COLUMNS",
+    "BATCH_OUTPUT_COLUMNS",
     "INPUT_FIELDS",
     "MIN_FOCAL_SENSITIVITY",
     "SEGMENT_COMBINATIONS",
+    "CameraResult",
     "ExteriorOrientation",
     "ExteriorOrientationResult",
     "OrientationResult",
@@ -85,13 +102,17 @@ __all__ = [
     "SecondSolution",
     "ShapeTestResult",
     "Status",
+    "VanishingPoint",
     "angle_at_p1",
+    "camera_problem_from_json",
     "cayley_similarity",
     "complete_parallelogram",
+    "corners_from_sides",
     "distance_ratios_vanishing",
     "distance_ratios_volumetric",
     "distances_from_ratios",
     "exterior_orientation",
+    "fit_vanishing_point",
     "focal_length_from_ratio",
     "focal_length_from_rectangle",
     "focal_ratio_status",
@@ -99,6 +120,9 @@ __all__ = [
     "image_vectors",
     "impose_rectangle",
     "model_points",
+    "orient_camera",
+    "orient_columns",
+    "orient_dataframe",
     "orient_parallelogram",
     "parallelogram_relative_orientation",
     "problem_from_json",

@@ -163,6 +163,11 @@ class RefinedSolution:
 def _parse_shape(shape: object) -> tuple[str, float]:
     """The shape condition as orient_parallelogram spells it; (kind, ratio or 0.0)."""
     kind, ratio = parse_shape(shape)
+    if kind == "general":  # a known angle or segment ratio: orient_parallelogram adjusts those
+        raise InputError(
+            'shape: refine_parallelogram takes "parallelogram", "rectangle" or '
+            '{"width_height_ratio": r}; orient_parallelogram takes any known shape'
+        )
     return kind, 0.0 if ratio is None else ratio
 
 

@@ -108,7 +108,7 @@ def _f(v: float, digits: int = 4) -> str:
 
 
 def _vec(v: FloatArray, digits: int = 4) -> str:
-    return ", ".join(_f(float(x), digits) for x in v)
+    return ", ".join(_f(round(float(x), digits) + 0.0, digits) for x in v)  # never "-0.0000"
 
 
 def _spread_rows(pair: PairSolution) -> list[tuple[str, str, str]]:
