@@ -610,6 +610,6 @@ def test_a_shape_it_does_not_model_is_refused_in_one_sentence(shape):
     known shape is orient_parallelogram's (a sentence, not "singular normal equations")."""
     rng = np.random.default_rng(3)
     R, X0, xy, model = scene(rng, 20, tilt=0.6)
-    m0, R0, X00 = perturbed(rng, model, R, X0)
+    m0, _, _ = perturbed(rng, model, R, X0)
     with pytest.raises(InputError, match="refine_parallelogram takes"):
         refine_parallelogram(xy, FOCAL, estimate_focal=False, shape=shape, initial_model_points=m0)

@@ -360,7 +360,7 @@ def render_page(pathname: str | None, search: str | None) -> tuple[Any, list[Any
         drawing = sheet.draw(state.values)
     except PhotogeomError as exc:
         messages.append(f"These values cannot be drawn ({_one_line(exc)}); showing the defaults.")
-        state = LabState(sheet, sheet.defaults(), state.increments, state.selected)
+        state = LabState(sheet, sheet.defaults(), state.increments, state.selected, state.view)
         try:
             drawing = sheet.draw(state.values)
         except PhotogeomError as exc2:
