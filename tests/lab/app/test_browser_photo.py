@@ -104,7 +104,9 @@ def test_analysis_recovers_the_synthetic_camera(tmp_path: Path) -> None:
     r = an.rectified.image.shape
     assert (r[1] - 1) / (r[0] - 1) == pytest.approx(4 / 3, rel=0.02)
     out = an.to_json()
-    assert out["focal_length_source"] == "rectangle" and out["status"] == "ok"
+    # the pose call gives the rectangle of eq. (17)'s ratio as object points, from which the
+    # library now takes c too (the same value: asserted above)
+    assert out["focal_length_source"] == "object_points" and out["status"] == "ok"
     assert {"distances", "model_points", "exterior_orientation", "covariance"} <= out.keys()
     # with the calibration known the rectangularity test is run
     an2 = ph.analyse(photo, synthetic_corners(), mode="calibrated", focal_length=FOCAL)
@@ -142,6 +144,8 @@ def open_photo(page: Any, base: str) -> None:
     page.goto(base + "/photo")
     page.wait_for_selector(GRAPH, timeout=30_000)
     page.wait_for_selector("#pgp-table")
+    # the corner graph stands below the segment section: in view, so the mouse reaches it
+    page.locator("#pgp-graph").scroll_into_view_if_needed()
 
 
 def table_text(page: Any) -> str:
@@ -163,7 +167,7 @@ def wait_changed(page: Any, selector: str, before: str, prop: str = "innerText")
 
 def drag(page: Any, index: int, dx: float, dy: float) -> None:
     """Drag corner circle ``index`` by (dx, dy) screen pixels in small steps."""
-    box = page.locator(".shapelayer path").nth(index).bounding_box()
+    box = page.locator("#pgp-graph .shapelayer path").nth(index).bounding_box()
     x, y = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
     page.mouse.move(x, y)
     page.mouse.down()
@@ -193,7 +197,7 @@ def test_default_photo_drag_and_export(lab_server: Any, page: Any) -> None:
     assert "994.978 px (calibrated)" in text and "accepted" in text
     src = page.get_attribute("#pgp-rectified", "src")
     assert src and src.startswith("data:image/png;base64,")
-    assert page.locator(".shapelayer path").count() == 4
+    assert page.locator("#pgp-graph .shapelayer path").count() == 4
     page.screenshot(path=str(SHOTS / "photo_default.png"), full_page=True)
 
     # dragging P3 right and down moves only P3 and updates the read-out
@@ -299,7 +303,7 @@ def test_clicking_moves_the_nearest_corner(lab_server: Any, page: Any) -> None:
     open_photo(page, lab_server.url)
     before_table, before = table_text(page), corners_value(page)
     # a click 30 screen px left of P4 (and clear of its circle) moves P4 there
-    box = page.locator(".shapelayer path").nth(3).bounding_box()
+    box = page.locator("#pgp-graph .shapelayer path").nth(3).bounding_box()
     page.mouse.click(box["x"] - 30, box["y"] + box["height"] / 2)
     wait_changed(page, "#pgp-table", before_table)
     after = corners_value(page)

@@ -15,6 +15,7 @@ from numpy.typing import NDArray
 
 from photogeom.errors import InputError
 from photogeom.lab.app._photo_layout import message_style, views
+from photogeom.lab.app._photo_segments import register_segments
 from photogeom.lab.app.photo_model import (
     DEFAULT_CORNERS,
     MODES,
@@ -380,6 +381,7 @@ def register(app: Dash) -> None:
     True
     """
     app.server.get(f"{PHOTO_URL}<key>")(_photo_bytes)
+    register_segments(app)
     app.callback(
         Output("pgp-store", "data"),
         Output("pgp-graph", "figure"),

@@ -11,6 +11,7 @@ from dash import dcc, html
 from numpy.typing import NDArray
 
 from photogeom.lab.app._photo_figure import figure
+from photogeom.lab.app._photo_segments import segments_section
 from photogeom.lab.app.photo_model import (
     DEFAULT_CORNERS,
     MAX_UPLOAD_BYTES,
@@ -167,6 +168,7 @@ def _main(msg: str, message_kind: str, fig: Any, table: Any, src: str) -> html.M
     return html.Main(
         className="pg-main",
         children=[
+            segments_section(),
             html.H2("Orient a photo from the four corners of a rectangle", className="pg-title"),
             html.P(
                 "Drag the red circles onto the corners of a rectangle in the photo "

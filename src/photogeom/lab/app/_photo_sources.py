@@ -136,6 +136,10 @@ class _PhotoStore:
             return default_photo()
         if key == "chessboard":
             return sample_photo()
+        if key == "scene":
+            from photogeom.lab.app._photo_scene import scene_photo
+
+            return scene_photo()
         with self._lock:
             photo = self._items.get(key)
             if photo is not None:
