@@ -8,9 +8,11 @@ Screenshots go to /tmp/photogeom-shots/.
 
 from __future__ import annotations
 
+import json
 import math
 import re
 import time
+from pathlib import Path
 from typing import Any
 
 import cv2
@@ -30,6 +32,7 @@ from photogeom.lab.app._photo_scene import (
     scene_truth,
 )
 from photogeom.lab.app._photo_segments import _update, default_segments
+from photogeom.parallelogram import camera_problem_from_json, orient_camera
 
 OPENCV_FLIP = np.diag([1.0, -1.0, -1.0])
 
@@ -234,4 +237,11 @@ def test_segments_in_the_browser_give_the_focal_length(lab_server: Any, page: An
     wait_table_changed(page, before)
     wait_shapes(page, 4)
     assert focal_and_sigma(seg_table(page)) == (c, sd)
+
+    # the measurement saved as the orient JSON is solved alike by the library
+    with page.expect_download() as info:
+        page.click("#pgp-seg-save")
+    doc = json.loads(Path(info.value.path()).read_text())
+    res = orient_camera(**camera_problem_from_json(doc))
+    assert res.camera.focal_length == pytest.approx(1000.0, abs=1e-6)
     assert not page.console_errors, page.console_errors

@@ -11,10 +11,16 @@ from __future__ import annotations
 import math
 from typing import Any
 
+import orjson
 from dash import Dash, Input, Output, State, ctx, dcc, html, no_update
 
 from photogeom.errors import InputError
-from photogeom.lab.app._photo_lines import SegmentAnalysis, check_segment_list, solve_segments
+from photogeom.lab.app._photo_lines import (
+    SegmentAnalysis,
+    camera_problem,
+    check_segment_list,
+    solve_segments,
+)
 from photogeom.lab.app._photo_scene import ground_segments, scene_photo, scene_truth
 from photogeom.lab.app._photo_segments_figure import COLOURS, segments_figure
 from photogeom.lab.app._photo_sources import PHOTOS, Photo
@@ -111,6 +117,10 @@ def segments_section() -> html.Section:
                     ),
                     html.Button("Clear segments", id="pgp-seg-clear", className="pg-button"),
                     html.Button("Default segments", id="pgp-seg-default", className="pg-button"),
+                    html.Button(
+                        "Save measurement (orient JSON)", id="pgp-seg-save", className="pg-button"
+                    ),
+                    dcc.Download(id="pgp-seg-download"),
                     html.Label("sigma of an endpoint (px)", htmlFor="pgp-seg-sigma"),
                     dcc.Input(
                         id="pgp-seg-sigma",
@@ -228,8 +238,22 @@ def _update(
     return store, fig, _table(an.rows), message
 
 
+def _save(_n: Any, sigma_text: Any, state: Any) -> Any:
+    """The measurement as the input JSON of ``photogeom orient`` (one camera from the
+    lines of a rectangle), for the download; nothing when the state cannot be read."""
+    doc = state if isinstance(state, dict) else {}
+    photo = PHOTOS.get(doc.get("key")) or scene_photo()
+    try:
+        segments = check_segment_list(doc.get("segments", []))
+    except InputError:
+        return no_update
+    problem = camera_problem(segments, photo.principal_point, _sigma(sigma_text, []))
+    body = orjson.dumps(problem, option=orjson.OPT_INDENT_2)
+    return dcc.send_bytes(body, "photogeom-segments.json")
+
+
 def register_segments(app: Dash) -> None:
-    """The section's callback.
+    """The section's callbacks: every edit, and the measurement's download.
 
     Examples
     --------
@@ -238,7 +262,7 @@ def register_segments(app: Dash) -> None:
     >>> app = Dash(__name__)
     >>> register_segments(app)
     >>> len(app.callback_map)
-    1
+    2
     """
     app.callback(
         Output("pgp-seg-store", "data"),
@@ -253,3 +277,10 @@ def register_segments(app: Dash) -> None:
         State("pgp-seg-store", "data"),
         prevent_initial_call=True,
     )(_update)
+    app.callback(
+        Output("pgp-seg-download", "data"),
+        Input("pgp-seg-save", "n_clicks"),
+        State("pgp-seg-sigma", "value"),
+        State("pgp-seg-store", "data"),
+        prevent_initial_call=True,
+    )(_save)
