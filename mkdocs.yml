@@ -70,6 +70,7 @@ nav:
       - "The lab in the browser": app.md
       - "Teaching with the lab": classroom.md
       - The parallelogram in the lab: parallelogram_lab.md
+      - "Matching a camera to a photo": photo.md
       - "The camera in Blender, COLMAP and OpenCV": export.md
   - References: references.md
   - API reference:
