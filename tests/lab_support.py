@@ -10,6 +10,7 @@ import math
 from collections.abc import Iterator, Mapping
 from contextlib import contextmanager
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -32,6 +33,31 @@ from photogeom.lab.sheets import Parameter, ParamValue, Sheet
 
 #: Where the browser tests put their screenshots.
 SHOTS = Path("/tmp/photogeom-shots")
+
+#: The drawn plot of a lab page, there once the figure is on screen.
+GRAPH = "#pg-graph .js-plotly-plot .main-svg"
+
+
+def open_sheet(page: Any, base: str, path: str, sheet: str) -> None:
+    """Go to ``path`` and wait until lab.js has taken over the page of ``sheet``."""
+    page.goto(base + path)
+    page.wait_for_selector(GRAPH, timeout=30_000)
+    page.wait_for_function(
+        "name => window.pgLab && window.pgLab.sheet === name && window.Plotly", arg=sheet
+    )
+
+
+def settle(page: Any, timeout_ms: int = 20_000) -> None:
+    """Wait until no frame is asked for or in flight and no key is held."""
+    page.wait_for_function(
+        "!window.pgLab.inflight && !window.pgLab.dirty && !window.pgLab.hold", timeout=timeout_ms
+    )
+
+
+def lab(page: Any, expr: str) -> Any:
+    """Evaluate ``expr`` in the page with ``S`` bound to lab.js's state (window.pgLab)."""
+    return page.evaluate(f"(() => {{ const S = window.pgLab; return {expr}; }})()")
+
 
 _BOX = np.array(
     [[x, y, z] for x in (-15.0, 0.0, 15.0) for y in (-15.0, 0.0, 15.0) for z in (0.0, 20.0)]

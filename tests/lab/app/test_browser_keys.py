@@ -11,33 +11,14 @@ from typing import Any
 
 import pytest
 
-from lab_support import DEMO, SHOTS
+from lab_support import DEMO, SHOTS, lab, open_sheet, settle
 from photogeom.lab.app.layout import KEYS
 from photogeom.lab.app.state import default_selection
 
 pytestmark = pytest.mark.browser
 
-GRAPH = "#pg-graph .js-plotly-plot .main-svg"
 ORDER = [p.name for p in DEMO.parameters]  # kappa omega distance | count scene labels
 GROUP_FIRST = {"View": "kappa", "Scene": "count"}
-
-
-def open_sheet(page: Any, base: str, path: str, sheet: str) -> None:
-    page.goto(base + path)
-    page.wait_for_selector(GRAPH, timeout=30_000)
-    page.wait_for_function(
-        "name => window.pgLab && window.pgLab.sheet === name && window.Plotly", arg=sheet
-    )
-
-
-def settle(page: Any) -> None:
-    page.wait_for_function(
-        "!window.pgLab.inflight && !window.pgLab.dirty && !window.pgLab.hold", timeout=20_000
-    )
-
-
-def lab(page: Any, expr: str) -> Any:
-    return page.evaluate(f"(() => {{ const S = window.pgLab; return {expr}; }})()")
 
 
 def url_has(page: Any, text: str) -> None:

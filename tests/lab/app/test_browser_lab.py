@@ -15,32 +15,10 @@ from xml.etree import ElementTree
 
 import pytest
 
-from lab_support import DEMO, SHOTS, sheets_with_demo
+from lab_support import DEMO, GRAPH, SHOTS, lab, open_sheet, settle, sheets_with_demo
 from photogeom.lab.sheets import Sheet
 
 pytestmark = pytest.mark.browser
-
-GRAPH = "#pg-graph .js-plotly-plot .main-svg"
-
-
-def open_sheet(page: Any, base: str, path: str, sheet: str) -> None:
-    """Go to ``path`` and wait until the script has taken over the page of ``sheet``."""
-    page.goto(base + path)
-    page.wait_for_selector(GRAPH, timeout=30_000)
-    page.wait_for_function(
-        "name => window.pgLab && window.pgLab.sheet === name && window.Plotly", arg=sheet
-    )
-
-
-def settle(page: Any) -> None:
-    """Wait until no frame is asked for or in flight."""
-    page.wait_for_function(
-        "!window.pgLab.inflight && !window.pgLab.dirty && !window.pgLab.hold", timeout=10_000
-    )
-
-
-def lab(page: Any, expr: str) -> Any:
-    return page.evaluate(f"(() => {{ const S = window.pgLab; return {expr}; }})()")
 
 
 def first_line_path(page: Any) -> str:

@@ -10,31 +10,12 @@ from typing import Any
 
 import pytest
 
-from lab_support import SHOTS
+from lab_support import SHOTS, lab, open_sheet, settle
 
 pytestmark = pytest.mark.browser
 
-GRAPH = "#pg-graph .js-plotly-plot .main-svg"
 #: Font sizes (CSS px) a room can read from the back when projected at 1400 px wide.
 TICK_PX, TITLE_PX, READOUT_PX, BAR_PX = 18, 20, 20, 28
-
-
-def open_sheet(page: Any, base: str, path: str, sheet: str) -> None:
-    page.goto(base + path)
-    page.wait_for_selector(GRAPH, timeout=30_000)
-    page.wait_for_function(
-        "name => window.pgLab && window.pgLab.sheet === name && window.Plotly", arg=sheet
-    )
-
-
-def settle(page: Any) -> None:
-    page.wait_for_function(
-        "!window.pgLab.inflight && !window.pgLab.dirty && !window.pgLab.hold", timeout=20_000
-    )
-
-
-def lab(page: Any, expr: str) -> Any:
-    return page.evaluate(f"(() => {{ const S = window.pgLab; return {expr}; }})()")
 
 
 SIZES = """() => {
