@@ -31,7 +31,6 @@ import tempfile
 import threading
 import uuid
 from collections.abc import Callable, Iterator, Sequence
-from decimal import Decimal
 from pathlib import Path
 from typing import Any
 
@@ -40,14 +39,12 @@ import numpy as np
 from photogeom.cli._bounds import file_name
 from photogeom.core.validation import quote
 from photogeom.errors import InputError
+from photogeom.parallelogram import cell_numbers
 
 __all__: list[str] = []
 
 MAX_TABLE_BYTES = 4 * 1024**3  # 4 GiB
 MAX_ROWS = 20_000_000
-_NUMBER = re.compile(
-    r"[+-]?(([0-9]+\.?[0-9]*|\.[0-9]+)([eE][+-]?[0-9]+)?|inf|infinity|nan)", re.IGNORECASE
-)
 csv.field_size_limit(1 << 20)  # a cell of more than 1 MiB is not a number
 
 
@@ -172,25 +169,9 @@ def read_parquet(path: str, numeric: set[str]) -> Table:
 
 def numbers(table: Table, name: str) -> np.ndarray:
     """A column as float64 (empty cells NaN); a cell that is not a number records its row's
-    error in ``table.row_errors`` and reads as NaN."""
-    values = table[name]
-    out = np.empty(len(values))
-    for i, v in enumerate(values):
-        if v is None or (isinstance(v, str) and v.strip() == ""):
-            out[i] = np.nan
-        elif isinstance(v, (int, float, Decimal)) and not isinstance(v, bool):
-            try:
-                out[i] = float(v)
-            except OverflowError:  # a Parquet decimal or int beyond the float range
-                out[i] = math.inf
-        elif isinstance(v, str) and len(v) <= 400 and _NUMBER.fullmatch(v.strip()):
-            out[i] = float(v.strip())
-        else:
-            out[i] = np.nan
-            table.row_errors.setdefault(
-                i, f"column {name}, {table.place(i)}: not a number: {quote(v)}"
-            )
-    return out
+    error in ``table.row_errors`` and reads as NaN (the cells of a data frame read alike:
+    :func:`photogeom.parallelogram.cell_numbers`)."""
+    return cell_numbers(table[name], name, table.row_errors, table.place)
 
 
 @contextlib.contextmanager

@@ -37,7 +37,7 @@ from photogeom.parallelogram._camera import camera_problem_from_json, orient_cam
 from photogeom.parallelogram._camera_result import CameraResult
 from photogeom.parallelogram._dataframe import INPUT_COLUMNS as BATCH_INPUT_COLUMNS
 from photogeom.parallelogram._dataframe import OUTPUT_COLUMNS as BATCH_OUTPUT_COLUMNS
-from photogeom.parallelogram._dataframe import orient_columns, orient_dataframe
+from photogeom.parallelogram._dataframe import cell_numbers, orient_columns, orient_dataframe
 from photogeom.parallelogram._lines import VanishingPoint, corners_from_sides, fit_vanishing_point
 from photogeom.parallelogram._orient import orient_parallelogram
 from photogeom.parallelogram._problem import INPUT_FIELDS, problem_from_json
@@ -106,6 +106,7 @@ __all__ = [
     "angle_at_p1",
     "camera_problem_from_json",
     "cayley_similarity",
+    "cell_numbers",
     "complete_parallelogram",
     "corners_from_sides",
     "distance_ratios_vanishing",
