@@ -75,25 +75,29 @@ def _corner_shapes(uv: NDArray[np.float64], r: float) -> list[dict[str, Any]]:
     ]
 
 
+def photo_image(photo: Photo) -> dict[str, Any]:
+    """The photo as a Plotly layout image on pixel axes: pixel (u, v) centred on (u, v)."""
+    w, h = photo.size
+    return {
+        "source": f"{PHOTO_URL}{photo.key}",
+        "xref": "x",
+        "yref": "y",
+        "x": -0.5,
+        "y": -0.5,
+        "sizex": w,
+        "sizey": h,
+        "sizing": "stretch",
+        "xanchor": "left",
+        "yanchor": "top",
+        "layer": "below",
+    }
+
+
 def _layout(photo: Photo, shapes: list[dict[str, Any]]) -> dict[str, Any]:
     """The photo as the layout image, axes in pixels (v down), equal aspect."""
     w, h = photo.size
     return {
-        "images": [
-            {
-                "source": f"{PHOTO_URL}{photo.key}",
-                "xref": "x",
-                "yref": "y",
-                "x": -0.5,
-                "y": -0.5,
-                "sizex": w,
-                "sizey": h,
-                "sizing": "stretch",
-                "xanchor": "left",
-                "yanchor": "top",
-                "layer": "below",
-            }
-        ],
+        "images": [photo_image(photo)],
         "xaxis": {
             "range": [-0.5, w - 0.5],
             "showgrid": False,

@@ -11,7 +11,8 @@ from typing import Any
 
 import numpy as np
 
-from photogeom.lab.app._photo_sources import PHOTO_URL, Photo
+from photogeom.lab.app._photo_figure import photo_image
+from photogeom.lab.app._photo_sources import Photo
 
 __all__ = ["COLOURS", "segments_figure"]
 
@@ -209,21 +210,7 @@ def segments_figure(
         vps,
     ]
     layout = {
-        "images": [
-            {
-                "source": f"{PHOTO_URL}{photo.key}",
-                "xref": "x",
-                "yref": "y",
-                "x": -0.5,
-                "y": -0.5,
-                "sizex": w,
-                "sizey": h,
-                "sizing": "stretch",
-                "xanchor": "left",
-                "yanchor": "top",
-                "layer": "below",
-            }
-        ],
+        "images": [photo_image(photo)],
         "xaxis": {"range": [-0.5, w - 0.5], "showgrid": False, "zeroline": False},
         "yaxis": {
             "range": [h - 0.5, -0.5],
