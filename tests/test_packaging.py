@@ -11,48 +11,23 @@ from __future__ import annotations
 import json
 import re
 import subprocess
-import sys
 import tomllib
 from pathlib import Path
 
 import pytest
 
 import photogeom
+from light_install import run_light
 from photogeom.cli import EXTRA_MODULES, extra_message
 
 ROOT = Path(__file__).resolve().parents[1]
 PYPROJECT = tomllib.loads((ROOT / "pyproject.toml").read_text())
 
-#: Runs ``photogeom ARGS`` with the extras' modules made unimportable.
-LIGHT = """
-import sys
-BLOCKED = set(sys.argv[1].split(","))
-
-class Refuse:
-    def find_spec(self, name, path=None, target=None):
-        if name.partition(".")[0] in BLOCKED:
-            raise ModuleNotFoundError(f"No module named {name!r}", name=name)
-        return None
-
-sys.meta_path.insert(0, Refuse())
-from photogeom.cli import main
-code = main(sys.argv[2:])
-leaked = sorted(m for m in sys.modules if m.partition(".")[0] in BLOCKED)
-assert not leaked, leaked
-sys.exit(code)
-"""
-BLOCKED = ",".join(EXTRA_MODULES["lab"] + EXTRA_MODULES["parquet"] + ("werkzeug",))
+BLOCKED = (*EXTRA_MODULES["lab"], *EXTRA_MODULES["parquet"], "werkzeug")
 
 
 def light(*args: str, cwd: Path = ROOT) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, "-c", LIGHT, BLOCKED, *args],
-        capture_output=True,
-        text=True,
-        check=False,
-        timeout=120,
-        cwd=cwd,
-    )
+    return run_light(args, BLOCKED, cwd)
 
 
 def test_the_version_is_written_once():

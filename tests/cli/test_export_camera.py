@@ -5,14 +5,13 @@ from __future__ import annotations
 
 import ast
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from export.export_cases import SHOTS, camera_block_result, orient_result
+from light_install import run_light
 from photogeom.cli import EXTRA_MODULES, main
 
 cv2 = pytest.importorskip("cv2")
@@ -277,36 +276,12 @@ def test_bad_options_are_one_line(tmp_path, capsys):
     assert not out.exists() and not (tmp_path / "m").exists()
 
 
-#: Runs ``photogeom ARGS`` with the extras' modules made unimportable (as tests/test_packaging.py).
-LIGHT = """
-import sys
-BLOCKED = set(sys.argv[1].split(","))
-
-class Refuse:
-    def find_spec(self, name, path=None, target=None):
-        if name.partition(".")[0] in BLOCKED:
-            raise ModuleNotFoundError(f"No module named {name!r}", name=name)
-        return None
-
-sys.meta_path.insert(0, Refuse())
-from photogeom.cli import main
-code = main(sys.argv[2:])
-leaked = sorted(m for m in sys.modules if m.partition(".")[0] in BLOCKED)
-assert not leaked, leaked
-sys.exit(code)
-"""
-
-
 def test_export_camera_works_in_a_light_install(tmp_path):
-    blocked = ",".join(EXTRA_MODULES["lab"] + EXTRA_MODULES["parquet"] + ("werkzeug", "cv2"))
+    blocked = (*EXTRA_MODULES["lab"], *EXTRA_MODULES["parquet"], "werkzeug", "cv2")
     result = _write(tmp_path, camera_block_result(SHOTS["landscape"]))
     for fmt, out in (("opencv", "c.yml"), ("colmap", "m"), ("blender", "c.py")):
-        proc = subprocess.run(
+        proc = run_light(
             [
-                sys.executable,
-                "-c",
-                LIGHT,
-                blocked,
                 "export-camera",
                 result,
                 "--format",
@@ -317,11 +292,7 @@ def test_export_camera_works_in_a_light_install(tmp_path):
                 "--out",
                 str(tmp_path / out),
             ],
-            capture_output=True,
-            text=True,
-            check=False,
-            timeout=120,
-            cwd=ROOT,
+            blocked,
         )
         assert proc.returncode == 0, proc.stderr
         assert proc.stdout.startswith("wrote ")
