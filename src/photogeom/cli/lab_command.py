@@ -24,6 +24,7 @@ import socket
 import sys
 from typing import Any
 
+from photogeom.cli._bounds import bounded_int
 from photogeom.errors import InputError
 
 __all__ = ["register", "run"]
@@ -42,19 +43,6 @@ def _port(text: str) -> int:
 #: Bounds of ``--workers`` and ``--threads``.
 MAX_WORKERS = 64
 MAX_THREADS = 64
-
-
-def _count(limit: int) -> Any:
-    def parse(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-        if not 1 <= value <= limit:
-            raise argparse.ArgumentTypeError(f"must be between 1 and {limit}, got {value}")
-        return value
-
-    return parse
 
 
 _HOST_NAME = re.compile(r"[A-Za-z0-9]([A-Za-z0-9.-]{0,251}[A-Za-z0-9])?\.?")
@@ -110,16 +98,16 @@ def register(subparsers: Any) -> None:
     )
     parser.add_argument(
         "--workers",
-        type=_count(MAX_WORKERS),
+        type=bounded_int(1, MAX_WORKERS),
         default=min(MAX_WORKERS, os.cpu_count() or 1),
         help="worker processes (default: the number of cores, here %(default)s; 1 serves "
-        f"with the lab's threaded server in one process; at most {MAX_WORKERS})",
+        f"with the lab's threaded server in one process; 1 to {MAX_WORKERS})",
     )
     parser.add_argument(
         "--threads",
-        type=_count(MAX_THREADS),
+        type=bounded_int(1, MAX_THREADS),
         default=8,
-        help=f"threads of each worker process (default 8, at most {MAX_THREADS})",
+        help=f"threads of each worker process (default 8; 1 to {MAX_THREADS})",
     )
     parser.add_argument(
         "--store-dir",

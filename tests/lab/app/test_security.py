@@ -246,10 +246,11 @@ def test_lab_with_workers_serves_the_guarded_app_with_gunicorn(
 @pytest.mark.parametrize(
     ("option", "value", "message"),
     [
-        ("--workers", "0", "must be between 1 and 64"),
-        ("--workers", "65", "must be between 1 and 64"),
-        ("--workers", "two", "expected a whole number"),
-        ("--threads", "0", "must be between 1 and 64"),
+        ("--workers", "0", "expected an integer from 1 to 64"),
+        ("--workers", "65", "expected an integer from 1 to 64"),
+        ("--workers", "two", "expected an integer from 1 to 64"),
+        ("--workers", "1_0", "expected an integer from 1 to 64"),
+        ("--threads", "0", "expected an integer from 1 to 64"),
     ],
 )
 def test_workers_and_threads_are_bounded(option, value, message, capsys):
