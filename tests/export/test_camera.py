@@ -163,7 +163,7 @@ def test_a_bad_image_size_is_refused(size, match):
         ("camera", "focal_length", None, "no focal_length"),
         ("camera", "projection_centre", [1.0, None, 2.0], "contains null"),
         ("camera", "projection_centre", [1.0, 2.0], r"expected shape \(3,\)"),
-        ("camera", "rotation_matrix", np.diag([1.0, 1.0, -1.0]).tolist(), "rotation"),
+        ("camera", "rotation_matrix", np.diag([1.0, 1.0, -1.0]).tolist(), "not a rotation matrix"),
         ("camera", "omega_phi_kappa_deg", [1.0, 2.0, 3.0], "disagree"),
         ("camera", "principal_point", ["a", "b"], "principal_point: expected numbers"),
         ("top", "camera", "yes", "no focal_length"),

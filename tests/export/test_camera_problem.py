@@ -4,7 +4,6 @@ its principal point estimated) exported and read back by pycolmap and OpenCV."""
 
 from __future__ import annotations
 
-import importlib
 import json
 from pathlib import Path
 
@@ -12,30 +11,16 @@ import numpy as np
 import pytest
 
 from photogeom.export import camera_from_result, write_colmap, write_opencv
+from photogeom.parallelogram import camera_problem_from_json, orient_camera
 
 EXAMPLE = Path(__file__).resolve().parents[2] / "examples" / "camera_two_rectangles.json"
 SIZE = (1920, 1080)  # the example's synthetic camera: principal point (960, 540)
 
 
-def _orient_camera():
-    """orient_camera of photogeom.parallelogram (public when exported there)."""
-    package = importlib.import_module("photogeom.parallelogram")
-    if hasattr(package, "orient_camera"):
-        return package.orient_camera, package.camera_problem_from_json
-    try:
-        module = importlib.import_module("photogeom.parallelogram._camera")
-    except ModuleNotFoundError:
-        pytest.skip("photogeom.parallelogram has no camera problem (several parallelograms)")
-    return module.orient_camera, module.camera_problem_from_json
-
-
 @pytest.fixture(scope="module")
 def camera_result():
-    if not EXAMPLE.exists():
-        pytest.skip("examples/camera_two_rectangles.json is not there")
-    orient_camera, from_json = _orient_camera()
     data = json.loads(EXAMPLE.read_text())
-    result = json.loads(json.dumps(orient_camera(**from_json(data)).to_json()))
+    result = json.loads(json.dumps(orient_camera(**camera_problem_from_json(data)).to_json()))
     assert result["status"] == "ok", result["message"]
     return data, result
 

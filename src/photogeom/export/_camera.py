@@ -11,6 +11,7 @@ frame to object space) and the object corners of the parallelogram(s). The write
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import os
@@ -167,7 +168,7 @@ def camera_from_result(
     points, names, faces = _corners(data)
     model = CameraModel(focal, pp, size, X0, R, points, names, faces)
     _check_finite(model)
-    return CameraModel(focal, pp, size, X0, R, points, names, faces, _warnings(model))
+    return dataclasses.replace(model, warnings=_warnings(model))
 
 
 def _read_result(result: Mapping[str, Any] | str | os.PathLike[str]) -> Mapping[str, Any]:

@@ -5,7 +5,7 @@ compiled refinement), the result built from views of their rows.
 :func:`solve_single` answers the problems it can (one problem, a given focal length, whole
 or no object points, no second image; refined only with whole object points) and returns
 None for every other one, which then goes the general way of ``_orient`` (the stages);
-both give the same numbers (tests/parallelogram/test_kernel.py, test_fast_path.py).
+both give the same numbers (tests/parallelogram/test_kernel.py, test_refine_kernel.py).
 """
 
 from __future__ import annotations

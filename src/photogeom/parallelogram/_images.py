@@ -36,8 +36,8 @@ from photogeom.parallelogram._relative import (
     relative_orientation_covariance,
 )
 from photogeom.parallelogram._result import shaped
-from photogeom.parallelogram._shape_conditions import ShapeCondition, condition_values
 from photogeom.parallelogram._shape_result import ShapeTestResult
+from photogeom.parallelogram._shape_stage import corner_conditions
 
 if TYPE_CHECKING:
     from photogeom.parallelogram._problem import Problem
@@ -73,14 +73,10 @@ def flatten_images(inp: Problem, n: int) -> list[FurtherImage]:
     return out
 
 
-def _conditions_fn(obs: NDArray, c: NDArray, conditions: tuple[ShapeCondition, ...]) -> NDArray:
-    return condition_values(obs.reshape(*obs.shape[:-1], 4, 2), c, conditions)
-
-
 def _image_focal(w: Work, image: FurtherImage, idx: NDArray[np.intp]) -> dict[str, Any]:
     """c of a further image (estimated where not given) and its shape test, rows idx."""
     conditions = w.inp.spec.conditions
-    fn = partial(_conditions_fn, conditions=conditions)
+    fn = partial(corner_conditions, conditions=conditions)
     obs = image.xy[idx].reshape(idx.size, 8)
     c = None if image.c is None else image.c[idx]
     sol = fc.solve_conditions(obs, fn, w.sigma[idx], c)

@@ -48,7 +48,8 @@ __all__ = ["adjust_rows", "shape_conditions_stage", "uses_conditions", "uses_obj
 POOR_FOCAL = 0.2
 
 
-def _corner_conditions(obs: NDArray, c: NDArray, conditions: tuple[ShapeCondition, ...]) -> NDArray:
+def corner_conditions(obs: NDArray, c: NDArray, conditions: tuple[ShapeCondition, ...]) -> NDArray:
+    """The shape conditions on the corners of each row of obs (n, 8) at focal lengths c."""
     return condition_values(obs.reshape(*obs.shape[:-1], 4, 2), c, conditions)
 
 
@@ -136,7 +137,7 @@ def adjust_rows(
         assert w.objects is not None
         params, base = (fc.plane_coordinates(w.objects[rows]),), _object_conditions
     elif w.inp.spec.conditions:
-        base = partial(_corner_conditions, conditions=w.inp.spec.conditions)
+        base = partial(corner_conditions, conditions=w.inp.spec.conditions)
     if layout is not None and base is None and layout.n1 + layout.n2 == 0:
         assert given is not None  # sides, no condition: the corners are the intersections
         n = rows.size

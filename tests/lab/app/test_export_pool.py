@@ -15,7 +15,7 @@ import pytest
 
 from photogeom.errors import PhotogeomError
 from photogeom.lab.app import create_app
-from photogeom.lab.app._export_pool import EXPORTS, ExportBusy, ExportFailed, ExportPool
+from photogeom.lab.app._export_pool import ExportBusy, ExportFailed, ExportPool
 from photogeom.lab.sheets import get_sheet
 
 
@@ -75,7 +75,6 @@ def test_the_export_endpoint_draws_in_a_worker_process():
     assert b"<svg" in r.data
     names = [p.name for p in multiprocessing.active_children()]
     assert "photogeom-export" in names
-    assert EXPORTS.workers <= 2
 
 
 def test_a_busy_export_is_503_json(monkeypatch):

@@ -197,6 +197,7 @@ def test_connection_threads_are_bounded_and_the_rest_answered_503(monkeypatch):
                 pass
             answers.append(data)  # every connection ends: 503, or closed by the timeout
         refused = [a for a in answers if a.startswith(b"HTTP/1.1 503")]
+        assert len(refused) >= 12 - 4  # every connection beyond the four threads
         assert all(a == b"" or a in refused for a in answers)
         assert all(b"too many connections" in a for a in refused)
         deadline = time.monotonic() + 5

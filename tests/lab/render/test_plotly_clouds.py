@@ -100,7 +100,15 @@ def drawing(n: int) -> Drawing:
     return Drawing(title="t", caption="c", panels=(panel,))
 
 
-def test_the_lab_draws_dense_clouds_as_images_and_notebooks_as_markers() -> None:
+def test_the_lab_draws_dense_clouds_as_images_and_notebooks_as_markers(monkeypatch) -> None:
+    from photogeom.lab.render import _plotly_rasters
+
+    encoded = []
+    real_encode = _plotly_rasters.encode_png
+    monkeypatch.setattr(_plotly_rasters, "_CLOUDS", type(_plotly_rasters._CLOUDS)())
+    monkeypatch.setattr(
+        _plotly_rasters, "encode_png", lambda image: encoded.append(1) or real_encode(image)
+    )
     frame = orjson.loads(frame_payload(drawing(400)))
     images = frame["layout"]["images"]
     assert len(images) == 1 and images[0]["layer"] == "below"
@@ -108,6 +116,7 @@ def test_the_lab_draws_dense_clouds_as_images_and_notebooks_as_markers() -> None
     assert frame["data"][1]["marker"]["opacity"] == 0 and len(frame["data"][1]["x"]) == 2
     # the same cloud again: the same image (encoded once, one URI while it does not move)
     assert orjson.loads(frame_payload(drawing(400)))["layout"]["images"] == images
+    assert len(encoded) == 1
     # the lab's page (a raster URL) draws as its frames; a notebook figure keeps markers
     assert "images" in figure_dict(drawing(400), raster_url="/api/raster/")["layout"]
     notebook = figure_dict(drawing(400))

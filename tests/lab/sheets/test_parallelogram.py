@@ -342,7 +342,7 @@ def test_direct_covariance_riding_along_the_monte_carlo_equals_its_own_call() ->
     from photogeom.lab.sheets import _parallelogram_model as m
 
     p = params(cam_azimuth=41.0, sigma=0.7)
-    key = tuple(float(p[k]) for k in m._GEOMETRY)
+    key = tuple(float(p[k]) for k in m.GEOMETRY_KEYS)
     m._DIRECT_COV.pop((key, "rectangle"), None)
     sol = solve(p)  # fills the cache from the combined call
     cov, sd, msg = m._DIRECT_COV[(key, "rectangle")]

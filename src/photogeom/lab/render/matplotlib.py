@@ -184,7 +184,7 @@ def _drawable(item: object) -> object | None:
     return item
 
 
-def _whole(v: object) -> bool:
+def whole_number(v: object) -> bool:
     """True for a finite whole number (never ``int`` of infinity or NaN)."""
     if isinstance(v, bool) or not isinstance(v, int | float | np.integer | np.floating):
         return False
@@ -540,7 +540,7 @@ def rgb_frame(
     True
     """
     for name, v in (("width", width), ("height", height)):
-        if not _whole(v) or float(v) < 16:
+        if not whole_number(v) or float(v) < 16:
             raise InputError(f"{name}: expected a whole number of pixels >= 16, got {v!r}")
     width, height = int(width), int(height)
     dpi = height / SLIDE_SIZE[1]

@@ -20,7 +20,7 @@ from numpy.typing import NDArray
 from tqdm import tqdm
 
 from photogeom.errors import InputError
-from photogeom.lab.render.matplotlib import Box, output_path, rgb_frame
+from photogeom.lab.render.matplotlib import Box, output_path, rgb_frame, whole_number
 from photogeom.lab.sheets import Sheet
 
 __all__ = [
@@ -37,17 +37,6 @@ MOVIE_FORMATS = (".gif", ".mp4")
 MAX_FRAMES = 10_000
 #: A GIF is assembled in memory: frames x width x height x 3 bytes may not exceed this.
 MAX_GIF_BYTES = 2 * 2**30
-
-
-def _whole(v: object) -> bool:
-    """True for a finite whole number (never ``int`` of infinity or NaN)."""
-    if isinstance(v, bool) or not isinstance(v, int | float | np.integer | np.floating):
-        return False
-    try:
-        x = float(v)
-    except OverflowError:
-        return False
-    return math.isfinite(x) and x == round(x)
 
 
 def sweep_values(sheet: Sheet, name: str, start: float, stop: float, frames: int) -> list[float]:
@@ -78,7 +67,7 @@ def sweep_values(sheet: Sheet, name: str, start: float, stop: float, frames: int
     param = sheet.parameter(name)
     if not param.numeric:
         raise InputError(f"parameter {name!r} is a {param.kind}; only numbers can be swept")
-    if not _whole(frames) or not 1 <= float(frames) <= MAX_FRAMES:
+    if not whole_number(frames) or not 1 <= float(frames) <= MAX_FRAMES:
         raise InputError(f"frames: expected a whole number from 1 to {MAX_FRAMES}, got {frames!r}")
     for label, v in (("from", start), ("to", stop)):
         if not math.isfinite(float(v)):
@@ -242,7 +231,7 @@ def _check_movie(ext: str, fps: float, width: int, height: int) -> None:
     if not (math.isfinite(fps) and 0.1 <= fps <= 120.0):
         raise InputError(f"fps: expected a frame rate from 0.1 to 120, got {fps!r}")
     for label, v in (("width", width), ("height", height)):
-        if not _whole(v) or not 16 <= float(v) <= 7680:
+        if not whole_number(v) or not 16 <= float(v) <= 7680:
             raise InputError(f"{label}: expected a whole number of pixels 16..7680, got {v!r}")
         if ext == ".mp4" and int(v) % 2:
             raise InputError(f"{label}: H.264 (yuv420p) needs an even number of pixels, got {v}")

@@ -246,7 +246,7 @@ class Solution:
 def _stated(key: tuple[float, ...], source: str) -> tuple[FloatArray | None, float | None, str]:
     """Covariance of X0 (3, 3) and sd of c for sigma = 1 px from the refinement of the
     noise-free photo; (None, None, why) when the library refuses the configuration."""
-    params = dict(zip(_GEOMETRY, key, strict=True))
+    params = dict(zip(GEOMETRY_KEYS, key, strict=True))
     scene = scene_from_params(params)
     try:
         res = orient_parallelogram(
@@ -345,7 +345,7 @@ def _stated_direct(
     if ck in _DIRECT_COV:
         _DIRECT_COV.move_to_end(ck)
         return _DIRECT_COV[ck]
-    scene = scene_from_params(dict(zip(_GEOMETRY, key, strict=True)))
+    scene = scene_from_params(dict(zip(GEOMETRY_KEYS, key, strict=True)))
     est = _direct_estimates(scene, source, _jacobian_photos(scene), 1.0)
     return _remember(ck, _direct_covariance(*est, source))
 
@@ -401,7 +401,8 @@ def _monte_carlo(
     return centres, np.asarray(res.focal_length)[ok], failed, message
 
 
-_GEOMETRY = (
+#: The parameters the noise-free geometry of the sheet depends on.
+GEOMETRY_KEYS = (
     "pg_width",
     "pg_height",
     "pg_angle",
@@ -478,7 +479,7 @@ def solve(params: Mapping[str, ParamValue]) -> Solution:
     d_vol = distances_from_ratios(C, h)
     d_van = distances_from_ratios(distance_ratios_vanishing(h), h)  # eqs. (6)-(8)
     rect = rectangularity_test(observed, scene.focal_length, sigma=sig, alpha=ALPHA)  # eq. (20)
-    key = tuple(float(params[k]) for k in _GEOMETRY)
+    key = tuple(float(params[k]) for k in GEOMETRY_KEYS)
     refined_mc = bool(params["mc_refine"])
     # like for like: the stated covariance belongs to the estimator of the Monte Carlo
     rcov1, rsd1, refined_message = _stated(key, source)

@@ -26,9 +26,9 @@ import numpy as np
 
 from photogeom._typing import FloatArray
 from photogeom.core.camera import FrameCamera
-from photogeom.core.rotation import opk_from_matrix
 from photogeom.errors import DegenerateConfigurationError, PhotogeomError
 from photogeom.lab.sheets._parallelogram_model import (
+    GEOMETRY_KEYS,
     MC_SAMPLES,
     Scene,
     Solution,
@@ -240,17 +240,7 @@ def _stated(key: tuple[float, ...], source: str) -> tuple[dict[str, FloatArray] 
     }, ""
 
 
-_GEOMETRY_AND_PAIR = (
-    "pg_width",
-    "pg_height",
-    "pg_angle",
-    "cam_focal",
-    "cam_distance",
-    "cam_tilt",
-    "cam_azimuth",
-    "cam_roll",
-    *_PAIR_KEYS,
-)
+_GEOMETRY_AND_PAIR = (*GEOMETRY_KEYS, *_PAIR_KEYS)  # what the stated covariance depends on
 
 
 def _orient_pair(
@@ -355,9 +345,3 @@ def solve_pair(params: Mapping[str, ParamValue], sol: Solution) -> PairSolution:
         stated=stated,
         stated_message=stated_message,
     )
-
-
-def rotation_error_deg(R: FloatArray, R_true: FloatArray) -> FloatArray:
-    """The angles (..., 3) of ``R_true^T R`` (omega, phi, kappa), degrees: small for a
-    rotation near the truth."""
-    return np.degrees(opk_from_matrix(np.swapaxes(R_true, -1, -2) @ R))
