@@ -27,7 +27,6 @@ import math
 import os
 import re
 import signal
-import tempfile
 import threading
 import uuid
 from collections.abc import Callable, Iterator, Sequence
@@ -36,6 +35,7 @@ from typing import Any
 
 import numpy as np
 
+from photogeom._files import atomic_file
 from photogeom.cli._bounds import file_name
 from photogeom.core.validation import quote
 from photogeom.errors import InputError
@@ -195,36 +195,16 @@ def sigterm_as_interrupt() -> Iterator[None]:
 def write_atomic(columns: dict[str, list[Any]], path: str) -> None:
     """Write columns as CSV or Parquet (by extension): a temporary file in the same
     directory, renamed over ``path`` once complete; removed on any failure."""
-    target = Path(path)
-    with sigterm_as_interrupt():
-        fd, tmp = tempfile.mkstemp(
-            dir=target.resolve().parent, prefix=f".{target.name}.", suffix=".part"
-        )
-        try:
-            os.chmod(tmp, _mode(target))
-            with os.fdopen(fd, "wb") as fb:
-                if kind(path) == "parquet":
-                    import pyarrow as pa
+    with sigterm_as_interrupt(), atomic_file(path) as fb:
+        if kind(path) == "parquet":
+            import pyarrow as pa
 
-                    parquet().write_table(pa.table(columns), fb)
-                else:
-                    with io.TextIOWrapper(fb, encoding="utf-8", newline="") as f:
-                        _write_csv(columns, f)
-            os.replace(tmp, target)
-        except BaseException:
-            with contextlib.suppress(OSError):
-                os.unlink(tmp)
-            raise
-
-
-def _mode(target: Path) -> int:
-    """The permissions of the output: the old file's, else those of a new file (umask)."""
-    try:
-        return target.stat().st_mode & 0o7777
-    except OSError:
-        umask = os.umask(0o022)
-        os.umask(umask)
-        return 0o666 & ~umask
+            parquet().write_table(pa.table(columns), fb)
+        else:
+            text = io.TextIOWrapper(fb, encoding="utf-8", newline="")
+            _write_csv(columns, text)
+            text.flush()
+            text.detach()  # atomic_file closes the file
 
 
 def _write_csv(columns: dict[str, list[Any]], f: Any) -> None:

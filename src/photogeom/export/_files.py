@@ -1,11 +1,12 @@
-"""Files written whole or not at all: a temporary file in the same directory, renamed."""
+"""The export's output files: checked names, and text written whole or not at all
+(:func:`photogeom._files.atomic_file`)."""
 
 from __future__ import annotations
 
 import os
-import tempfile
 from pathlib import Path
 
+from photogeom._files import atomic_file
 from photogeom.core.validation import quote
 from photogeom.errors import InputError
 
@@ -39,14 +40,6 @@ def write_text_atomically(path: str | os.PathLike[str], text: str) -> Path:
     'hello\\n'
     """
     out = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=out.resolve().parent, prefix=f".{out.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as f:
-            # mkstemp makes the file private (0600): give it the old file's mode, or 0644
-            os.fchmod(f.fileno(), out.stat().st_mode & 0o777 if out.is_file() else 0o644)
-            f.write(text)
-        os.replace(tmp, out)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    with atomic_file(out) as f:
+        f.write(text.encode("utf-8"))
     return out
