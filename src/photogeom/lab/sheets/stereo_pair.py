@@ -22,7 +22,8 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
-from functools import cache
+from functools import cache, lru_cache
+from typing import Any, TypeVar, cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -79,10 +80,14 @@ class StereoData:
     disparity: FloatArray
 
 
-def _frozen(a: NDArray[np.generic]) -> NDArray[np.generic]:
-    a = np.ascontiguousarray(a)
-    a.flags.writeable = False
-    return a
+_Array = TypeVar("_Array", bound=NDArray[Any])
+
+
+def _frozen(a: _Array) -> _Array:
+    """A read-only C-contiguous copy of ``a`` (``a`` itself when it already is one)."""
+    out = np.ascontiguousarray(a)
+    out.flags.writeable = False
+    return cast(_Array, out)
 
 
 @cache
@@ -97,9 +102,9 @@ def load() -> StereoData:
     d = np.asarray(disp, dtype=np.float64)
     d = np.where(np.isfinite(d), d, np.nan)
     return StereoData(
-        left=_frozen(np.asarray(left, dtype=np.uint8)),  # type: ignore[arg-type]
-        right=_frozen(np.asarray(right, dtype=np.uint8)),  # type: ignore[arg-type]
-        disparity=_frozen(d),  # type: ignore[arg-type]
+        left=_frozen(np.asarray(left, dtype=np.uint8)),
+        right=_frozen(np.asarray(right, dtype=np.uint8)),
+        disparity=_frozen(d),
     )
 
 
@@ -166,7 +171,9 @@ class Restitution:
 
 def restitute(step: int, rotation_error: tuple[float, float, float]) -> Restitution:
     """Every ``step``-th pixel with known disparity, intersected with the right camera
-    turned by ``rotation_error`` (radians).
+    turned by ``rotation_error`` (radians); computed once per (step, error) while it is
+    among the last :data:`RESTITUTION_CACHE` asked (the view moves without it), its
+    arrays read-only.
 
     The y-parallax (px) is the y difference of the two foot points of the common
     perpendicular imaged by the nominal (rectified, error-free) right camera: the row
@@ -181,7 +188,18 @@ def restitute(step: int, rotation_error: tuple[float, float, float]) -> Restitut
     """
     if not (isinstance(step, int | np.integer) and step >= 1):
         raise InputError(f"step: expected a positive integer (every n-th pixel), got {step!r}")
-    as_array(rotation_error, "rotation_error", (3,))
+    error = as_array(rotation_error, "rotation_error", (3,))
+    if error.shape != (3,):
+        raise InputError(f"rotation_error: expected shape (3,), got {error.shape}")
+    return _restitute(int(step), (float(error[0]), float(error[1]), float(error[2])))
+
+
+#: Restitutions kept (each a few hundred kB at the smallest step).
+RESTITUTION_CACHE = 8
+
+
+@lru_cache(maxsize=RESTITUTION_CACHE)
+def _restitute(step: int, rotation_error: tuple[float, float, float]) -> Restitution:
     data = load()
     H, W = data.disparity.shape
     v, u = np.mgrid[0:H:step, 0:W:step]
@@ -198,15 +216,15 @@ def restitute(step: int, rotation_error: tuple[float, float, float]) -> Restitut
     feet = np.stack([res.points - 0.5 * res.parallax, res.points + 0.5 * res.parallax])
     y_feet = nominal.project(feet)[..., 1]  # collinearity, (2, N)
     return Restitution(
-        pixels=pix,
-        disparity=d,
-        photo_left=photo1,
-        photo_right=photo2,
-        points=res.points,
-        parallax=res.parallax,
-        y_parallax=y_feet[1] - y_feet[0],
-        ok=res.ok,
-        colors=data.left[v.astype(np.intp), u.astype(np.intp)],
+        pixels=_frozen(pix),
+        disparity=_frozen(d),
+        photo_left=_frozen(photo1),
+        photo_right=_frozen(photo2),
+        points=_frozen(res.points),
+        parallax=_frozen(res.parallax),
+        y_parallax=_frozen(y_feet[1] - y_feet[0]),
+        ok=_frozen(res.ok),
+        colors=_frozen(data.left[v.astype(np.intp), u.astype(np.intp)]),
     )
 
 
@@ -359,13 +377,15 @@ def _image_panel(key: str, title: str, img: NDArray[np.uint8]) -> Panel:
     )
 
 
-def _overview(
-    params: Mapping[str, ParamValue], rec: Restitution, rot: tuple[float, float, float]
-) -> Panel:
-    """The restituted points, coloured by depth or by the left image, the exaggerated
-    parallax vectors and the base."""
+@lru_cache(maxsize=RESTITUTION_CACHE)
+def _coloured_points(
+    step: int, rot: tuple[float, float, float], color_by: str
+) -> tuple[FloatArray, NDArray[np.uint8], int]:
+    """The restituted points (N, 3), their colours (N, 3) and the palette's levels per
+    channel, by depth or by the left image; kept while the view moves."""
+    rec = restitute(step, rot)
     pts = rec.points[rec.ok]
-    if str(params["color_by"]) == "depth":
+    if color_by == "depth":
         depth = pts[:, 1]
         lo, hi = np.percentile(depth, [2, 98]) if len(depth) else (0.0, 1.0)
         # 16 colours along the ramp, each exact in the palette below (levels = 256)
@@ -373,6 +393,15 @@ def _overview(
         colors, levels = _depth_colour(t), 256
     else:
         colors, levels = rec.colors[rec.ok], 6
+    return _frozen(pts), _frozen(colors), levels
+
+
+def _overview(
+    params: Mapping[str, ParamValue], rec: Restitution, rot: tuple[float, float, float]
+) -> Panel:
+    """The restituted points, coloured by depth or by the left image, the exaggerated
+    parallax vectors and the base."""
+    pts, colors, levels = _coloured_points(int(params["step"]), rot, str(params["color_by"]))
     view = view_camera(params, centre=CENTRE, size=SIZE)
     layers = _marker_layers(pts, colors, view.depth(pts), POINT_SIZE, levels=levels)
     k = float(params["exaggeration"])
@@ -384,8 +413,7 @@ def _overview(
         gap = np.full_like(P, np.nan)
         segs = np.stack([P - half, P + half, gap], axis=1).reshape(-1, 3)
         layers.append((segs, Style(color="#d62728", width=1.0), "parallax vectors"))
-    cams = pair_cameras(rot)
-    base = np.array([cams[0].projection_centre, cams[1].projection_centre])
+    base = np.array([[0.0, 0.0, 0.0], [BASELINE, 0.0, 0.0]])  # of pair_cameras(rot), any rot
     layers.append((base, Style(color="#222222", width=2.5), "base"))
     return overview_panel(
         params,
@@ -396,8 +424,11 @@ def _overview(
     )
 
 
-def _readout(rec: Restitution) -> Panel:
-    """The calibration and the restitution's depth range and parallaxes."""
+@lru_cache(maxsize=RESTITUTION_CACHE)
+def _readout(step: int, rot: tuple[float, float, float]) -> Panel:
+    """The calibration and the restitution's depth range and parallaxes (kept while the
+    view moves)."""
+    rec = restitute(step, rot)
     pts = rec.points[rec.ok]
     py = rec.y_parallax[rec.ok]
     gap_max = float(np.linalg.norm(rec.parallax[rec.ok], axis=1).max(initial=0.0))
@@ -455,7 +486,7 @@ def draw(params: Mapping[str, ParamValue]) -> Drawing:
             _image_panel("right", "Right image", right_img),
             _image_panel("anaglyph", "Anaglyph (red = left, cyan = right)", anaglyph_img),
             _overview(params, rec, rot),
-            _readout(rec),
+            _readout(int(params["step"]), rot),
         ),
         caption=caption,
     )

@@ -417,18 +417,39 @@ def _is_marker(style: Style) -> bool:
     return style.marker is not None and style.width == 0.0
 
 
+def _markers(
+    camera: FrameCamera, layers: Sequence[LayerSpec], clip: bool
+) -> list[tuple[FloatArray, Style, str]]:
+    """Marker layers projected in one call (a point cloud cut into many layers costs one
+    projection, not one per layer); points behind the camera become NaN when clipping."""
+    pts = [
+        as_array(lines, f"layer {name!r}", (None, 3), finite=False).reshape(-1, 3)
+        for lines, _, name in layers
+    ]
+    every = np.concatenate(pts) if len(pts) > 1 else pts[0]
+    xy = camera.project(every)
+    if clip:
+        xy[~(camera.depth(every) > 0)] = np.nan
+    parts = np.split(xy, np.cumsum([len(p) for p in pts[:-1]]))
+    return [(part, style, name) for part, (_, style, name) in zip(parts, layers, strict=True)]
+
+
 def _items(
     camera: FrameCamera, layers: Sequence[LayerSpec], clip: bool
 ) -> list[tuple[FloatArray, Style, str]]:
-    out = []
-    for lines, style, name in layers:
-        if _is_marker(style):
-            pts = as_array(lines, f"layer {name!r}", (None, 3), finite=False).reshape(-1, 3)
-            front = camera.depth(pts) > 0 if clip else np.ones(len(pts), dtype=bool)
-            xy = camera.project(pts)
-            out.append((np.where(front[:, None], xy, np.nan), style, name))
-        else:
-            out.append((project_polylines(camera, lines, clip=clip), style, name))
+    out: list[tuple[FloatArray, Style, str]] = []
+    run: list[LayerSpec] = []  # consecutive marker layers, projected together
+    for layer in layers:
+        if _is_marker(layer[1]):
+            run.append(layer)
+            continue
+        if run:
+            out.extend(_markers(camera, run, clip))
+            run = []
+        lines, style, name = layer
+        out.append((project_polylines(camera, lines, clip=clip), style, name))
+    if run:
+        out.extend(_markers(camera, run, clip))
     return out
 
 
