@@ -82,7 +82,8 @@ def register(subparsers: Any) -> None:
         "INPUT.json holds the input fields of docs/parallelogram.md (image_points, frame, "
         "principal_point, focal_length, shape, object_points, sigma, alpha, second_image, "
         "refine, images, known_distance, sides, lines; or a list 'parallelograms' sharing "
-        "one camera); the result JSON is printed on stdout.",
+        "one camera and/or 'axis_lines' of the object axes, docs/cameras.md); the result "
+        "JSON is printed on stdout.",
         epilog=_BATCH_HELP,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
@@ -247,7 +248,8 @@ def _run_one(args: argparse.Namespace) -> int:
     data = _read_json(args.input)
     solve: Any = orient_parallelogram
     try:
-        if isinstance(data, dict) and "parallelograms" in data:  # one camera, several planes
+        if isinstance(data, dict) and ("parallelograms" in data or "axis_lines" in data):
+            # one camera: several planes, object axes (docs/cameras.md)
             kwargs, solve = camera_problem_from_json(data), orient_camera
         else:
             kwargs = problem_from_json(data)

@@ -23,6 +23,13 @@ from photogeom._typing import FloatArray
 from photogeom.core.rotation import opk_from_matrix
 from photogeom.core.statistics import chi2_sf
 from photogeom.errors import DegenerateConfigurationError, InputError
+from photogeom.parallelogram._camera_axes import (
+    add_axes_conditions,
+    align_plane_sides,
+    axes_datum_warning,
+    axes_start,
+    axis_outputs,
+)
 from photogeom.parallelogram._camera_model import (
     Adjustment,
     Arr,
@@ -43,6 +50,7 @@ from photogeom.parallelogram._camera_result import (
     ParallelogramResult,
 )
 from photogeom.parallelogram._camera_start import (
+    UNSCALED_DATUMS,
     Start,
     focal_length_start,
     principal_point_candidates,
@@ -56,8 +64,9 @@ _FLIP = np.diag([1.0, -1.0, 1.0])  # internal (u, v down) <-> photo (x, y up) fr
 
 
 def orient_camera(
-    parallelograms: Sequence[Mapping[str, Any]],
+    parallelograms: Sequence[Mapping[str, Any]] = (),
     *,
+    axis_lines: Mapping[str, Any] | None = None,
     frame: str = "pixel",
     principal_point: ArrayLike | str | None = None,
     focal_length: float | None = None,
@@ -76,7 +85,12 @@ def orient_camera(
         "rectangle" or {"width_height_ratio", "angle_deg", "segment_ratio"}),
         ``object_points`` (4 x [X, Y, Z] in one common object frame, null unknown),
         ``known_distance`` ({"between": ["P1", "P3"], "value": d}: the scale without
-        object points, on the first parallelogram first)}.
+        object points, on the first parallelogram first), ``plane`` ("xy", "xz" or "yz":
+        P1 -> P2 runs along the first axis of the object frame, P1 -> P4 along the
+        second)}. May be empty with ``axis_lines``.
+    axis_lines : dict, optional
+        {"x": [...], "y": [...], "z": [...]}: segments [u1, v1, u2, v2] of object lines
+        parallel to the object frame's X, Y and Z axes (two or more per axis).
     frame : {"pixel", "photo"}
         Of every image measurement.
     principal_point : [u0, v0] or "estimate"
@@ -115,10 +129,12 @@ def orient_camera(
     (7, 'object_points')
     """
     problem = parse_camera_problem(
-        parallelograms, frame, principal_point, focal_length, sigma, alpha, refine
+        parallelograms, frame, principal_point, focal_length, sigma, alpha, refine, axis_lines
     )
     with np.errstate(all="ignore"):  # hostile values: the results are checked instead
-        if not problem.estimate_principal_point:
+        if problem.has_axes:
+            result = _result(problem, *_solve_with_axes(problem))
+        elif not problem.estimate_principal_point:
             assert problem.principal_point is not None
             pp = problem.principal_point
             c = problem.focal_length or focal_length_start(problem, pp)
@@ -162,6 +178,18 @@ def _solve_with_principal_point(
     return best[1]
 
 
+def _solve_with_axes(problem: CameraProblem) -> tuple[JointModel, Start, Adjustment | None]:
+    """Start values from the axes' vanishing points (the orthocentre for an estimated
+    principal point, with three axes); an estimated principal point with fewer axes is
+    left to the object points' starts."""
+    axes = axes_start(problem)
+    if axes.principal_point is None:
+        return _solve_with_principal_point(problem)
+    pp = axes.principal_point
+    c = axes.focal_length or focal_length_start(problem, pp)
+    return _solve(problem, pp, c, axes.rotation)
+
+
 def _check_estimate(problem: CameraProblem) -> None:
     if len(problem.items) < 2:
         raise InputError(
@@ -182,10 +210,11 @@ def _cost(model: JointModel, start: Start, adj: Adjustment | None) -> float:
 
 
 def _solve(
-    problem: CameraProblem, pp: FloatArray, c: float
+    problem: CameraProblem, pp: FloatArray, c: float, axes_rotation: FloatArray | None = None
 ) -> tuple[JointModel, Start, Adjustment | None]:
-    model = JointModel(problem.items, problem.sigma, np.eye(3))
-    start = start_values(problem, model, pp, c)
+    model = JointModel(problem.items, problem.sigma, np.eye(3), problem.axis_lines)
+    start = start_values(problem, model, pp, c, axes_rotation)
+    align_plane_sides(model, problem, start.x)
     _add_conditions(model, problem, start)
     if not problem.refine:
         return model, start, None
@@ -206,6 +235,7 @@ def _add_conditions(model: JointModel, problem: CameraProblem, start: Start) -> 
     if start.datum == "known_distance":  # P1 = 0, a along X, b in the XY plane; the scale:
         index = model.layout.item_start[0] + np.array([0, 1, 2, 4, 5, 8])
         model.add("datum", lambda x, i=index: x[..., i])  # the known distance below
+    add_axes_conditions(model, problem, start.datum)
     for k in start.free_scale:
         s = model.layout.item_start[k]
         d2 = float(np.sum((start.x[s : s + 3] - start.x[6:9]) ** 2))
@@ -385,12 +415,12 @@ def _camera_block(
         cov["principal_point"] = Q[1:3, 1:3] * np.outer(flip, flip)
         cov["rotation"] = 4.0 * Q[3:6, 3:6]  # rotation vector = 2 q to first order
         cov["omega_phi_kappa_deg"] = _propagate(lambda z: _opk_deg(model, z), x, Q)
-        if datum != "first parallelogram":
+        if datum not in UNSCALED_DATUMS:
             cov["projection_centre"] = Q[6:9, 6:9]
     return CameraBlock(
         focal_length=float(c),
         principal_point=pp * flip,
-        projection_centre=X0 if datum != "first parallelogram" else None,
+        projection_centre=X0 if datum not in UNSCALED_DATUMS else None,
         rotation_matrix=R,
         omega_phi_kappa_deg=_opk_exact(R),
         covariance=cov,
@@ -404,7 +434,9 @@ def _result(
     Q = None if adj is None else adj.covariance
     warnings = list(problem.warnings)
     placed_all = start.placed
-    if start.datum == "known_distance":
+    if start.datum.startswith("axes"):
+        warnings.append(axes_datum_warning(problem, start.datum))
+    elif start.datum == "known_distance":
         warnings.append(
             "no object points: the pose and the object points are in the first "
             "parallelogram's plane frame (origin P1, X along P1->P2, Z its normal), scaled "
@@ -459,6 +491,7 @@ def _result(
             f"the global test rejects the model (chi2 = {chi2:.4g} with {dof} degrees of "
             f"freedom, p = {p:.3g} < alpha = {problem.alpha:g}): look at the residuals"
         )
+    axis_points, axis_cov, axis_residuals = axis_outputs(model, x, Q, problem.frame)
     return CameraResult(
         status="ok",
         message=None,
@@ -470,12 +503,15 @@ def _result(
         global_test=test,
         iterations=0 if adj is None else adj.iterations,
         warnings=tuple(warnings),
+        axis_vanishing_points=axis_points,
+        axis_vanishing_point_covariance=axis_cov,
+        axis_line_residuals=axis_residuals,
     )
 
 
 def camera_problem_from_json(data: object) -> dict[str, Any]:
     """Keyword arguments of :func:`orient_camera` from the input JSON (a top-level
-    ``parallelograms`` list and the shared camera fields), checked.
+    ``parallelograms`` list and/or ``axis_lines``, and the shared camera fields), checked.
 
     Examples
     --------
@@ -483,13 +519,13 @@ def camera_problem_from_json(data: object) -> dict[str, Any]:
     >>> camera_problem_from_json({"parallelograms": [], "colour": 1})
     Traceback (most recent call last):
     ...
-    photogeom.errors.InputError: input: unknown field 'colour'; valid fields are parallelograms, frame, principal_point, focal_length, sigma, alpha, refine
+    photogeom.errors.InputError: input: unknown field 'colour'; valid fields are parallelograms, axis_lines, frame, principal_point, focal_length, sigma, alpha, refine
     """  # noqa: E501
     if not isinstance(data, Mapping):
         raise InputError(f"input: expected a JSON object, got {type(data).__name__}")
     check_fields(data, CAMERA_FIELDS, "input")
-    if data.get("parallelograms") is None:
-        raise InputError("parallelograms: required (a list of parallelograms)")
+    if data.get("parallelograms") is None and data.get("axis_lines") is None:
+        raise InputError("parallelograms: required (a list of parallelograms), or axis_lines")
     kwargs: dict[str, Any] = {k: data[k] for k in CAMERA_FIELDS if data.get(k) is not None}
     parse_camera_problem(**kwargs)  # every field checked here, once
     return kwargs

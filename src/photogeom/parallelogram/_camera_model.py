@@ -9,7 +9,9 @@ Unknowns x (the layout of :class:`Layout`):
 - per parallelogram k: its corner P1, and the sides ``a = P2 - P1``, ``b = P4 - P1`` in
   the object frame, so that ``P3 = P1 + a + b`` (a parallelogram by construction);
 - per further segment: the offset s of its object line in the plane (``P1 + s b + t a``
-  for direction 1, ``P1 + s a + t b`` for direction 2).
+  for direction 1, ``P1 + s a + t b`` for direction 2);
+- per segment of ``axis_lines``: the offset s (image units) of its image line from the
+  segment's measured midpoint m, along the segment's unit normal n.
 
 Observation equations (each divided by sigma), with the homogeneous image
 ``h(X) = M R^T (X - X0)``, ``M = [[c, 0, -u0], [0, -c, -v0], [0, 0, -1]]``, i.e. the
@@ -19,7 +21,10 @@ collinearity equations ``u = u0 + c p_x / w``, ``v = v0 - c p_y / w``, ``w = -p_
 - a segment on a side Pi Pj: the distances of its two endpoints e from the image line
   ``l = h(Pi) x h(Pj)``, ``l . (e, 1) / hypot(l_0, l_1)``;
 - a further segment: the same with ``l = h(A) x (M R^T a)`` (the line through the image of
-  a point A of the object line and the vanishing point of its direction).
+  a point A of the object line and the vanishing point of its direction);
+- a segment of an object line parallel to the axis e_k: the same with
+  ``l = (M R^T e_k) x (m + s n, 1)``, the line through the axis's vanishing point and the
+  point at offset s from the segment's midpoint.
 
 Conditions g(x) = 0: the known shape parameters (``a . b = |a| |b| cos(angle)``, eq. 18;
 ``|Pi Pj|^2 = r^2 |Pk Pl|^2``, eq. 17), the known object coordinates, a fixed focal length
@@ -106,9 +111,10 @@ class Layout:
     item_start: tuple[int, ...]  # first of the 9 parameters of item k
     line_start: tuple[tuple[int, int], ...]  # first offset of direction 1 and 2 of item k
     size: int
+    axis_start: tuple[int, int, int, int] = (0, 0, 0, 0)  # offsets of x, y, z lines; end
 
     @classmethod
-    def of(cls, items: tuple[Item, ...]) -> Layout:
+    def of(cls, items: tuple[Item, ...], axis_counts: tuple[int, ...] = (0, 0, 0)) -> Layout:
         """The layout of a problem's items.
 
         Examples
@@ -131,10 +137,17 @@ class Layout:
             n1, n2 = len(item.lines[0]), len(item.lines[1])
             lines.append((pos, pos + n1))
             pos += n1 + n2
-        return cls(tuple(starts), tuple(lines), pos)
+        axes = [pos]
+        for n in axis_counts:
+            axes.append(axes[-1] + n)
+        a = (axes[0], axes[1], axes[2], axes[3])
+        return cls(tuple(starts), tuple(lines), axes[3], a)
 
     def owner(self, index: int) -> str:
         """The unknown at ``index``, as a message names it."""
+        if self.axis_start[0] <= index < self.axis_start[3]:
+            axis = int(np.searchsorted(self.axis_start, index, side="right")) - 1
+            return f"axis_lines.{'xyz'[axis]}"
         if index == 0:
             return "focal_length"
         if index < 3:
@@ -153,11 +166,24 @@ class Layout:
 class JointModel:
     """Observation equations and conditions of one camera and its parallelograms."""
 
-    def __init__(self, items: tuple[Item, ...], sigma: float, R0: FloatArray) -> None:
+    def __init__(
+        self,
+        items: tuple[Item, ...],
+        sigma: float,
+        R0: FloatArray,
+        axis_lines: tuple[FloatArray, ...] = (),
+    ) -> None:
         self.items = items
         self.sigma = float(sigma)
         self.R0 = np.array(R0, dtype=np.float64)
-        self.layout = Layout.of(items)
+        self.axis_lines = tuple(axis_lines) or (np.zeros((0, 4)),) * 3
+        self.layout = Layout.of(items, tuple(len(s) for s in self.axis_lines))
+        # each axis segment's midpoint m and unit normal n: its line passes through m + s n
+        self.axis_anchor = []
+        for segs in self.axis_lines:
+            d = segs[:, 2:] - segs[:, :2]
+            n = np.stack([-d[:, 1], d[:, 0]], axis=-1) / np.hypot(d[:, :1], d[:, 1:])
+            self.axis_anchor.append((0.5 * (segs[:, :2] + segs[:, 2:]), n))
         self.conditions: list[tuple[str, Constraint]] = []
         self.active: NDArray[np.intp] | None = None  # the independent rows (None: all)
 
@@ -217,11 +243,26 @@ class JointModel:
             out.append(part)
         return out
 
+    def axis_residual_parts(self, x: Arr, parts: Any = None) -> dict[str, Arr]:
+        """Per axis with lines ("x", "y", "z"): the endpoint distances (..., n, 2), image
+        units, of its segments from the lines ``(M R^T e_k) x (m + s n, 1)``."""
+        cam = self.frame_parts(x) if parts is None else parts
+        out = {}
+        for k, segs in enumerate(self.axis_lines):
+            if not len(segs):
+                continue
+            vp = self.image(x, np.eye(3)[k : k + 1], point=False, parts=cam)  # (..., 1, 3)
+            first = self.layout.axis_start[k]
+            s = x[..., first : first + len(segs)]
+            m, n = self.axis_anchor[k]
+            through = np.stack([m[:, 0] + s * n[:, 0], m[:, 1] + s * n[:, 1], s * 0.0 + 1.0], -1)
+            out["xyz"[k]] = _distances(_cross(vp, through), segs)
+        return out
+
     def residuals(self, x: Arr) -> Arr:
         """All observation equations (..., m), divided by sigma."""
-        flat = [
-            v.reshape(*v.shape[:-2], -1) for part in self.residual_parts(x) for v in part.values()
-        ]
+        parts = [*self.residual_parts(x), self.axis_residual_parts(x)]
+        flat = [v.reshape(*v.shape[:-2], -1) for part in parts for v in part.values()]
         return np.concatenate(flat, axis=-1) / self.sigma
 
     # --- conditions ---------------------------------------------------------------------

@@ -31,13 +31,17 @@ from photogeom.parallelogram._problem import check_alpha, check_fields, check_fr
 from photogeom.parallelogram._scale import KnownDistance, parse_known_distance
 
 __all__ = [
+    "AXES",
     "CAMERA_FIELDS",
     "ITEM_FIELDS",
+    "PLANES",
     "SEGMENT_NAMES",
     "CameraProblem",
     "Condition",
     "Item",
     "check_known_distances",
+    "check_plane_against_points",
+    "parse_axis_lines",
     "parse_camera_problem",
     "parse_item",
     "parse_shape_conditions",
@@ -46,6 +50,7 @@ __all__ = [
 #: The top-level fields of a camera problem (= the keywords of orient_camera).
 CAMERA_FIELDS = (
     "parallelograms",
+    "axis_lines",
     "frame",
     "principal_point",
     "focal_length",
@@ -54,7 +59,19 @@ CAMERA_FIELDS = (
     "refine",
 )
 #: The fields of one item of ``parallelograms``.
-ITEM_FIELDS = ("image_points", "sides", "lines", "shape", "object_points", "known_distance")
+ITEM_FIELDS = (
+    "image_points",
+    "sides",
+    "lines",
+    "shape",
+    "object_points",
+    "known_distance",
+    "plane",
+)
+#: The object frame's axes, as ``axis_lines`` names them.
+AXES = ("x", "y", "z")
+#: A parallelogram's ``plane``: the axes of P1 -> P2 and of P1 -> P4 (indices into AXES).
+PLANES = {"xy": (0, 1), "xz": (0, 2), "yz": (1, 2)}
 #: The six segments between corners that a ``segment_ratio`` may name.
 SEGMENT_NAMES = ("P1P2", "P1P3", "P1P4", "P2P3", "P2P4", "P3P4")
 _SHAPE_KEYS = ("width_height_ratio", "angle_deg", "segment_ratio")
@@ -91,6 +108,7 @@ class Item:
     object_points: FloatArray | None  # (4, 3), NaN unknown
     from_lines: bool = False  # the sides are the first two lines of each direction
     known_distance: KnownDistance | None = None  # (i, j, d): |P_i P_j| = d, corners 0..3
+    plane: tuple[int, int] | None = None  # the axes of P1 -> P2 and P1 -> P4 (PLANES)
 
     @property
     def name(self) -> str:
@@ -105,6 +123,9 @@ class Item:
         return int(np.isfinite(self.object_points).sum())
 
 
+_NO_SEGMENTS = np.zeros((0, 4))
+
+
 @dataclass(frozen=True)
 class CameraProblem:
     """The validated arguments of orient_camera."""
@@ -117,11 +138,18 @@ class CameraProblem:
     alpha: float
     refine: bool
     warnings: list[str] = field(default_factory=list)
+    #: Segments (n, 4) of object lines parallel to the object frame's X, Y and Z axes.
+    axis_lines: tuple[FloatArray, ...] = (_NO_SEGMENTS, _NO_SEGMENTS, _NO_SEGMENTS)
 
     @property
     def estimate_principal_point(self) -> bool:
         """True when the principal point is an unknown of the adjustment."""
         return self.principal_point is None
+
+    @property
+    def has_axes(self) -> bool:
+        """True when the object frame's axes are observed: axis_lines or a plane."""
+        return any(len(s) for s in self.axis_lines) or any(it.plane for it in self.items)
 
 
 def _number(value: object, name: str, low: float = -math.inf, high: float = math.inf) -> float:
@@ -240,6 +268,11 @@ def parse_item(data: object, index: int, frame: str) -> Item:
         obj = _exact(data["object_points"], f"{name}.object_points", (4, 3), nulls=True)
         if np.isinf(obj).any():
             raise InputError(f"{name}.object_points: contains inf (use null for unknown ones)")
+    plane = _plane(data.get("plane"), f"{name}.plane")
+    if plane is not None:
+        conditions = _with_right_angle(conditions, name)
+        if obj is not None:
+            check_plane_against_points(plane, obj, name)
     known = None
     if data.get("known_distance") is not None:
         try:
@@ -251,7 +284,61 @@ def parse_item(data: object, index: int, frame: str) -> Item:
                 f"{name}.known_distance.value: expected a distance from {MIN_DISTANCE:g} to "
                 f"{MAX_DISTANCE:g} (object units), got {known[2]:g}"
             )
-    return Item(index, corners, sides, lines, conditions, obj, from_lines, known)
+    return Item(index, corners, sides, lines, conditions, obj, from_lines, known, plane)
+
+
+def _plane(value: object, name: str) -> tuple[int, int] | None:
+    if value is None:
+        return None
+    if value not in PLANES:
+        raise InputError(
+            f"{name}: unknown value {quote(value)}; valid choices are {', '.join(PLANES)}"
+        )
+    return PLANES[str(value)]
+
+
+def _with_right_angle(conditions: tuple[Condition, ...], name: str) -> tuple[Condition, ...]:
+    """A plane's sides run along two axes: the angle at P1 is a right angle (the shape
+    condition is added if not given; the adjustment drops it as dependent)."""
+    for cond in conditions:
+        if cond.kind == "angle" and abs(cond.value - math.pi / 2) > 1e-12:
+            raise InputError(
+                f"{name}.plane: the sides of a plane parallelogram run along two axes, so its "
+                f"angle at P1 is 90 deg, but its shape says {math.degrees(cond.value):g} deg"
+            )
+    if any(cond.kind == "angle" for cond in conditions):
+        return conditions
+    return (*conditions, Condition("angle", math.pi / 2))
+
+
+def check_plane_against_points(plane: tuple[int, int], points: FloatArray, name: str) -> None:
+    """Refuse object points that contradict a plane: along the side P1 -> P2 (and P4 -> P3)
+    only the first axis's coordinate may change, along P1 -> P4 (and P2 -> P3) only the
+    second's (checked where both coordinates are known, to 1e-6 of their size).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from photogeom.parallelogram._camera_problem import check_plane_against_points
+    >>> P = np.array([[0, 0, 0], [4, 0, 0], [4, 0.5, 3], [0, 0.5, 3.0]])
+    >>> check_plane_against_points((0, 2), P, "parallelograms[1]")
+    Traceback (most recent call last):
+    ...
+    photogeom.errors.InputError: parallelograms[1].plane: "xz" says P1 -> P4 is parallel to the z axis, but the object_points of P1 and P4 differ in y (0 and 0.5); correct one of them
+    """  # noqa: E501
+    known = points[np.isfinite(points)]
+    tol = 1e-6 * max(1.0, float(np.abs(known).max()) if known.size else 1.0)
+    label = next(key for key, axes in PLANES.items() if axes == plane)
+    for axis, pairs, corner in ((plane[0], ((0, 1), (3, 2)), 2), (plane[1], ((0, 3), (1, 2)), 4)):
+        for i, j in pairs:
+            for other in sorted({0, 1, 2} - {axis}):
+                a, b = points[i, other], points[j, other]
+                if np.isfinite(a) and np.isfinite(b) and abs(a - b) > tol:
+                    raise InputError(
+                        f'{name}.plane: "{label}" says P1 -> P{corner} is parallel to the '
+                        f"{AXES[axis]} axis, but the object_points of P{i + 1} and P{j + 1} "
+                        f"differ in {AXES[other]} ({a:g} and {b:g}); correct one of them"
+                    )
 
 
 def _lines(value: object, name: str, frame: str, *, need: bool) -> tuple[FloatArray, FloatArray]:
@@ -341,13 +428,14 @@ def check_known_distances(items: Sequence[Item]) -> None:
 
 
 def parse_camera_problem(
-    parallelograms: Sequence[Mapping[str, Any]],
+    parallelograms: Sequence[Mapping[str, Any]] = (),
     frame: str = "pixel",
     principal_point: ArrayLike | str | None = None,
     focal_length: float | None = None,
     sigma: float = 1.0,
     alpha: float = 0.05,
     refine: bool = True,
+    axis_lines: Mapping[str, Any] | None = None,
 ) -> CameraProblem:
     """The arguments of orient_camera checked: an InputError naming the first bad field.
 
@@ -368,8 +456,13 @@ def parse_camera_problem(
         parallelograms, Sequence
     ):
         raise InputError("parallelograms: expected a list of parallelograms")
-    if not 1 <= len(parallelograms) <= MAX_ITEMS:
-        raise InputError(f"parallelograms: expected 1 to {MAX_ITEMS}, got {len(parallelograms)}")
+    axes = parse_axis_lines(axis_lines, frame)
+    fewest = 0 if any(len(s) for s in axes) else 1
+    if not fewest <= len(parallelograms) <= MAX_ITEMS:
+        raise InputError(
+            f"parallelograms: expected {fewest} to {MAX_ITEMS}, got {len(parallelograms)}"
+            + (" (or give axis_lines)" if fewest else "")
+        )
     items = tuple(parse_item(p, k, frame) for k, p in enumerate(parallelograms))
     check_known_distances(items)
     pp: FloatArray | None
@@ -393,4 +486,46 @@ def parse_camera_problem(
     s = _number(sigma, "sigma", 1e-12, 1e6)
     if s <= 0:
         raise InputError(f"sigma: must be positive, got {s:g}")
-    return CameraProblem(items, frame, pp, c, s, check_alpha(alpha), check_refine(refine))
+    return CameraProblem(
+        items, frame, pp, c, s, check_alpha(alpha), check_refine(refine), axis_lines=axes
+    )
+
+
+def parse_axis_lines(value: object, frame: str) -> tuple[FloatArray, ...]:
+    """``axis_lines`` {"x": [...], "y": [...], "z": [...]} -> three arrays (n, 4) of
+    segments ``[u1, v1, u2, v2]`` (internal frame); an absent axis has none.
+
+    Examples
+    --------
+    >>> from photogeom.parallelogram._camera_problem import parse_axis_lines
+    >>> [len(a) for a in parse_axis_lines({"x": [[0, 0, 9, 1], [0, 5, 9, 5.5]]}, "pixel")]
+    [2, 0, 0]
+    >>> parse_axis_lines({"up": []}, "pixel")
+    Traceback (most recent call last):
+    ...
+    photogeom.errors.InputError: axis_lines: unknown field 'up'; valid fields are x, y, z
+    """
+    if value is None:
+        return (_NO_SEGMENTS, _NO_SEGMENTS, _NO_SEGMENTS)
+    if not isinstance(value, Mapping):
+        raise InputError(
+            'axis_lines: expected {"x": [...], "y": [...], "z": [...]} (segments '
+            f"[u1, v1, u2, v2]), got {quote(value)}"
+        )
+    check_fields(value, AXES, "axis_lines")
+    out = []
+    for axis in AXES:
+        segs = value.get(axis)
+        name = f"axis_lines.{axis}"
+        if segs is None or (isinstance(segs, list | tuple) and not segs):
+            out.append(_NO_SEGMENTS)
+            continue
+        if not isinstance(segs, list | tuple | np.ndarray):
+            raise InputError(
+                f"{name}: expected a list of segments [u1, v1, u2, v2], got {quote(segs)}"
+            )
+        if len(segs) > MAX_SEGMENTS:
+            raise InputError(f"{name}: at most {MAX_SEGMENTS} segments, got {len(segs)}")
+        arr = check_segments(_plain(segs, name), name)
+        out.append(_to_internal(arr.reshape(-1, 4), frame))
+    return tuple(out)

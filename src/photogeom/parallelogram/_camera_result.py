@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass, field, fields
 from typing import Any
 
 import numpy as np
@@ -117,6 +117,10 @@ class GlobalTest:
     accepted: bool | None
 
 
+#: Fields of the result that older outputs do not have.
+_OPTIONAL = ("axis_vanishing_points", "axis_vanishing_point_covariance", "axis_line_residuals")
+
+
 @dataclass(frozen=True)
 class CameraResult:
     """The result of orient_camera (``to_json`` / ``from_json``).
@@ -140,6 +144,12 @@ class CameraResult:
     global_test: GlobalTest
     iterations: int
     warnings: tuple[str, ...]
+    #: The vanishing points of the object frame's X, Y, Z (unit homogeneous, input frame).
+    axis_vanishing_points: dict[str, Any] = field(default_factory=dict)
+    #: Their 3 x 3 covariances (None without an adjustment).
+    axis_vanishing_point_covariance: dict[str, Any] = field(default_factory=dict)
+    #: Per axis with axis_lines: the endpoint distances (n, 2) from the adjusted lines.
+    axis_line_residuals: dict[str, Any] = field(default_factory=dict)
 
     @property
     def line_residuals(self) -> list[dict[str, Any]]:
@@ -161,7 +171,7 @@ class CameraResult:
     @classmethod
     def from_json(cls, data: Mapping[str, Any]) -> CameraResult:
         """Read the output JSON back."""
-        names = [f.name for f in fields(cls)]
+        names = [f.name for f in fields(cls) if f.name not in _OPTIONAL]
         for name in names:
             if name not in data:
                 raise InputError(f"camera result: missing field {name!r}")
@@ -172,6 +182,7 @@ class CameraResult:
         except (TypeError, ValueError) as exc:
             raise InputError(f"camera result: {exc}") from None
         values = {n: data[n] for n in names}
+        values.update({n: _arrays(dict(data[n])) for n in _OPTIONAL if data.get(n) is not None})
         values.update(
             camera=camera,
             parallelograms=items,

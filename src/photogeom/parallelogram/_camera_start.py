@@ -32,11 +32,14 @@ from photogeom.parallelogram._step1 import (
 from photogeom.parallelogram._step2 import exterior_orientation
 
 __all__ = [
+    "UNSCALED_DATUMS",
     "Start",
     "direction_segments",
     "focal_length_start",
+    "homogeneous_to_photo",
     "image_corners",
     "item_vanishing_points",
+    "orthocentre",
     "principal_point_candidates",
     "start_values",
 ]
@@ -49,12 +52,18 @@ class Start:
     x: FloatArray
     R0: FloatArray
     free_scale: list[int]
-    datum: str  # "object_points", "known_distance" or "first parallelogram"
+    #: "object_points", "known_distance", "first parallelogram", "axes" or
+    #: "axes+known_distance" (docs/cameras.md)
+    datum: str
 
     @property
     def placed(self) -> bool:
         """True when the object frame has a scale: the projection centre is determined."""
-        return self.datum != "first parallelogram"
+        return self.datum not in UNSCALED_DATUMS
+
+
+#: The datums without a scale: the projection centre and object points are not determined.
+UNSCALED_DATUMS = ("first parallelogram", "axes")
 
 
 def image_corners(item: Item) -> FloatArray:
@@ -96,7 +105,7 @@ def item_vanishing_points(item: Item, sigma: float) -> tuple[FloatArray, FloatAr
     return oriented_like(v1, d1[0]), oriented_like(v2, d2[0])
 
 
-def _to_photo(v: FloatArray, pp: FloatArray) -> FloatArray:
+def homogeneous_to_photo(v: FloatArray, pp: FloatArray) -> FloatArray:
     """Internal (u, v, w) -> photo (x, y, w) about the principal point."""
     return np.array([v[0] - pp[0] * v[2], -(v[1] - pp[1] * v[2]), v[2]])
 
@@ -111,7 +120,7 @@ def focal_length_start(problem: CameraProblem, pp: FloatArray) -> float:
                     v1, v2 = item_vanishing_points(item, problem.sigma)
                     found.append(
                         focal_length_from_vanishing_points(
-                            _to_photo(v1, pp), _to_photo(v2, pp), cond.value
+                            homogeneous_to_photo(v1, pp), homogeneous_to_photo(v2, pp), cond.value
                         )
                     )
                 elif cond.segments == ((0, 1), (0, 3)):
@@ -187,7 +196,7 @@ def _photo_corners(corners: FloatArray, pp: FloatArray) -> FloatArray:
     return np.stack([corners[:, 0] - pp[0], -(corners[:, 1] - pp[1])], axis=-1)
 
 
-def _orthocentre(A: FloatArray, B: FloatArray, C: FloatArray) -> FloatArray | None:
+def orthocentre(A: FloatArray, B: FloatArray, C: FloatArray) -> FloatArray | None:
     """The orthocentre of a triangle of finite points, or None if degenerate."""
     M = np.array([A - B, B - C])
     rhs = np.array([C @ (A - B), A @ (B - C)])
@@ -227,7 +236,7 @@ def principal_point_candidates(problem: CameraProblem) -> list[tuple[FloatArray,
                 span = float(np.linalg.norm(a - b))
                 if min(np.linalg.norm(c - a), np.linalg.norm(c - b)) < 1e-3 * span:
                     continue  # the same direction as one of the rectangle's
-                H = _orthocentre(a, b, c)
+                H = orthocentre(a, b, c)
                 c2 = None if H is None else -float((a - H) @ (b - H))
                 if H is None or c2 is None or c2 <= 0:
                     continue
@@ -254,9 +263,16 @@ def _lines_start(model: JointModel, x: FloatArray) -> None:
             x[s0 : s0 + len(segs)] = -(lines @ h1) / (lines @ hd)
 
 
-def start_values(problem: CameraProblem, model: JointModel, pp: FloatArray, c: float) -> Start:
+def start_values(
+    problem: CameraProblem,
+    model: JointModel,
+    pp: FloatArray,
+    c: float,
+    axes_rotation: FloatArray | None = None,
+) -> Start:
     """x0 from the direct solution of each item, placed by the first item whose object
-    points fix the datum (else the object frame is the first item's plane frame)."""
+    points fix the datum (else the object frame is that of the axes, ``axes_rotation``,
+    with its origin at the first item's P1, or the first item's plane frame)."""
     models = []
     for item in problem.items:
         h = image_vectors(_photo_corners(image_corners(item), pp), c)
@@ -264,7 +280,7 @@ def start_values(problem: CameraProblem, model: JointModel, pp: FloatArray, c: f
             models.append(model_points(distance_ratios_volumetric(h), h))
         except DegenerateConfigurationError as exc:
             raise DegenerateConfigurationError(f"{item.name}: {exc}") from None
-    R, X0, scale, anchor = _anchor(problem, models)
+    R, X0, scale, anchor = _anchor(problem, models, axes_rotation)
     x = np.zeros(model.layout.size)
     x[0], x[1:3], x[6:9] = c, pp, X0
     free = []
@@ -281,8 +297,10 @@ def start_values(problem: CameraProblem, model: JointModel, pp: FloatArray, c: f
     model.R0 = R
     _lines_start(model, x)
     datum = "object_points" if anchor >= 0 else "first parallelogram"
-    if anchor < 0 and problem.items[0].known_distance is not None:
-        datum = "known_distance"
+    if anchor < 0 and axes_rotation is not None:
+        datum = "axes"
+    if anchor < 0 and problem.items and problem.items[0].known_distance is not None:
+        datum = "known_distance" if axes_rotation is None else "axes+known_distance"
     return Start(x, R, free, datum)
 
 
@@ -295,7 +313,7 @@ def _scale_from_distance(item: Item, m: FloatArray) -> float | None:
 
 
 def _anchor(
-    problem: CameraProblem, models: list[FloatArray]
+    problem: CameraProblem, models: list[FloatArray], axes_rotation: FloatArray | None = None
 ) -> tuple[FloatArray, FloatArray, float, int]:
     """R, X0, scale and the index of the item that fixes the datum (-1: none given)."""
     failure = None
@@ -321,11 +339,15 @@ def _anchor(
             or "object_points: at least one parallelogram needs object points that fix the "
             "datum (7 or more coordinates), or give none"
         )
+    if not models:  # axis lines alone: the projection centre at the origin
+        assert axes_rotation is not None
+        return axes_rotation, np.zeros(3), 1.0, -1
     m = models[0]
     e1 = (m[1] - m[0]) / np.linalg.norm(m[1] - m[0])
     e3 = np.cross(m[1] - m[0], m[3] - m[0])
     e3 /= np.linalg.norm(e3)
     R = np.stack([e1, np.cross(e3, e1), e3])  # rows: the plane frame's axes
+    R = R if axes_rotation is None else axes_rotation
     scale = _scale_from_distance(problem.items[0], m) or 1.0 / float(np.linalg.norm(m[1] - m[0]))
     return R, -scale * (R @ m[0]), scale, -1
 
