@@ -53,12 +53,9 @@ from photogeom.parallelogram._result import (
 )
 from photogeom.parallelogram._scale import scale_stage
 from photogeom.parallelogram._shape_lines_only import orient_from_lines
-from photogeom.parallelogram._shape_outputs import (
-    extra_outputs,
-    shape_covariance_stage,
-    with_camera,
-)
+from photogeom.parallelogram._shape_outputs import extra_outputs, shape_covariance_stage
 from photogeom.parallelogram._shape_stage import shape_conditions_stage, uses_conditions
+from photogeom.parallelogram._single import single_from_problem, single_problem
 from photogeom.parallelogram._step1 import (
     angle_at_p1,
     distance_ratios_volumetric,
@@ -327,9 +324,9 @@ def orient_parallelogram(
     alpha : float
         Significance level of the rectangularity (eq. 20) and shape tests.
     second_image : dict, optional
-        {"image_points", "principal_point", "focal_length", "frame"} of a second image
-        (frame and principal point, if missing, from the first; focal length, if missing,
-        estimated from that image's shape) -> ``relative_orientation`` (section 7).
+        {"image_points", "principal_point", "focal_length", "frame"} of a second image (a
+        missing frame, principal point: the first's; focal length: estimated from its
+        shape) -> ``relative_orientation`` (section 7).
     refine : bool
         Run the least-squares refinement (covariances, optimal pose).
     errors : {"raise", "status"}
@@ -366,9 +363,16 @@ def orient_parallelogram(
     """
     args = (image_points, frame, principal_point, focal_length, shape, object_points, sigma)
     more = (alpha, second_image, refine, errors, images, known_distance, sides, lines)
+    one = solve_single(single_problem(*args, *more))  # a plain problem, else None
+    return _general(*args, *more) if one is None else one
+
+
+def _general(*args: Any) -> OrientationResult:
+    """Lines alone, or the stages; the arguments of orient_parallelogram in their order."""
+    image_points, sides, lines = args[0], args[13], args[14]
     if image_points is None and sides is None and lines is not None:
-        return _lines_alone(*args, *more)
-    return _solve(parse_problem(*args, *more))  # type: ignore[arg-type]
+        return _lines_alone(*args)
+    return _solve(parse_problem(*args))
 
 
 def _lines_alone(*args: Any) -> OrientationResult:
@@ -386,8 +390,8 @@ def _lines_alone(*args: Any) -> OrientationResult:
 
 def _solve(inp: Problem) -> OrientationResult:
     """The stages: one kernel call for a single plain problem, else the batch path."""
-    if (one := solve_single(inp)) is not None:
-        return with_camera(one, inp)
+    if (one := solve_single(single_from_problem(inp))) is not None:
+        return one
     # hostile values (near the float limits, subnormal) overflow on their way; every
     # stage checks its results and the last check (_fail_not_finite) catches the rest
     with np.errstate(all="ignore"):

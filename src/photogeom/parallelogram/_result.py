@@ -39,6 +39,7 @@ __all__ = [
     "Status",
     "build_result",
     "construct",
+    "problem_texts",
     "rejected_rectangle_warning",
     "shaped",
     "shaped_part",
@@ -435,6 +436,29 @@ def _part_from_json(kind: type[_Part], part: Mapping[str, Any] | None) -> Any:
     return kind(**values)
 
 
+class _OnFirstAccess:
+    """A field of OrientationResult: a result of the one-problem path holds some fields and
+    a ``_pending`` builder (``_single_result``) that gives each other one on first access,
+    then kept in the instance's ``__dict__`` (which Python reads first from then on)."""
+
+    __slots__ = ("default", "name")
+
+    def __init__(self, name: str, default: Any) -> None:
+        self.name, self.default = name, default
+
+    def __get__(self, obj: object, owner: type | None = None) -> Any:
+        pending = None if obj is None else obj.__dict__.get("_pending")
+        if pending is None:
+            if self.default is MISSING:
+                raise AttributeError(self.name)
+            return self.default
+        value = obj.__dict__[self.name] = pending.field(self.name, obj)
+        return value
+
+
+for _field in fields(OrientationResult):
+    setattr(OrientationResult, _field.name, _OnFirstAccess(_field.name, _field.default))
+
 _DEFAULTS[RelativeOrientationResult] = {"focal_length": None}
 _DEFAULTS[SecondSolution] = {
     f.name: f.default for f in fields(SecondSolution) if f.default is not MISSING
@@ -486,9 +510,8 @@ def shaped_part(kind: type[_Part], values: Mapping[str, Any] | None, lead: tuple
 
 def construct(kind: type[Any], values: dict[str, Any]) -> Any:
     """``kind(**values)`` for the frozen result dataclasses without the per-field
-    ``object.__setattr__`` of their ``__init__`` (the one-problem path is tuned to a few
-    microseconds); every field must be given, except those with defaults. ``values`` is
-    taken over (not copied)."""
+    ``object.__setattr__`` of their ``__init__``; every field must be given, except those
+    with defaults (or, for OrientationResult, a ``_pending`` builder). ``values`` is taken."""
     obj = object.__new__(kind)
     defaults = _DEFAULTS.get(kind)
     object.__setattr__(obj, "__dict__", values if defaults is None else defaults | values)
@@ -498,8 +521,7 @@ def construct(kind: type[Any], values: dict[str, Any]) -> Any:
 def _read_only(value: object) -> NDArray[Any]:
     """A shared 0-d array holding ``value`` (a str, or a tuple as an object)."""
     a = np.empty((), dtype=object) if isinstance(value, tuple) else np.array(value)
-    if isinstance(value, tuple):
-        a[()] = value
+    a[()] = value
     a.flags.writeable = False
     return a
 
@@ -508,7 +530,7 @@ def _read_only(value: object) -> NDArray[Any]:
 _OK, _NO_MESSAGE, _NO_WARNINGS = _read_only("ok"), _read_only(""), _read_only(())
 
 
-def _texts(
+def problem_texts(
     lead: tuple[int, ...],
     failures: Mapping[int, tuple[str, str]],
     warnings: Mapping[int, list[str]],
@@ -555,7 +577,7 @@ def build_result(
     """The result of problems of leading shape ``lead`` (arrays and parts already of that
     shape), with the status and message of the failed rows (flat index -> (status,
     message)) and the rows' warnings (flat index -> texts, repeated ones dropped)."""
-    texts, status, message = _texts(lead, failures, warnings)
+    texts, status, message = problem_texts(lead, failures, warnings)
     return construct(
         OrientationResult,
         {

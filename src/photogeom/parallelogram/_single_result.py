@@ -1,0 +1,138 @@
+"""The result of the one-problem path (``_fast_path``), built field by field on first access.
+
+:func:`single_result` returns an :class:`~photogeom.parallelogram.OrientationResult` that
+holds its constant fields (the focal length, its source, status "ok", the absent parts) and
+a :class:`PendingFields`: the kernel's output row, the refinement's row and what the other
+fields need. Each other field (views of the rows, the parts, the covariances, the camera)
+is made when it is first read, by the same code a batch result is made of, and kept
+(``_result._OnFirstAccess``); a caller that reads only the pose pays for the pose. The
+public fields, their types and values, and ``to_json`` are those of every other result.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from photogeom._typing import FloatArray
+from photogeom.parallelogram import _kernel_layout as kl
+from photogeom.parallelogram import _kernel_refine as kr
+from photogeom.parallelogram._result import (
+    ExteriorOrientationResult,
+    OrientationResult,
+    RectangularityResult,
+    SecondSolution,
+    construct,
+    problem_texts,
+    rejected_rectangle_warning,
+)
+from photogeom.parallelogram._shape_result import EXTRA_FIELDS
+from photogeom.parallelogram._single import Single
+
+__all__ = ["PendingFields", "single_result"]
+
+_EXTERIOR = ("projection_centre", "rotation_matrix", "omega_phi_kappa_deg", "scale")
+_RECTANGULARITY = ("statistic", "p_value", "accepted")
+#: the fields of SecondSolution and the refinement's columns they are read from
+_SECOND = ("model_points", "rotation_matrix", "projection_centre", "residual_rms")
+_SECOND_COLUMNS = (*(f"second_{k}" for k in _SECOND), "second_omega_phi_kappa_deg")
+_NO_TEXTS = problem_texts((), {}, {})  # the shared warnings, status, message of an ok problem
+
+
+class PendingFields(NamedTuple):
+    """What the fields of one problem's result are made of, on first access."""
+
+    table: FloatArray  # (N_OUT,): the kernel's row (refined in place with refine=True)
+    extra: FloatArray | None  # (N_REF,): the refinement's row, or None
+    one: Single
+
+    def field(self, name: str, result: OrientationResult) -> Any:
+        """The value of the field ``name`` of ``result``."""
+        return _FIELDS[name](self, result)
+
+
+def _rectangularity(p: PendingFields, _: OrientationResult) -> RectangularityResult:
+    statistic, p_value, accepted = kl.row_columns(p.table, _RECTANGULARITY)
+    values = {"statistic": statistic, "p_value": p_value, "accepted": np.array(accepted == 1.0)}
+    return construct(RectangularityResult, values | {"alpha": p.one.alpha})
+
+
+def _exterior(p: PendingFields, _: OrientationResult) -> ExteriorOrientationResult | None:
+    if p.one.object_points is None:
+        return None
+    pose = kl.row_columns(p.table, _EXTERIOR)
+    return construct(ExteriorOrientationResult, dict(zip(_EXTERIOR, pose, strict=True)))
+
+
+def _camera(p: PendingFields, result: OrientationResult) -> dict[str, FloatArray] | None:
+    """The camera block of ``_shape_outputs.camera_block``, of the same arrays."""
+    eo = result.exterior_orientation
+    if eo is None:
+        return None
+    cam = {"focal_length": result.focal_length}
+    cam |= {k: eo[k] for k in ("projection_centre", "rotation_matrix", "omega_phi_kappa_deg")}
+    if p.one.principal_point is not None:
+        cam["principal_point"] = np.array(p.one.principal_point, dtype=np.float64)
+    return cam
+
+
+def _covariance(p: PendingFields, _: OrientationResult) -> dict[str, FloatArray]:
+    if p.extra is None:
+        return {}
+    names = kr.COVARIANCE_NAMES
+    return dict(zip(names, kr.refine_row(p.extra, names), strict=True))
+
+
+def _second(p: PendingFields, _: OrientationResult) -> SecondSolution | None:
+    if p.extra is None or p.extra[kr.SECOND_FOUND] != 1.0:
+        return None
+    model, R, X0, rms, opk = kr.refine_row(p.extra, _SECOND_COLUMNS)
+    values = {"model_points": model, "rotation_matrix": R, "projection_centre": X0}
+    values |= {"residual_rms": rms, "found": np.array(True), "omega_phi_kappa_deg": opk}
+    return construct(SecondSolution, values)
+
+
+def _warnings(p: PendingFields, result: OrientationResult) -> Any:
+    """The warning of a rectangle whose test (eq. 20) rejected the right angle."""
+    test = result.rectangularity
+    if not p.one.impose or test is None or bool(test.accepted):
+        return _NO_TEXTS[0]
+    text = rejected_rectangle_warning(p.one.alpha, float(test.p_value))
+    return problem_texts((), {}, {0: [text]})[0]
+
+
+def _column(name: str) -> Callable[[PendingFields, OrientationResult], FloatArray]:
+    return lambda p, _: kl.column(p.table, name)
+
+
+_FIELDS: dict[str, Callable[[PendingFields, OrientationResult], Any]] = {
+    "distances": _column("distances"),
+    "model_points": _column("model_points"),
+    "width_height_ratio": _column("width_height_ratio"),
+    "angle_deg": _column("angle_deg"),
+    "rectangularity": _rectangularity,
+    "exterior_orientation": _exterior,
+    "covariance": _covariance,
+    "warnings": _warnings,
+    "second_solution": _second,
+    "camera": _camera,
+}
+#: the fields every result of the single path has as they are
+_CONSTANT: dict[str, Any] = {
+    "focal_length_source": "given",
+    "relative_orientation": None,
+    "status": _NO_TEXTS[1],
+    "message": _NO_TEXTS[2],
+    **{k: None for k in EXTRA_FIELDS if k != "camera"},
+}
+
+
+def single_result(one: Single, table: FloatArray, extra: FloatArray | None) -> OrientationResult:
+    """The result of ``one`` from the kernel's row ``table`` and the refinement's ``extra``;
+    its other fields are made on first access (:class:`PendingFields`)."""
+    values = _CONSTANT.copy()
+    values["focal_length"] = one.focal_length
+    values["_pending"] = PendingFields(table, extra, one)
+    return construct(OrientationResult, values)
