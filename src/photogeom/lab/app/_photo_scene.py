@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cache
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -26,11 +27,13 @@ __all__ = [
     "SCENE_PP",
     "SCENE_SIZE",
     "SceneTruth",
+    "default_measurement",
     "ground_segments",
     "panel_segments",
     "render_scene",
     "scene_photo",
     "scene_truth",
+    "truth_json",
 ]
 
 #: The scene camera: focal length (pixels), image (columns, rows), principal point.
@@ -210,3 +213,68 @@ def scene_photo() -> Photo:
         SCENE_FOCAL,
         SCENE_PP,
     )
+
+
+def _tile_edges() -> dict[str, list[list[float]]]:
+    """Two edges between the paving's tiles: one along X (at Y = -1.5 m), one along Y (at
+    X = 2.5 m), as further segments of the two directions."""
+    x0, x1, y0, y1 = PAVING
+    along_x = _segment(np.array([x0, -1.5, 0.0]), np.array([x1, -1.5, 0.0]))
+    along_y = _segment(np.array([2.5, y0, 0.0]), np.array([2.5, y1, 0.0]))
+    return {"direction_1": [along_x], "direction_2": [along_y]}
+
+
+def default_measurement() -> dict[str, Any]:
+    """The photo tool's starting measurement of the scene: the paving's four sides and
+    two tile edges as lines, a rectangle with |P1P2| = 3.5 m known (the input JSON of
+    ``photogeom orient``, with ``_photo`` naming the photo).
+
+    Examples
+    --------
+    >>> from photogeom.lab.app._photo_scene import default_measurement
+    >>> doc = default_measurement()
+    >>> [len(v) for v in doc["parallelograms"][0]["lines"].values()], doc["_photo"]["size"]
+    ([3, 3], [900, 600])
+    """
+    sides, tiles = ground_segments(), _tile_edges()
+    lines = {key: sides[key] + tiles[key] for key in ("direction_1", "direction_2")}
+    x0, x1, _, _ = PAVING
+    return {
+        "frame": "pixel",
+        "principal_point": [SCENE_PP[0], SCENE_PP[1]],
+        "focal_length": None,
+        "sigma": 0.5,
+        "parallelograms": [
+            {
+                "lines": lines,
+                "shape": "rectangle",
+                "known_distance": {"between": ["P1", "P2"], "value": x1 - x0},
+            }
+        ],
+        "_photo": {"key": "scene", "name": "scene.png", "size": list(SCENE_SIZE)},
+    }
+
+
+def truth_json() -> dict[str, Any]:
+    """The scene's camera as the photo tool shows it beside the estimate: c, the
+    principal point, omega/phi/kappa (degrees) and X0 in the frame of the default
+    measurement's rectangle (the paving: origin at its corner P1, X along P1P2, Z up;
+    the scene's axes, shifted).
+
+    Examples
+    --------
+    >>> from photogeom.lab.app._photo_scene import truth_json
+    >>> truth_json()["projection_centre"]
+    [-5.0, -3.0, 1.6]
+    """
+    t = scene_truth()
+    x0, _, y0, _ = PAVING
+    origin = np.array([x0, y0, 0.0])
+    return {
+        "focal_length": t.focal_length,
+        "principal_point": list(t.principal_point),
+        "omega_phi_kappa_deg": [float(v) for v in t.omega_phi_kappa_deg],
+        "projection_centre": [round(float(v), 12) for v in t.projection_centre - origin],
+        "frame": "the paving's plane frame: origin at its corner (0.5, -3.0, 0) m, X along "
+        "the wall, Z up",
+    }

@@ -1,0 +1,254 @@
+"""What the photo tool draws over the photo from a solved camera: the vanishing points
+with their standard deviations, the horizon, and the check overlay (the grid of the first
+rectangle's plane and a box standing on it, projected through the camera).
+
+Pixels throughout (u right, v down, the centre of the top-left pixel at (0, 0)). A
+vanishing point is the image of a direction: for the unit homogeneous point V with
+covariance C_V (3, 3) the pixel (u, v) = (V_1 / V_3, V_2 / V_3) has the covariance
+J C_V J^T with J = [[1/w, 0, -u/w], [0, 1/w, -v/w]] (first-order propagation); its
+``sigma_px`` is the semi-major axis of the standard ellipse, sqrt of the larger
+eigenvalue. The horizon of a plane is the image of its line at infinity: the line through
+the vanishing points of two of its directions, l = V_1 x V_2.
+
+The overlay's grid lies in the plane of the first parallelogram: with a scale (a known
+distance or object points) one line every metre (object unit; every 2, 5, 10, ... when
+that would be more than :data:`MAX_GRID_LINES`), without one every |P1P2| / 4; it reaches
+one rectangle beyond each side. The box stands on the rectangle, its corners P1..P4 the
+base, as tall as |P1P2|, on the side of the plane where the camera is. Every segment is
+clipped at the critical plane (:func:`photogeom.core.camera.project_polylines`: the part
+behind the camera is dropped) and then to the photo's box.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from photogeom._typing import FloatArray
+from photogeom.core.camera import FrameCamera, photo_to_pixel, project_polylines
+from photogeom.parallelogram import CameraResult
+
+__all__ = [
+    "GRID_DIVISIONS",
+    "MAX_GRID_LINES",
+    "check_overlay",
+    "clip_segment",
+    "horizon_segment",
+    "overlay_lines",
+    "vanishing_point_entry",
+]
+
+#: Without a scale the grid has this many lines per |P1P2|.
+GRID_DIVISIONS = 4
+#: At most this many grid lines per direction.
+MAX_GRID_LINES = 48
+#: The horizon is clipped to this many times the photo's box (about its centre).
+HORIZON_BOX = 3.0
+_AT_INFINITY = 1e-9
+
+
+def _box(size: tuple[int, int], times: float = 1.0) -> tuple[float, float, float, float]:
+    """(u_min, v_min, u_max, v_max) of the photo's box (pixel edges) scaled about its
+    centre."""
+    w, h = size
+    cu, cv = (w - 1) / 2.0, (h - 1) / 2.0
+    return (cu - times * w / 2, cv - times * h / 2, cu + times * w / 2, cv + times * h / 2)
+
+
+def vanishing_point_entry(
+    V: Any, cov: Any, size: tuple[int, int], axis: str | None, item: int, direction: int
+) -> dict[str, Any]:
+    """One vanishing point as the page draws it.
+
+    ``uv`` (None at infinity), ``direction`` the unit image direction from the photo's
+    centre towards it (along the image lines when at infinity), ``sigma_px`` (None when
+    at infinity or unknown), ``inside`` the photo.
+
+    Examples
+    --------
+    >>> e = vanishing_point_entry([2000.0, 300.0, 1.0], None, (900, 600), "x", 0, 1)
+    >>> e["uv"], e["inside"], [round(d, 3) for d in e["direction"]]
+    ([2000.0, 300.0], False, [1.0, 0.0])
+    """
+    h = np.asarray(V, dtype=np.float64)
+    h = h / np.linalg.norm(h)
+    w_ = float(h[2])
+    centre = np.array([(size[0] - 1) / 2.0, (size[1] - 1) / 2.0])
+    entry: dict[str, Any] = {"axis": axis, "parallelogram": item, "line_direction": direction}
+    if abs(w_) < _AT_INFINITY * max(abs(h[0]), abs(h[1]), 1.0):
+        d = h[:2]
+        entry.update(uv=None, sigma_px=None, inside=False)
+    else:
+        uv = h[:2] / w_
+        d = uv - centre
+        sigma = None
+        if cov is not None and np.isfinite(np.asarray(cov, float)).all():
+            J = np.array([[1.0, 0.0, -uv[0]], [0.0, 1.0, -uv[1]]]) / w_
+            S = J @ np.asarray(cov, float) @ J.T
+            sigma = float(math.sqrt(max(float(np.linalg.eigvalsh(S)[-1]), 0.0)))
+        u_min, v_min, u_max, v_max = _box(size)
+        inside = bool(u_min <= uv[0] <= u_max and v_min <= uv[1] <= v_max)
+        entry.update(uv=[float(uv[0]), float(uv[1])], sigma_px=sigma, inside=inside)
+    norm = float(np.hypot(*d))
+    entry["direction"] = [float(d[0] / norm), float(d[1] / norm)] if norm > 0 else [0.0, 0.0]
+    return entry
+
+
+def clip_segment(
+    p: FloatArray, q: FloatArray, box: tuple[float, float, float, float]
+) -> tuple[FloatArray, FloatArray] | None:
+    """The part of the segment p -> q inside ``box`` (Liang-Barsky), or None.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> a, b = clip_segment(np.array([-10.0, 5.0]), np.array([20.0, 5.0]), (0, 0, 10, 10))
+    >>> a.tolist(), b.tolist()
+    ([0.0, 5.0], [10.0, 5.0])
+    """
+    d = q - p
+    lo, hi = 0.0, 1.0
+    for k, (a, b) in enumerate(((box[0], box[2]), (box[1], box[3]))):
+        if abs(d[k]) < 1e-300:
+            if not a <= p[k] <= b:
+                return None
+            continue
+        t1, t2 = (a - p[k]) / d[k], (b - p[k]) / d[k]
+        lo, hi = max(lo, min(t1, t2)), min(hi, max(t1, t2))
+        if lo > hi:
+            return None
+    return p + lo * d, p + hi * d
+
+
+def horizon_segment(vps: list[dict[str, Any]], size: tuple[int, int]) -> list[list[float]] | None:
+    """The horizon of the first rectangle's plane: the line through the vanishing points
+    of its two directions (``parallelogram`` 0), clipped to :data:`HORIZON_BOX` times the
+    photo's box; None when it misses the box (a view straight down).
+
+    Examples
+    --------
+    >>> vps = [vanishing_point_entry([-500.0, 200.0, 1.0], None, (900, 600), "x", 0, 1),
+    ...        vanishing_point_entry([1500.0, 220.0, 1.0], None, (900, 600), "y", 0, 2)]
+    >>> [[round(v, 1) for v in p] for p in horizon_segment(vps, (900, 600))]
+    [[-900.5, 196.0], [1799.5, 223.0]]
+    """
+    first = [e for e in vps if e.get("parallelogram") == vps[0].get("parallelogram")] if vps else []
+    if len(first) < 2:
+        return None
+    h = []
+    for e in first[:2]:
+        if e["uv"] is None:
+            h.append(np.array([e["direction"][0], e["direction"][1], 0.0]))
+        else:
+            h.append(np.array([e["uv"][0], e["uv"][1], 1.0]))
+    line = np.cross(h[0], h[1])
+    a, b, c = line
+    if not np.isfinite(line).all() or math.hypot(a, b) < 1e-300:
+        return None
+    box = _box(size, HORIZON_BOX)
+    # a point of the line and its direction, then clipped as a long segment
+    p0 = -c * np.array([a, b]) / (a * a + b * b)
+    d = np.array([-b, a]) / math.hypot(a, b)
+    span = 4.0 * HORIZON_BOX * max(size) + float(np.hypot(*p0))
+    part = clip_segment(p0 - span * d, p0 + span * d, box)
+    if part is None:
+        return None
+    ends = sorted(([float(v) for v in p] for p in part), key=lambda p: (p[0], p[1]))
+    return ends  # left to right
+
+
+def _nice_step(length: float, count: int) -> float:
+    """The step of 1, 2 or 5 x 10^k (>= 1 unit) giving at most ``count`` lines."""
+    step = 1.0
+    while length / step > count:
+        for f in (2.0, 2.5, 2.0):
+            step *= f
+            if length / step <= count:
+                break
+    return step
+
+
+def _plane_frame(result: CameraResult) -> tuple[FrameCamera, FloatArray, bool]:
+    """The camera and the first parallelogram's corners (4, 3) in one frame: the object
+    frame when the corners are placed (a scale is known), else the photo camera frame
+    (R = I, X0 = 0) with the model points (|P1| = 1). And whether a scale is known."""
+    cam = result.camera
+    item = result.parallelograms[0]
+    if item.object_points is not None and cam.projection_centre is not None:
+        camera = FrameCamera(
+            cam.focal_length,
+            np.asarray(cam.projection_centre, float),
+            np.asarray(cam.rotation_matrix, float),
+        )
+        return camera, np.asarray(item.object_points, float), True
+    camera = FrameCamera(cam.focal_length, np.zeros(3), np.eye(3))
+    return camera, np.asarray(item.model_points, float), False
+
+
+def overlay_lines(result: CameraResult) -> tuple[FrameCamera, dict[str, list[FloatArray]]]:
+    """The check overlay as object-space segments (each (2, 3)): ``grid`` and ``box``,
+    in the frame of the camera returned (see the module's docstring)."""
+    camera, P, scaled = _plane_frame(result)
+    a, b = P[1] - P[0], P[3] - P[0]
+    la, lb = float(np.linalg.norm(a)), float(np.linalg.norm(b))
+    ea, eb = a / la, b / lb
+    step = _nice_step(3 * max(la, lb), MAX_GRID_LINES) if scaled else la / GRID_DIVISIONS
+    grid: list[FloatArray] = []
+    for along, across, l_along, l_across in ((ea, eb, la, lb), (eb, ea, lb, la)):
+        # lines parallel to `along` at every step of `across`, from one side beyond to one
+        for t in np.arange(math.ceil(-l_across / step), math.floor(2 * l_across / step) + 1):
+            start = P[0] + t * step * across - l_along * along
+            grid.append(np.stack([start, start + 3 * l_along * along]))
+    normal = np.cross(a, b)
+    normal /= np.linalg.norm(normal)
+    if normal @ (camera.projection_centre - P[0]) < 0:
+        normal = -normal  # the box stands on the side the camera sees
+    top = P + la * normal
+    box = [np.stack([P[i], P[(i + 1) % 4]]) for i in range(4)]
+    box += [np.stack([top[i], top[(i + 1) % 4]]) for i in range(4)]
+    box += [np.stack([P[i], top[i]]) for i in range(4)]
+    return camera, {"grid": grid, "box": box}
+
+
+def _project_segments(
+    camera: FrameCamera, segments: list[FloatArray], pp: FloatArray, size: tuple[int, int]
+) -> list[list[list[float]]]:
+    """Each segment projected (the part behind the camera dropped) and clipped to the
+    photo's box: polylines of two pixels each."""
+    if not segments:
+        return []
+    nan = np.full((1, 3), np.nan)
+    stacked = np.concatenate([np.concatenate([s, nan]) for s in segments])
+    xy = project_polylines(camera, stacked)
+    uv = photo_to_pixel(xy, pp)
+    box = _box(size)
+    out: list[list[list[float]]] = []
+    breaks = np.flatnonzero(np.isnan(uv[:, 0]))
+    for part in np.split(uv, breaks):
+        part = part[np.isfinite(part[:, 0])]
+        if len(part) < 2:
+            continue
+        clipped = clip_segment(part[0], part[-1], box)
+        if clipped is not None:
+            out.append([[float(v) for v in clipped[0]], [float(v) for v in clipped[1]]])
+    return out
+
+
+def check_overlay(result: CameraResult, size: tuple[int, int]) -> dict[str, Any]:
+    """``{"grid": [polyline, ...], "box": [...]}`` in pixels, clipped to the photo.
+
+    Examples
+    --------
+    >>> from photogeom.lab.app._photo_scene import default_measurement
+    >>> from photogeom.parallelogram import camera_problem_from_json, orient_camera
+    >>> doc = {k: v for k, v in default_measurement().items() if k != "_photo"}
+    >>> overlay = check_overlay(orient_camera(**camera_problem_from_json(doc)), (900, 600))
+    >>> len(overlay["box"]), len(overlay["grid"]) > 10  # two top edges are above the photo
+    (10, True)
+    """
+    camera, parts = overlay_lines(result)
+    pp = np.asarray(result.camera.principal_point, float)
+    with np.errstate(all="ignore"):
+        return {name: _project_segments(camera, segs, pp, size) for name, segs in parts.items()}

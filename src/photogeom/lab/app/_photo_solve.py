@@ -1,0 +1,334 @@
+"""The photo tool's solve: a measurement (the input JSON of ``photogeom orient``, a camera
+problem, docs/cameras.md) in, everything the page draws out.
+
+:func:`solve_measurement` checks the measurement, drops the parallelograms that are not
+complete yet (fewer than two segments of a direction and no corners or sides), solves
+the rest with :func:`photogeom.parallelogram.orient_camera` (van den Heuvel 1997:
+coplanar parallel lines, several parallelograms sharing one camera) and answers the
+read-out rows, the vanishing points with their standard deviations, the horizon, every
+segment's residual and the check overlay (:mod:`._photo_overlay`). A measurement that
+cannot be solved yet is no error: ``{"ok": false, "message": ...}`` with the vanishing
+points that can already be fitted, so the page shows progress while the user measures.
+A malformed one raises InputError (the endpoint's 400).
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from photogeom.errors import InputError, PhotogeomError
+from photogeom.lab.app._photo_overlay import (
+    check_overlay,
+    horizon_segment,
+    vanishing_point_entry,
+)
+from photogeom.lab.app._photo_readout import line_residuals, readout_rows
+from photogeom.lab.app._photo_scene import truth_json
+from photogeom.lab.app._photo_sources import MOTORCYCLE_FOCAL, MOTORCYCLE_PP, PHOTOS, Photo
+from photogeom.parallelogram import (
+    CameraResult,
+    camera_problem_from_json,
+    fit_vanishing_point,
+    orient_camera,
+)
+
+__all__ = [
+    "DIRECTIONS",
+    "Measurement",
+    "axes_of",
+    "read_measurement",
+    "solve_measurement",
+    "truth_of",
+]
+
+#: The two directions of a parallelogram's lines (P1 -> P2 and P1 -> P4).
+DIRECTIONS = ("direction_1", "direction_2")
+#: The object axis of each direction of a parallelogram in the plane ``plane``.
+_PLANE_AXES = {"xy": ("x", "y"), "xz": ("x", "z"), "yz": ("y", "z")}
+_ITEM = re.compile(r"parallelograms\[(\d+)\]")
+
+
+@dataclass(frozen=True)
+class Measurement:
+    """A checked measurement: the photo it names, the camera problem for orient_camera
+    (``doc``: the comments dropped, incomplete parallelograms left out) and which of the
+    input's parallelograms ``doc`` holds (``kept``)."""
+
+    photo: Photo
+    source: dict[str, Any]
+    doc: dict[str, Any]
+    kept: tuple[int, ...]
+    incomplete: tuple[int, ...]
+
+    @property
+    def sigma(self) -> float:
+        """The standard deviation of a measured coordinate, pixels."""
+        return float(self.doc.get("sigma", 1.0))
+
+
+def _photo_of(doc: Mapping[str, Any], store: Any) -> Photo:
+    meta = doc.get("_photo")
+    if not isinstance(meta, Mapping) or not isinstance(meta.get("key"), str):
+        raise InputError('_photo: expected {"key": "<photo key>", ...} naming the photo measured')
+    photo = store.get(meta["key"])
+    if photo is None:
+        raise InputError(
+            f"_photo.key: the photo {meta['key'][:40]!r} is not held by the lab (it may have "
+            "expired): load it again"
+        )
+    return photo
+
+
+def _segment_count(item: Mapping[str, Any], key: str) -> int:
+    lines = item.get("lines")
+    segs = lines.get(key) if isinstance(lines, Mapping) else None
+    return len(segs) if isinstance(segs, list) else 0
+
+
+def _is_incomplete(item: Any) -> bool:
+    """Lines alone with fewer than two segments of a direction: not solvable yet."""
+    if not isinstance(item, Mapping):
+        return False  # orient_camera names what is wrong with it
+    if item.get("image_points") is not None or item.get("sides") is not None:
+        return False
+    return min(_segment_count(item, key) for key in DIRECTIONS) < 2
+
+
+def _check_loose_segments(item: Mapping[str, Any], index: int) -> None:
+    """The segments of an incomplete parallelogram, checked as orient_camera would."""
+    lines = item.get("lines")
+    if lines is None:
+        return
+    if not isinstance(lines, Mapping):
+        raise InputError(f"parallelograms[{index}].lines: expected {{direction_1, direction_2}}")
+    for key in DIRECTIONS:
+        segs = lines.get(key) or []
+        if not isinstance(segs, list):
+            raise InputError(f"parallelograms[{index}].lines.{key}: expected a list of segments")
+        for j, seg in enumerate(segs):
+            ok = isinstance(seg, list) and len(seg) == 4
+            ok = ok and all(
+                isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
+                for v in seg
+            )
+            if not ok or max(abs(float(v)) for v in seg) > 1e9:
+                raise InputError(
+                    f"parallelograms[{index}].lines.{key}[{j}]: expected four finite numbers "
+                    "[u1, v1, u2, v2] (pixels)"
+                )
+
+
+def read_measurement(data: Any, *, store: Any = PHOTOS) -> Measurement:
+    """Check a measurement and find its photo; InputError names the first bad field.
+
+    Examples
+    --------
+    >>> from photogeom.lab.app._photo_scene import default_measurement
+    >>> m = read_measurement(default_measurement())
+    >>> m.photo.key, m.kept, m.incomplete
+    ('scene', (0,), ())
+    >>> read_measurement({"parallelograms": []})
+    Traceback (most recent call last):
+    ...
+    photogeom.errors.InputError: _photo: expected {"key": "<photo key>", ...} naming the photo measured
+    """  # noqa: E501
+    if not isinstance(data, Mapping):
+        raise InputError(f"measurement: expected a JSON object, got {type(data).__name__}")
+    photo = _photo_of(data, store)
+    items = data.get("parallelograms")
+    if items is not None and not isinstance(items, list):
+        raise InputError("parallelograms: expected a list of parallelograms")
+    items = items or []
+    incomplete = tuple(k for k, item in enumerate(items) if _is_incomplete(item))
+    for k in incomplete:
+        _check_loose_segments(items[k], k)
+    kept = tuple(k for k in range(len(items)) if k not in incomplete)
+    doc = {k: v for k, v in data.items() if not str(k).startswith("_")}
+    doc["parallelograms"] = [items[k] for k in kept]
+    return Measurement(photo, dict(data), doc, kept, incomplete)
+
+
+def _original_names(message: str, kept: tuple[int, ...]) -> str:
+    """``parallelograms[k]`` of the solved list renamed to the input's index."""
+
+    def rename(match: re.Match[str]) -> str:
+        k = int(match.group(1))
+        return f"parallelograms[{kept[k]}]" if k < len(kept) else match.group(0)
+
+    return _ITEM.sub(rename, message)
+
+
+def axes_of(item: Any, index: int) -> tuple[str | None, str | None]:
+    """The object axes of a parallelogram's two directions: its ``plane`` ("xy": P1 -> P2
+    along X, P1 -> P4 along Y), else x and y for the first one (the object frame is its
+    plane frame), else unknown.
+
+    Examples
+    --------
+    >>> axes_of({}, 0), axes_of({"plane": "yz"}, 3), axes_of({}, 1)
+    (('x', 'y'), ('y', 'z'), (None, None))
+    """
+    plane = item.get("plane") if isinstance(item, Mapping) else None
+    if isinstance(plane, str) and plane in _PLANE_AXES:
+        return _PLANE_AXES[plane]
+    return ("x", "y") if index == 0 else (None, None)
+
+
+def _fitted_vanishing_points(m: Measurement) -> list[dict[str, Any]]:
+    """What can be computed before a solve: each direction with two or more segments."""
+    out: list[dict[str, Any]] = []
+    items = m.source.get("parallelograms") or []
+    for k, item in enumerate(items):
+        if not isinstance(item, Mapping):
+            continue
+        axes = axes_of(item, k)
+        for j, key in enumerate(DIRECTIONS):
+            if _segment_count(item, key) < 2:
+                continue
+            try:
+                vp = fit_vanishing_point(item["lines"][key], m.sigma, name=key)
+            except PhotogeomError:
+                continue
+            out.append(
+                vanishing_point_entry(vp.point, vp.covariance, m.photo.size, axes[j], k, j + 1)
+            )
+    return out
+
+
+def _solved_vanishing_points(m: Measurement, result: CameraResult) -> list[dict[str, Any]]:
+    items = m.source.get("parallelograms") or []
+    out = []
+    for pos, k in enumerate(m.kept):
+        item = result.parallelograms[pos]
+        cov = item.covariance.get("vanishing_points")
+        axes = axes_of(items[k], k)
+        for j in range(2):
+            C = None if cov is None else np.asarray(cov)[j]
+            V = np.asarray(item.vanishing_points)[j]
+            out.append(vanishing_point_entry(V, C, m.photo.size, axes[j], k, j + 1))
+    return out
+
+
+def _unsolved(m: Measurement, message: str, started: float) -> dict[str, Any]:
+    return {
+        "ok": False,
+        "message": message,
+        "vanishing_points": _fitted_vanishing_points(m),
+        "solve_ms": 1e3 * (time.perf_counter() - started),
+    }
+
+
+def _need_more(m: Measurement) -> str:
+    items = m.source.get("parallelograms") or []
+    if not items:
+        return (
+            "Measure a rectangle: draw at least two segments along each of its two "
+            "directions, or place its four corners."
+        )
+    k = m.incomplete[0]
+    counts = [_segment_count(items[k], key) for key in DIRECTIONS]
+    return (
+        f"Draw at least two segments of each direction of rectangle {k + 1} (now "
+        f"{counts[0]} of direction 1, {counts[1]} of direction 2)."
+    )
+
+
+def truth_of(photo: Photo) -> dict[str, Any] | None:
+    """The known camera of a photo: all of it for the rendered scene, the calibration
+    (focal length, principal point) of the Middlebury motorcycle, None for an upload.
+
+    Examples
+    --------
+    >>> from photogeom.lab.app._photo_sources import default_photo
+    >>> truth_of(default_photo())["focal_length"]
+    994.978
+    """
+    if photo.key == "scene":
+        return truth_json()
+    if photo.key == "motorcycle":
+        return {
+            "focal_length": MOTORCYCLE_FOCAL,
+            "principal_point": list(MOTORCYCLE_PP),
+            "frame": "the Middlebury calibration (Scharstein et al. 2014); no pose is known",
+        }
+    return None
+
+
+def solve_measurement(data: Any, *, store: Any = PHOTOS) -> dict[str, Any]:
+    """The answer of ``POST /api/photo/solve`` (docs/photo.md) for a measurement.
+
+    Parameters
+    ----------
+    data : dict
+        The measurement: the input JSON of ``photogeom orient`` with ``_photo`` naming
+        the photo (its key in the photo store).
+    store : photo store
+        Where the photo is found by its key.
+
+    Returns
+    -------
+    dict
+        ``{"ok": true, "readout", "camera", "vanishing_points", "horizon", "residuals",
+        "overlay", "warnings", "truth", "solve_ms"}`` or ``{"ok": false, "message",
+        "vanishing_points", "solve_ms"}``.
+
+    Raises
+    ------
+    InputError
+        A malformed measurement (a bad field, named).
+
+    Examples
+    --------
+    >>> from photogeom.lab.app._photo_scene import default_measurement
+    >>> out = solve_measurement(default_measurement())
+    >>> out["ok"], round(out["camera"]["focal_length"], 1)
+    (True, 1000.0)
+    >>> solve_measurement({**default_measurement(), "parallelograms": []})["message"]
+    'Measure a rectangle: draw at least two segments along each of its two directions, or place its four corners.'
+    """  # noqa: E501
+    started = time.perf_counter()
+    with np.errstate(all="ignore"):  # hostile numbers: the results are checked instead
+        return _solve(read_measurement(data, store=store), started)
+
+
+def _solve(m: Measurement, started: float) -> dict[str, Any]:
+    if not m.doc["parallelograms"]:
+        return _unsolved(m, _need_more(m), started)
+    try:
+        kwargs = camera_problem_from_json(m.doc)
+    except InputError as exc:
+        raise InputError(_original_names(str(exc), m.kept)) from None
+    try:
+        result = orient_camera(**kwargs)
+    except PhotogeomError as exc:
+        text = _original_names(str(exc), m.kept)
+        return _unsolved(m, f"No camera from this measurement yet: {text}", started)
+    return _answer(m, result, truth_of(m.photo), started)
+
+
+def _answer(m: Measurement, result: CameraResult, truth: Any, started: float) -> dict[str, Any]:
+    vps = _solved_vanishing_points(m, result)
+    warnings = list(result.warnings)
+    if m.incomplete:
+        warnings.append(_need_more(m) + " It is left out until then.")
+    residuals = line_residuals(m, result)
+    out: dict[str, Any] = {
+        "ok": True,
+        "warnings": warnings,
+        "readout": readout_rows(result, m.photo.size, residuals, truth),
+        "camera": result.to_json()["camera"],
+        "truth": truth,
+        "vanishing_points": vps,
+        "horizon": horizon_segment(vps, m.photo.size),
+        "residuals": residuals,
+        "overlay": check_overlay(result, m.photo.size),
+    }
+    out["solve_ms"] = 1e3 * (time.perf_counter() - started)
+    return out

@@ -1,0 +1,231 @@
+"""The photo tool's JSON API (issue 12): solve and examples through the lab's own Flask
+app (its guard included), the answers checked against the rendered scene's camera and
+OpenCV; every refusal one sentence with status 400, never a 500 (Hypothesis fuzz)."""
+
+from __future__ import annotations
+
+import copy
+import json
+import math
+import os
+from collections.abc import Iterator
+from typing import Any
+
+import cv2
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from photogeom.lab.app import create_app
+from photogeom.lab.app._photo_api import register_photo_api
+from photogeom.lab.app._photo_scene import default_measurement, scene_truth
+from photogeom.lab.app._security import BODY_LIMIT
+
+EXAMPLES = int(os.environ.get("PHOTOGEOM_FUZZ_EXAMPLES", 40))
+FUZZ = settings(
+    max_examples=EXAMPLES,
+    deadline=None,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture],
+    derandomize=True,
+)
+OPENCV_FLIP = np.diag([1.0, -1.0, -1.0])
+
+
+@pytest.fixture(scope="module")
+def client() -> Iterator[Any]:
+    app = create_app()
+    if not any(r.rule == "/api/photo/solve" for r in app.server.url_map.iter_rules()):
+        register_photo_api(app.server)  # until the page registers it itself
+    yield app.server.test_client()
+
+
+def post(client: Any, doc: Any, path: str = "/api/photo/solve", **kw: Any) -> Any:
+    body = doc if isinstance(doc, bytes) else json.dumps(doc).encode()
+    return client.post(path, data=body, content_type="application/json", **kw)
+
+
+def refused(response: Any) -> str:
+    assert response.status_code == 400, response.get_data()[:300]
+    error = response.get_json()["error"]
+    assert isinstance(error, str) and 0 < len(error) <= 400 and "\n" not in error
+    assert "Traceback" not in error
+    return error
+
+
+def opencv_pixels(points: np.ndarray) -> np.ndarray:
+    """The scene camera's images of object points by cv2.projectPoints (R_cv = D R^T)."""
+    t = scene_truth()
+    (u0, v0), c = t.principal_point, t.focal_length
+    K = np.array([[c, 0, u0], [0, c, v0], [0, 0, 1.0]])
+    R_cv = OPENCV_FLIP @ t.rotation.T
+    rvec, _ = cv2.Rodrigues(R_cv)
+    pix, _ = cv2.projectPoints(
+        np.asarray(points, float), rvec, -R_cv @ t.projection_centre, K, None
+    )
+    return pix.reshape(-1, 2)
+
+
+def test_the_default_measurement_solves_to_the_scene_camera(client: Any) -> None:
+    out = post(client, default_measurement()).get_json()
+    assert out["ok"] is True
+    t = scene_truth()
+    cam = out["camera"]
+    sd_c = math.sqrt(cam["covariance"]["focal_length"])
+    assert abs(cam["focal_length"] - t.focal_length) < 1e-6  # noise-free lines: exact
+    assert 1.0 < sd_c < 200.0  # sigma 0.5 px propagated: a real, finite spread
+    np.testing.assert_allclose(cam["omega_phi_kappa_deg"], t.omega_phi_kappa_deg, atol=1e-9)
+    np.testing.assert_allclose(
+        cam["projection_centre"], out["truth"]["projection_centre"], atol=1e-9
+    )
+    assert out["readout"][0][0] == "Focal length" and "±" in out["readout"][0][1]
+    assert "p = " in out["readout"][3][1]
+    assert out["solve_ms"] > 0
+
+
+def test_vanishing_points_and_horizon_match_opencv(client: Any) -> None:
+    """The vanishing points of X and Y are cv2.projectPoints of points far along each
+    axis; the horizon passes through both."""
+    out = post(client, default_measurement()).get_json()
+    X0 = scene_truth().projection_centre
+    far = X0 + np.array([[1e9, 0, 0], [0, 1e9, 0]])
+    expected = opencv_pixels(far)
+    by_axis = {e["axis"]: e for e in out["vanishing_points"]}
+    for k, axis in enumerate("xy"):
+        np.testing.assert_allclose(by_axis[axis]["uv"], expected[k], atol=1e-3)  # 1e-3 px
+        assert 0 < by_axis[axis]["sigma_px"] < 1e3 and by_axis[axis]["inside"] is False
+    (a, b) = np.array(out["horizon"])
+    for p in expected:
+        cross = (b - a)[0] * (p - a)[1] - (b - a)[1] * (p - a)[0]
+        assert abs(cross) / np.linalg.norm(b - a) < 1e-3  # distance from the horizon, px
+
+
+def test_a_bad_line_stands_out_in_the_residuals(client: Any) -> None:
+    doc = default_measurement()
+    seg = doc["parallelograms"][0]["lines"]["direction_1"][2]
+    seg[3] += 6.0  # one endpoint of the tile edge 6 px off
+    out = post(client, doc).get_json()
+    res = out["residuals"]["parallelograms"][0]
+    assert res["direction_1"][2] == max(res["direction_1"] + res["direction_2"])
+    assert res["direction_1"][2] > 1.0
+    assert "rejected" in out["readout"][3][1]
+
+
+def test_not_enough_lines_is_progress_not_an_error(client: Any) -> None:
+    doc = default_measurement()
+    lines = doc["parallelograms"][0]["lines"]
+    lines["direction_2"] = lines["direction_2"][:1]
+    response = post(client, doc)
+    assert response.status_code == 200
+    out = response.get_json()
+    assert out["ok"] is False and "1 of direction 2" in out["message"]
+    # direction 1 has three segments: its vanishing point is already there
+    (vp,) = out["vanishing_points"]
+    expected = opencv_pixels(scene_truth().projection_centre + np.array([[1e9, 0, 0]]))[0]
+    np.testing.assert_allclose(vp["uv"], expected, atol=1e-3)
+
+
+def test_an_incomplete_second_rectangle_is_left_out(client: Any) -> None:
+    doc = default_measurement()
+    doc["parallelograms"].append({"lines": {"direction_1": [[10, 10, 200, 30]]}})
+    out = post(client, doc).get_json()
+    assert out["ok"] is True and out["residuals"]["parallelograms"][1] is None
+    assert any("rectangle 2" in w for w in out["warnings"])
+
+
+def test_the_examples(client: Any) -> None:
+    examples = client.get("/api/photo/examples").get_json()
+    assert [e["key"] for e in examples] == ["scene", "motorcycle"]
+    assert examples[0]["truth"]["focal_length"] == 1000.0
+    for e in examples:
+        assert client.get(f"/api/photo/{e['key']}").status_code == 200
+        out = post(client, e["measurement"]).get_json()
+        assert out["ok"] is True, out
+    motorcycle = post(client, examples[1]["measurement"]).get_json()
+    assert motorcycle["camera"]["focal_length"] == pytest.approx(994.978)
+
+
+@pytest.mark.parametrize(
+    ("change", "words"),
+    [
+        (lambda d: d.pop("_photo"), "_photo"),
+        (lambda d: d["_photo"].update(key="nope"), "not held by the lab"),
+        (lambda d: d.update(colour=1), "unknown field 'colour'"),
+        (lambda d: d.update(sigma=-1), "sigma"),
+        (lambda d: d.update(principal_point="middle"), "principal_point"),
+        (lambda d: d["parallelograms"][0]["lines"]["direction_1"][0].append(3), "direction_1"),
+        (lambda d: d["parallelograms"][0].update(shape="circle"), "shape"),
+        (lambda d: d.update(parallelograms={"a": 1}), "parallelograms"),
+    ],
+)
+def test_bad_measurements_are_refused_in_one_sentence(client: Any, change: Any, words: str) -> None:
+    doc = default_measurement()
+    change(doc)
+    assert words in refused(post(client, doc))
+
+
+def test_bad_bodies_are_refused(client: Any) -> None:
+    assert "not JSON" in refused(post(client, b"{"))
+    assert "no body" in refused(post(client, b""))
+    assert "JSON object" in refused(post(client, [1, 2]))
+    assert "not JSON" in refused(post(client, b"[" * 5000))
+    big = post(client, b" " * (BODY_LIMIT + 1))
+    assert big.status_code == 413 and "limit" in big.get_json()["error"]
+    cross = post(client, default_measurement(), headers={"Sec-Fetch-Site": "cross-site"})
+    assert cross.status_code == 403
+    evil = post(client, default_measurement(), headers={"Host": "evil.example"})
+    assert evil.status_code == 403
+    assert client.put("/api/photo/solve").status_code == 405
+
+
+numbers = (
+    st.floats(allow_nan=False, allow_infinity=False)
+    | st.integers(min_value=-(10**30), max_value=10**30)
+    | st.sampled_from([0, -0.0, 1e308, -1e308, 5e-324, 1e6, 449.5])
+)
+json_values = st.recursive(
+    st.none() | st.booleans() | numbers | st.text(max_size=8),
+    lambda inner: (
+        st.lists(inner, max_size=5) | st.dictionaries(st.text(max_size=6), inner, max_size=4)
+    ),
+    max_leaves=20,
+)
+segments = st.lists(numbers, min_size=4, max_size=4) | json_values
+fields = st.sampled_from(
+    ["principal_point", "focal_length", "sigma", "alpha", "refine", "frame", "parallelograms"]
+)
+
+
+@st.composite
+def measurements(draw: st.DrawFn) -> Any:
+    doc = default_measurement()
+    for _ in range(draw(st.integers(0, 3))):
+        kind = draw(st.integers(0, 3))
+        item = doc["parallelograms"][0]
+        if kind == 0:
+            doc[draw(fields)] = draw(json_values)
+        elif kind == 1:
+            key = draw(st.sampled_from(["direction_1", "direction_2"]))
+            segs = item["lines"][key]
+            segs[draw(st.integers(0, len(segs) - 1))] = draw(segments)
+        elif kind == 2:
+            item[draw(st.sampled_from(["shape", "known_distance", "image_points", "sides"]))] = (
+                draw(json_values)
+            )
+        else:
+            doc["parallelograms"].append(draw(json_values))
+    return doc
+
+
+@FUZZ
+@given(doc=measurements())
+def test_fuzzed_measurements_never_fail_the_server(client: Any, doc: Any) -> None:
+    response = post(client, copy.deepcopy(doc))
+    assert response.status_code in (200, 400), response.get_data()[:300]
+    out = response.get_json()
+    if response.status_code == 400:
+        refused(response)
+    else:
+        assert isinstance(out["ok"], bool) and out["solve_ms"] >= 0
+        if not out["ok"]:
+            assert out["message"] and "\n" not in out["message"]
