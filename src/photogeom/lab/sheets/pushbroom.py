@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
+from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 from numpy.typing import NDArray
@@ -22,6 +24,7 @@ from photogeom.lab.scenes import Scene, get_scene, polyline3d, scene_names
 from photogeom.lab.sheets.base import Parameter, ParamValue, Sheet
 from photogeom.lab.sheets.viewing import (
     LayerSpec,
+    model_key,
     overview_panel,
     role_style,
     scene_layers,
@@ -332,6 +335,45 @@ def draw(params: Mapping[str, ParamValue]) -> Drawing:
     >>> [panel.key for panel in draw(SHEET.resolve()).panels]
     ['overview', 'image_forward', 'image_backward', 'restitution', 'readout']
     """
+    m = _model(model_key(params))
+    overview = overview_panel(params, m.layers, centre=m.centre, size=m.size, title="Overview")
+    restitution = restitution_panel(
+        params,
+        m.allp,
+        m.ok,
+        m.res,
+        (m.scene.centre, m.scene.size),
+        "Restituted model (brown) over the true one (grey)",
+    )
+    return Drawing(
+        title="Push-broom scanner: forward and backward images",
+        panels=(overview, m.img_f, m.img_b, restitution, m.readout),
+        caption=CAPTION,
+    )
+
+
+@dataclass(frozen=True, eq=False)
+class _Model:
+    """What the sheet draws that the view does not change (see :func:`_model`)."""
+
+    scene: Scene
+    layers: list[LayerSpec]  # the overview's, in object space
+    centre: FloatArray
+    size: float
+    img_f: Panel
+    img_b: Panel
+    allp: FloatArray
+    ok: NDArray[np.bool_]
+    res: Intersection
+    readout: Panel
+
+
+@lru_cache(maxsize=8)
+def _model(key: tuple[tuple[str, ParamValue], ...]) -> _Model:
+    """The images, the restitution and the overview's layers for the values ``key``
+    (:func:`~photogeom.lab.sheets.viewing.model_key`): computed once while only the view
+    moves."""
+    params = dict(key)
     scene = get_scene(str(params["scene"]))
     fwd, bwd = scanners(params)
     t = float(params["time"])
@@ -348,34 +390,25 @@ def draw(params: Mapping[str, ParamValue]) -> Drawing:
     )
     t_lo = min(lo_f * fwd.sensor.line_period, lo_b * bwd.sensor.line_period, t)
     t_hi = max(hi_f * fwd.sensor.line_period, hi_b * bwd.sensor.line_period, t)
-    overview = _overview(params, scene, (fwd, bwd), (t, t_lo, t_hi))
+    layers, centre, size = _overview_layers(params, scene, (fwd, bwd), (t, t_lo, t_hi))
     fwd_e, bwd_e = with_errors(fwd, params, "f"), with_errors(bwd, params, "b")
     # The measured images are the true ones: ground -> image with the true orientation.
     res = restitute_pair(fwd_e, (im_f[ok, 1], im_f[ok, 0]), bwd_e, (im_b[ok, 1], im_b[ok, 0]))
-    restitution = restitution_panel(
-        params,
-        allp,
-        ok,
-        res,
-        (scene.centre, scene.size),
-        "Restituted model (brown) over the true one (grey)",
-    )
     readout = _readout(float(params["height"]), z_ground, (fwd, bwd), res, allp[ok])
-    return Drawing(
-        title="Push-broom scanner: forward and backward images",
-        panels=(overview, img_f, img_b, restitution, readout),
-        caption=CAPTION,
-    )
+    for a in (allp, ok, res.points, res.parallax):
+        a.flags.writeable = False
+    return _Model(scene, layers, centre, size, img_f, img_b, allp, ok, res, readout)
 
 
-def _overview(
+def _overview_layers(
     params: Mapping[str, ParamValue],
     scene: Scene,
     pair: tuple[PushbroomScanner, PushbroomScanner],
     times: tuple[float, float, float],
-) -> Panel:
-    """The object, the flight line over the strip's times ``(t, t_lo, t_hi)`` and each
-    sensor's extreme rays and imaged line now."""
+) -> tuple[list[LayerSpec], FloatArray, float]:
+    """The overview's layers (the object, the flight line over the strip's times
+    ``(t, t_lo, t_hi)`` and each sensor's extreme rays and imaged line now), centre and
+    size."""
     fwd, bwd = pair
     t, t_lo, t_hi = times
     H = float(params["height"])
@@ -397,7 +430,7 @@ def _overview(
         layers.append((now, style, f"{name}: extreme rays, imaged line; strip edges"))
     centre = np.array([scene.centre[0], scene.centre[1], 0.5 * (z_ground + H)])
     size = 1.3 * max(scene.size, H)
-    return overview_panel(params, layers, centre=centre, size=size, title="Overview")
+    return layers, centre, size
 
 
 def restitution_panel(

@@ -61,11 +61,13 @@ __all__ = [
     "ANAGLYPH_RIGHT",
     "GRABMAIER_TO_PHOTO",
     "VIEW_GROUP",
+    "VIEW_NAMES",
     "LayerSpec",
     "anaglyph_cameras",
     "anaglyph_parameters",
     "grabmaier_camera",
     "grabmaier_rotation",
+    "model_key",
     "overview_panel",
     "role_style",
     "scene_layers",
@@ -241,6 +243,24 @@ def view_parameters(**defaults: ParamValue) -> tuple[Parameter, ...]:
     return _with_defaults((*_VIEW, *anaglyph_parameters()), defaults)
 
 
+def model_key(params: Mapping[str, ParamValue]) -> tuple[tuple[str, ParamValue], ...]:
+    """The parameter values that are not of the view group, as a hashable key: what a
+    sheet's 3-D model depends on, so that it can be kept (a small ``lru_cache``) while
+    only the view moves.
+
+    Examples
+    --------
+    >>> from photogeom.lab.sheets import get_sheet
+    >>> from photogeom.lab.sheets.viewing import model_key
+    >>> params = get_sheet("perspective").resolve()
+    >>> model_key(params) == model_key({**params, "view_kappa": 75.0})
+    True
+    >>> model_key({"scene": "box", "view_kappa": 10.0})
+    (('scene', 'box'),)
+    """
+    return tuple(sorted((k, v) for k, v in params.items() if k not in VIEW_NAMES))
+
+
 def anaglyph_parameters(**defaults: ParamValue) -> tuple[Parameter, ...]:
     """``anaglyph`` (bool) and ``eye_base`` (% of D), part of the view group.
 
@@ -292,6 +312,10 @@ def _with_defaults(
             p = replace(p, default=p.coerce(defaults[p.name]))
         out.append(p)
     return tuple(out)
+
+
+#: The names of the view group's parameters (:func:`view_parameters`).
+VIEW_NAMES = frozenset(p.name for p in (*_VIEW, *anaglyph_parameters()))
 
 
 # --- cameras from parameters -----------------------------------------------------------
