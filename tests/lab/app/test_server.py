@@ -97,7 +97,7 @@ def test_default_page_and_bad_urls():
 def test_frame_endpoint(client):
     r = client.get("/api/frame/labdemo?kappa=45&omega=-10&scene=tower&labels=false")
     assert r.status_code == 200 and r.mimetype == "application/json"
-    assert r.headers["Cache-Control"] == "no-store"
+    assert r.headers["Cache-Control"] == "public, max-age=600"  # a frame depends on its URL
     body = orjson.loads(r.data)
     assert body["title"] == "Lab demo, κ = 45°" and body["caption"].startswith("A box")
     assert {"data", "layout"} <= body.keys()
@@ -275,31 +275,44 @@ def test_photogeom_lab_serves_and_prints_its_url():
 
 
 @pytest.mark.parametrize(
-    ("plain", "escaped"),
+    "query",
     [
-        ("kappa=40&omega=-10", "kappa=4%30&omega=-10"),
-        ("kappa=40&kappa=50", "kappa=40&kappa=5%30"),  # the first value counts
-        ("kappa=abc", "kappa=ab%63"),  # refused: the same sentence
-        ("nosuch=1", "nosu%63h=1"),
-        ("", "%20"),
-        ("labels=false&scene=tower&&count=", "labels=false&scene=tow%65r&&count="),
+        "kappa=40&omega=-10",
+        "kappa=4%30&omega=-10",
+        "kappa=40&kappa=5%30",  # the first value counts
+        "kappa=ab%63",  # refused: the same sentence
+        "nosu%63h=1",
+        "%20",
+        "kappa=%ff%fe",  # not UTF-8: shown as werkzeug shows it
+        "labels=false&scene=tow%65r&&count=",
+        "scene=tower+&labels=false",  # '+' is a space
+        "scene=tower;labels=false",  # ';' separates nothing
     ],
 )
-def test_the_frame_fast_path_answers_as_the_flask_route(client, plain, escaped):
-    """A frame query without escapes is answered before Flask (``FramePath``); one with
-    escapes goes through Flask's route. Both answer alike."""
-    from photogeom.lab.app.server import plain_query
+def test_the_frame_fast_path_answers_as_the_flask_route(client, query):
+    """A frame request is answered before Flask (``FramePath``), escapes decoded as
+    Flask decodes them; the same request through Flask's own route answers alike."""
+    from werkzeug.test import Client
 
-    assert plain_query(plain) is not None and plain_query(escaped) is None
-    fast = client.get(f"/api/frame/labdemo?{plain}")
-    slow = client.get(f"/api/frame/labdemo?{escaped}")
-    if plain == "":
-        slow = client.get("/api/frame/labdemo")  # ' ' is not a parameter: compare bare
-    assert fast.status_code == slow.status_code
-    assert fast.data == slow.data
-    for header in ("Content-Type", "Cache-Control", "X-Frame-Options"):
-        assert fast.headers.get(header) == slow.headers.get(header), header
-    assert client.head(f"/api/frame/labdemo?{plain}").status_code == fast.status_code
+    from photogeom.lab.app._security import LabGuard
+    from photogeom.lab.app.server import FRAMES, FramePath, frame_query
+
+    assert frame_query(query) is not None
+    fast_path = client.application.wsgi_app.app
+    assert isinstance(fast_path, FramePath)
+    flask_only = Client(LabGuard(fast_path.app))  # the same app without the fast path
+    for cached in (False, True):
+        FRAMES.clear()
+        fast = client.get(f"/api/frame/labdemo?{query}")
+        if not cached:
+            FRAMES.clear()
+        slow = flask_only.get(f"/api/frame/labdemo?{query}")
+        assert fast.status_code == slow.status_code
+        assert fast.data == slow.data
+        for header in ("Content-Type", "Content-Length", "Cache-Control", "ETag"):
+            assert fast.headers.get(header) == slow.headers.get(header), header
+        assert fast.headers.get("X-Frame-Options") == slow.headers.get("X-Frame-Options")
+    assert client.head(f"/api/frame/labdemo?{query}").status_code == fast.status_code
 
 
 def test_the_frame_fast_path_keeps_the_guard_and_unknown_sheets(client):

@@ -7,7 +7,9 @@ when the last one is drawn (one request in flight) and applies it with ``Plotly.
 (docs/app.md, "How it works"). The endpoints:
 
 - ``GET /api/frame/<sheet>?...``: the frame as compact JSON (``data``, ``layout``,
-  ``title``, ``caption``), or status 400 and ``{"error": "one sentence"}``;
+  ``title``, ``caption``), or status 400 and ``{"error": "one sentence"}``; a frame
+  drawn lately is answered from :data:`FRAMES` (a frame depends on its URL only), with
+  a strong ``ETag`` (``If-None-Match``: 304) and ``Cache-Control: public``;
 - ``GET /api/export/<sheet>.<svg|pdf|png>?...``: the figure file (attachment), drawn
   in a worker process (``_export_pool``: matplotlib would hold the GIL and stall every
   other user's frames), 503 ``{"error": ...}`` when the exports are busy;
@@ -28,6 +30,7 @@ import logging
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
+from urllib.parse import parse_qsl
 
 import orjson
 from dash import Dash, Input, Output, State, dcc, html, no_update
@@ -39,6 +42,7 @@ from photogeom.errors import InputError, PhotogeomError
 from photogeom.lab import sheets as registry
 from photogeom.lab.app import photo
 from photogeom.lab.app._export_pool import ExportBusy, export_file
+from photogeom.lab.app._frame_cache import FrameCache
 from photogeom.lab.app._security import LabGuard
 from photogeom.lab.app.export import EXPORT_FORMATS, MIME_TYPES
 from photogeom.lab.app.layout import header, menu, page, sheet_spec
@@ -56,12 +60,15 @@ from photogeom.lab.sheets import Sheet
 
 __all__ = [
     "DEFAULT_SHEET",
+    "FRAMES",
+    "FRAME_MAX_AGE",
     "FramePath",
     "create_app",
     "default_sheet",
     "draw_frame",
+    "frame_key",
+    "frame_query",
     "frame_response",
-    "plain_query",
 ]
 
 #: The sheet a newcomer sees first, when it exists (else the first in the menu).
@@ -128,51 +135,109 @@ def draw_frame(sheet: Sheet, query: Any) -> bytes:
     return frame_payload(drawing, raster_url=RASTER_URL)
 
 
-def frame_response(name: str, query: Mapping[str, str]) -> tuple[int, bytes]:
-    """(status, JSON body) of ``GET /api/frame/<name>?<query>``: the frame, 400 and
-    ``{"error": ...}`` for a request the sheet refuses, 500 for a bug in the sheet (one
-    line to the page, the traceback to the log)."""
-    try:
-        body = draw_frame(registry.get_sheet(name), query)
-    except PhotogeomError as exc:
-        return 400, orjson.dumps({"error": _one_line(exc)})
-    except Exception as exc:
-        log.exception("sheet %s failed to draw", name)
-        return 500, orjson.dumps({"error": f"internal error in sheet {name!r}: {_one_line(exc)}"})
-    return 200, body
-
-
-def plain_query(text: str) -> dict[str, str] | None:
-    """A query string as ``request.args.to_dict()`` reads it (the first value of a
-    repeated name), when nothing in it is escaped (no ``%``, no ``+``, ASCII only: the
-    frames the page asks for); None for any other, which Flask then parses.
+def frame_key(values: Mapping[str, object]) -> tuple[str, ...]:
+    """The cache key of a frame's resolved values: each value's ``repr`` in the sheet's
+    order (so that ``-0.0`` and ``0.0``, ``1.0`` and ``"1.0"`` stay apart).
 
     Examples
     --------
-    >>> from photogeom.lab.app.server import plain_query
-    >>> plain_query("a=1&b=&c&a=2&&d=x=y")
-    {'a': '1', 'b': '', 'c': '', 'd': 'x=y'}
-    >>> plain_query("a=%20") is None, plain_query("a=b+c") is None
-    (True, True)
+    >>> from photogeom.lab.app.server import frame_key
+    >>> frame_key({"kappa": -0.0, "labels": True, "scene": "tower"})
+    ('-0.0', 'True', "'tower'")
     """
-    if not text.isascii() or "%" in text or "+" in text:
+    return tuple(map(repr, values.values()))
+
+
+def _etag_matches(if_none_match: str, etag: str) -> bool:
+    """True when an ``If-None-Match`` header names ``etag`` (weakly) or is ``*``."""
+    if not if_none_match:
+        return False
+    tags = [t.strip() for t in if_none_match.split(",")]
+    return "*" in tags or etag in (t.removeprefix("W/") for t in tags)
+
+
+#: Seconds a browser or a proxy may keep a frame without asking again (a frame depends on
+#: its URL only; after that the ETag revalidates it).
+FRAME_MAX_AGE = 600
+FRAMES = FrameCache()
+_JSON = ("Content-Type", "application/json")
+_NO_STORE = ("Cache-Control", "no-store")
+
+
+def frame_response(
+    name: str, query: Mapping[str, str], if_none_match: str = ""
+) -> tuple[int, list[tuple[str, str]], bytes]:
+    """(status, headers, body) of ``GET /api/frame/<name>?<query>``.
+
+    The frame (from :data:`FRAMES` when it was drawn lately) with its ``ETag`` and
+    ``Cache-Control: public``, or 304 and no body when ``if_none_match`` names it; 400
+    and ``{"error": ...}`` for a request the sheet refuses; 500 for a bug in the sheet
+    (one line to the page, the traceback to the log).
+
+    Examples
+    --------
+    >>> from photogeom.lab.app.server import frame_response
+    >>> status, headers, body = frame_response("perspective", {"view_kappa": "40"})
+    >>> status, dict(headers)["Cache-Control"], body[:8]
+    (200, 'public, max-age=600', b'{"data":')
+    >>> frame_response("perspective", {}, if_none_match=dict(headers)["ETag"])[0]
+    200
+    >>> frame_response("perspective", {"view_kappa": "40"}, dict(headers)["ETag"])[::2]
+    (304, b'')
+    >>> frame_response("perspective", {"view_kappa": "x"})[0]
+    400
+    """
+    try:
+        sheet = registry.get_sheet(name)
+        values = values_from_query(sheet, query)
+        frame = FRAMES.get_or_draw(sheet, frame_key(values), lambda: draw_frame(sheet, values))
+    except PhotogeomError as exc:
+        body = orjson.dumps({"error": _one_line(exc)})
+        return 400, [_JSON, ("Content-Length", str(len(body))), _NO_STORE], body
+    except Exception as exc:
+        log.exception("sheet %s failed to draw", name)
+        body = orjson.dumps({"error": f"internal error in sheet {name!r}: {_one_line(exc)}"})
+        return 500, [_JSON, ("Content-Length", str(len(body))), _NO_STORE], body
+    cache = [("ETag", frame.etag), ("Cache-Control", f"public, max-age={FRAME_MAX_AGE}")]
+    if _etag_matches(if_none_match, frame.etag):
+        return 304, cache, b""
+    return 200, [_JSON, ("Content-Length", str(len(frame.body))), *cache], frame.body
+
+
+def frame_query(text: str) -> dict[str, str] | None:
+    """A query string as ``request.args.to_dict()`` reads it (the first value of a
+    repeated name, escapes decoded as werkzeug decodes them), for an ASCII query (what
+    browsers send); None for any other, which Flask then parses.
+
+    Examples
+    --------
+    >>> from photogeom.lab.app.server import frame_query
+    >>> frame_query("a=1&b=&c&a=2&&d=x=y&glasses=red+lens%20left")
+    {'a': '1', 'b': '', 'c': '', 'd': 'x=y', 'glasses': 'red lens left'}
+    >>> frame_query("a=\u00e9") is None
+    True
+    """
+    if not text.isascii():
         return None
     args: dict[str, str] = {}
-    for piece in text.split("&"):
-        if piece:
-            name, _, value = piece.partition("=")
-            args.setdefault(name, value)
+    for name, value in parse_qsl(text, keep_blank_values=True, errors="werkzeug.url_quote"):
+        args.setdefault(name, value)
     return args
 
 
-_FRAME_STATUS = {200: "200 OK", 400: "400 BAD REQUEST", 500: "500 INTERNAL SERVER ERROR"}
+_FRAME_STATUS = {
+    200: "200 OK",
+    304: "304 NOT MODIFIED",
+    400: "400 BAD REQUEST",
+    500: "500 INTERNAL SERVER ERROR",
+}
 
 
 class FramePath:
-    """WSGI middleware: ``GET /api/frame/<sheet>?<plain query>`` answered at once, without
+    """WSGI middleware: ``GET /api/frame/<sheet>?<query>`` answered at once, without
     Flask's request context, routing and response objects (about 1.3 ms of the 4 to 6 ms
-    of a cameras frame); every other request, and a query with escapes, goes to ``app``.
-    The answer is :func:`frame_response`'s, as the Flask route gives it.
+    of a cameras frame); every other request (HEAD too), and a query that is not ASCII,
+    goes to ``app``. The answer is :func:`frame_response`'s, as the Flask route gives it.
 
     Examples
     --------
@@ -200,15 +265,10 @@ class FramePath:
         path = str(environ.get("PATH_INFO", ""))
         if environ.get("REQUEST_METHOD") == "GET" and path.startswith(self._PREFIX):
             name = path[len(self._PREFIX) :]
-            query = plain_query(str(environ.get("QUERY_STRING", "")))
+            query = frame_query(str(environ.get("QUERY_STRING", "")))
             if query is not None and name.isascii() and name and "/" not in name:
-                status, body = frame_response(name, query)
-                headers = [
-                    ("Content-Type", "application/json"),
-                    ("Content-Length", str(len(body))),
-                ]
-                if status == 200:
-                    headers.append(("Cache-Control", "no-store"))
+                tag = str(environ.get("HTTP_IF_NONE_MATCH", ""))
+                status, headers, body = frame_response(name, query, tag)
                 start_response(_FRAME_STATUS[status], headers)
                 return [body]
         return self.app(environ, start_response)
@@ -229,11 +289,9 @@ def _register_api(app: Dash) -> None:
 
     @server.get("/api/frame/<name>")
     def api_frame(name: str) -> Response:
-        status, body = frame_response(name, request.args.to_dict(flat=True))
-        response = Response(body, status=status, mimetype="application/json")
-        if status == 200:
-            response.headers["Cache-Control"] = "no-store"
-        return response
+        tag = request.headers.get("If-None-Match", "")
+        status, headers, body = frame_response(name, request.args.to_dict(flat=True), tag)
+        return Response(body, status=status, headers=headers)
 
     @server.get("/api/export/<name>.<fmt>")
     def api_export(name: str, fmt: str) -> Response:
