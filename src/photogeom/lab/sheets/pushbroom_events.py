@@ -10,11 +10,14 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
+from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 from numpy.typing import NDArray
 
 from photogeom._typing import FloatArray
+from photogeom.core.intersection import Intersection
 from photogeom.lab.drawing import Drawing, Item, Panel, Polyline, Style, Table
 from photogeom.lab.sheets.base import Parameter, ParamValue, Sheet
 from photogeom.lab.sheets.pushbroom import (
@@ -24,7 +27,7 @@ from photogeom.lab.sheets.pushbroom import (
     restitution_rows,
     with_errors,
 )
-from photogeom.lab.sheets.viewing import LayerSpec, overview_panel, view_parameters
+from photogeom.lab.sheets.viewing import LayerSpec, model_key, overview_panel, view_parameters
 from photogeom.remote_sensing import (
     LineSensor,
     PolynomialTrajectory,
@@ -204,11 +207,17 @@ def restitution_images(
     return ok, (im1.line[ok], im1.pixel[ok]), (im2.line[ok], im2.pixel[ok])
 
 
+#: What :func:`restitution_panel` draws: (true grid, rows restituted, the restitution,
+#: (centre, size) of the view, title).
+_RestitutionView = tuple[FloatArray, NDArray[np.bool_], Intersection, tuple[FloatArray, float], str]
+
+
 def _restitution(
     params: Mapping[str, ParamValue], sc: PushbroomScanner, grid: FloatArray
-) -> tuple[Panel, list[tuple[str, str]]]:
+) -> tuple[_RestitutionView, list[tuple[str, str]]]:
     """The ground grid restituted from the two looks with the errors of both (the strict
-    intersection, Grabmaier (ITC), eq. (4)), as on sheet "pushbroom" for version 1."""
+    intersection, Grabmaier (ITC), eq. (4)), as on sheet "pushbroom" for version 1: what
+    the panel draws, and the read-out rows."""
     rows_ok = ~np.isnan(grid[:, 0])
     seen, image1, image2 = restitution_images(params, sc, grid[rows_ok])
     ok = np.zeros(len(grid), dtype=bool)
@@ -220,10 +229,11 @@ def _restitution(
     centre = 0.5 * (pts.min(axis=0) + pts.max(axis=0))
     size = float(np.max(pts.max(axis=0) - pts.min(axis=0))) + 1.0
     title = "Ground grid restituted from the two looks (brown) over the true one (grey)"
-    panel = restitution_panel(params, grid, ok, res, (centre, size), title)
     bh = math.tan(sc.sensor.tilt) - math.tan(math.radians(float(params["tilt_2"])))
     rows = [("base / height ratio of the two looks", f"{bh:.3f}")]
-    return panel, rows + list(restitution_rows(res, grid[ok]))
+    for a in (grid, ok, res.points, res.parallax):
+        a.flags.writeable = False
+    return (grid, ok, res, (centre, size), title), rows + list(restitution_rows(res, grid[ok]))
 
 
 def _events(
@@ -330,6 +340,37 @@ def draw(params: Mapping[str, ParamValue]) -> Drawing:
     >>> [panel.key for panel in draw(SHEET.resolve()).panels]
     ['overview', 'image', 'readout']
     """
+    m = _model(model_key(params))
+    overview = overview_panel(
+        params, m.layers, centre=m.centre, size=m.size, title="Line imaging events"
+    )
+    restitution = tuple(restitution_panel(params, *view) for view in m.restitution)
+    return Drawing(
+        title="Push-broom scanner: line imaging events",
+        panels=(overview, m.image, *restitution, m.readout),
+        caption=CAPTION,
+    )
+
+
+@dataclass(frozen=True, eq=False)
+class _Model:
+    """What the sheet draws that the view does not change (see :func:`_model`)."""
+
+    layers: list[LayerSpec]  # the overview's, in object space
+    centre: FloatArray
+    size: float
+    image: Panel
+    restitution: tuple[_RestitutionView, ...]  # none, or what its panel draws
+    readout: Panel
+
+
+@lru_cache(maxsize=8)
+def _model(key: tuple[tuple[str, ParamValue], ...]) -> _Model:
+    """The events, the ground grid and its image (ground -> image by iteration), the
+    restitution and the read-out for the values ``key``
+    (:func:`~photogeom.lab.sheets.viewing.model_key`): computed once while only the view
+    moves."""
+    params = dict(key)
     sc = scanner(params)
     n_ev = int(float(params["events"]))
     t_first, interval = float(params["t_first"]), float(params["interval"])
@@ -343,21 +384,20 @@ def draw(params: Mapping[str, ParamValue]) -> Drawing:
     layers: list[LayerSpec] = []
     image_items: list[Item] = []
     rows: list[tuple[str, str]] = []
-    restitution: tuple[Panel, ...] = ()
+    restitution: tuple[_RestitutionView, ...] = ()
     if len(g):
         grid = _ground_grid(g, float(params["grid"]), h)
         layers.append((grid, GRID, "ground grid"))
         image_items, rows = _grid_in_image(sc, grid, times)
         if bool(params["restitution"]):
-            panel, more = _restitution(params, sc, grid)
-            restitution, rows = (panel,), rows + more
+            view, more = _restitution(params, sc, grid)
+            restitution, rows = (view,), rows + more
     else:
         rows.append(("ground", "no ray reaches the ground plane"))
     layers += event_layers
     allg = np.concatenate([g, X0]) if len(g) else X0
     centre = 0.5 * (np.nanmin(allg, axis=0) + np.nanmax(allg, axis=0))
     size = float(np.nanmax(np.nanmax(allg, axis=0) - np.nanmin(allg, axis=0))) * 1.5 + 1.0
-    overview = overview_panel(params, layers, centre=centre, size=size, title="Line imaging events")
     image = Panel(
         key="image",
         title="The ground grid in the image",
@@ -380,11 +420,7 @@ def draw(params: Mapping[str, ParamValue]) -> Drawing:
         items=(Table(("quantity", "value"), tuple(rows), title="Imaging events"),),
         frame=False,
     )
-    return Drawing(
-        title="Push-broom scanner: line imaging events",
-        panels=(overview, image, *restitution, readout),
-        caption=CAPTION,
-    )
+    return _Model(layers, centre, size, image, restitution, readout)
 
 
 SHEET = Sheet(
