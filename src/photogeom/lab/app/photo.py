@@ -1,36 +1,29 @@
-"""The photo mode of the parallelogram sheet: orient a real photo from four corners.
+"""The photo tool of the lab (``/photo``): match a camera to a photo.
 
-A page of the lab at ``/photo``. It starts from the Middlebury motorcycle image that ships
-with scikit-image (left view; its calibration: focal length 994.978 px, principal point
-(311.193, 254.877) px) with the corners on the front of the shelf, which is seen nearly
-face-on: the focal length is not estimable from it, and the message bar says so as a
-teaching point (neutral styling), not an error. A second embedded sample, a chessboard on
-a table rendered by a camera with c = 800 px (:func:`photogeom.lab.app.photo_model.sample_photo`),
-shows the focal length estimated beside the known one. Any PNG or JPEG photo
-can be loaded instead (checked with PIL: type, size in bytes and pixels, integrity — a
-clear message for anything else, and the page keeps working). The four corners are
-circles on the photo that can be dragged (Plotly editable shapes) or typed. Every change
-calls :func:`photogeom.orient_parallelogram` twice — with the focal length estimated from
-the rectangle (eq. 19, with its standard deviation from the refinement) and, when one is
-known, with the calibrated one (which also gives the rectangularity test of eq. 20) — and
-shows the estimated beside the calibrated focal length, the pose, the test, and the plane
-rectified to its true width/height ratio (:func:`photogeom.imaging.rectify.rectify_parallelogram`).
-The pose is given in a frame on the rectangle: origin P1, X along P1P2, Y along P1P4,
-Z = X x Y, in units of the height |P1P4| (a single photo has no scale).
-The result downloads as the JSON of :meth:`photogeom.parallelogram.OrientationResult.to_json`
-(docs/parallelogram.md), the rectified plane as PNG.
+A page of the lab for matching a camera to a real photo, as fSpy and Fuga do, solved by
+:func:`photogeom.orient_camera` (van den Heuvel 1997, with lines along the object axes):
+segments drawn along edges parallel to the object frame's X, Y and Z axes (red, green,
+blue), any number per axis, and rectangles in the planes xy, xz and yz, placed by their four
+corners. A loupe magnifies the photo while an end or a corner is placed or dragged, the
+arrow keys nudge it by 0.1 px (Shift: 1 px), and every edit can be undone. Every edit posts
+the measurement to ``/api/photo/solve`` and the answer is drawn at once: the vanishing
+points and the horizon (an arrow at the photo's edge for a vanishing point outside it), each
+segment's residual as a halo from green to red, the focal length, pose and principal point
+with their standard deviations (the truth beside them on the rendered scene), the tests,
+and a check overlay (the plane's grid and a box drawn through the solved camera). The
+measurement saves and loads as the JSON of ``photogeom orient``; the camera exports to
+Blender, COLMAP and OpenCV, with the orient JSON and the rectified plane (docs/photo.md).
 
-Hooks into the app (``server.py``): :func:`page` for the path, :func:`menu_link` for the
-header and :func:`register` for the callbacks and the photo endpoint. The page is built in
-private modules: ``_photo_figure`` (the Plotly figure), ``_photo_layout`` (the page) and
-``_photo_callbacks`` (what every input does); the analysis is :mod:`photogeom.lab.app.photo_model`.
+The page is plain JavaScript (``assets/photo.js``, ``assets/photo.css``) over the JSON
+endpoints of ``_photo_api`` (the contract is in docs/photo.md); Python builds the page's
+frame (``_photo_layout``) and registers the endpoints (``_photo_callbacks``). Hooks into the
+app (``server.py``): :func:`page`, :func:`menu_link` and :func:`register`.
 """
 
 from __future__ import annotations
 
 from photogeom.lab.app._photo_callbacks import register
-from photogeom.lab.app._photo_figure import figure
-from photogeom.lab.app._photo_layout import GRAPH_CONFIG, INFO_STYLE, PAGE, menu_link, page
+from photogeom.lab.app._photo_layout import PAGE, menu_link, page
 from photogeom.lab.app.photo_model import (
     DEFAULT_CORNERS,
     MAX_UPLOAD_BYTES,
@@ -51,8 +44,6 @@ from photogeom.lab.app.photo_model import (
 
 __all__ = [
     "DEFAULT_CORNERS",
-    "GRAPH_CONFIG",
-    "INFO_STYLE",
     "MAX_UPLOAD_BYTES",
     "MAX_UPLOAD_PIXELS",
     "MOTORCYCLE_FOCAL",
@@ -64,7 +55,6 @@ __all__ = [
     "analyse",
     "decode_upload",
     "default_photo",
-    "figure",
     "menu_link",
     "page",
     "parse_corners",
