@@ -7,8 +7,9 @@ parallelogram with a ``plane``, passes through the axis's vanishing point ``M R^
 (docs/cameras.md). Here: the start values from those vanishing points, the conditions of
 a plane and of the datum of the axes, and the axes' outputs.
 
-- Vanishing points: the maximum-likelihood point of each axis's segments
-  (:func:`~photogeom.parallelogram._lines.fit_vanishing_point`).
+- Vanishing points: the linear estimate from each axis's segments
+  (:func:`~photogeom.parallelogram._lines.linear_vanishing_point`; the joint adjustment
+  then gives the maximum-likelihood ones).
 - Principal point (``"estimate"``, three axes): the orthocentre H of the three vanishing
   points, and ``c^2 = -(v_i - H) . (v_j - H)`` (Caprile & Torre 1990).
 - Focal length (principal point p given): ``c^2 = -(v_i - p) . (v_j - p)`` for each pair of
@@ -43,7 +44,7 @@ from photogeom.parallelogram._camera_vanishing import (
     direction_of_vanishing_point,
     focal_length_from_vanishing_points,
 )
-from photogeom.parallelogram._lines import fit_vanishing_point, oriented_like
+from photogeom.parallelogram._lines import linear_vanishing_point, oriented_like
 
 __all__ = [
     "AxesStart",
@@ -112,10 +113,7 @@ def _vanishing_points(
     problem: CameraProblem, segments: list[FloatArray], seen: list[int]
 ) -> dict[int, FloatArray]:
     """The ML vanishing point of each seen axis; coincident ones are refused."""
-    vps = {}
-    for k in seen:
-        fit = fit_vanishing_point(segments[k], problem.sigma, name=f"axis_lines.{AXES[k]}")
-        vps[k] = fit.point
+    vps = {k: linear_vanishing_point(segments[k], f"axis_lines.{AXES[k]}") for k in seen}
     ends = np.vstack([segments[k].reshape(-1, 2) for k in seen])
     centre, span = ends.mean(axis=0), max(float(np.ptp(ends, axis=0).max()), 1e-300)
     for n, i in enumerate(seen):

@@ -51,6 +51,7 @@ __all__ = [
     "direction_of_vanishing_point",
     "fit_vanishing_point",
     "focal_length_from_vanishing_points",
+    "linear_vanishing_point",
     "oriented_like",
     "rotation_from_vanishing_points",
     "segment_lines",
@@ -352,6 +353,27 @@ def _linear_vanishing_point(ends: FloatArray) -> FloatArray:
     lines /= np.hypot(lines[:, 0], lines[:, 1])[:, None]
     _, _, vt = np.linalg.svd(lines)
     return np.asarray(vt[-1], dtype=np.float64)
+
+
+def linear_vanishing_point(segments: ArrayLike, name: str = "segments") -> FloatArray:
+    """The linear estimate of the vanishing point of two or more segments: the unit V
+    minimising ``sum (l_k . V)^2`` over their normalised lines, in Hartley-normalised
+    coordinates (the start of :func:`fit_vanishing_point`, for callers that adjust V
+    themselves, as orient_camera does with its axes), ``w >= 0``.
+
+    Examples
+    --------
+    >>> from photogeom.parallelogram._lines import linear_vanishing_point
+    >>> V = linear_vanishing_point([[0, 0, 50, 10], [0, 40, 50, 30], [0, -30, 50, -5]])
+    >>> (V[:2] / V[2]).round(9)  # the three lines meet at (100, 20)
+    array([100.,  20.])
+    """
+    s = check_segments(segments, name, minimum=2)
+    ends = s.reshape(-1, 2, 2)
+    T = _conditioning(ends.reshape(-1, 2))
+    V = np.linalg.solve(T, _linear_vanishing_point(ends * T[0, 0] + T[:2, 2]))
+    V /= np.linalg.norm(V)
+    return -V if V[2] < 0 or (V[2] == 0 and V[np.argmax(np.abs(V))] < 0) else V
 
 
 def _gauss_newton(
