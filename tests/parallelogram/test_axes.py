@@ -386,3 +386,42 @@ def test_a_plane_that_contradicts_the_object_points_or_the_shape_is_refused():
         [{**items[0], "frame": "photo"}],
         principal_point=PP,
     )
+
+
+def test_axis_lines_that_contradict_the_object_points_are_refused():
+    items = _plane_items()
+    items[0]["object_points"] = GROUND
+    lines = _axis_lines()
+    _refused(
+        InputError,
+        r"axis_lines\.x: its lines meet at a vanishing point 7\d\.\d deg from the x axis of "
+        "the object points",
+        items,
+        axis_lines={"x": lines["y"], "y": lines["x"]},
+        principal_point=PP,
+    )
+    # one axis of lines beside object points that fix the rotation: one more observation
+    item = {"image_points": _px(GROUND), "object_points": GROUND}
+    res = orient_camera([item], axis_lines={"x": lines["x"]}, principal_point=PP)
+    _assert_camera(res)
+    assert res.datum == "object_points"
+
+
+def test_a_parallelogram_without_a_plane_among_axis_lines():
+    """The axes come from the lines, the rectangle is placed in their frame (origin at its
+    P1, |P1P2| = 1), its orientation found from the image."""
+    lines = _axis_lines()
+    item = {"image_points": _px(GROUND[[1, 2, 3, 0]]), "shape": "rectangle"}  # P1 -> P2: +Y
+    res = orient_camera([item], axis_lines={"x": lines["x"], "z": lines["z"]}, principal_point=PP)
+    _assert_camera(res)
+    assert res.datum == "axes"
+    model = np.asarray(res.parallelograms[0].model_points)
+    sides = (model[1] - model[0]) @ R_TRUE.T, (model[3] - model[0]) @ R_TRUE.T
+    np.testing.assert_allclose(sides[0] / np.linalg.norm(sides[0]), [0, 1, 0], atol=1e-9)
+    np.testing.assert_allclose(sides[1] / np.linalg.norm(sides[1]), [-1, 0, 0], atol=1e-9)
+
+
+def test_refine_false_gives_the_start_from_the_vanishing_points():
+    res = orient_camera(axis_lines=_axis_lines(), principal_point="estimate", refine=False)
+    _assert_camera(res)  # noise-free: the orthocentre start is the camera
+    assert res.iterations == 0 and res.axis_vanishing_point_covariance["x"] is None

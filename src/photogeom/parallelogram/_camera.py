@@ -29,6 +29,7 @@ from photogeom.parallelogram._camera_axes import (
     axes_datum_warning,
     axes_start,
     axis_outputs,
+    check_axes_against_rotation,
 )
 from photogeom.parallelogram._camera_model import (
     Adjustment,
@@ -215,6 +216,8 @@ def _solve(
     model = JointModel(problem.items, problem.sigma, np.eye(3), problem.axis_lines)
     start = start_values(problem, model, pp, c, axes_rotation)
     align_plane_sides(model, problem, start.x)
+    if start.datum == "object_points":
+        check_axes_against_rotation(problem, start.R0, pp, c)
     _add_conditions(model, problem, start)
     if not problem.refine:
         return model, start, None

@@ -54,9 +54,13 @@ __all__ = [
     "axes_start",
     "axis_outputs",
     "axis_segments",
+    "check_axes_against_rotation",
     "seen_axes",
 ]
 
+#: An axis's lines whose vanishing point is farther than this (degrees, as object
+#: directions) from the axis of the object points' frame are a gross error, refused.
+AXIS_MISFIT_DEG = 10.0
 #: Two vanishing points closer than this (unit homogeneous, in coordinates scaled by the
 #: size of the measured segments) are one point: the two axes cannot be perpendicular.
 COINCIDENT = 1e-6
@@ -248,6 +252,25 @@ def axes_start(problem: CameraProblem) -> AxesStart:
         c = _focal_length(vps, pp)
     R, convention = (np.eye(3), False) if c is None else _rotation(problem, segments, vps, pp, c)
     return AxesStart(pp, c, R, vps, convention)
+
+
+def check_axes_against_rotation(
+    problem: CameraProblem, R: FloatArray, pp: FloatArray, c: float
+) -> None:
+    """With object points the start's R says where the axes are: the lines of an axis
+    that run elsewhere (by more than AXIS_MISFIT_DEG) are refused in one sentence."""
+    for k, segs in enumerate(problem.axis_lines):
+        if len(segs) < 2:
+            continue
+        V = linear_vanishing_point(segs, f"axis_lines.{AXES[k]}")
+        d = direction_of_vanishing_point(homogeneous_to_photo(V, pp), c)
+        angle = math.degrees(math.acos(min(1.0, abs(float(d @ R[k])))))
+        if angle > AXIS_MISFIT_DEG:
+            raise InputError(
+                f"axis_lines.{AXES[k]}: its lines meet at a vanishing point {angle:.3g} deg "
+                f"from the {AXES[k]} axis of the object points; check which axis each line "
+                "belongs to, or the object points"
+            )
 
 
 def add_axes_conditions(model: JointModel, problem: CameraProblem, datum: str) -> None:
