@@ -35,6 +35,7 @@ from photogeom.parallelogram import (
     image_vectors,
     orient_parallelogram,
     rectangularity_test,
+    refine_parallelogram,
 )
 
 __all__ = [
@@ -242,12 +243,58 @@ class Solution:
     mc_failure: str
 
 
+#: Below this tilt (degrees) the focal length is barely determined and the stated
+#: covariance comes from the whole solution (its refusals are the library's).
+_REFINE_FROM_TRUTH_MIN_TILT = 2.0
+
+
+def _refined_from_truth(
+    scene: Scene, source: str
+) -> tuple[FloatArray | None, float | None, str] | None:
+    """The refinement's covariance of X0 and sd of c for sigma = 1 px, from
+    :func:`photogeom.parallelogram.refine_parallelogram` started at the true solution of
+    the noise-free photo (the one the whole solution converges to): the same adjustment
+    without the direct solution before it, a third of the time. None when it cannot say
+    (a singular or unconverged adjustment): the caller then asks the whole solution."""
+    cam = scene.camera
+    model = cam.to_camera_frame(scene.corners)
+    try:
+        sol = refine_parallelogram(
+            scene.photo,
+            scene.focal_length,
+            estimate_focal=True,
+            shape=_problem(scene, source)["shape"],
+            initial_model_points=model / np.linalg.norm(model[0]),
+            object_points=scene.corners,
+            initial_rotation=cam.rotation_matrix,
+            initial_centre=cam.projection_centre,
+            initial_scale=float(np.linalg.norm(scene.corners[0] - cam.projection_centre)),
+            sigma=1.0,
+        )
+    except PhotogeomError:
+        return None
+    cov, var = sol.covariance.get("projection_centre"), sol.covariance.get("focal_length")
+    if not bool(np.all(sol.converged)) or cov is None or var is None:
+        return None
+    return np.asarray(cov), float(np.sqrt(var)), ""
+
+
 @lru_cache(maxsize=64)
 def _stated(key: tuple[float, ...], source: str) -> tuple[FloatArray | None, float | None, str]:
     """Covariance of X0 (3, 3) and sd of c for sigma = 1 px from the refinement of the
-    noise-free photo; (None, None, why) when the library refuses the configuration."""
+    noise-free photo; (None, None, why) when the library refuses the configuration.
+
+    For a focal length from the rectangle or the width/height ratio at a tilt of at least
+    :data:`_REFINE_FROM_TRUTH_MIN_TILT` the refinement starts at the true solution
+    (:func:`_refined_from_truth`, equal to the whole solution's to 1e-4 relative at
+    worst, tests/lab/sheets/test_frame_caches.py); otherwise, or when that
+    refinement fails, it is the whole solution's."""
     params = dict(zip(GEOMETRY_KEYS, key, strict=True))
     scene = scene_from_params(params)
+    if source in ("rectangle", "ratio") and params["cam_tilt"] >= _REFINE_FROM_TRUTH_MIN_TILT:
+        quick = _refined_from_truth(scene, source)
+        if quick is not None:
+            return quick
     try:
         res = orient_parallelogram(
             scene.photo,

@@ -118,14 +118,15 @@ def _spots(
     x0 = np.where(sign > 0, x_pos, x_pos - w)
     boxes = np.column_stack([x0, x0 + w, y_all - h / 2, y_all + h / 2])
     pad = _LINE_H * sy / 3
+    # A point is inside a (padded) box when it is inside its columns and its rows: with
+    # the few distinct columns and rows of the grid, the count per box is a matrix
+    # product of the two tests (exact: sums of ones), not a test per box and point.
+    cols, col_of = np.unique(x0, return_inverse=True)
+    rows, row_of = np.unique(y_all, return_inverse=True)
     ox, oy = obstacles[None, :, 0], obstacles[None, :, 1]
-    inside = (
-        (ox > boxes[:, :1] - pad)
-        & (ox < boxes[:, 1:2] + pad)
-        & (oy > boxes[:, 2:3] - pad)
-        & (oy < boxes[:, 3:4] + pad)
-    )
-    hits = np.count_nonzero(inside, axis=1).astype(float)
+    in_col = (ox > cols[:, None] - pad) & (ox < (cols[:, None] + w) + pad)
+    in_row = (oy > (rows[:, None] - h / 2) - pad) & (oy < (rows[:, None] + h / 2) + pad)
+    hits = (in_col.astype(float) @ in_row.T.astype(float))[col_of, row_of]
     dist = np.hypot(x0 + w / 2 - near[0], y_all - near[1])
     return np.column_stack([x_pos, y_all]), boxes, sign, np.column_stack([hits, dist])
 

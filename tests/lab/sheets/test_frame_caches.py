@@ -1,0 +1,175 @@
+"""The sheets' speed-ups give the pictures of the plain computation.
+
+Sheets keep what a moving view does not change (``viewing.model_key``, small LRU caches),
+the parallelogram sheet's stated covariance starts its refinement at the true solution,
+and a few loops became array operations: each is checked here against the computation
+it replaces.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from photogeom.lab.drawing import Drawing
+from photogeom.lab.sheets import _parallelogram_model as pm
+from photogeom.lab.sheets import _parallelogram_photo as photo
+from photogeom.lab.sheets import get_sheet, pushbroom, pushbroom_events, stereo_pair
+from photogeom.lab.sheets.viewing import VIEW_NAMES, model_key
+from photogeom.parallelogram import orient_parallelogram
+
+
+def _arrays(drawing: Drawing) -> list[tuple[str, np.ndarray]]:
+    """Every item's points of a drawing, with the panel key and item name."""
+    out = []
+    for panel in drawing.panels:
+        for item in panel.items:
+            points = getattr(item, "points", None)
+            if points is not None:
+                out.append((f"{panel.key}/{getattr(item, 'name', '')}", np.asarray(points)))
+    return out
+
+
+def _same(a: Drawing, b: Drawing) -> None:
+    left, right = _arrays(a), _arrays(b)
+    assert [name for name, _ in left] == [name for name, _ in right]
+    for (name, x), (_, y) in zip(left, right, strict=True):
+        np.testing.assert_array_equal(x, y, err_msg=name)
+    rows_a = [getattr(i, "rows", None) for p in a.panels for i in p.items]
+    rows_b = [getattr(i, "rows", None) for p in b.panels for i in p.items]
+    assert rows_a == rows_b
+    assert a.caption == b.caption
+
+
+def test_model_key_ignores_the_view_and_only_the_view():
+    params = get_sheet("pushbroom").resolve()
+    moved = {**params, "view_kappa": 75.0, "view_omega": -60.0, "clip": False}
+    assert model_key(params) == model_key(moved)
+    assert model_key(params) != model_key({**params, "time": 2.0})
+    assert {"view_kappa", "view_distance", "clip", "anaglyph", "eye_base"} <= VIEW_NAMES
+    assert "time" not in VIEW_NAMES and "scene" not in VIEW_NAMES
+
+
+@pytest.mark.parametrize(
+    ("name", "caches"),
+    [
+        ("stereo_pair", (stereo_pair._restitute, stereo_pair._coloured_points)),
+        ("pushbroom", (pushbroom._model,)),
+        ("pushbroom_events", (pushbroom_events._model,)),
+    ],
+)
+def test_a_moving_view_draws_what_a_fresh_computation_draws(name, caches):
+    sheet = get_sheet(name)
+    first = {"view_kappa": 10.0}
+    second = {"view_kappa": 55.0, "view_omega": -40.0}
+    if name == "pushbroom_events":
+        first["restitution"] = second["restitution"] = True
+    sheet.draw(first)  # fills the caches
+    kept = sheet.draw(second)  # the model from the cache, the view new
+    for cache in caches:
+        cache.cache_clear()
+    if name == "stereo_pair":
+        stereo_pair._readout.cache_clear()
+    fresh = sheet.draw(second)
+    _same(kept, fresh)
+    moved = dict(_arrays(kept))
+    before = dict(_arrays(sheet.draw(first)))
+    assert any(  # the view did move: the overview differs
+        name.startswith("overview/") and not np.array_equal(moved[name], before[name], True)
+        for name in moved
+        if name in before and moved[name].shape == before[name].shape
+    )
+
+
+def test_cached_arrays_are_read_only():
+    rec = stereo_pair.restitute(20, (0.0, 0.001, 0.0))
+    assert rec is stereo_pair.restitute(20, (0.0, 0.001, 0.0))
+    for field in dataclasses.fields(rec):
+        with pytest.raises(ValueError, match="read-only"):
+            getattr(rec, field.name)[...] = 0
+    model = pushbroom._model(model_key(get_sheet("pushbroom").resolve()))
+    with pytest.raises(ValueError, match="read-only"):
+        model.res.points[0, 0] = 0.0
+
+
+def _geometries(count: int, seed: int) -> list[dict[str, float]]:
+    """Random configurations of the parallelogram sheet, tilt >= 2 degrees."""
+    rng = np.random.default_rng(seed)
+    base = get_sheet("parallelogram").resolve()
+    out = []
+    while len(out) < count:
+        p = {
+            **base,
+            "pg_width": float(rng.uniform(0.5, 50.0)),
+            "pg_height": float(rng.uniform(0.5, 50.0)),
+            "pg_angle": float(rng.choice([90.0, rng.uniform(30.0, 150.0)])),
+            "cam_focal": float(np.exp(rng.uniform(np.log(200.0), np.log(8000.0)))),
+            "cam_distance": float(np.exp(rng.uniform(np.log(5.0), np.log(500.0)))),
+            "cam_tilt": float(rng.uniform(2.0, 80.0)),
+            "cam_azimuth": float(rng.uniform(-180.0, 180.0)),
+            "cam_roll": float(rng.uniform(-180.0, 180.0)),
+        }
+        try:
+            pm.scene_from_params(p)
+        except Exception:
+            continue
+        out.append(p)
+    return out
+
+
+def test_stated_covariance_from_the_truth_equals_the_whole_solution():
+    """The refinement started at the true solution states the covariance that
+    orient_parallelogram (direct solution, then the same refinement) states."""
+    errors = []
+    for p in _geometries(25, seed=3):
+        scene = pm.scene_from_params(p)
+        source = "rectangle" if scene.rectangle else "ratio"
+        quick = pm._refined_from_truth(scene, source)
+        whole = orient_parallelogram(
+            scene.photo,
+            frame="photo",
+            object_points=scene.corners,
+            sigma=1.0,
+            refine=True,
+            **pm._problem(scene, source),
+        )
+        assert quick is not None
+        cov = np.asarray(whole.covariance["projection_centre"])
+        sd = float(np.sqrt(whole.covariance["focal_length"]))
+        errors.append(np.abs(quick[0] - cov).max() / np.abs(cov).max())
+        errors.append(abs(quick[1] - sd) / sd)
+    assert max(errors) < 1e-4  # the whole solution stops its iterations near the truth
+    assert float(np.median(errors)) < 1e-8
+
+
+def test_stated_covariance_keeps_the_library_refusal_at_a_vertical_axis():
+    p = {**get_sheet("parallelogram").resolve(), "cam_tilt": 0.0}
+    key = tuple(float(p[k]) for k in pm.GEOMETRY_KEYS)
+    cov, sd, why = pm._stated(key, "rectangle")
+    assert cov is None and sd is None
+    assert "cannot be estimated" in why
+
+
+def test_label_spots_count_the_covered_points_like_a_test_per_box():
+    rng = np.random.default_rng(1)
+    for trial in range(50):
+        box = (
+            float(rng.uniform(-900, -700)),
+            float(rng.uniform(700, 900)),
+            float(rng.uniform(-700, -500)),
+            float(rng.uniform(500, 700)),
+        )
+        obstacles = rng.uniform(-1000, 1000, size=(int(rng.integers(0, 2000)), 2))
+        texts = ["V1 at (123.4, 567.8)"] if trial % 2 else ["V2 at", "(1.0, 2.0)"]
+        _, boxes, _, score = photo._spots(texts, (0.0, 0.0), obstacles, box)
+        pad = photo._LINE_H * (box[3] - box[2]) / 3
+        ox, oy = obstacles[None, :, 0], obstacles[None, :, 1]
+        inside = (
+            (ox > boxes[:, :1] - pad)
+            & (ox < boxes[:, 1:2] + pad)
+            & (oy > boxes[:, 2:3] - pad)
+            & (oy < boxes[:, 3:4] + pad)
+        )
+        np.testing.assert_array_equal(score[:, 0], np.count_nonzero(inside, axis=1))
