@@ -23,6 +23,7 @@ import orjson
 from flask import Flask, Response, request
 
 from photogeom.errors import InputError, PhotogeomError
+from photogeom.lab.app._photo_exports import export_measurement
 from photogeom.lab.app._photo_scene import default_measurement
 from photogeom.lab.app._photo_solve import solve_measurement, truth_of
 from photogeom.lab.app._photo_sources import (
@@ -30,6 +31,7 @@ from photogeom.lab.app._photo_sources import (
     MOTORCYCLE_FOCAL,
     MOTORCYCLE_PP,
     PHOTOS,
+    decode_image_bytes,
     default_photo,
 )
 
@@ -125,6 +127,26 @@ def register_photo_api(server: Flask) -> None:
             return _json(solve_measurement(_body_json()))
         except PhotogeomError as exc:
             return _refusal(str(exc))
+
+    @server.post(PHOTO_API + "export/<fmt>")
+    def photo_export(fmt: str) -> Response:
+        try:
+            body, name, mimetype = export_measurement(_body_json(), fmt)
+        except PhotogeomError as exc:
+            return _refusal(str(exc))
+        response = Response(body, mimetype=mimetype)
+        response.headers["Content-Disposition"] = f'attachment; filename="{name}"'
+        response.headers["Cache-Control"] = "no-store"
+        return response
+
+    @server.post(PHOTO_API + "upload")
+    def photo_upload() -> Response:
+        try:
+            photo = decode_image_bytes(request.get_data(cache=False), request.args.get("name"))
+        except PhotogeomError as exc:
+            return _refusal(str(exc))
+        PHOTOS.put(photo)
+        return _json({"key": photo.key, "name": photo.name, "size": list(photo.size)})
 
     @server.get(PHOTO_API + "examples")
     def photo_examples() -> Response:

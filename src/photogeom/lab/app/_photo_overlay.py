@@ -37,6 +37,7 @@ __all__ = [
     "clip_segment",
     "horizon_segment",
     "overlay_lines",
+    "project_segments",
     "vanishing_point_entry",
 ]
 
@@ -198,7 +199,8 @@ def overlay_lines(result: CameraResult) -> tuple[FrameCamera, dict[str, list[Flo
     grid: list[FloatArray] = []
     for along, across, l_along, l_across in ((ea, eb, la, lb), (eb, ea, lb, la)):
         # lines parallel to `along` at every step of `across`, from one side beyond to one
-        for t in np.arange(math.ceil(-l_across / step), math.floor(2 * l_across / step) + 1):
+        first = math.ceil(-l_across / step - 1e-9)  # 1e-9: 2.4999999999 m is 2.5 m
+        for t in np.arange(first, math.floor(2 * l_across / step + 1e-9) + 1):
             start = P[0] + t * step * across - l_along * along
             grid.append(np.stack([start, start + 3 * l_along * along]))
     normal = np.cross(a, b)
@@ -212,7 +214,7 @@ def overlay_lines(result: CameraResult) -> tuple[FrameCamera, dict[str, list[Flo
     return camera, {"grid": grid, "box": box}
 
 
-def _project_segments(
+def project_segments(
     camera: FrameCamera, segments: list[FloatArray], pp: FloatArray, size: tuple[int, int]
 ) -> list[list[list[float]]]:
     """Each segment projected (the part behind the camera dropped) and clipped to the
@@ -251,4 +253,4 @@ def check_overlay(result: CameraResult, size: tuple[int, int]) -> dict[str, Any]
     camera, parts = overlay_lines(result)
     pp = np.asarray(result.camera.principal_point, float)
     with np.errstate(all="ignore"):
-        return {name: _project_segments(camera, segs, pp, size) for name, segs in parts.items()}
+        return {name: project_segments(camera, segs, pp, size) for name, segs in parts.items()}

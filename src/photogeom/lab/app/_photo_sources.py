@@ -36,6 +36,7 @@ __all__ = [
     "PHOTO_URL",
     "SAMPLE_FOCAL",
     "Photo",
+    "decode_image_bytes",
     "decode_upload",
     "default_photo",
     "sample_corners",
@@ -325,8 +326,7 @@ def decode_upload(contents: str | None, filename: str | None) -> Photo:
     ...
     photogeom.errors.InputError: notes.txt: not an image; load a PNG or JPEG photo
     """
-    name = " ".join(filename.split())[:40] if isinstance(filename, str) and filename else ""
-    name = name or "the upload"
+    name = _upload_name(filename)
     if not isinstance(contents, str) or "," not in contents:
         raise InputError(f"{name}: nothing was uploaded")
     encoded = contents.partition(",")[2]
@@ -339,6 +339,28 @@ def decode_upload(contents: str | None, filename: str | None) -> Photo:
         raw = base64.b64decode(encoded, validate=True)
     except (binascii.Error, ValueError):
         raise InputError(f"{name}: the upload could not be decoded") from None
+    return decode_image_bytes(raw, name)
+
+
+def _upload_name(filename: str | None) -> str:
+    name = " ".join(filename.split())[:40] if isinstance(filename, str) and filename else ""
+    return name or "the upload"
+
+
+def decode_image_bytes(raw: bytes, filename: str | None) -> Photo:
+    """Check and decode the bytes of a photo file (PNG or JPEG), as :func:`decode_upload`.
+
+    Examples
+    --------
+    >>> from photogeom.lab.app._photo_sources import decode_image_bytes
+    >>> decode_image_bytes(b"GIF89a", "anim.gif")
+    Traceback (most recent call last):
+    ...
+    photogeom.errors.InputError: anim.gif: not an image; load a PNG or JPEG photo
+    """
+    name = _upload_name(filename)
+    if not raw:
+        raise InputError(f"{name}: nothing was uploaded")
     if len(raw) > MAX_UPLOAD_BYTES:
         raise InputError(
             f"{name}: the file is {len(raw) / 2**20:.1f} MB; the limit is "
