@@ -1,9 +1,11 @@
 /* photogeom lab: the keyboard macros, the +/- buttons, play, save / export, URL state.
  *
- * The lean redraw path (docs/app.md, "How it works"): one request in flight to /api/frame/<sheet>; the
- * next is asked for when the last frame is drawn. While Q (or a +/- button) is held,
- * every drawn frame adds one increment to the selected parameter, so the motion runs as
- * fast as the pictures can be drawn and never queues up.
+ * The lean redraw path (docs/app.md, "How it works"): frames come from
+ * /api/frame/<sheet>, one frame ahead: while frame n is drawn, frame n + 1 is asked for
+ * (server and browser are separate processes), never more; a frame is drawn once the
+ * browser has painted the last one. While Q (or a +/- button) is held, every drawn
+ * frame adds one increment to the selected parameter, so the motion runs as fast as
+ * the pictures can be drawn and never queues up.
  *
  * A frame is drawn by Plotly.react, or, when its layout and trace structure are the last
  * frame's (redraw below), by Plotly.animate on the traces that changed only, with the
@@ -36,8 +38,10 @@
     root: null, rootKey: "", sheet: "", spec: null, params: {}, order: [],
     values: {}, good: {}, inc: {}, selected: "",
     hold: 0, holdStart: 0, holdSteps: 0, holdTimer: null, repeatDelay: REPEAT_DELAY_MS,
-    play: null, inflight: false, dirty: false, gen: 0,
-    drawnKey: null, drawnData: null, drawnArray: null, drawnTexts: [], redrawn: 0,
+    play: null, inflight: false, fetching: false, ready: null, drawing: false,
+    unpainted: false, dirty: false, gen: 0, ahead: 0, dropped: 0,
+    drawnKey: null, drawnData: null, drawnArray: null, drawnTexts: [], drawnSources: [],
+    redrawn: 0,
     fastDefaults: true, skipped: false, view: "", presentHeight: 0, resizeNext: false,
     urlTimer: null, keyMark: null,
     frames: 0, latencies: [], drawTimes: [], fetchTimes: [], errors: 0, lastError: ""
@@ -81,7 +85,8 @@
         : (S.params[n].increment === null ? 1 : S.params[n].increment);
     });
     S.selected = st.selected || S.order[0] || "";
-    S.hold = 0; stopPlay(); S.inflight = false; S.dirty = false; S.gen += 1;
+    S.hold = 0; stopPlay(); S.dirty = false; S.gen += 1;
+    S.fetching = S.drawing = S.unpainted = false; S.ready = null; pipeline();
     S.drawnKey = S.drawnData = S.drawnArray = null;
     var asked = new URLSearchParams(window.location.search).get("_view");
     S.view = st.view === "present" || asked === "present" ? "present" : "";
@@ -372,8 +377,6 @@
     setValue(P.name, clampWrap(p, v));
   }
 
-  /* ---------- the frame loop: one request in flight ---------- */
-
   function query(values, withUiState) {
     var parts = [];
     S.order.forEach(function (n) {
@@ -404,13 +407,14 @@
     if (!S.urlTimer) { S.urlTimer = setTimeout(doIt, URL_EVERY_MS); }
   }
 
-  /* Start a hold. A press always moves at least one step: with a frame in flight the
-   * step is taken now and drawn when that frame is done. */
+  /* Start a hold. A press always moves at least one step: with a request out the step
+   * is taken now, and the frame that request brings (of the old values) is dropped. */
   function press(direction) {
     S.hold = direction;
     S.holdStart = S.keyMark = performance.now();
     S.holdSteps = 0;
-    if (S.inflight) { step(direction); S.holdSteps = 1; } else { pump(); }
+    if (S.fetching) { step(direction); S.holdSteps = 1; }
+    pump();
   }
 
   function busy() { return S.hold !== 0 || S.play !== null; }
@@ -522,7 +526,7 @@
    * images alone, makes dcc.Graph draw its own (the page's first) figure again. */
   var AXIS = /^[xy]axis[0-9]*$/;
   function layoutKey(layout) {
-    var texts = [], copy = Object.assign({}, layout);
+    var texts = [], copy = Object.assign({}, layout), sources = [];
     if (Array.isArray(layout.annotations)) {
       copy.annotations = layout.annotations.map(function (a) {
         texts.push(a.text);
@@ -531,7 +535,22 @@
         return b;
       });
     }
-    return {key: JSON.stringify(copy), texts: texts};
+    /* an image's source (a cloud's PNG data URI: tens of kB) is compared as a string,
+     * not written into the key again */
+    if (Array.isArray(layout.images)) {
+      copy.images = layout.images.map(function (a) {
+        var b = Object.assign({}, a);
+        sources.push(b.source);
+        b.source = sources.length;
+        return b;
+      });
+    }
+    return {key: JSON.stringify(copy), texts: texts, sources: sources};
+  }
+  function sameSources(a, b) {
+    if (!b || a.length !== b.length) { return false; }
+    for (var i = 0; i < a.length; i++) { if (a[i] !== b[i]) { return false; } }
+    return true;
   }
   /* Panel titles that show a value ("<b>Camera 1, c = 153.0 mm</b>") change while the
    * rest of the layout stays: write the new texts into the drawn titles and into the
@@ -570,7 +589,8 @@
     var key = lk.key + "#" + j.data.map(traceShape).join(";");
     var last = S.drawnData;
     /* gd.data is the array given to our last react: nobody else redrew the graph since */
-    if (key === S.drawnKey && last && gd.data === S.drawnArray &&
+    if (key === S.drawnKey && sameSources(lk.sources, S.drawnSources) && last &&
+        gd.data === S.drawnArray &&
         gd.data.length === j.data.length && retitle(gd, lk.texts)) {
       var idx = changedTraces(j.data, last);
       S.redrawn = idx.length;
@@ -602,68 +622,140 @@
       S.drawnData = j.data.slice();
       S.drawnArray = gd.data;
       S.drawnTexts = lk.texts;
+      S.drawnSources = lk.sources;
     });
   }
 
-  function pump() {
-    if (!current() || S.inflight) { return; }
+  /* ---------- the frame loop: one frame ahead ---------- */
+
+  /* The next step of a held key (after the repeat delay) or of play, when no values
+   * wait to be asked for; false while the hold waits for its repeat delay. */
+  function advance() {
+    if (S.dirty) { return true; }
     if (S.hold) {
       var wait = S.holdStart + REPEAT_DELAY_MS - performance.now();
       if (S.holdSteps === 0 || wait <= 0) {
         S.holdSteps += 1;
         step(S.hold);
-      } else if (!S.dirty) {
+      } else {
         clearTimeout(S.holdTimer);
         S.holdTimer = setTimeout(pump, wait);
-        return;
+        return false;
       }
     } else if (S.play) { playStep(); }
-    if (!S.dirty) { return; }
+    return S.dirty;
+  }
+
+  /* inflight (read by the tests and the benchmark): a frame is asked for, waits to be
+   * drawn or is being drawn. */
+  function pipeline() { S.inflight = S.fetching || S.ready !== null || S.drawing; }
+
+  /* Ask for the frame of the current values, unless a request is out or a fetched frame
+   * waits: at most one frame ahead of the one being drawn. */
+  function request() {
+    if (S.fetching || S.ready !== null || !advance()) { return; }
     var gd = graphDiv();
     if (!gd || !window.Plotly) { setTimeout(pump, 50); return; }
     S.dirty = false;
-    S.inflight = true;
-    var sheet = S.sheet, gen = S.gen, values = Object.assign({}, S.values), mark = S.keyMark;
+    S.fetching = true;
+    if (S.drawing) { S.ahead += 1; }
+    pipeline();
+    var frame = {gen: S.gen, values: Object.assign({}, S.values), mark: S.keyMark,
+                 t0: performance.now(), ok: false, j: null, error: ""};
     S.keyMark = null;
-    var t0 = performance.now();
-    fetch("/api/frame/" + encodeURIComponent(sheet) + "?" + query(values, false),
+    fetch("/api/frame/" + encodeURIComponent(S.sheet) + "?" + query(frame.values, false),
           {cache: "no-store"})
-      .then(function (r) { return r.json().then(function (j) { return [r.ok, j]; }); })
-      .then(function (res) {
-        var ok = res[0], j = res[1];
-        if (gen !== S.gen) { return null; }  /* the page changed meanwhile */
-        if (!ok || j.error) { return fail(j.error || "the frame could not be drawn"); }
-        var tFetched = performance.now();
-        S.fetchTimes.push(tFetched - t0);
-        return redraw(gd, j).then(function () {
-          var t1 = performance.now();
-          S.frames += 1;
-          S.drawTimes.push(t1 - t0);
-          if (mark !== null) { S.latencies.push(t1 - mark); }
-          S.good = values;
-          S.lastError = "";
-          var cap = el("pg-caption"), title = el("pg-title");
-          if (cap && cap.textContent !== j.caption) { cap.textContent = j.caption; }
-          showReadouts(j.readouts || []);
-          if (title && j.title && title.textContent !== j.title) { title.textContent = j.title; }
-          var m = el("pg-message");
-          if (m && m.getAttribute("data-kind") === "error") {
-            m.removeAttribute("data-kind"); message("");
-          }
-          if (S.root) { S.root.setAttribute("data-frames", String(S.frames)); }
-          if (!busy()) { writeURL(true); S.order.forEach(syncDash); }
-        });
-      })
-      .catch(function (err) {
-        if (gen === S.gen) { fail("The frame could not be fetched: " + err); }
-      })
+      .then(function (r) { return r.json().then(function (j) { frame.ok = r.ok; frame.j = j; }); })
+      .catch(function (err) { frame.error = "The frame could not be fetched: " + err; })
       .then(function () {
-        if (gen !== S.gen) { return; }
-        S.inflight = false;
-        /* Ask for the next frame at once: the browser paints this one while the request
-         * is in flight. */
-        if (busy() || S.dirty) { pump(); }
+        if (frame.gen !== S.gen) { return; }  /* the page changed meanwhile */
+        S.fetchTimes.push(performance.now() - frame.t0);
+        S.fetching = false;
+        S.ready = frame;
+        pipeline();
+        pump();
       });
+  }
+
+  /* After a drawn frame the next one waits until the browser has painted this one (a
+   * rendering step, requestAnimationFrame, has run), so that no drawn frame goes unseen;
+   * a timer in case the page is hidden and does not paint. */
+  function awaitPaint() {
+    var gen = S.gen, done = false;
+    var release = function () {
+      if (done || gen !== S.gen) { return; }
+      done = true;
+      S.unpainted = false;
+      pump();
+    };
+    S.unpainted = true;
+    window.requestAnimationFrame(function () { setTimeout(release, 0); });
+    setTimeout(release, 1000);
+  }
+
+  /* Draw the fetched frame, if the browser is free, and ask for the next one before the
+   * drawing starts: the server computes frame n + 1 while the browser draws frame n. A
+   * fetched frame whose values are no longer the page's (a value typed, a press, a
+   * reset meanwhile) is dropped. */
+  function drawReady() {
+    var frame = S.ready;
+    if (frame === null || S.drawing || S.unpainted) { return; }
+    S.ready = null;
+    if (!same(frame.values, S.values)) {
+      if (S.keyMark === null) { S.keyMark = frame.mark; }
+      S.dropped += 1;
+      pipeline();
+      request();
+      return;
+    }
+    var j = frame.j;
+    if (frame.error || !frame.ok || !j || j.error) {
+      fail(frame.error || (j && j.error) || "the frame could not be drawn");
+      pipeline();
+      return;
+    }
+    var gd = graphDiv(), gen = S.gen;
+    if (!gd) { S.dirty = true; pipeline(); setTimeout(pump, 50); return; }
+    S.drawing = true;
+    pipeline();
+    request();
+    redraw(gd, j).then(function () {
+      if (gen !== S.gen) { return; }
+      drawn(frame, j);
+    }).catch(function (err) {
+      if (gen === S.gen) { fail("The frame could not be drawn: " + err); }
+    }).then(function () {
+      if (gen !== S.gen) { return; }
+      S.drawing = false;
+      pipeline();
+      awaitPaint();
+    });
+  }
+
+  /* A frame is on screen: counters, the read-outs, caption and title, the address. */
+  function drawn(frame, j) {
+    var t1 = performance.now();
+    S.frames += 1;
+    S.drawTimes.push(t1 - frame.t0);
+    if (frame.mark !== null) { S.latencies.push(t1 - frame.mark); }
+    S.good = frame.values;
+    S.lastError = "";
+    var cap = el("pg-caption"), title = el("pg-title");
+    if (cap && cap.textContent !== j.caption) { cap.textContent = j.caption; }
+    showReadouts(j.readouts || []);
+    if (title && j.title && title.textContent !== j.title) { title.textContent = j.title; }
+    var m = el("pg-message");
+    if (m && m.getAttribute("data-kind") === "error") {
+      m.removeAttribute("data-kind"); message("");
+    }
+    if (S.root) { S.root.setAttribute("data-frames", String(S.frames)); }
+    if (!busy() && !S.dirty && !S.fetching) { writeURL(true); S.order.forEach(syncDash); }
+  }
+
+  function pump() {
+    if (!current()) { return; }
+    drawReady();
+    request();
   }
 
   /* Read-out panels as HTML tables: the same structure as layout.readout_tables. */

@@ -1,0 +1,84 @@
+"""The lab's frame loop one frame ahead (assets/lab.js): while a held key's frame is
+drawn, the next frame is already asked for; every drawn frame is painted (no two draws
+in one animation frame), none is skipped or drawn twice; a frame whose values are no
+longer the page's when it arrives is dropped, never drawn.
+"""
+
+from __future__ import annotations
+
+from itertools import pairwise
+from typing import Any
+
+import pytest
+
+from lab_support import lab, open_sheet, settle
+
+pytestmark = pytest.mark.browser
+
+#: Record, once per animation frame, the number of drawn frames and the drawn kappa.
+RECORD = """() => {
+  const S = window.pgLab;
+  window.__ticks = [];
+  const tick = () => {
+    window.__ticks.push([S.frames, S.good.kappa]);
+    if (window.__ticks.length < 20000) { requestAnimationFrame(tick); }
+  };
+  requestAnimationFrame(tick);
+}"""
+
+#: Every /api/frame request of the page waits this long before it is sent.
+SLOW_FRAMES = """ms => {
+  const plain = window.fetch;
+  window.fetch = (url, options) => String(url).indexOf('/api/frame/') >= 0
+    ? new Promise(resolve => setTimeout(resolve, ms)).then(() => plain(url, options))
+    : plain(url, options);
+}"""
+
+
+def hold_until(page: Any, frames: int) -> None:
+    start = lab(page, "S.frames")
+    page.keyboard.down("q")
+    page.wait_for_function(f"window.pgLab.frames >= {start + frames}", timeout=30_000)
+    page.keyboard.up("q")
+    settle(page)
+
+
+def test_a_held_key_asks_for_the_next_frame_while_one_is_drawn(lab_server, page):
+    open_sheet(page, lab_server.url, "/labdemo?_sel=kappa&kappa=30", "labdemo")
+    page.mouse.click(5, 990)  # the page, not a field
+    page.evaluate(RECORD)
+    hold_until(page, 12)
+    assert lab(page, "S.ahead") > 0, "no frame was asked for while the last one was drawn"
+    assert lab(page, "S.errors") == 0 and page.console_errors == []
+    ticks = page.evaluate("window.__ticks")
+    counts = [t[0] for t in ticks]
+    jumps = [b - a for a, b in pairwise(counts)]
+    assert max(jumps) == 1, "two frames were drawn in one animation frame (one never seen)"
+    # each drawn frame one step (1 degree) on from the last: none skipped or drawn twice
+    drawn = [t[1] for a, t in zip(counts, ticks[1:], strict=False) if t[0] != a]
+    steps = {round(b - a, 9) for a, b in pairwise(drawn)}
+    assert steps == {1.0}, f"drawn kappas moved by {sorted(steps)}, not one step a frame"
+    # released: the last picture is of the values shown
+    final = lab(page, "S.values.kappa")
+    assert lab(page, "S.good.kappa") == final
+    assert f"κ = {final:g}°" in page.inner_text("#pg-title")
+
+
+def test_a_frame_of_old_values_is_dropped_not_drawn(lab_server, page):
+    open_sheet(page, lab_server.url, "/labdemo?_sel=kappa&kappa=30", "labdemo")
+    page.mouse.click(5, 990)
+    page.evaluate(SLOW_FRAMES, 400)
+    page.evaluate(RECORD)
+    frames = lab(page, "S.frames")
+    page.keyboard.press("q")  # kappa 31 asked for; its request waits 400 ms
+    assert lab(page, "S.inflight") and lab(page, "S.values.kappa") == 31
+    page.fill("#pg-v-kappa", "123")
+    page.keyboard.press("Enter")  # typed while the frame of 31 is on its way
+    page.wait_for_function(f"window.pgLab.frames > {frames}", timeout=30_000)
+    settle(page)
+    assert lab(page, "S.dropped") >= 1
+    drawn = {t[1] for t in page.evaluate("window.__ticks")}
+    assert 31 not in drawn, "the frame of the old value (31) was drawn"
+    assert lab(page, "S.good.kappa") == 123 and lab(page, "S.frames") == frames + 1
+    assert "κ = 123°" in page.inner_text("#pg-title")
+    assert lab(page, "S.errors") == 0 and page.console_errors == []
