@@ -1,36 +1,56 @@
 """A class at once: N students holding a key on the cameras sheet, one lab server.
 
-Each simulated student is a thread with one keep-alive connection that asks for the
-next frame of the cameras sheet as soon as the last one has arrived (one request in
-flight, as the page's ``lab.js`` does while Q is held), with the whole state in the URL.
-Student i holds Q on its own parameter (camera 1's or 2's omega, phi, kappa, the view's
-kappa) from its own start value, so that no two students ask for the same frames. For
-N = 1, 5, 15 and 30 students, for :data:`DURATION` seconds each, the script prints the
+Each simulated student holds one keep-alive connection and asks for the next frame of the
+cameras sheet as soon as the last one has arrived (one request in flight, as the page's
+``lab.js`` does while Q is held), with the whole state in the URL; a connection the server
+closes is opened again (a request lost on a connection closed while idle is sent again
+once, as browsers do). Two ways of holding keys, each line with values no earlier line
+asked for (the servers' frame caches start cold):
+
+- **different values** (the goals are judged on these): student i holds Q on its own
+  parameter (camera 1's or 2's omega, phi, kappa, the view's kappa) from its own random
+  start, so that no two students ask for the same frame: a cache of frames cannot help;
+- **in step**: every student follows the same swing of one parameter (a class copying the
+  teacher's screen), so that most frames were drawn for another student moments before:
+  the cache of frames answers them.
+
+For N = 1, 5, 15 and 30 students, :data:`DURATION` seconds a line, the script prints the
 frames per second in all, the frames of the least and the most served student (and their
-ratio), the p50 and p95 latency, the errors (a status other than 200 or a failed
-connection) and the server's resident memory (all its processes) before and after.
+ratio), the p50 and p95 latency, the errors (a status other than 200, a failed
+connection), the CPU the server used (in cores: 2.00 is both cores of this machine), the
+server's CPU milliseconds per frame (what a frame costs, whatever share of the machine
+the server got), the load client's own CPU (cores) and the server's memory (all its
+processes) before and after. The students are asyncio tasks in this one process (raw
+HTTP/1.1 on sockets, no client library), so that the client takes little of the cores it
+shares with the server.
 
-Two servers, each ``photogeom lab`` in its own process on a free port of 127.0.0.1, in
-the same run: the peer, today's single-process threaded server (``--workers 1``), and
-gunicorn with one worker process per core (``--workers`` default). Goals at 30 students
-(issue 14): frames/s in all >= 1.7 x the one-student figure, p95 <= 150 ms, no errors,
-min/max frames per student >= 0.5.
+The servers, each ``photogeom lab`` in its own process on a free port of 127.0.0.1, in the
+same run: the peer, the single-process threaded server (``--workers 1``), and gunicorn
+with one worker process per core (``--workers`` default; ``--threads T`` adds a line for
+each thread count given). Goals at 30 students with different values (issue 14): frames/s
+in all >= 1.7 x the one-student figure, p95 <= 150 ms, no errors, min/max frames per
+student >= 0.5.
 
-Usage: python benchmarks/lab_load.py [DURATION_SECONDS [STUDENTS ...]]
+Usage: python benchmarks/lab_load.py [SECONDS [STUDENTS ...]] [--threads T ...]
+[--modes different in-step] [--repeat R] [--no-peer]
 """
 
 from __future__ import annotations
 
+import argparse
+import asyncio
 import contextlib
 import http.client
 import json
 import os
+import random
+import resource
 import socket
 import statistics
 import subprocess
 import sys
-import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from urllib.parse import urlencode
 
@@ -44,7 +64,8 @@ SHEET = "cameras"
 HELD = ("cam1_omega", "cam1_phi", "cam1_kappa", "cam2_omega", "cam2_phi", "view_kappa")
 SWING = 60  # frames of one swing of a held parameter (30 degrees and back)
 GOAL_SCALE, GOAL_P95_MS, GOAL_FAIRNESS = 1.7, 150.0, 0.5
-SERVERS = (("threaded, 1 process (--workers 1)", 1), ("gunicorn, --workers {cores}", None))
+MODES = ("different", "in-step")
+REQUEST_TIMEOUT = 30.0
 
 
 def free_port() -> int:
@@ -53,11 +74,13 @@ def free_port() -> int:
         return int(sock.getsockname()[1])
 
 
-def start_lab(port: int, workers: int | None) -> subprocess.Popen[str]:
+def start_lab(port: int, workers: int | None, threads: int | None) -> subprocess.Popen[str]:
     """``photogeom lab`` on ``port`` once it has printed its address."""
     command = [sys.executable, "-m", "photogeom.cli", "lab", "--port", str(port)]
     if workers is not None:
         command += ["--workers", str(workers)]
+    if threads is not None:
+        command += ["--threads", str(threads)]
     proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
     assert proc.stdout is not None
     line = proc.stdout.readline()
@@ -67,12 +90,16 @@ def start_lab(port: int, workers: int | None) -> subprocess.Popen[str]:
     return proc
 
 
+def processes(pid: int) -> list[psutil.Process]:
+    main = psutil.Process(pid)
+    return [main, *main.children(recursive=True)]
+
+
 def memory_mb(pid: int) -> tuple[float, float]:
     """(RSS, PSS) of the process and its children, MB: the resident memory, and the
     proportional share, which counts a page shared by forked workers once in all."""
-    main = psutil.Process(pid)
     rss = pss = 0
-    for proc in [main, *main.children(recursive=True)]:
+    for proc in processes(pid):
         with contextlib.suppress(psutil.NoSuchProcess, psutil.AccessDenied):
             info = proc.memory_full_info()
             rss += info.rss
@@ -80,17 +107,29 @@ def memory_mb(pid: int) -> tuple[float, float]:
     return rss / 2**20, pss / 2**20
 
 
+def cpu_seconds(pid: int) -> float:
+    """User and system CPU seconds of the server's processes so far."""
+    total = 0.0
+    for proc in processes(pid):
+        with contextlib.suppress(psutil.NoSuchProcess, psutil.AccessDenied):
+            times = proc.cpu_times()
+            total += times.user + times.system
+    return total
+
+
+def own_cpu_seconds() -> float:
+    usage = resource.getrusage(resource.RUSAGE_SELF)
+    return usage.ru_utime + usage.ru_stime
+
+
 _DEFAULTS = {p.name: p.default for p in get_sheet(SHEET).parameters}
 
 
-def student_path(index: int, k: int) -> str:
-    """The address of the ``k``-th frame that student ``index`` asks for: its parameter
-    swings by one degree a frame up to 30 degrees from its start and back, each swing
-    0.001 degree off the last, so that no frame repeats (a cache of frames would not
-    help)."""
+def frame_path(held: str, start: float, k: int) -> str:
+    """The address of the ``k``-th frame of a swing of ``held`` from ``start``: one degree
+    a frame up to 30 degrees and back, each swing 0.001 degree off the last, so that no
+    frame repeats."""
     values = dict(_DEFAULTS)
-    held = HELD[index % len(HELD)]
-    start = float(values[held]) + 0.37 * index  # type: ignore[arg-type]
     swing, step = divmod(k, SWING)
     offset = step if step <= SWING // 2 else SWING - step
     values[held] = round(start + offset + 0.001 * swing, 6)
@@ -98,54 +137,102 @@ def student_path(index: int, k: int) -> str:
     return f"/api/frame/{SHEET}?{urlencode(query)}"
 
 
+def student_paths(mode: str, line: int, index: int) -> Callable[[int], str]:
+    """The frames student ``index`` asks for in line ``line`` of the run (no two lines
+    share a frame): its own parameter and random start (``different``), or the class's
+    one swing (``in-step``)."""
+    rng = random.Random(f"{mode}-{line}-{index if mode == 'different' else 0}")
+    held = HELD[index % len(HELD)] if mode == "different" else HELD[-1]
+    start = float(_DEFAULTS[held]) + rng.uniform(-20.0, 20.0)  # type: ignore[arg-type]
+    return lambda k: frame_path(held, start, k)
+
+
 @dataclass
 class Student:
-    index: int
+    paths: Callable[[int], str]
     port: int
     latencies: list[float] = field(default_factory=list)
     errors: int = 0
 
-    def run(self, start: threading.Barrier, end_at: list[float]) -> None:
-        conn = http.client.HTTPConnection("127.0.0.1", self.port, timeout=30)
-        start.wait()
+    async def run(self, end_at: float) -> None:
+        conn: tuple[asyncio.StreamReader, asyncio.StreamWriter] | None = None
         k = 0
-        while time.perf_counter() < end_at[0]:
+        while time.perf_counter() < end_at:
+            request = (
+                f"GET {self.paths(k)} HTTP/1.1\r\nHost: 127.0.0.1:{self.port}\r\n\r\n"
+            ).encode()
             t0 = time.perf_counter()
-            try:
-                conn.request("GET", student_path(self.index, k))
-                response = conn.getresponse()
-                response.read()
-                ok = response.status == 200
-            except (OSError, http.client.HTTPException):
-                ok = False
-                conn.close()
-            if ok:
+            status, conn = await self.exchange(conn, request)
+            if status == 200:
                 self.latencies.append((time.perf_counter() - t0) * 1e3)
             else:
                 self.errors += 1
             k += 1
-        conn.close()
+        if conn is not None:
+            conn[1].close()
+
+    async def exchange(
+        self, conn: tuple[asyncio.StreamReader, asyncio.StreamWriter] | None, request: bytes
+    ) -> tuple[int, tuple[asyncio.StreamReader, asyncio.StreamWriter] | None]:
+        """One request and its answer: (status or 0, the connection to reuse or None)."""
+        for attempt in (0, 1):
+            reused = conn is not None
+            try:
+                if conn is None:
+                    conn = await asyncio.open_connection("127.0.0.1", self.port)
+                reader, writer = conn
+                writer.write(request)
+                status, close = await asyncio.wait_for(read_response(reader), REQUEST_TIMEOUT)
+            except asyncio.IncompleteReadError as exc:
+                if conn is not None:
+                    conn[1].close()
+                conn = None
+                if reused and not exc.partial and attempt == 0:
+                    continue  # closed while idle, before any answer: send it again
+                return 0, None
+            except (OSError, TimeoutError, ValueError, asyncio.LimitOverrunError):
+                if conn is not None:
+                    conn[1].close()
+                return 0, None
+            if close:
+                writer.close()
+                conn = None
+            return status, conn
+        return 0, None
 
 
-def run_class(port: int, n: int, seconds: float) -> dict[str, float]:
-    """N students for ``seconds``: the figures of one line."""
-    students = [Student(i, port) for i in range(n)]
-    barrier = threading.Barrier(n + 1)
-    end_at = [float("inf")]
-    threads = [threading.Thread(target=s.run, args=(barrier, end_at)) for s in students]
-    for t in threads:
-        t.start()
-    end_at[0] = time.perf_counter() + seconds
-    barrier.wait()
+async def read_response(reader: asyncio.StreamReader) -> tuple[int, bool]:
+    """The status of one response, read wholly (Content-Length framing), and whether the
+    server closes the connection after it."""
+    head = (await reader.readuntil(b"\r\n\r\n")).decode("latin-1").split("\r\n")
+    status = int(head[0].split(" ", 2)[1])
+    headers = {}
+    for line in head[1:]:
+        name, _, value = line.partition(":")
+        headers[name.strip().lower()] = value.strip()
+    await reader.readexactly(int(headers.get("content-length", "0")))
+    return status, headers.get("connection", "").lower() == "close"
+
+
+async def run_students(students: list[Student], seconds: float) -> float:
+    end_at = time.perf_counter() + seconds
     t0 = time.perf_counter()
-    for t in threads:
-        t.join()
-    elapsed = time.perf_counter() - t0
+    await asyncio.gather(*(s.run(end_at) for s in students))
+    return time.perf_counter() - t0
+
+
+def run_class(pid: int, port: int, n: int, seconds: float, mode: str, line: int) -> dict:
+    """N students for ``seconds``: the figures of one line."""
+    students = [Student(student_paths(mode, line, i), port) for i in range(n)]
+    server0, client0 = cpu_seconds(pid), own_cpu_seconds()
+    elapsed = asyncio.run(run_students(students, seconds))
+    server_cpu, client_cpu = cpu_seconds(pid) - server0, own_cpu_seconds() - client0
     counts = [len(s.latencies) for s in students]
     every = [x for s in students for x in s.latencies]
     cuts = statistics.quantiles(every, n=100, method="inclusive") if len(every) > 1 else [0.0] * 99
     return {
         "students": n,
+        "mode": mode,
         "rate": sum(counts) / elapsed,
         "min": min(counts) / elapsed,
         "max": max(counts) / elapsed,
@@ -153,35 +240,45 @@ def run_class(port: int, n: int, seconds: float) -> dict[str, float]:
         "p50": cuts[49],
         "p95": cuts[94],
         "errors": sum(s.errors for s in students),
+        "server_cores": server_cpu / elapsed,
+        "client_cores": client_cpu / elapsed,
     }
 
 
 def warm_up(port: int) -> None:
     """A frame of every sheet (the globes wait for their coastlines, which the threaded
-    server contours in the background), then a second of one student: the measured
-    lines start from a warm server, whichever it is."""
-    conn = http.client.HTTPConnection("127.0.0.1", port, timeout=300)
-    conn.request("GET", "/api/sheets")
-    names = [sheet["name"] for sheet in json.loads(conn.getresponse().read())]
+    server contours in the background), then a second of one student on values no line
+    asks for: the measured lines start from a warm server, whichever it is."""
+    client = http.client.HTTPConnection("127.0.0.1", port, timeout=300)
+    client.request("GET", "/api/sheets")
+    names = [sheet["name"] for sheet in json.loads(client.getresponse().read())]
     for name in names:
-        conn.request("GET", f"/api/frame/{name}")
-        conn.getresponse().read()
-    conn.close()
-    Student(0, port).run(threading.Barrier(1), [time.perf_counter() + 1.0])
+        client.request("GET", f"/api/frame/{name}")
+        client.getresponse().read()
+    client.close()
+    asyncio.run(run_students([Student(student_paths("warm", 0, 0), port)], 1.0))
 
 
-def measure(name: str, workers: int | None, counts: tuple[int, ...], seconds: float) -> list:
+@dataclass(frozen=True)
+class Server:
+    label: str
+    workers: int | None
+    threads: int | None
+
+
+def measure(server: Server, counts: tuple[int, ...], seconds: float, modes: tuple) -> list:
     port = free_port()
-    proc = start_lab(port, workers)
+    proc = start_lab(port, server.workers, server.threads)
     rows = []
     try:
         warm_up(port)
-        for n in counts:
-            before = memory_mb(proc.pid)
-            row = run_class(port, n, seconds)
-            row.update(name=name, before=before, after=memory_mb(proc.pid))
-            rows.append(row)
-            print(line(row), flush=True)
+        for mode in modes:
+            for n in counts:
+                before = memory_mb(proc.pid)
+                row = run_class(proc.pid, port, n, seconds, mode, line=len(rows))
+                row.update(name=server.label, before=before, after=memory_mb(proc.pid))
+                rows.append(row)
+                print(line(row), flush=True)
     finally:
         proc.terminate()
         proc.wait(timeout=60)
@@ -189,67 +286,93 @@ def measure(name: str, workers: int | None, counts: tuple[int, ...], seconds: fl
 
 
 HEAD = (
-    f"{'server':<34} {'N':>3} {'frames/s':>9} {'each min/max':>13} {'min/max':>7} "
-    f"{'p50':>8} {'p95':>8} {'errors':>6}  RSS (PSS) before -> after, MB"
+    f"{'server':<30} {'values':<9} {'N':>3} {'frames/s':>9} {'each min/max':>13} "
+    f"{'min/max':>7} {'p50':>8} {'p95':>8} {'errors':>6} {'server':>6} {'ms/frame':>8} "
+    f"{'client':>6}  "
+    "RSS (PSS) before -> after, MB"
 )
 
 
 def line(r: dict) -> str:
     return (
-        f"{r['name']:<34} {r['students']:>3} {r['rate']:>9.1f} "
+        f"{r['name']:<30} {r['mode']:<9} {r['students']:>3} {r['rate']:>9.1f} "
         f"{r['min']:>6.1f}/{r['max']:<6.1f} {r['fair']:>7.2f} {r['p50']:>6.1f}ms "
-        f"{r['p95']:>6.1f}ms {r['errors']:>6}  {r['before'][0]:.0f} ({r['before'][1]:.0f}) -> "
+        f"{r['p95']:>6.1f}ms {r['errors']:>6} {r['server_cores']:>6.2f} "
+        f"{1e3 * r['server_cores'] / max(r['rate'], 1e-9):>8.2f} "
+        f"{r['client_cores']:>6.2f}  {r['before'][0]:.0f} ({r['before'][1]:.0f}) -> "
         f"{r['after'][0]:.0f} ({r['after'][1]:.0f})"
     )
 
 
-def verdicts(rows: list[dict], peer_one: float) -> None:
-    one = next(r for r in rows if r["students"] == 1)["rate"]
-    top = max(rows, key=lambda r: r["students"])
-    if top["students"] == 1:
-        return
-    checks = [
-        (
-            f"frames/s at {top['students']} / at 1 (goal >= {GOAL_SCALE})",
-            top["rate"] / one,
+def verdicts(rows: list[dict], peer_one: float | None) -> None:
+    """The goals at the largest N, for each way of holding keys (the goals are judged on
+    the different values; in step the frame cache helps)."""
+    for mode in dict.fromkeys(r["mode"] for r in rows):
+        lines = [r for r in rows if r["mode"] == mode]
+        one = next((r["rate"] for r in lines if r["students"] == 1), None)
+        top = max(lines, key=lambda r: r["students"])
+        if top["students"] == 1 or one is None:
+            continue
+        checks = [
+            (f"frames/s at {top['students']} / at 1 (goal >= {GOAL_SCALE})", top["rate"] / one),
+            (f"p95 ms (goal <= {GOAL_P95_MS:g})", top["p95"]),
+            (f"min/max frames per student (goal >= {GOAL_FAIRNESS})", top["fair"]),
+            ("errors (goal 0)", top["errors"]),
+        ]
+        passed = [
             top["rate"] / one >= GOAL_SCALE,
-        ),
-        (
-            "frames/s at the peer's 1 student",
-            top["rate"] / peer_one,
-            top["rate"] / peer_one >= GOAL_SCALE,
-        ),
-        (f"p95 ms (goal <= {GOAL_P95_MS:g})", top["p95"], top["p95"] <= GOAL_P95_MS),
-        (
-            f"min/max frames per student (goal >= {GOAL_FAIRNESS})",
-            top["fair"],
+            top["p95"] <= GOAL_P95_MS,
             top["fair"] >= GOAL_FAIRNESS,
-        ),
-        ("errors (goal 0)", top["errors"], top["errors"] == 0),
-    ]
-    for label, value, ok in checks:
-        print(
-            f"  {top['name']}, {top['students']} students: {label}: {value:.2f}  "
-            f"{'PASS' if ok else 'MISS'}"
-        )
+            top["errors"] == 0,
+        ]
+        if peer_one and not top["name"].startswith("threaded"):
+            label = "frames/s at the peer's 1 student (different values)"
+            checks.append((label, top["rate"] / peer_one))
+            passed.append(top["rate"] / peer_one >= GOAL_SCALE)
+        judged = "judged" if mode == "different" else "not judged: the cache helps"
+        for (label, value), ok in zip(checks, passed, strict=True):
+            print(
+                f"  {top['name']}, {mode} values ({judged}), {top['students']}: "
+                f"{label}: {value:.2f}  {'PASS' if ok else 'MISS'}"
+            )
+
+
+def arguments() -> argparse.Namespace:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("seconds", nargs="?", type=float, default=DURATION)
+    parser.add_argument("students", nargs="*", type=int, default=list(STUDENTS))
+    parser.add_argument("--threads", nargs="*", type=int, default=[], help="gunicorn threads")
+    parser.add_argument("--workers", type=int, default=None, help="gunicorn workers")
+    parser.add_argument("--modes", nargs="*", default=list(MODES), choices=MODES)
+    parser.add_argument("--repeat", type=int, default=1, help="runs of every server")
+    parser.add_argument("--no-peer", action="store_true", help="leave out --workers 1")
+    return parser.parse_args()
 
 
 def main() -> int:
-    seconds = float(sys.argv[1]) if len(sys.argv) > 1 else DURATION
-    counts = tuple(int(a) for a in sys.argv[2:]) or STUDENTS
+    args = arguments()
     cores = os.cpu_count() or 1
+    workers = args.workers or cores
+    servers = [] if args.no_peer else [Server("threaded, 1 process (--workers 1)", 1, None)]
+    servers.append(Server(f"gunicorn, --workers {workers}", args.workers, None))
+    servers += [Server(f"gunicorn, {workers} x {t} threads", args.workers, t) for t in args.threads]
     print(f"cores: {cores}; load average before: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
-    print(f"{seconds:g} s per line; sheet {SHEET!r}, one frame in flight per student")
+    print(
+        f"{args.seconds:g} s per line; sheet {SHEET!r}, one frame in flight per student; "
+        "server and client CPU in cores"
+    )
     print(HEAD)
-    results = {}
-    for name, workers in SERVERS:
-        label = name.format(cores=cores)
-        results[label] = measure(label, workers, counts, seconds)
-    peer = results[SERVERS[0][0]]
-    peer_one = next((r["rate"] for r in peer if r["students"] == 1), float("nan"))
+    results: dict[str, list] = {}
+    for run in range(args.repeat):
+        for server in servers:
+            rows = measure(server, tuple(args.students), args.seconds, tuple(args.modes))
+            results[f"{server.label}#{run}"] = rows
+    peer_rows = [r for key, rows in results.items() if key.startswith("threaded") for r in rows]
+    peer_one = next(
+        (r["rate"] for r in peer_rows if r["students"] == 1 and r["mode"] == "different"), None
+    )
     for rows in results.values():
-        if any(r["students"] == 1 for r in rows):
-            verdicts(rows, peer_one)
+        verdicts(rows, peer_one)
     print(f"load average after: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
     return 0
 
