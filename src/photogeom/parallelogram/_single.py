@@ -142,7 +142,8 @@ def single_problem(
             return None
     elif refine:  # the refinement of the single path needs the object points
         return None
-    return Single(xy, c, sig, obj, shape == "rectangle", alpha, refine, pp)
+    fields = (xy, c, sig, obj, shape == "rectangle", alpha, refine, pp)
+    return tuple.__new__(Single, fields)  # Single(*fields) without its Python frame
 
 
 def single_from_problem(inp: Problem) -> Single | None:

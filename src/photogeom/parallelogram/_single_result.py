@@ -11,6 +11,7 @@ public fields, their types and values, and ``to_json`` are those of every other 
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from typing import Any, NamedTuple
 
@@ -33,7 +34,16 @@ from photogeom.parallelogram._single import Single
 
 __all__ = ["PendingFields", "single_result"]
 
-_EXTERIOR = ("projection_centre", "rotation_matrix", "omega_phi_kappa_deg", "scale")
+
+def _where(name: str) -> slice | tuple[int, Any]:
+    """The index of the kernel's column ``name`` in a row: a slice, or (k, ...) (a 0-d
+    view) for a number."""
+    _, shape, start = next(col for col in kl.OUTPUT_COLUMNS if col[0] == name)
+    return slice(start, start + math.prod(shape)) if shape else (start, Ellipsis)
+
+
+_CENTRE, _ROTATION = _where("projection_centre"), _where("rotation_matrix")
+_OPK, _SCALE = _where("omega_phi_kappa_deg"), _where("scale")
 _RECTANGULARITY = ("statistic", "p_value", "accepted")
 #: the fields of SecondSolution and the refinement's columns they are read from
 _SECOND = ("model_points", "rotation_matrix", "projection_centre", "residual_rms")
@@ -62,8 +72,10 @@ def _rectangularity(p: PendingFields, _: OrientationResult) -> RectangularityRes
 def _exterior(p: PendingFields, _: OrientationResult) -> ExteriorOrientationResult | None:
     if p.one.object_points is None:
         return None
-    pose = kl.row_columns(p.table, _EXTERIOR)
-    return construct(ExteriorOrientationResult, dict(zip(_EXTERIOR, pose, strict=True)))
+    t = p.table
+    values = {"projection_centre": t[_CENTRE], "rotation_matrix": t[_ROTATION].reshape(3, 3)}
+    values |= {"omega_phi_kappa_deg": t[_OPK], "scale": t[_SCALE]}
+    return construct(ExteriorOrientationResult, values)
 
 
 def _camera(p: PendingFields, result: OrientationResult) -> dict[str, FloatArray] | None:
@@ -134,5 +146,5 @@ def single_result(one: Single, table: FloatArray, extra: FloatArray | None) -> O
     its other fields are made on first access (:class:`PendingFields`)."""
     values = _CONSTANT.copy()
     values["focal_length"] = one.focal_length
-    values["_pending"] = PendingFields(table, extra, one)
+    values["_pending"] = tuple.__new__(PendingFields, (table, extra, one))  # no Python frame
     return construct(OrientationResult, values)
