@@ -80,15 +80,10 @@ def orient_camera(
     Parameters
     ----------
     parallelograms : list of dict
-        Each {``image_points`` (4 x [u, v]) | ``sides`` (4 x [u1, v1, u2, v2]) | ``lines``
-        ({"direction_1": [...], "direction_2": [...]}; with neither corners nor sides the
-        first two of each direction are the sides), ``shape`` ("parallelogram",
-        "rectangle" or {"width_height_ratio", "angle_deg", "segment_ratio"}),
-        ``object_points`` (4 x [X, Y, Z] in one common object frame, null unknown),
-        ``known_distance`` ({"between": ["P1", "P3"], "value": d}: the scale without
-        object points, on the first parallelogram first), ``plane`` ("xy", "xz" or "yz":
-        P1 -> P2 runs along the first axis of the object frame, P1 -> P4 along the
-        second)}. May be empty with ``axis_lines``.
+        Each {``image_points`` | ``sides`` | ``lines``, ``shape``, ``object_points`` (in
+        one common object frame, null unknown), ``known_distance``, ``plane`` ("xy",
+        "xz", "yz": P1 -> P2 along the first axis, P1 -> P4 along the second)}, as in
+        docs/cameras.md. May be empty with ``axis_lines``.
     axis_lines : dict, optional
         {"x": [...], "y": [...], "z": [...]}: segments [u1, v1, u2, v2] of object lines
         parallel to the object frame's X, Y and Z axes (two or more per axis).
