@@ -251,6 +251,40 @@ def test_stated_sigmas_of_c_and_the_principal_point_match_monte_carlo():
     assert (bias < 4 * scatter / math.sqrt(len(rows))).all()  # no bias beyond 4 standard errors
 
 
+def _planes_with_lines():
+    items = _plane_items()
+    items[0]["lines"] = {
+        "direction_1": np.array([_seg([0, y, 0], [3, y, 0]) for y in (1, 2)]),
+        "direction_2": np.array([_seg([x, 0, 0], [x, 3, 0]) for x in (1, 2)]),
+    }
+    items[1]["lines"] = {
+        "direction_1": np.array([_seg([0, 0, z], [3, 0, z]) for z in (0.8, 1.6)]),
+        "direction_2": np.array([_seg([x, 0, 0], [x, 0, 2.5]) for x in (1, 2)]),
+    }
+    return items
+
+
+@pytest.mark.slow
+def test_the_planes_stated_sigmas_match_monte_carlo():
+    """The ground and the wall by their corners and two further lines per direction, 200
+    runs with 0.5 px: the stated sigmas of c and of the principal point within 10 % of
+    the scatter (measured: 1.01, 0.95, 0.91; the first-order sigma of v0 is a little
+    high, the estimate being nonlinear in the far vanishing points)."""
+    rng = np.random.default_rng(5)
+    truth = orient_camera(_planes_with_lines(), principal_point="estimate", sigma=0.5)
+    rows = []
+    for _ in range(200):
+        items = copy.deepcopy(_planes_with_lines())
+        for item in items:
+            item["image_points"] = item["image_points"] + rng.normal(0, 0.5, (4, 2))
+            item["lines"] = {k: v + rng.normal(0, 0.5, v.shape) for k, v in item["lines"].items()}
+        cam = orient_camera(items, principal_point="estimate", sigma=0.5).camera
+        rows.append(np.r_[cam.focal_length, cam.principal_point])
+    cov = truth.camera.covariance
+    stated = np.sqrt(np.r_[cov["focal_length"], np.diag(cov["principal_point"])])
+    np.testing.assert_allclose(np.std(np.array(rows), axis=0, ddof=1), stated, rtol=0.10)
+
+
 # --- the JSON and the command line ----------------------------------------------------
 def test_json_round_trip_and_the_example_file(capsys):
     res = orient_camera(axis_lines=_axis_lines(), principal_point="estimate", sigma=0.5)
