@@ -37,6 +37,7 @@ __all__ = [
     "Style",
     "Table",
     "join_polylines",
+    "squeeze_breaks",
 ]
 
 Dash = Literal["solid", "dash", "dot", "dashdot"]
@@ -338,3 +339,26 @@ def join_polylines(parts: list[ArrayLike]) -> FloatArray:
     """
     dims = [np.shape(p)[-1] for p in parts if np.size(p)]
     return join_parts(parts, dims[0] if dims else 2)
+
+
+def squeeze_breaks(lines: ArrayLike) -> FloatArray:
+    """A polyline (N, D) without repeated, leading and trailing NaN rows: the same
+    picture with fewer points for the renderer (a line hidden in part, such as the far
+    side of a globe, leaves runs of NaN rows).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from photogeom.lab.drawing import squeeze_breaks
+    >>> nan = [np.nan, np.nan]
+    >>> squeeze_breaks([nan, [0.0, 0.0], [1.0, 0.0], nan, nan, nan, [2.0, 2.0], nan])
+    array([[ 0.,  0.],
+           [ 1.,  0.],
+           [nan, nan],
+           [ 2.,  2.]])
+    """
+    arr = np.asarray(lines, dtype=np.float64)
+    gap = np.isnan(arr[:, 0])
+    keep = ~gap | np.concatenate([[False], ~gap[:-1]])  # a NaN row only after a point
+    out = arr[keep]
+    return out[: len(out) - 1] if len(out) and np.isnan(out[-1, 0]) else out

@@ -221,6 +221,11 @@ class Scene:
         return _frozen(polyline3d([layer.lines for layer in self.layers]))
 
     def bounds(self) -> FloatArray:
-        """(2, 3): the minimum and maximum object coordinates over all layers."""
+        """(2, 3), read-only: the minimum and maximum object coordinates over all layers
+        (computed once per scene)."""
+        return self._bounds
+
+    @cached_property
+    def _bounds(self) -> FloatArray:
         allp = np.concatenate([layer.lines for layer in self.layers])
-        return np.stack([np.nanmin(allp, axis=0), np.nanmax(allp, axis=0)])
+        return _frozen(np.stack([np.nanmin(allp, axis=0), np.nanmax(allp, axis=0)]))

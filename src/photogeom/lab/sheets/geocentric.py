@@ -25,7 +25,7 @@ import numpy as np
 from photogeom._typing import FloatArray
 from photogeom.core.camera import FrameCamera
 from photogeom.geodesy import WGS84, Ellipsoid, enu_rotation, geodetic_to_ecef
-from photogeom.lab.drawing import Drawing, Label, Panel, Style, Table
+from photogeom.lab.drawing import Drawing, Label, Panel, Style, Table, squeeze_breaks
 from photogeom.lab.scenes.globe import coastlines, graticule, meridian, split_front_back
 from photogeom.lab.sheets.base import Parameter, ParamValue, Sheet
 from photogeom.lab.sheets.viewing import (
@@ -121,20 +121,10 @@ def _segments(*pairs: tuple[FloatArray, FloatArray]) -> FloatArray:
     return np.concatenate(parts[:-1])
 
 
-def _squeeze(lines: FloatArray) -> FloatArray:
-    """Drop repeated, leading and trailing NaN rows (fewer points for the renderer)."""
-    gap = np.isnan(lines[:, 0])
-    keep = ~gap | np.concatenate([[False], ~gap[:-1]])
-    out = lines[keep]
-    while len(out) and np.isnan(out[-1, 0]):
-        out = out[:-1]
-    return out
-
-
 def _front_back(
     lines: FloatArray, eye: FloatArray, radius: float, style: Style, name: str
 ) -> list[LayerSpec]:
-    front, back = (_squeeze(p) for p in split_front_back(lines, eye, radius))
+    front, back = (squeeze_breaks(p) for p in split_front_back(lines, eye, radius))
     hidden = replace(style, dash="dot", opacity=0.45, width=max(0.6, style.width * 0.6))
     return [(front, style, name), (back, hidden, f"{name} (hidden)")]
 

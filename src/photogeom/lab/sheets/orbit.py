@@ -18,7 +18,17 @@ from numpy.typing import NDArray
 
 from photogeom._typing import FloatArray
 from photogeom.errors import DegenerateConfigurationError
-from photogeom.lab.drawing import Drawing, Item, Label, Panel, Points, Polyline, Style, Table
+from photogeom.lab.drawing import (
+    Drawing,
+    Item,
+    Label,
+    Panel,
+    Points,
+    Polyline,
+    Style,
+    Table,
+    squeeze_breaks,
+)
 from photogeom.lab.scenes import globe
 from photogeom.lab.sheets.base import Parameter, ParamValue, Sheet
 from photogeom.lab.sheets.viewing import LayerSpec, overview_panel, view_camera, view_parameters
@@ -325,12 +335,16 @@ def _out_of_reach(params: Mapping[str, ParamValue], orbit: TLEOrbit, why: str) -
     angle = float(orbit.earth_angle(t))
     layers: list[LayerSpec] = [
         (
-            globe.split_front_back(inertial_from_earth_fixed(grat_ef, angle), eye, R)[0],
+            squeeze_breaks(
+                globe.split_front_back(inertial_from_earth_fixed(grat_ef, angle), eye, R)[0]
+            ),
             GRATICULE,
             "graticule",
         ),
         (
-            globe.split_front_back(inertial_from_earth_fixed(coast_ef, angle), eye, R)[0],
+            squeeze_breaks(
+                globe.split_front_back(inertial_from_earth_fixed(coast_ef, angle), eye, R)[0]
+            ),
             COAST,
             "coastlines",
         ),
@@ -424,7 +438,7 @@ def _overview(params: Mapping[str, ParamValue], s: _Pass) -> Panel:
 
     def on_globe(ef: FloatArray) -> FloatArray:
         front, _ = globe.split_front_back(inertial_from_earth_fixed(ef, angle_now), eye, R)
-        return front
+        return squeeze_breaks(front)  # the far side's runs of NaN rows as one break
 
     grat_ef, coast_ef = _globe_lines(R, bool(params["coastlines"]))
     layers: list[LayerSpec] = [(on_globe(grat_ef), GRATICULE, "graticule")]
@@ -432,8 +446,8 @@ def _overview(params: Mapping[str, ParamValue], s: _Pass) -> Panel:
         layers.append((on_globe(coast_ef), COAST, "coastlines"))
     layers.append((_limb(eye, R), LIMB, "globe outline"))
     hidden = globe.occluded_by_sphere(s.ring, eye, R)
-    layers.append((_nan_rows(hidden, s.ring), ORBIT, "orbit"))
-    layers.append((_nan_rows(~hidden, s.ring), ORBIT_HIDDEN, "orbit (hidden)"))
+    layers.append((squeeze_breaks(_nan_rows(hidden, s.ring)), ORBIT, "orbit"))
+    layers.append((squeeze_breaks(_nan_rows(~hidden, s.ring)), ORBIT_HIDDEN, "orbit (hidden)"))
     layers.append((on_globe(s.track_ef), TRACK, "sub-satellite track"))
     layers.append((on_globe(_swath_edges(s)), SWATH, "swath footprint"))
     now_in = inertial_from_earth_fixed(s.line_ef[0], angle_now)
