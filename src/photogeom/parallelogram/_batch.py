@@ -83,12 +83,23 @@ def _package_error(exc: Exception) -> PhotogeomError:
     return DegenerateConfigurationError(f"numerical failure of the solution ({exc})")
 
 
-def flat(a: FloatArray, shape: tuple[int, ...], n: int, trailing: tuple[int, ...]) -> FloatArray:
-    """``a`` broadcast to the batch ``shape`` and flattened to (n, *trailing), a copy."""
+def flat(
+    a: FloatArray,
+    shape: tuple[int, ...],
+    n: int,
+    trailing: tuple[int, ...],
+    *,
+    copy: bool = True,
+) -> FloatArray:
+    """``a`` broadcast to the batch ``shape`` and flattened to (n, *trailing): a copy, or
+    with ``copy=False`` a view of ``a`` when it has that shape already as C-contiguous
+    float64 (for inputs that the stages only read: no pass over a large array)."""
     try:
         b = np.broadcast_to(a, (*shape, *trailing))
     except ValueError:
         raise InputError(
             f"inputs: an argument of shape {a.shape} does not broadcast to the batch {shape}"
         ) from None
+    if not copy and b.shape == np.shape(a):
+        return np.ascontiguousarray(a, dtype=np.float64).reshape(n, *trailing)
     return np.array(b, dtype=np.float64).reshape(n, *trailing)

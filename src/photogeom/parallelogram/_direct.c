@@ -25,8 +25,9 @@
  * stages 3 and 5 run in lock step, a lane that has converged keeping its values. The
  * triangle determinants are written out in each stage that needs them: a helper with
  * array arguments keeps gcc from vectorising the loop. Only the object points (when each
- * problem has its own) and the library functions (erfc, atan2, asin) go one problem at a
- * time.
+ * problem has its own, computed once for a run of rows that repeat the same points) and
+ * erfc go one problem at a time; atan2 and asin are written out (arctan2, arcsin below) so
+ * that they vectorise too.
  *
  * Nothing here raises for bad geometry: every problem gets a code (CODE_* below) naming the
  * first stage that failed, and the caller hands those problems to the general functions,
@@ -65,6 +66,35 @@ static inline double larger(double a, double b) { return a > b ? a : b; }
 
 /* finite (not NaN, not inf), in a form that vectorises */
 static inline int is_finite(double a) { return a - a == 0.0; }
+
+/* atan2 and asin without a library call, as selections (no branches), so that a loop over
+ * lanes of them vectorises: Cephes' atan (S. L. Moshier), its range reduction at
+ * tan(3 pi / 8) and 0.66 and its rational approximation, relative error below 2e-16; a
+ * few units in the last place from libm's. */
+static inline double arctan2(double y, double x) {
+    const double T3P8 = 2.41421356237309504880, MOREBITS = 6.123233995736765886130E-17;
+    const double PIO2 = 1.57079632679489661923, PIO4 = 0.78539816339744830962;
+    const double PI = 3.14159265358979323846;
+    double t = fabs(y) / fabs(x); /* inf where x = 0, NaN where both are */
+    int big = t > T3P8, mid = !big && t > 0.66;
+    double base = big ? PIO2 : mid ? PIO4 : 0.0;
+    double tiny = big ? MOREBITS : mid ? 0.5 * MOREBITS : 0.0;
+    double a = big ? -1.0 / t : mid ? (t - 1.0) / (t + 1.0) : t;
+    double z = a * a;
+    double p = (((-8.750608600031904122785E-1 * z - 1.615753718733365076637E1) * z -
+                 7.500855792314704667340E1) * z - 1.228866684490136173410E2) * z -
+               6.485021904942025371773E1;
+    double q = ((((z + 2.485846490142306297962E1) * z + 1.650270098316988542046E2) * z +
+                 4.328810604912902668951E2) * z + 4.853903996359136964868E2) * z +
+               1.945506571482613964425E2;
+    double r = base + ((a * (z * p / q) + a) + tiny); /* atan(|y / x|) in [0, pi / 2] */
+    r = t == t ? r : 0.0;                              /* both zero */
+    r = signbit(x) ? PI - r : r;
+    return copysign(r, y);
+}
+
+/* asin(s) for |s| <= 1 as atan2(s, sqrt((1 - s)(1 + s))) */
+static inline double arcsin(double s) { return arctan2(s, sqrt((1.0 - s) * (1.0 + s))); }
 
 /* ---------------------------------------------------------------- the output row */
 enum {
@@ -166,15 +196,12 @@ static void object_frame(const double obj[12], ObjectFrame *F) {
 }
 
 /* rotation.opk_from_matrix in degrees, for a rotation by construction */
-static void opk_degrees(const double R[9], double out[3]) {
+static inline void opk_degrees(const double R[9], double out[3]) {
     const double deg = 180.0 / M_PI;
-    double phi = asin(R[2] < -1.0 ? -1.0 : R[2] > 1.0 ? 1.0 : R[2]);
-    double omega = atan2(-R[5], R[8]);
-    double kappa = atan2(-R[1], R[0]);
-    if (sqrt(R[0] * R[0] + R[1] * R[1]) < 1e-12) { /* gimbal lock */
-        omega = atan2(R[7], R[4]);
-        kappa = 0.0;
-    }
+    double phi = arcsin(R[2] < -1.0 ? -1.0 : R[2] > 1.0 ? 1.0 : R[2]);
+    int lock = sqrt(R[0] * R[0] + R[1] * R[1]) < 1e-12; /* gimbal lock */
+    double omega = lock ? arctan2(R[7], R[4]) : arctan2(-R[5], R[8]);
+    double kappa = lock ? 0.0 : arctan2(-R[1], R[0]);
     out[0] = omega * deg;
     out[1] = phi * deg;
     out[2] = kappa * deg;
@@ -662,13 +689,31 @@ typedef struct {
     ObjectFrame filler;       /* a rectangle, for the lanes without step 2 */
 } Batch;
 
+/* The object frame of the last per-problem object points met (a batch often repeats the
+ * same points row after row): object_frame is a function of the twelve numbers alone, so a
+ * row with bit-identical points reuses it and gets the same result. One per thread. */
+typedef struct {
+    double key[12];
+    ObjectFrame frame;
+    int valid;
+} FrameCache;
+
+static const ObjectFrame *cached_frame(const double *obj, FrameCache *cache) {
+    if (!cache->valid || memcmp(cache->key, obj, sizeof cache->key) != 0) {
+        memcpy(cache->key, obj, sizeof cache->key);
+        object_frame(obj, &cache->frame);
+        cache->valid = 1;
+    }
+    return &cache->frame;
+}
+
 /* A problem that every stage accepts, for the lanes past the end of the batch and those
  * refused early, so that no lane computes with NaN or inf. */
 static const double FILLER_X[4] = {-1.0, 1.0, 1.0, -1.0}, FILLER_Y[4] = {-1.0, -1.0, 1.0, 1.0};
 
 /* Problems first..first+m-1 (m <= L). */
 VECTOR_CLONES
-static void solve_block(const Batch *B, Py_ssize_t first, int m) {
+static void solve_block(const Batch *B, FrameCache *cache, Py_ssize_t first, int m) {
     double x[4][L], y[4][L], c[L], sigma[L];
     int code[L], live[L]; /* live: the stages so far accepted the lane */
     /* 1. finite corners, a convex quadrilateral */
@@ -745,7 +790,7 @@ static void solve_block(const Batch *B, Py_ssize_t first, int m) {
     for (int j = 0; j < L; j++) {
         stepped1[j] = live[j] && fine1[j];
         code[j] = live[j] && !fine1[j] ? CODE_STEP1 : code[j];
-        angle[j] = atan2(sin_part[j], cos_part[j]) * (180.0 / M_PI);
+        angle[j] = arctan2(sin_part[j], cos_part[j]) * (180.0 / M_PI);
     }
     /* 5. step 2 where all four object points are known */
     int todo2[L], good2[L];
@@ -757,16 +802,12 @@ static void solve_block(const Batch *B, Py_ssize_t first, int m) {
         const ObjectLanes *F = &B->shared_lanes;
         for (int j = 0; j < L; j++) {
             const ObjectFrame *frame = &B->filler; /* for the lanes without step 2 */
-            ObjectFrame mine;
             int known = B->shared_known;
             if (B->obj_stride) {
                 const double *obj = B->obj + 12 * (first + j);
                 known = stepped1[j];
                 for (int k = 0; k < 12; k++) known = known && isfinite(obj[k]);
-                if (known) {
-                    object_frame(obj, &mine);
-                    frame = &mine;
-                }
+                if (known) frame = cached_frame(obj, cache);
             } else {
                 frame = &B->shared;
             }
@@ -801,13 +842,20 @@ static void solve_block(const Batch *B, Py_ssize_t first, int m) {
                                                          Rc[3 * k + 1][j] * T.mm[1][j] +
                                                          Rc[3 * k + 2][j] * T.mm[2][j]);
             }
+            double opk[3][L];
+            for (int j = 0; j < L; j++) {
+                double R[9], angles[3];
+                for (int k = 0; k < 9; k++) R[k] = Rc[k][j];
+                opk_degrees(R, angles);
+                for (int k = 0; k < 3; k++) opk[k][j] = angles[k];
+            }
             for (int j = 0; j < m; j++) {
                 if (!good2[j]) continue;
                 double *o = B->out + (first + j) * N_OUT;
                 for (int k = 0; k < 9; k++) o[OUT_ROTATION + k] = Rc[k][j];
                 for (int k = 0; k < 3; k++) o[OUT_CENTRE + k] = X0[k][j];
                 o[OUT_SCALE] = lam[j];
-                opk_degrees(o + OUT_ROTATION, o + OUT_OPK_DEG);
+                for (int k = 0; k < 3; k++) o[OUT_OPK_DEG + k] = opk[k][j];
             }
         }
     }
@@ -1154,11 +1202,11 @@ static void propagate(const double *Jo, int k, const double Q[6][6], double *out
 /* omega, phi, kappa in radians of a rotation (_opk) */
 static void opk_radians(const double R[3][3], double out[3]) {
     double r02 = R[0][2] < -1.0 ? -1.0 : R[0][2] > 1.0 ? 1.0 : R[0][2];
-    out[1] = asin(r02);
-    out[0] = atan2(-R[1][2], R[2][2]);
-    out[2] = atan2(-R[0][1], R[0][0]);
+    out[1] = arcsin(r02);
+    out[0] = arctan2(-R[1][2], R[2][2]);
+    out[2] = arctan2(-R[0][1], R[0][0]);
     if (hypot(R[0][0], R[0][1]) < 1e-12) {
-        out[0] = atan2(R[2][1], R[1][1]);
+        out[0] = arctan2(R[2][1], R[1][1]);
         out[2] = 0.0;
     }
 }
@@ -1267,7 +1315,7 @@ static void flipped_pose(const Pose *s, const double p[4][3], Pose *f) {
     for (int k = 0; k < 3; k++) n2[k] = 2.0 * nv * v[k] - n1[k];
     cross3(n1, n2, axis);
     double sin_t = sqrt(dot3(axis, axis));
-    double angle = atan2(sin_t, dot3(n1, n2)), d[3], Rf[3][3], Rft[3][3], shift[3];
+    double angle = arctan2(sin_t, dot3(n1, n2)), d[3], Rf[3][3], Rft[3][3], shift[3];
     for (int k = 0; k < 3; k++) d[k] = axis[k] / (sin_t > 0 ? sin_t : 1.0) * angle;
     exp_rotation(d, Rf);
     for (int i = 0; i < 3; i++)
@@ -1474,7 +1522,9 @@ static PyObject *solve(PyObject *Py_UNUSED(self), PyObject *args) {
         for (int k = 0; k < 12; k++) B.shared_known = B.shared_known && isfinite(B.obj[k]);
         for (int j = 0; j < L; j++) lane_of_frame(&B.shared, &B.shared_lanes, j);
     }
-    for (Py_ssize_t i = 0; i < n; i += L) solve_block(&B, i, n - i < L ? (int)(n - i) : L);
+    FrameCache cache = {.valid = 0};
+    for (Py_ssize_t i = 0; i < n; i += L)
+        solve_block(&B, &cache, i, n - i < L ? (int)(n - i) : L);
     Py_END_ALLOW_THREADS;
     result = Py_None;
     Py_INCREF(result);
@@ -1568,8 +1618,55 @@ release_codes:
     return result;
 }
 
+PyDoc_STRVAR(finite_rows_doc,
+             "finite_rows(table, first, stop, out)\n\n"
+             "out[i] = the sum of table[i, first:stop] is finite (no NaN or inf among them, and\n"
+             "no overflow), for the rows of table (n, width) float64 and out (n,) bool, both\n"
+             "C-contiguous: one pass over the rows instead of numpy's temporaries.");
+
+static PyObject *finite_rows(PyObject *Py_UNUSED(self), PyObject *args) {
+    PyObject *table_o, *out_o;
+    Py_ssize_t first, stop;
+    if (!PyArg_ParseTuple(args, "OnnO", &table_o, &first, &stop, &out_o)) return NULL;
+    Py_buffer table, out;
+    if (PyObject_GetBuffer(out_o, &out, PyBUF_C_CONTIGUOUS | PyBUF_WRITABLE) < 0) return NULL;
+    Py_ssize_t n = out.len;
+    PyBuffer_Release(&out);
+    if (get_buffer(out_o, &out, n, "?", 1, "out") < 0) return NULL;
+    if (PyObject_GetBuffer(table_o, &table, PyBUF_C_CONTIGUOUS | PyBUF_FORMAT) < 0) {
+        PyBuffer_Release(&out);
+        return NULL;
+    }
+    Py_ssize_t width = n > 0 ? table.len / table.itemsize / n : 0;
+    if (table.format == NULL || strcmp(table.format, "d") != 0 || width * n * 8 != table.len ||
+        first < 0 || stop < first || stop > width) {
+        PyErr_SetString(PyExc_ValueError,
+                        "finite_rows: table must be (n, width) float64, 0 <= first <= stop <= width");
+        PyBuffer_Release(&table);
+        PyBuffer_Release(&out);
+        return NULL;
+    }
+    const double *t = table.buf;
+    char *o = out.buf;
+    Py_BEGIN_ALLOW_THREADS;
+    for (Py_ssize_t i = 0; i < n; i++) {
+        const double *row = t + i * width;
+        /* the sum is finite exactly when its terms are (NaN and inf propagate), unless
+         * finite terms overflow, which is itself a solution that overflowed; four partial
+         * sums, so that the additions do not wait on each other */
+        double part[4] = {0.0, 0.0, 0.0, 0.0};
+        for (Py_ssize_t k = first; k < stop; k++) part[(k - first) & 3] += row[k];
+        o[i] = (char)is_finite((part[0] + part[1]) + (part[2] + part[3]));
+    }
+    Py_END_ALLOW_THREADS;
+    PyBuffer_Release(&table);
+    PyBuffer_Release(&out);
+    Py_RETURN_NONE;
+}
+
 static PyMethodDef methods[] = {{"solve", solve, METH_VARARGS, solve_doc},
                                 {"refine", refine, METH_VARARGS, refine_doc},
+                                {"finite_rows", finite_rows, METH_VARARGS, finite_rows_doc},
                                 {NULL, NULL, 0, NULL}};
 
 static struct PyModuleDef module = {

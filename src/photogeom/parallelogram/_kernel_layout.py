@@ -109,20 +109,18 @@ _VIEWS = tuple((name, *_COLUMNS[name]) for name, _, _ in OUTPUT_COLUMNS)
 _STEP1_BLOCK = slice(_COLUMNS["distances"].where.start, _COLUMNS["angle_deg"].where + 1)  # type: ignore[union-attr, operator]
 
 
-_STEP1_ONES = np.ones(_STEP1_BLOCK.stop - _STEP1_BLOCK.start)
-
-
 def step1_finite(table: FloatArray) -> NDArray[np.bool_]:
-    """Rows of ``table`` (n, N_OUT) whose step-1 outputs are all finite.
+    """Rows of ``table`` (n, N_OUT) whose step-1 outputs (distances, model points, ratio,
+    angle: one block of each row) are all finite.
 
-    One matrix-vector product sums the block of each row: the sum is finite exactly when
-    its terms are (NaN and inf propagate), unless finite terms overflow, which is itself a
-    solution that overflowed. 2 ms per 100,000 rows, against 18 ms for reductions over the
-    four strided column views.
+    The kernel's ``finite_rows`` sums the block of each row in one pass: the sum is finite
+    exactly when its terms are (NaN and inf propagate), unless finite terms overflow, which
+    is itself a solution that overflowed.
     """
-    with np.errstate(over="ignore", invalid="ignore"):
-        total = table[:, _STEP1_BLOCK] @ _STEP1_ONES
-    return np.asarray(np.isfinite(total))
+    table = np.ascontiguousarray(table, dtype=np.float64)
+    out = np.empty(len(table), dtype=bool)
+    _direct.finite_rows(table, _STEP1_BLOCK.start, _STEP1_BLOCK.stop, out)
+    return out
 
 
 def columns(table: FloatArray) -> dict[str, FloatArray]:

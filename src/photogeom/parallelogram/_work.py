@@ -96,8 +96,10 @@ def flatten(inp: Problem) -> Work:
             w.objects = np.broadcast_to(inp.object_points, (n, 4, 3))
             w.complete = np.broadcast_to(inp.complete, (n,))
         else:
-            w.objects = w.kernel_objects = flat(inp.object_points, lead, n, (4, 3))
-            w.complete = ~np.any(np.isnan(w.objects), axis=(-2, -1))
+            # read only: a view of the parsed input where it has the batch's shape
+            w.objects = w.kernel_objects = flat(inp.object_points, lead, n, (4, 3), copy=False)
+            # every coordinate known (found by the parser, which refuses inf)
+            w.complete = np.broadcast_to(inp.complete, lead).reshape(n)
     if inp.measured_lines:
         head = w.xy.reshape(n, 8) if inp.sides is None else flat(inp.sides, lead, n, (4, 4))
         n1 = n2 = 0
