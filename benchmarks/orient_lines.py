@@ -23,6 +23,11 @@ coordinate (corners and segment endpoints alike).
 3. Time per call, one process, the first call of the process counted separately:
    orient_camera (corners, known c and object points: the pose and its covariance)
    against cv2.solvePnP(SOLVEPNP_IPPE) on the same corners.
+4. Object axes (fSpy's three-point mode, a box seen from 11 m): the closed form of fSpy
+   (each axis's vanishing point from two lines, the principal point their orthocentre,
+   Caprile & Torre 1990) against orient_camera's joint adjustment of the same two lines
+   per axis (the same estimate, now with covariances) and of four lines per axis; the
+   time per call of orient_camera against that closed form (numpy).
 """
 
 from __future__ import annotations
@@ -227,11 +232,105 @@ def timing() -> None:
     print("                    against a closed form)")
 
 
+BOX = (3.0, 3.0, 2.5)  # the object of the axes scenes: a box at the origin, metres
+
+
+def axis_lines(cam: FrameCamera, per_axis: int, rng: np.random.Generator) -> dict:
+    """``per_axis`` noisy segments along each edge direction of the box (inner 10-90 %)."""
+    out = {}
+    for k, axis in enumerate("xyz"):
+        segs = []
+        for _ in range(per_axis):
+            A = rng.uniform(0.0, 1.0, 3) * BOX
+            A[k] = 0.0
+            B = A.copy()
+            B[k] = BOX[k]
+            ends = pixels(cam, [A + 0.1 * (B - A), A + 0.9 * (B - A)]).ravel()
+            segs.append(ends + rng.normal(0.0, SIGMA, 4))
+        out[axis] = np.array(segs)
+    return out
+
+
+def axes_camera(rng: np.random.Generator) -> FrameCamera:
+    azim = math.radians(rng.uniform(200.0, 250.0))
+    X0 = np.array([1.5, 1.5, 1.0]) + 11.0 * np.array(
+        [math.cos(azim), math.sin(azim), rng.uniform(0.2, 0.5)]
+    )
+    R = look_at(X0[None], np.array([[1.5, 1.5, 1.0]]), np.array([rng.uniform(-0.05, 0.05)]))[0]
+    return FrameCamera(C_PX, X0, R)
+
+
+def caprile_torre(lines: dict) -> np.ndarray:
+    """fSpy's three-point mode: each axis's vanishing point as the intersection of its
+    first two lines, the principal point their orthocentre, c from it (closed form)."""
+    v = []
+    for segs in lines.values():
+        p, q = (np.cross(np.r_[s[:2], 1.0], np.r_[s[2:], 1.0]) for s in segs[:2])
+        w = np.cross(p, q)
+        v.append(w[:2] / w[2])
+    a, b, c = v
+    H = np.linalg.solve(np.array([a - b, b - c]), [c @ (a - b), a @ (b - c)])
+    c2 = -(a - H) @ (b - H)
+    if not c2 > 0:  # an obtuse triangle: no camera
+        raise DegenerateConfigurationError("the vanishing points form an obtuse triangle")
+    return np.r_[math.sqrt(c2), H]
+
+
+def axes_accuracy_and_time() -> None:
+    print(f"4. three object axes by lines (fSpy's three-point mode), {TRIALS} trials, sigma")
+    print(f"   {SIGMA} px: the principal point and c estimated; RMS error of c and of the")
+    print("   principal point (px), median stated sigma; time per call")
+    truth = np.r_[C_PX, PP]
+    keys = ("closed form, 2 lines", "joint, 2 lines", "joint, 4 lines")
+    rows: dict[str, list] = {key: [] for key in keys}
+    stated: dict[str, list] = {key: [] for key in keys}
+    refused = dict.fromkeys(keys, 0)
+    for trial in range(TRIALS):
+        rng = np.random.default_rng(1000 + trial)
+        lines4 = axis_lines(axes_camera(rng), 4, rng)
+        lines2 = {k: v[:2] for k, v in lines4.items()}
+        try:
+            rows[keys[0]].append(caprile_torre(lines2) - truth)
+        except DegenerateConfigurationError:
+            refused[keys[0]] += 1
+        for key, lines in ((keys[1], lines2), (keys[2], lines4)):
+            try:
+                res = orient_camera(axis_lines=lines, principal_point="estimate", sigma=SIGMA)
+            except DegenerateConfigurationError:
+                refused[key] += 1
+                continue
+            rows[key].append(np.r_[res.camera.focal_length, res.camera.principal_point] - truth)
+            cov = res.camera.covariance
+            stated[key].append(np.sqrt(np.r_[cov["focal_length"], cov["principal_point"][0, 0]]))
+    print("   solution               c RMS  stated   u0 RMS  v0 RMS  stated u0  refused")
+    for key in keys:
+        r = np.sqrt(np.mean(np.array(rows[key]) ** 2, axis=0))
+        sd = np.median(stated[key], axis=0) if stated[key] else [math.nan, math.nan]
+        print(
+            f"   {key:<22} {r[0]:6.1f}  {sd[0]:6.1f}   {r[1]:6.1f}  {r[2]:6.1f}  {sd[1]:9.1f}"
+            f"  {refused[key]:7d}"
+        )
+    rng = np.random.default_rng(7)
+    lines4 = axis_lines(axes_camera(rng), 4, rng)
+    first = time.perf_counter()
+    orient_camera(axis_lines=lines4, principal_point="estimate", sigma=SIGMA)
+    first = time.perf_counter() - first
+    ours = best_time(lambda: orient_camera(axis_lines=lines4, principal_point="estimate"))
+    peer = best_time(lambda: caprile_torre(lines4))
+    print(
+        f"   orient_camera, 4 lines per axis {ours * 1e3:8.3f} ms (first call {first * 1e3:.1f} ms)"
+    )
+    print(f"   closed form (numpy)             {peer * 1e3:8.3f} ms")
+    print(f"   ratio                           {ours / peer:8.1f} x (an adjustment with")
+    print("                                   covariances against a closed form)")
+
+
 def main() -> None:
     print(f"cores: {os.cpu_count()}, load average {os.getloadavg()[0]:.2f}")
     accuracy_lines_vs_corners()
     joint_vs_alone()
     timing()
+    axes_accuracy_and_time()
 
 
 if __name__ == "__main__":
