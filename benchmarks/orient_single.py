@@ -31,7 +31,9 @@ FOCAL, SIGMA = 1000.0, 0.5
 RECT = np.array([[0.0, 0.0, 0.0], [4.0, 0.0, 0.0], [4.0, 3.0, 0.0], [0.0, 3.0, 0.0]])
 K_CV = np.diag([FOCAL, FOCAL, 1.0])
 PP = np.array([640.0, 480.0])
-ROUNDS, CALLS = 9, 500
+#: many short rounds: on a loaded machine a round of a few milliseconds is often not
+#: interrupted, and the best of them is the call's own time
+ROUNDS, CALLS = 200, 50
 
 
 def _problem() -> tuple[np.ndarray, np.ndarray]:

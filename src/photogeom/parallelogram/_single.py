@@ -32,6 +32,7 @@ _PIXEL_TO_PHOTO = np.array([1.0, -1.0])
 _ERRORS = ("raise", "status")
 _SHAPES = ("parallelogram", "rectangle")
 _ARRAY_TYPES = (np.ndarray, list, tuple)
+_FLOAT64 = np.dtype(np.float64)
 
 
 class Single(NamedTuple):
@@ -50,6 +51,8 @@ class Single(NamedTuple):
 def _floats(value: object, shape: tuple[int, ...]) -> FloatArray | None:
     """``value`` as the float64 array ``as_array`` makes of it, if it is an array, list or
     tuple of that exact shape; else None (then ``as_array`` itself gives the message)."""
+    if type(value) is np.ndarray and value.dtype is _FLOAT64 and value.shape == shape:
+        return value if value.flags.c_contiguous else np.ascontiguousarray(value)
     if not isinstance(value, _ARRAY_TYPES):
         return None
     try:
@@ -63,7 +66,9 @@ def _floats(value: object, shape: tuple[int, ...]) -> FloatArray | None:
 
 def _positive(value: object) -> FloatArray | None:
     """A positive finite float (or numpy float) as the 0-d array ``positive`` makes."""
-    if isinstance(value, float) and 0.0 < value < math.inf:
+    if type(value) is float:
+        return np.array(value) if 0.0 < value < math.inf else None
+    if isinstance(value, float) and 0.0 < value < math.inf:  # numpy's float64
         return np.array(float(value))
     return None
 
