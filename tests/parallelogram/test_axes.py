@@ -10,11 +10,13 @@ import pathlib
 import cv2
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from pg_cases import look_at
 from photogeom.cli import main
 from photogeom.core.camera import FrameCamera, opencv_from_exterior, photo_to_pixel
-from photogeom.errors import DegenerateConfigurationError, InputError
+from photogeom.errors import DegenerateConfigurationError, InputError, PhotogeomError
 from photogeom.lab.app._photo_scene import ground_segments, panel_segments, scene_truth
 from photogeom.parallelogram._camera import camera_problem_from_json, orient_camera
 from photogeom.parallelogram._camera_result import CameraResult
@@ -459,3 +461,43 @@ def test_refine_false_gives_the_start_from_the_vanishing_points():
     res = orient_camera(axis_lines=_axis_lines(), principal_point="estimate", refine=False)
     _assert_camera(res)  # noise-free: the orthocentre start is the camera
     assert res.iterations == 0 and res.axis_vanishing_point_covariance["x"] is None
+
+
+_COORD = st.one_of(
+    st.floats(-2000, 2000), st.sampled_from([0.0, 1e-300, 1e300, -1e300, 1e12]), st.integers()
+)
+
+
+@settings(max_examples=80, deadline=None)
+@given(
+    segments=st.dictionaries(
+        st.sampled_from("xyz"), st.lists(st.lists(_COORD, min_size=4, max_size=4), max_size=4)
+    ),
+    estimate=st.booleans(),
+)
+def test_any_axis_lines_give_a_finite_camera_or_one_sentence(segments, estimate):
+    try:
+        res = orient_camera(axis_lines=segments, principal_point="estimate" if estimate else PP)
+    except PhotogeomError as exc:
+        assert "\n" not in str(exc) and str(exc)
+        return
+    cam = res.camera
+    assert np.isfinite(cam.focal_length) and np.isfinite(cam.rotation_matrix).all()
+    assert np.isfinite(cam.principal_point).all()
+    json.dumps(res.to_json(), allow_nan=False)
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), noise=st.sampled_from([1.0, 30.0, 300.0]))
+def test_gross_errors_give_a_finite_camera_or_one_sentence(seed, noise):
+    rng = np.random.default_rng(seed)
+    lines = _noisy(_axis_lines(), noise, rng)
+    try:
+        res = orient_camera(axis_lines=lines, principal_point="estimate", sigma=0.5)
+    except PhotogeomError as exc:
+        assert "\n" not in str(exc) and str(exc)
+        return
+    assert np.isfinite(res.camera.focal_length) and res.camera.focal_length > 0
+    assert np.isfinite(np.asarray(res.camera.covariance["principal_point"])).all()
+    if noise >= 30.0:
+        assert res.global_test.accepted is False  # the noise is far beyond the stated sigma

@@ -234,9 +234,20 @@ def axes_start(problem: CameraProblem) -> AxesStart:
     fewer, an estimated principal point is left to the object points (None), or refused
     when there are none. The focal length is the given one, or from the vanishing points.
     """
-    segments = axis_segments(problem)
-    seen = seen_axes(problem, segments)
+    try:
+        segments = axis_segments(problem)
+        return _axes_start(problem, segments, seen_axes(problem, segments))
+    except np.linalg.LinAlgError:
+        raise DegenerateConfigurationError(
+            "the vanishing points of the axes cannot be computed (coordinates beyond the "
+            "float range?)"
+        ) from None
+
+
+def _axes_start(problem: CameraProblem, segments: list[FloatArray], seen: list[int]) -> AxesStart:
     vps = _vanishing_points(problem, segments, seen)
+    if not all(np.isfinite(V).all() for V in vps.values()):
+        raise np.linalg.LinAlgError("not finite")
     pp, c = problem.principal_point, problem.focal_length
     if pp is None and len(seen) == 3:
         pp, c_vp = _principal_point(vps)

@@ -527,5 +527,10 @@ def parse_axis_lines(value: object, frame: str) -> tuple[FloatArray, ...]:
         if len(segs) > MAX_SEGMENTS:
             raise InputError(f"{name}: at most {MAX_SEGMENTS} segments, got {len(segs)}")
         arr = check_segments(_plain(segs, name), name)
-        out.append(_to_internal(arr.reshape(-1, 4), frame))
+        if arr.ndim != 2:
+            raise InputError(
+                f"{name}: expected a list of segments [u1, v1, u2, v2], got an array of shape "
+                f"{arr.shape}"
+            )
+        out.append(_to_internal(arr, frame))
     return tuple(out)
