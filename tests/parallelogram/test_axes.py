@@ -501,3 +501,22 @@ def test_gross_errors_give_a_finite_camera_or_one_sentence(seed, noise):
     assert np.isfinite(np.asarray(res.camera.covariance["principal_point"])).all()
     if noise >= 30.0:
         assert res.global_test.accepted is False  # the noise is far beyond the stated sigma
+
+
+def test_a_yz_wall_and_the_ground():
+    side = np.array([[0, 0, 0], [0, 3, 0], [0, 3, 2.5], [0, 0, 2.5]], float)  # plane x = 0
+    items = [
+        {"image_points": _px(side), "plane": "yz"},
+        {"image_points": _px(GROUND), "plane": "xy"},
+    ]
+    res = orient_camera(items, principal_point="estimate")
+    _assert_camera(res)  # the wall's P1 -> P2 along +Y, P1 -> P4 along +Z: X = Y x Z
+    items[0]["known_distance"] = {"between": ["P1", "P4"], "value": 2.5}
+    res = orient_camera(items, principal_point="estimate")
+    np.testing.assert_allclose(res.camera.projection_centre, X0_TRUE, atol=1e-8)
+    _refused(
+        InputError,
+        r'"estimate" needs three axes \(lines of x, y and z, or planes that show them\), got y, z',
+        items[:1],
+        principal_point="estimate",
+    )
