@@ -9,6 +9,7 @@ import json
 import math
 import os
 from collections.abc import Iterator
+from pathlib import Path
 from typing import Any
 
 import cv2
@@ -19,7 +20,7 @@ from hypothesis import strategies as st
 
 from photogeom.lab.app import create_app
 from photogeom.lab.app._photo_api import register_photo_api
-from photogeom.lab.app._photo_scene import default_measurement, scene_truth
+from photogeom.lab.app._photo_scene import default_measurement, panel_segments, scene_truth
 from photogeom.lab.app._security import BODY_LIMIT
 
 EXAMPLES = int(os.environ.get("PHOTOGEOM_FUZZ_EXAMPLES", 40))
@@ -43,6 +44,12 @@ def client() -> Iterator[Any]:
 def post(client: Any, doc: Any, path: str = "/api/photo/solve", **kw: Any) -> Any:
     body = doc if isinstance(doc, bytes) else json.dumps(doc).encode()
     return client.post(path, data=body, content_type="application/json", **kw)
+
+
+def row(out: dict, label: str) -> list[str]:
+    """The read-out's row of a quantity."""
+    (found,) = [r for r in out["readout"] if r[0] == label]
+    return found
 
 
 def refused(response: Any) -> str:
@@ -78,8 +85,11 @@ def test_the_default_measurement_solves_to_the_scene_camera(client: Any) -> None
     np.testing.assert_allclose(
         cam["projection_centre"], out["truth"]["projection_centre"], atol=1e-9
     )
-    assert out["readout"][0][0] == "Focal length" and "±" in out["readout"][0][1]
-    assert "p = " in out["readout"][3][1]
+    assert "±" in row(out, "Focal length")[1]
+    assert "p = " in row(out, "Global test")[1]
+    # the principal point, estimated from the three axes, exact on noise-free lines
+    np.testing.assert_allclose(cam["principal_point"], t.principal_point, atol=1e-6)
+    assert "estimated" in row(out, "Principal point")[2]
     assert out["solve_ms"] > 0
 
 
@@ -108,7 +118,7 @@ def test_a_bad_line_stands_out_in_the_residuals(client: Any) -> None:
     res = out["residuals"]["parallelograms"][0]
     assert res["direction_1"][2] == max(res["direction_1"] + res["direction_2"])
     assert res["direction_1"][2] > 1.0
-    assert "rejected" in out["readout"][3][1]
+    assert "rejected" in row(out, "Global test")[1]
 
 
 def test_not_enough_lines_is_progress_not_an_error(client: Any) -> None:
@@ -119,10 +129,64 @@ def test_not_enough_lines_is_progress_not_an_error(client: Any) -> None:
     assert response.status_code == 200
     out = response.get_json()
     assert out["ok"] is False and "1 of direction 2" in out["message"]
-    # direction 1 has three segments: its vanishing point is already there
-    (vp,) = out["vanishing_points"]
+    # the paving's direction 1 has three segments: its vanishing point is already there
+    (vp,) = [e for e in out["vanishing_points"] if e["parallelogram"] == 0]
     expected = opencv_pixels(scene_truth().projection_centre + np.array([[1e9, 0, 0]]))[0]
     np.testing.assert_allclose(vp["uv"], expected, atol=1e-3)
+    assert vp["axis"] == "x" and {e["axis"] for e in out["vanishing_points"]} == {"x", "z"}
+
+
+def test_one_line_of_an_axis_is_progress_too(client: Any) -> None:
+    doc = default_measurement()
+    doc["axis_lines"]["z"] = doc["axis_lines"]["z"][:1]
+    out = post(client, doc).get_json()
+    assert out["ok"] is False and "second line along the Z axis" in out["message"]
+    doc["principal_point"] = list(scene_truth().principal_point)  # two axes suffice then
+    out = post(client, doc).get_json()
+    assert out["ok"] is True and out["residuals"]["axis_lines"]["z"] == [None]
+    assert any("Z axis" in w for w in out["warnings"])
+
+
+def test_a_second_rectangle_in_a_perpendicular_plane_gives_the_principal_point(
+    client: Any,
+) -> None:
+    """The paving alone (one plane) with "estimate" is refused as progress; the wall
+    panel as a second rectangle in the plane XZ shows the principal point."""
+    doc = default_measurement()
+    del doc["axis_lines"]
+    one = post(client, doc).get_json()
+    assert one["ok"] is False and "three axes" in one["message"]
+    panel = panel_segments()
+    doc["parallelograms"].append(
+        {
+            "lines": {"direction_1": panel["direction_1"], "direction_2": panel["direction_3"]},
+            "shape": "rectangle",
+            "plane": "xz",
+        }
+    )
+    two = post(client, doc).get_json()
+    assert two["ok"] is True
+    t = scene_truth()
+    np.testing.assert_allclose(two["camera"]["principal_point"], t.principal_point, atol=1e-6)
+    assert "truth 449.5, 299.5" in row(two, "Principal point")[2]
+    sd = np.sqrt(np.diag(two["camera"]["covariance"]["principal_point"]))
+    assert (sd > 0.1).all() and (sd < 300).all()  # px: stated, finite
+    assert two["camera"]["focal_length"] == pytest.approx(t.focal_length, abs=1e-6)
+    # with the principal point given there is nothing to show for it
+    doc["principal_point"] = list(t.principal_point)
+    given = post(client, doc).get_json()
+    assert given["ok"] and not [r for r in given["readout"] if r[0] == "Principal point"]
+
+
+def test_axis_lines_alone(client: Any) -> None:
+    """fSpy's three-point mode: lines along X, Y and Z, no rectangle."""
+    doc = json.loads(Path("examples/camera_axes.json").read_text())
+    doc["_photo"] = {"key": "scene"}
+    out = post(client, doc).get_json()
+    assert out["ok"] is True and out["camera"]["focal_length"] == pytest.approx(1000.0)
+    assert sorted(e["axis"] for e in out["vanishing_points"]) == ["x", "y", "z"]
+    assert [len(v) for v in out["residuals"]["axis_lines"].values()] == [6, 4, 3]
+    assert out["horizon"] is not None and out["overlay"]["grid"]
 
 
 def test_an_incomplete_second_rectangle_is_left_out(client: Any) -> None:

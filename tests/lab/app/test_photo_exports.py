@@ -180,8 +180,15 @@ def test_export_refusals(client: Any) -> None:
         response = client.post(f"/api/photo/export/{fmt}", data=body)
         assert response.status_code == 400 and words in response.get_json()["error"]
     doc = {**default_measurement(), "parallelograms": []}
+    del doc["axis_lines"]
     response = client.post("/api/photo/export/opencv", data=json.dumps(doc))
     assert response.status_code == 400 and "measure a rectangle" in response.get_json()["error"]
+    doc = {**default_measurement(), "parallelograms": []}  # the wall's lines alone: 2 axes
+    response = client.post("/api/photo/export/opencv", data=json.dumps(doc))
+    assert response.status_code == 400 and "three axes" in response.get_json()["error"]
+    doc["principal_point"] = [449.5, 299.5]
+    response = client.post("/api/photo/export/rectified", data=json.dumps(doc))
+    assert response.status_code == 400 and "needs a rectangle" in response.get_json()["error"]
 
 
 def png_bytes(size: tuple[int, int], colour: tuple[int, int, int] = (90, 120, 150)) -> bytes:

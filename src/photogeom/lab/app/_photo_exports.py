@@ -57,10 +57,15 @@ NO_SCALE = (
     "|P1P2| = 1 (a single photo has no scale; give a known_distance for metres)"
 )
 
+NO_SCALE_AXES = (
+    "lines alone: the exported camera is at the origin of the axes' frame (a single photo "
+    "has no scale; measure a rectangle with a known_distance for metres)"
+)
+
 
 def _solve(m: Measurement) -> CameraResult:
-    if not m.doc["parallelograms"]:
-        raise InputError("nothing to export yet: measure a rectangle first")
+    if not m.solvable:
+        raise InputError("nothing to export yet: measure a rectangle or lines along two axes")
     with np.errstate(all="ignore"):
         try:
             return orient_camera(**camera_problem_from_json(m.doc))
@@ -90,6 +95,10 @@ def placed_result(result: CameraResult) -> dict[str, Any]:
     out = result.to_json()
     if out["camera"]["projection_centre"] is not None:
         return out
+    if not result.parallelograms:  # axis lines alone: the camera at the origin
+        out["camera"]["projection_centre"] = [0.0, 0.0, 0.0]
+        out["warnings"] = [*result.warnings, NO_SCALE_AXES]
+        return out
     item = result.parallelograms[0]
     R = np.asarray(result.camera.rotation_matrix, float)
     m = np.asarray(item.model_points, float)  # photo camera frame, |P1| = 1
@@ -111,6 +120,8 @@ def _adjusted_corners(result: CameraResult) -> np.ndarray:
 
 
 def _rectified_png(m: Measurement, result: CameraResult) -> bytes:
+    if not result.parallelograms:
+        raise InputError("the rectified plane needs a rectangle: measure one")
     item = result.parallelograms[0]
     rect = rectify_parallelogram(
         m.photo.image,

@@ -13,7 +13,9 @@ the vanishing points of two of its directions, l = V_1 x V_2.
 The overlay's grid lies in the plane of the first parallelogram: with a scale (a known
 distance or object points) one line every metre (object unit; every 2, 5, 10, ... when
 that would be more than :data:`MAX_GRID_LINES`), without one every |P1P2| / 4; it reaches
-one rectangle beyond each side. The box stands on the rectangle, its corners P1..P4 the
+one rectangle beyond each side. With axis lines alone (no rectangle: no plane is placed)
+the grid is the ground Z = 0 one unit below the camera, about the point it looks at. The
+box stands on the rectangle, its corners P1..P4 the
 base, as tall as |P1P2|, on the side of the plane where the camera is. Every segment is
 clipped at the critical plane (:func:`photogeom.core.camera.project_polylines`: the part
 behind the camera is dropped) and then to the photo's box.
@@ -45,6 +47,8 @@ __all__ = [
 GRID_DIVISIONS = 4
 #: At most this many grid lines per direction.
 MAX_GRID_LINES = 48
+#: With axis lines alone the ground square is at most this far away (camera heights).
+GROUND_REACH = 20.0
 #: The horizon is clipped to this many times the photo's box (about its centre).
 HORIZON_BOX = 3.0
 _AT_INFINITY = 1e-9
@@ -59,7 +63,12 @@ def _box(size: tuple[int, int], times: float = 1.0) -> tuple[float, float, float
 
 
 def vanishing_point_entry(
-    V: Any, cov: Any, size: tuple[int, int], axis: str | None, item: int, direction: int
+    V: Any,
+    cov: Any,
+    size: tuple[int, int],
+    axis: str | None,
+    item: int | None,
+    direction: int | None,
 ) -> dict[str, Any]:
     """One vanishing point as the page draws it.
 
@@ -123,10 +132,11 @@ def clip_segment(
     return p + lo * d, p + hi * d
 
 
-def horizon_segment(vps: list[dict[str, Any]], size: tuple[int, int]) -> list[list[float]] | None:
-    """The horizon of the first rectangle's plane: the line through the vanishing points
-    of its two directions (``parallelogram`` 0), clipped to :data:`HORIZON_BOX` times the
-    photo's box; None when it misses the box (a view straight down).
+def horizon_segment(pair: list[dict[str, Any]], size: tuple[int, int]) -> list[list[float]] | None:
+    """The horizon of a plane: the line through the vanishing points of two of its
+    directions (two entries of :func:`vanishing_point_entry`), clipped to
+    :data:`HORIZON_BOX` times the photo's box; None when it misses the box (a view
+    straight down) or without two points.
 
     Examples
     --------
@@ -135,11 +145,10 @@ def horizon_segment(vps: list[dict[str, Any]], size: tuple[int, int]) -> list[li
     >>> [[round(v, 1) for v in p] for p in horizon_segment(vps, (900, 600))]
     [[-900.5, 196.0], [1799.5, 223.0]]
     """
-    first = [e for e in vps if e.get("parallelogram") == vps[0].get("parallelogram")] if vps else []
-    if len(first) < 2:
+    if len(pair) != 2:
         return None
     h = []
-    for e in first[:2]:
+    for e in pair:
         if e["uv"] is None:
             h.append(np.array([e["direction"][0], e["direction"][1], 0.0]))
         else:
@@ -176,6 +185,8 @@ def _plane_frame(result: CameraResult) -> tuple[FrameCamera, FloatArray, bool]:
     frame when the corners are placed (a scale is known), else the photo camera frame
     (R = I, X0 = 0) with the model points (|P1| = 1). And whether a scale is known."""
     cam = result.camera
+    if not result.parallelograms:
+        return _ground_under_camera(result)
     item = result.parallelograms[0]
     if item.object_points is not None and cam.projection_centre is not None:
         camera = FrameCamera(
@@ -186,6 +197,25 @@ def _plane_frame(result: CameraResult) -> tuple[FrameCamera, FloatArray, bool]:
         return camera, np.asarray(item.object_points, float), True
     camera = FrameCamera(cam.focal_length, np.zeros(3), np.eye(3))
     return camera, np.asarray(item.model_points, float), False
+
+
+def _ground_under_camera(result: CameraResult) -> tuple[FrameCamera, FloatArray, bool]:
+    """Axis lines alone fix no plane's place: the ground (Z = 0) is drawn one unit below
+    the camera, with a unit square about the point the optical axis meets it (at most
+    :data:`GROUND_REACH` units away; ahead of the camera when it looks up)."""
+    R = np.asarray(result.camera.rotation_matrix, float)
+    camera = FrameCamera(result.camera.focal_length, np.array([0.0, 0.0, 1.0]), R)
+    axis = -R[:, 2]  # the viewing direction in object space
+    if axis[2] < -1e-3 and -1.0 / axis[2] <= GROUND_REACH:
+        centre = camera.projection_centre + (-1.0 / axis[2]) * axis
+    else:
+        ahead = np.array([axis[0], axis[1], 0.0])
+        norm = float(np.linalg.norm(ahead))
+        ahead = ahead / norm if norm > 1e-9 else np.array([1.0, 0.0, 0.0])
+        centre = np.array([0.0, 0.0, 1.0]) + min(GROUND_REACH, 5.0) * ahead
+    centre[2] = 0.0
+    square = centre + np.array([[-0.5, -0.5, 0], [0.5, -0.5, 0], [0.5, 0.5, 0], [-0.5, 0.5, 0]])
+    return camera, square, False
 
 
 def overlay_lines(result: CameraResult) -> tuple[FrameCamera, dict[str, list[FloatArray]]]:

@@ -71,10 +71,13 @@ def line_residuals(m: Any, result: CameraResult) -> dict[str, Any]:
     for pos, k in enumerate(m.kept):
         per[k] = _item_residuals(items[k], result.parallelograms[pos].residuals)
     out: dict[str, Any] = {"parallelograms": per, "sigma": m.sigma}
-    axis = getattr(result, "axis_lines", None)
-    if axis is not None:
+    given = m.source.get("axis_lines")
+    if isinstance(given, dict):
+        solved = result.axis_line_residuals
         out["axis_lines"] = {
-            name: _segment_values(v) for name, v in dict(axis.get("residuals", {})).items()
+            axis: _segment_values(solved[axis]) if axis in solved else [None] * len(segs)
+            for axis, segs in given.items()
+            if isinstance(segs, list)
         }
     return out
 
@@ -97,6 +100,7 @@ def _largest(residuals: dict[str, Any]) -> float:
             values += (item or {}).get(key) or []
     for segs in residuals.get("axis_lines", {}).values():
         values += segs
+    values = [v for v in values if v is not None]
     return max(values) if values else math.nan
 
 

@@ -115,7 +115,8 @@ def ground_segments() -> dict[str, list[list[float]]]:
 
 
 def panel_segments() -> dict[str, list[list[float]]]:
-    """The wall panel's four sides: direction 1 along X, direction 3 vertical (Z).
+    """The wall panel's four sides: direction 1 along X (bottom, top), direction 3
+    vertical (Z: left, right), noise-free pixels.
 
     Examples
     --------
@@ -225,29 +226,37 @@ def _tile_edges() -> dict[str, list[list[float]]]:
 
 
 def default_measurement() -> dict[str, Any]:
-    """The photo tool's starting measurement of the scene: the paving's four sides and
-    two tile edges as lines, a rectangle with |P1P2| = 3.5 m known (the input JSON of
-    ``photogeom orient``, with ``_photo`` naming the photo).
+    """The photo tool's starting measurement of the scene, in fSpy's three-point manner:
+    the paving as a rectangle in the ground plane (``"plane": "xy"``: its four sides and
+    two tile edges as lines, |P1P2| = 3.5 m known) and lines along the other axes on the
+    wall (the panel's top and bottom along X, its sides along Z), so that the principal
+    point is estimated. The input JSON of ``photogeom orient``, with ``_photo`` naming the
+    photo.
 
     Examples
     --------
     >>> from photogeom.lab.app._photo_scene import default_measurement
     >>> doc = default_measurement()
-    >>> [len(v) for v in doc["parallelograms"][0]["lines"].values()], doc["_photo"]["size"]
-    ([3, 3], [900, 600])
+    >>> [len(v) for v in doc["parallelograms"][0]["lines"].values()], doc["principal_point"]
+    ([3, 3], 'estimate')
+    >>> {axis: len(v) for axis, v in doc["axis_lines"].items()}
+    {'x': 2, 'z': 2}
     """
     sides, tiles = ground_segments(), _tile_edges()
     lines = {key: sides[key] + tiles[key] for key in ("direction_1", "direction_2")}
+    panel = panel_segments()
     x0, x1, _, _ = PAVING
     return {
         "frame": "pixel",
-        "principal_point": [SCENE_PP[0], SCENE_PP[1]],
+        "principal_point": "estimate",
         "focal_length": None,
         "sigma": 0.5,
+        "axis_lines": {"x": panel["direction_1"], "z": panel["direction_3"]},
         "parallelograms": [
             {
                 "lines": lines,
                 "shape": "rectangle",
+                "plane": "xy",
                 "known_distance": {"between": ["P1", "P2"], "value": x1 - x0},
             }
         ],

@@ -24,48 +24,47 @@ from typing import Any
 import numpy as np
 
 from photogeom.errors import InputError, PhotogeomError
-from photogeom.lab.app._photo_overlay import (
-    check_overlay,
-    horizon_segment,
-    vanishing_point_entry,
-)
+from photogeom.lab.app._photo_overlay import check_overlay, horizon_segment
 from photogeom.lab.app._photo_readout import line_residuals, readout_rows
 from photogeom.lab.app._photo_scene import truth_json
 from photogeom.lab.app._photo_sources import MOTORCYCLE_FOCAL, MOTORCYCLE_PP, PHOTOS, Photo
-from photogeom.parallelogram import (
-    CameraResult,
-    camera_problem_from_json,
-    fit_vanishing_point,
-    orient_camera,
+from photogeom.lab.app._photo_vanishing import (
+    AXES,
+    DIRECTIONS,
+    fitted_vanishing_points,
+    horizon_pair,
+    solved_vanishing_points,
 )
+from photogeom.parallelogram import CameraResult, camera_problem_from_json, orient_camera
 
 __all__ = [
-    "DIRECTIONS",
     "Measurement",
-    "axes_of",
     "read_measurement",
     "solve_measurement",
     "truth_of",
 ]
 
-#: The two directions of a parallelogram's lines (P1 -> P2 and P1 -> P4).
-DIRECTIONS = ("direction_1", "direction_2")
-#: The object axis of each direction of a parallelogram in the plane ``plane``.
-_PLANE_AXES = {"xy": ("x", "y"), "xz": ("x", "z"), "yz": ("y", "z")}
 _ITEM = re.compile(r"parallelograms\[(\d+)\]")
 
 
 @dataclass(frozen=True)
 class Measurement:
     """A checked measurement: the photo it names, the camera problem for orient_camera
-    (``doc``: the comments dropped, incomplete parallelograms left out) and which of the
-    input's parallelograms ``doc`` holds (``kept``)."""
+    (``doc``: the comments dropped, incomplete parallelograms and axes with one segment
+    left out), which of the input's parallelograms ``doc`` holds (``kept``), and the
+    axes left out (``short_axes``)."""
 
     photo: Photo
     source: dict[str, Any]
     doc: dict[str, Any]
     kept: tuple[int, ...]
     incomplete: tuple[int, ...]
+    short_axes: tuple[str, ...] = ()
+
+    @property
+    def solvable(self) -> bool:
+        """Something is left to solve: a parallelogram or an axis."""
+        return bool(self.doc.get("parallelograms") or self.doc.get("axis_lines"))
 
     @property
     def sigma(self) -> float:
@@ -101,28 +100,41 @@ def _is_incomplete(item: Any) -> bool:
     return min(_segment_count(item, key) for key in DIRECTIONS) < 2
 
 
+def _check_segments(segs: Any, name: str) -> None:
+    """Segments that are left out of the solve (too few yet), checked as orient_camera
+    would check them."""
+    if segs is None:
+        return
+    if not isinstance(segs, list):
+        raise InputError(f"{name}: expected a list of segments [u1, v1, u2, v2]")
+    for j, seg in enumerate(segs):
+        ok = isinstance(seg, list) and len(seg) == 4
+        ok = ok and all(
+            isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v) for v in seg
+        )
+        if not ok or max(abs(float(v)) for v in seg) > 1e9:
+            raise InputError(f"{name}[{j}]: expected four finite numbers [u1, v1, u2, v2] (pixels)")
+
+
 def _check_loose_segments(item: Mapping[str, Any], index: int) -> None:
-    """The segments of an incomplete parallelogram, checked as orient_camera would."""
     lines = item.get("lines")
     if lines is None:
         return
     if not isinstance(lines, Mapping):
         raise InputError(f"parallelograms[{index}].lines: expected {{direction_1, direction_2}}")
     for key in DIRECTIONS:
-        segs = lines.get(key) or []
-        if not isinstance(segs, list):
-            raise InputError(f"parallelograms[{index}].lines.{key}: expected a list of segments")
-        for j, seg in enumerate(segs):
-            ok = isinstance(seg, list) and len(seg) == 4
-            ok = ok and all(
-                isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
-                for v in seg
-            )
-            if not ok or max(abs(float(v)) for v in seg) > 1e9:
-                raise InputError(
-                    f"parallelograms[{index}].lines.{key}[{j}]: expected four finite numbers "
-                    "[u1, v1, u2, v2] (pixels)"
-                )
+        _check_segments(lines.get(key), f"parallelograms[{index}].lines.{key}")
+
+
+def _complete_axes(value: Any) -> tuple[Any, tuple[str, ...]]:
+    """``axis_lines`` without the axes of one segment (checked), and those axes."""
+    if not isinstance(value, Mapping):
+        return value, ()  # orient_camera names what is wrong with it
+    short = tuple(a for a in AXES if isinstance(value.get(a), list) and len(value[a]) == 1)
+    for axis in short:
+        _check_segments(value[axis], f"axis_lines.{axis}")
+    kept = {k: v for k, v in value.items() if k not in short}
+    return (kept if any(kept.get(a) for a in AXES) or set(kept) - set(AXES) else None), short
 
 
 def read_measurement(data: Any, *, store: Any = PHOTOS) -> Measurement:
@@ -152,7 +164,13 @@ def read_measurement(data: Any, *, store: Any = PHOTOS) -> Measurement:
     kept = tuple(k for k in range(len(items)) if k not in incomplete)
     doc = {k: v for k, v in data.items() if not str(k).startswith("_")}
     doc["parallelograms"] = [items[k] for k in kept]
-    return Measurement(photo, dict(data), doc, kept, incomplete)
+    axes, short = _complete_axes(data.get("axis_lines"))
+    doc.pop("axis_lines", None)
+    if axes is not None:
+        doc["axis_lines"] = axes
+    if not doc["parallelograms"] and axes is not None:
+        del doc["parallelograms"]  # axis lines alone
+    return Measurement(photo, dict(data), doc, kept, incomplete, short)
 
 
 def _original_names(message: str, kept: tuple[int, ...]) -> str:
@@ -165,78 +183,30 @@ def _original_names(message: str, kept: tuple[int, ...]) -> str:
     return _ITEM.sub(rename, message)
 
 
-def axes_of(item: Any, index: int) -> tuple[str | None, str | None]:
-    """The object axes of a parallelogram's two directions: its ``plane`` ("xy": P1 -> P2
-    along X, P1 -> P4 along Y), else x and y for the first one (the object frame is its
-    plane frame), else unknown.
-
-    Examples
-    --------
-    >>> axes_of({}, 0), axes_of({"plane": "yz"}, 3), axes_of({}, 1)
-    (('x', 'y'), ('y', 'z'), (None, None))
-    """
-    plane = item.get("plane") if isinstance(item, Mapping) else None
-    if isinstance(plane, str) and plane in _PLANE_AXES:
-        return _PLANE_AXES[plane]
-    return ("x", "y") if index == 0 else (None, None)
-
-
-def _fitted_vanishing_points(m: Measurement) -> list[dict[str, Any]]:
-    """What can be computed before a solve: each direction with two or more segments."""
-    out: list[dict[str, Any]] = []
-    items = m.source.get("parallelograms") or []
-    for k, item in enumerate(items):
-        if not isinstance(item, Mapping):
-            continue
-        axes = axes_of(item, k)
-        for j, key in enumerate(DIRECTIONS):
-            if _segment_count(item, key) < 2:
-                continue
-            try:
-                vp = fit_vanishing_point(item["lines"][key], m.sigma, name=key)
-            except PhotogeomError:
-                continue
-            out.append(
-                vanishing_point_entry(vp.point, vp.covariance, m.photo.size, axes[j], k, j + 1)
-            )
-    return out
-
-
-def _solved_vanishing_points(m: Measurement, result: CameraResult) -> list[dict[str, Any]]:
-    items = m.source.get("parallelograms") or []
-    out = []
-    for pos, k in enumerate(m.kept):
-        item = result.parallelograms[pos]
-        cov = item.covariance.get("vanishing_points")
-        axes = axes_of(items[k], k)
-        for j in range(2):
-            C = None if cov is None else np.asarray(cov)[j]
-            V = np.asarray(item.vanishing_points)[j]
-            out.append(vanishing_point_entry(V, C, m.photo.size, axes[j], k, j + 1))
-    return out
-
-
 def _unsolved(m: Measurement, message: str, started: float) -> dict[str, Any]:
     return {
         "ok": False,
         "message": message,
-        "vanishing_points": _fitted_vanishing_points(m),
+        "vanishing_points": fitted_vanishing_points(m.source, m.sigma, m.photo.size),
         "solve_ms": 1e3 * (time.perf_counter() - started),
     }
 
 
 def _need_more(m: Measurement) -> str:
+    """What to add: the first incomplete rectangle's or axis's missing segments."""
     items = m.source.get("parallelograms") or []
-    if not items:
+    if m.incomplete:
+        k = m.incomplete[0]
+        counts = [_segment_count(items[k], key) for key in DIRECTIONS]
         return (
-            "Measure a rectangle: draw at least two segments along each of its two "
-            "directions, or place its four corners."
+            f"Draw at least two segments of each direction of rectangle {k + 1} (now "
+            f"{counts[0]} of direction 1, {counts[1]} of direction 2)."
         )
-    k = m.incomplete[0]
-    counts = [_segment_count(items[k], key) for key in DIRECTIONS]
+    if m.short_axes:
+        return f"Draw a second line along the {m.short_axes[0].upper()} axis."
     return (
-        f"Draw at least two segments of each direction of rectangle {k + 1} (now "
-        f"{counts[0]} of direction 1, {counts[1]} of direction 2)."
+        "Measure a rectangle (two segments along each of its two directions, or its four "
+        "corners) or lines along two axes."
     )
 
 
@@ -290,8 +260,9 @@ def solve_measurement(data: Any, *, store: Any = PHOTOS) -> dict[str, Any]:
     >>> out = solve_measurement(default_measurement())
     >>> out["ok"], round(out["camera"]["focal_length"], 1)
     (True, 1000.0)
-    >>> solve_measurement({**default_measurement(), "parallelograms": []})["message"]
-    'Measure a rectangle: draw at least two segments along each of its two directions, or place its four corners.'
+    >>> empty = {**default_measurement(), "parallelograms": [], "axis_lines": None}
+    >>> solve_measurement(empty)["message"]
+    'Measure a rectangle (two segments along each of its two directions, or its four corners) or lines along two axes.'
     """  # noqa: E501
     started = time.perf_counter()
     with np.errstate(all="ignore"):  # hostile numbers: the results are checked instead
@@ -299,7 +270,7 @@ def solve_measurement(data: Any, *, store: Any = PHOTOS) -> dict[str, Any]:
 
 
 def _solve(m: Measurement, started: float) -> dict[str, Any]:
-    if not m.doc["parallelograms"]:
+    if not m.solvable:
         return _unsolved(m, _need_more(m), started)
     try:
         kwargs = camera_problem_from_json(m.doc)
@@ -308,15 +279,17 @@ def _solve(m: Measurement, started: float) -> dict[str, Any]:
     try:
         result = orient_camera(**kwargs)
     except PhotogeomError as exc:
-        text = _original_names(str(exc), m.kept)
-        return _unsolved(m, f"No camera from this measurement yet: {text}", started)
+        text = f"No camera from this measurement yet: {_original_names(str(exc), m.kept)}"
+        if m.incomplete or m.short_axes:
+            text += f". {_need_more(m)}"
+        return _unsolved(m, text, started)
     return _answer(m, result, truth_of(m.photo), started)
 
 
 def _answer(m: Measurement, result: CameraResult, truth: Any, started: float) -> dict[str, Any]:
-    vps = _solved_vanishing_points(m, result)
+    vps = solved_vanishing_points(m.source, m.kept, result, m.photo.size)
     warnings = list(result.warnings)
-    if m.incomplete:
+    if m.incomplete or m.short_axes:
         warnings.append(_need_more(m) + " It is left out until then.")
     residuals = line_residuals(m, result)
     out: dict[str, Any] = {
@@ -326,7 +299,7 @@ def _answer(m: Measurement, result: CameraResult, truth: Any, started: float) ->
         "camera": result.to_json()["camera"],
         "truth": truth,
         "vanishing_points": vps,
-        "horizon": horizon_segment(vps, m.photo.size),
+        "horizon": horizon_segment(horizon_pair(vps, m.source, m.kept), m.photo.size),
         "residuals": residuals,
         "overlay": check_overlay(result, m.photo.size),
     }
