@@ -520,3 +520,41 @@ def test_a_yz_wall_and_the_ground():
         items[:1],
         principal_point="estimate",
     )
+
+
+def test_the_photo_tools_measurement_is_solved_by_photogeom_orient(tmp_path, capsys):
+    """The document of the photo tool (its saved file): axis lines, rectangles with
+    planes, lines and a known distance, null fields and a comment key."""
+    ground, panel = ground_segments(), panel_segments()
+    truth = scene_truth()
+    doc = {
+        "frame": "pixel",
+        "principal_point": "estimate",
+        "focal_length": None,
+        "sigma": 0.5,
+        "axis_lines": {"x": panel["direction_1"], "y": [], "z": panel["direction_3"]},
+        "parallelograms": [
+            {
+                "lines": ground,
+                "shape": "rectangle",
+                "plane": "xy",
+                "known_distance": {"between": ["P1", "P2"], "value": 3.5},
+            }
+        ],
+        "_photo": {"key": "scene", "name": "scene.png", "size": [900, 600]},
+    }
+    path = tmp_path / "measurement.json"
+    path.write_text(json.dumps(doc))
+    assert main(["orient", str(path)]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["datum"] == "axes+known_distance"
+    assert out["camera"]["focal_length"] == pytest.approx(truth.focal_length, rel=1e-9)
+    np.testing.assert_allclose(out["camera"]["rotation_matrix"], truth.rotation, atol=1e-9)
+    origin = np.array([0.5, -3.0, 0.0])  # the paving's P1
+    np.testing.assert_allclose(out["camera"]["projection_centre"], truth.projection_centre - origin)
+    assert set(out["axis_line_residuals"]) == {"x", "z"}
+    doc["axis_lines"] = {"z": panel["direction_3"][:1]}
+    path.write_text(json.dumps(doc))
+    assert main(["orient", str(path)]) != 0
+    err = capsys.readouterr().err
+    assert "axis_lines.z: an axis needs at least 2 segments" in err and err.count("\n") == 1
