@@ -82,3 +82,49 @@ def test_a_frame_of_old_values_is_dropped_not_drawn(lab_server, page):
     assert lab(page, "S.good.kappa") == 123 and lab(page, "S.frames") == frames + 1
     assert "κ = 123°" in page.inner_text("#pg-title")
     assert lab(page, "S.errors") == 0 and page.console_errors == []
+
+
+#: What the graph shows: every trace's paths and texts, every image (where, what),
+#: every tick label and title.
+DRAWN = """() => {
+  const gd = document.querySelector('#pg-graph .js-plotly-plot');
+  const attrs = (n, names) => names.map(a => n.getAttribute(a)).join('|');
+  return {
+    traces: Array.from(gd.querySelectorAll('.scatterlayer > g.trace')).map(g =>
+      Array.from(g.querySelectorAll('path, text')).map(n =>
+        attrs(n, ['class', 'd', 'transform', 'style', 'x', 'y']) + '|' + n.textContent)),
+    images: Array.from(gd.querySelectorAll('image')).map(n =>
+      attrs(n, ['x', 'y', 'width', 'height', 'href', 'preserveAspectRatio', 'opacity'])),
+    ticks: Array.from(gd.querySelectorAll('.xtick text, .ytick text')).map(n => n.textContent),
+    titles: Array.from(gd.querySelectorAll('g.annotation text')).map(n => n.textContent)};
+}"""
+#: A fresh plot of the frame the server sends for the drawn values.
+FRESH_PLOT = """async () => {
+  const gd = document.querySelector('#pg-graph .js-plotly-plot'), S = window.pgLab;
+  const query = S.order.map(n => n + '=' + encodeURIComponent(String(S.good[n]))).join('&');
+  const frame = await (await fetch('/api/frame/' + S.sheet + '?' + query)).json();
+  await Plotly.newPlot(gd, frame.data, frame.layout, gd._context);
+}"""
+
+
+@pytest.mark.parametrize(("sheet", "param"), [("stereo_pair", None), ("resampling", None)])
+def test_moved_clouds_and_images_draw_what_a_fresh_plot_draws(lab_server, page, sheet, param):
+    """On sheets whose images change while a key is held (a marker cloud drawn as an
+    image, resampled rasters) the frames take the fast path (traces moved, images
+    updated alone); what they leave is what a fresh plot of the same frame draws."""
+    open_sheet(page, lab_server.url, f"/{sheet}", sheet)
+    page.mouse.click(5, 990)
+    page.keyboard.press("Shift+W")  # small steps: the held key stays within the range
+    images0 = lab(page, "S.imagesMoved")
+    hold_until(page, 4)
+    assert lab(page, "S.imagesMoved") > images0, "no frame took the images' fast path"
+    held = page.evaluate(DRAWN)
+    assert held["images"], f"{sheet} draws no image"
+    page.evaluate(FRESH_PLOT)
+    fresh = page.evaluate(DRAWN)
+    for part in ("images", "ticks", "titles", "traces"):
+        assert held[part] == fresh[part], (
+            f"{sheet}: the held frame's {part} differ from a fresh plot"
+        )
+    assert lab(page, "S.errors") == 0 and page.console_errors == []
+    page.screenshot(path=f"/tmp/r1_held_{sheet}.png", full_page=True)

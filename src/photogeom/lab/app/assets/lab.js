@@ -40,7 +40,8 @@
     hold: 0, holdStart: 0, holdSteps: 0, holdTimer: null, repeatDelay: REPEAT_DELAY_MS,
     play: null, inflight: false, fetching: false, ready: null, drawing: false,
     unpainted: false, dirty: false, gen: 0, ahead: 0, dropped: 0,
-    drawnKey: null, drawnData: null, drawnArray: null, drawnTexts: [], drawnSources: [],
+    drawnKey: null, drawnData: null, drawnArray: null, drawnTexts: [], drawnPlaces: [],
+    imagesMoved: 0,
     redrawn: 0,
     fastDefaults: true, skipped: false, view: "", presentHeight: 0, resizeNext: false,
     urlTimer: null, keyMark: null,
@@ -519,14 +520,14 @@
     layout._skipDefaults = true;  /* read and cleared by the next supplyDefaults */
     return true;
   }
-  /* The layout as a key without the annotations' texts, and the texts: panel titles
-   * that show a value change from frame to frame while nothing else in the layout does.
-   * Images (rasters, marker clouds) are part of the key: a frame whose images changed
-   * goes through Plotly.react, since Plotly.relayout, the one public call that moves
-   * images alone, makes dcc.Graph draw its own (the page's first) figure again. */
+  /* The layout as a key without the annotations' texts and without where the images
+   * lie and what they show, and those texts and places: panel titles that show a value
+   * change from frame to frame while nothing else in the layout does, and so do the
+   * images of moving marker clouds (see move). */
   var AXIS = /^[xy]axis[0-9]*$/;
+  var IMAGE_PLACE = ["source", "x", "y", "sizex", "sizey"];
   function layoutKey(layout) {
-    var texts = [], copy = Object.assign({}, layout), sources = [];
+    var texts = [], copy = Object.assign({}, layout), places = [];
     if (Array.isArray(layout.annotations)) {
       copy.annotations = layout.annotations.map(function (a) {
         texts.push(a.text);
@@ -535,19 +536,18 @@
         return b;
       });
     }
-    /* an image's source (a cloud's PNG data URI: tens of kB) is compared as a string,
-     * not written into the key again */
+    /* where the images lie and what they show (a cloud's PNG data URI: tens of kB) are
+     * compared one by one, not written into the key */
     if (Array.isArray(layout.images)) {
       copy.images = layout.images.map(function (a) {
         var b = Object.assign({}, a);
-        sources.push(b.source);
-        b.source = sources.length;
+        IMAGE_PLACE.forEach(function (name) { places.push(b[name]); delete b[name]; });
         return b;
       });
     }
-    return {key: JSON.stringify(copy), texts: texts, sources: sources};
+    return {key: JSON.stringify(copy), texts: texts, places: places};
   }
-  function sameSources(a, b) {
+  function samePlaces(a, b) {
     if (!b || a.length !== b.length) { return false; }
     for (var i = 0; i < a.length; i++) { if (a[i] !== b[i]) { return false; } }
     return true;
@@ -589,25 +589,9 @@
     var key = lk.key + "#" + j.data.map(traceShape).join(";");
     var last = S.drawnData;
     /* gd.data is the array given to our last react: nobody else redrew the graph since */
-    if (key === S.drawnKey && sameSources(lk.sources, S.drawnSources) && last &&
-        gd.data === S.drawnArray &&
+    if (key === S.drawnKey && last && gd.data === S.drawnArray &&
         gd.data.length === j.data.length && retitle(gd, lk.texts)) {
-      var idx = changedTraces(j.data, last);
-      S.redrawn = idx.length;
-      if (!idx.length) { return Promise.resolve(); }
-      var changed = idx.map(function (k) { return j.data[k]; });
-      var layout = gd._fullLayout;
-      S.skipped = skipDefaults(gd, idx, changed, last);
-      var done = function () { if (layout) { delete layout._skipDefaults; } };
-      return window.Plotly.animate(gd, {data: changed, traces: idx}, {
-        transition: {duration: 0}, frame: {duration: 0, redraw: false}, mode: "immediate"
-      }).then(function () {
-        done();
-        /* the traces not moved keep the arrays Plotly holds (equal to the new ones) */
-        var moved = {};
-        idx.forEach(function (k) { moved[k] = true; });
-        S.drawnData = j.data.map(function (t, k) { return moved[k] ? t : last[k]; });
-      }, function (err) { done(); S.drawnKey = null; throw err; });
+      return move(gd, j, last, lk.places);
     }
     S.drawnKey = S.drawnData = S.drawnArray = null;
     S.redrawn = j.data.length;
@@ -622,7 +606,41 @@
       S.drawnData = j.data.slice();
       S.drawnArray = gd.data;
       S.drawnTexts = lk.texts;
-      S.drawnSources = lk.sources;
+      S.drawnPlaces = lk.places;
+    });
+  }
+  /* The fast path of redraw: the traces that changed moved by Plotly.animate, then the
+   * images (a cloud that moved) by Plotly.update of the layout's images alone, which
+   * draws the images and nothing else (and, unlike Plotly.relayout, no plotly_relayout
+   * event, on which dcc.Graph would draw its own figure again). */
+  function move(gd, j, last, places) {
+    var idx = changedTraces(j.data, last), images = !samePlaces(places, S.drawnPlaces);
+    S.redrawn = idx.length;
+    var moved = Promise.resolve();
+    if (idx.length) {
+      var changed = idx.map(function (k) { return j.data[k]; });
+      var layout = gd._fullLayout;
+      S.skipped = skipDefaults(gd, idx, changed, last);
+      var done = function () { if (layout) { delete layout._skipDefaults; } };
+      moved = window.Plotly.animate(gd, {data: changed, traces: idx}, {
+        transition: {duration: 0}, frame: {duration: 0, redraw: false}, mode: "immediate"
+      }).then(function () {
+        done();
+        /* the traces not moved keep the arrays Plotly holds (equal to the new ones) */
+        var now = {};
+        idx.forEach(function (k) { now[k] = true; });
+        S.drawnData = j.data.map(function (t, k) { return now[k] ? t : last[k]; });
+      }, function (err) { done(); S.drawnKey = null; throw err; });
+    }
+    if (!images) { return moved; }
+    return moved.then(function () {
+      var key = S.drawnKey;
+      S.drawnKey = null;  /* until the images are drawn */
+      return window.Plotly.update(gd, {}, {images: j.layout.images}).then(function () {
+        S.drawnKey = key;
+        S.drawnPlaces = places;
+        S.imagesMoved += 1;
+      });
     });
   }
 
