@@ -22,6 +22,7 @@ from photogeom.lab.app import create_app
 from photogeom.lab.app._photo_api import register_photo_api
 from photogeom.lab.app._photo_scene import default_measurement, panel_segments, scene_truth
 from photogeom.lab.app._security import BODY_LIMIT
+from photogeom.parallelogram import camera_problem_from_json, orient_camera
 
 EXAMPLES = int(os.environ.get("PHOTOGEOM_FUZZ_EXAMPLES", 40))
 FUZZ = settings(
@@ -85,6 +86,11 @@ def test_the_default_measurement_solves_to_the_scene_camera(client: Any) -> None
     np.testing.assert_allclose(
         cam["projection_centre"], out["truth"]["projection_centre"], atol=1e-9
     )
+    doc = {k: v for k, v in default_measurement().items() if k != "_photo"}
+    block = orient_camera(**camera_problem_from_json(doc)).to_json()["camera"]
+    assert cam.keys() == block.keys()
+    for key in ("focal_length", "principal_point", "rotation_matrix", "projection_centre"):
+        np.testing.assert_allclose(cam[key], block[key], rtol=1e-12)
     assert "±" in row(out, "Focal length")[1]
     assert "p = " in row(out, "Global test")[1]
     # the principal point, estimated from the three axes, exact on noise-free lines

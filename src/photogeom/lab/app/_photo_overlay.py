@@ -17,8 +17,8 @@ one rectangle beyond each side. With axis lines alone (no rectangle: no plane is
 the grid is the ground Z = 0 one unit below the camera, about the point it looks at. The
 box stands on the rectangle, its corners P1..P4 the
 base, as tall as |P1P2|, on the side of the plane where the camera is. Every segment is
-clipped at the critical plane (:func:`photogeom.core.camera.project_polylines`: the part
-behind the camera is dropped) and then to the photo's box.
+clipped at the critical plane (:func:`photogeom.core.camera.clip_segments_to_front`: the
+part behind the camera is dropped) and then to the photo's box.
 """
 
 from __future__ import annotations
@@ -27,16 +27,17 @@ import math
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from photogeom._typing import FloatArray
-from photogeom.core.camera import FrameCamera, photo_to_pixel, project_polylines
+from photogeom.core.camera import FrameCamera, clip_segments_to_front, photo_to_pixel
 from photogeom.parallelogram import CameraResult
 
 __all__ = [
     "GRID_DIVISIONS",
     "MAX_GRID_LINES",
     "check_overlay",
-    "clip_segment",
+    "clip_segments",
     "horizon_segment",
     "overlay_lines",
     "project_segments",
@@ -106,30 +107,33 @@ def vanishing_point_entry(
     return entry
 
 
-def clip_segment(
+def clip_segments(
     p: FloatArray, q: FloatArray, box: tuple[float, float, float, float]
-) -> tuple[FloatArray, FloatArray] | None:
-    """The part of the segment p -> q inside ``box`` (Liang-Barsky), or None.
+) -> tuple[FloatArray, FloatArray, NDArray[np.bool_]]:
+    """The parts of the segments p -> q (each (n, 2)) inside ``box`` (Liang-Barsky, all
+    at once): (start, end, kept), ``kept`` False where a segment misses the box.
 
     Examples
     --------
     >>> import numpy as np
-    >>> a, b = clip_segment(np.array([-10.0, 5.0]), np.array([20.0, 5.0]), (0, 0, 10, 10))
-    >>> a.tolist(), b.tolist()
-    ([0.0, 5.0], [10.0, 5.0])
+    >>> a, b, kept = clip_segments(np.array([[-10.0, 5.0], [20, 20]]),
+    ...                            np.array([[20.0, 5.0], [30, 30]]), (0, 0, 10, 10))
+    >>> a[0].tolist(), b[0].tolist(), kept.tolist()
+    ([0.0, 5.0], [10.0, 5.0], [True, False])
     """
     d = q - p
-    lo, hi = 0.0, 1.0
+    lo = np.zeros(len(p))
+    hi = np.ones(len(p))
+    kept = np.isfinite(p).all(axis=1) & np.isfinite(q).all(axis=1)
     for k, (a, b) in enumerate(((box[0], box[2]), (box[1], box[3]))):
-        if abs(d[k]) < 1e-300:
-            if not a <= p[k] <= b:
-                return None
-            continue
-        t1, t2 = (a - p[k]) / d[k], (b - p[k]) / d[k]
-        lo, hi = max(lo, min(t1, t2)), min(hi, max(t1, t2))
-        if lo > hi:
-            return None
-    return p + lo * d, p + hi * d
+        flat = np.abs(d[:, k]) < 1e-300
+        kept &= ~flat | ((p[:, k] >= a) & (p[:, k] <= b))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t1, t2 = (a - p[:, k]) / d[:, k], (b - p[:, k]) / d[:, k]
+        lo = np.where(flat, lo, np.maximum(lo, np.minimum(t1, t2)))
+        hi = np.where(flat, hi, np.minimum(hi, np.maximum(t1, t2)))
+    kept &= lo <= hi
+    return p + lo[:, None] * d, p + hi[:, None] * d, kept
 
 
 def horizon_segment(pair: list[dict[str, Any]], size: tuple[int, int]) -> list[list[float]] | None:
@@ -162,10 +166,10 @@ def horizon_segment(pair: list[dict[str, Any]], size: tuple[int, int]) -> list[l
     p0 = -c * np.array([a, b]) / (a * a + b * b)
     d = np.array([-b, a]) / math.hypot(a, b)
     span = 4.0 * HORIZON_BOX * max(size) + float(np.hypot(*p0))
-    part = clip_segment(p0 - span * d, p0 + span * d, box)
-    if part is None:
+    a_, b_, kept = clip_segments((p0 - span * d)[None], (p0 + span * d)[None], box)
+    if not kept[0]:
         return None
-    ends = sorted(([float(v) for v in p] for p in part), key=lambda p: (p[0], p[1]))
+    ends = sorted(([float(v) for v in p[0]] for p in (a_, b_)), key=lambda p: (p[0], p[1]))
     return ends  # left to right
 
 
@@ -218,54 +222,48 @@ def _ground_under_camera(result: CameraResult) -> tuple[FrameCamera, FloatArray,
     return camera, square, False
 
 
-def overlay_lines(result: CameraResult) -> tuple[FrameCamera, dict[str, list[FloatArray]]]:
-    """The check overlay as object-space segments (each (2, 3)): ``grid`` and ``box``,
+def overlay_lines(result: CameraResult) -> tuple[FrameCamera, dict[str, FloatArray]]:
+    """The check overlay as object-space segments, ``grid`` and ``box`` each (n, 2, 3),
     in the frame of the camera returned (see the module's docstring)."""
     camera, P, scaled = _plane_frame(result)
     a, b = P[1] - P[0], P[3] - P[0]
     la, lb = float(np.linalg.norm(a)), float(np.linalg.norm(b))
     ea, eb = a / la, b / lb
     step = _nice_step(3 * max(la, lb), MAX_GRID_LINES) if scaled else la / GRID_DIVISIONS
-    grid: list[FloatArray] = []
+    grid = []
     for along, across, l_along, l_across in ((ea, eb, la, lb), (eb, ea, lb, la)):
         # lines parallel to `along` at every step of `across`, from one side beyond to one
         first = math.ceil(-l_across / step - 1e-9)  # 1e-9: 2.4999999999 m is 2.5 m
-        for t in np.arange(first, math.floor(2 * l_across / step + 1e-9) + 1):
-            start = P[0] + t * step * across - l_along * along
-            grid.append(np.stack([start, start + 3 * l_along * along]))
+        t = np.arange(first, math.floor(2 * l_across / step + 1e-9) + 1)[:, None]
+        start = P[0] + t * step * across - l_along * along
+        grid.append(np.stack([start, start + 3 * l_along * along], axis=1))
     normal = np.cross(a, b)
     normal /= np.linalg.norm(normal)
     if normal @ (camera.projection_centre - P[0]) < 0:
         normal = -normal  # the box stands on the side the camera sees
     top = P + la * normal
-    box = [np.stack([P[i], P[(i + 1) % 4]]) for i in range(4)]
-    box += [np.stack([top[i], top[(i + 1) % 4]]) for i in range(4)]
-    box += [np.stack([P[i], top[i]]) for i in range(4)]
-    return camera, {"grid": grid, "box": box}
+    nxt = [1, 2, 3, 0]
+    box = np.concatenate(
+        [np.stack([P, P[nxt]], axis=1), np.stack([top, top[nxt]], axis=1), np.stack([P, top], 1)]
+    )
+    return camera, {"grid": np.concatenate(grid), "box": box}
 
 
 def project_segments(
-    camera: FrameCamera, segments: list[FloatArray], pp: FloatArray, size: tuple[int, int]
+    camera: FrameCamera, segments: Any, pp: FloatArray, size: tuple[int, int]
 ) -> list[list[list[float]]]:
-    """Each segment projected (the part behind the camera dropped) and clipped to the
-    photo's box: polylines of two pixels each."""
-    if not segments:
+    """Each object segment (2, 3) cut at the critical plane (the part behind the camera
+    dropped, :func:`photogeom.core.camera.clip_segments_to_front`), projected by the
+    collinearity equations and clipped to the photo's box: polylines of two pixels."""
+    ends = np.asarray(segments, dtype=np.float64).reshape(-1, 2, 3)
+    if not len(ends):
         return []
-    nan = np.full((1, 3), np.nan)
-    stacked = np.concatenate([np.concatenate([s, nan]) for s in segments])
-    xy = project_polylines(camera, stacked)
-    uv = photo_to_pixel(xy, pp)
-    box = _box(size)
-    out: list[list[list[float]]] = []
-    breaks = np.flatnonzero(np.isnan(uv[:, 0]))
-    for part in np.split(uv, breaks):
-        part = part[np.isfinite(part[:, 0])]
-        if len(part) < 2:
-            continue
-        clipped = clip_segment(part[0], part[-1], box)
-        if clipped is not None:
-            out.append([[float(v) for v in clipped[0]], [float(v) for v in clipped[1]]])
-    return out
+    A, B, front = clip_segments_to_front(camera, ends[:, 0], ends[:, 1])
+    a = photo_to_pixel(camera.project(A), pp)
+    b = photo_to_pixel(camera.project(B), pp)
+    a, b, inside = clip_segments(a, b, _box(size))
+    keep = front & inside
+    return np.stack([a[keep], b[keep]], axis=1).tolist()
 
 
 def check_overlay(result: CameraResult, size: tuple[int, int]) -> dict[str, Any]:

@@ -18,7 +18,7 @@ import math
 import re
 import time
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from typing import Any
 
 import numpy as np
@@ -296,7 +296,7 @@ def _answer(m: Measurement, result: CameraResult, truth: Any, started: float) ->
         "ok": True,
         "warnings": warnings,
         "readout": readout_rows(result, m.photo.size, residuals, truth),
-        "camera": result.to_json()["camera"],
+        "camera": asdict(result.camera),  # to_json()'s block; orjson writes the arrays
         "truth": truth,
         "vanishing_points": vps,
         "horizon": horizon_segment(horizon_pair(vps, m.source, m.kept), m.photo.size),
