@@ -11,6 +11,7 @@ and for a batch.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Iterator, Mapping
 from dataclasses import MISSING, dataclass, field, fields
@@ -50,14 +51,9 @@ Status = Literal["ok", "invalid_input", "degenerate"]
 STATUS_CHOICES: tuple[Status, ...] = ("ok", "invalid_input", "degenerate")
 
 
-_FIELD_NAMES: dict[type, tuple[str, ...]] = {}
-
-
+@functools.cache
 def _field_names(kind: type) -> tuple[str, ...]:
-    names = _FIELD_NAMES.get(kind)
-    if names is None:
-        names = _FIELD_NAMES[kind] = tuple(f.name for f in fields(kind))
-    return names
+    return tuple(f.name for f in fields(kind))
 
 
 class _Part(Mapping[str, Any]):
@@ -437,9 +433,8 @@ def _part_from_json(kind: type[_Part], part: Mapping[str, Any] | None) -> Any:
 
 
 class _OnFirstAccess:
-    """A field of OrientationResult: a result of the one-problem path holds some fields and
-    a ``_pending`` builder (``_single_result``) that gives each other one on first access,
-    then kept in the instance's ``__dict__`` (which Python reads first from then on)."""
+    """A field of OrientationResult; a result holding a ``_pending`` builder (the one-problem
+    path, ``_single_result``) gets it from that on first access, kept in its ``__dict__``."""
 
     __slots__ = ("default", "name")
 
@@ -476,14 +471,17 @@ def _array(value: Any) -> FloatArray:
         raise InputError(f"result: expected numbers or null, got {quote(value)}") from None
 
 
-def _plain(a: NDArray[Any]) -> Any:
-    """ndarray -> nested lists of float/bool/str with NaN as None."""
-    if a.ndim:
+def _plain(a: Any) -> Any:
+    """ndarray -> nested lists of float/bool/str with NaN as None (``tolist``, then a pass
+    over the lists only where a number is not finite)."""
+    if isinstance(a, np.ndarray | np.generic):  # an array, or a number of one
+        v = a.tolist()
+        if a.dtype.kind != "O" and (a.dtype.kind != "f" or np.isfinite(a).all()):
+            return v
+        a = v
+    if isinstance(a, list):
         return [_plain(x) for x in a]
-    v = a.item()
-    if isinstance(v, float) and not math.isfinite(v):
-        return None
-    return v
+    return None if isinstance(a, float) and not math.isfinite(a) else a
 
 
 def rejected_rectangle_warning(alpha: float, p_value: float) -> str:
