@@ -13,11 +13,13 @@ import io
 import math
 import re
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
 from PIL import Image
 
+from lab_support import SHOTS
 from photogeom.core.camera import FrameCamera
 from photogeom.core.rotation import matrix_from_opk
 from photogeom.errors import InputError
@@ -134,6 +136,109 @@ def test_principal_point_override(tmp_path: Path) -> None:
     # a wrong principal point gives a different focal length (eq. 19 is not shift-invariant)
     off = ph.analyse(photo, uv, principal_point=(300.0, 250.0))
     assert abs(float(off.used.focal_length) - FOCAL) > 1.0
+
+
+# --- the browser: uploads through the photo tool ------------------------------------------
+def open_tool(page: Any, base: str) -> None:
+    page.goto(base + "/photo")
+    page.wait_for_function(
+        "window.pgPhoto && window.pgPhoto.photo && window.pgPhoto.drawnVersion > 0",
+        timeout=30_000,
+    )
+    settle(page)
+
+
+def settle(page: Any) -> None:
+    page.wait_for_function(
+        "(() => { const P = window.pgPhoto;"
+        " return !P.inflight && P.drawnVersion === P.version; })()",
+        timeout=20_000,
+    )
+
+
+def message(page: Any) -> str:
+    return page.inner_text("#pgm-message")
+
+
+@pytest.mark.browser
+def test_uploads_bad_ones_refused_and_a_png_loaded_and_measured(
+    lab_server: Any, page: Any, tmp_path: Path
+) -> None:
+    import json
+
+    open_tool(page, lab_server.url)
+    name_shown = page.inner_text("#pgm-photo-name")
+    bad = [
+        ("notes.png", b"these are not pixels\n" * 20, "not an image"),
+        ("big.png", png_bytes((5000, 4000)), "the limit is 16 Mpx"),
+        ("photo.webp", image_bytes("WEBP"), "only PNG and JPEG photos"),
+        # over the size limit: refused in the page before it is sent
+        ("huge.jpg", b"\xff\xd8" + b"\0" * (ph.MAX_UPLOAD_BYTES + 10), "over the limit of"),
+    ]
+    for name, raw, refusal in bad:
+        path = tmp_path / name
+        path.write_bytes(raw)
+        page.set_input_files("#pgm-upload", str(path))
+        page.wait_for_function(
+            "m => document.querySelector('#pgm-message').innerText.includes(m)", arg=refusal
+        )
+        text = message(page)
+        assert text.startswith(f"Could not load {name}:") and "The photo shown is kept." in text
+        assert len(text) <= 300 and page.inner_text("#pgm-photo-name") == name_shown
+    page.screenshot(path=str(SHOTS / "photo_match_refused.png"), full_page=True)
+
+    png = synthetic_png(tmp_path / "rectangle.png")
+    page.set_input_files("#pgm-upload", str(png))
+    page.wait_for_function("window.pgPhoto.photo.name === 'rectangle.png'")
+    settle(page)
+    key = page.evaluate("window.pgPhoto.photo.key")
+    assert page.evaluate("window.pgPhoto.photo.size") == list(SIZE)
+    href = page.get_attribute("#pgm-image", "href")
+    assert href == f"/api/photo/{key}"
+    # its corners as a saved measurement of that photo: the focal length of the camera
+    doc = {
+        "frame": "pixel",
+        "principal_point": [(SIZE[0] - 1) / 2, (SIZE[1] - 1) / 2],
+        "focal_length": None,
+        "sigma": 0.5,
+        "parallelograms": [{"image_points": synthetic_corners().tolist(), "shape": "rectangle"}],
+        "_photo": {"key": key, "name": "rectangle.png", "size": list(SIZE)},
+    }
+    target = tmp_path / "rectangle.json"
+    target.write_text(json.dumps(doc))
+    page.set_input_files("#pgm-load", str(target))
+    page.wait_for_function("window.pgPhoto.rects.length === 1")
+    settle(page)
+    assert page.evaluate("window.pgPhoto.result.ok"), message(page)
+    c = page.evaluate("window.pgPhoto.result.camera.focal_length")
+    assert c == pytest.approx(FOCAL, rel=1e-6)
+    # the rectified plane, once the edits settle: the 4 m x 3 m rectangle's shape
+    page.wait_for_function(
+        "(() => { const i = document.getElementById('pgm-rectified');"
+        " return i.naturalWidth > 0 && !i.classList.contains('pgm-stale'); })()"
+    )
+    w, h = page.evaluate(
+        "(() => { const i = document.getElementById('pgm-rectified');"
+        " return [i.naturalWidth, i.naturalHeight]; })()"
+    )
+    assert (w - 1) / (h - 1) == pytest.approx(4 / 3, rel=0.02)
+    page.screenshot(path=str(SHOTS / "photo_match_loaded.png"), full_page=True)
+    assert [e for e in page.console_errors if "status of 400" not in e] == []
+
+
+@pytest.mark.browser
+def test_the_middlebury_example_is_the_second_photo(lab_server: Any, page: Any) -> None:
+    open_tool(page, lab_server.url)
+    buttons = page.locator(".pgm-example")
+    assert buttons.count() == 2 and "(default)" in buttons.nth(0).inner_text()
+    buttons.nth(1).click()
+    page.wait_for_function("window.pgPhoto.photo.key === 'motorcycle'")
+    settle(page)
+    assert page.evaluate("window.pgPhoto.photo.size") == [741, 500]
+    assert page.evaluate("window.pgPhoto.rects.length") == 1
+    assert message(page).strip()  # the shelf seen nearly face-on: the page says so
+    page.screenshot(path=str(SHOTS / "photo_match_motorcycle.png"), full_page=True)
+    assert page.console_errors == []
 
 
 def test_default_shelf_reads_as_a_teaching_point_not_an_error() -> None:

@@ -32,6 +32,8 @@ def test_the_endpoints_are_registered_and_the_page_has_no_dash_callback() -> Non
         ("/api/photo/<key>", "GET"),
         ("/api/photo/solve", "POST"),
         ("/api/photo/examples", "GET"),
+        ("/api/photo/upload", "POST"),
+        ("/api/photo/export/<fmt>", "POST"),
     ]:
         assert (rule, method) in rules, rule
     assert not dash_app.callback_map

@@ -169,6 +169,8 @@
   }
 
   function changed() {
+    var img = el("pgm-rectified");
+    if (img) { img.classList.add("pgm-stale"); }
     P.version += 1;
     P.editTimes[P.version] = performance.now();
     delete P.editTimes[P.version - 50];
@@ -382,8 +384,8 @@
     var corners = P.pending;
     P.pending = [];
     edit(function () {
-      P.rects.push({ corners: corners, plane: P.plane, extra: { shape: "rectangle" } });
-      P.sel = { kind: "rect", index: P.rects.length - 1, end: null };
+      P.rects.push({ corners: corners, lines: null, plane: P.plane, extra: { shape: "rectangle" } });
+      P.sel = null;  // the plane chosen next is for the next rectangle, not this one
     });
   }
 
@@ -400,11 +402,11 @@
     edit(function () {
       if (sel.end !== null) {
         var p = point(sel);
-        move(sel, [round(p[0] + dx, 6), round(p[1] + dy, 6)]);
+        move(sel, [p[0] + dx, p[1] + dy]);
       } else if (sel.kind === "line") {
-        for (var i = 0; i < 4; i += 1) { item[i] = round(item[i] + (i % 2 ? dy : dx), 6); }
+        for (var i = 0; i < 4; i += 1) { item[i] += i % 2 ? dy : dx; }
       } else if (item.corners) {
-        item.corners = item.corners.map(function (c) { return [round(c[0] + dx, 6), round(c[1] + dy, 6)]; });
+        item.corners = item.corners.map(function (c) { return [c[0] + dx, c[1] + dy]; });
       }
     });
   }
@@ -525,6 +527,10 @@
           '" font-size="' + 12 / k + '">' + (i + 1) + "·P" + (j + 1) + "</text>");
       });
     });
+    if (P.pending.length > 1) {
+      parts.push('<polyline class="pgm-pending-line" vector-effect="non-scaling-stroke" points="' +
+        P.pending.map(function (p) { return p.join(","); }).join(" ") + '"/>');
+    }
     P.pending.forEach(function (p, j) {
       parts.push(dot(p, 5 / k, "pgm-corner pgm-pending"));
       parts.push('<text class="pgm-label" x="' + (p[0] + 7 / k) + '" y="' + (p[1] - 7 / k) +
@@ -561,12 +567,21 @@
       parts.push(lineSvg([res.horizon[0][0], res.horizon[0][1], res.horizon[1][0], res.horizon[1][1]],
         "#f0b000", 1.5, ' class="pgm-horizon" stroke-dasharray="10 5"'));
     }
+    var seen = [];
     (res.vanishing_points || []).forEach(function (vp) {
-      var col = COLOURS[vp.axis] || "#888", uv = vp.uv;
-      var name = vp.axis.toUpperCase();
+      var uv = vp.uv, at = uv || vp.direction || [];
+      if (seen.some(function (q) { return Math.hypot(q[0] - at[0], q[1] - at[1]) < 0.5; })) { return; }
+      seen.push(at);
+      var axis = vp.axis, name = axis ? axis.toUpperCase() : "";
+      if (!axis && isNumber(vp.parallelogram) && P.rects[vp.parallelogram]) {
+        var rect = P.rects[vp.parallelogram];
+        axis = rect.plane ? PLANES[rect.plane][vp.line_direction === 2 ? 1 : 0] : null;
+        name = (vp.parallelogram + 1) + "·" + (vp.line_direction === 2 ? "P1P4" : "P1P2");
+      }
+      var col = COLOURS[axis] || "#c040c0", cls = axis || "other";
       if (uv && vp.inside) {
         var ring = ' stroke="' + col + '" stroke-width="2" vector-effect="non-scaling-stroke"/>';
-        parts.push(dot(uv, 6 / k, "pgm-vp pgm-vp-" + vp.axis, "none").replace("/>", ring));
+        parts.push(dot(uv, 6 / k, "pgm-vp pgm-vp-" + cls, "none").replace("/>", ring));
         if (isNumber(vp.sigma_px) && vp.sigma_px * k > 3) {
           parts.push(dot(uv, vp.sigma_px, "pgm-vp-sigma", "none").replace("/>", ring));
         }
@@ -578,7 +593,7 @@
       var n = Math.hypot(dir[0], dir[1]), d = [dir[0] / n, dir[1] / n], tip = edgePoint(d);
       var L = 16 / k, W = 7 / k, base = [tip[0] - L * d[0], tip[1] - L * d[1]];
       var pts = [tip, [base[0] - W * d[1], base[1] + W * d[0]], [base[0] + W * d[1], base[1] - W * d[0]]];
-      parts.push('<polygon class="pgm-arrow pgm-vp-' + vp.axis + '" fill="' + col + '" points="' +
+      parts.push('<polygon class="pgm-arrow pgm-vp-' + cls + '" fill="' + col + '" points="' +
         pts.map(function (p) { return p.join(","); }).join(" ") + '"><title>vanishing point ' +
         name + (uv ? " at " + Math.round(uv[0]) + ", " + Math.round(uv[1]) : " at infinity") +
         "</title></polygon>");
@@ -694,7 +709,12 @@
     var t0 = P.editTimes[v];
     if (v === P.version && t0 !== undefined) {
       P.domLatencies.push(performance.now() - t0);
-      requestAnimationFrame(function () { P.latencies.push(performance.now() - t0); P.painted = v; });
+      requestAnimationFrame(function () {
+        var ms = performance.now() - t0;
+        P.latencies.push(ms);
+        P.painted = v;
+        el("pgm-drawn-ms").textContent = "; drawn " + ms.toFixed(0) + " ms after the edit";
+      });
     }
     if (P.version > v) { solve(); } else { settleLater(v); }
   }
@@ -720,6 +740,7 @@
       return "<tr>" + cell(row[0]) + cell(row[1]) + cell(row[2]) + "</tr>";
     }).join("") + "</tbody>";
     el("pgm-solve-ms").textContent = isNumber(a.solve_ms) ? "solved in " + a.solve_ms.toFixed(1) + " ms" : "";
+    el("pgm-drawn-ms").textContent = "";
   }
 
   function settleLater(v) {
@@ -740,7 +761,11 @@
     }).then(function (blob) {
       if (P.version !== v) { return; }
       if (img.src) { URL.revokeObjectURL(img.src); }
-      if (blob) { img.src = URL.createObjectURL(blob); img.style.display = "block"; }
+      if (blob) {
+        img.src = URL.createObjectURL(blob);
+        img.style.display = "block";
+        img.classList.remove("pgm-stale");
+      }
       else { img.removeAttribute("src"); img.style.display = "none"; }
       P.rectifiedVersion = v;
     }, function () { P.rectifiedVersion = v; });
@@ -831,6 +856,9 @@
     });
     P.result = null;
     P.sel = null; P.pending = [];
+    var img = el("pgm-rectified");
+    if (img.src) { URL.revokeObjectURL(img.src); }
+    img.removeAttribute("src"); img.style.display = "none";
     fit();
     if (doc) {
       var m = readMeasurement(doc);
@@ -938,7 +966,7 @@
     '<aside class="pgm-panel">',
     ' <div id="pgm-message" class="pgm-message" role="status"></div>',
     ' <table id="pgm-readout" class="pgm-readout"></table>',
-    ' <p id="pgm-solve-ms" class="pgm-note"></p>',
+    ' <p class="pgm-note"><span id="pgm-solve-ms"></span><span id="pgm-drawn-ms"></span></p>',
     " <h4>Photo</h4>",
     ' <p id="pgm-photo-name" class="pgm-note"></p>',
     ' <div id="pgm-examples"></div>',
