@@ -106,14 +106,18 @@ with open(sys.argv[1]) as f:
     exec(compile(f.read(), sys.argv[1], "exec"), {"__name__": "__main__"})
 scene = bpy.context.scene
 ndc = [list(world_to_camera_view(scene, scene.camera, Vector(p))) for p in json.loads(sys.argv[2])]
-print("REPORT " + json.dumps({"ndc": ndc, "lens": scene.camera.data.lens}))
+photos = [b.image.filepath for b in scene.camera.data.background_images if b.image]
+print("REPORT " + json.dumps({"ndc": ndc, "lens": scene.camera.data.lens, "photos": photos}))
 """
 
 
 @pytest.mark.skipif(not HAVE_BPY, reason="bpy (Blender as a Python module) is not installed")
 def test_blender_script_makes_the_scene_camera(client: Any, tmp_path: Path) -> None:
+    from photogeom.lab.app._photo_scene import scene_photo
+
     script = tmp_path / "camera.py"
     script.write_bytes(export(client, "blender").get_data())
+    (tmp_path / "scene.png").write_bytes(scene_photo().data)  # the photo beside it
     P = paving_corners_in_plane_frame()
     proc = subprocess.run(
         [sys.executable, "-c", BLENDER, str(script), json.dumps(P.tolist())],
@@ -121,10 +125,12 @@ def test_blender_script_makes_the_scene_camera(client: Any, tmp_path: Path) -> N
         text=True,
         timeout=300,
         check=False,
+        cwd=tmp_path,
     )
     lines = [x for x in proc.stdout.splitlines() if x.startswith("REPORT ")]
     assert proc.returncode == 0 and lines, proc.stderr[-2000:]
     report = json.loads(lines[-1][7:])
+    assert report["photos"] == ["scene.png"]  # the background image, by its file name
     assert report["lens"] == pytest.approx(1000.0 * 36.0 / 900.0, rel=1e-6)  # mm
     ndc = np.array(report["ndc"])
     uv = np.stack([ndc[:, 0] * 900 - 0.5, (1.0 - ndc[:, 1]) * 600 - 0.5], axis=-1)

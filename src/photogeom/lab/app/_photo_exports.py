@@ -11,9 +11,9 @@ The camera must be placed in an object frame. With a known distance (or object p
 it is the one of the solution: the first rectangle's plane frame (origin P1, X along
 P1 -> P2, Z its normal) in the distance's unit. Without one a single photo has no scale,
 so the export puts the camera in that plane frame with |P1P2| = 1 (fSpy's choice of an
-arbitrary unit), and says so in a warning of the orient JSON. The Blender script sets no
-background photo: the photo is on the user's machine, not the lab's (load it in Blender
-under the camera's Background Images).
+arbitrary unit), and says so in a warning of the orient JSON. The Blender script names the
+photo by its file name as its background image (the photo is on the user's machine, not the
+lab's): run Blender where the photo is, or set it under the camera's Background Images.
 
 The rectified PNG is the first rectangle's plane resampled to its true shape
 (:func:`photogeom.imaging.rectify_parallelogram`, as the corner page does) from its
@@ -161,17 +161,32 @@ def _scale_bar(image: Image.Image, per_unit: float) -> None:
     draw.text((x0, y0 - 14), f"{length:g} units", fill=(0, 0, 0))
 
 
+def _photo_name(m: Measurement) -> str:
+    """The photo's file name as the measurement gives it, reduced to safe characters."""
+    name = str((m.source.get("_photo") or {}).get("name") or m.photo.name)
+    return "".join(ch for ch in name if ch.isalnum() or ch in "._-")[:80] or "photo.png"
+
+
+def _with_photo_name(script: str, name: str) -> str:
+    """The Blender script with the photo's file name as its background image: found
+    beside Blender's working directory (the script says so when it is not there). The
+    writer itself would put the lab's own absolute path there, which is not the user's."""
+    unset = "'photo': None,"
+    if script.count(unset) != 1:
+        raise InputError("the Blender script could not be given the photo's name")
+    return script.replace(unset, f"'photo': {name!r},")
+
+
 def _camera_file(fmt: str, m: Measurement, placed: dict[str, Any]) -> bytes:
     model = camera_from_result(placed, image_size=m.photo.size)
     with tempfile.TemporaryDirectory(prefix="photogeom-photo-") as tmp:
         directory = Path(tmp)
         if fmt == "blender":
-            return write_blender(model, directory / "camera.py").read_bytes()
+            script = write_blender(model, directory / "camera.py").read_text(encoding="utf-8")
+            return _with_photo_name(script, _photo_name(m)).encode()
         if fmt == "opencv":
             return write_opencv(model, directory / "camera.yml").read_bytes()
-        name = str((m.source.get("_photo") or {}).get("name") or "image.png")
-        name = "".join(ch for ch in name if ch.isalnum() or ch in "._-")[:80] or "image.png"
-        sparse = write_colmap(model, directory / "sparse", image_name=name)
+        sparse = write_colmap(model, directory / "sparse", image_name=_photo_name(m))
         out = io.BytesIO()
         with zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as archive:
             for path in sorted(sparse.iterdir()):
