@@ -47,6 +47,8 @@ def test_a_held_key_asks_for_the_next_frame_while_one_is_drawn(lab_server, page)
     open_sheet(page, lab_server.url, "/labdemo?_sel=kappa&kappa=30", "labdemo")
     page.mouse.click(5, 990)  # the page, not a field
     page.evaluate(RECORD)
+    hold_until(page, 2)  # the read-outs drawn by lab.js once
+    page.evaluate("document.querySelector('#pg-readouts td').__kept = true")
     hold_until(page, 12)
     assert lab(page, "S.ahead") > 0, "no frame was asked for while the last one was drawn"
     assert lab(page, "S.errors") == 0 and page.console_errors == []
@@ -62,6 +64,9 @@ def test_a_held_key_asks_for_the_next_frame_while_one_is_drawn(lab_server, page)
     final = lab(page, "S.values.kappa")
     assert lab(page, "S.good.kappa") == final
     assert f"κ = {final:g}°" in page.inner_text("#pg-title")
+    # the read-out tables kept, their cells rewritten
+    assert page.evaluate("document.querySelector('#pg-readouts td').__kept === true")
+    assert f"{final:.3f}°" in page.inner_text("#pg-readouts")
 
 
 def test_a_frame_of_old_values_is_dropped_not_drawn(lab_server, page):

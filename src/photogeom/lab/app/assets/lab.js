@@ -781,12 +781,36 @@
     return String(t).replace(/&/g, "&amp;").replace(/</g, "&lt;").replace(/>/g, "&gt;");
   }
 
+  /* The read-outs' structure: titles, columns and the number of cells of each row. */
+  function readoutShape(panels) {
+    return JSON.stringify(panels.map(function (p) {
+      return [p.title, p.tables.map(function (t) {
+        return [t.title, t.columns, t.rows.map(function (r) { return r.length; })];
+      })];
+    }));
+  }
+
+  /* Tables of the same structure as those shown: only the cells whose text changed are
+   * written (a held key changes a few numbers a frame, not the tables). */
   function showReadouts(panels) {
     var node = el("pg-readouts");
     if (!node) { return; }
-    var key = JSON.stringify(panels);
-    if (node.getAttribute("data-key") === key) { return; }
-    node.setAttribute("data-key", key);
+    var shape = readoutShape(panels);
+    if (node.getAttribute("data-shape") === shape) {
+      var cells = node.querySelectorAll("td"), k = 0;
+      panels.forEach(function (p) {
+        p.tables.forEach(function (t) {
+          t.rows.forEach(function (r) {
+            r.forEach(function (c) {
+              var text = String(c), cell = cells[k++];
+              if (cell && cell.textContent !== text) { cell.textContent = text; }
+            });
+          });
+        });
+      });
+      if (k === cells.length) { return; }
+    }
+    node.setAttribute("data-shape", shape);
     node.innerHTML = panels.map(function (p) {
       return "<div class=\"pg-readout\"><h4>" + esc(p.title) + "</h4>" +
         p.tables.map(function (t) {
