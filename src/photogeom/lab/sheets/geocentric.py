@@ -25,10 +25,11 @@ import numpy as np
 from photogeom._typing import FloatArray
 from photogeom.core.camera import FrameCamera
 from photogeom.geodesy import WGS84, Ellipsoid, enu_rotation, geodetic_to_ecef
-from photogeom.lab.drawing import Drawing, Label, Panel, Style, Table, squeeze_breaks
+from photogeom.lab.drawing import Drawing, Item, Label, Panel, Style, Table, squeeze_breaks
 from photogeom.lab.scenes.globe import coastlines, graticule, meridian, split_front_back
 from photogeom.lab.sheets.base import Parameter, ParamValue, Sheet
 from photogeom.lab.sheets.viewing import (
+    VIEW_NAMES,
     LayerSpec,
     overview_panel,
     view_camera,
@@ -153,11 +154,18 @@ def draw(params: Mapping[str, ParamValue]) -> Drawing:
     cam = view_camera(params, centre=(0.0, 0.0, 0.0), size=size)
     eye = cam.projection_centre
     origin, axes, ell = local_frame(params)
+    title = "Geocentric and local coordinates"
     layers = _globe_layers(params, eye, radius, origin, axes, ell)
     layers += _frame_layers(radius, side, origin, axes)
-    panel = overview_panel(
-        params, layers, centre=(0.0, 0.0, 0.0), size=size, title="Geocentric and local coordinates"
-    )
+    coast = bool(params["coastlines"])
+    if bool(params["anaglyph"]):  # each eye's lines joined into one: all layers at once
+        layers = _static_layers(coast, eye, radius) + layers
+        panel = overview_panel(params, layers, centre=(0.0, 0.0, 0.0), size=size, title=title)
+    else:  # the graticule and coastlines as the view sees them, kept while the origin moves
+        view = tuple(sorted((k, v) for k, v in params.items() if k in VIEW_NAMES))
+        static = _static_items(radius, coast, view)
+        panel = overview_panel(params, layers, centre=(0.0, 0.0, 0.0), size=size, title=title)
+        panel = replace(panel, items=(*static, *panel.items))
     if not bool(params["anaglyph"]):
         panel = replace(panel, items=(*panel.items, *_axis_labels(cam, radius, side, origin, axes)))
     readout = Panel(
@@ -168,6 +176,32 @@ def draw(params: Mapping[str, ParamValue]) -> Drawing:
     )
 
 
+def _static_layers(coast: bool, eye: FloatArray, radius: float) -> list[LayerSpec]:
+    """Graticule and coastlines (front solid, back dotted): they do not move with the
+    origin."""
+    layers = _front_back(
+        _graticule(radius), eye, radius, Style(color="#8ea3b8", width=0.8), "graticule"
+    )
+    if coast:
+        layers += _front_back(
+            _coast(radius), eye, radius, Style(color="#6b8e23", width=0.9), "coastlines"
+        )
+    return layers
+
+
+@lru_cache(maxsize=8)
+def _static_items(
+    radius: float, coast: bool, view: tuple[tuple[str, ParamValue], ...]
+) -> tuple[Item, ...]:
+    """The items of :func:`_static_layers` as the view camera of the values ``view``
+    sees them (computed once while only the origin moves)."""
+    params = dict(view)
+    size = 2.2 * radius
+    eye = view_camera(params, centre=(0.0, 0.0, 0.0), size=size).projection_centre
+    layers = _static_layers(coast, eye, radius)
+    return overview_panel(params, layers, centre=(0.0, 0.0, 0.0), size=size).items
+
+
 def _globe_layers(
     params: Mapping[str, ParamValue],
     eye: FloatArray,
@@ -176,17 +210,10 @@ def _globe_layers(
     axes: FloatArray,
     ell: Ellipsoid,
 ) -> list[LayerSpec]:
-    """Graticule, coastlines and the local meridian (front solid, back dotted); the
-    ellipsoid's meridian and the normal N; the geocentric radius to the origin."""
+    """The local meridian (front solid, back dotted); the ellipsoid's meridian and the
+    normal N; the geocentric radius to the origin."""
     lon = math.radians(float(params["longitude"]))
     layers: list[LayerSpec] = []
-    layers += _front_back(
-        _graticule(radius), eye, radius, Style(color="#8ea3b8", width=0.8), "graticule"
-    )
-    if bool(params["coastlines"]):
-        layers += _front_back(
-            _coast(radius), eye, radius, Style(color="#6b8e23", width=0.9), "coastlines"
-        )
     layers += _front_back(
         meridian(lon, radius, 91), eye, radius, Style(color="#d62728", width=2.0), "local meridian"
     )

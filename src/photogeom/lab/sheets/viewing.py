@@ -44,6 +44,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import replace
+from functools import lru_cache
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -357,16 +358,34 @@ def view_camera(
     250.0
     """
     c, L = _frame(centre, size)
-    M = c + np.array([float(params["view_u"]), float(params["view_v"]), float(params["view_w"])])
-    return grabmaier_camera(
+    names = ("view_u", "view_v", "view_w", "view_distance", "view_size", "view_xm", "view_ym")
+    angles = ("view_kappa", "view_omega", "view_phi")
+    values = tuple(float(params[k]) for k in (*names, *angles))
+    return _view_camera((float(c[0]), float(c[1]), float(c[2])), L, values)
+
+
+@lru_cache(maxsize=32)
+def _view_camera(
+    centre: tuple[float, float, float], size: float, values: tuple[float, ...]
+) -> FrameCamera:
+    """:func:`view_camera` of a centre, size and the ten view values (u, v, w, distance,
+    size, x_m, y_m, kappa, omega, phi), built once while the view stays (several panels
+    and frames ask for it); its arrays are read-only."""
+    u, v, w, distance, image_size, xm, ym, kappa, omega, phi = values
+    M = np.array(centre) + np.array([u, v, w])
+    cam = grabmaier_camera(
         M,
-        float(params["view_distance"]) * L,
-        float(params["view_size"]) / L,
-        (float(params["view_xm"]), float(params["view_ym"])),
-        math.radians(float(params["view_kappa"])),
-        math.radians(float(params["view_omega"])),
-        math.radians(float(params["view_phi"])),
+        distance * size,
+        image_size / size,
+        (xm, ym),
+        math.radians(kappa),
+        math.radians(omega),
+        math.radians(phi),
     )
+    for a in (cam.principal_distance, cam.projection_centre, cam.rotation_matrix):
+        a.flags.writeable = False
+    cam.principal_point.flags.writeable = False
+    return cam
 
 
 def anaglyph_cameras(
