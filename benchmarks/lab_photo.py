@@ -7,8 +7,13 @@ edit at a time: each edit posts the measurement to ``/api/photo/solve`` and draw
 (read-out, vanishing points, residual halos, the check overlay). Measured in the page
 (``performance.now()`` marks in assets/photo.js), median over the edits:
 
-- edit -> results in the DOM (``pgPhoto.domLatencies``), and
+- edit -> results in the DOM (``pgPhoto.domLatencies``), of which the solve request
+  (``pgPhoto.fetchLatencies``; the rest is the page's own work: building the document,
+  parsing the answer, drawing it), and
 - edit -> the next animation frame after that (``pgPhoto.latencies``: the results painted);
+
+twice: as the page is (the rectified plane asked for 0.6 s after the last edit, so that a
+slow sequence of edits also pays for it on the server) and with that refresh off;
 
 the peers, in the same page on the same bodies: ``fetch`` of ``/api/photo/solve`` alone
 (the request and the server's work, nothing drawn: the floor of any redraw path), and the
@@ -67,7 +72,7 @@ def _select_an_endpoint(page: Any) -> None:
         raise SystemExit("could not select an endpoint of the default measurement")
 
 
-def measure(url: str, edits: int) -> dict[str, list[float]]:
+def measure(url: str, edits: int, settle_ms: float) -> dict[str, list[float]]:
     from playwright.sync_api import sync_playwright
 
     with sync_playwright() as pw:
@@ -77,7 +82,11 @@ def measure(url: str, edits: int) -> dict[str, list[float]]:
         page.wait_for_function("window.pgPhoto && window.pgPhoto.drawnVersion > 0", timeout=60_000)
         _settle(page)
         _select_an_endpoint(page)
-        page.evaluate("window.pgPhoto.latencies = []; window.pgPhoto.domLatencies = []")
+        page.evaluate(
+            "(s) => { const P = window.pgPhoto; P.settleMs = s;"
+            " P.latencies = []; P.domLatencies = []; P.fetchLatencies = []; }",
+            settle_ms,
+        )
         solve_ms = []
         for k in range(edits):
             page.keyboard.press("ArrowRight" if k % 2 == 0 else "ArrowLeft")
@@ -85,9 +94,35 @@ def measure(url: str, edits: int) -> dict[str, list[float]]:
             solve_ms.append(page.evaluate("window.pgPhoto.result.solve_ms"))
         painted = page.evaluate("window.pgPhoto.latencies")
         dom = page.evaluate("window.pgPhoto.domLatencies")
+        in_page_fetch = page.evaluate("window.pgPhoto.fetchLatencies")
         fetch_only = page.evaluate(_FETCH_ONLY, edits)
         browser.close()
-    return {"painted": painted, "dom": dom, "fetch": fetch_only, "solve": solve_ms}
+    return {
+        "painted": painted,
+        "dom": dom,
+        "request": in_page_fetch,
+        "fetch": fetch_only,
+        "solve": solve_ms,
+    }
+
+
+def report(name: str, figures: dict[str, list[float]]) -> None:
+    median = {k: statistics.median(v) for k, v in figures.items()}
+    verdict = "PASS" if median["painted"] <= GOAL_MS else "MISS"
+    print(f"{name}:")
+    print(
+        f"  edit -> redrawn results (painted)    {median['painted']:7.1f} ms median  {verdict}"
+        f" (goal <= {GOAL_MS:g} ms)"
+    )
+    print(f"  edit -> results in the DOM           {median['dom']:7.1f} ms median")
+    print(f"  of which the solve request (in page) {median['request']:7.1f} ms median")
+    own = statistics.median(d - r for d, r in zip(figures["dom"], figures["request"], strict=True))
+    print(f"  the page's own work (DOM - request)  {own:7.1f} ms median")
+    print(
+        f"  peer: fetch /api/photo/solve alone   {median['fetch']:7.1f} ms median "
+        f"(redraw path / fetch = {median['painted'] / median['fetch']:.2f})"
+    )
+    print(f"  peer: the server's solve_ms          {median['solve']:7.1f} ms median")
 
 
 def main(argv: list[str]) -> int:
@@ -99,28 +134,22 @@ def main(argv: list[str]) -> int:
     server = make_lab_server("127.0.0.1", 0, app.server, quiet=True)
     thread = threading.Thread(target=server.serve_forever, daemon=True)
     thread.start()
+    url = f"http://127.0.0.1:{server.port}"
     try:
-        figures = measure(f"http://127.0.0.1:{server.port}", edits)
+        load = os.getloadavg()
+        print(
+            f"photo tool, {edits} edits (arrow-key nudges) a run, {os.cpu_count()} cores "
+            f"(server and browser on the same machine), load average "
+            f"{load[0]:.2f} {load[1]:.2f} {load[2]:.2f}"
+        )
+        report(
+            "the page as it is (the rectified plane asked for 0.6 s after an edit)",
+            measure(url, edits, 600.0),
+        )
+        report("the rectified plane off (solve alone on the server)", measure(url, edits, 1e9))
     finally:
         server.shutdown()
         server.server_close()
-    load = os.getloadavg()
-    print(
-        f"photo tool, {edits} edits (arrow-key nudges), {os.cpu_count()} cores, "
-        f"load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}"
-    )
-    median = {k: statistics.median(v) for k, v in figures.items()}
-    verdict = "PASS" if median["painted"] <= GOAL_MS else "MISS"
-    print(
-        f"  edit -> redrawn results (painted)   {median['painted']:7.1f} ms median  {verdict}"
-        f" (goal <= {GOAL_MS:g} ms)"
-    )
-    print(f"  edit -> results in the DOM          {median['dom']:7.1f} ms median")
-    print(
-        f"  peer: fetch /api/photo/solve alone  {median['fetch']:7.1f} ms median "
-        f"(redraw path / fetch = {median['painted'] / median['fetch']:.2f})"
-    )
-    print(f"  peer: the server's solve_ms         {median['solve']:7.1f} ms median")
     return 0
 
 

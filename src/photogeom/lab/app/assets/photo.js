@@ -30,7 +30,8 @@
     view: null, drag: null, pan: null, space: false,
     undo: [], redo: [],
     version: 0, sent: 0, drawnVersion: 0, inflight: false, result: null,
-    editTimes: {}, latencies: [], domLatencies: [], solves: 0, rectifiedVersion: 0
+    editTimes: {}, latencies: [], domLatencies: [], fetchLatencies: [], solves: 0, rectifiedVersion: 0,
+    settleMs: SETTLE_MS
   };
   window.pgPhoto = P;
 
@@ -691,10 +692,11 @@
     P.inflight = true;
     P.sent = v;
     P.lastBody = measurement();
+    var sent = performance.now();
     postJson("/api/photo/solve", P.lastBody).then(function (response) {
       if (!response.ok) { return refusal(response).then(function (t) { return { refused: t }; }); }
       return response.json();
-    }).then(function (answer) { shown(v, answer); }, function (err) {
+    }).then(function (answer) { P.fetchMs = performance.now() - sent; shown(v, answer); }, function (err) {
       shown(v, { refused: "the lab could not be reached (" + err.message + ")" });
     });
   }
@@ -709,6 +711,7 @@
     var t0 = P.editTimes[v];
     if (v === P.version && t0 !== undefined) {
       P.domLatencies.push(performance.now() - t0);
+      P.fetchLatencies.push(P.fetchMs);
       requestAnimationFrame(function () {
         var ms = performance.now() - t0;
         P.latencies.push(ms);
@@ -745,7 +748,7 @@
 
   function settleLater(v) {
     window.clearTimeout(P.settleTimer);
-    P.settleTimer = window.setTimeout(function () { if (P.version === v) { rectified(v); } }, SETTLE_MS);
+    P.settleTimer = window.setTimeout(function () { if (P.version === v) { rectified(v); } }, P.settleMs);
   }
 
   function rectified(v) {
