@@ -473,11 +473,11 @@ def _array(value: Any) -> FloatArray:
 
 def _plain(a: Any) -> Any:
     """ndarray -> nested lists of float/bool/str with NaN as None (``tolist``, then a pass
-    over the lists only where a number is not finite)."""
+    over the lists only where a number may not be finite)."""
     if isinstance(a, np.ndarray | np.generic):  # an array, or a number of one
-        v = a.tolist()
-        if a.dtype.kind != "O" and (a.dtype.kind != "f" or np.isfinite(a).all()):
-            return v
+        v, kind = a.tolist(), a.dtype.kind
+        if a.ndim and (kind not in "fO" or (kind == "f" and np.isfinite(a).all())):
+            return v  # bools, texts, finite numbers
         a = v
     if isinstance(a, list):
         return [_plain(x) for x in a]
