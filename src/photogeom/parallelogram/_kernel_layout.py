@@ -16,6 +16,7 @@ import itertools
 import math
 import operator
 import os
+from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from typing import Any, NamedTuple
 
@@ -43,6 +44,7 @@ __all__ = [
     "cores",
     "pool",
     "row_columns",
+    "run_in_parts",
     "run_kernel",
 ]
 
@@ -190,6 +192,25 @@ def pool() -> ThreadPoolExecutor:
     return _POOL[1]
 
 
+def run_in_parts(call: Callable[[int, int], Any], n: int, rows_per_thread: int) -> None:
+    """``call(a, b)`` on the rows [a, b) of a batch of n: at once when n is below twice
+    ``rows_per_thread`` or the process has one core, else in parts of at least a quarter of
+    that, about eight per core, each taken by whichever thread of the pool is free, so that a
+    core slowed down by other work takes fewer parts than an idle one (a fixed split waits
+    for the slowest half). Each problem is solved alone: the bits do not depend on the parts.
+    """
+    workers = cores()
+    if n < 2 * rows_per_thread or workers <= 1:
+        call(0, n)
+        return
+    size = max(rows_per_thread // 4, -(-n // (8 * workers)))
+    size = -(-size // 8) * 8  # whole blocks of the kernel's 8 lanes
+    cuts = [*range(0, n, size), n]
+    jobs = [pool().submit(call, a, b) for a, b in itertools.pairwise(cuts)]
+    for job in jobs:
+        job.result()
+
+
 def run_kernel(
     xy: FloatArray,
     focal_length: FloatArray,
@@ -221,7 +242,7 @@ def run_kernel(
             stride, obj = 12, obj.reshape(n, 12)
     table, codes = np.empty((n, N_OUT)), np.empty(n, dtype=np.int8)
     adjusted = np.empty((n, 4, 2)) if impose else None
-    if n < 2 * _ROWS_PER_THREAD or (parts := min(n // _ROWS_PER_THREAD, cores())) <= 1:
+    if n < 2 * _ROWS_PER_THREAD or cores() <= 1:
         _direct.solve(
             xy8,
             c,
@@ -241,20 +262,11 @@ def run_kernel(
     res = KernelOutput(table, codes, adjusted)
     flags = (validate_only, test, impose, alpha, COLLINEAR_TOLERANCE)
     xy8 = xy8.reshape(n, 8)
-    cut = np.linspace(0, n, parts + 1).astype(int)
-    jobs = [
-        pool().submit(
-            _direct.solve,
-            xy8[a:b],
-            c[a:b],
-            sig[a:b],
-            obj if obj is None or stride == 0 else obj[a:b],
-            stride,
-            *flags,
-            *(None if part is None else part[a:b] for part in res),
-        )
-        for a, b in itertools.pairwise(cut)
-    ]
-    for job in jobs:
-        job.result()
+
+    def rows(a: int, b: int) -> None:
+        part_obj = obj if obj is None or stride == 0 else obj[a:b]
+        parts = (None if part is None else part[a:b] for part in res)
+        _direct.solve(xy8[a:b], c[a:b], sig[a:b], part_obj, stride, *flags, *parts)
+
+    run_in_parts(rows, n, _ROWS_PER_THREAD)
     return res

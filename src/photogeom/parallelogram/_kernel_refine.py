@@ -16,7 +16,6 @@ that does not converge, a start refine_parallelogram would refuse) gets
 
 from __future__ import annotations
 
-import itertools
 import math
 from typing import Any, NamedTuple
 
@@ -181,18 +180,14 @@ def run_refine(
     obj = obj.reshape(12) if stride == 0 else obj.reshape(n, 12)
     flags = np.ones(n, dtype=np.int8) if todo is None else np.ascontiguousarray(todo, np.int8)
     extra, codes = np.empty((n, N_REF)), np.empty(n, dtype=np.int8)
-    parts = min(n // kl.ROWS_PER_THREAD_REFINE, kl.cores())
-    if parts <= 1:
-        _direct.refine(xy8, c, sig, obj, stride, flags, table, extra, codes, *_SETTINGS)
-        return RefineOutput(extra, codes)
-    cut = np.linspace(0, n, parts + 1).astype(int)
-    jobs = [
-        kl.pool().submit(
-            _direct.refine,
+
+    def rows(a: int, b: int) -> None:
+        part_obj = obj if stride == 0 else obj[a:b]
+        _direct.refine(
             xy8[a:b],
             c[a:b],
             sig[a:b],
-            obj if stride == 0 else obj[a:b],
+            part_obj,
             stride,
             flags[a:b],
             table[a:b],
@@ -200,8 +195,6 @@ def run_refine(
             codes[a:b],
             *_SETTINGS,
         )
-        for a, b in itertools.pairwise(cut)
-    ]
-    for job in jobs:
-        job.result()
+
+    kl.run_in_parts(rows, n, kl.ROWS_PER_THREAD_REFINE)
     return RefineOutput(extra, codes)
