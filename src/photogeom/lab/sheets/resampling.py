@@ -57,6 +57,22 @@ def image() -> FloatArray:
     return img
 
 
+@cache
+def _image32() -> NDArray[np.float32]:
+    """The cameraman in float32 (its grey values are whole numbers: exact), read-only:
+    what OpenCV's resampling reads, so that a frame does not convert the image again for
+    each of its OpenCV warps (the results are the same)."""
+    img = image().astype(np.float32)
+    img.setflags(write=False)
+    return img
+
+
+def _source(method: str, cubic_a: float) -> AnyFloat:
+    """The image for a warp: float32 where OpenCV resamples (nearest, bilinear, bicubic
+    with its a = -0.75), float64 for the numpy bicubic of other kernels."""
+    return image() if method == "bicubic" and cubic_a != -0.75 else _image32()
+
+
 def _linear(angle_deg: float, scale: float, shear: float) -> FloatArray:
     """Scale x rotation x shear, (c, r) -> (x, y), rows and columns running down / right."""
     a = math.radians(angle_deg)
@@ -146,17 +162,18 @@ def draw(params: Mapping[str, ParamValue]) -> Drawing:
     >>> [panel.key for panel in draw(SHEET.resolve()).panels]
     ['overview', 'nearest', 'bilinear', 'bicubic', 'readout']
     """
-    img = image()
     over = overview_transform(params)
     crop = crop_transform(params)
     n = int(params["crop"])
     a = float(params["cubic_a"])
-    overview = warp(img, over, (OVERVIEW_SIZE, OVERVIEW_SIZE), method="bilinear", cval=255.0)
+    overview = warp(
+        _source("bilinear", a), over, (OVERVIEW_SIZE, OVERVIEW_SIZE), method="bilinear", cval=255.0
+    )
     outline = Polyline(_crop_outline(over, crop, n), Style(color="#d62728", width=2.0), "crop")
     panels = [_image_panel("overview", "Transformed (bilinear)", overview, (outline,))]
     crops = {}
     for method in METHODS:
-        values = warp(img, crop, (n, n), method=method, cval=255.0, cubic_a=a)
+        values = warp(_source(method, a), crop, (n, n), method=method, cval=255.0, cubic_a=a)
         crops[method] = values
         label = f"bicubic, a = {a:g}" if method == "bicubic" else method
         panels.append(_image_panel(method, f"Crop x{float(params['zoom']):g}: {label}", values))
