@@ -175,9 +175,9 @@ def _one(**kw):
 def test_the_result_made_on_first_access_behaves_as_any_other():
     res = _one()
     assert type(res) is OrientationResult
-    assert "exterior_orientation" not in vars(res)  # not made until read
+    assert "camera" not in vars(res) and "covariance" not in vars(res)  # not made until read
     eo = res.exterior_orientation
-    assert res.exterior_orientation is eo and res.camera["rotation_matrix"] is eo.rotation_matrix
+    assert res.camera is res.camera and res.camera["rotation_matrix"] is eo.rotation_matrix
     assert res.covariance is res.covariance and set(res.covariance) >= {"projection_centre"}
     with pytest.raises(dataclasses.FrozenInstanceError):
         res.distances = None  # type: ignore[misc]

@@ -1,12 +1,13 @@
-"""The result of the one-problem path (``_fast_path``), built field by field on first access.
+"""The result of the one-problem path (``_fast_path``), its fields made on first access.
 
 :func:`single_result` returns an :class:`~photogeom.parallelogram.OrientationResult` that
-holds its constant fields (the focal length, its source, status "ok", the absent parts) and
-a :class:`PendingFields`: the kernel's output row, the refinement's row and what the other
-fields need. Each other field (views of the rows, the parts, the covariances, the camera)
-is made when it is first read, by the same code a batch result is made of, and kept
-(``_result._OnFirstAccess``); a caller that reads only the pose pays for the pose. The
-public fields, their types and values, and ``to_json`` are those of every other result.
+holds its constant fields (the focal length, its source, status "ok", the absent parts),
+the pose (views of the kernel's row, as every caller with object points reads it) and a
+:class:`PendingFields`: the kernel's output row, the refinement's row and what the other
+fields need. Each other field (views of the rows, the rectangularity test, the
+covariances, the second solution, the camera, the warnings) is made when it is first read
+and kept (``_result._OnFirstAccess``). The public fields, their types and values, and
+``to_json`` are those of the stages of ``_orient`` (tests/parallelogram/test_single.py).
 """
 
 from __future__ import annotations
@@ -69,7 +70,7 @@ def _rectangularity(p: PendingFields, _: OrientationResult) -> RectangularityRes
     return construct(RectangularityResult, values | {"alpha": p.one.alpha})
 
 
-def _exterior(p: PendingFields, _: OrientationResult) -> ExteriorOrientationResult | None:
+def _exterior(p: PendingFields, _: object) -> ExteriorOrientationResult | None:
     if p.one.object_points is None:
         return None
     t = p.table
@@ -142,9 +143,13 @@ _CONSTANT: dict[str, Any] = {
 
 
 def single_result(one: Single, table: FloatArray, extra: FloatArray | None) -> OrientationResult:
-    """The result of ``one`` from the kernel's row ``table`` and the refinement's ``extra``;
-    its other fields are made on first access (:class:`PendingFields`)."""
+    """The result of ``one`` from the kernel's row ``table`` and the refinement's ``extra``:
+    the pose, which every caller with object points reads, at once; its other fields on
+    first access (:class:`PendingFields`)."""
+    pending = tuple.__new__(PendingFields, (table, extra, one))  # without a Python frame
     values = _CONSTANT.copy()
     values["focal_length"] = one.focal_length
-    values["_pending"] = tuple.__new__(PendingFields, (table, extra, one))  # no Python frame
+    values["_pending"] = pending
+    if one.object_points is not None:
+        values["exterior_orientation"] = _exterior(pending, None)
     return construct(OrientationResult, values)
