@@ -30,7 +30,8 @@ focal length: ``_shape_conditions``, ``_focal_conditions``, ``_shape_stage``,
 ``_shape_lines_only``; further images ``_images``; a known distance ``_scale``; segments and
 vanishing points ``_lines``; several parallelograms ``_camera`` (+ ``_camera_problem``,
 ``_camera_model``, ``_camera_start``, ``_camera_vanishing``, ``_camera_result``); tables and
-data frames ``_dataframe``; the compiled refinement ``_kernel_refine``, ``_fast_path``.
+data frames ``_dataframe``; the compiled refinement ``_kernel_refine``; one plain problem
+``_single``, ``_fast_path``, ``_single_result``.
 """
 
 from photogeom.parallelogram._camera import camera_problem_from_json, orient_camera

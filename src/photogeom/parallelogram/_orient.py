@@ -16,6 +16,12 @@ JSON, with the leading dimensions of ``image_points``. The stages, each a functi
 6. the least-squares refinement with covariances (``_refine_stage``);
 7. the result (``_result.build_result``, the same for one problem and for a batch).
 
+A plain single problem (four corners, a given focal length, whole or no object points,
+nothing more) goes none of these ways: ``_single`` reads its arguments in one pass,
+``_fast_path`` solves it by one call of the kernel (and one of the compiled refinement)
+and ``_single_result`` makes its result from their rows. What that path does not take or
+finish (a bad argument included) comes here, which gives the result or the message.
+
 With ``errors="status"`` a bad problem of a batch gets NaN outputs, a status and a message
 instead of failing the batch.
 """
