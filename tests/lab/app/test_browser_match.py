@@ -141,6 +141,22 @@ def test_two_segments_per_axis_drawn_with_the_mouse_give_the_focal_length(
     # every drawn segment has its residual drawn as a halo, well within 3 sigma here
     halos = page.eval_on_selector_all(".pgm-halo", "hs => hs.map(h => Number(h.dataset.r))")
     assert len(halos) == 4 and max(abs(r) for r in halos) < 3.0
+    # a third X line drawn 6 px off its edge at one end stands out: the largest residual,
+    # beyond 3 sigma, its halo red and wider than the others
+    c = paving()
+    a, b = along(c[0], c[1], 0.3, 0.7)
+    page.keyboard.press("1")
+    drag(page, a, b + np.array([0.0, 6.0]))
+    settle(page)
+    sigma = tool(page, "P.result.residuals.sigma")
+    halos = page.eval_on_selector_all(
+        ".pgm-halo",
+        "hs => hs.map(h => [Number(h.dataset.r), h.getAttribute('stroke'),"
+        " Number(h.getAttribute('stroke-width'))])",
+    )
+    worst = max(halos, key=lambda h: abs(h[0]))
+    assert len(halos) == 5 and abs(worst[0]) > 3 * sigma, halos
+    assert worst[1] == "hsl(0, 85%, 45%)" and worst[2] == max(h[2] for h in halos)
     page.screenshot(path=str(SHOTS / "photo_match_lines.png"), full_page=True)
     assert page.console_errors == []
 
@@ -204,6 +220,13 @@ def test_dragging_an_end_shows_the_loupe_and_the_wheel_zooms(lab_server: Any, pa
     page.mouse.wheel(0, -400)
     page.wait_for_function(f"window.pgPhoto.view[2] < {width * 0.8}")
     assert screen(page, end) == pytest.approx((x, y), abs=1.0)
+    # a middle-button drag pans: the photo follows the pointer
+    view = tool(page, "P.view")
+    page.mouse.down(button="middle")
+    page.mouse.move(x + 50, y + 30, steps=5)
+    page.mouse.up(button="middle")
+    assert screen(page, end) == pytest.approx((x + 50, y + 30), abs=1.0)
+    assert tool(page, "P.view[2]") == pytest.approx(view[2])
     page.keyboard.press("f")
     assert tool(page, "P.view[2]") == pytest.approx(width)
     assert page.console_errors == []
@@ -273,6 +296,22 @@ def test_save_and_load_give_the_same_measurement_and_numbers(
     assert page.inner_text("#pgm-readout") == readout
     again = download(page, "#pgm-save")
     assert json.loads(again.read_text()) == doc
+    # files that are not measurements: one sentence each, the measurement kept
+    kept = tool(page, "JSON.stringify(P.lastBody)")
+    for name, text, why in [
+        ("notes.json", "this is not json", "notes.json is not JSON"),
+        ("list.json", "[1, 2]", "not a measurement"),
+        ("bad.json", json.dumps({"parallelograms": [{"image_points": [[1, 2]]}]}), "four corners"),
+        ("axes.json", json.dumps({"axis_lines": {"x": [[1, 2, 3]]}}), "four numbers"),
+    ]:
+        target = tmp_path / name
+        target.write_text(text)
+        page.set_input_files("#pgm-load", str(target))
+        page.wait_for_function(
+            "m => document.getElementById('pgm-message').innerText.includes(m)", arg=why
+        )
+        assert page.inner_text("#pgm-message").startswith("Could not load the measurement:")
+        assert tool(page, "JSON.stringify(P.lastBody)") == kept
     assert page.console_errors == []
 
 

@@ -325,17 +325,22 @@
       P.sel = h;
       P.drag = { kind: "move", before: before, moved: false, at: point(h) };
     } else if (h) {
-      P.sel = h; P.drag = null;
+      // a click selects the segment under the pointer; a drag from it draws a new one
+      P.sel = h;
+      P.drag = P.tool === "rect" ? null : { kind: "body", before: before, at: p, start: p };
     } else if (P.tool === "rect") {
       P.drag = { kind: "corner", at: p };
     } else {
-      var seg = [p[0], p[1], p[0], p[1]];
-      P.axisLines[P.tool].push(seg);
-      P.sel = { kind: "line", set: P.tool, index: P.axisLines[P.tool].length - 1, end: 1 };
-      P.drag = { kind: "new", before: before, at: p, start: p };
+      startSegment(p, before);
     }
-    loupe(P.drag ? P.drag.at : null);
+    loupe(P.drag && P.drag.kind !== "body" ? P.drag.at : null);
     draw();
+  }
+
+  function startSegment(p, before) {
+    P.axisLines[P.tool].push([p[0], p[1], p[0], p[1]]);
+    P.sel = { kind: "line", set: P.tool, index: P.axisLines[P.tool].length - 1, end: 1 };
+    P.drag = { kind: "new", before: before, at: p, start: p };
   }
 
   function pointerMove(e) {
@@ -345,7 +350,11 @@
       return;
     }
     if (!P.drag) { return; }
-    var p = toPhoto(e);
+    var p = toPhoto(e), start = P.drag.start;
+    if (P.drag.kind === "body") {
+      if (Math.hypot(p[0] - start[0], p[1] - start[1]) * scale() < MIN_SEGMENT_PX) { return; }
+      startSegment(start, P.drag.before);
+    }
     P.drag.at = p;
     if (P.drag.kind === "corner") { loupe(p); draw(); return; }
     move(P.sel, p);
@@ -364,7 +373,7 @@
     var d = P.drag;
     P.drag = null;
     loupe(null);
-    if (!d) { draw(); return; }
+    if (!d || d.kind === "body") { draw(); return; }
     if (d.kind === "corner") { placeCorner(d.at); return; }
     if (d.kind === "new") {
       var seg = selected();
