@@ -75,7 +75,7 @@ static inline double arctan2(double y, double x) {
     const double T3P8 = 2.41421356237309504880, MOREBITS = 6.123233995736765886130E-17;
     const double PIO2 = 1.57079632679489661923, PIO4 = 0.78539816339744830962;
     const double PI = 3.14159265358979323846;
-    double t = fabs(y) / fabs(x); /* inf where x = 0, NaN where both are */
+    double t = fabs(y) / fabs(x); /* inf where x = 0 */
     int big = t > T3P8, mid = !big && t > 0.66;
     double base = big ? PIO2 : mid ? PIO4 : 0.0;
     double tiny = big ? MOREBITS : mid ? 0.5 * MOREBITS : 0.0;
@@ -88,7 +88,7 @@ static inline double arctan2(double y, double x) {
                  4.328810604912902668951E2) * z + 4.853903996359136964868E2) * z +
                1.945506571482613964425E2;
     double r = base + ((a * (z * p / q) + a) + tiny); /* atan(|y / x|) in [0, pi / 2] */
-    r = t == t ? r : 0.0;                              /* both zero */
+    r = (y == 0.0) & (x == 0.0) ? 0.0 : r; /* both zero (NaN stays NaN, as in atan2) */
     r = signbit(x) ? PI - r : r;
     return copysign(r, y);
 }
