@@ -11,7 +11,8 @@ imported inside :func:`run`.
 that fork from a warmed app, so that a class holding keys at once keeps every core busy;
 ``--workers 1`` is the lab's own threaded server in one process (the lightest, for one
 user). Uploaded photos go to a directory the workers share (``--store-dir``: one that
-several lab hosts share).
+several lab hosts share). Each process keeps the frames it drew lately (``--frame-cache``
+MB, default 64): a class following the teacher asks for the same frames.
 """
 
 from __future__ import annotations
@@ -40,9 +41,10 @@ def _port(text: str) -> int:
     return port
 
 
-#: Bounds of ``--workers`` and ``--threads``.
+#: Bounds of ``--workers``, ``--threads`` and ``--frame-cache`` (MB).
 MAX_WORKERS = 64
 MAX_THREADS = 64
+MAX_FRAME_CACHE_MB = 4096
 
 
 _HOST_NAME = re.compile(r"[A-Za-z0-9]([A-Za-z0-9.-]{0,251}[A-Za-z0-9])?\.?")
@@ -72,8 +74,8 @@ def register(subparsers: Any) -> None:
     >>> args = build_parser().parse_args(["lab", "--port", "8051", "--allow-host", "lab.local"])
     >>> args.host, args.port, args.allow_host
     ('127.0.0.1', 8051, ['lab.local'])
-    >>> args.workers == (os.cpu_count() or 1), args.threads, args.store_dir
-    (True, 8, None)
+    >>> args.workers == (os.cpu_count() or 1), args.threads, args.store_dir, args.frame_cache
+    (True, 8, None, 64)
     """
     parser = subparsers.add_parser(
         "lab",
@@ -108,6 +110,14 @@ def register(subparsers: Any) -> None:
         type=bounded_int(1, MAX_THREADS),
         default=8,
         help=f"threads of each worker process (default 8; 1 to {MAX_THREADS})",
+    )
+    parser.add_argument(
+        "--frame-cache",
+        metavar="MB",
+        type=bounded_int(0, MAX_FRAME_CACHE_MB),
+        default=64,
+        help="megabytes of recent frames each process keeps, so that a frame asked for "
+        f"again is not drawn again (default 64; 0 keeps none; at most {MAX_FRAME_CACHE_MB})",
     )
     parser.add_argument(
         "--store-dir",
@@ -151,12 +161,14 @@ def run(args: argparse.Namespace) -> int:
     photogeom.errors.InputError: cannot listen on 127.0.0.1:... (Address already in use)
     """
     from photogeom.lab.app import create_app
+    from photogeom.lab.app.server import FRAMES
     from photogeom.lab.app.serving import make_lab_server, serve_workers, share_photos
 
     _check_free(args.host, args.port)
     bound = _bound_address(args.host)
     wildcard = bound.is_unspecified
     app = create_app(allow_hosts=[*args.allow_host, args.host, str(bound)], any_address=wildcard)
+    FRAMES.resize(getattr(args, "frame_cache", 64) * 2**20)  # before the workers fork
     workers = getattr(args, "workers", 1)
     store_dir = getattr(args, "store_dir", None)
     if store_dir is not None:

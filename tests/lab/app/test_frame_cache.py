@@ -175,3 +175,28 @@ def test_the_cache_answers_under_the_guard(client, monkeypatch):
     assert client.get(url, headers={"Host": "evil.example"}).status_code == 403
     assert client.get(url, headers={"Sec-Fetch-Site": "cross-site"}).status_code == 403
     assert client.get(url).status_code == 200 and drawn == []  # from the cache
+
+
+def test_resize_evicts_down_and_refuses_a_negative_bound():
+    cache = FrameCache(max_bytes=1000)
+    sheet = object()
+    for k in range(10):
+        cache.get_or_draw(sheet, (k,), lambda: b"x" * 100)
+    cache.resize(350)
+    assert len(cache) == 3 and cache.nbytes == 300 and cache.max_bytes == 350
+    cache.resize(0)
+    assert len(cache) == 0 and cache.nbytes == 0
+    with pytest.raises(ValueError, match="negative"):
+        cache.resize(-1)
+
+
+def test_the_frame_cache_option_of_photogeom_lab(capsys):
+    from photogeom.cli import build_parser
+
+    parser = build_parser()
+    assert parser.parse_args(["lab", "--frame-cache", "0"]).frame_cache == 0
+    assert parser.parse_args(["lab", "--frame-cache", "128"]).frame_cache == 128
+    for bad in ("-1", "4097", "1e3", "big"):
+        with pytest.raises(SystemExit):
+            parser.parse_args(["lab", "--frame-cache", bad])
+        assert "expected an integer from 0 to 4096" in capsys.readouterr().err

@@ -6,7 +6,6 @@ proxy of docs/app.md serve one session whichever host answers."""
 
 from __future__ import annotations
 
-import base64
 import http.client
 import io
 import json
@@ -28,16 +27,12 @@ from PIL import Image
 
 from lab_support import SHOTS
 from photogeom.lab.app import create_app
+from photogeom.lab.app._photo_scene import default_measurement
 from photogeom.lab.drawing import Raster
 from photogeom.lab.render.plotly import frame_payload
 from photogeom.lab.sheets import all_sheets
 
 pytestmark = pytest.mark.slow
-PHOTO_CALLBACK = (
-    "..pgp-store.data...pgp-graph.figure...pgp-readout.children...pgp-rectified.src..."
-    "pgp-message.children...pgp-message.className...pgp-message.style...pgp-corners.value..."
-    "pgp-focal.value...pgp-pp.value...pgp-photo-name.children.."
-)
 
 
 def free_port() -> int:
@@ -105,61 +100,29 @@ def png_bytes(size: tuple[int, int] = (64, 48)) -> bytes:
     return buf.getvalue()
 
 
-def photo_callback(port: int, *, upload: bytes | None, store: Any, corners: str | None) -> Any:
-    """The photo page's callback over HTTP, as the page's Dash renderer sends it."""
-    trigger = "pgp-upload.contents" if upload is not None else "pgp-corners.value"
-    contents = (
-        None if upload is None else "data:image/png;base64," + base64.b64encode(upload).decode()
-    )
-    values = {
-        "pgp-upload.contents": contents,
-        "pgp-corners.value": corners,
-        "pgp-mode.value": "estimate",
-        "pgp-sigma.value": "1",
-    }
-    inputs = []
-    for ident in (
-        "pgp-graph.relayoutData",
-        "pgp-graph.clickData",
-        "pgp-upload.contents",
-        "pgp-reset.n_clicks",
-        "pgp-sample.n_clicks",
-        "pgp-corners.value",
-        "pgp-mode.value",
-        "pgp-focal.value",
-        "pgp-pp.value",
-        "pgp-sigma.value",
-    ):  # the callback's inputs, in order
-        component, prop = ident.split(".")
-        inputs.append({"id": component, "property": prop, "value": values.get(ident)})
-    outputs = [
-        {"id": part.rsplit(".", 1)[0], "property": part.rsplit(".", 1)[1]}
-        for part in PHOTO_CALLBACK.strip(".").split("...")
-    ]
-    body = {
-        "output": PHOTO_CALLBACK,
-        "outputs": outputs,
-        "inputs": inputs,
-        "changedPropIds": [trigger],
-        "state": [
-            {"id": "pgp-upload", "property": "filename", "value": "test.png"},
-            {"id": "pgp-store", "property": "data", "value": store},
-        ],
-    }
+def post_json(port: int, path: str, body: bytes, content_type: str) -> tuple[int, Any]:
     conn = http.client.HTTPConnection("127.0.0.1", port, timeout=120)
     try:
-        conn.request(
-            "POST",
-            "/_dash-update-component",
-            json.dumps(body),
-            {"Content-Type": "application/json"},
-        )
+        conn.request("POST", path, body, {"Content-Type": content_type})
         r = conn.getresponse()
-        data = r.read()
+        return r.status, json.loads(r.read())
     finally:
         conn.close()
-    assert r.status == 200, data[:300]
-    return json.loads(data)["response"]
+
+
+def upload(port: int, photo: bytes) -> str:
+    """The key of ``photo`` uploaded through the photo tool's API, as the page does."""
+    status, answer = post_json(port, "/api/photo/upload?name=test.png", photo, "image/png")
+    assert status == 200, answer
+    assert answer["name"] == "test.png"
+    return str(answer["key"])
+
+
+def solve(port: int, key: str) -> tuple[int, Any]:
+    """The photo tool's solve of the default measurement, on the photo ``key``."""
+    doc = default_measurement()
+    doc["_photo"] = {"key": key}
+    return post_json(port, "/api/photo/solve", json.dumps(doc).encode(), "application/json")
 
 
 def test_frames_sheets_saves_and_exports(lab):
@@ -222,10 +185,7 @@ def wait_for_new_workers(lab: Lab, old: set[int], count: int) -> None:
 
 def test_an_uploaded_photo_outlives_the_worker_that_received_it(lab):
     photo = png_bytes()
-    response = photo_callback(lab.port, upload=photo, store=None, corners=None)
-    store = response["pgp-store"]["data"]
-    key = store["key"]
-    assert response["pgp-photo-name"]["children"] == "test.png"
+    key = upload(lab.port, photo)
     status, headers, body = lab.get(f"/api/photo/{key}")
     assert status == 200 and body == photo and headers["content-type"] == "image/png"
     # every worker that could hold the photo in memory goes; gunicorn forks new ones
@@ -237,9 +197,8 @@ def test_an_uploaded_photo_outlives_the_worker_that_received_it(lab):
     for _ in range(6):  # new connections: both new workers answer some
         status, _, body = lab.get(f"/api/photo/{key}")
         assert status == 200 and body == photo
-    moved = photo_callback(lab.port, upload=None, store=store, corners="10 10, 50 12, 52 40, 8 38")
-    assert moved["pgp-store"]["data"]["key"] == key
-    assert "no longer held" not in json.dumps(moved["pgp-message"])
+        status, answer = solve(lab.port, key)
+        assert status == 200 and answer["ok"], answer
 
 
 def exchange(port: int, data: bytes, timeout: float = 10.0) -> bytes:
@@ -384,6 +343,26 @@ def test_a_class_holding_keys_gets_every_frame_and_no_one_starves(lab):
     assert min(counts) / max(counts) >= 0.2, counts  # a sanity bound: the goal is 0.5
 
 
+def test_frames_are_cached_and_revalidated_whichever_worker_answers(lab):
+    """The same frame over new connections (any worker answers): the bytes the sheet
+    draws here, one strong ETag, and a 304 for it from every worker."""
+    from photogeom.lab.app._frame_cache import etag_of
+    from photogeom.lab.app.server import draw_frame
+    from photogeom.lab.sheets import get_sheet
+
+    query = {"cam1_kappa": "7.25", "glasses": "red lens left"}
+    path = "/api/frame/cameras?cam1_kappa=7.25&glasses=red+lens+left"
+    expected = draw_frame(get_sheet("cameras"), query)  # the cameras sheet has no rasters
+    answers = [lab.get(path) for _ in range(12)]
+    assert {status for status, _, _ in answers} == {200}
+    assert {body for _, _, body in answers} == {expected}
+    assert {h["etag"] for _, h, _ in answers} == {etag_of(expected)}
+    assert {h["cache-control"] for _, h, _ in answers} == {"public, max-age=600"}
+    revalidated = [lab.get(path, **{"If-None-Match": etag_of(expected)}) for _ in range(12)]
+    assert {status for status, _, _ in revalidated} == {304}
+    assert {body for _, _, body in revalidated} == {b""}
+
+
 def test_the_temporary_photo_directory_goes_with_the_server(tmp_path):
     server = Lab("--workers", "2", "--threads", "2", env={"TMPDIR": str(tmp_path)})
     try:
@@ -394,8 +373,9 @@ def test_the_temporary_photo_directory_goes_with_the_server(tmp_path):
 
 
 def test_create_app_is_what_the_workers_serve():
-    # the callback the tests drive over HTTP is the page's own
-    assert PHOTO_CALLBACK in create_app().callback_map
+    # the photo routes the tests drive over HTTP are the page's own
+    rules = {r.rule for r in create_app().server.url_map.iter_rules()}
+    assert {"/api/photo/upload", "/api/photo/solve", "/api/photo/<key>"} <= rules
 
 
 DOCS = Path(__file__).resolve().parents[3] / "docs" / "app.md"
@@ -459,15 +439,14 @@ def test_a_session_works_whichever_host_answers(two_hosts):
         assert status == 200 and headers["content-type"] == "image/png"
         assert png == first.get(source)[2] == second.get(source)[2]
     photo = png_bytes((80, 60))
-    response = photo_callback(proxy, upload=photo, store=None, corners=None)
-    key = response["pgp-store"]["data"]["key"]
+    key = upload(proxy, photo)
     for _ in range(2):
         assert via(proxy, f"/api/photo/{key}")[2] == photo
+        status, answer = solve(proxy, key)
+        assert status == 200 and answer["ok"], answer
     assert first.get(f"/api/photo/{key}")[2] == photo == second.get(f"/api/photo/{key}")[2]
-    moved = photo_callback(
-        proxy, upload=None, store=response["pgp-store"]["data"], corners="9 9, 70 8, 71 50, 8 52"
-    )
-    assert "no longer held" not in json.dumps(moved["pgp-message"])
+    for host in (first, second):
+        assert solve(host.port, key)[0] == 200
 
 
 def test_a_host_that_does_not_share_the_photos_says_to_load_again(two_hosts):
@@ -475,15 +454,12 @@ def test_a_host_that_does_not_share_the_photos_says_to_load_again(two_hosts):
     lone = Lab("--workers", "1")
     try:
         photo = png_bytes((70, 50))
-        key = photo_callback(first.port, upload=photo, store=None, corners=None)["pgp-store"][
-            "data"
-        ]["key"]
+        key = upload(first.port, photo)
         status, _, body = lone.get(f"/api/photo/{key}")
         assert status == 404 and "load it again" in json.loads(body)["error"]
-        moved = photo_callback(
-            lone.port, upload=None, store={"key": key}, corners="9 9, 60 8, 61 40, 8 42"
-        )
-        assert "no longer held by the lab; load it again" in json.dumps(moved["pgp-message"])
+        status, answer = solve(lone.port, key)
+        assert status == 400 and "is not held by the lab" in answer["error"]
+        assert answer["error"].endswith("load it again")
     finally:
         lone.stop()
 

@@ -93,6 +93,15 @@ class FrameCache:
     def __len__(self) -> int:
         return len(self._frames)
 
+    def resize(self, max_bytes: int) -> None:
+        """Bound the cache to ``max_bytes`` from now on (0: keep nothing), evicting the
+        oldest frames down to it (``photogeom lab --frame-cache MB``)."""
+        if max_bytes < 0:
+            raise ValueError(f"a cache cannot hold a negative number of bytes: {max_bytes}")
+        with self._lock:
+            self.max_bytes = int(max_bytes)
+            self._evict()
+
     def clear(self) -> None:
         """Forget every frame (the counters stay)."""
         with self._lock:
@@ -149,6 +158,9 @@ class FrameCache:
             self.nbytes -= len(old.body)
         self._frames[key] = frame
         self.nbytes += len(frame.body)
+        self._evict()
+
+    def _evict(self) -> None:
         while self.nbytes > self.max_bytes:
             _, gone = self._frames.popitem(last=False)
             self.nbytes -= len(gone.body)
