@@ -344,24 +344,44 @@ def single_latency(rng: np.random.Generator) -> None:
     )
 
 
-def loop_time(fn: Callable[[np.ndarray], Any], items: list[np.ndarray], parts: int = 5) -> float:
-    """OpenCV's loop, seconds per problem: the best of ``parts`` passes over as many parts
-    of ``items`` (each part other problems), so that a burst of load on the shared machine
-    during one part does not count against the peer (photogeom's batch figures are best-of
-    too, but for the first call of a fresh process)."""
+def part_time(
+    fn: Callable[[np.ndarray], Any], items: list[np.ndarray], k: int, parts: int
+) -> float:
+    """OpenCV's loop over part ``k`` of ``parts`` of ``items`` (each part other problems),
+    seconds per problem."""
     size = len(items) // parts
-    best = float("inf")
-    for k in range(parts):
-        part = items[k * size : (k + 1) * size]
-        start = time.perf_counter()
-        for im in part:
-            fn(im)
-        best = min(best, (time.perf_counter() - start) / size)
-    return best
+    part = items[k * size : (k + 1) * size]
+    start = time.perf_counter()
+    for im in part:
+        fn(im)
+    return (time.perf_counter() - start) / size
+
+
+ROUNDS = 3  # of the interleaved batch measurements
+
+
+def _line_pair(what: str, first: float, best: float, peer: float, goal: bool) -> None:
+    line(
+        f"100,000, direct, object points per row, {what}, 1st call / IPPE loop",
+        f"{first:.3f} s vs {peer:.2f} s = {peer / first:.0f}x",
+        ">= 100" if goal else "",
+        peer / first >= 100 if goal else None,
+    )
+    line(
+        f"  the same, best of 3 after it ({what})",
+        f"{best:.3f} s vs {peer:.2f} s = {peer / best:.0f}x",
+        "",
+        None,
+    )
 
 
 def batch_throughput(rng: np.random.Generator) -> tuple[np.ndarray, ...]:
-    """2. 100,000 problems: the batch calls against OpenCV's loop (one core)."""
+    """2. 100,000 problems: the batch calls against OpenCV's loop (one core), interleaved:
+    in each of ROUNDS rounds OpenCV's loops over one part of the problems (IPPE: 20,000
+    problems, IPPE + RefineLM: 4,000, scaled to 100,000), the fresh processes (one core,
+    all cores) and the in-process calls, one after the other; every figure is the best of
+    its rounds, so that a burst of load on the shared machine falls on either side alike
+    (the first call of a fresh process: the best of ROUNDS fresh processes)."""
     n = N_BATCH
     R, X0, xy = scene(rng, n)
     xy = xy + rng.normal(0.0, SIGMA, xy.shape)
@@ -371,51 +391,51 @@ def batch_throughput(rng: np.random.Generator) -> tuple[np.ndarray, ...]:
         _, rv, tv = opencv_ippe(im)
         cv2.solvePnPRefineLM(RECT, im, K_CV, None, rv, tv)
 
-    t_cv = loop_time(opencv_ippe, imgs) * n
     m = 20_000  # the loop of both calls timed on 20,000 problems, scaled
-    t_cv_lm = loop_time(ippe_lm, imgs[:m]) * n
-    for cores in (1, None):
-        f = _fresh_process(cores)
-        what = "1 core" if cores == 1 else f"all {CORES} cores"
-        line(
-            f"100,000, direct, object points per row, {what}, 1st call / IPPE loop",
-            f"{f['first']:.3f} s vs {t_cv:.2f} s = {t_cv / f['first']:.0f}x",
-            ">= 100" if cores == 1 else "",
-            t_cv / f["first"] >= 100 if cores == 1 else None,
-        )
-        line(
-            f"  the same, best of 3 after it ({what})",
-            f"{f['best']:.3f} s vs {t_cv:.2f} s = {t_cv / f['best']:.0f}x",
-            "",
-            None,
-        )
-        if cores == 1:
-            first = f"direct {f['single_direct'] * 1e3:.1f} ms, refined "
-            line(
-                "  first single calls of a fresh process (after the import)",
-                first + f"{f['single_refined'] * 1e3:.1f} ms",
-                "",
-                None,
-            )
-    t_par = best_time(lambda: photogeom_pose(xy, refine=False, shape="parallelogram"), 3)
+    best: dict[str, float] = {}
+
+    def keep(name: str, seconds: float) -> None:
+        best[name] = min(best.get(name, float("inf")), seconds)
+
+    for k in range(ROUNDS):
+        keep("cv", part_time(opencv_ippe, imgs, k, 5) * n)
+        keep("cv_lm", part_time(ippe_lm, imgs[:m], k, 5) * n)
+        for cores in (1, None):
+            f = _fresh_process(cores)
+            for key in ("first", "best", "single_direct", "single_refined"):
+                keep(f"{key}_{cores}", f[key])
+        start = time.perf_counter()
+        photogeom_pose(xy, refine=False, shape="parallelogram")
+        keep("par", time.perf_counter() - start)
+        start = time.perf_counter()
+        Rd, X0d = photogeom_pose(xy, refine=False)
+        keep("dir", time.perf_counter() - start)
+        start = time.perf_counter()
+        Rp, X0p = photogeom_pose(xy)
+        keep("pg", time.perf_counter() - start)
+    t_cv, t_cv_lm = best["cv"], best["cv_lm"]
+    _line_pair("1 core", best["first_1"], best["best_1"], t_cv, True)
+    line(
+        "  first single calls of a fresh process (after the import)",
+        f"direct {best['single_direct_1'] * 1e3:.1f} ms, refined "
+        f"{best['single_refined_1'] * 1e3:.1f} ms",
+        "",
+        None,
+    )
+    _line_pair(f"all {CORES} cores", best["first_None"], best["best_None"], t_cv, False)
     line(
         "  direct, one set of object points, in process / IPPE loop",
-        f"{t_par:.3f} s vs {t_cv:.2f} s = {t_cv / t_par:.0f}x",
+        f"{best['par']:.3f} s vs {t_cv:.2f} s = {t_cv / best['par']:.0f}x",
         "",
         None,
     )
-    start = time.perf_counter()
-    Rd, X0d = photogeom_pose(xy, refine=False)
-    t_dir = time.perf_counter() - start
     line(
         "  direct with eq. 20 test + adjustment (rectangle) / IPPE loop",
-        f"{t_dir:.3f} s vs {t_cv:.2f} s = {t_cv / t_dir:.0f}x",
+        f"{best['dir']:.3f} s vs {t_cv:.2f} s = {t_cv / best['dir']:.0f}x",
         "",
         None,
     )
-    start = time.perf_counter()
-    Rp, X0p = photogeom_pose(xy)
-    t_pg = min(time.perf_counter() - start, best_time(lambda: photogeom_pose(xy), 2))
+    t_pg = best["pg"]
     line(
         "100,000, default call (refined, covariances) / IPPE + RefineLM loop",
         f"{t_pg:.3f} s vs {t_cv_lm:.2f} s = {t_cv_lm / t_pg:.0f}x",
