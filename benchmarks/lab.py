@@ -8,7 +8,9 @@
    figures. Goal: <= 10 ms a frame.
 2. Browser, for every sheet: the lab served on a free port, Debian Chromium driven by
    Playwright. Q is held on the sheet's default parameter for 2 s: redraws per second
-   once the key repeats (after the lab's 0.2 s repeat delay; goals below). Q is tapped
+   once the key repeats (after the lab's 0.2 s repeat delay; goals below; lab.js draws
+   at most one frame per animation frame and asks for the next frame while it draws
+   one, so every redraw counted was painted). Q is tapped
    8 times: median key-to-redraw latency, from the keydown to the resolved
    ``Plotly.react`` promise (``performance.now()`` marks in assets/lab.js).
    Two peers in the same page: ``Plotly.react`` alone on the same payloads (no request,
