@@ -133,6 +133,13 @@ def scene_from_params(params: Mapping[str, ParamValue]) -> Scene:
     >>> scene_from_params(get_sheet("parallelogram").resolve()).photo.shape  # the 4 corners, px
     (4, 2)
     """
+    return _scene(tuple(float(params[k]) for k in GEOMETRY_KEYS))
+
+
+@lru_cache(maxsize=64)
+def _scene(key: tuple[float, ...]) -> Scene:
+    """:func:`scene_from_params` of ``key`` (GEOMETRY_KEYS' order), once; read-only."""
+    params = dict(zip(GEOMETRY_KEYS, key, strict=True))
     w, h = float(params["pg_width"]), float(params["pg_height"])
     angle = float(params["pg_angle"])
     a = math.radians(angle)
@@ -151,7 +158,10 @@ def scene_from_params(params: Mapping[str, ParamValue]) -> Scene:
         raise DegenerateConfigurationError(
             "the camera is too close: a corner of the parallelogram lies behind it"
         )
-    return Scene(corners, camera, camera.project(corners), w, h, angle)
+    scene = Scene(corners, camera, camera.project(corners), w, h, angle)
+    for a in (corners, scene.photo, X0, *vars(camera).values()):
+        a.flags.writeable = False
+    return scene
 
 
 def diagonal_ratio(scene: Scene) -> float:
@@ -243,19 +253,17 @@ class Solution:
     mc_failure: str
 
 
-#: Below this tilt (degrees) the focal length is barely determined and the stated
-#: covariance comes from the whole solution (its refusals are the library's).
+#: Below this tilt (deg) c is barely determined: the whole solution (and its refusals).
 _REFINE_FROM_TRUTH_MIN_TILT = 2.0
 
 
 def _refined_from_truth(
     scene: Scene, source: str
 ) -> tuple[FloatArray | None, float | None, str] | None:
-    """The refinement's covariance of X0 and sd of c for sigma = 1 px, from
+    """The refinement's covariance of X0 and sd of c for sigma = 1 px, by
     :func:`photogeom.parallelogram.refine_parallelogram` started at the true solution of
-    the noise-free photo (the one the whole solution converges to): the same adjustment
-    without the direct solution before it, a third of the time. None when it cannot say
-    (a singular or unconverged adjustment): the caller then asks the whole solution."""
+    the noise-free photo (where the whole solution converges): a third of the time.
+    None when it cannot say (singular, not converged): then ask the whole solution."""
     cam = scene.camera
     model = cam.to_camera_frame(scene.corners)
     try:
@@ -373,9 +381,7 @@ _DirectCov = tuple[FloatArray | None, float | None, str]
 _DIRECT_COV: OrderedDict[tuple[tuple[float, ...], str], _DirectCov] = OrderedDict()
 
 
-def _remember(
-    ck: tuple[tuple[float, ...], str], value: tuple[FloatArray | None, float | None, str]
-) -> tuple[FloatArray | None, float | None, str]:
+def _remember(ck: tuple[tuple[float, ...], str], value: _DirectCov) -> _DirectCov:
     _DIRECT_COV[ck] = value
     _DIRECT_COV.move_to_end(ck)
     while len(_DIRECT_COV) > 64:
@@ -383,9 +389,7 @@ def _remember(
     return value
 
 
-def _stated_direct(
-    key: tuple[float, ...], source: str
-) -> tuple[FloatArray | None, float | None, str]:
+def _stated_direct(key: tuple[float, ...], source: str) -> _DirectCov:
     """The direct solution's covariance for sigma = 1 px (see :func:`_direct_covariance`),
     cached per geometry; the 16 problems in one batch call."""
     ck = (key, source)
