@@ -372,8 +372,9 @@ def linear_vanishing_point(segments: ArrayLike, name: str = "segments") -> Float
     ends = s.reshape(-1, 2, 2)
     T = _conditioning(ends.reshape(-1, 2))
     V = np.linalg.solve(T, _linear_vanishing_point(ends * T[0, 0] + T[:2, 2]))
-    V = np.asarray(V / np.linalg.norm(V), dtype=np.float64)
-    return -V if V[2] < 0 or (V[2] == 0 and V[np.argmax(np.abs(V))] < 0) else V
+    V = V / np.linalg.norm(V)
+    flip = V[2] < 0 or (V[2] == 0 and V[np.argmax(np.abs(V))] < 0)
+    return np.asarray(-V if flip else V, dtype=np.float64)
 
 
 def _gauss_newton(
