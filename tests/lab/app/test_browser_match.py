@@ -263,6 +263,24 @@ def test_a_second_rectangle_in_a_perpendicular_plane_gives_the_principal_point(
     page.screenshot(path=str(SHOTS / "photo_match_rectangles.png"), full_page=True)
     page.keyboard.press("o")
     assert page.locator("#pgm-layer-overlay polyline").count() == 0
+    # a placed rectangle's plane changed through its selected corner, and undone
+    readout = page.inner_text("#pgm-readout")
+    click(page, tool(page, "P.rects[0].corners[0]"))
+    assert tool(page, "P.sel") == {"kind": "rect", "index": 0, "end": 0}
+    page.select_option("#pgm-plane", "yz")
+    settle(page)
+    assert tool(page, "P.rects[0].plane") == "yz" and tool(page, "P.rects[1].plane") == "xz"
+    page.keyboard.press("Control+z")
+    settle(page)
+    assert tool(page, "P.rects[0].plane") == "xy" and page.inner_text("#pgm-readout") == readout
+    # the second rectangle deleted through a corner, and brought back
+    click(page, tool(page, "P.rects[1].corners[2]"))
+    page.keyboard.press("Delete")
+    settle(page)
+    assert tool(page, "P.rects.length") == 1 and tool(page, "P.result.ok") is False
+    page.keyboard.press("Control+z")
+    settle(page)
+    assert tool(page, "P.rects.length") == 2 and page.inner_text("#pgm-readout") == readout
     assert page.console_errors == []
 
 

@@ -251,17 +251,6 @@
     return out;
   }
 
-  function inside(p, poly) {
-    var c = false;
-    for (var i = 0, j = poly.length - 1; i < poly.length; j = i, i += 1) {
-      if ((poly[i][1] > p[1]) !== (poly[j][1] > p[1]) &&
-          p[0] < (poly[j][0] - poly[i][0]) * (p[1] - poly[i][1]) / (poly[j][1] - poly[i][1]) + poly[i][0]) {
-        c = !c;
-      }
-    }
-    return c;
-  }
-
   function distToSegment(p, s) {
     var dx = s[2] - s[0], dy = s[3] - s[1], l2 = dx * dx + dy * dy;
     var t = l2 ? Math.max(0, Math.min(1, ((p[0] - s[0]) * dx + (p[1] - s[1]) * dy) / l2)) : 0;
@@ -274,7 +263,8 @@
       var d = Math.hypot(h.uv[0] - p[0], h.uv[1] - p[1]) * k;
       if (d < bestD) { best = h; bestD = d; }
     });
-    if (best) { return { kind: best.kind, set: best.set, index: best.index, end: best.end }; }
+    if (best && best.kind === "rect") { return { kind: "rect", index: best.index, end: best.end }; }
+    if (best) { return { kind: "line", set: best.set, index: best.index, end: best.end }; }
     bestD = BODY_PX;
     segmentSets().forEach(function (set) {
       set.list.forEach(function (s, i) {
@@ -282,11 +272,7 @@
         if (d < bestD) { best = { kind: "line", set: set.id, index: i, end: null }; bestD = d; }
       });
     });
-    if (best || P.tool !== "rect") { return best; }
-    P.rects.forEach(function (r, i) {
-      if (r.corners && inside(p, r.corners)) { best = { kind: "rect", index: i, end: null }; }
-    });
-    return best;
+    return best;  // a rectangle is selected by a corner: a click inside may start another
   }
 
   function selected() {
