@@ -260,7 +260,12 @@ def _axes_start(problem: CameraProblem, segments: list[FloatArray], seen: list[i
             )
         return AxesStart(None, None, np.eye(3), vps, False)
     if c is None and len(seen) >= 2:
-        c = _focal_length(vps, pp)
+        try:
+            c = _focal_length(vps, pp)
+        except DegenerateConfigurationError:
+            if not any(item.known for item in problem.items):
+                raise
+            # object points fix the rotation, and may fix c (their homography)
     R, convention = (np.eye(3), False) if c is None else _rotation(problem, segments, vps, pp, c)
     return AxesStart(pp, c, R, vps, convention)
 
