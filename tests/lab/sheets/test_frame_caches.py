@@ -173,3 +173,17 @@ def test_label_spots_count_the_covered_points_like_a_test_per_box():
             & (oy < boxes[:, 3:4] + pad)
         )
         np.testing.assert_array_equal(score[:, 0], np.count_nonzero(inside, axis=1))
+
+
+def test_sampled_segments_are_each_segments_linspace():
+    rng = np.random.default_rng(2)
+    for _ in range(100):
+        m = int(rng.integers(0, 30))
+        a = rng.normal(size=(m, 2)) * rng.uniform(1, 3000)
+        b = a + rng.normal(size=(m, 2)) * rng.uniform(0.1, 3000)
+        step = float(rng.uniform(1, 50))
+        loop = [np.empty((0, 2))]
+        for p, q in zip(a, b, strict=True):
+            n = max(2, int(np.linalg.norm(q - p) / step) + 1)
+            loop.append(p + np.linspace(0.0, 1.0, n)[:, None] * (q - p))
+        np.testing.assert_array_equal(photo._sampled_segments(a, b, step), np.concatenate(loop))

@@ -86,10 +86,20 @@ def _obstacle_points(items: list[Item], box: tuple[float, float, float, float]) 
             pts = np.asarray(it.points, dtype=float)[:, :2]
             a, b = pts[:-1], pts[1:]
             good = np.all(np.isfinite(a) & np.isfinite(b), axis=-1)
-            for p, q in zip(a[good], b[good], strict=True):
-                n = max(2, int(np.linalg.norm(q - p) / step) + 1)
-                out.append(p + np.linspace(0.0, 1.0, n)[:, None] * (q - p))
+            out.append(_sampled_segments(a[good], b[good], step))
     return np.concatenate(out)
+
+
+def _sampled_segments(a: FloatArray, b: FloatArray, step: float) -> FloatArray:
+    """Each segment a -> b (N, 2) at n = max(2, |b - a| / step + 1) evenly spaced points
+    with both ends, segment after segment (``np.linspace(0, 1, n)`` of each, in one go)."""
+    d = b - a
+    n = np.maximum(2, (np.sqrt(d[:, 0] ** 2 + d[:, 1] ** 2) / step).astype(np.intp) + 1)
+    seg = np.repeat(np.arange(len(a)), n)
+    k = np.arange(seg.size) - np.repeat(np.cumsum(n) - n, n)  # 0 .. n - 1 in each segment
+    t = k * (1.0 / (n - 1))[seg]
+    t[np.cumsum(n) - 1] = 1.0  # linspace's exact end
+    return a[seg] + t[:, None] * d[seg]
 
 
 def _spots(
