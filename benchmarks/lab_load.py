@@ -286,7 +286,7 @@ def measure(server: Server, counts: tuple[int, ...], seconds: float, modes: tupl
 
 
 HEAD = (
-    f"{'server':<30} {'values':<9} {'N':>3} {'frames/s':>9} {'each min/max':>13} "
+    f"{'server':<34} {'values':<9} {'N':>3} {'frames/s':>9} {'each min/max':>13} "
     f"{'min/max':>7} {'p50':>8} {'p95':>8} {'errors':>6} {'server':>6} {'ms/frame':>8} "
     f"{'client':>6}  "
     "RSS (PSS) before -> after, MB"
@@ -295,7 +295,7 @@ HEAD = (
 
 def line(r: dict) -> str:
     return (
-        f"{r['name']:<30} {r['mode']:<9} {r['students']:>3} {r['rate']:>9.1f} "
+        f"{r['name']:<34} {r['mode']:<9} {r['students']:>3} {r['rate']:>9.1f} "
         f"{r['min']:>6.1f}/{r['max']:<6.1f} {r['fair']:>7.2f} {r['p50']:>6.1f}ms "
         f"{r['p95']:>6.1f}ms {r['errors']:>6} {r['server_cores']:>6.2f} "
         f"{1e3 * r['server_cores'] / max(r['rate'], 1e-9):>8.2f} "
