@@ -262,27 +262,48 @@ json_values = st.recursive(
 )
 segments = st.lists(numbers, min_size=4, max_size=4) | json_values
 fields = st.sampled_from(
-    ["principal_point", "focal_length", "sigma", "alpha", "refine", "frame", "parallelograms"]
+    [
+        "principal_point",
+        "focal_length",
+        "sigma",
+        "alpha",
+        "refine",
+        "frame",
+        "parallelograms",
+        "axis_lines",
+        "_photo",
+    ]
+)
+item_fields = st.sampled_from(
+    ["shape", "known_distance", "image_points", "sides", "plane", "object_points", "lines"]
 )
 
 
 @st.composite
 def measurements(draw: st.DrawFn) -> Any:
+    """The default measurement with up to four hostile changes: any field replaced by any
+    JSON value, a segment of a direction or an axis replaced, an axis cut to one or no
+    line, a parallelogram's field replaced, a further parallelogram of any JSON."""
     doc = default_measurement()
-    for _ in range(draw(st.integers(0, 3))):
-        kind = draw(st.integers(0, 3))
-        item = doc["parallelograms"][0]
+    item, axes = doc["parallelograms"][0], doc["axis_lines"]
+    for _ in range(draw(st.integers(0, 4))):
+        kind = draw(st.integers(0, 5))
         if kind == 0:
             doc[draw(fields)] = draw(json_values)
-        elif kind == 1:
-            key = draw(st.sampled_from(["direction_1", "direction_2"]))
-            segs = item["lines"][key]
-            segs[draw(st.integers(0, len(segs) - 1))] = draw(segments)
+        elif kind == 1 and isinstance(item.get("lines"), dict):
+            segs = item["lines"].get(draw(st.sampled_from(["direction_1", "direction_2"])))
+            if isinstance(segs, list) and segs:
+                segs[draw(st.integers(0, len(segs) - 1))] = draw(segments)
         elif kind == 2:
-            item[draw(st.sampled_from(["shape", "known_distance", "image_points", "sides"]))] = (
-                draw(json_values)
-            )
-        else:
+            segs = axes[draw(st.sampled_from(["x", "z"]))]
+            if segs:
+                segs[draw(st.integers(0, len(segs) - 1))] = draw(segments)
+        elif kind == 3:
+            axis = draw(st.sampled_from(["x", "y", "z"]))
+            axes[axis] = axes.get(axis, [])[: draw(st.integers(0, 1))]
+        elif kind == 4:
+            item[draw(item_fields)] = draw(json_values)
+        elif isinstance(doc.get("parallelograms"), list):
             doc["parallelograms"].append(draw(json_values))
     return doc
 
@@ -299,3 +320,31 @@ def test_fuzzed_measurements_never_fail_the_server(client: Any, doc: Any) -> Non
         assert isinstance(out["ok"], bool) and out["solve_ms"] >= 0
         if not out["ok"]:
             assert out["message"] and "\n" not in out["message"]
+
+
+@settings(FUZZ, max_examples=max(10, EXAMPLES // 4))
+@given(
+    doc=measurements(),
+    fmt=st.sampled_from(["opencv", "orient", "rectified", "colmap", "blender", "maya"]),
+)
+def test_fuzzed_exports_never_fail_the_server(client: Any, doc: Any, fmt: str) -> None:
+    response = post(client, copy.deepcopy(doc), f"/api/photo/export/{fmt}")
+    assert response.status_code in (200, 400), response.get_data()[:300]
+    if response.status_code == 400:
+        refused(response)
+    else:
+        assert response.get_data() and "attachment" in response.headers["Content-Disposition"]
+
+
+@settings(FUZZ, max_examples=max(10, EXAMPLES // 4))
+@given(
+    body=st.binary(max_size=2000)
+    | st.sampled_from([b"\x89PNG\r\n\x1a\n" + b"\0" * 64, b"\xff\xd8\xff" + b"\0" * 64]),
+    name=st.text(max_size=60),
+)
+def test_fuzzed_uploads_never_fail_the_server(client: Any, body: bytes, name: str) -> None:
+    from urllib.parse import quote
+
+    response = client.post(f"/api/photo/upload?name={quote(name)}", data=body)
+    assert response.status_code == 400, response.get_data()[:300]  # none of these is a photo
+    refused(response)

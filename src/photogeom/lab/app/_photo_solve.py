@@ -68,8 +68,11 @@ class Measurement:
 
     @property
     def sigma(self) -> float:
-        """The standard deviation of a measured coordinate, pixels."""
-        return float(self.doc.get("sigma", 1.0))
+        """The standard deviation of a measured coordinate, pixels (orient_camera's
+        default, 1, when it is not a positive number: null, or refused by the solve)."""
+        value = self.doc.get("sigma")
+        ok = isinstance(value, int | float) and not isinstance(value, bool)
+        return float(value) if ok and math.isfinite(value) and 0 < value <= 1e6 else 1.0
 
 
 def _photo_of(doc: Mapping[str, Any], store: Any) -> Photo:
@@ -158,6 +161,13 @@ def read_measurement(data: Any, *, store: Any = PHOTOS) -> Measurement:
     if items is not None and not isinstance(items, list):
         raise InputError("parallelograms: expected a list of parallelograms")
     items = items or []
+    for k, item in enumerate(items):
+        plane = item.get("plane") if isinstance(item, Mapping) else None
+        if plane is not None and not isinstance(plane, str):  # (a list would raise TypeError)
+            raise InputError(
+                f'parallelograms[{k}].plane: expected "xy", "xz" or "yz", got '
+                f"{type(plane).__name__}"
+            )
     incomplete = tuple(k for k, item in enumerate(items) if _is_incomplete(item))
     for k in incomplete:
         _check_loose_segments(items[k], k)
