@@ -840,7 +840,6 @@
 
   function setPhoto(photo, doc, fresh) {
     P.photo = { key: photo.key, name: photo.name, size: photo.size.slice() };
-    P.truth = photo.truth || null;
     var url = "/api/photo/" + encodeURIComponent(photo.key);
     el("pgm-image").setAttribute("href", url);
     el("pgm-image").setAttribute("width", photo.size[0]);
