@@ -71,8 +71,9 @@ class Measurement:
         """The standard deviation of a measured coordinate, pixels (orient_camera's
         default, 1, when it is not a positive number: null, or refused by the solve)."""
         value = self.doc.get("sigma")
-        ok = isinstance(value, int | float) and not isinstance(value, bool)
-        return float(value) if ok and math.isfinite(value) and 0 < value <= 1e6 else 1.0
+        if not isinstance(value, int | float) or isinstance(value, bool):
+            return 1.0
+        return float(value) if math.isfinite(value) and 0 < value <= 1e6 else 1.0
 
 
 def _photo_of(doc: Mapping[str, Any], store: Any) -> Photo:
