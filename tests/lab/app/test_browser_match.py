@@ -442,3 +442,44 @@ def test_light_and_dark_themes_and_the_sheets_untouched(lab_server: Any, page: A
     page.screenshot(path="/tmp/p1_dark.png", full_page=True)
     page.emulate_media(color_scheme="light")
     assert page.console_errors == []
+
+
+def test_rapid_edits_keep_one_request_in_flight_and_the_newest_wins(
+    lab_server: Any, page: Any
+) -> None:
+    open_tool(page, lab_server.url)
+    flight = {"now": 0, "most": 0, "sent": 0}
+
+    def sent(request: Any) -> None:
+        if request.url.endswith("/api/photo/solve"):
+            flight["now"] += 1
+            flight["sent"] += 1
+            flight["most"] = max(flight["most"], flight["now"])
+
+    def done(request: Any) -> None:
+        if request.url.endswith("/api/photo/solve"):
+            flight["now"] -= 1
+
+    page.on("request", sent)
+    page.on("requestfinished", done)
+    page.on("requestfailed", done)
+    end = tool(page, "P.rects[0].lines.direction_2[1].slice(0, 2)")
+    click(page, end)
+    settle(page)
+    flight["sent"] = 0
+    for _ in range(25):  # as fast as the keyboard repeats, without waiting for answers
+        page.keyboard.press("ArrowDown", delay=0)
+    settle(page)
+    assert flight["most"] == 1 and 1 <= flight["sent"] < 25
+    moved = tool(page, "P.rects[0].lines.direction_2[1].slice(0, 2)")
+    assert moved[1] == pytest.approx(end[1] + 2.5, abs=1e-9)
+    # what is drawn is the answer to the newest measurement: the same as asking again
+    shown = page.inner_text("#pgm-readout")
+    again = page.evaluate(
+        "async () => { const r = await fetch('/api/photo/solve', {method: 'POST',"
+        " headers: {'Content-Type': 'application/json'},"
+        " body: JSON.stringify(window.pgPhoto.lastBody)}); return await r.json(); }"
+    )
+    assert tool(page, "P.lastBody.parallelograms[0].lines.direction_2[1][1]") == moved[1]
+    assert again["ok"] and all(row[1] in shown for row in again["readout"])
+    assert page.console_errors == []
