@@ -116,7 +116,7 @@ def _conditioned(V: FloatArray, centre: FloatArray, span: float) -> FloatArray:
 def _vanishing_points(
     problem: CameraProblem, segments: list[FloatArray], seen: list[int]
 ) -> dict[int, FloatArray]:
-    """The ML vanishing point of each seen axis; coincident ones are refused."""
+    """The (linear) vanishing point of each seen axis; coincident ones are refused."""
     vps = {k: linear_vanishing_point(segments[k], f"axis_lines.{AXES[k]}") for k in seen}
     ends = np.vstack([segments[k].reshape(-1, 2) for k in seen])
     centre, span = ends.mean(axis=0), max(float(np.ptp(ends, axis=0).max()), 1e-300)
@@ -184,11 +184,7 @@ def _flip_unless(d: FloatArray, primary: float, secondary: float) -> FloatArray:
 
 
 def _rotation(
-    problem: CameraProblem,
-    segments: list[FloatArray],
-    vps: dict[int, FloatArray],
-    pp: FloatArray,
-    c: float,
+    problem: CameraProblem, vps: dict[int, FloatArray], pp: FloatArray, c: float
 ) -> tuple[FloatArray, bool]:
     """R from the oriented axis directions (module docstring); True: by the convention."""
     plane_items = [item for item in problem.items if item.plane is not None]
@@ -266,7 +262,7 @@ def _axes_start(problem: CameraProblem, segments: list[FloatArray], seen: list[i
             if not any(item.known for item in problem.items):
                 raise
             # object points fix the rotation, and may fix c (their homography)
-    R, convention = (np.eye(3), False) if c is None else _rotation(problem, segments, vps, pp, c)
+    R, convention = (np.eye(3), False) if c is None else _rotation(problem, vps, pp, c)
     return AxesStart(pp, c, R, vps, convention)
 
 
