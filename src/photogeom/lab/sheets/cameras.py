@@ -100,16 +100,20 @@ def camera_from_params(params: Mapping[str, ParamValue], i: int) -> FrameCamera:
     >>> float(cam.principal_distance), cam.projection_centre.tolist()
     (153.0, [-270.0, 0.0, 970.0])
     """
-    p = f"cam{i}_"
-    opk = np.radians(
-        [float(params[p + "omega"]), float(params[p + "phi"]), float(params[p + "kappa"])]
-    )
-    return FrameCamera(
-        float(params[p + "c"]),
-        [float(params[p + "x0"]), float(params[p + "y0"]), float(params[p + "z0"])],
-        matrix_from_opk(opk),
-        (float(params[p + "xh"]), float(params[p + "yh"])),
-    )
+    return _camera(_camera_key(params, i))
+
+
+@lru_cache(maxsize=16)
+def _camera(key: tuple[float, ...]) -> FrameCamera:
+    """The camera of the values ``key`` (:func:`_camera_key`), built once while they stay
+    (the other camera, and every camera while the view moves); read-only arrays."""
+    v = dict(zip(_CAMERA_KEYS, key, strict=True))
+    opk = np.radians([v["omega"], v["phi"], v["kappa"]])
+    cam = FrameCamera(v["c"], [v["x0"], v["y0"], v["z0"]], matrix_from_opk(opk), (v["xh"], v["yh"]))
+    for a in (cam.principal_distance, cam.projection_centre, cam.rotation_matrix):
+        a.flags.writeable = False
+    cam.principal_point.flags.writeable = False
+    return cam
 
 
 def frame_corners(camera: FrameCamera, frame: float) -> FloatArray:
