@@ -44,7 +44,7 @@ PEER_PATHS = (
     "src/photogeom/lab/drawing.py",
 )
 FRAMES = 15
-ROUNDS = 2
+ROUNDS = 3
 GOAL_MS = 8.0
 LIGHT_GOAL_MS = 3.0
 LIGHT = ("perspective", "grid_transform", "laser", "geocentric")
