@@ -57,7 +57,11 @@
     doc.focal_length = s.focal;
     doc.sigma = s.sigma;
     var lines = {};
-    AXES.forEach(function (a) { if (P.axisLines[a].length) { lines[a] = copy(P.axisLines[a]); } });
+    AXES.forEach(function (a) {
+      // a segment being drawn is left out until it has a length
+      var list = P.axisLines[a].filter(function (s) { return s[0] !== s[2] || s[1] !== s[3]; });
+      if (list.length) { lines[a] = copy(list); }
+    });
     if (Object.keys(lines).length) { doc.axis_lines = lines; } else { delete doc.axis_lines; }
     doc.parallelograms = P.rects.map(function (r, i) {
       var item = copy(r.extra || {});
@@ -344,8 +348,12 @@
     P.drag.at = p;
     if (P.drag.kind === "corner") { loupe(p); draw(); return; }
     move(P.sel, p);
-    P.drag.moved = true;
     loupe(p);
+    if (P.drag.kind === "new" && Math.hypot(p[0] - start[0], p[1] - start[1]) * scale() < MIN_SEGMENT_PX) {
+      draw();  // not a segment yet: nothing to solve
+      return;
+    }
+    P.drag.moved = true;
     P.version += 1;
     P.editTimes[P.version] = performance.now();
     draw();
