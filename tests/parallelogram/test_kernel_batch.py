@@ -3,6 +3,8 @@ cheap: the object frame kept from one row to the next when the object points rep
 written-out atan2 and asin of omega, phi, kappa and of the angle of eq. (18), and the one
 pass over the rows that finds the overflowed solutions (``finite_rows``)."""
 
+import itertools
+
 import numpy as np
 import pytest
 
@@ -109,3 +111,21 @@ def test_finite_rows_refuses_wrong_buffers():
         _direct.finite_rows(np.zeros((4, 3), dtype=np.float32), 0, 3, out)
     with pytest.raises(ValueError, match="out must hold"):
         _direct.finite_rows(np.zeros((4, 3)), 0, 3, np.empty(4, dtype=np.int8))
+
+
+def test_a_large_table_written_by_streaming_stores_holds_the_same_bits():
+    """From 4,096 rows the kernel streams its output rows to the table (no read of the
+    table's lines into the cache first); a smaller call copies them plainly: the same
+    numbers, bit for bit, NaN where NaN."""
+    rng = np.random.default_rng(11)
+    case = random_cases(rng, 5000, rectangle=False)
+    xy = case.photo_points + rng.normal(0.0, 0.3, case.photo_points.shape)
+    xy[17, 1] = np.nan  # a refused row among them
+    obj = case.object_points.reshape(-1, 12)
+    whole, codes = _solve(xy, case.focal_length, obj, 12)
+    cuts = [0, 1000, 1003, 4000, 5000]
+    for a, b in itertools.pairwise(cuts):
+        part, part_codes = _solve(xy[a:b], case.focal_length[a:b], obj[a:b], 12)
+        np.testing.assert_array_equal(part_codes, codes[a:b])
+        np.testing.assert_array_equal(part, whole[a:b])
+    assert codes[17] != 0 and np.mean(codes == 0) > 0.99
