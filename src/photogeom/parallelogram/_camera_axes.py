@@ -76,7 +76,6 @@ class AxesStart:
     focal_length: float | None
     rotation: FloatArray
     vanishing_points: dict[int, FloatArray]
-    convention: bool  # True: the signs of the axes are the convention, not a plane's
 
 
 def axis_segments(problem: CameraProblem) -> list[FloatArray]:
@@ -185,8 +184,8 @@ def _flip_unless(d: FloatArray, primary: float, secondary: float) -> FloatArray:
 
 def _rotation(
     problem: CameraProblem, vps: dict[int, FloatArray], pp: FloatArray, c: float
-) -> tuple[FloatArray, bool]:
-    """R from the oriented axis directions (module docstring); True: by the convention."""
+) -> FloatArray:
+    """R from the oriented axis directions (their signs: the module docstring)."""
     plane_items = [item for item in problem.items if item.plane is not None]
     d: dict[int, FloatArray] = {}
     if plane_items:
@@ -220,7 +219,7 @@ def _rotation(
     Rt = np.stack([d[0], d[1], d[2]], axis=-1)  # columns: R^T e_k
     U, _, Vt = np.linalg.svd(Rt)
     Rt = U @ Vt
-    return Rt.T, not plane_items
+    return np.asarray(Rt.T, dtype=np.float64)
 
 
 def axes_start(problem: CameraProblem) -> AxesStart:
@@ -254,7 +253,7 @@ def _axes_start(problem: CameraProblem, segments: list[FloatArray], seen: list[i
                 'principal_point: "estimate" needs three axes (lines of x, y and z, or planes '
                 f"that show them), got {', '.join(AXES[k] for k in seen)}"
             )
-        return AxesStart(None, None, np.eye(3), vps, False)
+        return AxesStart(None, None, np.eye(3), vps)
     if c is None and len(seen) >= 2:
         try:
             c = _focal_length(vps, pp)
@@ -262,8 +261,8 @@ def _axes_start(problem: CameraProblem, segments: list[FloatArray], seen: list[i
             if not any(item.known for item in problem.items):
                 raise
             # object points fix the rotation, and may fix c (their homography)
-    R, convention = (np.eye(3), False) if c is None else _rotation(problem, vps, pp, c)
-    return AxesStart(pp, c, R, vps, convention)
+    R = np.eye(3) if c is None else _rotation(problem, vps, pp, c)
+    return AxesStart(pp, c, R, vps)
 
 
 def check_axes_against_rotation(
