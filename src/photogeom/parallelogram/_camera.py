@@ -7,7 +7,9 @@ object frame of all. One adjustment (:mod:`._camera_model`) gives the focal leng
 pose and, when three mutually perpendicular directions are present, the principal point:
 the orthocentre of their three vanishing points (Caprile & Torre 1990, as in fSpy's
 three-point mode) is the start, and the adjustment refines it together with everything
-else. docs/cameras.md has the JSON in and out and the equations.
+else. Lines along the object frame's axes (``axis_lines``) and parallelograms whose sides
+run along two axes (``plane``) are observations of the same camera (:mod:`._camera_axes`).
+docs/cameras.md has the JSON in and out and the equations.
 """
 
 from __future__ import annotations
