@@ -15,7 +15,8 @@ The method end to end:
 - the least-squares refinement with covariances and the planar ambiguity;
 - measured lines: :func:`fit_vanishing_point` (any number of segments, at infinity too) and
   :func:`corners_from_sides`; several parallelograms sharing one camera,
-  :func:`orient_camera` (the principal point from three perpendicular directions);
+  :func:`orient_camera` (the principal point from three perpendicular directions; object
+  axes: lines along X, Y, Z and parallelograms with a ``plane``, docs/cameras.md);
 - tables of problems: :func:`orient_columns`, and :func:`orient_dataframe` for pandas and
   Dask (``photogeom[dask]``).
 
@@ -29,7 +30,8 @@ focal length: ``_shape_conditions``, ``_focal_conditions``, ``_shape_stage``,
 ``_shape_outputs``, ``_shape_result``; measured lines ``_shape_lines``,
 ``_shape_lines_only``; further images ``_images``; a known distance ``_scale``; segments and
 vanishing points ``_lines``; several parallelograms ``_camera`` (+ ``_camera_problem``,
-``_camera_model``, ``_camera_start``, ``_camera_vanishing``, ``_camera_result``); tables and
+``_camera_model``, ``_camera_start``, ``_camera_vanishing``, ``_camera_result``,
+``_camera_axes`` (object axes)); tables and
 data frames ``_dataframe``; the compiled refinement ``_kernel_refine``; one plain problem
 ``_single``, ``_fast_path``, ``_single_result``.
 """

@@ -290,7 +290,7 @@ def parse_item(data: object, index: int, frame: str) -> Item:
 def _plane(value: object, name: str) -> tuple[int, int] | None:
     if value is None:
         return None
-    if value not in PLANES:
+    if not isinstance(value, str) or value not in PLANES:
         raise InputError(
             f"{name}: unknown value {quote(value)}; valid choices are {', '.join(PLANES)}"
         )
