@@ -18,7 +18,6 @@ from photogeom.lab.app import create_app
 from photogeom.lab.app import server as server_module
 from photogeom.lab.app._frame_cache import FrameCache, etag_of
 from photogeom.lab.app.server import FRAMES, draw_frame, frame_key, frame_response
-from photogeom.lab.app.state import values_from_query
 from photogeom.lab.sheets import Parameter, Sheet
 
 
@@ -49,7 +48,7 @@ def test_a_cached_frame_is_the_frame_the_sheet_draws(sheet):
         assert FRAMES.hits == hits + 1, "the second request was not answered from the cache"
         assert first[0] == again[0] == 200
         assert again[2] == first[2]
-        fresh = draw_frame(sheet, values_from_query(sheet, query))  # drawn anew
+        fresh = draw_frame(sheet, query)  # drawn anew from the request's own text
         assert again[2] == fresh
         assert dict(again[1])["ETag"] == etag_of(fresh)
 
