@@ -320,8 +320,8 @@ def single_latency(rng: np.random.Generator) -> None:
             "rect": lambda: photogeom_pose(xy1, refine=False),
             "refined": lambda: photogeom_pose(xy1),
         },
-        repeat=7,
-        number=200,
+        repeat=200,
+        number=50,
     )
     us = {k: v * 1e6 for k, v in t.items()}
     line(

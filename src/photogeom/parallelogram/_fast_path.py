@@ -21,14 +21,6 @@ from photogeom.core.quadrilateral import COLLINEAR_TOLERANCE
 from photogeom.parallelogram import _direct
 from photogeom.parallelogram import _kernel_layout as kl
 from photogeom.parallelogram import _kernel_refine as kr
-from photogeom.parallelogram._refinement_engine import (
-    MAX_ITERATIONS,
-    MAX_STEP,
-    NEAR_AFFINE_RMS,
-    RCOND,
-    SECOND_ITERATIONS,
-    STEP_TOLERANCE,
-)
 from photogeom.parallelogram._result import OrientationResult
 from photogeom.parallelogram._single import Single
 from photogeom.parallelogram._single_result import single_result
@@ -36,16 +28,6 @@ from photogeom.parallelogram._single_result import single_result
 __all__ = ["EXTERIOR", "solve_single"]
 
 EXTERIOR = ("projection_centre", "rotation_matrix", "omega_phi_kappa_deg", "scale")
-#: the refinement's constants, in the order of the last arguments of ``_direct.refine``
-#: (as ``_kernel_refine.run_refine`` passes them)
-_REFINE_SETTINGS = (
-    MAX_ITERATIONS,
-    SECOND_ITERATIONS,
-    STEP_TOLERANCE,
-    RCOND,
-    MAX_STEP,
-    NEAR_AFFINE_RMS,
-)
 _SCALE = _direct.OUT_SCALE  # the column of the scale (NaN: no pose)
 _REFINE_ONE = array("b", [1])  # the refinement's "todo" of one problem (read only)
 _SCRATCH = threading.local()
@@ -117,7 +99,7 @@ def solve_single(one: Single | None) -> OrientationResult | None:
             table,
             extra,
             codes,
-            *_REFINE_SETTINGS,
+            *kr.REFINE_SETTINGS,
         )
         if codes[0] != kr.REFINE_OK:
             return None  # for the numpy engine, which gives the result or the message

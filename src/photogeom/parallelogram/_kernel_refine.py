@@ -74,8 +74,9 @@ REFINE_SKIPPED = _direct.REFINE_SKIPPED  # not asked for
 REFINE_GENERAL = _direct.REFINE_GENERAL  # for the numpy engine
 SECOND_FOUND = _direct.REF_SECOND_FOUND  # the column: 1.0 where a second minimum was found
 
-#: the engine's constants, in the order of the C function's last arguments
-_SETTINGS: tuple[Any, ...] = (
+#: the engine's constants, in the order of the C function's last arguments (also the
+#: one-problem call of ``_fast_path``)
+REFINE_SETTINGS: tuple[Any, ...] = (
     MAX_ITERATIONS,
     SECOND_ITERATIONS,
     STEP_TOLERANCE,
@@ -193,7 +194,7 @@ def run_refine(
             table[a:b],
             extra[a:b],
             codes[a:b],
-            *_SETTINGS,
+            *REFINE_SETTINGS,
         )
 
     kl.run_in_parts(rows, n, kl.ROWS_PER_THREAD_REFINE)

@@ -328,13 +328,14 @@ def parse_problem(
     if object_points is not None:
         obj = as_array(object_points, "object_points", (4, 3), finite=False)
         finite = np.isfinite(obj)
-        whole = bool(finite.all())
+        rows_known = finite.all(axis=(-2, -1))
+        whole = bool(rows_known.all())
         if not whole and np.isinf(obj).any():
             raise InputError("object_points: contains inf (use null/NaN for unknown ones)")
         if obj.ndim == 2:  # one set for the whole batch
             complete, kernel_obj = whole, obj.reshape(12)
         else:
-            complete, kernel_obj = finite.all(axis=(-2, -1)), obj
+            complete, kernel_obj = rows_known, obj
     if c is None and kind == "parallelogram" and not np.all(complete):
         raise InputError(
             "focal_length: required unless the shape is known (a rectangle, a ratio, an "
