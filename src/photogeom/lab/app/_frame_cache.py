@@ -128,25 +128,23 @@ class FrameCache:
                 if waiting is None:
                     done = self._drawing[key] = threading.Event()
                     break
-            with self._lock:
                 self.waiting += 1
             drawn = waiting.wait(WAIT_SECONDS)
             with self._lock:
                 self.waiting -= 1
             if not drawn:
-                done = None  # the other drawing is stuck: draw without it
-                break
+                break  # the other drawing is stuck: draw without it
         try:
             body = draw()
+            frame = Frame(sheet, body, etag_of(body))
+            with self._lock:  # kept before the waiters wake, so that they find it
+                self.misses += 1
+                self._keep(key, frame)
         finally:
             if done is not None:
                 with self._lock:
                     self._drawing.pop(key, None)
                 done.set()
-        frame = Frame(sheet, body, etag_of(body))
-        with self._lock:
-            self.misses += 1
-            self._keep(key, frame)
         return frame
 
     def _keep(self, key: Hashable, frame: Frame) -> None:
