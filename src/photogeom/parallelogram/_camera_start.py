@@ -18,7 +18,7 @@ from photogeom.errors import DegenerateConfigurationError, InputError
 from photogeom.parallelogram._camera_model import JointModel
 from photogeom.parallelogram._camera_problem import CameraProblem, Condition, Item
 from photogeom.parallelogram._lines import (
-    corners_from_sides,
+    corner_points,
     fit_vanishing_point,
     focal_length_from_vanishing_points,
     oriented_like,
@@ -72,7 +72,7 @@ def image_corners(item: Item) -> FloatArray:
         return item.corners
     assert item.sides is not None
     try:
-        return corners_from_sides(item.sides)[0]
+        return corner_points(item.sides)
     except DegenerateConfigurationError as exc:
         raise DegenerateConfigurationError(f"{item.name}.{exc}") from None
 

@@ -1,6 +1,9 @@
 """The camera from two vanishing points: the direction of a vanishing point, the focal
 length that makes two directions meet at a known angle, and the rotation of their plane
-frame (van den Heuvel 1997, eqs. 18-19 written with the vanishing points).
+frame (van den Heuvel 1997, eqs. 18-19 written with the vanishing points); and the
+Gauss-Newton iteration of :func:`._lines.fit_vanishing_point` (in Hartley-normalised
+coordinates, the line offsets eliminated), its products written by components: it runs
+on every solve of the photo tool, on a handful of segments.
 
 Photo frame (origin at the principal point, x right, y up); a vanishing point is a
 unit-norm homogeneous ``V = (x, y, w)`` (see :mod:`._lines`), and its object direction in
@@ -24,6 +27,8 @@ __all__ = [
     "focal_length_from_vanishing_points",
     "rotation_from_vanishing_points",
 ]
+
+_MAX_ITERATIONS = 100
 
 
 def direction_of_vanishing_point(point: ArrayLike, focal_length: float) -> FloatArray:
@@ -164,3 +169,133 @@ def rotation_from_vanishing_points(
         )
     e3 /= n3
     return np.stack([d1, np.cross(e3, d1), e3])
+
+
+# --------------------------------------------------------------------------------------
+# the vanishing-point fit of _lines.fit_vanishing_point
+# --------------------------------------------------------------------------------------
+def _tangent_basis(V: FloatArray) -> FloatArray:
+    """An orthonormal basis (3, 2) of the plane perpendicular to the unit vector V."""
+    e = np.zeros(3)
+    e[int(np.argmin(np.abs(V)))] = 1.0  # the axis farthest from V
+    u = e - (e @ V) * V
+    u /= math.sqrt(float(u @ u))
+    w = _cross3(V, u)
+    return np.array([[u[0], w[0]], [u[1], w[1]], [u[2], w[2]]])
+
+
+def _cross3(p: FloatArray, q: FloatArray) -> FloatArray:
+    """p x q (..., 3) written out (numpy's general cross costs more on a few vectors)."""
+    out = np.empty(np.broadcast_shapes(p.shape, q.shape))
+    out[..., 0] = p[..., 1] * q[..., 2] - p[..., 2] * q[..., 1]
+    out[..., 1] = p[..., 2] * q[..., 0] - p[..., 0] * q[..., 2]
+    out[..., 2] = p[..., 0] * q[..., 1] - p[..., 1] * q[..., 0]
+    return out
+
+
+def _residuals_and_jacobians(
+    V: FloatArray, t: FloatArray, ends: FloatArray, mid: FloatArray, normal: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Endpoint distances r (N, 2) from the lines ``l_k = V x (m_k + t_k n_k)``, and their
+    derivatives by V (N, 2, 3) and by t_k (N, 2), each product written out by components
+    (N is a handful: numpy's general cross and einsum cost more than the arithmetic)."""
+    a, b, c = float(V[0]), float(V[1]), float(V[2])
+    px, py = mid[:, 0] + t * normal[:, 0], mid[:, 1] + t * normal[:, 1]  # p = (px, py, 1)
+    l0, l1, l2 = b - c * py, c * px - a, a * py - b * px  # l = V x p
+    h = np.hypot(l0, l1)
+    ex, ey = ends[..., 0], ends[..., 1]  # (N, 2): the endpoints e = (ex, ey, 1)
+    g = ex * l0[:, None] + ey * l1[:, None] + l2[:, None]
+    r = g / h[:, None]
+    # dr/dl = e / h - g / h^3 (l0, l1, 0); dl/dV = -[p]x; dl/dt = V x (n, 0)
+    k = g / (h**3)[:, None]
+    d0 = ex / h[:, None] - k * l0[:, None]
+    d1 = ey / h[:, None] - k * l1[:, None]
+    d2 = 1.0 / h[:, None] + 0.0 * ex
+    px, py = px[:, None], py[:, None]
+    JV = np.empty((*ex.shape, 3))
+    JV[..., 0] = -d1 + d2 * py
+    JV[..., 1] = d0 - d2 * px
+    JV[..., 2] = -d0 * py + d1 * px
+    nx, ny = normal[:, :1], normal[:, 1:]
+    Jt = d0 * (-c * ny) + d1 * (c * nx) + d2 * (a * ny - b * nx)
+    return r, JV, Jt
+
+
+def _linear_vanishing_point(ends: FloatArray) -> FloatArray:
+    """The unit V minimising ``sum (l_k . V)^2`` over the segments' normalised lines."""
+    e = np.concatenate([ends, np.ones((*ends.shape[:2], 1))], axis=-1)
+    lines = _cross3(e[:, 0], e[:, 1])
+    lines /= np.hypot(lines[:, 0], lines[:, 1])[:, None]
+    _, _, vt = np.linalg.svd(lines)
+    return np.asarray(vt[-1], dtype=np.float64)
+
+
+def _gauss_newton(
+    ends: FloatArray, name: str
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, int]:
+    """V (unit), its cofactor (3, 3), residuals (N, 2) and iterations, in the conditioned
+    frame. The line offsets t_k are eliminated from the normal equations (Schur
+    complement: each t_k touches only its own two distances)."""
+    mid = ends.mean(axis=1)
+    d = ends[:, 1] - ends[:, 0]
+    normal = np.stack([-d[:, 1], d[:, 0]], axis=-1) / np.hypot(d[:, 0], d[:, 1])[:, None]
+    V = _linear_vanishing_point(ends)
+    t = np.zeros(len(ends))
+    for iteration in range(1, _MAX_ITERATIONS + 1):  # noqa: B007 (returned)
+        B = _tangent_basis(V)
+        r, JV, Jt, Ntt, NVt, N_red = _reduced_normals(V, t, ends, mid, normal, B)
+        if np.any(Ntt < 1e-300):
+            raise DegenerateConfigurationError(
+                f"{name}: a segment is perpendicular to the direction of the vanishing point"
+            )
+        bt = np.sum(Jt * r, axis=-1)
+        b_red = JV.reshape(-1, 2).T @ r.reshape(-1) - (bt / Ntt) @ NVt
+        if not _condition_2x2(N_red) < 1e12:
+            raise DegenerateConfigurationError(
+                f"{name}: the segments lie on one image line, so they do not fix a vanishing point"
+            )
+        delta = -np.linalg.solve(N_red, b_red)
+        dt = -(bt + NVt @ delta) / Ntt
+        V = V + B @ delta
+        V /= math.sqrt(float(V @ V))
+        t = t + dt
+        if np.max(np.abs(delta)) < 1e-14 and np.max(np.abs(dt)) < 1e-13:
+            break
+    else:
+        raise DegenerateConfigurationError(
+            f"{name}: the vanishing point fit did not converge in {_MAX_ITERATIONS} iterations"
+        )
+    B = _tangent_basis(V)
+    r, *_, N_red = _reduced_normals(V, t, ends, mid, normal, B)
+    return V, B @ np.linalg.inv(N_red) @ B.T, r, t, iteration
+
+
+def _reduced_normals(
+    V: FloatArray,
+    t: FloatArray,
+    ends: FloatArray,
+    mid: FloatArray,
+    normal: FloatArray,
+    B: FloatArray,
+) -> tuple[FloatArray, ...]:
+    """r (N, 2), dr/d(tangent step) (N, 2, 2), dr/dt (N, 2), the diagonal normals of the
+    offsets (N,), their coupling with the step (N, 2) and the 2 x 2 normals of the step
+    with the offsets eliminated (Schur complement)."""
+    r, JV3, Jt = _residuals_and_jacobians(V, t, ends, mid, normal)
+    JV = JV3 @ B  # (N, 2, 2)
+    Ntt = np.sum(Jt * Jt, axis=-1)
+    NVt = np.sum(JV * Jt[..., None], axis=1)
+    flat = JV.reshape(-1, 2)
+    N_red = flat.T @ flat - (NVt / Ntt[:, None]).T @ NVt
+    return r, JV, Jt, Ntt, NVt, N_red
+
+
+def _condition_2x2(N: FloatArray) -> float:
+    """The condition number of a symmetric 2 x 2 matrix (ratio of its |eigenvalues|), as
+    ``np.linalg.cond``; NaN entries raise LinAlgError as its SVD does."""
+    if not np.isfinite(N).all() and np.isnan(N).any():
+        raise np.linalg.LinAlgError("the normal equations hold NaN")
+    mean, half = 0.5 * (N[0, 0] + N[1, 1]), 0.5 * (N[0, 0] - N[1, 1])
+    radius = math.hypot(half, N[0, 1])
+    big, small = abs(mean) + radius, abs(abs(mean) - radius)
+    return big / small if small > 0 else math.inf

@@ -39,6 +39,9 @@ from photogeom.core.statistics import chi2_sf
 from photogeom.core.validation import as_array, as_positive
 from photogeom.errors import DegenerateConfigurationError, InputError
 from photogeom.parallelogram._camera_vanishing import (
+    _cross3,
+    _gauss_newton,
+    _linear_vanishing_point,
     direction_of_vanishing_point,
     focal_length_from_vanishing_points,
     rotation_from_vanishing_points,
@@ -47,6 +50,7 @@ from photogeom.parallelogram._camera_vanishing import (
 __all__ = [
     "VanishingPoint",
     "check_segments",
+    "corner_points",
     "corners_from_sides",
     "direction_of_vanishing_point",
     "fit_vanishing_point",
@@ -58,8 +62,6 @@ __all__ = [
     "segments_to_photo",
     "vanishing_point_to_pixel",
 ]
-
-_MAX_ITERATIONS = 100
 
 
 # --------------------------------------------------------------------------------------
@@ -245,7 +247,7 @@ def corners_from_sides(sides: ArrayLike, sigma: float = 1.0) -> tuple[FloatArray
     J = np.zeros((*lead, 8, 16))
     for i in range(4):
         a, b = (i + 3) % 4, i  # corner P_{i+1} = side before it x side after it
-        P = np.cross(lines[..., a, :], lines[..., b, :])
+        P = _cross3(lines[..., a, :], lines[..., b, :])
         w = P[..., 2]
         scale = np.linalg.norm(P[..., :2], axis=-1)
         if np.any(~(np.abs(w) > 1e-12 * scale)):
@@ -262,6 +264,35 @@ def corners_from_sides(sides: ArrayLike, sigma: float = 1.0) -> tuple[FloatArray
         J[..., 2 * i : 2 * i + 2, 4 * a : 4 * a + 4] = dE @ dPa @ J_line[..., a, :, :]
         J[..., 2 * i : 2 * i + 2, 4 * b : 4 * b + 4] = dE @ dPb @ J_line[..., b, :, :]
     return corners, sig**2 * J @ np.swapaxes(J, -1, -2)
+
+
+def corner_points(sides: FloatArray) -> FloatArray:
+    """The corners (4, 2) of :func:`corners_from_sides` without their covariance, for
+    checked sides (4, 4): the same products written by components (start values call it
+    on every solve); the same refusal of parallel neighbouring sides.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from photogeom.parallelogram._lines import corner_points
+    >>> corner_points(np.array([[1, 0, 3, 0], [4, 1, 4, 2], [3, 3, 2, 3], [0, 2, 0, 1.0]])) + 0.0
+    array([[0., 0.],
+           [4., 0.],
+           [4., 3.],
+           [0., 3.]])
+    """
+    x1, y1, x2, y2 = sides[:, 0], sides[:, 1], sides[:, 2], sides[:, 3]
+    lines = np.empty((4, 3))  # l = p1 x p2 = (y1 - y2, x2 - x1, x1 y2 - x2 y1)
+    lines[:, 0], lines[:, 1], lines[:, 2] = y1 - y2, x2 - x1, x1 * y2 - x2 * y1
+    P = _cross3(lines[[3, 0, 1, 2]], lines)  # corner P_{i+1} = side before it x side after
+    w = P[:, 2]
+    scale = np.hypot(P[:, 0], P[:, 1])
+    for i in np.flatnonzero(~(np.abs(w) > 1e-12 * scale))[:1]:
+        raise DegenerateConfigurationError(
+            f"sides: sides {(i + 3) % 4 + 1} and {i + 1} are parallel in the image, so "
+            f"corner P{i + 1} (their intersection) is at infinity"
+        )
+    return P[:, :2] / w[:, None]
 
 
 # The focal length and rotation from two vanishing points are in _camera_vanishing
@@ -310,49 +341,12 @@ class VanishingPoint:
         return math.sqrt(self.chi2 / self.dof) if self.dof else None
 
 
-def _tangent_basis(V: FloatArray) -> FloatArray:
-    """An orthonormal basis (3, 2) of the plane perpendicular to the unit vector V."""
-    e = np.zeros(3)
-    e[int(np.argmin(np.abs(V)))] = 1.0  # the axis farthest from V
-    u = e - (e @ V) * V
-    u /= np.linalg.norm(u)
-    return np.stack([u, np.cross(V, u)], axis=-1)
-
-
 def _conditioning(points: FloatArray) -> FloatArray:
     """Hartley's normalising similarity T (3, 3): centroid to 0, rms distance sqrt(2)."""
     m = points.mean(axis=0)
     rms = math.sqrt(float(np.mean(np.sum((points - m) ** 2, axis=-1))))
     s = math.sqrt(2.0) / rms
     return np.array([[s, 0.0, -s * m[0]], [0.0, s, -s * m[1]], [0.0, 0.0, 1.0]])
-
-
-def _residuals_and_jacobians(
-    V: FloatArray, t: FloatArray, ends: FloatArray, mid: FloatArray, normal: FloatArray
-) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """Endpoint distances r (N, 2) from the lines ``l_k = V x (m_k + t_k n_k)``, and their
-    derivatives by V (N, 2, 3) and by t_k (N, 2)."""
-    p = np.concatenate([mid + t[:, None] * normal, np.ones((len(t), 1))], axis=-1)
-    n_h = np.concatenate([normal, np.zeros((len(t), 1))], axis=-1)
-    lines = np.cross(V, p)  # (N, 3)
-    h = np.hypot(lines[:, 0], lines[:, 1])
-    e = np.concatenate([ends, np.ones((*ends.shape[:2], 1))], axis=-1)  # (N, 2, 3)
-    g = np.einsum("nij,nj->ni", e, lines)
-    r = g / h[:, None]
-    l12 = np.concatenate([lines[:, :2], np.zeros((len(t), 1))], axis=-1)
-    dr_dl = e / h[:, None, None] - (g / h[:, None] ** 3)[..., None] * l12[:, None, :]
-    dl_dV = -skew(p)  # d(V x p)/dV = -[p]x
-    dl_dt = np.cross(V, n_h)
-    return r, np.einsum("nij,njk->nik", dr_dl, dl_dV), np.einsum("nij,nj->ni", dr_dl, dl_dt)
-
-
-def _linear_vanishing_point(ends: FloatArray) -> FloatArray:
-    """The unit V minimising ``sum (l_k . V)^2`` over the segments' normalised lines."""
-    e = np.concatenate([ends, np.ones((*ends.shape[:2], 1))], axis=-1)
-    lines = np.cross(e[:, 0], e[:, 1])
-    lines /= np.hypot(lines[:, 0], lines[:, 1])[:, None]
-    _, _, vt = np.linalg.svd(lines)
-    return np.asarray(vt[-1], dtype=np.float64)
 
 
 def linear_vanishing_point(segments: ArrayLike, name: str = "segments") -> FloatArray:
@@ -375,54 +369,6 @@ def linear_vanishing_point(segments: ArrayLike, name: str = "segments") -> Float
     V = V / np.linalg.norm(V)
     flip = V[2] < 0 or (V[2] == 0 and V[np.argmax(np.abs(V))] < 0)
     return np.asarray(-V if flip else V, dtype=np.float64)
-
-
-def _gauss_newton(
-    ends: FloatArray, name: str
-) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, int]:
-    """V (unit), its cofactor (3, 3), residuals (N, 2) and iterations, in the conditioned
-    frame. The line offsets t_k are eliminated from the normal equations (Schur
-    complement: each t_k touches only its own two distances)."""
-    mid = ends.mean(axis=1)
-    d = ends[:, 1] - ends[:, 0]
-    normal = np.stack([-d[:, 1], d[:, 0]], axis=-1) / np.hypot(d[:, 0], d[:, 1])[:, None]
-    V = _linear_vanishing_point(ends)
-    t = np.zeros(len(ends))
-    for iteration in range(1, _MAX_ITERATIONS + 1):  # noqa: B007 (returned)
-        B = _tangent_basis(V)
-        r, JV3, Jt = _residuals_and_jacobians(V, t, ends, mid, normal)
-        JV = JV3 @ B  # (N, 2, 2)
-        Ntt = np.sum(Jt * Jt, axis=-1)
-        if np.any(Ntt < 1e-300):
-            raise DegenerateConfigurationError(
-                f"{name}: a segment is perpendicular to the direction of the vanishing point"
-            )
-        NVt = np.einsum("nij,ni->nj", JV, Jt)
-        bt = np.sum(Jt * r, axis=-1)
-        N_red = np.einsum("nij,nik->jk", JV, JV) - np.einsum("nj,nk,n->jk", NVt, NVt, 1 / Ntt)
-        b_red = np.einsum("nij,ni->j", JV, r) - np.einsum("nj,n->j", NVt, bt / Ntt)
-        if not np.linalg.cond(N_red) < 1e12:
-            raise DegenerateConfigurationError(
-                f"{name}: the segments lie on one image line, so they do not fix a vanishing point"
-            )
-        delta = -np.linalg.solve(N_red, b_red)
-        dt = -(bt + NVt @ delta) / Ntt
-        V = V + B @ delta
-        V /= np.linalg.norm(V)
-        t = t + dt
-        if np.max(np.abs(delta)) < 1e-14 and np.max(np.abs(dt)) < 1e-13:
-            break
-    else:
-        raise DegenerateConfigurationError(
-            f"{name}: the vanishing point fit did not converge in {_MAX_ITERATIONS} iterations"
-        )
-    B = _tangent_basis(V)
-    r, JV3, Jt = _residuals_and_jacobians(V, t, ends, mid, normal)
-    JV = JV3 @ B
-    Ntt = np.sum(Jt * Jt, axis=-1)
-    NVt = np.einsum("nij,ni->nj", JV, Jt)
-    N_red = np.einsum("nij,nik->jk", JV, JV) - np.einsum("nj,nk,n->jk", NVt, NVt, 1 / Ntt)
-    return V, B @ np.linalg.inv(N_red) @ B.T, r, t, iteration
 
 
 def fit_vanishing_point(
