@@ -209,18 +209,21 @@ class JointModel:
         (``point=False``: their vanishing points); ``parts``: frame_parts(x) if known."""
         c, pp, R, X0 = self.frame_parts(x) if parts is None else parts
         d = X - X0[..., None, :] if point else X
-        p = np.einsum("...ij,...ki->...kj", R, d)  # R^T d
-        w = -p[..., 2]
-        u = pp[..., None, 0] * w + c[..., None] * p[..., 0]
-        v = pp[..., None, 1] * w - c[..., None] * p[..., 1]
-        return np.stack([u, v, w], axis=-1)
+        p = d @ R  # rows d^T R: each (R^T d)^T
+        out = np.empty(np.broadcast_shapes(p.shape), dtype=p.dtype)
+        w = out[..., 2]
+        np.negative(p[..., 2], out=w)
+        out[..., 0] = pp[..., None, 0] * w + c[..., None] * p[..., 0]
+        out[..., 1] = pp[..., None, 1] * w - c[..., None] * p[..., 1]
+        return out
 
     # --- observation equations ----------------------------------------------------------
-    def residual_parts(self, x: Arr) -> list[dict[str, Arr]]:
+    def residual_parts(self, x: Arr, parts: Any = None) -> list[dict[str, Arr]]:
         """Per item: "image_points" (..., 4, 2), "sides" (..., 4, 2), "direction_1" and
-        "direction_2" (..., n, 2), in image units (not divided by sigma)."""
+        "direction_2" (..., n, 2), in image units (not divided by sigma); ``parts``:
+        frame_parts(x) if known."""
         out = []
-        cam = self.frame_parts(x)
+        cam = self.frame_parts(x) if parts is None else parts
         for k, item in enumerate(self.items):
             part: dict[str, Arr] = {}
             h = self.image(x, self.corners(x, k), parts=cam)
@@ -261,7 +264,8 @@ class JointModel:
 
     def residuals(self, x: Arr) -> Arr:
         """All observation equations (..., m), divided by sigma."""
-        parts = [*self.residual_parts(x), self.axis_residual_parts(x)]
+        cam = self.frame_parts(x)
+        parts = [*self.residual_parts(x, cam), self.axis_residual_parts(x, cam)]
         flat = [v.reshape(*v.shape[:-2], -1) for part in parts for v in part.values()]
         return np.concatenate(flat, axis=-1) / self.sigma
 
@@ -290,22 +294,21 @@ class JointModel:
 
 def _cross(p: Arr, q: Arr) -> Arr:
     """p x q along the last axis, written out (complex-safe, broadcasting)."""
-    return np.stack(
-        [
-            p[..., 1] * q[..., 2] - p[..., 2] * q[..., 1],
-            p[..., 2] * q[..., 0] - p[..., 0] * q[..., 2],
-            p[..., 0] * q[..., 1] - p[..., 1] * q[..., 0],
-        ],
-        axis=-1,
-    )
+    out = np.empty(np.broadcast_shapes(p.shape, q.shape), dtype=np.result_type(p, q))
+    out[..., 0] = p[..., 1] * q[..., 2] - p[..., 2] * q[..., 1]
+    out[..., 1] = p[..., 2] * q[..., 0] - p[..., 0] * q[..., 2]
+    out[..., 2] = p[..., 0] * q[..., 1] - p[..., 1] * q[..., 0]
+    return out
 
 
 def _distances(lines: Arr, segments: FloatArray) -> Arr:
     """Signed distances (..., n, 2) of the endpoints of segments (n, 4) from lines (..., n, 3)."""
-    norm = np.sqrt(lines[..., 0] ** 2 + lines[..., 1] ** 2)
-    d1 = lines[..., 0] * segments[:, 0] + lines[..., 1] * segments[:, 1] + lines[..., 2]
-    d2 = lines[..., 0] * segments[:, 2] + lines[..., 1] * segments[:, 3] + lines[..., 2]
-    return np.stack([d1 / norm, d2 / norm], axis=-1)
+    l0, l1, l2 = lines[..., 0], lines[..., 1], lines[..., 2]
+    norm = np.sqrt(l0**2 + l1**2)
+    out = np.empty((*lines.shape[:-1], 2), dtype=lines.dtype)
+    out[..., 0] = (l0 * segments[:, 0] + l1 * segments[:, 1] + l2) / norm
+    out[..., 1] = (l0 * segments[:, 2] + l1 * segments[:, 3] + l2) / norm
+    return out
 
 
 # --------------------------------------------------------------------------------------
