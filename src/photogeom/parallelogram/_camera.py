@@ -338,10 +338,17 @@ def _opk_exact(R: FloatArray) -> FloatArray:
     return np.asarray(np.degrees(opk_from_matrix(R)), dtype=np.float64)
 
 
-def _propagate(func: Any, x: FloatArray, Q: FloatArray | None) -> FloatArray | None:
+#: The unknowns that the direction images depend on: c, u0, v0 and the rotation q.
+_CAMERA_ROTATION = (0, 1, 2, 3, 4, 5)
+
+
+def _propagate(
+    func: Any, x: FloatArray, Q: FloatArray | None, columns: Any = None
+) -> FloatArray | None:
+    """``J Q J^T`` of func at x; ``columns``: the only unknowns func depends on."""
     if Q is None:
         return None
-    J = jacobian(func, x)
+    J = jacobian(func, x, columns)
     return np.asarray(J @ Q @ J.T, dtype=np.float64)
 
 
@@ -371,7 +378,8 @@ def _item_result(
     sign = np.where(h[:, 2] < 0, -1.0, 1.0)
     func = _vanishing_points(model, k, sign)
     V = func(x).reshape(2, 3)
-    cov6 = _propagate(func, x, Q)
+    first = model.layout.item_start[k]  # the directions a and b of item k, the camera
+    cov6 = _propagate(func, x, Q, [*_CAMERA_ROTATION, *range(first + 3, first + 9)])
     cov = None if cov6 is None else np.stack([cov6[:3, :3], cov6[3:, 3:]])
     if frame == "photo":
         V = V @ _FLIP
@@ -414,7 +422,7 @@ def _camera_block(
         cov["focal_length"] = float(Q[0, 0])
         cov["principal_point"] = Q[1:3, 1:3] * np.outer(flip, flip)
         cov["rotation"] = 4.0 * Q[3:6, 3:6]  # rotation vector = 2 q to first order
-        cov["omega_phi_kappa_deg"] = _propagate(lambda z: _opk_deg(model, z), x, Q)
+        cov["omega_phi_kappa_deg"] = _propagate(lambda z: _opk_deg(model, z), x, Q, [3, 4, 5])
         if datum not in UNSCALED_DATUMS:
             cov["projection_centre"] = Q[6:9, 6:9]
     return CameraBlock(

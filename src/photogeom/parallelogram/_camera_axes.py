@@ -338,7 +338,7 @@ def axis_outputs(
     V = func(x).real.reshape(3, 3)
     cov9 = None
     if Q is not None:
-        J = jacobian(func, x)
+        J = jacobian(func, x, range(6))  # the directions' images: c, u0, v0, q alone
         cov9 = J @ Q @ J.T
     flip = np.diag([1.0, -1.0, 1.0]) if frame == "photo" else np.eye(3)
     points, covariances = {}, {}

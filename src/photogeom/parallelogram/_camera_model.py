@@ -42,7 +42,7 @@ written with analytic operations only.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -359,22 +359,35 @@ def linearise(model: JointModel, x: FloatArray) -> tuple[FloatArray, ...]:
     return r[0].real, (r[1:].imag / _STEP).T, g[0].real, (g[1:].imag / _STEP).T
 
 
-def jacobian(func: Callable[[Arr], Arr], x: FloatArray) -> FloatArray:
+def jacobian(
+    func: Callable[[Arr], Arr], x: FloatArray, columns: Sequence[int] | None = None
+) -> FloatArray:
     """The Jacobian (m, n) of ``func`` ((..., n) -> (..., m), analytic) at x (n,), by the
     complex step in one batch evaluation (no separate evaluation of the value).
+
+    ``columns``: the only unknowns ``func`` depends on (the others' columns are zero, as
+    the complex step would give them exactly), so that the batch perturbs only those.
 
     Examples
     --------
     >>> import numpy as np
     >>> from photogeom.parallelogram._camera_model import jacobian
-    >>> jacobian(lambda x: x[..., :1] * x[..., 1:], np.array([3.0, 4.0]))
-    array([[4., 3.]])
+    >>> jacobian(lambda x: x[..., :1] * x[..., 1:2], np.array([3.0, 4.0, 5.0]))
+    array([[4., 3., 0.]])
+    >>> jacobian(lambda x: x[..., :1] * x[..., 1:2], np.array([3.0, 4.0, 5.0]), [0, 1])
+    array([[4., 3., 0.]])
     """
     n = x.shape[-1]
-    xc = np.empty((n, n), dtype=np.complex128)
+    cols = np.arange(n) if columns is None else np.asarray(columns, dtype=np.intp)
+    xc = np.empty((len(cols), n), dtype=np.complex128)
     xc[:] = x
-    xc += 1j * _STEP * np.eye(n)
-    return np.asarray((func(xc).imag / _STEP).T, dtype=np.float64)
+    xc[np.arange(len(cols)), cols] += 1j * _STEP
+    values = func(xc).imag / _STEP  # (len(cols), m)
+    if columns is None:
+        return np.asarray(values.T, dtype=np.float64)
+    J = np.zeros((values.shape[-1], n))
+    J[:, cols] = values.T
+    return J
 
 
 def independent_conditions(model: JointModel, x: FloatArray) -> tuple[list[int], list[int]]:
