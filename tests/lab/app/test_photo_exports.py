@@ -243,3 +243,19 @@ def test_upload_limits(client: Any) -> None:
     assert MAX_UPLOAD_PIXELS < 4001 * 4000
     response = client.post("/api/photo/upload?name=huge.png", data=b"\0" * (MAX_UPLOAD_BYTES + 1))
     assert response.status_code in (400, 413) and "limit" in response.get_json()["error"]
+
+
+def test_a_photo_larger_than_the_api_body_limit_uploads(client: Any) -> None:
+    """The upload's own limit (8 MiB), not the 1 MiB of the other /api/ bodies: a 1,200 x
+    800 photo of noise (about 2.9 MB as PNG) is taken, and one byte over 8 MiB is not."""
+    from photogeom.lab.app._security import BODY_LIMIT
+
+    rng = np.random.default_rng(3)
+    buf = io.BytesIO()
+    Image.fromarray(rng.integers(0, 256, (800, 1200, 3), dtype=np.uint8)).save(buf, "PNG")
+    assert BODY_LIMIT < len(buf.getvalue()) < MAX_UPLOAD_BYTES
+    response = client.post("/api/photo/upload?name=noise.png", data=buf.getvalue())
+    assert response.status_code == 200, response.get_data()[:200]
+    assert response.get_json()["size"] == [1200, 800]
+    response = client.post("/api/photo/upload?name=over.png", data=b"\0" * (MAX_UPLOAD_BYTES + 1))
+    assert response.status_code == 413

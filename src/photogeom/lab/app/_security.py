@@ -8,8 +8,9 @@ test client sees it too) and refuses, before the application runs or reads a bod
    are ``localhost``, ``127.0.0.1``, ``::1``, the address the lab is bound to and the
    names given with ``photogeom lab --allow-host NAME``; a lab bound to every interface
    (``--host 0.0.0.0``) also allows every IP address (a rebinding attack needs a name);
-2. a body larger than :data:`BODY_LIMIT` (1 MiB), or :data:`CALLBACK_BODY_LIMIT` for the
-   Dash callbacks, which carry photo uploads (8 MiB as base64 and the page's state): 413;
+2. a body larger than :data:`BODY_LIMIT` (1 MiB), :data:`CALLBACK_BODY_LIMIT` for the
+   Dash callbacks (a sheet's saved state loaded as base64), or the photo size limit
+   (8 MiB) for ``POST /api/photo/upload``: 413;
    a body without a length (``Transfer-Encoding``, under any server): 411;
 3. cross-site requests for work, ``/api/*`` and the Dash callbacks: a
    ``Sec-Fetch-Site`` of ``cross-site`` or ``same-site`` (another port or sub-domain), or
@@ -55,6 +56,7 @@ CALLBACK_BODY_LIMIT = (MAX_UPLOAD_BYTES + 2) // 3 * 4 + BODY_LIMIT
 #: Host names a lab always answers to.
 LOOPBACK_NAMES = frozenset({"localhost", "127.0.0.1", "::1"})
 _CALLBACKS = "/_dash-update-component"
+_UPLOAD = "/api/photo/upload"  # a photo's raw bytes: the photo tool's upload limit
 _GUARDED = ("/api/", _CALLBACKS)
 _SHOWN = 60  # characters of a refused host shown in the message
 
@@ -185,7 +187,7 @@ def _body_refusal(environ: dict[str, Any], path: str) -> tuple[str, str] | None:
     text = str(environ.get("CONTENT_LENGTH") or "0").strip()
     if not text.isdigit() or len(text) > 18:
         return "400 BAD REQUEST", "the Content-Length header is not a number of bytes"
-    limit = CALLBACK_BODY_LIMIT if path == _CALLBACKS else BODY_LIMIT
+    limit = {_CALLBACKS: CALLBACK_BODY_LIMIT, _UPLOAD: MAX_UPLOAD_BYTES}.get(path, BODY_LIMIT)
     if int(text) > limit:
         return "413 REQUEST ENTITY TOO LARGE", (
             f"the request body is larger than the limit of {limit:,} bytes"
