@@ -32,8 +32,9 @@ from __future__ import annotations
 import contextlib
 import os
 import re
-import tempfile
 from pathlib import Path
+
+from photogeom._files import atomic_file
 
 __all__ = ["MAX_SHARED_BYTES", "SharedFiles"]
 
@@ -69,15 +70,8 @@ class SharedFiles:
         path = self._path(key)
         if path is None:
             raise ValueError(f"not a key of the store: {key!r}")
-        fd, tmp = tempfile.mkstemp(dir=self.directory, prefix=".tmp-", suffix=".part")
-        try:
-            with os.fdopen(fd, "wb") as out:
-                out.write(data)
-            os.replace(tmp, path)
-        except BaseException:
-            with contextlib.suppress(OSError):
-                os.unlink(tmp)
-            raise
+        with atomic_file(path) as out:  # ".<key>.item.<random>.part" until renamed
+            out.write(data)
         self._evict(keep=path)
 
     def get(self, key: object) -> bytes | None:
