@@ -41,6 +41,7 @@ from photogeom.parallelogram._camera_start import (
     orthocentre,
 )
 from photogeom.parallelogram._camera_vanishing import (
+    _cross3,
     direction_of_vanishing_point,
     focal_length_from_vanishing_points,
 )
@@ -121,7 +122,7 @@ def _vanishing_points(
     centre, span = ends.mean(axis=0), max(float(np.ptp(ends, axis=0).max()), 1e-300)
     for n, i in enumerate(seen):
         for j in seen[n + 1 :]:
-            gap = np.cross(_conditioned(vps[i], centre, span), _conditioned(vps[j], centre, span))
+            gap = _cross3(_conditioned(vps[i], centre, span), _conditioned(vps[j], centre, span))
             if float(np.linalg.norm(gap)) < COINCIDENT:
                 raise DegenerateConfigurationError(
                     f"axis_lines: the vanishing points of {AXES[i]} and {AXES[j]} coincide "
@@ -206,11 +207,11 @@ def _rotation(
             d[2] = _flip_unless(d[2], d[2][1], d[2][2])  # up in the image, else backwards
             pair = (h, 2)
         else:
-            z = np.cross(d[0], d[1])
+            z = _cross3(d[0], d[1])
             d[1] = _flip_unless(d[1], z[1], z[2])  # X x Y up in the image
             pair = (0, 1)
     third = ({0, 1, 2} - set(pair)).pop()
-    cross = np.cross(d[(third + 1) % 3], d[(third + 2) % 3])  # right-handed
+    cross = _cross3(d[(third + 1) % 3], d[(third + 2) % 3])  # right-handed
     if third in vps:  # seen: its measured direction, with the sign of the cross product
         measured = direction_of_vanishing_point(homogeneous_to_photo(vps[third], pp), c)
         d[third] = measured if measured @ cross > 0 else -measured

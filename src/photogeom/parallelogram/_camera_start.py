@@ -17,6 +17,7 @@ from photogeom.core.similarity import similarity_transform
 from photogeom.errors import DegenerateConfigurationError, InputError
 from photogeom.parallelogram._camera_model import JointModel
 from photogeom.parallelogram._camera_problem import CameraProblem, Condition, Item
+from photogeom.parallelogram._camera_vanishing import _cross3
 from photogeom.parallelogram._lines import (
     corner_points,
     fit_vanishing_point,
@@ -176,8 +177,8 @@ def _focal_from_plane(item: Item, pp: FloatArray) -> float | None:
         return None
     P = item.object_points
     e1 = (P[1] - P[0]) / np.linalg.norm(P[1] - P[0])
-    n = np.cross(P[1] - P[0], P[3] - P[0])
-    e2 = np.cross(n / np.linalg.norm(n), e1)
+    n = _cross3(P[1] - P[0], P[3] - P[0])
+    e2 = _cross3(n / np.linalg.norm(n), e1)
     plane = np.stack([(P - P[0]) @ e1, (P - P[0]) @ e2], axis=-1)
     xy = _photo_corners(image_corners(item), pp)
     rows = []
@@ -258,7 +259,7 @@ def _lines_start(model: JointModel, x: FloatArray) -> None:
             hd = model.image(x, across[None, :], point=False)[0]
             p = np.concatenate([segs[:, :2], np.ones((len(segs), 1))], -1)
             q = np.concatenate([segs[:, 2:], np.ones((len(segs), 1))], -1)
-            lines = np.cross(p, q)
+            lines = _cross3(p, q)
             s0 = model.layout.line_start[k][j]
             x[s0 : s0 + len(segs)] = -(lines @ h1) / (lines @ hd)
 
@@ -344,9 +345,9 @@ def _anchor(
         return axes_rotation, np.zeros(3), 1.0, -1
     m = models[0]
     e1 = (m[1] - m[0]) / np.linalg.norm(m[1] - m[0])
-    e3 = np.cross(m[1] - m[0], m[3] - m[0])
+    e3 = _cross3(m[1] - m[0], m[3] - m[0])
     e3 /= np.linalg.norm(e3)
-    R = np.stack([e1, np.cross(e3, e1), e3])  # rows: the plane frame's axes
+    R = np.stack([e1, _cross3(e3, e1), e3])  # rows: the plane frame's axes
     R = R if axes_rotation is None else axes_rotation
     scale = _scale_from_distance(problem.items[0], m) or 1.0 / float(np.linalg.norm(m[1] - m[0]))
     return R, -scale * (R @ m[0]), scale, -1

@@ -161,14 +161,14 @@ def rotation_from_vanishing_points(
     """
     d1 = direction_of_vanishing_point(point_1, focal_length)
     d2 = direction_of_vanishing_point(point_2, focal_length)
-    e3 = np.cross(d1, d2)
+    e3 = _cross3(d1, d2)
     n3 = float(np.linalg.norm(e3))
     if n3 < 1e-12:
         raise DegenerateConfigurationError(
             "the two vanishing points coincide, so they do not span a plane"
         )
     e3 /= n3
-    return np.stack([d1, np.cross(e3, d1), e3])
+    return np.stack([d1, _cross3(e3, d1), e3])
 
 
 # --------------------------------------------------------------------------------------
