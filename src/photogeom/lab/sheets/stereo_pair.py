@@ -194,8 +194,10 @@ def restitute(step: int, rotation_error: tuple[float, float, float]) -> Restitut
     return _restitute(int(step), (float(error[0]), float(error[1]), float(error[2])))
 
 
-#: Restitutions kept (each a few hundred kB at the smallest step).
-RESTITUTION_CACHE = 8
+#: Restitutions kept: the one the view looks at and the one before (while the view
+#: moves, one is enough; any other parameter makes every frame new). At the smallest step
+#: (2) one holds about 90,000 points, 13 MB with its coloured copy.
+RESTITUTION_CACHE = 2
 
 
 @lru_cache(maxsize=RESTITUTION_CACHE)
