@@ -18,6 +18,7 @@ from photogeom.core.camera import FrameCamera, opencv_from_exterior
 from photogeom.errors import DegenerateConfigurationError, InputError
 from photogeom.parallelogram._lines import (
     check_segments,
+    corner_points,
     corners_from_sides,
     direction_of_vanishing_point,
     fit_vanishing_point,
@@ -275,3 +276,19 @@ def test_segment_line_covariance_is_exact_first_order():
     np.testing.assert_allclose(np.cov(samples.T)[:2, :2], cov[:2, :2], rtol=0.1, atol=0.03)
     assert np.std(samples[:, 2]) == pytest.approx(math.sqrt(cov[2, 2]), rel=0.1)
     assert line @ [10.0, 20.0, 1.0] == pytest.approx(0.0, abs=1e-9)
+
+
+def test_corner_points_are_the_corners_of_corners_from_sides_bit_for_bit():
+    """The start values' covariance-free intersections (written by components) against
+    corners_from_sides (numpy's cross): the same bits, and the same refusal."""
+    rng = np.random.default_rng(12)
+    for _ in range(200):
+        sides = rng.normal(0.0, 500.0, (4, 4))
+        assert np.array_equal(corner_points(sides), corners_from_sides(sides)[0])
+    parallel = np.array([[0, 0, 1, 0], [0, 1, 1, 1], [0, 0, 0, 1], [5, 0, 5, 1.0]])
+    with pytest.raises(DegenerateConfigurationError) as slow:
+        corners_from_sides(parallel)
+    with pytest.raises(DegenerateConfigurationError) as fast:
+        corner_points(parallel)
+    assert str(fast.value) == str(slow.value)
+    assert "sides 1 and 2 are parallel" in str(fast.value)
