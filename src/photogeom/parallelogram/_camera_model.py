@@ -210,7 +210,7 @@ class JointModel:
         c, pp, R, X0 = self.frame_parts(x) if parts is None else parts
         d = X - X0[..., None, :] if point else X
         p = d @ R  # rows d^T R: each (R^T d)^T
-        out = np.empty(np.broadcast_shapes(p.shape), dtype=p.dtype)
+        out = np.empty(p.shape, dtype=p.dtype)
         w = out[..., 2]
         np.negative(p[..., 2], out=w)
         out[..., 0] = pp[..., None, 0] * w + c[..., None] * p[..., 0]
@@ -294,8 +294,9 @@ class JointModel:
 
 def _cross(p: Arr, q: Arr) -> Arr:
     """p x q along the last axis, written out (complex-safe, broadcasting)."""
-    out = np.empty(np.broadcast_shapes(p.shape, q.shape), dtype=np.result_type(p, q))
-    out[..., 0] = p[..., 1] * q[..., 2] - p[..., 2] * q[..., 1]
+    c0 = p[..., 1] * q[..., 2] - p[..., 2] * q[..., 1]
+    out = np.empty((*c0.shape, 3), dtype=c0.dtype)
+    out[..., 0] = c0
     out[..., 1] = p[..., 2] * q[..., 0] - p[..., 0] * q[..., 2]
     out[..., 2] = p[..., 0] * q[..., 1] - p[..., 1] * q[..., 0]
     return out

@@ -186,8 +186,9 @@ def _tangent_basis(V: FloatArray) -> FloatArray:
 
 def _cross3(p: FloatArray, q: FloatArray) -> FloatArray:
     """p x q (..., 3) written out (numpy's general cross costs more on a few vectors)."""
-    out = np.empty(np.broadcast_shapes(p.shape, q.shape))
-    out[..., 0] = p[..., 1] * q[..., 2] - p[..., 2] * q[..., 1]
+    c0 = p[..., 1] * q[..., 2] - p[..., 2] * q[..., 1]
+    out = np.empty((*np.shape(c0), 3))
+    out[..., 0] = c0
     out[..., 1] = p[..., 2] * q[..., 0] - p[..., 0] * q[..., 2]
     out[..., 2] = p[..., 0] * q[..., 1] - p[..., 1] * q[..., 0]
     return out
