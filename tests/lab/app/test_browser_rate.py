@@ -12,6 +12,7 @@ from typing import Any
 import pytest
 
 from lab_support import lab, open_sheet, settle
+from photogeom.lab.sheets import all_sheets
 
 pytestmark = pytest.mark.browser
 
@@ -112,19 +113,44 @@ FRESH_PLOT = """async () => {
 }"""
 
 
-@pytest.mark.parametrize(("sheet", "param"), [("stereo_pair", None), ("resampling", None)])
-def test_moved_clouds_and_images_draw_what_a_fresh_plot_draws(lab_server, page, sheet, param):
-    """On sheets whose images change while a key is held (a marker cloud drawn as an
-    image, resampled rasters) the frames take the fast path (traces moved, images
-    updated alone); what they leave is what a fresh plot of the same frame draws."""
+#: Sheets whose images move while their default parameter is held.
+MOVING_IMAGES = ("stereo_pair", "resampling")
+
+
+#: Held frames that differ from a fresh plot, found by this test and as they were before
+#: the frames went one ahead (the lab.js of 484bcf8 draws the same): both frames go
+#: through Plotly.react. Strict: the day they match, the mark must go.
+REACT_DIFFERS = {
+    "laser": "after Plotly.react a dashed line (trace 9) is drawn without its dash",
+    "parallelogram": "after Plotly.react one panel's x axis is not a fresh plot's "
+    "(its traces and cloud image 8.75 px off)",
+}
+
+
+def sheet_params() -> list[Any]:
+    return [
+        pytest.param(s.name, marks=pytest.mark.xfail(strict=True, reason=REACT_DIFFERS[s.name]))
+        if s.name in REACT_DIFFERS
+        else s.name
+        for s in all_sheets()
+    ]
+
+
+@pytest.mark.parametrize("sheet", sheet_params())
+def test_held_frames_draw_what_a_fresh_plot_draws_on_every_sheet(lab_server, page, sheet):
+    """Whatever path a held key's frames take (Plotly.react, traces moved by
+    Plotly.animate, titles written in place, images updated alone where a marker cloud
+    drawn as an image or a resampled raster moves), what they leave is what a fresh plot
+    of the same frame draws: traces, images, ticks and titles."""
     open_sheet(page, lab_server.url, f"/{sheet}", sheet)
     page.mouse.click(5, 990)
     page.keyboard.press("Shift+W")  # small steps: the held key stays within the range
     images0 = lab(page, "S.imagesMoved")
     hold_until(page, 4)
-    assert lab(page, "S.imagesMoved") > images0, "no frame took the images' fast path"
     held = page.evaluate(DRAWN)
-    assert held["images"], f"{sheet} draws no image"
+    if sheet in MOVING_IMAGES:
+        assert held["images"], f"{sheet} draws no image"
+        assert lab(page, "S.imagesMoved") > images0, "no frame took the images' fast path"
     page.evaluate(FRESH_PLOT)
     fresh = page.evaluate(DRAWN)
     for part in ("images", "ticks", "titles", "traces"):
