@@ -54,6 +54,27 @@ def settle(page: Any, timeout_ms: int = 20_000) -> None:
     )
 
 
+def open_photo_tool(page: Any, base: str) -> None:
+    """Open the photo tool (/photo) and wait until its default measurement is solved and
+    drawn."""
+    page.goto(base + "/photo")
+    page.wait_for_function(
+        "window.pgPhoto && window.pgPhoto.photo && window.pgPhoto.drawnVersion > 0",
+        timeout=30_000,
+    )
+    settle_photo(page)
+
+
+def settle_photo(page: Any) -> None:
+    """Wait until the photo tool's newest edit is solved and drawn (nothing in flight, no
+    drag going on)."""
+    page.wait_for_function(
+        "(() => { const P = window.pgPhoto;"
+        " return !P.inflight && P.drawnVersion === P.version && !P.drag; })()",
+        timeout=20_000,
+    )
+
+
 def lab(page: Any, expr: str) -> Any:
     """Evaluate ``expr`` in the page with ``S`` bound to lab.js's state (window.pgLab)."""
     return page.evaluate(f"(() => {{ const S = window.pgLab; return {expr}; }})()")

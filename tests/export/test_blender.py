@@ -3,8 +3,6 @@ its camera projecting the corners to the measured pixels (world_to_camera_view).
 
 from __future__ import annotations
 
-import importlib.util
-import json
 import struct
 import subprocess
 import sys
@@ -13,59 +11,11 @@ import zlib
 import numpy as np
 import pytest
 
+from blender_support import blender_report, needs_bpy
 from export.export_cases import SHOTS, Shot, camera_block_result, make_shot, orient_result
 from photogeom.core.camera import FrameCamera
 from photogeom.errors import InputError
 from photogeom.export import blender_values, camera_from_result, write_blender
-
-HAVE_BPY = importlib.util.find_spec("bpy") is not None
-needs_bpy = pytest.mark.skipif(
-    not HAVE_BPY, reason="bpy (Blender as a Python module) is not installed"
-)
-
-#: Runs the script in a fresh Blender scene, then reports what Blender made of it.
-RUN_IN_BLENDER = r"""
-import json, sys
-import bpy
-from bpy_extras.object_utils import world_to_camera_view
-from mathutils import Vector
-
-bpy.ops.wm.read_factory_settings(use_empty=True)
-script, points = sys.argv[1], json.loads(sys.argv[2])
-with open(script) as f:
-    exec(compile(f.read(), script, "exec"), {"__name__": "__main__"})
-scene = bpy.context.scene
-cam = scene.camera
-render = scene.render
-w, h = render.resolution_x, render.resolution_y
-ndc = [list(world_to_camera_view(scene, cam, Vector(p))) for p in points]
-empties = {o.name: list(o.location) for o in bpy.data.objects if o.type == "EMPTY"}
-meshes = [len(o.data.polygons) for o in bpy.data.objects if o.type == "MESH"]
-backgrounds = [b.image.filepath for b in cam.data.background_images if b.image]
-report = {"size": [w, h, render.resolution_percentage], "ndc": ndc, "empties": empties,
-          "faces": meshes, "backgrounds": backgrounds, "fit": cam.data.sensor_fit,
-          "show_background": cam.data.show_background_images, "camera": cam.name}
-print("REPORT " + json.dumps(report))
-"""
-
-
-def _run_blender(script, points):
-    proc = subprocess.run(
-        [
-            sys.executable,
-            "-c",
-            RUN_IN_BLENDER,
-            str(script),
-            json.dumps(np.asarray(points).tolist()),
-        ],
-        capture_output=True,
-        text=True,
-        timeout=300,
-        check=False,
-    )
-    lines = [line for line in proc.stdout.splitlines() if line.startswith("REPORT ")]
-    assert proc.returncode == 0 and lines, proc.stderr[-2000:]
-    return json.loads(lines[-1][len("REPORT ") :])
 
 
 def _pixels(report):
@@ -84,7 +34,7 @@ def test_blender_runs_the_script_and_its_camera_projects_the_corners_to_the_meas
     # own numpy bridge is lost, the camera API (mathutils, bpy_extras) is not.
     model = camera_from_result(orient_result(shot), image_size=shot.image_size)
     script = write_blender(model, tmp_path / "camera.py")
-    report = _run_blender(script, shot.object_points)
+    report = blender_report(script, shot.object_points)
     assert report["size"] == [*shot.image_size, 100]
     assert report["fit"] == (
         "HORIZONTAL" if shot.image_size[0] >= shot.image_size[1] else "VERTICAL"
@@ -126,7 +76,7 @@ def test_the_photo_is_the_background_and_two_parallelograms_give_two_faces(tmp_p
     photo = _png(tmp_path / "facade.png", *shot.image_size)
     model = camera_from_result(camera_block_result(shot), image_size=shot.image_size)
     script = write_blender(model, tmp_path / "camera.py", image=photo)
-    report = _run_blender(script, model.points)
+    report = blender_report(script, model.points)
     assert report["backgrounds"] == [str(photo)] and report["show_background"]
     assert report["faces"] == [2] and len(report["empties"]) == 8
     uv, _ = _pixels(report)
@@ -138,7 +88,7 @@ def test_a_missing_photo_leaves_the_camera_without_background(tmp_path):
     shot = SHOTS["landscape"]
     model = camera_from_result(camera_block_result(shot), image_size=shot.image_size)
     script = write_blender(model, tmp_path / "camera.py", image=tmp_path / "gone.png")
-    report = _run_blender(script, shot.object_points)
+    report = blender_report(script, shot.object_points)
     assert report["backgrounds"] == []
 
 
@@ -249,7 +199,7 @@ def test_map_coordinates_are_moved_to_an_origin_near_the_scene_for_single_precis
     values = blender_values(model)
     mean = np.vstack([shot.camera.projection_centre, shot.object_points]).mean(axis=0)
     np.testing.assert_array_equal(values["origin"], np.round(mean))  # whole metres
-    report = _run_blender(
+    report = blender_report(
         write_blender(model, tmp_path / "camera.py"), shot.object_points - values["origin"]
     )
     uv, _ = _pixels(report)

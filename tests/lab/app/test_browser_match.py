@@ -17,29 +17,11 @@ from typing import Any
 import numpy as np
 import pytest
 
-from lab_support import SHOTS
+from blender_support import blender_report
+from lab_support import SHOTS, open_photo_tool, settle_photo
 from photogeom.lab.app._photo_scene import PANEL, PAVING, scene_truth
 
 pytestmark = pytest.mark.browser
-
-
-def open_tool(page: Any, base: str) -> None:
-    """Open /photo and wait until the default measurement is solved and drawn."""
-    page.goto(base + "/photo")
-    page.wait_for_function(
-        "window.pgPhoto && window.pgPhoto.photo && window.pgPhoto.drawnVersion > 0",
-        timeout=30_000,
-    )
-    settle(page)
-
-
-def settle(page: Any) -> None:
-    """Wait until the newest edit is solved and drawn (nothing in flight)."""
-    page.wait_for_function(
-        "(() => { const P = window.pgPhoto;"
-        " return !P.inflight && P.drawnVersion === P.version && !P.drag; })()",
-        timeout=20_000,
-    )
 
 
 def tool(page: Any, expr: str) -> Any:
@@ -75,7 +57,7 @@ def click(page: Any, uv: Any) -> None:
 
 def clear(page: Any) -> None:
     page.click("#pgm-clear")
-    settle(page)
+    settle_photo(page)
 
 
 def along(p: np.ndarray, q: np.ndarray, t0: float = 0.15, t1: float = 0.85) -> list[np.ndarray]:
@@ -111,18 +93,18 @@ def draw_two_axes(page: Any) -> None:
     page.keyboard.press("2")
     drag(page, *along(c[0], c[3]))
     drag(page, *along(c[1], c[2]))
-    settle(page)
+    settle_photo(page)
 
 
 def test_two_segments_per_axis_drawn_with_the_mouse_give_the_focal_length(
     lab_server: Any, page: Any
 ) -> None:
-    open_tool(page, lab_server.url)
+    open_photo_tool(page, lab_server.url)
     clear(page)
     page.check("input[name=pgm-pp][value=centre]")  # two axes: the principal point given
     page.fill("#pgm-distance", "")
     page.press("#pgm-distance", "Enter")
-    settle(page)
+    settle_photo(page)
     assert tool(page, "P.lastBody.principal_point") == [449.5, 299.5]
     assert tool(page, "P.result.ok") is False  # nothing measured: says what to add
     assert page.inner_text("#pgm-message").strip()
@@ -147,7 +129,7 @@ def test_two_segments_per_axis_drawn_with_the_mouse_give_the_focal_length(
     a, b = along(c[0], c[1], 0.3, 0.7)
     page.keyboard.press("1")
     drag(page, a, b + np.array([0.0, 6.0]))
-    settle(page)
+    settle_photo(page)
     sigma = tool(page, "P.result.residuals.sigma")
     halos = page.eval_on_selector_all(
         ".pgm-halo",
@@ -164,7 +146,7 @@ def test_two_segments_per_axis_drawn_with_the_mouse_give_the_focal_length(
 def test_a_nudged_endpoint_moves_by_tenths_and_undo_brings_the_numbers_back(
     lab_server: Any, page: Any
 ) -> None:
-    open_tool(page, lab_server.url)  # the default measurement: the paving's lines
+    open_photo_tool(page, lab_server.url)  # the default measurement: the paving's lines
     lines = "JSON.stringify(P.rects[0].lines)"
     before, readout = tool(page, lines), page.inner_text("#pgm-readout")
     end = tool(page, "P.rects[0].lines.direction_1[0].slice(2)")
@@ -173,33 +155,33 @@ def test_a_nudged_endpoint_moves_by_tenths_and_undo_brings_the_numbers_back(
     for _ in range(3):
         page.keyboard.press("ArrowRight")
     page.keyboard.press("Shift+ArrowUp")
-    settle(page)
+    settle_photo(page)
     moved = tool(page, "P.rects[0].lines.direction_1[0].slice(2)")
     assert moved[0] == pytest.approx(end[0] + 0.3, abs=1e-9)
     assert moved[1] == pytest.approx(end[1] - 1.0, abs=1e-9)
     assert page.inner_text("#pgm-readout") != readout
     for _ in range(4):
         page.keyboard.press("Control+z")
-    settle(page)
+    settle_photo(page)
     assert tool(page, lines) == before
     assert page.inner_text("#pgm-readout") == readout  # the numbers return exactly
     page.keyboard.press("Control+Shift+z")
     page.keyboard.press("Control+y")
-    settle(page)
+    settle_photo(page)
     again = tool(page, "P.rects[0].lines.direction_1[0].slice(2)")
     assert again[0] == pytest.approx(end[0] + 0.2, abs=1e-9) and again[1] == end[1]
     # delete the selected segment, and undo the delete
     page.keyboard.press("Delete")
-    settle(page)
+    settle_photo(page)
     assert tool(page, "P.rects[0].lines.direction_1.length") == 2
     page.keyboard.press("Control+z")
-    settle(page)
+    settle_photo(page)
     assert tool(page, "P.rects[0].lines.direction_1.length") == 3
     assert page.console_errors == []
 
 
 def test_dragging_an_end_shows_the_loupe_and_the_wheel_zooms(lab_server: Any, page: Any) -> None:
-    open_tool(page, lab_server.url)
+    open_photo_tool(page, lab_server.url)
     clear(page)
     draw_two_axes(page)
     end = tool(page, "P.axisLines.y[1].slice(0, 2)")
@@ -210,7 +192,7 @@ def test_dragging_an_end_shows_the_loupe_and_the_wheel_zooms(lab_server: Any, pa
     assert page.eval_on_selector("#pgm-loupe", "e => getComputedStyle(e).display") == "block"
     page.screenshot(path=str(SHOTS / "photo_match_loupe.png"))
     page.mouse.up()
-    settle(page)
+    settle_photo(page)
     assert page.eval_on_selector("#pgm-loupe", "e => getComputedStyle(e).display") == "none"
     moved = tool(page, "P.axisLines.y[1].slice(0, 2)")
     assert moved[0] > end[0] + 10 and moved[1] > end[1] + 5
@@ -235,13 +217,13 @@ def test_dragging_an_end_shows_the_loupe_and_the_wheel_zooms(lab_server: Any, pa
 def place(page: Any, corners: np.ndarray) -> None:
     for uv in scene_truth().project(corners):
         click(page, uv)
-    settle(page)
+    settle_photo(page)
 
 
 def test_a_second_rectangle_in_a_perpendicular_plane_gives_the_principal_point(
     lab_server: Any, page: Any
 ) -> None:
-    open_tool(page, lab_server.url)
+    open_photo_tool(page, lab_server.url)
     clear(page)
     page.check("input[name=pgm-pp][value=estimate]")
     page.keyboard.press("r")
@@ -268,18 +250,18 @@ def test_a_second_rectangle_in_a_perpendicular_plane_gives_the_principal_point(
     click(page, tool(page, "P.rects[0].corners[0]"))
     assert tool(page, "P.sel") == {"kind": "rect", "index": 0, "end": 0}
     page.select_option("#pgm-plane", "yz")
-    settle(page)
+    settle_photo(page)
     assert tool(page, "P.rects[0].plane") == "yz" and tool(page, "P.rects[1].plane") == "xz"
     page.keyboard.press("Control+z")
-    settle(page)
+    settle_photo(page)
     assert tool(page, "P.rects[0].plane") == "xy" and page.inner_text("#pgm-readout") == readout
     # the second rectangle deleted through a corner, and brought back
     click(page, tool(page, "P.rects[1].corners[2]"))
     page.keyboard.press("Delete")
-    settle(page)
+    settle_photo(page)
     assert tool(page, "P.rects.length") == 1 and tool(page, "P.result.ok") is False
     page.keyboard.press("Control+z")
-    settle(page)
+    settle_photo(page)
     assert tool(page, "P.rects.length") == 2 and page.inner_text("#pgm-readout") == readout
     assert page.console_errors == []
 
@@ -298,7 +280,7 @@ def test_save_and_load_give_the_same_measurement_and_numbers(
         "request",
         lambda r: posted.append(r.post_data_json) if r.url.endswith("/api/photo/solve") else None,
     )
-    open_tool(page, lab_server.url)
+    open_photo_tool(page, lab_server.url)
     saved = download(page, "#pgm-save")
     doc = json.loads(saved.read_text())
     assert doc["_photo"]["key"] == "scene" and doc["frame"] == "pixel"
@@ -310,7 +292,7 @@ def test_save_and_load_give_the_same_measurement_and_numbers(
     target.write_text(saved.read_text())
     page.set_input_files("#pgm-load", str(target))
     page.wait_for_function("window.pgPhoto.rects.length > 0")
-    settle(page)
+    settle_photo(page)
     assert page.inner_text("#pgm-readout") == readout
     again = download(page, "#pgm-save")
     assert json.loads(again.read_text()) == doc
@@ -333,38 +315,6 @@ def test_save_and_load_give_the_same_measurement_and_numbers(
     assert page.console_errors == []
 
 
-RUN_IN_BLENDER = r"""
-import json, sys
-import bpy
-bpy.ops.wm.read_factory_settings(use_empty=True)
-script = sys.argv[1]
-with open(script) as f:
-    exec(compile(f.read(), script, "exec"), {"__name__": "__main__"})
-scene = bpy.context.scene
-cam = scene.camera
-print("REPORT " + json.dumps({
-    "lens": cam.data.lens, "sensor": cam.data.sensor_width, "fit": cam.data.sensor_fit,
-    "size": [scene.render.resolution_x, scene.render.resolution_y],
-    "location": list(cam.matrix_world.translation)}))
-"""
-
-
-def blender_report(script: Path) -> dict[str, Any]:
-    import subprocess
-    import sys
-
-    proc = subprocess.run(
-        [sys.executable, "-c", RUN_IN_BLENDER, str(script)],
-        capture_output=True,
-        text=True,
-        timeout=300,
-        check=False,
-    )
-    lines = [line for line in proc.stdout.splitlines() if line.startswith("REPORT ")]
-    assert proc.returncode == 0 and lines, proc.stderr[-2000:]
-    return json.loads(lines[-1][len("REPORT ") :])
-
-
 def test_every_export_downloads_and_its_reader_finds_the_scene_camera(
     lab_server: Any, page: Any, tmp_path: Path
 ) -> None:
@@ -374,7 +324,7 @@ def test_every_export_downloads_and_its_reader_finds_the_scene_camera(
     import pycolmap
     from PIL import Image
 
-    open_tool(page, lab_server.url)
+    open_photo_tool(page, lab_server.url)
     truth = tool(page, "P.result.truth")
     camera = tool(page, "P.result.camera")
     X0 = np.array(truth["projection_centre"])
@@ -417,7 +367,7 @@ def test_every_export_downloads_and_its_reader_finds_the_scene_camera(
     path = download(page, ".pgm-export[data-fmt=blender]")
     assert path.read_text().lstrip().startswith(("#", "import", '"""'))
     report = blender_report(path)
-    assert report["size"] == [900, 600]
+    assert report["size"][:2] == [900, 600]
     c = report["lens"] / report["sensor"] * 900  # sensor fit across the longer side
     assert c == pytest.approx(1000.0, rel=1e-6)
     np.testing.assert_allclose(report["location"], X0, atol=1e-5)
@@ -433,7 +383,7 @@ def test_light_and_dark_themes_and_the_sheets_untouched(lab_server: Any, page: A
     assert page.evaluate("window.pgPhoto && window.pgPhoto.root") is None  # inert on a sheet
     page.click("#pg-menu-photo")  # into the tool without a reload
     page.wait_for_function("window.pgPhoto.photo && window.pgPhoto.drawnVersion > 0")
-    settle(page)
+    settle_photo(page)
     light = page.eval_on_selector(".pgm-panel", "e => getComputedStyle(e).backgroundColor")
     page.screenshot(path="/tmp/p1_light.png", full_page=True)
     page.emulate_media(color_scheme="dark")
@@ -447,7 +397,7 @@ def test_light_and_dark_themes_and_the_sheets_untouched(lab_server: Any, page: A
 def test_rapid_edits_keep_one_request_in_flight_and_the_newest_wins(
     lab_server: Any, page: Any
 ) -> None:
-    open_tool(page, lab_server.url)
+    open_photo_tool(page, lab_server.url)
     flight = {"now": 0, "most": 0, "sent": 0}
 
     def sent(request: Any) -> None:
@@ -465,11 +415,11 @@ def test_rapid_edits_keep_one_request_in_flight_and_the_newest_wins(
     page.on("requestfailed", done)
     end = tool(page, "P.rects[0].lines.direction_2[1].slice(0, 2)")
     click(page, end)
-    settle(page)
+    settle_photo(page)
     flight["sent"] = 0
     for _ in range(25):  # as fast as the keyboard repeats, without waiting for answers
         page.keyboard.press("ArrowDown", delay=0)
-    settle(page)
+    settle_photo(page)
     assert flight["most"] == 1 and 1 <= flight["sent"] < 25
     moved = tool(page, "P.rects[0].lines.direction_2[1].slice(0, 2)")
     assert moved[1] == pytest.approx(end[1] + 2.5, abs=1e-9)

@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from lab_support import SHOTS
+from lab_support import SHOTS, open_photo_tool, settle_photo
 from photogeom.core.camera import FrameCamera
 from photogeom.core.rotation import matrix_from_opk
 from photogeom.errors import InputError
@@ -139,23 +139,6 @@ def test_principal_point_override(tmp_path: Path) -> None:
 
 
 # --- the browser: uploads through the photo tool ------------------------------------------
-def open_tool(page: Any, base: str) -> None:
-    page.goto(base + "/photo")
-    page.wait_for_function(
-        "window.pgPhoto && window.pgPhoto.photo && window.pgPhoto.drawnVersion > 0",
-        timeout=30_000,
-    )
-    settle(page)
-
-
-def settle(page: Any) -> None:
-    page.wait_for_function(
-        "(() => { const P = window.pgPhoto;"
-        " return !P.inflight && P.drawnVersion === P.version; })()",
-        timeout=20_000,
-    )
-
-
 def message(page: Any) -> str:
     return page.inner_text("#pgm-message")
 
@@ -166,7 +149,7 @@ def test_uploads_bad_ones_refused_and_a_png_loaded_and_measured(
 ) -> None:
     import json
 
-    open_tool(page, lab_server.url)
+    open_photo_tool(page, lab_server.url)
     name_shown = page.inner_text("#pgm-photo-name")
     bad = [
         ("notes.png", b"these are not pixels\n" * 20, "not an image"),
@@ -190,7 +173,7 @@ def test_uploads_bad_ones_refused_and_a_png_loaded_and_measured(
     png = synthetic_png(tmp_path / "rectangle.png")
     page.set_input_files("#pgm-upload", str(png))
     page.wait_for_function("window.pgPhoto.photo.name === 'rectangle.png'")
-    settle(page)
+    settle_photo(page)
     key = page.evaluate("window.pgPhoto.photo.key")
     assert page.evaluate("window.pgPhoto.photo.size") == list(SIZE)
     href = page.get_attribute("#pgm-image", "href")
@@ -208,7 +191,7 @@ def test_uploads_bad_ones_refused_and_a_png_loaded_and_measured(
     target.write_text(json.dumps(doc))
     page.set_input_files("#pgm-load", str(target))
     page.wait_for_function("window.pgPhoto.rects.length === 1")
-    settle(page)
+    settle_photo(page)
     assert page.evaluate("window.pgPhoto.result.ok"), message(page)
     c = page.evaluate("window.pgPhoto.result.camera.focal_length")
     assert c == pytest.approx(FOCAL, rel=1e-6)
@@ -228,12 +211,12 @@ def test_uploads_bad_ones_refused_and_a_png_loaded_and_measured(
 
 @pytest.mark.browser
 def test_the_middlebury_example_is_the_second_photo(lab_server: Any, page: Any) -> None:
-    open_tool(page, lab_server.url)
+    open_photo_tool(page, lab_server.url)
     buttons = page.locator(".pgm-example")
     assert buttons.count() == 2 and "(default)" in buttons.nth(0).inner_text()
     buttons.nth(1).click()
     page.wait_for_function("window.pgPhoto.photo.key === 'motorcycle'")
-    settle(page)
+    settle_photo(page)
     assert page.evaluate("window.pgPhoto.photo.size") == [741, 500]
     assert page.evaluate("window.pgPhoto.rects.length") == 1
     assert message(page).strip()  # the shelf seen nearly face-on: the page says so

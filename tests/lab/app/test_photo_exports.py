@@ -5,11 +5,8 @@ PNG's tiles where the scene has them; uploads validated as the page's."""
 
 from __future__ import annotations
 
-import importlib.util
 import io
 import json
-import subprocess
-import sys
 import zipfile
 from collections.abc import Iterator
 from pathlib import Path
@@ -20,6 +17,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
+from blender_support import blender_report, needs_bpy
 from photogeom.lab.app import create_app
 from photogeom.lab.app._photo_api import register_photo_api
 from photogeom.lab.app._photo_scene import PAVING, default_measurement, scene_truth, truth_json
@@ -27,7 +25,6 @@ from photogeom.lab.app._photo_sources import MAX_UPLOAD_BYTES, MAX_UPLOAD_PIXELS
 from photogeom.parallelogram import camera_problem_from_json, orient_camera
 
 OPENCV_FLIP = np.diag([1.0, -1.0, -1.0])
-HAVE_BPY = importlib.util.find_spec("bpy") is not None
 
 
 @pytest.fixture(scope="module")
@@ -95,23 +92,7 @@ def test_colmap_zip_is_read_by_pycolmap(client: Any, tmp_path: Path) -> None:
     np.testing.assert_allclose(uv, truth_pixels(P), atol=1e-6)
 
 
-BLENDER = r"""
-import json, sys
-import bpy
-from bpy_extras.object_utils import world_to_camera_view
-from mathutils import Vector
-
-bpy.ops.wm.read_factory_settings(use_empty=True)
-with open(sys.argv[1]) as f:
-    exec(compile(f.read(), sys.argv[1], "exec"), {"__name__": "__main__"})
-scene = bpy.context.scene
-ndc = [list(world_to_camera_view(scene, scene.camera, Vector(p))) for p in json.loads(sys.argv[2])]
-photos = [b.image.filepath for b in scene.camera.data.background_images if b.image]
-print("REPORT " + json.dumps({"ndc": ndc, "lens": scene.camera.data.lens, "photos": photos}))
-"""
-
-
-@pytest.mark.skipif(not HAVE_BPY, reason="bpy (Blender as a Python module) is not installed")
+@needs_bpy
 def test_blender_script_makes_the_scene_camera(client: Any, tmp_path: Path) -> None:
     from photogeom.lab.app._photo_scene import scene_photo
 
@@ -119,18 +100,8 @@ def test_blender_script_makes_the_scene_camera(client: Any, tmp_path: Path) -> N
     script.write_bytes(export(client, "blender").get_data())
     (tmp_path / "scene.png").write_bytes(scene_photo().data)  # the photo beside it
     P = paving_corners_in_plane_frame()
-    proc = subprocess.run(
-        [sys.executable, "-c", BLENDER, str(script), json.dumps(P.tolist())],
-        capture_output=True,
-        text=True,
-        timeout=300,
-        check=False,
-        cwd=tmp_path,
-    )
-    lines = [x for x in proc.stdout.splitlines() if x.startswith("REPORT ")]
-    assert proc.returncode == 0 and lines, proc.stderr[-2000:]
-    report = json.loads(lines[-1][7:])
-    assert report["photos"] == ["scene.png"]  # the background image, by its file name
+    report = blender_report(script, P, cwd=tmp_path)
+    assert report["backgrounds"] == ["scene.png"]  # the background image, by its file name
     assert report["lens"] == pytest.approx(1000.0 * 36.0 / 900.0, rel=1e-6)  # mm
     ndc = np.array(report["ndc"])
     uv = np.stack([ndc[:, 0] * 900 - 0.5, (1.0 - ndc[:, 1]) * 600 - 0.5], axis=-1)
