@@ -695,20 +695,31 @@
       });
   }
 
-  /* After a drawn frame the next one waits until the browser has painted this one (a
-   * rendering step, requestAnimationFrame, has run), so that no drawn frame goes unseen;
-   * a timer in case the page is hidden and does not paint. */
-  function awaitPaint() {
-    var gen = S.gen, done = false;
+  /* After a drawn frame the next one waits until the browser has painted this one, so
+   * that no drawn frame goes unseen: until a rendering step (a requestAnimationFrame
+   * asked for when the drawing began) has run and the drawing is done, then a task
+   * later (after that step's paint). Plotly.animate draws in a rendering step itself,
+   * Plotly.react before one: both are painted in the first step after they began. A
+   * timer in case the page is hidden and does not paint. */
+  function paintWatch() {
+    var gen = S.gen, watch = {stepped: false, drawn: false, released: false};
     var release = function () {
-      if (done || gen !== S.gen) { return; }
-      done = true;
+      if (watch.released || gen !== S.gen) { return; }
+      watch.released = true;
       S.unpainted = false;
       pump();
     };
-    S.unpainted = true;
-    window.requestAnimationFrame(function () { setTimeout(release, 0); });
-    setTimeout(release, 1000);
+    watch.done = function () {
+      watch.drawn = true;
+      S.unpainted = true;
+      if (watch.stepped) { setTimeout(release, 0); }
+      setTimeout(release, 1000);
+    };
+    window.requestAnimationFrame(function () {
+      watch.stepped = true;
+      if (watch.drawn) { setTimeout(release, 0); }
+    });
+    return watch;
   }
 
   /* Draw the fetched frame, if the browser is free, and ask for the next one before the
@@ -737,6 +748,7 @@
     S.drawing = true;
     pipeline();
     request();
+    var watch = paintWatch();
     redraw(gd, j).then(function () {
       if (gen !== S.gen) { return; }
       drawn(frame, j);
@@ -746,7 +758,7 @@
       if (gen !== S.gen) { return; }
       S.drawing = false;
       pipeline();
-      awaitPaint();
+      watch.done();
     });
   }
 
