@@ -29,8 +29,12 @@ Goals (issue 14): >= 30 redraws a second on every sheet, 60 on the light ones
 (:data:`LIGHT_SHEETS`), median key-to-redraw latency <= 33 ms. The machine's cores and
 load average are printed with the figures: on a shared machine they are lower bounds.
 
+Then (issue 12, goal: <= 50 ms median) the photo tool's edit -> redrawn results, by
+benchmarks/lab_photo.py in a fresh process.
+
 Runs in a few minutes; prints PASS/MISS beside each goal. Usage: python benchmarks/lab.py
-[SHEET | SHEET:PARAMETER ...] (a SHEET:PARAMETER argument holds that parameter).
+[SHEET | SHEET:PARAMETER ...] [photo] (a SHEET:PARAMETER argument holds that parameter;
+``photo`` adds the photo tool to the sheets named, or alone measures only it).
 """
 
 from __future__ import annotations
@@ -40,6 +44,7 @@ import statistics
 import sys
 import threading
 import time
+from pathlib import Path
 from typing import Any
 
 from photogeom.lab.app.chromium import CHROMIUM, CHROMIUM_ARGS
@@ -356,7 +361,10 @@ def measure(page: Any, base: str, sheet: Any, param: str | None = None) -> None:
 def main() -> int:
     from photogeom.lab.sheets import all_sheets, get_sheet
 
-    args = sys.argv[1:]
+    args = [a for a in sys.argv[1:] if a != "photo"]
+    photo = len(args) < len(sys.argv[1:]) or not args  # "photo": the photo tool's part alone
+    if photo and not args and len(sys.argv) > 1:
+        return _photo_tool()
     only = {a for a in args if ":" not in a}
     asked = [tuple(a.split(":", 1)) for a in args if ":" in a]
     sheets = [s for s in all_sheets() if not args or s.name in only]
@@ -370,7 +378,15 @@ def main() -> int:
     if sheets:
         compute(sheets)
     browser(sheets, holds)
-    return 0
+    return _photo_tool() if photo else 0
+
+
+def _photo_tool() -> int:
+    """The photo tool's edit -> redrawn results (issue 12), in a fresh process."""
+    import subprocess
+
+    print("\nphoto tool (benchmarks/lab_photo.py):", flush=True)
+    return subprocess.call([sys.executable, str(Path(__file__).with_name("lab_photo.py"))])
 
 
 if __name__ == "__main__":

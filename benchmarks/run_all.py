@@ -13,6 +13,8 @@ import time
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
+#: scripts that another one runs as its part (lab.py ends with the photo tool's latency)
+PARTS = {"lab_photo"}
 
 
 def main() -> int:
@@ -22,7 +24,7 @@ def main() -> int:
     only = set(sys.argv[1:])
     failed = []
     for script in scripts:
-        if only and script.stem not in only:
+        if (only and script.stem not in only) or (not only and script.stem in PARTS):
             continue
         print(f"\n=== {script.stem} ===", flush=True)
         start = time.perf_counter()
