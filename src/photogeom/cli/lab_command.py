@@ -117,7 +117,7 @@ def register(subparsers: Any) -> None:
         type=bounded_int(0, MAX_FRAME_CACHE_MB),
         default=64,
         help="megabytes of recent frames each process keeps, so that a frame asked for "
-        f"again is not drawn again (default 64; 0 keeps none; at most {MAX_FRAME_CACHE_MB})",
+        f"again is not drawn again (default 64, 0 to {MAX_FRAME_CACHE_MB}; 0 keeps none)",
     )
     parser.add_argument(
         "--store-dir",
