@@ -93,6 +93,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     from photogeom.lab.app import create_app
     from photogeom.lab.app import photo as ph
     from photogeom.lab.app.photo_model import upload_corners
+    from photogeom.lab.app.server import FRAMES
 
     app = create_app()
     client = app.server.test_client()
@@ -125,6 +126,8 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         "frames": args.frames,
         "uploads": args.uploads,
         "photo_store_mb": round(ph.PHOTOS.nbytes / 2**20, 1),
+        "frame_cache_mb": round(FRAMES.nbytes / 2**20, 1),
+        "frame_cache_bound_mb": round(FRAMES.max_bytes / 2**20, 1),
         "statuses": dict(sorted(statuses.items())),
         "seconds": round(time.perf_counter() - start, 1),
     }

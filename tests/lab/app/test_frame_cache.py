@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import threading
 import time
+import tracemalloc
 from typing import Any
 
 import orjson
@@ -75,6 +76,22 @@ def test_the_cache_is_bounded_by_bytes_oldest_out_first():
     nothing = FrameCache(max_bytes=0)
     nothing.get_or_draw(sheet, (1,), lambda: b"a")
     assert len(nothing) == 0 and nothing.nbytes == 0
+
+
+def test_a_kept_frame_holds_its_bytes_and_no_more():
+    """orjson's bytes keep the capacity its writer grew to (2 MB for a 49 kB payload):
+    kept as they are, 64 MB of frames held 225 MB (tests/lab/test_memory.py)."""
+    payload = orjson.dumps({"x": list(range(10_000))})
+    cache = FrameCache(max_bytes=10 * len(payload))
+    tracemalloc.start()
+    try:
+        before = tracemalloc.get_traced_memory()[0]
+        frame = cache.get_or_draw("sheet", (1.0,), lambda: orjson.dumps({"x": list(range(10_000))}))
+        held = tracemalloc.get_traced_memory()[0] - before
+    finally:
+        tracemalloc.stop()
+    assert frame.body == payload
+    assert held < 1.5 * len(payload), held
 
 
 def test_two_sheets_of_one_name_never_share_frames():

@@ -135,7 +135,9 @@ class FrameCache:
             if not drawn:
                 break  # the other drawing is stuck: draw without it
         try:
-            body = draw()
+            # an exact copy: orjson's bytes keep the capacity its writer grew to (often
+            # several times the payload), which a cache of many frames would hold too
+            body = bytes(memoryview(draw()))
             frame = Frame(sheet, body, etag_of(body))
             with self._lock:  # kept before the waiters wake, so that they find it
                 self.misses += 1
