@@ -12,17 +12,14 @@ from __future__ import annotations
 
 import os
 import socket
-from collections.abc import Iterator
 from typing import Any
 from urllib.parse import quote, urlencode
 
 import orjson
-import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from photogeom.lab import sheets as registry
-from photogeom.lab.app import create_app
 
 EXAMPLES = int(os.environ.get("PHOTOGEOM_FUZZ_EXAMPLES", 50))
 SHEETS = [s.name for s in registry.all_sheets()]
@@ -33,11 +30,6 @@ FUZZ = settings(
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture],
     derandomize=True,
 )
-
-
-@pytest.fixture(scope="module")
-def client() -> Iterator[Any]:
-    yield create_app().server.test_client()
 
 
 HOSTILE_NUMBERS = "nan NaN inf -inf 1e400 -1e400 1e-310 -0 0x10 1_0 ٥ ５ 1e308 -1e308 0 1 -1 45.5"

@@ -8,7 +8,6 @@ import copy
 import json
 import math
 import os
-from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -18,8 +17,6 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from photogeom.lab.app import create_app
-from photogeom.lab.app._photo_api import register_photo_api
 from photogeom.lab.app._photo_scene import default_measurement, panel_segments, scene_truth
 from photogeom.lab.app._security import BODY_LIMIT
 from photogeom.parallelogram import camera_problem_from_json, orient_camera
@@ -32,14 +29,6 @@ FUZZ = settings(
     derandomize=True,
 )
 OPENCV_FLIP = np.diag([1.0, -1.0, -1.0])
-
-
-@pytest.fixture(scope="module")
-def client() -> Iterator[Any]:
-    app = create_app()
-    if not any(r.rule == "/api/photo/solve" for r in app.server.url_map.iter_rules()):
-        register_photo_api(app.server)  # until the page registers it itself
-    yield app.server.test_client()
 
 
 def post(client: Any, doc: Any, path: str = "/api/photo/solve", **kw: Any) -> Any:

@@ -8,7 +8,6 @@ from __future__ import annotations
 import io
 import json
 import zipfile
-from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -18,21 +17,11 @@ import pytest
 from PIL import Image
 
 from blender_support import blender_report, needs_bpy
-from photogeom.lab.app import create_app
-from photogeom.lab.app._photo_api import register_photo_api
 from photogeom.lab.app._photo_scene import PAVING, default_measurement, scene_truth, truth_json
 from photogeom.lab.app._photo_sources import MAX_UPLOAD_BYTES, MAX_UPLOAD_PIXELS
 from photogeom.parallelogram import camera_problem_from_json, orient_camera
 
 OPENCV_FLIP = np.diag([1.0, -1.0, -1.0])
-
-
-@pytest.fixture(scope="module")
-def client() -> Iterator[Any]:
-    app = create_app()
-    if not any(r.rule == "/api/photo/solve" for r in app.server.url_map.iter_rules()):
-        register_photo_api(app.server)  # until the page registers it itself
-    yield app.server.test_client()
 
 
 def export(client: Any, fmt: str, doc: Any | None = None) -> Any:
