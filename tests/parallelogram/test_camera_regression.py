@@ -15,7 +15,13 @@ from typing import Any
 import numpy as np
 import pytest
 
-from photogeom.parallelogram._camera import camera_problem_from_json, orient_camera
+from photogeom.errors import InputError
+from photogeom.parallelogram._camera import (
+    camera_problem_from_json,
+    camera_problem_of_json,
+    orient_camera,
+    orient_camera_problem,
+)
 
 REFERENCE = json.loads(
     (pathlib.Path(__file__).with_name("test_camera_regression.json")).read_text()
@@ -75,3 +81,31 @@ def test_the_comparison_can_fail():
     _compare(case["output"], out, "x", bad)
     assert bad and "focal_length" in bad[0]
     assert math.isclose(c, 1500.0, rel_tol=1e-9)
+
+
+@pytest.mark.parametrize("name", sorted(REFERENCE))
+def test_one_parse_gives_what_two_give(name):
+    """The photo tool's path (the JSON parsed once, then solved) gives every output of
+    ``orient_camera(**camera_problem_from_json(doc))`` exactly."""
+    doc = REFERENCE[name]["input"]
+    twice = orient_camera(**camera_problem_from_json(copy.deepcopy(doc))).to_json()
+    once = orient_camera_problem(camera_problem_of_json(copy.deepcopy(doc))).to_json()
+    assert json.dumps(once, sort_keys=True) == json.dumps(twice, sort_keys=True)
+
+
+@pytest.mark.parametrize(
+    "doc",
+    [
+        [],
+        {"colour": 1, "parallelograms": []},
+        {"frame": "pixel"},
+        {"axis_lines": {"x": [[0, 0, 9, 1]]}},
+        {"axis_lines": {"x": [[0, 0, 9, 1]] * 2, "y": [[0, 0, 1, 9]] * 2}, "sigma": -1},
+    ],
+)
+def test_one_parse_refuses_what_two_refuse(doc):
+    with pytest.raises(InputError) as twice:
+        camera_problem_from_json(copy.deepcopy(doc))
+    with pytest.raises(InputError) as once:
+        camera_problem_of_json(copy.deepcopy(doc))
+    assert str(once.value) == str(twice.value)

@@ -61,7 +61,12 @@ from photogeom.parallelogram._camera_start import (
 )
 from photogeom.parallelogram._problem import check_fields
 
-__all__ = ["camera_problem_from_json", "orient_camera"]
+__all__ = [
+    "camera_problem_from_json",
+    "camera_problem_of_json",
+    "orient_camera",
+    "orient_camera_problem",
+]
 
 _FLIP = np.diag([1.0, -1.0, 1.0])  # internal (u, v down) <-> photo (x, y up) frame
 
@@ -129,6 +134,22 @@ def orient_camera(
     problem = parse_camera_problem(
         parallelograms, frame, principal_point, focal_length, sigma, alpha, refine, axis_lines
     )
+    return orient_camera_problem(problem)
+
+
+def orient_camera_problem(problem: CameraProblem) -> CameraResult:
+    """:func:`orient_camera` of a problem already parsed (:func:`camera_problem_of_json`,
+    ``parse_camera_problem``): the photo tool parses each edit's measurement once.
+
+    Examples
+    --------
+    >>> import json
+    >>> from photogeom.parallelogram._camera import camera_problem_of_json
+    >>> with open("examples/camera_two_rectangles.json") as f:
+    ...     problem = camera_problem_of_json(json.load(f))
+    >>> round(orient_camera_problem(problem).camera.focal_length, 3)
+    1500.0
+    """
     with np.errstate(all="ignore"):  # hostile values: the results are checked instead
         if problem.has_axes:
             result = _result(problem, *_solve_with_axes(problem))
@@ -529,11 +550,30 @@ def camera_problem_from_json(data: object) -> dict[str, Any]:
     ...
     photogeom.errors.InputError: input: unknown field 'colour'; valid fields are parallelograms, axis_lines, frame, principal_point, focal_length, sigma, alpha, refine
     """  # noqa: E501
+    kwargs = _json_kwargs(data)
+    parse_camera_problem(**kwargs)  # every field checked here, once
+    return kwargs
+
+
+def camera_problem_of_json(data: object) -> CameraProblem:
+    """The input JSON of :func:`camera_problem_from_json` parsed and checked, for
+    :func:`orient_camera_problem` (one parse where ``orient_camera(**kwargs)`` makes two).
+
+    Examples
+    --------
+    >>> from photogeom.parallelogram._camera import camera_problem_of_json
+    >>> camera_problem_of_json({"axis_lines": {"x": [[0, 0, 9, 1]]}}).frame
+    Traceback (most recent call last):
+    ...
+    photogeom.errors.InputError: principal_point: required with frame "pixel" ([u0, v0] pixels, or "estimate")
+    """  # noqa: E501
+    return parse_camera_problem(**_json_kwargs(data))
+
+
+def _json_kwargs(data: object) -> dict[str, Any]:
     if not isinstance(data, Mapping):
         raise InputError(f"input: expected a JSON object, got {type(data).__name__}")
     check_fields(data, CAMERA_FIELDS, "input")
     if data.get("parallelograms") is None and data.get("axis_lines") is None:
         raise InputError("parallelograms: required (a list of parallelograms), or axis_lines")
-    kwargs: dict[str, Any] = {k: data[k] for k in CAMERA_FIELDS if data.get(k) is not None}
-    parse_camera_problem(**kwargs)  # every field checked here, once
-    return kwargs
+    return {k: data[k] for k in CAMERA_FIELDS if data.get(k) is not None}

@@ -198,6 +198,9 @@ def test_the_examples(client: Any) -> None:
     assert examples[0]["truth"]["focal_length"] == 1000.0
     for e in examples:
         assert client.get(f"/api/photo/{e['key']}").status_code == 200
+        # each measurement names the photo it is paired with (no store lookup builds them)
+        assert e["measurement"]["_photo"]["key"] == e["key"]
+        assert e["measurement"]["_photo"]["size"] == e["size"]
         out = post(client, e["measurement"]).get_json()
         assert out["ok"] is True, out
     motorcycle = post(client, examples[1]["measurement"]).get_json()

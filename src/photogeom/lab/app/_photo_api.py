@@ -24,7 +24,7 @@ from flask import Flask, Response, request
 
 from photogeom.errors import InputError, PhotogeomError
 from photogeom.lab.app._photo_exports import export_measurement
-from photogeom.lab.app._photo_scene import default_measurement
+from photogeom.lab.app._photo_scene import default_measurement, scene_photo
 from photogeom.lab.app._photo_solve import solve_measurement, truth_of
 from photogeom.lab.app._photo_sources import (
     DEFAULT_CORNERS,
@@ -93,9 +93,11 @@ def examples() -> bytes:
     ['scene', 'motorcycle']
     """
     out = []
-    for doc in (default_measurement(), _motorcycle_measurement()):
-        photo = PHOTOS.get(doc["_photo"]["key"])
-        assert photo is not None
+    # the photos are built in and paired with their measurements here: no store lookup
+    for photo, doc in (
+        (scene_photo(), default_measurement()),
+        (default_photo(), _motorcycle_measurement()),
+    ):
         out.append(
             {
                 "key": photo.key,
