@@ -53,10 +53,26 @@ def test_the_photo_page_is_served_and_its_photo_is_there() -> None:
     assert r.status_code == 404 and "load it again" in r.get_json()["error"]
 
 
+def test_the_scripts_parts_are_served_the_core_first_and_each_registers() -> None:
+    html = create_app().server.test_client().get("/photo").get_data(as_text=True)
+    served = re.findall(r'src="/assets/(photo[\w]*\.js)', html)
+    parts = sorted(p.name for p in ASSETS.glob("photo_*.js"))
+    assert served == ["photo.js", *parts], served
+    core = (ASSETS / "photo.js").read_text(encoding="utf-8")
+    (listed,) = re.findall(r"var PARTS = \[([^\]]*)\]", core)
+    names = [n.strip().strip('"') for n in listed.split(",")]
+    assert names == [p.removeprefix("photo_").removesuffix(".js") for p in parts]
+    for name in names:
+        js = (ASSETS / f"photo_{name}.js").read_text(encoding="utf-8")
+        assert f'T.add("{name}", {{' in js, name
+        assert js.rstrip().endswith("})(window.pgPhoto, window.pgPhotoTool);"), name
+
+
 def test_the_script_and_the_style_sheet_act_only_on_the_tool() -> None:
-    js = (ASSETS / "photo.js").read_text(encoding="utf-8")
+    core = (ASSETS / "photo.js").read_text(encoding="utf-8")
+    keys = (ASSETS / "photo_pointer.js").read_text(encoding="utf-8")
     # the script starts only on #pgm-app, and its document-wide key handler checks it
-    assert 'el("pgm-app")' in js and "if (!live()) { return; }" in js
+    assert 'el("pgm-app")' in core and "if (!live()) { return; }" in keys
     css = (ASSETS / "photo.css").read_text(encoding="utf-8")
     selectors = [
         s.strip()

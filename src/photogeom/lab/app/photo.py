@@ -14,7 +14,7 @@ and a check overlay (the plane's grid and a box drawn through the solved camera)
 measurement saves and loads as the JSON of ``photogeom orient``; the camera exports to
 Blender, COLMAP and OpenCV, with the orient JSON and the rectified plane (docs/photo.md).
 
-The page is plain JavaScript (``assets/photo.js``, ``assets/photo.css``) over the JSON
+The page is plain JavaScript (``assets/photo*.js``, in parts; ``assets/photo.css``) over the JSON
 endpoints of ``_photo_api`` (the contract is in docs/photo.md); Python builds the page's
 frame (``_photo_layout``) and registers the endpoints (``_photo_callbacks``). Hooks into the
 app (``server.py``): :func:`page`, :func:`menu_link` and :func:`register`.

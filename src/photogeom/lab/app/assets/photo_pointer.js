@@ -1,0 +1,195 @@
+/* photogeom lab, the photo tool (/photo), the pointer and the keys: hit testing, drawing a
+ * segment, placing corners, dragging ends and corners, panning, the keyboard.
+ * One part of the tool that photo.js starts (window.pgPhotoTool, T). */
+(function (P, T) {
+  "use strict";
+
+  var el = T.el, live = T.live, AXES = T.AXES, HIT_PX = T.HIT_PX, BODY_PX = T.BODY_PX,
+    MIN_SEGMENT_PX = T.MIN_SEGMENT_PX;
+
+  /* ---------- hit testing ---------- */
+  function handles() {
+    var out = [];
+    T.segmentSets().forEach(function (set) {
+      set.list.forEach(function (s, i) {
+        out.push({ kind: "line", set: set.id, index: i, end: 0, uv: [s[0], s[1]] });
+        out.push({ kind: "line", set: set.id, index: i, end: 1, uv: [s[2], s[3]] });
+      });
+    });
+    P.rects.forEach(function (r, i) {
+      (r.corners || []).forEach(function (c, k) { out.push({ kind: "rect", index: i, end: k, uv: c }); });
+    });
+    return out;
+  }
+
+  function distToSegment(p, s) {
+    var dx = s[2] - s[0], dy = s[3] - s[1], l2 = dx * dx + dy * dy;
+    var t = l2 ? Math.max(0, Math.min(1, ((p[0] - s[0]) * dx + (p[1] - s[1]) * dy) / l2)) : 0;
+    return Math.hypot(p[0] - s[0] - t * dx, p[1] - s[1] - t * dy);
+  }
+
+  function hit(p) {
+    var k = T.scale(), best = null, bestD = HIT_PX;
+    handles().forEach(function (h) {
+      var d = Math.hypot(h.uv[0] - p[0], h.uv[1] - p[1]) * k;
+      if (d < bestD) { best = h; bestD = d; }
+    });
+    if (best && best.kind === "rect") { return { kind: "rect", index: best.index, end: best.end }; }
+    if (best) { return { kind: "line", set: best.set, index: best.index, end: best.end }; }
+    bestD = BODY_PX;
+    T.segmentSets().forEach(function (set) {
+      set.list.forEach(function (s, i) {
+        var d = distToSegment(p, s) * k;
+        if (d < bestD) { best = { kind: "line", set: set.id, index: i, end: null }; bestD = d; }
+      });
+    });
+    return best;  // a rectangle is selected by a corner: a click inside may start another
+  }
+
+  /* ---------- pointer: draw, place, drag, pan ---------- */
+  function down(e) {
+    if (!P.photo) { return; }
+    var s = T.svg();
+    s.setPointerCapture(e.pointerId);
+    if (e.button === 1 || e.button === 2 || P.space || e.altKey) {
+      e.preventDefault();
+      P.pan = { x: e.clientX, y: e.clientY, view: P.view.slice(), k: T.scale() };
+      return;
+    }
+    if (e.button !== 0) { return; }
+    var p = T.toPhoto(e), h = hit(p), before = JSON.stringify(T.editable());
+    if (h && h.end !== null) {
+      P.sel = h;
+      P.drag = { kind: "move", before: before, moved: false, at: T.point(h) };
+    } else if (h) {
+      // a click selects the segment under the pointer; a drag from it draws a new one
+      P.sel = h;
+      P.drag = P.tool === "rect" ? null : { kind: "body", before: before, at: p, start: p };
+    } else if (P.tool === "rect") {
+      P.drag = { kind: "corner", at: p };
+    } else {
+      startSegment(p, before);
+    }
+    T.loupe(P.drag && P.drag.kind !== "body" ? P.drag.at : null);
+    T.draw();
+  }
+
+  function startSegment(p, before) {
+    P.axisLines[P.tool].push([p[0], p[1], p[0], p[1]]);
+    P.sel = { kind: "line", set: P.tool, index: P.axisLines[P.tool].length - 1, end: 1 };
+    P.drag = { kind: "new", before: before, at: p, start: p };
+  }
+
+  function pointerMove(e) {
+    if (P.pan) {
+      var d = P.pan;
+      T.setView([d.view[0] - (e.clientX - d.x) / d.k, d.view[1] - (e.clientY - d.y) / d.k, d.view[2]]);
+      return;
+    }
+    if (!P.drag) { return; }
+    var p = T.toPhoto(e), start = P.drag.start;
+    if (P.drag.kind === "body") {
+      if (Math.hypot(p[0] - start[0], p[1] - start[1]) * T.scale() < MIN_SEGMENT_PX) { return; }
+      startSegment(start, P.drag.before);
+    }
+    P.drag.at = p;
+    if (P.drag.kind === "corner") { T.loupe(p); T.draw(); return; }
+    T.move(P.sel, p);
+    T.loupe(p);
+    if (P.drag.kind === "new" && Math.hypot(p[0] - start[0], p[1] - start[1]) * T.scale() < MIN_SEGMENT_PX) {
+      T.draw();  // not a segment yet: nothing to solve
+      return;
+    }
+    P.drag.moved = true;
+    P.version += 1;
+    P.editTimes[P.version] = performance.now();
+    T.draw();
+    T.solve();
+  }
+
+  function up(e) {
+    var s = T.svg();
+    if (s.hasPointerCapture(e.pointerId)) { s.releasePointerCapture(e.pointerId); }
+    if (P.pan) { P.pan = null; return; }
+    var d = P.drag;
+    P.drag = null;
+    T.loupe(null);
+    if (!d || d.kind === "body") { T.draw(); return; }
+    if (d.kind === "corner") { placeCorner(d.at); return; }
+    if (d.kind === "new") {
+      var seg = T.selected();
+      if (Math.hypot(seg[2] - seg[0], seg[3] - seg[1]) * T.scale() < MIN_SEGMENT_PX) {
+        P.axisLines[P.sel.set].pop();
+        P.sel = null;
+        T.draw();
+        T.solve();
+        return;
+      }
+    }
+    if (d.kind === "new" || d.moved) { T.remember(d.before); T.changed(); } else { T.draw(); }
+  }
+
+  function placeCorner(p) {
+    P.pending.push(p);
+    if (P.pending.length < 4) { T.draw(); return; }
+    var corners = P.pending;
+    P.pending = [];
+    T.edit(function () {
+      P.rects.push({ corners: corners, lines: null, plane: P.plane, extra: { shape: "rectangle" } });
+      P.sel = null;  // the plane chosen next is for the next rectangle, not this one
+    });
+  }
+
+  /* ---------- keys ---------- */
+  function typing(t) {
+    var tag = t && t.tagName ? t.tagName.toLowerCase() : "";
+    return tag === "textarea" || tag === "select" ||
+      (tag === "input" && ["checkbox", "radio", "button", "file"].indexOf(t.type) < 0);
+  }
+
+  function key(e) {
+    if (!live()) { return; }
+    if (e.key === " " && !typing(e.target)) { P.space = e.type === "keydown"; e.preventDefault(); return; }
+    if (e.type !== "keydown" || typing(e.target)) { return; }
+    var k = e.key, ctrl = e.ctrlKey || e.metaKey;
+    if (ctrl && (k === "z" || k === "Z")) { e.preventDefault(); T.undo(!e.shiftKey); return; }
+    if (ctrl && (k === "y" || k === "Y")) { e.preventDefault(); T.undo(false); return; }
+    if (ctrl || e.altKey) { return; }
+    var step = e.shiftKey ? 1 : 0.1;
+    var arrows = { ArrowLeft: [-step, 0], ArrowRight: [step, 0], ArrowUp: [0, -step], ArrowDown: [0, step] };
+    if (arrows[k] && P.sel) { e.preventDefault(); T.nudge(arrows[k][0], arrows[k][1]); return; }
+    if (k === "Delete" || k === "Backspace") { e.preventDefault(); T.remove(); return; }
+    if (k === "1" || k === "2" || k === "3") { setTool(AXES[Number(k) - 1]); return; }
+    if (k === "r" || k === "R") { setTool("rect"); return; }
+    if (k === "o" || k === "O") { P.overlay = !P.overlay; el("pgm-overlay").checked = P.overlay; T.draw(); return; }
+    if (k === "f" || k === "F") { T.fit(); return; }
+    if (k === "Escape") { P.pending = []; P.sel = null; T.draw(); }
+  }
+
+  function setTool(tool) {
+    P.tool = tool;
+    P.pending = [];
+    Array.prototype.forEach.call(document.querySelectorAll(".pgm-tool"), function (b) {
+      b.classList.toggle("pgm-on", b.getAttribute("data-tool") === tool);
+    });
+    T.draw();
+  }
+
+  document.addEventListener("keydown", key);
+  document.addEventListener("keyup", key);
+  window.addEventListener("blur", function () { P.space = false; });
+
+  T.add("pointer", {
+    handles: handles,
+    distToSegment: distToSegment,
+    hit: hit,
+    down: down,
+    startSegment: startSegment,
+    pointerMove: pointerMove,
+    up: up,
+    placeCorner: placeCorner,
+    typing: typing,
+    key: key,
+    setTool: setTool
+  });
+})(window.pgPhoto, window.pgPhotoTool);
