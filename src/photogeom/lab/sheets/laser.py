@@ -208,29 +208,30 @@ def _side_panel(s: _Scan, source_distance: float) -> Panel:
         Points(source[None], SOURCE, "laser source"),
     ]
     reach = 3.0 * H + source_distance
+    # The same items in every frame (a missing one as a gap), so that a held key only
+    # moves coordinates and the lab's fast path draws the frame.
+    gap = np.full((2, 2), np.nan)
     if bool(hit.hit):
         f = int(hit.facet)
         v = s.mirror.vertices(s.theta)
-        items.append(Polyline(np.stack([v[f], v[(f + 1) % s.n]]), ACTIVE, "active facet"))
-        items.append(Polyline(np.stack([source, hit.point]), BEAM_IN, "incoming beam"))
+        facet, beam_in = np.stack([v[f], v[(f + 1) % s.n]]), np.stack([source, hit.point])
         end = s.spot if s.on_ground else hit.point + reach * hit.reflected
-        items.append(Polyline(np.stack([hit.point, end]), BEAM_OUT, "reflected beam"))
-        items.append(
-            Polyline(
-                np.stack([hit.point, hit.point + 0.6 * s.mirror.radius * hit.normal]),
-                NORMAL,
-                "facet normal",
-            )
-        )
+        beam_out = np.stack([hit.point, end])
+        normal = np.stack([hit.point, hit.point + 0.6 * s.mirror.radius * hit.normal])
     else:
-        items.append(Polyline(np.stack([source, source + reach * s.beam]), BEAM_IN, "beam"))
+        beam_in = np.stack([source, source + reach * s.beam])
+        facet, beam_out, normal = gap, gap, gap
+    items.append(Polyline(facet, ACTIVE, "active facet"))
+    items.append(Polyline(beam_in, BEAM_IN, "incoming beam"))
+    items.append(Polyline(beam_out, BEAM_OUT, "reflected beam"))
+    items.append(Polyline(normal, NORMAL, "facet normal"))
     # The current facet's sweep so far: the run of steps since the facet last changed.
     other = np.flatnonzero(s.hits.facet != s.hits.facet[-1])
     start = int(other[-1]) + 1 if other.size else 0
     trace = np.where(s.ok[:, None], s.spots, np.nan)[start:]
     items.append(Polyline(trace, TRACE, "scan line (this facet)"))
-    if s.on_ground:
-        items.append(Points(s.spot[None], SPOT, "laser spot"))
+    spot = s.spot if s.on_ground else np.full(2, np.nan)
+    items.append(Points(spot[None], SPOT, "laser spot"))
     return Panel(
         key="side",
         title="In the plane of rotation (across track)",
@@ -245,38 +246,41 @@ def _side_panel(s: _Scan, source_distance: float) -> Panel:
 
 
 def _plan_panel(s: _Scan, advance: float) -> Panel:
-    """Ground plan of the scan lines (y across, x along track)."""
+    """Ground plan of the scan lines (y across, x along track), drawn as the platform
+    sees them: x from the platform's nadir, so the axes stay while the mirror turns and
+    the scan lines fall behind."""
     adv = max(advance, 1e-3)
     per, k_hist = s.per, s.k_hist
     x_along = s.steps / per * adv
-    x_now = float(x_along[-1])
-    plan_pts = np.stack([s.spots[:, 0], x_along], axis=-1)
+    x_back = x_along - float(x_along[-1])  # 0 at the platform now, negative behind it
+    plan_pts = np.stack([s.spots[:, 0], x_back], axis=-1)
     # Break the polyline where the facet changes (the jump back) or the beam misses.
     breaks = np.concatenate([[False], np.diff(s.hits.facet) != 0])
     plan_pts = np.where(s.ok[:, None], plan_pts, np.nan)
     parts: list[ArrayLike] = list(np.split(plan_pts, np.flatnonzero(breaks)))
+    behind = k_hist / per * adv
+    spot = [s.spot[0], 0.0] if s.on_ground else [np.nan, np.nan]
+    ymax = max(1.2 * s.H, 0.6)
     plan_items: list[Item] = [
         Polyline(
-            np.array([[0.0, x_now - k_hist / per * adv], [0.0, x_now]]),
+            np.array([[0.0, -behind], [0.0, 0.0]]),
             Style(color="#555555", width=0.8, dash="dot"),
             "nadir track",
         ),
         Polyline(join_polylines(parts), TRACE_OLD, "scan lines"),
+        Points(np.array([spot]), SPOT, "laser spot"),
+        Label((-ymax * 0.95, 0.0), "flight direction ↑", anchor="left"),
     ]
-    if s.on_ground:
-        plan_items.append(Points(np.array([[s.spot[0], x_along[-1]]]), SPOT, "laser spot"))
-    ymax = max(1.2 * s.H, 0.6)
-    plan_items.append(Label((-ymax * 0.95, x_along[-1]), "flight direction ↑", anchor="left"))
     return Panel(
         key="ground",
         title="Ground plan: scan lines while the platform moves",
         kind="map",
         items=tuple(plan_items),
         x_label="y across track [m]",
-        y_label="x along track [m]",
+        y_label="x along track from the platform [m]",
         equal_aspect=False,
         x_range=(-ymax, ymax),
-        y_range=(x_now - k_hist / per * adv - 0.1 * adv, x_now + 0.3 * adv),
+        y_range=(-behind - 0.1 * adv, 0.3 * adv),
     )
 
 
