@@ -187,3 +187,45 @@ def test_sampled_segments_are_each_segments_linspace():
             n = max(2, int(np.linalg.norm(q - p) / step) + 1)
             loop.append(p + np.linspace(0.0, 1.0, n)[:, None] * (q - p))
         np.testing.assert_array_equal(photo._sampled_segments(a, b, step), np.concatenate(loop))
+
+
+def test_kept_view_projections_are_the_fresh_projections():
+    """The overview keeps the view camera's images of the layers that stayed
+    (viewing._ProjectionStore): frames drawn with it equal frames drawn without it."""
+    from photogeom.lab.sheets import cameras, viewing
+
+    sheet = get_sheet("cameras")
+    frames = [{"cam1_omega": 2.0 * k, "cam2_kappa": -3.0 * k, "clip": k != 2} for k in range(4)]
+    kept = [sheet.draw(f) for f in frames]  # each frame finds the last one's layers
+    assert len(viewing._PROJECTIONS) > 0
+    fresh = []
+    for f in frames:
+        viewing._PROJECTIONS.clear()
+        cameras._camera_lines.cache_clear()
+        cameras._overlap.cache_clear()
+        fresh.append(sheet.draw(f))
+    for a, b in zip(kept, fresh, strict=True):
+        _same(a, b)
+
+
+def test_the_projection_store_keeps_only_read_only_arrays_and_stays_bounded():
+    from photogeom.core.camera import project_polylines
+    from photogeom.lab.sheets.viewing import _ProjectionStore, view_camera
+
+    cam = view_camera(get_sheet("perspective").resolve(), size=100.0)  # read-only arrays
+    rng = np.random.default_rng(4)
+    store = _ProjectionStore(capacity=3, max_bytes=3_000)
+    writeable = 10.0 * rng.normal(size=(50, 3))
+    out = store.project(cam, writeable, clip=True)
+    assert len(store) == 0 and out.flags.writeable  # not kept: it could change under the key
+    lines = []
+    for _ in range(6):
+        a = 10.0 * rng.normal(size=(40, 3))
+        a.setflags(write=False)
+        lines.append(a)
+        image = store.project(cam, a, clip=True)
+        np.testing.assert_array_equal(image, project_polylines(cam, a, clip=True))
+        assert not image.flags.writeable
+        assert len(store) <= 3 and store.nbytes <= 3_000  # 40 x 2 floats: 640 bytes each
+    assert store.project(cam, lines[-1], clip=True) is store.project(cam, lines[-1], clip=True)
+    assert store.project(cam, lines[-1], clip=False) is not store.project(cam, lines[-1], True)

@@ -14,6 +14,7 @@ import numbers
 import re
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, replace
+from functools import cached_property
 from typing import Literal
 
 from photogeom.core.validation import QUOTE_CHARS, quote
@@ -97,6 +98,8 @@ def as_number(value: object, where: str) -> float:
     ...
     photogeom.errors.InputError: parameter 'x': expected a number, got '1_0'
     """
+    if type(value) is float:  # the common case (values resolved once already): as it is
+        return value
     if isinstance(value, bool):
         raise InputError(f"{where}: expected a number, got {quote(value)}")
     if isinstance(value, str):
@@ -280,20 +283,30 @@ class Sheet:
     draw_function: Callable[[Mapping[str, ParamValue]], Drawing]
     order: int = 100
 
+    @cached_property
+    def _by_name(self) -> dict[str, Parameter]:
+        """Name -> parameter (the first of a name), built once: every frame looks up each
+        of its values."""
+        return {p.name: p for p in reversed(self.parameters)}
+
     def parameter(self, name: str) -> Parameter:
         """The parameter called ``name``; InputError lists the sheet's parameters."""
-        for p in self.parameters:
-            if p.name == name:
-                return p
+        p = self._by_name.get(name) if isinstance(name, str) else None
+        if p is not None:
+            return p
         names = [p.name for p in self.parameters]
         head = f"sheet {self.name!r} has no parameter {quote(name)}"
         raise InputError(
             one_sentence(head, "its parameters are", names, f"photogeom sheets {self.name}")
         )
 
-    def defaults(self) -> dict[str, ParamValue]:
-        """Parameter name -> default value."""
+    @cached_property
+    def _defaults(self) -> dict[str, ParamValue]:
         return {p.name: p.default for p in self.parameters}
+
+    def defaults(self) -> dict[str, ParamValue]:
+        """Parameter name -> default value (a new dict)."""
+        return dict(self._defaults)
 
     def resolve(self, values: Mapping[str, object] | None = None) -> dict[str, ParamValue]:
         """Defaults overridden by ``values``, each checked; unknown names are refused."""
@@ -308,6 +321,6 @@ class Sheet:
         defaults."""
         params = self.resolve(values)
         drawing = self.draw_function(params)
-        defaults = self.defaults()
+        defaults = self._defaults
         changed = tuple((k, v) for k, v in params.items() if v != defaults.get(k))
         return replace(drawing, source=(self.name, changed))

@@ -229,6 +229,15 @@ def overlap(
     return _area(_clip_polygon(a, b)) / _area(a)
 
 
+@lru_cache(maxsize=16)
+def _overlap(
+    key1: tuple[float, ...], key2: tuple[float, ...], frame1: float, frame2: float, height: float
+) -> float | None:
+    """:func:`overlap` of the cameras of the values ``key1`` and ``key2`` (see
+    :func:`_camera_key`), kept while both stay (the view moves)."""
+    return overlap((_camera(key1), _camera(key2)), (frame1, frame2), height)
+
+
 def _drop_collinear(lines: FloatArray) -> FloatArray:
     """NaN-separated polylines (N, 3) without the interior vertices that lie on the
     straight line through their neighbours (relative tolerance 1e-9): the same picture
@@ -383,7 +392,7 @@ def _image_panel(
 
 
 def _readout(
-    cams: list[FrameCamera],
+    keys: list[tuple[float, ...]],
     frames: list[float],
     scene: Scene,
     k: float,
@@ -392,7 +401,7 @@ def _readout(
     """The enlargement, each camera's scale, (two cameras) their overlap, and ``more``
     rows (the largest displacements)."""
     rows = [("image planes drawn", f"{k:,.0f} x enlarged")]
-    for i, cam in enumerate(cams, 1):
+    for i, cam in enumerate(map(_camera, keys), 1):
         H = float(cam.projection_centre[2] - scene.centre[2])
         rows.append(
             (
@@ -400,8 +409,8 @@ def _readout(
                 f"1 : {1000 * H / float(cam.principal_distance):,.0f}",
             )
         )
-    if len(cams) == 2:
-        ov = overlap((cams[0], cams[1]), (frames[0], frames[1]), float(scene.centre[2]))
+    if len(keys) == 2:
+        ov = _overlap(*keys, frames[0], frames[1], float(scene.centre[2]))
         rows.append(("overlap at mean height", "n/a" if ov is None else f"{100 * ov:.0f} %"))
     rows.extend(more)
     return Panel(
@@ -489,7 +498,8 @@ def draw(params: Mapping[str, ParamValue]) -> Drawing:
     n = int(params["n_cameras"])
     clip = bool(params["clip"])
     k = float(params["plane_scale"])
-    cams = [camera_from_params(params, i) for i in range(1, n + 1)]
+    keys = [_camera_key(params, i) for i in range(1, n + 1)]
+    cams = [_camera(key) for key in keys]
     frames = [float(params[f"cam{i}_frame"]) for i in range(1, n + 1)]
     base_z = scene.centre[2] + float(params["plane_height"])
     layers: list[LayerSpec] = [
@@ -504,7 +514,7 @@ def draw(params: Mapping[str, ParamValue]) -> Drawing:
     shown = (bool(params["relief_show"]), bool(params["tilt_show"]))
     extras, more = _displacement_parts(params, scene.name, cams, base_z, shown)
     for i, (cam, frame, color) in enumerate(zip(cams, frames, CAMERA_COLORS, strict=False), 1):
-        lines = _camera_lines(scene.name, _camera_key(params, i), frame, k, clip)
+        lines = _camera_lines(scene.name, keys[i - 1], frame, k, clip)
         layers += [
             (lines.frustum, Style(color=color, width=1.4), f"camera {i}"),
             (lines.copy, Style(color=color, width=0.8), f"image {i}"),
@@ -520,7 +530,7 @@ def draw(params: Mapping[str, ParamValue]) -> Drawing:
     overview = overview_panel(params, layers, centre=centre, size=1.5 * scene.size, title=title)
     return Drawing(
         title="Cameras above the object",
-        panels=(overview, *image_panels, _readout(cams, frames, scene, k, more)),
+        panels=(overview, *image_panels, _readout(keys, frames, scene, k, more)),
         caption=_caption(n, k) + (_DISPLACEMENT_CAPTION if any(shown) else ""),
     )
 

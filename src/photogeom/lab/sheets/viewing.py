@@ -42,8 +42,11 @@ an anaglyph photograph does to dark lines on white.
 from __future__ import annotations
 
 import math
+import threading
+from collections import OrderedDict
 from collections.abc import Mapping, Sequence
 from functools import lru_cache
+from typing import NamedTuple, TypeGuard
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -327,6 +330,86 @@ def _markers(
     return [(part, style, name) for part, (_, style, name) in zip(parts, layers, strict=True)]
 
 
+class _ProjectionStore:
+    """Images of read-only layers by read-only cameras, kept for the next frames: while a
+    parameter other than the view moves (a frame camera, the sun), most layers look the
+    same from the view camera and are not projected again.
+
+    An entry is keyed by the identities of the layer's array and of the camera and holds
+    both, so neither identity can be reused while it is kept; only arrays and cameras
+    that are read-only are kept (nothing can change under the key). Least recently used
+    out first; at most ``capacity`` entries and ``max_bytes`` of images.
+    """
+
+    def __init__(self, capacity: int = 64, max_bytes: int = 8 * 2**20) -> None:
+        self.capacity, self.max_bytes = capacity, max_bytes
+        self._entries: OrderedDict[tuple[int, int, bool], _Projection] = OrderedDict()
+        self._bytes = 0
+        self._lock = threading.Lock()
+
+    def __len__(self) -> int:
+        return len(self._entries)
+
+    @property
+    def nbytes(self) -> int:
+        """The bytes of the images kept."""
+        return self._bytes
+
+    def clear(self) -> None:
+        with self._lock:
+            self._entries.clear()
+            self._bytes = 0
+
+    def project(self, camera: FrameCamera, lines: ArrayLike, clip: bool) -> FloatArray:
+        """:func:`project_polylines` of ``lines`` by ``camera``, from the store if kept."""
+        if not (_read_only(lines) and _read_only_camera(camera)):
+            return project_polylines(camera, lines, clip=clip)
+        key = (id(lines), id(camera), clip)
+        with self._lock:
+            hit = self._entries.get(key)
+            if hit is not None and hit.lines is lines and hit.camera is camera:
+                self._entries.move_to_end(key)
+                return hit.image
+        image = project_polylines(camera, lines, clip=clip)
+        image.setflags(write=False)
+        with self._lock:
+            old = self._entries.pop(key, None)
+            self._bytes -= 0 if old is None else old.image.nbytes
+            self._entries[key] = _Projection(lines, camera, image)
+            self._bytes += image.nbytes
+            while self._entries and (
+                len(self._entries) > self.capacity or self._bytes > self.max_bytes
+            ):
+                self._bytes -= self._entries.popitem(last=False)[1].image.nbytes
+        return image
+
+
+class _Projection(NamedTuple):
+    lines: FloatArray
+    camera: FrameCamera
+    image: FloatArray
+
+
+def _read_only(a: object) -> TypeGuard[FloatArray]:
+    return isinstance(a, np.ndarray) and not a.flags.writeable
+
+
+def _read_only_camera(camera: FrameCamera) -> bool:
+    return all(
+        _read_only(a)
+        for a in (
+            camera.principal_distance,
+            camera.projection_centre,
+            camera.rotation_matrix,
+            camera.principal_point,
+        )
+    )
+
+
+#: The view camera's images of the layers that stayed (see :class:`_ProjectionStore`).
+_PROJECTIONS = _ProjectionStore()
+
+
 def _items(
     camera: FrameCamera, layers: Sequence[LayerSpec], clip: bool
 ) -> list[tuple[FloatArray, Style, str]]:
@@ -340,7 +423,7 @@ def _items(
             out.extend(_markers(camera, run, clip))
             run = []
         lines, style, name = layer
-        out.append((project_polylines(camera, lines, clip=clip), style, name))
+        out.append((_PROJECTIONS.project(camera, lines, clip), style, name))
     if run:
         out.extend(_markers(camera, run, clip))
     return out
