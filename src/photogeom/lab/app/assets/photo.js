@@ -32,7 +32,7 @@
     axisLines: { x: [], y: [], z: [] }, rects: [], extra: {},
     settings: { sigma: 0.5, focal: null, ppMode: "centre", pp: null, distance: null },
     tool: "x", plane: "xy", overlay: true, sel: null, pending: [],
-    view: null, drag: null, pan: null, space: false,
+    view: null, drag: null, pan: null, space: false, gesture: null,
     undo: [], redo: [],
     version: 0, sent: 0, drawnVersion: 0, inflight: false, result: null,
     editTimes: {}, latencies: [], domLatencies: [], fetchLatencies: [], solves: 0, rectifiedVersion: 0,

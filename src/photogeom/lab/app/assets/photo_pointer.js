@@ -28,15 +28,16 @@
     return Math.hypot(p[0] - s[0] - t * dx, p[1] - s[1] - t * dy);
   }
 
-  function hit(p) {
-    var k = T.scale(), best = null, bestD = HIT_PX;
+  function hit(p, reach) {
+    /* The handle, else the segment, under the photo point p; reach: 2 for a finger. */
+    var k = T.scale(), best = null, bestD = HIT_PX * reach;
     handles().forEach(function (h) {
       var d = Math.hypot(h.uv[0] - p[0], h.uv[1] - p[1]) * k;
       if (d < bestD) { best = h; bestD = d; }
     });
     if (best && best.kind === "rect") { return { kind: "rect", index: best.index, end: best.end }; }
     if (best) { return { kind: "line", set: best.set, index: best.index, end: best.end }; }
-    bestD = BODY_PX;
+    bestD = BODY_PX * reach;
     T.segmentSets().forEach(function (set) {
       set.list.forEach(function (s, i) {
         var d = distToSegment(p, s) * k;
@@ -51,13 +52,14 @@
     if (!P.photo) { return; }
     var s = T.svg();
     s.setPointerCapture(e.pointerId);
+    if (e.pointerType === "touch" && fingerDown(e)) { return; }
     if (e.button === 1 || e.button === 2 || P.space || e.altKey) {
       e.preventDefault();
       P.pan = { x: e.clientX, y: e.clientY, view: P.view.slice(), k: T.scale() };
       return;
     }
     if (e.button !== 0) { return; }
-    var p = T.toPhoto(e), h = hit(p), before = JSON.stringify(T.editable());
+    var p = T.toPhoto(e), h = hit(p, e.pointerType === "touch" ? 2 : 1), before = JSON.stringify(T.editable());
     if (h && h.end !== null) {
       P.sel = h;
       P.drag = { kind: "move", before: before, moved: false, at: T.point(h) };
@@ -81,6 +83,7 @@
   }
 
   function pointerMove(e) {
+    if (e.pointerType === "touch" && fingerMove(e)) { return; }
     if (P.pan) {
       var d = P.pan;
       T.setView([d.view[0] - (e.clientX - d.x) / d.k, d.view[1] - (e.clientY - d.y) / d.k, d.view[2]]);
@@ -110,6 +113,7 @@
   function up(e) {
     var s = T.svg();
     if (s.hasPointerCapture(e.pointerId)) { s.releasePointerCapture(e.pointerId); }
+    if (e.pointerType === "touch" && fingerUp(e)) { return; }
     if (P.pan) { P.pan = null; return; }
     var d = P.drag;
     P.drag = null;
@@ -127,6 +131,61 @@
       }
     }
     if (d.kind === "new" || d.moved) { T.remember(d.before); T.changed(); } else { T.draw(); }
+  }
+
+  /* ---------- touch: one finger draws as the mouse does; two pinch to zoom and pan ---------- */
+  var fingers = {};  // pointerId -> [clientX, clientY] of each finger on the photo
+
+  function fingerList() { return Object.keys(fingers).map(function (id) { return fingers[id]; }); }
+
+  function twoFingers() {
+    var f = fingerList(), a = f[0], b = f[1];
+    return { mid: [(a[0] + b[0]) / 2, (a[1] + b[1]) / 2],
+      dist: Math.max(1, Math.hypot(a[0] - b[0], a[1] - b[1])) };
+  }
+
+  function fingerDown(e) {
+    /* True when the finger joins a gesture (it does not draw): a second finger cancels the
+     * first one's stroke and starts the pinch; no finger draws until all are lifted. */
+    fingers[e.pointerId] = [e.clientX, e.clientY];
+    var n = fingerList().length;
+    if (n === 1 && !P.gesture) { return false; }
+    if (n >= 2) { cancelDrag(); P.gesture = twoFingers(); }
+    return true;
+  }
+
+  function fingerMove(e) {
+    if (!fingers[e.pointerId]) { return false; }
+    fingers[e.pointerId] = [e.clientX, e.clientY];
+    if (!P.gesture) { return false; }
+    if (fingerList().length >= 2) {
+      var now = twoFingers(), before = P.gesture;
+      T.zoomAbout(T.toPhoto({ clientX: before.mid[0], clientY: before.mid[1] }), now.dist / before.dist);
+      T.panBy(now.mid[0] - before.mid[0], now.mid[1] - before.mid[1]);
+      P.gesture = now;
+    }
+    return true;
+  }
+
+  function fingerUp(e) {
+    delete fingers[e.pointerId];
+    if (!P.gesture) { return false; }
+    if (!fingerList().length) { P.gesture = null; }
+    return true;
+  }
+
+  function cancelDrag() {
+    /* The stroke or drag under way undone without an undo step (a pinch began). */
+    var d = P.drag;
+    P.drag = null;
+    T.loupe(null);
+    if (d && d.before && (d.kind === "new" || d.moved)) {
+      T.restore(d.before);
+      P.version += 1;
+      P.editTimes[P.version] = performance.now();
+      T.solve();
+    }
+    T.draw();
   }
 
   function placeCorner(p) {

@@ -18,21 +18,36 @@
 
   function scale() { var m = svg().getScreenCTM(); return m ? m.a : 1; }
 
+  function viewWidth(vw) {
+    /* The shown width (photo px) kept from 1/200 of the photo to 1.5 times it. */
+    var w = P.photo.size[0];
+    return Math.min(Math.max(vw, w / 200), w * 1.5);
+  }
+
   function setView(v) {
-    var w = P.photo.size[0], h = P.photo.size[1];
-    var vw = Math.min(Math.max(v[2], w / 200), w * 1.5), vh = vw * h / w;
-    P.view = [v[0], v[1], vw, vh];
+    var w = P.photo.size[0], h = P.photo.size[1], vw = viewWidth(v[2]);
+    P.view = [v[0], v[1], vw, vw * h / w];
     svg().setAttribute("viewBox", P.view.join(" "));
     T.draw();
   }
 
   function fit() { setView([-0.5, -0.5, P.photo.size[0], P.photo.size[1]]); }
 
+  function zoomAbout(p, f) {
+    /* Magnify the view f times about the photo point p (it stays where it is on screen). */
+    var v = P.view, vw = viewWidth(v[2] / f), k = vw / v[2];
+    setView([p[0] - (p[0] - v[0]) * k, p[1] - (p[1] - v[1]) * k, vw]);
+  }
+
+  function panBy(dx, dy) {
+    /* Move the photo by (dx, dy) screen pixels. */
+    var k = scale(), v = P.view;
+    setView([v[0] - dx / k, v[1] - dy / k, v[2]]);
+  }
+
   function wheel(e) {
     e.preventDefault();
-    var p = toPhoto(e), f = Math.exp(-e.deltaY * 0.0015), v = P.view;
-    var vw = v[2] / f, k = vw / v[2];
-    setView([p[0] - (p[0] - v[0]) * k, p[1] - (p[1] - v[1]) * k, vw]);
+    zoomAbout(toPhoto(e), Math.exp(-e.deltaY * 0.0015));
   }
 
   /* ---------- the loupe ---------- */
@@ -81,6 +96,8 @@
     scale: scale,
     setView: setView,
     fit: fit,
+    zoomAbout: zoomAbout,
+    panBy: panBy,
     wheel: wheel,
     loupe: loupe
   });
