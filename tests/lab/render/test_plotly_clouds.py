@@ -1,4 +1,4 @@
-"""Dense marker clouds drawn as one image (render._plotly_rasters.cloud_image): where the
+"""Dense marker clouds drawn as one image (render._plotly_clouds.cloud_image): where the
 markers land (checked with OpenCV's connected components), their colours, painting order,
 size, and when a cloud stays SVG markers."""
 
@@ -101,13 +101,13 @@ def drawing(n: int) -> Drawing:
 
 
 def test_the_lab_draws_dense_clouds_as_images_and_notebooks_as_markers(monkeypatch) -> None:
-    from photogeom.lab.render import _plotly_rasters
+    from photogeom.lab.render import _plotly_clouds
 
     encoded = []
-    real_encode = _plotly_rasters.encode_png
-    monkeypatch.setattr(_plotly_rasters, "_CLOUDS", type(_plotly_rasters._CLOUDS)())
+    real_encode = _plotly_clouds.cloud_png
+    monkeypatch.setattr(_plotly_clouds, "_CLOUDS", type(_plotly_clouds._CLOUDS)())
     monkeypatch.setattr(
-        _plotly_rasters, "encode_png", lambda image: encoded.append(1) or real_encode(image)
+        _plotly_clouds, "cloud_png", lambda *args: encoded.append(1) or real_encode(*args)
     )
     frame = orjson.loads(frame_payload(drawing(400)))
     images = frame["layout"]["images"]

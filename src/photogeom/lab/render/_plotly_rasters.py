@@ -1,13 +1,11 @@
-"""Rasters of the Plotly figures: PNG encoding, the store the lab serves them from, the
-layout image of a :class:`~photogeom.lab.drawing.Raster` item, and dense marker clouds
-drawn as one image (:func:`cloud_image`)."""
+"""Rasters of the Plotly figures: PNG encoding, the store the lab serves them from and the
+layout image of a :class:`~photogeom.lab.drawing.Raster` item. Dense marker clouds drawn
+as one image live in :mod:`photogeom.lab.render._plotly_clouds` (re-exported here)."""
 
 from __future__ import annotations
 
 import base64
 import hashlib
-import io
-import math
 import threading
 import zlib
 from collections import OrderedDict
@@ -19,6 +17,8 @@ from numpy.typing import NDArray
 
 from photogeom.errors import InputError
 from photogeom.lab.drawing import Raster, Source
+from photogeom.lab.render._plotly_clouds import CLOUD_OVERSAMPLE, DENSE_MARKERS, cloud_image
+from photogeom.lab.render._plotly_png import png
 
 __all__ = [
     "CLOUD_OVERSAMPLE",
@@ -276,12 +276,14 @@ def encode_png(image: NDArray[np.uint8]) -> bytes:
     Parameters
     ----------
     image : ndarray of uint8, shape (H, W) or (H, W, 3)
-        Grey or RGB pixels, row 0 at the top.
+        Grey or RGB pixels, row 0 at the top (or RGBA, (H, W, 4)).
 
     Returns
     -------
     bytes
-        The PNG file (zlib level 1: the lab encodes while a parameter moves).
+        The PNG file: zlib level 1 and one fixed filter (*Up*), two to three times
+        faster than Pillow's adaptive filters for the same size, as the lab encodes
+        while a parameter moves (:func:`photogeom.lab.render._plotly_png.png`).
 
     Examples
     --------
@@ -291,11 +293,7 @@ def encode_png(image: NDArray[np.uint8]) -> bytes:
     >>> png[:8] == b"\\x89PNG\\r\\n\\x1a\\n"
     True
     """
-    from PIL import Image  # lazy: only sheets with rasters pay for it
-
-    buf = io.BytesIO()
-    Image.fromarray(np.ascontiguousarray(image)).save(buf, format="PNG", compress_level=1)
-    return buf.getvalue()
+    return png(image)
 
 
 def png_data_uri(image: NDArray[np.uint8]) -> str:
@@ -346,169 +344,3 @@ def raster_corners(item: Raster, axes: tuple[str, str]) -> dict[str, Any]:
         "showlegend": False,
         "hoverinfo": "skip",
     }
-
-
-#: A run of Points with at least this many markers is drawn as one image in the lab
-#: (:func:`cloud_image`): plotly.js draws and styles every SVG marker as its own element
-#: (about 0.1 ms each on a quiet machine), an image costs the same for any number.
-DENSE_MARKERS = 150
-#: Raster pixels per screen pixel of a marker cloud (1: the frame compute stays small).
-CLOUD_OVERSAMPLE = 1.0
-_CLOUD_MAX_PX = 1600  # the longest side of a cloud image, raster pixels
-_CLOUD_SYMBOLS = {"circle": "disc", "square": "square"}
-_CLOUDS: OrderedDict[bytes, str] = OrderedDict()  # recipe digest -> data URI
-_CLOUDS_LOCK = threading.Lock()
-_CLOUDS_CAPACITY = 32
-
-
-def _hex_rgb(color: str) -> tuple[int, int, int] | None:
-    """(r, g, b) of "#rgb" or "#rrggbb", None for any other CSS colour."""
-    text = color.strip().lower()
-    if len(text) == 4 and text[0] == "#":
-        text = "#" + "".join(c * 2 for c in text[1:])
-    if len(text) != 7 or text[0] != "#" or not set(text[1:]) <= _HEX:
-        return None
-    return (int(text[1:3], 16), int(text[3:5], 16), int(text[5:7], 16))
-
-
-def _splat(
-    centres: NDArray[np.float64],
-    rgb: NDArray[np.uint8],
-    radius: float,
-    shape: tuple[int, int],
-    symbol: str,
-    opacity: float,
-) -> NDArray[np.uint8]:
-    """An RGBA image (H, W, 4) of discs or squares of ``radius`` raster pixels at
-    ``centres`` (N, 2: column, row), anti-aliased; later markers paint over earlier
-    ones where they cover a pixel more than half."""
-    height, width = shape
-    reach = math.ceil(radius + 0.5)
-    offsets = np.arange(-reach, reach + 1)
-    base = np.floor(centres).astype(np.int64)
-    cols = base[:, 0, None, None] + offsets[None, None, :]
-    rows = base[:, 1, None, None] + offsets[None, :, None]
-    dx = cols + 0.5 - centres[:, 0, None, None]
-    dy = rows + 0.5 - centres[:, 1, None, None]
-    square = np.maximum(np.abs(dx), np.abs(dy))
-    distance = np.hypot(dx, dy) if symbol == "disc" else square
-    cover = np.clip(radius + 0.5 - distance, 0.0, 1.0)
-    cols, rows = np.broadcast_arrays(cols, rows)
-    inside = (cover > 0) & (cols >= 0) & (cols < width) & (rows >= 0) & (rows < height)
-    which = np.broadcast_to(np.arange(len(centres))[:, None, None], cover.shape)[inside]
-    flat = (rows[inside] * width + cols[inside]).astype(np.int64)
-    cover = cover[inside]
-    image = np.zeros((height * width, 4), dtype=np.uint8)
-    alpha = np.zeros(height * width)
-    np.maximum.at(alpha, flat, cover)
-    edge = cover <= 0.5  # fringes first, then the cores over them (in drawing order)
-    image[flat[edge], :3] = rgb[which[edge]]
-    image[flat[~edge], :3] = rgb[which[~edge]]
-    image[:, 3] = np.round(255.0 * opacity * alpha).astype(np.uint8)
-    return image.reshape(height, width, 4)
-
-
-def _cloud_uri(
-    points: NDArray[np.float64],
-    rgb: NDArray[np.uint8],
-    style: tuple[str, float, float],
-    low: NDArray[np.float64],
-    high: NDArray[np.float64],
-    px: NDArray[np.float64],
-    shape: tuple[int, int],
-) -> str:
-    """The PNG data URI of a cloud (``style``: symbol, radius in raster pixels, opacity)
-    over ``low``..``high`` in raster pixels of ``px``; encoded once while it stays the
-    same (a panel whose cloud does not move keeps its image)."""
-    digest = hashlib.blake2b(np.ascontiguousarray(points).data, digest_size=16)
-    digest.update(rgb.tobytes())
-    digest.update(repr((style, low.tolist(), px.tolist(), shape)).encode())
-    key = digest.digest()
-    with _CLOUDS_LOCK:
-        uri = _CLOUDS.get(key)
-        if uri is not None:
-            _CLOUDS.move_to_end(key)
-            return uri
-    centres = np.column_stack([(points[:, 0] - low[0]) / px[0], (high[1] - points[:, 1]) / px[1]])
-    pixels = _splat(centres, rgb, style[1], shape, style[0], style[2])
-    uri = "data:image/png;base64," + base64.b64encode(encode_png(pixels)).decode("ascii")
-    with _CLOUDS_LOCK:
-        _CLOUDS[key] = uri
-        while len(_CLOUDS) > _CLOUDS_CAPACITY:
-            _CLOUDS.popitem(last=False)
-    return uri
-
-
-def cloud_image(
-    run: list[Any],
-    axes: tuple[str, str],
-    pixel: tuple[float, float],
-    min_markers: int = DENSE_MARKERS,
-) -> tuple[dict[str, Any], dict[str, Any]] | None:
-    """A run of Points (see ``merge_runs``) as one layout image and the invisible corner
-    trace that keeps it in the autorange, or None when the run must stay SVG markers
-    (fewer than ``min_markers``, a symbol other than circle or square, a colour
-    that is not ``#rrggbb``, no finite point).
-
-    ``pixel`` is the size of a screen pixel of the panel in its units (x, y): markers
-    keep their size in pixels at that scale, drawn :data:`CLOUD_OVERSAMPLE` times finer.
-    The image lies below the panel's lines (a cloud must not hide the lines and symbols
-    drawn with it); it is a PNG data URI, so that it is drawn with its frame.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> from photogeom.lab.drawing import Points, Style
-    >>> from photogeom.lab.render._plotly_rasters import cloud_image
-    >>> cloud = Points(np.random.default_rng(1).normal(size=(400, 2)), Style(marker="circle"))
-    >>> image, corners = cloud_image([cloud], ("x", "y"), (0.01, 0.01))
-    >>> image["source"][:22], image["layer"], corners["marker"]["opacity"]
-    ('data:image/png;base64,', 'below', 0)
-    """
-    first = run[0].style
-    symbol = _CLOUD_SYMBOLS.get(first.marker or "circle")
-    colours = [_hex_rgb(item.style.color) for item in run]
-    points = np.concatenate([item.points for item in run]) if run else np.empty((0, 2))
-    if symbol is None or None in colours or len(points) < min_markers:
-        return None
-    rgb = np.repeat(np.array(colours, dtype=np.uint8), [len(item.points) for item in run], axis=0)
-    finite = np.all(np.isfinite(points), axis=1)
-    points, rgb = points[finite], rgb[finite]
-    px = np.array(pixel, dtype=np.float64) / CLOUD_OVERSAMPLE
-    if not len(points) or not np.all(np.isfinite(px) & (px > 0)):
-        return None
-    radius = CLOUD_OVERSAMPLE * (first.size + first.width) / 2.0  # raster pixels
-    low = points.min(axis=0) - (radius + 1) * px
-    high = points.max(axis=0) + (radius + 1) * px
-    size = np.ceil((high - low) / px)
-    scale = max(1.0, float(size.max()) / _CLOUD_MAX_PX)  # a huge cloud: coarser pixels
-    px, radius = px * scale, radius / scale
-    shape = (int(np.ceil((high[1] - low[1]) / px[1])), int(np.ceil((high[0] - low[0]) / px[0])))
-    high = low + np.array([shape[1], shape[0]]) * px
-    style = (symbol, radius, first.opacity)
-    uri = _cloud_uri(points, rgb, style, low, high, px, shape)
-    image = {
-        "source": uri,
-        "xref": axes[0],
-        "yref": axes[1],
-        "x": float(low[0]),
-        "y": float(high[1]),
-        "sizex": float(high[0] - low[0]),
-        "sizey": float(high[1] - low[1]),
-        "sizing": "stretch",
-        "layer": "below",
-        "opacity": 1.0,
-    }
-    corners = {
-        "type": "scatter",
-        "mode": "markers",
-        "x": [float(low[0]), float(high[0])],
-        "y": [float(low[1]), float(high[1])],
-        "marker": {"opacity": 0, "size": 1},
-        "xaxis": axes[0],
-        "yaxis": axes[1],
-        "name": run[0].name,
-        "showlegend": False,
-        "hoverinfo": "skip",
-    }
-    return image, corners
