@@ -11,11 +11,16 @@ a pen (Input.dispatchMouseEvent with pointerType "pen"), and files dropped onto 
 
 from __future__ import annotations
 
+import base64
+import io
+import json
 from collections.abc import Iterator
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
+from PIL import Image
 
 from lab_support import SHOTS, open_photo_tool, settle_photo
 from photogeom.lab.app._photo_scene import PAVING, scene_truth
@@ -209,3 +214,113 @@ def test_lines_drawn_by_touch_and_by_pen_are_those_drawn_by_the_mouse(
     assert tool(page, "P.undo.length") == undo_steps
     assert tool(page, "P.result.camera.focal_length") == c
     assert not page.console_errors, page.console_errors
+
+
+DROP = """async ([target, files, types]) => {
+  const dt = new DataTransfer();
+  for (const f of files) {
+    const bytes = Uint8Array.from(atob(f.b64), (c) => c.charCodeAt(0));
+    dt.items.add(new File([bytes], f.name, { type: f.type }));
+  }
+  const at = document.querySelector(target), app = document.getElementById("pgm-app");
+  const shown = [];
+  for (const type of types) {
+    at.dispatchEvent(new DragEvent(type, { bubbles: true, cancelable: true, dataTransfer: dt }));
+    shown.push(app.classList.contains("pgm-dropping"));
+  }
+  return shown;
+}"""
+
+
+def dropped(page: Any, name: str, data: bytes, mimetype: str, target: str = "#pgm-stage") -> Any:
+    """Drag the file over ``target`` and drop it, as the browser does for a file from the
+    desktop; whether the page showed the drop zone after each event."""
+    files = [{"name": name, "type": mimetype, "b64": base64.b64encode(data).decode()}]
+    return page.evaluate(DROP, [target, files, ["dragenter", "dragover", "drop"]])
+
+
+def message(page: Any) -> str:
+    return page.inner_text("#pgm-message").strip()
+
+
+def png(width: int, height: int) -> bytes:
+    yy, xx = np.mgrid[0:height, 0:width]
+    rgb = np.stack([xx % 256, yy % 256, (xx // 8 + yy // 8) % 2 * 255], axis=-1)
+    out = io.BytesIO()
+    Image.fromarray(rgb.astype(np.uint8)).save(out, format="PNG")
+    return out.getvalue()
+
+
+def test_a_dropped_photo_is_uploaded_a_dropped_measurement_loaded_a_wrong_file_named(
+    lab_server: Any, page: Any, tmp_path: Path
+) -> None:
+    open_photo_tool(page, lab_server.url)
+    scene = tool(page, "P.examples[0].measurement")
+
+    # a photo: uploaded, shown, an empty measurement on it
+    assert dropped(page, "dropped.png", png(320, 240), "image/png") == [True, True, False]
+    page.wait_for_function("window.pgPhoto.photo.name === 'dropped.png'", timeout=20_000)
+    settle_photo(page)
+    assert tool(page, "P.photo.size") == [320, 240]
+    assert tool(page, "P.rects.length + P.axisLines.x.length + P.axisLines.z.length") == 0
+    key = tool(page, "P.photo.key")
+    served = page.request.get(f"{lab_server.url}/api/photo/{key}")
+    with Image.open(io.BytesIO(served.body())) as img:
+        assert img.size == (320, 240)
+
+    # a measurement, dropped on the panel: what Load gives for the same file
+    doc = {**scene, "sigma": 0.7}
+    raw = json.dumps(doc).encode()
+    dropped(page, "measurement.json", raw, "application/json", target="#pgm-readout")
+    page.wait_for_function("window.pgPhoto.photo.key === 'scene'", timeout=20_000)
+    settle_photo(page)
+    by_drop = tool(page, "({ body: P.lastBody, c: P.result.camera.focal_length })")
+    assert by_drop["body"]["sigma"] == 0.7
+    assert by_drop["body"]["parallelograms"] == scene["parallelograms"]
+    page.click("#pgm-clear")
+    settle_photo(page)
+    file = tmp_path / "measurement.json"
+    file.write_bytes(raw)
+    page.set_input_files("#pgm-load", str(file))
+    page.wait_for_function("window.pgPhoto.rects.length === 1", timeout=20_000)
+    settle_photo(page)
+    by_load = tool(page, "({ body: P.lastBody, c: P.result.camera.focal_length })")
+    assert by_load == by_drop
+    assert abs(by_drop["c"] - 1000.0) < 1e-3  # the scene's lines are noise-free
+
+    # wrong files: one sentence each, the photo and the measurement kept
+    before = tool(page, "JSON.stringify(P.lastBody)")
+    dropped(page, "notes.txt", b"a list of things", "text/plain")
+    assert message(page) == (
+        "Could not use notes.txt: drop a photo (PNG or JPEG) or a measurement (.json) onto "
+        "the page."
+    )
+    dropped(page, "list.json", b"[1, 2]", "application/json")
+    page.wait_for_function(
+        "document.getElementById('pgm-message').textContent.includes('not a measurement')"
+    )
+    assert message(page) == (
+        "Could not load the measurement: the file is not a measurement (a JSON object)."
+    )
+    dropped(page, "broken.png", b"not a png at all", "image/png")
+    page.wait_for_function(
+        "document.getElementById('pgm-message').textContent.startsWith('Could not load broken')"
+    )
+    assert message(page).startswith("Could not load broken.png: ")
+    assert message(page).endswith("The photo shown is kept.")
+    two = [
+        {"name": n, "type": "application/json", "b64": base64.b64encode(raw).decode()}
+        for n in ("a.json", "b.json")
+    ]
+    page.evaluate(DROP, ["#pgm-stage", two, ["dragenter", "dragover", "drop"]])
+    assert message(page).startswith("Drop one file at a time")
+    settle_photo(page)
+    assert tool(page, "P.photo.key") == "scene"
+    assert tool(page, "JSON.stringify(P.lastBody)") == before
+    # while a file is held over the page, the drop zone shows; it goes when the file leaves
+    assert page.evaluate(DROP, ["#pgm-stage", two[:1], ["dragenter", "dragover"]]) == [True, True]
+    page.screenshot(path=str(SHOTS / "photo_drop_zone.png"))
+    assert page.evaluate(DROP, ["#pgm-stage", two[:1], ["dragleave"]]) == [False]
+    # the one error the console shows is the upload refused (status 400) for broken.png
+    errors = [e for e in page.console_errors if "status of 400" not in e]
+    assert len(page.console_errors) == 1 and not errors, page.console_errors

@@ -182,6 +182,69 @@
       }, function (err) { message("Could not load " + file.name + ": " + err.message + ".", "error"); });
   }
 
+  /* ---------- files dropped onto the page ---------- */
+  function kindOf(file) {
+    /* "photo", "measurement" or null, by the file's type, else by its name's ending. */
+    var type = (file.type || "").toLowerCase(), name = (file.name || "").toLowerCase();
+    if (type === "image/png" || type === "image/jpeg" || /\.(png|jpe?g)$/.test(name)) { return "photo"; }
+    if (type === "application/json" || /\.json$/.test(name)) { return "measurement"; }
+    return null;
+  }
+
+  function drop(files) {
+    /* A dropped photo is uploaded as "Load a photo" does, a .json measurement is loaded as
+     * "Load measurement" does; anything else is named in one sentence. */
+    if (!files || files.length !== 1) {
+      message("Drop one file at a time: a photo (PNG or JPEG) or a measurement (.json); " +
+        (files ? files.length : 0) + " were dropped.", "error");
+      return;
+    }
+    var file = files[0], kind = kindOf(file);
+    if (kind === "photo") { upload(file); }
+    else if (kind === "measurement") { load(file); }
+    else {
+      message("Could not use " + file.name + ": drop a photo (PNG or JPEG) or a measurement " +
+        "(.json) onto the page.", "error");
+    }
+  }
+
+  function dragging(e) {
+    /* Only a drag that carries files is taken (not a dragged text or link). */
+    var types = e.dataTransfer ? Array.prototype.slice.call(e.dataTransfer.types || []) : [];
+    return types.indexOf("Files") >= 0;
+  }
+
+  function wireDrop(root) {
+    var depth = 0;
+    root.addEventListener("dragenter", function (e) {
+      if (!dragging(e)) { return; }
+      e.preventDefault();
+      depth += 1;
+      root.classList.add("pgm-dropping");
+    });
+    root.addEventListener("dragover", function (e) {
+      if (!dragging(e)) { return; }
+      e.preventDefault();
+      e.dataTransfer.dropEffect = "copy";
+    });
+    root.addEventListener("dragleave", function () {
+      depth = Math.max(0, depth - 1);
+      if (!depth) { root.classList.remove("pgm-dropping"); }
+    });
+    root.addEventListener("drop", function (e) {
+      if (!dragging(e)) { return; }
+      e.preventDefault();
+      depth = 0;
+      root.classList.remove("pgm-dropping");
+      drop(e.dataTransfer.files);
+    });
+  }
+
+  // a file dropped beside the tool is not opened by the browser in place of the page
+  ["dragover", "drop"].forEach(function (type) {
+    document.addEventListener(type, function (e) { if (T.live() && dragging(e)) { e.preventDefault(); } });
+  });
+
   function setPhoto(photo, doc, fresh) {
     P.photo = { key: photo.key, name: photo.name, size: photo.size.slice() };
     var url = "/api/photo/" + encodeURIComponent(photo.key);
@@ -232,6 +295,8 @@
     exportFile: exportFile,
     load: load,
     upload: upload,
+    drop: drop,
+    wireDrop: wireDrop,
     setPhoto: setPhoto,
     chooseExample: chooseExample
   });

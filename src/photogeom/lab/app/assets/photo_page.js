@@ -108,6 +108,7 @@
     ' <div id="pgm-examples"></div>',
     ' <label class="pgm-file">Load a photo (PNG or JPEG) <input type="file" id="pgm-upload"',
     '  accept="image/png,image/jpeg"></label>',
+    ' <p class="pgm-note">or drop a photo or a measurement (.json) onto the page</p>',
     " <h4>Settings</h4>",
     ' <label>sigma of the measurements (px) <input id="pgm-sigma" type="text" size="6"></label>',
     ' <label><input type="checkbox" id="pgm-focal-known"> focal length known (px)',
@@ -153,6 +154,7 @@
       else if (t.id === "pgm-save") { T.save(); }
       t.blur();
     });
+    T.wireDrop(P.root);
     P.root.addEventListener("change", function (e) {
       var t = e.target;
       if (t.id === "pgm-overlay") { P.overlay = t.checked; T.draw(); }
