@@ -43,15 +43,24 @@ def _tolerances(tolerance: float | Sequence[float]) -> tuple[float, float]:
 def _distance2(
     px: FloatArray, py: FloatArray, ax: FloatArray, ay: FloatArray, bx: FloatArray, by: FloatArray
 ) -> FloatArray:
-    """Squared distances of the points p to the segments a-b (to a where a = b)."""
+    """Squared distances of the points p to the segments a-b (to a where a = b), in
+    place in new temporaries (the hot loop of :func:`simplify_polyline`)."""
     dx, dy = bx - ax, by - ay
     px, py = px - ax, py - ay
     length2 = dx * dx + dy * dy
-    t = np.divide(px * dx + py * dy, length2, out=np.zeros_like(px), where=length2 > 0)
+    np.maximum(length2, 1e-300, out=length2)  # a = b: dx = dy = 0, so t = 0
+    t = px * dx
+    t += py * dy
+    t /= length2
     np.clip(t, 0.0, 1.0, out=t)
-    px -= t * dx
-    py -= t * dy
-    return px * px + py * py
+    dx *= t
+    dy *= t
+    px -= dx
+    py -= dy
+    px *= px
+    py *= py
+    px += py
+    return px
 
 
 def simplify_polyline(points: ArrayLike, tolerance: float | Sequence[float]) -> FloatArray:
@@ -89,8 +98,8 @@ def simplify_polyline(points: ArrayLike, tolerance: float | Sequence[float]) -> 
     n = len(pts)
     if n < 3:
         return pts.copy()
-    finite = np.all(np.isfinite(pts), axis=1, keepdims=False).astype(bool)
     x, y = pts[:, 0] / tx, pts[:, 1] / ty  # distances in units of the tolerance
+    finite = np.isfinite(pts[:, 0]) & np.isfinite(pts[:, 1])
     keep: NDArray[np.bool_] = ~finite
     keep[0] = keep[-1] = True
     keep[1:-1] |= ~(finite[:-2] & finite[2:])  # part ends (a gap or the array's end)
@@ -99,36 +108,61 @@ def simplify_polyline(points: ArrayLike, tolerance: float | Sequence[float]) -> 
     with np.errstate(invalid="ignore"):
         keep[1:-1] |= _distance2(x[1:-1], y[1:-1], x[:-2], y[:-2], x[2:], y[2:]) > 1.0
     # The vertices not decided yet, in order, each with the chord it lies under: the kept
-    # vertices before and after it.
+    # vertices before and after it (their indices and coordinates, carried along).
     active = np.flatnonzero(~keep)
-    kept = np.flatnonzero(keep)
-    pos = np.searchsorted(kept, active)
-    left, right = kept[pos - 1], kept[pos]
-    while active.size:
-        dist2 = _distance2(x[active], y[active], x[left], y[left], x[right], y[right])
+    if active.size:
+        kept = np.flatnonzero(keep)
+        pos = np.searchsorted(kept, active)
+        _split_chords(x, y, keep, active, kept[pos - 1], kept[pos])
+    return pts[keep]
+
+
+def _split_chords(
+    x: FloatArray,
+    y: FloatArray,
+    keep: NDArray[np.bool_],
+    active: NDArray[np.intp],
+    left: NDArray[np.intp],
+    right: NDArray[np.intp],
+) -> None:
+    """The passes of Ramer-Douglas-Peucker on every chord at once: each splits every
+    chord with a vertex beyond the tolerance (1 in these units) at its farthest vertex
+    (the first, if there are ties), marked in ``keep``; the vertices under chords within
+    the tolerance are dropped."""
+    ax, ay = x[active], y[active]
+    lx, ly, rx, ry = x[left], y[left], x[right], y[right]
+    while True:
+        dist2 = _distance2(ax, ay, lx, ly, rx, ry)
         # One group per chord: the active vertices under one chord are consecutive.
         new_chord = np.empty(len(active), dtype=bool)
         new_chord[0] = True
         np.not_equal(left[1:], left[:-1], out=new_chord[1:])
-        group = np.cumsum(new_chord) - 1
-        group_max = np.maximum.reduceat(dist2, np.flatnonzero(new_chord))[group]
-        far = group_max > 1.0
-        if not far.any():
-            break
-        # Split each far chord at its farthest vertex (the first, if there are ties).
-        candidates = np.flatnonzero(far & (dist2 == group_max))
-        g = group[candidates]
-        first = np.empty(len(candidates), dtype=bool)
-        first[0] = True
-        np.not_equal(g[1:], g[:-1], out=first[1:])
-        splits = candidates[first]
+        group_max = np.maximum.reduceat(dist2, np.flatnonzero(new_chord))
+        if not (group_max > 1.0).any():
+            return
+        group = np.cumsum(new_chord)
+        group -= 1
+        vertex_max = group_max[group]
+        far = vertex_max > 1.0
+        splits = np.flatnonzero(far & (dist2 == vertex_max))
+        g = group[splits]
+        if len(g) > 1 and not (g[1:] != g[:-1]).all():  # ties: the first of each chord
+            first = np.empty(len(g), dtype=bool)
+            first[0] = True
+            np.not_equal(g[1:], g[:-1], out=first[1:])
+            splits, g = splits[first], g[first]
         keep[active[splits]] = True
-        at = np.zeros(group[-1] + 1, dtype=np.intp)
-        at[g[first]] = active[splits]
-        at = at[group]  # the split vertex of each active vertex's chord
-        stay = far & (active != at)
-        active, at, left, right = active[stay], at[stay], left[stay], right[stay]
-        before = active < at
-        left = np.where(before, left, at)
-        right = np.where(before, at, right)
-    return pts[keep]
+        at = np.zeros(len(group_max), dtype=np.intp)
+        at[g] = splits
+        far[splits] = False  # the split vertices are decided: kept
+        stay = np.flatnonzero(far)
+        if not stay.size:
+            return
+        at = at[group[stay]]  # the split vertex (position in active) of each one's chord
+        before = stay < at
+        split_index, sx, sy = active[at], ax[at], ay[at]
+        active, ax, ay = active[stay], ax[stay], ay[stay]
+        left = np.where(before, left[stay], split_index)
+        right = np.where(before, split_index, right[stay])
+        lx, ly = np.where(before, lx[stay], sx), np.where(before, ly[stay], sy)
+        rx, ry = np.where(before, sx, rx[stay]), np.where(before, sy, ry[stay])
