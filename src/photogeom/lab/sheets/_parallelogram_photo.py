@@ -260,14 +260,15 @@ def _vp_items(
         items.append(Polyline(np.concatenate(parts), style, f"lines through {name}"))
         inside = finite and box[0] <= x / w <= box[1] and box[2] <= y / w <= box[3]
         text_style = Style(color=style.color, size=10)
-        if inside:
-            items.append(
-                Points(
-                    np.array([[x / w, y / w]]),
-                    Style(color=style.color, marker="x", width=0.0, size=10),
-                    name,
-                )
+        # the marker in every frame (a gap when outside): a held key moves coordinates only
+        items.append(
+            Points(
+                np.array([[x / w, y / w]]) if inside else np.full((1, 2), np.nan),
+                Style(color=style.color, marker="x", width=0.0, size=10),
+                name,
             )
+        )
+        if inside:
             labels.append((name, text_style, (float(x / w), float(y / w))))
         elif exits:
             where = "at infinity" if abs(w) <= 1e-12 else f"at ({x / w:,.0f}, {y / w:,.0f})"

@@ -76,6 +76,7 @@ __all__ = [
     "Scene",
     "Solution",
     "draw",
+    "nice_ceil",
     "readout_rows",
     "scene_from_params",
     "solve",
@@ -89,6 +90,28 @@ _CENTRE = Style(color="#222222", marker="diamond", width=0.0, size=9)
 _NORMAL = Style(color="#8c564b", width=2.0)
 _ELLIPSE = Style(color="#d62728", width=1.5)
 _TRUE = Style(color="#d62728", width=1.5, dash="dot")
+_NAN3 = np.full((1, 3), np.nan)
+_NAN3.flags.writeable = False
+_NAN2 = np.full((1, 2), np.nan)
+
+#: The steps a panel's range takes (times a power of ten), at most a third apart: a
+#: held key that changes a spread a little keeps the axes, so the lab only moves the
+#: traces (its fast path), and the picture fills at least three quarters of the axes.
+_LADDER = (1.0, 1.2, 1.5, 2.0, 2.5, 3.0, 4.0, 5.0, 6.0, 8.0, 10.0)
+
+
+def nice_ceil(value: float) -> float:
+    """The smallest step of the ladder 1, 1.2, 1.5, 2, 2.5, 3, 4, 5, 6, 8 (times a power
+    of ten) not below ``value`` (> 0): the range of a panel whose contents scale.
+
+    Examples
+    --------
+    >>> from photogeom.lab.sheets.parallelogram import nice_ceil
+    >>> nice_ceil(0.0123), nice_ceil(6.0), nice_ceil(61.0)
+    (0.015, 6.0, 80.0)
+    """
+    power = 10.0 ** math.floor(math.log10(value))
+    return next(k * power for k in _LADDER if k * power >= value * (1.0 - 1e-12))
 
 
 def _ellipsoid_lines(centre: FloatArray, cov: FloatArray, k: float) -> FloatArray:
@@ -141,17 +164,20 @@ def _overview_panel(
         (normal, _NORMAL, "plane normal"),
         (vec, Style(color="#2ca02c", width=2.0), "r1, r2, n (eq. 6)"),
     ]
+    # The same layers in every frame (what is missing as a gap): a held key only moves
+    # coordinates, the lab's fast path.
+    model = _NAN3
     if eo is not None:
         m = np.asarray(sol.result.model_points)
         scale = 0.5 * float(np.asarray(eo["scale"]))
         model = X0 + scale * m @ R.T
-        layers.append((np.vstack([model, model[:1]]), _MODEL, "model at arbitrary scale"))
-    if len(sol.mc_centres):
-        layers.append((sol.mc_centres, _CLOUD, "Monte Carlo centres"))
+        model = np.vstack([model, model[:1]])
+    layers.append((model, _MODEL, "model at arbitrary scale"))
+    layers.append((sol.mc_centres if len(sol.mc_centres) else _NAN3, _CLOUD, "Monte Carlo centres"))
+    ellipsoid = _NAN3
     if sol.stated_centre_cov is not None and sol.sigma > 0:
-        layers.append(
-            (_ellipsoid_lines(X0, sol.stated_centre_cov, 2.0), _ELLIPSE, "stated 2-sigma ellipsoid")
-        )
+        ellipsoid = _ellipsoid_lines(X0, sol.stated_centre_cov, 2.0)
+    layers.append((ellipsoid, _ELLIPSE, "stated 2-sigma ellipsoid"))
     layers.append((X0[None, :], _CENTRE, "projection centre"))
     mid = 0.5 * (centre + X0)
     extent = 0.5 * (D + size)
@@ -189,20 +215,26 @@ def _histogram(items: list[Item], x_range: tuple[float, float], y_top: float) ->
 
 
 def _histogram_panel(sol: Solution) -> Panel:
-    """The Monte Carlo's focal lengths beside the stated normal density."""
+    """The Monte Carlo's focal lengths beside the stated normal density.
+
+    The axes take the steps of :func:`nice_ceil`: +-4 stated sd at least, and the top
+    the expected count of the highest bin with room above. That count depends only on
+    how many sd the range spans (0.08 n to 0.11 n for the 40 bins over +-4 to +-5.3 sd
+    the ladder gives), so a held key that moves the sd a little moves the bars and the
+    curve, not the axes.
+    """
     c = sol.scene.focal_length
     items: list[Item] = []
     if sol.source == "given":
         items.append(Label((0.0, 0.5), "focal length given: nothing to estimate", anchor="center"))
         return _histogram(items, (-1.0, 1.0), 1.0)
     sd = sol.stated_focal_sd
-    half = 0.5 * c if sd is None else min(max(4.0 * sd, 0.005 * c), 0.5 * c)
+    half = 0.5 * c if sd is None else min(nice_ceil(max(4.0 * sd, 0.005 * c)), 0.5 * c)
     edges = np.linspace(-half, half, 41)
     dev = sol.mc_focal - c
     counts, _ = np.histogram(dev, bins=edges)
     outside = int(np.count_nonzero((dev < -half) | (dev > half)))
     step = np.stack([edges[:-1], edges[1:]], axis=-1).reshape(-1)
-    top = max(float(counts.max(initial=0)), 1.0)
     outline = np.column_stack(
         [
             np.concatenate([[edges[0]], step, [edges[-1]]]),
@@ -214,13 +246,17 @@ def _histogram_panel(sol: Solution) -> Panel:
             outline, Style(color="#17becf", width=1.5, fill="rgba(23,190,207,0.3)"), "histogram"
         )
     )
-    ymax = top
+    density = _NAN2
+    expected = 0.11 * MC_SAMPLES  # the highest bin's count, +-5.3 sd in 40 bins
     if sd is not None and sd > 0 and sol.sigma > 0:
         x = np.linspace(-half, half, 121)
         dens = MC_SAMPLES * (edges[1] - edges[0]) * _gauss(x, 0.0, sd)
-        ymax = max(ymax, float(dens.max()))
-        items.append(Polyline(np.column_stack([x, dens]), _ELLIPSE, "stated normal density"))
-    items.append(Polyline(np.array([[0.0, 0.0], [0.0, 1.05 * ymax]]), _TRUE, "true c"))
+        expected = max(expected, float(dens.max()))
+        density = np.column_stack([x, dens])
+    items.append(Polyline(density, _ELLIPSE, "stated normal density"))
+    # room for the noise of the bins' counts (2 sd of a Poisson count) and the notes
+    top = nice_ceil(1.2 * max(expected + 2.0 * math.sqrt(expected), counts.max(initial=1)))
+    items.append(Polyline(np.array([[0.0, 0.0], [0.0, 0.8 * top]]), _TRUE, "true c"))
     ok = len(sol.mc_focal)
     note = [f"{ok} of {MC_SAMPLES} solved"]
     if outside:
@@ -229,16 +265,20 @@ def _histogram_panel(sol: Solution) -> Panel:
         note.append(f"{sol.mc_failed} failed")
     if sol.sigma <= 0:
         note = ["sigma = 0: no noise"]
-    items.append(Label((-half, 1.12 * ymax), ", ".join(note), anchor="left"))
+    items.append(Label((-half, 0.915 * top), ", ".join(note), anchor="left"))
     sd_text = "not determinable" if sd is None else f"{sd:,.2f} px"
-    items.append(Label((half, 1.2 * ymax), f"stated sd {sd_text}", anchor="right"))
-    return _histogram(items, (-half, half), 1.3 * ymax)
+    items.append(Label((half, 0.965 * top), f"stated sd {sd_text}", anchor="right"))
+    return _histogram(items, (-half, half), top)
 
 
 def _cloud_panel(sol: Solution) -> Panel:
+    """The Monte Carlo's centres in the plane of the stated covariance's two largest
+    principal axes with its 1- and 2-sigma ellipses; the range +-3 sd of the largest
+    axis at least, in the steps of :func:`nice_ceil` (the axes stay while a held key
+    changes the spread a little)."""
     X0 = sol.scene.camera.projection_centre
     cov = sol.stated_centre_cov
-    items: list[Item] = []
+    rings = [_NAN2, _NAN2]
     if cov is None or sol.sigma <= 0:
         basis = np.eye(3)[:, :2]
         half = 0.01
@@ -247,14 +287,16 @@ def _cloud_panel(sol: Solution) -> Panel:
         basis = vecs[:, ::-1][:, :2]
         half = 3.0 * math.sqrt(max(float(vals[-1]), 1e-30))
         t = np.linspace(0, 2 * np.pi, 97)
-        for k in (1.0, 2.0):
-            ring = np.column_stack([np.cos(t), np.sin(t)]) * (k * np.sqrt(vals[::-1][:2]))
-            items.append(Polyline(100 * ring, _ELLIPSE, f"stated {k:g}-sigma ellipse"))
-    if len(sol.mc_centres):
-        xy = (sol.mc_centres - X0) @ basis
-        items.append(Points(100 * xy, _CLOUD, "Monte Carlo centres"))
+        circle = np.column_stack([np.cos(t), np.sin(t)])
+        rings = [100 * circle * (k * np.sqrt(vals[::-1][:2])) for k in (1.0, 2.0)]
+    items: list[Item] = [
+        Polyline(ring, _ELLIPSE, f"stated {k}-sigma ellipse")
+        for k, ring in zip("12", rings, strict=True)
+    ]
+    xy = (sol.mc_centres - X0) @ basis if len(sol.mc_centres) else _NAN2
+    items.append(Points(100 * xy, _CLOUD, "Monte Carlo centres"))
     items.append(Points(np.zeros((1, 2)), _CENTRE, "true projection centre"))
-    h = 100 * half
+    h = nice_ceil(100 * half)
     return Panel(
         key="centre_cloud",
         title="Projection centres (principal axes)",
