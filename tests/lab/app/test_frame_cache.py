@@ -80,18 +80,32 @@ def test_the_cache_is_bounded_by_bytes_oldest_out_first():
 
 def test_a_kept_frame_holds_its_bytes_and_no_more():
     """orjson's bytes keep the capacity its writer grew to (2 MB for a 49 kB payload):
-    kept as they are, 64 MB of frames held 225 MB (tests/lab/test_memory.py)."""
+    kept as they are, 64 MB of frames held 225 MB (tests/lab/test_memory.py). The frame
+    handed back is the drawn one (the request sends it and lets it go); what the cache
+    keeps is measured once it is gone."""
     payload = orjson.dumps({"x": list(range(10_000))})
     cache = FrameCache(max_bytes=10 * len(payload))
     tracemalloc.start()
     try:
         before = tracemalloc.get_traced_memory()[0]
         frame = cache.get_or_draw("sheet", (1.0,), lambda: orjson.dumps({"x": list(range(10_000))}))
+        assert frame.body == payload
+        del frame
         held = tracemalloc.get_traced_memory()[0] - before
     finally:
         tracemalloc.stop()
-    assert frame.body == payload
     assert held < 1.5 * len(payload), held
+    assert cache.get_or_draw("sheet", (1.0,), lambda: b"drawn again").body == payload
+
+
+def test_a_frame_the_cache_cannot_keep_is_not_copied():
+    body = b"x" * 1000
+    for cache in (FrameCache(max_bytes=0), FrameCache(max_bytes=999)):
+        assert cache.get_or_draw("sheet", (1.0,), lambda: body).body is body
+        assert len(cache) == 0
+    kept = FrameCache(max_bytes=1000)
+    assert kept.get_or_draw("sheet", (1.0,), lambda: body).body is body  # the drawn one
+    assert kept.get_or_draw("sheet", (1.0,), lambda: b"?").body == body  # a copy, kept
 
 
 def test_two_sheets_of_one_name_never_share_frames():

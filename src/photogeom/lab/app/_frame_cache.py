@@ -135,9 +135,7 @@ class FrameCache:
             if not drawn:
                 break  # the other drawing is stuck: draw without it
         try:
-            # an exact copy: orjson's bytes keep the capacity its writer grew to (often
-            # several times the payload), which a cache of many frames would hold too
-            body = bytes(memoryview(draw()))
+            body = draw()
             frame = Frame(sheet, body, etag_of(body))
             with self._lock:  # kept before the waiters wake, so that they find it
                 self.misses += 1
@@ -150,9 +148,15 @@ class FrameCache:
         return frame
 
     def _keep(self, key: Hashable, frame: Frame) -> None:
-        """Store ``frame`` (the lock held), then evict the oldest down to the bound."""
+        """Store an exact copy of ``frame`` (the lock held), then evict the oldest down to
+        the bound; a frame the cache cannot hold is not copied.
+
+        The copy: orjson's bytes keep the capacity its writer grew to (often several
+        times the payload), which a cache of many frames would hold too.
+        """
         if len(frame.body) > self.max_bytes:
             return
+        frame = Frame(frame.sheet, bytes(memoryview(frame.body)), frame.etag)
         old = self._frames.pop(key, None)
         if old is not None:
             self.nbytes -= len(old.body)
