@@ -198,6 +198,71 @@ def test_what_the_kernel_cannot_judge_goes_back_untouched():
         _direct.refine(xy, case.focal_length, xy, xy, 3, todo, table, extra, codes, *settings)
 
 
+def _refine_rows(xy, c, obj, table, todo):
+    """_direct.refine on the given rows at once (one thread): the refined table, the
+    refinement rows and the codes."""
+    n = len(xy)
+    table, extra, codes = table.copy(), np.empty((n, kr.N_REF)), np.empty(n, np.int8)
+    _direct.refine(
+        np.ascontiguousarray(xy.reshape(n, 8)),
+        np.ascontiguousarray(c),
+        np.full(n, SIGMA),
+        np.ascontiguousarray(obj.reshape(n, 12)),
+        12,
+        np.ascontiguousarray(todo, dtype=np.int8),
+        table,
+        extra,
+        codes,
+        *kr.REFINE_SETTINGS,
+    )
+    return table, extra, codes
+
+
+def test_each_problem_gets_the_same_bits_in_any_block_and_alone():
+    """The kernel refines blocks of 8 problems in lock step: every problem's refined row,
+    covariances, second minimum, iteration count and code are the same bits whatever its
+    neighbours, its place in a block and the batch's length (small tables copied, large
+    ones written by streaming stores), and the same as the problem refined alone. The rows
+    mix ordinary views, near-affine ones (the second minimum searched and often found),
+    rows not asked for and starts the kernel hands back."""
+    case, xy = _problems(35, 60)
+    near, xy_near = _problems(36, 40, min_tilt=2.0, max_tilt=25.0, c=3000.0)
+    xy = np.concatenate([xy, xy_near])
+    c = np.concatenate([case.focal_length, near.focal_length])
+    obj = np.concatenate([case.object_points, near.object_points])
+    table = np.concatenate([_direct_table(case, xy[:60]), _direct_table(near, xy_near)])
+    n = len(xy)
+    order = np.random.default_rng(37).permutation(n)
+    xy, c, obj, table = xy[order], c[order], obj[order], table[order]
+    kernel_layout.column(table, "scale")[5] = -1.0  # a start refine_parallelogram refuses
+    todo = np.ones(n, np.int8)
+    todo[7] = 0
+    alone = [
+        _refine_rows(xy[i : i + 1], c[i : i + 1], obj[i : i + 1], table[i : i + 1], todo[i : i + 1])
+        for i in range(n)
+    ]
+    codes_alone = np.array([a[2][0] for a in alone])
+    assert codes_alone[5] == kr.REFINE_GENERAL and codes_alone[7] == kr.REFINE_SKIPPED
+    found = np.array([a[1][0, kr.SECOND_FOUND] == 1.0 for a in alone])
+    assert found.sum() >= 5 and (codes_alone == kr.REFINE_OK).sum() >= 90
+    for shift in (0, 3, 5):
+        rows = np.roll(np.arange(n), shift)
+        t, e, k = _refine_rows(xy[rows], c[rows], obj[rows], table[rows], todo[rows])
+        for pos, i in enumerate(rows):
+            np.testing.assert_array_equal(k[pos], alone[i][2][0])
+            np.testing.assert_array_equal(t[pos], alone[i][0][0])  # NaN where NaN
+            np.testing.assert_array_equal(e[pos], alone[i][1][0])
+    # a table of 4,096 rows or more is written by streaming stores
+    reps = -(-4100 // n)
+    rows = np.tile(np.arange(n), reps)[:4100]
+    t, e, k = _refine_rows(xy[rows], c[rows], obj[rows], table[rows], todo[rows])
+    for pos in (0, 1, 4099, *range(2000, 2100)):
+        i = rows[pos]
+        np.testing.assert_array_equal(k[pos], alone[i][2][0])
+        np.testing.assert_array_equal(t[pos], alone[i][0][0])
+        np.testing.assert_array_equal(e[pos], alone[i][1][0])
+
+
 # ---------------------------------------------------------------- the default call
 
 

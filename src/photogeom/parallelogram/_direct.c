@@ -35,7 +35,8 @@
  * Python object while it loops and releases the GIL.
  *
  * refine() (the last section) is the least-squares refinement of the default call, all
- * four object points known and the focal length given, one problem at a time, from the
+ * four object points known and the focal length given, in blocks of L problems in lock step
+ * as solve() (the rare search for a second minimum one problem at a time), from the
  * direct solution in solve()'s output rows (photogeom.parallelogram._kernel_refine;
  * tests/parallelogram/test_refine_kernel.py compares it with the numpy engine).
  */
@@ -915,7 +916,7 @@ static void solve_block(const Batch *B, FrameCache *cache, Py_ssize_t first, int
         memcpy(B->out + first * N_OUT, rows, (size_t)m * sizeof rows[0]);
 }
 
-/* ================================================= the refinement, one problem at a time */
+/* ============================================================== the refinement */
 /*
  * photogeom.parallelogram._refinement (refine_parallelogram) for the problems whose four
  * object points are all known and whose focal length is given, the default call of
@@ -1213,24 +1214,6 @@ static int covariance_at(const Resection *q, const Pose *s, const Settings *cfg,
     return front;
 }
 
-/* cov = Jo Q Jo^T for an output Jacobian Jo (k x 6), written row-major into out (k x k),
- * symmetric (its upper triangle mirrored) */
-static void propagate(const double *Jo, int k, const double Q[6][6], double *out) {
-    double T[12][6];
-    for (int i = 0; i < k; i++)
-        for (int b = 0; b < 6; b++) {
-            double t = 0.0;
-            for (int a = 0; a < 6; a++) t += Jo[6 * i + a] * Q[a][b];
-            T[i][b] = t;
-        }
-    for (int i = 0; i < k; i++)
-        for (int j = i; j < k; j++) {
-            double t = 0.0;
-            for (int b = 0; b < 6; b++) t += T[i][b] * Jo[6 * j + b];
-            out[k * i + j] = out[k * j + i] = t;
-        }
-}
-
 /* omega, phi, kappa in radians of a rotation (_opk) */
 static void opk_radians(const double R[3][3], double out[3]) {
     double r02 = R[0][2] < -1.0 ? -1.0 : R[0][2] > 1.0 ? 1.0 : R[0][2];
@@ -1296,43 +1279,6 @@ static void opk_jacobian(const double R[3][3], double Jopk[3 * 6]) {
         Jopk[6 + k] = dR[0][2] / cphi * deg;
         Jopk[12 + k] = (-dR[0][1] * R[0][0] + R[0][1] * dR[0][0]) / v * deg;
     }
-}
-
-/* The output covariances (output_covariances with every object coordinate known): model
- * points p / |p1| (eq. 5), distance ratios |p_j| / |p1| (eq. 4), the projection centre, and
- * omega-phi-kappa (opk_jacobian); the shape (eqs. 17, 18) is the object's, with variance 0. */
-static void output_covariances(const Pose *s, const double p[4][3], const double Q[6][6],
-                               double *o) {
-    double dp[4][3][6], dist[4], ddist[4][6];
-    for (int i = 0; i < 4; i++) {
-        double px = p[i][0], py = p[i][1], pz = p[i][2];
-        double K[3][3] = {{0.0, -pz, py}, {pz, 0.0, -px}, {-py, px, 0.0}};
-        for (int k = 0; k < 3; k++)
-            for (int a = 0; a < 3; a++) {
-                dp[i][k][a] = K[k][a];
-                dp[i][k][3 + a] = -s->R[a][k];
-            }
-        dist[i] = sqrt(dot3(p[i], p[i]));
-        for (int a = 0; a < 6; a++)
-            ddist[i][a] = (p[i][0] * dp[i][0][a] + p[i][1] * dp[i][1][a] + p[i][2] * dp[i][2][a]) /
-                          dist[i];
-    }
-    double d1 = dist[0], Jm[12 * 6], Jd[4 * 6], Jc[3 * 6], Jopk[3 * 6];
-    for (int i = 0; i < 4; i++)
-        for (int a = 0; a < 6; a++) {
-            for (int k = 0; k < 3; k++)
-                Jm[6 * (3 * i + k) + a] = dp[i][k][a] / d1 - p[i][k] * (ddist[0][a] / (d1 * d1));
-            Jd[6 * i + a] = ddist[i][a] / d1 - (dist[i] / (d1 * d1)) * ddist[0][a];
-        }
-    memset(Jc, 0, sizeof Jc);
-    for (int k = 0; k < 3; k++) Jc[6 * k + 3 + k] = 1.0;
-    opk_jacobian(s->R, Jopk);
-    propagate(Jm, 12, Q, o + REF_COV_MODEL);
-    propagate(Jd, 4, Q, o + REF_COV_DISTANCES);
-    o[REF_COV_RATIO] = 0.0;
-    o[REF_COV_ANGLE] = 0.0;
-    propagate(Jc, 3, Q, o + REF_COV_CENTRE);
-    propagate(Jopk, 3, Q, o + REF_COV_OPK);
 }
 
 /* The reflected start of the second minimum (flip_state, object frame): the plane normal
@@ -1424,56 +1370,523 @@ static int usable_start(const double *row) {
     return det >= 0;
 }
 
-/* Refine one problem from the direct solution in `row` (N_OUT): on success the refined pose
- * and shape are written back into `row`, the covariances and the second minimum into `o`
- * (N_REF), and REFINE_OK returned; else REFINE_GENERAL and `row` is left as it was. */
-static int refine_one(const double *xy, double c, double sigma, const double *obj, double *row,
-                      double *o, const Settings *cfg) {
-    if (!usable_start(row)) return REFINE_GENERAL;
-    Resection q;
-    Pose s;
-    for (int i = 0; i < 4; i++)
-        for (int k = 0; k < 3; k++) q.X[i][k] = obj[3 * i + k];
-    memcpy(q.obs, xy, sizeof q.obs);
-    q.c = c, q.sigma = sigma, q.w = 1.0 / sigma;
-    const double *m0 = row + OUT_MODEL;
-    double length = row[OUT_SCALE] * sqrt(m0[0] * m0[0] + m0[1] * m0[1] + m0[2] * m0[2]);
-    for (int a = 0; a < 6; a++) q.scale[a] = a < 3 ? 1.0 : length;
-    for (int k = 0; k < 9; k++) s.R[k / 3][k % 3] = row[OUT_ROTATION + k];
-    for (int k = 0; k < 3; k++) s.X0[k] = row[OUT_CENTRE + k];
-    Run run;
-    gauss_newton(&q, &s, cfg, cfg->max_iterations, NULL, &run);
-    if (run.general || !run.done || run.diverged) return REFINE_GENERAL;
-    double p[4][3], xy_adjusted[8], Q[6][6];
-    if (!covariance_at(&q, &s, cfg, p, xy_adjusted, Q)) return REFINE_GENERAL;
-    if (!second_minimum(&q, &s, p, cfg, o)) return REFINE_GENERAL;
-    output_covariances(&s, p, Q, o);
-    o[REF_ITERATIONS] = run.iterations;
-    /* the refined solution over the direct one (refine_stage._store): the model p / |p1|,
-     * normalised once more, its distances, ratio (eq. 17) and angle (eq. 18) */
-    double d1 = sqrt(dot3(p[0], p[0])), m[4][3], dist[4], e1[3], e2[3];
-    for (int i = 0; i < 4; i++) {
-        for (int k = 0; k < 3; k++) m[i][k] = p[i][k] / d1;
-        dist[i] = sqrt(dot3(m[i], m[i]));
+/* ------------------------------------------------ the refinement of L problems in lock step */
+/*
+ * The first minimum, its covariance and the outputs of the refinement for a block of L
+ * problems at once, every stage a loop over the lanes (vectorised as solve_block is): the
+ * formulas of gauss_newton, covariance_at and the output covariances above, lane by lane.
+ * A lane whose Gauss-Newton has stopped keeps its state while the others go on, so each
+ * problem takes exactly its own iterations and its bits do not depend on its neighbours.
+ * The rare search for the second minimum (a near-affine view) stays one problem at a time.
+ */
+#define LANES for (int j = 0; j < L; j++)
+
+/* The arguments of refine() (see refine_doc). */
+typedef struct {
+    const double *xy, *c, *sigma, *obj;
+    Py_ssize_t obj_stride;
+    const signed char *todo;
+    double *table, *extra;
+    signed char *codes;
+    const Settings *cfg;
+    int stream; /* the extra rows by streaming stores (a large batch) */
+} RefineBatch;
+
+/* The state of the lanes of a block. */
+typedef struct {
+    double X[4][3][L], obs[8][L], c[L], w[L], length[L];
+    double R[3][3][L], X0[3][L];
+} Lanes;
+
+/* p_i = R^T (X_i - X0) per lane (camera_corners) */
+STAGE void lanes_corners(const Lanes *b, double p[4][3][L]) {
+    for (int i = 0; i < 4; i++) LANES {
+            double d0 = b->X[i][0][j] - b->X0[0][j], d1 = b->X[i][1][j] - b->X0[1][j];
+            double d2 = b->X[i][2][j] - b->X0[2][j];
+            for (int k = 0; k < 3; k++)
+                p[i][k][j] = d0 * b->R[0][k][j] + d1 * b->R[1][k][j] + d2 * b->R[2][k][j];
+        }
+}
+
+/* The lower triangle of N = J^T J and g = J^T r per lane (normal_equations) */
+STAGE void lanes_normal(const Lanes *b, const double p[4][3][L], double N[6][6][L],
+                        double g[6][L]) {
+    double J[8][6][L], r[8][L];
+    for (int i = 0; i < 4; i++) LANES {
+            double px = p[i][0][j], py = p[i][1][j], pz = p[i][2][j], c = b->c[j], w = b->w[j];
+            double f = -c / pz, ux = px / pz, uy = py / pz;
+            J[2 * i][0][j] = (f * ux * py) * w;
+            J[2 * i][1][j] = (-f * (ux * px + pz)) * w;
+            J[2 * i][2][j] = (f * py) * w;
+            J[2 * i + 1][0][j] = (f * (pz + uy * py)) * w;
+            J[2 * i + 1][1][j] = (-f * uy * px) * w;
+            J[2 * i + 1][2][j] = (-f * px) * w;
+            for (int k = 0; k < 3; k++) {
+                J[2 * i][3 + k][j] = (-(f * (b->R[k][0][j] - ux * b->R[k][2][j]))) * w;
+                J[2 * i + 1][3 + k][j] = (-(f * (b->R[k][1][j] - uy * b->R[k][2][j]))) * w;
+            }
+            r[2 * i][j] = (b->obs[2 * i][j] - -c * px / pz) * w;
+            r[2 * i + 1][j] = (b->obs[2 * i + 1][j] - -c * py / pz) * w;
+        }
+    for (int a = 0; a < 6; a++) {
+        for (int e = 0; e <= a; e++) {
+            double t[L];
+            LANES t[j] = J[0][a][j] * J[0][e][j];
+            for (int o = 1; o < 8; o++) LANES t[j] += J[o][a][j] * J[o][e][j];
+            LANES N[a][e][j] = t[j];
+        }
+        double t[L];
+        LANES t[j] = J[0][a][j] * r[0][j];
+        for (int o = 1; o < 8; o++) LANES t[j] += J[o][a][j] * r[o][j];
+        LANES g[a][j] = t[j];
     }
-    for (int k = 0; k < 3; k++) {
-        e1[k] = m[1][k] - m[0][k];
-        e2[k] = m[3][k] - m[0][k];
+}
+
+/* S_a = 1 / sqrt(N_aa) and the lower triangle of A = S N S (equilibrate) */
+STAGE void lanes_equilibrate(const double N[6][6][L], double S[6][L], double A[6][6][L]) {
+    for (int a = 0; a < 6; a++) LANES S[a][j] = 1.0 / sqrt(N[a][a][j] > 0 ? N[a][a][j] : 1.0);
+    for (int a = 0; a < 6; a++)
+        for (int e = 0; e <= a; e++) LANES A[a][e][j] = N[a][e][j] * S[a][j] * S[e][j];
+}
+
+/* The Cholesky factor of the lower triangle of A per lane (cholesky6), ok[j] = 0 where a
+ * pivot is not positive or not finite (its lane's factor is then meaningless) */
+STAGE void lanes_cholesky(const double A[6][6][L], double C[6][6][L], double rd[6][L],
+                          int ok[L]) {
+    LANES ok[j] = 1;
+    for (int q = 0; q < 6; q++) {
+        double d[L];
+        LANES d[j] = A[q][q][j];
+        for (int k = 0; k < q; k++) LANES d[j] -= C[q][k][j] * C[q][k][j];
+        LANES {
+            ok[j] = ok[j] & (d[j] > 0) & is_finite(d[j]);
+            C[q][q][j] = sqrt(d[j] > 0 ? d[j] : 1.0);
+            rd[q][j] = 1.0 / C[q][q][j];
+        }
+        for (int i = q + 1; i < 6; i++) {
+            double t[L];
+            LANES t[j] = A[i][q][j];
+            for (int k = 0; k < q; k++) LANES t[j] -= C[i][k][j] * C[q][k][j];
+            LANES C[i][q][j] = t[j] * rd[q][j];
+        }
     }
-    double n1 = sqrt(dot3(e1, e1)), n2 = sqrt(dot3(e2, e2));
-    double cos_a = dot3(e1, e2) / (n1 * n2);
-    cos_a = cos_a < -1.0 ? -1.0 : cos_a > 1.0 ? 1.0 : cos_a;
-    for (int i = 0; i < 4; i++) {
-        for (int k = 0; k < 3; k++) row[OUT_MODEL + 3 * i + k] = m[i][k] / dist[0];
-        row[OUT_DISTANCES + i] = dist[i] / dist[0];
+}
+
+/* b <- A^-1 b (cholesky6_solve) */
+STAGE void lanes_solve(const double C[6][6][L], const double rd[6][L], double b[6][L]) {
+    for (int i = 0; i < 6; i++) {
+        for (int k = 0; k < i; k++) LANES b[i][j] -= C[i][k][j] * b[k][j];
+        LANES b[i][j] = b[i][j] * rd[i][j];
     }
-    row[OUT_RATIO] = n1 / n2;
-    row[OUT_ANGLE_DEG] = acos(cos_a) * (180.0 / M_PI);
-    for (int k = 0; k < 9; k++) row[OUT_ROTATION + k] = s.R[k / 3][k % 3];
-    for (int k = 0; k < 3; k++) row[OUT_CENTRE + k] = s.X0[k];
-    row[OUT_SCALE] = d1;
-    opk_degrees(row + OUT_ROTATION, row + OUT_OPK_DEG);
-    return REFINE_OK;
+    for (int i = 5; i >= 0; i--) {
+        for (int k = i + 1; k < 6; k++) LANES b[i][j] -= C[k][i][j] * b[k][j];
+        LANES b[i][j] = b[i][j] * rd[i][j];
+    }
+}
+
+/* sin(t)/t and (1 - cos t)/t^2 as series in t2 = t^2: their Taylor polynomials to t^12,
+ * whose first omitted terms are below 3e-19 for t2 <= 0.2 (a step of the trust region turns
+ * by at most 0.2 sqrt(3) rad); a larger turn is computed by libm in its lane */
+STAGE void lanes_rodrigues(const double t2[L], double sa[L], double sb[L]) {
+    LANES {
+        double t = t2[j];
+        sa[j] = 1.0 - t * (1.0 / 6 - t * (1.0 / 120 - t * (1.0 / 5040 - t * (1.0 / 362880 -
+                t * (1.0 / 39916800 - t * (1.0 / 6227020800.0))))));
+        sb[j] = 0.5 - t * (1.0 / 24 - t * (1.0 / 720 - t * (1.0 / 40320 - t * (1.0 / 3628800 -
+                t * (1.0 / 479001600 - t * (1.0 / 87178291200.0))))));
+    }
+    for (int j = 0; j < L; j++)
+        if (!(t2[j] <= 0.2)) {
+            double t = sqrt(t2[j]);
+            sa[j] = sin(t) / t;
+            sb[j] = (1.0 - cos(t)) / t2[j];
+        }
+}
+
+/* What the Gauss-Newton of each lane ended with (Run, per lane) */
+typedef struct {
+    int iterations[L], done[L], diverged[L], general[L];
+} LaneRun;
+
+/* Gauss-Newton of the lanes `live` (gauss_newton without `avoid`): each lane steps until its
+ * largest relative step is below step_tolerance, for at most max_iterations steps. */
+STAGE void lanes_gauss_newton(Lanes *b, const int live[L], const Settings *cfg, LaneRun *run) {
+    int act[L];
+    LANES {
+        act[j] = live[j];
+        run->iterations[j] = run->done[j] = run->diverged[j] = run->general[j] = 0;
+    }
+    for (int it = 0; it < cfg->max_iterations; it++) {
+        int any = 0;
+        LANES any |= act[j];
+        if (!any) break;
+        double p[4][3][L], N[6][6][L], g[6][L], S[6][L], A[6][6][L], C[6][6][L], rd[6][L];
+        double step[6][L], rel[L], t2[L], sa[L], sb[L];
+        int ok[L];
+        lanes_corners(b, p);
+        lanes_normal(b, p, N, g);
+        lanes_equilibrate(N, S, A);
+        lanes_cholesky(A, C, rd, ok);
+        for (int a = 0; a < 6; a++) LANES step[a][j] = g[a][j] * S[a][j];
+        lanes_solve(C, rd, step);
+        LANES {
+            double r = 0.0;
+            int finite = 1;
+            for (int a = 0; a < 6; a++) {
+                double s = step[a][j] * S[a][j];
+                finite &= is_finite(s);
+                double q = fabs(s / (a < 3 ? 1.0 : b->length[j]));
+                r = q > r ? q : r;
+                step[a][j] = s;
+            }
+            int broken = act[j] & !(ok[j] & finite); /* numpy: NaN steps, or pinv */
+            run->general[j] |= broken;
+            act[j] &= !broken;
+            rel[j] = r;
+            double limit = cfg->max_step / larger(r, 1e-300);
+            double factor = limit < 1.0 ? limit : 1.0;
+            for (int a = 0; a < 6; a++) step[a][j] = act[j] ? step[a][j] * factor : 0.0;
+            t2[j] = step[0][j] * step[0][j] + step[1][j] * step[1][j] + step[2][j] * step[2][j];
+        }
+        lanes_rodrigues(t2, sa, sb);
+        LANES {
+            double d[3] = {step[0][j], step[1][j], step[2][j]};
+            double K[3][3] = {{0.0, -d[2], d[1]}, {d[2], 0.0, -d[0]}, {-d[1], d[0], 0.0}};
+            double E[3][3], Rn[3][3];
+            for (int r = 0; r < 3; r++)
+                for (int s = 0; s < 3; s++) {
+                    double kk = K[r][0] * K[0][s] + K[r][1] * K[1][s] + K[r][2] * K[2][s];
+                    E[r][s] = ((r == s) + sa[j] * K[r][s]) + sb[j] * kk;
+                }
+            int finite = 1;
+            for (int r = 0; r < 3; r++)
+                for (int s = 0; s < 3; s++) {
+                    Rn[r][s] = b->R[r][0][j] * E[0][s] + b->R[r][1][j] * E[1][s] +
+                               b->R[r][2][j] * E[2][s];
+                    finite &= is_finite(Rn[r][s]);
+                }
+            double Xn[3];
+            for (int k = 0; k < 3; k++) {
+                Xn[k] = b->X0[k][j] + step[3 + k][j];
+                finite &= is_finite(Xn[k]);
+            }
+            int a = act[j];
+            for (int r = 0; r < 3; r++)
+                for (int s = 0; s < 3; s++) b->R[r][s][j] = a ? Rn[r][s] : b->R[r][s][j];
+            for (int k = 0; k < 3; k++) b->X0[k][j] = a ? Xn[k] : b->X0[k][j];
+            run->iterations[j] += a;
+            int done = (rel[j] < cfg->step_tolerance) | !finite;
+            run->done[j] = a ? done : run->done[j];
+            run->diverged[j] = a & !finite ? 2 : run->diverged[j]; /* DIVERGED[2] */
+            act[j] = a & !done;
+        }
+    }
+}
+
+/* At the solution of each lane (covariance_at): the corners p and the parameter covariance
+ * Q (lower triangle and mirror); regular[j] = 0 where the equilibrated matrix is singular
+ * (1-norm condition above 1 / rcond) or a corner is not in front. */
+STAGE void lanes_covariance(const Lanes *b, const Settings *cfg, double p[4][3][L],
+                            double Q[6][6][L], int regular[L]) {
+    double N[6][6][L], g[6][L], S[6][L], A[6][6][L], C[6][6][L], rd[6][L], W[6][6][L];
+    lanes_corners(b, p);
+    lanes_normal(b, p, N, g);
+    lanes_equilibrate(N, S, A);
+    lanes_cholesky(A, C, rd, regular);
+    for (int q = 0; q < 6; q++) {
+        LANES W[q][q][j] = rd[q][j];
+        for (int i = q + 1; i < 6; i++) {
+            double t[L];
+            LANES t[j] = C[i][q][j] * W[q][q][j];
+            for (int k = q + 1; k < i; k++) LANES t[j] += C[i][k][j] * W[k][q][j];
+            LANES W[i][q][j] = -t[j] * rd[i][j];
+        }
+    }
+    for (int a = 0; a < 6; a++)
+        for (int e = 0; e <= a; e++) {
+            double t[L];
+            LANES t[j] = W[a][a][j] * W[a][e][j];
+            for (int k = a + 1; k < 6; k++) LANES t[j] += W[k][a][j] * W[k][e][j];
+            LANES Q[a][e][j] = t[j]; /* the inverse of A, for now */
+        }
+    LANES {
+        double norm_a = 0.0, norm_inv = 0.0; /* 1-norms: the largest column sums */
+        for (int q = 0; q < 6; q++) {
+            double ca = 0.0, ci = 0.0;
+            for (int i = 0; i < 6; i++) {
+                ca += fabs(i >= q ? A[i][q][j] : A[q][i][j]);
+                ci += fabs(i >= q ? Q[i][q][j] : Q[q][i][j]);
+            }
+            norm_a = larger(norm_a, ca);
+            norm_inv = larger(norm_inv, ci);
+        }
+        double cond = norm_a * norm_inv;
+        int front = is_finite(cond) & (cond < 1.0 / cfg->rcond);
+        for (int i = 0; i < 4; i++)
+            front &= is_finite(p[i][0][j]) & is_finite(p[i][1][j]) & (p[i][2][j] < 0);
+        regular[j] &= front;
+    }
+    for (int a = 0; a < 6; a++)
+        for (int e = 0; e <= a; e++) LANES {
+                double q = Q[a][e][j] * S[a][j] * S[e][j];
+                Q[a][e][j] = q;
+                Q[e][a][j] = q;
+            }
+}
+
+/* cov = Jo Q Jo^T per lane for an output Jacobian Jo (k x 6) into out (k x k, row-major) */
+STAGE void lanes_propagate(const double (*Jo)[6][L], int k, const double Q[6][6][L],
+                           double (*out)[L]) {
+    double T[12][6][L];
+    for (int i = 0; i < k; i++)
+        for (int e = 0; e < 6; e++) {
+            double t[L];
+            LANES t[j] = Jo[i][0][j] * Q[0][e][j];
+            for (int a = 1; a < 6; a++) LANES t[j] += Jo[i][a][j] * Q[a][e][j];
+            LANES T[i][e][j] = t[j];
+        }
+    for (int i = 0; i < k; i++)
+        for (int q = i; q < k; q++) {
+            double t[L];
+            LANES t[j] = T[i][0][j] * Jo[q][0][j];
+            for (int e = 1; e < 6; e++) LANES t[j] += T[i][e][j] * Jo[q][e][j];
+            LANES out[k * i + q][j] = out[k * q + i][j] = t[j];
+        }
+}
+
+/* d(omega, phi, kappa)/d(rotation increment) in degrees per lane (opk_jacobian; a lane at
+ * the gimbal lock by the central differences of opk_jacobian itself) */
+STAGE void lanes_opk_jacobian(const Lanes *b, double Jopk[3][6][L]) {
+    const double deg = 180.0 / M_PI;
+    int lock[L], any = 0;
+    LANES {
+        double r00 = b->R[0][0][j], r01 = b->R[0][1][j], r02 = b->R[0][2][j];
+        double r12 = b->R[1][2][j], r22 = b->R[2][2][j];
+        lock[j] = (sqrt(r00 * r00 + r01 * r01) < 1e-12) | !(fabs(r02) < 1.0);
+        any |= lock[j];
+        double w = r12 * r12 + r22 * r22, v = r01 * r01 + r00 * r00;
+        double cphi = sqrt(1.0 - r02 * r02);
+        for (int k = 0; k < 3; k++) {
+            /* dR = R [e_k]x, of which rows 0..2 columns 0..2 as needed */
+            double d02 = k == 0 ? -r01 : k == 1 ? r00 : 0.0;
+            double d12 = k == 0 ? -b->R[1][1][j] : k == 1 ? b->R[1][0][j] : 0.0;
+            double d22 = k == 0 ? -b->R[2][1][j] : k == 1 ? b->R[2][0][j] : 0.0;
+            double d01 = k == 0 ? r02 : k == 1 ? 0.0 : -r00;
+            double d00 = k == 0 ? 0.0 : k == 1 ? -r02 : r01;
+            Jopk[0][k][j] = (-d12 * r22 + r12 * d22) / w * deg;
+            Jopk[1][k][j] = d02 / cphi * deg;
+            Jopk[2][k][j] = (-d01 * r00 + r01 * d00) / v * deg;
+            for (int a = 0; a < 3; a++) Jopk[a][3 + k][j] = 0.0;
+        }
+    }
+    if (!any) return;
+    for (int j = 0; j < L; j++)
+        if (lock[j]) {
+            double R[3][3], J1[3 * 6];
+            for (int k = 0; k < 9; k++) R[k / 3][k % 3] = b->R[k / 3][k % 3][j];
+            opk_jacobian(R, J1);
+            for (int a = 0; a < 3; a++)
+                for (int e = 0; e < 6; e++) Jopk[a][e][j] = J1[6 * a + e];
+        }
+}
+
+/* The output covariances per lane (the model points p / |p1|, eq. 5; the distance ratios,
+ * eq. 4; the projection centre; omega-phi-kappa) into cov (the REF_COV_* columns, 180) */
+STAGE void lanes_output_covariances(const Lanes *b, const double p[4][3][L],
+                                    const double Q[6][6][L], double cov[REF_SECOND_FOUND][L]) {
+    double Jm[12][6][L], Jd[4][6][L], Jopk[3][6][L];
+    LANES {
+        double dist[4], dd[4][6], dp[4][3][6];
+        for (int i = 0; i < 4; i++) {
+            double px = p[i][0][j], py = p[i][1][j], pz = p[i][2][j];
+            double K[3][3] = {{0.0, -pz, py}, {pz, 0.0, -px}, {-py, px, 0.0}};
+            for (int k = 0; k < 3; k++)
+                for (int a = 0; a < 3; a++) {
+                    dp[i][k][a] = K[k][a];
+                    dp[i][k][3 + a] = -b->R[a][k][j];
+                }
+            dist[i] = sqrt(px * px + py * py + pz * pz);
+            for (int a = 0; a < 6; a++)
+                dd[i][a] = (px * dp[i][0][a] + py * dp[i][1][a] + pz * dp[i][2][a]) / dist[i];
+        }
+        double d1 = dist[0];
+        for (int i = 0; i < 4; i++)
+            for (int a = 0; a < 6; a++) {
+                for (int k = 0; k < 3; k++)
+                    Jm[3 * i + k][a][j] = dp[i][k][a] / d1 - p[i][k][j] * (dd[0][a] / (d1 * d1));
+                Jd[i][a][j] = dd[i][a] / d1 - (dist[i] / (d1 * d1)) * dd[0][a];
+            }
+    }
+    lanes_opk_jacobian(b, Jopk);
+    lanes_propagate((const double (*)[6][L])Jm, 12, Q, cov + REF_COV_MODEL);
+    lanes_propagate((const double (*)[6][L])Jd, 4, Q, cov + REF_COV_DISTANCES);
+    LANES cov[REF_COV_RATIO][j] = cov[REF_COV_ANGLE][j] = 0.0;
+    for (int i = 0; i < 3; i++)
+        for (int q = 0; q < 3; q++) LANES cov[REF_COV_CENTRE + 3 * i + q][j] = Q[3 + i][3 + q][j];
+    lanes_propagate((const double (*)[6][L])Jopk, 3, Q, cov + REF_COV_OPK);
+}
+
+/* The refined model, distances, ratio (eq. 17), angle (eq. 18), pose and scale per lane
+ * (the refined solution over the direct one: refine_stage._store), into out (N_OUT rows) */
+STAGE void lanes_refined_row(const Lanes *b, const double p[4][3][L], double out[N_OUT][L]) {
+    const double deg = 180.0 / M_PI;
+    LANES {
+        double d1 = sqrt(p[0][0][j] * p[0][0][j] + p[0][1][j] * p[0][1][j] +
+                         p[0][2][j] * p[0][2][j]);
+        double m[4][3], dist[4], e1[3], e2[3];
+        for (int i = 0; i < 4; i++) {
+            for (int k = 0; k < 3; k++) m[i][k] = p[i][k][j] / d1;
+            dist[i] = sqrt(m[i][0] * m[i][0] + m[i][1] * m[i][1] + m[i][2] * m[i][2]);
+        }
+        for (int k = 0; k < 3; k++) {
+            e1[k] = m[1][k] - m[0][k];
+            e2[k] = m[3][k] - m[0][k];
+        }
+        double n1 = sqrt(dot3(e1, e1)), n2 = sqrt(dot3(e2, e2));
+        double cos_a = dot3(e1, e2) / (n1 * n2);
+        cos_a = cos_a < -1.0 ? -1.0 : cos_a > 1.0 ? 1.0 : cos_a;
+        for (int i = 0; i < 4; i++) {
+            for (int k = 0; k < 3; k++) out[OUT_MODEL + 3 * i + k][j] = m[i][k] / dist[0];
+            out[OUT_DISTANCES + i][j] = dist[i] / dist[0];
+        }
+        out[OUT_RATIO][j] = n1 / n2;
+        /* acos(cos_a) as atan2(sin, cos) */
+        out[OUT_ANGLE_DEG][j] = arctan2(sqrt((1.0 - cos_a) * (1.0 + cos_a)), cos_a) * deg;
+        double R[9], opk[3];
+        for (int k = 0; k < 9; k++) R[k] = out[OUT_ROTATION + k][j] = b->R[k / 3][k % 3][j];
+        for (int k = 0; k < 3; k++) out[OUT_CENTRE + k][j] = b->X0[k][j];
+        out[OUT_SCALE][j] = d1;
+        opk_degrees(R, opk);
+        for (int k = 0; k < 3; k++) out[OUT_OPK_DEG + k][j] = opk[k];
+    }
+}
+
+/* The RMS reprojection error of the reflected start of the second minimum per lane
+ * (flipped_pose, then camera_corners, project4 and rms8): the rotation about the axis
+ * n1 x n2 by Rodrigues' formula with the sine and cosine of the angle themselves (|n1 x n2|
+ * and n1 . n2), which agrees with flipped_pose to rounding; it only decides which lanes are
+ * clearly not near-affine, the others go through second_minimum itself. */
+STAGE void lanes_flipped_rms(const Lanes *b, const double p[4][3][L], double rms[L]) {
+    LANES {
+        double cen[3], v[3], e1[3], e2[3], n1[3], n2[3], ax[3];
+        for (int k = 0; k < 3; k++) {
+            cen[k] = (((p[0][k][j] + p[1][k][j]) + p[2][k][j]) + p[3][k][j]) / 4.0;
+            e1[k] = p[1][k][j] - p[0][k][j];
+            e2[k] = p[3][k][j] - p[0][k][j];
+        }
+        double len = sqrt(dot3(cen, cen));
+        for (int k = 0; k < 3; k++) v[k] = cen[k] / len;
+        cross3(e1, e2, n1);
+        double nn = sqrt(dot3(n1, n1));
+        for (int k = 0; k < 3; k++) n1[k] = n1[k] / nn;
+        double nv = dot3(n1, v);
+        for (int k = 0; k < 3; k++) n2[k] = 2.0 * nv * v[k] - n1[k];
+        cross3(n1, n2, ax);
+        double sin_t = sqrt(dot3(ax, ax)), cos_t = dot3(n1, n2);
+        double u[3], Rf[3][3];
+        for (int k = 0; k < 3; k++) u[k] = ax[k] / (sin_t > 0 ? sin_t : 1.0);
+        double K[3][3] = {{0.0, -u[2], u[1]}, {u[2], 0.0, -u[0]}, {-u[1], u[0], 0.0}};
+        for (int r = 0; r < 3; r++)
+            for (int s = 0; s < 3; s++) {
+                double kk = K[r][0] * K[0][s] + K[r][1] * K[1][s] + K[r][2] * K[2][s];
+                Rf[r][s] = ((r == s) + sin_t * K[r][s]) + (1.0 - cos_t) * kk;
+            }
+        double R2[3][3], shift[3], X02[3];
+        for (int r = 0; r < 3; r++)
+            for (int s = 0; s < 3; s++)
+                R2[r][s] = b->R[r][0][j] * Rf[s][0] + b->R[r][1][j] * Rf[s][1] +
+                           b->R[r][2][j] * Rf[s][2];
+        for (int i = 0; i < 3; i++)
+            shift[i] = cen[i] - (Rf[0][i] * cen[0] + Rf[1][i] * cen[1] + Rf[2][i] * cen[2]);
+        for (int i = 0; i < 3; i++)
+            X02[i] = b->X0[i][j] + (b->R[i][0][j] * shift[0] + b->R[i][1][j] * shift[1] +
+                                    b->R[i][2][j] * shift[2]);
+        double t = 0.0;
+        for (int i = 0; i < 4; i++) {
+            double d0 = b->X[i][0][j] - X02[0], d1 = b->X[i][1][j] - X02[1];
+            double d2 = b->X[i][2][j] - X02[2], q[3];
+            for (int k = 0; k < 3; k++) q[k] = d0 * R2[0][k] + d1 * R2[1][k] + d2 * R2[2][k];
+            double ex = -b->c[j] * q[0] / q[2] - b->obs[2 * i][j];
+            double ey = -b->c[j] * q[1] / q[2] - b->obs[2 * i + 1][j];
+            t += ex * ex + ey * ey;
+        }
+        rms[j] = sqrt(t / 8.0);
+    }
+}
+
+/* Refine problems first..first+m-1 of the batch (m <= L) from their direct solutions in
+ * `table`: REFINE_OK with the refined row and its `extra` row, or REFINE_GENERAL with the
+ * row untouched, or REFINE_SKIPPED where todo is 0: Gauss-Newton, the covariance at the
+ * solution, the output covariances and the refined row in lanes, then per problem the second
+ * minimum where the view is near-affine and the copy of its rows. */
+VECTOR_CLONES
+static void refine_block(const RefineBatch *B, Py_ssize_t first, int m) {
+    Lanes b;
+    int live[L], regular[L], fill = -1;
+    for (int j = 0; j < L; j++) {
+        Py_ssize_t i = first + j;
+        const double *row = B->table + i * N_OUT;
+        live[j] = j < m && B->todo[i] && usable_start(row);
+        if (live[j] && fill < 0) fill = j;
+        if (j < m) B->codes[i] = B->todo[i] ? REFINE_GENERAL : REFINE_SKIPPED;
+    }
+    if (fill < 0) return;
+    for (int j = 0; j < L; j++) {
+        Py_ssize_t i = first + (live[j] ? j : fill); /* a dead lane computes a live problem */
+        const double *row = B->table + i * N_OUT, *obj = B->obj + B->obj_stride * i;
+        for (int k = 0; k < 12; k++) b.X[k / 3][k % 3][j] = obj[k];
+        for (int k = 0; k < 8; k++) b.obs[k][j] = B->xy[8 * i + k];
+        b.c[j] = B->c[i];
+        b.w[j] = 1.0 / B->sigma[i];
+        const double *m0 = row + OUT_MODEL;
+        b.length[j] = row[OUT_SCALE] * sqrt(m0[0] * m0[0] + m0[1] * m0[1] + m0[2] * m0[2]);
+        for (int k = 0; k < 9; k++) b.R[k / 3][k % 3][j] = row[OUT_ROTATION + k];
+        for (int k = 0; k < 3; k++) b.X0[k][j] = row[OUT_CENTRE + k];
+    }
+    LaneRun run;
+    lanes_gauss_newton(&b, live, B->cfg, &run);
+    double p[4][3][L], Q[6][6][L], cov[REF_SECOND_FOUND][L], out[N_OUT][L], rms[L];
+    lanes_covariance(&b, B->cfg, p, Q, regular);
+    int any = 0;
+    LANES {
+        live[j] &= (!run.general[j]) & run.done[j] & (!run.diverged[j]) & regular[j];
+        any |= live[j];
+    }
+    if (!any) return;
+    lanes_output_covariances(&b, p, Q, cov);
+    lanes_refined_row(&b, p, out);
+    lanes_flipped_rms(&b, p, rms);
+    for (int j = 0; j < m; j++) {
+        if (!live[j]) continue;
+        Py_ssize_t i = first + j;
+        double o[N_REF], *row = B->table + i * N_OUT;
+        if (rms[j] * b.w[j] > B->cfg->near_affine_rms * (1.0 + 1e-9)) {
+            for (int k = REF_SECOND_FOUND; k < REF_ITERATIONS; k++) o[k] = NAN;
+            o[REF_SECOND_FOUND] = 0.0; /* as second_minimum: not near-affine */
+        } else {
+            Resection q;
+            Pose s;
+            double pj[4][3];
+            for (int k = 0; k < 12; k++) {
+                q.X[k / 3][k % 3] = b.X[k / 3][k % 3][j];
+                pj[k / 3][k % 3] = p[k / 3][k % 3][j];
+            }
+            for (int k = 0; k < 8; k++) q.obs[k] = b.obs[k][j];
+            q.c = b.c[j], q.sigma = B->sigma[i], q.w = b.w[j];
+            for (int a = 0; a < 6; a++) q.scale[a] = a < 3 ? 1.0 : b.length[j];
+            for (int k = 0; k < 9; k++) s.R[k / 3][k % 3] = b.R[k / 3][k % 3][j];
+            for (int k = 0; k < 3; k++) s.X0[k] = b.X0[k][j];
+            if (!second_minimum(&q, &s, pj, B->cfg, o)) continue;
+        }
+        for (int k = 0; k < REF_SECOND_FOUND; k++) o[k] = cov[k][j];
+        o[REF_ITERATIONS] = run.iterations[j];
+        if (B->stream)
+            stream_rows(o, B->extra + i * N_REF, N_REF);
+        else
+            memcpy(B->extra + i * N_REF, o, sizeof o);
+        for (int k = OUT_DISTANCES; k < N_OUT; k++) row[k] = out[k][j];
+        B->codes[i] = REFINE_OK;
+    }
 }
 
 /* A C-contiguous buffer of `count` items of the struct format `format` ("d" float64, "b"
@@ -1614,23 +2027,20 @@ static PyObject *refine(PyObject *Py_UNUSED(self), PyObject *args) {
     if (get_buffer(obj_o, &obj, obj_stride ? n * 12 : 12, "d", 0, "obj") < 0) goto release_sigma;
     if (get_buffer(table_o, &table, n * N_OUT, "d", 1, "table") < 0) goto release_obj;
     if (get_buffer(extra_o, &extra, n * N_REF, "d", 1, "extra") < 0) goto release_table;
-    const signed char *todo_p = todo.buf;
-    const double *xy_p = xy.buf, *c_p = c.buf, *sigma_p = sigma.buf, *obj_p = obj.buf;
-    double *table_p = table.buf, *extra_p = extra.buf;
-    signed char *codes_p = codes.buf;
+    RefineBatch B = {xy.buf, c.buf, sigma.buf, obj.buf, obj_stride, todo.buf,
+                     table.buf, extra.buf, codes.buf, &cfg, n >= STREAM_ROWS};
     Py_BEGIN_ALLOW_THREADS;
-    for (Py_ssize_t i = 0; i < n; i++) {
-        double *o = extra_p + i * N_REF;
-        int code = REFINE_SKIPPED;
-        if (todo_p[i])
-            code = refine_one(xy_p + 8 * i, c_p[i], sigma_p[i], obj_p + obj_stride * i,
-                              table_p + i * N_OUT, o, &cfg);
-        if (code != REFINE_OK) {
+    for (Py_ssize_t first = 0; first < n; first += L) {
+        int m = n - first < L ? (int)(n - first) : L;
+        refine_block(&B, first, m);
+        for (Py_ssize_t i = first; i < first + m; i++) {
+            if (B.codes[i] == REFINE_OK) continue;
+            double *o = B.extra + i * N_REF;
             for (int k = 0; k < N_REF; k++) o[k] = NAN;
             o[REF_SECOND_FOUND] = 0.0;
         }
-        codes_p[i] = (signed char)code;
     }
+    stream_done();
     Py_END_ALLOW_THREADS;
     result = Py_None;
     Py_INCREF(result);
