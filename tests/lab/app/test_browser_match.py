@@ -266,6 +266,73 @@ def test_a_second_rectangle_in_a_perpendicular_plane_gives_the_principal_point(
     assert page.console_errors == []
 
 
+def meet(a: Any, b: Any) -> np.ndarray:
+    """Where the lines through the segments a and b ([u1, v1, u2, v2]) meet (homogeneous
+    cross products, independent of the page's own intersection)."""
+    la = np.cross([a[0], a[1], 1.0], [a[2], a[3], 1.0])
+    lb = np.cross([b[0], b[1], 1.0], [b[2], b[3], 1.0])
+    x = np.cross(la, lb)
+    return x[:2] / x[2]
+
+
+def test_a_rectangle_by_its_four_sides_gives_the_camera_of_the_corners_where_they_meet(
+    lab_server: Any, page: Any
+) -> None:
+    open_photo_tool(page, lab_server.url)
+    clear(page)
+    page.check("input[name=pgm-pp][value=centre]")
+    page.fill("#pgm-distance", "3.5")
+    page.press("#pgm-distance", "Enter")
+    page.click(".pgm-tool[data-tool=sides]")
+    page.select_option("#pgm-plane", "xy")
+    c = paving()
+    # the inner stretch of each side, P1P2, P2P3, P3P4, P4P1: no corner is clicked
+    for k in range(4):
+        drag(page, *along(c[k], c[(k + 1) % 4], 0.2, 0.8))
+        if k < 3:
+            assert tool(page, "[P.rects.length, P.pendingSides.length]") == [0, k + 1]
+    settle_photo(page)
+    assert tool(page, "[P.rects.length, P.pendingSides.length]") == [1, 0]
+    body = tool(page, "P.lastBody")
+    (item,) = body["parallelograms"]
+    assert "image_points" not in item and len(item["sides"]) == 4 and item["plane"] == "xy"
+    assert tool(page, "P.result.ok") is True, page.inner_text("#pgm-message")
+    by_sides = tool(page, "P.result.camera")
+    # the corners where the drawn sides meet, placed as image_points, solved by the API
+    sides = item["sides"]
+    corners = [meet(sides[(k + 3) % 4], sides[k]) for k in range(4)]
+    assert np.allclose(corners, scene_truth().project(c), atol=3.0)  # the mouse's rounding
+    doc = {**body, "parallelograms": [{**item, "image_points": [list(p) for p in corners]}]}
+    del doc["parallelograms"][0]["sides"]
+    answer = page.request.post(lab_server.url + "/api/photo/solve", data=json.dumps(doc)).json()
+    by_corners = answer["camera"]
+    for key in ("focal_length", "omega_phi_kappa_deg", "projection_centre"):
+        assert np.allclose(by_sides[key], by_corners[key], rtol=1e-9, atol=1e-9), key
+    f, sigma = by_sides["focal_length"], math.sqrt(by_sides["covariance"]["focal_length"])
+    assert abs(f - 1000.0) < 3 * sigma, (f, sigma)
+    # drawn: the four sides with their halos, the corners where they meet (not handles)
+    assert page.locator("#pgm-layer-edit .pgm-corner.pgm-derived").count() == 4
+    assert page.locator("#pgm-layer-edit line.pgm-halo").count() == 4
+    page.screenshot(path=str(SHOTS / "photo_match_sides.png"))
+    # a side nudged moves a corner; a side deleted deletes the rectangle; undo brings both back
+    readout = page.inner_text("#pgm-readout")
+    mid = np.add(sides[1][:2], sides[1][2:]) / 2
+    click(page, mid)
+    assert tool(page, "P.sel") == {"kind": "line", "set": "r0.sides", "index": 1, "end": None}
+    page.keyboard.press("Shift+ArrowRight")
+    settle_photo(page)
+    assert tool(page, "P.lastBody.parallelograms[0].sides[1][0]") == sides[1][0] + 1
+    page.keyboard.press("Delete")
+    settle_photo(page)
+    assert tool(page, "P.rects.length") == 0
+    page.keyboard.press("Control+z")
+    page.keyboard.press("Control+z")
+    settle_photo(page)
+    assert tool(page, "P.lastBody.parallelograms[0].sides") == sides
+    assert page.inner_text("#pgm-readout") == readout
+    assert page.console_errors == []
+
+
 def download(page: Any, selector: str) -> Path:
     with page.expect_download(timeout=30_000) as info:
         page.click(selector)

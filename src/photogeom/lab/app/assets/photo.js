@@ -31,7 +31,7 @@
     root: null, photo: null, image: null, examples: [],
     axisLines: { x: [], y: [], z: [] }, rects: [], extra: {},
     settings: { sigma: 0.5, focal: null, ppMode: "centre", pp: null, distance: null },
-    tool: "x", plane: "xy", overlay: true, sel: null, pending: [],
+    tool: "x", plane: "xy", overlay: true, sel: null, pending: [], pendingSides: [],
     view: null, drag: null, pan: null, space: false, gesture: null,
     undo: [], redo: [],
     version: 0, sent: 0, drawnVersion: 0, inflight: false, result: null,

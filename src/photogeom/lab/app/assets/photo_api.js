@@ -93,7 +93,7 @@
   function rectified(v) {
     var img = el("pgm-rectified");
     var first = P.rects[0], lines = first && first.lines;
-    var shaped = first && (first.corners ||
+    var shaped = first && (T.cornersOf(first) ||
       (lines && lines.direction_1.length >= 2 && lines.direction_2.length >= 2));
     if (!shaped || !P.result || !P.result.ok) {
       img.removeAttribute("src"); img.style.display = "none"; P.rectifiedVersion = v; return;

@@ -43,15 +43,16 @@
   function drawSegments(k) {
     var parts = [];
     T.segmentSets().forEach(function (set) {
-      var a = set.axis;
       set.list.forEach(function (s, i) {
-        var r = residualOf(set, i), on = P.sel && P.sel.kind === "line" &&
+        var a = T.axisOf(set, i), r = residualOf(set, i), on = P.sel && P.sel.kind === "line" &&
           P.sel.set === set.id && P.sel.index === i;
         if (r !== null) {
           var b = badness(r);
           parts.push(lineSvg(s, b.colour, b.width, ' class="pgm-halo" data-r="' + round(r, 4) + '"'));
         }
-        parts.push(lineSvg(s, COLOURS[a], on ? 3 : 2, ' class="pgm-seg pgm-seg-' + a + '" data-set="' + set.id + '"'));
+        parts.push(lineSvg(s, COLOURS[a], on ? 3 : 2, ' class="pgm-seg pgm-seg-' + a + '" data-set="' + set.id + '"' +
+          (set.pending ? ' stroke-dasharray="5 3"' : "")));
+        if (set.pending) { parts.push(label([s[2] + 7 / k, s[3] - 7 / k], "side " + (i + 1), k)); }
         [0, 1].forEach(function (end) {
           var cls = "pgm-handle" + (on && P.sel.end === end ? " pgm-sel" : "");
           parts.push(dot([s[2 * end], s[2 * end + 1]], 4 / k, cls, COLOURS[a]));
@@ -64,19 +65,21 @@
   function drawRects(k) {
     var parts = [];
     P.rects.forEach(function (r, i) {
-      var c = r.corners, ax = PLANES[r.plane || "xy"], on = P.sel && P.sel.kind === "rect" && P.sel.index === i;
-      if (!c) { return; }
+      var c = T.cornersOf(r), ax = PLANES[r.plane || "xy"], on = P.sel && P.sel.kind === "rect" && P.sel.index === i;
+      if (!c || !c.every(function (p) { return isNumber(p[0]) && isNumber(p[1]); })) { return; }
+      var derived = !r.corners;  // the sides' intersections: drawn, not dragged
       var sides = [[0, 1, ax[0]], [1, 2, ax[1]], [2, 3, ax[0]], [3, 0, ax[1]]];
       parts.push('<polygon class="pgm-rect' + (on ? " pgm-sel" : "") + '" points="' +
         c.map(function (p) { return p.join(","); }).join(" ") + '"/>');
       sides.forEach(function (sd) {
         parts.push(lineSvg([c[sd[0]][0], c[sd[0]][1], c[sd[1]][0], c[sd[1]][1]], COLOURS[sd[2]],
-          on ? 3 : 2, ' stroke-dasharray="7 3"'));
+          derived ? 1 : on ? 3 : 2, ' stroke-dasharray="' + (derived ? "3 4" : "7 3") + '"'));
       });
       c.forEach(function (p, j) {
         var res = residualOf(i, j);
         if (res !== null) { parts.push(dot(p, badness(res).width / k, "pgm-halo", badness(res).colour)); }
-        parts.push(dot(p, 5 / k, "pgm-corner" + (on && P.sel.end === j ? " pgm-sel" : "")));
+        parts.push(dot(p, (derived ? 3 : 5) / k, "pgm-corner" + (derived ? " pgm-derived" : "") +
+          (on && P.sel.end === j ? " pgm-sel" : "")));
         parts.push('<text class="pgm-label" x="' + (p[0] + 7 / k) + '" y="' + (p[1] - 7 / k) +
           '" font-size="' + 12 / k + '">' + (i + 1) + "·P" + (j + 1) + "</text>");
       });
@@ -172,7 +175,11 @@
     var s = P.sel, t = "nothing selected";
     if (s && T.selected()) {
       var p = T.point(s);
-      t = s.kind === "line" ? "segment " + s.set.toUpperCase() + " " + (s.index + 1) :
+      var set = s.kind === "line" ? T.setById(s.set) : null, rect = T.rectOfSelection();
+      t = set && set.dir === "sides" ? "rectangle " + (rect + 1) + " (" + (P.rects[rect].plane || "no plane") +
+        "), side " + ["P1P2", "P2P3", "P3P4", "P4P1"][s.index] :
+        set && set.pending ? "side " + (s.index + 1) + " of the rectangle being drawn" :
+        set ? "segment " + s.set.toUpperCase() + " " + (s.index + 1) :
         "rectangle " + (s.index + 1) + " (" + (P.rects[s.index].plane || "no plane") + ")";
       if (p) { t += s.kind === "line" ? ", end " + (s.end + 1) : ", P" + (s.end + 1); }
       if (p) { t += ": u = " + p[0].toFixed(2) + ", v = " + p[1].toFixed(2); }

@@ -25,7 +25,8 @@
     if (Object.keys(lines).length) { doc.axis_lines = lines; } else { delete doc.axis_lines; }
     doc.parallelograms = P.rects.map(function (r, i) {
       var item = copy(r.extra || {});
-      if (r.corners) { item.image_points = copy(r.corners); }
+      if (r.sides) { item.sides = copy(r.sides); }
+      else if (r.corners) { item.image_points = copy(r.corners); }
       if (r.lines) { item.lines = copy(r.lines); }
       item.shape = item.shape || "rectangle";
       if (r.plane) { item.plane = r.plane; }
@@ -47,6 +48,14 @@
     return [(l1[1] * l2[2] - l1[2] * l2[1]) / w, (l1[2] * l2[0] - l1[0] * l2[2]) / w];
   }
 
+  function cornersOf(r) {
+    /* A rectangle's corners P1..P4: placed, or where its sides (on P1P2, P2P3, P3P4, P4P1)
+     * meet; null for one measured by lines alone. */
+    var s = r.sides;
+    if (!s) { return r.corners || null; }
+    return [intersect(s[3], s[0]), intersect(s[0], s[1]), intersect(s[1], s[2]), intersect(s[2], s[3])];
+  }
+
   function segmentList(value, what) {
     if (value === undefined || value === null) { return []; }
     if (!Array.isArray(value)) { throw new Error(what + " is not a list of segments"); }
@@ -63,11 +72,10 @@
     if (!item || typeof item !== "object" || Array.isArray(item)) {
       throw new Error(name + " is not an object");
     }
-    var corners = item.image_points, extra = copy(item);
-    if (!corners && Array.isArray(item.sides) && item.sides.length === 4) {
-      var s = segmentList(item.sides, name + ", side");
-      corners = [intersect(s[3], s[0]), intersect(s[0], s[1]), intersect(s[1], s[2]),
-        intersect(s[2], s[3])];
+    var corners = item.image_points, extra = copy(item), sides = null;
+    if (!corners && item.sides !== undefined && item.sides !== null) {
+      sides = segmentList(item.sides, name + ", side");
+      if (sides.length !== 4) { throw new Error(name + ": sides is not four segments (P1P2, P2P3, P3P4, P4P1)"); }
       delete extra.sides;
     }
     if (corners !== undefined && (!Array.isArray(corners) || corners.length !== 4 ||
@@ -82,13 +90,15 @@
         direction_2: segmentList(given.direction_2, name + ", direction_2 segment")
       };
     }
-    if (!corners && !lines) { throw new Error(name + " has neither corners (image_points) nor lines"); }
+    if (!corners && !sides && !lines) {
+      throw new Error(name + " has neither corners (image_points), sides nor lines");
+    }
     var plane = item.plane || null;
     if (plane && !PLANES[plane]) { throw new Error(name + ": plane " + plane + " is not xy, xz or yz"); }
     delete extra.image_points; delete extra.plane; delete extra.lines;
     return {
       corners: corners ? corners.map(function (c) { return c.slice(); }) : null,
-      lines: lines, plane: plane, extra: extra
+      sides: sides, lines: lines, plane: plane, extra: extra
     };
   }
 
@@ -155,16 +165,37 @@
 
   /* ---------- segment sets: the axis lines and the rectangles' lines ---------- */
   function segmentSets() {
-    /* [{id, axis, list}]: "x", "y", "z" (axis_lines) and "r<i>.direction_<k>" (the lines
-     * of rectangle i, along its plane's first or second axis). */
+    /* [{id, axis, list}]: "x", "y", "z" (axis_lines), "r<i>.direction_<k>" (the lines of
+     * rectangle i, along its plane's first or second axis), "r<i>.sides" (its four sides,
+     * P1P2 and P3P4 along the first axis, P2P3 and P4P1 along the second: ``axes`` gives
+     * each one's) and "pending" (the sides of a rectangle being drawn, not yet measured). */
     var out = AXES.map(function (a) { return { id: a, axis: a, list: P.axisLines[a] }; });
     P.rects.forEach(function (r, i) {
+      var ax = PLANES[r.plane || "xy"];
+      if (r.sides) {
+        out.push({ id: "r" + i + ".sides", axis: ax[0], axes: [ax[0], ax[1], ax[0], ax[1]],
+          list: r.sides, rect: i, dir: "sides" });
+      }
       if (!r.lines) { return; }
       ["direction_1", "direction_2"].forEach(function (d, k) {
-        out.push({ id: "r" + i + "." + d, axis: PLANES[r.plane || "xy"][k], list: r.lines[d], rect: i, dir: d });
+        out.push({ id: "r" + i + "." + d, axis: ax[k], list: r.lines[d], rect: i, dir: d });
       });
     });
+    var ax = PLANES[P.plane];
+    out.push({ id: "pending", axis: ax[0], axes: [ax[0], ax[1], ax[0], ax[1]], list: P.pendingSides,
+      pending: true });
     return out;
+  }
+
+  function axisOf(set, i) { return set.axes ? set.axes[i] : set.axis; }
+
+  function rectOfSelection() {
+    /* The rectangle that the selection belongs to (a corner, a side, one of its lines). */
+    var s = P.sel;
+    if (!s || !selected()) { return null; }
+    if (s.kind === "rect") { return s.index; }
+    var set = setById(s.set);
+    return set && set.rect !== undefined ? set.rect : null;
   }
 
   function setById(id) {
@@ -210,19 +241,24 @@
     var sel = P.sel;
     if (!selected()) { return; }
     edit(function () {
-      if (sel.kind === "line") { setById(sel.set).list.splice(sel.index, 1); }
+      var set = sel.kind === "line" ? setById(sel.set) : null;
+      if (set && set.dir === "sides") { P.rects.splice(set.rect, 1); }  // three sides are no rectangle
+      else if (set) { set.list.splice(sel.index, 1); }
       else { P.rects.splice(sel.index, 1); }
       P.sel = null;
     });
   }
 
   function clear() {
-    edit(function () { P.axisLines = { x: [], y: [], z: [] }; P.rects = []; P.sel = null; P.pending = []; });
+    edit(function () { P.axisLines = { x: [], y: [], z: [] }; P.rects = []; P.sel = null; P.pending = []; P.pendingSides = []; });
   }
 
   T.add("model", {
     measurement: measurement,
     intersect: intersect,
+    cornersOf: cornersOf,
+    axisOf: axisOf,
+    rectOfSelection: rectOfSelection,
     segmentList: segmentList,
     rectFrom: rectFrom,
     readMeasurement: readMeasurement,

@@ -58,10 +58,11 @@
 
   function setPlane(plane) {
     P.plane = plane;
-    var sel = P.sel;
-    if (sel && sel.kind === "rect" && T.selected() && T.selected().plane !== plane) {
-      T.edit(function () { P.rects[sel.index].plane = plane; });
+    var rect = T.rectOfSelection();
+    if (rect !== null && P.rects[rect].plane !== plane) {
+      T.edit(function () { P.rects[rect].plane = plane; });
     }
+    T.draw();  // the sides being drawn take the plane's colours
   }
 
   /* ---------- building the page ---------- */
@@ -72,7 +73,8 @@
     '   <button type="button" class="pgm-tool pgm-on" data-tool="x" title="key 1">1 · X lines</button>',
     '   <button type="button" class="pgm-tool" data-tool="y" title="key 2">2 · Y lines</button>',
     '   <button type="button" class="pgm-tool" data-tool="z" title="key 3">3 · Z lines</button>',
-    '   <button type="button" class="pgm-tool" data-tool="rect" title="key R">R · rectangle</button>',
+    '   <button type="button" class="pgm-tool" data-tool="rect" title="key R: click its four corners">R · rectangle</button>',
+    '   <button type="button" class="pgm-tool" data-tool="sides" title="key S: drag along its four sides">S · rectangle by sides</button>',
     "  </span>",
     '  <label>plane <select id="pgm-plane"><option value="xy">xy (ground)</option>',
     '   <option value="xz">xz (wall along X)</option><option value="yz">yz (wall along Y)</option></select></label>',
@@ -92,7 +94,8 @@
     " </div>",
     ' <p class="pgm-keys"><span id="pgm-selection">nothing selected</span> · drag along an edge to draw a',
     "  segment; <kbd>1</kbd> <kbd>2</kbd> <kbd>3</kbd> X/Y/Z lines, <kbd>R</kbd>",
-    "  rectangle (click its corners P1..P4 in order), drag an end or corner to move it,",
+    "  rectangle (click its corners P1..P4 in order), <kbd>S</kbd> rectangle by its sides (drag along",
+    "  P1P2, P2P3, P3P4, P4P1: the corners are where they meet), drag an end or corner to move it,",
     "  <kbd>←</kbd><kbd>→</kbd><kbd>↑</kbd><kbd>↓</kbd> nudge 0.1 px (<kbd>Shift</kbd> 1 px),",
     "  <kbd>Delete</kbd> remove, <kbd>Ctrl</kbd>+<kbd>Z</kbd> undo, <kbd>Ctrl</kbd>+<kbd>Shift</kbd>+<kbd>Z</kbd>",
     "  or <kbd>Ctrl</kbd>+<kbd>Y</kbd> redo, wheel zoom, middle drag or <kbd>Space</kbd>+drag pan,",

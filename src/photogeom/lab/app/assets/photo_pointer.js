@@ -11,6 +11,7 @@
   function handles() {
     var out = [];
     T.segmentSets().forEach(function (set) {
+      if (set.pending) { return; }  // the sides being drawn are not grabbed
       set.list.forEach(function (s, i) {
         out.push({ kind: "line", set: set.id, index: i, end: 0, uv: [s[0], s[1]] });
         out.push({ kind: "line", set: set.id, index: i, end: 1, uv: [s[2], s[3]] });
@@ -39,6 +40,7 @@
     if (best) { return { kind: "line", set: best.set, index: best.index, end: best.end }; }
     bestD = BODY_PX * reach;
     T.segmentSets().forEach(function (set) {
+      if (set.pending) { return; }
       set.list.forEach(function (s, i) {
         var d = distToSegment(p, s) * k;
         if (d < bestD) { best = { kind: "line", set: set.id, index: i, end: null }; bestD = d; }
@@ -77,8 +79,10 @@
   }
 
   function startSegment(p, before) {
-    P.axisLines[P.tool].push([p[0], p[1], p[0], p[1]]);
-    P.sel = { kind: "line", set: P.tool, index: P.axisLines[P.tool].length - 1, end: 1 };
+    /* A new segment: an axis line, or (tool "sides") the next side of a rectangle. */
+    var id = P.tool === "sides" ? "pending" : P.tool, list = T.setById(id).list;
+    list.push([p[0], p[1], p[0], p[1]]);
+    P.sel = { kind: "line", set: id, index: list.length - 1, end: 1 };
     P.drag = { kind: "new", before: before, at: p, start: p };
   }
 
@@ -99,7 +103,7 @@
     if (P.drag.kind === "corner") { T.loupe(p); T.draw(); return; }
     T.move(P.sel, p);
     T.loupe(p);
-    if (P.drag.kind === "new" && Math.hypot(p[0] - start[0], p[1] - start[1]) * T.scale() < MIN_SEGMENT_PX) {
+    if (P.sel.set === "pending" || P.drag.kind === "new" && Math.hypot(p[0] - start[0], p[1] - start[1]) * T.scale() < MIN_SEGMENT_PX) {
       T.draw();  // not a segment yet: nothing to solve
       return;
     }
@@ -121,14 +125,15 @@
     if (!d || d.kind === "body") { T.draw(); return; }
     if (d.kind === "corner") { placeCorner(d.at); return; }
     if (d.kind === "new") {
-      var seg = T.selected();
+      var seg = T.selected(), pending = P.sel.set === "pending";
       if (Math.hypot(seg[2] - seg[0], seg[3] - seg[1]) * T.scale() < MIN_SEGMENT_PX) {
-        P.axisLines[P.sel.set].pop();
+        T.setById(P.sel.set).list.pop();
         P.sel = null;
         T.draw();
-        T.solve();
+        if (!pending) { T.solve(); }
         return;
       }
+      if (pending) { P.sel = null; placeSide(); return; }
     }
     if (d.kind === "new" || d.moved) { T.remember(d.before); T.changed(); } else { T.draw(); }
   }
@@ -179,7 +184,10 @@
     var d = P.drag;
     P.drag = null;
     T.loupe(null);
-    if (d && d.before && (d.kind === "new" || d.moved)) {
+    if (d && P.sel && P.sel.set === "pending") {
+      if (d.kind === "new") { P.pendingSides.pop(); }
+      P.sel = null;
+    } else if (d && d.before && (d.kind === "new" || d.moved)) {
       T.restore(d.before);
       P.version += 1;
       P.editTimes[P.version] = performance.now();
@@ -188,13 +196,24 @@
     T.draw();
   }
 
+  function placeSide() {
+    /* A side drawn: the fourth makes the rectangle (its corners where the sides meet). */
+    if (P.pendingSides.length < 4) { T.draw(); return; }
+    var sides = P.pendingSides;
+    P.pendingSides = [];
+    T.edit(function () {
+      P.rects.push({ corners: null, sides: sides, lines: null, plane: P.plane, extra: { shape: "rectangle" } });
+      P.sel = null;
+    });
+  }
+
   function placeCorner(p) {
     P.pending.push(p);
     if (P.pending.length < 4) { T.draw(); return; }
     var corners = P.pending;
     P.pending = [];
     T.edit(function () {
-      P.rects.push({ corners: corners, lines: null, plane: P.plane, extra: { shape: "rectangle" } });
+      P.rects.push({ corners: corners, sides: null, lines: null, plane: P.plane, extra: { shape: "rectangle" } });
       P.sel = null;  // the plane chosen next is for the next rectangle, not this one
     });
   }
@@ -220,14 +239,16 @@
     if (k === "Delete" || k === "Backspace") { e.preventDefault(); T.remove(); return; }
     if (k === "1" || k === "2" || k === "3") { setTool(AXES[Number(k) - 1]); return; }
     if (k === "r" || k === "R") { setTool("rect"); return; }
+    if (k === "s" || k === "S") { setTool("sides"); return; }
     if (k === "o" || k === "O") { P.overlay = !P.overlay; el("pgm-overlay").checked = P.overlay; T.draw(); return; }
     if (k === "f" || k === "F") { T.fit(); return; }
-    if (k === "Escape") { P.pending = []; P.sel = null; T.draw(); }
+    if (k === "Escape") { P.pending = []; P.pendingSides = []; P.sel = null; T.draw(); }
   }
 
   function setTool(tool) {
     P.tool = tool;
     P.pending = [];
+    P.pendingSides = [];
     Array.prototype.forEach.call(document.querySelectorAll(".pgm-tool"), function (b) {
       b.classList.toggle("pgm-on", b.getAttribute("data-tool") === tool);
     });

@@ -74,8 +74,8 @@
     ctx.translate(-p[0], -p[1]);
     ctx.lineWidth = 1.5 / zoom;
     T.segmentSets().forEach(function (set) {
-      ctx.strokeStyle = COLOURS[set.axis];
-      set.list.forEach(function (s) {
+      set.list.forEach(function (s, i) {
+        ctx.strokeStyle = COLOURS[T.axisOf(set, i)];
         ctx.beginPath(); ctx.moveTo(s[0], s[1]); ctx.lineTo(s[2], s[3]); ctx.stroke();
       });
     });
