@@ -117,40 +117,34 @@ FRESH_PLOT = """async () => {
 MOVING_IMAGES = ("stereo_pair", "resampling")
 
 
-#: Held frames that differ from a fresh plot, found by this test and as they were before
-#: the frames went one ahead (the lab.js of 484bcf8 draws the same): both frames go
-#: through Plotly.react. Strict: the day they match, the mark must go.
-REACT_DIFFERS = {
-    "laser": "after Plotly.react a dashed line (trace 9) is drawn without its dash",
-    "parallelogram": "after Plotly.react one panel's x axis is not a fresh plot's "
-    "(its traces and cloud image 8.75 px off)",
-}
+#: Sheets whose fixed axis ranges move now and then while their default parameter is
+#: held at its own step (the panels that follow the moving parallelogram, in round
+#: ranges): held for eight frames.
+MOVING_RANGES = ("parallelogram",)
 
 
-def sheet_params() -> list[Any]:
-    return [
-        pytest.param(s.name, marks=pytest.mark.xfail(strict=True, reason=REACT_DIFFERS[s.name]))
-        if s.name in REACT_DIFFERS
-        else s.name
-        for s in all_sheets()
-    ]
-
-
-@pytest.mark.parametrize("sheet", sheet_params())
+@pytest.mark.parametrize("sheet", [s.name for s in all_sheets()])
 def test_held_frames_draw_what_a_fresh_plot_draws_on_every_sheet(lab_server, page, sheet):
     """Whatever path a held key's frames take (Plotly.react, traces moved by
-    Plotly.animate, titles written in place, images updated alone where a marker cloud
-    drawn as an image or a resampled raster moves), what they leave is what a fresh plot
-    of the same frame draws: traces, images, ticks and titles."""
+    Plotly.animate, axis ranges moved with them, titles written in place, images updated
+    alone where a marker cloud drawn as an image or a resampled raster moves), what they
+    leave is what a fresh plot of the same frame draws: traces, images, ticks and
+    titles; and after the first frame they take the fast path, not Plotly.react."""
     open_sheet(page, lab_server.url, f"/{sheet}", sheet)
     page.mouse.click(5, 990)
-    page.keyboard.press("Shift+W")  # small steps: the held key stays within the range
-    images0 = lab(page, "S.imagesMoved")
-    hold_until(page, 4)
+    if sheet not in MOVING_RANGES:
+        page.keyboard.press("Shift+W")  # small steps: the held key stays within the range
+    images0, ranges0, reacts0 = lab(page, "[S.imagesMoved, S.rangesMoved, S.reacts]")
+    hold_until(page, 8 if sheet in MOVING_RANGES else 4)
     held = page.evaluate(DRAWN)
     if sheet in MOVING_IMAGES:
         assert held["images"], f"{sheet} draws no image"
         assert lab(page, "S.imagesMoved") > images0, "no frame took the images' fast path"
+    if sheet in MOVING_RANGES:
+        assert lab(page, "S.rangesMoved") > ranges0, "no frame moved its axis ranges"
+    # the first frame after the page's own figure goes through Plotly.react, the rest not
+    reacts = lab(page, "S.reacts") - reacts0
+    assert reacts <= 1, f"{sheet}: {reacts} of the held frames went through Plotly.react"
     page.evaluate(FRESH_PLOT)
     fresh = page.evaluate(DRAWN)
     for part in ("images", "ticks", "titles", "traces"):

@@ -40,8 +40,8 @@
     hold: 0, holdStart: 0, holdSteps: 0, holdTimer: null, repeatDelay: REPEAT_DELAY_MS,
     play: null, inflight: false, fetching: false, ready: null, drawing: false,
     unpainted: false, dirty: false, gen: 0, ahead: 0, dropped: 0,
-    drawnKey: null, drawnData: null, drawnArray: null, drawnTexts: [], drawnPlaces: [],
-    imagesMoved: 0,
+    drawnKey: null, drawnData: null, drawnArray: null, drawnTexts: [], drawnPlaces: [], drawnRanges: {},
+    imagesMoved: 0, rangesMoved: 0, reacts: 0,
     redrawn: 0,
     fastDefaults: true, skipped: false, view: "", presentHeight: 0, resizeNext: false,
     urlTimer: null, keyMark: null,
@@ -520,14 +520,15 @@
     layout._skipDefaults = true;  /* read and cleared by the next supplyDefaults */
     return true;
   }
-  /* The layout as a key without the annotations' texts and without where the images
-   * lie and what they show, and those texts and places: panel titles that show a value
-   * change from frame to frame while nothing else in the layout does, and so do the
-   * images of moving marker clouds (see move). */
+  /* The layout as a key without the annotations' texts, without where the images lie
+   * and what they show and without the axes' ranges, and those texts, places and
+   * ranges: panel titles that show a value change from frame to frame while nothing
+   * else in the layout does, and so do the images of moving marker clouds and the
+   * ranges of panels that follow a moving object (see move). */
   var AXIS = /^[xy]axis[0-9]*$/;
   var IMAGE_PLACE = ["source", "x", "y", "sizex", "sizey"];
   function layoutKey(layout) {
-    var texts = [], copy = Object.assign({}, layout), places = [];
+    var texts = [], copy = Object.assign({}, layout), places = [], ranges = {};
     if (Array.isArray(layout.annotations)) {
       copy.annotations = layout.annotations.map(function (a) {
         texts.push(a.text);
@@ -545,7 +546,30 @@
         return b;
       });
     }
-    return {key: JSON.stringify(copy), texts: texts, places: places};
+    /* fixed ranges (autorange false) only: an autoranged axis is Plotly's to move */
+    Object.keys(layout).forEach(function (k) {
+      var ax = layout[k];
+      if (AXIS.test(k) && ax && ax.autorange === false && Array.isArray(ax.range) &&
+          ax.range.length === 2) {
+        ranges[k] = ax.range;
+        copy[k] = Object.assign({}, ax);
+        delete copy[k].range;
+      }
+    });
+    return {key: JSON.stringify(copy), texts: texts, places: places, ranges: ranges};
+  }
+  /* The axes whose range is not the drawn one, as Plotly.animate's layout update
+   * ({xaxis3: {range: [a, b]}}), or null. */
+  function movedRanges(ranges) {
+    var update = null;
+    Object.keys(ranges).forEach(function (k) {
+      var r = ranges[k], was = S.drawnRanges[k];
+      if (!was || r[0] !== was[0] || r[1] !== was[1]) {
+        update = update || {};
+        update[k] = {range: r.slice()};
+      }
+    });
+    return update;
   }
   function samePlaces(a, b) {
     if (!b || a.length !== b.length) { return false; }
@@ -591,10 +615,11 @@
     /* gd.data is the array given to our last react: nobody else redrew the graph since */
     if (key === S.drawnKey && last && gd.data === S.drawnArray &&
         gd.data.length === j.data.length && retitle(gd, lk.texts)) {
-      return move(gd, j, last, lk.places);
+      return move(gd, j, last, lk);
     }
     S.drawnKey = S.drawnData = S.drawnArray = null;
     S.redrawn = j.data.length;
+    S.reacts += 1;
     return window.Plotly.react(gd, j.data, j.layout).then(function () {
       if (S.resizeNext) {
         /* the controls came or went: the graph's width changed, not the window's */
@@ -607,22 +632,29 @@
       S.drawnArray = gd.data;
       S.drawnTexts = lk.texts;
       S.drawnPlaces = lk.places;
+      S.drawnRanges = lk.ranges;
     });
   }
-  /* The fast path of redraw: the traces that changed moved by Plotly.animate, then the
-   * images (a cloud that moved) by Plotly.update of the layout's images alone, which
-   * draws the images and nothing else (and, unlike Plotly.relayout, no plotly_relayout
-   * event, on which dcc.Graph would draw its own figure again). */
-  function move(gd, j, last, places) {
-    var idx = changedTraces(j.data, last), images = !samePlaces(places, S.drawnPlaces);
+  /* The fast path of redraw: the traces that changed moved by Plotly.animate, with the
+   * axes whose range moved (a panel that follows a moving object) in the same call, then
+   * the images (a cloud that moved) by Plotly.update of the layout's images alone, which
+   * draws the images and nothing else. A range moved by Plotly.animate ends in a
+   * Plotly.relayout of the ranges (it draws those axes and the traces; no supplyDefaults,
+   * no margins, no other axes), whose plotly_relayout event dcc.Graph would answer with
+   * its own (stale) figure: the lab does not listen to it (quiet). */
+  function move(gd, j, last, lk) {
+    var idx = changedTraces(j.data, last), images = !samePlaces(lk.places, S.drawnPlaces);
+    var ranges = movedRanges(lk.ranges), key = S.drawnKey;
     S.redrawn = idx.length;
     var moved = Promise.resolve();
-    if (idx.length) {
+    if (idx.length || ranges) {
       var changed = idx.map(function (k) { return j.data[k]; });
       var layout = gd._fullLayout;
       S.skipped = skipDefaults(gd, idx, changed, last);
       var done = function () { if (layout) { delete layout._skipDefaults; } };
-      moved = window.Plotly.animate(gd, {data: changed, traces: idx}, {
+      var frame = {data: changed, traces: idx};
+      if (ranges) { quiet(gd); frame.layout = ranges; S.drawnKey = null; }
+      moved = window.Plotly.animate(gd, frame, {
         transition: {duration: 0}, frame: {duration: 0, redraw: false}, mode: "immediate"
       }).then(function () {
         done();
@@ -630,18 +662,28 @@
         var now = {};
         idx.forEach(function (k) { now[k] = true; });
         S.drawnData = j.data.map(function (t, k) { return now[k] ? t : last[k]; });
+        if (ranges) { S.drawnRanges = lk.ranges; S.drawnKey = key; S.rangesMoved += 1; }
       }, function (err) { done(); S.drawnKey = null; throw err; });
     }
     if (!images) { return moved; }
     return moved.then(function () {
-      var key = S.drawnKey;
       S.drawnKey = null;  /* until the images are drawn */
       return window.Plotly.update(gd, {}, {images: j.layout.images}).then(function () {
         S.drawnKey = key;
-        S.drawnPlaces = places;
+        S.drawnPlaces = lk.places;
         S.imagesMoved += 1;
       });
     });
+  }
+  /* dcc.Graph answers plotly_relayout by setting its figure prop to the figure it was
+   * given (the page's first frame) with the relayout's layout keys, and plots it again:
+   * a range moved by the lab would bring back an old picture. Nothing in the lab reads
+   * dcc.Graph's relayoutData, so its listener goes (public API: gd.removeAllListeners);
+   * once per graph div (Dash may make a new one). */
+  function quiet(gd) {
+    if (gd.__pgQuiet) { return; }
+    gd.removeAllListeners("plotly_relayout");
+    gd.__pgQuiet = true;
   }
 
   /* ---------- the frame loop: one frame ahead ---------- */
