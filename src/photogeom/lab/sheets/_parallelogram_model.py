@@ -1,7 +1,8 @@
-"""The model of sheet "parallelogram": the scene, the library's solution, the Monte Carlo.
+"""The model of sheet "parallelogram": the library's solution and the Monte Carlo.
 
-parameters -> scene (a parallelogram on the ground Z = 0 and a frame camera aimed at its
-centre) -> the camera's photo (true corners plus noise from a fixed rng) -> the library's solution
+parameters -> scene (:mod:`photogeom.lab.sheets._parallelogram_scene`: a parallelogram on
+the ground Z = 0 and a frame camera aimed at its centre) -> the camera's photo (true
+corners plus noise from a fixed rng) -> the library's solution
 (:func:`photogeom.orient_parallelogram`, the step-1 functions of
 :mod:`photogeom.parallelogram._step1`) and a Monte Carlo of 200 noisy photos through the
 batch API, next to the covariance stated for the same estimator: the direct solution's
@@ -12,7 +13,6 @@ are made in :mod:`photogeom.lab.sheets.parallelogram`.
 
 from __future__ import annotations
 
-import math
 from collections import OrderedDict
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -23,9 +23,16 @@ import numpy as np
 from numpy.typing import NDArray
 
 from photogeom._typing import FloatArray
-from photogeom.core.camera import FrameCamera
-from photogeom.core.similarity import similarity_transform
 from photogeom.errors import DegenerateConfigurationError, PhotogeomError
+from photogeom.lab.sheets._parallelogram_scene import (
+    GEOMETRY_KEYS,
+    Scene,
+    camera_rotation,
+    diagonal_ratio,
+    known_shape_text,
+    scene_from_params,
+)
+from photogeom.lab.sheets._parallelogram_scene import problem_fields as _problem
 from photogeom.lab.sheets.base import ParamValue
 from photogeom.parallelogram import (
     OrientationResult,
@@ -41,6 +48,7 @@ from photogeom.parallelogram import (
 __all__ = [
     "ALPHA",
     "FRAME_SIZE",
+    "GEOMETRY_KEYS",
     "MC_SAMPLES",
     "Scene",
     "Solution",
@@ -63,133 +71,6 @@ ALPHA = 0.05
 _SIGMA_FLOOR = 1e-3
 
 
-# --------------------------------------------------------------------------------------
-# the scene
-# --------------------------------------------------------------------------------------
-@dataclass(frozen=True, eq=False)
-class Scene:
-    """The true configuration (metres, radians, pixels).
-
-    Attributes
-    ----------
-    corners : ndarray, shape (4, 3)
-        P1..P4 in object space (Z = 0), metres.
-    camera : FrameCamera
-        Principal distance in pixels, photo coordinates in pixels.
-    photo : ndarray, shape (4, 2)
-        True photo coordinates of P1..P4 (pixels, y up, origin at the principal point).
-    width, height, angle_deg : float
-        |P1P2|, |P1P4| (m) and the angle at P1 (degrees).
-
-    Examples
-    --------
-    >>> from photogeom.lab.sheets import get_sheet
-    >>> from photogeom.lab.sheets.parallelogram import scene_from_params
-    >>> scene = scene_from_params(get_sheet("parallelogram").resolve())
-    >>> scene.width, scene.height, scene.focal_length, scene.rectangle
-    (4.0, 3.0, 1200.0, True)
-    """
-
-    corners: FloatArray
-    camera: FrameCamera
-    photo: FloatArray
-    width: float
-    height: float
-    angle_deg: float
-
-    @property
-    def focal_length(self) -> float:
-        return float(self.camera.principal_distance)
-
-    @property
-    def rectangle(self) -> bool:
-        return abs(self.angle_deg - 90.0) < 1e-9
-
-
-def camera_rotation(tilt: float, azimuth: float, roll: float) -> FloatArray:
-    """R (photo frame -> object) of a camera whose axis makes ``tilt`` with the vertical.
-
-    The camera looks from azimuth ``azimuth`` (0: from -Y towards +Y) down at the target;
-    its x axis is horizontal ``(cos a, sin a, 0)`` before the roll about the axis, so the
-    rotation is continuous through tilt 0 (looking straight down).
-    """
-    z = np.array(
-        [math.sin(tilt) * math.sin(azimuth), -math.sin(tilt) * math.cos(azimuth), math.cos(tilt)]
-    )
-    x = np.array([math.cos(azimuth), math.sin(azimuth), 0.0])
-    y = np.cross(z, x)
-    cr, sr = math.cos(roll), math.sin(roll)
-    x, y = cr * x + sr * y, -sr * x + cr * y
-    return np.stack([x, y, z], axis=-1)
-
-
-def scene_from_params(params: Mapping[str, ParamValue]) -> Scene:
-    """The true parallelogram and camera for the sheet's parameter values.
-
-    Examples
-    --------
-    >>> from photogeom.lab.sheets import get_sheet
-    >>> from photogeom.lab.sheets.parallelogram import scene_from_params
-    >>> scene_from_params(get_sheet("parallelogram").resolve()).photo.shape  # the 4 corners, px
-    (4, 2)
-    """
-    return _scene(tuple(float(params[k]) for k in GEOMETRY_KEYS))
-
-
-@lru_cache(maxsize=64)
-def _scene(key: tuple[float, ...]) -> Scene:
-    """:func:`scene_from_params` of ``key`` (GEOMETRY_KEYS' order), once; read-only."""
-    params = dict(zip(GEOMETRY_KEYS, key, strict=True))
-    w, h = float(params["pg_width"]), float(params["pg_height"])
-    angle = float(params["pg_angle"])
-    a = math.radians(angle)
-    p2 = np.array([w, 0.0, 0.0])
-    p4 = np.array([h * math.cos(a), h * math.sin(a), 0.0])
-    corners = np.stack([np.zeros(3), p2, p2 + p4, p4])
-    centre = corners.mean(axis=0)
-    R = camera_rotation(
-        math.radians(float(params["cam_tilt"])),
-        math.radians(float(params["cam_azimuth"])),
-        math.radians(float(params["cam_roll"])),
-    )
-    X0 = centre + float(params["cam_distance"]) * R[:, 2]
-    camera = FrameCamera(float(params["cam_focal"]), X0, R)
-    if np.any(camera.depth(corners) <= 0):
-        raise DegenerateConfigurationError(
-            "the camera is too close: a corner of the parallelogram lies behind it"
-        )
-    scene = Scene(corners, camera, camera.project(corners), w, h, angle)
-    for a in (corners, scene.photo, X0, *vars(camera).values()):
-        a.flags.writeable = False
-    return scene
-
-
-def diagonal_ratio(scene: Scene) -> float:
-    """|P1P3| / |P2P4|, the ratio of the diagonals (1 for a rectangle).
-
-    Examples
-    --------
-    >>> from photogeom.lab.sheets import get_sheet
-    >>> from photogeom.lab.sheets.parallelogram import scene_from_params
-    >>> from photogeom.lab.sheets._parallelogram_model import diagonal_ratio
-    >>> round(diagonal_ratio(scene_from_params(get_sheet("parallelogram").resolve())), 12)
-    1.0
-    """
-    P = scene.corners
-    return float(np.linalg.norm(P[2] - P[0]) / np.linalg.norm(P[3] - P[1]))
-
-
-def known_shape_text(scene: Scene, source: str) -> str:
-    """The known shape parameter a focal-length source uses, as the read-out says it."""
-    return {
-        "rectangle": "angle at P1 = 90°",
-        "ratio": f"|P1P2| / |P1P4| = {scene.width / scene.height:.4f}",
-        "angle": f"angle at P1 = {scene.angle_deg:g}°",
-        "diagonal": f"|P1P3| / |P2P4| = {diagonal_ratio(scene):.4f}",
-        "given": "none (c given)",
-    }[source]
-
-
 @lru_cache(maxsize=8)
 def _noise(rng_seed: int) -> FloatArray:
     """Standard-normal noise (1 + MC_SAMPLES, 4, 2): row 0 for the observed photo."""
@@ -199,23 +80,6 @@ def _noise(rng_seed: int) -> FloatArray:
 # --------------------------------------------------------------------------------------
 # the solution
 # --------------------------------------------------------------------------------------
-def _problem(scene: Scene, source: str) -> dict[str, Any]:
-    """orient_parallelogram's focal_length / shape for a focal-length source."""
-    if source == "rectangle":
-        return {"focal_length": None, "shape": "rectangle"}
-    if source == "ratio":
-        return {"focal_length": None, "shape": {"width_height_ratio": scene.width / scene.height}}
-    if source == "angle":  # any known angle at P1, eq. (18)
-        return {"focal_length": None, "shape": {"angle_deg": scene.angle_deg}}
-    if source == "diagonal":  # the known ratio of the diagonals, eq. (17) for P1P3 / P2P4
-        ratio = {"numerator": "P1P3", "denominator": "P2P4", "value": diagonal_ratio(scene)}
-        return {"focal_length": None, "shape": {"segment_ratio": ratio}}
-    return {
-        "focal_length": scene.focal_length,
-        "shape": "rectangle" if scene.rectangle else "parallelogram",
-    }
-
-
 @dataclass(frozen=True, eq=False)
 class Solution:
     """What the sheet computes for one set of parameters (see :func:`solve`).
@@ -330,23 +194,44 @@ _JACOBIAN_STEP = 1e-4
 def _direct_estimates(
     scene: Scene, source: str, photos: FloatArray, sigma: float
 ) -> tuple[FloatArray, FloatArray, NDArray[np.bool_], NDArray[np.str_]]:
-    """The direct solution (eqs. 4-19, no refinement) of photos (n, 4, 2) in one batch
-    call: centres (n, 3) from the batched similarity of each model to the object (the
-    model's origin is the projection centre: X = s R m + t, so X0 = t), focal lengths
+    """The direct solution (no refinement) of photos (n, 4, 2) in two batch calls, in
+    van den Heuvel's order: the focal length and the model from the shape alone (step 1,
+    eqs. 4-19), then the model placed on the object points (step 2, eqs. 21-26, the
+    linear Cayley solution) with each photo's focal length. Step 2 is given the shape
+    "parallelogram", so it takes step 1's model as it is (for a rectangle it would first
+    impose the right angle, eq. 20, where the test accepts it: an estimator that would
+    change with the test's verdict from photo to photo). Centres (n, 3), focal lengths
     (n,), the mask of solved problems (n,) and their messages (n,)."""
-    res = orient_parallelogram(
-        photos,
-        frame="photo",
-        sigma=sigma,
-        refine=False,
-        errors="status",
-        **_problem(scene, source),
-    )
-    ok: NDArray[np.bool_] = np.asarray(res.status == "ok", dtype=bool)
-    centres = np.full((len(photos), 3), np.nan)
-    if np.any(ok):
-        centres[ok] = similarity_transform(res.model_points[ok], scene.corners).translation
-    return centres, np.asarray(res.focal_length, dtype=float), ok, np.asarray(res.message)
+    common: dict[str, Any] = {"frame": "photo", "sigma": sigma, "refine": False}
+    step2_shape = "parallelogram"
+    n = len(photos)
+    if source == "given":
+        focal, ok, message = np.full(n, scene.focal_length), np.ones(n, dtype=bool), [""] * n
+    else:
+        step1 = orient_parallelogram(photos, errors="status", **common, **_problem(scene, source))
+        focal = np.asarray(step1.focal_length, dtype=float)
+        ok = np.asarray(step1.status == "ok", dtype=bool)
+        message = [str(m) for m in step1.message]
+    centres = np.full((n, 3), np.nan)
+    rows = np.flatnonzero(ok)
+    if rows.size:
+        step2 = orient_parallelogram(
+            photos[rows],
+            errors="status",
+            focal_length=focal[rows],
+            shape=step2_shape,
+            object_points=scene.corners,
+            **common,
+        )
+        solved = np.asarray(step2.status == "ok", dtype=bool)
+        if step2.exterior_orientation is not None:
+            centres[rows[solved]] = np.asarray(step2.exterior_orientation["projection_centre"])[
+                solved
+            ]
+        for i in np.flatnonzero(~solved):
+            ok[rows[i]] = False
+            message[rows[i]] = str(step2.message[i])
+    return centres, focal, ok, np.asarray(message)
 
 
 def _jacobian_photos(scene: Scene) -> FloatArray:
@@ -417,7 +302,7 @@ def _monte_carlo(
 
     ``refined``: every sample through the least-squares refinement with the object
     coordinates (the estimator whose covariance the library states; about twice the
-    time); else the direct solution (eqs. 4-19) and the batched similarity to the object.
+    time); else the direct solution (:func:`_direct_estimates`).
     """
     if sigma <= 0.0:
         return np.empty((0, 3)), np.empty(0), 0, ""
@@ -450,19 +335,6 @@ def _monte_carlo(
         return np.empty((0, 3)), np.empty(0), len(ok), message or "no orientation"
     centres = np.asarray(res.exterior_orientation["projection_centre"])[ok]
     return centres, np.asarray(res.focal_length)[ok], failed, message
-
-
-#: The parameters the noise-free geometry of the sheet depends on.
-GEOMETRY_KEYS = (
-    "pg_width",
-    "pg_height",
-    "pg_angle",
-    "cam_focal",
-    "cam_distance",
-    "cam_tilt",
-    "cam_azimuth",
-    "cam_roll",
-)
 
 
 def _orient(

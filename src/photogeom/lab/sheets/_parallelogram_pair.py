@@ -36,7 +36,7 @@ from photogeom.lab.sheets._parallelogram_model import (
     scene_from_params,
 )
 from photogeom.lab.sheets._parallelogram_model import _noise as first_noise
-from photogeom.lab.sheets._parallelogram_model import _problem as problem_fields
+from photogeom.lab.sheets._parallelogram_scene import problem_fields
 from photogeom.lab.sheets.base import Parameter, ParamValue
 from photogeom.parallelogram import (
     OrientationResult,

@@ -26,10 +26,10 @@ centre) -> the camera's photo (true corners plus noise) -> the library's solutio
 
 The noise comes from an rng seeded by the parameter ``seed`` and is scaled by sigma (one
 standard-normal pattern per seed value), so moving sigma makes the cloud grow smoothly. The
-Monte Carlo runs through the batch API (one call for 200 problems, no Python loop over
-samples) without object coordinates, and fits each recovered model to the object by the
-batched similarity (:mod:`photogeom.core.similarity`), whose translation is the projection
-centre.
+Monte Carlo runs through the batch API (no Python loop over samples) in van den Heuvel's
+two steps: the focal length and the model from the shape alone (eqs. 4-19) for all 200
+photos in one call, then the model placed on the object (eqs. 21-26) with each photo's
+focal length in another, which gives the projection centre.
 """
 
 from __future__ import annotations
