@@ -130,9 +130,12 @@ def draw_frame(sheet: Sheet, query: Any) -> bytes:
     >>> frame["title"]
     'Perspective view'
     """
-    values = values_from_query(sheet, query)
-    drawing = sheet.draw(values)
-    return frame_payload(drawing, raster_url=RASTER_URL)
+    return _payload(sheet, values_from_query(sheet, query))
+
+
+def _payload(sheet: Sheet, values: Mapping[str, Any]) -> bytes:
+    """The JSON payload of ``sheet`` drawn at ``values`` (resolved already)."""
+    return frame_payload(sheet.draw(values), raster_url=RASTER_URL)
 
 
 def frame_key(values: Mapping[str, object]) -> tuple[str, ...]:
@@ -190,7 +193,7 @@ def frame_response(
     try:
         sheet = registry.get_sheet(name)
         values = values_from_query(sheet, query)
-        frame = FRAMES.get_or_draw(sheet, frame_key(values), lambda: draw_frame(sheet, values))
+        frame = FRAMES.get_or_draw(sheet, frame_key(values), lambda: _payload(sheet, values))
     except PhotogeomError as exc:
         body = orjson.dumps({"error": _one_line(exc)})
         return 400, [_JSON, ("Content-Length", str(len(body))), _NO_STORE], body
