@@ -42,10 +42,23 @@ _RECIPE_BYTES = 65536  # the decompressed recipe, at most
 
 
 def _recipe_token(source: Source) -> str:
-    """The drawing's source as URL-safe text: zlib-compressed JSON in base64url."""
-    name, values = source
-    raw = orjson.dumps([name, [[k, v] for k, v in values]])
-    return base64.urlsafe_b64encode(zlib.compress(raw, 6)).decode("ascii").rstrip("=")
+    """The drawing's source as URL-safe text: zlib-compressed JSON in base64url, kept
+    for the last sources by their ``repr`` (a drawing's rasters share it; ``-0.0`` and
+    ``0.0``, ``1`` and ``True`` stay apart)."""
+    key = repr(source)
+    token = _TOKENS.get(key)
+    if token is None:
+        name, values = source
+        raw = orjson.dumps([name, [[k, v] for k, v in values]])
+        token = base64.urlsafe_b64encode(zlib.compress(raw, 6)).decode("ascii").rstrip("=")
+        if len(_TOKENS) >= _TOKENS_CAPACITY:
+            _TOKENS.clear()
+        _TOKENS[key] = token
+    return token
+
+
+_TOKENS: dict[str, str] = {}  # repr(source) -> recipe token
+_TOKENS_CAPACITY = 256
 
 
 def _recipe(token: str) -> tuple[str, dict[str, object]]:

@@ -57,8 +57,8 @@ class Coords:
 
     def __call__(self, values: FloatArray, decimals: int) -> Any:
         if self.compact:
-            return np.round(values, decimals)  # orjson writes NaN as null
-        out = np.round(values, decimals).astype(object)
+            return values.round(decimals)  # orjson writes NaN as null
+        out = values.round(decimals).astype(object)
         out[np.isnan(values)] = None
         return out.tolist()
 
