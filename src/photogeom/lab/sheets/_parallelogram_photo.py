@@ -5,9 +5,11 @@ from __future__ import annotations
 
 import itertools
 import math
-from typing import Literal
+from functools import lru_cache
+from typing import Literal, NamedTuple
 
 import numpy as np
+from numpy.typing import NDArray
 
 from photogeom._typing import FloatArray
 from photogeom.lab.drawing import Item, Label, Panel, Points, Polyline, Style
@@ -102,23 +104,29 @@ def _sampled_segments(a: FloatArray, b: FloatArray, step: float) -> FloatArray:
     return a[seg] + t[:, None] * d[seg]
 
 
-def _spots(
-    texts: list[str],
-    near: tuple[float, float],
-    obstacles: FloatArray,
-    box: tuple[float, float, float, float],
-) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
-    """Candidate positions of a block of ``texts`` (one per line) on a grid over the
-    inside of the panel (along the left and right edges anchored so that the text reads
-    inwards): positions (K, 2), boxes (K, 4) = (x0, x1, y0, y1), anchor signs (K,) (+1
-    left, -1 right) and the score (K, 2): obstacle points covered (with a margin of a
-    third of a line) and the distance of the box centre from ``near``. One broadcast, no
-    loop over candidates."""
+class _Grid(NamedTuple):
+    """The candidate places of a block of text in a panel (see :func:`_spots`)."""
+
+    pos: FloatArray  # (K, 2) where the label is anchored
+    boxes: FloatArray  # (K, 4) its box (x0, x1, y0, y1)
+    sign: FloatArray  # (K,) +1 anchored left, -1 right
+    cols: FloatArray  # the distinct x0 of the boxes, and each box's index into them
+    col_of: NDArray[np.intp]
+    rows: FloatArray  # the distinct centre heights, and each box's index into them
+    row_of: NDArray[np.intp]
+    w: float
+    h: float
+
+
+@lru_cache(maxsize=32)
+def _grid(box: tuple[float, float, float, float], lines: int, chars: int) -> _Grid:
+    """The candidates of a block of ``lines`` lines of at most ``chars`` characters: a
+    grid over the inside of the panel, along the left and right edges anchored so that
+    the text reads inwards. The same for every frame of a panel: kept, read-only."""
     sx, sy = box[1] - box[0], box[3] - box[2]
-    n = len(texts)
     m = 0.02 * sx
-    w = _CHAR_W * sx * max(len(t) for t in texts)
-    h = _LINE_H * sy * n
+    w = _CHAR_W * sx * chars
+    h = _LINE_H * sy * lines
     ys = np.linspace(box[2] + 0.03 * sy + h / 2, box[3] - 0.03 * sy - h / 2, 13)
     xs = np.linspace(box[0] + m, max(box[0] + m, box[1] - m - w), 7)[1:-1]
     x_left = np.concatenate([np.full(len(ys), box[0] + m), np.repeat(xs, len(ys))])
@@ -126,19 +134,46 @@ def _spots(
     x_pos = np.concatenate([x_left, np.full(len(ys), box[1] - m)])
     sign = np.concatenate([np.ones(len(x_left)), -np.ones(len(ys))])
     x0 = np.where(sign > 0, x_pos, x_pos - w)
-    boxes = np.column_stack([x0, x0 + w, y_all - h / 2, y_all + h / 2])
-    pad = _LINE_H * sy / 3
+    cols, col_of = np.unique(x0, return_inverse=True)
+    rows, row_of = np.unique(y_all, return_inverse=True)
+    grid = _Grid(
+        np.column_stack([x_pos, y_all]),
+        np.column_stack([x0, x0 + w, y_all - h / 2, y_all + h / 2]),
+        sign,
+        cols,
+        col_of,
+        rows,
+        row_of,
+        w,
+        h,
+    )
+    for a in grid[:7]:
+        a.flags.writeable = False
+    return grid
+
+
+def _spots(
+    texts: list[str],
+    near: tuple[float, float],
+    obstacles: FloatArray,
+    box: tuple[float, float, float, float],
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """Candidate positions of a block of ``texts`` (one per line) on the grid of
+    :func:`_grid`: positions (K, 2), boxes (K, 4) = (x0, x1, y0, y1), anchor signs (K,)
+    (+1 left, -1 right) and the score (K, 2): obstacle points covered (with a margin of a
+    third of a line) and the distance of the box centre from ``near``. One broadcast, no
+    loop over candidates."""
+    g = _grid(box, len(texts), max(len(t) for t in texts))
+    pad = _LINE_H * (box[3] - box[2]) / 3
     # A point is inside a (padded) box when it is inside its columns and its rows: with
     # the few distinct columns and rows of the grid, the count per box is a matrix
     # product of the two tests (exact: sums of ones), not a test per box and point.
-    cols, col_of = np.unique(x0, return_inverse=True)
-    rows, row_of = np.unique(y_all, return_inverse=True)
     ox, oy = obstacles[None, :, 0], obstacles[None, :, 1]
-    in_col = (ox > cols[:, None] - pad) & (ox < (cols[:, None] + w) + pad)
-    in_row = (oy > (rows[:, None] - h / 2) - pad) & (oy < (rows[:, None] + h / 2) + pad)
-    hits = (in_col.astype(float) @ in_row.T.astype(float))[col_of, row_of]
-    dist = np.hypot(x0 + w / 2 - near[0], y_all - near[1])
-    return np.column_stack([x_pos, y_all]), boxes, sign, np.column_stack([hits, dist])
+    in_col = (ox > g.cols[:, None] - pad) & (ox < (g.cols[:, None] + g.w) + pad)
+    in_row = (oy > (g.rows[:, None] - g.h / 2) - pad) & (oy < (g.rows[:, None] + g.h / 2) + pad)
+    hits = (in_col.astype(float) @ in_row.T.astype(float))[g.col_of, g.row_of]
+    dist = np.hypot(g.boxes[:, 0] + g.w / 2 - near[0], g.pos[:, 1] - near[1])
+    return g.pos, g.boxes, g.sign, np.column_stack([hits, dist])
 
 
 def _best_spot(
