@@ -330,6 +330,9 @@ def test_a_rectangle_by_its_four_sides_gives_the_camera_of_the_corners_where_the
     settle_photo(page)
     assert tool(page, "P.lastBody.parallelograms[0].sides") == sides
     assert page.inner_text("#pgm-readout") == readout
+    # the saved document read back (as Load does) keeps the sides as sides
+    read = tool(page, "window.pgPhotoTool.readMeasurement(P.lastBody).rects[0]")
+    assert read["sides"] == sides and read["corners"] is None and read["plane"] == "xy"
     assert page.console_errors == []
 
 
