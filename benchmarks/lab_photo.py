@@ -5,7 +5,7 @@ opens ``/photo`` (the rendered scene and its default measurement). An endpoint o
 segment is selected and nudged by the arrow keys (0.1 px right, then left, alternately), one
 edit at a time: each edit posts the measurement to ``/api/photo/solve`` and draws the answer
 (read-out, vanishing points, residual halos, the check overlay). Measured in the page
-(``performance.now()`` marks in assets/photo.js), median over the edits:
+(``performance.now()`` marks in assets/photo_model.js and photo_api.js), median over the edits:
 
 - edit -> results in the DOM (``pgPhoto.domLatencies``), of which the solve request
   (``pgPhoto.fetchLatencies``; the rest is the page's own work: building the document,
