@@ -103,8 +103,9 @@
     if (P.drag.kind === "corner") { T.loupe(p); T.draw(); return; }
     T.move(P.sel, p);
     T.loupe(p);
-    if (P.sel.set === "pending" || P.drag.kind === "new" && Math.hypot(p[0] - start[0], p[1] - start[1]) * T.scale() < MIN_SEGMENT_PX) {
-      T.draw();  // not a segment yet: nothing to solve
+    var short = P.drag.kind === "new" && Math.hypot(p[0] - start[0], p[1] - start[1]) * T.scale() < MIN_SEGMENT_PX;
+    if (short || P.sel.set === "pending") {
+      T.draw();  // not a segment yet, or a side of a rectangle not yet whole: nothing to solve
       return;
     }
     P.drag.moved = true;
