@@ -8,17 +8,14 @@ picture in the same painting order.
 
 from __future__ import annotations
 
-import hashlib
 import math
-import threading
-from collections import OrderedDict
 from typing import Any
 
 import numpy as np
 
 from photogeom._typing import FloatArray
 from photogeom.lab.drawing import Label, Panel, Points, Polyline, Style, Table
-from photogeom.lab.render.simplify import simplify_polyline
+from photogeom.lab.render._plotly_memo import SIMPLIFIED, SimplifiedStore, extent
 
 __all__ = [
     "FONT",
@@ -68,16 +65,14 @@ Bounds = list[tuple[FloatArray, FloatArray]]
 
 def item_bounds(panel: Panel) -> Bounds:
     """(low, high) of every Polyline and Points item with a finite vertex, shape (2,)
-    each: the extents :func:`decimals` and :func:`pixel_size` need, taken once."""
+    each: the extents :func:`decimals` and :func:`pixel_size` need, taken once (and
+    kept for the frozen arrays a sheet draws again unchanged)."""
     out = []
     for item in panel.items:
         if isinstance(item, Polyline | Points) and item.points.size:
-            # fmax / fmin skip NaN without copying (3x faster than masking).
-            with np.errstate(invalid="ignore"):
-                high = np.fmax.reduce(item.points, axis=0)
-                low = np.fmin.reduce(item.points, axis=0)
-            if np.all(np.isfinite(high)) and np.all(np.isfinite(low)):
-                out.append((low, high))
+            bounds = extent(item.points)
+            if bounds is not None:
+                out.append(bounds)
     return out
 
 
@@ -232,71 +227,6 @@ def line_trace(
             trace["fillcolor"] = style.fill
         trace["connectgaps"] = False
     return trace
-
-
-class SimplifiedStore:
-    """Simplified polylines (:func:`photogeom.lab.render.simplify.simplify_polyline`) keyed by
-    a digest of their vertices and the tolerance (LRU, bounded).
-
-    While one parameter moves, most polylines of a sheet stay the same from frame to
-    frame (the other camera's photo, the object in the overview): hashing them costs a
-    tenth of simplifying them again. A polyline is returned whole when simplifying it
-    cannot pay: fewer than ``min_vertices`` (the passes cost more than the vertices they
-    could save cost the browser), or parts so short that less than a quarter of its
-    vertices lie inside a part (part ends always stay: a coastline cut into pieces by
-    the critical plane, a graticule of short arcs).
-
-    Parameters
-    ----------
-    capacity : int
-        The most polylines kept; the least recently used go first.
-    min_vertices : int
-        Polylines with fewer vertices are returned whole.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> from photogeom.lab.render.plotly import SimplifiedStore
-    >>> x = np.linspace(0.0, 1.0, 500)
-    >>> line = np.column_stack([x, 0.0 * x])  # 500 vertices on a straight line
-    >>> SimplifiedStore().get(line, (0.01, 0.01)).shape
-    (2, 2)
-    """
-
-    def __init__(self, capacity: int = 128, min_vertices: int = 300) -> None:
-        self.capacity = capacity
-        self.min_vertices = min_vertices
-        self._lines: OrderedDict[bytes, FloatArray] = OrderedDict()
-        self._lock = threading.Lock()
-
-    def get(self, points: FloatArray, tolerance: tuple[float, float]) -> FloatArray:
-        """``points`` (N, 2) simplified within ``tolerance`` (x, y in their units)."""
-        n = len(points)
-        if n < self.min_vertices:
-            return points
-        breaks = int(np.count_nonzero(np.isnan(points[:, 0])))
-        if n - breaks - 2 * (breaks + 1) < n / 4:
-            return points
-        digest = hashlib.blake2b(np.ascontiguousarray(points).data, digest_size=16)
-        digest.update(np.asarray(tolerance, dtype=np.float64).tobytes())
-        key = digest.digest()
-        with self._lock:
-            hit = self._lines.get(key)
-            if hit is not None:
-                self._lines.move_to_end(key)
-                return hit
-        out = simplify_polyline(points, tolerance)
-        out.setflags(write=False)
-        with self._lock:
-            self._lines[key] = out
-            while len(self._lines) > self.capacity:
-                self._lines.popitem(last=False)
-        return out
-
-
-#: The simplified polylines of recent frames (see
-#: :func:`photogeom.lab.render.plotly.frame_payload`).
-SIMPLIFIED = SimplifiedStore()
 
 
 def label_trace(labels: list[Label], axes: tuple[str, str]) -> dict[str, Any]:
