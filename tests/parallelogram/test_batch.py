@@ -133,3 +133,57 @@ def test_absurd_coordinates_give_the_package_error_and_no_warning():
             frame="photo",
             focal_length=1000.0,
         )
+
+
+def test_warnings_given_to_many_rows_at_once_read_as_row_by_row():
+    """RowWarnings.add_rows keeps one text per row as given, and the result's array reads
+    as if every text had been appended row by row: in order, repeats dropped, rows that
+    had warnings already keeping theirs first."""
+    from photogeom.parallelogram._batch import RowWarnings, warning_texts
+
+    def by_rows(events, n):
+        rows = [[] for _ in range(n)]
+        for where, texts in events:
+            for r, t in zip(where, texts, strict=True):
+                rows[r].append(t)
+        return [tuple(dict.fromkeys(r)) for r in rows]
+
+    rng = np.random.default_rng(8)
+    n = 200
+    bulk_rows = np.sort(rng.choice(n, 60, replace=False))
+    bulk_texts = [f"rejected {r}" for r in bulk_rows]
+    for before in ([], [([3, int(bulk_rows[0])], ["first", "first too"])]):
+        w = RowWarnings()
+        events = [*before]
+        for where, texts in before:
+            for r, t in zip(where, texts, strict=True):
+                w[r].append(t)
+        w.add_rows(bulk_rows, bulk_texts)
+        events.append((bulk_rows.tolist(), bulk_texts))
+        assert bool(w.bulk) == (not before)  # kept at once only when no row had any yet
+        later = [int(bulk_rows[1]), int(bulk_rows[1]), 7]
+        later_texts = ["later", bulk_texts[1], "later"]  # a repeat of its bulk text
+        for r, t in zip(later, later_texts, strict=True):
+            w[r].append(t)
+        events.append((later, later_texts))
+        w[150]  # a row looked up without a warning: still none
+        assert warning_texts(n, w).tolist() == by_rows(events, n)
+    few = RowWarnings()
+    few.add_rows(np.array([1, 2]), ["a", "b"])  # a few rows: row by row
+    assert not few.bulk and few[2] == ["b"]
+
+
+def test_rejected_rectangles_of_a_batch_warn_as_each_alone():
+    """The warning of eq. (20)'s rejection, given to the rejected rows of a batch at once,
+    is the one each row gets alone (its own p-value)."""
+    rng = np.random.default_rng(9)
+    case = random_cases(rng, 300, rectangle=True)
+    xy = case.photo_points + rng.normal(0.0, 2.0, case.photo_points.shape)
+    kw = {"frame": "photo", "shape": "rectangle", "sigma": 0.5, "refine": False}
+    res = orient_parallelogram(xy, focal_length=case.focal_length, **kw)
+    rejected = ~np.asarray(res.rectangularity["accepted"])
+    assert 20 < rejected.sum() < 290
+    for i in range(len(xy)):
+        alone = orient_parallelogram(xy[i], focal_length=case.focal_length[i], **kw)
+        assert res.warnings[i] == alone.warnings[()]
+        assert bool(rejected[i]) == any("rectangularity rejected" in t for t in res.warnings[i])

@@ -12,7 +12,7 @@ collinear object points) is bisected down to the rows that fail.
 from __future__ import annotations
 
 from collections import defaultdict
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from typing import Any
 
 import numpy as np
@@ -21,7 +21,41 @@ from numpy.typing import NDArray
 from photogeom._typing import FloatArray
 from photogeom.errors import DegenerateConfigurationError, InputError, PhotogeomError
 
-__all__ = ["Batch", "flat"]
+__all__ = ["Batch", "RowWarnings", "flat", "warning_texts"]
+
+#: below this many rows, warnings given for many rows at once are kept row by row
+_FEW_ROWS = 16
+
+
+class RowWarnings(defaultdict[int, list[str]]):
+    """The warnings of the rows of a batch: row -> its texts, and texts given to many rows
+    at once (:meth:`add_rows`: a list of (rows, texts), one text per row, kept as they are
+    until :func:`warning_texts` builds the result's array)."""
+
+    def __init__(self) -> None:
+        super().__init__(list)
+        self.bulk: list[tuple[NDArray[np.intp], list[str]]] = []
+
+    def add_rows(self, rows: NDArray[np.intp], texts: list[str]) -> None:
+        """The warning ``texts[k]`` for row ``rows[k]``, after the warnings each row has."""
+        if rows.size <= _FEW_ROWS or any(self.values()) or self.bulk:
+            for row, text in zip(rows.tolist(), texts, strict=True):
+                self[row].append(text)
+            return
+        self.bulk.append((rows, texts))
+
+
+def warning_texts(n: int, warnings: Mapping[int, list[str]]) -> NDArray[np.object_]:
+    """The (n,) array of each row's warnings as a tuple, repeated texts dropped: the texts
+    given to many rows at once (``RowWarnings.bulk``) first, then those given row by row."""
+    texts = np.empty(n, dtype=object)
+    texts.fill(())
+    for rows, found in getattr(warnings, "bulk", ()):
+        texts[rows] = np.fromiter(((text,) for text in found), dtype=object, count=len(found))
+    for row, found in warnings.items():
+        if found:
+            texts[row] = tuple(dict.fromkeys((*texts[row], *found)))
+    return texts
 
 
 class Batch:
@@ -33,7 +67,7 @@ class Batch:
         self.shape = shape
         self.ok = np.ones(n, dtype=bool)
         self.failures: dict[int, tuple[str, str]] = {}  # row -> (status, message)
-        self.warnings: defaultdict[int, list[str]] = defaultdict(list)  # rows with warnings
+        self.warnings = RowWarnings()  # rows with warnings
 
     @property
     def good(self) -> NDArray[np.intp]:

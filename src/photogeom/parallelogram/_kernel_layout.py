@@ -121,7 +121,12 @@ def step1_finite(table: FloatArray) -> NDArray[np.bool_]:
     """
     table = np.ascontiguousarray(table, dtype=np.float64)
     out = np.empty(len(table), dtype=bool)
-    _direct.finite_rows(table, _STEP1_BLOCK.start, _STEP1_BLOCK.stop, out)
+    first, stop = _STEP1_BLOCK.start, _STEP1_BLOCK.stop
+
+    def rows(a: int, b: int) -> None:
+        _direct.finite_rows(table[a:b], first, stop, out[a:b])
+
+    run_in_parts(rows, len(table), _ROWS_PER_THREAD)  # a pass over memory: split as the kernel
     return out
 
 

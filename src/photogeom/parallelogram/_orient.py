@@ -190,9 +190,10 @@ def _rectangularity(w: Work) -> None:
         "alpha": w.inp.alpha,
     }
     if w.inp.kind == "rectangle":
-        p_value = w.rectangularity["p_value"]
-        for row in np.flatnonzero(w.batch.ok & ~accepted).tolist():
-            w.batch.warnings[row].append(rejected_rectangle_warning(w.inp.alpha, p_value[row]))
+        rows = np.flatnonzero(w.batch.ok & ~accepted)
+        alpha, p_values = w.inp.alpha, w.rectangularity["p_value"][rows].tolist()
+        texts = [rejected_rectangle_warning(alpha, p) for p in p_values]
+        w.batch.warnings.add_rows(rows, texts)
 
 
 # --------------------------------------------------------------------------------------

@@ -23,6 +23,7 @@ from numpy.typing import ArrayLike, NDArray
 from photogeom._typing import FloatArray
 from photogeom.core.validation import quote
 from photogeom.errors import InputError
+from photogeom.parallelogram._batch import warning_texts
 from photogeom.parallelogram._shape_result import (
     EXTRA_FIELDS,
     ShapeTestResult,
@@ -541,11 +542,7 @@ def problem_texts(
         one[()] = tuple(dict.fromkeys(warnings[0]))
         return one, _OK, _NO_MESSAGE
     n = math.prod(lead)
-    texts = np.empty(n, dtype=object)
-    texts.fill(())
-    for row, found in warnings.items():
-        if found:
-            texts[row] = tuple(dict.fromkeys(found))
+    texts = warning_texts(n, warnings)
     if not failures:
         return texts.reshape(lead), np.full(lead, "ok"), np.full(lead, "")
     st, msg = np.full(n, "ok", dtype=object), np.full(n, "", dtype=object)
