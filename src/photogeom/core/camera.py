@@ -29,6 +29,7 @@ __all__ = [
     "opencv_from_exterior",
     "photo_to_pixel",
     "pixel_to_photo",
+    "project_in_front",
     "project_polylines",
 ]
 
@@ -405,6 +406,52 @@ def project_polylines(
     P = _check_polylines(camera, polylines)
     if P.shape[0] == 0 or not clip:
         return camera.project(P)
+    p, finite, front, near = _in_front(camera, P, near)
+    if np.all(front | ~finite):
+        return _image_of_camera_frame(camera, p)  # fast path: nothing to clip
+    kept = _clipped_polylines(camera, P, finite, front, near)
+    solid = np.flatnonzero(~np.isnan(kept[:, 0]))
+    if solid.size == 0:
+        return np.full((1, 2), np.nan)
+    return camera.project(kept[solid[0] : solid[-1] + 1])  # no leading / trailing breaks
+
+
+def project_in_front(
+    camera: FrameCamera, points: ArrayLike, *, near: float | None = None
+) -> FloatArray | None:
+    """Photo coordinates of points (N, 3) if none needs clipping, else None.
+
+    :func:`project_polylines` with ``clip=True`` when every finite point lies at depth
+    ``near`` or more in front of the camera (its fast path, the same ``near``), so that
+    many polylines that share a camera can be projected in one call: row i of the result
+    is the image of point i, NaN rows stay NaN. None when a point lies behind ``near``:
+    then each polyline must be clipped on its own.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from photogeom.core import FrameCamera
+    >>> from photogeom.core.camera import project_in_front
+    >>> cam = FrameCamera(1.0, [0.0, 0.0, 0.0], np.eye(3))  # looks along -Z
+    >>> project_in_front(cam, [[1.0, 0.0, -1.0], [np.nan] * 3, [0.0, 1.0, -2.0]])
+    array([[1. , 0. ],
+           [nan, nan],
+           [0. , 0.5]])
+    >>> project_in_front(cam, [[1.0, 0.0, -1.0], [0.0, 1.0, 1.0]]) is None  # one behind
+    True
+    """
+    P = _check_polylines(camera, points)
+    if P.shape[0] == 0:
+        return camera.project(P)
+    p, finite, front, _ = _in_front(camera, P, near)
+    return _image_of_camera_frame(camera, p) if np.all(front | ~finite) else None
+
+
+def _in_front(
+    camera: FrameCamera, P: FloatArray, near: float | None
+) -> tuple[FloatArray, NDArray[np.bool_], NDArray[np.bool_], float]:
+    """Camera-frame points of P (N, 3), which rows are finite, which lie at depth ``near``
+    or more (default 1e-6 of the deepest, at least 1e-6), and that ``near``."""
     # per row, column by column (a reduction over a trailing 3 is 8 times slower)
     finite: NDArray[np.bool_] = np.isfinite(P[:, 0]) & np.isfinite(P[:, 1]) & np.isfinite(P[:, 2])
     p = _camera_frame(camera, P)
@@ -415,13 +462,7 @@ def project_polylines(
     elif not np.isfinite(near) or near <= 0.0:
         raise InputError(f"near: must be a positive depth in metres, got {near!r}")
     front: NDArray[np.bool_] = np.asarray(depth >= near)  # NaN rows compare False
-    if np.all(front | ~finite):
-        return _image_of_camera_frame(camera, p)  # fast path: nothing to clip
-    kept = _clipped_polylines(camera, P, finite, front, near)
-    solid = np.flatnonzero(~np.isnan(kept[:, 0]))
-    if solid.size == 0:
-        return np.full((1, 2), np.nan)
-    return camera.project(kept[solid[0] : solid[-1] + 1])  # no leading / trailing breaks
+    return p, finite, front, near
 
 
 def _check_polylines(camera: FrameCamera, polylines: ArrayLike) -> FloatArray:

@@ -212,20 +212,53 @@ def test_the_projection_store_keeps_only_read_only_arrays_and_stays_bounded():
     from photogeom.core.camera import project_polylines
     from photogeom.lab.sheets.viewing import _ProjectionStore, view_camera
 
-    cam = view_camera(get_sheet("perspective").resolve(), size=100.0)  # read-only arrays
+    params = get_sheet("perspective").resolve()
+    cam = view_camera(params, size=100.0)  # read-only arrays, one object while the view stays
+    other = view_camera({**params, "view_kappa": 41.0}, size=100.0)
     rng = np.random.default_rng(4)
     store = _ProjectionStore(capacity=3, max_bytes=3_000)
     writeable = 10.0 * rng.normal(size=(50, 3))
-    out = store.project(cam, writeable, clip=True)
-    assert len(store) == 0 and out.flags.writeable  # not kept: it could change under the key
+    store.put(cam, writeable, True, project_polylines(cam, writeable))
+    assert len(store) == 0 and store.get(cam, writeable, True) is None  # it could change
     lines = []
     for _ in range(6):
         a = 10.0 * rng.normal(size=(40, 3))
         a.setflags(write=False)
         lines.append(a)
-        image = store.project(cam, a, clip=True)
-        np.testing.assert_array_equal(image, project_polylines(cam, a, clip=True))
-        assert not image.flags.writeable
+        image = store.put(cam, a, True, project_polylines(cam, a))
+        assert store.get(cam, a, True) is image and not image.flags.writeable
         assert len(store) <= 3 and store.nbytes <= 3_000  # 40 x 2 floats: 640 bytes each
-    assert store.project(cam, lines[-1], clip=True) is store.project(cam, lines[-1], clip=True)
-    assert store.project(cam, lines[-1], clip=False) is not store.project(cam, lines[-1], True)
+    assert store.get(cam, lines[0], True) is None  # the least recently used went first
+    assert store.get(cam, lines[-1], False) is None  # not clipped: another image
+    assert store.get(other, lines[-1], True) is None  # another camera
+    store.clear()
+    assert len(store) == 0 and store.nbytes == 0
+
+
+def test_overview_layers_projected_together_equal_each_projected_alone():
+    """The overview projects the layers it has not kept in one call
+    (viewing._project_together), or each alone when one crosses the critical plane."""
+    from photogeom.core.camera import project_polylines
+    from photogeom.lab.drawing import Style
+    from photogeom.lab.sheets.viewing import _items, view_camera
+
+    cam = view_camera(get_sheet("perspective").resolve(), size=100.0)
+    rng = np.random.default_rng(5)
+    line, dots = Style(color="#000000"), Style(color="#000000", marker="circle", width=0.0)
+    front = [10.0 * rng.normal(size=(n, 3)) for n in (30, 1, 12)]
+    front[0][7] = np.nan  # a break
+    behind = np.array([[0.0, 0.0, 0.0], cam.projection_centre + 50 * cam.rotation_matrix[:, 2]])
+    for layers in (
+        [(front[0], line, "a"), (front[1], dots, "b"), (front[2], line, "c")],
+        [(front[0], line, "a"), (behind, line, "d"), (front[1], dots, "b")],
+    ):
+        for clip in (True, False):
+            got = _items(cam, layers, clip)
+            for (image, _, name), (lines, style, _) in zip(got, layers, strict=True):
+                if style.marker:
+                    want = cam.project(lines)
+                else:
+                    want = project_polylines(cam, lines, clip=clip)
+                np.testing.assert_allclose(image, want, rtol=1e-14, atol=1e-12, err_msg=name)
+            if clip and len(layers) == 3 and layers[1][2] == "d":
+                assert np.isfinite(got[1][0]).all() and len(got[1][0]) == 2  # cut at the plane

@@ -18,7 +18,6 @@ from functools import lru_cache
 from typing import NamedTuple
 
 import numpy as np
-from numpy.typing import NDArray
 
 from photogeom._typing import FloatArray
 from photogeom.core.camera import FrameCamera, project_polylines
@@ -145,53 +144,67 @@ def _in_plane(camera: FrameCamera, xy: FloatArray, scale: float) -> FloatArray:
     return xy @ (k * R[:, :2]).T + shift
 
 
+#: A polygon's vertices (x, y) in order, as plain floats: the footprints have four
+#: vertices and their intersection at most eight, too few for array operations to pay.
+Polygon = list[tuple[float, float]]
+
+
 def _footprint(camera: FrameCamera, frame: float, height: float) -> FloatArray | None:
     """The frame's corners on the plane Z = height (4, 2), or None if a corner ray does not
     reach it downwards in front of the camera."""
-    d = camera.ray_directions(frame_corners(camera, frame))
-    dz = d[:, 2]
-    t = (height - camera.projection_centre[2]) / np.where(dz == 0.0, np.nan, dz)
-    if not np.all(np.isfinite(t)) or np.any(t <= 0.0):
-        return None
-    return (camera.projection_centre + t[:, None] * d)[:, :2]
+    corners = _footprint_corners(camera, frame, height)
+    return None if corners is None else np.array(corners)
 
 
-def _clip_polygon(subject: FloatArray, clipper: FloatArray) -> FloatArray:
-    """Sutherland-Hodgman: the part of polygon ``subject`` (N, 2) inside the convex
-    polygon ``clipper`` (K, 2), both counter-clockwise; each clip edge in one numpy pass."""
-    out = subject
-    for a, b in zip(clipper, clipper[_next(len(clipper))], strict=True):
-        if len(out) == 0:
-            break
-        e = b - a
-        side = e[0] * (out[:, 1] - a[1]) - e[1] * (out[:, 0] - a[0])  # >= 0: inside
-        following = _next(len(out))
-        nxt, side_n = out[following], side[following]
-        inside = side >= 0
-        crossing = inside != (side_n >= 0)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            t = np.where(crossing, side / np.where(crossing, side - side_n, 1.0), 0.0)
-        # per vertex: the vertex if inside, then the crossing point of the edge it starts
-        candidates = np.stack([out, out + t[:, None] * (nxt - out)], axis=1)
-        out = candidates[np.stack([inside, crossing], axis=1)]
+def _footprint_corners(camera: FrameCamera, frame: float, height: float) -> Polygon | None:
+    """:func:`_footprint` as plain floats: X0 + t R (x - x_h, y - y_h, -c) with t such that
+    the point lies on Z = height, for the corners of :func:`frame_corners`."""
+    R = camera.rotation_matrix.tolist()
+    X, Y, Z = camera.projection_centre.tolist()
+    xh, yh = camera.principal_point.tolist()
+    c = float(camera.principal_distance)
+    out = []
+    for x, y in frame_corners(camera, frame).tolist():
+        v = (x - xh, y - yh, -c)
+        d = [r[0] * v[0] + r[1] * v[1] + r[2] * v[2] for r in R]
+        t = (height - Z) / d[2] if d[2] != 0.0 else math.nan
+        if not (math.isfinite(t) and t > 0.0):
+            return None
+        out.append((X + t * d[0], Y + t * d[1]))
     return out
 
 
-def _next(n: int) -> NDArray[np.intp]:
-    """Index of each vertex's successor around a closed polygon of n vertices."""
-    return (np.arange(n) + 1) % max(n, 1)
+def _clip_polygon(subject: Polygon, clipper: Polygon) -> Polygon:
+    """Sutherland-Hodgman: the part of polygon ``subject`` inside the convex polygon
+    ``clipper``, both counter-clockwise."""
+    out = subject
+    for (ax, ay), (bx, by) in zip(clipper, clipper[1:] + clipper[:1], strict=True):
+        if not out:
+            break
+        ex, ey = bx - ax, by - ay
+        side = [ex * (y - ay) - ey * (x - ax) for x, y in out]  # >= 0: inside
+        kept: Polygon = []
+        for k, (x, y) in enumerate(out):
+            j = (k + 1) % len(out)
+            if side[k] >= 0:
+                kept.append((x, y))
+            if (side[k] >= 0) != (side[j] >= 0):  # the edge to the next vertex crosses
+                t = side[k] / (side[k] - side[j])
+                nx, ny = out[j]
+                kept.append((x + t * (nx - x), y + t * (ny - y)))
+        out = kept
+    return out
 
 
-def _area(poly: FloatArray) -> float:
+def _area(poly: Polygon) -> float:
     """Signed area (shoelace), positive for counter-clockwise vertices."""
     if len(poly) < 3:
         return 0.0
-    x, y = poly[:, 0], poly[:, 1]
-    following = _next(len(poly))
-    return 0.5 * float(x @ y[following] - y @ x[following])
+    following = poly[1:] + poly[:1]
+    return 0.5 * sum(x * yn - y * xn for (x, y), (xn, yn) in zip(poly, following, strict=True))
 
 
-def _ccw(poly: FloatArray) -> FloatArray:
+def _ccw(poly: Polygon) -> Polygon:
     return poly if _area(poly) >= 0 else poly[::-1]
 
 
@@ -221,8 +234,8 @@ def overlap(
     """
     if not math.isfinite(height):
         raise InputError(f"height: expected a finite height in metres, got {height!r}")
-    fa = _footprint(cams[0], frames[0], height)
-    fb = _footprint(cams[1], frames[1], height)
+    fa = _footprint_corners(cams[0], frames[0], height)
+    fb = _footprint_corners(cams[1], frames[1], height)
     if fa is None or fb is None:
         return None
     a, b = _ccw(fa), _ccw(fb)

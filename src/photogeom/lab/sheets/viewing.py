@@ -52,7 +52,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from photogeom._typing import FloatArray
-from photogeom.core.camera import FrameCamera, project_polylines
+from photogeom.core.camera import FrameCamera, project_in_front, project_polylines
 from photogeom.core.validation import as_array, as_positive
 from photogeom.errors import InputError
 from photogeom.lab.drawing import Item, Panel, Points, Polyline, Style, Table, join_polylines
@@ -313,21 +313,15 @@ def _is_marker(style: Style) -> bool:
     return style.marker is not None and style.width == 0.0
 
 
-def _markers(
-    camera: FrameCamera, layers: Sequence[LayerSpec], clip: bool
-) -> list[tuple[FloatArray, Style, str]]:
-    """Marker layers projected in one call (a point cloud cut into many layers costs one
-    projection, not one per layer); points behind the camera become NaN when clipping."""
-    pts = [
-        as_array(lines, f"layer {name!r}", (None, 3), finite=False).reshape(-1, 3)
-        for lines, _, name in layers
-    ]
-    every = np.concatenate(pts) if len(pts) > 1 else pts[0]
+def _markers(camera: FrameCamera, points: Sequence[FloatArray], clip: bool) -> list[FloatArray]:
+    """Marker layers (M, 3) projected in one call (a point cloud cut into many layers costs
+    one projection, not one per layer); points behind the camera become NaN when
+    clipping."""
+    every = np.concatenate(points) if len(points) > 1 else points[0]
     xy = camera.project(every)
     if clip:
         xy[~(camera.depth(every) > 0)] = np.nan
-    parts = np.split(xy, np.cumsum([len(p) for p in pts[:-1]]))
-    return [(part, style, name) for part, (_, style, name) in zip(parts, layers, strict=True)]
+    return np.split(xy, np.cumsum([len(p) for p in points[:-1]]))
 
 
 class _ProjectionStore:
@@ -344,43 +338,42 @@ class _ProjectionStore:
     def __init__(self, capacity: int = 64, max_bytes: int = 8 * 2**20) -> None:
         self.capacity, self.max_bytes = capacity, max_bytes
         self._entries: OrderedDict[tuple[int, int, bool], _Projection] = OrderedDict()
-        self._bytes = 0
+        self.nbytes = 0  # of the images kept
         self._lock = threading.Lock()
 
     def __len__(self) -> int:
         return len(self._entries)
 
-    @property
-    def nbytes(self) -> int:
-        """The bytes of the images kept."""
-        return self._bytes
-
     def clear(self) -> None:
         with self._lock:
             self._entries.clear()
-            self._bytes = 0
+            self.nbytes = 0
 
-    def project(self, camera: FrameCamera, lines: ArrayLike, clip: bool) -> FloatArray:
-        """:func:`project_polylines` of ``lines`` by ``camera``, from the store if kept."""
-        if not (_read_only(lines) and _read_only_camera(camera)):
-            return project_polylines(camera, lines, clip=clip)
+    def get(self, camera: FrameCamera, lines: FloatArray, clip: bool) -> FloatArray | None:
+        """The image of ``lines`` by ``camera`` if kept, else None."""
         key = (id(lines), id(camera), clip)
         with self._lock:
             hit = self._entries.get(key)
-            if hit is not None and hit.lines is lines and hit.camera is camera:
-                self._entries.move_to_end(key)
-                return hit.image
-        image = project_polylines(camera, lines, clip=clip)
+            if hit is None or hit.lines is not lines or hit.camera is not camera:
+                return None
+            self._entries.move_to_end(key)
+            return hit.image
+
+    def put(
+        self, camera: FrameCamera, lines: FloatArray, clip: bool, image: FloatArray
+    ) -> FloatArray:
+        """Keep ``image`` (made read-only) if ``lines`` and ``camera`` are read-only, and
+        return it."""
+        if not (_read_only(lines) and _read_only_camera(camera)):
+            return image
         image.setflags(write=False)
+        key = (id(lines), id(camera), clip)
         with self._lock:
             old = self._entries.pop(key, None)
-            self._bytes -= 0 if old is None else old.image.nbytes
+            self.nbytes += image.nbytes - (0 if old is None else old.image.nbytes)
             self._entries[key] = _Projection(lines, camera, image)
-            self._bytes += image.nbytes
-            while self._entries and (
-                len(self._entries) > self.capacity or self._bytes > self.max_bytes
-            ):
-                self._bytes -= self._entries.popitem(last=False)[1].image.nbytes
+            while len(self._entries) > self.capacity or self.nbytes > self.max_bytes:
+                self.nbytes -= self._entries.popitem(last=False)[1].image.nbytes
         return image
 
 
@@ -394,16 +387,9 @@ def _read_only(a: object) -> TypeGuard[FloatArray]:
     return isinstance(a, np.ndarray) and not a.flags.writeable
 
 
-def _read_only_camera(camera: FrameCamera) -> bool:
-    return all(
-        _read_only(a)
-        for a in (
-            camera.principal_distance,
-            camera.projection_centre,
-            camera.rotation_matrix,
-            camera.principal_point,
-        )
-    )
+def _read_only_camera(cam: FrameCamera) -> bool:
+    parts = (cam.principal_distance, cam.projection_centre, cam.rotation_matrix)
+    return all(_read_only(a) for a in (*parts, cam.principal_point))
 
 
 #: The view camera's images of the layers that stayed (see :class:`_ProjectionStore`).
@@ -413,20 +399,64 @@ _PROJECTIONS = _ProjectionStore()
 def _items(
     camera: FrameCamera, layers: Sequence[LayerSpec], clip: bool
 ) -> list[tuple[FloatArray, Style, str]]:
-    out: list[tuple[FloatArray, Style, str]] = []
-    run: list[LayerSpec] = []  # consecutive marker layers, projected together
-    for layer in layers:
-        if _is_marker(layer[1]):
-            run.append(layer)
-            continue
-        if run:
-            out.extend(_markers(camera, run, clip))
-            run = []
-        lines, style, name = layer
-        out.append((_PROJECTIONS.project(camera, lines, clip), style, name))
-    if run:
-        out.extend(_markers(camera, run, clip))
-    return out
+    """Each layer's image: line layers kept by :data:`_PROJECTIONS` from an earlier frame,
+    the others projected together in one call; when something lies behind the camera
+    (clipping), each line layer is clipped on its own and the markers projected apart."""
+    marker = [_is_marker(style) for _, style, _ in layers]
+    arrays = [
+        as_array(lines, f"layer {name!r}", (None, 3), finite=False).reshape(-1, 3)
+        if is_marker
+        else as_array(lines, "polylines", (None, 3), finite=False)
+        for (lines, _, name), is_marker in zip(layers, marker, strict=True)
+    ]
+    images = [
+        None if is_marker else _PROJECTIONS.get(camera, a, clip)
+        for a, is_marker in zip(arrays, marker, strict=True)
+    ]
+    todo = [i for i, image in enumerate(images) if image is None]
+    pending = [arrays[i] for i in todo]
+    kinds = [marker[i] for i in todo]
+    together = _project_together(camera, pending, kinds, clip)
+    if together is None:
+        together = _project_apart(camera, pending, kinds, clip)
+    for i, image in zip(todo, together, strict=True):
+        images[i] = image if marker[i] else _PROJECTIONS.put(camera, arrays[i], clip, image)
+    return [
+        (image, style, name)
+        for image, (_, style, name) in zip(images, layers, strict=True)
+        if image is not None
+    ]
+
+
+def _project_apart(
+    camera: FrameCamera, arrays: list[FloatArray], marker: list[bool], clip: bool
+) -> list[FloatArray]:
+    """The images of line layers each clipped on its own, the markers in one projection."""
+    dots = [a for a, m in zip(arrays, marker, strict=True) if m]
+    dot_images = iter(_markers(camera, dots, clip) if dots else [])
+    return [
+        next(dot_images) if m else project_polylines(camera, a, clip=clip)
+        for a, m in zip(arrays, marker, strict=True)
+    ]
+
+
+def _project_together(
+    camera: FrameCamera, arrays: list[FloatArray], marker: list[bool], clip: bool
+) -> list[FloatArray] | None:
+    """The images of line and marker layers (N_i, 3) in one projection, or None when a
+    point lies behind the critical plane (clipping) or a marker is infinite."""
+    if not arrays:
+        return []
+    if any(m and np.isinf(a).any() for a, m in zip(arrays, marker, strict=True)):
+        return None  # markers may hold inf (projected as the maths says); lines may not
+    for a in arrays:
+        if a.ndim != 2:  # the refusal project_polylines gives
+            raise InputError(f"polylines: expected an array of shape (N, 3), got shape {a.shape}")
+    every = np.concatenate(arrays) if len(arrays) > 1 else arrays[0]
+    image = project_in_front(camera, every) if clip else camera.project(every)
+    if image is None:
+        return None
+    return np.split(image, np.cumsum([len(a) for a in arrays[:-1]]))
 
 
 def _anaglyph_items(
