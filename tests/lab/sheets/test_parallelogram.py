@@ -13,6 +13,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from photogeom.core.rotation import opk_from_matrix
+from photogeom.errors import DegenerateConfigurationError
 from photogeom.lab.drawing import Label, Points, Polyline, Table
 from photogeom.lab.sheets import get_sheet
 from photogeom.lab.sheets.parallelogram import (
@@ -354,3 +355,57 @@ def test_direct_covariance_riding_along_the_monte_carlo_equals_its_own_call() ->
     np.testing.assert_allclose(cov, own[0], rtol=1e-9)
     assert sd == pytest.approx(own[1], rel=1e-9)
     np.testing.assert_allclose(sol.stated_centre_cov, cov * 0.7**2, rtol=1e-12)
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_refined_covariance_in_closed_form_equals_the_library_refinement(seed: int) -> None:
+    """The refinement's covariance at the truth, (A^T A)^-1 of the resection in closed
+    form, against refine_parallelogram started at the true solution (which iterates and
+    states its own): the same to 1e-7 relative on random geometries, both sources."""
+    from photogeom.lab.sheets import _parallelogram_model as m
+    from photogeom.parallelogram import refine_parallelogram
+
+    rng = np.random.default_rng(seed)
+    checked = 0
+    while checked < 6:
+        p = params(
+            cam_azimuth=float(rng.uniform(-180, 180)),
+            cam_tilt=float(rng.uniform(2, 85)),
+            cam_roll=float(rng.uniform(-180, 180)),
+            pg_angle=float(rng.choice([90.0, rng.uniform(20, 160)])),
+            cam_distance=float(rng.uniform(3, 100)),
+            cam_focal=float(rng.uniform(200, 10000)),
+        )
+        try:
+            scene = m.scene_from_params(p)
+        except DegenerateConfigurationError:  # a corner behind the camera
+            continue
+        source = "rectangle" if scene.rectangle else "ratio"
+        cam = scene.camera
+        model = cam.to_camera_frame(scene.corners)
+        lib = refine_parallelogram(
+            scene.photo,
+            scene.focal_length,
+            estimate_focal=True,
+            shape=m._problem(scene, source)["shape"],
+            initial_model_points=model / np.linalg.norm(model[0]),
+            object_points=scene.corners,
+            initial_rotation=cam.rotation_matrix,
+            initial_centre=cam.projection_centre,
+            initial_scale=float(np.linalg.norm(scene.corners[0] - cam.projection_centre)),
+            sigma=1.0,
+        )
+        ours = m._refined_from_truth(scene, source)
+        assert ours is not None and ours[0] is not None and ours[1] is not None
+        cov = np.asarray(lib.covariance["projection_centre"])
+        np.testing.assert_allclose(ours[0], cov, rtol=1e-7, atol=1e-7 * np.abs(cov).max())
+        assert ours[1] == pytest.approx(float(np.sqrt(lib.covariance["focal_length"])), rel=1e-7)
+        checked += 1
+
+
+def test_refined_covariance_in_closed_form_refuses_a_vertical_axis() -> None:
+    """Looking straight down c is not determined by the resection: A loses rank."""
+    from photogeom.lab.sheets import _parallelogram_model as m
+
+    scene = m.scene_from_params(params(cam_tilt=0.0))
+    assert m._refined_from_truth(scene, "rectangle") is None

@@ -42,7 +42,6 @@ from photogeom.parallelogram import (
     image_vectors,
     orient_parallelogram,
     rectangularity_test,
-    refine_parallelogram,
 )
 
 __all__ = [
@@ -124,31 +123,42 @@ _REFINE_FROM_TRUTH_MIN_TILT = 2.0
 def _refined_from_truth(
     scene: Scene, source: str
 ) -> tuple[FloatArray | None, float | None, str] | None:
-    """The refinement's covariance of X0 and sd of c for sigma = 1 px, by
-    :func:`photogeom.parallelogram.refine_parallelogram` started at the true solution of
-    the noise-free photo (where the whole solution converges): a third of the time.
-    None when it cannot say (singular, not converged): then ask the whole solution."""
+    """The refinement's covariance of X0 and sd of c for sigma = 1 px at the true
+    solution of the noise-free photo, where the whole solution converges.
+
+    With the four object points known the refinement is a resection: unknowns X0, R and
+    c, observations the eight photo coordinates ``x = -c v_x / v_z, y = -c v_y / v_z``
+    of ``v = R^T (X - X0)`` (the shape condition of ``source`` follows from the object
+    points and adds nothing). At its solution it states ``(A^T A)^-1`` for sigma = 1, A
+    (8, 7) the derivatives of the photo coordinates by X0, a small rotation ``q`` of the
+    camera (``R = R_true (I + [q]x)``, so ``dv/dq = [v]x``) and c: computed here in
+    closed form, equal to what :func:`photogeom.parallelogram.refine_parallelogram`
+    started at the truth states (tests/lab/sheets/test_parallelogram.py), at a tenth of
+    its time. None when A is (nearly) rank deficient: then ask the whole solution."""
     cam = scene.camera
-    model = cam.to_camera_frame(scene.corners)
-    try:
-        sol = refine_parallelogram(
-            scene.photo,
-            scene.focal_length,
-            estimate_focal=True,
-            shape=_problem(scene, source)["shape"],
-            initial_model_points=model / np.linalg.norm(model[0]),
-            object_points=scene.corners,
-            initial_rotation=cam.rotation_matrix,
-            initial_centre=cam.projection_centre,
-            initial_scale=float(np.linalg.norm(scene.corners[0] - cam.projection_centre)),
-            sigma=1.0,
-        )
-    except PhotogeomError:
+    R, c = cam.rotation_matrix, scene.focal_length
+    v = (scene.corners - cam.projection_centre) @ R  # (4, 3): R^T (X - X0) per corner
+    vx, vy, vz = v[:, 0], v[:, 1], v[:, 2]
+    zero = np.zeros(4)
+    # d(x, y)/dv (4, 2, 3): x = -c vx / vz, y = -c vy / vz
+    dxy_dv = -c * np.stack(
+        [
+            np.stack([1.0 / vz, zero, -vx / vz**2], axis=-1),
+            np.stack([zero, 1.0 / vz, -vy / vz**2], axis=-1),
+        ],
+        axis=1,
+    )
+    dv_dx0 = np.broadcast_to(-R.T, (4, 3, 3))
+    dv_dq = np.zeros((4, 3, 3))  # [v]x: the cross-product matrix of each v
+    dv_dq[:, 0, 1], dv_dq[:, 0, 2], dv_dq[:, 1, 2] = -vz, vy, -vx
+    dv_dq[:, 1, 0], dv_dq[:, 2, 0], dv_dq[:, 2, 1] = vz, -vy, vx
+    dxy_dc = -np.stack([vx / vz, vy / vz], axis=-1)[..., None]  # (4, 2, 1)
+    A = np.concatenate([dxy_dv @ dv_dx0, dxy_dv @ dv_dq, dxy_dc], axis=-1).reshape(8, 7)
+    singular = np.linalg.svd(A, compute_uv=False)
+    if not np.all(np.isfinite(singular)) or singular[-1] <= 1e-10 * singular[0]:
         return None
-    cov, var = sol.covariance.get("projection_centre"), sol.covariance.get("focal_length")
-    if not bool(np.all(sol.converged)) or cov is None or var is None:
-        return None
-    return np.asarray(cov), float(np.sqrt(var)), ""
+    cov = np.linalg.inv(A.T @ A)
+    return cov[:3, :3], float(np.sqrt(cov[6, 6])), ""
 
 
 @lru_cache(maxsize=64)
@@ -157,10 +167,10 @@ def _stated(key: tuple[float, ...], source: str) -> tuple[FloatArray | None, flo
     noise-free photo; (None, None, why) when the library refuses the configuration.
 
     For a focal length from the rectangle or the width/height ratio at a tilt of at least
-    :data:`_REFINE_FROM_TRUTH_MIN_TILT` the refinement starts at the true solution
-    (:func:`_refined_from_truth`, equal to the whole solution's to 1e-4 relative at
-    worst, tests/lab/sheets/test_frame_caches.py); otherwise, or when that
-    refinement fails, it is the whole solution's."""
+    :data:`_REFINE_FROM_TRUTH_MIN_TILT` it is the refinement's covariance at the true
+    solution in closed form (:func:`_refined_from_truth`, equal to the whole solution's
+    to 1e-4 relative at worst, tests/lab/sheets/test_frame_caches.py); otherwise, or
+    when A is rank deficient, it is the whole solution's."""
     params = dict(zip(GEOMETRY_KEYS, key, strict=True))
     scene = scene_from_params(params)
     if source in ("rectangle", "ratio") and params["cam_tilt"] >= _REFINE_FROM_TRUTH_MIN_TILT:
