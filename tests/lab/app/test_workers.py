@@ -307,6 +307,35 @@ def test_keep_alive_and_timeouts_of_idle_and_half_open_connections(lab):
     assert time.monotonic() - t0 < 20
 
 
+def test_a_busy_class_queues_for_the_first_free_worker(lab):
+    """More students asking at once than there are workers: answers close their
+    connections when others wait, so that each student's next request joins the queue
+    for the first free worker instead of staying with the one that answered; a student
+    asking alone keeps its connection."""
+    request = "GET /api/frame/cameras?cam2_kappa={:.2f} HTTP/1.1\r\nHost: localhost\r\n\r\n"
+    socks = [socket.create_connection(("127.0.0.1", lab.port), timeout=60) for _ in range(8)]
+    try:
+        for i, sock in enumerate(socks):  # values no other test asks for: each is drawn
+            sock.sendall(request.format(41.5 + i).encode())
+        readers = [sock.makefile("rb") for sock in socks]
+        answers = [read_answer(reader) for reader in readers]
+        for reader in readers:
+            reader.close()
+    finally:
+        for sock in socks:
+            sock.close()
+    assert [status.split(b" ")[1] for status, _ in answers] == [b"200"] * 8
+    assert "close" in [headers["connection"] for _, headers in answers]
+    time.sleep(0.5)  # the workers see the closed connections go (not requests that wait)
+    with socket.create_connection(("127.0.0.1", lab.port), timeout=60) as sock:
+        reader = sock.makefile("rb")
+        for value in (51.5, 52.5):
+            sock.sendall(request.format(value).encode())
+            status, headers = read_answer(reader)
+            assert status.split(b" ")[1] == b"200" and headers["connection"] == "keep-alive"
+        reader.close()
+
+
 def student(port: int, index: int, until: float, counts: list[int], errors: list[str]) -> None:
     conn = http.client.HTTPConnection("127.0.0.1", port, timeout=60)
     k = 0

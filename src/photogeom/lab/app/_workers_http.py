@@ -11,12 +11,22 @@ what the lab's own server (:mod:`photogeom.lab.app.serving`) does besides:
 - a request must arrive within :data:`~photogeom.lab.app.serving.IDLE_TIMEOUT` seconds
   once it has begun (gunicorn would wait for the rest of a half-sent request for ever),
   and its answer be sent within :data:`~photogeom.lab.app.serving.SEND_TIMEOUT`;
-- a connection is closed after a request once it has been open for
-  :data:`CONNECTION_SECONDS` (or has served :data:`REQUESTS_PER_CONNECTION` requests): the
-  client opens a new one, which the least busy worker accepts first (its main thread
-  waits least for the interpreter), so that held keys spread over the workers every
-  second instead of staying where their first connection landed (a worker that got 22
-  of 30 students gave each of them a quarter of the frames the other worker's 8 got).
+- **a class is served first come, first served by whichever worker is free**. A worker
+  answers one drawing at a time and accepts a new connection only when it has nothing to
+  do (a request waiting for an export process or for an upload's bytes does not count),
+  so the connections that wait in the listening socket's queue go to the first worker
+  that is free. When another request is waiting (in that queue, or on one of this
+  worker's connections), the answer says ``Connection: close``: the student's next
+  request joins the queue behind the others instead of staying with this worker. One
+  student alone keeps its connection. Without this, a worker holds the connections it
+  once accepted: one with 18 of 30 students gives each of them two thirds of what the
+  other's 12 get, and 8 threads drawing at once in one process take turns at the
+  interpreter, so that a frame waits for the others' (p95 225 ms at 30 students against
+  a median of 104 ms, benchmarks/lab_load.py);
+- a connection is also closed after a request once it has been open for
+  :data:`CONNECTION_SECONDS` (or has served :data:`REQUESTS_PER_CONNECTION` requests);
+- a connection closed with nothing left to read is closed at once (gunicorn lingers in
+  its main thread until the client closes too, which delays every other connection).
 
 Examples
 --------
@@ -32,6 +42,9 @@ from __future__ import annotations
 import contextlib
 import json
 import logging
+import select
+import socket
+import threading
 import time
 from typing import Any
 
@@ -43,7 +56,9 @@ from photogeom.lab.app._security import SECURITY_HEADERS
 
 __all__ = [
     "CONNECTION_SECONDS",
+    "FIRST_REQUEST_WAIT",
     "REQUESTS_PER_CONNECTION",
+    "WAITING_PATHS",
     "LabThreadWorker",
     "error_response",
 ]
@@ -56,6 +71,12 @@ CONNECTION_SECONDS = 1.0
 READ_TIMEOUT = 5.0
 #: Seconds to read a request's body and send its answer.
 WRITE_TIMEOUT = 60.0
+#: Seconds a thread waits for the first request of a new connection; after that the
+#: connection waits in the worker's selector (a browser's spare connection takes no
+#: thread and does not keep the worker from accepting).
+FIRST_REQUEST_WAIT = 0.05
+#: Requests that wait for another process or the network rather than draw.
+WAITING_PATHS = ("/api/export/", "/api/photo/upload")
 
 _REASONS = {
     400: "Bad Request",
@@ -111,6 +132,19 @@ class _LabConn(TConn):
         self.requests = 0
         self.opened = time.monotonic()
 
+    def wait_for_data(self, timeout: float) -> bool:
+        """Whether the first request has come within :data:`FIRST_REQUEST_WAIT` (else the
+        connection waits in the main thread's selector, not in a thread of the pool); one
+        poll, not a selector made for each connection."""
+        if not self.data_ready:
+            poll = select.poll()
+            poll.register(self.sock, select.POLLIN)
+            try:
+                self.data_ready = bool(poll.poll(1e3 * min(timeout, FIRST_REQUEST_WAIT)))
+            except OSError:
+                return False
+        return bool(self.data_ready)
+
     def init(self) -> None:
         super().init()
         # the worker has just made the socket blocking (no timeout): bound the reads
@@ -134,9 +168,93 @@ class _TimedReads:
             return b""
 
 
+def _nothing_to_read(sock: socket.socket) -> bool:
+    """True when nothing has arrived on ``sock`` that was not read (closing it then
+    sends no reset that could cut off the answer at the client)."""
+    try:
+        sock.setblocking(False)  # with a timeout, recv would first wait for a byte
+        sock.recv(1, socket.MSG_PEEK)
+    except BlockingIOError:
+        return True
+    except OSError:
+        return False
+    return False  # a byte, or the client's end of the connection
+
+
 class LabThreadWorker(ThreadWorker):
     """gunicorn's threaded worker with the lab's answers to malformed requests, read
-    timeouts and connection recycling (see the module)."""
+    timeouts, and a class served first come, first served (see the module).
+
+    ``in_flight`` (the requests in the thread pool) and ``waiting`` (those of them that
+    wait for another process or the network) are counted by the main thread and the
+    pool's threads; the main thread alone accepts and registers sockets.
+    """
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self.in_flight = 0
+        self.waiting = 0
+        self._waiting_lock = threading.Lock()
+
+    def load_wsgi(self) -> None:
+        """The app, its answers closing their connection when others wait (see the
+        module; decided when the answer is ready, not when its request came)."""
+        super().load_wsgi()
+        app = self.wsgi
+
+        def answer(environ: dict[str, Any], start_response: Any) -> Any:
+            def start(status: str, headers: list[Any], exc_info: Any = None) -> Any:
+                if self.others_wait():
+                    start_response.__self__.force_close()  # gunicorn's Response
+                return start_response(status, headers, exc_info)
+
+            return app(environ, start)
+
+        self.wsgi = answer
+
+    def busy(self) -> bool:
+        """True while a request of this worker draws (or waits for its turn to)."""
+        return self.in_flight - self.waiting >= 1
+
+    def others_wait(self) -> bool:
+        """True when a request besides the one being answered waits: in this worker, on
+        one of its idle connections, or in the listening socket's queue."""
+        if self.in_flight - self.waiting > 1:
+            return True
+        poll = select.poll()
+        try:
+            for sock in [*self.sockets, *(c.sock for c in list(self.keepalived_conns))]:
+                poll.register(sock, select.POLLIN)
+            return bool(poll.poll(0))
+        except (OSError, ValueError):  # a connection closed meanwhile
+            return False
+
+    def set_accept_enabled(self, enabled: bool) -> None:
+        """Accept new connections only when asked to and not :meth:`busy`."""
+        super().set_accept_enabled(enabled and not self.busy())
+
+    def update_accepting(self) -> None:
+        self.set_accept_enabled(self.alive and self.nr_conns < self.worker_connections)
+
+    def enqueue_req(self, conn: Any) -> None:
+        """Hand a connection with a request to the pool (and accept no more meanwhile)."""
+        self.in_flight += 1
+        super().enqueue_req(conn)
+        self.update_accepting()
+
+    def finish_request(self, conn: Any, fs: Any) -> None:
+        """After a request: keep or close its connection (at once when nothing is left
+        to read), then accept again when free."""
+        self.in_flight -= 1
+        try:
+            closing = not fs.cancelled() and fs.exception() is None and fs.result() is False
+            if closing and isinstance(conn, _LabConn) and _nothing_to_read(conn.sock):
+                self.nr_conns -= 1
+                conn.close()
+            else:
+                super().finish_request(conn, fs)
+        finally:
+            self.update_accepting()
 
     def accept(self, listener: Any) -> None:
         """Accept a connection as gunicorn does, as a :class:`_LabConn`."""
@@ -157,7 +275,17 @@ class LabThreadWorker(ThreadWorker):
             age = time.monotonic() - conn.opened
             if conn.requests >= REQUESTS_PER_CONNECTION or age >= CONNECTION_SECONDS:
                 req.must_close = True
-        return super().handle_request(req, conn)
+        waits = str(getattr(req, "path", "")).startswith(WAITING_PATHS)
+        if waits:
+            with self._waiting_lock:
+                self.waiting += 1
+            self.method_queue.defer(self.update_accepting)
+        try:
+            return super().handle_request(req, conn)
+        finally:
+            if waits:
+                with self._waiting_lock:
+                    self.waiting -= 1
 
     def handle_error(self, req: Any, client: Any, addr: Any, exc: BaseException) -> None:
         """One JSON sentence (and the security headers) instead of gunicorn's page."""
