@@ -20,9 +20,11 @@ ratio), the p50 and p95 latency, the errors (a status other than 200, a failed
 connection), the CPU the server used (in cores: 2.00 is both cores of this machine), the
 server's CPU milliseconds per frame (what a frame costs, whatever share of the machine
 the server got), the load client's own CPU (cores) and the server's memory (all its
-processes) before and after. The students are asyncio tasks in this one process (raw
-HTTP/1.1 on sockets, no client library), so that the client takes little of the cores it
-shares with the server.
+processes) before and after. The students share one thread of this process (raw
+HTTP/1.1 on non-blocking sockets and one selector, no client library), so that the client
+takes little of the cores it shares with the server; ``conn/f`` is the connections the
+client opened per frame (the server closes a connection to move its student to a free
+worker).
 
 The servers, each ``photogeom lab`` in its own process on a free port of 127.0.0.1, in the
 same run: the peer, the single-process threaded server (``--workers 1``), and gunicorn
@@ -38,13 +40,13 @@ Usage: python benchmarks/lab_load.py [SECONDS [STUDENTS ...]] [--threads T ...]
 from __future__ import annotations
 
 import argparse
-import asyncio
 import contextlib
 import http.client
 import json
 import os
 import random
 import resource
+import selectors
 import socket
 import statistics
 import subprocess
@@ -149,83 +151,153 @@ def student_paths(mode: str, line: int, index: int) -> Callable[[int], str]:
 
 @dataclass
 class Student:
+    """One student: the frames it asks for, one at a time, on one keep-alive connection
+    (opened again when the server closes it), and what it got."""
+
     paths: Callable[[int], str]
     port: int
     latencies: list[float] = field(default_factory=list)
     errors: int = 0
+    connections: int = 0
+    sock: socket.socket | None = None
+    frames: int = 0  # frames asked for so far
+    sent_at: float = 0.0
+    buffer: bytearray = field(default_factory=bytearray)
+    head: tuple[int, bool, int] | None = None  # status, close, whole length
+    fresh: bool = True  # the request went out on a connection opened for it
+    retried: bool = False
 
-    async def run(self, end_at: float) -> None:
-        conn: tuple[asyncio.StreamReader, asyncio.StreamWriter] | None = None
-        k = 0
-        while time.perf_counter() < end_at:
-            request = (
-                f"GET {self.paths(k)} HTTP/1.1\r\nHost: 127.0.0.1:{self.port}\r\n\r\n"
-            ).encode()
-            t0 = time.perf_counter()
-            status, conn = await self.exchange(conn, request)
-            if status == 200:
-                self.latencies.append((time.perf_counter() - t0) * 1e3)
-            else:
-                self.errors += 1
-            k += 1
-        if conn is not None:
-            conn[1].close()
+    def request(self) -> bytes:
+        path = self.paths(self.frames)
+        return f"GET {path} HTTP/1.1\r\nHost: 127.0.0.1:{self.port}\r\n\r\n".encode()
 
-    async def exchange(
-        self, conn: tuple[asyncio.StreamReader, asyncio.StreamWriter] | None, request: bytes
-    ) -> tuple[int, tuple[asyncio.StreamReader, asyncio.StreamWriter] | None]:
-        """One request and its answer: (status or 0, the connection to reuse or None)."""
-        for attempt in (0, 1):
-            reused = conn is not None
+
+class Classroom:
+    """Every student of a line in one thread: non-blocking sockets and one selector, raw
+    HTTP/1.1 (Content-Length framing), no client library and no asyncio (the client
+    shares the cores with the server: what it spends, the server does not get). A
+    request lost on a kept-alive connection that the server closed while it was idle is
+    sent again once, as browsers do; anything else that fails counts as an error."""
+
+    def __init__(self, students: list[Student]) -> None:
+        self.students = students
+        self.selector = selectors.DefaultSelector()
+        self.scratch = bytearray(1 << 16)
+
+    def run(self, seconds: float) -> float:
+        t0 = time.perf_counter()
+        self.end_at = t0 + seconds
+        for student in self.students:
+            self.ask(student)
+        while self.selector.get_map():
+            for key, _ in self.selector.select(0.1):
+                self.readable(key.data)
+            self.expire()
+        self.selector.close()
+        return time.perf_counter() - t0
+
+    def ask(self, student: Student) -> None:
+        """Send the student's next request (opening a connection when it has none)."""
+        if time.perf_counter() >= self.end_at:
+            self.close(student)
+            return
+        if student.sock is None:
+            sock = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+            sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
             try:
-                if conn is None:
-                    conn = await asyncio.open_connection("127.0.0.1", self.port)
-                reader, writer = conn
-                writer.write(request)
-                status, close = await asyncio.wait_for(read_response(reader), REQUEST_TIMEOUT)
-            except asyncio.IncompleteReadError as exc:
-                if conn is not None:
-                    conn[1].close()
-                conn = None
-                if reused and not exc.partial and attempt == 0:
-                    continue  # closed while idle, before any answer: send it again
-                return 0, None
-            except (OSError, TimeoutError, ValueError, asyncio.LimitOverrunError):
-                if conn is not None:
-                    conn[1].close()
-                return 0, None
-            if close:
-                writer.close()
-                conn = None
-            return status, conn
-        return 0, None
+                sock.connect(("127.0.0.1", student.port))  # loopback: at once
+            except OSError:
+                sock.close()
+                self.failed(student)
+                return
+            sock.setblocking(False)
+            student.sock, student.fresh = sock, True
+            student.connections += 1
+            self.selector.register(sock, selectors.EVENT_READ, student)
+        else:
+            student.fresh = False
+        student.buffer.clear()
+        student.head = None
+        student.sent_at = time.perf_counter()
+        try:
+            student.sock.sendall(student.request())  # about 700 bytes: the socket takes them
+        except OSError:
+            self.lost(student)
+
+    def readable(self, student: Student) -> None:
+        assert student.sock is not None
+        try:
+            size = student.sock.recv_into(self.scratch)
+        except BlockingIOError:
+            return
+        except OSError:
+            size = 0
+        if size == 0:
+            self.lost(student)
+            return
+        student.buffer += memoryview(self.scratch)[:size]
+        if student.head is None:
+            end = student.buffer.find(b"\r\n\r\n")
+            if end < 0:
+                return
+            lines = bytes(student.buffer[:end]).decode("latin-1").split("\r\n")
+            headers = dict(line.lower().partition(":")[::2] for line in lines[1:])
+            length = int(headers.get("content-length", "0"))
+            close = headers.get("connection", "").strip() == "close"
+            student.head = (int(lines[0].split(" ", 2)[1]), close, end + 4 + length)
+        status, close, total = student.head
+        if len(student.buffer) < total:
+            return
+        if status == 200:
+            student.latencies.append((time.perf_counter() - student.sent_at) * 1e3)
+        else:
+            student.errors += 1
+        student.frames += 1
+        student.retried = False
+        if close:
+            self.close(student)
+        self.ask(student)
+
+    def lost(self, student: Student) -> None:
+        """The connection closed before the whole answer."""
+        again = not student.fresh and not student.buffer and not student.retried
+        self.close(student)
+        if again:
+            student.retried = True
+            self.ask(student)  # closed while idle, before any answer: send it again
+        else:
+            self.failed(student)
+
+    def failed(self, student: Student) -> None:
+        student.errors += 1
+        student.frames += 1
+        student.retried = False
+        self.close(student)
+        self.ask(student)
+
+    def expire(self) -> None:
+        now = time.perf_counter()
+        for student in self.students:
+            if student.sock is not None and now - student.sent_at > REQUEST_TIMEOUT:
+                self.failed(student)
+
+    def close(self, student: Student) -> None:
+        if student.sock is not None:
+            self.selector.unregister(student.sock)
+            student.sock.close()
+            student.sock = None
 
 
-async def read_response(reader: asyncio.StreamReader) -> tuple[int, bool]:
-    """The status of one response, read wholly (Content-Length framing), and whether the
-    server closes the connection after it."""
-    head = (await reader.readuntil(b"\r\n\r\n")).decode("latin-1").split("\r\n")
-    status = int(head[0].split(" ", 2)[1])
-    headers = {}
-    for line in head[1:]:
-        name, _, value = line.partition(":")
-        headers[name.strip().lower()] = value.strip()
-    await reader.readexactly(int(headers.get("content-length", "0")))
-    return status, headers.get("connection", "").lower() == "close"
-
-
-async def run_students(students: list[Student], seconds: float) -> float:
-    end_at = time.perf_counter() + seconds
-    t0 = time.perf_counter()
-    await asyncio.gather(*(s.run(end_at) for s in students))
-    return time.perf_counter() - t0
+def run_students(students: list[Student], seconds: float) -> float:
+    """Run ``students`` for ``seconds``: the seconds it took."""
+    return Classroom(students).run(seconds)
 
 
 def run_class(pid: int, port: int, n: int, seconds: float, mode: str, line: int) -> dict:
     """N students for ``seconds``: the figures of one line."""
     students = [Student(student_paths(mode, line, i), port) for i in range(n)]
     server0, client0 = cpu_seconds(pid), own_cpu_seconds()
-    elapsed = asyncio.run(run_students(students, seconds))
+    elapsed = run_students(students, seconds)
     server_cpu, client_cpu = cpu_seconds(pid) - server0, own_cpu_seconds() - client0
     counts = [len(s.latencies) for s in students]
     every = [x for s in students for x in s.latencies]
@@ -242,6 +314,7 @@ def run_class(pid: int, port: int, n: int, seconds: float, mode: str, line: int)
         "errors": sum(s.errors for s in students),
         "server_cores": server_cpu / elapsed,
         "client_cores": client_cpu / elapsed,
+        "connections": sum(s.connections for s in students) / max(sum(counts), 1),
     }
 
 
@@ -256,7 +329,7 @@ def warm_up(port: int) -> None:
         client.request("GET", f"/api/frame/{name}")
         client.getresponse().read()
     client.close()
-    asyncio.run(run_students([Student(student_paths("warm", 0, 0), port)], 1.0))
+    run_students([Student(student_paths("warm", 0, 0), port)], 1.0)
 
 
 @dataclass(frozen=True)
@@ -288,7 +361,7 @@ def measure(server: Server, counts: tuple[int, ...], seconds: float, modes: tupl
 HEAD = (
     f"{'server':<34} {'values':<9} {'N':>3} {'frames/s':>9} {'each min/max':>13} "
     f"{'min/max':>7} {'p50':>8} {'p95':>8} {'errors':>6} {'server':>6} {'ms/frame':>8} "
-    f"{'client':>6}  "
+    f"{'client':>6} {'conn/f':>6}  "
     "RSS (PSS) before -> after, MB"
 )
 
@@ -299,8 +372,8 @@ def line(r: dict) -> str:
         f"{r['min']:>6.1f}/{r['max']:<6.1f} {r['fair']:>7.2f} {r['p50']:>6.1f}ms "
         f"{r['p95']:>6.1f}ms {r['errors']:>6} {r['server_cores']:>6.2f} "
         f"{1e3 * r['server_cores'] / max(r['rate'], 1e-9):>8.2f} "
-        f"{r['client_cores']:>6.2f}  {r['before'][0]:.0f} ({r['before'][1]:.0f}) -> "
-        f"{r['after'][0]:.0f} ({r['after'][1]:.0f})"
+        f"{r['client_cores']:>6.2f} {r['connections']:>6.2f}  "
+        f"{r['before'][0]:.0f} ({r['before'][1]:.0f}) -> {r['after'][0]:.0f} ({r['after'][1]:.0f})"
     )
 
 
