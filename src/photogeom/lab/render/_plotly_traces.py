@@ -82,10 +82,12 @@ def decimals(panel: Panel, bounds: Bounds) -> int:
     for rng in (panel.x_range, panel.y_range):
         if rng is not None:
             spans.append(abs(float(rng[1]) - float(rng[0])))
-    with np.errstate(over="ignore", invalid="ignore"):
-        for low, high in bounds:
-            spans.append(float(np.max(high - low)))
-            sizes.append(float(max(np.max(np.abs(high)), np.max(np.abs(low)))))
+    if bounds:  # every item's extent at once (a panel of 20 items: 20x fewer calls)
+        lows = np.array([b[0] for b in bounds])
+        highs = np.array([b[1] for b in bounds])
+        with np.errstate(over="ignore", invalid="ignore"):
+            spans.extend((highs - lows).max(axis=1).tolist())
+            sizes.extend(np.maximum(np.abs(highs), np.abs(lows)).max(axis=1).tolist())
     # A single point has no span: keep 1e-5 of its size instead. Infinite or NaN spans
     # (a range that overflowed) say nothing: never an int of infinity.
     spans = [s for s in spans if math.isfinite(s) and s > 0]
