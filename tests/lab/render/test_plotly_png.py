@@ -12,7 +12,7 @@ import pytest
 from PIL import Image
 
 from photogeom.errors import InputError
-from photogeom.lab.render._plotly_clouds import cloud_png, splat
+from photogeom.lab.render._plotly_clouds import MIN_ALPHA_LEVELS, cloud_png, splat
 from photogeom.lab.render._plotly_png import palette_png, png
 from photogeom.lab.render.plotly import encode_png
 
@@ -83,7 +83,7 @@ def reference_splat(centres, rgb, radius, shape, opacity):
     return colour, np.round(255 * opacity * alpha)
 
 
-@pytest.mark.parametrize("n_colours", [1, 3, 16])
+@pytest.mark.parametrize("n_colours", [1, 3, 16, 40])
 def test_cloud_palette_matches_a_direct_splat(n_colours: int) -> None:
     shape = (40, 50)
     centres = RNG.uniform(4, 36, size=(120, 2)) * [1.2, 1.0]
@@ -95,8 +95,13 @@ def test_cloud_palette_matches_a_direct_splat(n_colours: int) -> None:
     )
     colour, alpha_ref = reference_splat(centres, rgb, 2.5, shape, 0.8)
     painted = decoded[..., 3] > 0
-    # one colour keeps every alpha; sixteen round them to 15 levels (half a step: 8.5)
-    step = 255 / (255 // n_colours)
-    assert np.abs(decoded[..., 3] - alpha_ref).max() <= (0.51 if n_colours == 1 else step / 2 + 0.5)
-    assert np.array_equal(painted, alpha_ref >= (1 if n_colours == 1 else step / 2))
+    # one colour keeps every alpha, and so does RGBA (more than 17 colours: fewer than 15
+    # levels each); sixteen round them to 15 levels (half a step: 8.5)
+    exact = n_colours == 1 or 255 // n_colours < MIN_ALPHA_LEVELS
+    assert Image.open(io.BytesIO(cloud_png(owner, alpha, rgb, 0.8, shape))).mode == (
+        "RGBA" if n_colours > 17 else "P"
+    )
+    step = 1.0 if exact else 255 / (255 // n_colours)
+    assert np.abs(decoded[..., 3] - alpha_ref).max() <= step / 2 + 0.01
+    assert np.array_equal(painted, alpha_ref >= (1 if exact else step / 2))
     assert np.array_equal(decoded[painted][:, :3], colour[painted])
