@@ -12,7 +12,7 @@ import photogeom.parallelogram._kernel_layout as kernel_layout
 import photogeom.parallelogram._orient as orient_module
 import photogeom.parallelogram._refine_stage as refine_stage_module
 from pg_cases import random_cases
-from photogeom import orient_parallelogram
+from photogeom import DegenerateConfigurationError, orient_parallelogram
 from photogeom.core.camera import FrameCamera, exterior_from_opencv, opencv_from_exterior
 from photogeom.core.rotation import matrix_from_rotvec, opk_from_matrix
 from photogeom.parallelogram import _direct, refine_parallelogram
@@ -261,6 +261,26 @@ def test_each_problem_gets_the_same_bits_in_any_block_and_alone():
         np.testing.assert_array_equal(k[pos], alone[i][2][0])
         np.testing.assert_array_equal(t[pos], alone[i][0][0])
         np.testing.assert_array_equal(e[pos], alone[i][1][0])
+
+
+def test_a_refined_shape_that_is_not_finite_goes_back_and_fails_alike_alone_and_in_a_batch():
+    """Object points 4 and 1 a denormal apart: the refined model has P4 on P1 (ratio inf,
+    angle NaN). The kernel hands it back; the batch gives the row a status and message,
+    the same problem alone raises (no silent inf or NaN either way)."""
+    xy = np.array([[[8.13680397, 67.59500976], [-18.21459346, -44.58487888]]])
+    xy = np.concatenate([xy, [[[3.88451289, -64.97996429], [32.34300526, 50.16803775]]]], 1)
+    obj = np.array([[[0.0, 0, 0], [3.87384082, 0, 0], [3.87384082, 1.35568268, 0]]])
+    obj = np.concatenate([obj, [[[8.30116227e-17, 1e-310, 0.0]]]], 1)
+    c = np.array([943.21120574])
+    direct = kernel_layout.run_kernel(xy, c, np.ones(1), obj)
+    assert direct.codes.tolist() == [kernel_layout.CODE_OK]
+    out = kr.run_refine(direct.table, xy, c, np.ones(1), obj)
+    assert out.codes.tolist() == [kr.REFINE_GENERAL]
+    kw = {"frame": "photo", "shape": "parallelogram", "sigma": 1.0}
+    res = orient_parallelogram(xy, focal_length=c, object_points=obj, errors="status", **kw)
+    assert res.status.tolist() == ["degenerate"] and "not finite" in res.message[0]
+    with pytest.raises(DegenerateConfigurationError, match="not finite"):
+        orient_parallelogram(xy[0], focal_length=c[0], object_points=obj[0], **kw)
 
 
 # ---------------------------------------------------------------- the default call

@@ -1860,6 +1860,12 @@ static void refine_block(const RefineBatch *B, Py_ssize_t first, int m) {
     lanes_output_covariances(&b, p, Q, cov);
     lanes_refined_row(&b, p, out);
     lanes_flipped_rms(&b, p, rms);
+    LANES { /* a shape that is not finite (two object points on one another): the numpy
+             * engine and the finite check of the result decide */
+        int finite = 1;
+        for (int k = OUT_DISTANCES; k <= OUT_ANGLE_DEG; k++) finite &= is_finite(out[k][j]);
+        live[j] &= finite;
+    }
     for (int j = 0; j < m; j++) {
         if (!live[j]) continue;
         Py_ssize_t i = first + j;

@@ -44,6 +44,7 @@ __all__ = [
     "cores",
     "pool",
     "row_columns",
+    "rows_finite",
     "run_in_parts",
     "run_kernel",
 ]
@@ -127,6 +128,27 @@ def step1_finite(table: FloatArray) -> NDArray[np.bool_]:
         _direct.finite_rows(table[a:b], first, stop, out[a:b])
 
     run_in_parts(rows, len(table), _ROWS_PER_THREAD)  # a pass over memory: split as the kernel
+    return out
+
+
+def rows_finite(a: FloatArray) -> NDArray[np.bool_]:
+    """Rows of ``a`` (n, width) float64 whose every entry is finite: the kernel's
+    ``finite_rows`` (one pass, the sum of each row), and where that sum is not finite
+    numpy's test of the row's entries (finite entries whose sum overflows).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> rows_finite(np.array([[1.0, 2.0], [np.nan, 0.0], [1e308, 1e308]])).tolist()
+    [True, False, True]
+    """
+    a = np.ascontiguousarray(a, dtype=np.float64)
+    out = np.empty(len(a), dtype=bool)
+    if len(a):
+        _direct.finite_rows(a, 0, a.shape[1], out)
+    check = np.flatnonzero(~out)
+    if check.size:
+        out[check] = np.isfinite(a[check]).all(axis=-1)
     return out
 
 

@@ -25,6 +25,7 @@ from numpy.typing import ArrayLike
 from photogeom._typing import FloatArray
 from photogeom.core.validation import as_array, as_positive, check_choice, quote
 from photogeom.errors import InputError
+from photogeom.parallelogram import _kernel_layout as kl
 from photogeom.parallelogram._lines import segments_to_photo
 from photogeom.parallelogram._scale import KnownDistance, parse_known_distance
 from photogeom.parallelogram._shape_conditions import SHAPE_CHOICES, ShapeSpec, parse_shape_spec
@@ -327,8 +328,7 @@ def parse_problem(
     complete: Any = None
     if object_points is not None:
         obj = as_array(object_points, "object_points", (4, 3), finite=False)
-        finite = np.isfinite(obj)
-        rows_known = finite.all(axis=(-2, -1))
+        rows_known = kl.rows_finite(obj.reshape(-1, 12)).reshape(obj.shape[:-2])
         whole = bool(rows_known.all())
         if not whole and np.isinf(obj).any():
             raise InputError("object_points: contains inf (use null/NaN for unknown ones)")
