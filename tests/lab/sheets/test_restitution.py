@@ -216,7 +216,7 @@ def test_drawing_layout():
         "von Gruber points",
     ):
         assert expected in names
-    assert any(n.startswith("parallaxes x") for n in names)
+    assert any(n == "parallaxes (exaggerated)" for n in names)
 
 
 def test_von_gruber_layout_and_the_kappa_pattern():
@@ -265,7 +265,7 @@ def test_parallax_exaggeration_scales_the_vectors_and_only_them(method, monkeypa
 
     # Object space: segments (a, b, NaN) from the layers given to the view.
     def segments(layers, k):
-        (seg,) = [pts for pts, _, name in layers if name == f"parallaxes x {k:g}"]
+        (seg,) = [pts for pts, _, name in layers if name == "parallaxes (exaggerated)"]
         return seg.reshape(-1, 3, 3)
 
     s1, s2 = segments(handed[0], k1), segments(handed[1], k2)
@@ -285,11 +285,11 @@ def test_parallax_exaggeration_scales_the_vectors_and_only_them(method, monkeypa
 
     # The drawing: the restituted object and everything but the parallaxes are identical.
     for it1, it2 in zip(d1.panel("overview").items, d2.panel("overview").items, strict=True):
-        if not it1.name.startswith("parallaxes x"):
+        if it1.name != "parallaxes (exaggerated)":
             assert it1.name == it2.name
             np.testing.assert_array_equal(it1.points, it2.points)
-    p1 = _drawn(d1, "parallaxes x").reshape(-1, 3, 2)
-    p2 = _drawn(d2, "parallaxes x").reshape(-1, 3, 2)
+    p1 = _drawn(d1, "parallaxes (exaggerated)").reshape(-1, 3, 2)
+    p2 = _drawn(d2, "parallaxes (exaggerated)").reshape(-1, 3, 2)
     assert p1.shape == p2.shape == (len(s1), 3, 2)
     # Ends on one line, in order A = far end at k2, B, C at k1, D: cross-ratio
     # (AC * BD) / (BC * AD) = (1 + r)^2 / (4 r).

@@ -455,7 +455,7 @@ def restitution_panel(
     foot, par = res_all.points[::step], res_all.parallax[::step]
     k = float(params["parallax_factor"])
     vec = np.stack([foot, foot + k * par, np.full_like(foot, np.nan)], axis=1).reshape(-1, 3)
-    rest_layers.append((vec, PARALLAX, f"parallax x {k:g}"))
+    rest_layers.append((vec, PARALLAX, "parallax (exaggerated)"))
     return overview_panel(
         params, rest_layers, centre=frame[0], size=frame[1], key="restitution", title=title
     )

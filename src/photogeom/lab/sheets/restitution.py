@@ -205,7 +205,7 @@ def _overview(params: Mapping[str, ParamValue], st: RestitutionState) -> Panel:
             (
                 _parallax_segments(pres, good, k),
                 Style(color=PARALLAX, width=1.2),
-                f"parallaxes x {k:g}",
+                "parallaxes (exaggerated)",
             )
         )
     bad_pts = st.points[st.points_seen & ~pres.ok]
