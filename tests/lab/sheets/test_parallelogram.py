@@ -345,6 +345,7 @@ def test_direct_covariance_riding_along_the_monte_carlo_equals_its_own_call() ->
     p = params(cam_azimuth=41.0, sigma=0.7)
     key = tuple(float(p[k]) for k in m.GEOMETRY_KEYS)
     m._DIRECT_COV.pop((key, "rectangle"), None)
+    m._solve.cache_clear()  # not the kept solution: the Monte Carlo runs again
     sol = solve(p)  # fills the cache from the combined call
     cov, sd, msg = m._DIRECT_COV[(key, "rectangle")]
     own = m._direct_covariance(

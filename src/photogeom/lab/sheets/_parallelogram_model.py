@@ -396,6 +396,23 @@ def solve(params: Mapping[str, ParamValue]) -> Solution:
     >>> round(float(sol.result.focal_length), 2)  # van den Heuvel (1997), eq. (19)
     1181.71
     """
+    key = tuple(float(params[k]) for k in GEOMETRY_KEYS)
+    return _solve(key, str(params["focal_source"]), *(float(params[k]) for k in _NOISE_KEYS))
+
+
+#: The parameters besides the geometry that the solution depends on (the view does not).
+_NOISE_KEYS = ("sigma", "seed", "mc_refine")
+
+
+@lru_cache(maxsize=16)
+def _solve(
+    key: tuple[float, ...], source: str, sigma: float, seed: float, mc_refine: float
+) -> Solution:
+    """:func:`solve` of the geometry ``key`` (GEOMETRY_KEYS' order), the focal-length
+    source and the noise, once: a frame in which only the view moves draws the kept
+    solution (read-only arrays) again."""
+    params = dict(zip(GEOMETRY_KEYS, key, strict=True))
+    params.update(focal_source=source, sigma=sigma, seed=seed, mc_refine=bool(mc_refine))
     scene = scene_from_params(params)
     source = str(params["focal_source"])
     if source == "rectangle" and not scene.rectangle:
@@ -412,7 +429,6 @@ def solve(params: Mapping[str, ParamValue]) -> Solution:
     d_vol = distances_from_ratios(C, h)
     d_van = distances_from_ratios(distance_ratios_vanishing(h), h)  # eqs. (6)-(8)
     rect = rectangularity_test(observed, scene.focal_length, sigma=sig, alpha=ALPHA)  # eq. (20)
-    key = tuple(float(params[k]) for k in GEOMETRY_KEYS)
     refined_mc = bool(params["mc_refine"])
     # like for like: the stated covariance belongs to the estimator of the Monte Carlo
     rcov1, rsd1, refined_message = _stated(key, source)
@@ -425,7 +441,7 @@ def solve(params: Mapping[str, ParamValue]) -> Solution:
         dcov1, dsd1, stated_message = _stated_direct(key, source)  # cached by the MC
         cov = None if dcov1 is None else dcov1 * sigma**2
         sd = None if dsd1 is None else dsd1 * sigma
-    return Solution(
+    solution = Solution(
         scene=scene,
         observed=observed,
         source=source,
@@ -449,6 +465,10 @@ def solve(params: Mapping[str, ParamValue]) -> Solution:
         mc_failed=failed,
         mc_failure=failure,
     )
+    for value in vars(solution).values():
+        if isinstance(value, np.ndarray):
+            value.flags.writeable = False
+    return solution
 
 
 def vanishing_points(photo: FloatArray, focal_length: float) -> tuple[FloatArray, FloatArray]:
