@@ -471,6 +471,19 @@ def _solve(
     return solution
 
 
+def _cross(a: FloatArray, b: FloatArray) -> FloatArray:
+    """Row-wise cross products of (n, 3) arrays, written out (np.cross costs ten times
+    as much on a few rows)."""
+    return np.stack(
+        [
+            a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1],
+            a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2],
+            a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0],
+        ],
+        axis=-1,
+    )
+
+
 def vanishing_points(photo: FloatArray, focal_length: float) -> tuple[FloatArray, FloatArray]:
     """r1, r2 of eq. (6) (camera frame, shape (2, 3)) and the vanishing points (2, 3)
     as homogeneous photo points ``(x, y, w)``: w = 0 for a vanishing point at infinity.
@@ -489,13 +502,10 @@ def vanishing_points(photo: FloatArray, focal_length: float) -> tuple[FloatArray
     [[-3233.5, 1430.1], [1077.8, 1430.1]]
     """
     h = image_vectors(photo, focal_length)
-    x1, x2, x3, x4 = h
-    r = np.stack(
-        [
-            np.cross(np.cross(x1, x2), np.cross(x4, x3)),  # eq. (6)
-            np.cross(np.cross(x1, x4), np.cross(x2, x3)),
-        ]
-    )
-    r = r / np.linalg.norm(r, axis=-1, keepdims=True)
+    # eq. (6): the cross products of the rows of (2, 3) arrays, r1 and r2 at once
+    a = _cross(h[[0, 0]], h[[1, 3]])  # x1 x x2, x1 x x4
+    b = _cross(h[[3, 1]], h[[2, 2]])  # x4 x x3, x2 x x3
+    r = _cross(a, b)
+    r = r / np.sqrt(np.sum(r * r, axis=-1, keepdims=True))
     vp = np.stack([-focal_length * r[:, 0], -focal_length * r[:, 1], r[:, 2]], axis=-1)
     return r, vp
