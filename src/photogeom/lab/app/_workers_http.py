@@ -131,6 +131,7 @@ class _LabConn(TConn):
         super().__init__(cfg, sock, client, server)
         self.requests = 0
         self.opened = time.monotonic()
+        self.data_ready: bool = False
 
     def wait_for_data(self, timeout: float) -> bool:
         """Whether the first request has come within :data:`FIRST_REQUEST_WAIT` (else the
@@ -189,6 +190,8 @@ class LabThreadWorker(ThreadWorker):
     wait for another process or the network) are counted by the main thread and the
     pool's threads; the main thread alone accepts and registers sockets.
     """
+
+    wsgi: Any  # the application, set by gunicorn's load_wsgi
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
