@@ -283,6 +283,38 @@ def test_a_refined_shape_that_is_not_finite_goes_back_and_fails_alike_alone_and_
         orient_parallelogram(xy[0], focal_length=c[0], object_points=obj[0], **kw)
 
 
+def test_turns_beyond_the_series_of_the_rotation_increment_reach_the_same_minimum():
+    """With a trust region of 1.0 (not the engine's 0.2) a start turned by 0.6 rad takes
+    turns beyond the Taylor series of exp([d]x) (t^2 > 0.2: the library's sine and cosine
+    in that lane): it reaches the minimum the numpy engine finds from the direct solution."""
+    case, xy = _problems(38, 40)
+    table = _direct_table(case, xy)
+    ref = _numpy_reference(case, xy, table)
+    n = len(xy)
+    R = kernel_layout.column(table, "rotation_matrix")
+    R[:] = R @ matrix_from_rotvec(np.tile([0.35, -0.35, 0.35], (n, 1)))  # 0.61 rad
+    extra, codes = np.empty((n, kr.N_REF)), np.empty(n, np.int8)
+    settings = (*kr.REFINE_SETTINGS[:4], 1.0, kr.REFINE_SETTINGS[5])
+    _direct.refine(
+        np.ascontiguousarray(xy.reshape(n, 8)),
+        case.focal_length,
+        np.full(n, SIGMA),
+        np.ascontiguousarray(case.object_points.reshape(n, 12)),
+        12,
+        np.ones(n, np.int8),
+        table,
+        extra,
+        codes,
+        *settings,
+    )
+    ok = codes == kr.REFINE_OK
+    assert ok.mean() > 0.8
+    rows = np.flatnonzero(ok)
+    _close(R, ref.rotation_matrix, 1e-9, rows=rows)
+    centre = kernel_layout.column(table, "projection_centre")
+    _close(centre, ref.projection_centre, 1e-9, rows=rows)
+
+
 # ---------------------------------------------------------------- the default call
 
 
