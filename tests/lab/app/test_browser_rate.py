@@ -1,7 +1,7 @@
-"""The lab's frame loop one frame ahead (assets/lab.js): while a held key's frame is
-drawn, the next frame is already asked for; every drawn frame is painted (no two draws
-in one animation frame), none is skipped or drawn twice; a frame whose values are no
-longer the page's when it arrives is dropped, never drawn.
+"""The lab's frame loop ahead of the drawing (assets/lab.js): while a held key's frame
+is drawn, the next frames are already asked for; every drawn frame is painted (no two
+draws in one animation frame), none is skipped or drawn twice; a frame whose values are
+no longer the page's when it arrives is dropped, never drawn.
 """
 
 from __future__ import annotations
@@ -16,12 +16,13 @@ from photogeom.lab.sheets import all_sheets
 
 pytestmark = pytest.mark.browser
 
-#: Record, once per animation frame, the number of drawn frames and the drawn kappa.
+#: Record, once per animation frame, the number of drawn frames, the drawn kappa and the
+#: number of frames asked for and not drawn.
 RECORD = """() => {
   const S = window.pgLab;
   window.__ticks = [];
   const tick = () => {
-    window.__ticks.push([S.frames, S.good.kappa]);
+    window.__ticks.push([S.frames, S.good.kappa, S.pending.length]);
     if (window.__ticks.length < 20000) { requestAnimationFrame(tick); }
   };
   requestAnimationFrame(tick);
@@ -54,6 +55,8 @@ def test_a_held_key_asks_for_the_next_frame_while_one_is_drawn(lab_server, page)
     assert lab(page, "S.ahead") > 0, "no frame was asked for while the last one was drawn"
     assert lab(page, "S.errors") == 0 and page.console_errors == []
     ticks = page.evaluate("window.__ticks")
+    ahead = max(t[2] for t in ticks)
+    assert ahead == 2, f"at most {ahead} frames were asked for ahead of the drawing, not 2"
     counts = [t[0] for t in ticks]
     jumps = [b - a for a, b in pairwise(counts)]
     assert max(jumps) == 1, "two frames were drawn in one animation frame (one never seen)"

@@ -1,14 +1,15 @@
 /* photogeom lab: the keyboard macros, the +/- buttons, play, save / export, URL state.
  *
  * The lean redraw path (docs/app.md, "How it works"): frames come from
- * /api/frame/<sheet>, one frame ahead: while frame n is drawn, frame n + 1 is asked for
- * (server and browser are separate processes), never more; a frame is drawn once the
- * browser has painted the last one. While Q (or a +/- button) is held, every drawn
- * frame adds one increment to the selected parameter, so the motion runs as fast as
- * the pictures can be drawn and never queues up.
+ * /api/frame/<sheet>, ahead of the drawing: while frame n is drawn, frames n + 1 and
+ * n + 2 are asked for (server and browser are separate processes; FRAMES_AHEAD), never
+ * more; a frame is drawn once the browser has painted the last one. While Q (or a +/-
+ * button) is held, every frame asked for adds one increment to the selected parameter,
+ * so the motion runs as fast as the pictures can be drawn and never queues up.
  *
  * A frame is drawn by Plotly.react, or, when its layout and trace structure are the last
- * frame's (redraw below), by Plotly.animate on the traces that changed only, with the
+ * frame's (redraw below) but for the axes' ranges, by Plotly.animate on the traces that
+ * changed only (or Plotly.update of them when an axis range moved), with the
  * defaults of coordinates-only changes handed to Plotly directly and changed bold panel
  * titles written in place. tests/test_browser_lab.py checks that what these leave is
  * what a fresh plot of the same frame draws.
@@ -33,12 +34,19 @@
   /* A press is one step; held longer than this, the key repeats (like a keyboard's
    * auto-repeat, but at the pace of the redraws). */
   var REPEAT_DELAY_MS = 200;
+  /* Frames asked for and not yet drawn, at most: while frame n is drawn, n + 1 and n + 2
+   * are on their way, so that a server round trip longer than one display frame (the
+   * compute, the request and its answer, both processes busy) still leaves a frame
+   * ready at every paint. window.pgLab.depth = 1 is the lab before (the benchmark's
+   * peer). */
+  var FRAMES_AHEAD = 2;
 
   var S = {
     root: null, rootKey: "", sheet: "", spec: null, params: {}, order: [],
     values: {}, good: {}, inc: {}, selected: "",
     hold: 0, holdStart: 0, holdSteps: 0, holdTimer: null, repeatDelay: REPEAT_DELAY_MS,
-    play: null, inflight: false, fetching: false, ready: null, drawing: false,
+    play: null, inflight: false, fetching: false, ready: null, drawing: false, pending: [],
+    depth: FRAMES_AHEAD,
     unpainted: false, dirty: false, gen: 0, ahead: 0, dropped: 0,
     drawnKey: null, drawnData: null, drawnArray: null, drawnTexts: [], drawnPlaces: [], drawnRanges: {},
     imagesMoved: 0, rangesMoved: 0, reacts: 0,
@@ -87,7 +95,7 @@
     });
     S.selected = st.selected || S.order[0] || "";
     S.hold = 0; stopPlay(); S.dirty = false; S.gen += 1;
-    S.fetching = S.drawing = S.unpainted = false; S.ready = null; pipeline();
+    S.drawing = S.unpainted = false; S.pending = []; pipeline();
     S.drawnKey = S.drawnData = S.drawnArray = null;
     var asked = new URLSearchParams(window.location.search).get("_view");
     S.view = st.view === "present" || asked === "present" ? "present" : "";
@@ -414,7 +422,7 @@
     S.hold = direction;
     S.holdStart = S.keyMark = performance.now();
     S.holdSteps = 0;
-    if (S.fetching) { step(direction); S.holdSteps = 1; }
+    if (S.pending.length) { step(direction); S.holdSteps = 1; }
     pump();
   }
 
@@ -558,15 +566,15 @@
     });
     return {key: JSON.stringify(copy), texts: texts, places: places, ranges: ranges};
   }
-  /* The axes whose range is not the drawn one, as Plotly.animate's layout update
-   * ({xaxis3: {range: [a, b]}}), or null. */
+  /* The axes whose range is not the drawn one, as Plotly.update's layout update
+   * ({"xaxis3.range": [a, b]}), or null. */
   function movedRanges(ranges) {
     var update = null;
     Object.keys(ranges).forEach(function (k) {
       var r = ranges[k], was = S.drawnRanges[k];
       if (!was || r[0] !== was[0] || r[1] !== was[1]) {
         update = update || {};
-        update[k] = {range: r.slice()};
+        update[k + ".range"] = r.slice();
       }
     });
     return update;
@@ -635,35 +643,48 @@
       S.drawnRanges = lk.ranges;
     });
   }
-  /* The fast path of redraw: the traces that changed moved by Plotly.animate, with the
-   * axes whose range moved (a panel that follows a moving object) in the same call, then
-   * the images (a cloud that moved) by Plotly.update of the layout's images alone, which
-   * draws the images and nothing else. A range moved by Plotly.animate ends in a
-   * Plotly.relayout of the ranges (it draws those axes and the traces; no supplyDefaults,
-   * no margins, no other axes), whose plotly_relayout event dcc.Graph would answer with
-   * its own (stale) figure: the lab does not listen to it (quiet). */
+  /* The fast path of redraw: the traces that changed moved by Plotly.animate, then the
+   * images (a cloud that moved) by Plotly.update of the layout's images alone, which
+   * draws the images and nothing else (and, unlike Plotly.relayout, no plotly_relayout
+   * event, on which dcc.Graph would plot its own, stale, figure again). A frame whose
+   * fixed axis ranges moved (a panel that follows a moving object) goes instead through
+   * one Plotly.update of the changed traces and the ranges (restyle and relayout, no
+   * layout diff, no margins; Plotly.animate of ranges steps through a transition whose
+   * first step can draw NaN transforms). */
   function move(gd, j, last, lk) {
     var idx = changedTraces(j.data, last), images = !samePlaces(lk.places, S.drawnPlaces);
     var ranges = movedRanges(lk.ranges), key = S.drawnKey;
     S.redrawn = idx.length;
     var moved = Promise.resolve();
-    if (idx.length || ranges) {
+    var keep = function () {
+      /* the traces not moved keep the arrays Plotly holds (equal to the new ones) */
+      var now = {};
+      idx.forEach(function (k) { now[k] = true; });
+      S.drawnData = j.data.map(function (t, k) { return now[k] ? t : last[k]; });
+    };
+    if (ranges) {
+      S.drawnKey = null;  /* until the update is drawn */
+      S.skipped = false;
+      var update = restyleOf(idx.map(function (k) { return j.data[k]; }),
+                             idx.map(function (k) { return last[k]; }));
+      if (images) { ranges.images = j.layout.images; }
+      moved = window.Plotly.update(gd, update, ranges, idx).then(function () {
+        keep();
+        S.drawnRanges = lk.ranges;
+        S.drawnKey = key;
+        S.rangesMoved += 1;
+        if (images) { S.drawnPlaces = lk.places; S.imagesMoved += 1; }
+      });
+      return moved;
+    }
+    if (idx.length) {
       var changed = idx.map(function (k) { return j.data[k]; });
       var layout = gd._fullLayout;
       S.skipped = skipDefaults(gd, idx, changed, last);
       var done = function () { if (layout) { delete layout._skipDefaults; } };
-      var frame = {data: changed, traces: idx};
-      if (ranges) { quiet(gd); frame.layout = ranges; S.drawnKey = null; }
-      moved = window.Plotly.animate(gd, frame, {
+      moved = window.Plotly.animate(gd, {data: changed, traces: idx}, {
         transition: {duration: 0}, frame: {duration: 0, redraw: false}, mode: "immediate"
-      }).then(function () {
-        done();
-        /* the traces not moved keep the arrays Plotly holds (equal to the new ones) */
-        var now = {};
-        idx.forEach(function (k) { now[k] = true; });
-        S.drawnData = j.data.map(function (t, k) { return now[k] ? t : last[k]; });
-        if (ranges) { S.drawnRanges = lk.ranges; S.drawnKey = key; S.rangesMoved += 1; }
-      }, function (err) { done(); S.drawnKey = null; throw err; });
+      }).then(function () { done(); keep(); }, function (err) { done(); S.drawnKey = null; throw err; });
     }
     if (!images) { return moved; }
     return moved.then(function () {
@@ -675,15 +696,18 @@
       });
     });
   }
-  /* dcc.Graph answers plotly_relayout by setting its figure prop to the figure it was
-   * given (the page's first frame) with the relayout's layout keys, and plots it again:
-   * a range moved by the lab would bring back an old picture. Nothing in the lab reads
-   * dcc.Graph's relayoutData, so its listener goes (public API: gd.removeAllListeners);
-   * once per graph div (Dash may make a new one). */
-  function quiet(gd) {
-    if (gd.__pgQuiet) { return; }
-    gd.removeAllListeners("plotly_relayout");
-    gd.__pgQuiet = true;
+  /* Plotly.restyle's form of the traces' changes: {attribute: [value of each trace]},
+   * the attributes that differ from the drawn trace only (undefined: left as it is). */
+  function restyleOf(traces, drawn) {
+    var update = {};
+    traces.forEach(function (t, n) {
+      Object.keys(t).forEach(function (name) {
+        if (same(t[name], drawn[n][name])) { return; }
+        if (!update[name]) { update[name] = traces.map(function () { return undefined; }); }
+        update[name][n] = t[name];
+      });
+    });
+    return update;
   }
 
   /* ---------- the frame loop: one frame ahead ---------- */
@@ -707,22 +731,45 @@
   }
 
   /* inflight (read by the tests and the benchmark): a frame is asked for, waits to be
-   * drawn or is being drawn. */
-  function pipeline() { S.inflight = S.fetching || S.ready !== null || S.drawing; }
+   * drawn or is being drawn. fetching: a request is out; ready: the next frame to draw,
+   * fetched. */
+  function pipeline() {
+    var head = S.pending[0];
+    S.fetching = S.pending.some(function (f) { return !f.arrived; });
+    S.ready = head && head.arrived ? head : null;
+    S.inflight = S.pending.length > 0 || S.drawing;
+  }
 
-  /* Ask for the frame of the current values, unless a request is out or a fetched frame
-   * waits: at most one frame ahead of the one being drawn. */
+  /* The frames asked for are of the values the held key or play stepped to, one after
+   * the other; when the values changed otherwise (a value typed, a press, a reset, a
+   * failed frame) since the last was asked for, they are all of old values. */
+  function staleCheck() {
+    var tail = S.pending[S.pending.length - 1];
+    if (tail && !same(tail.values, S.values)) {
+      S.pending.forEach(function (f) { f.stale = true; });
+    }
+  }
+
+  /* Ask for the frames of the next values, up to S.depth frames not yet drawn. */
   function request() {
-    if (S.fetching || S.ready !== null || !advance()) { return; }
-    var gd = graphDiv();
-    if (!gd || !window.Plotly) { setTimeout(pump, 50); return; }
+    staleCheck();
+    while (S.pending.length < S.depth) {
+      var gd = graphDiv();
+      if (!gd || !window.Plotly) { setTimeout(pump, 50); return; }
+      if (!advance()) { return; }
+      ask();
+    }
+  }
+
+  function ask() {
     S.dirty = false;
-    S.fetching = true;
-    if (S.drawing) { S.ahead += 1; }
-    pipeline();
+    if (S.drawing || S.pending.length) { S.ahead += 1; }
     var frame = {gen: S.gen, values: Object.assign({}, S.values), mark: S.keyMark,
-                 t0: performance.now(), ok: false, j: null, error: ""};
+                 t0: performance.now(), ok: false, j: null, error: "", arrived: false,
+                 stale: false};
     S.keyMark = null;
+    S.pending.push(frame);
+    pipeline();
     fetch("/api/frame/" + encodeURIComponent(S.sheet) + "?" + query(frame.values, false),
           {cache: "no-store"})
       .then(function (r) { return r.json().then(function (j) { frame.ok = r.ok; frame.j = j; }); })
@@ -730,8 +777,7 @@
       .then(function () {
         if (frame.gen !== S.gen) { return; }  /* the page changed meanwhile */
         S.fetchTimes.push(performance.now() - frame.t0);
-        S.fetching = false;
-        S.ready = frame;
+        frame.arrived = true;
         pipeline();
         pump();
       });
@@ -764,19 +810,21 @@
     return watch;
   }
 
-  /* Draw the fetched frame, if the browser is free, and ask for the next one before the
-   * drawing starts: the server computes frame n + 1 while the browser draws frame n. A
-   * fetched frame whose values are no longer the page's (a value typed, a press, a
+  /* Draw the next fetched frame, if the browser is free, and ask for the next ones
+   * before the drawing starts: the server computes frames n + 1 and n + 2 while the
+   * browser draws frame n. A fetched frame of old values (a value typed, a press, a
    * reset meanwhile) is dropped. */
   function drawReady() {
-    var frame = S.ready;
-    if (frame === null || S.drawing || S.unpainted) { return; }
-    S.ready = null;
-    if (!same(frame.values, S.values)) {
+    var frame = S.pending[0];
+    if (!frame || !frame.arrived || S.drawing || S.unpainted) { return; }
+    staleCheck();
+    S.pending.shift();
+    if (frame.stale) {
       if (S.keyMark === null) { S.keyMark = frame.mark; }
       S.dropped += 1;
       pipeline();
       request();
+      drawReady();  /* the next may be here already (and of old values too) */
       return;
     }
     var j = frame.j;
@@ -821,7 +869,7 @@
       m.removeAttribute("data-kind"); message("");
     }
     if (S.root) { S.root.setAttribute("data-frames", String(S.frames)); }
-    if (!busy() && !S.dirty && !S.fetching) { writeURL(true); S.order.forEach(syncDash); }
+    if (!busy() && !S.dirty && !S.pending.length) { writeURL(true); S.order.forEach(syncDash); }
   }
 
   function pump() {
