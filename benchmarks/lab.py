@@ -9,8 +9,9 @@
 2. Browser, for every sheet: the lab served on a free port, Debian Chromium driven by
    Playwright. Q is held on the sheet's default parameter for 2 s: redraws per second
    once the key repeats (after the lab's 0.2 s repeat delay; goals below; lab.js draws
-   at most one frame per animation frame and asks for the next frame while it draws
-   one, so every redraw counted was painted). Q is tapped
+   at most one frame per animation frame and asks for the next two frames while it
+   draws one, so every redraw counted was painted); the same held with one frame asked
+   for ahead (``pgLab.depth = 1``, the lab before) is the peer "1 ahead/s". Q is tapped
    8 times: median key-to-redraw latency, from the keydown to the resolved
    ``Plotly.react`` promise (``performance.now()`` marks in assets/lab.js).
    Two peers in the same page: ``Plotly.react`` alone on the same payloads (no request,
@@ -236,7 +237,7 @@ def browser(sheets: list[Any], holds: list[tuple[Any, str]]) -> None:
     base = f"http://127.0.0.1:{server.port}"
     header = (
         f"{'sheet':<18}{'param':<14}{'redraws/s':>10}  goal{'latency':>10}  goal"
-        f"{'react only':>12}{'period/react':>13}{'Dash cb/s':>10}{'ours/Dash':>10}"
+        f"{'1 ahead/s':>10}{'react only':>12}{'period/react':>13}{'Dash cb/s':>10}{'ours/Dash':>10}"
     )
     try:
         with sync_playwright() as pw:
@@ -318,6 +319,17 @@ def hold(page: Any, key: str, ms: int) -> float:
     return held
 
 
+def held_rate(page: Any, key: str) -> float:
+    """Redraws a second while ``key`` is held for 2 s."""
+    frames0 = page.evaluate("window.pgLab.frames")
+    page.evaluate("window.pgLab.drawTimes = []")
+    held = hold(page, key, 2000)
+    settle(page)
+    # The first step comes at the press, the repeats after the repeat delay (0.2 s).
+    delay = page.evaluate("window.pgLab.repeatDelay") / 1000.0
+    return float((page.evaluate("window.pgLab.frames") - frames0 - 1) / (held - delay))
+
+
 def measure(page: Any, base: str, sheet: Any, param: str | None = None) -> None:
     """One row: Q held on ``param`` (the page's default selection when None)."""
     page.goto(f"{base}/{sheet.name}" + (f"?_sel={param}" if param else ""))
@@ -330,14 +342,10 @@ def measure(page: Any, base: str, sheet: Any, param: str | None = None) -> None:
     key = room_to_move(page)
     hold(page, key, 400)  # warm up: a few frames
     settle(page)
-    frames0 = page.evaluate("window.pgLab.frames")
-    page.evaluate("window.pgLab.drawTimes = []")
-    held = hold(page, key, 2000)
-    settle(page)
-
-    # The first step comes at the press, the repeats after the repeat delay (0.2 s).
-    delay = page.evaluate("window.pgLab.repeatDelay") / 1000.0
-    rate = (page.evaluate("window.pgLab.frames") - frames0 - 1) / (held - delay)
+    rate = held_rate(page, key)
+    page.evaluate("window.pgLab.depth = 1")  # the peer: one frame ahead, the lab before
+    one_ahead = held_rate(page, key)
+    page.evaluate("window.pgLab.depth = 2")
     page.evaluate("window.pgLab.latencies = []")
     for i in range(8):
         page.keyboard.press("q" if i % 2 else "Shift+Q")
@@ -351,7 +359,7 @@ def measure(page: Any, base: str, sheet: Any, param: str | None = None) -> None:
     note = f"  ({errors} draw errors)" if errors else ""
     print(
         f"{sheet.name:<18}{param[:13]:<14}{rate:>10.1f}  {verdict(rate >= rate_goal(sheet.name))}"
-        f"{latency:>8.0f}ms  {verdict(latency <= LATENCY_GOAL_MS)}"
+        f"{latency:>8.0f}ms  {verdict(latency <= LATENCY_GOAL_MS)}{one_ahead:>10.1f}"
         f"{react:>10.0f}ms{(1000 / max(rate, 1e-9)) / react:>12.1f}x"
         f"{dash_rate:>10.1f}{rate / dash_rate:>9.1f}x{note}",
         flush=True,
