@@ -247,7 +247,9 @@ def _histogram_panel(sol: Solution) -> Panel:
         )
     )
     density = _NAN2
-    expected = 0.11 * MC_SAMPLES  # the highest bin's count, +-5.3 sd in 40 bins
+    # the highest bin's count, +-5.3 sd in 40 bins; without noise or a stated sd (c not
+    # determinable: the samples spread over the whole range) the counts alone
+    expected = 0.11 * MC_SAMPLES if sd is not None and sol.sigma > 0 else 0.0
     if sd is not None and sd > 0 and sol.sigma > 0:
         x = np.linspace(-half, half, 121)
         dens = MC_SAMPLES * (edges[1] - edges[0]) * _gauss(x, 0.0, sd)
