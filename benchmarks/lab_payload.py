@@ -98,9 +98,10 @@ def _peer_tree(where: Path) -> Path:
 
 def _run(src: Path) -> dict[str, dict[str, float]]:
     env = {**os.environ, "PYTHONPATH": str(src)}
-    done = subprocess.run(
-        [sys.executable, __file__, "--worker"], env=env, check=True, capture_output=True
-    )
+    done = subprocess.run([sys.executable, __file__, "--worker"], env=env, capture_output=True)
+    if done.returncode != 0:  # say why (a crash's traceback with PYTHONFAULTHANDLER=1)
+        tail = done.stderr.decode(errors="replace")[-3000:]
+        raise SystemExit(f"the worker on {src} ended with {done.returncode}:\n{tail}")
     return json.loads(done.stdout)  # type: ignore[no-any-return]
 
 
