@@ -336,6 +336,29 @@ def test_a_busy_class_queues_for_the_first_free_worker(lab):
         reader.close()
 
 
+def test_clients_that_send_their_headers_slowly_do_not_stop_the_workers(lab):
+    """Half-sent requests on as many connections as there are threads in both workers
+    hold threads, not the workers: a whole request meanwhile is answered while they
+    are still open (they are dropped only after the read timeout)."""
+    slow = [socket.create_connection(("127.0.0.1", lab.port), timeout=30) for _ in range(4)]
+    try:
+        for sock in slow:
+            sock.sendall(b"GET /api/sheets HTTP/1.1\r\nHost: loc")
+        time.sleep(0.3)  # each is accepted, its thread waiting for the rest
+        with socket.create_connection(("127.0.0.1", lab.port), timeout=30) as sock:
+            reader = sock.makefile("rb")
+            sock.sendall(b"GET /api/sheets HTTP/1.1\r\nHost: localhost\r\n\r\n")
+            assert read_answer(reader)[0].split(b" ")[1] == b"200"
+            reader.close()
+        for sock in slow:  # still open, nothing answered yet
+            sock.setblocking(False)
+            with pytest.raises(BlockingIOError):
+                sock.recv(1)
+    finally:
+        for sock in slow:
+            sock.close()
+
+
 def student(port: int, index: int, until: float, counts: list[int], errors: list[str]) -> None:
     conn = http.client.HTTPConnection("127.0.0.1", port, timeout=60)
     k = 0

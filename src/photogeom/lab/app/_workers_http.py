@@ -186,9 +186,13 @@ class LabThreadWorker(ThreadWorker):
     """gunicorn's threaded worker with the lab's answers to malformed requests, read
     timeouts, and a class served first come, first served (see the module).
 
-    ``in_flight`` (the requests in the thread pool) and ``waiting`` (those of them that
-    wait for another process or the network) are counted by the main thread and the
-    pool's threads; the main thread alone accepts and registers sockets.
+    ``in_flight`` (the connections in the thread pool), ``waiting`` (the requests among
+    them that wait for another process or the network) and ``unread`` (connections handed
+    to the pool whose request line and headers have not been read yet) are kept by the
+    main thread and the pool's threads; the main thread alone accepts and registers
+    sockets. A connection whose headers are not read within :data:`FIRST_REQUEST_WAIT`
+    no longer keeps the worker from accepting (a client sending its headers byte by byte
+    holds one thread, not the worker).
     """
 
     wsgi: Any  # the application, set by gunicorn's load_wsgi
@@ -197,6 +201,7 @@ class LabThreadWorker(ThreadWorker):
         super().__init__(*args, **kwargs)
         self.in_flight = 0
         self.waiting = 0
+        self.unread: dict[int, float] = {}  # id of the connection: when it was handed over
         self._waiting_lock = threading.Lock()
 
     def load_wsgi(self) -> None:
@@ -216,8 +221,25 @@ class LabThreadWorker(ThreadWorker):
         self.wsgi = answer
 
     def busy(self) -> bool:
-        """True while a request of this worker draws (or waits for its turn to)."""
-        return self.in_flight - self.waiting >= 1
+        """True while a request of this worker draws (or waits for its turn to), unless
+        it is only a connection whose headers are late."""
+        late = sum(1 for t in list(self.unread.values()) if self._late(t))
+        return self.in_flight - self.waiting - late >= 1
+
+    @staticmethod
+    def _late(handed_over: float) -> bool:
+        return time.monotonic() - handed_over > FIRST_REQUEST_WAIT
+
+    def wait_for_and_dispatch_events(self, timeout: float) -> None:
+        """gunicorn's wait, shortened to the moment a connection's headers are late
+        (then accepting is allowed again)."""
+        pending = [t for t in list(self.unread.values()) if not self._late(t)]
+        if pending:
+            late_at = min(pending) + FIRST_REQUEST_WAIT + 0.001
+            timeout = min(timeout, max(0.0, late_at - time.monotonic()))
+        super().wait_for_and_dispatch_events(timeout)
+        if pending:
+            self.update_accepting()
 
     def others_wait(self) -> bool:
         """True when a request besides the one being answered waits: in this worker, on
@@ -242,6 +264,7 @@ class LabThreadWorker(ThreadWorker):
     def enqueue_req(self, conn: Any) -> None:
         """Hand a connection with a request to the pool (and accept no more meanwhile)."""
         self.in_flight += 1
+        self.unread[id(conn)] = time.monotonic()
         super().enqueue_req(conn)
         self.update_accepting()
 
@@ -249,6 +272,7 @@ class LabThreadWorker(ThreadWorker):
         """After a request: keep or close its connection (at once when nothing is left
         to read), then accept again when free."""
         self.in_flight -= 1
+        self.unread.pop(id(conn), None)
         try:
             closing = not fs.cancelled() and fs.exception() is None and fs.result() is False
             if closing and isinstance(conn, _LabConn) and _nothing_to_read(conn.sock):
@@ -272,6 +296,7 @@ class LabThreadWorker(ThreadWorker):
     def handle_request(self, req: Any, conn: Any) -> Any:
         """Serve one request (the body and answer within :data:`WRITE_TIMEOUT`); close
         the connection after it when the connection is old (see the module)."""
+        self.unread.pop(id(conn), None)  # its headers are read
         conn.sock.settimeout(WRITE_TIMEOUT)
         if isinstance(conn, _LabConn):
             conn.requests += 1
