@@ -168,7 +168,7 @@ def _spread_rows(sol: Solution) -> list[Row]:
         how = (
             ("the refinement", "refinement covariance")
             if sol.refined_mc
-            else ("the direct solution", "its own, propagated through eqs. 4-19")
+            else ("the direct solution", "its own, propagated through eqs. 4-26")
         )
         sd_mc = np.std(sol.mc_centres, axis=0, ddof=1)
         stated = (

@@ -451,7 +451,7 @@ def _parameters() -> tuple[Parameter, ...]:
             kind="bool",
             group=s,
             help="Off: the direct solution of the paper, beside its own covariance "
-            "(propagated through eqs. 4-19); on: the least-squares refinement, "
+            "(propagated through eqs. 4-26); on: the least-squares refinement, "
             "beside its covariance (about twice the frame time).",
         ),
         *ADJUSTMENT_PARAMETERS,
