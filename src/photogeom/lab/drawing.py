@@ -38,6 +38,7 @@ __all__ = [
     "Table",
     "join_polylines",
     "squeeze_breaks",
+    "steady_range",
 ]
 
 Dash = Literal["solid", "dash", "dot", "dashdot"]
@@ -362,3 +363,27 @@ def squeeze_breaks(lines: ArrayLike) -> FloatArray:
     keep = ~gap | np.concatenate([[False], ~gap[:-1]])  # a NaN row only after a point
     out = arr[keep]
     return out[: len(out) - 1] if len(out) and np.isnan(out[-1, 0]) else out
+
+
+def steady_range(low: float, high: float, fraction: float = 0.1) -> tuple[float, float]:
+    """``(low, high)`` widened outwards to multiples of a round step (1, 2 or 5 times a
+    power of ten, the smallest at least ``fraction`` of the span): an axis range that
+    stays the same while what it frames moves a little, so that a held key moves only
+    the traces (the lab's fast path) and the range steps now and then. A range that is
+    not finite or empty comes back as it is.
+
+    Examples
+    --------
+    >>> from photogeom.lab.drawing import steady_range
+    >>> steady_range(-184.0, 184.0)  # step 50
+    (-200.0, 200.0)
+    >>> steady_range(-3912.5, -431.0)  # step 500
+    (-4000.0, 0.0)
+    """
+    span = high - low
+    if not (np.isfinite(low) and np.isfinite(high) and span > 0 and fraction > 0):
+        return low, high
+    want = fraction * span
+    power = 10.0 ** np.floor(np.log10(want))
+    step = next(m * power for m in (1.0, 2.0, 5.0, 10.0) if m * power >= want)
+    return float(np.floor(low / step) * step) + 0.0, float(np.ceil(high / step) * step) + 0.0

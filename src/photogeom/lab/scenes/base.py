@@ -8,6 +8,7 @@ Grabmaier's ITC sheets) with Z up, in metres.
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
@@ -20,7 +21,17 @@ from photogeom.core.polyline import join_parts
 from photogeom.core.validation import as_array, as_positive, check_choice
 from photogeom.errors import InputError
 
-__all__ = ["ROLES", "ROLE_COLORS", "Layer", "Scene", "grid_lines", "ground_xy", "polyline3d"]
+__all__ = [
+    "ROLES",
+    "ROLE_COLORS",
+    "Layer",
+    "Scene",
+    "coarse_grid",
+    "drop_collinear",
+    "grid_lines",
+    "ground_xy",
+    "polyline3d",
+]
 
 
 #: What a layer shows; renderers and sheets pick a colour from :data:`ROLE_COLORS`.
@@ -123,6 +134,70 @@ def grid_lines(X: ArrayLike, Y: ArrayLike, Z: ArrayLike) -> FloatArray:
     gap_c = np.full((cols_nodes.shape[0], 1, 3), np.nan)
     cols = np.concatenate([cols_nodes, gap_c], axis=1).reshape(-1, 3)
     return np.concatenate([rows, cols[:-1]])
+
+
+def drop_collinear(lines: FloatArray) -> FloatArray:
+    """NaN-separated polylines (N, 3) without the interior vertices that lie on the
+    straight line through their neighbours (relative tolerance 1e-9): the same picture
+    under any perspective, with fewer vertices to draw.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from photogeom.lab.scenes.base import drop_collinear
+    >>> drop_collinear(np.array([[0.0, 0, 0], [1, 0, 0], [2, 0, 0], [2, 1, 0]]))
+    array([[0., 0., 0.],
+           [2., 0., 0.],
+           [2., 1., 0.]])
+    """
+    prev, here, nxt = lines[:-2], lines[1:-1], lines[2:]
+    a, b = here - prev, nxt - here
+    with np.errstate(invalid="ignore"):
+        cross = np.linalg.norm(np.cross(a, b), axis=1)
+        scale = np.linalg.norm(a, axis=1) * np.linalg.norm(b, axis=1)
+        straight = cross <= 1e-9 * scale  # False where a neighbour is NaN
+    keep = np.ones(len(lines), dtype=bool)
+    keep[1:-1] = ~straight
+    return lines[keep]
+
+
+def _parts(lines: FloatArray) -> list[FloatArray]:
+    """The NaN-separated parts of polylines (N, 3)."""
+    gaps = np.flatnonzero(np.isnan(lines[:, 0]))
+    bounds = np.r_[-1, gaps, len(lines)]
+    return [lines[a + 1 : b] for a, b in itertools.pairwise(bounds) if b > a + 1]
+
+
+def coarse_grid(lines: FloatArray) -> FloatArray:
+    """A grid layer (rows then columns, as :func:`grid_lines` makes it) with every second
+    row and column (first and last kept): a quarter of the vertices. Lines that are not
+    such a grid come back unchanged.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from photogeom.lab.scenes.base import coarse_grid, grid_lines
+    >>> X, Y = np.meshgrid(np.arange(7.0), np.arange(5.0))  # 5 rows of 7 nodes
+    >>> len(grid_lines(X, Y, 0.0)), len(coarse_grid(grid_lines(X, Y, 0.0)))  # 3 x 4 nodes
+    (81, 30)
+    """
+    parts = _parts(lines)
+    n_cols = len(parts[0]) if parts else 0
+    n_rows = len(parts) - n_cols
+    if (
+        n_rows < 5
+        or n_cols < 5
+        or any(len(q) != n_cols for q in parts[:n_rows])
+        or any(len(q) != n_rows for q in parts[n_rows:])
+    ):
+        return lines
+    nodes = np.stack(parts[:n_rows])  # (R, C, 3)
+    if not np.array_equal(np.stack(parts[n_rows:]), np.swapaxes(nodes, 0, 1)):
+        return lines  # the columns are not the rows' nodes: not a grid
+    r = np.unique(np.r_[0:n_rows:2, n_rows - 1])
+    c = np.unique(np.r_[0:n_cols:2, n_cols - 1])
+    sub = nodes[r][:, c]
+    return grid_lines(sub[..., 0], sub[..., 1], sub[..., 2])
 
 
 @dataclass(frozen=True, eq=False)

@@ -11,7 +11,6 @@ points outside it stay visible, as in Grabmaier's sheet, to show coverage errors
 
 from __future__ import annotations
 
-import itertools
 import math
 from collections.abc import Mapping
 from functools import lru_cache
@@ -24,9 +23,19 @@ from photogeom.core.camera import FrameCamera, project_polylines
 from photogeom.core.rotation import matrix_from_opk
 from photogeom.core.validation import as_positive
 from photogeom.errors import InputError
-from photogeom.lab.drawing import Drawing, Item, Panel, Points, Polyline, Style, Table
+from photogeom.lab.drawing import (
+    Drawing,
+    Item,
+    Panel,
+    Points,
+    Polyline,
+    Style,
+    Table,
+    steady_range,
+)
 from photogeom.lab.scenes import Scene, get_scene
-from photogeom.lab.scenes.base import grid_lines
+from photogeom.lab.scenes.base import coarse_grid as _coarse_grid
+from photogeom.lab.scenes.base import drop_collinear as _drop_collinear
 from photogeom.lab.sheets._relief import (
     RELIEF_PARAMETERS,
     RELIEF_STYLE,
@@ -251,51 +260,6 @@ def _overlap(
     return overlap((_camera(key1), _camera(key2)), (frame1, frame2), height)
 
 
-def _drop_collinear(lines: FloatArray) -> FloatArray:
-    """NaN-separated polylines (N, 3) without the interior vertices that lie on the
-    straight line through their neighbours (relative tolerance 1e-9): the same picture
-    under any perspective, with fewer vertices to draw."""
-    prev, here, nxt = lines[:-2], lines[1:-1], lines[2:]
-    a, b = here - prev, nxt - here
-    with np.errstate(invalid="ignore"):
-        cross = np.linalg.norm(np.cross(a, b), axis=1)
-        scale = np.linalg.norm(a, axis=1) * np.linalg.norm(b, axis=1)
-        straight = cross <= 1e-9 * scale  # False where a neighbour is NaN
-    keep = np.ones(len(lines), dtype=bool)
-    keep[1:-1] = ~straight
-    return lines[keep]
-
-
-def _parts(lines: FloatArray) -> list[FloatArray]:
-    """The NaN-separated parts of polylines (N, 3)."""
-    gaps = np.flatnonzero(np.isnan(lines[:, 0]))
-    bounds = np.r_[-1, gaps, len(lines)]
-    return [lines[a + 1 : b] for a, b in itertools.pairwise(bounds) if b > a + 1]
-
-
-def _coarse_grid(lines: FloatArray) -> FloatArray:
-    """A grid layer (rows then columns, as :func:`photogeom.lab.scenes.base.grid_lines` makes
-    it) with every second row and column (first and last kept): a quarter of the
-    vertices. Lines that are not such a grid come back unchanged."""
-    parts = _parts(lines)
-    n_cols = len(parts[0]) if parts else 0
-    n_rows = len(parts) - n_cols
-    if (
-        n_rows < 5
-        or n_cols < 5
-        or any(len(q) != n_cols for q in parts[:n_rows])
-        or any(len(q) != n_rows for q in parts[n_rows:])
-    ):
-        return lines
-    nodes = np.stack(parts[:n_rows])  # (R, C, 3)
-    if not np.array_equal(np.stack(parts[n_rows:]), np.swapaxes(nodes, 0, 1)):
-        return lines  # the columns are not the rows' nodes: not a grid
-    r = np.unique(np.r_[0:n_rows:2, n_rows - 1])
-    c = np.unique(np.r_[0:n_cols:2, n_cols - 1])
-    sub = nodes[r][:, c]
-    return grid_lines(sub[..., 0], sub[..., 1], sub[..., 2])
-
-
 @lru_cache(maxsize=8)
 def _coarse_object(scene_name: str) -> FloatArray:
     """The scene's lines for the small image-plane copies: grid layers at every second
@@ -382,6 +346,7 @@ def _image_panel(
     """Camera ``i``'s photo in photo coordinates (mm): frame, object, principal point,
     and the ``extra`` items (displacement vectors)."""
     h = 0.8 * frame
+    x_range = steady_range(-h, h)
     cam_c = float(cam.principal_distance)
     return Panel(
         key=f"image_{i}",
@@ -399,8 +364,8 @@ def _image_panel(
         ),
         x_label="x [mm]",
         y_label="y [mm]",
-        x_range=(-h, h),
-        y_range=(-h, h),
+        x_range=x_range,
+        y_range=x_range,
     )
 
 

@@ -19,7 +19,7 @@ from numpy.typing import NDArray
 from photogeom._typing import FloatArray
 from photogeom.core.intersection import Intersection
 from photogeom.errors import DegenerateConfigurationError, InputError
-from photogeom.lab.drawing import Drawing, Item, Panel, Polyline, Style, Table
+from photogeom.lab.drawing import Drawing, Item, Panel, Polyline, Style, Table, steady_range
 from photogeom.lab.scenes import Scene, get_scene, polyline3d, scene_names
 from photogeom.lab.sheets.base import Parameter, ParamValue, Sheet
 from photogeom.lab.sheets.viewing import (
@@ -312,7 +312,7 @@ def _image_panel(
         x_label="pixel",
         y_label="line",
         equal_aspect=True,
-        y_range=(lo - 2 * margin, hi + 2 * margin),
+        y_range=steady_range(lo - 2 * margin, hi + 2 * margin),
     )
     return panel, (lo, hi)
 
