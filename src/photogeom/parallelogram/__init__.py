@@ -36,7 +36,12 @@ data frames ``_dataframe``; the compiled refinement ``_kernel_refine``; one plai
 ``_single``, ``_fast_path``, ``_single_result``.
 """
 
-from photogeom.parallelogram._camera import camera_problem_from_json, orient_camera
+from photogeom.parallelogram._camera import (
+    camera_problem_from_json,
+    camera_problem_of_json,
+    orient_camera,
+    orient_camera_problem,
+)
 from photogeom.parallelogram._camera_result import CameraResult
 from photogeom.parallelogram._dataframe import INPUT_COLUMNS as BATCH_INPUT_COLUMNS
 from photogeom.parallelogram._dataframe import OUTPUT_COLUMNS as BATCH_OUTPUT_COLUMNS
@@ -108,6 +113,7 @@ __all__ = [
     "VanishingPoint",
     "angle_at_p1",
     "camera_problem_from_json",
+    "camera_problem_of_json",
     "cayley_similarity",
     "cell_numbers",
     "complete_parallelogram",
@@ -125,6 +131,7 @@ __all__ = [
     "impose_rectangle",
     "model_points",
     "orient_camera",
+    "orient_camera_problem",
     "orient_columns",
     "orient_dataframe",
     "orient_parallelogram",

@@ -38,7 +38,7 @@ from photogeom.export import camera_from_result, write_blender, write_colmap, wr
 from photogeom.imaging import rectify_parallelogram
 from photogeom.lab.app._photo_solve import Measurement, read_measurement
 from photogeom.lab.app._photo_sources import PHOTOS
-from photogeom.parallelogram import CameraResult, camera_problem_from_json, orient_camera
+from photogeom.parallelogram import CameraResult, camera_problem_of_json, orient_camera_problem
 
 __all__ = ["EXPORTS", "RECTIFIED_MAX_SIDE", "export_measurement", "placed_result"]
 
@@ -68,7 +68,7 @@ def _solve(m: Measurement) -> CameraResult:
         raise InputError("nothing to export yet: measure a rectangle or lines along two axes")
     with np.errstate(all="ignore"):
         try:
-            return orient_camera(**camera_problem_from_json(m.doc))
+            return orient_camera_problem(camera_problem_of_json(m.doc))
         except InputError:
             raise
         except ArithmeticError as exc:  # DegenerateConfigurationError

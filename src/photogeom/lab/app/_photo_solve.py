@@ -35,7 +35,7 @@ from photogeom.lab.app._photo_vanishing import (
     horizon_pair,
     solved_vanishing_points,
 )
-from photogeom.parallelogram import CameraResult, camera_problem_from_json, orient_camera
+from photogeom.parallelogram import CameraResult, camera_problem_of_json, orient_camera_problem
 
 __all__ = [
     "Measurement",
@@ -284,11 +284,11 @@ def _solve(m: Measurement, started: float) -> dict[str, Any]:
     if not m.solvable:
         return _unsolved(m, _need_more(m), started)
     try:
-        kwargs = camera_problem_from_json(m.doc)
+        problem = camera_problem_of_json(m.doc)  # parsed once, for the solve too
     except InputError as exc:
         raise InputError(_original_names(str(exc), m.kept)) from None
     try:
-        result = orient_camera(**kwargs)
+        result = orient_camera_problem(problem)
     except PhotogeomError as exc:
         text = f"No camera from this measurement yet: {_original_names(str(exc), m.kept)}"
         if m.incomplete or m.short_axes:
