@@ -12,14 +12,19 @@ sheets differ. Two figures per sheet:
   increment every frame, as while a key is held: no frame repeats, so only what the
   sheet keeps of what did not move helps.
 
+The cameras sheet (the class benchmark's, ``benchmarks/lab_load.py``) is timed moving
+each of ``CAMERAS_HELD`` too, with every parameter in the query as the lab sends it (rows
+"cameras <parameter>").
+
 Each figure is the median of ``FRAMES`` frames in CPU time of the drawing thread (the
 machine is shared: wall time counts the other processes' turns too; it is printed
 beside); each tree runs ``ROUNDS`` times in fresh processes, alternating, and the best
 round counts. One core (a frame is drawn by one thread). Goal: every sheet <= 8 ms, the
 light sheets (``LIGHT``) <= 3 ms, moving. Payload kB are those of the moving frames.
 
-``python benchmarks/lab_frames.py [--src DIR]``: DIR is another ``src/`` tree to time
-(and to build the peer from), e.g. an export of a commit while the checkout is mid-edit.
+``python benchmarks/lab_frames.py [--src DIR] [--peer COMMIT]``: DIR is another ``src/``
+tree to time (and to build the peer from), e.g. an export of a commit while the checkout
+is mid-edit; COMMIT another peer (e.g. the start of a session), default PEER_COMMIT.
 """
 
 from __future__ import annotations
@@ -33,6 +38,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 ROOT = Path(__file__).resolve().parents[1]
 #: The sheets before issue 14's speed-ups.
@@ -48,6 +54,9 @@ ROUNDS = 3
 GOAL_MS = 8.0
 LIGHT_GOAL_MS = 3.0
 LIGHT = ("perspective", "grid_transform", "laser", "geocentric")
+#: The cameras sheet's parameters timed moving with a full query (the class benchmark's
+#: held parameters, a focal length and the view's distance).
+CAMERAS_HELD = ("cam1_omega", "cam2_kappa", "cam1_c", "view_kappa", "view_distance")
 
 
 def _worker() -> None:
@@ -82,11 +91,32 @@ def _worker() -> None:
             moving_frames.append({name: repr(value)})
         moving = median_ms(moving_frames, sheet)
         out[sheet.name] = {"selected": name, "default": default, "moving": moving}
+        if sheet.name == "cameras":
+            out.update(_held_cameras(sheet, median_ms))
     print(json.dumps(out))
 
 
-def _peer_tree(where: Path, today: Path) -> Path:
-    """The src/ tree ``today`` with the PEER_PATHS of PEER_COMMIT; returns its copy."""
+def _held_cameras(sheet: Any, median_ms: Any) -> dict[str, object]:
+    """The cameras sheet moving each of CAMERAS_HELD, every parameter in the query."""
+    full = {p.name: str(p.default).lower() for p in sheet.parameters}
+    out: dict[str, object] = {}
+    for name in CAMERAS_HELD:
+        parameter = sheet.parameter(name)
+        frames = []
+        for k in range(FRAMES):
+            value = parameter.step(float(parameter.default), k + 0.5)
+            frames.append({**full, name: repr(value)})
+        default = median_ms([full] * FRAMES, sheet)
+        out[f"cameras {name}"] = {
+            "selected": name,
+            "default": default,
+            "moving": median_ms(frames, sheet),
+        }
+    return out
+
+
+def _peer_tree(where: Path, today: Path, commit: str) -> Path:
+    """The src/ tree ``today`` with the PEER_PATHS of ``commit``; returns its copy."""
     src = where / "src"
     shutil.copytree(today, src, ignore=shutil.ignore_patterns("__pycache__"))
     for path in PEER_PATHS:
@@ -96,7 +126,7 @@ def _peer_tree(where: Path, today: Path) -> Path:
         elif target.exists():
             target.unlink()
     archive = subprocess.run(
-        ["git", "-C", str(ROOT), "archive", PEER_COMMIT, *PEER_PATHS],
+        ["git", "-C", str(ROOT), "archive", commit, *PEER_PATHS],
         check=True,
         capture_output=True,
     ).stdout
@@ -127,9 +157,9 @@ def _best(rounds: list[dict[str, dict[str, object]]]) -> dict[str, dict[str, lis
     return best
 
 
-def main(today: Path) -> int:
+def main(today: Path, commit: str = PEER_COMMIT) -> int:
     with tempfile.TemporaryDirectory(prefix="photogeom-peer-") as tmp:
-        peer_src = _peer_tree(Path(tmp), today)
+        peer_src = _peer_tree(Path(tmp), today, commit)
         peer_rounds, now_rounds = [], []
         for _ in range(ROUNDS):
             peer_rounds.append(_run(peer_src))
@@ -141,7 +171,7 @@ def main(today: Path) -> int:
         f"drawing thread (wall ms in brackets), best of {ROUNDS} rounds; one core; "
         f"{os.cpu_count()} cores on the machine, load average {load[0]:.2f} {load[1]:.2f}"
     )
-    print(f"peer: the sheets, scenes and drawing.py of {PEER_COMMIT}, everything else today's")
+    print(f"peer: the sheets, scenes and drawing.py of {commit}, everything else today's")
     head = f"{'sheet':<17} {'selected':<13} {'default peer/now':>22} {'moving peer/now':>30}"
     print(head + f" {'ratio':>6} {'kB peer/now':>14}  goal")
     misses = 0
@@ -153,13 +183,15 @@ def main(today: Path) -> int:
         pm, nm = p["moving"], n["moving"]
         verdict = "PASS" if nm[0] <= goal else "MISS"
         misses += verdict == "MISS"
+        label = sheet.split()[0] + "*" if " " in sheet else sheet
         print(
-            f"{sheet:<17} {n['selected']!s:<13} "
+            f"{label:<17} {n['selected']!s:<13} "
             f"{p['default'][0]:6.1f} / {n['default'][0]:5.1f} ms     "
             f"{pm[0]:6.1f} ({pm[1]:5.1f}) / {nm[0]:5.1f} ({nm[1]:5.1f}) ms "
             f"{pm[0] / nm[0]:5.1f}x {pm[2] / 1e3:6.1f}/{nm[2] / 1e3:5.1f}  "
             f"<= {goal:g} ms {verdict}"
         )
+    print("cameras*: every parameter in the query, as the lab sends it")
     print(f"{misses} sheet(s) over their goal while a key is held")
     return 0
 
@@ -167,7 +199,9 @@ def main(today: Path) -> int:
 if __name__ == "__main__":
     if sys.argv[1:] == ["--worker"]:
         _worker()
-    elif sys.argv[1:2] == ["--src"] and len(sys.argv) == 3:  # another src/ tree (a copy)
-        sys.exit(main(Path(sys.argv[2]).resolve()))
     else:
-        sys.exit(main(ROOT / "src"))
+        options = dict(zip(sys.argv[1::2], sys.argv[2::2], strict=False))
+        if set(options) - {"--src", "--peer"} or len(sys.argv) % 2 == 0:
+            sys.exit("usage: python benchmarks/lab_frames.py [--src DIR] [--peer COMMIT]")
+        src = Path(options["--src"]).resolve() if "--src" in options else ROOT / "src"
+        sys.exit(main(src, options.get("--peer", PEER_COMMIT)))

@@ -9,6 +9,7 @@ it replaces.
 from __future__ import annotations
 
 import dataclasses
+import itertools
 
 import numpy as np
 import pytest
@@ -262,3 +263,20 @@ def test_overview_layers_projected_together_equal_each_projected_alone():
                 np.testing.assert_allclose(image, want, rtol=1e-14, atol=1e-12, err_msg=name)
             if clip and len(layers) == 3 and layers[1][2] == "d":
                 assert np.isfinite(got[1][0]).all() and len(got[1][0]) == 2  # cut at the plane
+
+
+def test_steady_ranges_frame_what_they_widen_and_step_now_and_then():
+    from photogeom.lab.drawing import steady_range
+
+    rng = np.random.default_rng(6)
+    for _ in range(200):
+        lo = rng.uniform(-1e4, 1e4)
+        hi = lo + 10.0 ** rng.uniform(-3, 5)
+        a, b = steady_range(lo, hi)
+        assert a <= lo and hi <= b  # frames what it widens
+        assert b - a <= 1.5 * (hi - lo) + 1e-9 * abs(lo)  # by at most 2 steps < 0.25 span
+    # a strip sliding by 0.5 % of its span a frame: the range changes now and then
+    ranges = [steady_range(100.0 + 5.0 * k, 1100.0 + 5.0 * k) for k in range(100)]
+    changes = sum(r != s for r, s in itertools.pairwise(ranges))
+    assert 0 < changes <= 10
+    assert steady_range(1.0, 1.0) == (1.0, 1.0) and steady_range(0.0, np.nan)[0] == 0.0
