@@ -1,7 +1,7 @@
 """The lab's frame loop ahead of the drawing (assets/lab.js): while a held key's frame
-is drawn, the next frames are already asked for; every drawn frame is painted (no two
-draws in one animation frame), none is skipped or drawn twice; a frame whose values are
-no longer the page's when it arrives is dropped, never drawn.
+is drawn, the next frame (or two, pgLab.depth) is already asked for; every drawn frame
+is painted (no two draws in one animation frame), none is skipped or drawn twice; a
+frame whose values are no longer the page's when it arrives is dropped, never drawn.
 """
 
 from __future__ import annotations
@@ -45,8 +45,11 @@ def hold_until(page: Any, frames: int) -> None:
     settle(page)
 
 
-def test_a_held_key_asks_for_the_next_frame_while_one_is_drawn(lab_server, page):
+@pytest.mark.parametrize("depth", [1, 2])
+def test_a_held_key_asks_for_the_next_frame_while_one_is_drawn(lab_server, page, depth):
+    """The lab asks for one frame ahead (``depth`` 1); the benchmark's peer, two."""
     open_sheet(page, lab_server.url, "/labdemo?_sel=kappa&kappa=30", "labdemo")
+    page.evaluate(f"window.pgLab.depth = {depth}")
     page.mouse.click(5, 990)  # the page, not a field
     page.evaluate(RECORD)
     hold_until(page, 2)  # the read-outs drawn by lab.js once
@@ -56,7 +59,7 @@ def test_a_held_key_asks_for_the_next_frame_while_one_is_drawn(lab_server, page)
     assert lab(page, "S.errors") == 0 and page.console_errors == []
     ticks = page.evaluate("window.__ticks")
     ahead = max(t[2] for t in ticks)
-    assert ahead == 2, f"at most {ahead} frames were asked for ahead of the drawing, not 2"
+    assert ahead == depth, f"at most {ahead} frames were asked for ahead, not {depth}"
     counts = [t[0] for t in ticks]
     jumps = [b - a for a, b in pairwise(counts)]
     assert max(jumps) == 1, "two frames were drawn in one animation frame (one never seen)"
@@ -145,9 +148,14 @@ def test_held_frames_draw_what_a_fresh_plot_draws_on_every_sheet(lab_server, pag
         assert lab(page, "S.imagesMoved") > images0, "no frame took the images' fast path"
     if sheet in MOVING_RANGES:
         assert lab(page, "S.rangesMoved") > ranges0, "no frame moved its axis ranges"
-    # the first frame after the page's own figure goes through Plotly.react, the rest not
-    reacts = lab(page, "S.reacts") - reacts0
-    assert reacts <= 1, f"{sheet}: {reacts} of the held frames went through Plotly.react"
+    # the first frame after the page's own figure goes through Plotly.react, the others
+    # only where the figure's structure changes (the parallelogram's vanishing point
+    # labels at some azimuths): a few
+    reacts, frames = lab(page, "[S.reacts, S.frames]")
+    reacts -= reacts0
+    assert reacts <= 1 + frames // 4, (
+        f"{sheet}: {reacts} of {frames} held frames went through Plotly.react"
+    )
     page.evaluate(FRESH_PLOT)
     fresh = page.evaluate(DRAWN)
     for part in ("images", "ticks", "titles", "traces"):

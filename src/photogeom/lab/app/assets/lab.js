@@ -1,9 +1,9 @@
 /* photogeom lab: the keyboard macros, the +/- buttons, play, save / export, URL state.
  *
  * The lean redraw path (docs/app.md, "How it works"): frames come from
- * /api/frame/<sheet>, ahead of the drawing: while frame n is drawn, frames n + 1 and
- * n + 2 are asked for (server and browser are separate processes; FRAMES_AHEAD), never
- * more; a frame is drawn once the browser has painted the last one. While Q (or a +/-
+ * /api/frame/<sheet>, ahead of the drawing: while frame n is drawn, frame n + 1 is asked
+ * for (server and browser are separate processes; FRAMES_AHEAD), never more; a frame
+ * is drawn once the browser has painted the last one. While Q (or a +/-
  * button) is held, every frame asked for adds one increment to the selected parameter,
  * so the motion runs as fast as the pictures can be drawn and never queues up.
  *
@@ -34,12 +34,12 @@
   /* A press is one step; held longer than this, the key repeats (like a keyboard's
    * auto-repeat, but at the pace of the redraws). */
   var REPEAT_DELAY_MS = 200;
-  /* Frames asked for and not yet drawn, at most: while frame n is drawn, n + 1 and n + 2
-   * are on their way, so that a server round trip longer than one display frame (the
-   * compute, the request and its answer, both processes busy) still leaves a frame
-   * ready at every paint. window.pgLab.depth = 1 is the lab before (the benchmark's
-   * peer). */
-  var FRAMES_AHEAD = 2;
+  /* Frames asked for and not yet drawn, at most: while frame n is drawn, n + 1 is on its
+   * way. window.pgLab.depth = 2 asks for n + 2 too (the benchmark's peer): a round trip
+   * longer than a display frame would still leave a frame ready at every paint, but on
+   * two shared cores it measured slower on most sheets (the server's compute of n + 2
+   * competes with the drawing of n). */
+  var FRAMES_AHEAD = 1;
 
   var S = {
     root: null, rootKey: "", sheet: "", spec: null, params: {}, order: [],
@@ -810,10 +810,10 @@
     return watch;
   }
 
-  /* Draw the next fetched frame, if the browser is free, and ask for the next ones
-   * before the drawing starts: the server computes frames n + 1 and n + 2 while the
-   * browser draws frame n. A fetched frame of old values (a value typed, a press, a
-   * reset meanwhile) is dropped. */
+  /* Draw the next fetched frame, if the browser is free, and ask for the next before the
+   * drawing starts: the server computes frame n + 1 while the browser draws frame n. A
+   * fetched frame of old values (a value typed, a press, a reset meanwhile) is
+   * dropped. */
   function drawReady() {
     var frame = S.pending[0];
     if (!frame || !frame.arrived || S.drawing || S.unpainted) { return; }
