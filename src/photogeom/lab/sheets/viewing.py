@@ -332,7 +332,8 @@ class _ProjectionStore:
     An entry is keyed by the identities of the layer's array and of the camera and holds
     both, so neither identity can be reused while it is kept; only arrays and cameras
     that are read-only are kept (nothing can change under the key). Least recently used
-    out first; at most ``capacity`` entries and ``max_bytes`` of images.
+    out first; at most ``capacity`` entries and ``max_bytes`` of images (each keeps its
+    layer's array alive too, 1.5 times its image: at most 2.5 times ``max_bytes`` in all).
     """
 
     def __init__(self, capacity: int = 64, max_bytes: int = 8 * 2**20) -> None:
