@@ -194,7 +194,7 @@ def test_an_incomplete_second_rectangle_is_left_out(client: Any) -> None:
 
 def test_the_examples(client: Any) -> None:
     examples = client.get("/api/photo/examples").get_json()
-    assert [e["key"] for e in examples] == ["scene", "motorcycle"]
+    assert [e["key"] for e in examples] == ["scene", "motorcycle", "chessboard"]
     assert examples[0]["truth"]["focal_length"] == 1000.0
     for e in examples:
         assert client.get(f"/api/photo/{e['key']}").status_code == 200
@@ -205,6 +205,34 @@ def test_the_examples(client: Any) -> None:
         assert out["ok"] is True, out
     motorcycle = post(client, examples[1]["measurement"]).get_json()
     assert motorcycle["camera"]["focal_length"] == pytest.approx(994.978)
+
+
+def test_the_chessboard_example_gives_the_camera_that_rendered_it(client: Any) -> None:
+    """One rectangle of exact corners: c by eq. (19) and the pose are the rendering camera
+    (its truth, shown beside the estimate); the truth itself checked by OpenCV, whose
+    projection of the board's corners through it gives the example's corners."""
+    import cv2
+
+    from photogeom.core.rotation import matrix_from_opk
+
+    board = [e for e in client.get("/api/photo/examples").get_json() if e["key"] == "chessboard"]
+    truth, doc = board[0]["truth"], board[0]["measurement"]
+    out = post(client, doc).get_json()
+    assert out["ok"] is True, out
+    cam = out["camera"]
+    assert cam["focal_length"] == pytest.approx(truth["focal_length"], abs=1e-6)
+    assert cam["omega_phi_kappa_deg"] == pytest.approx(truth["omega_phi_kappa_deg"], abs=1e-8)
+    assert cam["projection_centre"] == pytest.approx(truth["projection_centre"], abs=1e-9)
+    R = matrix_from_opk(np.radians(truth["omega_phi_kappa_deg"]))
+    X0 = np.array(truth["projection_centre"])
+    D = np.diag([1.0, -1.0, -1.0])  # photo frame (y up, looking down -z) -> OpenCV's
+    rvec, _ = cv2.Rodrigues(D @ R.T)
+    c, (u0, v0) = truth["focal_length"], truth["principal_point"]
+    K = np.array([[c, 0.0, u0], [0.0, c, v0], [0.0, 0.0, 1.0]])
+    side = doc["parallelograms"][0]["known_distance"]["value"]
+    corners = np.array([[0, 0, 0], [side, 0, 0], [side, 0.25, 0], [0, 0.25, 0]], float)
+    uv, _ = cv2.projectPoints(corners, rvec, -D @ R.T @ X0, K, None)
+    assert uv[:, 0] == pytest.approx(np.array(doc["parallelograms"][0]["image_points"]), abs=1e-9)
 
 
 @pytest.mark.parametrize(

@@ -33,6 +33,8 @@ from photogeom.lab.app._photo_sources import (
     PHOTOS,
     decode_image_bytes,
     default_photo,
+    sample_measurement,
+    sample_photo,
 )
 
 __all__ = ["PHOTO_API", "examples", "register_photo_api"]
@@ -84,19 +86,21 @@ def _motorcycle_measurement() -> dict[str, Any]:
 @cache
 def examples() -> bytes:
     """The body of ``GET /api/photo/examples``: the rendered scene (its truth known),
-    then the Middlebury motorcycle.
+    the Middlebury motorcycle (its calibration known), and the rendered chessboard (one
+    rectangle gives the focal length; its camera known).
 
     Examples
     --------
     >>> import orjson
     >>> [e["key"] for e in orjson.loads(examples())]
-    ['scene', 'motorcycle']
+    ['scene', 'motorcycle', 'chessboard']
     """
     out = []
     # the photos are built in and paired with their measurements here: no store lookup
     for photo, doc in (
         (scene_photo(), default_measurement()),
         (default_photo(), _motorcycle_measurement()),
+        (sample_photo(), sample_measurement()),
     ):
         out.append(
             {

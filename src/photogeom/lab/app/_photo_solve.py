@@ -27,7 +27,13 @@ from photogeom.errors import InputError, PhotogeomError
 from photogeom.lab.app._photo_overlay import check_overlay, horizon_segment
 from photogeom.lab.app._photo_readout import line_residuals, readout_rows
 from photogeom.lab.app._photo_scene import truth_json
-from photogeom.lab.app._photo_sources import MOTORCYCLE_FOCAL, MOTORCYCLE_PP, PHOTOS, Photo
+from photogeom.lab.app._photo_sources import (
+    MOTORCYCLE_FOCAL,
+    MOTORCYCLE_PP,
+    PHOTOS,
+    Photo,
+    sample_truth,
+)
 from photogeom.lab.app._photo_vanishing import (
     AXES,
     DIRECTIONS,
@@ -222,8 +228,9 @@ def _need_more(m: Measurement) -> str:
 
 
 def truth_of(photo: Photo) -> dict[str, Any] | None:
-    """The known camera of a photo: all of it for the rendered scene, the calibration
-    (focal length, principal point) of the Middlebury motorcycle, None for an upload.
+    """The known camera of a photo: all of it for the rendered scene and the chessboard,
+    the calibration (focal length, principal point) of the Middlebury motorcycle, None for
+    an upload.
 
     Examples
     --------
@@ -233,6 +240,8 @@ def truth_of(photo: Photo) -> dict[str, Any] | None:
     """
     if photo.key == "scene":
         return truth_json()
+    if photo.key == "chessboard":
+        return sample_truth()
     if photo.key == "motorcycle":
         return {
             "focal_length": MOTORCYCLE_FOCAL,

@@ -15,12 +15,14 @@ import warnings
 from collections import OrderedDict
 from dataclasses import dataclass
 from functools import cache
+from typing import Any
 
 import numpy as np
 import orjson
 from numpy.typing import NDArray
 from PIL import Image, ImageOps, UnidentifiedImageError
 
+from photogeom.core.rotation import opk_from_matrix
 from photogeom.errors import InputError
 from photogeom.lab.app._store import MAX_SHARED_BYTES, SharedFiles
 from photogeom.lab.render.plotly import encode_png
@@ -40,7 +42,9 @@ __all__ = [
     "decode_upload",
     "default_photo",
     "sample_corners",
+    "sample_measurement",
     "sample_photo",
+    "sample_truth",
     "upload_corners",
 ]
 
@@ -299,6 +303,57 @@ def sample_photo() -> Photo:
         SAMPLE_FOCAL,
         _SAMPLE_PP,
     )
+
+
+def sample_measurement() -> dict[str, Any]:
+    """The photo tool's measurement of the chessboard sample: its outer corners as one
+    rectangle, the focal length unknown (van den Heuvel (1997), eq. (19) finds it from the
+    rectangle) and the principal point at the centre, the board's side P1P2 of 7 squares
+    of 5 cm known for the scale.
+
+    Examples
+    --------
+    >>> from photogeom.lab.app._photo_sources import sample_measurement
+    >>> doc = sample_measurement()
+    >>> doc["focal_length"], doc["parallelograms"][0]["known_distance"]["value"]
+    (None, 0.35)
+    """
+    return {
+        "frame": "pixel",
+        "principal_point": list(_SAMPLE_PP),
+        "focal_length": None,
+        "sigma": 0.5,
+        "parallelograms": [
+            {
+                "image_points": [list(p) for p in sample_corners()],
+                "shape": "rectangle",
+                "known_distance": {"between": ["P1", "P2"], "value": round(_NX * _SQUARE, 12)},
+            }
+        ],
+        "_photo": {"key": "chessboard", "name": "chessboard.png", "size": list(_SAMPLE_SIZE)},
+    }
+
+
+def sample_truth() -> dict[str, Any]:
+    """The camera that rendered the chessboard sample, in the board's frame (origin at the
+    corner P1, X along P1P2, Z up), as the photo tool shows it beside the estimate.
+
+    Examples
+    --------
+    >>> from photogeom.lab.app._photo_sources import sample_truth
+    >>> t = sample_truth()
+    >>> t["focal_length"], [round(v, 3) for v in t["projection_centre"]]
+    (800.0, [0.487, -0.543, 0.516])
+    """
+    R, X0 = _sample_camera()
+    return {
+        "focal_length": SAMPLE_FOCAL,
+        "principal_point": list(_SAMPLE_PP),
+        "omega_phi_kappa_deg": [float(v) for v in np.degrees(opk_from_matrix(R))],
+        "projection_centre": [round(float(v), 12) for v in X0],
+        "frame": "the board's frame: origin at its corner P1, X along P1P2 (7 squares of "
+        "5 cm), Z up",
+    }
 
 
 def decode_upload(contents: str | None, filename: str | None) -> Photo:
