@@ -411,7 +411,7 @@ def _solve(
     """:func:`solve` of the geometry ``key`` (GEOMETRY_KEYS' order), the focal-length
     source and the noise, once: a frame in which only the view moves draws the kept
     solution (read-only arrays) again."""
-    params = dict(zip(GEOMETRY_KEYS, key, strict=True))
+    params: dict[str, Any] = dict(zip(GEOMETRY_KEYS, key, strict=True))
     params.update(focal_source=source, sigma=sigma, seed=seed, mc_refine=bool(mc_refine))
     scene = scene_from_params(params)
     source = str(params["focal_source"])
