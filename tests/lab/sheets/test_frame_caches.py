@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import itertools
+import math
 
 import numpy as np
 import pytest
@@ -280,3 +281,25 @@ def test_steady_ranges_frame_what_they_widen_and_step_now_and_then():
     changes = sum(r != s for r, s in itertools.pairwise(ranges))
     assert 0 < changes <= 10
     assert steady_range(1.0, 1.0) == (1.0, 1.0) and steady_range(0.0, np.nan)[0] == 0.0
+
+
+def test_texts_read_once_read_as_before_and_refusals_stay():
+    """Sheet.resolve keeps the values of parameter texts (a frame's URL repeats all but
+    the held one): the same values as a fresh reading, refusals every time, bounded."""
+    from photogeom.errors import InputError
+    from photogeom.lab.sheets import base
+
+    sheet = get_sheet("cameras")
+    texts = {"cam1_omega": "-0", "cam1_c": "153.5", "clip": "off", "scene": "box"}
+    first, again = sheet.resolve(texts), sheet.resolve(texts)
+    fresh = {n: sheet.parameter(n).coerce(t) for n, t in texts.items()}
+    for name, value in fresh.items():
+        assert first[name] == again[name] == value
+        assert type(first[name]) is type(again[name]) is type(value)
+    assert math.copysign(1.0, again["cam1_omega"]) == 1.0  # -0 reads as 0
+    for _ in range(2):
+        with pytest.raises(InputError, match="cam1_c"):
+            sheet.resolve({"cam1_c": "1e9"})
+    for k in range(base._READ_TEXTS_BOUND + 10):
+        sheet.resolve({"cam1_x0": f"{k}.5"})
+    assert len(sheet._read_texts) <= base._READ_TEXTS_BOUND

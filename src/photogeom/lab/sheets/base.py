@@ -248,6 +248,10 @@ class Parameter:
         return min(max(number, self.minimum), self.maximum)
 
 
+#: The most parameter texts a sheet keeps read (see ``Sheet.resolve``).
+_READ_TEXTS_BOUND = 4096
+
+
 @dataclass(frozen=True)
 class Sheet:
     """A lab sheet: its parameters and a pure ``draw_function(params) -> Drawing``.
@@ -308,11 +312,27 @@ class Sheet:
         """Parameter name -> default value (a new dict)."""
         return dict(self._defaults)
 
+    @cached_property
+    def _read_texts(self) -> dict[tuple[str, str], ParamValue]:
+        """(name, text) -> the value it reads as: a frame's URL repeats the texts of every
+        parameter but the held one. Cleared when it reaches :data:`_READ_TEXTS_BOUND`."""
+        return {}
+
     def resolve(self, values: Mapping[str, object] | None = None) -> dict[str, ParamValue]:
         """Defaults overridden by ``values``, each checked; unknown names are refused."""
         params = self.defaults()
+        read = self._read_texts
         for name, value in (values or {}).items():
-            params[name] = self.parameter(name).coerce(value)
+            if not isinstance(value, str):
+                params[name] = self.parameter(name).coerce(value)
+                continue
+            got = read.get((name, value))
+            if got is None:  # refused texts raise here, so they are never kept
+                got = self.parameter(name).coerce(value)
+                if len(read) >= _READ_TEXTS_BOUND:
+                    read.clear()
+                read[(name, value)] = got
+            params[name] = got
         return params
 
     def draw(self, values: Mapping[str, object] | None = None) -> Drawing:
