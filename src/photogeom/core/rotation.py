@@ -100,9 +100,16 @@ def check_rotation_matrix(R: ArrayLike, name: str = "R", tol: float = 1e-6) -> F
     """
     R = as_array(R, name, (3, 3))
     err = np.abs(R @ np.swapaxes(R, -1, -2) - np.eye(3)).max(axis=(-2, -1))
-    if np.any(err > tol) or np.any(np.linalg.det(R) < 0):
+    if np.any(err > tol) or (_det3(R) < 0 if R.shape == (3, 3) else np.any(np.linalg.det(R) < 0)):
         raise InputError(f"{name}: not a rotation matrix (orthonormal with det +1)")
     return R
+
+
+def _det3(R: FloatArray) -> float:
+    """The determinant of one 3 x 3 matrix by its first row's cofactors (LAPACK's LU
+    costs more than the matrix): only its sign is asked, +-1 for an orthonormal R."""
+    (a, b, c), (d, e, f), (g, h, i) = R.tolist()
+    return a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
 
 
 def opk_from_matrix(R: ArrayLike) -> FloatArray:

@@ -172,8 +172,9 @@ def _footprint_corners(camera: FrameCamera, frame: float, height: float) -> Poly
     X, Y, Z = camera.projection_centre.tolist()
     xh, yh = camera.principal_point.tolist()
     c = float(camera.principal_distance)
+    h = float(as_positive(frame, "frame")) / 2
     out = []
-    for x, y in frame_corners(camera, frame).tolist():
+    for x, y in ((-h, -h), (h, -h), (h, h), (-h, h)):  # frame_corners
         v = (x - xh, y - yh, -c)
         d = [r[0] * v[0] + r[1] * v[1] + r[2] * v[2] for r in R]
         t = (height - Z) / d[2] if d[2] != 0.0 else math.nan
