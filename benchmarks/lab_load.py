@@ -129,12 +129,13 @@ _DEFAULTS = {p.name: p.default for p in get_sheet(SHEET).parameters}
 
 def frame_path(held: str, start: float, k: int) -> str:
     """The address of the ``k``-th frame of a swing of ``held`` from ``start``: one degree
-    a frame up to 30 degrees and back, each swing 0.001 degree off the last, so that no
-    frame repeats."""
+    a frame up to 30 degrees and back, the way back 0.0005 degree off the way there and
+    each swing 0.001 degree off the last, so that no frame repeats."""
     values = dict(_DEFAULTS)
     swing, step = divmod(k, SWING)
     offset = step if step <= SWING // 2 else SWING - step
-    values[held] = round(start + offset + 0.001 * swing, 6)
+    back = 0.0005 if step > SWING // 2 else 0.0  # the way back is not the way there
+    values[held] = round(start + offset + 0.001 * swing + back, 6)
     query = {n: str(v).lower() if isinstance(v, bool) else v for n, v in values.items()}
     return f"/api/frame/{SHEET}?{urlencode(query)}"
 
