@@ -17,13 +17,9 @@ from photogeom.core.camera import project_polylines
 from photogeom.lab.drawing import Drawing, Panel, Points, Polyline, Style
 from photogeom.lab.render.plotly import RasterStore, figure_dict
 from photogeom.lab.scenes import get_scene
+from photogeom.lab.scenes.base import coarse_grid, drop_collinear
 from photogeom.lab.sheets import get_sheet
-from photogeom.lab.sheets.cameras import (
-    _coarse_grid,
-    _drop_collinear,
-    _vertical_projection_lines,
-    camera_from_params,
-)
+from photogeom.lab.sheets.cameras import _vertical_projection_lines, camera_from_params
 
 
 def _drawing(items: tuple) -> Drawing:
@@ -109,7 +105,7 @@ def test_raster_key_by_identity_for_frozen_arrays_only():
 def test_drop_collinear_keeps_the_picture():
     nan = [np.nan] * 3
     line = np.array([[0, 0, 0], [1, 1, 1], [2, 2, 2], [3, 2, 2], nan, [5, 0, 0], [6, 0, 0]])
-    out = _drop_collinear(line.astype(float))
+    out = drop_collinear(line.astype(float))
     expect = np.array([[0, 0, 0], [2, 2, 2], [3, 2, 2], nan, [5, 0, 0], [6, 0, 0]])
     np.testing.assert_array_equal(out, expect)
 
@@ -131,7 +127,7 @@ def test_cameras_vertical_projection_is_the_full_grid_with_end_points_only():
 
 def test_cameras_coarse_grid_and_image_plane_copy():
     lines = get_scene("dtm").layers[0].lines
-    coarse = _coarse_grid(lines)
+    coarse = coarse_grid(lines)
     assert len(coarse) == 42 * 22 - 1  # 21 rows and 21 columns of 21 nodes
     full_nodes = {tuple(p) for p in lines[~np.isnan(lines[:, 0])]}
     assert {tuple(p) for p in coarse[~np.isnan(coarse[:, 0])]} <= full_nodes

@@ -34,8 +34,7 @@ from photogeom.lab.drawing import (
     steady_range,
 )
 from photogeom.lab.scenes import Scene, get_scene
-from photogeom.lab.scenes.base import coarse_grid as _coarse_grid
-from photogeom.lab.scenes.base import drop_collinear as _drop_collinear
+from photogeom.lab.scenes.base import coarse_grid, drop_collinear
 from photogeom.lab.sheets._relief import (
     RELIEF_PARAMETERS,
     RELIEF_STYLE,
@@ -264,10 +263,10 @@ def _overlap(
 @lru_cache(maxsize=8)
 def _coarse_object(scene_name: str) -> FloatArray:
     """The scene's lines for the small image-plane copies: grid layers at every second
-    line (:func:`_coarse_grid`), the others whole; NaN-joined, read-only."""
+    line (:func:`coarse_grid`), the others whole; NaN-joined, read-only."""
     scene = get_scene(scene_name)
     gap = np.full((1, 3), np.nan)
-    pieces = [q for layer in scene.layers for q in (_coarse_grid(layer.lines), gap)][:-1]
+    pieces = [q for layer in scene.layers for q in (coarse_grid(layer.lines), gap)][:-1]
     out = np.concatenate(pieces)
     out.setflags(write=False)
     return out
@@ -287,8 +286,8 @@ def _vertical_projection(scene_name: str, height: float) -> FloatArray:
 @lru_cache(maxsize=32)
 def _vertical_projection_lines(scene_name: str, height: float) -> FloatArray:
     """:func:`_vertical_projection` with straight runs reduced to their end points
-    (:func:`_drop_collinear`), as drawn: a DTM grid becomes its 82 straight lines."""
-    out = _drop_collinear(_vertical_projection(scene_name, height))
+    (:func:`drop_collinear`), as drawn: a DTM grid becomes its 82 straight lines."""
+    out = drop_collinear(_vertical_projection(scene_name, height))
     out.setflags(write=False)
     return out
 
