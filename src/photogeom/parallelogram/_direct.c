@@ -62,6 +62,11 @@
 /* The stages of a block: always inlined, so that each clone of solve_block compiles them
  * for its own instruction set. */
 #define STAGE static inline __attribute__((always_inline))
+/* The per-lane arithmetic the stages call (atan2, asin, the angles of a rotation): always
+ * inlined too. As plain `static inline` gcc stopped inlining them into solve_block once the
+ * refinement's lanes called them as well, and the direct batch lost its vectorised loops
+ * (21 -> 33 ms for 100,000 problems on one core). */
+#define LANE_MATH static inline __attribute__((always_inline))
 
 /* the larger of two numbers (fmax is a library call) */
 static inline double larger(double a, double b) { return a > b ? a : b; }
@@ -73,7 +78,7 @@ static inline int is_finite(double a) { return a - a == 0.0; }
  * lanes of them vectorises: Cephes' atan (S. L. Moshier), its range reduction at
  * tan(3 pi / 8) and 0.66 and its rational approximation, relative error below 2e-16; a
  * few units in the last place from libm's. */
-static inline double arctan2(double y, double x) {
+LANE_MATH double arctan2(double y, double x) {
     const double T3P8 = 2.41421356237309504880, MOREBITS = 6.123233995736765886130E-17;
     const double PIO2 = 1.57079632679489661923, PIO4 = 0.78539816339744830962;
     const double PI = 3.14159265358979323846;
@@ -96,7 +101,7 @@ static inline double arctan2(double y, double x) {
 }
 
 /* asin(s) for |s| <= 1 as atan2(s, sqrt((1 - s)(1 + s))) */
-static inline double arcsin(double s) { return arctan2(s, sqrt((1.0 - s) * (1.0 + s))); }
+LANE_MATH double arcsin(double s) { return arctan2(s, sqrt((1.0 - s) * (1.0 + s))); }
 
 /* ---------------------------------------------------------------- the output row */
 enum {
@@ -198,7 +203,7 @@ static void object_frame(const double obj[12], ObjectFrame *F) {
 }
 
 /* rotation.opk_from_matrix in degrees, for a rotation by construction */
-static inline void opk_degrees(const double R[9], double out[3]) {
+LANE_MATH void opk_degrees(const double R[9], double out[3]) {
     const double deg = 180.0 / M_PI;
     double phi = arcsin(R[2] < -1.0 ? -1.0 : R[2] > 1.0 ? 1.0 : R[2]);
     int lock = sqrt(R[0] * R[0] + R[1] * R[1]) < 1e-12; /* gimbal lock */
