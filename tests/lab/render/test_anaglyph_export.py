@@ -32,8 +32,9 @@ ANIMATE_SHEETS = [
 FAST = {"orbit": ["--set", "coastlines=off"]}
 #: Small frames keep the test fast. Where the two eyes' pictures coincide (eye base 2 %,
 #: points near the view's centre M) the renderers draw red over cyan; at 320 x 180 that
-#: hid the cyan of the 2 % frame completely on some sheets, 480 x 270 still shows it.
-SIZE = "480x270"
+#: hid the cyan of the 2 % frame completely on some sheets, and at 480 x 270 on pushbroom
+#: once its image strips' ranges became steady (0 cyan pixels; 147 at 560 x 315).
+SIZE = "560x315"
 #: Pixels of each colour a picture must hold (a drawn line is hundreds of pixels long).
 MIN_PIXELS = 20
 
