@@ -1630,7 +1630,8 @@ STAGE void lanes_covariance(const Lanes *b, const Settings *cfg, double p[4][3][
         double cond = norm_a * norm_inv;
         int front = is_finite(cond) & (cond < 1.0 / cfg->rcond);
         for (int i = 0; i < 4; i++)
-            front &= is_finite(p[i][0][j]) & is_finite(p[i][1][j]) & (p[i][2][j] < 0);
+            front &= is_finite(p[i][0][j]) & is_finite(p[i][1][j]) & is_finite(p[i][2][j]) &
+                     (p[i][2][j] < 0);
         regular[j] &= front;
     }
     for (int a = 0; a < 6; a++)

@@ -61,6 +61,8 @@ def test_extents_skip_gaps_and_are_kept_for_frozen_arrays() -> None:
     assert extent(np.full((3, 2), np.nan)) is None
     points.setflags(write=False)
     assert extent(points)[0] is extent(points)[0]
+    shared = extent(points)  # handed to every later frame: nobody may change it
+    assert not shared[0].flags.writeable and not shared[1].flags.writeable
 
 
 def test_the_memo_is_bounded_and_holds_what_it_keys() -> None:

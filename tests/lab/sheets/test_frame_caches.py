@@ -222,6 +222,16 @@ def test_the_projection_store_keeps_only_read_only_arrays_and_stays_bounded():
     writeable = 10.0 * rng.normal(size=(50, 3))
     store.put(cam, writeable, True, project_polylines(cam, writeable))
     assert len(store) == 0 and store.get(cam, writeable, True) is None  # it could change
+    view = writeable[:10]
+    view.setflags(write=False)  # read-only, but a view of memory that can change
+    store.put(cam, view, True, project_polylines(cam, view))
+    assert len(store) == 0
+    frozen = 10.0 * rng.normal(size=(10, 3))
+    frozen.setflags(write=False)
+    whole = project_polylines(cam, np.concatenate([frozen, frozen]))
+    kept = store.put(cam, frozen, True, whole[:10])  # a piece of a larger projection
+    assert kept.base is None and store.nbytes == kept.nbytes == 160  # its own bytes only
+    store.clear()
     lines = []
     for _ in range(6):
         a = 10.0 * rng.normal(size=(40, 3))

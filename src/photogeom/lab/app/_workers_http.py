@@ -8,9 +8,9 @@ what the lab's own server (:mod:`photogeom.lab.app.serving`) does besides:
   (gunicorn writes an HTML page): a request line over the limit 414, too many or too long
   header lines 431, a transfer coding other than chunked 411, anything else unreadable
   400 (an HTTP version we do not speak is the client's error too: 400);
-- a request must arrive within :data:`~photogeom.lab.app.serving.IDLE_TIMEOUT` seconds
-  once it has begun (gunicorn would wait for the rest of a half-sent request for ever),
-  and its answer be sent within :data:`~photogeom.lab.app.serving.SEND_TIMEOUT`;
+- once a request has begun, each of its reads must arrive within :data:`READ_TIMEOUT`
+  seconds (gunicorn would wait for the rest of a half-sent request for ever), and its
+  answer be sent within :data:`WRITE_TIMEOUT`;
 - **a class is served first come, first served by whichever worker is free**. A worker
   answers one drawing at a time and accepts a new connection only when it has nothing to
   do (a request waiting for an export process or for an upload's bytes does not count),
@@ -223,8 +223,11 @@ class LabThreadWorker(ThreadWorker):
     def busy(self) -> bool:
         """True while a request of this worker draws (or waits for its turn to), unless
         it is only a connection whose headers are late."""
-        late = sum(1 for t in list(self.unread.values()) if self._late(t))
-        return self.in_flight - self.waiting - late >= 1
+        return self.in_flight - self.waiting - self._late_count() >= 1
+
+    def _late_count(self) -> int:
+        """Connections handed over whose headers are late (they hold no drawing)."""
+        return sum(1 for t in list(self.unread.values()) if self._late(t))
 
     @staticmethod
     def _late(handed_over: float) -> bool:
@@ -244,15 +247,15 @@ class LabThreadWorker(ThreadWorker):
     def others_wait(self) -> bool:
         """True when a request besides the one being answered waits: in this worker, on
         one of its idle connections, or in the listening socket's queue."""
-        if self.in_flight - self.waiting > 1:
+        if self.in_flight - self.waiting - self._late_count() > 1:
             return True
         poll = select.poll()
-        try:
-            for sock in [*self.sockets, *(c.sock for c in list(self.keepalived_conns))]:
+        for sock in [*self.sockets, *(c.sock for c in list(self.keepalived_conns))]:
+            try:
                 poll.register(sock, select.POLLIN)
-            return bool(poll.poll(0))
-        except (OSError, ValueError):  # a connection closed meanwhile
-            return False
+            except (OSError, ValueError):  # this connection closed meanwhile: the others count
+                continue
+        return bool(poll.poll(0))
 
     def set_accept_enabled(self, enabled: bool) -> None:
         """Accept new connections only when asked to and not :meth:`busy`."""

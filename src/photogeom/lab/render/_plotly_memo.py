@@ -92,6 +92,8 @@ def extent(points: FloatArray) -> tuple[FloatArray, FloatArray] | None:
         high = np.fmax.reduce(points, axis=0)
         low = np.fmin.reduce(points, axis=0)
     out = (low, high) if np.all(np.isfinite(high)) and np.all(np.isfinite(low)) else None
+    low.setflags(write=False)  # shared by every later frame of a frozen polyline
+    high.setflags(write=False)
     EXTENTS.put(points, None, (out,))
     return out
 

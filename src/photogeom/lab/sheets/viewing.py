@@ -367,6 +367,8 @@ class _ProjectionStore:
         return it."""
         if not (_read_only(lines) and _read_only_camera(camera)):
             return image
+        if image.base is not None:  # a piece of a larger projection: keep its own bytes
+            image = image.copy()
         image.setflags(write=False)
         key = (id(lines), id(camera), clip)
         with self._lock:
@@ -385,7 +387,15 @@ class _Projection(NamedTuple):
 
 
 def _read_only(a: object) -> TypeGuard[FloatArray]:
-    return isinstance(a, np.ndarray) and not a.flags.writeable
+    """An array no one can change: read-only, and so is every array it views."""
+    if not isinstance(a, np.ndarray):
+        return False
+    base: object = a
+    while isinstance(base, np.ndarray):
+        if base.flags.writeable:
+            return False
+        base = base.base
+    return True
 
 
 def _read_only_camera(cam: FrameCamera) -> bool:
