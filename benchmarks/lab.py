@@ -11,7 +11,8 @@
    once the key repeats (after the lab's 0.2 s repeat delay; goals below; lab.js draws
    at most one frame per animation frame and asks for the next frame while it draws
    one, so every redraw counted was painted); the same held with two frames asked for
-   ahead (``pgLab.depth = 2``) is the peer "2 ahead/s". Q is tapped
+   ahead (``pgLab.depth = 2``) is the peer "2 ahead/s", held between two holds of ours
+   (A B A, ours the mean of both: a page that warms up favours neither). Q is tapped
    8 times: median key-to-redraw latency, from the keydown to the resolved
    ``Plotly.react`` promise (``performance.now()`` marks in assets/lab.js).
    Two peers in the same page: ``Plotly.react`` alone on the same payloads (no request,
@@ -24,7 +25,8 @@
    camera's c changes a panel title), measured the same way.
 4. Dense marker clouds (:data:`CLOUD_SHEETS`), the same run and server: drawn as one
    image each (the lab's way, ``render.plotly.DENSE_MARKERS``) and, as the peer, as
-   SVG markers (``dense_markers=None``, the lab before).
+   SVG markers (``dense_markers=None``, the lab before), each sheet in the order ours,
+   the peer, ours again in fresh pages (whichever was measured second looked faster).
 
 Goals (issue 14): >= 30 redraws a second on every sheet, 60 on the light ones
 (:data:`LIGHT_SHEETS`), median key-to-redraw latency <= 33 ms. The machine's cores and
@@ -245,17 +247,21 @@ def browser(sheets: list[Any], holds: list[tuple[Any, str]]) -> None:
                 executable_path=CHROMIUM, args=list(CHROMIUM_ARGS), headless=True
             )
             context = chromium.new_context(viewport={"width": 1400, "height": 1000})
-            clouds = [(s, None) for s in sheets if s.name in CLOUD_SHEETS]
-            for title, runs, svg in (
-                ("Q held on the default parameter", [(s, None) for s in sheets], False),
-                ("Q held on other parameters", holds, False),
-                ("dense clouds as SVG markers (the peer: the lab before)", clouds, True),
+            # ours, the peer, ours again: the one measured second had looked faster
+            clouds = [(s, None, svg) for s in sheets if s.name in CLOUD_SHEETS for svg in (0, 1, 0)]
+            for title, runs in (
+                ("Q held on the default parameter", [(s, None, 0) for s in sheets]),
+                ("Q held on other parameters", [(s, p, 0) for s, p in holds]),
+                (
+                    "dense clouds: as images, as SVG markers (the peer: the lab before), as images",
+                    clouds,
+                ),
             ):
                 if not runs:
                     continue
                 print(f"\nredraws in headless Chromium, {title}  [{load()}]")
                 print(header)
-                for sheet, param in runs:
+                for sheet, param, svg in runs:
                     page = context.new_page()
                     if svg:
                         _SVG_MARKERS.set()
@@ -296,10 +302,10 @@ ROOM = """() => {
 
 def room_to_move(page: Any) -> str:
     """The key that moves the selected parameter away from its nearer limit, after
-    dividing its step (Shift+W) until 150 steps fit: a held key must not stall at a
-    limit during the measurement."""
+    dividing its step (Shift+W) until 400 steps fit (three holds of 2 s at up to 60
+    frames a second): a held key must not stall at a limit during the measurement."""
     steps, direction, inc = page.evaluate(ROOM)
-    while steps < 150 and inc / 10 >= 0.001:
+    while steps < 400 and inc / 10 >= 0.001:
         page.keyboard.press("Shift+W")
         steps, direction, inc = page.evaluate(ROOM)
     return "q" if direction > 0 else "Shift+Q"
@@ -342,10 +348,11 @@ def measure(page: Any, base: str, sheet: Any, param: str | None = None) -> None:
     key = room_to_move(page)
     hold(page, key, 400)  # warm up: a few frames
     settle(page)
-    rate = held_rate(page, key)
+    before = held_rate(page, key)
     page.evaluate("window.pgLab.depth = 2")  # the peer: two frames asked for ahead
     two_ahead = held_rate(page, key)
     page.evaluate("window.pgLab.depth = 1")
+    rate = 0.5 * (before + held_rate(page, key))  # A B A: warming up favours neither
     page.evaluate("window.pgLab.latencies = []")
     for i in range(8):
         page.keyboard.press("q" if i % 2 else "Shift+Q")
