@@ -213,7 +213,14 @@ def test_uploads_bad_ones_refused_and_a_png_loaded_and_measured(
 def test_the_middlebury_example_is_the_second_photo(lab_server: Any, page: Any) -> None:
     open_photo_tool(page, lab_server.url)
     buttons = page.locator(".pgm-example")
-    assert buttons.count() == 2 and "(default)" in buttons.nth(0).inner_text()
+    assert buttons.count() == 3 and "(default)" in buttons.nth(0).inner_text()
+    # the third, the rendered chessboard: one rectangle gives its camera's c = 800 px
+    buttons.nth(2).click()
+    page.wait_for_function("window.pgPhoto.photo.key === 'chessboard'")
+    settle_photo(page)
+    assert page.evaluate("window.pgPhoto.result.ok"), message(page)
+    c = page.evaluate("window.pgPhoto.result.camera.focal_length")
+    assert c == pytest.approx(ph.SAMPLE_FOCAL, abs=1e-6)
     buttons.nth(1).click()
     page.wait_for_function("window.pgPhoto.photo.key === 'motorcycle'")
     settle_photo(page)
