@@ -10,7 +10,7 @@ import pathlib
 import cv2
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from pg_cases import look_at
@@ -419,6 +419,8 @@ def test_any_known_shape_parameter_gives_the_true_focal_length(shape):
         st.lists(st.dictionaries(st.text(max_size=3), st.integers(), max_size=2), max_size=2),
     ),
 )
+@example(field="principal_point", value=[0.0, 4.49423283715579e307])  # the DLT overflowed
+@example(field="principal_point", value=[-1e308, 1e308])
 def test_bad_top_level_values_give_one_sentence(field, value):
     data = {
         "parallelograms": json.loads(json.dumps(_scene("corners"), default=lambda a: a.tolist())),

@@ -185,7 +185,10 @@ def _focal_from_plane(item: Item, pp: FloatArray) -> float | None:
     for (X, Y), (x, y) in zip(plane, xy, strict=True):  # DLT, x ~ H (X, Y, 1)
         rows.append([X, Y, 1, 0, 0, 0, -x * X, -x * Y, -x])
         rows.append([0, 0, 0, X, Y, 1, -y * X, -y * Y, -y])
-    H = np.linalg.svd(np.array(rows))[2][-1].reshape(3, 3)
+    A = np.array(rows)
+    if not np.all(np.isfinite(A)):  # a principal point near the float range overflows
+        return None
+    H = np.linalg.svd(A)[2][-1].reshape(3, 3)
     h1, h2 = H[:, 0], H[:, 1]
     a = np.array([h1[0] * h2[0] + h1[1] * h2[1], h1[0] ** 2 + h1[1] ** 2 - h2[0] ** 2 - h2[1] ** 2])
     b = np.array([h1[2] * h2[2], h1[2] ** 2 - h2[2] ** 2])
