@@ -40,10 +40,12 @@ bench: $(STAMP) chromium
 	$(PY) benchmarks/run_all.py $(ONLY)
 
 # The fuzz tests of make test (API, JSON, CSV/Parquet, CLI, sheets, Dash callbacks, HTTP)
-# with many more Hypothesis examples: FUZZ_EXAMPLES=20000 make fuzz for a night's run.
+# with many more Hypothesis examples, fresh random ones each run (make test draws the same
+# examples every time): FUZZ_EXAMPLES=20000 make fuzz for a night's run.
 FUZZ_EXAMPLES ?= 2000
 fuzz: $(STAMP)
-	PHOTOGEOM_FUZZ_EXAMPLES=$(FUZZ_EXAMPLES) $(PY) -m pytest -q -p no:cacheprovider \
+	PHOTOGEOM_FUZZ_EXAMPLES=$(FUZZ_EXAMPLES) PHOTOGEOM_HYPOTHESIS_PROFILE=explore \
+	    $(PY) -m pytest -q -p no:cacheprovider \
 	    $$(find tests -name '*fuzz*.py' | sort)
 
 # Re-resolve the lock file in a throwaway environment: the versions locked now are kept

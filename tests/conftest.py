@@ -9,6 +9,7 @@ here imports the lab, so the tests of the solver run without the extra ``[lab]``
 
 from __future__ import annotations
 
+import os
 from collections.abc import Generator
 from pathlib import Path
 from typing import Any
@@ -16,6 +17,22 @@ from typing import Any
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
+
+#: Hypothesis profiles. ``make test`` (and so CI) draws the same examples on every run
+#: ("repeatable": a red run can be run again and is red again, and a commit that passed
+#: passes on a clean clone); ``make fuzz`` explores with fresh random examples ("explore",
+#: ``PHOTOGEOM_HYPOTHESIS_PROFILE=explore``), which is where new falsifying examples are
+#: found and then pinned with ``@example``.
+HYPOTHESIS_PROFILE = os.environ.get("PHOTOGEOM_HYPOTHESIS_PROFILE", "repeatable")
+
+try:
+    from hypothesis import settings as _hypothesis_settings
+except ImportError:  # the light install's tests run without the dev extra
+    pass
+else:
+    _hypothesis_settings.register_profile("repeatable", derandomize=True, print_blob=True)
+    _hypothesis_settings.register_profile("explore", derandomize=False, print_blob=True)
+    _hypothesis_settings.load_profile(HYPOTHESIS_PROFILE)
 
 
 @pytest.hookimpl(wrapper=True)

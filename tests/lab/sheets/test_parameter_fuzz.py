@@ -180,7 +180,6 @@ numbers_as_text = st.one_of(
     max_examples=EXAMPLES,
     deadline=None,
     suppress_health_check=[HealthCheck.too_slow],
-    derandomize=True,
 )
 @given(data=st.data())
 def test_any_value_of_any_parameter(sheet: registry.Sheet, data: st.DataObject) -> None:
