@@ -5,6 +5,7 @@ OpenCV; every refusal one sentence with status 400, never a 500 (Hypothesis fuzz
 from __future__ import annotations
 
 import copy
+import io
 import json
 import math
 import os
@@ -367,3 +368,27 @@ def test_fuzzed_uploads_never_fail_the_server(client: Any, body: bytes, name: st
     response = client.post(f"/api/photo/upload?name={quote(name)}", data=body)
     assert response.status_code == 400, response.get_data()[:300]  # none of these is a photo
     refused(response)
+
+
+class _ResetStream(io.RawIOBase):
+    """A request body whose connection is reset on the first read."""
+
+    def readable(self) -> bool:
+        return True
+
+    def readinto(self, buffer: Any) -> int:
+        raise ConnectionResetError("connection reset by peer")
+
+
+@pytest.mark.parametrize("path", ["/api/photo/upload?name=a.png", "/api/photo/solve"])
+@pytest.mark.parametrize("stream", ["short", "reset"])
+def test_a_body_cut_off_is_named_not_called_unreadable(client: Any, path: str, stream: str) -> None:
+    body = io.BytesIO(b"\x89PNG\r\n\x1a\n" * 10) if stream == "short" else _ResetStream()
+    environ = {"CONTENT_LENGTH": "5000", "CONTENT_TYPE": "image/png", "wsgi.input": body}
+    answer = client.post(path, environ_overrides=environ)
+    got = 80 if stream == "short" else 0
+    assert answer.status_code == 400
+    assert answer.get_json() == {
+        "error": f"the request's body ended after {got} of its 5,000 bytes "
+        "(the upload was cut off): send it again"
+    }

@@ -232,3 +232,22 @@ def test_lab_keeps_alive_and_refuses_a_large_body_before_reading_it(lab_server):
             "error": "the request body is larger than the limit of 12,233,388 bytes"
         }
         assert closed_within(sock, 5.0)
+
+
+def test_a_body_cut_off_before_its_length_is_named_as_such(lab_server):
+    """The threaded server (``--workers 1``): werkzeug notices the short body itself."""
+    announced = 5000
+    with socket.create_connection(("127.0.0.1", lab_server.server.port), timeout=30) as sock:
+        sock.sendall(
+            b"POST /api/photo/upload?name=cut.png HTTP/1.1\r\nHost: 127.0.0.1\r\n"
+            b"Content-Type: image/png\r\nContent-Length: %d\r\n\r\n"
+            % announced
+            + b"\x89PNG\r\n\x1a\n" * 40
+        )
+        sock.shutdown(socket.SHUT_WR)
+        status, headers, body = read_response(sock)
+    assert status == 400 and headers["content-type"] == "application/json"
+    assert json.loads(body)["error"] == (
+        f"the request's body ended after 320 of its {announced:,} bytes "
+        "(the upload was cut off): send it again"
+    )

@@ -256,6 +256,33 @@ def test_malformed_requests_get_one_json_sentence(lab, request_bytes, status, ma
     assert match in error and len(error) <= 200 and "\n" not in error
 
 
+def cut_off(port: int, path: str, body: bytes, announced: int) -> bytes:
+    """POST ``body`` announced as ``announced`` bytes, then stop sending (half-close)."""
+    head = (
+        f"POST {path} HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/octet-stream\r\n"
+        f"Content-Length: {announced}\r\n\r\n"
+    ).encode()
+    with socket.create_connection(("127.0.0.1", port), timeout=30) as sock:
+        sock.sendall(head + body)
+        sock.shutdown(socket.SHUT_WR)
+        answer = b""
+        while chunk := sock.recv(65536):
+            answer += chunk
+    return answer
+
+
+@pytest.mark.parametrize("path", ["/api/photo/upload?name=cut.png", "/api/photo/solve"])
+def test_a_body_cut_off_before_its_length_is_named_as_such(lab, path):
+    photo = png_bytes((640, 480))
+    status, headers, body = split(cut_off(lab.port, path, photo[:700], len(photo)))
+    assert status == 400 and headers["content-type"] == "application/json"
+    assert json.loads(body)["error"] == (
+        f"the request's body ended after 700 of its {len(photo):,} bytes "
+        "(the upload was cut off): send it again"
+    )
+    assert upload(lab.port, photo)  # and the worker goes on serving
+
+
 def test_host_size_and_cross_site_guards_hold(lab):
     status, headers, body = lab.get("/api/frame/cameras", Host="evil.example")
     assert status == 403 and "--allow-host" in json.loads(body)["error"]

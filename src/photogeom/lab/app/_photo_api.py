@@ -15,12 +15,14 @@ origin and the body's length before these run.
 
 from __future__ import annotations
 
+import contextlib
 import logging
 from functools import cache
 from typing import Any
 
 import orjson
 from flask import Flask, Response, request
+from werkzeug.exceptions import ClientDisconnected
 
 from photogeom.errors import InputError, PhotogeomError
 from photogeom.lab.app._photo_exports import export_measurement
@@ -56,9 +58,31 @@ def _refusal(sentence: str) -> Response:
     return _json({"error": " ".join(sentence.split())[:400]}, 400)
 
 
+def _request_body() -> bytes:
+    """The request's whole body; InputError when it ended before its Content-Length.
+
+    A client that stops sending (a closed tab, a dropped connection) leaves a short body:
+    werkzeug's stream raises ``ClientDisconnected``, gunicorn's length reader simply
+    stops, so the bytes are counted here, and the answer names the cut instead of
+    calling the photo or the JSON unreadable.
+    """
+    expected = request.content_length
+    chunks = []
+    with contextlib.suppress(ClientDisconnected):
+        while chunk := request.stream.read(1 << 16):
+            chunks.append(chunk)
+    raw = b"".join(chunks)
+    if expected is not None and len(raw) < expected:
+        raise InputError(
+            f"the request's body ended after {len(raw):,} of its {expected:,} bytes "
+            "(the upload was cut off): send it again"
+        )
+    return raw
+
+
 def _body_json() -> Any:
     """The request's body as JSON; PhotogeomError (InputError) when it is not."""
-    raw = request.get_data(cache=False)
+    raw = _request_body()
     if not raw:
         raise InputError("the request has no body: send the measurement as JSON")
     try:
@@ -148,7 +172,7 @@ def register_photo_api(server: Flask) -> None:
     @server.post(PHOTO_API + "upload")
     def photo_upload() -> Response:
         try:
-            photo = decode_image_bytes(request.get_data(cache=False), request.args.get("name"))
+            photo = decode_image_bytes(_request_body(), request.args.get("name"))
         except PhotogeomError as exc:
             return _refusal(str(exc))
         PHOTOS.put(photo)
