@@ -82,11 +82,13 @@ LANE_MATH double arctan2(double y, double x) {
     const double T3P8 = 2.41421356237309504880, MOREBITS = 6.123233995736765886130E-17;
     const double PIO2 = 1.57079632679489661923, PIO4 = 0.78539816339744830962;
     const double PI = 3.14159265358979323846;
-    double t = fabs(y) / fabs(x); /* inf where x = 0 */
-    int big = t > T3P8, mid = !big && t > 0.66;
+    double ay = fabs(y), ax = fabs(x);
+    /* the range of t = |y / x| found without dividing, and the reduced argument by one
+     * division: -1 / t = -|x| / |y|, (t - 1) / (t + 1) = (|y| - |x|) / (|y| + |x|) */
+    int big = ay > T3P8 * ax, mid = !big && ay > 0.66 * ax;
     double base = big ? PIO2 : mid ? PIO4 : 0.0;
     double tiny = big ? MOREBITS : mid ? 0.5 * MOREBITS : 0.0;
-    double a = big ? -1.0 / t : mid ? (t - 1.0) / (t + 1.0) : t;
+    double a = (big ? -ax : mid ? ay - ax : ay) / (big ? ay : mid ? ay + ax : ax);
     double z = a * a;
     double p = (((-8.750608600031904122785E-1 * z - 1.615753718733365076637E1) * z -
                  7.500855792314704667340E1) * z - 1.228866684490136173410E2) * z -
@@ -95,8 +97,8 @@ LANE_MATH double arctan2(double y, double x) {
                  4.328810604912902668951E2) * z + 4.853903996359136964868E2) * z +
                1.945506571482613964425E2;
     double r = base + ((a * (z * p / q) + a) + tiny); /* atan(|y / x|) in [0, pi / 2] */
-    r = (y == 0.0) & (x == 0.0) ? 0.0 : r; /* both zero (NaN stays NaN, as in atan2) */
-    r = signbit(x) ? PI - r : r;
+    r = ay + ax == 0.0 ? 0.0 : r; /* both zero (NaN stays NaN, as in atan2) */
+    r = copysign(1.0, x) < 0.0 ? PI - r : r; /* signbit(x), in a form gcc vectorises */
     return copysign(r, y);
 }
 
@@ -207,7 +209,8 @@ LANE_MATH void opk_degrees(const double R[9], double out[3]) {
     const double deg = 180.0 / M_PI;
     double phi = arcsin(R[2] < -1.0 ? -1.0 : R[2] > 1.0 ? 1.0 : R[2]);
     int lock = sqrt(R[0] * R[0] + R[1] * R[1]) < 1e-12; /* gimbal lock */
-    double omega = lock ? arctan2(R[7], R[4]) : arctan2(-R[5], R[8]);
+    /* the arguments selected, not the angles: one arctan2 for omega in every lane */
+    double omega = arctan2(lock ? R[7] : -R[5], lock ? R[4] : R[8]);
     double kappa = lock ? 0.0 : arctan2(-R[1], R[0]);
     out[0] = omega * deg;
     out[1] = phi * deg;
@@ -839,8 +842,11 @@ static void solve_block(const Batch *B, FrameCache *cache, Py_ssize_t first, int
             int known = B->shared_known;
             if (B->obj_stride) {
                 const double *obj = B->obj + 12 * (first + j);
-                known = stepped1[j];
-                for (int k = 0; k < 12; k++) known = known && isfinite(obj[k]);
+                /* every coordinate finite, without a branch per coordinate */
+                int finite = 1;
+#pragma GCC unroll 12
+                for (int k = 0; k < 12; k++) finite &= is_finite(obj[k]);
+                known = stepped1[j] && finite;
                 if (known) frame = cached_frame(obj, cache);
             } else {
                 frame = &B->shared;
@@ -1616,10 +1622,12 @@ STAGE void lanes_covariance(const Lanes *b, const Settings *cfg, double p[4][3][
             for (int k = a + 1; k < 6; k++) LANES t[j] += W[k][a][j] * W[k][e][j];
             LANES Q[a][e][j] = t[j]; /* the inverse of A, for now */
         }
-    LANES {
+    LANES { /* the inner loops unrolled, so that gcc vectorises the loop over the lanes */
         double norm_a = 0.0, norm_inv = 0.0; /* 1-norms: the largest column sums */
+#pragma GCC unroll 6
         for (int q = 0; q < 6; q++) {
             double ca = 0.0, ci = 0.0;
+#pragma GCC unroll 6
             for (int i = 0; i < 6; i++) {
                 ca += fabs(i >= q ? A[i][q][j] : A[q][i][j]);
                 ci += fabs(i >= q ? Q[i][q][j] : Q[q][i][j]);
@@ -1629,6 +1637,7 @@ STAGE void lanes_covariance(const Lanes *b, const Settings *cfg, double p[4][3][
         }
         double cond = norm_a * norm_inv;
         int front = is_finite(cond) & (cond < 1.0 / cfg->rcond);
+#pragma GCC unroll 4
         for (int i = 0; i < 4; i++)
             front &= is_finite(p[i][0][j]) & is_finite(p[i][1][j]) & is_finite(p[i][2][j]) &
                      (p[i][2][j] < 0);
@@ -1703,23 +1712,30 @@ STAGE void lanes_opk_jacobian(const Lanes *b, double Jopk[3][6][L]) {
 STAGE void lanes_output_covariances(const Lanes *b, const double p[4][3][L],
                                     const double Q[6][6][L], double cov[REF_SECOND_FOUND][L]) {
     double Jm[12][6][L], Jd[4][6][L], Jopk[3][6][L];
-    LANES {
+    LANES { /* the inner loops unrolled, so that gcc vectorises the loop over the lanes */
         double dist[4], dd[4][6], dp[4][3][6];
+#pragma GCC unroll 4
         for (int i = 0; i < 4; i++) {
             double px = p[i][0][j], py = p[i][1][j], pz = p[i][2][j];
             double K[3][3] = {{0.0, -pz, py}, {pz, 0.0, -px}, {-py, px, 0.0}};
+#pragma GCC unroll 3
             for (int k = 0; k < 3; k++)
+#pragma GCC unroll 3
                 for (int a = 0; a < 3; a++) {
                     dp[i][k][a] = K[k][a];
                     dp[i][k][3 + a] = -b->R[a][k][j];
                 }
             dist[i] = sqrt(px * px + py * py + pz * pz);
+#pragma GCC unroll 6
             for (int a = 0; a < 6; a++)
                 dd[i][a] = (px * dp[i][0][a] + py * dp[i][1][a] + pz * dp[i][2][a]) / dist[i];
         }
         double d1 = dist[0];
+#pragma GCC unroll 4
         for (int i = 0; i < 4; i++)
+#pragma GCC unroll 6
             for (int a = 0; a < 6; a++) {
+#pragma GCC unroll 3
                 for (int k = 0; k < 3; k++)
                     Jm[3 * i + k][a][j] = dp[i][k][a] / d1 - p[i][k][j] * (dd[0][a] / (d1 * d1));
                 Jd[i][a][j] = dd[i][a] / d1 - (dist[i] / (d1 * d1)) * dd[0][a];
@@ -1869,6 +1885,7 @@ static void refine_block(const RefineBatch *B, Py_ssize_t first, int m) {
     LANES { /* a shape that is not finite (two object points on one another): the numpy
              * engine and the finite check of the result decide */
         int finite = 1;
+#pragma GCC unroll 20
         for (int k = OUT_DISTANCES; k <= OUT_ANGLE_DEG; k++) finite &= is_finite(out[k][j]);
         live[j] &= finite;
     }
