@@ -45,6 +45,7 @@ def rows_of(drawing) -> dict[str, tuple[str, str]]:
 def all_text(drawing) -> list[str]:
     out = [drawing.caption]
     for panel in drawing.panels:
+        out.append(panel.title)
         for item in panel.items:
             if isinstance(item, Table):
                 out.extend(c for row in item.rows for c in row)
@@ -157,8 +158,9 @@ def test_vanishing_points_match_the_intersection_of_image_lines() -> None:
 def test_vanishing_point_at_infinity_is_labelled_not_drawn() -> None:
     # azimuth 0 and no roll: P1P2 is parallel to the image plane and to the x axis
     d = SHEET.draw(params(sigma=0.0, cam_azimuth=0.0, focal_source="given"))
-    texts = [t for t in all_text(d) if t.startswith("V1")]
-    assert texts == ["V1 at infinity"]
+    labels = [it.text for it in d.panel("image").items if isinstance(it, Label)]
+    assert labels.count("V1") == 1  # the label of the lines; where it is, in the title
+    assert d.panel("image").title.startswith("Photo: V1 at infinity, V2 at (")
     lines = [it for it in d.panel("image").items if isinstance(it, Polyline)]
     xr = d.panel("image").x_range
     for line in lines:  # everything stays inside the panel (clipped)
@@ -177,7 +179,9 @@ def test_monte_carlo_cloud_size_and_seed() -> None:
     assert not np.allclose(a.mc_centres, c.mc_centres)
     cloud = d_cloud = SHEET.draw(params(sigma=0.5, seed=3)).panel("centre_cloud")
     pts = [it for it in d_cloud.items if isinstance(it, Points) and it.name.startswith("Monte")]
-    assert pts and len(pts[0].points) == len(a.mc_centres)
+    # a marker for every sample, NaN for the refused (the same number in every frame)
+    assert pts and len(pts[0].points) == MC_SAMPLES
+    assert np.count_nonzero(np.isfinite(pts[0].points[:, 0])) == len(a.mc_centres)
     assert cloud.kind == "plot"
 
 
@@ -259,9 +263,7 @@ def test_perpendicular_view_says_why_and_never_shows_nan(tilt: float) -> None:
     if tilt == 0.0:
         assert den[1] == "0.000e+00"
     assert abs(float(den[1])) < 1e-3 and abs(float(den[0])) < 1e-3
-    hist = d.panel("focal_histogram")
-    labels = [it.text for it in hist.items if isinstance(it, Label)]
-    assert any("stated sd" in t for t in labels)
+    assert "stated sd" in d.panel("focal_histogram").title
 
 
 def test_histogram_blows_up_towards_the_perpendicular_view() -> None:

@@ -120,44 +120,79 @@ class Solution:
 _REFINE_FROM_TRUTH_MIN_TILT = 2.0
 
 
+def resection_covariances(
+    corners: FloatArray, R: FloatArray, X0: FloatArray, c: float, focal_unknown: bool = True
+) -> FloatArray:
+    """The least-squares resection's covariance for sigma = 1 px at the truth, for K
+    cameras at once: ``(A^T A)^-1`` (K, 7, 7) of the unknowns X0, a small rotation q of
+    the camera and c ((K, 6, 6) without c when ``focal_unknown`` is False); NaN where A
+    is (nearly) rank deficient.
+
+    The observations are the eight photo coordinates ``x = -c v_x / v_z,
+    y = -c v_y / v_z`` of ``v = R^T (X - X0)`` of the four ``corners`` (4, 3); A (8, 7)
+    holds their derivatives by X0, by q (``R = R_true (I + [q]x)``, so ``dv/dq = [v]x``)
+    and by c. ``R`` (K, 3, 3) and ``X0`` (K, 3) are the true cameras.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from photogeom.lab.sheets import get_sheet
+    >>> from photogeom.lab.sheets._parallelogram_model import resection_covariances
+    >>> from photogeom.lab.sheets.parallelogram import scene_from_params
+    >>> scene = scene_from_params(get_sheet("parallelogram").resolve())
+    >>> cam = scene.camera
+    >>> cov = resection_covariances(
+    ...     scene.corners, cam.rotation_matrix[None], cam.projection_centre[None], 1200.0
+    ... )
+    >>> cov.shape, round(float(np.sqrt(cov[0, 6, 6])), 2)  # sd of c in px for 1 px noise
+    ((1, 7, 7), 30.84)
+    """
+    v = (corners[None, :, :] - X0[:, None, :]) @ R  # (K, 4, 3): R^T (X - X0) per corner
+    vx, vy, vz = v[..., 0], v[..., 1], v[..., 2]
+    zero = np.zeros_like(vx)
+    # d(x, y)/dv (K, 4, 2, 3): x = -c vx / vz, y = -c vy / vz
+    dxy_dv = -c * np.stack(
+        [
+            np.stack([1.0 / vz, zero, -vx / vz**2], axis=-1),
+            np.stack([zero, 1.0 / vz, -vy / vz**2], axis=-1),
+        ],
+        axis=-2,
+    )
+    dv_dx0 = np.broadcast_to(-R.transpose(0, 2, 1)[:, None], (len(R), 4, 3, 3))
+    dv_dq = np.zeros((*v.shape, 3))  # [v]x: the cross-product matrix of each v
+    dv_dq[..., 0, 1], dv_dq[..., 0, 2], dv_dq[..., 1, 2] = -vz, vy, -vx
+    dv_dq[..., 1, 0], dv_dq[..., 2, 0], dv_dq[..., 2, 1] = vz, -vy, vx
+    parts = [dxy_dv @ dv_dx0, dxy_dv @ dv_dq]
+    if focal_unknown:
+        parts.append(-np.stack([vx / vz, vy / vz], axis=-1)[..., None])  # d(x, y)/dc
+    A = np.concatenate(parts, axis=-1).reshape(len(R), 8, -1)
+    singular = np.linalg.svd(A, compute_uv=False)
+    good = np.all(np.isfinite(singular), axis=-1) & (singular[:, -1] > 1e-10 * singular[:, 0])
+    cov = np.full((len(R), A.shape[-1], A.shape[-1]), np.nan)
+    if np.any(good):
+        At = A[good].transpose(0, 2, 1)
+        cov[good] = np.linalg.inv(At @ A[good])
+    return cov
+
+
 def _refined_from_truth(
     scene: Scene, source: str
 ) -> tuple[FloatArray | None, float | None, str] | None:
     """The refinement's covariance of X0 and sd of c for sigma = 1 px at the true
     solution of the noise-free photo, where the whole solution converges.
 
-    With the four object points known the refinement is a resection: unknowns X0, R and
-    c, observations the eight photo coordinates ``x = -c v_x / v_z, y = -c v_y / v_z``
-    of ``v = R^T (X - X0)`` (the shape condition of ``source`` follows from the object
-    points and adds nothing). At its solution it states ``(A^T A)^-1`` for sigma = 1, A
-    (8, 7) the derivatives of the photo coordinates by X0, a small rotation ``q`` of the
-    camera (``R = R_true (I + [q]x)``, so ``dv/dq = [v]x``) and c: computed here in
-    closed form, equal to what :func:`photogeom.parallelogram.refine_parallelogram`
-    started at the truth states (tests/lab/sheets/test_parallelogram.py), at a tenth of
-    its time. None when A is (nearly) rank deficient: then ask the whole solution."""
+    With the four object points known the refinement is a resection (the shape
+    condition of ``source`` follows from the object points and adds nothing): at its
+    solution it states ``(A^T A)^-1`` for sigma = 1 (:func:`resection_covariances`),
+    equal to what :func:`photogeom.parallelogram.refine_parallelogram` started at the
+    truth states (tests/lab/sheets/test_parallelogram.py), at a tenth of its time. None
+    when A is (nearly) rank deficient: then ask the whole solution."""
     cam = scene.camera
-    R, c = cam.rotation_matrix, scene.focal_length
-    v = (scene.corners - cam.projection_centre) @ R  # (4, 3): R^T (X - X0) per corner
-    vx, vy, vz = v[:, 0], v[:, 1], v[:, 2]
-    zero = np.zeros(4)
-    # d(x, y)/dv (4, 2, 3): x = -c vx / vz, y = -c vy / vz
-    dxy_dv = -c * np.stack(
-        [
-            np.stack([1.0 / vz, zero, -vx / vz**2], axis=-1),
-            np.stack([zero, 1.0 / vz, -vy / vz**2], axis=-1),
-        ],
-        axis=1,
-    )
-    dv_dx0 = np.broadcast_to(-R.T, (4, 3, 3))
-    dv_dq = np.zeros((4, 3, 3))  # [v]x: the cross-product matrix of each v
-    dv_dq[:, 0, 1], dv_dq[:, 0, 2], dv_dq[:, 1, 2] = -vz, vy, -vx
-    dv_dq[:, 1, 0], dv_dq[:, 2, 0], dv_dq[:, 2, 1] = vz, -vy, vx
-    dxy_dc = -np.stack([vx / vz, vy / vz], axis=-1)[..., None]  # (4, 2, 1)
-    A = np.concatenate([dxy_dv @ dv_dx0, dxy_dv @ dv_dq, dxy_dc], axis=-1).reshape(8, 7)
-    singular = np.linalg.svd(A, compute_uv=False)
-    if not np.all(np.isfinite(singular)) or singular[-1] <= 1e-10 * singular[0]:
+    cov = resection_covariances(
+        scene.corners, cam.rotation_matrix[None], cam.projection_centre[None], scene.focal_length
+    )[0]
+    if not np.all(np.isfinite(cov)):
         return None
-    cov = np.linalg.inv(A.T @ A)
     return cov[:3, :3], float(np.sqrt(cov[6, 6])), ""
 
 

@@ -39,9 +39,7 @@ def pair_overview_layers(pair: PairSolution, scene: Scene) -> list[tuple[Any, St
 def pair_photo_panel(pair: PairSolution) -> Panel:
     """The second photo: corners, vanishing points (its own focal length)."""
     c2 = float(pair.camera.principal_distance)
-    return photo_panel(
-        pair.observed, c2, key="image_2", title=f"Second photo (c = {c2:,.0f} px, given)"
-    )
+    return photo_panel(pair.observed, c2, key="image_2", title=f"Photo 2 (c = {c2:,.0f} px, given)")
 
 
 def _basis(pair: PairSolution) -> FloatArray:

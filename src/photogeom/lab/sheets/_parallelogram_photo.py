@@ -1,12 +1,16 @@
 """The photo panel of sheet "parallelogram": corners, vanishing points and the lines through
-them, and labels placed where they hide nothing."""
+them, and labels placed where they hide nothing.
+
+While a key is held the labels keep their texts and anchors (P1..P4, V1, V2, centred):
+only their positions move, which the lab draws without working out the traces again.
+Where the vanishing points are ("V1 at (-3,145, 1,393)", "V2 at infinity") is said by the
+panel's title, which the lab rewrites in place."""
 
 from __future__ import annotations
 
-import itertools
 import math
 from functools import lru_cache
-from typing import Literal, NamedTuple
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -213,59 +217,43 @@ def _place_labels(
 ) -> list[Label]:
     """The vanishing-point labels inside the panel, clear of the obstacle points, of the
     labels already placed (``taken``) and of each other, each as near as possible to its
-    point. Each label is on one line or broken after the name ("V2 at" over the
-    coordinates); every order of placement and choice of breaks is tried (at most 2 x 4
-    combinations) and the one covering the fewest points (a margin of a third of a line)
-    wins, one-line labels preferred on a tie."""
-    variants: list[list[list[str]]] = []
-    for text, _, _ in labels:
-        v = [[text]]
-        if " at (" in text:
-            head, tail = text.split(" at (", 1)
-            v.append([head + " at", "(" + tail])
-        variants.append(v)
-    spots = [
-        [_spots(v, lab[2], obstacles, box) for v in vs]
-        for vs, lab in zip(variants, labels, strict=True)
-    ]
+    point (a label whose point is NaN: at NaN, drawn nowhere). Both orders of placement
+    are tried and the one covering the fewest points (a margin of a third of a line)
+    wins. Each label is anchored at its centre, so that the anchor never changes."""
+    placeable = [i for i, lab in enumerate(labels) if np.isfinite(lab[2]).all()]
+    spots = {i: _spots([labels[i][0]], labels[i][2], obstacles, box) for i in placeable}
     pad = _LINE_H * (box[3] - box[2]) / 3
-    best: tuple[float, int] | None = None
-    plan: list[tuple[int, list[str], tuple[float, float], float]] = []
-    orders = [list(range(len(labels))), list(range(len(labels)))[::-1]]
-    for order in orders:
-        for breaks in itertools.product(*(range(len(variants[i])) for i in order)):
-            placed = list(taken)
-            total, trial = 0.0, []
-            for i, b in zip(order, breaks, strict=True):
-                lines = variants[i][b]
-                pos, lb, sign, hits = _best_spot(spots[i][b], placed, pad)
-                placed.append(lb)
-                total += hits
-                trial.append((i, lines, pos, sign))
-            score = (total, sum(breaks))
-            if best is None or score < best:
-                best, plan = score, trial
-            if best == (0.0, 0):  # every label clear on one line: nothing beats it
-                break
-        if best == (0.0, 0):
+    best: tuple[float, list[tuple[int, tuple[float, float, float, float]]]] | None = None
+    for order in (placeable, placeable[::-1]):
+        placed, total, trial = list(taken), 0.0, []
+        for i in order:
+            _, lb, _, hits = _best_spot(spots[i], placed, pad)
+            placed.append(lb)
+            total += hits
+            trial.append((i, lb))
+        if best is None or total < best[0]:
+            best = (total, trial)
+        if total == 0.0:  # every label clear: nothing beats it
             break
+    where = dict(best[1]) if best is not None else {}
     out: list[Label] = []
-    dy = _LINE_H * (box[3] - box[2])
-    for i, lines, (x, y), sign in sorted(plan, key=lambda t: t[0]):
-        anchor: Literal["left", "right"] = "left" if sign > 0 else "right"
-        top = y + 0.5 * dy * (len(lines) - 1)
-        out.extend(Label((x, top - k * dy), t, labels[i][1], anchor) for k, t in enumerate(lines))
+    for i, (text, style, _) in enumerate(labels):
+        b = where.get(i, (math.nan,) * 4)
+        out.append(Label(((b[0] + b[1]) / 2, (b[2] + b[3]) / 2), text, style, "center"))
     return out
 
 
 def _vp_items(
     photo: FloatArray, vp: FloatArray, box: tuple[float, float, float, float]
-) -> tuple[list[Item], list[tuple[str, Style, tuple[float, float]]]]:
+) -> tuple[list[Item], list[tuple[str, Style, tuple[float, float]]], str]:
     """Lines from the corners to each vanishing point, clipped to the box, the marker of a
-    vanishing point inside the box, and the labels still to be placed (text, style, the
-    point they belong near): placed by :func:`_image_panel` once every line is known."""
+    vanishing point inside the box, the labels still to be placed (text, style, the point
+    they belong near: the vanishing point inside the panel, else where its lines leave
+    it), placed by :func:`photo_panel` once every line is known, and where the vanishing
+    points are ("V1 at (-3,145, 1,393), V2 at infinity")."""
     items: list[Item] = []
     labels: list[tuple[str, Style, tuple[float, float]]] = []
+    where: list[str] = []
     span = max(box[1] - box[0], box[3] - box[2])
     pairs = (((0, 1), (3, 2)), ((0, 3), (1, 2)))
     for k, (style, pair) in enumerate(zip((_VP1, _VP2), pairs, strict=True)):
@@ -303,12 +291,16 @@ def _vp_items(
                 name,
             )
         )
+        near = (math.nan, math.nan)  # no line in the panel: the label is drawn nowhere
         if inside:
-            labels.append((name, text_style, (float(x / w), float(y / w))))
+            near = (float(x / w), float(y / w))
         elif exits:
-            where = "at infinity" if abs(w) <= 1e-12 else f"at ({x / w:,.0f}, {y / w:,.0f})"
-            labels.append((f"{name} {where}", text_style, (float(exits[0][0]), float(exits[0][1]))))
-    return items, labels
+            near = (float(exits[0][0]), float(exits[0][1]))
+        labels.append((name, text_style, near))
+        where.append(
+            f"{name} at infinity" if abs(w) <= 1e-12 else f"{name} at ({x / w:,.0f}, {y / w:,.0f})"
+        )
+    return items, labels, ", ".join(where)
 
 
 def _corner_labels(photo: FloatArray, box: tuple[float, float, float, float]) -> list[Item]:
@@ -323,10 +315,12 @@ def _corner_labels(photo: FloatArray, box: tuple[float, float, float, float]) ->
         n = float(np.linalg.norm(d))
         d = d / n if n > 0 else np.array([1.0, 0.0])
         pos = p + off * d
-        anchor: Literal["left", "right", "center"] = (
-            "left" if d[0] > 0.3 else "right" if d[0] < -0.3 else "center"
-        )
-        out.append(Label((float(pos[0]), float(pos[1])), f"P{i + 1}", anchor=anchor))
+        # beside the marker on the side it points to (the text's half width further
+        # out), anchored at its centre: the anchor stays while the corner moves
+        side = 1.0 if d[0] > 0.3 else -1.0 if d[0] < -0.3 else 0.0
+        text = f"P{i + 1}"
+        x = float(pos[0]) + side * 0.5 * _CHAR_W * (box[1] - box[0]) * len(text)
+        out.append(Label((x, float(pos[1])), text, anchor="center"))
     return out
 
 
@@ -338,7 +332,7 @@ def image_panel(sol: Solution, extra: tuple[Item, ...] = ()) -> Panel:
         sol.observed,
         float(sol.result.focal_length),
         key="image",
-        title="Photo: corners and vanishing points",
+        title="Photo",
         extra=extra,
     )
 
@@ -353,7 +347,8 @@ def photo_panel(
 ) -> Panel:
     """A photo of the parallelogram (corners ``observed`` (4, 2) in pixels, y up) with
     its frame, vanishing points (for ``focal_length``) and labels, as :func:`image_panel`
-    draws it; ``extra`` items are drawn last and kept clear of the labels."""
+    draws it, titled ``title`` and where the vanishing points are; ``extra`` items are
+    drawn last and kept clear of the labels."""
     W, H = FRAME_SIZE
     box = (-W, W, -0.75 * W, 0.75 * W)
     _, vp = vanishing_points(observed, focal_length)
@@ -361,7 +356,7 @@ def photo_panel(
         [[-W / 2, -H / 2], [W / 2, -H / 2], [W / 2, H / 2], [-W / 2, H / 2], [-W / 2, -H / 2]]
     )
     quad = np.vstack([observed, observed[:1]])
-    vp_lines, vp_labels = _vp_items(observed, vp, box)
+    vp_lines, vp_labels, where = _vp_items(observed, vp, box)
     corner_labels = _corner_labels(observed, box)
     items: list[Item] = [
         Polyline(frame, FRAME, "photo frame"),
@@ -385,7 +380,7 @@ def photo_panel(
     items.extend(_place_labels(vp_labels, obstacles, taken, box))
     return Panel(
         key=key,
-        title=title,
+        title=f"{title}: {where}",
         kind="image",
         items=tuple(items),
         x_label="x [px]",

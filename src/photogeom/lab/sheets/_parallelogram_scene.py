@@ -24,6 +24,7 @@ __all__ = [
     "camera_rotation",
     "diagonal_ratio",
     "known_shape_text",
+    "parallelogram_corners",
     "problem_fields",
     "scene_from_params",
 ]
@@ -114,16 +115,29 @@ def scene_from_params(params: Mapping[str, ParamValue]) -> Scene:
     return _scene(tuple(float(params[k]) for k in GEOMETRY_KEYS))
 
 
+def parallelogram_corners(width: float, height: float, angle_deg: float) -> FloatArray:
+    """P1..P4 (4, 3) on the ground Z = 0: P1 at the origin, P1P2 along X (``width``),
+    P1P4 at ``angle_deg`` from it (``height``).
+
+    Examples
+    --------
+    >>> from photogeom.lab.sheets._parallelogram_scene import parallelogram_corners
+    >>> parallelogram_corners(4.0, 3.0, 90.0).round(12).tolist()[2]
+    [4.0, 3.0, 0.0]
+    """
+    a = math.radians(angle_deg)
+    p2 = np.array([width, 0.0, 0.0])
+    p4 = np.array([height * math.cos(a), height * math.sin(a), 0.0])
+    return np.stack([np.zeros(3), p2, p2 + p4, p4])
+
+
 @lru_cache(maxsize=64)
 def _scene(key: tuple[float, ...]) -> Scene:
     """:func:`scene_from_params` of ``key`` (GEOMETRY_KEYS' order), once; read-only."""
     params = dict(zip(GEOMETRY_KEYS, key, strict=True))
     w, h = float(params["pg_width"]), float(params["pg_height"])
     angle = float(params["pg_angle"])
-    a = math.radians(angle)
-    p2 = np.array([w, 0.0, 0.0])
-    p4 = np.array([h * math.cos(a), h * math.sin(a), 0.0])
-    corners = np.stack([np.zeros(3), p2, p2 + p4, p4])
+    corners = parallelogram_corners(w, h, angle)
     centre = corners.mean(axis=0)
     R = camera_rotation(
         math.radians(float(params["cam_tilt"])),

@@ -65,6 +65,7 @@ from photogeom.lab.sheets._parallelogram_pair_view import (
     pair_table,
 )
 from photogeom.lab.sheets._parallelogram_photo import FRAME, OUTLINE, image_panel
+from photogeom.lab.sheets._parallelogram_ranges import ROOM, OptimumSpread, optimum_spread
 from photogeom.lab.sheets._parallelogram_readout import readout_rows
 from photogeom.lab.sheets.base import Parameter, ParamValue, Sheet
 from photogeom.lab.sheets.viewing import overview_panel, view_parameters
@@ -173,7 +174,7 @@ def _overview_panel(
         model = X0 + scale * m @ R.T
         model = np.vstack([model, model[:1]])
     layers.append((model, _MODEL, "model at arbitrary scale"))
-    layers.append((sol.mc_centres if len(sol.mc_centres) else _NAN3, _CLOUD, "Monte Carlo centres"))
+    layers.append((_mc_rows(sol), _CLOUD, "Monte Carlo centres"))
     ellipsoid = _NAN3
     if sol.stated_centre_cov is not None and sol.sigma > 0:
         ellipsoid = _ellipsoid_lines(X0, sol.stated_centre_cov, 2.0)
@@ -199,11 +200,11 @@ def _gauss(x: FloatArray, mean: float, sd: float) -> FloatArray:
     return np.exp(-0.5 * ((x - mean) / sd) ** 2) / (sd * math.sqrt(2 * math.pi))
 
 
-def _histogram(items: list[Item], x_range: tuple[float, float], y_top: float) -> Panel:
+def _histogram(items: list[Item], x_range: tuple[float, float], y_top: float, title: str) -> Panel:
     """The panel of the focal lengths' histogram (c - c_true in px, counts)."""
     return Panel(
         key="focal_histogram",
-        title="Focal length of 200 noisy photos",
+        title=title,
         kind="plot",
         items=tuple(items),
         x_label="c - c_true [px]",
@@ -214,22 +215,38 @@ def _histogram(items: list[Item], x_range: tuple[float, float], y_top: float) ->
     )
 
 
-def _histogram_panel(sol: Solution) -> Panel:
-    """The Monte Carlo's focal lengths beside the stated normal density.
+def _histogram_axes(sol: Solution, spread: OptimumSpread | None) -> tuple[float, float]:
+    """The half range (px) and the top (count) of the histogram.
 
-    The axes take the steps of :func:`nice_ceil`: +-4 stated sd at least, and the top
-    the expected count of the highest bin with room above. That count depends only on
-    how many sd the range spans (0.08 n to 0.11 n for the 40 bins over +-4 to +-5.3 sd
-    the ladder gives), so a held key that moves the sd a little moves the bars and the
-    curve, not the axes.
-    """
+    The half range is 4 ROOM times the optimum's sd of c averaged over the azimuths
+    (:mod:`~photogeom.lab.sheets._parallelogram_ranges`), at most c/2, the top the
+    expected count of the highest of the 40 bins for a normal of that sd with room for
+    the noise of the counts (2 sd of a Poisson count): the same for every sd. Steps of
+    :func:`nice_ceil`; the same at every azimuth, roll and seed."""
+    c = sol.scene.focal_length
+    expected = MC_SAMPLES * (8.0 * ROOM / 40) / math.sqrt(2 * math.pi)
+    if sol.sigma <= 0:  # no noise: nothing but the true c
+        half = nice_ceil(0.005 * c)
+    elif spread is None or not math.isfinite(spread.focal_sd):  # c nowhere determined
+        half = 0.5 * c
+    else:
+        half = min(nice_ceil(max(4.0 * ROOM * spread.focal_sd * sol.sigma, 0.005 * c)), 0.5 * c)
+    return half, nice_ceil(1.2 * (expected + 2.0 * math.sqrt(expected)))
+
+
+def _histogram_panel(sol: Solution, spread: OptimumSpread | None) -> Panel:
+    """The Monte Carlo's focal lengths beside the stated normal density, on the axes of
+    :func:`_histogram_axes` (a held key on the azimuth moves the bars and the curve, not
+    the axes: towards 0, 90, ... degrees the bars flatten and spread out of the panel).
+    Should a bin be higher than the top, the top is raised to hold it."""
     c = sol.scene.focal_length
     items: list[Item] = []
+    title = f"c of {MC_SAMPLES} noisy photos"
     if sol.source == "given":
         items.append(Label((0.0, 0.5), "focal length given: nothing to estimate", anchor="center"))
-        return _histogram(items, (-1.0, 1.0), 1.0)
+        return _histogram(items, (-1.0, 1.0), 1.0, title)
     sd = sol.stated_focal_sd
-    half = 0.5 * c if sd is None else min(nice_ceil(max(4.0 * sd, 0.005 * c)), 0.5 * c)
+    half, top = _histogram_axes(sol, spread)
     edges = np.linspace(-half, half, 41)
     dev = sol.mc_focal - c
     counts, _ = np.histogram(dev, bins=edges)
@@ -247,56 +264,50 @@ def _histogram_panel(sol: Solution) -> Panel:
         )
     )
     density = _NAN2
-    # the highest bin's count, +-5.3 sd in 40 bins; without noise or a stated sd (c not
-    # determinable: the samples spread over the whole range) the counts alone
-    expected = 0.11 * MC_SAMPLES if sd is not None and sol.sigma > 0 else 0.0
     if sd is not None and sd > 0 and sol.sigma > 0:
         x = np.linspace(-half, half, 121)
-        dens = MC_SAMPLES * (edges[1] - edges[0]) * _gauss(x, 0.0, sd)
-        expected = max(expected, float(dens.max()))
-        density = np.column_stack([x, dens])
+        density = np.column_stack([x, MC_SAMPLES * (edges[1] - edges[0]) * _gauss(x, 0.0, sd)])
     items.append(Polyline(density, _ELLIPSE, "stated normal density"))
-    # room for the noise of the bins' counts (2 sd of a Poisson count) and the notes
-    top = nice_ceil(1.2 * max(expected + 2.0 * math.sqrt(expected), counts.max(initial=1)))
+    if counts.max(initial=0) > 0.9 * top:
+        top = nice_ceil(1.2 * counts.max())
     items.append(Polyline(np.array([[0.0, 0.0], [0.0, 0.8 * top]]), _TRUE, "true c"))
-    ok = len(sol.mc_focal)
-    note = [f"{ok} of {MC_SAMPLES} solved"]
-    if outside:
-        note.append(f"{outside} outside ±{half:,.0f} px")
-    if sol.mc_failed:
-        note.append(f"{sol.mc_failed} failed")
     if sol.sigma <= 0:
-        note = ["sigma = 0: no noise"]
-    items.append(Label((-half, 0.915 * top), ", ".join(note), anchor="left"))
-    sd_text = "not determinable" if sd is None else f"{sd:,.2f} px"
-    items.append(Label((half, 0.965 * top), f"stated sd {sd_text}", anchor="right"))
-    return _histogram(items, (-half, half), top)
+        items.append(Label((-half, 0.94 * top), "sigma = 0: no noise", anchor="left"))
+        return _histogram(items, (-half, half), top, title)
+    # the numbers in the title, which the lab rewrites in place while a key is held
+    notes = [f"stated sd {'not determinable' if sd is None else f'{sd:,.2f} px'}"]
+    if outside:
+        notes.append(f"{outside} outside")
+    if sol.mc_failed:
+        notes.append(f"{sol.mc_failed} failed")
+    return _histogram(items, (-half, half), top, f"{title}: {', '.join(notes)}")
 
 
-def _cloud_panel(sol: Solution) -> Panel:
+def _cloud_panel(sol: Solution, spread: OptimumSpread | None) -> Panel:
     """The Monte Carlo's centres in the plane of the stated covariance's two largest
-    principal axes with its 1- and 2-sigma ellipses; the range +-3 sd of the largest
-    axis at least, in the steps of :func:`nice_ceil` (the axes stay while a held key
-    changes the spread a little)."""
+    principal axes with its 1- and 2-sigma ellipses; the range 3 ROOM times the
+    optimum's largest principal sd at its worst azimuth
+    (:mod:`~photogeom.lab.sheets._parallelogram_ranges`), in the steps of
+    :func:`nice_ceil`: the same at every azimuth, roll and seed, so a held key moves the
+    cloud and the ellipses, not the axes."""
     X0 = sol.scene.camera.projection_centre
     cov = sol.stated_centre_cov
     rings = [_NAN2, _NAN2]
-    if cov is None or sol.sigma <= 0:
-        basis = np.eye(3)[:, :2]
-        half = 0.01
-    else:
+    basis = np.eye(3)[:, :2]
+    if cov is not None and sol.sigma > 0:
         vals, vecs = np.linalg.eigh(cov)
         basis = vecs[:, ::-1][:, :2]
-        half = 3.0 * math.sqrt(max(float(vals[-1]), 1e-30))
         t = np.linspace(0, 2 * np.pi, 97)
         circle = np.column_stack([np.cos(t), np.sin(t)])
         rings = [100 * circle * (k * np.sqrt(vals[::-1][:2])) for k in (1.0, 2.0)]
+    half = 0.01  # m: no noise, or no view in which X0 is determined
+    if spread is not None and sol.sigma > 0:
+        half = 3.0 * ROOM * spread.centre_sd * sol.sigma
     items: list[Item] = [
         Polyline(ring, _ELLIPSE, f"stated {k}-sigma ellipse")
         for k, ring in zip("12", rings, strict=True)
     ]
-    xy = (sol.mc_centres - X0) @ basis if len(sol.mc_centres) else _NAN2
-    items.append(Points(100 * xy, _CLOUD, "Monte Carlo centres"))
+    items.append(Points(100 * (_mc_rows(sol) - X0) @ basis, _CLOUD, "Monte Carlo centres"))
     items.append(Points(np.zeros((1, 2)), _CENTRE, "true projection centre"))
     h = nice_ceil(100 * half)
     return Panel(
@@ -310,6 +321,15 @@ def _cloud_panel(sol: Solution) -> Panel:
         y_range=(-h, h),
         equal_aspect=True,
     )
+
+
+def _mc_rows(sol: Solution) -> FloatArray:
+    """The Monte Carlo's centres (MC_SAMPLES, 3), a NaN row for every sample not
+    solved: as many markers in every frame, so a cloud drawn as one image stays one
+    image when some samples are refused (the lab's fast path keeps the structure)."""
+    rows = np.full((MC_SAMPLES, 3), np.nan)
+    rows[: len(sol.mc_centres)] = sol.mc_centres
+    return rows
 
 
 CAPTION = (
@@ -349,6 +369,7 @@ def draw(params: Mapping[str, ParamValue]) -> Drawing:
     ['image', 'overview', 'focal_histogram', 'centre_cloud', 'readout']
     """
     sol = solve(params)
+    spread = optimum_spread(params)
     table = Table(
         ("quantity", "recovered", "true"),
         readout_rows(sol),
@@ -377,8 +398,8 @@ def draw(params: Mapping[str, ParamValue]) -> Drawing:
             image_panel(sol, extra),
             *(() if pair is None else (pair_photo_panel(pair),)),
             _overview_panel(sol, params, pair),
-            _histogram_panel(sol),
-            _cloud_panel(sol),
+            _histogram_panel(sol, spread),
+            _cloud_panel(sol, spread),
             *(() if pair is None else (pair_cloud_panel(pair),)),
             readout,
             *more,
