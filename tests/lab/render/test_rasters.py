@@ -4,6 +4,7 @@ defect 8: with 30 clients on the resampling sheet 31 % of raster fetches got 404
 
 from __future__ import annotations
 
+import base64
 import io
 
 import numpy as np
@@ -12,8 +13,15 @@ import pytest
 from PIL import Image
 
 from photogeom.errors import InputError
+from photogeom.lab.drawing import Raster
 from photogeom.lab.render import _plotly_rasters
-from photogeom.lab.render.plotly import RASTERS, RasterStore, frame_payload, raster_png
+from photogeom.lab.render.plotly import (
+    INLINE_RASTER_BYTES,
+    RASTERS,
+    RasterStore,
+    frame_payload,
+    raster_png,
+)
 from photogeom.lab.sheets import get_sheet
 
 
@@ -101,3 +109,23 @@ def test_unchanged_raster_keeps_its_url() -> None:
     a = raster_keys("stereo_pair", {})
     b = raster_keys("stereo_pair", {"view_kappa": 40.0})
     assert a and a == b
+
+
+def test_small_rasters_go_inline_when_asked() -> None:
+    """frame_payload(inline_rasters=N): the resampling sheet's crops (a few kB of PNG each)
+    travel in the frame as data URIs that decode to their pixels exactly; its overview
+    (about 17 kB) keeps its URL; by default every raster has a URL."""
+    drawing = get_sheet("resampling").draw({"angle": 33.0})
+    rasters = [it for p in drawing.panels for it in p.items if isinstance(it, Raster)]
+    plain = orjson.loads(frame_payload(drawing))["layout"]["images"]
+    assert all(im["source"].startswith("/api/raster/") for im in plain)
+    images = orjson.loads(frame_payload(drawing, inline_rasters=INLINE_RASTER_BYTES))
+    sources = [im["source"] for im in images["layout"]["images"]]
+    assert sources[0] == plain[0]["source"]  # the overview: by URL
+    assert len(sources) == len(rasters) == 4
+    for source, raster in zip(sources[1:], rasters[1:], strict=True):
+        head, _, data = source.partition(",")
+        assert head == "data:image/png;base64"
+        png = base64.b64decode(data)
+        assert len(png) <= INLINE_RASTER_BYTES
+        np.testing.assert_array_equal(np.asarray(Image.open(io.BytesIO(png))), raster.image)

@@ -21,7 +21,7 @@ from hypothesis import strategies as st
 from photogeom.errors import InputError
 from photogeom.lab.drawing import Drawing, Panel, Points, Polyline, Style
 from photogeom.lab.render.plotly import PANEL_HEIGHT, SIMPLIFY_PX, figure_dict, frame_payload
-from photogeom.lab.render.simplify import simplify_polyline
+from photogeom.lab.render.simplify import drop_specks, simplify_polyline
 from photogeom.lab.sheets import all_sheets, get_sheet
 
 
@@ -263,5 +263,86 @@ def test_every_sheet_payload_keeps_its_traces_and_breaks(sheet):
     for a, b in zip(full, sent, strict=True):
         assert a.keys() == b.keys()
         if "x" in a and a.get("mode") == "lines":
-            assert sum(v is None for v in a["x"]) == sum(v is None for v in b["x"])
+            # every part is sent but the points (parts of zero length: drop_specks)
+            xy = np.column_stack([np.array(a[k], dtype=float) for k in ("x", "y")])
+            whole = parts(xy)
+            points = sum(1 for part in whole if np.ptp(part, axis=0).max() == 0.0)
+            sent_xy = np.column_stack([np.array(b[k], dtype=float) for k in ("x", "y")])
+            assert len(parts(sent_xy)) == len(whole) - points
             assert len(b["x"]) <= len(a["x"])
+
+
+def reference_specks_dropped(points: np.ndarray, tx: float, ty: float) -> np.ndarray:
+    """drop_specks by plain loops: the parts with a vertex beyond (tx, ty) of their first,
+    one NaN row between them."""
+    kept = [
+        part
+        for part in parts(points)
+        if (np.abs(part[:, 0] - part[0, 0]) > tx).any()
+        or (np.abs(part[:, 1] - part[0, 1]) > ty).any()
+    ]
+    if not kept:
+        return np.empty((0, 2))
+    gap = np.full((1, 2), np.nan)
+    return np.concatenate([row for part in kept for row in (part, gap)][:-1])
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    st.lists(
+        st.tuples(
+            st.integers(0, 4),  # vertices of the part (0: an extra NaN row)
+            st.floats(0.0, 3.0),  # its size in tolerances
+            st.integers(0, 2**31 - 1),
+        ),
+        max_size=12,
+    ),
+    st.booleans(),
+)
+def test_drop_specks_keeps_exactly_the_parts_larger_than_the_tolerance(spec, nan_ends):
+    tx, ty = 0.1, 0.02
+    rows = [np.full((1, 2), np.nan)] if nan_ends else []
+    for n, size, seed in spec:
+        if n == 0:
+            rows.append(np.full((1, 2), np.nan))
+            continue
+        rng = np.random.default_rng(seed)
+        start = rng.uniform(-5, 5, 2)
+        rows.append(start + rng.uniform(-1, 1, (n, 2)) * size * np.array([tx, ty]))
+        rows.append(np.full((1, 2), np.nan))
+    if not nan_ends and rows:
+        rows.pop()
+    points = np.concatenate(rows) if rows else np.empty((0, 2))
+    out = drop_specks(points, (tx, ty))
+    expected = reference_specks_dropped(points, tx, ty)
+    if len(out) == len(points) and out is points:  # nothing dropped: the input itself
+        assert len(parts(points)) == len(parts(expected))
+        return
+    np.testing.assert_array_equal(out, expected)
+
+
+def test_drop_specks_returns_the_input_when_nothing_is_a_speck():
+    line = np.array([[0.0, 0.0], [1.0, 0.0], [np.nan, np.nan], [2.0, 2.0], [2.0, 3.0]])
+    assert drop_specks(line, 0.1) is line
+    dots = np.array([[1.0, 1.0], [1.0, 1.0], [np.nan, np.nan], [5.0, 5.0]])
+    assert drop_specks(dots, 0.1).shape == (0, 2)
+    with pytest.raises(InputError, match="tolerance"):
+        drop_specks(line, 0.0)
+
+
+def test_zero_parallax_vectors_are_not_sent_and_real_ones_are():
+    """The push-broom restitution without orientation errors has 175 parallax vectors
+    of zero length: none is sent (nothing of them is drawn: plotly.js strokes with
+    butt caps); with an error every vector is sent, vertex for vertex."""
+    sheet = get_sheet("pushbroom")
+
+    def parallax(values, **kwargs):
+        data = orjson.loads(frame_payload(sheet.draw(sheet.resolve(values)), **kwargs))["data"]
+        (trace,) = [t for t in data if t["name"] == "parallax (exaggerated)"]
+        return np.column_stack([np.array(trace[k], dtype=float) for k in ("x", "y")])
+
+    assert parallax({}).shape == (0, 2)
+    assert len(parts(parallax({}, simplify_px=None))) == 175  # the full figure: all of them
+    moved = parallax({"f_domega": 0.5})
+    np.testing.assert_array_equal(moved, parallax({"f_domega": 0.5}, simplify_px=None))
+    assert len(parts(moved)) == 175 and np.ptp(moved[:2], axis=0).max() > 0

@@ -23,6 +23,7 @@ from photogeom.lab.render._plotly_png import png
 __all__ = [
     "CLOUD_OVERSAMPLE",
     "DENSE_MARKERS",
+    "INLINE_RASTER_BYTES",
     "MAX_KEY_CHARS",
     "RASTERS",
     "RasterStore",
@@ -35,6 +36,14 @@ __all__ = [
 ]
 
 
+#: The lab's bound for rasters sent inline (``frame_payload(inline_rasters=...)``): a
+#: raster whose PNG has at most this many bytes travels in the frame even where the figure
+#: references rasters by URL. plotly.js draws a layout image given by URL by
+#: loading it, painting it on a canvas and encoding the canvas as a PNG data URI again
+#: (for every new URL: every frame, for a raster that changes with the parameter held),
+#: besides the request; an inline PNG goes to the SVG as it is. Larger rasters keep
+#: their URL, so frames stay small and unchanged pictures are fetched once.
+INLINE_RASTER_BYTES = 8192
 #: The longest raster key accepted (a digest and a recipe of a few hundred characters).
 MAX_KEY_CHARS = 4096
 _DIGEST_CHARS = 32
@@ -188,6 +197,12 @@ class RasterStore:
         with self._lock:
             return self._keep(digest, url_key, png)
 
+    def held(self, key: str) -> bytes | None:
+        """The PNG bytes of ``key`` if the store holds them (never redrawn), else None."""
+        digest = str(key).partition("-")[0]
+        with self._lock:
+            return self._png.get(digest)
+
     def get(self, key: str) -> bytes | None:
         """The PNG bytes of a raster, redrawn when it is not held; None when the key is
         unknown, malformed or its sheet no longer draws these pixels."""
@@ -309,28 +324,56 @@ def encode_png(image: NDArray[np.uint8]) -> bytes:
     return png(image)
 
 
+def _data_uri(png: bytes) -> str:
+    return "data:image/png;base64," + base64.b64encode(png).decode("ascii")
+
+
 def png_data_uri(image: NDArray[np.uint8]) -> str:
     """The image as an inline ``data:image/png;base64,...`` URI (encoded once, kept in
     :data:`RASTERS`)."""
     png = RASTERS.get(RASTERS.put(image))
     if png is None:  # evicted at once by other threads: encode directly
         png = encode_png(image)
-    return "data:image/png;base64," + base64.b64encode(png).decode("ascii")
+    return _data_uri(png)
 
 
 def raster_image(
-    item: Raster, axes: tuple[str, str], raster_url: str | None, source: Source | None = None
+    item: Raster,
+    axes: tuple[str, str],
+    raster_url: str | None,
+    source: Source | None = None,
+    inline_bytes: int = 0,
 ) -> dict[str, Any]:
     """The layout image of a raster on the panel's ``axes``: a URL ``raster_url + key +
     ".png"`` into :data:`RASTERS` (with the recipe of the drawing's ``source``), or an
-    inline PNG when ``raster_url`` is None."""
+    inline PNG when ``raster_url`` is None or the PNG has at most ``inline_bytes`` (see
+    :data:`INLINE_RASTER_BYTES`).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from photogeom.lab.drawing import Raster
+    >>> from photogeom.lab.render._plotly_rasters import raster_image
+    >>> flat = Raster(np.zeros((64, 64), dtype=np.uint8), (0.0, 64.0, -64.0, 0.0))
+    >>> noise = np.random.default_rng(1).integers(0, 256, (200, 200), dtype=np.uint8)
+    >>> rough = Raster(noise, (0.0, 200.0, -200.0, 0.0))
+    >>> raster_image(flat, ("x", "y"), "/api/raster/")["source"][:12]
+    '/api/raster/'
+    >>> raster_image(flat, ("x", "y"), "/api/raster/", inline_bytes=8192)["source"][:22]
+    'data:image/png;base64,'
+    >>> raster_image(rough, ("x", "y"), "/api/raster/", inline_bytes=8192)["source"][:12]
+    '/api/raster/'
+    """
     xl, xr, yb, yt = (float(v) for v in item.extent)
+    if raster_url:
+        key = RASTERS.put(item.image, source)
+        png = RASTERS.held(key) if inline_bytes > 0 else None
+        small = png is not None and len(png) <= inline_bytes
+        where = _data_uri(png) if small and png is not None else f"{raster_url}{key}.png"
+    else:
+        where = png_data_uri(item.image)
     return {
-        "source": (
-            f"{raster_url}{RASTERS.put(item.image, source)}.png"
-            if raster_url
-            else png_data_uri(item.image)
-        ),
+        "source": where,
         "xref": axes[0],
         "yref": axes[1],
         "x": xl,

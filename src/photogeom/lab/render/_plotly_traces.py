@@ -16,10 +16,12 @@ import numpy as np
 from photogeom._typing import FloatArray
 from photogeom.lab.drawing import Label, Panel, Points, Polyline, Style, Table
 from photogeom.lab.render._plotly_memo import SIMPLIFIED, SimplifiedStore, extent
+from photogeom.lab.render.simplify import drop_specks
 
 __all__ = [
     "FONT",
     "SIMPLIFIED",
+    "SPECK_SHARE",
     "WIDEST_PX",
     "Bounds",
     "Coords",
@@ -40,6 +42,9 @@ __all__ = [
 #: of every panel but not the width of the page: along x a panel's pixel is bounded with
 #: this width.
 WIDEST_PX = 3840.0
+#: A part of a line smaller than this share of the simplification tolerance is left out of
+#: the frame (0.05 px at the lab's 0.25 px; see :func:`~photogeom.lab.render.simplify.drop_specks`).
+SPECK_SHARE = 0.2
 _MARGIN_X = 70  # left + right margin of the layout, pixels
 _DASH = {"solid": "solid", "dash": "dash", "dot": "dot", "dashdot": "dashdot"}
 _TEXT_POSITION = {"left": "middle right", "center": "middle center", "right": "middle left"}
@@ -170,15 +175,16 @@ def line_trace(
     joined with NaN breaks, Points concatenated with a per-point colour array when their
     colours differ, per-point hover text when their names differ. With a ``tolerance``
     (x, y in panel units), polylines without markers are simplified within it first
-    (:func:`photogeom.lab.render.simplify.simplify_polyline`)."""
+    (:func:`photogeom.lab.render.simplify.simplify_polyline`), and those without a fill
+    lose their parts smaller than :data:`SPECK_SHARE` of it (``drop_specks``)."""
     item = run[0]
     style: Style = item.style
-    arrays = [
-        SIMPLIFIED.get(it.points, tolerance)
-        if tolerance is not None and isinstance(it, Polyline) and not it.style.marker
-        else it.points
-        for it in run
-    ]
+    arrays = [it.points for it in run]
+    if tolerance is not None and isinstance(item, Polyline) and not style.marker:
+        arrays = [SIMPLIFIED.get(a, tolerance) for a in arrays]
+        if not style.fill:
+            speck = (SPECK_SHARE * tolerance[0], SPECK_SHARE * tolerance[1])
+            arrays = [drop_specks(a, speck) for a in arrays]
     if len(run) == 1:
         pts = arrays[0]
     elif isinstance(item, Points):

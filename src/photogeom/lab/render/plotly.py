@@ -38,6 +38,7 @@ from photogeom.lab import sheets as registry
 from photogeom.lab.drawing import Drawing, Label, Panel, Points, Polyline, Raster, Table
 from photogeom.lab.render._plotly_rasters import (
     DENSE_MARKERS,
+    INLINE_RASTER_BYTES,
     RASTERS,
     RasterStore,
     cloud_image,
@@ -67,6 +68,7 @@ from photogeom.lab.sheets import Sheet
 __all__ = [
     "DENSE_MARKERS",
     "DISPLAY_WIDTH_PX",
+    "INLINE_RASTER_BYTES",
     "PANEL_HEIGHT",
     "RASTERS",
     "SIMPLIFIED",
@@ -272,9 +274,11 @@ class _Figure:
         raster_url: str | None,
         simplify_px: float | None,
         dense_markers: int | None = None,
+        inline_rasters: int = 0,
     ) -> None:
         """Add one panel on the axes ``x<suffix>``, ``y<suffix>``; runs of at least
-        ``dense_markers`` markers become one image (None: always SVG markers)."""
+        ``dense_markers`` markers become one image (None: always SVG markers); rasters of
+        at most ``inline_rasters`` PNG bytes go inline."""
         axes = (f"x{suffix}", f"y{suffix}")
         self.annotations.append(_panel_title(panel, domain))
         tables = [it for it in panel.items if isinstance(it, Table)]
@@ -312,7 +316,9 @@ class _Figure:
             elif isinstance(item, Label):
                 labels.append(item)
             elif isinstance(item, Raster):
-                self.images.append(raster_image(item, axes, raster_url, self.source))
+                self.images.append(
+                    raster_image(item, axes, raster_url, self.source, inline_rasters)
+                )
                 self.data.append(raster_corners(item, axes))
         if labels:
             self.data.append(label_trace(labels, axes))
@@ -337,6 +343,7 @@ def _build(
     raster_url: str | None = None,
     simplify_px: float | None = None,
     dense_markers: int | None = None,
+    inline_rasters: int = 0,
 ) -> dict[str, Any]:
     """The figure dict shared by :func:`figure_dict` (lists, ``compact=False``) and
     :func:`frame_payload` (rounded arrays, ``compact=True``)."""
@@ -349,7 +356,7 @@ def _build(
     fig = _Figure(_base_layout(drawing, rows, title), Coords(compact), drawing.source)
     for i, (panel, domain) in enumerate(zip(panels, _domains(len(panels)), strict=True)):
         suffix = "" if i == 0 else str(i + 1)
-        fig.add_panel(panel, domain, suffix, raster_url, simplify_px, dense_markers)
+        fig.add_panel(panel, domain, suffix, raster_url, simplify_px, dense_markers, inline_rasters)
     return fig.as_dict()
 
 
@@ -415,6 +422,7 @@ def frame_payload(
     raster_url: str | None = "/api/raster/",
     simplify_px: float | None = SIMPLIFY_PX,
     dense_markers: int | None = DENSE_MARKERS,
+    inline_rasters: int = 0,
 ) -> bytes:
     """The Drawing as compact JSON bytes for the lab's ``/api/frame`` endpoint.
 
@@ -426,7 +434,9 @@ def frame_payload(
     referenced as ``raster_url + key + ".png"`` (kept in :data:`RASTERS`), or sent inline
     when ``raster_url`` is None; a run of at least ``dense_markers`` markers (a Monte
     Carlo cloud, a restituted point cloud) is one image below the panel's lines (None:
-    SVG markers always). ``extra`` entries are merged into the top-level object
+    SVG markers always); a raster whose PNG has at most ``inline_rasters`` bytes is sent
+    inline even with a ``raster_url`` (the lab's bound: :data:`INLINE_RASTER_BYTES`).
+    ``extra`` entries are merged into the top-level object
     beside ``data``, ``layout``, ``title`` and ``caption``.
 
     Examples
@@ -450,6 +460,7 @@ def frame_payload(
         raster_url=raster_url,
         simplify_px=simplify_px,
         dense_markers=dense_markers,
+        inline_rasters=inline_rasters,
     )
     fig["title"] = drawing.title
     fig["caption"] = drawing.caption

@@ -12,6 +12,13 @@ a fraction of a pixel of the panel as displayed (``photogeom.lab.render.plotly``
 (matplotlib, SVG) draw every vertex. Plotly itself simplifies every line it draws with a
 tolerance of 0.75 px (``baseTolerance`` in plotly.js's ``line_points.js``), so vertices
 closer than that to their neighbours' chord were never drawn anyway.
+
+:func:`drop_specks` leaves out the parts of a polyline that are too small to be seen: a
+part whose every vertex lies within the tolerance of its first one. plotly.js strokes
+lines with butt caps, so a part of length L paints at most L times the line's width, and
+a zero-length part nothing at all; yet the browser styles, lays out and paints each part
+as an element of its own (the parallax vectors of a restitution without orientation
+errors are hundreds of zero-length parts).
 """
 
 from __future__ import annotations
@@ -26,7 +33,7 @@ from photogeom._typing import FloatArray
 from photogeom.core.validation import as_array
 from photogeom.errors import InputError
 
-__all__ = ["simplify_polyline"]
+__all__ = ["drop_specks", "simplify_polyline"]
 
 
 def _tolerances(tolerance: float | Sequence[float]) -> tuple[float, float]:
@@ -166,3 +173,61 @@ def _split_chords(
         right = np.where(before, split_index, right[stay])
         lx, ly = np.where(before, lx[stay], sx), np.where(before, ly[stay], sy)
         rx, ry = np.where(before, sx, rx[stay]), np.where(before, sy, ry[stay])
+
+
+def drop_specks(points: ArrayLike, tolerance: float | Sequence[float]) -> FloatArray:
+    """The polyline without its specks: the parts whose every vertex lies within
+    ``tolerance`` of the part's first vertex.
+
+    Parameters
+    ----------
+    points : array-like, shape (N, 2)
+        Vertices; rows that are not finite (NaN) separate parts.
+    tolerance : float or (float, float)
+        The size below which a part is a speck, in the units of ``points`` (a pair:
+        along x and y, as in :func:`simplify_polyline`).
+
+    Returns
+    -------
+    ndarray, shape (M, 2)
+        ``points`` itself when it has no speck; else the rows of the other parts in their
+        order, one NaN row between parts (none before the first or after the last).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from photogeom.lab.render.simplify import drop_specks
+    >>> nan = np.nan
+    >>> drop_specks([[0, 0], [0, 0], [nan, nan], [0, 0], [2, 0], [nan, nan], [5, 5]], 0.1)
+    array([[0., 0.],
+           [2., 0.]])
+    """
+    pts = as_array(points, "points", (2,), finite=False)
+    if pts.ndim != 2:
+        raise InputError(f"points: expected an array of shape (N, 2), got shape {pts.shape}")
+    tx, ty = _tolerances(tolerance)
+    finite = np.isfinite(pts[:, 0]) & np.isfinite(pts[:, 1])
+    if not finite.any():
+        return pts
+    # Each finite row's part, numbered from 0, and the part's first row.
+    starts = finite & ~np.r_[False, finite[:-1]]
+    part = np.cumsum(starts) - 1
+    first = np.flatnonzero(starts)[part[finite]]
+    far = np.zeros(int(starts.sum()), dtype=bool)
+    with np.errstate(invalid="ignore"):
+        out_x = np.abs(pts[finite, 0] - pts[first, 0]) > tx
+        out_y = np.abs(pts[finite, 1] - pts[first, 1]) > ty
+    far[part[finite][out_x | out_y]] = True
+    if far.all():
+        return pts
+    if not far.any():
+        return np.empty((0, 2))
+    keep = np.zeros(len(pts), dtype=bool)
+    keep[finite] = far[part[finite]]
+    # one gap after every kept part but the last
+    kept_rows = np.flatnonzero(keep)
+    ends = kept_rows[np.r_[kept_rows[1:] != kept_rows[:-1] + 1, False]]
+    out = np.full((len(kept_rows) + len(ends), 2), np.nan)
+    at = np.arange(len(kept_rows)) + np.searchsorted(ends, kept_rows, side="left")
+    out[at] = pts[kept_rows]
+    return out
