@@ -413,3 +413,54 @@ def test_default_batch_split_across_threads_gives_the_same_bits(monkeypatch):
     for k, v in whole.covariance.items():
         np.testing.assert_array_equal(split.covariance[k], v)
         np.testing.assert_array_equal(np.concatenate([t.covariance[k] for t in thirds]), v)
+
+
+def test_rows_the_compiled_refinement_hands_back_start_from_the_imposed_direct_solution(
+    monkeypatch,
+):
+    # The default call skips the right-angle adjustment (eq. 20's rectangles) for the rows
+    # the compiled refinement takes; the rows it hands back to the numpy engine get the
+    # imposed direct solution again, so they are refined exactly as when every row was
+    # imposed (the batch's old way, here forced by refined_in_kernel -> False).
+    case, xy = _problems(38, 60, min_tilt=3.0, max_tilt=60.0)
+    kw = _default_kwargs(case)
+    real = kr.run_refine
+
+    def hand_back(table, xy, c, sigma, obj, todo=None):
+        todo = np.ones(len(table), dtype=bool) if todo is None else todo.copy()
+        todo[::3] = False  # every third row: as if the kernel could not judge it
+        out = real(table, xy, c, sigma, obj, todo)
+        out.codes[::3] = kr.REFINE_GENERAL
+        return out
+
+    monkeypatch.setattr(kr, "run_refine", hand_back)
+    deferred = orient_parallelogram(xy, **kw)
+    monkeypatch.setattr(orient_module, "refined_in_kernel", lambda w: False)
+    imposed = orient_parallelogram(xy, **kw)
+    accepted = np.asarray(imposed.rectangularity["accepted"])
+    assert accepted[::3].sum() >= 10  # rows whose start the adjustment changed
+    for k, v in imposed.exterior_orientation.items():
+        # the handed-back rows: the same start, the same engine, the same bits
+        np.testing.assert_array_equal(deferred.exterior_orientation[k][::3], v[::3], err_msg=k)
+        # the others: the same minimum from another start, to the step tolerance of the
+        # refinement (these near-affine views are flat there)
+        np.testing.assert_allclose(deferred.exterior_orientation[k], v, rtol=1e-6, atol=1e-6)
+    for k, v in imposed.covariance.items():
+        np.testing.assert_array_equal(deferred.covariance[k][::3], v[::3], err_msg=k)
+
+
+def test_rows_with_unknown_object_coordinates_keep_the_imposed_direct_solution(monkeypatch):
+    # rows the compiled refinement does not take (an object coordinate unknown) are adjusted
+    # to the right angle before the numpy engine, as in a batch that adjusts every row
+    case, xy = _problems(39, 40, min_tilt=3.0, max_tilt=60.0)
+    objects = case.object_points.copy()
+    objects[1::4, 3, 2] = np.nan  # every fourth row: one unknown coordinate
+    kw = _default_kwargs(case, object_points=objects)
+    deferred = orient_parallelogram(xy, **kw)
+    monkeypatch.setattr(orient_module, "refined_in_kernel", lambda w: False)
+    imposed = orient_parallelogram(xy, **kw)
+    assert np.asarray(imposed.rectangularity["accepted"])[1::4].sum() >= 5
+    for name in ("distances", "model_points", "width_height_ratio", "angle_deg"):
+        np.testing.assert_array_equal(getattr(deferred, name)[1::4], getattr(imposed, name)[1::4])
+    for k, v in imposed.exterior_orientation.items():
+        np.testing.assert_array_equal(deferred.exterior_orientation[k][1::4], v[1::4], err_msg=k)

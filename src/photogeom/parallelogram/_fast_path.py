@@ -67,7 +67,9 @@ def solve_single(one: Single | None) -> OrientationResult | None:
     table, codes, obj = np.empty(kl.N_OUT), _codes(), one.object_points
     # the positional arguments of _direct.solve, as _kernel_layout.run_kernel passes them:
     # xy, c, sigma, obj, its stride, validate_only, test, impose, alpha, the collinear
-    # tolerance, out, codes, adjusted (None: the corners step 1 used are not an output)
+    # tolerance, out, codes, adjusted (None: the corners step 1 used are not an output);
+    # the right angle is not imposed on the start of the refinement, as in a batch
+    # (_orient._direct): the refinement replaces the direct solution
     _direct.solve(
         one.xy,
         one.focal_length,
@@ -76,7 +78,7 @@ def solve_single(one: Single | None) -> OrientationResult | None:
         0,
         False,
         True,
-        one.impose,
+        one.impose and not one.refine,
         one.alpha,
         COLLINEAR_TOLERANCE,
         table,

@@ -45,7 +45,7 @@ from photogeom.parallelogram._fast_path import EXTERIOR, solve_single
 from photogeom.parallelogram._images import relative_stage
 from photogeom.parallelogram._problem import Problem, parse_problem
 from photogeom.parallelogram._rectangularity import impose_rectangle, rectangularity_test
-from photogeom.parallelogram._refine_stage import refine_stage
+from photogeom.parallelogram._refine_stage import impose_rows, refine_stage, refined_in_kernel
 from photogeom.parallelogram._result import (
     ExteriorOrientationResult,
     OrientationResult,
@@ -120,9 +120,10 @@ def _general_test(w: Work, impose: bool, idx: NDArray[np.intp]) -> dict[str, Any
     if w.source == "given":
         t = rectangularity_test(xy, c, sigma=sig, alpha=w.inp.alpha)
         z, p, acc = t.statistic, t.p_value, t.accepted
-        if impose and np.any(acc):
-            used[acc] = impose_rectangle(xy[acc], c[acc], sigma=sig[acc])[0]
-            done = acc
+        adjust = acc & ~w.complete[idx] if w.impose_deferred else acc  # see _direct
+        if impose and np.any(adjust):
+            used[adjust] = impose_rectangle(xy[adjust], c[adjust], sigma=sig[adjust])[0]
+            done = adjust
     return {"statistic": z, "p_value": p, "accepted": acc, "xy": used, "imposed": done}
 
 
@@ -144,7 +145,15 @@ def _direct(w: Work) -> None:
     """The kernel on every problem; its codes sent to messages or to the general path."""
     test = w.source == "given"
     impose = test and w.inp.kind == "rectangle"
+    if impose and refined_in_kernel(w):
+        # the compiled refinement replaces the direct solution, from any start (and the
+        # object points fix the shape): the adjustment only for the rows it does not take
+        impose, w.impose_deferred = False, True
     kernel = w.run_kernel(test=test, impose=impose)
+    if w.impose_deferred and not np.all(w.complete):
+        impose_rows(w, np.flatnonzero(~w.complete), all_rows=True)
+        assert w.kernel is not None
+        kernel = w.kernel
     codes, batch = kernel.codes, w.batch
     codes[~batch.ok] = kl.CODE_OK  # failed already (focal length)
     retest = _fail_invalid(batch, codes, "image_points", w.xy)
@@ -162,7 +171,7 @@ def _direct(w: Work) -> None:
     rows = np.concatenate([retest, np.flatnonzero(codes == kl.CODE_IMPOSE)])
     rows = rows[batch.ok[rows]]
     if rows.size:
-        rows, res = batch.run(partial(_general_test, w, impose), np.sort(rows))
+        rows, res = batch.run(partial(_general_test, w, impose or w.impose_deferred), np.sort(rows))
         if rows.size:
             for name in ("statistic", "p_value", "accepted", "imposed"):
                 w.column(name)[rows] = res[name]

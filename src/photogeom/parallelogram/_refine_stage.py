@@ -23,13 +23,14 @@ from numpy.typing import NDArray
 from photogeom._typing import FloatArray
 from photogeom.core.rotation import opk_from_matrix
 from photogeom.errors import DegenerateConfigurationError, PhotogeomError
+from photogeom.parallelogram import _kernel_layout as kl
 from photogeom.parallelogram import _kernel_refine as kr
 from photogeom.parallelogram._refinement import RefinedSolution, refine_parallelogram
 
 if TYPE_CHECKING:
     from photogeom.parallelogram._work import Work
 
-__all__ = ["refine_stage"]
+__all__ = ["impose_rows", "refine_stage", "refined_in_kernel"]
 
 
 def _groups(w: Work, good: NDArray[np.intp]) -> list[tuple[NDArray[np.intp], object]]:
@@ -157,6 +158,46 @@ _SECOND = (
 )
 
 
+def refined_in_kernel(w: Work) -> bool:
+    """Whether the rows of ``w`` whose object points are all known go to the compiled
+    refinement (the default call: refined, object points, the focal length given), which
+    replaces their direct solution: it is only its start."""
+    inp = w.inp
+    return bool(
+        inp.refine
+        and inp.kind != "general"
+        and not inp.measured_lines
+        and w.source == "given"
+        and inp.kernel_ready
+        and inp.object_points is not None
+        and w.complete is not None
+    )
+
+
+def impose_rows(w: Work, rows: NDArray[np.intp], *, all_rows: bool) -> None:
+    """The kernel's direct solution of ``rows`` again, with the right angle imposed where
+    the test of eq. (20) passes: the adjustment that ``refined_in_kernel`` let the batch
+    skip, for the rows that need it after all (their object points partly unknown, or
+    handed back to the numpy engine by the compiled refinement). Each problem is solved
+    alone, so these rows get the bits of a batch that imposed the angle everywhere. With
+    ``all_rows`` False only the rows it adjusted are replaced (the others keep their
+    solution, from the general functions too)."""
+    k = w.kernel
+    assert k is not None and w.kernel_objects is not None
+    obj = w.kernel_objects if w.kernel_objects.size == 12 else w.kernel_objects[rows]
+    again = kl.run_kernel(
+        w.xy[rows], w.c[rows], w.sigma[rows], obj, test=True, impose=True, alpha=w.inp.alpha
+    )
+    assert again.adjusted is not None
+    if not all_rows:
+        keep = (again.codes == kl.CODE_OK) & (kl.column(again.table, "imposed") == 1.0)
+        k.table[rows[keep]] = again.table[keep]
+        return
+    adjusted = w.xy.copy() if k.adjusted is None else k.adjusted
+    k.table[rows], k.codes[rows], adjusted[rows] = again
+    w.kernel = k._replace(adjusted=adjusted)
+
+
 def _compiled(
     w: Work, good: NDArray[np.intp], covariance: dict[str, FloatArray]
 ) -> NDArray[np.intp]:
@@ -185,7 +226,11 @@ def _compiled(
     if found.any():
         w.second = {name: cols[column] for name, column in _SECOND}
         w.second["found"] = found
-    return good[out.codes[good] != kr.REFINE_OK]
+    back = good[out.codes[good] != kr.REFINE_OK]
+    handed_back = back[out.codes[back] == kr.REFINE_GENERAL]  # not those it did not take
+    if w.impose_deferred and handed_back.size:
+        impose_rows(w, handed_back, all_rows=False)
+    return back
 
 
 def refine_stage(w: Work) -> None:

@@ -39,6 +39,7 @@ class Work:
     xy2: FloatArray | None = None  # (n, 4, 2): the second image
     c2: FloatArray | None = None
     source: str = "given"
+    impose_deferred: bool = False  # the right angle only on the rows the kernel's refinement left
     kernel: kl.KernelOutput | None = None
     views: dict[str, FloatArray] = field(default_factory=dict)  # the kernel's columns
     xy_used: FloatArray | None = None  # the corners step 1 used (adjusted with impose)
