@@ -40,6 +40,11 @@
    * two shared cores it measured slower on most sheets (the server's compute of n + 2
    * competes with the drawing of n). */
   var FRAMES_AHEAD = 1;
+  /* After frames drawn without Plotly (drawDirect), idle this long: Plotly draws the last
+   * one again from its data (S.syncAfter). */
+  var SYNC_AFTER_MS = 150;
+  /* Plotly clips lines farther off screen than this many plot widths: not drawn directly. */
+  var FAR_SCREENS = 20;
 
   var S = {
     root: null, rootKey: "", sheet: "", spec: null, params: {}, order: [],
@@ -50,6 +55,8 @@
     unpainted: false, dirty: false, gen: 0, ahead: 0, dropped: 0,
     drawnKey: null, drawnData: null, drawnArray: null, drawnTexts: [], drawnPlaces: [], drawnRanges: {},
     imagesMoved: 0, rangesMoved: 0, reacts: 0,
+    direct: true, directs: 0, directMiss: "", misses: {}, syncs: 0, syncAfter: SYNC_AFTER_MS,
+    unsynced: null, syncTimer: null,
     redrawn: 0,
     fastDefaults: true, skipped: false, view: "", presentHeight: 0, resizeNext: false,
     urlTimer: null, keyMark: null,
@@ -95,8 +102,9 @@
     });
     S.selected = st.selected || S.order[0] || "";
     S.hold = 0; stopPlay(); S.dirty = false; S.gen += 1;
+    clearTimeout(S.syncTimer); S.syncTimer = null;
     S.drawing = S.unpainted = false; S.pending = []; pipeline();
-    S.drawnKey = S.drawnData = S.drawnArray = null;
+    S.drawnKey = S.drawnData = S.drawnArray = S.unsynced = null;
     var asked = new URLSearchParams(window.location.search).get("_view");
     S.view = st.view === "present" || asked === "present" ? "present" : "";
     showView();
@@ -623,12 +631,20 @@
     /* gd.data is the array given to our last react: nobody else redrew the graph since */
     if (key === S.drawnKey && last && gd.data === S.drawnArray &&
         gd.data.length === j.data.length && retitle(gd, lk.texts)) {
+      if (drawDirect(gd, j, last, lk, !samePlaces(lk.places, S.drawnPlaces))) {
+        return Promise.resolve();
+      }
       return move(gd, j, last, lk);
     }
-    S.drawnKey = S.drawnData = S.drawnArray = null;
-    S.redrawn = j.data.length;
     S.reacts += 1;
-    return window.Plotly.react(gd, j.data, j.layout).then(function () {
+    S.redrawn = j.data.length;
+    return react(gd, j.data, j.layout, key, lk);
+  }
+  /* Plotly.react of a frame's data and layout (key and lk: its layoutKey and key). */
+  function react(gd, data, layout, key, lk) {
+    S.drawnKey = S.drawnData = S.drawnArray = null;
+    S.unsynced = null;
+    return window.Plotly.react(gd, data, layout).then(function () {
       if (S.resizeNext) {
         /* the controls came or went: the graph's width changed, not the window's */
         S.resizeNext = false;
@@ -636,7 +652,7 @@
       }
     }).then(function () {
       S.drawnKey = key;
-      S.drawnData = j.data.slice();
+      S.drawnData = data.slice();
       S.drawnArray = gd.data;
       S.drawnTexts = lk.texts;
       S.drawnPlaces = lk.places;
@@ -662,21 +678,7 @@
       idx.forEach(function (k) { now[k] = true; });
       S.drawnData = j.data.map(function (t, k) { return now[k] ? t : last[k]; });
     };
-    if (ranges) {
-      S.drawnKey = null;  /* until the update is drawn */
-      S.skipped = false;
-      var update = restyleOf(idx.map(function (k) { return j.data[k]; }),
-                             idx.map(function (k) { return last[k]; }));
-      if (images) { ranges.images = j.layout.images; }
-      moved = window.Plotly.update(gd, update, ranges, idx).then(function () {
-        keep();
-        S.drawnRanges = lk.ranges;
-        S.drawnKey = key;
-        S.rangesMoved += 1;
-        if (images) { S.drawnPlaces = lk.places; S.imagesMoved += 1; }
-      });
-      return moved;
-    }
+    if (ranges) { return moveRanges(gd, j, lk, ranges, images, idx, keep); }
     if (idx.length) {
       var changed = idx.map(function (k) { return j.data[k]; });
       var layout = gd._fullLayout;
@@ -684,7 +686,8 @@
       var done = function () { if (layout) { delete layout._skipDefaults; } };
       moved = window.Plotly.animate(gd, {data: changed, traces: idx}, {
         transition: {duration: 0}, frame: {duration: 0, redraw: false}, mode: "immediate"
-      }).then(function () { done(); keep(); }, function (err) { done(); S.drawnKey = null; throw err; });
+      }).then(function () { done(); keep(); S.unsynced = null; },
+              function (err) { done(); S.drawnKey = null; throw err; });
     }
     if (!images) { return moved; }
     return moved.then(function () {
@@ -694,6 +697,36 @@
         S.drawnPlaces = lk.places;
         S.imagesMoved += 1;
       });
+    });
+  }
+  /* One Plotly.update of the traces that changed and of the axis ranges that moved (and
+   * the images, when they did). The traces drawn directly since Plotly last computed
+   * them (S.unsynced) are given again too: the update draws every trace of its panels
+   * from Plotly's calcdata, theirs would be old. */
+  function moveRanges(gd, j, lk, ranges, images, idx, keep) {
+    var key = S.drawnKey, stale = S.unsynced ? S.unsynced.traces : {}, last = S.drawnData;
+    var all = idx.slice();
+    Object.keys(stale).forEach(function (k) { if (all.indexOf(+k) < 0) { all.push(+k); } });
+    S.drawnKey = null;  /* until the update is drawn */
+    S.skipped = false;
+    var update = restyleOf(all.map(function (k) { return j.data[k]; }),
+                           all.map(function (k) { return last[k]; }));
+    all.forEach(function (k, n) {
+      if (!stale[k]) { return; }
+      ["x", "y"].forEach(function (name) {
+        if (!update[name]) { update[name] = all.map(function () { return undefined; }); }
+        if (update[name][n] === undefined) { update[name][n] = j.data[k][name].slice(); }
+      });
+    });
+    if (images) { ranges.images = j.layout.images; }
+    return window.Plotly.update(gd, update, ranges, all).then(function () {
+      idx.push.apply(idx, all.slice(idx.length));
+      keep();
+      S.unsynced = null;
+      S.drawnRanges = lk.ranges;
+      S.drawnKey = key;
+      S.rangesMoved += 1;
+      if (images) { S.drawnPlaces = lk.places; S.imagesMoved += 1; }
     });
   }
   /* Plotly.restyle's form of the traces' changes: {attribute: [value of each trace]},
@@ -709,6 +742,200 @@
     });
     return update;
   }
+
+  /* ---------- the direct path: a held key's lines, markers and labels without Plotly ---------- */
+
+  /* Plotly.animate spends 10-15 ms a frame on the light sheets (calc, the line
+   * simplification, styling every part again) to move a few hundred points. When the
+   * traces that changed are scatter traces whose coordinates alone changed, on fixed
+   * linear axes, drawn as straight lines (a fill to themselves allowed), markers or
+   * labels, with the same number of drawn line parts, markers and labels as before, the
+   * frame writes the drawn SVG itself from the axes' data-to-pixel maps (xaxis.c2p: the
+   * map Plotly draws with): each line part's "d", each marker's translate(), each label's
+   * x and y. gd.data is kept in step; Plotly's own state (calcdata, hover) is brought
+   * back by one Plotly.react of the last frame once the motion stops (sync). Anything
+   * else, or a frame after a direct one that needs Plotly (S.unsynced), goes through the
+   * paths above. tests/lab/app/test_browser_direct.py compares what this draws with what
+   * Plotly.react draws from the same frame, sheet by sheet. pgLab.direct = false turns
+   * it off (the benchmark's peer). */
+
+  function axisOf(layout, id) { return layout[id.charAt(0) + "axis" + id.slice(1)]; }
+
+  /* The pixel points of one trace on its axes, or null when one is not a number or lies
+   * farther off screen than Plotly draws unclipped; gaps (null) as null entries. */
+  function pixels(t, xa, ya) {
+    var n = t.x.length, out = new Array(n), xl = xa._length, yl = ya._length;
+    for (var i = 0; i < n; i++) {
+      var x = t.x[i], y = t.y[i];
+      if (x === null || y === null) { out[i] = null; continue; }
+      if (typeof x !== "number" || typeof y !== "number") { return null; }
+      var px = xa.c2p(x), py = ya.c2p(y);
+      if (!isFinite(px) || !isFinite(py)) { out[i] = null; continue; }
+      if (px < -FAR_SCREENS * xl || px > (1 + FAR_SCREENS) * xl ||
+          py < -FAR_SCREENS * yl || py > (1 + FAR_SCREENS) * yl) { return null; }
+      out[i] = px + "," + py;
+    }
+    return out;
+  }
+
+  /* The line parts between gaps (connectgaps: across them) as Plotly's "M..L.." paths;
+   * [] for one part of one point (Plotly draws no path for it), null when a part of one
+   * point lies beside others (Plotly would pair the drawn paths with other parts). */
+  function lineParts(pts, connect) {
+    var parts = [], part = [], single = 0;
+    for (var i = 0; i <= pts.length; i++) {
+      var p = i < pts.length ? pts[i] : null;
+      if (p !== null) { part.push(p); continue; }
+      if (connect && i < pts.length) { continue; }
+      if (part.length === 1) { single += 1; }
+      if (part.length > 1) { parts.push("M" + part.join("L")); }
+      part = [];
+    }
+    return !single ? parts : single === 1 && !parts.length ? [] : null;
+  }
+
+  /* Why the last frame could not be drawn directly (pgLab.directMiss): null. */
+  function miss(k, why) {
+    S.directMiss = "trace " + k + ": " + why;
+    S.misses[S.directMiss] = (S.misses[S.directMiss] || 0) + 1;
+    return null;
+  }
+
+  function directWrites(gd, k, t, old, ranges) {
+    var f = gd._fullData[k], L = gd._fullLayout;
+    if (!f || f.index !== k || f.type !== "scatter" || f.visible !== true || t.type !== "scatter" ||
+        !Array.isArray(t.x) || !Array.isArray(t.y) || t.x.length !== t.y.length ||
+        !movedOnly(t, old) || f._needsCull || (f.marker && f.marker.maxdisplayed) ||
+        (f.error_x && f.error_x.visible) || (f.error_y && f.error_y.visible)) {
+      return miss(k, "not a plain scatter trace whose coordinates alone changed");
+    }
+    var xa = axisOf(L, f.xaxis), ya = axisOf(L, f.yaxis);
+    var xname = "xaxis" + f.xaxis.slice(1), yname = "yaxis" + f.yaxis.slice(1);
+    if (!xa || !ya || !ranges[xname] || !ranges[yname] || xa.type !== "linear" ||
+        ya.type !== "linear" || typeof xa.c2p !== "function" || typeof ya.c2p !== "function") {
+      return miss(k, "not on fixed linear axes");
+    }
+    var groups = gd.querySelectorAll("g.trace.scatter.trace" + f.uid);
+    if (groups.length !== 1 || !f.uid) { return miss(k, "its drawn group not found"); }
+    var g = groups[0], pts = pixels(t, xa, ya), writes = [], i;
+    if (!pts) { return miss(k, "a coordinate not a number, or far off screen"); }
+    var mode = f.mode || "", lines = mode.indexOf("lines") >= 0, fill = f.fill || "none";
+    if (lines || fill !== "none") {
+      if ((f.line && f.line.shape !== "linear") || (fill !== "none" && fill !== "toself")) {
+        return miss(k, "a line shape or fill other than straight lines and toself");
+      }
+      var parts = lineParts(pts, f.connectgaps);
+      if (!parts || (!parts.length && fill !== "none")) {
+        return miss(k, "a line part of one point beside others, or a fill of none");
+      }
+      if (lines) {
+        var paths = g.querySelectorAll("g.lines > path.js-line");
+        if (paths.length !== parts.length) { return miss(k, "another number of line parts"); }
+        for (i = 0; i < parts.length; i++) { writes.push([paths[i], "d", parts[i]]); }
+      }
+      if (fill === "toself") {
+        var fills = g.querySelectorAll("g.fills path.js-fill");
+        if (fills.length !== 1) { return miss(k, "its fill not found"); }
+        writes.push([fills[0], "d", parts.join("Z") + "Z"]);
+      }
+    }
+    if (mode.indexOf("markers") >= 0) {
+      var marks = g.querySelectorAll("g.points > path.point");
+      if (marks.length !== pts.length) { return miss(k, "another number of markers"); }
+      for (i = 0; i < pts.length; i++) {
+        if (pts[i] === null) { return miss(k, "a marker at a gap"); }
+        writes.push([marks[i], "transform", pts[i] === "0,0" ? "" : "translate(" + pts[i] + ")"]);
+      }
+    }
+    if (mode.indexOf("text") >= 0) {
+      var labels = g.querySelectorAll("g.text > g.textpoint > text");
+      if (labels.length !== pts.length) { return miss(k, "another number of labels"); }
+      for (i = 0; i < pts.length; i++) {
+        if (pts[i] === null) { return miss(k, "a label at a gap"); }
+        var xy = pts[i].split(","), nodes = [labels[i]];
+        labels[i].querySelectorAll("tspan.line").forEach(function (s) { nodes.push(s); });
+        nodes.forEach(function (node) { writes.push([node, "x", xy[0]], [node, "y", xy[1]]); });
+      }
+    }
+    return writes;
+  }
+
+  /* Draw the frame directly if every trace that changed can be (true), else change
+   * nothing (false). The layout (but for bold titles, written already) is the drawn one. */
+  function drawDirect(gd, j, last, lk, images) {
+    if (!S.direct || images || movedRanges(lk.ranges) || !Array.isArray(gd._fullData) ||
+        !gd._fullLayout || gd._fullData.length !== j.data.length) {
+      S.directMiss = !S.direct ? "off" : images ? "an image changed" : "an axis range moved";
+      return false;
+    }
+    var writes = [], moved = [], k;
+    for (k = 0; k < j.data.length; k++) {
+      if (same(j.data[k], last[k])) { continue; }
+      var w = directWrites(gd, k, j.data[k], last[k], lk.ranges);
+      if (!w) { return false; }
+      writes.push.apply(writes, w);
+      moved.push(k);
+    }
+    writes.forEach(function (w) {
+      if (w[0].getAttribute(w[1]) !== w[2]) { w[0].setAttribute(w[1], w[2]); }
+    });
+    var now = {};
+    /* the data and their defaults hold the drawn arrays (as skipDefaults hands them) */
+    moved.forEach(function (m) {
+      var t = j.data[m], d = gd.data[m], f = gd._fullData[m];
+      d.x = f.x = t.x; d.y = f.y = t.y;
+      f._length = t.x.length;
+      if (t.hovertext !== undefined) { d.hovertext = f.hovertext = t.hovertext; }
+      now[m] = true;
+    });
+    S.drawnData = j.data.map(function (t, m) { return now[m] ? t : last[m]; });
+    S.redrawn = moved.length;
+    S.directs += 1;
+    var stale = S.unsynced ? S.unsynced.traces : {};
+    moved.forEach(function (m) { stale[m] = true; });
+    S.unsynced = {data: j.data, layout: j.layout, lk: lk, key: S.drawnKey, traces: stale};
+    return true;
+  }
+
+  /* After direct frames, once nothing moves for SYNC_AFTER_MS: one Plotly.react of the
+   * last frame, so that Plotly's calcdata and hover are of the drawn picture again. */
+  function scheduleSync() {
+    if (!S.unsynced || S.syncTimer !== null) { return; }
+    S.syncTimer = setTimeout(function () {
+      S.syncTimer = null;
+      pipeline();
+      pump();
+    }, S.syncAfter);
+    pipeline();
+  }
+  function syncNow() {
+    var gd = graphDiv(), u = S.unsynced, gen = S.gen;
+    if (!u || !gd || S.drawing || S.unpainted || S.pending.length || busy() || S.dirty ||
+        S.syncTimer !== null) {
+      return false;
+    }
+    S.unsynced = null;
+    S.drawing = true;
+    S.syncs += 1;
+    pipeline();
+    /* new arrays: react computes again what it was given new arrays for */
+    var data = u.data.map(function (t, k) {
+      return u.traces[k] ? Object.assign({}, t, {x: t.x.slice(), y: t.y.slice()}) : t;
+    });
+    react(gd, data, u.layout, u.key, u.lk).catch(function (err) {
+      if (gen === S.gen) { fail("The frame could not be drawn: " + err); }
+    }).then(function () {
+      if (gen !== S.gen) { return; }
+      S.drawing = false;
+      pipeline();
+      pump();
+    });
+    return true;
+  }
+
+  /* for the tests: what the direct path would write, and the sync on demand */
+  S.directWrites = directWrites;
+  S.syncNow = syncNow;
 
   /* ---------- the frame loop: one frame ahead ---------- */
 
@@ -737,7 +964,7 @@
     var head = S.pending[0];
     S.fetching = S.pending.some(function (f) { return !f.arrived; });
     S.ready = head && head.arrived ? head : null;
-    S.inflight = S.pending.length > 0 || S.drawing;
+    S.inflight = S.pending.length > 0 || S.drawing || S.syncTimer !== null;
   }
 
   /* The frames asked for are of the values the held key or play stepped to, one after
@@ -869,13 +1096,16 @@
       m.removeAttribute("data-kind"); message("");
     }
     if (S.root) { S.root.setAttribute("data-frames", String(S.frames)); }
-    if (!busy() && !S.dirty && !S.pending.length) { writeURL(true); S.order.forEach(syncDash); }
+    if (!busy() && !S.dirty && !S.pending.length) {
+      writeURL(true); S.order.forEach(syncDash); scheduleSync();
+    }
   }
 
   function pump() {
     if (!current()) { return; }
     drawReady();
     request();
+    syncNow();
   }
 
   /* Read-out panels as HTML tables: the same structure as layout.readout_tables. */

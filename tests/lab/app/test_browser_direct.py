@@ -1,0 +1,295 @@
+"""The held-key frames that assets/lab.js draws without Plotly (drawDirect) against what
+Plotly.react draws from the same frame, sheet by sheet.
+
+A key is held until frames were drawn directly; the last one's SVG (every line part's
+``d``, every fill's ``d``, every marker's ``transform``, every label's ``x``/``y``) and a
+screenshot are taken; then the page's own sync (one Plotly.react of that frame) draws
+it again and the same is taken from Plotly's drawing. Lines and fills: Plotly leaves out
+points closer than its simplification tolerance to the line (max(width, 3) / 4 px, at
+least 0.75 px, growing off screen), lab.js draws every point: each vertex inside the
+plot of one path lies within :data:`LINE_TOL_PX` of the other path, both ways. Markers
+and labels: the same pixel position (both come from ``xaxis.c2p``, rounded by Plotly to
+0.01 px). The screenshots differ in at most :data:`PIXEL_FRACTION` of the graph's
+pixels. The picture before the key was held fails the same comparison (it can fail).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import re
+from typing import Any
+
+import numpy as np
+import pytest
+from PIL import Image
+from playwright.sync_api import Error as PlaywrightError
+
+from lab_support import lab, open_sheet, settle
+from photogeom.lab.sheets import all_sheets
+
+pytestmark = pytest.mark.browser
+
+LINE_TOL_PX = 1.0
+POINT_TOL_PX = 0.011
+#: Pixels whose colour differs by more than PIXEL_STEP in a channel, of the graph's.
+PIXEL_FRACTION = 0.002
+PIXEL_STEP = 64
+#: Sheets whose held default parameter must be drawn directly.
+LIGHT = ("perspective", "pushbroom_events", "grid_transform", "laser", "geocentric")
+
+#: The drawn SVG of every scatter trace, by trace uid, with its plot's size in pixels.
+CAPTURE = """(selector) => {
+  const gd = document.querySelector(selector || '#pg-graph .js-plotly-plot'), out = {};
+  gd._fullData.forEach(f => {
+    const g = gd.querySelector('g.trace.scatter.trace' + f.uid);
+    if (!g) { return; }
+    const key = f.index + ':' + f.uid;
+    const L = gd._fullLayout;
+    const xa = L['xaxis' + f.xaxis.slice(1)], ya = L['yaxis' + f.yaxis.slice(1)];
+    out[key] = {
+      size: [xa._length, ya._length],
+      lines: Array.from(g.querySelectorAll('g.lines > path.js-line')).map(
+        p => [p.getAttribute('d'), p.getAttribute('style')]),
+      fills: Array.from(g.querySelectorAll('g.fills path.js-fill')).map(p => p.getAttribute('d')),
+      points: Array.from(g.querySelectorAll('g.points > path.point')).map(
+        p => p.getAttribute('transform')),
+      texts: Array.from(g.querySelectorAll('g.text > g.textpoint > text')).map(
+        t => [t.getAttribute('x'), t.getAttribute('y'), t.textContent,
+              Array.from(t.querySelectorAll('tspan.line')).map(
+                s => [s.getAttribute('x'), s.getAttribute('y')])]),
+    };
+  });
+  return out;
+}"""
+
+#: Hold off the page's own sync, so that the last direct frame stays on screen.
+NO_SYNC = "window.pgLab.syncAfter = 3600e3"
+#: Now: one Plotly.react of the last frame drawn.
+SYNC = """() => { const S = window.pgLab;
+  clearTimeout(S.syncTimer); S.syncTimer = null; return S.syncNow(); }"""
+#: Drawn, nothing asked for; the sync (if any) waiting.
+QUIET = "(() => { const S = window.pgLab; return !S.pending.length && !S.drawing && !S.hold })()"
+
+ROOM = """() => {
+  const S = window.pgLab, p = S.params[S.selected], v = S.values[S.selected];
+  if (!(p.kind === 'float' || p.kind === 'int') || p.wrap) { return 1; }
+  const up = p.maximum === null ? Infinity : p.maximum - v;
+  const down = p.minimum === null ? Infinity : v - p.minimum;
+  return up >= down ? 1 : -1;
+}"""
+
+
+def parts(d: str) -> list[np.ndarray]:
+    """The subpaths of an M/L/Z path as arrays of points."""
+    out = []
+    for sub in re.split(r"(?=M)", d.replace("Z", "")):
+        numbers = [float(v) for v in re.findall(r"-?\d+(?:\.\d+)?(?:e-?\d+)?", sub)]
+        if numbers:
+            out.append(np.array(numbers).reshape(-1, 2))
+    return out
+
+
+def distance_to_polyline(points: np.ndarray, line: np.ndarray) -> np.ndarray:
+    """Each point's distance to the polyline ``line`` (a point alone when one vertex)."""
+    if len(line) == 1:
+        return np.linalg.norm(points - line[0], axis=1)
+    a, b = line[:-1], line[1:]
+    ab = b - a
+    t = np.einsum("pkj,kj->pk", points[:, None, :] - a[None], ab)
+    t = np.clip(t / np.maximum(np.einsum("kj,kj->k", ab, ab), 1e-12), 0.0, 1.0)
+    nearest = a[None] + t[..., None] * ab[None]
+    return np.linalg.norm(points[:, None, :] - nearest, axis=2).min(axis=1)
+
+
+def path_gap(ours: str, theirs: str, size: list[float]) -> float:
+    """The largest distance of a vertex inside the plot of one path to the other path."""
+    a, b = parts(ours), parts(theirs)
+    assert len(a) == len(b), f"{len(a)} subpaths drawn, Plotly draws {len(b)}"
+    worst = 0.0
+    for p, q in zip(a, b, strict=True):
+        for one, other in ((p, q), (q, p)):
+            inside = (one >= -2).all(axis=1) & (one <= np.array(size) + 2).all(axis=1)
+            if inside.any():
+                worst = max(worst, float(distance_to_polyline(one[inside], other).max()))
+    return worst
+
+
+def translate(transform: str | None) -> np.ndarray:
+    numbers = re.findall(r"-?\d+(?:\.\d+)?(?:e-?\d+)?", transform or "")
+    return np.array([float(v) for v in numbers] or [0.0, 0.0])
+
+
+def compare(ours: dict[str, Any], theirs: dict[str, Any]) -> list[str]:
+    """What the direct drawing drew otherwise than Plotly, trace by trace."""
+    wrong = []
+    if ours.keys() != theirs.keys():
+        return [
+            f"traces drawn: {ours.keys() - theirs.keys()}, Plotly: {theirs.keys() - ours.keys()}"
+        ]
+    for uid, a in ours.items():
+        b = theirs[uid]
+        for name in ("lines", "fills", "points", "texts"):
+            if len(a[name]) != len(b[name]):
+                wrong.append(f"{uid} {name}: {len(a[name])} drawn, Plotly {len(b[name])}")
+        if wrong:
+            continue
+        for (d0, style0), (d1, style1) in zip(a["lines"], b["lines"], strict=True):
+            gap = path_gap(d0, d1, a["size"])
+            if gap > LINE_TOL_PX:
+                wrong.append(f"{uid} line {gap:.2f} px off")
+            if style0 != style1:
+                wrong.append(f"{uid} line style {style0!r}, Plotly {style1!r}")
+        for d0, d1 in zip(a["fills"], b["fills"], strict=True):
+            gap = path_gap(d0, d1, a["size"])
+            if gap > LINE_TOL_PX:
+                wrong.append(f"{uid} fill {gap:.2f} px off")
+        for t0, t1 in zip(a["points"], b["points"], strict=True):
+            if np.abs(translate(t0) - translate(t1)).max() > POINT_TOL_PX:
+                wrong.append(f"{uid} marker at {t0}, Plotly {t1}")
+        for x0, x1 in zip(a["texts"], b["texts"], strict=True):
+            here = np.array([x0[:2], *x0[3]], dtype=float)
+            there = np.array([x1[:2], *x1[3]], dtype=float)
+            if x0[2] != x1[2] or here.shape != there.shape:
+                wrong.append(f"{uid} label {x0[2]!r}, Plotly {x1[2]!r}")
+            elif np.abs(here - there).max() > POINT_TOL_PX:
+                wrong.append(f"{uid} label at {x0[:2]}, Plotly {x1[:2]}")
+    return wrong
+
+
+def differing(a: bytes, b: bytes) -> float:
+    """The fraction of pixels that differ by more than PIXEL_STEP in a channel."""
+    one = np.asarray(Image.open(io.BytesIO(a)).convert("RGB"), dtype=int)
+    two = np.asarray(Image.open(io.BytesIO(b)).convert("RGB"), dtype=int)
+    return float((np.abs(one - two).max(axis=2) > PIXEL_STEP).mean())
+
+
+def hold_direct(page: Any, key: str, frames: int) -> None:
+    """Hold ``key`` until ``frames`` more frames were drawn directly (or 4 s passed)."""
+    start, keys = lab(page, "S.directs"), key.split("+")
+    for k in keys:
+        page.keyboard.down(k)
+    with contextlib.suppress(PlaywrightError):  # never drawn directly: the caller checks
+        page.wait_for_function(f"window.pgLab.directs >= {start + frames}", timeout=4_000)
+    for k in reversed(keys):
+        page.keyboard.up(k)
+    page.wait_for_function(QUIET, timeout=20_000)
+
+
+SHEETS = [*(s.name for s in all_sheets()), "labdemo"]
+
+
+@pytest.mark.parametrize("sheet", SHEETS)
+def test_frames_drawn_directly_are_what_plotly_draws(lab_server, page, sheet):
+    open_sheet(page, lab_server.url, f"/{sheet}", sheet)
+    page.evaluate(NO_SYNC)
+    page.mouse.click(5, 990)  # the page, not a field
+    key = "q" if page.evaluate(ROOM) > 0 else "Shift+Q"
+    graph = page.locator("#pg-graph .js-plotly-plot")
+    settle(page)
+    before = page.evaluate(CAPTURE)
+    directs = lab(page, "S.directs")
+    hold_direct(page, key, 6)
+    last_direct = lab(page, "S.unsynced !== null")
+    if sheet in LIGHT:
+        assert lab(page, "S.directs") > directs and last_direct, (
+            f"{sheet}: no frame drawn directly ({lab(page, 'S.directMiss')})"
+        )
+    if not last_direct:
+        pytest.skip(f"{sheet}: the last frame went through Plotly ({lab(page, 'S.directMiss')})")
+    ours, shot = page.evaluate(CAPTURE), graph.screenshot()
+    assert page.evaluate(SYNC), "the sync did not start"
+    settle(page)
+    assert lab(page, "S.unsynced") is None and lab(page, "S.errors") == 0
+    theirs, plotly_shot = page.evaluate(CAPTURE), graph.screenshot()
+    wrong = compare(ours, theirs)
+    assert not wrong, f"{sheet}: drawn directly otherwise than Plotly.react: {wrong[:6]}"
+    fraction = differing(shot, plotly_shot)
+    assert fraction <= PIXEL_FRACTION, f"{sheet}: {fraction:.2%} of the pixels differ"
+    assert compare(before, theirs), f"{sheet}: the held key moved nothing the check sees"
+    assert page.console_errors == []
+
+
+#: Draw a figure of every kind of trace the direct path draws (frame s = 1: lines with
+#: gaps and dashes, connected gaps, a filled ring, markers of sizes and colours by point,
+#: labels above their points, lines with markers and labels), then write what the direct
+#: path writes for its next frame (s = 1.1; ``kind`` spoils it: a log axis, an autoranged
+#: one, a marker more). The number of writes, or the trace refused and why.
+DIRECT_NEXT = """async (kind) => {
+  const cos = n => Array.from({length: n}, (_, i) => Math.cos(2 * Math.PI * i / (n - 1)));
+  const sin = n => Array.from({length: n}, (_, i) => Math.sin(2 * Math.PI * i / (n - 1)));
+  const frame = s => [
+    {type: 'scatter', mode: 'lines', x: [0, 1, 2, null, 3, 4, 5].map(v => v === null ? v : v * s),
+     y: [0, 1, 0, null, 1, 2, 1], line: {dash: 'dash', width: 2}},
+    {type: 'scatter', mode: 'lines', connectgaps: true,
+     x: [0, 1, null, 3, 4].map(v => v === null ? v : v + s), y: [3, 2, null, 2, 3]},
+    {type: 'scatter', mode: 'lines', fill: 'toself', fillcolor: 'rgba(0,0,200,0.3)',
+     x: cos(30).map(v => 2.5 + s * v), y: sin(30).map(v => 1 + v)},
+    {type: 'scatter', mode: 'markers', x: [0.5, 1.5, 2.5, 3.5].map(v => v * s),
+     y: [2, 2.5, 2, 2.5], marker: {size: [6, 8, 10, 12], color: ['red', 'green', 'blue', 'black']}},
+    {type: 'scatter', mode: 'text', text: ['a', 'b<br>c'], textposition: 'top center',
+     x: [1, 4].map(v => v * s), y: [0.5, 0.5]},
+    {type: 'scatter', mode: 'lines+markers+text', text: ['p', 'q', 'r'],
+     textposition: 'bottom right', x: [1, 2, 3].map(v => v + s - 1), y: [-0.5, -0.2, -0.5],
+     line: {dash: 'dot'}},
+  ];
+  const layout = {width: 700, height: 400, showlegend: false,
+                  margin: {l: 40, r: 10, t: 10, b: 30},
+                  xaxis: {range: [-1, 7], autorange: false},
+                  yaxis: {range: [-1, 4], autorange: false}};
+  if (kind === 'log') { layout.yaxis.type = 'log'; layout.yaxis.range = [-1, 1]; }
+  if (kind === 'autorange') { layout.xaxis = {}; }
+  const first = frame(1), next = frame(1.1);
+  if (kind === 'markers') { next[3].x.push(4); next[3].y.push(3); }
+  let div = document.getElementById('synthetic');
+  if (!div) {
+    div = document.createElement('div');
+    div.id = 'synthetic';
+    document.body.prepend(div);
+  }
+  await Plotly.newPlot(div, first, layout);
+  const ranges = {xaxis: layout.xaxis.range, yaxis: layout.yaxis.range};
+  if (kind === 'autorange') { delete ranges.xaxis; }
+  const all = [];
+  for (let k = 0; k < next.length; k++) {
+    const w = window.pgLab.directWrites(div, k, next[k], first[k], ranges);
+    if (!w) { return {refused: k, why: window.pgLab.directMiss}; }
+    all.push.apply(all, w);
+  }
+  all.forEach(w => w[0].setAttribute(w[1], w[2]));
+  window.__next = next;
+  return {writes: all.length};
+}"""
+
+#: Plotly.react of that next frame.
+REACT_NEXT = """async () => {
+  const div = document.getElementById('synthetic');
+  await Plotly.react(div, window.__next, div.layout);
+  return true;
+}"""
+
+
+def test_the_direct_path_draws_gaps_dashes_fills_markers_and_labels_as_plotly(lab_server, page):
+    open_sheet(page, lab_server.url, "/labdemo", "labdemo")
+    result = page.evaluate(DIRECT_NEXT, "plain")
+    assert "refused" not in result, f"the direct path refused trace {result}"
+    ours = page.evaluate(CAPTURE, "#synthetic")
+    page.evaluate(REACT_NEXT)
+    theirs = page.evaluate(CAPTURE, "#synthetic")
+    kinds = ("lines", "fills", "points", "texts")
+    counts = {name: sum(len(t[name]) for t in theirs.values()) for name in kinds}
+    assert counts == {"lines": 5, "fills": 1, "points": 7, "texts": 5}, counts
+    wrong = compare(ours, theirs)
+    assert not wrong, f"drawn directly otherwise than Plotly.react: {wrong}"
+
+
+@pytest.mark.parametrize(
+    ("kind", "trace"),
+    [("log", 0), ("autorange", 0), ("markers", 3)],
+    ids=["log", "autorange", "markers"],
+)
+def test_the_direct_path_refuses_what_it_cannot_draw(lab_server, page, kind, trace):
+    """A log axis, an autoranged axis, a marker more: left to Plotly."""
+    open_sheet(page, lab_server.url, "/labdemo", "labdemo")
+    result = page.evaluate(DIRECT_NEXT, kind)
+    assert result.get("refused") == trace, result
