@@ -358,17 +358,21 @@ def photo_panel(
     quad = np.vstack([observed, observed[:1]])
     vp_lines, vp_labels, where = _vp_items(observed, vp, box)
     corner_labels = _corner_labels(observed, box)
+    # what stays while a key is held first (the frame, the principal point and the
+    # vanishing points' markers, mostly outside): the lab moves a panel's traces from
+    # the first that changed to the last
     items: list[Item] = [
         Polyline(frame, FRAME, "photo frame"),
-        *vp_lines,
-        Polyline(quad, OUTLINE, "parallelogram"),
-        Points(observed, _CORNER, "corners"),
-        *corner_labels,
         Points(
             np.zeros((1, 2)),
             Style(color="#444444", marker="cross", width=0.0, size=8),
             "principal point",
         ),
+        *(it for it in vp_lines if isinstance(it, Points)),
+        *(it for it in vp_lines if not isinstance(it, Points)),
+        Polyline(quad, OUTLINE, "parallelogram"),
+        Points(observed, _CORNER, "corners"),
+        *corner_labels,
         *extra,
     ]
     obstacles = _obstacle_points(items, box)

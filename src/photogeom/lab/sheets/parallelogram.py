@@ -157,12 +157,14 @@ def _overview_panel(
     normal = np.vstack([centre, centre + np.array([0.0, 0.0, 0.6 * size])])
     # the model at an arbitrary scale: half the true one, on the rays
     eo = sol.result.exterior_orientation
+    # the object's layers first: a held camera key moves the traces from the first that
+    # changed to the last
     layers: list[tuple[Any, Style, str]] = [
         (outline, OUTLINE, "parallelogram"),
+        (normal, _NORMAL, "plane normal"),
         (rays, _RAY, "rays"),
         (frame3, FRAME, "image plane"),
         (image_pts, Style(color="#d62728", marker="circle", width=0.0, size=5), "image points"),
-        (normal, _NORMAL, "plane normal"),
         (vec, Style(color="#2ca02c", width=2.0), "r1, r2, n (eq. 6)"),
     ]
     # The same layers in every frame (what is missing as a gap): a held key only moves
@@ -250,6 +252,8 @@ def _histogram_panel(sol: Solution, spread: OptimumSpread | None) -> Panel:
     edges = np.linspace(-half, half, 41)
     dev = sol.mc_focal - c
     counts, _ = np.histogram(dev, bins=edges)
+    if counts.max(initial=0) > 0.9 * top:
+        top = nice_ceil(1.2 * counts.max())
     outside = int(np.count_nonzero((dev < -half) | (dev > half)))
     step = np.stack([edges[:-1], edges[1:]], axis=-1).reshape(-1)
     outline = np.column_stack(
@@ -258,6 +262,8 @@ def _histogram_panel(sol: Solution, spread: OptimumSpread | None) -> Panel:
             np.concatenate([[0.0], np.repeat(counts, 2), [0.0]]),
         ]
     )
+    # the true c first (it stays while a key is held), under the bars
+    items.append(Polyline(np.array([[0.0, 0.0], [0.0, 0.8 * top]]), _TRUE, "true c"))
     items.append(
         Polyline(
             outline, Style(color="#17becf", width=1.5, fill="rgba(23,190,207,0.3)"), "histogram"
@@ -268,9 +274,6 @@ def _histogram_panel(sol: Solution, spread: OptimumSpread | None) -> Panel:
         x = np.linspace(-half, half, 121)
         density = np.column_stack([x, MC_SAMPLES * (edges[1] - edges[0]) * _gauss(x, 0.0, sd)])
     items.append(Polyline(density, _ELLIPSE, "stated normal density"))
-    if counts.max(initial=0) > 0.9 * top:
-        top = nice_ceil(1.2 * counts.max())
-    items.append(Polyline(np.array([[0.0, 0.0], [0.0, 0.8 * top]]), _TRUE, "true c"))
     if sol.sigma <= 0:
         items.append(Label((-half, 0.94 * top), "sigma = 0: no noise", anchor="left"))
         return _histogram(items, (-half, half), top, title)
@@ -303,12 +306,12 @@ def _cloud_panel(sol: Solution, spread: OptimumSpread | None) -> Panel:
     half = 0.01  # m: no noise, or no view in which X0 is determined
     if spread is not None and sol.sigma > 0:
         half = 3.0 * ROOM * spread.centre_sd * sol.sigma
-    items: list[Item] = [
+    items: list[Item] = [Points(np.zeros((1, 2)), _CENTRE, "true projection centre")]
+    items.extend(
         Polyline(ring, _ELLIPSE, f"stated {k}-sigma ellipse")
         for k, ring in zip("12", rings, strict=True)
-    ]
+    )
     items.append(Points(100 * (_mc_rows(sol) - X0) @ basis, _CLOUD, "Monte Carlo centres"))
-    items.append(Points(np.zeros((1, 2)), _CENTRE, "true projection centre"))
     h = nice_ceil(100 * half)
     return Panel(
         key="centre_cloud",
