@@ -439,3 +439,34 @@ def test_step1_finite_looks_at_the_step1_block_only():
     kl.column(table, "width_height_ratio")[6] = 1e308
     kl.column(table, "model_points")[6] = 1e308  # finite terms whose sum overflows
     assert kl.step1_finite(table).tolist() == [True, False, False, False, True, True, False]
+
+
+def test_outputs_the_numpy_functions_wrote_are_checked_for_overflow(monkeypatch):
+    """The rows the kernel finishes have finite step-1 outputs (it hands overflowed ones to
+    the general functions), so the result's finite check reads only the rows the numpy
+    functions wrote: an overflow there still fails its row, and only it."""
+    rng = np.random.default_rng(44)
+    case = random_cases(rng, 6, rectangle=False)
+    real_kernel, real_step1 = orient_module.Work.run_kernel, orient_module._general_step1
+
+    def kernel_hands_row_3_on(self, **kw):
+        out = real_kernel(self, **kw)
+        out.codes[3] = kernel_layout.CODE_STEP1  # as for an overflowed row
+        return out
+
+    def overflowing(w, idx):
+        res = real_step1(w, idx)
+        res["model_points"] = res["model_points"] * 1e308  # to inf
+        return res
+
+    monkeypatch.setattr(orient_module.Work, "run_kernel", kernel_hands_row_3_on)
+    monkeypatch.setattr(orient_module, "_general_step1", overflowing)
+    res = orient_parallelogram(
+        case.photo_points,
+        frame="photo",
+        focal_length=case.focal_length,
+        refine=False,
+        errors="status",
+    )
+    assert res.status.tolist() == ["ok"] * 3 + ["degenerate"] + ["ok"] * 2
+    assert "not finite" in res.message[3]

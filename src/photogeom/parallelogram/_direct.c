@@ -128,7 +128,7 @@ enum {
     CODE_QUADRILATERAL = 2, /* collinear, self-intersecting or not convex */
     CODE_FLAT_ANGLE = 3,    /* the angle at P1 does not depend on the corners */
     CODE_IMPOSE = 4,        /* the adjustment to a right angle did not converge */
-    CODE_STEP1 = 5,         /* a distance ratio not positive, or not finite */
+    CODE_STEP1 = 5,         /* a distance ratio not positive, or an output not finite */
     CODE_STEP2 = 6          /* collinear points, or the scale iteration did not settle */
 };
 
@@ -825,9 +825,17 @@ static void solve_block(const Batch *B, FrameCache *cache, Py_ssize_t first, int
     for (int j = 0; j < L; j++) reached1[j] = live[j];
     step1(x, y, c, dist, model, ratio, sin_part, cos_part, fine1);
     for (int j = 0; j < L; j++) {
+        angle[j] = arctan2(sin_part[j], cos_part[j]) * (180.0 / M_PI);
+        /* outputs that overflowed (coordinates near the float limits) are the general
+         * functions' too, so that every row the kernel finishes has finite outputs */
+        double sum = ratio[j] + angle[j];
+#pragma GCC unroll 4
+        for (int k = 0; k < 4; k++) sum += dist[k][j];
+#pragma GCC unroll 12
+        for (int k = 0; k < 12; k++) sum += model[k][j];
+        fine1[j] = fine1[j] && is_finite(sum);
         stepped1[j] = live[j] && fine1[j];
         code[j] = live[j] && !fine1[j] ? CODE_STEP1 : code[j];
-        angle[j] = arctan2(sin_part[j], cos_part[j]) * (180.0 / M_PI);
     }
     /* 5. step 2 where all four object points are known */
     int todo2[L], good2[L];

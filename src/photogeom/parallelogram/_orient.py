@@ -201,8 +201,13 @@ def _rectangularity(w: Work) -> None:
     if w.inp.kind == "rectangle":
         rows = np.flatnonzero(w.batch.ok & ~accepted)
         alpha, p_values = w.inp.alpha, w.rectangularity["p_value"][rows].tolist()
-        texts = [rejected_rectangle_warning(alpha, p) for p in p_values]
-        w.batch.warnings.add_rows(rows, texts)
+        w.batch.warnings.add_rows(rows, _rejected_warnings(alpha, p_values))
+
+
+def _rejected_warnings(alpha: float, p_values: list[float]) -> list[str]:
+    """``rejected_rectangle_warning`` of many rows, alpha formatted once."""
+    head, tail = rejected_rectangle_warning(alpha, 0.0).split("(p = 0): ")
+    return [f"{head}(p = {p:.3g}): {tail}" for p in p_values]
 
 
 # --------------------------------------------------------------------------------------
@@ -248,10 +253,16 @@ def _step2(w: Work) -> None:
 # 7. the result
 # --------------------------------------------------------------------------------------
 def _fail_not_finite(w: Work) -> None:
-    """A problem whose solution overflowed (coordinates near the float limits) fails."""
-    if w.kernel is None:  # nothing was solved
+    """A problem whose solution overflowed (coordinates near the float limits) fails.
+
+    The rows the kernel finished have finite outputs of step 1 (it hands the others to the
+    general functions); only the rows the numpy functions wrote are read again."""
+    if w.kernel is None or w.general_rows is None:  # nothing was solved
         return
-    finite = kl.step1_finite(w.kernel.table) & np.isfinite(w.c)
+    finite = np.isfinite(w.c)
+    rows = np.concatenate([w.general_rows, *w.rewritten])
+    if rows.size:
+        finite[rows] &= kl.step1_finite(w.kernel.table[rows])
     for i in np.flatnonzero(w.batch.ok & ~finite).tolist():
         message = "the solution is not finite: the coordinates overflow the arithmetic"
         w.batch.fail(i, DegenerateConfigurationError(message))

@@ -93,6 +93,7 @@ def _store(
     """The refined values of the rows ``use`` (rows ``sel`` of ``sol``) over the direct ones."""
     # renormalise exactly: distances[0] == 1 and |P1| == 1
     mp = sol.model_points[sel]
+    w.rewritten.append(use)  # for the finite check of the result (_orient._fail_not_finite)
     w.column("model_points")[use] = mp / np.linalg.norm(mp[:, :1], axis=-1, keepdims=True)
     w.column("distances")[use] = sol.distances[sel] / sol.distances[sel][:, :1]
     w.column("width_height_ratio")[use] = sol.width_height_ratio[sel]

@@ -44,6 +44,7 @@ class Work:
     views: dict[str, FloatArray] = field(default_factory=dict)  # the kernel's columns
     xy_used: FloatArray | None = None  # the corners step 1 used (adjusted with impose)
     general_rows: NDArray[np.intp] | None = None  # the rows step 1 solved in numpy
+    rewritten: list[NDArray[np.intp]] = field(default_factory=list)  # step 1's outputs, by numpy
     rectangularity: dict[str, Any] | None = None
     exterior: dict[str, FloatArray] | None = None
     relative: dict[str, FloatArray] | None = None
