@@ -3,8 +3,11 @@
 - frame compute time of sheet "parallelogram" with its 200-sample Monte Carlo: the draw
   alone and draw + the JSON payload of ``/api/frame`` (goal <= 20 ms), while a geometry
   parameter moves (every frame recomputes the stated covariance) and while sigma moves
-  (the stated covariance is cached); peer: the Monte Carlo's 200 orientations against a
+  (the stated covariance is cached) and while the tilt moves (the steady axes' optimum
+  recomputed too); peer: the Monte Carlo's 200 orientations against a
   Python loop of 200 OpenCV ``solvePnP`` (IPPE) calls on the same noisy corners;
+- the steady axes' optimum (the resection's covariance at 72 azimuths in one batched
+  closed form) against the same azimuths one scene at a time;
 - the frame with ``mc_refine`` on (the refined Monte Carlo, not the default: over budget);
 - the frame with each switchable part of issue 16 on (rectangle adjustment, second camera,
   focal length from a known angle or from the diagonals), against the default frame;
@@ -30,7 +33,13 @@ from photogeom.lab.app.photo import DEFAULT_CORNERS, default_photo
 from photogeom.lab.app.photo_model import sample_corners, sample_photo
 from photogeom.lab.render.plotly import frame_payload
 from photogeom.lab.sheets import get_sheet
-from photogeom.lab.sheets._parallelogram_model import MC_SAMPLES, _noise, scene_from_params
+from photogeom.lab.sheets._parallelogram_model import (
+    MC_SAMPLES,
+    _noise,
+    _refined_from_truth,
+    scene_from_params,
+)
+from photogeom.lab.sheets._parallelogram_ranges import AZIMUTHS_DEG, _spread
 from photogeom.parallelogram import orient_parallelogram
 
 
@@ -45,6 +54,7 @@ def sheet_frames() -> None:
     base = sheet.defaults()
     azimuths = iter(np.linspace(20.0, 70.0, 400))
     sigmas = iter(np.linspace(0.3, 2.0, 400))
+    tilts = iter(np.linspace(30.0, 60.0, 400))
 
     def moving(name: str, values: object, payload: bool) -> Callable[[], object]:
         def frame() -> object:
@@ -58,6 +68,7 @@ def sheet_frames() -> None:
     for label, name, values in (
         ("azimuth moving (stated covariance recomputed)", "cam_azimuth", azimuths),
         ("sigma moving (stated covariance cached)", "sigma", sigmas),
+        ("tilt moving (covariance and the axes' optimum recomputed)", "cam_tilt", tilts),
     ):
         line(f"sheet draw, {label}", 1e3 * best_time(moving(name, values, False), 25), 20.0)
         line(
@@ -75,6 +86,35 @@ def sheet_frames() -> None:
         refined_ms,
         None,
         "over the 20 ms goal here" if refined_ms > 20.0 else "within 20 ms here, at the limit",
+    )
+
+
+def axes_optimum() -> None:
+    """The optimum behind the steady axes (72 azimuths, one batched closed form) against
+    the same 72 azimuths one scene at a time (the sheet's per-scene closed form)."""
+    sheet = get_sheet("parallelogram")
+    base = sheet.defaults()
+    tilts = iter(np.linspace(30.0, 60.0, 4000))
+
+    def ours() -> object:
+        return _spread.__wrapped__((4.0, 3.0, 90.0, 1200.0, 10.0, float(next(tilts))), True)
+
+    def one_at_a_time() -> object:
+        tilt = float(next(tilts))
+        return [
+            _refined_from_truth(
+                scene_from_params({**base, "cam_tilt": tilt, "cam_azimuth": a, "cam_roll": 0.0}),
+                "rectangle",
+            )
+            for a in AZIMUTHS_DEG
+        ]
+
+    ms, peer = 1e3 * best_time(ours, 25), 1e3 * best_time(one_at_a_time, 7)
+    line(
+        "axes' optimum over 72 azimuths (a held tilt, distance or shape pays it)",
+        ms,
+        None,
+        f"one scene at a time {peer:.2f} ms, ratio {peer / ms:.1f}x",
     )
 
 
@@ -204,6 +244,7 @@ def switchable_parts() -> None:
 
 if __name__ == "__main__":
     sheet_frames()
+    axes_optimum()
     switchable_parts()
     monte_carlo_vs_opencv()
     rectification()
