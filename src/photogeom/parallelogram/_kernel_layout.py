@@ -93,7 +93,7 @@ CODE_NOT_FINITE = _direct.CODE_NOT_FINITE  # NaN or inf among the corners
 CODE_QUADRILATERAL = _direct.CODE_QUADRILATERAL  # collinear, self-intersecting, not convex
 CODE_FLAT_ANGLE = _direct.CODE_FLAT_ANGLE  # the angle at P1 does not depend on the corners
 CODE_IMPOSE = _direct.CODE_IMPOSE  # the adjustment to a right angle did not converge
-CODE_STEP1 = _direct.CODE_STEP1  # a distance ratio not positive, or not finite
+CODE_STEP1 = _direct.CODE_STEP1  # a distance ratio not positive, or an output not finite
 CODE_STEP2 = _direct.CODE_STEP2  # collinear points, or the scale iteration did not settle
 
 
