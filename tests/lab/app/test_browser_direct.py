@@ -211,16 +211,18 @@ def test_frames_drawn_directly_are_what_plotly_draws(lab_server, page, sheet):
 
 
 #: Draw a figure of every kind of trace the direct path draws (frame s = 1: lines with
-#: gaps and dashes, connected gaps, a filled ring, markers of sizes and colours by point,
-#: labels above their points, lines with markers and labels), then write what the direct
+#: gaps, a lone point between them and dashes, connected gaps, a filled ring, markers of
+#: sizes and colours by point, labels above their points, lines with markers and
+#: labels), then write what the direct
 #: path writes for its next frame (s = 1.1; ``kind`` spoils it: a log axis, an autoranged
 #: one, a marker more). The number of writes, or the trace refused and why.
 DIRECT_NEXT = """async (kind) => {
   const cos = n => Array.from({length: n}, (_, i) => Math.cos(2 * Math.PI * i / (n - 1)));
   const sin = n => Array.from({length: n}, (_, i) => Math.sin(2 * Math.PI * i / (n - 1)));
   const frame = s => [
-    {type: 'scatter', mode: 'lines', x: [0, 1, 2, null, 3, 4, 5].map(v => v === null ? v : v * s),
-     y: [0, 1, 0, null, 1, 2, 1], line: {dash: 'dash', width: 2}},
+    {type: 'scatter', mode: 'lines', line: {dash: 'dash', width: 2},
+     x: [0, 1, 2, null, 3, null, 4, 5].map(v => v === null ? v : v * s),
+     y: [0, 1, 0, null, 1.5, null, 2, 1]},
     {type: 'scatter', mode: 'lines', connectgaps: true,
      x: [0, 1, null, 3, 4].map(v => v === null ? v : v + s), y: [3, 2, null, 2, 3]},
     {type: 'scatter', mode: 'lines', fill: 'toself', fillcolor: 'rgba(0,0,200,0.3)',
@@ -232,6 +234,8 @@ DIRECT_NEXT = """async (kind) => {
     {type: 'scatter', mode: 'lines+markers+text', text: ['p', 'q', 'r'],
      textposition: 'bottom right', x: [1, 2, 3].map(v => v + s - 1), y: [-0.5, -0.2, -0.5],
      line: {dash: 'dot'}},
+    {type: 'scatter', mode: 'markers', x: [5, 5.5, 6].map(v => v * s), y: [3, 3.2, 3.4],
+     marker: {symbol: 'cross', size: 9, color: 'purple'}},
   ];
   const layout = {width: 700, height: 400, showlegend: false,
                   margin: {l: 40, r: 10, t: 10, b: 30},
@@ -241,6 +245,14 @@ DIRECT_NEXT = """async (kind) => {
   if (kind === 'autorange') { layout.xaxis = {}; }
   const first = frame(1), next = frame(1.1);
   if (kind === 'markers') { next[3].x.push(4); next[3].y.push(3); }
+  if (kind === 'more') {  // a line part and two markers more, one marker at a gap
+    next[0].x.push(null, 5.5, 6); next[0].y.push(null, 3, 3.5);
+    next[6].x.push(null, 6.2, 6.4); next[6].y.push(null, 2, 2.5);
+  }
+  if (kind === 'fewer') {  // the line's last part gone, one marker left
+    next[0].x = next[0].x.slice(0, 5); next[0].y = next[0].y.slice(0, 5);
+    next[6].x = [null, 5.5]; next[6].y = [null, 3];
+  }
   let div = document.getElementById('synthetic');
   if (!div) {
     div = document.createElement('div');
@@ -256,7 +268,7 @@ DIRECT_NEXT = """async (kind) => {
     if (!w) { return {refused: k, why: window.pgLab.directMiss}; }
     all.push.apply(all, w);
   }
-  all.forEach(w => w[0].setAttribute(w[1], w[2]));
+  window.pgLab.applyWrites(all);
   window.__next = next;
   return {writes: all.length};
 }"""
@@ -269,16 +281,29 @@ REACT_NEXT = """async () => {
 }"""
 
 
-def test_the_direct_path_draws_gaps_dashes_fills_markers_and_labels_as_plotly(lab_server, page):
+@pytest.mark.parametrize(
+    ("kind", "counts"),
+    [
+        ("plain", {"lines": 6, "fills": 1, "points": 10, "texts": 5}),
+        ("more", {"lines": 7, "fills": 1, "points": 12, "texts": 5}),
+        ("fewer", {"lines": 5, "fills": 1, "points": 8, "texts": 5}),
+    ],
+)
+def test_the_direct_path_draws_gaps_dashes_fills_markers_and_labels_as_plotly(
+    lab_server, page, kind, counts
+):
+    """The same parts and markers, line parts and markers more (copies of drawn ones),
+    and fewer."""
     open_sheet(page, lab_server.url, "/labdemo", "labdemo")
-    result = page.evaluate(DIRECT_NEXT, "plain")
+    result = page.evaluate(DIRECT_NEXT, kind)
     assert "refused" not in result, f"the direct path refused trace {result}"
     ours = page.evaluate(CAPTURE, "#synthetic")
     page.evaluate(REACT_NEXT)
     theirs = page.evaluate(CAPTURE, "#synthetic")
     kinds = ("lines", "fills", "points", "texts")
-    counts = {name: sum(len(t[name]) for t in theirs.values()) for name in kinds}
-    assert counts == {"lines": 5, "fills": 1, "points": 7, "texts": 5}, counts
+    plotted = {name: sum(len(t[name]) for t in theirs.values()) for name in kinds}
+    drawn = {name: sum(len(t[name]) for t in ours.values()) for name in kinds}
+    assert drawn == counts and plotted == counts, (drawn, plotted)
     wrong = compare(ours, theirs)
     assert not wrong, f"drawn directly otherwise than Plotly.react: {wrong}"
 

@@ -14,6 +14,15 @@ drawing wrong pictures.
 - drawn panel titles: ``g.annotation[data-index=i] text.annotation-text`` holds one
   ``tspan`` with the bold text and ``data-unformatted`` the markup; lab.js writes new
   titles there and into ``gd.layout`` / ``gd._fullLayout`` annotations (retitle).
+- the direct path (drawDirect): ``gd._fullLayout.xaxis<n>`` has ``type``, ``_length`` and
+  ``c2p`` (data to the panel's pixels, the translate() of a drawn marker); the full
+  traces' ``uid``, ``visible``, ``mode``, ``fill``, ``line.shape``, ``connectgaps``; one
+  ``g.trace.scatter.trace<uid>`` a trace, its ``g.lines > path.js-line`` one a line part
+  (a lone point too: "Mx,y"). What it writes into them is compared with Plotly's drawing in
+  test_browser_direct.py (gaps, dashes, fills, markers, labels).
+- calcdata after the direct path: ``Plotly.animate`` computes every trace's calcdata
+  again (not only the animated ones'), ``Plotly.react`` a trace's when given a new array,
+  ``Plotly.update`` those of the traces it restyles.
 """
 
 from __future__ import annotations
@@ -160,3 +169,98 @@ def test_the_lab_takes_its_fast_path_on_a_held_key(lab_server, page):
         "the held key never handed coordinates to gd._fullData (skipDefaults refused)"
     )
     assert page.evaluate("window.pgLab.errors") == 0
+
+
+DIRECT_PLOT = """async () => {
+  const div = document.createElement('div');
+  div.id = 'internals-direct';
+  div.style.width = '600px';
+  document.body.appendChild(div);
+  await Plotly.newPlot(div, [
+    {type: 'scatter', mode: 'lines', x: [0, 1, null, 2, null, 3, 4],
+     y: [0, 1, null, 0, null, 1, 1]},
+    {type: 'scatter', mode: 'markers', x: [0.5, 2.5], y: [0.5, 0.25]},
+  ], {height: 300, xaxis: {range: [-1, 5], autorange: false},
+      yaxis: {range: [-1, 2], autorange: false}}, {});
+  return true;
+}"""
+
+
+def direct_plot(page: Any, lab_server: Any) -> None:
+    page.goto(lab_server.url + "/labdemo")
+    page.wait_for_selector(GRAPH, timeout=30_000)
+    page.wait_for_function("window.pgLab && window.Plotly")
+    page.evaluate(DIRECT_PLOT)
+
+
+def test_internal_axes_map_data_to_the_drawn_pixels(lab_server, page):
+    direct_plot(page, lab_server)
+    found = page.evaluate(
+        """() => { const gd = document.getElementById('internals-direct');
+      const L = gd._fullLayout, xa = L.xaxis, ya = L.yaxis, f = gd._fullData;
+      const g = k => gd.querySelector('g.trace.scatter.trace' + f[k].uid);
+      return {type: [xa.type, ya.type], length: [xa._length, ya._length],
+        plot: Number(gd.querySelector('clipPath[id$="xyplot"] rect').getAttribute('width')),
+        c2p: typeof xa.c2p === 'function' && typeof ya.c2p === 'function' &&
+          [xa.c2p(0.5), ya.c2p(0.5), xa.c2p(null)],
+        marks: Array.from(g(1).querySelectorAll('g.points > path.point')).map(
+          p => p.getAttribute('transform')),
+        fields: f.map(t => [typeof t.uid, t.visible, t.mode, t.fill, t.line && t.line.shape,
+                            t.connectgaps, !!t._needsCull]),
+        groups: f.map(t => gd.querySelectorAll('g.trace.scatter.trace' + t.uid).length),
+        lines: Array.from(g(0).querySelectorAll('g.lines > path.js-line')).map(
+          p => p.getAttribute('d'))}; }"""
+    )
+    assert found["type"] == ["linear", "linear"], "a default axis is no longer 'linear'"
+    assert found["length"][0] == found["plot"], "xaxis._length is not the plot's width"
+    x, y, bad = found["c2p"]
+    assert f"translate({x},{y})" == found["marks"][0], (
+        "a marker is no longer drawn at translate(xaxis.c2p(x),yaxis.c2p(y))"
+    )
+    assert bad is None or bad != bad or not isinstance(bad, int | float), "c2p(null) is a number"
+    assert found["fields"][0] == ["string", True, "lines", "none", "linear", False, False]
+    assert found["fields"][1][:4] == ["string", True, "markers", "none"]
+    assert found["groups"] == [1, 1], "not one g.trace.scatter.trace<uid> a trace"
+    lone = "M" + ",".join(
+        str(v)
+        for v in page.evaluate(
+            "(() => { const L = document.getElementById('internals-direct')._fullLayout;"
+            " return [L.xaxis.c2p(2), L.yaxis.c2p(0)]; })()"
+        )
+    )
+    assert len(found["lines"]) == 3 and found["lines"][1] == lone, (
+        f"a lone point between gaps is no longer a path of its own ({found['lines']})"
+    )
+
+
+def test_internal_calcdata_is_computed_again_by_animate_react_and_update(lab_server, page):
+    direct_plot(page, lab_server)
+    result = page.evaluate(
+        """async () => { const gd = document.getElementById('internals-direct');
+      const xs = () => gd.calcdata[1].map(d => d.x);
+      // as the direct path leaves them: new arrays in gd.data and _fullData, calcdata old
+      gd.data[1].x = gd._fullData[1].x = [1.5, 3.5];
+      const stale = xs();
+      await Plotly.animate(gd, {data: [{x: [0, 1, null, 2, null, 3, 4.5]}], traces: [0]}, {
+        transition: {duration: 0}, frame: {duration: 0, redraw: false}, mode: 'immediate'});
+      const animated = xs();
+      gd.data[1].x = gd._fullData[1].x = [2, 3];
+      await Plotly.react(gd, [gd.data[0], Object.assign({}, gd.data[1], {x: [2, 3].slice()})],
+                         gd.layout);
+      const reacted = xs();
+      gd.data[1].x = gd._fullData[1].x = [1, 4];
+      await Plotly.update(gd, {x: [[1, 4].slice()]}, {'xaxis.range': [-2, 6]}, [1]);
+      const updated = xs();
+      const mark = gd.querySelector('g.trace.scatter.trace' + gd._fullData[1].uid +
+                                    ' g.points > path.point').getAttribute('transform');
+      return {stale, animated, reacted, updated, mark,
+              expected: 'translate(' + gd._fullLayout.xaxis.c2p(1) + ',' +
+                        gd._fullLayout.yaxis.c2p(0.5) + ')'}; }"""
+    )
+    assert result["stale"] == [0.5, 2.5]
+    assert result["animated"] == [1.5, 3.5], (
+        "Plotly.animate no longer computes the calcdata of traces it does not animate"
+    )
+    assert result["reacted"] == [2, 3], "Plotly.react of a new array kept the old calcdata"
+    assert result["updated"] == [1, 4], "Plotly.update of a trace kept its old calcdata"
+    assert result["mark"] == result["expected"]

@@ -779,19 +779,17 @@
   }
 
   /* The line parts between gaps (connectgaps: across them) as Plotly's "M..L.." paths;
-   * [] for one part of one point (Plotly draws no path for it), null when a part of one
-   * point lies beside others (Plotly would pair the drawn paths with other parts). */
+   * a lone point is a path of its own ("Mx,y"), as Plotly draws it. */
   function lineParts(pts, connect) {
-    var parts = [], part = [], single = 0;
+    var parts = [], part = [];
     for (var i = 0; i <= pts.length; i++) {
       var p = i < pts.length ? pts[i] : null;
       if (p !== null) { part.push(p); continue; }
       if (connect && i < pts.length) { continue; }
-      if (part.length === 1) { single += 1; }
-      if (part.length > 1) { parts.push("M" + part.join("L")); }
+      if (part.length) { parts.push("M" + part.join("L")); }
       part = [];
     }
-    return !single ? parts : single === 1 && !parts.length ? [] : null;
+    return parts;
   }
 
   /* Why the last frame could not be drawn directly (pgLab.directMiss): null. */
@@ -817,47 +815,93 @@
     }
     var groups = gd.querySelectorAll("g.trace.scatter.trace" + f.uid);
     if (groups.length !== 1 || !f.uid) { return miss(k, "its drawn group not found"); }
-    var g = groups[0], pts = pixels(t, xa, ya), writes = [], i;
-    if (!pts) { return miss(k, "a coordinate not a number, or far off screen"); }
-    var mode = f.mode || "", lines = mode.indexOf("lines") >= 0, fill = f.fill || "none";
-    if (lines || fill !== "none") {
+    var pts = t.x.length ? pixels(t, xa, ya) : null;
+    if (!pts) { return miss(k, "no points, a coordinate not a number, or far off screen"); }
+    var mode = f.mode || "", fill = f.fill || "none", writes = [];
+    if (mode.indexOf("lines") >= 0 || fill !== "none") {
       if ((f.line && f.line.shape !== "linear") || (fill !== "none" && fill !== "toself")) {
         return miss(k, "a line shape or fill other than straight lines and toself");
       }
-      var parts = lineParts(pts, f.connectgaps);
-      if (!parts || (!parts.length && fill !== "none")) {
-        return miss(k, "a line part of one point beside others, or a fill of none");
-      }
-      if (lines) {
-        var paths = g.querySelectorAll("g.lines > path.js-line");
-        if (paths.length !== parts.length) { return miss(k, "another number of line parts"); }
-        for (i = 0; i < parts.length; i++) { writes.push([paths[i], "d", parts[i]]); }
-      }
-      if (fill === "toself") {
-        var fills = g.querySelectorAll("g.fills path.js-fill");
-        if (fills.length !== 1) { return miss(k, "its fill not found"); }
-        writes.push([fills[0], "d", parts.join("Z") + "Z"]);
+      if (!lineWrites(groups[0], lineParts(pts, f.connectgaps), mode, fill, writes)) {
+        return miss(k, "its line parts or fill not drawn as expected");
       }
     }
-    if (mode.indexOf("markers") >= 0) {
-      var marks = g.querySelectorAll("g.points > path.point");
-      if (marks.length !== pts.length) { return miss(k, "another number of markers"); }
-      for (i = 0; i < pts.length; i++) {
-        if (pts[i] === null) { return miss(k, "a marker at a gap"); }
-        writes.push([marks[i], "transform", pts[i] === "0,0" ? "" : "translate(" + pts[i] + ")"]);
-      }
+    if (mode.indexOf("markers") >= 0 && !markerWrites(groups[0], f, pts, writes)) {
+      return miss(k, "markers of styles by point that come or go, or none to copy");
     }
-    if (mode.indexOf("text") >= 0) {
-      var labels = g.querySelectorAll("g.text > g.textpoint > text");
-      if (labels.length !== pts.length) { return miss(k, "another number of labels"); }
-      for (i = 0; i < pts.length; i++) {
-        if (pts[i] === null) { return miss(k, "a label at a gap"); }
-        var xy = pts[i].split(","), nodes = [labels[i]];
-        labels[i].querySelectorAll("tspan.line").forEach(function (s) { nodes.push(s); });
-        nodes.forEach(function (node) { writes.push([node, "x", xy[0]], [node, "y", xy[1]]); });
-      }
+    if (mode.indexOf("text") >= 0 && !labelWrites(groups[0], pts, writes)) {
+      return miss(k, "another number of labels");
     }
     return writes;
+  }
+
+  /* The writes: [node, attribute, value]; [node, null, parent] adds node to parent,
+   * [node, null, null] removes it. New nodes are copies of a drawn one (Plotly styles a
+   * trace's line parts alike, and its markers when no style varies by point). */
+  function resize(nodes, n, parent, writes) {
+    if (n > nodes.length && !nodes.length) { return null; }
+    var out = Array.prototype.slice.call(nodes, 0, n);
+    for (var i = n; i < nodes.length; i++) { writes.push([nodes[i], null, null]); }
+    while (out.length < n) {
+      var copy = nodes[nodes.length - 1].cloneNode(true);
+      writes.push([copy, null, parent]);
+      out.push(copy);
+    }
+    return out;
+  }
+
+  /* A path for each line part (and none when all are gaps), the fill to itself. */
+  function lineWrites(g, parts, mode, fill, writes) {
+    if (mode.indexOf("lines") >= 0) {
+      var box = g.querySelector("g.lines");
+      var paths = box && resize(box.querySelectorAll(":scope > path.js-line"), parts.length, box, writes);
+      if (!paths) { return false; }
+      paths.forEach(function (node, i) { writes.push([node, "d", parts[i]]); });
+    }
+    if (fill === "toself") {
+      var fills = g.querySelectorAll("g.fills path.js-fill");
+      if (fills.length !== 1) { return false; }
+      writes.push([fills[0], "d", parts.length ? parts.join("Z") + "Z" : "M0,0Z"]);
+    }
+    return true;
+  }
+
+  /* A marker at each point that is not a gap (Plotly removes those at gaps). */
+  function markerWrites(g, f, pts, writes) {
+    var m = f.marker || {}, line = m.line || {};
+    var byPoint = [m.size, m.color, m.symbol, m.opacity, line.color, line.width].some(Array.isArray);
+    var at = pts.filter(function (p) { return p !== null; });
+    var box = g.querySelector("g.points"), marks = box && box.querySelectorAll(":scope > path.point");
+    if (!box || (byPoint && marks.length !== at.length)) { return false; }
+    marks = resize(marks, at.length, box, writes);
+    if (!marks) { return false; }
+    marks.forEach(function (node, i) {
+      writes.push([node, "transform", at[i] === "0,0" ? "" : "translate(" + at[i] + ")"]);
+    });
+    return true;
+  }
+
+  /* Each label and its lines (tspan.line) at its point. */
+  function labelWrites(g, pts, writes) {
+    var labels = g.querySelectorAll("g.text > g.textpoint > text");
+    if (labels.length !== pts.length) { return false; }
+    for (var i = 0; i < pts.length; i++) {
+      if (pts[i] === null) { return false; }
+      var xy = pts[i].split(","), nodes = [labels[i]];
+      labels[i].querySelectorAll("tspan.line").forEach(function (n) { nodes.push(n); });
+      nodes.forEach(function (node) { writes.push([node, "x", xy[0]], [node, "y", xy[1]]); });
+    }
+    return true;
+  }
+
+  function applyWrites(writes) {
+    writes.forEach(function (w) {
+      if (w[1] === null) {
+        if (w[2]) { w[2].appendChild(w[0]); } else { w[0].remove(); }
+      } else if (w[0].getAttribute(w[1]) !== w[2]) {
+        w[0].setAttribute(w[1], w[2]);
+      }
+    });
   }
 
   /* Draw the frame directly if every trace that changed can be (true), else change
@@ -876,9 +920,7 @@
       writes.push.apply(writes, w);
       moved.push(k);
     }
-    writes.forEach(function (w) {
-      if (w[0].getAttribute(w[1]) !== w[2]) { w[0].setAttribute(w[1], w[2]); }
-    });
+    applyWrites(writes);
     var now = {};
     /* the data and their defaults hold the drawn arrays (as skipDefaults hands them) */
     moved.forEach(function (m) {
@@ -935,6 +977,7 @@
 
   /* for the tests: what the direct path would write, and the sync on demand */
   S.directWrites = directWrites;
+  S.applyWrites = applyWrites;
   S.syncNow = syncNow;
 
   /* ---------- the frame loop: one frame ahead ---------- */
