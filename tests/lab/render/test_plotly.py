@@ -7,6 +7,7 @@ sheet of the registry at its defaults.
 
 from __future__ import annotations
 
+import itertools
 import math
 import re
 
@@ -70,6 +71,19 @@ def test_demo_traces_axes_and_raster():
     assert xs[0][1] < xs[1][0]
 
 
+def drawn_segments(trace: dict) -> set[frozenset[tuple[float, float]]]:
+    """The segments a line trace draws, unordered, zero-length ones left out."""
+    xy = [
+        None if x is None or y is None or x != x or y != y else (round(x, 4), round(y, 4))
+        for x, y in zip(trace["x"], trace["y"], strict=True)
+    ]
+    return {
+        frozenset((p, q))
+        for p, q in itertools.pairwise(xy)
+        if p is not None and q is not None and p != q
+    }
+
+
 def test_payload_matches_dict_within_rounding():
     drawing = DEMO.draw({"kappa": 123.4567})
     full = figure_dict(drawing, with_readouts=False, raster_url="/r/")
@@ -99,14 +113,14 @@ def test_payload_matches_dict_within_rounding():
         assert a.keys() == b.keys()
         if a["type"] != "scatter" or a["mode"] == "text":
             continue
-        for axis in ("x", "y"):
-            got = [math.nan if v is None else v for v in b[axis]]
-            want = [math.nan if v is None else v for v in a[axis]]
-            # Both rounded to 1e-5 of the panel span (~1e-4 units here).
-            np.testing.assert_allclose(got, want, atol=1e-9, equal_nan=True)
-    box = drawing.panel("overview").items[0].points
-    got = np.array([math.nan if v is None else v for v in compact["data"][0]["x"]])
-    np.testing.assert_allclose(got, box[:, 0], atol=1e-4, equal_nan=True)  # 1e-4 m quantum
+        # Both rounded to 1e-5 of the panel span (~1e-4 units here); lines may be sent
+        # chained (parts joined where they meet): the same segments are drawn.
+        assert drawn_segments(b) == drawn_segments(a)
+        if a["mode"] != "lines":
+            assert b["x"] == a["x"] and b["y"] == a["y"]
+    box = drawing.panel("overview").items[0].points[:, :2]
+    box_trace = {"x": box[:, 0].round(4).tolist(), "y": box[:, 1].round(4).tolist()}
+    assert drawn_segments(compact["data"][0]) == drawn_segments(box_trace)  # 1e-4 m quantum
 
 
 @settings(max_examples=40, deadline=None)

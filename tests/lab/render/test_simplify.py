@@ -21,7 +21,7 @@ from hypothesis import strategies as st
 from photogeom.errors import InputError
 from photogeom.lab.drawing import Drawing, Panel, Points, Polyline, Style
 from photogeom.lab.render.plotly import PANEL_HEIGHT, SIMPLIFY_PX, figure_dict, frame_payload
-from photogeom.lab.render.simplify import drop_specks, simplify_polyline
+from photogeom.lab.render.simplify import chain_parts, drop_specks, simplify_polyline
 from photogeom.lab.sheets import all_sheets, get_sheet
 
 
@@ -65,6 +65,31 @@ def assert_within(
         slack = tolerance * (1 + 1e-9) + 1e-12 * (1 + np.abs(a).max())
         assert distance_to_polyline(samples(a), b).max() <= slack
         assert distance_to_polyline(samples(b), a).max() <= slack
+
+
+def assert_drawn_within(
+    original: np.ndarray, sent: np.ndarray, tolerance: float, rounding: float = 0.0
+) -> None:
+    """What ``sent`` draws is within ``tolerance`` of what ``original`` draws, both ways
+    (Hausdorff distance of the unions of their parts: parts may be chained), and every
+    part end of ``original`` that is not a point is a vertex of ``sent`` (to
+    ``rounding``)."""
+    pa = [a for a in parts(original) if np.ptp(a, axis=0).max() > 0]
+    pb = parts(sent)
+    if not pa:
+        assert not pb
+        return
+    vertices = np.concatenate(pb)
+    slack = tolerance * (1 + 1e-9) + 1e-12 * (1 + np.abs(original[np.isfinite(original)]).max())
+    for a in pa:
+        ends = a[[0, -1]]
+        gaps = np.abs(ends[:, None, :] - vertices[None]).max(axis=2).min(axis=1)
+        assert gaps.max() <= rounding + 1e-12
+        near = np.min([distance_to_polyline(samples(a), b) for b in pb], axis=0)
+        assert near.max() <= slack
+    for b in pb:
+        near = np.min([distance_to_polyline(samples(b), a) for a in pa], axis=0)
+        assert near.max() <= slack
 
 
 COORD = st.floats(-1e3, 1e3, allow_nan=False)
@@ -188,7 +213,10 @@ def test_cameras_payload_within_a_fraction_of_a_pixel_and_lighter():
             continue
         # within SIMPLIFY_PX of a pixel, plus the payload's rounding to 1e-5 of the span
         rounding = 1e-5 * 400  # the payload's quantum: 1e-5 of the span (< 400 units)
-        assert_within(original, simple, SIMPLIFY_PX * pixel + rounding, rounding)
+        assert_drawn_within(original, simple, SIMPLIFY_PX * pixel + rounding, rounding)
+    # the DTM grids are chained: 82 parts each (41 rows, 41 columns) sent as 2 chains
+    grids = [t for t in sent["data"] if t["name"] in ("grid", "object")]
+    assert len(grids) == 3 and all(len(parts(_xy(t))) <= 2 for t in grids)
 
 
 def test_markers_points_and_exports_keep_every_vertex():
@@ -263,13 +291,14 @@ def test_every_sheet_payload_keeps_its_traces_and_breaks(sheet):
     for a, b in zip(full, sent, strict=True):
         assert a.keys() == b.keys()
         if "x" in a and a.get("mode") == "lines":
-            # every part is sent but the points (parts of zero length: drop_specks)
-            xy = np.column_stack([np.array(a[k], dtype=float) for k in ("x", "y")])
-            whole = parts(xy)
-            points = sum(1 for part in whole if np.ptp(part, axis=0).max() == 0.0)
-            sent_xy = np.column_stack([np.array(b[k], dtype=float) for k in ("x", "y")])
-            assert len(parts(sent_xy)) == len(whole) - points
-            assert len(b["x"]) <= len(a["x"])
+            # the parts are sent, chained where they meet, but the points (parts of zero
+            # length: drop_specks); every part's ends are sent
+            xy, sent_xy = _xy(a), _xy(b)
+            whole = [part for part in parts(xy) if np.ptp(part, axis=0).max() > 0.0]
+            assert len(parts(sent_xy)) <= len(whole)
+            vertices = {tuple(v) for v in sent_xy.round(9).tolist()}
+            assert all(tuple(part[k].round(9)) in vertices for part in whole for k in (0, -1))
+            assert len(b["x"]) <= len(a["x"]) + len(whole)
 
 
 def reference_specks_dropped(points: np.ndarray, tx: float, ty: float) -> np.ndarray:
@@ -346,3 +375,48 @@ def test_zero_parallax_vectors_are_not_sent_and_real_ones_are():
     moved = parallax({"f_domega": 0.5})
     np.testing.assert_array_equal(moved, parallax({"f_domega": 0.5}, simplify_px=None))
     assert len(parts(moved)) == 175 and np.ptp(moved[:2], axis=0).max() > 0
+
+
+def segment_set(points: np.ndarray) -> set[frozenset[tuple[float, float]]]:
+    """The segments a polyline draws, unordered, zero-length ones left out."""
+    out = set()
+    for part in parts(points):
+        for p, q in itertools.pairwise(map(tuple, part.tolist())):
+            if p != q:
+                out.add(frozenset((p, q)))
+    return out
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    st.lists(
+        st.lists(st.tuples(st.integers(0, 3), st.integers(0, 3)), min_size=1, max_size=5),
+        max_size=10,
+    )
+)
+def test_chained_parts_draw_exactly_the_segments_of_the_parts(polylines):
+    """On a small lattice (so that parts meet often): the chains draw the very segments
+    of the parts, no other, in fewer or as many parts; no join when none can be made."""
+    gap = [(math.nan, math.nan)]
+    rows = [r for line in polylines for r in ([*line, *gap])][:-1]
+    points = np.array(rows, dtype=float).reshape(-1, 2)
+    out = chain_parts(points)
+    assert segment_set(out) == segment_set(points)
+    assert len(parts(out)) <= len(parts(points))
+    if len(parts(out)) == len(parts(points)):
+        assert out is points
+
+
+def test_a_grid_becomes_two_chains_and_an_unrelated_polyline_stays():
+    k = np.arange(6.0)
+    rows = [np.column_stack([k, np.full(6, j)]) for j in k]
+    cols = [np.column_stack([np.full(6, j), k]) for j in k]
+    gap = np.full((1, 2), np.nan)
+    grid = np.concatenate([r for line in rows + cols for r in (line, gap)][:-1])
+    out = chain_parts(grid)
+    assert len(parts(out)) <= 2 < len(parts(grid)) == 12
+    assert segment_set(out) == segment_set(grid)
+    apart = np.array([[0.0, 0.0], [1.0, 0.0], [np.nan, np.nan], [5.0, 5.0], [6.0, 5.0]])
+    assert chain_parts(apart) is apart
+    with pytest.raises(InputError, match="shape"):
+        chain_parts(np.zeros((3, 3, 2)))

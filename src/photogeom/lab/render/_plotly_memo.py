@@ -1,5 +1,6 @@
 """What the Plotly renderer works out once per polyline while a parameter moves: the
-simplified polyline (:class:`SimplifiedStore`) and the extent (:func:`extent`).
+simplified polyline (:class:`SimplifiedStore`), all the lab's frame does to a polyline
+(:func:`lean_polyline`) and the extent (:func:`extent`).
 
 While one parameter moves, most polylines of a sheet stay the same from frame to frame
 (the other camera's photo, the object in the overview). The sheets keep those as the same
@@ -18,9 +19,19 @@ from typing import Any
 import numpy as np
 
 from photogeom._typing import FloatArray
-from photogeom.lab.render.simplify import simplify_polyline
+from photogeom.lab.render.simplify import chain_parts, drop_specks, simplify_polyline
 
-__all__ = ["EXTENTS", "SIMPLIFIED", "FrozenMemo", "SimplifiedStore", "extent", "is_frozen"]
+__all__ = [
+    "CHAIN_MIN_BREAKS",
+    "EXTENTS",
+    "LEAN",
+    "SIMPLIFIED",
+    "FrozenMemo",
+    "SimplifiedStore",
+    "extent",
+    "is_frozen",
+    "lean_polyline",
+]
 
 
 def is_frozen(array: Any) -> bool:
@@ -171,3 +182,55 @@ class SimplifiedStore:
 #: The simplified polylines of recent frames (see
 #: :func:`photogeom.lab.render.plotly.frame_payload`).
 SIMPLIFIED = SimplifiedStore()
+
+
+#: The lean polylines of frozen arrays (see :func:`lean_polyline`).
+LEAN = FrozenMemo(512)
+#: Polylines of fewer NaN breaks are not chained (a grid has tens: chaining costs about
+#: as much for a few parts and gains little).
+CHAIN_MIN_BREAKS = 8
+
+
+def lean_polyline(
+    points: FloatArray, decimals: int, tolerance: tuple[float, float], speck: float, solid: bool
+) -> FloatArray:
+    """What the lab's frame sends of a polyline (N, 2): its parts chained where the
+    picture stays the same (``solid`` lines of :data:`CHAIN_MIN_BREAKS` breaks or more;
+    coordinates rounded to ``decimals`` first,
+    :func:`~photogeom.lab.render.simplify.chain_parts`), simplified within
+    ``tolerance`` (:data:`SIMPLIFIED`) and without the parts smaller than ``speck`` times
+    it (:func:`~photogeom.lab.render.simplify.drop_specks`; 0: none dropped). Kept for
+    frozen arrays (a read-only result); ``points`` itself when nothing changes.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from photogeom.lab.render._plotly_memo import lean_polyline
+    >>> nan = [np.nan, np.nan]
+    >>> stairs = np.array([r for k in range(9) for r in ([k, k], [k + 1, k], [k + 1, k + 1], nan)])
+    >>> lean_polyline(stairs[:-1], 3, (0.01, 0.01), 0.2, True).shape  # 9 parts: one chain
+    (19, 2)
+    >>> dot = np.array([[0.0, 0.0], [1.0, 0.0], [np.nan, np.nan], [5.0, 5.0], [5.0, 5.0]])
+    >>> lean_polyline(dot, 3, (0.01, 0.01), 0.2, True).tolist()
+    [[0.0, 0.0], [1.0, 0.0]]
+    """
+    key = (decimals, tolerance, speck, solid)
+    known: FloatArray | None = LEAN.get(points, key)
+    if known is not None:
+        return known
+    out = points
+    breaks = int(np.count_nonzero(np.isnan(points[:, 0])))
+    gaps = breaks > 0
+    if solid and breaks >= CHAIN_MIN_BREAKS:
+        rounded = points.round(decimals)
+        joined = chain_parts(rounded)
+        if joined is not rounded:
+            out = joined
+            out.setflags(write=False)
+    out = SIMPLIFIED.get(out, tolerance)
+    if speck > 0 and (gaps or len(out) < 3):
+        out = drop_specks(out, (speck * tolerance[0], speck * tolerance[1]))
+    if out is not points:
+        out.setflags(write=False)
+    LEAN.put(points, key, out)
+    return out
