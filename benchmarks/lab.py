@@ -10,9 +10,10 @@
    Playwright. Q is held on the sheet's default parameter for 2 s: redraws per second
    once the key repeats (after the lab's 0.2 s repeat delay; goals below; lab.js draws
    at most one frame per animation frame and asks for the next frame while it draws
-   one, so every redraw counted was painted); the same held with two frames asked for
-   ahead (``pgLab.depth = 2``) is the peer "2 ahead/s", held between two holds of ours
-   (A B A, ours the mean of both: a page that warms up favours neither). Q is tapped
+   one, so every redraw counted was painted); the same held with every frame drawn
+   through Plotly (``pgLab.direct = false``: none written into the SVG by lab.js's
+   direct path) is the peer "Plotly/s", held between two holds of ours (A B A, ours the
+   mean of both: a page that warms up favours neither). Q is tapped
    8 times: median key-to-redraw latency, from the keydown to the resolved
    ``Plotly.react`` promise (``performance.now()`` marks in assets/lab.js).
    Two peers in the same page: ``Plotly.react`` alone on the same payloads (no request,
@@ -239,7 +240,7 @@ def browser(sheets: list[Any], holds: list[tuple[Any, str]]) -> None:
     base = f"http://127.0.0.1:{server.port}"
     header = (
         f"{'sheet':<18}{'param':<14}{'redraws/s':>10}  goal{'latency':>10}  goal"
-        f"{'2 ahead/s':>10}{'react only':>12}{'period/react':>13}{'Dash cb/s':>10}{'ours/Dash':>10}"
+        f"{'Plotly/s':>10}{'react only':>12}{'period/react':>13}{'Dash cb/s':>10}{'ours/Dash':>10}"
     )
     try:
         with sync_playwright() as pw:
@@ -349,9 +350,9 @@ def measure(page: Any, base: str, sheet: Any, param: str | None = None) -> None:
     hold(page, key, 400)  # warm up: a few frames
     settle(page)
     before = held_rate(page, key)
-    page.evaluate("window.pgLab.depth = 2")  # the peer: two frames asked for ahead
-    two_ahead = held_rate(page, key)
-    page.evaluate("window.pgLab.depth = 1")
+    page.evaluate("window.pgLab.direct = false")  # the peer: every frame through Plotly
+    through_plotly = held_rate(page, key)
+    page.evaluate("window.pgLab.direct = true")
     rate = 0.5 * (before + held_rate(page, key))  # A B A: warming up favours neither
     page.evaluate("window.pgLab.latencies = []")
     for i in range(8):
@@ -366,7 +367,7 @@ def measure(page: Any, base: str, sheet: Any, param: str | None = None) -> None:
     note = f"  ({errors} draw errors)" if errors else ""
     print(
         f"{sheet.name:<18}{param[:13]:<14}{rate:>10.1f}  {verdict(rate >= rate_goal(sheet.name))}"
-        f"{latency:>8.0f}ms  {verdict(latency <= LATENCY_GOAL_MS)}{two_ahead:>10.1f}"
+        f"{latency:>8.0f}ms  {verdict(latency <= LATENCY_GOAL_MS)}{through_plotly:>10.1f}"
         f"{react:>10.0f}ms{(1000 / max(rate, 1e-9)) / react:>12.1f}x"
         f"{dash_rate:>10.1f}{rate / dash_rate:>9.1f}x{note}",
         flush=True,
