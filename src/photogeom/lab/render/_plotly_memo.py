@@ -186,20 +186,22 @@ SIMPLIFIED = SimplifiedStore()
 
 #: The lean polylines of frozen arrays (see :func:`lean_polyline`).
 LEAN = FrozenMemo(512)
-#: Polylines of fewer NaN breaks are not chained (a grid has tens: chaining costs about
-#: as much for a few parts and gains little).
-CHAIN_MIN_BREAKS = 8
+#: Polylines of fewer NaN breaks are neither chained nor rid of specks (a grid has tens of
+#: parts, the parallax vectors hundreds: for a few parts the work costs the frame more
+#: than it spares the browser).
+CHAIN_MIN_BREAKS = 16
 
 
 def lean_polyline(
     points: FloatArray, decimals: int, tolerance: tuple[float, float], speck: float, solid: bool
 ) -> FloatArray:
     """What the lab's frame sends of a polyline (N, 2): its parts chained where the
-    picture stays the same (``solid`` lines of :data:`CHAIN_MIN_BREAKS` breaks or more;
-    coordinates rounded to ``decimals`` first,
-    :func:`~photogeom.lab.render.simplify.chain_parts`), simplified within
-    ``tolerance`` (:data:`SIMPLIFIED`) and without the parts smaller than ``speck`` times
-    it (:func:`~photogeom.lab.render.simplify.drop_specks`; 0: none dropped). Kept for
+    picture stays the same (``solid`` lines; coordinates rounded to ``decimals`` first,
+    :func:`~photogeom.lab.render.simplify.chain_parts`), simplified within ``tolerance``
+    (:data:`SIMPLIFIED`) and without the parts smaller than ``speck`` times it
+    (:func:`~photogeom.lab.render.simplify.drop_specks`; 0: none dropped); chains and
+    specks only for polylines of :data:`CHAIN_MIN_BREAKS` breaks or more (or of fewer
+    than three vertices, for the specks). Kept for
     frozen arrays (a read-only result); ``points`` itself when nothing changes.
 
     Examples
@@ -207,12 +209,12 @@ def lean_polyline(
     >>> import numpy as np
     >>> from photogeom.lab.render._plotly_memo import lean_polyline
     >>> nan = [np.nan, np.nan]
-    >>> stairs = np.array([r for k in range(9) for r in ([k, k], [k + 1, k], [k + 1, k + 1], nan)])
-    >>> lean_polyline(stairs[:-1], 3, (0.01, 0.01), 0.2, True).shape  # 9 parts: one chain
-    (19, 2)
-    >>> dot = np.array([[0.0, 0.0], [1.0, 0.0], [np.nan, np.nan], [5.0, 5.0], [5.0, 5.0]])
-    >>> lean_polyline(dot, 3, (0.01, 0.01), 0.2, True).tolist()
-    [[0.0, 0.0], [1.0, 0.0]]
+    >>> stairs = np.array([r for k in range(17) for r in ([k, k], [k + 1, k], [k + 1, k + 1], nan)])
+    >>> lean_polyline(stairs[:-1], 3, (0.01, 0.01), 0.2, True).shape  # 17 parts: one chain
+    (35, 2)
+    >>> dots = np.array([r for k in range(17) for r in ([k, 0.0], [k, 0.0], nan)])
+    >>> lean_polyline(dots, 3, (0.01, 0.01), 0.2, True).shape  # 17 points: not drawn
+    (0, 2)
     """
     key = (decimals, tolerance, speck, solid)
     known: FloatArray | None = LEAN.get(points, key)
@@ -220,7 +222,6 @@ def lean_polyline(
         return known
     out = points
     breaks = int(np.count_nonzero(np.isnan(points[:, 0])))
-    gaps = breaks > 0
     if solid and breaks >= CHAIN_MIN_BREAKS:
         rounded = points.round(decimals)
         joined = chain_parts(rounded)
@@ -228,7 +229,7 @@ def lean_polyline(
             out = joined
             out.setflags(write=False)
     out = SIMPLIFIED.get(out, tolerance)
-    if speck > 0 and (gaps or len(out) < 3):
+    if speck > 0 and (breaks >= CHAIN_MIN_BREAKS or len(out) < 3):
         out = drop_specks(out, (speck * tolerance[0], speck * tolerance[1]))
     if out is not points:
         out.setflags(write=False)

@@ -273,11 +273,15 @@ def chain_parts(points: ArrayLike) -> FloatArray:
     >>> import numpy as np
     >>> from photogeom.lab.render.simplify import chain_parts
     >>> nan = np.nan
-    >>> rows = [[0, 0], [1, 0], [2, 0], [nan, nan], [0, 1], [1, 1], [2, 1]]
-    >>> cols = [[nan, nan], [0, 0], [0, 1], [nan, nan], [1, 0], [1, 1], [nan, nan], [2, 0], [2, 1]]
-    >>> chain_parts(rows + cols).T  # one chain: along the rows, then the columns
-    array([[0., 1., 2., 2., 1., 0., 0., 1., 1., 2., 2.],
-           [0., 0., 0., 1., 1., 1., 0., 0., 1., 1., 0.]])
+    >>> rows = [[0, 0], [1, 0], [2, 0], [nan, nan], [0, 1], [1, 1], [2, 1], [nan, nan]]
+    >>> rows += [[0, 2], [1, 2], [2, 2]]
+    >>> cols = [[nan, nan], [0, 0], [0, 1], [0, 2], [nan, nan], [1, 0], [1, 1], [1, 2]]
+    >>> cols += [[nan, nan], [2, 0], [2, 1], [2, 2]]
+    >>> chain_parts(rows + cols).T  # two chains: along the rows, then the columns
+    array([[ 0.,  1.,  2.,  2.,  1.,  0.,  0.,  1.,  2., nan,  0.,  0.,  0.,
+             1.,  1.,  1.,  2.,  2.,  2.],
+           [ 0.,  0.,  0.,  1.,  1.,  1.,  2.,  2.,  2., nan,  0.,  1.,  2.,
+             2.,  1.,  0.,  0.,  1.,  2.]])
     """
     pts = as_array(points, "points", (2,), finite=False)
     if pts.ndim != 2:
@@ -288,19 +292,10 @@ def chain_parts(points: ArrayLike) -> FloatArray:
     if len(starts) < 2:
         return pts
     heads, lasts = pts[starts], pts[stops - 1]
-    # The segments drawn between two part ends (the only ones a join can run along),
-    # both ways, as (x0, y0, x1, y1).
+    drawn = _segments_between_ends(pts, starts, stops, heads, lasts)
+    if drawn is None:
+        return pts  # no part begins or ends where the one before it does
     head_of, last_of = list(map(tuple, heads.tolist())), list(map(tuple, lasts.tolist()))
-    # Which vertices are part ends: found by a key (sorted), confirmed exactly.
-    ends = np.concatenate([heads, lasts])
-    end_keys = ends @ _KEY
-    order = np.argsort(end_keys)
-    pos = np.searchsorted(end_keys[order], pts @ _KEY).clip(0, len(order) - 1)
-    match = ends[order[pos]]
-    at_end = (match[:, 0] == pts[:, 0]) & (match[:, 1] == pts[:, 1])
-    between = np.flatnonzero(at_end[:-1] & at_end[1:])
-    pairs = np.hstack([pts[between], pts[between + 1]]).tolist()
-    drawn = {tuple(q) for q in pairs} | {(q[2], q[3], q[0], q[1]) for q in pairs}
     # How each part follows the chain before it: 1 joined as it is, -1 joined reversed,
     # 0 a new chain; "same" where its first vertex is the chain's last (not repeated).
     way, same = [0] * len(head_of), [False] * len(head_of)
@@ -342,3 +337,32 @@ def _reordered(
     index = first[part] + step[part] * (offset - gap[part])
     index[(offset == 0) & (gap[part] == 1)] = len(pts)
     return np.vstack([pts, np.full((1, 2), np.nan)])[index]
+
+
+def _segments_between_ends(
+    pts: FloatArray,
+    starts: NDArray[np.intp],
+    stops: NDArray[np.intp],
+    heads: FloatArray,
+    lasts: FloatArray,
+) -> set[tuple[float, ...]] | None:
+    """The segments drawn between two part ends (the only ones a join can run along;
+    not the parts of two vertices), both ways, as (x0, y0, x1, y1); None when no part
+    can join the one before it (no such segment, no end where one of the part before
+    is)."""
+    # Which vertices are part ends: found by a key (sorted), confirmed exactly.
+    ends = np.concatenate([heads, lasts])
+    end_keys = ends @ _KEY
+    order = np.argsort(end_keys)
+    pos = np.searchsorted(end_keys[order], pts @ _KEY).clip(0, len(order) - 1)
+    match = ends[order[pos]]
+    at_end = (match[:, 0] == pts[:, 0]) & (match[:, 1] == pts[:, 1])
+    whole = np.zeros(len(pts) + 1, dtype=bool)
+    whole[starts[stops - starts == 2]] = True
+    between = np.flatnonzero(at_end[:-1] & at_end[1:] & ~whole[:-2])
+    if not len(between):
+        touch = [(a[1:] == b[:-1]).all(axis=1) for a in (heads, lasts) for b in (heads, lasts)]
+        if not np.logical_or.reduce(touch).any():
+            return None
+    pairs = np.hstack([pts[between], pts[between + 1]]).tolist()
+    return {tuple(q) for q in pairs} | {(q[2], q[3], q[0], q[1]) for q in pairs}

@@ -381,6 +381,8 @@ def _model(key: tuple[tuple[str, ParamValue], ...]) -> _Model:
     # All layers in one array (NaN rows between them): one projection per sensor.
     allp = _all_points(scene)
     im_f, im_b = _image_of(fwd, allp), _image_of(bwd, allp)
+    for image in (im_f, im_b):  # before the panels' views of them: frozen, their payload
+        image.flags.writeable = False  # is worked out once while the view moves
     ok = ~(np.isnan(im_f[:, 0]) | np.isnan(im_b[:, 0]))  # breaks, and points behind
     img_f, (lo_f, hi_f) = _image_panel(
         "image_forward", "Forward image", fwd, scene, im_f, t, FORWARD
