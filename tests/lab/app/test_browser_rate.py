@@ -124,9 +124,11 @@ MOVING_IMAGES = ("stereo_pair", "resampling")
 
 
 #: Sheets whose fixed axis ranges move now and then while their default parameter is
-#: held at its own step (the panels that follow the moving parallelogram, in round
-#: ranges): held for eight frames.
-MOVING_RANGES = ("parallelogram",)
+#: held at its own step (the output pixel grid that follows the transformed image, in
+#: whole pixels; the frames between are drawn directly by lab.js, so the update that
+#: moves the ranges must draw those traces again too): held for twelve frames. (The
+#: parallelogram sheet keeps its ranges while a camera key is held since f1b08bd.)
+MOVING_RANGES = ("grid_transform",)
 
 
 @pytest.mark.parametrize("sheet", [s.name for s in all_sheets()])
@@ -141,7 +143,7 @@ def test_held_frames_draw_what_a_fresh_plot_draws_on_every_sheet(lab_server, pag
     if sheet not in MOVING_RANGES:
         page.keyboard.press("Shift+W")  # small steps: the held key stays within the range
     images0, ranges0, reacts0 = lab(page, "[S.imagesMoved, S.rangesMoved, S.reacts]")
-    hold_until(page, 8 if sheet in MOVING_RANGES else 4)
+    hold_until(page, 12 if sheet in MOVING_RANGES else 4)
     held = page.evaluate(DRAWN)
     if sheet in MOVING_IMAGES:
         assert held["images"], f"{sheet} draws no image"
