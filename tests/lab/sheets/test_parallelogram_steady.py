@@ -133,11 +133,14 @@ def test_a_held_key_moves_only_coordinates_over_its_whole_domain(
         ("cam_distance", 40, {"cam_distance": "3"}),
         ("cam_focal", 40, {"cam_focal": "100"}),
         ("sigma", 50, {"sigma": "0.1"}),
+        ("cam_azimuth", 18, {"cam2_show": "1"}),  # the pair's base directions: ladder steps
     ],
 )
 def test_other_held_keys_keep_the_structure(name: str, steps: int, fixed: dict[str, str]) -> None:
-    """The ranges follow these (they change the spread of every view); the traces and the
-    layout's shape stay, so a frame whose ranges did not move keeps to the fast path."""
+    """The ranges follow these (they change the spread of every view; with the second
+    camera shown, its base directions' axes follow the azimuth in the ladder's steps);
+    the traces and the layout's shape stay, so a frame whose ranges did not move keeps to
+    the fast path."""
     assert [c for c in changes(walk(name, steps, **fixed), ranges=False) if "range" not in c] == []
 
 

@@ -15,6 +15,7 @@ from photogeom.lab.drawing import Item, Panel, Points, Polyline, Style, Table
 from photogeom.lab.sheets._parallelogram_model import MC_SAMPLES, Scene
 from photogeom.lab.sheets._parallelogram_pair import PairSolution
 from photogeom.lab.sheets._parallelogram_photo import photo_panel
+from photogeom.lab.sheets._parallelogram_ranges import nice_ceil
 
 __all__ = ["pair_cloud_panel", "pair_overview_layers", "pair_photo_panel", "pair_table"]
 
@@ -68,22 +69,30 @@ def _base_axes_deg(pair: PairSolution) -> tuple[FloatArray, FloatArray | None]:
 
 def pair_cloud_panel(pair: PairSolution) -> Panel:
     """The base directions of the Monte Carlo (degrees from the truth in the plane
-    perpendicular to it) with the stated 1- and 2-sigma ellipses."""
+    perpendicular to it) with the stated 1- and 2-sigma ellipses, +-3 sd of the larger
+    axis in the steps of :func:`~photogeom.lab.sheets._parallelogram_ranges.nice_ceil`.
+    The same layers in every frame (a refused pair at NaN, no stated ellipse as a gap),
+    so a held key moves coordinates and, now and then, the axes' step."""
     dev, cov2 = _base_axes_deg(pair)
-    items: list[Item] = []
+    rings = [np.full((1, 2), np.nan), np.full((1, 2), np.nan)]
     half = 0.01
     if cov2 is not None and np.all(np.isfinite(cov2)) and float(np.trace(cov2)) > 0:
         vals, vecs = np.linalg.eigh(cov2)
         half = 3.0 * math.sqrt(max(float(vals[-1]), 1e-30))
         t = np.linspace(0, 2 * np.pi, 97)
-        for k in (1.0, 2.0):
-            ring = np.column_stack([np.cos(t), np.sin(t)]) * (k * np.sqrt(np.maximum(vals, 0.0)))
-            items.append(Polyline(ring @ vecs.T, _ELLIPSE, f"stated {k:g}-sigma ellipse"))
+        circle = np.column_stack([np.cos(t), np.sin(t)])
+        rings = [(circle * (k * np.sqrt(np.maximum(vals, 0.0)))) @ vecs.T for k in (1.0, 2.0)]
     elif len(dev):
         half = max(3.0 * float(np.max(np.std(dev, axis=0))), 1e-6)
-    if len(dev):
-        items.append(Points(dev, _CLOUD, "Monte Carlo base directions"))
+    items: list[Item] = [
+        Polyline(ring, _ELLIPSE, f"stated {k}-sigma ellipse")
+        for k, ring in zip("12", rings, strict=True)
+    ]
+    cloud = np.full((MC_SAMPLES, 2), np.nan)
+    cloud[: len(dev)] = dev
+    items.append(Points(cloud, _CLOUD, "Monte Carlo base directions"))
     items.append(Points(np.zeros((1, 2)), _TRUE, "true base direction"))
+    h = nice_ceil(half)
     return Panel(
         key="base_cloud",
         title="Base direction of 200 noisy pairs (section 7)",
@@ -91,8 +100,8 @@ def pair_cloud_panel(pair: PairSolution) -> Panel:
         items=tuple(items),
         x_label="axis 1 [deg]",
         y_label="axis 2 [deg]",
-        x_range=(-half, half),
-        y_range=(-half, half),
+        x_range=(-h, h),
+        y_range=(-h, h),
         equal_aspect=True,
     )
 

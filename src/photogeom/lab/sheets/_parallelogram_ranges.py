@@ -34,12 +34,19 @@ from photogeom.lab.sheets._parallelogram_model import resection_covariances
 from photogeom.lab.sheets._parallelogram_scene import parallelogram_corners
 from photogeom.lab.sheets.base import ParamValue
 
-__all__ = ["AZIMUTHS_DEG", "ROOM", "OptimumSpread", "optimum_spread", "rotations_at_azimuths"]
+__all__ = [
+    "AZIMUTHS_DEG",
+    "ROOM",
+    "OptimumSpread",
+    "nice_ceil",
+    "optimum_spread",
+    "rotations_at_azimuths",
+]
 
 #: The azimuths (degrees) over which the optimum's spread is averaged.
 AZIMUTHS_DEG = tuple(float(a) for a in range(-180, 180, 5))
 #: The axes hold the optimum's mean spread (3 sd of X0, 4 sd of c) this many times
-#: over, on the ladder of :func:`photogeom.lab.sheets.parallelogram.nice_ceil`. In the
+#: over, on the ladder of :func:`nice_ceil`. In the
 #: default view the direct solution's cloud then fills 78 % of the axes (46.5 of 60 cm)
 #: and the ranges stay while the tilt goes from 40 to 52 degrees or the angle at P1
 #: from 90 to 102 degrees.
@@ -47,6 +54,26 @@ ROOM = 1.55
 
 #: The parameters the optimum's mean spread depends on.
 _KEYS = ("pg_width", "pg_height", "pg_angle", "cam_focal", "cam_distance", "cam_tilt")
+
+
+#: The steps a panel's range takes (times a power of ten), at most a third apart: a
+#: held key that changes a spread a little keeps the axes, so the lab only moves the
+#: traces (its fast path), and the picture fills at least three quarters of the axes.
+_LADDER = (1.0, 1.2, 1.5, 2.0, 2.5, 3.0, 4.0, 5.0, 6.0, 8.0, 10.0)
+
+
+def nice_ceil(value: float) -> float:
+    """The smallest step of the ladder 1, 1.2, 1.5, 2, 2.5, 3, 4, 5, 6, 8 (times a power
+    of ten) not below ``value`` (> 0): the range of a panel whose contents scale.
+
+    Examples
+    --------
+    >>> from photogeom.lab.sheets.parallelogram import nice_ceil
+    >>> nice_ceil(0.0123), nice_ceil(6.0), nice_ceil(61.0)
+    (0.015, 6.0, 80.0)
+    """
+    power = 10.0 ** math.floor(math.log10(value))
+    return next(k * power for k in _LADDER if k * power >= value * (1.0 - 1e-12))
 
 
 class OptimumSpread(NamedTuple):

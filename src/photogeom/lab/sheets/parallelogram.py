@@ -65,7 +65,12 @@ from photogeom.lab.sheets._parallelogram_pair_view import (
     pair_table,
 )
 from photogeom.lab.sheets._parallelogram_photo import FRAME, OUTLINE, image_panel
-from photogeom.lab.sheets._parallelogram_ranges import ROOM, OptimumSpread, optimum_spread
+from photogeom.lab.sheets._parallelogram_ranges import (
+    ROOM,
+    OptimumSpread,
+    nice_ceil,
+    optimum_spread,
+)
 from photogeom.lab.sheets._parallelogram_readout import readout_rows
 from photogeom.lab.sheets.base import Parameter, ParamValue, Sheet
 from photogeom.lab.sheets.viewing import overview_panel, view_parameters
@@ -94,25 +99,6 @@ _TRUE = Style(color="#d62728", width=1.5, dash="dot")
 _NAN3 = np.full((1, 3), np.nan)
 _NAN3.flags.writeable = False
 _NAN2 = np.full((1, 2), np.nan)
-
-#: The steps a panel's range takes (times a power of ten), at most a third apart: a
-#: held key that changes a spread a little keeps the axes, so the lab only moves the
-#: traces (its fast path), and the picture fills at least three quarters of the axes.
-_LADDER = (1.0, 1.2, 1.5, 2.0, 2.5, 3.0, 4.0, 5.0, 6.0, 8.0, 10.0)
-
-
-def nice_ceil(value: float) -> float:
-    """The smallest step of the ladder 1, 1.2, 1.5, 2, 2.5, 3, 4, 5, 6, 8 (times a power
-    of ten) not below ``value`` (> 0): the range of a panel whose contents scale.
-
-    Examples
-    --------
-    >>> from photogeom.lab.sheets.parallelogram import nice_ceil
-    >>> nice_ceil(0.0123), nice_ceil(6.0), nice_ceil(61.0)
-    (0.015, 6.0, 80.0)
-    """
-    power = 10.0 ** math.floor(math.log10(value))
-    return next(k * power for k in _LADDER if k * power >= value * (1.0 - 1e-12))
 
 
 def _ellipsoid_lines(centre: FloatArray, cov: FloatArray, k: float) -> FloatArray:
