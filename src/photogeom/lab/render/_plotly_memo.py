@@ -200,8 +200,8 @@ def lean_polyline(
     :func:`~photogeom.lab.render.simplify.chain_parts`), simplified within ``tolerance``
     (:data:`SIMPLIFIED`) and without the parts smaller than ``speck`` times it
     (:func:`~photogeom.lab.render.simplify.drop_specks`; 0: none dropped); chains and
-    specks only for polylines of :data:`CHAIN_MIN_BREAKS` breaks or more (or of fewer
-    than three vertices, for the specks). Kept for
+    specks only for polylines of :data:`CHAIN_MIN_BREAKS` breaks or more (for the
+    specks: left after the chaining, or fewer than three vertices). Kept for
     frozen arrays (a read-only result); ``points`` itself when nothing changes.
 
     Examples
@@ -228,6 +228,8 @@ def lean_polyline(
         if joined is not rounded:
             out = joined
             out.setflags(write=False)
+    if out is not points:  # chained: the breaks left
+        breaks = int(np.count_nonzero(np.isnan(out[:, 0])))
     out = SIMPLIFIED.get(out, tolerance)
     if speck > 0 and (breaks >= CHAIN_MIN_BREAKS or len(out) < 3):
         out = drop_specks(out, (speck * tolerance[0], speck * tolerance[1]))
