@@ -250,8 +250,11 @@ def refine_stage(w: Work) -> None:
     w.covariance = covariance | w.covariance
     if w.second is not None and "rotation_matrix" in w.second:
         R = w.second["rotation_matrix"]
-        ok = np.all(np.isfinite(R), axis=(-2, -1))
+        # the rows without a second minimum are NaN: only those with one are read (the
+        # compiled refinement's R is a strided column of a 168 MB table)
+        rows = np.flatnonzero(w.second["found"]) if "found" in w.second else np.arange(w.n)
+        rows = rows[np.all(np.isfinite(R[rows]), axis=(-2, -1))]
         opk = np.full((w.n, 3), np.nan)
-        if np.any(ok):
-            opk[ok] = np.degrees(opk_from_matrix(R[ok]))
+        if rows.size:
+            opk[rows] = np.degrees(opk_from_matrix(R[rows]))
         w.second["omega_phi_kappa_deg"] = opk
