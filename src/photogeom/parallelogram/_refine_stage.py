@@ -239,7 +239,7 @@ def refine_stage(w: Work) -> None:
     step 2 succeeded); the covariances go to ``w.covariance`` before those already there."""
     good = w.batch.good
     if w.exterior is not None:
-        good = good[~np.isnan(w.exterior["rotation_matrix"][good, 0, 0])]
+        good = good[~np.isnan(w.exterior["rotation_matrix"][:, 0, 0][good])]
     if good.size == 0:
         return
     covariance: dict[str, FloatArray] = {}
