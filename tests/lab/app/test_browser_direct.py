@@ -10,7 +10,7 @@ least 0.75 px, growing off screen), lab.js draws every point: each vertex inside
 plot of one path lies within :data:`LINE_TOL_PX` of the other path, both ways. Markers
 and labels: the same pixel position (both come from ``xaxis.c2p``, rounded by Plotly to
 0.01 px). The screenshots differ in at most :data:`PIXEL_FRACTION` of the graph's
-pixels. The picture before the key was held fails the same comparison (it can fail).
+pixels. The same drawing 1.5 px to the right fails the comparison (it can fail).
 """
 
 from __future__ import annotations
@@ -157,6 +157,23 @@ def compare(ours: dict[str, Any], theirs: dict[str, Any]) -> list[str]:
     return wrong
 
 
+def shifted(capture: dict[str, Any]) -> dict[str, Any]:
+    """The capture with every line, fill and marker 1.5 px to the right."""
+
+    def right(d: str | None) -> str | None:
+        return d and re.sub(r"([ML(])(-?[\d.e-]+)", lambda m: f"{m[1]}{float(m[2]) + 1.5}", d)
+
+    return {
+        uid: {
+            **t,
+            "lines": [[right(d), style] for d, style in t["lines"]],
+            "fills": [right(d) for d in t["fills"]],
+            "points": [right(p) for p in t["points"]],
+        }
+        for uid, t in capture.items()
+    }
+
+
 def differing(a: bytes, b: bytes) -> float:
     """The fraction of pixels that differ by more than PIXEL_STEP in a channel."""
     one = np.asarray(Image.open(io.BytesIO(a)).convert("RGB"), dtype=int)
@@ -187,7 +204,6 @@ def test_frames_drawn_directly_are_what_plotly_draws(lab_server, page, sheet):
     key = "q" if page.evaluate(ROOM) > 0 else "Shift+Q"
     graph = page.locator("#pg-graph .js-plotly-plot")
     settle(page)
-    before = page.evaluate(CAPTURE)
     directs = lab(page, "S.directs")
     hold_direct(page, key, 6)
     last_direct = lab(page, "S.unsynced !== null")
@@ -206,7 +222,7 @@ def test_frames_drawn_directly_are_what_plotly_draws(lab_server, page, sheet):
     assert not wrong, f"{sheet}: drawn directly otherwise than Plotly.react: {wrong[:6]}"
     fraction = differing(shot, plotly_shot)
     assert fraction <= PIXEL_FRACTION, f"{sheet}: {fraction:.2%} of the pixels differ"
-    assert compare(before, theirs), f"{sheet}: the held key moved nothing the check sees"
+    assert compare(shifted(ours), theirs), f"{sheet}: the check misses lines 1.5 px off"
     assert page.console_errors == []
 
 
