@@ -718,7 +718,21 @@ static inline void stream_rows(const double *src, double *dst, Py_ssize_t count)
     for (; k < count; k++) dst[k] = src[k];
 }
 static inline void stream_done(void) { _mm_sfence(); }
+/* lane j of the lane-major rows src[count][L] to dst[0..count) by streaming stores */
+static inline void stream_lane(const double *src, int j, double *dst, Py_ssize_t count) {
+    Py_ssize_t k = 0;
+    if (((uintptr_t)dst & 15) != 0) {
+        dst[0] = src[j];
+        k = 1;
+    }
+    for (; k + 1 < count; k += 2)
+        _mm_stream_pd(dst + k, _mm_set_pd(src[(k + 1) * L + j], src[k * L + j]));
+    for (; k < count; k++) dst[k] = src[k * L + j];
+}
 #else
+static inline void stream_lane(const double *src, int j, double *dst, Py_ssize_t count) {
+    for (Py_ssize_t k = 0; k < count; k++) dst[k] = src[k * L + j];
+}
 static inline void stream_rows(const double *src, double *dst, Py_ssize_t count) {
     memcpy(dst, src, (size_t)count * sizeof(double));
 }
@@ -1919,12 +1933,15 @@ static void refine_block(const RefineBatch *B, Py_ssize_t first, int m) {
             for (int k = 0; k < 3; k++) s.X0[k] = b.X0[k][j];
             if (!second_minimum(&q, &s, pj, B->cfg, o)) continue;
         }
-        for (int k = 0; k < REF_SECOND_FOUND; k++) o[k] = cov[k][j];
         o[REF_ITERATIONS] = run.iterations[j];
-        if (B->stream)
-            stream_rows(o, B->extra + i * N_REF, N_REF);
-        else
-            memcpy(B->extra + i * N_REF, o, sizeof o);
+        double *dst = B->extra + i * N_REF;
+        if (B->stream) { /* the covariances straight from the lanes, the rest from o */
+            stream_lane(&cov[0][0], j, dst, REF_SECOND_FOUND);
+            stream_rows(o + REF_SECOND_FOUND, dst + REF_SECOND_FOUND, N_REF - REF_SECOND_FOUND);
+        } else {
+            for (int k = 0; k < REF_SECOND_FOUND; k++) o[k] = cov[k][j];
+            memcpy(dst, o, sizeof o);
+        }
         for (int k = OUT_DISTANCES; k < N_OUT; k++) row[k] = out[k][j];
         B->codes[i] = REFINE_OK;
     }
