@@ -334,3 +334,51 @@ def test_the_direct_path_refuses_what_it_cannot_draw(lab_server, page, kind, tra
     open_sheet(page, lab_server.url, "/labdemo", "labdemo")
     result = page.evaluate(DIRECT_NEXT, kind)
     assert result.get("refused") == trace, result
+
+
+#: /api/frame/ answered in the page with three frames of two traces on fixed ranges: the
+#: first drawn by Plotly.react, the second (both traces moved) directly, the third moves
+#: the x range only, so the Plotly.update of the range must draw both traces again from
+#: what the direct path drew (Plotly's calcdata of them were the first frame's).
+SCRIPTED_FRAMES = """() => {
+  const frame = (x0, x1, range) => ({caption: '', title: '', readouts: [], data: [
+      {type: 'scatter', mode: 'lines+markers', x: [0, 1, 2].map(v => v + x0), y: [0, 1, 0]},
+      {type: 'scatter', mode: 'lines', x: [0, 1, 2].map(v => v + x1), y: [1, 2, 1]}],
+    layout: {height: 400, showlegend: false,
+             xaxis: {range: range, autorange: false}, yaxis: {range: [-1, 3], autorange: false}}});
+  const frames = [frame(0, 0, [-1, 5]), frame(1, 1, [-1, 5]), frame(1, 1, [-1, 6])];
+  let n = 0;
+  const plain = window.fetch;
+  window.fetch = (url, options) => String(url).indexOf('/api/frame/') < 0 ? plain(url, options)
+    : Promise.resolve(new Response(JSON.stringify(frames[Math.min(n++, 2)]),
+                                   {headers: {'Content-Type': 'application/json'}}));
+}"""
+
+MARKUP = """() => Array.from(document.querySelectorAll('#pg-graph .scatterlayer > g.trace')).map(
+  g => Array.from(g.querySelectorAll('path')).map(
+    n => ['class', 'd', 'transform'].map(a => n.getAttribute(a)).join('|')))"""
+
+FRESH = """async () => {
+  const gd = document.querySelector('#pg-graph .js-plotly-plot');
+  await Plotly.newPlot(gd, JSON.parse(JSON.stringify(window.pgLab.drawnData)),
+                       JSON.parse(JSON.stringify(gd.layout)), gd._context);
+}"""
+
+
+def test_a_range_moved_after_direct_frames_draws_their_traces_again(lab_server, page):
+    open_sheet(page, lab_server.url, "/labdemo?_sel=kappa", "labdemo")
+    page.evaluate(NO_SYNC)
+    page.evaluate(SCRIPTED_FRAMES)
+    page.mouse.click(5, 990)
+    counts = []
+    for _ in range(3):
+        page.keyboard.press("q")
+        page.wait_for_function(QUIET)
+        counts.append(lab(page, "[S.reacts, S.directs, S.rangesMoved]"))
+    reacts, directs, ranges = counts[0]
+    assert counts[1] == [reacts, directs + 1, ranges], f"frame 2 not drawn directly: {counts}"
+    assert counts[2] == [reacts, directs + 1, ranges + 1], f"frame 3 not a range move: {counts}"
+    drawn = page.evaluate(MARKUP)
+    page.evaluate(FRESH)
+    assert drawn == page.evaluate(MARKUP), "the range move drew a trace of an older frame"
+    assert lab(page, "S.errors") == 0 and page.console_errors == []
