@@ -105,11 +105,20 @@ def test_frame_endpoint(client):
     assert None in body["data"][0]["x"]  # NaN gaps as null
     assert b"NaN" not in r.data
     assert body["readouts"][0]["tables"][0]["rows"][0] == ["kappa", "45.000°"]
-    (image,) = body["layout"]["images"]
-    png = client.get(image["source"])
+    (image,) = body["layout"]["images"]  # small (<= INLINE_RASTER_BYTES): sent inline
+    head, _, data = image["source"].partition(",")
+    assert head == "data:image/png;base64,"[:-1] and base64.b64decode(data).startswith(b"\x89PNG")
+    assert client.get("/api/raster/0123.png").status_code == 404
+
+
+def test_large_rasters_are_served_by_their_key(client):
+    body = orjson.loads(client.get("/api/frame/resampling").data)
+    sources = [im["source"] for im in body["layout"]["images"]]
+    urls = [u for u in sources if u.startswith("/api/raster/")]
+    assert urls and len(urls) < len(sources)  # the overview by URL, the small crops inline
+    png = client.get(urls[0])
     assert png.status_code == 200 and png.mimetype == "image/png"
     assert png.data.startswith(b"\x89PNG") and "immutable" in png.headers["Cache-Control"]
-    assert client.get("/api/raster/0123.png").status_code == 404
 
 
 @pytest.mark.parametrize(

@@ -55,7 +55,13 @@ from photogeom.lab.app.state import (
     state_to_json,
     values_from_query,
 )
-from photogeom.lab.render.plotly import RASTERS, figure_dict, frame_payload, readouts
+from photogeom.lab.render.plotly import (
+    INLINE_RASTER_BYTES,
+    RASTERS,
+    figure_dict,
+    frame_payload,
+    readouts,
+)
 from photogeom.lab.sheets import Sheet
 
 __all__ = [
@@ -135,7 +141,9 @@ def draw_frame(sheet: Sheet, query: Any) -> bytes:
 
 def _payload(sheet: Sheet, values: Mapping[str, Any]) -> bytes:
     """The JSON payload of ``sheet`` drawn at ``values`` (resolved already)."""
-    return frame_payload(sheet.draw(values), raster_url=RASTER_URL)
+    return frame_payload(
+        sheet.draw(values), raster_url=RASTER_URL, inline_rasters=INLINE_RASTER_BYTES
+    )
 
 
 def frame_key(values: Mapping[str, object]) -> tuple[str, ...]:
