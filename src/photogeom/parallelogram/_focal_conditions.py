@@ -41,7 +41,9 @@ __all__ = [
     "CODE_NOT_DETERMINED",
     "CODE_NO_SOLUTION",
     "CODE_OK",
+    "PLANE_CONDITIONS",
     "ConditionSolution",
+    "PlaneConditions",
     "homography_conditions",
     "plane_coordinates",
     "solve_conditions",
@@ -134,21 +136,168 @@ def _jacobians(
     return gt.real, np.swapaxes(g.imag / _STEP, -1, -2), gt.imag / _STEP
 
 
+class PlaneConditions:
+    """The two homography conditions on corners obs (..., 8) (photo frame) with the object
+    plane's coordinates (..., 4, 2) as the one parameter, and their linearisation in
+    closed form.
+
+    The homography h does not depend on c: one 8x8 solve per row gives h and its
+    derivatives with respect to the corners, ``dh/dx_i = A^-1 e_i (1 + X_i h_6 + Y_i h_7)``
+    (the derivative of ``A h = b``, in which x_i enters row i of A and b); the
+    conditions and their derivatives at any number of focal lengths are then algebra on
+    ``r_1 = (h_0, h_3, -c h_6)``, ``r_2 = (h_1, h_4, -c h_7)``.
+
+    Examples
+    --------
+    >>> from photogeom.parallelogram._focal_conditions import PLANE_CONDITIONS
+    >>> plane = np.array([[[0, 0], [4, 0], [4, 3], [0, 3.0]]])
+    >>> xy = np.array([[-80, -60, 90, -50, 70, 70, -60, 50.0]])
+    >>> g, B, A = PLANE_CONDITIONS.linearise(xy, np.log([[200.0, 400.0]]), (plane,))
+    >>> g.shape, B.shape, A.shape
+    ((1, 2, 2), (1, 2, 2, 8), (1, 2, 2))
+    >>> bool(np.allclose(g[0, 1], PLANE_CONDITIONS(xy, np.array([400.0]), plane)[0]))
+    True
+    """
+
+    def __call__(self, obs: NDArray, c: NDArray, plane: FloatArray) -> NDArray:
+        """The conditions (..., 2) at focal lengths c (...); complex-safe."""
+        return homography_conditions(obs.reshape(*obs.shape[:-1], 4, 2), c, plane)
+
+    def linearise(
+        self, obs: FloatArray, t: FloatArray, params: tuple[FloatArray, ...]
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Misclosures g (n, G, 2), B = dg/dx (n, G, 2, 8) and A = dg/dt (n, G, 2) at the
+        corners obs (n, 8) and ``t = ln c`` (n, G) (G focal lengths per row)."""
+        h, dh = _homography_derivatives(obs, params[0])
+        c2 = np.exp(2.0 * t)
+        h0, h1, h3, h4, h6, h7 = (h[:, j, None] for j in (0, 1, 3, 4, 6, 7))
+        q6, q7 = c2 * h6, c2 * h7
+        n1 = h0 * h0 + h3 * h3 + q6 * h6  # |r_1|^2
+        n2 = h1 * h1 + h4 * h4 + q7 * h7  # |r_2|^2
+        root = np.sqrt(n1 * n2)
+        g1 = (h0 * h1 + h3 * h4 + q6 * h7) / root
+        g = np.stack([g1, 0.5 * np.log(n1 / n2)], axis=-1)
+        a1, a2 = g1 / n1, g1 / n2
+        J = np.zeros((*t.shape, 2, 8))  # dg/dh
+        J[..., 0, 0], J[..., 0, 3], J[..., 0, 6] = (
+            h1 / root - a1 * h0,
+            h4 / root - a1 * h3,
+            q7 / root - a1 * q6,
+        )
+        J[..., 0, 1], J[..., 0, 4], J[..., 0, 7] = (
+            h0 / root - a2 * h1,
+            h3 / root - a2 * h4,
+            q6 / root - a2 * q7,
+        )
+        J[..., 1, 0], J[..., 1, 3], J[..., 1, 6] = h0 / n1, h3 / n1, q6 / n1
+        J[..., 1, 1], J[..., 1, 4], J[..., 1, 7] = -h1 / n2, -h4 / n2, -q7 / n2
+        s1, s2 = q6 * h6 / n1, q7 * h7 / n2  # d(ln |r_j|^2)/dt / 2
+        A = np.stack([2.0 * q6 * h7 / root - g1 * (s1 + s2), s1 - s2], axis=-1)
+        return g, J @ dh[:, None], A
+
+
+def _homography_derivatives(obs: FloatArray, plane: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """h (n, 8) of the homography from plane (n, 4, 2) to the corners obs (n, 8), and
+    dh/dx (n, 8, 8) (column j: the derivative by obs[:, j])."""
+    n = obs.shape[0]
+    x, y = obs[:, 0::2], obs[:, 1::2]
+    X, Y = plane[..., 0], plane[..., 1]
+    M = np.zeros((n, 8, 8))
+    M[:, :4, 0], M[:, :4, 1], M[:, :4, 2] = X, Y, 1.0
+    M[:, 4:, 3], M[:, 4:, 4], M[:, 4:, 5] = X, Y, 1.0
+    M[:, :4, 6], M[:, :4, 7], M[:, 4:, 6], M[:, 4:, 7] = -x * X, -x * Y, -y * X, -y * Y
+    rhs = np.zeros((n, 8, 9))
+    rhs[:, :4, 0], rhs[:, 4:, 0] = x, y
+    rhs[:, :, 1:] = np.eye(8)
+    sol = np.asarray(np.linalg.solve(M, rhs), dtype=np.float64)
+    h, inverse = sol[..., 0], sol[..., 1:]
+    weight = 1.0 + X * h[:, 6, None] + Y * h[:, 7, None]  # (n, 4)
+    dh = np.empty((n, 8, 8))
+    dh[:, :, 0::2] = inverse[:, :, :4] * weight[:, None, :]
+    dh[:, :, 1::2] = inverse[:, :, 4:] * weight[:, None, :]
+    return h, dh
+
+
+#: The object-point conditions as :func:`solve_conditions` takes them (``params`` the
+#: plane coordinates of :func:`plane_coordinates`).
+PLANE_CONDITIONS = PlaneConditions()
+
+
+def _singular(M: FloatArray) -> NDArray[np.bool_]:
+    """Where LAPACK's LU with partial pivoting of M (..., k, k), k <= 2, meets an exactly
+    zero pivot (``np.linalg.solve``'s LinAlgError); its arithmetic, to the bit: the
+    multiplier is the reciprocal of the pivot times the entry below it."""
+    if M.shape[-1] == 1:
+        return M[..., 0, 0] == 0.0
+    a, b, d = M[..., 0, 0], M[..., 0, 1], M[..., 1, 1]
+    swap = np.abs(b) > np.abs(a)
+    with np.errstate(all="ignore"):
+        last = np.where(swap, b - a * (1.0 / b) * d, d - b * (1.0 / a) * b)
+    return (np.where(swap, b, a) == 0.0) | (last == 0.0)
+
+
+def _solve_small(M: FloatArray, rhs: FloatArray) -> FloatArray:
+    """``M^-1 rhs`` for symmetric M (..., k, k) and rhs (..., k, r), k = 1 and 2 written
+    out; raises ``np.linalg.LinAlgError`` where ``np.linalg.solve`` would."""
+    k = M.shape[-1]
+    if k > 2:
+        return np.asarray(np.linalg.solve(M, rhs), dtype=np.float64)
+    if np.any(_singular(M)):
+        raise np.linalg.LinAlgError("Singular matrix")
+    if k == 1:
+        return rhs / M
+    a, b, d = M[..., 0, 0, None], M[..., 0, 1, None], M[..., 1, 1, None]
+    r0, r1 = rhs[..., 0, :], rhs[..., 1, :]
+    return np.stack([d * r0 - b * r1, a * r1 - b * r0], axis=-2) / (a * d - b * b)[..., None]
+
+
+def _linearise(
+    fn: Conditions, obs: FloatArray, t: FloatArray, params: tuple[FloatArray, ...]
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Misclosure (n, k), B = dg/dx (n, k, m) and A = dg/dt (n, k): the conditions' own
+    closed form where they have one (``fn.linearise``), else the complex step."""
+    closed = getattr(fn, "linearise", None)
+    if closed is None:
+        return _jacobians(fn, obs, t, params)
+    g, B, A = closed(obs, t[:, None], params)
+    return g[:, 0], B[:, 0], A[:, 0]
+
+
 def _chi_grid(fn: Conditions, obs: FloatArray, params: tuple[FloatArray, ...]) -> FloatArray:
     """ln c (n,) of the smallest ``w^T (B B^T)^-1 w`` over a grid of c / (image size)."""
     n = obs.shape[0]
     g = _GRID.size
-    o = np.repeat(obs, g, axis=0)
-    t = np.tile(_GRID, n)
-    w, B, _ = _jacobians(fn, o, t, tuple(np.repeat(p, g, axis=0) for p in params))
+    closed = getattr(fn, "linearise", None)
+    if closed is None:
+        o = np.repeat(obs, g, axis=0)
+        t = np.tile(_GRID, n)
+        w, B, _ = _jacobians(fn, o, t, tuple(np.repeat(p, g, axis=0) for p in params))
+    else:
+        w, B, _ = closed(obs, np.broadcast_to(_GRID, (n, g)), params)
+        w, B = w.reshape(n * g, -1), B.reshape(n * g, *B.shape[2:])
     M = B @ np.swapaxes(B, -1, -2)
     with np.errstate(all="ignore"):
-        try:
-            q = np.einsum("ij,ij->i", w, np.linalg.solve(M, w[..., None])[..., 0])
-        except np.linalg.LinAlgError:
-            q = np.einsum("ij,ij->i", w, w)
+        if M.shape[-1] > 2:
+            q = _quadratic_by_rows(M.reshape(n, g, *M.shape[1:]), w.reshape(n, g, -1))
+        else:  # a row with a singular M somewhere on the grid: w^T w on its whole grid
+            plain = np.repeat(np.any(_singular(M).reshape(n, g), axis=-1), g)
+            M[plain] = np.eye(M.shape[-1])
+            q = np.einsum("ij,ij->i", w, _solve_small(M, w[..., None])[..., 0])
     q = np.where(np.isfinite(q), q, np.inf).reshape(n, g)
     return _GRID[np.argmin(q, axis=-1)]
+
+
+def _quadratic_by_rows(M: FloatArray, w: FloatArray) -> FloatArray:
+    """``w^T M^-1 w`` (n * g,) for M (n, g, k, k), w (n, g, k); ``w^T w`` on the whole grid
+    of a row whose M is singular somewhere on it (that row alone; the others keep theirs)."""
+    try:
+        return np.einsum("...j,...j->...", w, np.linalg.solve(M, w[..., None])[..., 0]).ravel()
+    except np.linalg.LinAlgError:
+        if len(M) == 1:
+            return np.einsum("...j,...j->...", w, w).ravel()
+        return np.concatenate(
+            [_quadratic_by_rows(M[i : i + 1], w[i : i + 1]) for i in range(len(M))]
+        )
 
 
 def _iterate(
@@ -171,11 +320,11 @@ def _iterate(
         if act.size == 0:
             break
         va = v[act]
-        w, B, A = _jacobians(fn, obs[act] + va, t[act], tuple(p[act] for p in params))
+        w, B, A = _linearise(fn, obs[act] + va, t[act], tuple(p[act] for p in params))
         wp = w - np.einsum("nkm,nm->nk", B, va)
         M = B @ np.swapaxes(B, -1, -2)
         rhs = np.concatenate([A[..., None], wp[..., None]], axis=-1)
-        sol = np.linalg.solve(M, rhs)  # (n, k, 2)
+        sol = _solve_small(M, rhs)  # (n, k, 2)
         info[act] = np.einsum("nk,nk->n", A, sol[..., 0])
         dt = -np.einsum("nk,nk->n", A, sol[..., 1]) / info[act] if estimate else 0.0 * info[act]
         dt = np.clip(np.where(np.isfinite(dt), dt, 0.0), -0.5, 0.5)

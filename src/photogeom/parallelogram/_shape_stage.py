@@ -53,10 +53,6 @@ def corner_conditions(obs: NDArray, c: NDArray, conditions: tuple[ShapeCondition
     return condition_values(obs.reshape(*obs.shape[:-1], 4, 2), c, conditions)
 
 
-def _object_conditions(obs: NDArray, c: NDArray, plane: FloatArray) -> NDArray:
-    return fc.homography_conditions(obs.reshape(*obs.shape[:-1], 4, 2), c, plane)
-
-
 def _with_lines(obs: NDArray, c: NDArray, *params: NDArray, base: Any, layout: Layout) -> NDArray:
     """The conditions ``base`` on the corners of obs, then one per further line."""
     corners = corners_of(obs, layout)
@@ -135,7 +131,7 @@ def adjust_rows(
     base: Any = None
     if objects:
         assert w.objects is not None
-        params, base = (fc.plane_coordinates(w.objects[rows]),), _object_conditions
+        params, base = (fc.plane_coordinates(w.objects[rows]),), fc.PLANE_CONDITIONS
     elif w.inp.spec.conditions:
         base = partial(corner_conditions, conditions=w.inp.spec.conditions)
     if layout is not None and base is None and layout.n1 + layout.n2 == 0:
