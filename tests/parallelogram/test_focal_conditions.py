@@ -16,7 +16,8 @@ import cv2
 import numpy as np
 import pytest
 
-from pg_cases import random_cases
+from pg_cases import parallelogram, random_cases
+from photogeom.core.camera import FrameCamera
 from photogeom.errors import DegenerateConfigurationError
 from photogeom.parallelogram import _focal_conditions as fc
 from photogeom.parallelogram._shape_conditions import parse_shape_spec
@@ -155,12 +156,13 @@ def _object_problem(rng, n, **kwargs):
     return _noisy(case, rng), fc.plane_coordinates(case.object_points)
 
 
-def _mismatch(new, ref, obs):
-    """Rows where the two solutions differ: the codes; where c was found, the focal lengths
-    and standard
-    deviations beyond 1e-10 relative; the adjusted observations beyond 1e-10 of the image
-    size (v is ~0 on a noise-free row); the chi-square beyond 1e-10 relative and absolute
-    (a chi-square of rounding errors)."""
+def _mismatch(new, ref, obs, refusals_alike=False):
+    """Rows where the two solutions differ: the codes (with ``refusals_alike``, any two
+    refusals are alike: a degenerate image's refusal may be either "not determined" or
+    "no solution", as its diverging iteration ends); where c was found, the focal lengths
+    and standard deviations beyond 1e-10 relative, the adjusted observations beyond 1e-10
+    of the image size (v is ~0 on a noise-free row), the chi-square beyond 1e-10 relative
+    and absolute (a chi-square of rounding errors)."""
     size = np.max(np.abs(obs), axis=-1)
 
     def far(a, b, rtol, atol=0.0):
@@ -172,8 +174,11 @@ def _mismatch(new, ref, obs):
     values |= far(new.sigma_focal, ref.sigma_focal, 1e-10)
     values |= np.any(far(new.adjusted, ref.adjusted, 0.0, 1e-10 * size[:, None]), axis=-1)
     values |= far(new.chi2, ref.chi2, 1e-10, 1e-10)
+    codes = new.code != ref.code
+    if refusals_alike:
+        codes &= (new.code == fc.CODE_OK) | (ref.code == fc.CODE_OK)
     # a refused row's adjusted observations and chi-square are nobody's output
-    return (new.code != ref.code) | (values & (ref.code == fc.CODE_OK))
+    return codes | (values & (ref.code == fc.CODE_OK))
 
 
 def _rows(sol, rows):
@@ -183,16 +188,26 @@ def _rows(sol, rows):
     )  # fmt: off
 
 
-def _assert_same(new, ref, obs, what, run_ref):
-    """The new solution equals the reference on every row, or (where they differ) equals
-    the reference run on that row alone (refused by it: an error, as the stage's batch
-    takes it; the reference's start fell back to ``w^T w`` for
-    the whole batch when one row's ``B B^T`` was singular: a bad row cost the good ones),
-    or on its observations changed in their last digits (a relative 1e-15 to 6e-15): such
-    a row's result is decided by rounding (a criterion of convergence met within rounding
-    errors, for a poorly determined c). Those must be fewer than 1 % of the good rows."""
+def _undetermined(sol):
+    """Refused, or a standard deviation of c above c itself: c is not known at all."""
+    with np.errstate(invalid="ignore"):
+        return (sol.code != fc.CODE_OK) | ~(sol.sigma_focal < sol.focal_length)
+
+
+def _assert_same(new, ref, obs, what, run_ref, refusals_alike=False):
+    """The new solution equals the reference on every row, or (where they differ):
+
+    - equals the reference run on that row alone (refused by it with an error, as the
+      stage's batch takes it): the reference's start fell back to ``w^T w`` for the whole
+      batch when one row's ``B B^T`` was singular, so a bad row cost the good ones;
+    - or, on a row whose c is not known at all (refused, or a standard deviation above c
+      in both), equals the reference on its observations changed in their last digits
+      (a relative 1e-15 to 6e-15): the reference's result on such a row is decided by
+      rounding (a criterion of convergence, 1e-13, met or not within rounding errors).
+
+    Returns the number of rows of the second kind."""
     assert new.dof == ref.dof
-    rows = np.flatnonzero(_mismatch(new, ref, obs))
+    rows = np.flatnonzero(_mismatch(new, ref, obs, refusals_alike))
     rounding = 0
     for i in rows.tolist():
         mine = _rows(new, [i])
@@ -203,16 +218,18 @@ def _assert_same(new, ref, obs, what, run_ref):
                 if mine.code[0] != fc.CODE_OK:  # refused alone (the stage's bisection)
                     break
                 continue
-            if not _mismatch(mine, alone, obs[[i]])[0]:
-                rounding += k != 0
+            if not _mismatch(mine, alone, obs[[i]], refusals_alike)[0]:
+                if k != 0:
+                    rounding += 1
+                    assert _undetermined(mine)[0] and _undetermined(_rows(ref, [i]))[0], i
                 break
         else:
             pytest.fail(f"{what}: row {i} differs from the reference at every rounding")
-    assert rounding <= 0.01 * np.sum(ref.code == fc.CODE_OK), f"{what}: {rounding} rows"
+    return rounding
 
 
-def _compare(obs, new_fn, ref_fn, params=(), focal_length=None, sigma=SIGMA, what=""):
-    sig = np.full(obs.shape[0], sigma)
+def _compare(obs, new_fn, ref_fn, params=(), what="", focal_length=None, refusals_alike=False):
+    sig = np.full(obs.shape[0], SIGMA)
     new = fc.solve_conditions(obs, new_fn, sig, focal_length, params)
     ref = ref_solve_conditions(obs, ref_fn, sig, focal_length, params)
 
@@ -222,8 +239,8 @@ def _compare(obs, new_fn, ref_fn, params=(), focal_length=None, sigma=SIGMA, wha
             obs[[i]] * factor, ref_fn, sig[[i]], c, tuple(p[[i]] for p in params)
         )
 
-    _assert_same(new, ref, obs, what, run_ref)
-    return new, ref
+    rounding = _assert_same(new, ref, obs, what, run_ref, refusals_alike)
+    return new, ref, rounding
 
 
 @pytest.mark.parametrize("kind", ["general", "near_degenerate", "rectangles", "noise_free"])
@@ -238,19 +255,19 @@ def test_object_point_conditions_equal_the_complex_step_reference(kind):
     else:
         case = random_cases(rng, 300)
         obs, plane = case.photo_points.reshape(-1, 8), fc.plane_coordinates(case.object_points)
-    _new, ref = _compare(obs, fc.PLANE_CONDITIONS, ref_object_conditions, (plane,), what=kind)
+    _, ref, rounding = _compare(obs, fc.PLANE_CONDITIONS, ref_object_conditions, (plane,), kind)
     if kind == "near_degenerate":  # the reference refuses some of these; so must we
         assert np.any(ref.code == fc.CODE_NOT_DETERMINED)
+        assert rounding <= 6  # 2 %, all with c unknown (_assert_same)
     else:
         assert np.mean(ref.code == fc.CODE_OK) > 0.95
+        assert rounding <= 0.01 * obs.shape[0]  # all with c unknown (_assert_same)
 
 
 SHAPES = {
-    "angle": lambda case: {"angle_deg": 80.0},
-    "diagonals": lambda case: {
-        "segment_ratio": {"numerator": "P1P3", "denominator": "P2P4", "value": 1.3}
-    },
-    "ratio_and_angle": lambda case: {"width_height_ratio": 1.5, "angle_deg": 70.0},
+    "angle": {"angle_deg": 80.0},
+    "diagonals": {"segment_ratio": {"numerator": "P1P3", "denominator": "P2P4", "value": 1.3}},
+    "ratio_and_angle": {"width_height_ratio": 1.5, "angle_deg": 70.0},
 }
 
 
@@ -269,12 +286,8 @@ def _shape_problem(rng, n, name, **kwargs):
         angle = np.arccos(cos)
     else:
         w, angle = np.full(n, 1.5), np.full(n, np.radians(70.0))
-    from pg_cases import parallelogram
-
     obj = parallelogram(w * 3.0, h * 3.0, angle)
     scaled = random_cases(rng, obj.shape[0], **kwargs)
-    from photogeom.core.camera import FrameCamera
-
     cam = FrameCamera(scaled.focal_length, scaled.projection_centre, scaled.rotation_matrix)
     offset = obj.mean(axis=-2, keepdims=True) - scaled.object_points.mean(axis=-2, keepdims=True)
     xy = cam.project(obj - offset)
@@ -286,11 +299,12 @@ def _shape_problem(rng, n, name, **kwargs):
 def test_shape_conditions_equal_the_reference(name, given):
     rng = np.random.default_rng([RNG_SEED, len(name), int(given)])
     obs, true_c = _shape_problem(rng, 300, name)
-    conditions = parse_shape_spec(SHAPES[name](None)).conditions
+    conditions = parse_shape_spec(SHAPES[name]).conditions
     fn = partial(corner_conditions, conditions=conditions)
     c = true_c * rng.uniform(0.9, 1.1, obs.shape[0]) if given else None  # 10 % off
-    _new, ref = _compare(obs, fn, fn, focal_length=c, what=name)
+    _, ref, rounding = _compare(obs, fn, fn, focal_length=c, what=name)
     assert np.mean(ref.code == fc.CODE_OK) > 0.9
+    assert rounding <= 0.01 * obs.shape[0]
 
 
 def test_refused_rows_are_refused_alike_and_cost_the_others_nothing():
@@ -300,8 +314,10 @@ def test_refused_rows_are_refused_alike_and_cost_the_others_nothing():
     bad[::4, 4:6] = 0.5 * (bad[::4, 2:4] + bad[::4, 6:8])  # P3 on the line P2P4
     bad[1::4] *= 1e-9  # a view of a point: the corners almost coincide
     bad[2::4, :2] = np.nan
-    new, _ref = _compare(bad, fc.PLANE_CONDITIONS, ref_object_conditions, (plane,), what="bad")
-    alone, _ = _compare(obs[3::4], fc.PLANE_CONDITIONS, ref_object_conditions, (plane[3::4],))
+    new, _, _ = _compare(
+        bad, fc.PLANE_CONDITIONS, ref_object_conditions, (plane,), "bad", refusals_alike=True
+    )
+    alone, _, _ = _compare(obs[3::4], fc.PLANE_CONDITIONS, ref_object_conditions, (plane[3::4],))
     np.testing.assert_array_equal(new.focal_length[3::4], alone.focal_length)
     assert np.all(new.code[2::4] != fc.CODE_OK)
 

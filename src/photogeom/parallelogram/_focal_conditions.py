@@ -170,30 +170,59 @@ class PlaneConditions:
         corners obs (n, 8) and ``t = ln c`` (n, G) (G focal lengths per row)."""
         h, dh = _homography_derivatives(obs, params[0])
         c2 = np.exp(2.0 * t)
-        h0, h1, h3, h4, h6, h7 = (h[:, j, None] for j in (0, 1, 3, 4, 6, 7))
-        q6, q7 = c2 * h6, c2 * h7
-        n1 = h0 * h0 + h3 * h3 + q6 * h6  # |r_1|^2
-        n2 = h1 * h1 + h4 * h4 + q7 * h7  # |r_2|^2
-        root = np.sqrt(n1 * n2)
-        g1 = (h0 * h1 + h3 * h4 + q6 * h7) / root
-        g = np.stack([g1, 0.5 * np.log(n1 / n2)], axis=-1)
-        a1, a2 = g1 / n1, g1 / n2
-        J = np.zeros((*t.shape, 2, 8))  # dg/dh
-        J[..., 0, 0], J[..., 0, 3], J[..., 0, 6] = (
-            h1 / root - a1 * h0,
-            h4 / root - a1 * h3,
-            q7 / root - a1 * q6,
+        g, (al, be, ga, de, ep) = _plane_terms(h, c2)
+        h6, h7 = h[:, 6, None], h[:, 7, None]
+        s1, s2 = c2 * h6 * h6 * de, -c2 * h7 * h7 * ep  # d(ln |r_j|^2)/dt / 2
+        A = np.stack([2.0 * c2 * h6 * h7 * al - g[..., 0] * (s1 + s2), s1 - s2], axis=-1)
+        # dg/dx on the six directions of _plane_bases, with coefficients in (1, c^2)
+        zero = np.zeros_like(c2)
+        C = np.stack(
+            [al, c2 * al, be, be * c2, ga, ga * c2, zero, zero, de, c2 * de, ep, c2 * ep], -1
         )
-        J[..., 0, 1], J[..., 0, 4], J[..., 0, 7] = (
-            h0 / root - a2 * h1,
-            h3 / root - a2 * h4,
-            q6 / root - a2 * q7,
-        )
-        J[..., 1, 0], J[..., 1, 3], J[..., 1, 6] = h0 / n1, h3 / n1, q6 / n1
-        J[..., 1, 1], J[..., 1, 4], J[..., 1, 7] = -h1 / n2, -h4 / n2, -q7 / n2
-        s1, s2 = q6 * h6 / n1, q7 * h7 / n2  # d(ln |r_j|^2)/dt / 2
-        A = np.stack([2.0 * q6 * h7 / root - g1 * (s1 + s2), s1 - s2], axis=-1)
-        return g, J @ dh[:, None], A
+        B = (C.reshape(t.shape[0], -1, 6) @ _plane_bases(h, dh)).reshape(*t.shape, 2, 8)
+        return g, B, A
+
+    def grid(
+        self, obs: FloatArray, t: FloatArray, params: tuple[FloatArray, ...]
+    ) -> tuple[FloatArray, FloatArray]:
+        """Misclosures g (n, G, 2) and ``M = B B^T`` (n, G, 2, 2) at the corners obs (n, 8)
+        and ``t = ln c`` (n, G), without B: the inner products of the six directions of
+        :func:`_plane_bases` (per row) are polynomials in c^2, and M is made of them."""
+        h, dh = _homography_derivatives(obs, params[0])
+        E = _plane_bases(h, dh)
+        G = E @ np.swapaxes(E, -1, -2)  # (n, 6, 6)
+        c2 = np.exp(2.0 * t)
+        g, (al, be, ga, de, ep) = _plane_terms(h, c2)
+
+        def product(i: int, j: int) -> FloatArray:  # (D_i + c^2 D_i+1).(D_j + c^2 D_j+1)
+            a, b = G[:, i, j, None], G[:, i, j + 1, None] + G[:, i + 1, j, None]
+            return a + c2 * (b + c2 * G[:, i + 1, j + 1, None])
+
+        pp, pq, pr, qq, qr, rr = (product(i, j) for i, j in _PAIRS)
+        M = np.empty((*t.shape, 2, 2))
+        M[..., 0, 0] = al * al * pp + be * be * qq + ga * ga * rr
+        M[..., 0, 0] += 2.0 * (al * be * pq + al * ga * pr + be * ga * qr)
+        M[..., 0, 1] = de * (al * pq + be * qq + ga * qr) + ep * (al * pr + be * qr + ga * rr)
+        M[..., 1, 0] = M[..., 0, 1]
+        M[..., 1, 1] = de * de * qq + 2.0 * de * ep * qr + ep * ep * rr
+        return g, M
+
+
+#: The pairs of directions (P, P), (P, Q), (P, R), (Q, Q), (Q, R), (R, R) of ``grid``.
+_PAIRS = ((0, 0), (0, 2), (0, 4), (2, 2), (2, 4), (4, 4))
+
+
+def _plane_terms(h: FloatArray, c2: FloatArray) -> tuple[FloatArray, tuple[FloatArray, ...]]:
+    """The conditions g (n, G, 2) at c^2 (n, G) and the coefficients of dg/dx on the
+    directions of :func:`_plane_bases`: dg_1/dx = al P + be Q + ga R, dg_2/dx = de Q + ep R
+    (P = d(r_1.r_2)/dx, Q = d|r_1|^2/dx / 2, R = d|r_2|^2/dx / 2)."""
+    h0, h1, h3, h4, h6, h7 = (h[:, j, None] for j in (0, 1, 3, 4, 6, 7))
+    n1 = h0 * h0 + h3 * h3 + c2 * h6 * h6  # |r_1|^2
+    n2 = h1 * h1 + h4 * h4 + c2 * h7 * h7  # |r_2|^2
+    root = np.sqrt(n1 * n2)
+    g1 = (h0 * h1 + h3 * h4 + c2 * h6 * h7) / root
+    g = np.stack([g1, 0.5 * np.log(n1 / n2)], axis=-1)
+    return g, (1.0 / root, -g1 / n1, -g1 / n2, 1.0 / n1, -1.0 / n2)
 
 
 def _homography_derivatives(obs: FloatArray, plane: FloatArray) -> tuple[FloatArray, FloatArray]:
@@ -218,9 +247,41 @@ def _homography_derivatives(obs: FloatArray, plane: FloatArray) -> tuple[FloatAr
     return h, dh
 
 
+def _plane_bases(h: FloatArray, dh: FloatArray) -> FloatArray:
+    """The six directions (n, 6, 8) in which dg/dx of the plane conditions lies at every c:
+    d(r_1.r_2)/dx = U_a + c^2 U_b, d|r_1|^2/dx / 2 = V_1a + c^2 V_1b,
+    d|r_2|^2/dx / 2 = V_2a + c^2 V_2b (the rows of dh (n, 8, 8) are dh_j/dx)."""
+    d = [dh[:, j] for j in range(8)]
+    hj = [h[:, j, None] for j in range(8)]
+    return np.stack(
+        [
+            hj[1] * d[0] + hj[0] * d[1] + hj[4] * d[3] + hj[3] * d[4],
+            hj[7] * d[6] + hj[6] * d[7],
+            hj[0] * d[0] + hj[3] * d[3],
+            hj[6] * d[6],
+            hj[1] * d[1] + hj[4] * d[4],
+            hj[7] * d[7],
+        ],
+        axis=1,
+    )
+
+
 #: The object-point conditions as :func:`solve_conditions` takes them (``params`` the
 #: plane coordinates of :func:`plane_coordinates`).
 PLANE_CONDITIONS = PlaneConditions()
+
+
+def _gram(B: FloatArray) -> FloatArray:
+    """``M = B B^T`` (..., k, k) of B (..., k, m), the products written out for k <= 2."""
+    k = B.shape[-2]
+    if k > 2:
+        return B @ np.swapaxes(B, -1, -2)
+    M = np.empty((*B.shape[:-2], k, k))
+    M[..., 0, 0] = np.einsum("...m,...m->...", B[..., 0, :], B[..., 0, :])
+    if k == 2:
+        M[..., 1, 1] = np.einsum("...m,...m->...", B[..., 1, :], B[..., 1, :])
+        M[..., 0, 1] = M[..., 1, 0] = np.einsum("...m,...m->...", B[..., 0, :], B[..., 1, :])
+    return M
 
 
 def _singular(M: FloatArray) -> NDArray[np.bool_]:
@@ -267,22 +328,17 @@ def _chi_grid(fn: Conditions, obs: FloatArray, params: tuple[FloatArray, ...]) -
     """ln c (n,) of the smallest ``w^T (B B^T)^-1 w`` over a grid of c / (image size)."""
     n = obs.shape[0]
     g = _GRID.size
-    closed = getattr(fn, "linearise", None)
-    if closed is None:
+    grid = getattr(fn, "grid", None)
+    if grid is None:
         o = np.repeat(obs, g, axis=0)
         t = np.tile(_GRID, n)
         w, B, _ = _jacobians(fn, o, t, tuple(np.repeat(p, g, axis=0) for p in params))
+        k = B.shape[-2]
+        w, M = w.reshape(n, g, k), _gram(B).reshape(n, g, k, k)
     else:
-        w, B, _ = closed(obs, np.broadcast_to(_GRID, (n, g)), params)
-        w, B = w.reshape(n * g, -1), B.reshape(n * g, *B.shape[2:])
-    M = B @ np.swapaxes(B, -1, -2)
+        w, M = grid(obs, np.broadcast_to(_GRID, (n, g)), params)
     with np.errstate(all="ignore"):
-        if M.shape[-1] > 2:
-            q = _quadratic_by_rows(M.reshape(n, g, *M.shape[1:]), w.reshape(n, g, -1))
-        else:  # a row with a singular M somewhere on the grid: w^T w on its whole grid
-            plain = np.repeat(np.any(_singular(M).reshape(n, g), axis=-1), g)
-            M[plain] = np.eye(M.shape[-1])
-            q = np.einsum("ij,ij->i", w, _solve_small(M, w[..., None])[..., 0])
+        q = _quadratic_by_rows(M, w)
     q = np.where(np.isfinite(q), q, np.inf).reshape(n, g)
     return _GRID[np.argmin(q, axis=-1)]
 
@@ -290,14 +346,17 @@ def _chi_grid(fn: Conditions, obs: FloatArray, params: tuple[FloatArray, ...]) -
 def _quadratic_by_rows(M: FloatArray, w: FloatArray) -> FloatArray:
     """``w^T M^-1 w`` (n * g,) for M (n, g, k, k), w (n, g, k); ``w^T w`` on the whole grid
     of a row whose M is singular somewhere on it (that row alone; the others keep theirs)."""
+    if M.shape[-1] <= 2:
+        plain = np.any(_singular(M), axis=-1)
+        M = np.where(plain[:, None, None, None], np.eye(M.shape[-1]), M)
+        return np.einsum("ngj,ngj->ng", w, _solve_small(M, w[..., None])[..., 0]).ravel()
     try:
         return np.einsum("...j,...j->...", w, np.linalg.solve(M, w[..., None])[..., 0]).ravel()
     except np.linalg.LinAlgError:
         if len(M) == 1:
             return np.einsum("...j,...j->...", w, w).ravel()
-        return np.concatenate(
-            [_quadratic_by_rows(M[i : i + 1], w[i : i + 1]) for i in range(len(M))]
-        )
+        rows = [_quadratic_by_rows(M[i : i + 1], w[i : i + 1]) for i in range(len(M))]
+        return np.concatenate(rows)
 
 
 def _iterate(
@@ -322,7 +381,7 @@ def _iterate(
         va = v[act]
         w, B, A = _linearise(fn, obs[act] + va, t[act], tuple(p[act] for p in params))
         wp = w - np.einsum("nkm,nm->nk", B, va)
-        M = B @ np.swapaxes(B, -1, -2)
+        M = _gram(B)
         rhs = np.concatenate([A[..., None], wp[..., None]], axis=-1)
         sol = _solve_small(M, rhs)  # (n, k, 2)
         info[act] = np.einsum("nk,nk->n", A, sol[..., 0])
