@@ -9,8 +9,13 @@ points closer than its simplification tolerance to the line (max(width, 3) / 4 p
 least 0.75 px, growing off screen), lab.js draws every point: each vertex inside the
 plot of one path lies within :data:`LINE_TOL_PX` of the other path, both ways. Markers
 and labels: the same pixel position (both come from ``xaxis.c2p``, rounded by Plotly to
-0.01 px). The screenshots differ in at most :data:`PIXEL_FRACTION` of the graph's
-pixels. The same drawing 1.5 px to the right fails the comparison (it can fail).
+0.01 px). Layout images (the Monte Carlo clouds of "parallelogram", the point cloud of
+"stereo_pair", the crops of "resampling" change every frame): each drawn ``<image>``'s
+href and box (x, y, width, height) within :data:`POINT_TOL_PX` of a fresh plot of the
+figure Plotly holds after the sync (the sync itself may leave images that are in step).
+The screenshots (the direct frame's and the fresh plot's, every image loaded) differ in at
+most :data:`PIXEL_FRACTION` of the graph's pixels. The same drawing 1.5 px to the right
+fails the comparison (it can fail).
 """
 
 from __future__ import annotations
@@ -62,6 +67,39 @@ CAPTURE = """(selector) => {
   });
   return out;
 }"""
+
+#: The drawn layout images: the index of the full image d3 bound each to, its href and
+#: its box in pixels.
+IMAGES = """(selector) => {
+  const gd = document.querySelector(selector || '#pg-graph .js-plotly-plot');
+  return Array.from(gd.querySelectorAll('image')).map(n => [
+    n.__data__ ? n.__data__._index : -1, n.getAttributeNS('http://www.w3.org/1999/xlink', 'href'),
+    ['x', 'y', 'width', 'height'].map(a => Number(n.getAttribute(a)))]).sort((a, b) => a[0] - b[0]);
+}"""
+
+#: Every drawn image's source loaded and decoded, then two rendering steps (painted).
+IMAGES_LOADED = """async (selector) => {
+  const gd = document.querySelector(selector || '#pg-graph .js-plotly-plot');
+  await Promise.all(Array.from(gd.querySelectorAll('image')).map(n => {
+    const img = new Image();
+    img.src = n.getAttributeNS('http://www.w3.org/1999/xlink', 'href');
+    return img.decode().catch(() => null);
+  }));
+  await new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)));
+  return true;
+}"""
+
+#: A fresh plot, in the graph, of the figure Plotly holds (gd.data, gd.layout).
+FRESH_PLOT = """async () => {
+  const gd = document.querySelector('#pg-graph .js-plotly-plot');
+  await Plotly.newPlot(gd, JSON.parse(JSON.stringify(gd.data)),
+                       JSON.parse(JSON.stringify(gd.layout)), gd._context);
+  return true;
+}"""
+
+#: Sheets whose layout images change while their default parameter is held: drawn
+#: directly too.
+IMAGE_SHEETS = ("parallelogram", "stereo_pair", "resampling")
 
 #: Hold off the page's own sync, so that the last direct frame stays on screen.
 NO_SYNC = "window.pgLab.syncAfter = 3600e3"
@@ -174,6 +212,25 @@ def shifted(capture: dict[str, Any]) -> dict[str, Any]:
     }
 
 
+def compare_images(ours: list[Any], theirs: list[Any]) -> list[str]:
+    """What the direct drawing drew of the layout images otherwise than Plotly."""
+    if [i for i, _, _ in ours] != [i for i, _, _ in theirs]:
+        return [f"images drawn {[i for i, _, _ in ours]}, Plotly {[i for i, _, _ in theirs]}"]
+    wrong = []
+    for (i, href0, box0), (_, href1, box1) in zip(ours, theirs, strict=True):
+        if href0 != href1:
+            wrong.append(f"image {i} shows {href0[:60]!r}, Plotly {href1[:60]!r}")
+        gap = float(np.abs(np.array(box0) - np.array(box1)).max())
+        if gap > POINT_TOL_PX:
+            wrong.append(f"image {i} at {box0}, Plotly {box1} ({gap:.3f} px off)")
+    return wrong
+
+
+def shifted_images(images: list[Any]) -> list[Any]:
+    """The images 1.5 px to the right."""
+    return [[i, href, [box[0] + 1.5, *box[1:]]] for i, href, box in images]
+
+
 def differing(a: bytes, b: bytes) -> float:
     """The fraction of pixels that differ by more than PIXEL_STEP in a channel."""
     one = np.asarray(Image.open(io.BytesIO(a)).convert("RGB"), dtype=int)
@@ -207,22 +264,33 @@ def test_frames_drawn_directly_are_what_plotly_draws(lab_server, page, sheet):
     directs = lab(page, "S.directs")
     hold_direct(page, key, 6)
     last_direct = lab(page, "S.unsynced !== null")
-    if sheet in LIGHT:
+    if sheet in LIGHT or sheet in IMAGE_SHEETS:
         assert lab(page, "S.directs") > directs and last_direct, (
             f"{sheet}: no frame drawn directly ({lab(page, 'S.directMiss')})"
         )
+    if sheet in IMAGE_SHEETS:
+        assert lab(page, "S.imagesDirect") > 0, f"{sheet}: no image moved directly"
     if not last_direct:
         pytest.skip(f"{sheet}: the last frame went through Plotly ({lab(page, 'S.directMiss')})")
-    ours, shot = page.evaluate(CAPTURE), graph.screenshot()
+    page.evaluate(IMAGES_LOADED)
+    ours, our_images, shot = page.evaluate(CAPTURE), page.evaluate(IMAGES), graph.screenshot()
     assert page.evaluate(SYNC), "the sync did not start"
     settle(page)
     assert lab(page, "S.unsynced") is None and lab(page, "S.errors") == 0
-    theirs, plotly_shot = page.evaluate(CAPTURE), graph.screenshot()
-    wrong = compare(ours, theirs)
-    assert not wrong, f"{sheet}: drawn directly otherwise than Plotly.react: {wrong[:6]}"
+    theirs = page.evaluate(CAPTURE)
+    # the images as a fresh plot draws them (the sync may leave them, as they are in step)
+    page.evaluate(FRESH_PLOT)
+    page.evaluate(IMAGES_LOADED)
+    their_images, plotly_shot = page.evaluate(IMAGES), graph.screenshot()
+    wrong = compare(ours, theirs) + compare_images(our_images, their_images)
+    assert not wrong, f"{sheet}: drawn directly otherwise than Plotly: {wrong[:6]}"
     fraction = differing(shot, plotly_shot)
     assert fraction <= PIXEL_FRACTION, f"{sheet}: {fraction:.2%} of the pixels differ"
     assert compare(shifted(ours), theirs), f"{sheet}: the check misses lines 1.5 px off"
+    if our_images:
+        assert compare_images(shifted_images(our_images), their_images), (
+            f"{sheet}: the check misses images 1.5 px off"
+        )
     assert page.console_errors == []
 
 

@@ -54,7 +54,7 @@
     depth: FRAMES_AHEAD,
     unpainted: false, dirty: false, gen: 0, ahead: 0, dropped: 0,
     drawnKey: null, drawnData: null, drawnArray: null, drawnTexts: [], drawnPlaces: [], drawnRanges: {},
-    imagesMoved: 0, rangesMoved: 0, reacts: 0,
+    imagesMoved: 0, imagesDirect: 0, rangesMoved: 0, reacts: 0,
     direct: true, directs: 0, directMiss: "", misses: {}, syncs: 0, syncAfter: SYNC_AFTER_MS,
     unsynced: null, syncTimer: null,
     redrawn: 0,
@@ -752,7 +752,10 @@
    * labels, with the same number of drawn line parts, markers and labels as before, the
    * frame writes the drawn SVG itself from the axes' data-to-pixel maps (xaxis.c2p: the
    * map Plotly draws with): each line part's "d", each marker's translate(), each label's
-   * x and y. gd.data is kept in step; Plotly's own state (calcdata, hover) is brought
+   * x and y; and when the layout images changed only in source or place (a Monte Carlo
+   * cloud, a resampled crop), each image's href, x, y, width and height as Plotly
+   * computes them (imageWrites). gd.data and the images of gd.layout and
+   * gd._fullLayout are kept in step; Plotly's own state (calcdata, hover) is brought
    * back by one Plotly.react of the last frame once the motion stops (sync). Anything
    * else, or a frame after a direct one that needs Plotly (S.unsynced), goes through the
    * paths above. tests/lab/app/test_browser_direct.py compares what this draws with what
@@ -894,25 +897,113 @@
     return true;
   }
 
+  var XLINK = "http://www.w3.org/1999/xlink";
   function applyWrites(writes) {
     writes.forEach(function (w) {
       if (w[1] === null) {
         if (w[2]) { w[2].appendChild(w[0]); } else { w[0].remove(); }
+      } else if (w[1] === "xlink:href") {
+        if (w[0].getAttributeNS(XLINK, "href") !== w[2]) { w[0].setAttributeNS(XLINK, w[1], w[2]); }
       } else if (w[0].getAttribute(w[1]) !== w[2]) {
         w[0].setAttribute(w[1], w[2]);
       }
     });
   }
 
+  /* ---------- the direct path's layout images: a cloud or a raster that moved ---------- */
+
+  /* An image's anchor as a part of its size (plotly.js 4.1.1, components/images/draw.js:
+   * x = xaxis.r2p(x) + xaxis._offset + width * offset, the same for y). */
+  var ANCHOR_OFFSET = {left: 0, center: -0.5, right: -1, top: 0, middle: -0.5, bottom: -1};
+
+  /* The full axis an image's xref or yref names, when it is a fixed linear axis (not
+   * "paper", not a domain reference), else null. */
+  function imageAxis(L, ref, letter, ranges) {
+    if (typeof ref !== "string" || !new RegExp("^" + letter + "[0-9]*$").test(ref)) { return null; }
+    var ax = axisOf(L, ref);
+    return ax && ranges[letter + "axis" + ref.slice(1)] && ax.type === "linear" &&
+      typeof ax.r2p === "function" && typeof ax.l2p === "function" &&
+      typeof ax._offset === "number" ? ax : null;
+  }
+
+  function imageMiss(i, why) {
+    S.directMiss = "image " + i + ": " + why;
+    S.misses[S.directMiss] = (S.misses[S.directMiss] || 0) + 1;
+    return null;
+  }
+
+  /* The drawn <image> of full layout image f: the one d3 bound image f._index to (its
+   * __data__: the full image of the last drawing of the images, an object that later
+   * defaults, such as Plotly.animate's, replaced by a copy), in whichever layer Plotly
+   * drew it (a panel's imagelayer, the figure's lower or upper one). */
+  function drawnImage(gd, f) {
+    var found = Array.prototype.filter.call(gd.querySelectorAll("image"), function (node) {
+      var d = node.__data__;
+      return !!d && d._index === f._index && d.xref === f.xref && d.yref === f.yref &&
+        d.layer === f.layer;
+    });
+    return found.length === 1 ? found[0] : null;
+  }
+
+  /* The writes that move the images whose source or place is not the drawn one (the
+   * full layout's) as Plotly draws them: href, x, y, width and height; each
+   * [node, full image, new image] in todo. Null (and why in pgLab.directMiss) when an
+   * image is not on fixed linear axes, not drawn, or its place is not numbers. The rest
+   * of each image (count, refs, layer, sizing, anchors, opacity) is the drawn one: the
+   * layout's key (layoutKey) says so. */
+  function imageWrites(gd, images, ranges, writes, todo) {
+    var L = gd._fullLayout, full = L.images;
+    if (!Array.isArray(images) || !Array.isArray(full) || full.length !== images.length ||
+        (gd._context && gd._context.staticPlot)) {
+      return imageMiss("-", "the drawn images are not the frame's");
+    }
+    for (var i = 0; i < images.length; i++) {
+      var a = images[i], f = full[i];
+      if (f && a && IMAGE_PLACE.every(function (name) { return f[name] === a[name]; })) { continue; }
+      if (!f || f._index !== i || f.visible !== true || typeof a.source !== "string" || !a.source ||
+          ![a.x, a.y, a.sizex, a.sizey].every(function (v) { return typeof v === "number" && isFinite(v); })) {
+        return imageMiss(i, "not visible, or its source or place not given");
+      }
+      var xa = imageAxis(L, f.xref, "x", ranges), ya = imageAxis(L, f.yref, "y", ranges);
+      if (!xa || !ya || ANCHOR_OFFSET[f.xanchor] === undefined || ANCHOR_OFFSET[f.yanchor] === undefined) {
+        return imageMiss(i, "not on fixed linear axes");
+      }
+      var node = drawnImage(gd, f);
+      if (!node) { return imageMiss(i, "its drawn element not found"); }
+      var width = Math.abs(xa.l2p(a.sizex) - xa.l2p(0)), height = Math.abs(ya.l2p(a.sizey) - ya.l2p(0));
+      var x = xa.r2p(a.x) + xa._offset + width * ANCHOR_OFFSET[f.xanchor];
+      var y = ya.r2p(a.y) + ya._offset + height * ANCHOR_OFFSET[f.yanchor];
+      writes.push([node, "xlink:href", a.source], [node, "x", String(x)], [node, "y", String(y)],
+                  [node, "width", String(width)], [node, "height", String(height)]);
+      todo.push([node, f, a, i]);
+    }
+    return writes;
+  }
+
+  /* The images written: their full layout, the data d3 bound to the drawn elements
+   * (the key of Plotly's next join of images: xref, x, sizex, yref, y, sizey), gd.layout
+   * and the source Plotly last wrote (node._imgSrc: it writes the href only when the
+   * source is another) in step. */
+  function imagesWritten(gd, todo) {
+    todo.forEach(function (t) {
+      var node = t[0], f = t[1], a = t[2], given = gd.layout.images && gd.layout.images[t[3]];
+      IMAGE_PLACE.forEach(function (name) {
+        f[name] = node.__data__[name] = a[name];
+        if (given) { given[name] = a[name]; }
+      });
+      node._imgSrc = a.source;
+    });
+  }
+
   /* Draw the frame directly if every trace that changed can be (true), else change
    * nothing (false). The layout (but for bold titles, written already) is the drawn one. */
   function drawDirect(gd, j, last, lk, images) {
-    if (!S.direct || images || movedRanges(lk.ranges) || !Array.isArray(gd._fullData) ||
+    if (!S.direct || movedRanges(lk.ranges) || !Array.isArray(gd._fullData) ||
         !gd._fullLayout || gd._fullData.length !== j.data.length) {
-      S.directMiss = !S.direct ? "off" : images ? "an image changed" : "an axis range moved";
+      S.directMiss = !S.direct ? "off" : "an axis range moved";
       return false;
     }
-    var writes = [], moved = [], k;
+    var writes = [], moved = [], todo = [], k;
     for (k = 0; k < j.data.length; k++) {
       if (same(j.data[k], last[k])) { continue; }
       var w = directWrites(gd, k, j.data[k], last[k], lk.ranges);
@@ -920,7 +1011,12 @@
       writes.push.apply(writes, w);
       moved.push(k);
     }
+    if (images && !imageWrites(gd, j.layout.images, lk.ranges, writes, todo)) {
+      return false;
+    }
     applyWrites(writes);
+    imagesWritten(gd, todo);
+    if (images) { S.drawnPlaces = lk.places; S.imagesDirect += 1; }
     var now = {};
     /* the data and their defaults hold the drawn arrays (as skipDefaults hands them) */
     moved.forEach(function (m) {
@@ -978,6 +1074,8 @@
   /* for the tests: what the direct path would write, and the sync on demand */
   S.directWrites = directWrites;
   S.applyWrites = applyWrites;
+  S.imageWrites = imageWrites;
+  S.imagesWritten = imagesWritten;
   S.syncNow = syncNow;
 
   /* ---------- the frame loop: one frame ahead ---------- */
