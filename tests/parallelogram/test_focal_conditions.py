@@ -20,7 +20,7 @@ from pg_cases import parallelogram, random_cases
 from photogeom.core.camera import FrameCamera
 from photogeom.errors import DegenerateConfigurationError
 from photogeom.parallelogram import _focal_conditions as fc
-from photogeom.parallelogram._shape_conditions import parse_shape_spec
+from photogeom.parallelogram._shape_conditions import CornerConditions, parse_shape_spec
 from photogeom.parallelogram._shape_stage import corner_conditions
 
 # ---- the reference: the implementation before the closed form (session 6), verbatim ----
@@ -266,18 +266,19 @@ def test_object_point_conditions_equal_the_complex_step_reference(kind):
 
 SHAPES = {
     "angle": {"angle_deg": 80.0},
+    "rectangle": "rectangle",
     "diagonals": {"segment_ratio": {"numerator": "P1P3", "denominator": "P2P4", "value": 1.3}},
     "ratio_and_angle": {"width_height_ratio": 1.5, "angle_deg": 70.0},
 }
 
 
 def _shape_problem(rng, n, name, **kwargs):
-    """Corners of parallelograms that have the named shape exactly (angle 80 deg, diagonal
-    ratio 1.3, ratio 1.5 at 70 deg), seen by random cameras, with noise."""
+    """Corners of parallelograms that have the named shape exactly (angle 80 deg, 90 deg,
+    diagonal ratio 1.3, ratio 1.5 at 70 deg), seen by random cameras, with noise."""
     case = random_cases(rng, n, **kwargs)
     w, h = case.width_height_ratio, np.ones(n)
-    if name == "angle":
-        angle = np.full(n, np.radians(80.0))
+    if name in ("angle", "rectangle"):
+        angle = np.full(n, np.radians(80.0 if name == "angle" else 90.0))
     elif name == "diagonals":  # |d1|^2 / |d2|^2 = (w^2 + h^2 + 2wh cos a) / (... - ...)
         q = 1.3**2
         cos = (q - 1) * (w * w + h * h) / (2 * w * h * (q + 1))
@@ -302,7 +303,8 @@ def test_shape_conditions_equal_the_reference(name, given):
     conditions = parse_shape_spec(SHAPES[name]).conditions
     fn = partial(corner_conditions, conditions=conditions)
     c = true_c * rng.uniform(0.9, 1.1, obs.shape[0]) if given else None  # 10 % off
-    _, ref, rounding = _compare(obs, fn, fn, focal_length=c, what=name)
+    new_fn = CornerConditions(conditions)
+    _, ref, rounding = _compare(obs, new_fn, fn, focal_length=c, what=name)
     assert np.mean(ref.code == fc.CODE_OK) > 0.9
     assert rounding <= 0.01 * obs.shape[0]
 

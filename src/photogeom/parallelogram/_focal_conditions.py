@@ -44,6 +44,7 @@ __all__ = [
     "PLANE_CONDITIONS",
     "ConditionSolution",
     "PlaneConditions",
+    "gram_matrix",
     "homography_conditions",
     "plane_coordinates",
     "solve_conditions",
@@ -271,7 +272,7 @@ def _plane_bases(h: FloatArray, dh: FloatArray) -> FloatArray:
 PLANE_CONDITIONS = PlaneConditions()
 
 
-def _gram(B: FloatArray) -> FloatArray:
+def gram_matrix(B: FloatArray) -> FloatArray:
     """``M = B B^T`` (..., k, k) of B (..., k, m), the products written out for k <= 2."""
     k = B.shape[-2]
     if k > 2:
@@ -334,7 +335,7 @@ def _chi_grid(fn: Conditions, obs: FloatArray, params: tuple[FloatArray, ...]) -
         t = np.tile(_GRID, n)
         w, B, _ = _jacobians(fn, o, t, tuple(np.repeat(p, g, axis=0) for p in params))
         k = B.shape[-2]
-        w, M = w.reshape(n, g, k), _gram(B).reshape(n, g, k, k)
+        w, M = w.reshape(n, g, k), gram_matrix(B).reshape(n, g, k, k)
     else:
         w, M = grid(obs, np.broadcast_to(_GRID, (n, g)), params)
     with np.errstate(all="ignore"):
@@ -381,7 +382,7 @@ def _iterate(
         va = v[act]
         w, B, A = _linearise(fn, obs[act] + va, t[act], tuple(p[act] for p in params))
         wp = w - np.einsum("nkm,nm->nk", B, va)
-        M = _gram(B)
+        M = gram_matrix(B)
         rhs = np.concatenate([A[..., None], wp[..., None]], axis=-1)
         sol = _solve_small(M, rhs)  # (n, k, 2)
         info[act] = np.einsum("nk,nk->n", A, sol[..., 0])

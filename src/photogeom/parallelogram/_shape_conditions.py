@@ -24,14 +24,17 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from photogeom._typing import FloatArray
 from photogeom.core.validation import quote
 from photogeom.errors import InputError
+from photogeom.parallelogram._focal_conditions import gram_matrix
 from photogeom.parallelogram._step1 import _ratios_2d
 
 __all__ = [
     "SEGMENT_NAMES",
     "SHAPE_CHOICES",
     "SHAPE_FIELDS",
+    "CornerConditions",
     "ShapeCondition",
     "ShapeSpec",
     "condition_values",
@@ -244,3 +247,102 @@ def model_condition_values(model: NDArray, conditions: Sequence[ShapeCondition])
                 0.5 * np.log(np.sum(sn * sn, -1) / np.sum(sd * sd, -1)) - math.log(cond.value)
             )
     return np.stack(out, axis=-1)
+
+
+class CornerConditions:
+    """The shape conditions on corners obs (..., 8) (photo frame) as
+    :func:`~photogeom.parallelogram._focal_conditions.solve_conditions` takes them, with
+    their linearisation at many focal lengths at once.
+
+    Every segment of the model (eqs. 4-5) is ``s = (p, c z)``, p and z functions of the
+    corners alone (the ratios C_i do not depend on c), so every inner product of two
+    segments is ``s.t = P + c^2 Q``: P, Q and their derivatives by the corners come from
+    one complex step per corner, and the conditions (eqs. 17-18) and their derivatives at
+    any c are algebra on them.
+
+    Examples
+    --------
+    >>> from photogeom.parallelogram._shape_conditions import CornerConditions, parse_shape_spec
+    >>> rect = CornerConditions(parse_shape_spec("rectangle").conditions)
+    >>> xy = np.array([[-80, -60, 90, -50, 70, 70, -60, 50.0]])
+    >>> g, B, A = rect.linearise(xy, np.log([[257.13704847]]), ())
+    >>> np.round(g[0, 0], 6), B.shape
+    (array([0.]), (1, 1, 1, 8))
+    """
+
+    def __init__(self, conditions: Sequence[ShapeCondition]) -> None:
+        self.conditions = tuple(conditions)
+
+    def __call__(self, obs: NDArray, c: NDArray) -> NDArray:
+        """The misclosures (..., k) at focal lengths c (...); complex-safe."""
+        return condition_values(obs.reshape(*obs.shape[:-1], 4, 2), c, self.conditions)
+
+    def linearise(
+        self, obs: FloatArray, t: FloatArray, params: tuple[FloatArray, ...] = ()
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Misclosures g (n, G, k), B = dg/dx (n, G, k, 8) and A = dg/dt (n, G, k) at the
+        corners obs (n, 8) and ``t = ln c`` (n, G)."""
+        n, m = obs.shape
+        step = 1e-30
+        xy = (obs[:, None, :] + 1j * step * np.eye(m)).reshape(n, m, 4, 2)
+        C = _ratios_2d(xy)
+        p, z = C[..., None] * xy, -C  # the model point i is (p_i, c z_i)
+        c2 = np.exp(2.0 * t)
+        pairs = [_pairs_of(cond) for cond in self.conditions]
+        D = 2 * sum(len(ps) for ps in pairs)
+        g = np.empty((*t.shape, len(pairs)))
+        A = np.empty_like(g)
+        coef = np.zeros((*t.shape, len(pairs), D))
+        directions = np.empty((n, D, m))
+        col = 0
+        for k, (cond, ps) in enumerate(zip(self.conditions, pairs, strict=True)):
+            prods = []
+            for s1, s2 in ps:  # P + c^2 Q of the two segments, and dP/dx, dQ/dx
+                a, b = _segment_vectors(p, z, s1), _segment_vectors(p, z, s2)
+                P, Q = np.sum(a[0] * b[0], -1), a[1] * b[1]
+                directions[:, col], directions[:, col + 1] = P.imag / step, Q.imag / step
+                prods.append((P.real[:, :1] + c2 * Q.real[:, :1], c2 * Q.real[:, :1], col))
+                col += 2
+            g[..., k], weights = _condition_of(cond, [v for v, _, _ in prods])
+            A[..., k] = sum(2.0 * w * cq for w, (_, cq, _) in zip(weights, prods, strict=True))
+            for w, (_, _, j) in zip(weights, prods, strict=True):
+                coef[..., k, j], coef[..., k, j + 1] = w, w * c2
+        B = (coef.reshape(n, -1, D) @ directions).reshape(*t.shape, len(pairs), m)
+        return g, B, A
+
+    def grid(
+        self, obs: FloatArray, t: FloatArray, params: tuple[FloatArray, ...] = ()
+    ) -> tuple[FloatArray, FloatArray]:
+        """Misclosures (n, G, k) and ``M = B B^T`` (n, G, k, k) at obs (n, 8), t (n, G)."""
+        g, B, _ = self.linearise(obs, t, params)
+        return g, gram_matrix(B)
+
+
+def _pairs_of(cond: ShapeCondition) -> list[tuple[tuple[int, int], tuple[int, int]]]:
+    """The inner products of segments (from, to) a condition is made of."""
+    if cond.kind == "angle":
+        u, v = (0, 1), (0, 3)
+        return [(u, v), (u, u), (v, v)]
+    sn, sd = _ENDS[cond.numerator], _ENDS[cond.denominator]
+    return [(sn, sn), (sd, sd)]
+
+
+def _segment_vectors(p: NDArray, z: NDArray, ends: tuple[int, int]) -> tuple[NDArray, NDArray]:
+    return p[..., ends[1], :] - p[..., ends[0], :], z[..., ends[1]] - z[..., ends[0]]
+
+
+def _condition_of(
+    cond: ShapeCondition, prods: list[FloatArray]
+) -> tuple[FloatArray, list[FloatArray]]:
+    """The misclosure of a condition from its inner products, and its derivatives by them."""
+    if cond.kind == "angle":  # eq. (18)
+        uv, uu, vv = prods
+        root = np.sqrt(uu * vv)
+        cos = uv / root
+        return cos - math.cos(math.radians(cond.value)), [
+            1.0 / root,
+            -0.5 * cos / uu,
+            -0.5 * cos / vv,
+        ]
+    nn, dd = prods  # eq. (17)
+    return 0.5 * np.log(nn / dd) - math.log(cond.value), [0.5 / nn, -0.5 / dd]

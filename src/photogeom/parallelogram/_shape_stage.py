@@ -26,6 +26,7 @@ from photogeom.core.statistics import chi2_sf
 from photogeom.errors import DegenerateConfigurationError
 from photogeom.parallelogram import _focal_conditions as fc
 from photogeom.parallelogram._shape_conditions import (
+    CornerConditions,
     ShapeCondition,
     condition_values,
     model_condition_values,
@@ -133,7 +134,7 @@ def adjust_rows(
         assert w.objects is not None
         params, base = (fc.plane_coordinates(w.objects[rows]),), fc.PLANE_CONDITIONS
     elif w.inp.spec.conditions:
-        base = partial(corner_conditions, conditions=w.inp.spec.conditions)
+        base = CornerConditions(w.inp.spec.conditions)
     if layout is not None and base is None and layout.n1 + layout.n2 == 0:
         assert given is not None  # sides, no condition: the corners are the intersections
         n = rows.size
