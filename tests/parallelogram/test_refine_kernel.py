@@ -421,32 +421,50 @@ def test_rows_the_compiled_refinement_hands_back_start_from_the_imposed_direct_s
     # The default call skips the right-angle adjustment (eq. 20's rectangles) for the rows
     # the compiled refinement takes; the rows it hands back to the numpy engine get the
     # imposed direct solution again, so they are refined exactly as when every row was
-    # imposed (the batch's old way, here forced by refined_in_kernel -> False).
+    # imposed (the batch's old way, here forced by refined_in_kernel -> False) -- but for
+    # rows whose adjustment the kernel does not finish (CODE_IMPOSE), which keep the
+    # unadjusted start and reach the same minimum to the refinement's step tolerance.
     case, xy = _problems(38, 60, min_tilt=3.0, max_tilt=60.0)
     kw = _default_kwargs(case)
-    real = kr.run_refine
+    real, real_kernel = kr.run_refine, kernel_layout.run_kernel
+    back = np.ones(len(xy), dtype=bool)
+    unfinished = np.zeros(len(xy), dtype=bool)
+
+    def spy(xy, c, sigma, obj, **options):  # the rows impose_rows could not adjust
+        out = real_kernel(xy, c, sigma, obj, **options)
+        if options.get("impose") and len(xy) == back.sum():
+            unfinished[np.flatnonzero(back)[out.codes == kernel_layout.CODE_IMPOSE]] = True
+        return out
 
     def hand_back(table, xy, c, sigma, obj, todo=None):
         todo = np.ones(len(table), dtype=bool) if todo is None else todo.copy()
-        todo[::3] = False  # every third row: as if the kernel could not judge it
+        todo[back] = False  # as if the kernel could not judge these rows
         out = real(table, xy, c, sigma, obj, todo)
-        out.codes[::3] = kr.REFINE_GENERAL
+        out.codes[back] = kr.REFINE_GENERAL
         return out
 
     monkeypatch.setattr(kr, "run_refine", hand_back)
+    monkeypatch.setattr(kernel_layout, "run_kernel", spy)
+    orient_parallelogram(xy, **kw)  # every row handed back: which ones stay unadjusted
+    monkeypatch.setattr(kernel_layout, "run_kernel", real_kernel)
+    assert unfinished.sum() >= 2  # rows 11, 16 and 58 of this set
+    back[:] = False
+    back[::3] = True
+    back |= unfinished
     deferred = orient_parallelogram(xy, **kw)
     monkeypatch.setattr(orient_module, "refined_in_kernel", lambda w: False)
     imposed = orient_parallelogram(xy, **kw)
     accepted = np.asarray(imposed.rectangularity["accepted"])
-    assert accepted[::3].sum() >= 10  # rows whose start the adjustment changed
+    same = back & ~unfinished
+    assert accepted[same].sum() >= 10  # rows whose start the adjustment changed
     for k, v in imposed.exterior_orientation.items():
         # the handed-back rows: the same start, the same engine, the same bits
-        np.testing.assert_array_equal(deferred.exterior_orientation[k][::3], v[::3], err_msg=k)
+        np.testing.assert_array_equal(deferred.exterior_orientation[k][same], v[same], err_msg=k)
         # the others: the same minimum from another start, to the step tolerance of the
         # refinement (these near-affine views are flat there)
         np.testing.assert_allclose(deferred.exterior_orientation[k], v, rtol=1e-6, atol=1e-6)
     for k, v in imposed.covariance.items():
-        np.testing.assert_array_equal(deferred.covariance[k][::3], v[::3], err_msg=k)
+        np.testing.assert_array_equal(deferred.covariance[k][same], v[same], err_msg=k)
 
 
 def test_rows_with_unknown_object_coordinates_keep_the_imposed_direct_solution(monkeypatch):

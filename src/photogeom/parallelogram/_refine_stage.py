@@ -182,19 +182,24 @@ def impose_rows(w: Work, rows: NDArray[np.intp], *, all_rows: bool) -> None:
     handed back to the numpy engine by the compiled refinement). Each problem is solved
     alone, so these rows get the bits of a batch that imposed the angle everywhere. With
     ``all_rows`` False only the rows it adjusted are replaced (the others keep their
-    solution, from the general functions too)."""
+    solution, from the general functions too). A handed-back row whose adjustment the
+    kernel does not finish (``CODE_IMPOSE``; a batch that imposed everywhere adjusts it by
+    the general ``impose_rectangle``) keeps its unadjusted start: every object point is
+    known, so the numpy engine reaches the same minimum from it, to its step tolerance
+    rather than bit for bit (5e-8 m in a case found)."""
     k = w.kernel
     assert k is not None and w.kernel_objects is not None
     obj = w.kernel_objects if w.kernel_objects.size == 12 else w.kernel_objects[rows]
+    xy = w.xy if w.xy_direct is None else w.xy_direct  # the corners run_kernel solves
     again = kl.run_kernel(
-        w.xy[rows], w.c[rows], w.sigma[rows], obj, test=True, impose=True, alpha=w.inp.alpha
+        xy[rows], w.c[rows], w.sigma[rows], obj, test=True, impose=True, alpha=w.inp.alpha
     )
     assert again.adjusted is not None
     if not all_rows:
         keep = (again.codes == kl.CODE_OK) & (kl.column(again.table, "imposed") == 1.0)
         k.table[rows[keep]] = again.table[keep]
         return
-    adjusted = w.xy.copy() if k.adjusted is None else k.adjusted
+    adjusted = xy.copy() if k.adjusted is None else k.adjusted
     k.table[rows], k.codes[rows], adjusted[rows] = again
     w.kernel = k._replace(adjusted=adjusted)
 
