@@ -77,7 +77,10 @@ static inline int is_finite(double a) { return a - a == 0.0; }
 /* atan2 and asin without a library call, as selections (no branches), so that a loop over
  * lanes of them vectorises: Cephes' atan (S. L. Moshier), its range reduction at
  * tan(3 pi / 8) and 0.66 and its rational approximation, relative error below 2e-16; a
- * few units in the last place from libm's. */
+ * few units in the last place from libm's. For |y| + |x| <= DBL_MAX (T3P8 |x| and
+ * |y| + |x| would overflow beyond; the step-1 angle's arguments are bounded far below by
+ * the collinearity test of the corners, core.quadrilateral.COLLINEAR_TOLERANCE, the
+ * rotations' by 1); two equal subnormals lose 1e-10. */
 LANE_MATH double arctan2(double y, double x) {
     const double T3P8 = 2.41421356237309504880, MOREBITS = 6.123233995736765886130E-17;
     const double PIO2 = 1.57079632679489661923, PIO4 = 0.78539816339744830962;

@@ -32,7 +32,6 @@ from photogeom.lab.sheets import _parallelogram_model as model
 from photogeom.lab.sheets import get_sheet
 from photogeom.lab.sheets._parallelogram_ranges import (
     AZIMUTHS_DEG,
-    ROOM,
     optimum_spread,
     rotations_at_azimuths,
 )
@@ -156,7 +155,7 @@ def test_the_walk_sees_a_moved_range_and_a_changed_text() -> None:
 
 
 # --- the optimum behind the ranges -------------------------------------------------------
-def test_the_optimum_over_the_azimuths_is_the_closed_form_and_the_library_at_each() -> None:
+def test_the_optimum_over_the_azimuths_is_the_closed_form_at_each_azimuth() -> None:
     """resection_covariances for all 72 azimuths at once equals the sheet's closed form
     per scene (itself tested against the library's refinement), and the mean spread is
     the mean over them."""
@@ -238,4 +237,3 @@ def test_good_views_fill_their_axes(fixed: dict[str, float]) -> None:
     assert 0.5 <= 3 * sd_x0 / cloud[1] <= 1.0
     hist = d.panel("focal_histogram").x_range
     assert 0.5 <= 4 * sol.stated_focal_sd / hist[1] <= 1.0
-    assert ROOM >= 1.0

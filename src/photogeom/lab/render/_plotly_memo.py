@@ -227,7 +227,8 @@ def lean_polyline(
         joined = chain_parts(rounded)
         if joined is not rounded:
             out = joined
-            out.setflags(write=False)
+            if is_frozen(points):  # a writable line's chain is never met again: not kept
+                out.setflags(write=False)
     if out is not points:  # chained: the breaks left
         breaks = int(np.count_nonzero(np.isnan(out[:, 0])))
     out = SIMPLIFIED.get(out, tolerance)

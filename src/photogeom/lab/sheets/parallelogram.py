@@ -275,7 +275,7 @@ def _histogram_panel(sol: Solution, spread: OptimumSpread | None) -> Panel:
 def _cloud_panel(sol: Solution, spread: OptimumSpread | None) -> Panel:
     """The Monte Carlo's centres in the plane of the stated covariance's two largest
     principal axes with its 1- and 2-sigma ellipses; the range 3 ROOM times the
-    optimum's largest principal sd at its worst azimuth
+    optimum's largest principal sd averaged over the azimuths
     (:mod:`~photogeom.lab.sheets._parallelogram_ranges`), in the steps of
     :func:`nice_ceil`: the same at every azimuth, roll and seed, so a held key moves the
     cloud and the ellipses, not the axes."""
