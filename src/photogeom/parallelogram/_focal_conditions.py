@@ -348,9 +348,15 @@ def _quadratic_by_rows(M: FloatArray, w: FloatArray) -> FloatArray:
     """``w^T M^-1 w`` (n * g,) for M (n, g, k, k), w (n, g, k); ``w^T w`` on the whole grid
     of a row whose M is singular somewhere on it (that row alone; the others keep theirs)."""
     if M.shape[-1] <= 2:
-        plain = np.any(_singular(M), axis=-1)
-        M = np.where(plain[:, None, None, None], np.eye(M.shape[-1]), M)
-        return np.einsum("ngj,ngj->ng", w, _solve_small(M, w[..., None])[..., 0]).ravel()
+        plain = np.any(_singular(M), axis=-1)[:, None]
+        if M.shape[-1] == 1:
+            q = w[..., 0] * w[..., 0] / np.where(plain, 1.0, M[..., 0, 0])
+        else:  # the 2 x 2 inverse written out
+            a, b, d = M[..., 0, 0], M[..., 0, 1], M[..., 1, 1]
+            w0, w1 = w[..., 0], w[..., 1]
+            q = (d * w0 * w0 - 2.0 * b * w0 * w1 + a * w1 * w1) / (a * d - b * b)
+            q = np.where(plain, w0 * w0 + w1 * w1, q)
+        return q.ravel()
     try:
         return np.einsum("...j,...j->...", w, np.linalg.solve(M, w[..., None])[..., 0]).ravel()
     except np.linalg.LinAlgError:
