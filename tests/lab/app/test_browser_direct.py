@@ -450,3 +450,92 @@ def test_a_range_moved_after_direct_frames_draws_their_traces_again(lab_server, 
     page.evaluate(FRESH)
     assert drawn == page.evaluate(MARKUP), "the range move drew a trace of an older frame"
     assert lab(page, "S.errors") == 0 and page.console_errors == []
+
+
+#: A figure with two layout images on fixed axes (0: below the traces, stretched, its
+#: source a red PNG; 1: above them, "contain", anchored at its centre, semi-transparent),
+#: drawn by Plotly; then what the direct path writes for the next frame: image 0 in
+#: another place with a blue source, image 1 moved (``kind`` "source": image 0's source
+#: alone changes, image 1 stays; "paper" and "domain": image 0 on paper or domain refs,
+#: refused). The writes' count, or the refusal and why.
+DIRECT_IMAGES = """async (kind) => {
+  const png = (color) => {
+    const c = document.createElement('canvas');
+    c.width = 8; c.height = 6;
+    const g = c.getContext('2d');
+    g.fillStyle = color; g.fillRect(0, 0, 8, 6); g.fillStyle = 'black'; g.fillRect(0, 0, 3, 2);
+    return c.toDataURL('image/png');
+  };
+  const red = png('red'), blue = png('blue'), green = png('green');
+  const images = (s, source) => [
+    {source: source, xref: kind === 'paper' ? 'paper' : kind === 'domain' ? 'x domain' : 'x',
+     yref: 'y', x: kind === 'source' ? 1 : s, y: 3, sizex: kind === 'source' ? 2 : 2 * s,
+     sizey: 1.5, sizing: 'stretch', layer: 'below'},
+    {source: green, xref: 'x', yref: 'y', x: 4, y: kind === 'source' ? 2 : 2 * s,
+     sizex: 1, sizey: 1, sizing: 'contain', xanchor: 'center', yanchor: 'middle',
+     layer: 'above', opacity: 0.7},
+  ];
+  window.__figure = s => ({
+    data: [{type: 'scatter', mode: 'lines+markers', x: [0, 6], y: [0, 3]}],
+    layout: {width: 700, height: 400, showlegend: false, margin: {l: 40, r: 10, t: 10, b: 30},
+             xaxis: {range: [-1, 7], autorange: false}, yaxis: {range: [-1, 4], autorange: false},
+             images: images(s, s === 1 ? red : blue)}});
+  let div = document.getElementById('synthetic');
+  if (!div) {
+    div = document.createElement('div');
+    div.id = 'synthetic';
+    document.body.prepend(div);
+  }
+  const first = window.__figure(1);
+  await Plotly.newPlot(div, first.data, first.layout);
+  const S = window.pgLab, writes = [], todo = [];
+  const next = window.__figure(1.1).layout.images;
+  if (!S.imageWrites(div, next, {xaxis: [-1, 7], yaxis: [-1, 4]}, writes, todo)) {
+    return {refused: S.directMiss};
+  }
+  S.applyWrites(writes);
+  S.imagesWritten(div, todo);
+  return {writes: writes.length, images: todo.length};
+}"""
+
+#: A fresh plot (Plotly.newPlot) of frame s of that figure, or Plotly.react to it.
+PLOT_FRAME = """async ([how, s]) => {
+  const div = document.getElementById('synthetic'), f = window.__figure(s);
+  await (how === 'react' ? Plotly.react : Plotly.newPlot)(div, f.data, f.layout);
+  return true;
+}"""
+
+
+@pytest.mark.parametrize(("kind", "moved"), [("moves", 2), ("source", 1)])
+def test_the_direct_path_moves_images_and_changes_their_source_as_plotly(
+    lab_server, page, kind, moved
+):
+    """An image moved with a new source (below, stretched) and one moved (above, contain,
+    centred) as a fresh plot of the next frame draws them; Plotly.react back to the first
+    frame afterwards draws the first frame's images (the state kept in step: the bound
+    data, the full layout, the source Plotly last wrote)."""
+    open_sheet(page, lab_server.url, "/labdemo", "labdemo")
+    page.evaluate(DIRECT_IMAGES, kind)
+    page.evaluate(PLOT_FRAME, ["new", 1])
+    first_images = page.evaluate(IMAGES, "#synthetic")
+    result = page.evaluate(DIRECT_IMAGES, kind)
+    assert result == {"writes": 5 * moved, "images": moved}, result
+    ours = page.evaluate(IMAGES, "#synthetic")
+    assert ours != first_images
+    page.evaluate(PLOT_FRAME, ["new", 1.1])
+    theirs = page.evaluate(IMAGES, "#synthetic")
+    wrong = compare_images(ours, theirs)
+    assert not wrong, f"images drawn directly otherwise than a fresh plot: {wrong}"
+    assert compare_images(shifted_images(ours), theirs), "the check misses images 1.5 px off"
+    page.evaluate(DIRECT_IMAGES, kind)  # frame 1 drawn by Plotly, 1.1 directly again
+    page.evaluate(PLOT_FRAME, ["react", 1])
+    back = page.evaluate(IMAGES, "#synthetic")
+    assert not compare_images(back, first_images), "react to the first frame drew other images"
+    assert page.console_errors == []
+
+
+@pytest.mark.parametrize("kind", ["paper", "domain"])
+def test_the_direct_path_leaves_images_on_paper_or_domain_refs_to_plotly(lab_server, page, kind):
+    open_sheet(page, lab_server.url, "/labdemo", "labdemo")
+    result = page.evaluate(DIRECT_IMAGES, kind)
+    assert result == {"refused": "image 0: not on fixed linear axes"}, result

@@ -20,6 +20,14 @@ drawing wrong pictures.
   ``g.trace.scatter.trace<uid>`` a trace, its ``g.lines > path.js-line`` one a line part
   (a lone point too: "Mx,y"). What it writes into them is compared with Plotly's drawing in
   test_browser_direct.py (gaps, dashes, fills, markers, labels).
+- layout images (the direct path's imageWrites): an image below the traces on axis refs
+  is drawn in its panel's ``imagelayer``, one above in ``_imageUpperLayer``, each an
+  ``<image>`` whose d3 datum (``__data__``) has the image's ``_index``, refs and layer;
+  its ``x`` is ``xaxis.r2p(x) + xaxis._offset + width * offset`` (offset 0, -1/2, -1 for
+  left, center, right), its ``width`` ``|xaxis.l2p(sizex) - xaxis.l2p(0)|`` (the same
+  for y, height, top, middle, bottom), its source in ``xlink:href`` and ``node._imgSrc``;
+  Plotly writes the href only when ``_imgSrc`` is another source, and its join of images
+  keeps a node whose datum's place (xref, x, sizex, yref, y, sizey) is the new image's.
 - calcdata after the direct path: ``Plotly.animate`` computes every trace's calcdata
   again (not only the animated ones'), ``Plotly.react`` a trace's when given a new array,
   ``Plotly.update`` those of the traces it restyles.
@@ -264,3 +272,78 @@ def test_internal_calcdata_is_computed_again_by_animate_react_and_update(lab_ser
     assert result["reacted"] == [2, 3], "Plotly.react of a new array kept the old calcdata"
     assert result["updated"] == [1, 4], "Plotly.update of a trace kept its old calcdata"
     assert result["mark"] == result["expected"]
+
+
+IMAGE_PLOT = """async () => {
+  const div = document.createElement('div');
+  div.id = 'internals-images';
+  div.style.width = '600px';
+  document.body.appendChild(div);
+  const png = color => { const c = document.createElement('canvas'); c.width = 4; c.height = 4;
+    const g = c.getContext('2d'); g.fillStyle = color; g.fillRect(0, 0, 4, 4);
+    return c.toDataURL('image/png'); };
+  window.__png = png;
+  await Plotly.newPlot(div, [{type: 'scatter', mode: 'markers', x: [0, 4], y: [0, 2]}], {
+    height: 300, xaxis: {range: [-1, 5], autorange: false},
+    yaxis: {range: [-1, 3], autorange: false}, images: [
+      {source: png('red'), xref: 'x', yref: 'y', x: 0.5, y: 2, sizex: 2, sizey: 1.5,
+       sizing: 'stretch', layer: 'below'},
+      {source: png('blue'), xref: 'x', yref: 'y', x: 3, y: 1, sizex: 1, sizey: 1,
+       sizing: 'contain', xanchor: 'center', yanchor: 'bottom', layer: 'above'}]}, {});
+  return true;
+}"""
+
+
+def test_internal_layout_images_are_drawn_where_lab_js_finds_and_moves_them(lab_server, page):
+    page.goto(lab_server.url + "/labdemo")
+    page.wait_for_selector(GRAPH, timeout=30_000)
+    page.wait_for_function("window.pgLab && window.Plotly")
+    page.evaluate(IMAGE_PLOT)
+    found = page.evaluate(
+        """async () => { const gd = document.getElementById('internals-images');
+      const L = gd._fullLayout, xa = L.xaxis, ya = L.yaxis, XLINK = 'http://www.w3.org/1999/xlink';
+      const nodes = Array.from(gd.querySelectorAll('image'));
+      const node = i => nodes.filter(n => n.__data__ && n.__data__._index === i)[0];
+      const expected = (f, xo, yo) => {
+        const w = Math.abs(xa.l2p(f.sizex) - xa.l2p(0)), h = Math.abs(ya.l2p(f.sizey) - ya.l2p(0));
+        const x = xa.r2p(f.x) + xa._offset + w * xo, y = ya.r2p(f.y) + ya._offset + h * yo;
+        return [x, y, w, h].map(String);
+      };
+      const box = n => ['x', 'y', 'width', 'height'].map(a => n.getAttribute(a));
+      const out = {count: nodes.length,
+        datum: [0, 1].map(i => { const d = node(i).__data__;
+          return [d.xref, d.yref, d.layer, d.visible]; }),
+        lower: L._plots.xy.imagelayer.node().contains(node(0)),
+        upper: L._imageUpperLayer.node().contains(node(1)),
+        box: [box(node(0)), box(node(1))],
+        expected: [expected(L.images[0], 0, 0), expected(L.images[1], -0.5, -1)],
+        href: [0, 1].map(i => node(i).getAttributeNS(XLINK, 'href') === L.images[i].source &&
+                               node(i)._imgSrc === L.images[i].source)};
+      // the source Plotly last wrote: an update to it leaves the href alone
+      const kept = node(0), green = window.__png('green'), red = L.images[0].source;
+      kept._imgSrc = green;
+      await Plotly.update(gd, {}, {images: [Object.assign({}, gd.layout.images[0], {source: green}),
+                                            gd.layout.images[1]]});
+      out.skipsSameSource = node(0) === kept && kept.getAttributeNS(XLINK, 'href') === red;
+      // a node whose datum has the new place is kept by the next join (and drawn there)
+      const moved = Object.assign({}, gd.layout.images[0], {x: 1.5, sizex: 1});
+      ['x', 'sizex'].forEach(k => { kept.__data__[k] = moved[k]; });
+      await Plotly.update(gd, {}, {images: [moved, gd.layout.images[1]]});
+      out.keptByPlace = node(0) === kept;
+      out.movedBox = [box(node(0)), expected(gd._fullLayout.images[0], 0, 0)];
+      return out; }"""
+    )
+    assert found["count"] == 2
+    assert found["datum"] == [["x", "y", "below", True], ["x", "y", "above", True]], (
+        "a drawn image's __data__ no longer holds its _index, refs, layer and visible"
+    )
+    assert found["lower"], "an image below the traces on axis refs is not in the imagelayer"
+    assert found["upper"], "an image above the traces is not in _imageUpperLayer"
+    assert found["box"] == found["expected"], (
+        "an image's x, y, width, height are no longer r2p + _offset + anchor offsets and "
+        f"|l2p(size) - l2p(0)|: {found['box']} against {found['expected']}"
+    )
+    assert found["href"] == [True, True], "the source is no longer in xlink:href and _imgSrc"
+    assert found["skipsSameSource"], "Plotly writes the href although _imgSrc is the source"
+    assert found["keptByPlace"], "Plotly's join of images no longer keys a node by its place"
+    assert found["movedBox"][0] == found["movedBox"][1], found["movedBox"]
