@@ -23,6 +23,14 @@ test of the conditions is ``v^T v / sigma^2 ~ chi^2(redundancy)`` (eq. 20 for a 
 right angle with c given: the statistic is z^2), and
 ``sigma_t^2 = sigma^2 / (A^T M^-1 A)`` the variance of ``ln c``. The adjusted corners
 ``x + v`` satisfy every condition, so that step 1 on them gives the known shape exactly.
+
+The start is the c of the smallest ``w^T M^-1 w`` on a grid of 61 values of ln c. The
+conditions are any complex-analytic function ``fn(obs, c, *params)``, differentiated by the
+complex step; conditions that know their own derivatives carry ``fn.linearise(obs, t,
+params) -> (g, B, A)`` and ``fn.grid(obs, t, params) -> (g, B B^T)`` at G values of
+``t = ln c`` per row (:class:`PlaneConditions` here: the homography h does not depend on c,
+so one 8 x 8 solve per row serves the whole grid; ``CornerConditions`` of
+``_shape_conditions`` for the known shape), and the same adjustment uses those.
 """
 
 from __future__ import annotations
