@@ -27,7 +27,6 @@ from numpy.typing import NDArray
 from photogeom._typing import FloatArray
 from photogeom.core.validation import quote
 from photogeom.errors import InputError
-from photogeom.parallelogram._focal_conditions import gram_matrix
 from photogeom.parallelogram._step1 import _ratios_2d
 
 __all__ = [
@@ -282,40 +281,77 @@ class CornerConditions:
     ) -> tuple[FloatArray, FloatArray, FloatArray]:
         """Misclosures g (n, G, k), B = dg/dx (n, G, k, 8) and A = dg/dt (n, G, k) at the
         corners obs (n, 8) and ``t = ln c`` (n, G)."""
-        n, m = obs.shape
-        step = 1e-30
-        xy = (obs[:, None, :] + 1j * step * np.eye(m)).reshape(n, m, 4, 2)
-        C = _ratios_2d(xy)
-        p, z = C[..., None] * xy, -C  # the model point i is (p_i, c z_i)
+        P, Q, E = self._products(obs)
         c2 = np.exp(2.0 * t)
-        pairs = [_pairs_of(cond) for cond in self.conditions]
-        D = 2 * sum(len(ps) for ps in pairs)
-        g = np.empty((*t.shape, len(pairs)))
+        g, terms = self._conditions_at(P, Q, c2)
         A = np.empty_like(g)
-        coef = np.zeros((*t.shape, len(pairs), D))
-        directions = np.empty((n, D, m))
-        col = 0
-        for k, (cond, ps) in enumerate(zip(self.conditions, pairs, strict=True)):
-            prods = []
-            for s1, s2 in ps:  # P + c^2 Q of the two segments, and dP/dx, dQ/dx
-                a, b = _segment_vectors(p, z, s1), _segment_vectors(p, z, s2)
-                P, Q = np.sum(a[0] * b[0], -1), a[1] * b[1]
-                directions[:, col], directions[:, col + 1] = P.imag / step, Q.imag / step
-                prods.append((P.real[:, :1] + c2 * Q.real[:, :1], c2 * Q.real[:, :1], col))
-                col += 2
-            g[..., k], weights = _condition_of(cond, [v for v, _, _ in prods])
-            A[..., k] = sum(2.0 * w * cq for w, (_, cq, _) in zip(weights, prods, strict=True))
-            for w, (_, _, j) in zip(weights, prods, strict=True):
-                coef[..., k, j], coef[..., k, j + 1] = w, w * c2
-        B = (coef.reshape(n, -1, D) @ directions).reshape(*t.shape, len(pairs), m)
+        coef = np.zeros((*t.shape, len(terms), E.shape[1]))
+        for k, products in enumerate(terms):
+            A[..., k] = sum(2.0 * w * (c2 * Q[:, i, None]) for i, w in products)
+            for i, w in products:  # d(P + c^2 Q)/dx = dP/dx + c^2 dQ/dx
+                coef[..., k, 2 * i], coef[..., k, 2 * i + 1] = w, w * c2
+        B = (coef.reshape(obs.shape[0], -1, E.shape[1]) @ E).reshape(*coef.shape[:-1], -1)
         return g, B, A
 
     def grid(
         self, obs: FloatArray, t: FloatArray, params: tuple[FloatArray, ...] = ()
     ) -> tuple[FloatArray, FloatArray]:
-        """Misclosures (n, G, k) and ``M = B B^T`` (n, G, k, k) at obs (n, 8), t (n, G)."""
-        g, B, _ = self.linearise(obs, t, params)
-        return g, gram_matrix(B)
+        """Misclosures (n, G, k) and ``M = B B^T`` (n, G, k, k) at obs (n, 8), t (n, G),
+        without B: from the inner products of the directions dP/dx, dQ/dx per row."""
+        P, Q, E = self._products(obs)
+        G = E @ np.swapaxes(E, -1, -2)
+        c2 = np.exp(2.0 * t)
+        g, terms = self._conditions_at(P, Q, c2)
+        cache: dict[tuple[int, int], FloatArray] = {}
+
+        def product(i: int, j: int) -> FloatArray:  # d(P_i + c^2 Q_i)/dx . d(P_j + c^2 Q_j)/dx
+            key = (min(i, j), max(i, j))
+            if key not in cache:
+                a, b = 2 * key[0], 2 * key[1]
+                mixed = G[:, a, b + 1, None] + G[:, a + 1, b, None]
+                cache[key] = G[:, a, b, None] + c2 * (mixed + c2 * G[:, a + 1, b + 1, None])
+            return cache[key]
+
+        M = np.empty((*t.shape, len(terms), len(terms)))
+        for k, row in enumerate(terms):
+            for k2, col in enumerate(terms):
+                M[..., k, k2] = sum(wi * wj * product(i, j) for i, wi in row for j, wj in col)
+        return g, M
+
+    def _products(self, obs: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """P, Q (n, p) of the p inner products of segments the conditions are made of (in
+        their order) and their derivatives E (n, 2 p, 8): rows dP_j/dx, dQ_j/dx."""
+        n, m = obs.shape
+        xy = (obs[:, None, :] + 1j * _STEP * np.eye(m)).reshape(n, m, 4, 2)
+        C = _ratios_2d(xy)
+        p, z = C[..., None] * xy, -C  # the model point i is (p_i, c z_i)
+        P, Q, E = [], [], []
+        for s1, s2 in (pair for cond in self.conditions for pair in _pairs_of(cond)):
+            a, b = _segment_vectors(p, z, s1), _segment_vectors(p, z, s2)
+            dot, zz = np.sum(a[0] * b[0], -1), a[1] * b[1]
+            P.append(dot.real[:, 0])
+            Q.append(zz.real[:, 0])
+            E += [dot.imag / _STEP, zz.imag / _STEP]
+        return np.stack(P, -1), np.stack(Q, -1), np.stack(E, 1)
+
+    def _conditions_at(
+        self, P: FloatArray, Q: FloatArray, c2: FloatArray
+    ) -> tuple[FloatArray, list[list[tuple[int, FloatArray]]]]:
+        """g (n, G, k) at c^2 (n, G), and per condition its products (index, dg/d(product))."""
+        g = np.empty((*c2.shape, len(self.conditions)))
+        terms, start = [], 0
+        for k, cond in enumerate(self.conditions):
+            index = range(start, start + len(_pairs_of(cond)))
+            start = index.stop
+            g[..., k], weights = _condition_of(
+                cond, [P[:, i, None] + c2 * Q[:, i, None] for i in index]
+            )
+            terms.append(list(zip(index, weights, strict=True)))
+        return g, terms
+
+
+#: The complex step of the derivatives by the corners.
+_STEP = 1e-30
 
 
 def _pairs_of(cond: ShapeCondition) -> list[tuple[tuple[int, int], tuple[int, int]]]:
