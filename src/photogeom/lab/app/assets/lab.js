@@ -1016,7 +1016,9 @@
     }
     applyWrites(writes);
     imagesWritten(gd, todo);
-    if (images) { S.drawnPlaces = lk.places; S.imagesDirect += 1; }
+    /* imagesMoved: frames whose images moved without Plotly.react (by Plotly.update or
+     * here), imagesDirect: here */
+    if (images) { S.drawnPlaces = lk.places; S.imagesMoved += 1; S.imagesDirect += 1; }
     var now = {};
     /* the data and their defaults hold the drawn arrays (as skipDefaults hands them) */
     moved.forEach(function (m) {
