@@ -357,3 +357,23 @@ def test_homography_and_its_derivatives_against_opencv_and_the_complex_step():
         np.testing.assert_allclose(g[:, j], gr, rtol=1e-12, atol=1e-14)
         np.testing.assert_allclose(B[:, j], Br, rtol=1e-9, atol=1e-12 * np.abs(Br).max())
         np.testing.assert_allclose(A[:, j], Ar, rtol=1e-9, atol=1e-12 * np.abs(Ar).max())
+
+
+@pytest.mark.parametrize("k", [1, 2, 3])
+def test_a_row_singular_on_the_grid_costs_the_others_nothing(k):
+    """Row 0's B B^T is singular at one grid value: its whole grid is scored by w^T w (as
+    the reference scored it alone); the other rows keep w^T (B B^T)^-1 w (the reference
+    scored every row of the batch by w^T w then: the refused rows' test shows a row that
+    it cost)."""
+    rng = np.random.default_rng([RNG_SEED, 10 + k])
+    B = rng.normal(size=(5, 61, k, 8))
+    B[0, 30, -1] = 0.0  # a condition with no derivative there
+    w = rng.normal(size=(5, 61, k))
+    M = np.einsum("ngkm,nglm->ngkl", B, B)
+    with np.errstate(divide="ignore", invalid="ignore"):  # as _chi_grid calls it
+        q = fc._quadratic_by_rows(M, w).reshape(5, 61)
+    np.testing.assert_allclose(q[0], np.sum(w[0] ** 2, axis=-1), rtol=1e-14)
+    expected = np.einsum("ngk,ngk->ng", w[1:], np.linalg.solve(M[1:], w[1:, ..., None])[..., 0])
+    np.testing.assert_allclose(q[1:], expected, rtol=1e-10)
+    with pytest.raises(np.linalg.LinAlgError):  # as the reference's solve did, for the batch
+        np.linalg.solve(M, w[..., None])
