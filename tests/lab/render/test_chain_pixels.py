@@ -38,9 +38,9 @@ def frame(sheet: str, values: dict[str, float], chained: bool) -> dict[str, Any]
     memo of its own: the lab's keeps the chained lines of frozen arrays)."""
     drawing = get_sheet(sheet).draw(get_sheet(sheet).resolve(values))
     with pytest.MonkeyPatch.context() as patch:
-        if not chained:
-            patch.setattr(_plotly_memo, "CHAIN_MIN_BREAKS", 10**9)
-            patch.setattr(_plotly_memo, "LEAN", _plotly_memo.FrozenMemo())
+        # chaining is off in the lab's frames (CHAIN_MIN_BREAKS None), on here at 16 breaks
+        patch.setattr(_plotly_memo, "CHAIN_MIN_BREAKS", 16 if chained else None)
+        patch.setattr(_plotly_memo, "LEAN", _plotly_memo.FrozenMemo())
         return orjson.loads(frame_payload(drawing))
 
 

@@ -20,6 +20,7 @@ from hypothesis import strategies as st
 
 from photogeom.errors import InputError
 from photogeom.lab.drawing import Drawing, Panel, Points, Polyline, Style
+from photogeom.lab.render import _plotly_memo
 from photogeom.lab.render.plotly import PANEL_HEIGHT, SIMPLIFY_PX, figure_dict, frame_payload
 from photogeom.lab.render.simplify import chain_parts, drop_specks, simplify_polyline
 from photogeom.lab.sheets import all_sheets, get_sheet
@@ -214,8 +215,13 @@ def test_cameras_payload_within_a_fraction_of_a_pixel_and_lighter():
         # within SIMPLIFY_PX of a pixel, plus the payload's rounding to 1e-5 of the span
         rounding = 1e-5 * 400  # the payload's quantum: 1e-5 of the span (< 400 units)
         assert_drawn_within(original, simple, SIMPLIFY_PX * pixel + rounding, rounding)
-    # the DTM grids are chained: 82 parts each (41 rows, 41 columns) sent as 2 chains
-    grids = [t for t in sent["data"] if t["name"] in ("grid", "object")]
+    # with chaining on (off in the lab's frames), the DTM grids' 82 parts each (41 rows,
+    # 41 columns) are sent as 2 chains
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(_plotly_memo, "CHAIN_MIN_BREAKS", 16)
+        patch.setattr(_plotly_memo, "LEAN", _plotly_memo.FrozenMemo())
+        chained = orjson.loads(frame_payload(drawing))
+    grids = [t for t in chained["data"] if t["name"] in ("grid", "object")]
     assert len(grids) == 3 and all(len(parts(_xy(t))) <= 2 for t in grids)
 
 

@@ -26,6 +26,7 @@ __all__ = [
     "EXTENTS",
     "LEAN",
     "SIMPLIFIED",
+    "SPECK_MIN_BREAKS",
     "FrozenMemo",
     "SimplifiedStore",
     "extent",
@@ -186,10 +187,17 @@ SIMPLIFIED = SimplifiedStore()
 
 #: The lean polylines of frozen arrays (see :func:`lean_polyline`).
 LEAN = FrozenMemo(512)
-#: Polylines of fewer NaN breaks are neither chained nor rid of specks (a grid has tens of
-#: parts, the parallax vectors hundreds: for a few parts the work costs the frame more
-#: than it spares the browser).
-CHAIN_MIN_BREAKS = 16
+#: Polylines of fewer NaN breaks are not rid of specks (a grid has tens of parts, the
+#: parallax vectors hundreds: for a few parts the work costs the frame more than it spares
+#: the browser).
+SPECK_MIN_BREAKS = 16
+#: Polylines of this many NaN breaks or more are chained (None: none are, the lab's
+#: default). Chaining halves the browser's work on a DTM grid, but with the direct path
+#: (lab.js) the cameras sheet draws 46-49 frames a second either way, while the server
+#: paid for it on every frame whose lines are new: a class of 30 on two cores (gunicorn,
+#: benchmarks/lab_load.py, A B A B) 228-257 frames/s and p95 160-164 ms with chaining at
+#: 16 breaks, 311-351 frames/s and p95 99-124 ms without.
+CHAIN_MIN_BREAKS: int | None = None
 
 
 def lean_polyline(
@@ -199,10 +207,11 @@ def lean_polyline(
     picture stays the same (``solid`` lines; coordinates rounded to ``decimals`` first,
     :func:`~photogeom.lab.render.simplify.chain_parts`), simplified within ``tolerance``
     (:data:`SIMPLIFIED`) and without the parts smaller than ``speck`` times it
-    (:func:`~photogeom.lab.render.simplify.drop_specks`; 0: none dropped); chains and
-    specks only for polylines of :data:`CHAIN_MIN_BREAKS` breaks or more (for the
-    specks: left after the chaining, or fewer than three vertices). Kept for
-    frozen arrays (a read-only result); ``points`` itself when nothing changes.
+    (:func:`~photogeom.lab.render.simplify.drop_specks`; 0: none dropped); chains only
+    for polylines of :data:`CHAIN_MIN_BREAKS` breaks or more (None, the default: none),
+    specks for those of :data:`SPECK_MIN_BREAKS` (left after any chaining) or of fewer
+    than three vertices. Kept for frozen arrays (a read-only result); ``points`` itself
+    when nothing changes.
 
     Examples
     --------
@@ -210,8 +219,8 @@ def lean_polyline(
     >>> from photogeom.lab.render._plotly_memo import lean_polyline
     >>> nan = [np.nan, np.nan]
     >>> stairs = np.array([r for k in range(17) for r in ([k, k], [k + 1, k], [k + 1, k + 1], nan)])
-    >>> lean_polyline(stairs[:-1], 3, (0.01, 0.01), 0.2, True).shape  # 17 parts: one chain
-    (35, 2)
+    >>> lean_polyline(stairs[:-1], 3, (0.01, 0.01), 0.2, True).shape  # 17 parts, not chained
+    (67, 2)
     >>> dots = np.array([r for k in range(17) for r in ([k, 0.0], [k, 0.0], nan)])
     >>> lean_polyline(dots, 3, (0.01, 0.01), 0.2, True).shape  # 17 points: not drawn
     (0, 2)
@@ -222,7 +231,7 @@ def lean_polyline(
         return known
     out = points
     breaks = int(np.count_nonzero(np.isnan(points[:, 0])))
-    if solid and breaks >= CHAIN_MIN_BREAKS:
+    if solid and CHAIN_MIN_BREAKS is not None and breaks >= CHAIN_MIN_BREAKS:
         rounded = points.round(decimals)
         joined = chain_parts(rounded)
         if joined is not rounded:
@@ -232,7 +241,7 @@ def lean_polyline(
     if out is not points:  # chained: the breaks left
         breaks = int(np.count_nonzero(np.isnan(out[:, 0])))
     out = SIMPLIFIED.get(out, tolerance)
-    if speck > 0 and (breaks >= CHAIN_MIN_BREAKS or len(out) < 3):
+    if speck > 0 and (breaks >= SPECK_MIN_BREAKS or len(out) < 3):
         out = drop_specks(out, (speck * tolerance[0], speck * tolerance[1]))
     if out is not points:
         out.setflags(write=False)
