@@ -2,7 +2,8 @@
 1.12 GB: importing global_land_mask loaded its 933 MB mask), and distinct frames on
 every sheet and photo uploads leave it at most 100 MB above idle (the geocentric
 sheet's caches keyed by radius grew 123 KB a request, without limit), beyond the payloads
-the frame cache keeps by design (at most its bound, ``photogeom lab --frame-cache``).
+the frame cache and the photos the photo store keep by design (each at most its bound:
+``photogeom lab --frame-cache``, ``MAX_STORE_BYTES``).
 
 Measured by ``memory_probe.py`` in a fresh process, with counts smaller than the
 issue's 10,000 frames and 1,000 uploads (``python tests/lab/memory_probe.py`` runs
@@ -18,6 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
+from photogeom.lab.app._photo_sources import MAX_STORE_BYTES
+
 PROBE = Path(__file__).with_name("memory_probe.py")
 
 
@@ -31,9 +34,13 @@ def test_idle_lab_and_growth_are_bounded() -> None:
     )
     figures = json.loads(done.stdout.strip().splitlines()[-1])
     assert figures["idle_mb"] <= 300.0, figures
-    # beyond what the frame cache holds by design (at most its bound, --frame-cache)
+    # beyond what the frame cache and the photo store hold by design (each at most its
+    # bound: --frame-cache, MAX_STORE_BYTES); with the photo store counted in, the growth
+    # measured 73-101 MB on the same tree (idle RSS itself varies by 45 MB between runs)
     assert figures["frame_cache_mb"] <= figures["frame_cache_bound_mb"], figures
-    assert figures["growth_mb"] - figures["frame_cache_mb"] <= 100.0, figures
+    assert figures["photo_store_mb"] <= MAX_STORE_BYTES / 2**20, figures
+    kept = figures["frame_cache_mb"] + figures["photo_store_mb"]
+    assert figures["growth_mb"] - kept <= 100.0, figures
     assert set(figures["statuses"]) <= {"200", "400"}, figures  # no 404 raster, no 500
 
 
