@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 import pytest
 
+from frame_keys import layout_key, trace_shape
 from photogeom.lab.app.server import draw_frame
 from photogeom.lab.sheets import _parallelogram_model as model
 from photogeom.lab.sheets import get_sheet
@@ -38,37 +39,8 @@ from photogeom.lab.sheets._parallelogram_ranges import (
 from photogeom.lab.sheets._parallelogram_scene import camera_rotation
 
 SHEET = get_sheet("parallelogram")
-#: What lab.js compares one by one instead of in its layout key.
-IMAGE_PLACE = ("source", "x", "y", "sizex", "sizey")
 #: The trace attributes the lab moves without working the trace out again.
 MOVING = ("x", "y", "hovertext")
-
-
-def trace_shape(t: dict[str, Any]) -> tuple[Any, ...]:
-    """lab.js's traceShape: what must stay for a trace to be moved, not drawn anew."""
-    return (
-        t.get("type"),
-        t.get("mode"),
-        t.get("xaxis"),
-        t.get("yaxis"),
-        t.get("fill", ""),
-        tuple(t),
-        tuple(t.get("marker") or {}),
-        tuple(t.get("line") or {}),
-        tuple(t.get("textfont") or {}),
-    )
-
-
-def layout_key(layout: dict[str, Any]) -> dict[str, Any]:
-    """The layout without the annotations' texts and the images' places (ranges kept)."""
-    key = dict(layout)
-    key["annotations"] = [
-        {k: v for k, v in a.items() if k != "text"} for a in layout.get("annotations", [])
-    ]
-    key["images"] = [
-        {k: v for k, v in a.items() if k not in IMAGE_PLACE} for a in layout.get("images", [])
-    ]
-    return key
 
 
 def walk(name: str, steps: int, **fixed: str) -> list[tuple[float, dict[str, Any]]]:
