@@ -113,8 +113,8 @@ def test_payload_matches_dict_within_rounding():
         assert a.keys() == b.keys()
         if a["type"] != "scatter" or a["mode"] == "text":
             continue
-        # Both rounded to 1e-5 of the panel span (~1e-4 units here); lines may be sent
-        # chained (parts joined where they meet): the same segments are drawn.
+        # Both rounded to 1e-5 of the panel span (~1e-4 units here): the same segments
+        # are drawn.
         assert drawn_segments(b) == drawn_segments(a)
         if a["mode"] != "lines":
             assert b["x"] == a["x"] and b["y"] == a["y"]

@@ -88,23 +88,22 @@ def test_a_frame_is_the_same_bytes_with_or_without_what_was_kept(monkeypatch) ->
     assert warm[0] == warm[2] == cold
 
 
-def test_a_writable_lines_chain_is_not_kept(monkeypatch) -> None:
-    # a writable line is drawn afresh each frame: its chain (a new array every time) would
-    # only push the frozen lines' entries out of the simplification's store
-    from photogeom.lab.render._plotly_memo import SIMPLIFIED, lean_polyline
+def test_a_writable_lines_lean_form_is_not_kept_and_a_frozen_ones_is() -> None:
+    # a writable line is drawn afresh each frame: its lean form is worked out each time
+    # (kept, it could never be met again and would push the frozen lines' entries out)
+    from photogeom.lab.render._plotly_memo import LEAN, lean_polyline
 
-    monkeypatch.setattr(_plotly_memo, "CHAIN_MIN_BREAKS", 16)  # chaining on (off in the lab)
-
-    zigzag = np.column_stack([np.arange(401.0), np.arange(401.0) % 2])
-    parts = [np.vstack([zigzag[k : k + 2], [np.nan, np.nan]]) for k in range(400)]
-    grid = np.concatenate(parts)[:-1]  # 400 segments, each beginning where one ends
-    assert np.count_nonzero(np.isnan(grid[:, 0])) >= 16
-    before = len(SIMPLIFIED._frozen._values)
+    steps = np.column_stack([np.arange(41.0), np.arange(41.0) % 2])
+    parts = [np.vstack([steps[k : k + 2], [np.nan, np.nan]]) for k in range(40)]
+    parts[7] = np.array([[3.0, 3.0], [3.0, 3.0], [np.nan, np.nan]])  # a speck
+    line = np.concatenate(parts)[:-1]  # 40 parts: specks looked for
+    before = len(LEAN._values)
     for _ in range(5):
-        out = lean_polyline(grid.copy(), 3, (0.01, 0.01), 0.2, True)
-        assert len(out) < len(grid) // 2  # chained: one chain of 401 vertices
-    assert len(SIMPLIFIED._frozen._values) - before <= 0
-    frozen = grid.copy()
+        out = lean_polyline(line.copy(), (0.01, 0.01), 0.2)
+        assert len(out) == len(line) - 3 and not out.flags.writeable  # the speck left out
+    assert len(LEAN._values) == before
+    frozen = line.copy()
     frozen.setflags(write=False)
-    chained = lean_polyline(frozen, 3, (0.01, 0.01), 0.2, True)
-    assert lean_polyline(frozen, 3, (0.01, 0.01), 0.2, True) is chained  # kept
+    lean = lean_polyline(frozen, (0.01, 0.01), 0.2)
+    np.testing.assert_array_equal(lean, out)
+    assert lean_polyline(frozen, (0.01, 0.01), 0.2) is lean  # kept

@@ -20,9 +20,8 @@ from hypothesis import strategies as st
 
 from photogeom.errors import InputError
 from photogeom.lab.drawing import Drawing, Panel, Points, Polyline, Style
-from photogeom.lab.render import _plotly_memo
 from photogeom.lab.render.plotly import PANEL_HEIGHT, SIMPLIFY_PX, figure_dict, frame_payload
-from photogeom.lab.render.simplify import chain_parts, drop_specks, simplify_polyline
+from photogeom.lab.render.simplify import drop_specks, simplify_polyline
 from photogeom.lab.sheets import all_sheets, get_sheet
 
 
@@ -72,7 +71,7 @@ def assert_drawn_within(
     original: np.ndarray, sent: np.ndarray, tolerance: float, rounding: float = 0.0
 ) -> None:
     """What ``sent`` draws is within ``tolerance`` of what ``original`` draws, both ways
-    (Hausdorff distance of the unions of their parts: parts may be chained), and every
+    (Hausdorff distance of the unions of their parts: specks may be left out), and every
     part end of ``original`` that is not a point is a vertex of ``sent`` (to
     ``rounding``)."""
     pa = [a for a in parts(original) if np.ptp(a, axis=0).max() > 0]
@@ -215,14 +214,6 @@ def test_cameras_payload_within_a_fraction_of_a_pixel_and_lighter():
         # within SIMPLIFY_PX of a pixel, plus the payload's rounding to 1e-5 of the span
         rounding = 1e-5 * 400  # the payload's quantum: 1e-5 of the span (< 400 units)
         assert_drawn_within(original, simple, SIMPLIFY_PX * pixel + rounding, rounding)
-    # with chaining on (off in the lab's frames), the DTM grids' 82 parts each (41 rows,
-    # 41 columns) are sent as 2 chains
-    with pytest.MonkeyPatch.context() as patch:
-        patch.setattr(_plotly_memo, "CHAIN_MIN_BREAKS", 16)
-        patch.setattr(_plotly_memo, "LEAN", _plotly_memo.FrozenMemo())
-        chained = orjson.loads(frame_payload(drawing))
-    grids = [t for t in chained["data"] if t["name"] in ("grid", "object")]
-    assert len(grids) == 3 and all(len(parts(_xy(t))) <= 2 for t in grids)
 
 
 def test_markers_points_and_exports_keep_every_vertex():
@@ -297,8 +288,8 @@ def test_every_sheet_payload_keeps_its_traces_and_breaks(sheet):
     for a, b in zip(full, sent, strict=True):
         assert a.keys() == b.keys()
         if "x" in a and a.get("mode") == "lines":
-            # the parts are sent, chained where they meet, but the points (parts of zero
-            # length: drop_specks); every part's ends are sent
+            # the parts are sent but the points (parts of zero length: drop_specks); every
+            # part's ends are sent
             xy, sent_xy = _xy(a), _xy(b)
             whole = [part for part in parts(xy) if np.ptp(part, axis=0).max() > 0.0]
             assert len(parts(sent_xy)) <= len(whole)
@@ -333,18 +324,20 @@ def reference_specks_dropped(points: np.ndarray, tx: float, ty: float) -> np.nda
         max_size=12,
     ),
     st.booleans(),
+    st.sampled_from([(np.nan, np.nan), (np.inf, 1.0), (2.0, np.nan), (-np.inf, np.inf)]),
 )
-def test_drop_specks_keeps_exactly_the_parts_larger_than_the_tolerance(spec, nan_ends):
+def test_drop_specks_keeps_exactly_the_parts_larger_than_the_tolerance(spec, nan_ends, gap):
+    # any row that is not finite separates parts (a NaN row, or one with inf or one NaN)
     tx, ty = 0.1, 0.02
     rows = [np.full((1, 2), np.nan)] if nan_ends else []
     for n, size, seed in spec:
         if n == 0:
-            rows.append(np.full((1, 2), np.nan))
+            rows.append(np.array([gap]))
             continue
         rng = np.random.default_rng(seed)
         start = rng.uniform(-5, 5, 2)
         rows.append(start + rng.uniform(-1, 1, (n, 2)) * size * np.array([tx, ty]))
-        rows.append(np.full((1, 2), np.nan))
+        rows.append(np.array([gap]))
     if not nan_ends and rows:
         rows.pop()
     points = np.concatenate(rows) if rows else np.empty((0, 2))
@@ -361,6 +354,12 @@ def test_drop_specks_returns_the_input_when_nothing_is_a_speck():
     assert drop_specks(line, 0.1) is line
     dots = np.array([[1.0, 1.0], [1.0, 1.0], [np.nan, np.nan], [5.0, 5.0]])
     assert drop_specks(dots, 0.1).shape == (0, 2)
+    # a vertex exactly at the tolerance from the first is within it, either side of it
+    edge = np.array([[0.5, 0.5], [0.75, 0.5], [0.25, 0.5], [np.inf, 0.0], [0.0, 0.0], [0.0, 1.0]])
+    np.testing.assert_array_equal(drop_specks(edge, (0.25, 0.1)), [[0.0, 0.0], [0.0, 1.0]])
+    part = edge[:3]
+    assert drop_specks(part, (0.2, 0.1)) is part  # 0.25 beyond 0.2: not a speck
+    assert drop_specks(np.empty((0, 2)), 0.1).shape == (0, 2)
     with pytest.raises(InputError, match="tolerance"):
         drop_specks(line, 0.0)
 
@@ -381,48 +380,3 @@ def test_zero_parallax_vectors_are_not_sent_and_real_ones_are():
     moved = parallax({"f_domega": 0.5})
     np.testing.assert_array_equal(moved, parallax({"f_domega": 0.5}, simplify_px=None))
     assert len(parts(moved)) == 175 and np.ptp(moved[:2], axis=0).max() > 0
-
-
-def segment_set(points: np.ndarray) -> set[frozenset[tuple[float, float]]]:
-    """The segments a polyline draws, unordered, zero-length ones left out."""
-    out = set()
-    for part in parts(points):
-        for p, q in itertools.pairwise(map(tuple, part.tolist())):
-            if p != q:
-                out.add(frozenset((p, q)))
-    return out
-
-
-@settings(max_examples=300, deadline=None)
-@given(
-    st.lists(
-        st.lists(st.tuples(st.integers(0, 3), st.integers(0, 3)), min_size=1, max_size=5),
-        max_size=10,
-    )
-)
-def test_chained_parts_draw_exactly_the_segments_of_the_parts(polylines):
-    """On a small lattice (so that parts meet often): the chains draw the very segments
-    of the parts, no other, in fewer or as many parts; no join when none can be made."""
-    gap = [(math.nan, math.nan)]
-    rows = [r for line in polylines for r in ([*line, *gap])][:-1]
-    points = np.array(rows, dtype=float).reshape(-1, 2)
-    out = chain_parts(points)
-    assert segment_set(out) == segment_set(points)
-    assert len(parts(out)) <= len(parts(points))
-    if len(parts(out)) == len(parts(points)):
-        assert out is points
-
-
-def test_a_grid_becomes_two_chains_and_an_unrelated_polyline_stays():
-    k = np.arange(6.0)
-    rows = [np.column_stack([k, np.full(6, j)]) for j in k]
-    cols = [np.column_stack([np.full(6, j), k]) for j in k]
-    gap = np.full((1, 2), np.nan)
-    grid = np.concatenate([r for line in rows + cols for r in (line, gap)][:-1])
-    out = chain_parts(grid)
-    assert len(parts(out)) <= 2 < len(parts(grid)) == 12
-    assert segment_set(out) == segment_set(grid)
-    apart = np.array([[0.0, 0.0], [1.0, 0.0], [np.nan, np.nan], [5.0, 5.0], [6.0, 5.0]])
-    assert chain_parts(apart) is apart
-    with pytest.raises(InputError, match="shape"):
-        chain_parts(np.zeros((3, 3, 2)))

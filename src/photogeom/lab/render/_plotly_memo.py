@@ -19,10 +19,9 @@ from typing import Any
 import numpy as np
 
 from photogeom._typing import FloatArray
-from photogeom.lab.render.simplify import chain_parts, drop_specks, simplify_polyline
+from photogeom.lab.render.simplify import drop_specks, simplify_polyline
 
 __all__ = [
-    "CHAIN_MIN_BREAKS",
     "EXTENTS",
     "LEAN",
     "SIMPLIFIED",
@@ -191,27 +190,15 @@ LEAN = FrozenMemo(512)
 #: parallax vectors hundreds: for a few parts the work costs the frame more than it spares
 #: the browser).
 SPECK_MIN_BREAKS = 16
-#: Polylines of this many NaN breaks or more are chained (None: none are, the lab's
-#: default). Chaining halves the browser's work on a DTM grid, but with the direct path
-#: (lab.js) the cameras sheet draws 46-49 frames a second either way, while the server
-#: paid for it on every frame whose lines are new: a class of 30 on two cores (gunicorn,
-#: benchmarks/lab_load.py, A B A B) 228-257 frames/s and p95 160-164 ms with chaining at
-#: 16 breaks, 311-351 frames/s and p95 99-124 ms without.
-CHAIN_MIN_BREAKS: int | None = None
 
 
-def lean_polyline(
-    points: FloatArray, decimals: int, tolerance: tuple[float, float], speck: float, solid: bool
-) -> FloatArray:
-    """What the lab's frame sends of a polyline (N, 2): its parts chained where the
-    picture stays the same (``solid`` lines; coordinates rounded to ``decimals`` first,
-    :func:`~photogeom.lab.render.simplify.chain_parts`), simplified within ``tolerance``
+def lean_polyline(points: FloatArray, tolerance: tuple[float, float], speck: float) -> FloatArray:
+    """What the lab's frame sends of a polyline (N, 2): simplified within ``tolerance``
     (:data:`SIMPLIFIED`) and without the parts smaller than ``speck`` times it
-    (:func:`~photogeom.lab.render.simplify.drop_specks`; 0: none dropped); chains only
-    for polylines of :data:`CHAIN_MIN_BREAKS` breaks or more (None, the default: none),
-    specks for those of :data:`SPECK_MIN_BREAKS` (left after any chaining) or of fewer
-    than three vertices. Kept for frozen arrays (a read-only result); ``points`` itself
-    when nothing changes.
+    (:func:`~photogeom.lab.render.simplify.drop_specks`; 0: none dropped), specks only
+    for polylines of :data:`SPECK_MIN_BREAKS` breaks or more or of fewer than three
+    vertices. Kept for frozen arrays (a read-only result); ``points`` itself when nothing
+    changes.
 
     Examples
     --------
@@ -219,31 +206,23 @@ def lean_polyline(
     >>> from photogeom.lab.render._plotly_memo import lean_polyline
     >>> nan = [np.nan, np.nan]
     >>> stairs = np.array([r for k in range(17) for r in ([k, k], [k + 1, k], [k + 1, k + 1], nan)])
-    >>> lean_polyline(stairs[:-1], 3, (0.01, 0.01), 0.2, True).shape  # 17 parts, not chained
+    >>> lean_polyline(stairs[:-1], (0.01, 0.01), 0.2).shape  # 17 parts, all kept
     (67, 2)
     >>> dots = np.array([r for k in range(17) for r in ([k, 0.0], [k, 0.0], nan)])
-    >>> lean_polyline(dots, 3, (0.01, 0.01), 0.2, True).shape  # 17 points: not drawn
+    >>> lean_polyline(dots, (0.01, 0.01), 0.2).shape  # 17 points: not drawn
     (0, 2)
     """
-    key = (decimals, tolerance, speck, solid)
-    known: FloatArray | None = LEAN.get(points, key)
-    if known is not None:
-        return known
-    out = points
-    breaks = int(np.count_nonzero(np.isnan(points[:, 0])))
-    if solid and CHAIN_MIN_BREAKS is not None and breaks >= CHAIN_MIN_BREAKS:
-        rounded = points.round(decimals)
-        joined = chain_parts(rounded)
-        if joined is not rounded:
-            out = joined
-            if is_frozen(points):  # a writable line's chain is never met again: not kept
-                out.setflags(write=False)
-    if out is not points:  # chained: the breaks left
-        breaks = int(np.count_nonzero(np.isnan(out[:, 0])))
-    out = SIMPLIFIED.get(out, tolerance)
-    if speck > 0 and (breaks >= SPECK_MIN_BREAKS or len(out) < 3):
+    frozen = is_frozen(points)
+    key = (tolerance, speck)
+    if frozen:
+        known: FloatArray | None = LEAN.get(points, key)
+        if known is not None:
+            return known
+    out = SIMPLIFIED.get(points, tolerance)
+    if speck > 0 and (len(out) < 3 or np.count_nonzero(np.isnan(points[:, 0])) >= SPECK_MIN_BREAKS):
         out = drop_specks(out, (speck * tolerance[0], speck * tolerance[1]))
     if out is not points:
         out.setflags(write=False)
-    LEAN.put(points, key, out)
+    if frozen:
+        LEAN.put(points, key, out)
     return out

@@ -175,17 +175,14 @@ def line_trace(
     colours differ, per-point hover text when their names differ. With a ``tolerance``
     (x, y in panel units), polylines without markers are simplified within it first
     (:func:`photogeom.lab.render.simplify.simplify_polyline`), and those without a fill
-    have their parts chained first where the picture stays the same (solid ones:
-    ``chain_parts``) and lose their parts smaller than :data:`SPECK_SHARE` of it
-    (``drop_specks``)."""
+    lose their parts smaller than :data:`SPECK_SHARE` of it (``drop_specks``)."""
     item = run[0]
     style: Style = item.style
     arrays = [it.points for it in run]
     if tolerance is not None and isinstance(item, Polyline) and not style.marker:
         tol = (float(tolerance[0]), float(tolerance[1]))
         speck = 0.0 if style.fill else SPECK_SHARE
-        solid = not style.fill and style.dash == "solid"
-        arrays = [lean_polyline(a, dec, tol, speck, solid) for a in arrays]
+        arrays = [lean_polyline(a, tol, speck) for a in arrays]
     if len(run) == 1:
         pts = arrays[0]
     elif isinstance(item, Points):

@@ -19,12 +19,6 @@ lines with butt caps, so a part of length L paints at most L times the line's wi
 a zero-length part nothing at all; yet the browser styles, lays out and paints each part
 as an element of its own (the parallax vectors of a restitution without orientation
 errors are hundreds of zero-length parts).
-
-:func:`chain_parts` joins the parts of a polyline into fewer, where the next part begins
-at the end of the chain so far or one segment away from it along a segment the polyline
-draws anyway: a grid of rows and columns becomes one or two chains, serpentine along its
-border, drawing the same segments. The frame does this before the simplification
-(``photogeom.lab.render._plotly_memo.lean_polyline``).
 """
 
 from __future__ import annotations
@@ -213,26 +207,28 @@ def drop_specks(points: ArrayLike, tolerance: float | Sequence[float]) -> FloatA
         raise InputError(f"points: expected an array of shape (N, 2), got shape {pts.shape}")
     tx, ty = _tolerances(tolerance)
     finite = np.isfinite(pts[:, 0]) & np.isfinite(pts[:, 1])
-    if not finite.any():
-        return pts
-    if finite.all():  # one part
-        size = np.abs(pts - pts[0]).max(axis=0)
-        return pts if size[0] > tx or size[1] > ty else np.empty((0, 2))
-    # Each finite row's part, numbered from 0, and the part's first row.
-    starts = finite & ~np.r_[False, finite[:-1]]
-    part = np.cumsum(starts) - 1
-    first = np.flatnonzero(starts)[part[finite]]
-    far = np.zeros(int(starts.sum()), dtype=bool)
-    with np.errstate(invalid="ignore"):
-        out_x = np.abs(pts[finite, 0] - pts[first, 0]) > tx
-        out_y = np.abs(pts[finite, 1] - pts[first, 1]) > ty
-    far[part[finite][out_x | out_y]] = True
+    # The parts' bounds: part k is pts[bounds[2k]:bounds[2k + 1]].
+    changes = np.flatnonzero(finite[1:] != finite[:-1]) + 1
+    bounds = np.concatenate([[0], changes]) if len(pts) and finite[0] else changes
+    if not len(bounds):
+        return pts  # no part at all
+    starts = bounds[::2]
+    # The largest and smallest x and y of each part: reduceat over the bounds reduces
+    # each part (even places) and each gap after one (odd places, not used). A part is
+    # far from its first vertex where max - first or first - min exceeds the tolerance,
+    # which is where |vertex - first| does for some vertex (the rounding is monotone).
+    first = pts[starts]
+    spread = np.maximum.reduceat(pts, bounds, axis=0)[::2] - first
+    np.maximum(spread, first - np.minimum.reduceat(pts, bounds, axis=0)[::2], out=spread)
+    far = spread[:, 0] > tx
+    far |= spread[:, 1] > ty
     if far.all():
         return pts
     if not far.any():
         return np.empty((0, 2))
+    stops = np.append(bounds[1::2], len(pts))[: len(starts)]
     keep = np.zeros(len(pts), dtype=bool)
-    keep[finite] = far[part[finite]]
+    keep[finite] = np.repeat(far, stops - starts)
     # one gap after every kept part but the last
     kept_rows = np.flatnonzero(keep)
     ends = kept_rows[np.r_[kept_rows[1:] != kept_rows[:-1] + 1, False]]
@@ -240,129 +236,3 @@ def drop_specks(points: ArrayLike, tolerance: float | Sequence[float]) -> FloatA
     at = np.arange(len(kept_rows)) + np.searchsorted(ends, kept_rows, side="left")
     out[at] = pts[kept_rows]
     return out
-
-
-_KEY = np.array([1.0, math.pi])  # a vertex's search key (x + pi y)
-
-
-def chain_parts(points: ArrayLike) -> FloatArray:
-    """The polyline with each part joined to the one before it wherever the picture
-    stays the same: where the next part (or the next part reversed) starts at the end of
-    the chain so far, or starts one edge away from it along a segment that the polyline
-    draws anyway (a grid's rows, one after the other, joined along its border column).
-
-    Vertices are compared exactly: round the coordinates first as they will be sent.
-    A stroked path covers the union of its segments, so a segment drawn twice within one
-    part looks as it did drawn once; the joins are drawn where the parts' ends were, inside
-    the stroke of the segment they meet. Fewer parts are fewer SVG paths for the browser
-    to style, lay out and paint (a DTM grid of 41 x 41 nodes: 82 parts, 2 chains).
-
-    Parameters
-    ----------
-    points : array-like, shape (N, 2)
-        Vertices; rows that are not finite (NaN) separate parts.
-
-    Returns
-    -------
-    ndarray, shape (M, 2)
-        ``points`` itself when no two parts join; else the chains, one NaN row between
-        them, every segment of ``points`` among their segments and no other.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> from photogeom.lab.render.simplify import chain_parts
-    >>> nan = np.nan
-    >>> rows = [[0, 0], [1, 0], [2, 0], [nan, nan], [0, 1], [1, 1], [2, 1], [nan, nan]]
-    >>> rows += [[0, 2], [1, 2], [2, 2]]
-    >>> cols = [[nan, nan], [0, 0], [0, 1], [0, 2], [nan, nan], [1, 0], [1, 1], [1, 2]]
-    >>> cols += [[nan, nan], [2, 0], [2, 1], [2, 2]]
-    >>> chain_parts(rows + cols).T  # two chains: along the rows, then the columns
-    array([[ 0.,  1.,  2.,  2.,  1.,  0.,  0.,  1.,  2., nan,  0.,  0.,  0.,
-             1.,  1.,  1.,  2.,  2.,  2.],
-           [ 0.,  0.,  0.,  1.,  1.,  1.,  2.,  2.,  2., nan,  0.,  1.,  2.,
-             2.,  1.,  0.,  0.,  1.,  2.]])
-    """
-    pts = as_array(points, "points", (2,), finite=False)
-    if pts.ndim != 2:
-        raise InputError(f"points: expected an array of shape (N, 2), got shape {pts.shape}")
-    finite = np.isfinite(pts[:, 0]) & np.isfinite(pts[:, 1])
-    bounds = np.flatnonzero(np.diff(np.r_[0, finite.astype(np.int8), 0]))
-    starts, stops = bounds[::2], bounds[1::2]  # part k: pts[starts[k]:stops[k]]
-    if len(starts) < 2:
-        return pts
-    heads, lasts = pts[starts], pts[stops - 1]
-    drawn = _segments_between_ends(pts, starts, stops, heads, lasts)
-    if drawn is None:
-        return pts  # no part begins or ends where the one before it does
-    head_of, last_of = list(map(tuple, heads.tolist())), list(map(tuple, lasts.tolist()))
-    # How each part follows the chain before it: 1 joined as it is, -1 joined reversed,
-    # 0 a new chain; "same" where its first vertex is the chain's last (not repeated).
-    way, same = [0] * len(head_of), [False] * len(head_of)
-    tail = last_of[0]
-    for k in range(1, len(head_of)):
-        head, last = head_of[k], last_of[k]
-        if head == tail or last == tail:
-            way[k], same[k] = (1 if head == tail else -1), True
-        elif tail + head in drawn:
-            way[k] = 1
-        elif tail + last in drawn:
-            way[k] = -1
-        if way[k] < 0:
-            last = head
-        tail = last
-    if not any(way):
-        return pts
-    return _reordered(pts, starts, stops, np.array(way), np.array(same, dtype=np.intp))
-
-
-def _reordered(
-    pts: FloatArray,
-    starts: NDArray[np.intp],
-    stops: NDArray[np.intp],
-    direction: NDArray[np.intp],
-    skip: NDArray[np.intp],
-) -> FloatArray:
-    """The rows of ``pts`` in their chained order (see :func:`chain_parts`): part k
-    (``pts[starts[k]:stops[k]]``) forwards (``direction`` 1 or 0) or backwards (-1),
-    without its first vertex where ``skip`` (the chain's last already), a NaN row before
-    each new chain (direction 0, the index len(pts) of a NaN row appended)."""
-    gap = (direction == 0).astype(np.intp)
-    gap[0] = 0
-    first = np.where(direction >= 0, starts + skip, stops - 1 - skip)
-    step = np.where(direction >= 0, 1, -1)
-    rows = stops - starts - skip + gap
-    offset = np.arange(int(rows.sum())) - np.repeat(np.cumsum(rows) - rows, rows)
-    part = np.repeat(np.arange(len(rows)), rows)
-    index = first[part] + step[part] * (offset - gap[part])
-    index[(offset == 0) & (gap[part] == 1)] = len(pts)
-    return np.vstack([pts, np.full((1, 2), np.nan)])[index]
-
-
-def _segments_between_ends(
-    pts: FloatArray,
-    starts: NDArray[np.intp],
-    stops: NDArray[np.intp],
-    heads: FloatArray,
-    lasts: FloatArray,
-) -> set[tuple[float, ...]] | None:
-    """The segments drawn between two part ends (the only ones a join can run along;
-    not the parts of two vertices), both ways, as (x0, y0, x1, y1); None when no part
-    can join the one before it (no such segment, no end where one of the part before
-    is)."""
-    # Which vertices are part ends: found by a key (sorted), confirmed exactly.
-    ends = np.concatenate([heads, lasts])
-    end_keys = ends @ _KEY
-    order = np.argsort(end_keys)
-    pos = np.searchsorted(end_keys[order], pts @ _KEY).clip(0, len(order) - 1)
-    match = ends[order[pos]]
-    at_end = (match[:, 0] == pts[:, 0]) & (match[:, 1] == pts[:, 1])
-    whole = np.zeros(len(pts) + 1, dtype=bool)
-    whole[starts[stops - starts == 2]] = True
-    between = np.flatnonzero(at_end[:-1] & at_end[1:] & ~whole[:-2])
-    if not len(between):
-        touch = [(a[1:] == b[:-1]).all(axis=1) for a in (heads, lasts) for b in (heads, lasts)]
-        if not np.logical_or.reduce(touch).any():
-            return None
-    pairs = np.hstack([pts[between], pts[between + 1]]).tolist()
-    return {tuple(q) for q in pairs} | {(q[2], q[3], q[0], q[1]) for q in pairs}
