@@ -413,6 +413,19 @@ def batch_throughput(rng: np.random.Generator) -> tuple[np.ndarray, ...]:
         start = time.perf_counter()
         Rp, X0p = photogeom_pose(xy)
         keep("pg", time.perf_counter() - start)
+        if _orient is not None:  # the same call, then every covariance read
+            start = time.perf_counter()
+            res = _orient(
+                xy,
+                frame="photo",
+                focal_length=FOCAL,
+                shape="rectangle",
+                object_points=RECT,
+                sigma=SIGMA,
+            )
+            read = list(res.covariance.values())  # each made now
+            keep("pg_cov", time.perf_counter() - start)
+            assert len(read) == 6
     t_cv, t_cv_lm = best["cv"], best["cv_lm"]
     _line_pair("1 core", best["first_1"], best["best_1"], t_cv, True)
     line(
@@ -436,12 +449,23 @@ def batch_throughput(rng: np.random.Generator) -> tuple[np.ndarray, ...]:
         None,
     )
     t_pg = best["pg"]
+    # the goal is on the call: OpenCV's loop gives no covariance at all, and the call's
+    # covariances are made when first read (each from the 6 x 6 of its problem's
+    # parameters); the line below counts reading all of them too
     line(
         "100,000, default call (refined, covariances) / IPPE + RefineLM loop",
         f"{t_pg:.3f} s vs {t_cv_lm:.2f} s = {t_cv_lm / t_pg:.0f}x",
         ">= 100",
         t_cv_lm / t_pg >= 100,
     )
+    if "pg_cov" in best:
+        t_all = best["pg_cov"]
+        line(
+            "  the same call, then all 6 covariances read / the loop",
+            f"{t_all:.3f} s vs {t_cv_lm:.2f} s = {t_cv_lm / t_all:.0f}x",
+            "",
+            None,
+        )
     # the numpy engine alone (the reference the kernel is tested against), from the direct
     # solution, against OpenCV's LM refinement
     c = np.full(n, FOCAL)

@@ -66,6 +66,12 @@ def _close(a, b, rtol, rows=None):
     assert np.all(err <= rtol * scale), float(np.max(err / scale))
 
 
+def _refined_columns(extra):
+    """The refinement's columns and the output covariances made from them."""
+    made = {name: kr.output_covariance(extra, name) for name in kr.COVARIANCE_NAMES}
+    return kr.refine_columns(extra) | made
+
+
 @pytest.mark.parametrize(
     ("rectangle", "min_tilt", "max_tilt"), [(True, 20.0, 70.0), (False, 20.0, 70.0)]
 )
@@ -75,7 +81,7 @@ def test_compiled_refinement_equals_the_numpy_engine(rectangle, min_tilt, max_ti
     ref = _numpy_reference(case, xy, table)
     out = kr.run_refine(table, xy, case.focal_length, np.full(len(xy), SIGMA), case.object_points)
     assert np.all(out.codes == kr.REFINE_OK) and np.all(ref.converged)
-    t, e = kernel_layout.columns(table), kr.refine_columns(out.extra)
+    t, e = kernel_layout.columns(table), _refined_columns(out.extra)
     for name in ("rotation_matrix", "projection_centre", "scale", "model_points", "distances"):
         _close(t[name], getattr(ref, name), 1e-10)
     _close(t["width_height_ratio"], ref.width_height_ratio, 1e-10)
@@ -128,7 +134,7 @@ def test_refined_pose_is_opencv_refine_lm_minimum_and_covariance_the_numeric_one
     table = _direct_table(case, xy)
     out = kr.run_refine(table, xy, case.focal_length, np.full(len(xy), SIGMA), case.object_points)
     assert np.all(out.codes == kr.REFINE_OK)
-    t, e = kernel_layout.columns(table), kr.refine_columns(out.extra)
+    t, e = kernel_layout.columns(table), _refined_columns(out.extra)
     criteria = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_COUNT, 100, 1e-15)
     for i in range(len(xy)):
         K = np.diag([case.focal_length[i], case.focal_length[i], 1.0])
@@ -325,7 +331,7 @@ def _default_kwargs(case, **extra):
 
 def _general(monkeypatch):
     """orient_parallelogram without the compiled refinement (and without the single path)."""
-    monkeypatch.setattr(refine_stage_module, "_compiled", lambda w, good, cov: good)
+    monkeypatch.setattr(refine_stage_module, "_compiled", lambda w, good: (good, {}))
     monkeypatch.setattr(orient_module, "solve_single", lambda inp: None)
 
 
@@ -392,6 +398,7 @@ def test_default_batch_split_across_threads_gives_the_same_bits(monkeypatch):
     kw = _default_kwargs(case)
     whole = orient_parallelogram(xy, **kw)
     monkeypatch.setattr(kernel_layout, "ROWS_PER_THREAD_REFINE", 100)
+    monkeypatch.setattr(kernel_layout, "ROWS_PER_THREAD_COVARIANCE", 100)
     monkeypatch.setattr(kernel_layout, "cores", lambda: 3)  # three parts, whatever the machine
     split = orient_parallelogram(xy, **kw)
     thirds = [

@@ -972,21 +972,28 @@ static void solve_block(const Batch *B, FrameCache *cache, Py_ssize_t first, int
 /* the columns of the refinement's own output row (the refined pose and shape go back into
  * the row of the direct solution) */
 enum {
-    REF_COV_MODEL = 0,        /* 144: covariance of the 12 model coordinates */
-    REF_COV_DISTANCES = 144,  /* 16 */
-    REF_COV_RATIO = 160,      /* variance of the width/height ratio (0: the object fixes it) */
-    REF_COV_ANGLE = 161,      /* variance of the angle (deg^2) */
-    REF_COV_CENTRE = 162,     /* 9 */
-    REF_COV_OPK = 171,        /* 9, deg^2 */
-    REF_SECOND_FOUND = 180,   /* 1.0 where a distinct second minimum was found */
-    REF_SECOND_MODEL = 181,   /* 12 */
-    REF_SECOND_ROTATION = 193,/* 9 */
-    REF_SECOND_CENTRE = 202,  /* 3 */
-    REF_SECOND_RMS = 205,     /* its RMS residual, photo units */
-    REF_SECOND_OPK = 206,     /* 3, degrees */
-    REF_ITERATIONS = 209,     /* Gauss-Newton iterations of the first minimum */
-    N_REF = 210
+    REF_PARAMETERS = 0,       /* 21: the covariance Q of the 6 parameters (the rotation
+                               * increment, the projection centre), its lower triangle row
+                               * by row: Q00, Q10, Q11, Q20, ... */
+    REF_CORNERS = 21,         /* 12: p_i = R^T (X_i - X0), the corners in the photo frame */
+    REF_ROTATION = 33,        /* 9: R, row-major */
+    REF_SECOND_FOUND = 42,    /* 1.0 where a distinct second minimum was found */
+    REF_SECOND_MODEL = 43,    /* 12 */
+    REF_SECOND_ROTATION = 55, /* 9 */
+    REF_SECOND_CENTRE = 64,   /* 3 */
+    REF_SECOND_RMS = 67,      /* its RMS residual, photo units */
+    REF_SECOND_OPK = 68,      /* 3, degrees */
+    REF_ITERATIONS = 71,      /* Gauss-Newton iterations of the first minimum */
+    N_REF = 72
 };
+
+/* The output covariances (the model points, the distance ratios, the width/height ratio,
+ * the angle, the projection centre, omega-phi-kappa) are J Q J^T of the row's Q, computed
+ * by covariances() when they are first read (_kernel_covariance), not in refine(): 168 MB
+ * for 100,000 problems, mostly never read, against the 34 numbers a row that give them. */
+enum { COV_MODEL = 0, COV_DISTANCES = 1, COV_RATIO = 2, COV_ANGLE = 3, COV_CENTRE = 4,
+       COV_OPK = 5, N_COV = 6 };
+static const int COV_SIZE[N_COV] = {12, 4, 1, 1, 3, 3}; /* each is COV_SIZE^2 numbers */
 
 enum { REFINE_OK = 0, REFINE_SKIPPED = 1, REFINE_GENERAL = 2 };
 
@@ -1410,7 +1417,8 @@ static int usable_start(const double *row) {
 /*
  * The first minimum, its covariance and the outputs of the refinement for a block of L
  * problems at once, every stage a loop over the lanes (vectorised as solve_block is): the
- * formulas of gauss_newton, covariance_at and the output covariances above, lane by lane.
+ * formulas of gauss_newton and covariance_at above, lane by lane; the output covariances
+ * (the numpy engine's output_covariances) later, from what refine() keeps, by covariances().
  * A lane whose Gauss-Newton has stopped keeps its state while the others go on, so each
  * problem takes exactly its own iterations and its bits do not depend on its neighbours.
  * The rare search for the second minimum (a near-affine view) stays one problem at a time.
@@ -1732,11 +1740,10 @@ STAGE void lanes_opk_jacobian(const Lanes *b, double Jopk[3][6][L]) {
         }
 }
 
-/* The output covariances per lane (the model points p / |p1|, eq. 5; the distance ratios,
- * eq. 4; the projection centre; omega-phi-kappa) into cov (the REF_COV_* columns, 180) */
-STAGE void lanes_output_covariances(const Lanes *b, const double p[4][3][L],
-                                    const double Q[6][6][L], double cov[REF_SECOND_FOUND][L]) {
-    double Jm[12][6][L], Jd[4][6][L], Jopk[3][6][L];
+/* The Jacobians of the model points p / |p1| (eq. 5) and of the distance ratios (eq. 4)
+ * with respect to the 6 parameters, per lane */
+STAGE void lanes_shape_jacobians(const Lanes *b, const double p[4][3][L], double Jm[12][6][L],
+                                 double Jd[4][6][L]) {
     LANES { /* the inner loops unrolled, so that gcc vectorises the loop over the lanes */
         double dist[4], dd[4][6], dp[4][3][6];
 #pragma GCC unroll 4
@@ -1766,13 +1773,41 @@ STAGE void lanes_output_covariances(const Lanes *b, const double p[4][3][L],
                 Jd[i][a][j] = dd[i][a] / d1 - (dist[i] / (d1 * d1)) * dd[0][a];
             }
     }
-    lanes_opk_jacobian(b, Jopk);
-    lanes_propagate((const double (*)[6][L])Jm, 12, Q, cov + REF_COV_MODEL);
-    lanes_propagate((const double (*)[6][L])Jd, 4, Q, cov + REF_COV_DISTANCES);
-    LANES cov[REF_COV_RATIO][j] = cov[REF_COV_ANGLE][j] = 0.0;
-    for (int i = 0; i < 3; i++)
-        for (int q = 0; q < 3; q++) LANES cov[REF_COV_CENTRE + 3 * i + q][j] = Q[3 + i][3 + q][j];
-    lanes_propagate((const double (*)[6][L])Jopk, 3, Q, cov + REF_COV_OPK);
+}
+
+/* The output covariance `which` (COV_*) per lane from the corners p, the rotation in b and
+ * the parameter covariance Q, into cov (COV_SIZE^2 rows, row-major) */
+STAGE void lanes_output_covariance(const Lanes *b, const double p[4][3][L],
+                                   const double Q[6][6][L], int which, double cov[144][L]) {
+    if (which == COV_MODEL || which == COV_DISTANCES) {
+        double Jm[12][6][L], Jd[4][6][L];
+        lanes_shape_jacobians(b, p, Jm, Jd);
+        if (which == COV_MODEL)
+            lanes_propagate((const double (*)[6][L])Jm, 12, Q, cov);
+        else
+            lanes_propagate((const double (*)[6][L])Jd, 4, Q, cov);
+    } else if (which == COV_OPK) {
+        double Jopk[3][6][L];
+        lanes_opk_jacobian(b, Jopk);
+        lanes_propagate((const double (*)[6][L])Jopk, 3, Q, cov);
+    } else if (which == COV_CENTRE) {
+        for (int i = 0; i < 3; i++)
+            for (int q = 0; q < 3; q++) LANES cov[3 * i + q][j] = Q[3 + i][3 + q][j];
+    } else { /* the ratio and the angle: the object points fix them */
+        LANES cov[0][j] = 0.0;
+    }
+}
+
+/* What refine() keeps of the covariances per lane: Q's lower triangle, the corners and the
+ * rotation (the REF_PARAMETERS, REF_CORNERS and REF_ROTATION columns) */
+STAGE void lanes_covariance_inputs(const Lanes *b, const double p[4][3][L],
+                                   const double Q[6][6][L], double head[REF_SECOND_FOUND][L]) {
+    for (int a = 0; a < 6; a++)
+        for (int e = 0; e <= a; e++) LANES head[REF_PARAMETERS + a * (a + 1) / 2 + e][j] = Q[a][e][j];
+    for (int i = 0; i < 4; i++)
+        for (int k = 0; k < 3; k++) LANES head[REF_CORNERS + 3 * i + k][j] = p[i][k][j];
+    for (int r = 0; r < 3; r++)
+        for (int k = 0; k < 3; k++) LANES head[REF_ROTATION + 3 * r + k][j] = b->R[r][k][j];
 }
 
 /* The refined model, distances, ratio (eq. 17), angle (eq. 18), pose and scale per lane
@@ -1866,7 +1901,8 @@ STAGE void lanes_flipped_rms(const Lanes *b, const double p[4][3][L], double rms
 /* Refine problems first..first+m-1 of the batch (m <= L) from their direct solutions in
  * `table`: REFINE_OK with the refined row and its `extra` row, or REFINE_GENERAL with the
  * row untouched, or REFINE_SKIPPED where todo is 0: Gauss-Newton, the covariance at the
- * solution, the output covariances and the refined row in lanes, then per problem the second
+ * solution (kept with the corners and the rotation, from which covariances() makes the
+ * output covariances) and the refined row in lanes, then per problem the second
  * minimum where the view is near-affine and the copy of its rows. Compiled twice as
  * solve_block, but for x86-64-v3 (AVX2 with fused multiply-adds: 8 % less time) and the
  * baseline; a machine always runs the same one, so the bits do not depend on the batch. */
@@ -1896,7 +1932,7 @@ static void refine_block(const RefineBatch *B, Py_ssize_t first, int m) {
     }
     LaneRun run;
     lanes_gauss_newton(&b, live, B->cfg, &run);
-    double p[4][3][L], Q[6][6][L], cov[REF_SECOND_FOUND][L], out[N_OUT][L], rms[L];
+    double p[4][3][L], Q[6][6][L], head[REF_SECOND_FOUND][L], out[N_OUT][L], rms[L];
     lanes_covariance(&b, B->cfg, p, Q, regular);
     int any = 0;
     LANES {
@@ -1904,7 +1940,7 @@ static void refine_block(const RefineBatch *B, Py_ssize_t first, int m) {
         any |= live[j];
     }
     if (!any) return;
-    lanes_output_covariances(&b, p, Q, cov);
+    lanes_covariance_inputs(&b, p, Q, head);
     lanes_refined_row(&b, p, out);
     lanes_flipped_rms(&b, p, rms);
     LANES { /* a shape that is not finite (two object points on one another): the numpy
@@ -1938,15 +1974,58 @@ static void refine_block(const RefineBatch *B, Py_ssize_t first, int m) {
         }
         o[REF_ITERATIONS] = run.iterations[j];
         double *dst = B->extra + i * N_REF;
-        if (B->stream) { /* the covariances straight from the lanes, the rest from o */
-            stream_lane(&cov[0][0], j, dst, REF_SECOND_FOUND);
+        if (B->stream) { /* the covariances' inputs straight from the lanes, the rest from o */
+            stream_lane(&head[0][0], j, dst, REF_SECOND_FOUND);
             stream_rows(o + REF_SECOND_FOUND, dst + REF_SECOND_FOUND, N_REF - REF_SECOND_FOUND);
         } else {
-            for (int k = 0; k < REF_SECOND_FOUND; k++) o[k] = cov[k][j];
+            for (int k = 0; k < REF_SECOND_FOUND; k++) o[k] = head[k][j];
             memcpy(dst, o, sizeof o);
         }
         for (int k = OUT_DISTANCES; k < N_OUT; k++) row[k] = out[k][j];
         B->codes[i] = REFINE_OK;
+    }
+}
+
+/* The output covariance `which` of rows first..first+m-1 (m <= L) of the refinement's
+ * rows `extra` into their rows of `out` (COV_SIZE[which]^2 each): lanes_output_covariance
+ * of the Q, corners and rotation that refine_block kept, so the same numbers as computed
+ * there; NaN for a row that refine() did not finish (its Q is NaN). Compiled twice as
+ * refine_block. */
+__attribute__((target_clones("arch=x86-64-v3", "default")))
+static void covariance_block(const double *extra, int which, double *out, Py_ssize_t first,
+                             int m, int stream) {
+    Lanes b;
+    double p[4][3][L], Q[6][6][L], cov[144][L];
+    int live[L], fill = -1, width = COV_SIZE[which] * COV_SIZE[which];
+    for (int j = 0; j < L; j++) {
+        live[j] = j < m && is_finite(extra[(first + j) * N_REF + REF_PARAMETERS]);
+        if (live[j] && fill < 0) fill = j;
+    }
+    for (int j = 0; j < m; j++)
+        if (!live[j])
+            for (int k = 0; k < width; k++) out[(first + j) * width + k] = NAN;
+    if (fill < 0) return;
+    int corners = which == COV_MODEL || which == COV_DISTANCES;
+    int rotation = corners || which == COV_OPK, parameters = which != COV_RATIO && which != COV_ANGLE;
+    for (int j = 0; j < L; j++) { /* what `which` needs; a dead lane computes a live row */
+        const double *row = extra + (first + (live[j] ? j : fill)) * N_REF;
+        if (parameters)
+            for (int a = 0; a < 6; a++)
+                for (int e = 0; e <= a; e++)
+                    Q[a][e][j] = Q[e][a][j] = row[REF_PARAMETERS + a * (a + 1) / 2 + e];
+        if (corners)
+            for (int k = 0; k < 12; k++) p[k / 3][k % 3][j] = row[REF_CORNERS + k];
+        if (rotation)
+            for (int k = 0; k < 9; k++) b.R[k / 3][k % 3][j] = row[REF_ROTATION + k];
+    }
+    lanes_output_covariance(&b, p, Q, which, cov);
+    for (int j = 0; j < m; j++) {
+        if (!live[j]) continue;
+        double *dst = out + (first + j) * width;
+        if (stream && width >= 16) /* whole cache lines, mostly: a narrow row is stored plainly */
+            stream_lane(&cov[0][0], j, dst, width);
+        else
+            for (int k = 0; k < width; k++) dst[k] = cov[k][j];
     }
 }
 
@@ -2123,6 +2202,44 @@ release_codes:
     return result;
 }
 
+PyDoc_STRVAR(covariances_doc,
+             "covariances(extra, which, out)\n\n"
+             "The output covariance which (COV_MODEL, COV_DISTANCES, COV_RATIO, COV_ANGLE,\n"
+             "COV_CENTRE, COV_OPK) of each row of refine()'s extra (n, N_REF) into out (n, k * k)\n"
+             "(k = 12, 4, 1, 1, 3, 3), NaN for the rows refine() did not finish; both float64,\n"
+             "C-contiguous.");
+
+static PyObject *covariances(PyObject *Py_UNUSED(self), PyObject *args) {
+    PyObject *extra_o, *out_o;
+    int which;
+    if (!PyArg_ParseTuple(args, "OiO", &extra_o, &which, &out_o)) return NULL;
+    if (which < 0 || which >= N_COV) {
+        PyErr_SetString(PyExc_ValueError, "covariances: which must be one of the COV_* constants");
+        return NULL;
+    }
+    Py_buffer extra, out;
+    if (PyObject_GetBuffer(extra_o, &extra, PyBUF_C_CONTIGUOUS) < 0) return NULL;
+    Py_ssize_t n = extra.len / (Py_ssize_t)sizeof(double) / N_REF;
+    PyBuffer_Release(&extra);
+    Py_ssize_t width = COV_SIZE[which] * COV_SIZE[which];
+    if (get_buffer(extra_o, &extra, n * N_REF, "d", 0, "extra") < 0) return NULL;
+    if (get_buffer(out_o, &out, n * width, "d", 1, "out") < 0) {
+        PyBuffer_Release(&extra);
+        return NULL;
+    }
+    const double *e = extra.buf;
+    double *o = out.buf;
+    Py_BEGIN_ALLOW_THREADS;
+    for (Py_ssize_t first = 0; first < n; first += L)
+        covariance_block(e, which, o, first, n - first < L ? (int)(n - first) : L,
+                         n >= STREAM_ROWS);
+    stream_done();
+    Py_END_ALLOW_THREADS;
+    PyBuffer_Release(&out);
+    PyBuffer_Release(&extra);
+    Py_RETURN_NONE;
+}
+
 PyDoc_STRVAR(finite_rows_doc,
              "finite_rows(table, first, stop, out)\n\n"
              "out[i] = the sum of table[i, first:stop] is finite (no NaN or inf among them, and\n"
@@ -2171,6 +2288,7 @@ static PyObject *finite_rows(PyObject *Py_UNUSED(self), PyObject *args) {
 
 static PyMethodDef methods[] = {{"solve", solve, METH_VARARGS, solve_doc},
                                 {"refine", refine, METH_VARARGS, refine_doc},
+                                {"covariances", covariances, METH_VARARGS, covariances_doc},
                                 {"finite_rows", finite_rows, METH_VARARGS, finite_rows_doc},
                                 {NULL, NULL, 0, NULL}};
 
@@ -2199,9 +2317,11 @@ PyMODINIT_FUNC PyInit__direct(void) {
         {"CODE_NOT_FINITE", CODE_NOT_FINITE}, {"CODE_QUADRILATERAL", CODE_QUADRILATERAL},
         {"CODE_FLAT_ANGLE", CODE_FLAT_ANGLE}, {"CODE_IMPOSE", CODE_IMPOSE},
         {"CODE_STEP1", CODE_STEP1},       {"CODE_STEP2", CODE_STEP2},
-        {"REF_COV_MODEL", REF_COV_MODEL}, {"REF_COV_DISTANCES", REF_COV_DISTANCES},
-        {"REF_COV_RATIO", REF_COV_RATIO}, {"REF_COV_ANGLE", REF_COV_ANGLE},
-        {"REF_COV_CENTRE", REF_COV_CENTRE}, {"REF_COV_OPK", REF_COV_OPK},
+        {"REF_PARAMETERS", REF_PARAMETERS}, {"REF_CORNERS", REF_CORNERS},
+        {"REF_ROTATION", REF_ROTATION},   {"COV_MODEL", COV_MODEL},
+        {"COV_DISTANCES", COV_DISTANCES}, {"COV_RATIO", COV_RATIO},
+        {"COV_ANGLE", COV_ANGLE},         {"COV_CENTRE", COV_CENTRE},
+        {"COV_OPK", COV_OPK},
         {"REF_SECOND_FOUND", REF_SECOND_FOUND}, {"REF_SECOND_MODEL", REF_SECOND_MODEL},
         {"REF_SECOND_ROTATION", REF_SECOND_ROTATION}, {"REF_SECOND_CENTRE", REF_SECOND_CENTRE},
         {"REF_SECOND_RMS", REF_SECOND_RMS}, {"REF_SECOND_OPK", REF_SECOND_OPK},

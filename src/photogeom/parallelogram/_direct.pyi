@@ -22,12 +22,15 @@ CODE_FLAT_ANGLE: int
 CODE_IMPOSE: int
 CODE_STEP1: int
 CODE_STEP2: int
-REF_COV_MODEL: int
-REF_COV_DISTANCES: int
-REF_COV_RATIO: int
-REF_COV_ANGLE: int
-REF_COV_CENTRE: int
-REF_COV_OPK: int
+REF_PARAMETERS: int
+REF_CORNERS: int
+REF_ROTATION: int
+COV_MODEL: int
+COV_DISTANCES: int
+COV_RATIO: int
+COV_ANGLE: int
+COV_CENTRE: int
+COV_OPK: int
 REF_SECOND_FOUND: int
 REF_SECOND_MODEL: int
 REF_SECOND_ROTATION: int
@@ -74,4 +77,5 @@ def refine(
     near_affine_rms: float,
     /,
 ) -> None: ...
+def covariances(extra: Any, which: int, out: Any, /) -> None: ...
 def finite_rows(table: Any, first: int, stop: int, out: Any, /) -> None: ...

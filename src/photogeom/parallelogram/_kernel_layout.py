@@ -37,6 +37,7 @@ __all__ = [
     "CODE_STEP2",
     "N_OUT",
     "OUTPUT_COLUMNS",
+    "ROWS_PER_THREAD_COVARIANCE",
     "ROWS_PER_THREAD_REFINE",
     "KernelOutput",
     "column",
@@ -201,6 +202,9 @@ _ROWS_PER_THREAD = 20_000
 #: ... and batches of the refinement (``_kernel_refine``, some microseconds a problem) of
 #: at least twice this many.
 ROWS_PER_THREAD_REFINE = 1_000
+#: ... and the output covariances of the refinement (``_kernel_refine.output_covariance``,
+#: tens of nanoseconds a problem) of at least twice this many.
+ROWS_PER_THREAD_COVARIANCE = 10_000
 _POOL: tuple[int, ThreadPoolExecutor] | None = None  # (the process that made it, the pool)
 
 

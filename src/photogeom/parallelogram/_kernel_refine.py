@@ -5,13 +5,16 @@ typed wrapper that calls it (split across the CPU cores for large batches).
 of the default call of orient_parallelogram: all four object points known, the focal
 length given. It is the resection of the numpy engine (``_refinement_engine``: the 6 x 6
 normal equations of the rotation increment and the projection centre, the trust region,
-the equilibration and the condition test), the covariances of every output and the second
+the equilibration and the condition test), the parameters' covariance and the second
 minimum of the planar ambiguity, one problem at a time in C. It starts from the direct
 solution in the kernel's table (``_kernel_layout``) and writes the refined pose and shape
-back into that row; the covariances and the second minimum go to a row of :data:`N_REF`
-floats (:data:`REFINE_COLUMNS`). A problem it cannot judge (a singular system, an iteration
-that does not converge, a start refine_parallelogram would refuse) gets
-:data:`REFINE_GENERAL`, its row untouched, for the numpy engine, which gives the message.
+back into that row; the parameters' covariance (with what the outputs' covariances need)
+and the second minimum go to a row of :data:`N_REF` floats (:data:`REFINE_COLUMNS`). The
+covariance of each output is computed from those rows by :func:`output_covariance` (the C
+function ``_direct.covariances``) when it is first read (``_kernel_covariance``). A
+problem it cannot judge (a singular system, an iteration that does not converge, a start
+refine_parallelogram would refuse) gets :data:`REFINE_GENERAL`, its row untouched, for the
+numpy engine, which gives the message.
 """
 
 from __future__ import annotations
@@ -35,6 +38,7 @@ from photogeom.parallelogram._refinement_engine import (
 )
 
 __all__ = [
+    "COVARIANCES",
     "COVARIANCE_NAMES",
     "N_REF",
     "REFINE_COLUMNS",
@@ -43,21 +47,21 @@ __all__ = [
     "REFINE_SKIPPED",
     "SECOND_FOUND",
     "RefineOutput",
+    "output_covariance",
     "refine_columns",
     "refine_row",
     "run_refine",
 ]
 
 #: The columns of the refinement's row: (name, trailing shape, the C constant of the first
-#: column). The covariances are named as in OrientationResult.covariance, the second
-#: minimum's columns as in SecondSolution (with a ``second_`` prefix).
+#: column). The output covariances are J Q J^T of the parameter covariance Q (the rotation
+#: increment, the projection centre), computed from Q, the corners in the photo frame and
+#: the rotation when first read (:func:`output_covariance`); the second minimum's columns
+#: are named as in SecondSolution (with a ``second_`` prefix).
 REFINE_COLUMNS: tuple[tuple[str, tuple[int, ...], int], ...] = (
-    ("model_points", (12, 12), _direct.REF_COV_MODEL),
-    ("distances", (4, 4), _direct.REF_COV_DISTANCES),
-    ("width_height_ratio", (), _direct.REF_COV_RATIO),
-    ("angle_deg", (), _direct.REF_COV_ANGLE),
-    ("projection_centre", (3, 3), _direct.REF_COV_CENTRE),
-    ("omega_phi_kappa_deg", (3, 3), _direct.REF_COV_OPK),
+    ("parameter_covariance", (21,), _direct.REF_PARAMETERS),  # lower triangle, by rows
+    ("camera_corners", (4, 3), _direct.REF_CORNERS),  # p_i = R^T (X_i - X0)
+    ("rotation_matrix", (3, 3), _direct.REF_ROTATION),
     ("second_found", (), _direct.REF_SECOND_FOUND),
     ("second_model_points", (4, 3), _direct.REF_SECOND_MODEL),
     ("second_rotation_matrix", (3, 3), _direct.REF_SECOND_ROTATION),
@@ -66,8 +70,17 @@ REFINE_COLUMNS: tuple[tuple[str, tuple[int, ...], int], ...] = (
     ("second_omega_phi_kappa_deg", (3,), _direct.REF_SECOND_OPK),
     ("iterations", (), _direct.REF_ITERATIONS),
 )
-#: The covariances the refinement gives, in the order of the numpy engine.
-COVARIANCE_NAMES = tuple(name for name, _, _ in REFINE_COLUMNS[:6])
+#: The covariances the refinement gives, in the order of the numpy engine: name -> (the
+#: kernel's COV_* constant, the shape of one problem's matrix).
+COVARIANCES: dict[str, tuple[int, tuple[int, ...]]] = {
+    "model_points": (_direct.COV_MODEL, (12, 12)),
+    "distances": (_direct.COV_DISTANCES, (4, 4)),
+    "width_height_ratio": (_direct.COV_RATIO, ()),
+    "angle_deg": (_direct.COV_ANGLE, ()),
+    "projection_centre": (_direct.COV_CENTRE, (3, 3)),
+    "omega_phi_kappa_deg": (_direct.COV_OPK, (3, 3)),
+}
+COVARIANCE_NAMES = tuple(COVARIANCES)
 N_REF = _direct.N_REF
 REFINE_OK = _direct.REFINE_OK
 REFINE_SKIPPED = _direct.REFINE_SKIPPED  # not asked for
@@ -158,17 +171,18 @@ def run_refine(
     >>> from photogeom.core.camera import FrameCamera
     >>> from photogeom.core.rotation import matrix_from_opk
     >>> from photogeom.parallelogram import _kernel_layout as kl
-    >>> from photogeom.parallelogram._kernel_refine import run_refine, refine_columns
+    >>> from photogeom.parallelogram._kernel_refine import run_refine, output_covariance
     >>> P = np.array([[0.0, 0, 0], [4, 0, 0], [4, 3, 0], [0, 3, 0]])
     >>> camera = FrameCamera(1000.0, [2.0, 1.5, 10.0], matrix_from_opk([0.3, -0.2, 0.5]))
     >>> xy = camera.project(P)[None] + [[0.5, -0.5], [-0.5, 0.5], [0.5, 0.5], [-0.5, -0.5]]
     >>> c, sigma = np.array([1000.0]), np.array([0.5])
     >>> direct = kl.run_kernel(xy, c, sigma, P, test=True)
     >>> out = run_refine(direct.table, xy, c, sigma, P)
-    >>> out.codes.tolist(), refine_columns(out.extra)["projection_centre"].shape
+    >>> centre = output_covariance(out.extra, "projection_centre")
+    >>> out.codes.tolist(), centre.shape
     ([0], (1, 3, 3))
     >>> error = kl.column(direct.table, "projection_centre")[0] - [2.0, 1.5, 10.0]
-    >>> std = np.sqrt(np.diag(refine_columns(out.extra)["projection_centre"][0]))
+    >>> std = np.sqrt(np.diag(centre[0]))
     >>> std.round(3).tolist(), bool(np.all(np.abs(error) < 3 * std))
     ([0.077, 0.078, 0.009], True)
     """
@@ -199,3 +213,30 @@ def run_refine(
 
     kl.run_in_parts(rows, n, kl.ROWS_PER_THREAD_REFINE)
     return RefineOutput(extra, codes)
+
+
+def output_covariance(extra: FloatArray, name: str) -> FloatArray:
+    """The covariance ``name`` (one of :data:`COVARIANCE_NAMES`) of every refinement row
+    ``extra`` (n, N_REF): (n, *shape), J Q J^T of each row's parameter covariance Q for the
+    output's Jacobian J, NaN for the rows the refinement did not finish; split across the
+    CPU cores for large batches, each row alone (its bits do not depend on the split).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> extra = np.full((2, N_REF), np.nan)  # two rows the refinement did not finish
+    >>> output_covariance(extra, "projection_centre").shape
+    (2, 3, 3)
+    >>> bool(np.isnan(output_covariance(extra, "width_height_ratio")).all())
+    True
+    """
+    which, shape = COVARIANCES[name]
+    extra = np.ascontiguousarray(extra, dtype=np.float64).reshape(-1, N_REF)
+    n, width = len(extra), math.prod(shape)
+    out = np.empty((n, width))
+
+    def rows(a: int, b: int) -> None:
+        _direct.covariances(extra[a:b], which, out[a:b])
+
+    kl.run_in_parts(rows, n, kl.ROWS_PER_THREAD_COVARIANCE)
+    return out.reshape(n, *shape)

@@ -43,6 +43,7 @@ from photogeom.parallelogram import _kernel_layout as kl
 from photogeom.parallelogram._batch import Batch
 from photogeom.parallelogram._fast_path import EXTERIOR, solve_single
 from photogeom.parallelogram._images import relative_stage
+from photogeom.parallelogram._kernel_covariance import shaped_covariances
 from photogeom.parallelogram._problem import Problem, parse_problem
 from photogeom.parallelogram._rectangularity import impose_rectangle, rectangularity_test
 from photogeom.parallelogram._refine_stage import impose_rows, refine_stage, refined_in_kernel
@@ -306,7 +307,7 @@ def _result(w: Work) -> OrientationResult:
         else [shaped_part(RelativeOrientationResult, ro, lead) for ro in w.relatives],
         image_tests=w.image_tests,
         second_solution=shaped_part(SecondSolution, w.second, lead),
-        covariance={k: shaped(c, lead) for k, c in w.covariance.items()},
+        covariance=shaped_covariances(w.covariance, lead),
         failures=w.batch.failures,
         warnings=w.batch.warnings,
         **extra_outputs(w),

@@ -15,6 +15,7 @@ do not determine the solution the direct one claimed) fails with that message, a
 
 from __future__ import annotations
 
+from collections.abc import MutableMapping
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -25,6 +26,7 @@ from photogeom.core.rotation import opk_from_matrix
 from photogeom.errors import DegenerateConfigurationError, PhotogeomError
 from photogeom.parallelogram import _kernel_layout as kl
 from photogeom.parallelogram import _kernel_refine as kr
+from photogeom.parallelogram._kernel_covariance import KernelCovariances, put_rows
 from photogeom.parallelogram._refinement import RefinedSolution, refine_parallelogram
 
 if TYPE_CHECKING:
@@ -45,7 +47,7 @@ def _groups(w: Work, good: NDArray[np.intp]) -> list[tuple[NDArray[np.intp], obj
 
 
 def _refine_rows(
-    w: Work, idx: NDArray[np.intp], shape: object, covariance: dict[str, FloatArray]
+    w: Work, idx: NDArray[np.intp], shape: object, covariance: MutableMapping[str, FloatArray]
 ) -> RefinedSolution | None:
     """refine_parallelogram on the rows idx; None (and a warning per row) if it fails.
     A numerical failure of LAPACK (not expected: the engine solves only finite systems)
@@ -88,7 +90,7 @@ def _store(
     use: NDArray[np.intp],
     sel: NDArray[np.intp],
     sol: RefinedSolution,
-    covariance: dict[str, FloatArray],
+    covariance: MutableMapping[str, FloatArray],
 ) -> None:
     """The refined values of the rows ``use`` (rows ``sel`` of ``sol``) over the direct ones."""
     # renormalise exactly: distances[0] == 1 and |P1| == 1
@@ -107,9 +109,7 @@ def _store(
         if sol.scale is not None:
             eo["scale"][use] = sol.scale[sel]
     for k, v in sol.covariance.items():
-        if k not in covariance:
-            covariance[k] = np.full((w.n, *v.shape[1:]), np.nan)
-        covariance[k][use] = v[sel]
+        put_rows(covariance, k, use, v[sel], w.n)
 
 
 def _store_second(
@@ -131,7 +131,7 @@ def _store_second(
 
 
 def _refine_and_store(
-    w: Work, idx: NDArray[np.intp], shape: object, covariance: dict[str, FloatArray]
+    w: Work, idx: NDArray[np.intp], shape: object, covariance: MutableMapping[str, FloatArray]
 ) -> None:
     """Refine the rows ``idx`` and store what converged; a diverged row fails with the
     reason, one that did not converge keeps its direct solution with a warning."""
@@ -205,11 +205,11 @@ def impose_rows(w: Work, rows: NDArray[np.intp], *, all_rows: bool) -> None:
 
 
 def _compiled(
-    w: Work, good: NDArray[np.intp], covariance: dict[str, FloatArray]
-) -> NDArray[np.intp]:
+    w: Work, good: NDArray[np.intp]
+) -> tuple[NDArray[np.intp], MutableMapping[str, FloatArray]]:
     """The compiled refinement of the rows of ``good`` it takes (every object point known,
     the focal length given), in place in the kernel's table; returns the rows left for the
-    numpy engine."""
+    numpy engine and the covariances (the compiled rows', made when first read)."""
     if (
         w.objects is None
         or w.source != "given"
@@ -217,17 +217,15 @@ def _compiled(
         or not w.inp.kernel_ready
         or w.inp.object_points is None
     ):
-        return good
+        return good, {}
     todo = np.zeros(w.n, dtype=bool)
     todo[good] = True
     todo &= w.complete
     if not todo.any():
-        return good
+        return good, {}
     objects = w.inp.object_points if w.inp.object_points.ndim == 2 else w.objects
     out = kr.run_refine(w.kernel.table, w.xy, w.c, w.sigma, objects, todo)
     cols = kr.refine_columns(out.extra)
-    for name in kr.COVARIANCE_NAMES:
-        covariance[name] = cols[name]
     found = cols["second_found"] == 1.0
     if found.any():
         w.second = {name: cols[column] for name, column in _SECOND}
@@ -236,7 +234,7 @@ def _compiled(
     handed_back = back[out.codes[back] == kr.REFINE_GENERAL]  # not those it did not take
     if w.impose_deferred and handed_back.size:
         impose_rows(w, handed_back, all_rows=False)
-    return back
+    return back, KernelCovariances(out.extra)
 
 
 def refine_stage(w: Work) -> None:
@@ -247,12 +245,13 @@ def refine_stage(w: Work) -> None:
         good = good[~np.isnan(w.exterior["rotation_matrix"][:, 0, 0][good])]
     if good.size == 0:
         return
-    covariance: dict[str, FloatArray] = {}
-    good = _compiled(w, good, covariance)
+    good, covariance = _compiled(w, good)
     for idx, shape in _groups(w, good):
         if idx.size:
             _refine_and_store(w, idx, shape, covariance)
-    w.covariance = covariance | w.covariance
+    for name, value in w.covariance.items():  # those of the stages before, as dict's |
+        covariance[name] = value
+    w.covariance = covariance
     if w.second is not None and "rotation_matrix" in w.second:
         R = w.second["rotation_matrix"]
         # the rows without a second minimum are NaN: only those with one are read (the

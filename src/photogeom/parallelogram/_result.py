@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import functools
 import math
-from collections.abc import Iterator, Mapping
+from collections.abc import Iterator, Mapping, MutableMapping
 from dataclasses import MISSING, dataclass, field, fields
 from typing import Any, Literal
 
@@ -24,6 +24,7 @@ from photogeom._typing import FloatArray
 from photogeom.core.validation import quote
 from photogeom.errors import InputError
 from photogeom.parallelogram._batch import warning_texts
+from photogeom.parallelogram._kernel_covariance import own_covariances
 from photogeom.parallelogram._shape_result import (
     EXTRA_FIELDS,
     ShapeTestResult,
@@ -289,7 +290,7 @@ class OrientationResult:
     rectangularity: RectangularityResult | None
     exterior_orientation: ExteriorOrientationResult | None
     relative_orientation: RelativeOrientationResult | None
-    covariance: dict[str, FloatArray]
+    covariance: MutableMapping[str, FloatArray]
     warnings: NDArray[np.object_]
     status: NDArray[np.str_]
     message: NDArray[np.str_]
@@ -585,7 +586,7 @@ def build_result(
             "rectangularity": rectangularity,
             "exterior_orientation": exterior_orientation,
             "relative_orientation": relative_orientation,
-            "covariance": {} if covariance is None else dict(covariance),
+            "covariance": {} if covariance is None else own_covariances(covariance),
             "warnings": texts,
             "status": status,
             "message": message,

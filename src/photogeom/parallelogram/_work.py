@@ -7,6 +7,7 @@ filled in by each stage.
 from __future__ import annotations
 
 import math
+from collections.abc import MutableMapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -48,7 +49,7 @@ class Work:
     rectangularity: dict[str, Any] | None = None
     exterior: dict[str, FloatArray] | None = None
     relative: dict[str, FloatArray] | None = None
-    covariance: dict[str, FloatArray] = field(default_factory=dict)
+    covariance: MutableMapping[str, FloatArray] = field(default_factory=dict)
     second: dict[str, FloatArray] | None = None
     xy_direct: FloatArray | None = None  # (n, 4, 2): corners adjusted to the shape conditions
     sigma_focal: FloatArray | None = None  # (n,): of an estimated focal length (conditions)

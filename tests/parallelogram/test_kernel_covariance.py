@@ -1,0 +1,100 @@
+"""The covariances of the default call (the compiled refinement's problems): each made when
+first read (_kernel_covariance.KernelCovariances) from the 6 x 6 parameter covariance the
+refinement keeps per problem, the same numbers as the numpy engine's output covariances,
+NaN for failed rows, in the batch's leading shape, and pickled as a plain dict."""
+
+import pickle
+
+import numpy as np
+
+from pg_cases import random_cases
+from photogeom import orient_parallelogram
+from photogeom.parallelogram import _kernel_layout as kl
+from photogeom.parallelogram import _kernel_refine as kr
+from photogeom.parallelogram import refine_parallelogram
+from photogeom.parallelogram._kernel_covariance import KernelCovariances
+
+SIGMA = 0.5
+
+
+def _batch(seed, n):
+    rng = np.random.default_rng(seed)
+    case = random_cases(rng, n, rectangle=True, min_tilt_deg=20.0, max_tilt_deg=70.0)
+    xy = case.photo_points + rng.normal(0.0, SIGMA, case.photo_points.shape)
+    kw = {"frame": "photo", "focal_length": case.focal_length, "shape": "parallelogram"}
+    return case, xy, kw | {"object_points": case.object_points, "sigma": SIGMA}
+
+
+def test_covariances_are_made_when_first_read_and_equal_the_numpy_engine():
+    case, xy, kw = _batch(41, 300)
+    res = orient_parallelogram(xy, **kw)
+    cov = res.covariance
+    assert isinstance(cov, KernelCovariances) and cov.made() == []  # none written by the call
+    assert list(cov) == list(kr.COVARIANCE_NAMES) and len(cov) == 6 and bool(cov)
+    centre = cov["projection_centre"]
+    assert cov.made() == ["projection_centre"] and cov["projection_centre"] is centre
+    start = kl.columns(  # the direct solution the refinement starts from
+        kl.run_kernel(xy, case.focal_length, np.full(len(xy), SIGMA), case.object_points).table
+    )
+    ref = refine_parallelogram(  # the numpy engine from there: its output covariances
+        xy,
+        case.focal_length,
+        estimate_focal=False,
+        shape="parallelogram",
+        initial_model_points=start["model_points"],
+        object_points=case.object_points,
+        initial_rotation=start["rotation_matrix"],
+        initial_centre=start["projection_centre"],
+        initial_scale=start["scale"],
+        sigma=np.full(len(xy), SIGMA),
+    )
+    for name in kr.COVARIANCE_NAMES:
+        a, b = cov[name].reshape(len(xy), -1), ref.covariance[name].reshape(len(xy), -1)
+        scale = np.maximum(np.abs(b).max(axis=-1), 1e-300)
+        tol = 1e-8 if name == "omega_phi_kappa_deg" else 1e-10  # as test_refine_kernel
+        assert np.all(np.abs(a - b).max(axis=-1) <= tol * scale), name
+    assert cov.made() == list(kr.COVARIANCE_NAMES)
+
+
+def test_failed_rows_are_nan_and_the_batch_shape_is_kept():
+    case, xy, kw = _batch(43, 60)
+    xy = xy.copy()
+    xy[7] = np.nan  # an invalid problem
+    xy[11] = [[0.0, 0.0], [1.0, 0.0], [2.0, 0.0], [3.0, 0.0]]  # collinear corners
+    kw |= {"focal_length": case.focal_length.reshape(3, 20)}
+    kw |= {"object_points": case.object_points.reshape(3, 20, 4, 3)}
+    res = orient_parallelogram(xy.reshape(3, 20, 4, 2), errors="status", **kw)
+    assert res.status[0, 7] != "ok" and res.status[0, 11] != "ok"
+    cov = res.covariance
+    assert cov["model_points"].shape == (3, 20, 12, 12)
+    assert cov["width_height_ratio"].shape == (3, 20)
+    assert cov["omega_phi_kappa_deg"].shape == (3, 20, 3, 3)
+    bad = res.status != "ok"
+    for name in kr.COVARIANCE_NAMES:
+        assert np.all(np.isnan(cov[name][bad])) and np.all(np.isfinite(cov[name][~bad]))
+    np.testing.assert_array_equal(cov["width_height_ratio"][~bad], 0.0)  # the points fix it
+
+
+def test_pickled_and_json_as_a_plain_mapping():
+    _, xy, kw = _batch(47, 40)
+    res = orient_parallelogram(xy, **kw)
+    back = pickle.loads(pickle.dumps(res.covariance))
+    assert type(back) is dict and list(back) == list(kr.COVARIANCE_NAMES)
+    for name, value in back.items():
+        np.testing.assert_array_equal(value, res.covariance[name])
+    again = pickle.loads(pickle.dumps(res))
+    np.testing.assert_array_equal(again.covariance["distances"], res.covariance["distances"])
+    one = res.to_json(5)["covariance"]
+    np.testing.assert_array_equal(one["model_points"], res.covariance["model_points"][5])
+    assert repr(res.covariance).startswith("{'model_points': array(")
+
+
+def test_single_problem_covariances_are_its_batch_row():
+    _, xy, kw = _batch(53, 8)
+    batch = orient_parallelogram(xy, **kw)
+    one_kw = kw | {"focal_length": kw["focal_length"][3], "object_points": kw["object_points"][3]}
+    one = orient_parallelogram(xy[3], **one_kw)
+    assert isinstance(one.covariance, KernelCovariances)
+    for name in kr.COVARIANCE_NAMES:
+        assert one.covariance[name].shape == batch.covariance[name].shape[1:]
+        np.testing.assert_array_equal(one.covariance[name], batch.covariance[name][3])
