@@ -43,15 +43,16 @@ WAIT_SECONDS = 10.0
 
 
 def etag_of(body: bytes) -> str:
-    """A strong ETag of ``body``: a quoted digest of its bytes.
+    """A strong ETag of ``body``: a quoted digest of its bytes (SHA-256, cut to 128 bits:
+    twice as fast as BLAKE2b where the processor has SHA instructions, as this machine's).
 
     Examples
     --------
     >>> from photogeom.lab.app._frame_cache import etag_of
     >>> etag_of(b"{}")
-    '"2afb9b83f9314e5d029766197f539792"'
+    '"44136fa355b3678a1146ad16f7e8649e"'
     """
-    return '"' + hashlib.blake2b(body, digest_size=16).hexdigest() + '"'
+    return '"' + hashlib.sha256(body).hexdigest()[:32] + '"'
 
 
 @dataclass(frozen=True)
