@@ -406,8 +406,9 @@ def test_the_direct_path_refuses_what_it_cannot_draw(lab_server, page, kind, tra
 
 #: /api/frame/ answered in the page with three frames of two traces on fixed ranges: the
 #: first drawn by Plotly.react, the second (both traces moved) directly, the third moves
-#: the x range only, so the Plotly.update of the range must draw both traces again from
-#: what the direct path drew (Plotly's calcdata of them were the first frame's).
+#: the x range only: Plotly.update of the range alone draws the axes and both traces from
+#: Plotly's calcdata (the first frame's), then lab.js writes both again from what the
+#: direct path drew (rangesDirect); the markup must be a fresh plot's to the digit.
 SCRIPTED_FRAMES = """() => {
   const frame = (x0, x1, range) => ({caption: '', title: '', readouts: [], data: [
       {type: 'scatter', mode: 'lines+markers', x: [0, 1, 2].map(v => v + x0), y: [0, 1, 0]},
@@ -446,6 +447,7 @@ def test_a_range_moved_after_direct_frames_draws_their_traces_again(lab_server, 
     reacts, directs, ranges = counts[0]
     assert counts[1] == [reacts, directs + 1, ranges], f"frame 2 not drawn directly: {counts}"
     assert counts[2] == [reacts, directs + 1, ranges + 1], f"frame 3 not a range move: {counts}"
+    assert lab(page, "S.rangesDirect") == 1, "the range move was not drawn as rangesDirect"
     drawn = page.evaluate(MARKUP)
     page.evaluate(FRESH)
     assert drawn == page.evaluate(MARKUP), "the range move drew a trace of an older frame"
@@ -539,3 +541,89 @@ def test_the_direct_path_leaves_images_on_paper_or_domain_refs_to_plotly(lab_ser
     open_sheet(page, lab_server.url, "/labdemo", "labdemo")
     result = page.evaluate(DIRECT_IMAGES, kind)
     assert result == {"refused": "image 0: not on fixed linear axes"}, result
+
+
+#: A line and a marker trace drawn by Plotly, then two frames written by the direct path:
+#: every point a gap (no line part, no marker left), then parts and markers again (a lone
+#: point between gaps, a line, two markers: copies of the spares kept when the last were
+#: removed; the laser's scan line when the facet changes). ``forget``: the spares dropped
+#: between the two (as after Plotly drew the figure), so the second is refused.
+SPARES = """async (forget) => {
+  const frame = (xs, ms) => [
+    {type: 'scatter', mode: 'lines', line: {width: 3, color: 'orange', dash: 'dot'},
+     x: xs, y: xs.map(v => v === null ? null : 1 + 0.1 * v)},
+    {type: 'scatter', mode: 'markers', marker: {size: 9, color: 'red', symbol: 'square'},
+     x: ms, y: ms.map(v => v === null ? null : 2)}];
+  const first = frame([0, 1, 2, null, 3, 4], [1]), gone = frame([null], [null]);
+  const back = frame([null, null, 2.5, null, 1, 2, 3], [2, 3]);
+  let div = document.getElementById('synthetic');
+  if (!div) {
+    div = document.createElement('div');
+    div.id = 'synthetic';
+    document.body.prepend(div);
+  }
+  await Plotly.newPlot(div, first, {width: 600, height: 300, showlegend: false,
+    margin: {l: 40, r: 10, t: 10, b: 30}, xaxis: {range: [-1, 5], autorange: false},
+    yaxis: {range: [0, 3], autorange: false}});
+  const S = window.pgLab, ranges = {xaxis: [-1, 5], yaxis: [0, 3]};
+  const write = (next, last) => {
+    const all = [];
+    for (let k = 0; k < next.length; k++) {
+      const w = S.directWrites(div, k, next[k], last[k], ranges);
+      if (!w) { return {refused: k, why: S.directMiss}; }
+      all.push.apply(all, w);
+    }
+    S.applyWrites(all);
+    return null;
+  };
+  const count = () => [div.querySelectorAll('g.lines > path.js-line').length,
+                       div.querySelectorAll('g.points > path.point').length];
+  let refused = write(gone, first);
+  if (refused) { return refused; }
+  const emptied = count();
+  if (forget) { S.spares = {}; }
+  refused = write(back, gone);
+  if (refused) { return Object.assign(refused, {emptied}); }
+  window.__next = back;
+  return {emptied, drawn: count()};
+}"""
+
+
+def test_the_direct_path_draws_parts_and_markers_again_after_a_frame_of_gaps(lab_server, page):
+    open_sheet(page, lab_server.url, "/labdemo", "labdemo")
+    result = page.evaluate(SPARES, False)
+    assert result == {"emptied": [0, 0], "drawn": [2, 2]}, result
+    ours = page.evaluate(CAPTURE, "#synthetic")
+    page.evaluate(REACT_NEXT)
+    theirs = page.evaluate(CAPTURE, "#synthetic")
+    wrong = compare(ours, theirs)
+    assert not wrong, f"drawn directly otherwise than Plotly.react: {wrong}"
+    assert compare(shifted(ours), theirs), "the check misses lines 1.5 px off"
+    refused = page.evaluate(SPARES, True)
+    assert refused.get("refused") == 0 and refused.get("emptied") == [0, 0], refused
+    assert page.console_errors == []
+
+
+def test_the_laser_scan_line_is_drawn_directly_across_a_facet_change(lab_server, page):
+    """Steps 39 to 44 one press each: at 41 the next facet takes the beam and the scan
+    line of this facet is all gaps, at 43 it starts again with a lone point (drawn from
+    the spare line part), at 44 a line; all drawn directly, and the last as Plotly draws
+    it. (Before: 10 of 111 held frames went through Plotly, "trace 7: its line parts or
+    fill not drawn as expected".)"""
+    open_sheet(page, lab_server.url, "/laser?step=38&_sel=step", "laser")
+    page.evaluate(NO_SYNC)
+    page.mouse.click(5, 990)
+    settle(page)
+    directs = lab(page, "S.directs")
+    for _ in range(6):
+        page.keyboard.press("q")
+        page.wait_for_function(QUIET, timeout=20_000)
+    assert lab(page, "S.values.step") == 44
+    assert lab(page, "S.misses") == {}, lab(page, "S.misses")
+    assert lab(page, "S.directs") == directs + 5, "steps 40 to 44 not all drawn directly"
+    ours = page.evaluate(CAPTURE)
+    assert page.evaluate(SYNC), "the sync did not start"
+    settle(page)
+    wrong = compare(ours, page.evaluate(CAPTURE))
+    assert not wrong, f"laser: drawn directly otherwise than Plotly: {wrong[:6]}"
+    assert lab(page, "S.errors") == 0 and page.console_errors == []

@@ -31,12 +31,20 @@ drawing wrong pictures.
 - calcdata after the direct path: ``Plotly.animate`` computes every trace's calcdata
   again (not only the animated ones'), ``Plotly.react`` a trace's when given a new array,
   ``Plotly.update`` those of the traces it restyles.
+- range moves (rangesDirect, updateRanges): ``Plotly.update`` of a free axis's range
+  alone keeps ``gd.calcdata`` (the axes and traces drawn again, nothing computed); of an
+  axis tied by ``scaleanchor`` it computes the figure again, because the full axis has a
+  ``_constraintGroup`` when plotly.js works out the edit, in the call; with that field
+  set to null for the call (and put back after it) the same edit keeps calcdata and the
+  full layout's axes, and when the range keeps its span it draws what a fresh plot of
+  the new ranges draws (domains, ticks, the axes' maps).
 """
 
 from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
 import pytest
 
 pytestmark = pytest.mark.browser
@@ -347,3 +355,72 @@ def test_internal_layout_images_are_drawn_where_lab_js_finds_and_moves_them(lab_
     assert found["skipsSameSource"], "Plotly writes the href although _imgSrc is the source"
     assert found["keptByPlace"], "Plotly's join of images no longer keys a node by its place"
     assert found["movedBox"][0] == found["movedBox"][1], found["movedBox"]
+
+
+#: Two figures of equal-aspect axes (y scaleanchor x, constrain domain), one to move and
+#: one to plot fresh; Plotly.update of x ranges: free, tied, tied with the constraint
+#: group hidden for the call (as lab.js's updateRanges does); what each leaves.
+ANCHORED = """async () => {
+  const make = id => { const div = document.createElement('div'); div.id = id;
+    div.style.width = '600px'; document.body.appendChild(div); return div; };
+  const figure = (x0, anchored) => ({data: [
+      {type: 'scatter', mode: 'lines+markers', x: [0, 4, 8], y: [0, 3, 1]}],
+    layout: {height: 300, width: 600, margin: {l: 40, r: 10, t: 10, b: 30},
+      xaxis: {range: [x0, x0 + 10], autorange: false, constrain: 'domain'},
+      yaxis: Object.assign({range: [-1, 4], autorange: false, constrain: 'domain'},
+                           anchored ? {scaleanchor: 'x'} : {})}});
+  const drawn = gd => { const L = gd._fullLayout, xa = L.xaxis, ya = L.yaxis;
+    return {domain: [xa.domain, ya.domain], length: [xa._length, ya._length],
+      offset: [xa._offset, ya._offset], c2p: [xa.c2p(3), ya.c2p(2)],
+      ticks: Array.from(gd.querySelectorAll('g.xtick text, g.ytick text')).map(
+        t => [t.textContent, t.getAttribute('transform'), t.getAttribute('x'),
+              t.getAttribute('y')])}; };
+  const out = {};
+  const free = make('internals-free'), f0 = figure(0, false);
+  await Plotly.newPlot(free, f0.data, f0.layout);
+  let cd = free.calcdata;
+  await Plotly.update(free, {}, {'xaxis.range': [1, 11]});
+  out.freeKept = free.calcdata === cd;
+  const tied = make('internals-tied'), t0 = figure(0, true);
+  await Plotly.newPlot(tied, t0.data, t0.layout);
+  out.group = !!tied._fullLayout.xaxis._constraintGroup;
+  cd = tied.calcdata;
+  await Plotly.update(tied, {}, {'xaxis.range': [1, 11]});
+  out.tiedKept = tied.calcdata === cd;
+  cd = tied.calcdata;
+  const ax = tied._fullLayout.xaxis, group = ax._constraintGroup;
+  ax._constraintGroup = null;
+  let done;
+  try { done = Plotly.update(tied, {}, {'xaxis.range': [2.5, 12.5]}); }
+  finally { ax._constraintGroup = group; }
+  await done;
+  out.hiddenKept = tied.calcdata === cd;
+  out.sameAxis = tied._fullLayout.xaxis === ax && ax._constraintGroup === group;
+  out.moved = drawn(tied);
+  const fresh = make('internals-fresh'), f1 = figure(2.5, true);
+  await Plotly.newPlot(fresh, f1.data, f1.layout);
+  out.fresh = drawn(fresh);
+  return out;
+}"""
+
+
+def test_internal_a_range_edit_of_a_tied_axis_computes_the_figure_unless_its_group_is_hidden(
+    lab_server, page
+):
+    page.goto(lab_server.url + "/labdemo")
+    page.wait_for_selector(GRAPH, timeout=30_000)
+    page.wait_for_function("window.pgLab && window.Plotly")
+    found = page.evaluate(ANCHORED)
+    assert found["freeKept"], "a range edit of a free axis now computes calcdata again"
+    assert found["group"], "an equal-aspect axis has no _constraintGroup"
+    assert not found["tiedKept"], (
+        "a range edit of a tied axis no longer computes the figure: updateRanges not needed"
+    )
+    assert found["hiddenKept"], "hiding _constraintGroup no longer takes the free axes' path"
+    assert found["sameAxis"], "the full axis was rebuilt, or its constraint group lost"
+    moved, fresh = found["moved"], found["fresh"]
+    assert moved["ticks"] == fresh["ticks"], "the shifted axes' ticks are not a fresh plot's"
+    for name in ("domain", "length", "offset", "c2p"):
+        assert np.allclose(moved[name], fresh[name], rtol=0, atol=1e-9), (
+            f"the shifted axes' {name} {moved[name]}, a fresh plot's {fresh[name]}"
+        )

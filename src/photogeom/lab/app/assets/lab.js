@@ -54,9 +54,9 @@
     depth: FRAMES_AHEAD,
     unpainted: false, dirty: false, gen: 0, ahead: 0, dropped: 0,
     drawnKey: null, drawnData: null, drawnArray: null, drawnTexts: [], drawnPlaces: [], drawnRanges: {},
-    imagesMoved: 0, imagesDirect: 0, rangesMoved: 0, reacts: 0,
+    imagesMoved: 0, imagesDirect: 0, rangesMoved: 0, rangesDirect: 0, reacts: 0,
     direct: true, directs: 0, directMiss: "", misses: {}, syncs: 0, syncAfter: SYNC_AFTER_MS,
-    unsynced: null, syncTimer: null,
+    unsynced: null, syncTimer: null, spares: {},
     redrawn: 0,
     fastDefaults: true, skipped: false, view: "", presentHeight: 0, resizeNext: false,
     urlTimer: null, keyMark: null,
@@ -644,6 +644,7 @@
   function react(gd, data, layout, key, lk) {
     S.drawnKey = S.drawnData = S.drawnArray = null;
     S.unsynced = null;
+    forgetSpares();
     return window.Plotly.react(gd, data, layout).then(function () {
       if (S.resizeNext) {
         /* the controls came or went: the graph's width changed, not the window's */
@@ -678,7 +679,19 @@
       idx.forEach(function (k) { now[k] = true; });
       S.drawnData = j.data.map(function (t, k) { return now[k] ? t : last[k]; });
     };
-    if (ranges) { return moveRanges(gd, j, lk, ranges, images, idx, keep); }
+    if (ranges && scaleAnchored(j.layout, ranges) && !sameSpans(ranges)) {
+      S.reacts += 1;
+      S.rangesMoved += 1;
+      S.redrawn = j.data.length;
+      return react(gd, j.data, j.layout, key, lk);
+    }
+    if (ranges) {
+      var quick = rangesDirect(gd, j, last, lk, ranges, images);
+      if (quick) { return quick; }
+      forgetSpares();
+      return moveRanges(gd, j, lk, ranges, images, idx, keep);
+    }
+    forgetSpares();
     if (idx.length) {
       var changed = idx.map(function (k) { return j.data[k]; });
       var layout = gd._fullLayout;
@@ -726,6 +739,93 @@
       S.drawnRanges = lk.ranges;
       S.drawnKey = key;
       S.rangesMoved += 1;
+      if (images) { S.drawnPlaces = lk.places; S.imagesMoved += 1; }
+    });
+  }
+  /* Whether an axis whose range moved is tied to another by scaleanchor (equal aspect):
+   * plotly.js 4.1.1 computes and draws the whole figure again for a range edit of an
+   * axis in a constraint group (its relayout sets the calc flag when the full axis has a
+   * _constraintGroup: test_plotly_internals), 30-46 ms on grid_transform against 13-17
+   * for the same edit of free axes. A window that only shifts (every moved axis keeps
+   * its span) keeps the domains that the constraint gave the axes: rangesDirect moves it
+   * at the cost of free axes (unconstrained). Any other such frame goes through
+   * Plotly.react (32-40 ms; Plotly.update of traces and ranges: 45-55). */
+  function scaleAnchored(layout, ranges) {
+    var tied = {};
+    Object.keys(layout).forEach(function (k) {
+      var ax = layout[k];
+      if (AXIS.test(k) && ax && typeof ax.scaleanchor === "string" && ax.scaleanchor) {
+        tied[k] = true;
+        tied[ax.scaleanchor.charAt(0) + "axis" + ax.scaleanchor.slice(1)] = true;
+      }
+    });
+    return Object.keys(ranges).some(function (k) { return tied[k.split(".")[0]]; });
+  }
+  /* Every moved axis keeps the span of its drawn range (a shift of the window). */
+  function sameSpans(ranges) {
+    return Object.keys(ranges).every(function (k) {
+      var r = ranges[k], was = S.drawnRanges[k.split(".")[0]];
+      var span = r[1] - r[0];
+      return !!was && Math.abs(span - (was[1] - was[0])) <= 1e-9 * Math.abs(span);
+    });
+  }
+  /* Plotly.update of the layout ranges, with the moved axes' constraint groups hidden
+   * from the call (plotly.js reads them while it works out what the edit needs, in the
+   * call itself), so that a shift of equal-aspect axes takes the path of free axes:
+   * the axes drawn again and the traces from calcdata, the constraints still applied
+   * (from _axisConstraintGroups) and giving the domains they gave. Only for shifts. */
+  function updateRanges(gd, layout) {
+    var L = gd._fullLayout, hidden = [];
+    Object.keys(layout).forEach(function (k) {
+      var ax = AXIS.test(k.split(".")[0]) ? L[k.split(".")[0]] : null;
+      if (ax && ax._constraintGroup) { hidden.push([ax, ax._constraintGroup]); ax._constraintGroup = null; }
+    });
+    try {
+      return window.Plotly.update(gd, {}, layout);
+    } finally {
+      hidden.forEach(function (h) { h[0]._constraintGroup = h[1]; });
+    }
+  }
+  /* A range move drawn at the cost of the axes: Plotly.update of the ranges alone (and
+   * the images, when they moved), which draws the moved axes and every trace again from
+   * Plotly's calcdata (plotly.js's "axrange" edit: no calc, no defaults; 8-12 ms on
+   * grid_transform against 45-55 ms for the update of traces and ranges together, which
+   * computes the figure from scratch), then the traces that changed, and those drawn
+   * directly since Plotly last computed them (S.unsynced), written into the SVG through
+   * the new axes' maps as drawDirect writes them. Null, changing nothing, unless each of
+   * those traces can be drawn directly (checked on the drawn axes first); if one cannot
+   * be on the new axes (far off screen now), the frame goes through Plotly.react. */
+  function rangesDirect(gd, j, last, lk, ranges, images) {
+    if (!S.direct || !Array.isArray(gd._fullData) || gd._fullData.length !== j.data.length) {
+      return null;
+    }
+    var stale = S.unsynced ? S.unsynced.traces : {}, todo = [], k;
+    for (k = 0; k < j.data.length; k++) {
+      if (stale[k] || !same(j.data[k], last[k])) {
+        if (!directWrites(gd, k, j.data[k], last[k], lk.ranges)) { return null; }
+        todo.push(k);
+      }
+    }
+    var key = S.drawnKey, layout = Object.assign({}, ranges);
+    if (images) { layout.images = j.layout.images; }
+    S.drawnKey = null;  /* until the update and the writes are done */
+    S.skipped = false;
+    return updateRanges(gd, layout).then(function () {
+      var writes = [];
+      for (var n = 0; n < todo.length; n++) {
+        var w = directWrites(gd, todo[n], j.data[todo[n]], last[todo[n]], lk.ranges);
+        if (!w) {
+          S.reacts += 1;
+          S.redrawn = j.data.length;
+          return react(gd, j.data, j.layout, lk.key + "#" + j.data.map(traceShape).join(";"), lk);
+        }
+        writes.push.apply(writes, w);
+      }
+      applyWrites(writes);
+      written(gd, j, last, lk, todo, key);
+      S.drawnRanges = lk.ranges;
+      S.rangesMoved += 1;
+      S.rangesDirect += 1;
       if (images) { S.drawnPlaces = lk.places; S.imagesMoved += 1; }
     });
   }
@@ -825,7 +925,7 @@
       if ((f.line && f.line.shape !== "linear") || (fill !== "none" && fill !== "toself")) {
         return miss(k, "a line shape or fill other than straight lines and toself");
       }
-      if (!lineWrites(groups[0], lineParts(pts, f.connectgaps), mode, fill, writes)) {
+      if (!lineWrites(groups[0], lineParts(pts, f.connectgaps), mode, fill, writes, f.uid)) {
         return miss(k, "its line parts or fill not drawn as expected");
       }
     }
@@ -840,24 +940,32 @@
 
   /* The writes: [node, attribute, value]; [node, null, parent] adds node to parent,
    * [node, null, null] removes it. New nodes are copies of a drawn one (Plotly styles a
-   * trace's line parts alike, and its markers when no style varies by point). */
-  function resize(nodes, n, parent, writes) {
-    if (n > nodes.length && !nodes.length) { return null; }
+   * trace's line parts alike, and its markers when no style varies by point), or, when
+   * none is drawn, of the spare kept when the last one was removed (S.spares: a trace's
+   * line whose every point was a gap for a frame, the laser's scan line when the facet
+   * changes; kept until Plotly draws the figure again, see forgetSpares). */
+  function resize(nodes, n, parent, writes, spareKey) {
+    if (!n && nodes.length) { S.spares[spareKey] = nodes[0].cloneNode(true); }
+    var template = nodes.length ? nodes[nodes.length - 1] : S.spares[spareKey];
+    if (n > nodes.length && !template) { return null; }
     var out = Array.prototype.slice.call(nodes, 0, n);
     for (var i = n; i < nodes.length; i++) { writes.push([nodes[i], null, null]); }
     while (out.length < n) {
-      var copy = nodes[nodes.length - 1].cloneNode(true);
+      var copy = template.cloneNode(true);
       writes.push([copy, null, parent]);
       out.push(copy);
     }
     return out;
   }
+  /* Plotly drew the figure (or the traces) itself: the spares may not be of its styles. */
+  function forgetSpares() { S.spares = {}; }
 
   /* A path for each line part (and none when all are gaps), the fill to itself. */
-  function lineWrites(g, parts, mode, fill, writes) {
+  function lineWrites(g, parts, mode, fill, writes, uid) {
     if (mode.indexOf("lines") >= 0) {
       var box = g.querySelector("g.lines");
-      var paths = box && resize(box.querySelectorAll(":scope > path.js-line"), parts.length, box, writes);
+      var paths = box && resize(box.querySelectorAll(":scope > path.js-line"), parts.length, box,
+                                writes, uid + ":line");
       if (!paths) { return false; }
       paths.forEach(function (node, i) { writes.push([node, "d", parts[i]]); });
     }
@@ -876,7 +984,7 @@
     var at = pts.filter(function (p) { return p !== null; });
     var box = g.querySelector("g.points"), marks = box && box.querySelectorAll(":scope > path.point");
     if (!box || (byPoint && marks.length !== at.length)) { return false; }
-    marks = resize(marks, at.length, box, writes);
+    marks = resize(marks, at.length, box, writes, f.uid + ":marker");
     if (!marks) { return false; }
     marks.forEach(function (node, i) {
       writes.push([node, "transform", at[i] === "0,0" ? "" : "translate(" + at[i] + ")"]);
@@ -1019,8 +1127,15 @@
     /* imagesMoved: frames whose images moved without Plotly.react (by Plotly.update or
      * here), imagesDirect: here */
     if (images) { S.drawnPlaces = lk.places; S.imagesMoved += 1; S.imagesDirect += 1; }
+    written(gd, j, last, lk, moved, S.drawnKey);
+    S.directs += 1;
+    return true;
+  }
+
+  /* After traces were written into the SVG: the data and their defaults hold the drawn
+   * arrays (as skipDefaults hands them), and they wait for the sync (S.unsynced). */
+  function written(gd, j, last, lk, moved, key) {
     var now = {};
-    /* the data and their defaults hold the drawn arrays (as skipDefaults hands them) */
     moved.forEach(function (m) {
       var t = j.data[m], d = gd.data[m], f = gd._fullData[m];
       d.x = f.x = t.x; d.y = f.y = t.y;
@@ -1029,12 +1144,11 @@
       now[m] = true;
     });
     S.drawnData = j.data.map(function (t, m) { return now[m] ? t : last[m]; });
+    S.drawnKey = key;
     S.redrawn = moved.length;
-    S.directs += 1;
     var stale = S.unsynced ? S.unsynced.traces : {};
     moved.forEach(function (m) { stale[m] = true; });
-    S.unsynced = {data: j.data, layout: j.layout, lk: lk, key: S.drawnKey, traces: stale};
-    return true;
+    S.unsynced = {data: j.data, layout: j.layout, lk: lk, key: key, traces: stale};
   }
 
   /* After direct frames, once nothing moves for SYNC_AFTER_MS: one Plotly.react of the
