@@ -21,6 +21,7 @@ the existing pixel centres fall in that grid, so shift, scale, shear and the bil
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from functools import lru_cache
 
@@ -34,11 +35,15 @@ from photogeom.imaging import TRANSFORMS, PlaneTransform, transform_class
 from photogeom.lab.drawing import Drawing, Label, Panel, Points, Polyline, Style, Table
 from photogeom.lab.sheets.base import Parameter, ParamValue, Sheet
 
-__all__ = ["SHEET", "draw", "mapped", "transform_from_params"]
+__all__ = ["SHEET", "draw", "mapped", "output_window", "transform_from_params"]
 
 KINDS = tuple(TRANSFORMS)
 #: Never draw more output grid lines than this per axis (a wild projective setting).
 MAX_GRID = 80
+#: The output window moves by this many pixels at a time (:func:`output_window`).
+WINDOW_STEP = 4
+#: Output pixels, at least, between the drawn centres and border and the window's edge.
+WINDOW_PAD = 1.0
 USED = {name: cls.free for name, cls in TRANSFORMS.items()}
 
 CAPTION = (
@@ -141,21 +146,52 @@ def mapped(t: PlaneTransform, points: ArrayLike) -> FloatArray:
     return out
 
 
+def output_window(lo: float, hi: float, step: int = WINDOW_STEP) -> tuple[int, int]:
+    """The first and last output pixel of the window drawn about the extent ``lo..hi``
+    (in output pixels): ``step`` times a whole number of pixels wide, ``step`` more than
+    the extent and :data:`WINDOW_PAD` on both sides need, centred on the extent to the
+    nearest multiple of ``step`` pixels, so at least ``WINDOW_PAD`` to spare on both sides.
+
+    A function of the extent alone (the server is stateless) that moves by ``step``
+    pixels at a time: while a0 (step 0.1 px) is held, once in ``step / 0.1`` frames, the
+    width kept, so that the lab's browser code shifts the axes without drawing the
+    figure again (assets/lab.js, ``rangesDirect``) and draws the frames between
+    directly; a scale changes the width by ``step`` pixels at a time.
+
+    Examples
+    --------
+    >>> from photogeom.lab.sheets.grid_transform import output_window
+    >>> output_window(-0.2, 8.9), output_window(0.6, 9.7)  # shifted 0.8 px: kept
+    ((-4, 11), (-4, 11))
+    >>> output_window(1.6, 10.7)  # 1.8 px: the window moved by 4 pixels
+    (0, 15)
+    """
+    count = step * math.ceil(round(hi - lo + 2 * WINDOW_PAD, 9) / step) + step
+    first = step * round((0.5 * (lo + hi) - 0.5 * (count - 1)) / step)
+    return first, first + count - 1
+
+
 def _transform_panel(t: PlaneTransform, size: int) -> Panel:
     c, r = np.meshgrid(np.arange(size, dtype=float), np.arange(size, dtype=float))
     centres = mapped(t, np.stack([c.ravel(), r.ravel()], -1))
     outline = _outline(t, size)
-    both = np.concatenate([centres, outline, [[0.0, 0.0], [size - 1.0, size - 1.0]]])
+    # the window follows the transformed image (a shift of it shifts the window)
+    both = np.concatenate([centres, outline])
     both = both[np.isfinite(both).all(axis=1)]
-    lo = np.floor(both.min(axis=0) + 0.5).astype(int)
-    hi = np.ceil(both.max(axis=0) - 0.5).astype(int)
+    low, high = both.min(axis=0), both.max(axis=0)
+    windows = [output_window(float(low[k]), float(high[k])) for k in (0, 1)]
+    lo = np.array([w[0] for w in windows])
+    hi = np.array([w[1] for w in windows])
     # A wild projective setting: keep a window of MAX_GRID pixels about the image centre.
     middle = mapped(t, np.array([[(size - 1) / 2.0, (size - 1) / 2.0]]))[0]
     mid = np.rint(middle).astype(int) if np.isfinite(middle).all() else (lo + hi) // 2
-    lo = np.maximum(lo, mid - MAX_GRID // 2)
-    hi = np.minimum(hi, mid + MAX_GRID // 2)
+    wide = hi - lo + 1 > MAX_GRID
+    start = WINDOW_STEP * ((mid - MAX_GRID // 2) // WINDOW_STEP)
+    lo = np.where(wide, start, lo)
+    hi = np.where(wide, start + MAX_GRID - 1, hi)
+    # the output pixels fill the window, so their number stays while the window does
     grid = _grid_lines(int(lo[0]), int(hi[0]), int(lo[1]), int(hi[1]))
-    pad = 1.0
+    pad = 0.0
     items = (
         Polyline(grid, Style(color="#9aa7b5", width=0.8), "output pixels"),
         Polyline(outline, Style(color="#d62728", width=1.2, dash="dash"), "input image border"),
