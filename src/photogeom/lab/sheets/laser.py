@@ -154,6 +154,17 @@ class _Scan:
     ok: NDArray[np.bool_]  # (K,) which spots reach the ground
 
 
+#: A spot farther from the nadir than this many mirror heights counts as no return: the
+#: beam runs within 0.6 degrees of the horizon (a spot 10^14 m away at a grazing step).
+MAX_SPOT_RANGE = 100.0
+
+
+def _returns(spots: FloatArray, H: float) -> Any:
+    """Whether each spot (a (2,) or (K, 2) array, y across, z) lies within
+    :data:`MAX_SPOT_RANGE` heights of the nadir."""
+    return np.abs(np.asarray(spots)[..., 0]) <= MAX_SPOT_RANGE * H
+
+
 def _scan(params: Mapping[str, ParamValue]) -> _Scan:
     n = int(float(params["facets"]))
     per = int(float(params["steps_per_facet"]))
@@ -172,12 +183,14 @@ def _scan(params: Mapping[str, ParamValue]) -> _Scan:
     theta = step * dtheta
     hit = hit_mirror(mirror, theta, source, beam)
     spot, on_ground = beam_to_ground(hit, -H)
+    on_ground = on_ground and _returns(spot, H)
     # The history: every step of the last `history` facets, and where each spot fell.
     k_hist = int(float(params["history"])) * per
     steps = step - np.arange(k_hist, -1, -1, dtype=np.float64)
     steps = steps[steps >= 0]
     hits = hit_mirror(mirror, steps * dtheta, source, beam)
     spots, ok = beam_to_ground(hits, -H)
+    ok = ok & _returns(spots, H)
     return _Scan(
         n,
         per,
