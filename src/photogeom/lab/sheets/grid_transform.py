@@ -93,18 +93,32 @@ def _control_sources(n_points: int, size: int) -> tuple[FloatArray, FloatArray]:
 
 
 def _grid_lines(x0: int, x1: int, y0: int, y1: int) -> FloatArray:
-    """Pixel boundaries of output pixels x0..x1, y0..y1 (centres at integers), one polyline."""
+    """Pixel boundaries of output pixels x0..x1, y0..y1 (centres at integers) as one
+    unbroken polyline: the rows' boundaries back and forth, each joined to the next along
+    the window's left or right edge, then the columns' likewise along its top or bottom
+    (edges that are boundaries too). The same lines as one per boundary, but one SVG path
+    for the browser to draw instead of one per line.
+
+    Examples
+    --------
+    >>> from photogeom.lab.sheets.grid_transform import _grid_lines
+    >>> _grid_lines(0, 0, 0, 0).tolist()  # one pixel: its four edges (two of them twice)
+    [[-0.5, -0.5], [0.5, -0.5], [0.5, 0.5], [-0.5, 0.5], [-0.5, -0.5], [0.5, -0.5], [0.5, 0.5]]
+    """
     xs = np.arange(x0, x1 + 2) - 0.5
     ys = np.arange(y0, y1 + 2) - 0.5
-    v = np.empty((xs.size, 3, 2))
-    v[:, 0] = np.stack([xs, np.full_like(xs, ys[0])], -1)
-    v[:, 1] = np.stack([xs, np.full_like(xs, ys[-1])], -1)
-    v[:, 2] = np.nan
-    h = np.empty((ys.size, 3, 2))
-    h[:, 0] = np.stack([np.full_like(ys, xs[0]), ys], -1)
-    h[:, 1] = np.stack([np.full_like(ys, xs[-1]), ys], -1)
-    h[:, 2] = np.nan
-    return np.concatenate([v.reshape(-1, 2), h.reshape(-1, 2)])[:-1]
+    rows = np.empty((ys.size, 2, 2))
+    rows[:, :, 1] = ys[:, None]
+    rows[:, :, 0] = [xs[0], xs[-1]]
+    rows[1::2] = rows[1::2, ::-1]  # back and forth
+    rows = rows.reshape(-1, 2)
+    # the columns from the corner where the rows end, along the top and bottom edges
+    order = xs if rows[-1, 0] == xs[0] else xs[::-1]
+    cols = np.empty((xs.size, 2, 2))
+    cols[:, :, 0] = order[:, None]
+    cols[:, :, 1] = [ys[-1], ys[0]]
+    cols[1::2] = cols[1::2, ::-1]
+    return np.concatenate([rows, cols.reshape(-1, 2)[1:]])
 
 
 def _outline(t: PlaneTransform, size: int) -> FloatArray:
