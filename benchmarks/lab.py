@@ -29,9 +29,13 @@
    SVG markers (``dense_markers=None``, the lab before), each sheet in the order ours,
    the peer, ours again in fresh pages (whichever was measured second looked faster).
 
-Goals (issue 14): >= 30 redraws a second on every sheet, 60 on the light ones
-(:data:`LIGHT_SHEETS`), median key-to-redraw latency <= 33 ms. The machine's cores and
-load average are printed with the figures: on a shared machine they are lower bounds.
+Goals (issue 14): >= 30 redraws a second on every sheet; the light ones
+(:data:`LIGHT_SHEETS`) at the display's rate: the display's frames (requestAnimationFrame
+ticks in the page) are counted in the same held windows, from the first repeat to the
+release, and a light sheet passes when it redraws in at least 98 % of them
+(:data:`LIGHT_SHARE_GOAL`; "redraws/display frames": both holds of ours together); median
+key-to-redraw latency <= 33 ms. The machine's cores and load average are printed with
+the figures: on a shared machine they are lower bounds.
 
 Then (issue 12, goal: <= 50 ms median) the photo tool's edit -> redrawn results, by
 benchmarks/lab_photo.py in a fresh process.
@@ -55,7 +59,9 @@ from photogeom.lab.app.chromium import CHROMIUM, CHROMIUM_ARGS
 
 COMPUTE_GOAL_MS = 10.0
 RATE_GOAL = 30.0
-LIGHT_RATE_GOAL = 60.0
+#: A light sheet's goal, the display's rate: a redraw in this share of the display's
+#: frames (its requestAnimationFrame ticks) while the key repeats.
+LIGHT_SHARE_GOAL = 0.98
 LATENCY_GOAL_MS = 33.0
 #: Sheets that draw few SVG parts (about 100 line parts and markers or fewer): the
 #: display's rate is their goal.
@@ -86,8 +92,11 @@ def switchable_clouds() -> None:
     server.frame_payload, server.figure_dict = frame_payload, figure_dict
 
 
-def rate_goal(sheet: str) -> float:
-    return LIGHT_RATE_GOAL if sheet in LIGHT_SHEETS else RATE_GOAL
+GOALS = (
+    f"goal: light sheets ({', '.join(LIGHT_SHEETS)}) redraw in >= {LIGHT_SHARE_GOAL:.0%} of "
+    f"the display's frames (redraws/display frames: both A holds), the others >= "
+    f"{RATE_GOAL:.0f} redraws/s; key-to-redraw <= {LATENCY_GOAL_MS:.0f} ms"
+)
 
 
 def verdict(ok: bool) -> str:
@@ -239,7 +248,8 @@ def browser(sheets: list[Any], holds: list[tuple[Any, str]]) -> None:
     thread.start()
     base = f"http://127.0.0.1:{server.port}"
     header = (
-        f"{'sheet':<18}{'param':<14}{'redraws/s':>10}  goal{'latency':>10}  goal"
+        f"{'sheet':<18}{'param':<14}{'redraws/s':>10}{'redraws/display frames':>23}  goal"
+        f"{'latency':>10}  goal"
         f"{'Plotly/s':>10}{'react only':>12}{'period/react':>13}{'Dash cb/s':>10}{'ours/Dash':>10}"
     )
     try:
@@ -261,6 +271,7 @@ def browser(sheets: list[Any], holds: list[tuple[Any, str]]) -> None:
                 if not runs:
                     continue
                 print(f"\nredraws in headless Chromium, {title}  [{load()}]")
+                print(GOALS)
                 print(header)
                 for sheet, param, svg in runs:
                     page = context.new_page()
@@ -326,15 +337,50 @@ def hold(page: Any, key: str, ms: int) -> float:
     return held
 
 
-def held_rate(page: Any, key: str) -> float:
-    """Redraws a second while ``key`` is held for 2 s."""
+#: The display's frames while a key is held: every requestAnimationFrame tick with the
+#: lab's redraw count then, and the key's press and release (page clock).
+TICKS = """() => {
+  const w = window;
+  w.__hold = {ticks: [], down: null, up: null};
+  if (!w.__holdKeys) {
+    w.__holdKeys = true;
+    document.addEventListener('keydown', e => { if (w.__hold.down === null && !e.repeat &&
+      (e.key || '').toLowerCase() === 'q') { w.__hold.down = performance.now(); } }, true);
+    document.addEventListener('keyup', e => { if ((e.key || '').toLowerCase() === 'q') {
+      w.__hold.up = performance.now(); } }, true);
+  }
+  const hold = w.__hold;
+  const tick = t => {
+    if (w.__hold !== hold) { return; }
+    hold.ticks.push([t, w.pgLab.frames]);
+    if (hold.up === null || t < hold.up + 100) { requestAnimationFrame(tick); }
+  };
+  requestAnimationFrame(tick);
+}"""
+
+#: The display frames (tick to tick) from the first repeat (the press plus the repeat
+#: delay) to the release, and the redraws in them.
+TICK_COUNT = """() => {
+  const h = window.__hold, start = h.down + window.pgLab.repeatDelay;
+  const inside = h.ticks.filter(t => t[0] >= start && t[0] <= h.up);
+  if (inside.length < 2) { return [0, 0]; }
+  return [inside.length - 1, inside[inside.length - 1][1] - inside[0][1]];
+}"""
+
+
+def held_rate(page: Any, key: str) -> tuple[float, int, int]:
+    """Redraws a second while ``key`` is held for 2 s, and the display's frames (its
+    requestAnimationFrame ticks) once the key repeats with the redraws among them."""
     frames0 = page.evaluate("window.pgLab.frames")
     page.evaluate("window.pgLab.drawTimes = []")
+    page.evaluate(TICKS)
     held = hold(page, key, 2000)
     settle(page)
+    ticks, redraws = page.evaluate(TICK_COUNT)
     # The first step comes at the press, the repeats after the repeat delay (0.2 s).
     delay = page.evaluate("window.pgLab.repeatDelay") / 1000.0
-    return float((page.evaluate("window.pgLab.frames") - frames0 - 1) / (held - delay))
+    rate = float((page.evaluate("window.pgLab.frames") - frames0 - 1) / (held - delay))
+    return rate, int(ticks), int(redraws)
 
 
 def measure(page: Any, base: str, sheet: Any, param: str | None = None) -> None:
@@ -349,11 +395,14 @@ def measure(page: Any, base: str, sheet: Any, param: str | None = None) -> None:
     key = room_to_move(page)
     hold(page, key, 400)  # warm up: a few frames
     settle(page)
-    before = held_rate(page, key)
+    before, ticks0, redraws0 = held_rate(page, key)
     page.evaluate("window.pgLab.direct = false")  # the peer: every frame through Plotly
-    through_plotly = held_rate(page, key)
+    through_plotly = held_rate(page, key)[0]
     page.evaluate("window.pgLab.direct = true")
-    rate = 0.5 * (before + held_rate(page, key))  # A B A: warming up favours neither
+    after, ticks1, redraws1 = held_rate(page, key)
+    rate = 0.5 * (before + after)  # A B A: warming up favours neither
+    ticks, redraws = ticks0 + ticks1, redraws0 + redraws1
+    share = redraws / ticks if ticks else float("nan")
     page.evaluate("window.pgLab.latencies = []")
     for i in range(8):
         page.keyboard.press("q" if i % 2 else "Shift+Q")
@@ -365,8 +414,11 @@ def measure(page: Any, base: str, sheet: Any, param: str | None = None) -> None:
     dash_rate = 1000.0 / page.evaluate(DASH_PEER, 8)
     errors = page.evaluate("window.pgLab.errors")
     note = f"  ({errors} draw errors)" if errors else ""
+    light = sheet.name in LIGHT_SHEETS
+    ok = share >= LIGHT_SHARE_GOAL if light else rate >= RATE_GOAL
     print(
-        f"{sheet.name:<18}{param[:13]:<14}{rate:>10.1f}  {verdict(rate >= rate_goal(sheet.name))}"
+        f"{sheet.name:<18}{param[:13]:<14}{rate:>10.1f}{redraws:>6d}/{ticks:<4d}{share:>6.1%}"
+        f"  {verdict(ok)}"
         f"{latency:>8.0f}ms  {verdict(latency <= LATENCY_GOAL_MS)}{through_plotly:>10.1f}"
         f"{react:>10.0f}ms{(1000 / max(rate, 1e-9)) / react:>12.1f}x"
         f"{dash_rate:>10.1f}{rate / dash_rate:>9.1f}x{note}",
