@@ -124,10 +124,11 @@ MOVING_IMAGES = ("stereo_pair", "resampling")
 
 
 #: Sheets whose fixed axis ranges move now and then while their default parameter is
-#: held at its own step (the output pixel grid that follows the transformed image, in
-#: whole pixels; the frames between are drawn directly by lab.js, so the update that
-#: moves the ranges must draw those traces again too): held for twelve frames. (The
-#: parallelogram sheet keeps its ranges while a camera key is held since f1b08bd.)
+#: held at its own step (the output pixel grid that follows the transformed image, 4
+#: pixels at a time: once in 40 frames of a0; the frames between are drawn directly by
+#: lab.js, so the move must draw those traces again too, and a shift of these
+#: equal-aspect axes is drawn by rangesDirect): held for 45 frames. (The parallelogram
+#: sheet keeps its ranges while a camera key is held since f1b08bd.)
 MOVING_RANGES = ("grid_transform",)
 
 
@@ -143,13 +144,15 @@ def test_held_frames_draw_what_a_fresh_plot_draws_on_every_sheet(lab_server, pag
     if sheet not in MOVING_RANGES:
         page.keyboard.press("Shift+W")  # small steps: the held key stays within the range
     images0, ranges0, reacts0 = lab(page, "[S.imagesMoved, S.rangesMoved, S.reacts]")
-    hold_until(page, 12 if sheet in MOVING_RANGES else 4)
+    shifts0 = lab(page, "S.rangesDirect")
+    hold_until(page, 45 if sheet in MOVING_RANGES else 4)
     held = page.evaluate(DRAWN)
     if sheet in MOVING_IMAGES:
         assert held["images"], f"{sheet} draws no image"
         assert lab(page, "S.imagesMoved") > images0, "no frame took the images' fast path"
     if sheet in MOVING_RANGES:
         assert lab(page, "S.rangesMoved") > ranges0, "no frame moved its axis ranges"
+        assert lab(page, "S.rangesDirect") > shifts0, "no range move drawn by rangesDirect"
     # the first frame after the page's own figure goes through Plotly.react, the others
     # only where the figure's structure changes (the parallelogram's vanishing point
     # labels at some azimuths): a few
