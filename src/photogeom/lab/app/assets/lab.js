@@ -788,9 +788,10 @@
   }
   /* A range move drawn at the cost of the axes: Plotly.update of the ranges alone (and
    * the images, when they moved), which draws the moved axes and every trace again from
-   * Plotly's calcdata (plotly.js's "axrange" edit: no calc, no defaults; 8-12 ms on
-   * grid_transform against 45-55 ms for the update of traces and ranges together, which
-   * computes the figure from scratch), then the traces that changed, and those drawn
+   * Plotly's calcdata (plotly.js's "axrange" edit: no calc, no defaults; 13-17 ms for a
+   * shift of grid_transform's window, 20-35 ms with the machine loaded, against 45-55 ms
+   * for Plotly.update of its traces and ranges together, which computes the figure from
+   * scratch), then the traces that changed, and those drawn
    * directly since Plotly last computed them (S.unsynced), written into the SVG through
    * the new axes' maps as drawDirect writes them. Null, changing nothing, unless each of
    * those traces can be drawn directly (checked on the drawn axes first); if one cannot
