@@ -98,3 +98,14 @@ def test_single_problem_covariances_are_its_batch_row():
     for name in kr.COVARIANCE_NAMES:
         assert one.covariance[name].shape == batch.covariance[name].shape[1:]
         np.testing.assert_array_equal(one.covariance[name], batch.covariance[name][3])
+
+
+def test_all_made_at_once_equal_those_made_one_at_a_time():
+    _, xy, kw = _batch(59, 100)
+    together = orient_parallelogram(xy, **kw).covariance
+    alone = orient_parallelogram(xy, **kw).covariance
+    values = dict(together.items())  # items(): every value made in one pass over the rows
+    assert together.made() == list(kr.COVARIANCE_NAMES)
+    for count, name in enumerate(reversed(kr.COVARIANCE_NAMES), start=1):
+        np.testing.assert_array_equal(alone[name], values[name])
+        assert len(alone.made()) == count  # one made at a time, as read

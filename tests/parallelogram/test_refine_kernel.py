@@ -66,10 +66,10 @@ def _close(a, b, rtol, rows=None):
     assert np.all(err <= rtol * scale), float(np.max(err / scale))
 
 
-def _refined_columns(extra):
-    """The refinement's columns and the output covariances made from them."""
-    made = {name: kr.output_covariance(extra, name) for name in kr.COVARIANCE_NAMES}
-    return kr.refine_columns(extra) | made
+def _refined_columns(out):
+    """The refinement's columns, its second minimum's and the output covariances."""
+    made = kr.output_covariances(out.extra, kr.COVARIANCE_NAMES)
+    return kr.refine_columns(out.extra) | kr.second_columns(out.second) | made
 
 
 @pytest.mark.parametrize(
@@ -81,7 +81,7 @@ def test_compiled_refinement_equals_the_numpy_engine(rectangle, min_tilt, max_ti
     ref = _numpy_reference(case, xy, table)
     out = kr.run_refine(table, xy, case.focal_length, np.full(len(xy), SIGMA), case.object_points)
     assert np.all(out.codes == kr.REFINE_OK) and np.all(ref.converged)
-    t, e = kernel_layout.columns(table), _refined_columns(out.extra)
+    t, e = kernel_layout.columns(table), _refined_columns(out)
     for name in ("rotation_matrix", "projection_centre", "scale", "model_points", "distances"):
         _close(t[name], getattr(ref, name), 1e-10)
     _close(t["width_height_ratio"], ref.width_height_ratio, 1e-10)
@@ -105,7 +105,6 @@ def _second_equal(e, second, n):
         return
     for name in ("model_points", "rotation_matrix", "projection_centre", "residual_rms"):
         _close(e[f"second_{name}"], second[name], 1e-10, rows=found)
-    assert np.all(np.isnan(e["second_model_points"][~found]))
 
 
 def test_second_solution_of_near_affine_views_equals_the_numpy_engine():
@@ -117,7 +116,7 @@ def test_second_solution_of_near_affine_views_equals_the_numpy_engine():
     out = kr.run_refine(table, xy, case.focal_length, np.full(len(xy), SIGMA), case.object_points)
     ok = out.codes == kr.REFINE_OK
     np.testing.assert_array_equal(ok, ref.converged)
-    e = kr.refine_columns(out.extra)
+    e = kr.refine_columns(out.extra) | kr.second_columns(out.second)
     assert ok.mean() > 0.9 and (e["second_found"] == 1.0).sum() > 30
     sub = np.flatnonzero(ok)
     _close(kernel_layout.columns(table)["rotation_matrix"][sub], ref.rotation_matrix[sub], 1e-10)
@@ -134,7 +133,7 @@ def test_refined_pose_is_opencv_refine_lm_minimum_and_covariance_the_numeric_one
     table = _direct_table(case, xy)
     out = kr.run_refine(table, xy, case.focal_length, np.full(len(xy), SIGMA), case.object_points)
     assert np.all(out.codes == kr.REFINE_OK)
-    t, e = kernel_layout.columns(table), _refined_columns(out.extra)
+    t, e = kernel_layout.columns(table), _refined_columns(out)
     criteria = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_COUNT, 100, 1e-15)
     for i in range(len(xy)):
         K = np.diag([case.focal_length[i], case.focal_length[i], 1.0])
@@ -184,6 +183,7 @@ def test_what_the_kernel_cannot_judge_goes_back_untouched():
     n = len(xy)
     todo = np.array([1, 1, 0, 1, 1, 1], dtype=np.int8)
     extra, codes = np.empty((n, kr.N_REF)), np.empty(n, np.int8)
+    second = np.full((n, kr.N_SECOND), 7.0)  # written only where a second minimum is found
     settings = (1, 20, 1e-8, 1e-12, 0.2, 25.0)  # one iteration: never converged
     _direct.refine(
         np.ascontiguousarray(xy.reshape(n, 8)),
@@ -194,21 +194,27 @@ def test_what_the_kernel_cannot_judge_goes_back_untouched():
         todo,
         table,
         extra,
+        second,
         codes,
         *settings,
     )
     assert codes.tolist() == [2, 2, 1, 2, 2, 2]
     np.testing.assert_array_equal(table, before)
-    assert np.all(np.isnan(extra[:, kr.N_REF - 1]))
+    assert np.all(np.isnan(extra[:, kr.N_REF - 1])) and np.all(extra[:, kr.SECOND_FOUND] == 0)
+    assert np.all(second == 7.0)
     with pytest.raises(ValueError, match="obj_stride"):
-        _direct.refine(xy, case.focal_length, xy, xy, 3, todo, table, extra, codes, *settings)
+        _direct.refine(
+            xy, case.focal_length, xy, xy, 3, todo, table, extra, second, codes, *settings
+        )
 
 
 def _refine_rows(xy, c, obj, table, todo):
     """_direct.refine on the given rows at once (one thread): the refined table, the
-    refinement rows and the codes."""
+    refinement rows with their second minimum's rows (NaN where none was written) and the
+    codes."""
     n = len(xy)
     table, extra, codes = table.copy(), np.empty((n, kr.N_REF)), np.empty(n, np.int8)
+    second = np.full((n, kr.N_SECOND), np.nan)
     _direct.refine(
         np.ascontiguousarray(xy.reshape(n, 8)),
         np.ascontiguousarray(c),
@@ -218,10 +224,11 @@ def _refine_rows(xy, c, obj, table, todo):
         np.ascontiguousarray(todo, dtype=np.int8),
         table,
         extra,
+        second,
         codes,
         *kr.REFINE_SETTINGS,
     )
-    return table, extra, codes
+    return table, np.concatenate([extra, second], axis=1), codes
 
 
 def test_each_problem_gets_the_same_bits_in_any_block_and_alone():
@@ -300,6 +307,7 @@ def test_turns_beyond_the_series_of_the_rotation_increment_reach_the_same_minimu
     R = kernel_layout.column(table, "rotation_matrix")
     R[:] = R @ matrix_from_rotvec(np.tile([0.35, -0.35, 0.35], (n, 1)))  # 0.61 rad
     extra, codes = np.empty((n, kr.N_REF)), np.empty(n, np.int8)
+    second = np.empty((n, kr.N_SECOND))
     settings = (*kr.REFINE_SETTINGS[:4], 1.0, kr.REFINE_SETTINGS[5])
     _direct.refine(
         np.ascontiguousarray(xy.reshape(n, 8)),
@@ -310,6 +318,7 @@ def test_turns_beyond_the_series_of_the_rotation_increment_reach_the_same_minimu
         np.ones(n, np.int8),
         table,
         extra,
+        second,
         codes,
         *settings,
     )

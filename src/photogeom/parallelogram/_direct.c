@@ -978,13 +978,20 @@ enum {
     REF_CORNERS = 21,         /* 12: p_i = R^T (X_i - X0), the corners in the photo frame */
     REF_ROTATION = 33,        /* 9: R, row-major */
     REF_SECOND_FOUND = 42,    /* 1.0 where a distinct second minimum was found */
-    REF_SECOND_MODEL = 43,    /* 12 */
-    REF_SECOND_ROTATION = 55, /* 9 */
-    REF_SECOND_CENTRE = 64,   /* 3 */
-    REF_SECOND_RMS = 67,      /* its RMS residual, photo units */
-    REF_SECOND_OPK = 68,      /* 3, degrees */
-    REF_ITERATIONS = 71,      /* Gauss-Newton iterations of the first minimum */
-    N_REF = 72
+    REF_ITERATIONS = 43,      /* Gauss-Newton iterations of the first minimum */
+    N_REF = 44
+};
+
+/* the columns of the second minimum's row, in a table of its own that the refinement
+ * writes only where REF_SECOND_FOUND is 1 (a near-affine view: few rows), so that the
+ * pages of the others are never touched */
+enum {
+    SECOND_MODEL = 0,     /* 12 */
+    SECOND_ROTATION = 12, /* 9 */
+    SECOND_CENTRE = 21,   /* 3 */
+    SECOND_RMS = 24,      /* its RMS residual, photo units */
+    SECOND_OPK = 25,      /* 3, degrees */
+    N_SECOND = 28
 };
 
 /* The output covariances (the model points, the distance ratios, the width/height ratio,
@@ -1356,13 +1363,13 @@ static double rms8(const double a[8], const double b[8]) {
     return sqrt(t / 8.0);
 }
 
-/* The second minimum of the planar ambiguity (_second_minimum) into o; 0 if the numpy
+/* The second minimum of the planar ambiguity (_second_minimum): *found 1.0 and its row in
+ * o, or *found 0.0 (o untouched: no distinct second minimum); 0 if the numpy
  * engine must decide. */
 static int second_minimum(const Resection *q, const Pose *first, const double p[4][3],
-                          const Settings *cfg, double *o) {
+                          const Settings *cfg, double *found, double o[N_SECOND]) {
     double deg = 180.0 / M_PI;
-    for (int k = REF_SECOND_FOUND; k < REF_ITERATIONS; k++) o[k] = NAN;
-    o[REF_SECOND_FOUND] = 0.0;
+    *found = 0.0;
     Pose s;
     double p2[4][3], xy2[8];
     flipped_pose(first, p, &s);
@@ -1381,15 +1388,15 @@ static int second_minimum(const Resection *q, const Pose *first, const double p[
     cos_n = cos_n < -1.0 ? -1.0 : cos_n > 1.0 ? 1.0 : cos_n;
     if (!(acos(cos_n) > 1e-6)) return 1;
     double d1 = sqrt(dot3(p2[0], p2[0]));
-    o[REF_SECOND_FOUND] = 1.0;
+    *found = 1.0;
     for (int i = 0; i < 4; i++)
-        for (int k = 0; k < 3; k++) o[REF_SECOND_MODEL + 3 * i + k] = p2[i][k] / d1;
-    for (int k = 0; k < 9; k++) o[REF_SECOND_ROTATION + k] = s.R[k / 3][k % 3];
-    for (int k = 0; k < 3; k++) o[REF_SECOND_CENTRE + k] = s.X0[k];
-    o[REF_SECOND_RMS] = rms8(xy2, q->obs);
+        for (int k = 0; k < 3; k++) o[SECOND_MODEL + 3 * i + k] = p2[i][k] / d1;
+    for (int k = 0; k < 9; k++) o[SECOND_ROTATION + k] = s.R[k / 3][k % 3];
+    for (int k = 0; k < 3; k++) o[SECOND_CENTRE + k] = s.X0[k];
+    o[SECOND_RMS] = rms8(xy2, q->obs);
     double opk[3];
     opk_radians(s.R, opk);
-    for (int k = 0; k < 3; k++) o[REF_SECOND_OPK + k] = opk[k] * deg;
+    for (int k = 0; k < 3; k++) o[SECOND_OPK + k] = opk[k] * deg;
     return 1;
 }
 
@@ -1430,7 +1437,7 @@ typedef struct {
     const double *xy, *c, *sigma, *obj;
     Py_ssize_t obj_stride;
     const signed char *todo;
-    double *table, *extra;
+    double *table, *extra, *second;
     signed char *codes;
     const Settings *cfg;
     int stream; /* the extra rows by streaming stores (a large batch) */
@@ -1775,27 +1782,32 @@ STAGE void lanes_shape_jacobians(const Lanes *b, const double p[4][3][L], double
     }
 }
 
-/* The output covariance `which` (COV_*) per lane from the corners p, the rotation in b and
- * the parameter covariance Q, into cov (COV_SIZE^2 rows, row-major) */
-STAGE void lanes_output_covariance(const Lanes *b, const double p[4][3][L],
-                                   const double Q[6][6][L], int which, double cov[144][L]) {
-    if (which == COV_MODEL || which == COV_DISTANCES) {
+/* The output covariances of the set `wanted` (bit k for COV_k) per lane from the corners
+ * p, the rotation in b and the parameter covariance Q, into cov[k] (COV_SIZE[k]^2 rows,
+ * row-major; cov[k] unused where bit k is not set); the model points' and the distances'
+ * Jacobians are computed once for both */
+STAGE void lanes_output_covariances(const Lanes *b, const double p[4][3][L],
+                                    const double Q[6][6][L], int wanted,
+                                    double (*const cov[N_COV])[L]) {
+    if (wanted & ((1 << COV_MODEL) | (1 << COV_DISTANCES))) {
         double Jm[12][6][L], Jd[4][6][L];
         lanes_shape_jacobians(b, p, Jm, Jd);
-        if (which == COV_MODEL)
-            lanes_propagate((const double (*)[6][L])Jm, 12, Q, cov);
-        else
-            lanes_propagate((const double (*)[6][L])Jd, 4, Q, cov);
-    } else if (which == COV_OPK) {
+        if (wanted & (1 << COV_MODEL))
+            lanes_propagate((const double (*)[6][L])Jm, 12, Q, cov[COV_MODEL]);
+        if (wanted & (1 << COV_DISTANCES))
+            lanes_propagate((const double (*)[6][L])Jd, 4, Q, cov[COV_DISTANCES]);
+    }
+    if (wanted & (1 << COV_OPK)) {
         double Jopk[3][6][L];
         lanes_opk_jacobian(b, Jopk);
-        lanes_propagate((const double (*)[6][L])Jopk, 3, Q, cov);
-    } else if (which == COV_CENTRE) {
-        for (int i = 0; i < 3; i++)
-            for (int q = 0; q < 3; q++) LANES cov[3 * i + q][j] = Q[3 + i][3 + q][j];
-    } else { /* the ratio and the angle: the object points fix them */
-        LANES cov[0][j] = 0.0;
+        lanes_propagate((const double (*)[6][L])Jopk, 3, Q, cov[COV_OPK]);
     }
+    if (wanted & (1 << COV_CENTRE))
+        for (int i = 0; i < 3; i++)
+            for (int q = 0; q < 3; q++) LANES cov[COV_CENTRE][3 * i + q][j] = Q[3 + i][3 + q][j];
+    /* the ratio and the angle: the object points fix them */
+    if (wanted & (1 << COV_RATIO)) LANES cov[COV_RATIO][0][j] = 0.0;
+    if (wanted & (1 << COV_ANGLE)) LANES cov[COV_ANGLE][0][j] = 0.0;
 }
 
 /* What refine() keeps of the covariances per lane: Q's lower triangle, the corners and the
@@ -1953,11 +1965,8 @@ static void refine_block(const RefineBatch *B, Py_ssize_t first, int m) {
     for (int j = 0; j < m; j++) {
         if (!live[j]) continue;
         Py_ssize_t i = first + j;
-        double o[N_REF], *row = B->table + i * N_OUT;
-        if (rms[j] * b.w[j] > B->cfg->near_affine_rms * (1.0 + 1e-9)) {
-            for (int k = REF_SECOND_FOUND; k < REF_ITERATIONS; k++) o[k] = NAN;
-            o[REF_SECOND_FOUND] = 0.0; /* as second_minimum: not near-affine */
-        } else {
+        double found = 0.0, sec[N_SECOND], *row = B->table + i * N_OUT;
+        if (!(rms[j] * b.w[j] > B->cfg->near_affine_rms * (1.0 + 1e-9))) {
             Resection q;
             Pose s;
             double pj[4][3];
@@ -1970,44 +1979,52 @@ static void refine_block(const RefineBatch *B, Py_ssize_t first, int m) {
             for (int a = 0; a < 6; a++) q.scale[a] = a < 3 ? 1.0 : b.length[j];
             for (int k = 0; k < 9; k++) s.R[k / 3][k % 3] = b.R[k / 3][k % 3][j];
             for (int k = 0; k < 3; k++) s.X0[k] = b.X0[k][j];
-            if (!second_minimum(&q, &s, pj, B->cfg, o)) continue;
+            if (!second_minimum(&q, &s, pj, B->cfg, &found, sec)) continue;
         }
-        o[REF_ITERATIONS] = run.iterations[j];
+        double tail[N_REF - REF_SECOND_FOUND] = {found, run.iterations[j]};
         double *dst = B->extra + i * N_REF;
-        if (B->stream) { /* the covariances' inputs straight from the lanes, the rest from o */
+        if (B->stream) { /* the covariances' inputs straight from the lanes, then the tail */
             stream_lane(&head[0][0], j, dst, REF_SECOND_FOUND);
-            stream_rows(o + REF_SECOND_FOUND, dst + REF_SECOND_FOUND, N_REF - REF_SECOND_FOUND);
+            stream_rows(tail, dst + REF_SECOND_FOUND, N_REF - REF_SECOND_FOUND);
         } else {
-            for (int k = 0; k < REF_SECOND_FOUND; k++) o[k] = head[k][j];
-            memcpy(dst, o, sizeof o);
+            for (int k = 0; k < REF_SECOND_FOUND; k++) dst[k] = head[k][j];
+            for (int k = REF_SECOND_FOUND; k < N_REF; k++) dst[k] = tail[k - REF_SECOND_FOUND];
         }
+        if (found == 1.0) memcpy(B->second + i * N_SECOND, sec, sizeof sec);
         for (int k = OUT_DISTANCES; k < N_OUT; k++) row[k] = out[k][j];
         B->codes[i] = REFINE_OK;
     }
 }
 
-/* The output covariance `which` of rows first..first+m-1 (m <= L) of the refinement's
- * rows `extra` into their rows of `out` (COV_SIZE[which]^2 each): lanes_output_covariance
- * of the Q, corners and rotation that refine_block kept, so the same numbers as computed
- * there; NaN for a row that refine() did not finish (its Q is NaN). Compiled twice as
- * refine_block. */
+/* The output covariances of the set `wanted` (bit k for COV_k) of rows first..first+m-1
+ * (m <= L) of the refinement's rows `extra` into their rows of out[k] (COV_SIZE[k]^2
+ * each): lanes_output_covariances of the Q, corners and rotation that refine_block kept, so
+ * the same numbers as computed there; NaN for a row that refine() did not finish (its Q is
+ * NaN). Compiled twice as refine_block. */
 __attribute__((target_clones("arch=x86-64-v3", "default")))
-static void covariance_block(const double *extra, int which, double *out, Py_ssize_t first,
-                             int m, int stream) {
+static void covariance_block(const double *extra, int wanted, double *const out[N_COV],
+                             Py_ssize_t first, int m, int stream) {
     Lanes b;
-    double p[4][3][L], Q[6][6][L], cov[144][L];
-    int live[L], fill = -1, width = COV_SIZE[which] * COV_SIZE[which];
+    double p[4][3][L], Q[6][6][L], model[144][L], distances[16][L], ratio[1][L], angle[1][L];
+    double centre[9][L], opk[9][L];
+    double (*const cov[N_COV])[L] = {model, distances, ratio, angle, centre, opk};
+    int live[L], fill = -1;
     for (int j = 0; j < L; j++) {
         live[j] = j < m && is_finite(extra[(first + j) * N_REF + REF_PARAMETERS]);
         if (live[j] && fill < 0) fill = j;
     }
-    for (int j = 0; j < m; j++)
-        if (!live[j])
-            for (int k = 0; k < width; k++) out[(first + j) * width + k] = NAN;
+    for (int k = 0; k < N_COV; k++) {
+        if (!(wanted & (1 << k))) continue;
+        int width = COV_SIZE[k] * COV_SIZE[k];
+        for (int j = 0; j < m; j++)
+            if (!live[j])
+                for (int e = 0; e < width; e++) out[k][(first + j) * width + e] = NAN;
+    }
     if (fill < 0) return;
-    int corners = which == COV_MODEL || which == COV_DISTANCES;
-    int rotation = corners || which == COV_OPK, parameters = which != COV_RATIO && which != COV_ANGLE;
-    for (int j = 0; j < L; j++) { /* what `which` needs; a dead lane computes a live row */
+    int corners = wanted & ((1 << COV_MODEL) | (1 << COV_DISTANCES));
+    int rotation = corners || (wanted & (1 << COV_OPK));
+    int parameters = wanted & ~((1 << COV_RATIO) | (1 << COV_ANGLE));
+    for (int j = 0; j < L; j++) { /* what `wanted` needs; a dead lane computes a live row */
         const double *row = extra + (first + (live[j] ? j : fill)) * N_REF;
         if (parameters)
             for (int a = 0; a < 6; a++)
@@ -2018,14 +2035,18 @@ static void covariance_block(const double *extra, int which, double *out, Py_ssi
         if (rotation)
             for (int k = 0; k < 9; k++) b.R[k / 3][k % 3][j] = row[REF_ROTATION + k];
     }
-    lanes_output_covariance(&b, p, Q, which, cov);
-    for (int j = 0; j < m; j++) {
-        if (!live[j]) continue;
-        double *dst = out + (first + j) * width;
-        if (stream && width >= 16) /* whole cache lines, mostly: a narrow row is stored plainly */
-            stream_lane(&cov[0][0], j, dst, width);
-        else
-            for (int k = 0; k < width; k++) dst[k] = cov[k][j];
+    lanes_output_covariances(&b, p, Q, wanted, cov);
+    for (int k = 0; k < N_COV; k++) {
+        if (!(wanted & (1 << k))) continue;
+        int width = COV_SIZE[k] * COV_SIZE[k];
+        for (int j = 0; j < m; j++) {
+            if (!live[j]) continue;
+            double *dst = out[k] + (first + j) * width;
+            if (stream && width >= 16) /* whole cache lines, mostly; a narrow row plainly */
+                stream_lane(&cov[k][0][0], j, dst, width);
+            else
+                for (int e = 0; e < width; e++) dst[e] = cov[k][e][j];
+        }
     }
 }
 
@@ -2132,20 +2153,22 @@ release_codes:
 }
 
 PyDoc_STRVAR(refine_doc,
-             "refine(xy, c, sigma, obj, obj_stride, todo, table, extra, codes, max_iterations,\n"
-             "       second_iterations, step_tolerance, rcond, max_step, near_affine_rms)\n\n"
+             "refine(xy, c, sigma, obj, obj_stride, todo, table, extra, second, codes,\n"
+             "       max_iterations, second_iterations, step_tolerance, rcond, max_step,\n"
+             "       near_affine_rms)\n\n"
              "Refine the problems i with todo[i] != 0 from their direct solution in table\n"
              "(n, N_OUT), which receives the refined pose and shape. xy (n, 8), c (n,), sigma\n"
              "(n,): float64; obj (12,) with obj_stride 0 or (n, 12) with obj_stride 12, every\n"
              "coordinate known; todo, codes (n,) int8. Writes extra (n, N_REF) (the REF_*\n"
-             "columns, NaN where not refined) and a REFINE_* code per problem.");
+             "columns, NaN where not refined), the SECOND_* columns of second (n, N_SECOND)\n"
+             "only where REF_SECOND_FOUND is 1, and a REFINE_* code per problem.");
 
 static PyObject *refine(PyObject *Py_UNUSED(self), PyObject *args) {
-    PyObject *xy_o, *c_o, *sigma_o, *obj_o, *todo_o, *table_o, *extra_o, *codes_o;
+    PyObject *xy_o, *c_o, *sigma_o, *obj_o, *todo_o, *table_o, *extra_o, *second_o, *codes_o;
     Py_ssize_t obj_stride;
     Settings cfg;
-    if (!PyArg_ParseTuple(args, "OOOOnOOOOiidddd", &xy_o, &c_o, &sigma_o, &obj_o, &obj_stride,
-                          &todo_o, &table_o, &extra_o, &codes_o, &cfg.max_iterations,
+    if (!PyArg_ParseTuple(args, "OOOOnOOOOOiidddd", &xy_o, &c_o, &sigma_o, &obj_o, &obj_stride,
+                          &todo_o, &table_o, &extra_o, &second_o, &codes_o, &cfg.max_iterations,
                           &cfg.second_iterations, &cfg.step_tolerance, &cfg.rcond, &cfg.max_step,
                           &cfg.near_affine_rms))
         return NULL;
@@ -2153,7 +2176,7 @@ static PyObject *refine(PyObject *Py_UNUSED(self), PyObject *args) {
         PyErr_SetString(PyExc_ValueError, "refine: obj_stride must be 0 or 12");
         return NULL;
     }
-    Py_buffer codes, todo, xy, c, sigma, obj, table, extra;
+    Py_buffer codes, todo, xy, c, sigma, obj, table, extra, second;
     if (PyObject_GetBuffer(codes_o, &codes, PyBUF_C_CONTIGUOUS | PyBUF_WRITABLE) < 0)
         return NULL;
     Py_ssize_t n = codes.len;
@@ -2167,8 +2190,9 @@ static PyObject *refine(PyObject *Py_UNUSED(self), PyObject *args) {
     if (get_buffer(obj_o, &obj, obj_stride ? n * 12 : 12, "d", 0, "obj") < 0) goto release_sigma;
     if (get_buffer(table_o, &table, n * N_OUT, "d", 1, "table") < 0) goto release_obj;
     if (get_buffer(extra_o, &extra, n * N_REF, "d", 1, "extra") < 0) goto release_table;
-    RefineBatch B = {xy.buf, c.buf, sigma.buf, obj.buf, obj_stride, todo.buf,
-                     table.buf, extra.buf, codes.buf, &cfg, n >= STREAM_ROWS};
+    if (get_buffer(second_o, &second, n * N_SECOND, "d", 1, "second") < 0) goto release_extra;
+    RefineBatch B = {xy.buf, c.buf, sigma.buf, obj.buf, obj_stride, todo.buf, table.buf,
+                     extra.buf, second.buf, codes.buf, &cfg, n >= STREAM_ROWS};
     Py_BEGIN_ALLOW_THREADS;
     for (Py_ssize_t first = 0; first < n; first += L) {
         int m = n - first < L ? (int)(n - first) : L;
@@ -2184,6 +2208,8 @@ static PyObject *refine(PyObject *Py_UNUSED(self), PyObject *args) {
     Py_END_ALLOW_THREADS;
     result = Py_None;
     Py_INCREF(result);
+    PyBuffer_Release(&second);
+release_extra:
     PyBuffer_Release(&extra);
 release_table:
     PyBuffer_Release(&table);
@@ -2203,41 +2229,54 @@ release_codes:
 }
 
 PyDoc_STRVAR(covariances_doc,
-             "covariances(extra, which, out)\n\n"
-             "The output covariance which (COV_MODEL, COV_DISTANCES, COV_RATIO, COV_ANGLE,\n"
-             "COV_CENTRE, COV_OPK) of each row of refine()'s extra (n, N_REF) into out (n, k * k)\n"
-             "(k = 12, 4, 1, 1, 3, 3), NaN for the rows refine() did not finish; both float64,\n"
-             "C-contiguous.");
+             "covariances(extra, outs)\n\n"
+             "The output covariances of each row of refine()'s extra (n, N_REF): outs is a\n"
+             "sequence of N_COV buffers or None, indexed by COV_MODEL, COV_DISTANCES, COV_RATIO,\n"
+             "COV_ANGLE, COV_CENTRE, COV_OPK; each buffer given, (n, k * k) (k = 12, 4, 1, 1, 3,\n"
+             "3), receives its covariance, NaN for the rows refine() did not finish; float64,\n"
+             "C-contiguous. The covariances asked for together share one pass over extra.");
 
 static PyObject *covariances(PyObject *Py_UNUSED(self), PyObject *args) {
-    PyObject *extra_o, *out_o;
-    int which;
-    if (!PyArg_ParseTuple(args, "OiO", &extra_o, &which, &out_o)) return NULL;
-    if (which < 0 || which >= N_COV) {
-        PyErr_SetString(PyExc_ValueError, "covariances: which must be one of the COV_* constants");
-        return NULL;
+    PyObject *extra_o, *outs_o;
+    if (!PyArg_ParseTuple(args, "OO", &extra_o, &outs_o)) return NULL;
+    PyObject *outs = PySequence_Fast(outs_o, "covariances: outs must be a sequence");
+    if (outs == NULL) return NULL;
+    Py_buffer extra, views[N_COV];
+    double *out[N_COV] = {NULL};
+    int wanted = 0, got = 0;
+    PyObject *result = NULL;
+    if (PySequence_Fast_GET_SIZE(outs) != N_COV) {
+        PyErr_SetString(PyExc_ValueError, "covariances: outs must hold N_COV items");
+        goto release_outs;
     }
-    Py_buffer extra, out;
-    if (PyObject_GetBuffer(extra_o, &extra, PyBUF_C_CONTIGUOUS) < 0) return NULL;
+    if (PyObject_GetBuffer(extra_o, &extra, PyBUF_C_CONTIGUOUS) < 0) goto release_outs;
     Py_ssize_t n = extra.len / (Py_ssize_t)sizeof(double) / N_REF;
     PyBuffer_Release(&extra);
-    Py_ssize_t width = COV_SIZE[which] * COV_SIZE[which];
-    if (get_buffer(extra_o, &extra, n * N_REF, "d", 0, "extra") < 0) return NULL;
-    if (get_buffer(out_o, &out, n * width, "d", 1, "out") < 0) {
-        PyBuffer_Release(&extra);
-        return NULL;
+    if (get_buffer(extra_o, &extra, n * N_REF, "d", 0, "extra") < 0) goto release_outs;
+    for (; got < N_COV; got++) {
+        PyObject *item = PySequence_Fast_GET_ITEM(outs, got);
+        if (item == Py_None) continue;
+        if (get_buffer(item, &views[got], n * COV_SIZE[got] * COV_SIZE[got], "d", 1, "outs") < 0)
+            goto release_views;
+        out[got] = views[got].buf;
+        wanted |= 1 << got;
     }
     const double *e = extra.buf;
-    double *o = out.buf;
     Py_BEGIN_ALLOW_THREADS;
     for (Py_ssize_t first = 0; first < n; first += L)
-        covariance_block(e, which, o, first, n - first < L ? (int)(n - first) : L,
+        covariance_block(e, wanted, out, first, n - first < L ? (int)(n - first) : L,
                          n >= STREAM_ROWS);
     stream_done();
     Py_END_ALLOW_THREADS;
-    PyBuffer_Release(&out);
+    result = Py_None;
+    Py_INCREF(result);
+release_views:
+    for (int k = 0; k < got; k++)
+        if (out[k] != NULL) PyBuffer_Release(&views[k]);
     PyBuffer_Release(&extra);
-    Py_RETURN_NONE;
+release_outs:
+    Py_DECREF(outs);
+    return result;
 }
 
 PyDoc_STRVAR(finite_rows_doc,
@@ -2322,9 +2361,10 @@ PyMODINIT_FUNC PyInit__direct(void) {
         {"COV_DISTANCES", COV_DISTANCES}, {"COV_RATIO", COV_RATIO},
         {"COV_ANGLE", COV_ANGLE},         {"COV_CENTRE", COV_CENTRE},
         {"COV_OPK", COV_OPK},
-        {"REF_SECOND_FOUND", REF_SECOND_FOUND}, {"REF_SECOND_MODEL", REF_SECOND_MODEL},
-        {"REF_SECOND_ROTATION", REF_SECOND_ROTATION}, {"REF_SECOND_CENTRE", REF_SECOND_CENTRE},
-        {"REF_SECOND_RMS", REF_SECOND_RMS}, {"REF_SECOND_OPK", REF_SECOND_OPK},
+        {"REF_SECOND_FOUND", REF_SECOND_FOUND}, {"SECOND_MODEL", SECOND_MODEL},
+        {"SECOND_ROTATION", SECOND_ROTATION}, {"SECOND_CENTRE", SECOND_CENTRE},
+        {"SECOND_RMS", SECOND_RMS},       {"SECOND_OPK", SECOND_OPK},
+        {"N_SECOND", N_SECOND},
         {"REF_ITERATIONS", REF_ITERATIONS}, {"N_REF", N_REF},
         {"REFINE_OK", REFINE_OK},         {"REFINE_SKIPPED", REFINE_SKIPPED},
         {"REFINE_GENERAL", REFINE_GENERAL},

@@ -32,11 +32,12 @@ COV_ANGLE: int
 COV_CENTRE: int
 COV_OPK: int
 REF_SECOND_FOUND: int
-REF_SECOND_MODEL: int
-REF_SECOND_ROTATION: int
-REF_SECOND_CENTRE: int
-REF_SECOND_RMS: int
-REF_SECOND_OPK: int
+SECOND_MODEL: int
+SECOND_ROTATION: int
+SECOND_CENTRE: int
+SECOND_RMS: int
+SECOND_OPK: int
+N_SECOND: int
 REF_ITERATIONS: int
 N_REF: int
 REFINE_OK: int
@@ -68,6 +69,7 @@ def refine(
     todo: Any,
     table: Any,
     extra: Any,
+    second: Any,
     codes: Any,
     max_iterations: int,
     second_iterations: int,
@@ -77,5 +79,5 @@ def refine(
     near_affine_rms: float,
     /,
 ) -> None: ...
-def covariances(extra: Any, which: int, out: Any, /) -> None: ...
+def covariances(extra: Any, outs: Any, /) -> None: ...
 def finite_rows(table: Any, first: int, stop: int, out: Any, /) -> None: ...

@@ -87,10 +87,10 @@ def solve_single(one: Single | None) -> OrientationResult | None:
     )
     if codes[0] != kl.CODE_OK or (obj is not None and math.isnan(table[_SCALE])):
         return None  # refused, or object points not all finite: the general path says why
-    extra = None
+    extra = second = None
     if one.refine:
         assert obj is not None  # single_problem and single_from_problem see to it
-        extra = np.empty(kr.N_REF)
+        extra, second = np.empty(kr.N_REF), np.empty(kr.N_SECOND)
         _direct.refine(
             one.xy,
             one.focal_length,
@@ -100,9 +100,10 @@ def solve_single(one: Single | None) -> OrientationResult | None:
             _REFINE_ONE,
             table,
             extra,
+            second,
             codes,
             *kr.REFINE_SETTINGS,
         )
         if codes[0] != kr.REFINE_OK:
             return None  # for the numpy engine, which gives the result or the message
-    return single_result(one, table, extra)
+    return single_result(one, table, extra, second)

@@ -16,7 +16,7 @@ computed rows; a reshape to the batch's leading shape is applied when the value 
 
 from __future__ import annotations
 
-from collections.abc import Iterator, Mapping, MutableMapping
+from collections.abc import ItemsView, Iterator, Mapping, MutableMapping, ValuesView
 from typing import Any
 
 import numpy as np
@@ -58,17 +58,35 @@ class KernelCovariances(MutableMapping[str, FloatArray]):
         self._rows: dict[str, _Rows] = {} if rows is None else rows
         self._values: dict[str, FloatArray | None] = dict.fromkeys(kr.COVARIANCE_NAMES)
 
-    def _make(self, name: str) -> FloatArray:
-        a = kr.output_covariance(self._extra, name)
-        for rows, values in self._rows.get(name, ()):
-            a[rows] = values
-        return a if self._lead is None else _reshaped(a, self._lead)
+    def _make(self, names: list[str]) -> None:
+        """The values of ``names`` (not yet made), in one pass over the rows."""
+        for name, a in kr.output_covariances(self._extra, names).items():
+            for rows, values in self._rows.get(name, ()):
+                a[rows] = values
+            self._values[name] = a if self._lead is None else _reshaped(a, self._lead)
 
     def __getitem__(self, name: str) -> FloatArray:
         value = self._values[name]
         if value is None:
-            value = self._values[name] = self._make(name)
+            self._make([name])
+            value = self._values[name]
+        assert value is not None
         return value
+
+    def _all(self) -> dict[str, FloatArray]:
+        """Every value, those not yet made made together."""
+        missing = [k for k, v in self._values.items() if v is None]
+        if missing:
+            self._make(missing)
+        return self._values  # type: ignore[return-value]  # every value made
+
+    def values(self) -> ValuesView[FloatArray]:
+        """The values, all made at once (one pass over the rows)."""
+        return self._all().values()
+
+    def items(self) -> ItemsView[str, FloatArray]:
+        """The items, all made at once (one pass over the rows)."""
+        return self._all().items()
 
     def __setitem__(self, name: str, value: FloatArray) -> None:
         self._values[name] = value
@@ -107,11 +125,11 @@ class KernelCovariances(MutableMapping[str, FloatArray]):
         return out
 
     def __repr__(self) -> str:
-        return repr(dict(self))
+        return repr(dict(self._all()))
 
     def __reduce__(self) -> tuple[Any, ...]:
         """Pickled as the plain dict of its values (all made)."""
-        return dict, (dict(self),)
+        return dict, (dict(self._all()),)
 
 
 def _reshaped(a: FloatArray, lead: tuple[int, ...]) -> FloatArray:

@@ -202,7 +202,7 @@ _ROWS_PER_THREAD = 20_000
 #: ... and batches of the refinement (``_kernel_refine``, some microseconds a problem) of
 #: at least twice this many.
 ROWS_PER_THREAD_REFINE = 1_000
-#: ... and the output covariances of the refinement (``_kernel_refine.output_covariance``,
+#: ... and the output covariances of the refinement (``_kernel_refine.output_covariances``,
 #: tens of nanoseconds a problem) of at least twice this many.
 ROWS_PER_THREAD_COVARIANCE = 10_000
 _POOL: tuple[int, ThreadPoolExecutor] | None = None  # (the process that made it, the pool)

@@ -227,9 +227,13 @@ def _compiled(
     out = kr.run_refine(w.kernel.table, w.xy, w.c, w.sigma, objects, todo)
     cols = kr.refine_columns(out.extra)
     found = cols["second_found"] == 1.0
-    if found.any():
-        w.second = {name: cols[column] for name, column in _SECOND}
-        w.second["found"] = found
+    if found.any():  # the kernel wrote the second minimum's row of these rows alone
+        rows = np.flatnonzero(found)
+        second = kr.second_columns(out.second[rows])
+        w.second = {"found": found}
+        for name, column in _SECOND:
+            w.second[name] = np.full((w.n, *second[column].shape[1:]), np.nan)
+            w.second[name][rows] = second[column]
     back = good[out.codes[good] != kr.REFINE_OK]
     handed_back = back[out.codes[back] == kr.REFINE_GENERAL]  # not those it did not take
     if w.impose_deferred and handed_back.size:
@@ -254,8 +258,7 @@ def refine_stage(w: Work) -> None:
     w.covariance = covariance
     if w.second is not None and "rotation_matrix" in w.second:
         R = w.second["rotation_matrix"]
-        # the rows without a second minimum are NaN: only those with one are read (the
-        # compiled refinement's R is a strided column of a 168 MB table)
+        # the rows without a second minimum are NaN: only those with one are read
         rows = np.flatnonzero(w.second["found"]) if "found" in w.second else np.arange(w.n)
         rows = rows[np.all(np.isfinite(R[rows]), axis=(-2, -1))]
         opk = np.full((w.n, 3), np.nan)

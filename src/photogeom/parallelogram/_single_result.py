@@ -58,6 +58,7 @@ class PendingFields(NamedTuple):
 
     table: FloatArray  # (N_OUT,): the kernel's row (refined in place with refine=True)
     extra: FloatArray | None  # (N_REF,): the refinement's row, or None
+    second: FloatArray | None  # (N_SECOND,): its second minimum's row (where one was found)
     one: Single
 
     def field(self, name: str, result: OrientationResult) -> Any:
@@ -101,7 +102,8 @@ def _covariance(p: PendingFields, _: OrientationResult) -> MutableMapping[str, F
 def _second(p: PendingFields, _: OrientationResult) -> SecondSolution | None:
     if p.extra is None or p.extra[kr.SECOND_FOUND] != 1.0:
         return None
-    model, R, X0, rms, opk = kr.refine_row(p.extra, _SECOND_COLUMNS)
+    assert p.second is not None  # given with extra
+    model, R, X0, rms, opk = kr.refine_row(p.second, _SECOND_COLUMNS)
     values = {"model_points": model, "rotation_matrix": R, "projection_centre": X0}
     values |= {"residual_rms": rms, "found": np.array(True), "omega_phi_kappa_deg": opk}
     return construct(SecondSolution, values)
@@ -142,11 +144,13 @@ _CONSTANT: dict[str, Any] = {
 }
 
 
-def single_result(one: Single, table: FloatArray, extra: FloatArray | None) -> OrientationResult:
-    """The result of ``one`` from the kernel's row ``table`` and the refinement's ``extra``:
-    the pose, which every caller with object points reads, at once; its other fields on
-    first access (:class:`PendingFields`)."""
-    pending = tuple.__new__(PendingFields, (table, extra, one))  # without a Python frame
+def single_result(
+    one: Single, table: FloatArray, extra: FloatArray | None, second: FloatArray | None
+) -> OrientationResult:
+    """The result of ``one`` from the kernel's row ``table`` and the refinement's ``extra``
+    and ``second``: the pose, which every caller with object points reads, at once; its
+    other fields on first access (:class:`PendingFields`)."""
+    pending = tuple.__new__(PendingFields, (table, extra, second, one))  # without a frame
     values = _CONSTANT.copy()
     values["focal_length"] = one.focal_length
     values["_pending"] = pending
