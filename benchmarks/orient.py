@@ -291,11 +291,11 @@ def fresh_direct(cores: int) -> None:
     start = time.perf_counter()
     _orient(xy[1], **kw | {"shape": "rectangle"}, object_points=RECT)
     single_refined = time.perf_counter() - start
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     _orient(xy, **kw, object_points=per_row, refine=False)
-    first = time.perf_counter() - start
+    first, first_cpu = time.perf_counter() - start, time.process_time() - cpu
     best = best_time(lambda: _orient(xy, **kw, object_points=per_row, refine=False), 3)
-    times = {"first": first, "best": best, "single_direct": single_direct}
+    times = {"first": first, "first_cpu": first_cpu, "best": best, "single_direct": single_direct}
     print(json.dumps(times | {"single_refined": single_refined}))
 
 
@@ -347,14 +347,14 @@ def single_latency(rng: np.random.Generator) -> None:
 def part_time(
     fn: Callable[[np.ndarray], Any], items: list[np.ndarray], k: int, parts: int
 ) -> float:
-    """OpenCV's loop over part ``k`` of ``parts`` of ``items`` (each part other problems),
-    seconds per problem."""
+    """OpenCV's loop over part ``k`` of ``parts`` of ``items`` (each part other problems):
+    seconds per problem, wall clock and CPU (process time, one thread)."""
     size = len(items) // parts
     part = items[k * size : (k + 1) * size]
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     for im in part:
         fn(im)
-    return (time.perf_counter() - start) / size
+    return (time.perf_counter() - start) / size, (time.process_time() - cpu) / size
 
 
 ROUNDS = 3  # of the interleaved batch measurements
@@ -398,11 +398,15 @@ def batch_throughput(rng: np.random.Generator) -> tuple[np.ndarray, ...]:
         best[name] = min(best.get(name, float("inf")), seconds)
 
     for k in range(ROUNDS):
-        keep("cv", part_time(opencv_ippe, imgs, k, 5) * n)
-        keep("cv_lm", part_time(ippe_lm, imgs[:m], k, 5) * n)
+        wall, cpu = part_time(opencv_ippe, imgs, k, 5)
+        keep("cv", wall * n)
+        keep("cv_cpu", cpu * n)
+        wall, cpu = part_time(ippe_lm, imgs[:m], k, 5)
+        keep("cv_lm", wall * n)
+        keep("cv_lm_cpu", cpu * n)
         for cores in (1, None):
             f = _fresh_process(cores)
-            for key in ("first", "best", "single_direct", "single_refined"):
+            for key in ("first", "first_cpu", "best", "single_direct", "single_refined"):
                 keep(f"{key}_{cores}", f[key])
         start = time.perf_counter()
         photogeom_pose(xy, refine=False, shape="parallelogram")
@@ -410,9 +414,10 @@ def batch_throughput(rng: np.random.Generator) -> tuple[np.ndarray, ...]:
         start = time.perf_counter()
         Rd, X0d = photogeom_pose(xy, refine=False)
         keep("dir", time.perf_counter() - start)
-        start = time.perf_counter()
+        start, cpu = time.perf_counter(), time.process_time()
         Rp, X0p = photogeom_pose(xy)
         keep("pg", time.perf_counter() - start)
+        keep("pg_cpu", time.process_time() - cpu)  # both threads
         if _orient is not None:  # the same call, then every covariance read
             start = time.perf_counter()
             res = _orient(
@@ -428,6 +433,14 @@ def batch_throughput(rng: np.random.Generator) -> tuple[np.ndarray, ...]:
             assert len(read) == 6
     t_cv, t_cv_lm = best["cv"], best["cv_lm"]
     _line_pair("1 core", best["first_1"], best["best_1"], t_cv, True)
+    # CPU time depends less on the other jobs of a shared machine than the wall clock
+    line(
+        "  the 1st call by CPU time / the IPPE loop's CPU time",
+        f"{best['first_cpu_1'] * 1e3:.1f} ms vs {best['cv_cpu']:.2f} s = "
+        f"{best['cv_cpu'] / best['first_cpu_1']:.0f}x",
+        "",
+        None,
+    )
     line(
         "  first single calls of a fresh process (after the import)",
         f"direct {best['single_direct_1'] * 1e3:.1f} ms, refined "
@@ -457,6 +470,13 @@ def batch_throughput(rng: np.random.Generator) -> tuple[np.ndarray, ...]:
         f"{t_pg:.3f} s vs {t_cv_lm:.2f} s = {t_cv_lm / t_pg:.0f}x",
         ">= 100",
         t_cv_lm / t_pg >= 100,
+    )
+    line(
+        "  the call by CPU time (both threads) / the loop's CPU time",
+        f"{best['pg_cpu']:.3f} s vs {best['cv_lm_cpu']:.2f} s = "
+        f"{best['cv_lm_cpu'] / best['pg_cpu']:.0f}x",
+        "",
+        None,
     )
     if "pg_cov" in best:
         t_all = best["pg_cov"]
