@@ -109,3 +109,23 @@ def test_all_made_at_once_equal_those_made_one_at_a_time():
     for count, name in enumerate(reversed(kr.COVARIANCE_NAMES), start=1):
         np.testing.assert_array_equal(alone[name], values[name])
         assert len(alone.made()) == count  # one made at a time, as read
+
+
+def test_rows_refined_elsewhere_go_over_made_and_pending_values_alike():
+    case, xy, _ = _batch(61, 30)
+    sigma = np.full(len(xy), SIGMA)
+    table = kl.run_kernel(xy, case.focal_length, sigma, case.object_points, test=True).table
+    out = kr.run_refine(table, xy, case.focal_length, sigma, case.object_points)
+    reference, cov = KernelCovariances(out.extra), KernelCovariances(out.extra)
+    made = cov["distances"].copy()  # made before the rows come
+    rows, values = np.array([2, 9]), np.full((2, 4, 4), 5.0)
+    cov.assign("distances", rows, values)  # over a made value
+    cov.assign("model_points", rows, np.full((2, 12, 12), 6.0))  # over a pending one
+    made[rows] = values
+    np.testing.assert_array_equal(cov["distances"], made)
+    expected = reference["model_points"].copy()
+    expected[rows] = 6.0
+    np.testing.assert_array_equal(cov["model_points"], expected)
+    shaped = cov.shaped((5, 6))
+    assert shaped["model_points"].shape == (5, 6, 12, 12)
+    np.testing.assert_array_equal(shaped["angle_deg"].reshape(30), reference["angle_deg"])
