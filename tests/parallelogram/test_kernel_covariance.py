@@ -94,7 +94,7 @@ def test_single_problem_covariances_are_its_batch_row():
     batch = orient_parallelogram(xy, **kw)
     one_kw = kw | {"focal_length": kw["focal_length"][3], "object_points": kw["object_points"][3]}
     one = orient_parallelogram(xy[3], **one_kw)
-    assert isinstance(one.covariance, KernelCovariances)
+    assert list(one.covariance) == list(kr.COVARIANCE_NAMES)
     for name in kr.COVARIANCE_NAMES:
         assert one.covariance[name].shape == batch.covariance[name].shape[1:]
         np.testing.assert_array_equal(one.covariance[name], batch.covariance[name][3])

@@ -54,6 +54,7 @@ __all__ = [
     "output_covariances",
     "refine_columns",
     "refine_row",
+    "row_covariances",
     "run_refine",
     "second_columns",
 ]
@@ -91,6 +92,19 @@ COVARIANCES: dict[str, tuple[int, tuple[int, ...]]] = {
     "omega_phi_kappa_deg": (_direct.COV_OPK, (3, 3)),
 }
 COVARIANCE_NAMES = tuple(COVARIANCES)
+
+
+def _row_places() -> tuple[tuple[str, int, slice, tuple[int, ...]], ...]:
+    """Where each covariance of one problem goes in one buffer of all (row_covariances)."""
+    places, start = [], 0
+    for name, (which, shape) in COVARIANCES.items():
+        places.append((name, which, slice(start, start + math.prod(shape)), shape))
+        start += math.prod(shape)
+    return tuple(places)
+
+
+_ROW_PLACES = _row_places()
+_ROW_WIDTH = _ROW_PLACES[-1][2].stop
 N_REF = _direct.N_REF
 N_SECOND = _direct.N_SECOND
 REFINE_OK = _direct.REFINE_OK
@@ -273,3 +287,24 @@ def output_covariances(extra: FloatArray, names: Iterable[str]) -> dict[str, Flo
 
     kl.run_in_parts(rows, n, kl.ROWS_PER_THREAD_COVARIANCE)
     return {name: out.reshape(n, *COVARIANCES[name][1]) for name, out in made.items()}
+
+
+def row_covariances(row: FloatArray) -> dict[str, FloatArray]:
+    """Every output covariance of one refinement row (N_REF,), from one call of the kernel:
+    views (0-d for the variances) of one buffer (the one-problem path).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> cov = row_covariances(np.full(N_REF, np.nan))  # a row the refinement did not finish
+    >>> cov["model_points"].shape, cov["angle_deg"].shape
+    ((12, 12), ())
+    """
+    out = np.empty(_ROW_WIDTH)
+    parts: list[FloatArray | None] = [None] * len(_ROW_PLACES)
+    views = {}
+    for name, which, where, shape in _ROW_PLACES:
+        parts[which] = out[where]
+        views[name] = out[where].reshape(shape)
+    _direct.covariances(row, parts)
+    return views

@@ -13,7 +13,7 @@ and kept (``_result._OnFirstAccess``). The public fields, their types and values
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, MutableMapping
+from collections.abc import Callable
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -21,7 +21,6 @@ import numpy as np
 from photogeom._typing import FloatArray
 from photogeom.parallelogram import _kernel_layout as kl
 from photogeom.parallelogram import _kernel_refine as kr
-from photogeom.parallelogram._kernel_covariance import KernelCovariances
 from photogeom.parallelogram._result import (
     ExteriorOrientationResult,
     OrientationResult,
@@ -93,10 +92,8 @@ def _camera(p: PendingFields, result: OrientationResult) -> dict[str, FloatArray
     return cam
 
 
-def _covariance(p: PendingFields, _: OrientationResult) -> MutableMapping[str, FloatArray]:
-    if p.extra is None:
-        return {}
-    return KernelCovariances(p.extra.reshape(1, kr.N_REF), lead=())
+def _covariance(p: PendingFields, _: OrientationResult) -> dict[str, FloatArray]:
+    return {} if p.extra is None else kr.row_covariances(p.extra)
 
 
 def _second(p: PendingFields, _: OrientationResult) -> SecondSolution | None:
