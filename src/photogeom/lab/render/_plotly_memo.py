@@ -192,6 +192,12 @@ LEAN = FrozenMemo(512)
 SPECK_MIN_BREAKS = 16
 
 
+def _has_breaks(points: FloatArray, count: int) -> bool:
+    """True when ``points`` has ``count`` NaN breaks or more (not counted in a line of
+    fewer rows; the simplification keeps every break, so its result has as many)."""
+    return len(points) >= count and np.count_nonzero(np.isnan(points[:, 0])) >= count
+
+
 def lean_polyline(points: FloatArray, tolerance: tuple[float, float], speck: float) -> FloatArray:
     """What the lab's frame sends of a polyline (N, 2): simplified within ``tolerance``
     (:data:`SIMPLIFIED`) and without the parts smaller than ``speck`` times it
@@ -219,7 +225,7 @@ def lean_polyline(points: FloatArray, tolerance: tuple[float, float], speck: flo
         if known is not None:
             return known
     out = SIMPLIFIED.get(points, tolerance)
-    if speck > 0 and (len(out) < 3 or np.count_nonzero(np.isnan(points[:, 0])) >= SPECK_MIN_BREAKS):
+    if speck > 0 and (len(out) < 3 or _has_breaks(out, SPECK_MIN_BREAKS)):
         out = drop_specks(out, (speck * tolerance[0], speck * tolerance[1]))
     if out is not points:
         out.setflags(write=False)
