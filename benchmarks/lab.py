@@ -33,7 +33,8 @@ Goals (issue 14): >= 30 redraws a second on every sheet; the light ones
 (:data:`LIGHT_SHEETS`) at the display's rate: the display's frames (requestAnimationFrame
 ticks in the page) are counted in the same held windows, from the first repeat to the
 release, and a light sheet passes when it redraws in at least 98 % of them
-(:data:`LIGHT_SHARE_GOAL`; "redraws/display frames": both holds of ours together); median
+(:data:`LIGHT_SHARE_GOAL`; "redraws/display frames": both holds of ours together; a
+display frame whose tick the busy page missed counts too); median
 key-to-redraw latency <= 33 ms. The machine's cores and load average are printed with
 the figures: on a shared machine they are lower bounds.
 
@@ -358,13 +359,18 @@ TICKS = """() => {
   requestAnimationFrame(tick);
 }"""
 
-#: The display frames (tick to tick) from the first repeat (the press plus the repeat
-#: delay) to the release, and the redraws in them.
+#: The display frames from the first repeat (the press plus the repeat delay) to the
+#: release, and the redraws in them. A display frame whose tick the page missed (its main
+#: thread still busy: Chromium then skips that requestAnimationFrame) counts too: each
+#: interval between ticks is that many display periods (the median interval).
 TICK_COUNT = """() => {
   const h = window.__hold, start = h.down + window.pgLab.repeatDelay;
   const inside = h.ticks.filter(t => t[0] >= start && t[0] <= h.up);
-  if (inside.length < 2) { return [0, 0]; }
-  return [inside.length - 1, inside[inside.length - 1][1] - inside[0][1]];
+  if (inside.length < 3) { return [0, 0]; }
+  const gaps = inside.slice(1).map((t, i) => t[0] - inside[i][0]);
+  const period = gaps.slice().sort((a, b) => a - b)[Math.floor(gaps.length / 2)];
+  const frames = gaps.reduce((n, g) => n + Math.max(1, Math.round(g / period)), 0);
+  return [frames, inside[inside.length - 1][1] - inside[0][1]];
 }"""
 
 
