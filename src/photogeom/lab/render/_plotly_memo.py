@@ -195,7 +195,7 @@ SPECK_MIN_BREAKS = 16
 def _has_breaks(points: FloatArray, count: int) -> bool:
     """True when ``points`` has ``count`` NaN breaks or more (not counted in a line of
     fewer rows; the simplification keeps every break, so its result has as many)."""
-    return len(points) >= count and np.count_nonzero(np.isnan(points[:, 0])) >= count
+    return len(points) >= count and int(np.count_nonzero(np.isnan(points[:, 0]))) >= count
 
 
 def lean_polyline(points: FloatArray, tolerance: tuple[float, float], speck: float) -> FloatArray:
