@@ -963,8 +963,8 @@ static void solve_block(const Batch *B, FrameCache *cache, Py_ssize_t first, int
  * step is that of the 6 x 6 normal equations alone. Every formula follows the numpy engine
  * (_refinement_engine.py: jacobian, equilibration, solve_group, _inverse_at,
  * output_covariances, flip_state), in the same order of operations (but the lanes' step,
- * which factors N without the equilibration: lanes_gauss_newton), so that the two agree to
- * rounding (tests/parallelogram/test_refine_kernel.py); a problem this code cannot judge
+ * which factors N as L D L^T without the equilibration: lanes_gauss_newton), so that the two
+ * agree to rounding (tests/parallelogram/test_refine_kernel.py); a problem this code cannot judge
  * (a singular or non-finite system, an iteration that does not converge, a start that
  * refine_parallelogram would refuse) gets REFINE_GENERAL and is refined by the numpy engine,
  * which gives the message.
@@ -1526,16 +1526,39 @@ STAGE void lanes_cholesky(const double A[6][6][L], double C[6][6][L], double rd[
     }
 }
 
-/* b <- A^-1 b (cholesky6_solve) */
-STAGE void lanes_solve(const double C[6][6][L], const double rd[6][L], double b[6][L]) {
-    for (int i = 0; i < 6; i++) {
-        for (int k = 0; k < i; k++) LANES b[i][j] -= C[i][k][j] * b[k][j];
-        LANES b[i][j] = b[i][j] * rd[i][j];
+/* The factors L (unit lower triangle, below the diagonal) and 1 / D of A = L D L^T per lane,
+ * ok[j] = 0 where a pivot D is not positive or not finite: Cholesky without its square
+ * roots, for the Gauss-Newton step, which needs no triangular factor of its own */
+STAGE void lanes_ldl(const double A[6][6][L], double Lf[6][6][L], double rD[6][L], int ok[L]) {
+    double T[6][6][L]; /* T[i][k] = L[i][k] D[k] */
+    LANES ok[j] = 1;
+    for (int q = 0; q < 6; q++) {
+        double d[L];
+        LANES d[j] = A[q][q][j];
+        for (int k = 0; k < q; k++) LANES d[j] -= T[q][k][j] * Lf[q][k][j];
+        LANES {
+            ok[j] = ok[j] & (d[j] > 0) & is_finite(d[j]);
+            rD[q][j] = 1.0 / (d[j] > 0 ? d[j] : 1.0);
+        }
+        for (int i = q + 1; i < 6; i++) {
+            double t[L];
+            LANES t[j] = A[i][q][j];
+            for (int k = 0; k < q; k++) LANES t[j] -= T[i][k][j] * Lf[q][k][j];
+            LANES {
+                T[i][q][j] = t[j];
+                Lf[i][q][j] = t[j] * rD[q][j];
+            }
+        }
     }
-    for (int i = 5; i >= 0; i--) {
-        for (int k = i + 1; k < 6; k++) LANES b[i][j] -= C[k][i][j] * b[k][j];
-        LANES b[i][j] = b[i][j] * rd[i][j];
-    }
+}
+
+/* b <- A^-1 b from lanes_ldl's factors */
+STAGE void lanes_ldl_solve(const double Lf[6][6][L], const double rD[6][L], double b[6][L]) {
+    for (int i = 0; i < 6; i++)
+        for (int k = 0; k < i; k++) LANES b[i][j] -= Lf[i][k][j] * b[k][j];
+    for (int i = 0; i < 6; i++) LANES b[i][j] = b[i][j] * rD[i][j];
+    for (int i = 5; i >= 0; i--)
+        for (int k = i + 1; k < 6; k++) LANES b[i][j] -= Lf[k][i][j] * b[k][j];
 }
 
 /* sin(t)/t and (1 - cos t)/t^2 as series in t2 = t^2: their Taylor polynomials to t^12,
@@ -1564,12 +1587,13 @@ typedef struct {
 
 /* Gauss-Newton of the lanes `live` (gauss_newton without `avoid`): each lane steps until its
  * largest relative step is below step_tolerance, for at most max_iterations steps. The step
- * solves N d = g by the Cholesky factor of N itself, not of the equilibrated S N S as the
- * numpy engine (and gauss_newton) do: Cholesky's rounding errors do not depend on a diagonal
- * scaling (van der Sluis), so the steps agree to rounding, and the 21 products and 6 square
- * roots of the equilibration are saved in every iteration (5 of 80 ms a 100,000 problems;
- * on 80,000 random problems the same codes and iterations, the poses within 3e-14). The
- * condition test at the solution (lanes_covariance) keeps the equilibrated matrix. */
+ * solves N d = g by N = L D L^T of N itself, not by the Cholesky factor of the equilibrated
+ * S N S as the numpy engine (and gauss_newton) do: the rounding errors of these
+ * factorisations do not depend on a diagonal scaling (van der Sluis), so the steps agree to
+ * rounding, and every iteration saves the equilibration's 21 products and 6 square roots and
+ * the factor's 6 square roots (79 -> 69 ms a 100,000 problems; on 80,000 random problems the
+ * same codes, iterations and second minima, the poses within 4e-14). The condition test at
+ * the solution (lanes_covariance) keeps the equilibrated matrix and its Cholesky factor. */
 STAGE void lanes_gauss_newton(Lanes *b, const int live[L], const Settings *cfg, LaneRun *run) {
     int act[L];
     LANES {
@@ -1580,13 +1604,13 @@ STAGE void lanes_gauss_newton(Lanes *b, const int live[L], const Settings *cfg, 
         int any = 0;
         LANES any |= act[j];
         if (!any) break;
-        double p[4][3][L], N[6][6][L], C[6][6][L], rd[6][L];
+        double p[4][3][L], N[6][6][L], Lf[6][6][L], rD[6][L];
         double step[6][L], rel[L], t2[L], sa[L], sb[L];
         int ok[L];
         lanes_corners(b, p);
         lanes_normal(b, p, N, step); /* step = g, then N^-1 g */
-        lanes_cholesky(N, C, rd, ok);
-        lanes_solve(C, rd, step);
+        lanes_ldl(N, Lf, rD, ok);
+        lanes_ldl_solve(Lf, rD, step);
         LANES {
             double r = 0.0;
             int finite = 1;
