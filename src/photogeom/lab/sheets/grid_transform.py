@@ -111,14 +111,13 @@ def _grid_lines(x0: int, x1: int, y0: int, y1: int) -> FloatArray:
     rows[:, :, 1] = ys[:, None]
     rows[:, :, 0] = [xs[0], xs[-1]]
     rows[1::2] = rows[1::2, ::-1]  # back and forth
-    rows = rows.reshape(-1, 2)
     # the columns from the corner where the rows end, along the top and bottom edges
-    order = xs if rows[-1, 0] == xs[0] else xs[::-1]
+    order = xs if rows[-1, -1, 0] == xs[0] else xs[::-1]
     cols = np.empty((xs.size, 2, 2))
     cols[:, :, 0] = order[:, None]
     cols[:, :, 1] = [ys[-1], ys[0]]
     cols[1::2] = cols[1::2, ::-1]
-    return np.concatenate([rows, cols.reshape(-1, 2)[1:]])
+    return np.concatenate([rows.reshape(-1, 2), cols.reshape(-1, 2)[1:]])
 
 
 def _outline(t: PlaneTransform, size: int) -> FloatArray:
