@@ -1460,12 +1460,15 @@ STAGE void lanes_corners(const Lanes *b, double p[4][3][L]) {
         }
 }
 
-/* The lower triangle of N = J^T J and g = J^T r per lane (normal_equations) */
-STAGE void lanes_normal(const Lanes *b, const double p[4][3][L], double N[6][6][L],
-                        double g[6][L]) {
+/* The lower triangle of N = J^T J and g = J^T r per lane (normal_equations), J and r
+ * weighted by 1 / sigma, or not (`weighted` 0: the Gauss-Newton step N^-1 g does not depend
+ * on a weight common to the 8 observations, and a constant 0 leaves its products out) */
+STAGE void lanes_normal(const Lanes *b, const double p[4][3][L], int weighted,
+                        double N[6][6][L], double g[6][L]) {
     double J[8][6][L], r[8][L];
     for (int i = 0; i < 4; i++) LANES {
-            double px = p[i][0][j], py = p[i][1][j], pz = p[i][2][j], c = b->c[j], w = b->w[j];
+            double px = p[i][0][j], py = p[i][1][j], pz = p[i][2][j], c = b->c[j];
+            double w = weighted ? b->w[j] : 1.0;
             double iz = 1.0 / pz, f = -c * iz, ux = px * iz, uy = py * iz;
             J[2 * i][0][j] = (f * ux * py) * w;
             J[2 * i][1][j] = (-f * (ux * px + pz)) * w;
@@ -1608,7 +1611,7 @@ STAGE void lanes_gauss_newton(Lanes *b, const int live[L], const Settings *cfg, 
         double step[6][L], rel[L], t2[L], sa[L], sb[L];
         int ok[L];
         lanes_corners(b, p);
-        lanes_normal(b, p, N, step); /* step = g, then N^-1 g */
+        lanes_normal(b, p, 0, N, step); /* step = g, then N^-1 g */
         lanes_ldl(N, Lf, rD, ok);
         lanes_ldl_solve(Lf, rD, step);
         LANES {
@@ -1672,7 +1675,7 @@ STAGE void lanes_covariance(const Lanes *b, const Settings *cfg, double p[4][3][
                             double Q[6][6][L], int regular[L]) {
     double N[6][6][L], g[6][L], S[6][L], A[6][6][L], C[6][6][L], rd[6][L], W[6][6][L];
     lanes_corners(b, p);
-    lanes_normal(b, p, N, g);
+    lanes_normal(b, p, 1, N, g);
     lanes_equilibrate(N, S, A);
     lanes_cholesky(A, C, rd, regular);
     for (int q = 0; q < 6; q++) {
