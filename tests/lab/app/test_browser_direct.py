@@ -62,7 +62,8 @@ CAPTURE = """(selector) => {
       texts: Array.from(g.querySelectorAll('g.text > g.textpoint > text')).map(
         t => [t.getAttribute('x'), t.getAttribute('y'), t.textContent,
               Array.from(t.querySelectorAll('tspan.line')).map(
-                s => [s.getAttribute('x'), s.getAttribute('y')])]),
+                s => [s.getAttribute('x'), s.getAttribute('y')]),
+              t.getAttribute('text-anchor'), t.parentNode.getAttribute('transform')]),
     };
   });
   return out;
@@ -192,6 +193,8 @@ def compare(ours: dict[str, Any], theirs: dict[str, Any]) -> list[str]:
                 wrong.append(f"{uid} label {x0[2]!r}, Plotly {x1[2]!r}")
             elif np.abs(here - there).max() > POINT_TOL_PX:
                 wrong.append(f"{uid} label at {x0[:2]}, Plotly {x1[:2]}")
+            elif x0[4:] != x1[4:]:
+                wrong.append(f"{uid} label {x0[2]!r} anchored {x0[4:]}, Plotly {x1[4:]}")
     return wrong
 
 
@@ -329,6 +332,8 @@ DIRECT_NEXT = """async (kind) => {
   if (kind === 'autorange') { layout.xaxis = {}; }
   const first = frame(1), next = frame(1.1);
   if (kind === 'markers') { next[3].x.push(4); next[3].y.push(3); }
+  if (kind === 'sides') { next[4].textposition = ['top left', 'top right']; }
+  if (kind === 'height') { next[4].textposition = 'bottom center'; }
   if (kind === 'more') {  // a line part and two markers more, one marker at a gap
     next[0].x.push(null, 5.5, 6); next[0].y.push(null, 3, 3.5);
     next[6].x.push(null, 6.2, 6.4); next[6].y.push(null, 2, 2.5);
@@ -371,13 +376,14 @@ REACT_NEXT = """async () => {
         ("plain", {"lines": 6, "fills": 1, "points": 10, "texts": 5}),
         ("more", {"lines": 7, "fills": 1, "points": 12, "texts": 5}),
         ("fewer", {"lines": 5, "fills": 1, "points": 8, "texts": 5}),
+        ("sides", {"lines": 6, "fills": 1, "points": 10, "texts": 5}),
     ],
 )
 def test_the_direct_path_draws_gaps_dashes_fills_markers_and_labels_as_plotly(
     lab_server, page, kind, counts
 ):
     """The same parts and markers, line parts and markers more (copies of drawn ones),
-    and fewer."""
+    and fewer; labels moved to the other side of their points (text-anchor)."""
     open_sheet(page, lab_server.url, "/labdemo", "labdemo")
     result = page.evaluate(DIRECT_NEXT, kind)
     assert "refused" not in result, f"the direct path refused trace {result}"
@@ -394,11 +400,12 @@ def test_the_direct_path_draws_gaps_dashes_fills_markers_and_labels_as_plotly(
 
 @pytest.mark.parametrize(
     ("kind", "trace"),
-    [("log", 0), ("autorange", 0), ("markers", 3)],
-    ids=["log", "autorange", "markers"],
+    [("log", 0), ("autorange", 0), ("markers", 3), ("height", 4)],
+    ids=["log", "autorange", "markers", "height"],
 )
 def test_the_direct_path_refuses_what_it_cannot_draw(lab_server, page, kind, trace):
-    """A log axis, an autoranged axis, a marker more: left to Plotly."""
+    """A log axis, an autoranged axis, a marker more, labels moved above or below their
+    points: left to Plotly."""
     open_sheet(page, lab_server.url, "/labdemo", "labdemo")
     result = page.evaluate(DIRECT_NEXT, kind)
     assert result.get("refused") == trace, result

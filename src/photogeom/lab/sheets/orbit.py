@@ -198,6 +198,7 @@ SWATH = Style(color="#ff7f0e", width=1.5)
 SWATH_NOW = Style(color="#ff7f0e", width=3.0)
 RAY = Style(color="#ff7f0e", width=1.0, dash="dash")
 SATELLITE = Style(color="#000000", marker="diamond", width=0.0, size=10.0)
+SATELLITE_HIDDEN = replace(SATELLITE, opacity=0.35)
 SUBPOINT = Style(color="#d62728", marker="circle", width=0.0, size=7.0)
 
 
@@ -457,10 +458,14 @@ def _overview(params: Mapping[str, ParamValue], s: _Pass) -> Panel:
     gap1 = [np.nan] * 3
     rays = np.array([sat, ends[0], gap1, sat, ends[1], gap1, sat, sub_now])
     layers.append((rays, RAY, "extreme rays and nadir"))
+    # Both satellite layers and the sub-satellite point are there at every time, a point
+    # hidden as a NaN row: a held key keeps the frame's structure (lab.js's direct path).
+    gone = np.full((1, 3), np.nan)
     sat_hidden = bool(globe.occluded_by_sphere(sat[None], eye, R)[0])
-    layers.append((sat[None], replace(SATELLITE, opacity=0.35 if sat_hidden else 1.0), "satellite"))
-    if not bool(globe.occluded_by_sphere(sub_now[None], eye, R)[0]):
-        layers.append((sub_now[None], SUBPOINT, "sub-satellite point"))
+    layers.append((gone if sat_hidden else sat[None], SATELLITE, "satellite"))
+    layers.append((sat[None] if sat_hidden else gone, SATELLITE_HIDDEN, "satellite (behind)"))
+    sub_hidden = bool(globe.occluded_by_sphere(sub_now[None], eye, R)[0])
+    layers.append((gone if sub_hidden else sub_now[None], SUBPOINT, "sub-satellite point"))
     return overview_panel(
         view, layers, centre=centre, size=size, title="Globe and orbit (inertial frame)"
     )

@@ -511,6 +511,38 @@
     }
     return true;
   }
+  /* A label beside its point may change side while a key is held (the orbit's time
+   * label finds the clearest place): on a trace of labels alone (mode "text", no
+   * markers) plotly.js 4.1.1 draws "middle left", "middle center" and "middle right"
+   * (drawing.textPointStyle: the textpoint's shift is the marker's radius times the
+   * side, zero without markers, and its height is the vertical part's) as the same
+   * text but for its text-anchor: end, middle, start. Such a change, the vertical parts
+   * kept, is drawn directly (labelWrites); test_browser_direct checks it against Plotly. */
+  var SIDE = /^(top|middle|bottom) (left|center|right)$/;
+  var ANCHOR = {left: "end", center: "middle", right: "start"};
+  function sidesOf(t) {
+    var n = Array.isArray(t.x) ? t.x.length : 0, tp = t.textposition, out = [];
+    for (var i = 0; i < n; i++) {
+      var m = SIDE.exec(Array.isArray(tp) ? tp[i] : tp);
+      if (!m) { return null; }
+      out.push(m);
+    }
+    return out;
+  }
+  function sidesOnly(t, old) {
+    if (t.mode !== "text" || old.mode !== "text" || same(t.textposition, old.textposition)) {
+      return false;
+    }
+    var now = sidesOf(t), was = sidesOf(old);
+    if (!now || !was || now.length !== was.length) { return false; }
+    for (var i = 0; i < now.length; i++) { if (now[i][1] !== was[i][1]) { return false; } }
+    var rest = Object.assign({}, t, {textposition: old.textposition});
+    return movedOnly(rest, old);
+  }
+  function sides(t) {
+    var m = t.mode === "text" ? sidesOf(t) : null;
+    return m && m.map(function (s) { return ANCHOR[s[2]]; });
+  }
   /* Plotly.animate runs supplyDefaults on the whole figure (a third of a frame on the
    * multi-panel sheets), although nothing but coordinates changed: hand the new arrays
    * to the traces' defaults directly and let the transition skip that step. Only when
@@ -907,7 +939,7 @@
     var f = gd._fullData[k], L = gd._fullLayout;
     if (!f || f.index !== k || f.type !== "scatter" || f.visible !== true || t.type !== "scatter" ||
         !Array.isArray(t.x) || !Array.isArray(t.y) || t.x.length !== t.y.length ||
-        !movedOnly(t, old) || f._needsCull || (f.marker && f.marker.maxdisplayed) ||
+        !(movedOnly(t, old) || sidesOnly(t, old)) || f._needsCull || (f.marker && f.marker.maxdisplayed) ||
         (f.error_x && f.error_x.visible) || (f.error_y && f.error_y.visible)) {
       return miss(k, "not a plain scatter trace whose coordinates alone changed");
     }
@@ -933,7 +965,7 @@
     if (mode.indexOf("markers") >= 0 && !markerWrites(groups[0], f, pts, writes)) {
       return miss(k, "markers of styles by point that come or go, or none to copy");
     }
-    if (mode.indexOf("text") >= 0 && !labelWrites(groups[0], pts, writes)) {
+    if (mode.indexOf("text") >= 0 && !labelWrites(groups[0], pts, writes, sides(t))) {
       return miss(k, "another number of labels");
     }
     return writes;
@@ -993,12 +1025,14 @@
     return true;
   }
 
-  /* Each label and its lines (tspan.line) at its point. */
-  function labelWrites(g, pts, writes) {
+  /* Each label and its lines (tspan.line) at its point, and its text-anchor when the
+   * label changed side (anchors: one a label, or null). */
+  function labelWrites(g, pts, writes, anchors) {
     var labels = g.querySelectorAll("g.text > g.textpoint > text");
     if (labels.length !== pts.length) { return false; }
     for (var i = 0; i < pts.length; i++) {
       if (pts[i] === null) { return false; }
+      if (anchors) { writes.push([labels[i], "text-anchor", anchors[i]]); }
       var xy = pts[i].split(","), nodes = [labels[i]];
       labels[i].querySelectorAll("tspan.line").forEach(function (n) { nodes.push(n); });
       nodes.forEach(function (node) { writes.push([node, "x", xy[0]], [node, "y", xy[1]]); });
@@ -1142,6 +1176,7 @@
       d.x = f.x = t.x; d.y = f.y = t.y;
       f._length = t.x.length;
       if (t.hovertext !== undefined) { d.hovertext = f.hovertext = t.hovertext; }
+      if (t.textposition !== undefined) { d.textposition = f.textposition = t.textposition; }
       now[m] = true;
     });
     S.drawnData = j.data.map(function (t, m) { return now[m] ? t : last[m]; });
