@@ -125,3 +125,37 @@ def test_the_lab_draws_dense_clouds_as_images_and_notebooks_as_markers(monkeypat
     assert "images" not in svg["layout"]
     sparse = orjson.loads(frame_payload(drawing(DENSE_MARKERS - 1)))
     assert "images" not in sparse["layout"]
+
+
+def blob_centres(image: dict, pixel: tuple[float, float], y_down: bool) -> np.ndarray:
+    """The markers' centres found in the image, in panel units."""
+    mask = (decode(image["source"])[:, :, 3] > 0).astype(np.uint8)
+    _, _, _, centroids = cv2.connectedComponentsWithStats(mask, connectivity=8)
+    rows = (centroids[1:, 1] + 0.5) * pixel[1]
+    x = image["x"] + (centroids[1:, 0] + 0.5) * pixel[0]
+    return np.column_stack([x, image["y"] + rows if y_down else image["y"] - rows])
+
+
+@pytest.mark.parametrize("y_down", [False, True])
+def test_a_reversed_y_axis_gets_the_cloud_where_its_points_are(y_down: bool) -> None:
+    """Rows running downwards (grid_transform's panels, y_range high to low): the image's
+    top edge is its lowest y and its first row is that y, so that it covers its points.
+    The cloud is lopsided in y (a triangle), so a picture flipped or put beside its
+    points fails."""
+    pts = np.array([p for p in grid_cloud(18) if p[0] >= p[1]]) + np.array([0.21, 0.4])
+    pixel = (0.05, 0.05)
+    style = Style(color="#1f4e79", size=5, width=0)
+    image, corners = cloud_image([Points(pts, style)], ("x", "y"), pixel, y_down=y_down)
+    found = blob_centres(image, pixel, y_down)
+    assert len(found) == len(pts)
+    nearest = np.min(np.linalg.norm(found[:, None, :] - pts[None, :, :], axis=2), axis=0)
+    assert np.max(nearest) < 0.5 * pixel[0]
+    top, bottom = sorted(corners["y"])
+    assert image["y"] == pytest.approx(top if y_down else bottom, abs=1e-9)
+    # the renderer tells the cloud which way the panel's rows run
+    y_range = (19.0, -1.0) if y_down else (-1.0, 19.0)
+    panel = Panel("p", "p", "map", (Points(pts, style),), x_range=(-1.0, 19.0), y_range=y_range)
+    placed = figure_dict(Drawing(title="t", caption="c", panels=(panel,)), raster_url="/r/")
+    (drawn,) = placed["layout"]["images"]
+    edge = pts[:, 1].min() if y_down else pts[:, 1].max()
+    assert (drawn["y"] < edge) if y_down else (drawn["y"] > edge)

@@ -159,20 +159,23 @@ def _cloud_uri(
     high: NDArray[np.float64],
     px: NDArray[np.float64],
     shape: tuple[int, int],
+    y_down: bool = False,
 ) -> str:
     """The PNG data URI of a cloud (``style``: symbol, radius in raster pixels, opacity)
-    over ``low``..``high`` in raster pixels of ``px``; encoded once while it stays the
+    over ``low``..``high`` in raster pixels of ``px``, its first row at ``high[1]`` (at
+    ``low[1]`` when ``y_down``: a reversed y axis); encoded once while it stays the
     same (a panel whose cloud does not move keeps its image)."""
     digest = hashlib.blake2b(np.ascontiguousarray(points).data, digest_size=16)
     digest.update(rgb.tobytes())
-    digest.update(repr((style, low.tolist(), px.tolist(), shape)).encode())
+    digest.update(repr((style, low.tolist(), px.tolist(), shape, y_down)).encode())
     key = digest.digest()
     with _CLOUDS_LOCK:
         uri = _CLOUDS.get(key)
         if uri is not None:
             _CLOUDS.move_to_end(key)
             return uri
-    centres = np.column_stack([(points[:, 0] - low[0]) / px[0], (high[1] - points[:, 1]) / px[1]])
+    rows = points[:, 1] - low[1] if y_down else high[1] - points[:, 1]
+    centres = np.column_stack([(points[:, 0] - low[0]) / px[0], rows / px[1]])
     owner, alpha = splat(centres, style[1], shape, style[0])
     data = cloud_png(owner, alpha, rgb, style[2], shape)
     uri = "data:image/png;base64," + base64.b64encode(data).decode("ascii")
@@ -200,6 +203,7 @@ def cloud_image(
     axes: tuple[str, str],
     pixel: tuple[float, float],
     min_markers: int = DENSE_MARKERS,
+    y_down: bool = False,
 ) -> tuple[dict[str, Any], dict[str, Any]] | None:
     """A run of Points (see ``merge_runs``) as one layout image and the invisible corner
     trace that keeps it in the autorange, or None when the run must stay SVG markers
@@ -208,6 +212,8 @@ def cloud_image(
 
     ``pixel`` is the size of a screen pixel of the panel in its units (x, y): markers
     keep their size in pixels at that scale, drawn :data:`CLOUD_OVERSAMPLE` times finer.
+    ``y_down``: the panel's y axis is reversed (rows running downwards, its range given
+    high to low), so the image's top edge is its lowest y.
     The image lies below the panel's lines (a cloud must not hide the lines and symbols
     drawn with it); it is a PNG data URI, so that it is drawn with its frame.
 
@@ -245,13 +251,14 @@ def cloud_image(
     px, radius = px * scale, radius / scale
     shape = (int(np.ceil((high[1] - low[1]) / px[1])), int(np.ceil((high[0] - low[0]) / px[0])))
     high = low + np.array([shape[1], shape[0]]) * px
-    uri = _cloud_uri(points, rgb, (symbol, radius, first.opacity), low, high, px, shape)
+    style = (symbol, radius, first.opacity)
+    uri = _cloud_uri(points, rgb, style, low, high, px, shape, y_down)
     image = {
         "source": uri,
         "xref": axes[0],
         "yref": axes[1],
         "x": float(low[0]),
-        "y": float(high[1]),
+        "y": float(low[1] if y_down else high[1]),
         "sizex": float(high[0] - low[0]),
         "sizey": float(high[1] - low[1]),
         "sizing": "stretch",

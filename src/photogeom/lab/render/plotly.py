@@ -302,12 +302,13 @@ class _Figure:
         screen = None
         if dense_markers is not None:
             screen = pixel_size(panel, domain, plot_height, bounds, DISPLAY_WIDTH_PX)
+        y_down = panel.y_range is not None and panel.y_range[0] > panel.y_range[1]
         labels: list[Label] = []
         for run in merge_runs(panel.items):
             item = run[0]
             cloud = None
             if isinstance(item, Points) and screen is not None and dense_markers is not None:
-                cloud = cloud_image(run, axes, screen, dense_markers)
+                cloud = cloud_image(run, axes, screen, dense_markers, y_down)
             if cloud is not None:
                 self.images.append(cloud[0])
                 self.data.append(cloud[1])
