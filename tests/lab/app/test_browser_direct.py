@@ -253,13 +253,18 @@ def hold_direct(page: Any, key: str, frames: int) -> None:
     page.wait_for_function(QUIET, timeout=20_000)
 
 
-SHEETS = [*(s.name for s in all_sheets()), "labdemo"]
+#: Each sheet with its default parameter held, and "SHEET:PARAMETER" another one held (the
+#: orbit's time: the globe turns, and the time label changes its text and its side).
+SHEETS = [*(s.name for s in all_sheets()), "labdemo", "orbit:time"]
 
 
-@pytest.mark.parametrize("sheet", SHEETS)
-def test_frames_drawn_directly_are_what_plotly_draws(lab_server, page, sheet):
+@pytest.mark.parametrize("case", SHEETS)
+def test_frames_drawn_directly_are_what_plotly_draws(lab_server, page, case):
+    sheet, _, held = case.partition(":")
     open_sheet(page, lab_server.url, f"/{sheet}", sheet)
     page.evaluate(NO_SYNC)
+    if held:
+        page.evaluate(f"window.pgLab.selected = {held!r}")
     page.mouse.click(5, 990)  # the page, not a field
     key = "q" if page.evaluate(ROOM) > 0 else "Shift+Q"
     graph = page.locator("#pg-graph .js-plotly-plot")
@@ -334,6 +339,9 @@ DIRECT_NEXT = """async (kind) => {
   if (kind === 'markers') { next[3].x.push(4); next[3].y.push(3); }
   if (kind === 'sides') { next[4].textposition = ['top left', 'top right']; }
   if (kind === 'height') { next[4].textposition = 'bottom center'; }
+  if (kind === 'texts' || kind === 'markup') { first[4].text = ['a', 'b']; }
+  if (kind === 'texts') { next[4].text = ['t = 12 min', 'b']; }
+  if (kind === 'markup') { next[4].text = ['a', 'b<br>c']; }
   if (kind === 'more') {  // a line part and two markers more, one marker at a gap
     next[0].x.push(null, 5.5, 6); next[0].y.push(null, 3, 3.5);
     next[6].x.push(null, 6.2, 6.4); next[6].y.push(null, 2, 2.5);
@@ -377,13 +385,15 @@ REACT_NEXT = """async () => {
         ("more", {"lines": 7, "fills": 1, "points": 12, "texts": 5}),
         ("fewer", {"lines": 5, "fills": 1, "points": 8, "texts": 5}),
         ("sides", {"lines": 6, "fills": 1, "points": 10, "texts": 5}),
+        ("texts", {"lines": 6, "fills": 1, "points": 10, "texts": 5}),
     ],
 )
 def test_the_direct_path_draws_gaps_dashes_fills_markers_and_labels_as_plotly(
     lab_server, page, kind, counts
 ):
     """The same parts and markers, line parts and markers more (copies of drawn ones),
-    and fewer; labels moved to the other side of their points (text-anchor)."""
+    and fewer; labels moved to the other side of their points (text-anchor), a label's
+    new plain text."""
     open_sheet(page, lab_server.url, "/labdemo", "labdemo")
     result = page.evaluate(DIRECT_NEXT, kind)
     assert "refused" not in result, f"the direct path refused trace {result}"
@@ -400,12 +410,12 @@ def test_the_direct_path_draws_gaps_dashes_fills_markers_and_labels_as_plotly(
 
 @pytest.mark.parametrize(
     ("kind", "trace"),
-    [("log", 0), ("autorange", 0), ("markers", 3), ("height", 4)],
-    ids=["log", "autorange", "markers", "height"],
+    [("log", 0), ("autorange", 0), ("markers", 3), ("height", 4), ("markup", 4)],
+    ids=["log", "autorange", "markers", "height", "markup"],
 )
 def test_the_direct_path_refuses_what_it_cannot_draw(lab_server, page, kind, trace):
     """A log axis, an autoranged axis, a marker more, labels moved above or below their
-    points: left to Plotly."""
+    points, a label's new text with markup (a line break): left to Plotly."""
     open_sheet(page, lab_server.url, "/labdemo", "labdemo")
     result = page.evaluate(DIRECT_NEXT, kind)
     assert result.get("refused") == trace, result

@@ -529,14 +529,27 @@
     }
     return out;
   }
-  function sidesOnly(t, old) {
-    if (t.mode !== "text" || old.mode !== "text" || same(t.textposition, old.textposition)) {
-      return false;
+  /* Its texts may change too (the orbit's time label while time is held) when each is
+   * plain text, one line without markup, which Plotly draws as the text node's content
+   * (and its data-unformatted attribute), no tspans (labelWrites checks the drawn one). */
+  var PLAIN = /^[^<>&$\n]*$/;
+  function plainTexts(t) {
+    var n = Array.isArray(t.x) ? t.x.length : 0;
+    if (!Array.isArray(t.text) || t.text.length !== n) { return null; }
+    for (var i = 0; i < n; i++) {
+      if (typeof t.text[i] !== "string" || !t.text[i] || !PLAIN.test(t.text[i])) { return null; }
     }
-    var now = sidesOf(t), was = sidesOf(old);
-    if (!now || !was || now.length !== was.length) { return false; }
-    for (var i = 0; i < now.length; i++) { if (now[i][1] !== was[i][1]) { return false; } }
-    var rest = Object.assign({}, t, {textposition: old.textposition});
+    return t.text;
+  }
+  function sidesOnly(t, old) {
+    if (t.mode !== "text" || old.mode !== "text") { return false; }
+    if (!same(t.text, old.text) && (!plainTexts(t) || !plainTexts(old))) { return false; }
+    if (!same(t.textposition, old.textposition)) {
+      var now = sidesOf(t), was = sidesOf(old);
+      if (!now || !was || now.length !== was.length) { return false; }
+      for (var i = 0; i < now.length; i++) { if (now[i][1] !== was[i][1]) { return false; } }
+    }
+    var rest = Object.assign({}, t, {textposition: old.textposition, text: old.text});
     return movedOnly(rest, old);
   }
   function sides(t) {
@@ -965,7 +978,8 @@
     if (mode.indexOf("markers") >= 0 && !markerWrites(groups[0], f, pts, writes)) {
       return miss(k, "markers of styles by point that come or go, or none to copy");
     }
-    if (mode.indexOf("text") >= 0 && !labelWrites(groups[0], pts, writes, sides(t))) {
+    if (mode.indexOf("text") >= 0 &&
+        !labelWrites(groups[0], pts, writes, sides(t), same(t.text, old.text) ? null : t.text)) {
       return miss(k, "another number of labels");
     }
     return writes;
@@ -1027,12 +1041,16 @@
 
   /* Each label and its lines (tspan.line) at its point, and its text-anchor when the
    * label changed side (anchors: one a label, or null). */
-  function labelWrites(g, pts, writes, anchors) {
+  function labelWrites(g, pts, writes, anchors, texts) {
     var labels = g.querySelectorAll("g.text > g.textpoint > text");
     if (labels.length !== pts.length) { return false; }
     for (var i = 0; i < pts.length; i++) {
       if (pts[i] === null) { return false; }
       if (anchors) { writes.push([labels[i], "text-anchor", anchors[i]]); }
+      if (texts && labels[i].textContent !== texts[i]) {
+        if (labels[i].children.length) { return false; }  /* drawn as tspans: Plotly's */
+        writes.push([labels[i], "#text", texts[i]], [labels[i], "data-unformatted", texts[i]]);
+      }
       var xy = pts[i].split(","), nodes = [labels[i]];
       labels[i].querySelectorAll("tspan.line").forEach(function (n) { nodes.push(n); });
       nodes.forEach(function (node) { writes.push([node, "x", xy[0]], [node, "y", xy[1]]); });
@@ -1045,6 +1063,8 @@
     writes.forEach(function (w) {
       if (w[1] === null) {
         if (w[2]) { w[2].appendChild(w[0]); } else { w[0].remove(); }
+      } else if (w[1] === "#text") {
+        w[0].textContent = w[2];
       } else if (w[1] === "xlink:href") {
         if (w[0].getAttributeNS(XLINK, "href") !== w[2]) { w[0].setAttributeNS(XLINK, w[1], w[2]); }
       } else if (w[0].getAttribute(w[1]) !== w[2]) {
@@ -1177,6 +1197,7 @@
       f._length = t.x.length;
       if (t.hovertext !== undefined) { d.hovertext = f.hovertext = t.hovertext; }
       if (t.textposition !== undefined) { d.textposition = f.textposition = t.textposition; }
+      if (t.mode === "text" && t.text !== undefined) { d.text = f.text = t.text; }
       now[m] = true;
     });
     S.drawnData = j.data.map(function (t, m) { return now[m] ? t : last[m]; });
