@@ -67,8 +67,14 @@ LATENCY_GOAL_MS = 33.0
 #: Sheets that draw few SVG parts (about 100 line parts and markers or fewer): the
 #: display's rate is their goal.
 LIGHT_SHEETS = ("perspective", "pushbroom_events", "grid_transform", "laser", "geocentric")
-#: (sheet, parameter) held besides each sheet's default parameter.
-OTHER_HOLDS = (("cameras", "view_kappa"), ("cameras", "cam2_kappa"), ("cameras", "cam1_c"))
+#: (sheet, parameter) held besides each sheet's default parameter (the orbit's time, which
+#: its caption asks to hold: the globe turns, the time label changes text and side).
+OTHER_HOLDS = (
+    ("cameras", "view_kappa"),
+    ("cameras", "cam2_kappa"),
+    ("cameras", "cam1_c"),
+    ("orbit", "time"),
+)
 #: Sheets with dense marker clouds, measured with the clouds as images and as markers.
 CLOUD_SHEETS = ("parallelogram", "stereo_pair")
 _SVG_MARKERS = threading.Event()  # set: the server draws clouds as SVG markers (the peer)
