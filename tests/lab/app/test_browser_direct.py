@@ -644,3 +644,115 @@ def test_the_laser_scan_line_is_drawn_directly_across_a_facet_change(lab_server,
     wrong = compare(ours, page.evaluate(CAPTURE))
     assert not wrong, f"laser: drawn directly otherwise than Plotly: {wrong[:6]}"
     assert lab(page, "S.errors") == 0 and page.console_errors == []
+
+
+#: /api/frame/ answered in the page with four frames of two traces on equal-aspect axes
+#: (yaxis.scaleanchor "x"): drawn by Plotly.react, then directly (both traces moved), then
+#: the x range made wider ([-1, 5] to [-1, 21]: now the y range is the one the constraint
+#: widens), then narrow again (the y range, kept, must lose the widening it was given).
+#: Frames 2 and 3 change the span of a tied range: lab.js widens the ranges as plotly.js's
+#: constraint does (constrainedRanges) and draws them by rangesDirect.
+SPAN_FRAMES = """() => {
+  const frame = (x0, range) => ({caption: '', title: '', readouts: [], data: [
+      {type: 'scatter', mode: 'lines+markers', uid: 'p', x: [0, 1, 2].map(v => v + x0),
+       y: [0, 1, 0]},
+      {type: 'scatter', mode: 'lines', uid: 'q', x: [0, 1, 2].map(v => v + x0), y: [1, 2, 1]}],
+    layout: {height: 400, showlegend: false,
+             xaxis: {range: range, autorange: false},
+             yaxis: {range: [-1, 3], autorange: false, scaleanchor: 'x'}}});
+  window.__frames = [frame(0, [-1, 5]), frame(1, [-1, 5]), frame(2, [-1, 21]), frame(3, [-1, 5])];
+  let n = 0;
+  const plain = window.fetch;
+  window.fetch = (url, options) => String(url).indexOf('/api/frame/') < 0 ? plain(url, options)
+    : Promise.resolve(new Response(JSON.stringify(window.__frames[Math.min(n++, 3)]),
+                                   {headers: {'Content-Type': 'application/json'}}));
+}"""
+
+#: The drawn axes of a graph: each axis's full range, and its ticks' text and place.
+AXES = """(selector) => {
+  const gd = document.querySelector(selector || '#pg-graph .js-plotly-plot');
+  const L = gd._fullLayout, out = {};
+  ['xaxis', 'yaxis'].forEach(a => {
+    out[a] = {range: L[a].range.slice(), domain: L[a].domain.slice(),
+              ticks: Array.from(gd.querySelectorAll('g.' + a.charAt(0) + 'tick > text')).map(
+                t => [t.textContent, t.getAttribute('transform') || '', t.getAttribute('x'),
+                      t.getAttribute('y')])};
+  });
+  return out;
+}"""
+
+#: Plotly.react, in a new div of the graph's size, of frame ``n`` as the server sent it
+#: (``free``: without the scaleanchor, so without the widening).
+REFERENCE = """async ([n, free]) => {
+  const gd = document.querySelector('#pg-graph .js-plotly-plot');
+  const f = JSON.parse(JSON.stringify(window.__frames[n]));
+  if (free) { delete f.layout.yaxis.scaleanchor; }
+  let div = document.getElementById('reference');
+  if (div) { Plotly.purge(div); div.remove(); }
+  div = document.createElement('div');
+  div.id = 'reference';
+  div.style.width = gd.clientWidth + 'px';
+  document.body.prepend(div);
+  await Plotly.react(div, f.data, f.layout);
+  return true;
+}"""
+
+
+def compare_axes(ours: dict[str, Any], theirs: dict[str, Any]) -> list[str]:
+    """What the drawn axes show otherwise than Plotly's: ranges, domains, tick labels
+    (in the order of their places: a tick kept from the last drawing comes first in the
+    DOM)."""
+    wrong = []
+    for name in ("xaxis", "yaxis"):
+        a, b = ours[name], theirs[name]
+        for drawn in (a, b):
+            drawn["ticks"] = sorted(drawn["ticks"], key=lambda t: tuple(translate(t[1])))
+        for what in ("range", "domain"):
+            if not np.allclose(a[what], b[what], rtol=0, atol=1e-9 * (1 + np.ptp(b[what]))):
+                wrong.append(f"{name} {what} {a[what]}, Plotly {b[what]}")
+        if [t[0] for t in a["ticks"]] != [t[0] for t in b["ticks"]]:
+            wrong.append(f"{name} ticks {[t[0] for t in a['ticks']]}, Plotly's {b['ticks']}")
+            continue
+        for t0, t1 in zip(a["ticks"], b["ticks"], strict=True):
+            here = np.array([*translate(t0[1]), float(t0[2] or 0), float(t0[3] or 0)])
+            there = np.array([*translate(t1[1]), float(t1[2] or 0), float(t1[3] or 0)])
+            if here.shape != there.shape or np.abs(here - there).max() > POINT_TOL_PX:
+                wrong.append(f"{name} tick {t0[0]!r} at {t0[1:]}, Plotly {t1[1:]}")
+    return wrong
+
+
+def test_a_tied_range_whose_span_changes_is_widened_and_drawn_as_plotly_react(lab_server, page):
+    open_sheet(page, lab_server.url, "/labdemo?_sel=kappa", "labdemo")
+    page.evaluate(NO_SYNC)
+    page.evaluate(SPAN_FRAMES)
+    page.mouse.click(5, 990)
+    seen = []
+    for n in range(4):
+        page.keyboard.press("q")
+        page.wait_for_function(QUIET)
+        if n < 2:
+            continue
+        counts = lab(page, "[S.reacts, S.rangesWidened, S.rangesDirect]")
+        ours, axes = page.evaluate(CAPTURE), page.evaluate(AXES)
+        page.evaluate(REFERENCE, [n, False])
+        theirs, their_axes = page.evaluate(CAPTURE, "#reference"), page.evaluate(AXES, "#reference")
+        seen.append((n, counts, axes))
+        given = lab(page, "S.widened")
+        assert given is not None and all(
+            np.allclose(given[f"{a}.range"], their_axes[a]["range"], rtol=0, atol=1e-12)
+            for a in ("xaxis", "yaxis")
+        ), f"frame {n}: lab.js gave {given}, the constraint draws {their_axes}"
+        wrong = compare_axes(axes, their_axes) + compare(ours, theirs)
+        assert not wrong, f"frame {n}: the span change drawn otherwise than Plotly.react: {wrong}"
+        assert compare(shifted(ours), theirs), "the trace comparison cannot fail"
+        page.evaluate(REFERENCE, [n, True])
+        assert compare_axes(axes, page.evaluate(AXES, "#reference")), (
+            f"frame {n}: the ranges drawn are the ones without the widening"
+        )
+    (_, first, axes2), (_, second, axes3) = seen
+    assert first[1:] == [1, 1] and second[0] == first[0] and second[1:] == [2, 2], (
+        f"the span changes were not drawn by rangesDirect with widened ranges: {seen}"
+    )
+    assert axes2["xaxis"]["range"] == [-1, 21] and axes2["yaxis"]["range"] != [-1, 3], axes2
+    assert axes3["yaxis"]["range"] == [-1, 3] and axes3["xaxis"]["range"] != [-1, 5], axes3
+    assert lab(page, "S.errors") == 0 and page.console_errors == []
