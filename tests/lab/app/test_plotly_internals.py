@@ -38,11 +38,6 @@ drawing wrong pictures.
   set to null for the call (and put back after it) the same edit keeps calcdata and the
   full layout's axes, and when the range keeps its span it draws what a fresh plot of
   the new ranges draws (domains, ticks, the axes' maps).
-- span changes of tied ranges (constrainedRanges): ``_fullLayout._axisConstraintGroups``
-  holds ``{"x": 1, "y": ratio}`` (plain numbers for one scaleanchor), the full axes'
-  ``constrain`` is "range" and ``constraintoward`` "center"/"middle" by default, and the
-  constraint widens the axis of more pixels per unit about that point until both have
-  the same units per pixel times the ratio.
 """
 
 from __future__ import annotations
@@ -429,56 +424,3 @@ def test_internal_a_range_edit_of_a_tied_axis_computes_the_figure_unless_its_gro
         assert np.allclose(moved[name], fresh[name], rtol=0, atol=1e-9), (
             f"the shifted axes' {name} {moved[name]}, a fresh plot's {fresh[name]}"
         )
-
-
-#: Fresh plots of equal-aspect axes with the default constrain ("range"), the x range
-#: the one to widen (``toward``: its constraintoward) or the y range: what the
-#: constraint leaves in the full layout (read by lab.js's constrainedRanges).
-WIDENED = """async ([xrange, toward]) => {
-  const div = document.createElement('div');
-  div.style.width = '600px';
-  document.body.appendChild(div);
-  await Plotly.newPlot(div, [{type: 'scatter', mode: 'lines', x: [0, 4], y: [0, 3]}],
-    {height: 300, width: 600, margin: {l: 40, r: 10, t: 10, b: 30},
-     xaxis: Object.assign({range: xrange, autorange: false},
-                          toward ? {constraintoward: toward} : {}),
-     yaxis: {range: [-1, 4], autorange: false, scaleanchor: 'x', scaleratio: 2}});
-  const L = div._fullLayout, out = {groups: L._axisConstraintGroups};
-  ['xaxis', 'yaxis'].forEach(a => {
-    out[a] = {range: L[a].range.slice(), length: L[a]._length, type: L[a].type,
-              constrain: L[a].constrain, toward: L[a].constraintoward};
-  });
-  div.remove();
-  return out;
-}"""
-
-
-@pytest.mark.parametrize(
-    ("xrange", "toward", "fraction"),
-    [([0, 5], None, 0.5), ([0, 5], "right", 1.0), ([0, 40], None, 0.5)],
-)
-def test_internal_the_equal_aspect_constraint_widens_as_lab_js_computes(
-    lab_server, page, xrange, toward, fraction
-):
-    page.goto(lab_server.url + "/labdemo")
-    page.wait_for_selector(GRAPH, timeout=30_000)
-    page.wait_for_function("window.pgLab && window.Plotly")
-    found = page.evaluate(WIDENED, [xrange, toward])
-    assert found["groups"] == [{"x": 1, "y": 2}], found["groups"]
-    x, y = found["xaxis"], found["yaxis"]
-    assert (x["type"], x["constrain"], y["constrain"]) == ("linear", "range", "range")
-    assert (x["toward"], y["toward"]) == (toward or "center", "middle")
-    ranges = {"x": list(map(float, xrange)), "y": [-1.0, 4.0]}
-    lengths, ratios = {"x": x["length"], "y": y["length"]}, {"x": 1, "y": 2}
-    scales = {a: lengths[a] / (r[1] - r[0]) / ratios[a] for a, r in ranges.items()}
-    least = min(scales.values())
-    for a, r in ranges.items():
-        at = r[0] + (r[1] - r[0]) * (fraction if a == "x" else 0.5)
-        factor = scales[a] / least
-        expected = [at + (r[0] - at) * factor, at + (r[1] - at) * factor]
-        drawn = found[a + "axis"]["range"]
-        assert np.allclose(drawn, expected, rtol=0, atol=1e-9), (
-            f"{a}: the constraint draws {drawn}, units per pixel equalised give {expected}"
-        )
-    widened = [a for a in "xy" if scales[a] > least]
-    assert len(widened) == 1, "the case widens no range: it cannot fail"

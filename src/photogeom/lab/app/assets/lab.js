@@ -54,7 +54,7 @@
     depth: FRAMES_AHEAD,
     unpainted: false, dirty: false, gen: 0, ahead: 0, dropped: 0,
     drawnKey: null, drawnData: null, drawnArray: null, drawnTexts: [], drawnPlaces: [], drawnRanges: {},
-    imagesMoved: 0, imagesDirect: 0, rangesMoved: 0, rangesDirect: 0, rangesWidened: 0, widened: null, reacts: 0,
+    imagesMoved: 0, imagesDirect: 0, rangesMoved: 0, rangesDirect: 0, reacts: 0,
     direct: true, directs: 0, directMiss: "", misses: {}, syncs: 0, syncAfter: SYNC_AFTER_MS,
     unsynced: null, syncTimer: null, spares: {},
     redrawn: 0,
@@ -724,11 +724,7 @@
       idx.forEach(function (k) { now[k] = true; });
       S.drawnData = j.data.map(function (t, k) { return now[k] ? t : last[k]; });
     };
-    var widened = null;
     if (ranges && scaleAnchored(j.layout, ranges) && !sameSpans(ranges)) {
-      widened = constrainedRanges(gd, lk.ranges, ranges);
-      var drawn = widened && rangesDirect(gd, j, last, lk, widened, images);
-      if (drawn) { S.rangesWidened += 1; S.widened = widened; return drawn; }
       S.reacts += 1;
       S.rangesMoved += 1;
       S.redrawn = j.data.length;
@@ -797,9 +793,8 @@
    * _constraintGroup: test_plotly_internals), 30-46 ms on grid_transform against 13-17
    * for the same edit of free axes. A window that only shifts (every moved axis keeps
    * its span) keeps the domains that the constraint gave the axes: rangesDirect moves it
-   * at the cost of free axes (unconstrained). A span that changes is drawn the same way
-   * with the ranges the constraint gives (constrainedRanges). Any other such frame goes
-   * through Plotly.react (32-40 ms; Plotly.update of traces and ranges: 45-55). */
+   * at the cost of free axes (unconstrained). Any other such frame goes through
+   * Plotly.react (32-40 ms; Plotly.update of traces and ranges: 45-55). */
   function scaleAnchored(layout, ranges) {
     var tied = {};
     Object.keys(layout).forEach(function (k) {
@@ -810,51 +805,6 @@
       }
     });
     return Object.keys(ranges).some(function (k) { return tied[k.split(".")[0]]; });
-  }
-  /* plotly.js's constraint fractions (constants FROM_BL) and its ALMOST_EQUAL. */
-  var FROM_BL = {left: 0, center: 0.5, right: 1, bottom: 0, middle: 0.5, top: 1};
-  var ALMOST_EQUAL = 1 - 1e-6;
-  /* The ranges plotly.js 4.1.1's constraint (constraints.enforce, the default constrain
-   * "range") draws for the figure's ranges of the axes tied to a moved one: in each
-   * group, an axis's normalised scale is its pixels per unit (|_length / span|) over its
-   * ratio in _axisConstraintGroups; unless all are equal (to ALMOST_EQUAL), every axis
-   * of a larger one is widened (scale_zoom) by its scale over the least about its
-   * constraintoward point (the centre by default), so that all have the least. Given
-   * for every axis of the groups (the one not moved may hold a range widened for an
-   * earlier frame), as Plotly.update's layout update, with the other moved axes'
-   * ranges; null unless every group is two linear axes, constrain "range", fixed
-   * ranges, plain numeric ratios and drawn lengths (all else goes through Plotly.react).
-   * Drawn with the groups hidden (updateRanges), the constraint finds them equal. */
-  function constrainedRanges(gd, ranges, moved) {
-    var L = gd._fullLayout, groups = (L && L._axisConstraintGroups) || [];
-    var out = Object.assign({}, moved), names = {};
-    Object.keys(moved).forEach(function (k) { names[k.split(".")[0]] = true; });
-    for (var n = 0; n < groups.length; n++) {
-      var ids = Object.keys(groups[n]);
-      var axes = ids.map(function (id) { return id.charAt(0) + "axis" + id.slice(1); });
-      if (!axes.some(function (a) { return names[a]; })) { continue; }
-      if (ids.length !== 2) { return null; }
-      var scales = [];
-      for (var i = 0; i < 2; i++) {
-        var ax = L[axes[i]], r = ranges[axes[i]], ratio = groups[n][ids[i]];
-        if (!ax || ax.type !== "linear" || ax.constrain !== "range" || ax.autorange ||
-            !r || typeof ratio !== "number" || !(ratio > 0) || !(ax._length > 0) ||
-            FROM_BL[ax.constraintoward || "center"] === undefined ||
-            !isFinite(r[0]) || !isFinite(r[1]) || r[0] === r[1]) { return null; }
-        scales.push(Math.abs(ax._length / (r[1] - r[0])) / ratio);
-      }
-      var least = Math.min(scales[0], scales[1]), most = Math.max(scales[0], scales[1]);
-      axes.forEach(function (a, k) {
-        var r = ranges[a], toward = FROM_BL[L[a].constraintoward || "center"];
-        if (least > ALMOST_EQUAL * most || scales[k] === least) {
-          out[a + ".range"] = r.slice();
-          return;
-        }
-        var factor = scales[k] / least, at = r[0] + (r[1] - r[0]) * toward;
-        out[a + ".range"] = [at + (r[0] - at) * factor, at + (r[1] - at) * factor];
-      });
-    }
-    return out;
   }
   /* Every moved axis keeps the span of its drawn range (a shift of the window). */
   function sameSpans(ranges) {
@@ -868,8 +818,7 @@
    * from the call (plotly.js reads them while it works out what the edit needs, in the
    * call itself), so that a shift of equal-aspect axes takes the path of free axes:
    * the axes drawn again and the traces from calcdata, the constraints still applied
-   * (from _axisConstraintGroups) and giving the domains they gave. Only for shifts, and
-   * for span changes given the constrained ranges of both tied axes (constrainedRanges). */
+   * (from _axisConstraintGroups) and giving the domains they gave. Only for shifts. */
   function updateRanges(gd, layout) {
     var L = gd._fullLayout, hidden = [];
     Object.keys(layout).forEach(function (k) {
