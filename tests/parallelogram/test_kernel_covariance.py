@@ -129,3 +129,32 @@ def test_rows_refined_elsewhere_go_over_made_and_pending_values_alike():
     shaped = cov.shaped((5, 6))
     assert shaped["model_points"].shape == (5, 6, 12, 12)
     np.testing.assert_array_equal(shaped["angle_deg"].reshape(30), reference["angle_deg"])
+
+
+def test_a_row_for_the_numpy_engine_leaves_the_others_pending():
+    """A row the numpy engine refines (an unknown object coordinate) is put over the
+    kernel's rows without making every covariance of the batch (``in`` does not read)."""
+    case, xy, kw = _batch(67, 50)
+    obj = case.object_points.copy()
+    obj[5, 2] = np.nan  # row 5 goes to the numpy engine
+    res = orient_parallelogram(xy, **kw | {"object_points": obj})
+    assert res.status[5] == "ok" and res.covariance.made() == []
+    assert "model_points" in res.covariance and res.covariance.made() == []
+    one = orient_parallelogram(
+        xy[5], **kw | {"focal_length": kw["focal_length"][5], "object_points": obj[5]}
+    )
+    np.testing.assert_allclose(
+        res.covariance["model_points"][5], one.covariance["model_points"], rtol=1e-10
+    )
+    assert res.covariance.made() == ["model_points"]
+
+
+def test_a_batch_covariance_copies_and_merges_as_a_dict():
+    _, xy, kw = _batch(71, 6)
+    cov = orient_parallelogram(xy, **kw).covariance
+    copied = cov.copy()
+    assert type(copied) is dict and list(copied) == list(kr.COVARIANCE_NAMES)
+    assert list(cov | {"extra": 1})[-1] == "extra" and type({"a": 1} | cov) is dict
+    shaped = cov.shaped((2, 3))
+    del shaped["angle_deg"]
+    assert "angle_deg" not in list(shaped.shaped((6,))) and "angle_deg" in cov

@@ -406,6 +406,7 @@ def test_default_batch_split_across_threads_gives_the_same_bits(monkeypatch):
     case, xy = _problems(37, 700, min_tilt=3.0, max_tilt=60.0)
     kw = _default_kwargs(case)
     whole = orient_parallelogram(xy, **kw)
+    whole_covariance = dict(whole.covariance.items())  # made now, in one part: before the patch
     monkeypatch.setattr(kernel_layout, "ROWS_PER_THREAD_REFINE", 100)
     monkeypatch.setattr(kernel_layout, "ROWS_PER_THREAD_COVARIANCE", 100)
     monkeypatch.setattr(kernel_layout, "cores", lambda: 3)  # three parts, whatever the machine
@@ -426,7 +427,7 @@ def test_default_batch_split_across_threads_gives_the_same_bits(monkeypatch):
         )
     for k, v in whole.exterior_orientation.items():
         np.testing.assert_array_equal(split.exterior_orientation[k], v)
-    for k, v in whole.covariance.items():
+    for k, v in whole_covariance.items():
         np.testing.assert_array_equal(split.covariance[k], v)
         np.testing.assert_array_equal(np.concatenate([t.covariance[k] for t in thirds]), v)
 

@@ -61,7 +61,7 @@ class KernelCovariances(MutableMapping[str, FloatArray]):
     def _make(self, names: list[str]) -> None:
         """The values of ``names`` (not yet made), in one pass over the rows."""
         for name, a in kr.output_covariances(self._extra, names).items():
-            for rows, values in self._rows.get(name, ()):
+            for rows, values in self._rows.pop(name, ()):
                 a[rows] = values
             self._values[name] = a if self._lead is None else _reshaped(a, self._lead)
 
@@ -96,11 +96,25 @@ class KernelCovariances(MutableMapping[str, FloatArray]):
         del self._values[name]
         self._rows.pop(name, None)
 
+    def __contains__(self, name: object) -> bool:
+        """Whether ``name`` is a key, without making its value (Mapping's would)."""
+        return name in self._values
+
     def __iter__(self) -> Iterator[str]:
         return iter(self._values)
 
     def __len__(self) -> int:
         return len(self._values)
+
+    def copy(self) -> dict[str, FloatArray]:
+        """A plain dict of every value (all made), as ``dict.copy`` gives."""
+        return dict(self._all())
+
+    def __or__(self, other: Mapping[str, FloatArray]) -> dict[str, FloatArray]:
+        return dict(self._all()) | dict(other)
+
+    def __ror__(self, other: Mapping[str, FloatArray]) -> dict[str, FloatArray]:
+        return dict(other) | dict(self._all())
 
     def made(self) -> list[str]:
         """The names whose values exist (computed, or set)."""
@@ -119,9 +133,11 @@ class KernelCovariances(MutableMapping[str, FloatArray]):
 
     def shaped(self, lead: tuple[int, ...]) -> KernelCovariances:
         """The same covariances, each of shape (*lead, *shape) (made when first read)."""
-        out = KernelCovariances(self._extra, lead, self._rows)
-        for name, value in self._values.items():
-            out._values[name] = None if value is None else _reshaped(value, lead)
+        rows = {name: list(given) for name, given in self._rows.items()}
+        out = KernelCovariances(self._extra, lead, rows)
+        out._values = {
+            k: None if v is None else _reshaped(v, lead) for k, v in self._values.items()
+        }
         return out
 
     def __repr__(self) -> str:
