@@ -471,6 +471,43 @@ def test_a_range_moved_after_direct_frames_draws_their_traces_again(lab_server, 
     assert lab(page, "S.errors") == 0 and page.console_errors == []
 
 
+#: A label's text drawn directly ("t = 0 s" -> "t = 5 s"), then the x range moves: the
+#: Plotly.update of the range redraws the label from Plotly's calcdata (the first frame's
+#: text), and lab.js must write the new text again although it equals the last frame's.
+SCRIPTED_LABEL = """() => {
+  const frame = (x0, label, range) => ({caption: '', title: '', readouts: [], data: [
+      {type: 'scatter', mode: 'lines', x: [0, 1, 2].map(v => v + x0), y: [0, 1, 0]},
+      {type: 'scatter', mode: 'text', x: [1 + x0], y: [2], text: [label],
+       textposition: 'middle right'}],
+    layout: {height: 400, showlegend: false,
+             xaxis: {range: range, autorange: false}, yaxis: {range: [-1, 3], autorange: false}}});
+  const frames = [frame(0, 't = 0 s', [-1, 5]), frame(0.5, 't = 5 s', [-1, 5]),
+                  frame(0.5, 't = 5 s', [-1, 6])];
+  let n = 0;
+  const plain = window.fetch;
+  window.fetch = (url, options) => String(url).indexOf('/api/frame/') < 0 ? plain(url, options)
+    : Promise.resolve(new Response(JSON.stringify(frames[Math.min(n++, 2)]),
+                                   {headers: {'Content-Type': 'application/json'}}));
+}"""
+LABEL_TEXTS = """() => Array.from(document.querySelectorAll('#pg-graph g.textpoint > text')).map(
+  t => t.textContent)"""
+
+
+def test_a_range_moved_after_a_label_changed_text_directly_shows_the_new_text(lab_server, page):
+    open_sheet(page, lab_server.url, "/labdemo?_sel=kappa", "labdemo")
+    page.evaluate(NO_SYNC)
+    page.evaluate(SCRIPTED_LABEL)
+    page.mouse.click(5, 990)
+    texts = []
+    for _ in range(3):
+        page.keyboard.press("q")
+        page.wait_for_function(QUIET)
+        texts.append(page.evaluate(LABEL_TEXTS))
+    assert texts == [["t = 0 s"], ["t = 5 s"], ["t = 5 s"]], texts
+    assert lab(page, "S.rangesDirect") == 1, "the range move was not drawn as rangesDirect"
+    assert lab(page, "S.errors") == 0 and page.console_errors == []
+
+
 #: A figure with two layout images on fixed axes (0: below the traces, stretched, its
 #: source a red PNG; 1: above them, "contain", anchored at its centre, semi-transparent),
 #: drawn by Plotly; then what the direct path writes for the next frame: image 0 in

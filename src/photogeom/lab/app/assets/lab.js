@@ -541,6 +541,11 @@
     }
     return t.text;
   }
+  /* The texts labelWrites writes where the drawn ones differ: plain texts always (after a
+   * range move Plotly has drawn its own, older ones from calcdata), others when changed. */
+  function textsOf(t, old) {
+    return plainTexts(t) || (same(t.text, old.text) ? null : t.text);
+  }
   function sidesOnly(t, old) {
     if (t.mode !== "text" || old.mode !== "text") { return false; }
     if (!same(t.text, old.text) && (!plainTexts(t) || !plainTexts(old))) { return false; }
@@ -979,7 +984,7 @@
       return miss(k, "markers of styles by point that come or go, or none to copy");
     }
     if (mode.indexOf("text") >= 0 &&
-        !labelWrites(groups[0], pts, writes, sides(t), same(t.text, old.text) ? null : t.text)) {
+        !labelWrites(groups[0], pts, writes, sides(t), textsOf(t, old))) {
       return miss(k, "another number of labels");
     }
     return writes;
