@@ -367,15 +367,17 @@ TICKS = """() => {
 
 #: The display frames from the first repeat (the press plus the repeat delay) to the
 #: release, and the redraws in them. A display frame whose tick the page missed (its main
-#: thread still busy: Chromium then skips that requestAnimationFrame) counts too: each
-#: interval between ticks is that many display periods (the median interval).
+#: thread still busy: Chromium then skips that requestAnimationFrame) counts too: the
+#: frames are the window's length over the display's period, the median interval between
+#: the idle page's ticks before the press (a busy page's own ticks would slow with it).
 TICK_COUNT = """() => {
   const h = window.__hold, start = h.down + window.pgLab.repeatDelay;
   const inside = h.ticks.filter(t => t[0] >= start && t[0] <= h.up);
-  if (inside.length < 3) { return [0, 0]; }
-  const gaps = inside.slice(1).map((t, i) => t[0] - inside[i][0]);
-  const period = gaps.slice().sort((a, b) => a - b)[Math.floor(gaps.length / 2)];
-  const frames = gaps.reduce((n, g) => n + Math.max(1, Math.round(g / period)), 0);
+  const idle = h.ticks.filter(t => t[0] < h.down);
+  if (inside.length < 3 || idle.length < 6) { return [0, 0]; }
+  const gaps = idle.slice(1).map((t, i) => t[0] - idle[i][0]).sort((a, b) => a - b);
+  const period = gaps[Math.floor(gaps.length / 2)];
+  const frames = Math.round((inside[inside.length - 1][0] - inside[0][0]) / period);
   return [frames, inside[inside.length - 1][1] - inside[0][1]];
 }"""
 
@@ -386,6 +388,7 @@ def held_rate(page: Any, key: str) -> tuple[float, int, int]:
     frames0 = page.evaluate("window.pgLab.frames")
     page.evaluate("window.pgLab.drawTimes = []")
     page.evaluate(TICKS)
+    page.wait_for_timeout(300)  # idle ticks first: the display's own period
     held = hold(page, key, 2000)
     settle(page)
     ticks, redraws = page.evaluate(TICK_COUNT)
