@@ -426,19 +426,30 @@ def test_the_direct_path_refuses_what_it_cannot_draw(lab_server, page, kind, tra
 #: the x range only: Plotly.update of the range alone draws the axes and both traces from
 #: Plotly's calcdata (the first frame's), then lab.js writes both again from what the
 #: direct path drew (rangesDirect); the markup must be a fresh plot's to the digit.
-SCRIPTED_FRAMES = """() => {
-  const frame = (x0, x1, range) => ({caption: '', title: '', readouts: [], data: [
-      {type: 'scatter', mode: 'lines+markers', x: [0, 1, 2].map(v => v + x0), y: [0, 1, 0]},
-      {type: 'scatter', mode: 'lines', x: [0, 1, 2].map(v => v + x1), y: [1, 2, 1]}],
-    layout: {height: 400, showlegend: false,
-             xaxis: {range: range, autorange: false}, yaxis: {range: [-1, 3], autorange: false}}});
-  const frames = [frame(0, 0, [-1, 5]), frame(1, 1, [-1, 5]), frame(1, 1, [-1, 6])];
+def scripted(traces: str, frames: str) -> str:
+    """A script that answers the page's frame requests with three scripted frames, in turn
+    (the last one again after them): ``traces``, the data of ``frame(a, b, range)`` (a JS
+    expression), on fixed axes, the x range ``range``; ``frames``, the three calls."""
+    return f"""() => {{
+  const frame = (a, b, range) => ({{caption: '', title: '', readouts: [], data: {traces},
+    layout: {{height: 400, showlegend: false,
+             xaxis: {{range: range, autorange: false}},
+             yaxis: {{range: [-1, 3], autorange: false}}}}}});
+  const frames = [{frames}];
   let n = 0;
   const plain = window.fetch;
   window.fetch = (url, options) => String(url).indexOf('/api/frame/') < 0 ? plain(url, options)
     : Promise.resolve(new Response(JSON.stringify(frames[Math.min(n++, 2)]),
-                                   {headers: {'Content-Type': 'application/json'}}));
-}"""
+                                   {{headers: {{'Content-Type': 'application/json'}}}}));
+}}"""
+
+
+SCRIPTED_FRAMES = scripted(
+    """[
+      {type: 'scatter', mode: 'lines+markers', x: [0, 1, 2].map(v => v + a), y: [0, 1, 0]},
+      {type: 'scatter', mode: 'lines', x: [0, 1, 2].map(v => v + b), y: [1, 2, 1]}]""",
+    "frame(0, 0, [-1, 5]), frame(1, 1, [-1, 5]), frame(1, 1, [-1, 6])",
+)
 
 MARKUP = """() => Array.from(document.querySelectorAll('#pg-graph .scatterlayer > g.trace')).map(
   g => Array.from(g.querySelectorAll('path')).map(
@@ -474,21 +485,13 @@ def test_a_range_moved_after_direct_frames_draws_their_traces_again(lab_server, 
 #: A label's text drawn directly ("t = 0 s" -> "t = 5 s"), then the x range moves: the
 #: Plotly.update of the range redraws the label from Plotly's calcdata (the first frame's
 #: text), and lab.js must write the new text again although it equals the last frame's.
-SCRIPTED_LABEL = """() => {
-  const frame = (x0, label, range) => ({caption: '', title: '', readouts: [], data: [
-      {type: 'scatter', mode: 'lines', x: [0, 1, 2].map(v => v + x0), y: [0, 1, 0]},
-      {type: 'scatter', mode: 'text', x: [1 + x0], y: [2], text: [label],
-       textposition: 'middle right'}],
-    layout: {height: 400, showlegend: false,
-             xaxis: {range: range, autorange: false}, yaxis: {range: [-1, 3], autorange: false}}});
-  const frames = [frame(0, 't = 0 s', [-1, 5]), frame(0.5, 't = 5 s', [-1, 5]),
-                  frame(0.5, 't = 5 s', [-1, 6])];
-  let n = 0;
-  const plain = window.fetch;
-  window.fetch = (url, options) => String(url).indexOf('/api/frame/') < 0 ? plain(url, options)
-    : Promise.resolve(new Response(JSON.stringify(frames[Math.min(n++, 2)]),
-                                   {headers: {'Content-Type': 'application/json'}}));
-}"""
+SCRIPTED_LABEL = scripted(
+    """[
+      {type: 'scatter', mode: 'lines', x: [0, 1, 2].map(v => v + a), y: [0, 1, 0]},
+      {type: 'scatter', mode: 'text', x: [1 + a], y: [2], text: [b],
+       textposition: 'middle right'}]""",
+    "frame(0, 't = 0 s', [-1, 5]), frame(0.5, 't = 5 s', [-1, 5]), frame(0.5, 't = 5 s', [-1, 6])",
+)
 LABEL_TEXTS = """() => Array.from(document.querySelectorAll('#pg-graph g.textpoint > text')).map(
   t => t.textContent)"""
 
