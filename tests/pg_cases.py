@@ -82,3 +82,24 @@ def camera_frame(case: Case) -> np.ndarray:
         "nji,nkj->nki", case.rotation_matrix, case.object_points - case.projection_centre[:, None]
     )
     return p / np.linalg.norm(p[:, :1], axis=-1, keepdims=True)
+
+
+def numpy_refined_from(case: Case, xy: np.ndarray, table: np.ndarray, sigma: float):
+    """The numpy engine's refinement of ``case`` (rows ``xy``, measured with ``sigma``) from
+    the compiled kernel's direct solution ``table`` (n, N_OUT): the reference the compiled
+    refinement and its covariances are held to."""
+    from photogeom.parallelogram import _kernel_layout, refine_parallelogram
+
+    start = _kernel_layout.columns(table)
+    return refine_parallelogram(
+        xy,
+        case.focal_length,
+        estimate_focal=False,
+        shape="parallelogram",
+        initial_model_points=start["model_points"],
+        object_points=case.object_points,
+        initial_rotation=start["rotation_matrix"],
+        initial_centre=start["projection_centre"],
+        initial_scale=start["scale"],
+        sigma=np.full(len(xy), sigma),
+    )

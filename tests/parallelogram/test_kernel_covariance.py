@@ -7,11 +7,10 @@ import pickle
 
 import numpy as np
 
-from pg_cases import random_cases
+from pg_cases import numpy_refined_from, random_cases
 from photogeom import orient_parallelogram
 from photogeom.parallelogram import _kernel_layout as kl
 from photogeom.parallelogram import _kernel_refine as kr
-from photogeom.parallelogram import refine_parallelogram
 from photogeom.parallelogram._kernel_covariance import KernelCovariances
 
 SIGMA = 0.5
@@ -33,21 +32,9 @@ def test_covariances_are_made_when_first_read_and_equal_the_numpy_engine():
     assert list(cov) == list(kr.COVARIANCE_NAMES) and len(cov) == 6 and bool(cov)
     centre = cov["projection_centre"]
     assert cov.made() == ["projection_centre"] and cov["projection_centre"] is centre
-    start = kl.columns(  # the direct solution the refinement starts from
-        kl.run_kernel(xy, case.focal_length, np.full(len(xy), SIGMA), case.object_points).table
-    )
-    ref = refine_parallelogram(  # the numpy engine from there: its output covariances
-        xy,
-        case.focal_length,
-        estimate_focal=False,
-        shape="parallelogram",
-        initial_model_points=start["model_points"],
-        object_points=case.object_points,
-        initial_rotation=start["rotation_matrix"],
-        initial_centre=start["projection_centre"],
-        initial_scale=start["scale"],
-        sigma=np.full(len(xy), SIGMA),
-    )
+    # the numpy engine from the direct solution the refinement starts from
+    table = kl.run_kernel(xy, case.focal_length, np.full(len(xy), SIGMA), case.object_points).table
+    ref = numpy_refined_from(case, xy, table, SIGMA)
     for name in kr.COVARIANCE_NAMES:
         a, b = cov[name].reshape(len(xy), -1), ref.covariance[name].reshape(len(xy), -1)
         scale = np.maximum(np.abs(b).max(axis=-1), 1e-300)

@@ -11,11 +11,11 @@ import pytest
 import photogeom.parallelogram._kernel_layout as kernel_layout
 import photogeom.parallelogram._orient as orient_module
 import photogeom.parallelogram._refine_stage as refine_stage_module
-from pg_cases import random_cases
+from pg_cases import numpy_refined_from, random_cases
 from photogeom import DegenerateConfigurationError, orient_parallelogram
 from photogeom.core.camera import FrameCamera, exterior_from_opencv, opencv_from_exterior
 from photogeom.core.rotation import matrix_from_rotvec, opk_from_matrix
-from photogeom.parallelogram import _direct, refine_parallelogram
+from photogeom.parallelogram import _direct
 from photogeom.parallelogram import _kernel_refine as kr
 
 SIGMA = 0.5
@@ -40,19 +40,7 @@ def _direct_table(case, xy):
 
 
 def _numpy_reference(case, xy, table):
-    cols = kernel_layout.columns(table)
-    return refine_parallelogram(
-        xy,
-        case.focal_length,
-        estimate_focal=False,
-        shape="parallelogram",
-        initial_model_points=cols["model_points"],
-        object_points=case.object_points,
-        initial_rotation=cols["rotation_matrix"],
-        initial_centre=cols["projection_centre"],
-        initial_scale=cols["scale"],
-        sigma=np.full(len(xy), SIGMA),
-    )
+    return numpy_refined_from(case, xy, table, SIGMA)
 
 
 def _close(a, b, rtol, rows=None):

@@ -462,16 +462,28 @@ FRESH = """async () => {
 }"""
 
 
-def test_a_range_moved_after_direct_frames_draws_their_traces_again(lab_server, page):
-    open_sheet(page, lab_server.url, "/labdemo?_sel=kappa", "labdemo")
+def play_scripted(page: Any, url: str, script: str, probe: Any) -> list[Any]:
+    """Open labdemo with ``script``'s frames answering its requests (no sync), press Q
+    for each of the three frames, and give ``probe(page)`` after each is drawn."""
+    open_sheet(page, url, "/labdemo?_sel=kappa", "labdemo")
     page.evaluate(NO_SYNC)
-    page.evaluate(SCRIPTED_FRAMES)
+    page.evaluate(script)
     page.mouse.click(5, 990)
-    counts = []
+    seen = []
     for _ in range(3):
         page.keyboard.press("q")
         page.wait_for_function(QUIET)
-        counts.append(lab(page, "[S.reacts, S.directs, S.rangesMoved]"))
+        seen.append(probe(page))
+    return seen
+
+
+def test_a_range_moved_after_direct_frames_draws_their_traces_again(lab_server, page):
+    counts = play_scripted(
+        page,
+        lab_server.url,
+        SCRIPTED_FRAMES,
+        lambda p: lab(p, "[S.reacts, S.directs, S.rangesMoved]"),
+    )
     reacts, directs, ranges = counts[0]
     assert counts[1] == [reacts, directs + 1, ranges], f"frame 2 not drawn directly: {counts}"
     assert counts[2] == [reacts, directs + 1, ranges + 1], f"frame 3 not a range move: {counts}"
@@ -497,15 +509,7 @@ LABEL_TEXTS = """() => Array.from(document.querySelectorAll('#pg-graph g.textpoi
 
 
 def test_a_range_moved_after_a_label_changed_text_directly_shows_the_new_text(lab_server, page):
-    open_sheet(page, lab_server.url, "/labdemo?_sel=kappa", "labdemo")
-    page.evaluate(NO_SYNC)
-    page.evaluate(SCRIPTED_LABEL)
-    page.mouse.click(5, 990)
-    texts = []
-    for _ in range(3):
-        page.keyboard.press("q")
-        page.wait_for_function(QUIET)
-        texts.append(page.evaluate(LABEL_TEXTS))
+    texts = play_scripted(page, lab_server.url, SCRIPTED_LABEL, lambda p: p.evaluate(LABEL_TEXTS))
     assert texts == [["t = 0 s"], ["t = 5 s"], ["t = 5 s"]], texts
     assert lab(page, "S.rangesDirect") == 1, "the range move was not drawn as rangesDirect"
     assert lab(page, "S.errors") == 0 and page.console_errors == []
