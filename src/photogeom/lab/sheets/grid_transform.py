@@ -204,7 +204,6 @@ def _transform_panel(t: PlaneTransform, size: int) -> Panel:
     hi = np.where(wide, start + MAX_GRID - 1, hi)
     # the output pixels fill the window, so their number stays while the window does
     grid = _grid_lines(int(lo[0]), int(hi[0]), int(lo[1]), int(hi[1]))
-    pad = 0.0
     items = (
         Polyline(grid, Style(color="#9aa7b5", width=0.8), "output pixels"),
         Polyline(outline, Style(color="#d62728", width=1.2, dash="dash"), "input image border"),
@@ -226,8 +225,8 @@ def _transform_panel(t: PlaneTransform, size: int) -> Panel:
         items=items,
         x_label="x [output pixels]",
         y_label="y [output px], down",
-        x_range=(lo[0] - 0.5 - pad, hi[0] + 0.5 + pad),
-        y_range=(hi[1] + 0.5 + pad, lo[1] - 0.5 - pad),  # reversed: rows run downwards
+        x_range=(lo[0] - 0.5, hi[0] + 0.5),  # the window's outer pixel boundaries
+        y_range=(hi[1] + 0.5, lo[1] - 0.5),  # reversed: rows run downwards
     )
 
 
