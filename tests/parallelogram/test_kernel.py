@@ -176,7 +176,7 @@ def test_kernel_adjustment_equals_impose_rectangle():
     case, xy = _noisy(10, 300, rectangle=True)
     c = case.focal_length
     out, codes, adjusted = _solve(xy, c, impose=True)
-    acc = out[:, _direct.OUT_ACCEPTED] == 1.0
+    acc = out[:, _direct.OUT_P_VALUE] >= 0.05  # the test's acceptance (alpha 0.05)
     assert np.all(codes == _direct.CODE_OK) and 250 < acc.sum() < 300
     np.testing.assert_array_equal(out[:, _direct.OUT_IMPOSED] == 1.0, acc)
     np.testing.assert_allclose(

@@ -1,7 +1,9 @@
 """The parts of the compiled kernel (photogeom.parallelogram._direct) that make a large batch
-cheap: the object frame kept from one row to the next when the object points repeat, the
-written-out atan2 and asin of omega, phi, kappa and of the angle of eq. (18), and the one
-pass over the rows that finds the overflowed solutions (``finite_rows``)."""
+cheap: the object frame kept from one row to the next when the object points repeat (and
+spread over the lanes of a whole block of such rows), the written-out atan2 of the angle of
+eq. (18), the one pass over the rows that finds the overflowed solutions (``finite_rows``);
+and what the kernel leaves out, made when first read: omega, phi, kappa of its rotation and
+the test's acceptance."""
 
 import itertools
 
@@ -11,7 +13,6 @@ import pytest
 import photogeom.parallelogram._kernel_layout as kl
 from pg_cases import random_cases
 from photogeom.core.quadrilateral import COLLINEAR_TOLERANCE
-from photogeom.core.rotation import opk_from_matrix
 from photogeom.parallelogram import _direct
 
 
@@ -28,17 +29,22 @@ def test_rows_repeating_their_object_points_give_the_bits_of_each_row_alone():
     it gets when solved alone with its points shared (stride 0): the frame kept from the
     row before is that of the same twelve numbers, never that of other points."""
     rng = np.random.default_rng(3)
-    case = random_cases(rng, 60, rectangle=False)
+    n = 101  # the last block of the kernel's 8 lanes is not whole
+    case = random_cases(rng, n, rectangle=False)
     xy = case.photo_points + rng.normal(0.0, 0.3, case.photo_points.shape)
-    obj = case.object_points.reshape(60, 12).copy()
+    obj = case.object_points.reshape(n, 12).copy()
     obj[10:20] = obj[10]  # a run
     obj[21:25] = obj[10]  # the same points again after a break
     obj[40:44] = obj[40] * 1.5  # scaled: other numbers, the same shape
     obj[44] = obj[40]  # the points of the row before the run
     obj[30] = np.nan  # unknown points in the middle of a run: the general step 2
     obj[31] = obj[29]
+    obj[60:101] = obj[60]  # whole blocks of one set of points: the lanes kept from the cache
+    xy[77] = [[0.0, 0.0], [1.0, 0.0], [2.0, 0.0], [3.0, 0.0]]  # a refused row in such a block
+    obj[85] = obj[60] * 2.0  # other points in one, then the run again
     table, codes = _solve(xy, case.focal_length, obj, 12)
-    for i in range(60):
+    assert codes[77] == kl.CODE_QUADRILATERAL
+    for i in range(n):
         alone, code = _solve(xy[i : i + 1], case.focal_length[i : i + 1], obj[i].copy(), 0)
         assert codes[i] == code[0]
         np.testing.assert_array_equal(table[i], alone[0])  # NaN where NaN, every bit equal
@@ -46,31 +52,29 @@ def test_rows_repeating_their_object_points_give_the_bits_of_each_row_alone():
     assert np.all(np.isfinite(table[31]))
 
 
-def test_omega_phi_kappa_and_the_angle_agree_with_numpy_to_rounding():
-    """The kernel's own atan2 and asin (Cephes' rational approximation, no library call):
-    omega, phi, kappa of its rotation as opk_from_matrix gives them, and the angle of
-    eq. (18) as arctan2 of its two parts, to a few units in the last place."""
+def test_the_angle_agrees_with_numpy_to_rounding():
+    """The kernel's own atan2 (Cephes' rational approximation, no library call): the angle
+    of eq. (18) as arctan2 of its two parts, to a few units in the last place."""
     rng = np.random.default_rng(8)
     case = random_cases(rng, 3000, rectangle=False)
     xy = case.photo_points + rng.normal(0.0, 0.3, case.photo_points.shape)
     table, codes = _solve(xy, case.focal_length, case.object_points.reshape(-1, 12), 12)
     assert np.mean(codes == 0) > 0.99
     table = table[codes == 0]
-    R = kl.column(table, "rotation_matrix")
-    opk = kl.column(table, "omega_phi_kappa_deg")
-    np.testing.assert_allclose(opk, np.degrees(opk_from_matrix(R)), rtol=0, atol=1e-12)
     m = kl.column(table, "model_points")
     u, v = m[:, 1] - m[:, 0], m[:, 3] - m[:, 0]
     angle = np.arctan2(np.linalg.norm(np.cross(u, v), axis=-1), np.sum(u * v, -1))
     np.testing.assert_allclose(kl.column(table, "angle_deg"), np.degrees(angle), rtol=1e-14)
 
 
-def test_opk_near_the_gimbal_lock_and_at_kappa_180_matches_numpy():
-    """Views with phi near +-90 degrees (omega and kappa hardly separable) and kappa near
-    180 degrees (atan2 at the sign change of its first argument): the kernel's omega, phi,
-    kappa of its rotation as opk_from_matrix gives them."""
+def test_the_angles_a_batch_reads_are_those_of_its_rotations():
+    """omega, phi, kappa are not in the kernel's rows: the result makes them from its
+    rotations when first read, near the gimbal lock (phi near +-90 degrees) and at kappa
+    180 degrees too, NaN for a failed row; the camera block reads the same array, and the
+    acceptance of the test is p >= alpha, made when read."""
     from photogeom.core.camera import FrameCamera
     from photogeom.core.rotation import matrix_from_opk
+    from photogeom.parallelogram import orient_parallelogram
 
     P = np.array([[0.0, 0, 0], [4, 0, 0], [4, 3, 0], [0, 3, 0]])
     opk = np.radians(
@@ -79,12 +83,22 @@ def test_opk_near_the_gimbal_lock_and_at_kappa_180_matches_numpy():
     R = matrix_from_opk(opk)
     X0 = P.mean(axis=0) + 10.0 * R[:, :, 2]
     xy = np.stack([FrameCamera(1000.0, x0, r).project(P) for x0, r in zip(X0, R, strict=True)])
-    table, codes = _solve(xy, np.full(4, 1000.0), P.reshape(12).copy(), 0)
-    assert np.all(codes == 0)
-    Rk = kl.column(table, "rotation_matrix")
-    np.testing.assert_allclose(Rk, R, atol=1e-9)  # the views are what they claim
-    got = kl.column(table, "omega_phi_kappa_deg")
-    np.testing.assert_allclose(got, np.degrees(opk_from_matrix(Rk)), rtol=0, atol=1e-9)
+    xy = np.concatenate([xy, [[[0.0, 0.0], [1.0, 0.0], [2.0, 0.0], [3.0, 0.0]]]])  # a bad row
+    res = orient_parallelogram(
+        xy, frame="photo", focal_length=1000.0, object_points=P, refine=False, errors="status"
+    )
+    eo = res.exterior_orientation
+    assert "omega_phi_kappa_deg" not in eo.__dict__  # not made yet
+    assert list(eo) == ["projection_centre", "rotation_matrix", "omega_phi_kappa_deg", "scale"]
+    got = eo["omega_phi_kappa_deg"]
+    assert got is eo.omega_phi_kappa_deg is res.camera["omega_phi_kappa_deg"]  # made once
+    np.testing.assert_allclose(eo.rotation_matrix[:4], R, atol=1e-9)
+    np.testing.assert_allclose(matrix_from_opk(np.radians(got[:4])), R, atol=1e-9)
+    np.testing.assert_allclose(got[2:4], np.degrees(opk[2:]), atol=1e-6)  # away from the lock
+    assert np.all(np.isnan(got[4])) and res.status[4] == "degenerate"
+    test = res.rectangularity
+    np.testing.assert_array_equal(test.accepted, test.p_value >= 0.05)
+    assert not test.accepted[4]
 
 
 def test_finite_rows_looks_at_its_columns_only():

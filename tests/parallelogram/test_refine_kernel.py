@@ -14,7 +14,7 @@ import photogeom.parallelogram._refine_stage as refine_stage_module
 from pg_cases import numpy_refined_from, random_cases
 from photogeom import DegenerateConfigurationError, orient_parallelogram
 from photogeom.core.camera import FrameCamera, exterior_from_opencv, opencv_from_exterior
-from photogeom.core.rotation import matrix_from_rotvec, opk_from_matrix
+from photogeom.core.rotation import matrix_from_rotvec
 from photogeom.parallelogram import _direct
 from photogeom.parallelogram import _kernel_refine as kr
 
@@ -74,7 +74,6 @@ def test_compiled_refinement_equals_the_numpy_engine(rectangle, min_tilt, max_ti
         _close(t[name], getattr(ref, name), 1e-10)
     _close(t["width_height_ratio"], ref.width_height_ratio, 1e-10)
     _close(t["angle_deg"], ref.angle_deg, 1e-10)
-    _close(t["omega_phi_kappa_deg"], np.degrees(opk_from_matrix(ref.rotation_matrix)), 1e-10)
     np.testing.assert_array_equal(e["iterations"], ref.iterations)
     for name in ("model_points", "distances", "projection_centre"):
         _close(e[name], ref.covariance[name], 1e-10)

@@ -190,7 +190,7 @@ def test_the_result_made_on_first_access_behaves_as_any_other():
     assert replaced.to_json() == out | {"focal_length_source": "rectangle"}
     assert "_pending" not in vars(replaced)  # every field given to __init__
     text = repr(_one())
-    assert text.startswith("OrientationResult(distances=array([") and "camera={" in text
+    assert text.startswith("OrientationResult(distances=array([") and "camera=PoseCamera({" in text
     assert all(hasattr(res, f.name) for f in dataclasses.fields(res))
     assert OrientationResult.second_solution is None  # a default, read on the class
     with pytest.raises(AttributeError):

@@ -112,18 +112,23 @@ def _det3(R: FloatArray) -> float:
     return a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
 
 
-def opk_from_matrix(R: ArrayLike) -> FloatArray:
+def opk_from_matrix(R: ArrayLike, *, check: bool = True) -> FloatArray:
     """omega, phi, kappa in radians, shape (..., 3), from ``R`` (inverse of matrix_from_opk).
 
-    phi is in [-pi/2, pi/2]; at phi = +-pi/2 (gimbal lock) kappa is set to 0.
+    phi is in [-pi/2, pi/2]; at phi = +-pi/2 (gimbal lock) kappa is set to 0. ``check=False``
+    skips the test that ``R`` is a rotation (for rotations made by a solver, a batch of which
+    costs more to test than to convert); a NaN matrix gives NaN angles.
 
     Examples
     --------
+    >>> import numpy as np
     >>> from photogeom.core.rotation import matrix_from_opk, opk_from_matrix
     >>> opk_from_matrix(matrix_from_opk([0.1, -0.2, 0.3])).round(12)
     array([ 0.1, -0.2,  0.3])
+    >>> opk_from_matrix(np.full((3, 3), np.nan), check=False)
+    array([nan, nan, nan])
     """
-    R = check_rotation_matrix(R)
+    R = check_rotation_matrix(R) if check else np.asarray(R, dtype=np.float64)
     phi = np.arcsin(np.clip(R[..., 0, 2], -1.0, 1.0))
     omega = np.arctan2(-R[..., 1, 2], R[..., 2, 2])
     kappa = np.arctan2(-R[..., 0, 1], R[..., 0, 0])

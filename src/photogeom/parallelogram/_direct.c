@@ -16,8 +16,12 @@
  *      width/height ratio of eq. (17) and the angle of eq. (18);
  *   5. step 2 with four known object points: the linear Cayley solution of eqs. (23)-(26)
  *      with the scale of eq. (22) iterated (Aitken-accelerated), after the pre-rotation by
- *      180 degrees that keeps the Cayley form away from its singularity (cayley_similarity);
- *   6. omega, phi, kappa of the rotation.
+ *      180 degrees that keeps the Cayley form away from its singularity (cayley_similarity).
+ *
+ * What follows from these outputs alone is not written: omega, phi, kappa are computed from
+ * the rotation when the result's are first read (_result.ExteriorOrientationResult), and
+ * the test's acceptance is p >= alpha. The output row is 34 numbers, not 38: a batch of
+ * 100,000 touches 3 MB less of fresh memory and skips three arctangents a problem.
  *
  * The problems go through in blocks of L. Each stage is a loop over the L lanes of a block
  * whose body is the formula for one problem, written without branches (a condition is a
@@ -62,7 +66,7 @@
 /* The stages of a block: always inlined, so that each clone of solve_block compiles them
  * for its own instruction set. */
 #define STAGE static inline __attribute__((always_inline))
-/* The per-lane arithmetic the stages call (atan2, asin, the angles of a rotation): always
+/* The per-lane arithmetic the stages call (atan2, asin): always
  * inlined too. As plain `static inline` gcc stopped inlining them into solve_block once the
  * refinement's lanes called them as well, and the direct batch lost its vectorised loops
  * (21 -> 33 ms for 100,000 problems on one core). */
@@ -112,17 +116,15 @@ LANE_MATH double arcsin(double s) { return arctan2(s, sqrt((1.0 - s) * (1.0 + s)
 enum {
     OUT_STATISTIC = 0, /* eq. (20): |z| */
     OUT_P_VALUE = 1,
-    OUT_ACCEPTED = 2,   /* 1.0 where p >= alpha */
-    OUT_IMPOSED = 3,    /* 1.0 where the right angle was imposed on the corners */
-    OUT_DISTANCES = 4,  /* 4 */
-    OUT_MODEL = 8,      /* 12: X, Y, Z of P1..P4 */
-    OUT_RATIO = 20,
-    OUT_ANGLE_DEG = 21,
-    OUT_ROTATION = 22,  /* 9, row-major, photo frame to object space */
-    OUT_CENTRE = 31,    /* 3 */
-    OUT_SCALE = 34,
-    OUT_OPK_DEG = 35,   /* 3 */
-    N_OUT = 38
+    OUT_IMPOSED = 2,    /* 1.0 where the right angle was imposed on the corners */
+    OUT_DISTANCES = 3,  /* 4 */
+    OUT_MODEL = 7,      /* 12: X, Y, Z of P1..P4 */
+    OUT_RATIO = 19,
+    OUT_ANGLE_DEG = 20,
+    OUT_ROTATION = 21,  /* 9, row-major, photo frame to object space */
+    OUT_CENTRE = 30,    /* 3 */
+    OUT_SCALE = 33,
+    N_OUT = 34
 };
 
 enum {
@@ -205,19 +207,6 @@ static void object_frame(const double obj[12], ObjectFrame *F) {
     for (int i = 1; i < 4; i++) F->bb += dot3(F->b[i], F->b[i]);
     edge_frame(obj, F->E);
     F->bad = collinear(obj) || !isfinite(F->E[0][0] + F->E[1][1] + F->E[2][2]);
-}
-
-/* rotation.opk_from_matrix in degrees, for a rotation by construction */
-LANE_MATH void opk_degrees(const double R[9], double out[3]) {
-    const double deg = 180.0 / M_PI;
-    double phi = arcsin(R[2] < -1.0 ? -1.0 : R[2] > 1.0 ? 1.0 : R[2]);
-    int lock = sqrt(R[0] * R[0] + R[1] * R[1]) < 1e-12; /* gimbal lock */
-    /* the arguments selected, not the angles: one arctan2 for omega in every lane */
-    double omega = arctan2(lock ? R[7] : -R[5], lock ? R[4] : R[8]);
-    double kappa = lock ? 0.0 : arctan2(-R[1], R[0]);
-    out[0] = omega * deg;
-    out[1] = phi * deg;
-    out[2] = kappa * deg;
 }
 
 /* ============================================================ a block of L lanes */
@@ -744,11 +733,16 @@ static inline void stream_done(void) {}
 
 /* The object frame of the last per-problem object points met (a batch often repeats the
  * same points row after row): object_frame is a function of the twelve numbers alone, so a
- * row with bit-identical points reuses it and gets the same result. One per thread. */
+ * row with bit-identical points reuses it and gets the same result. A whole block of such
+ * rows takes the frame already spread over the lanes (lanes) instead of copying it into
+ * each lane (8 % of a batch of 100,000 with the same points in every row). One per thread;
+ * its key is always finite (a frame is made for known points only). */
 typedef struct {
     double key[12];
     ObjectFrame frame;
     int valid;
+    ObjectLanes lanes; /* the frame in every lane, made when a block first needs it */
+    int lanes_valid;
 } FrameCache;
 
 static const ObjectFrame *cached_frame(const double *obj, FrameCache *cache) {
@@ -756,6 +750,7 @@ static const ObjectFrame *cached_frame(const double *obj, FrameCache *cache) {
         memcpy(cache->key, obj, sizeof cache->key);
         object_frame(obj, &cache->frame);
         cache->valid = 1;
+        cache->lanes_valid = 0;
     }
     return &cache->frame;
 }
@@ -795,7 +790,7 @@ static void solve_block(const Batch *B, FrameCache *cache, Py_ssize_t first, int
         for (int j = 0; j < m; j++) {
             double *o = B->out + (first + j) * N_OUT;
             for (int k = 0; k < N_OUT; k++) o[k] = NAN;
-            o[OUT_ACCEPTED] = o[OUT_IMPOSED] = 0.0;
+            o[OUT_IMPOSED] = 0.0;
             if (B->adjusted)
                 for (int k = 0; k < 8; k++) B->adjusted[8 * (first + j) + k] = NAN;
             B->codes[first + j] = (signed char)code[j];
@@ -862,11 +857,26 @@ static void solve_block(const Batch *B, FrameCache *cache, Py_ssize_t first, int
     if (B->has_obj) {
         ObjectLanes own;
         const ObjectLanes *F = &B->shared_lanes;
-        for (int j = 0; j < L; j++) {
+        /* a whole block whose rows repeat the cached points and passed step 1: its lanes */
+        int cached = B->obj_stride && m == L && cache->valid && !cache->frame.bad;
+        for (int j = 0; cached && j < L; j++)
+            cached = stepped1[j] &&
+                     memcmp(cache->key, B->obj + 12 * (first + j), sizeof cache->key) == 0;
+        if (cached) {
+            if (!cache->lanes_valid) {
+                for (int j = 0; j < L; j++) lane_of_frame(&cache->frame, &cache->lanes, j);
+                cache->lanes_valid = 1;
+            }
+            F = &cache->lanes;
+            for (int j = 0; j < L; j++) todo2[j] = 1;
+            any2 = 1;
+        }
+        for (int j = 0; !cached && j < L; j++) {
             const ObjectFrame *frame = &B->filler; /* for the lanes without step 2 */
             int known = B->shared_known;
             if (B->obj_stride) {
-                const double *obj = B->obj + 12 * (first + j);
+                /* the lanes past the end of the batch (j >= m) read no points */
+                const double *obj = B->obj + 12 * (first + (j < m ? j : 0));
                 /* every coordinate finite, without a branch per coordinate */
                 int finite = 1;
 #pragma GCC unroll 12
@@ -907,20 +917,12 @@ static void solve_block(const Batch *B, FrameCache *cache, Py_ssize_t first, int
                                                          Rc[3 * k + 1][j] * T.mm[1][j] +
                                                          Rc[3 * k + 2][j] * T.mm[2][j]);
             }
-            double opk[3][L];
-            for (int j = 0; j < L; j++) {
-                double R[9], angles[3];
-                for (int k = 0; k < 9; k++) R[k] = Rc[k][j];
-                opk_degrees(R, angles);
-                for (int k = 0; k < 3; k++) opk[k][j] = angles[k];
-            }
             for (int j = 0; j < m; j++) {
                 if (!good2[j]) continue;
                 double *o = rows[j];
                 for (int k = 0; k < 9; k++) o[OUT_ROTATION + k] = Rc[k][j];
                 for (int k = 0; k < 3; k++) o[OUT_CENTRE + k] = X0[k][j];
                 o[OUT_SCALE] = lam[j];
-                for (int k = 0; k < 3; k++) o[OUT_OPK_DEG + k] = opk[k][j];
             }
         }
     }
@@ -929,7 +931,6 @@ static void solve_block(const Batch *B, FrameCache *cache, Py_ssize_t first, int
         double *o = rows[j];
         o[OUT_STATISTIC] = tested[j] ? z[j] : NAN;
         o[OUT_P_VALUE] = tested[j] ? p[j] : NAN;
-        o[OUT_ACCEPTED] = accepted[j];
         o[OUT_IMPOSED] = imposed[j];
         for (int k = 0; k < 4; k++) o[OUT_DISTANCES + k] = stepped1[j] ? dist[k][j] : NAN;
         for (int k = 0; k < 12; k++) o[OUT_MODEL + k] = stepped1[j] ? model[k][j] : NAN;
@@ -1880,12 +1881,9 @@ STAGE void lanes_refined_row(const Lanes *b, const double p[4][3][L], double out
         out[OUT_RATIO][j] = n1 / n2;
         /* acos(cos_a) as atan2(sin, cos) */
         out[OUT_ANGLE_DEG][j] = arctan2(sqrt((1.0 - cos_a) * (1.0 + cos_a)), cos_a) * deg;
-        double R[9], opk[3];
-        for (int k = 0; k < 9; k++) R[k] = out[OUT_ROTATION + k][j] = b->R[k / 3][k % 3][j];
+        for (int k = 0; k < 9; k++) out[OUT_ROTATION + k][j] = b->R[k / 3][k % 3][j];
         for (int k = 0; k < 3; k++) out[OUT_CENTRE + k][j] = b->X0[k][j];
         out[OUT_SCALE][j] = d1;
-        opk_degrees(R, opk);
-        for (int k = 0; k < 3; k++) out[OUT_OPK_DEG + k][j] = opk[k];
     }
 }
 
@@ -2379,11 +2377,10 @@ PyMODINIT_FUNC PyInit__direct(void) {
         long value;
     } constants[] = {
         {"OUT_STATISTIC", OUT_STATISTIC}, {"OUT_P_VALUE", OUT_P_VALUE},
-        {"OUT_ACCEPTED", OUT_ACCEPTED},   {"OUT_IMPOSED", OUT_IMPOSED},
-        {"OUT_DISTANCES", OUT_DISTANCES}, {"OUT_MODEL", OUT_MODEL},
-        {"OUT_RATIO", OUT_RATIO},         {"OUT_ANGLE_DEG", OUT_ANGLE_DEG},
-        {"OUT_ROTATION", OUT_ROTATION},   {"OUT_CENTRE", OUT_CENTRE},
-        {"OUT_SCALE", OUT_SCALE},         {"OUT_OPK_DEG", OUT_OPK_DEG},
+        {"OUT_IMPOSED", OUT_IMPOSED},     {"OUT_DISTANCES", OUT_DISTANCES},
+        {"OUT_MODEL", OUT_MODEL},         {"OUT_RATIO", OUT_RATIO},
+        {"OUT_ANGLE_DEG", OUT_ANGLE_DEG}, {"OUT_ROTATION", OUT_ROTATION},
+        {"OUT_CENTRE", OUT_CENTRE},       {"OUT_SCALE", OUT_SCALE},
         {"N_OUT", N_OUT},                 {"CODE_OK", CODE_OK},
         {"CODE_NOT_FINITE", CODE_NOT_FINITE}, {"CODE_QUADRILATERAL", CODE_QUADRILATERAL},
         {"CODE_FLAT_ANGLE", CODE_FLAT_ANGLE}, {"CODE_IMPOSE", CODE_IMPOSE},

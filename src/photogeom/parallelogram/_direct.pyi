@@ -4,7 +4,6 @@ from typing import Any
 
 OUT_STATISTIC: int
 OUT_P_VALUE: int
-OUT_ACCEPTED: int
 OUT_IMPOSED: int
 OUT_DISTANCES: int
 OUT_MODEL: int
@@ -13,7 +12,6 @@ OUT_ANGLE_DEG: int
 OUT_ROTATION: int
 OUT_CENTRE: int
 OUT_SCALE: int
-OUT_OPK_DEG: int
 N_OUT: int
 CODE_OK: int
 CODE_NOT_FINITE: int

@@ -27,7 +27,7 @@ from photogeom.parallelogram._single_result import single_result
 
 __all__ = ["EXTERIOR", "solve_single"]
 
-EXTERIOR = ("projection_centre", "rotation_matrix", "omega_phi_kappa_deg", "scale")
+EXTERIOR = ("projection_centre", "rotation_matrix", "scale")  # the angles: _result
 _SCALE = _direct.OUT_SCALE  # the column of the scale (NaN: no pose)
 _REFINE_ONE = array("b", [1])  # the refinement's "todo" of one problem (read only)
 _SCRATCH = threading.local()

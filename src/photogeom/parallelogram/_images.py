@@ -109,7 +109,7 @@ def _first_accepted(w: Work) -> NDArray[np.bool_]:
     if w.shape_test is not None:
         return np.asarray(w.shape_test["accepted"], dtype=bool) | np.isnan(w.shape_test["p_value"])
     if w.rectangularity is not None and w.inp.kind == "rectangle":
-        return np.asarray(w.rectangularity["accepted"], dtype=bool)
+        return np.asarray(w.rectangularity["p_value"] >= w.rectangularity["alpha"])
     return np.ones(w.n, dtype=bool)
 
 

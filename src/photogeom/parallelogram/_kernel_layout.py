@@ -5,9 +5,11 @@ The kernel solves, per problem, the validation of the corners, the rectangularit
 van den Heuvel (1997), eq. (20), the adjustment that imposes the right angle, step 1
 (distance ratios, eq. 4; the model, eq. 5; shape, eqs. 17-18) and step 2 (the Cayley
 similarity, eqs. 22-26). It writes one row of :data:`N_OUT` floats per problem; the columns
-are named in :data:`OUTPUT_COLUMNS`, from which every slice is computed. A problem it does
-not finish gets a code (``CODE_*``) naming the stage, and the general numpy functions give
-the result or the message.
+are named in :data:`OUTPUT_COLUMNS`, from which every slice is computed; what follows from
+them alone is not a column (omega, phi, kappa: from the rotation when first read, in
+``_result``; the test's acceptance: ``p_value >= alpha``). A problem it does not finish
+gets a code (``CODE_*``) naming the stage, and the general numpy functions give the result
+or the message.
 """
 
 from __future__ import annotations
@@ -55,7 +57,6 @@ __all__ = [
 OUTPUT_COLUMNS: tuple[tuple[str, tuple[int, ...], int], ...] = (
     ("statistic", (), _direct.OUT_STATISTIC),  # eq. (20): |z|
     ("p_value", (), _direct.OUT_P_VALUE),
-    ("accepted", (), _direct.OUT_ACCEPTED),  # 1.0 where p >= alpha
     ("imposed", (), _direct.OUT_IMPOSED),  # 1.0 where the right angle was imposed
     ("distances", (4,), _direct.OUT_DISTANCES),  # eq. (4), distances[0] == 1
     ("model_points", (4, 3), _direct.OUT_MODEL),  # eq. (5), |P1| == 1
@@ -64,7 +65,6 @@ OUTPUT_COLUMNS: tuple[tuple[str, tuple[int, ...], int], ...] = (
     ("rotation_matrix", (3, 3), _direct.OUT_ROTATION),  # eq. (24), row-major
     ("projection_centre", (3,), _direct.OUT_CENTRE),  # eq. (26)
     ("scale", (), _direct.OUT_SCALE),  # eq. (22)
-    ("omega_phi_kappa_deg", (3,), _direct.OUT_OPK_DEG),
 )
 
 

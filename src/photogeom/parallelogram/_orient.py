@@ -174,7 +174,7 @@ def _direct(w: Work) -> None:
     if rows.size:
         rows, res = batch.run(partial(_general_test, w, impose or w.impose_deferred), np.sort(rows))
         if rows.size:
-            for name in ("statistic", "p_value", "accepted", "imposed"):
+            for name in ("statistic", "p_value", "imposed"):  # accepted: p >= alpha
                 w.column(name)[rows] = res[name]
             if kernel.adjusted is not None:
                 kernel.adjusted[rows] = res["xy"]
@@ -192,15 +192,13 @@ def _rectangularity(w: Work) -> None:
     whose right angle it rejected."""
     if w.source != "given":
         return
-    accepted = w.column("accepted") == 1.0
-    w.rectangularity = {
+    w.rectangularity = {  # accepted: p >= alpha, made when read (RectangularityResult)
         "statistic": w.column("statistic"),
         "p_value": w.column("p_value"),
-        "accepted": accepted,
         "alpha": w.inp.alpha,
     }
     if w.inp.kind == "rectangle":
-        rows = np.flatnonzero(w.batch.ok & ~accepted)
+        rows = np.flatnonzero(w.batch.ok & ~(w.column("p_value") >= w.inp.alpha))
         alpha, p_values = w.inp.alpha, w.rectangularity["p_value"][rows].tolist()
         w.batch.warnings.add_rows(rows, _rejected_warnings(alpha, p_values))
 
@@ -225,7 +223,6 @@ def _general_step2(w: Work, idx: NDArray[np.intp]) -> dict[str, Any]:
         "projection_centre": res.projection_centre,
         "rotation_matrix": res.rotation_matrix,
         "scale": res.scale,
-        "omega_phi_kappa_deg": np.degrees(opk_from_matrix(res.rotation_matrix)),
     }
 
 
@@ -282,8 +279,7 @@ def _result(w: Work) -> OrientationResult:
             arr[bad] = np.nan
         if w.rectangularity is not None:
             for key in ("statistic", "p_value"):
-                w.rectangularity[key][bad] = np.nan
-            w.rectangularity["accepted"][bad] = False
+                w.rectangularity[key][bad] = np.nan  # and so not accepted
     for ro in w.relatives or ():
         for arr in ro.values():
             arr[~w.batch.ok] = np.nan
@@ -291,6 +287,7 @@ def _result(w: Work) -> OrientationResult:
         fine = ~np.isnan(R[:, 0, 0])
         if np.any(fine):
             ro["omega_phi_kappa_deg"][fine] = np.degrees(opk_from_matrix(R[fine]))
+    exterior = shaped_part(ExteriorOrientationResult, w.exterior, lead)
     return build_result(
         lead=lead,
         distances=shaped(v["distances"], lead),
@@ -300,7 +297,7 @@ def _result(w: Work) -> OrientationResult:
         focal_length=shaped(w.c, lead),
         focal_length_source=w.source,
         rectangularity=shaped_part(RectangularityResult, w.rectangularity, lead),
-        exterior_orientation=shaped_part(ExteriorOrientationResult, w.exterior, lead),
+        exterior_orientation=exterior,
         relative_orientation=shaped_part(RelativeOrientationResult, w.relative, lead),
         relative_orientations=None
         if w.relatives is None
@@ -310,7 +307,7 @@ def _result(w: Work) -> OrientationResult:
         covariance=shaped_covariances(w.covariance, lead),
         failures=w.batch.failures,
         warnings=w.batch.warnings,
-        **extra_outputs(w),
+        **extra_outputs(w, exterior),
     )
 
 

@@ -103,8 +103,7 @@ def _store(
     w.c[use] = sol.focal_length[sel]
     eo = w.exterior
     if eo is not None and sol.rotation_matrix is not None and sol.projection_centre is not None:
-        eo["rotation_matrix"][use] = sol.rotation_matrix[sel]
-        eo["omega_phi_kappa_deg"][use] = np.degrees(opk_from_matrix(sol.rotation_matrix[sel]))
+        eo["rotation_matrix"][use] = sol.rotation_matrix[sel]  # the angles follow it (_result)
         eo["projection_centre"][use] = sol.projection_centre[sel]
         if sol.scale is not None:
             eo["scale"][use] = sol.scale[sel]

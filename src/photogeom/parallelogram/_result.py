@@ -3,17 +3,16 @@
 :class:`OrientationResult` and its parts are frozen dataclasses named as the output JSON
 fields of ``photogeom orient``; arrays carry the leading dimensions of the problem(s).
 The parts (rectangularity test of van den Heuvel 1997, eq. 20; exterior orientation,
-eqs. 21-26; relative orientation, section 7; the second solution of the planar ambiguity)
-also read as mappings (``result.exterior_orientation["rotation_matrix"]``), as the JSON
-does. :func:`build_result` is the one place where a result is assembled, for one problem
+eqs. 21-26; relative orientation, section 7; the second solution of the planar ambiguity:
+``_result_parts``) also read as mappings (``result.exterior_orientation["rotation_matrix"]``),
+as the JSON does. :func:`build_result` is the one place where a result is assembled, for one problem
 and for a batch.
 """
 
 from __future__ import annotations
 
-import functools
 import math
-from collections.abc import Iterator, Mapping, MutableMapping
+from collections.abc import Mapping, MutableMapping
 from dataclasses import MISSING, dataclass, field, fields
 from typing import Any, Literal
 
@@ -25,6 +24,15 @@ from photogeom.core.validation import quote
 from photogeom.errors import InputError
 from photogeom.parallelogram._batch import warning_texts
 from photogeom.parallelogram._kernel_covariance import own_covariances
+from photogeom.parallelogram._result_parts import (
+    ExteriorOrientationResult,
+    Part,
+    PoseCamera,
+    RectangularityResult,
+    RelativeOrientationResult,
+    SecondSolution,
+    field_names,
+)
 from photogeom.parallelogram._shape_result import (
     EXTRA_FIELDS,
     ShapeTestResult,
@@ -36,6 +44,7 @@ __all__ = [
     "STATUS_CHOICES",
     "ExteriorOrientationResult",
     "OrientationResult",
+    "PoseCamera",
     "RectangularityResult",
     "RelativeOrientationResult",
     "SecondSolution",
@@ -53,168 +62,8 @@ Status = Literal["ok", "invalid_input", "degenerate"]
 STATUS_CHOICES: tuple[Status, ...] = ("ok", "invalid_input", "degenerate")
 
 
-@functools.cache
-def _field_names(kind: type) -> tuple[str, ...]:
-    return tuple(f.name for f in fields(kind))
-
-
-class _Part(Mapping[str, Any]):
-    """A frozen dataclass that also reads as a mapping of its (non-None) fields."""
-
-    __slots__ = ()
-
-    def _keys(self) -> tuple[str, ...]:
-        return tuple(k for k in _field_names(type(self)) if getattr(self, k) is not None)
-
-    def __getitem__(self, key: str) -> Any:
-        value = self.__dict__.get(key)  # the fields (a frozen dataclass holds nothing else)
-        if value is None:
-            raise KeyError(key)
-        return value
-
-    def __iter__(self) -> Iterator[str]:
-        return iter(self._keys())
-
-    def __len__(self) -> int:
-        return len(self._keys())
-
-
-@dataclass(frozen=True, eq=False)
-class RectangularityResult(_Part):
-    """The rectangularity test (van den Heuvel 1997, eq. 20) of each problem.
-
-    Attributes
-    ----------
-    statistic : ndarray, shape (...)
-        ``|z|``, the standardised misclosure of the right angle.
-    p_value : ndarray, shape (...)
-    accepted : ndarray of bool, shape (...)
-        ``p_value >= alpha``.
-    alpha : float
-        The significance level.
-
-    Examples
-    --------
-    >>> from photogeom.parallelogram import orient_parallelogram
-    >>> res = orient_parallelogram(
-    ...     [[-80, -60], [90, -50], [70, 70], [-60, 50]], frame="photo", focal_length=200.0,
-    ...     shape="rectangle", object_points=[[0, 0, 0], [4, 0, 0], [4, 3, 0], [0, 3, 0]])
-    >>> r = res.rectangularity
-    >>> bool(r.accepted), r.alpha, r["alpha"]
-    (False, 0.05, 0.05)
-    """
-
-    statistic: FloatArray
-    p_value: FloatArray
-    accepted: NDArray[np.bool_]
-    alpha: float
-
-
-@dataclass(frozen=True, eq=False)
-class ExteriorOrientationResult(_Part):
-    """The exterior orientation ``X - X0 = scale * R @ X_m`` (eq. 21) of each problem.
-
-    Attributes
-    ----------
-    projection_centre : ndarray, shape (..., 3)
-        X0, object units.
-    rotation_matrix : ndarray, shape (..., 3, 3)
-        R, photo frame to object space.
-    omega_phi_kappa_deg : ndarray, shape (..., 3)
-        The angles of R = R_omega R_phi R_kappa, degrees.
-    scale : ndarray, shape (...)
-        lambda, object units per model unit.
-
-    Examples
-    --------
-    >>> from photogeom.parallelogram import orient_parallelogram
-    >>> res = orient_parallelogram(
-    ...     [[-80, -60], [90, -50], [70, 70], [-60, 50]], frame="photo", focal_length=200.0,
-    ...     shape="rectangle", object_points=[[0, 0, 0], [4, 0, 0], [4, 3, 0], [0, 3, 0]])
-    >>> eo = res.exterior_orientation
-    >>> eo.rotation_matrix.shape, eo["projection_centre"].shape
-    ((3, 3), (3,))
-    """
-
-    projection_centre: FloatArray
-    rotation_matrix: FloatArray
-    omega_phi_kappa_deg: FloatArray
-    scale: FloatArray
-
-
-@dataclass(frozen=True, eq=False)
-class RelativeOrientationResult(_Part):
-    """The relative orientation of a second image (section 7) of each problem.
-
-    Attributes
-    ----------
-    rotation_matrix : ndarray, shape (..., 3, 3)
-        Camera 2 to camera 1.
-    base_direction : ndarray, shape (..., 3)
-        ``base / |base|``.
-    base : ndarray, shape (..., 3)
-        Projection centre 2 in the camera-1 frame, model-1 units (``|P1| = 1``).
-    scale_ratio : ndarray, shape (...)
-        lambda of eq. (28).
-    omega_phi_kappa_deg : ndarray, shape (..., 3)
-        The angles of rotation_matrix, degrees.
-    focal_length : ndarray, shape (...), or None
-        Of that image (in ``relative_orientations``: given, or estimated from it).
-
-    Examples
-    --------
-    >>> from photogeom.parallelogram import orient_parallelogram
-    >>> xy = [[-80, -60], [90, -50], [70, 70], [-60, 50]]
-    >>> xy2 = [[-70, -65], [95, -45], [80, 75], [-55, 48]]
-    >>> res = orient_parallelogram(xy, frame="photo", focal_length=200.0, refine=False,
-    ...                            second_image={"image_points": xy2, "focal_length": 200.0})
-    >>> ro = res.relative_orientation
-    >>> float(np.linalg.norm(ro.base_direction)), ro["rotation_matrix"].shape
-    (1.0, (3, 3))
-    """
-
-    rotation_matrix: FloatArray
-    base_direction: FloatArray
-    base: FloatArray
-    scale_ratio: FloatArray
-    omega_phi_kappa_deg: FloatArray
-    focal_length: FloatArray | None = None
-
-
-@dataclass(frozen=True, eq=False)
-class SecondSolution(_Part):
-    """The other solution of the two-fold planar ambiguity found by the refinement.
-
-    Attributes
-    ----------
-    model_points : ndarray, shape (..., 4, 3)
-        The corners of the other solution, photo camera frame, ``|P1| = 1``.
-    residual_rms : ndarray, shape (...)
-        Its RMS reprojection residual, image units.
-    found : ndarray of bool, shape (...)
-        Where a distinct second minimum was found (NaN outputs elsewhere).
-    rotation_matrix, projection_centre, omega_phi_kappa_deg : ndarray or None
-        Its pose, with object points.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> s = SecondSolution(np.zeros((4, 3)), np.array(0.1), np.array(True))
-    >>> sorted(s)
-    ['found', 'model_points', 'residual_rms']
-    """
-
-    model_points: FloatArray
-    residual_rms: FloatArray
-    found: NDArray[np.bool_]
-    rotation_matrix: FloatArray | None = None
-    projection_centre: FloatArray | None = None
-    omega_phi_kappa_deg: FloatArray | None = None
-
-
 _DEFAULTS: dict[type, dict[str, Any]] = {}  # filled below the classes
-
-_PARTS: dict[str, type[_Part]] = {
+_PARTS: dict[str, type[Part]] = {
     "rectangularity": RectangularityResult,
     "exterior_orientation": ExteriorOrientationResult,
     "relative_orientation": RelativeOrientationResult,
@@ -296,7 +145,7 @@ class OrientationResult:
     message: NDArray[np.str_]
     second_solution: SecondSolution | None = field(default=None)
     shape_test: ShapeTestResult | None = field(default=None)
-    camera: dict[str, FloatArray] | None = field(default=None)
+    camera: Mapping[str, FloatArray] | None = field(default=None)
     vanishing_points: FloatArray | None = field(default=None)
     line_residuals: dict[str, FloatArray] | None = field(default=None)
     relative_orientations: list[RelativeOrientationResult] | None = field(default=None)
@@ -418,13 +267,13 @@ def _extra_parts(data: Mapping[str, Any]) -> dict[str, Any]:
     return extra
 
 
-def _part_from_json(kind: type[_Part], part: Mapping[str, Any] | None) -> Any:
+def _part_from_json(kind: type[Part], part: Mapping[str, Any] | None) -> Any:
     """One part of the output JSON (a JSON object, or null) as its dataclass."""
     if part is None:
         return None
     if not isinstance(part, Mapping):
         raise InputError(f"result: expected a JSON object or null, got {quote(part)}")
-    names = _field_names(kind)
+    names = field_names(kind)
     values: dict[str, Any] = {k: _array(v) for k, v in part.items() if k in names}
     if kind is RectangularityResult:
         values["alpha"] = float(part["alpha"])
@@ -501,7 +350,7 @@ def shaped(a: NDArray[Any], lead: tuple[int, ...]) -> NDArray[Any]:
     return a.reshape((*lead, *a.shape[1:]))
 
 
-def shaped_part(kind: type[_Part], values: Mapping[str, Any] | None, lead: tuple[int, ...]) -> Any:
+def shaped_part(kind: type[Part], values: Mapping[str, Any] | None, lead: tuple[int, ...]) -> Any:
     """A part (RectangularityResult, ...) from n-first arrays, or None."""
     if values is None:
         return None

@@ -21,7 +21,6 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from photogeom._typing import FloatArray
-from photogeom.core.rotation import opk_from_matrix
 from photogeom.core.validation import quote
 from photogeom.errors import InputError
 
@@ -114,12 +113,4 @@ def scale_stage(w: Work) -> None:
     if good.size:
         objects[good], X0[good], R[good], lam[good] = plane_frame_pose(model[good], known)
     w.plane_objects = objects
-    opk = np.full((w.n, 3), np.nan)
-    if good.size:
-        opk[good] = np.degrees(opk_from_matrix(R[good]))
-    w.exterior = {
-        "projection_centre": X0,
-        "rotation_matrix": R,
-        "omega_phi_kappa_deg": opk,
-        "scale": lam,
-    }
+    w.exterior = {"projection_centre": X0, "rotation_matrix": R, "scale": lam}  # angles: _result

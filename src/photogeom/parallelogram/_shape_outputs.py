@@ -14,7 +14,6 @@ differences (step 1e-6 of the image size) through adjustment and steps.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import replace
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -24,7 +23,7 @@ from photogeom._typing import FloatArray
 from photogeom.core.rotation import opk_from_matrix
 from photogeom.errors import PhotogeomError
 from photogeom.parallelogram._problem import Problem
-from photogeom.parallelogram._result import OrientationResult, shaped
+from photogeom.parallelogram._result import ExteriorOrientationResult, PoseCamera, shaped
 from photogeom.parallelogram._shape_lines import residuals_of, vanishing_points_pixel
 from photogeom.parallelogram._shape_result import ShapeTestResult
 from photogeom.parallelogram._shape_stage import adjust_rows, uses_objects
@@ -45,35 +44,21 @@ __all__ = ["camera_block", "extra_outputs", "shape_covariance_stage"]
 _STEP = 1e-6
 
 
-def camera_block(
-    inp: Problem, focal_length: FloatArray, exterior: Mapping[str, FloatArray] | None
-) -> dict[str, FloatArray] | None:
-    """The camera of each problem where a pose exists (arrays of the exterior's shape)."""
-    if exterior is None:
-        return None
-    cam = {
-        "focal_length": focal_length,
-        "projection_centre": exterior["projection_centre"],
-        "rotation_matrix": exterior["rotation_matrix"],
-        "omega_phi_kappa_deg": exterior["omega_phi_kappa_deg"],
-    }
+def camera_block(inp: Problem, focal_length: FloatArray, exterior: Mapping[str, Any]) -> PoseCamera:
+    """The camera of each problem where a pose exists (arrays of the exterior's shape): the
+    focal length, the principal point of pixel input, and the pose read from ``exterior``
+    (the result's part, whose angles are made when first read)."""
+    own = {"focal_length": focal_length}
     if inp.frame == "pixel" and inp.principal_point is not None:
         pp = np.asarray(inp.principal_point, dtype=np.float64)
         lead = np.shape(focal_length)
-        cam["principal_point"] = np.array(np.broadcast_to(pp, (*lead, 2)))
-    return cam
+        own["principal_point"] = np.array(np.broadcast_to(pp, (*lead, 2)))
+    return PoseCamera(own, exterior)
 
 
-def with_camera(result: OrientationResult, inp: Problem) -> OrientationResult:
-    """``result`` (of the one-kernel-call path) with its camera block."""
-    if result.exterior_orientation is None:
-        return result
-    cam = camera_block(inp, result.focal_length, result.exterior_orientation)
-    return replace(result, camera=cam)
-
-
-def extra_outputs(w: Work) -> dict[str, Any]:
-    """The optional result fields of the batch ``w``, shaped to its leading dimensions."""
+def extra_outputs(w: Work, exterior: ExteriorOrientationResult | None) -> dict[str, Any]:
+    """The optional result fields of the batch ``w``, shaped to its leading dimensions; the
+    camera block from the result's ``exterior`` orientation."""
     lead = w.batch.shape
     out: dict[str, Any] = {}
     t = w.shape_test
@@ -104,8 +89,7 @@ def extra_outputs(w: Work) -> dict[str, Any]:
         objects = w.plane_objects
         objects[~w.batch.ok] = np.nan
         out["object_points"] = shaped(objects, lead)
-    if w.exterior is not None:
-        exterior = {k: shaped(v, lead) for k, v in w.exterior.items()}
+    if exterior is not None:
         out["camera"] = camera_block(w.inp, shaped(w.c, lead), exterior)
     return out
 

@@ -24,6 +24,7 @@ from photogeom.parallelogram import _kernel_refine as kr
 from photogeom.parallelogram._result import (
     ExteriorOrientationResult,
     OrientationResult,
+    PoseCamera,
     RectangularityResult,
     SecondSolution,
     construct,
@@ -44,8 +45,8 @@ def _where(name: str) -> slice | tuple[int, Any]:
 
 
 _CENTRE, _ROTATION = _where("projection_centre"), _where("rotation_matrix")
-_OPK, _SCALE = _where("omega_phi_kappa_deg"), _where("scale")
-_RECTANGULARITY = ("statistic", "p_value", "accepted")
+_SCALE = _where("scale")
+_RECTANGULARITY = ("statistic", "p_value")
 #: the fields of SecondSolution and the refinement's columns they are read from
 _SECOND = ("model_points", "rotation_matrix", "projection_centre", "residual_rms")
 _SECOND_COLUMNS = (*(f"second_{k}" for k in _SECOND), "second_omega_phi_kappa_deg")
@@ -66,9 +67,9 @@ class PendingFields(NamedTuple):
 
 
 def _rectangularity(p: PendingFields, _: OrientationResult) -> RectangularityResult:
-    statistic, p_value, accepted = kl.row_columns(p.table, _RECTANGULARITY)
-    values = {"statistic": statistic, "p_value": p_value, "accepted": np.array(accepted == 1.0)}
-    return construct(RectangularityResult, values | {"alpha": p.one.alpha})
+    statistic, p_value = kl.row_columns(p.table, _RECTANGULARITY)
+    values = {"statistic": statistic, "p_value": p_value, "alpha": p.one.alpha}
+    return construct(RectangularityResult, values)  # accepted: made when read
 
 
 def _exterior(p: PendingFields, _: object) -> ExteriorOrientationResult | None:
@@ -76,20 +77,19 @@ def _exterior(p: PendingFields, _: object) -> ExteriorOrientationResult | None:
         return None
     t = p.table
     values = {"projection_centre": t[_CENTRE], "rotation_matrix": t[_ROTATION].reshape(3, 3)}
-    values |= {"omega_phi_kappa_deg": t[_OPK], "scale": t[_SCALE]}
+    values["scale"] = t[_SCALE]  # the angles: made from the rotation when read (_result)
     return construct(ExteriorOrientationResult, values)
 
 
-def _camera(p: PendingFields, result: OrientationResult) -> dict[str, FloatArray] | None:
+def _camera(p: PendingFields, result: OrientationResult) -> PoseCamera | None:
     """The camera block of ``_shape_outputs.camera_block``, of the same arrays."""
     eo = result.exterior_orientation
     if eo is None:
         return None
-    cam = {"focal_length": result.focal_length}
-    cam |= {k: eo[k] for k in ("projection_centre", "rotation_matrix", "omega_phi_kappa_deg")}
+    own = {"focal_length": result.focal_length}
     if p.one.principal_point is not None:
-        cam["principal_point"] = np.array(p.one.principal_point, dtype=np.float64)
-    return cam
+        own["principal_point"] = np.array(p.one.principal_point, dtype=np.float64)
+    return PoseCamera(own, eo)
 
 
 def _covariance(p: PendingFields, _: OrientationResult) -> dict[str, FloatArray]:
