@@ -6,7 +6,8 @@ single image of four corners, and their JSON (``OrientationResult.to_json`` and
   eq. 20 generalised to any number of conditions, ``_focal_conditions``);
 - ``camera``: the camera whenever a pose exists (focal length, principal point in pixels
   when the input was in pixels, projection centre, rotation matrix, omega-phi-kappa), the
-  block the camera export reads;
+  block the camera export reads: a read-only mapping whose pose is the exterior
+  orientation's (``_result_parts.PoseCamera``), a dict when read back from JSON;
 - ``vanishing_points`` and ``line_residuals`` when lines were measured;
 - ``relative_orientations``: one relative orientation per further image (the first is also
   ``relative_orientation``), and ``image_tests``: the shape test of each further image;
