@@ -48,7 +48,7 @@ def test_rows_repeating_their_object_points_give_the_bits_of_each_row_alone():
         alone, code = _solve(xy[i : i + 1], case.focal_length[i : i + 1], obj[i].copy(), 0)
         assert codes[i] == code[0]
         np.testing.assert_array_equal(table[i], alone[0])  # NaN where NaN, every bit equal
-    assert np.all(np.isnan(table[30, kl.OUTPUT_COLUMNS[8][2] :]))  # no step 2 without points
+    assert np.all(np.isnan(table[30, _direct.OUT_ROTATION :]))  # no step 2 without points
     assert np.all(np.isfinite(table[31]))
 
 
@@ -92,6 +92,9 @@ def test_the_angles_a_batch_reads_are_those_of_its_rotations():
     assert list(eo) == ["projection_centre", "rotation_matrix", "omega_phi_kappa_deg", "scale"]
     got = eo["omega_phi_kappa_deg"]
     assert got is eo.omega_phi_kappa_deg is res.camera["omega_phi_kappa_deg"]  # made once
+    cam = res.camera  # a read-only mapping that copies and merges into dicts as a dict does
+    assert cam.copy() == dict(cam) and (cam | {"k": 1})["k"] == 1 and ({"k": 1} | cam)["k"] == 1
+    assert list(cam | {}) == list(cam) and not isinstance(cam, dict)
     np.testing.assert_allclose(eo.rotation_matrix[:4], R, atol=1e-9)
     np.testing.assert_allclose(matrix_from_opk(np.radians(got[:4])), R, atol=1e-9)
     np.testing.assert_allclose(got[2:4], np.degrees(opk[2:]), atol=1e-6)  # away from the lock
@@ -143,3 +146,71 @@ def test_a_large_table_written_by_streaming_stores_holds_the_same_bits():
         np.testing.assert_array_equal(part_codes, codes[a:b])
         np.testing.assert_array_equal(part, whole[a:b])
     assert codes[17] != 0 and np.mean(codes == 0) > 0.99
+
+
+def test_the_kernel_tells_which_rows_object_points_are_known():
+    """``known``: an OBJECT_* per row from the kernel's own pass over the points (a run of
+    cached points, a row among them with a NaN, one with an inf, a last block that is not
+    whole, the validation alone), as the parser's test would give it."""
+    rng = np.random.default_rng(11)
+    n = 45
+    case = random_cases(rng, n, rectangle=False)
+    xy = (case.photo_points + rng.normal(0.0, 0.3, case.photo_points.shape)).reshape(n, 8)
+    obj = case.object_points.reshape(n, 12).copy()
+    obj[8:40] = obj[8]  # whole blocks of cached points
+    obj[20, 2], obj[30, 5], obj[33, 7], obj[44, 0] = np.nan, np.inf, -np.inf, np.nan
+    obj[41, 1] = np.nan  # and NaN beside inf in one row: inf wins
+    obj[41, 3] = np.inf
+    expected = np.where(np.isfinite(obj).all(axis=1), kl.OBJECT_KNOWN, kl.OBJECT_PARTLY)
+    expected[np.isinf(obj).any(axis=1)] = kl.OBJECT_INF
+    for validate_only in (False, True):
+        known = np.full(n, 99, dtype=np.int8)
+        table, codes = np.empty((n, _direct.N_OUT)), np.empty(n, np.int8)
+        flags = (validate_only, True, False, 0.05, COLLINEAR_TOLERANCE)
+        _direct.solve(
+            xy, case.focal_length, np.full(n, 0.3), obj, 12, *flags, table, codes, None, known
+        )
+        np.testing.assert_array_equal(known, expected)
+    with pytest.raises(ValueError, match="known goes with per-problem obj"):
+        _direct.solve(
+            xy,
+            case.focal_length,
+            np.full(n, 0.3),
+            obj[0].copy(),
+            0,
+            *flags,
+            table,
+            codes,
+            None,
+            known,
+        )
+
+
+def test_a_batch_with_an_inf_among_its_object_points_is_refused_as_one_problem_is():
+    """The parser leaves the test of per-row object points to the kernel: an inf is refused
+    with the parser's sentence all the same, and rows with unknown points (NaN) are solved
+    by the general step 2, in a batch whose other rows the kernel solved."""
+    from photogeom.errors import InputError
+    from photogeom.parallelogram import orient_parallelogram
+
+    rng = np.random.default_rng(12)
+    case = random_cases(rng, 30, rectangle=False)
+    obj = case.object_points.copy()
+    kw = {"frame": "photo", "focal_length": case.focal_length, "refine": False}
+    obj[7, 2, 1] = np.inf
+    with pytest.raises(InputError, match="object_points: contains inf"):
+        orient_parallelogram(case.photo_points, object_points=obj, **kw)
+    obj[7, 2, 1] = np.nan  # unknown: Y of P3, which the parallelogram completes
+    res = orient_parallelogram(case.photo_points, object_points=obj, errors="status", **kw)
+    assert np.all(res.status == "ok")
+    alone = orient_parallelogram(
+        case.photo_points[7], object_points=obj[7], **kw | {"focal_length": case.focal_length[7]}
+    )
+    np.testing.assert_allclose(
+        res.exterior_orientation.projection_centre[7],
+        alone.exterior_orientation.projection_centre,
+        rtol=1e-12,
+    )
+    np.testing.assert_allclose(
+        res.exterior_orientation.projection_centre[:7], case.projection_centre[:7], rtol=1e-9
+    )

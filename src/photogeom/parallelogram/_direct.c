@@ -137,6 +137,14 @@ enum {
     CODE_STEP2 = 6          /* collinear points, or the scale iteration did not settle */
 };
 
+/* What solve() finds of each problem's own object points (its `known` buffer): the parser
+ * of the batch leaves this pass over them to the kernel, which reads them anyway. */
+enum {
+    OBJECT_PARTLY = 0, /* some coordinates NaN: unknown (the general step 2) */
+    OBJECT_KNOWN = 1,  /* all twelve finite */
+    OBJECT_INF = 2     /* one is +-inf: refused (the parser's message) */
+};
+
 
 /* ================================================ one problem at a time: the object points */
 
@@ -685,6 +693,7 @@ typedef struct {
     double *out;
     signed char *codes; /* CODE_* per problem */
     double *adjusted;   /* NULL, or the corners used by step 1 (n, 8) */
+    signed char *known; /* NULL, or an OBJECT_* per problem (per-problem points only) */
     ObjectFrame shared;       /* of obj, when obj_stride is 0 */
     int shared_known;         /* ... and all its points are known */
     ObjectLanes shared_lanes; /* ... in every lane */
@@ -759,6 +768,20 @@ static const ObjectFrame *cached_frame(const double *obj, FrameCache *cache) {
  * refused early, so that no lane computes with NaN or inf. */
 static const double FILLER_X[4] = {-1.0, 1.0, 1.0, -1.0}, FILLER_Y[4] = {-1.0, -1.0, 1.0, 1.0};
 
+/* OBJECT_INF or OBJECT_PARTLY of twelve object coordinates not all finite */
+static int unknown_state(const double *obj) {
+    for (int k = 0; k < 12; k++)
+        if (isinf(obj[k])) return OBJECT_INF;
+    return OBJECT_PARTLY;
+}
+
+/* OBJECT_KNOWN, OBJECT_INF or OBJECT_PARTLY of twelve object coordinates */
+static int object_state(const double *obj) {
+    int finite = 1;
+    for (int k = 0; k < 12; k++) finite &= is_finite(obj[k]);
+    return finite ? OBJECT_KNOWN : unknown_state(obj);
+}
+
 /* Problems first..first+m-1 (m <= L). */
 VECTOR_CLONES
 static void solve_block(const Batch *B, FrameCache *cache, Py_ssize_t first, int m) {
@@ -787,6 +810,9 @@ static void solve_block(const Batch *B, FrameCache *cache, Py_ssize_t first, int
         live[j] = good && !B->validate_only && j < m;
     }
     if (B->validate_only) {
+        if (B->known)
+            for (int j = 0; j < m; j++)
+                B->known[first + j] = (signed char)object_state(B->obj + 12 * (first + j));
         for (int j = 0; j < m; j++) {
             double *o = B->out + (first + j) * N_OUT;
             for (int k = 0; k < N_OUT; k++) o[k] = NAN;
@@ -870,6 +896,8 @@ static void solve_block(const Batch *B, FrameCache *cache, Py_ssize_t first, int
             F = &cache->lanes;
             for (int j = 0; j < L; j++) todo2[j] = 1;
             any2 = 1;
+            if (B->known) /* the cached points are known (a frame is made for those only) */
+                for (int j = 0; j < L; j++) B->known[first + j] = OBJECT_KNOWN;
         }
         for (int j = 0; !cached && j < L; j++) {
             const ObjectFrame *frame = &B->filler; /* for the lanes without step 2 */
@@ -881,6 +909,8 @@ static void solve_block(const Batch *B, FrameCache *cache, Py_ssize_t first, int
                 int finite = 1;
 #pragma GCC unroll 12
                 for (int k = 0; k < 12; k++) finite &= is_finite(obj[k]);
+                if (B->known && j < m)
+                    B->known[first + j] = (signed char)(finite ? OBJECT_KNOWN : unknown_state(obj));
                 known = stepped1[j] && finite;
                 if (known) frame = cached_frame(obj, cache);
             } else {
@@ -2098,26 +2128,32 @@ static int get_buffer(PyObject *obj, Py_buffer *view, Py_ssize_t count, const ch
 
 PyDoc_STRVAR(solve_doc,
              "solve(xy, c, sigma, obj, obj_stride, validate_only, test, impose, alpha,\n"
-             "      collinear_tolerance, out, codes, adjusted)\n\n"
+             "      collinear_tolerance, out, codes, adjusted[, known])\n\n"
              "Solve n problems. xy (n, 8), c (n,), sigma (n,): float64, C-contiguous; obj:\n"
              "None, (12,) with obj_stride 0, or (n, 12) with obj_stride 12. Writes out (n, N_OUT)\n"
              "float64 (the OUT_* columns), codes (n,) int8 (a CODE_* per problem) and, unless\n"
-             "None, adjusted (n, 8) float64: the corners that step 1 used.");
+             "None, adjusted (n, 8) float64: the corners that step 1 used, and known (n,) int8:\n"
+             "an OBJECT_* per problem (with obj_stride 12 only).");
 
 static PyObject *solve(PyObject *Py_UNUSED(self), PyObject *args) {
-    PyObject *xy_o, *c_o, *sigma_o, *obj_o, *out_o, *codes_o, *adjusted_o;
+    PyObject *xy_o, *c_o, *sigma_o, *obj_o, *out_o, *codes_o, *adjusted_o, *known_o = Py_None;
     Py_ssize_t obj_stride;
     int validate_only, test, impose;
     double alpha, tolerance;
-    if (!PyArg_ParseTuple(args, "OOOOnpppddOOO", &xy_o, &c_o, &sigma_o, &obj_o, &obj_stride,
+    if (!PyArg_ParseTuple(args, "OOOOnpppddOOO|O", &xy_o, &c_o, &sigma_o, &obj_o, &obj_stride,
                           &validate_only, &test, &impose, &alpha, &tolerance, &out_o, &codes_o,
-                          &adjusted_o))
+                          &adjusted_o, &known_o))
         return NULL;
     if (obj_stride != 0 && obj_stride != 12) {
         PyErr_SetString(PyExc_ValueError, "solve: obj_stride must be 0 or 12");
         return NULL;
     }
-    Py_buffer codes, xy, c, sigma, out, obj, adjusted;
+    int has_known = known_o != Py_None;
+    if (has_known && (obj_o == Py_None || obj_stride != 12)) {
+        PyErr_SetString(PyExc_ValueError, "solve: known goes with per-problem obj (stride 12)");
+        return NULL;
+    }
+    Py_buffer codes, xy, c, sigma, out, obj, adjusted, known;
     if (PyObject_GetBuffer(codes_o, &codes, PyBUF_C_CONTIGUOUS | PyBUF_WRITABLE) < 0)
         return NULL;
     Py_ssize_t n = codes.len;
@@ -2133,6 +2169,7 @@ static PyObject *solve(PyObject *Py_UNUSED(self), PyObject *args) {
         goto release_sigma;
     if (has_adjusted && get_buffer(adjusted_o, &adjusted, n * 8, "d", 1, "adjusted") < 0)
         goto release_obj;
+    if (has_known && get_buffer(known_o, &known, n, "b", 1, "known") < 0) goto release_adjusted;
     Batch B = {
         .xy = xy.buf,
         .c = c.buf,
@@ -2148,6 +2185,7 @@ static PyObject *solve(PyObject *Py_UNUSED(self), PyObject *args) {
         .out = out.buf,
         .codes = codes.buf,
         .adjusted = has_adjusted ? adjusted.buf : NULL,
+        .known = has_known ? known.buf : NULL,
         .stream = n >= STREAM_ROWS,
     };
     Py_BEGIN_ALLOW_THREADS;
@@ -2166,6 +2204,8 @@ static PyObject *solve(PyObject *Py_UNUSED(self), PyObject *args) {
     Py_END_ALLOW_THREADS;
     result = Py_None;
     Py_INCREF(result);
+    if (has_known) PyBuffer_Release(&known);
+release_adjusted:
     if (has_adjusted) PyBuffer_Release(&adjusted);
 release_obj:
     if (has_obj) PyBuffer_Release(&obj);
@@ -2385,6 +2425,8 @@ PyMODINIT_FUNC PyInit__direct(void) {
         {"CODE_NOT_FINITE", CODE_NOT_FINITE}, {"CODE_QUADRILATERAL", CODE_QUADRILATERAL},
         {"CODE_FLAT_ANGLE", CODE_FLAT_ANGLE}, {"CODE_IMPOSE", CODE_IMPOSE},
         {"CODE_STEP1", CODE_STEP1},       {"CODE_STEP2", CODE_STEP2},
+        {"OBJECT_PARTLY", OBJECT_PARTLY}, {"OBJECT_KNOWN", OBJECT_KNOWN},
+        {"OBJECT_INF", OBJECT_INF},
         {"REF_PARAMETERS", REF_PARAMETERS}, {"REF_CORNERS", REF_CORNERS},
         {"REF_ROTATION", REF_ROTATION},   {"COV_MODEL", COV_MODEL},
         {"COV_DISTANCES", COV_DISTANCES}, {"COV_RATIO", COV_RATIO},

@@ -20,6 +20,9 @@ CODE_FLAT_ANGLE: int
 CODE_IMPOSE: int
 CODE_STEP1: int
 CODE_STEP2: int
+OBJECT_PARTLY: int
+OBJECT_KNOWN: int
+OBJECT_INF: int
 REF_PARAMETERS: int
 REF_CORNERS: int
 REF_ROTATION: int
@@ -56,6 +59,7 @@ def solve(
     out: Any,
     codes: Any,
     adjusted: Any | None,
+    known: Any | None = None,
     /,
 ) -> None: ...
 def refine(

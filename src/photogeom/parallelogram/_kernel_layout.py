@@ -96,6 +96,9 @@ CODE_FLAT_ANGLE = _direct.CODE_FLAT_ANGLE  # the angle at P1 does not depend on 
 CODE_IMPOSE = _direct.CODE_IMPOSE  # the adjustment to a right angle did not converge
 CODE_STEP1 = _direct.CODE_STEP1  # a distance ratio not positive, or an output not finite
 CODE_STEP2 = _direct.CODE_STEP2  # collinear points, or the scale iteration did not settle
+OBJECT_PARTLY = _direct.OBJECT_PARTLY  # a problem's own object points: some unknown (NaN)
+OBJECT_KNOWN = _direct.OBJECT_KNOWN  # ... all twelve coordinates finite
+OBJECT_INF = _direct.OBJECT_INF  # ... one of them +-inf
 
 
 def column(table: FloatArray, name: str) -> FloatArray:
@@ -194,6 +197,7 @@ class KernelOutput(NamedTuple):
     table: FloatArray  # (n, N_OUT): the OUTPUT_COLUMNS
     codes: NDArray[np.int8]  # (n,): a CODE_* per problem
     adjusted: FloatArray | None  # (n, 4, 2): the corners step 1 used (with impose)
+    known: NDArray[np.int8] | None  # (n,): an OBJECT_* per problem (with known=True)
 
 
 #: Batches of at least twice this many problems are split across the CPU cores (the
@@ -252,6 +256,7 @@ def run_kernel(
     test: bool = False,
     impose: bool = False,
     alpha: float = 0.05,
+    known: bool = False,
 ) -> KernelOutput:
     """The direct solution on n problems: xy (n, 4, 2) photo coordinates (or (4, 2) for one),
     focal_length and sigma (n,) (or () for one), object_points None, (12,) or (4, 3) for
@@ -261,7 +266,8 @@ def run_kernel(
     xy (n, 8), focal_length (n,), sigma (n,), object_points (None, (12,) with stride 0 or
     (n, 12) with stride 12), the stride, validate_only, test, impose, alpha, the collinear
     tolerance, and the buffers it fills: out (n, N_OUT), codes (n,) int8, adjusted
-    (n, 4, 2) or None; all C-contiguous float64."""
+    (n, 4, 2) or None, and known (n,) int8 or None (with ``known``, for object points per
+    problem: an ``OBJECT_*`` each, the kernel's own pass over them); all C-contiguous."""
     xy8 = np.ascontiguousarray(xy, dtype=np.float64)  # (n, 4, 2) read as (n, 8)
     n = xy8.size // 8
     c = np.ascontiguousarray(focal_length, dtype=np.float64)
@@ -269,10 +275,11 @@ def run_kernel(
     stride, obj = 0, object_points
     if obj is not None:
         obj = np.ascontiguousarray(obj, dtype=np.float64)
-        if obj.size != 12:
+        if obj.size != 12 or known:  # known: points per problem, of one problem too
             stride, obj = 12, obj.reshape(n, 12)
     table, codes = np.empty((n, N_OUT)), np.empty(n, dtype=np.int8)
     adjusted = np.empty((n, 4, 2)) if impose else None
+    states = np.empty(n, dtype=np.int8) if known and stride else None
     if n < 2 * _ROWS_PER_THREAD or cores() <= 1:
         _direct.solve(
             xy8,
@@ -288,9 +295,10 @@ def run_kernel(
             table,
             codes,
             adjusted,
+            states,
         )  # the order of the C function's arguments
-        return tuple.__new__(KernelOutput, (table, codes, adjusted))  # without a Python frame
-    res = KernelOutput(table, codes, adjusted)
+        return tuple.__new__(KernelOutput, (table, codes, adjusted, states))  # no Python frame
+    res = KernelOutput(table, codes, adjusted, states)
     flags = (validate_only, test, impose, alpha, COLLINEAR_TOLERANCE)
     xy8 = xy8.reshape(n, 8)
 

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 from typing import Any, Literal, cast
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 from photogeom._typing import FloatArray
 from photogeom.core.validation import as_array, as_positive, check_choice, quote
@@ -223,7 +223,7 @@ class Problem:
     sigma: FloatArray
     object_points: FloatArray | None  # (4, 3) or (..., 4, 3), NaN unknown
     kernel_objects: FloatArray | None  # (12,) for all problems, or (..., 4, 3)
-    complete: Any  # bool or (...) bools: every object coordinate known
+    complete: Any  # bool or (...) bools: every object coordinate known; None: the kernel's
     second_image: Mapping[str, Any] | None
     frame: str
     principal_point: ArrayLike | None
@@ -328,14 +328,13 @@ def parse_problem(
     complete: Any = None
     if object_points is not None:
         obj = as_array(object_points, "object_points", (4, 3), finite=False)
-        rows_known = kl.rows_finite(obj.reshape(-1, 12)).reshape(obj.shape[:-2])
-        whole = bool(rows_known.all())
-        if not whole and np.isinf(obj).any():
-            raise InputError("object_points: contains inf (use null/NaN for unknown ones)")
-        if obj.ndim == 2:  # one set for the whole batch
-            complete, kernel_obj = whole, obj.reshape(12)
-        else:
-            complete, kernel_obj = rows_known, obj
+        kernel_obj = obj.reshape(12) if obj.ndim == 2 else obj
+        more = (sides, lines, known_distance, second_image or images or None)
+        if obj.ndim == 2 or c is None or kind == "general" or any(m is not None for m in more):
+            complete = _known_rows(obj)
+        # else (points per problem, a given focal length, nothing but the kernel's stages
+        # before it: Problem.kernel_ready) None: the kernel finds it in its own pass over
+        # the points (Work.run_kernel, known_rows), one pass over them fewer
     if c is None and kind == "parallelogram" and not np.all(complete):
         raise InputError(
             "focal_length: required unless the shape is known (a rectangle, a ratio, an "
@@ -363,6 +362,27 @@ def parse_problem(
         side_segments,
         further_lines,
     )
+
+
+OBJECT_INF_MESSAGE = "object_points: contains inf (use null/NaN for unknown ones)"
+
+
+def _known_rows(obj: FloatArray) -> Any:
+    """Whether every object coordinate is known: one bool for one set of points (4, 3), a
+    bool per problem for points per problem (..., 4, 3). InputError for an inf."""
+    rows_known = kl.rows_finite(obj.reshape(-1, 12)).reshape(obj.shape[:-2])
+    whole = bool(rows_known.all())
+    if not whole and np.isinf(obj).any():
+        raise InputError(OBJECT_INF_MESSAGE)
+    return whole if obj.ndim == 2 else rows_known
+
+
+def known_rows(states: NDArray[np.int8]) -> NDArray[np.bool_]:
+    """The rows whose object points the kernel found all known, from its ``OBJECT_*`` per
+    problem (``run_kernel(known=True)``); InputError for an inf, as the parser's."""
+    if np.any(states == kl.OBJECT_INF):
+        raise InputError(OBJECT_INF_MESSAGE)
+    return states == kl.OBJECT_KNOWN
 
 
 # --------------------------------------------------------------------------------------

@@ -170,7 +170,6 @@ def refined_in_kernel(w: Work) -> bool:
         and w.source == "given"
         and inp.kernel_ready
         and inp.object_points is not None
-        and w.complete is not None
     )
 
 
@@ -199,7 +198,7 @@ def impose_rows(w: Work, rows: NDArray[np.intp], *, all_rows: bool) -> None:
         k.table[rows[keep]] = again.table[keep]
         return
     adjusted = xy.copy() if k.adjusted is None else k.adjusted
-    k.table[rows], k.codes[rows], adjusted[rows] = again
+    k.table[rows], k.codes[rows], adjusted[rows] = again.table, again.codes, again.adjusted
     w.kernel = k._replace(adjusted=adjusted)
 
 

@@ -106,8 +106,9 @@ class ExteriorOrientationResult(Part):
     rotation_matrix : ndarray, shape (..., 3, 3)
         R, photo frame to object space.
     omega_phi_kappa_deg : ndarray, shape (..., 3)
-        The angles of R = R_omega R_phi R_kappa, degrees; where the solver did not give
-        them, computed from R when first read (a batch pays for them only if it reads them).
+        The angles of R = R_omega R_phi R_kappa, degrees. A result that
+        ``orient_parallelogram`` built without them (the compiled kernel writes none)
+        computes them from R when first read: a batch pays for them only if it reads them.
     scale : ndarray, shape (...)
         lambda, object units per model unit.
 
@@ -272,6 +273,16 @@ class PoseCamera(Mapping[str, Any]):
 
     def __len__(self) -> int:
         return len(self._own) + len(self._POSE)
+
+    def copy(self) -> dict[str, Any]:
+        """A plain dict of the same entries (the arrays shared), as ``dict.copy``."""
+        return dict(self)
+
+    def __or__(self, other: Mapping[str, Any]) -> dict[str, Any]:
+        return dict(self) | dict(other)
+
+    def __ror__(self, other: Mapping[str, Any]) -> dict[str, Any]:
+        return dict(other) | dict(self)
 
     def __repr__(self) -> str:
         return f"PoseCamera({dict(self)!r})"

@@ -18,7 +18,7 @@ from photogeom._typing import FloatArray
 from photogeom.parallelogram import _kernel_layout as kl
 from photogeom.parallelogram._batch import Batch, flat
 from photogeom.parallelogram._images import FurtherImage, flatten_images
-from photogeom.parallelogram._problem import Problem
+from photogeom.parallelogram._problem import Problem, known_rows
 from photogeom.parallelogram._shape_lines import Layout
 
 __all__ = ["Work", "flatten"]
@@ -36,7 +36,7 @@ class Work:
     sigma: FloatArray  # (n,)
     objects: FloatArray | None = None  # (n, 4, 3)
     kernel_objects: FloatArray | None = None
-    complete: Any = None  # (n,) bools
+    complete: Any = None  # (n,) bools; None until run_kernel where the parser left it
     xy2: FloatArray | None = None  # (n, 4, 2): the second image
     c2: FloatArray | None = None
     source: str = "given"
@@ -63,7 +63,9 @@ class Work:
     adjusted_obs: FloatArray | None = None  # (n, m): obs adjusted to the conditions
 
     def run_kernel(self, *, test: bool, impose: bool) -> kl.KernelOutput:
-        """The direct solution of every problem; its columns as ``views``."""
+        """The direct solution of every problem; its columns as ``views``; and which rows'
+        object points are all known where the parser left that to the kernel."""
+        by_kernel = self.complete is None and self.objects is not None
         self.kernel = kl.run_kernel(
             self.xy if self.xy_direct is None else self.xy_direct,
             self.c,
@@ -72,7 +74,11 @@ class Work:
             test=test,
             impose=impose,
             alpha=self.inp.alpha,
+            known=by_kernel,
         )
+        if by_kernel:
+            assert self.kernel.known is not None  # points per problem (the parser's case)
+            self.complete = known_rows(self.kernel.known)
         self.views = kl.columns(self.kernel.table)
         return self.kernel
 
@@ -101,8 +107,10 @@ def flatten(inp: Problem) -> Work:
         else:
             # read only: a view of the parsed input where it has the batch's shape
             w.objects = w.kernel_objects = flat(inp.object_points, lead, n, (4, 3), copy=False)
-            # every coordinate known (found by the parser, which refuses inf)
-            w.complete = np.broadcast_to(inp.complete, lead).reshape(n)
+            # every coordinate known: found by the parser, which refuses inf, or (None)
+            # by the kernel (run_kernel)
+            if inp.complete is not None:
+                w.complete = np.broadcast_to(inp.complete, lead).reshape(n)
     if inp.measured_lines:
         head = w.xy.reshape(n, 8) if inp.sides is None else flat(inp.sides, lead, n, (4, 4))
         n1 = n2 = 0
