@@ -330,7 +330,8 @@ def parse_problem(
         obj = as_array(object_points, "object_points", (4, 3), finite=False)
         kernel_obj = obj.reshape(12) if obj.ndim == 2 else obj
         more = (sides, lines, known_distance, second_image or images or None)
-        if obj.ndim == 2 or c is None or kind == "general" or any(m is not None for m in more):
+        per_problem = obj.shape[:-2] == xy.shape[:-2] and obj.ndim > 2  # the batch's shape
+        if not per_problem or c is None or kind == "general" or any(m is not None for m in more):
             complete = _known_rows(obj)
         # else (points per problem, a given focal length, nothing but the kernel's stages
         # before it: Problem.kernel_ready) None: the kernel finds it in its own pass over
