@@ -186,20 +186,39 @@ def test_the_kernel_tells_which_rows_object_points_are_known():
         )
 
 
-def test_a_batch_with_an_inf_among_its_object_points_is_refused_as_one_problem_is():
-    """The parser leaves the test of per-row object points to the kernel: an inf is refused
-    with the parser's sentence all the same, and rows with unknown points (NaN) are solved
-    by the general step 2, in a batch whose other rows the kernel solved."""
+@pytest.mark.parametrize("by_kernel", [True, False])
+def test_an_inf_among_a_batchs_object_points_fails_its_row_alone(by_kernel):
+    """A row whose own object points hold an inf fails with the parser's sentence, alone
+    (errors="status": the other rows are solved; "raise": the sentence names the problem),
+    whether the kernel found it (a given focal length) or the parser (an estimated one)."""
     from photogeom.errors import InputError
+    from photogeom.parallelogram import orient_parallelogram
+
+    rng = np.random.default_rng(12)
+    case = random_cases(rng, 30, rectangle=True)
+    obj = case.object_points.copy()
+    kw = {"frame": "photo", "refine": False, "shape": "rectangle"}
+    kw["focal_length"] = case.focal_length if by_kernel else None
+    obj[7, 2, 1] = np.inf
+    with pytest.raises(InputError, match=r"object_points: contains inf .*\(problem 7\)"):
+        orient_parallelogram(case.photo_points, object_points=obj, **kw)
+    res = orient_parallelogram(case.photo_points, object_points=obj, errors="status", **kw)
+    assert res.status[7] == "invalid_input" and "contains inf" in res.message[7]
+    assert np.sum(res.status == "ok") == 29 and np.all(np.isnan(res.distances[7]))
+    np.testing.assert_allclose(
+        res.exterior_orientation.projection_centre[:7], case.projection_centre[:7], rtol=1e-9
+    )
+
+
+def test_unknown_object_points_of_a_row_go_to_the_general_step_2():
+    """Rows with unknown points (NaN) are solved by the general step 2, in a batch whose
+    other rows the kernel solved (it found which rows are known), as each alone."""
     from photogeom.parallelogram import orient_parallelogram
 
     rng = np.random.default_rng(12)
     case = random_cases(rng, 30, rectangle=False)
     obj = case.object_points.copy()
     kw = {"frame": "photo", "focal_length": case.focal_length, "refine": False}
-    obj[7, 2, 1] = np.inf
-    with pytest.raises(InputError, match="object_points: contains inf"):
-        orient_parallelogram(case.photo_points, object_points=obj, **kw)
     obj[7, 2, 1] = np.nan  # unknown: Y of P3, which the parallelogram completes
     res = orient_parallelogram(case.photo_points, object_points=obj, errors="status", **kw)
     assert np.all(res.status == "ok")

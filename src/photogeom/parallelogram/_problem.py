@@ -20,7 +20,7 @@ from dataclasses import dataclass
 from typing import Any, Literal, cast
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
 from photogeom._typing import FloatArray
 from photogeom.core.validation import as_array, as_positive, check_choice, quote
@@ -335,8 +335,10 @@ def parse_problem(
             complete = _known_rows(obj)
         # else (points per problem, a given focal length, nothing but the kernel's stages
         # before it: Problem.kernel_ready) None: the kernel finds it in its own pass over
-        # the points (Work.run_kernel, known_rows), one pass over them fewer
+        # the points (Work.run_kernel), one pass over them fewer
     if c is None and kind == "parallelogram" and not np.all(complete):
+        if obj is not None and np.isinf(obj).any():
+            raise InputError(OBJECT_INF_MESSAGE)  # the first thing to mend
         raise InputError(
             "focal_length: required unless the shape is known (a rectangle, a ratio, an "
             "angle) or all four object points are"
@@ -369,21 +371,16 @@ OBJECT_INF_MESSAGE = "object_points: contains inf (use null/NaN for unknown ones
 
 
 def _known_rows(obj: FloatArray) -> Any:
-    """Whether every object coordinate is known: one bool for one set of points (4, 3), a
-    bool per problem for points per problem (..., 4, 3). InputError for an inf."""
+    """Whether every object coordinate is known: one bool for one set of points (4, 3)
+    (InputError for an inf: every problem's), a bool per problem for points per problem
+    (..., 4, 3) (a row with an inf is not known; ``flatten`` fails it alone)."""
     rows_known = kl.rows_finite(obj.reshape(-1, 12)).reshape(obj.shape[:-2])
+    if obj.ndim > 2:
+        return rows_known
     whole = bool(rows_known.all())
     if not whole and np.isinf(obj).any():
         raise InputError(OBJECT_INF_MESSAGE)
-    return whole if obj.ndim == 2 else rows_known
-
-
-def known_rows(states: NDArray[np.int8]) -> NDArray[np.bool_]:
-    """The rows whose object points the kernel found all known, from its ``OBJECT_*`` per
-    problem (``run_kernel(known=True)``); InputError for an inf, as the parser's."""
-    if np.any(states == kl.OBJECT_INF):
-        raise InputError(OBJECT_INF_MESSAGE)
-    return states == kl.OBJECT_KNOWN
+    return whole
 
 
 # --------------------------------------------------------------------------------------

@@ -15,13 +15,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from photogeom._typing import FloatArray
+from photogeom.errors import InputError
 from photogeom.parallelogram import _kernel_layout as kl
 from photogeom.parallelogram._batch import Batch, flat
 from photogeom.parallelogram._images import FurtherImage, flatten_images
-from photogeom.parallelogram._problem import Problem, known_rows
+from photogeom.parallelogram._problem import OBJECT_INF_MESSAGE, Problem
 from photogeom.parallelogram._shape_lines import Layout
 
-__all__ = ["Work", "flatten"]
+__all__ = ["Work", "fail_infinite_objects", "flatten"]
 
 
 @dataclass(eq=False, slots=True)
@@ -78,7 +79,8 @@ class Work:
         )
         if by_kernel:
             assert self.kernel.known is not None  # points per problem (the parser's case)
-            self.complete = known_rows(self.kernel.known)
+            self.complete = self.kernel.known == kl.OBJECT_KNOWN
+            fail_infinite_objects(self, np.flatnonzero(self.kernel.known == kl.OBJECT_INF))
         self.views = kl.columns(self.kernel.table)
         return self.kernel
 
@@ -107,10 +109,13 @@ def flatten(inp: Problem) -> Work:
         else:
             # read only: a view of the parsed input where it has the batch's shape
             w.objects = w.kernel_objects = flat(inp.object_points, lead, n, (4, 3), copy=False)
-            # every coordinate known: found by the parser, which refuses inf, or (None)
-            # by the kernel (run_kernel)
+            # every coordinate known: found by the parser or (None) by the kernel
+            # (run_kernel); a row with an inf fails alone
             if inp.complete is not None:
                 w.complete = np.broadcast_to(inp.complete, lead).reshape(n)
+                unknown = np.flatnonzero(~w.complete)
+                inf = np.isinf(w.objects[unknown]).any(axis=(-2, -1))
+                fail_infinite_objects(w, unknown[inf])
     if inp.measured_lines:
         head = w.xy.reshape(n, 8) if inp.sides is None else flat(inp.sides, lead, n, (4, 4))
         n1 = n2 = 0
@@ -124,3 +129,10 @@ def flatten(inp: Problem) -> Work:
     if w.images:
         w.xy2, w.c2 = w.images[0].xy, w.images[0].c
     return w
+
+
+def fail_infinite_objects(w: Work, rows: NDArray[np.intp]) -> None:
+    """The problems ``rows`` whose own object points hold an inf fail (the others are
+    solved; with errors="raise" the first raises, naming its problem)."""
+    for i in rows.tolist():
+        w.batch.fail(i, InputError(OBJECT_INF_MESSAGE))
