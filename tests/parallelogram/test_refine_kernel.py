@@ -14,7 +14,7 @@ import photogeom.parallelogram._refine_stage as refine_stage_module
 from pg_cases import numpy_refined_from, random_cases
 from photogeom import DegenerateConfigurationError, orient_parallelogram
 from photogeom.core.camera import FrameCamera, exterior_from_opencv, opencv_from_exterior
-from photogeom.core.rotation import matrix_from_rotvec
+from photogeom.core.rotation import matrix_from_opk, matrix_from_rotvec
 from photogeom.parallelogram import _direct
 from photogeom.parallelogram import _kernel_refine as kr
 
@@ -381,6 +381,12 @@ def test_default_single_problem_equals_the_general_path_and_its_batch_row(monkey
             batch.exterior_orientation["rotation_matrix"][i],
         )
     assert any(s.second_solution is not None for s in singles)
+    for i, one in enumerate(singles):  # the second minimum's angles: of its rotation, alike
+        if one.second_solution is not None:
+            opk = one.second_solution["omega_phi_kappa_deg"]
+            np.testing.assert_array_equal(opk, batch.second_solution.omega_phi_kappa_deg[i])
+            R = one.second_solution.rotation_matrix
+            np.testing.assert_allclose(matrix_from_opk(np.radians(opk)), R, atol=1e-12)
     _general(monkeypatch)
     for i, one in enumerate(singles):
         kw = _default_kwargs(case, focal_length=case.focal_length[i])

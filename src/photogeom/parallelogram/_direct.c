@@ -19,7 +19,7 @@
  *      180 degrees that keeps the Cayley form away from its singularity (cayley_similarity).
  *
  * What follows from these outputs alone is not written: omega, phi, kappa are computed from
- * the rotation when the result's are first read (_result.ExteriorOrientationResult), and
+ * the rotation when the result's are first read (_result_parts.ExteriorOrientationResult), and
  * the test's acceptance is p >= alpha. The output row is 34 numbers, not 38: a batch of
  * 100,000 touches 3 MB less of fresh memory and skips three arctangents a problem.
  *
@@ -1021,9 +1021,9 @@ enum {
     SECOND_MODEL = 0,     /* 12 */
     SECOND_ROTATION = 12, /* 9 */
     SECOND_CENTRE = 21,   /* 3 */
-    SECOND_RMS = 24,      /* its RMS residual, photo units */
-    SECOND_OPK = 25,      /* 3, degrees */
-    N_SECOND = 28
+    SECOND_RMS = 24,      /* its RMS residual, photo units (its angles: from the rotation,
+                           * when read, _result_parts) */
+    N_SECOND = 25
 };
 
 /* The output covariances (the model points, the distance ratios, the width/height ratio,
@@ -1400,7 +1400,6 @@ static double rms8(const double a[8], const double b[8]) {
  * engine must decide. */
 static int second_minimum(const Resection *q, const Pose *first, const double p[4][3],
                           const Settings *cfg, double *found, double o[N_SECOND]) {
-    double deg = 180.0 / M_PI;
     *found = 0.0;
     Pose s;
     double p2[4][3], xy2[8];
@@ -1426,9 +1425,6 @@ static int second_minimum(const Resection *q, const Pose *first, const double p[
     for (int k = 0; k < 9; k++) o[SECOND_ROTATION + k] = s.R[k / 3][k % 3];
     for (int k = 0; k < 3; k++) o[SECOND_CENTRE + k] = s.X0[k];
     o[SECOND_RMS] = rms8(xy2, q->obs);
-    double opk[3];
-    opk_radians(s.R, opk);
-    for (int k = 0; k < 3; k++) o[SECOND_OPK + k] = opk[k] * deg;
     return 1;
 }
 
@@ -2434,7 +2430,7 @@ PyMODINIT_FUNC PyInit__direct(void) {
         {"COV_OPK", COV_OPK},
         {"REF_SECOND_FOUND", REF_SECOND_FOUND}, {"SECOND_MODEL", SECOND_MODEL},
         {"SECOND_ROTATION", SECOND_ROTATION}, {"SECOND_CENTRE", SECOND_CENTRE},
-        {"SECOND_RMS", SECOND_RMS},       {"SECOND_OPK", SECOND_OPK},
+        {"SECOND_RMS", SECOND_RMS},
         {"N_SECOND", N_SECOND},
         {"REF_ITERATIONS", REF_ITERATIONS}, {"N_REF", N_REF},
         {"REFINE_OK", REFINE_OK},         {"REFINE_SKIPPED", REFINE_SKIPPED},

@@ -24,6 +24,7 @@ from numpy.typing import NDArray
 
 from photogeom._typing import FloatArray
 from photogeom.parallelogram import _kernel_refine as kr
+from photogeom.parallelogram._result_parts import DictCopies
 
 __all__ = ["KernelCovariances", "own_covariances", "put_rows", "shaped_covariances"]
 
@@ -31,7 +32,7 @@ __all__ = ["KernelCovariances", "own_covariances", "put_rows", "shaped_covarianc
 _Rows = list[tuple[NDArray[np.intp], FloatArray]]
 
 
-class KernelCovariances(MutableMapping[str, FloatArray]):
+class KernelCovariances(DictCopies, MutableMapping[str, FloatArray]):
     """name -> covariance (n, *shape) of the compiled refinement's rows ``extra`` (n, N_REF),
     made on first read; other names (set as for a dict) are kept as given.
 
@@ -105,16 +106,6 @@ class KernelCovariances(MutableMapping[str, FloatArray]):
 
     def __len__(self) -> int:
         return len(self._values)
-
-    def copy(self) -> dict[str, FloatArray]:
-        """A plain dict of every value (all made), as ``dict.copy`` gives."""
-        return dict(self._all())
-
-    def __or__(self, other: Mapping[str, FloatArray]) -> dict[str, FloatArray]:
-        return dict(self._all()) | dict(other)
-
-    def __ror__(self, other: Mapping[str, FloatArray]) -> dict[str, FloatArray]:
-        return dict(other) | dict(self._all())
 
     def made(self) -> list[str]:
         """The names whose values exist (computed, or set)."""

@@ -38,11 +38,16 @@ __all__ = [
     "CODE_STEP1",
     "CODE_STEP2",
     "N_OUT",
+    "OBJECT_INF",
+    "OBJECT_KNOWN",
+    "OBJECT_PARTLY",
     "OUTPUT_COLUMNS",
     "ROWS_PER_THREAD_COVARIANCE",
     "ROWS_PER_THREAD_REFINE",
+    "Column",
     "KernelOutput",
     "column",
+    "column_offsets",
     "columns",
     "cores",
     "pool",
@@ -68,26 +73,32 @@ OUTPUT_COLUMNS: tuple[tuple[str, tuple[int, ...], int], ...] = (
 )
 
 
-class _Column(NamedTuple):
+class Column(NamedTuple):
+    """Where a named column is in a row: an index (a number) or a slice, and its shape."""
+
     where: int | slice
     shape: tuple[int, ...]
 
 
-def _columns() -> dict[str, _Column]:
-    """Offsets from the widths; checked against the kernel's own constants."""
+def column_offsets(
+    columns: tuple[tuple[str, tuple[int, ...], int], ...], width: int, owner: str
+) -> dict[str, Column]:
+    """The places of ``columns`` ((name, trailing shape, the C constant of the first
+    column), in order) in a row of ``width`` numbers, from their widths; checked against
+    the kernel's own constants (ImportError of ``owner`` where they disagree)."""
     out, start = {}, 0
-    for name, shape, c_start in OUTPUT_COLUMNS:
+    for name, shape, c_start in columns:
         if start != c_start:  # pragma: no cover - the table and _direct.c disagree
-            raise ImportError(f"_kernel_layout: column {name} starts at {c_start}, not {start}")
-        width = math.prod(shape)
-        out[name] = _Column(start if not shape else slice(start, start + width), shape)
-        start += width
-    if start != _direct.N_OUT:  # pragma: no cover
-        raise ImportError(f"_kernel_layout: {start} columns, the kernel writes {_direct.N_OUT}")
+            raise ImportError(f"{owner}: column {name} starts at {c_start}, not {start}")
+        size = math.prod(shape)
+        out[name] = Column(start if not shape else slice(start, start + size), shape)
+        start += size
+    if start != width:  # pragma: no cover
+        raise ImportError(f"{owner}: {start} columns, the kernel writes {width}")
     return out
 
 
-_COLUMNS = _columns()
+_COLUMNS = column_offsets(OUTPUT_COLUMNS, _direct.N_OUT, "_kernel_layout")
 N_OUT = _direct.N_OUT
 CODE_OK = _direct.CODE_OK
 CODE_NOT_FINITE = _direct.CODE_NOT_FINITE  # NaN or inf among the corners

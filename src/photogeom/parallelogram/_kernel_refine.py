@@ -79,7 +79,6 @@ SECOND_COLUMNS: tuple[tuple[str, tuple[int, ...], int], ...] = (
     ("second_rotation_matrix", (3, 3), _direct.SECOND_ROTATION),
     ("second_projection_centre", (3,), _direct.SECOND_CENTRE),
     ("second_residual_rms", (), _direct.SECOND_RMS),
-    ("second_omega_phi_kappa_deg", (3,), _direct.SECOND_OPK),
 )
 #: The covariances the refinement gives, in the order of the numpy engine: name -> (the
 #: kernel's COV_* constant, the shape of one problem's matrix).
@@ -124,29 +123,11 @@ REFINE_SETTINGS: tuple[Any, ...] = (
 )
 
 
-_Offsets = dict[str, tuple[int | slice, tuple[int, ...]]]
+_OFFSETS = kl.column_offsets(REFINE_COLUMNS, N_REF, "_kernel_refine")
+_SECOND_OFFSETS = kl.column_offsets(SECOND_COLUMNS, N_SECOND, "_kernel_refine")
 
 
-def _offsets(columns: tuple[tuple[str, tuple[int, ...], int], ...], width: int) -> _Offsets:
-    """Offsets from the widths; checked against the kernel's own constants."""
-    out: _Offsets = {}
-    start = 0
-    for name, shape, c_start in columns:
-        if start != c_start:  # pragma: no cover - the table and _direct.c disagree
-            raise ImportError(f"_kernel_refine: column {name} starts at {c_start}, not {start}")
-        size = math.prod(shape)
-        out[name] = (start if not shape else slice(start, start + size), shape)
-        start += size
-    if start != width:  # pragma: no cover
-        raise ImportError(f"_kernel_refine: {start} columns, the kernel writes {width}")
-    return out
-
-
-_OFFSETS = _offsets(REFINE_COLUMNS, N_REF)
-_SECOND_OFFSETS = _offsets(SECOND_COLUMNS, N_SECOND)
-
-
-def _views(rows: FloatArray, offsets: _Offsets) -> dict[str, FloatArray]:
+def _views(rows: FloatArray, offsets: dict[str, kl.Column]) -> dict[str, FloatArray]:
     lead = rows.shape[:-1]
     return {
         name: rows[..., where] if not shape else rows[..., where].reshape(*lead, *shape)

@@ -22,7 +22,6 @@ import numpy as np
 from numpy.typing import NDArray
 
 from photogeom._typing import FloatArray
-from photogeom.core.rotation import opk_from_matrix
 from photogeom.errors import DegenerateConfigurationError, PhotogeomError
 from photogeom.parallelogram import _kernel_layout as kl
 from photogeom.parallelogram import _kernel_refine as kr
@@ -253,13 +252,4 @@ def refine_stage(w: Work) -> None:
             _refine_and_store(w, idx, shape, covariance)
     for name, value in w.covariance.items():  # those of the stages before, as dict's |
         covariance[name] = value
-    w.covariance = covariance
-    if w.second is not None and "rotation_matrix" in w.second:
-        R = w.second["rotation_matrix"]
-        # the rows without a second minimum are NaN: only those with one are read
-        rows = np.flatnonzero(w.second["found"]) if "found" in w.second else np.arange(w.n)
-        rows = rows[np.all(np.isfinite(R[rows]), axis=(-2, -1))]
-        opk = np.full((w.n, 3), np.nan)
-        if rows.size:
-            opk[rows] = np.degrees(opk_from_matrix(R[rows]))
-        w.second["omega_phi_kappa_deg"] = opk
+    w.covariance = covariance  # the second solution's angles: made when read (_result_parts)

@@ -306,8 +306,10 @@ for _field in fields(OrientationResult):
     setattr(OrientationResult, _field.name, _OnFirstAccess(_field.name, _field.default))
 
 _DEFAULTS[RelativeOrientationResult] = {"focal_length": None}
-_DEFAULTS[SecondSolution] = {
-    f.name: f.default for f in fields(SecondSolution) if f.default is not MISSING
+_DEFAULTS[SecondSolution] = {  # the angles not: made from the rotation when first read
+    f.name: f.default
+    for f in fields(SecondSolution)
+    if f.default is not MISSING and f.name != "omega_phi_kappa_deg"
 }
 
 _ARRAYS = ("distances", "model_points", "width_height_ratio", "angle_deg", "focal_length")

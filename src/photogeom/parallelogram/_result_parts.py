@@ -24,6 +24,7 @@ from photogeom._typing import FloatArray
 from photogeom.core.rotation import opk_from_matrix
 
 __all__ = [
+    "DictCopies",
     "ExteriorOrientationResult",
     "Part",
     "PoseCamera",
@@ -45,14 +46,11 @@ class Part(Mapping[str, Any]):
     __slots__ = ()
 
     def _keys(self) -> tuple[str, ...]:
-        # a field absent from __dict__ is made on first access (_Derived): present
-        held = self.__dict__
-        return tuple(k for k in field_names(type(self)) if held.get(k, _ON_ACCESS) is not None)
+        return tuple(k for k in field_names(type(self)) if getattr(self, k) is not None)
 
     def __getitem__(self, key: str) -> Any:
-        value = self.__dict__.get(key)  # the fields (a frozen dataclass holds nothing else)
-        if value is None and key not in self.__dict__ and key in field_names(type(self)):
-            value = getattr(self, key)  # made on first access
+        # the fields (a _Derived one made on first access), nothing else of the dataclass
+        value = getattr(self, key) if key in field_names(type(self)) else None
         if value is None:
             raise KeyError(key)
         return value
@@ -201,7 +199,21 @@ class SecondSolution(Part):
     omega_phi_kappa_deg: FloatArray | None = None
 
 
-_ON_ACCESS = object()  # a field that Part._keys counts as present before it is made
+class DictCopies:
+    """``copy()``, ``|`` and ``a | b`` of a read-only or lazily filled mapping, as plain
+    dicts of its items (``items()``, which such a mapping may make in one pass)."""
+
+    __slots__ = ()
+
+    def copy(self) -> dict[str, Any]:
+        """A plain dict of the same entries (the arrays shared), as ``dict.copy``."""
+        return dict(self.items())  # type: ignore[attr-defined]
+
+    def __or__(self, other: Mapping[str, Any]) -> dict[str, Any]:
+        return self.copy() | dict(other)
+
+    def __ror__(self, other: Mapping[str, Any]) -> dict[str, Any]:
+        return dict(other) | self.copy()
 
 
 class _Derived:
@@ -221,10 +233,11 @@ class _Derived:
         return value
 
 
-def _angles(eo: ExteriorOrientationResult) -> FloatArray:
-    """omega, phi, kappa of the rotation in degrees (NaN where it is): the compiled kernel
-    writes no angles."""
-    return np.degrees(opk_from_matrix(eo.rotation_matrix, check=False))
+def _angles(part: ExteriorOrientationResult | SecondSolution) -> FloatArray | None:
+    """omega, phi, kappa of the part's rotation in degrees (NaN where it is; None without
+    one): the compiled kernel and the numpy engine write no angles."""
+    R = part.rotation_matrix
+    return None if R is None else np.degrees(opk_from_matrix(R, check=False))
 
 
 def _accepted(test: RectangularityResult) -> NDArray[np.bool_]:
@@ -233,10 +246,11 @@ def _accepted(test: RectangularityResult) -> NDArray[np.bool_]:
 
 
 ExteriorOrientationResult.omega_phi_kappa_deg = _Derived("omega_phi_kappa_deg", _angles)  # type: ignore[assignment]
+SecondSolution.omega_phi_kappa_deg = _Derived("omega_phi_kappa_deg", _angles)  # type: ignore[assignment]
 RectangularityResult.accepted = _Derived("accepted", _accepted)  # type: ignore[assignment]
 
 
-class PoseCamera(Mapping[str, Any]):
+class PoseCamera(DictCopies, Mapping[str, Any]):
     """The ``camera`` block of a result with a pose: its own entries (``focal_length``, the
     ``principal_point`` of pixel input) and the exterior orientation's
     ``projection_centre``, ``rotation_matrix`` and ``omega_phi_kappa_deg``, read from it (so
@@ -273,16 +287,6 @@ class PoseCamera(Mapping[str, Any]):
 
     def __len__(self) -> int:
         return len(self._own) + len(self._POSE)
-
-    def copy(self) -> dict[str, Any]:
-        """A plain dict of the same entries (the arrays shared), as ``dict.copy``."""
-        return dict(self)
-
-    def __or__(self, other: Mapping[str, Any]) -> dict[str, Any]:
-        return dict(self) | dict(other)
-
-    def __ror__(self, other: Mapping[str, Any]) -> dict[str, Any]:
-        return dict(other) | dict(self)
 
     def __repr__(self) -> str:
         return f"PoseCamera({dict(self)!r})"

@@ -49,7 +49,7 @@ _SCALE = _where("scale")
 _RECTANGULARITY = ("statistic", "p_value")
 #: the fields of SecondSolution and the refinement's columns they are read from
 _SECOND = ("model_points", "rotation_matrix", "projection_centre", "residual_rms")
-_SECOND_COLUMNS = (*(f"second_{k}" for k in _SECOND), "second_omega_phi_kappa_deg")
+_SECOND_COLUMNS = tuple(f"second_{k}" for k in _SECOND)
 _NO_TEXTS = problem_texts((), {}, {})  # the shared warnings, status, message of an ok problem
 
 
@@ -100,9 +100,9 @@ def _second(p: PendingFields, _: OrientationResult) -> SecondSolution | None:
     if p.extra is None or p.extra[kr.SECOND_FOUND] != 1.0:
         return None
     assert p.second is not None  # given with extra
-    model, R, X0, rms, opk = kr.refine_row(p.second, _SECOND_COLUMNS)
+    model, R, X0, rms = kr.refine_row(p.second, _SECOND_COLUMNS)
     values = {"model_points": model, "rotation_matrix": R, "projection_centre": X0}
-    values |= {"residual_rms": rms, "found": np.array(True), "omega_phi_kappa_deg": opk}
+    values |= {"residual_rms": rms, "found": np.array(True)}  # the angles: made when read
     return construct(SecondSolution, values)
 
 
