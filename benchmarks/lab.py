@@ -382,20 +382,22 @@ TICK_COUNT = """() => {
 }"""
 
 
-def held_rate(page: Any, key: str) -> tuple[float, int, int]:
-    """Redraws a second while ``key`` is held for 2 s, and the display's frames (its
-    requestAnimationFrame ticks) once the key repeats with the redraws among them."""
+def held_rate(page: Any, key: str, ticks: bool = True) -> tuple[float, int, int]:
+    """Redraws a second while ``key`` is held for 2 s, and (with ``ticks``) the display's
+    frames (its requestAnimationFrame ticks) once the key repeats with the redraws among
+    them (else 0, 0)."""
     frames0 = page.evaluate("window.pgLab.frames")
     page.evaluate("window.pgLab.drawTimes = []")
-    page.evaluate(TICKS)
-    page.wait_for_timeout(300)  # idle ticks first: the display's own period
+    if ticks:
+        page.evaluate(TICKS)
+        page.wait_for_timeout(300)  # idle ticks first: the display's own period
     held = hold(page, key, 2000)
     settle(page)
-    ticks, redraws = page.evaluate(TICK_COUNT)
+    count, redraws = page.evaluate(TICK_COUNT) if ticks else (0, 0)
     # The first step comes at the press, the repeats after the repeat delay (0.2 s).
     delay = page.evaluate("window.pgLab.repeatDelay") / 1000.0
     rate = float((page.evaluate("window.pgLab.frames") - frames0 - 1) / (held - delay))
-    return rate, int(ticks), int(redraws)
+    return rate, int(count), int(redraws)
 
 
 def measure(page: Any, base: str, sheet: Any, param: str | None = None) -> None:
@@ -412,7 +414,7 @@ def measure(page: Any, base: str, sheet: Any, param: str | None = None) -> None:
     settle(page)
     before, ticks0, redraws0 = held_rate(page, key)
     page.evaluate("window.pgLab.direct = false")  # the peer: every frame through Plotly
-    through_plotly = held_rate(page, key)[0]
+    through_plotly = held_rate(page, key, ticks=False)[0]
     page.evaluate("window.pgLab.direct = true")
     after, ticks1, redraws1 = held_rate(page, key)
     rate = 0.5 * (before + after)  # A B A: warming up favours neither
@@ -432,7 +434,7 @@ def measure(page: Any, base: str, sheet: Any, param: str | None = None) -> None:
     light = sheet.name in LIGHT_SHEETS
     ok = share >= LIGHT_SHARE_GOAL if light else rate >= RATE_GOAL
     print(
-        f"{sheet.name:<18}{param[:13]:<14}{rate:>10.1f}{redraws:>6d}/{ticks:<4d}{share:>6.1%}"
+        f"{sheet.name:<18}{param[:13]:<14}{rate:>10.1f}{f'{redraws}/{ticks} {share:.1%}':>23}"
         f"  {verdict(ok)}"
         f"{latency:>8.0f}ms  {verdict(latency <= LATENCY_GOAL_MS)}{through_plotly:>10.1f}"
         f"{react:>10.0f}ms{(1000 / max(rate, 1e-9)) / react:>12.1f}x"

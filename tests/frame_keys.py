@@ -1,12 +1,31 @@
 """What lab.js compares between two frames to move one instead of drawing it anew
-(``traceShape``, ``layoutKey`` in assets/lab.js): shared by the frame-structure tests."""
+(``traceShape``, ``layoutKey``, ``MOVING`` in assets/lab.js), and the frames of a held key:
+shared by the frame-structure tests."""
 
 from __future__ import annotations
 
+import json
 from typing import Any
+
+from photogeom.lab.app.server import draw_frame
 
 #: Where lab.js compares images one by one instead of in the layout's key.
 IMAGE_PLACE = ("source", "x", "y", "sizex", "sizey")
+#: What lab.js's direct path moves of a trace without working the trace out again.
+MOVING = ("x", "y", "hovertext")
+
+
+def walk(sheet: Any, name: str, steps: int, **fixed: str) -> list[tuple[float, dict[str, Any]]]:
+    """The server's frames of ``sheet`` for ``steps`` presses of Q on ``name`` from its
+    value in ``fixed`` (else its default), as the lab steps it (wrapping or clamped at the
+    domain's ends): (value, frame) pairs."""
+    parameter = sheet.parameter(name)
+    value = float(fixed.pop(name, parameter.default))
+    out = []
+    for _ in range(steps):
+        value = parameter.step(value, 1.0)
+        out.append((value, json.loads(draw_frame(sheet, {**fixed, name: repr(value)}))))
+    return out
 
 
 def trace_shape(t: dict[str, Any]) -> tuple[Any, ...]:

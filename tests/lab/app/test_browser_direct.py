@@ -253,6 +253,9 @@ def hold_direct(page: Any, key: str, frames: int) -> None:
     page.wait_for_function(QUIET, timeout=20_000)
 
 
+#: The sheets whose held key must draw its frames directly (the orbit: its labels change
+#: side, and with time held their text, which the direct path writes).
+MUST_DRAW_DIRECTLY = (*LIGHT, *IMAGE_SHEETS, "orbit")
 #: Each sheet with its default parameter held, and "SHEET:PARAMETER" another one held (the
 #: orbit's time: the globe turns, and the time label changes its text and its side).
 SHEETS = [*(s.name for s in all_sheets()), "labdemo", "orbit:time"]
@@ -272,7 +275,7 @@ def test_frames_drawn_directly_are_what_plotly_draws(lab_server, page, case):
     directs = lab(page, "S.directs")
     hold_direct(page, key, 6)
     last_direct = lab(page, "S.unsynced !== null")
-    if sheet in LIGHT or sheet in IMAGE_SHEETS:
+    if sheet in MUST_DRAW_DIRECTLY:
         assert lab(page, "S.directs") > directs and last_direct, (
             f"{sheet}: no frame drawn directly ({lab(page, 'S.directMiss')})"
         )

@@ -29,6 +29,20 @@ def grid_cloud(n_side: int = 15, spacing: float = 1.0) -> np.ndarray:
     return np.array([[x, y] for x in u for y in u], dtype=float)
 
 
+def blobs(
+    image: dict, pixel: tuple[float, float], y_down: bool = False
+) -> tuple[np.ndarray, np.ndarray]:
+    """The markers found in the image: their centres in panel units (pixel centres at
+    +0.5; rows from the image's top edge, downwards or upwards as the panel's y runs) and
+    their widths in pixels."""
+    mask = (decode(image["source"])[:, :, 3] > 0).astype(np.uint8)
+    _, _, stats, centroids = cv2.connectedComponentsWithStats(mask, connectivity=8)
+    rows = (centroids[1:, 1] + 0.5) * pixel[1]
+    x = image["x"] + (centroids[1:, 0] + 0.5) * pixel[0]
+    y = image["y"] + rows if y_down else image["y"] - rows
+    return np.column_stack([x, y]), stats[1:, cv2.CC_STAT_WIDTH]
+
+
 def test_markers_land_on_their_points_within_half_a_pixel() -> None:
     pts = grid_cloud() + np.array([0.13, -0.37])  # off the pixel grid
     pixel = (0.05, 0.05)  # a screen pixel is 0.05 units: points 20 px apart
@@ -39,17 +53,12 @@ def test_markers_land_on_their_points_within_half_a_pixel() -> None:
     height, width = rgba.shape[:2]
     assert image["sizex"] / width == pytest.approx(pixel[0])
     assert image["sizey"] / height == pytest.approx(pixel[1])
-    mask = (rgba[:, :, 3] > 0).astype(np.uint8)
-    n, _, stats, centroids = cv2.connectedComponentsWithStats(mask, connectivity=8)
-    assert n - 1 == len(pts)  # one blob per marker, none merged or lost
-    # blob centres (pixel centres at +0.5) back to panel units: x right, y up from the top
-    x = image["x"] + (centroids[1:, 0] + 0.5) * pixel[0]
-    y = image["y"] - (centroids[1:, 1] + 0.5) * pixel[1]
-    found = np.column_stack([x, y])
+    found, widths = blobs(image, pixel)
+    assert len(found) == len(pts)  # one blob per marker, none merged or lost
     nearest = np.min(np.linalg.norm(found[:, None, :] - pts[None, :, :], axis=2), axis=0)
     assert np.max(nearest) < 0.5 * pixel[0]
     # a marker of size 5 px: about 5 px across (anti-aliased edge within one pixel)
-    assert np.all(np.abs(stats[1:, cv2.CC_STAT_WIDTH] - 5) <= 1)
+    assert np.all(np.abs(widths - 5) <= 1)
     # the corner trace spans the image, so that autorange includes it
     assert corners["x"] == pytest.approx([image["x"], image["x"] + image["sizex"]], abs=1e-9)
     assert corners["y"] == pytest.approx([image["y"] - image["sizey"], image["y"]], abs=1e-9)
@@ -127,15 +136,6 @@ def test_the_lab_draws_dense_clouds_as_images_and_notebooks_as_markers(monkeypat
     assert "images" not in sparse["layout"]
 
 
-def blob_centres(image: dict, pixel: tuple[float, float], y_down: bool) -> np.ndarray:
-    """The markers' centres found in the image, in panel units."""
-    mask = (decode(image["source"])[:, :, 3] > 0).astype(np.uint8)
-    _, _, _, centroids = cv2.connectedComponentsWithStats(mask, connectivity=8)
-    rows = (centroids[1:, 1] + 0.5) * pixel[1]
-    x = image["x"] + (centroids[1:, 0] + 0.5) * pixel[0]
-    return np.column_stack([x, image["y"] + rows if y_down else image["y"] - rows])
-
-
 @pytest.mark.parametrize("y_down", [False, True])
 def test_a_reversed_y_axis_gets_the_cloud_where_its_points_are(y_down: bool) -> None:
     """Rows running downwards (grid_transform's panels, y_range high to low): the image's
@@ -146,7 +146,7 @@ def test_a_reversed_y_axis_gets_the_cloud_where_its_points_are(y_down: bool) -> 
     pixel = (0.05, 0.05)
     style = Style(color="#1f4e79", size=5, width=0)
     image, corners = cloud_image([Points(pts, style)], ("x", "y"), pixel, y_down=y_down)
-    found = blob_centres(image, pixel, y_down)
+    found, _ = blobs(image, pixel, y_down)
     assert len(found) == len(pts)
     nearest = np.min(np.linalg.norm(found[:, None, :] - pts[None, :, :], axis=2), axis=0)
     assert np.max(nearest) < 0.5 * pixel[0]

@@ -9,28 +9,18 @@ horizontal part, which lab.js draws as the text's text-anchor).
 from __future__ import annotations
 
 import itertools
-import json
 import re
 from typing import Any
 
-from frame_keys import layout_key, trace_shape
-from photogeom.lab.app.server import draw_frame
+from frame_keys import MOVING, layout_key, trace_shape, walk
 from photogeom.lab.sheets import get_sheet
 
-#: What lab.js's direct path moves of a trace (MOVING in assets/lab.js).
-MOVING = {"x", "y", "hovertext"}
 SIDE = re.compile(r"^(top|middle|bottom) (left|center|right)$")
 
 
 def revolution(name: str = "position0", steps: int = 72) -> list[dict[str, Any]]:
     """The server's frames of ``steps`` presses of Q on ``name`` from its default."""
-    sheet = get_sheet("orbit")
-    parameter = sheet.parameter(name)
-    value, frames = parameter.default, []
-    for _ in range(steps):
-        value = parameter.step(float(value), 1.0)  # type: ignore[arg-type]
-        frames.append(json.loads(draw_frame(sheet, {name: repr(value)})))
-    return frames
+    return [frame for _, frame in walk(get_sheet("orbit"), name, steps)]
 
 
 def heights(positions: Any) -> list[str]:

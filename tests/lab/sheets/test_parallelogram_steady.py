@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from frame_keys import layout_key, trace_shape
+from frame_keys import MOVING, layout_key, trace_shape, walk
 from photogeom.lab.app.server import draw_frame
 from photogeom.lab.sheets import _parallelogram_model as model
 from photogeom.lab.sheets import get_sheet
@@ -39,20 +39,6 @@ from photogeom.lab.sheets._parallelogram_ranges import (
 from photogeom.lab.sheets._parallelogram_scene import camera_rotation
 
 SHEET = get_sheet("parallelogram")
-#: The trace attributes the lab moves without working the trace out again.
-MOVING = ("x", "y", "hovertext")
-
-
-def walk(name: str, steps: int, **fixed: str) -> list[tuple[float, dict[str, Any]]]:
-    """The frames of ``steps`` presses of Q on ``name`` from its value in ``fixed`` (else
-    its default), as the lab steps it (wrapping or clamped at the domain's ends)."""
-    parameter = SHEET.parameter(name)
-    value = float(fixed.pop(name, parameter.default))  # type: ignore[arg-type]
-    out = []
-    for _ in range(steps):
-        value = parameter.step(value, 1.0)
-        out.append((value, json.loads(draw_frame(SHEET, {**fixed, name: repr(value)}))))
-    return out
 
 
 def changes(frames: list[tuple[float, dict[str, Any]]], ranges: bool) -> list[str]:
@@ -93,7 +79,7 @@ def changes(frames: list[tuple[float, dict[str, Any]]], ranges: bool) -> list[st
 def test_a_held_key_moves_only_coordinates_over_its_whole_domain(
     name: str, steps: int, fixed: dict[str, str]
 ) -> None:
-    assert changes(walk(name, steps, **fixed), ranges=True) == []
+    assert changes(walk(SHEET, name, steps, **fixed), ranges=True) == []
 
 
 @pytest.mark.parametrize(
@@ -112,7 +98,8 @@ def test_other_held_keys_keep_the_structure(name: str, steps: int, fixed: dict[s
     camera shown, its base directions' axes follow the azimuth in the ladder's steps);
     the traces and the layout's shape stay, so a frame whose ranges did not move keeps to
     the fast path."""
-    assert [c for c in changes(walk(name, steps, **fixed), ranges=False) if "range" not in c] == []
+    frames = walk(SHEET, name, steps, **fixed)
+    assert [c for c in changes(frames, ranges=False) if "range" not in c] == []
 
 
 def test_the_walk_sees_a_moved_range_and_a_changed_text() -> None:

@@ -460,12 +460,11 @@ def _overview(params: Mapping[str, ParamValue], s: _Pass) -> Panel:
     layers.append((rays, RAY, "extreme rays and nadir"))
     # Both satellite layers and the sub-satellite point are there at every time, a point
     # hidden as a NaN row: a held key keeps the frame's structure (lab.js's direct path).
-    gone = np.full((1, 3), np.nan)
-    sat_hidden = bool(globe.occluded_by_sphere(sat[None], eye, R)[0])
-    layers.append((gone if sat_hidden else sat[None], SATELLITE, "satellite"))
-    layers.append((sat[None] if sat_hidden else gone, SATELLITE_HIDDEN, "satellite (behind)"))
-    sub_hidden = bool(globe.occluded_by_sphere(sub_now[None], eye, R)[0])
-    layers.append((gone if sub_hidden else sub_now[None], SUBPOINT, "sub-satellite point"))
+    points = np.stack([sat, sub_now])
+    behind = globe.occluded_by_sphere(points, eye, R)
+    layers.append((_nan_rows(behind[:1], points[:1]), SATELLITE, "satellite"))
+    layers.append((_nan_rows(~behind[:1], points[:1]), SATELLITE_HIDDEN, "satellite (behind)"))
+    layers.append((_nan_rows(behind[1:], points[1:]), SUBPOINT, "sub-satellite point"))
     return overview_panel(
         view, layers, centre=centre, size=size, title="Globe and orbit (inertial frame)"
     )

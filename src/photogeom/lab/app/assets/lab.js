@@ -531,7 +531,9 @@
   }
   /* Its texts may change too (the orbit's time label while time is held) when each is
    * plain text, one line without markup, which Plotly draws as the text node's content
-   * (and its data-unformatted attribute), no tspans (labelWrites checks the drawn one). */
+   * (and its data-unformatted attribute), no tspans (labelWrites checks the drawn one).
+   * labelWrites writes plain texts wherever the drawn ones differ (after a range move
+   * Plotly has drawn its own, older ones from calcdata); other texts are unchanged. */
   var PLAIN = /^[^<>&$\n]*$/;
   function plainTexts(t) {
     var n = Array.isArray(t.x) ? t.x.length : 0;
@@ -540,11 +542,6 @@
       if (typeof t.text[i] !== "string" || !t.text[i] || !PLAIN.test(t.text[i])) { return null; }
     }
     return t.text;
-  }
-  /* The texts labelWrites writes where the drawn ones differ: plain texts always (after a
-   * range move Plotly has drawn its own, older ones from calcdata), others when changed. */
-  function textsOf(t, old) {
-    return plainTexts(t) || (same(t.text, old.text) ? null : t.text);
   }
   function sidesOnly(t, old) {
     if (t.mode !== "text" || old.mode !== "text") { return false; }
@@ -984,7 +981,7 @@
       return miss(k, "markers of styles by point that come or go, or none to copy");
     }
     if (mode.indexOf("text") >= 0 &&
-        !labelWrites(groups[0], pts, writes, sides(t), textsOf(t, old))) {
+        !labelWrites(groups[0], pts, writes, sides(t), plainTexts(t))) {
       return miss(k, "another number of labels");
     }
     return writes;
